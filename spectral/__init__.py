@@ -1,0 +1,89 @@
+"""spectral: a spectral-to-RGB light simulator.
+
+Light sources and surfaces carry spectra; the Phong model runs per wavelength (the spectral
+model) and with three primaries (the RGB model) over one equation; CIE observers project
+the results to XYZ and RGB so the two can be compared.
+"""
+
+from .compare import DeltaEStats
+from .errors import SpectralError
+from .library import available, resolve
+from .observer import (
+    ColourSpace,
+    Projection,
+    cmfs,
+    colour_space,
+    delta_e,
+    rgb_to_reflectance,
+    spectrum_to_xyz,
+    xyz_to_space,
+)
+from .photometry import LightBudget, light_budget, spectral_power
+from .scene import Light, Material, Scene, default_scene, load_scene, scene_from_dict
+from .shading import (
+    SurfacePoints,
+    geometric_factors,
+    phong_sum,
+    rgb_tables,
+    shade,
+    shade_spectra,
+    spectral_tables,
+)
+from .spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid, read_csv
+from .units import (
+    K_M_LM_PER_W,
+    PLANCK_J_S,
+    SPEED_OF_LIGHT_M_S,
+    energy_to_photons,
+    photon_energy_ev,
+    photon_energy_j,
+    photons_to_energy,
+)
+from .vertices import read_vertices, write_vertices
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "DEFAULT_GRID",
+    "K_M_LM_PER_W",
+    "PLANCK_J_S",
+    "SPEED_OF_LIGHT_M_S",
+    "ColourSpace",
+    "DeltaEStats",
+    "Light",
+    "LightBudget",
+    "Material",
+    "Projection",
+    "Quantity",
+    "Scene",
+    "SpectralError",
+    "Spectrum",
+    "SurfacePoints",
+    "WavelengthGrid",
+    "available",
+    "cmfs",
+    "colour_space",
+    "default_scene",
+    "delta_e",
+    "energy_to_photons",
+    "geometric_factors",
+    "light_budget",
+    "load_scene",
+    "phong_sum",
+    "photon_energy_ev",
+    "photon_energy_j",
+    "photons_to_energy",
+    "read_csv",
+    "read_vertices",
+    "resolve",
+    "rgb_tables",
+    "rgb_to_reflectance",
+    "scene_from_dict",
+    "shade",
+    "shade_spectra",
+    "spectral_power",
+    "spectral_tables",
+    "spectrum_to_xyz",
+    "write_vertices",
+    "xyz_to_space",
+]

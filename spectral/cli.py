@@ -1,0 +1,290 @@
+"""The ``spectral`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from .errors import SpectralError
+
+EXIT_BAD_INPUT = 2
+
+
+def _grid(text: str):
+    from .spectrum import WavelengthGrid
+
+    return WavelengthGrid.parse(text)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="spectral",
+        description="Spectral-to-RGB light simulator: per-wavelength Phong shading against "
+        "the three-primary RGB model.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    demo = sub.add_parser(
+        "demo", help="shade a built-in vertex set with both models and compare them"
+    )
+    demo.add_argument("--out", type=Path, help="folder for the shaded vertex files")
+    demo.add_argument("--vertices", type=int, default=2000, help="vertices per patch")
+    demo.set_defaults(func=cmd_demo)
+
+    spectra = sub.add_parser("spectra", help="list, show and plot spectra")
+    spectra_sub = spectra.add_subparsers(
+        dest="spectra_command", required=True, metavar="SUBCOMMAND"
+    )
+    lst = spectra_sub.add_parser("list", help="list the available spectrum names")
+    lst.set_defaults(func=cmd_spectra_list)
+    show = spectra_sub.add_parser("show", help="print a spectrum's samples and colour")
+    show.add_argument("name", help="a spectrum name, e.g. cie:D65, colorchecker:5, gold")
+    show.add_argument("--grid", type=str, default="400:700:5", help="START:STOP:STEP in nm")
+    show.add_argument("--observer", default="cie1931", choices=("cie1931", "cie1964"))
+    show.add_argument("--plot", type=Path, help="write a plot of the spectrum (PNG/SVG)")
+    show.set_defaults(func=cmd_spectra_show)
+
+    light = sub.add_parser("light", help="radiant, photon and luminous flux of a light")
+    light.add_argument("name", help="the light's spectrum, e.g. cie:A, led:450, mono:555")
+    light.add_argument("--power", type=float, required=True, help="radiant power, W")
+    light.add_argument("--grid", type=str, default="400:700:5", help="START:STOP:STEP in nm")
+    light.add_argument("--json", action="store_true", help="print one JSON object")
+    light.set_defaults(func=cmd_light)
+
+    shade = sub.add_parser("shade", help="shade a vertex list with the Phong model")
+    shade.add_argument("vertices", type=Path, help="'x y z nx ny nz' text file or PLY")
+    shade.add_argument(
+        "--out", type=Path, required=True, help="output .txt, .xyz, .csv ('x y z r g b') or .ply"
+    )
+    shade.add_argument("--scene", type=Path, help="TOML scene (lights, materials, settings)")
+    shade.add_argument(
+        "--material",
+        help="material name in the scene, or a spectrum name for a plastic of that diffuse colour",
+    )
+    shade.add_argument("--model", choices=("spectral", "rgb"), default="spectral")
+    shade.add_argument(
+        "--space", help="srgb-linear (default), srgb, xyz or a colour-science RGB colourspace name"
+    )
+    shade.add_argument(
+        "--format",
+        choices=("float", "8bit"),
+        help="float (default for text) or 8bit 0–255 (default for .ply; "
+        "implies --space srgb unless given)",
+    )
+    shade.add_argument("--grid", type=str, help="override the scene grid, START:STOP:STEP")
+    shade.add_argument(
+        "--reference",
+        action="store_true",
+        help="spectral model per wavelength instead of the exact fast path",
+    )
+    shade.add_argument(
+        "--compare",
+        action="store_true",
+        help="shade with both models and add a per-vertex ΔE 2000 column",
+    )
+    shade.set_defaults(func=cmd_shade)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except SpectralError as exc:
+        print(f"spectral: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("spectral: interrupted", file=sys.stderr)
+        return 130
+
+
+# --- spectra ------------------------------------------------------------------------------
+
+
+def cmd_spectra_list(args) -> int:
+    from .library import available, shipped_dir
+
+    for family, names in available().items():
+        where = f"  ({shipped_dir()})" if family == "shipped" else ""
+        print(f"{family}:{where}")
+        for name in names:
+            print(f"  {name}")
+    print("a path to a CSV file: a header line, then wavelength_nm,value rows")
+    return 0
+
+
+def cmd_spectra_show(args) -> int:
+    import numpy as np
+
+    from .library import resolve
+    from .observer import spectrum_to_xyz, xyz_to_space
+    from .spectrum import Quantity
+
+    grid = _grid(args.grid)
+    spectrum = resolve(args.name, grid)
+    xyz = spectrum_to_xyz(spectrum, observer=args.observer)
+    relative = xyz / xyz[1] if spectrum.quantity is Quantity.ENERGY and xyz[1] > 0 else xyz
+    srgb = xyz_to_space(relative, "srgb")
+    total = xyz.sum()
+    xy = xyz[:2] / total if total > 0 else np.array([np.nan, np.nan])
+    print(f"# {spectrum.name}: {spectrum.quantity.value}, {grid}")
+    print("wavelength_nm,value")
+    for w, v in zip(grid.wavelengths, spectrum.values, strict=True):
+        print(f"{w:g},{v:.6g}")
+    basis = {
+        Quantity.REFLECTANCE: "under CIE D65, perfect white Y = 1",
+        Quantity.ENERGY: "absolute, K_m = 683 lm/W",
+        Quantity.RELATIVE: "relative, Y = 1",
+        Quantity.PHOTON: "absolute, K_m = 683 lm/W",
+    }[spectrum.quantity]
+    print(f"# XYZ ({args.observer}, {basis}): {xyz[0]:.6g} {xyz[1]:.6g} {xyz[2]:.6g}")
+    print(f"# xy: {xy[0]:.5f} {xy[1]:.5f}")
+    clipped = np.clip(srgb, 0, 1)
+    hex_colour = "#" + "".join(f"{round(c * 255):02x}" for c in clipped)
+    print(f"# sRGB (encoded, Y = 1 scale): {srgb[0]:.4f} {srgb[1]:.4f} {srgb[2]:.4f} {hex_colour}")
+    if args.plot:
+        from .plots import plot_spectra
+
+        plot_spectra([spectrum], args.plot, colours=[clipped])
+        print(f"# plot written to {args.plot}")
+    return 0
+
+
+# --- light --------------------------------------------------------------------------------
+
+
+def cmd_light(args) -> int:
+    from .library import resolve
+    from .photometry import light_budget
+
+    grid = _grid(args.grid)
+    budget = light_budget(resolve(args.name, grid, role="emission"), args.power)
+    if args.json:
+        data = {
+            "name": budget.name,
+            "radiant_flux_w": budget.radiant_flux_w,
+            "photon_flux_per_s": budget.photon_flux_per_s,
+            "luminous_flux_lm": budget.luminous_flux_lm,
+            "luminous_efficacy_lm_per_w": budget.luminous_efficacy_lm_per_w,
+            "mean_photon_energy_j": budget.mean_photon_energy_j,
+            "mean_photon_energy_ev": budget.mean_photon_energy_ev,
+            "range_nm": list(budget.range_nm),
+            "bands": [b.__dict__ for b in budget.bands],
+        }
+        print(json.dumps(data, indent=2))
+        return 0
+    lo, hi = budget.range_nm
+    print(f"{budget.name}: {args.power:g} W within {lo:g}–{hi:g} nm (grid {grid})")
+    print(f"  radiant flux        {budget.radiant_flux_w:.6g} W")
+    print(f"  photon flux         {budget.photon_flux_per_s:.6e} photons/s")
+    print(f"  luminous flux       {budget.luminous_flux_lm:.6g} lm")
+    print(f"  luminous efficacy   {budget.luminous_efficacy_lm_per_w:.6g} lm/W")
+    print(
+        f"  mean photon energy  {budget.mean_photon_energy_j:.6e} J "
+        f"({budget.mean_photon_energy_ev:.4f} eV)"
+    )
+    print("  band (nm)      W            photons/s      lm")
+    for b in budget.bands:
+        print(
+            f"  {b.start_nm:4g}–{b.stop_nm:<4g}  {b.radiant_flux_w:11.5g}  "
+            f"{b.photon_flux_per_s:13.5e}  {b.luminous_flux_lm:10.5g}"
+        )
+    return 0
+
+
+# --- shade --------------------------------------------------------------------------------
+
+
+def _scene_for(args):
+    from .scene import default_scene, load_scene
+    from .spectrum import DEFAULT_GRID
+
+    grid = _grid(args.grid) if args.grid else None
+    if args.scene:
+        return load_scene(args.scene, grid=grid)
+    return default_scene(grid or DEFAULT_GRID)
+
+
+def _pick_material(scene, name: str | None) -> int:
+    """Index of the material to use for every vertex (adds one for a spectrum name)."""
+    if name is None:
+        if not scene.materials:
+            raise SpectralError(f"{scene.source}: the scene has no [[materials]]")
+        return 0
+    return scene.material_index(name)
+
+
+def cmd_shade(args) -> int:
+    import numpy as np
+
+    from .compare import DeltaEStats
+    from .fileio import probe_writable
+    from .observer import delta_e
+    from .shading import SurfacePoints, geometric_factors, shade
+    from .vertices import read_vertices, write_vertices
+
+    probe_writable(args.out)
+    eight_bit = args.format == "8bit" or (args.format is None and args.out.suffix.lower() == ".ply")
+    scene = _material_scene(_scene_for(args), args.material)
+    projection = scene.projection(args.space or ("srgb" if eight_bit else None))
+
+    positions, normals = read_vertices(args.vertices)
+    material = np.full(len(normals), _pick_material(scene, args.material), dtype=np.intp)
+    points = SurfacePoints(positions, normals, material)
+    factors = geometric_factors(points, scene)
+    path = "reference" if args.reference else "fast"
+    linear = shade(points, scene, args.model, path, projection, factors)
+    extra = {}
+    if args.compare:
+        other_model = "rgb" if args.model == "spectral" else "spectral"
+        other = shade(points, scene, other_model, path, projection, factors)
+        de = delta_e(linear, other, projection.space)
+        extra["delta_e2000"] = de
+        stats = DeltaEStats.of(de)
+        print(f"ΔE 2000 spectral vs RGB over {stats.count} vertices: {stats.line()}")
+    write_vertices(args.out, positions, projection.space.encode(linear), extra, eight_bit)
+    print(
+        f"wrote {len(normals)} vertices ({args.model} model, {projection.space.name}, "
+        f"{'8-bit' if eight_bit else 'float'}) to {args.out}"
+    )
+    return 0
+
+
+def _material_scene(scene, name: str | None):
+    """The scene, with a plastic material added when ``name`` is a spectrum, not a material."""
+    if name is None or any(m.name == name for m in scene.materials):
+        return scene
+    from .library import resolve
+    from .scene import Material
+    from .spectrum import Spectrum
+
+    try:
+        diffuse = resolve(name, scene.grid, role="reflectance")
+    except SpectralError as exc:
+        names = ", ".join(repr(m.name) for m in scene.materials) or "none"
+        raise SpectralError(
+            f"--material {name!r}: not a material of {scene.source} ({names}) and not a "
+            f"reflectance spectrum: {exc}"
+        ) from None
+    plastic = Material(name, diffuse, Spectrum.constant(0.2, scene.grid), diffuse)
+    return scene.with_materials((*scene.materials, plastic))
+
+
+# --- demo ---------------------------------------------------------------------------------
+
+
+def cmd_demo(args) -> int:
+    from .demo import vertex_demo
+
+    started = time.perf_counter()
+    vertex_demo(out_dir=args.out, vertices_per_patch=args.vertices)
+    print(f"demo finished in {time.perf_counter() - started:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,55 @@
+"""Writing output files safely: into a temporary file beside the target, then a rename.
+
+A failed or interrupted write never leaves a truncated file, and never replaces a good
+file with a broken one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+from .errors import SpectralError
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
+    """Yield a temporary path in ``path``'s folder; on success rename it to ``path``.
+
+    The temporary name keeps ``path``'s suffix (or ``suffix``) so writers that look at it
+    (EXR, PNG) pick the right format. On any exception the temporary file is removed.
+    """
+    target = Path(path)
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise SpectralError(f"{target}: cannot write: folder {str(folder)!r} does not exist")
+    try:
+        fd, tmp_name = tempfile.mkstemp(
+            prefix=f".{target.name}.", suffix=suffix or target.suffix, dir=folder
+        )
+    except OSError as exc:
+        raise SpectralError(f"{target}: cannot write ({exc.strerror})") from None
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def probe_writable(path: str | Path) -> None:
+    """Fail early, before long work, when a file cannot be created at ``path``."""
+    target = Path(path)
+    folder = target.parent if str(target.parent) else Path(".")
+    if target.is_dir():
+        raise SpectralError(f"{target}: cannot write: it is a folder")
+    if not folder.is_dir():
+        raise SpectralError(f"{target}: cannot write: folder {str(folder)!r} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise SpectralError(f"{target}: cannot write: folder {str(folder)!r} is not writable")

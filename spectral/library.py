@@ -1,0 +1,249 @@
+"""One naming syntax for spectra, shared by the Python API, the command line and scenes.
+
+=======================  ==========================================================
+``cie:D65``              a CIE illuminant colour-science ships (``cie:F2`` = ``FL2``)
+``blackbody:2856``       Planck radiance at T kelvin, W·sr⁻¹·m⁻²·nm⁻¹
+``mono:555``             a narrow line at λ nm: unit area, split between the two
+                         neighbouring grid samples when λ is between them
+``led:450`` ``led:450:30``  a single LED (Ohno 2005) at peak λ nm, FWHM 20 nm or as given
+``colorchecker:1``       ColorChecker patch 1–24 or by name (``colorchecker:dark skin``)
+``constant:0.5``         a flat spectrum
+``gold``                 a CSV shipped in ``spectra/`` (see ``spectral spectra list``)
+``path/to/file.csv``     a CSV file: a header line, then ``wavelength_nm,value`` rows
+=======================  ==========================================================
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+from importlib import resources
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from .errors import SpectralError, suggest
+from .spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid, read_csv
+from .units import PLANCK_J_S, SPEED_OF_LIGHT_M_S
+
+Role = Literal["reflectance", "emission", "any"]
+BOLTZMANN_J_PER_K = 1.380649e-23  # exact, SI 2019
+LED_DEFAULT_FWHM_NM = 20.0
+PREFIXES = ("cie", "blackbody", "mono", "led", "colorchecker", "constant")
+
+
+def shipped_dir() -> Path:
+    """Folder of the CSV spectra shipped with the package (``spectra/`` in the repository)."""
+    packaged = Path(str(resources.files("spectral"))) / "spectra"
+    if packaged.is_dir():
+        return packaged
+    return Path(__file__).resolve().parent.parent / "spectra"
+
+
+def shipped_spectra() -> dict[str, Path]:
+    """Shipped CSV spectra by name (file stem)."""
+    folder = shipped_dir()
+    return {p.stem: p for p in sorted(folder.glob("*.csv"))} if folder.is_dir() else {}
+
+
+def _illuminants() -> dict[str, str]:
+    from ._colour import colour
+
+    names = {n.upper(): n for n in colour.SDS_ILLUMINANTS}
+    # The CIE writes F2, colour-science FL2: accept both.
+    names.update({"F" + n[2:]: n for n in list(names.values()) if n.startswith("FL")})
+    return names
+
+
+def _colorchecker_names() -> list[str]:
+    from ._colour import colorchecker
+
+    return list(colorchecker())
+
+
+def available() -> dict[str, list[str]]:
+    """Every name `resolve` accepts, grouped by family (parameterised families by example)."""
+    return {
+        "cie": [f"cie:{n}" for n in _illuminants_display()],
+        "blackbody": ["blackbody:<kelvin>  e.g. blackbody:2856"],
+        "mono": ["mono:<nm>  e.g. mono:555"],
+        "led": [f"led:<peak nm>[:<fwhm nm, default {LED_DEFAULT_FWHM_NM:g}>]  e.g. led:450"],
+        "colorchecker": [
+            f"colorchecker:{i + 1} ({n})" for i, n in enumerate(_colorchecker_names())
+        ],
+        "constant": ["constant:<value>  e.g. constant:0.5"],
+        "shipped": list(shipped_spectra()),
+    }
+
+
+def _illuminants_display() -> list[str]:
+    from ._colour import colour
+
+    return list(colour.SDS_ILLUMINANTS)
+
+
+def _from_colour(sd, grid: WavelengthGrid, quantity: Quantity, name: str) -> Spectrum:
+    return Spectrum.from_samples(sd.wavelengths, sd.values, grid, quantity, name)
+
+
+def mono_line(wavelength_nm: float, grid: WavelengthGrid, name: str = "") -> Spectrum:
+    """A line of unit area (Σ v·Δλ = 1) at ``wavelength_nm``, split linearly between the two
+    neighbouring samples so that its area and centroid are exact on any grid."""
+    if not grid.start <= wavelength_nm <= grid.stop:
+        raise SpectralError(
+            f"spectrum {name or f'mono:{wavelength_nm:g}'!r}: {wavelength_nm:g} nm is outside "
+            f"the grid {grid}"
+        )
+    pos = (wavelength_nm - grid.start) / grid.step
+    lo = min(math.floor(pos), grid.count - 1)
+    frac = pos - lo
+    values = np.zeros(grid.count)
+    values[lo] = (1.0 - frac) / grid.step
+    if frac > 1e-12:
+        values[lo + 1] = frac / grid.step
+    return Spectrum(grid, values, Quantity.RELATIVE, name or f"mono:{wavelength_nm:g}")
+
+
+def blackbody(temperature_k: float, grid: WavelengthGrid = DEFAULT_GRID) -> Spectrum:
+    """Planck spectral radiance at ``temperature_k``, W·sr⁻¹·m⁻²·nm⁻¹ (exact SI constants)."""
+    from ._colour import colour
+
+    if not (math.isfinite(temperature_k) and temperature_k > 0):
+        raise SpectralError("blackbody: temperature must be a positive number of kelvin")
+    c1 = 2 * math.pi * PLANCK_J_S * SPEED_OF_LIGHT_M_S**2
+    c2 = PLANCK_J_S * SPEED_OF_LIGHT_M_S / BOLTZMANN_J_PER_K
+    shape = colour.SpectralShape(grid.start, grid.stop, grid.step)
+    sd = colour.sd_blackbody(temperature_k, shape, c1=c1, c2=c2)
+    return Spectrum(grid, sd.values, Quantity.ENERGY, f"blackbody:{temperature_k:g}")
+
+
+def resolve(
+    name: str,
+    grid: WavelengthGrid = DEFAULT_GRID,
+    role: Role = "any",
+    base_dir: Path | None = None,
+) -> Spectrum:
+    """The spectrum called ``name`` (see the module docstring), on ``grid``.
+
+    ``role`` says what the caller needs: a ``"reflectance"`` must be a reflectance in
+    [0, 1]; an ``"emission"`` must be a light. Flat constants and CSV files whose header
+    does not declare a quantity take the role's. Relative paths are looked up in
+    ``base_dir`` (a scene's folder) first.
+    """
+    if not isinstance(name, str) or not name.strip():
+        raise SpectralError(f"spectrum name {name!r}: expected a non-empty string")
+    name = name.strip()
+    spectrum = _resolve(name, grid, role, base_dir)
+    if role == "reflectance":
+        if spectrum.quantity is not Quantity.REFLECTANCE:
+            raise SpectralError(
+                f"spectrum {name!r} is an emission spectrum ({spectrum.quantity.value}), "
+                "but a reflectance is expected here"
+            )
+        spectrum.check_reflectance(f"spectrum {name!r}")
+    elif role == "emission" and spectrum.quantity is Quantity.REFLECTANCE:
+        raise SpectralError(
+            f"spectrum {name!r} is a reflectance, but a light's emission spectrum is expected"
+        )
+    return spectrum
+
+
+def _resolve(name: str, grid: WavelengthGrid, role: Role, base_dir: Path | None) -> Spectrum:
+    default_quantity = Quantity.REFLECTANCE if role == "reflectance" else Quantity.RELATIVE
+    prefix, sep, arg = name.partition(":")
+    key = prefix.lower()
+    if sep and key in PREFIXES:
+        return _resolve_family(key, arg.strip(), name, grid, default_quantity)
+    if name.lower().endswith(".csv") or "/" in name or "\\" in name:
+        path = Path(name).expanduser()
+        if not path.is_absolute() and base_dir is not None and (base_dir / path).exists():
+            path = base_dir / path
+        if not path.exists():
+            raise SpectralError(f"spectrum file {name!r} does not exist")
+        return read_csv(path, grid, default_quantity)
+    shipped = shipped_spectra()
+    if name in shipped:
+        return _named(read_csv(shipped[name], grid, default_quantity), name)
+    choices = [*shipped, *(f"{p}:" for p in PREFIXES), *(f"cie:{n}" for n in _illuminants())]
+    raise SpectralError(
+        f"unknown spectrum {name!r}{suggest(name, choices)}; "
+        "see 'spectral spectra list' for the names"
+    )
+
+
+def _named(spectrum: Spectrum, name: str) -> Spectrum:
+    return Spectrum(spectrum.grid, spectrum.values, spectrum.quantity, name)
+
+
+def _number(arg: str, name: str, what: str) -> float:
+    try:
+        value = float(arg)
+    except ValueError:
+        raise SpectralError(f"spectrum {name!r}: expected {what}, found {arg!r}") from None
+    if not math.isfinite(value):
+        raise SpectralError(f"spectrum {name!r}: {what} must be finite")
+    return value
+
+
+def _resolve_family(
+    family: str, arg: str, name: str, grid: WavelengthGrid, default_quantity: Quantity
+) -> Spectrum:
+    from ._colour import colorchecker, colour
+
+    if family == "cie":
+        names = _illuminants()
+        key = arg.upper()
+        if key not in names:
+            raise SpectralError(
+                f"unknown CIE illuminant {name!r}"
+                f"{suggest(arg, [*colour.SDS_ILLUMINANTS, *names])}; "
+                "see 'spectral spectra list'"
+            )
+        sd = colour.SDS_ILLUMINANTS[names[key]]
+        return _from_colour(sd, grid, Quantity.RELATIVE, f"cie:{arg}")
+    if family == "blackbody":
+        temperature = _number(arg, name, "a temperature in kelvin")
+        return _named(blackbody(temperature, grid), name)
+    if family == "mono":
+        return mono_line(_number(arg, name, "a wavelength in nm"), grid, name)
+    if family == "led":
+        peak_text, _, fwhm_text = arg.partition(":")
+        peak = _number(peak_text, name, "a peak wavelength in nm")
+        fwhm = _number(fwhm_text, name, "a FWHM in nm") if fwhm_text else LED_DEFAULT_FWHM_NM
+        if peak <= 0 or fwhm <= 0:
+            raise SpectralError(f"spectrum {name!r}: peak and FWHM must be positive (nm)")
+        shape = colour.SpectralShape(grid.start, grid.stop, grid.step)
+        sd = colour.colorimetry.sd_single_led_Ohno2005(peak, fwhm, shape=shape)
+        return Spectrum(grid, sd.values, Quantity.RELATIVE, name)
+    if family == "colorchecker":
+        patches = colorchecker()
+        patch_names = list(patches)
+        if arg.isdigit():
+            index = int(arg)
+            if not 1 <= index <= len(patch_names):
+                raise SpectralError(f"spectrum {name!r}: ColorChecker patches are 1 to 24")
+            patch = patch_names[index - 1]
+        else:
+            lowered = {n.lower(): n for n in patch_names}
+            # Accept the short name of the neutrals too: "white 9.5" for "white 9.5 (.05 D)".
+            short = {n.split(" (")[0].lower(): n for n in patch_names}
+            patch = lowered.get(arg.lower()) or short.get(arg.lower())
+            if patch is None:
+                raise SpectralError(
+                    f"unknown ColorChecker patch {name!r}{suggest(arg, patch_names)}; "
+                    "use 1–24 or a name from 'spectral spectra list'"
+                )
+        return _from_colour(patches[patch], grid, Quantity.REFLECTANCE, f"colorchecker:{patch}")
+    if family == "constant":
+        value = _number(arg, name, "a number")
+        if value < 0:
+            raise SpectralError(f"spectrum {name!r}: a constant must not be negative")
+        return _named(Spectrum.constant(value, grid, default_quantity), name)
+    raise AssertionError(family)
+
+
+@cache
+def colorchecker_names() -> tuple[str, ...]:
+    """The 24 patch names in order (patch 1 first)."""
+    return tuple(_colorchecker_names())

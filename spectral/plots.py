@@ -1,0 +1,60 @@
+"""Figures: spectra with their colour swatch (matplotlib, headless)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .fileio import atomic_output
+from .spectrum import Spectrum
+
+
+def pyplot():
+    """matplotlib.pyplot on the headless Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_spectra(
+    spectra: Sequence[Spectrum],
+    path: str | Path,
+    colours: Sequence[Sequence[float]] | None = None,
+    title: str = "",
+    ylabel: str | None = None,
+) -> None:
+    """Line plot of ``spectra`` against wavelength, each drawn in its display colour
+    (``colours``: sRGB-encoded, 0–1), written atomically to ``path`` (PNG, SVG, PDF)."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4), dpi=120)
+    for i, s in enumerate(spectra):
+        colour = None
+        if colours is not None:
+            colour = tuple(np.clip(colours[i], 0, 1))
+        ax.plot(s.grid.wavelengths, s.values, color=colour, lw=2, label=s.name)
+    ax.set_xlabel("wavelength (nm)")
+    ax.set_ylabel(ylabel or spectra[0].quantity.value)
+    ax.set_title(title or ", ".join(s.name for s in spectra))
+    ax.grid(alpha=0.3)
+    if len(spectra) > 1:
+        ax.legend(fontsize="small")
+    if colours is not None and len(spectra) == 1:
+        ax.add_patch(
+            plt.Rectangle(
+                (0.86, 0.80),
+                0.11,
+                0.16,
+                transform=ax.transAxes,
+                color=tuple(np.clip(colours[0], 0, 1)),
+                ec="k",
+            )
+        )
+    fig.tight_layout()
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, format=Path(path).suffix.lstrip(".").lower() or "png")
+    plt.close(fig)

@@ -1,0 +1,489 @@
+"""Scenes: settings, view, lights and materials, from TOML files, validated once at load.
+
+Tables and keys (unknown keys are errors, so typos are never silently ignored)::
+
+    [settings]    grid = {start = 400, stop = 700, step = 5} (or "400:700:5")
+                  observer = "cie1931" | "cie1964"; space = "srgb-linear"
+                  shading = "classic" | "physical"
+    [view]        direction = [0, 0, 1]              # towards the viewer (at infinity)
+    [[lights]]    kind = "directional" | "point" | "ambient"; spectrum = NAME or [r, g, b]
+                  direction = [x, y, z] (towards the light) | position = [x, y, z]
+                  classic:  intensity = 1.0            (luminance Y of the light)
+                  physical: irradiance = W/m² (directional), power = W or intensity = W/sr
+                            (point), radiance = W·sr⁻¹·m⁻² (ambient)
+                  attenuation = [a, b, c]   (1/(a + b r + c r²); classic (1, 0, 0),
+                                             physical (0, 0, 1), point lights only)
+    [[materials]] name = "..."; diffuse = NAME or [r, g, b]
+                  specular = NAME or number or "metal"; ambient = NAME or number
+                  exponent = 20
+
+Light spectra are scaled at load time to the flavour's units:
+- classic: luminance Y = ``intensity`` (the rendering projection's Y, flat spectrum 1 → Y 1);
+- physical: the spectrum's shape carries the given total over the grid: directional
+  irradiance W·m⁻²·nm⁻¹, point radiant intensity W·sr⁻¹·nm⁻¹ (``power``/4π when a power is
+  given), ambient radiance W·sr⁻¹·m⁻²·nm⁻¹.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import SpectralError, suggest
+from .library import resolve
+from .observer import OBSERVER_NAMES, Projection, colour_space, rgb_to_reflectance
+from .observer import white_spectrum as space_white
+from .spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
+
+Shading = Literal["classic", "physical"]
+LIGHT_KINDS = ("directional", "point", "ambient")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Scene-wide settings."""
+
+    grid: WavelengthGrid = DEFAULT_GRID
+    observer: str = "cie1931"
+    space: str = "srgb-linear"
+    shading: Shading = "classic"
+
+
+@dataclass(frozen=True, eq=False)
+class Light:
+    """A light. ``spectrum`` is already in the flavour's unit (see the module docstring);
+    ``rgb`` is the RGB model's colour when the user gave RGB, else None (derived)."""
+
+    kind: str
+    spectrum: Spectrum
+    direction: NDArray[np.float64] | None = None
+    """Unit vector towards the light (directional)."""
+    position: NDArray[np.float64] | None = None
+    """World position (point)."""
+    attenuation: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    rgb: NDArray[np.float64] | None = None
+    label: str = ""
+
+
+@dataclass(frozen=True, eq=False)
+class Material:
+    """Phong coefficients as reflectance spectra (unitless, in [0, 1]); the ``*_rgb`` fields
+    hold the RGB model's coefficients when the user gave RGB, else None (derived)."""
+
+    name: str
+    diffuse: Spectrum
+    specular: Spectrum
+    ambient: Spectrum
+    exponent: float = 20.0
+    metal: bool = False
+    diffuse_rgb: NDArray[np.float64] | None = None
+    specular_rgb: NDArray[np.float64] | None = None
+    ambient_rgb: NDArray[np.float64] | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """Lights and materials with their settings; ``view`` points towards the viewer."""
+
+    settings: Settings = field(default_factory=Settings)
+    view: NDArray[np.float64] = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    lights: tuple[Light, ...] = ()
+    materials: tuple[Material, ...] = ()
+    source: str = "<built-in>"
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Validated tables later stages add (camera, objects); raw TOML values."""
+
+    @property
+    def grid(self) -> WavelengthGrid:
+        return self.settings.grid
+
+    def projection(self, space: str | None = None) -> Projection:
+        """The projection of this scene's grid and observer to ``space`` (default: its own)."""
+        return Projection.create(self.grid, self.settings.observer, space or self.settings.space)
+
+    def material_index(self, name: str) -> int:
+        for i, m in enumerate(self.materials):
+            if m.name == name:
+                return i
+        names = [m.name for m in self.materials]
+        raise SpectralError(
+            f"{self.source}: unknown material {name!r}{suggest(name, names)}; "
+            f"the scene has {', '.join(map(repr, names)) or 'none'}"
+        )
+
+    def with_materials(self, materials: tuple[Material, ...]) -> Scene:
+        return replace(self, materials=materials)
+
+
+# --- validation helpers ------------------------------------------------------------------
+
+
+class _Table:
+    """A TOML table being read: every key must be consumed or it is reported unknown."""
+
+    def __init__(self, data: Any, where: str) -> None:
+        if not isinstance(data, dict):
+            raise SpectralError(f"{where}: expected a table, found {type(data).__name__}")
+        self.data = data
+        self.where = where
+        self.used: set[str] = set()
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def raw(self, key: str, default: Any = None) -> Any:
+        self.used.add(key)
+        return self.data.get(key, default)
+
+    def error(self, key: str, message: str) -> SpectralError:
+        return SpectralError(f"{self.where}: key '{key}': {message}")
+
+    def number(
+        self,
+        key: str,
+        default: float | None = None,
+        minimum: float | None = None,
+        positive: bool = False,
+    ) -> float:
+        value = self.raw(key, default)
+        if value is None:
+            raise self.error(key, "is required (a number)")
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.error(key, f"expected a number, found {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise self.error(key, "expected a finite number")
+        if positive and value <= 0:
+            raise self.error(key, f"expected a number > 0, found {value:g}")
+        if minimum is not None and value < minimum:
+            raise self.error(key, f"expected a number >= {minimum:g}, found {value:g}")
+        return value
+
+    def string(self, key: str, default: str | None = None, choices: tuple[str, ...] = ()) -> str:
+        value = self.raw(key, default)
+        if not isinstance(value, str):
+            raise self.error(key, f"expected a string, found {value!r}")
+        if choices and value not in choices:
+            raise self.error(
+                key,
+                f"expected one of {', '.join(choices)}, found {value!r}{suggest(value, choices)}",
+            )
+        return value
+
+    def vector(self, key: str, default: Any = None, unit: bool = False) -> NDArray[np.float64]:
+        value = self.raw(key, default)
+        if value is None:
+            raise self.error(key, "is required ([x, y, z])")
+        if (
+            not isinstance(value, list | tuple)
+            or len(value) != 3
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+        ):
+            raise self.error(key, f"expected three numbers [x, y, z], found {value!r}")
+        vec = np.array(value, dtype=np.float64)
+        if not np.all(np.isfinite(vec)):
+            raise self.error(key, "expected finite numbers")
+        if unit:
+            length = float(np.linalg.norm(vec))
+            if length == 0:
+                raise self.error(key, "a direction must not be the zero vector")
+            vec = vec / length
+        return vec
+
+    def finish(self) -> None:
+        unknown = [k for k in self.data if k not in self.used]
+        if unknown:
+            key = unknown[0]
+            raise SpectralError(
+                f"{self.where}: unknown key '{key}'{suggest(key, self.used)}; "
+                f"expected {', '.join(sorted(self.used))}"
+            )
+
+
+def _rgb_value(value: Any) -> NDArray[np.float64] | None:
+    if isinstance(value, list) and len(value) == 3:
+        if all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+            return np.array(value, dtype=np.float64)
+    return None
+
+
+# --- loading -----------------------------------------------------------------------------
+
+TOP_LEVEL = ("settings", "view", "lights", "materials")
+
+
+def load_scene(
+    path: str | Path, extra_tables: tuple[str, ...] = (), grid: WavelengthGrid | None = None
+) -> Scene:
+    """Read and validate a TOML scene file; errors name the file, table, key and value.
+    ``grid`` overrides the file's ``[settings] grid``."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise SpectralError(f"{path}: cannot read scene file ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise SpectralError(f"{path}: not a UTF-8 text file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpectralError(f"{path}: invalid TOML: {exc}") from None
+    return scene_from_dict(data, str(path), path.parent, extra_tables, grid=grid)
+
+
+def scene_from_dict(
+    data: dict[str, Any],
+    source: str = "<scene>",
+    base_dir: Path | None = None,
+    extra_tables: tuple[str, ...] = (),
+    settings_keys: tuple[str, ...] = (),
+    grid: WavelengthGrid | None = None,
+) -> Scene:
+    """Build a validated :class:`Scene` from TOML-shaped data.
+
+    ``extra_tables`` (e.g. ``camera``, ``objects``) and ``settings_keys`` are accepted and
+    kept raw in ``Scene.extra`` for the stages that validate them. ``grid`` overrides the
+    settings' grid.
+    """
+    allowed = (*TOP_LEVEL, *extra_tables)
+    for key in data:
+        if key not in allowed:
+            raise SpectralError(
+                f"{source}: unknown table [{key}]{suggest(key, allowed)}; "
+                f"expected {', '.join(allowed)}"
+            )
+    extra: dict[str, Any] = {k: data[k] for k in extra_tables if k in data}
+    st = _Table(data.get("settings", {}), f"{source}: [settings]")
+    settings = _settings(st)
+    if grid is not None:
+        settings = replace(settings, grid=grid)
+    for key in settings_keys:
+        if st.has(key):
+            extra[f"settings.{key}"] = st.raw(key)
+    st.finish()
+    vt = _Table(data.get("view", {}), f"{source}: [view]")
+    view = vt.vector("direction", [0.0, 0.0, 1.0], unit=True)
+    vt.finish()
+    projection = Projection.create(settings.grid, settings.observer, settings.space)
+
+    raw_lights = data.get("lights", [])
+    if not isinstance(raw_lights, list):
+        raise SpectralError(f"{source}: [[lights]] must be an array of tables")
+    lights = tuple(
+        _light(_Table(item, f"{source}: [[lights]] #{i + 1}"), settings, projection, base_dir)
+        for i, item in enumerate(raw_lights)
+    )
+    raw_materials = data.get("materials", [])
+    if not isinstance(raw_materials, list):
+        raise SpectralError(f"{source}: [[materials]] must be an array of tables")
+    materials = []
+    for i, item in enumerate(raw_materials):
+        material = _material(
+            _Table(item, f"{source}: [[materials]] #{i + 1}"), settings, projection, base_dir
+        )
+        if any(m.name == material.name for m in materials):
+            raise SpectralError(
+                f"{source}: [[materials]] #{i + 1}: material name {material.name!r} is used twice"
+            )
+        materials.append(material)
+    return Scene(settings, view, lights, tuple(materials), source, extra)
+
+
+def _settings(st: _Table) -> Settings:
+    grid_value = st.raw("grid", None)
+    if grid_value is None:
+        grid = DEFAULT_GRID
+    elif isinstance(grid_value, str):
+        try:
+            grid = WavelengthGrid.parse(grid_value)
+        except SpectralError as exc:
+            raise st.error("grid", str(exc)) from None
+    else:
+        gt = _Table(grid_value, f"{st.where} grid")
+        try:
+            grid = WavelengthGrid(
+                gt.number("start", 400.0), gt.number("stop", 700.0), gt.number("step", 5.0)
+            )
+        except SpectralError as exc:
+            raise st.error("grid", str(exc)) from None
+        gt.finish()
+    observer = st.string("observer", "cie1931", OBSERVER_NAMES)
+    space = st.string("space", "srgb-linear")
+    try:
+        colour_space(space)
+    except SpectralError as exc:
+        raise st.error("space", str(exc)) from None
+    shading = st.string("shading", "classic", ("classic", "physical"))
+    return Settings(grid, observer, space, shading)  # type: ignore[arg-type]
+
+
+def _spectrum_value(
+    t: _Table, key: str, value: Any, grid: WavelengthGrid, role: str, base_dir: Path | None
+) -> Spectrum:
+    try:
+        return resolve(value, grid, role, base_dir)  # type: ignore[arg-type]
+    except SpectralError as exc:
+        raise t.error(key, str(exc)) from None
+
+
+FLAVOUR_AMOUNT = {
+    ("classic", "directional"): ("intensity",),
+    ("classic", "point"): ("intensity",),
+    ("classic", "ambient"): ("intensity",),
+    ("physical", "directional"): ("irradiance",),
+    ("physical", "point"): ("power", "intensity"),
+    ("physical", "ambient"): ("radiance",),
+}
+AMOUNT_KEYS = ("intensity", "power", "irradiance", "radiance")
+
+
+def _light(t: _Table, settings: Settings, projection: Projection, base_dir) -> Light:
+    if not t.has("kind"):
+        raise t.error("kind", f"is required (one of {', '.join(LIGHT_KINDS)})")
+    kind = t.string("kind", choices=LIGHT_KINDS)
+    grid = settings.grid
+    raw = t.raw("spectrum", "cie:D65")
+    rgb = _rgb_value(raw)
+    if rgb is not None:
+        if np.any(rgb < 0):
+            raise t.error("spectrum", f"RGB components must be >= 0, found {list(rgb)}")
+        peak = float(rgb.max())
+        if peak > 0:
+            refl = rgb_to_reflectance(rgb / peak, projection.space, grid, settings.observer)
+            white = space_white(projection.space, grid)
+            shape = (refl * white).scaled(peak / projection.xyz(white.values)[1])
+        else:
+            shape = Spectrum(grid, np.zeros(grid.count), Quantity.RELATIVE)
+        shape = Spectrum(grid, shape.values, Quantity.RELATIVE, f"rgb:{list(rgb)}")
+    elif isinstance(raw, str):
+        shape = _spectrum_value(t, "spectrum", raw, grid, "emission", base_dir)
+    else:
+        raise t.error("spectrum", f"expected a spectrum name or [r, g, b], found {raw!r}")
+
+    allowed = FLAVOUR_AMOUNT[(settings.shading, kind)]
+    given = [k for k in AMOUNT_KEYS if t.has(k)]
+    for key in given:
+        if key not in allowed:
+            raise t.error(
+                key,
+                f"not used by a {kind} light in the {settings.shading} flavour; "
+                f"expected {' or '.join(allowed)}",
+            )
+    if len(given) > 1:
+        raise t.error(given[1], f"give only one of {' or '.join(given)}")
+    amount_key = given[0] if given else allowed[0]
+    amount = t.number(amount_key, 1.0, minimum=0.0)
+
+    if settings.shading == "classic":
+        y = float(projection.xyz(shape.values)[1])
+        if y <= 0:
+            raise t.error("spectrum", f"{shape.name!r} has no luminance on the grid {grid}")
+        spectrum = shape.scaled(amount / y, Quantity.RELATIVE)
+        light_rgb = rgb * amount if rgb is not None else None
+    else:
+        total = shape.integrate()
+        if total <= 0:
+            raise t.error("spectrum", f"{shape.name!r} has no power on the grid {grid}")
+        if amount_key == "power":
+            amount = amount / (4 * math.pi)  # isotropic point source: I = Φ / 4π
+        spectrum = shape.scaled(amount / total, Quantity.ENERGY)
+        light_rgb = None
+
+    direction = position = None
+    default_att = (1.0, 0.0, 0.0) if settings.shading == "classic" else (0.0, 0.0, 1.0)
+    attenuation = default_att
+    if kind == "directional":
+        direction = t.vector("direction", None, unit=True)
+    elif kind == "point":
+        position = t.vector("position", None)
+        att = t.raw("attenuation", list(default_att))
+        if (
+            not isinstance(att, list)
+            or len(att) != 3
+            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in att)
+            or any(v < 0 or not math.isfinite(v) for v in att)
+            or sum(att) == 0
+        ):
+            raise t.error("attenuation", f"expected [a, b, c] >= 0, not all zero; found {att!r}")
+        attenuation = (float(att[0]), float(att[1]), float(att[2]))
+    label = t.string("name") if t.has("name") else t.where.rsplit(": ", 1)[-1]
+    t.finish()
+    return Light(kind, spectrum, direction, position, attenuation, light_rgb, label)
+
+
+def _coefficient(
+    t: _Table, key: str, default: Any, settings: Settings, projection: Projection, base_dir
+) -> tuple[Spectrum, NDArray[np.float64] | None]:
+    """A reflectance given as a spectrum name, a number or [r, g, b]."""
+    value = t.raw(key, default)
+    grid = settings.grid
+    rgb = _rgb_value(value)
+    if rgb is not None:
+        if np.any((rgb < 0) | (rgb > 1)):
+            raise t.error(key, f"RGB components must lie in [0, 1], found {list(rgb)}")
+        return rgb_to_reflectance(rgb, projection.space, grid, settings.observer), rgb
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        if not (0 <= value <= 1):
+            raise t.error(key, f"expected a reflectance in [0, 1], found {value}")
+        return Spectrum.constant(value, grid), None
+    if isinstance(value, str):
+        return _spectrum_value(t, key, value, grid, "reflectance", base_dir), None
+    raise t.error(key, f"expected a spectrum name, a number or [r, g, b], found {value!r}")
+
+
+def _material(t: _Table, settings: Settings, projection: Projection, base_dir) -> Material:
+    if not t.has("name"):
+        raise t.error("name", "is required (a string)")
+    name = t.string("name")
+    t.where = f"{t.where} ({name!r})"
+    diffuse, diffuse_rgb = _coefficient(
+        t, "diffuse", "constant:0.8", settings, projection, base_dir
+    )
+    metal = t.has("specular") and t.data["specular"] == "metal"
+    if metal:
+        t.raw("specular")
+        specular, specular_rgb = diffuse, diffuse_rgb
+    else:
+        specular, specular_rgb = _coefficient(t, "specular", 0.2, settings, projection, base_dir)
+    if t.has("ambient"):
+        ambient, ambient_rgb = _coefficient(t, "ambient", None, settings, projection, base_dir)
+    else:
+        ambient, ambient_rgb = diffuse, diffuse_rgb  # the usual choice ka = kd
+    exponent = t.number("exponent", 20.0, minimum=0.0)
+    t.finish()
+    if settings.shading == "physical":
+        if metal:
+            # A metal reflects only at its surface: no diffuse (body) term.
+            diffuse = Spectrum(
+                settings.grid, np.zeros(settings.grid.count), Quantity.REFLECTANCE, "constant:0"
+            )
+            diffuse_rgb = None if diffuse_rgb is None else np.zeros(3)
+        total = diffuse.values + specular.values
+        if np.any(total > 1 + 1e-9):
+            i = int(np.argmax(total))
+            raise SpectralError(
+                f"{t.where}: diffuse + specular = {total[i]:.3g} at "
+                f"{settings.grid.wavelengths[i]:g} nm; the physical flavour needs it <= 1 "
+                "(energy conservation)"
+            )
+    return Material(
+        name, diffuse, specular, ambient, exponent, metal, diffuse_rgb, specular_rgb, ambient_rgb
+    )
+
+
+DEFAULT_SCENE: dict[str, Any] = {
+    "lights": [{"kind": "directional", "spectrum": "cie:D65", "direction": [1.0, 1.0, 2.0]}],
+    "materials": [
+        {"name": "colorchecker", "diffuse": "colorchecker:red", "specular": 0.2, "exponent": 20}
+    ],
+}
+
+
+def default_scene(grid: WavelengthGrid = DEFAULT_GRID) -> Scene:
+    """The built-in scene: one D65 directional light, the viewer along +z, a ColorChecker
+    red plastic."""
+    return scene_from_dict(DEFAULT_SCENE, "<built-in scene>", grid=grid)

@@ -1,0 +1,282 @@
+"""One Phong equation for both models.
+
+    L = A · ( ka·La + Σ_i E_i · ( kd · D_i + ks · S_i ) )
+
+The geometric factors D_i (diffuse) and S_i (specular) of each light do not depend on
+wavelength: they are computed once per sample by :func:`geometric_factors`. The colour sum
+is written once, :func:`phong_sum`, over colour tables whose last axis is the channel axis:
+
+- :func:`rgb_tables`: the RGB model, lights and surfaces projected to RGB first, then
+  multiplied (3 channels);
+- :func:`spectral_tables`: the spectral model's per-wavelength products (Nλ channels), to be
+  projected after the sum (the reference path);
+- :func:`projected_tables`: the same products projected once per (material, light); as
+  projection is linear, summing these is exactly the projected per-wavelength sum, at the
+  cost of the RGB model (the fast path).
+
+Flavours: ``classic`` is the course's unitless Phong, D = max(0, n·l)·att and
+S = [n·l > 0]·max(0, e·r)^p·att with att = 1/(a + b·r + c·r²) for point lights;
+``physical`` uses the Lambert BRDF kd/π and the normalised Phong lobe ks·(p+2)/(2π)·cos^p α,
+so D = cos θ·G/π and S = cos θ·G·(p+2)/(2π)·max(0, e·r)^p, with G the irradiance per unit
+light (1 for a directional light's irradiance, 1/r² for a point light's intensity). Its
+results are spectral radiance, W·sr⁻¹·m⁻²·nm⁻¹.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import SpectralError
+from .observer import Projection
+from .scene import Light, Material, Scene
+
+Model = Literal["spectral", "rgb"]
+Path = Literal["fast", "reference"]
+CHUNK = 1 << 15  # samples per chunk on the per-wavelength path (bounds its memory)
+
+
+@dataclass(frozen=True, eq=False)
+class SurfacePoints:
+    """Surface samples to shade (the geometry stage's output).
+
+    ``position`` (n, 3) in world units; ``normal`` (n, 3) unit normals; ``material`` (n,)
+    indices into the scene's materials; ``view`` (n, 3) unit vectors towards the viewer, or
+    None for a viewer at infinity along the scene's view direction.
+    """
+
+    position: NDArray[np.float64]
+    normal: NDArray[np.float64]
+    material: NDArray[np.intp]
+    view: NDArray[np.float64] | None = None
+
+    def __len__(self) -> int:
+        return len(self.normal)
+
+    def subset(self, sl: slice) -> SurfacePoints:
+        return SurfacePoints(
+            self.position[sl],
+            self.normal[sl],
+            self.material[sl],
+            None if self.view is None else self.view[sl],
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class GeometricFactors:
+    """Per (direct) light and sample: ``diffuse`` and ``specular`` weights, shape (L, n).
+
+    Unitless in the classic flavour; in the physical flavour, sr⁻¹ times the light's
+    irradiance per unit of its quantity (1 for directional irradiance, m⁻² for a point
+    light's radiant intensity).
+    """
+
+    diffuse: NDArray[np.float64]
+    specular: NDArray[np.float64]
+
+    def subset(self, sl: slice) -> GeometricFactors:
+        return GeometricFactors(self.diffuse[:, sl], self.specular[:, sl])
+
+
+@dataclass(frozen=True, eq=False)
+class ColourTables:
+    """Colour coefficients with the channel axis last: ``ambient`` (M, C) is Σ ka·La per
+    material; ``diffuse`` and ``specular`` (M, L, C) are E_i·kd and E_i·ks per material and
+    direct light. C is 3 (RGB) or Nλ (spectral)."""
+
+    ambient: NDArray[np.float64]
+    diffuse: NDArray[np.float64]
+    specular: NDArray[np.float64]
+
+
+def direct_lights(scene: Scene) -> list[Light]:
+    return [light for light in scene.lights if light.kind != "ambient"]
+
+
+def _dot(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64] | float:
+    """Row-wise dot product of (n, 3) and/or (3,) vectors."""
+    if a.ndim == 2 and b.ndim == 2:
+        return np.einsum("ij,ij->i", a, b)
+    return a @ b if a.ndim == 2 else b @ a if b.ndim == 2 else float(a @ b)
+
+
+def geometric_factors(
+    points: SurfacePoints,
+    scene: Scene,
+    visibility: NDArray[np.bool_] | None = None,
+) -> GeometricFactors:
+    """The wavelength-independent factors of every direct light at every sample.
+
+    ``visibility`` (L, n), when given, is the shadow-ray result: False where a light is
+    occluded.
+    """
+    lights = direct_lights(scene)
+    n = points.normal
+    view = points.view if points.view is not None else scene.view
+    exponent = np.array([m.exponent for m in scene.materials], dtype=np.float64)[points.material]
+    physical = scene.settings.shading == "physical"
+    diffuse = np.empty((len(lights), len(points)))
+    specular = np.empty_like(diffuse)
+    for i, light in enumerate(lights):
+        if light.kind == "directional":
+            to_light = light.direction
+            falloff = None
+        else:
+            offset = light.position - points.position
+            distance = np.sqrt(_dot(offset, offset))
+            to_light = offset / np.maximum(distance, 1e-300)[:, None]
+            a, b, c = light.attenuation
+            falloff = 1.0 / (a + b * distance + c * distance * distance)
+        cos_theta = _dot(n, to_light)
+        lit = cos_theta > 0
+        cos_theta = np.where(lit, cos_theta, 0.0)
+        # r = 2(n·l)n − l, so e·r = 2(n·l)(n·e) − l·e without forming r.
+        e_dot_r = 2.0 * cos_theta * _dot(n, view) - _dot(view, to_light)
+        lobe = np.maximum(e_dot_r, 0.0) ** exponent
+        lobe = np.where(lit, lobe, 0.0)
+        if physical:
+            d = cos_theta / np.pi
+            s = lobe * cos_theta * (exponent + 2.0) / (2.0 * np.pi)
+        else:
+            d, s = cos_theta, lobe
+        if falloff is not None:
+            d, s = d * falloff, s * falloff
+        if visibility is not None:
+            d, s = d * visibility[i], s * visibility[i]
+        diffuse[i], specular[i] = d, s
+    return GeometricFactors(diffuse, specular)
+
+
+def phong_sum(
+    factors: GeometricFactors,
+    material: NDArray[np.intp],
+    tables: ColourTables,
+) -> NDArray[np.float64]:
+    """The colour sum ka·La + Σ_i (kd·E_i·D_i + ks·E_i·S_i) per sample, shape (n, C)."""
+    single = tables.ambient.shape[0] == 1
+
+    def pick(table: NDArray[np.float64]) -> NDArray[np.float64]:
+        # One material: broadcast its row instead of gathering n copies.
+        return table[0] if single else table[material]
+
+    out = np.broadcast_to(pick(tables.ambient), (len(material), tables.ambient.shape[-1])).copy()
+    for i in range(factors.diffuse.shape[0]):
+        out += factors.diffuse[i][:, None] * pick(tables.diffuse[:, i])
+        out += factors.specular[i][:, None] * pick(tables.specular[:, i])
+    return out
+
+
+# --- colour tables -----------------------------------------------------------------------
+
+
+def spectral_tables(scene: Scene) -> ColourTables:
+    """Per-wavelength products E·k for every material and light, C = Nλ (unit of E)."""
+    lights = direct_lights(scene)
+    ambient_light = sum(
+        (light.spectrum.values for light in scene.lights if light.kind == "ambient"),
+        np.zeros(scene.grid.count),
+    )
+    ambient = np.array([m.ambient.values * ambient_light for m in scene.materials])
+    diffuse = np.array(
+        [[m.diffuse.values * li.spectrum.values for li in lights] for m in scene.materials]
+    ).reshape(len(scene.materials), len(lights), -1)
+    specular = np.array(
+        [[m.specular.values * li.spectrum.values for li in lights] for m in scene.materials]
+    ).reshape(len(scene.materials), len(lights), -1)
+    return ColourTables(ambient, diffuse, specular)
+
+
+def projected_tables(tables: ColourTables, projection: Projection) -> ColourTables:
+    """Spectral tables projected once per entry: the exact fast path's tables, C = 3."""
+    return ColourTables(
+        projection(tables.ambient), projection(tables.diffuse), projection(tables.specular)
+    )
+
+
+def light_rgb(light: Light, projection: Projection) -> NDArray[np.float64]:
+    """The RGB model's colour of a light: the colour of its spectrum, unless given."""
+    return light.rgb if light.rgb is not None else projection(light.spectrum)
+
+
+def material_rgb(material: Material, projection: Projection) -> tuple[NDArray[np.float64], ...]:
+    """The RGB model's (ka, kd, ks): each reflectance's colour under the space's white,
+    unless the user gave RGB."""
+
+    def rgb(given, spectrum):
+        return given if given is not None else projection.reflectance_rgb(spectrum)
+
+    return (
+        rgb(material.ambient_rgb, material.ambient),
+        rgb(material.diffuse_rgb, material.diffuse),
+        rgb(material.specular_rgb, material.specular),
+    )
+
+
+def rgb_tables(scene: Scene, projection: Projection) -> ColourTables:
+    """The RGB model's tables: project lights and surfaces to RGB, then multiply."""
+    lights = direct_lights(scene)
+    ambient_light = sum(
+        (light_rgb(li, projection) for li in scene.lights if li.kind == "ambient"), np.zeros(3)
+    )
+    rows = [material_rgb(m, projection) for m in scene.materials]
+    light_colours = np.array([light_rgb(li, projection) for li in lights]).reshape(-1, 3)
+    ambient = np.array([ka * ambient_light for ka, _, _ in rows])
+    diffuse = np.array([kd * light_colours for _, kd, _ in rows])
+    specular = np.array([ks * light_colours for _, _, ks in rows])
+    return ColourTables(ambient, diffuse, specular)
+
+
+# --- models ------------------------------------------------------------------------------
+
+
+def tables_for(scene: Scene, model: Model, projection: Projection) -> ColourTables:
+    """The 3-channel tables of ``model`` (the spectral model's exact fast path)."""
+    if model == "rgb":
+        return rgb_tables(scene, projection)
+    if model == "spectral":
+        return projected_tables(spectral_tables(scene), projection)
+    raise SpectralError(f"unknown model {model!r}; expected spectral or rgb")
+
+
+def shade_spectra(
+    points: SurfacePoints, scene: Scene, factors: GeometricFactors | None = None
+) -> NDArray[np.float64]:
+    """Per-wavelength result for every sample, shape (n, Nλ): the full spectral values
+    (the scene flavour's unit per nm). Memory grows as n·Nλ; shade in chunks for large n."""
+    factors = factors if factors is not None else geometric_factors(points, scene)
+    return phong_sum(factors, points.material, spectral_tables(scene))
+
+
+def shade(
+    points: SurfacePoints,
+    scene: Scene,
+    model: Model = "spectral",
+    path: Path = "fast",
+    projection: Projection | None = None,
+    factors: GeometricFactors | None = None,
+) -> NDArray[np.float64]:
+    """Shade ``points`` with ``model``; linear colour in the projection's space, (n, 3).
+
+    ``path="reference"`` evaluates the spectral model per wavelength, in chunks, and
+    projects each sample's spectrum; ``"fast"`` projects per (material, light) first.
+    """
+    projection = projection or scene.projection()
+    if projection.grid != scene.grid:
+        raise SpectralError(f"projection grid {projection.grid} differs from the scene's")
+    if len(scene.materials) == 0:
+        raise SpectralError(f"{scene.source}: the scene has no materials")
+    factors = factors if factors is not None else geometric_factors(points, scene)
+    if model == "spectral" and path == "reference":
+        tables = spectral_tables(scene)
+        out = np.empty((len(points), 3))
+        for start in range(0, len(points), CHUNK):
+            sl = slice(start, start + CHUNK)
+            spectra = phong_sum(factors.subset(sl), points.material[sl], tables)
+            out[sl] = projection(spectra)
+        return out
+    if path not in ("fast", "reference"):
+        raise SpectralError(f"unknown path {path!r}; expected fast or reference")
+    return phong_sum(factors, points.material, tables_for(scene, model, projection))

@@ -1,0 +1,343 @@
+"""Wavelength grids and spectra: values on a grid plus the quantity they hold.
+
+Conventions
+-----------
+- Wavelengths are in nm. A grid is uniform: ``start``, ``stop`` (inclusive) and ``step``.
+- Resampling from arbitrary (λ, value) samples is *linear* interpolation between the given
+  samples (no overshoot, so a reflectance stays within [0, 1]). Outside the samples'
+  range the policy is ``"error"`` by default (a grid that leaves the data's range is a
+  mistake worth hearing about); ``"hold"`` repeats the end values (colour-science's
+  default) and ``"zero"`` pads with zeros.
+- Integration is the rectangle rule Σ v(λ_i)·Δλ, the rule of CIE 15 and of
+  colour-science's ``sd_to_XYZ(method="Integration")``, so results agree to rounding.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import SpectralError
+from .units import energy_to_photons, photons_to_energy
+
+Extrapolation = Literal["error", "hold", "zero"]
+
+
+@dataclass(frozen=True)
+class WavelengthGrid:
+    """A uniform wavelength grid; ``start`` and ``stop`` (inclusive) and ``step`` in nm."""
+
+    start: float = 400.0
+    stop: float = 700.0
+    step: float = 5.0
+
+    def __post_init__(self) -> None:
+        values = (self.start, self.stop, self.step)
+        if not all(math.isfinite(v) for v in values):
+            raise SpectralError(f"wavelength grid {self}: values must be finite numbers")
+        if self.step <= 0 or self.stop <= self.start or self.start <= 0:
+            raise SpectralError(
+                f"wavelength grid {self.label}: expected 0 < start < stop and step > 0 (nm)"
+            )
+        n = (self.stop - self.start) / self.step
+        if abs(n - round(n)) > 1e-6:
+            raise SpectralError(
+                f"wavelength grid {self.label}: stop - start must be a whole number of steps"
+            )
+
+    @classmethod
+    def parse(cls, text: str) -> WavelengthGrid:
+        """Parse ``"start:stop:step"`` in nm, e.g. ``"400:700:5"``."""
+        parts = text.split(":")
+        try:
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, step = (float(p) for p in parts)
+        except ValueError:
+            raise SpectralError(
+                f"grid {text!r}: expected START:STOP:STEP in nm, e.g. 400:700:5"
+            ) from None
+        return cls(start, stop, step)
+
+    @property
+    def count(self) -> int:
+        """Number of samples Nλ."""
+        return round((self.stop - self.start) / self.step) + 1
+
+    @property
+    def wavelengths(self) -> NDArray[np.float64]:
+        """Sample wavelengths, nm."""
+        return self.start + self.step * np.arange(self.count, dtype=np.float64)
+
+    @property
+    def label(self) -> str:
+        """``start:stop:step`` as the command line writes it."""
+        return f"{self.start:g}:{self.stop:g}:{self.step:g}"
+
+    def __str__(self) -> str:
+        return f"{self.start:g}–{self.stop:g} nm step {self.step:g} nm"
+
+
+DEFAULT_GRID = WavelengthGrid()
+
+
+class Quantity(StrEnum):
+    """What a spectrum's values are."""
+
+    REFLECTANCE = "reflectance"
+    """Unitless reflectance factor in [0, 1]."""
+    RELATIVE = "relative"
+    """Relative spectral emission: a shape only, scaled when it is used."""
+    ENERGY = "energy"
+    """Absolute radiometric spectral quantity in W·nm⁻¹ per unit of geometry (e.g. W/nm for a
+    power, W·sr⁻¹·m⁻²·nm⁻¹ for a radiance)."""
+    PHOTON = "photon"
+    """The same in photon units: photons·s⁻¹·nm⁻¹ per unit of geometry."""
+
+    @property
+    def is_emission(self) -> bool:
+        return self is not Quantity.REFLECTANCE
+
+
+@dataclass(frozen=True, eq=False)
+class Spectrum:
+    """Values on a wavelength grid, with the quantity they hold.
+
+    ``values`` has the grid's Nλ samples on its last axis; the unit follows ``quantity``
+    (see :class:`Quantity`). Arithmetic with numbers and with spectra on the same grid gives
+    new spectra; ``integrate`` sums over wavelength (units × nm).
+    """
+
+    grid: WavelengthGrid
+    values: NDArray[np.float64]
+    quantity: Quantity = Quantity.RELATIVE
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        values = np.array(self.values, dtype=np.float64)
+        if values.shape[-1:] != (self.grid.count,):
+            raise SpectralError(
+                f"spectrum {self.name!r}: {values.shape[-1] if values.ndim else 0} values "
+                f"for a grid of {self.grid.count} wavelengths ({self.grid})"
+            )
+        if not np.all(np.isfinite(values)):
+            raise SpectralError(f"spectrum {self.name!r}: values must be finite (no NaN or inf)")
+        values.flags.writeable = False
+        object.__setattr__(self, "values", values)
+        object.__setattr__(self, "quantity", Quantity(self.quantity))
+
+    # construction -----------------------------------------------------------------------
+    @classmethod
+    def from_samples(
+        cls,
+        wavelengths_nm: ArrayLike,
+        values: ArrayLike,
+        grid: WavelengthGrid = DEFAULT_GRID,
+        quantity: Quantity | str = Quantity.RELATIVE,
+        name: str = "",
+        extrapolate: Extrapolation = "error",
+    ) -> Spectrum:
+        """Resample (λ, value) samples to ``grid`` by linear interpolation.
+
+        ``wavelengths_nm`` must increase strictly. Outside their range, ``extrapolate``
+        decides: ``"error"`` (default), ``"hold"`` the end values, or ``"zero"``.
+        """
+        wl = np.asarray(wavelengths_nm, dtype=np.float64)
+        v = np.asarray(values, dtype=np.float64)
+        if wl.ndim != 1 or v.shape != wl.shape or wl.size < 2:
+            raise SpectralError(
+                f"spectrum {name!r}: expected matching 1-D wavelength and value arrays of at "
+                "least two samples"
+            )
+        if not (np.all(np.isfinite(wl)) and np.all(np.isfinite(v))):
+            raise SpectralError(f"spectrum {name!r}: samples must be finite (no NaN or inf)")
+        if np.any(np.diff(wl) <= 0):
+            i = int(np.argmax(np.diff(wl) <= 0))
+            raise SpectralError(
+                f"spectrum {name!r}: wavelengths must increase strictly "
+                f"({wl[i]:g} nm is followed by {wl[i + 1]:g} nm)"
+            )
+        target = grid.wavelengths
+        tol = 1e-9 * max(1.0, grid.stop)
+        outside = (target < wl[0] - tol) | (target > wl[-1] + tol)
+        if outside.any() and extrapolate == "error":
+            raise SpectralError(
+                f"spectrum {name!r}: data covers {wl[0]:g}–{wl[-1]:g} nm but the grid is "
+                f"{grid}; choose a grid inside the data's range"
+            )
+        resampled = np.interp(target, wl, v)
+        if extrapolate == "zero":
+            resampled[outside] = 0.0
+        return cls(grid, resampled, Quantity(quantity), name)
+
+    @classmethod
+    def constant(
+        cls, value: float, grid: WavelengthGrid = DEFAULT_GRID, quantity=Quantity.REFLECTANCE
+    ) -> Spectrum:
+        """A flat spectrum of ``value`` at every wavelength."""
+        return cls(grid, np.full(grid.count, float(value)), quantity, f"constant:{value:g}")
+
+    # arithmetic -------------------------------------------------------------------------
+    def _operand(self, other: object) -> NDArray[np.float64] | float | None:
+        if isinstance(other, Spectrum):
+            if other.grid != self.grid:
+                raise SpectralError(
+                    f"spectra {self.name!r} and {other.name!r} are on different grids "
+                    f"({self.grid} vs {other.grid}); resample one first"
+                )
+            return other.values
+        if isinstance(other, int | float | np.floating | np.integer):
+            return float(other)
+        return None
+
+    def _result(self, values: NDArray[np.float64], other: object, op: str) -> Spectrum:
+        quantity = self.quantity
+        if isinstance(other, Spectrum) and self.quantity is Quantity.REFLECTANCE:
+            quantity = other.quantity  # reflectance × emission is emission
+        name = f"({self.name}{op}{getattr(other, 'name', other)})"
+        return Spectrum(self.grid, values, quantity, name)
+
+    def __mul__(self, other: object) -> Spectrum:
+        v = self._operand(other)
+        return NotImplemented if v is None else self._result(self.values * v, other, "*")
+
+    __rmul__ = __mul__
+
+    def __add__(self, other: object) -> Spectrum:
+        v = self._operand(other)
+        return NotImplemented if v is None else self._result(self.values + v, other, "+")
+
+    __radd__ = __add__
+
+    def __sub__(self, other: object) -> Spectrum:
+        v = self._operand(other)
+        return NotImplemented if v is None else self._result(self.values - v, other, "-")
+
+    def __truediv__(self, other: object) -> Spectrum:
+        v = self._operand(other)
+        return NotImplemented if v is None else self._result(self.values / v, other, "/")
+
+    def scaled(self, factor: float, quantity: Quantity | None = None) -> Spectrum:
+        """This spectrum times ``factor``, optionally relabelled as another quantity."""
+        return Spectrum(self.grid, self.values * factor, quantity or self.quantity, self.name)
+
+    # measures ---------------------------------------------------------------------------
+    def integrate(self) -> float:
+        """Σ v(λ)·Δλ over the grid (rectangle rule): the values' unit × nm."""
+        return float(np.sum(self.values) * self.grid.step)
+
+    def resample(self, grid: WavelengthGrid, extrapolate: Extrapolation = "error") -> Spectrum:
+        """The same spectrum on another grid (linear interpolation)."""
+        if grid == self.grid:
+            return self
+        return Spectrum.from_samples(
+            self.grid.wavelengths, self.values, grid, self.quantity, self.name, extrapolate
+        )
+
+    def to_photons(self) -> Spectrum:
+        """Energy units (W·nm⁻¹…) to photon units (photons·s⁻¹·nm⁻¹…)."""
+        if self.quantity is not Quantity.ENERGY:
+            raise SpectralError(f"spectrum {self.name!r} is {self.quantity.value}, not energy")
+        values = energy_to_photons(self.values, self.grid.wavelengths)
+        return Spectrum(self.grid, values, Quantity.PHOTON, self.name)
+
+    def to_energy(self) -> Spectrum:
+        """Photon units back to energy units; inverse of :meth:`to_photons`."""
+        if self.quantity is not Quantity.PHOTON:
+            raise SpectralError(f"spectrum {self.name!r} is {self.quantity.value}, not photon")
+        values = photons_to_energy(self.values, self.grid.wavelengths)
+        return Spectrum(self.grid, values, Quantity.ENERGY, self.name)
+
+    def check_reflectance(self, where: str = "") -> Spectrum:
+        """Raise unless every value is within [0, 1]; returns self."""
+        where = where or f"spectrum {self.name!r}"
+        bad = (self.values < 0) | (self.values > 1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise SpectralError(
+                f"{where}: a reflectance must lie in [0, 1], found {self.values[i]:g} "
+                f"at {self.grid.wavelengths[i]:g} nm"
+            )
+        return self
+
+
+def read_csv(
+    path: str | Path,
+    grid: WavelengthGrid = DEFAULT_GRID,
+    quantity: Quantity | str | None = None,
+    extrapolate: Extrapolation = "error",
+) -> Spectrum:
+    """Read a two-column spectrum CSV: ``#`` comment lines, a header line, then
+    ``wavelength_nm,value`` rows with strictly increasing wavelengths.
+
+    The second header name may declare the quantity (``reflectance``, ``relative``,
+    ``energy`` or ``photon``); otherwise ``quantity`` must be given. Errors name the file and
+    line.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise SpectralError(f"{path}: cannot read spectrum file ({exc.strerror})") from None
+    rows: list[tuple[int, list[str]]] = []
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        stripped = line.strip()
+        if stripped and not stripped.startswith("#"):
+            rows.append((lineno, next(csv.reader([stripped]))))
+    if not rows:
+        raise SpectralError(f"{path}: empty spectrum file; expected a header and rows")
+    header_line, header = rows[0]
+    if len(header) != 2 or _is_number(header[0]):
+        raise SpectralError(
+            f"{path}:{header_line}: expected a header line such as 'wavelength_nm,value'"
+        )
+    declared = header[1].strip().lower()
+    if declared in {q.value for q in Quantity}:
+        quantity = Quantity(declared)
+    if quantity is None:
+        quantity = Quantity.RELATIVE
+    wl, values = [], []
+    for lineno, cells in rows[1:]:
+        if len(cells) != 2:
+            raise SpectralError(
+                f"{path}:{lineno}: expected 2 comma-separated values (wavelength_nm,value), "
+                f"found {len(cells)}"
+            )
+        try:
+            w, v = float(cells[0]), float(cells[1])
+        except ValueError:
+            raise SpectralError(f"{path}:{lineno}: expected numbers, found {cells!r}") from None
+        if not (math.isfinite(w) and math.isfinite(v)):
+            raise SpectralError(f"{path}:{lineno}: NaN or infinite value")
+        if wl and w <= wl[-1]:
+            raise SpectralError(
+                f"{path}:{lineno}: wavelengths must increase strictly ({w:g} nm after "
+                f"{wl[-1]:g} nm)"
+            )
+        if v < 0:
+            raise SpectralError(f"{path}:{lineno}: negative value {v:g}")
+        if Quantity(quantity) is Quantity.REFLECTANCE and v > 1:
+            raise SpectralError(f"{path}:{lineno}: reflectance {v:g} is above 1")
+        wl.append(w)
+        values.append(v)
+    if len(wl) < 2:
+        raise SpectralError(f"{path}: expected at least two rows of samples")
+    try:
+        return Spectrum.from_samples(wl, values, grid, quantity, str(path), extrapolate)
+    except SpectralError as exc:
+        raise SpectralError(str(exc).replace(f"spectrum {str(path)!r}", str(path))) from None
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
