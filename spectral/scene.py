@@ -40,6 +40,7 @@ from .library import resolve
 from .observer import OBSERVER_NAMES, Projection, colour_space, rgb_to_reflectance
 from .observer import white_spectrum as space_white
 from .spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
+from .validate import Table, rgb_value
 
 Shading = Literal["classic", "physical"]
 LIGHT_KINDS = ("directional", "point", "ambient")
@@ -121,98 +122,6 @@ class Scene:
         return replace(self, materials=materials)
 
 
-# --- validation helpers ------------------------------------------------------------------
-
-
-class _Table:
-    """A TOML table being read: every key must be consumed or it is reported unknown."""
-
-    def __init__(self, data: Any, where: str) -> None:
-        if not isinstance(data, dict):
-            raise SpectralError(f"{where}: expected a table, found {type(data).__name__}")
-        self.data = data
-        self.where = where
-        self.used: set[str] = set()
-
-    def has(self, key: str) -> bool:
-        return key in self.data
-
-    def raw(self, key: str, default: Any = None) -> Any:
-        self.used.add(key)
-        return self.data.get(key, default)
-
-    def error(self, key: str, message: str) -> SpectralError:
-        return SpectralError(f"{self.where}: key '{key}': {message}")
-
-    def number(
-        self,
-        key: str,
-        default: float | None = None,
-        minimum: float | None = None,
-        positive: bool = False,
-    ) -> float:
-        value = self.raw(key, default)
-        if value is None:
-            raise self.error(key, "is required (a number)")
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.error(key, f"expected a number, found {value!r}")
-        value = float(value)
-        if not math.isfinite(value):
-            raise self.error(key, "expected a finite number")
-        if positive and value <= 0:
-            raise self.error(key, f"expected a number > 0, found {value:g}")
-        if minimum is not None and value < minimum:
-            raise self.error(key, f"expected a number >= {minimum:g}, found {value:g}")
-        return value
-
-    def string(self, key: str, default: str | None = None, choices: tuple[str, ...] = ()) -> str:
-        value = self.raw(key, default)
-        if not isinstance(value, str):
-            raise self.error(key, f"expected a string, found {value!r}")
-        if choices and value not in choices:
-            raise self.error(
-                key,
-                f"expected one of {', '.join(choices)}, found {value!r}{suggest(value, choices)}",
-            )
-        return value
-
-    def vector(self, key: str, default: Any = None, unit: bool = False) -> NDArray[np.float64]:
-        value = self.raw(key, default)
-        if value is None:
-            raise self.error(key, "is required ([x, y, z])")
-        if (
-            not isinstance(value, list | tuple)
-            or len(value) != 3
-            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
-        ):
-            raise self.error(key, f"expected three numbers [x, y, z], found {value!r}")
-        vec = np.array(value, dtype=np.float64)
-        if not np.all(np.isfinite(vec)):
-            raise self.error(key, "expected finite numbers")
-        if unit:
-            length = float(np.linalg.norm(vec))
-            if length == 0:
-                raise self.error(key, "a direction must not be the zero vector")
-            vec = vec / length
-        return vec
-
-    def finish(self) -> None:
-        unknown = [k for k in self.data if k not in self.used]
-        if unknown:
-            key = unknown[0]
-            raise SpectralError(
-                f"{self.where}: unknown key '{key}'{suggest(key, self.used)}; "
-                f"expected {', '.join(sorted(self.used))}"
-            )
-
-
-def _rgb_value(value: Any) -> NDArray[np.float64] | None:
-    if isinstance(value, list) and len(value) == 3:
-        if all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
-            return np.array(value, dtype=np.float64)
-    return None
-
-
 # --- loading -----------------------------------------------------------------------------
 
 TOP_LEVEL = ("settings", "view", "lights", "materials")
@@ -257,7 +166,7 @@ def scene_from_dict(
                 f"expected {', '.join(allowed)}"
             )
     extra: dict[str, Any] = {k: data[k] for k in extra_tables if k in data}
-    st = _Table(data.get("settings", {}), f"{source}: [settings]")
+    st = Table(data.get("settings", {}), f"{source}: [settings]")
     settings = _settings(st)
     if grid is not None:
         settings = replace(settings, grid=grid)
@@ -265,7 +174,7 @@ def scene_from_dict(
         if st.has(key):
             extra[f"settings.{key}"] = st.raw(key)
     st.finish()
-    vt = _Table(data.get("view", {}), f"{source}: [view]")
+    vt = Table(data.get("view", {}), f"{source}: [view]")
     view = vt.vector("direction", [0.0, 0.0, 1.0], unit=True)
     vt.finish()
     projection = Projection.create(settings.grid, settings.observer, settings.space)
@@ -274,7 +183,7 @@ def scene_from_dict(
     if not isinstance(raw_lights, list):
         raise SpectralError(f"{source}: [[lights]] must be an array of tables")
     lights = tuple(
-        _light(_Table(item, f"{source}: [[lights]] #{i + 1}"), settings, projection, base_dir)
+        _light(Table(item, f"{source}: [[lights]] #{i + 1}"), settings, projection, base_dir)
         for i, item in enumerate(raw_lights)
     )
     raw_materials = data.get("materials", [])
@@ -283,7 +192,7 @@ def scene_from_dict(
     materials = []
     for i, item in enumerate(raw_materials):
         material = _material(
-            _Table(item, f"{source}: [[materials]] #{i + 1}"), settings, projection, base_dir
+            Table(item, f"{source}: [[materials]] #{i + 1}"), settings, projection, base_dir
         )
         if any(m.name == material.name for m in materials):
             raise SpectralError(
@@ -293,7 +202,7 @@ def scene_from_dict(
     return Scene(settings, view, lights, tuple(materials), source, extra)
 
 
-def _settings(st: _Table) -> Settings:
+def _settings(st: Table) -> Settings:
     grid_value = st.raw("grid", None)
     if grid_value is None:
         grid = DEFAULT_GRID
@@ -303,7 +212,7 @@ def _settings(st: _Table) -> Settings:
         except SpectralError as exc:
             raise st.error("grid", str(exc)) from None
     else:
-        gt = _Table(grid_value, f"{st.where} grid")
+        gt = Table(grid_value, f"{st.where} grid")
         try:
             grid = WavelengthGrid(
                 gt.number("start", 400.0), gt.number("stop", 700.0), gt.number("step", 5.0)
@@ -322,7 +231,7 @@ def _settings(st: _Table) -> Settings:
 
 
 def _spectrum_value(
-    t: _Table, key: str, value: Any, grid: WavelengthGrid, role: str, base_dir: Path | None
+    t: Table, key: str, value: Any, grid: WavelengthGrid, role: str, base_dir: Path | None
 ) -> Spectrum:
     try:
         return resolve(value, grid, role, base_dir)  # type: ignore[arg-type]
@@ -341,13 +250,13 @@ FLAVOUR_AMOUNT = {
 AMOUNT_KEYS = ("intensity", "power", "irradiance", "radiance")
 
 
-def _light(t: _Table, settings: Settings, projection: Projection, base_dir) -> Light:
+def _light(t: Table, settings: Settings, projection: Projection, base_dir) -> Light:
     if not t.has("kind"):
         raise t.error("kind", f"is required (one of {', '.join(LIGHT_KINDS)})")
     kind = t.string("kind", choices=LIGHT_KINDS)
     grid = settings.grid
     raw = t.raw("spectrum", "cie:D65")
-    rgb = _rgb_value(raw)
+    rgb = rgb_value(raw)
     if rgb is not None:
         if np.any(rgb < 0):
             raise t.error("spectrum", f"RGB components must be >= 0, found {list(rgb)}")
@@ -416,12 +325,12 @@ def _light(t: _Table, settings: Settings, projection: Projection, base_dir) -> L
 
 
 def _coefficient(
-    t: _Table, key: str, default: Any, settings: Settings, projection: Projection, base_dir
+    t: Table, key: str, default: Any, settings: Settings, projection: Projection, base_dir
 ) -> tuple[Spectrum, NDArray[np.float64] | None]:
     """A reflectance given as a spectrum name, a number or [r, g, b]."""
     value = t.raw(key, default)
     grid = settings.grid
-    rgb = _rgb_value(value)
+    rgb = rgb_value(value)
     if rgb is not None:
         if np.any((rgb < 0) | (rgb > 1)):
             raise t.error(key, f"RGB components must lie in [0, 1], found {list(rgb)}")
@@ -435,7 +344,7 @@ def _coefficient(
     raise t.error(key, f"expected a spectrum name, a number or [r, g, b], found {value!r}")
 
 
-def _material(t: _Table, settings: Settings, projection: Projection, base_dir) -> Material:
+def _material(t: Table, settings: Settings, projection: Projection, base_dir) -> Material:
     if not t.has("name"):
         raise t.error("name", "is required (a string)")
     name = t.string("name")
