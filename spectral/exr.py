@@ -1,0 +1,465 @@
+"""OpenEXR output and input: linear RGB images and spectral images.
+
+RGB EXRs hold linear values of a colour space (no exposure, no transfer curve), with the
+space's ``chromaticities`` in the header and a ``colourSpace`` string attribute.
+
+Spectral EXRs follow the layout of Fichet, Pacanowski & Wilkie, "An OpenEXR Layout for
+Spectral Images", JCGT 10(3), 2021: one channel per band named ``S0.<λ>nm`` with a comma as
+the decimal separator (``S0.550,000000nm``, as the reference implementation writes it),
+header ``spectralLayoutVersion = "1.0"`` and ``emissiveUnits = "W.m^-2.sr^-1"``, plus an RGB
+preview in the R, G, B channels so that ordinary viewers show the image. Band values are
+emissive spectral radiance in W·sr⁻¹·m⁻²·nm⁻¹.
+
+Writes go through :func:`spectral.fileio.atomic_output`: a failed write leaves neither a
+partial file nor a temporary file, and never replaces an existing file.
+
+Traps of the ``OpenEXR`` bindings handled here (see the project's dependency notes): array
+strides are ignored (every channel is passed through ``np.ascontiguousarray``), float64 is
+refused (cast to float32 or float16), the constructor replaces the values of the channel
+dict it is given (a fresh dict is built per write), and header values must be Python
+``str``/``int``/``float`` (numpy scalars are refused).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import SpectralError, suggest
+from .fileio import atomic_output
+from .observer import ColourSpace
+
+SPECTRAL_LAYOUT_VERSION = "1.0"
+EMISSIVE_UNITS = "W.m^-2.sr^-1"
+HALF_MAX = 65504.0
+
+# Lossless compressions offered. ZSTD is lossless too but recent (OpenEXR 3.4): older
+# readers cannot open such files, so it is not offered.
+LOSSLESS_COMPRESSIONS = {
+    "none": "NO_COMPRESSION",
+    "no": "NO_COMPRESSION",
+    "rle": "RLE_COMPRESSION",
+    "zips": "ZIPS_COMPRESSION",
+    "zip": "ZIP_COMPRESSION",
+    "piz": "PIZ_COMPRESSION",
+}
+LOSSY_COMPRESSIONS = ("pxr24", "b44", "b44a", "dwaa", "dwab")
+
+# Header names this module sets itself; user attributes may not replace them.
+RESERVED_ATTRIBUTES = frozenset(
+    {
+        "channels",
+        "compression",
+        "dataWindow",
+        "displayWindow",
+        "lineOrder",
+        "pixelAspectRatio",
+        "screenWindowCenter",
+        "screenWindowWidth",
+        "type",
+        "tiles",
+        "chromaticities",
+        "colourSpace",
+        "spectralLayoutVersion",
+        "emissiveUnits",
+    }
+)
+
+# Band channel names: component, number (comma or point as decimal separator, optional
+# exponent), SI prefix and unit, as in the layout's specification.
+_BAND = re.compile(
+    r"^(?P<component>S0|T)\.(?P<number>\d+(?:[,.]\d*)?(?:[eE][-+]?\d+)?)"
+    r"(?P<prefix>|[kMGTP]|[munpf])(?P<unit>m|Hz)$"
+)
+_PREFIX = {
+    "": 1.0,
+    "k": 1e3,
+    "M": 1e6,
+    "G": 1e9,
+    "T": 1e12,
+    "P": 1e15,
+    "m": 1e-3,
+    "u": 1e-6,
+    "n": 1e-9,
+    "p": 1e-12,
+    "f": 1e-15,
+}
+_LIGHT_SPEED = 299792458.0
+
+
+@dataclass(frozen=True, eq=False)
+class ExrImage:
+    """An EXR read back by :func:`read_exr`.
+
+    - ``rgb``: (H, W, 3) float32 from the R, G, B channels, or None;
+    - ``spectra``: (H, W, Nλ) float32 band values (W·sr⁻¹·m⁻²·nm⁻¹ for an emissive image),
+      ordered by wavelength, or None;
+    - ``wavelengths_nm``: (Nλ,) float64 band wavelengths in nm, increasing, or None;
+    - ``attributes``: the header attributes as Python values (``channels`` left out;
+      compression as its short name, e.g. ``"zip"``);
+    - ``chromaticities``: (rx, ry, gx, gy, bx, by, wx, wy) or None.
+    """
+
+    rgb: NDArray[np.float32] | None
+    spectra: NDArray[np.float32] | None
+    wavelengths_nm: NDArray[np.float64] | None
+    attributes: dict[str, Any] = field(default_factory=dict)
+    chromaticities: tuple[float, ...] | None = None
+
+
+# --- writing ------------------------------------------------------------------------------
+
+
+def write_rgb_exr(
+    path: str | Path,
+    rgb: ArrayLike,
+    space: ColourSpace,
+    attributes: Mapping[str, str] | None = None,
+    half: bool = False,
+    compression: str = "zip",
+) -> None:
+    """Write linear ``rgb`` (H, W, 3) in ``space`` to the EXR ``path``, atomically.
+
+    Channels R, G, B as float32 (float16 with ``half``); header ``chromaticities`` of the
+    space, a ``colourSpace`` string and the string ``attributes`` (e.g. model, observer,
+    grid, scene). ``compression``: one of none, rle, zips, zip, piz (lossless only).
+    """
+    import OpenEXR
+
+    target = _check_target(path)
+    what = f"{target}: RGB image"
+    rgb = _check_image(rgb, what, channels=3)
+    _check_values(rgb, what, half)
+    header = _header(target, space, attributes, compression)
+    dtype = np.float16 if half else np.float32
+    channels = {name: _channel(rgb[..., i], dtype) for i, name in enumerate("RGB")}
+    _write(target, OpenEXR, header, channels)
+
+
+def write_spectral_exr(
+    path: str | Path,
+    spectra: ArrayLike,
+    wavelengths_nm: ArrayLike,
+    rgb_preview: ArrayLike,
+    attributes: Mapping[str, str] | None = None,
+    half: bool = False,
+    compression: str = "zip",
+    space: ColourSpace | None = None,
+) -> None:
+    """Write an emissive spectral image in the Fichet et al. (2021) layout, atomically.
+
+    ``spectra`` (H, W, Nλ) is spectral radiance in W·sr⁻¹·m⁻²·nm⁻¹ at ``wavelengths_nm``
+    (Nλ,) (positive, strictly increasing, distinct at 6 decimals); ``rgb_preview``
+    (H, W, 3) is the linear RGB preview written to R, G, B. Bands are float32 (float16 with
+    ``half``; the preview too). ``space`` is the preview's colour space (its chromaticities
+    and name go in the header); default linear sRGB.
+    """
+    import OpenEXR
+
+    from .observer import colour_space
+
+    target = _check_target(path)
+    cube = _check_image(spectra, f"{target}: spectral image", channels=None)
+    wavelengths = np.asarray(wavelengths_nm, dtype=np.float64)
+    names = band_names(wavelengths, where=f"{target}: wavelengths_nm")
+    if wavelengths.shape[0] != cube.shape[-1]:
+        raise SpectralError(
+            f"{target}: spectral image has {cube.shape[-1]} bands but wavelengths_nm has "
+            f"{wavelengths.shape[0]} values; expected one wavelength per band"
+        )
+    preview = _check_image(rgb_preview, f"{target}: RGB preview", channels=3)
+    if preview.shape[:2] != cube.shape[:2]:
+        raise SpectralError(
+            f"{target}: RGB preview is {preview.shape[0]}×{preview.shape[1]} but the spectral "
+            f"image is {cube.shape[0]}×{cube.shape[1]}; expected the same size"
+        )
+    _check_values(cube, f"{target}: spectral image", half)
+    _check_values(preview, f"{target}: RGB preview", half)
+    space = space if space is not None else colour_space("srgb-linear")
+    header = _header(target, space, attributes, compression)
+    header["spectralLayoutVersion"] = SPECTRAL_LAYOUT_VERSION
+    header["emissiveUnits"] = EMISSIVE_UNITS
+    dtype = np.float16 if half else np.float32
+    channels = {name: _channel(preview[..., i], dtype) for i, name in enumerate("RGB")}
+    for i, name in enumerate(names):
+        channels[name] = _channel(cube[..., i], dtype)
+    _write(target, OpenEXR, header, channels)
+
+
+def spectral_exr_bytes(height: int, width: int, bands: int, half: bool = False) -> int:
+    """Bytes of the spectral cube as written: height·width·bands samples of 4 bytes
+    (2 with ``half``). The writer holds this much in contiguous per-band copies besides
+    the caller's own cube (which may be float64, twice the float32 figure); the RGB
+    preview adds height·width·3 samples."""
+    for name, value in (("height", height), ("width", width), ("bands", bands)):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+            raise SpectralError(f"spectral EXR size: {name} {value!r}; expected an integer ≥ 0")
+    return int(height) * int(width) * int(bands) * (2 if half else 4)
+
+
+def band_name(wavelength_nm: float, component: str = "S0") -> str:
+    """Channel name of one band, as the reference implementation writes it:
+    ``band_name(550) == "S0.550,000000nm"``."""
+    number = f"{wavelength_nm:.6f}".replace(".", ",")
+    return f"{component}.{number}nm"
+
+
+def band_names(wavelengths_nm: ArrayLike, where: str = "wavelengths_nm") -> list[str]:
+    """Channel names for the bands at ``wavelengths_nm`` (validated: 1-D, finite, positive,
+    strictly increasing, distinct once written with 6 decimals)."""
+    wl = np.asarray(wavelengths_nm, dtype=np.float64)
+    if wl.ndim != 1 or wl.size == 0:
+        raise SpectralError(f"{where}: shape {wl.shape}; expected a non-empty 1-D array")
+    if not np.all(np.isfinite(wl)) or np.any(wl <= 0):
+        raise SpectralError(f"{where}: expected finite wavelengths > 0 nm")
+    if np.any(np.diff(wl) <= 0):
+        raise SpectralError(f"{where}: expected strictly increasing wavelengths")
+    names = [band_name(float(v)) for v in wl]
+    if len(set(names)) != len(names):
+        raise SpectralError(f"{where}: wavelengths closer than 1e-6 nm; expected distinct bands")
+    return names
+
+
+def _check_target(path: str | Path) -> Path:
+    target = Path(path)
+    if target.suffix.lower() != ".exr":
+        raise SpectralError(f"{target}: expected a file name ending in .exr")
+    return target
+
+
+def _check_image(values: ArrayLike, what: str, channels: int | None) -> NDArray:
+    array = np.asarray(values)
+    if not np.issubdtype(array.dtype, np.number) or np.issubdtype(array.dtype, np.complexfloating):
+        raise SpectralError(f"{what}: dtype {array.dtype}; expected real numbers")
+    if array.ndim != 3 or array.shape[0] == 0 or array.shape[1] == 0 or array.shape[2] == 0:
+        raise SpectralError(f"{what}: shape {array.shape}; expected (height, width, channels)")
+    if channels is not None and array.shape[2] != channels:
+        raise SpectralError(f"{what}: shape {array.shape}; expected (height, width, {channels})")
+    return array
+
+
+def _check_values(array: NDArray, what: str, half: bool) -> None:
+    if not np.all(np.isfinite(array)):
+        bad = int(np.count_nonzero(~np.isfinite(array)))
+        raise SpectralError(f"{what}: {bad} NaN or infinite values; expected finite values")
+    if half:
+        peak = float(np.max(np.abs(array)))
+        if peak > HALF_MAX:
+            raise SpectralError(
+                f"{what}: values up to {peak:g} exceed the half-float range (±{HALF_MAX:g}); "
+                "expected smaller values, or write float32 (half=False)"
+            )
+
+
+def _channel(values: NDArray, dtype) -> NDArray:
+    # The bindings ignore strides: every channel must be a C-contiguous array of its own.
+    return np.ascontiguousarray(values, dtype=dtype)
+
+
+def _compression(target: Path, compression: str):
+    import OpenEXR
+
+    key = str(compression).lower()
+    if key.endswith("_compression"):
+        key = key[: -len("_compression")]
+    if key in LOSSY_COMPRESSIONS:
+        raise SpectralError(
+            f"{target}: compression {compression!r} is lossy; expected a lossless one "
+            f"({', '.join(sorted(set(LOSSLESS_COMPRESSIONS) - {'no'}))})"
+        )
+    if key not in LOSSLESS_COMPRESSIONS:
+        raise SpectralError(
+            f"{target}: unknown compression {compression!r}"
+            f"{suggest(key, LOSSLESS_COMPRESSIONS)}; expected one of "
+            f"{', '.join(sorted(set(LOSSLESS_COMPRESSIONS) - {'no'}))}"
+        )
+    return getattr(OpenEXR, LOSSLESS_COMPRESSIONS[key])
+
+
+def _chromaticities(space: ColourSpace) -> tuple[float, ...]:
+    """Header chromaticities: they must describe how the stored values map to XYZ.
+
+    For RGB spaces that is the space's primaries and white. XYZ has no primaries; OpenEXR's
+    convention for XYZ data is X, Y, Z at (1, 0), (0, 1), (0, 0) with white (1/3, 1/3),
+    which makes the implied RGB→XYZ matrix the identity (a D65 white would scale X and Z).
+    """
+    if space.primaries_xy is None:
+        to_xyz = np.asarray(space.matrix_to_xyz, dtype=np.float64)
+        xy = []
+        for column in (*to_xyz.T, to_xyz @ np.ones(3)):
+            total = float(column.sum())
+            xy += [float(column[0] / total), float(column[1] / total)]
+        return tuple(xy)
+    return tuple(float(v) for v in space.chromaticities)
+
+
+def _header(
+    target: Path,
+    space: ColourSpace,
+    attributes: Mapping[str, str] | None,
+    compression: str,
+) -> dict[str, Any]:
+    import OpenEXR
+
+    if not isinstance(space, ColourSpace):
+        raise SpectralError(f"{target}: colour space {space!r}; expected a ColourSpace")
+    if space.encoded:
+        raise SpectralError(
+            f"{target}: colour space {space.name!r} is display-encoded; EXRs hold linear "
+            "values, expected a linear space such as 'srgb-linear'"
+        )
+    header: dict[str, Any] = {
+        "compression": _compression(target, compression),
+        "type": OpenEXR.scanlineimage,
+    }
+    for name, value in (attributes or {}).items():
+        if not isinstance(name, str) or not name:
+            raise SpectralError(f"{target}: attribute name {name!r}; expected a non-empty str")
+        if name in RESERVED_ATTRIBUTES:
+            raise SpectralError(
+                f"{target}: attribute {name!r} is set by the writer; expected another name"
+            )
+        if isinstance(value, np.generic):
+            value = value.item()
+        if isinstance(value, bool) or not isinstance(value, str | int | float):
+            raise SpectralError(
+                f"{target}: attribute {name!r} = {value!r}; expected a str (or int, float)"
+            )
+        if isinstance(value, float) and not math.isfinite(value):
+            raise SpectralError(f"{target}: attribute {name!r} = {value}; expected a finite number")
+        header[name] = value
+    header["chromaticities"] = _chromaticities(space)
+    header["colourSpace"] = str(space.name)
+    return header
+
+
+def _write(target: Path, OpenEXR, header: dict[str, Any], channels: dict[str, NDArray]) -> None:
+    with atomic_output(target) as tmp:
+        try:
+            # The constructor replaces the dict's values with Channel objects: give it a copy.
+            OpenEXR.File(dict(header), dict(channels)).write(str(tmp))
+        except (RuntimeError, TypeError, ValueError) as exc:
+            raise SpectralError(f"{target}: cannot write EXR ({exc})") from exc
+
+
+# --- reading ------------------------------------------------------------------------------
+
+
+def parse_band_name(name: str) -> tuple[str, float] | None:
+    """(component, wavelength in nm) of a spectral channel name, or None.
+
+    Accepts any number of decimals (``S0.550,000000nm``, ``S0.550,0nm``, ``S0.550nm``), a
+    point instead of the comma, SI prefixes (``S0.0,55um``) and frequencies (``…THz``),
+    for the emissive ``S0`` and reflective ``T`` components.
+    """
+    match = _BAND.match(name)
+    if match is None:
+        return None
+    value = float(match["number"].replace(",", "."))
+    scale = _PREFIX[match["prefix"]]
+    if match["unit"] == "m":
+        nm = value * scale * 1e9
+    else:
+        if value == 0:
+            return None
+        nm = _LIGHT_SPEED / (value * scale) * 1e9
+    if not math.isfinite(nm) or nm <= 0:
+        return None
+    return match["component"], nm
+
+
+def read_exr(path: str | Path) -> ExrImage:
+    """Read an RGB or spectral EXR written by this module or another tool.
+
+    Bands are ordered by parsed wavelength (EXR stores channels sorted by name, so
+    ``S0.1000,0nm`` comes before ``S0.400,0nm``). Emissive ``S0`` bands are read; a file
+    with only reflective ``T`` bands gives those. Polarised components S1–S3 are ignored.
+    """
+    import OpenEXR
+
+    source = Path(path)
+    if not source.exists():
+        raise SpectralError(f"{source}: no such file")
+    if not source.is_file():
+        raise SpectralError(f"{source}: not a file")
+    if not OpenEXR.isOpenExrFile(str(source)):
+        raise SpectralError(f"{source}: not an OpenEXR file")
+    try:
+        exr = OpenEXR.File(str(source), separate_channels=True)
+        header = exr.header()
+        channels = {name: channel.pixels for name, channel in exr.channels().items()}
+    except (RuntimeError, TypeError, ValueError) as exc:
+        raise SpectralError(f"{source}: cannot read EXR ({exc})") from exc
+
+    rgb = None
+    if all(c in channels for c in "RGB"):
+        rgb = np.stack([_float32(channels[c]) for c in "RGB"], axis=-1)
+
+    bands: dict[str, list[tuple[float, str]]] = {"S0": [], "T": []}
+    for name in channels:
+        parsed = parse_band_name(name)
+        if parsed is not None:
+            bands[parsed[0]].append((parsed[1], name))
+    found = sorted(bands["S0"] or bands["T"])
+    spectra = wavelengths = None
+    if found:
+        wl = np.array([w for w, _ in found], dtype=np.float64)
+        if np.any(np.diff(wl) <= 0):
+            raise SpectralError(f"{source}: two spectral channels have the same wavelength")
+        wavelengths = wl
+        spectra = np.empty((*channels[found[0][1]].shape, len(found)), dtype=np.float32)
+        for i, (_, name) in enumerate(found):
+            spectra[..., i] = channels[name]
+
+    if rgb is None and spectra is None:
+        raise SpectralError(
+            f"{source}: channels {', '.join(sorted(channels)) or '(none)'}; expected R, G, B "
+            "or spectral channels named like S0.550,000000nm"
+        )
+    attributes = {k: _python_value(k, v) for k, v in header.items() if k != "channels"}
+    chroma = attributes.get("chromaticities")
+    chromaticities = tuple(float(v) for v in chroma) if chroma is not None else None
+    return ExrImage(rgb, spectra, wavelengths, attributes, chromaticities)
+
+
+def _float32(pixels: NDArray) -> NDArray[np.float32]:
+    return np.asarray(pixels, dtype=np.float32)
+
+
+def _python_value(name: str, value: Any) -> Any:
+    if isinstance(value, str | bool | int | float) or value is None:
+        return value
+    if isinstance(value, np.ndarray):
+        return tuple(_python_value(name, v) for v in value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, list | tuple):
+        return tuple(_python_value(name, v) for v in value)
+    enum_name = getattr(value, "name", None)
+    if isinstance(enum_name, str) and hasattr(value, "value"):
+        if name == "compression" and enum_name.endswith("_COMPRESSION"):
+            short = enum_name[: -len("_COMPRESSION")].lower()
+            return "none" if short == "no" else short
+        return enum_name
+    return str(value)
+
+
+__all__ = [
+    "EMISSIVE_UNITS",
+    "SPECTRAL_LAYOUT_VERSION",
+    "ExrImage",
+    "band_name",
+    "band_names",
+    "parse_band_name",
+    "read_exr",
+    "spectral_exr_bytes",
+    "write_rgb_exr",
+    "write_spectral_exr",
+]
