@@ -1,0 +1,83 @@
+"""Shared fixtures: the colour-science module, CLI runners and small file writers."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("COLOUR_SCIENCE__FILTER_USAGE_WARNINGS", "1")
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="session")
+def colour():
+    """colour-science, imported quietly (through the package's own wrapper)."""
+    from spectral._colour import colour as module
+
+    return module
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["COLOUR_SCIENCE__FILTER_USAGE_WARNINGS"] = "1"
+    env["PYTHONWARNINGS"] = "ignore"
+    return env
+
+
+def run_module(
+    *args: str, cwd: Path | None = None, timeout: float = 120
+) -> subprocess.CompletedProcess:
+    """Run ``python -m spectral ARGS`` as a user would, capturing text output."""
+    return subprocess.run(
+        [sys.executable, "-m", "spectral", *map(str, args)],
+        cwd=cwd or REPO,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+def console_script() -> str | None:
+    """The installed ``spectral`` console script beside this interpreter, if any."""
+    candidate = Path(sys.executable).parent / "spectral"
+    if candidate.exists():
+        return str(candidate)
+    return shutil.which("spectral")
+
+
+def run_script(*args: str, cwd: Path | None = None, timeout: float = 120):
+    script = console_script()
+    if script is None:
+        pytest.skip("the 'spectral' console script is not installed")
+    return subprocess.run(
+        [script, *map(str, args)],
+        cwd=cwd or REPO,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+@pytest.fixture
+def cli():
+    """``cli(*args, cwd=...)`` → CompletedProcess of ``python -m spectral``."""
+    return run_module
+
+
+def write_text(path: Path, text: str) -> Path:
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def random_unit_vectors(rng: np.random.Generator, n: int) -> np.ndarray:
+    v = rng.normal(size=(n, 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
