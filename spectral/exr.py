@@ -26,6 +26,7 @@ import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from decimal import Decimal
 from pathlib import Path
 from typing import Any
 
@@ -76,20 +77,21 @@ RESERVED_ATTRIBUTES = frozenset(
 # exponent), SI prefix and unit, as in the layout's specification.
 _BAND = re.compile(
     r"^(?P<component>S0|T)\.(?P<number>\d+(?:[,.]\d*)?(?:[eE][-+]?\d+)?)"
-    r"(?P<prefix>|[kMGTP]|[munpf])(?P<unit>m|Hz)$"
+    r"(?P<prefix>[kMGTPmunpf]?)(?P<unit>m|Hz)$"
 )
+# Powers of ten of the SI prefixes allowed in band names.
 _PREFIX = {
-    "": 1.0,
-    "k": 1e3,
-    "M": 1e6,
-    "G": 1e9,
-    "T": 1e12,
-    "P": 1e15,
-    "m": 1e-3,
-    "u": 1e-6,
-    "n": 1e-9,
-    "p": 1e-12,
-    "f": 1e-15,
+    "": 0,
+    "k": 3,
+    "M": 6,
+    "G": 9,
+    "T": 12,
+    "P": 15,
+    "m": -3,
+    "u": -6,
+    "n": -9,
+    "p": -12,
+    "f": -15,
 }
 _LIGHT_SPEED = 299792458.0
 
@@ -362,14 +364,15 @@ def parse_band_name(name: str) -> tuple[str, float] | None:
     match = _BAND.match(name)
     if match is None:
         return None
-    value = float(match["number"].replace(",", "."))
-    scale = _PREFIX[match["prefix"]]
+    # Decimal arithmetic so that "0,55um" and "550nm" give exactly the same float.
+    value = Decimal(match["number"].replace(",", "."))
     if match["unit"] == "m":
-        nm = value * scale * 1e9
+        nm = float(value.scaleb(_PREFIX[match["prefix"]] + 9))
     else:
-        if value == 0:
+        hertz = float(value.scaleb(_PREFIX[match["prefix"]]))
+        if hertz == 0:
             return None
-        nm = _LIGHT_SPEED / (value * scale) * 1e9
+        nm = _LIGHT_SPEED / hertz * 1e9
     if not math.isfinite(nm) or nm <= 0:
         return None
     return match["component"], nm

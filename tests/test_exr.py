@@ -1,0 +1,465 @@
+"""RGB and spectral OpenEXR: round trips, header, the Fichet 2021 layout, safe writes."""
+
+from __future__ import annotations
+
+import numpy as np
+import OpenEXR
+import pytest
+
+from spectral import exr
+from spectral.errors import SpectralError
+from spectral.exr import (
+    band_name,
+    parse_band_name,
+    read_exr,
+    spectral_exr_bytes,
+    write_rgb_exr,
+    write_spectral_exr,
+)
+from spectral.observer import colour_space
+
+SRGB = colour_space("srgb-linear")
+ATTRS = {
+    "model": "spectral",
+    "shading": "phong",
+    "observer": "cie1931",
+    "grid": "400:700:5",
+    "scene": "scenes/cornell.toml",
+}
+
+
+def _rgb(height=6, width=7, seed=0):
+    rng = np.random.default_rng(seed)
+    # float64 with negative and > 1 values: linear RGB may leave [0, 1].
+    return rng.uniform(-0.25, 4.0, size=(height, width, 3))
+
+
+def _files(folder):
+    return sorted(p.name for p in folder.iterdir())
+
+
+def _raw_channels(path):
+    f = OpenEXR.File(str(path), separate_channels=True)
+    return f.header(), f.channels()
+
+
+# --- RGB ----------------------------------------------------------------------------------
+
+
+def test_rgb_float32_round_trip_is_exact(tmp_path):
+    rgb = _rgb()
+    path = tmp_path / "out.exr"
+    write_rgb_exr(path, rgb, SRGB)
+    image = read_exr(path)
+    assert image.rgb.dtype == np.float32
+    assert image.rgb.shape == rgb.shape
+    np.testing.assert_array_equal(image.rgb, rgb.astype(np.float32))
+    assert image.spectra is None and image.wavelengths_nm is None
+    _, channels = _raw_channels(path)
+    assert sorted(channels) == ["B", "G", "R"]
+    assert all(c.type() == OpenEXR.FLOAT for c in channels.values())
+
+
+def test_rgb_half_round_trip_within_half_precision(tmp_path):
+    rgb = _rgb()
+    path = tmp_path / "half.exr"
+    write_rgb_exr(path, rgb, SRGB, half=True)
+    image = read_exr(path)
+    assert image.rgb.dtype == np.float32
+    np.testing.assert_array_equal(image.rgb, rgb.astype(np.float16).astype(np.float32))
+    np.testing.assert_allclose(image.rgb, rgb, rtol=2.0**-11, atol=2.0**-24)
+    assert not np.array_equal(image.rgb, rgb.astype(np.float32))  # it really is half
+    _, channels = _raw_channels(path)
+    assert all(c.type() == OpenEXR.HALF for c in channels.values())
+
+
+@pytest.mark.parametrize(
+    "view",
+    [
+        lambda a: a.transpose(1, 0, 2),  # transposed: (W, H, 3)
+        lambda a: a[::2, ::3],  # strided rows and columns
+        lambda a: a[:, ::-1, ::-1],  # reversed columns and channels
+        lambda a: np.asfortranarray(a),  # contiguous, but in Fortran order
+    ],
+    ids=["transpose", "strided", "reversed", "fortran"],
+)
+@pytest.mark.parametrize("half", [False, True])
+def test_rgb_non_contiguous_input_round_trips(tmp_path, view, half):
+    rgb = view(_rgb(12, 9).astype(np.float32))
+    assert not rgb[..., 0].flags.c_contiguous
+    path = tmp_path / "view.exr"
+    write_rgb_exr(path, rgb, SRGB, half=half)
+    dtype = np.float16 if half else np.float32
+    np.testing.assert_array_equal(read_exr(path).rgb, rgb.astype(dtype).astype(np.float32))
+
+
+def test_rgb_header_attributes(tmp_path):
+    space = colour_space("acescg")
+    path = tmp_path / "attrs.exr"
+    write_rgb_exr(path, _rgb(), space, attributes=ATTRS, compression="piz")
+    image = read_exr(path)
+    # chromaticities are stored as 32-bit floats
+    assert image.chromaticities == pytest.approx(space.chromaticities, rel=1e-6)
+    assert image.attributes["chromaticities"] == image.chromaticities
+    assert image.chromaticities[:2] == pytest.approx((0.713, 0.293), rel=1e-6)  # AP1 red
+    for key, value in ATTRS.items():
+        assert image.attributes[key] == value
+        assert type(image.attributes[key]) is str
+    assert image.attributes["colourSpace"] == space.name == "acescg"
+    assert image.attributes["compression"] == "piz"
+    assert "spectralLayoutVersion" not in image.attributes
+    header, _ = _raw_channels(path)
+    assert header["compression"] == OpenEXR.PIZ_COMPRESSION
+
+
+def test_xyz_space_chromaticities_give_identity(tmp_path):
+    """OpenEXR's XYZ convention: primaries (1,0), (0,1), (0,0) and white (1/3, 1/3)."""
+    path = tmp_path / "xyz.exr"
+    write_rgb_exr(path, _rgb(), colour_space("xyz"))
+    image = read_exr(path)
+    assert image.chromaticities == pytest.approx((1, 0, 0, 1, 0, 0, 1 / 3, 1 / 3), abs=1e-7)
+    assert image.attributes["colourSpace"] == "xyz"
+
+
+def test_attribute_numbers_and_numpy_scalars_become_python(tmp_path):
+    path = tmp_path / "n.exr"
+    write_rgb_exr(path, _rgb(), SRGB, attributes={"samples": np.int64(16), "ev": 1.5})
+    image = read_exr(path)
+    assert image.attributes["samples"] == 16 and type(image.attributes["samples"]) is int
+    assert image.attributes["ev"] == 1.5
+
+
+@pytest.mark.parametrize("compression", ["none", "NO", "rle", "zips", "zip", "PIZ"])
+def test_lossless_compressions_round_trip(tmp_path, compression):
+    rgb = _rgb()
+    path = tmp_path / "c.exr"
+    write_rgb_exr(path, rgb, SRGB, compression=compression)
+    np.testing.assert_array_equal(read_exr(path).rgb, rgb.astype(np.float32))
+    short = compression.lower()
+    assert read_exr(path).attributes["compression"] == ("none" if short == "no" else short)
+
+
+@pytest.mark.parametrize("compression", ["pxr24", "b44", "B44A", "dwaa", "DWAB"])
+def test_lossy_compression_is_rejected(tmp_path, compression):
+    path = tmp_path / "lossy.exr"
+    with pytest.raises(SpectralError, match="lossy"):
+        write_rgb_exr(path, _rgb(), SRGB, compression=compression)
+    with pytest.raises(SpectralError, match="lossy"):
+        write_spectral_exr(path, np.ones((2, 2, 3)), [400, 500, 600], np.ones((2, 2, 3)),
+                           compression=compression)  # fmt: skip
+    assert _files(tmp_path) == []
+
+
+def test_unknown_compression_suggests(tmp_path):
+    with pytest.raises(SpectralError, match="did you mean 'zip'"):
+        write_rgb_exr(tmp_path / "x.exr", _rgb(), SRGB, compression="zipp")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"path": "out.png"}, r"\.exr"),
+        ({"rgb": np.ones((4, 4))}, r"expected \(height, width, channels\)"),
+        ({"rgb": np.ones((4, 4, 4))}, r"expected \(height, width, 3\)"),
+        ({"rgb": np.ones((0, 4, 3))}, "expected"),
+        ({"rgb": np.full((2, 2, 3), "a")}, "expected real numbers"),
+        ({"space": colour_space("srgb")}, "linear"),
+        ({"attributes": {"chromaticities": "x"}}, "set by the writer"),
+        ({"attributes": {"colourSpace": "x"}}, "set by the writer"),
+        ({"attributes": {"model": ["a"]}}, "expected a str"),
+        ({"attributes": {"flag": True}}, "expected a str"),
+        ({"half": True, "rgb": np.full((2, 2, 3), 1e5)}, "half-float range"),
+    ],
+)
+def test_bad_rgb_input_is_a_spectral_error(tmp_path, kwargs, message):
+    args = {"path": "out.exr", "rgb": _rgb(), "space": SRGB, **kwargs}
+    args["path"] = tmp_path / args["path"]
+    with pytest.raises(SpectralError, match=message):
+        write_rgb_exr(**args)
+    assert _files(tmp_path) == []
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_input_is_rejected_and_keeps_existing_file(tmp_path, bad):
+    path = tmp_path / "good.exr"
+    good = _rgb(seed=1)
+    write_rgb_exr(path, good, SRGB)
+    rgb = _rgb(seed=2)
+    rgb[3, 4, 1] = bad
+    with pytest.raises(SpectralError, match=r"good\.exr.*1 NaN or infinite.*expected finite"):
+        write_rgb_exr(path, rgb, SRGB)
+    cube = np.ones((6, 7, 3))
+    cube[0, 0, 2] = bad
+    with pytest.raises(SpectralError, match=r"spectral image.*expected finite"):
+        write_spectral_exr(path, cube, [400, 500, 600], good)
+    with pytest.raises(SpectralError, match=r"RGB preview.*expected finite"):
+        write_spectral_exr(path, np.ones((6, 7, 3)), [400, 500, 600], rgb)
+    assert _files(tmp_path) == ["good.exr"]
+    np.testing.assert_array_equal(read_exr(path).rgb, good.astype(np.float32))
+
+
+def test_failure_inside_the_writer_leaves_no_file_and_keeps_existing(tmp_path, monkeypatch):
+    path = tmp_path / "good.exr"
+    good = _rgb(seed=1)
+    write_rgb_exr(path, good, SRGB)
+
+    class BrokenFile:
+        def __init__(self, header, channels):
+            pass
+
+        def write(self, name):
+            with open(name, "wb") as f:
+                f.write(b"v/1\x01 partial")  # a truncated file on the temporary path
+            raise RuntimeError("disk full")
+
+    monkeypatch.setattr(OpenEXR, "File", BrokenFile)
+    with pytest.raises(SpectralError, match=r"good\.exr: cannot write EXR \(disk full\)"):
+        write_rgb_exr(path, _rgb(seed=2), SRGB)
+    with pytest.raises(SpectralError, match="disk full"):
+        write_spectral_exr(tmp_path / "new.exr", np.ones((6, 7, 2)), [500, 600], good)
+    monkeypatch.undo()
+    assert _files(tmp_path) == ["good.exr"]
+    np.testing.assert_array_equal(read_exr(path).rgb, good.astype(np.float32))
+
+
+def test_writer_does_not_keep_the_channel_dict(tmp_path):
+    """Writing twice from the same arrays works (the bindings replace dict values)."""
+    rgb = _rgb().astype(np.float32)
+    for name in ("a.exr", "b.exr"):
+        write_rgb_exr(tmp_path / name, rgb, SRGB)
+    np.testing.assert_array_equal(
+        read_exr(tmp_path / "a.exr").rgb, read_exr(tmp_path / "b.exr").rgb
+    )
+    assert isinstance(rgb, np.ndarray) and rgb.dtype == np.float32
+
+
+# --- spectral -----------------------------------------------------------------------------
+
+
+def _cube(wavelengths, height=5, width=4):
+    """Band i holds wavelength + pixel index / 100, so every value says where it belongs."""
+    pixel = np.arange(height * width, dtype=np.float64).reshape(height, width, 1) / 100
+    return np.asarray(wavelengths, dtype=np.float64)[None, None, :] + pixel
+
+
+def test_band_names_follow_the_reference_implementation():
+    assert band_name(550) == "S0.550,000000nm"
+    assert band_name(402.5) == "S0.402,500000nm"
+    assert band_name(1000) == "S0.1000,000000nm"
+
+
+def test_spectral_layout_channels_and_header(tmp_path):
+    wavelengths = np.arange(400.0, 1001.0, 100.0)  # S0.1000,… sorts before S0.400,…
+    path = tmp_path / "spectral.exr"
+    preview = _rgb(5, 4)
+    write_spectral_exr(path, _cube(wavelengths), wavelengths, preview, attributes=ATTRS)
+    header, channels = _raw_channels(path)
+    expected = [f"S0.{int(w)},000000nm" for w in wavelengths]
+    assert set(channels) == {"R", "G", "B", *expected}
+    stored = [name for name in channels if name.startswith("S0.")]
+    assert stored[0] == "S0.1000,000000nm"  # EXR stores channels by name, not wavelength
+    assert all(channels[c].type() == OpenEXR.FLOAT for c in channels)
+    assert header["spectralLayoutVersion"] == "1.0"
+    assert header["emissiveUnits"] == "W.m^-2.sr^-1"
+    assert header["colourSpace"] == "srgb-linear"
+    assert header["model"] == "spectral"
+    assert header["chromaticities"] == pytest.approx(SRGB.chromaticities, rel=1e-6)
+
+
+def test_spectral_round_trip_orders_bands_by_wavelength(tmp_path):
+    wavelengths = np.arange(400.0, 1001.0, 100.0)
+    cube = _cube(wavelengths)
+    preview = _rgb(5, 4)
+    path = tmp_path / "spectral.exr"
+    write_spectral_exr(path, cube, wavelengths, preview, attributes=ATTRS)
+    image = read_exr(path)
+    np.testing.assert_array_equal(image.wavelengths_nm, wavelengths)
+    assert image.spectra.dtype == np.float32
+    np.testing.assert_array_equal(image.spectra, cube.astype(np.float32))
+    np.testing.assert_array_equal(image.rgb, preview.astype(np.float32))
+    assert image.attributes["spectralLayoutVersion"] == "1.0"
+    assert image.attributes["scene"] == "scenes/cornell.toml"
+
+
+def test_spectral_fine_grid_and_non_contiguous_cube(tmp_path):
+    wavelengths = np.arange(400.0, 700.0 + 0.5, 2.5)  # fractional band centres
+    cube = _cube(wavelengths, 4, 6).transpose(1, 0, 2)  # (6, 4, Nλ), not contiguous
+    preview = _rgb(4, 6).transpose(1, 0, 2)
+    path = tmp_path / "fine.exr"
+    write_spectral_exr(path, cube, wavelengths, preview)
+    image = read_exr(path)
+    assert "S0.402,500000nm" in _raw_channels(path)[1]
+    np.testing.assert_array_equal(image.wavelengths_nm, wavelengths)
+    np.testing.assert_array_equal(image.spectra, cube.astype(np.float32))
+    np.testing.assert_array_equal(image.rgb, preview.astype(np.float32))
+
+
+def test_spectral_half_round_trip(tmp_path):
+    wavelengths = np.array([450.0, 550.0, 650.0])
+    cube = np.random.default_rng(3).uniform(0, 50, size=(3, 5, 3))
+    path = tmp_path / "half.exr"
+    write_spectral_exr(path, cube, wavelengths, _rgb(3, 5), half=True)
+    image = read_exr(path)
+    np.testing.assert_array_equal(image.spectra, cube.astype(np.float16).astype(np.float32))
+    np.testing.assert_allclose(image.spectra, cube, rtol=2.0**-11)
+    assert all(c.type() == OpenEXR.HALF for c in _raw_channels(path)[1].values())
+
+
+def test_read_band_names_with_fewer_decimals(tmp_path):
+    """Files from other writers: any number of decimals, written here with OpenEXR itself."""
+    names = {
+        "S0.550,0nm": 550.0,
+        "S0.1000nm": 1000.0,
+        "S0.400,000nm": 400.0,
+        "S0.700,5nm": 700.5,
+        "S0.450,000000nm": 450.0,
+    }
+    height, width = 3, 2
+    channels = {name: np.full((height, width), wl, dtype=np.float32) for name, wl in names.items()}
+    channels["S1.500,0nm"] = np.zeros((height, width), dtype=np.float32)  # polarised: ignored
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    path = tmp_path / "other.exr"
+    OpenEXR.File(header, channels).write(str(path))
+    image = read_exr(path)
+    np.testing.assert_array_equal(image.wavelengths_nm, [400.0, 450.0, 550.0, 700.5, 1000.0])
+    assert image.spectra.shape == (height, width, 5)
+    np.testing.assert_array_equal(image.spectra[1, 1], [400.0, 450.0, 550.0, 700.5, 1000.0])
+    assert image.rgb is None and image.chromaticities is None
+
+
+def test_read_reflective_bands_when_no_emissive_ones(tmp_path):
+    channels = {
+        "T.600nm": np.full((2, 2), 0.6, np.float32),
+        "T.500nm": np.full((2, 2), 0.5, np.float32),
+    }
+    path = tmp_path / "refl.exr"
+    OpenEXR.File({"type": OpenEXR.scanlineimage}, channels).write(str(path))
+    image = read_exr(path)
+    np.testing.assert_array_equal(image.wavelengths_nm, [500.0, 600.0])
+    np.testing.assert_array_equal(image.spectra[0, 0], np.float32([0.5, 0.6]))
+
+
+@pytest.mark.parametrize(
+    ("name", "expected"),
+    [
+        ("S0.550,000000nm", ("S0", 550.0)),
+        ("S0.550,000nm", ("S0", 550.0)),
+        ("S0.550,0nm", ("S0", 550.0)),
+        ("S0.550nm", ("S0", 550.0)),
+        ("S0.550.5nm", ("S0", 550.5)),
+        ("S0.0,55um", ("S0", 550.0)),
+        ("T.402,5nm", ("T", 402.5)),
+        ("R", None),
+        ("S0.nm", None),
+        ("S0.550,0", None),
+        ("S2.550,0nm", None),
+        ("layer.S0.550nm", None),
+    ],
+)
+def test_parse_band_name(name, expected):
+    parsed = parse_band_name(name)
+    if expected is None:
+        assert parsed is None
+    else:
+        assert parsed[0] == expected[0]
+        assert parsed[1] == pytest.approx(expected[1], rel=1e-12)
+
+
+def test_parse_band_name_frequency():
+    component, nm = parse_band_name("S0.545,0THz")
+    assert component == "S0"
+    assert nm == pytest.approx(299792458.0 / 545e12 * 1e9, rel=1e-12)
+
+
+def test_colour_science_reads_our_spectral_exr(tmp_path, colour):
+    """colour's Fichet 2021 reader gets our values and wavelengths back.
+
+    It returns bands in channel (name) order, which is not wavelength order for a grid that
+    crosses 1000 nm, so the comparison sorts by the wavelengths it reports.
+    """
+    pytest.importorskip("OpenImageIO")
+    from colour.io import read_spectral_image_Fichet2021
+
+    wavelengths = np.arange(400.0, 1001.0, 100.0)
+    cube = _cube(wavelengths)
+    path = tmp_path / "spectral.exr"
+    write_spectral_exr(path, cube, wavelengths, _rgb(5, 4), attributes=ATTRS)
+    components, specification = read_spectral_image_Fichet2021(path, additional_data=True)
+    assert list(components) == ["S0"]
+    assert specification.is_emissive and not specification.is_polarised
+    their_wavelengths, their_values = components["S0"]
+    assert their_values.shape == (5, 4, len(wavelengths))
+    order = np.argsort(their_wavelengths)
+    np.testing.assert_array_equal(their_wavelengths[order], wavelengths)
+    np.testing.assert_array_equal(their_values[..., order], cube.astype(np.float32))
+    attributes = {a.name: a.value for a in specification.attributes}
+    assert attributes["spectralLayoutVersion"] == "1.0"
+    assert attributes["emissiveUnits"] == "W.m^-2.sr^-1"
+    assert attributes["model"] == "spectral"
+
+
+@pytest.mark.parametrize(
+    ("wavelengths", "message"),
+    [
+        ([400, 500], "2 values"),
+        ([400, 600, 500], "strictly increasing"),
+        ([400, 400, 500], "strictly increasing"),
+        ([-1, 400, 500], "> 0 nm"),
+        ([400, np.nan, 500], "finite"),
+        ([[400, 500, 600]], "1-D"),
+        ([500, 500.0000001, 600], "distinct"),
+    ],
+)
+def test_bad_wavelengths_are_rejected(tmp_path, wavelengths, message):
+    with pytest.raises(SpectralError, match=message):
+        write_spectral_exr(tmp_path / "s.exr", np.ones((2, 2, 3)), wavelengths, np.ones((2, 2, 3)))
+    assert _files(tmp_path) == []
+
+
+def test_preview_must_match_the_cube(tmp_path):
+    with pytest.raises(SpectralError, match="expected the same size"):
+        write_spectral_exr(tmp_path / "s.exr", np.ones((2, 3, 2)), [400, 500], np.ones((3, 2, 3)))
+
+
+def test_spectral_exr_bytes():
+    assert spectral_exr_bytes(1080, 1920, 61) == 1080 * 1920 * 61 * 4 == 505_958_400
+    assert spectral_exr_bytes(1080, 1920, 61, half=True) == 1080 * 1920 * 61 * 2
+    assert spectral_exr_bytes(5, 4, 7) == np.empty((5, 4, 7), np.float32).nbytes
+    assert spectral_exr_bytes(0, 4, 7) == 0
+    for bad in ((-1, 4, 7), (5, 4.0, 7), (5, 4, True)):
+        with pytest.raises(SpectralError, match="expected an integer"):
+            spectral_exr_bytes(*bad)
+
+
+# --- reading errors -----------------------------------------------------------------------
+
+
+def test_read_missing_file(tmp_path):
+    with pytest.raises(SpectralError, match=r"nothere\.exr: no such file"):
+        read_exr(tmp_path / "nothere.exr")
+
+
+def test_read_not_an_exr(tmp_path):
+    path = tmp_path / "fake.exr"
+    path.write_text("not an image")
+    with pytest.raises(SpectralError, match=r"fake\.exr: not an OpenEXR file"):
+        read_exr(path)
+    with pytest.raises(SpectralError, match="not a file"):
+        read_exr(tmp_path)
+
+
+def test_read_without_rgb_or_spectral_channels(tmp_path):
+    path = tmp_path / "depth.exr"
+    channels = {"Z": np.ones((2, 2), np.float32), "R": np.ones((2, 2), np.float32)}
+    OpenEXR.File({"type": OpenEXR.scanlineimage}, channels).write(str(path))
+    with pytest.raises(SpectralError, match=r"depth\.exr: channels R, Z; expected R, G, B"):
+        read_exr(path)
+
+
+def test_exr_image_is_frozen(tmp_path):
+    path = tmp_path / "f.exr"
+    write_rgb_exr(path, _rgb(), SRGB)
+    image = read_exr(path)
+    with pytest.raises(AttributeError):
+        image.rgb = None
+    assert isinstance(image, exr.ExrImage)
