@@ -10,6 +10,7 @@
 ``constant:0.5``         a flat spectrum
 ``gold``                 a CSV shipped in ``spectra/`` (see ``spectral spectra list``)
 ``path/to/file.csv``     a CSV file: a header line, then ``wavelength_nm,value`` rows
+``0.3*gold``             any of the above scaled by a factor
 =======================  ==========================================================
 """
 
@@ -150,6 +151,13 @@ def resolve(
 
 
 def _resolve(name: str, grid: WavelengthGrid, role: Role, base_dir: Path | None) -> Spectrum:
+    factor_text, star, rest = name.partition("*")
+    if star and _is_float(factor_text):
+        factor = _number(factor_text.strip(), name, "a scale factor")
+        if factor < 0:
+            raise SpectralError(f"spectrum {name!r}: a scale factor must not be negative")
+        inner = _resolve(rest.strip(), grid, role, base_dir)
+        return Spectrum(grid, inner.values * factor, inner.quantity, name)
     default_quantity = Quantity.REFLECTANCE if role == "reflectance" else Quantity.RELATIVE
     prefix, sep, arg = name.partition(":")
     key = prefix.lower()
@@ -170,6 +178,14 @@ def _resolve(name: str, grid: WavelengthGrid, role: Role, base_dir: Path | None)
         f"unknown spectrum {name!r}{suggest(name, choices)}; "
         "see 'spectral spectra list' for the names"
     )
+
+
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _named(spectrum: Spectrum, name: str) -> Spectrum:
@@ -197,7 +213,7 @@ def _resolve_family(
         if key not in names:
             raise SpectralError(
                 f"unknown CIE illuminant {name!r}"
-                f"{suggest(arg, [*colour.SDS_ILLUMINANTS, *names])}; "
+                f"{suggest(name, [f'cie:{n}' for n in (*names, *colour.SDS_ILLUMINANTS)])}; "
                 "see 'spectral spectra list'"
             )
         sd = colour.SDS_ILLUMINANTS[names[key]]
