@@ -1,10 +1,14 @@
-"""Scenes: settings, view, lights and materials, from TOML files, validated once at load.
+"""Scenes: settings, view, lights, materials, camera and objects, from TOML files,
+validated once at load.
 
 Tables and keys (unknown keys are errors, so typos are never silently ignored)::
 
     [settings]    grid = {start = 400, stop = 700, step = 5} (or "400:700:5")
                   observer = "cie1931" | "cie1964"; space = "srgb-linear"
-                  shading = "classic" | "physical"
+                  shading = "classic" | "physical"; shadows = false
+                  background = "black" | [r, g, b] | SPECTRUM (a reflectance is seen under
+                               the space's white at luminance 1; an emission is scaled to
+                               luminance 1)
     [view]        direction = [0, 0, 1]              # towards the viewer (at infinity)
     [[lights]]    kind = "directional" | "point" | "ambient"; spectrum = NAME or [r, g, b]
                   direction = [x, y, z] (towards the light) | position = [x, y, z]
@@ -16,6 +20,7 @@ Tables and keys (unknown keys are errors, so typos are never silently ignored)::
     [[materials]] name = "..."; diffuse = NAME or [r, g, b]
                   specular = NAME or number or "metal"; ambient = NAME or number
                   exponent = 20
+    [camera]      see spectral.camera;   [[objects]]  see spectral.objects
 
 Light spectra are scaled at load time to the flavour's units:
 - classic: luminance Y = ``intensity`` (the rendering projection's Y, flat spectrum 1 → Y 1);
@@ -35,12 +40,14 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from .camera import Camera, parse_camera
 from .errors import SpectralError, suggest
 from .library import resolve
+from .objects import SceneObject, parse_object
 from .observer import OBSERVER_NAMES, Projection, colour_space, rgb_to_reflectance
 from .observer import white_spectrum as space_white
 from .spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
-from .validate import Table, rgb_value
+from .validate import Table, boolean, rgb_value
 
 Shading = Literal["classic", "physical"]
 LIGHT_KINDS = ("directional", "point", "ambient")
@@ -54,6 +61,8 @@ class Settings:
     observer: str = "cie1931"
     space: str = "srgb-linear"
     shading: Shading = "classic"
+    shadows: bool = False
+    """Cast shadow rays (the classic model has none)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,8 +106,12 @@ class Scene:
     lights: tuple[Light, ...] = ()
     materials: tuple[Material, ...] = ()
     source: str = "<built-in>"
-    extra: dict[str, Any] = field(default_factory=dict)
-    """Validated tables later stages add (camera, objects); raw TOML values."""
+    camera: Camera | None = None
+    objects: tuple[SceneObject, ...] = ()
+    background: Spectrum | None = None
+    """What rays that hit nothing see, in the flavour's unit; None is black."""
+    background_rgb: NDArray[np.float64] | None = None
+    """The RGB model's background when the user gave RGB."""
 
     @property
     def grid(self) -> WavelengthGrid:
@@ -124,12 +137,10 @@ class Scene:
 
 # --- loading -----------------------------------------------------------------------------
 
-TOP_LEVEL = ("settings", "view", "lights", "materials")
+TOP_LEVEL = ("settings", "view", "lights", "materials", "camera", "objects")
 
 
-def load_scene(
-    path: str | Path, extra_tables: tuple[str, ...] = (), grid: WavelengthGrid | None = None
-) -> Scene:
+def load_scene(path: str | Path, grid: WavelengthGrid | None = None) -> Scene:
     """Read and validate a TOML scene file; errors name the file, table, key and value.
     ``grid`` overrides the file's ``[settings] grid``."""
     path = Path(path)
@@ -141,43 +152,33 @@ def load_scene(
         raise SpectralError(f"{path}: not a UTF-8 text file") from None
     except tomllib.TOMLDecodeError as exc:
         raise SpectralError(f"{path}: invalid TOML: {exc}") from None
-    return scene_from_dict(data, str(path), path.parent, extra_tables, grid=grid)
+    return scene_from_dict(data, str(path), path.parent, grid=grid)
 
 
 def scene_from_dict(
     data: dict[str, Any],
     source: str = "<scene>",
     base_dir: Path | None = None,
-    extra_tables: tuple[str, ...] = (),
-    settings_keys: tuple[str, ...] = (),
     grid: WavelengthGrid | None = None,
 ) -> Scene:
-    """Build a validated :class:`Scene` from TOML-shaped data.
-
-    ``extra_tables`` (e.g. ``camera``, ``objects``) and ``settings_keys`` are accepted and
-    kept raw in ``Scene.extra`` for the stages that validate them. ``grid`` overrides the
-    settings' grid.
-    """
-    allowed = (*TOP_LEVEL, *extra_tables)
+    """Build a validated :class:`Scene` from TOML-shaped data (``grid`` overrides the
+    settings' grid). Relative file names are looked up in ``base_dir``."""
     for key in data:
-        if key not in allowed:
+        if key not in TOP_LEVEL:
             raise SpectralError(
-                f"{source}: unknown table [{key}]{suggest(key, allowed)}; "
-                f"expected {', '.join(allowed)}"
+                f"{source}: unknown table [{key}]{suggest(key, TOP_LEVEL)}; "
+                f"expected {', '.join(TOP_LEVEL)}"
             )
-    extra: dict[str, Any] = {k: data[k] for k in extra_tables if k in data}
     st = Table(data.get("settings", {}), f"{source}: [settings]")
     settings = _settings(st)
     if grid is not None:
         settings = replace(settings, grid=grid)
-    for key in settings_keys:
-        if st.has(key):
-            extra[f"settings.{key}"] = st.raw(key)
+    projection = Projection.create(settings.grid, settings.observer, settings.space)
+    background, background_rgb = _background(st, settings, projection, base_dir)
     st.finish()
     vt = Table(data.get("view", {}), f"{source}: [view]")
     view = vt.vector("direction", [0.0, 0.0, 1.0], unit=True)
     vt.finish()
-    projection = Projection.create(settings.grid, settings.observer, settings.space)
 
     raw_lights = data.get("lights", [])
     if not isinstance(raw_lights, list):
@@ -199,7 +200,56 @@ def scene_from_dict(
                 f"{source}: [[materials]] #{i + 1}: material name {material.name!r} is used twice"
             )
         materials.append(material)
-    return Scene(settings, view, lights, tuple(materials), source, extra)
+    camera = parse_camera(data["camera"], source) if "camera" in data else None
+    raw_objects = data.get("objects", [])
+    if not isinstance(raw_objects, list):
+        raise SpectralError(f"{source}: [[objects]] must be an array of tables")
+    names = [m.name for m in materials]
+    objects = tuple(
+        parse_object(item, f"{source}: [[objects]] #{i + 1}", names, base_dir)
+        for i, item in enumerate(raw_objects)
+    )
+    return Scene(
+        settings,
+        view,
+        lights,
+        tuple(materials),
+        source,
+        camera,
+        objects,
+        background,
+        background_rgb,
+    )
+
+
+def _background(
+    st: Table, settings: Settings, projection: Projection, base_dir: Path | None
+) -> tuple[Spectrum | None, NDArray[np.float64] | None]:
+    """``background``: "black", [r, g, b], a reflectance (seen under the space's white at
+    luminance 1) or an emission spectrum (scaled to luminance 1)."""
+    value = st.raw("background", "black")
+    if value == "black":
+        return None, None
+    grid = settings.grid
+    white = space_white(projection.space, grid)
+    white = white.scaled(1.0 / projection.xyz(white.values)[1])
+    rgb = rgb_value(value)
+    if rgb is not None:
+        if np.any((rgb < 0) | (rgb > 1)):
+            raise st.error("background", f"RGB components must lie in [0, 1], found {list(rgb)}")
+        refl = rgb_to_reflectance(rgb, projection.space, grid, settings.observer)
+        return (refl * white).scaled(1.0, Quantity.RELATIVE), rgb
+    if not isinstance(value, str):
+        raise st.error("background", f'expected "black", [r, g, b] or a spectrum, found {value!r}')
+    try:  # flat constants and undeclared CSVs are read as reflectances here
+        reflectance = resolve(value, grid, "reflectance", base_dir)
+        return (reflectance * white).scaled(1.0, Quantity.RELATIVE), None
+    except SpectralError:
+        spectrum = _spectrum_value(st, "background", value, grid, "emission", base_dir)
+    y = projection.xyz(spectrum.values)[1]
+    if y <= 0:
+        raise st.error("background", f"{value!r} has no luminance on the grid {grid}")
+    return spectrum.scaled(1.0 / y, Quantity.RELATIVE), None
 
 
 def _settings(st: Table) -> Settings:
@@ -227,7 +277,8 @@ def _settings(st: Table) -> Settings:
     except SpectralError as exc:
         raise st.error("space", str(exc)) from None
     shading = st.string("shading", "classic", ("classic", "physical"))
-    return Settings(grid, observer, space, shading)  # type: ignore[arg-type]
+    shadows = boolean(st, "shadows", False)
+    return Settings(grid, observer, space, shading, shadows)  # type: ignore[arg-type]
 
 
 def _spectrum_value(

@@ -232,13 +232,15 @@ def rgb_tables(scene: Scene, projection: Projection) -> ColourTables:
 # --- models ------------------------------------------------------------------------------
 
 
-def tables_for(scene: Scene, model: Model, projection: Projection) -> ColourTables:
-    """The 3-channel tables of ``model`` (the spectral model's exact fast path)."""
+def model_tables(scene: Scene, model: Model, path: Path, projection: Projection) -> ColourTables:
+    """The tables :func:`shade` sums for ``model`` and ``path``: 3 channels, except the
+    spectral reference path's Nλ."""
     if model == "rgb":
         return rgb_tables(scene, projection)
-    if model == "spectral":
-        return projected_tables(spectral_tables(scene), projection)
-    raise SpectralError(f"unknown model {model!r}; expected spectral or rgb")
+    if model != "spectral":
+        raise SpectralError(f"unknown model {model!r}; expected spectral or rgb")
+    tables = spectral_tables(scene)
+    return tables if path == "reference" else projected_tables(tables, projection)
 
 
 def shade_spectra(
@@ -257,26 +259,29 @@ def shade(
     path: Path = "fast",
     projection: Projection | None = None,
     factors: GeometricFactors | None = None,
+    tables: ColourTables | None = None,
 ) -> NDArray[np.float64]:
     """Shade ``points`` with ``model``; linear colour in the projection's space, (n, 3).
 
     ``path="reference"`` evaluates the spectral model per wavelength, in chunks, and
     projects each sample's spectrum; ``"fast"`` projects per (material, light) first.
+    ``factors`` and ``tables`` (from :func:`model_tables`) may be passed in when the same
+    scene is shaded many times.
     """
     projection = projection or scene.projection()
     if projection.grid != scene.grid:
         raise SpectralError(f"projection grid {projection.grid} differs from the scene's")
     if len(scene.materials) == 0:
         raise SpectralError(f"{scene.source}: the scene has no materials")
+    if path not in ("fast", "reference"):
+        raise SpectralError(f"unknown path {path!r}; expected fast or reference")
     factors = factors if factors is not None else geometric_factors(points, scene)
+    tables = tables if tables is not None else model_tables(scene, model, path, projection)
     if model == "spectral" and path == "reference":
-        tables = spectral_tables(scene)
         out = np.empty((len(points), 3))
         for start in range(0, len(points), CHUNK):
             sl = slice(start, start + CHUNK)
             spectra = phong_sum(factors.subset(sl), points.material[sl], tables)
             out[sl] = projection(spectra)
         return out
-    if path not in ("fast", "reference"):
-        raise SpectralError(f"unknown path {path!r}; expected fast or reference")
-    return phong_sum(factors, points.material, tables_for(scene, model, projection))
+    return phong_sum(factors, points.material, tables)

@@ -117,8 +117,10 @@ def numbers(t: Table, key: str, count: int, default: Any = None) -> tuple[float,
     value = t.raw(key, default)
     if value is None:
         raise t.error(key, f"is required (a list of {count} numbers)")
-    if not isinstance(value, list | tuple) or len(value) != count or not all(
-        _is_number(v) and math.isfinite(v) for v in value
+    if (
+        not isinstance(value, list | tuple)
+        or len(value) != count
+        or not all(_is_number(v) and math.isfinite(v) for v in value)
     ):
         raise t.error(key, f"expected a list of {count} finite numbers, found {value!r}")
     return tuple(float(v) for v in value)

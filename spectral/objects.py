@@ -1,0 +1,333 @@
+"""Scene objects and ray intersection: spheres, planes, rectangles, boxes and triangle meshes.
+
+``[[objects]]`` keys::
+
+    kind = "sphere";    center = [x, y, z]; radius = r
+    kind = "plane";     point = [x, y, z]; normal = [x, y, z]
+    kind = "rectangle"; center = [x, y, z]; normal = [x, y, z]; up = [0, 1, 0] (in-plane
+                        direction of the height; any vector not parallel to the normal);
+                        size = [width, height]
+    kind = "box";       min = [x, y, z]; max = [x, y, z]   (axis-aligned before transform)
+    kind = "mesh";      file = "model.obj" | "model.ply" (relative to the scene's folder);
+                        triangles, with vertex normals (smooth) or without (flat)
+    material = "name"   (every object)
+    transform = {scale = s | [sx, sy, sz], rotate = [rx, ry, rz] (degrees, about x then y
+                 then z), translate = [x, y, z]}   (applied in that order; optional)
+
+Analytic shapes are intersected exactly in their own frame (rays go through the inverse
+transform); meshes are transformed once and cast with trimesh (Embree when ``embreex`` is
+installed).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .validate import Table, numbers
+
+NO_HIT = np.inf
+OBJECT_KINDS = ("sphere", "plane", "rectangle", "box", "mesh")
+
+
+def _normalise(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
+
+
+@dataclass(eq=False)
+class SceneObject:
+    """An object: a shape in its own frame, a material index, an object→world transform."""
+
+    material: int
+    label: str
+    matrix: NDArray[np.float64] = field(default_factory=lambda: np.eye(4))
+
+    def __post_init__(self) -> None:
+        self.inverse = np.linalg.inv(self.matrix)
+        self.identity = bool(np.allclose(self.matrix, np.eye(4)))
+
+    def intersect(
+        self, o: NDArray[np.float64], d: NDArray[np.float64], t_min: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.int64] | None]:
+        """For rays o + t·d: the t of the nearest hit beyond ``t_min`` (inf where none), and
+        per-ray data :meth:`normals` needs (a mesh's triangle ids; None for analytic
+        shapes)."""
+        if self.identity:
+            return self.local_t(o, d, t_min)
+        lo = o @ self.inverse[:3, :3].T + self.inverse[:3, 3]
+        ld = d @ self.inverse[:3, :3].T
+        return self.local_t(lo, ld, t_min)
+
+    def normals(self, o, d, t, aux=None) -> NDArray[np.float64]:
+        """World-space unit normals at the hits o + t·d (t finite; ``aux`` from
+        :meth:`intersect`, for the same rays)."""
+        if self.identity:
+            return self.local_normals(o + t[:, None] * d)
+        lo = o @ self.inverse[:3, :3].T + self.inverse[:3, 3]
+        ld = d @ self.inverse[:3, :3].T
+        local = self.local_normals(lo + t[:, None] * ld)
+        return _normalise(local @ self.inverse[:3, :3])  # (M⁻¹)ᵀ n, row-vector form
+
+    def local_t(self, o, d, t_min):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def local_normals(self, p):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+@dataclass(eq=False)
+class Sphere(SceneObject):
+    center: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    radius: float = 1.0
+
+    def local_t(self, o, d, t_min):
+        oc = o - self.center
+        a = np.einsum("ij,ij->i", d, d)
+        half_b = np.einsum("ij,ij->i", oc, d)
+        c = np.einsum("ij,ij->i", oc, oc) - self.radius * self.radius
+        disc = half_b * half_b - a * c
+        hit = disc >= 0
+        root = np.sqrt(np.where(hit, disc, 0.0))
+        t_near = (-half_b - root) / a
+        t_far = (-half_b + root) / a
+        t = np.where(t_near > t_min, t_near, t_far)
+        return np.where(hit & (t > t_min), t, NO_HIT), None
+
+    def local_normals(self, p):
+        return (p - self.center) / self.radius
+
+
+@dataclass(eq=False)
+class Plane(SceneObject):
+    point: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    normal: NDArray[np.float64] = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))
+
+    def _plane_t(self, o, d, t_min):
+        denom = d @ self.normal
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = ((self.point - o) @ self.normal) / denom
+        return np.where((np.abs(denom) > 1e-12) & (t > t_min), t, NO_HIT)
+
+    def local_t(self, o, d, t_min):
+        return self._plane_t(o, d, t_min), None
+
+    def local_normals(self, p):
+        return np.broadcast_to(self.normal, p.shape)
+
+
+@dataclass(eq=False)
+class Rectangle(Plane):
+    u: NDArray[np.float64] = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))
+    v: NDArray[np.float64] = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    half_size: tuple[float, float] = (0.5, 0.5)
+
+    def local_t(self, o, d, t_min):
+        t = self._plane_t(o, d, t_min)
+        finite = np.isfinite(t)
+        p = o + np.where(finite, t, 0.0)[:, None] * d - self.point
+        inside = (np.abs(p @ self.u) <= self.half_size[0]) & (
+            np.abs(p @ self.v) <= self.half_size[1]
+        )
+        return np.where(finite & inside, t, NO_HIT), None
+
+
+@dataclass(eq=False)
+class Box(SceneObject):
+    lo: NDArray[np.float64] = field(default_factory=lambda: -np.ones(3))
+    hi: NDArray[np.float64] = field(default_factory=lambda: np.ones(3))
+
+    def local_t(self, o, d, t_min):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / d
+            t0 = (self.lo - o) * inv
+            t1 = (self.hi - o) * inv
+        t0, t1 = np.nan_to_num(t0, nan=-np.inf), np.nan_to_num(t1, nan=np.inf)
+        t_enter = np.max(np.minimum(t0, t1), axis=1)
+        t_exit = np.min(np.maximum(t0, t1), axis=1)
+        t = np.where(t_enter > t_min, t_enter, t_exit)
+        return np.where((t_enter <= t_exit) & (t > t_min), t, NO_HIT), None
+
+    def local_normals(self, p):
+        centre = (self.lo + self.hi) / 2
+        half = (self.hi - self.lo) / 2
+        q = (p - centre) / half  # the hit face has |q| = 1 on its axis
+        axis = np.argmax(np.abs(q), axis=1)
+        n = np.zeros_like(p)
+        n[np.arange(len(p)), axis] = np.sign(q[np.arange(len(p)), axis])
+        return n
+
+
+@dataclass(eq=False)
+class Mesh(SceneObject):
+    """A triangle mesh (already in world space); smooth when the file had vertex normals."""
+
+    mesh: object = None
+    smooth: bool = False
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self.intersector = self.mesh.ray  # Embree-backed when embreex is importable
+
+    def intersect(self, o, d, t_min):
+        t = np.full(len(o), NO_HIT)
+        triangle = np.full(len(o), -1, dtype=np.int64)
+        if len(o) == 0:
+            return t, triangle
+        tri, ray, loc = self.intersector.intersects_id(
+            o + t_min * d, d, multiple_hits=False, return_locations=True
+        )
+        t[ray] = np.einsum("ij,ij->i", loc - o[ray], d[ray]) / np.einsum("ij,ij->i", d[ray], d[ray])
+        triangle[ray] = tri
+        return t, triangle
+
+    def normals(self, o, d, t, aux=None):
+        if not self.smooth:
+            return np.asarray(self.mesh.face_normals)[aux]
+        import trimesh
+
+        corners = np.asarray(self.mesh.triangles)[aux]
+        bary = trimesh.triangles.points_to_barycentric(corners, o + t[:, None] * d)
+        vn = np.asarray(self.mesh.vertex_normals)[np.asarray(self.mesh.faces)[aux]]
+        return _normalise(np.einsum("ij,ijk->ik", bary, vn))
+
+
+# --- parsing -----------------------------------------------------------------------------
+
+
+def transform_matrix(t: Table) -> NDArray[np.float64]:
+    """The object→world matrix of an optional ``transform`` sub-table."""
+    raw = t.raw("transform", None)
+    if raw is None:
+        return np.eye(4)
+    tt = Table(raw, f"{t.where} transform")
+    scale_value = tt.raw("scale", 1.0)
+    if isinstance(scale_value, int | float) and not isinstance(scale_value, bool):
+        scale = np.full(3, float(scale_value))
+    else:
+        tt.used.discard("scale")
+        scale = np.array(numbers(tt, "scale", 3))
+    if np.any(scale == 0) or not np.all(np.isfinite(scale)):
+        raise tt.error("scale", f"expected non-zero finite scale factors, found {scale_value!r}")
+    rx, ry, rz = (math.radians(a) for a in numbers(tt, "rotate", 3, [0, 0, 0]))
+    translate = numbers(tt, "translate", 3, [0, 0, 0])
+    tt.finish()
+
+    def rot(axis: int, angle: float) -> NDArray[np.float64]:
+        c, s = math.cos(angle), math.sin(angle)
+        i, j = [(1, 2), (2, 0), (0, 1)][axis]
+        m = np.eye(3)
+        m[i, i], m[i, j], m[j, i], m[j, j] = c, -s, s, c
+        return m
+
+    linear = rot(2, rz) @ rot(1, ry) @ rot(0, rx) @ np.diag(scale)
+    matrix = np.eye(4)
+    matrix[:3, :3] = linear
+    matrix[:3, 3] = translate
+    return matrix
+
+
+def parse_object(
+    data: object, where: str, material_names: list[str], base_dir: Path | None
+) -> SceneObject:
+    """A validated scene object from an ``[[objects]]`` table."""
+    from .errors import suggest
+
+    t = Table(data, where)
+    if not t.has("kind"):
+        raise t.error("kind", f"is required (one of {', '.join(OBJECT_KINDS)})")
+    kind = t.string("kind", choices=OBJECT_KINDS)
+    if not t.has("material"):
+        raise t.error("material", "is required (the name of a [[materials]] entry)")
+    name = t.string("material")
+    if name not in material_names:
+        raise t.error(
+            "material",
+            f"unknown material {name!r}{suggest(name, material_names)}; the scene has "
+            f"{', '.join(map(repr, material_names)) or 'none'}",
+        )
+    material = material_names.index(name)
+    matrix = transform_matrix(t)
+    label = t.string("name") if t.has("name") else f"{kind} {where.rsplit('#', 1)[-1]}"
+    if kind == "sphere":
+        obj = Sphere(
+            material,
+            label,
+            matrix,
+            t.vector("center", [0, 0, 0]),
+            t.number("radius", None, positive=True),
+        )
+    elif kind == "plane":
+        obj = Plane(
+            material,
+            label,
+            matrix,
+            t.vector("point", [0, 0, 0]),
+            t.vector("normal", [0, 1, 0], unit=True),
+        )
+    elif kind == "rectangle":
+        normal = t.vector("normal", [0, 0, 1], unit=True)
+        up = t.vector("up", [0, 1, 0], unit=True)
+        v = up - (up @ normal) * normal
+        if np.linalg.norm(v) < 1e-9:
+            raise t.error("up", "must not be parallel to the normal")
+        v /= np.linalg.norm(v)
+        size = numbers(t, "size", 2, None)
+        if min(size) <= 0:
+            raise t.error("size", f"expected a positive width and height, found {list(size)}")
+        obj = Rectangle(
+            material,
+            label,
+            matrix,
+            t.vector("center", [0, 0, 0]),
+            normal,
+            np.cross(v, normal),
+            v,
+            (size[0] / 2, size[1] / 2),
+        )
+    elif kind == "box":
+        lo, hi = t.vector("min", None), t.vector("max", None)
+        if np.any(hi <= lo):
+            raise t.error(
+                "max", f"expected max > min on every axis, found min {list(lo)} max {list(hi)}"
+            )
+        obj = Box(material, label, matrix, lo, hi)
+    else:
+        obj = _load_mesh(t, material, label, matrix, base_dir)
+    t.finish()
+    return obj
+
+
+def _load_mesh(t: Table, material: int, label: str, matrix, base_dir: Path | None) -> Mesh:
+    import trimesh
+
+    file = t.string("file") if t.has("file") else None
+    if file is None:
+        raise t.error("file", "is required (an .obj or .ply triangle mesh)")
+    path = Path(file).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    if path.suffix.lower() not in (".obj", ".ply"):
+        raise t.error("file", f"expected an .obj or .ply file, found {file!r}")
+    if not path.is_file():
+        raise t.error("file", f"mesh file {str(path)!r} does not exist")
+    try:
+        mesh = trimesh.load(path, force="mesh", process=False)
+    except Exception as exc:  # trimesh raises many types for unreadable files
+        raise t.error("file", f"cannot read mesh {str(path)!r}: {exc}") from None
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise t.error("file", f"{str(path)!r} holds no triangles")
+    smooth = "vertex_normals" in mesh._cache  # the file supplied normals
+    if smooth:
+        normals = np.asarray(mesh.vertex_normals).copy()
+    mesh.apply_transform(matrix)
+    if smooth:
+        normals = _normalise(normals @ np.linalg.inv(matrix[:3, :3]))
+        mesh.vertex_normals = normals
+    areas = np.asarray(mesh.area_faces)
+    if np.all(areas <= 0):
+        raise t.error("file", f"{str(path)!r}: every triangle is degenerate (zero area)")
+    return Mesh(material, label, np.eye(4), mesh, smooth)

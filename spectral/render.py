@@ -1,0 +1,211 @@
+"""Ray casting renderer: one geometry pass per tile feeds both models.
+
+Each tile of pixel rows is traced once (primary rays, then optional shadow rays per light);
+the wavelength-independent Phong factors are computed once and summed with each model's
+colour tables. Memory per tile is bounded (``TILE_PIXELS``); the full spectral cube
+(H, W, Nλ) is held only when asked for (``keep_spectra``, for a spectral EXR), and
+:func:`spectral_cube_bytes` says its size up front.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .camera import Camera
+from .errors import SpectralError
+from .observer import ColourSpace, Projection
+from .scene import Scene
+from .shading import (
+    Model,
+    Path,
+    SurfacePoints,
+    direct_lights,
+    geometric_factors,
+    model_tables,
+    phong_sum,
+    shade,
+    spectral_tables,
+)
+
+TILE_PIXELS = 1 << 16
+
+
+@dataclass(frozen=True, eq=False)
+class RenderResult:
+    """Images of one render. ``images[model]`` is (H, W, 3) float32, linear in ``space``
+    (classic flavour: unitless; physical: ȳ-weighted spectral radiance,
+    W·sr⁻¹·m⁻²·nm⁻¹); ``spectra`` (H, W, Nλ) float32 spectral values when kept;
+    ``object_id`` (H, W) int32, −1 for background."""
+
+    images: dict[str, NDArray[np.float32]]
+    spectra: NDArray[np.float32] | None
+    object_id: NDArray[np.int32]
+    space: ColourSpace
+    scene: Scene
+    camera: Camera
+    seconds: float
+
+
+@dataclass(frozen=True, eq=False)
+class Hits:
+    """Nearest hits of a batch of rays: ``object`` index (−1 = miss), ``t``, and for the
+    hit rays (``object >= 0``) the unit ``normal`` facing the ray's origin."""
+
+    object: NDArray[np.intp]
+    t: NDArray[np.float64]
+    normal: NDArray[np.float64]
+
+
+def scene_epsilon(scene: Scene, camera: Camera) -> float:
+    """Self-intersection offset, world units, scaled to the scene."""
+    return 1e-6 * max(1.0, float(np.linalg.norm(camera.position - camera.look_at)))
+
+
+def trace(scene: Scene, origins, directions, eps: float) -> Hits:
+    """Nearest hit of every ray among the scene's objects."""
+    n = len(origins)
+    best_t = np.full(n, np.inf)
+    best = np.full(n, -1, dtype=np.intp)
+    aux = []
+    for k, obj in enumerate(scene.objects):
+        t, extra = obj.intersect(origins, directions, eps)
+        closer = t < best_t
+        best_t = np.where(closer, t, best_t)
+        best[closer] = k
+        aux.append(extra)
+    normal = np.zeros((n, 3))
+    for k, obj in enumerate(scene.objects):
+        rows = best == k
+        if rows.any():
+            extra = None if aux[k] is None else aux[k][rows]
+            normal[rows] = obj.normals(origins[rows], directions[rows], best_t[rows], extra)
+    # Two-sided surfaces: shade the side the ray sees.
+    facing = np.einsum("ij,ij->i", normal, directions) > 0
+    normal[facing] *= -1.0
+    return Hits(best, best_t, normal)
+
+
+def occluded(scene: Scene, origins, directions, t_max) -> NDArray[np.bool_]:
+    """True where a ray o + t·d meets any object with 0 < t < t_max."""
+    blocked = np.zeros(len(origins), dtype=bool)
+    for obj in scene.objects:
+        todo = ~blocked
+        if not todo.any():
+            break
+        t, _ = obj.intersect(origins[todo], directions[todo], 0.0)
+        blocked[todo] = t < t_max[todo]
+    return blocked
+
+
+def visibility(scene: Scene, position, normal, eps: float) -> NDArray[np.bool_]:
+    """Shadow rays: (L, n) True where each direct light is visible."""
+    lights = direct_lights(scene)
+    out = np.ones((len(lights), len(position)), dtype=bool)
+    start = position + normal * (10 * eps)
+    for i, light in enumerate(lights):
+        if light.kind == "directional":
+            d = np.broadcast_to(light.direction, start.shape)
+            t_max = np.full(len(start), np.inf)
+        else:
+            offset = light.position - start
+            t_max = np.linalg.norm(offset, axis=1)
+            d = offset / np.maximum(t_max, 1e-300)[:, None]
+        # Lights behind the surface contribute nothing anyway: skip their rays.
+        lit = np.einsum("ij,ij->i", normal, d) > 0 if d.ndim == 2 else normal @ d > 0
+        rows = np.flatnonzero(lit)
+        if rows.size:
+            out[i, rows] = ~occluded(scene, start[rows], np.ascontiguousarray(d[rows]), t_max[rows])
+    return out
+
+
+def spectral_cube_bytes(camera: Camera, bands: int, half: bool = False) -> int:
+    """Memory the full spectral cube of a render needs, bytes."""
+    return camera.width_px * camera.height_px * bands * (2 if half else 4)
+
+
+def render(
+    scene: Scene,
+    models: tuple[Model, ...] = ("spectral", "rgb"),
+    path: Path = "fast",
+    space: str | None = None,
+    keep_spectra: bool = False,
+    camera: Camera | None = None,
+    progress: bool | None = None,
+) -> RenderResult:
+    """Render ``scene`` through its camera (or ``camera``) with each of ``models``.
+
+    ``path`` is the spectral model's path (``"fast"`` exact projection of products, or
+    ``"reference"`` per wavelength). ``keep_spectra`` also keeps every pixel's spectrum.
+    ``progress``: a tqdm bar (None: only on a terminal).
+    """
+    from tqdm import tqdm
+
+    camera = camera or scene.camera
+    if camera is None:
+        raise SpectralError(f"{scene.source}: the scene has no [camera] table; add one to render")
+    if not scene.objects:
+        raise SpectralError(f"{scene.source}: the scene has no [[objects]] to render")
+    started = time.perf_counter()
+    projection: Projection = scene.projection(space)
+    width, height = camera.resolution
+    eps = scene_epsilon(scene, camera)
+    tables = {m: model_tables(scene, m, path, projection) for m in models}
+    spectral_ref = spectral_tables(scene) if keep_spectra else None
+    background = _background_colours(scene, projection, models)
+    images = {m: np.empty((height, width, 3), dtype=np.float32) for m in models}
+    spectra = (
+        np.empty((height, width, scene.grid.count), dtype=np.float32) if keep_spectra else None
+    )
+    object_id = np.empty((height, width), dtype=np.int32)
+    materials = np.array([obj.material for obj in scene.objects], dtype=np.intp)
+    rows_per_tile = max(1, TILE_PIXELS // width)
+    tiles = range(0, height, rows_per_tile)
+    bar = tqdm(
+        tiles,
+        desc="render",
+        unit="tile",
+        disable=(None if progress is None else not progress),
+        leave=False,
+    )
+    for r0 in bar:
+        r1 = min(height, r0 + rows_per_tile)
+        o, d = camera.rays(r0, r1)
+        hits = trace(scene, o, d, eps)
+        hit = hits.object >= 0
+        object_id[r0:r1] = hits.object.reshape(r1 - r0, width)
+        position = o[hit] + hits.t[hit, None] * d[hit]
+        points = SurfacePoints(
+            position, hits.normal[hit], materials[hits.object[hit]], np.ascontiguousarray(-d[hit])
+        )
+        vis = visibility(scene, position, points.normal, eps) if scene.settings.shadows else None
+        factors = geometric_factors(points, scene, vis)
+        for model in models:
+            tile = np.empty((len(o), 3))
+            tile[~hit] = background[model]
+            tile[hit] = shade(points, scene, model, path, projection, factors, tables[model])
+            images[model][r0:r1] = tile.reshape(r1 - r0, width, 3)
+        if spectra is not None:
+            tile = np.empty((len(o), scene.grid.count))
+            tile[~hit] = 0.0 if scene.background is None else scene.background.values
+            tile[hit] = phong_sum(factors, points.material, spectral_ref)
+            spectra[r0:r1] = tile.reshape(r1 - r0, width, -1)
+    bar.close()
+    return RenderResult(
+        images, spectra, object_id, projection.space, scene, camera, time.perf_counter() - started
+    )
+
+
+def _background_colours(scene: Scene, projection: Projection, models) -> dict[str, NDArray]:
+    out = {}
+    for model in models:
+        if scene.background is None:
+            out[model] = np.zeros(3)
+        elif model == "rgb" and scene.background_rgb is not None:
+            out[model] = scene.background_rgb
+        else:
+            out[model] = projection(scene.background)
+    return out
