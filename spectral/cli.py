@@ -13,6 +13,16 @@ from .errors import SpectralError
 EXIT_BAD_INPUT = 2
 
 
+def _resolution(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+        if w < 1 or h < 1:
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected WIDTHxHEIGHT, e.g. 640x480") from None
+    return w, h
+
+
 def _grid(text: str):
     from .spectrum import WavelengthGrid
 
@@ -28,11 +38,53 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     demo = sub.add_parser(
-        "demo", help="shade a built-in vertex set with both models and compare them"
+        "demo",
+        help="render the ColorChecker scene under D65 and F11 with both models and compare",
     )
-    demo.add_argument("--out", type=Path, help="folder for the shaded vertex files")
-    demo.add_argument("--vertices", type=int, default=2000, help="vertices per patch")
+    demo.add_argument(
+        "--out",
+        type=Path,
+        default=Path("spectral-demo"),
+        help="output folder (default: ./spectral-demo)",
+    )
+    demo.add_argument("--resolution", type=_resolution, help="WIDTHxHEIGHT (default 640x480)")
+    demo.add_argument(
+        "--vertices",
+        type=int,
+        metavar="N",
+        help="run the vertex demo instead: N shaded vertices per patch",
+    )
+    demo.add_argument("--quiet", action="store_true", help="no progress bar")
     demo.set_defaults(func=cmd_demo)
+
+    render = sub.add_parser("render", help="ray-cast a TOML scene with one or both models")
+    render.add_argument("scene", type=Path, help="TOML scene file (with [camera], [[objects]])")
+    render.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="NAME.exr; with --model both, NAME.spectral.exr and NAME.rgb.exr",
+    )
+    render.add_argument("--model", choices=("spectral", "rgb", "both"), default="spectral")
+    render.add_argument("--space", help="output space (default: the scene's, srgb-linear)")
+    render.add_argument("--grid", type=str, help="override the scene grid, START:STOP:STEP")
+    render.add_argument("--resolution", type=_resolution, help="override, WIDTHxHEIGHT")
+    render.add_argument(
+        "--spectral-exr",
+        type=Path,
+        help="also write the full spectral image (Fichet et al. 2021 layout)",
+    )
+    render.add_argument(
+        "--png", type=Path, help="PNG preview (with --model both: spectral | RGB | ΔE 2000 figure)"
+    )
+    render.add_argument("--half", action="store_true", help="half-float EXRs")
+    render.add_argument(
+        "--reference",
+        action="store_true",
+        help="spectral model per wavelength instead of the exact fast path",
+    )
+    render.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    render.set_defaults(func=cmd_render)
 
     spectra = sub.add_parser("spectra", help="list, show and plot spectra")
     spectra_sub = spectra.add_subparsers(
@@ -278,11 +330,63 @@ def _material_scene(scene, name: str | None):
 
 
 def cmd_demo(args) -> int:
-    from .demo import vertex_demo
+    from .demo import image_demo, vertex_demo
 
     started = time.perf_counter()
-    vertex_demo(out_dir=args.out, vertices_per_patch=args.vertices)
+    if args.vertices:
+        vertex_demo(out_dir=args.out, vertices_per_patch=args.vertices)
+    else:
+        image_demo(args.out, args.resolution, progress=False if args.quiet else None)
     print(f"demo finished in {time.perf_counter() - started:.1f} s")
+    return 0
+
+
+# --- render -------------------------------------------------------------------------------
+
+
+def cmd_render(args) -> int:
+    from .exr import spectral_exr_bytes
+    from .fileio import probe_writable
+    from .image import model_outputs, save_render
+    from .render import render
+    from .scene import load_scene
+
+    models = ("spectral", "rgb") if args.model == "both" else (args.model,)
+    targets = [*model_outputs(args.out, models).values(), args.spectral_exr, args.png]
+    for target in targets:
+        if target is not None:
+            probe_writable(target)
+    scene = load_scene(args.scene, grid=_grid(args.grid) if args.grid else None)
+    if scene.camera is None:
+        raise SpectralError(f"{args.scene}: a render needs a [camera] table")
+    camera = scene.camera.with_resolution(*args.resolution) if args.resolution else scene.camera
+    if args.spectral_exr:
+        need = spectral_exr_bytes(camera.height_px, camera.width_px, scene.grid.count)
+        if not args.quiet:
+            print(
+                f"spectral EXR: {camera.width_px}x{camera.height_px} x {scene.grid.count} "
+                f"bands needs {need / 2**30:.2f} GiB in memory"
+            )
+    path = "reference" if args.reference else "fast"
+    result = render(
+        scene,
+        models,
+        path,
+        args.space,
+        keep_spectra=bool(args.spectral_exr),
+        camera=camera,
+        progress=False if args.quiet else None,
+    )
+    saved = save_render(result, args.out, path, args.spectral_exr, args.png, args.half)
+    if not args.quiet:
+        print(
+            f"rendered {camera.width_px}x{camera.height_px} ({', '.join(models)}, {path} "
+            f"path, {scene.grid}) in {result.seconds:.2f} s"
+        )
+        if saved.stats is not None:
+            print(f"ΔE 2000 spectral vs RGB: {saved.stats.line()}")
+        for f in saved.files:
+            print(f"wrote {f}")
     return 0
 
 

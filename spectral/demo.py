@@ -89,3 +89,84 @@ def vertex_demo(out_dir: Path | None = None, vertices_per_patch: int = 2000) -> 
     if out_dir is not None:
         print(f"shaded vertices (8-bit sRGB PLY with a delta_e2000 property) in {out_dir}")
     return results
+
+
+IMAGE_DEMO_ILLUMINANTS = ("cie:D65", "cie:F11")
+
+
+def example_scene_path(name: str) -> Path:
+    """Path of an example scene shipped in the package (``colorchecker``, ``metal_plastic``,
+    ``two_lights``)."""
+    from importlib import resources
+
+    path = Path(str(resources.files("spectral"))) / "scenes" / f"{name}.toml"
+    if not path.is_file():
+        from .errors import SpectralError, suggest
+
+        names = example_scene_names()
+        raise SpectralError(f"unknown example scene {name!r}{suggest(name, names)}")
+    return path
+
+
+def example_scene_names() -> list[str]:
+    from importlib import resources
+
+    folder = Path(str(resources.files("spectral"))) / "scenes"
+    return sorted(p.stem for p in folder.glob("*.toml"))
+
+
+def scene_under(path: Path, illuminant: str, grid=None):
+    """The scene at ``path`` with every light's spectrum replaced by ``illuminant``."""
+    import tomllib
+
+    from .scene import scene_from_dict
+
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    for light in data.get("lights", []):
+        light["spectrum"] = illuminant
+    return scene_from_dict(data, f"{path} under {illuminant}", path.parent, grid=grid)
+
+
+def image_demo(
+    out_dir: Path,
+    resolution: tuple[int, int] | None = None,
+    illuminants: tuple[str, ...] = IMAGE_DEMO_ILLUMINANTS,
+    progress: bool | None = None,
+) -> dict[str, DeltaEStats]:
+    """Render the ColorChecker scene under each illuminant with both models; write the EXRs,
+    a spectral EXR, and a comparison PNG (spectral | RGB | ΔE 2000) per illuminant; print
+    and return the ΔE statistics per illuminant."""
+    from .image import save_render
+    from .render import render
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    scene_path = example_scene_path("colorchecker")
+    stats = {}
+    rows = []
+    for illuminant in illuminants:
+        scene = scene_under(scene_path, illuminant)
+        camera = scene.camera.with_resolution(*resolution) if resolution else scene.camera
+        result = render(
+            scene, ("spectral", "rgb"), keep_spectra=True, camera=camera, progress=progress
+        )
+        stem = illuminant.replace(":", "_")
+        saved = save_render(
+            result,
+            out_dir / f"colorchecker_{stem}.exr",
+            spectral_exr=out_dir / f"colorchecker_{stem}.spectra.exr",
+            png=out_dir / f"colorchecker_{stem}.png",
+        )
+        hit = result.object_id >= 0
+        s = DeltaEStats.of(saved.delta_e[hit])
+        stats[illuminant] = s
+        rows.append((illuminant, s, result.seconds))
+    w, h = camera.resolution
+    print(
+        f"ColorChecker spheres, {w}x{h}, classic Phong with shadows, linear sRGB; "
+        "ΔE 2000 spectral vs RGB model over object pixels"
+    )
+    print(f"{'illuminant':<10} {'mean':>7} {'p95':>7} {'max':>7}  {'render s':>8}")
+    for illuminant, s, seconds in rows:
+        print(f"{illuminant:<10} {s.mean:7.3f} {s.p95:7.3f} {s.max:7.3f}  {seconds:8.2f}")
+    print(f"images written to {out_dir}/ (EXR per model, spectral EXR, comparison PNG)")
+    return stats

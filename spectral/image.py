@@ -1,0 +1,107 @@
+"""Saving renders: RGB EXRs per model, the spectral EXR, PNG previews, ΔE between models."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import __version__
+from .compare import DeltaEStats
+from .errors import SpectralError
+from .exr import write_rgb_exr, write_spectral_exr
+from .observer import delta_e
+from .preview import write_comparison_png, write_png
+from .render import RenderResult
+
+
+def render_attributes(result: RenderResult, model: str, path: str) -> dict[str, str]:
+    """String attributes saying what produced an image (stored in every EXR header)."""
+    scene = result.scene
+    return {
+        "spectralModel": model,
+        "spectralPath": path if model == "spectral" else "rgb",
+        "spectralShading": scene.settings.shading,
+        "spectralObserver": scene.settings.observer,
+        "spectralGrid": scene.grid.label,
+        "spectralScene": scene.source,
+        "software": f"spectral {__version__}",
+    }
+
+
+def model_outputs(out: Path, models: tuple[str, ...]) -> dict[str, Path]:
+    """EXR path per model: ``out`` itself for one model, ``NAME.<model>.exr`` for both."""
+    if out.suffix.lower() != ".exr":
+        raise SpectralError(f"{out}: expected an .exr output path")
+    if len(models) == 1:
+        return {models[0]: out}
+    return {m: out.with_name(f"{out.stem}.{m}{out.suffix}") for m in models}
+
+
+@dataclass(frozen=True)
+class SavedRender:
+    """What :func:`save_render` wrote, and the models' ΔE 2000 when both were rendered."""
+
+    files: tuple[Path, ...]
+    delta_e: NDArray[np.float64] | None
+    stats: DeltaEStats | None
+
+
+def save_render(
+    result: RenderResult,
+    out: Path,
+    path: str = "fast",
+    spectral_exr: Path | None = None,
+    png: Path | None = None,
+    half: bool = False,
+) -> SavedRender:
+    """Write the render's EXRs (and optional spectral EXR and PNG preview).
+
+    With both models, the PNG is the comparison figure (spectral | RGB | ΔE 2000 map).
+    """
+    models = tuple(result.images)
+    files = []
+    for model, target in model_outputs(out, models).items():
+        write_rgb_exr(
+            target,
+            result.images[model],
+            result.space,
+            render_attributes(result, model, path),
+            half=half,
+        )
+        files.append(target)
+    de = stats = None
+    if "spectral" in result.images and "rgb" in result.images:
+        de = delta_e(result.images["spectral"], result.images["rgb"], result.space)
+        stats = DeltaEStats.of(de)
+    if spectral_exr is not None:
+        if result.spectra is None:
+            raise SpectralError("a spectral EXR needs the render's spectra (keep_spectra=True)")
+        preview = result.images.get("spectral")
+        write_spectral_exr(
+            spectral_exr,
+            result.spectra,
+            result.scene.grid.wavelengths,
+            preview if preview is not None else result.images[models[0]],
+            render_attributes(result, "spectral", "reference"),
+            half=half,
+            space=result.space,
+        )
+        files.append(spectral_exr)
+    if png is not None:
+        exposure = result.camera.exposure_ev
+        if de is not None:
+            write_comparison_png(
+                png,
+                [result.images["spectral"], result.images["rgb"]],
+                de,
+                result.space,
+                exposure,
+                titles=["spectral model", "RGB model", "ΔE 2000"],
+            )
+        else:
+            write_png(png, result.images[models[0]], result.space, exposure)
+        files.append(png)
+    return SavedRender(tuple(files), de, stats)
