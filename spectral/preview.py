@@ -44,9 +44,12 @@ def to_display_srgb(
     if np.allclose(matrix, np.eye(3), rtol=0, atol=1e-12):
         matrix = np.eye(3)  # the same space: no round-off from the matrix round trip
     with np.errstate(invalid="ignore", over="ignore"):
-        rgb = (values.astype(np.float64) * 2.0**exposure_ev) @ matrix.T
-        encoded = colour_space("srgb").encode(np.clip(rgb, 0.0, None))
-    encoded = np.nan_to_num(encoded, nan=0.0, posinf=1.0, neginf=0.0)
+        scaled = values.astype(np.float64) * 2.0**exposure_ev
+    # Non-finite values would spread to the other channels through the matrix (inf · 0):
+    # NaN shows as 0, ±inf as a value far beyond the clip.
+    scaled = np.nan_to_num(scaled, nan=0.0, posinf=1e30, neginf=-1e30)
+    rgb = scaled @ matrix.T
+    encoded = colour_space("srgb").encode(np.clip(rgb, 0.0, None))
     return np.rint(np.clip(encoded, 0.0, 1.0) * 255.0).astype(np.uint8)
 
 
