@@ -1,0 +1,270 @@
+"""The renderer against analytic Phong results, and its properties."""
+
+from __future__ import annotations
+
+import math
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from spectral.demo import example_scene_names, example_scene_path
+from spectral.errors import SpectralError
+from spectral.observer import delta_e
+from spectral.render import render
+from spectral.scene import load_scene, scene_from_dict
+
+
+def ortho_scene(lights, materials, objects, settings=None, resolution=(101, 101), width=2.2):
+    data = {
+        "settings": settings or {},
+        "camera": {
+            "kind": "orthographic",
+            "position": [0, 0, 5],
+            "look_at": [0, 0, 0],
+            "width": width,
+            "resolution": list(resolution),
+        },
+        "lights": lights,
+        "materials": materials,
+        "objects": objects,
+    }
+    return scene_from_dict(data, "<test>")
+
+
+WHITE = [{"name": "w", "diffuse": [0.8, 0.8, 0.8], "specular": 0.0}]
+SPHERE = [{"kind": "sphere", "center": [0, 0, 0], "radius": 1.0, "material": "w"}]
+
+
+def pixel_x(col: int, n: int, width: float) -> float:
+    return (2 * (col + 0.5) / n - 1) * width / 2
+
+
+def test_brightest_pixel_is_kd_where_the_normal_faces_the_light():
+    light = [{"kind": "directional", "spectrum": "cie:D65", "direction": [0, 0, 1]}]
+    scene = ortho_scene(light, WHITE, SPHERE)
+    image = render(scene, ("rgb",), progress=False).images["rgb"]
+    # Classic Phong, light along the view: the centre pixel's normal is (0, 0, 1), so the
+    # colour is kd · light RGB = 0.8 · (D65's colour, Y = 1); the RGB model uses [r,g,b] as given.
+    centre = image[50, 50]
+    light_rgb = scene.projection()(scene.lights[0].spectrum)
+    np.testing.assert_allclose(centre, 0.8 * light_rgb, rtol=1e-6)
+    assert np.all(image.max(axis=(0, 1)) <= centre + 1e-6)
+
+
+def test_terminator_and_highlight_positions_match_analytic_phong():
+    n, width = 201, 2.2
+    l_dir = np.array([1.0, 0.0, 1.0]) / math.sqrt(2)  # 45° from the view, to the right
+    light = [{"kind": "directional", "spectrum": "cie:D65", "direction": l_dir.tolist()}]
+    xs = np.array([pixel_x(c, n, width) for c in range(n)])
+
+    def middle_row(diffuse, specular):
+        materials = [{"name": "w", "diffuse": diffuse, "specular": specular, "exponent": 200}]
+        scene = ortho_scene(light, materials, SPHERE, resolution=(n, n), width=width)
+        light_g = scene.projection()(scene.lights[0].spectrum)[1]
+        row = render(scene, ("spectral",), progress=False).images["spectral"][n // 2, :, 1]
+        return row / light_g
+
+    # Terminator: n·l = 0 on the equator where x·lx + z·lz = 0, z = sqrt(1 - x²) → x = -1/√2.
+    diffuse = middle_row("constant:0.5", 0.0)
+    first_lit = xs[np.argmax(diffuse > 1e-12)]
+    assert abs(first_lit - (-1 / math.sqrt(2))) <= width / n
+    # Highlight: r = e where n bisects l and e = (0, 0, 1): n = normalise(l + e), x = n_x;
+    # there e·r = 1, so the value is ks (up to the pixel's offset from the exact peak).
+    specular = middle_row("constant:0", 0.5)
+    half = l_dir + np.array([0.0, 0.0, 1.0])
+    half /= np.linalg.norm(half)
+    assert abs(xs[np.argmax(specular)] - half[0]) <= width / n
+    assert specular.max() == pytest.approx(0.5, rel=0.02)
+
+
+def test_physical_lambert_plane_under_point_light_gives_rho_over_pi_i_over_r2():
+    intensity, height = 3.0, 2.0  # W/sr, m
+    light = [
+        {"kind": "point", "spectrum": "cie:A", "position": [0, 0, height], "intensity": intensity}
+    ]
+    materials = [{"name": "grey", "diffuse": "colorchecker:neutral 5", "specular": 0.0}]
+    objects = [{"kind": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "grey"}]
+    scene = ortho_scene(light, materials, objects, {"shading": "physical"}, (11, 11), 0.01)
+    result = render(scene, ("spectral",), keep_spectra=True, progress=False)
+    centre = result.spectra[5, 5].astype(np.float64)
+    rho = scene.materials[0].diffuse.values
+    i_lambda = scene.lights[0].spectrum.values  # W·sr⁻¹·nm⁻¹, sums to `intensity` over the grid
+    assert i_lambda.sum() * scene.grid.step == pytest.approx(intensity)
+    expected = rho / math.pi * i_lambda / height**2 * 1.0  # cos θ = 1 at the centre
+    np.testing.assert_allclose(centre, expected, rtol=1e-5)
+    np.testing.assert_allclose(
+        result.images["spectral"][5, 5], scene.projection()(expected), rtol=1e-5
+    )
+
+
+@pytest.mark.parametrize("name", example_scene_names())
+def test_fast_path_equals_reference_path_on_every_example_scene(name):
+    scene = load_scene(example_scene_path(name))
+    camera = scene.camera.with_resolution(64, 48)
+    fast = render(scene, ("spectral",), "fast", camera=camera, progress=False)
+    ref = render(scene, ("spectral",), "reference", camera=camera, progress=False)
+    np.testing.assert_allclose(
+        fast.images["spectral"], ref.images["spectral"], rtol=1e-5, atol=1e-7
+    )
+
+
+def test_models_agree_under_the_spaces_white_and_differ_under_f11():
+    objects = [{"kind": "sphere", "center": [0, 0, 0], "radius": 1.0, "material": "cyan"}]
+    materials = [{"name": "cyan", "diffuse": "colorchecker:cyan", "specular": 0.0}]
+    for illuminant, lo, hi in (("cie:D65", 0.0, 1e-6), ("cie:F11", 3.0, 100.0)):
+        light = [{"kind": "directional", "spectrum": illuminant, "direction": [0, 0, 1]}]
+        scene = ortho_scene(light, materials, objects, resolution=(41, 41))
+        result = render(scene, progress=False)
+        lit = result.object_id >= 0
+        de = delta_e(result.images["spectral"][lit], result.images["rgb"][lit], result.space)
+        print(f"{illuminant}: mean ΔE 2000 spectral vs RGB on cyan = {de.mean():.3f}")
+        assert lo <= de.mean() <= hi
+
+
+def test_shadow_rays_leave_only_ambient_in_the_shadow():
+    light = [
+        {"kind": "directional", "spectrum": "cie:D65", "direction": [0, 0, 1]},
+        {"kind": "ambient", "spectrum": "cie:D65", "intensity": 0.1},
+    ]
+    materials = [{"name": "w", "diffuse": "constant:0.5", "specular": 0.0}]
+    objects = [
+        {"kind": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "w"},
+        {
+            "kind": "rectangle",
+            "center": [0, 0, 1],
+            "normal": [0, 0, -1],
+            "size": [0.5, 0.5],
+            "material": "w",
+        },
+    ]
+    # The camera looks along −z at the plane; the small rectangle floats between: shoot from
+    # an angle so the shadow is visible next to it.
+    data_camera = {
+        "kind": "orthographic",
+        "position": [0.0, -3.0, 3.0],
+        "look_at": [0, 0, 0],
+        "width": 3.0,
+        "resolution": [60, 60],
+    }
+    for shadows in (False, True):
+        scene = scene_from_dict(
+            {
+                "settings": {"shadows": shadows},
+                "camera": data_camera,
+                "lights": light,
+                "materials": materials,
+                "objects": objects,
+            }
+        )
+        result = render(scene, ("rgb",), progress=False)
+        image = result.images["rgb"][..., 1]
+        plane = result.object_id == 0
+        values = np.unique(np.round(image[plane], 6))
+        if shadows:
+            # Lit plane: 0.5 · (1 + 0.1); in the shadow: only the ambient 0.5 · 0.1.
+            assert np.isclose(
+                values.min(),
+                0.05 * scene.projection()(scene.lights[0].spectrum)[1] / 1.0,
+                rtol=1e-3,
+            )
+            assert (np.isclose(image[plane], values.min(), rtol=1e-3)).sum() > 10
+        else:
+            assert values.min() > 0.5
+
+
+def test_mesh_sphere_matches_analytic_sphere(tmp_path):
+    trimesh = pytest.importorskip("trimesh")
+    mesh = trimesh.creation.icosphere(subdivisions=5, radius=1.0)
+    mesh.export(tmp_path / "ball.obj", include_normals=True)
+    light = [{"kind": "directional", "spectrum": "cie:D65", "direction": [0.3, 0.4, 1]}]
+    common = dict(lights=light, materials=WHITE, resolution=(61, 61))
+    analytic = render(ortho_scene(objects=SPHERE, **common), ("rgb",), progress=False)
+    meshed_scene = scene_from_dict(
+        {
+            "camera": {
+                "kind": "orthographic",
+                "position": [0, 0, 5],
+                "look_at": [0, 0, 0],
+                "width": 2.2,
+                "resolution": [61, 61],
+            },
+            "lights": light,
+            "materials": WHITE,
+            "objects": [{"kind": "mesh", "file": "ball.obj", "material": "w"}],
+        },
+        "<mesh test>",
+        base_dir=tmp_path,
+    )
+    meshed = render(meshed_scene, ("rgb",), progress=False)
+    both = (analytic.object_id >= 0) & (meshed.object_id >= 0)
+    assert (analytic.object_id >= 0).sum() == pytest.approx((meshed.object_id >= 0).sum(), rel=0.03)
+    np.testing.assert_allclose(meshed.images["rgb"][both], analytic.images["rgb"][both], atol=0.02)
+
+
+def test_transformed_sphere_is_an_ellipsoid():
+    light = [{"kind": "directional", "spectrum": "cie:D65", "direction": [0, 0, 1]}]
+    objects = [
+        {
+            "kind": "sphere",
+            "center": [0, 0, 0],
+            "radius": 0.5,
+            "material": "w",
+            "transform": {"scale": [2, 1, 1], "translate": [0, 0.2, 0]},
+        }
+    ]
+    result = render(
+        ortho_scene(light, WHITE, objects, resolution=(110, 110)), ("rgb",), progress=False
+    )
+    hit = result.object_id >= 0
+    cols, rows = hit.any(axis=0).sum(), hit.any(axis=1).sum()
+    assert cols == pytest.approx(2 * rows, rel=0.05)  # twice as wide as tall
+
+
+def test_memory_is_bounded_without_a_spectral_cube():
+    scene = load_scene(example_scene_path("metal_plastic"), grid=None)
+    from spectral.spectrum import WavelengthGrid
+
+    scene = load_scene(example_scene_path("metal_plastic"), grid=WavelengthGrid(400, 700, 1))
+    camera = scene.camera.with_resolution(480, 320)
+    tracemalloc.start()
+    render(scene, ("spectral",), camera=camera, progress=False)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    cube = 480 * 320 * 301 * 4
+    assert peak < cube / 2, f"peak {peak / 1e6:.0f} MB vs cube {cube / 1e6:.0f} MB"
+
+
+@pytest.mark.parametrize(
+    ("objects", "message"),
+    [
+        ([{"kind": "sphere", "center": [0, 0, 0], "radius": 0, "material": "w"}], "radius"),
+        ([{"kind": "sphere", "radius": 1, "material": "nope"}], "unknown material 'nope'"),
+        ([{"kind": "cone", "material": "w"}], "kind"),
+        ([{"kind": "sphere", "radius": 1, "material": "w", "colour": 1}], "unknown key 'colour'"),
+        ([{"kind": "plane", "normal": [0, 0, 0], "material": "w"}], "zero vector"),
+        ([{"kind": "box", "min": [0, 0, 0], "max": [1, 0, 1], "material": "w"}], "max > min"),
+        ([{"kind": "mesh", "file": "missing.obj", "material": "w"}], "does not exist"),
+    ],
+)
+def test_bad_objects_are_named(objects, message):
+    with pytest.raises(SpectralError, match=message) as info:
+        ortho_scene([], WHITE, objects)
+    assert "[[objects]] #1" in str(info.value)
+
+
+def test_bad_camera_is_named():
+    data = {"camera": {"resolution": [0, 10]}, "materials": WHITE}
+    with pytest.raises(SpectralError, match=r"\[camera\].*resolution"):
+        scene_from_dict(data)
+    with pytest.raises(SpectralError, match=r"\[camera\].*unknown key 'fovy'"):
+        scene_from_dict({"camera": {"fovy": 30}})
+
+
+def test_unreadable_mesh_is_named(tmp_path):
+    (tmp_path / "bad.obj").write_text("this is not a mesh\n")
+    with pytest.raises(SpectralError, match=r"bad\.obj"):
+        scene_from_dict(
+            {"materials": WHITE, "objects": [{"kind": "mesh", "file": "bad.obj", "material": "w"}]},
+            base_dir=tmp_path,
+        )
