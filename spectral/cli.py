@@ -348,6 +348,7 @@ def cmd_render(args) -> int:
     from .exr import spectral_exr_bytes
     from .fileio import probe_writable
     from .image import model_outputs, save_render
+    from .observer import colour_space
     from .render import render
     from .scene import load_scene
 
@@ -360,19 +361,22 @@ def cmd_render(args) -> int:
     if scene.camera is None:
         raise SpectralError(f"{args.scene}: a render needs a [camera] table")
     camera = scene.camera.with_resolution(*args.resolution) if args.resolution else scene.camera
-    if args.spectral_exr:
-        need = spectral_exr_bytes(camera.height_px, camera.width_px, scene.grid.count)
-        if not args.quiet:
-            print(
-                f"spectral EXR: {camera.width_px}x{camera.height_px} x {scene.grid.count} "
-                f"bands needs {need / 2**30:.2f} GiB in memory"
-            )
+    space = args.space
+    if space and colour_space(space).encoded:
+        # EXRs hold linear values: an encoded space's EXR gets its linear form.
+        print(f"note: EXRs are linear; writing {space} as srgb-linear", file=sys.stderr)
+        space = "srgb-linear"
+    if args.spectral_exr and not args.quiet:
+        h, w, bands = camera.height_px, camera.width_px, scene.grid.count
+        # The render's float32 cube plus the writer's per-band copies.
+        need = spectral_exr_bytes(h, w, bands) + spectral_exr_bytes(h, w, bands, args.half)
+        print(f"spectral EXR: {w}x{h} x {bands} bands needs about {need / 2**30:.2f} GiB of memory")
     path = "reference" if args.reference else "fast"
     result = render(
         scene,
         models,
         path,
-        args.space,
+        space,
         keep_spectra=bool(args.spectral_exr),
         camera=camera,
         progress=False if args.quiet else None,

@@ -107,8 +107,9 @@ class ColourSpace:
     @property
     def chromaticities(self) -> tuple[float, ...]:
         """(rx, ry, gx, gy, bx, by, wx, wy) for an EXR header; XYZ uses the CIE primaries."""
-        primaries = self.primaries_xy or (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
-        return (*primaries, *self.white_xy)
+        if self.primaries_xy is None:  # OpenEXR's convention for XYZ: identity, white E
+            return (1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1 / 3, 1 / 3)
+        return (*self.primaries_xy, *self.white_xy)
 
 
 SPACE_ALIASES = {

@@ -4,7 +4,7 @@ Each tile of pixel rows is traced once (primary rays, then optional shadow rays 
 the wavelength-independent Phong factors are computed once and summed with each model's
 colour tables. Memory per tile is bounded (``TILE_PIXELS``); the full spectral cube
 (H, W, Nλ) is held only when asked for (``keep_spectra``, for a spectral EXR), and
-:func:`spectral_cube_bytes` says its size up front.
+:func:`spectral.exr.spectral_exr_bytes` says its size up front.
 """
 
 from __future__ import annotations
@@ -120,11 +120,6 @@ def visibility(scene: Scene, position, normal, eps: float) -> NDArray[np.bool_]:
         if rows.size:
             out[i, rows] = ~occluded(scene, start[rows], np.ascontiguousarray(d[rows]), t_max[rows])
     return out
-
-
-def spectral_cube_bytes(camera: Camera, bands: int, half: bool = False) -> int:
-    """Memory the full spectral cube of a render needs, bytes."""
-    return camera.width_px * camera.height_px * bands * (2 if half else 4)
 
 
 def render(
