@@ -1,0 +1,143 @@
+"""`spectral render` and `spectral demo` end to end, as a user runs them."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from spectral.demo import example_scene_path
+from spectral.exr import read_exr
+
+
+def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "spectral", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=300,
+    )
+
+
+def test_render_both_models_writes_exrs_spectral_exr_and_png(tmp_path):
+    scene = example_scene_path("two_lights")
+    out = tmp_path / "shot.exr"
+    result = run(
+        "render",
+        str(scene),
+        "--out",
+        str(out),
+        "--model",
+        "both",
+        "--resolution",
+        "48x32",
+        "--spectral-exr",
+        str(tmp_path / "shot.spectra.exr"),
+        "--png",
+        str(tmp_path / "shot.png"),
+        "--quiet",
+    )
+    assert result.returncode == 0, result.stderr
+    spectral = read_exr(tmp_path / "shot.spectral.exr")
+    rgb = read_exr(tmp_path / "shot.rgb.exr")
+    assert spectral.rgb.shape == rgb.rgb.shape == (32, 48, 3)
+    assert spectral.attributes["spectralModel"] == "spectral"
+    assert rgb.attributes["spectralModel"] == "rgb"
+    assert spectral.attributes["spectralGrid"] == "400:700:5"
+    assert spectral.attributes["spectralShading"] == "classic"
+    assert spectral.attributes["spectralObserver"] == "cie1931"
+    assert spectral.chromaticities == pytest.approx(
+        (0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290), abs=1e-6
+    )
+    cube = read_exr(tmp_path / "shot.spectra.exr")
+    assert cube.spectra.shape == (32, 48, 61)
+    np.testing.assert_allclose(cube.wavelengths_nm, np.arange(400, 701, 5))
+    # The spectral EXR's bands project to the spectral model's image.
+    from spectral.scene import load_scene
+
+    projection = load_scene(scene).projection()
+    np.testing.assert_allclose(
+        projection(cube.spectra.astype(np.float64)), spectral.rgb, rtol=1e-4, atol=1e-6
+    )
+    assert (tmp_path / "shot.png").stat().st_size > 1000
+    assert not np.allclose(spectral.rgb, rgb.rgb)  # a blue LED: the models differ
+
+
+def test_render_half_reference_and_grid(tmp_path):
+    out = tmp_path / "ref.exr"
+    result = run(
+        "render",
+        str(example_scene_path("metal_plastic")),
+        "--out",
+        str(out),
+        "--resolution",
+        "32x18",
+        "--half",
+        "--reference",
+        "--grid",
+        "400:700:10",
+        "--quiet",
+    )
+    assert result.returncode == 0, result.stderr
+    image = read_exr(out)
+    assert image.rgb.shape == (18, 32, 3)
+    assert image.attributes["spectralPath"] == "reference"
+    assert image.attributes["spectralGrid"] == "400:700:10"
+
+
+@pytest.mark.parametrize(
+    ("scene_text", "message"),
+    [
+        ("[camera]\nresolution = [0, 10]\n", "resolution"),
+        (
+            "[camera]\n[[objects]]\nkind = 'sphere'\nradius = 1\nmaterial = 'x'\n",
+            "unknown material 'x'",
+        ),
+        ("[settings]\nshadow = true\n", "unknown key 'shadow'"),
+        ("[[objects]]\nkind = 'sphere'\nradius = 1\nmaterial = 'm'\n", "[camera] table"),
+    ],
+)
+def test_render_errors_exit_2_and_leave_nothing(tmp_path, scene_text, message):
+    scene = tmp_path / "bad.toml"
+    scene.write_text(
+        "[[materials]]\nname = 'm'\n" + scene_text if "materials" not in scene_text else scene_text
+    )
+    out = tmp_path / "out" / "img.exr"
+    out.parent.mkdir()
+    result = run("render", str(scene), "--out", str(out))
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert "bad.toml" in result.stderr or "camera" in result.stderr
+    assert list(out.parent.iterdir()) == []
+
+
+def test_render_to_a_missing_folder_fails_before_rendering(tmp_path):
+    result = run(
+        "render",
+        str(example_scene_path("colorchecker")),
+        "--out",
+        str(tmp_path / "nowhere" / "x.exr"),
+    )
+    assert result.returncode == 2
+    assert "does not exist" in result.stderr
+
+
+def test_demo_at_a_small_resolution(tmp_path):
+    result = run("demo", "--out", str(tmp_path / "demo"), "--resolution", "64x48", "--quiet")
+    assert result.returncode == 0, result.stderr
+    names = sorted(p.name for p in (tmp_path / "demo").iterdir())
+    for illuminant in ("cie_D65", "cie_F11"):
+        for suffix in (".spectral.exr", ".rgb.exr", ".spectra.exr", ".png"):
+            assert f"colorchecker_{illuminant}{suffix}" in names
+    lines = {
+        line.split()[0]: line.split()
+        for line in result.stdout.splitlines()
+        if line.startswith("cie:")
+    }
+    # Under D65 (sRGB's white) the models agree; under F11 they do not.
+    assert float(lines["cie:D65"][1]) < 1e-3
+    assert float(lines["cie:F11"][1]) > 0.5
