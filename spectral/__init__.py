@@ -5,8 +5,12 @@ model) and with three primaries (the RGB model) over one equation; CIE observers
 the results to XYZ and RGB so the two can be compared.
 """
 
+from .camera import Camera
 from .compare import DeltaEStats
+from .demo import example_scene_names, example_scene_path
 from .errors import SpectralError
+from .exr import ExrImage, read_exr, write_rgb_exr, write_spectral_exr
+from .image import save_render
 from .library import available, resolve
 from .observer import (
     ColourSpace,
@@ -19,6 +23,8 @@ from .observer import (
     xyz_to_space,
 )
 from .photometry import LightBudget, light_budget, spectral_power
+from .preview import to_display_srgb, write_comparison_png, write_png
+from .render import RenderResult, render
 from .scene import Light, Material, Scene, default_scene, load_scene, scene_from_dict
 from .shading import (
     SurfacePoints,
@@ -30,6 +36,7 @@ from .shading import (
     spectral_tables,
 )
 from .spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid, read_csv
+from .sweep import run_sweep
 from .units import (
     K_M_LM_PER_W,
     PLANCK_J_S,
@@ -48,13 +55,16 @@ __all__ = [
     "K_M_LM_PER_W",
     "PLANCK_J_S",
     "SPEED_OF_LIGHT_M_S",
+    "Camera",
     "ColourSpace",
     "DeltaEStats",
+    "ExrImage",
     "Light",
     "LightBudget",
     "Material",
     "Projection",
     "Quantity",
+    "RenderResult",
     "Scene",
     "SpectralError",
     "Spectrum",
@@ -66,6 +76,8 @@ __all__ = [
     "default_scene",
     "delta_e",
     "energy_to_photons",
+    "example_scene_names",
+    "example_scene_path",
     "geometric_factors",
     "light_budget",
     "load_scene",
@@ -74,16 +86,25 @@ __all__ = [
     "photon_energy_j",
     "photons_to_energy",
     "read_csv",
+    "read_exr",
     "read_vertices",
+    "render",
     "resolve",
     "rgb_tables",
     "rgb_to_reflectance",
+    "run_sweep",
+    "save_render",
     "scene_from_dict",
     "shade",
     "shade_spectra",
     "spectral_power",
     "spectral_tables",
     "spectrum_to_xyz",
+    "to_display_srgb",
+    "write_comparison_png",
+    "write_png",
+    "write_rgb_exr",
+    "write_spectral_exr",
     "write_vertices",
     "xyz_to_space",
 ]

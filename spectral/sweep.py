@@ -1,0 +1,93 @@
+"""Parallel sweeps: run independent scene variants over local processes or a Dask cluster.
+
+A sweep is a picklable function of one argument mapped over a list of items. Locally it
+runs in a process pool over all cores (processes, not threads: the work is NumPy-bound
+but holds the GIL between calls); with ``scheduler="tcp://host:8786"`` it runs on an
+existing Dask distributed cluster instead, so a sweep too big for one machine goes to a
+real engine. Results come back in the order of ``items``, with a progress bar.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Any, TypeVar
+
+from .errors import SpectralError
+
+T = TypeVar("T")
+R = TypeVar("R")
+CONNECT_TIMEOUT = "5s"  # how long to wait for a Dask scheduler before giving up
+
+
+def default_workers() -> int:
+    """Cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def run_sweep(
+    func: Callable[[T], R],
+    items: Iterable[T],
+    workers: int | None = None,
+    scheduler: str | Any | None = None,
+    progress: bool | None = None,
+    desc: str = "sweep",
+) -> list[R]:
+    """``[func(item) for item in items]``, in parallel.
+
+    ``workers``: local processes (default: all cores; 1 runs in this process, handy for
+    debugging). ``scheduler``: a Dask scheduler address (``"tcp://…"``) or a
+    ``distributed.Client``; when given, the work goes to that cluster. ``progress``: a tqdm
+    bar (None: only on a terminal).
+    """
+    from tqdm import tqdm
+
+    items = list(items)
+    disable = None if progress is None else not progress
+    if scheduler is not None:
+        return _run_dask(func, items, scheduler, disable, desc)
+    workers = workers or default_workers()
+    if workers == 1 or len(items) <= 1:
+        return [func(item) for item in tqdm(items, desc=desc, disable=disable, leave=False)]
+    results: list[Any] = [None] * len(items)
+    with ProcessPoolExecutor(max_workers=min(workers, len(items))) as pool:
+        futures = {pool.submit(func, item): i for i, item in enumerate(items)}
+        for future in tqdm(
+            as_completed(futures), total=len(items), desc=desc, disable=disable, leave=False
+        ):
+            results[futures[future]] = future.result()
+    return results
+
+
+def _run_dask(func, items: Sequence, scheduler, disable, desc: str) -> list:
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+    except ImportError:
+        raise SpectralError(
+            "--scheduler needs Dask distributed: pip install 'dask[distributed]'"
+        ) from None
+    from tqdm import tqdm
+
+    own = not isinstance(scheduler, Client)
+    try:
+        client = Client(scheduler, timeout=CONNECT_TIMEOUT) if own else scheduler
+    except OSError as exc:
+        raise SpectralError(f"cannot reach the Dask scheduler {scheduler!r}: {exc}") from None
+    try:
+        # pure=False: every item is its own task even when two items are equal.
+        futures = client.map(func, items, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        results: list = [None] * len(items)
+        for future in tqdm(
+            dask_completed(futures), total=len(futures), desc=desc, disable=disable, leave=False
+        ):
+            results[index[future.key]] = future.result()
+        return results
+    finally:
+        if own:
+            client.close()
