@@ -5,6 +5,7 @@ model) and with three primaries (the RGB model) over one equation; CIE observers
 the results to XYZ and RGB so the two can be compared.
 """
 
+from ._version import __version__
 from .camera import Camera
 from .compare import DeltaEStats
 from .demo import example_scene_names, example_scene_path
@@ -47,8 +48,6 @@ from .units import (
     photons_to_energy,
 )
 from .vertices import read_vertices, write_vertices
-
-__version__ = "0.1.0"
 
 __all__ = [
     "DEFAULT_GRID",

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from . import __version__
+from ._version import __version__
 from .compare import DeltaEStats
 from .errors import SpectralError
 from .exr import write_rgb_exr, write_spectral_exr
