@@ -5,7 +5,7 @@ model) and with three primaries (the RGB model) over one equation; CIE observers
 the results to XYZ and RGB so the two can be compared.
 """
 
-from ._version import __version__
+from ._version import __version__ as __version__
 from .camera import Camera
 from .compare import DeltaEStats
 from .demo import example_scene_names, example_scene_path
