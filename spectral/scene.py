@@ -24,6 +24,7 @@ Tables and keys (unknown keys are errors, so typos are never silently ignored)::
 
 Light spectra are scaled at load time to the flavour's units:
 - classic: luminance Y = ``intensity`` (the rendering projection's Y, flat spectrum 1 → Y 1);
+  a light given as [r, g, b] has that colour times ``intensity`` in both models;
 - physical: the spectrum's shape carries the given total over the grid: directional
   irradiance W·m⁻²·nm⁻¹, point radiant intensity W·sr⁻¹·nm⁻¹ (``power``/4π when a power is
   given), ambient radiance W·sr⁻¹·m⁻²·nm⁻¹.
@@ -342,7 +343,10 @@ def _light(t: Table, settings: Settings, projection: Projection, base_dir) -> Li
         y = float(projection.xyz(shape.values)[1])
         if y <= 0:
             raise t.error("spectrum", f"{shape.name!r} has no luminance on the grid {grid}")
-        spectrum = shape.scaled(amount / y, Quantity.RELATIVE)
+        # A named spectrum is scaled to Y = intensity; an RGB light's upsampled shape already
+        # has the colour (and luminance) of the given RGB, which the RGB model uses as is, so
+        # both models scale it by the same intensity.
+        spectrum = shape.scaled(amount / y if rgb is None else amount, Quantity.RELATIVE)
         light_rgb = rgb * amount if rgb is not None else None
     else:
         total = shape.integrate()
@@ -371,6 +375,7 @@ def _light(t: Table, settings: Settings, projection: Projection, base_dir) -> Li
             raise t.error("attenuation", f"expected [a, b, c] >= 0, not all zero; found {att!r}")
         attenuation = (float(att[0]), float(att[1]), float(att[2]))
     label = t.string("name") if t.has("name") else t.where.rsplit(": ", 1)[-1]
+    t.used.add("name")  # optional but known: a typo of it gets a suggestion
     t.finish()
     return Light(kind, spectrum, direction, position, attenuation, light_rgb, label)
 
@@ -414,6 +419,7 @@ def _material(t: Table, settings: Settings, projection: Projection, base_dir) ->
     else:
         ambient, ambient_rgb = diffuse, diffuse_rgb  # the usual choice ka = kd
     exponent = t.number("exponent", 20.0, minimum=0.0)
+    t.used.add("ambient")  # optional but known: a typo of it gets a suggestion
     t.finish()
     if settings.shading == "physical":
         if metal:

@@ -538,3 +538,21 @@ def test_shade_errors():
     empty = scene_from_dict({"lights": []})
     with pytest.raises(SpectralError, match="no materials"):
         shade(pts, empty)
+
+
+@pytest.mark.parametrize("rgb", [[1, 0, 0], [0.2, 0.5, 0.9], [3, 2, 1]])
+def test_rgb_light_has_the_same_brightness_in_both_models(rgb):
+    """Regression: an [r, g, b] light was scaled to Y = intensity in the spectral model but
+    used as rgb × intensity in the RGB model (a pure red light came out 4.7 × too bright)."""
+    scene = scene_from_dict(
+        {
+            "lights": [
+                {"kind": "directional", "spectrum": rgb, "direction": [0, 0, 1], "intensity": 1.5}
+            ],
+            "materials": [{"name": "m", "diffuse": 0.5, "specular": 0.0}],
+        }
+    )
+    pts = points([[0, 0, 1.0]])
+    expected = 0.5 * 1.5 * np.array(rgb, dtype=float)
+    np.testing.assert_allclose(shade(pts, scene, "rgb")[0], expected, rtol=1e-12)
+    np.testing.assert_allclose(shade(pts, scene, "spectral")[0], expected, rtol=5e-3, atol=1e-4)
