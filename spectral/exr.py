@@ -22,9 +22,10 @@ dict it is given (a fresh dict is built per write), and header values must be Py
 
 from __future__ import annotations
 
+import json
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from decimal import Decimal
 from pathlib import Path
@@ -38,6 +39,8 @@ from .fileio import atomic_output
 from .observer import ColourSpace
 
 SPECTRAL_LAYOUT_VERSION = "1.0"
+OBJECT_ID_CHANNEL = "objectId"
+OBJECT_NAMES_ATTRIBUTE = "objectNames"
 EMISSIVE_UNITS = "W.m^-2.sr^-1"
 HALF_MAX = 65504.0
 
@@ -70,6 +73,7 @@ RESERVED_ATTRIBUTES = frozenset(
         "colourSpace",
         "spectralLayoutVersion",
         "emissiveUnits",
+        OBJECT_NAMES_ATTRIBUTE,
     }
 )
 
@@ -106,7 +110,9 @@ class ExrImage:
     - ``wavelengths_nm``: (Nλ,) float64 band wavelengths in nm, increasing, or None;
     - ``attributes``: the header attributes as Python values (``channels`` left out;
       compression as its short name, e.g. ``"zip"``);
-    - ``chromaticities``: (rx, ry, gx, gy, bx, by, wx, wy) or None.
+    - ``chromaticities``: (rx, ry, gx, gy, bx, by, wx, wy) or None;
+    - ``object_id``: (H, W) int32 object index per pixel (−1: background) from an
+      ``objectId`` channel, or None; ``object_names``: the objects' labels, index order.
     """
 
     rgb: NDArray[np.float32] | None
@@ -114,6 +120,8 @@ class ExrImage:
     wavelengths_nm: NDArray[np.float64] | None
     attributes: dict[str, Any] = field(default_factory=dict)
     chromaticities: tuple[float, ...] | None = None
+    object_id: NDArray[np.int32] | None = None
+    object_names: tuple[str, ...] = ()
 
 
 # --- writing ------------------------------------------------------------------------------
@@ -126,12 +134,17 @@ def write_rgb_exr(
     attributes: Mapping[str, str] | None = None,
     half: bool = False,
     compression: str = "zip",
+    object_id: ArrayLike | None = None,
+    object_names: Sequence[str] = (),
 ) -> None:
     """Write linear ``rgb`` (H, W, 3) in ``space`` to the EXR ``path``, atomically.
 
     Channels R, G, B as float32 (float16 with ``half``); header ``chromaticities`` of the
     space, a ``colourSpace`` string and the string ``attributes`` (e.g. model, observer,
     grid, scene). ``compression``: one of none, rle, zips, zip, piz (lossless only).
+    ``object_id`` (H, W) integer object indices (−1: background) go in a float32
+    ``objectId`` channel (exact below 2²⁴), ``object_names`` in an ``objectNames``
+    attribute (JSON list), so comparisons can report per object.
     """
     import OpenEXR
 
@@ -142,6 +155,14 @@ def write_rgb_exr(
     header = _header(target, space, attributes, compression)
     dtype = np.float16 if half else np.float32
     channels = {name: _channel(rgb[..., i], dtype) for i, name in enumerate("RGB")}
+    if object_id is not None:
+        ids = np.asarray(object_id)
+        if ids.shape != rgb.shape[:2] or not np.issubdtype(ids.dtype, np.integer):
+            raise SpectralError(
+                f"{target}: object_id must be an integer array of shape {rgb.shape[:2]}"
+            )
+        channels[OBJECT_ID_CHANNEL] = _channel(ids, np.float32)
+        header[OBJECT_NAMES_ATTRIBUTE] = json.dumps(list(object_names))
     _write(target, OpenEXR, header, channels)
 
 
@@ -429,7 +450,14 @@ def read_exr(path: str | Path) -> ExrImage:
     attributes = {k: _python_value(k, v) for k, v in header.items() if k != "channels"}
     chroma = attributes.get("chromaticities")
     chromaticities = tuple(float(v) for v in chroma) if chroma is not None else None
-    return ExrImage(rgb, spectra, wavelengths, attributes, chromaticities)
+    object_id = None
+    if OBJECT_ID_CHANNEL in channels:
+        object_id = np.rint(channels[OBJECT_ID_CHANNEL]).astype(np.int32)
+    try:
+        object_names = tuple(json.loads(attributes.get(OBJECT_NAMES_ATTRIBUTE, "[]")))
+    except (TypeError, ValueError):
+        object_names = ()
+    return ExrImage(rgb, spectra, wavelengths, attributes, chromaticities, object_id, object_names)
 
 
 def _float32(pixels: NDArray) -> NDArray[np.float32]:

@@ -70,6 +70,8 @@ def save_render(
             result.space,
             render_attributes(result, model, path),
             half=half,
+            object_id=result.object_id,
+            object_names=[obj.label for obj in result.scene.objects],
         )
         files.append(target)
     de = stats = None

@@ -251,7 +251,7 @@ def parse_object(
         )
     material = material_names.index(name)
     matrix = transform_matrix(t)
-    label = t.string("name") if t.has("name") else f"{kind} {where.rsplit('#', 1)[-1]}"
+    label = t.string("name") if t.has("name") else f"{kind} {where.rsplit('#', 1)[-1]} ({name})"
     if kind == "sphere":
         obj = Sphere(
             material,
