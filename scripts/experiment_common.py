@@ -6,8 +6,9 @@ truncated file). Only the public API of `spectral` is used.
 
 Stable interface (other experiments depend on it):
 
-- ``parse_args(description, default_out, argv) -> argparse.Namespace`` with ``--out``,
-  ``--small``, ``--workers``, ``--scheduler``, ``--quiet``;
+- ``parse_args(description, default_out, argv, extra=None) -> argparse.Namespace`` with
+  ``--out``, ``--small``, ``--workers``, ``--scheduler``, ``--quiet`` (``extra(parser)`` adds
+  an experiment's own options);
 - ``write_json(path, data)``; ``write_csv(path, header, rows)``;
 - ``figure_path(out_dir, name) -> Path``;
 - ``save_figure(fig, path, dpi)``; ``pyplot()``; ``print_table(header, rows)``.
@@ -20,7 +21,7 @@ import csv
 import json
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -43,13 +44,17 @@ __all__ = [
 
 
 def parse_args(
-    description: str, default_out: str | Path, argv: Sequence[str] | None = None
+    description: str,
+    default_out: str | Path,
+    argv: Sequence[str] | None = None,
+    extra: Callable[[argparse.ArgumentParser], None] | None = None,
 ) -> argparse.Namespace:
     """The common options of every experiment.
 
     ``--out DIR`` (default ``default_out``), ``--small`` (reduced size for CI),
     ``--workers N`` (local processes; default all cores), ``--scheduler ADDRESS`` (a Dask
     scheduler, e.g. ``tcp://host:8786``), ``--quiet`` (no progress bars or summary).
+    ``extra``, when given, is called with the parser to add an experiment's own options.
     """
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument(
@@ -75,6 +80,8 @@ def parse_args(
     parser.add_argument(
         "--quiet", action="store_true", help="no progress bars and no summary table"
     )
+    if extra is not None:
+        extra(parser)
     args = parser.parse_args(argv)
     if args.workers is not None and args.workers < 1:
         parser.error("--workers must be at least 1")
