@@ -86,6 +86,26 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     render.set_defaults(func=cmd_render)
 
+    compare = sub.add_parser("compare", help="colour difference of two renders (EXR)")
+    compare.add_argument("a", type=Path, help="first render: RGB EXR or spectral EXR")
+    compare.add_argument("b", type=Path, help="second render: RGB EXR or spectral EXR")
+    compare.add_argument(
+        "--out", type=Path, help="folder for difference.png, side_by_side.png and stats.json"
+    )
+    compare.add_argument(
+        "--space",
+        help="colour space of the comparison (default: the "
+        "renders'); spectral EXRs are projected into it",
+    )
+    compare.add_argument("--metric", choices=("de2000", "de76", "rmse"), default="de2000")
+    compare.add_argument(
+        "--mask",
+        type=Path,
+        help="mask image (PNG/EXR): 0 is left out, each other value is a region with its own row",
+    )
+    compare.add_argument("--json", action="store_true", help="print the report as JSON")
+    compare.set_defaults(func=cmd_compare)
+
     spectra = sub.add_parser("spectra", help="list, show and plot spectra")
     spectra_sub = spectra.add_subparsers(
         dest="spectra_command", required=True, metavar="SUBCOMMAND"
@@ -152,6 +172,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("spectral: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into head & co.
+        sys.stderr.close()
+        return 0
 
 
 # --- spectra ------------------------------------------------------------------------------
@@ -324,6 +347,42 @@ def _material_scene(scene, name: str | None):
         ) from None
     plastic = Material(name, diffuse, Spectrum.constant(0.2, scene.grid), diffuse)
     return scene.with_materials((*scene.materials, plastic))
+
+
+# --- compare ------------------------------------------------------------------------------
+
+
+def cmd_compare(args) -> int:
+    from .compare import METRIC_LABELS, compare_renders
+
+    report = compare_renders(args.a, args.b, args.out, args.space, args.metric, args.mask)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    s = report["stats"]
+    w, h = report["size"]
+    label = METRIC_LABELS[args.metric]
+    print(
+        f"{label} of {args.b} against {args.a}: {w}x{h}, {report['space']}, "
+        f"{report['pixels']} pixels"
+    )
+    print(
+        f"  mean {s['mean']:.3f}  median {s['median']:.3f}  p95 {s['p95']:.3f}  max {s['max']:.3f}"
+    )
+    print(
+        f"  share above 1: {s['share_above_1']:.1%}  above 2: {s['share_above_2']:.1%}  "
+        f"above 5: {s['share_above_5']:.1%}"
+    )
+    if report["regions"]:
+        print(f"  {'region':<28} {'pixels':>7} {'mean':>7} {'p95':>7} {'max':>7}")
+        for row in report["regions"]:
+            print(
+                f"  {row['name'][:28]:<28} {row['count']:7d} {row['mean']:7.3f} "
+                f"{row['p95']:7.3f} {row['max']:7.3f}"
+            )
+    if args.out:
+        print(f"wrote {args.out}/difference.png, side_by_side.png, stats.json")
+    return 0
 
 
 # --- demo ---------------------------------------------------------------------------------

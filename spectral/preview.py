@@ -83,6 +83,7 @@ def write_comparison_png(
     exposure_ev: float = 0.0,
     titles: Sequence[str] | None = None,
     max_delta_e: float | None = None,
+    label: str = DELTA_E_LABEL,
 ) -> None:
     """Side-by-side figure, written atomically as a PNG: each of ``panels`` (linear (H, W, 3)
     images of ``space``, e.g. [spectral, rgb]) as a display image at the same exposure, then
@@ -108,7 +109,7 @@ def write_comparison_png(
         raise SpectralError(
             f"{target}: ΔE map shape {de.shape}; expected ({height}, {width}) like the panels"
         )
-    names = _titles(target, titles, len(images))
+    names = _titles(target, titles, len(images), label)
     finite = de[np.isfinite(de)]
     if max_delta_e is None:
         max_delta_e = float(finite.max()) if finite.size and finite.max() > 0 else 1.0
@@ -147,7 +148,53 @@ def write_comparison_png(
         _frame(ax, names[-1])
         left += pw + PAD_PX
         bar = fig.colorbar(heat, cax=axes(left, COLOURBAR_PX))
-        bar.set_label(DELTA_E_LABEL)
+        bar.set_label(label)
+        with atomic_output(target) as tmp:
+            fig.savefig(tmp, format="png", dpi=DPI)
+    finally:
+        plt.close(fig)
+
+
+def write_heatmap_png(
+    path: str | Path,
+    values: ArrayLike,
+    label: str = DELTA_E_LABEL,
+    vmax: float | None = None,
+    title: str = "",
+) -> None:
+    """A per-pixel difference map (H, W) as a PNG with a labelled colour bar, atomically."""
+    target = _check_png(path)
+    data = np.asarray(values, dtype=np.float64)
+    if data.ndim != 2 or data.size == 0:
+        raise SpectralError(f"{target}: map shape {data.shape}; expected (height, width)")
+    finite = data[np.isfinite(data)]
+    if vmax is None:
+        vmax = float(finite.max()) if finite.size and finite.max() > 0 else 1.0
+    from .plots import pyplot
+
+    plt = pyplot()
+    height, width = data.shape
+    scale = _scale(height, width)
+    fig_w = width * scale + 2 * PAD_PX + COLOURBAR_PX + COLOURBAR_LABELS_PX
+    fig_h = height * scale + TITLE_PX + PAD_PX
+    fig = plt.figure(figsize=(fig_w / DPI, fig_h / DPI), dpi=DPI)
+    try:
+        ax = fig.add_axes(
+            (PAD_PX / fig_w, PAD_PX / fig_h, width * scale / fig_w, height * scale / fig_h)
+        )
+        heat = ax.imshow(
+            data, cmap="magma", vmin=0.0, vmax=vmax, interpolation="nearest", aspect="auto"
+        )
+        _frame(ax, title or label)
+        cax = fig.add_axes(
+            (
+                (2 * PAD_PX + width * scale) / fig_w,
+                PAD_PX / fig_h,
+                COLOURBAR_PX / fig_w,
+                height * scale / fig_h,
+            )
+        )
+        fig.colorbar(heat, cax=cax).set_label(label)
         with atomic_output(target) as tmp:
             fig.savefig(tmp, format="png", dpi=DPI)
     finally:
@@ -164,12 +211,14 @@ def _scale(height: int, width: int) -> int:
     return max(1, -(-MIN_PANEL_PX // max(height, width)))
 
 
-def _titles(target: Path, titles: Sequence[str] | None, count: int) -> list[str]:
+def _titles(
+    target: Path, titles: Sequence[str] | None, count: int, label: str = DELTA_E_LABEL
+) -> list[str]:
     if titles is None:
-        return [f"image {i + 1}" for i in range(count)] + [DELTA_E_LABEL]
+        return [f"image {i + 1}" for i in range(count)] + [label]
     titles = [str(t) for t in titles]
     if len(titles) == count:
-        return [*titles, DELTA_E_LABEL]
+        return [*titles, label]
     if len(titles) == count + 1:
         return titles
     raise SpectralError(
@@ -198,5 +247,6 @@ __all__ = [
     "comparison_size",
     "to_display_srgb",
     "write_comparison_png",
+    "write_heatmap_png",
     "write_png",
 ]

@@ -1,0 +1,152 @@
+"""`spectral compare` and the compare module: statistics against direct colour-science ΔE."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import spectral as sp
+from spectral.compare import compare_renders, load_render
+from spectral.errors import SpectralError
+
+
+@pytest.fixture(scope="module")
+def renders(tmp_path_factory):
+    """The two-lights scene at 48×32: both models, the spectral EXR, and an ACEScg render."""
+    folder = tmp_path_factory.mktemp("renders")
+    scene = sp.load_scene(sp.example_scene_path("two_lights"))
+    camera = scene.camera.with_resolution(48, 32)
+    result = sp.render(scene, keep_spectra=True, camera=camera, progress=False)
+    sp.save_render(result, folder / "shot.exr", spectral_exr=folder / "cube.exr")
+    aces = sp.render(scene, ("rgb",), space="ACEScg", camera=camera, progress=False)
+    sp.save_render(aces, folder / "aces.exr")
+    small = sp.render(scene, ("rgb",), camera=scene.camera.with_resolution(24, 16), progress=False)
+    sp.save_render(small, folder / "small.exr")
+    return folder, result
+
+
+def test_statistics_match_colour_science_delta_e(renders):
+    import colour
+
+    folder, result = renders
+    report = compare_renders(folder / "shot.spectral.exr", folder / "shot.rgb.exr")
+    white = np.array([0.3127, 0.3290])
+    # The exact inverse of the XYZ→RGB matrix the renders were projected with (colour's
+    # matrix_RGB_to_XYZ is derived from the primaries and differs in the 5th digit).
+    to_xyz = np.linalg.inv(colour.RGB_COLOURSPACES["sRGB"].matrix_XYZ_to_RGB)
+    lab = [
+        colour.XYZ_to_Lab(result.images[m].astype(np.float64) @ to_xyz.T, white)
+        for m in ("spectral", "rgb")
+    ]
+    de = np.asarray(colour.delta_E(lab[0], lab[1], method="CIE 2000")).ravel()
+    stats = report["stats"]
+    assert stats["mean"] == pytest.approx(de.mean(), rel=1e-5)
+    assert stats["median"] == pytest.approx(np.median(de), rel=1e-5)
+    assert stats["p95"] == pytest.approx(np.percentile(de, 95), rel=1e-5)
+    assert stats["max"] == pytest.approx(de.max(), rel=1e-5)
+    assert stats["share_above_2"] == pytest.approx(np.mean(de > 2))
+    assert stats["max"] > 5  # the blue LED on the cyan sphere: the models differ
+
+
+def test_per_object_rows_from_the_object_ids(renders):
+    folder, result = renders
+    report = compare_renders(folder / "shot.spectral.exr", folder / "shot.rgb.exr")
+    names = [row["name"] for row in report["regions"]]
+    assert names == [obj.label for obj in result.scene.objects]
+    assert sum(row["count"] for row in report["regions"]) == (result.object_id >= 0).sum()
+    cyan = next(row for row in report["regions"] if "cyan" in row["name"])
+    white = next(row for row in report["regions"] if "white" in row["name"])
+    assert cyan["mean"] > 3 * white["mean"]
+
+
+def test_a_spectral_exr_is_projected_to_the_spectral_models_image(renders):
+    folder, _ = renders
+    report = compare_renders(folder / "cube.exr", folder / "shot.spectral.exr")
+    assert report["stats"]["max"] < 1e-3
+    assert load_render(folder / "cube.exr").projected
+
+
+def test_mask_regions_and_outputs(renders, tmp_path):
+    folder, _ = renders
+    mask = np.zeros((32, 48), dtype=np.uint8)
+    mask[:, :24], mask[:, 24:] = 1, 2
+    Image.fromarray(mask).save(tmp_path / "mask.png")
+    out = tmp_path / "report"
+    report = compare_renders(
+        folder / "shot.spectral.exr",
+        folder / "shot.rgb.exr",
+        out,
+        mask=tmp_path / "mask.png",
+        metric="de76",
+    )
+    assert [row["id"] for row in report["regions"]] == [1, 2]
+    assert report["pixels"] == 32 * 48
+    saved = json.loads((out / "stats.json").read_text())
+    assert saved["metric"] == "de76" and saved["stats"] == report["stats"]
+    for name in ("difference.png", "side_by_side.png"):
+        assert Image.open(out / name).size[0] > 48
+
+
+def test_rmse_metric(renders):
+    folder, result = renders
+    report = compare_renders(folder / "shot.spectral.exr", folder / "shot.rgb.exr", metric="rmse")
+    diff = result.images["spectral"].astype(np.float64) - result.images["rgb"]
+    assert report["stats"]["mean"] == pytest.approx(
+        np.sqrt(np.mean(diff**2, axis=-1)).mean(), rel=1e-5
+    )
+
+
+def test_mismatched_size_and_space_are_clear_errors(renders):
+    folder, _ = renders
+    with pytest.raises(SpectralError, match="same size"):
+        compare_renders(folder / "shot.rgb.exr", folder / "small.exr")
+    with pytest.raises(SpectralError, match="(?i)acescg.*same space"):
+        compare_renders(folder / "shot.rgb.exr", folder / "aces.exr")
+
+
+def test_cli_compare_json_and_errors(renders, tmp_path):
+    folder, _ = renders
+    run = [sys.executable, "-m", "spectral", "compare"]
+    ok = subprocess.run(
+        [*run, str(folder / "shot.spectral.exr"), str(folder / "shot.rgb.exr"), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert ok.returncode == 0, ok.stderr
+    report = json.loads(ok.stdout)
+    assert set(report["stats"]) >= {
+        "mean",
+        "median",
+        "p95",
+        "max",
+        "share_above_1",
+        "share_above_2",
+        "share_above_5",
+    }
+    missing = subprocess.run(
+        [*run, str(tmp_path / "nope.exr"), str(folder / "shot.rgb.exr")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert missing.returncode == 2 and "nope.exr" in missing.stderr
+    sizes = subprocess.run(
+        [
+            *run,
+            str(folder / "shot.rgb.exr"),
+            str(folder / "small.exr"),
+            "--out",
+            str(tmp_path / "o"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert sizes.returncode == 2 and "same size" in sizes.stderr
+    assert not (tmp_path / "o").exists()
