@@ -105,7 +105,7 @@ def test_mismatched_size_and_space_are_clear_errors(renders):
     folder, _ = renders
     with pytest.raises(SpectralError, match="same size"):
         compare_renders(folder / "shot.rgb.exr", folder / "small.exr")
-    with pytest.raises(SpectralError, match="(?i)acescg.*same space"):
+    with pytest.raises(SpectralError, match=r"(?i)acescg.*same space"):
         compare_renders(folder / "shot.rgb.exr", folder / "aces.exr")
 
 
