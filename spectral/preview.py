@@ -21,6 +21,7 @@ DELTA_E_LABEL = "ΔE 2000"
 # Figure layout, in pixels (the figure is drawn at DPI dots per inch).
 DPI = 100
 MIN_PANEL_PX = 256  # small images are enlarged by a whole factor to at least this size
+MAX_PANEL_PX = 1024  # larger ones are shown every k-th pixel, to at most this size
 PAD_PX = 12
 TITLE_PX = 36
 COLOURBAR_PX = 16
@@ -68,6 +69,8 @@ def write_png(
 def comparison_size(height: int, width: int, panels: int) -> tuple[int, int]:
     """(height, width) in pixels of the comparison figure for images of height × width and
     ``panels`` image panels (the ΔE map comes in addition)."""
+    step = _shrink(height, width)
+    height, width = -(-height // step), -(-width // step)
     scale = _scale(height, width)
     ph, pw = height * scale, width * scale
     fig_w = PAD_PX + (panels + 1) * (pw + PAD_PX) + COLOURBAR_PX + COLOURBAR_LABELS_PX
@@ -91,7 +94,8 @@ def write_comparison_png(
     the map's maximum). ``titles``: one per panel, optionally one more for the map.
 
     Images are shown pixel for pixel (enlarged by a whole factor when smaller than
-    256 pixels); :func:`comparison_size` gives the figure's size.
+    256 pixels, every k-th pixel when larger than 1024); :func:`comparison_size` gives the
+    figure's size.
     """
     target = _check_png(path)
     if len(panels) == 0:
@@ -115,6 +119,11 @@ def write_comparison_png(
         max_delta_e = float(finite.max()) if finite.size and finite.max() > 0 else 1.0
     elif not np.isfinite(max_delta_e) or max_delta_e <= 0:
         raise SpectralError(f"{target}: max_delta_e {max_delta_e!r}; expected a number > 0")
+    step = _shrink(height, width)
+    if step > 1:  # keep big renders' figures to a viewable size (colour bar uses all pixels)
+        images = [image[::step, ::step] for image in images]
+        de = de[::step, ::step]
+        height, width = de.shape
     displays = [to_display_srgb(image, space, exposure_ev) for image in images]
 
     from .plots import pyplot
@@ -173,6 +182,8 @@ def write_heatmap_png(
     from .plots import pyplot
 
     plt = pyplot()
+    step = _shrink(*data.shape)
+    data = data[::step, ::step]
     height, width = data.shape
     scale = _scale(height, width)
     fig_w = width * scale + 2 * PAD_PX + COLOURBAR_PX + COLOURBAR_LABELS_PX
@@ -205,6 +216,10 @@ def _frame(ax, title: str) -> None:
     ax.set_xticks([])
     ax.set_yticks([])
     ax.set_title(title, fontsize=10)
+
+
+def _shrink(height: int, width: int) -> int:
+    return max(1, -(-max(height, width) // MAX_PANEL_PX))
 
 
 def _scale(height: int, width: int) -> int:
