@@ -25,7 +25,7 @@ from typing import Literal
 import numpy as np
 
 from .errors import SpectralError, suggest
-from .spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid, read_csv
+from .spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid, is_number_text, read_csv
 from .units import PLANCK_J_S, SPEED_OF_LIGHT_M_S
 
 Role = Literal["reflectance", "emission", "any"]
@@ -152,7 +152,7 @@ def resolve(
 
 def _resolve(name: str, grid: WavelengthGrid, role: Role, base_dir: Path | None) -> Spectrum:
     factor_text, star, rest = name.partition("*")
-    if star and _is_float(factor_text):
+    if star and is_number_text(factor_text):
         factor = _number(factor_text.strip(), name, "a scale factor")
         if factor < 0:
             raise SpectralError(f"spectrum {name!r}: a scale factor must not be negative")
@@ -178,14 +178,6 @@ def _resolve(name: str, grid: WavelengthGrid, role: Role, base_dir: Path | None)
         f"unknown spectrum {name!r}{suggest(name, choices)}; "
         "see 'spectral spectra list' for the names"
     )
-
-
-def _is_float(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def _named(spectrum: Spectrum, name: str) -> Spectrum:

@@ -294,7 +294,7 @@ def read_csv(
     if not rows:
         raise SpectralError(f"{path}: empty spectrum file; expected a header and rows")
     header_line, header = rows[0]
-    if len(header) != 2 or _is_number(header[0]):
+    if len(header) != 2 or is_number_text(header[0]):
         raise SpectralError(
             f"{path}:{header_line}: expected a header line such as 'wavelength_nm,value'"
         )
@@ -335,7 +335,8 @@ def read_csv(
         raise SpectralError(str(exc).replace(f"spectrum {str(path)!r}", str(path))) from None
 
 
-def _is_number(text: str) -> bool:
+def is_number_text(text: str) -> bool:
+    """Whether ``text`` parses as a float."""
     try:
         float(text)
     except ValueError:

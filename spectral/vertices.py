@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from .errors import SpectralError
 from .fileio import atomic_output
+from .spectrum import is_number_text
 
 TEXT_SUFFIXES = (".txt", ".xyz", ".csv")
 
@@ -92,16 +93,8 @@ def _raise_first_bad_line(path: Path, cleaned: str) -> None:
         try:
             [float(f) for f in fields]
         except ValueError:
-            bad = next(f for f in fields if not _is_float(f))
+            bad = next(f for f in fields if not is_number_text(f))
             raise SpectralError(f"{path}:{lineno}: {bad!r} is not a number") from None
-
-
-def _is_float(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def _read_ply(path: Path) -> NDArray[np.float64]:
