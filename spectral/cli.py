@@ -340,9 +340,12 @@ def _material_scene(scene, name: str | None):
     try:
         diffuse = resolve(name, scene.grid, role="reflectance")
     except SpectralError as exc:
+        from .errors import suggest
+
         names = ", ".join(repr(m.name) for m in scene.materials) or "none"
+        close = suggest(name, [m.name for m in scene.materials])
         raise SpectralError(
-            f"--material {name!r}: not a material of {scene.source} ({names}) and not a "
+            f"--material {name!r}{close}: not a material of {scene.source} ({names}) and not a "
             f"reflectance spectrum: {exc}"
         ) from None
     plastic = Material(name, diffuse, Spectrum.constant(0.2, scene.grid), diffuse)

@@ -1,0 +1,458 @@
+"""The command line end to end, run as a user runs it (a subprocess), error cases included,
+and the shipped spectra in a built wheel."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import zipfile
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import REPO, run_module, run_script, write_text
+from plyfile import PlyData
+
+from spectral import (
+    SurfacePoints,
+    default_scene,
+    delta_e,
+    load_scene,
+    read_vertices,
+    shade,
+)
+
+SCENE = """
+[settings]
+grid = "400:700:5"
+
+[[lights]]
+kind = "directional"
+spectrum = "cie:F11"
+direction = [1, 1, 2]
+
+[[lights]]
+kind = "point"
+spectrum = "cie:A"
+position = [0, 3, 3]
+attenuation = [1, 0.1, 0]
+
+[[materials]]
+name = "red"
+diffuse = "colorchecker:red"
+specular = 0.3
+exponent = 15
+
+[[materials]]
+name = "cyan"
+diffuse = "colorchecker:cyan"
+specular = 0.1
+"""
+
+
+@pytest.fixture
+def vertices(tmp_path):
+    rng = np.random.default_rng(2)
+    normals = rng.normal(size=(200, 3))
+    normals[:, 2] = np.abs(normals[:, 2])
+    lines = ["# x y z nx ny nz", ""]
+    for p, n in zip(rng.uniform(-1, 1, (200, 3)), normals, strict=True):
+        lines.append(" ".join(f"{v:.6f}" for v in (*p, *n)))
+    lines[5] = lines[5].replace(" ", ",")  # a comma-separated line among them
+    return write_text(tmp_path / "verts.txt", "\n".join(lines) + "\n")
+
+
+def ok(done: subprocess.CompletedProcess) -> subprocess.CompletedProcess:
+    assert done.returncode == 0, f"exit {done.returncode}\n{done.stdout}\n{done.stderr}"
+    return done
+
+
+def api_colours(vertex_file, scene, material=0, model="spectral", space=None):
+    positions, normals = read_vertices(vertex_file)
+    pts = SurfacePoints(positions, normals, np.full(len(normals), material, dtype=np.intp))
+    projection = scene.projection(space)
+    return projection.space.encode(shade(pts, scene, model, projection=projection)), projection
+
+
+# --- commands that work -------------------------------------------------------------------
+
+
+def test_help_of_every_command():
+    done = ok(run_module("--help"))
+    for command in ("demo", "spectra", "light", "shade"):
+        assert command in done.stdout
+    for args in (["shade", "--help"], ["light", "--help"], ["spectra", "show", "--help"]):
+        assert "usage:" in ok(run_module(*args)).stdout
+
+
+def test_spectra_list_from_another_folder(tmp_path):
+    for runner in (run_module, run_script):
+        out = ok(runner("spectra", "list", cwd=tmp_path)).stdout
+        for name in (
+            "cie:D65",
+            "cie:A",
+            "cie:FL11",
+            "blackbody:",
+            "mono:",
+            "led:",
+            "colorchecker:1 (dark skin)",
+            "constant:",
+            "gold",
+            "silver",
+            "copper",
+        ):
+            assert name in out, name
+
+
+def test_spectra_show_with_grid_and_plot(tmp_path):
+    png = tmp_path / "gold.png"
+    out = ok(run_module("spectra", "show", "gold", "--grid", "400:700:10", "--plot", png)).stdout
+    lines = out.splitlines()
+    assert lines[1] == "wavelength_nm,value"
+    rows = [line for line in lines if line[:1].isdigit()]
+    assert len(rows) == 31 and rows[0].startswith("400,") and rows[-1].startswith("700,")
+    assert float(rows[5].split(",")[1]) == pytest.approx(0.386, abs=1e-3)  # 450 nm
+    assert "# XYZ" in out and "# sRGB" in out and "#" in lines[-2]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    import matplotlib.image
+
+    image = matplotlib.image.imread(png)
+    assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["gold.png"]  # no temp file left
+
+
+def test_spectra_show_names():
+    out = ok(run_module("spectra", "show", "colorchecker:dark skin")).stdout
+    assert "colorchecker:dark skin" in out and "reflectance" in out
+    out = ok(run_module("spectra", "show", "cie:F2", "--grid", "400:700:1")).stdout
+    assert len([x for x in out.splitlines() if x[:1].isdigit()]) == 301
+
+
+def test_light_json():
+    for runner in (run_module, run_script):
+        data = json.loads(ok(runner("light", "mono:555", "--power", "1", "--json")).stdout)
+        for key in (
+            "radiant_flux_w",
+            "photon_flux_per_s",
+            "luminous_flux_lm",
+            "luminous_efficacy_lm_per_w",
+            "mean_photon_energy_j",
+            "range_nm",
+        ):
+            assert key in data, key
+        assert data["radiant_flux_w"] == 1.0
+        assert data["luminous_flux_lm"] == pytest.approx(683.0, rel=1e-12)
+        assert data["luminous_efficacy_lm_per_w"] == pytest.approx(683.0, rel=1e-12)
+        assert data["photon_flux_per_s"] == pytest.approx(2.7939e18, rel=1e-4)
+        assert data["mean_photon_energy_j"] == pytest.approx(6.62607015e-34 * 299792458 / 555e-9)
+        assert data["range_nm"] == [400.0, 700.0]
+
+
+def test_light_text_and_grid():
+    out = ok(run_module("light", "cie:D65", "--power", "10", "--grid", "360:780:5")).stdout
+    assert "within 360–780 nm" in out
+    assert "luminous efficacy" in out and "lm/W" in out and "photons/s" in out and " eV" in out
+    data = json.loads(ok(run_module("light", "cie:D65", "--power", "2", "--json")).stdout)
+    assert data["luminous_efficacy_lm_per_w"] == pytest.approx(247.9, abs=0.1)
+    assert data["luminous_flux_lm"] == pytest.approx(2 * 247.9, abs=0.2)
+
+
+def test_shade_default_scene_to_txt(tmp_path, vertices):
+    out = tmp_path / "out.txt"
+    done = ok(run_module("shade", vertices, "--out", out))
+    assert "wrote 200 vertices" in done.stdout
+    table = np.loadtxt(out)
+    assert table.shape == (200, 6)
+    expected, _ = api_colours(vertices, default_scene())
+    np.testing.assert_allclose(table[:, 3:], expected, rtol=6e-6, atol=1e-6)
+    np.testing.assert_allclose(table[:, :3], read_vertices(vertices)[0], atol=1e-6)
+
+
+def test_shade_formats(tmp_path, vertices):
+    expected, _ = api_colours(vertices, default_scene())
+    ok(run_module("shade", vertices, "--out", tmp_path / "o.csv"))
+    csv = np.loadtxt(tmp_path / "o.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(csv[:, 3:], expected, rtol=6e-6, atol=1e-6)
+    assert (tmp_path / "o.csv").read_text().startswith("x,y,z,r,g,b\n")
+    ok(run_module("shade", vertices, "--out", tmp_path / "o.xyz"))
+    np.testing.assert_allclose(np.loadtxt(tmp_path / "o.xyz")[:, 3:], expected, atol=1e-6)
+    # PLY defaults to 8-bit sRGB-encoded vertex colours
+    ok(run_module("shade", vertices, "--out", tmp_path / "o.ply"))
+    v = PlyData.read(str(tmp_path / "o.ply"))["vertex"]
+    assert len(v) == 200 and v["red"].dtype == np.uint8
+    srgb, _ = api_colours(vertices, default_scene(), space="srgb")
+    eight = np.round(np.clip(srgb, 0, 1) * 255)
+    np.testing.assert_array_equal(np.stack([v["red"], v["green"], v["blue"]], 1), eight)
+    # --format 8bit on text
+    ok(run_module("shade", vertices, "--out", tmp_path / "o8.txt", "--format", "8bit"))
+    np.testing.assert_array_equal(np.loadtxt(tmp_path / "o8.txt")[:, 3:], eight)
+
+
+def test_shade_compare(tmp_path, vertices):
+    out = tmp_path / "cmp.txt"
+    scene_file = write_text(tmp_path / "scene.toml", SCENE)
+    done = ok(run_module("shade", vertices, "--out", out, "--scene", scene_file, "--compare"))
+    assert "ΔE 2000 spectral vs RGB over 200 vertices" in done.stdout
+    stats = done.stdout.split("vertices:")[1].split()
+    assert stats[0] == "mean" and stats[2] == "p95" and stats[4] == "max"
+    mean, p95, top = float(stats[1]), float(stats[3]), float(stats[5])
+    table = np.loadtxt(out)
+    assert table.shape == (200, 7)
+    assert out.read_text().splitlines()[0] == "# x y z r g b delta_e2000"
+    scene = load_scene(scene_file)
+    spectral, projection = api_colours(vertices, scene)
+    rgb, _ = api_colours(vertices, scene, model="rgb")
+    de = delta_e(spectral, rgb, projection.space)
+    np.testing.assert_allclose(table[:, 6], de, atol=1e-4)
+    assert mean == pytest.approx(de.mean(), abs=1e-3)
+    assert p95 == pytest.approx(np.percentile(de, 95), abs=1e-3)
+    assert top == pytest.approx(de.max(), abs=1e-3)
+    assert 0 < mean <= p95 <= top  # F11 and A on a saturated red: the models differ
+
+
+def test_shade_scene_material_model_and_spaces(tmp_path, vertices):
+    scene_file = write_text(tmp_path / "scene.toml", SCENE)
+    scene = load_scene(scene_file)
+    cases = [
+        (["--material", "cyan"], {"material": 1}),
+        (["--model", "rgb"], {"model": "rgb"}),
+        (["--space", "xyz"], {"space": "xyz"}),
+        (["--space", "srgb"], {"space": "srgb"}),
+        (
+            ["--space", "ACEScg", "--material", "cyan", "--model", "rgb"],
+            {"space": "ACEScg", "material": 1, "model": "rgb"},
+        ),
+    ]
+    for k, (args, kwargs) in enumerate(cases):
+        out = tmp_path / f"o{k}.txt"
+        ok(run_module("shade", vertices, "--out", out, "--scene", scene_file, *args))
+        expected, _ = api_colours(vertices, scene, **kwargs)
+        np.testing.assert_allclose(
+            np.loadtxt(out)[:, 3:], expected, rtol=6e-6, atol=1e-6, err_msg=" ".join(args)
+        )
+    # the models and spaces really differ from each other
+    base = np.loadtxt(tmp_path / "o0.txt")[:, 3:]
+    assert np.abs(base - np.loadtxt(tmp_path / "o4.txt")[:, 3:]).max() > 1e-3
+
+
+def test_shade_material_as_spectrum_name(tmp_path, vertices):
+    out = tmp_path / "o.txt"
+    ok(
+        run_module(
+            "shade",
+            vertices,
+            "--out",
+            out,
+            "--material",
+            "colorchecker:cyan",
+            "--grid",
+            "400:700:1",
+        )
+    )
+    table = np.loadtxt(out)
+    assert table.shape == (200, 6) and table[:, 3:].max() > 0
+    # a cyan plastic reflects more blue than red under D65
+    assert np.median(table[:, 5] - table[:, 3]) > 0
+
+
+def test_shade_ply_input(tmp_path, vertices):
+    positions, normals = read_vertices(vertices)
+    from plyfile import PlyElement
+
+    vertex = np.empty(len(positions), dtype=[(n, "f4") for n in ("x", "y", "z", "nx", "ny", "nz")])
+    for i, n in enumerate(("x", "y", "z")):
+        vertex[n] = positions[:, i]
+        vertex["n" + n] = normals[:, i]
+    PlyData([PlyElement.describe(vertex, "vertex")]).write(str(tmp_path / "in.ply"))
+    ok(run_module("shade", tmp_path / "in.ply", "--out", tmp_path / "o.txt"))
+    expected, _ = api_colours(vertices, default_scene())
+    np.testing.assert_allclose(np.loadtxt(tmp_path / "o.txt")[:, 3:], expected, atol=2e-6)
+
+
+def test_demo_vertices(tmp_path):
+    done = ok(run_module("demo", "--vertices", "100", "--out", tmp_path / "demo", timeout=300))
+    out = done.stdout
+    for illuminant in ("cie:D65", "cie:A", "cie:F11"):
+        assert illuminant in out
+    line = next(x for x in out.splitlines() if x.startswith("cie:F11"))
+    assert float(line.split()[1]) > 1.0  # mean ΔE under F11
+    d65 = next(x for x in out.splitlines() if x.startswith("cie:D65"))
+    assert float(d65.split()[1]) < 0.01
+
+
+# --- bad input: status 2, a message naming the problem, no output left behind --------------
+
+
+BAD_CASES = {
+    "malformed line": ("0 0 0 0 0 1\n1 2 3 4 5\n", [], r"verts\.txt:2: expected 6 numbers"),
+    "nan": ("# c\n0 0 0 0 0 1\n\n0 nan 0 0 0 1\n", [], r"verts\.txt:4: NaN or infinite"),
+    "zero normal": ("0 0 0 0 0 1\n0 0 0 0 0 0\n", [], r"verts\.txt:2: zero-length normal"),
+    "unknown spectrum": (
+        None,
+        ["--material", "colorchecker:rde"],
+        "--material 'colorchecker:rde'.*did you mean 'red'",
+    ),
+    "unknown material": (
+        None,
+        ["--scene", "scene.toml", "--material", "rde"],
+        r"--material 'rde' \(did you mean 'red'\?\): not a material of "
+        "scene.toml",
+    ),
+    "unknown toml key": (
+        None,
+        ["--scene", "typo.toml"],
+        r"typo\.toml: \[\[lights\]\] #1: unknown key 'intensty' \(did you mean "
+        "'intensity'",
+    ),
+    "unknown light spectrum": (
+        None,
+        ["--scene", "badlight.toml"],
+        "badlight.toml: .*key 'spectrum': unknown CIE illuminant 'cie:D66' "
+        r"\(did you mean 'cie:D65'",
+    ),
+    "unwritable output": (
+        None,
+        ["--out", "missing-folder/out.txt"],
+        "out.txt: cannot write: folder .*missing-folder.* does not exist",
+    ),
+    "bad grid": (None, ["--grid", "400:700"], "grid '400:700': expected START:STOP:STEP"),
+    "grid outside observer": (None, ["--grid", "300:700:5"], "observer cie1931: data covers 360"),
+    "grid outside data": (None, ["--grid", "370:700:5"], "colorchecker.*data covers 380–780 nm"),
+    "unknown space": (None, ["--space", "srgbb"], "unknown colour space 'srgbb'"),
+    "unknown output format": (None, ["--out", "out.obj"], "unknown output format"),
+    "missing vertices": (None, ["--vertices-file", "nope.txt"], "no such vertex file"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_CASES))
+def test_shade_errors_exit_2_and_leave_nothing(tmp_path, case):
+    import re
+
+    text, args, pattern = BAD_CASES[case]
+    write_text(tmp_path / "verts.txt", text or "0 0 0 0 0 1\n1 1 1 0 1 1\n")
+    write_text(tmp_path / "scene.toml", SCENE)
+    write_text(tmp_path / "typo.toml", '[[lights]]\nkind = "ambient"\nintensty = 2\n')
+    write_text(
+        tmp_path / "badlight.toml",
+        '[[lights]]\nkind = "directional"\ndirection = [0, 0, 1]\nspectrum = "cie:D66"\n',
+    )
+    before = sorted(p.name for p in tmp_path.iterdir())
+    vertex_file = "verts.txt"
+    if "--vertices-file" in args:
+        vertex_file = args[1]
+        args = []
+    if "--out" not in args:
+        args = [*args, "--out", "out.txt"]
+    done = run_module("shade", vertex_file, *args, cwd=tmp_path)
+    assert done.returncode == 2, (done.stdout, done.stderr)
+    assert done.stderr.startswith("spectral: error: ")
+    assert re.search(pattern, done.stderr), done.stderr
+    assert "Traceback" not in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # no output, no temp files
+
+
+@pytest.mark.parametrize(
+    ("args", "pattern"),
+    [
+        (["spectra", "show", "cie:D66"], "did you mean 'cie:D65'"),
+        (["spectra", "show", "glod"], "did you mean 'gold'"),
+        (["spectra", "show", "cie:D65", "--grid", "200:700:5"], "data covers 300–780 nm"),
+        (["spectra", "show", "gold", "--grid", "400:700:7"], "whole number of steps"),
+        (["light", "colorchecker:3", "--power", "1"], "emission spectrum is expected"),
+        (["light", "cie:A", "--power", "-1"], "watts"),
+        (["light", "cie:A", "--power", "1", "--grid", "700:400:5"], "0 < start < stop"),
+    ],
+)
+def test_other_command_errors_exit_2(tmp_path, args, pattern):
+    import re
+
+    done = run_module(*args, cwd=tmp_path)
+    assert done.returncode == 2, (done.stdout, done.stderr)
+    assert re.search(pattern, done.stderr), done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_plot_to_missing_folder_leaves_nothing(tmp_path):
+    done = run_module("spectra", "show", "gold", "--plot", "nowhere/gold.png", cwd=tmp_path)
+    assert done.returncode == 2 and "does not exist" in done.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_usage_errors_exit_2():
+    done = run_module("shade")
+    assert done.returncode == 2 and "usage:" in done.stderr
+    assert run_module("light", "cie:A").returncode == 2  # --power is required
+
+
+# --- shipped spectra outside an editable install --------------------------------------------
+
+
+def _installed_files() -> list[str] | None:
+    """Files of the installed distribution when it is a regular (non-editable) install."""
+    try:
+        dist = metadata.distribution("spectral-phong")
+    except metadata.PackageNotFoundError:
+        return None
+    files = [str(f) for f in dist.files or []]
+    if not any(f.endswith("spectral/__init__.py") for f in files):
+        return None  # editable: the files live in the checkout
+    return files
+
+
+def test_shipped_spectra_are_in_the_wheel(tmp_path):
+    """The CSV spectra must reach a non-editable install. Builds the wheel when hatchling is
+    importable (offline, no build isolation); on a machine where the package was installed
+    from '.' (as CI does) also checks the installed files and runs the installed command
+    from another folder."""
+    checked = False
+    shipped = sorted(p.name for p in (REPO / "spectra").glob("*.csv"))
+    assert "gold.csv" in shipped
+    files = _installed_files()
+    if files is not None:
+        installed = sorted(
+            Path(f).name for f in files if "spectral/spectra/" in f.replace(os.sep, "/")
+        )
+        assert set(shipped) <= set(installed), installed
+        out = ok(run_script("spectra", "list", cwd=tmp_path)).stdout
+        assert "gold" in out and "site-packages" in out
+        checked = True
+    try:
+        import hatchling
+    except ImportError:
+        hatchling = None
+    if hatchling is not None:
+        done = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "pip",
+                "wheel",
+                "--no-deps",
+                "--no-build-isolation",
+                "-q",
+                "-w",
+                str(tmp_path / "dist"),
+                str(REPO),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=180,
+            env=dict(os.environ, PIP_NO_INDEX="1"),
+        )
+        assert done.returncode == 0, done.stderr
+        (wheel,) = (tmp_path / "dist").glob("spectral_phong-*.whl")
+        names = zipfile.ZipFile(wheel).namelist()
+        for csv in shipped:
+            assert f"spectral/spectra/{csv}" in names
+        entry = (
+            zipfile.ZipFile(wheel)
+            .read(next(n for n in names if n.endswith("entry_points.txt")))
+            .decode()
+        )
+        assert "spectral = spectral.cli:main" in entry
+        checked = True
+    if not checked:
+        pytest.skip("neither hatchling nor a non-editable install is available here")
