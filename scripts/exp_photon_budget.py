@@ -146,8 +146,7 @@ def figure(path: Path, table: list[sp.LightBudget], result, n: np.ndarray, snr: 
         (axes[1, 2], snr, "shot-noise SNR √(N·t)"),
     ):
         positive = values[values > 0]
-        cmap = plt.get_cmap("viridis").copy()
-        cmap.set_bad("black")
+        cmap = plt.get_cmap("viridis").with_extremes(bad="black")
         im = ax.imshow(
             np.ma.masked_less_equal(values, 0),
             cmap=cmap,
