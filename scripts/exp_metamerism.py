@@ -30,6 +30,7 @@ import experiment_common as common
 import numpy as np
 
 import spectral as sp
+from spectral.observer import xyz_to_lab
 
 NAME = "metamerism"
 REFERENCE = "cie:D65"
@@ -67,7 +68,7 @@ def lab_under(reflectance: sp.Spectrum, light: str) -> np.ndarray:
     illuminant = sp.resolve(light, reflectance.grid)
     xyz = sp.spectrum_to_xyz(reflectance, illuminant)
     white = sp.spectrum_to_xyz(sp.Spectrum.constant(1.0, reflectance.grid), illuminant)
-    return colour.XYZ_to_Lab(xyz, colour.XYZ_to_xy(white))
+    return xyz_to_lab(xyz, tuple(colour.XYZ_to_xy(white)))
 
 
 def colorimetric_delta_e(r1: sp.Spectrum, r2: sp.Spectrum, light: str) -> float:
