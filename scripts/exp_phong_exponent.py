@@ -241,8 +241,8 @@ def run(
         "lit_pixels": int(lit.sum()),
         "per_exponent": per_p,
         "headline": {
-            "label": "ΔE00 spectral vs RGB, mean over the sphere, p = 0 … 100",
-            "value": [per_p[p]["mean"] for p in exponents],
+            "label": f"sphere mean ΔE00 spectral vs RGB, p = {exponents[0]:g} / {exponents[-1]:g}",
+            "value": [per_p[exponents[0]]["mean"], per_p[exponents[-1]]["mean"]],
         },
     }
     common.write_csv(
