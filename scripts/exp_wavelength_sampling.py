@@ -115,10 +115,22 @@ def patch_reflectances(grid: sp.WavelengthGrid) -> list[sp.Spectrum]:
 
 
 def illuminant_on(name: str, grid: sp.WavelengthGrid) -> sp.Spectrum:
+    """The light on ``grid``; where the grid leaves the data (D65 and A stop at 780 nm,
+    F11 covers 380–780 nm), from the widest 1 nm grid the data covers, end values held."""
     try:
         return sp.resolve(name, grid, "emission")
-    except sp.SpectralError:  # outside the data's range: hold its end values
-        return sp.resolve(name, FULL_GRID, "emission").resample(grid, extrapolate="hold")
+    except sp.SpectralError:
+        pass
+    lows = sorted({grid.start, FULL_RANGE[0]})
+    highs = sorted({grid.stop, FULL_RANGE[1]}, reverse=True)
+    for low in lows:
+        for high in highs:
+            try:
+                source = sp.resolve(name, grid_of(low, high, grid.step), "emission")
+            except sp.SpectralError:
+                continue
+            return source.resample(grid, extrapolate="hold")
+    raise sp.SpectralError(f"{name}: no data within {FULL_GRID}")
 
 
 def patch_colours(illuminant: str, grid: sp.WavelengthGrid) -> np.ndarray:
