@@ -31,6 +31,9 @@ from .units import PLANCK_J_S, SPEED_OF_LIGHT_M_S
 Role = Literal["reflectance", "emission", "any"]
 BOLTZMANN_J_PER_K = 1.380649e-23  # exact, SI 2019
 LED_DEFAULT_FWHM_NM = 20.0
+# Ohno's (2005) LED shape S = (g + 2g⁵)/3, g = exp(-((λ-λ0)/Δλ)²), is half its peak where
+# g + 2g⁵ = 1.5 (g = 0.80861), so its full width at half maximum is 2·sqrt(-ln g)·Δλ.
+OHNO_FWHM_PER_WIDTH = 0.9218231196498559
 PREFIXES = ("cie", "blackbody", "mono", "led", "colorchecker", "constant")
 
 
@@ -222,7 +225,8 @@ def _resolve_family(
         if peak <= 0 or fwhm <= 0:
             raise SpectralError(f"spectrum {name!r}: peak and FWHM must be positive (nm)")
         shape = colour.SpectralShape(grid.start, grid.stop, grid.step)
-        sd = colour.colorimetry.sd_single_led_Ohno2005(peak, fwhm, shape=shape)
+        width = fwhm / OHNO_FWHM_PER_WIDTH  # so that the curve's FWHM is the one asked for
+        sd = colour.colorimetry.sd_single_led_Ohno2005(peak, width, shape=shape)
         return Spectrum(grid, sd.values, Quantity.RELATIVE, name)
     if family == "colorchecker":
         patches = colorchecker()

@@ -109,15 +109,14 @@ def test_mono_and_led_peaks():
     assert at(mono, 555) == pytest.approx(1 / 5) and mono.integrate() == pytest.approx(1)
     led = resolve("led:450", ONE_NM)
     assert led.grid.wavelengths[np.argmax(led.values)] == 450
-    # Ohno (2005): g = exp(-((λ-λ0)/Δλ)²), S = (g + 2g⁵)/3 with Δλ the given width; the
-    # curve's measured full width at half maximum is 0.92·Δλ (solve g + 2g⁵ = 1.5).
+    # Ohno (2005): g = exp(-((λ-λ0)/Δλ)²), S = (g + 2g⁵)/3; its FWHM is 2·sqrt(-ln g*)·Δλ
+    # with g* + 2g*⁵ = 1.5, and the name's width is that FWHM.
     g_half = brentq(lambda g: g + 2 * g**5 - 1.5, 0.5, 1.0)
-    ratio = 2 * np.sqrt(-np.log(g_half))
+    assert 2 * np.sqrt(-np.log(g_half)) == pytest.approx(0.9218, abs=1e-4)
     for width in (20.0, 40.0):
         led = resolve(f"led:450:{width:g}", WavelengthGrid(400, 700, 0.1))
         above = led.grid.wavelengths[led.values >= led.values.max() / 2]
-        assert above[-1] - above[0] == pytest.approx(ratio * width, abs=0.25)
-    assert ratio == pytest.approx(0.92, abs=0.005)
+        assert above[-1] - above[0] == pytest.approx(width, abs=0.25)
 
 
 def test_constant_takes_the_role():
