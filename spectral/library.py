@@ -25,7 +25,15 @@ from typing import Literal
 import numpy as np
 
 from .errors import SpectralError, suggest
-from .spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid, is_number_text, read_csv
+from .spectrum import (
+    DEFAULT_GRID,
+    Extrapolation,
+    Quantity,
+    Spectrum,
+    WavelengthGrid,
+    is_number_text,
+    read_csv,
+)
 from .units import PLANCK_J_S, SPEED_OF_LIGHT_M_S
 
 Role = Literal["reflectance", "emission", "any"]
@@ -87,8 +95,10 @@ def _illuminants_display() -> list[str]:
     return list(colour.SDS_ILLUMINANTS)
 
 
-def _from_colour(sd, grid: WavelengthGrid, quantity: Quantity, name: str) -> Spectrum:
-    return Spectrum.from_samples(sd.wavelengths, sd.values, grid, quantity, name)
+def _from_colour(
+    sd, grid: WavelengthGrid, quantity: Quantity, name: str, extrapolate: Extrapolation
+) -> Spectrum:
+    return Spectrum.from_samples(sd.wavelengths, sd.values, grid, quantity, name, extrapolate)
 
 
 def mono_line(wavelength_nm: float, grid: WavelengthGrid, name: str = "") -> Spectrum:
@@ -127,18 +137,20 @@ def resolve(
     grid: WavelengthGrid = DEFAULT_GRID,
     role: Role = "any",
     base_dir: Path | None = None,
+    extrapolate: Extrapolation = "error",
 ) -> Spectrum:
     """The spectrum called ``name`` (see the module docstring), on ``grid``.
 
     ``role`` says what the caller needs: a ``"reflectance"`` must be a reflectance in
     [0, 1]; an ``"emission"`` must be a light. Flat constants and CSV files whose header
     does not declare a quantity take the role's. Relative paths are looked up in
-    ``base_dir`` (a scene's folder) first.
+    ``base_dir`` (a scene's folder) first. ``extrapolate`` is the policy where ``grid``
+    leaves tabulated data: ``"error"`` (default), ``"hold"`` the end values, ``"zero"``.
     """
     if not isinstance(name, str) or not name.strip():
         raise SpectralError(f"spectrum name {name!r}: expected a non-empty string")
     name = name.strip()
-    spectrum = _resolve(name, grid, role, base_dir)
+    spectrum = _resolve(name, grid, role, base_dir, extrapolate)
     if role == "reflectance":
         if spectrum.quantity is not Quantity.REFLECTANCE:
             raise SpectralError(
@@ -153,29 +165,31 @@ def resolve(
     return spectrum
 
 
-def _resolve(name: str, grid: WavelengthGrid, role: Role, base_dir: Path | None) -> Spectrum:
+def _resolve(
+    name: str, grid: WavelengthGrid, role: Role, base_dir: Path | None, extrapolate: Extrapolation
+) -> Spectrum:
     factor_text, star, rest = name.partition("*")
     if star and is_number_text(factor_text):
         factor = _number(factor_text.strip(), name, "a scale factor")
         if factor < 0:
             raise SpectralError(f"spectrum {name!r}: a scale factor must not be negative")
-        inner = _resolve(rest.strip(), grid, role, base_dir)
+        inner = _resolve(rest.strip(), grid, role, base_dir, extrapolate)
         return Spectrum(grid, inner.values * factor, inner.quantity, name)
     default_quantity = Quantity.REFLECTANCE if role == "reflectance" else Quantity.RELATIVE
     prefix, sep, arg = name.partition(":")
     key = prefix.lower()
     if sep and key in PREFIXES:
-        return _resolve_family(key, arg.strip(), name, grid, default_quantity)
+        return _resolve_family(key, arg.strip(), name, grid, default_quantity, extrapolate)
     if name.lower().endswith(".csv") or "/" in name or "\\" in name:
         path = Path(name).expanduser()
         if not path.is_absolute() and base_dir is not None and (base_dir / path).exists():
             path = base_dir / path
         if not path.exists():
             raise SpectralError(f"spectrum file {name!r} does not exist")
-        return read_csv(path, grid, default_quantity)
+        return read_csv(path, grid, default_quantity, extrapolate)
     shipped = shipped_spectra()
     if name in shipped:
-        return _named(read_csv(shipped[name], grid, default_quantity), name)
+        return _named(read_csv(shipped[name], grid, default_quantity, extrapolate), name)
     choices = [*shipped, *(f"{p}:" for p in PREFIXES), *(f"cie:{n}" for n in _illuminants())]
     raise SpectralError(
         f"unknown spectrum {name!r}{suggest(name, choices)}; "
@@ -198,7 +212,12 @@ def _number(arg: str, name: str, what: str) -> float:
 
 
 def _resolve_family(
-    family: str, arg: str, name: str, grid: WavelengthGrid, default_quantity: Quantity
+    family: str,
+    arg: str,
+    name: str,
+    grid: WavelengthGrid,
+    default_quantity: Quantity,
+    extrapolate: Extrapolation,
 ) -> Spectrum:
     from ._colour import colorchecker, colour
 
@@ -212,7 +231,7 @@ def _resolve_family(
                 "see 'spectral spectra list'"
             )
         sd = colour.SDS_ILLUMINANTS[names[key]]
-        return _from_colour(sd, grid, Quantity.RELATIVE, f"cie:{arg}")
+        return _from_colour(sd, grid, Quantity.RELATIVE, f"cie:{arg}", extrapolate)
     if family == "blackbody":
         temperature = _number(arg, name, "a temperature in kelvin")
         return _named(blackbody(temperature, grid), name)
@@ -246,7 +265,9 @@ def _resolve_family(
                     f"unknown ColorChecker patch {name!r}{suggest(arg, patch_names)}; "
                     "use 1–24 or a name from 'spectral spectra list'"
                 )
-        return _from_colour(patches[patch], grid, Quantity.REFLECTANCE, f"colorchecker:{patch}")
+        return _from_colour(
+            patches[patch], grid, Quantity.REFLECTANCE, f"colorchecker:{patch}", extrapolate
+        )
     if family == "constant":
         value = _number(arg, name, "a number")
         if value < 0:

@@ -6,6 +6,7 @@ Tables and keys (unknown keys are errors, so typos are never silently ignored)::
     [settings]    grid = {start = 400, stop = 700, step = 5} (or "400:700:5")
                   observer = "cie1931" | "cie1964"; space = "srgb-linear"
                   shading = "classic" | "physical"; shadows = false
+                  extrapolate = "error" | "hold" | "zero"  (where the grid leaves data)
                   background = "black" | [r, g, b] | SPECTRUM (a reflectance is seen under
                                the space's white at luminance 1; an emission is scaled to
                                luminance 1)
@@ -63,6 +64,8 @@ class Settings:
     space: str = "srgb-linear"
     shading: Shading = "classic"
     shadows: bool = False
+    extrapolate: str = "error"
+    """Where the grid leaves a spectrum's data: "error", "hold" the end values, or "zero"."""
     """Cast shadow rays (the classic model has none)."""
 
 
@@ -243,10 +246,10 @@ def _background(
     if not isinstance(value, str):
         raise st.error("background", f'expected "black", [r, g, b] or a spectrum, found {value!r}')
     try:  # flat constants and undeclared CSVs are read as reflectances here
-        reflectance = resolve(value, grid, "reflectance", base_dir)
+        reflectance = resolve(value, grid, "reflectance", base_dir, settings.extrapolate)
         return (reflectance * white).scaled(1.0, Quantity.RELATIVE), None
     except SpectralError:
-        spectrum = _spectrum_value(st, "background", value, grid, "emission", base_dir)
+        spectrum = _spectrum_value(st, "background", value, settings, "emission", base_dir)
     y = projection.xyz(spectrum.values)[1]
     if y <= 0:
         raise st.error("background", f"{value!r} has no luminance on the grid {grid}")
@@ -279,14 +282,15 @@ def _settings(st: Table) -> Settings:
         raise st.error("space", str(exc)) from None
     shading = st.string("shading", "classic", ("classic", "physical"))
     shadows = boolean(st, "shadows", False)
-    return Settings(grid, observer, space, shading, shadows)  # type: ignore[arg-type]
+    extrapolate = st.string("extrapolate", "error", ("error", "hold", "zero"))
+    return Settings(grid, observer, space, shading, shadows, extrapolate)  # type: ignore[arg-type]
 
 
 def _spectrum_value(
-    t: Table, key: str, value: Any, grid: WavelengthGrid, role: str, base_dir: Path | None
+    t: Table, key: str, value: Any, settings: Settings, role: str, base_dir: Path | None
 ) -> Spectrum:
     try:
-        return resolve(value, grid, role, base_dir)  # type: ignore[arg-type]
+        return resolve(value, settings.grid, role, base_dir, settings.extrapolate)  # type: ignore[arg-type]
     except SpectralError as exc:
         raise t.error(key, str(exc)) from None
 
@@ -321,7 +325,7 @@ def _light(t: Table, settings: Settings, projection: Projection, base_dir) -> Li
             shape = Spectrum(grid, np.zeros(grid.count), Quantity.RELATIVE)
         shape = Spectrum(grid, shape.values, Quantity.RELATIVE, f"rgb:{list(rgb)}")
     elif isinstance(raw, str):
-        shape = _spectrum_value(t, "spectrum", raw, grid, "emission", base_dir)
+        shape = _spectrum_value(t, "spectrum", raw, settings, "emission", base_dir)
     else:
         raise t.error("spectrum", f"expected a spectrum name or [r, g, b], found {raw!r}")
 
@@ -396,7 +400,7 @@ def _coefficient(
             raise t.error(key, f"expected a reflectance in [0, 1], found {value}")
         return Spectrum.constant(value, grid), None
     if isinstance(value, str):
-        return _spectrum_value(t, key, value, grid, "reflectance", base_dir), None
+        return _spectrum_value(t, key, value, settings, "reflectance", base_dir), None
     raise t.error(key, f"expected a spectrum name, a number or [r, g, b], found {value!r}")
 
 

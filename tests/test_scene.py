@@ -343,3 +343,20 @@ def test_load_scene_file_errors(tmp_path):
     assert "'exponet'" in str(info.value) and "did you mean 'exponent'" in str(info.value)
     with pytest.raises(SpectralError, match="unknown material 'rde' \\(did you mean 'red'"):
         load_scene(write_text(tmp_path / "g.toml", GOOD)).material_index("rde")
+
+
+def test_extrapolate_setting_lets_a_scene_use_the_full_cie_range():
+    from spectral.scene import scene_from_dict
+
+    data = {
+        "settings": {"grid": "360:830:5", "extrapolate": "hold"},
+        "lights": [{"kind": "directional", "spectrum": "cie:F11", "direction": [0, 0, 1]}],
+        "materials": [{"name": "c", "diffuse": "colorchecker:cyan"}],
+    }
+    scene = scene_from_dict(data)
+    cyan = scene.materials[0].diffuse.values
+    # ColorChecker data covers 380–780 nm: held constant beyond (first 5 samples = 380's).
+    assert np.all(cyan[:5] == cyan[4]) and np.all(cyan[-11:] == cyan[-11])
+    data["settings"]["extrapolate"] = "error"
+    with pytest.raises(SpectralError, match=r"380–780 nm.*extrapolate"):
+        scene_from_dict(data)
