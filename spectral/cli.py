@@ -253,7 +253,10 @@ def cmd_light(args) -> int:
         print(json.dumps(data, indent=2))
         return 0
     lo, hi = budget.range_nm
-    print(f"{budget.name}: {args.power:g} W within {lo:g}–{hi:g} nm (grid {grid})")
+    print(
+        f"{budget.name}: {args.power:g} W within {lo:g}–{hi:g} nm (grid {grid}; sums Σ·Δλ "
+        "over the grid samples, as CIE 15)"
+    )
     print(f"  radiant flux        {budget.radiant_flux_w:.6g} W")
     print(f"  photon flux         {budget.photon_flux_per_s:.6e} photons/s")
     print(f"  luminous flux       {budget.luminous_flux_lm:.6g} lm")
