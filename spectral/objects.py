@@ -49,6 +49,10 @@ class SceneObject:
     def __post_init__(self) -> None:
         self.inverse = np.linalg.inv(self.matrix)
         self.identity = bool(np.allclose(self.matrix, np.eye(4)))
+        # (M⁻¹)ᵀ's linear part, C-contiguous: ``x @ to_local`` goes through BLAS, whereas the
+        # strided view ``inverse[:3, :3].T`` takes numpy's generic matmul loop (~10-100×
+        # slower on a tile of rays). Same values.
+        self.to_local = np.ascontiguousarray(self.inverse[:3, :3].T)
 
     def intersect(
         self, o: NDArray[np.float64], d: NDArray[np.float64], t_min: float
@@ -58,8 +62,8 @@ class SceneObject:
         shapes)."""
         if self.identity:
             return self.local_t(o, d, t_min)
-        lo = o @ self.inverse[:3, :3].T + self.inverse[:3, 3]
-        ld = d @ self.inverse[:3, :3].T
+        lo = o @ self.to_local + self.inverse[:3, 3]
+        ld = d @ self.to_local
         return self.local_t(lo, ld, t_min)
 
     def normals(self, o, d, t, aux=None) -> NDArray[np.float64]:
@@ -67,8 +71,8 @@ class SceneObject:
         :meth:`intersect`, for the same rays)."""
         if self.identity:
             return self.local_normals(o + t[:, None] * d)
-        lo = o @ self.inverse[:3, :3].T + self.inverse[:3, 3]
-        ld = d @ self.inverse[:3, :3].T
+        lo = o @ self.to_local + self.inverse[:3, 3]
+        ld = d @ self.to_local
         local = self.local_normals(lo + t[:, None] * ld)
         return _normalise(local @ self.inverse[:3, :3])  # (M⁻¹)ᵀ n, row-vector form
 

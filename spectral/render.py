@@ -92,12 +92,19 @@ def trace(scene: Scene, origins, directions, eps: float) -> Hits:
 def occluded(scene: Scene, origins, directions, t_max) -> NDArray[np.bool_]:
     """True where a ray o + t·d meets any object with 0 < t < t_max."""
     blocked = np.zeros(len(origins), dtype=bool)
+    # The rays not yet blocked, compacted only when an object blocks some (gathering every
+    # ray's origin and direction again for every object cost as much as the intersections).
+    todo = np.arange(len(origins))
+    o, d, t_max_todo = origins, directions, t_max
     for obj in scene.objects:
-        todo = ~blocked
-        if not todo.any():
+        if not len(todo):
             break
-        t, _ = obj.intersect(origins[todo], directions[todo], 0.0)
-        blocked[todo] = t < t_max[todo]
+        t, _ = obj.intersect(o, d, 0.0)
+        hit = t < t_max_todo
+        if hit.any():
+            blocked[todo[hit]] = True
+            keep = ~hit
+            todo, o, d, t_max_todo = todo[keep], o[keep], d[keep], t_max_todo[keep]
     return blocked
 
 
