@@ -25,7 +25,7 @@ from .observer import (
 )
 from .photometry import LightBudget, light_budget, spectral_power
 from .preview import to_display_srgb, write_comparison_png, write_png
-from .render import RenderResult, render
+from .renderer import RenderResult, render
 from .scene import Light, Material, Scene, default_scene, load_scene, scene_from_dict
 from .shading import (
     SurfacePoints,

@@ -414,7 +414,7 @@ def cmd_render(args) -> int:
     from .fileio import probe_writable
     from .image import model_outputs, save_render
     from .observer import colour_space
-    from .render import render
+    from .renderer import render
     from .scene import load_scene
 
     models = ("spectral", "rgb") if args.model == "both" else (args.model,)

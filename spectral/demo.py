@@ -137,7 +137,7 @@ def image_demo(
     a spectral EXR, and a comparison PNG (spectral | RGB | ΔE 2000) per illuminant; print
     and return the ΔE statistics per illuminant."""
     from .image import save_render
-    from .render import render
+    from .renderer import render
 
     out_dir.mkdir(parents=True, exist_ok=True)
     scene_path = example_scene_path("colorchecker")

@@ -14,7 +14,7 @@ from .errors import SpectralError
 from .exr import write_rgb_exr, write_spectral_exr
 from .observer import delta_e
 from .preview import write_comparison_png, write_png
-from .render import RenderResult
+from .renderer import RenderResult
 
 
 def render_attributes(result: RenderResult, model: str, path: str) -> dict[str, str]:

@@ -11,7 +11,7 @@ import pytest
 from spectral.demo import example_scene_names, example_scene_path
 from spectral.errors import SpectralError
 from spectral.observer import delta_e
-from spectral.render import render
+from spectral.renderer import render
 from spectral.scene import load_scene, scene_from_dict
 
 
