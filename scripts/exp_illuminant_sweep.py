@@ -77,10 +77,6 @@ def shade_patches(task: tuple[str, tuple[int, ...]]) -> dict:
     }
 
 
-def patch_names(patches: tuple[int, ...]) -> list[str]:
-    return [sp.resolve(f"colorchecker:{k}").name.split(":", 1)[1] for k in patches]
-
-
 def bar_figure(path: Path, de: np.ndarray, names: list[str], illuminants: list[str]) -> None:
     plt = common.pyplot()
     n_patch, n_ill = de.shape
@@ -131,16 +127,16 @@ def run(
     out_dir.mkdir(parents=True, exist_ok=True)
     illuminants = list(SMALL_ILLUMINANTS if small else ILLUMINANTS)
     patches = PATCHES
-    results = sp.run_sweep(
+    results = common.run_sweep(
         shade_patches,
         [(ill, patches) for ill in illuminants],
-        workers=workers,
-        scheduler=scheduler,
-        progress=progress,
-        desc="illuminants",
+        workers,
+        scheduler,
+        progress,
+        "illuminants",
     )
     de = np.stack([r["delta_e"] for r in results], axis=1)  # (patch, illuminant)
-    names = patch_names(patches)
+    names = [common.colorchecker_name(k) for k in patches]
     i, j = np.unravel_index(int(np.argmax(de)), de.shape)
     summary = {
         "experiment": NAME,
@@ -183,22 +179,22 @@ def run(
     return summary
 
 
+def report(summary: dict) -> None:
+    """Print the per-illuminant table and the worst patch."""
+    rows = [
+        [ill, s["mean"], s["max"], f"{s['worst_patch']} {s['worst_patch_name']}"]
+        for ill, s in summary["per_illuminant"].items()
+    ]
+    common.print_table(["illuminant", "mean ΔE00", "max ΔE00", "worst patch"], rows)
+    w = summary["worst"]
+    print(
+        f"worst: patch {w['patch']} ({w['patch_name']}) under {w['illuminant']}, "
+        f"ΔE 2000 = {w['delta_e']:.2f}"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = common.parse_args(__doc__.splitlines()[0], f"out/{NAME}", argv)
-    summary = run(args.out, args.small, args.workers, args.scheduler, False if args.quiet else None)
-    if not args.quiet:
-        rows = [
-            [ill, s["mean"], s["max"], f"{s['worst_patch']} {s['worst_patch_name']}"]
-            for ill, s in summary["per_illuminant"].items()
-        ]
-        common.print_table(["illuminant", "mean ΔE00", "max ΔE00", "worst patch"], rows)
-        w = summary["worst"]
-        print(
-            f"worst: patch {w['patch']} ({w['patch_name']}) under {w['illuminant']}, "
-            f"ΔE 2000 = {w['delta_e']:.2f}"
-        )
-        print(f"results in {args.out}/")
-    return 0
+    return common.experiment_main(__doc__, NAME, run, report, argv)
 
 
 if __name__ == "__main__":

@@ -27,12 +27,10 @@ Writes ``contact_sheet.png``, ``metal_plastic.csv`` and ``metal_plastic.json``.
 
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 
 import experiment_common as common
-import numpy as np
 
 import spectral as sp
 
@@ -70,82 +68,22 @@ def materials() -> list[dict]:
 
 
 def highlight_geometry(resolution: int) -> dict:
-    """The light direction that puts the highlight (e·r = 1) on a pixel centre: the normal
-    h of the pixel k columns left of and k rows above the centre, and l = 2(h·e)h − e."""
-    delta = VIEW_WIDTH / resolution
-    k = round(HIGHLIGHT_OFFSET * RADIUS / delta)
-    hx, hy = -k * delta / RADIUS, k * delta / RADIUS
-    h = np.array([hx, hy, math.sqrt(1.0 - hx * hx - hy * hy)])
-    light = 2.0 * h[2] * h - np.array([0.0, 0.0, 1.0])
-    centre = (resolution - 1) // 2
-    return {
-        "pixel_size": delta,
-        "highlight_pixel": [centre - k, centre - k],  # (row, column)
-        "highlight_normal": h.tolist(),
-        "light_direction": (light / np.linalg.norm(light)).tolist(),
-        "n_dot_l_at_highlight": float(h @ light),
-    }
+    """The light direction that puts the highlight (e·r = 1) on a pixel centre
+    (``experiment_common.highlight_geometry`` for this sphere and view)."""
+    return common.highlight_geometry(resolution, VIEW_WIDTH, RADIUS, HIGHLIGHT_OFFSET)
 
 
 def sphere_scene(material: dict, illuminant: str, resolution: int) -> dict:
-    """The TOML-shaped scene of one variant."""
-    geometry = highlight_geometry(resolution)
-    return {
-        "settings": {"shading": "classic", "space": "srgb-linear", "shadows": False},
-        "camera": {
-            "kind": "orthographic",
-            "position": [0.0, 0.0, 5.0],
-            "look_at": [0.0, 0.0, 0.0],
-            "up": [0.0, 1.0, 0.0],
-            "width": VIEW_WIDTH,
-            "resolution": [resolution, resolution],
-        },
-        "lights": [
-            {
-                "kind": "directional",
-                "spectrum": illuminant,
-                "direction": geometry["light_direction"],
-                "intensity": 1.0,
-            },
-            {"kind": "ambient", "spectrum": illuminant, "intensity": AMBIENT},
-        ],
-        "materials": [material],
-        "objects": [
-            {
-                "kind": "sphere",
-                "center": [0.0, 0.0, 0.0],
-                "radius": RADIUS,
-                "material": material["name"],
-            }
-        ],
-    }
-
-
-# --- sweep task (module level: picklable) --------------------------------------------------
-
-
-def render_variant(task: dict) -> dict:
-    """One sweep task: render a scene dict with both models."""
-    scene = sp.scene_from_dict(task["scene"], f"<{NAME} {task['key']}>")
-    result = sp.render(scene, ("spectral", "rgb"), progress=False)
-    return {
-        "key": task["key"],
-        "spectral": result.images["spectral"].astype(np.float64),
-        "rgb": result.images["rgb"].astype(np.float64),
-        "object_id": result.object_id,
-        "seconds": result.seconds,
-    }
-
-
-def sweep(func, items, workers, scheduler, progress, desc):
-    """``sp.run_sweep``; on a Dask cluster this module travels by value (scripts/ is not a
-    package the workers could import)."""
-    if scheduler is not None and __name__ != "__main__":
-        import cloudpickle
-
-        cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    return sp.run_sweep(
-        func, items, workers=workers, scheduler=scheduler, progress=progress, desc=desc
+    """The TOML-shaped scene of one variant: the sphere made of ``material`` under
+    ``illuminant``."""
+    return common.sphere_scene(
+        material,
+        illuminant,
+        resolution,
+        ambient=AMBIENT,
+        view_width=VIEW_WIDTH,
+        radius=RADIUS,
+        highlight_offset=HIGHLIGHT_OFFSET,
     )
 
 
@@ -166,16 +104,16 @@ def contact_sheet(path: Path, renders: dict, stats: dict, names: list[str], de_m
             ax = axes[i][j]
             r = renders[(name, ill)]["full"]
             if kind == "ΔE":
-                de = np.where(r["object_id"] >= 0, sp.delta_e(r["spectral"], r["rgb"], space), 0)
+                de = common.delta_e_map(r["spectral"], r["rgb"], r["object_id"] >= 0, space)
                 heat = ax.imshow(de, cmap="magma", vmin=0, vmax=de_max, interpolation="nearest")
+                ax.set_xticks([])
+                ax.set_yticks([])
                 s = stats[(name, ill)]
                 ax.set_xlabel(
                     f"mean {s['mean']:.2f}, highlight {s['delta_e_at_highlight']:.2f}", fontsize=7
                 )
             else:
-                ax.imshow(sp.to_display_srgb(r[kind], space), interpolation="nearest")
-            ax.set_xticks([])
-            ax.set_yticks([])
+                common.image_panel(ax, r[kind], space)
             if i == 0:
                 ax.set_title(name, fontsize=10)
             if j == 0:
@@ -208,14 +146,13 @@ def run(
     tasks = []
     for m in mats:
         for ill in ILLUMINANTS:
-            tasks.append(
-                {"key": (m["name"], ill, "full"), "scene": sphere_scene(m, ill, resolution)}
-            )
-            bare = {**m, "specular": 0.0}
-            tasks.append(
-                {"key": (m["name"], ill, "diffuse"), "scene": sphere_scene(bare, ill, resolution)}
-            )
-    results = sweep(render_variant, tasks, workers, scheduler, progress, "materials")
+            for part, material in (("full", m), ("diffuse", {**m, "specular": 0.0})):
+                key = (m["name"], ill, part)
+                scene = sphere_scene(material, ill, resolution)
+                tasks.append({"key": key, "source": f"<{NAME} {key}>", "scene": scene})
+    results = common.run_sweep(
+        common.render_both_models, tasks, workers, scheduler, progress, "materials"
+    )
     renders: dict = {}
     for r in results:
         name, ill, part = r["key"]
@@ -230,7 +167,7 @@ def run(
         for ill in ILLUMINANTS:
             full, bare = renders[(name, ill)]["full"], renders[(name, ill)]["diffuse"]
             sphere = full["object_id"] >= 0
-            de = sp.delta_e(full["spectral"], full["rgb"], space)
+            de = common.delta_e_map(full["spectral"], full["rgb"], sphere, space)
             entry = {"material": name, "illuminant": ill}
             entry.update(sp.DeltaEStats.of(de[sphere]).as_dict())
             entry["delta_e_at_highlight"] = float(de[hr, hc])
@@ -308,26 +245,26 @@ def run(
     return summary
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = common.parse_args(__doc__.splitlines()[0], f"out/{NAME}", argv)
-    summary = run(args.out, args.small, args.workers, args.scheduler, False if args.quiet else None)
-    if not args.quiet:
-        header = ["material", "illuminant", "mean ΔE00", "max", "at highlight", "specular term"]
-        table = [
-            [
-                v["material"],
-                v["illuminant"],
-                v["mean"],
-                v["max"],
-                v["delta_e_at_highlight"],
-                v["specular_delta_e"],
-            ]
-            for v in summary["variants"].values()
+def report(summary: dict) -> None:
+    """Print the per-variant table and the headline."""
+    header = ["material", "illuminant", "mean ΔE00", "max", "at highlight", "specular term"]
+    table = [
+        [
+            v["material"],
+            v["illuminant"],
+            v["mean"],
+            v["max"],
+            v["delta_e_at_highlight"],
+            v["specular_delta_e"],
         ]
-        common.print_table(header, table)
-        print(f"{summary['headline']['label']}: {summary['headline']['value']:.4g}")
-        print(f"results in {args.out}/")
-    return 0
+        for v in summary["variants"].values()
+    ]
+    common.print_table(header, table)
+    print(common.headline_text(summary["headline"]))
+
+
+def main(argv: list[str] | None = None) -> int:
+    return common.experiment_main(__doc__, NAME, run, report, argv)
 
 
 if __name__ == "__main__":

@@ -112,7 +112,7 @@ def find_pair(patches: tuple[int, ...]) -> dict:
                         best = {
                             "delta_e": de,
                             "patch": k,
-                            "patch_name": r1.name.split(":", 1)[1],
+                            "patch_name": common.colorchecker_name(k),
                             "centre_nm": centre,
                             "sigma_nm": width,
                             "scale": s * sign,
@@ -131,13 +131,7 @@ def sphere_scene(light: str, r1_csv: str, r2_csv: str, width_px: int) -> sp.Scen
     return sp.scene_from_dict(
         {
             "settings": {"shading": "classic", "space": "srgb-linear"},
-            "camera": {
-                "kind": "orthographic",
-                "position": [0.0, 0.0, 5.0],
-                "look_at": [0.0, 0.0, 0.0],
-                "width": 4.8,
-                "resolution": [width_px, width_px // 2],
-            },
+            "camera": common.orthographic_camera(4.8, (width_px, width_px // 2)),
             "lights": [
                 {"kind": "directional", "spectrum": light, "direction": [-1.0, 1.0, 1.5]},
                 {"kind": "ambient", "spectrum": light, "intensity": 0.1},
@@ -161,11 +155,10 @@ def render_pair(task: tuple[str, str, str, int]) -> dict:
     result = sp.render(sphere_scene(light, r1_csv, r2_csv, width_px), progress=False)
     half = width_px // 2
     hit = (result.object_id[:, :half] == 0) & (result.object_id[:, half:] == 1)
-    out = {"light": light, "images": {}}
+    out = {"light": light, "space": result.space, "images": result.images}
     for model, image in result.images.items():
-        de = sp.delta_e(image[:, :half][hit], image[:, half:][hit], result.space)
-        out[model] = {"mean": float(de.mean()), "max": float(de.max())}
-        out["images"][model] = sp.to_display_srgb(image, result.space)
+        de = common.delta_e_stats(image[:, :half], image[:, half:], hit, result.space)
+        out[model] = {"mean": de["mean"], "max": de["max"]}
     return out
 
 
@@ -210,9 +203,7 @@ def figure(path: Path, pair: dict, rows: list[dict], renders: list[dict]) -> Non
     for j, (row, rendered) in enumerate(zip(rows, renders, strict=True)):
         for i, model in enumerate(("spectral", "rgb")):
             a = fig.add_subplot(grid[1 + i, j])
-            a.imshow(rendered["images"][model], interpolation="nearest")
-            a.set_xticks([])
-            a.set_yticks([])
+            common.image_panel(a, rendered["images"][model], rendered["space"])
             de = row[f"render_delta_e_{model}"]
             a.set_title(f"{row['light']}, {model} model\nΔE00 R1|R2 = {de:.2f}", fontsize=9)
     fig.tight_layout()
@@ -237,13 +228,13 @@ def run(
     write_spectrum_csv(r1_csv, r1.values)
     write_spectrum_csv(r2_csv, r2.values)
     width_px = 120 if small else 320
-    renders = sp.run_sweep(
+    renders = common.run_sweep(
         render_pair,
         [(light, str(r1_csv.resolve()), str(r2_csv.resolve()), width_px) for light in LIGHTS],
-        workers=workers,
-        scheduler=scheduler,
-        progress=progress,
-        desc="lights",
+        workers,
+        scheduler,
+        progress,
+        "lights",
     )
     rows = [
         {
@@ -275,26 +266,26 @@ def run(
     return summary
 
 
+def report(summary: dict) -> None:
+    """Print the construction and the per-light table."""
+    c = summary["construction"]
+    print(
+        f"R1 = ColorChecker {c['patch']} ({c['patch_name']}); R2 = R1 + {c['scale']:.3g} × "
+        f"metameric black (bump at {c['centre_nm']} nm, σ {c['sigma_nm']:g} nm)"
+    )
+    rows = [
+        [light, v["delta_e2000"], v["metamerism_index"], v["render_delta_e_spectral"],
+         v["render_delta_e_rgb"]]
+        for light, v in summary["lights"].items()
+    ]  # fmt: skip
+    common.print_table(
+        ["light", "ΔE00", "metamerism index", "render ΔE00 spectral", "render ΔE00 RGB"],
+        rows,
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = common.parse_args(__doc__.splitlines()[0], f"out/{NAME}", argv)
-    summary = run(args.out, args.small, args.workers, args.scheduler, False if args.quiet else None)
-    if not args.quiet:
-        c = summary["construction"]
-        print(
-            f"R1 = ColorChecker {c['patch']} ({c['patch_name']}); R2 = R1 + {c['scale']:.3g} × "
-            f"metameric black (bump at {c['centre_nm']} nm, σ {c['sigma_nm']:g} nm)"
-        )
-        rows = [
-            [light, v["delta_e2000"], v["metamerism_index"], v["render_delta_e_spectral"],
-             v["render_delta_e_rgb"]]
-            for light, v in summary["lights"].items()
-        ]  # fmt: skip
-        common.print_table(
-            ["light", "ΔE00", "metamerism index", "render ΔE00 spectral", "render ΔE00 RGB"],
-            rows,
-        )
-        print(f"results in {args.out}/")
-    return 0
+    return common.experiment_main(__doc__, NAME, run, report, argv)
 
 
 if __name__ == "__main__":

@@ -25,7 +25,6 @@ Writes ``contact_sheet.png``, ``exponents.csv`` and ``phong_exponent.json``.
 
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 
@@ -48,83 +47,23 @@ HIGHLIGHT_OFFSET = 0.3  # highlight position, in sphere radii, up and to the lef
 
 
 def highlight_geometry(resolution: int) -> dict:
-    """Where the highlight falls and the light direction that puts it on a pixel centre.
-
-    Pixel centres of the orthographic camera sit at multiples of Δ = width / resolution
-    from the axis; the highlight's normal h = (−kΔ, kΔ, √(1 − 2k²Δ²)) / R is that of the
-    pixel k columns left of and k rows above the centre, and the light l = 2(h·e)h − e
-    reflects the view e = (0, 0, 1) about it, so e·r = 1 there exactly."""
-    delta = VIEW_WIDTH / resolution
-    k = round(HIGHLIGHT_OFFSET * RADIUS / delta)
-    hx, hy = -k * delta / RADIUS, k * delta / RADIUS
-    h = np.array([hx, hy, math.sqrt(1.0 - hx * hx - hy * hy)])
-    light = 2.0 * h[2] * h - np.array([0.0, 0.0, 1.0])
-    centre = (resolution - 1) // 2
-    return {
-        "pixel_size": delta,
-        "highlight_pixel": [centre - k, centre - k],  # (row, column)
-        "highlight_normal": h.tolist(),
-        "light_direction": (light / np.linalg.norm(light)).tolist(),
-        "n_dot_l_at_highlight": float(h @ light),
-    }
+    """Where the highlight falls and the light direction that puts it on a pixel centre
+    (``experiment_common.highlight_geometry`` for this sphere and view)."""
+    return common.highlight_geometry(resolution, VIEW_WIDTH, RADIUS, HIGHLIGHT_OFFSET)
 
 
 def sphere_scene(exponent: float, specular: float, resolution: int, light: str = LIGHT) -> dict:
-    """The TOML-shaped scene of one variant."""
-    geometry = highlight_geometry(resolution)
-    return {
-        "settings": {"shading": "classic", "space": "srgb-linear", "shadows": False},
-        "camera": {
-            "kind": "orthographic",
-            "position": [0.0, 0.0, 5.0],
-            "look_at": [0.0, 0.0, 0.0],
-            "up": [0.0, 1.0, 0.0],
-            "width": VIEW_WIDTH,
-            "resolution": [resolution, resolution],
-        },
-        "lights": [
-            {
-                "kind": "directional",
-                "spectrum": light,
-                "direction": geometry["light_direction"],
-                "intensity": 1.0,
-            },
-            {"kind": "ambient", "spectrum": light, "intensity": AMBIENT},
-        ],
-        "materials": [
-            {"name": "plastic", "diffuse": DIFFUSE, "specular": specular, "exponent": exponent}
-        ],
-        "objects": [
-            {"kind": "sphere", "center": [0.0, 0.0, 0.0], "radius": RADIUS, "material": "plastic"}
-        ],
-    }
-
-
-# --- sweep task (module level: picklable) --------------------------------------------------
-
-
-def render_variant(task: dict) -> dict:
-    """One sweep task: render a scene dict with both models."""
-    scene = sp.scene_from_dict(task["scene"], f"<{NAME} {task['label']}>")
-    result = sp.render(scene, ("spectral", "rgb"), progress=False)
-    return {
-        "label": task["label"],
-        "spectral": result.images["spectral"].astype(np.float64),
-        "rgb": result.images["rgb"].astype(np.float64),
-        "object_id": result.object_id,
-        "seconds": result.seconds,
-    }
-
-
-def sweep(func, items, workers, scheduler, progress, desc):
-    """``sp.run_sweep``; on a Dask cluster this module travels by value (scripts/ is not a
-    package the workers could import)."""
-    if scheduler is not None and __name__ != "__main__":
-        import cloudpickle
-
-        cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    return sp.run_sweep(
-        func, items, workers=workers, scheduler=scheduler, progress=progress, desc=desc
+    """The TOML-shaped scene of one variant: the plastic sphere with Phong ``exponent`` and
+    neutral specular ``specular`` (reflectance, 0–1) under ``light``."""
+    material = {"name": "plastic", "diffuse": DIFFUSE, "specular": specular, "exponent": exponent}
+    return common.sphere_scene(
+        material,
+        light,
+        resolution,
+        ambient=AMBIENT,
+        view_width=VIEW_WIDTH,
+        radius=RADIUS,
+        highlight_offset=HIGHLIGHT_OFFSET,
     )
 
 
@@ -140,9 +79,7 @@ def contact_sheet(path: Path, renders: dict, stats: dict, exponents, title: str)
         r = renders[p]
         for i, model in enumerate(("spectral", "rgb")):
             ax = axes[i][j]
-            ax.imshow(sp.to_display_srgb(r[model], space), interpolation="nearest")
-            ax.set_xticks([])
-            ax.set_yticks([])
+            common.image_panel(ax, r[model], space)
             if i == 0:
                 ax.set_title(f"p = {p:g}", fontsize=11)
             if j == 0:
@@ -169,11 +106,14 @@ def run(
     out_dir.mkdir(parents=True, exist_ok=True)
     resolution = SMALL_RESOLUTION if small else RESOLUTION
     exponents = EXPONENTS
+    variants = {f"p={p:g}": sphere_scene(p, SPECULAR, resolution) for p in exponents}
+    variants["diffuse only"] = sphere_scene(1, 0.0, resolution)
     tasks = [
-        {"label": f"p={p:g}", "scene": sphere_scene(p, SPECULAR, resolution)} for p in exponents
+        {"key": key, "source": f"<{NAME} {key}>", "scene": scene} for key, scene in variants.items()
     ]
-    tasks.append({"label": "diffuse only", "scene": sphere_scene(1, 0.0, resolution)})
-    results = sweep(render_variant, tasks, workers, scheduler, progress, "exponents")
+    results = common.run_sweep(
+        common.render_both_models, tasks, workers, scheduler, progress, "exponents"
+    )
     base = results[-1]
     renders = dict(zip(exponents, results[:-1], strict=True))
     geometry = highlight_geometry(resolution)
@@ -189,7 +129,7 @@ def run(
     rows = []
     for p in exponents:
         r = renders[p]
-        de = sp.delta_e(r["spectral"], r["rgb"], space)
+        de = common.delta_e_map(r["spectral"], r["rgb"], sphere, space)
         s = sp.DeltaEStats.of(de[sphere]).as_dict()
         entry = {"exponent": p, **s, "delta_e_lit_mean": float(de[lit].mean())}
         entry["delta_e_at_highlight"] = float(de[hr, hc])
@@ -277,25 +217,25 @@ def run(
     return summary
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = common.parse_args(__doc__.splitlines()[0], f"out/{NAME}", argv)
-    summary = run(args.out, args.small, args.workers, args.scheduler, False if args.quiet else None)
-    if not args.quiet:
-        header = ["p", "mean ΔE00", "p95", "max", "ΔE at highlight", "specular at highlight"]
-        table = [
-            [
-                p,
-                e["mean"],
-                e["p95"],
-                e["max"],
-                e["delta_e_at_highlight"],
-                " ".join(f"{v:.3f}" for v in e["spectral_specular_at_highlight"]),
-            ]
-            for p, e in summary["per_exponent"].items()
+def report(summary: dict) -> None:
+    """Print the per-exponent table."""
+    header = ["p", "mean ΔE00", "p95", "max", "ΔE at highlight", "specular at highlight"]
+    table = [
+        [
+            p,
+            e["mean"],
+            e["p95"],
+            e["max"],
+            e["delta_e_at_highlight"],
+            " ".join(f"{v:.3f}" for v in e["spectral_specular_at_highlight"]),
         ]
-        common.print_table(header, table)
-        print(f"results in {args.out}/")
-    return 0
+        for p, e in summary["per_exponent"].items()
+    ]
+    common.print_table(header, table)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return common.experiment_main(__doc__, NAME, run, report, argv)
 
 
 if __name__ == "__main__":

@@ -73,14 +73,7 @@ def floor_scene(light: str, power_w: float, resolution: int) -> sp.Scene:
     return sp.scene_from_dict(
         {
             "settings": {"shading": "physical", "shadows": True},
-            "camera": {
-                "kind": "orthographic",
-                "position": [0.0, 0.0, 5.0],
-                "look_at": [0.0, 0.0, 0.0],
-                "up": [0.0, 1.0, 0.0],
-                "width": FIELD_M,
-                "resolution": [resolution, resolution],
-            },
+            "camera": common.orthographic_camera(FIELD_M, (resolution, resolution)),
             "lights": [
                 {
                     "kind": "point",
@@ -245,35 +238,32 @@ def options(parser) -> None:
     parser.add_argument("--exposure-s", type=float, default=1.0, help="exposure, s (default 1)")
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = common.parse_args(__doc__.splitlines()[0], f"out/{NAME}", argv, extra=options)
-    summary = run(
-        args.out,
-        args.small,
-        args.workers,
-        args.scheduler,
-        False if args.quiet else None,
-        light=args.light,
-        power_w=args.power_w,
-        pixel_sr=args.pixel_sr,
-        aperture_m2=args.aperture_m2,
-        exposure_s=args.exposure_s,
+def report(summary: dict) -> None:
+    """Print the light budgets and the centre pixel's photon count and SNR."""
+    rows = [
+        [name, v["photon_flux_per_s"], v["luminous_flux_lm"], v["mean_photon_energy_ev"]]
+        for name, v in summary["lights_at_1w"].items()
+    ]
+    common.print_table(["light (1 W)", "photons/s", "lm", "mean photon eV"], rows)
+    p, s, cam = summary["photons_per_pixel_per_s"], summary["snr"], summary["camera"]
+    print(
+        f"{summary['scene']['light']} {summary['scene']['power_w']:g} W at 1 m over a "
+        f"ρ = {FLOOR_REFLECTANCE} floor; pixel {cam['pixel_sr']:.3g} sr, aperture "
+        f"{cam['aperture_m2']:.3g} m²: {p['centre']:.4g} photons/s at the centre pixel "
+        f"(max {p['max']:.4g}); SNR over {cam['exposure_s']:g} s: {s['centre']:.4g}"
     )
-    if not args.quiet:
-        rows = [
-            [name, v["photon_flux_per_s"], v["luminous_flux_lm"], v["mean_photon_energy_ev"]]
-            for name, v in summary["lights_at_1w"].items()
-        ]
-        common.print_table(["light (1 W)", "photons/s", "lm", "mean photon eV"], rows)
-        p, s, cam = summary["photons_per_pixel_per_s"], summary["snr"], summary["camera"]
-        print(
-            f"{summary['scene']['light']} {summary['scene']['power_w']:g} W at 1 m over a "
-            f"ρ = {FLOOR_REFLECTANCE} floor; pixel {cam['pixel_sr']:.3g} sr, aperture "
-            f"{cam['aperture_m2']:.3g} m²: {p['centre']:.4g} photons/s at the centre pixel "
-            f"(max {p['max']:.4g}); SNR over {cam['exposure_s']:g} s: {s['centre']:.4g}"
-        )
-        print(f"results in {args.out}/")
-    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return common.experiment_main(
+        __doc__,
+        NAME,
+        run,
+        report,
+        argv,
+        extra=options,
+        options=("light", "power_w", "pixel_sr", "aperture_m2", "exposure_s"),
+    )
 
 
 if __name__ == "__main__":

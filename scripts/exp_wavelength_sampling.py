@@ -87,18 +87,6 @@ def render_variant(task: dict) -> dict:
     }
 
 
-def sweep(func, items, workers, scheduler, progress, desc):
-    """``sp.run_sweep``; on a Dask cluster this module travels by value (scripts/ is not a
-    package the workers could import)."""
-    if scheduler is not None and __name__ != "__main__":
-        import cloudpickle
-
-        cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    return sp.run_sweep(
-        func, items, workers=workers, scheduler=scheduler, progress=progress, desc=desc
-    )
-
-
 # --- per-patch colorimetry -----------------------------------------------------------------
 
 
@@ -143,8 +131,7 @@ def patch_colours(illuminant: str, grid: sp.WavelengthGrid) -> np.ndarray:
 
 
 def patch_names() -> list[str]:
-    names = [sp.resolve(f"colorchecker:{k}").name.split(":", 1)[1] for k in range(1, 25)]
-    return [*names, f"flat {FLAT_GREY:g}"]
+    return [*(common.colorchecker_name(k) for k in range(1, 25)), f"flat {FLAT_GREY:g}"]
 
 
 # --- figures -------------------------------------------------------------------------------
@@ -205,9 +192,21 @@ def step_figure(path: Path, rows: list[dict], illuminants, steps) -> None:
 # --- the experiment ------------------------------------------------------------------------
 
 
-def image_stats(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> dict:
-    de = sp.delta_e(a[mask], b[mask], "srgb-linear")
-    return sp.DeltaEStats.of(de).as_dict()
+def comparison(a: dict, b: dict, mask: np.ndarray, own: dict) -> dict:
+    """One row's numbers: ΔE 2000 statistics of render ``a`` against ``b`` over the object
+    pixels ``mask`` (spectral model; ``rgb_model_*`` for the RGB model), and of ``own``
+    (``a`` or ``b``, the render the row is about): the gap between its two models, its
+    fast against its per-wavelength path, and its render times (s)."""
+    row = common.delta_e_stats(a["spectral"], b["spectral"], mask)
+    rgb = common.delta_e_stats(a["rgb"], b["rgb"], mask)
+    row["rgb_model_mean"], row["rgb_model_max"] = rgb["mean"], rgb["max"]
+    gap = common.delta_e_stats(own["spectral"], own["rgb"], mask)
+    row["model_gap_mean"], row["model_gap_max"] = gap["mean"], gap["max"]
+    paths = common.delta_e_stats(own["reference_path"], own["spectral"], mask)
+    row["fast_vs_reference_path_max"] = paths["max"]
+    row["seconds_fast"] = own["seconds_fast"]
+    row["seconds_reference"] = own["seconds_reference"]
+    return row
 
 
 def run(
@@ -228,7 +227,7 @@ def run(
         for ill in ILLUMINANTS
         for g in [*grids.values(), FULL_GRID]
     ]
-    results = sweep(render_variant, tasks, workers, scheduler, progress, "grids")
+    results = common.run_sweep(render_variant, tasks, workers, scheduler, progress, "grids")
     renders = {(r["illuminant"], r["grid"]): r for r in results}
 
     rows: list[dict] = []
@@ -241,29 +240,13 @@ def run(
             row = {"illuminant": ill, "kind": "sampling", "grid": grid.label, "step_nm": step}
             row["range_nm"] = f"{grid.start:g}–{grid.stop:g}"
             row["wavelengths"] = grid.count
-            row.update(image_stats(r["spectral"], ref["spectral"], mask))
-            rgb = image_stats(r["rgb"], ref["rgb"], mask)
-            row["rgb_model_mean"], row["rgb_model_max"] = rgb["mean"], rgb["max"]
-            gap = image_stats(r["spectral"], r["rgb"], mask)
-            row["model_gap_mean"], row["model_gap_max"] = gap["mean"], gap["max"]
-            paths = image_stats(r["reference_path"], r["spectral"], mask)
-            row["fast_vs_reference_path_max"] = paths["max"]
-            row["seconds_fast"] = r["seconds_fast"]
-            row["seconds_reference"] = r["seconds_reference"]
+            row.update(comparison(r, ref, mask, own=r))
             rows.append(row)
         full = renders[(ill, FULL_GRID.label)]
         row = {"illuminant": ill, "kind": "truncation", "grid": REFERENCE_GRID.label}
         row.update({"step_nm": 1, "range_nm": f"{RANGE[0]}–{RANGE[1]} vs full {FULL_GRID}"})
         row["wavelengths"] = FULL_GRID.count
-        row.update(image_stats(ref["spectral"], full["spectral"], mask))
-        rgb = image_stats(ref["rgb"], full["rgb"], mask)
-        row["rgb_model_mean"], row["rgb_model_max"] = rgb["mean"], rgb["max"]
-        gap = image_stats(full["spectral"], full["rgb"], mask)
-        row["model_gap_mean"], row["model_gap_max"] = gap["mean"], gap["max"]
-        paths = image_stats(full["reference_path"], full["spectral"], mask)
-        row["fast_vs_reference_path_max"] = paths["max"]
-        row["seconds_fast"] = full["seconds_fast"]
-        row["seconds_reference"] = full["seconds_reference"]
+        row.update(comparison(ref, full, mask, own=full))
         rows.append(row)
 
     # Per-patch colorimetry: the same comparisons for a flat-lit diffuse patch.
@@ -366,39 +349,39 @@ def run(
     step_figure(common.figure_path(out_dir, "delta_e_vs_step"), rows, ILLUMINANTS, steps)
     ref = renders[(headline_ill, REFERENCE_GRID.label)]
     coarse = renders[(headline_ill, grids[coarsest].label)]
-    de_map = sp.delta_e(coarse["spectral"], ref["spectral"], "srgb-linear")
+    de_map = common.delta_e_map(coarse["spectral"], ref["spectral"], ref["object_id"] >= 0)
     stem = headline_ill.replace("cie:", "")
     sp.write_comparison_png(
         common.figure_path(out_dir, f"comparison_{stem}_{coarsest}nm"),
         [ref["spectral"], coarse["spectral"]],
-        np.where(ref["object_id"] >= 0, de_map, 0.0),
+        de_map,
         sp.colour_space("srgb-linear"),
         titles=[f"{headline_ill} 1 nm", f"{headline_ill} {coarsest} nm", "ΔE 2000"],
     )
     return summary
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = common.parse_args(__doc__.splitlines()[0], f"out/{NAME}", argv)
-    summary = run(args.out, args.small, args.workers, args.scheduler, False if args.quiet else None)
-    if not args.quiet:
-        header = ["illuminant", "grid", "mean ΔE00", "p95", "max", "fast s", "reference s"]
-        table = [
-            [
-                r["illuminant"],
-                r["grid"] if r["kind"] == "sampling" else f"{r['grid']} vs {FULL_GRID.label}",
-                r["mean"],
-                r["p95"],
-                r["max"],
-                r["seconds_fast"],
-                r["seconds_reference"],
-            ]
-            for r in summary["rows"]
+def report(summary: dict) -> None:
+    """Print one row per illuminant and grid, and the headline."""
+    header = ["illuminant", "grid", "mean ΔE00", "p95", "max", "fast s", "reference s"]
+    table = [
+        [
+            r["illuminant"],
+            r["grid"] if r["kind"] == "sampling" else f"{r['grid']} vs {FULL_GRID.label}",
+            r["mean"],
+            r["p95"],
+            r["max"],
+            r["seconds_fast"],
+            r["seconds_reference"],
         ]
-        common.print_table(header, table)
-        print(f"{summary['headline']['label']}: {summary['headline']['value']:.4g}")
-        print(f"results in {args.out}/")
-    return 0
+        for r in summary["rows"]
+    ]
+    common.print_table(header, table)
+    print(common.headline_text(summary["headline"]))
+
+
+def main(argv: list[str] | None = None) -> int:
+    return common.experiment_main(__doc__, NAME, run, report, argv)
 
 
 if __name__ == "__main__":

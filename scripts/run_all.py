@@ -38,14 +38,6 @@ EXPERIMENTS = (
 )
 
 
-def _fmt(value) -> str:
-    if isinstance(value, float):
-        return f"{value:.4g}"
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(_fmt(v) for v in value) + "]"
-    return str(value)
-
-
 def _illuminant_sweep(s: dict) -> str:
     w = s["worst"]
     where = f"patch {w['patch']} {w['patch_name']} under {w['illuminant']}"
@@ -74,8 +66,7 @@ def headline(name: str, summary: dict) -> str:
     value) when it has one, else a known key of its numbers."""
     try:
         if isinstance(summary.get("headline"), dict):
-            h = summary["headline"]
-            return f"{h['label']}: {_fmt(h['value'])}"
+            return common.headline_text(summary["headline"])
         if name in HEADLINES:
             return HEADLINES[name](summary)
     except (KeyError, TypeError, ValueError):
@@ -89,13 +80,15 @@ def load(name: str):
 
 
 def parse_only(text: str | None) -> list[str]:
+    """The experiments named in ``--only`` (comma-separated; ``exp_`` and ``.py`` optional)
+    in suite order, all of them for none; an unknown name is an ``ArgumentTypeError``."""
     if not text:
         return list(EXPERIMENTS)
     names = [n.strip().removeprefix("exp_").removesuffix(".py") for n in text.split(",")]
     unknown = [n for n in names if n not in EXPERIMENTS]
     if unknown:
-        raise SystemExit(
-            f"run_all: unknown experiment {', '.join(map(repr, unknown))}; "
+        raise argparse.ArgumentTypeError(
+            f"unknown experiment {', '.join(map(repr, unknown))}; "
             f"expected some of {', '.join(EXPERIMENTS)}"
         )
     return [n for n in EXPERIMENTS if n in names]  # suite order, no duplicates
@@ -122,14 +115,8 @@ def run(
         folder = out_dir / name
         started = time.perf_counter()
         row = {"experiment": name, "folder": str(folder)}
-        try:
-            module = load(name)
-            if scheduler is not None:
-                # Dask workers cannot import scripts/: send the module's functions by value.
-                import cloudpickle
-
-                cloudpickle.register_pickle_by_value(module)
-            summary = module.run(
+        try:  # on a Dask cluster, experiment_common.run_sweep sends the module by value
+            summary = load(name).run(
                 folder, small=small, workers=workers, scheduler=scheduler, progress=False
             )
             row.update(ok=True, headline=headline(name, summary))
@@ -149,31 +136,20 @@ def run(
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("out"), help="output folder (out/)")
-    parser.add_argument("--small", action="store_true", help="reduced sizes (fast; for CI)")
-    parser.add_argument(
-        "--workers", type=int, default=None, metavar="N", help="local processes (all cores)"
+    def only(parser: argparse.ArgumentParser) -> None:
+        parser.add_argument(
+            "--only",
+            type=parse_only,
+            default=list(EXPERIMENTS),
+            metavar="NAME[,NAME]",
+            help=f"run only these experiments (of {', '.join(EXPERIMENTS)})",
+        )
+
+    args = common.parse_args(
+        __doc__.splitlines()[0], "out", argv, extra=only, quiet_help="no progress bar"
     )
-    parser.add_argument(
-        "--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler, tcp://host:8786"
-    )
-    parser.add_argument(
-        "--only",
-        default=None,
-        metavar="NAME[,NAME]",
-        help=f"run only these experiments (of {', '.join(EXPERIMENTS)})",
-    )
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    args = parser.parse_args(argv)
-    if args.workers is not None and args.workers < 1:
-        parser.error("--workers must be at least 1")
-    try:
-        names = parse_only(args.only)
-    except SystemExit as exc:
-        parser.error(str(exc))
     rows = run(
-        args.out, names, args.small, args.workers, args.scheduler, False if args.quiet else None
+        args.out, args.only, args.small, args.workers, args.scheduler, False if args.quiet else None
     )
     print()
     common.print_table(
