@@ -154,17 +154,38 @@ def run_sweep(
     """``spectral.run_sweep(func, items, ...)``: ``[func(item) for item in items]`` on local
     processes, or on the Dask cluster at ``scheduler``.
 
-    On a cluster, the module that defines ``func`` and this one travel to the workers by
-    value: scripts/ is not a package they could import (a script run as ``__main__``
-    travels by value anyway)."""
+    On a cluster, ``func`` travels by value (with the module that defines it and this one):
+    scripts/ is not a package the scheduler or the workers could import."""
     if scheduler is not None:
         import cloudpickle
 
         for module in {func.__module__, __name__} - {"__main__"}:
             cloudpickle.register_pickle_by_value(sys.modules[module])
+        func = _ByValue(func)
     return sp.run_sweep(
         func, items, workers=workers, scheduler=scheduler, progress=progress, desc=desc
     )
+
+
+class _ByValue:
+    """A sweep function that pickles by value even under plain ``pickle``.
+
+    Dask pickles its task graph with plain pickle first, which names a function by module
+    and qualified name; registering the module with cloudpickle does not change that, so
+    a scheduler that cannot import scripts/ failed to read the graph. This wrapper pickles
+    as ``cloudpickle.loads(cloudpickle.dumps(func))``, which any process with cloudpickle
+    and ``spectral`` can load."""
+
+    def __init__(self, func: Callable[[Any], Any]) -> None:
+        self.func = func
+
+    def __reduce__(self):
+        import cloudpickle
+
+        return (cloudpickle.loads, (cloudpickle.dumps(self.func),))
+
+    def __call__(self, item: Any) -> Any:
+        return self.func(item)
 
 
 def _jsonable(value: Any) -> Any:
