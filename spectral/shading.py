@@ -180,12 +180,14 @@ def spectral_tables(scene: Scene) -> ColourTables:
         np.zeros(scene.grid.count),
     )
     ambient = np.array([m.ambient.values * ambient_light for m in scene.materials])
+    # An explicit shape: with no direct lights (ambient only) the tables are (M, 0, Nλ).
+    shape = (len(scene.materials), len(lights), scene.grid.count)
     diffuse = np.array(
         [[m.diffuse.values * li.spectrum.values for li in lights] for m in scene.materials]
-    ).reshape(len(scene.materials), len(lights), -1)
+    ).reshape(shape)
     specular = np.array(
         [[m.specular.values * li.spectrum.values for li in lights] for m in scene.materials]
-    ).reshape(len(scene.materials), len(lights), -1)
+    ).reshape(shape)
     return ColourTables(ambient, diffuse, specular)
 
 

@@ -556,3 +556,21 @@ def test_rgb_light_has_the_same_brightness_in_both_models(rgb):
     expected = 0.5 * 1.5 * np.array(rgb, dtype=float)
     np.testing.assert_allclose(shade(pts, scene, "rgb")[0], expected, rtol=1e-12)
     np.testing.assert_allclose(shade(pts, scene, "spectral")[0], expected, rtol=5e-3, atol=1e-4)
+
+
+@pytest.mark.parametrize("path", ["fast", "reference"])
+@pytest.mark.parametrize(
+    "lights", [[], [{"kind": "ambient", "intensity": 0.2}]], ids=["no lights", "ambient only"]
+)
+def test_scene_without_direct_lights(lights, path):
+    """Regression: the spectral tables were reshaped to (M, 0, -1), which numpy refuses, so a
+    scene lit only by an ambient light (or by none) crashed the spectral model."""
+    scene = scene_from_dict({"lights": lights, "materials": [{"name": "m", "diffuse": 0.5}]})
+    pts = points([[0, 0, 1.0], [0, 1.0, 0]])
+    assert spectral_tables(scene).diffuse.shape == (1, 0, scene.grid.count)
+    spectral = shade(pts, scene, "spectral", path)
+    rgb = shade(pts, scene, "rgb", path)
+    expected = 0.5 * 0.2 if lights else 0.0
+    assert spectral.shape == rgb.shape == (2, 3)
+    np.testing.assert_allclose(spectral, rgb, atol=1e-3)
+    np.testing.assert_allclose(spectral, expected, atol=1e-3)
