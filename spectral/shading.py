@@ -129,7 +129,11 @@ def geometric_factors(
             distance = np.sqrt(_dot(offset, offset))
             to_light = offset / np.maximum(distance, 1e-300)[:, None]
             a, b, c = light.attenuation
-            falloff = 1.0 / (a + b * distance + c * distance * distance)
+            with np.errstate(divide="ignore", over="ignore"):
+                falloff = 1.0 / (a + b * distance + c * distance * distance)
+            # A point light at the sample itself (r = 0 with a = 0: infinite irradiance from
+            # an undefined direction) contributes nothing rather than inf · 0 = NaN.
+            falloff = np.where(np.isfinite(falloff), falloff, 0.0)
         cos_theta = _dot(n, to_light)
         lit = cos_theta > 0
         cos_theta = np.where(lit, cos_theta, 0.0)

@@ -574,3 +574,24 @@ def test_scene_without_direct_lights(lights, path):
     assert spectral.shape == rgb.shape == (2, 3)
     np.testing.assert_allclose(spectral, rgb, atol=1e-3)
     np.testing.assert_allclose(spectral, expected, atol=1e-3)
+
+
+@pytest.mark.parametrize("shading", ["classic", "physical"])
+def test_point_light_at_the_sample_contributes_nothing(shading):
+    """Regression: in the physical flavour (attenuation 1/r²) a point light exactly at a
+    sample gave 1/0 · 0 = NaN there, which then failed the whole EXR write."""
+    scene = scene_from_dict(
+        {
+            "settings": {"shading": shading},
+            "lights": [{"kind": "point", "spectrum": "constant:1", "position": [0, 0, 0]}],
+            "materials": [{"name": "m", "diffuse": 0.5, "specular": 0.2}],
+        }
+    )
+    pts = points([[0, 0, 1.0], [0, 0, 1.0]], positions=[[0, 0, 0], [0, 0, -1.0]])
+    with np.errstate(all="raise"):
+        f = geometric_factors(pts, scene)
+    assert np.all(np.isfinite(f.diffuse)) and np.all(np.isfinite(f.specular))
+    assert f.diffuse[0, 0] == 0 and f.specular[0, 0] == 0
+    assert f.diffuse[0, 1] > 0  # one unit below the light, facing it: lit as usual
+    for model in ("spectral", "rgb"):
+        assert np.all(np.isfinite(shade(pts, scene, model)))
