@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import SpectralError
 from .exr import ExrImage, read_exr
-from .observer import ColourSpace, Projection, colour_space, delta_e
+from .observer import OBSERVER_NAMES, ColourSpace, Projection, colour_space, delta_e
 from .spectrum import WavelengthGrid
 
 DELTA_E_METHODS = {"de2000": "CIE 2000", "de76": "CIE 1976", "de94": "CIE 1994"}
@@ -98,17 +98,21 @@ def declared_space(image: ExrImage) -> ColourSpace | None:
 def load_render(
     path: str | Path,
     space: str | ColourSpace | None = None,
-    observer: str = "cie1931",
+    observer: str | None = None,
     project_to: ColourSpace | None = None,
 ) -> LoadedRender:
     """Read an RGB EXR, or a spectral EXR (its bands projected with ``observer`` to
-    ``space``, else ``project_to``, else its declared space), for comparison. ``space`` must
-    agree with what an RGB EXR declares; it defaults to the declared space, else linear
-    sRGB."""
+    ``space``, else ``project_to``, else its declared space), for comparison. ``observer``
+    defaults to the one the file's ``spectralObserver`` attribute names (what the render
+    used), else CIE 1931. ``space`` must agree with what an RGB EXR declares; it defaults
+    to the declared space, else linear sRGB."""
     image = read_exr(path)
     wanted = colour_space(space) if isinstance(space, str) else space
     if image.spectra is not None:
         target = wanted or project_to or declared_space(image) or colour_space("srgb-linear")
+        if observer is None:
+            declared_observer = image.attributes.get("spectralObserver")
+            observer = declared_observer if declared_observer in OBSERVER_NAMES else "cie1931"
         rgb = _project_bands(image, target, observer, str(path))
         return LoadedRender(str(path), rgb, target, image.object_id, image.object_names, True)
     declared = declared_space(image)

@@ -150,3 +150,24 @@ def test_cli_compare_json_and_errors(renders, tmp_path):
     )
     assert sizes.returncode == 2 and "same size" in sizes.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_a_spectral_exr_is_projected_with_the_renders_observer(tmp_path):
+    """Regression: spectral EXRs were always projected with the CIE 1931 observer, so a
+    CIE 1964 render compared against its own spectral EXR showed ΔE up to ~4."""
+    scene = sp.scene_from_dict(
+        {
+            "settings": {"observer": "cie1964"},
+            "camera": {"position": [0, 0, 5], "resolution": [16, 12]},
+            "lights": [{"kind": "directional", "direction": [0, 0, 1]}],
+            "materials": [{"name": "m", "diffuse": "colorchecker:cyan"}],
+            "objects": [{"kind": "sphere", "radius": 1, "material": "m"}],
+        }
+    )
+    result = sp.render(scene, ("spectral",), keep_spectra=True, progress=False)
+    sp.save_render(result, tmp_path / "rgb.exr", spectral_exr=tmp_path / "cube.exr")
+    report = compare_renders(tmp_path / "cube.exr", tmp_path / "rgb.exr")
+    assert report["stats"]["max"] < 1e-3
+    # An explicit observer still wins over the file's.
+    forced = load_render(tmp_path / "cube.exr", observer="cie1931")
+    assert not np.allclose(forced.rgb, load_render(tmp_path / "cube.exr").rgb, atol=1e-3)
