@@ -3,21 +3,21 @@
 The ColorChecker example scene (24 plastic spheres on a grey floor, classic Phong with
 shadows, linear sRGB) is rendered under CIE F11 (spiky: three narrow emission lines, so
 sampling matters) and CIE D65 (smooth) on 400–700 nm grids of 1, 2, 5, 10 and 20 nm, and on
-a full-range reference. Per pixel (object pixels only), the ΔE 2000 of each render against
-the 400–700 nm, 1 nm render gives the sampling error; the 1 nm render over 400–700 nm
-against the full-range 1 nm render gives the truncation error. Each render is timed on the
-fast path (both models, the cost of an RGB render) and on the per-wavelength reference path
-(spectral model only), whose cost grows with Nλ.
+the CIE's full 360–830 nm range at 1 nm as the reference. Per pixel (object pixels only),
+the ΔE 2000 of each render against the 400–700 nm, 1 nm render gives the sampling error;
+the 1 nm render over 400–700 nm against the 360–830 nm, 1 nm render gives the truncation
+error. Each render is timed on the fast path (both models, the cost of an RGB render) and on
+the per-wavelength reference path (spectral model only), whose cost grows with Nλ.
 
-Full range: the shipped data stops short of the CIE's 360–830 nm: the ColorChecker
-reflectances and CIE F11 cover 380–780 nm, D65 and A 300–780 nm (all tabulated every 5 nm).
-The library refuses a grid outside a spectrum's data, so the full-range *render* uses
-380–780 nm, the widest range every input supports. A per-patch colorimetric table adds
-360–830 nm with the data's end values held constant outside their range (colour-science's
-own default when it aligns data), through the public ``Spectrum.resample(...,
-extrapolate="hold")``; the CMFs are tiny beyond 380/780 nm, so the two full ranges agree
-closely. The per-patch table is each patch's diffuse colour lit head-on by a light of
-luminance 1 — what a flat-lit pixel of it shows: RGB = P(R·E) / Y(E).
+Full range: the shipped data stops short of 360–830 nm: the ColorChecker reflectances and
+CIE F11 cover 380–780 nm, D65 and A 300–780 nm (all tabulated every 5 nm). The 360–830 nm
+reference is rendered with ``[settings] extrapolate = "hold"``: each spectrum keeps its
+data's end value beyond its range (colour-science's own default when it aligns data). A
+second truncation row compares against 380–780 nm, the widest range every input's data
+covers (no extrapolation); the CMFs are tiny beyond 380/780 nm, so the two references agree
+closely. A per-patch colorimetric table makes the same comparisons for each patch's diffuse
+colour lit head-on by a light of luminance 1 — what a flat-lit pixel of it shows:
+RGB = P(R·E) / Y(E), with P the linear sRGB projection on the grid.
 
 Grid variants are rendered in parallel by ``spectral.run_sweep`` (local processes, or a Dask
 cluster with ``--scheduler``).
@@ -25,7 +25,9 @@ cluster with ``--scheduler``).
     .venv/bin/python scripts/exp_wavelength_sampling.py [--out DIR] [--small] [--workers N]
         [--scheduler ADDRESS] [--quiet]
 
-Writes ``sampling.csv`` (one row per illuminant and grid), ``patches.csv`` (per patch,
+Writes ``sampling.csv`` (one row per illuminant and grid: ``kind`` is ``sampling``, or
+``truncation`` against 360–830 nm (hold) and ``truncation_data_range`` against 380–780 nm;
+``against`` and ``extrapolate`` name the render compared against), ``patches.csv`` (per patch,
 illuminant and grid), ``wavelength_sampling.json``, ``delta_e_vs_step.png`` (ΔE and time
 against the step, log x) and ``comparison_<illuminant>_<step>nm.png`` (the coarsest grid
 against 1 nm, with the ΔE map).
@@ -34,21 +36,21 @@ against 1 nm, with the ΔE map).
 from __future__ import annotations
 
 import sys
+import tomllib
 from pathlib import Path
 
 import experiment_common as common
 import numpy as np
 
 import spectral as sp
-from spectral.demo import scene_under
 
 NAME = "wavelength_sampling"
 ILLUMINANTS = ("cie:F11", "cie:D65")
 STEPS = (1, 2, 5, 10, 20)
 SMALL_STEPS = (1, 5, 20)
 RANGE = (400, 700)
-FULL_RANGE = (380, 780)  # what every input's data covers (see the module docstring)
-CIE_RANGE = (360, 830)  # the CIE's full range, reached by holding the data's end values
+FULL_RANGE = (360, 830)  # the CIE's full range, reached by holding the data's end values
+DATA_RANGE = (380, 780)  # what every input's data covers (see the module docstring)
 RESOLUTION = (640, 480)
 SMALL_RESOLUTION = (64, 48)
 FLAT_GREY = 0.5
@@ -61,17 +63,35 @@ def grid_of(start: float, stop: float, step: float) -> sp.WavelengthGrid:
 
 REFERENCE_GRID = grid_of(*RANGE, 1)
 FULL_GRID = grid_of(*FULL_RANGE, 1)
-CIE_GRID = grid_of(*CIE_RANGE, 1)
+DATA_GRID = grid_of(*DATA_RANGE, 1)
+# The truncation rows: kind -> (the 1 nm grid the 400–700 nm render is compared against,
+# its extrapolation policy where the grid leaves a spectrum's data).
+TRUNCATIONS = {
+    "truncation": (FULL_GRID, "hold"),
+    "truncation_data_range": (DATA_GRID, "error"),
+}
+
+
+def example_scene(illuminant: str, grid: sp.WavelengthGrid, extrapolate: str) -> sp.Scene:
+    """The example scene on ``grid`` with every light's spectrum replaced by ``illuminant``
+    and ``[settings] extrapolate`` set to ``extrapolate`` ("error" or "hold")."""
+    path = sp.example_scene_path(SCENE)
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    data.setdefault("settings", {})["extrapolate"] = extrapolate
+    for light in data.get("lights", []):
+        light["spectrum"] = illuminant
+    return sp.scene_from_dict(data, f"{path} under {illuminant}", path.parent, grid=grid)
 
 
 # --- sweep task (module level: picklable) --------------------------------------------------
 
 
 def render_variant(task: dict) -> dict:
-    """One sweep task: the example scene under ``illuminant`` on ``grid``, both models on the
-    fast path, and the spectral model on the per-wavelength reference path (for its time)."""
+    """One sweep task: the example scene under ``illuminant`` on ``grid`` (with the
+    ``extrapolate`` policy), both models on the fast path, and the spectral model on the
+    per-wavelength reference path (for its time)."""
     grid = sp.WavelengthGrid.parse(task["grid"])
-    scene = scene_under(sp.example_scene_path(SCENE), task["illuminant"], grid=grid)
+    scene = example_scene(task["illuminant"], grid, task["extrapolate"])
     camera = scene.camera.with_resolution(*task["resolution"])
     fast = sp.render(scene, ("spectral", "rgb"), path="fast", camera=camera, progress=False)
     reference = sp.render(scene, ("spectral",), path="reference", camera=camera, progress=False)
@@ -90,44 +110,28 @@ def render_variant(task: dict) -> dict:
 # --- per-patch colorimetry -----------------------------------------------------------------
 
 
-def patch_reflectances(grid: sp.WavelengthGrid) -> list[sp.Spectrum]:
-    """The 24 ColorChecker patches and a flat grey on ``grid`` (held beyond 380–780 nm)."""
-    inside = grid.start >= FULL_RANGE[0] and grid.stop <= FULL_RANGE[1]
-    source = grid if inside else FULL_GRID
-    out = []
-    for k in range(1, 25):
-        r = sp.resolve(f"colorchecker:{k}", source, "reflectance")
-        out.append(r if inside else r.resample(grid, extrapolate="hold"))
+def patch_reflectances(grid: sp.WavelengthGrid, extrapolate: str = "error") -> list[sp.Spectrum]:
+    """The 24 ColorChecker patches and a flat grey on ``grid`` (``extrapolate="hold"``: the
+    data's end values beyond 380–780 nm)."""
+    out = [
+        sp.resolve(f"colorchecker:{k}", grid, "reflectance", extrapolate=extrapolate)
+        for k in range(1, 25)
+    ]
     out.append(sp.Spectrum.constant(FLAT_GREY, grid))
     return out
 
 
-def illuminant_on(name: str, grid: sp.WavelengthGrid) -> sp.Spectrum:
-    """The light on ``grid``; where the grid leaves the data (D65 and A stop at 780 nm,
-    F11 covers 380–780 nm), from the widest 1 nm grid the data covers, end values held."""
-    try:
-        return sp.resolve(name, grid, "emission")
-    except sp.SpectralError:
-        pass
-    lows = sorted({grid.start, FULL_RANGE[0]})
-    highs = sorted({grid.stop, FULL_RANGE[1]}, reverse=True)
-    for low in lows:
-        for high in highs:
-            try:
-                source = sp.resolve(name, grid_of(low, high, grid.step), "emission")
-            except sp.SpectralError:
-                continue
-            return source.resample(grid, extrapolate="hold")
-    raise sp.SpectralError(f"{name}: no data within {FULL_GRID}")
-
-
-def patch_colours(illuminant: str, grid: sp.WavelengthGrid) -> np.ndarray:
+def patch_colours(
+    illuminant: str, grid: sp.WavelengthGrid, extrapolate: str = "error"
+) -> np.ndarray:
     """(25, 3) linear sRGB of each patch's diffuse colour under a light of Y = 1:
-    P(R·E) / Y(E), the classic flavour's flat-lit pixel (n·l = 1, no specular)."""
+    P(R·E) / Y(E), the classic flavour's flat-lit pixel (n·l = 1, no specular); with
+    ``extrapolate="hold"`` the patch's and the light's end values are held beyond their
+    data."""
     projection = sp.Projection.create(grid, "cie1931", "srgb-linear")
-    light = illuminant_on(illuminant, grid)
+    light = sp.resolve(illuminant, grid, "emission", extrapolate=extrapolate)
     light = light.values / projection.xyz(light.values)[1]
-    return np.array([projection(r.values * light) for r in patch_reflectances(grid)])
+    return np.array([projection(r.values * light) for r in patch_reflectances(grid, extrapolate)])
 
 
 def patch_names() -> list[str]:
@@ -154,7 +158,7 @@ def step_figure(path: Path, rows: list[dict], illuminants, steps) -> None:
         ax.text(
             x[0],
             trunc["max"],
-            f" {ill} truncation 400–700 vs {FULL_RANGE[0]}–{FULL_RANGE[1]} (max)",
+            f" {ill} truncation 400–700 vs {FULL_RANGE[0]}–{FULL_RANGE[1]}, hold (max)",
             color=c,
             fontsize=7,
             va="bottom",
@@ -222,10 +226,11 @@ def run(
     steps = SMALL_STEPS if small else STEPS
     resolution = SMALL_RESOLUTION if small else RESOLUTION
     grids = {s: grid_of(*RANGE, s) for s in steps}
+    variants = [(g, "error") for g in grids.values()] + list(TRUNCATIONS.values())
     tasks = [
-        {"illuminant": ill, "grid": g.label, "resolution": resolution}
+        {"illuminant": ill, "grid": g.label, "extrapolate": policy, "resolution": resolution}
         for ill in ILLUMINANTS
-        for g in [*grids.values(), FULL_GRID]
+        for g, policy in variants
     ]
     results = common.run_sweep(render_variant, tasks, workers, scheduler, progress, "grids")
     renders = {(r["illuminant"], r["grid"]): r for r in results}
@@ -239,38 +244,41 @@ def run(
             assert np.array_equal(r["object_id"], ref["object_id"])  # same geometry
             row = {"illuminant": ill, "kind": "sampling", "grid": grid.label, "step_nm": step}
             row["range_nm"] = f"{grid.start:g}–{grid.stop:g}"
+            row["against"], row["extrapolate"] = REFERENCE_GRID.label, "error"
             row["wavelengths"] = grid.count
             row.update(comparison(r, ref, mask, own=r))
             rows.append(row)
-        full = renders[(ill, FULL_GRID.label)]
-        row = {"illuminant": ill, "kind": "truncation", "grid": REFERENCE_GRID.label}
-        row.update({"step_nm": 1, "range_nm": f"{RANGE[0]}–{RANGE[1]} vs full {FULL_GRID}"})
-        row["wavelengths"] = FULL_GRID.count
-        row.update(comparison(ref, full, mask, own=full))
-        rows.append(row)
+        for kind, (full_grid, policy) in TRUNCATIONS.items():
+            full = renders[(ill, full_grid.label)]
+            row = {"illuminant": ill, "kind": kind, "grid": REFERENCE_GRID.label, "step_nm": 1}
+            row["range_nm"] = f"{RANGE[0]}–{RANGE[1]} vs {full_grid.start:g}–{full_grid.stop:g}"
+            row["against"], row["extrapolate"] = full_grid.label, policy
+            row["wavelengths"] = full_grid.count
+            row.update(comparison(ref, full, mask, own=full))
+            rows.append(row)
 
     # Per-patch colorimetry: the same comparisons for a flat-lit diffuse patch.
     names = patch_names()
-    patch_grids = {f"step {s}": g for s, g in grids.items()}
-    patch_grids["full 380-780"] = FULL_GRID
-    patch_grids["cie 360-830 hold"] = CIE_GRID
+    patch_grids = {f"step {s}": (g, "error") for s, g in grids.items()}
+    patch_grids["data 380-780"] = (DATA_GRID, "error")
+    patch_grids["full 360-830 hold"] = (FULL_GRID, "hold")
     patches: dict = {}
     patch_rows = []
     for ill in ILLUMINANTS:
-        colours = {key: patch_colours(ill, g) for key, g in patch_grids.items()}
+        colours = {key: patch_colours(ill, *g) for key, g in patch_grids.items()}
         ref = colours["step 1"]
-        entry: dict = {"grids": {k: g.label for k, g in patch_grids.items()}, "rgb": {}}
+        entry: dict = {"grids": {k: g.label for k, (g, _) in patch_grids.items()}, "rgb": {}}
         entry["delta_e_vs_1nm"] = {}
         for key, rgb in colours.items():
             entry["rgb"][key] = rgb
             if key.startswith("step"):
                 entry["delta_e_vs_1nm"][key] = sp.delta_e(rgb, ref, "srgb-linear")
-        entry["truncation_vs_380_780"] = sp.delta_e(ref, colours["full 380-780"], "srgb-linear")
+        entry["truncation_vs_380_780"] = sp.delta_e(ref, colours["data 380-780"], "srgb-linear")
         entry["truncation_vs_360_830_hold"] = sp.delta_e(
-            ref, colours["cie 360-830 hold"], "srgb-linear"
+            ref, colours["full 360-830 hold"], "srgb-linear"
         )
         entry["full_ranges_380_780_vs_360_830"] = sp.delta_e(
-            colours["full 380-780"], colours["cie 360-830 hold"], "srgb-linear"
+            colours["data 380-780"], colours["full 360-830 hold"], "srgb-linear"
         )
         patches[ill] = entry
         for p, name in enumerate(names):
@@ -294,15 +302,17 @@ def run(
         "setup": (
             f"example scene {SCENE!r} (classic Phong, shadows, linear sRGB), "
             f"{resolution[0]}x{resolution[1]}; ΔE 2000 over object pixels against the "
-            f"{REFERENCE_GRID} render; full-range render {FULL_GRID} (the range the "
-            "ColorChecker and F11 data cover)"
+            f"{REFERENCE_GRID} render; truncation against the full-range render "
+            f'{FULL_GRID} with the data\'s end values held (extrapolate = "hold") and '
+            f"against {DATA_GRID} (the range the ColorChecker and F11 data cover)"
         ),
         "resolution": list(resolution),
         "illuminants": list(ILLUMINANTS),
         "steps_nm": list(steps),
         "reference_grid": REFERENCE_GRID.label,
         "full_grid": FULL_GRID.label,
-        "cie_grid": CIE_GRID.label,
+        "full_extrapolate": TRUNCATIONS["truncation"][1],
+        "data_grid": DATA_GRID.label,
         "rows": rows,
         "patch_names": names,
         "patches": patches,
@@ -318,6 +328,8 @@ def run(
         "grid",
         "step_nm",
         "range_nm",
+        "against",
+        "extrapolate",
         "wavelengths",
         "mean",
         "median",
@@ -367,7 +379,9 @@ def report(summary: dict) -> None:
     table = [
         [
             r["illuminant"],
-            r["grid"] if r["kind"] == "sampling" else f"{r['grid']} vs {FULL_GRID.label}",
+            r["grid"]
+            if r["kind"] == "sampling"
+            else f"{r['grid']} vs {r['against']}" + (" hold" if r["extrapolate"] == "hold" else ""),
             r["mean"],
             r["p95"],
             r["max"],

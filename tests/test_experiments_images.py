@@ -4,6 +4,7 @@ interpolation, rectangle-rule sums, its sRGB matrix and ΔE 2000) or from the ge
 
 from __future__ import annotations
 
+import csv
 import importlib
 import json
 import math
@@ -106,7 +107,16 @@ def test_sampling_writes_its_outputs(sampling):
         assert (out / name).stat().st_size > 0
     assert (out / "delta_e_vs_step.png").stat().st_size > 1000
     assert json.loads((out / "wavelength_sampling.json").read_text())["steps_nm"] == [1, 5, 20]
-    assert summary["full_grid"] == "380:780:1"
+    assert summary["full_grid"] == "360:830:1" and summary["full_extrapolate"] == "hold"
+    assert summary["data_grid"] == "380:780:1"
+    with (out / "sampling.csv").open(newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    against = {(r["illuminant"], r["kind"]): (r["against"], r["extrapolate"]) for r in rows}
+    for ill in ("cie:F11", "cie:D65"):
+        assert against[ill, "sampling"] == ("400:700:1", "error")
+        assert against[ill, "truncation"] == ("360:830:1", "hold")
+        assert against[ill, "truncation_data_range"] == ("380:780:1", "error")
+    assert len(rows) == 2 * (3 + 2)
 
 
 def test_the_1nm_render_against_itself_is_zero(sampling):
@@ -125,8 +135,14 @@ def test_coarse_sampling_fails_on_the_spiky_light(sampling):
     assert f11_5["max"] < 0.5  # the default 5 nm grid is fine even for F11's lines
     assert f11_20["mean"] > 5.0 > d65_20["mean"]  # 20 nm misses F11's lines, not D65
     for ill in ("cie:F11", "cie:D65"):
-        trunc = sampling_row(summary, ill, 1, "truncation")
-        assert 0.0 < trunc["max"] < 1.0  # 400–700 nm loses little against 380–780 nm
+        full = sampling_row(summary, ill, 1, "truncation")
+        data = sampling_row(summary, ill, 1, "truncation_data_range")
+        assert (full["wavelengths"], data["wavelengths"]) == (471, 401)
+        # 400–700 nm loses little against 360–830 nm (held ends) or 380–780 nm ...
+        assert 0.0 < data["max"] < full["max"] < 1.0
+        # ... and the CMFs are tiny beyond 380/780 nm: the two references nearly agree.
+        assert full["max"] - data["max"] < 0.01
+        assert full["fast_vs_reference_path_max"] < 1e-3  # both paths hold the ends alike
 
 
 def test_flat_grey_under_d65_hardly_changes_with_the_step(sampling, colour):
@@ -164,6 +180,81 @@ def test_patch_colours_and_delta_e_match_colour_science(sampling, colour, illumi
         full = Colorimetry(colour, start, stop, 1.0)  # numpy's interp holds the end values
         full_rgb = full.lit_rgb(full.patch(patch), full.illuminant(name))
         assert entry[key][patch - 1] == pytest.approx(ref.delta_e(ref_rgb, full_rgb), abs=1e-6)
+
+
+def held_360_830_rgb(colour, reflectance_sd, illuminant_sd, scale=1.0) -> np.ndarray:
+    """colour-science's own route: both spectra aligned to 360–830 nm at 1 nm (linear
+    interpolation, end values held beyond the data), sd_to_XYZ by integration with the
+    perfect diffuser at Y = 100, sRGB by its matrix; ``scale`` multiplies the reflectance."""
+    shape = colour.SpectralShape(360, 830, 1)
+
+    def held(sd):
+        return sd.copy().align(
+            shape,
+            interpolator=colour.LinearInterpolator,
+            extrapolator=colour.Extrapolator,
+            extrapolator_kwargs={"method": "Constant", "left": None, "right": None},
+        )
+
+    cmfs = colour.MSDS_CMFS[OBSERVER].copy().align(shape)
+    xyz = colour.sd_to_XYZ(
+        held(reflectance_sd) * scale, cmfs, held(illuminant_sd), method="Integration"
+    )
+    return np.asarray(colour.RGB_COLOURSPACES["sRGB"].matrix_XYZ_to_RGB) @ (xyz / 100)
+
+
+@pytest.mark.parametrize("illuminant, name", [("cie:F11", "FL11"), ("cie:D65", "D65")])
+@pytest.mark.parametrize("patch", [7, 18, 19])
+def test_full_range_patch_colours_are_colour_sciences_360_830_with_ends_held(
+    sampling, colour, illuminant, name, patch
+):
+    """The 360–830 nm reference of a patch is sd_to_XYZ on a 360–830 nm shape with the
+    reflectance's and the light's end values held (both data stop at 380 or 780 nm)."""
+    _, summary = sampling
+    entry = summary["patches"][illuminant]
+    assert entry["grids"]["full 360-830 hold"] == "360:830:1"
+    patch_sd = list(colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"].values())[patch - 1]
+    light_sd = colour.SDS_ILLUMINANTS[name]
+    assert patch_sd.shape.start == 380 and light_sd.shape.end == 780  # the hold is needed
+    expect = held_360_830_rgb(colour, patch_sd, light_sd)
+    got = entry["rgb"]["full 360-830 hold"][patch - 1]
+    np.testing.assert_allclose(got, expect, rtol=0, atol=1e-9)
+    # 380–780 nm is the data's own range: no extrapolation, and not the same colour.
+    data = Colorimetry(colour, 380.0, 780.0, 1.0)
+    data_rgb = data.lit_rgb(data.patch(patch), data.illuminant(name))
+    np.testing.assert_allclose(entry["rgb"]["data 380-780"][patch - 1], data_rgb, atol=1e-9)
+    assert np.abs(expect - data_rgb).max() > 1e-6
+    assert entry["full_ranges_380_780_vs_360_830"][patch - 1] == pytest.approx(
+        Colorimetry(colour).delta_e(data_rgb, expect), abs=1e-6
+    )
+    ref = Colorimetry(colour, step=1.0)
+    ref_rgb = ref.lit_rgb(ref.patch(patch), ref.illuminant(name))
+    assert entry["truncation_vs_360_830_hold"][patch - 1] == pytest.approx(
+        ref.delta_e(ref_rgb, expect), abs=1e-6
+    )
+
+
+@pytest.mark.parametrize("illuminant, name", [("cie:F11", "FL11"), ("cie:D65", "D65")])
+def test_full_range_reference_render_floor_is_colour_sciences_360_830(colour, illuminant, name):
+    """The experiment's 360–830 nm reference render (extrapolate = "hold"): every floor
+    pixel (ColorChecker neutral 5, no specular, normal +y) is that grey under the light at
+    luminance 1 times n·l + 0.15 (the directional light and the ambient 0.15), or, in a
+    sphere's shadow, times 0.15 alone."""
+    exp = script("exp_wavelength_sampling")
+    task = {"illuminant": illuminant, "grid": "360:830:1", "extrapolate": "hold"}
+    render = exp.render_variant({**task, "resolution": (64, 48)})
+    grey = list(colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"].values())[21]
+    colour_at_1 = held_360_830_rgb(colour, grey, colour.SDS_ILLUMINANTS[name])
+    light = np.array([-0.4, 1.0, 0.6])  # the example scene's directional light
+    lit = colour_at_1 * (light[1] / np.linalg.norm(light) + 0.15)
+    shadow = colour_at_1 * 0.15
+    floor = render["object_id"] == 0  # the scene's first object, the plane
+    for model in ("spectral", "reference_path"):
+        pixels = render[model][floor]
+        is_lit = np.abs(pixels - lit).max(axis=1) < 1e-6
+        is_shadow = np.abs(pixels - shadow).max(axis=1) < 1e-6
+        assert (is_lit | is_shadow).all(), model
+        assert is_lit.sum() > 10 * is_shadow.sum() > 0
 
 
 # --- experiment 4: Phong exponent ---------------------------------------------------------
