@@ -25,6 +25,7 @@ from .shading import (
     SurfacePoints,
     direct_lights,
     geometric_factors,
+    given_rgb_applies,
     model_tables,
     phong_sum,
     shade,
@@ -203,10 +204,11 @@ def render(
 
 def _background_colours(scene: Scene, projection: Projection, models) -> dict[str, NDArray]:
     out = {}
+    given = scene.background_rgb is not None and given_rgb_applies(scene, projection)
     for model in models:
         if scene.background is None:
             out[model] = np.zeros(3)
-        elif model == "rgb" and scene.background_rgb is not None:
+        elif model == "rgb" and given:
             out[model] = scene.background_rgb
         else:
             out[model] = projection(scene.background)

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import SpectralError
-from .observer import Projection
+from .observer import Projection, colour_space
 from .scene import Light, Material, Scene
 
 Model = Literal["spectral", "rgb"]
@@ -202,17 +202,39 @@ def projected_tables(tables: ColourTables, projection: Projection) -> ColourTabl
     )
 
 
-def light_rgb(light: Light, projection: Projection) -> NDArray[np.float64]:
-    """The RGB model's colour of a light: the colour of its spectrum, unless given."""
-    return light.rgb if light.rgb is not None else projection(light.spectrum)
+def given_rgb_applies(scene: Scene, projection: Projection) -> bool:
+    """Whether RGB the user gave in ``scene`` can be used as-is with ``projection``.
+
+    Such RGB is in the scene's ``[settings] space`` (its spectra were upsampled there). In
+    another output space (``--space``, ``render(space=...)``) the same numbers would mean
+    other colours, so the RGB model derives those inputs from the upsampled spectra instead,
+    as it does for every named spectrum.
+    """
+    own, out = colour_space(scene.settings.space), projection.space
+    return bool(
+        np.allclose(own.matrix_from_xyz, out.matrix_from_xyz, rtol=0, atol=1e-12)
+        and np.allclose(own.white_xy, out.white_xy, rtol=0, atol=1e-12)
+    )
 
 
-def material_rgb(material: Material, projection: Projection) -> tuple[NDArray[np.float64], ...]:
+def light_rgb(light: Light, projection: Projection, use_given: bool = True) -> NDArray[np.float64]:
+    """The RGB model's colour of a light: the colour of its spectrum, unless given (and
+    ``use_given``)."""
+    if use_given and light.rgb is not None:
+        return light.rgb
+    return projection(light.spectrum)
+
+
+def material_rgb(
+    material: Material, projection: Projection, use_given: bool = True
+) -> tuple[NDArray[np.float64], ...]:
     """The RGB model's (ka, kd, ks): each reflectance's colour under the space's white,
-    unless the user gave RGB."""
+    unless the user gave RGB (and ``use_given``)."""
 
     def rgb(given, spectrum):
-        return given if given is not None else projection.reflectance_rgb(spectrum)
+        if use_given and given is not None:
+            return given
+        return projection.reflectance_rgb(spectrum)
 
     return (
         rgb(material.ambient_rgb, material.ambient),
@@ -222,13 +244,17 @@ def material_rgb(material: Material, projection: Projection) -> tuple[NDArray[np
 
 
 def rgb_tables(scene: Scene, projection: Projection) -> ColourTables:
-    """The RGB model's tables: project lights and surfaces to RGB, then multiply."""
+    """The RGB model's tables: project lights and surfaces to RGB, then multiply. RGB the
+    user gave is used as-is when ``projection`` is in the scene's own space (see
+    :func:`given_rgb_applies`)."""
     lights = direct_lights(scene)
+    given = given_rgb_applies(scene, projection)
     ambient_light = sum(
-        (light_rgb(li, projection) for li in scene.lights if li.kind == "ambient"), np.zeros(3)
+        (light_rgb(li, projection, given) for li in scene.lights if li.kind == "ambient"),
+        np.zeros(3),
     )
-    rows = [material_rgb(m, projection) for m in scene.materials]
-    light_colours = np.array([light_rgb(li, projection) for li in lights]).reshape(-1, 3)
+    rows = [material_rgb(m, projection, given) for m in scene.materials]
+    light_colours = np.array([light_rgb(li, projection, given) for li in lights]).reshape(-1, 3)
     ambient = np.array([ka * ambient_light for ka, _, _ in rows])
     diffuse = np.array([kd * light_colours for _, kd, _ in rows])
     specular = np.array([ks * light_colours for _, _, ks in rows])

@@ -268,3 +268,25 @@ def test_unreadable_mesh_is_named(tmp_path):
             {"materials": WHITE, "objects": [{"kind": "mesh", "file": "bad.obj", "material": "w"}]},
             base_dir=tmp_path,
         )
+
+
+@pytest.mark.parametrize("space", ["xyz", "acescg", "ITU-R BT.2020"])
+def test_user_rgb_keeps_its_colour_in_another_output_space(space):
+    """Regression: RGB written in a scene (in its [settings] space, sRGB here) was upsampled
+    for the spectral model in that space but used as-is by the RGB model in the output
+    space, so `--space xyz` showed ΔE ≈ 29 between the models under D65 on a diffuse
+    surface, where they agree (ΔE 0.01) in the scene's own space."""
+    scene = scene_from_dict(
+        {
+            "settings": {"background": [0.1, 0.3, 0.6]},
+            "camera": {"position": [0, 0, 5], "resolution": [12, 10], "fov": 40},
+            "lights": [{"kind": "directional", "spectrum": "cie:D65", "direction": [0, 0, 1]}],
+            "materials": [{"name": "m", "diffuse": [0.2, 0.5, 0.8], "specular": 0.0}],
+            "objects": [{"kind": "sphere", "radius": 1, "material": "m"}],
+        }
+    )
+    own = render(scene, ("spectral", "rgb"), progress=False)
+    other = render(scene, ("spectral", "rgb"), space=space, progress=False)
+    for result, limit in ((own, 0.1), (other, 0.5)):
+        de = delta_e(result.images["spectral"], result.images["rgb"], result.space)
+        assert de.max() < limit, (result.space.name, de.max())
