@@ -36,13 +36,13 @@ against 1 nm, with the ΔE map).
 from __future__ import annotations
 
 import sys
-import tomllib
 from pathlib import Path
 
 import experiment_common as common
 import numpy as np
 
 import spectral as sp
+from spectral.demo import scene_under
 
 NAME = "wavelength_sampling"
 ILLUMINANTS = ("cie:F11", "cie:D65")
@@ -76,11 +76,7 @@ def example_scene(illuminant: str, grid: sp.WavelengthGrid, extrapolate: str) ->
     """The example scene on ``grid`` with every light's spectrum replaced by ``illuminant``
     and ``[settings] extrapolate`` set to ``extrapolate`` ("error" or "hold")."""
     path = sp.example_scene_path(SCENE)
-    data = tomllib.loads(path.read_text(encoding="utf-8"))
-    data.setdefault("settings", {})["extrapolate"] = extrapolate
-    for light in data.get("lights", []):
-        light["spectrum"] = illuminant
-    return sp.scene_from_dict(data, f"{path} under {illuminant}", path.parent, grid=grid)
+    return scene_under(path, illuminant, grid, {"extrapolate": extrapolate})
 
 
 # --- sweep task (module level: picklable) --------------------------------------------------

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from .compare import DeltaEStats
 from .library import colorchecker_names
 from .observer import colour_space, delta_e
-from .scene import scene_from_dict
+from .scene import Scene, scene_from_dict
 from .shading import SurfacePoints, geometric_factors, shade
 from .vertices import write_vertices
 
@@ -115,13 +115,14 @@ def example_scene_names() -> list[str]:
     return sorted(p.stem for p in folder.glob("*.toml"))
 
 
-def scene_under(path: Path, illuminant: str, grid=None):
-    """The scene at ``path`` with every light's spectrum replaced by ``illuminant``."""
+def scene_under(path: Path, illuminant: str, grid=None, settings: dict | None = None) -> Scene:
+    """The scene at ``path`` with every light's spectrum replaced by ``illuminant``,
+    on ``grid`` if given, with ``settings`` (e.g. ``{"extrapolate": "hold"}``) merged into
+    its ``[settings]``."""
     import tomllib
 
-    from .scene import scene_from_dict
-
     data = tomllib.loads(path.read_text(encoding="utf-8"))
+    data.setdefault("settings", {}).update(settings or {})
     for light in data.get("lights", []):
         light["spectrum"] = illuminant
     return scene_from_dict(data, f"{path} under {illuminant}", path.parent, grid=grid)
