@@ -201,15 +201,32 @@ def cmd_spectra_show(args) -> int:
 
     grid = _grid(args.grid)
     spectrum = resolve(args.name, grid)
-    xyz = spectrum_to_xyz(spectrum, observer=args.observer)
-    relative = xyz / xyz[1] if spectrum.quantity is Quantity.ENERGY and xyz[1] > 0 else xyz
-    srgb = xyz_to_space(relative, "srgb")
-    total = xyz.sum()
-    xy = xyz[:2] / total if total > 0 else np.array([np.nan, np.nan])
+    if args.plot:
+        from .plots import check_figure_path
+
+        check_figure_path(args.plot)
     print(f"# {spectrum.name}: {spectrum.quantity.value}, {grid}")
     print("wavelength_nm,value")
     for w, v in zip(grid.wavelengths, spectrum.values, strict=True):
         print(f"{w:g},{v:.6g}")
+    try:
+        xyz = spectrum_to_xyz(spectrum, observer=args.observer)
+    except SpectralError as exc:  # e.g. a relative emission with no luminance: no colour
+        print(f"# no colour: {exc}")
+        xyz = None
+    if xyz is None or not xyz.sum() > 0:
+        if xyz is not None:
+            print(f"# XYZ ({args.observer}): {xyz[0]:.6g} {xyz[1]:.6g} {xyz[2]:.6g} (black)")
+        if args.plot:
+            from .plots import plot_spectra
+
+            plot_spectra([spectrum], args.plot)
+            print(f"# plot written to {args.plot}")
+        return 0
+    absolute = spectrum.quantity in (Quantity.ENERGY, Quantity.PHOTON)
+    relative = xyz / xyz[1] if absolute and xyz[1] > 0 else xyz
+    srgb = xyz_to_space(relative, "srgb")
+    xy = xyz[:2] / xyz.sum()
     basis = {
         Quantity.REFLECTANCE: "under CIE D65, perfect white Y = 1",
         Quantity.ENERGY: "absolute, K_m = 683 lm/W",

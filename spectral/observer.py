@@ -255,6 +255,11 @@ def spectrum_to_xyz(
     xyz = spectrum.values @ bars * step
     if spectrum.quantity is Quantity.ENERGY:
         return K_M_LM_PER_W * xyz
+    if np.any(xyz[..., 1] <= 0):
+        raise SpectralError(
+            f"spectrum {spectrum.name!r} has no luminance on the grid {spectrum.grid}; "
+            "a relative emission cannot be normalised to Y = 1"
+        )
     return xyz / xyz[..., 1:2]
 
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import SpectralError
 from .fileio import atomic_output
 from .spectrum import Spectrum
 
@@ -21,6 +22,21 @@ def pyplot():
     return plt
 
 
+def check_figure_path(path: str | Path) -> str:
+    """The matplotlib format of ``path`` from its suffix (e.g. ``"png"``); a SpectralError
+    naming the file when matplotlib cannot write that format."""
+    suffix = Path(path).suffix.lstrip(".").lower() or "png"
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    supported = FigureCanvasBase.get_supported_filetypes()
+    if suffix not in supported:
+        raise SpectralError(
+            f"{path}: cannot write a figure as {suffix!r}; expected one of "
+            f"{', '.join(sorted(supported))}"
+        )
+    return suffix
+
+
 def plot_spectra(
     spectra: Sequence[Spectrum],
     path: str | Path,
@@ -30,8 +46,18 @@ def plot_spectra(
 ) -> None:
     """Line plot of ``spectra`` against wavelength, each drawn in its display colour
     (``colours``: sRGB-encoded, 0–1), written atomically to ``path`` (PNG, SVG, PDF)."""
+    fmt = check_figure_path(path)
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4), dpi=120)
+    try:
+        _draw_spectra(plt, fig, ax, spectra, colours, title, ylabel)
+        with atomic_output(path) as tmp:
+            fig.savefig(tmp, format=fmt)
+    finally:
+        plt.close(fig)
+
+
+def _draw_spectra(plt, fig, ax, spectra, colours, title, ylabel) -> None:
     for i, s in enumerate(spectra):
         colour = None
         if colours is not None:
@@ -55,6 +81,3 @@ def plot_spectra(
             )
         )
     fig.tight_layout()
-    with atomic_output(path) as tmp:
-        fig.savefig(tmp, format=Path(path).suffix.lstrip(".").lower() or "png")
-    plt.close(fig)

@@ -456,3 +456,17 @@ def test_shipped_spectra_are_in_the_wheel(tmp_path):
         checked = True
     if not checked:
         pytest.skip("neither hatchling nor a non-editable install is available here")
+
+
+def test_spectra_show_without_luminance_and_unknown_plot_format(tmp_path):
+    """Regression: `spectra show constant:0` died on NaN (round(nan)) with a traceback, and a
+    --plot suffix matplotlib cannot write (e.g. .txt) escaped as a ValueError traceback."""
+    done = ok(run_module("spectra", "show", "constant:0", "--plot", "flat.png", cwd=tmp_path))
+    assert "no luminance" in done.stdout and "Traceback" not in done.stderr
+    assert len([x for x in done.stdout.splitlines() if x[:1].isdigit()]) == 61
+    assert (tmp_path / "flat.png").read_bytes()[:4] == b"\x89PNG"
+    done = run_module("spectra", "show", "gold", "--plot", "gold.txt", cwd=tmp_path)
+    assert done.returncode == 2, (done.stdout, done.stderr)
+    assert done.stderr.startswith("spectral: error: gold.txt: cannot write a figure as 'txt'")
+    assert "Traceback" not in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["flat.png"]

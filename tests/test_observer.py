@@ -206,3 +206,9 @@ def test_delta_e_2000_reference(colour):
     )
     np.testing.assert_allclose(de, ref, rtol=1e-4)
     assert de[1] == 0 and de[0] > 0.5
+
+
+def test_relative_emission_without_luminance_is_an_error():
+    """Regression: a relative emission with Y = 0 gave NaN XYZ (0/0) and a warning."""
+    with pytest.raises(SpectralError, match="no luminance"):
+        spectrum_to_xyz(Spectrum.constant(0.0, DEFAULT_GRID, "relative"))
