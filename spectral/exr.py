@@ -151,7 +151,7 @@ def write_rgb_exr(
     target = _check_target(path)
     what = f"{target}: RGB image"
     rgb = _check_image(rgb, what, channels=3)
-    _check_values(rgb, what, half)
+    check_values(rgb, what, half)
     header = _header(target, space, attributes, compression)
     dtype = np.float16 if half else np.float32
     channels = {name: _channel(rgb[..., i], dtype) for i, name in enumerate("RGB")}
@@ -203,8 +203,8 @@ def write_spectral_exr(
             f"{target}: RGB preview is {preview.shape[0]}×{preview.shape[1]} but the spectral "
             f"image is {cube.shape[0]}×{cube.shape[1]}; expected the same size"
         )
-    _check_values(cube, f"{target}: spectral image", half)
-    _check_values(preview, f"{target}: RGB preview", half)
+    check_values(cube, f"{target}: spectral image", half)
+    check_values(preview, f"{target}: RGB preview", half)
     space = space if space is not None else colour_space("srgb-linear")
     header = _header(target, space, attributes, compression)
     header["spectralLayoutVersion"] = SPECTRAL_LAYOUT_VERSION
@@ -268,7 +268,8 @@ def _check_image(values: ArrayLike, what: str, channels: int | None) -> NDArray:
     return array
 
 
-def _check_values(array: NDArray, what: str, half: bool) -> None:
+def check_values(array: NDArray, what: str, half: bool) -> None:
+    """Raise unless ``array`` is finite and, with ``half``, within the half-float range."""
     if not np.all(np.isfinite(array)):
         bad = int(np.count_nonzero(~np.isfinite(array)))
         raise SpectralError(f"{what}: {bad} NaN or infinite values; expected finite values")

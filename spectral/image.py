@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from ._version import __version__
 from .compare import DeltaEStats
 from .errors import SpectralError
-from .exr import write_rgb_exr, write_spectral_exr
+from .exr import check_values, write_rgb_exr, write_spectral_exr
 from .observer import delta_e
 from .preview import write_comparison_png, write_png
 from .renderer import RenderResult
@@ -62,8 +62,17 @@ def save_render(
     With both models, the PNG is the comparison figure (spectral | RGB | ΔE 2000 map).
     """
     models = tuple(result.images)
+    targets = model_outputs(out, models)
+    # Check everything before writing anything, so that a bad value (NaN, beyond half
+    # float) in one output never leaves the others behind.
+    for model, target in targets.items():
+        check_values(result.images[model], f"{target}: RGB image", half)
+    if spectral_exr is not None:
+        if result.spectra is None:
+            raise SpectralError("a spectral EXR needs the render's spectra (keep_spectra=True)")
+        check_values(result.spectra, f"{spectral_exr}: spectral image", half)
     files = []
-    for model, target in model_outputs(out, models).items():
+    for model, target in targets.items():
         write_rgb_exr(
             target,
             result.images[model],
@@ -79,8 +88,6 @@ def save_render(
         de = delta_e(result.images["spectral"], result.images["rgb"], result.space)
         stats = DeltaEStats.of(de)
     if spectral_exr is not None:
-        if result.spectra is None:
-            raise SpectralError("a spectral EXR needs the render's spectra (keep_spectra=True)")
         preview = result.images.get("spectral")
         write_spectral_exr(
             spectral_exr,

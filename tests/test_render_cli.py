@@ -141,3 +141,28 @@ def test_demo_at_a_small_resolution(tmp_path):
     # Under D65 (sRGB's white) the models agree; under F11 they do not.
     assert float(lines["cie:D65"][1]) < 1e-3
     assert float(lines["cie:F11"][1]) > 0.5
+
+
+def test_half_overflow_in_the_spectral_exr_leaves_no_file(tmp_path):
+    """Regression: the RGB EXRs were written before the spectral cube was found to exceed
+    the half-float range, so a failed `--half` render left a partial set of outputs."""
+    scene = tmp_path / "bright.toml"
+    scene.write_text(
+        "[settings]\nshading = 'physical'\n"
+        "[camera]\nposition = [0, 0, 5]\nresolution = [16, 12]\n"
+        "[[lights]]\nkind = 'directional'\nspectrum = 'mono:550'\ndirection = [0, 0, 1]\n"
+        "irradiance = 2e6\n"
+        "[[materials]]\nname = 'm'\ndiffuse = 0.8\nspecular = 0.0\n"
+        "[[objects]]\nkind = 'sphere'\nradius = 1\nmaterial = 'm'\n"
+    )
+    out = tmp_path / "out"
+    out.mkdir()
+    result = run(
+        "render", str(scene), "--out", str(out / "img.exr"), "--model", "both",
+        "--spectral-exr", str(out / "cube.exr"), "--png", str(out / "img.png"), "--half",
+        "--quiet",
+    )  # fmt: skip
+    assert result.returncode == 2, result.stderr
+    assert "half-float range" in result.stderr and "cube.exr" in result.stderr
+    assert "Traceback" not in result.stderr
+    assert list(out.iterdir()) == []
