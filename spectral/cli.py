@@ -415,7 +415,9 @@ def cmd_demo(args) -> int:
     from .demo import image_demo, vertex_demo
 
     started = time.perf_counter()
-    if args.vertices:
+    if args.vertices is not None and args.vertices < 1:
+        raise SpectralError(f"--vertices {args.vertices}: expected at least 1 vertex per patch")
+    if args.vertices is not None:
         vertex_demo(out_dir=args.out, vertices_per_patch=args.vertices)
     else:
         image_demo(args.out, args.resolution, progress=False if args.quiet else None)

@@ -246,10 +246,10 @@ def compare_renders(
 
 
 def _write_report(out: Path, report, a, b, values, metric, exposure_ev) -> None:
-    from .fileio import atomic_output
+    from .fileio import atomic_output, output_folder
     from .preview import write_comparison_png, write_heatmap_png
 
-    out.mkdir(parents=True, exist_ok=True)
+    output_folder(out)
     label = METRIC_LABELS[metric]
     write_heatmap_png(out / "difference.png", values, label)
     write_comparison_png(

@@ -9,6 +9,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .compare import DeltaEStats
+from .errors import SpectralError
+from .fileio import output_folder
 from .library import colorchecker_names
 from .observer import colour_space, delta_e
 from .scene import Scene, scene_from_dict
@@ -51,6 +53,8 @@ def demo_scene(illuminant: str) -> object:
 def vertex_demo(out_dir: Path | None = None, vertices_per_patch: int = 2000) -> dict:
     """Shade the patch spheres under each demo illuminant with both models; print and
     return per-illuminant ΔE 2000 statistics (and the worst patch)."""
+    if vertices_per_patch < 1:
+        raise SpectralError(f"vertices per patch {vertices_per_patch}: expected at least 1")
     points = patch_spheres(vertices_per_patch)
     names = colorchecker_names()
     results = {}
@@ -75,7 +79,7 @@ def vertex_demo(out_dir: Path | None = None, vertices_per_patch: int = 2000) -> 
         )
         results[illuminant] = {"stats": stats, "per_patch": per_patch}
         if out_dir is not None:
-            out_dir.mkdir(parents=True, exist_ok=True)
+            output_folder(out_dir)
             stem = illuminant.replace(":", "_")
             encode = colour_space("srgb").encode
             for model, colours in (("spectral", spectral), ("rgb", rgb)):
@@ -101,7 +105,7 @@ def example_scene_path(name: str) -> Path:
 
     path = Path(str(resources.files("spectral"))) / "scenes" / f"{name}.toml"
     if not path.is_file():
-        from .errors import SpectralError, suggest
+        from .errors import suggest
 
         names = example_scene_names()
         raise SpectralError(f"unknown example scene {name!r}{suggest(name, names)}")
@@ -140,7 +144,7 @@ def image_demo(
     from .image import save_render
     from .renderer import render
 
-    out_dir.mkdir(parents=True, exist_ok=True)
+    output_folder(out_dir)
     scene_path = example_scene_path("colorchecker")
     stats = {}
     rows = []

@@ -57,3 +57,18 @@ def probe_writable(path: str | Path) -> None:
         raise SpectralError(f"{target}: cannot write: folder {str(folder)!r} does not exist")
     if not os.access(folder, os.W_OK):
         raise SpectralError(f"{target}: cannot write: folder {str(folder)!r} is not writable")
+
+
+def output_folder(path: str | Path) -> Path:
+    """Create the output folder ``path`` (and its parents) if needed; a SpectralError naming
+    it when it is a file or cannot be created."""
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise SpectralError(f"{folder}: cannot write into it: it is a file, expected a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SpectralError(f"{folder}: cannot create the folder ({exc.strerror})") from None
+    if not os.access(folder, os.W_OK):
+        raise SpectralError(f"{folder}: cannot write: the folder is not writable")
+    return folder

@@ -470,3 +470,32 @@ def test_spectra_show_without_luminance_and_unknown_plot_format(tmp_path):
     assert done.stderr.startswith("spectral: error: gold.txt: cannot write a figure as 'txt'")
     assert "Traceback" not in done.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["flat.png"]
+
+
+@pytest.mark.parametrize(
+    ("args", "pattern"),
+    [
+        (["demo", "--out", "afile", "--resolution", "8x6", "--quiet"], "afile: cannot write"),
+        (["demo", "--out", "afile", "--vertices", "3"], "afile: cannot write"),
+        (["demo", "--vertices", "-5"], "--vertices -5: expected at least 1"),
+        (["demo", "--vertices", "0"], "--vertices 0: expected at least 1"),
+        (["compare", "a.exr", "a.exr", "--out", "afile"], "afile: cannot write"),
+    ],
+)
+def test_output_folder_errors_exit_2(tmp_path, args, pattern):
+    """Regression: an output folder that is a file (or cannot be created) escaped as a
+    FileExistsError traceback from mkdir; a negative --vertices as a numpy ValueError."""
+    import re
+
+    import spectral as sp
+
+    (tmp_path / "afile").write_text("keep me\n")
+    image = np.zeros((4, 6, 3), dtype=np.float32)
+    sp.write_rgb_exr(tmp_path / "a.exr", image, sp.colour_space("srgb-linear"))
+    before = sorted(p.name for p in tmp_path.iterdir())
+    done = run_module(*args, cwd=tmp_path)
+    assert done.returncode == 2, (done.stdout, done.stderr)
+    assert re.search(pattern, done.stderr), done.stderr
+    assert "Traceback" not in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert (tmp_path / "afile").read_text() == "keep me\n"
