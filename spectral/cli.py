@@ -169,12 +169,15 @@ def main(argv: list[str] | None = None) -> int:
     except SpectralError as exc:
         print(f"spectral: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("spectral: interrupted", file=sys.stderr)
-        return 130
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return 0
+    except OSError as exc:  # the file system refused (permissions, disk full, ...)
+        print(f"spectral: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("spectral: interrupted", file=sys.stderr)
+        return 130
 
 
 # --- spectra ------------------------------------------------------------------------------

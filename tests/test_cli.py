@@ -499,3 +499,17 @@ def test_output_folder_errors_exit_2(tmp_path, args, pattern):
     assert "Traceback" not in done.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == before
     assert (tmp_path / "afile").read_text() == "keep me\n"
+
+
+def test_file_system_errors_exit_2_without_a_traceback(monkeypatch, capsys):
+    """An OSError the file system raises mid-command (permissions, a full disk) is reported
+    as `spectral: error: ...` with exit status 2, not as a traceback."""
+    from spectral import cli
+
+    def refuse(args):
+        raise PermissionError(13, "Permission denied", "out/x.txt")
+
+    monkeypatch.setattr(cli, "cmd_spectra_list", refuse)
+    assert cli.main(["spectra", "list"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("spectral: error: ") and "Permission denied: 'out/x.txt'" in err
