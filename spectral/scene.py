@@ -241,8 +241,7 @@ def _background(
     if rgb is not None:
         if np.any((rgb < 0) | (rgb > 1)):
             raise st.error("background", f"RGB components must lie in [0, 1], found {list(rgb)}")
-        refl = rgb_to_reflectance(rgb, projection.space, grid, settings.observer)
-        return (refl * white).scaled(1.0, Quantity.RELATIVE), rgb
+        return rgb_emission(rgb, projection, settings.observer), rgb
     if not isinstance(value, str):
         raise st.error("background", f'expected "black", [r, g, b] or a spectrum, found {value!r}')
     try:  # flat constants and undeclared CSVs are read as reflectances here
@@ -254,6 +253,29 @@ def _background(
     if y <= 0:
         raise st.error("background", f"{value!r} has no luminance on the grid {grid}")
     return spectrum.scaled(1.0 / y, Quantity.RELATIVE), None
+
+
+def rgb_emission(
+    rgb: NDArray[np.float64], projection: Projection, observer: str = "cie1931"
+) -> Spectrum:
+    """A relative emission spectrum whose projected colour is the linear ``rgb`` (>= 0) of
+    ``projection``'s space: the space's white times a reflectance upsampled (Jakob & Hanika
+    2019) to the colour that makes the product come out as ``rgb``.
+
+    The white's own projection P(W) is neutral only up to the grid's truncation and
+    sampling (P(D65)/Y = (0.997, 1.001, 0.998) on 400–700 nm at 5 nm), so the reflectance
+    asked for is rgb ⊙ Y(W)/P(W), not rgb itself; exact to the upsampling's round trip.
+    """
+    grid = projection.grid
+    name = f"rgb:{list(rgb)}"
+    white = space_white(projection.space, grid)
+    white_y = projection.xyz(white.values)[1]
+    target = np.asarray(rgb, dtype=np.float64) * (white_y / projection(white.values))
+    peak = float(target.max())
+    if peak <= 0:
+        return Spectrum(grid, np.zeros(grid.count), Quantity.RELATIVE, name)
+    refl = rgb_to_reflectance(target / peak, projection.space, grid, observer)
+    return Spectrum(grid, refl.values * white.values * (peak / white_y), Quantity.RELATIVE, name)
 
 
 def _settings(st: Table) -> Settings:
@@ -316,14 +338,7 @@ def _light(t: Table, settings: Settings, projection: Projection, base_dir) -> Li
     if rgb is not None:
         if np.any(rgb < 0):
             raise t.error("spectrum", f"RGB components must be >= 0, found {list(rgb)}")
-        peak = float(rgb.max())
-        if peak > 0:
-            refl = rgb_to_reflectance(rgb / peak, projection.space, grid, settings.observer)
-            white = space_white(projection.space, grid)
-            shape = (refl * white).scaled(peak / projection.xyz(white.values)[1])
-        else:
-            shape = Spectrum(grid, np.zeros(grid.count), Quantity.RELATIVE)
-        shape = Spectrum(grid, shape.values, Quantity.RELATIVE, f"rgb:{list(rgb)}")
+        shape = rgb_emission(rgb, projection, settings.observer)
     elif isinstance(raw, str):
         shape = _spectrum_value(t, "spectrum", raw, settings, "emission", base_dir)
     else:

@@ -595,3 +595,25 @@ def test_point_light_at_the_sample_contributes_nothing(shading):
     assert f.diffuse[0, 1] > 0  # one unit below the light, facing it: lit as usual
     for model in ("spectral", "rgb"):
         assert np.all(np.isfinite(shade(pts, scene, model)))
+
+
+@pytest.mark.parametrize("rgb", [[1, 1, 1], [0.2, 0.5, 0.9], [1.0, 0.8, 0.3]])
+def test_rgb_light_has_its_colour_in_the_spectral_model(rgb):
+    """Regression: an [r, g, b] light's spectrum was the space's white times a reflectance
+    of colour rgb, whose projection is rgb ⊙ P(W)/Y(W), not rgb: on 400–700 nm the truncated
+    D65 projects to (0.997, 1.001, 0.998), so a white light lit a white surface ΔE 0.33 off
+    the RGB model, which uses the given RGB."""
+    scene = scene_from_dict(
+        {
+            "settings": {"background": [0.1, 0.3, 0.6]},
+            "lights": [{"kind": "directional", "spectrum": rgb, "direction": [0, 0, 1]}],
+            "materials": [{"name": "m", "diffuse": 1.0, "specular": 0.0}],
+        }
+    )
+    pts = points([[0, 0, 1.0]])
+    spectral, rgb_model = shade(pts, scene, "spectral"), shade(pts, scene, "rgb")
+    np.testing.assert_allclose(rgb_model[0], rgb, rtol=1e-12)
+    assert delta_e(spectral, rgb_model)[0] < 0.05
+    np.testing.assert_allclose(spectral[0], rgb, atol=1.5e-3)
+    background = scene.projection()(scene.background)
+    np.testing.assert_allclose(background, [0.1, 0.3, 0.6], atol=1e-3)
