@@ -102,13 +102,18 @@ def light_budget(spectrum: Spectrum, power_w: float, band_nm: float = 50.0) -> L
             )
         )
     n_photons = float(photons.sum())
+    # Efficacy and mean photon energy are ratios fixed by the spectrum's shape: take them
+    # from the shape at 1 W, so that they stay defined (not NaN, invalid JSON) at 0 W.
+    unit = spectral_power(spectrum, 1.0).values * grid.step
+    unit_lumens = float(np.sum(K_M_LM_PER_W * photopic_efficiency(grid) * unit))
+    unit_photons = float(np.sum(unit / photon_energy_j(wl)))
     return LightBudget(
         name=spectrum.name,
         range_nm=(grid.start, grid.stop),
         radiant_flux_w=float(power_w),
         photon_flux_per_s=n_photons,
         luminous_flux_lm=float(lumens.sum()),
-        luminous_efficacy_lm_per_w=float(lumens.sum() / power_w) if power_w else math.nan,
-        mean_photon_energy_j=float(power_w / n_photons) if n_photons else math.nan,
+        luminous_efficacy_lm_per_w=unit_lumens,
+        mean_photon_energy_j=1.0 / unit_photons,
         bands=tuple(bands),
     )

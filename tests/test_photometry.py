@@ -134,3 +134,19 @@ def test_bad_lights():
         light_budget(resolve("cie:A"), float("nan"))
     with pytest.raises(SpectralError, match="no power"):
         light_budget(resolve("led:380:5", WavelengthGrid(600, 700, 5)), 1.0)
+
+
+def test_zero_watts_keeps_efficacy_and_mean_photon_energy_defined():
+    """Regression: at 0 W efficacy and mean photon energy were NaN, which `spectral light
+    --json` printed as the invalid JSON token NaN; they are properties of the spectrum."""
+    import json
+    import math
+
+    d65 = resolve("cie:D65")
+    zero, one = light_budget(d65, 0.0), light_budget(d65, 1.0)
+    assert zero.luminous_flux_lm == 0 and zero.photon_flux_per_s == 0
+    assert zero.luminous_efficacy_lm_per_w == pytest.approx(one.luminous_efficacy_lm_per_w)
+    assert zero.mean_photon_energy_j == pytest.approx(one.mean_photon_energy_j)
+    assert one.luminous_efficacy_lm_per_w == pytest.approx(one.luminous_flux_lm, rel=1e-12)
+    assert math.isfinite(zero.mean_photon_energy_ev)
+    json.loads(json.dumps(zero.as_dict(), allow_nan=False))
