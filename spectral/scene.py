@@ -64,9 +64,9 @@ class Settings:
     space: str = "srgb-linear"
     shading: Shading = "classic"
     shadows: bool = False
+    """Cast shadow rays (the classic model has none)."""
     extrapolate: str = "error"
     """Where the grid leaves a spectrum's data: "error", "hold" the end values, or "zero"."""
-    """Cast shadow rays (the classic model has none)."""
 
 
 @dataclass(frozen=True, eq=False)
