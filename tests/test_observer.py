@@ -212,3 +212,9 @@ def test_relative_emission_without_luminance_is_an_error():
     """Regression: a relative emission with Y = 0 gave NaN XYZ (0/0) and a warning."""
     with pytest.raises(SpectralError, match="no luminance"):
         spectrum_to_xyz(Spectrum.constant(0.0, DEFAULT_GRID, "relative"))
+
+
+def test_upsampling_with_an_unknown_observer_is_named():
+    """Regression: an unknown observer escaped from rgb_to_reflectance as a KeyError."""
+    with pytest.raises(SpectralError, match="unknown observer 'cie2015'"):
+        rgb_to_reflectance([0.5, 0.5, 0.5], observer="cie2015")
