@@ -38,7 +38,7 @@ class DeltaEStats:
     def of(cls, values: ArrayLike) -> DeltaEStats:
         v = np.asarray(values, dtype=np.float64).ravel()
         if v.size == 0:
-            raise ValueError("no ΔE values")
+            raise SpectralError("no values to summarise (no pixels or samples selected)")
         return cls(
             int(v.size),
             float(v.mean()),
@@ -75,6 +75,15 @@ class LoadedRender:
     object_names: tuple[str, ...]
     projected: bool
     """True when ``rgb`` was projected from the file's spectral bands."""
+
+
+def same_space(a: ColourSpace, b: ColourSpace) -> bool:
+    """Whether two spaces give the same linear values: same matrix and white (names differ
+    between aliases such as 'linear-srgb' and 'srgb-linear')."""
+    return bool(
+        np.allclose(a.matrix_from_xyz, b.matrix_from_xyz, atol=1e-9)
+        and np.allclose(a.white_xy, b.white_xy, atol=1e-9)
+    )
 
 
 def declared_space(image: ExrImage) -> ColourSpace | None:
@@ -116,7 +125,7 @@ def load_render(
         rgb = _project_bands(image, target, observer, str(path))
         return LoadedRender(str(path), rgb, target, image.object_id, image.object_names, True)
     declared = declared_space(image)
-    if wanted is not None and declared is not None and declared.name != wanted.name:
+    if wanted is not None and declared is not None and not same_space(declared, wanted):
         raise SpectralError(
             f"{path}: the image is in {declared.name!r}, not {wanted.name!r}; compare renders "
             "in the same space (render again with --space)"
@@ -142,7 +151,7 @@ def difference_map(a: LoadedRender, b: LoadedRender, metric: str = "de2000") -> 
             f"{b.source} is {b.rgb.shape[1]}x{b.rgb.shape[0]} but {a.source} is "
             f"{a.rgb.shape[1]}x{a.rgb.shape[0]}; expected renders of the same size"
         )
-    if a.space.name != b.space.name:
+    if not same_space(a.space, b.space):
         raise SpectralError(
             f"{a.source} is in {a.space.name!r} but {b.source} in {b.space.name!r}; "
             "expected renders in the same space (render again with --space)"

@@ -324,7 +324,7 @@ def _load_mesh(t: Table, material: int, label: str, matrix, base_dir: Path | Non
         raise t.error("file", f"cannot read mesh {str(path)!r}: {exc}") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise t.error("file", f"{str(path)!r} holds no triangles")
-    smooth = "vertex_normals" in mesh._cache  # the file supplied normals
+    smooth = _file_has_normals(path)
     if smooth:
         normals = np.asarray(mesh.vertex_normals).copy()
     mesh.apply_transform(matrix)
@@ -335,3 +335,17 @@ def _load_mesh(t: Table, material: int, label: str, matrix, base_dir: Path | Non
     if np.all(areas <= 0):
         raise t.error("file", f"{str(path)!r}: every triangle is degenerate (zero area)")
     return Mesh(material, label, np.eye(4), mesh, smooth)
+
+
+def _file_has_normals(path: Path) -> bool:
+    """Whether a mesh file supplies vertex normals: OBJ ``vn`` lines, PLY ``nx`` properties."""
+    if path.suffix.lower() == ".obj":
+        with path.open("rb") as f:
+            return any(line.startswith(b"vn ") for line in f)
+    from plyfile import PlyData
+
+    try:
+        ply = PlyData.read(str(path))
+    except Exception:  # trimesh read it already; an odd PLY just shades flat
+        return False
+    return "vertex" in ply and "nx" in [p.name for p in ply["vertex"].properties]

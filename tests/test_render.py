@@ -290,3 +290,32 @@ def test_user_rgb_keeps_its_colour_in_another_output_space(space):
     for result, limit in ((own, 0.1), (other, 0.5)):
         de = delta_e(result.images["spectral"], result.images["rgb"], result.space)
         assert de.max() < limit, (result.space.name, de.max())
+
+
+def test_a_mesh_without_normals_is_shaded_flat(tmp_path):
+    trimesh = pytest.importorskip("trimesh")
+    ball = trimesh.creation.icosphere(subdivisions=1, radius=1.0)
+    ball.export(tmp_path / "flat.obj", include_normals=False)
+    assert "vn " not in (tmp_path / "flat.obj").read_text()
+    light = [{"kind": "directional", "spectrum": "cie:D65", "direction": [0.3, 0.4, 1]}]
+    scene = scene_from_dict(
+        {
+            "camera": {
+                "kind": "orthographic",
+                "position": [0, 0, 5],
+                "look_at": [0, 0, 0],
+                "width": 2.2,
+                "resolution": [81, 81],
+            },
+            "lights": light,
+            "materials": WHITE,
+            "objects": [{"kind": "mesh", "file": "flat.obj", "material": "w"}],
+        },
+        "<flat mesh>",
+        base_dir=tmp_path,
+    )
+    assert not scene.objects[0].smooth
+    result = render(scene, ("rgb",), progress=False)
+    image, hit = result.images["rgb"][..., 1], result.object_id >= 0
+    # 80 faces, each one flat colour: far fewer distinct values than lit pixels.
+    assert len(np.unique(np.round(image[hit], 6))) <= 80 < hit.sum() / 10
