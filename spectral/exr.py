@@ -155,15 +155,19 @@ def write_rgb_exr(
     header = _header(target, space, attributes, compression)
     dtype = np.float16 if half else np.float32
     channels = {name: _channel(rgb[..., i], dtype) for i, name in enumerate("RGB")}
-    if object_id is not None:
-        ids = np.asarray(object_id)
-        if ids.shape != rgb.shape[:2] or not np.issubdtype(ids.dtype, np.integer):
-            raise SpectralError(
-                f"{target}: object_id must be an integer array of shape {rgb.shape[:2]}"
-            )
-        channels[OBJECT_ID_CHANNEL] = _channel(ids, np.float32)
-        header[OBJECT_NAMES_ATTRIBUTE] = json.dumps(list(object_names))
+    _add_object_ids(target, header, channels, rgb.shape[:2], object_id, object_names)
     _write(target, OpenEXR, header, channels)
+
+
+def _add_object_ids(target, header, channels, shape, object_id, object_names) -> None:
+    """The ``objectId`` channel and ``objectNames`` attribute, when ids are given."""
+    if object_id is None:
+        return
+    ids = np.asarray(object_id)
+    if ids.shape != tuple(shape) or not np.issubdtype(ids.dtype, np.integer):
+        raise SpectralError(f"{target}: object_id must be an integer array of shape {shape}")
+    channels[OBJECT_ID_CHANNEL] = _channel(ids, np.float32)
+    header[OBJECT_NAMES_ATTRIBUTE] = json.dumps(list(object_names))
 
 
 def write_spectral_exr(
@@ -175,6 +179,8 @@ def write_spectral_exr(
     half: bool = False,
     compression: str = "zip",
     space: ColourSpace | None = None,
+    object_id: ArrayLike | None = None,
+    object_names: Sequence[str] = (),
 ) -> None:
     """Write an emissive spectral image in the Fichet et al. (2021) layout, atomically.
 
@@ -182,7 +188,8 @@ def write_spectral_exr(
     (Nλ,) (positive, strictly increasing, distinct at 6 decimals); ``rgb_preview``
     (H, W, 3) is the linear RGB preview written to R, G, B. Bands are float32 (float16 with
     ``half``; the preview too). ``space`` is the preview's colour space (its chromaticities
-    and name go in the header); default linear sRGB.
+    and name go in the header); default linear sRGB. ``object_id``/``object_names`` as for
+    :func:`write_rgb_exr`.
     """
     import OpenEXR
 
@@ -213,6 +220,7 @@ def write_spectral_exr(
     channels = {name: _channel(preview[..., i], dtype) for i, name in enumerate("RGB")}
     for i, name in enumerate(names):
         channels[name] = _channel(cube[..., i], dtype)
+    _add_object_ids(target, header, channels, cube.shape[:2], object_id, object_names)
     _write(target, OpenEXR, header, channels)
 
 

@@ -62,6 +62,7 @@ def save_render(
     With both models, the PNG is the comparison figure (spectral | RGB | ΔE 2000 map).
     """
     models = tuple(result.images)
+    object_names = [obj.label for obj in result.scene.objects]
     targets = model_outputs(out, models)
     # Check everything before writing anything, so that a bad value (NaN, beyond half
     # float) in one output never leaves the others behind.
@@ -80,7 +81,7 @@ def save_render(
             render_attributes(result, model, path),
             half=half,
             object_id=result.object_id,
-            object_names=[obj.label for obj in result.scene.objects],
+            object_names=object_names,
         )
         files.append(target)
     de = stats = None
@@ -97,6 +98,8 @@ def save_render(
             render_attributes(result, "spectral", "reference"),
             half=half,
             space=result.space,
+            object_id=result.object_id,
+            object_names=object_names,
         )
         files.append(spectral_exr)
     if png is not None:

@@ -65,10 +65,13 @@ def test_per_object_rows_from_the_object_ids(renders):
 
 
 def test_a_spectral_exr_is_projected_to_the_spectral_models_image(renders):
-    folder, _ = renders
+    folder, result = renders
     report = compare_renders(folder / "cube.exr", folder / "shot.spectral.exr")
     assert report["stats"]["max"] < 1e-3
     assert load_render(folder / "cube.exr").projected
+    # The spectral EXR carries the object ids too: per-object rows against the RGB model.
+    rows = compare_renders(folder / "cube.exr", folder / "shot.rgb.exr")["regions"]
+    assert [row["name"] for row in rows] == [obj.label for obj in result.scene.objects]
 
 
 def test_mask_regions_and_outputs(renders, tmp_path):
