@@ -1,5 +1,7 @@
-"""The demo: the 24 ColorChecker patches as shaded spheres of vertices, under three
-illuminants, with both models, and how far apart the models are."""
+"""The demos: the 24 ColorChecker patches as spheres, with both models, and how far apart
+the models are. :func:`image_demo` (``spectral demo``) ray-casts the example scene under
+D65 and F11 and writes EXRs and a comparison PNG; :func:`vertex_demo`
+(``spectral demo --vertices N``) shades vertex spheres under D65, A and F11."""
 
 from __future__ import annotations
 
@@ -166,8 +168,10 @@ def image_demo(
         stats[illuminant] = s
         rows.append((illuminant, s, result.seconds))
     w, h = camera.resolution
+    settings = scene.settings
     print(
-        f"ColorChecker spheres, {w}x{h}, classic Phong with shadows, linear sRGB; "
+        f"ColorChecker spheres, {w}x{h}, {settings.shading} Phong"
+        f"{' with shadows' if settings.shadows else ''}, {result.space.name}; "
         "ΔE 2000 spectral vs RGB model over object pixels"
     )
     print(f"{'illuminant':<10} {'mean':>7} {'p95':>7} {'max':>7}  {'render s':>8}")

@@ -20,6 +20,9 @@ S = [n·l > 0]·max(0, e·r)^p·att with att = 1/(a + b·r + c·r²) for point l
 so D = cos θ·G/π and S = cos θ·G·(p+2)/(2π)·max(0, e·r)^p, with G the irradiance per unit
 light (1 for a directional light's irradiance, 1/r² for a point light's intensity). Its
 results are spectral radiance, W·sr⁻¹·m⁻²·nm⁻¹.
+
+As in the course's exercise, a sample is shaded whichever way its normal faces the viewer
+(vertex shading has no back-face test); the renderer turns normals towards the camera.
 """
 
 from __future__ import annotations

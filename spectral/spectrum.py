@@ -279,8 +279,8 @@ def read_csv(
     ``wavelength_nm,value`` rows with strictly increasing wavelengths.
 
     The second header name may declare the quantity (``reflectance``, ``relative``,
-    ``energy`` or ``photon``); otherwise ``quantity`` must be given. Errors name the file and
-    line.
+    ``energy`` or ``photon``), and then overrides ``quantity``; otherwise ``quantity`` is
+    used (default: relative). Errors name the file and line.
     """
     path = Path(path)
     try:
