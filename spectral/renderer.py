@@ -123,7 +123,7 @@ def visibility(scene: Scene, position, normal, eps: float) -> NDArray[np.bool_]:
             t_max = np.linalg.norm(offset, axis=1)
             d = offset / np.maximum(t_max, 1e-300)[:, None]
         # Lights behind the surface contribute nothing anyway: skip their rays.
-        lit = np.einsum("ij,ij->i", normal, d) > 0 if d.ndim == 2 else normal @ d > 0
+        lit = np.einsum("ij,ij->i", normal, d) > 0
         rows = np.flatnonzero(lit)
         if rows.size:
             out[i, rows] = ~occluded(scene, start[rows], np.ascontiguousarray(d[rows]), t_max[rows])
