@@ -49,7 +49,7 @@ from .objects import SceneObject, parse_object
 from .observer import OBSERVER_NAMES, Projection, colour_space, rgb_to_reflectance
 from .observer import white_spectrum as space_white
 from .spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
-from .validate import Table, boolean, rgb_value
+from .validate import Table, boolean, numbers, rgb_value
 
 Shading = Literal["classic", "physical"]
 LIGHT_KINDS = ("directional", "point", "ambient")
@@ -383,16 +383,12 @@ def _light(t: Table, settings: Settings, projection: Projection, base_dir) -> Li
         direction = t.vector("direction", None, unit=True)
     elif kind == "point":
         position = t.vector("position", None)
-        att = t.raw("attenuation", list(default_att))
-        if (
-            not isinstance(att, list)
-            or len(att) != 3
-            or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in att)
-            or any(v < 0 or not math.isfinite(v) for v in att)
-            or sum(att) == 0
-        ):
-            raise t.error("attenuation", f"expected [a, b, c] >= 0, not all zero; found {att!r}")
-        attenuation = (float(att[0]), float(att[1]), float(att[2]))
+        att = numbers(t, "attenuation", 3, list(default_att))
+        if min(att) < 0 or sum(att) == 0:
+            raise t.error(
+                "attenuation", f"expected [a, b, c] >= 0, not all zero; found {list(att)}"
+            )
+        attenuation = (att[0], att[1], att[2])
     label = t.string("name") if t.has("name") else t.where.rsplit(": ", 1)[-1]
     t.used.add("name")  # optional but known: a typo of it gets a suggestion
     t.finish()
