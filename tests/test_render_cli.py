@@ -166,3 +166,22 @@ def test_half_overflow_in_the_spectral_exr_leaves_no_file(tmp_path):
     assert "half-float range" in result.stderr and "cube.exr" in result.stderr
     assert "Traceback" not in result.stderr
     assert list(out.iterdir()) == []
+
+
+def test_render_an_example_scene_by_name(tmp_path):
+    ok = run(
+        "render",
+        "metal_plastic",
+        "--out",
+        str(tmp_path / "mp.exr"),
+        "--resolution",
+        "32x18",
+        "--quiet",
+        cwd=tmp_path,
+    )
+    assert ok.returncode == 0, ok.stderr
+    assert read_exr(tmp_path / "mp.exr").rgb.shape == (18, 32, 3)
+    typo = run("render", "metal_plastc", "--out", str(tmp_path / "x.exr"), cwd=tmp_path)
+    assert typo.returncode == 2
+    assert "did you mean 'metal_plastic'" in typo.stderr
+    assert not (tmp_path / "x.exr").exists()
