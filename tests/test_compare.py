@@ -11,7 +11,7 @@ import pytest
 from PIL import Image
 
 import spectral as sp
-from spectral.compare import compare_renders, load_render
+from spectral.compare import DeltaEStats, compare_renders, load_render
 from spectral.errors import SpectralError
 
 
@@ -93,6 +93,24 @@ def test_mask_regions_and_outputs(renders, tmp_path):
     assert saved["metric"] == "de76" and saved["stats"] == report["stats"]
     for name in ("difference.png", "side_by_side.png"):
         assert Image.open(out / name).size[0] > 48
+
+
+def test_statistics_of_hand_picked_values():
+    """Ten values, some exactly on the thresholds 1, 2 and 5 (shares count strictly above).
+    Hand: mean 36/10; median (2 + 2.5)/2; p95 by linear interpolation at rank 0.95·9 = 8.55
+    between 8 and 10: 8 + 0.55·2 = 9.1."""
+    values = np.array([[5.0, 0.5, 10.0, 1.0, 2.5], [0.0, 8.0, 2.0, 1.5, 5.5]])
+    stats = DeltaEStats.of(values)
+    assert stats.count == 10
+    assert stats.mean == pytest.approx(3.6, rel=1e-15)
+    assert stats.median == pytest.approx(2.25, rel=1e-15)
+    assert stats.p95 == pytest.approx(9.1, rel=1e-15)
+    assert stats.max == 10.0
+    assert stats.share_above_1 == pytest.approx(0.7)  # 1.5 2 2.5 5 5.5 8 10 (not 1 itself)
+    assert stats.share_above_2 == pytest.approx(0.5)  # 2.5 5 5.5 8 10
+    assert stats.share_above_5 == pytest.approx(0.3)  # 5.5 8 10
+    with pytest.raises(SpectralError, match="no values"):
+        DeltaEStats.of([])
 
 
 def test_rmse_metric(renders):

@@ -339,6 +339,22 @@ def test_read_reflective_bands_when_no_emissive_ones(tmp_path):
     np.testing.assert_array_equal(image.spectra[0, 0], np.float32([0.5, 0.6]))
 
 
+def test_emissive_bands_win_over_reflective_ones(tmp_path):
+    """A file with both S0 (emissive) and T (reflective) bands reads as its S0 bands."""
+    channels = {
+        "T.500nm": np.full((2, 2), 0.5, np.float32),
+        "T.600nm": np.full((2, 2), 0.6, np.float32),
+        "T.700nm": np.full((2, 2), 0.7, np.float32),
+        "S0.450nm": np.full((2, 2), 4.5, np.float32),
+        "S0.650nm": np.full((2, 2), 6.5, np.float32),
+    }
+    path = tmp_path / "both.exr"
+    OpenEXR.File({"type": OpenEXR.scanlineimage}, channels).write(str(path))
+    image = read_exr(path)
+    np.testing.assert_array_equal(image.wavelengths_nm, [450.0, 650.0])
+    np.testing.assert_array_equal(image.spectra[1, 0], np.float32([4.5, 6.5]))
+
+
 @pytest.mark.parametrize(
     ("name", "expected"),
     [

@@ -208,6 +208,18 @@ def test_delta_e_2000_reference(colour):
     assert de[1] == 0 and de[0] > 0.5
 
 
+def test_delta_e_uses_the_spaces_own_white():
+    """Lab is taken under the space's white: in ACEScg (white ≈ D60, not D65) neutral greys
+    have a* = b* = 0, so ΔE 1976 between RGB 1 and 0.5 is the L* difference alone,
+    100 − (116 · 0.5^(1/3) − 16) = 23.9307 (0.5 > 216/24389, the cube-root branch)."""
+    acescg = colour_space("acescg")
+    assert acescg.white_xy == pytest.approx((0.32168, 0.33767), abs=1e-5)
+    expected = 100 - (116 * 0.5 ** (1 / 3) - 16)
+    assert expected == pytest.approx(23.9307, abs=1e-4)
+    de = delta_e([1.0, 1.0, 1.0], [0.5, 0.5, 0.5], acescg, "CIE 1976")
+    assert float(de) == pytest.approx(expected, rel=1e-5)
+
+
 def test_relative_emission_without_luminance_is_an_error():
     """Regression: a relative emission with Y = 0 gave NaN XYZ (0/0) and a warning."""
     with pytest.raises(SpectralError, match="no luminance"):

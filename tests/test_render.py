@@ -319,3 +319,194 @@ def test_a_mesh_without_normals_is_shaded_flat(tmp_path):
     image, hit = result.images["rgb"][..., 1], result.object_id >= 0
     # 80 faces, each one flat colour: far fewer distinct values than lit pixels.
     assert len(np.unique(np.round(image[hit], 6))) <= 80 < hit.sum() / 10
+
+
+def test_a_convex_object_does_not_shadow_its_own_lit_side():
+    """Shadow rays start just off the surface: a sphere and a rotated box that cannot shadow
+    each other look exactly the same with shadows on and off (no self-shadowing acne)."""
+
+    def scene(shadows):
+        return scene_from_dict(
+            {
+                "settings": {"shadows": shadows},
+                "camera": {
+                    "position": [0.5, -1.0, 6],
+                    "look_at": [0, 0, 0],
+                    "fov": 40,
+                    "resolution": [80, 60],
+                },
+                "lights": [
+                    {"kind": "directional", "spectrum": "cie:D65", "direction": [0.3, 0.5, 1]},
+                    {"kind": "point", "spectrum": "cie:D65", "position": [0, 0.5, 4]},
+                ],
+                "materials": [{"name": "w", "diffuse": [0.8, 0.8, 0.8], "specular": 0.3}],
+                "objects": [
+                    {"kind": "sphere", "center": [1.2, 0, 0], "radius": 0.8, "material": "w"},
+                    {
+                        "kind": "box",
+                        "min": [-0.5, -0.5, -0.5],
+                        "max": [0.5, 0.5, 0.5],
+                        "material": "w",
+                        "transform": {"rotate": [10, 20, 30], "translate": [-1.2, 0, 0]},
+                    },
+                ],
+            },
+            "<acne test>",
+        )
+
+    plain = render(scene(False), ("rgb",), progress=False)
+    shadowed = render(scene(True), ("rgb",), progress=False)
+    np.testing.assert_array_equal(shadowed.object_id, plain.object_id)
+    assert (plain.object_id == 0).sum() > 300 and (plain.object_id == 1).sum() > 200
+    np.testing.assert_array_equal(shadowed.images["rgb"], plain.images["rgb"])
+
+
+def test_point_light_shadow_rays_stop_at_the_light():
+    """An occluder beyond a point light casts no shadow; one between the light and the
+    surface does."""
+    from spectral.renderer import visibility
+
+    scene = scene_from_dict(
+        {
+            "settings": {"shadows": True},
+            "lights": [{"kind": "point", "spectrum": "cie:D65", "position": [0, 0, 2]}],
+            "materials": WHITE,
+            "objects": [
+                # a ceiling above the light
+                {
+                    "kind": "rectangle",
+                    "center": [0, 0, 3],
+                    "normal": [0, 0, -1],
+                    "size": [10, 10],
+                    "material": "w",
+                },
+                # a small tile halfway between the light and the floor point (1, 0, 0)
+                {
+                    "kind": "rectangle",
+                    "center": [0.5, 0, 1],
+                    "normal": [0, 0, 1],
+                    "size": [0.2, 0.2],
+                    "material": "w",
+                },
+            ],
+        }
+    )
+    floor = np.array([[0.0, 0, 0], [1.0, 0, 0], [-1.0, 0.5, 0], [3.0, 3.0, 0]])
+    up = np.tile([0.0, 0, 1], (4, 1))
+    np.testing.assert_array_equal(visibility(scene, floor, up, 1e-6), [[True, False, True, True]])
+
+
+def _objects(*objects):
+    return scene_from_dict({"materials": WHITE, "objects": list(objects)}).objects
+
+
+def test_box_slabs_for_rays_of_every_sign_and_from_inside():
+    (box,) = _objects({"kind": "box", "min": [-1, -1, -1], "max": [1, 2, 3], "material": "w"})
+    s = 1 / math.sqrt(2)
+    o = np.array([[5.0, 0.2, 0.3], [0, -4, 0], [3, 3.5, 0.1], [0, 0, 0], [0, 0, 0], [5, 5, 5]])
+    d = np.array([[-1.0, 0, 0], [0, 1, 0], [-s, -s, 0], [0, 0, 1], [0, 0, -1], [1, 0, 0]])
+    t, _ = box.intersect(o, d, 1e-9)
+    # by hand: x = 1 at t 4; y = −1 at t 3; x = 1 at 2√2 (y 1.5 then, inside);
+    # from the centre: the exit faces z = 3 and z = −1; the last ray misses
+    np.testing.assert_allclose(t, [4, 3, 2 * math.sqrt(2), 3, 1, np.inf], rtol=1e-12)
+    normals = box.normals(o[:5], d[:5], t[:5])
+    expected = [[1, 0, 0], [0, -1, 0], [1, 0, 0], [0, 0, 1], [0, 0, -1]]
+    np.testing.assert_allclose(normals, expected, atol=1e-12)
+
+
+def test_rectangle_extent_is_its_size():
+    (rect,) = _objects(
+        {"kind": "rectangle", "normal": [0, 0, 1], "up": [0, 1, 0], "size": [2, 1], "material": "w"}
+    )
+    # |x| <= 1 and |y| <= 0.5 are inside: a ray down −z from z = 4 hits at t = 4
+    xy = np.array([[0.9, 0.4], [-0.9, -0.45], [1.1, 0], [0, 0.6], [0.5, -0.7]])
+    o = np.column_stack([xy, np.full(len(xy), 4.0)])
+    d = np.tile([0.0, 0, -1], (len(xy), 1))
+    t, _ = rect.intersect(o, d, 1e-9)
+    np.testing.assert_array_equal(t, [4, 4, np.inf, np.inf, np.inf])
+
+
+def test_scaled_sphere_normals_use_the_inverse_transpose():
+    """A unit sphere scaled by (2, 1, 1) is the ellipsoid x²/4 + y² + z² = 1, whose normal at
+    (x, y, z) is along its gradient (x/4, y, z); a ray down −z at (1, 0.5) meets it at
+    z = √0.5."""
+    (ball,) = _objects(
+        {"kind": "sphere", "radius": 1, "material": "w", "transform": {"scale": [2, 1, 1]}}
+    )
+    o, d = np.array([[1.0, 0.5, 5.0]]), np.array([[0.0, 0, -1]])
+    t, _ = ball.intersect(o, d, 1e-9)
+    z = math.sqrt(0.5)
+    np.testing.assert_allclose(t, [5 - z], rtol=1e-12)
+    gradient = np.array([1 / 4, 0.5, z])
+    np.testing.assert_allclose(
+        ball.normals(o, d, t)[0], gradient / np.linalg.norm(gradient), rtol=1e-12
+    )
+
+
+def test_transformed_mesh_sphere_matches_the_transformed_analytic_sphere(tmp_path):
+    """Vertex normals of a mesh go through the inverse transpose too: under a non-uniform
+    scale (and a rotation) the smooth mesh shades like the analytic ellipsoid."""
+    trimesh = pytest.importorskip("trimesh")
+    mesh = trimesh.creation.icosphere(subdivisions=5, radius=1.0)
+    mesh.export(tmp_path / "ball.obj", include_normals=True)
+    transform = {"scale": [2, 1, 1], "rotate": [0, 0, 30]}
+    light = [{"kind": "directional", "spectrum": "cie:D65", "direction": [0.3, 0.4, 1]}]
+
+    def shot(obj):
+        scene = scene_from_dict(
+            {
+                "camera": {
+                    "kind": "orthographic",
+                    "position": [0, 0, 5],
+                    "look_at": [0, 0, 0],
+                    "width": 4.4,
+                    "resolution": [81, 61],
+                },
+                "lights": light,
+                "materials": WHITE,
+                "objects": [{**obj, "material": "w", "transform": transform}],
+            },
+            "<transformed mesh>",
+            base_dir=tmp_path,
+        )
+        return render(scene, ("rgb",), progress=False)
+
+    analytic = shot({"kind": "sphere", "radius": 1})
+    meshed = shot({"kind": "mesh", "file": "ball.obj"})
+    both = (analytic.object_id >= 0) & (meshed.object_id >= 0)
+    assert both.sum() > 2000
+    np.testing.assert_allclose(meshed.images["rgb"][both], analytic.images["rgb"][both], atol=0.02)
+
+
+def test_surfaces_are_two_sided_the_normal_faces_the_ray():
+    """A plane seen from below, lit from below, is lit as from above: the renderer turns the
+    normal towards the camera (kd · light at every pixel); inside a sphere the normals point
+    to the centre."""
+    from spectral.renderer import trace
+
+    light = [{"kind": "directional", "spectrum": "cie:D65", "direction": [0, 0, -1]}]
+    plane = [{"kind": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "w"}]
+    scene = scene_from_dict(
+        {
+            "camera": {
+                "kind": "orthographic",
+                "position": [0, 0, -5],
+                "look_at": [0, 0, 0],
+                "width": 2.0,
+                "resolution": [8, 6],
+            },
+            "lights": light,
+            "materials": WHITE,
+            "objects": plane,
+        }
+    )
+    image = render(scene, ("rgb",), progress=False).images["rgb"]
+    light_rgb = scene.projection()(scene.lights[0].spectrum)
+    np.testing.assert_allclose(image.reshape(-1, 3), np.tile(0.8 * light_rgb, (48, 1)), rtol=1e-6)
+
+    ball = scene_from_dict({"materials": WHITE, "objects": SPHERE})
+    o = np.zeros((3, 3))
+    d = np.array([[1.0, 0, 0], [0, -1, 0], [0, 0.6, 0.8]])
+    hits = trace(ball, o, d, 1e-9)
+    np.testing.assert_allclose(hits.t, 1.0, rtol=1e-12)
+    np.testing.assert_allclose(hits.normal, -d, atol=1e-12)

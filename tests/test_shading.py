@@ -124,6 +124,50 @@ def test_classic_rgb_point_light_attenuation_by_hand():
     np.testing.assert_allclose(far, expected * att_far / att, rtol=1e-12)
 
 
+@pytest.mark.parametrize("p", [3, 4])
+def test_specular_lobe_is_clamped_where_the_viewer_is_past_the_mirror_direction(p):
+    """e·r < 0 with the light in front (n·l > 0): the lobe is max(0, e·r)^p = 0, for odd and
+    even exponents alike; a viewer on the mirror direction sees the full lobe; a light
+    behind the surface gives neither term."""
+    scene = scene_from_dict(
+        {
+            "lights": [
+                {"kind": "directional", "spectrum": [1, 1, 1], "direction": [1, 0, 1]},
+                # behind the surface (n·l < 0): no diffuse and no highlight, even where
+                # e·r = 2(n·l)(n·e) − l·e with n·l clamped to 0 would be positive
+                {"kind": "directional", "spectrum": [1, 1, 1], "direction": [1, 0, -1]},
+            ],
+            "materials": [
+                {
+                    "name": "m",
+                    "diffuse": [0.5, 0.4, 0.3],
+                    "specular": [0.2, 0.2, 0.2],
+                    "exponent": p,
+                }
+            ],
+        }
+    )
+    n = np.array([0.0, 0.0, 1.0])
+    to_l = unit([1, 0, 1])
+    r = 2 * (n @ to_l) * n - to_l  # (−1/√2, 0, 1/√2)
+    views = np.array([unit([1, 0, 0.2]), to_l, r, unit([-1, 0, 3])])
+    e_dot_r = views @ r
+    assert e_dot_r[0] < 0 and e_dot_r[1] == pytest.approx(0, abs=1e-15)
+    assert e_dot_r[2] == pytest.approx(1, rel=1e-15)
+    pts = points([n] * 4, view=views)
+    factors = geometric_factors(pts, scene)
+    expected_lobe = np.array([0.0, 0.0, 1.0, e_dot_r[3] ** p])
+    np.testing.assert_allclose(factors.specular[0], expected_lobe, rtol=1e-12, atol=1e-30)
+    np.testing.assert_allclose(factors.diffuse[0], 1 / np.sqrt(2), rtol=1e-12)
+    assert -(views[2] @ unit([1, 0, -1])) == pytest.approx(1)
+    np.testing.assert_array_equal(factors.diffuse[1], 0.0)
+    np.testing.assert_array_equal(factors.specular[1], 0.0)
+    got = shade(pts, scene, "rgb")
+    kd, ks = np.array([0.5, 0.4, 0.3]), 0.2
+    expected = kd[None, :] / np.sqrt(2) + ks * expected_lobe[:, None]
+    np.testing.assert_allclose(got, expected, rtol=1e-12)
+
+
 def test_default_attenuation_is_none_in_classic():
     scene = scene_from_dict(
         {
@@ -385,6 +429,25 @@ def test_metal_specular_follows_the_surface_colour():
     )
     physical = rich_scene("400:700:5", "physical")
     assert np.all(physical.materials[1].diffuse.values == 0)  # a metal has no body term
+
+
+def test_metal_given_as_rgb_keeps_that_rgb_as_its_specular():
+    """A metal's ks is its kd: with kd given as RGB the RGB model uses that very RGB for ks,
+    not the colour of its upsampled reflectance (which differs by the round trip)."""
+    kd = [0.9, 0.6, 0.2]
+    scene = scene_from_dict(
+        {
+            "lights": [{"kind": "directional", "spectrum": "cie:D65", "direction": [0, 0, 1]}],
+            "materials": [{"name": "brass", "diffuse": kd, "specular": "metal", "exponent": 30}],
+        }
+    )
+    brass = scene.materials[0]
+    assert brass.metal
+    np.testing.assert_array_equal(brass.specular_rgb, kd)
+    tables = rgb_tables(scene, scene.projection())
+    light = scene.projection()(scene.lights[0].spectrum)
+    np.testing.assert_array_equal(tables.specular[0, 0], np.array(kd) * light)
+    np.testing.assert_array_equal(tables.diffuse[0, 0], np.array(kd) * light)
 
 
 # --- linearity ----------------------------------------------------------------------------

@@ -98,6 +98,18 @@ def test_out_of_range_policies():
     np.testing.assert_allclose(inside.values, [0.2, 0.3, 0.4, 0.5, 0.6])
 
 
+def test_error_policy_tolerates_only_rounding_at_the_data_ends():
+    """A grid half a nanometre past the data is outside it (the end value would be held
+    silently); a grid end that differs from the data's only by float rounding is inside."""
+    wl, v = [400.0, 700.0], [0.2, 0.8]
+    for grid in (WavelengthGrid(399.5, 700, 0.5), WavelengthGrid(400, 700.5, 0.5)):
+        with pytest.raises(SpectralError, match=r"400–700 nm.*grid"):
+            Spectrum.from_samples(wl, v, grid)
+    # 0.1 + 0.2 = 0.30000000000000004: a relative error of 1e-16, far below the tolerance
+    rounded = Spectrum.from_samples([0.1 + 0.2, 1.0], [0.5, 1.5], WavelengthGrid(0.3, 1.0, 0.1))
+    np.testing.assert_allclose(rounded.values, np.linspace(0.5, 1.5, 8), rtol=1e-12)
+
+
 def test_from_samples_rejects_non_increasing_wavelengths():
     with pytest.raises(SpectralError, match=r"increase strictly .*500 nm is followed by 500 nm"):
         Spectrum.from_samples([400, 500, 500, 700], [1, 2, 3, 4])

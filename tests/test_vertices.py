@@ -188,3 +188,18 @@ def test_write_replaces_atomically(tmp_path):
     write_vertices(target, POSITIONS, COLOURS)
     assert target.read_text().startswith("# x y z r g b")
     assert [p.name for p in tmp_path.iterdir()] == ["o.txt"]
+
+
+@pytest.mark.parametrize(("umask", "mode"), [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_written_files_get_the_usual_mode_of_a_new_file(tmp_path, umask, mode):
+    """The temporary file is private (0600) while it is written; the finished file has the
+    mode any new file gets, 0666 less the umask."""
+    import os
+    import stat
+
+    old = os.umask(umask)
+    try:
+        write_vertices(tmp_path / "o.ply", POSITIONS, COLOURS)
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "o.ply").stat().st_mode) == mode
