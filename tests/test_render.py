@@ -15,12 +15,22 @@ from spectral.renderer import render
 from spectral.scene import load_scene, scene_from_dict
 
 
-def ortho_scene(lights, materials, objects, settings=None, resolution=(101, 101), width=2.2):
+def ortho_scene(
+    lights,
+    materials,
+    objects,
+    settings=None,
+    resolution=(101, 101),
+    width=2.2,
+    base_dir=None,
+    position=(0, 0, 5),
+):
+    """A scene seen by an orthographic camera at ``position`` looking at the origin."""
     data = {
         "settings": settings or {},
         "camera": {
             "kind": "orthographic",
-            "position": [0, 0, 5],
+            "position": list(position),
             "look_at": [0, 0, 0],
             "width": width,
             "resolution": list(resolution),
@@ -29,7 +39,7 @@ def ortho_scene(lights, materials, objects, settings=None, resolution=(101, 101)
         "materials": materials,
         "objects": objects,
     }
-    return scene_from_dict(data, "<test>")
+    return scene_from_dict(data, "<test>", base_dir=base_dir)
 
 
 WHITE = [{"name": "w", "diffuse": [0.8, 0.8, 0.8], "specular": 0.0}]
@@ -180,21 +190,10 @@ def test_mesh_sphere_matches_analytic_sphere(tmp_path):
     light = [{"kind": "directional", "spectrum": "cie:D65", "direction": [0.3, 0.4, 1]}]
     common = dict(lights=light, materials=WHITE, resolution=(61, 61))
     analytic = render(ortho_scene(objects=SPHERE, **common), ("rgb",), progress=False)
-    meshed_scene = scene_from_dict(
-        {
-            "camera": {
-                "kind": "orthographic",
-                "position": [0, 0, 5],
-                "look_at": [0, 0, 0],
-                "width": 2.2,
-                "resolution": [61, 61],
-            },
-            "lights": light,
-            "materials": WHITE,
-            "objects": [{"kind": "mesh", "file": "ball.obj", "material": "w"}],
-        },
-        "<mesh test>",
+    meshed_scene = ortho_scene(
+        objects=[{"kind": "mesh", "file": "ball.obj", "material": "w"}],
         base_dir=tmp_path,
+        **common,
     )
     meshed = render(meshed_scene, ("rgb",), progress=False)
     both = (analytic.object_id >= 0) & (meshed.object_id >= 0)
@@ -298,22 +297,8 @@ def test_a_mesh_without_normals_is_shaded_flat(tmp_path):
     ball.export(tmp_path / "flat.obj", include_normals=False)
     assert "vn " not in (tmp_path / "flat.obj").read_text()
     light = [{"kind": "directional", "spectrum": "cie:D65", "direction": [0.3, 0.4, 1]}]
-    scene = scene_from_dict(
-        {
-            "camera": {
-                "kind": "orthographic",
-                "position": [0, 0, 5],
-                "look_at": [0, 0, 0],
-                "width": 2.2,
-                "resolution": [81, 81],
-            },
-            "lights": light,
-            "materials": WHITE,
-            "objects": [{"kind": "mesh", "file": "flat.obj", "material": "w"}],
-        },
-        "<flat mesh>",
-        base_dir=tmp_path,
-    )
+    objects = [{"kind": "mesh", "file": "flat.obj", "material": "w"}]
+    scene = ortho_scene(light, WHITE, objects, resolution=(81, 81), base_dir=tmp_path)
     assert not scene.objects[0].smooth
     result = render(scene, ("rgb",), progress=False)
     image, hit = result.images["rgb"][..., 1], result.object_id >= 0
@@ -453,21 +438,9 @@ def test_transformed_mesh_sphere_matches_the_transformed_analytic_sphere(tmp_pat
     light = [{"kind": "directional", "spectrum": "cie:D65", "direction": [0.3, 0.4, 1]}]
 
     def shot(obj):
-        scene = scene_from_dict(
-            {
-                "camera": {
-                    "kind": "orthographic",
-                    "position": [0, 0, 5],
-                    "look_at": [0, 0, 0],
-                    "width": 4.4,
-                    "resolution": [81, 61],
-                },
-                "lights": light,
-                "materials": WHITE,
-                "objects": [{**obj, "material": "w", "transform": transform}],
-            },
-            "<transformed mesh>",
-            base_dir=tmp_path,
+        objects = [{**obj, "material": "w", "transform": transform}]
+        scene = ortho_scene(
+            light, WHITE, objects, resolution=(81, 61), width=4.4, base_dir=tmp_path
         )
         return render(scene, ("rgb",), progress=False)
 
@@ -486,20 +459,7 @@ def test_surfaces_are_two_sided_the_normal_faces_the_ray():
 
     light = [{"kind": "directional", "spectrum": "cie:D65", "direction": [0, 0, -1]}]
     plane = [{"kind": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "w"}]
-    scene = scene_from_dict(
-        {
-            "camera": {
-                "kind": "orthographic",
-                "position": [0, 0, -5],
-                "look_at": [0, 0, 0],
-                "width": 2.0,
-                "resolution": [8, 6],
-            },
-            "lights": light,
-            "materials": WHITE,
-            "objects": plane,
-        }
-    )
+    scene = ortho_scene(light, WHITE, plane, resolution=(8, 6), width=2.0, position=(0, 0, -5))
     image = render(scene, ("rgb",), progress=False).images["rgb"]
     light_rgb = scene.projection()(scene.lights[0].spectrum)
     np.testing.assert_allclose(image.reshape(-1, 3), np.tile(0.8 * light_rgb, (48, 1)), rtol=1e-6)
