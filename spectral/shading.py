@@ -59,14 +59,6 @@ class SurfacePoints:
     def __len__(self) -> int:
         return len(self.normal)
 
-    def subset(self, sl: slice) -> SurfacePoints:
-        return SurfacePoints(
-            self.position[sl],
-            self.normal[sl],
-            self.material[sl],
-            None if self.view is None else self.view[sl],
-        )
-
 
 @dataclass(frozen=True, eq=False)
 class GeometricFactors:
