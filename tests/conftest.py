@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import shutil
 import subprocess
@@ -67,10 +69,34 @@ def run_script(*args: str, cwd: Path | None = None, timeout: float = 120):
     )
 
 
+def run_cli(
+    *args: str, cwd: Path | None = None, timeout: float | None = None
+) -> subprocess.CompletedProcess:
+    """Run ``spectral ARGS`` in this process (no interpreter start-up), capturing what it
+    prints; the result looks like :func:`run_module`'s. ``timeout`` is accepted for the
+    same signature and not enforced."""
+    from spectral.cli import main
+
+    argv = [str(a) for a in args]
+    out, err = io.StringIO(), io.StringIO()
+    before = Path.cwd()
+    try:
+        if cwd is not None:
+            os.chdir(cwd)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main(argv)
+            except SystemExit as exc:  # argparse: --help (0) and usage errors (2)
+                code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    finally:
+        os.chdir(before)
+    return subprocess.CompletedProcess(["spectral", *argv], code, out.getvalue(), err.getvalue())
+
+
 @pytest.fixture
 def cli():
-    """``cli(*args, cwd=...)`` → CompletedProcess of ``python -m spectral``."""
-    return run_module
+    """``cli(*args, cwd=...)`` → CompletedProcess of ``spectral ARGS``, run in-process."""
+    return run_cli
 
 
 def write_text(path: Path, text: str) -> Path:
