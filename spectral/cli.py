@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 from .errors import SpectralError, suggest
+from .fileio import json_text
 
 EXIT_BAD_INPUT = 2
 
@@ -27,6 +27,16 @@ def _grid(text: str):
     from .spectrum import WavelengthGrid
 
     return WavelengthGrid.parse(text)
+
+
+def _extrapolate_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--extrapolate",
+        choices=("error", "hold", "zero"),
+        default="error",
+        help="where the grid leaves the spectrum's data: error (default), hold the end "
+        "values, or zero",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -122,6 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("--grid", type=str, default="400:700:5", help="START:STOP:STEP in nm")
     show.add_argument("--observer", default="cie1931", choices=("cie1931", "cie1964"))
     show.add_argument("--plot", type=Path, help="write a plot of the spectrum (PNG/SVG)")
+    _extrapolate_option(show)
     show.set_defaults(func=cmd_spectra_show)
 
     light = sub.add_parser("light", help="radiant, photon and luminous flux of a light")
@@ -129,6 +140,7 @@ def build_parser() -> argparse.ArgumentParser:
     light.add_argument("--power", type=float, required=True, help="radiant power, W")
     light.add_argument("--grid", type=str, default="400:700:5", help="START:STOP:STEP in nm")
     light.add_argument("--json", action="store_true", help="print one JSON object")
+    _extrapolate_option(light)
     light.set_defaults(func=cmd_light)
 
     shade = sub.add_parser("shade", help="shade a vertex list with the Phong model")
@@ -208,11 +220,12 @@ def cmd_spectra_show(args) -> int:
     from .spectrum import Quantity
 
     grid = _grid(args.grid)
-    spectrum = resolve(args.name, grid)
+    spectrum = resolve(args.name, grid, extrapolate=args.extrapolate)
     if args.plot:
-        from .plots import check_figure_path
+        from .plots import check_figure_path, check_plottable
 
         check_figure_path(args.plot)
+        check_plottable([spectrum])
     print(f"# {spectrum.name}: {spectrum.quantity.value}, {grid}")
     print("wavelength_nm,value")
     for w, v in zip(grid.wavelengths, spectrum.values, strict=True):
@@ -262,7 +275,8 @@ def cmd_light(args) -> int:
     from .photometry import light_budget
 
     grid = _grid(args.grid)
-    budget = light_budget(resolve(args.name, grid, role="emission"), args.power)
+    spectrum = resolve(args.name, grid, role="emission", extrapolate=args.extrapolate)
+    budget = light_budget(spectrum, args.power)
     if args.json:
         data = {
             "name": budget.name,
@@ -275,7 +289,7 @@ def cmd_light(args) -> int:
             "range_nm": list(budget.range_nm),
             "bands": [b.__dict__ for b in budget.bands],
         }
-        print(json.dumps(data, indent=2))
+        print(json_text(data, f"light {args.name}"))
         return 0
     lo, hi = budget.range_nm
     print(
@@ -388,7 +402,7 @@ def cmd_compare(args) -> int:
 
     report = compare_renders(args.a, args.b, args.out, args.space, args.metric, args.mask)
     if args.json:
-        print(json.dumps(report, indent=2))
+        print(json_text(report, f"compare {args.a} {args.b}"))
         return 0
     s = report["stats"]
     w, h = report["size"]

@@ -6,7 +6,7 @@ Renders are compared in CIE L*a*b* under their space's white (ΔE 2000 by defaul
 
 from __future__ import annotations
 
-import json
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -122,6 +122,7 @@ def load_render(
         if observer is None:
             declared_observer = image.attributes.get("spectralObserver")
             observer = declared_observer if declared_observer in OBSERVER_NAMES else "cie1931"
+        check_finite(image.spectra, str(path), [f"{w:g} nm" for w in image.wavelengths_nm])
         rgb = _project_bands(image, target, observer, str(path))
         return LoadedRender(str(path), rgb, target, image.object_id, image.object_names, True)
     declared = declared_space(image)
@@ -132,7 +133,23 @@ def load_render(
         )
     target = declared or wanted or colour_space("srgb-linear")
     rgb = np.asarray(image.rgb, dtype=np.float64)
+    check_finite(rgb, str(path), ("R", "G", "B"))
     return LoadedRender(str(path), rgb, target, image.object_id, image.object_names, False)
+
+
+def check_finite(pixels: NDArray, source: str, channels: Sequence[str]) -> None:
+    """A SpectralError naming ``source``, the first bad pixel (x, y) and channel, and the
+    count, when ``pixels`` (H, W, C) hold NaN or infinite values: statistics over them
+    would be NaN."""
+    bad = ~np.isfinite(pixels)
+    if not bad.any():
+        return
+    y, x, c = (int(i) for i in np.argwhere(bad)[0])
+    pixels_bad = int(bad.any(axis=-1).sum())
+    raise SpectralError(
+        f"{source}: {pixels_bad} pixel(s) hold NaN or infinite values, the first at "
+        f"x={x}, y={y} ({channels[c]} = {pixels[y, x, c]}); expected finite values"
+    )
 
 
 def _project_bands(image: ExrImage, space: ColourSpace, observer: str, source: str):
@@ -255,7 +272,7 @@ def compare_renders(
 
 
 def _write_report(out: Path, report, a, b, values, metric, exposure_ev) -> None:
-    from .fileio import atomic_output, output_folder
+    from .fileio import atomic_output, json_text, output_folder
     from .preview import write_comparison_png, write_heatmap_png
 
     output_folder(out)
@@ -271,4 +288,4 @@ def _write_report(out: Path, report, a, b, values, metric, exposure_ev) -> None:
         label=label,
     )
     with atomic_output(out / "stats.json") as tmp:
-        tmp.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+        tmp.write_text(json_text(report, str(out / "stats.json")) + "\n", encoding="utf-8")

@@ -72,3 +72,31 @@ def output_folder(path: str | Path) -> Path:
     if not os.access(folder, os.W_OK):
         raise SpectralError(f"{folder}: cannot write: the folder is not writable")
     return folder
+
+
+def json_text(data: object, what: str) -> str:
+    """``data`` as indented JSON, always valid JSON: a SpectralError naming ``what`` and the
+    field when a number is NaN or infinite (``json.dumps`` would write ``NaN``/``Infinity``,
+    which JSON does not allow)."""
+    import json
+    import math
+
+    def first_bad(value: object, where: str) -> str | None:
+        if isinstance(value, float) and not math.isfinite(value):
+            return f"{where} = {value}"
+        if isinstance(value, dict):
+            items = value.items()
+        elif isinstance(value, list | tuple):
+            items = enumerate(value)
+        else:
+            return None
+        for key, item in items:
+            found = first_bad(item, f"{where}[{key!r}]" if where else repr(key))
+            if found:
+                return found
+        return None
+
+    bad = first_bad(data, "")
+    if bad is not None:
+        raise SpectralError(f"{what}: {bad} is not a finite number; no JSON written")
+    return json.dumps(data, indent=2, allow_nan=False)

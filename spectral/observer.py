@@ -252,9 +252,19 @@ def spectrum_to_xyz(
         return (spectrum.values * s) @ bars / (s @ bars[:, 1])
     if spectrum.quantity is Quantity.PHOTON:
         spectrum = spectrum.to_energy()
-    xyz = spectrum.values @ bars * step
     if spectrum.quantity is Quantity.ENERGY:
-        return K_M_LM_PER_W * xyz
+        with np.errstate(over="ignore", invalid="ignore"):
+            xyz = K_M_LM_PER_W * (spectrum.values @ bars * step)
+        if not np.all(np.isfinite(xyz)):
+            raise SpectralError(
+                f"spectrum {spectrum.name!r}: values up to {spectrum.values.max():g} are too "
+                "large for absolute XYZ (it overflows a float64)"
+            )
+        return xyz
+    # A relative emission is normalised to Y = 1: its scale does not matter, so divide by
+    # the peak first and huge values (1e308) do not overflow the sum.
+    peak = np.max(np.abs(spectrum.values), axis=-1, keepdims=True)
+    xyz = (spectrum.values / np.where(peak > 0, peak, 1.0)) @ bars * step
     if np.any(xyz[..., 1] <= 0):
         raise SpectralError(
             f"spectrum {spectrum.name!r} has no luminance on the grid {spectrum.grid}; "

@@ -69,13 +69,20 @@ def spectral_power(spectrum: Spectrum, power_w: float) -> Spectrum:
         raise SpectralError(f"spectrum {spectrum.name!r} is a reflectance, not a light")
     if spectrum.quantity is Quantity.PHOTON:
         spectrum = spectrum.to_energy()
-    total = spectrum.integrate()
-    if total <= 0:
+    peak = float(spectrum.values.max())
+    if not peak > 0:
         raise SpectralError(
             f"spectrum {spectrum.name!r} has no power in {spectrum.grid}; choose a grid that "
             "covers its emission"
         )
-    return spectrum.scaled(power_w / total, Quantity.ENERGY)
+    # Only the shape matters: scale to a peak of 1 first, so that huge values (1e308 in a
+    # CSV) do not overflow the sum.
+    shape = spectrum.values / peak
+    with np.errstate(over="ignore"):
+        values = shape * (power_w / (float(shape.sum()) * spectrum.grid.step))
+    if not np.all(np.isfinite(values)):
+        raise SpectralError(f"power {power_w:g} W: too large (the spectral power overflows)")
+    return Spectrum(spectrum.grid, values, Quantity.ENERGY, spectrum.name)
 
 
 def light_budget(spectrum: Spectrum, power_w: float, band_nm: float = 50.0) -> LightBudget:
@@ -84,9 +91,16 @@ def light_budget(spectrum: Spectrum, power_w: float, band_nm: float = 50.0) -> L
     phi = spectral_power(spectrum, power_w)
     grid = phi.grid
     wl = grid.wavelengths
-    photons = phi.values / photon_energy_j(wl) * grid.step
-    watts = phi.values * grid.step
-    lumens = K_M_LM_PER_W * photopic_efficiency(grid) * watts
+    with np.errstate(over="ignore"):  # an overflow is reported below, by name
+        photons = phi.values / photon_energy_j(wl) * grid.step
+        watts = phi.values * grid.step
+        lumens = K_M_LM_PER_W * photopic_efficiency(grid) * watts
+        finite = math.isfinite(float(photons.sum())) and math.isfinite(float(lumens.sum()))
+    if not finite:
+        raise SpectralError(
+            f"power {power_w:g} W: too large; the photon flux of {spectrum.name!r} overflows "
+            "a float64"
+        )
     edges = np.arange(grid.start, grid.stop + band_nm, band_nm)
     bands = []
     for lo, hi in itertools.pairwise(edges):

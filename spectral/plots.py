@@ -37,6 +37,21 @@ def check_figure_path(path: str | Path) -> str:
     return suffix
 
 
+PLOT_LIMIT = 1e300
+"""Largest magnitude plotted: matplotlib's axis margins overflow near the float64 limit."""
+
+
+def check_plottable(spectra: Sequence[Spectrum]) -> None:
+    """A SpectralError naming the spectrum when its values are too large to plot."""
+    for s in spectra:
+        peak = float(np.max(np.abs(s.values), initial=0.0))
+        if peak > PLOT_LIMIT:
+            raise SpectralError(
+                f"spectrum {s.name!r}: values up to {peak:g} are too large to plot "
+                f"(expected at most {PLOT_LIMIT:g}); scale it, e.g. '1e-300*{s.name}'"
+            )
+
+
 def plot_spectra(
     spectra: Sequence[Spectrum],
     path: str | Path,
@@ -47,6 +62,7 @@ def plot_spectra(
     """Line plot of ``spectra`` against wavelength, each drawn in its display colour
     (``colours``: sRGB-encoded, 0–1), written atomically to ``path`` (PNG, SVG, PDF)."""
     fmt = check_figure_path(path)
+    check_plottable(spectra)
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4), dpi=120)
     try:

@@ -171,7 +171,8 @@ class Spectrum:
             raise SpectralError(
                 f"spectrum {name!r}: data covers {wl[0]:g}–{wl[-1]:g} nm but the grid is "
                 f"{grid}; choose a grid inside the data's range, or hold the end values "
-                '(extrapolate="hold"; in a scene, [settings] extrapolate = "hold")'
+                '(extrapolate="hold"; in a scene, [settings] extrapolate = "hold"; on the '
+                "command line, --extrapolate hold)"
             )
         resampled = np.interp(target, wl, v)
         if extrapolate == "zero":
