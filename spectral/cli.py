@@ -80,7 +80,13 @@ def build_parser() -> argparse.ArgumentParser:
         required=True,
         help="NAME.exr; with --model both, NAME.spectral.exr and NAME.rgb.exr",
     )
-    render.add_argument("--model", choices=("spectral", "rgb", "both"), default="spectral")
+    render.add_argument(
+        "--model",
+        choices=("spectral", "rgb", "both"),
+        default="spectral",
+        help="per-wavelength (spectral, the default) or three-primary (rgb) Phong, or both "
+        "and their ΔE 2000",
+    )
     render.add_argument("--space", help="output space (default: the scene's, srgb-linear)")
     render.add_argument("--grid", type=str, help="override the scene grid, START:STOP:STEP")
     render.add_argument("--resolution", type=_resolution, help="override, WIDTHxHEIGHT")
@@ -112,7 +118,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="colour space of the comparison (default: the "
         "renders'); spectral EXRs are projected into it",
     )
-    compare.add_argument("--metric", choices=("de2000", "de76", "rmse"), default="de2000")
+    compare.add_argument(
+        "--metric",
+        choices=("de2000", "de76", "rmse"),
+        default="de2000",
+        help="ΔE 2000 (default) or ΔE 1976 in CIELAB under the space's white, or the RMSE "
+        "of the linear values",
+    )
     compare.add_argument(
         "--mask",
         type=Path,
@@ -130,7 +142,12 @@ def build_parser() -> argparse.ArgumentParser:
     show = spectra_sub.add_parser("show", help="print a spectrum's samples and colour")
     show.add_argument("name", help="a spectrum name, e.g. cie:D65, colorchecker:5, gold")
     show.add_argument("--grid", type=str, default="400:700:5", help="START:STOP:STEP in nm")
-    show.add_argument("--observer", default="cie1931", choices=("cie1931", "cie1964"))
+    show.add_argument(
+        "--observer",
+        default="cie1931",
+        choices=("cie1931", "cie1964"),
+        help="CIE 1931 2° (default) or CIE 1964 10° standard observer",
+    )
     show.add_argument("--plot", type=Path, help="write a plot of the spectrum (PNG/SVG)")
     _extrapolate_option(show)
     show.set_defaults(func=cmd_spectra_show)
@@ -153,7 +170,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--material",
         help="material name in the scene, or a spectrum name for a plastic of that diffuse colour",
     )
-    shade.add_argument("--model", choices=("spectral", "rgb"), default="spectral")
+    shade.add_argument(
+        "--model",
+        choices=("spectral", "rgb"),
+        default="spectral",
+        help="per-wavelength (spectral, the default) or three-primary (rgb) Phong",
+    )
     shade.add_argument(
         "--space", help="srgb-linear (default), srgb, xyz or a colour-science RGB colourspace name"
     )
@@ -204,7 +226,8 @@ def cmd_spectra_list(args) -> int:
     from .library import available, shipped_dir
 
     for family, names in available().items():
-        where = f"  ({shipped_dir()})" if family == "shipped" else ""
+        notes = {"shipped": f"  ({shipped_dir()})", "cie": "  (cie:F2 is colour-science's FL2)"}
+        where = notes.get(family, "")
         print(f"{family}:{where}")
         for name in names:
             print(f"  {name}")
@@ -364,8 +387,9 @@ def cmd_shade(args) -> int:
         stats = DeltaEStats.of(de)
         print(f"ΔE 2000 spectral vs RGB over {stats.count} vertices: {stats.line()}")
     write_vertices(args.out, positions, projection.space.encode(linear), extra, eight_bit)
+    count = f"{len(normals)} {'vertex' if len(normals) == 1 else 'vertices'}"
     print(
-        f"wrote {len(normals)} vertices ({args.model} model, {projection.space.name}, "
+        f"wrote {count} ({args.model} model, {projection.space.name}, "
         f"{'8-bit' if eight_bit else 'float'}) to {args.out}"
     )
     return 0
@@ -376,11 +400,10 @@ def _material_scene(scene, name: str | None):
     if name is None or any(m.name == name for m in scene.materials):
         return scene
     from .library import resolve
-    from .scene import Material
-    from .spectrum import Spectrum
+    from .scene import spectrum_material
 
     try:
-        diffuse = resolve(name, scene.grid, role="reflectance")
+        resolve(name, scene.grid, role="reflectance")
     except SpectralError as exc:
         from .errors import suggest
 
@@ -390,8 +413,7 @@ def _material_scene(scene, name: str | None):
             f"--material {name!r}{close}: not a material of {scene.source} ({names}) and not a "
             f"reflectance spectrum: {exc}"
         ) from None
-    plastic = Material(name, diffuse, Spectrum.constant(0.2, scene.grid), diffuse)
-    return scene.with_materials((*scene.materials, plastic))
+    return scene.with_materials((*scene.materials, spectrum_material(scene, name)))
 
 
 # --- compare ------------------------------------------------------------------------------
@@ -500,8 +522,10 @@ def cmd_render(args) -> int:
     saved = save_render(result, args.out, path, args.spectral_exr, args.png, args.half)
     if not args.quiet:
         print(
-            f"rendered {camera.width_px}x{camera.height_px} ({', '.join(models)}, {path} "
-            f"path, {scene.grid}) in {result.seconds:.2f} s"
+            f"rendered {camera.width_px}x{camera.height_px} ({', '.join(models)}"
+            # The path is the spectral model's; the RGB model has only one.
+            f"{f', {path} path' if 'spectral' in models else ''}, {scene.grid}) "
+            f"in {result.seconds:.2f} s"
         )
         if saved.stats is not None:
             print(f"ΔE 2000 spectral vs RGB: {saved.stats.line()}")

@@ -146,6 +146,8 @@ def image_demo(
     from .image import save_render
     from .renderer import render
 
+    if not illuminants:
+        raise SpectralError("image demo: no illuminants given; expected at least one name")
     output_folder(out_dir)
     scene_path = example_scene_path("colorchecker")
     stats = {}

@@ -92,7 +92,8 @@ def available() -> dict[str, list[str]]:
 def _illuminants_display() -> list[str]:
     from ._colour import colour
 
-    return list(colour.SDS_ILLUMINANTS)
+    # The CIE's names, as documented (F11); colour-science's FL11 is accepted too.
+    return ["F" + n[2:] if n.startswith("FL") else n for n in colour.SDS_ILLUMINANTS]
 
 
 def _from_colour(

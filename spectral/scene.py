@@ -456,6 +456,14 @@ def _material(t: Table, settings: Settings, projection: Projection, base_dir) ->
     )
 
 
+def spectrum_material(scene: Scene, name: str, specular: float = 0.2) -> Material:
+    """A plastic of diffuse colour the reflectance spectrum ``name`` (specular ``specular``,
+    ka = kd), validated as a ``[[materials]]`` entry of ``scene`` is (so the physical
+    flavour's energy check applies)."""
+    t = Table({"name": name, "diffuse": name, "specular": specular}, f"material {name!r}")
+    return _material(t, scene.settings, scene.projection(), None)
+
+
 DEFAULT_SCENE: dict[str, Any] = {
     "lights": [{"kind": "directional", "spectrum": "cie:D65", "direction": [1.0, 1.0, 2.0]}],
     "materials": [

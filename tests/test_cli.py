@@ -94,7 +94,7 @@ def test_spectra_list_from_another_folder(tmp_path):
         for name in (
             "cie:D65",
             "cie:A",
-            "cie:FL11",
+            "cie:F11",
             "blackbody:",
             "mono:",
             "led:",
