@@ -78,7 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--out",
         type=Path,
         required=True,
-        help="NAME.exr; with --model both, NAME.spectral.exr and NAME.rgb.exr",
+        help="NAME.exr; with --model both, NAME.spectral-model.exr and NAME.rgb-model.exr",
     )
     render.add_argument(
         "--model",
@@ -93,7 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument(
         "--spectral-exr",
         type=Path,
-        help="also write the full spectral image (Fichet et al. 2021 layout)",
+        help="also write the image with one channel per wavelength (Fichet et al. 2021 "
+        "layout), e.g. NAME.spectrum.exr",
     )
     render.add_argument(
         "--png", type=Path, help="PNG preview (with --model both: spectral | RGB | ΔE 2000 figure)"

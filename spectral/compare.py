@@ -114,7 +114,9 @@ def load_render(
     ``space``, else ``project_to``, else its declared space), for comparison. ``observer``
     defaults to the one the file's ``spectralObserver`` attribute names (what the render
     used), else CIE 1931. ``space`` must agree with what an RGB EXR declares; it defaults
-    to the declared space, else linear sRGB."""
+    to the declared space, else linear sRGB. A missing ``NAME.spectral-model.exr`` is read
+    as ``NAME.spectral.exr`` (and so on) when that exists: what earlier versions wrote."""
+    path = _existing_output(Path(path))
     image = read_exr(path)
     wanted = colour_space(space) if isinstance(space, str) else space
     if image.spectra is not None:
@@ -150,6 +152,16 @@ def check_finite(pixels: NDArray, source: str, channels: Sequence[str]) -> None:
         f"{source}: {pixels_bad} pixel(s) hold NaN or infinite values, the first at "
         f"x={x}, y={y} ({channels[c]} = {pixels[y, x, c]}); expected finite values"
     )
+
+
+def _existing_output(path: Path) -> Path:
+    """``path``, or the same output under the other naming when only that exists."""
+    from .image import other_naming
+
+    other = other_naming(path)
+    if not path.exists() and other is not None and other.is_file():
+        return other
+    return path
 
 
 def _project_bands(image: ExrImage, space: ColourSpace, observer: str, source: str):

@@ -86,7 +86,7 @@ def vertex_demo(out_dir: Path | None = None, vertices_per_patch: int = 2000) -> 
             encode = colour_space("srgb").encode
             for model, colours in (("spectral", spectral), ("rgb", rgb)):
                 write_vertices(
-                    out_dir / f"{stem}.{model}.ply",
+                    out_dir / f"{stem}.{model}-model.ply",
                     points.position,
                     encode(np.clip(colours, 0, None)),
                     {"delta_e2000": de},
@@ -143,7 +143,7 @@ def image_demo(
     """Render the ColorChecker scene under each illuminant with both models; write the EXRs,
     a spectral EXR, and a comparison PNG (spectral | RGB | ΔE 2000) per illuminant; print
     and return the ΔE statistics per illuminant."""
-    from .image import save_render
+    from .image import save_render, spectrum_output
     from .renderer import render
 
     if not illuminants:
@@ -159,11 +159,9 @@ def image_demo(
             scene, ("spectral", "rgb"), keep_spectra=True, camera=camera, progress=progress
         )
         stem = illuminant.replace(":", "_")
+        out = out_dir / f"colorchecker_{stem}.exr"
         saved = save_render(
-            result,
-            out_dir / f"colorchecker_{stem}.exr",
-            spectral_exr=out_dir / f"colorchecker_{stem}.spectra.exr",
-            png=out_dir / f"colorchecker_{stem}.png",
+            result, out, spectral_exr=spectrum_output(out), png=out.with_suffix(".png")
         )
         hit = result.object_id >= 0
         s = DeltaEStats.of(saved.delta_e[hit])
@@ -179,5 +177,8 @@ def image_demo(
     print(f"{'illuminant':<10} {'mean':>7} {'p95':>7} {'max':>7}  {'render s':>8}")
     for illuminant, s, seconds in rows:
         print(f"{illuminant:<10} {s.mean:7.3f} {s.p95:7.3f} {s.max:7.3f}  {seconds:8.2f}")
-    print(f"images written to {out_dir}/ (EXR per model, spectral EXR, comparison PNG)")
+    print(
+        f"images written to {out_dir}/: *.spectral-model.exr and *.rgb-model.exr (RGB image "
+        "of each model), *.spectrum.exr (spectral radiance per wavelength), *.png (comparison)"
+    )
     return stats

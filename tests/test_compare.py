@@ -34,7 +34,7 @@ def test_statistics_match_colour_science_delta_e(renders):
     import colour
 
     folder, result = renders
-    report = compare_renders(folder / "shot.spectral.exr", folder / "shot.rgb.exr")
+    report = compare_renders(folder / "shot.spectral-model.exr", folder / "shot.rgb-model.exr")
     white = np.array([0.3127, 0.3290])
     # The exact inverse of the XYZ→RGB matrix the renders were projected with (colour's
     # matrix_RGB_to_XYZ is derived from the primaries and differs in the 5th digit).
@@ -55,7 +55,7 @@ def test_statistics_match_colour_science_delta_e(renders):
 
 def test_per_object_rows_from_the_object_ids(renders):
     folder, result = renders
-    report = compare_renders(folder / "shot.spectral.exr", folder / "shot.rgb.exr")
+    report = compare_renders(folder / "shot.spectral-model.exr", folder / "shot.rgb-model.exr")
     names = [row["name"] for row in report["regions"]]
     assert names == [obj.label for obj in result.scene.objects]
     assert sum(row["count"] for row in report["regions"]) == (result.object_id >= 0).sum()
@@ -66,11 +66,11 @@ def test_per_object_rows_from_the_object_ids(renders):
 
 def test_a_spectral_exr_is_projected_to_the_spectral_models_image(renders):
     folder, result = renders
-    report = compare_renders(folder / "cube.exr", folder / "shot.spectral.exr")
+    report = compare_renders(folder / "cube.exr", folder / "shot.spectral-model.exr")
     assert report["stats"]["max"] < 1e-3
     assert load_render(folder / "cube.exr").projected
     # The spectral EXR carries the object ids too: per-object rows against the RGB model.
-    rows = compare_renders(folder / "cube.exr", folder / "shot.rgb.exr")["regions"]
+    rows = compare_renders(folder / "cube.exr", folder / "shot.rgb-model.exr")["regions"]
     assert [row["name"] for row in rows] == [obj.label for obj in result.scene.objects]
 
 
@@ -81,8 +81,8 @@ def test_mask_regions_and_outputs(renders, tmp_path):
     Image.fromarray(mask).save(tmp_path / "mask.png")
     out = tmp_path / "report"
     report = compare_renders(
-        folder / "shot.spectral.exr",
-        folder / "shot.rgb.exr",
+        folder / "shot.spectral-model.exr",
+        folder / "shot.rgb-model.exr",
         out,
         mask=tmp_path / "mask.png",
         metric="de76",
@@ -115,7 +115,9 @@ def test_statistics_of_hand_picked_values():
 
 def test_rmse_metric(renders):
     folder, result = renders
-    report = compare_renders(folder / "shot.spectral.exr", folder / "shot.rgb.exr", metric="rmse")
+    report = compare_renders(
+        folder / "shot.spectral-model.exr", folder / "shot.rgb-model.exr", metric="rmse"
+    )
     diff = result.images["spectral"].astype(np.float64) - result.images["rgb"]
     assert report["stats"]["mean"] == pytest.approx(
         np.sqrt(np.mean(diff**2, axis=-1)).mean(), rel=1e-5
@@ -125,16 +127,21 @@ def test_rmse_metric(renders):
 def test_mismatched_size_and_space_are_clear_errors(renders):
     folder, _ = renders
     with pytest.raises(SpectralError, match="same size"):
-        compare_renders(folder / "shot.rgb.exr", folder / "small.exr")
+        compare_renders(folder / "shot.rgb-model.exr", folder / "small.exr")
     with pytest.raises(SpectralError, match=r"(?i)acescg.*same space"):
-        compare_renders(folder / "shot.rgb.exr", folder / "aces.exr")
+        compare_renders(folder / "shot.rgb-model.exr", folder / "aces.exr")
 
 
 def test_cli_compare_json_and_errors(renders, tmp_path):
     folder, _ = renders
     run = [sys.executable, "-m", "spectral", "compare"]
     ok = subprocess.run(
-        [*run, str(folder / "shot.spectral.exr"), str(folder / "shot.rgb.exr"), "--json"],
+        [
+            *run,
+            str(folder / "shot.spectral-model.exr"),
+            str(folder / "shot.rgb-model.exr"),
+            "--json",
+        ],
         capture_output=True,
         text=True,
         timeout=120,
@@ -151,7 +158,7 @@ def test_cli_compare_json_and_errors(renders, tmp_path):
         "share_above_5",
     }
     missing = subprocess.run(
-        [*run, str(tmp_path / "nope.exr"), str(folder / "shot.rgb.exr")],
+        [*run, str(tmp_path / "nope.exr"), str(folder / "shot.rgb-model.exr")],
         capture_output=True,
         text=True,
         timeout=120,
@@ -160,7 +167,7 @@ def test_cli_compare_json_and_errors(renders, tmp_path):
     sizes = subprocess.run(
         [
             *run,
-            str(folder / "shot.rgb.exr"),
+            str(folder / "shot.rgb-model.exr"),
             str(folder / "small.exr"),
             "--out",
             str(tmp_path / "o"),

@@ -114,3 +114,72 @@ def test_image_demo_with_no_illuminants_is_a_named_error(tmp_path):
     with pytest.raises(SpectralError, match="no illuminants"):
         image_demo(tmp_path / "demo", (8, 6), illuminants=())
     assert not (tmp_path / "demo").exists()
+
+
+# --- §3: output names a user cannot mix up -----------------------------------------------
+
+
+def test_both_models_are_named_model_and_the_wavelength_image_spectrum(tmp_path):
+    out = tmp_path / "shot.exr"
+    done = run_cli(
+        "render", "two_lights", "--out", out, "--model", "both", "--resolution", "8x6",
+        "--spectral-exr", tmp_path / "shot.spectrum.exr", "--quiet",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "shot.rgb-model.exr",
+        "shot.spectral-model.exr",
+        "shot.spectrum.exr",
+    ]
+    for model in ("spectral", "rgb"):
+        image = sp.read_exr(tmp_path / f"shot.{model}-model.exr")
+        assert image.attributes["spectralModel"] == model and image.spectra is None
+    assert sp.read_exr(tmp_path / "shot.spectrum.exr").spectra.shape == (6, 8, 61)
+
+
+def test_the_demos_name_their_outputs_by_model(tmp_path, capsys):
+    from spectral.demo import image_demo, vertex_demo
+
+    image_demo(tmp_path / "img", (8, 6), illuminants=("cie:A",), progress=False)
+    assert sorted(p.name for p in (tmp_path / "img").iterdir()) == [
+        "colorchecker_cie_A.png",
+        "colorchecker_cie_A.rgb-model.exr",
+        "colorchecker_cie_A.spectral-model.exr",
+        "colorchecker_cie_A.spectrum.exr",
+    ]
+    vertex_demo(tmp_path / "vtx", vertices_per_patch=1)
+    names = sorted(p.name for p in (tmp_path / "vtx").iterdir())
+    assert names[:2] == ["cie_A.rgb-model.ply", "cie_A.spectral-model.ply"] and len(names) == 6
+    assert "spectrum.exr" in capsys.readouterr().out
+
+
+def test_other_naming_maps_current_and_earlier_names_both_ways():
+    from pathlib import Path
+
+    from spectral.image import other_naming
+
+    pairs = [
+        ("a/x.spectral-model.exr", "a/x.spectral.exr"),
+        ("x.rgb-model.exr", "x.rgb.exr"),
+        ("x.spectrum.exr", "x.spectra.exr"),
+    ]
+    for current, earlier in pairs:
+        assert other_naming(Path(current)) == Path(earlier)
+        assert other_naming(Path(earlier)) == Path(current)
+    assert other_naming(Path("x.exr")) is None
+    assert other_naming(Path(".spectral.exr")) is None
+
+
+def test_compare_reads_the_names_earlier_versions_wrote(tmp_path):
+    from spectral.compare import compare_renders
+
+    out = tmp_path / "shot.exr"
+    run_cli("render", "two_lights", "--out", out, "--model", "both", "--resolution", "8x6")
+    now = compare_renders(tmp_path / "shot.spectral-model.exr", tmp_path / "shot.rgb-model.exr")
+    # As an earlier version left them:
+    for model in ("spectral", "rgb"):
+        (tmp_path / f"shot.{model}-model.exr").rename(tmp_path / f"shot.{model}.exr")
+    for a, b in (("spectral.exr", "rgb.exr"), ("spectral-model.exr", "rgb-model.exr")):
+        report = compare_renders(tmp_path / f"shot.{a}", tmp_path / f"shot.{b}")
+        assert report["a"].endswith("shot.spectral.exr") and report["b"].endswith("shot.rgb.exr")
+        assert report["stats"] == now["stats"] and now["stats"]["max"] > 1

@@ -36,14 +36,14 @@ def test_render_both_models_writes_exrs_spectral_exr_and_png(tmp_path):
         "--resolution",
         "48x32",
         "--spectral-exr",
-        str(tmp_path / "shot.spectra.exr"),
+        str(tmp_path / "shot.spectrum.exr"),
         "--png",
         str(tmp_path / "shot.png"),
         "--quiet",
     )
     assert result.returncode == 0, result.stderr
-    spectral = read_exr(tmp_path / "shot.spectral.exr")
-    rgb = read_exr(tmp_path / "shot.rgb.exr")
+    spectral = read_exr(tmp_path / "shot.spectral-model.exr")
+    rgb = read_exr(tmp_path / "shot.rgb-model.exr")
     assert spectral.rgb.shape == rgb.rgb.shape == (32, 48, 3)
     assert spectral.attributes["spectralModel"] == "spectral"
     assert rgb.attributes["spectralModel"] == "rgb"
@@ -53,7 +53,7 @@ def test_render_both_models_writes_exrs_spectral_exr_and_png(tmp_path):
     assert spectral.chromaticities == pytest.approx(
         (0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290), abs=1e-6
     )
-    cube = read_exr(tmp_path / "shot.spectra.exr")
+    cube = read_exr(tmp_path / "shot.spectrum.exr")
     assert cube.spectra.shape == (32, 48, 61)
     np.testing.assert_allclose(cube.wavelengths_nm, np.arange(400, 701, 5))
     # The spectral EXR's bands project to the spectral model's image.
@@ -131,7 +131,7 @@ def test_demo_at_a_small_resolution(tmp_path):
     assert result.returncode == 0, result.stderr
     names = sorted(p.name for p in (tmp_path / "demo").iterdir())
     for illuminant in ("cie_D65", "cie_F11"):
-        for suffix in (".spectral.exr", ".rgb.exr", ".spectra.exr", ".png"):
+        for suffix in (".spectral-model.exr", ".rgb-model.exr", ".spectrum.exr", ".png"):
             assert f"colorchecker_{illuminant}{suffix}" in names
     lines = {
         line.split()[0]: line.split()
