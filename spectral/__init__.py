@@ -8,7 +8,6 @@ the results to XYZ and RGB so the two can be compared.
 from ._version import __version__ as __version__
 from .camera import Camera
 from .compare import DeltaEStats
-from .demo import example_scene_names, example_scene_path
 from .errors import SpectralError
 from .exr import ExrImage, read_exr, write_rgb_exr, write_spectral_exr
 from .image import save_render
@@ -26,7 +25,16 @@ from .observer import (
 from .photometry import LightBudget, light_budget, spectral_power
 from .preview import to_display_srgb, write_comparison_png, write_png
 from .renderer import RenderResult, render
-from .scene import Light, Material, Scene, default_scene, load_scene, scene_from_dict
+from .scene import (
+    Light,
+    Material,
+    Scene,
+    default_scene,
+    example_scene_names,
+    example_scene_path,
+    load_scene,
+    scene_from_dict,
+)
 from .shading import (
     SurfacePoints,
     geometric_factors,

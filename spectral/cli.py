@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import SpectralError, suggest
+from .errors import SpectralError
 from .fileio import json_text
 
 EXIT_BAD_INPUT = 2
@@ -474,7 +474,6 @@ def cmd_demo(args) -> int:
 
 
 def cmd_render(args) -> int:
-    from .demo import example_scene_names, example_scene_path
     from .exr import spectral_exr_bytes
     from .fileio import probe_writable
     from .image import model_outputs, save_render
@@ -487,16 +486,7 @@ def cmd_render(args) -> int:
     for target in targets:
         if target is not None:
             probe_writable(target)
-    scene_path = args.scene
-    if not scene_path.exists():
-        examples = example_scene_names()
-        if str(scene_path) not in examples:
-            raise SpectralError(
-                f"{scene_path}: no such scene file{suggest(str(scene_path), examples)}; "
-                f"the example scenes are {', '.join(examples)}"
-            )
-        scene_path = example_scene_path(str(scene_path))
-    scene = load_scene(scene_path, grid=_grid(args.grid) if args.grid else None)
+    scene = load_scene(args.scene, grid=_grid(args.grid) if args.grid else None)
     if scene.camera is None:
         raise SpectralError(f"{args.scene}: a render needs a [camera] table")
     camera = scene.camera.with_resolution(*args.resolution) if args.resolution else scene.camera

@@ -15,7 +15,13 @@ from .errors import SpectralError
 from .fileio import output_folder
 from .library import colorchecker_names
 from .observer import colour_space, delta_e
-from .scene import Scene, scene_from_dict
+from .scene import (
+    Scene,
+    example_scene_names,  # noqa: F401  (here for callers of earlier versions)
+    example_scene_path,  # noqa: F401
+    read_scene_data,
+    scene_from_dict,
+)
 from .shading import SurfacePoints, geometric_factors, shade
 from .vertices import write_vertices
 
@@ -100,38 +106,18 @@ def vertex_demo(out_dir: Path | None = None, vertices_per_patch: int = 2000) -> 
 IMAGE_DEMO_ILLUMINANTS = ("cie:D65", "cie:F11")
 
 
-def example_scene_path(name: str) -> Path:
-    """Path of an example scene shipped in the package (``colorchecker``, ``metal_plastic``,
-    ``two_lights``)."""
-    from importlib import resources
-
-    path = Path(str(resources.files("spectral"))) / "scenes" / f"{name}.toml"
-    if not path.is_file():
-        from .errors import suggest
-
-        names = example_scene_names()
-        raise SpectralError(f"unknown example scene {name!r}{suggest(name, names)}")
-    return path
-
-
-def example_scene_names() -> list[str]:
-    from importlib import resources
-
-    folder = Path(str(resources.files("spectral"))) / "scenes"
-    return sorted(p.stem for p in folder.glob("*.toml"))
-
-
-def scene_under(path: Path, illuminant: str, grid=None, settings: dict | None = None) -> Scene:
-    """The scene at ``path`` with every light's spectrum replaced by ``illuminant``,
-    on ``grid`` if given, with ``settings`` (e.g. ``{"extrapolate": "hold"}``) merged into
-    its ``[settings]``."""
-    import tomllib
-
-    data = tomllib.loads(path.read_text(encoding="utf-8"))
+def scene_under(
+    scene: str | Path, illuminant: str, grid=None, settings: dict | None = None
+) -> Scene:
+    """The scene ``scene`` (a path or an example's name) with every light's spectrum
+    replaced by ``illuminant``, on ``grid`` if given, with ``settings`` (e.g.
+    ``{"extrapolate": "hold"}``) merged into its ``[settings]``. Its ``source`` is ``scene``
+    as given (the lights carry the illuminant)."""
+    data, path = read_scene_data(scene)
     data.setdefault("settings", {}).update(settings or {})
     for light in data.get("lights", []):
         light["spectrum"] = illuminant
-    return scene_from_dict(data, f"{path} under {illuminant}", path.parent, grid=grid)
+    return scene_from_dict(data, str(scene), path.parent, grid=grid)
 
 
 def image_demo(
@@ -149,11 +135,10 @@ def image_demo(
     if not illuminants:
         raise SpectralError("image demo: no illuminants given; expected at least one name")
     output_folder(out_dir)
-    scene_path = example_scene_path("colorchecker")
     stats = {}
     rows = []
     for illuminant in illuminants:
-        scene = scene_under(scene_path, illuminant)
+        scene = scene_under("colorchecker", illuminant)
         camera = scene.camera.with_resolution(*resolution) if resolution else scene.camera
         result = render(
             scene, ("spectral", "rgb"), keep_spectra=True, camera=camera, progress=progress

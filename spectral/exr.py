@@ -6,9 +6,10 @@ space's ``chromaticities`` in the header and a ``colourSpace`` string attribute.
 Spectral EXRs follow the layout of Fichet, Pacanowski & Wilkie, "An OpenEXR Layout for
 Spectral Images", JCGT 10(3), 2021: one channel per band named ``S0.<λ>nm`` with a comma as
 the decimal separator (``S0.550,000000nm``, as the reference implementation writes it),
-header ``spectralLayoutVersion = "1.0"`` and ``emissiveUnits = "W.m^-2.sr^-1"``, plus an RGB
-preview in the R, G, B channels so that ordinary viewers show the image. Band values are
-emissive spectral radiance in W·sr⁻¹·m⁻²·nm⁻¹.
+header ``spectralLayoutVersion = "1.0"`` and ``emissiveUnits = "W.m^-2.sr^-1"`` (where the
+values are radiance), plus an RGB preview in the R, G, B channels so that ordinary viewers
+show the image. Band values are emissive spectral radiance in W·sr⁻¹·m⁻²·nm⁻¹, or unitless
+for classic-flavour renders (which leave ``emissiveUnits`` out).
 
 Writes go through :func:`spectral.fileio.atomic_output`: a failed write leaves neither a
 partial file nor a temporary file, and never replaces an existing file.
@@ -181,6 +182,7 @@ def write_spectral_exr(
     space: ColourSpace | None = None,
     object_id: ArrayLike | None = None,
     object_names: Sequence[str] = (),
+    emissive_units: str | None = EMISSIVE_UNITS,
 ) -> None:
     """Write an emissive spectral image in the Fichet et al. (2021) layout, atomically.
 
@@ -189,7 +191,9 @@ def write_spectral_exr(
     (H, W, 3) is the linear RGB preview written to R, G, B. Bands are float32 (float16 with
     ``half``; the preview too). ``space`` is the preview's colour space (its chromaticities
     and name go in the header); default linear sRGB. ``object_id``/``object_names`` as for
-    :func:`write_rgb_exr`.
+    :func:`write_rgb_exr`. ``emissive_units`` is the header's ``emissiveUnits`` (the
+    layout's radiance unit by default); None leaves it out, for values that are not
+    radiance (e.g. unitless classic Phong; say what they are in another attribute).
     """
     import OpenEXR
 
@@ -215,7 +219,8 @@ def write_spectral_exr(
     space = space if space is not None else colour_space("srgb-linear")
     header = _header(target, space, attributes, compression)
     header["spectralLayoutVersion"] = SPECTRAL_LAYOUT_VERSION
-    header["emissiveUnits"] = EMISSIVE_UNITS
+    if emissive_units is not None:
+        header["emissiveUnits"] = str(emissive_units)
     dtype = np.float16 if half else np.float32
     channels = {name: _channel(preview[..., i], dtype) for i, name in enumerate("RGB")}
     for i, name in enumerate(names):

@@ -11,14 +11,22 @@ from numpy.typing import NDArray
 from ._version import __version__
 from .compare import DeltaEStats
 from .errors import SpectralError
-from .exr import check_values, write_rgb_exr, write_spectral_exr
+from .exr import EMISSIVE_UNITS, check_values, write_rgb_exr, write_spectral_exr
 from .observer import delta_e
 from .preview import write_comparison_png, write_png
 from .renderer import RenderResult
 
+# What the values of a render are, per shading flavour (the ``spectralUnits`` attribute).
+VALUE_UNITS = {
+    "classic": "unitless (classic Phong: a light of intensity 1 has luminance Y = 1)",
+    "physical": "W.m^-2.sr^-1.nm^-1 (spectral radiance; RGB and XYZ weighted by ybar/sum ybar)",
+}
+
 
 def render_attributes(result: RenderResult, model: str, path: str) -> dict[str, str]:
-    """String attributes saying what produced an image (stored in every EXR header)."""
+    """String attributes saying what produced an image (stored in every EXR header): the
+    model, path, flavour, observer, grid, the scene as it was named (``spectralScene``),
+    its lights (``spectralLights``: kind and spectrum of each) and the values' unit."""
     scene = result.scene
     return {
         "spectralModel": model,
@@ -27,6 +35,8 @@ def render_attributes(result: RenderResult, model: str, path: str) -> dict[str, 
         "spectralObserver": scene.settings.observer,
         "spectralGrid": scene.grid.label,
         "spectralScene": scene.source,
+        "spectralLights": ", ".join(f"{li.kind} {li.spectrum.name}" for li in scene.lights),
+        "spectralUnits": VALUE_UNITS[scene.settings.shading],
         "software": f"spectral {__version__}",
     }
 
@@ -124,6 +134,8 @@ def save_render(
             result.scene.grid.wavelengths,
             preview if preview is not None else result.images[models[0]],
             render_attributes(result, "spectral", "reference"),
+            # Radiometric units only where the values are radiance (physical flavour).
+            emissive_units=EMISSIVE_UNITS if result.scene.settings.shading == "physical" else None,
             half=half,
             space=result.space,
             object_id=result.object_id,

@@ -144,19 +144,62 @@ class Scene:
 TOP_LEVEL = ("settings", "view", "lights", "materials", "camera", "objects")
 
 
-def load_scene(path: str | Path, grid: WavelengthGrid | None = None) -> Scene:
-    """Read and validate a TOML scene file; errors name the file, table, key and value.
-    ``grid`` overrides the file's ``[settings] grid``."""
-    path = Path(path)
+def example_scenes_dir() -> Path:
+    """The folder of the example scenes shipped in the package."""
+    from importlib import resources
+
+    return Path(str(resources.files("spectral"))) / "scenes"
+
+
+def example_scene_names() -> list[str]:
+    """Names of the example scenes (``colorchecker``, ``metal_plastic``, ``two_lights``)."""
+    return sorted(p.stem for p in example_scenes_dir().glob("*.toml"))
+
+
+def example_scene_path(name: str) -> Path:
+    """Path of the example scene called ``name``."""
+    path = example_scenes_dir() / f"{name}.toml"
+    if not path.is_file():
+        names = example_scene_names()
+        raise SpectralError(f"unknown example scene {name!r}{suggest(name, names)}")
+    return path
+
+
+def scene_file(scene: str | Path) -> Path:
+    """The TOML file of ``scene``: a path, or the name of an example scene (when no such
+    file exists); a missing file is an error that names the examples."""
+    path = Path(scene)
+    if path.exists():
+        return path
+    examples = example_scene_names()
+    if str(scene) in examples:
+        return example_scene_path(str(scene))
+    raise SpectralError(
+        f"{path}: cannot read scene file: no such file{suggest(str(scene), examples)}; "
+        f"the example scenes are {', '.join(examples)}"
+    )
+
+
+def read_scene_data(scene: str | Path) -> tuple[dict[str, Any], Path]:
+    """The TOML tables of ``scene`` (a path or an example's name) and the file read."""
+    path = scene_file(scene)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8")), path
     except OSError as exc:
         raise SpectralError(f"{path}: cannot read scene file ({exc.strerror})") from None
     except UnicodeDecodeError:
         raise SpectralError(f"{path}: not a UTF-8 text file") from None
     except tomllib.TOMLDecodeError as exc:
         raise SpectralError(f"{path}: invalid TOML: {exc}") from None
-    return scene_from_dict(data, str(path), path.parent, grid=grid)
+
+
+def load_scene(path: str | Path, grid: WavelengthGrid | None = None) -> Scene:
+    """Read and validate a TOML scene file, or an example scene by name
+    (``load_scene("colorchecker")``); errors name the file, table, key and value.
+    ``grid`` overrides the file's ``[settings] grid``. The scene's ``source`` is ``path``
+    as given."""
+    data, file = read_scene_data(path)
+    return scene_from_dict(data, str(path), file.parent, grid=grid)
 
 
 def scene_from_dict(

@@ -183,3 +183,80 @@ def test_compare_reads_the_names_earlier_versions_wrote(tmp_path):
         report = compare_renders(tmp_path / f"shot.{a}", tmp_path / f"shot.{b}")
         assert report["a"].endswith("shot.spectral.exr") and report["b"].endswith("shot.rgb.exr")
         assert report["stats"] == now["stats"] and now["stats"]["max"] > 1
+
+
+# --- §3: the API takes example names; the README's example runs anywhere ----------------
+
+
+def test_load_scene_takes_an_example_name_from_any_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    scene = sp.load_scene("two_lights")
+    assert scene.source == "two_lights" and scene.camera is not None and scene.objects
+    assert len(scene.lights) == len(sp.load_scene(sp.example_scene_path("two_lights")).lights)
+    with pytest.raises(SpectralError, match=r"no such file \(did you mean 'two_lights'\?\)"):
+        sp.load_scene("two_light")
+
+
+def test_the_readme_python_example_runs_from_another_folder(tmp_path, monkeypatch, capsys):
+    from conftest import REPO
+
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    block = text.split("## Python API", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    exec(compile(block, "README.md", "exec"), namespace)
+    assert namespace["de"].shape == (48, 64)
+    # The example's comment quotes the numbers it prints.
+    photons, lumens = (float(v) for v in capsys.readouterr().out.split())
+    assert photons == pytest.approx(2.79e18, rel=2e-3) and lumens == pytest.approx(683, rel=1e-3)
+
+
+# --- §3: EXR headers name the scene as given, the lights apart, and true units ------------
+
+
+def test_headers_hold_the_scene_as_named_and_the_lights_apart(tmp_path):
+    from spectral.demo import image_demo
+
+    image_demo(tmp_path, (8, 6), illuminants=("cie:F11",), progress=False)
+    for suffix in ("spectral-model", "rgb-model", "spectrum"):
+        attributes = sp.read_exr(tmp_path / f"colorchecker_cie_F11.{suffix}.exr").attributes
+        assert attributes["spectralScene"] == "colorchecker"
+        assert attributes["spectralLights"] == "directional cie:F11, ambient cie:F11"
+        assert attributes["spectralUnits"].startswith("unitless")
+        # Classic renders are unitless: no radiometric unit is claimed.
+        assert "emissiveUnits" not in attributes
+    scene_toml = write_text(tmp_path / "mine.toml", "[camera]\n" + ONE_SPHERE)
+    done = run_cli("render", scene_toml, "--out", tmp_path / "mine.exr", "--resolution", "4x3")
+    assert done.returncode == 0, done.stderr
+    assert sp.read_exr(tmp_path / "mine.exr").attributes["spectralScene"] == str(scene_toml)
+
+
+ONE_SPHERE = """position = [0, 0, 5]
+[[lights]]
+kind = "directional"
+spectrum = "cie:A"
+direction = [0, 0, 1]
+[[materials]]
+name = "grey"
+diffuse = 0.5
+[[objects]]
+kind = "sphere"
+center = [0, 0, 0]
+radius = 1
+material = "grey"
+"""
+
+
+def test_a_physical_spectral_exr_claims_radiance_units(tmp_path):
+    scene_toml = write_text(
+        tmp_path / "p.toml", '[settings]\nshading = "physical"\n[camera]\n' + ONE_SPHERE
+    )
+    done = run_cli(
+        "render", scene_toml, "--out", tmp_path / "p.exr", "--resolution", "4x3",
+        "--spectral-exr", tmp_path / "p.spectrum.exr", "--quiet",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    cube = sp.read_exr(tmp_path / "p.spectrum.exr").attributes
+    assert cube["emissiveUnits"] == "W.m^-2.sr^-1"
+    assert cube["spectralUnits"].startswith("W.m^-2.sr^-1.nm^-1")
+    assert cube["spectralLights"] == "directional cie:A"
