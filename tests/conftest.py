@@ -93,6 +93,17 @@ def run_cli(
     return subprocess.CompletedProcess(["spectral", *argv], code, out.getvalue(), err.getvalue())
 
 
+@pytest.fixture(scope="session")
+def dask_scheduler():
+    """Address of one local Dask cluster (two worker processes, one thread each) that every
+    test sending work to a scheduler shares: starting a cluster costs seconds."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        yield cluster.scheduler_address
+
+
 @pytest.fixture
 def cli():
     """``cli(*args, cwd=...)`` → CompletedProcess of ``spectral ARGS``, run in-process."""

@@ -1,5 +1,5 @@
-"""The command line end to end, run as a user runs it (a subprocess), error cases included,
-and the shipped spectra in a built wheel."""
+"""The command line end to end (in-process through ``run_cli``; ``--help`` and the console
+script as real processes), error cases included, and the shipped spectra in a built wheel."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, run_module, run_script, write_text
+from conftest import REPO, run_cli, run_module, run_script, write_text
 from plyfile import PlyData
 
 from spectral import (
@@ -81,15 +81,15 @@ def api_colours(vertex_file, scene, material=0, model="spectral", space=None):
 
 
 def test_help_of_every_command():
-    done = ok(run_module("--help"))
+    done = ok(run_module("--help"))  # a real interpreter start, as a user runs it
     for command in ("demo", "spectra", "light", "shade"):
         assert command in done.stdout
     for args in (["shade", "--help"], ["light", "--help"], ["spectra", "show", "--help"]):
-        assert "usage:" in ok(run_module(*args)).stdout
+        assert "usage:" in ok(run_cli(*args)).stdout
 
 
 def test_spectra_list_from_another_folder(tmp_path):
-    for runner in (run_module, run_script):
+    for runner in (run_cli, run_script):  # in-process, and the installed console script
         out = ok(runner("spectra", "list", cwd=tmp_path)).stdout
         for name in (
             "cie:D65",
@@ -109,7 +109,7 @@ def test_spectra_list_from_another_folder(tmp_path):
 
 def test_spectra_show_with_grid_and_plot(tmp_path):
     png = tmp_path / "gold.png"
-    out = ok(run_module("spectra", "show", "gold", "--grid", "400:700:10", "--plot", png)).stdout
+    out = ok(run_cli("spectra", "show", "gold", "--grid", "400:700:10", "--plot", png)).stdout
     lines = out.splitlines()
     assert lines[1] == "wavelength_nm,value"
     rows = [line for line in lines if line[:1].isdigit()]
@@ -125,44 +125,43 @@ def test_spectra_show_with_grid_and_plot(tmp_path):
 
 
 def test_spectra_show_names():
-    out = ok(run_module("spectra", "show", "colorchecker:dark skin")).stdout
+    out = ok(run_cli("spectra", "show", "colorchecker:dark skin")).stdout
     assert "colorchecker:dark skin" in out and "reflectance" in out
-    out = ok(run_module("spectra", "show", "cie:F2", "--grid", "400:700:1")).stdout
+    out = ok(run_cli("spectra", "show", "cie:F2", "--grid", "400:700:1")).stdout
     assert len([x for x in out.splitlines() if x[:1].isdigit()]) == 301
 
 
 def test_light_json():
-    for runner in (run_module, run_script):
-        data = json.loads(ok(runner("light", "mono:555", "--power", "1", "--json")).stdout)
-        for key in (
-            "radiant_flux_w",
-            "photon_flux_per_s",
-            "luminous_flux_lm",
-            "luminous_efficacy_lm_per_w",
-            "mean_photon_energy_j",
-            "range_nm",
-        ):
-            assert key in data, key
-        assert data["radiant_flux_w"] == 1.0
-        assert data["luminous_flux_lm"] == pytest.approx(683.0, rel=1e-12)
-        assert data["luminous_efficacy_lm_per_w"] == pytest.approx(683.0, rel=1e-12)
-        assert data["photon_flux_per_s"] == pytest.approx(2.7939e18, rel=1e-4)
-        assert data["mean_photon_energy_j"] == pytest.approx(6.62607015e-34 * 299792458 / 555e-9)
-        assert data["range_nm"] == [400.0, 700.0]
+    data = json.loads(ok(run_cli("light", "mono:555", "--power", "1", "--json")).stdout)
+    for key in (
+        "radiant_flux_w",
+        "photon_flux_per_s",
+        "luminous_flux_lm",
+        "luminous_efficacy_lm_per_w",
+        "mean_photon_energy_j",
+        "range_nm",
+    ):
+        assert key in data, key
+    assert data["radiant_flux_w"] == 1.0
+    assert data["luminous_flux_lm"] == pytest.approx(683.0, rel=1e-12)
+    assert data["luminous_efficacy_lm_per_w"] == pytest.approx(683.0, rel=1e-12)
+    assert data["photon_flux_per_s"] == pytest.approx(2.7939e18, rel=1e-4)
+    assert data["mean_photon_energy_j"] == pytest.approx(6.62607015e-34 * 299792458 / 555e-9)
+    assert data["range_nm"] == [400.0, 700.0]
 
 
 def test_light_text_and_grid():
-    out = ok(run_module("light", "cie:D65", "--power", "10", "--grid", "360:780:5")).stdout
+    out = ok(run_cli("light", "cie:D65", "--power", "10", "--grid", "360:780:5")).stdout
     assert "within 360–780 nm" in out
     assert "luminous efficacy" in out and "lm/W" in out and "photons/s" in out and " eV" in out
-    data = json.loads(ok(run_module("light", "cie:D65", "--power", "2", "--json")).stdout)
+    data = json.loads(ok(run_cli("light", "cie:D65", "--power", "2", "--json")).stdout)
     assert data["luminous_efficacy_lm_per_w"] == pytest.approx(247.9, abs=0.1)
     assert data["luminous_flux_lm"] == pytest.approx(2 * 247.9, abs=0.2)
 
 
 def test_shade_default_scene_to_txt(tmp_path, vertices):
     out = tmp_path / "out.txt"
-    done = ok(run_module("shade", vertices, "--out", out))
+    done = ok(run_cli("shade", vertices, "--out", out))
     assert "wrote 200 vertices" in done.stdout
     table = np.loadtxt(out)
     assert table.shape == (200, 6)
@@ -173,28 +172,28 @@ def test_shade_default_scene_to_txt(tmp_path, vertices):
 
 def test_shade_formats(tmp_path, vertices):
     expected, _ = api_colours(vertices, default_scene())
-    ok(run_module("shade", vertices, "--out", tmp_path / "o.csv"))
+    ok(run_cli("shade", vertices, "--out", tmp_path / "o.csv"))
     csv = np.loadtxt(tmp_path / "o.csv", delimiter=",", skiprows=1)
     np.testing.assert_allclose(csv[:, 3:], expected, rtol=6e-6, atol=1e-6)
     assert (tmp_path / "o.csv").read_text().startswith("x,y,z,r,g,b\n")
-    ok(run_module("shade", vertices, "--out", tmp_path / "o.xyz"))
+    ok(run_cli("shade", vertices, "--out", tmp_path / "o.xyz"))
     np.testing.assert_allclose(np.loadtxt(tmp_path / "o.xyz")[:, 3:], expected, atol=1e-6)
     # PLY defaults to 8-bit sRGB-encoded vertex colours
-    ok(run_module("shade", vertices, "--out", tmp_path / "o.ply"))
+    ok(run_cli("shade", vertices, "--out", tmp_path / "o.ply"))
     v = PlyData.read(str(tmp_path / "o.ply"))["vertex"]
     assert len(v) == 200 and v["red"].dtype == np.uint8
     srgb, _ = api_colours(vertices, default_scene(), space="srgb")
     eight = np.round(np.clip(srgb, 0, 1) * 255)
     np.testing.assert_array_equal(np.stack([v["red"], v["green"], v["blue"]], 1), eight)
     # --format 8bit on text
-    ok(run_module("shade", vertices, "--out", tmp_path / "o8.txt", "--format", "8bit"))
+    ok(run_cli("shade", vertices, "--out", tmp_path / "o8.txt", "--format", "8bit"))
     np.testing.assert_array_equal(np.loadtxt(tmp_path / "o8.txt")[:, 3:], eight)
 
 
 def test_shade_compare(tmp_path, vertices):
     out = tmp_path / "cmp.txt"
     scene_file = write_text(tmp_path / "scene.toml", SCENE)
-    done = ok(run_module("shade", vertices, "--out", out, "--scene", scene_file, "--compare"))
+    done = ok(run_cli("shade", vertices, "--out", out, "--scene", scene_file, "--compare"))
     assert "ΔE 2000 spectral vs RGB over 200 vertices" in done.stdout
     stats = done.stdout.split("vertices:")[1].split()
     assert stats[0] == "mean" and stats[2] == "p95" and stats[4] == "max"
@@ -228,7 +227,7 @@ def test_shade_scene_material_model_and_spaces(tmp_path, vertices):
     ]
     for k, (args, kwargs) in enumerate(cases):
         out = tmp_path / f"o{k}.txt"
-        ok(run_module("shade", vertices, "--out", out, "--scene", scene_file, *args))
+        ok(run_cli("shade", vertices, "--out", out, "--scene", scene_file, *args))
         expected, _ = api_colours(vertices, scene, **kwargs)
         np.testing.assert_allclose(
             np.loadtxt(out)[:, 3:], expected, rtol=6e-6, atol=1e-6, err_msg=" ".join(args)
@@ -241,7 +240,7 @@ def test_shade_scene_material_model_and_spaces(tmp_path, vertices):
 def test_shade_material_as_spectrum_name(tmp_path, vertices):
     out = tmp_path / "o.txt"
     ok(
-        run_module(
+        run_cli(
             "shade",
             vertices,
             "--out",
@@ -267,13 +266,13 @@ def test_shade_ply_input(tmp_path, vertices):
         vertex[n] = positions[:, i]
         vertex["n" + n] = normals[:, i]
     PlyData([PlyElement.describe(vertex, "vertex")]).write(str(tmp_path / "in.ply"))
-    ok(run_module("shade", tmp_path / "in.ply", "--out", tmp_path / "o.txt"))
+    ok(run_cli("shade", tmp_path / "in.ply", "--out", tmp_path / "o.txt"))
     expected, _ = api_colours(vertices, default_scene())
     np.testing.assert_allclose(np.loadtxt(tmp_path / "o.txt")[:, 3:], expected, atol=2e-6)
 
 
 def test_demo_vertices(tmp_path):
-    done = ok(run_module("demo", "--vertices", "100", "--out", tmp_path / "demo", timeout=300))
+    done = ok(run_cli("demo", "--vertices", "100", "--out", tmp_path / "demo", timeout=300))
     out = done.stdout
     for illuminant in ("cie:D65", "cie:A", "cie:F11"):
         assert illuminant in out
@@ -346,7 +345,7 @@ def test_shade_errors_exit_2_and_leave_nothing(tmp_path, case):
         args = []
     if "--out" not in args:
         args = [*args, "--out", "out.txt"]
-    done = run_module("shade", vertex_file, *args, cwd=tmp_path)
+    done = run_cli("shade", vertex_file, *args, cwd=tmp_path)
     assert done.returncode == 2, (done.stdout, done.stderr)
     assert done.stderr.startswith("spectral: error: ")
     assert re.search(pattern, done.stderr), done.stderr
@@ -369,22 +368,22 @@ def test_shade_errors_exit_2_and_leave_nothing(tmp_path, case):
 def test_other_command_errors_exit_2(tmp_path, args, pattern):
     import re
 
-    done = run_module(*args, cwd=tmp_path)
+    done = run_cli(*args, cwd=tmp_path)
     assert done.returncode == 2, (done.stdout, done.stderr)
     assert re.search(pattern, done.stderr), done.stderr
     assert "Traceback" not in done.stderr
 
 
 def test_plot_to_missing_folder_leaves_nothing(tmp_path):
-    done = run_module("spectra", "show", "gold", "--plot", "nowhere/gold.png", cwd=tmp_path)
+    done = run_cli("spectra", "show", "gold", "--plot", "nowhere/gold.png", cwd=tmp_path)
     assert done.returncode == 2 and "does not exist" in done.stderr
     assert list(tmp_path.iterdir()) == []
 
 
 def test_usage_errors_exit_2():
-    done = run_module("shade")
+    done = run_cli("shade")
     assert done.returncode == 2 and "usage:" in done.stderr
-    assert run_module("light", "cie:A").returncode == 2  # --power is required
+    assert run_cli("light", "cie:A").returncode == 2  # --power is required
 
 
 # --- shipped spectra outside an editable install --------------------------------------------
@@ -461,11 +460,11 @@ def test_shipped_spectra_are_in_the_wheel(tmp_path):
 def test_spectra_show_without_luminance_and_unknown_plot_format(tmp_path):
     """Regression: `spectra show constant:0` died on NaN (round(nan)) with a traceback, and a
     --plot suffix matplotlib cannot write (e.g. .txt) escaped as a ValueError traceback."""
-    done = ok(run_module("spectra", "show", "constant:0", "--plot", "flat.png", cwd=tmp_path))
+    done = ok(run_cli("spectra", "show", "constant:0", "--plot", "flat.png", cwd=tmp_path))
     assert "no luminance" in done.stdout and "Traceback" not in done.stderr
     assert len([x for x in done.stdout.splitlines() if x[:1].isdigit()]) == 61
     assert (tmp_path / "flat.png").read_bytes()[:4] == b"\x89PNG"
-    done = run_module("spectra", "show", "gold", "--plot", "gold.txt", cwd=tmp_path)
+    done = run_cli("spectra", "show", "gold", "--plot", "gold.txt", cwd=tmp_path)
     assert done.returncode == 2, (done.stdout, done.stderr)
     assert done.stderr.startswith("spectral: error: gold.txt: cannot write a figure as 'txt'")
     assert "Traceback" not in done.stderr
@@ -493,7 +492,7 @@ def test_output_folder_errors_exit_2(tmp_path, args, pattern):
     image = np.zeros((4, 6, 3), dtype=np.float32)
     sp.write_rgb_exr(tmp_path / "a.exr", image, sp.colour_space("srgb-linear"))
     before = sorted(p.name for p in tmp_path.iterdir())
-    done = run_module(*args, cwd=tmp_path)
+    done = run_cli(*args, cwd=tmp_path)
     assert done.returncode == 2, (done.stdout, done.stderr)
     assert re.search(pattern, done.stderr), done.stderr
     assert "Traceback" not in done.stderr

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import run_cli
 from PIL import Image
 
 import spectral as sp
@@ -134,17 +133,8 @@ def test_mismatched_size_and_space_are_clear_errors(renders):
 
 def test_cli_compare_json_and_errors(renders, tmp_path):
     folder, _ = renders
-    run = [sys.executable, "-m", "spectral", "compare"]
-    ok = subprocess.run(
-        [
-            *run,
-            str(folder / "shot.spectral-model.exr"),
-            str(folder / "shot.rgb-model.exr"),
-            "--json",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
+    ok = run_cli(
+        "compare", folder / "shot.spectral-model.exr", folder / "shot.rgb-model.exr", "--json"
     )
     assert ok.returncode == 0, ok.stderr
     report = json.loads(ok.stdout)
@@ -157,24 +147,10 @@ def test_cli_compare_json_and_errors(renders, tmp_path):
         "share_above_2",
         "share_above_5",
     }
-    missing = subprocess.run(
-        [*run, str(tmp_path / "nope.exr"), str(folder / "shot.rgb-model.exr")],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    missing = run_cli("compare", tmp_path / "nope.exr", folder / "shot.rgb-model.exr")
     assert missing.returncode == 2 and "nope.exr" in missing.stderr
-    sizes = subprocess.run(
-        [
-            *run,
-            str(folder / "shot.rgb-model.exr"),
-            str(folder / "small.exr"),
-            "--out",
-            str(tmp_path / "o"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
+    sizes = run_cli(
+        "compare", folder / "shot.rgb-model.exr", folder / "small.exr", "--out", tmp_path / "o"
     )
     assert sizes.returncode == 2 and "same size" in sizes.stderr
     assert not (tmp_path / "o").exists()

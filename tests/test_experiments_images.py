@@ -406,38 +406,33 @@ def test_metal_highlight_under_a_matches_metal_times_cie_a(metal, colour, metal_
 # --- the runner and Dask ------------------------------------------------------------------
 
 
-def test_run_all_small_only_one_experiment(tmp_path):
-    proc = subprocess.run(
-        [sys.executable, str(SCRIPTS / "run_all.py"), "--small", "--only", "phong_exponent",
-         "--out", str(tmp_path), "--workers", "2", "--quiet"],
-        capture_output=True, text=True, timeout=120, cwd=REPO,
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    assert "phong_exponent" in proc.stdout and "ok" in proc.stdout
+def test_run_all_small_only_one_experiment(tmp_path, capsys):
+    run_all = script("run_all")
+    argv = ["--small", "--only", "phong_exponent", "--out", str(tmp_path), "--workers", "2"]
+    assert run_all.main([*argv, "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "phong_exponent" in out and "ok" in out
     rows = json.loads((tmp_path / "summary.json").read_text())["experiments"]
     assert [r["experiment"] for r in rows] == ["phong_exponent"] and rows[0]["ok"]
     assert (tmp_path / "phong_exponent" / "contact_sheet.png").exists()
     assert not (tmp_path / "metal_plastic").exists()
 
 
-def test_run_all_rejects_an_unknown_experiment(tmp_path):
+def test_run_all_as_a_script_rejects_an_unknown_experiment(tmp_path):
+    # A real process, as a user runs it: the script finds its own modules from any folder.
     proc = subprocess.run(
         [sys.executable, str(SCRIPTS / "run_all.py"), "--only", "phong", "--out", str(tmp_path)],
-        capture_output=True, text=True, timeout=60, cwd=REPO,
+        capture_output=True, text=True, timeout=60, cwd=tmp_path,
     )  # fmt: skip
     assert proc.returncode == 2
     assert "unknown experiment 'phong'" in proc.stderr
 
 
-def test_exponent_sweep_on_a_local_dask_cluster(tmp_path, exponent):
-    distributed = pytest.importorskip("distributed")
+def test_exponent_sweep_on_a_local_dask_cluster(tmp_path, exponent, dask_scheduler):
     _, local = exponent
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-    ) as cluster:
-        summary = script("exp_phong_exponent").run(
-            tmp_path, small=True, scheduler=cluster.scheduler_address, progress=False
-        )
+    summary = script("exp_phong_exponent").run(
+        tmp_path, small=True, scheduler=dask_scheduler, progress=False
+    )
     for p, e in summary["per_exponent"].items():
         assert e["mean"] == pytest.approx(local["per_exponent"][p]["mean"], abs=1e-9)
     assert math.isfinite(summary["headline"]["value"][0])

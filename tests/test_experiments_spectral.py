@@ -110,16 +110,10 @@ def test_illuminant_sweep_matches_colour_science(tmp_path, colour, cs):
     assert float(rows[17]["cie:A"]) == pytest.approx(table["cie:A"]["18"])
 
 
-def test_illuminant_sweep_on_a_local_dask_cluster(tmp_path):
-    distributed = pytest.importorskip("distributed")
+def test_illuminant_sweep_on_a_local_dask_cluster(tmp_path, dask_scheduler):
     exp = script("exp_illuminant_sweep")
     local = exp.run(tmp_path / "local", small=True, workers=1, progress=False)
-    with distributed.LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
-    ) as cluster:
-        remote = exp.run(
-            tmp_path / "dask", small=True, scheduler=cluster.scheduler_address, progress=False
-        )
+    remote = exp.run(tmp_path / "dask", small=True, scheduler=dask_scheduler, progress=False)
     assert remote["delta_e"] == local["delta_e"]
 
 

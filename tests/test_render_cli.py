@@ -1,32 +1,21 @@
-"""`spectral render` and `spectral demo` end to end, as a user runs them."""
+"""`spectral render` and `spectral demo` end to end: in-process (``run_cli``), and one
+render as a user runs it (``python -m spectral`` in a process of its own)."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
+from conftest import run_cli as run
+from conftest import run_module
 
 from spectral.demo import example_scene_path
 from spectral.exr import read_exr
 
 
-def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "spectral", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=300,
-    )
-
-
 def test_render_both_models_writes_exrs_spectral_exr_and_png(tmp_path):
     scene = example_scene_path("two_lights")
     out = tmp_path / "shot.exr"
-    result = run(
+    result = run_module(
         "render",
         str(scene),
         "--out",

@@ -23,22 +23,19 @@ def test_local_processes_keep_the_order_of_items():
     assert serial[0] > 0.8 > serial[2]  # white patch is bright, black patch dark
 
 
-def test_a_sweep_on_a_local_dask_cluster():
-    distributed = pytest.importorskip("distributed")
+def test_a_sweep_on_a_local_dask_cluster(dask_scheduler):
     patches = [1, 2, 2, 3]  # equal items must still be separate tasks
     serial = [patch_luminance(p) for p in patches]
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-    ) as cluster:
-        results = run_sweep(
-            patch_luminance, patches, scheduler=cluster.scheduler_address, progress=False
-        )
+    results = run_sweep(patch_luminance, patches, scheduler=dask_scheduler, progress=False)
     np.testing.assert_allclose(results, serial, rtol=0, atol=0)
 
 
-def test_an_unreachable_scheduler_is_a_clear_error():
+def test_an_unreachable_scheduler_is_a_clear_error(monkeypatch):
     pytest.importorskip("distributed")
+    import spectral.sweep
     from spectral.errors import SpectralError
 
+    # Nothing listens on port 9: without a short timeout the test waits out the 5 s default.
+    monkeypatch.setattr(spectral.sweep, "CONNECT_TIMEOUT", "0.2s")
     with pytest.raises(SpectralError, match="cannot reach the Dask scheduler"):
         run_sweep(patch_luminance, [1], scheduler="tcp://127.0.0.1:9", progress=False)
