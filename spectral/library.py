@@ -122,14 +122,15 @@ def mono_line(wavelength_nm: float, grid: WavelengthGrid, name: str = "") -> Spe
 
 def blackbody(temperature_k: float, grid: WavelengthGrid = DEFAULT_GRID) -> Spectrum:
     """Planck spectral radiance at ``temperature_k``, W·sr⁻¹·m⁻²·nm⁻¹ (exact SI constants)."""
-    from ._colour import colour
+    from ._colour import colour, quiet
 
     if not (math.isfinite(temperature_k) and temperature_k > 0):
         raise SpectralError("blackbody: temperature must be a positive number of kelvin")
     c1 = 2 * math.pi * PLANCK_J_S * SPEED_OF_LIGHT_M_S**2
     c2 = PLANCK_J_S * SPEED_OF_LIGHT_M_S / BOLTZMANN_J_PER_K
     shape = colour.SpectralShape(grid.start, grid.stop, grid.step)
-    sd = colour.sd_blackbody(temperature_k, shape, c1=c1, c2=c2)
+    with quiet():
+        sd = colour.sd_blackbody(temperature_k, shape, c1=c1, c2=c2)
     return Spectrum(grid, sd.values, Quantity.ENERGY, f"blackbody:{temperature_k:g}")
 
 
@@ -220,7 +221,7 @@ def _resolve_family(
     default_quantity: Quantity,
     extrapolate: Extrapolation,
 ) -> Spectrum:
-    from ._colour import colorchecker, colour
+    from ._colour import colorchecker, colour, quiet
 
     if family == "cie":
         names = _illuminants()
@@ -246,7 +247,8 @@ def _resolve_family(
             raise SpectralError(f"spectrum {name!r}: peak and FWHM must be positive (nm)")
         shape = colour.SpectralShape(grid.start, grid.stop, grid.step)
         width = fwhm / OHNO_FWHM_PER_WIDTH  # so that the curve's FWHM is the one asked for
-        sd = colour.colorimetry.sd_single_led_Ohno2005(peak, width, shape=shape)
+        with quiet():
+            sd = colour.colorimetry.sd_single_led_Ohno2005(peak, width, shape=shape)
         return Spectrum(grid, sd.values, Quantity.RELATIVE, name)
     if family == "colorchecker":
         patches = colorchecker()

@@ -38,9 +38,10 @@ def _check_observer(observer: str) -> str:
 @lru_cache(maxsize=32)
 def cmfs(grid: WavelengthGrid = DEFAULT_GRID, observer: str = "cie1931") -> NDArray[np.float64]:
     """Colour matching functions x̄, ȳ, z̄ on ``grid``, shape (Nλ, 3), unitless."""
-    from ._colour import OBSERVERS, colour
+    from ._colour import OBSERVERS, colour, quiet
 
-    data = colour.MSDS_CMFS[OBSERVERS[_check_observer(observer)]]
+    with quiet():
+        data = colour.MSDS_CMFS[OBSERVERS[_check_observer(observer)]]
     wl = data.wavelengths
     if grid.start < wl[0] or grid.stop > wl[-1]:
         raise SpectralError(
@@ -54,9 +55,10 @@ def cmfs(grid: WavelengthGrid = DEFAULT_GRID, observer: str = "cie1931") -> NDAr
 @lru_cache(maxsize=32)
 def photopic_efficiency(grid: WavelengthGrid = DEFAULT_GRID) -> NDArray[np.float64]:
     """CIE 1924 photopic luminous efficiency V(λ) on ``grid``, shape (Nλ,), unitless."""
-    from ._colour import colour
+    from ._colour import colour, quiet
 
-    data = colour.colorimetry.SDS_LEFS_PHOTOPIC["CIE 1924 Photopic Standard Observer"]
+    with quiet():
+        data = colour.colorimetry.SDS_LEFS_PHOTOPIC["CIE 1924 Photopic Standard Observer"]
     values = np.interp(grid.wavelengths, data.wavelengths, data.values)
     values.flags.writeable = False
     return values
@@ -89,16 +91,18 @@ class ColourSpace:
         """Apply the transfer function (only 'srgb' has one here); linear spaces pass through."""
         if not self.encoded:
             return linear
-        from ._colour import colour
+        from ._colour import colour, quiet
 
-        return np.asarray(colour.models.eotf_inverse_sRGB(linear))
+        with quiet():
+            return np.asarray(colour.models.eotf_inverse_sRGB(linear))
 
     def decode(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
         if not self.encoded:
             return values
-        from ._colour import colour
+        from ._colour import colour, quiet
 
-        return np.asarray(colour.models.eotf_sRGB(values))
+        with quiet():
+            return np.asarray(colour.models.eotf_sRGB(values))
 
     @property
     def matrix_to_xyz(self) -> NDArray[np.float64]:
@@ -165,12 +169,13 @@ def white_spectrum(space: ColourSpace, grid: WavelengthGrid = DEFAULT_GRID) -> S
 
 @lru_cache(maxsize=32)
 def _white_spectrum(white_name: str, white_xy: tuple[float, float], grid) -> Spectrum:
-    from ._colour import colour
+    from ._colour import colour, quiet
 
-    if white_name in colour.SDS_ILLUMINANTS:
-        sd = colour.SDS_ILLUMINANTS[white_name]
-    else:
-        sd = colour.sd_CIE_illuminant_D_series(np.array(white_xy))
+    with quiet():
+        if white_name in colour.SDS_ILLUMINANTS:
+            sd = colour.SDS_ILLUMINANTS[white_name]
+        else:
+            sd = colour.sd_CIE_illuminant_D_series(np.array(white_xy))
     return Spectrum.from_samples(
         sd.wavelengths, sd.values, grid, Quantity.RELATIVE, f"white:{white_name}", "hold"
     )
@@ -281,9 +286,10 @@ def xyz_to_space(xyz: ArrayLike, space: str | ColourSpace = "srgb-linear") -> ND
 
 def xyz_to_lab(xyz: ArrayLike, white_xy: tuple[float, float]) -> NDArray[np.float64]:
     """CIE L*a*b* of XYZ (Y = 1 for the reference white) against the white ``white_xy``."""
-    from ._colour import colour
+    from ._colour import colour, quiet
 
-    return np.asarray(colour.XYZ_to_Lab(np.asarray(xyz, dtype=np.float64), np.array(white_xy)))
+    with quiet():
+        return np.asarray(colour.XYZ_to_Lab(np.asarray(xyz, dtype=np.float64), np.array(white_xy)))
 
 
 def delta_e(
@@ -294,13 +300,14 @@ def delta_e(
 ) -> NDArray[np.float64]:
     """Per-sample colour difference of two linear colours in ``space`` (ΔE 2000 default),
     computed in L*a*b* under the space's white (white = Y 1)."""
-    from ._colour import colour
+    from ._colour import colour, quiet
 
     space = colour_space(space) if isinstance(space, str) else space
     to_xyz = space.matrix_to_xyz.T
     lab_a = xyz_to_lab(np.asarray(rgb_a) @ to_xyz, space.white_xy)
     lab_b = xyz_to_lab(np.asarray(rgb_b) @ to_xyz, space.white_xy)
-    return np.asarray(colour.delta_E(lab_a, lab_b, method=method))
+    with quiet():
+        return np.asarray(colour.delta_E(lab_a, lab_b, method=method))
 
 
 # --- upsampling ---------------------------------------------------------------------------
@@ -326,13 +333,14 @@ def rgb_to_reflectance(
 def _upsample(
     rgb: tuple[float, float, float], space: ColourSpace, grid: WavelengthGrid, observer: str
 ) -> Spectrum:
-    from ._colour import OBSERVERS, colour
+    from ._colour import OBSERVERS, colour, quiet
 
     name = f"rgb:{rgb[0]:g},{rgb[1]:g},{rgb[2]:g}"
     if max(rgb) <= 0:
         return Spectrum(grid, np.zeros(grid.count), Quantity.REFLECTANCE, name)
     shape = colour.SpectralShape(grid.start, grid.stop, grid.step)
-    cmf = colour.MSDS_CMFS[OBSERVERS[observer]].copy().align(shape)
+    with quiet():
+        cmf = colour.MSDS_CMFS[OBSERVERS[observer]].copy().align(shape)
     white = white_spectrum(space, grid)
     illuminant = colour.SpectralDistribution(white.values, grid.wavelengths)
     # The RGB model's surface colour is P(R·W) / P(W) (see Projection.reflectance_rgb);
@@ -340,6 +348,7 @@ def _upsample(
     projection = Projection.create(grid, observer, space)
     target = (np.asarray(rgb) * projection(white.values)) @ space.matrix_to_xyz.T
     xyz = target / projection.xyz(white.values)[1]
-    sd = colour.recovery.XYZ_to_sd_Jakob2019(xyz, cmfs=cmf, illuminant=illuminant)
+    with quiet():
+        sd = colour.recovery.XYZ_to_sd_Jakob2019(xyz, cmfs=cmf, illuminant=illuminant)
     values = np.clip(np.asarray(sd.values), 0.0, 1.0)
     return Spectrum(grid, values, Quantity.REFLECTANCE, name)
