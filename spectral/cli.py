@@ -166,10 +166,16 @@ def build_parser() -> argparse.ArgumentParser:
     shade.add_argument(
         "--out", type=Path, required=True, help="output .txt, .xyz, .csv ('x y z r g b') or .ply"
     )
-    shade.add_argument("--scene", type=Path, help="TOML scene (lights, materials, settings)")
+    shade.add_argument(
+        "--scene",
+        type=Path,
+        help="TOML scene (lights, materials, settings) or an example scene's name; default: "
+        "a built-in one (a D65 directional light, a ColorChecker red plastic)",
+    )
     shade.add_argument(
         "--material",
-        help="material name in the scene, or a spectrum name for a plastic of that diffuse colour",
+        help="material name in the scene (default: its first), or a spectrum name for a "
+        "plastic of that diffuse colour",
     )
     shade.add_argument(
         "--model",
@@ -341,12 +347,13 @@ def cmd_light(args) -> int:
 
 
 def _scene_for(args):
-    from .scene import default_scene, load_scene
+    from .scene import default_scene, default_scene_text, load_scene
     from .spectrum import DEFAULT_GRID
 
     grid = _grid(args.grid) if args.grid else None
     if args.scene:
         return load_scene(args.scene, grid=grid)
+    print(f"built-in scene (no --scene): {default_scene_text(grid or DEFAULT_GRID)}")
     return default_scene(grid or DEFAULT_GRID)
 
 
@@ -355,6 +362,12 @@ def _pick_material(scene, name: str | None) -> int:
     if name is None:
         if not scene.materials:
             raise SpectralError(f"{scene.source}: the scene has no [[materials]]")
+        if len(scene.materials) > 1:  # say which, rather than silently take the first
+            names = ", ".join(repr(m.name) for m in scene.materials)
+            print(
+                f"material {scene.materials[0].name!r}: the first of {len(scene.materials)} "
+                f"in {scene.source} ({names}; --material NAME picks another)"
+            )
         return 0
     return scene.material_index(name)
 

@@ -516,6 +516,20 @@ DEFAULT_SCENE: dict[str, Any] = {
 
 
 def default_scene(grid: WavelengthGrid = DEFAULT_GRID) -> Scene:
-    """The built-in scene: one D65 directional light, the viewer along +z, a ColorChecker
-    red plastic."""
+    """The built-in scene (what ``spectral shade`` uses without ``--scene``): one D65
+    directional light, the viewer along +z, a ColorChecker red plastic; see
+    :func:`default_scene_text`."""
     return scene_from_dict(DEFAULT_SCENE, "<built-in scene>", grid=grid)
+
+
+def default_scene_text(grid: WavelengthGrid = DEFAULT_GRID) -> str:
+    """One line saying what the built-in scene holds (from :data:`DEFAULT_SCENE` itself)."""
+    (light,) = DEFAULT_SCENE["lights"]
+    (m,) = DEFAULT_SCENE["materials"]
+    settings = Settings(grid=grid)
+    return (
+        f"one {light['kind']} {light['spectrum']} light of luminance 1 towards "
+        f"{light['direction']}, viewer along +z, material {m['name']!r} (diffuse "
+        f"{m['diffuse']}, specular {m['specular']}, exponent {m['exponent']}); "
+        f"{settings.shading} Phong, {grid}, {settings.space}"
+    )

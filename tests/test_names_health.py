@@ -260,3 +260,36 @@ def test_a_physical_spectral_exr_claims_radiance_units(tmp_path):
     assert cube["emissiveUnits"] == "W.m^-2.sr^-1"
     assert cube["spectralUnits"].startswith("W.m^-2.sr^-1.nm^-1")
     assert cube["spectralLights"] == "directional cie:A"
+
+
+# --- §3: shade says which scene and material it used -------------------------------------
+
+
+def test_shade_without_a_scene_describes_the_built_in_one(tmp_path, one_vertex):
+    from spectral.scene import default_scene
+
+    done = run_cli("shade", one_vertex, "--out", tmp_path / "o.txt", "--grid", "400:700:10")
+    assert done.returncode == 0, done.stderr
+    first = done.stdout.splitlines()[0]
+    assert first.startswith("built-in scene (no --scene): one directional cie:D65 light")
+    assert "'colorchecker' (diffuse colorchecker:red, specular 0.2, exponent 20)" in first
+    assert "400–700 nm step 10 nm" in first
+    # What it says is what the built-in scene holds.
+    scene = default_scene()
+    assert scene.lights[0].spectrum.name == "cie:D65" and scene.materials[0].name in first
+    np.testing.assert_allclose(scene.lights[0].direction * np.sqrt(6), [1, 1, 2])
+
+
+def test_shade_names_the_material_it_takes_from_several(tmp_path, one_vertex):
+    done = run_cli("shade", one_vertex, "--out", tmp_path / "o.txt", "--scene", "two_lights")
+    assert done.returncode == 0, done.stderr
+    names = [m.name for m in sp.load_scene("two_lights").materials]
+    assert len(names) > 1
+    assert done.stdout.startswith(f"material {names[0]!r}: the first of {len(names)} in two_lights")
+    assert "built-in" not in done.stdout
+    # One material, or one chosen: nothing to say.
+    done = run_cli(
+        "shade", one_vertex, "--out", tmp_path / "o.txt", "--scene", "two_lights",
+        "--material", names[1],
+    )  # fmt: skip
+    assert done.stdout.startswith("wrote 1 vertex")
