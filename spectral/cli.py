@@ -29,6 +29,32 @@ def _grid(text: str):
     return WavelengthGrid.parse(text)
 
 
+def _object_names(text: str) -> list[str]:
+    names = [n.strip() for n in text.split(",")]
+    if not all(names):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected comma-separated object names")
+    return names
+
+
+def _object_options(parser: argparse.ArgumentParser) -> None:
+    """--objects and --exclude: which objects' pixels the ΔE statistics cover."""
+    parser.add_argument(
+        "--objects",
+        type=_object_names,
+        action="extend",
+        metavar="NAME,...",
+        help="ΔE statistics over these objects only (a label such as 'sphere 2 (dark skin)', "
+        "its material 'dark skin', or 'sphere 2'); default all objects, never the background",
+    )
+    parser.add_argument(
+        "--exclude",
+        type=_object_names,
+        action="extend",
+        metavar="NAME",
+        help="leave these objects out of the ΔE statistics (repeatable, or comma-separated)",
+    )
+
+
 def _extrapolate_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--extrapolate",
@@ -65,6 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the vertex demo instead: N shaded vertices per patch",
     )
     demo.add_argument("--quiet", action="store_true", help="no progress bar")
+    _object_options(demo)
     demo.set_defaults(func=cmd_demo)
 
     render = sub.add_parser("render", help="ray-cast a TOML scene with one or both models")
@@ -106,6 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="spectral model per wavelength instead of the exact fast path",
     )
     render.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    _object_options(render)
     render.set_defaults(func=cmd_render)
 
     compare = sub.add_parser("compare", help="colour difference of two renders (EXR)")
@@ -132,6 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="mask image (PNG/EXR): 0 is left out, each other value is a region with its own row",
     )
     compare.add_argument("--json", action="store_true", help="print the report as JSON")
+    _object_options(compare)
     compare.set_defaults(func=cmd_compare)
 
     spectra = sub.add_parser("spectra", help="list, show and plot spectra")
@@ -434,9 +463,18 @@ def _material_scene(scene, name: str | None):
 
 
 def cmd_compare(args) -> int:
-    from .compare import METRIC_LABELS, compare_renders
+    from .compare import METRIC_LABELS, compare_renders, object_table
 
-    report = compare_renders(args.a, args.b, args.out, args.space, args.metric, args.mask)
+    report = compare_renders(
+        args.a,
+        args.b,
+        args.out,
+        args.space,
+        args.metric,
+        args.mask,
+        objects=args.objects,
+        exclude=args.exclude,
+    )
     if args.json:
         print(json_text(report, f"compare {args.a} {args.b}"))
         return 0
@@ -445,7 +483,7 @@ def cmd_compare(args) -> int:
     label = METRIC_LABELS[args.metric]
     print(
         f"{label} of {args.b} against {args.a}: {w}x{h}, {report['space']}, "
-        f"{report['pixels']} pixels"
+        f"over {report['statistics_over']}"
     )
     print(
         f"  mean {s['mean']:.3f}  median {s['median']:.3f}  p95 {s['p95']:.3f}  max {s['max']:.3f}"
@@ -455,12 +493,10 @@ def cmd_compare(args) -> int:
         f"above 5: {s['share_above_5']:.1%}"
     )
     if report["regions"]:
-        print(f"  {'region':<28} {'pixels':>7} {'mean':>7} {'p95':>7} {'max':>7}")
-        for row in report["regions"]:
-            print(
-                f"  {row['name'][:28]:<28} {row['count']:7d} {row['mean']:7.3f} "
-                f"{row['p95']:7.3f} {row['max']:7.3f}"
-            )
+        where = "stats.json" if args.out else "--json"
+        what = "region" if args.mask else "object"
+        for line in object_table({"": report["regions"]}, more=f"all rows: {where}", what=what):
+            print(line)
     if args.out:
         print(f"wrote {args.out}/difference.png, side_by_side.png, stats.json")
     return 0
@@ -476,9 +512,19 @@ def cmd_demo(args) -> int:
     if args.vertices is not None and args.vertices < 1:
         raise SpectralError(f"--vertices {args.vertices}: expected at least 1 vertex per patch")
     if args.vertices is not None:
+        if args.objects or args.exclude:
+            raise SpectralError(
+                "--objects/--exclude choose objects of the image demo, not --vertices"
+            )
         vertex_demo(out_dir=args.out, vertices_per_patch=args.vertices)
     else:
-        image_demo(args.out, args.resolution, progress=False if args.quiet else None)
+        image_demo(
+            args.out,
+            args.resolution,
+            progress=False if args.quiet else None,
+            objects=args.objects,
+            exclude=args.exclude,
+        )
     print(f"demo finished in {time.perf_counter() - started:.1f} s")
     return 0
 
@@ -495,6 +541,8 @@ def cmd_render(args) -> int:
     from .scene import load_scene
 
     models = ("spectral", "rgb") if args.model == "both" else (args.model,)
+    if (args.objects or args.exclude) and args.model != "both":
+        raise SpectralError("--objects/--exclude choose the ΔE statistics of --model both")
     targets = [*model_outputs(args.out, models).values(), args.spectral_exr, args.png]
     for target in targets:
         if target is not None:
@@ -502,6 +550,10 @@ def cmd_render(args) -> int:
     scene = load_scene(args.scene, grid=_grid(args.grid) if args.grid else None)
     if scene.camera is None:
         raise SpectralError(f"{args.scene}: a render needs a [camera] table")
+    if args.objects or args.exclude:  # unknown names fail now, not after the render
+        from .compare import select_objects
+
+        select_objects([obj.label for obj in scene.objects], args.objects, args.exclude)
     camera = scene.camera.with_resolution(*args.resolution) if args.resolution else scene.camera
     space = args.space
     if space and colour_space(space).encoded:
@@ -531,11 +583,26 @@ def cmd_render(args) -> int:
             f"{f', {path} path' if 'spectral' in models else ''}, {scene.grid}) "
             f"in {result.seconds:.2f} s"
         )
-        if saved.stats is not None:
-            print(f"ΔE 2000 spectral vs RGB: {saved.stats.line()}")
+        if saved.delta_e is not None:
+            _print_model_difference(saved.delta_e, result, args.objects, args.exclude)
         for f in saved.files:
             print(f"wrote {f}")
     return 0
+
+
+def _print_model_difference(de, result, objects, exclude) -> None:
+    """The ΔE 2000 summary of a two-model render: over the object pixels, worst objects."""
+    from .compare import object_statistics, object_table
+
+    names = [obj.label for obj in result.scene.objects]
+    try:
+        found = object_statistics(de, result.object_id, names, objects, exclude)
+    except SpectralError as exc:  # nothing selected in view: the files are still good
+        print(f"ΔE 2000 spectral vs RGB: none ({exc}; the background never counts)")
+        return
+    print(f"ΔE 2000 spectral vs RGB over {found.describe()}: {found.stats.line()}")
+    for line in object_table({"": found.rows}, more="spectral compare of the two EXRs lists all"):
+        print(line)
 
 
 if __name__ == "__main__":

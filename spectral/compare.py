@@ -6,6 +6,7 @@ Renders are compared in CIE L*a*b* under their space's white (ΔE 2000 by defaul
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -13,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import SpectralError
+from .errors import SpectralError, suggest
 from .exr import ExrImage, read_exr
 from .observer import OBSERVER_NAMES, ColourSpace, Projection, colour_space, delta_e
 from .spectrum import WavelengthGrid
@@ -205,6 +206,160 @@ def region_rows(values: NDArray, labels: NDArray, names: dict[int, str]) -> list
     return rows
 
 
+# --- object selection and per-object tables ----------------------------------------------
+
+OBJECT_ROWS_SHOWN = 10
+"""Rows of a per-object table printed by default (worst first); JSON holds them all."""
+
+
+def object_aliases(label: str) -> tuple[str, ...]:
+    """Names that pick an object: its label (``sphere 2 (dark skin)``), and for a label of
+    that form its material (``dark skin``) and its kind and number (``sphere 2``)."""
+    found = re.fullmatch(r"(\w+ \d+) \((.*)\)", label)
+    return (label, found.group(2), found.group(1)) if found else (label,)
+
+
+def select_objects(
+    names: Sequence[str],
+    objects: Sequence[str] | None = None,
+    exclude: Sequence[str] | None = None,
+) -> tuple[int, ...]:
+    """Indices into ``names`` (object labels) of the objects whose pixels count: those
+    ``objects`` names (default all), less those ``exclude`` names. A name matches an
+    object's label, material or kind and number (:func:`object_aliases`), ignoring case; an
+    unknown name is a SpectralError naming it, with close names suggested."""
+
+    def matching(name: str, option: str) -> set[int]:
+        key = name.strip().lower()
+        hits = {i for i, label in enumerate(names) if key in map(str.lower, object_aliases(label))}
+        if not hits:
+            choices = [a for label in names for a in object_aliases(label)]
+            listed = ", ".join(repr(n) for n in names[:OBJECT_ROWS_SHOWN])
+            more = ", …" if len(names) > OBJECT_ROWS_SHOWN else ""
+            raise SpectralError(
+                f"{option} {name!r}: no such object{suggest(name, choices)}; expected an "
+                f"object's name or material: {listed or 'none'}{more}"
+            )
+        return hits
+
+    chosen = set(range(len(names)))
+    if objects:
+        chosen = set().union(*(matching(n, "--objects") for n in objects))
+    for name in exclude or ():
+        chosen -= matching(name, "--exclude")
+    if not chosen:
+        raise SpectralError("--objects/--exclude leave no objects to compare")
+    return tuple(sorted(chosen))
+
+
+@dataclass(frozen=True)
+class ObjectStatistics:
+    """ΔE over the pixels of the selected objects (the background never counts), and one
+    row per object seen in the image (``included`` says whether it is in ``stats``)."""
+
+    stats: DeltaEStats
+    pixels: int
+    included: tuple[str, ...]
+    excluded: tuple[str, ...]
+    rows: tuple[dict, ...]
+    """Per object, by id: id, name, included, count, mean, median, p95, max, shares."""
+
+    def describe(self) -> str:
+        """What the headline covers, e.g. ``24 of 25 objects (without 'plane 1 (floor)')``."""
+        total = len(self.included) + len(self.excluded)
+
+        def listed(names: tuple[str, ...]) -> str:
+            return ", ".join(names[:3]) + (", …" if len(names) > 3 else "")
+
+        if not self.excluded:
+            what = f"all {total} objects"
+        elif len(self.excluded) <= len(self.included):
+            what = f"{len(self.included)} of {total} objects (without {listed(self.excluded)})"
+        else:
+            what = f"{len(self.included)} of {total} objects (only {listed(self.included)})"
+        return f"{what}, {self.pixels} pixels; background left out"
+
+    def as_dict(self) -> dict:
+        return {
+            "pixels": self.pixels,
+            "included": list(self.included),
+            "excluded": list(self.excluded),
+            "stats": self.stats.as_dict(),
+            "objects": [dict(r) for r in self.rows],
+        }
+
+
+def object_statistics(
+    values: NDArray,
+    object_id: NDArray,
+    names: Sequence[str],
+    objects: Sequence[str] | None = None,
+    exclude: Sequence[str] | None = None,
+) -> ObjectStatistics:
+    """Statistics of per-pixel ``values`` (e.g. ΔE, (H, W)) over the object pixels
+    (``object_id`` >= 0) of the objects :func:`select_objects` picks, with per-object rows."""
+    chosen = select_objects(names, objects, exclude)
+    inside = np.isin(object_id, chosen)
+    if not inside.any():
+        picked = ", ".join(repr(names[i]) for i in chosen)
+        raise SpectralError(f"the objects selected ({picked}) cover no pixels of the image")
+    rows = tuple(
+        {"id": r["id"], "name": r["name"], "included": r["id"] in chosen, **r}
+        for r in region_rows(values, object_id, dict(enumerate(names)))
+    )
+    return ObjectStatistics(
+        DeltaEStats.of(values[inside]),
+        int(inside.sum()),
+        tuple(names[i] for i in chosen),
+        tuple(n for i, n in enumerate(names) if i not in chosen),
+        rows,
+    )
+
+
+def object_table(
+    columns: dict[str, Sequence[dict]],
+    limit: int | None = OBJECT_ROWS_SHOWN,
+    more: str = "",
+    what: str = "object",
+) -> list[str]:
+    """Lines of a per-object table, worst first: one column group per entry of ``columns``
+    (e.g. per illuminant; rows as :func:`region_rows` gives them, matched by id), sorted by
+    the largest mean over the groups; the ``limit`` worst rows, then the rows left out of
+    the headline statistics (marked; up to ``limit`` of them), then a line saying how many
+    rows are not shown (and ``more``, where to find them)."""
+    keys = ("mean", "p95", "max") if len(columns) == 1 else ("mean", "max")
+    by_id: dict[int, dict[str, dict]] = {}
+    for title, rows in columns.items():
+        for row in rows:
+            by_id.setdefault(row["id"], {})[title] = row
+    order = sorted(by_id, key=lambda i: -max(r["mean"] for r in by_id[i].values()))
+    heads = [f"{title} {key}".strip() for title in columns for key in keys]
+    width = max(8, *(len(h) for h in heads))
+    lines = [f"  {what:<30} {'pixels':>7} " + " ".join(f"{h:>{width}}" for h in heads)]
+    shown = order[:limit]
+    # Rows left out of the headline are listed too (after the worst), so that what the
+    # headline leaves out, and by how much it differs, stays visible.
+    left_out = [i for i in order[len(shown) :] if not _included(by_id[i])]
+    for i in shown + left_out[:limit]:
+        group = by_id[i]
+        first = next(iter(group.values()))
+        cells = [
+            f"{group[t][k]:{width}.3f}" if t in group else f"{'–':>{width}}"
+            for t in columns
+            for k in keys
+        ]
+        mark = "" if _included(group) else "  (left out)"
+        lines.append(f"  {first['name'][:30]:<30} {first['count']:7d} " + " ".join(cells) + mark)
+    hidden = len(order) - len(shown) - len(left_out[:limit])
+    if hidden:
+        lines.append(f"  … {hidden} more {what}(s){f' ({more})' if more else ''}")
+    return lines
+
+
+def _included(group: dict[str, dict]) -> bool:
+    return all(row.get("included", True) for row in group.values())
+
+
 def read_mask(path: str | Path, shape: tuple[int, int]) -> NDArray[np.int64]:
     """Labels (H, W) from a mask image (PNG or EXR; first channel): 0 is outside, every
     other value a region."""
@@ -238,43 +393,68 @@ def compare_renders(
     metric: str = "de2000",
     mask: str | Path | None = None,
     exposure_ev: float = 0.0,
+    objects: Sequence[str] | None = None,
+    exclude: Sequence[str] | None = None,
 ) -> dict:
     """Compare two renders; return (and with ``out_dir``, write) the report.
 
-    The report holds the overall statistics (over the mask's pixels when a mask is given)
-    and per-region rows: one per mask value, else one per object when both renders carry
-    the same object ids. ``out_dir`` gets ``difference.png`` (map with a colour bar),
-    ``side_by_side.png`` (A | B | map) and ``stats.json``.
+    The report holds the overall statistics and per-region rows. With a mask: over the
+    mask's pixels, a row per mask value. Else, when both renders carry the same object
+    ids: over the object pixels (the background never counts) of the ``objects`` (default
+    all) less the ``exclude`` ones, a row per object (``included`` says whether it counts).
+    Else over all pixels. ``statistics_over`` says which. ``out_dir`` gets
+    ``difference.png`` (map with a colour bar), ``side_by_side.png`` (A | B | map) and
+    ``stats.json``.
     """
     if metric not in METRICS:
         raise SpectralError(f"unknown metric {metric!r}; expected one of {', '.join(METRICS)}")
+    if mask is not None and (objects or exclude):
+        raise SpectralError("give --mask or --objects/--exclude, not both")
     a = load_render(path_a, space)
     b = load_render(path_b, space, project_to=a.space)
     values = difference_map(a, b, metric)
-    inside = np.ones(values.shape, dtype=bool)
     rows: list[dict] = []
+    selection: dict = {}
+    with_ids = (
+        a.object_id is not None
+        and b.object_id is not None
+        and np.array_equal(a.object_id, b.object_id)
+    )
     if mask is not None:
         labels = read_mask(mask, values.shape)
         inside = labels != 0
         if not inside.any():
             raise SpectralError(f"{mask}: the mask selects no pixels")
+        selection["statistics_over"] = f"the pixels of the mask {mask}"
         if len(np.unique(labels[inside])) > 1:
             rows = region_rows(values, np.where(inside, labels, -1), {})
-    elif (
-        a.object_id is not None
-        and b.object_id is not None
-        and np.array_equal(a.object_id, b.object_id)
-    ):
-        names = dict(enumerate(a.object_names))
-        rows = region_rows(values, a.object_id, names)
-    stats = DeltaEStats.of(values[inside])
+        stats, pixels = DeltaEStats.of(values[inside]), int(inside.sum())
+    elif with_ids:
+        found = object_statistics(values, a.object_id, a.object_names, objects, exclude)
+        rows = list(found.rows)
+        selection = {
+            "statistics_over": found.describe(),
+            "included": list(found.included),
+            "excluded": list(found.excluded),
+        }
+        stats, pixels = found.stats, found.pixels
+    elif objects or exclude:
+        which = a if a.object_id is None else b
+        raise SpectralError(
+            f"{which.source}: the render carries no object ids matching the other's; "
+            "--objects/--exclude need two renders of one scene by spectral render"
+        )
+    else:
+        selection["statistics_over"] = "all pixels (the renders carry no common object ids)"
+        stats, pixels = DeltaEStats.of(values), int(values.size)
     report = {
         "a": a.source,
         "b": b.source,
         "metric": metric,
         "space": a.space.name,
         "size": [int(values.shape[1]), int(values.shape[0])],
-        "pixels": int(inside.sum()),
+        "pixels": pixels,
+        **selection,
         "stats": stats.as_dict(),
         "regions": rows,
     }

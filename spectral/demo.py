@@ -5,6 +5,7 @@ D65 and F11 and writes EXRs and a comparison PNG; :func:`vertex_demo`
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -120,23 +121,39 @@ def scene_under(
     return scene_from_dict(data, str(scene), path.parent, grid=grid)
 
 
+DEMO_EXCLUDE = ("floor",)
+"""Left out of the demo's headline by default: the grey floor fills most of the image and
+is nearly the same in both models, so with it the mean says little about the patches."""
+
+
 def image_demo(
     out_dir: Path,
     resolution: tuple[int, int] | None = None,
     illuminants: tuple[str, ...] = IMAGE_DEMO_ILLUMINANTS,
     progress: bool | None = None,
+    objects: Sequence[str] | None = None,
+    exclude: Sequence[str] | None = None,
 ) -> dict[str, DeltaEStats]:
     """Render the ColorChecker scene under each illuminant with both models; write the EXRs,
-    a spectral EXR, and a comparison PNG (spectral | RGB | ΔE 2000) per illuminant; print
-    and return the ΔE statistics per illuminant."""
+    a spectral EXR, a comparison PNG (spectral | RGB | ΔE 2000) per illuminant and
+    ``stats.json`` (every object's row); print and return the ΔE statistics per
+    illuminant over the object pixels of ``objects`` (default all) less ``exclude``
+    (default: the floor, when neither is given), with the worst objects' rows."""
+    from .compare import object_statistics, object_table, select_objects
+    from .fileio import atomic_output, json_text
     from .image import save_render, spectrum_output
     from .renderer import render
 
     if not illuminants:
         raise SpectralError("image demo: no illuminants given; expected at least one name")
+    if objects is None and exclude is None:
+        exclude = DEMO_EXCLUDE
+    labels = [obj.label for obj in scene_under("colorchecker", illuminants[0]).objects]
+    select_objects(labels, objects, exclude)  # unknown names fail before any work
     output_folder(out_dir)
     stats = {}
-    rows = []
+    found = {}
+    seconds = {}
     for illuminant in illuminants:
         scene = scene_under("colorchecker", illuminant)
         camera = scene.camera.with_resolution(*resolution) if resolution else scene.camera
@@ -148,22 +165,33 @@ def image_demo(
         saved = save_render(
             result, out, spectral_exr=spectrum_output(out), png=out.with_suffix(".png")
         )
-        hit = result.object_id >= 0
-        s = DeltaEStats.of(saved.delta_e[hit])
-        stats[illuminant] = s
-        rows.append((illuminant, s, result.seconds))
+        found[illuminant] = object_statistics(
+            saved.delta_e, result.object_id, labels, objects, exclude
+        )
+        stats[illuminant] = found[illuminant].stats
+        seconds[illuminant] = result.seconds
+    with atomic_output(out_dir / "stats.json") as tmp:
+        report = {ill: {"render_s": seconds[ill], **f.as_dict()} for ill, f in found.items()}
+        tmp.write_text(json_text(report, str(out_dir / "stats.json")) + "\n", encoding="utf-8")
     w, h = camera.resolution
     settings = scene.settings
     print(
         f"ColorChecker spheres, {w}x{h}, {settings.shading} Phong"
         f"{' with shadows' if settings.shadows else ''}, {result.space.name}; "
-        "ΔE 2000 spectral vs RGB model over object pixels"
+        f"ΔE 2000 spectral vs RGB model over {found[illuminants[-1]].describe()}"
     )
     print(f"{'illuminant':<10} {'mean':>7} {'p95':>7} {'max':>7}  {'render s':>8}")
-    for illuminant, s, seconds in rows:
-        print(f"{illuminant:<10} {s.mean:7.3f} {s.p95:7.3f} {s.max:7.3f}  {seconds:8.2f}")
+    for illuminant, s in stats.items():
+        print(
+            f"{illuminant:<10} {s.mean:7.3f} {s.p95:7.3f} {s.max:7.3f}  {seconds[illuminant]:8.2f}"
+        )
+    print("per object, worst first:")
+    columns = {ill.removeprefix("cie:"): f.rows for ill, f in found.items()}
+    for line in object_table(columns, more=f"all rows in {out_dir}/stats.json"):
+        print(line)
     print(
         f"images written to {out_dir}/: *.spectral-model.exr and *.rgb-model.exr (RGB image "
-        "of each model), *.spectrum.exr (spectral radiance per wavelength), *.png (comparison)"
+        "of each model), *.spectrum.exr (spectral radiance per wavelength), *.png (comparison), "
+        "stats.json (ΔE per object)"
     )
     return stats

@@ -80,7 +80,9 @@ def other_naming(path: Path) -> Path | None:
 
 @dataclass(frozen=True)
 class SavedRender:
-    """What :func:`save_render` wrote, and the models' ΔE 2000 when both were rendered."""
+    """What :func:`save_render` wrote, and the models' ΔE 2000 when both were rendered:
+    ``delta_e`` per pixel (H, W), ``stats`` over the object pixels (the background never
+    counts; None when no object is seen)."""
 
     files: tuple[Path, ...]
     delta_e: NDArray[np.float64] | None
@@ -125,7 +127,8 @@ def save_render(
     de = stats = None
     if "spectral" in result.images and "rgb" in result.images:
         de = delta_e(result.images["spectral"], result.images["rgb"], result.space)
-        stats = DeltaEStats.of(de)
+        hit = result.object_id >= 0
+        stats = DeltaEStats.of(de[hit]) if hit.any() else None
     if spectral_exr is not None:
         preview = result.images.get("spectral")
         write_spectral_exr(

@@ -42,7 +42,8 @@ def test_statistics_match_colour_science_delta_e(renders):
         colour.XYZ_to_Lab(result.images[m].astype(np.float64) @ to_xyz.T, white)
         for m in ("spectral", "rgb")
     ]
-    de = np.asarray(colour.delta_E(lab[0], lab[1], method="CIE 2000")).ravel()
+    de = np.asarray(colour.delta_E(lab[0], lab[1], method="CIE 2000"))
+    de = de[result.object_id >= 0]  # the background never counts
     stats = report["stats"]
     assert stats["mean"] == pytest.approx(de.mean(), rel=1e-5)
     assert stats["median"] == pytest.approx(np.median(de), rel=1e-5)
@@ -118,9 +119,8 @@ def test_rmse_metric(renders):
         folder / "shot.spectral-model.exr", folder / "shot.rgb-model.exr", metric="rmse"
     )
     diff = result.images["spectral"].astype(np.float64) - result.images["rgb"]
-    assert report["stats"]["mean"] == pytest.approx(
-        np.sqrt(np.mean(diff**2, axis=-1)).mean(), rel=1e-5
-    )
+    rmse = np.sqrt(np.mean(diff**2, axis=-1))[result.object_id >= 0]  # not the background
+    assert report["stats"]["mean"] == pytest.approx(rmse.mean(), rel=1e-5)
 
 
 def test_mismatched_size_and_space_are_clear_errors(renders):

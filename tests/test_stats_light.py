@@ -140,3 +140,168 @@ def test_light_and_spectra_show_take_extrapolate():
     assert show.returncode == 0, show.stderr
     rows = dict(line.split(",") for line in show.stdout.splitlines()[2:6])
     assert float(rows["360"]) == pytest.approx(f11.values[0], rel=1e-5)
+
+
+# --- §2: statistics over object pixels, per-object tables, --objects / --exclude ----------
+
+LABELS = ["plane 1 (floor)", "sphere 2 (dark skin)", "sphere 3 (cyan)", "lamp"]
+
+
+def test_select_objects_by_label_material_or_kind_and_number():
+    from spectral.compare import select_objects
+
+    assert select_objects(LABELS) == (0, 1, 2, 3)
+    assert select_objects(LABELS, exclude=["Floor"]) == (1, 2, 3)
+    assert select_objects(LABELS, objects=["sphere 2", "CYAN", "lamp"]) == (1, 2, 3)
+    assert select_objects(LABELS, objects=["sphere 3 (cyan)", "floor"], exclude=["cyan"]) == (0,)
+    with pytest.raises(SpectralError, match=r"--exclude 'flor': no such object \(did you mean"):
+        select_objects(LABELS, exclude=["flor"])
+    with pytest.raises(SpectralError, match=r"--objects 'teapot': no such object; expected"):
+        select_objects(LABELS, objects=["teapot"])
+    with pytest.raises(SpectralError, match="leave no objects"):
+        select_objects(LABELS, objects=["lamp"], exclude=["lamp"])
+
+
+def test_object_statistics_leave_out_the_background_and_excluded_objects():
+    from spectral.compare import object_statistics
+
+    ids = np.array([[-1, 0, 0, 0], [1, 1, 2, -1]])
+    de = np.array([[99.0, 0.1, 0.1, 0.1], [4.0, 6.0, 2.0, 99.0]])
+    every = object_statistics(de, ids, LABELS)
+    assert every.pixels == 6 and every.stats.mean == pytest.approx(12.3 / 6)
+    without_floor = object_statistics(de, ids, LABELS, exclude=["floor"])
+    assert without_floor.stats.mean == pytest.approx(4.0) and without_floor.stats.max == 6.0
+    # The lamp is selected though not in view: it counts as an object, with no pixels.
+    assert without_floor.describe() == (
+        "3 of 4 objects (without plane 1 (floor)), 3 pixels; background left out"
+    )
+    rows = {r["name"]: r for r in without_floor.rows}
+    assert set(rows) == set(LABELS[:3])  # the lamp is not in view: no row
+    assert rows["plane 1 (floor)"]["included"] is False and rows[LABELS[2]]["included"]
+    assert rows[LABELS[1]]["mean"] == pytest.approx(5.0) and rows[LABELS[1]]["count"] == 2
+    with pytest.raises(SpectralError, match="cover no pixels"):
+        object_statistics(de, ids, LABELS, objects=["lamp"])
+
+
+def test_object_table_shows_the_worst_rows_then_the_left_out_ones():
+    from spectral.compare import object_table
+
+    rows = [
+        {"id": i, "name": f"o{i}", "included": i != 0, "count": 1, "mean": m, "p95": m, "max": m}
+        for i, m in enumerate([0.5, 3.0, 1.0, 9.0, 2.0])
+    ]
+    lines = object_table({"": rows}, limit=2, more="see x")
+    assert [line.split()[0] for line in lines[1:4]] == ["o3", "o1", "o0"]
+    assert lines[3].endswith("(left out)")
+    assert lines[4] == "  … 2 more object(s) (see x)"
+    # Several groups: sorted by the largest mean over the groups.
+    other = [dict(r, mean=10 - r["mean"]) for r in rows]
+    lines = object_table({"A": rows, "B": other}, limit=None)
+    assert lines[0].split() == "object pixels A mean A max B mean B max".split()
+    assert [line.split()[0] for line in lines[1:]] == [
+        "o0",
+        "o2",
+        "o3",
+        "o4",
+        "o1",
+    ]  # o2, o3 tie: by id
+
+
+@pytest.fixture(scope="module")
+def two_lights(tmp_path_factory):
+    """two_lights at 64x48, both models, rendered by the command line with --exclude floor."""
+    folder = tmp_path_factory.mktemp("two_lights")
+    done = run_cli(
+        "render", "two_lights", "--out", folder / "shot.exr", "--model", "both",
+        "--resolution", "64x48", "--exclude", "floor", cwd=folder,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    return folder, done
+
+
+def independent_delta_e(folder):
+    """ΔE 2000 per pixel and the object ids, straight from the two EXRs."""
+    a = sp.read_exr(folder / "shot.spectral-model.exr")
+    b = sp.read_exr(folder / "shot.rgb-model.exr")
+    de = sp.delta_e(a.rgb.astype(np.float64), b.rgb.astype(np.float64), "srgb-linear")
+    return de, a.object_id, list(a.object_names)
+
+
+def test_render_both_reports_object_pixels_without_the_excluded(two_lights):
+    folder, done = two_lights
+    de, ids, names = independent_delta_e(folder)
+    floor = names.index("plane 5 (floor)")
+    assert (ids == -1).any()  # some background in view, which must not count
+    expected = de[(ids >= 0) & (ids != floor)]
+    headline = next(line for line in done.stdout.splitlines() if line.startswith("ΔE 2000"))
+    assert "over 4 of 5 objects (without plane 5 (floor))" in headline
+    assert f"{expected.size} pixels" in headline
+    assert f"mean {expected.mean():.3f}" in headline and f"max {expected.max():.3f}" in headline
+    table = done.stdout.splitlines()
+    worst = table[table.index(headline) + 2].split("  ")
+    cyan = de[ids == names.index("sphere 2 (cyan)")]
+    assert worst[1].strip() == "sphere 2 (cyan)"  # the blue LED on the cyan sphere: worst
+    assert float(worst[-3]) == pytest.approx(cyan.mean(), abs=5e-4)
+    assert any(line.rstrip().endswith("(left out)") and "floor" in line for line in table)
+
+
+def test_render_unknown_object_fails_before_rendering(tmp_path):
+    done = run_cli(
+        "render", "two_lights", "--out", tmp_path / "x.exr", "--model", "both",
+        "--resolution", "16x12", "--objects", "cyan,spere 3",
+    )  # fmt: skip
+    assert done.returncode == 2
+    assert "--objects 'spere 3': no such object (did you mean 'sphere 3'" in done.stderr
+    assert list(tmp_path.iterdir()) == []
+    single = run_cli("render", "two_lights", "--out", tmp_path / "x.exr", "--exclude", "floor")
+    assert single.returncode == 2 and "--model both" in single.stderr
+
+
+def test_compare_defaults_to_object_pixels_and_takes_objects(two_lights, tmp_path):
+    folder, _ = two_lights
+    de, ids, names = independent_delta_e(folder)
+    a, b = folder / "shot.spectral-model.exr", folder / "shot.rgb-model.exr"
+    every = run_cli("compare", a, b, "--json")
+    report = strict_json(every.stdout)
+    assert report["pixels"] == int((ids >= 0).sum()) < ids.size
+    assert report["stats"]["mean"] == pytest.approx(de[ids >= 0].mean(), rel=1e-6)
+    assert [r["name"] for r in report["regions"]] == names
+    picked = run_cli("compare", a, b, "--objects", "cyan", "--objects", "orange", "--out", tmp_path)
+    assert picked.returncode == 0, picked.stderr
+    saved = strict_json((tmp_path / "stats.json").read_text())
+    chosen = np.isin(ids, [names.index("sphere 2 (cyan)"), names.index("sphere 3 (orange)")])
+    assert saved["stats"]["mean"] == pytest.approx(de[chosen].mean(), rel=1e-6)
+    assert saved["included"] == ["sphere 2 (cyan)", "sphere 3 (orange)"]
+    assert [r["included"] for r in saved["regions"]] == [False, True, True, False, False]
+    assert "(only sphere 2 (cyan), sphere 3 (orange))" in picked.stdout
+    wrong = run_cli("compare", a, b, "--exclude", "flor")
+    assert wrong.returncode == 2 and "did you mean 'floor'" in wrong.stderr
+
+
+def test_demo_headline_is_over_the_patch_spheres(tmp_path):
+    out = tmp_path / "demo"
+    done = run_cli("demo", "--out", out, "--resolution", "64x48", "--quiet")
+    assert done.returncode == 0, done.stderr
+    saved = strict_json((out / "stats.json").read_text())
+    f11 = saved["cie:F11"]
+    assert f11["excluded"] == ["plane 1 (floor)"] and len(f11["included"]) == 24
+    assert len(f11["objects"]) == 25  # every object's row, the floor's too
+    patches = [r for r in f11["objects"] if r["included"]]
+    count = sum(r["count"] for r in patches)
+    assert f11["pixels"] == count
+    mean = sum(r["mean"] * r["count"] for r in patches) / count
+    assert f11["stats"]["mean"] == pytest.approx(mean, rel=1e-9)
+    lines = done.stdout.splitlines()
+    headline = next(line.split() for line in lines if line.startswith("cie:F11"))
+    assert float(headline[1]) == pytest.approx(f11["stats"]["mean"], abs=5e-4)
+    floor = next(r for r in f11["objects"] if not r["included"])
+    assert floor["mean"] < 0.2 < f11["stats"]["mean"]  # the floor hid the patches' ΔE
+    start = lines.index("per object, worst first:") + 2
+    rows = lines[start : start + 10]
+    f11_means = [float(line.split()[-2]) for line in rows]
+    assert f11_means == sorted(f11_means, reverse=True)
+    assert (
+        lines[start + 10].strip().startswith("plane 1 (floor)")
+        and "(left out)" in lines[start + 10]
+    )
+    assert lines[start + 11].strip().startswith("… 14 more object(s)")
