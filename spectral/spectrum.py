@@ -112,7 +112,10 @@ class Spectrum:
 
     ``values`` has the grid's Nλ samples on its last axis; the unit follows ``quantity``
     (see :class:`Quantity`). Arithmetic with numbers and with spectra on the same grid gives
-    new spectra; ``integrate`` sums over wavelength (units × nm).
+    new spectra: a number keeps the quantity; ``+`` and ``-`` need spectra of one quantity;
+    ``*`` and ``/`` with a reflectance give the other operand's quantity (reflectance ×
+    emission is emission), and of two emissions are an error. ``integrate`` sums over
+    wavelength (units × nm).
     """
 
     grid: WavelengthGrid
@@ -200,11 +203,32 @@ class Spectrum:
         return None
 
     def _result(self, values: NDArray[np.float64], other: object, op: str) -> Spectrum:
-        quantity = self.quantity
-        if isinstance(other, Spectrum) and self.quantity is Quantity.REFLECTANCE:
-            quantity = other.quantity  # reflectance × emission is emission
         name = f"({self.name}{op}{getattr(other, 'name', other)})"
-        return Spectrum(self.grid, values, quantity, name)
+        return Spectrum(self.grid, values, self._quantity_with(other, op), name)
+
+    def _quantity_with(self, other: object, op: str) -> Quantity:
+        """The quantity of ``self op other``: a number keeps this spectrum's; a sum or
+        difference needs one quantity; in a product or quotient a reflectance (unitless)
+        takes the other's quantity, and two emissions are an error (no defined unit)."""
+        if not isinstance(other, Spectrum):
+            return self.quantity
+        a, b = self.quantity, other.quantity
+        if op in "+-":
+            if a is not b:
+                raise SpectralError(
+                    f"spectra {self.name!r} ({a.value}) and {other.name!r} ({b.value}): "
+                    f"'{op}' needs spectra of one quantity; convert one first "
+                    "(e.g. to_energy(), scaled(factor, quantity))"
+                )
+            return a
+        if a is Quantity.REFLECTANCE:
+            return b
+        if b is Quantity.REFLECTANCE:
+            return a
+        raise SpectralError(
+            f"spectra {self.name!r} ({a.value}) and {other.name!r} ({b.value}): '{op}' of two "
+            "emission spectra has no defined quantity; expected one to be a reflectance"
+        )
 
     def __mul__(self, other: object) -> Spectrum:
         v = self._operand(other)

@@ -142,7 +142,7 @@ def test_arithmetic():
     np.testing.assert_allclose((a * 2).values, 1.0)
     np.testing.assert_allclose((a + a).values, 1.0)
     np.testing.assert_allclose((1 + a).values, 1.5)
-    np.testing.assert_allclose((light - a).values, np.linspace(1, 2, 61) - 0.5)
+    np.testing.assert_allclose((light - product).values, 0.5 * np.linspace(1, 2, 61))
     np.testing.assert_allclose((light / 2).values, np.linspace(0.5, 1, 61))
     np.testing.assert_allclose(a.scaled(3).values, 1.5)
     assert a.scaled(1, Quantity.RELATIVE).quantity is Quantity.RELATIVE
