@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from .errors import SpectralError
-from .fileio import json_text
+from .fileio import OutputSet, Terminated, json_text, signals_raise
 
 EXIT_BAD_INPUT = 2
 
@@ -240,7 +240,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        # SIGTERM and SIGHUP raise like SIGINT, so temporary outputs are removed.
+        with signals_raise():
+            return int(args.func(args) or 0)
     except SpectralError as exc:
         print(f"spectral: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -250,8 +252,11 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # the file system refused (permissions, disk full, ...)
         print(f"spectral: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except Terminated as exc:
+        print(f"spectral: stopped by {exc}; no output written", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
-        print("spectral: interrupted", file=sys.stderr)
+        print("spectral: interrupted; no output written", file=sys.stderr)
         return 130
 
 
@@ -405,12 +410,12 @@ def cmd_shade(args) -> int:
     import numpy as np
 
     from .compare import DeltaEStats
-    from .fileio import probe_writable
     from .observer import delta_e
     from .shading import SurfacePoints, geometric_factors, shade
-    from .vertices import read_vertices, write_vertices
+    from .vertices import check_vertex_output, read_vertices, write_vertices
 
-    probe_writable(args.out)
+    outputs = OutputSet([(args.vertices, "vertex file"), (args.scene, "--scene")])
+    outputs.file(check_vertex_output(args.out), "--out")
     eight_bit = args.format == "8bit" or (args.format is None and args.out.suffix.lower() == ".ply")
     scene = _material_scene(_scene_for(args), args.material)
     projection = scene.projection(args.space or ("srgb" if eight_bit else None))
@@ -429,7 +434,8 @@ def cmd_shade(args) -> int:
         extra["delta_e2000"] = de
         stats = DeltaEStats.of(de)
         print(f"ΔE 2000 spectral vs RGB over {stats.count} vertices: {stats.line()}")
-    write_vertices(args.out, positions, projection.space.encode(linear), extra, eight_bit)
+    with outputs:
+        write_vertices(args.out, positions, projection.space.encode(linear), extra, eight_bit)
     count = f"{len(normals)} {'vertex' if len(normals) == 1 else 'vertices'}"
     print(
         f"wrote {count} ({args.model} model, {projection.space.name}, "
@@ -463,18 +469,26 @@ def _material_scene(scene, name: str | None):
 
 
 def cmd_compare(args) -> int:
-    from .compare import METRIC_LABELS, compare_renders, object_table
+    from .compare import METRIC_LABELS, REPORT_FILES, compare_renders, object_table
 
-    report = compare_renders(
-        args.a,
-        args.b,
-        args.out,
-        args.space,
-        args.metric,
-        args.mask,
-        objects=args.objects,
-        exclude=args.exclude,
+    outputs = OutputSet(
+        [(args.a, "first render"), (args.b, "second render"), (args.mask, "--mask")]
     )
+    if args.out:
+        outputs.folder(args.out, "--out")
+        for name in REPORT_FILES:
+            outputs.file(args.out / name, "--out")
+    with outputs:
+        report = compare_renders(
+            args.a,
+            args.b,
+            args.out,
+            args.space,
+            args.metric,
+            args.mask,
+            objects=args.objects,
+            exclude=args.exclude,
+        )
     if args.json:
         print(json_text(report, f"compare {args.a} {args.b}"))
         return 0
@@ -498,7 +512,7 @@ def cmd_compare(args) -> int:
         for line in object_table({"": report["regions"]}, more=f"all rows: {where}", what=what):
             print(line)
     if args.out:
-        print(f"wrote {args.out}/difference.png, side_by_side.png, stats.json")
+        print(f"wrote {args.out}/{', '.join(REPORT_FILES)}")
     return 0
 
 
@@ -511,20 +525,21 @@ def cmd_demo(args) -> int:
     started = time.perf_counter()
     if args.vertices is not None and args.vertices < 1:
         raise SpectralError(f"--vertices {args.vertices}: expected at least 1 vertex per patch")
-    if args.vertices is not None:
-        if args.objects or args.exclude:
-            raise SpectralError(
-                "--objects/--exclude choose objects of the image demo, not --vertices"
+    if args.vertices is not None and (args.objects or args.exclude):
+        raise SpectralError("--objects/--exclude choose objects of the image demo, not --vertices")
+    # One output set: every file appears at the end, or none (and no empty folder).
+    with OutputSet() as outputs:
+        outputs.folder(args.out, "--out")
+        if args.vertices is not None:
+            vertex_demo(out_dir=args.out, vertices_per_patch=args.vertices)
+        else:
+            image_demo(
+                args.out,
+                args.resolution,
+                progress=False if args.quiet else None,
+                objects=args.objects,
+                exclude=args.exclude,
             )
-        vertex_demo(out_dir=args.out, vertices_per_patch=args.vertices)
-    else:
-        image_demo(
-            args.out,
-            args.resolution,
-            progress=False if args.quiet else None,
-            objects=args.objects,
-            exclude=args.exclude,
-        )
     print(f"demo finished in {time.perf_counter() - started:.1f} s")
     return 0
 
@@ -534,8 +549,7 @@ def cmd_demo(args) -> int:
 
 def cmd_render(args) -> int:
     from .exr import spectral_exr_bytes
-    from .fileio import probe_writable
-    from .image import model_outputs, save_render
+    from .image import declare_render_outputs, save_render
     from .observer import colour_space
     from .renderer import render
     from .scene import load_scene
@@ -543,10 +557,8 @@ def cmd_render(args) -> int:
     models = ("spectral", "rgb") if args.model == "both" else (args.model,)
     if (args.objects or args.exclude) and args.model != "both":
         raise SpectralError("--objects/--exclude choose the ΔE statistics of --model both")
-    targets = [*model_outputs(args.out, models).values(), args.spectral_exr, args.png]
-    for target in targets:
-        if target is not None:
-            probe_writable(target)
+    outputs = OutputSet([(args.scene, "scene")])
+    declare_render_outputs(outputs, args.out, models, args.spectral_exr, args.png)
     scene = load_scene(args.scene, grid=_grid(args.grid) if args.grid else None)
     if scene.camera is None:
         raise SpectralError(f"{args.scene}: a render needs a [camera] table")
@@ -566,16 +578,17 @@ def cmd_render(args) -> int:
         need = spectral_exr_bytes(h, w, bands) + spectral_exr_bytes(h, w, bands, args.half)
         print(f"spectral EXR: {w}x{h} x {bands} bands needs about {need / 2**30:.2f} GiB of memory")
     path = "reference" if args.reference else "fast"
-    result = render(
-        scene,
-        models,
-        path,
-        space,
-        keep_spectra=bool(args.spectral_exr),
-        camera=camera,
-        progress=False if args.quiet else None,
-    )
-    saved = save_render(result, args.out, path, args.spectral_exr, args.png, args.half)
+    with outputs:
+        result = render(
+            scene,
+            models,
+            path,
+            space,
+            keep_spectra=bool(args.spectral_exr),
+            camera=camera,
+            progress=False if args.quiet else None,
+        )
+        saved = save_render(result, args.out, path, args.spectral_exr, args.png, args.half)
     if not args.quiet:
         print(
             f"rendered {camera.width_px}x{camera.height_px} ({', '.join(models)}"

@@ -62,6 +62,8 @@ class DeltaEStats:
 
 METRICS = ("de2000", "de76", "rmse")
 METRIC_LABELS = {"de2000": "ΔE 2000", "de76": "ΔE 1976", "rmse": "RMSE (linear)"}
+# What compare_renders writes into its output folder: difference map, A | B | map, report.
+REPORT_FILES = ("difference.png", "side_by_side.png", "stats.json")
 
 
 @dataclass(frozen=True, eq=False)
@@ -464,20 +466,23 @@ def compare_renders(
 
 
 def _write_report(out: Path, report, a, b, values, metric, exposure_ev) -> None:
-    from .fileio import atomic_output, json_text, output_folder
+    from .fileio import atomic_output, json_text, output_folder, output_set
     from .preview import write_comparison_png, write_heatmap_png
 
-    output_folder(out)
+    difference, side_by_side, stats = (out / name for name in REPORT_FILES)
     label = METRIC_LABELS[metric]
-    write_heatmap_png(out / "difference.png", values, label)
-    write_comparison_png(
-        out / "side_by_side.png",
-        [a.rgb, b.rgb],
-        values,
-        a.space,
-        exposure_ev,
-        titles=[Path(a.source).name, Path(b.source).name, label],
-        label=label,
-    )
-    with atomic_output(out / "stats.json") as tmp:
-        tmp.write_text(json_text(report, str(out / "stats.json")) + "\n", encoding="utf-8")
+    # The three files appear together, and never in place of a render being compared.
+    with output_set([(a.source, "first render"), (b.source, "second render")]):
+        output_folder(out)
+        write_heatmap_png(difference, values, label)
+        write_comparison_png(
+            side_by_side,
+            [a.rgb, b.rgb],
+            values,
+            a.space,
+            exposure_ev,
+            titles=[Path(a.source).name, Path(b.source).name, label],
+            label=label,
+        )
+        with atomic_output(stats) as tmp:
+            tmp.write_text(json_text(report, str(stats)) + "\n", encoding="utf-8")

@@ -1,76 +1,451 @@
-"""Writing output files safely: into a temporary file beside the target, then a rename.
+"""Writing output files safely: checked up front, written to temporaries, renamed together.
 
-A failed or interrupted write never leaves a truncated file, and never replaces a good
-file with a broken one.
+An :class:`OutputSet` holds every output of one command. Each output is declared before any
+work (:meth:`OutputSet.file`, :meth:`OutputSet.folder`): its name, its folder, that it is no
+folder, not read-only, not another output of the set and not one of the command's inputs.
+Writers then write each file into a temporary file beside its target
+(:func:`atomic_output` joins the set that is active); only when every output is written
+are they renamed into place, one after the other, with SIGINT, SIGTERM and SIGHUP held
+back meanwhile. What is guaranteed:
+
+- a failure (error, exception, SIGINT, or SIGTERM/SIGHUP while :func:`signals_raise` is in
+  force, as it is for the whole ``spectral`` command) before the renames leaves nothing
+  new: every temporary file is removed, and folders the set created are removed again;
+- a rename failing part-way (the file system refusing the last step) undoes the renames
+  already made: new files are removed, replaced files get their old contents back (kept
+  as a hard link while renaming; where the file system has no hard links they cannot be
+  restored and the message says so);
+- a process killed outright (SIGKILL, power loss) can leave ``.NAME.XXXXXXXX.SUFFIX``
+  temporaries beside the targets, never a truncated target.
+
+Without an active set, :func:`atomic_output` writes one file the same way.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import secrets
+import signal
+import stat
 import tempfile
-from collections.abc import Iterator
+import threading
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import SpectralError
 
+# The signals after which a command cleans up and stops (SIGHUP and SIGTERM would kill the
+# process without running any cleanup if left to their default action).
+_STOP_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+_RAISING_SIGNALS = tuple(s for s in _STOP_SIGNALS if s != getattr(signal, "SIGINT", None))
+
+_active: list[OutputSet] = []
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP arrived; raised in the main thread like KeyboardInterrupt for SIGINT,
+    so that ``finally`` blocks remove temporary files."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+    def __str__(self) -> str:
+        return signal.Signals(self.signum).name
+
+
+def _raise_terminated(signum, frame) -> None:
+    raise Terminated(signum)
+
+
+@contextlib.contextmanager
+def signals_raise() -> Iterator[None]:
+    """Within the block, SIGTERM and SIGHUP raise :class:`Terminated` (in the main thread;
+    elsewhere signal handlers cannot be set and the block runs unchanged). Only signals at
+    their default action are taken over (an ignored SIGHUP under ``nohup`` stays ignored);
+    the previous handlers come back on leaving."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {}
+    for signum in _RAISING_SIGNALS:
+        if signal.getsignal(signum) is signal.SIG_DFL:
+            previous[signum] = signal.signal(signum, _raise_terminated)
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold back SIGINT, SIGTERM and SIGHUP (they arrive when the block ends), so that the
+    renames of a set and the removal of temporaries are not cut short."""
+    if not hasattr(signal, "pthread_sigmask") or (
+        threading.current_thread() is not threading.main_thread()
+    ):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _folder_of(path: Path) -> Path:
+    return path.parent if str(path.parent) else Path(".")
+
+
+def _identity(path: Path) -> str:
+    """What makes two names the same file: the real path (symbolic links resolved)."""
+    return os.path.realpath(path)
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    if _identity(a) == _identity(b):
+        return True
+    try:
+        return os.path.samefile(a, b)  # hard links, bind mounts
+    except OSError:
+        return False
+
+
+def _new_file_mode() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+@dataclass
+class _Output:
+    target: Path
+    what: str
+    temporary: Path | None = None
+
+
+class OutputSet:
+    """The output files of one command: declared and checked before any work, written into
+    temporary files, renamed into place together when the set is left without an error.
+
+    Use as ``with OutputSet(inputs) as outputs: outputs.file(...); ...; write...``; writers
+    that go through :func:`atomic_output` join the innermost active set.
+    """
+
+    def __init__(self, inputs: Iterable[tuple[str | Path | None, str]] = ()) -> None:
+        self._inputs: list[tuple[Path, str]] = []
+        self._outputs: dict[str, _Output] = {}
+        self._folders: dict[str, tuple[Path, str]] = {}
+        self._created: list[Path] = []
+        for path, what in inputs:
+            self.input(path, what)
+
+    # --- declaring ---------------------------------------------------------------------------
+
+    def input(self, path: str | Path | None, what: str) -> None:
+        """Declare a file the command reads (``what`` names it in messages, e.g. "scene"),
+        so that no output may replace it."""
+        if path is None:
+            return
+        source = Path(path)
+        for output in self._outputs.values():
+            if _same_file(output.target, source):
+                raise SpectralError(
+                    f"{output.target}: {output.what} would replace the {what} the command "
+                    f"reads ({source}); expected another file"
+                )
+        self._inputs.append((source, what))
+
+    def folder(self, path: str | Path, what: str = "output folder") -> Path:
+        """Declare a folder the outputs go into; it is created with the first file written
+        into it and removed again if the set fails. A SpectralError naming it when it is a
+        file, or cannot be created or written."""
+        folder = Path(path)
+        if folder.exists() and not folder.is_dir():
+            raise SpectralError(f"{folder}: cannot write into it: it is a file, expected a folder")
+        existing = folder
+        while not existing.exists():  # the nearest existing ancestor must take the new folder
+            if existing.is_symlink():
+                raise SpectralError(
+                    f"{folder}: cannot create the folder: {existing} is a broken link"
+                )
+            existing = existing.parent
+        if not existing.is_dir():
+            raise SpectralError(f"{folder}: cannot create the folder: {existing} is a file")
+        if not os.access(existing, os.W_OK | os.X_OK):
+            where = "the folder" if existing == folder else f"folder {str(existing)!r}"
+            raise SpectralError(f"{folder}: cannot write: {where} is not writable")
+        self._folders.setdefault(_identity(folder), (folder, what))
+        return folder
+
+    def file(
+        self, path: str | Path, what: str = "output", suffixes: Iterable[str] | None = None
+    ) -> Path:
+        """Declare an output file (``what`` names it in messages, e.g. "--png"); checked now:
+        its suffix (one of ``suffixes``, any case), that its folder exists (or is a declared
+        one) and is writable, that it is not a folder nor a read-only file, and that it is
+        neither one of the inputs nor another output. Declaring the same file again under
+        the same ``what`` is allowed (and does nothing)."""
+        target = Path(path)
+        if suffixes is not None:
+            allowed = tuple(s.lower() for s in suffixes)
+            if target.suffix.lower() not in allowed:
+                raise SpectralError(
+                    f"{target}: {what}: expected a file name ending in {' or '.join(allowed)}"
+                )
+        key = _identity(target)
+        known = self._outputs.get(key)
+        if known is not None:
+            if known.what == what:
+                return known.target
+            raise SpectralError(
+                f"{target}: {what} and {known.what} ({known.target}) name the same file; "
+                "expected a different file for each output"
+            )
+        for other in self._outputs.values():
+            if _same_file(target, other.target):
+                raise SpectralError(
+                    f"{target}: {what} and {other.what} ({other.target}) name the same file; "
+                    "expected a different file for each output"
+                )
+        for source, source_what in self._inputs:
+            if _same_file(target, source):
+                raise SpectralError(
+                    f"{target}: {what} would replace the {source_what} the command reads "
+                    f"({source}); expected another file"
+                )
+        self._check_writable(target)
+        self._outputs[key] = _Output(target, what)
+        return target
+
+    def _check_writable(self, target: Path) -> None:
+        folder = _folder_of(target)
+        if target.is_dir():
+            raise SpectralError(f"{target}: cannot write: it is a folder")
+        if target.exists() or target.is_symlink():
+            try:
+                mode = target.stat().st_mode
+            except OSError as exc:
+                raise SpectralError(f"{target}: cannot write ({exc.strerror})") from None
+            if not stat.S_ISREG(mode):
+                raise SpectralError(f"{target}: cannot write: it is not a regular file")
+            if not mode & 0o222 or not os.access(target, os.W_OK):
+                raise SpectralError(
+                    f"{target}: cannot write: the file is read-only; make it writable or "
+                    "choose another name"
+                )
+        if _identity(folder) in self._folders:
+            return  # created with the first file written into it
+        if not folder.is_dir():
+            raise SpectralError(f"{target}: cannot write: folder {str(folder)!r} does not exist")
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise SpectralError(f"{target}: cannot write: folder {str(folder)!r} is not writable")
+
+    @property
+    def targets(self) -> tuple[Path, ...]:
+        """The declared output files, in the order declared."""
+        return tuple(o.target for o in self._outputs.values())
+
+    # --- writing -----------------------------------------------------------------------------
+
+    @contextlib.contextmanager
+    def writing(self, path: str | Path, suffix: str | None = None) -> Iterator[Path]:
+        """Yield the temporary file to write ``path`` into (declaring ``path`` if it was
+        not); it is renamed into place when the whole set is. An OSError while writing
+        (a full disk, say) becomes a SpectralError naming ``path``."""
+        target = Path(path)
+        output = self._outputs.get(_identity(target))
+        if output is None:
+            self.file(target)
+            output = self._outputs[_identity(target)]
+        if output.temporary is not None:
+            raise SpectralError(f"{target}: written twice by one command; expected one writer")
+        folder = _folder_of(target)
+        self._make_folder(folder)
+        try:
+            fd, name = tempfile.mkstemp(
+                prefix=f".{target.name}.", suffix=suffix or target.suffix, dir=folder
+            )
+        except OSError as exc:
+            raise SpectralError(f"{target}: cannot write ({exc.strerror})") from None
+        os.close(fd)
+        output.temporary = Path(name)
+        try:
+            yield output.temporary
+        except OSError as exc:
+            self._remove_temporary(output)
+            reason = exc.strerror or str(exc)
+            raise SpectralError(f"{target}: cannot write ({reason})") from exc
+        except BaseException:
+            self._remove_temporary(output)
+            raise
+
+    def _make_folder(self, folder: Path) -> None:
+        if folder.is_dir():
+            return
+        missing = []
+        walk = folder
+        while not walk.exists():
+            missing.append(walk)
+            walk = walk.parent
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise SpectralError(f"{folder}: cannot create the folder ({exc.strerror})") from None
+        self._created.extend(reversed(missing))
+
+    def _remove_temporary(self, output: _Output) -> None:
+        if output.temporary is not None:
+            with contextlib.suppress(OSError):
+                output.temporary.unlink()
+            output.temporary = None
+
+    def commit(self) -> None:
+        """Rename every written temporary into place (signals held back meanwhile). On a
+        failure part-way, the renames made are undone and a SpectralError names the file."""
+        written = [o for o in self._outputs.values() if o.temporary is not None]
+        new_mode = _new_file_mode()
+        with _signals_held():
+            done: list[tuple[_Output, bool, Path | None]] = []
+            try:
+                for output in written:
+                    # mkstemp makes the file private (0600): a new file gets the usual mode,
+                    # a replaced one keeps its own.
+                    old_mode = self._mode_of(output.target)
+                    os.chmod(output.temporary, old_mode if old_mode is not None else new_mode)
+                    backup = self._keep_old(output.target)
+                    try:
+                        os.replace(output.temporary, output.target)
+                    except BaseException:
+                        if backup is not None:
+                            backup.unlink(missing_ok=True)
+                        raise
+                    done.append((output, old_mode is not None, backup))
+                    output.temporary = None
+            except OSError as exc:
+                lost = self._undo(done)
+                self.discard()
+                note = f"; {', '.join(map(str, lost))} could not be restored" if lost else ""
+                raise SpectralError(
+                    f"{output.target}: cannot write ({exc.strerror or exc}); no output was "
+                    f"written{note}"
+                ) from None
+            for _, _, backup in done:
+                if backup is not None:
+                    with contextlib.suppress(OSError):
+                        backup.unlink()
+
+    @staticmethod
+    def _mode_of(path: Path) -> int | None:
+        try:
+            return stat.S_IMODE(path.stat().st_mode)
+        except OSError:
+            return None
+
+    @staticmethod
+    def _keep_old(target: Path) -> Path | None:
+        """A hard link to the file ``target`` replaces (to restore it on failure), or None."""
+        if not target.is_file():
+            return None
+        backup = _folder_of(target) / f".{target.name}.{secrets.token_hex(4)}.old"
+        try:
+            os.link(target, backup)
+        except OSError:
+            return None
+        return backup
+
+    @staticmethod
+    def _undo(done: list[tuple[_Output, bool, Path | None]]) -> list[Path]:
+        """Undo the renames made (latest first); return the replaced files whose old
+        contents could not be restored."""
+        lost = []
+        for output, existed, backup in reversed(done):
+            try:
+                if backup is not None:
+                    os.replace(backup, output.target)
+                elif existed:
+                    lost.append(output.target)  # no hard link was possible: keep the new one
+                else:
+                    output.target.unlink()
+            except OSError:
+                lost.append(output.target)
+        return lost
+
+    def discard(self) -> None:
+        """Remove every temporary file, and the folders this set created if left empty."""
+        with _signals_held():
+            for output in self._outputs.values():
+                self._remove_temporary(output)
+            for folder in reversed(self._created):
+                with contextlib.suppress(OSError):
+                    folder.rmdir()
+            self._created.clear()
+
+    def __enter__(self) -> OutputSet:
+        _active.append(self)
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        _active.remove(self)
+        if kind is None:
+            self.commit()
+        else:
+            self.discard()
+
+
+def active_outputs() -> OutputSet | None:
+    """The innermost output set being written, or None."""
+    return _active[-1] if _active else None
+
+
+@contextlib.contextmanager
+def output_set(inputs: Iterable[tuple[str | Path | None, str]] = ()) -> Iterator[OutputSet]:
+    """The active output set (its inputs extended by ``inputs``), or a new one for the
+    block, so a library function's outputs join its caller's set."""
+    current = active_outputs()
+    if current is not None:
+        for path, what in inputs:
+            current.input(path, what)
+        yield current
+        return
+    with OutputSet(inputs) as outputs:
+        yield outputs
+
 
 @contextlib.contextmanager
 def atomic_output(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
-    """Yield a temporary path in ``path``'s folder; on success rename it to ``path``.
+    """Yield a temporary path in ``path``'s folder; ``path`` appears when complete.
 
-    The temporary name keeps ``path``'s suffix (or ``suffix``) so writers that look at it
-    (EXR, PNG) pick the right format. On any exception the temporary file is removed.
+    Within an active :class:`OutputSet` the file joins it (renamed with the others when the
+    set is done); otherwise it is renamed as soon as the block ends. The temporary name
+    keeps ``path``'s suffix (or ``suffix``) so writers that look at it (EXR, PNG) pick the
+    right format. On any exception the temporary file is removed; an OSError while writing
+    becomes a SpectralError naming ``path``.
     """
-    target = Path(path)
-    folder = target.parent if str(target.parent) else Path(".")
-    if not folder.is_dir():
-        raise SpectralError(f"{target}: cannot write: folder {str(folder)!r} does not exist")
-    try:
-        fd, tmp_name = tempfile.mkstemp(
-            prefix=f".{target.name}.", suffix=suffix or target.suffix, dir=folder
-        )
-    except OSError as exc:
-        raise SpectralError(f"{target}: cannot write ({exc.strerror})") from None
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
+    with output_set() as outputs, outputs.writing(path, suffix) as tmp:
         yield tmp
-        # mkstemp makes the file private (0600); give it the usual mode of a new file.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
 
 
 def probe_writable(path: str | Path) -> None:
     """Fail early, before long work, when a file cannot be created at ``path``."""
-    target = Path(path)
-    folder = target.parent if str(target.parent) else Path(".")
-    if target.is_dir():
-        raise SpectralError(f"{target}: cannot write: it is a folder")
-    if not folder.is_dir():
-        raise SpectralError(f"{target}: cannot write: folder {str(folder)!r} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise SpectralError(f"{target}: cannot write: folder {str(folder)!r} is not writable")
+    OutputSet().file(path)
 
 
 def output_folder(path: str | Path) -> Path:
     """Create the output folder ``path`` (and its parents) if needed; a SpectralError naming
-    it when it is a file or cannot be created."""
-    folder = Path(path)
-    if folder.exists() and not folder.is_dir():
-        raise SpectralError(f"{folder}: cannot write into it: it is a file, expected a folder")
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise SpectralError(f"{folder}: cannot create the folder ({exc.strerror})") from None
-    if not os.access(folder, os.W_OK):
-        raise SpectralError(f"{folder}: cannot write: the folder is not writable")
+    it when it is a file or cannot be created. Within an active :class:`OutputSet` the
+    folder is declared in it instead (created with its first file, removed on failure)."""
+    current = active_outputs()
+    if current is not None:
+        return current.folder(path)
+    outputs = OutputSet()
+    folder = outputs.folder(path)
+    outputs._make_folder(folder)
     return folder
 
 
@@ -100,3 +475,16 @@ def json_text(data: object, what: str) -> str:
     if bad is not None:
         raise SpectralError(f"{what}: {bad} is not a finite number; no JSON written")
     return json.dumps(data, indent=2, allow_nan=False)
+
+
+__all__ = [
+    "OutputSet",
+    "Terminated",
+    "active_outputs",
+    "atomic_output",
+    "json_text",
+    "output_folder",
+    "output_set",
+    "probe_writable",
+    "signals_raise",
+]

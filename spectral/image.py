@@ -12,6 +12,7 @@ from ._version import __version__
 from .compare import DeltaEStats
 from .errors import SpectralError
 from .exr import EMISSIVE_UNITS, check_values, write_rgb_exr, write_spectral_exr
+from .fileio import OutputSet, output_set
 from .observer import delta_e
 from .preview import write_comparison_png, write_png
 from .renderer import RenderResult
@@ -78,6 +79,25 @@ def other_naming(path: Path) -> Path | None:
     return None
 
 
+def declare_render_outputs(
+    outputs: OutputSet,
+    out: Path,
+    models: tuple[str, ...],
+    spectral_exr: Path | None = None,
+    png: Path | None = None,
+) -> dict[str, Path]:
+    """Declare the files :func:`save_render` writes in ``outputs`` (checked now: names,
+    folders, no two the same, none an input); return the EXR path per model."""
+    targets = model_outputs(out, models)
+    for model, target in targets.items():
+        outputs.file(target, "--out" if len(targets) == 1 else f"--out ({model} model)", (".exr",))
+    if spectral_exr is not None:
+        outputs.file(spectral_exr, "--spectral-exr", (".exr",))
+    if png is not None:
+        outputs.file(png, "--png", (".png",))
+    return targets
+
+
 @dataclass(frozen=True)
 class SavedRender:
     """What :func:`save_render` wrote, and the models' ΔE 2000 when both were rendered:
@@ -100,10 +120,17 @@ def save_render(
     """Write the render's EXRs (and optional spectral EXR and PNG preview).
 
     With both models, the PNG is the comparison figure (spectral | RGB | ΔE 2000 map).
+    The files appear together, or (on an error) none of them; within an active
+    :class:`~spectral.fileio.OutputSet` they join it.
     """
+    with output_set() as outputs:
+        targets = declare_render_outputs(outputs, out, tuple(result.images), spectral_exr, png)
+        return _save_render(result, targets, path, spectral_exr, png, half)
+
+
+def _save_render(result, targets, path, spectral_exr, png, half) -> SavedRender:
     models = tuple(result.images)
     object_names = [obj.label for obj in result.scene.objects]
-    targets = model_outputs(out, models)
     # Check everything before writing anything, so that a bad value (NaN, beyond half
     # float) in one output never leaves the others behind.
     for model, target in targets.items():

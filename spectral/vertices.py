@@ -117,6 +117,19 @@ def _read_ply(path: Path) -> NDArray[np.float64]:
     return np.stack([np.asarray(vertex[n], dtype=np.float64) for n in needed], axis=1)
 
 
+def check_vertex_output(path: str | Path) -> Path:
+    """``path`` as a Path; a SpectralError unless it names a vertex output format
+    (.txt, .xyz, .csv text or .ply)."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (*TEXT_SUFFIXES, ".ply"):
+        raise SpectralError(
+            f"{path}: unknown output format {suffix or '(none)'!r}; expected .txt, .xyz, .csv "
+            "or .ply"
+        )
+    return path
+
+
 def write_vertices(
     path: str | Path,
     positions: NDArray[np.float64],
@@ -129,13 +142,8 @@ def write_vertices(
     ``eight_bit`` clips colours to [0, 1] and writes integers 0–255; otherwise floats.
     The file appears only when complete.
     """
-    path = Path(path)
+    path = check_vertex_output(path)
     suffix = path.suffix.lower()
-    if suffix not in (*TEXT_SUFFIXES, ".ply"):
-        raise SpectralError(
-            f"{path}: unknown output format {suffix or '(none)'!r}; expected .txt, .xyz, .csv "
-            "or .ply"
-        )
     extra = extra or {}
     if eight_bit:
         colours = np.round(np.clip(colours, 0.0, 1.0) * 255.0).astype(np.uint8)

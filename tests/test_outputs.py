@@ -1,0 +1,338 @@
+"""Outputs: checked before any is written, written together or not at all, never in place
+of an input or of another output; temporaries removed on errors and signals."""
+
+from __future__ import annotations
+
+import errno
+import os
+import signal
+import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import REPO, _env, run_cli, write_text
+
+import spectral as sp
+from spectral.errors import SpectralError
+from spectral.fileio import OutputSet, Terminated, atomic_output, signals_raise
+from spectral.image import model_outputs
+
+SMALL = ("--resolution", "16x12", "--grid", "400:700:20", "--quiet")
+
+
+def listing(folder: Path) -> list[str]:
+    """Every name under ``folder`` (hidden temporaries too), relative, sorted."""
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
+
+
+def failed(done: subprocess.CompletedProcess, *fragments: str) -> str:
+    assert done.returncode == 2, (done.stdout, done.stderr)
+    assert done.stderr.startswith("spectral: error: "), done.stderr
+    assert "Traceback" not in done.stderr
+    for fragment in fragments:
+        assert fragment in done.stderr, done.stderr
+    return done.stderr
+
+
+def render(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
+    return run_cli("render", "colorchecker", *args, *SMALL, cwd=tmp_path)
+
+
+# --- every output checked before any is written ----------------------------------------------
+
+
+def test_a_png_named_jpg_fails_before_the_exr_is_written(tmp_path):
+    """Regression: `--out x.exr --png p.jpg` wrote x.exr, then failed on the PNG's name."""
+    failed(render(tmp_path, "--out", "x.exr", "--png", "p.jpg"), "p.jpg: --png", ".png")
+    assert listing(tmp_path) == []
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--out", "x.exr", "--spectral-exr", "x.exr"],
+        ["--out", "x.exr", "--spectral-exr", "./sub/../x.exr"],
+        ["--out", "x.exr", "--model", "both", "--spectral-exr", "RGB-OUTPUT"],
+        ["--out", "x.exr", "--model", "both", "--spectral-exr", "SPECTRAL-OUTPUT"],
+    ],
+)
+def test_two_outputs_on_one_path_are_refused(tmp_path, args):
+    """Regression: one output silently replaced the other (exit 0)."""
+    (tmp_path / "sub").mkdir()
+    names = model_outputs(Path("x.exr"), ("spectral", "rgb"))
+    args = [
+        {"RGB-OUTPUT": str(names["rgb"]), "SPECTRAL-OUTPUT": str(names["spectral"])}.get(a, a)
+        for a in args
+    ]
+    failed(render(tmp_path, *args), "--spectral-exr and --out", "name the same file")
+    assert listing(tmp_path) == ["sub"]
+
+
+def test_a_link_to_another_output_is_the_same_file(tmp_path):
+    (tmp_path / "x.exr").write_bytes(b"old")
+    (tmp_path / "link.exr").symlink_to("x.exr")
+    failed(render(tmp_path, "--out", "x.exr", "--spectral-exr", "link.exr"), "same file")
+    assert (tmp_path / "x.exr").read_bytes() == b"old"
+
+
+def test_shade_refuses_to_replace_its_own_input_and_keeps_its_mode(tmp_path):
+    """Regression: `shade v.txt --out v.txt` replaced its input and turned 0444 into 0644."""
+    vertices = write_text(tmp_path / "v.txt", "0 0 0 0 0 1\n")
+    vertices.chmod(0o444)
+    for out in ("v.txt", "./v.txt", str(vertices)):
+        failed(run_cli("shade", "v.txt", "--out", out, cwd=tmp_path), "would replace the vertex")
+    assert vertices.read_text() == "0 0 0 0 0 1\n"
+    assert stat.S_IMODE(vertices.stat().st_mode) == 0o444
+    scene = write_text(tmp_path / "s.toml", '[[lights]]\nkind = "ambient"\n')
+    done = run_cli("shade", "v.txt", "--scene", "s.toml", "--out", "s.toml", cwd=tmp_path)
+    failed(done, "s.toml")  # not a vertex format, and the scene besides
+    assert scene.read_text() == '[[lights]]\nkind = "ambient"\n'
+
+
+def test_a_read_only_output_is_refused_and_a_replaced_one_keeps_its_mode(tmp_path):
+    write_text(tmp_path / "v.txt", "0 0 0 0 0 1\n")
+    locked = write_text(tmp_path / "locked.txt", "keep\n")
+    locked.chmod(0o444)
+    failed(run_cli("shade", "v.txt", "--out", "locked.txt", cwd=tmp_path), "read-only")
+    assert locked.read_text() == "keep\n"
+    private = write_text(tmp_path / "private.txt", "old\n")
+    private.chmod(0o600)
+    assert run_cli("shade", "v.txt", "--out", "private.txt", cwd=tmp_path).returncode == 0
+    assert private.read_text() != "old\n"
+    assert stat.S_IMODE(private.stat().st_mode) == 0o600
+
+
+def _two_renders(folder: Path) -> None:
+    space = sp.colour_space("srgb-linear")
+    image = np.full((4, 6, 3), 0.5, dtype=np.float32)
+    sp.write_rgb_exr(folder / "a.exr", image, space)
+    sp.write_rgb_exr(folder / "b.exr", image * 0.9, space)
+
+
+def test_compare_refuses_to_overwrite_its_mask_or_inputs(tmp_path):
+    """Regression: `compare --mask out/difference.png --out out` overwrote the mask."""
+    _two_renders(tmp_path)
+    (tmp_path / "out").mkdir()
+    from PIL import Image
+
+    Image.fromarray(np.ones((4, 6), dtype=np.uint8)).save(tmp_path / "out" / "difference.png")
+    mask = (tmp_path / "out" / "difference.png").read_bytes()
+    before = listing(tmp_path)
+    done = run_cli(
+        "compare", "a.exr", "b.exr", "--mask", "out/difference.png", "--out", "out", cwd=tmp_path
+    )
+    failed(done, "would replace the --mask")
+    assert (tmp_path / "out" / "difference.png").read_bytes() == mask
+    assert listing(tmp_path) == before
+    # A render that sits where the report goes is refused too.
+    (tmp_path / "a.exr").rename(tmp_path / "out" / "stats.json")
+    done = run_cli("compare", "out/stats.json", "b.exr", "--out", "out", cwd=tmp_path)
+    failed(done, "would replace the first render")
+
+
+def test_compare_writes_its_three_files_into_a_new_folder(tmp_path):
+    _two_renders(tmp_path)
+    done = run_cli("compare", "a.exr", "b.exr", "--out", "new/report", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert listing(tmp_path / "new" / "report") == [
+        "difference.png",
+        "side_by_side.png",
+        "stats.json",
+    ]
+
+
+# --- outputs appear together ------------------------------------------------------------------
+
+
+def test_a_failing_png_leaves_no_exr(tmp_path, monkeypatch):
+    """The EXRs are complete before the PNG is written; a failure there (here a full disk)
+    must not leave them, and the message names the file."""
+    import spectral.preview
+
+    def full_disk(path, *args, **kwargs):
+        with atomic_output(path) as tmp:
+            tmp.write_bytes(b"\x89PNG partial")
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(spectral.image, "write_png", full_disk)
+    monkeypatch.setattr(spectral.preview, "write_png", full_disk)
+    done = render(tmp_path, "--out", "x.exr", "--spectral-exr", "c.exr", "--png", "p.png")
+    failed(done, "p.png: cannot write (No space left on device)")
+    assert listing(tmp_path) == []
+
+
+def test_an_interrupt_between_outputs_leaves_none(tmp_path, monkeypatch):
+    """Regression: SIGINT after the RGB EXR left it without its spectral EXR."""
+    import spectral.image
+
+    def interrupted(path, *args, **kwargs):
+        with atomic_output(path) as tmp:
+            tmp.write_bytes(b"partial")
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(spectral.image, "write_spectral_exr", interrupted)
+    done = render(tmp_path, "--out", "x.exr", "--spectral-exr", "c.exr")
+    assert done.returncode == 130 and "interrupted" in done.stderr
+    assert listing(tmp_path) == []
+
+
+def test_sigterm_in_process_cleans_up_and_restores_the_handler(tmp_path, monkeypatch):
+    """SIGTERM raises Terminated while a command runs (so temporaries are removed); the
+    handler it replaced is back when main() returns."""
+    import spectral.image
+
+    seen = []
+
+    def killed(path, *args, **kwargs):
+        seen.append(signal.getsignal(signal.SIGTERM))
+        with atomic_output(path) as tmp:
+            tmp.write_bytes(b"partial")
+            raise Terminated(signal.SIGTERM)
+
+    before = signal.getsignal(signal.SIGTERM)
+    monkeypatch.setattr(spectral.image, "write_spectral_exr", killed)
+    done = render(tmp_path, "--out", "x.exr", "--spectral-exr", "c.exr")
+    assert done.returncode == 128 + signal.SIGTERM and "SIGTERM" in done.stderr
+    assert listing(tmp_path) == []
+    assert seen and seen[0] not in (signal.SIG_DFL, before)
+    assert signal.getsignal(signal.SIGTERM) is before
+
+
+def test_signals_raise_leaves_ignored_signals_alone():
+    previous = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        with signals_raise():
+            assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+            assert signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+        assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    finally:
+        signal.signal(signal.SIGHUP, previous)
+
+
+def test_sigterm_during_the_spectral_exr_write_leaves_nothing(tmp_path):
+    """A real process: SIGTERM while the spectral EXR's temporary is being written. Before,
+    the `.NAME.XXXX.exr` temporaries stayed behind (and the RGB EXR of the set)."""
+    cmd = [sys.executable, "-m", "spectral", "render", "colorchecker", "--out", "x.exr"]
+    cmd += ["--spectral-exr", "cube.exr", "--grid", "400:700:1", "--resolution", "320x240"]
+    env = dict(_env(), PYTHONPATH=str(REPO))
+    proc = subprocess.Popen(
+        [*cmd, "--quiet"], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    deadline = time.monotonic() + 120
+    try:
+        while not list(tmp_path.glob(".cube.exr.*")):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the spectral EXR write never started"
+            time.sleep(0.002)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert b"SIGTERM" in err and b"Traceback" not in err
+    assert listing(tmp_path) == []
+
+
+def test_a_failing_demo_leaves_no_folder(tmp_path, monkeypatch):
+    """Regression: a demo that failed part-way left its (empty or partial) output folder."""
+    import spectral.vertices
+
+    calls = []
+    real = spectral.vertices._write_ply
+
+    def fail_third(*args):
+        calls.append(1)
+        if len(calls) == 3:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real(*args)
+
+    monkeypatch.setattr(spectral.vertices, "_write_ply", fail_third)
+    done = run_cli("demo", "--out", "demo/out", "--vertices", "3", cwd=tmp_path)
+    failed(done, "No space left on device", ".ply")
+    assert listing(tmp_path) == []
+    monkeypatch.setattr(spectral.vertices, "_write_ply", real)
+    done = run_cli("demo", "--out", "demo/out", "--vertices", "3", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert len(list((tmp_path / "demo" / "out").glob("*.ply"))) == 6
+
+
+# --- messages name the file -------------------------------------------------------------------
+
+
+def test_a_full_disk_in_shade_names_the_output(tmp_path, monkeypatch):
+    """Regression: ENOSPC in shade printed '[Errno 28] No space left on device' only."""
+    import spectral.vertices
+
+    def full_disk(tmp, *args):
+        Path(tmp).write_text("0 0 0")
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(spectral.vertices, "_write_text", full_disk)
+    write_text(tmp_path / "v.txt", "0 0 0 0 0 1\n")
+    done = run_cli("shade", "v.txt", "--out", "o.txt", cwd=tmp_path)
+    failed(done, "o.txt: cannot write (No space left on device)")
+    assert listing(tmp_path) == ["v.txt"]
+
+
+def test_a_full_disk_in_a_plot_names_the_figure(tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+
+    def full_disk(self, *args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(Figure, "savefig", full_disk)
+    done = run_cli("spectra", "show", "gold", "--plot", "gold.svg", cwd=tmp_path)
+    failed(done, "gold.svg: cannot write (No space left on device)")
+    assert listing(tmp_path) == []
+
+
+# --- the output set itself --------------------------------------------------------------------
+
+
+def test_a_rename_failing_part_way_restores_the_files_replaced(tmp_path, monkeypatch):
+    old = write_text(tmp_path / "a.txt", "old a\n")
+    renames = []
+    real_replace = os.replace
+
+    def replace(src, dst):
+        renames.append(Path(dst).name)
+        if Path(dst).name == "b.txt":
+            raise OSError(errno.EIO, os.strerror(errno.EIO))
+        real_replace(src, dst)
+
+    with pytest.raises(SpectralError, match=r"b\.txt: cannot write .*no output was written"):
+        with OutputSet() as outputs:
+            for name in ("a.txt", "b.txt"):
+                outputs.file(tmp_path / name)
+            monkeypatch.setattr(os, "replace", replace)
+            for name in ("a.txt", "b.txt"):
+                with atomic_output(tmp_path / name) as tmp:
+                    tmp.write_text(f"new {name}\n")
+    assert renames[:2] == ["a.txt", "b.txt"]
+    assert old.read_text() == "old a\n"
+    assert listing(tmp_path) == ["a.txt"]
+
+
+def test_a_file_written_twice_in_one_set_is_an_error(tmp_path):
+    with pytest.raises(SpectralError, match="written twice"):
+        with OutputSet():
+            for _ in range(2):
+                with atomic_output(tmp_path / "a.txt") as tmp:
+                    tmp.write_text("x")
+    assert listing(tmp_path) == []
+
+
+def test_nothing_appears_before_the_set_is_done(tmp_path):
+    with OutputSet() as outputs:
+        outputs.folder(tmp_path / "new", "--out")
+        with atomic_output(tmp_path / "new" / "a.txt") as tmp:
+            tmp.write_text("a")
+        assert listing(tmp_path / "new") != ["a.txt"]
+        assert not (tmp_path / "new" / "a.txt").exists()
+    assert (tmp_path / "new" / "a.txt").read_text() == "a"
+    assert listing(tmp_path / "new") == ["a.txt"]
