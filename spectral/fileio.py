@@ -24,6 +24,7 @@ Without an active set, :func:`atomic_output` writes one file the same way.
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import os
 import secrets
 import signal
@@ -43,7 +44,11 @@ _STOP_SIGNALS = tuple(
 )
 _RAISING_SIGNALS = tuple(s for s in _STOP_SIGNALS if s != getattr(signal, "SIGINT", None))
 
-_active: list[OutputSet] = []
+# The output sets being written, innermost last; per thread (and task), so that writers
+# in a worker thread never join the main thread's set.
+_active: contextvars.ContextVar[tuple[OutputSet, ...]] = contextvars.ContextVar(
+    "spectral_output_sets", default=()
+)
 
 
 class Terminated(KeyboardInterrupt):
@@ -387,11 +392,11 @@ class OutputSet:
             self._created.clear()
 
     def __enter__(self) -> OutputSet:
-        _active.append(self)
+        _active.set((*_active.get(), self))
         return self
 
     def __exit__(self, kind, value, traceback) -> None:
-        _active.remove(self)
+        _active.set(tuple(s for s in _active.get() if s is not self))
         if kind is None:
             self.commit()
         else:
@@ -400,7 +405,8 @@ class OutputSet:
 
 def active_outputs() -> OutputSet | None:
     """The innermost output set being written, or None."""
-    return _active[-1] if _active else None
+    sets = _active.get()
+    return sets[-1] if sets else None
 
 
 @contextlib.contextmanager

@@ -336,3 +336,17 @@ def test_nothing_appears_before_the_set_is_done(tmp_path):
         assert not (tmp_path / "new" / "a.txt").exists()
     assert (tmp_path / "new" / "a.txt").read_text() == "a"
     assert listing(tmp_path / "new") == ["a.txt"]
+
+
+def test_a_worker_thread_does_not_join_the_main_threads_set(tmp_path):
+    import threading
+
+    def write():
+        with atomic_output(tmp_path / "worker.txt") as tmp:
+            tmp.write_text("w")
+
+    with OutputSet():
+        worker = threading.Thread(target=write)
+        worker.start()
+        worker.join()
+        assert (tmp_path / "worker.txt").read_text() == "w"  # renamed at once, its own file
