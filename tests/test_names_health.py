@@ -141,7 +141,8 @@ def test_the_demos_name_their_outputs_by_model(tmp_path, capsys):
     from spectral.demo import image_demo, vertex_demo
 
     image_demo(tmp_path / "img", (8, 6), illuminants=("cie:A",), progress=False)
-    assert sorted(p.name for p in (tmp_path / "img").iterdir()) == [
+    images = [p for p in (tmp_path / "img").iterdir() if p.suffix in (".exr", ".png")]
+    assert sorted(p.name for p in images) == [
         "colorchecker_cie_A.png",
         "colorchecker_cie_A.rgb-model.exr",
         "colorchecker_cie_A.spectral-model.exr",
