@@ -191,7 +191,11 @@ def build_parser() -> argparse.ArgumentParser:
     light.set_defaults(func=cmd_light)
 
     shade = sub.add_parser("shade", help="shade a vertex list with the Phong model")
-    shade.add_argument("vertices", type=Path, help="'x y z nx ny nz' text file or PLY")
+    shade.add_argument(
+        "vertices",
+        type=Path,
+        help="'x y z nx ny nz' text file, PLY or OBJ (normals from the faces when missing)",
+    )
     shade.add_argument(
         "--out", type=Path, required=True, help="output .txt, .xyz, .csv ('x y z r g b') or .ply"
     )
@@ -412,7 +416,7 @@ def cmd_shade(args) -> int:
     from .compare import DeltaEStats
     from .observer import delta_e
     from .shading import SurfacePoints, geometric_factors, shade
-    from .vertices import check_vertex_output, read_vertices, write_vertices
+    from .vertices import check_vertex_output, read_vertex_data, write_vertices
 
     outputs = OutputSet([(args.vertices, "vertex file"), (args.scene, "--scene")])
     outputs.file(check_vertex_output(args.out), "--out")
@@ -420,7 +424,8 @@ def cmd_shade(args) -> int:
     scene = _material_scene(_scene_for(args), args.material)
     projection = scene.projection(args.space or ("srgb" if eight_bit else None))
 
-    positions, normals = read_vertices(args.vertices)
+    vertices = read_vertex_data(args.vertices)
+    positions, normals = vertices.positions, vertices.normals
     material = np.full(len(normals), _pick_material(scene, args.material), dtype=np.intp)
     points = SurfacePoints(positions, normals, material)
     factors = geometric_factors(points, scene)
@@ -434,8 +439,10 @@ def cmd_shade(args) -> int:
         extra["delta_e2000"] = de
         stats = DeltaEStats.of(de)
         print(f"ΔE 2000 spectral vs RGB over {stats.count} vertices: {stats.line()}")
+    colours = projection.space.encode(linear)
     with outputs:
-        write_vertices(args.out, positions, projection.space.encode(linear), extra, eight_bit)
+        # A PLY output keeps a mesh input's faces and normals: it opens as a coloured mesh.
+        write_vertices(args.out, positions, colours, extra, eight_bit, normals, vertices.faces)
     count = f"{len(normals)} {'vertex' if len(normals) == 1 else 'vertices'}"
     print(
         f"wrote {count} ({args.model} model, {projection.space.name}, "

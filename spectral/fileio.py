@@ -19,6 +19,10 @@ back meanwhile. What is guaranteed:
   temporaries beside the targets, never a truncated target.
 
 Without an active set, :func:`atomic_output` writes one file the same way.
+
+Reading: every input is opened by :func:`open_input` (regular files only, a size bound
+per kind of input) and text is decoded by :func:`decode_text` (UTF-8, a BOM accepted, a
+located error for other bytes).
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ import threading
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
 from .errors import SpectralError
 
@@ -494,3 +499,149 @@ __all__ = [
     "probe_writable",
     "signals_raise",
 ]
+# --- reading input files ------------------------------------------------------------------
+
+MIB = 1024 * 1024
+# Size bounds of the inputs, checked from the file's size before reading and enforced
+# while reading (so /dev/zero-like files cannot make a read unbounded). Generous for real
+# data: a 1 nm spectrum is a few kB, a scene a few kB, 10 M vertices ~0.6 GB of text.
+SCENE_MAX_BYTES = 4 * MIB
+SPECTRUM_MAX_BYTES = 64 * MIB
+VERTEX_MAX_BYTES = 1024 * MIB
+MESH_MAX_BYTES = 512 * MIB
+IMAGE_MAX_BYTES = 512 * MIB
+CHUNK_BYTES = 16 * MIB
+"""Vertex files are parsed in chunks of about this many bytes (bounds the memory)."""
+
+_KINDS = {
+    0o010000: "a FIFO (named pipe)",
+    0o020000: "a character device",
+    0o060000: "a block device",
+    0o140000: "a socket",
+    0o040000: "a folder",
+}
+
+
+def _describe_mode(mode: int) -> str:
+    return _KINDS.get(stat.S_IFMT(mode), "not a regular file")
+
+
+def _size_text(n: int) -> str:
+    return f"{n / MIB:.1f} MiB" if n >= MIB else f"{n} bytes"
+
+
+@contextlib.contextmanager
+def open_input(path: str | Path, what: str, max_bytes: int) -> Iterator[BinaryIO]:
+    """Open the regular file ``path`` for reading bytes, or raise a SpectralError naming it.
+
+    Folders, FIFOs, devices and sockets are refused (a FIFO without a writer would block
+    forever, /dev/zero never ends); so is a file larger than ``max_bytes`` (bytes). The
+    check is on the opened file itself (opened non-blocking), so nothing can swap it in
+    between. ``what`` names the kind of input in messages ("scene file", ...).
+    """
+    path = Path(path)
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except FileNotFoundError:
+        raise SpectralError(f"{path}: cannot read {what}: no such file") from None
+    except IsADirectoryError:
+        raise SpectralError(f"{path}: cannot read {what}: it is a folder") from None
+    except OSError as exc:
+        raise SpectralError(f"{path}: cannot read {what} ({exc.strerror})") from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise SpectralError(
+                f"{path}: cannot read {what}: it is {_describe_mode(info.st_mode)}, "
+                "expected a regular file"
+            )
+        if info.st_size > max_bytes:
+            raise SpectralError(
+                f"{path}: {what} is {_size_text(info.st_size)}, above the limit of "
+                f"{_size_text(max_bytes)} for a {what}"
+            )
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+        stream = os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+    with stream:
+        yield stream
+
+
+def read_bytes(path: str | Path, what: str, max_bytes: int) -> bytes:
+    """The whole content of the regular file ``path`` (at most ``max_bytes`` bytes)."""
+    with open_input(path, what, max_bytes) as stream:
+        try:
+            data = stream.read(max_bytes + 1)
+        except OSError as exc:
+            raise SpectralError(f"{path}: cannot read {what} ({exc.strerror})") from None
+    if len(data) > max_bytes:  # the file grew after the size check
+        raise SpectralError(
+            f"{path}: {what} is larger than the limit of {_size_text(max_bytes)} for a {what}"
+        )
+    return data
+
+
+def decode_text(data: bytes, path: str | Path, what: str, first_line: int = 1) -> str:
+    """``data`` as UTF-8 text (a leading BOM dropped), or a SpectralError naming the line
+    and the first byte that is not UTF-8, or a NUL byte (binary data, not text).
+    ``first_line`` is the line number of ``data``'s first line (for chunks)."""
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = first_line + data.count(b"\n", 0, exc.start)
+        raise SpectralError(
+            f"{path}:{line}: not UTF-8 text (byte 0x{data[exc.start]:02X}); expected a text {what}"
+        ) from None
+    if "\x00" in text:
+        line = first_line + text.count("\n", 0, text.index("\x00"))
+        raise SpectralError(f"{path}:{line}: NUL byte: binary data, not a text {what}")
+    return text.removeprefix("\ufeff") if first_line == 1 else text
+
+
+def read_text(path: str | Path, what: str, max_bytes: int) -> str:
+    """The UTF-8 text of the regular file ``path`` (BOM accepted), bounded by ``max_bytes``
+    bytes; every failure a SpectralError naming the file (and line for bad bytes)."""
+    return decode_text(read_bytes(path, what, max_bytes), path, what)
+
+
+def text_chunks(
+    path: str | Path, what: str, max_bytes: int, chunk_bytes: int = CHUNK_BYTES
+) -> Iterator[tuple[int, str]]:
+    """The text of ``path`` in pieces of about ``chunk_bytes`` bytes that end at a line
+    end, each with the line number of its first line; checked as :func:`read_text` does,
+    without holding the whole file in memory."""
+    line = 1
+    total = 0
+    rest = b""
+    with open_input(path, what, max_bytes) as stream:
+        while True:
+            try:
+                block = stream.read(chunk_bytes)
+            except OSError as exc:
+                raise SpectralError(f"{path}: cannot read {what} ({exc.strerror})") from None
+            total += len(block)
+            if total > max_bytes:
+                raise SpectralError(
+                    f"{path}: {what} is larger than the limit of {_size_text(max_bytes)} for "
+                    f"a {what}"
+                )
+            data = rest + block
+            if not block:
+                if data:
+                    yield line, decode_text(data, path, what, line)
+                return
+            end = data.rfind(b"\n") + 1
+            if end == 0:
+                if len(data) > chunk_bytes:  # no line end in sight: not a line-based file
+                    raise SpectralError(
+                        f"{path}:{line}: a line longer than {_size_text(chunk_bytes)}; "
+                        f"expected a text {what}"
+                    )
+                rest = data
+                continue
+            piece, rest = data[:end], data[end:]
+            yield line, decode_text(piece, path, what, line)
+            line += piece.count(b"\n")

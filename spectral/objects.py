@@ -9,7 +9,8 @@
                         size = [width, height]
     kind = "box";       min = [x, y, z]; max = [x, y, z]   (axis-aligned before transform)
     kind = "mesh";      file = "model.obj" | "model.ply" (relative to the scene's folder);
-                        triangles, with vertex normals (smooth) or without (flat)
+                        triangles, shaded smooth with the file's vertex normals, or
+                        without them normals from the faces; flat = true shades facets
     material = "name"   (every object)
     transform = {scale = s | [sx, sy, sz], rotate = [rx, ry, rz] (degrees, about x then y
                  then z), translate = [x, y, z]}   (applied in that order; optional)
@@ -28,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .validate import Table, numbers
+from .validate import Table, boolean, numbers
 
 NO_HIT = np.inf
 OBJECT_KINDS = ("sphere", "plane", "rectangle", "box", "mesh")
@@ -167,7 +168,7 @@ class Box(SceneObject):
 
 @dataclass(eq=False)
 class Mesh(SceneObject):
-    """A triangle mesh (already in world space); smooth when the file had vertex normals."""
+    """A triangle mesh (already in world space); smooth unless the scene says flat."""
 
     mesh: object = None
     smooth: bool = False
@@ -306,26 +307,28 @@ def parse_object(
 
 
 def _load_mesh(t: Table, material: int, label: str, matrix, base_dir: Path | None) -> Mesh:
-    import trimesh
+    from .errors import SpectralError
+    from .vertices import load_mesh_file
 
     file = t.string("file") if t.has("file") else None
     if file is None:
         raise t.error("file", "is required (an .obj or .ply triangle mesh)")
+    flat = boolean(t, "flat", False)
     path = Path(file).expanduser()
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path
     if path.suffix.lower() not in (".obj", ".ply"):
         raise t.error("file", f"expected an .obj or .ply file, found {file!r}")
-    if not path.is_file():
+    if not path.exists():
         raise t.error("file", f"mesh file {str(path)!r} does not exist")
     try:
-        mesh = trimesh.load(path, force="mesh", process=False)
-    except Exception as exc:  # trimesh raises many types for unreadable files
-        raise t.error("file", f"cannot read mesh {str(path)!r}: {exc}") from None
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise t.error("file", f"{str(path)!r} holds no triangles")
-    smooth = _file_has_normals(path)
+        mesh = load_mesh_file(path)
+    except SpectralError as exc:
+        raise t.error("file", str(exc)) from None
+    smooth = not flat
     if smooth:
+        # The file's vertex normals, or (without them) trimesh's from the faces around
+        # each vertex; taken before the transform, which maps them by (M⁻¹)ᵀ.
         normals = np.asarray(mesh.vertex_normals).copy()
     mesh.apply_transform(matrix)
     if smooth:
@@ -335,17 +338,3 @@ def _load_mesh(t: Table, material: int, label: str, matrix, base_dir: Path | Non
     if np.all(areas <= 0):
         raise t.error("file", f"{str(path)!r}: every triangle is degenerate (zero area)")
     return Mesh(material, label, np.eye(4), mesh, smooth)
-
-
-def _file_has_normals(path: Path) -> bool:
-    """Whether a mesh file supplies vertex normals: OBJ ``vn`` lines, PLY ``nx`` properties."""
-    if path.suffix.lower() == ".obj":
-        with path.open("rb") as f:
-            return any(line.startswith(b"vn ") for line in f)
-    from plyfile import PlyData
-
-    try:
-        ply = PlyData.read(str(path))
-    except Exception:  # trimesh read it already; an odd PLY just shades flat
-        return False
-    return "vertex" in ply and "nx" in [p.name for p in ply["vertex"].properties]

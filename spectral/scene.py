@@ -34,7 +34,6 @@ Light spectra are scaled at load time to the flavour's units:
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
@@ -49,7 +48,7 @@ from .objects import SceneObject, parse_object
 from .observer import OBSERVER_NAMES, Projection, colour_space, rgb_to_reflectance
 from .observer import white_spectrum as space_white
 from .spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
-from .validate import Table, boolean, numbers, rgb_value
+from .validate import Table, boolean, load_toml, numbers, rgb_value
 
 Shading = Literal["classic", "physical"]
 LIGHT_KINDS = ("directional", "point", "ambient")
@@ -183,14 +182,7 @@ def scene_file(scene: str | Path) -> Path:
 def read_scene_data(scene: str | Path) -> tuple[dict[str, Any], Path]:
     """The TOML tables of ``scene`` (a path or an example's name) and the file read."""
     path = scene_file(scene)
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8")), path
-    except OSError as exc:
-        raise SpectralError(f"{path}: cannot read scene file ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise SpectralError(f"{path}: not a UTF-8 text file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SpectralError(f"{path}: invalid TOML: {exc}") from None
+    return load_toml(path), path
 
 
 def load_scene(path: str | Path, grid: WavelengthGrid | None = None) -> Scene:

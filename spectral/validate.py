@@ -4,12 +4,58 @@ errors name the table, the key and the bad value."""
 from __future__ import annotations
 
 import math
+import re
+import tomllib
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .errors import SpectralError, suggest
+from .fileio import SCENE_MAX_BYTES, read_text
+
+MAX_TOML_NESTING = 100
+"""Deepest nesting of arrays and inline tables a TOML file may have (Python's TOML parser
+recurses once per level and would exhaust the stack a few hundred levels down)."""
+
+# Strings and comments, whose brackets do not nest: multi-line, basic and literal strings.
+_TOML_NOT_NESTING = re.compile(
+    r'"""(?:[^\\]|\\.)*?"""|\'\'\'.*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*',
+    re.S,
+)
+
+
+def _check_nesting(text: str, path: str | Path) -> None:
+    """Raise when brackets and braces (outside strings and comments) nest deeper than
+    :data:`MAX_TOML_NESTING`, naming the line; a cheap scan before the parser recurses."""
+    if text.count("[") + text.count("{") <= MAX_TOML_NESTING:
+        return
+    # Keep the line ends of what is blanked out, so line numbers stay right.
+    bare = _TOML_NOT_NESTING.sub(lambda m: "\n" * m.group().count("\n"), text)
+    codes = np.frombuffer(bare.encode("utf-8"), dtype=np.uint8)
+    step = np.isin(codes, (ord("["), ord("{"))).astype(np.int32)
+    step -= np.isin(codes, (ord("]"), ord("}")))
+    depth = np.cumsum(step)
+    if depth.size and depth.max() > MAX_TOML_NESTING:
+        at = int(np.argmax(depth > MAX_TOML_NESTING))
+        line = 1 + int(np.count_nonzero(codes[:at] == ord("\n")))
+        raise SpectralError(
+            f"{path}:{line}: arrays or tables nested more than {MAX_TOML_NESTING} deep"
+        )
+
+
+def load_toml(path: str | Path, what: str = "scene file") -> dict[str, Any]:
+    """Parse the TOML file ``path`` (bounded in size and nesting; UTF-8, a BOM accepted);
+    every failure a SpectralError naming the file."""
+    text = read_text(path, what, SCENE_MAX_BYTES)
+    _check_nesting(text, path)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpectralError(f"{path}: invalid TOML: {exc}") from None
+    except RecursionError:  # a shape of nesting the scan did not foresee
+        raise SpectralError(f"{path}: arrays or tables nested too deeply") from None
 
 
 class Table:

@@ -1,7 +1,9 @@
-"""Vertex lists: read ``x y z nx ny nz`` text or PLY, write coloured text or PLY.
+"""Vertex lists: read ``x y z nx ny nz`` text, PLY or OBJ, write coloured text or PLY.
 
 Text input: one vertex per line, whitespace- or comma-separated, ``#`` starts a comment,
-blank lines are skipped. Normals are normalised; a zero-length normal is an error.
+blank lines are skipped. Normals are normalised; a zero-length normal is an error. A PLY
+or OBJ without normals gets smooth normals from its faces, and a PLY output keeps the
+faces, so the result opens as a coloured mesh.
 """
 
 from __future__ import annotations
@@ -9,80 +11,142 @@ from __future__ import annotations
 import io
 import re
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .errors import SpectralError
-from .fileio import atomic_output
+from .fileio import (
+    MESH_MAX_BYTES,
+    VERTEX_MAX_BYTES,
+    atomic_output,
+    decode_text,
+    read_bytes,
+    text_chunks,
+)
 from .spectrum import is_number_text
 
 TEXT_SUFFIXES = (".txt", ".xyz", ".csv")
+COORDINATE_LIMIT = 1e9
+"""Largest |coordinate| of a vertex, in scene units (beyond it, squared distances and
+attenuation overflow; no real model is that large)."""
+
+
+@dataclass(frozen=True, eq=False)
+class VertexData:
+    """Vertices read from a file: positions (n, 3), unit normals (n, 3), and for a mesh
+    (PLY with faces, OBJ) its faces: one array of vertex indices per face, else None."""
+
+    positions: NDArray[np.float64]
+    normals: NDArray[np.float64]
+    faces: list[NDArray[np.int64]] | None = None
 
 
 def read_vertices(path: str | Path) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Positions (n, 3) and unit normals (n, 3) from a text or PLY vertex file."""
+    """Positions (n, 3) and unit normals (n, 3) from a text, PLY or OBJ vertex file."""
+    data = read_vertex_data(path)
+    return data.positions, data.normals
+
+
+def read_vertex_data(path: str | Path) -> VertexData:
+    """Read a vertex file: ``x y z nx ny nz`` text (bounded by
+    :data:`spectral.fileio.VERTEX_MAX_BYTES`, read in chunks), a PLY, or an OBJ mesh
+    (bounded by :data:`spectral.fileio.MESH_MAX_BYTES`).
+
+    A PLY or OBJ without normals gets smooth vertex normals from its faces (trimesh's
+    angle-weighted average of the faces around each vertex); its faces are kept.
+    """
     path = Path(path)
-    if not path.is_file():
-        raise SpectralError(f"{path}: no such vertex file")
-    if path.suffix.lower() == ".ply":
-        data, lines = _read_ply(path), None
+    suffix = path.suffix.lower()
+    faces = None
+    if suffix == ".ply":
+        data, faces = _read_ply(path)
+        lines = None
+    elif suffix == ".obj":
+        data, faces = _read_obj(path)
+        lines = None
     else:
-        data, lines = _read_text(path)
+        data = _read_text(path)
+        lines = path
     if data.shape[0] == 0:
         raise SpectralError(f"{path}: no vertices found; expected lines 'x y z nx ny nz'")
     bad = ~np.all(np.isfinite(data), axis=1)
     if bad.any():
         raise SpectralError(f"{_where(path, lines, bad)}: NaN or infinite value")
-    positions, normals = data[:, :3], data[:, 3:6]
-    length = np.sqrt(np.einsum("ij,ij->i", normals, normals))
-    zero = length < 1e-12
+    huge = np.any(np.abs(data[:, :3]) > COORDINATE_LIMIT, axis=1)
+    if huge.any():
+        raise SpectralError(f"{_where(path, lines, huge)}: coordinate beyond ±{COORDINATE_LIMIT:g}")
+    positions = np.ascontiguousarray(data[:, :3])
+    normals = unit_rows(data[:, 3:6])
+    zero = ~np.any(normals, axis=1)
     if zero.any():
         raise SpectralError(f"{_where(path, lines, zero)}: zero-length normal")
-    return np.ascontiguousarray(positions), normals / length[:, None]
+    return VertexData(positions, normals, faces)
 
 
-def _where(path: Path, lines: NDArray[np.intp] | None, mask: NDArray[np.bool_]) -> str:
+def unit_rows(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Each row of ``v`` scaled to unit length; rows of zeros stay zero. Rows are first
+    divided by their largest component, so that lengths neither overflow (1e200) nor
+    underflow (1e-200)."""
+    peak = np.max(np.abs(v), axis=1, keepdims=True)
+    scaled = v / np.where(peak > 0, peak, 1.0)
+    length = np.sqrt(np.einsum("ij,ij->i", scaled, scaled))[:, None]
+    return scaled / np.where(length > 0, length, 1.0)
+
+
+def _where(path: Path, lines: Path | None, mask: NDArray[np.bool_]) -> str:
     index = int(np.argmax(mask))
     count = int(mask.sum())
     more = f" (and {count - 1} more)" if count > 1 else ""
     if lines is None:
         return f"{path}: vertex {index}{more}"
-    return f"{path}:{int(lines[index])}{more}"
+    return f"{path}:{_line_of_row(lines, index)}{more}"
 
 
 _COMMENT = re.compile(r"#[^\n]*")
 
 
-def _read_text(path: Path) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise SpectralError(f"{path}: not a text file (expected 'x y z nx ny nz' lines)") from None
-    cleaned = _COMMENT.sub("", text) if "#" in text else text
-    cleaned = cleaned.replace(",", " ")
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # loadtxt warns on an empty file; we report it
-            data = np.loadtxt(io.StringIO(cleaned), dtype=np.float64, ndmin=2)
-        if data.size and data.shape[1] != 6:
-            raise ValueError
-    except ValueError:
-        _raise_first_bad_line(path, cleaned)
-        raise SpectralError(f"{path}: cannot parse; expected lines 'x y z nx ny nz'") from None
-    return data, _content_line_numbers(cleaned)
+def _chunks(path: Path):
+    """(first line number, text with comments removed and commas as spaces) per chunk."""
+    for first_line, text in text_chunks(path, "vertex file", VERTEX_MAX_BYTES):
+        cleaned = _COMMENT.sub("", text) if "#" in text else text
+        yield first_line, cleaned.replace(",", " ")
 
 
-def _content_line_numbers(cleaned: str) -> NDArray[np.intp]:
-    """1-based numbers of the lines that hold data (line numbers for error messages)."""
-    return np.array(
-        [i for i, line in enumerate(cleaned.split("\n"), 1) if line.strip()], dtype=np.intp
-    )
+def _read_text(path: Path) -> NDArray[np.float64]:
+    # Parsed chunk by chunk with numpy: memory stays near the (n, 6) result.
+    parts = []
+    for first_line, cleaned in _chunks(path):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # loadtxt warns on an empty chunk
+                data = np.loadtxt(io.StringIO(cleaned), dtype=np.float64, ndmin=2)
+            if data.size and data.shape[1] != 6:
+                raise ValueError
+        except ValueError:
+            _raise_first_bad_line(path, cleaned, first_line)
+            raise SpectralError(f"{path}: cannot parse; expected lines 'x y z nx ny nz'") from None
+        if data.size:
+            parts.append(data)
+    return np.concatenate(parts) if parts else np.zeros((0, 6))
 
 
-def _raise_first_bad_line(path: Path, cleaned: str) -> None:
-    for lineno, line in enumerate(cleaned.split("\n"), 1):
+def _line_of_row(path: Path, index: int) -> int:
+    """The line number of data row ``index`` (0-based) of a text vertex file."""
+    seen = 0
+    for first_line, cleaned in _chunks(path):
+        for lineno, line in enumerate(cleaned.split("\n"), first_line):
+            if line.strip():
+                if seen == index:
+                    return lineno
+                seen += 1
+    raise AssertionError(index)
+
+
+def _raise_first_bad_line(path: Path, cleaned: str, first_line: int) -> None:
+    for lineno, line in enumerate(cleaned.split("\n"), first_line):
         fields = line.split()
         if not fields:
             continue
@@ -90,31 +154,130 @@ def _raise_first_bad_line(path: Path, cleaned: str) -> None:
             raise SpectralError(
                 f"{path}:{lineno}: expected 6 numbers 'x y z nx ny nz', found {len(fields)}"
             )
-        try:
-            [float(f) for f in fields]
-        except ValueError:
-            bad = next(f for f in fields if not is_number_text(f))
-            raise SpectralError(f"{path}:{lineno}: {bad!r} is not a number") from None
+        for field in fields:
+            if not is_number_text(field):
+                raise SpectralError(f"{path}:{lineno}: {field!r} is not a number")
 
 
-def _read_ply(path: Path) -> NDArray[np.float64]:
-    from plyfile import PlyData
+def _read_ply(path: Path) -> tuple[NDArray[np.float64], list[NDArray[np.int64]] | None]:
+    from plyfile import PlyData, PlyListProperty
 
+    raw = read_bytes(path, "PLY file", MESH_MAX_BYTES)
     try:
-        ply = PlyData.read(str(path))
+        ply = PlyData.read(io.BytesIO(raw))
     except Exception as exc:  # plyfile raises several types for malformed files
         raise SpectralError(f"{path}: cannot read PLY file ({exc})") from None
     if "vertex" not in ply:
         raise SpectralError(f"{path}: PLY file has no 'vertex' element")
     vertex = ply["vertex"]
-    names = [p.name for p in vertex.properties]
-    needed = ["x", "y", "z", "nx", "ny", "nz"]
-    missing = [n for n in needed if n not in names]
+    properties = {p.name: p for p in vertex.properties}
+    missing = [n for n in ("x", "y", "z") if n not in properties]
     if missing:
+        raise SpectralError(f"{path}: PLY vertices lack {', '.join(missing)}; expected positions")
+    wanted = ["x", "y", "z", *(n for n in ("nx", "ny", "nz") if n in properties)]
+    for name in wanted:
+        if isinstance(properties[name], PlyListProperty):
+            raise SpectralError(
+                f"{path}: PLY vertex property {name!r} is a list; expected a number per vertex"
+            )
+    positions = np.stack([np.asarray(vertex[n], dtype=np.float64) for n in wanted[:3]], axis=1)
+    faces = _ply_faces(ply, path, len(positions))
+    if len(wanted) == 6:
+        normals = np.stack([np.asarray(vertex[n], dtype=np.float64) for n in wanted[3:]], axis=1)
+    elif faces:
+        normals = _face_normals(positions, faces, path)
+    else:
+        lacking = [n for n in ("nx", "ny", "nz") if n not in properties]
         raise SpectralError(
-            f"{path}: PLY vertices lack {', '.join(missing)}; expected positions and normals"
+            f"{path}: PLY vertices lack {', '.join(lacking)} and there are no faces to "
+            "compute normals from; expected normals or faces"
         )
-    return np.stack([np.asarray(vertex[n], dtype=np.float64) for n in needed], axis=1)
+    return np.hstack([positions, normals]), faces
+
+
+def _ply_faces(ply, path: Path, count: int) -> list[NDArray[np.int64]] | None:
+    if "face" not in ply:
+        return None
+    element = ply["face"]
+    names = [p.name for p in element.properties]
+    key = next((n for n in ("vertex_indices", "vertex_index") if n in names), None)
+    if key is None:
+        raise SpectralError(f"{path}: PLY faces lack 'vertex_indices'")
+    faces = [np.asarray(f, dtype=np.int64).ravel() for f in element[key]]
+    _check_faces(faces, count, path)
+    return faces
+
+
+def _check_faces(faces: list[NDArray[np.int64]], count: int, path: Path) -> None:
+    for i, face in enumerate(faces):
+        if face.size < 3 or face.min() < 0 or face.max() >= count:
+            raise SpectralError(
+                f"{path}: face {i}: expected at least 3 indices of the {count} vertices, found "
+                f"{face.tolist()}"
+            )
+
+
+def _face_normals(
+    positions: NDArray[np.float64], faces: list[NDArray[np.int64]], path: Path
+) -> NDArray[np.float64]:
+    """Smooth vertex normals from polygon faces (fanned into triangles), as trimesh
+    computes them for meshes in scenes."""
+    import trimesh
+
+    triangles = np.array(
+        [(f[0], f[k], f[k + 1]) for f in faces for k in range(1, len(f) - 1)], dtype=np.int64
+    )
+    with np.errstate(all="ignore"):
+        mesh = trimesh.Trimesh(positions, triangles, process=False)
+        normals = np.array(mesh.vertex_normals, dtype=np.float64)
+    used = np.zeros(len(positions), dtype=bool)
+    used[triangles.ravel()] = True
+    if not used.all():
+        i = int(np.argmin(used))
+        raise SpectralError(
+            f"{path}: vertex {i} is in no face, so it has no normal; give normals (nx ny nz)"
+        )
+    return normals
+
+
+def _read_obj(path: Path) -> tuple[NDArray[np.float64], list[NDArray[np.int64]]]:
+    mesh = load_mesh_file(path)
+    faces = [np.asarray(f, dtype=np.int64) for f in np.asarray(mesh.faces)]
+    normals = np.asarray(mesh.vertex_normals, dtype=np.float64)
+    return np.hstack([np.asarray(mesh.vertices, dtype=np.float64), normals]), faces
+
+
+def load_mesh_file(path: Path):
+    """A trimesh.Trimesh from an OBJ or PLY file, read through the bounded reader (an OBJ
+    must be UTF-8 text); vertices checked finite and within ±COORDINATE_LIMIT. Errors are
+    SpectralErrors naming the file."""
+    import trimesh
+
+    kind = path.suffix.lower().lstrip(".")
+    raw = read_bytes(path, "mesh file", MESH_MAX_BYTES)
+    if kind == "obj":
+        raw = decode_text(raw, path, "OBJ mesh").encode("utf-8")
+    elif not raw.startswith(b"ply"):
+        raise SpectralError(f"{path}: not a PLY file (it does not start with 'ply')")
+    try:
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            mesh = trimesh.load(io.BytesIO(raw), file_type=kind, force="mesh", process=False)
+    except Exception as exc:  # trimesh raises many types for unreadable files
+        raise SpectralError(f"{path}: cannot read mesh ({exc})") from None
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise SpectralError(f"{path}: holds no triangles")
+    vertices = np.asarray(mesh.vertices)
+    bad = ~np.all(np.isfinite(vertices), axis=1) | np.any(
+        np.abs(vertices) > COORDINATE_LIMIT, axis=1
+    )
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise SpectralError(
+            f"{path}: vertex {i} is {vertices[i].tolist()}; expected finite coordinates "
+            f"within ±{COORDINATE_LIMIT:g}"
+        )
+    return mesh
 
 
 def check_vertex_output(path: str | Path) -> Path:
@@ -136,11 +299,15 @@ def write_vertices(
     colours: NDArray[np.float64],
     extra: dict[str, NDArray[np.float64]] | None = None,
     eight_bit: bool = False,
+    normals: NDArray[np.float64] | None = None,
+    faces: list[NDArray[np.int64]] | None = None,
 ) -> None:
     """Write ``x y z r g b [extra…]`` as .txt/.xyz/.csv text or a PLY with vertex colours.
 
     ``eight_bit`` clips colours to [0, 1] and writes integers 0–255; otherwise floats.
-    The file appears only when complete.
+    A PLY also gets ``normals`` (nx ny nz) and ``faces`` (a face element) when given, so
+    a shaded mesh stays a mesh; text formats hold points only. The file appears only when
+    complete.
     """
     path = check_vertex_output(path)
     suffix = path.suffix.lower()
@@ -149,7 +316,7 @@ def write_vertices(
         colours = np.round(np.clip(colours, 0.0, 1.0) * 255.0).astype(np.uint8)
     with atomic_output(path) as tmp:
         if suffix == ".ply":
-            _write_ply(tmp, positions, colours, extra)
+            _write_ply(tmp, positions, colours, extra, normals, faces)
         else:
             _write_text(tmp, suffix, positions, colours, extra, eight_bit)
 
@@ -166,14 +333,16 @@ def _write_text(tmp, suffix, positions, colours, extra, eight_bit) -> None:
     np.savetxt(tmp, table, fmt=fmt, delimiter=delimiter, header=header, comments=comments)
 
 
-def _write_ply(tmp, positions, colours, extra) -> None:
+def _write_ply(tmp, positions, colours, extra, normals=None, faces=None) -> None:
     from plyfile import PlyData, PlyElement
 
     colour_type = "u1" if colours.dtype == np.uint8 else "f4"
+    normal_fields = [("nx", "f4"), ("ny", "f4"), ("nz", "f4")] if normals is not None else []
     dtype = [
         ("x", "f4"),
         ("y", "f4"),
         ("z", "f4"),
+        *normal_fields,
         ("red", colour_type),
         ("green", colour_type),
         ("blue", colour_type),
@@ -182,8 +351,19 @@ def _write_ply(tmp, positions, colours, extra) -> None:
     vertex = np.empty(len(positions), dtype=dtype)
     for i, axis in enumerate("xyz"):
         vertex[axis] = positions[:, i]
+        if normals is not None:
+            vertex["n" + axis] = normals[:, i]
     for i, channel in enumerate(("red", "green", "blue")):
         vertex[channel] = colours[:, i]
     for key, values in extra.items():
         vertex[key] = values
-    PlyData([PlyElement.describe(vertex, "vertex")], text=False).write(str(tmp))
+    elements = [PlyElement.describe(vertex, "vertex")]
+    if faces:
+        face = np.empty(len(faces), dtype=[("vertex_indices", "O")])
+        face["vertex_indices"] = [np.asarray(f, dtype=np.int32) for f in faces]
+        elements.append(
+            PlyElement.describe(
+                face, "face", len_types={"vertex_indices": "u1"}, val_types={"vertex_indices": "i4"}
+            )
+        )
+    PlyData(elements, text=False).write(str(tmp))

@@ -322,7 +322,7 @@ BAD_CASES = {
     "grid outside data": (None, ["--grid", "370:700:5"], "colorchecker.*data covers 380–780 nm"),
     "unknown space": (None, ["--space", "srgbb"], "unknown colour space 'srgbb'"),
     "unknown output format": (None, ["--out", "out.obj"], "unknown output format"),
-    "missing vertices": (None, ["--vertices-file", "nope.txt"], "no such vertex file"),
+    "missing vertices": (None, ["--vertices-file", "nope.txt"], "vertex file: no such file"),
 }
 
 

@@ -291,13 +291,13 @@ def test_user_rgb_keeps_its_colour_in_another_output_space(space):
         assert de.max() < limit, (result.space.name, de.max())
 
 
-def test_a_mesh_without_normals_is_shaded_flat(tmp_path):
+def test_a_mesh_with_flat_true_is_shaded_flat(tmp_path):
     trimesh = pytest.importorskip("trimesh")
     ball = trimesh.creation.icosphere(subdivisions=1, radius=1.0)
     ball.export(tmp_path / "flat.obj", include_normals=False)
     assert "vn " not in (tmp_path / "flat.obj").read_text()
     light = [{"kind": "directional", "spectrum": "cie:D65", "direction": [0.3, 0.4, 1]}]
-    objects = [{"kind": "mesh", "file": "flat.obj", "material": "w"}]
+    objects = [{"kind": "mesh", "file": "flat.obj", "material": "w", "flat": True}]
     scene = ortho_scene(light, WHITE, objects, resolution=(81, 81), base_dir=tmp_path)
     assert not scene.objects[0].smooth
     result = render(scene, ("rgb",), progress=False)

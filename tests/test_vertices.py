@@ -108,11 +108,11 @@ def test_empty_and_missing_files(tmp_path):
     empty = write_text(tmp_path / "empty.txt", "# nothing here\n\n")
     with pytest.raises(SpectralError, match="no vertices found"):
         read_vertices(empty)
-    with pytest.raises(SpectralError, match="no such vertex file"):
+    with pytest.raises(SpectralError, match="cannot read vertex file: no such file"):
         read_vertices(tmp_path / "missing.txt")
     binary = tmp_path / "bin.txt"
     binary.write_bytes(b"\xff\xfe\x00\x01")
-    with pytest.raises(SpectralError, match="not a text file"):
+    with pytest.raises(SpectralError, match="not UTF-8 text"):
         read_vertices(binary)
 
 
