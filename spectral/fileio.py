@@ -573,21 +573,35 @@ def open_input(path: str | Path, what: str, max_bytes: int) -> Iterator[BinaryIO
 def read_bytes(path: str | Path, what: str, max_bytes: int) -> bytes:
     """The whole content of the regular file ``path`` (at most ``max_bytes`` bytes)."""
     with open_input(path, what, max_bytes) as stream:
-        try:
-            data = stream.read(max_bytes + 1)
-        except OSError as exc:
-            raise SpectralError(f"{path}: cannot read {what} ({exc.strerror})") from None
-    if len(data) > max_bytes:  # the file grew after the size check
-        raise SpectralError(
-            f"{path}: {what} is larger than the limit of {_size_text(max_bytes)} for a {what}"
-        )
-    return data
+        # One read of the size the file says it has (a read of max_bytes would allocate
+        # all of it), then smaller reads for what a growing or /proc-like file adds.
+        want = min(os.fstat(stream.fileno()).st_size, max_bytes) + 1
+        blocks, total = [], 0
+        while True:
+            try:
+                block = stream.read(want)
+            except OSError as exc:
+                raise SpectralError(f"{path}: cannot read {what} ({exc.strerror})") from None
+            if not block:
+                return b"".join(blocks)
+            blocks.append(block)
+            total += len(block)
+            if total > max_bytes:
+                raise SpectralError(
+                    f"{path}: {what} is larger than the limit of {_size_text(max_bytes)} for "
+                    f"a {what}"
+                )
+            want = MIB
 
 
 def decode_text(data: bytes, path: str | Path, what: str, first_line: int = 1) -> str:
     """``data`` as UTF-8 text (a leading BOM dropped), or a SpectralError naming the line
     and the first byte that is not UTF-8, or a NUL byte (binary data, not text).
     ``first_line`` is the line number of ``data``'s first line (for chunks)."""
+    nul = data.find(b"\x00")  # binary files have them early; UTF-8 text never does
+    if nul >= 0:
+        line = first_line + data.count(b"\n", 0, nul)
+        raise SpectralError(f"{path}:{line}: NUL byte: binary data, not a text {what}")
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -595,9 +609,6 @@ def decode_text(data: bytes, path: str | Path, what: str, first_line: int = 1) -
         raise SpectralError(
             f"{path}:{line}: not UTF-8 text (byte 0x{data[exc.start]:02X}); expected a text {what}"
         ) from None
-    if "\x00" in text:
-        line = first_line + text.count("\n", 0, text.index("\x00"))
-        raise SpectralError(f"{path}:{line}: NUL byte: binary data, not a text {what}")
     return text.removeprefix("\ufeff") if first_line == 1 else text
 
 

@@ -10,13 +10,14 @@
 ``constant:0.5``         a flat spectrum
 ``gold``                 a CSV shipped in ``spectra/`` (see ``spectral spectra list``)
 ``path/to/file.csv``     a CSV file: a header line, then ``wavelength_nm,value`` rows
-``0.3*gold``             any of the above scaled by a factor
+``0.3*gold``             any of the above scaled by a factor (``gold*0.3`` too)
 =======================  ==========================================================
 """
 
 from __future__ import annotations
 
 import math
+import re
 from functools import cache
 from importlib import resources
 from pathlib import Path
@@ -170,7 +171,10 @@ def resolve(
 def _resolve(
     name: str, grid: WavelengthGrid, role: Role, base_dir: Path | None, extrapolate: Extrapolation
 ) -> Spectrum:
+    # A scale factor on either side: 0.3*gold or gold*0.3.
     factor_text, star, rest = name.partition("*")
+    if not (star and is_number_text(factor_text)):
+        rest, star, factor_text = name.rpartition("*")
     if star and is_number_text(factor_text):
         factor = _number(factor_text.strip(), name, "a scale factor")
         if factor < 0:
@@ -192,10 +196,16 @@ def _resolve(
     shipped = shipped_spectra()
     if name in shipped:
         return _named(read_csv(shipped[name], grid, default_quantity, extrapolate), name)
-    choices = [*shipped, *(f"{p}:" for p in PREFIXES), *(f"cie:{n}" for n in _illuminants())]
+    # "led450", "mono 555": a family name without its colon; suggest the written form first.
+    missing_colon = re.fullmatch(rf"({'|'.join(PREFIXES)})[\s_-]*(\S.*)", name, re.I)
+    if missing_colon:
+        family, arg = missing_colon.groups()
+        hint = f" (did you mean '{family.lower()}:{arg}'?)"
+    else:
+        choices = [*shipped, *(f"{p}:" for p in PREFIXES), *(f"cie:{n}" for n in _illuminants())]
+        hint = suggest(name, choices)
     raise SpectralError(
-        f"unknown spectrum {name!r}{suggest(name, choices)}; "
-        "see 'spectral spectra list' for the names"
+        f"unknown spectrum {name!r}{hint}; see 'spectral spectra list' for the names"
     )
 
 

@@ -312,13 +312,15 @@ def _csv_quantity(cell: str, path: Path, line: int) -> tuple[Quantity | None, bo
     word = re.sub(r"percent|[%()\[\]_\s-]+", " ", lowered).strip()
     if word in CSV_QUANTITY_WORDS:
         return Quantity(word), percent
-    if word in CSV_NEUTRAL_WORDS or (percent and not word):
-        return (Quantity.REFLECTANCE if percent else None), percent
+    if percent:  # percent values are fractions of a whole: a reflectance
+        return Quantity.REFLECTANCE, True
+    if word in CSV_NEUTRAL_WORDS:
+        return None, False
     raise SpectralError(
         f"{path}:{line}: unknown quantity {cell.strip()!r} in the header; expected "
-        f"'wavelength_nm,Q' with Q one of {', '.join(CSV_QUANTITY_WORDS)}, or "
-        f"{' or '.join(CSV_NEUTRAL_WORDS)} (then a surface reads it as a reflectance, a "
-        "light as a relative spectrum); add % (e.g. 'reflectance_%') for percent values"
+        f"'wavelength_nm,Q' with Q one of {', '.join(CSV_QUANTITY_WORDS)} or value (a "
+        "surface reads value as a reflectance, a light as relative); a % marks percent "
+        "reflectance (e.g. 'R%', 'reflectance_%')"
     )
 
 
@@ -336,8 +338,8 @@ def read_csv(
     - The second header name declares the quantity: ``reflectance``, ``relative``,
       ``energy`` or ``photon`` override ``quantity``; ``value`` takes ``quantity``
       (default: relative); any other word is an error. A ``%`` or ``percent`` in it
-      (``reflectance_%``, ``reflectance (%)``, ``%``) means percent values, divided by
-      100 here; a bare ``%`` or ``value %`` is a reflectance.
+      (``R%``, ``reflectance (%)``, ``%``) means percent values, divided by 100 here,
+      of a reflectance unless a quantity word says otherwise.
     - Wavelengths (nm) increase strictly, or decrease strictly throughout (then sorted).
 
     The file is bounded by :data:`spectral.fileio.SPECTRUM_MAX_BYTES`. Errors name the
@@ -358,10 +360,8 @@ def read_csv(
         )
     declared, percent = _csv_quantity(header[1], path, header_line)
     quantity = Quantity(declared or quantity or Quantity.RELATIVE)
-    body = text[body_start:]
-    if delimiter in ("\t", ";"):
-        body = body.replace(",", ".")  # decimal commas go with these separators
-    table, row_line = _csv_rows(body, delimiter, path, header_line + 1)
+    decimal_comma = delimiter in ("\t", ";")  # they go with decimal commas: 400;12,5
+    table, row_line = _csv_rows(text, body_start, delimiter, decimal_comma, path, header_line)
     if table.shape[0] < 2:
         raise SpectralError(f"{path}: expected at least two rows of samples")
     wl, values = table[:, 0], table[:, 1]
@@ -426,27 +426,42 @@ def _cells(line: str, delimiter: str | None) -> list[str]:
     return [c.strip().strip('"').strip() for c in next(csv.reader([line], delimiter=delimiter))]
 
 
-def _csv_rows(body: str, delimiter: str | None, path: Path, first_line: int):
-    """The (n, 2) samples of a CSV body, and a function from sample index to its line
-    number. numpy parses clean files in one go; anything it refuses goes through a line
-    by line reading that names the first bad line."""
+def _csv_rows(
+    text: str,
+    start: int,
+    delimiter: str | None,
+    decimal_comma: bool,
+    path: Path,
+    header_line: int,
+):
+    """The (n, 2) samples of a CSV's rows (``text`` from offset ``start``, after the header
+    on line ``header_line``), and a function from sample index to its line number. numpy
+    parses clean files, piece by piece (memory stays near the file's size); anything it
+    refuses goes through a line by line reading that names the first bad line."""
+    first_line = header_line + 1
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # loadtxt warns on an empty body; we report it
-            table = np.loadtxt(
-                io.StringIO(body),
-                delimiter=delimiter,
-                comments="#",
-                quotechar='"' if delimiter else None,
-                ndmin=2,
-            )
-        if table.size and table.shape[1] != 2:
-            raise ValueError
-        if table.size == 0:
-            table = np.zeros((0, 2))
-        return table, lambda i: _content_lines(body, first_line)[i]
+        parts = []
+        for piece in _pieces(text, start):
+            if decimal_comma:
+                piece = piece.replace(",", ".")
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # loadtxt warns on an empty piece
+                part = np.loadtxt(
+                    io.StringIO(piece),
+                    delimiter=delimiter,
+                    comments="#",
+                    quotechar='"' if delimiter else None,
+                    ndmin=2,
+                )
+            if part.size and part.shape[1] != 2:
+                raise ValueError
+            if part.size:
+                parts.append(part)
+        table = np.concatenate(parts) if parts else np.zeros((0, 2))
+        return table, lambda i: _content_lines(text[start:], first_line)[i]
     except ValueError:
         pass
+    body = text[start:].replace(",", ".") if decimal_comma else text[start:]
     samples = array("d")
     numbers: list[int] = []
     name = _DELIMITER_NAMES[delimiter]
@@ -466,6 +481,15 @@ def _csv_rows(body: str, delimiter: str | None, path: Path, first_line: int):
             raise SpectralError(f"{path}:{lineno}: expected numbers, found {cells!r}") from None
         numbers.append(lineno)
     return np.frombuffer(samples, dtype=np.float64).reshape(-1, 2), numbers.__getitem__
+
+
+def _pieces(text: str, start: int, size: int = 1 << 20):
+    """``text[start:]`` in pieces of about ``size`` characters that end at a line end."""
+    while start < len(text):
+        end = text.find("\n", start + size)
+        end = len(text) if end < 0 else end + 1
+        yield text[start:end]
+        start = end
 
 
 def _content_lines(body: str, first_line: int) -> list[int]:

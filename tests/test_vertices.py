@@ -112,7 +112,7 @@ def test_empty_and_missing_files(tmp_path):
         read_vertices(tmp_path / "missing.txt")
     binary = tmp_path / "bin.txt"
     binary.write_bytes(b"\xff\xfe\x00\x01")
-    with pytest.raises(SpectralError, match="not UTF-8 text"):
+    with pytest.raises(SpectralError, match="a text vertex file"):
         read_vertices(binary)
 
 

@@ -1,0 +1,374 @@
+"""Reading inputs as people have them, and as a fuzzer makes them: spectrometer CSVs,
+meshes without normals, bad bytes, devices, FIFOs, huge or deeply nested files."""
+
+from __future__ import annotations
+
+import functools
+import os
+import tracemalloc
+
+import numpy as np
+import pytest
+from conftest import run_cli, write_text
+from plyfile import PlyData, PlyElement
+
+from spectral import vertices as vertices_module
+from spectral.errors import SpectralError
+from spectral.fileio import SCENE_MAX_BYTES, read_bytes, read_text, text_chunks
+from spectral.library import resolve
+from spectral.spectrum import Quantity, WavelengthGrid, read_csv
+from spectral.validate import MAX_TOML_NESTING, load_toml
+from spectral.vertices import read_vertex_data, read_vertices
+
+COARSE = WavelengthGrid(400, 700, 100)
+LATIN1_E = b"\xe9"  # 'é' in Latin-1: not UTF-8
+
+
+def files_in(folder) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+# --- the one reader: regular files, bounded, UTF-8 ---------------------------------------
+
+
+@pytest.fixture
+def fifo(tmp_path):
+    if not hasattr(os, "mkfifo"):
+        pytest.skip("no FIFOs here")
+    path = tmp_path / "pipe.csv"
+    os.mkfifo(path)
+    return path
+
+
+def test_a_fifo_without_writer_is_refused_not_waited_for(fifo):
+    for reader in (read_csv, load_toml, read_vertices):
+        with pytest.raises(SpectralError, match=r"pipe\.csv: cannot read .*FIFO"):
+            reader(fifo)
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/zero"), reason="no /dev/zero")
+def test_devices_are_refused_before_any_read():
+    for reader in (read_csv, load_toml, read_vertices):
+        with pytest.raises(SpectralError, match=r"/dev/zero: cannot read .*character device"):
+            reader("/dev/zero")
+
+
+def test_a_folder_is_named(tmp_path):
+    with pytest.raises(SpectralError, match="cannot read scene file: it is a folder"):
+        load_toml(tmp_path)
+
+
+def test_size_bound_is_checked_and_said(tmp_path):
+    big = tmp_path / "big.toml"
+    big.write_bytes(b"#" * (SCENE_MAX_BYTES + 1))
+    with pytest.raises(SpectralError, match=r"big\.toml: scene file is 4\.0 MiB, above the limit"):
+        load_toml(big)
+    small = write_text(tmp_path / "s.txt", "x" * 100)
+    with pytest.raises(SpectralError, match="above the limit of 99 bytes"):
+        read_bytes(small, "test file", 99)
+    assert read_bytes(small, "test file", 100) == b"x" * 100
+
+
+@pytest.mark.parametrize(
+    ("name", "body", "reader"),
+    [
+        ("s.csv", b"wavelength_nm,value\n# caf" + LATIN1_E + b"\n400,1\n700,1\n", read_csv),
+        ("v.txt", b"0 0 0 0 0 1\n# caf" + LATIN1_E + b"\n1 1 1 0 0 1\n", read_vertices),
+        ("s.toml", b"[settings]\n# caf" + LATIN1_E + b"\n", load_toml),
+    ],
+)
+def test_a_latin1_byte_is_located(tmp_path, name, body, reader):
+    path = tmp_path / name
+    path.write_bytes(body)
+    with pytest.raises(SpectralError) as info:
+        reader(path)
+    assert str(info.value).startswith(f"{path}:2: not UTF-8 text (byte 0xE9)")
+
+
+def test_binary_garbage_and_nul_bytes_are_not_text(tmp_path):
+    garbage = tmp_path / "g.csv"
+    garbage.write_bytes(bytes(range(256)) * 4)
+    with pytest.raises(SpectralError, match=r"g\.csv:1: NUL byte: binary data, not a text"):
+        read_csv(garbage)
+    late = tmp_path / "late.csv"
+    late.write_bytes(b"wavelength_nm,value\n400,1\n700\x00,1\n")
+    with pytest.raises(SpectralError, match=r"late\.csv:3: NUL byte"):
+        read_csv(late)
+
+
+def test_a_bom_is_accepted_everywhere(tmp_path):
+    bom = "\ufeff"
+    vertices = write_text(tmp_path / "v.txt", bom + "0 0 0 0 0 2\n")
+    np.testing.assert_allclose(read_vertices(vertices)[1], [[0, 0, 1]])
+    csv = write_text(tmp_path / "s.csv", bom + "wavelength_nm,reflectance\n400,0.5\n700,0.5\n")
+    assert read_csv(csv, COARSE).quantity is Quantity.REFLECTANCE
+    scene = write_text(tmp_path / "s.toml", bom + "[settings]\nshadows = true\n")
+    assert load_toml(scene) == {"settings": {"shadows": True}}
+
+
+def test_text_chunks_end_at_lines_and_count_them(tmp_path):
+    body = "".join(f"line {i}\n" for i in range(1, 101))
+    path = write_text(tmp_path / "t.txt", body)
+    chunks = list(text_chunks(path, "test file", 10_000, chunk_bytes=64))
+    assert len(chunks) > 10
+    assert "".join(text for _, text in chunks) == body == read_text(path, "test file", 10_000)
+    for first_line, text in chunks:
+        assert text.endswith("\n") and text.startswith(f"line {first_line}\n")
+    one_long_line = write_text(tmp_path / "long.txt", "x" * 1000)
+    with pytest.raises(SpectralError, match=r"long\.txt:1: a line longer than 64 bytes"):
+        list(text_chunks(one_long_line, "test file", 10_000, chunk_bytes=64))
+
+
+def test_commands_turn_bad_inputs_into_exit_2_and_write_nothing(tmp_path, fifo):
+    (tmp_path / "latin1.csv").write_bytes(b"wavelength_nm,value\n# " + LATIN1_E + b"\n")
+    (tmp_path / "latin1.txt").write_bytes(b"# " + LATIN1_E + b"\n0 0 0 0 0 1\n")
+    (tmp_path / "latin1.toml").write_bytes(b"# " + LATIN1_E + b"\n")
+    before = files_in(tmp_path)
+    cases = [
+        (("spectra", "show", "./latin1.csv"), "latin1.csv:2: not UTF-8"),
+        (("shade", "latin1.txt", "--out", "o.txt"), "latin1.txt:1: not UTF-8"),
+        (("render", "latin1.toml", "--out", "o.exr"), "latin1.toml:1: not UTF-8"),
+        (("render", fifo.name, "--out", "o.exr"), "FIFO"),
+        (("shade", "latin1.txt", "--scene", fifo.name, "--out", "o.txt"), "FIFO"),
+        (("spectra", "show", f"./{fifo.name}"), "FIFO"),
+    ]
+    for args, message in cases:
+        done = run_cli(*args, cwd=tmp_path)
+        assert done.returncode == 2, (args, done.stderr)
+        assert message in done.stderr and "Traceback" not in done.stderr, done.stderr
+    assert files_in(tmp_path) == before
+
+
+# --- TOML nesting -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "a = " + "[" * 100_000 + "]" * 100_000 + "\n",
+        "a = " + "{b = " * 5000 + "1" + "}" * 5000 + "\n",
+        "[t]\nx = 1\na = " + "[" * 101 + "]" * 101 + "\n",
+    ],
+    ids=["arrays x1e5", "inline tables x5000", "101 deep on line 3"],
+)
+def test_deep_toml_nesting_is_a_located_error(tmp_path, text):
+    path = write_text(tmp_path / "deep.toml", text)
+    with pytest.raises(SpectralError, match=f"nested more than {MAX_TOML_NESTING} deep"):
+        load_toml(path)
+    if text.startswith("[t]"):
+        with pytest.raises(SpectralError, match=r"deep\.toml:3: arrays or tables nested"):
+            load_toml(path)
+
+
+def test_nesting_at_the_bound_and_brackets_in_strings_and_comments_are_fine(tmp_path):
+    deep = "a = " + "[" * MAX_TOML_NESTING + "]" * MAX_TOML_NESTING + "\n"
+    assert "a" in load_toml(write_text(tmp_path / "ok.toml", deep))
+    brackets = "[" * 500
+    text = f"s = \"{brackets}\"\nt = '{brackets}'\nu = '''\n{brackets}\n'''\n# {brackets}\n"
+    assert load_toml(write_text(tmp_path / "str.toml", text))["s"] == brackets
+
+
+# --- spectrometer CSVs --------------------------------------------------------------------
+
+
+def test_tab_semicolon_and_space_separated_csvs_read_alike(tmp_path):
+    expected = read_csv(
+        write_text(tmp_path / "c.csv", "wavelength_nm,reflectance\n400,0.5\n700,0.25\n"), COARSE
+    ).values
+    bodies = {
+        "t.csv": "wavelength_nm\treflectance\n400\t0.5\n700\t0.25\n",
+        "s.csv": "wavelength_nm;reflectance\n400;0,5\n700;0,25\n",  # decimal commas
+        "w.csv": "wavelength_nm reflectance\n400  0.5\n700 0.25\n",
+        "q.csv": '"wavelength_nm","reflectance"\n"400","0.5"\n"700","0.25"\n',
+    }
+    for name, body in bodies.items():
+        values = read_csv(write_text(tmp_path / name, body), COARSE).values
+        np.testing.assert_allclose(values, expected, err_msg=name)
+    np.testing.assert_allclose(expected, [0.5, 0.5 - 0.25 / 3, 0.5 - 0.5 / 3, 0.25])
+
+
+def test_percent_headers_divide_by_100_and_plain_percent_values_get_a_hint(tmp_path):
+    for header in ("lambda,R%", "wavelength_nm,reflectance_%", "nm,reflectance (%)", "nm,%"):
+        path = write_text(tmp_path / "p.csv", f"{header}\n400,50\n700,20\n")
+        spectrum = read_csv(path, COARSE)
+        assert spectrum.quantity is Quantity.REFLECTANCE, header
+        np.testing.assert_allclose(spectrum.values[[0, -1]], [0.5, 0.2], err_msg=header)
+    plain = write_text(tmp_path / "plain.csv", "nm,reflectance\n400,0.5\n700,45\n")
+    with pytest.raises(SpectralError, match=r"plain\.csv:3: reflectance 45 is above 1; .*"):
+        read_csv(plain, COARSE)
+    with pytest.raises(SpectralError, match="divide the values by 100"):
+        read_csv(plain, COARSE)
+
+
+def test_descending_wavelengths_are_sorted_and_their_errors_keep_file_lines(tmp_path):
+    down = write_text(tmp_path / "d.csv", "wavelength_nm,value\n700,3\n550,2\n400,1\n")
+    np.testing.assert_allclose(read_csv(down, COARSE).values, [1, 5 / 3, 7 / 3, 3])
+    bad = write_text(tmp_path / "bad.csv", "wavelength_nm,value\n700,3\n550,-2\n400,1\n")
+    with pytest.raises(SpectralError, match=r"bad\.csv:3: negative value -2"):
+        read_csv(bad, COARSE)
+    zigzag = write_text(tmp_path / "z.csv", "wavelength_nm,value\n700,3\n400,2\n550,1\n")
+    with pytest.raises(SpectralError, match=r"z\.csv:3: wavelengths must increase strictly"):
+        read_csv(zigzag, COARSE)
+
+
+def test_unknown_header_words_are_rejected_naming_the_known_ones(tmp_path):
+    path = write_text(tmp_path / "lr.csv", "lambda,R\n400,0.5\n700,0.5\n")
+    with pytest.raises(SpectralError) as info:
+        read_csv(path, COARSE)
+    message = str(info.value)
+    assert message.startswith(f"{path}:1: unknown quantity 'R' in the header")
+    for word in ("reflectance", "relative", "energy", "photon", "value", "%"):
+        assert word in message
+    # The words that are known still declare their quantity.
+    energy = write_text(tmp_path / "e.csv", "wavelength_nm,Energy\n400,1\n700,1\n")
+    assert read_csv(energy, COARSE).quantity is Quantity.ENERGY
+
+
+def test_a_messy_csv_goes_the_line_by_line_way_and_still_reads(tmp_path):
+    messy = "wavelength_nm,value\n400, 1  # a comment\n   \n550 ,2\n700,3\n"
+    values = read_csv(write_text(tmp_path / "m.csv", messy), COARSE).values
+    np.testing.assert_allclose(values, [1, 1 + 2 / 3, 2 + 1 / 3, 3])
+    underscore = write_text(tmp_path / "u.csv", "wavelength_nm,value\n400,1\n700,1_000\n")
+    with pytest.raises(SpectralError, match=r"u\.csv:3: expected numbers"):
+        read_csv(underscore, COARSE)
+
+
+def test_a_large_csv_is_read_in_memory_proportional_to_its_size(tmp_path):
+    rows = 200_000
+    wl = np.linspace(380.0, 780.0, rows)
+    path = tmp_path / "big.csv"
+    body = "\n".join(f"{w:.6f},{v:.6f}" for w, v in zip(wl, np.full(rows, 0.5), strict=True))
+    path.write_text("wavelength_nm,reflectance\n" + body + "\n")
+    size = path.stat().st_size
+    tracemalloc.start()
+    try:
+        spectrum = read_csv(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    np.testing.assert_allclose(spectrum.values, 0.5)
+    assert peak < 4 * size, (peak, size)  # was ~35x: Python lists of rows
+
+
+def test_scale_factor_on_either_side_and_a_missing_colon_hint():
+    gold = resolve("gold", COARSE, "reflectance").values
+    np.testing.assert_allclose(resolve("gold*0.3", COARSE, "reflectance").values, 0.3 * gold)
+    np.testing.assert_allclose(resolve("0.3 * gold", COARSE, "reflectance").values, 0.3 * gold)
+    for typo, meant in (
+        ("led450", "led:450"),
+        ("mono 555", "mono:555"),
+        ("Blackbody2856", "blackbody:2856"),
+    ):
+        with pytest.raises(
+            SpectralError, match=f"unknown spectrum '{typo}' \\(did you mean '{meant}'"
+        ):
+            resolve(typo, COARSE)
+
+
+# --- vertex files and meshes --------------------------------------------------------------
+
+
+def test_vertex_text_in_chunks_gives_the_same_data_and_the_right_lines(tmp_path, monkeypatch):
+    rng = np.random.default_rng(7)
+    data = np.hstack([rng.normal(size=(300, 3)), rng.normal(size=(300, 3)) + 3])
+    lines = ["# x y z nx ny nz"] + [" ".join(f"{v:.9g}" for v in row) for row in data]
+    path = write_text(tmp_path / "v.txt", "\n".join(lines) + "\n")
+    whole = read_vertices(path)
+    small = functools.partial(text_chunks, chunk_bytes=256)
+    monkeypatch.setattr(vertices_module, "text_chunks", small)
+    chunked = read_vertices(path)
+    np.testing.assert_array_equal(whole[0], chunked[0])
+    np.testing.assert_array_equal(whole[1], chunked[1])
+    np.testing.assert_allclose(whole[0], data[:, :3], rtol=1e-8)
+    lines[251] = "0 0 0 1_000 0 1"  # a digit separator is not a number in a data file
+    write_text(path, "\n".join(lines) + "\n")
+    with pytest.raises(SpectralError, match=r"v\.txt:252: '1_000' is not a number"):
+        read_vertices(path)
+    lines[251] = "0 0 0 0 0 0"
+    write_text(path, "\n".join(lines) + "\n")
+    with pytest.raises(SpectralError, match=r"v\.txt:252: zero-length normal"):
+        read_vertices(path)
+
+
+def test_huge_and_tiny_normals_are_normalised_not_zeroed(tmp_path):
+    path = write_text(tmp_path / "v.txt", "0 0 0 1e200 1e200 1e200\n0 0 0 0 -1e-200 0\n")
+    _, normals = read_vertices(path)
+    np.testing.assert_allclose(normals, [[3**-0.5] * 3, [0, -1, 0]])
+
+
+def icosphere_ply(path, with_normals: bool = False, text: bool = False):
+    trimesh = pytest.importorskip("trimesh")
+    ball = trimesh.creation.icosphere(subdivisions=1, radius=2.0)
+    fields = [("x", "f4"), ("y", "f4"), ("z", "f4")]
+    if with_normals:
+        fields += [("nx", "f4"), ("ny", "f4"), ("nz", "f4")]
+    vertex = np.empty(len(ball.vertices), dtype=fields)
+    for i, axis in enumerate("xyz"):
+        vertex[axis] = ball.vertices[:, i]
+        if with_normals:
+            vertex["n" + axis] = ball.vertices[:, i] / 2
+    face = np.empty(len(ball.faces), dtype=[("vertex_indices", "O")])
+    face["vertex_indices"] = list(ball.faces.astype(np.int32))
+    elements = [
+        PlyElement.describe(vertex, "vertex"),
+        PlyElement.describe(face, "face", val_types={"vertex_indices": "i4"}),
+    ]
+    PlyData(elements, text=text).write(str(path))
+    return ball
+
+
+def test_a_ply_mesh_without_normals_gets_smooth_normals_from_its_faces(tmp_path):
+    ball = icosphere_ply(tmp_path / "ball.ply")
+    data = read_vertex_data(tmp_path / "ball.ply")
+    # On a sphere's symmetric mesh the smooth normal is the radial direction.
+    radial = ball.vertices / np.linalg.norm(ball.vertices, axis=1, keepdims=True)
+    np.testing.assert_allclose(data.normals, radial, atol=1e-6)
+    np.testing.assert_array_equal(np.array(data.faces), ball.faces)
+
+
+def test_an_obj_mesh_is_a_vertex_file_too(tmp_path):
+    trimesh = pytest.importorskip("trimesh")
+    ball = trimesh.creation.icosphere(subdivisions=1, radius=1.0)
+    ball.export(tmp_path / "ball.obj", include_normals=False)
+    data = read_vertex_data(tmp_path / "ball.obj")
+    np.testing.assert_allclose(
+        data.normals,
+        ball.vertices / np.linalg.norm(ball.vertices, axis=1, keepdims=True),
+        atol=1e-6,
+    )
+    assert len(data.faces) == 80
+
+
+def test_shade_ply_output_keeps_the_faces_and_normals(tmp_path):
+    ball = icosphere_ply(tmp_path / "ball.ply", with_normals=True, text=True)
+    done = run_cli("shade", "ball.ply", "--out", "shaded.ply", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    out = PlyData.read(str(tmp_path / "shaded.ply"))
+    np.testing.assert_array_equal(np.stack(out["face"]["vertex_indices"]), ball.faces)
+    vertex = out["vertex"]
+    normals = np.stack([vertex["nx"], vertex["ny"], vertex["nz"]], axis=1)
+    np.testing.assert_allclose(normals, ball.vertices / 2, atol=1e-6)
+    assert vertex["red"].dtype == np.uint8 and vertex["red"].max() > 0
+
+
+def test_ply_errors_name_the_property_and_face(tmp_path):
+    vertex = np.empty(
+        2, dtype=[("x", "f4"), ("y", "f4"), ("z", "f4"), ("nx", "O"), ("ny", "f4"), ("nz", "f4")]
+    )
+    vertex["x"] = vertex["y"] = vertex["z"] = vertex["ny"] = 0
+    vertex["nz"] = 1
+    vertex["nx"] = [np.array([0.0, 1.0], dtype=np.float32)] * 2
+    PlyData([PlyElement.describe(vertex, "vertex", val_types={"nx": "f4"})]).write(
+        str(tmp_path / "list.ply")
+    )
+    with pytest.raises(SpectralError, match=r"list\.ply: PLY vertex property 'nx' is a list"):
+        read_vertices(tmp_path / "list.ply")
+    ball = icosphere_ply(tmp_path / "ball.ply")
+    ply = PlyData.read(str(tmp_path / "ball.ply"))
+    ply["face"]["vertex_indices"][5] = np.array([0, 1, 99], dtype=np.int32)
+    ply.write(str(tmp_path / "badface.ply"))
+    with pytest.raises(
+        SpectralError,
+        match=rf"badface\.ply: face 5: expected at least 3 indices of the {len(ball.vertices)}",
+    ):
+        read_vertices(tmp_path / "badface.ply")
