@@ -354,7 +354,9 @@ def _lit_mesh_scene(tmp_path, shadows: bool):
                 {"kind": "point", "spectrum": "cie:D65", "position": [-1.5, 1.0, 3.0]},
             ],
             "materials": [{"name": "w", "diffuse": [0.8, 0.8, 0.8], "specular": 0.0}],
-            "objects": [{"kind": "mesh", "file": "ball.obj", "material": "w"}],
+            # Flat facets: a smooth normal near the terminator may face a light its own
+            # face does not, and then the face shadows it (rightly).
+            "objects": [{"kind": "mesh", "file": "ball.obj", "material": "w", "flat": True}],
         },
         "<mesh acne>",
         base_dir=tmp_path,
