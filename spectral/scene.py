@@ -20,7 +20,8 @@ Tables and keys (unknown keys are errors, so typos are never silently ignored)::
                                              physical (0, 0, 1), point lights only)
     [[materials]] name = "..."; diffuse = NAME or [r, g, b]
                   specular = NAME or number or "metal"; ambient = NAME or number
-                  exponent = 20
+                  (default: classic kd; physical the albedo kd + ks, a metal's
+                  reflectance); exponent = 20
     [camera]      see spectral.camera;   [[objects]]  see spectral.objects
 
 Light spectra are scaled at load time to the flavour's units:
@@ -478,6 +479,11 @@ def _material(t: Table, settings: Settings, projection: Projection, base_dir) ->
                 settings.grid, np.zeros(settings.grid.count), Quantity.REFLECTANCE, "constant:0"
             )
             diffuse_rgb = None if diffuse_rgb is None else np.zeros(3)
+        if not t.has("ambient"):
+            # Under uniform ambient radiance a surface reflects its albedo kd + ks (the
+            # normalised lobe integrates to ks): a plastic kd + ks, a metal its reflectance.
+            ambient = diffuse + specular
+            ambient_rgb = _albedo_rgb(diffuse, diffuse_rgb, specular, specular_rgb, projection)
         total = diffuse.values + specular.values
         if np.any(total > 1 + 1e-9):
             i = int(np.argmax(total))
@@ -497,6 +503,21 @@ def spectrum_material(scene: Scene, name: str, specular: float = 0.2) -> Materia
     flavour's energy check applies)."""
     t = Table({"name": name, "diffuse": name, "specular": specular}, f"material {name!r}")
     return _material(t, scene.settings, scene.projection(), None)
+
+
+def _albedo_rgb(
+    diffuse: Spectrum,
+    diffuse_rgb: NDArray[np.float64] | None,
+    specular: Spectrum,
+    specular_rgb: NDArray[np.float64] | None,
+    projection: Projection,
+) -> NDArray[np.float64] | None:
+    """The RGB model's kd + ks where the user gave either as RGB (None where neither)."""
+    if diffuse_rgb is None and specular_rgb is None:
+        return None
+    kd = diffuse_rgb if diffuse_rgb is not None else projection.reflectance_rgb(diffuse)
+    ks = specular_rgb if specular_rgb is not None else projection.reflectance_rgb(specular)
+    return kd + ks
 
 
 DEFAULT_SCENE: dict[str, Any] = {
