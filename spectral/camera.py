@@ -3,7 +3,7 @@
 ``[camera]`` keys: ``kind = "perspective" | "orthographic"``, ``position``, ``look_at``,
 ``up = [0, 1, 0]``, ``fov = 40`` (vertical, degrees; perspective) or ``width`` (world units;
 orthographic), ``resolution = [640, 480]`` (width, height in pixels), ``exposure = 0.0``
-(EV, applied to PNG previews only).
+(EV, applied to PNG previews only; at most ±300).
 """
 
 from __future__ import annotations
@@ -18,6 +18,20 @@ from .errors import SpectralError
 from .validate import Table, numbers
 
 MAX_PIXELS = 16384
+MAX_EXPOSURE_EV = 300.0
+"""Largest |exposure| in EV: beyond ±300 EV every nonzero float32 value (2**-149 to
+2**128) shows black or at full brightness, so a larger value is a mistake."""
+
+
+def check_exposure(ev: float, where: str) -> float:
+    """``ev`` (EV) when it is a usable exposure; else a SpectralError naming ``where``."""
+    if not math.isfinite(ev) or abs(ev) > MAX_EXPOSURE_EV:
+        raise SpectralError(
+            f"{where}: exposure {ev!r} EV; expected a number from {-MAX_EXPOSURE_EV:g} to "
+            f"{MAX_EXPOSURE_EV:g} (2**EV scales the preview; beyond ±300 every value shows "
+            "black or white)"
+        )
+    return float(ev)
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,6 +64,7 @@ class Camera:
             raise SpectralError(
                 f"[camera]: resolution {w}x{h}: expected 1 to {MAX_PIXELS} pixels each way"
             )
+        check_exposure(self.exposure_ev, "[camera]")
 
     @property
     def height_px(self) -> int:
@@ -117,7 +132,7 @@ def parse_camera(data: object, where: str) -> Camera:
     res = numbers(t, "resolution", 2, [640, 480])
     if any(v != int(v) or v < 1 for v in res):
         raise t.error("resolution", f"expected two whole numbers >= 1, found {list(res)}")
-    exposure = t.number("exposure", 0.0)
+    exposure = check_exposure(t.number("exposure", 0.0), f"{t.where}: key 'exposure'")
     t.finish()
     try:
         return Camera(

@@ -65,6 +65,70 @@ def _extrapolate_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _display_options(parser: argparse.ArgumentParser) -> None:
+    """--exposure, --auto-exposure, --tone, --adapt-to, --cat and --vmax (PNGs only)."""
+    group = parser.add_argument_group(
+        "display", "how PNG previews and figures show the linear values (EXRs stay exact)"
+    )
+    exposure = group.add_mutually_exclusive_group()
+    exposure.add_argument(
+        "--exposure",
+        type=float,
+        metavar="EV",
+        help="scale by 2**EV before display (default: the scene's [camera] exposure, or 0)",
+    )
+    exposure.add_argument(
+        "--auto-exposure",
+        type=float,
+        nargs="?",
+        const=99.0,
+        metavar="P",
+        help="choose the exposure so the P-th percentile (default 99) of luminance Y over "
+        "object pixels (all pixels without object ids) shows at 1; prints the EV",
+    )
+    group.add_argument(
+        "--tone",
+        default="clip",
+        metavar="CURVE",
+        help="clip (default: values in [0, 1] as they are, a brighter colour divided by its "
+        "largest channel) or reinhard (each colour scaled by 1/(1 + Y)); both keep the hue "
+        "and show out-of-gamut colours mixed with grey of their luminance",
+    )
+    group.add_argument(
+        "--adapt-to",
+        default="none",
+        metavar="WHITE",
+        help="show what a viewer adapted to WHITE sees: none (default), scene (the scene's "
+        "lights; render and demo) or a light's spectrum name, e.g. cie:A",
+    )
+    group.add_argument(
+        "--cat",
+        default="bradford",
+        metavar="TRANSFORM",
+        help="chromatic adaptation transform for --adapt-to: von-kries, bradford (default) "
+        "or cat16 (colour-science, complete adaptation)",
+    )
+    group.add_argument(
+        "--vmax",
+        type=float,
+        metavar="DE",
+        help="top of the difference map's colour bar (default: 10 for ΔE, the map's "
+        "maximum for RMSE)",
+    )
+
+
+def _display(args):
+    """The DisplayOptions of --exposure, --auto-exposure, --tone, --adapt-to, --cat, --vmax."""
+    from .camera import check_exposure
+    from .preview import DisplayOptions
+
+    if args.exposure is not None:
+        check_exposure(args.exposure, "--exposure")
+    return DisplayOptions(
+        args.exposure, args.auto_exposure, args.tone, args.adapt_to, args.cat, args.vmax
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="spectral",
@@ -92,6 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("--quiet", action="store_true", help="no progress bar")
     _object_options(demo)
+    _display_options(demo)
     demo.set_defaults(func=cmd_demo)
 
     render = sub.add_parser("render", help="ray-cast a TOML scene with one or both models")
@@ -134,6 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     render.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     _object_options(render)
+    _display_options(render)
     render.set_defaults(func=cmd_render)
 
     compare = sub.add_parser("compare", help="colour difference of two renders (EXR)")
@@ -161,6 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     compare.add_argument("--json", action="store_true", help="print the report as JSON")
     _object_options(compare)
+    _display_options(compare)
     compare.set_defaults(func=cmd_compare)
 
     spectra = sub.add_parser("spectra", help="list, show and plot spectra")
@@ -284,7 +351,8 @@ def cmd_spectra_show(args) -> int:
     import numpy as np
 
     from .library import resolve
-    from .observer import spectrum_to_xyz, xyz_to_space
+    from .observer import colour_space, spectrum_to_xyz, xyz_to_space
+    from .preview import display_hex, far_outside_gamut
     from .spectrum import Quantity
 
     grid = _grid(args.grid)
@@ -324,13 +392,24 @@ def cmd_spectra_show(args) -> int:
     }[spectrum.quantity]
     print(f"# XYZ ({args.observer}, {basis}): {xyz[0]:.6g} {xyz[1]:.6g} {xyz[2]:.6g}")
     print(f"# xy: {xy[0]:.5f} {xy[1]:.5f}")
-    clipped = np.clip(srgb, 0, 1)
-    hex_colour = "#" + "".join(f"{round(c * 255):02x}" for c in clipped)
+    # The swatch is the colour as previews show it: hue kept when out of gamut or range.
+    linear_srgb = colour_space("srgb-linear")
+    linear = xyz_to_space(relative, linear_srgb)
+    hex_colour = display_hex(linear, linear_srgb)
     print(f"# sRGB (encoded, Y = 1 scale): {srgb[0]:.4f} {srgb[1]:.4f} {srgb[2]:.4f} {hex_colour}")
+    if far_outside_gamut(linear, linear_srgb):
+        lowest = int(np.argmin(linear))
+        share = linear[lowest] / max(float(relative[1]), 1e-300)
+        print(
+            f"# far outside the sRGB gamut: linear {'RGB'[lowest]} = {linear[lowest]:.4g} "
+            f"({share:.0%} of the luminance); the swatch mixes in grey of the same "
+            "luminance and scales by its largest channel (hue kept)"
+        )
     if args.plot:
         from .plots import plot_spectra
 
-        plot_spectra([spectrum], args.plot, colours=[clipped])
+        swatch = [int(hex_colour[i : i + 2], 16) / 255.0 for i in (1, 3, 5)]
+        plot_spectra([spectrum], args.plot, colours=[swatch], swatch_label=hex_colour)
         print(f"# plot written to {args.plot}")
     return 0
 
@@ -478,6 +557,7 @@ def _material_scene(scene, name: str | None):
 def cmd_compare(args) -> int:
     from .compare import METRIC_LABELS, REPORT_FILES, compare_renders, object_table
 
+    display = _display(args)
     outputs = OutputSet(
         [(args.a, "first render"), (args.b, "second render"), (args.mask, "--mask")]
     )
@@ -495,6 +575,7 @@ def cmd_compare(args) -> int:
             args.mask,
             objects=args.objects,
             exclude=args.exclude,
+            display=display,
         )
     if args.json:
         print(json_text(report, f"compare {args.a} {args.b}"))
@@ -519,6 +600,7 @@ def cmd_compare(args) -> int:
         for line in object_table({"": report["regions"]}, more=f"all rows: {where}", what=what):
             print(line)
     if args.out:
+        print(f"figures: {report['display']}")
         print(f"wrote {args.out}/{', '.join(REPORT_FILES)}")
     return 0
 
@@ -546,6 +628,7 @@ def cmd_demo(args) -> int:
                 progress=False if args.quiet else None,
                 objects=args.objects,
                 exclude=args.exclude,
+                display=_display(args),
             )
     print(f"demo finished in {time.perf_counter() - started:.1f} s")
     return 0
@@ -556,11 +639,13 @@ def cmd_demo(args) -> int:
 
 def cmd_render(args) -> int:
     from .exr import spectral_exr_bytes
-    from .image import declare_render_outputs, save_render
+    from .image import declare_render_outputs, preview_notes, save_render
     from .observer import colour_space
+    from .preview import light_white
     from .renderer import render
     from .scene import load_scene
 
+    display = _display(args)
     models = ("spectral", "rgb") if args.model == "both" else (args.model,)
     if (args.objects or args.exclude) and args.model != "both":
         raise SpectralError("--objects/--exclude choose the ΔE statistics of --model both")
@@ -573,6 +658,8 @@ def cmd_render(args) -> int:
         from .compare import select_objects
 
         select_objects([obj.label for obj in scene.objects], args.objects, args.exclude)
+    if display.adapt_to not in ("none", "scene"):  # a bad name fails before the render
+        light_white(display.adapt_to, scene.grid, scene.settings.observer)
     camera = scene.camera.with_resolution(*args.resolution) if args.resolution else scene.camera
     space = args.space
     if space and colour_space(space).encoded:
@@ -595,7 +682,7 @@ def cmd_render(args) -> int:
             camera=camera,
             progress=False if args.quiet else None,
         )
-        saved = save_render(result, args.out, path, args.spectral_exr, args.png, args.half)
+        saved = save_render(result, args.out, path, args.spectral_exr, args.png, args.half, display)
     if not args.quiet:
         print(
             f"rendered {camera.width_px}x{camera.height_px} ({', '.join(models)}"
@@ -605,6 +692,12 @@ def cmd_render(args) -> int:
         )
         if saved.delta_e is not None:
             _print_model_difference(saved.delta_e, result, args.objects, args.exclude)
+        for line in preview_notes(result, saved.display):
+            print(line)
+        if saved.display is not None:
+            print(f"preview: {saved.display.describe()}")
+            if saved.display.auto:
+                print(saved.display.auto_line())
         for f in saved.files:
             print(f"wrote {f}")
     return 0

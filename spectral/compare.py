@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +17,8 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import SpectralError, suggest
 from .exr import ExrImage, read_exr
 from .observer import OBSERVER_NAMES, ColourSpace, Projection, colour_space, delta_e
-from .spectrum import WavelengthGrid
+from .preview import DisplayOptions
+from .spectrum import DEFAULT_GRID, WavelengthGrid
 
 DELTA_E_METHODS = {"de2000": "CIE 2000", "de76": "CIE 1976", "de94": "CIE 1994"}
 
@@ -78,6 +79,8 @@ class LoadedRender:
     object_names: tuple[str, ...]
     projected: bool
     """True when ``rgb`` was projected from the file's spectral bands."""
+    attributes: dict = field(default_factory=dict)
+    """The file's header attributes (e.g. ``spectralScene``, ``spectralLights``)."""
 
 
 def same_space(a: ColourSpace, b: ColourSpace) -> bool:
@@ -129,7 +132,9 @@ def load_render(
             observer = declared_observer if declared_observer in OBSERVER_NAMES else "cie1931"
         check_finite(image.spectra, str(path), [f"{w:g} nm" for w in image.wavelengths_nm])
         rgb = _project_bands(image, target, observer, str(path))
-        return LoadedRender(str(path), rgb, target, image.object_id, image.object_names, True)
+        return LoadedRender(
+            str(path), rgb, target, image.object_id, image.object_names, True, image.attributes
+        )
     declared = declared_space(image)
     if wanted is not None and declared is not None and not same_space(declared, wanted):
         raise SpectralError(
@@ -139,7 +144,9 @@ def load_render(
     target = declared or wanted or colour_space("srgb-linear")
     rgb = np.asarray(image.rgb, dtype=np.float64)
     check_finite(rgb, str(path), ("R", "G", "B"))
-    return LoadedRender(str(path), rgb, target, image.object_id, image.object_names, False)
+    return LoadedRender(
+        str(path), rgb, target, image.object_id, image.object_names, False, image.attributes
+    )
 
 
 def check_finite(pixels: NDArray, source: str, channels: Sequence[str]) -> None:
@@ -397,8 +404,13 @@ def compare_renders(
     exposure_ev: float = 0.0,
     objects: Sequence[str] | None = None,
     exclude: Sequence[str] | None = None,
+    display: DisplayOptions | None = None,
 ) -> dict:
     """Compare two renders; return (and with ``out_dir``, write) the report.
+
+    ``display`` sets the figures' exposure (default ``exposure_ev``), tone curve,
+    adaptation (to a light's spectrum name; "scene" needs a scene) and colour bar range
+    (default :data:`~spectral.preview.DELTA_E_RANGE` for ΔE, the map's maximum for RMSE).
 
     The report holds the overall statistics and per-region rows. With a mask: over the
     mask's pixels, a row per mask value. Else, when both renders carry the same object
@@ -412,6 +424,10 @@ def compare_renders(
         raise SpectralError(f"unknown metric {metric!r}; expected one of {', '.join(METRICS)}")
     if mask is not None and (objects or exclude):
         raise SpectralError("give --mask or --objects/--exclude, not both")
+    if display is not None and display.adapt_to == "scene":
+        raise SpectralError(
+            "--adapt-to scene: compare has no scene; give the light's spectrum name, e.g. cie:A"
+        )
     a = load_render(path_a, space)
     b = load_render(path_b, space, project_to=a.space)
     values = difference_map(a, b, metric)
@@ -461,28 +477,66 @@ def compare_renders(
         "regions": rows,
     }
     if out_dir is not None:
-        _write_report(Path(out_dir), report, a, b, values, metric, exposure_ev)
+        shown = _report_display(a, display, exposure_ev)
+        report["display"] = shown.describe()
+        _write_report(Path(out_dir), report, a, b, values, metric, shown, display)
     return report
 
 
-def _write_report(out: Path, report, a, b, values, metric, exposure_ev) -> None:
+def _report_display(a: LoadedRender, options: DisplayOptions | None, exposure_ev: float):
+    """How the figures show the renders: exposure chosen over A's object pixels when asked."""
+    from .preview import adaptation, choose_display, light_white
+
+    cat = None
+    if options is not None and options.adapt_to != "none":
+        observer = a.attributes.get("spectralObserver")
+        observer = observer if observer in OBSERVER_NAMES else "cie1931"
+        white = light_white(options.adapt_to, DEFAULT_GRID, observer)
+        cat = adaptation(white, a.space, options.cat, options.adapt_to)
+    hit = a.object_id >= 0 if a.object_id is not None else None
+    if hit is not None and not hit.any():
+        hit = None
+    return choose_display(options, a.rgb, a.space, exposure_ev, hit, cat)
+
+
+def _report_title(a: LoadedRender, b: LoadedRender) -> str:
+    """The renders compared, and the scenes and lights their headers name (once if equal)."""
+    title = f"{Path(a.source).name} vs {Path(b.source).name}"
+    for key, prefix in (("spectralScene", ""), ("spectralLights", "lights ")):
+        said = [r.attributes.get(key) for r in (a, b)]
+        said = [v for v in said if isinstance(v, str) and v]
+        said = list(dict.fromkeys(Path(v).name if key == "spectralScene" else v for v in said))
+        if said:
+            title += f" · {prefix}{' vs '.join(said)}"
+    return title
+
+
+def _write_report(out: Path, report, a, b, values, metric, shown, options) -> None:
     from .fileio import atomic_output, json_text, output_folder, output_set
-    from .preview import write_comparison_png, write_heatmap_png
+    from .preview import DELTA_E_RANGE, write_comparison_png, write_heatmap_png
 
     difference, side_by_side, stats = (out / name for name in REPORT_FILES)
     label = METRIC_LABELS[metric]
+    vmax = options.vmax if options is not None else None
+    if vmax is None and metric != "rmse":
+        vmax = DELTA_E_RANGE  # one scale for every comparison
+    title = _report_title(a, b)
     # The three files appear together, and never in place of a render being compared.
     with output_set([(a.source, "first render"), (b.source, "second render")]):
         output_folder(out)
-        write_heatmap_png(difference, values, label)
+        write_heatmap_png(difference, values, label, vmax, title=title)
         write_comparison_png(
             side_by_side,
             [a.rgb, b.rgb],
             values,
             a.space,
-            exposure_ev,
+            shown.exposure_ev,
             titles=[Path(a.source).name, Path(b.source).name, label],
+            max_delta_e=vmax,
             label=label,
+            tone=shown.tone,
+            adaptation=shown.adaptation,
+            title=f"{title} · {shown.describe()}",
         )
         with atomic_output(stats) as tmp:
             tmp.write_text(json_text(report, str(stats)) + "\n", encoding="utf-8")

@@ -16,6 +16,7 @@ from .errors import SpectralError
 from .fileio import output_folder
 from .library import colorchecker_names
 from .observer import colour_space, delta_e
+from .preview import DisplayOptions
 from .scene import (
     Scene,
     example_scene_names,  # noqa: F401  (here for callers of earlier versions)
@@ -133,15 +134,18 @@ def image_demo(
     progress: bool | None = None,
     objects: Sequence[str] | None = None,
     exclude: Sequence[str] | None = None,
+    display: DisplayOptions | None = None,
 ) -> dict[str, DeltaEStats]:
     """Render the ColorChecker scene under each illuminant with both models; write the EXRs,
     a spectral EXR, a comparison PNG (spectral | RGB | ΔE 2000) per illuminant and
     ``stats.json`` (every object's row); print and return the ΔE statistics per
     illuminant over the object pixels of ``objects`` (default all) less ``exclude``
-    (default: the floor, when neither is given), with the worst objects' rows."""
+    (default: the floor, when neither is given), with the worst objects' rows. The PNGs
+    share one colour bar range (``display.vmax``, default 10); ``display`` sets their
+    exposure, tone curve and adaptation."""
     from .compare import object_statistics, object_table, select_objects
     from .fileio import atomic_output, json_text
-    from .image import save_render, spectrum_output
+    from .image import preview_notes, save_render, spectrum_output
     from .renderer import render
 
     if not illuminants:
@@ -154,6 +158,7 @@ def image_demo(
     stats = {}
     found = {}
     seconds = {}
+    notes: list[str] = []
     for illuminant in illuminants:
         scene = scene_under("colorchecker", illuminant)
         camera = scene.camera.with_resolution(*resolution) if resolution else scene.camera
@@ -163,8 +168,15 @@ def image_demo(
         stem = illuminant.replace(":", "_")
         out = out_dir / f"colorchecker_{stem}.exr"
         saved = save_render(
-            result, out, spectral_exr=spectrum_output(out), png=out.with_suffix(".png")
+            result,
+            out,
+            spectral_exr=spectrum_output(out),
+            png=out.with_suffix(".png"),
+            display=display,
         )
+        notes.extend(f"{illuminant}: {line}" for line in preview_notes(result, saved.display))
+        if saved.display.auto:
+            notes.append(f"{illuminant}: {saved.display.auto_line()}")
         found[illuminant] = object_statistics(
             saved.delta_e, result.object_id, labels, objects, exclude
         )
@@ -189,6 +201,10 @@ def image_demo(
     columns = {ill.removeprefix("cie:"): f.rows for ill, f in found.items()}
     for line in object_table(columns, more=f"all rows in {out_dir}/stats.json"):
         print(line)
+    for line in notes:
+        print(line)
+    if not saved.display.auto:
+        print(f"previews: {saved.display.describe()}")
     print(
         f"images written to {out_dir}/: *.spectral-model.exr and *.rgb-model.exr (RGB image "
         "of each model), *.spectrum.exr (spectral radiance per wavelength), *.png (comparison), "

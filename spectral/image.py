@@ -14,8 +14,22 @@ from .errors import SpectralError
 from .exr import EMISSIVE_UNITS, check_values, write_rgb_exr, write_spectral_exr
 from .fileio import OutputSet, output_set
 from .observer import delta_e
-from .preview import write_comparison_png, write_png
+from .preview import (
+    DELTA_E_RANGE,
+    Display,
+    DisplayOptions,
+    adaptation,
+    auto_exposure,
+    choose_display,
+    far_outside_gamut,
+    light_white,
+    write_comparison_png,
+    write_png,
+)
 from .renderer import RenderResult
+
+DARK_PREVIEW_EV = 4.0
+"""A preview is called dark when its 99th percentile of Y is more than 4 EV below 1."""
 
 # What the values of a render are, per shading flavour (the ``spectralUnits`` attribute).
 VALUE_UNITS = {
@@ -98,15 +112,86 @@ def declare_render_outputs(
     return targets
 
 
+def light_names(result: RenderResult) -> str:
+    """The scene's light spectra by name, each once, e.g. "led:460, cie:A, cie:D65"."""
+    return ", ".join(dict.fromkeys(light.spectrum.name for light in result.scene.lights))
+
+
+def render_title(result: RenderResult, display: Display) -> str:
+    """A figure title naming the scene, its lights and how the preview shows them."""
+    scene = Path(result.scene.source).name
+    return f"{scene} · lights {light_names(result) or 'none'} · {display.describe()}"
+
+
+def render_display(result: RenderResult, options: DisplayOptions | None = None) -> Display:
+    """How to show ``result``'s previews: the exposure given or the camera's (or chosen
+    from the spectral image's object pixels), tone curve, and ``adapt_to``'s adaptation
+    ("scene": from the summed colour of the scene's lights, else a light's spectrum name)."""
+    options = options or DisplayOptions()
+    scene = result.scene
+    cat = None
+    if options.adapt_to == "scene":
+        projection = scene.projection(result.space.name)
+        white = sum(projection.xyz(light.spectrum.values) for light in scene.lights)
+        if not scene.lights or not white[1] > 0:
+            raise SpectralError(f"--adapt-to scene: {scene.source} has no light to adapt to")
+        cat = adaptation(white, result.space, options.cat, light_names(result))
+    elif options.adapt_to != "none":
+        white = light_white(options.adapt_to, scene.grid, scene.settings.observer)
+        cat = adaptation(white, result.space, options.cat, options.adapt_to)
+    image = result.images.get("spectral", next(iter(result.images.values())))
+    hit = result.object_id >= 0
+    return choose_display(
+        options, image, result.space, result.camera.exposure_ev, hit if hit.any() else None, cat
+    )
+
+
+def preview_notes(result: RenderResult, display: Display | None = None) -> list[str]:
+    """Lines saying which lights, and what share of each model's pixels, are far outside
+    the output space's gamut (a channel below −5 % of the luminance: previews desaturate
+    them towards their luminance, EXRs keep them), and when the preview at ``display``'s
+    exposure is dark (its 99th percentile of Y below 1/16: e.g. physical renders)."""
+    space = result.space
+    notes = []
+    projection = result.scene.projection(space.name)
+    for light in result.scene.lights:
+        colour = projection(light.spectrum.values)
+        if far_outside_gamut(colour, space):
+            notes.append(
+                f"note: light {light.label} ({light.spectrum.name}) is far outside the "
+                f"{space.name} gamut: linear RGB {np.array2string(colour, precision=3)}"
+            )
+    for model, image in result.images.items():
+        share = float(np.mean(far_outside_gamut(image, space)))
+        if share > 0:
+            notes.append(
+                f"note: {share:.1%} of the {model} model's pixels are far outside the "
+                f"{space.name} gamut (a channel below −5 % of the luminance); previews "
+                "mix them with grey of their luminance, EXRs keep them"
+            )
+    if display is not None and not display.auto:
+        hit = result.object_id >= 0
+        image = result.images.get("spectral", next(iter(result.images.values())))
+        needed, level = auto_exposure(image, space, 99.0, hit if hit.any() else None)
+        if level > 0 and needed - display.exposure_ev > DARK_PREVIEW_EV:
+            notes.append(
+                f"note: the preview is dark (99th percentile of Y {level:.3g} at "
+                f"{display.exposure_ev:+.2f} EV); --auto-exposure would use {needed:+.2f} EV"
+            )
+    return notes
+
+
 @dataclass(frozen=True)
 class SavedRender:
     """What :func:`save_render` wrote, and the models' ΔE 2000 when both were rendered:
     ``delta_e`` per pixel (H, W), ``stats`` over the object pixels (the background never
-    counts; None when no object is seen)."""
+    counts; None when no object is seen); ``display``: how the PNG showed the render
+    (None without a PNG)."""
 
     files: tuple[Path, ...]
     delta_e: NDArray[np.float64] | None
     stats: DeltaEStats | None
+    display: Display | None = None
 
 
 def save_render(
@@ -116,19 +201,23 @@ def save_render(
     spectral_exr: Path | None = None,
     png: Path | None = None,
     half: bool = False,
+    display: DisplayOptions | None = None,
 ) -> SavedRender:
     """Write the render's EXRs (and optional spectral EXR and PNG preview).
 
-    With both models, the PNG is the comparison figure (spectral | RGB | ΔE 2000 map).
-    The files appear together, or (on an error) none of them; within an active
+    With both models, the PNG is the comparison figure (spectral | RGB | ΔE 2000 map, the
+    map's colour bar from 0 to ``display.vmax``, default :data:`DELTA_E_RANGE`), titled
+    with the scene, its lights and the display settings. ``display`` sets the preview's
+    exposure, tone curve and adaptation (:func:`render_display`). The files appear
+    together, or (on an error) none of them; within an active
     :class:`~spectral.fileio.OutputSet` they join it.
     """
     with output_set() as outputs:
         targets = declare_render_outputs(outputs, out, tuple(result.images), spectral_exr, png)
-        return _save_render(result, targets, path, spectral_exr, png, half)
+        return _save_render(result, targets, path, spectral_exr, png, half, display)
 
 
-def _save_render(result, targets, path, spectral_exr, png, half) -> SavedRender:
+def _save_render(result, targets, path, spectral_exr, png, half, display) -> SavedRender:
     models = tuple(result.images)
     object_names = [obj.label for obj in result.scene.objects]
     # Check everything before writing anything, so that a bad value (NaN, beyond half
@@ -139,6 +228,7 @@ def _save_render(result, targets, path, spectral_exr, png, half) -> SavedRender:
         if result.spectra is None:
             raise SpectralError("a spectral EXR needs the render's spectra (keep_spectra=True)")
         check_values(result.spectra, f"{spectral_exr}: spectral image", half)
+    shown = render_display(result, display) if png is not None else None
     files = []
     for model, target in targets.items():
         write_rgb_exr(
@@ -172,18 +262,22 @@ def _save_render(result, targets, path, spectral_exr, png, half) -> SavedRender:
             object_names=object_names,
         )
         files.append(spectral_exr)
-    if png is not None:
-        exposure = result.camera.exposure_ev
+    if shown is not None:
+        look = {"tone": shown.tone, "adaptation": shown.adaptation}
         if de is not None:
+            vmax = display.vmax if display and display.vmax is not None else DELTA_E_RANGE
             write_comparison_png(
                 png,
                 [result.images["spectral"], result.images["rgb"]],
                 de,
                 result.space,
-                exposure,
+                shown.exposure_ev,
                 titles=["spectral model", "RGB model", "ΔE 2000"],
+                max_delta_e=vmax,
+                title=render_title(result, shown),
+                **look,
             )
         else:
-            write_png(png, result.images[models[0]], result.space, exposure)
+            write_png(png, result.images[models[0]], result.space, shown.exposure_ev, **look)
         files.append(png)
-    return SavedRender(tuple(files), de, stats)
+    return SavedRender(tuple(files), de, stats, shown)

@@ -58,22 +58,37 @@ def plot_spectra(
     colours: Sequence[Sequence[float]] | None = None,
     title: str = "",
     ylabel: str | None = None,
+    swatch_label: str = "",
 ) -> None:
     """Line plot of ``spectra`` against wavelength, each drawn in its display colour
-    (``colours``: sRGB-encoded, 0–1), written atomically to ``path`` (PNG, SVG, PDF)."""
+    (``colours``: sRGB-encoded, 0–1), written atomically to ``path`` (PNG, SVG, PDF). A
+    single spectrum with a colour also gets a swatch of it, beside the plot (never over
+    the data), captioned ``swatch_label`` (e.g. its hex code)."""
     fmt = check_figure_path(path)
     check_plottable(spectra)
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4), dpi=120)
+    swatch = colours is not None and len(spectra) == 1
+    if swatch:
+        fig, (ax, swatch_ax) = plt.subplots(
+            1, 2, figsize=(7.6, 4), dpi=120, gridspec_kw={"width_ratios": [12, 1]}
+        )
+    else:
+        fig, ax = plt.subplots(figsize=(7, 4), dpi=120)
     try:
-        _draw_spectra(plt, fig, ax, spectra, colours, title, ylabel)
+        _draw_spectra(ax, spectra, colours, title, ylabel)
+        if swatch:
+            swatch_ax.imshow(np.clip(np.asarray(colours[0], dtype=float), 0, 1).reshape(1, 1, 3))
+            swatch_ax.set_xticks([])
+            swatch_ax.set_yticks([])
+            swatch_ax.set_title(swatch_label or "colour", fontsize="small")
+        fig.tight_layout()
         with atomic_output(path) as tmp:
             fig.savefig(tmp, format=fmt)
     finally:
         plt.close(fig)
 
 
-def _draw_spectra(plt, fig, ax, spectra, colours, title, ylabel) -> None:
+def _draw_spectra(ax, spectra, colours, title, ylabel) -> None:
     for i, s in enumerate(spectra):
         colour = None
         if colours is not None:
@@ -85,15 +100,3 @@ def _draw_spectra(plt, fig, ax, spectra, colours, title, ylabel) -> None:
     ax.grid(alpha=0.3)
     if len(spectra) > 1:
         ax.legend(fontsize="small")
-    if colours is not None and len(spectra) == 1:
-        ax.add_patch(
-            plt.Rectangle(
-                (0.86, 0.80),
-                0.11,
-                0.16,
-                transform=ax.transAxes,
-                color=tuple(np.clip(colours[0], 0, 1)),
-                ec="k",
-            )
-        )
-    fig.tight_layout()

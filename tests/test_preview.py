@@ -65,15 +65,18 @@ def test_exposure_doubles_linear_values_before_encoding():
 def test_random_values_match_the_reference_formula():
     linear = np.random.default_rng(5).uniform(0, 1, size=(8, 9, 3))
     np.testing.assert_array_equal(to_display_srgb(linear, SRGB), expected_8bit(linear))
+    # in range after the exposure (0.7 · √2 < 1): exactly the plain formula
     np.testing.assert_array_equal(
-        to_display_srgb(linear, SRGB, 0.5), expected_8bit(linear * 2**0.5)
+        to_display_srgb(0.7 * linear, SRGB, 0.5), expected_8bit(0.7 * linear * 2**0.5)
     )
 
 
 def test_clipping():
-    out = to_display_srgb(pixel([-0.3, 7.0, 1.0]), SRGB)
-    np.testing.assert_array_equal(out[0, 0], [0, 255, 255])
-    out = to_display_srgb(pixel([np.nan, np.inf, -np.inf]), SRGB)
+    # over range and out of gamut keep their hue (tests/test_display.py has the formulas):
+    # a 7 in green is divided by 7, not clipped per channel
+    out = to_display_srgb(pixel([0.0, 7.0, 1.0]), SRGB)
+    np.testing.assert_array_equal(out[0, 0], expected_8bit([0.0, 1.0, 1 / 7]))
+    out = to_display_srgb(pixel([np.nan, np.inf, 0.0]), SRGB)
     np.testing.assert_array_equal(out[0, 0], [0, 255, 0])
     # the linear toe: 0.002 is below the 0.0031308 break point
     assert to_display_srgb(pixel([0.002] * 3), SRGB)[0, 0, 0] == round(12.92 * 0.002 * 255)
@@ -121,7 +124,7 @@ def test_bad_preview_input():
 
 
 def test_write_png_round_trip(tmp_path):
-    linear = np.random.default_rng(1).uniform(0, 1.5, size=(7, 11, 3))
+    linear = np.random.default_rng(1).uniform(0, 1.4, size=(7, 11, 3))  # in range at −0.5 EV
     path = tmp_path / "preview.png"
     write_png(path, linear, SRGB, exposure_ev=-0.5)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -167,7 +170,9 @@ def test_comparison_png(tmp_path, height, width):
     write_comparison_png(path, [red, green], delta_e, SRGB, titles=["spectral", "rgb"])
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     figure = mpimg.imread(path)
-    assert figure.shape[:2] == comparison_size(height, width, 2)
+    # the layout's size, cropped to its content (less than one margin on each side)
+    layout = np.array(comparison_size(height, width, 2))
+    assert np.all(layout - 24 <= figure.shape[:2]) and np.all(figure.shape[:2] <= layout)
     scale = max(1, -(-256 // max(height, width)))
     assert figure.shape[0] >= height * scale and figure.shape[1] >= 3 * width * scale
     pixels = np.rint(figure * 255).astype(np.uint8)
