@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import SpectralError
-from .validate import Table, numbers
+from .validate import COORDINATE_LIMIT, Table, numbers
 
 MAX_PIXELS = 16384
 MAX_EXPOSURE_EV = 300.0
@@ -128,7 +128,7 @@ def parse_camera(data: object, where: str) -> Camera:
                 "fov", f"expected a vertical field of view below 180 degrees, found {fov:g}"
             )
     else:
-        width = t.number("width", 2.0, positive=True)
+        width = t.number("width", 2.0, positive=True, maximum=COORDINATE_LIMIT)
     res = numbers(t, "resolution", 2, [640, 480])
     if any(v != int(v) or v < 1 for v in res):
         raise t.error("resolution", f"expected two whole numbers >= 1, found {list(res)}")

@@ -23,10 +23,19 @@ def _resolution(text: str) -> tuple[int, int]:
     return w, h
 
 
-def _grid(text: str):
+def _grid(text: str, colour: bool = True):
+    """``--grid START:STOP:STEP``; with ``colour``, checked against the observers' data (both
+    observers span the same range) so that the message names the option."""
+    from .observer import check_grid
     from .spectrum import WavelengthGrid
 
-    return WavelengthGrid.parse(text)
+    try:
+        grid = WavelengthGrid.parse(text)
+    except SpectralError as exc:
+        raise SpectralError(f"--grid {text}: {exc}") from None
+    if colour:
+        check_grid(grid, where=f"--grid {text}")
+    return grid
 
 
 def _object_names(text: str) -> list[str]:
@@ -355,7 +364,7 @@ def cmd_spectra_show(args) -> int:
     from .preview import display_hex, far_outside_gamut
     from .spectrum import Quantity
 
-    grid = _grid(args.grid)
+    grid = _grid(args.grid, colour=False)  # samples print on any grid; colour says why not
     spectrum = resolve(args.name, grid, extrapolate=args.extrapolate)
     if args.plot:
         from .plots import check_figure_path, check_plottable
@@ -421,7 +430,7 @@ def cmd_light(args) -> int:
     from .library import resolve
     from .photometry import light_budget
 
-    grid = _grid(args.grid)
+    grid = _grid(args.grid, colour=False)  # V(λ) is 0 where the observer has no data
     spectrum = resolve(args.name, grid, role="emission", extrapolate=args.extrapolate)
     budget = light_budget(spectrum, args.power)
     if args.json:
@@ -661,9 +670,10 @@ def cmd_render(args) -> int:
     if display.adapt_to not in ("none", "scene"):  # a bad name fails before the render
         light_white(display.adapt_to, scene.grid, scene.settings.observer)
     camera = scene.camera.with_resolution(*args.resolution) if args.resolution else scene.camera
-    space = args.space
-    if space and colour_space(space).encoded:
-        # EXRs hold linear values: an encoded space's EXR gets its linear form.
+    space = args.space or scene.settings.space
+    if colour_space(space).encoded:
+        # EXRs hold linear values: an encoded space's EXR gets its linear form (the scene's
+        # space = "srgb" too, which is right for shade's 8-bit outputs).
         print(f"note: EXRs are linear; writing {space} as srgb-linear", file=sys.stderr)
         space = "srgb-linear"
     if args.spectral_exr and not args.quiet:

@@ -16,7 +16,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import SpectralError, suggest
 from .exr import ExrImage, read_exr
-from .observer import OBSERVER_NAMES, ColourSpace, Projection, colour_space, delta_e
+from .observer import (
+    OBSERVER_NAMES,
+    ColourSpace,
+    Projection,
+    check_grid,
+    colour_space,
+    delta_e,
+)
 from .preview import DisplayOptions
 from .spectrum import DEFAULT_GRID, WavelengthGrid
 
@@ -179,7 +186,11 @@ def _project_bands(image: ExrImage, space: ColourSpace, observer: str, source: s
     steps = np.diff(wl)
     if wl.size < 2 or not np.allclose(steps, steps[0], rtol=1e-6):
         raise SpectralError(f"{source}: spectral bands must be evenly spaced to be projected")
-    grid = WavelengthGrid(float(wl[0]), float(wl[-1]), float(steps[0]))
+    try:
+        grid = WavelengthGrid(float(wl[0]), float(wl[-1]), float(steps[0]))
+        check_grid(grid, observer)
+    except SpectralError as exc:
+        raise SpectralError(f"{source}: spectral bands: {exc}") from None
     return Projection.create(grid, observer, space)(image.spectra.astype(np.float64))
 
 
@@ -377,12 +388,28 @@ def read_mask(path: str | Path, shape: tuple[int, int]) -> NDArray[np.int64]:
         image = read_exr(path)
         plane = image.rgb[..., 0] if image.rgb is not None else image.spectra[..., 0]
     else:
+        import io
+        import warnings
+
         from PIL import Image, UnidentifiedImageError
 
+        from .fileio import IMAGE_MAX_BYTES, read_bytes
+
+        data = read_bytes(path, "mask image", IMAGE_MAX_BYTES)
         try:
-            with Image.open(path) as img:
-                plane = np.asarray(img)
-        except (OSError, UnidentifiedImageError) as exc:
+            with warnings.catch_warnings():
+                # Pillow warns, then refuses, on images of many pixels (decompression bombs);
+                # the size is checked against the renders' before any pixel is decoded.
+                warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+                with Image.open(io.BytesIO(data)) as img:
+                    width, height = img.size
+                    if (height, width) != shape:
+                        raise SpectralError(
+                            f"{path}: mask is {width}x{height}, the renders "
+                            f"{shape[1]}x{shape[0]}; expected the same size"
+                        )
+                    plane = np.asarray(img)
+        except (OSError, UnidentifiedImageError, Image.DecompressionBombError) as exc:
             raise SpectralError(f"{path}: cannot read mask image ({exc})") from None
         if plane.ndim == 3:
             plane = plane[..., 0]

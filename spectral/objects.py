@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .validate import Table, boolean, numbers
+from .validate import COORDINATE_LIMIT, Table, boolean, numbers
 
 NO_HIT = np.inf
 OBJECT_KINDS = ("sphere", "plane", "rectangle", "box", "mesh")
@@ -215,10 +215,17 @@ def transform_matrix(t: Table) -> NDArray[np.float64]:
     else:
         tt.used.discard("scale")
         scale = np.array(numbers(tt, "scale", 3))
-    if np.any(scale == 0) or not np.all(np.isfinite(scale)):
-        raise tt.error("scale", f"expected non-zero finite scale factors, found {scale_value!r}")
+    magnitude = np.abs(scale)
+    if not (np.all(np.isfinite(scale)) and np.all((magnitude >= 1e-6) & (magnitude <= 1e6))):
+        raise tt.error(
+            "scale", f"expected scale factors with 1e-06 <= |s| <= 1e+06, found {scale_value!r}"
+        )
     rx, ry, rz = (math.radians(a) for a in numbers(tt, "rotate", 3, [0, 0, 0]))
     translate = numbers(tt, "translate", 3, [0, 0, 0])
+    if max(map(abs, translate)) > COORDINATE_LIMIT:
+        raise tt.error(
+            "translate", f"expected coordinates within ±{COORDINATE_LIMIT:g}, found {translate}"
+        )
     tt.finish()
 
     def rot(axis: int, angle: float) -> NDArray[np.float64]:
@@ -263,7 +270,7 @@ def parse_object(
             label,
             matrix,
             t.vector("center", [0, 0, 0]),
-            t.number("radius", None, positive=True),
+            t.number("radius", None, positive=True, maximum=COORDINATE_LIMIT),
         )
     elif kind == "plane":
         obj = Plane(
@@ -281,8 +288,11 @@ def parse_object(
             raise t.error("up", "must not be parallel to the normal")
         v /= np.linalg.norm(v)
         size = numbers(t, "size", 2, None)
-        if min(size) <= 0:
-            raise t.error("size", f"expected a positive width and height, found {list(size)}")
+        if min(size) <= 0 or max(size) > COORDINATE_LIMIT:
+            raise t.error(
+                "size",
+                f"expected a width and height in (0, {COORDINATE_LIMIT:g}], found {list(size)}",
+            )
         obj = Rectangle(
             material,
             label,

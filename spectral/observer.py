@@ -35,6 +35,28 @@ def _check_observer(observer: str) -> str:
     return observer
 
 
+@lru_cache(maxsize=4)
+def observer_range(observer: str = "cie1931") -> tuple[float, float]:
+    """First and last wavelength (nm) of the observer's colour matching functions."""
+    from ._colour import OBSERVERS, colour, quiet
+
+    with quiet():
+        wl = colour.MSDS_CMFS[OBSERVERS[_check_observer(observer)]].wavelengths
+    return float(wl[0]), float(wl[-1])
+
+
+def check_grid(grid: WavelengthGrid, observer: str = "cie1931", where: str = "") -> None:
+    """Raise a SpectralError, prefixed by ``where`` (the field or file that gave the grid),
+    unless ``grid`` lies within the observer's data."""
+    lo, hi = observer_range(observer)
+    if grid.start < lo or grid.stop > hi:
+        prefix = f"{where}: " if where else ""
+        raise SpectralError(
+            f"{prefix}the grid {grid} leaves the {observer} observer's data, {lo:g}–{hi:g} "
+            "nm; choose a grid within it"
+        )
+
+
 @lru_cache(maxsize=32)
 def cmfs(grid: WavelengthGrid = DEFAULT_GRID, observer: str = "cie1931") -> NDArray[np.float64]:
     """Colour matching functions x̄, ȳ, z̄ on ``grid``, shape (Nλ, 3), unitless."""
@@ -43,10 +65,7 @@ def cmfs(grid: WavelengthGrid = DEFAULT_GRID, observer: str = "cie1931") -> NDAr
     with quiet():
         data = colour.MSDS_CMFS[OBSERVERS[_check_observer(observer)]]
     wl = data.wavelengths
-    if grid.start < wl[0] or grid.stop > wl[-1]:
-        raise SpectralError(
-            f"observer {observer}: data covers {wl[0]:g}–{wl[-1]:g} nm, the grid is {grid}"
-        )
+    check_grid(grid, observer)
     values = np.stack([np.interp(grid.wavelengths, wl, data.values[:, i]) for i in range(3)], -1)
     values.flags.writeable = False
     return values

@@ -46,7 +46,7 @@ from .camera import Camera, parse_camera
 from .errors import SpectralError, suggest
 from .library import resolve
 from .objects import SceneObject, parse_object
-from .observer import OBSERVER_NAMES, Projection, colour_space, rgb_to_reflectance
+from .observer import OBSERVER_NAMES, Projection, check_grid, colour_space, rgb_to_reflectance
 from .observer import white_spectrum as space_white
 from .spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
 from .validate import Table, boolean, load_toml, numbers, rgb_value
@@ -213,6 +213,12 @@ def scene_from_dict(
     settings = _settings(st)
     if grid is not None:
         settings = replace(settings, grid=grid)
+    try:  # here, not deep in the first projection, so that the message names the field
+        check_grid(settings.grid, settings.observer)
+    except SpectralError as exc:
+        if grid is not None:
+            raise SpectralError(f"{source}: grid override {grid.label}: {exc}") from None
+        raise st.error("grid", str(exc)) from None
     projection = Projection.create(settings.grid, settings.observer, settings.space)
     background, background_rgb = _background(st, settings, projection, base_dir)
     st.finish()
@@ -401,7 +407,9 @@ def _light(t: Table, settings: Settings, projection: Projection, base_dir) -> Li
         # A named spectrum is scaled to Y = intensity; an RGB light's upsampled shape already
         # has the colour (and luminance) of the given RGB, which the RGB model uses as is, so
         # both models scale it by the same intensity.
-        spectrum = shape.scaled(amount / y if rgb is None else amount, Quantity.RELATIVE)
+        factor = amount / y if rgb is None else amount
+        _check_light_peak(t, amount_key, amount, shape, factor)
+        spectrum = shape.scaled(factor, Quantity.RELATIVE)
         light_rgb = rgb * amount if rgb is not None else None
     else:
         total = shape.integrate()
@@ -409,6 +417,9 @@ def _light(t: Table, settings: Settings, projection: Projection, base_dir) -> Li
             raise t.error("spectrum", f"{shape.name!r} has no power on the grid {grid}")
         if amount_key == "power":
             amount = amount / (4 * math.pi)  # isotropic point source: I = Φ / 4π
+        _check_light_peak(
+            t, amount_key, t.data[amount_key] if given else amount, shape, amount / total
+        )
         spectrum = shape.scaled(amount / total, Quantity.ENERGY)
         light_rgb = None
 
@@ -424,11 +435,36 @@ def _light(t: Table, settings: Settings, projection: Projection, base_dir) -> Li
             raise t.error(
                 "attenuation", f"expected [a, b, c] >= 0, not all zero; found {list(att)}"
             )
+        # 1/(a + b r + c r²) at r = 1 scene unit is at most 1/(smallest coefficient).
+        gain = float(spectrum.values.max()) / min(v for v in att if v > 0)
+        if gain > LIGHT_LIMIT:
+            raise t.error(
+                "attenuation",
+                f"{list(att)} scales the light to {gain:.3g} per nm at 1 scene unit, above "
+                f"{LIGHT_LIMIT:g}; expected larger coefficients (or a weaker light)",
+            )
         attenuation = (att[0], att[1], att[2])
     label = t.string("name") if t.has("name") else t.where.rsplit(": ", 1)[-1]
     t.used.add("name")  # optional but known: a typo of it gets a suggestion
     t.finish()
     return Light(kind, spectrum, direction, position, attenuation, light_rgb, label)
+
+
+LIGHT_LIMIT = 1e20
+"""Largest value a light's spectrum may take (per nm, in the flavour's unit), also once
+attenuated at 1 scene unit: beyond it, shaded values overflow the outputs' float32."""
+
+
+def _check_light_peak(t: Table, key: str, amount: float, shape: Spectrum, factor: float) -> None:
+    """Raise, naming ``key``, when ``shape`` × ``factor`` would exceed LIGHT_LIMIT; checked in
+    Python floats, where an overflow is inf rather than a NumPy warning."""
+    peak = float(shape.values.max()) * factor
+    if not peak <= LIGHT_LIMIT:
+        raise t.error(
+            key,
+            f"{amount:g} makes the light's spectrum peak at {peak:.3g} per nm, above "
+            f"{LIGHT_LIMIT:g}; expected a smaller {key}",
+        )
 
 
 def _coefficient(

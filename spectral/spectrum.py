@@ -34,6 +34,12 @@ from .units import energy_to_photons, photons_to_energy
 Extrapolation = Literal["error", "hold", "zero"]
 
 
+MAX_BANDS = 10_000
+"""Most samples a wavelength grid may have (0.03 nm steps over 360–830 nm)."""
+MIN_STEP_NM = 0.01
+"""Smallest grid step, nm."""
+
+
 @dataclass(frozen=True)
 class WavelengthGrid:
     """A uniform wavelength grid; ``start`` and ``stop`` (inclusive) and ``step`` in nm."""
@@ -49,6 +55,14 @@ class WavelengthGrid:
         if self.step <= 0 or self.stop <= self.start or self.start <= 0:
             raise SpectralError(
                 f"wavelength grid {self.label}: expected 0 < start < stop and step > 0 (nm)"
+            )
+        # Bounded before anything is allocated: Nλ values per pixel or vertex follow.
+        bands = (self.stop - self.start) / self.step + 1
+        if self.step < MIN_STEP_NM or bands > MAX_BANDS:
+            count = f"{bands:.0f}" if bands < 1e9 else f"{bands:.3g}"
+            raise SpectralError(
+                f"wavelength grid {self.label}: {count} bands; expected at most {MAX_BANDS} "
+                f"bands and a step of at least {MIN_STEP_NM:g} nm"
             )
         n = (self.stop - self.start) / self.step
         if abs(n - round(n)) > 1e-6:

@@ -15,6 +15,9 @@ from numpy.typing import NDArray
 from .errors import SpectralError, suggest
 from .fileio import SCENE_MAX_BYTES, read_text
 
+COORDINATE_LIMIT = 1e9
+"""Largest |coordinate| or size in a scene or vertex file, in scene units: beyond it,
+squared distances overflow or objects vanish in rounding; no real model is that large."""
 MAX_TOML_NESTING = 100
 """Deepest nesting of arrays and inline tables a TOML file may have (Python's TOML parser
 recurses once per level and would exhaust the stack a few hundred levels down)."""
@@ -84,6 +87,7 @@ class Table:
         default: float | None = None,
         minimum: float | None = None,
         positive: bool = False,
+        maximum: float | None = None,
     ) -> float:
         value = self.raw(key, default)
         if value is None:
@@ -97,6 +101,8 @@ class Table:
             raise self.error(key, f"expected a number > 0, found {value:g}")
         if minimum is not None and value < minimum:
             raise self.error(key, f"expected a number >= {minimum:g}, found {value:g}")
+        if maximum is not None and value > maximum:
+            raise self.error(key, f"expected a number <= {maximum:g}, found {value:g}")
         return value
 
     def string(self, key: str, default: str | None = None, choices: tuple[str, ...] = ()) -> str:
@@ -124,10 +130,13 @@ class Table:
         if not np.all(np.isfinite(vec)):
             raise self.error(key, "expected finite numbers")
         if unit:
-            length = float(np.linalg.norm(vec))
-            if length == 0:
+            vec = unit_rows(vec[None])[0]
+            if not vec.any():
                 raise self.error(key, "a direction must not be the zero vector")
-            vec = vec / length
+        elif np.any(np.abs(vec) > COORDINATE_LIMIT):
+            raise self.error(
+                key, f"expected coordinates within ±{COORDINATE_LIMIT:g}, found {value!r}"
+            )
         return vec
 
     def finish(self) -> None:
@@ -138,6 +147,16 @@ class Table:
                 f"{self.where}: unknown key '{key}'{suggest(key, self.used)}; "
                 f"expected {', '.join(sorted(self.used))}"
             )
+
+
+def unit_rows(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Each row of ``v`` (n, 3) scaled to unit length; rows of zeros stay zero. Rows are
+    first divided by their largest component, so that lengths neither overflow (1e200)
+    nor underflow (1e-200)."""
+    peak = np.max(np.abs(v), axis=1, keepdims=True)
+    scaled = v / np.where(peak > 0, peak, 1.0)
+    length = np.sqrt(np.einsum("ij,ij->i", scaled, scaled))[:, None]
+    return scaled / np.where(length > 0, length, 1.0)
 
 
 def rgb_value(value: Any) -> NDArray[np.float64] | None:

@@ -27,11 +27,9 @@ from .fileio import (
     text_chunks,
 )
 from .spectrum import is_number_text
+from .validate import COORDINATE_LIMIT, unit_rows
 
 TEXT_SUFFIXES = (".txt", ".xyz", ".csv")
-COORDINATE_LIMIT = 1e9
-"""Largest |coordinate| of a vertex, in scene units (beyond it, squared distances and
-attenuation overflow; no real model is that large)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,16 +82,6 @@ def read_vertex_data(path: str | Path) -> VertexData:
     if zero.any():
         raise SpectralError(f"{_where(path, lines, zero)}: zero-length normal")
     return VertexData(positions, normals, faces)
-
-
-def unit_rows(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Each row of ``v`` scaled to unit length; rows of zeros stay zero. Rows are first
-    divided by their largest component, so that lengths neither overflow (1e200) nor
-    underflow (1e-200)."""
-    peak = np.max(np.abs(v), axis=1, keepdims=True)
-    scaled = v / np.where(peak > 0, peak, 1.0)
-    length = np.sqrt(np.einsum("ij,ij->i", scaled, scaled))[:, None]
-    return scaled / np.where(length > 0, length, 1.0)
 
 
 def _where(path: Path, lines: Path | None, mask: NDArray[np.bool_]) -> str:

@@ -372,3 +372,198 @@ def test_ply_errors_name_the_property_and_face(tmp_path):
         match=rf"badface\.ply: face 5: expected at least 3 indices of the {len(ball.vertices)}",
     ):
         read_vertices(tmp_path / "badface.ply")
+
+
+def test_mesh_errors_name_the_file_and_vertex(tmp_path):
+    from spectral.scene import scene_from_dict
+
+    def load(obj_text: bytes, **extra):
+        (tmp_path / "m.obj").write_bytes(obj_text)
+        obj = {"kind": "mesh", "file": "m.obj", "material": "w", **extra}
+        return scene_from_dict({"materials": WHITE, "objects": [obj]}, "s", base_dir=tmp_path)
+
+    triangle = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+    assert load(triangle).objects[0].smooth and not load(triangle, flat=True).objects[0].smooth
+    with pytest.raises(SpectralError, match=r"m\.obj: vertex 1 is \[nan, 0\.0, 0\.0\]"):
+        load(triangle.replace(b"v 1 0 0", b"v nan 0 0"))
+    with pytest.raises(SpectralError, match=r"m\.obj: vertex 2 is \[0\.0, inf, 0\.0\]"):
+        load(triangle.replace(b"v 0 1 0", b"v 0 inf 0"))
+    with pytest.raises(SpectralError) as info:
+        load(bytes(range(1, 256)) * 8)  # garbage: was "No module named 'charset_normalizer'"
+    assert "m.obj:2: not UTF-8 text (byte 0x80)" in str(info.value)  # after b"\n" (10)
+    assert "charset" not in str(info.value)
+    with pytest.raises(SpectralError, match="key 'flat': expected true or false"):
+        load(triangle, flat="yes")
+
+
+WHITE = [{"name": "w", "diffuse": [0.8, 0.8, 0.8], "specular": 0.0}]
+
+
+def ortho_mesh_scene(tmp_path, **mesh):
+    from spectral.scene import scene_from_dict
+
+    return scene_from_dict(
+        {
+            "camera": {"kind": "orthographic", "position": [0, 0, 5], "width": 2.2},
+            "lights": [{"kind": "directional", "spectrum": "cie:D65", "direction": [0.3, 0.4, 1]}],
+            "materials": WHITE,
+            "objects": [{"kind": "mesh", "file": "ball.obj", "material": "w", **mesh}],
+        },
+        "<test>",
+        base_dir=tmp_path,
+    )
+
+
+def test_a_mesh_without_normals_renders_smooth_by_default(tmp_path):
+    trimesh = pytest.importorskip("trimesh")
+    from spectral.camera import Camera  # noqa: F401  (the scene's camera type)
+    from spectral.renderer import render
+
+    ball = trimesh.creation.icosphere(subdivisions=1, radius=1.0)
+    ball.export(tmp_path / "ball.obj", include_normals=False)
+    smooth = ortho_mesh_scene(tmp_path)
+    camera = smooth.camera.with_resolution(64, 64)
+    image = render(smooth, ("rgb",), camera=camera, progress=False)
+    flat = render(ortho_mesh_scene(tmp_path, flat=True), ("rgb",), camera=camera, progress=False)
+    hit = image.object_id >= 0
+    distinct = [len(np.unique(np.round(r.images["rgb"][..., 1][hit], 6))) for r in (image, flat)]
+    # 80 flat facets give at most 80 shades; smooth normals vary across every facet.
+    assert distinct[1] <= 80 < 3 * 80 < distinct[0], distinct
+
+
+# --- grids ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("text", ["400:700:1e-9", "1e-300:1:1e-300", "400:700:0.001"])
+def test_grids_with_too_many_bands_are_refused_before_allocating(text):
+    with pytest.raises(SpectralError, match="expected at most 10000 bands and a step of at least"):
+        WavelengthGrid.parse(text)
+    done = run_cli("spectra", "show", "constant:0.5", "--grid", text)
+    assert done.returncode == 2 and done.stderr.startswith(f"spectral: error: --grid {text}:")
+
+
+def test_a_grid_at_the_band_limit_is_fine():
+    grid = WavelengthGrid(400, 499.99, 0.01)
+    assert grid.count == 10_000 and grid.wavelengths[-1] == pytest.approx(499.99)
+    with pytest.raises(SpectralError, match=r"400:500:0\.01: 10001 bands"):
+        WavelengthGrid(400, 500, 0.01)
+
+
+def test_a_grid_outside_the_observer_names_its_source(tmp_path):
+    from spectral.scene import scene_from_dict
+
+    with pytest.raises(SpectralError, match=r"s\.toml: \[settings\]: key 'grid': the grid 300–900"):
+        scene_from_dict({"settings": {"grid": "300:900:5"}}, "s.toml")
+    with pytest.raises(SpectralError, match=r"s\.toml: grid override 300:900:5: .*360–830 nm"):
+        scene_from_dict({}, "s.toml", grid=WavelengthGrid(300, 900, 5))
+    done = run_cli("render", "colorchecker", "--grid", "300:900:5", "--out", "x.exr", cwd=tmp_path)
+    assert done.returncode == 2
+    assert "--grid 300:900:5: the grid 300–900 nm step 5 nm leaves the cie1931" in done.stderr
+    assert files_in(tmp_path) == []
+
+
+def test_spectral_exr_bands_outside_the_observer_name_the_file(tmp_path):
+    from spectral.compare import load_render
+    from spectral.exr import write_spectral_exr
+
+    wavelengths = np.arange(300.0, 901.0, 50.0)
+    cube = np.ones((4, 6, wavelengths.size), dtype=np.float32)
+    write_spectral_exr(tmp_path / "wide.exr", cube, wavelengths, np.ones((4, 6, 3), np.float32))
+    with pytest.raises(SpectralError, match=r"wide\.exr: spectral bands: the grid 300–900"):
+        load_render(tmp_path / "wide.exr")
+
+
+# --- late errors become load-time errors naming the field ---------------------------------
+
+
+def scene_with(light=None, obj=None, settings=None):
+    from spectral.scene import scene_from_dict
+
+    lights = [light or {"kind": "directional", "direction": [0, 0, 1]}]
+    objects = [obj or {"kind": "sphere", "radius": 1, "material": "w"}]
+    data = {"settings": settings or {}, "lights": lights, "materials": WHITE, "objects": objects}
+    return scene_from_dict(data, "s.toml")
+
+
+@pytest.mark.parametrize(
+    ("light", "key"),
+    [
+        ({"kind": "directional", "direction": [0, 0, 1], "intensity": 1e308}, "intensity"),
+        ({"kind": "point", "position": [0, 0, 3], "attenuation": [1e-300, 0, 0]}, "attenuation"),
+        ({"kind": "point", "position": [0, 0, 3], "attenuation": [0, 0, 1e-30]}, "attenuation"),
+    ],
+)
+def test_overflowing_lights_are_named_at_load(light, key):
+    with pytest.raises(SpectralError, match=rf"\[\[lights\]\] #1: key '{key}': .* above 1e\+20"):
+        scene_with(light)
+
+
+def test_physical_overflow_is_named_too():
+    light = {"kind": "point", "position": [0, 0, 3], "power": 1e300}
+    with pytest.raises(SpectralError, match=r"key 'power': 1e\+300 makes the light's spectrum"):
+        scene_with(light, settings={"shading": "physical"})
+
+
+def test_huge_directions_are_normalised_and_huge_sizes_refused():
+    plane = {"kind": "plane", "normal": [1e200, 1e200, 1e200], "material": "w"}
+    np.testing.assert_allclose(scene_with(obj=plane).objects[0].normal, [3**-0.5] * 3)
+    light = {"kind": "directional", "direction": [0, 1e-200, 0]}
+    np.testing.assert_allclose(scene_with(light).lights[0].direction, [0, 1, 0])
+    cases = [
+        ({"kind": "sphere", "radius": 1, "material": "w", "transform": {"scale": 1e200}}, "scale"),
+        ({"kind": "sphere", "radius": 1e200, "material": "w"}, "radius"),
+        ({"kind": "sphere", "radius": 1, "center": [1e300, 0, 0], "material": "w"}, "center"),
+        (
+            {
+                "kind": "sphere",
+                "radius": 1,
+                "material": "w",
+                "transform": {"translate": [0, 0, 1e99]},
+            },
+            "translate",
+        ),
+    ]
+    for obj, key in cases:
+        with pytest.raises(SpectralError, match=rf"\[\[objects\]\] #1.*key '{key}'"):
+            scene_with(obj=obj)
+
+
+def test_a_scene_in_srgb_renders_linear_exrs_with_a_note(tmp_path):
+    from spectral.exr import read_exr
+
+    scene = """[settings]\nspace = "srgb"\n[camera]\nposition = [0, 0, 5]\nresolution = [16, 12]
+[[lights]]\nkind = "directional"\ndirection = [0, 0, 1]
+[[materials]]\nname = "w"\ndiffuse = 0.5\n[[objects]]\nkind = "sphere"\nradius = 1\nmaterial = "w"
+"""
+    write_text(tmp_path / "s.toml", scene)
+    done = run_cli("render", "s.toml", "--out", "x.exr", "--quiet", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "note: EXRs are linear; writing srgb as srgb-linear" in done.stderr
+    assert read_exr(tmp_path / "x.exr").attributes.get("colourSpace") == "srgb-linear"
+
+
+# --- masks ---------------------------------------------------------------------------------
+
+
+def png_header_only(path, width: int, height: int) -> None:
+    """A PNG that declares width x height (one bit per pixel) and holds no pixel data."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        body = kind + data
+        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body))
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 1, 0, 0, 0, 0)
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IEND", b""))
+
+
+def test_a_decompression_bomb_mask_is_refused_before_decoding(tmp_path):
+    from spectral.compare import read_mask
+
+    png_header_only(tmp_path / "bomb.png", 100_000, 100_000)
+    with pytest.raises(SpectralError, match=r"bomb\.png: cannot read mask image \(Image size"):
+        read_mask(tmp_path / "bomb.png", (48, 64))
+    png_header_only(tmp_path / "big.png", 10_000, 8_000)  # under Pillow's guard, wrong size
+    with pytest.raises(SpectralError, match=r"big\.png: mask is 10000x8000, the renders 64x48"):
+        read_mask(tmp_path / "big.png", (48, 64))
