@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import re
+from dataclasses import dataclass
 from functools import cache
 from importlib import resources
 from pathlib import Path
@@ -293,3 +294,106 @@ def _resolve_family(
 def colorchecker_names() -> tuple[str, ...]:
     """The 24 patch names in order (patch 1 first)."""
     return tuple(_colorchecker_names())
+
+
+# --- a spectrum over its own data's range (not a chosen grid) -----------------------------
+
+STEFAN_BOLTZMANN_W_PER_M2_K4 = (
+    2 * math.pi**5 * BOLTZMANN_J_PER_K**4 / (15 * PLANCK_J_S**3 * SPEED_OF_LIGHT_M_S**2)
+)
+"""Stefan–Boltzmann constant σ = 2π⁵k⁴/(15h³c²), W·m⁻²·K⁻⁴ (from the exact SI constants)."""
+CSV_SEARCH_GRID = WavelengthGrid(100, 10000, 1)
+"""Where a CSV's own samples are looked for (nm), at 1 nm, zero beyond the file's data."""
+LED_TAIL_FWHM = 10.0
+"""An LED's shape is taken over its peak ± this many FWHM (beyond, it is below 1e-30)."""
+ANALYTIC_GRID = WavelengthGrid(360, 830, 1)
+"""Where analytic spectra (blackbody) are tabulated for light-quality metrics, nm."""
+
+
+@dataclass(frozen=True, eq=False)
+class SourceData:
+    """A spectrum over its own data's range: ``spectrum`` on a uniform grid that covers the
+    tabulated data (a CIE table's own samples, a CSV's samples at 1 nm, an LED over its
+    tails, a blackbody over 360–830 nm), in the same unit and scale as :func:`resolve`
+    gives on any grid; ``origin`` says where it comes from.
+
+    ``total`` is its integral over all wavelengths when that is known analytically (a
+    blackbody: σT⁴/π, W·sr⁻¹·m⁻²), else None (the integral is the data's Σ v·Δλ)."""
+
+    spectrum: Spectrum
+    origin: str
+    total: float | None = None
+
+    @property
+    def description(self) -> str:
+        """Where the full-range integral comes from and which range it covers."""
+        if self.total is not None:
+            return f"all wavelengths ({self.origin}: Stefan–Boltzmann σT⁴/π)"
+        return f"{self.spectrum.grid.start:g}–{self.spectrum.grid.stop:g} nm ({self.origin})"
+
+    @property
+    def range_nm(self) -> tuple[float, float] | None:
+        """The wavelengths (nm) the total covers; None for all wavelengths (analytic)."""
+        grid = self.spectrum.grid
+        return None if self.total is not None else (grid.start, grid.stop)
+
+    def integral(self) -> float:
+        """Σ v·Δλ over the data (or the analytic total): the values' unit × nm."""
+        return self.total if self.total is not None else self.spectrum.integrate()
+
+
+def source_data(name: str, base_dir: Path | None = None) -> SourceData | None:
+    """The light ``name`` over its own data's range (see :class:`SourceData`), or None when
+    it has no data beyond a grid of its own: a ``mono:`` line (all of it lies on the grid)
+    or a ``constant:`` (flat everywhere, no range of its own)."""
+    name = name.strip()
+    factor_text, star, rest = name.partition("*")
+    if star and is_number_text(factor_text):
+        inner = source_data(rest, base_dir)
+        if inner is None:
+            return None
+        factor = _number(factor_text.strip(), name, "a scale factor")
+        total = None if inner.total is None else inner.total * factor
+        spectrum = inner.spectrum.scaled(factor)
+        return SourceData(_named(spectrum, name), inner.origin, total)
+    prefix, sep, arg = name.partition(":")
+    key = prefix.lower()
+    if sep and key in ("mono", "constant", "colorchecker"):
+        return None
+    if sep and key == "cie":
+        from ._colour import colour
+
+        known = _illuminants().get(arg.strip().upper())
+        if known is None:
+            resolve(name)  # raises the named error
+            return None
+        sd = colour.SDS_ILLUMINANTS[known]
+        shape = sd.shape
+        grid = WavelengthGrid(shape.start, shape.end, shape.interval)
+        spectrum = resolve(name, grid, "emission")
+        return SourceData(spectrum, "colour-science's table")
+    if sep and key == "blackbody":
+        spectrum = resolve(name, ANALYTIC_GRID, "emission")
+        temperature = _number(arg.strip(), name, "a temperature in kelvin")
+        total = STEFAN_BOLTZMANN_W_PER_M2_K4 * temperature**4 / math.pi
+        return SourceData(spectrum, "Planck's law", total)
+    if sep and key == "led":
+        peak_text, _, fwhm_text = arg.partition(":")
+        peak = _number(peak_text, name, "a peak wavelength in nm")
+        fwhm = _number(fwhm_text, name, "a FWHM in nm") if fwhm_text else LED_DEFAULT_FWHM_NM
+        lo = max(1.0, math.floor(peak - LED_TAIL_FWHM * fwhm))
+        grid = WavelengthGrid(lo, max(lo + 1, math.ceil(peak + LED_TAIL_FWHM * fwhm)), 1)
+        spectrum = resolve(name, grid, "emission")
+        return SourceData(spectrum, f"the Ohno 2005 LED shape to ± {LED_TAIL_FWHM:g} FWHM")
+    # A CSV (a path or a shipped name): its samples at 1 nm, cropped to where they are.
+    wide = resolve(name, CSV_SEARCH_GRID, "emission", base_dir, extrapolate="zero")
+    inside = np.flatnonzero(wide.values > 0)
+    if inside.size == 0:
+        return None
+    first = int(inside[0])
+    last = min(max(int(inside[-1]), first + 1), wide.grid.count - 1)  # two samples at least
+    first = min(first, last - 1)
+    wl = wide.grid.wavelengths
+    grid = WavelengthGrid(float(wl[first]), float(wl[last]), 1)
+    spectrum = Spectrum(grid, wide.values[first : last + 1], wide.quantity, wide.name)
+    return SourceData(spectrum, "the file's non-zero samples, at 1 nm")

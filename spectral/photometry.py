@@ -14,8 +14,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .errors import SpectralError
+from .library import SourceData
 from .observer import photopic_efficiency
-from .spectrum import Quantity, Spectrum
+from .spectrum import Quantity, Spectrum, WavelengthGrid
 from .units import ELEMENTARY_CHARGE_C, K_M_LM_PER_W, photon_energy_j
 
 
@@ -131,3 +132,165 @@ def light_budget(spectrum: Spectrum, power_w: float, band_nm: float = 50.0) -> L
         mean_photon_energy_j=1.0 / unit_photons,
         bands=tuple(bands),
     )
+
+
+# --- beyond the grid: full-range power ----------------------------------------------------
+
+
+@dataclass(frozen=True)
+class FullRange:
+    """A light's power over its own data's range (or all wavelengths), set against the
+    power within the grid."""
+
+    description: str
+    """Which data, over which range, e.g. "Planck's law, all wavelengths (...)"."""
+    range_nm: tuple[float, float] | None
+    """The data's range, nm; None for all wavelengths (an analytic total)."""
+    share_in_grid: float
+    """Power within the grid / full-range power (unitless, 0–1)."""
+
+    def radiant_flux_w(self, grid_power_w: float) -> float:
+        """Full-range radiant flux, W, of a light with ``grid_power_w`` W within the grid."""
+        return grid_power_w / self.share_in_grid
+
+    def as_dict(self, grid_power_w: float) -> dict[str, object]:
+        return {
+            "description": self.description,
+            "range_nm": list(self.range_nm) if self.range_nm else None,
+            "radiant_flux_w": self.radiant_flux_w(grid_power_w),
+            "share_in_grid": self.share_in_grid,
+        }
+
+
+def full_range(spectrum: Spectrum, source: SourceData) -> FullRange:
+    """How much of the light's power lies within ``spectrum``'s grid range: the integral
+    of ``source`` (the same light over its own data) over the grid's range, over its
+    integral over the data's range (or its analytic total). Grid samples beyond the data
+    (where the grid extrapolates) count in both."""
+    on_grid = spectrum.to_energy() if spectrum.quantity is Quantity.PHOTON else spectrum
+    data = source.spectrum
+    data = data.to_energy() if data.quantity is Quantity.PHOTON else data
+    # One common scale for every sum, so that huge values (1e308) do not overflow them.
+    peak = max(float(on_grid.values.max()), float(data.values.max()))
+    if not peak > 0:
+        raise SpectralError(f"spectrum {spectrum.name!r} has no power")
+    wl, values = data.grid.wavelengths, data.values / peak
+    grid = spectrum.grid
+    tol = 1e-9 * max(1.0, grid.stop)
+    # Trapezoids here, not the rectangle rule: a range's share needs its edges exact (the
+    # rectangle rule gives each end half a step more).
+    within = (wl >= grid.start - tol) & (wl <= grid.stop + tol)
+    part = float(np.trapezoid(values[within], wl[within])) if within.sum() > 1 else 0.0
+    whole = source.total / peak if source.total is not None else float(np.trapezoid(values, wl))
+    beyond = (grid.wavelengths < wl[0] - tol) | (grid.wavelengths > wl[-1] + tol)
+    extrapolated = float(np.sum(on_grid.values[beyond] / peak)) * grid.step
+    share = (part + extrapolated) / (whole + extrapolated)
+    return FullRange(source.description, source.range_nm, share)
+
+
+# --- light quality (colour-science) -------------------------------------------------------
+
+DUV_LIMIT = 0.05
+"""CIE 15: a correlated colour temperature has no meaning for chromaticities farther than
+5·10⁻² (CIE 1960 uv) from the Planckian locus; CRI and TM-30 compare with a reference
+illuminant at the CCT, so they are left out there too."""
+CCT_RANGE_K = (1000.0, 100000.0)
+"""The range of Ohno's (2013) method in colour-science, K."""
+
+
+@dataclass(frozen=True)
+class LightQuality:
+    """Light-quality metrics from colour-science; a metric is None where it is undefined,
+    with the reason in ``notes``."""
+
+    source: str
+    """Which data, over which grid, the metrics were computed from."""
+    range_nm: tuple[float, float]
+    cct_k: float | None
+    """Correlated colour temperature, K (Ohno 2013, CIE 1931 2°)."""
+    duv: float | None
+    """Distance from the Planckian locus in CIE 1960 uv (positive above it), unitless."""
+    cri_ra: float | None
+    """CIE 13.3 general colour rendering index Ra (unitless, 100 = the reference)."""
+    cri_r9: float | None
+    """CIE 13.3 special index R9 (saturated red), unitless."""
+    tm30_rf: float | None
+    """ANSI/IES TM-30-18 fidelity index Rf, unitless."""
+    tm30_rg: float | None
+    """ANSI/IES TM-30-18 gamut index Rg, unitless."""
+    notes: dict[str, str]
+
+    def as_dict(self) -> dict[str, object]:
+        data = asdict(self)
+        data["range_nm"] = list(self.range_nm)
+        return data
+
+
+def light_quality(spectrum: Spectrum, origin: str = "") -> LightQuality:
+    """CCT and Duv (Ohno 2013), CIE 13.3 Ra and R9, ANSI/IES TM-30-18 Rf and Rg of the
+    light ``spectrum`` (best given over its own data's range; ``origin`` says where it
+    comes from), all by colour-science, which takes the spectrum to its own ranges: CCT,
+    Duv and CRI to 360–830 nm (end values held beyond the data), TM-30 to 380–780 nm
+    (zeros beyond the data)."""
+    from ._colour import colour, quiet
+
+    data_range = (spectrum.grid.start, spectrum.grid.stop)
+    source = f"{origin} over {spectrum.grid}" if origin else f"{spectrum.grid}"
+    notes: dict[str, str] = {}
+    metrics: dict[str, float | None] = dict.fromkeys(
+        ("cct_k", "duv", "cri_ra", "cri_r9", "tm30_rf", "tm30_rg")
+    )
+
+    def result(reason: str = "") -> LightQuality:
+        """The metrics so far, with ``reason`` for every one still missing."""
+        if reason:
+            notes.update({k: reason for k, v in metrics.items() if v is None})
+        return LightQuality(source, data_range, **metrics, notes=notes)
+
+    if spectrum.quantity is Quantity.PHOTON:
+        spectrum = spectrum.to_energy()
+    peak = float(spectrum.values.max())
+    if not peak > 0:
+        return result("the spectrum has no power")
+    # Only the shape matters: a relative spectrum of peak 1 (no overflow from 1e308 data).
+    spectrum = Spectrum(spectrum.grid, spectrum.values / peak, Quantity.RELATIVE, spectrum.name)
+    if spectrum.grid.step not in (1.0, 5.0):  # colour-science's TM-30 takes 1 or 5 nm
+        grid = spectrum.grid
+        spectrum = spectrum.resample(
+            WavelengthGrid(math.ceil(grid.start), math.floor(grid.stop), 1)
+        )
+    grid = spectrum.grid
+    wl = grid.wavelengths
+    if np.count_nonzero((wl >= 360.0) & (wl <= 830.0)) < 2:  # the CIE observers' range
+        return result(f"the data ({grid.start:g}–{grid.stop:g} nm) lies outside 360–830 nm")
+    with quiet():
+        # Linear interpolation to colour-science's 1 nm grids, as everywhere in the package
+        # (and as its own illuminant tables do; its default, Sprague, overshoots). A new
+        # object: its TM-30 trims a spectrum that starts before 380 nm in place.
+        sd = colour.SpectralDistribution(
+            spectrum.values, wl, name=spectrum.name, interpolator=colour.LinearInterpolator
+        )
+        xyz = colour.sd_to_XYZ(sd)  # CIE 1931 2°, ASTM E308 weights
+        if not xyz[1] > 0:
+            return result("the light has no luminance (no colour)")
+        uv = colour.xy_to_UCS_uv(colour.XYZ_to_xy(xyz))
+        cct, duv = (float(v) for v in colour.temperature.uv_to_CCT(uv, method="Ohno 2013"))
+        metrics["duv"] = duv
+        if abs(duv) > DUV_LIMIT:
+            return result(f"|Duv| = {abs(duv):.3g} > {DUV_LIMIT:g}: not a white light (CIE 15)")
+        if not CCT_RANGE_K[0] <= cct <= CCT_RANGE_K[1]:
+            return result(f"CCT {cct:.4g} K is outside {CCT_RANGE_K[0]:g}–{CCT_RANGE_K[1]:g} K")
+        metrics["cct_k"] = cct
+        try:
+            cri = colour.colour_rendering_index(sd, additional_data=True)
+            metrics["cri_ra"], metrics["cri_r9"] = float(cri.Q_a), float(cri.Q_as[9].Q_a)
+        except (ValueError, ArithmeticError) as exc:
+            notes["cri_ra"] = notes["cri_r9"] = f"colour-science: {exc}"
+        try:
+            tm30 = colour.colour_fidelity_index(
+                sd, additional_data=True, method="ANSI/IES TM-30-18"
+            )
+            metrics["tm30_rf"], metrics["tm30_rg"] = float(tm30.R_f), float(tm30.R_g)
+        except (ValueError, ArithmeticError) as exc:
+            notes["tm30_rf"] = notes["tm30_rg"] = f"colour-science: {exc}"
+    return result()

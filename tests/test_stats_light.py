@@ -305,3 +305,126 @@ def test_demo_headline_is_over_the_patch_spheres(tmp_path):
         and "(left out)" in lines[start + 10]
     )
     assert lines[start + 11].strip().startswith("… 14 more object(s)")
+
+
+# --- §2: `spectral light`: full-range power and light-quality metrics ---------------------
+
+
+def planck_radiance(wavelength_nm, temperature_k):
+    """Planck's law, W·sr⁻¹·m⁻²·nm⁻¹, from scipy's constants (independent of the package)."""
+    from scipy.constants import Boltzmann as k
+    from scipy.constants import c, h
+
+    lam = np.asarray(wavelength_nm) * 1e-9
+    return 2 * h * c**2 / lam**5 / np.expm1(h * c / (lam * k * temperature_k)) * 1e-9
+
+
+def test_blackbody_full_range_is_stefan_boltzmann():
+    from scipy.constants import Stefan_Boltzmann
+    from scipy.integrate import quad
+
+    done = run_cli("light", "blackbody:2856", "--power", "100", "--json")
+    assert done.returncode == 0, done.stderr
+    data = strict_json(done.stdout)
+    full = data["full_range"]
+    total = Stefan_Boltzmann * 2856**4 / np.pi  # W·sr⁻¹·m⁻² over all wavelengths
+    assert quad(planck_radiance, 10, 1e6, args=(2856,), limit=200)[0] == pytest.approx(total, 1e-6)
+    share = quad(planck_radiance, 400, 700, args=(2856,))[0] / total
+    assert share == pytest.approx(0.0653, abs=5e-4)  # a 2856 K lamp: 6.5 % visible
+    assert full["share_in_grid"] == pytest.approx(share, rel=1e-4)
+    assert full["radiant_flux_w"] == pytest.approx(100 / share, rel=1e-4)
+    assert full["range_nm"] is None and "Stefan–Boltzmann" in full["description"]
+
+
+def test_total_power_puts_its_share_in_the_grid():
+    given = strict_json(run_cli("light", "blackbody:2856", "--total-power", "100", "--json").stdout)
+    share = given["full_range"]["share_in_grid"]
+    assert given["radiant_flux_w"] == pytest.approx(100 * share, rel=1e-12)
+    assert given["full_range"]["radiant_flux_w"] == pytest.approx(100, rel=1e-12)
+    per_watt = sp.light_budget(sp.resolve("blackbody:2856"), 1.0)
+    assert given["luminous_flux_lm"] == pytest.approx(100 * share * per_watt.luminous_flux_lm)
+    text = run_cli("light", "blackbody:2856", "--total-power", "100").stdout
+    assert "full range          100 W over all wavelengths" in text
+    both = run_cli("light", "cie:A", "--power", "1", "--total-power", "1")
+    assert both.returncode == 2 and "not allowed with" in both.stderr
+    bad = run_cli("light", "cie:A", "--total-power", "inf")
+    assert bad.returncode == 2 and "--total-power inf" in bad.stderr
+
+
+def test_full_range_of_a_cie_table_is_its_own_data(colour):
+    data = strict_json(run_cli("light", "cie:D65", "--power", "1", "--json").stdout)
+    d65 = colour.SDS_ILLUMINANTS["D65"]
+    wl, v = d65.wavelengths, d65.values
+    inside = (wl >= 400) & (wl <= 700)
+    share = np.trapezoid(v[inside], wl[inside]) / np.trapezoid(v, wl)
+    assert data["full_range"]["range_nm"] == [300.0, 780.0]
+    assert data["full_range"]["share_in_grid"] == pytest.approx(share, rel=1e-12)
+    # A line or a flat spectrum has nothing beyond the grid.
+    for name in ("mono:555", "constant:1"):
+        assert (
+            strict_json(run_cli("light", name, "--power", "1", "--json").stdout)["full_range"]
+            is None
+        )
+
+
+@pytest.mark.parametrize("name", ["cie:F11", "cie:A", "cie:LED-B3"])
+def test_light_quality_is_colour_sciences(colour, name):
+    sd = colour.SDS_ILLUMINANTS[name.removeprefix("cie:").replace("F11", "FL11")]
+    quality = strict_json(run_cli("light", name, "--power", "1", "--json").stdout)["light_quality"]
+    uv = colour.xy_to_UCS_uv(colour.XYZ_to_xy(colour.sd_to_XYZ(sd.copy())))
+    cct, duv = colour.temperature.uv_to_CCT(uv, method="Ohno 2013")
+    cri = colour.colour_rendering_index(sd.copy(), additional_data=True)
+    # A copy: TM-30 trims a test spectrum that starts before 380 nm in place (colour 0.4.7).
+    tm30 = colour.colour_fidelity_index(sd.copy(), additional_data=True, method="ANSI/IES TM-30-18")
+    assert quality["cct_k"] == pytest.approx(cct, abs=0.5)
+    assert quality["duv"] == pytest.approx(duv, abs=2e-5)
+    assert quality["cri_ra"] == pytest.approx(cri.Q_a, abs=1e-6)
+    assert quality["cri_r9"] == pytest.approx(cri.Q_as[9].Q_a, abs=1e-6)
+    assert quality["tm30_rf"] == pytest.approx(tm30.R_f, abs=1e-6)
+    assert quality["tm30_rg"] == pytest.approx(tm30.R_g, abs=1e-6)
+    assert quality["range_nm"] == [float(sd.shape.start), float(sd.shape.end)]
+    assert quality["notes"] == {}
+
+
+def test_light_quality_of_known_lights():
+    def quality(name):
+        return strict_json(run_cli("light", name, "--power", "1", "--json").stdout)["light_quality"]
+
+    planck = quality("blackbody:2856")  # the reference illuminant itself
+    assert planck["cct_k"] == pytest.approx(2856, abs=1)
+    assert abs(planck["duv"]) < 1e-4
+    for key in ("cri_ra", "cri_r9", "tm30_rf", "tm30_rg"):
+        assert planck[key] == pytest.approx(100, abs=0.01)
+    f11 = quality("cie:F11")  # a triphosphor lamp: good Ra, poor R9 (CIE 15 tables)
+    assert f11["cct_k"] == pytest.approx(4000, abs=5)
+    assert f11["cri_ra"] == pytest.approx(83, abs=0.5) and f11["cri_r9"] < 30
+
+
+@pytest.mark.parametrize(
+    ("name", "reason"),
+    [
+        ("mono:555", "not a white light"),
+        ("led:450", "not a white light"),
+        # Deep red lies near the Planckian locus's end, but below 1000 K.
+        ("mono:610", "CCT 909.5 K is outside 1000–100000 K"),
+    ],
+)
+def test_coloured_lights_have_no_cct_or_rendering_index(name, reason):
+    done = run_cli("light", name, "--power", "1", "--json")
+    assert done.returncode == 0, done.stderr
+    quality = strict_json(done.stdout)["light_quality"]
+    assert (abs(quality["duv"]) > 0.05) == (reason == "not a white light")
+    for key in ("cct_k", "cri_ra", "cri_r9", "tm30_rf", "tm30_rg"):
+        assert quality[key] is None and reason in quality["notes"][key]
+    text = run_cli("light", name, "--power", "1").stdout
+    assert "CIE 13.3 Ra, CIE 13.3 R9, TM-30-18 Rf, TM-30-18 Rg: undefined" in text
+
+
+def test_an_amber_line_near_the_locus_renders_colours_badly():
+    """A 590 nm line (as a low-pressure sodium lamp) sits near the Planckian locus, so its
+    CCT and indices are defined, and Ra is negative, as quoted for sodium lamps (≈ −44)."""
+    quality = strict_json(run_cli("light", "mono:590", "--power", "1", "--json").stdout)
+    quality = quality["light_quality"]
+    assert 1500 < quality["cct_k"] < 2000 and abs(quality["duv"]) < 0.05
+    assert -60 < quality["cri_ra"] < -30 and quality["cri_r9"] < -300
+    assert quality["tm30_rf"] < 5
