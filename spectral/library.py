@@ -172,11 +172,8 @@ def resolve(
 def _resolve(
     name: str, grid: WavelengthGrid, role: Role, base_dir: Path | None, extrapolate: Extrapolation
 ) -> Spectrum:
-    # A scale factor on either side: 0.3*gold or gold*0.3.
-    factor_text, star, rest = name.partition("*")
-    if not (star and is_number_text(factor_text)):
-        rest, star, factor_text = name.rpartition("*")
-    if star and is_number_text(factor_text):
+    factor_text, rest = split_factor(name)
+    if factor_text:
         factor = _number(factor_text.strip(), name, "a scale factor")
         if factor < 0:
             raise SpectralError(f"spectrum {name!r}: a scale factor must not be negative")
@@ -208,6 +205,15 @@ def _resolve(
     raise SpectralError(
         f"unknown spectrum {name!r}{hint}; see 'spectral spectra list' for the names"
     )
+
+
+def split_factor(name: str) -> tuple[str, str]:
+    """A scale factor on either side, ``0.3*gold`` or ``gold*0.3``: (``"0.3"``, ``"gold"``);
+    ``("", name)`` without one."""
+    factor_text, star, rest = name.partition("*")
+    if not (star and is_number_text(factor_text)):
+        rest, star, factor_text = name.rpartition("*")
+    return (factor_text, rest) if star and is_number_text(factor_text) else ("", name)
 
 
 def _named(spectrum: Spectrum, name: str) -> Spectrum:
@@ -347,9 +353,9 @@ def source_data(name: str, base_dir: Path | None = None) -> SourceData | None:
     it has no data beyond a grid of its own: a ``mono:`` line (all of it lies on the grid)
     or a ``constant:`` (flat everywhere, no range of its own)."""
     name = name.strip()
-    factor_text, star, rest = name.partition("*")
-    if star and is_number_text(factor_text):
-        inner = source_data(rest, base_dir)
+    factor_text, rest = split_factor(name)
+    if factor_text:
+        inner = source_data(rest.strip(), base_dir)
         if inner is None:
             return None
         factor = _number(factor_text.strip(), name, "a scale factor")

@@ -428,3 +428,15 @@ def test_an_amber_line_near_the_locus_renders_colours_badly():
     assert 1500 < quality["cct_k"] < 2000 and abs(quality["duv"]) < 0.05
     assert -60 < quality["cri_ra"] < -30 and quality["cri_r9"] < -300
     assert quality["tm30_rf"] < 5
+
+
+def test_a_scale_factor_changes_neither_the_share_nor_the_quality():
+    plain, *scaled = (
+        strict_json(run_cli("light", name, "--power", "1", "--json").stdout)
+        for name in ("cie:A", "3*cie:A", "cie:A*0.5")
+    )
+    for other in scaled:
+        assert other["full_range"]["share_in_grid"] == pytest.approx(
+            plain["full_range"]["share_in_grid"], rel=1e-12
+        )
+        assert other["light_quality"]["cri_ra"] == pytest.approx(plain["light_quality"]["cri_ra"])
