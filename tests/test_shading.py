@@ -377,27 +377,24 @@ def test_white_light_gives_the_same_colour_in_both_models(grid, space, tmp_path)
     np.testing.assert_allclose(spectral, rgb, rtol=1e-10, atol=1e-14)
 
 
-def test_models_differ_under_a_and_f11_for_saturated_patches(capsys):
+def test_models_differ_under_a_and_f11_for_saturated_patches():
     names = colorchecker_names()
     saturated = [12, 13, 14, 15, 16, 17]  # blue, green, red, yellow, magenta, cyan
     neutral = [18, 19, 20, 21, 22, 23]
     pts = SurfacePoints(np.zeros((24, 3)), np.tile([0.0, 0.0, 1.0], (24, 1)), np.arange(24))
-    lines = []
     for illuminant in ("cie:D65", "cie:A", "cie:F11"):
         scene = colorchecker_scene(illuminant)
         de = delta_e(shade(pts, scene, "spectral"), shade(pts, scene, "rgb"))
-        lines.append(
-            f"{illuminant:8} ΔE00 spectral vs RGB: mean {de.mean():.2f}, saturated "
-            + ", ".join(f"{names[k]} {de[k]:.2f}" for k in saturated)
+        # The figures, in the message of a failure (not printed into the test run).
+        line = f"{illuminant:8} ΔE00 spectral vs RGB: mean {de.mean():.2f}, saturated " + ", ".join(
+            f"{names[k]} {de[k]:.2f}" for k in saturated
         )
         if illuminant == "cie:D65":
-            assert de.max() < 1e-6
+            assert de.max() < 1e-6, line
             continue
-        assert de[saturated].min() > 2.0, illuminant
-        assert de[saturated].mean() > 4.0, illuminant
-        assert de[neutral].max() < 0.5, illuminant  # near-flat reflectances barely differ
-    with capsys.disabled():
-        print("\n" + "\n".join(lines))
+        assert de[saturated].min() > 2.0, line
+        assert de[saturated].mean() > 4.0, line
+        assert de[neutral].max() < 0.5, line  # near-flat reflectances barely differ
 
 
 def test_user_rgb_material_is_upsampled_consistently():
