@@ -225,9 +225,12 @@ def auto_exposure(
 
 
 def _expose(values: NDArray[np.float64], exposure_ev: float) -> NDArray[np.float64]:
-    """``values`` × 2**``exposure_ev``, for any finite EV without overflow: each pixel is
-    shifted by a power of two clamped to [2**-1100, 2**64] times its largest channel
-    (exact, bit for bit equal to the plain product wherever that does not overflow)."""
+    """``values`` (finite, |v| <= 1e30) × 2**``exposure_ev``, for any finite EV without
+    overflow: beyond ±512 EV each pixel is shifted by a power of two clamped to
+    [2**-1100, 2**64] times its largest channel (bit for bit the plain product wherever
+    that does not overflow)."""
+    if abs(exposure_ev) <= 512:  # |v| <= 1e30 < 2**100: the product stays below 2**612
+        return values * 2.0**exposure_ev
     whole = math.floor(min(max(exposure_ev, -4096.0), 4096.0))
     fraction = 2.0 ** (exposure_ev - whole) if abs(exposure_ev) < 4096 else 1.0
     _, peak = np.frexp(np.max(np.abs(values), axis=-1, keepdims=True))
@@ -256,31 +259,31 @@ def display_linear(
     if adaptation is not None:
         matrix = srgb_linear.matrix_from_xyz @ adaptation.matrix @ space.matrix_to_xyz
     elif np.allclose(matrix, np.eye(3), rtol=0, atol=1e-12):
-        matrix = np.eye(3)  # the same space: no round-off from the matrix round trip
+        matrix = None  # the same space: no round-off from the matrix round trip
     # Non-finite values would spread to the other channels through the matrix (inf · 0):
     # NaN shows as 0, ±inf as a value far beyond the range.
     values = np.nan_to_num(values.astype(np.float64), nan=0.0, posinf=1e30, neginf=-1e30)
-    rgb = _expose(values, exposure_ev) @ matrix.T
+    rgb = _expose(values, exposure_ev)
+    if matrix is not None:
+        rgb = rgb @ matrix.T
     luma = srgb_linear.matrix_to_xyz[1]
     y = rgb @ luma
     # Out of gamut (a channel < 0): mix with the grey of the same luminance, just enough
     # to bring the lowest channel to 0 (keeps Y and the dominant wavelength); Y <= 0 is black.
-    lowest = rgb.min(axis=-1)
-    outside = lowest < 0
+    outside = rgb.min(axis=-1) < 0
     if outside.any():
-        grey = np.maximum(y, 0.0) / luma.sum()  # (g, g, g) has luminance Y
-        with np.errstate(divide="ignore", invalid="ignore"):
-            mix = np.where(grey > 0, grey / (grey - lowest), 0.0)
-        mixed = grey[..., None] + mix[..., None] * (rgb - grey[..., None])
-        rgb = np.where(outside[..., None], mixed, rgb)
-        y = np.maximum(y, 0.0)
+        colours, level = rgb[outside], np.maximum(y[outside], 0.0)
+        grey = level / luma.sum()  # (g, g, g) has luminance Y
+        lowest = colours.min(axis=-1)
+        mix = np.divide(grey, grey - lowest, out=np.zeros_like(grey), where=grey > 0)
+        rgb[outside] = grey[:, None] + mix[:, None] * (colours - grey[:, None])
+        y[outside] = level
     if tone == "reinhard":
-        rgb = rgb / (1.0 + np.maximum(y, 0.0))[..., None]
+        rgb /= (1.0 + np.maximum(y, 0.0))[..., None]
     # Over range: divide by the largest channel (keeps the hue; per-channel clipping
     # would turn a bright blue magenta or white).
-    peak = rgb.max(axis=-1, keepdims=True)
-    rgb = np.where(peak > 1.0, rgb / np.where(peak > 1.0, peak, 1.0), rgb)
-    return np.clip(rgb, 0.0, 1.0)
+    rgb /= np.maximum(rgb.max(axis=-1, keepdims=True), 1.0)
+    return np.clip(rgb, 0.0, 1.0, out=rgb)
 
 
 def to_display_srgb(
