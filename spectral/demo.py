@@ -203,8 +203,13 @@ def image_demo(
         print(line)
     for line in notes:
         print(line)
-    if not saved.display.auto:
-        print(f"previews: {saved.display.describe()}")
+    shown = saved.display
+    exposure = "auto exposure" if shown.auto else f"exposure {shown.exposure_ev:+.2f} EV"
+    look = shown.look()
+    if display is not None and display.adapt_to == "scene":
+        cat = shown.adaptation
+        look = f"tone {shown.tone}, each adapted from its light to {cat.target} ({cat.transform})"
+    print(f"previews: {exposure}, {look} (titles say which)")
     print(
         f"images written to {out_dir}/: *.spectral-model.exr and *.rgb-model.exr (RGB image "
         "of each model), *.spectrum.exr (spectral radiance per wavelength), *.png (comparison), "

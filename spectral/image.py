@@ -161,14 +161,14 @@ def preview_notes(result: RenderResult, display: Display | None = None) -> list[
                 f"note: light {light.label} ({light.spectrum.name}) is far outside the "
                 f"{space.name} gamut: linear RGB {np.array2string(colour, precision=3)}"
             )
-    for model, image in result.images.items():
-        share = float(np.mean(far_outside_gamut(image, space)))
-        if share > 0:
-            notes.append(
-                f"note: {share:.1%} of the {model} model's pixels are far outside the "
-                f"{space.name} gamut (a channel below −5 % of the luminance); previews "
-                "mix them with grey of their luminance, EXRs keep them"
-            )
+    shares = {m: float(np.mean(far_outside_gamut(im, space))) for m, im in result.images.items()}
+    if any(shares.values()):
+        which = ", ".join(f"{share:.1%} ({model} model)" for model, share in shares.items())
+        notes.append(
+            f"note: pixels far outside the {space.name} gamut (a channel below −5 % of the "
+            f"luminance): {which}; previews mix them with grey of their luminance, EXRs "
+            "keep them"
+        )
     if display is not None and not display.auto:
         hit = result.object_id >= 0
         image = result.images.get("spectral", next(iter(result.images.values())))

@@ -149,8 +149,12 @@ class Display:
     def describe(self) -> str:
         """One line for figure titles and command output."""
         exposure = f"exposure {self.exposure_ev:+.2f} EV" + (" (auto)" if self.auto else "")
+        return f"{exposure}, {self.look()}"
+
+    def look(self) -> str:
+        """The tone curve and adaptation, e.g. "tone clip, no adaptation"."""
         adapted = self.adaptation.label if self.adaptation else "no adaptation"
-        return f"{exposure}, tone {self.tone}, {adapted}"
+        return f"tone {self.tone}, {adapted}"
 
     def auto_line(self) -> str:
         return f"auto exposure {self.exposure_ev:+.2f} EV: {self.auto}" if self.auto else ""

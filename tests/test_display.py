@@ -334,7 +334,10 @@ def test_render_says_when_a_light_is_far_outside_the_gamut(tmp_path):
     led = scene_file(tmp_path, light="led:450")
     done = ok(run_cli("render", led, "--out", "a.exr", cwd=tmp_path))
     assert "light [[lights]] #1 (led:450) is far outside the srgb-linear gamut" in done.stdout
-    assert "of the spectral model's pixels are far outside" in done.stdout
+    assert (
+        "pixels far outside the srgb-linear gamut" in done.stdout
+        and "(spectral model)" in done.stdout
+    )
     done = ok(run_cli("render", scene_file(tmp_path), "--out", "b.exr", cwd=tmp_path))
     assert "far outside" not in done.stdout
 
