@@ -5,7 +5,7 @@ alone, the spectral model's exact fast path alone at 5 nm and at 1 nm, and its p
 reference path at 5 nm; their ratios; and the peak memory (RSS) of a 3840x2160, 1 nm spectral
 render without a spectral EXR (``keep_spectra=False``), each in a child process.
 
-Floors (issue 3): fast spectral <= 1.3 x the RGB model's time per frame (at 5 nm and at 1 nm);
+Floors: fast spectral <= 1.3 x the RGB model's time per frame (at 5 nm and at 1 nm);
 peak RSS of the 4K, 1 nm render < 2 GB.
 
 Timing: every configuration is rendered once at a tiny resolution first (imports, observer
@@ -229,7 +229,7 @@ def main() -> int:
         print(f"RUSAGE_CHILDREN ru_maxrss over every child: {mb(overall_kib)}")
 
     print()
-    print("Floors (issue 3)")
+    print("Floors")
     worst5 = max(r["fast5"] / r["rgb"] for r in frames.values())
     worst1 = max(r["fast1"] / r["rgb"] for r in frames.values())
     for label, worst in (("5 nm", worst5), ("1 nm", worst1)):

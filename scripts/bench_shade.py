@@ -6,7 +6,7 @@ Uses only the public API (SurfacePoints, geometric_factors, shade). The geometri
 not depend on the model, so they are timed once per grid and reported separately; each
 model's time is reported without them ("shade") and with them ("total").
 
-Floors (issue 2): fast spectral <= 1.5 x the RGB model; the whole command < 10 s.
+Floors: fast spectral <= 1.5 x the RGB model; the whole command < 10 s.
 
     .venv/bin/python scripts/bench_shade.py [--vertices N] [--repeat R] [--keep DIR]
 """

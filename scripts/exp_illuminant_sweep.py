@@ -1,4 +1,4 @@
-"""Experiment 1 (issue 4): the 24 ColorChecker patches under seven illuminants.
+"""Experiment 1: the 24 ColorChecker patches under seven illuminants.
 
 For each patch and illuminant, a diffuse patch lit head-on (n·l = 1, classic Phong, light
 luminance Y = 1, linear sRGB) is shaded with the spectral model (multiply per wavelength,

@@ -1,4 +1,4 @@
-"""Experiment 5 (issue 4): metal versus plastic, spectral and RGB, under D65 and A.
+"""Experiment 5: metal versus plastic, spectral and RGB, under D65 and A.
 
 The same sphere with a gold and a copper body colour (diffuse 0.35 × the metal's
 normal-incidence reflectance), each as a plastic (neutral specular: ks = 0.8 at every

@@ -1,4 +1,4 @@
-"""Experiment 2 (issue 4): a metameric pair that matches under D65 and not under A or F11.
+"""Experiment 2: a metameric pair that matches under D65 and not under A or F11.
 
 Construction: R2 = R1 + s·b, where R1 is a ColorChecker reflectance and b is a metameric
 black under D65, a smooth Gaussian bump projected onto the null space of the 3 × Nλ matrix

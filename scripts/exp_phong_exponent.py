@@ -1,4 +1,4 @@
-"""Experiment 4 (issue 4): the Phong exponent sweep p = 0, 1, 2, 10, 25, 100 on a sphere.
+"""Experiment 4: the Phong exponent sweep p = 0, 1, 2, 10, 25, 100 on a sphere.
 
 One plastic sphere (ColorChecker orange body, neutral specular ks = 0.5), one directional
 CIE F11 light of luminance 1 (and a dim F11 ambient light, 0.05, to show the silhouette),

@@ -1,4 +1,4 @@
-"""Experiment 6 (issue 4): photon budget of the shipped lights, and photons per camera pixel.
+"""Experiment 6: photon budget of the shipped lights, and photons per camera pixel.
 
 Part 1: for each light at 1 W (over 400–700 nm): photon flux, luminous flux and mean photon
 energy (``spectral.light_budget``).

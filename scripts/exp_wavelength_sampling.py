@@ -1,4 +1,4 @@
-"""Experiment 3 (issue 4): how fine must the wavelength grid be?
+"""Experiment 3: how fine must the wavelength grid be?
 
 The ColorChecker example scene (24 plastic spheres on a grey floor, classic Phong with
 shadows, linear sRGB) is rendered under CIE F11 (spiky: three narrow emission lines, so

@@ -1,4 +1,4 @@
-"""Shared helpers for the experiment scripts in scripts/ (issue 4 §2).
+"""Shared helpers for the experiment scripts in scripts/.
 
 Every experiment is one command with the same options, writes its numbers as JSON and CSV
 and its figures as PNG into one output folder, atomically (a failed run never leaves a

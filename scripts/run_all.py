@@ -1,4 +1,4 @@
-"""Run the experiment suite of issue 4 with a progress bar and an overall summary.
+"""Run the experiment suite with a progress bar and an overall summary.
 
     .venv/bin/python scripts/run_all.py [--out DIR] [--small] [--workers N]
         [--scheduler ADDRESS] [--only NAME[,NAME...]] [--quiet]

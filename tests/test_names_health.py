@@ -97,6 +97,18 @@ def test_every_option_has_help_and_no_help_names_an_issue():
         assert not re.search(r"\bissues?\b|#\d", text, re.IGNORECASE), f"spectral {name}"
 
 
+def test_no_script_or_module_names_an_internal_issue_number():
+    """The experiment and benchmark scripts take their --help text from their docstrings;
+    neither those nor the package's texts point at the project's issue tracker."""
+    from conftest import REPO
+
+    sources = [*(REPO / "scripts").glob("*.py"), *(REPO / "spectral").rglob("*.py")]
+    assert len(sources) > 20
+    for path in sources:
+        text = path.read_text(encoding="utf-8")
+        assert not re.search(r"\bissues? \d", text, re.IGNORECASE), path.name
+
+
 def test_spectra_list_shows_the_documented_cie_names():
     done = run_cli("spectra", "list")
     names = done.stdout.split()
