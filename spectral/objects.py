@@ -183,7 +183,7 @@ class Mesh(SceneObject):
         if len(o) == 0:
             return t, triangle
         tri, ray, loc = self.intersector.intersects_id(
-            o + t_min * d, d, multiple_hits=False, return_locations=True
+            o + np.reshape(t_min, (-1, 1)) * d, d, multiple_hits=False, return_locations=True
         )
         t[ray] = np.einsum("ij,ij->i", loc - o[ray], d[ray]) / np.einsum("ij,ij->i", d[ray], d[ray])
         triangle[ray] = tri

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from .camera import Camera
 from .errors import SpectralError
 from .observer import ColourSpace, Projection
+from .rays import ray_engine
 from .scene import Scene
 from .shading import (
     Model,
@@ -67,23 +68,15 @@ def scene_epsilon(scene: Scene, camera: Camera) -> float:
 
 
 def trace(scene: Scene, origins, directions, eps: float) -> Hits:
-    """Nearest hit of every ray among the scene's objects."""
+    """Nearest hit of every ray beyond ``eps`` among the scene's objects (through the
+    scene's ray engine, :func:`spectral.rays.ray_engine`)."""
     n = len(origins)
-    best_t = np.full(n, np.inf)
-    best = np.full(n, -1, dtype=np.intp)
-    aux = []
-    for k, obj in enumerate(scene.objects):
-        t, extra = obj.intersect(origins, directions, eps)
-        closer = t < best_t
-        best_t = np.where(closer, t, best_t)
-        best[closer] = k
-        aux.append(extra)
+    best, best_t, prim = ray_engine(scene).intersect(origins, directions, eps, np.inf)
     normal = np.zeros((n, 3))
     for k, obj in enumerate(scene.objects):
         rows = best == k
         if rows.any():
-            extra = None if aux[k] is None else aux[k][rows]
-            normal[rows] = obj.normals(origins[rows], directions[rows], best_t[rows], extra)
+            normal[rows] = obj.normals(origins[rows], directions[rows], best_t[rows], prim[rows])
     # Two-sided surfaces: shade the side the ray sees.
     facing = np.einsum("ij,ij->i", normal, directions) > 0
     normal[facing] *= -1.0
@@ -92,21 +85,7 @@ def trace(scene: Scene, origins, directions, eps: float) -> Hits:
 
 def occluded(scene: Scene, origins, directions, t_max) -> NDArray[np.bool_]:
     """True where a ray o + t·d meets any object with 0 < t < t_max."""
-    blocked = np.zeros(len(origins), dtype=bool)
-    # The rays not yet blocked, compacted only when an object blocks some (gathering every
-    # ray's origin and direction again for every object cost as much as the intersections).
-    todo = np.arange(len(origins))
-    o, d, t_max_todo = origins, directions, t_max
-    for obj in scene.objects:
-        if not len(todo):
-            break
-        t, _ = obj.intersect(o, d, 0.0)
-        hit = t < t_max_todo
-        if hit.any():
-            blocked[todo[hit]] = True
-            keep = ~hit
-            todo, o, d, t_max_todo = todo[keep], o[keep], d[keep], t_max_todo[keep]
-    return blocked
+    return ray_engine(scene).occluded(origins, directions, 0.0, t_max)
 
 
 def visibility(scene: Scene, position, normal, eps: float) -> NDArray[np.bool_]:

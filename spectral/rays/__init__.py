@@ -1,0 +1,19 @@
+"""Rays against a scene's shapes: the compiled BVH engine and its numpy reference.
+
+``ray_engine(scene)`` is the scene's engine (built once, kept while the scene lives);
+``engine.intersect(origins, directions, t_min, t_max)`` gives each ray's nearest hit
+(object index, t, primitive index) and ``engine.occluded(...)`` whether anything lies in
+the ray's interval. ``SPECTRAL_RAY_ENGINE=numpy`` selects the numpy loop over objects.
+"""
+
+from .engine import ENGINE_VARIABLE, RayEngine, build_engine, engine_name, ray_engine
+from .oracle import NumpyEngine
+
+__all__ = [
+    "ENGINE_VARIABLE",
+    "NumpyEngine",
+    "RayEngine",
+    "build_engine",
+    "engine_name",
+    "ray_engine",
+]

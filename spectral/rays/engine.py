@@ -1,0 +1,314 @@
+"""The ray engine: one BVH over every shape of a scene, traversed by compiled kernels.
+
+``RayEngine(objects)`` is built once per scene: analytic shapes (spheres, rectangles, boxes,
+each through its object→world transform) are one primitive each, bounded by their
+transformed local box's corners; every non-degenerate triangle of a mesh is one primitive;
+planes are unbounded, so they stay outside the BVH in a short list tested against every
+ray. ``intersect`` gives each ray's nearest hit, ``occluded`` whether any hit lies in the
+ray's interval (shadow rays). Normals are not the engine's business: the objects compute
+them (:meth:`spectral.objects.SceneObject.normals`, a mesh from the triangle index).
+
+``ray_engine(scene)`` picks the implementation: the compiled engine (numba), or the numpy
+loop over objects (:class:`spectral.rays.oracle.NumpyEngine`, today's reference) when the
+environment variable ``SPECTRAL_RAY_ENGINE=numpy`` is set or numba is not installed.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import weakref
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import SpectralError
+from ..objects import Box, Mesh, Plane, Rectangle, SceneObject, Sphere
+
+ENGINE_VARIABLE = "SPECTRAL_RAY_ENGINE"
+ENGINE_NAMES = ("numba", "numpy")
+BOUND_PAD = 1e-7
+"""Primitive boxes grow by this fraction of the scene's size (at least 1 world unit), so
+rounding in the box test never rejects a ray the exact primitive test accepts."""
+DEGENERATE_SINE = 1e-12
+"""Triangles whose edges e1, e2 have |e1 × e2| ≤ this · |e1| |e2| (zero area) are dropped."""
+
+MIN_CHUNK = 4096  # rays per task: below this, the hand-off costs more than it saves
+
+
+def threads() -> int:
+    """Threads the kernels run on: ``NUMBA_NUM_THREADS`` (numba's setting; default, one
+    per core)."""
+    from numba import config
+
+    return max(1, int(config.NUMBA_NUM_THREADS))
+
+
+_pool: tuple[int, int, ThreadPoolExecutor] | None = None
+_pool_lock = threading.Lock()
+
+
+def _executor(count: int) -> ThreadPoolExecutor:
+    """A thread pool of ``count`` threads for this process (a forked child makes its own:
+    the parent's threads do not exist there)."""
+    global _pool
+    with _pool_lock:
+        if _pool is None or _pool[0] != os.getpid() or _pool[1] != count:
+            _pool = (os.getpid(), count, ThreadPoolExecutor(count, "spectral-rays"))
+        return _pool[2]
+
+
+def run_chunks(kernel, n: int, arrays: tuple, tables: tuple, outputs: tuple) -> None:
+    """``kernel(*arrays, *tables, *outputs)`` over the n rays, in contiguous chunks spread
+    over :func:`threads` threads. The kernels release the GIL (``nogil``), so the chunks
+    run on every core; per-ray arrays are sliced, the scene's tables are shared."""
+    count = min(threads(), max(1, n // MIN_CHUNK))
+    if count == 1:
+        kernel(*arrays, *tables, *outputs)
+        return
+    # A few chunks per thread, so a thread that drew cheap rays (sky) takes another.
+    pieces = min(4 * count, max(1, n // MIN_CHUNK))
+    bounds = np.linspace(0, n, pieces + 1).astype(np.int64)
+
+    def one(i: int) -> None:
+        s, e = bounds[i], bounds[i + 1]
+        # per-ray arrays are sliced; a t_min or t_max of one value serves every chunk
+        mine = (a[s:e] if len(a) == n else a for a in arrays)
+        kernel(*mine, *tables, *(a[s:e] for a in outputs))
+
+    for future in [_executor(count).submit(one, i) for i in range(pieces)]:
+        future.result()
+
+
+class Engine(Protocol):
+    """What the renderer asks of a ray engine (world units throughout)."""
+
+    def intersect(
+        self, origins: ArrayLike, directions: ArrayLike, t_min: ArrayLike, t_max: ArrayLike
+    ) -> tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.intp]]: ...
+
+    def occluded(
+        self, origins: ArrayLike, directions: ArrayLike, t_min: ArrayLike, t_max: ArrayLike
+    ) -> NDArray[np.bool_]: ...
+
+
+def triangle_table(mesh: Mesh) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """A mesh's triangles as rows (v0, e1 = v1 − v0, e2 = v2 − v0), (T, 9), world units;
+    and which of them have an area (degenerate ones can never be hit)."""
+    corners = np.asarray(mesh.mesh.triangles, dtype=np.float64)
+    v0 = corners[:, 0]
+    e1 = corners[:, 1] - v0
+    e2 = corners[:, 2] - v0
+    cross = np.linalg.norm(np.cross(e1, e2), axis=1)
+    valid = cross > DEGENERATE_SINE * np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+    return np.ascontiguousarray(np.hstack([v0, e1, e2])), valid
+
+
+def ray_batch(
+    origins: ArrayLike, directions: ArrayLike, t_min: ArrayLike, t_max: ArrayLike
+) -> tuple[NDArray[np.float64], ...]:
+    """Origins and directions as C-contiguous float64 (n, 3), and t_min, t_max (numbers or
+    per-ray arrays) as float64 of length n, or 1 for one value for all — the one layout the
+    compiled kernels take."""
+    o = np.ascontiguousarray(origins, dtype=np.float64)
+    d = np.ascontiguousarray(directions, dtype=np.float64)
+    if o.ndim != 2 or o.shape[1] != 3 or d.shape != o.shape:
+        raise SpectralError(
+            f"rays: expected origins and directions of shape (n, 3) alike, found "
+            f"{o.shape} and {d.shape}"
+        )
+    n = len(o)
+
+    def interval_end(value: ArrayLike, name: str) -> NDArray[np.float64]:
+        t = np.ascontiguousarray(value, dtype=np.float64).reshape(-1)
+        if len(t) not in (1, n):
+            raise SpectralError(f"rays: {name} holds {len(t)} values for {n} rays")
+        return t
+
+    return o, d, interval_end(t_min, "t_min"), interval_end(t_max, "t_max")
+
+
+def _local_corners(obj: SceneObject) -> NDArray[np.float64]:
+    """Corners of a box around an analytic shape in its own frame, (m, 3)."""
+    if isinstance(obj, Sphere):
+        lo, hi = obj.center - obj.radius, obj.center + obj.radius
+    elif isinstance(obj, Box):
+        lo, hi = obj.lo, obj.hi
+    else:  # a rectangle: its four corners
+        hu, hv = obj.half_size
+        return np.array(
+            [obj.point + a * hu * obj.u + b * hv * obj.v for a in (-1, 1) for b in (-1, 1)]
+        )
+    return np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+
+
+class RayEngine:
+    """The compiled engine over ``objects`` (a scene's, in order: object k of the results
+    is ``objects[k]``)."""
+
+    name = "numba"
+
+    def __init__(self, objects: Sequence[SceneObject]) -> None:
+        from . import kernels as K
+
+        self._k = K
+        self.objects = tuple(objects)
+        n_obj = len(self.objects)
+        self.kinds = np.zeros(n_obj, dtype=np.int32)
+        self.shapes = np.zeros((n_obj, K.SHAPE_WIDTH))
+        planes = []
+        lo_parts, hi_parts, obj_parts, id_parts, tri_parts = [], [], [], [], []
+        for k, obj in enumerate(self.objects):
+            if isinstance(obj, Mesh):
+                self.kinds[k] = K.MESH
+                tri, valid = triangle_table(obj)
+                ids = np.flatnonzero(valid)
+                corners = np.asarray(obj.mesh.triangles, dtype=np.float64)[ids]
+                lo_parts.append(corners.min(axis=1))
+                hi_parts.append(corners.max(axis=1))
+                obj_parts.append(np.full(len(ids), k, dtype=np.int32))
+                id_parts.append(ids.astype(np.int32))
+                tri_parts.append(tri[ids])
+                continue
+            self.kinds[k] = self._shape_row(obj, self.shapes[k])
+            if isinstance(obj, Plane) and not isinstance(obj, Rectangle):
+                planes.append(k)
+                continue
+            world = _local_corners(obj) @ obj.matrix[:3, :3].T + obj.matrix[:3, 3]
+            lo_parts.append(world.min(axis=0, keepdims=True))
+            hi_parts.append(world.max(axis=0, keepdims=True))
+            obj_parts.append(np.array([k], dtype=np.int32))
+            id_parts.append(np.array([-1], dtype=np.int32))
+            tri_parts.append(np.zeros((1, 9)))
+        self.planes = np.array(planes, dtype=np.int32)
+        lo = np.concatenate([np.zeros((0, 3)), *lo_parts])
+        hi = np.concatenate([np.zeros((0, 3)), *hi_parts])
+        if len(lo):
+            pad = BOUND_PAD * max(1.0, float(np.max(np.abs(np.concatenate([lo, hi])))))
+            lo, hi = lo - pad, hi + pad
+        box, first, count, order, depth = K.build_bvh(
+            np.ascontiguousarray(lo), np.ascontiguousarray(hi)
+        )
+        self.node_box = np.ascontiguousarray(box)
+        self.node_first = np.ascontiguousarray(first)
+        self.node_count = np.ascontiguousarray(count)
+        self.stack_size = int(depth) + 2
+        self.prim_object = np.concatenate([np.zeros(0, np.int32), *obj_parts])[order]
+        self.prim_id = np.concatenate([np.zeros(0, np.int32), *id_parts])[order]
+        self.tri = np.ascontiguousarray(np.concatenate([np.zeros((0, 9)), *tri_parts])[order])
+
+    def _shape_row(self, obj: SceneObject, row: NDArray[np.float64]) -> int:
+        """Fill an analytic object's kernel row (see spectral.rays.kernels); its kind."""
+        K = self._k
+        row[0] = 1.0 if obj.identity else 0.0
+        row[1:13] = obj.inverse[:3, :4].ravel()
+        if isinstance(obj, Sphere):
+            row[13:16], row[16] = obj.center, obj.radius
+            return K.SPHERE
+        if isinstance(obj, Box):
+            row[13:16], row[16:19] = obj.lo, obj.hi
+            return K.BOX
+        if isinstance(obj, Plane):
+            row[13:16], row[16:19] = obj.point, obj.normal
+            if isinstance(obj, Rectangle):
+                row[19:22], row[22:25] = obj.u, obj.v
+                row[25], row[26] = obj.half_size
+                return K.RECTANGLE
+            return K.PLANE
+        raise SpectralError(f"{obj.label}: the ray engine has no test for {type(obj).__name__}")
+
+    @property
+    def primitives(self) -> int:
+        """Primitives in the BVH (analytic shapes and triangles; planes are outside it)."""
+        return len(self.prim_object)
+
+    def _tables(self):
+        return (
+            self.node_box,
+            self.node_first,
+            self.node_count,
+            self.prim_object,
+            self.prim_id,
+            self.tri,
+            self.shapes,
+            self.kinds,
+            self.planes,
+            self.stack_size,
+        )
+
+    def intersect(
+        self,
+        origins: ArrayLike,
+        directions: ArrayLike,
+        t_min: ArrayLike = 0.0,
+        t_max: ArrayLike = np.inf,
+    ) -> tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.intp]]:
+        """Nearest hit of each ray o + t·d with t_min < t < t_max (t in units of |d|):
+        (object index, −1 where none; t, inf where none; primitive index — a mesh's
+        triangle, −1 otherwise)."""
+        o, d, lo, hi = ray_batch(origins, directions, t_min, t_max)
+        n = len(o)
+        obj = np.empty(n, dtype=np.intp)
+        t = np.empty(n)
+        prim = np.empty(n, dtype=np.intp)
+        run_chunks(self._k.intersect_kernel, n, (o, d, lo, hi), self._tables(), (obj, t, prim))
+        return obj, t, prim
+
+    def occluded(
+        self,
+        origins: ArrayLike,
+        directions: ArrayLike,
+        t_min: ArrayLike = 0.0,
+        t_max: ArrayLike = np.inf,
+    ) -> NDArray[np.bool_]:
+        """True where the ray o + t·d meets any object with t_min < t < t_max."""
+        o, d, lo, hi = ray_batch(origins, directions, t_min, t_max)
+        out = np.empty(len(o), dtype=np.bool_)
+        run_chunks(self._k.occluded_kernel, len(o), (o, d, lo, hi), self._tables(), (out,))
+        return out
+
+
+def engine_name() -> str:
+    """The engine ``ray_engine`` builds: ``SPECTRAL_RAY_ENGINE`` (numba or numpy), else
+    numba when it is installed."""
+    name = os.environ.get(ENGINE_VARIABLE, "").strip().lower()
+    if name and name not in ENGINE_NAMES:
+        raise SpectralError(
+            f"environment variable {ENGINE_VARIABLE}={name!r}: expected one of "
+            f"{', '.join(ENGINE_NAMES)}"
+        )
+    if name:
+        return name
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return "numpy"
+    return "numba"
+
+
+def build_engine(objects: Sequence[SceneObject], name: str | None = None) -> Engine:
+    """An engine over ``objects``: ``name`` "numba" or "numpy" (default: :func:`engine_name`)."""
+    from .oracle import NumpyEngine
+
+    name = name or engine_name()
+    return RayEngine(objects) if name == "numba" else NumpyEngine(objects)
+
+
+_ENGINES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def ray_engine(scene) -> Engine:
+    """The scene's engine, built on first use and kept while the scene lives (a render
+    builds it once, not per tile)."""
+    name = engine_name()
+    cached = _ENGINES.get(scene)
+    if cached is not None and cached[0] == name and cached[1] is scene.objects:
+        return cached[2]
+    engine = build_engine(scene.objects, name)
+    _ENGINES[scene] = (name, scene.objects, engine)
+    return engine

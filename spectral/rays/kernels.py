@@ -1,0 +1,504 @@
+"""Compiled (numba) kernels of the ray engine: primitive tests, BVH traversal, BVH building.
+
+Every kernel is ``cache=True``: the first process on a machine compiles them (seconds) and
+writes the machine code to ``__pycache__`` beside this file (or numba's per-user cache
+folder where that is not writable, ``NUMBA_CACHE_DIR`` overrides); later processes load it.
+The traversal kernels are ``parallel=True`` over chunks of rays (``NUMBA_NUM_THREADS``
+threads, default one per core).
+
+The primitive tests repeat, operation for operation, the numpy tests of
+:mod:`spectral.objects` (the oracle), so both give the same t to rounding: no fast-math
+(IEEE inf/nan semantics and no re-association), ``error_model="numpy"`` (x/0 is ±inf, as
+in numpy, not an exception).
+
+Data layout (built by :mod:`spectral.rays.engine`), lengths in world units:
+
+- ``shapes[k]``: object k's row, ``SHAPE_WIDTH`` float64 — ``[0]`` 1.0 when its transform
+  is the identity, ``[1:13]`` the world→object matrix's top 3×4 rows, ``[13:]`` the shape's
+  parameters in its own frame (see ``shape_t``); ``kinds[k]`` its kind (``SPHERE``…).
+- BVH nodes: ``node_box[i] = (lo xyz, hi xyz)``; ``node_count[i] > 0`` for a leaf holding
+  primitive slots ``node_first[i] … + node_count[i] − 1``, else an interior node whose
+  children are ``node_first[i]`` and ``node_first[i] + 1``.
+- Primitive slots (BVH order): ``prim_object`` (the object index), ``prim_id`` (a mesh's
+  triangle index; −1 for analytic shapes), and for triangles ``tri[slot] = (v0, e1, e2)``
+  in world space (e1 = v1 − v0, e2 = v2 − v0).
+- ``planes``: indices of unbounded objects (planes), tested against every ray.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+SPHERE, PLANE, RECTANGLE, BOX, MESH = 0, 1, 2, 3, 4
+SHAPE_WIDTH = 32
+LEAF_SIZE = 4  # a node with at most this many primitives is always a leaf
+MAX_LEAF = 16  # ... and with up to this many, when the SAH says splitting does not pay
+BINS = 16  # SAH bins per axis
+NO_HIT = np.inf
+
+_jit = {"cache": True, "error_model": "numpy", "nogil": True}
+
+
+# --- primitive tests: the t of the nearest hit beyond t_min (inf where none) ------------
+
+
+@njit(inline="always", **_jit)
+def _sphere_t(s, ox, oy, oz, dx, dy, dz, t_min):
+    # as objects.Sphere.local_t: centre s[13:16], radius s[16]
+    ocx, ocy, ocz = ox - s[13], oy - s[14], oz - s[15]
+    a = dx * dx + dy * dy + dz * dz
+    half_b = ocx * dx + ocy * dy + ocz * dz
+    c = ocx * ocx + ocy * ocy + ocz * ocz - s[16] * s[16]
+    disc = half_b * half_b - a * c
+    if not disc >= 0.0:
+        return NO_HIT
+    root = math.sqrt(disc)
+    t = (-half_b - root) / a
+    if not t > t_min:
+        t = (-half_b + root) / a
+    return t if t > t_min else NO_HIT
+
+
+@njit(inline="always", **_jit)
+def _plane_t(s, ox, oy, oz, dx, dy, dz, t_min):
+    # as objects.Plane._plane_t: point s[13:16], unit normal s[16:19]
+    denom = dx * s[16] + dy * s[17] + dz * s[18]
+    t = ((s[13] - ox) * s[16] + (s[14] - oy) * s[17] + (s[15] - oz) * s[18]) / denom
+    return t if (abs(denom) > 1e-12 and t > t_min) else NO_HIT
+
+
+@njit(inline="always", **_jit)
+def _rectangle_t(s, ox, oy, oz, dx, dy, dz, t_min):
+    # as objects.Rectangle.local_t: the plane's, then u s[19:22], v s[22:25], half sizes
+    # s[25], s[26]
+    t = _plane_t(s, ox, oy, oz, dx, dy, dz, t_min)
+    if t == NO_HIT:
+        return NO_HIT
+    px, py, pz = ox + t * dx - s[13], oy + t * dy - s[14], oz + t * dz - s[15]
+    if abs(px * s[19] + py * s[20] + pz * s[21]) <= s[25] and (
+        abs(px * s[22] + py * s[23] + pz * s[24]) <= s[26]
+    ):
+        return t
+    return NO_HIT
+
+
+@njit(inline="always", **_jit)
+def _slab(lo, hi, o, d):
+    # one axis of objects.Box.local_t: nan (0·inf, a ray in the slab's plane) is ±inf there
+    inv = 1.0 / d
+    t0 = (lo - o) * inv
+    t1 = (hi - o) * inv
+    if t0 != t0:
+        t0 = -np.inf
+    if t1 != t1:
+        t1 = np.inf
+    return min(t0, t1), max(t0, t1)
+
+
+@njit(inline="always", **_jit)
+def _box_t(s, ox, oy, oz, dx, dy, dz, t_min):
+    # as objects.Box.local_t: lo s[13:16], hi s[16:19]
+    n0, f0 = _slab(s[13], s[16], ox, dx)
+    n1, f1 = _slab(s[14], s[17], oy, dy)
+    n2, f2 = _slab(s[15], s[18], oz, dz)
+    t_enter = max(max(n0, n1), n2)
+    t_exit = min(min(f0, f1), f2)
+    t = t_enter if t_enter > t_min else t_exit
+    return t if (t_enter <= t_exit and t > t_min) else NO_HIT
+
+
+@njit(inline="always", **_jit)
+def shape_t(kind, s, ox, oy, oz, dx, dy, dz, t_min):
+    """t of an analytic shape's nearest hit beyond t_min, the ray taken to its own frame
+    through the stored world→object matrix (d is not normalised there, so t is the same
+    parameter as in world space)."""
+    if s[0] != 1.0:
+        lx = ox * s[1] + oy * s[2] + oz * s[3] + s[4]
+        ly = ox * s[5] + oy * s[6] + oz * s[7] + s[8]
+        lz = ox * s[9] + oy * s[10] + oz * s[11] + s[12]
+        ex = dx * s[1] + dy * s[2] + dz * s[3]
+        ey = dx * s[5] + dy * s[6] + dz * s[7]
+        ez = dx * s[9] + dy * s[10] + dz * s[11]
+        ox, oy, oz, dx, dy, dz = lx, ly, lz, ex, ey, ez
+    if kind == SPHERE:
+        return _sphere_t(s, ox, oy, oz, dx, dy, dz, t_min)
+    if kind == BOX:
+        return _box_t(s, ox, oy, oz, dx, dy, dz, t_min)
+    if kind == RECTANGLE:
+        return _rectangle_t(s, ox, oy, oz, dx, dy, dz, t_min)
+    return _plane_t(s, ox, oy, oz, dx, dy, dz, t_min)
+
+
+@njit(inline="always", **_jit)
+def triangle_t(q, ox, oy, oz, dx, dy, dz, t_min):
+    """Möller–Trumbore: t of the hit of a world-space triangle q = (v0, e1, e2) beyond
+    t_min, edges included (inf where none or where the ray lies in its plane)."""
+    e2x, e2y, e2z = q[6], q[7], q[8]
+    px = dy * e2z - dz * e2y
+    py = dz * e2x - dx * e2z
+    pz = dx * e2y - dy * e2x
+    e1x, e1y, e1z = q[3], q[4], q[5]
+    det = e1x * px + e1y * py + e1z * pz
+    if det == 0.0:
+        return NO_HIT
+    inv_det = 1.0 / det
+    tx, ty, tz = ox - q[0], oy - q[1], oz - q[2]
+    u = (tx * px + ty * py + tz * pz) * inv_det
+    if u < 0.0 or u > 1.0:
+        return NO_HIT
+    qx = ty * e1z - tz * e1y
+    qy = tz * e1x - tx * e1z
+    qz = tx * e1y - ty * e1x
+    v = (dx * qx + dy * qy + dz * qz) * inv_det
+    if v < 0.0 or u + v > 1.0:
+        return NO_HIT
+    t = (e2x * qx + e2y * qy + e2z * qz) * inv_det
+    return t if t > t_min else NO_HIT
+
+
+# --- traversal ---------------------------------------------------------------------------
+
+
+@njit(inline="always", **_jit)
+def _box_entry(b, ox, oy, oz, ix, iy, iz, t_near, t_far):
+    """Entry t of the ray into box b = (lo, hi) within [t_near, t_far], or inf. A nan slab
+    bound (0·inf: the ray lies in a face's plane) leaves that bound open (conservative)."""
+    a = (b[0] - ox) * ix
+    c = (b[3] - ox) * ix
+    if a > c:
+        a, c = c, a
+    if a > t_near:
+        t_near = a
+    if c < t_far:
+        t_far = c
+    a = (b[1] - oy) * iy
+    c = (b[4] - oy) * iy
+    if a > c:
+        a, c = c, a
+    if a > t_near:
+        t_near = a
+    if c < t_far:
+        t_far = c
+    a = (b[2] - oz) * iz
+    c = (b[5] - oz) * iz
+    if a > c:
+        a, c = c, a
+    if a > t_near:
+        t_near = a
+    if c < t_far:
+        t_far = c
+    return t_near if t_near <= t_far else NO_HIT
+
+
+@njit(**_jit)
+def intersect_kernel(
+    o,
+    d,
+    t_min,
+    t_max,
+    node_box,
+    node_first,
+    node_count,
+    prim_object,
+    prim_id,
+    tri,
+    shapes,
+    kinds,
+    planes,
+    stack_size,
+    out_object,
+    out_t,
+    out_prim,
+):
+    """Nearest hit of every ray with t_min < t < t_max (per ray, or one value: length 1):
+    object index (−1: none), t, and the
+    primitive id (a mesh's triangle; −1 otherwise). Ties go to the lower object index, then
+    the lower triangle, as in the numpy loop over objects."""
+    n = o.shape[0]
+    has_bvh = node_box.shape[0] > 0
+    stack = np.empty(stack_size, dtype=np.int32)
+    stack_t = np.empty(stack_size)
+    lo_step = 1 if t_min.shape[0] == n else 0
+    hi_step = 1 if t_max.shape[0] == n else 0
+    for r in range(n):
+        ox, oy, oz = o[r, 0], o[r, 1], o[r, 2]
+        dx, dy, dz = d[r, 0], d[r, 1], d[r, 2]
+        lo = t_min[r * lo_step]
+        best = t_max[r * hi_step]
+        best_object = -1
+        best_prim = -1
+        for j in range(planes.shape[0]):
+            k = planes[j]
+            t = shape_t(kinds[k], shapes[k], ox, oy, oz, dx, dy, dz, lo)
+            if t < best:
+                best, best_object = t, k
+        if has_bvh:
+            ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
+            top = 0
+            entry = _box_entry(node_box[0], ox, oy, oz, ix, iy, iz, lo, best)
+            if entry < NO_HIT:
+                stack[0], stack_t[0] = 0, entry
+                top = 1
+            while top > 0:
+                top -= 1
+                if stack_t[top] > best:  # a nearer hit was found since it was pushed
+                    continue
+                node = stack[top]
+                count = node_count[node]
+                first = node_first[node]
+                if count > 0:
+                    for slot in range(first, first + count):
+                        k = prim_object[slot]
+                        p = prim_id[slot]
+                        if p >= 0:
+                            t = triangle_t(tri[slot], ox, oy, oz, dx, dy, dz, lo)
+                        else:
+                            t = shape_t(kinds[k], shapes[k], ox, oy, oz, dx, dy, dz, lo)
+                        if t < best or (
+                            t == best
+                            and t < NO_HIT
+                            and (k < best_object or (k == best_object and p < best_prim))
+                        ):
+                            best, best_object, best_prim = t, k, p
+                    continue
+                # Visit the nearer child first (pushed last); a box entered beyond the
+                # best hit is skipped (entry == best is kept: the tie rule settles it).
+                ta = _box_entry(node_box[first], ox, oy, oz, ix, iy, iz, lo, best)
+                tb = _box_entry(node_box[first + 1], ox, oy, oz, ix, iy, iz, lo, best)
+                near, t_near, far, t_far = first, ta, first + 1, tb
+                if tb < ta:
+                    near, t_near, far, t_far = first + 1, tb, first, ta
+                if t_far < NO_HIT:
+                    stack[top], stack_t[top] = far, t_far
+                    top += 1
+                if t_near < NO_HIT:
+                    stack[top], stack_t[top] = near, t_near
+                    top += 1
+        if best_object < 0:
+            best = NO_HIT
+        out_object[r] = best_object
+        out_t[r] = best
+        out_prim[r] = best_prim
+
+
+@njit(**_jit)
+def occluded_kernel(
+    o,
+    d,
+    t_min,
+    t_max,
+    node_box,
+    node_first,
+    node_count,
+    prim_object,
+    prim_id,
+    tri,
+    shapes,
+    kinds,
+    planes,
+    stack_size,
+    out,
+):
+    """Any hit with t_min < t < t_max (shadow rays): stops at the first one found."""
+    n = o.shape[0]
+    has_bvh = node_box.shape[0] > 0
+    stack = np.empty(stack_size, dtype=np.int32)
+    lo_step = 1 if t_min.shape[0] == n else 0
+    hi_step = 1 if t_max.shape[0] == n else 0
+    for r in range(n):
+        ox, oy, oz = o[r, 0], o[r, 1], o[r, 2]
+        dx, dy, dz = d[r, 0], d[r, 1], d[r, 2]
+        lo = t_min[r * lo_step]
+        hi = t_max[r * hi_step]
+        blocked = False
+        for j in range(planes.shape[0]):
+            k = planes[j]
+            if shape_t(kinds[k], shapes[k], ox, oy, oz, dx, dy, dz, lo) < hi:
+                blocked = True
+                break
+        if has_bvh and not blocked:
+            ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
+            stack[0] = 0
+            top = 1
+            while top > 0 and not blocked:
+                top -= 1
+                node = stack[top]
+                if _box_entry(node_box[node], ox, oy, oz, ix, iy, iz, lo, hi) == NO_HIT:
+                    continue
+                count = node_count[node]
+                first = node_first[node]
+                if count > 0:
+                    for slot in range(first, first + count):
+                        if prim_id[slot] >= 0:
+                            t = triangle_t(tri[slot], ox, oy, oz, dx, dy, dz, lo)
+                        else:
+                            k = prim_object[slot]
+                            t = shape_t(kinds[k], shapes[k], ox, oy, oz, dx, dy, dz, lo)
+                        if t < hi:
+                            blocked = True
+                            break
+                else:
+                    stack[top] = first + 1
+                    stack[top + 1] = first
+                    top += 2
+        out[r] = blocked
+
+
+# --- building ----------------------------------------------------------------------------
+
+
+@njit(**_jit)
+def _half_area(lx, ly, lz, hx, hy, hz):
+    ex, ey, ez = hx - lx, hy - ly, hz - lz
+    return ex * ey + ey * ez + ez * ex
+
+
+@njit(**_jit)
+def build_bvh(lo, hi):
+    """A binned-SAH BVH over primitive boxes lo, hi (n, 3): (node_box, node_first,
+    node_count, order, depth) — ``order[slot]`` is the primitive in each slot, ``depth``
+    the number of levels (the traversal stack needs one entry per level, plus one)."""
+    n = lo.shape[0]
+    cap = max(1, 2 * n - 1)
+    node_box = np.empty((cap, 6))
+    node_first = np.zeros(cap, dtype=np.int32)
+    node_count = np.zeros(cap, dtype=np.int32)
+    order = np.arange(n)
+    centre = (lo + hi) * 0.5
+    work_node = np.empty(cap, dtype=np.int64)
+    work_start = np.empty(cap, dtype=np.int64)
+    work_end = np.empty(cap, dtype=np.int64)
+    work_depth = np.empty(cap, dtype=np.int64)
+    bin_count = np.empty(BINS, dtype=np.int64)
+    bin_box = np.empty((BINS, 6))
+    right_area = np.empty(BINS)
+    right_count = np.empty(BINS, dtype=np.int64)
+    used = 1
+    depth = 0
+    if n == 0:
+        return node_box[:0], node_first[:0], node_count[:0], order, 0
+    work_node[0], work_start[0], work_end[0], work_depth[0] = 0, 0, n, 1
+    top = 1
+    while top > 0:
+        top -= 1
+        node, start, end, level = (
+            work_node[top],
+            work_start[top],
+            work_end[top],
+            work_depth[top],
+        )
+        depth = max(depth, level)
+        b = node_box[node]
+        b[0] = b[1] = b[2] = np.inf
+        b[3] = b[4] = b[5] = -np.inf
+        clo = np.full(3, np.inf)
+        chi = np.full(3, -np.inf)
+        for i in range(start, end):
+            p = order[i]
+            for a in range(3):
+                b[a] = min(b[a], lo[p, a])
+                b[3 + a] = max(b[3 + a], hi[p, a])
+                clo[a] = min(clo[a], centre[p, a])
+                chi[a] = max(chi[a], centre[p, a])
+        count = end - start
+        if count <= LEAF_SIZE:
+            node_first[node], node_count[node] = start, count
+            continue
+        # The cheapest binned split: cost ∝ area·count of both sides (traversal cost 1,
+        # intersection cost 1, both relative to this node's area).
+        best_cost, best_axis, best_bin = np.inf, -1, -1
+        for a in range(3):
+            extent = chi[a] - clo[a]
+            if not extent > 0.0:
+                continue
+            scale = BINS / extent
+            bin_count[:] = 0
+            bin_box[:, :3] = np.inf
+            bin_box[:, 3:] = -np.inf
+            for i in range(start, end):
+                p = order[i]
+                k = min(BINS - 1, int((centre[p, a] - clo[a]) * scale))
+                bin_count[k] += 1
+                for c in range(3):
+                    bin_box[k, c] = min(bin_box[k, c], lo[p, c])
+                    bin_box[k, 3 + c] = max(bin_box[k, 3 + c], hi[p, c])
+            # sweep from the right: area and count of bins k … BINS−1
+            rx0 = ry0 = rz0 = np.inf
+            rx1 = ry1 = rz1 = -np.inf
+            rc = 0
+            for k in range(BINS - 1, 0, -1):
+                rx0, ry0, rz0 = (
+                    min(rx0, bin_box[k, 0]),
+                    min(ry0, bin_box[k, 1]),
+                    min(rz0, bin_box[k, 2]),
+                )
+                rx1, ry1, rz1 = (
+                    max(rx1, bin_box[k, 3]),
+                    max(ry1, bin_box[k, 4]),
+                    max(rz1, bin_box[k, 5]),
+                )
+                rc += bin_count[k]
+                right_count[k] = rc
+                right_area[k] = _half_area(rx0, ry0, rz0, rx1, ry1, rz1) if rc > 0 else 0.0
+            lx0 = ly0 = lz0 = np.inf
+            lx1 = ly1 = lz1 = -np.inf
+            lc = 0
+            for k in range(BINS - 1):  # split between bins k and k + 1
+                lx0, ly0, lz0 = (
+                    min(lx0, bin_box[k, 0]),
+                    min(ly0, bin_box[k, 1]),
+                    min(lz0, bin_box[k, 2]),
+                )
+                lx1, ly1, lz1 = (
+                    max(lx1, bin_box[k, 3]),
+                    max(ly1, bin_box[k, 4]),
+                    max(lz1, bin_box[k, 5]),
+                )
+                lc += bin_count[k]
+                if lc == 0 or right_count[k + 1] == 0:
+                    continue
+                cost = _half_area(lx0, ly0, lz0, lx1, ly1, lz1) * lc + (
+                    right_area[k + 1] * right_count[k + 1]
+                )
+                if cost < best_cost:
+                    best_cost, best_axis, best_bin = cost, a, k
+        area = _half_area(b[0], b[1], b[2], b[3], b[4], b[5])
+        if best_axis < 0:
+            # every centroid in one point: halve by order (any split is as good)
+            mid = start + count // 2
+        else:
+            if count <= MAX_LEAF and best_cost >= count * area - area:
+                node_first[node], node_count[node] = start, count
+                continue
+            scale = BINS / (chi[best_axis] - clo[best_axis])
+            i, j = start, end - 1
+            while i <= j:
+                k = min(BINS - 1, int((centre[order[i], best_axis] - clo[best_axis]) * scale))
+                if k <= best_bin:
+                    i += 1
+                else:
+                    order[i], order[j] = order[j], order[i]
+                    j -= 1
+            mid = i
+            if mid == start or mid == end:
+                mid = start + count // 2
+        child = used
+        used += 2
+        node_first[node], node_count[node] = child, 0
+        work_node[top], work_start[top], work_end[top], work_depth[top] = (
+            child + 1,
+            mid,
+            end,
+            level + 1,
+        )
+        work_node[top + 1], work_start[top + 1], work_end[top + 1], work_depth[top + 1] = (
+            child,
+            start,
+            mid,
+            level + 1,
+        )
+        top += 2
+    return node_box[:used], node_first[:used], node_count[:used], order, depth

@@ -1,0 +1,356 @@
+"""The compiled ray engine (spectral.rays) against the numpy loop over objects (its oracle),
+and its t_min/t_max semantics, edge cases and BVH invariants."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from spectral.errors import SpectralError
+from spectral.objects import Box, Mesh, Plane, Rectangle, Sphere
+from spectral.rays import NumpyEngine, RayEngine, build_engine, engine_name, ray_engine
+
+trimesh = pytest.importorskip("trimesh")
+pytest.importorskip("numba")
+
+RNG_SEED = 20261215
+
+
+def rotation(rx: float, ry: float, rz: float) -> np.ndarray:
+    """Rotation about x, then y, then z (degrees), as scene transforms."""
+    out = np.eye(3)
+    for axis, angle in ((0, rx), (1, ry), (2, rz)):
+        c, s = math.cos(math.radians(angle)), math.sin(math.radians(angle))
+        i, j = [(1, 2), (2, 0), (0, 1)][axis]
+        m = np.eye(3)
+        m[i, i], m[i, j], m[j, i], m[j, j] = c, -s, s, c
+        out = m @ out
+    return out
+
+
+def matrix(scale=(1, 1, 1), rotate=(0, 0, 0), translate=(0, 0, 0)) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, :3] = rotation(*rotate) @ np.diag(scale)
+    m[:3, 3] = translate
+    return m
+
+
+def sphere(center=(0, 0, 0), radius=1.0, m=None):
+    return Sphere(0, "sphere", np.eye(4) if m is None else m, np.array(center, float), radius)
+
+
+def plane(point=(0, 0, 0), normal=(0, 1, 0), m=None):
+    n = np.array(normal, float)
+    return Plane(
+        0, "plane", np.eye(4) if m is None else m, np.array(point, float), n / np.linalg.norm(n)
+    )
+
+
+def rectangle(center=(0, 0, 0), m=None, half=(0.7, 0.4)):
+    return Rectangle(
+        0,
+        "rectangle",
+        np.eye(4) if m is None else m,
+        np.array(center, float),
+        np.array([0.0, 0, 1]),
+        np.array([1.0, 0, 0]),
+        np.array([0.0, 1, 0]),
+        half,
+    )
+
+
+def box(lo=(-0.5, -0.3, -0.4), hi=(0.6, 0.5, 0.2), m=None):
+    return Box(0, "box", np.eye(4) if m is None else m, np.array(lo, float), np.array(hi, float))
+
+
+def mesh(tm, smooth=False):
+    return Mesh(0, "mesh", np.eye(4), tm, smooth)
+
+
+def icosphere(subdivisions=2, radius=1.0, m=None):
+    tm = trimesh.creation.icosphere(subdivisions=subdivisions, radius=radius)
+    if m is not None:
+        tm.apply_transform(m)
+    return tm
+
+
+def random_rays(n: int, targets: np.ndarray, spread: float = 4.0, seed: int = RNG_SEED):
+    """Rays from random points in a cube of side 2·spread, half of them aimed at random
+    points near ``targets`` (so most hit), half in random directions."""
+    rng = np.random.default_rng(seed)
+    o = rng.uniform(-spread, spread, (n, 3))
+    aim = targets[rng.integers(0, len(targets), n)] + rng.normal(0, 0.5, (n, 3))
+    d = aim - o
+    d[n // 2 :] = rng.normal(size=(n - n // 2, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return o, d
+
+
+def assert_same_hits(objects, o, d, t_min=1e-9, t_max=np.inf, min_hits=0.2):
+    """The engine and the exact numpy oracle agree: object, triangle, t to 1e-9 relative;
+    and occluded() agrees with both."""
+    engine = RayEngine(objects)
+    oracle = NumpyEngine(objects, exact_meshes=True)
+    obj, t, prim = engine.intersect(o, d, t_min, t_max)
+    ref_obj, ref_t, ref_prim = oracle.intersect(o, d, t_min, t_max)
+    np.testing.assert_array_equal(obj, ref_obj)
+    np.testing.assert_array_equal(prim, ref_prim)
+    np.testing.assert_allclose(t, ref_t, rtol=1e-9)
+    assert np.all(np.isinf(t[obj < 0])) and np.all(np.isfinite(t[obj >= 0]))
+    assert np.mean(obj >= 0) >= min_hits
+    blocked = engine.occluded(o, d, t_min, t_max)
+    np.testing.assert_array_equal(blocked, oracle.occluded(o, d, t_min, t_max))
+    np.testing.assert_array_equal(blocked, obj >= 0)
+    return obj, t, prim
+
+
+TILT = matrix(scale=(1.7, 0.6, 1.2), rotate=(20, -35, 50), translate=(0.3, -0.2, 0.4))
+
+SHAPES = {
+    "sphere": lambda: [sphere((0.2, 0.1, -0.3), 1.1)],
+    "ellipsoid": lambda: [sphere((0.1, 0, 0), 0.9, TILT)],
+    "plane": lambda: [plane((0, -0.5, 0), (0.2, 1, 0.1))],
+    "transformed plane": lambda: [plane((0, -0.5, 0), (0, 1, 0), TILT)],
+    "rectangle": lambda: [rectangle((0.1, 0.2, 0))],
+    "transformed rectangle": lambda: [rectangle((0.1, 0.2, 0), TILT)],
+    "box": lambda: [box()],
+    "transformed box": lambda: [box(m=TILT)],
+    "mesh": lambda: [mesh(icosphere(2, 1.2))],
+    "transformed mesh": lambda: [mesh(icosphere(2, 1.0, TILT))],
+}
+
+
+@pytest.mark.parametrize("kind", SHAPES)
+def test_each_shape_kind_matches_the_numpy_oracle(kind):
+    objects = SHAPES[kind]()
+    o, d = random_rays(4000, np.zeros((1, 3)))
+    assert_same_hits(objects, o, d, min_hits=0.05)
+
+
+def test_a_mixed_scene_of_every_kind_matches_the_oracle_with_ties_to_the_lower_object():
+    """Many overlapping shapes (the BVH has several levels); the floor plane and a rectangle
+    lying in it give equal t, which go to the lower object index as in the numpy loop."""
+    rng = np.random.default_rng(7)
+    objects = [plane((0, -1, 0), (0, 1, 0))]
+    objects.append(
+        Rectangle(
+            0,
+            "tile",
+            np.eye(4),
+            np.array([0.0, -1, 0]),
+            np.array([0.0, 1, 0]),
+            np.array([1.0, 0, 0]),
+            np.array([0.0, 0, 1]),
+            (1.0, 1.0),
+        )
+    )
+    for _ in range(60):
+        objects.append(sphere(rng.uniform(-3, 3, 3), rng.uniform(0.1, 0.6)))
+    for _ in range(20):
+        m = matrix(rng.uniform(0.3, 1.5, 3), rng.uniform(-90, 90, 3), rng.uniform(-3, 3, 3))
+        objects.append(box(m=m) if rng.random() < 0.5 else rectangle(m=m))
+    objects.append(mesh(icosphere(1, 0.8, matrix(translate=(1, 1, 1)))))
+    objects.append(sphere((0, 0, 0), 0.5, TILT))
+    engine = RayEngine(objects)
+    assert engine.primitives == len(objects) - 1 + 80 - 1  # planes are outside the BVH
+    targets = np.array([[0, -1, 0], [2, 1, -1], [-2, 0, 2], [1, 1, 1]], float)
+    o, d = random_rays(6000, targets)
+    obj, _, _ = assert_same_hits(objects, o, d, min_hits=0.4)
+    assert np.any(obj == 0)  # the floor, not the tile lying in it, at equal t
+    assert not np.any(obj == 1)
+
+
+def test_t_min_and_t_max_are_open_bounds_per_ray_or_shared():
+    """A unit sphere at the origin, rays from z = 5 down −z: hits at t = 4 and 6."""
+    engine = RayEngine([sphere()])
+    o = np.tile([0.0, 0, 5], (6, 1))
+    d = np.tile([0.0, 0, -1], (6, 1))
+    t_min = np.array([0, 4, 3.9, 5.9, 6, 0])
+    t_max = np.array([np.inf, np.inf, 4.0, np.inf, np.inf, 4.0 + 1e-12])
+    obj, t, _ = engine.intersect(o, d, t_min, t_max)
+    # beyond t_min = 4 the near hit no longer counts: the far one; t_max = 4 is open
+    np.testing.assert_array_equal(obj, [0, 0, -1, 0, -1, 0])
+    np.testing.assert_allclose(t, [4, 6, np.inf, 6, np.inf, 4], rtol=1e-15)
+    np.testing.assert_array_equal(engine.occluded(o, d, t_min, t_max), obj >= 0)
+    # one shared value works like a column of them
+    shared = engine.intersect(o, d, 4.5, 10.0)
+    np.testing.assert_allclose(shared[1], 6.0, rtol=1e-15)
+    with pytest.raises(SpectralError, match="t_max holds 2 values for 6 rays"):
+        engine.intersect(o, d, 0.0, [1.0, 2.0])
+
+
+def test_rays_starting_on_surfaces():
+    """From points on a sphere (radius 2): outward rays leave it, inward rays meet the far
+    side at t = 2·r·cos θ; the oracle agrees ray for ray."""
+    rng = np.random.default_rng(3)
+    n = 3000
+    p = rng.normal(size=(n, 3))
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    cos_inward = -np.einsum("ij,ij->i", p, d)
+    o = 2.0 * p
+    objects = [sphere(radius=2.0)]
+    obj, t, _ = RayEngine(objects).intersect(o, d, 1e-9)
+    inward = cos_inward > 1e-6
+    clear = np.abs(cos_inward) > 1e-6  # not (numerically) tangent
+    np.testing.assert_array_equal(obj[clear], np.where(inward, 0, -1)[clear])
+    np.testing.assert_allclose(t[inward], 4.0 * cos_inward[inward], rtol=1e-9, atol=1e-12)
+    assert_same_hits(objects, o, d, t_min=1e-9, min_hits=0.4)
+    # and from the faces of a box, and a triangle mesh's vertices
+    cube = [box((-1, -1, -1), (1, 1, 1)), mesh(icosphere(1, 3.0))]
+    q = rng.uniform(-1, 1, (n, 3))
+    q[np.arange(n), rng.integers(0, 3, n)] = rng.choice([-1.0, 1.0], n)
+    assert_same_hits(cube, q, d, t_min=1e-9, min_hits=0.9)
+
+
+def test_empty_scene_and_a_scene_of_only_planes():
+    o, d = random_rays(500, np.zeros((1, 3)))
+    obj, t, prim = RayEngine([]).intersect(o, d)
+    assert np.all(obj == -1) and np.all(np.isinf(t)) and np.all(prim == -1)
+    assert not RayEngine([]).occluded(o, d).any()
+    assert len(RayEngine([]).intersect(np.zeros((0, 3)), np.zeros((0, 3)))[0]) == 0
+
+    floors = [plane((0, -1, 0), (0, 1, 0)), plane((0, 2, 0), (0, -1, 0), TILT)]
+    engine = RayEngine(floors)
+    assert engine.primitives == 0
+    obj, _, _ = assert_same_hits(floors, o, d, min_hits=0.5)
+    assert {0, 1} <= set(np.unique(obj))
+    # a ray parallel to the planes, between them, hits nothing
+    obj, _, _ = engine.intersect(np.array([[0.0, 0, 0]]), np.array([[1.0, 0, 0]]))
+    assert obj[0] == -1
+
+
+def test_degenerate_triangles_are_never_hit():
+    """A quad of two triangles plus zero-area ones (a repeated vertex, three collinear
+    vertices) lying across it: rays hit only the two real triangles (ids 0 and 3)."""
+    vertices = np.array(
+        [[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0], [-1, 0, 0], [0, 0, 0], [1, 0, 0]],
+        float,
+    )
+    faces = np.array([[0, 1, 2], [4, 5, 6], [5, 5, 2], [0, 2, 3]])
+    tm = trimesh.Trimesh(vertices, faces, process=False)
+    objects = [mesh(tm)]
+    rng = np.random.default_rng(5)
+    xy = rng.uniform(-1.2, 1.2, (2000, 2))
+    xy[:200, 1] = 0.0  # along the collinear triangle's line
+    o = np.column_stack([xy, np.full(len(xy), 3.0)])
+    d = np.tile([0.0, 0, -1], (len(o), 1))
+    obj, t, prim = assert_same_hits(objects, o, d, min_hits=0.5)
+    inside = np.all(np.abs(xy) <= 1, axis=1)
+    np.testing.assert_array_equal(obj >= 0, inside)
+    assert set(np.unique(prim[obj >= 0])) == {0, 3}
+    np.testing.assert_allclose(t[obj >= 0], 3.0, rtol=1e-15)
+    only_degenerate = trimesh.Trimesh(vertices, faces[1:3], process=False)
+    assert RayEngine([mesh(only_degenerate)]).primitives == 0
+    assert not RayEngine([mesh(only_degenerate)]).occluded(o, d).any()
+
+
+def test_mesh_hits_agree_with_trimesh_embree():
+    """The engine's float64 triangles against trimesh's caster (Embree, float32): the same
+    triangle for rays well inside triangles, t to float32 precision."""
+    objects = [mesh(icosphere(3, 1.0, matrix(scale=(1.5, 1, 0.8), translate=(0, 0.2, 0))))]
+    o, d = random_rays(3000, np.zeros((1, 3)))
+    obj, t, prim = RayEngine(objects).intersect(o, d, 1e-9)
+    ref_obj, ref_t, ref_prim = NumpyEngine(objects).intersect(o, d, 1e-9)
+    agree = (obj == ref_obj) & (prim == ref_prim)
+    assert agree.mean() > 0.99  # rays through edges may pick either neighbour
+    both = agree & (obj >= 0)
+    assert both.sum() > 1000
+    np.testing.assert_allclose(t[both], ref_t[both], rtol=1e-5)
+
+
+def test_bvh_holds_every_primitive_once_and_boxes_nest():
+    rng = np.random.default_rng(11)
+    objects = [sphere(rng.uniform(-5, 5, 3), rng.uniform(0.05, 0.5)) for _ in range(300)]
+    objects.append(mesh(icosphere(2, 1.0)))
+    engine = RayEngine(objects)
+    box_, first, count = engine.node_box, engine.node_first, engine.node_count
+    seen = np.zeros(engine.primitives, dtype=int)
+    depth = 0
+    todo = [(0, 1)]
+    while todo:
+        node, level = todo.pop()
+        depth = max(depth, level)
+        if count[node] > 0:
+            seen[first[node] : first[node] + count[node]] += 1
+            continue
+        for child in (first[node], first[node] + 1):
+            assert np.all(box_[child, :3] >= box_[node, :3])
+            assert np.all(box_[child, 3:] <= box_[node, 3:])
+            todo.append((child, level + 1))
+    np.testing.assert_array_equal(seen, 1)
+    assert engine.stack_size >= depth + 1
+    assert depth < 40  # SAH keeps 620 primitives shallow
+    # and a traversal of it finds what the loop over objects finds
+    o, d = random_rays(5000, np.array([[0.0, 0, 0], [3, 3, 3], [-3, 2, -1]]))
+    assert_same_hits(objects, o, d, min_hits=0.2)
+
+
+def test_many_rays_split_over_threads_equal_one_call():
+    """run_chunks splits big batches over the thread pool: the result equals one kernel
+    call over all rays."""
+    from spectral.rays import kernels
+
+    objects = [sphere((0, 0, 0), 1.0), plane((0, -1, 0)), box(m=TILT)]
+    engine = RayEngine(objects)
+    o, d = random_rays(50_000, np.zeros((1, 3)))
+    obj, t, _ = engine.intersect(o, d, 1e-9)
+    one = (np.empty(len(o), np.intp), np.empty(len(o)), np.empty(len(o), np.intp))
+    lo, hi = np.array([1e-9]), np.array([np.inf])
+    kernels.intersect_kernel(o, d, lo, hi, *engine._tables(), *one)
+    np.testing.assert_array_equal(obj, one[0])
+    np.testing.assert_array_equal(t, one[1])
+    blocked = np.empty(len(o), np.bool_)
+    kernels.occluded_kernel(o, d, lo, hi, *engine._tables(), blocked)
+    np.testing.assert_array_equal(engine.occluded(o, d, 1e-9), blocked)
+
+
+def test_engine_choice_by_environment(monkeypatch):
+    objects = [sphere()]
+    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "numpy")
+    assert engine_name() == "numpy"
+    assert isinstance(build_engine(objects), NumpyEngine)
+    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "NUMBA")
+    assert isinstance(build_engine(objects), RayEngine)
+    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "embree")
+    with pytest.raises(SpectralError, match="SPECTRAL_RAY_ENGINE='embree': expected one of"):
+        build_engine(objects)
+    monkeypatch.delenv("SPECTRAL_RAY_ENGINE")
+    assert engine_name() == "numba"
+
+
+def test_a_scene_builds_its_engine_once(monkeypatch):
+    from spectral.scene import scene_from_dict
+
+    scene = scene_from_dict(
+        {
+            "materials": [{"name": "w", "diffuse": [0.5, 0.5, 0.5]}],
+            "objects": [{"kind": "sphere", "radius": 1, "material": "w"}],
+        }
+    )
+    first = ray_engine(scene)
+    assert ray_engine(scene) is first and isinstance(first, RayEngine)
+    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "numpy")
+    assert isinstance(ray_engine(scene), NumpyEngine)
+
+
+@pytest.mark.parametrize("name", ["colorchecker", "metal_plastic", "two_lights"])
+def test_renders_with_the_engine_equal_renders_with_the_numpy_loop(name, monkeypatch):
+    from spectral.demo import example_scene_path
+    from spectral.renderer import render
+    from spectral.scene import load_scene
+
+    scene = load_scene(example_scene_path(name))
+    camera = scene.camera.with_resolution(64, 48)
+    engine = render(scene, ("spectral", "rgb"), camera=camera, progress=False)
+    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "numpy")
+    numpy_loop = render(scene, ("spectral", "rgb"), camera=camera, progress=False)
+    np.testing.assert_array_equal(engine.object_id, numpy_loop.object_id)
+    assert (engine.object_id >= 0).mean() > 0.3
+    for model in ("spectral", "rgb"):
+        np.testing.assert_allclose(
+            engine.images[model], numpy_loop.images[model], rtol=1e-6, atol=1e-7
+        )
