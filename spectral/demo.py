@@ -212,7 +212,7 @@ def image_demo(
     print(f"previews: {exposure}, {look} (titles say which)")
     print(
         f"images written to {out_dir}/: *.spectral-model.exr and *.rgb-model.exr (RGB image "
-        "of each model), *.spectrum.exr (spectral radiance per wavelength), *.png (comparison), "
+        "of each model), *.spectrum.exr (one channel per wavelength), *.png (comparison), "
         "stats.json (ΔE per object)"
     )
     return stats

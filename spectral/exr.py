@@ -106,8 +106,8 @@ class ExrImage:
     """An EXR read back by :func:`read_exr`.
 
     - ``rgb``: (H, W, 3) float32 from the R, G, B channels, or None;
-    - ``spectra``: (H, W, Nλ) float32 band values (W·sr⁻¹·m⁻²·nm⁻¹ for an emissive image),
-      ordered by wavelength, or None;
+    - ``spectra``: (H, W, Nλ) float32 band values (W·sr⁻¹·m⁻²·nm⁻¹ where the header has
+      ``emissiveUnits``), ordered by wavelength, or None;
     - ``wavelengths_nm``: (Nλ,) float64 band wavelengths in nm, increasing, or None;
     - ``attributes``: the header attributes as Python values (``channels`` left out;
       compression as its short name, e.g. ``"zip"``);
