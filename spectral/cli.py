@@ -671,6 +671,13 @@ def cmd_compare(args) -> int:
         what = "region" if args.mask else "object"
         for line in object_table({"": report["regions"]}, more=f"all rows: {where}", what=what):
             print(line)
+    outside = report["far_outside_gamut"]
+    if any(outside.values()):
+        print(
+            f"note: pixels far outside the {report['space']} gamut (a channel below −5 % of the "
+            f"luminance): {outside['a']:.1%} of {args.a}, {outside['b']:.1%} of {args.b}; "
+            "the figures mix them with grey of their luminance"
+        )
     if args.out:
         print(f"figures: {report['display']}")
         print(f"wrote {args.out}/{', '.join(REPORT_FILES)}")

@@ -24,7 +24,7 @@ from .observer import (
     colour_space,
     delta_e,
 )
-from .preview import DisplayOptions
+from .preview import DisplayOptions, far_outside_gamut
 from .spectrum import DEFAULT_GRID, WavelengthGrid
 
 DELTA_E_METHODS = {"de2000": "CIE 2000", "de76": "CIE 1976", "de94": "CIE 1994"}
@@ -503,6 +503,11 @@ def compare_renders(
         "stats": stats.as_dict(),
         "regions": rows,
     }
+    # Share of each render's pixels far outside the space's gamut (previews desaturate them).
+    outside = {
+        k: float(np.mean(far_outside_gamut(r.rgb, r.space))) for k, r in (("a", a), ("b", b))
+    }
+    report["far_outside_gamut"] = outside
     if out_dir is not None:
         shown = _report_display(a, display, exposure_ev)
         report["display"] = shown.describe()

@@ -4,6 +4,7 @@ figure titles and colour bars."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import matplotlib.image as mpimg
@@ -332,12 +333,19 @@ def test_tone_option(tmp_path):
 
 def test_render_says_when_a_light_is_far_outside_the_gamut(tmp_path):
     led = scene_file(tmp_path, light="led:450")
-    done = ok(run_cli("render", led, "--out", "a.exr", cwd=tmp_path))
+    done = ok(run_cli("render", led, "--out", "a.exr", "--model", "both", cwd=tmp_path))
     assert "light [[lights]] #1 (led:450) is far outside the srgb-linear gamut" in done.stdout
     assert (
         "pixels far outside the srgb-linear gamut" in done.stdout
         and "(spectral model)" in done.stdout
     )
+    report = ok(
+        run_cli("compare", "a.spectral-model.exr", "a.rgb-model.exr", "--json", cwd=tmp_path)
+    )
+    shares = json.loads(report.stdout)["far_outside_gamut"]
+    assert shares["a"] > 0.1 and shares["b"] > 0.1  # the lit sphere is the LED's blue
+    done = ok(run_cli("compare", "a.spectral-model.exr", "a.rgb-model.exr", cwd=tmp_path))
+    assert "note: pixels far outside the srgb-linear gamut" in done.stdout
     done = ok(run_cli("render", scene_file(tmp_path), "--out", "b.exr", cwd=tmp_path))
     assert "far outside" not in done.stdout
 
@@ -451,6 +459,7 @@ def test_compare_figures_title_range_and_display(tmp_path, figures):
         )
     )  # fmt: skip
     assert "figures: exposure" in done.stdout and "(auto)" in done.stdout
+    assert "far outside" not in done.stdout  # a grey sphere under A is inside sRGB
     difference, side = figures
     for figure in (difference, side):
         assert "a.spectral-model.exr vs a.rgb-model.exr" in figure["title"]
