@@ -75,8 +75,7 @@ TRUNCATIONS = {
 def example_scene(illuminant: str, grid: sp.WavelengthGrid, extrapolate: str) -> sp.Scene:
     """The example scene on ``grid`` with every light's spectrum replaced by ``illuminant``
     and ``[settings] extrapolate`` set to ``extrapolate`` ("error" or "hold")."""
-    path = sp.example_scene_path(SCENE)
-    return scene_under(path, illuminant, grid, {"extrapolate": extrapolate})
+    return scene_under(SCENE, illuminant, grid, {"extrapolate": extrapolate})
 
 
 # --- sweep task (module level: picklable) --------------------------------------------------
