@@ -325,6 +325,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="shade with both models and add a per-vertex ΔE 2000 column",
     )
+    shade.add_argument("--quiet", action="store_true", help="no progress bar")
     shade.set_defaults(func=cmd_shade)
     return parser
 
@@ -566,6 +567,7 @@ def cmd_shade(args) -> int:
 
     from .compare import DeltaEStats
     from .observer import delta_e
+    from .progress import Stages
     from .shading import SurfacePoints, geometric_factors, shade
     from .vertices import check_vertex_output, read_vertex_data, write_vertices
 
@@ -575,25 +577,35 @@ def cmd_shade(args) -> int:
     scene = _material_scene(_scene_for(args), args.material)
     projection = scene.projection(args.space or ("srgb" if eight_bit else None))
 
-    vertices = read_vertex_data(args.vertices)
-    positions, normals = vertices.positions, vertices.normals
-    material = np.full(len(normals), _pick_material(scene, args.material), dtype=np.intp)
-    points = SurfacePoints(positions, normals, material)
-    factors = geometric_factors(points, scene)
-    path = "reference" if args.reference else "fast"
-    linear = shade(points, scene, args.model, path, projection, factors)
-    extra = {}
-    if args.compare:
-        other_model = "rgb" if args.model == "spectral" else "spectral"
-        other = shade(points, scene, other_model, path, projection, factors)
-        de = delta_e(linear, other, projection.space)
-        extra["delta_e2000"] = de
-        stats = DeltaEStats.of(de)
+    progress = False if args.quiet else None
+    names = ["reading", "shading", *(["ΔE 2000"] if args.compare else []), "writing"]
+    with Stages(names, progress, "shade") as stages:
+        vertices = read_vertex_data(args.vertices)
+        positions, normals = vertices.positions, vertices.normals
+        stages.next()
+        material = np.full(len(normals), _pick_material(scene, args.material), dtype=np.intp)
+        points = SurfacePoints(positions, normals, material)
+        factors = geometric_factors(points, scene)
+        path = "reference" if args.reference else "fast"
+        linear = shade(points, scene, args.model, path, projection, factors)
+        extra = {}
+        stats = None
+        if args.compare:
+            other_model = "rgb" if args.model == "spectral" else "spectral"
+            other = shade(points, scene, other_model, path, projection, factors)
+            stages.next()
+            de = delta_e(linear, other, projection.space, progress=progress)
+            extra["delta_e2000"] = de
+            stats = DeltaEStats.of(de)
+        stages.next()
+        colours = projection.space.encode(linear)
+        with outputs:
+            # A PLY output keeps a mesh input's faces and normals: it opens as a coloured mesh.
+            write_vertices(
+                args.out, positions, colours, extra, eight_bit, normals, vertices.faces, progress
+            )
+    if stats is not None:
         print(f"ΔE 2000 spectral vs RGB over {stats.count} vertices: {stats.line()}")
-    colours = projection.space.encode(linear)
-    with outputs:
-        # A PLY output keeps a mesh input's faces and normals: it opens as a coloured mesh.
-        write_vertices(args.out, positions, colours, extra, eight_bit, normals, vertices.faces)
     count = f"{len(normals)} {'vertex' if len(normals) == 1 else 'vertices'}"
     print(
         f"wrote {count} ({args.model} model, {projection.space.name}, "
@@ -752,6 +764,7 @@ def cmd_render(args) -> int:
         need = spectral_exr_bytes(h, w, bands) + spectral_exr_bytes(h, w, bands, args.half)
         print(f"spectral EXR: {w}x{h} x {bands} bands needs about {need / 2**30:.2f} GiB of memory")
     path = "reference" if args.reference else "fast"
+    progress = False if args.quiet else None
     with outputs:
         result = render(
             scene,
@@ -760,9 +773,11 @@ def cmd_render(args) -> int:
             space,
             keep_spectra=bool(args.spectral_exr),
             camera=camera,
-            progress=False if args.quiet else None,
+            progress=progress,
         )
-        saved = save_render(result, args.out, path, args.spectral_exr, args.png, args.half, display)
+        saved = save_render(
+            result, args.out, path, args.spectral_exr, args.png, args.half, display, progress
+        )
     if not args.quiet:
         print(
             f"rendered {camera.width_px}x{camera.height_px} ({', '.join(models)}"

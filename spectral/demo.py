@@ -173,6 +173,7 @@ def image_demo(
             spectral_exr=spectrum_output(out),
             png=out.with_suffix(".png"),
             display=display,
+            progress=progress,
         )
         notes.extend(f"{illuminant}: {line}" for line in preview_notes(result, saved.display))
         if saved.display.auto:

@@ -183,6 +183,7 @@ def write_spectral_exr(
     object_id: ArrayLike | None = None,
     object_names: Sequence[str] = (),
     emissive_units: str | None = EMISSIVE_UNITS,
+    progress: bool | None = False,
 ) -> None:
     """Write an emissive spectral image in the Fichet et al. (2021) layout, atomically.
 
@@ -194,6 +195,8 @@ def write_spectral_exr(
     :func:`write_rgb_exr`. ``emissive_units`` is the header's ``emissiveUnits`` (the
     layout's radiance unit by default); None leaves it out, for values that are not
     radiance (e.g. unitless classic Phong; say what they are in another attribute).
+    ``progress`` shows the bytes written on a bar (None: on a terminal): a 1080p cube at
+    1 nm is ~300 MB and its compression takes tens of seconds.
     """
     import OpenEXR
 
@@ -226,7 +229,7 @@ def write_spectral_exr(
     for i, name in enumerate(names):
         channels[name] = _channel(cube[..., i], dtype)
     _add_object_ids(target, header, channels, cube.shape[:2], object_id, object_names)
-    _write(target, OpenEXR, header, channels)
+    _write(target, OpenEXR, header, channels, progress)
 
 
 def spectral_exr_bytes(height: int, width: int, bands: int, half: bool = False) -> int:
@@ -377,11 +380,28 @@ def _header(
     return header
 
 
-def _write(target: Path, OpenEXR, header: dict[str, Any], channels: dict[str, NDArray]) -> None:
+def _write(
+    target: Path,
+    OpenEXR,
+    header: dict[str, Any],
+    channels: dict[str, NDArray],
+    progress: bool | None = False,
+) -> None:
+    from .progress import ByteCounter
+
     with atomic_output(target) as tmp:
         try:
             # The constructor replaces the dict's values with Channel objects: give it a copy.
-            OpenEXR.File(dict(header), dict(channels)).write(str(tmp))
+            exr = OpenEXR.File(dict(header), dict(channels))
+            if progress is False:
+                exr.write(str(tmp))
+            else:  # through a stream that counts the bytes on a bar (same file, same speed)
+                with open(tmp, "wb") as stream:
+                    counter = ByteCounter(stream, progress, f"writing {target.name}")
+                    try:
+                        exr.write(counter)
+                    finally:
+                        counter.close()
         except (RuntimeError, TypeError, ValueError) as exc:
             raise SpectralError(f"{target}: cannot write EXR ({exc})") from exc
 

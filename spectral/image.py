@@ -202,6 +202,7 @@ def save_render(
     png: Path | None = None,
     half: bool = False,
     display: DisplayOptions | None = None,
+    progress: bool | None = False,
 ) -> SavedRender:
     """Write the render's EXRs (and optional spectral EXR and PNG preview).
 
@@ -210,14 +211,17 @@ def save_render(
     with the scene, its lights and the display settings. ``display`` sets the preview's
     exposure, tone curve and adaptation (:func:`render_display`). The files appear
     together, or (on an error) none of them; within an active
-    :class:`~spectral.fileio.OutputSet` they join it.
+    :class:`~spectral.fileio.OutputSet` they join it. ``progress``: bars for the ΔE and
+    the spectral EXR's writing (None: on a terminal).
     """
     with output_set() as outputs:
         targets = declare_render_outputs(outputs, out, tuple(result.images), spectral_exr, png)
-        return _save_render(result, targets, path, spectral_exr, png, half, display)
+        return _save_render(result, targets, path, spectral_exr, png, half, display, progress)
 
 
-def _save_render(result, targets, path, spectral_exr, png, half, display) -> SavedRender:
+def _save_render(
+    result, targets, path, spectral_exr, png, half, display, progress=False
+) -> SavedRender:
     models = tuple(result.images)
     object_names = [obj.label for obj in result.scene.objects]
     # Check everything before writing anything, so that a bad value (NaN, beyond half
@@ -243,7 +247,9 @@ def _save_render(result, targets, path, spectral_exr, png, half, display) -> Sav
         files.append(target)
     de = stats = None
     if "spectral" in result.images and "rgb" in result.images:
-        de = delta_e(result.images["spectral"], result.images["rgb"], result.space)
+        de = delta_e(
+            result.images["spectral"], result.images["rgb"], result.space, progress=progress
+        )
         hit = result.object_id >= 0
         stats = DeltaEStats.of(de[hit]) if hit.any() else None
     if spectral_exr is not None:
@@ -260,6 +266,7 @@ def _save_render(result, targets, path, spectral_exr, png, half, display) -> Sav
             space=result.space,
             object_id=result.object_id,
             object_names=object_names,
+            progress=progress,
         )
         files.append(spectral_exr)
     if shown is not None:

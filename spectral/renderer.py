@@ -122,9 +122,9 @@ def render(
 
     ``path`` is the spectral model's path (``"fast"`` exact projection of products, or
     ``"reference"`` per wavelength). ``keep_spectra`` also keeps every pixel's spectrum.
-    ``progress``: a tqdm bar (None: only on a terminal).
+    ``progress``: a bar over the tiles (None: only on a terminal).
     """
-    from tqdm import tqdm
+    from .progress import bar as progress_bar
 
     camera = camera or scene.camera
     if camera is None:
@@ -146,13 +146,7 @@ def render(
     materials = np.array([obj.material for obj in scene.objects], dtype=np.intp)
     rows_per_tile = max(1, TILE_PIXELS // width)
     tiles = range(0, height, rows_per_tile)
-    bar = tqdm(
-        tiles,
-        desc="render",
-        unit="tile",
-        disable=(None if progress is None else not progress),
-        leave=False,
-    )
+    bar = progress_bar(tiles, progress, "render", unit="tile")
     for r0 in bar:
         r1 = min(height, r0 + rows_per_tile)
         o, d = camera.rays(r0, r1)

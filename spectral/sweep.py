@@ -44,26 +44,23 @@ def run_sweep(
     ``distributed.Client``; when given, the work goes to that cluster. ``progress``: a tqdm
     bar (None: only on a terminal).
     """
-    from tqdm import tqdm
+    from .progress import bar
 
     items = list(items)
-    disable = None if progress is None else not progress
     if scheduler is not None:
-        return _run_dask(func, items, scheduler, disable, desc)
+        return _run_dask(func, items, scheduler, progress, desc)
     workers = workers or default_workers()
     if workers == 1 or len(items) <= 1:
-        return [func(item) for item in tqdm(items, desc=desc, disable=disable, leave=False)]
+        return [func(item) for item in bar(items, progress, desc)]
     results: list[Any] = [None] * len(items)
     with ProcessPoolExecutor(max_workers=min(workers, len(items))) as pool:
         futures = {pool.submit(func, item): i for i, item in enumerate(items)}
-        for future in tqdm(
-            as_completed(futures), total=len(items), desc=desc, disable=disable, leave=False
-        ):
+        for future in bar(as_completed(futures), progress, desc, total=len(items)):
             results[futures[future]] = future.result()
     return results
 
 
-def _run_dask(func, items: Sequence, scheduler, disable, desc: str) -> list:
+def _run_dask(func, items: Sequence, scheduler, progress: bool | None, desc: str) -> list:
     try:
         from distributed import Client
         from distributed import as_completed as dask_completed
@@ -71,7 +68,7 @@ def _run_dask(func, items: Sequence, scheduler, disable, desc: str) -> list:
         raise SpectralError(
             "--scheduler needs Dask distributed: pip install 'dask[distributed]'"
         ) from None
-    from tqdm import tqdm
+    from .progress import bar
 
     own = not isinstance(scheduler, Client)
     try:
@@ -83,9 +80,7 @@ def _run_dask(func, items: Sequence, scheduler, disable, desc: str) -> list:
         futures = client.map(func, items, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         results: list = [None] * len(items)
-        for future in tqdm(
-            dask_completed(futures), total=len(futures), desc=desc, disable=disable, leave=False
-        ):
+        for future in bar(dask_completed(futures), progress, desc, total=len(futures)):
             results[index[future.key]] = future.result()
         return results
     finally:

@@ -289,13 +289,15 @@ def write_vertices(
     eight_bit: bool = False,
     normals: NDArray[np.float64] | None = None,
     faces: list[NDArray[np.int64]] | None = None,
+    progress: bool | None = False,
 ) -> None:
     """Write ``x y z r g b [extra…]`` as .txt/.xyz/.csv text or a PLY with vertex colours.
 
     ``eight_bit`` clips colours to [0, 1] and writes integers 0–255; otherwise floats.
     A PLY also gets ``normals`` (nx ny nz) and ``faces`` (a face element) when given, so
     a shaded mesh stays a mesh; text formats hold points only. The file appears only when
-    complete.
+    complete. ``progress`` shows a bar over the text rows (None: on a terminal); a million
+    rows take seconds.
     """
     path = check_vertex_output(path)
     suffix = path.suffix.lower()
@@ -306,10 +308,15 @@ def write_vertices(
         if suffix == ".ply":
             _write_ply(tmp, positions, colours, extra, normals, faces)
         else:
-            _write_text(tmp, suffix, positions, colours, extra, eight_bit)
+            _write_text(tmp, suffix, positions, colours, extra, eight_bit, progress)
 
 
-def _write_text(tmp, suffix, positions, colours, extra, eight_bit) -> None:
+TEXT_ROWS_PER_CHUNK = 1 << 16  # rows per np.savetxt call, one step of the progress bar
+
+
+def _write_text(tmp, suffix, positions, colours, extra, eight_bit, progress) -> None:
+    from .progress import bar
+
     names = ["x", "y", "z", "r", "g", "b", *extra]
     columns = [positions, colours.astype(np.float64), *(v[:, None] for v in extra.values())]
     table = np.hstack(columns)
@@ -318,7 +325,13 @@ def _write_text(tmp, suffix, positions, colours, extra, eight_bit) -> None:
     delimiter = "," if suffix == ".csv" else " "
     header = delimiter.join(names) if suffix != ".xyz" else ""
     comments = "" if suffix == ".csv" else "# "
-    np.savetxt(tmp, table, fmt=fmt, delimiter=delimiter, header=header, comments=comments)
+    starts = range(0, len(table), TEXT_ROWS_PER_CHUNK)
+    with open(tmp, "w", encoding="utf-8", newline="") as stream:
+        if header:  # as np.savetxt writes it
+            stream.write(comments + header + "\n")
+        for start in bar(starts, progress if len(starts) > 1 else False, "writing", unit="chunk"):
+            rows = table[start : start + TEXT_ROWS_PER_CHUNK]
+            np.savetxt(stream, rows, fmt=fmt, delimiter=delimiter)
 
 
 def _write_ply(tmp, positions, colours, extra, normals=None, faces=None) -> None:

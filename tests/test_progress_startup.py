@@ -86,3 +86,145 @@ def test_quiet_silences_only_colour_sciences_warnings_and_only_inside():
             warnings.warn("someone else's", UserWarning, stacklevel=1)
         colour.utilities.usage_warning("after")
     assert [str(w.message) for w in seen] == ["someone else's", "after"]
+
+
+# --- ΔE in bounded memory -----------------------------------------------------------------
+
+
+def test_delta_e_in_chunks_is_colour_sciences_delta_e_of_the_whole(monkeypatch):
+    import numpy as np
+
+    import spectral.observer as observer
+    from spectral._colour import colour
+
+    rng = np.random.default_rng(7)
+    a = rng.uniform(0, 1, (37, 29, 3))
+    b = rng.uniform(0, 1, (37, 29, 3))
+    space = observer.colour_space("srgb-linear")
+    to_xyz = space.matrix_to_xyz.T
+    lab = [colour.XYZ_to_Lab(x @ to_xyz, np.array(space.white_xy)) for x in (a, b)]
+    expected = colour.delta_E(lab[0], lab[1], method="CIE 2000")
+    monkeypatch.setattr(observer, "DELTA_E_CHUNK", 100)  # 1073 samples: 11 chunks, one short
+    np.testing.assert_allclose(observer.delta_e(a, b), expected, rtol=1e-12, atol=1e-12)
+    # broadcasting against one colour, and one colour alone
+    grey = np.array([0.18, 0.18, 0.18])
+    np.testing.assert_allclose(
+        observer.delta_e(a, grey), observer.delta_e(a, np.broadcast_to(grey, a.shape))
+    )
+    one = observer.delta_e(a[0, 0], b[0, 0])
+    assert one.shape == () and float(one) == float(expected[0, 0])
+
+
+def test_delta_e_of_a_large_image_holds_no_whole_image_temporaries():
+    """Regression: `--model both` at 1920x1080 peaked at 940 MB (one model: 210 MB) because
+    colour-science's ΔE 2000 made ~40 float64 copies of the whole image at once."""
+    import tracemalloc
+
+    import numpy as np
+
+    from spectral import delta_e
+
+    rng = np.random.default_rng(3)
+    a = rng.uniform(0, 1, (512, 512, 3)).astype(np.float32)
+    b = (a * rng.uniform(0.9, 1.1, a.shape)).astype(np.float32)
+    tracemalloc.start()
+    try:
+        tracemalloc.reset_peak()
+        de = delta_e(a, b)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert de.shape == (512, 512) and 0 < float(de.mean()) < 10
+    # The result is 2 MB; in chunks the peak is ~13 MiB, in one piece it was ~88 MiB.
+    assert peak < 24 * 2**20, f"peak {peak / 2**20:.0f} MiB"
+
+
+# --- progress bars ------------------------------------------------------------------------
+
+
+def test_bars_show_only_when_asked_or_on_a_terminal(capsys):
+    from spectral.progress import Stages, bar
+
+    list(bar(range(3), True, "shown"))
+    list(bar(range(3), False, "hidden"))
+    list(bar(range(3), None, "auto"))  # stderr is captured here: not a terminal
+    with Stages(["reading", "writing"], True, "stages") as stages:
+        stages.next()
+    err = capsys.readouterr().err
+    assert "shown" in err and "/3" in err
+    assert "hidden" not in err and "auto" not in err
+    assert "stages" in err and "reading" in err and "writing" in err
+
+
+def test_spectral_exr_written_through_the_byte_counter_is_the_same_file(tmp_path, capsys):
+    import numpy as np
+
+    from spectral.exr import read_exr, write_spectral_exr
+
+    rng = np.random.default_rng(5)
+    cube = rng.uniform(0, 2, (12, 20, 7)).astype(np.float32)
+    wavelengths = np.arange(400.0, 701.0, 50.0)
+    write_spectral_exr(tmp_path / "plain.exr", cube, wavelengths, cube[..., :3])
+    assert capsys.readouterr().err == ""
+    write_spectral_exr(tmp_path / "bar.exr", cube, wavelengths, cube[..., :3], progress=True)
+    err = capsys.readouterr().err
+    assert "writing bar.exr" in err and "B" in err
+    assert (tmp_path / "bar.exr").read_bytes() == (tmp_path / "plain.exr").read_bytes()
+    np.testing.assert_array_equal(read_exr(tmp_path / "bar.exr").spectra, cube)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bar.exr", "plain.exr"]
+
+
+def test_save_render_shows_delta_e_and_exr_bars_when_asked(tmp_path, capsys, monkeypatch):
+    import spectral as sp
+    import spectral.observer
+
+    monkeypatch.setattr(spectral.observer, "DELTA_E_CHUNK", 256)  # 48x32: 6 chunks
+    scene = sp.load_scene(sp.example_scene_path("two_lights"))
+    result = sp.render(
+        scene, keep_spectra=True, camera=scene.camera.with_resolution(48, 32), progress=False
+    )
+    sp.save_render(result, tmp_path / "a.exr", spectral_exr=tmp_path / "a.cube.exr")
+    assert capsys.readouterr().err == ""  # the API is quiet unless asked
+    sp.save_render(result, tmp_path / "b.exr", spectral_exr=tmp_path / "b.cube.exr", progress=True)
+    err = capsys.readouterr().err
+    assert "ΔE 2000" in err and "/6 " in err  # a bar over the six chunks
+    assert "writing b.cube.exr" in err
+
+
+def test_command_line_progress_is_silent_off_a_terminal_and_with_quiet(tmp_path, cli):
+    """Bars go to stderr only on a terminal: in a pipe (here) and with --quiet, stderr stays
+    empty, for render and shade alike."""
+    vertices = tmp_path / "v.txt"
+    vertices.write_text("0 0 0 0 0 1\n1 0 0 0 1 1\n")
+    for args in (
+        ["render", "two_lights", "--out", "r.exr", "--resolution", "16x12", "--model", "both"],
+        ["shade", "v.txt", "--out", "s.txt", "--compare"],
+        ["shade", "v.txt", "--out", "q.txt", "--compare", "--quiet"],
+    ):
+        done = cli(*args, cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+        assert done.stderr == "", args
+    assert (tmp_path / "q.txt").read_text() == (tmp_path / "s.txt").read_text()
+
+
+def test_vertex_text_written_in_chunks_is_one_table(tmp_path, capsys, monkeypatch):
+    import numpy as np
+
+    import spectral.vertices as vertices
+
+    monkeypatch.setattr(vertices, "TEXT_ROWS_PER_CHUNK", 7)
+    rng = np.random.default_rng(11)
+    positions, colours = rng.normal(size=(50, 3)), rng.uniform(0, 1, (50, 3))
+    extra = {"delta_e2000": rng.uniform(0, 5, 50)}
+    for suffix, delimiter, header in (
+        (".csv", ",", "x,y,z,r,g,b,delta_e2000\n"),
+        (".xyz", None, ""),
+    ):
+        out = tmp_path / f"v{suffix}"
+        vertices.write_vertices(out, positions, colours, extra, progress=True)
+        text = out.read_text()
+        assert text.startswith(header) and text.count("\n") == 50 + bool(header)
+        table = np.loadtxt(out, delimiter=delimiter, skiprows=int(bool(header)))
+        np.testing.assert_allclose(table[:, :3], positions, rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(table[:, 6], extra["delta_e2000"], atol=1e-4)
+    assert "writing" in capsys.readouterr().err
