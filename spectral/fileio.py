@@ -510,7 +510,7 @@ SPECTRUM_MAX_BYTES = 64 * MIB
 VERTEX_MAX_BYTES = 1024 * MIB
 MESH_MAX_BYTES = 512 * MIB
 IMAGE_MAX_BYTES = 512 * MIB
-CHUNK_BYTES = 16 * MIB
+CHUNK_BYTES = 4 * MIB
 """Vertex files are parsed in chunks of about this many bytes (bounds the memory)."""
 
 _KINDS = {

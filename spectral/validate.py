@@ -149,14 +149,18 @@ class Table:
             )
 
 
-def unit_rows(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Each row of ``v`` (n, 3) scaled to unit length; rows of zeros stay zero. Rows are
-    first divided by their largest component, so that lengths neither overflow (1e200)
-    nor underflow (1e-200)."""
-    peak = np.max(np.abs(v), axis=1, keepdims=True)
-    scaled = v / np.where(peak > 0, peak, 1.0)
-    length = np.sqrt(np.einsum("ij,ij->i", scaled, scaled))[:, None]
-    return scaled / np.where(length > 0, length, 1.0)
+def unit_rows(v: NDArray[np.float64], in_place: bool = False) -> NDArray[np.float64]:
+    """Each row of ``v`` (n, 3) scaled to unit length (in ``v`` itself with ``in_place``);
+    rows of zeros stay zero. Rows are first divided by their largest component, so that
+    lengths neither overflow (1e200) nor underflow (1e-200)."""
+    out = v if in_place else np.array(v, dtype=np.float64)
+    peak = np.maximum(np.maximum(np.abs(out[:, 0]), np.abs(out[:, 1])), np.abs(out[:, 2]))
+    peak[peak == 0] = 1.0
+    out /= peak[:, None]
+    length = np.sqrt(np.einsum("ij,ij->i", out, out))
+    length[length == 0] = 1.0
+    out /= length[:, None]
+    return out
 
 
 def rgb_value(value: Any) -> NDArray[np.float64] | None:

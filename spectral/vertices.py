@@ -9,6 +9,7 @@ faces, so the result opens as a coloured mesh.
 from __future__ import annotations
 
 import io
+import os
 import re
 import warnings
 from dataclasses import dataclass
@@ -59,25 +60,25 @@ def read_vertex_data(path: str | Path) -> VertexData:
     path = Path(path)
     suffix = path.suffix.lower()
     faces = None
+    lines = None  # text files name lines in messages, meshes vertex indices
     if suffix == ".ply":
         data, faces = _read_ply(path)
-        lines = None
+        positions, normals = np.ascontiguousarray(data[:, :3]), data[:, 3:6].copy()
     elif suffix == ".obj":
         data, faces = _read_obj(path)
-        lines = None
+        positions, normals = np.ascontiguousarray(data[:, :3]), data[:, 3:6].copy()
     else:
-        data = _read_text(path)
+        positions, normals = _read_text(path)
         lines = path
-    if data.shape[0] == 0:
+    if positions.shape[0] == 0:
         raise SpectralError(f"{path}: no vertices found; expected lines 'x y z nx ny nz'")
-    bad = ~np.all(np.isfinite(data), axis=1)
+    bad = ~(np.all(np.isfinite(positions), axis=1) & np.all(np.isfinite(normals), axis=1))
     if bad.any():
         raise SpectralError(f"{_where(path, lines, bad)}: NaN or infinite value")
-    huge = np.any(np.abs(data[:, :3]) > COORDINATE_LIMIT, axis=1)
+    huge = np.any(np.abs(positions) > COORDINATE_LIMIT, axis=1)
     if huge.any():
         raise SpectralError(f"{_where(path, lines, huge)}: coordinate beyond ±{COORDINATE_LIMIT:g}")
-    positions = np.ascontiguousarray(data[:, :3])
-    normals = unit_rows(data[:, 3:6])
+    normals = unit_rows(normals, in_place=True)
     zero = ~np.any(normals, axis=1)
     if zero.any():
         raise SpectralError(f"{_where(path, lines, zero)}: zero-length normal")
@@ -103,10 +104,17 @@ def _chunks(path: Path):
         yield first_line, cleaned.replace(",", " ")
 
 
-def _read_text(path: Path) -> NDArray[np.float64]:
-    # Parsed chunk by chunk with numpy: memory stays near the (n, 6) result.
-    parts = []
+def _read_text(path: Path) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Positions and (raw) normals of a text vertex file, parsed chunk by chunk by numpy
+    into arrays sized from the file: memory stays near the (n, 3) + (n, 3) result."""
+    try:
+        size = os.stat(path).st_size
+    except OSError:
+        size = 0  # text_chunks reports why the file cannot be read
+    positions = normals = np.zeros((0, 3))
+    count = done_bytes = 0
     for first_line, cleaned in _chunks(path):
+        done_bytes += len(cleaned)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # loadtxt warns on an empty chunk
@@ -116,9 +124,27 @@ def _read_text(path: Path) -> NDArray[np.float64]:
         except ValueError:
             _raise_first_bad_line(path, cleaned, first_line)
             raise SpectralError(f"{path}: cannot parse; expected lines 'x y z nx ny nz'") from None
-        if data.size:
-            parts.append(data)
-    return np.concatenate(parts) if parts else np.zeros((0, 6))
+        if not data.size:
+            continue
+        rows = len(data)
+        if count + rows > len(positions):
+            # Room for the rest of the file at this chunk's rows per byte, and 5 % more.
+            rest = max(size - done_bytes, 0) * rows / max(len(cleaned), 1)
+            capacity = max(count + rows + int(1.05 * rest) + 16, int(1.5 * len(positions)))
+            positions = _grown(positions, capacity, count)
+            normals = _grown(normals, capacity, count)
+        positions[count : count + rows] = data[:, :3]
+        normals[count : count + rows] = data[:, 3:]
+        count += rows
+    if count < 0.9 * len(positions):  # much less than estimated (comments): give it back
+        return positions[:count].copy(), normals[:count].copy()
+    return positions[:count], normals[:count]
+
+
+def _grown(array: NDArray[np.float64], capacity: int, count: int) -> NDArray[np.float64]:
+    grown = np.empty((capacity, 3))
+    grown[:count] = array[:count]
+    return grown
 
 
 def _line_of_row(path: Path, index: int) -> int:

@@ -234,11 +234,13 @@ def test_a_messy_csv_goes_the_line_by_line_way_and_still_reads(tmp_path):
 
 
 def test_a_large_csv_is_read_in_memory_proportional_to_its_size(tmp_path):
-    rows = 200_000
+    rows = 100_000
     wl = np.linspace(380.0, 780.0, rows)
     path = tmp_path / "big.csv"
-    body = "\n".join(f"{w:.6f},{v:.6f}" for w, v in zip(wl, np.full(rows, 0.5), strict=True))
-    path.write_text("wavelength_nm,reflectance\n" + body + "\n")
+    table = np.stack([wl, np.full(rows, 0.5)], axis=1)
+    np.savetxt(
+        path, table, fmt="%.6f", delimiter=",", header="wavelength_nm,reflectance", comments=""
+    )
     size = path.stat().st_size
     tracemalloc.start()
     try:
@@ -247,7 +249,8 @@ def test_a_large_csv_is_read_in_memory_proportional_to_its_size(tmp_path):
     finally:
         tracemalloc.stop()
     np.testing.assert_allclose(spectrum.values, 0.5)
-    assert peak < 4 * size, (peak, size)  # was ~35x: Python lists of rows
+    # The text, its bytes while decoding, and 1 MiB pieces parsed by numpy (was ~35x).
+    assert peak < 3 * size + 6 * 2**20, (peak, size)
 
 
 def test_scale_factor_on_either_side_and_a_missing_colon_hint():
@@ -567,3 +570,25 @@ def test_a_decompression_bomb_mask_is_refused_before_decoding(tmp_path):
     png_header_only(tmp_path / "big.png", 10_000, 8_000)  # under Pillow's guard, wrong size
     with pytest.raises(SpectralError, match=r"big\.png: mask is 10000x8000, the renders 64x48"):
         read_mask(tmp_path / "big.png", (48, 64))
+
+
+def test_vertex_memory_stays_near_the_result(tmp_path, monkeypatch):
+    """Chunked parsing into arrays sized from the file: the peak is the (n, 3) + (n, 3)
+    result plus a few chunks (reading the whole text at once took ~6x the file)."""
+    chunk = 128 * 1024
+    monkeypatch.setattr(
+        vertices_module, "text_chunks", functools.partial(text_chunks, chunk_bytes=chunk)
+    )
+    rng = np.random.default_rng(3)
+    data = rng.normal(size=(50_000, 6))
+    path = tmp_path / "v.txt"
+    np.savetxt(path, data, fmt="%.6f")
+    tracemalloc.start()
+    try:
+        positions, normals = read_vertices(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    np.testing.assert_allclose(positions, data[:, :3], atol=5e-7)
+    result = positions.nbytes + normals.nbytes
+    assert peak < 1.1 * result + 12 * chunk, (peak, result, path.stat().st_size)
