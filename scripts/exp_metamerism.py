@@ -16,6 +16,8 @@ colour under D65), so it cannot tell them apart under any light.
     .venv/bin/python scripts/exp_metamerism.py [--out DIR] [--small] [--workers N]
         [--scheduler ADDRESS] [--quiet]
 
+``--small`` renders smaller spheres; the search is the same, so it finds the same pair.
+
 Writes ``R1.csv`` and ``R2.csv`` (the pair, ``wavelength_nm,reflectance``),
 ``metamerism.csv`` (per light), ``metamerism.json`` and ``metamerism.png``.
 """
@@ -39,7 +41,6 @@ TARGET = "cie:A"
 MARGIN = 0.98
 CENTRES_NM = tuple(range(410, 700, 10))
 WIDTHS_NM = (20.0, 35.0)  # Gaussian σ
-SMALL_PATCHES = (2, 7, 13, 19)
 
 
 # --- construction ----------------------------------------------------------------------
@@ -71,8 +72,10 @@ def lab_under(reflectance: sp.Spectrum, light: str) -> np.ndarray:
     return xyz_to_lab(xyz, tuple(colour.XYZ_to_xy(white)))
 
 
-def colorimetric_delta_e(r1: sp.Spectrum, r2: sp.Spectrum, light: str) -> float:
-    return float(colour.delta_E(lab_under(r1, light), lab_under(r2, light), method="CIE 2000"))
+def colorimetric_delta_e(r1: sp.Spectrum, r2: sp.Spectrum, light: str):
+    """ΔE 2000 of R1 and R2 under ``light`` (a float; an array for a batch of R2 rows)."""
+    de = colour.delta_E(lab_under(r1, light), lab_under(r2, light), method="CIE 2000")
+    return float(de) if np.ndim(de) == 0 else np.asarray(de)
 
 
 def metamerism_index(r1: sp.Spectrum, r2: sp.Spectrum, light: str) -> float:
@@ -93,32 +96,34 @@ def metamerism_index(r1: sp.Spectrum, r2: sp.Spectrum, light: str) -> float:
     )
 
 
-def find_pair(patches: tuple[int, ...]) -> dict:
-    """Search patch × bump centre × width × sign for the largest ΔE under ``TARGET``."""
+def find_pair() -> dict:
+    """Search every patch × bump centre × width × sign for the largest ΔE under
+    ``TARGET`` (all candidates of a patch at once: a few hundred milliseconds in all, so
+    ``--small`` searches the same space and finds the same pair as the full run)."""
     grid = sp.DEFAULT_GRID
     wl = grid.wavelengths
     projector = metameric_black_basis(grid)
+    bumps = [(c, w) for c in CENTRES_NM for w in WIDTHS_NM]
+    blacks = np.array([projector @ np.exp(-0.5 * ((wl - c) / w) ** 2) for c, w in bumps])
     best: dict = {"delta_e": -1.0}
-    for k in patches:
+    for k in range(1, 25):
         r1 = sp.resolve(f"colorchecker:{k}", grid, "reflectance")
-        for centre in CENTRES_NM:
-            for width in WIDTHS_NM:
-                black = projector @ np.exp(-0.5 * ((wl - centre) / width) ** 2)
-                for sign in (1.0, -1.0):
-                    s = MARGIN * max_scale(r1.values, sign * black)
-                    r2 = sp.Spectrum(grid, r1.values + s * sign * black, r1.quantity, "R2")
-                    de = colorimetric_delta_e(r1, r2, TARGET)
-                    if de > best["delta_e"]:
-                        best = {
-                            "delta_e": de,
-                            "patch": k,
-                            "patch_name": common.colorchecker_name(k),
-                            "centre_nm": centre,
-                            "sigma_nm": width,
-                            "scale": s * sign,
-                            "r1": r1.values,
-                            "r2": r2.values,
-                        }
+        for sign in (1.0, -1.0):
+            scales = np.array([MARGIN * max_scale(r1.values, sign * b) for b in blacks])
+            r2 = r1.values + (scales * sign)[:, None] * blacks
+            de = colorimetric_delta_e(r1, sp.Spectrum(grid, r2, r1.quantity, "R2"), TARGET)
+            i = int(np.argmax(de))
+            if de[i] > best["delta_e"]:
+                best = {
+                    "delta_e": float(de[i]),
+                    "patch": k,
+                    "patch_name": common.colorchecker_name(k),
+                    "centre_nm": bumps[i][0],
+                    "sigma_nm": bumps[i][1],
+                    "scale": float(scales[i] * sign),
+                    "r1": r1.values,
+                    "r2": r2[i],
+                }
     return best
 
 
@@ -169,11 +174,22 @@ def write_spectrum_csv(path: Path, values: np.ndarray) -> None:
     common.write_csv(path, ["wavelength_nm", "reflectance"], rows)
 
 
+WHY_THEY_DIFFER = (
+    "Why the rendered ΔE differs from the colorimetric one: the colorimetric ΔE is CIE 15's "
+    "for flat samples (the perfect diffuser at Y = 1, L*a*b* relative to each light's own "
+    "white, so the eye is adapted to the light); the rendered ΔE is the mean over the "
+    "spheres' pixels, with L*a*b* against D65, the output space's white (no adaptation to "
+    "A or F11), shading that darkens most pixels (a darker pair differs by less), and a "
+    "neutral highlight (constant specular) shared by both spheres. The RGB model gives R1 and "
+    "R2 one RGB colour, their colour under D65, so it sees ΔE 0 under every light."
+)
+
+
 def figure(path: Path, pair: dict, rows: list[dict], renders: list[dict]) -> None:
     plt = common.pyplot()
     wl = sp.DEFAULT_GRID.wavelengths
     n = len(renders)
-    fig = plt.figure(figsize=(3.2 * n, 7.2))
+    fig = plt.figure(figsize=(3.2 * n, 8.6))
     grid = fig.add_gridspec(3, n, height_ratios=[1.5, 1, 1])
     ax = fig.add_subplot(grid[0, :])
     ax.plot(
@@ -205,8 +221,13 @@ def figure(path: Path, pair: dict, rows: list[dict], renders: list[dict]) -> Non
             a = fig.add_subplot(grid[1 + i, j])
             common.image_panel(a, rendered["images"][model], rendered["space"])
             de = row[f"render_delta_e_{model}"]
-            a.set_title(f"{row['light']}, {model} model\nΔE00 R1|R2 = {de:.2f}", fontsize=9)
-    fig.tight_layout()
+            a.set_title(
+                f"{row['light']}, {model} model: rendered ΔE00 {de:.2f}\n"
+                f"(colorimetric ΔE00 {row['delta_e2000']:.2f})",
+                fontsize=8,
+            )
+    fig.text(0.01, 0.01, WHY_THEY_DIFFER, fontsize=8, wrap=True, va="bottom")
+    fig.tight_layout(rect=(0, 0.09, 1, 1))
     common.save_figure(fig, path, dpi=80)
 
 
@@ -220,7 +241,7 @@ def run(
     """Construct the pair, render it, write CSV/JSON/figure into ``out_dir``; return numbers."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    pair = find_pair(SMALL_PATCHES if small else tuple(range(1, 25)))
+    pair = find_pair()
     grid = sp.DEFAULT_GRID
     r1 = sp.Spectrum(grid, pair["r1"], sp.Quantity.REFLECTANCE, "R1")
     r2 = sp.Spectrum(grid, pair["r2"], sp.Quantity.REFLECTANCE, "R2")

@@ -109,7 +109,11 @@ def photons_per_pixel(
     return photon_radiance.sum(axis=-1) * grid.step * pixel_sr * aperture_m2
 
 
-def figure(path: Path, table: list[sp.LightBudget], result, n: np.ndarray, snr: np.ndarray):
+def figure(
+    path: Path, table: list[sp.LightBudget], result, n: np.ndarray, snr: np.ndarray, summary: dict
+):
+    """Bars of the lights at 1 W (from zero, so heights compare), the scene, and its photons
+    per pixel and SNR maps, titled with the camera's Ω, A and t and the scene's light."""
     from matplotlib.colors import LogNorm
 
     plt = common.pyplot()
@@ -126,17 +130,17 @@ def figure(path: Path, table: list[sp.LightBudget], result, n: np.ndarray, snr: 
         ax.set_xticks(x, names, rotation=50, ha="right", fontsize=8)
         ax.set_title(label, fontsize=10)
         ax.grid(axis="y", alpha=0.3)
-    axes[0, 0].set_ylim(min(panels[0][0]) * 0.95, max(panels[0][0]) * 1.02)
-    axes[0, 2].set_ylim(min(panels[2][0]) * 0.95, max(panels[2][0]) * 1.02)
+        ax.set_ylim(0, max(values) * 1.08)  # from zero: bar heights compare as ratios
 
     image = result.images["spectral"]
     peak = float(np.percentile(image[result.object_id >= 0].max(axis=-1), 99))
     preview = sp.to_display_srgb(image, result.space, exposure_ev=-math.log2(peak))
     axes[1, 0].imshow(preview)
     axes[1, 0].set_title("scene (spectral model, exposed to its 99th percentile)", fontsize=10)
+    cam, scene = summary["camera"], summary["scene"]
     for ax, values, label in (
         (axes[1, 1], n, "photons / pixel / s"),
-        (axes[1, 2], snr, "shot-noise SNR √(N·t)"),
+        (axes[1, 2], snr, f"shot-noise SNR √(N·t), t = {cam['exposure_s']:g} s"),
     ):
         positive = values[values > 0]
         cmap = plt.get_cmap("viridis").with_extremes(bad="black")
@@ -150,6 +154,13 @@ def figure(path: Path, table: list[sp.LightBudget], result, n: np.ndarray, snr: 
     for ax in axes[1]:
         ax.set_xticks([])
         ax.set_yticks([])
+    fig.suptitle(
+        f"lights at 1 W over {summary['grid']}; scene: {scene['light']} {scene['power_w']:g} W "
+        f"point light {scene['light_height_m']:g} m above a ρ = {scene['floor_reflectance']:g} "
+        f"floor; camera: pixel solid angle Ω = {cam['pixel_sr']:.3g} sr, aperture "
+        f"A = {cam['aperture_m2']:.3g} m², exposure t = {cam['exposure_s']:g} s",
+        fontsize=10,
+    )
     fig.tight_layout()
     common.save_figure(fig, path, dpi=70)
 
@@ -222,7 +233,7 @@ def run(
         [[c, x_m[c], n[centre, c], snr[centre, c]] for c in range(resolution)],
     )
     common.write_json(out_dir / f"{NAME}.json", summary)
-    figure(common.figure_path(out_dir, NAME), table, result, n, snr)
+    figure(common.figure_path(out_dir, NAME), table, result, n, snr, summary)
     return summary
 
 

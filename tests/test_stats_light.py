@@ -4,6 +4,7 @@ by name, JSON output is always valid JSON, --extrapolate on `light` and `spectra
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -440,3 +441,73 @@ def test_a_scale_factor_changes_neither_the_share_nor_the_quality():
             plain["full_range"]["share_in_grid"], rel=1e-12
         )
         assert other["light_quality"]["cri_ra"] == pytest.approx(plain["light_quality"]["cri_ra"])
+
+
+# --- §2: experiment figures ---------------------------------------------------------------
+
+
+def experiment(name: str):
+    import importlib
+    import sys
+
+    scripts = str(Path(__file__).resolve().parent.parent / "scripts")
+    if scripts not in sys.path:
+        sys.path.insert(0, scripts)
+    return importlib.import_module(name)
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """The matplotlib figures experiments save, kept open for inspection."""
+    common = experiment("experiment_common")
+    saved = {}
+    real = common.save_figure
+
+    def keep(fig, path, dpi=100):
+        saved[Path(path).name] = fig
+        return real(fig, path, dpi)
+
+    monkeypatch.setattr(common, "save_figure", keep)
+    monkeypatch.setattr(common.pyplot(), "close", lambda *a, **k: None)
+    return saved
+
+
+def test_metamerism_small_run_finds_the_full_runs_pair(tmp_path, figures):
+    exp = experiment("exp_metamerism")
+    summary = exp.run(tmp_path, small=True, workers=1, progress=False)
+    c = summary["construction"]
+    # The full run's pair (README: ΔE 19 under A, 23 under F11): the search covers all 24
+    # patches at --small too (it was 4 patches, which found patch 2 and ΔE 16.6).
+    assert (c["patch"], c["centre_nm"], c["sigma_nm"]) == (21, 600, 35.0)
+    assert summary["lights"]["cie:A"]["delta_e2000"] == pytest.approx(19.06, abs=0.01)
+    assert summary["lights"]["cie:F11"]["delta_e2000"] == pytest.approx(23.39, abs=0.01)
+    # No other patch, centre, width or sign beats it (the scalar ΔE of each patch's best).
+    grid = sp.DEFAULT_GRID
+    projector = exp.metameric_black_basis(grid)
+    wl = grid.wavelengths
+    r1 = sp.resolve("colorchecker:21", grid, "reflectance")
+    black = projector @ np.exp(-0.5 * ((wl - 600) / 35.0) ** 2)
+    r2 = sp.Spectrum(grid, r1.values + c["scale"] * black, r1.quantity, "R2")
+    assert exp.colorimetric_delta_e(r1, r2, "cie:A") == pytest.approx(19.06, abs=0.01)
+    fig = figures["metamerism.png"]
+    assert any("Why the rendered ΔE differs from the colorimetric one" in t.get_text()
+               for t in fig.texts)  # fmt: skip
+    titles = [ax.get_title() for ax in fig.axes]
+    a = summary["lights"]["cie:A"]
+    assert any(
+        f"rendered ΔE00 {a['render_delta_e_spectral']:.2f}" in t and "colorimetric ΔE00 19.06" in t
+        for t in titles
+    )
+
+
+def test_photon_budget_bars_start_at_zero_and_state_the_camera(tmp_path, figures):
+    exp = experiment("exp_photon_budget")
+    exp.run(tmp_path, small=True, progress=False, pixel_sr=2e-9, aperture_m2=3e-4, exposure_s=0.5)
+    fig = figures["photon_budget.png"]
+    bars = [ax for ax in fig.axes if ax.patches]
+    assert len(bars) == 3
+    for ax in bars:
+        heights = [p.get_height() for p in ax.patches]
+        assert ax.get_ylim()[0] == 0 and ax.get_ylim()[1] >= max(heights)
+    title = fig.get_suptitle()
+    assert "Ω = 2e-09 sr" in title and "A = 0.0003 m²" in title and "t = 0.5 s" in title
