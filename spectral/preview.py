@@ -1,7 +1,9 @@
 """Display previews: 8-bit sRGB PNGs of linear images, and the spectral-vs-RGB figure.
 
-Exposure and the sRGB transfer curve are applied here only, for looking at images; EXRs
-keep the linear values (see :mod:`spectral.exr`).
+Exposure (given, or chosen from a percentile of luminance), chromatic adaptation, the
+hue-preserving gamut mapping, the tone curve and the sRGB transfer curve are applied here
+only, for looking at images (:func:`to_display_srgb` lists the steps); EXRs keep the
+linear values (see :mod:`spectral.exr`).
 """
 
 from __future__ import annotations
