@@ -25,6 +25,9 @@ DELTA_E_RANGE = 10.0
 """Default top of the ΔE colour bar (ΔE units) in the commands' figures: fixed, so figures
 of different lights and scenes share one scale; larger values show in the top colour."""
 
+MAX_VMAX = 1e100
+"""Largest top of a colour bar (matplotlib's bar overflows near the float64 limit)."""
+
 TONES = ("clip", "reinhard")
 """Tone curves for previews (formulas in :func:`to_display_srgb`)."""
 
@@ -134,8 +137,8 @@ class DisplayOptions:
             raise SpectralError(
                 f"--auto-exposure {self.auto_percentile!r}; expected a percentile 0 < P <= 100"
             )
-        if self.vmax is not None and not (math.isfinite(self.vmax) and self.vmax > 0):
-            raise SpectralError(f"--vmax {self.vmax!r}; expected a number > 0")
+        if self.vmax is not None and not 0 < self.vmax <= MAX_VMAX:
+            raise SpectralError(f"--vmax {self.vmax!r}; expected a number > 0, at most 1e100")
 
 
 @dataclass(frozen=True)
@@ -190,7 +193,11 @@ def light_white(name: str, grid, observer: str = "cie1931") -> NDArray[np.float6
     from .library import resolve
     from .observer import Projection
 
-    xyz = Projection.create(grid, observer).xyz(resolve(name, grid, role="emission").values)
+    try:
+        spectrum = resolve(name, grid, role="emission")
+    except SpectralError as exc:
+        raise SpectralError(f"--adapt-to {name!r}: {exc}") from None
+    xyz = Projection.create(grid, observer).xyz(spectrum.values)
     if not xyz[1] > 0:
         raise SpectralError(f"--adapt-to {name!r}: the light has no luminance on the grid {grid}")
     return xyz / xyz[1]
@@ -510,12 +517,14 @@ def write_heatmap_png(
 
 
 def _colour_range(target: Path, values: NDArray, vmax: float | None, what: str) -> float:
-    """The top of a map's colour bar: ``vmax`` (checked), else the map's finite maximum."""
+    """The top of a map's colour bar: ``vmax`` (checked), else the map's finite maximum
+    (at most :data:`MAX_VMAX`)."""
     if vmax is None:
         finite = values[np.isfinite(values)]
-        return float(finite.max()) if finite.size and finite.max() > 0 else 1.0
-    if not np.isfinite(vmax) or vmax <= 0:
-        raise SpectralError(f"{target}: {what} {vmax!r}; expected a number > 0")
+        top = float(finite.max()) if finite.size else 0.0
+        return min(top, MAX_VMAX) if top > 0 else 1.0
+    if not 0 < vmax <= MAX_VMAX:
+        raise SpectralError(f"{target}: {what} {vmax!r}; expected a number > 0, at most 1e100")
     return float(vmax)
 
 

@@ -374,6 +374,10 @@ def test_adaptation_transforms_differ_and_bad_names_fail():
         adaptation(white, SRGB, "bradfrod")
     with pytest.raises(SpectralError, match="cie:D66"):
         light_white("cie:D66", DEFAULT_GRID)
+    with pytest.raises(SpectralError, match=r"--adapt-to 'colorchecker:1'.*emission"):
+        light_white("colorchecker:1", DEFAULT_GRID)
+    with pytest.raises(SpectralError, match="no luminance"):
+        light_white("constant:0", DEFAULT_GRID)
 
 
 def test_render_adapt_to_scene(tmp_path):
@@ -438,8 +442,9 @@ def test_render_comparison_names_scene_and_light_with_fixed_range(tmp_path, figu
     assert "scene.toml" in first["title"] and "lights cie:F11" in first["title"]
     assert "exposure +0.00 EV" in first["title"] and "no adaptation" in first["title"]
     assert first["clim"] == [(0.0, DELTA_E_RANGE)] and second["clim"] == [(0.0, 2.5)]
-    done = run_cli(*args, "--vmax", "0", cwd=tmp_path)
-    assert done.returncode == 2 and "--vmax 0.0" in done.stderr
+    for bad in ("0", "nan", "1e308"):  # 1e308 overflowed matplotlib's colour bar
+        done = run_cli(*args, "--vmax", bad, cwd=tmp_path)
+        assert done.returncode == 2 and "--vmax" in done.stderr and "expected" in done.stderr
 
 
 def test_demo_figures_share_one_colour_range(tmp_path, figures):
