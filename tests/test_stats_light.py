@@ -511,3 +511,27 @@ def test_photon_budget_bars_start_at_zero_and_state_the_camera(tmp_path, figures
         assert ax.get_ylim()[0] == 0 and ax.get_ylim()[1] >= max(heights)
     title = fig.get_suptitle()
     assert "Ω = 2e-09 sr" in title and "A = 0.0003 m²" in title and "t = 0.5 s" in title
+
+
+def test_objects_need_renders_with_object_ids(tmp_path):
+    write_raw_rgb_exr(tmp_path / "a.exr", np.full((4, 6, 3), 0.25))
+    write_raw_rgb_exr(tmp_path / "b.exr", np.full((4, 6, 3), 0.5))
+    plain = run_cli("compare", tmp_path / "a.exr", tmp_path / "b.exr", "--json")
+    report = strict_json(plain.stdout)
+    assert report["pixels"] == 24 and "no common object ids" in report["statistics_over"]
+    done = run_cli("compare", tmp_path / "a.exr", tmp_path / "b.exr", "--exclude", "floor")
+    assert done.returncode == 2 and "a.exr: the render carries no object ids" in done.stderr
+
+
+def test_grid_samples_beyond_the_data_count_in_the_full_range(colour):
+    """F11's table starts at 380 nm; on 360–700 nm with held ends the grid adds 360–375 nm
+    (four samples of the 380 nm value, 5 nm each) to both the grid's part and the whole."""
+    argv = ("light", "cie:F11", "--power", "1", "--grid", "360:700:5", "--json")
+    held = strict_json(run_cli(*argv, "--extrapolate", "hold").stdout)["full_range"]
+    sd = colour.SDS_ILLUMINANTS["FL11"]
+    wl, v = sd.wavelengths, sd.values
+    extra = 4 * v[0] * 5.0
+    inside = wl <= 700
+    expected = (np.trapezoid(v[inside], wl[inside]) + extra) / (np.trapezoid(v, wl) + extra)
+    assert held["share_in_grid"] == pytest.approx(expected, rel=1e-12)
+    assert held["range_nm"] == [380.0, 780.0]
