@@ -728,8 +728,31 @@ def cmd_demo(args) -> int:
 # --- render -------------------------------------------------------------------------------
 
 
+def _check_render_memory(args, camera, bands: int, models: tuple[str, ...]) -> None:
+    """Say what a large render needs before it starts; refuse one that cannot fit, naming
+    the options that make it smaller."""
+    from .memory import NOTE_BYTES, format_bytes, render_memory, require_memory
+
+    w, h = camera.width_px, camera.height_px
+    keep = args.spectral_exr is not None
+    need = render_memory(w, h, bands, models, keep, args.reference, args.half, args.png is not None)
+    what = f"--resolution {w}x{h} with --model {args.model}"
+    if keep:
+        what += f" and --spectral-exr ({bands} bands)"
+    hints = ["a smaller --resolution"]
+    if keep:
+        hints += ["a coarser --grid step", "no --spectral-exr"]
+    if len(models) > 1:
+        hints.append("--model spectral or rgb")
+    elif args.png is not None:
+        hints.append("no --png")
+    hint = ", ".join(hints[:-1]) + " or " + hints[-1] if len(hints) > 1 else hints[0]
+    require_memory(need.peak, what, f"use {hint}")
+    if need.peak > NOTE_BYTES and not args.quiet:
+        print(f"note: {what} needs about {format_bytes(need.peak)} of memory", file=sys.stderr)
+
+
 def cmd_render(args) -> int:
-    from .exr import spectral_exr_bytes
     from .image import declare_render_outputs, preview_notes, save_render
     from .observer import colour_space
     from .preview import light_white
@@ -758,13 +781,9 @@ def cmd_render(args) -> int:
         # space = "srgb" too, which is right for shade's 8-bit outputs).
         print(f"note: EXRs are linear; writing {space} as srgb-linear", file=sys.stderr)
         space = "srgb-linear"
-    if args.spectral_exr and not args.quiet:
-        h, w, bands = camera.height_px, camera.width_px, scene.grid.count
-        # The render's float32 cube plus the writer's per-band copies.
-        need = spectral_exr_bytes(h, w, bands) + spectral_exr_bytes(h, w, bands, args.half)
-        print(f"spectral EXR: {w}x{h} x {bands} bands needs about {need / 2**30:.2f} GiB of memory")
     path = "reference" if args.reference else "fast"
     progress = False if args.quiet else None
+    _check_render_memory(args, camera, scene.grid.count, models)
     with outputs:
         result = render(
             scene,

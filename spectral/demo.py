@@ -65,6 +65,13 @@ def vertex_demo(out_dir: Path | None = None, vertices_per_patch: int = 2000) -> 
     return per-illuminant ΔE 2000 statistics (and the worst patch)."""
     if vertices_per_patch < 1:
         raise SpectralError(f"vertices per patch {vertices_per_patch}: expected at least 1")
+    from .memory import VERTEX_BYTES, require_memory
+
+    require_memory(
+        24 * vertices_per_patch * VERTEX_BYTES,
+        f"--vertices {vertices_per_patch} (24 × {vertices_per_patch} shaded vertices)",
+        "use fewer --vertices",
+    )
     points = patch_spheres(vertices_per_patch)
     names = colorchecker_names()
     results = {}

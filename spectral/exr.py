@@ -284,18 +284,42 @@ def _check_image(values: ArrayLike, what: str, channels: int | None) -> NDArray:
     return array
 
 
+# Values are checked in blocks of about this many bytes, so the check needs no full-size
+# temporaries (a 3840×2160, 1 nm cube is 10 GB; its boolean mask alone would be 2.5 GB).
+CHECK_BLOCK_BYTES = 1 << 25
+
+
 def check_values(array: NDArray, what: str, half: bool) -> None:
-    """Raise unless ``array`` is finite and, with ``half``, within the half-float range."""
-    if not np.all(np.isfinite(array)):
-        bad = int(np.count_nonzero(~np.isfinite(array)))
-        raise SpectralError(f"{what}: {bad} NaN or infinite values; expected finite values")
-    if half:
-        peak = float(np.max(np.abs(array)))
-        if peak > HALF_MAX:
-            raise SpectralError(
-                f"{what}: values up to {peak:g} exceed the half-float range (±{HALF_MAX:g}); "
-                "expected smaller values, or write float32 (half=False)"
-            )
+    """Raise unless ``array`` is finite and, with ``half``, within the half-float range.
+
+    The message gives the count of bad values and the first bad pixel (row, column) of an
+    image. Checked block by block along the first axis (no full-size temporaries)."""
+    array = np.asarray(array)
+    if array.ndim == 0:
+        array = array.reshape(1)
+    row_bytes = max(1, array[:1].nbytes)
+    rows = max(1, CHECK_BLOCK_BYTES // row_bytes)
+    bad = 0
+    first = None
+    peak = 0.0
+    for r0 in range(0, array.shape[0], rows):
+        block = array[r0 : r0 + rows]
+        finite = np.isfinite(block)
+        if not finite.all():
+            bad += int(finite.size - np.count_nonzero(finite))
+            if first is None:
+                first = np.unravel_index(int(np.argmin(finite)), finite.shape)
+                first = (first[0] + r0, *first[1:])
+        elif half and block.size:
+            peak = max(peak, float(block.max()), -float(block.min()))
+    if bad:
+        where = f" (first at row {first[0]}, column {first[1]})" if array.ndim >= 3 else ""
+        raise SpectralError(f"{what}: {bad} NaN or infinite values{where}; expected finite values")
+    if half and peak > HALF_MAX:
+        raise SpectralError(
+            f"{what}: values up to {peak:g} exceed the half-float range (±{HALF_MAX:g}); "
+            "expected smaller values, or write float32 (half=False)"
+        )
 
 
 def _channel(values: NDArray, dtype) -> NDArray:

@@ -222,7 +222,15 @@ def save_render(
 def _save_render(
     result, targets, path, spectral_exr, png, half, display, progress=False
 ) -> SavedRender:
+    from .memory import render_memory, require_memory
+
     models = tuple(result.images)
+    h, w = result.object_id.shape
+    bands = result.scene.grid.count
+    keep = spectral_exr is not None
+    need = render_memory(w, h, bands, models, keep, half=half, png=png is not None)
+    # The images are held already; what writing them needs comes on top.
+    require_memory(need.saving, f"writing a {w}x{h} render", "write fewer or smaller outputs")
     object_names = [obj.label for obj in result.scene.objects]
     # Check everything before writing anything, so that a bad value (NaN, beyond half
     # float) in one output never leaves the others behind.

@@ -131,17 +131,21 @@ def render(
         raise SpectralError(f"{scene.source}: the scene has no [camera] table; add one to render")
     if not scene.objects:
         raise SpectralError(f"{scene.source}: the scene has no [[objects]] to render")
+    width, height = camera.resolution
+    _require_render_memory(scene, camera, models, path, keep_spectra)
     started = time.perf_counter()
     projection: Projection = scene.projection(space)
-    width, height = camera.resolution
     eps = scene_epsilon(scene, camera)
     tables = {m: model_tables(scene, m, path, projection) for m in models}
     spectral_ref = spectral_tables(scene) if keep_spectra else None
     background = _background_colours(scene, projection, models)
     images = {m: np.empty((height, width, 3), dtype=np.float32) for m in models}
-    spectra = (
-        np.empty((height, width, scene.grid.count), dtype=np.float32) if keep_spectra else None
-    )
+    spectra = None
+    if keep_spectra:
+        # Stored band by band, seen as (H, W, Nλ): every band is a contiguous plane, so the
+        # spectral EXR writer passes them on without per-band copies of the whole cube.
+        planes = np.empty((scene.grid.count, height, width), dtype=np.float32)
+        spectra = planes.transpose(1, 2, 0)
     object_id = np.empty((height, width), dtype=np.int32)
     materials = np.array([obj.material for obj in scene.objects], dtype=np.intp)
     rows_per_tile = max(1, TILE_PIXELS // width)
@@ -172,6 +176,22 @@ def render(
     bar.close()
     return RenderResult(
         images, spectra, object_id, projection.space, scene, camera, time.perf_counter() - started
+    )
+
+
+def _require_render_memory(scene: Scene, camera: Camera, models, path, keep_spectra) -> None:
+    """Refuse, before allocating, a render whose arrays and tile temporaries cannot fit."""
+    from .memory import render_memory, require_memory
+
+    width, height = camera.resolution
+    bands = scene.grid.count
+    need = render_memory(width, height, bands, tuple(models), keep_spectra, path == "reference")
+    kept = f", keeping {bands} bands per pixel" if keep_spectra else ""
+    require_memory(
+        need.arrays + need.rendering,
+        f"a {width}x{height} render ({', '.join(models)}{kept})",
+        "render at a smaller resolution"
+        + (", on a coarser grid or without the spectral image" if keep_spectra else ""),
     )
 
 

@@ -350,3 +350,113 @@ def test_a_worker_thread_does_not_join_the_main_threads_set(tmp_path):
         worker.start()
         worker.join()
         assert (tmp_path / "worker.txt").read_text() == "w"  # renamed at once, its own file
+
+
+# --- memory: stated before allocating, refused when it cannot fit -----------------------------
+
+
+def test_a_render_that_cannot_fit_is_refused_before_it_starts(tmp_path, monkeypatch):
+    """Regression: a 3840x2160, 1 nm render with --spectral-exr ran until numpy's
+    _ArrayMemoryError inside the finite-values check."""
+    import spectral.memory
+
+    monkeypatch.setattr(spectral.memory, "available_bytes", lambda: 256 << 20)
+    started = time.perf_counter()
+    done = run_cli(
+        "render", "colorchecker", "--out", "x.exr", "--spectral-exr", "c.exr",
+        "--resolution", "3840x2160", "--grid", "400:700:1", cwd=tmp_path,
+    )  # fmt: skip
+    message = failed(done, "--resolution 3840x2160", "--spectral-exr (301 bands)")
+    assert (
+        "a coarser --grid step or no --spectral-exr" in message
+        and "0.25 GiB is available" in message
+    )
+    assert time.perf_counter() - started < 10  # refused, not rendered
+    assert listing(tmp_path) == []
+
+
+def test_the_library_render_refuses_too(monkeypatch):
+    import spectral.memory
+
+    monkeypatch.setattr(spectral.memory, "available_bytes", lambda: 1 << 20)
+    scene = sp.load_scene("colorchecker")
+    camera = scene.camera.with_resolution(640, 480)
+    with pytest.raises(SpectralError, match=r"640x480 render .*smaller resolution"):
+        sp.render(scene, ("spectral",), keep_spectra=True, camera=camera)
+
+
+def test_a_large_render_states_its_memory_first(tmp_path, monkeypatch):
+    import spectral.memory
+
+    monkeypatch.setattr(spectral.memory, "NOTE_BYTES", 0)
+    done = render(tmp_path, "--out", "x.exr")
+    assert done.returncode == 0, done.stderr  # --quiet: no note
+    assert "needs about" not in done.stderr
+    done = run_cli(
+        "render", "colorchecker", "--out", "x.exr", "--resolution", "16x12", cwd=tmp_path
+    )
+    assert "note: --resolution 16x12 with --model spectral needs about" in done.stderr
+
+
+def test_render_memory_counts_the_arrays_a_render_holds():
+    from spectral.memory import render_memory
+
+    uhd = render_memory(3840, 2160, 301, ("spectral",), keep_spectra=True)
+    cube = 3840 * 2160 * 301 * 4
+    assert uhd.arrays == cube + 3840 * 2160 * (12 + 4)  # cube, image, object ids
+    assert uhd.peak > cube and uhd.rendering > 0
+    big = render_memory(16384, 16384, 61, ("spectral", "rgb"), png=True)
+    assert big.arrays == 16384**2 * (2 * 12 + 4)
+    assert big.saving >= 16384**2 * 8  # at least the float64 ΔE map
+    half = render_memory(64, 48, 61, ("spectral",), keep_spectra=True, half=True)
+    assert half.saving >= 64 * 48 * 61 * 2  # the float16 copies of the bands
+
+
+def test_a_vertex_demo_that_cannot_fit_is_refused(tmp_path):
+    """Regression: `demo --vertices 100000000` ended in a memory traceback."""
+    done = run_cli("demo", "--out", "d", "--vertices", "100000000", cwd=tmp_path)
+    failed(done, "--vertices 100000000", "use fewer --vertices", "GiB")
+    assert listing(tmp_path) == []
+
+
+def test_checking_values_needs_no_full_size_temporaries():
+    import tracemalloc
+
+    from spectral.exr import check_values
+
+    huge = np.broadcast_to(np.float32(1.0), (4096, 2048, 32))  # 1 GiB seen, none held
+    tracemalloc.start()
+    try:
+        check_values(huge, "cube", half=True)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 48 << 20  # a full-size boolean mask would be 256 MiB
+    bad = np.zeros((6, 8, 3), dtype=np.float32)
+    bad[3, 5, 1] = np.nan
+    bad[4, 0, 0] = np.inf
+    with pytest.raises(SpectralError, match=r"2 NaN or infinite values \(first at row 3, column 5"):
+        check_values(bad, "x.exr: RGB image", half=False)
+
+
+def test_the_spectral_exr_is_written_from_the_render_without_copies(tmp_path):
+    """The render keeps its cube band by band, so the writer passes each band on as it is
+    (before, it made contiguous copies of every band: a second cube in memory)."""
+    import tracemalloc
+
+    scene = sp.load_scene("colorchecker")
+    result = sp.render(
+        scene, ("spectral",), keep_spectra=True, camera=scene.camera.with_resolution(256, 192)
+    )
+    assert all(result.spectra[..., i].flags.c_contiguous for i in range(3))
+    tracemalloc.start()
+    try:
+        sp.save_render(result, tmp_path / "x.exr", spectral_exr=tmp_path / "c.exr")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    # Per-band copies would be a second cube; what is left are checks in blocks and the
+    # R, G, B and object-id planes.
+    assert peak < result.spectra.nbytes / 2, (peak, result.spectra.nbytes)
+    back = sp.read_exr(tmp_path / "c.exr")
+    np.testing.assert_array_equal(back.spectra, result.spectra)
