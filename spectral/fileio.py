@@ -276,15 +276,18 @@ class OutputSet:
         if output.temporary is not None:
             raise SpectralError(f"{target}: written twice by one command; expected one writer")
         folder = _folder_of(target)
-        self._make_folder(folder)
-        try:
-            fd, name = tempfile.mkstemp(
-                prefix=f".{target.name}.", suffix=suffix or target.suffix, dir=folder
-            )
-        except OSError as exc:
-            raise SpectralError(f"{target}: cannot write ({exc.strerror})") from None
-        os.close(fd)
-        output.temporary = Path(name)
+        # Signals wait while a folder or temporary is made and recorded: one that came in
+        # between would leave it unrecorded, so never removed.
+        with _signals_held():
+            self._make_folder(folder)
+            try:
+                fd, name = tempfile.mkstemp(
+                    prefix=f".{target.name}.", suffix=suffix or target.suffix, dir=folder
+                )
+            except OSError as exc:
+                raise SpectralError(f"{target}: cannot write ({exc.strerror})") from None
+            os.close(fd)
+            output.temporary = Path(name)
         try:
             yield output.temporary
         except OSError as exc:
@@ -310,10 +313,11 @@ class OutputSet:
         self._created.extend(reversed(missing))
 
     def _remove_temporary(self, output: _Output) -> None:
-        if output.temporary is not None:
-            with contextlib.suppress(OSError):
-                output.temporary.unlink()
-            output.temporary = None
+        with _signals_held():
+            if output.temporary is not None:
+                with contextlib.suppress(OSError):
+                    output.temporary.unlink()
+                output.temporary = None
 
     def commit(self) -> None:
         """Rename every written temporary into place (signals held back meanwhile). On a

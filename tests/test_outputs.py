@@ -235,7 +235,7 @@ def test_sigterm_during_the_spectral_exr_write_leaves_nothing(tmp_path):
             proc.kill()
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert b"SIGTERM" in err and b"Traceback" not in err
-    assert listing(tmp_path) == []
+    assert listing(tmp_path) == [], err
 
 
 def test_a_failing_demo_leaves_no_folder(tmp_path, monkeypatch):
