@@ -372,11 +372,16 @@ def test_full_range_of_a_cie_table_is_its_own_data(colour):
 def test_light_quality_is_colour_sciences(colour, name):
     sd = colour.SDS_ILLUMINANTS[name.removeprefix("cie:").replace("F11", "FL11")]
     quality = strict_json(run_cli("light", name, "--power", "1", "--json").stdout)["light_quality"]
-    uv = colour.xy_to_UCS_uv(colour.XYZ_to_xy(colour.sd_to_XYZ(sd.copy())))
-    cct, duv = colour.temperature.uv_to_CCT(uv, method="Ohno 2013")
-    cri = colour.colour_rendering_index(sd.copy(), additional_data=True)
-    # A copy: TM-30 trims a test spectrum that starts before 380 nm in place (colour 0.4.7).
-    tm30 = colour.colour_fidelity_index(sd.copy(), additional_data=True, method="ANSI/IES TM-30-18")
+    from spectral._colour import quiet
+
+    with quiet():  # colour-science's "Aligning ..." warnings
+        uv = colour.xy_to_UCS_uv(colour.XYZ_to_xy(colour.sd_to_XYZ(sd.copy())))
+        cct, duv = colour.temperature.uv_to_CCT(uv, method="Ohno 2013")
+        cri = colour.colour_rendering_index(sd.copy(), additional_data=True)
+        # A copy: TM-30 trims a spectrum that starts before 380 nm in place (colour 0.4.7).
+        tm30 = colour.colour_fidelity_index(
+            sd.copy(), additional_data=True, method="ANSI/IES TM-30-18"
+        )
     assert quality["cct_k"] == pytest.approx(cct, abs=0.5)
     assert quality["duv"] == pytest.approx(duv, abs=2e-5)
     assert quality["cri_ra"] == pytest.approx(cri.Q_a, abs=1e-6)
