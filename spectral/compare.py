@@ -282,10 +282,11 @@ class ObjectStatistics:
     included: tuple[str, ...]
     excluded: tuple[str, ...]
     rows: tuple[dict, ...]
-    """Per object, by id: id, name, included, count, mean, median, p95, max, shares."""
+    """Per object, by id: id, name, count, mean, median, p95, max, shares, included."""
 
     def describe(self) -> str:
-        """What the headline covers, e.g. ``24 of 25 objects (without 'plane 1 (floor)')``."""
+        """What the headline covers, e.g. ``24 of 25 objects (without plane 1 (floor)),
+        99632 pixels; background left out``."""
         total = len(self.included) + len(self.excluded)
 
         def listed(names: tuple[str, ...]) -> str:
@@ -324,7 +325,7 @@ def object_statistics(
         picked = ", ".join(repr(names[i]) for i in chosen)
         raise SpectralError(f"the objects selected ({picked}) cover no pixels of the image")
     rows = tuple(
-        {"id": r["id"], "name": r["name"], "included": r["id"] in chosen, **r}
+        dict(r, included=r["id"] in chosen)
         for r in region_rows(values, object_id, dict(enumerate(names)))
     )
     return ObjectStatistics(
