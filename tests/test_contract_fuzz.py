@@ -273,6 +273,13 @@ VERTEX_COMMANDS = [
 ]
 SCENE_COMMANDS = [
     (["render", "s.toml", "--out", "o.exr"], ["o.exr"]),
+    (
+        [
+            *("render", "s.toml", "--out", "o.exr", "--model", "both", "--png", "o.png"),
+            *("--spectral-exr", "o.spectrum.exr", "--half", "--auto-exposure", "--quiet"),
+        ],
+        ["o.spectral-model.exr", "o.rgb-model.exr", "o.png", "o.spectrum.exr"],
+    ),
     (["shade", "v.txt", "--scene", "s.toml", "--out", "o.txt"], ["o.txt"]),
 ]
 VALID_VERTICES = "0 0 0 0 0 1\n1 0 0 0 1 0\n0 1 1 1 0 0\n"
