@@ -319,7 +319,9 @@ def write_vertices(
 ) -> None:
     """Write ``x y z r g b [extra…]`` as .txt/.xyz/.csv text or a PLY with vertex colours.
 
-    ``eight_bit`` clips colours to [0, 1] and writes integers 0–255; otherwise floats.
+    ``eight_bit`` clips colours to [0, 1] and writes integers 0–255; otherwise floats
+    (in a PLY float32, or double for a column float32 cannot hold). NaN or infinite values
+    are refused before anything is written.
     A PLY also gets ``normals`` (nx ny nz) and ``faces`` (a face element) when given, so
     a shaded mesh stays a mesh; text formats hold points only. The file appears only when
     complete. ``progress`` shows a bar over the text rows (None: on a terminal); a million
@@ -328,6 +330,7 @@ def write_vertices(
     path = check_vertex_output(path)
     suffix = path.suffix.lower()
     extra = extra or {}
+    _check_finite(path, {"position": positions, "colour": colours, "normal": normals, **extra})
     if eight_bit:
         colours = np.round(np.clip(colours, 0.0, 1.0) * 255.0).astype(np.uint8)
     with atomic_output(path) as tmp:
@@ -335,6 +338,31 @@ def write_vertices(
             _write_ply(tmp, positions, colours, extra, normals, faces)
         else:
             _write_text(tmp, suffix, positions, colours, extra, eight_bit, progress)
+
+
+def _check_finite(path: Path, columns: dict[str, NDArray | None]) -> None:
+    """Before anything is written: a SpectralError naming the first vertex with a NaN or
+    infinite value in one of ``columns`` (name → (n,) or (n, k) values)."""
+    for name, values in columns.items():
+        if values is None:
+            continue
+        values = np.asarray(values)
+        bad = ~np.isfinite(values).reshape(len(values), -1).all(axis=1)
+        if bad.any():
+            count = int(bad.sum())
+            more = f" (and {count - 1} more)" if count > 1 else ""
+            raise SpectralError(
+                f"{path}: vertex {int(np.argmax(bad))}{more}: {name} is NaN or infinite; "
+                "expected finite values"
+            )
+
+
+def _ply_float(*arrays: NDArray) -> str:
+    """PLY float type for values: float32, or double where float32 would overflow to inf
+    (beyond ±3.4e38)."""
+    limit = float(np.finfo(np.float32).max)
+    fits = all(np.all(np.abs(np.asarray(a, dtype=np.float64)) <= limit) for a in arrays)
+    return "f4" if fits else "f8"
 
 
 TEXT_ROWS_PER_CHUNK = 1 << 16  # rows per np.savetxt call, one step of the progress bar
@@ -363,17 +391,18 @@ def _write_text(tmp, suffix, positions, colours, extra, eight_bit, progress) -> 
 def _write_ply(tmp, positions, colours, extra, normals=None, faces=None) -> None:
     from plyfile import PlyData, PlyElement
 
-    colour_type = "u1" if colours.dtype == np.uint8 else "f4"
+    colour_type = "u1" if colours.dtype == np.uint8 else _ply_float(colours)
+    position_type = _ply_float(positions)
     normal_fields = [("nx", "f4"), ("ny", "f4"), ("nz", "f4")] if normals is not None else []
     dtype = [
-        ("x", "f4"),
-        ("y", "f4"),
-        ("z", "f4"),
+        ("x", position_type),
+        ("y", position_type),
+        ("z", position_type),
         *normal_fields,
         ("red", colour_type),
         ("green", colour_type),
         ("blue", colour_type),
-        *((k, "f4") for k in extra),
+        *((k, _ply_float(v)) for k, v in extra.items()),
     ]
     vertex = np.empty(len(positions), dtype=dtype)
     for i, axis in enumerate("xyz"):

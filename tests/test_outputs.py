@@ -460,3 +460,46 @@ def test_the_spectral_exr_is_written_from_the_render_without_copies(tmp_path):
     assert peak < result.spectra.nbytes / 2, (peak, result.spectra.nbytes)
     back = sp.read_exr(tmp_path / "c.exr")
     np.testing.assert_array_equal(back.spectra, result.spectra)
+
+
+# --- vertex outputs ---------------------------------------------------------------------------
+
+
+def test_a_ply_keeps_coordinates_beyond_float32(tmp_path):
+    """Regression: a 1e308 coordinate became inf in the PLY (its float32 fields)."""
+    from plyfile import PlyData
+
+    from spectral.vertices import write_vertices
+
+    positions = np.array([[1e308, -2.5e300, 0.0], [1.0, 2.0, 3.0]])
+    colours = np.array([[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]])
+    write_vertices(tmp_path / "far.ply", positions, colours, {"delta_e2000": np.array([1.0, 2.0])})
+    vertex = PlyData.read(str(tmp_path / "far.ply"))["vertex"]
+    assert vertex["x"][0] == 1e308 and vertex["y"][0] == -2.5e300
+    assert vertex.data.dtype["x"] == np.dtype("<f8")
+    assert vertex.data.dtype["red"] == np.dtype("<f4")  # columns that fit stay float32
+    write_vertices(tmp_path / "near.ply", positions[1:], colours[1:])
+    assert PlyData.read(str(tmp_path / "near.ply"))["vertex"].data.dtype["x"] == np.dtype("<f4")
+
+
+@pytest.mark.parametrize("column", ["positions", "colours", "extra"])
+def test_non_finite_vertex_values_are_refused_before_writing(tmp_path, column):
+    from spectral.vertices import write_vertices
+
+    values = {
+        "positions": np.zeros((3, 3)),
+        "colours": np.full((3, 3), 0.5),
+        "extra": np.ones(3),
+    }
+    values[column][1] = np.inf if column == "positions" else np.nan
+    name = {"positions": "position", "colours": "colour", "extra": "delta_e2000"}[column]
+    for out, eight_bit in (("o.ply", True), ("o.txt", False)):
+        with pytest.raises(SpectralError, match=rf"{out}: vertex 1: {name} is NaN or infinite"):
+            write_vertices(
+                tmp_path / out,
+                values["positions"],
+                values["colours"],
+                {"delta_e2000": values["extra"]},
+                eight_bit,
+            )
+    assert listing(tmp_path) == []
