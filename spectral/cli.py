@@ -87,14 +87,18 @@ def _display_options(parser: argparse.ArgumentParser) -> None:
         metavar="EV",
         help="scale by 2**EV before display (default: the scene's [camera] exposure, or 0)",
     )
+    # A flag, not an optional value: `--auto-exposure SCENE` must not read SCENE as P.
     exposure.add_argument(
         "--auto-exposure",
+        action="store_true",
+        help="choose the exposure so the --percentile P of luminance Y over object pixels "
+        "(all pixels without object ids) shows at 1; prints the EV",
+    )
+    group.add_argument(
+        "--percentile",
         type=float,
-        nargs="?",
-        const=99.0,
         metavar="P",
-        help="choose the exposure so the P-th percentile (default 99) of luminance Y over "
-        "object pixels (all pixels without object ids) shows at 1; prints the EV",
+        help="with --auto-exposure: the percentile of Y shown at 1 (default 99)",
     )
     group.add_argument(
         "--tone",
@@ -134,9 +138,10 @@ def _display(args):
 
     if args.exposure is not None:
         check_exposure(args.exposure, "--exposure")
-    return DisplayOptions(
-        args.exposure, args.auto_exposure, args.tone, args.adapt_to, args.cat, args.vmax
-    )
+    if args.percentile is not None and not args.auto_exposure:
+        raise SpectralError(f"--percentile {args.percentile:g}: goes with --auto-exposure")
+    auto = (99.0 if args.percentile is None else args.percentile) if args.auto_exposure else None
+    return DisplayOptions(args.exposure, auto, args.tone, args.adapt_to, args.cat, args.vmax)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -268,10 +268,25 @@ def test_auto_exposure_and_exposure_are_exclusive(tmp_path):
     )
     assert done.returncode == 2 and "not allowed with" in done.stderr
     done = run_cli(
-        "render", path, "--out", "a.exr", "--png", "a.png", "--auto-exposure", "150", cwd=tmp_path
-    )
+        "render", path, "--out", "a.exr", "--png", "a.png", "--auto-exposure",
+        "--percentile", "150", cwd=tmp_path,
+    )  # fmt: skip
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]
     assert done.returncode == 2 and "expected a percentile" in done.stderr
+    done = run_cli("render", path, "--out", "a.exr", "--percentile", "90", cwd=tmp_path)
+    assert done.returncode == 2 and "goes with --auto-exposure" in done.stderr
+
+
+def test_auto_exposure_before_the_scene_is_a_flag(tmp_path):
+    """`--auto-exposure SCENE` renders SCENE (an optional value would swallow it as P)."""
+    path = scene_file(tmp_path)
+    done = run_cli(
+        "render", "--auto-exposure", "--percentile", "50", path, "--out", "a.exr",
+        "--png", "a.png", cwd=tmp_path,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "auto exposure" in done.stdout
+    assert (tmp_path / "a.png").is_file()
 
 
 # --- tone and swatches on the command line ------------------------------------------------
