@@ -10,6 +10,7 @@ from pathlib import Path
 
 from .errors import SpectralError
 from .fileio import OutputSet, Terminated, json_text, signals_raise
+from .progress import default as progress_default
 
 EXIT_BAD_INPUT = 2
 
@@ -340,7 +341,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         # SIGTERM and SIGHUP raise like SIGINT, so temporary outputs are removed.
-        with signals_raise():
+        # Progress lines of work deep inside other calls (mesh loading): on a terminal.
+        with signals_raise(), progress_default(False if getattr(args, "quiet", False) else None):
             return int(args.func(args) or 0)
     except SpectralError as exc:
         print(f"spectral: error: {exc}", file=sys.stderr)

@@ -318,6 +318,7 @@ def parse_object(
 
 def _load_mesh(t: Table, material: int, label: str, matrix, base_dir: Path | None) -> Mesh:
     from .errors import SpectralError
+    from .progress import activity
     from .vertices import load_mesh_file
 
     file = t.string("file") if t.has("file") else None
@@ -332,7 +333,8 @@ def _load_mesh(t: Table, material: int, label: str, matrix, base_dir: Path | Non
     if not path.exists():
         raise t.error("file", f"mesh file {str(path)!r} does not exist")
     try:
-        mesh = load_mesh_file(path)
+        with activity(f"loading {path.name}"):
+            mesh = load_mesh_file(path)
     except SpectralError as exc:
         raise t.error("file", str(exc)) from None
     smooth = not flat

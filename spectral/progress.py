@@ -3,14 +3,33 @@
 Every long stage (rendering tiles, ΔE in chunks, writing a spectral EXR, shading a large
 vertex list) takes ``progress``: True shows a bar, False hides it, None (the default of the
 command line) shows it only when stderr is a terminal, so pipes, logs and ``--quiet`` stay
-clean.
+clean. Work deep inside other calls (loading a mesh while a scene is read) uses the
+:func:`default` the command line sets instead of a parameter; for the API it is False.
 """
 
 from __future__ import annotations
 
+import contextlib
 import sys
-from collections.abc import Iterable
+import threading
+from collections.abc import Iterable, Iterator
+from contextvars import ContextVar
 from typing import Any
+
+TICK_S = 0.5  # how often a line without steps of its own refreshes its elapsed time
+
+_DEFAULT: ContextVar[bool | None] = ContextVar("spectral_progress", default=False)
+
+
+@contextlib.contextmanager
+def default(progress: bool | None) -> Iterator[None]:
+    """Within the block, :func:`activity` lines follow ``progress`` (the command line:
+    None, or False with ``--quiet``)."""
+    token = _DEFAULT.set(progress)
+    try:
+        yield
+    finally:
+        _DEFAULT.reset(token)
 
 
 def bar(
@@ -59,11 +78,44 @@ class ByteCounter:
     def close(self) -> None:
         self._bar.close()
 
-    def __enter__(self) -> Stages:
-        return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+class _Ticker:
+    """Refreshes a bar every :data:`TICK_S` from a thread, so its elapsed time moves
+    while one long call (trimesh, np.loadtxt) gives no steps."""
+
+    def __init__(self, shown) -> None:
+        self._bar = shown
+        self._stop = threading.Event()
+        self._thread = None
+        if not shown.disable:
+            self._thread = threading.Thread(target=self._run, daemon=True)
+            self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.wait(TICK_S):
+            self._bar.refresh()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+
+
+@contextlib.contextmanager
+def activity(desc: str, progress: bool | str | None = "default") -> Iterator[None]:
+    """A line ``desc`` with the elapsed time, for one long call that reports nothing
+    (e.g. loading a mesh); ``progress`` as for :func:`bar`, by default :func:`default`'s."""
+    shown = bar(
+        progress=_DEFAULT.get() if progress == "default" else progress,
+        desc=desc,
+        bar_format="{desc} {elapsed}",
+    )
+    ticker = _Ticker(shown)
+    try:
+        yield
+    finally:
+        ticker.stop()
+        shown.close()
 
 
 class Stages:
@@ -75,6 +127,7 @@ class Stages:
         self._names = list(names)
         self._bar = bar(progress=progress, desc=desc, total=len(self._names), unit="stage")
         self._bar.set_postfix_str(self._names[0] if self._names else "")
+        self._ticker = _Ticker(self._bar)
 
     def next(self) -> None:
         self._bar.update()
@@ -82,6 +135,7 @@ class Stages:
             self._bar.set_postfix_str(self._names[self._bar.n])
 
     def close(self) -> None:
+        self._ticker.stop()
         self._bar.close()
 
     def __enter__(self) -> Stages:

@@ -228,3 +228,29 @@ def test_vertex_text_written_in_chunks_is_one_table(tmp_path, capsys, monkeypatc
         np.testing.assert_allclose(table[:, :3], positions, rtol=1e-5, atol=1e-6)
         np.testing.assert_allclose(table[:, 6], extra["delta_e2000"], atol=1e-4)
     assert "writing" in capsys.readouterr().err
+
+
+def test_loading_a_mesh_shows_a_line_when_the_command_line_asks(tmp_path, capsys):
+    """Mesh files load in one trimesh call deep inside scene parsing: a line with the
+    elapsed time, following the command line's default (the API stays quiet)."""
+    import spectral as sp
+    from spectral.progress import activity, default
+
+    (tmp_path / "tetra.obj").write_text(
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
+    )
+    scene = {
+        "camera": {"position": [0, 0, 5], "resolution": [8, 6]},
+        "lights": [{"kind": "directional", "direction": [0, 0, 1]}],
+        "materials": [{"name": "m", "diffuse": 0.5}],
+        "objects": [{"kind": "mesh", "file": "tetra.obj", "material": "m"}],
+    }
+    sp.scene_from_dict(scene, "s.toml", tmp_path)
+    assert capsys.readouterr().err == ""
+    with default(True):
+        loaded = sp.scene_from_dict(scene, "s.toml", tmp_path)
+    assert "loading tetra.obj" in capsys.readouterr().err
+    assert len(loaded.objects) == 1
+    with default(True), activity("waiting", progress=False):
+        pass
+    assert capsys.readouterr().err == ""
