@@ -326,8 +326,9 @@ def delta_e(
     """Per-sample colour difference of two linear colours in ``space`` (ΔE 2000 default),
     computed in L*a*b* under the space's white (white = Y 1); unitless, shape of the
     inputs' broadcast without the channel axis. Computed in chunks of
-    :data:`DELTA_E_CHUNK` samples (bounded memory); ``progress`` shows a bar over them
-    (None: on a terminal)."""
+    :data:`DELTA_E_CHUNK` samples (bounded memory), only where the colours differ (equal
+    finite colours are 0 exactly: e.g. a render's background, the same in both models);
+    ``progress`` shows a bar over the chunks (None: on a terminal)."""
     from ._colour import colour, quiet
     from .progress import bar
 
@@ -339,11 +340,12 @@ def delta_e(
         raise SpectralError(f"ΔE: colours of shape {shape}; expected 3 channels last")
     a = np.broadcast_to(a, shape).reshape(-1, 3)
     b = np.broadcast_to(b, shape).reshape(-1, 3)
-    out = np.empty(len(a))
-    starts = range(0, len(a), DELTA_E_CHUNK)
+    out = np.zeros(len(a))
+    differ = np.flatnonzero(~(np.all(a == b, axis=1) & np.all(np.isfinite(a), axis=1)))
+    starts = range(0, len(differ), DELTA_E_CHUNK)
     label = f"ΔE {method.removeprefix('CIE ')}"
     for start in bar(starts, progress if len(starts) > 1 else False, label, unit="chunk"):
-        rows = slice(start, start + DELTA_E_CHUNK)
+        rows = differ[start : start + DELTA_E_CHUNK]
         lab_a = xyz_to_lab(a[rows] @ to_xyz, space.white_xy)
         lab_b = xyz_to_lab(b[rows] @ to_xyz, space.white_xy)
         with quiet():

@@ -100,12 +100,17 @@ def test_delta_e_in_chunks_is_colour_sciences_delta_e_of_the_whole(monkeypatch):
     rng = np.random.default_rng(7)
     a = rng.uniform(0, 1, (37, 29, 3))
     b = rng.uniform(0, 1, (37, 29, 3))
+    b[::3] = a[::3]  # equal colours (skipped, 0) among different ones
     space = observer.colour_space("srgb-linear")
     to_xyz = space.matrix_to_xyz.T
     lab = [colour.XYZ_to_Lab(x @ to_xyz, np.array(space.white_xy)) for x in (a, b)]
     expected = colour.delta_E(lab[0], lab[1], method="CIE 2000")
     monkeypatch.setattr(observer, "DELTA_E_CHUNK", 100)  # 1073 samples: 11 chunks, one short
     np.testing.assert_allclose(observer.delta_e(a, b), expected, rtol=1e-12, atol=1e-12)
+    assert np.all(expected[::3] == 0) and np.all(expected[1::3] > 0)
+    nan = a.copy()
+    nan[0, 0, 1] = np.nan  # a NaN equals nothing, itself included: its ΔE stays NaN
+    assert np.isnan(observer.delta_e(nan, nan)[0, 0]) and observer.delta_e(nan, nan)[0, 1] == 0
     # broadcasting against one colour, and one colour alone
     grey = np.array([0.18, 0.18, 0.18])
     np.testing.assert_allclose(
