@@ -354,10 +354,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"spectral: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Terminated as exc:
-        print(f"spectral: stopped by {exc}; no output written", file=sys.stderr)
+        # A signal held back during the final renames arrives after them: the outputs are
+        # then all there; before, none is.
+        print(f"spectral: stopped by {exc}; no partial output left", file=sys.stderr)
         return 128 + exc.signum
     except KeyboardInterrupt:
-        print("spectral: interrupted; no output written", file=sys.stderr)
+        print("spectral: interrupted; no partial output left", file=sys.stderr)
         return 130
 
 

@@ -256,11 +256,6 @@ class OutputSet:
         if not os.access(folder, os.W_OK | os.X_OK):
             raise SpectralError(f"{target}: cannot write: folder {str(folder)!r} is not writable")
 
-    @property
-    def targets(self) -> tuple[Path, ...]:
-        """The declared output files, in the order declared."""
-        return tuple(o.target for o in self._outputs.values())
-
     # --- writing -----------------------------------------------------------------------------
 
     @contextlib.contextmanager

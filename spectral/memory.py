@@ -4,7 +4,9 @@ A render holds its images (float32 (H, W, 3) per model), the object ids (int32 (
 for a spectral EXR, the spectral cube (float32 (H, W, Nλ)) from start to end; besides those
 it needs temporaries per tile while rendering and per image while writing. The per-pixel
 figures of the temporaries below were measured (peak RSS of ``spectral render`` at
-512×384 to 2048×1536, 5 nm and 1 nm, numpy 2.4, openexr 3.5) and rounded up.
+512×384 to 2048×1536, 5 nm and 1 nm, numpy 2.4, openexr 3.5) and rounded up; a 1920x1080,
+1 nm render with a spectral EXR peaked at 3114 MiB (2984 MiB above the interpreter's
+130 MiB), the estimate with its margin is 3062 MiB.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ TILE_BYTES_PER_SAMPLE = 24  # per tile pixel and band: per-wavelength shading (f
 RGB_EXR_BYTES_PER_PIXEL = 20  # the EXR writer's contiguous R, G, B and objectId planes
 PNG_BYTES_PER_PIXEL = 200  # a single-image PNG preview: exposure, matrix, encoding (float64)
 DELTA_E_BYTES_PER_PIXEL = 400  # ΔE 2000 between the models: CIELAB of both (float64)
+MARGIN = 0.06  # added to the sum of arrays and temporaries (see RenderMemory.peak)
 # A shaded vertex (positions, normals, factors, both models, ΔE; 5 nm grid), bytes.
 VERTEX_BYTES = 600
 
@@ -101,8 +104,9 @@ class RenderMemory:
 
     @property
     def peak(self) -> int:
-        """The most held at once, bytes."""
-        return self.arrays + max(self.rendering, self.saving)
+        """The most held at once, bytes, with a margin for the allocator and the libraries
+        (a 1920x1080, 1 nm render with a spectral EXR measured 3% above the sum)."""
+        return int((self.arrays + max(self.rendering, self.saving)) * (1 + MARGIN))
 
 
 def render_memory(

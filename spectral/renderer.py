@@ -40,7 +40,8 @@ TILE_PIXELS = 1 << 16
 class RenderResult:
     """Images of one render. ``images[model]`` is (H, W, 3) float32, linear in ``space``
     (classic flavour: unitless; physical: ȳ-weighted spectral radiance,
-    W·sr⁻¹·m⁻²·nm⁻¹); ``spectra`` (H, W, Nλ) float32 spectral values when kept;
+    W·sr⁻¹·m⁻²·nm⁻¹); ``spectra`` (H, W, Nλ) float32 spectral values when kept (a
+    view of band-major storage: ``spectra[..., i]`` is contiguous, the cube is not);
     ``object_id`` (H, W) int32, −1 for background."""
 
     images: dict[str, NDArray[np.float32]]
