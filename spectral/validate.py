@@ -29,23 +29,38 @@ _TOML_NOT_NESTING = re.compile(
 )
 
 
+# A run of key characters and dots: a dotted key (a.b.c) or a number (1.5, one dot).
+_TOML_KEY_RUN = re.compile(r"[\w\- \t.]+")
+
+
 def _check_nesting(text: str, path: str | Path) -> None:
     """Raise when brackets and braces (outside strings and comments) nest deeper than
-    :data:`MAX_TOML_NESTING`, naming the line; a cheap scan before the parser recurses."""
-    if text.count("[") + text.count("{") <= MAX_TOML_NESTING:
+    :data:`MAX_TOML_NESTING`, or a dotted key has more parts, naming the line; a cheap scan
+    before the parser recurses (nesting) or slows down quadratically (dotted keys)."""
+    brackets = text.count("[") + text.count("{") > MAX_TOML_NESTING
+    dots = text.count(".") > MAX_TOML_NESTING
+    if not (brackets or dots):
         return
     # Keep the line ends of what is blanked out, so line numbers stay right.
     bare = _TOML_NOT_NESTING.sub(lambda m: "\n" * m.group().count("\n"), text)
-    codes = np.frombuffer(bare.encode("utf-8"), dtype=np.uint8)
-    step = np.isin(codes, (ord("["), ord("{"))).astype(np.int32)
-    step -= np.isin(codes, (ord("]"), ord("}")))
-    depth = np.cumsum(step)
-    if depth.size and depth.max() > MAX_TOML_NESTING:
-        at = int(np.argmax(depth > MAX_TOML_NESTING))
-        line = 1 + int(np.count_nonzero(codes[:at] == ord("\n")))
-        raise SpectralError(
-            f"{path}:{line}: arrays or tables nested more than {MAX_TOML_NESTING} deep"
-        )
+    if brackets:
+        codes = np.frombuffer(bare.encode("utf-8"), dtype=np.uint8)
+        step = np.isin(codes, (ord("["), ord("{"))).astype(np.int32)
+        step -= np.isin(codes, (ord("]"), ord("}")))
+        depth = np.cumsum(step)
+        if depth.size and depth.max() > MAX_TOML_NESTING:
+            at = int(np.argmax(depth > MAX_TOML_NESTING))
+            line = 1 + int(np.count_nonzero(codes[:at] == ord("\n")))
+            raise SpectralError(
+                f"{path}:{line}: arrays or tables nested more than {MAX_TOML_NESTING} deep"
+            )
+    if dots:
+        for run in _TOML_KEY_RUN.finditer(bare):
+            if run.group().count(".") > MAX_TOML_NESTING:
+                line = 1 + bare.count("\n", 0, run.start())
+                raise SpectralError(
+                    f"{path}:{line}: a dotted key of more than {MAX_TOML_NESTING} parts"
+                )
 
 
 def load_toml(path: str | Path, what: str = "scene file") -> dict[str, Any]:

@@ -160,6 +160,25 @@ def test_deep_toml_nesting_is_a_located_error(tmp_path, text):
             load_toml(path)
 
 
+def test_long_dotted_keys_are_refused_before_the_parser_slows_down(tmp_path):
+    """tomllib takes time quadratic in a dotted key's parts (1e5 parts: minutes)."""
+    key = ".".join(["a"] * 100_000)
+    for text in (
+        f"x = 1\nsettings.{key} = 1\n",
+        f"x = 1\n[{key}]\n",
+        f"x = 1\ny = {{{key} = 1}}\n",
+    ):
+        path = write_text(tmp_path / "dots.toml", text)
+        with pytest.raises(
+            SpectralError, match=r"dots\.toml:2: a dotted key of more than 100 parts"
+        ):
+            load_toml(path)
+    floats = "a = [" + ", ".join(["0.5"] * 500) + "]\nb.c.d = 1.5\n"
+    assert load_toml(write_text(tmp_path / "floats.toml", floats))["b"] == {"c": {"d": 1.5}}
+    dotted = ".".join(["a"] * 100)
+    assert load_toml(write_text(tmp_path / "ok.toml", f"{dotted} = 1\n"))["a"]["a"]
+
+
 def test_nesting_at_the_bound_and_brackets_in_strings_and_comments_are_fine(tmp_path):
     deep = "a = " + "[" * MAX_TOML_NESTING + "]" * MAX_TOML_NESTING + "\n"
     assert "a" in load_toml(write_text(tmp_path / "ok.toml", deep))
