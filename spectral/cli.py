@@ -575,6 +575,7 @@ def cmd_shade(args) -> int:
     import numpy as np
 
     from .compare import DeltaEStats
+    from .memory import VERTEX_BYTES, require_memory
     from .observer import delta_e
     from .progress import Stages
     from .shading import SurfacePoints, geometric_factors, shade
@@ -591,6 +592,11 @@ def cmd_shade(args) -> int:
     with Stages(names, progress, "shade") as stages:
         vertices = read_vertex_data(args.vertices)
         positions, normals = vertices.positions, vertices.normals
+        require_memory(
+            len(normals) * VERTEX_BYTES,
+            f"{args.vertices}: shading {len(normals)} vertices",
+            "shade fewer vertices at a time (split the file)",
+        )
         stages.next()
         material = np.full(len(normals), _pick_material(scene, args.material), dtype=np.intp)
         points = SurfacePoints(positions, normals, material)

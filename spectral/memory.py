@@ -28,7 +28,8 @@ RGB_EXR_BYTES_PER_PIXEL = 20  # the EXR writer's contiguous R, G, B and objectId
 PNG_BYTES_PER_PIXEL = 200  # a single-image PNG preview: exposure, matrix, encoding (float64)
 DELTA_E_BYTES_PER_PIXEL = 400  # ΔE 2000 between the models: CIELAB of both (float64)
 MARGIN = 0.06  # added to the sum of arrays and temporaries (see RenderMemory.peak)
-# A shaded vertex (positions, normals, factors, both models, ΔE; 5 nm grid), bytes.
+# A shaded vertex (positions, normals, factors, both models, ΔE; 5 nm grid), bytes: the
+# vertex demo measured 536 (24 × 30000 more vertices per patch added 368 MiB).
 VERTEX_BYTES = 600
 
 
@@ -75,10 +76,12 @@ def _cgroup_left() -> int | None:
 
 
 def format_bytes(count: int) -> str:
-    """``count`` bytes for people: GiB with two decimals, or MiB."""
+    """``count`` bytes for people: GiB with two decimals, MiB or KiB."""
     if count >= GIB // 10:
         return f"{count / GIB:.2f} GiB"
-    return f"{count / (1 << 20):.0f} MiB"
+    if count >= 1 << 20:
+        return f"{count / (1 << 20):.0f} MiB"
+    return f"{count / 1024:.1f} KiB"
 
 
 def require_memory(need: int, what: str, hint: str) -> None:

@@ -503,3 +503,13 @@ def test_non_finite_vertex_values_are_refused_before_writing(tmp_path, column):
                 eight_bit,
             )
     assert listing(tmp_path) == []
+
+
+def test_shading_more_vertices_than_fit_is_refused(tmp_path, monkeypatch):
+    import spectral.memory
+
+    write_text(tmp_path / "v.txt", "0 0 0 0 0 1\n" * 100)
+    monkeypatch.setattr(spectral.memory, "available_bytes", lambda: 1000)
+    done = run_cli("shade", "v.txt", "--out", "o.txt", cwd=tmp_path)
+    failed(done, "v.txt: shading 100 vertices needs about", "split the file")
+    assert listing(tmp_path) == ["v.txt"]
