@@ -217,7 +217,7 @@ def test_sigterm_during_the_spectral_exr_write_leaves_nothing(tmp_path):
     """A real process: SIGTERM while the spectral EXR's temporary is being written. Before,
     the `.NAME.XXXX.exr` temporaries stayed behind (and the RGB EXR of the set)."""
     cmd = [sys.executable, "-m", "spectral", "render", "colorchecker", "--out", "x.exr"]
-    cmd += ["--spectral-exr", "cube.exr", "--grid", "400:700:1", "--resolution", "320x240"]
+    cmd += ["--spectral-exr", "cube.exr", "--grid", "400:700:1", "--resolution", "200x150"]
     env = dict(_env(), PYTHONPATH=str(REPO))
     proc = subprocess.Popen(
         [*cmd, "--quiet"], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
