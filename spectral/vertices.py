@@ -177,6 +177,7 @@ def _read_ply(path: Path) -> tuple[NDArray[np.float64], list[NDArray[np.int64]] 
     from plyfile import PlyData, PlyListProperty
 
     raw = read_bytes(path, "PLY file", MESH_MAX_BYTES)
+    check_ply_counts(raw, path)
     try:
         ply = PlyData.read(io.BytesIO(raw))
     except Exception as exc:  # plyfile raises several types for malformed files
@@ -261,6 +262,45 @@ def _read_obj(path: Path) -> tuple[NDArray[np.float64], list[NDArray[np.int64]]]
     return np.hstack([np.asarray(mesh.vertices, dtype=np.float64), normals]), faces
 
 
+_PLY_SIZES = {
+    **dict.fromkeys(("char", "uchar", "int8", "uint8"), 1),
+    **dict.fromkeys(("short", "ushort", "int16", "uint16"), 2),
+    **dict.fromkeys(("int", "uint", "float", "int32", "uint32", "float32"), 4),
+    **dict.fromkeys(("double", "float64"), 8),
+}
+
+
+def check_ply_counts(raw: bytes, path: Path) -> None:
+    """Raise unless ``raw`` is a PLY whose header's element counts fit in the file: readers
+    allocate count × row size up front, so a 100-byte file declaring 1e9 vertices would
+    take gigabytes before failing. A binary row takes at least the sum of its scalar sizes
+    (a list at least its count's), an ASCII row 2 bytes per property ("0 ")."""
+    if not raw.startswith(b"ply"):
+        raise SpectralError(f"{path}: cannot read PLY file: it does not start with 'ply'")
+    end = raw.find(b"end_header")
+    if end < 0:
+        raise SpectralError(f"{path}: cannot read PLY file: its header has no 'end_header'")
+    ascii_format = b"format ascii" in raw[:end]
+    body = len(raw) - end
+    needed, row, count, name = 0, 0, 0, ""
+    for line in raw[:end].decode("ascii", "replace").splitlines():
+        words = line.split()
+        if words[:1] == ["element"] and len(words) == 3:
+            needed += count * row
+            name, row = words[1], 0
+            count = int(words[2]) if words[2].isdigit() else 0
+        elif words[:1] == ["property"] and len(words) >= 3:
+            kind = words[2] if words[1] == "list" else words[1]
+            row += 2 if ascii_format else _PLY_SIZES.get(kind, 1)
+        if count * row > body or needed > body:
+            raise SpectralError(
+                f"{path}: PLY header declares {count} '{name}' rows, more than the file's "
+                f"{body} bytes of data can hold"
+            )
+    if needed + count * row > body:
+        raise SpectralError(f"{path}: PLY header declares more rows than the file holds")
+
+
 def load_mesh_file(path: Path):
     """A trimesh.Trimesh from an OBJ or PLY file, read through the bounded reader (an OBJ
     must be UTF-8 text); vertices checked finite and within ±COORDINATE_LIMIT. Errors are
@@ -271,8 +311,8 @@ def load_mesh_file(path: Path):
     raw = read_bytes(path, "mesh file", MESH_MAX_BYTES)
     if kind == "obj":
         raw = decode_text(raw, path, "OBJ mesh").encode("utf-8")
-    elif not raw.startswith(b"ply"):
-        raise SpectralError(f"{path}: not a PLY file (it does not start with 'ply')")
+    else:
+        check_ply_counts(raw, path)
     try:
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -611,3 +611,18 @@ def test_vertex_memory_stays_near_the_result(tmp_path, monkeypatch):
     np.testing.assert_allclose(positions, data[:, :3], atol=5e-7)
     result = positions.nbytes + normals.nbytes
     assert peak < 1.1 * result + 12 * chunk, (peak, result, path.stat().st_size)
+
+
+def test_ply_counts_beyond_the_file_are_refused_before_allocating(tmp_path):
+    header = "ply\nformat {}\nelement vertex {}\nproperty float x\nproperty float y\n"
+    header += "property float z\nend_header\n"
+    for fmt, body in (("binary_little_endian 1.0", b"\0" * 12), ("ascii 1.0", b"0 0 0\n")):
+        path = tmp_path / "lie.ply"
+        path.write_bytes(header.format(fmt, 10**9).encode() + body)
+        with pytest.raises(
+            SpectralError, match=r"lie\.ply: PLY header declares 1000000000 'vertex'"
+        ):
+            read_vertices(path)
+        path.write_bytes(header.format(fmt, 1).encode() + body)  # the honest count
+        with pytest.raises(SpectralError, match="lack nx, ny, nz and there are no faces"):
+            read_vertices(path)
