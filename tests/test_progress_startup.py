@@ -259,3 +259,17 @@ def test_loading_a_mesh_shows_a_line_when_the_command_line_asks(tmp_path, capsys
     with default(True), activity("waiting", progress=False):
         pass
     assert capsys.readouterr().err == ""
+
+
+def test_exr_compression_runs_on_every_core(tmp_path):
+    """OpenEXR's thread pool is empty by default (one thread compresses every block); the
+    writer sizes it to the usable cores, unless the caller has sized it."""
+    import numpy as np
+    import OpenEXR
+
+    import spectral as sp
+    from spectral.sweep import default_workers
+
+    image = np.zeros((4, 6, 3), dtype=np.float32)
+    sp.write_rgb_exr(tmp_path / "a.exr", image, sp.colour_space("srgb-linear"))
+    assert OpenEXR.global_thread_count() == default_workers()
