@@ -179,8 +179,9 @@ class Spectrum:
             )
         if not (np.all(np.isfinite(wl)) and np.all(np.isfinite(v))):
             raise SpectralError(f"spectrum {name!r}: samples must be finite (no NaN or inf)")
-        if np.any(np.diff(wl) <= 0):
-            i = int(np.argmax(np.diff(wl) <= 0))
+        not_rising = wl[1:] <= wl[:-1]  # compared, not subtracted (no overflow at 1e308)
+        if not_rising.any():
+            i = int(np.argmax(not_rising))
             raise SpectralError(
                 f"spectrum {name!r}: wavelengths must increase strictly "
                 f"({wl[i]:g} nm is followed by {wl[i + 1]:g} nm)"
@@ -379,8 +380,8 @@ def read_csv(
     if table.shape[0] < 2:
         raise SpectralError(f"{path}: expected at least two rows of samples")
     wl, values = table[:, 0], table[:, 1]
-    steps = np.diff(wl)
-    descending = bool(np.all(steps < 0))
+    rising = wl[1:] > wl[:-1]  # compared, not subtracted: 1e308 - -1e308 overflows
+    descending = bool(np.all(wl[1:] < wl[:-1]))
     if descending:  # spectrometers often write them so: sort
         wl, values = wl[::-1], values[::-1]
 
@@ -392,8 +393,8 @@ def read_csv(
     finite = np.isfinite(wl) & np.isfinite(values)
     if not finite.all():
         raise fail(~finite, lambda i: "NaN or infinite value")
-    if not descending and np.any(steps <= 0):
-        bad = np.concatenate(([False], steps <= 0))
+    if not descending and not rising.all():
+        bad = np.concatenate(([False], ~rising))
         raise fail(
             bad,
             lambda i: (

@@ -626,3 +626,12 @@ def test_ply_counts_beyond_the_file_are_refused_before_allocating(tmp_path):
         path.write_bytes(header.format(fmt, 1).encode() + body)  # the honest count
         with pytest.raises(SpectralError, match="lack nx, ny, nz and there are no faces"):
             read_vertices(path)
+
+
+def test_extreme_wavelengths_are_compared_not_subtracted(tmp_path):
+    import warnings
+
+    path = write_text(tmp_path / "x.csv", "wavelength_nm,value\n1e308,2\n-1e308,2\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # np.diff overflowed with a RuntimeWarning
+        np.testing.assert_allclose(read_csv(path, COARSE).values, 2)
