@@ -321,7 +321,9 @@ def load_mesh_file(path: Path):
         raise SpectralError(f"{path}: cannot read mesh ({exc})") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise SpectralError(f"{path}: holds no triangles")
-    vertices = np.asarray(mesh.vertices)
+    vertices, faces = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    if vertices.ndim != 2 or vertices.shape[1] != 3 or faces.ndim != 2 or faces.shape[1] != 3:
+        raise SpectralError(f"{path}: expected x y z vertices and triangle faces")
     bad = ~np.all(np.isfinite(vertices), axis=1) | np.any(
         np.abs(vertices) > COORDINATE_LIMIT, axis=1
     )
@@ -330,6 +332,20 @@ def load_mesh_file(path: Path):
         raise SpectralError(
             f"{path}: vertex {i} is {vertices[i].tolist()}; expected finite coordinates "
             f"within ±{COORDINATE_LIMIT:g}"
+        )
+    try:  # the file's normals, else trimesh's from the faces: checked now, not in shading
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            normals = np.asarray(mesh.vertex_normals, dtype=np.float64)
+    except Exception as exc:  # trimesh's errors on inconsistent files vary
+        raise SpectralError(f"{path}: cannot get vertex normals ({exc})") from None
+    if normals.shape != vertices.shape:
+        raise SpectralError(f"{path}: {len(normals)} vertex normals for {len(vertices)} vertices")
+    bad = ~np.all(np.isfinite(normals), axis=1)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise SpectralError(
+            f"{path}: vertex {i} has the normal {normals[i].tolist()}; expected finite numbers"
         )
     return mesh
 

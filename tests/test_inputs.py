@@ -635,3 +635,10 @@ def test_extreme_wavelengths_are_compared_not_subtracted(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # np.diff overflowed with a RuntimeWarning
         np.testing.assert_allclose(read_csv(path, COARSE).values, 2)
+
+
+def test_an_obj_of_2d_vertices_is_named_not_a_crash(tmp_path):
+    path = tmp_path / "flat.obj"
+    path.write_bytes(b"v 0 0\nv 1 0\nv 0 1\nf 1 2 3\n")  # found by mutating meshes
+    with pytest.raises(SpectralError, match=r"flat\.obj: expected x y z vertices and triangle"):
+        read_vertices(path)
