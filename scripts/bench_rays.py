@@ -1,0 +1,303 @@
+"""Benchmark of the ray engine (spectral.rays), all measured in one run.
+
+- Rays per second on the ColorChecker scene at 1920x1080 (24 spheres and a floor plane):
+  primary rays (nearest hit) and the renderer's shadow rays towards its directional light
+  (any hit), for the compiled engine and for the numpy loop over objects, and their ratio.
+- Rays per second on a triangle mesh of about 1.3 M triangles (trimesh icosphere, 8
+  subdivisions) seen by a 1920x1080 camera, for the engine and for trimesh's caster (Embree
+  when ``embreex`` is installed), and the engine's BVH build time.
+- Seconds per 1920x1080 ColorChecker frame with shadows (the spectral model's fast path),
+  engine against the numpy loop.
+- The kernels' first compile: a child process with an empty numba cache builds an engine and
+  casts a few rays (compiling every kernel), then a second child does the same from the
+  cache; and the whole ``spectral demo`` in a child with an empty cache (``--skip-demo``
+  skips it).
+
+Floors: ≥ 20 M rays/s primary and shadow on the ColorChecker scene; ≥ 10 M rays/s on the
+mesh; the frame ≥ 5 x faster than with the numpy loop; the demo < 30 s with the compile.
+
+Timing: best of ``--repeat`` runs, engine and numpy loop interleaved so a burst of load from
+other processes hits both alike; wall-clock seconds, with the load average printed at the
+start and end (the machine's other work slows both sides).
+
+    .venv/bin/python scripts/bench_rays.py [--repeat N] [--skip-demo] [--skip-compile]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+PRIMARY_FLOOR = 20e6
+MESH_FLOOR = 10e6
+FRAME_FLOOR = 5.0
+DEMO_FLOOR_S = 30.0
+SIZE = (1920, 1080)
+MESH_SUBDIVISIONS = 8
+
+COMPILE_CHILD = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+from spectral.objects import Plane, Sphere
+from spectral.rays import RayEngine
+up = np.array([0.0, 1, 0])
+objects = [Sphere(0, "s", np.eye(4), np.zeros(3), 1.0), Plane(0, "p", np.eye(4), -up, up)]
+engine = RayEngine(objects)
+o, d = np.tile([0.0, 0, 5], (8, 1)), np.tile([0.0, 0, -1], (8, 1))
+engine.intersect(o, d, 1e-9)
+engine.occluded(o, d, 1e-9)
+print(time.perf_counter() - t0)
+"""
+
+
+def load() -> str:
+    return " ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
+def best_of(repeat: int, *funcs):
+    """Best wall seconds of each function over ``repeat`` interleaved rounds."""
+    best = [float("inf")] * len(funcs)
+    for _ in range(repeat):
+        for i, f in enumerate(funcs):
+            t0 = time.perf_counter()
+            f()
+            best[i] = min(best[i], time.perf_counter() - t0)
+    return best
+
+
+def tiles(camera, rows_per_tile: int):
+    """The camera's primary rays in the renderer's tiles of rows."""
+    return [
+        camera.rays(r0, min(camera.height_px, r0 + rows_per_tile))
+        for r0 in range(0, camera.height_px, rows_per_tile)
+    ]
+
+
+def colorchecker_rays(repeat: int) -> dict:
+    from spectral import load_scene
+    from spectral.demo import example_scene_path
+    from spectral.rays import NumpyEngine, RayEngine
+    from spectral.renderer import TILE_PIXELS, scene_epsilon, trace
+    from spectral.shading import direct_lights
+
+    scene = load_scene(example_scene_path("colorchecker"))
+    camera = scene.camera.with_resolution(*SIZE)
+    eps = scene_epsilon(scene, camera)
+    engine, loop = RayEngine(scene.objects), NumpyEngine(scene.objects)
+    primary = tiles(camera, max(1, TILE_PIXELS // SIZE[0]))
+    # The renderer's shadow rays: from each hit, offset along the normal, towards the
+    # directional light, where the light is above the surface.
+    (light,) = [li for li in direct_lights(scene) if li.kind == "directional"]
+    shadow = []
+    for o, d in primary:
+        hits = trace(scene, o, d, eps)
+        hit = hits.object >= 0
+        start = o[hit] + hits.t[hit, None] * d[hit] + hits.normal[hit] * (10 * eps)
+        lit = hits.normal[hit] @ light.direction > 0
+        s = np.ascontiguousarray(start[lit])
+        shadow.append((s, np.ascontiguousarray(np.broadcast_to(light.direction, s.shape))))
+    n_primary = sum(len(o) for o, _ in primary)
+    n_shadow = sum(len(o) for o, _ in shadow)
+    engine.intersect(*primary[0], eps)  # compile or load the kernels outside the timing
+    engine.occluded(*shadow[0], 0.0)
+
+    def cast(eng, batches, any_hit):
+        def run():
+            for o, d in batches:
+                if any_hit:
+                    eng.occluded(o, d, 0.0, np.inf)
+                else:
+                    eng.intersect(o, d, eps, np.inf)
+
+        return run
+
+    p_engine, p_loop = best_of(repeat, cast(engine, primary, False), cast(loop, primary, False))
+    s_engine, s_loop = best_of(repeat, cast(engine, shadow, True), cast(loop, shadow, True))
+    return {
+        "primary": (n_primary / p_engine, n_primary / p_loop),
+        "shadow": (n_shadow / s_engine, n_shadow / s_loop),
+        "counts": (n_primary, n_shadow),
+    }
+
+
+def mesh_rays(repeat: int) -> dict:
+    import trimesh
+
+    from spectral.camera import Camera
+    from spectral.objects import Mesh
+    from spectral.rays import RayEngine
+
+    tm = trimesh.creation.icosphere(subdivisions=MESH_SUBDIVISIONS, radius=1.0)
+    mesh = Mesh(0, "icosphere", np.eye(4), tm, False)
+    t0 = time.perf_counter()
+    engine = RayEngine([mesh])
+    build = time.perf_counter() - t0
+    camera = Camera("perspective", np.array([0.0, 0.6, 3.2]), np.zeros(3), None, 45.0)
+    o, d = camera.with_resolution(*SIZE).rays(0, SIZE[1])
+    engine.intersect(o[:8], d[:8])
+    # shadow-like rays: from the hit points towards a light, any hit
+    obj, t, _ = engine.intersect(o, d, 1e-9)
+    hit = obj >= 0
+    light = np.array([0.3, 1.0, 0.5]) / np.linalg.norm([0.3, 1.0, 0.5])
+    s = np.ascontiguousarray(o[hit] + t[hit, None] * d[hit])
+    s_d = np.ascontiguousarray(np.broadcast_to(light, s.shape))
+    engine.occluded(s[:8], s_d[:8], 1e-6)
+    caster = tm.ray  # trimesh's: Embree-backed when embreex is importable
+    subset = slice(0, len(o), 4)  # trimesh's wrapper is slow: a quarter of the rays
+    o_sub, d_sub = np.ascontiguousarray(o[subset]), np.ascontiguousarray(d[subset])
+    caster.intersects_id(o_sub[:8], d_sub[:8], multiple_hits=False)  # its own set-up
+    e_t, s_t, tm_t = best_of(
+        repeat,
+        lambda: engine.intersect(o, d, 1e-9),
+        lambda: engine.occluded(s, s_d, 1e-6),
+        lambda: caster.intersects_id(o_sub, d_sub, multiple_hits=False),
+    )
+    return {
+        "triangles": len(tm.faces),
+        "build": build,
+        "engine": len(o) / e_t,
+        "engine_shadow": len(s) / s_t,
+        "trimesh": len(o_sub) / tm_t,
+        "trimesh_kind": type(caster).__module__ + "." + type(caster).__name__,
+        "hit_share": float(hit.mean()),
+    }
+
+
+def frame_times(repeat: int) -> tuple[float, float]:
+    from spectral import load_scene
+    from spectral.demo import example_scene_path
+    from spectral.renderer import render
+
+    scene = load_scene(example_scene_path("colorchecker"))
+    assert scene.settings.shadows
+    camera = scene.camera.with_resolution(*SIZE)
+
+    def frame(name):
+        def run():
+            os.environ["SPECTRAL_RAY_ENGINE"] = name
+            try:
+                render(scene, ("spectral",), camera=camera, progress=False)
+            finally:
+                os.environ.pop("SPECTRAL_RAY_ENGINE")
+
+        return run
+
+    tiny = scene.camera.with_resolution(64, 36)
+    for name in ("numba", "numpy"):
+        os.environ["SPECTRAL_RAY_ENGINE"] = name
+        render(scene, ("spectral",), camera=tiny, progress=False)
+        os.environ.pop("SPECTRAL_RAY_ENGINE")
+    engine, loop = best_of(repeat, frame("numba"), frame("numpy"))
+    return engine, loop
+
+
+def child_seconds(code_or_args: list[str], cache_dir: str) -> float:
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir, COLOUR_SCIENCE__FILTER_USAGE_WARNINGS="1")
+    env.pop("SPECTRAL_RAY_ENGINE", None)
+    t0 = time.perf_counter()
+    done = subprocess.run([sys.executable, *code_or_args], capture_output=True, text=True, env=env)
+    seconds = time.perf_counter() - t0
+    if done.returncode != 0:
+        sys.stderr.write(done.stderr)
+        raise SystemExit(f"child {code_or_args[:2]} failed (exit {done.returncode})")
+    return seconds
+
+
+def verdict(ok: bool) -> str:
+    return "PASS" if ok else "FAIL"
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3, metavar="N", help="best of N")
+    parser.add_argument("--skip-demo", action="store_true", help="skip the fresh-cache demo")
+    parser.add_argument("--skip-compile", action="store_true", help="skip the compile timing")
+    args = parser.parse_args()
+    if args.repeat < 1:
+        parser.error("--repeat must be at least 1")
+    from spectral.rays.engine import threads
+
+    print(
+        f"ray engine benchmark: {SIZE[0]}x{SIZE[1]}; best of {args.repeat}; "
+        f"{os.cpu_count()} CPUs, {threads()} kernel threads; load average {load()}",
+        flush=True,
+    )
+    ok = True
+    rows = []
+    if not args.skip_compile:
+        with tempfile.TemporaryDirectory() as cache:
+            first = child_seconds(["-c", COMPILE_CHILD], cache)
+            cached = child_seconds(["-c", COMPILE_CHILD], cache)
+        print(f"kernels: first process {first:.1f} s (compiling), later ones {cached:.1f} s")
+        rows.append(("first compile (new process, empty cache)", f"{first:.1f} s", ""))
+        rows.append(("same, kernels from the cache", f"{cached:.1f} s", ""))
+    if not args.skip_demo:
+        with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
+            demo = child_seconds(["-m", "spectral", "demo", "--out", out], cache)
+        passed = demo < DEMO_FLOOR_S
+        ok &= passed
+        print(f"spectral demo with an empty kernel cache: {demo:.1f} s", flush=True)
+        rows.append(("spectral demo, empty kernel cache", f"{demo:.1f} s", verdict(passed)))
+
+    cc = colorchecker_rays(args.repeat)
+    for key in ("primary", "shadow"):
+        fast, slow = cc[key]
+        passed = fast >= PRIMARY_FLOOR
+        ok &= passed
+        rows.append(
+            (
+                f"ColorChecker {key} rays: engine · numpy loop (ratio)",
+                f"{fast / 1e6:.1f} M/s · {slow / 1e6:.2f} M/s ({fast / slow:.0f} x)",
+                verdict(passed),
+            )
+        )
+    print(f"ColorChecker: {cc['counts'][0]:,} primary, {cc['counts'][1]:,} shadow rays", flush=True)
+
+    m = mesh_rays(args.repeat)
+    passed = m["engine"] >= MESH_FLOOR
+    ok &= passed
+    print(
+        f"mesh: {m['triangles']:,} triangles, BVH built in {m['build']:.2f} s, "
+        f"{m['hit_share']:.0%} of the camera rays hit; trimesh caster {m['trimesh_kind']}",
+        flush=True,
+    )
+    rows.append(
+        (
+            f"{m['triangles'] / 1e6:.1f} M-triangle mesh: engine · trimesh (ratio)",
+            f"{m['engine'] / 1e6:.1f} M/s · {m['trimesh'] / 1e6:.2f} M/s "
+            f"({m['engine'] / m['trimesh']:.0f} x)",
+            verdict(passed),
+        )
+    )
+    rows.append(("mesh shadow rays (any hit), engine", f"{m['engine_shadow'] / 1e6:.1f} M/s", ""))
+    rows.append(("mesh BVH build", f"{m['build']:.2f} s", ""))
+
+    engine_s, loop_s = frame_times(args.repeat)
+    passed = loop_s / engine_s >= FRAME_FLOOR
+    ok &= passed
+    rows.append(
+        (
+            "1920x1080 ColorChecker frame, shadows, spectral: engine · numpy loop",
+            f"{engine_s:.2f} s · {loop_s:.2f} s ({loop_s / engine_s:.1f} x)",
+            verdict(passed),
+        )
+    )
+
+    print()
+    width = max(len(r[0]) for r in rows)
+    for label, figure, result in rows:
+        print(f"{label:<{width}}  {figure:<34} {result}")
+    print(f"load average at the end: {load()}")
+    print("all floors met" if ok else "some floor NOT met")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
