@@ -35,7 +35,7 @@ Extrapolation = Literal["error", "hold", "zero"]
 
 
 MAX_BANDS = 10_000
-"""Most samples a wavelength grid may have (0.03 nm steps over 360–830 nm)."""
+"""Most samples a wavelength grid may have (0.047 nm steps over 360–830 nm)."""
 MIN_STEP_NM = 0.01
 """Smallest grid step, nm."""
 
