@@ -6,7 +6,8 @@ it needs temporaries per tile while rendering and per image while writing. The p
 figures of the temporaries below were measured (peak RSS of ``spectral render`` at
 512×384 to 2048×1536, 5 nm and 1 nm, numpy 2.4, openexr 3.5) and rounded up; a 1920x1080,
 1 nm render with a spectral EXR peaked at 3114 MiB (2984 MiB above the interpreter's
-130 MiB), the estimate with its margin is 3062 MiB.
+130 MiB), the estimate with its margin is 3062 MiB; 3840x2160 at 1 nm with a spectral EXR
+peaked at 10387 MiB (202 s), estimated 10735 MiB.
 """
 
 from __future__ import annotations
