@@ -210,7 +210,9 @@ def difference_map(a: LoadedRender, b: LoadedRender, metric: str = "de2000") -> 
         return np.sqrt(np.mean((a.rgb - b.rgb) ** 2, axis=-1))
     if metric not in DELTA_E_METHODS:
         raise SpectralError(f"unknown metric {metric!r}; expected one of {', '.join(METRICS)}")
-    return delta_e(a.rgb, b.rgb, a.space, DELTA_E_METHODS[metric])
+    from .progress import current
+
+    return delta_e(a.rgb, b.rgb, a.space, DELTA_E_METHODS[metric], progress=current())
 
 
 def region_rows(values: NDArray, labels: NDArray, names: dict[int, str]) -> list[dict]:

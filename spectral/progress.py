@@ -3,8 +3,9 @@
 Every long stage (rendering tiles, ΔE in chunks, writing a spectral EXR, shading a large
 vertex list) takes ``progress``: True shows a bar, False hides it, None (the default of the
 command line) shows it only when stderr is a terminal, so pipes, logs and ``--quiet`` stay
-clean. Work deep inside other calls (loading a mesh while a scene is read) uses the
-:func:`default` the command line sets instead of a parameter; for the API it is False.
+clean. Work deep inside other calls (loading a mesh while a scene is read, the ΔE of
+``spectral compare``) follows the :func:`default` the command line sets instead of a
+parameter (:func:`current`); for the API it is False.
 """
 
 from __future__ import annotations
@@ -30,6 +31,11 @@ def default(progress: bool | None) -> Iterator[None]:
         yield
     finally:
         _DEFAULT.reset(token)
+
+
+def current() -> bool | None:
+    """The progress setting of the enclosing :func:`default` block (False outside one)."""
+    return _DEFAULT.get()
 
 
 def bar(
@@ -106,7 +112,7 @@ def activity(desc: str, progress: bool | str | None = "default") -> Iterator[Non
     """A line ``desc`` with the elapsed time, for one long call that reports nothing
     (e.g. loading a mesh); ``progress`` as for :func:`bar`, by default :func:`default`'s."""
     shown = bar(
-        progress=_DEFAULT.get() if progress == "default" else progress,
+        progress=current() if progress == "default" else progress,
         desc=desc,
         bar_format="{desc} {elapsed}",
     )

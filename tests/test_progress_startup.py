@@ -273,3 +273,24 @@ def test_exr_compression_runs_on_every_core(tmp_path):
     image = np.zeros((4, 6, 3), dtype=np.float32)
     sp.write_rgb_exr(tmp_path / "a.exr", image, sp.colour_space("srgb-linear"))
     assert OpenEXR.global_thread_count() == default_workers()
+
+
+def test_compare_shows_its_delta_e_bar_when_the_command_line_asks(tmp_path, capsys, monkeypatch):
+    import numpy as np
+
+    import spectral as sp
+    import spectral.observer
+    from spectral.compare import compare_renders
+    from spectral.progress import default
+
+    monkeypatch.setattr(spectral.observer, "DELTA_E_CHUNK", 64)
+    rng = np.random.default_rng(2)
+    space = sp.colour_space("srgb-linear")
+    for name in ("a", "b"):
+        sp.write_rgb_exr(tmp_path / f"{name}.exr", rng.uniform(0, 1, (16, 24, 3)), space)
+    quiet = compare_renders(tmp_path / "a.exr", tmp_path / "b.exr")
+    assert capsys.readouterr().err == ""
+    with default(True):
+        shown = compare_renders(tmp_path / "a.exr", tmp_path / "b.exr")
+    assert "ΔE 2000" in capsys.readouterr().err
+    assert shown["stats"] == quiet["stats"]
