@@ -120,6 +120,11 @@ class Plane(SceneObject):
     def local_t(self, o, d, t_min):
         return self._plane_t(o, d, t_min), None
 
+    def normals(self, o, d, t, aux=None) -> NDArray[np.float64]:
+        """One normal for every hit, (M⁻¹)ᵀ n in world space (a view, read-only)."""
+        world = self.normal if self.identity else _normalise(self.normal @ self.inverse[:3, :3])
+        return np.broadcast_to(world, (len(t), 3))
+
     def local_normals(self, p):
         return np.broadcast_to(self.normal, p.shape)
 

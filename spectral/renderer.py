@@ -74,10 +74,13 @@ def trace(scene: Scene, origins, directions, eps: float) -> Hits:
     n = len(origins)
     best, best_t, prim = ray_engine(scene).intersect(origins, directions, eps, np.inf)
     normal = np.zeros((n, 3))
-    for k, obj in enumerate(scene.objects):
-        rows = best == k
-        if rows.any():
-            normal[rows] = obj.normals(origins[rows], directions[rows], best_t[rows], prim[rows])
+    # Only the objects this batch hit (a tile sees a few of them), by index arrays.
+    hits_per_object = np.bincount(best + 1, minlength=len(scene.objects) + 1)[1:]
+    for k in np.flatnonzero(hits_per_object):
+        rows = np.flatnonzero(best == k)
+        normal[rows] = scene.objects[k].normals(
+            origins[rows], directions[rows], best_t[rows], prim[rows]
+        )
     # Two-sided surfaces: shade the side the ray sees.
     facing = np.einsum("ij,ij->i", normal, directions) > 0
     normal[facing] *= -1.0
@@ -95,18 +98,19 @@ def visibility(scene: Scene, position, normal, eps: float) -> NDArray[np.bool_]:
     out = np.ones((len(lights), len(position)), dtype=bool)
     start = position + normal * (10 * eps)
     for i, light in enumerate(lights):
+        # Lights behind the surface contribute nothing anyway: skip their rays.
         if light.kind == "directional":
-            d = np.broadcast_to(light.direction, start.shape)
-            t_max = np.full(len(start), np.inf)
+            rows = np.flatnonzero(normal @ light.direction > 0)
+            d = np.broadcast_to(light.direction, (rows.size, 3))
+            t_max = np.inf
         else:
             offset = light.position - start
             t_max = np.linalg.norm(offset, axis=1)
             d = offset / np.maximum(t_max, 1e-300)[:, None]
-        # Lights behind the surface contribute nothing anyway: skip their rays.
-        lit = np.einsum("ij,ij->i", normal, d) > 0
-        rows = np.flatnonzero(lit)
+            rows = np.flatnonzero(np.einsum("ij,ij->i", normal, d) > 0)
+            d, t_max = d[rows], t_max[rows]
         if rows.size:
-            out[i, rows] = ~occluded(scene, start[rows], np.ascontiguousarray(d[rows]), t_max[rows])
+            out[i, rows] = ~occluded(scene, start[rows], d, t_max)
     return out
 
 

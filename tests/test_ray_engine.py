@@ -354,3 +354,19 @@ def test_renders_with_the_engine_equal_renders_with_the_numpy_loop(name, monkeyp
         np.testing.assert_allclose(
             engine.images[model], numpy_loop.images[model], rtol=1e-6, atol=1e-7
         )
+
+
+def test_plane_and_rectangle_normals_are_the_transformed_normal_everywhere():
+    """Planes give one normal per hit without computing the hit points; it equals the
+    general object-space path (the normal through (M⁻¹)ᵀ) at every hit."""
+    from spectral.objects import SceneObject
+
+    o, d = random_rays(400, np.zeros((1, 3)))
+    for obj in (plane((0, -0.5, 0), (0.2, 1, 0.1), TILT), rectangle((0.1, 0.2, 0), TILT)):
+        _, t, _ = NumpyEngine([obj]).intersect(o, d, 1e-9)
+        hit = np.isfinite(t)
+        assert hit.sum() > 20
+        fast = obj.normals(o[hit], d[hit], t[hit])
+        general = SceneObject.normals(obj, o[hit], d[hit], t[hit])
+        np.testing.assert_allclose(fast, general, rtol=0, atol=1e-15)
+        assert not np.allclose(fast[0], obj.normal)  # the transform turned it

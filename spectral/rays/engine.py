@@ -70,7 +70,7 @@ def run_chunks(kernel, n: int, arrays: tuple, tables: tuple, outputs: tuple) -> 
         kernel(*arrays, *tables, *outputs)
         return
     # A few chunks per thread, so a thread that drew cheap rays (sky) takes another.
-    pieces = min(4 * count, max(1, n // MIN_CHUNK))
+    pieces = min(2 * count, max(1, n // MIN_CHUNK))
     bounds = np.linspace(0, n, pieces + 1).astype(np.int64)
 
     def one(i: int) -> None:
