@@ -4,6 +4,9 @@ and its t_min/t_max semantics, edge cases and BVH invariants."""
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -370,3 +373,43 @@ def test_plane_and_rectangle_normals_are_the_transformed_normal_everywhere():
         general = SceneObject.normals(obj, o[hit], d[hit], t[hit])
         np.testing.assert_allclose(fast, general, rtol=0, atol=1e-15)
         assert not np.allclose(fast[0], obj.normal)  # the transform turned it
+
+
+def test_a_forked_child_casts_rays_with_its_own_threads():
+    """The thread pool belongs to its process: a worker forked after the parent cast rays
+    (run_sweep's process pool) makes its own instead of waiting on the parent's threads."""
+    import multiprocessing
+
+    objects = [sphere(), plane((0, -1, 0))]
+    o, d = random_rays(20_000, np.zeros((1, 3)))
+    expected = RayEngine(objects).intersect(o, d, 1e-9)[0]  # the parent's pool exists now
+    ctx = multiprocessing.get_context("fork")
+    with ctx.Pool(1) as pool:
+        got = pool.apply_async(_child_objects_hit, (objects, o, d)).get(timeout=60)
+    np.testing.assert_array_equal(got, expected)
+
+
+def _child_objects_hit(objects, o, d):
+    return RayEngine(objects).intersect(o, d, 1e-9)[0]
+
+
+def test_an_unknown_engine_name_is_a_named_error_on_the_command_line(tmp_path, monkeypatch):
+    from conftest import run_cli
+
+    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "cuda")
+    done = run_cli(
+        "render", "colorchecker", "--out", tmp_path / "x.exr", "--resolution", "8x6", cwd=tmp_path
+    )
+    assert done.returncode == 2
+    assert "SPECTRAL_RAY_ENGINE='cuda': expected one of numba, numpy" in done.stderr
+    assert not (tmp_path / "x.exr").exists()
+
+
+def test_kernel_threads_follow_numba_num_threads(tmp_path):
+    code = "from spectral.rays.engine import threads; print(threads())"
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=tmp_path
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "1"
