@@ -3,8 +3,11 @@
 Every kernel is ``cache=True``: the first process on a machine compiles them (seconds) and
 writes the machine code to ``__pycache__`` beside this file (or numba's per-user cache
 folder where that is not writable, ``NUMBA_CACHE_DIR`` overrides); later processes load it.
-The traversal kernels are ``parallel=True`` over chunks of rays (``NUMBA_NUM_THREADS``
-threads, default one per core).
+The kernels are serial and release the GIL (``nogil``): :func:`spectral.rays.engine.run_chunks`
+runs chunks of a batch on a thread per core (``NUMBA_NUM_THREADS``). That compiles in half
+the time ``parallel=True`` (prange) took here, and needs no numba threading
+layer (the default one aborts when two threads launch parallel kernels at once, GNU OpenMP
+when a process forks after using it).
 
 The primitive tests repeat, operation for operation, the numpy tests of
 :mod:`spectral.objects` (the oracle), so both give the same t to rounding: no fast-math
