@@ -95,20 +95,20 @@ class Camera:
         y = 1.0 - 2.0 * (rows + 0.5) / h  # +1 at the top edge
         x = 2.0 * (cols + 0.5) / w - 1.0
         aspect = w / h
-        yy, xx = np.meshgrid(y, x, indexing="ij")
-        xx, yy = xx.ravel(), yy.ravel()
+        n = len(y) * w
+        # base + column term + row term per pixel (summed in that order), each term made
+        # once per column or row and broadcast: a third of the work of per-pixel grids
         if self.kind == "perspective":
             half = math.tan(math.radians(self.fov_deg) / 2.0)
-            d = forward + (xx * half * aspect)[:, None] * right + (yy * half)[:, None] * up
+            columns = forward + (x * half * aspect)[:, None] * right
+            d = (columns[None, :, :] + ((y * half)[:, None] * up)[:, None, :]).reshape(n, 3)
             d /= np.linalg.norm(d, axis=1)[:, None]
             o = np.broadcast_to(self.position, d.shape).copy()
         else:
             half_w = self.width / 2.0
-            o = (
-                self.position
-                + (xx * half_w)[:, None] * right
-                + (yy * half_w / aspect)[:, None] * up
-            )
+            columns = self.position + (x * half_w)[:, None] * right
+            o = columns[None, :, :] + ((y * half_w / aspect)[:, None] * up)[:, None, :]
+            o = o.reshape(n, 3)
             d = np.broadcast_to(forward, o.shape).copy()
         return o, d
 

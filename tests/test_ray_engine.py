@@ -413,3 +413,32 @@ def test_kernel_threads_follow_numba_num_threads(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "1"
+
+
+@pytest.mark.parametrize("kind", ["perspective", "orthographic"])
+def test_camera_rays_equal_the_per_pixel_formula_bit_for_bit(kind):
+    """Primary rays are built from per-column and per-row terms; they equal, bit for bit,
+    base + x·right + y·up summed per pixel (so renders did not move)."""
+    from spectral.camera import Camera
+
+    camera = Camera(
+        kind, np.array([0.5, 6, 6.6]), np.array([0, 0, 0.15]), None, 38.0, 3.3, (37, 23)
+    )
+    forward, right, up = camera.basis()
+    w, h = camera.resolution
+    rows = np.arange(4, 19, dtype=np.float64)
+    y = 1.0 - 2.0 * (rows + 0.5) / h
+    x = 2.0 * (np.arange(w) + 0.5) / w - 1.0
+    yy, xx = (g.ravel() for g in np.meshgrid(y, x, indexing="ij"))
+    if kind == "perspective":
+        half = math.tan(math.radians(38.0) / 2)
+        d = forward + (xx * half * (w / h))[:, None] * right + (yy * half)[:, None] * up
+        d /= np.linalg.norm(d, axis=1)[:, None]
+        o = np.broadcast_to(camera.position, d.shape)
+    else:
+        o = camera.position + (xx * 1.65)[:, None] * right + (yy * 1.65 / (w / h))[:, None] * up
+        d = np.broadcast_to(forward, o.shape)
+    got_o, got_d = camera.rays(4, 19)
+    np.testing.assert_array_equal(got_o, o)
+    np.testing.assert_array_equal(got_d, d)
+    assert got_o.flags.c_contiguous and got_d.flags.c_contiguous
