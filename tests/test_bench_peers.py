@@ -1,0 +1,119 @@
+"""scripts/bench_mitsuba.py: the Mitsuba 3 peer benchmark skips cleanly where Mitsuba is
+absent (CI), builds the like-for-like scene, and, where Mitsuba is installed, matches our
+frame after its one scale."""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import math
+import os
+import sys
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
+
+
+def bench():
+    if str(SCRIPTS) not in sys.path:
+        sys.path.insert(0, str(SCRIPTS))
+    return importlib.import_module("bench_mitsuba")
+
+
+@cache
+def mitsuba_missing() -> str | None:
+    return bench().mitsuba_unavailable()
+
+
+needs_mitsuba = pytest.mark.skipif(
+    "mitsuba_missing()", reason="Mitsuba 3 with libLLVM 19 is not installed (optional peers)"
+)
+TINY = ["--resolution", "64x48", "--max-spp", "4", "--repeat", "1", "--reference-spp", "0"]
+TINY += ["--reference-resolution", "64x48", "--skip-compile"]
+
+
+def test_without_mitsuba_the_benchmark_says_how_to_install_it_and_exits_0(monkeypatch, capsys):
+    monkeypatch.setenv("SPECTRAL_BENCH_NO_MITSUBA", "1")
+    assert bench().main(TINY) == 0
+    out = capsys.readouterr().out
+    assert "Mitsuba 3 not installed: pip install '.[peers]' and apt-get install libllvm19" in out
+    assert "skipped" in out and "ΔE" not in out
+
+
+def test_without_libllvm_19_the_benchmark_skips_and_names_the_path(monkeypatch, capsys):
+    monkeypatch.setenv("DRJIT_LIBLLVM_PATH", "/nonexistent/libLLVM.so.19")
+    assert bench().main(TINY) == 0
+    out = capsys.readouterr().out
+    assert "Mitsuba 3 not installed" in out and "ΔE" not in out
+    installed = importlib.util.find_spec("mitsuba") is not None
+    if installed and os.environ.get("SPECTRAL_BENCH_NO_MITSUBA") != "1":  # LLVM is the reason
+        assert "no libLLVM 19 found: /nonexistent/libLLVM.so.19" in out
+
+
+def test_the_like_for_like_scene_is_diffuse_with_shadows_and_one_light_at_white_y_1():
+    scene, data = bench().bench_scene()
+    assert scene.settings.shading == "physical" and scene.settings.shadows
+    (light,) = scene.lights
+    assert light.kind == "directional"
+    # Lambert: a white diffuser facing the light has L = E/π, so Y(E) = π gives Y = 1.
+    assert float(scene.projection().xyz(light.spectrum)[1]) == pytest.approx(math.pi, rel=1e-12)
+    assert light.spectrum.integrate() == pytest.approx(data["lights"][0]["irradiance"])
+    assert all(np.all(m.specular.values == 0) for m in scene.materials)
+    assert len(scene.materials) == 25 and len(scene.objects) == 25
+
+
+def test_sample_counts_are_the_ones_each_sampler_takes_as_given():
+    counts = bench().spp_counts
+    assert counts("independent", 64) == [1, 2, 4, 8, 16, 32, 64]
+    assert counts("stratified", 50) == [1, 4, 9, 16, 25, 36, 49]
+    assert counts("orthogonal", 130) == [4, 9, 25, 49, 121]
+    assert counts("ldsampler", 100) == [4, 16, 64]
+    assert counts("ldsampler", 3) == []
+
+
+def test_interior_pixels_leave_out_silhouettes_and_shadow_edges():
+    object_id = np.zeros((6, 8), dtype=np.int32)
+    object_id[:, 4:] = 1
+    shadowed = np.zeros((6, 8), dtype=bool)
+    shadowed[3:, :] = True
+    inside = bench().interior_pixels(object_id, shadowed)
+    expected = np.ones((6, 8), dtype=bool)
+    expected[:, 3:5] = False  # either side of the silhouette between columns 3 and 4
+    expected[2:4, :] = False  # either side of the shadow edge between rows 2 and 3
+    assert np.array_equal(inside, expected)
+    object_id[0, 0] = -1  # background is never interior, nor are its neighbours
+    inside = bench().interior_pixels(object_id, shadowed)
+    assert not inside[0, 0] and not inside[1, 1] and inside[0, 2]
+
+
+@needs_mitsuba
+def test_mitsuba_matches_our_frame_after_its_one_scale():
+    b = bench()
+    mi = b.import_mitsuba()
+    scene, data = b.bench_scene()
+    scale = b.mitsuba_scale(mi, scene)
+    # Σȳ·Δλ over 400–700 nm at 5 nm (ours) against Mitsuba's ∫ȳ over 360–830 nm: ~0.9995.
+    assert scale == pytest.approx(1.0, abs=2e-3)
+    frame = b.Frame(scene, data, (64, 48), 1)
+    assert 0.5 < frame.interior.mean() < 0.9
+    peer = mi.load_dict(b.mitsuba_scene(mi, scene, data, (64, 48), "multijitter", 64))
+    xyz = b.mitsuba_xyz(mi, peer, 64, scale)
+    # 64 stratified samples: mean ΔE about 0.3 (a mirrored or unscaled image: above 10).
+    assert frame.delta_e(xyz) < 1.0
+    rgb = xyz[frame.interior] @ frame.space.matrix_from_xyz.T
+    assert rgb.sum(axis=0) == pytest.approx(frame.reference.sum(axis=0), rel=0.01)
+
+
+@needs_mitsuba
+def test_a_tiny_real_run_prints_our_time_mitsuba_and_the_verdict(capsys):
+    code = bench().main([*TINY, "--samplers", "stratified,ldsampler"])
+    out = capsys.readouterr().out
+    assert code in (0, 1)  # 1: the floor's verdict, not an error
+    assert "our fast path against our per-wavelength path: mean ΔE 0" in out
+    assert "64x48: our exact spectral frame" in out
+    assert "stratified       4 spp" in out and "ldsampler        4 spp" in out
+    assert "64x48: no sampler reached" in out or "ours / Mitsuba" in out
