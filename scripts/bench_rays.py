@@ -4,8 +4,9 @@
   primary rays (nearest hit) and the renderer's shadow rays towards its directional light
   (any hit), for the compiled engine and for the numpy loop over objects, and their ratio.
 - Rays per second on a triangle mesh of about 1.3 M triangles (trimesh icosphere, 8
-  subdivisions) seen by a 1920x1080 camera, for the engine and for trimesh's caster (Embree
-  when ``embreex`` is installed), and the engine's BVH build time.
+  subdivisions) seen by a 1920x1080 camera, for the engine, for trimesh's caster (Embree
+  when ``embreex`` is installed) and for embreex's own ``run()``, and the engine's BVH
+  build time.
 - Seconds per 1920x1080 ColorChecker frame with shadows (the spectral model's fast path),
   engine against the numpy loop.
 - The kernels' first compile: a child process with an empty numba cache builds an engine and
@@ -159,7 +160,20 @@ def mesh_rays(repeat: int) -> dict:
         lambda: engine.occluded(s, s_d, 1e-6),
         lambda: caster.intersects_id(o_sub, d_sub, multiple_hits=False),
     )
+    embree = None
+    try:  # embreex's own call, without trimesh's wrapper: float32, one thread
+        from embreex import mesh_construction, rtcore_scene
+    except ImportError:
+        pass
+    else:
+        scene = rtcore_scene.EmbreeScene()
+        mesh_construction.TriangleMesh(scene, np.asarray(tm.triangles, dtype=np.float32))
+        o32, d32 = o.astype(np.float32), d.astype(np.float32)
+        scene.run(o32[:8], d32[:8], output=1)
+        (embree_t,) = best_of(repeat, lambda: scene.run(o32, d32, output=1))
+        embree = len(o) / embree_t
     return {
+        "embree": embree,
         "triangles": len(tm.faces),
         "build": build,
         "engine": len(o) / e_t,
@@ -276,6 +290,14 @@ def main() -> int:
             verdict(passed),
         )
     )
+    if m["embree"] is not None:
+        rows.append(
+            (
+                "same mesh, embreex's own run() (float32, one thread)",
+                f"{m['embree'] / 1e6:.1f} M/s",
+                "",
+            )
+        )
     rows.append(("mesh shadow rays (any hit), engine", f"{m['engine_shadow'] / 1e6:.1f} M/s", ""))
     rows.append(("mesh BVH build", f"{m['build']:.2f} s", ""))
 
