@@ -46,7 +46,7 @@ COMPILE_CHILD = """
 import time
 t0 = time.perf_counter()
 import numpy as np
-from spectral.objects import Plane, Sphere
+from spectral.scene.shapes import Plane, Sphere
 from spectral.rays import RayEngine
 up = np.array([0.0, 1, 0])
 objects = [Sphere(0, "s", np.eye(4), np.zeros(3), 1.0), Plane(0, "p", np.eye(4), -up, up)]
@@ -85,8 +85,8 @@ def colorchecker_rays(repeat: int) -> dict:
     from spectral import load_scene
     from spectral.demo import example_scene_path
     from spectral.rays import NumpyEngine, RayEngine
-    from spectral.renderer import TILE_PIXELS, scene_epsilon, trace
-    from spectral.shading import direct_lights
+    from spectral.renderer.direct import TILE_PIXELS, scene_epsilon, trace
+    from spectral.renderer.phong import direct_lights
 
     scene = load_scene(example_scene_path("colorchecker"))
     camera = scene.camera.with_resolution(*SIZE)
@@ -131,9 +131,9 @@ def colorchecker_rays(repeat: int) -> dict:
 def mesh_rays(repeat: int) -> dict:
     import trimesh
 
-    from spectral.camera import Camera
-    from spectral.objects import Mesh
     from spectral.rays import RayEngine
+    from spectral.scene.camera import Camera
+    from spectral.scene.shapes import Mesh
 
     tm = trimesh.creation.icosphere(subdivisions=MESH_SUBDIVISIONS, radius=1.0)
     mesh = Mesh(0, "icosphere", np.eye(4), tm, False)
@@ -187,7 +187,7 @@ def mesh_rays(repeat: int) -> dict:
 def frame_times(repeat: int) -> tuple[float, float]:
     from spectral import load_scene
     from spectral.demo import example_scene_path
-    from spectral.renderer import render
+    from spectral.renderer.direct import render
 
     scene = load_scene(example_scene_path("colorchecker"))
     assert scene.settings.shadows

@@ -42,7 +42,7 @@ CHILD = """
 import json, resource, sys, time
 from spectral import WavelengthGrid, load_scene
 from spectral.demo import example_scene_path
-from spectral.renderer import render
+from spectral.renderer.direct import render
 
 name, width, height = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 scene = load_scene(example_scene_path(name), grid=WavelengthGrid(400, 700, 1))
@@ -120,7 +120,7 @@ def bench_frames(names: list[str], size: tuple[int, int], repeat: int) -> dict[s
     """Best seconds per frame of each configuration on each scene."""
     from spectral import WavelengthGrid, load_scene
     from spectral.demo import example_scene_path
-    from spectral.renderer import render
+    from spectral.renderer.direct import render
 
     results = {}
     for name in names:

@@ -32,7 +32,7 @@ import experiment_common as common
 import numpy as np
 
 import spectral as sp
-from spectral.observer import xyz_to_lab
+from spectral.colorimetry.difference import xyz_to_lab
 
 NAME = "metamerism"
 REFERENCE = "cie:D65"

@@ -39,8 +39,8 @@ os.environ.setdefault("COLOUR_SCIENCE__FILTER_USAGE_WARNINGS", "1")
 import numpy as np
 
 import spectral as sp
-from spectral.fileio import atomic_output
-from spectral.plots import pyplot
+from spectral.analysis.plots import pyplot
+from spectral.io.files import atomic_output
 
 __all__ = [
     "colorchecker_name",

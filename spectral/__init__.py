@@ -6,36 +6,21 @@ the results to XYZ and RGB so the two can be compared.
 """
 
 from ._version import __version__ as __version__
-from .camera import Camera
-from .compare import DeltaEStats
+from .analysis.compare import DeltaEStats
+from .analysis.figures import write_comparison_png
+from .analysis.photometry import LightBudget, light_budget, spectral_power
+from .colorimetry.difference import delta_e
+from .colorimetry.observer import cmfs
+from .colorimetry.projection import Projection, spectrum_to_xyz
+from .colorimetry.spaces import ColourSpace, colour_space, xyz_to_space
+from .colorimetry.upsampling import rgb_to_reflectance
 from .errors import SpectralError
-from .exr import ExrImage, read_exr, write_rgb_exr, write_spectral_exr
-from .image import save_render
-from .library import available, resolve
-from .observer import (
-    ColourSpace,
-    Projection,
-    cmfs,
-    colour_space,
-    delta_e,
-    rgb_to_reflectance,
-    spectrum_to_xyz,
-    xyz_to_space,
-)
-from .photometry import LightBudget, light_budget, spectral_power
-from .preview import to_display_srgb, write_comparison_png, write_png
-from .renderer import RenderResult, render
-from .scene import (
-    Light,
-    Material,
-    Scene,
-    default_scene,
-    example_scene_names,
-    example_scene_path,
-    load_scene,
-    scene_from_dict,
-)
-from .shading import (
+from .io.exr import ExrImage, read_exr, write_rgb_exr, write_spectral_exr
+from .io.image import save_render
+from .io.png import to_display_srgb, write_png
+from .io.vertices import read_vertices, write_vertices
+from .renderer.direct import RenderResult, render
+from .renderer.phong import (
     SurfacePoints,
     geometric_factors,
     phong_sum,
@@ -44,7 +29,20 @@ from .shading import (
     shade_spectra,
     spectral_tables,
 )
-from .spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid, read_csv
+from .scene.camera import Camera
+from .scene.lights import Light
+from .scene.loader import (
+    Scene,
+    default_scene,
+    example_scene_names,
+    example_scene_path,
+    load_scene,
+    scene_from_dict,
+)
+from .scene.materials import Material
+from .spectra.csvfile import read_csv
+from .spectra.library import available, resolve
+from .spectra.spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
 from .sweep import run_sweep
 from .units import (
     K_M_LM_PER_W,
@@ -55,7 +53,6 @@ from .units import (
     photon_energy_j,
     photons_to_energy,
 )
-from .vertices import read_vertices, write_vertices
 
 __all__ = [
     "DEFAULT_GRID",

@@ -11,21 +11,22 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .compare import DeltaEStats
+from .analysis.compare import DeltaEStats
+from .colorimetry.difference import delta_e
+from .colorimetry.spaces import colour_space
 from .errors import SpectralError
-from .fileio import output_folder
-from .library import colorchecker_names
-from .observer import colour_space, delta_e
-from .preview import DisplayOptions
-from .scene import (
+from .io.files import output_folder
+from .io.png import DisplayOptions
+from .io.vertices import write_vertices
+from .renderer.phong import SurfacePoints, geometric_factors, shade
+from .scene.loader import (
     Scene,
     example_scene_names,  # noqa: F401  (here for callers of earlier versions)
     example_scene_path,  # noqa: F401
     read_scene_data,
     scene_from_dict,
 )
-from .shading import SurfacePoints, geometric_factors, shade
-from .vertices import write_vertices
+from .spectra.library import colorchecker_names
 
 DEMO_ILLUMINANTS = ("cie:D65", "cie:A", "cie:F11")
 
@@ -150,10 +151,10 @@ def image_demo(
     (default: the floor, when neither is given), with the worst objects' rows. The PNGs
     share one colour bar range (``display.vmax``, default 10); ``display`` sets their
     exposure, tone curve and adaptation."""
-    from .compare import object_statistics, object_table, select_objects
-    from .fileio import atomic_output, json_text
-    from .image import preview_notes, save_render, spectrum_output
-    from .renderer import render
+    from .analysis.compare import object_statistics, object_table, select_objects
+    from .io.files import atomic_output, json_text
+    from .io.image import preview_notes, save_render, spectrum_output
+    from .renderer.direct import render
 
     if not illuminants:
         raise SpectralError("image demo: no illuminants given; expected at least one name")

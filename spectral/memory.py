@@ -126,8 +126,8 @@ def render_memory(
     """Memory of a ``width`` × ``height`` render on ``bands`` wavelengths with ``models``;
     ``keep_spectra`` for a spectral EXR (the cube is kept, and written with ``half`` as
     float16 copies), ``reference`` for the per-wavelength path, ``png`` for a preview."""
-    from .exr import spectral_exr_bytes
-    from .renderer import TILE_PIXELS
+    from .io.exr import spectral_exr_bytes
+    from .renderer.direct import TILE_PIXELS
 
     pixels = width * height
     arrays = pixels * (3 * 4 * len(models) + 4)

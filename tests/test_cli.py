@@ -412,7 +412,7 @@ def test_shipped_spectra_are_in_the_wheel(tmp_path):
     files = _installed_files()
     if files is not None:
         installed = sorted(
-            Path(f).name for f in files if "spectral/spectra/" in f.replace(os.sep, "/")
+            Path(f).name for f in files if "spectral/data/" in f.replace(os.sep, "/")
         )
         assert set(shipped) <= set(installed), installed
         out = ok(run_script("spectra", "list", cwd=tmp_path)).stdout
@@ -445,7 +445,7 @@ def test_shipped_spectra_are_in_the_wheel(tmp_path):
         (wheel,) = (tmp_path / "dist").glob("spectral_phong-*.whl")
         names = zipfile.ZipFile(wheel).namelist()
         for csv in shipped:
-            assert f"spectral/spectra/{csv}" in names
+            assert f"spectral/data/{csv}" in names
         entry = (
             zipfile.ZipFile(wheel)
             .read(next(n for n in names if n.endswith("entry_points.txt")))

@@ -10,7 +10,7 @@ from conftest import run_cli
 from PIL import Image
 
 import spectral as sp
-from spectral.compare import DeltaEStats, compare_renders, load_render
+from spectral.analysis.compare import DeltaEStats, compare_renders, load_render
 from spectral.errors import SpectralError
 
 

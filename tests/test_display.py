@@ -12,22 +12,22 @@ import numpy as np
 import pytest
 from conftest import run_cli
 
+from spectral.analysis.figures import write_comparison_png
+from spectral.colorimetry.adaptation import adaptation, light_white
+from spectral.colorimetry.projection import Projection
+from spectral.colorimetry.spaces import colour_space
 from spectral.errors import SpectralError
-from spectral.exr import read_exr
-from spectral.library import resolve
-from spectral.observer import Projection, colour_space
-from spectral.preview import (
+from spectral.io.exr import read_exr
+from spectral.io.png import (
     DELTA_E_RANGE,
-    adaptation,
     auto_exposure,
     display_linear,
     far_outside_gamut,
-    light_white,
     to_display_srgb,
-    write_comparison_png,
 )
-from spectral.scene import load_scene
-from spectral.spectrum import DEFAULT_GRID
+from spectral.scene.loader import load_scene
+from spectral.spectra.library import resolve
+from spectral.spectra.spectrum import DEFAULT_GRID
 
 SRGB = colour_space("srgb-linear")
 LUMA = SRGB.matrix_to_xyz[1]  # Y of linear sRGB (colour-science's matrix)
@@ -308,7 +308,7 @@ def test_spectra_show_blue_led_swatch_is_blue_and_says_far_outside():
 
 def test_plot_swatch_sits_beside_the_data(tmp_path, monkeypatch):
     """The swatch was drawn inside the plot's top right corner, over a rising curve."""
-    from spectral import plots
+    from spectral.analysis import plots
 
     plt = plots.pyplot()
     seen = {}
@@ -423,7 +423,7 @@ def test_render_adapt_to_scene(tmp_path):
 @pytest.fixture
 def figures(monkeypatch):
     """The figures the code closes: suptitle, axes titles, colour ranges, label boxes."""
-    from spectral import plots
+    from spectral.analysis import plots
 
     plt = plots.pyplot()
     seen = []

@@ -6,9 +6,10 @@ import numpy as np
 import OpenEXR
 import pytest
 
-from spectral import exr
+from spectral.colorimetry.spaces import colour_space
 from spectral.errors import SpectralError
-from spectral.exr import (
+from spectral.io import exr
+from spectral.io.exr import (
     band_name,
     parse_band_name,
     read_exr,
@@ -16,7 +17,6 @@ from spectral.exr import (
     write_rgb_exr,
     write_spectral_exr,
 )
-from spectral.observer import colour_space
 
 SRGB = colour_space("srgb-linear")
 ATTRS = {

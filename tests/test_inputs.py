@@ -12,13 +12,14 @@ import pytest
 from conftest import run_cli, write_text
 from plyfile import PlyData, PlyElement
 
-from spectral import vertices as vertices_module
 from spectral.errors import SpectralError
-from spectral.fileio import SCENE_MAX_BYTES, read_bytes, read_text, text_chunks
-from spectral.library import resolve
-from spectral.spectrum import Quantity, WavelengthGrid, read_csv
+from spectral.io import vertices as vertices_module
+from spectral.io.files import SCENE_MAX_BYTES, read_bytes, read_text, text_chunks
+from spectral.io.vertices import read_vertex_data, read_vertices
+from spectral.spectra.csvfile import read_csv
+from spectral.spectra.library import resolve
+from spectral.spectra.spectrum import Quantity, WavelengthGrid
 from spectral.validate import MAX_TOML_NESTING, load_toml
-from spectral.vertices import read_vertex_data, read_vertices
 
 COARSE = WavelengthGrid(400, 700, 100)
 LATIN1_E = b"\xe9"  # 'é' in Latin-1: not UTF-8
@@ -397,7 +398,7 @@ def test_ply_errors_name_the_property_and_face(tmp_path):
 
 
 def test_mesh_errors_name_the_file_and_vertex(tmp_path):
-    from spectral.scene import scene_from_dict
+    from spectral.scene.loader import scene_from_dict
 
     def load(obj_text: bytes, **extra):
         (tmp_path / "m.obj").write_bytes(obj_text)
@@ -422,7 +423,7 @@ WHITE = [{"name": "w", "diffuse": [0.8, 0.8, 0.8], "specular": 0.0}]
 
 
 def ortho_mesh_scene(tmp_path, **mesh):
-    from spectral.scene import scene_from_dict
+    from spectral.scene.loader import scene_from_dict
 
     return scene_from_dict(
         {
@@ -438,8 +439,8 @@ def ortho_mesh_scene(tmp_path, **mesh):
 
 def test_a_mesh_without_normals_renders_smooth_by_default(tmp_path):
     trimesh = pytest.importorskip("trimesh")
-    from spectral.camera import Camera  # noqa: F401  (the scene's camera type)
-    from spectral.renderer import render
+    from spectral.renderer.direct import render
+    from spectral.scene.camera import Camera  # noqa: F401  (the scene's camera type)
 
     ball = trimesh.creation.icosphere(subdivisions=1, radius=1.0)
     ball.export(tmp_path / "ball.obj", include_normals=False)
@@ -472,7 +473,7 @@ def test_a_grid_at_the_band_limit_is_fine():
 
 
 def test_a_grid_outside_the_observer_names_its_source(tmp_path):
-    from spectral.scene import scene_from_dict
+    from spectral.scene.loader import scene_from_dict
 
     with pytest.raises(SpectralError, match=r"s\.toml: \[settings\]: key 'grid': the grid 300–900"):
         scene_from_dict({"settings": {"grid": "300:900:5"}}, "s.toml")
@@ -485,8 +486,8 @@ def test_a_grid_outside_the_observer_names_its_source(tmp_path):
 
 
 def test_spectral_exr_bands_outside_the_observer_name_the_file(tmp_path):
-    from spectral.compare import load_render
-    from spectral.exr import write_spectral_exr
+    from spectral.analysis.compare import load_render
+    from spectral.io.exr import write_spectral_exr
 
     wavelengths = np.arange(300.0, 901.0, 50.0)
     cube = np.ones((4, 6, wavelengths.size), dtype=np.float32)
@@ -499,7 +500,7 @@ def test_spectral_exr_bands_outside_the_observer_name_the_file(tmp_path):
 
 
 def scene_with(light=None, obj=None, settings=None):
-    from spectral.scene import scene_from_dict
+    from spectral.scene.loader import scene_from_dict
 
     lights = [light or {"kind": "directional", "direction": [0, 0, 1]}]
     objects = [obj or {"kind": "sphere", "radius": 1, "material": "w"}]
@@ -551,7 +552,7 @@ def test_huge_directions_are_normalised_and_huge_sizes_refused():
 
 
 def test_a_scene_in_srgb_renders_linear_exrs_with_a_note(tmp_path):
-    from spectral.exr import read_exr
+    from spectral.io.exr import read_exr
 
     scene = """[settings]\nspace = "srgb"\n[camera]\nposition = [0, 0, 5]\nresolution = [16, 12]
 [[lights]]\nkind = "directional"\ndirection = [0, 0, 1]
@@ -581,7 +582,7 @@ def png_header_only(path, width: int, height: int) -> None:
 
 
 def test_a_decompression_bomb_mask_is_refused_before_decoding(tmp_path):
-    from spectral.compare import read_mask
+    from spectral.analysis.compare import read_mask
 
     png_header_only(tmp_path / "bomb.png", 100_000, 100_000)
     with pytest.raises(SpectralError, match=r"bomb\.png: cannot read mask image \(Image size"):

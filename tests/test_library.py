@@ -9,7 +9,7 @@ from conftest import write_text
 from scipy.optimize import brentq
 
 from spectral import DEFAULT_GRID, Quantity, SpectralError, WavelengthGrid, available, resolve
-from spectral.library import colorchecker_names, shipped_dir, shipped_spectra
+from spectral.spectra.library import colorchecker_names, shipped_dir, shipped_spectra
 
 ONE_NM = WavelengthGrid(400, 700, 1)
 

@@ -169,7 +169,7 @@ def test_the_demos_name_their_outputs_by_model(tmp_path, capsys):
 def test_other_naming_maps_current_and_earlier_names_both_ways():
     from pathlib import Path
 
-    from spectral.image import other_naming
+    from spectral.io.image import other_naming
 
     pairs = [
         ("a/x.spectral-model.exr", "a/x.spectral.exr"),
@@ -184,7 +184,7 @@ def test_other_naming_maps_current_and_earlier_names_both_ways():
 
 
 def test_compare_reads_the_names_earlier_versions_wrote(tmp_path):
-    from spectral.compare import compare_renders
+    from spectral.analysis.compare import compare_renders
 
     out = tmp_path / "shot.exr"
     run_cli("render", "two_lights", "--out", out, "--model", "both", "--resolution", "8x6")
@@ -279,7 +279,7 @@ def test_a_physical_spectral_exr_claims_radiance_units(tmp_path):
 
 
 def test_shade_without_a_scene_describes_the_built_in_one(tmp_path, one_vertex):
-    from spectral.scene import default_scene
+    from spectral.scene.loader import default_scene
 
     done = run_cli("shade", one_vertex, "--out", tmp_path / "o.txt", "--grid", "400:700:10")
     assert done.returncode == 0, done.stderr

@@ -21,8 +21,9 @@ from spectral import (
     spectrum_to_xyz,
     xyz_to_space,
 )
-from spectral.library import colorchecker_names
-from spectral.observer import photopic_efficiency, white_spectrum
+from spectral.colorimetry.observer import photopic_efficiency
+from spectral.colorimetry.spaces import white_spectrum
+from spectral.spectra.library import colorchecker_names
 
 ONE_NM = WavelengthGrid(400, 700, 1)
 OBSERVERS = {

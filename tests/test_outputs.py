@@ -18,8 +18,8 @@ from conftest import REPO, _env, run_cli, write_text
 
 import spectral as sp
 from spectral.errors import SpectralError
-from spectral.fileio import OutputSet, Terminated, atomic_output, signals_raise
-from spectral.image import model_outputs
+from spectral.io.files import OutputSet, Terminated, atomic_output, signals_raise
+from spectral.io.image import model_outputs
 
 SMALL = ("--resolution", "16x12", "--grid", "400:700:20", "--quiet")
 
@@ -151,15 +151,15 @@ def test_compare_writes_its_three_files_into_a_new_folder(tmp_path):
 def test_a_failing_png_leaves_no_exr(tmp_path, monkeypatch):
     """The EXRs are complete before the PNG is written; a failure there (here a full disk)
     must not leave them, and the message names the file."""
-    import spectral.preview
+    import spectral.io.png
 
     def full_disk(path, *args, **kwargs):
         with atomic_output(path) as tmp:
             tmp.write_bytes(b"\x89PNG partial")
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(spectral.image, "write_png", full_disk)
-    monkeypatch.setattr(spectral.preview, "write_png", full_disk)
+    monkeypatch.setattr(spectral.io.image, "write_png", full_disk)
+    monkeypatch.setattr(spectral.io.png, "write_png", full_disk)
     done = render(tmp_path, "--out", "x.exr", "--spectral-exr", "c.exr", "--png", "p.png")
     failed(done, "p.png: cannot write (No space left on device)")
     assert listing(tmp_path) == []
@@ -167,14 +167,14 @@ def test_a_failing_png_leaves_no_exr(tmp_path, monkeypatch):
 
 def test_an_interrupt_between_outputs_leaves_none(tmp_path, monkeypatch):
     """Regression: SIGINT after the RGB EXR left it without its spectral EXR."""
-    import spectral.image
+    import spectral.io.image
 
     def interrupted(path, *args, **kwargs):
         with atomic_output(path) as tmp:
             tmp.write_bytes(b"partial")
             raise KeyboardInterrupt
 
-    monkeypatch.setattr(spectral.image, "write_spectral_exr", interrupted)
+    monkeypatch.setattr(spectral.io.image, "write_spectral_exr", interrupted)
     done = render(tmp_path, "--out", "x.exr", "--spectral-exr", "c.exr")
     assert done.returncode == 130 and "interrupted" in done.stderr
     assert listing(tmp_path) == []
@@ -183,7 +183,7 @@ def test_an_interrupt_between_outputs_leaves_none(tmp_path, monkeypatch):
 def test_sigterm_in_process_cleans_up_and_restores_the_handler(tmp_path, monkeypatch):
     """SIGTERM raises Terminated while a command runs (so temporaries are removed); the
     handler it replaced is back when main() returns."""
-    import spectral.image
+    import spectral.io.image
 
     seen = []
 
@@ -194,7 +194,7 @@ def test_sigterm_in_process_cleans_up_and_restores_the_handler(tmp_path, monkeyp
             raise Terminated(signal.SIGTERM)
 
     before = signal.getsignal(signal.SIGTERM)
-    monkeypatch.setattr(spectral.image, "write_spectral_exr", killed)
+    monkeypatch.setattr(spectral.io.image, "write_spectral_exr", killed)
     done = render(tmp_path, "--out", "x.exr", "--spectral-exr", "c.exr")
     assert done.returncode == 128 + signal.SIGTERM and "SIGTERM" in done.stderr
     assert listing(tmp_path) == []
@@ -240,10 +240,10 @@ def test_sigterm_during_the_spectral_exr_write_leaves_nothing(tmp_path):
 
 def test_a_failing_demo_leaves_no_folder(tmp_path, monkeypatch):
     """Regression: a demo that failed part-way left its (empty or partial) output folder."""
-    import spectral.vertices
+    import spectral.io.vertices
 
     calls = []
-    real = spectral.vertices._write_ply
+    real = spectral.io.vertices._write_ply
 
     def fail_third(*args):
         calls.append(1)
@@ -251,11 +251,11 @@ def test_a_failing_demo_leaves_no_folder(tmp_path, monkeypatch):
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         real(*args)
 
-    monkeypatch.setattr(spectral.vertices, "_write_ply", fail_third)
+    monkeypatch.setattr(spectral.io.vertices, "_write_ply", fail_third)
     done = run_cli("demo", "--out", "demo/out", "--vertices", "3", cwd=tmp_path)
     failed(done, "No space left on device", ".ply")
     assert listing(tmp_path) == []
-    monkeypatch.setattr(spectral.vertices, "_write_ply", real)
+    monkeypatch.setattr(spectral.io.vertices, "_write_ply", real)
     done = run_cli("demo", "--out", "demo/out", "--vertices", "3", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert len(list((tmp_path / "demo" / "out").glob("*.ply"))) == 6
@@ -266,13 +266,13 @@ def test_a_failing_demo_leaves_no_folder(tmp_path, monkeypatch):
 
 def test_a_full_disk_in_shade_names_the_output(tmp_path, monkeypatch):
     """Regression: ENOSPC in shade printed '[Errno 28] No space left on device' only."""
-    import spectral.vertices
+    import spectral.io.vertices
 
     def full_disk(tmp, *args):
         Path(tmp).write_text("0 0 0")
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(spectral.vertices, "_write_text", full_disk)
+    monkeypatch.setattr(spectral.io.vertices, "_write_text", full_disk)
     write_text(tmp_path / "v.txt", "0 0 0 0 0 1\n")
     done = run_cli("shade", "v.txt", "--out", "o.txt", cwd=tmp_path)
     failed(done, "o.txt: cannot write (No space left on device)")
@@ -422,7 +422,7 @@ def test_a_vertex_demo_that_cannot_fit_is_refused(tmp_path):
 def test_checking_values_needs_no_full_size_temporaries():
     import tracemalloc
 
-    from spectral.exr import check_values
+    from spectral.io.exr import check_values
 
     huge = np.broadcast_to(np.float32(1.0), (4096, 2048, 32))  # 1 GiB seen, none held
     tracemalloc.start()
@@ -469,7 +469,7 @@ def test_a_ply_keeps_coordinates_beyond_float32(tmp_path):
     """Regression: a 1e308 coordinate became inf in the PLY (its float32 fields)."""
     from plyfile import PlyData
 
-    from spectral.vertices import write_vertices
+    from spectral.io.vertices import write_vertices
 
     positions = np.array([[1e308, -2.5e300, 0.0], [1.0, 2.0, 3.0]])
     colours = np.array([[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]])
@@ -484,7 +484,7 @@ def test_a_ply_keeps_coordinates_beyond_float32(tmp_path):
 
 @pytest.mark.parametrize("column", ["positions", "colours", "extra"])
 def test_non_finite_vertex_values_are_refused_before_writing(tmp_path, column):
-    from spectral.vertices import write_vertices
+    from spectral.io.vertices import write_vertices
 
     values = {
         "positions": np.zeros((3, 3)),

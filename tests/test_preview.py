@@ -6,15 +6,10 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
+from spectral.analysis.figures import DELTA_E_LABEL, comparison_size, write_comparison_png
+from spectral.colorimetry.spaces import colour_space
 from spectral.errors import SpectralError
-from spectral.observer import colour_space
-from spectral.preview import (
-    DELTA_E_LABEL,
-    comparison_size,
-    to_display_srgb,
-    write_comparison_png,
-    write_png,
-)
+from spectral.io.png import to_display_srgb, write_png
 
 SRGB = colour_space("srgb-linear")
 XYZ = colour_space("xyz")
@@ -235,7 +230,7 @@ def test_comparison_errors(tmp_path):
 
 def test_comparison_titles_and_label(tmp_path, monkeypatch):
     """The titles and the colour bar label reach the figure (checked on the figure object)."""
-    from spectral import plots
+    from spectral.analysis import plots
 
     plt = plots.pyplot()
     seen = {}

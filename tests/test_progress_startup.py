@@ -58,7 +58,7 @@ def test_help_imports_no_colour_science_and_a_render_no_matplotlib():
 
 WARNINGS = """
 import spectral as sp
-from spectral._colour import colour, quiet
+from spectral.colorimetry._colour import colour, quiet
 sp.spectrum_to_xyz(sp.resolve("colorchecker:1"))  # the package's own calls, quietly
 colour.utilities.usage_warning("probe outside")
 with quiet():
@@ -76,7 +76,7 @@ def test_importing_spectral_leaves_colour_sciences_warnings_on_for_others():
 
 
 def test_quiet_silences_only_colour_sciences_warnings_and_only_inside():
-    from spectral._colour import colour, quiet
+    from spectral.colorimetry._colour import colour, quiet
 
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
@@ -94,29 +94,30 @@ def test_quiet_silences_only_colour_sciences_warnings_and_only_inside():
 def test_delta_e_in_chunks_is_colour_sciences_delta_e_of_the_whole(monkeypatch):
     import numpy as np
 
-    import spectral.observer as observer
-    from spectral._colour import colour
+    import spectral.colorimetry.difference as difference
+    from spectral.colorimetry._colour import colour
+    from spectral.colorimetry.spaces import colour_space
 
     rng = np.random.default_rng(7)
     a = rng.uniform(0, 1, (37, 29, 3))
     b = rng.uniform(0, 1, (37, 29, 3))
     b[::3] = a[::3]  # equal colours (skipped, 0) among different ones
-    space = observer.colour_space("srgb-linear")
+    space = colour_space("srgb-linear")
     to_xyz = space.matrix_to_xyz.T
     lab = [colour.XYZ_to_Lab(x @ to_xyz, np.array(space.white_xy)) for x in (a, b)]
     expected = colour.delta_E(lab[0], lab[1], method="CIE 2000")
-    monkeypatch.setattr(observer, "DELTA_E_CHUNK", 100)  # 1073 samples: 11 chunks, one short
-    np.testing.assert_allclose(observer.delta_e(a, b), expected, rtol=1e-12, atol=1e-12)
+    monkeypatch.setattr(difference, "DELTA_E_CHUNK", 100)  # 1073 samples: 11 chunks, one short
+    np.testing.assert_allclose(difference.delta_e(a, b), expected, rtol=1e-12, atol=1e-12)
     assert np.all(expected[::3] == 0) and np.all(expected[1::3] > 0)
     nan = a.copy()
     nan[0, 0, 1] = np.nan  # a NaN equals nothing, itself included: its ΔE stays NaN
-    assert np.isnan(observer.delta_e(nan, nan)[0, 0]) and observer.delta_e(nan, nan)[0, 1] == 0
+    assert np.isnan(difference.delta_e(nan, nan)[0, 0]) and difference.delta_e(nan, nan)[0, 1] == 0
     # broadcasting against one colour, and one colour alone
     grey = np.array([0.18, 0.18, 0.18])
     np.testing.assert_allclose(
-        observer.delta_e(a, grey), observer.delta_e(a, np.broadcast_to(grey, a.shape))
+        difference.delta_e(a, grey), difference.delta_e(a, np.broadcast_to(grey, a.shape))
     )
-    one = observer.delta_e(a[0, 0], b[0, 0])
+    one = difference.delta_e(a[0, 0], b[0, 0])
     assert one.shape == () and float(one) == float(expected[0, 0])
 
 
@@ -164,7 +165,7 @@ def test_bars_show_only_when_asked_or_on_a_terminal(capsys):
 def test_spectral_exr_written_through_the_byte_counter_is_the_same_file(tmp_path, capsys):
     import numpy as np
 
-    from spectral.exr import read_exr, write_spectral_exr
+    from spectral.io.exr import read_exr, write_spectral_exr
 
     rng = np.random.default_rng(5)
     cube = rng.uniform(0, 2, (12, 20, 7)).astype(np.float32)
@@ -181,9 +182,9 @@ def test_spectral_exr_written_through_the_byte_counter_is_the_same_file(tmp_path
 
 def test_save_render_shows_delta_e_and_exr_bars_when_asked(tmp_path, capsys, monkeypatch):
     import spectral as sp
-    import spectral.observer
+    import spectral.colorimetry.difference
 
-    monkeypatch.setattr(spectral.observer, "DELTA_E_CHUNK", 256)  # 48x32: 6 chunks
+    monkeypatch.setattr(spectral.colorimetry.difference, "DELTA_E_CHUNK", 256)  # 48x32: 6 chunks
     scene = sp.load_scene(sp.example_scene_path("two_lights"))
     result = sp.render(
         scene, keep_spectra=True, camera=scene.camera.with_resolution(48, 32), progress=False
@@ -215,7 +216,7 @@ def test_command_line_progress_is_silent_off_a_terminal_and_with_quiet(tmp_path,
 def test_vertex_text_written_in_chunks_is_one_table(tmp_path, capsys, monkeypatch):
     import numpy as np
 
-    import spectral.vertices as vertices
+    import spectral.io.vertices as vertices
 
     monkeypatch.setattr(vertices, "TEXT_ROWS_PER_CHUNK", 7)
     rng = np.random.default_rng(11)
@@ -279,11 +280,11 @@ def test_compare_shows_its_delta_e_bar_when_the_command_line_asks(tmp_path, caps
     import numpy as np
 
     import spectral as sp
-    import spectral.observer
-    from spectral.compare import compare_renders
+    import spectral.colorimetry.difference
+    from spectral.analysis.compare import compare_renders
     from spectral.progress import default
 
-    monkeypatch.setattr(spectral.observer, "DELTA_E_CHUNK", 64)
+    monkeypatch.setattr(spectral.colorimetry.difference, "DELTA_E_CHUNK", 64)
     rng = np.random.default_rng(2)
     space = sp.colour_space("srgb-linear")
     for name in ("a", "b"):

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from spectral.errors import SpectralError
-from spectral.objects import Box, Mesh, Plane, Rectangle, Sphere
 from spectral.rays import NumpyEngine, RayEngine, build_engine, engine_name, ray_engine
+from spectral.scene.shapes import Box, Mesh, Plane, Rectangle, Sphere
 
 trimesh = pytest.importorskip("trimesh")
 pytest.importorskip("numba")
@@ -326,7 +326,7 @@ def test_engine_choice_by_environment(monkeypatch):
 
 
 def test_a_scene_builds_its_engine_once(monkeypatch):
-    from spectral.scene import scene_from_dict
+    from spectral.scene.loader import scene_from_dict
 
     scene = scene_from_dict(
         {
@@ -343,8 +343,8 @@ def test_a_scene_builds_its_engine_once(monkeypatch):
 @pytest.mark.parametrize("name", ["colorchecker", "metal_plastic", "two_lights"])
 def test_renders_with_the_engine_equal_renders_with_the_numpy_loop(name, monkeypatch):
     from spectral.demo import example_scene_path
-    from spectral.renderer import render
-    from spectral.scene import load_scene
+    from spectral.renderer.direct import render
+    from spectral.scene.loader import load_scene
 
     scene = load_scene(example_scene_path(name))
     camera = scene.camera.with_resolution(64, 48)
@@ -362,7 +362,7 @@ def test_renders_with_the_engine_equal_renders_with_the_numpy_loop(name, monkeyp
 def test_plane_and_rectangle_normals_are_the_transformed_normal_everywhere():
     """Planes give one normal per hit without computing the hit points; it equals the
     general object-space path (the normal through (M⁻¹)ᵀ) at every hit."""
-    from spectral.objects import SceneObject
+    from spectral.scene.shapes import SceneObject
 
     o, d = random_rays(400, np.zeros((1, 3)))
     for obj in (plane((0, -0.5, 0), (0.2, 1, 0.1), TILT), rectangle((0.1, 0.2, 0), TILT)):

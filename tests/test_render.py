@@ -8,11 +8,11 @@ import tracemalloc
 import numpy as np
 import pytest
 
+from spectral.colorimetry.difference import delta_e
 from spectral.demo import example_scene_names, example_scene_path
 from spectral.errors import SpectralError
-from spectral.observer import delta_e
-from spectral.renderer import render
-from spectral.scene import load_scene, scene_from_dict
+from spectral.renderer.direct import render
+from spectral.scene.loader import load_scene, scene_from_dict
 
 
 def ortho_scene(
@@ -222,7 +222,7 @@ def test_transformed_sphere_is_an_ellipsoid():
 
 def test_memory_is_bounded_without_a_spectral_cube():
     scene = load_scene(example_scene_path("metal_plastic"), grid=None)
-    from spectral.spectrum import WavelengthGrid
+    from spectral.spectra.spectrum import WavelengthGrid
 
     scene = load_scene(example_scene_path("metal_plastic"), grid=WavelengthGrid(400, 700, 1))
     camera = scene.camera.with_resolution(480, 320)
@@ -349,7 +349,7 @@ def test_a_convex_object_does_not_shadow_its_own_lit_side():
 def test_point_light_shadow_rays_stop_at_the_light():
     """An occluder beyond a point light casts no shadow; one between the light and the
     surface does."""
-    from spectral.renderer import visibility
+    from spectral.renderer.direct import visibility
 
     scene = scene_from_dict(
         {
@@ -455,7 +455,7 @@ def test_surfaces_are_two_sided_the_normal_faces_the_ray():
     """A plane seen from below, lit from below, is lit as from above: the renderer turns the
     normal towards the camera (kd · light at every pixel); inside a sphere the normals point
     to the centre."""
-    from spectral.renderer import trace
+    from spectral.renderer.direct import trace
 
     light = [{"kind": "directional", "spectrum": "cie:D65", "direction": [0, 0, -1]}]
     plane = [{"kind": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "w"}]

@@ -9,7 +9,7 @@ from conftest import run_cli as run
 from conftest import run_module
 
 from spectral.demo import example_scene_path
-from spectral.exr import read_exr
+from spectral.io.exr import read_exr
 
 
 def test_render_both_models_writes_exrs_spectral_exr_and_png(tmp_path):
@@ -46,7 +46,7 @@ def test_render_both_models_writes_exrs_spectral_exr_and_png(tmp_path):
     assert cube.spectra.shape == (32, 48, 61)
     np.testing.assert_allclose(cube.wavelengths_nm, np.arange(400, 701, 5))
     # The spectral EXR's bands project to the spectral model's image.
-    from spectral.scene import load_scene
+    from spectral.scene.loader import load_scene
 
     projection = load_scene(scene).projection()
     np.testing.assert_allclose(

@@ -346,7 +346,7 @@ def test_load_scene_file_errors(tmp_path):
 
 
 def test_extrapolate_setting_lets_a_scene_use_the_full_cie_range():
-    from spectral.scene import scene_from_dict
+    from spectral.scene.loader import scene_from_dict
 
     data = {
         "settings": {"grid": "360:830:5", "extrapolate": "hold"},

@@ -20,7 +20,7 @@ from spectral import (
     shade_spectra,
     spectral_tables,
 )
-from spectral.library import colorchecker_names
+from spectral.spectra.library import colorchecker_names
 
 ONE_NM = WavelengthGrid(400, 700, 1)
 GRIDS = pytest.mark.parametrize("grid", ["400:700:5", "400:700:1"], ids=["5nm", "1nm"])
@@ -317,7 +317,7 @@ def test_fast_path_equals_reference_path(grid, shading):
 
 
 def test_reference_path_crosses_chunk_boundaries():
-    from spectral import shading
+    from spectral.renderer import phong as shading
 
     scene = rich_scene("400:700:5")
     rng = np.random.default_rng(3)
@@ -360,7 +360,7 @@ def test_white_light_gives_the_same_colour_in_both_models(grid, space, tmp_path)
     """A light whose spectrum is the space's white (D65 for sRGB; for ACEScg a D-series
     daylight at the ACES white point, written to a CSV) on diffuse + neutral-specular
     surfaces: both models agree exactly, for every ColorChecker patch."""
-    from spectral.observer import colour_space, white_spectrum
+    from spectral.colorimetry.spaces import colour_space, white_spectrum
 
     white = white_spectrum(colour_space(space), WavelengthGrid.parse(grid))
     csv = tmp_path / "white.csv"

@@ -7,7 +7,7 @@ import pytest
 from conftest import write_text
 
 from spectral import DEFAULT_GRID, Quantity, SpectralError, Spectrum, WavelengthGrid, read_csv
-from spectral.library import mono_line
+from spectral.spectra.library import mono_line
 from spectral.units import photon_energy_j
 
 # --- grids --------------------------------------------------------------------------------

@@ -12,7 +12,7 @@ from conftest import run_cli, write_text
 
 import spectral as sp
 from spectral.errors import SpectralError
-from spectral.fileio import json_text
+from spectral.io.files import json_text
 
 
 def strict_json(text: str):
@@ -149,7 +149,7 @@ LABELS = ["plane 1 (floor)", "sphere 2 (dark skin)", "sphere 3 (cyan)", "lamp"]
 
 
 def test_select_objects_by_label_material_or_kind_and_number():
-    from spectral.compare import select_objects
+    from spectral.analysis.compare import select_objects
 
     assert select_objects(LABELS) == (0, 1, 2, 3)
     assert select_objects(LABELS, exclude=["Floor"]) == (1, 2, 3)
@@ -164,7 +164,7 @@ def test_select_objects_by_label_material_or_kind_and_number():
 
 
 def test_object_statistics_leave_out_the_background_and_excluded_objects():
-    from spectral.compare import object_statistics
+    from spectral.analysis.compare import object_statistics
 
     ids = np.array([[-1, 0, 0, 0], [1, 1, 2, -1]])
     de = np.array([[99.0, 0.1, 0.1, 0.1], [4.0, 6.0, 2.0, 99.0]])
@@ -185,7 +185,7 @@ def test_object_statistics_leave_out_the_background_and_excluded_objects():
 
 
 def test_object_table_shows_the_worst_rows_then_the_left_out_ones():
-    from spectral.compare import object_table
+    from spectral.analysis.compare import object_table
 
     rows = [
         {"id": i, "name": f"o{i}", "included": i != 0, "count": 1, "mean": m, "p95": m, "max": m}
@@ -372,7 +372,7 @@ def test_full_range_of_a_cie_table_is_its_own_data(colour):
 def test_light_quality_is_colour_sciences(colour, name):
     sd = colour.SDS_ILLUMINANTS[name.removeprefix("cie:").replace("F11", "FL11")]
     quality = strict_json(run_cli("light", name, "--power", "1", "--json").stdout)["light_quality"]
-    from spectral._colour import quiet
+    from spectral.colorimetry._colour import quiet
 
     with quiet():  # colour-science's "Aligning ..." warnings
         uv = colour.xy_to_UCS_uv(colour.XYZ_to_xy(colour.sd_to_XYZ(sd.copy())))

@@ -6,7 +6,7 @@ transformed local box's corners; every non-degenerate triangle of a mesh is one 
 planes are unbounded, so they stay outside the BVH in a short list tested against every
 ray. ``intersect`` gives each ray's nearest hit, ``occluded`` whether any hit lies in the
 ray's interval (shadow rays). Normals are not the engine's business: the objects compute
-them (:meth:`spectral.objects.SceneObject.normals`, a mesh from the triangle index).
+them (:meth:`spectral.scene.shapes.SceneObject.normals`, a mesh from the triangle index).
 
 ``ray_engine(scene)`` picks the implementation: the compiled engine (numba), or the numpy
 loop over objects (:class:`spectral.rays.oracle.NumpyEngine`, today's reference) when the
@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import SpectralError
-from ..objects import Box, Mesh, Plane, Rectangle, SceneObject, Sphere
+from ..scene.shapes import Box, Mesh, Plane, Rectangle, SceneObject, Sphere
 
 ENGINE_VARIABLE = "SPECTRAL_RAY_ENGINE"
 ENGINE_NAMES = ("numba", "numpy")

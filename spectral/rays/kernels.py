@@ -10,7 +10,7 @@ layer (the default one aborts when two threads launch parallel kernels at once, 
 when a process forks after using it).
 
 The primitive tests repeat, operation for operation, the numpy tests of
-:mod:`spectral.objects` (the oracle), so both give the same t to rounding: no fast-math
+:mod:`spectral.scene.shapes` (the oracle), so both give the same t to rounding: no fast-math
 (IEEE inf/nan semantics and no re-association), ``error_model="numpy"`` (x/0 is ±inf, as
 in numpy, not an exception).
 

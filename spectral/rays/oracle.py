@@ -2,7 +2,7 @@
 the engine where numba is missing (``SPECTRAL_RAY_ENGINE=numpy``).
 
 Each object intersects the whole batch with its own numpy test
-(:meth:`spectral.objects.SceneObject.intersect`); meshes go through trimesh (Embree when
+(:meth:`spectral.scene.shapes.SceneObject.intersect`); meshes go through trimesh (Embree when
 ``embreex`` is installed) — or, with ``exact_meshes=True``, through a float64 numpy
 Möller–Trumbore over every triangle, the oracle of the compiled triangle test (rays ×
 triangles work: for small meshes only).
@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..objects import NO_HIT, Mesh, SceneObject
+from ..scene.shapes import NO_HIT, Mesh, SceneObject
 from .engine import ray_batch, triangle_table
 
 BLOCK = 1 << 20  # rays × triangles evaluated at once by the exact mesh test

@@ -18,8 +18,10 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import SpectralError
-from .fileio import (
+from ..errors import SpectralError
+from ..spectra.csvfile import is_number_text
+from ..validate import COORDINATE_LIMIT, unit_rows
+from .files import (
     MESH_MAX_BYTES,
     VERTEX_MAX_BYTES,
     atomic_output,
@@ -27,8 +29,6 @@ from .fileio import (
     read_bytes,
     text_chunks,
 )
-from .spectrum import is_number_text
-from .validate import COORDINATE_LIMIT, unit_rows
 
 TEXT_SUFFIXES = (".txt", ".xyz", ".csv")
 
@@ -51,8 +51,8 @@ def read_vertices(path: str | Path) -> tuple[NDArray[np.float64], NDArray[np.flo
 
 def read_vertex_data(path: str | Path) -> VertexData:
     """Read a vertex file: ``x y z nx ny nz`` text (bounded by
-    :data:`spectral.fileio.VERTEX_MAX_BYTES`, read in chunks), a PLY, or an OBJ mesh
-    (bounded by :data:`spectral.fileio.MESH_MAX_BYTES`).
+    :data:`spectral.io.files.VERTEX_MAX_BYTES`, read in chunks), a PLY, or an OBJ mesh
+    (bounded by :data:`spectral.io.files.MESH_MAX_BYTES`).
 
     A PLY or OBJ without normals gets smooth vertex normals from its faces (trimesh's
     angle-weighted average of the faces around each vertex); its faces are kept.
@@ -425,7 +425,7 @@ TEXT_ROWS_PER_CHUNK = 1 << 16  # rows per np.savetxt call, one step of the progr
 
 
 def _write_text(tmp, suffix, positions, colours, extra, eight_bit, progress) -> None:
-    from .progress import bar
+    from ..progress import bar
 
     names = ["x", "y", "z", "r", "g", "b", *extra]
     columns = [positions, colours.astype(np.float64), *(v[:, None] for v in extra.values())]

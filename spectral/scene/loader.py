@@ -22,7 +22,7 @@ Tables and keys (unknown keys are errors, so typos are never silently ignored)::
                   specular = NAME or number or "metal"; ambient = NAME or number
                   (default: classic kd; physical the albedo kd + ks, a metal's
                   reflectance); exponent = 20
-    [camera]      see spectral.camera;   [[objects]]  see spectral.objects
+    [camera]      see spectral.scene.camera;   [[objects]]  see spectral.scene.shapes
 
 Light spectra are scaled at load time to the flavour's units:
 - classic: luminance Y = ``intensity`` (the rendering projection's Y, flat spectrum 1 → Y 1);
@@ -37,68 +37,25 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..colorimetry.observer import OBSERVER_NAMES, check_grid
+from ..colorimetry.projection import Projection
+from ..colorimetry.spaces import colour_space
+from ..colorimetry.spaces import white_spectrum as space_white
+from ..colorimetry.upsampling import rgb_to_reflectance
+from ..errors import SpectralError, suggest
+from ..spectra.library import resolve
+from ..spectra.spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
+from ..validate import Table, boolean, load_toml, numbers, rgb_value
 from .camera import Camera, parse_camera
-from .errors import SpectralError, suggest
-from .library import resolve
-from .objects import SceneObject, parse_object
-from .observer import OBSERVER_NAMES, Projection, check_grid, colour_space, rgb_to_reflectance
-from .observer import white_spectrum as space_white
-from .spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
-from .validate import Table, boolean, load_toml, numbers, rgb_value
-
-Shading = Literal["classic", "physical"]
-LIGHT_KINDS = ("directional", "point", "ambient")
-
-
-@dataclass(frozen=True)
-class Settings:
-    """Scene-wide settings."""
-
-    grid: WavelengthGrid = DEFAULT_GRID
-    observer: str = "cie1931"
-    space: str = "srgb-linear"
-    shading: Shading = "classic"
-    shadows: bool = False
-    """Cast shadow rays (the classic model has none)."""
-    extrapolate: str = "error"
-    """Where the grid leaves a spectrum's data: "error", "hold" the end values, or "zero"."""
-
-
-@dataclass(frozen=True, eq=False)
-class Light:
-    """A light. ``spectrum`` is already in the flavour's unit (see the module docstring);
-    ``rgb`` is the RGB model's colour when the user gave RGB, else None (derived)."""
-
-    kind: str
-    spectrum: Spectrum
-    direction: NDArray[np.float64] | None = None
-    """Unit vector towards the light (directional)."""
-    position: NDArray[np.float64] | None = None
-    """World position (point)."""
-    attenuation: tuple[float, float, float] = (1.0, 0.0, 0.0)
-    rgb: NDArray[np.float64] | None = None
-    label: str = ""
-
-
-@dataclass(frozen=True, eq=False)
-class Material:
-    """Phong coefficients as reflectance spectra (unitless, in [0, 1]); the ``*_rgb`` fields
-    hold the RGB model's coefficients when the user gave RGB, else None (derived)."""
-
-    name: str
-    diffuse: Spectrum
-    specular: Spectrum
-    ambient: Spectrum
-    exponent: float = 20.0
-    metal: bool = False
-    diffuse_rgb: NDArray[np.float64] | None = None
-    specular_rgb: NDArray[np.float64] | None = None
-    ambient_rgb: NDArray[np.float64] | None = None
+from .lights import LIGHT_KINDS, Light
+from .materials import Material
+from .settings import Settings
+from .shapes import SceneObject, parse_object
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,8 +95,6 @@ class Scene:
     def with_materials(self, materials: tuple[Material, ...]) -> Scene:
         return replace(self, materials=materials)
 
-
-# --- loading -----------------------------------------------------------------------------
 
 TOP_LEVEL = ("settings", "view", "lights", "materials", "camera", "objects")
 
@@ -367,6 +322,8 @@ FLAVOUR_AMOUNT = {
     ("physical", "point"): ("power", "intensity"),
     ("physical", "ambient"): ("radiance",),
 }
+
+
 AMOUNT_KEYS = ("intensity", "power", "irradiance", "radiance")
 
 

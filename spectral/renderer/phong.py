@@ -33,9 +33,12 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import SpectralError
-from .observer import Projection, colour_space
-from .scene import Light, Material, Scene
+from ..colorimetry.projection import Projection
+from ..colorimetry.spaces import colour_space
+from ..errors import SpectralError
+from ..scene.lights import Light
+from ..scene.loader import Scene
+from ..scene.materials import Material
 
 Model = Literal["spectral", "rgb"]
 Path = Literal["fast", "reference"]

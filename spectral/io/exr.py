@@ -11,7 +11,7 @@ values are radiance), plus an RGB preview in the R, G, B channels so that ordina
 show the image. Band values are emissive spectral radiance in W·sr⁻¹·m⁻²·nm⁻¹, or unitless
 for classic-flavour renders (which leave ``emissiveUnits`` out).
 
-Writes go through :func:`spectral.fileio.atomic_output`: a failed write leaves neither a
+Writes go through :func:`spectral.io.files.atomic_output`: a failed write leaves neither a
 partial file nor a temporary file, and never replaces an existing file.
 
 Traps of the ``OpenEXR`` bindings handled here (see the project's dependency notes): array
@@ -36,9 +36,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import SpectralError, suggest
-from .fileio import atomic_output
-from .observer import ColourSpace
+from ..colorimetry.spaces import ColourSpace
+from ..errors import SpectralError, suggest
+from .files import atomic_output
 
 SPECTRAL_LAYOUT_VERSION = "1.0"
 OBJECT_ID_CHANNEL = "objectId"
@@ -152,7 +152,7 @@ def write_rgb_exr(
 
     target = _check_target(path)
     what = f"{target}: RGB image"
-    rgb = _check_image(rgb, what, channels=3)
+    rgb = check_image(rgb, what, channels=3)
     check_values(rgb, what, half)
     header = _header(target, space, attributes, compression)
     dtype = np.float16 if half else np.float32
@@ -201,10 +201,10 @@ def write_spectral_exr(
     """
     import OpenEXR
 
-    from .observer import colour_space
+    from ..colorimetry.spaces import colour_space
 
     target = _check_target(path)
-    cube = _check_image(spectra, f"{target}: spectral image", channels=None)
+    cube = check_image(spectra, f"{target}: spectral image", channels=None)
     wavelengths = np.asarray(wavelengths_nm, dtype=np.float64)
     names = band_names(wavelengths, where=f"{target}: wavelengths_nm")
     if wavelengths.shape[0] != cube.shape[-1]:
@@ -212,7 +212,7 @@ def write_spectral_exr(
             f"{target}: spectral image has {cube.shape[-1]} bands but wavelengths_nm has "
             f"{wavelengths.shape[0]} values; expected one wavelength per band"
         )
-    preview = _check_image(rgb_preview, f"{target}: RGB preview", channels=3)
+    preview = check_image(rgb_preview, f"{target}: RGB preview", channels=3)
     if preview.shape[:2] != cube.shape[:2]:
         raise SpectralError(
             f"{target}: RGB preview is {preview.shape[0]}×{preview.shape[1]} but the spectral "
@@ -274,7 +274,7 @@ def _check_target(path: str | Path) -> Path:
     return target
 
 
-def _check_image(values: ArrayLike, what: str, channels: int | None) -> NDArray:
+def check_image(values: ArrayLike, what: str, channels: int | None) -> NDArray:
     array = np.asarray(values)
     if not np.issubdtype(array.dtype, np.number) or np.issubdtype(array.dtype, np.complexfloating):
         raise SpectralError(f"{what}: dtype {array.dtype}; expected real numbers")
@@ -411,7 +411,7 @@ def _compress_on_every_core(OpenEXR) -> None:
     set (0: the calling thread does everything). One thread per usable core writes a 1 nm
     spectral cube ~1.4× faster on two loaded cores; a pool the caller sized is kept."""
     if OpenEXR.global_thread_count() == 0:
-        from .sweep import default_workers
+        from ..sweep import default_workers
 
         OpenEXR.set_global_thread_count(default_workers())
 
@@ -423,7 +423,7 @@ def _write(
     channels: dict[str, NDArray],
     progress: bool | None = False,
 ) -> None:
-    from .progress import ByteCounter
+    from ..progress import ByteCounter
 
     _compress_on_every_core(OpenEXR)
     with atomic_output(target) as tmp:

@@ -8,25 +8,24 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ._version import __version__
-from .compare import DeltaEStats
-from .errors import SpectralError
+from .._version import __version__
+from ..analysis.compare import DeltaEStats
+from ..analysis.figures import write_comparison_png
+from ..colorimetry.adaptation import adaptation, light_white
+from ..colorimetry.difference import delta_e
+from ..errors import SpectralError
+from ..renderer.direct import RenderResult
 from .exr import EMISSIVE_UNITS, check_values, write_rgb_exr, write_spectral_exr
-from .fileio import OutputSet, output_set
-from .observer import delta_e
-from .preview import (
+from .files import OutputSet, output_set
+from .png import (
     DELTA_E_RANGE,
     Display,
     DisplayOptions,
-    adaptation,
     auto_exposure,
     choose_display,
     far_outside_gamut,
-    light_white,
-    write_comparison_png,
     write_png,
 )
-from .renderer import RenderResult
 
 DARK_PREVIEW_EV = 4.0
 """A preview is called dark when its 99th percentile of Y is more than 4 EV below 1."""
@@ -211,7 +210,7 @@ def save_render(
     with the scene, its lights and the display settings. ``display`` sets the preview's
     exposure, tone curve and adaptation (:func:`render_display`). The files appear
     together, or (on an error) none of them; within an active
-    :class:`~spectral.fileio.OutputSet` they join it. ``progress``: bars for the ΔE and
+    :class:`~spectral.io.files.OutputSet` they join it. ``progress``: bars for the ΔE and
     the spectral EXR's writing (None: on a terminal).
     """
     with output_set() as outputs:
@@ -222,7 +221,7 @@ def save_render(
 def _save_render(
     result, targets, path, spectral_exr, png, half, display, progress=False
 ) -> SavedRender:
-    from .memory import render_memory, require_memory
+    from ..memory import render_memory, require_memory
 
     models = tuple(result.images)
     h, w = result.object_id.shape

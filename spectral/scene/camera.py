@@ -14,8 +14,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import SpectralError
-from .validate import COORDINATE_LIMIT, Table, numbers
+from ..errors import SpectralError
+from ..validate import COORDINATE_LIMIT, Table, numbers
 
 MAX_PIXELS = 16384
 MAX_EXPOSURE_EV = 300.0

@@ -14,18 +14,14 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import SpectralError, suggest
-from .exr import ExrImage, read_exr
-from .observer import (
-    OBSERVER_NAMES,
-    ColourSpace,
-    Projection,
-    check_grid,
-    colour_space,
-    delta_e,
-)
-from .preview import DisplayOptions, far_outside_gamut
-from .spectrum import DEFAULT_GRID, WavelengthGrid
+from ..colorimetry.difference import delta_e
+from ..colorimetry.observer import OBSERVER_NAMES, check_grid
+from ..colorimetry.projection import Projection
+from ..colorimetry.spaces import ColourSpace, colour_space
+from ..errors import SpectralError, suggest
+from ..io.exr import ExrImage, read_exr
+from ..io.png import DisplayOptions, far_outside_gamut
+from ..spectra.spectrum import DEFAULT_GRID, WavelengthGrid
 
 DELTA_E_METHODS = {"de2000": "CIE 2000", "de76": "CIE 1976", "de94": "CIE 1994"}
 
@@ -173,7 +169,7 @@ def check_finite(pixels: NDArray, source: str, channels: Sequence[str]) -> None:
 
 def _existing_output(path: Path) -> Path:
     """``path``, or the same output under the other naming when only that exists."""
-    from .image import other_naming
+    from ..io.image import other_naming
 
     other = other_naming(path)
     if not path.exists() and other is not None and other.is_file():
@@ -210,7 +206,7 @@ def difference_map(a: LoadedRender, b: LoadedRender, metric: str = "de2000") -> 
         return np.sqrt(np.mean((a.rgb - b.rgb) ** 2, axis=-1))
     if metric not in DELTA_E_METHODS:
         raise SpectralError(f"unknown metric {metric!r}; expected one of {', '.join(METRICS)}")
-    from .progress import current
+    from ..progress import current
 
     return delta_e(a.rgb, b.rgb, a.space, DELTA_E_METHODS[metric], progress=current())
 
@@ -396,7 +392,7 @@ def read_mask(path: str | Path, shape: tuple[int, int]) -> NDArray[np.int64]:
 
         from PIL import Image, UnidentifiedImageError
 
-        from .fileio import IMAGE_MAX_BYTES, read_bytes
+        from ..io.files import IMAGE_MAX_BYTES, read_bytes
 
         data = read_bytes(path, "mask image", IMAGE_MAX_BYTES)
         try:
@@ -440,7 +436,7 @@ def compare_renders(
 
     ``display`` sets the figures' exposure (default ``exposure_ev``), tone curve,
     adaptation (to a light's spectrum name; "scene" needs a scene) and colour bar range
-    (default :data:`~spectral.preview.DELTA_E_RANGE` for ΔE, the map's maximum for RMSE).
+    (default :data:`~spectral.io.png.DELTA_E_RANGE` for ΔE, the map's maximum for RMSE).
 
     The report holds the overall statistics and per-region rows. With a mask: over the
     mask's pixels, a row per mask value. Else, when both renders carry the same object
@@ -520,7 +516,8 @@ def compare_renders(
 
 def _report_display(a: LoadedRender, options: DisplayOptions | None, exposure_ev: float):
     """How the figures show the renders: exposure chosen over A's object pixels when asked."""
-    from .preview import adaptation, choose_display, light_white
+    from ..colorimetry.adaptation import adaptation, light_white
+    from ..io.png import choose_display
 
     cat = None
     if options is not None and options.adapt_to != "none":
@@ -547,8 +544,9 @@ def _report_title(a: LoadedRender, b: LoadedRender) -> str:
 
 
 def _write_report(out: Path, report, a, b, values, metric, shown, options) -> None:
-    from .fileio import atomic_output, json_text, output_folder, output_set
-    from .preview import DELTA_E_RANGE, write_comparison_png, write_heatmap_png
+    from ..io.files import atomic_output, json_text, output_folder, output_set
+    from ..io.png import DELTA_E_RANGE
+    from .figures import write_comparison_png, write_heatmap_png
 
     difference, side_by_side, stats = (out / name for name in REPORT_FILES)
     label = METRIC_LABELS[metric]

@@ -13,11 +13,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .errors import SpectralError
-from .library import SourceData
-from .observer import photopic_efficiency
-from .spectrum import Quantity, Spectrum, WavelengthGrid
-from .units import ELEMENTARY_CHARGE_C, K_M_LM_PER_W, photon_energy_j
+from ..colorimetry.observer import photopic_efficiency
+from ..errors import SpectralError
+from ..spectra.library import SourceData
+from ..spectra.spectrum import Quantity, Spectrum, WavelengthGrid
+from ..units import ELEMENTARY_CHARGE_C, K_M_LM_PER_W, photon_energy_j
 
 
 @dataclass(frozen=True)
@@ -232,7 +232,7 @@ def light_quality(spectrum: Spectrum, origin: str = "") -> LightQuality:
     comes from), all by colour-science, which takes the spectrum to its own ranges: CCT,
     Duv and CRI to 360–830 nm (end values held beyond the data), TM-30 to 380–780 nm
     (zeros beyond the data)."""
-    from ._colour import colour, quiet
+    from ..colorimetry._colour import colour, quiet
 
     data_range = (spectrum.grid.start, spectrum.grid.stop)
     source = f"{origin} over {spectrum.grid}" if origin else f"{spectrum.grid}"

@@ -4,7 +4,7 @@ Each tile of pixel rows is traced once (primary rays, then optional shadow rays 
 the wavelength-independent Phong factors are computed once and summed with each model's
 colour tables. Memory per tile is bounded (``TILE_PIXELS``); the full spectral cube
 (H, W, Nλ) is held only when asked for (``keep_spectra``, for a spectral EXR), and
-:func:`spectral.exr.spectral_exr_bytes` says its size up front.
+:func:`spectral.io.exr.spectral_exr_bytes` says its size up front.
 """
 
 from __future__ import annotations
@@ -15,12 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .camera import Camera
-from .errors import SpectralError
-from .observer import ColourSpace, Projection
-from .rays import ray_engine
-from .scene import Scene
-from .shading import (
+from ..colorimetry.projection import Projection
+from ..colorimetry.spaces import ColourSpace
+from ..errors import SpectralError
+from ..rays import ray_engine
+from ..scene.camera import Camera
+from ..scene.loader import Scene
+from .phong import (
     Model,
     Path,
     SurfacePoints,
@@ -129,7 +130,7 @@ def render(
     ``"reference"`` per wavelength). ``keep_spectra`` also keeps every pixel's spectrum.
     ``progress``: a bar over the tiles (None: only on a terminal).
     """
-    from .progress import bar as progress_bar
+    from ..progress import bar as progress_bar
 
     camera = camera or scene.camera
     if camera is None:
@@ -186,7 +187,7 @@ def render(
 
 def _require_render_memory(scene: Scene, camera: Camera, models, path, keep_spectra) -> None:
     """Refuse, before allocating, a render whose arrays and tile temporaries cannot fit."""
-    from .memory import render_memory, require_memory
+    from ..memory import render_memory, require_memory
 
     width, height = camera.resolution
     bands = scene.grid.count

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SpectralError
-from .fileio import atomic_output
-from .spectrum import Spectrum
+from ..errors import SpectralError
+from ..io.files import atomic_output
+from ..spectra.spectrum import Spectrum
 
 
 def pyplot():

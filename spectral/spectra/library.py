@@ -26,17 +26,10 @@ from typing import Literal
 
 import numpy as np
 
-from .errors import SpectralError, suggest
-from .spectrum import (
-    DEFAULT_GRID,
-    Extrapolation,
-    Quantity,
-    Spectrum,
-    WavelengthGrid,
-    is_number_text,
-    read_csv,
-)
-from .units import PLANCK_J_S, SPEED_OF_LIGHT_M_S
+from ..errors import SpectralError, suggest
+from ..units import PLANCK_J_S, SPEED_OF_LIGHT_M_S
+from .csvfile import is_number_text, read_csv
+from .spectrum import DEFAULT_GRID, Extrapolation, Quantity, Spectrum, WavelengthGrid
 
 Role = Literal["reflectance", "emission", "any"]
 BOLTZMANN_J_PER_K = 1.380649e-23  # exact, SI 2019
@@ -47,12 +40,20 @@ OHNO_FWHM_PER_WIDTH = 0.9218231196498559
 PREFIXES = ("cie", "blackbody", "mono", "led", "colorchecker", "constant")
 
 
-def shipped_dir() -> Path:
-    """Folder of the CSV spectra shipped with the package (``spectra/`` in the repository)."""
-    packaged = Path(str(resources.files("spectral"))) / "spectra"
+def data_dir() -> Path:
+    """Folder of the data shipped with the package: ``spectral/data`` in an installed wheel
+    (pyproject.toml force-includes the repository's ``spectra/`` there), else the
+    repository's ``spectra/`` (a checkout or an editable install). The one place that
+    finds it; :mod:`spectral.optics` reads its tables from here too."""
+    packaged = Path(str(resources.files("spectral"))) / "data"
     if packaged.is_dir():
         return packaged
-    return Path(__file__).resolve().parent.parent / "spectra"
+    return Path(__file__).resolve().parents[2] / "spectra"
+
+
+def shipped_dir() -> Path:
+    """Folder of the CSV spectra shipped with the package (the data folder's top level)."""
+    return data_dir()
 
 
 def shipped_spectra() -> dict[str, Path]:
@@ -62,7 +63,7 @@ def shipped_spectra() -> dict[str, Path]:
 
 
 def _illuminants() -> dict[str, str]:
-    from ._colour import colour
+    from ..colorimetry._colour import colour
 
     names = {n.upper(): n for n in colour.SDS_ILLUMINANTS}
     # The CIE writes F2, colour-science FL2: accept both.
@@ -71,7 +72,7 @@ def _illuminants() -> dict[str, str]:
 
 
 def _colorchecker_names() -> list[str]:
-    from ._colour import colorchecker
+    from ..colorimetry._colour import colorchecker
 
     return list(colorchecker())
 
@@ -92,7 +93,7 @@ def available() -> dict[str, list[str]]:
 
 
 def _illuminants_display() -> list[str]:
-    from ._colour import colour
+    from ..colorimetry._colour import colour
 
     # The CIE's names, as documented (F11); colour-science's FL11 is accepted too.
     return ["F" + n[2:] if n.startswith("FL") else n for n in colour.SDS_ILLUMINANTS]
@@ -124,7 +125,7 @@ def mono_line(wavelength_nm: float, grid: WavelengthGrid, name: str = "") -> Spe
 
 def blackbody(temperature_k: float, grid: WavelengthGrid = DEFAULT_GRID) -> Spectrum:
     """Planck spectral radiance at ``temperature_k``, W·sr⁻¹·m⁻²·nm⁻¹ (exact SI constants)."""
-    from ._colour import colour, quiet
+    from ..colorimetry._colour import colour, quiet
 
     if not (math.isfinite(temperature_k) and temperature_k > 0):
         raise SpectralError("blackbody: temperature must be a positive number of kelvin")
@@ -238,7 +239,7 @@ def _resolve_family(
     default_quantity: Quantity,
     extrapolate: Extrapolation,
 ) -> Spectrum:
-    from ._colour import colorchecker, colour, quiet
+    from ..colorimetry._colour import colorchecker, colour, quiet
 
     if family == "cie":
         names = _illuminants()
@@ -367,7 +368,7 @@ def source_data(name: str, base_dir: Path | None = None) -> SourceData | None:
     if sep and key in ("mono", "constant", "colorchecker"):
         return None
     if sep and key == "cie":
-        from ._colour import colour
+        from ..colorimetry._colour import colour
 
         known = _illuminants().get(arg.strip().upper())
         if known is None:

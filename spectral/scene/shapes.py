@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .validate import COORDINATE_LIMIT, Table, boolean, numbers
+from ..validate import COORDINATE_LIMIT, Table, boolean, numbers
 
 NO_HIT = np.inf
 OBJECT_KINDS = ("sphere", "plane", "rectangle", "box", "mesh")
@@ -251,7 +251,7 @@ def parse_object(
     data: object, where: str, material_names: list[str], base_dir: Path | None
 ) -> SceneObject:
     """A validated scene object from an ``[[objects]]`` table."""
-    from .errors import suggest
+    from ..errors import suggest
 
     t = Table(data, where)
     if not t.has("kind"):
@@ -322,9 +322,9 @@ def parse_object(
 
 
 def _load_mesh(t: Table, material: int, label: str, matrix, base_dir: Path | None) -> Mesh:
-    from .errors import SpectralError
-    from .progress import activity
-    from .vertices import load_mesh_file
+    from ..errors import SpectralError
+    from ..io.vertices import load_mesh_file
+    from ..progress import activity
 
     file = t.string("file") if t.has("file") else None
     if file is None:

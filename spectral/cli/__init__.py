@@ -8,9 +8,9 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import SpectralError
-from .fileio import OutputSet, Terminated, json_text, signals_raise
-from .progress import default as progress_default
+from ..errors import SpectralError
+from ..io.files import OutputSet, Terminated, json_text, signals_raise
+from ..progress import default as progress_default
 
 EXIT_BAD_INPUT = 2
 
@@ -28,8 +28,8 @@ def _resolution(text: str) -> tuple[int, int]:
 def _grid(text: str, colour: bool = True):
     """``--grid START:STOP:STEP``; with ``colour``, checked against the observers' data (both
     observers span the same range) so that the message names the option."""
-    from .observer import check_grid
-    from .spectrum import WavelengthGrid
+    from ..colorimetry.observer import check_grid
+    from ..spectra.spectrum import WavelengthGrid
 
     try:
         grid = WavelengthGrid.parse(text)
@@ -134,8 +134,8 @@ def _display_options(parser: argparse.ArgumentParser) -> None:
 
 def _display(args):
     """The DisplayOptions of --exposure, --auto-exposure, --tone, --adapt-to, --cat, --vmax."""
-    from .camera import check_exposure
-    from .preview import DisplayOptions
+    from ..io.png import DisplayOptions
+    from ..scene.camera import check_exposure
 
     if args.exposure is not None:
         check_exposure(args.exposure, "--exposure")
@@ -367,7 +367,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def cmd_spectra_list(args) -> int:
-    from .library import available, shipped_dir
+    from ..spectra.library import available, shipped_dir
 
     for family, names in available().items():
         notes = {"shipped": f"  ({shipped_dir()})", "cie": "  (cie:F2 is colour-science's FL2)"}
@@ -382,15 +382,16 @@ def cmd_spectra_list(args) -> int:
 def cmd_spectra_show(args) -> int:
     import numpy as np
 
-    from .library import resolve
-    from .observer import colour_space, spectrum_to_xyz, xyz_to_space
-    from .preview import display_hex, far_outside_gamut
-    from .spectrum import Quantity
+    from ..colorimetry.projection import spectrum_to_xyz
+    from ..colorimetry.spaces import colour_space, xyz_to_space
+    from ..io.png import display_hex, far_outside_gamut
+    from ..spectra.library import resolve
+    from ..spectra.spectrum import Quantity
 
     grid = _grid(args.grid, colour=False)  # samples print on any grid; colour says why not
     spectrum = resolve(args.name, grid, extrapolate=args.extrapolate)
     if args.plot:
-        from .plots import check_figure_path, check_plottable
+        from ..analysis.plots import check_figure_path, check_plottable
 
         check_figure_path(args.plot)
         check_plottable([spectrum])
@@ -407,7 +408,7 @@ def cmd_spectra_show(args) -> int:
         if xyz is not None:
             print(f"# XYZ ({args.observer}): {xyz[0]:.6g} {xyz[1]:.6g} {xyz[2]:.6g} (black)")
         if args.plot:
-            from .plots import plot_spectra
+            from ..analysis.plots import plot_spectra
 
             plot_spectra([spectrum], args.plot)
             print(f"# plot written to {args.plot}")
@@ -438,7 +439,7 @@ def cmd_spectra_show(args) -> int:
             "luminance and scales by its largest channel (hue kept)"
         )
     if args.plot:
-        from .plots import plot_spectra
+        from ..analysis.plots import plot_spectra
 
         swatch = [int(hex_colour[i : i + 2], 16) / 255.0 for i in (1, 3, 5)]
         plot_spectra([spectrum], args.plot, colours=[swatch], swatch_label=hex_colour)
@@ -450,8 +451,8 @@ def cmd_spectra_show(args) -> int:
 
 
 def cmd_light(args) -> int:
-    from .library import resolve, source_data
-    from .photometry import full_range, light_budget, light_quality
+    from ..analysis.photometry import full_range, light_budget, light_quality
+    from ..spectra.library import resolve, source_data
 
     grid = _grid(args.grid, colour=False)  # V(λ) is 0 where the observer has no data
     spectrum = resolve(args.name, grid, role="emission", extrapolate=args.extrapolate)
@@ -546,8 +547,8 @@ def _print_light_quality(quality) -> None:
 
 
 def _scene_for(args):
-    from .scene import default_scene, default_scene_text, load_scene
-    from .spectrum import DEFAULT_GRID
+    from ..scene.loader import default_scene, default_scene_text, load_scene
+    from ..spectra.spectrum import DEFAULT_GRID
 
     grid = _grid(args.grid) if args.grid else None
     if args.scene:
@@ -574,12 +575,12 @@ def _pick_material(scene, name: str | None) -> int:
 def cmd_shade(args) -> int:
     import numpy as np
 
-    from .compare import DeltaEStats
-    from .memory import VERTEX_BYTES, require_memory
-    from .observer import delta_e
-    from .progress import Stages
-    from .shading import SurfacePoints, geometric_factors, shade
-    from .vertices import check_vertex_output, read_vertex_data, write_vertices
+    from ..analysis.compare import DeltaEStats
+    from ..colorimetry.difference import delta_e
+    from ..io.vertices import check_vertex_output, read_vertex_data, write_vertices
+    from ..memory import VERTEX_BYTES, require_memory
+    from ..progress import Stages
+    from ..renderer.phong import SurfacePoints, geometric_factors, shade
 
     outputs = OutputSet([(args.vertices, "vertex file"), (args.scene, "--scene")])
     outputs.file(check_vertex_output(args.out), "--out")
@@ -633,13 +634,13 @@ def _material_scene(scene, name: str | None):
     """The scene, with a plastic material added when ``name`` is a spectrum, not a material."""
     if name is None or any(m.name == name for m in scene.materials):
         return scene
-    from .library import resolve
-    from .scene import spectrum_material
+    from ..scene.loader import spectrum_material
+    from ..spectra.library import resolve
 
     try:
         resolve(name, scene.grid, role="reflectance")
     except SpectralError as exc:
-        from .errors import suggest
+        from ..errors import suggest
 
         names = ", ".join(repr(m.name) for m in scene.materials) or "none"
         close = suggest(name, [m.name for m in scene.materials])
@@ -654,7 +655,7 @@ def _material_scene(scene, name: str | None):
 
 
 def cmd_compare(args) -> int:
-    from .compare import METRIC_LABELS, REPORT_FILES, compare_renders, object_table
+    from ..analysis.compare import METRIC_LABELS, REPORT_FILES, compare_renders, object_table
 
     display = _display(args)
     outputs = OutputSet(
@@ -715,7 +716,7 @@ def cmd_compare(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from .demo import image_demo, vertex_demo
+    from ..demo import image_demo, vertex_demo
 
     started = time.perf_counter()
     if args.vertices is not None and args.vertices < 1:
@@ -746,7 +747,7 @@ def cmd_demo(args) -> int:
 def _check_render_memory(args, camera, bands: int, models: tuple[str, ...]) -> None:
     """Say what a large render needs before it starts; refuse one that cannot fit, naming
     the options that make it smaller."""
-    from .memory import NOTE_BYTES, format_bytes, render_memory, require_memory
+    from ..memory import NOTE_BYTES, format_bytes, render_memory, require_memory
 
     w, h = camera.width_px, camera.height_px
     keep = args.spectral_exr is not None
@@ -768,11 +769,11 @@ def _check_render_memory(args, camera, bands: int, models: tuple[str, ...]) -> N
 
 
 def cmd_render(args) -> int:
-    from .image import declare_render_outputs, preview_notes, save_render
-    from .observer import colour_space
-    from .preview import light_white
-    from .renderer import render
-    from .scene import load_scene
+    from ..colorimetry.adaptation import light_white
+    from ..colorimetry.spaces import colour_space
+    from ..io.image import declare_render_outputs, preview_notes, save_render
+    from ..renderer.direct import render
+    from ..scene.loader import load_scene
 
     display = _display(args)
     models = ("spectral", "rgb") if args.model == "both" else (args.model,)
@@ -784,7 +785,7 @@ def cmd_render(args) -> int:
     if scene.camera is None:
         raise SpectralError(f"{args.scene}: a render needs a [camera] table")
     if args.objects or args.exclude:  # unknown names fail now, not after the render
-        from .compare import select_objects
+        from ..analysis.compare import select_objects
 
         select_objects([obj.label for obj in scene.objects], args.objects, args.exclude)
     if display.adapt_to not in ("none", "scene"):  # a bad name fails before the render
@@ -834,7 +835,7 @@ def cmd_render(args) -> int:
 
 def _print_model_difference(de, result, objects, exclude) -> None:
     """The ΔE 2000 summary of a two-model render: over the object pixels, worst objects."""
-    from .compare import object_statistics, object_table
+    from ..analysis.compare import object_statistics, object_table
 
     names = [obj.label for obj in result.scene.objects]
     try:

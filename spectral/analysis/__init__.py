@@ -1,0 +1,1 @@
+"""Analysis: comparing renders, photometry and plots."""

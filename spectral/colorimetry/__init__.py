@@ -1,0 +1,1 @@
+"""Colorimetry: CIE observers, colour spaces, projection to XYZ and RGB, upsampling, ΔE."""

@@ -1,0 +1,59 @@
+"""Colour difference: CIE L*a*b* and ΔE (2000 by default), computed in bounded chunks."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import SpectralError
+from .spaces import ColourSpace, colour_space
+
+
+def xyz_to_lab(xyz: ArrayLike, white_xy: tuple[float, float]) -> NDArray[np.float64]:
+    """CIE L*a*b* of XYZ (Y = 1 for the reference white) against the white ``white_xy``."""
+    from ._colour import colour, quiet
+
+    with quiet():
+        return np.asarray(colour.XYZ_to_Lab(np.asarray(xyz, dtype=np.float64), np.array(white_xy)))
+
+
+DELTA_E_CHUNK = 1 << 15  # samples per chunk: colour-science's ΔE 2000 makes ~40 float64
+# temporaries per sample; chunks bound them to ~10 MB whatever the image size (a 1080p image
+# in one piece took 700 MB) and keep them in cache (5× faster there, measured).
+
+
+def delta_e(
+    rgb_a: ArrayLike,
+    rgb_b: ArrayLike,
+    space: str | ColourSpace = "srgb-linear",
+    method: str = "CIE 2000",
+    progress: bool | None = False,
+) -> NDArray[np.float64]:
+    """Per-sample colour difference of two linear colours in ``space`` (ΔE 2000 default),
+    computed in L*a*b* under the space's white (white = Y 1); unitless, shape of the
+    inputs' broadcast without the channel axis. Computed in chunks of
+    :data:`DELTA_E_CHUNK` samples (bounded memory), only where the colours differ (equal
+    finite colours are 0 exactly: e.g. a render's background, the same in both models);
+    ``progress`` shows a bar over the chunks (None: on a terminal)."""
+    from ..progress import bar
+    from ._colour import colour, quiet
+
+    space = colour_space(space) if isinstance(space, str) else space
+    to_xyz = space.matrix_to_xyz.T
+    a, b = np.asarray(rgb_a), np.asarray(rgb_b)
+    shape = np.broadcast_shapes(a.shape, b.shape)
+    if not shape or shape[-1] != 3:
+        raise SpectralError(f"ΔE: colours of shape {shape}; expected 3 channels last")
+    a = np.broadcast_to(a, shape).reshape(-1, 3)
+    b = np.broadcast_to(b, shape).reshape(-1, 3)
+    out = np.zeros(len(a))
+    differ = np.flatnonzero(~(np.all(a == b, axis=1) & np.all(np.isfinite(a), axis=1)))
+    starts = range(0, len(differ), DELTA_E_CHUNK)
+    label = f"ΔE {method.removeprefix('CIE ')}"
+    for start in bar(starts, progress if len(starts) > 1 else False, label, unit="chunk"):
+        rows = differ[start : start + DELTA_E_CHUNK]
+        lab_a = xyz_to_lab(a[rows] @ to_xyz, space.white_xy)
+        lab_b = xyz_to_lab(b[rows] @ to_xyz, space.white_xy)
+        with quiet():
+            out[rows] = colour.delta_E(lab_a, lab_b, method=method)
+    return out.reshape(shape[:-1])

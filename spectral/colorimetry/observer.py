@@ -1,0 +1,72 @@
+"""CIE standard observers: colour matching functions and the photopic V(λ), and the
+wavelength range they cover.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import SpectralError, suggest
+from ..spectra.spectrum import DEFAULT_GRID, WavelengthGrid
+
+OBSERVER_NAMES = ("cie1931", "cie1964")
+
+
+def _check_observer(observer: str) -> str:
+    if observer not in OBSERVER_NAMES:
+        raise SpectralError(
+            f"unknown observer {observer!r}{suggest(observer, OBSERVER_NAMES)}; "
+            f"expected one of {', '.join(OBSERVER_NAMES)}"
+        )
+    return observer
+
+
+@lru_cache(maxsize=4)
+def observer_range(observer: str = "cie1931") -> tuple[float, float]:
+    """First and last wavelength (nm) of the observer's colour matching functions."""
+    from ._colour import OBSERVERS, colour, quiet
+
+    with quiet():
+        wl = colour.MSDS_CMFS[OBSERVERS[_check_observer(observer)]].wavelengths
+    return float(wl[0]), float(wl[-1])
+
+
+def check_grid(grid: WavelengthGrid, observer: str = "cie1931", where: str = "") -> None:
+    """Raise a SpectralError, prefixed by ``where`` (the field or file that gave the grid),
+    unless ``grid`` lies within the observer's data."""
+    lo, hi = observer_range(observer)
+    if grid.start < lo or grid.stop > hi:
+        prefix = f"{where}: " if where else ""
+        raise SpectralError(
+            f"{prefix}the grid {grid} leaves the {observer} observer's data, {lo:g}–{hi:g} "
+            "nm; choose a grid within it"
+        )
+
+
+@lru_cache(maxsize=32)
+def cmfs(grid: WavelengthGrid = DEFAULT_GRID, observer: str = "cie1931") -> NDArray[np.float64]:
+    """Colour matching functions x̄, ȳ, z̄ on ``grid``, shape (Nλ, 3), unitless."""
+    from ._colour import OBSERVERS, colour, quiet
+
+    with quiet():
+        data = colour.MSDS_CMFS[OBSERVERS[_check_observer(observer)]]
+    wl = data.wavelengths
+    check_grid(grid, observer)
+    values = np.stack([np.interp(grid.wavelengths, wl, data.values[:, i]) for i in range(3)], -1)
+    values.flags.writeable = False
+    return values
+
+
+@lru_cache(maxsize=32)
+def photopic_efficiency(grid: WavelengthGrid = DEFAULT_GRID) -> NDArray[np.float64]:
+    """CIE 1924 photopic luminous efficiency V(λ) on ``grid``, shape (Nλ,), unitless."""
+    from ._colour import colour, quiet
+
+    with quiet():
+        data = colour.colorimetry.SDS_LEFS_PHOTOPIC["CIE 1924 Photopic Standard Observer"]
+    values = np.interp(grid.wavelengths, data.wavelengths, data.values)
+    values.flags.writeable = False
+    return values

@@ -1,0 +1,134 @@
+"""Output colour spaces: linear RGB spaces from colour-science, sRGB-encoded, XYZ; each
+space's white and its spectrum.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache, lru_cache
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import SpectralError, suggest
+from ..spectra.spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
+
+
+@dataclass(frozen=True, eq=False)
+class ColourSpace:
+    """An output space: linear channels from XYZ by ``matrix_from_xyz``, then ``encode``.
+
+    ``white_xy`` is the space's white chromaticity; a surface's RGB in the RGB model is its
+    colour under the illuminant ``white_name`` (a colour-science illuminant, or a CIE D-series
+    spectrum at ``white_xy`` when colour-science has none by that name).
+    """
+
+    name: str
+    matrix_from_xyz: NDArray[np.float64]
+    white_xy: tuple[float, float]
+    white_name: str
+    primaries_xy: tuple[float, ...] | None
+    encoded: bool = False
+
+    @property
+    def is_linear(self) -> bool:
+        return not self.encoded
+
+    def encode(self, linear: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Apply the transfer function (only 'srgb' has one here); linear spaces pass through."""
+        if not self.encoded:
+            return linear
+        from ._colour import colour, quiet
+
+        with quiet():
+            return np.asarray(colour.models.eotf_inverse_sRGB(linear))
+
+    def decode(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
+        if not self.encoded:
+            return values
+        from ._colour import colour, quiet
+
+        with quiet():
+            return np.asarray(colour.models.eotf_sRGB(values))
+
+    @property
+    def matrix_to_xyz(self) -> NDArray[np.float64]:
+        return np.linalg.inv(self.matrix_from_xyz)
+
+    @property
+    def chromaticities(self) -> tuple[float, ...]:
+        """(rx, ry, gx, gy, bx, by, wx, wy) for an EXR header; XYZ uses the CIE primaries."""
+        if self.primaries_xy is None:  # OpenEXR's convention for XYZ: identity, white E
+            return (1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1 / 3, 1 / 3)
+        return (*self.primaries_xy, *self.white_xy)
+
+
+SPACE_ALIASES = {
+    "srgb-linear": "sRGB",
+    "linear-srgb": "sRGB",
+    "srgb": "sRGB",
+    "rec709": "ITU-R BT.709",
+    "rec2020": "ITU-R BT.2020",
+    "acescg": "ACEScg",
+    "aces2065-1": "ACES2065-1",
+    "display-p3": "Display P3",
+    "adobe-rgb": "Adobe RGB (1998)",
+    "prophoto": "ProPhoto RGB",
+}
+
+
+@cache
+def colour_space(name: str = "srgb-linear") -> ColourSpace:
+    """The output space called ``name``: ``srgb-linear`` (default), ``srgb`` (sRGB-encoded),
+    ``xyz``, or any RGB colourspace colour-science knows (case-insensitive, e.g.
+    ``ACEScg``, ``ITU-R BT.2020``); named RGB spaces give linear values."""
+    from ._colour import colour
+
+    if name.lower() == "xyz":
+        # XYZ is reported relative to D65 for Lab and ΔE, the default space's white.
+        return ColourSpace("xyz", np.eye(3), (0.3127, 0.3290), "D65", None, False)
+    key = SPACE_ALIASES.get(name.lower())
+    if key is None:
+        lowered = {k.lower(): k for k in colour.RGB_COLOURSPACES}
+        key = lowered.get(name.lower())
+    if key is None:
+        choices = ["xyz", *SPACE_ALIASES, *colour.RGB_COLOURSPACES]
+        raise SpectralError(
+            f"unknown colour space {name!r}{suggest(name, choices)}; expected srgb-linear, "
+            "srgb, xyz or a colour-science RGB colourspace name"
+        )
+    cs = colour.RGB_COLOURSPACES[key]
+    canonical = name.lower() if name.lower() in SPACE_ALIASES else key
+    return ColourSpace(
+        canonical,
+        np.asarray(cs.matrix_XYZ_to_RGB, dtype=np.float64),
+        (float(cs.whitepoint[0]), float(cs.whitepoint[1])),
+        str(cs.whitepoint_name),
+        tuple(float(v) for v in np.asarray(cs.primaries).ravel()),
+        encoded=name.lower() == "srgb",
+    )
+
+
+def white_spectrum(space: ColourSpace, grid: WavelengthGrid = DEFAULT_GRID) -> Spectrum:
+    """Relative spectrum of the space's white (its illuminant), on ``grid``."""
+    return _white_spectrum(space.white_name, space.white_xy, grid)
+
+
+@lru_cache(maxsize=32)
+def _white_spectrum(white_name: str, white_xy: tuple[float, float], grid) -> Spectrum:
+    from ._colour import colour, quiet
+
+    with quiet():
+        if white_name in colour.SDS_ILLUMINANTS:
+            sd = colour.SDS_ILLUMINANTS[white_name]
+        else:
+            sd = colour.sd_CIE_illuminant_D_series(np.array(white_xy))
+    return Spectrum.from_samples(
+        sd.wavelengths, sd.values, grid, Quantity.RELATIVE, f"white:{white_name}", "hold"
+    )
+
+
+def xyz_to_space(xyz: ArrayLike, space: str | ColourSpace = "srgb-linear") -> NDArray[np.float64]:
+    """XYZ (Y = 1 scale) to the channels of ``space``, encoded if the space is."""
+    space = colour_space(space) if isinstance(space, str) else space
+    return space.encode(np.asarray(xyz, dtype=np.float64) @ space.matrix_from_xyz.T)

@@ -1,0 +1,1 @@
+"""The scene: TOML loading and validation, camera, shapes, lights and materials."""

@@ -1,0 +1,237 @@
+"""Spectra from CSV files: a two-column ``wavelength_nm,Q`` table, bounded in size, with
+errors that name the file and line; and the number syntax the input files share.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import re
+import warnings
+from array import array
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import SpectralError
+from .spectrum import DEFAULT_GRID, Extrapolation, Quantity, Spectrum, WavelengthGrid
+
+CSV_QUANTITY_WORDS = tuple(q.value for q in Quantity)
+CSV_NEUTRAL_WORDS = ("value", "values")
+"""Second header names that declare no quantity (the caller's is used)."""
+_DELIMITER_NAMES = {",": "comma", ";": "semicolon", "\t": "tab", None: "whitespace"}
+
+
+def _csv_quantity(cell: str, path: Path, line: int) -> tuple[Quantity | None, bool]:
+    """The quantity a CSV's second header name declares (None: the caller's) and whether
+    the values are percent (a ``%`` or ``percent`` in the name)."""
+    lowered = cell.strip().lower()
+    percent = "%" in lowered or "percent" in lowered
+    word = re.sub(r"percent|[%()\[\]_\s-]+", " ", lowered).strip()
+    if word in CSV_QUANTITY_WORDS:
+        return Quantity(word), percent
+    if percent:  # percent values are fractions of a whole: a reflectance
+        return Quantity.REFLECTANCE, True
+    if word in CSV_NEUTRAL_WORDS:
+        return None, False
+    raise SpectralError(
+        f"{path}:{line}: unknown quantity {cell.strip()!r} in the header; expected "
+        f"'wavelength_nm,Q' with Q one of {', '.join(CSV_QUANTITY_WORDS)} or value (a "
+        "surface reads value as a reflectance, a light as relative); a % marks percent "
+        "reflectance (e.g. 'R%', 'reflectance_%')"
+    )
+
+
+def read_csv(
+    path: str | Path,
+    grid: WavelengthGrid = DEFAULT_GRID,
+    quantity: Quantity | str | None = None,
+    extrapolate: Extrapolation = "error",
+) -> Spectrum:
+    """Read a two-column spectrum CSV: ``#`` comments, a header line, then
+    ``wavelength_nm,value`` rows.
+
+    - Separators: comma, semicolon, tab or spaces, as the header line uses them; with
+      semicolons or tabs a decimal comma (``400;12,5``) is read as a decimal point.
+    - The second header name declares the quantity: ``reflectance``, ``relative``,
+      ``energy`` or ``photon`` override ``quantity``; ``value`` takes ``quantity``
+      (default: relative); any other word is an error. A ``%`` or ``percent`` in it
+      (``R%``, ``reflectance (%)``, ``%``) means percent values, divided by 100 here,
+      of a reflectance unless a quantity word says otherwise.
+    - Wavelengths (nm) increase strictly, or decrease strictly throughout (then sorted).
+
+    The file is bounded by :data:`spectral.io.files.SPECTRUM_MAX_BYTES`. Errors name the
+    file and line.
+    """
+    from ..io.files import SPECTRUM_MAX_BYTES, read_text
+
+    path = Path(path)
+    text = read_text(path, "spectrum CSV", SPECTRUM_MAX_BYTES)
+    header_line, header_text, body_start = _first_content_line(text)
+    if header_text is None:
+        raise SpectralError(f"{path}: empty spectrum file; expected a header and rows")
+    delimiter = next((d for d in ("\t", ";", ",") if d in header_text), None)
+    header = _cells(header_text, delimiter)
+    if len(header) != 2 or is_number_text(header[0]):
+        raise SpectralError(
+            f"{path}:{header_line}: expected a header line such as 'wavelength_nm,value'"
+        )
+    declared, percent = _csv_quantity(header[1], path, header_line)
+    quantity = Quantity(declared or quantity or Quantity.RELATIVE)
+    decimal_comma = delimiter in ("\t", ";")  # they go with decimal commas: 400;12,5
+    table, row_line = _csv_rows(text, body_start, delimiter, decimal_comma, path, header_line)
+    if table.shape[0] < 2:
+        raise SpectralError(f"{path}: expected at least two rows of samples")
+    wl, values = table[:, 0], table[:, 1]
+    rising = wl[1:] > wl[:-1]  # compared, not subtracted: 1e308 - -1e308 overflows
+    descending = bool(np.all(wl[1:] < wl[:-1]))
+    if descending:  # spectrometers often write them so: sort
+        wl, values = wl[::-1], values[::-1]
+
+    def fail(bad: NDArray[np.bool_], message) -> SpectralError:
+        i = int(np.argmax(bad))
+        row = len(wl) - 1 - i if descending else i
+        return SpectralError(f"{path}:{row_line(row)}: {message(i)}")
+
+    finite = np.isfinite(wl) & np.isfinite(values)
+    if not finite.all():
+        raise fail(~finite, lambda i: "NaN or infinite value")
+    if not descending and not rising.all():
+        bad = np.concatenate(([False], ~rising))
+        raise fail(
+            bad,
+            lambda i: (
+                f"wavelengths must increase strictly ({wl[i]:g} nm after "
+                f"{wl[i - 1]:g} nm), or decrease throughout"
+            ),
+        )
+    if np.any(values < 0):
+        raise fail(values < 0, lambda i: f"negative value {values[i]:g}")
+    if percent:
+        values = values / 100.0
+    if quantity is Quantity.REFLECTANCE and np.any(values > 1):
+        hint = ""
+        if not percent and values.max() <= 100:
+            hint = (
+                "; if the file holds percent, mark the header (e.g. "
+                f"'{header[0].strip()},reflectance_%') or divide the values by 100"
+            )
+        raise fail(values > 1, lambda i: f"reflectance {values[i]:g} is above 1{hint}")
+    try:
+        return Spectrum.from_samples(wl, values, grid, quantity, str(path), extrapolate)
+    except SpectralError as exc:
+        raise SpectralError(str(exc).replace(f"spectrum {str(path)!r}", str(path))) from None
+
+
+def _first_content_line(text: str) -> tuple[int, str | None, int]:
+    """(line number, stripped text, offset after it) of the first line that is neither
+    blank nor a ``#`` comment; text None when there is none."""
+    pos, lineno = 0, 0
+    while pos < len(text):
+        end = text.find("\n", pos)
+        end = len(text) if end < 0 else end
+        lineno += 1
+        line = text[pos:end].strip()
+        pos = end + 1
+        if line and not line.startswith("#"):
+            return lineno, line, pos
+    return lineno, None, pos
+
+
+def _cells(line: str, delimiter: str | None) -> list[str]:
+    if delimiter is None:
+        return line.split()
+    return [c.strip().strip('"').strip() for c in next(csv.reader([line], delimiter=delimiter))]
+
+
+def _csv_rows(
+    text: str,
+    start: int,
+    delimiter: str | None,
+    decimal_comma: bool,
+    path: Path,
+    header_line: int,
+):
+    """The (n, 2) samples of a CSV's rows (``text`` from offset ``start``, after the header
+    on line ``header_line``), and a function from sample index to its line number. numpy
+    parses clean files, piece by piece (memory stays near the file's size); anything it
+    refuses goes through a line by line reading that names the first bad line."""
+    first_line = header_line + 1
+    try:
+        parts = []
+        for piece in _pieces(text, start):
+            if decimal_comma:
+                piece = piece.replace(",", ".")
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # loadtxt warns on an empty piece
+                part = np.loadtxt(
+                    io.StringIO(piece),
+                    delimiter=delimiter,
+                    comments="#",
+                    quotechar='"' if delimiter else None,
+                    ndmin=2,
+                )
+            if part.size and part.shape[1] != 2:
+                raise ValueError
+            if part.size:
+                parts.append(part)
+        table = np.concatenate(parts) if parts else np.zeros((0, 2))
+        return table, lambda i: _content_lines(text[start:], first_line)[i]
+    except ValueError:
+        pass
+    body = text[start:].replace(",", ".") if decimal_comma else text[start:]
+    samples = array("d")
+    numbers: list[int] = []
+    name = _DELIMITER_NAMES[delimiter]
+    for lineno, raw in enumerate(io.StringIO(body), start=first_line):
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        cells = _cells(line, delimiter)
+        if len(cells) != 2:
+            raise SpectralError(
+                f"{path}:{lineno}: expected 2 {name}-separated values (wavelength_nm,value), "
+                f"found {len(cells)}"
+            )
+        try:
+            samples.extend((parse_number(cells[0]), parse_number(cells[1])))
+        except ValueError:
+            raise SpectralError(f"{path}:{lineno}: expected numbers, found {cells!r}") from None
+        numbers.append(lineno)
+    return np.frombuffer(samples, dtype=np.float64).reshape(-1, 2), numbers.__getitem__
+
+
+def _pieces(text: str, start: int, size: int = 1 << 20):
+    """``text[start:]`` in pieces of about ``size`` characters that end at a line end."""
+    while start < len(text):
+        end = text.find("\n", start + size)
+        end = len(text) if end < 0 else end + 1
+        yield text[start:end]
+        start = end
+
+
+def _content_lines(body: str, first_line: int) -> list[int]:
+    """Line numbers of the data lines of a CSV body (for messages only)."""
+    return [
+        n
+        for n, raw in enumerate(io.StringIO(body), start=first_line)
+        if raw.split("#", 1)[0].strip()
+    ]
+
+
+def parse_number(text: str) -> float:
+    """``text`` as a float, the way numbers are written in data files: no ``_`` digit
+    separators (Python's ``float`` accepts ``1_000``); ValueError otherwise."""
+    if "_" in text:
+        raise ValueError(text)
+    return float(text)
+
+
+def is_number_text(text: str) -> bool:
+    """Whether ``text`` parses as a float."""
+    try:
+        parse_number(text)
+    except ValueError:
+        return False
+    return True
