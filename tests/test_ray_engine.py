@@ -419,7 +419,7 @@ def test_kernel_threads_follow_numba_num_threads(tmp_path):
 def test_camera_rays_equal_the_per_pixel_formula_bit_for_bit(kind):
     """Primary rays are built from per-column and per-row terms; they equal, bit for bit,
     base + x·right + y·up summed per pixel (so renders did not move)."""
-    from spectral.camera import Camera
+    from spectral.scene.camera import Camera
 
     camera = Camera(
         kind, np.array([0.5, 6, 6.6]), np.array([0, 0, 0.15]), None, 38.0, 3.3, (37, 23)

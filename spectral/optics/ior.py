@@ -28,7 +28,6 @@ import math
 import numbers
 from dataclasses import dataclass, replace
 from functools import cache
-from importlib import resources
 from pathlib import Path
 from typing import Literal
 
@@ -192,17 +191,14 @@ def _sellmeier_n(
 
 def data_dir() -> Path:
     """Folder of the shipped optical data, holding ``metals/`` and ``glasses/``: the
-    repository's top-level ``spectra/``, installed with the package as ``spectral/spectra``
-    (or ``spectral/data``). spectral.library.shipped_dir finds the shipped spectra the same
-    way; the two are to be unified in one place."""
-    package = Path(str(resources.files("spectral")))
-    candidates = (package / "data", package / "spectra", package.parent / "spectra")
-    for folder in candidates:
-        if (folder / "metals").is_dir() and (folder / "glasses").is_dir():
-            return folder
+    package's data folder (:func:`spectral.spectra.library.data_dir`)."""
+    from ..spectra.library import data_dir as shipped_data
+
+    folder = shipped_data()
+    if (folder / "metals").is_dir() and (folder / "glasses").is_dir():
+        return folder
     raise SpectralError(
-        "the shipped optical data (metals/, glasses/) is missing; looked in "
-        + ", ".join(str(c) for c in candidates)
+        f"the shipped optical data (metals/, glasses/) is missing; looked in {folder}"
     )
 
 
