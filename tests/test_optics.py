@@ -86,6 +86,14 @@ def test_sellmeier_text_equals_the_shipped_glass_and_its_table():
     np.testing.assert_allclose(table.n(GRID), custom.n(GRID), atol=7e-5)
 
 
+def test_a_parsed_index_passes_through_with_its_new_field_and_policy():
+    gold = parse_ior("gold", "a")
+    again = parse_ior(gold, "b", extrapolate="hold")
+    assert (again.where, again.extrapolate, again.name) == ("b", "hold", "Au")
+    np.testing.assert_array_equal(again.nk(GRID), gold.nk(GRID))
+    np.testing.assert_array_equal(again.nk(950.0), gold.nk(gold.range_nm[1]))
+
+
 def test_constant_index_from_a_number_or_its_text():
     for value in (1.5, 1, "1.5", " 1.5 "):
         ior = parse_ior(value)
@@ -173,6 +181,7 @@ def test_index_csv_with_and_without_k(tmp_path):
         # negative B: n² = 1 − 0.5·0.16/0.15 < 1 at 400 nm
         ("sellmeier:-0.5,0,0,0.01,0.02,100", "give n = 0.68313 at 400 nm"),
         ("sellmeier:-2,0,0,0.01,0.02,100", "give n² = -1.13333 at 400 nm"),
+        ("sellmeier:1e308,1e308,0,0.01,0.02,100", "give n = inf at 400 nm"),
     ],
 )
 def test_bad_ior_values_name_the_field(value, fragment):

@@ -174,7 +174,7 @@ def _sellmeier_n(
                 )
     with np.errstate(all="ignore"):
         n2 = 1.0 + sum(bi * lam2 / (lam2 - ci) for bi, ci in zip(b, c, strict=True))
-    bad = ~(n2 >= 1.0)  # NaN too
+    bad = ~(np.isfinite(n2) & (n2 >= 1.0))  # NaN, or overflow of huge coefficients
     if np.any(bad):
         at = float(np.asarray(wavelengths_nm)[bad].flat[0])
         value = float(np.asarray(n2)[bad].flat[0])
@@ -274,11 +274,13 @@ def parse_ior(
     wavelengths_nm: ArrayLike | None = None,
 ) -> RefractiveIndex:
     """The refractive index ``value`` names (see the module docstring). ``where`` names the
-    field for error messages (e.g. ``"scene.toml: [[materials]] 'glass': ior"``); relative
+    field for error messages; a :class:`RefractiveIndex` passes through, with these
+    ``where`` and ``extrapolate`` (e.g. ``"scene.toml: [[materials]] 'glass': ior"``); relative
     CSV paths are looked up in ``base_dir`` (a scene's folder) first. With
     ``wavelengths_nm`` (nm) the index is evaluated there once, so that a Sellmeier pole or
     data that does not cover them fails here, at parse time."""
-    index = replace(_parse(value, where, base_dir), where=where, extrapolate=extrapolate)
+    parsed = value if isinstance(value, RefractiveIndex) else _parse(value, where, base_dir)
+    index = replace(parsed, where=where, extrapolate=extrapolate)
     if wavelengths_nm is not None:
         index.nk(wavelengths_nm)
     return index
