@@ -9,7 +9,6 @@ import subprocess
 import sys
 import zipfile
 from importlib import metadata
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -407,12 +406,15 @@ def test_shipped_spectra_are_in_the_wheel(tmp_path):
     from '.' (as CI does) also checks the installed files and runs the installed command
     from another folder."""
     checked = False
-    shipped = sorted(p.name for p in (REPO / "spectra").glob("*.csv"))
-    assert "gold.csv" in shipped
+    folder = REPO / "spectra"
+    shipped = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*.csv"))
+    assert "metals/Au.csv" in shipped and "glasses/sellmeier.csv" in shipped
     files = _installed_files()
     if files is not None:
         installed = sorted(
-            Path(f).name for f in files if "spectral/data/" in f.replace(os.sep, "/")
+            f.replace(os.sep, "/").split("spectral/data/", 1)[1]
+            for f in files
+            if "spectral/data/" in f.replace(os.sep, "/")
         )
         assert set(shipped) <= set(installed), installed
         out = ok(run_script("spectra", "list", cwd=tmp_path)).stdout

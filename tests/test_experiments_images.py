@@ -54,14 +54,12 @@ class Colorimetry:
         patches = list(self.colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"].values())
         return self.on_grid(patches[index - 1])
 
-    def csv(self, name: str) -> np.ndarray:
-        rows = [
-            line.split(",")
-            for line in (REPO / "spectra" / f"{name}.csv").read_text().splitlines()
-            if line and not line.startswith("#") and not line.startswith("wavelength")
-        ]
-        data = np.array(rows, dtype=float)
-        return np.interp(self.wl, data[:, 0], data[:, 1])
+    def metal(self, symbol: str) -> np.ndarray:
+        """Normal-incidence reflectance ((n-1)² + k²)/((n+1)² + k²) from a shipped n, k table."""
+        path = REPO / "spectra" / "metals" / f"{symbol}.csv"
+        data = np.genfromtxt(path, delimiter=",", skip_header=2)
+        n, k = data[:, 1], data[:, 2]
+        return np.interp(self.wl, data[:, 0], ((n - 1) ** 2 + k**2) / ((n + 1) ** 2 + k**2))
 
     def lit_rgb(self, reflectance: np.ndarray, light: np.ndarray) -> np.ndarray:
         """Linear sRGB of R under a light of luminance 1: M · Σcmf·R·E / Σȳ·E."""
@@ -387,7 +385,7 @@ def test_metal_highlight_under_a_matches_metal_times_cie_a(metal, colour, metal_
     _, summary = metal
     v = summary["variants"][f"{metal_name} metal | cie:A"]
     c = Colorimetry(colour)
-    light, reflectance = c.illuminant("A"), c.csv(metal_name)
+    light, reflectance = c.illuminant("A"), c.metal({"gold": "Au", "copper": "Cu"}[metal_name])
     # The specular term alone: ks·E with ks = the metal's reflectance.
     spec_spectral, spec_rgb = c.lit_rgb(reflectance, light), c.rgb_model(reflectance, light)
     np.testing.assert_allclose(v["spectral_specular_at_highlight"], spec_spectral, atol=2e-6)

@@ -141,8 +141,8 @@ def test_gold_reflectance_matches_the_data_readme():
 def test_shipped_spectra_are_found():
     folder = shipped_dir()
     assert folder.is_dir()
-    assert (folder / "gold.csv").is_file()
-    assert shipped_spectra()["gold"] == folder / "gold.csv"
+    assert (folder / "metals" / "Au.csv").is_file()
+    assert "gold" not in shipped_spectra()  # made from the n, k table: one source
 
 
 def test_csv_path_absolute_relative_and_base_dir(tmp_path, monkeypatch):

@@ -127,6 +127,31 @@ def test_metal_normal_incidence_reflectance_matches_the_data_readme():
         assert parse_ior(aliases[metal]).name == metal
 
 
+def test_metal_spectra_are_made_from_the_n_k_tables():
+    """`gold`, `silver`, … come from the shipped n, k tables, one source (they were CSVs
+    written by a script, rounded to 6 digits)."""
+    from spectral.spectra.library import METAL_SPECTRA, available, resolve
+    from spectral.spectra.spectrum import Quantity, WavelengthGrid
+
+    assert set(METAL_SPECTRA) <= set(available()["shipped"])
+    # brass's table is every 10 nm from 290 nm: on such a grid R is the table's exactly
+    grid = WavelengthGrid(400, 700, 10)
+    brass = resolve("brass", grid, "reflectance")
+    n, k = parse_ior("CuZn").nk(grid.wavelengths)
+    assert brass.quantity is Quantity.REFLECTANCE
+    np.testing.assert_allclose(brass.values, normal_reflectance(n, k), rtol=0, atol=1e-15)
+    # the values the old gold.csv held (its first and a middle row, 6 digits)
+    au = parse_ior("Au")
+    r = normal_reflectance(au.table_n, au.table_k)
+    assert (au.table_nm[0], round(float(r[0]), 6)) == (298.75705, 0.375645)
+    gold = resolve("gold", WavelengthGrid(450, 650, 100), "reflectance").values
+    np.testing.assert_allclose(gold, [0.386, 0.847, 0.940], atol=1e-3)
+    with pytest.raises(SpectralError, match=r"spectrum 'gold': data covers 298\.757"):
+        resolve("gold", WavelengthGrid(200, 700, 10))
+    held = resolve("gold", WavelengthGrid(200, 700, 10), extrapolate="hold").values
+    assert held[0] == held[9] == pytest.approx(r[0])
+
+
 def test_extrapolation_policy_outside_a_table():
     gold = parse_ior("Au", "materials[1].ior")
     with pytest.raises(SpectralError, match=r"materials\[1\]\.ior: Au has data for 298.757–885.6"):

@@ -370,7 +370,10 @@ def cmd_spectra_list(args) -> int:
     from ..spectra.library import available, shipped_dir
 
     for family, names in available().items():
-        notes = {"shipped": f"  ({shipped_dir()})", "cie": "  (cie:F2 is colour-science's FL2)"}
+        notes = {
+            "shipped": f"  (metals: normal-incidence reflectance from {shipped_dir() / 'metals'})",
+            "cie": "  (cie:F2 is colour-science's FL2)",
+        }
         where = notes.get(family, "")
         print(f"{family}:{where}")
         for name in names:

@@ -8,7 +8,7 @@
 ``led:450`` ``led:450:30``  a single LED (Ohno 2005) at peak λ nm, FWHM 20 nm or as given
 ``colorchecker:1``       ColorChecker patch 1–24 or by name (``colorchecker:dark skin``)
 ``constant:0.5``         a flat spectrum
-``gold``                 a CSV shipped in ``spectra/`` (see ``spectral spectra list``)
+``gold``                 a shipped metal's normal-incidence reflectance (from its n, k)
 ``path/to/file.csv``     a CSV file: a header line, then ``wavelength_nm,value`` rows
 ``0.3*gold``             any of the above scaled by a factor (``gold*0.3`` too)
 =======================  ==========================================================
@@ -38,6 +38,9 @@ LED_DEFAULT_FWHM_NM = 20.0
 # g + 2g⁵ = 1.5 (g = 0.80861), so its full width at half maximum is 2·sqrt(-ln g)·Δλ.
 OHNO_FWHM_PER_WIDTH = 0.9218231196498559
 PREFIXES = ("cie", "blackbody", "mono", "led", "colorchecker", "constant")
+METAL_SPECTRA = ("gold", "silver", "copper", "aluminium", "brass")
+"""Reflectance spectra made from the shipped n, k tables (:mod:`spectral.optics`: Au, Ag,
+Cu, Al, CuZn), so that one source holds each metal."""
 
 
 def data_dir() -> Path:
@@ -60,6 +63,21 @@ def shipped_spectra() -> dict[str, Path]:
     """Shipped CSV spectra by name (file stem)."""
     folder = shipped_dir()
     return {p.stem: p for p in sorted(folder.glob("*.csv"))} if folder.is_dir() else {}
+
+
+def metal_reflectance(
+    name: str, grid: WavelengthGrid = DEFAULT_GRID, extrapolate: Extrapolation = "error"
+) -> Spectrum:
+    """Normal-incidence reflectance ((n − 1)² + k²)/((n + 1)² + k²) of the shipped metal
+    ``name`` (one of :data:`METAL_SPECTRA`), at its n, k table's own wavelengths, then
+    resampled to ``grid`` like any tabulated spectrum."""
+    from ..optics import normal_reflectance, parse_ior
+
+    metal = parse_ior(name, f"spectrum {name!r}")
+    reflectance = normal_reflectance(metal.table_n, metal.table_k)
+    return Spectrum.from_samples(
+        metal.table_nm, reflectance, grid, Quantity.REFLECTANCE, name, extrapolate
+    )
 
 
 def _illuminants() -> dict[str, str]:
@@ -88,7 +106,7 @@ def available() -> dict[str, list[str]]:
             f"colorchecker:{i + 1} ({n})" for i, n in enumerate(_colorchecker_names())
         ],
         "constant": ["constant:<value>  e.g. constant:0.5"],
-        "shipped": list(shipped_spectra()),
+        "shipped": [*METAL_SPECTRA, *shipped_spectra()],
     }
 
 
@@ -192,6 +210,8 @@ def _resolve(
         if not path.exists():
             raise SpectralError(f"spectrum file {name!r} does not exist")
         return read_csv(path, grid, default_quantity, extrapolate)
+    if name in METAL_SPECTRA:
+        return metal_reflectance(name, grid, extrapolate)
     shipped = shipped_spectra()
     if name in shipped:
         return _named(read_csv(shipped[name], grid, default_quantity, extrapolate), name)
@@ -201,7 +221,12 @@ def _resolve(
         family, arg = missing_colon.groups()
         hint = f" (did you mean '{family.lower()}:{arg}'?)"
     else:
-        choices = [*shipped, *(f"{p}:" for p in PREFIXES), *(f"cie:{n}" for n in _illuminants())]
+        choices = [
+            *METAL_SPECTRA,
+            *shipped,
+            *(f"{p}:" for p in PREFIXES),
+            *(f"cie:{n}" for n in _illuminants()),
+        ]
         hint = suggest(name, choices)
     raise SpectralError(
         f"unknown spectrum {name!r}{hint}; see 'spectral spectra list' for the names"
