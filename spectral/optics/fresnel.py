@@ -63,8 +63,10 @@ def refract(
     cos_i = np.abs(cos_i)
     cos_t, tir = _cos_transmitted(cos_i, eta)
     transmitted = eta[..., None] * d + (eta * cos_i - cos_t)[..., None] * facing
-    mirrored = d + 2.0 * cos_i[..., None] * facing
-    return np.where(tir[..., None], mirrored, transmitted), tir
+    if tir.any():
+        mirrored = d + 2.0 * cos_i[..., None] * facing
+        transmitted = np.where(tir[..., None], mirrored, transmitted)
+    return transmitted, tir
 
 
 def fresnel_dielectric_sp(
