@@ -35,21 +35,26 @@ class ColourSpace:
         return not self.encoded
 
     def encode(self, linear: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Apply the transfer function (only 'srgb' has one here); linear spaces pass through."""
+        """Apply the transfer function (only 'srgb' has one here); linear spaces pass through.
+        Negative values (out of gamut) are encoded by the mirrored curve, −encode(|x|), so
+        their size reads on the same scale (the linear segment alone gave −43.9 for −3.4)."""
         if not self.encoded:
             return linear
         from ._colour import colour, quiet
 
+        linear = np.asarray(linear, dtype=np.float64)
         with quiet():
-            return np.asarray(colour.models.eotf_inverse_sRGB(linear))
+            return np.sign(linear) * np.asarray(colour.models.eotf_inverse_sRGB(np.abs(linear)))
 
     def decode(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The inverse of :meth:`encode` (negative values by the mirrored curve too)."""
         if not self.encoded:
             return values
         from ._colour import colour, quiet
 
+        values = np.asarray(values, dtype=np.float64)
         with quiet():
-            return np.asarray(colour.models.eotf_sRGB(values))
+            return np.sign(values) * np.asarray(colour.models.eotf_sRGB(np.abs(values)))
 
     @property
     def matrix_to_xyz(self) -> NDArray[np.float64]:
