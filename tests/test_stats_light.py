@@ -332,7 +332,8 @@ def test_blackbody_full_range_is_stefan_boltzmann():
     assert quad(planck_radiance, 10, 1e6, args=(2856,), limit=200)[0] == pytest.approx(total, 1e-6)
     share = quad(planck_radiance, 400, 700, args=(2856,))[0] / total
     assert share == pytest.approx(0.0653, abs=5e-4)  # a 2856 K lamp: 6.5 % visible
-    assert full["share_in_grid"] == pytest.approx(share, rel=1e-4)
+    # The grid's share by the rule its power is counted by: Σ B·Δλ over the 5 nm samples.
+    share = planck_radiance(np.arange(400, 701, 5), 2856).sum() * 5 / total
     assert full["radiant_flux_w"] == pytest.approx(100 / share, rel=1e-4)
     assert full["range_nm"] is None and "Stefan–Boltzmann" in full["description"]
 
@@ -357,7 +358,7 @@ def test_full_range_of_a_cie_table_is_its_own_data(colour):
     d65 = colour.SDS_ILLUMINANTS["D65"]
     wl, v = d65.wavelengths, d65.values
     inside = (wl >= 400) & (wl <= 700)
-    share = np.trapezoid(v[inside], wl[inside]) / np.trapezoid(v, wl)
+    share = v[inside].sum() / v.sum()  # both Σ v·Δλ on 5 nm samples
     assert data["full_range"]["range_nm"] == [300.0, 780.0]
     assert data["full_range"]["share_in_grid"] == pytest.approx(share, rel=1e-12)
     # A line or a flat spectrum has nothing beyond the grid.
@@ -537,6 +538,6 @@ def test_grid_samples_beyond_the_data_count_in_the_full_range(colour):
     wl, v = sd.wavelengths, sd.values
     extra = 4 * v[0] * 5.0
     inside = wl <= 700
-    expected = (np.trapezoid(v[inside], wl[inside]) + extra) / (np.trapezoid(v, wl) + extra)
+    expected = (v[inside].sum() * 5.0 + extra) / (v.sum() * 5.0 + extra)
     assert held["share_in_grid"] == pytest.approx(expected, rel=1e-12)
     assert held["range_nm"] == [380.0, 780.0]

@@ -163,10 +163,11 @@ class FullRange:
 
 
 def full_range(spectrum: Spectrum, source: SourceData) -> FullRange:
-    """How much of the light's power lies within ``spectrum``'s grid range: the integral
-    of ``source`` (the same light over its own data) over the grid's range, over its
-    integral over the data's range (or its analytic total). Grid samples beyond the data
-    (where the grid extrapolates) count in both."""
+    """How much of the light's power lies within ``spectrum``'s grid range: Σ v·Δλ over
+    the grid's samples (the rule :func:`light_budget` counts the grid's power by), over
+    the integral of ``source`` (the same light over its own data: Σ v·Δλ over its
+    samples, or its analytic total), at most 1. Grid samples beyond the data (where the
+    grid extrapolates) count in both."""
     on_grid = spectrum.to_energy() if spectrum.quantity is Quantity.PHOTON else spectrum
     data = source.spectrum
     data = data.to_energy() if data.quantity is Quantity.PHOTON else data
@@ -177,14 +178,20 @@ def full_range(spectrum: Spectrum, source: SourceData) -> FullRange:
     wl, values = data.grid.wavelengths, data.values / peak
     grid = spectrum.grid
     tol = 1e-9 * max(1.0, grid.stop)
-    # Trapezoids here, not the rectangle rule: a range's share needs its edges exact (the
-    # rectangle rule gives each end half a step more).
-    within = (wl >= grid.start - tol) & (wl <= grid.stop + tol)
-    part = float(np.trapezoid(values[within], wl[within])) if within.sum() > 1 else 0.0
-    whole = source.total / peak if source.total is not None else float(np.trapezoid(values, wl))
+    # The rectangle rule over the grid's own samples, as light_budget counts the power
+    # within the grid (trapezoids here made --total-power ~2 % off the table); the grid
+    # samples beyond the data (where the grid extrapolates) count in the whole too.
+    part = float(np.sum(on_grid.values / peak)) * grid.step
+    whole = (
+        source.total / peak
+        if source.total is not None
+        else float(np.sum(values)) * (data.grid.step)
+    )
     beyond = (grid.wavelengths < wl[0] - tol) | (grid.wavelengths > wl[-1] + tol)
     extrapolated = float(np.sum(on_grid.values[beyond] / peak)) * grid.step
-    share = (part + extrapolated) / (whole + extrapolated)
+    # At most all of it: on a step coarser than the data's features (a narrow LED on 5 nm,
+    # flat data ending at the grid's ends) the samples' cells reach beyond the light.
+    share = min(part / (whole + extrapolated), 1.0)
     return FullRange(source.description, source.range_nm, share)
 
 

@@ -1,0 +1,91 @@
+"""Fixes from the independent review of issue 7: each test fails before its fix."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from conftest import run_cli
+
+
+def planck_radiance(wavelength_nm, temperature_k):
+    """Planck's law, W·sr⁻¹·m⁻²·nm⁻¹, from scipy's constants (independent of the package)."""
+    from scipy.constants import Boltzmann as k
+    from scipy.constants import c, h
+
+    lam = np.asarray(wavelength_nm, dtype=np.float64) * 1e-9
+    return 2 * h * c**2 / lam**5 / np.expm1(h * c / (lam * k * temperature_k)) * 1e-9
+
+
+# --- 2: `spectral light`: one integration rule for the grid's share -------------------------
+
+
+def test_total_power_share_and_lumens_follow_stefan_boltzmann(colour):
+    """100 W over all wavelengths of a 2856 K blackbody: the grid (400–700/5 nm) holds
+    Σ B·5 nm / (σT⁴/π) of it, the rule the table counts by (trapezoids gave 6.527 W,
+    1.8 % less), and 683 ∫V·B dλ / (σT⁴/π) · 100 W lumens. The rectangle rule on 5 nm
+    samples is within 0.1 % of the integral here (V·B is smooth and small at the ends)."""
+    from scipy.constants import Stefan_Boltzmann
+
+    total = Stefan_Boltzmann * 2856**4 / np.pi  # W·sr⁻¹·m⁻², all wavelengths
+    grid = np.arange(400, 701, 5)
+    share = planck_radiance(grid, 2856).sum() * 5 / total
+    done = run_cli("light", "blackbody:2856", "--total-power", "100", "--json")
+    assert done.returncode == 0, done.stderr
+    data = json.loads(done.stdout)
+    assert share * 100 == pytest.approx(6.646, abs=1e-3)
+    assert data["radiant_flux_w"] == pytest.approx(100 * share, rel=1e-6)
+    assert data["full_range"]["share_in_grid"] == pytest.approx(share, rel=1e-6)
+    v = colour.colorimetry.SDS_LEFS_PHOTOPIC["CIE 1924 Photopic Standard Observer"]
+    fine = np.linspace(400, 700, 30001)  # 0.01 nm: the integral to ~1e-7
+    integral = np.trapezoid(
+        planck_radiance(fine, 2856) * np.interp(fine, v.wavelengths, v.values), fine
+    )
+    lumens = 683 * integral / total * 100
+    assert data["luminous_flux_lm"] == pytest.approx(lumens, rel=1e-3)
+    # --power is within the grid: the full range is that over the same share.
+    power = json.loads(run_cli("light", "blackbody:2856", "--power", "100", "--json").stdout)
+    assert power["full_range"]["radiant_flux_w"] == pytest.approx(100 / share, rel=1e-6)
+    assert power["full_range"]["radiant_flux_w"] == pytest.approx(1504.6, abs=0.1)
+
+
+def test_share_is_one_when_the_grid_is_the_data(colour):
+    """On CIE A's own samples (300–780/5 nm) the grid holds all of the light's power."""
+    done = run_cli("light", "cie:A", "--power", "1", "--grid", "300:780:5", "--json")
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["full_range"]["share_in_grid"] == pytest.approx(1.0, 1e-12)
+
+
+# --- 10: sRGB encoding of negative values ---------------------------------------------------
+
+
+def test_srgb_encodes_negatives_by_the_mirrored_curve():
+    from spectral.colorimetry.spaces import colour_space
+
+    srgb = colour_space("srgb")
+    values = np.array([-3.395, -0.5, -0.001, 0.0, 0.001, 0.5, 3.395])
+    encoded = srgb.encode(values)
+    np.testing.assert_allclose(encoded[:3], -srgb.encode(-values[:3]), rtol=1e-15)
+    assert encoded[0] == pytest.approx(-(1.055 * 3.395 ** (1 / 2.4) - 0.055), rel=1e-6)
+    np.testing.assert_allclose(srgb.decode(encoded), values, rtol=1e-12, atol=1e-15)
+
+
+def test_spectra_show_prints_a_negative_channel_on_the_encoded_scale():
+    done = run_cli("spectra", "show", "led:450")
+    assert done.returncode == 0, done.stderr
+    line = next(x for x in done.stdout.splitlines() if x.startswith("# sRGB (encoded"))
+    r, g, b = (float(v) for v in line.split(":")[1].split()[:3])
+    # linear G is −3.395 (far out of gamut): mirrored encoding −1.70, not 12.92 × −3.395
+    assert g == pytest.approx(-(1.055 * 3.3946 ** (1 / 2.4) - 0.055), abs=2e-3)
+    assert -2 < g < 0 and b > 1 and r > 1
+
+
+def test_share_is_at_most_one_on_a_coarse_grid():
+    """A 1 nm-wide LED on 5 nm samples: Σ v·Δλ over the grid exceeds the light's own
+    integral (3.8 times); the grid then holds all of it, not 377 %."""
+    done = run_cli("light", "led:450:1", "--total-power", "2", "--json")
+    assert done.returncode == 0, done.stderr
+    data = json.loads(done.stdout)
+    assert data["full_range"]["share_in_grid"] == 1.0
+    assert data["radiant_flux_w"] == pytest.approx(2.0, rel=1e-12)
