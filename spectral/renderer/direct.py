@@ -99,15 +99,13 @@ def visibility(scene: Scene, position, normal, eps: float) -> NDArray[np.bool_]:
     out = np.ones((len(lights), len(position)), dtype=bool)
     start = position + normal * (10 * eps)
     for i, light in enumerate(lights):
+        geometry = light.geometry(start)
+        d, t_max = geometry.direction, geometry.distance
         # Lights behind the surface contribute nothing anyway: skip their rays.
-        if light.kind == "directional":
-            rows = np.flatnonzero(normal @ light.direction > 0)
-            d = np.broadcast_to(light.direction, (rows.size, 3))
-            t_max = np.inf
+        if d.ndim == 1:  # directional: one direction and t_max = inf for every ray
+            rows = np.flatnonzero(normal @ d > 0)
+            d = np.broadcast_to(d, (rows.size, 3))
         else:
-            offset = light.position - start
-            t_max = np.linalg.norm(offset, axis=1)
-            d = offset / np.maximum(t_max, 1e-300)[:, None]
             rows = np.flatnonzero(np.einsum("ij,ij->i", normal, d) > 0)
             d, t_max = d[rows], t_max[rows]
         if rows.size:

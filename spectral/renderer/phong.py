@@ -119,19 +119,8 @@ def geometric_factors(
     diffuse = np.empty((len(lights), len(points)))
     specular = np.empty_like(diffuse)
     for i, light in enumerate(lights):
-        if light.kind == "directional":
-            to_light = light.direction
-            falloff = None
-        else:
-            offset = light.position - points.position
-            distance = np.sqrt(_dot(offset, offset))
-            to_light = offset / np.maximum(distance, 1e-300)[:, None]
-            a, b, c = light.attenuation
-            with np.errstate(divide="ignore", over="ignore"):
-                falloff = 1.0 / (a + b * distance + c * distance * distance)
-            # A point light at the sample itself (r = 0 with a = 0: infinite irradiance from
-            # an undefined direction) contributes nothing rather than inf · 0 = NaN.
-            falloff = np.where(np.isfinite(falloff), falloff, 0.0)
+        geometry = light.geometry(points.position)  # direction, distance, fall-off
+        to_light = geometry.direction
         cos_theta = _dot(n, to_light)
         lit = cos_theta > 0
         cos_theta = np.where(lit, cos_theta, 0.0)
@@ -144,8 +133,7 @@ def geometric_factors(
             s = lobe * cos_theta * (exponent + 2.0) / (2.0 * np.pi)
         else:
             d, s = cos_theta, lobe
-        if falloff is not None:
-            d, s = d * falloff, s * falloff
+        d, s = d * geometry.falloff, s * geometry.falloff  # 1.0 for a directional light
         if visibility is not None:
             d, s = d * visibility[i], s * visibility[i]
         diffuse[i], specular[i] = d, s

@@ -1,0 +1,158 @@
+"""The package layout of issue 8 §1: lights own their geometry (one function for shading
+and shadow rays), the old flat modules are gone, one function finds the shipped data."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import spectral as sp
+from spectral import SpectralError, SurfacePoints, geometric_factors, scene_from_dict
+from spectral.scene.lights import Light, LightGeometry
+
+REPO = Path(__file__).resolve().parent.parent
+COARSE = sp.WavelengthGrid(400, 700, 20)
+
+
+def two_light_scene(**settings):
+    return scene_from_dict(
+        {
+            "settings": {"grid": "400:700:20", **settings},
+            "lights": [
+                {"kind": "directional", "spectrum": "cie:D65", "direction": [0, 0, 1]},
+                {
+                    "kind": "point",
+                    "spectrum": "cie:A",
+                    "position": [0, 3, 4],
+                    "attenuation": [1, 0.5, 0.25],
+                },
+                {"kind": "ambient", "spectrum": "cie:D65", "intensity": 0.1},
+            ],
+            "materials": [{"name": "m", "diffuse": 0.5, "specular": 0.2, "exponent": 8}],
+        }
+    )
+
+
+# --- lights own their geometry ------------------------------------------------------------
+
+
+def test_point_light_geometry_is_direction_distance_and_attenuation():
+    scene = two_light_scene()
+    point = scene.lights[1]
+    at = np.array([[0.0, 0.0, 0.0], [0.0, 3.0, 0.0], [0.0, 3.0, 4.0]])
+    geometry = point.geometry(at)
+    np.testing.assert_allclose(geometry.distance, [5.0, 4.0, 0.0])
+    np.testing.assert_allclose(geometry.direction[:2], [[0, 0.6, 0.8], [0, 0, 1]])
+    # 1/(a + b r + c r²) with (1, 0.5, 0.25): r = 5 → 1/9.75, r = 4 → 1/7, r = 0 → 1
+    np.testing.assert_allclose(geometry.falloff, [1 / 9.75, 1 / 7, 1.0])
+    # the physical flavour's default 1/r²: infinite at the light itself counts as nothing
+    physical = replace(point, attenuation=(0.0, 0.0, 1.0)).geometry(at)
+    np.testing.assert_allclose(physical.falloff, [1 / 25, 1 / 16, 0.0])
+
+
+def test_directional_light_geometry_is_one_direction_at_infinity():
+    light = two_light_scene().lights[0]
+    geometry = light.geometry(np.zeros((4, 3)))
+    assert geometry.direction.shape == (3,)
+    np.testing.assert_array_equal(geometry.direction, [0, 0, 1])
+    assert geometry.distance == math.inf and geometry.falloff == 1.0
+
+
+def test_ambient_light_has_no_geometry():
+    ambient = two_light_scene().lights[2]
+    with pytest.raises(SpectralError, match="ambient light has no direction"):
+        ambient.geometry(np.zeros((1, 3)))
+
+
+def test_shading_and_shadow_rays_both_ask_the_light(monkeypatch):
+    """Moving a light by its geometry alone moves both its shading and its shadow rays."""
+    from spectral.renderer.direct import visibility
+
+    scene = scene_from_dict(
+        {
+            "settings": {"grid": "400:700:20", "shadows": True},
+            "lights": [
+                {"kind": "point", "spectrum": "cie:D65", "position": [0, 0, 10]},
+            ],
+            "materials": [{"name": "m", "diffuse": 0.5}],
+            "camera": {"position": [0, 0, 20], "look_at": [0, 0, 0], "resolution": [8, 6]},
+            "objects": [{"kind": "sphere", "center": [0, 0, 5], "radius": 1, "material": "m"}],
+        }
+    )
+    position = np.zeros((1, 3))
+    normal = np.array([[0.0, 0.0, 1.0]])
+    points = SurfacePoints(position, normal, np.zeros(1, dtype=np.intp))
+    assert not visibility(scene, position, normal, 1e-6)[0, 0]  # the sphere is in between
+    before = geometric_factors(points, scene).diffuse[0, 0]
+
+    real = Light.geometry
+
+    def halfway(self, at):  # the same direction, the light only 2 units away, half as bright
+        g = real(self, at)
+        return LightGeometry(g.direction, np.full(len(at), 2.0), g.falloff * 0.5)
+
+    monkeypatch.setattr(Light, "geometry", halfway)
+    assert visibility(scene, position, normal, 1e-6)[0, 0]  # nothing within 2 units
+    assert geometric_factors(points, scene).diffuse[0, 0] == pytest.approx(before * 0.5)
+
+
+def test_geometric_factors_of_a_point_light_by_hand():
+    scene = two_light_scene()
+    at = np.array([[0.0, 0.0, 0.0]])
+    points = SurfacePoints(at, np.array([[0.0, 0.0, 1.0]]), np.zeros(1, dtype=np.intp))
+    factors = geometric_factors(points, scene)
+    # directional along the normal: cos 1; point light at (0, 3, 4): cos 0.8 × 1/9.75
+    np.testing.assert_allclose(factors.diffuse[:, 0], [1.0, 0.8 / 9.75])
+
+
+# --- the layout ---------------------------------------------------------------------------
+
+OLD_MODULES = (
+    "spectrum",
+    "library",
+    "_colour",
+    "observer",
+    "camera",
+    "objects",
+    "shading",
+    "fileio",
+    "exr",
+    "vertices",
+    "image",
+    "preview",
+    "compare",
+    "photometry",
+    "plots",
+)
+
+
+@pytest.mark.parametrize("name", OLD_MODULES)
+def test_old_flat_modules_are_gone(name):
+    assert importlib.util.find_spec(f"spectral.{name}") is None
+    assert not (REPO / "spectral" / f"{name}.py").exists()
+
+
+def test_renderer_scene_and_cli_are_packages():
+    for name in ("renderer", "scene", "cli"):
+        assert not (REPO / "spectral" / f"{name}.py").exists()
+        assert (REPO / "spectral" / name / "__init__.py").is_file()
+
+
+def test_every_public_name_is_importable():
+    for name in sp.__all__:
+        assert getattr(sp, name) is not None, name
+    assert callable(sp.render)  # not shadowed by the renderer package
+
+
+def test_one_function_finds_the_shipped_data():
+    from spectral.optics import data_dir as optics_data
+    from spectral.spectra.library import data_dir, shipped_dir
+
+    assert data_dir() == REPO / "spectra"  # a checkout: the repository's folder
+    assert shipped_dir() == data_dir() == optics_data()
+    assert (data_dir() / "gold.csv").is_file() and (data_dir() / "metals").is_dir()
