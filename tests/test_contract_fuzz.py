@@ -13,6 +13,7 @@ The suite runs a small, derandomised number of examples per input kind;
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import signal
 import tempfile
@@ -285,14 +286,18 @@ SCENE_COMMANDS = [
 VALID_VERTICES = "0 0 0 0 0 1\n1 0 0 0 1 0\n0 1 1 1 0 0\n"
 
 
-def run_all(data: bytes, name: str, commands, valid: bool) -> None:
+def run_all(
+    data: bytes, name: str, commands, valid: bool, companions: dict[str, bytes] | None = None
+) -> None:
+    """Each command in a fresh folder holding ``data`` as ``name`` (and ``companions``, valid
+    files the command also reads)."""
+    companions = {"v.txt": VALID_VERTICES.encode(), **(companions or {})}
     for args, outputs in commands:
         holder, folder = with_input(data, name)
         with holder:
-            if "v.txt" in args and name != "v.txt":
-                (folder / "v.txt").write_text(VALID_VERTICES, encoding="utf-8")
-            extra = {"v.txt"} if "v.txt" in args and name != "v.txt" else set()
-            assert extra <= files_in(folder)
+            for other, content in companions.items():
+                if other != name and other in " ".join(args) + MESH_SCENE:
+                    (folder / other).write_bytes(content)
             check_contract(folder, args, outputs, valid)
 
 
@@ -327,3 +332,117 @@ def test_vertex_files_keep_the_contract(data):
 )
 def test_scene_files_keep_the_contract(data):
     run_all(data[0], "s.toml", SCENE_COMMANDS, data[1])
+
+
+# --- meshes, EXRs and masks --------------------------------------------------------------------
+
+MESH_SCENE = """
+[camera]
+position = [0, 1, 5]
+look_at = [0, 0, 0]
+resolution = [8, 6]
+
+[[lights]]
+kind = "directional"
+direction = [1, 1, 2]
+
+[[materials]]
+name = "m"
+diffuse = "colorchecker:red"
+
+[[objects]]
+kind = "mesh"
+file = "m.obj"
+material = "m"
+"""
+MESH_COMMANDS = [
+    (["shade", "m.obj", "--out", "o.ply"], ["o.ply"]),
+    (["render", "ms.toml", "--out", "o.exr"], ["o.exr"]),
+]
+
+
+@st.composite
+def obj_texts(draw) -> str:
+    """A tetrahedron (a closed mesh) with jittered corners, with or without vertex normals."""
+    seed = draw(st.integers(0, 2**32 - 1))
+    corners = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], dtype=float)
+    corners += np.random.default_rng(seed).uniform(-0.2, 0.2, corners.shape)
+    lines = ["# tetrahedron"] + [f"v {x:.6g} {y:.6g} {z:.6g}" for x, y, z in corners]
+    faces = [(1, 2, 3), (1, 4, 2), (1, 3, 4), (2, 4, 3)]
+    if draw(st.booleans()):
+        lines += [f"vn {x:.6g} {y:.6g} {z:.6g}" for x, y, z in corners / np.sqrt(3)]
+        lines += [f"f {a}//{a} {b}//{b} {c}//{c}" for a, b, c in faces]
+    else:
+        lines += [f"f {a} {b} {c}" for a, b, c in faces]
+    return "\n".join(lines) + "\n"
+
+
+@st.composite
+def binary_mutated(draw, base: bytes) -> bytes:
+    """``base`` with one to eight bytes changed, and maybe cut short."""
+    data = bytearray(base)
+    for _ in range(draw(st.integers(1, 8))):
+        data[draw(st.integers(0, len(data) - 1))] = draw(st.integers(0, 255))
+    if draw(st.booleans()):
+        data = data[: draw(st.integers(0, len(data) - 1))]
+    return bytes(data)
+
+
+@functools.cache
+def rendered_pair() -> dict[str, bytes]:
+    """Two small renders of one scene (both models) and a mask of their size, as bytes."""
+    from PIL import Image
+
+    with tempfile.TemporaryDirectory() as name:
+        folder = Path(name)
+        done = run_cli(
+            *("render", "two_lights", "--out", "a.exr", "--model", "both"),
+            *("--resolution", "16x12", "--quiet"),
+            cwd=folder,
+        )
+        assert done.returncode == 0, done.stderr
+        labels = np.zeros((12, 16), dtype=np.uint8)
+        labels[2:6, 2:8], labels[6:10, 8:14] = 1, 2
+        Image.fromarray(labels).save(folder / "k.png")
+        return {
+            "a.exr": (folder / "a.spectral-model.exr").read_bytes(),
+            "b.exr": (folder / "a.rgb-model.exr").read_bytes(),
+            "k.png": (folder / "k.png").read_bytes(),
+        }
+
+
+COMPARE_OUTPUTS = ["cmp", "cmp/difference.png", "cmp/side_by_side.png", "cmp/stats.json"]
+
+
+@FUZZ
+@given(
+    data=st.one_of(
+        obj_texts().map(lambda t: (t.encode(), True)),
+        mutated(obj_texts()).map(lambda b: (b, False)),
+    )
+)
+def test_mesh_files_keep_the_contract(data):
+    run_all(data[0], "m.obj", MESH_COMMANDS, data[1], {"ms.toml": MESH_SCENE.encode()})
+
+
+@FUZZ
+@given(data=st.data())
+def test_exr_files_keep_the_contract(data):
+    files = rendered_pair()
+    exr = data.draw(st.one_of(st.just(files["a.exr"]), binary_mutated(files["a.exr"])))
+    valid = exr == files["a.exr"]
+    commands = [
+        (["compare", "m.exr", "b.exr", "--json"], []),
+        (["compare", "m.exr", "b.exr", "--out", "cmp"], COMPARE_OUTPUTS),
+    ]
+    run_all(exr, "m.exr", commands, valid, files)
+
+
+@FUZZ
+@given(data=st.data())
+def test_mask_images_keep_the_contract(data):
+    files = rendered_pair()
+    mask = data.draw(st.one_of(st.just(files["k.png"]), binary_mutated(files["k.png"])))
+    valid = mask == files["k.png"]
+    commands = [(["compare", "a.exr", "b.exr", "--mask", "m.png", "--out", "cmp"], COMPARE_OUTPUTS)]
+    run_all(mask, "m.png", commands, valid, files)

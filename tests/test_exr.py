@@ -479,3 +479,32 @@ def test_exr_image_is_frozen(tmp_path):
     with pytest.raises(AttributeError):
         image.rgb = None
     assert isinstance(image, exr.ExrImage)
+
+
+# --- corrupt and hostile files -------------------------------------------------------------
+
+
+def _small_rgb_exr(path, attributes=None):
+    rgb = np.full((4, 6, 3), 0.5, dtype=np.float32)
+    exr.write_rgb_exr(path, rgb, colour_space("srgb-linear"), attributes or {})
+    return path
+
+
+def test_an_exr_declaring_a_huge_image_is_refused_before_reading_pixels(tmp_path):
+    path = _small_rgb_exr(tmp_path / "bomb.exr")
+    data = bytearray(path.read_bytes())
+    at = data.index(b"dataWindow\x00box2i\x00") + len(b"dataWindow\x00box2i\x00") + 4
+    data[at + 8 : at + 16] = np.array([199_999, 199_999], dtype="<i4").tobytes()  # xmax, ymax
+    path.write_bytes(bytes(data))
+    with pytest.raises(SpectralError, match=r"bomb\.exr: reading a 200000x200000 EXR .* memory"):
+        exr.read_exr(path)
+
+
+def test_an_exr_attribute_that_is_not_utf8_is_a_named_error(tmp_path):
+    path = _small_rgb_exr(tmp_path / "bad.exr", {"spectralScene": "scene-name"})
+    # A corrupt type name makes an attribute of unknown type, shown with its type name,
+    # which is not UTF-8 here.
+    data = path.read_bytes().replace(b"spectralScene\x00string", b"spectralScene\x00stri\x80g")
+    path.write_bytes(data)
+    with pytest.raises(SpectralError, match=r"bad\.exr: cannot read EXR"):
+        exr.read_exr(path)

@@ -487,9 +487,13 @@ def read_exr(path: str | Path) -> ExrImage:
     if not OpenEXR.isOpenExrFile(str(source)):
         raise SpectralError(f"{source}: not an OpenEXR file")
     try:
+        # The header first: a corrupt or hostile file may declare a huge image.
+        _check_declared_size(source, OpenEXR.File(str(source), header_only=True).header())
         exr = OpenEXR.File(str(source), separate_channels=True)
         header = exr.header()
         channels = {name: channel.pixels for name, channel in exr.channels().items()}
+        # Attribute values are decoded here too: a corrupt string raises UnicodeDecodeError.
+        attributes = {k: _python_value(k, v) for k, v in header.items() if k != "channels"}
     except (RuntimeError, TypeError, ValueError) as exc:
         raise SpectralError(f"{source}: cannot read EXR ({exc})") from exc
 
@@ -518,7 +522,6 @@ def read_exr(path: str | Path) -> ExrImage:
             f"{source}: channels {', '.join(sorted(channels)) or '(none)'}; expected R, G, B "
             "or spectral channels named like S0.550,000000nm"
         )
-    attributes = {k: _python_value(k, v) for k, v in header.items() if k != "channels"}
     chroma = attributes.get("chromaticities")
     chromaticities = tuple(float(v) for v in chroma) if chroma is not None else None
     object_id = None
@@ -529,6 +532,25 @@ def read_exr(path: str | Path) -> ExrImage:
     except (TypeError, ValueError):
         object_names = ()
     return ExrImage(rgb, spectra, wavelengths, attributes, chromaticities, object_id, object_names)
+
+
+def _check_declared_size(source: Path, header: dict[str, Any]) -> None:
+    """Refuse, before any pixel is read, an EXR whose declared size cannot fit in memory
+    (its pixels as float32 plus the float32 copies :func:`read_exr` makes)."""
+    from ..memory import require_memory
+
+    try:
+        (x0, y0), (x1, y1) = (tuple(int(v) for v in corner) for corner in header["dataWindow"])
+        count = len(header["channels"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise SpectralError(f"{source}: cannot read EXR (no usable dataWindow: {exc})") from None
+    width, height = x1 - x0 + 1, y1 - y0 + 1
+    if width < 1 or height < 1:
+        raise SpectralError(f"{source}: EXR data window {width}x{height}; expected pixels")
+    need = 2 * width * height * max(count, 1) * 4
+    require_memory(
+        need, f"{source}: reading a {width}x{height} EXR of {count} channels", "is it corrupt?"
+    )
 
 
 def _float32(pixels: NDArray) -> NDArray[np.float32]:
