@@ -89,3 +89,63 @@ def test_share_is_at_most_one_on_a_coarse_grid():
     data = json.loads(done.stdout)
     assert data["full_range"]["share_in_grid"] == 1.0
     assert data["radiant_flux_w"] == pytest.approx(2.0, rel=1e-12)
+
+
+# --- 3: a signal during the final renames ---------------------------------------------------
+
+
+def test_termination_inside_the_renames_undoes_them(tmp_path, monkeypatch):
+    """A Terminated raised by the second rename (a SIGTERM handled meanwhile): the first
+    output gets its old contents back, the second never appears, no temporary is left."""
+    import os
+
+    from spectral.io import files
+    from spectral.io.files import OutputSet, Terminated
+
+    old = tmp_path / "a.txt"
+    old.write_text("old contents")
+    new = tmp_path / "b.txt"
+    real_replace = os.replace
+    calls = []
+
+    def replace(src, dst):
+        calls.append(dst)
+        if len(calls) == 2:
+            raise Terminated(15)
+        real_replace(src, dst)
+
+    monkeypatch.setattr(files.os, "replace", replace)
+    with pytest.raises(Terminated), OutputSet() as outputs:
+        for target in (old, new):
+            outputs.file(target)
+            with outputs.writing(target) as tmp:
+                tmp.write_text("new contents")
+    assert old.read_text() == "old contents"
+    assert not new.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt"]
+
+
+def test_a_signal_in_a_critical_section_is_raised_when_it_ends():
+    import signal
+
+    from spectral.io.files import Terminated, _raise_terminated, _signals_held, signals_raise
+
+    reached = []
+    with pytest.raises(Terminated) as stopped, signals_raise():  # as the command line runs
+        with _signals_held():
+            _raise_terminated(signal.SIGTERM, None)  # the handler, while a section is open
+            reached.append("after the handler")
+    assert reached == ["after the handler"] and stopped.value.signum == signal.SIGTERM
+    # Real signals to the process: SIGTERM under signals_raise, SIGINT's own handler.
+    with pytest.raises(Terminated), signals_raise():
+        with _signals_held():
+            signal.raise_signal(signal.SIGTERM)
+            reached.append("after SIGTERM")
+    with pytest.raises(KeyboardInterrupt):
+        with _signals_held():
+            signal.raise_signal(signal.SIGINT)
+            reached.append("after SIGINT")
+    assert reached[1:] == ["after SIGTERM", "after SIGINT"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    with pytest.raises(Terminated), signals_raise():
+        _raise_terminated(signal.SIGTERM, None)  # no section open: raised at once

@@ -11,7 +11,8 @@ back meanwhile. What is guaranteed:
 - a failure (error, exception, SIGINT, or SIGTERM/SIGHUP while :func:`signals_raise` is in
   force, as it is for the whole ``spectral`` command) before the renames leaves nothing
   new: every temporary file is removed, and folders the set created are removed again;
-- a rename failing part-way (the file system refusing the last step) undoes the renames
+- a rename failing part-way (the file system refusing the last step, or any exception)
+  undoes the renames
   already made: new files are removed, replaced files get their old contents back (kept
   as a hard link while renaming; where the file system has no hard links they cannot be
   restored and the message says so);
@@ -68,7 +69,20 @@ class Terminated(KeyboardInterrupt):
         return signal.Signals(self.signum).name
 
 
+# Critical sections (the final renames, making and removing temporaries) open in the main
+# thread, and the stop signals that came meanwhile (in arrival order). Python runs signal
+# handlers in the main thread whichever thread the signal was delivered to, so deferring
+# them there covers every thread (a mask per thread, pthread_sigmask, did not: a SIGTERM
+# delivered to OpenEXR's or numba's threads still raised inside the renames).
+_held_depth = 0
+_pending: list[int] = []
+
+
 def _raise_terminated(signum, frame) -> None:
+    if _held_depth > 0:  # in a critical section: raised when it ends
+        if signum not in _pending:
+            _pending.append(signum)
+        return
     raise Terminated(signum)
 
 
@@ -94,18 +108,44 @@ def signals_raise() -> Iterator[None]:
 
 @contextlib.contextmanager
 def _signals_held() -> Iterator[None]:
-    """Hold back SIGINT, SIGTERM and SIGHUP (they arrive when the block ends), so that the
-    renames of a set and the removal of temporaries are not cut short."""
-    if not hasattr(signal, "pthread_sigmask") or (
-        threading.current_thread() is not threading.main_thread()
-    ):
-        yield
+    """Hold back SIGINT, SIGTERM and SIGHUP (they take effect when the block ends), so that
+    the renames of a set and the removal of temporaries are not cut short. Their handlers
+    become :func:`_raise_terminated` for the block, which records a signal as pending; on
+    leaving, the previous handlers come back and each pending signal is acted on as they
+    would have (KeyboardInterrupt, :class:`Terminated`, or the default action)."""
+    global _held_depth
+    if threading.current_thread() is not threading.main_thread():
+        yield  # handlers run in the main thread only: nothing arrives here
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    saved = {}
+    if _held_depth == 0:
+        for signum in _STOP_SIGNALS:
+            handler = signal.getsignal(signum)
+            if handler not in (signal.SIG_IGN, None, _raise_terminated):
+                saved[signum] = signal.signal(signum, _raise_terminated)
+    _held_depth += 1
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        _held_depth -= 1
+        if _held_depth == 0:
+            for signum, handler in saved.items():
+                signal.signal(signum, handler)
+            pending = list(_pending)
+            _pending.clear()
+            for signum in pending:
+                _deliver(signum)
+
+
+def _deliver(signum: int) -> None:
+    """Act on a held-back signal as its handler (now restored) would have."""
+    handler = signal.getsignal(signum)
+    if handler is _raise_terminated:
+        raise Terminated(signum)
+    if callable(handler):
+        handler(signum, None)  # Python's SIGINT handler raises KeyboardInterrupt
+    elif handler == signal.SIG_DFL:
+        signal.raise_signal(signum)  # the default action: the process ends
 
 
 def _folder_of(path: Path) -> Path:
@@ -336,9 +376,13 @@ class OutputSet:
                         raise
                     done.append((output, old_mode is not None, backup))
                     output.temporary = None
-            except OSError as exc:
+            except BaseException as exc:
+                # Undo what was renamed and remove every temporary whatever stopped the
+                # renames (an exception other than OSError re-raises after that).
                 lost = self._undo(done)
                 self.discard()
+                if not isinstance(exc, OSError):
+                    raise
                 note = f"; {', '.join(map(str, lost))} could not be restored" if lost else ""
                 raise SpectralError(
                     f"{output.target}: cannot write ({exc.strerror or exc}); no output was "
