@@ -155,4 +155,4 @@ def test_one_function_finds_the_shipped_data():
 
     assert data_dir() == REPO / "spectra"  # a checkout: the repository's folder
     assert shipped_dir() == data_dir() == optics_data()
-    assert (data_dir() / "gold.csv").is_file() and (data_dir() / "metals").is_dir()
+    assert (data_dir() / "metals").is_dir() and (data_dir() / "glasses").is_dir()
