@@ -149,3 +149,119 @@ def test_a_signal_in_a_critical_section_is_raised_when_it_ends():
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     with pytest.raises(Terminated), signals_raise():
         _raise_terminated(signal.SIGTERM, None)  # no section open: raised at once
+
+
+# --- 1: no command replaces a file it reads -------------------------------------------------
+
+REFLECTANCE = "wavelength_nm,value\n400,0.5\n700,0.5\n"
+SCENE = """
+[settings]
+grid = {{start = 400, stop = 700, step = 20}}
+[camera]
+position = [0, 0, 5]
+look_at = [0, 0, 0]
+fov = 40
+resolution = [8, 6]
+[[lights]]
+kind = "directional"
+spectrum = "cie:D65"
+direction = [0, 0, 1]
+[[materials]]
+name = "grey"
+diffuse = "refl.csv"
+[[objects]]
+kind = "{kind}"
+{geometry}
+material = "grey"
+"""
+TRIANGLE_PLY = """ply
+format ascii 1.0
+element vertex 3
+property float x
+property float y
+property float z
+element face 1
+property list uchar int vertex_indices
+end_header
+0 0 0
+1 0 0
+0 1 0
+3 0 1 2
+"""
+
+
+def _unchanged(folder, files):
+    """Every file in ``folder`` is one of ``files`` (name → text) with that text."""
+    assert {p.name: p.read_text() for p in folder.iterdir()} == files
+
+
+def test_shade_refuses_to_replace_its_material_csv(tmp_path):
+    (tmp_path / "v.txt").write_text("0 0 0 0 0 1\n")
+    (tmp_path / "refl.csv").write_text(REFLECTANCE)
+    done = run_cli("shade", "v.txt", "--material", "refl.csv", "--out", "refl.csv", cwd=tmp_path)
+    assert done.returncode == 2
+    assert "refl.csv: --out would replace the spectrum CSV the command reads" in done.stderr
+    assert "not a reflectance spectrum" not in done.stderr
+    _unchanged(tmp_path, {"v.txt": "0 0 0 0 0 1\n", "refl.csv": REFLECTANCE})
+
+
+@pytest.mark.parametrize(
+    ("kind", "geometry", "out"),
+    [
+        ("sphere", "center = [0, 0, 0]\nradius = 1", "refl.csv"),  # a material's CSV
+        ("mesh", 'file = "m.ply"', "m.ply"),  # a mesh the scene names
+    ],
+)
+def test_shade_refuses_to_replace_a_file_its_scene_reads(tmp_path, kind, geometry, out):
+    files = {
+        "v.txt": "0 0 0 0 0 1\n",
+        "refl.csv": REFLECTANCE,
+        "m.ply": TRIANGLE_PLY,
+        "s.toml": SCENE.format(kind=kind, geometry=geometry),
+    }
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    done = run_cli("shade", "v.txt", "--scene", "s.toml", "--out", out, cwd=tmp_path)
+    assert done.returncode == 2
+    assert f"{out}: --out would replace the " in done.stderr and "the command reads" in done.stderr
+    _unchanged(tmp_path, files)
+    # The same scene with another output is fine.
+    done = run_cli("shade", "v.txt", "--scene", "s.toml", "--out", "o.txt", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+
+
+def test_render_refuses_to_replace_a_file_its_scene_reads(tmp_path):
+    """The scene's CSV is a link to the file --png names: the same file, resolved."""
+    (tmp_path / "data.png").write_text(REFLECTANCE)
+    (tmp_path / "refl.csv").symlink_to("data.png")
+    scene = SCENE.format(kind="sphere", geometry="center = [0, 0, 0]\nradius = 1")
+    (tmp_path / "s.toml").write_text(scene)
+    done = run_cli("render", "s.toml", "--out", "x.exr", "--png", "data.png", cwd=tmp_path)
+    assert done.returncode == 2
+    assert "data.png: --png would replace the spectrum CSV the command reads" in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["data.png", "refl.csv", "s.toml"]
+    assert (tmp_path / "data.png").read_text() == REFLECTANCE
+
+
+def test_reading_outside_an_output_set_is_unaffected(tmp_path):
+    from spectral.io.files import SPECTRUM_MAX_BYTES, OutputSet, read_text
+
+    path = tmp_path / "refl.csv"
+    path.write_text(REFLECTANCE)
+    assert read_text(path, "spectrum CSV", SPECTRUM_MAX_BYTES) == REFLECTANCE
+    outputs = OutputSet()
+    outputs.file(path, "--out")  # declared but not active: reads are not checked
+    assert read_text(path, "spectrum CSV", SPECTRUM_MAX_BYTES) == REFLECTANCE
+    with outputs, pytest.raises(Exception, match="--out would replace the spectrum CSV"):
+        read_text(path, "spectrum CSV", SPECTRUM_MAX_BYTES)
+    assert path.read_text() == REFLECTANCE
+
+
+def test_shade_prints_the_built_in_scene_line_after_the_inputs_and_not_when_quiet(tmp_path):
+    (tmp_path / "v.txt").write_text("0 0 0 0 0 1\n")
+    bad = run_cli("shade", "missing.txt", "--out", "o.txt", cwd=tmp_path)
+    assert bad.returncode == 2 and "built-in scene" not in bad.stdout
+    quiet = run_cli("shade", "v.txt", "--out", "o.txt", "--quiet", cwd=tmp_path)
+    assert quiet.returncode == 0 and "built-in scene" not in quiet.stdout
+    loud = run_cli("shade", "v.txt", "--out", "o.txt", cwd=tmp_path)
+    assert loud.stdout.startswith("built-in scene (no --scene):")

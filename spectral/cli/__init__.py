@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from ..errors import SpectralError
-from ..io.files import OutputSet, Terminated, json_text, signals_raise
+from ..io.files import OutputSet, ReplacesInput, Terminated, json_text, signals_raise
 from ..progress import default as progress_default
 
 EXIT_BAD_INPUT = 2
@@ -550,13 +550,12 @@ def _print_light_quality(quality) -> None:
 
 
 def _scene_for(args):
-    from ..scene.loader import default_scene, default_scene_text, load_scene
+    from ..scene.loader import default_scene, load_scene
     from ..spectra.spectrum import DEFAULT_GRID
 
     grid = _grid(args.grid) if args.grid else None
     if args.scene:
         return load_scene(args.scene, grid=grid)
-    print(f"built-in scene (no --scene): {default_scene_text(grid or DEFAULT_GRID)}")
     return default_scene(grid or DEFAULT_GRID)
 
 
@@ -588,12 +587,14 @@ def cmd_shade(args) -> int:
     outputs = OutputSet([(args.vertices, "vertex file"), (args.scene, "--scene")])
     outputs.file(check_vertex_output(args.out), "--out")
     eight_bit = args.format == "8bit" or (args.format is None and args.out.suffix.lower() == ".ply")
-    scene = _material_scene(_scene_for(args), args.material)
-    projection = scene.projection(args.space or ("srgb" if eight_bit else None))
 
     progress = False if args.quiet else None
     names = ["reading", "shading", *(["ΔE 2000"] if args.compare else []), "writing"]
-    with Stages(names, progress, "shade") as stages:
+    # Within the set, every file read (scene, spectrum CSVs, meshes) is one of its inputs,
+    # refused if it is the output.
+    with outputs, Stages(names, progress, "shade") as stages:
+        scene = _material_scene(_scene_for(args), args.material)
+        projection = scene.projection(args.space or ("srgb" if eight_bit else None))
         vertices = read_vertex_data(args.vertices)
         positions, normals = vertices.positions, vertices.normals
         require_memory(
@@ -618,11 +619,14 @@ def cmd_shade(args) -> int:
             stats = DeltaEStats.of(de)
         stages.next()
         colours = projection.space.encode(linear)
-        with outputs:
-            # A PLY output keeps a mesh input's faces and normals: it opens as a coloured mesh.
-            write_vertices(
-                args.out, positions, colours, extra, eight_bit, normals, vertices.faces, progress
-            )
+        # A PLY output keeps a mesh input's faces and normals: it opens as a coloured mesh.
+        write_vertices(
+            args.out, positions, colours, extra, eight_bit, normals, vertices.faces, progress
+        )
+    if not args.scene and not args.quiet:
+        from ..scene.loader import default_scene_text
+
+        print(f"built-in scene (no --scene): {default_scene_text(scene.grid)}")
     if stats is not None:
         print(f"ΔE 2000 spectral vs RGB over {stats.count} vertices: {stats.line()}")
     count = f"{len(normals)} {'vertex' if len(normals) == 1 else 'vertices'}"
@@ -642,6 +646,8 @@ def _material_scene(scene, name: str | None):
 
     try:
         resolve(name, scene.grid, role="reflectance")
+    except ReplacesInput:
+        raise
     except SpectralError as exc:
         from ..errors import suggest
 
@@ -784,26 +790,28 @@ def cmd_render(args) -> int:
         raise SpectralError("--objects/--exclude choose the ΔE statistics of --model both")
     outputs = OutputSet([(args.scene, "scene")])
     declare_render_outputs(outputs, args.out, models, args.spectral_exr, args.png)
-    scene = load_scene(args.scene, grid=_grid(args.grid) if args.grid else None)
-    if scene.camera is None:
-        raise SpectralError(f"{args.scene}: a render needs a [camera] table")
-    if args.objects or args.exclude:  # unknown names fail now, not after the render
-        from ..analysis.compare import select_objects
-
-        select_objects([obj.label for obj in scene.objects], args.objects, args.exclude)
-    if display.adapt_to not in ("none", "scene"):  # a bad name fails before the render
-        light_white(display.adapt_to, scene.grid, scene.settings.observer)
-    camera = scene.camera.with_resolution(*args.resolution) if args.resolution else scene.camera
-    space = args.space or scene.settings.space
-    if colour_space(space).encoded:
-        # EXRs hold linear values: an encoded space's EXR gets its linear form (the scene's
-        # space = "srgb" too, which is right for shade's 8-bit outputs).
-        print(f"note: EXRs are linear; writing {space} as srgb-linear", file=sys.stderr)
-        space = "srgb-linear"
-    path = "reference" if args.reference else "fast"
-    progress = False if args.quiet else None
-    _check_render_memory(args, camera, scene.grid.count, models)
+    # Within the set, every file read (scene, spectrum CSVs, meshes) is one of its inputs,
+    # refused if it is an output.
     with outputs:
+        scene = load_scene(args.scene, grid=_grid(args.grid) if args.grid else None)
+        if scene.camera is None:
+            raise SpectralError(f"{args.scene}: a render needs a [camera] table")
+        if args.objects or args.exclude:  # unknown names fail now, not after the render
+            from ..analysis.compare import select_objects
+
+            select_objects([obj.label for obj in scene.objects], args.objects, args.exclude)
+        if display.adapt_to not in ("none", "scene"):  # a bad name fails before the render
+            light_white(display.adapt_to, scene.grid, scene.settings.observer)
+        camera = scene.camera.with_resolution(*args.resolution) if args.resolution else scene.camera
+        space = args.space or scene.settings.space
+        if colour_space(space).encoded:
+            # EXRs hold linear values: an encoded space's EXR gets its linear form (the scene's
+            # space = "srgb" too, which is right for shade's 8-bit outputs).
+            print(f"note: EXRs are linear; writing {space} as srgb-linear", file=sys.stderr)
+            space = "srgb-linear"
+        path = "reference" if args.reference else "fast"
+        progress = False if args.quiet else None
+        _check_render_memory(args, camera, scene.grid.count, models)
         result = render(
             scene,
             models,

@@ -22,7 +22,8 @@ back meanwhile. What is guaranteed:
 Without an active set, :func:`atomic_output` writes one file the same way.
 
 Reading: every input is opened by :func:`open_input` (regular files only, a size bound
-per kind of input) and text is decoded by :func:`decode_text` (UTF-8, a BOM accepted, a
+per kind of input; an input of the active set, refused if it is one of its outputs) and
+text is decoded by :func:`decode_text` (UTF-8, a BOM accepted, a
 located error for other bytes).
 """
 
@@ -55,6 +56,10 @@ _RAISING_SIGNALS = tuple(s for s in _STOP_SIGNALS if s != getattr(signal, "SIGIN
 _active: contextvars.ContextVar[tuple[OutputSet, ...]] = contextvars.ContextVar(
     "spectral_output_sets", default=()
 )
+
+
+class ReplacesInput(SpectralError):
+    """An output of a command names a file the command reads."""
 
 
 class Terminated(KeyboardInterrupt):
@@ -205,7 +210,7 @@ class OutputSet:
         source = Path(path)
         for output in self._outputs.values():
             if _same_file(output.target, source):
-                raise SpectralError(
+                raise ReplacesInput(
                     f"{output.target}: {output.what} would replace the {what} the command "
                     f"reads ({source}); expected another file"
                 )
@@ -265,7 +270,7 @@ class OutputSet:
                 )
         for source, source_what in self._inputs:
             if _same_file(target, source):
-                raise SpectralError(
+                raise ReplacesInput(
                     f"{target}: {what} would replace the {source_what} the command reads "
                     f"({source}); expected another file"
                 )
@@ -533,6 +538,7 @@ def json_text(data: object, what: str) -> str:
 
 __all__ = [
     "OutputSet",
+    "ReplacesInput",
     "Terminated",
     "active_outputs",
     "atomic_output",
@@ -581,8 +587,14 @@ def open_input(path: str | Path, what: str, max_bytes: int) -> Iterator[BinaryIO
     forever, /dev/zero never ends); so is a file larger than ``max_bytes`` (bytes). The
     check is on the opened file itself (opened non-blocking), so nothing can swap it in
     between. ``what`` names the kind of input in messages ("scene file", ...).
+
+    Within an active :class:`OutputSet` the file becomes one of its inputs: a SpectralError
+    if it is one of the set's outputs (a command must not replace a file it reads).
     """
     path = Path(path)
+    current = active_outputs()
+    if current is not None:
+        current.input(path, what)
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except FileNotFoundError:
