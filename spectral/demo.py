@@ -130,11 +130,6 @@ def scene_under(
     return scene_from_dict(data, str(scene), path.parent, grid=grid)
 
 
-DEMO_EXCLUDE = ("floor",)
-"""Left out of the demo's headline by default: the grey floor fills most of the image and
-is nearly the same in both models, so with it the mean says little about the patches."""
-
-
 def image_demo(
     out_dir: Path,
     resolution: tuple[int, int] | None = None,
@@ -147,8 +142,8 @@ def image_demo(
     """Render the ColorChecker scene under each illuminant with both models; write the EXRs,
     a spectral EXR, a comparison PNG (spectral | RGB | ΔE 2000) per illuminant and
     ``stats.json`` (every object's row); print and return the ΔE statistics per
-    illuminant over the object pixels of ``objects`` (default all) less ``exclude``
-    (default: the floor, when neither is given), with the worst objects' rows. The PNGs
+    illuminant over the object pixels of ``objects`` (default all but the infinite planes:
+    the floor, as for every ΔE headline) less ``exclude``, with the worst objects' rows. The PNGs
     share one colour bar range (``display.vmax``, default 10); ``display`` sets their
     exposure, tone curve and adaptation."""
     from .analysis.compare import object_statistics, object_table, select_objects
@@ -158,8 +153,6 @@ def image_demo(
 
     if not illuminants:
         raise SpectralError("image demo: no illuminants given; expected at least one name")
-    if objects is None and exclude is None:
-        exclude = DEMO_EXCLUDE
     labels = [obj.label for obj in scene_under("colorchecker", illuminants[0]).objects]
     select_objects(labels, objects, exclude)  # unknown names fail before any work
     output_folder(out_dir)

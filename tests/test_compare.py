@@ -43,7 +43,9 @@ def test_statistics_match_colour_science_delta_e(renders):
         for m in ("spectral", "rgb")
     ]
     de = np.asarray(colour.delta_E(lab[0], lab[1], method="CIE 2000"))
-    de = de[result.object_id >= 0]  # the background never counts
+    # The background never counts; infinite planes (the floor) are left out by default.
+    planes = [i for i, o in enumerate(result.scene.objects) if o.label.startswith("plane ")]
+    de = de[(result.object_id >= 0) & ~np.isin(result.object_id, planes)]
     stats = report["stats"]
     assert stats["mean"] == pytest.approx(de.mean(), rel=1e-5)
     assert stats["median"] == pytest.approx(np.median(de), rel=1e-5)
@@ -119,7 +121,9 @@ def test_rmse_metric(renders):
         folder / "shot.spectral-model.exr", folder / "shot.rgb-model.exr", metric="rmse"
     )
     diff = result.images["spectral"].astype(np.float64) - result.images["rgb"]
-    rmse = np.sqrt(np.mean(diff**2, axis=-1))[result.object_id >= 0]  # not the background
+    planes = [i for i, o in enumerate(result.scene.objects) if o.label.startswith("plane ")]
+    headline = (result.object_id >= 0) & ~np.isin(result.object_id, planes)  # not the floor
+    rmse = np.sqrt(np.mean(diff**2, axis=-1))[headline]  # nor the background
     assert report["stats"]["mean"] == pytest.approx(rmse.mean(), rel=1e-5)
 
 

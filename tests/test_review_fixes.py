@@ -265,3 +265,65 @@ def test_shade_prints_the_built_in_scene_line_after_the_inputs_and_not_when_quie
     assert quiet.returncode == 0 and "built-in scene" not in quiet.stdout
     loud = run_cli("shade", "v.txt", "--out", "o.txt", cwd=tmp_path)
     assert loud.stdout.startswith("built-in scene (no --scene):")
+
+
+# --- 4: one default for the ΔE headline: infinite planes are background ---------------------
+
+
+def test_select_objects_leaves_planes_out_by_default():
+    from spectral.analysis.compare import select_objects
+
+    labels = ["sphere 1 (white)", "plane 2 (floor)", "rectangle 3 (card)", "wall"]
+    assert select_objects(labels) == (0, 2, 3)  # a rectangle is finite; a named object counts
+    assert select_objects(labels, ["all"]) == (0, 1, 2, 3)
+    assert select_objects(labels, ["floor", "white"]) == (0, 1)
+    assert select_objects(labels, exclude=["card"]) == (0, 3)
+    assert select_objects(["plane 1 (floor)"]) == (0,)  # only planes: they are what there is
+
+
+def test_render_and_compare_leave_the_floor_out_of_the_headline(tmp_path):
+    from spectral.colorimetry.difference import delta_e
+    from spectral.io.exr import read_exr
+
+    out = tmp_path / "t.exr"
+    done = run_cli("render", "two_lights", "--model", "both", "--resolution", "64x40", "--out", out)
+    assert done.returncode == 0, done.stderr
+    a, b = tmp_path / "t.spectral-model.exr", tmp_path / "t.rgb-model.exr"
+    ra, rb = read_exr(a), read_exr(b)
+    de = delta_e(ra.rgb, rb.rgb, "srgb-linear")
+    floor = ra.object_names.index("plane 5 (floor)")
+    spheres = (ra.object_id >= 0) & (ra.object_id != floor)
+    objects = ra.object_id >= 0
+    headline = next(x for x in done.stdout.splitlines() if x.startswith("ΔE 2000 spectral vs RGB"))
+    assert "4 of 5 objects (without plane 5 (floor))" in headline
+    assert f"{int(spheres.sum())} pixels" in headline
+    assert f"mean {de[spheres].mean():.3f}" in headline
+    assert any("plane 5 (floor)" in x and "(left out)" in x for x in done.stdout.splitlines())
+    # compare: the same rule from the EXRs' labels; --objects all takes every object
+    report = json.loads(run_cli("compare", a, b, "--json").stdout)
+    assert report["excluded"] == ["plane 5 (floor)"] and report["pixels"] == int(spheres.sum())
+    assert report["stats"]["mean"] == pytest.approx(de[spheres].mean(), rel=1e-9)
+    every = json.loads(run_cli("compare", a, b, "--json", "--objects", "all").stdout)
+    assert every["excluded"] == [] and every["pixels"] == int(objects.sum())
+    assert every["stats"]["mean"] == pytest.approx(de[objects].mean(), rel=1e-9)
+    # render's --objects all too
+    done = run_cli(
+        "render",
+        "two_lights",
+        "--model",
+        "both",
+        "--resolution",
+        "64x40",
+        "--out",
+        out,
+        "--objects",
+        "all",
+    )
+    assert f"over all 5 objects, {int(objects.sum())} pixels" in done.stdout
+
+
+def test_demo_help_says_the_default_rule():
+    done = run_cli("demo", "--help")
+    text = " ".join(done.stdout.split())
+    assert "default all objects" not in text
+    assert "default every object but infinite planes" in text

@@ -151,7 +151,8 @@ LABELS = ["plane 1 (floor)", "sphere 2 (dark skin)", "sphere 3 (cyan)", "lamp"]
 def test_select_objects_by_label_material_or_kind_and_number():
     from spectral.analysis.compare import select_objects
 
-    assert select_objects(LABELS) == (0, 1, 2, 3)
+    assert select_objects(LABELS) == (1, 2, 3)  # infinite planes are background by default
+    assert select_objects(LABELS, objects=["all"]) == (0, 1, 2, 3)
     assert select_objects(LABELS, exclude=["Floor"]) == (1, 2, 3)
     assert select_objects(LABELS, objects=["sphere 2", "CYAN", "lamp"]) == (1, 2, 3)
     assert select_objects(LABELS, objects=["sphere 3 (cyan)", "floor"], exclude=["cyan"]) == (0,)
@@ -168,8 +169,9 @@ def test_object_statistics_leave_out_the_background_and_excluded_objects():
 
     ids = np.array([[-1, 0, 0, 0], [1, 1, 2, -1]])
     de = np.array([[99.0, 0.1, 0.1, 0.1], [4.0, 6.0, 2.0, 99.0]])
-    every = object_statistics(de, ids, LABELS)
+    every = object_statistics(de, ids, LABELS, objects=["all"])
     assert every.pixels == 6 and every.stats.mean == pytest.approx(12.3 / 6)
+    assert object_statistics(de, ids, LABELS).stats.mean == pytest.approx(4.0)  # no plane
     without_floor = object_statistics(de, ids, LABELS, exclude=["floor"])
     assert without_floor.stats.mean == pytest.approx(4.0) and without_floor.stats.max == 6.0
     # The lamp is selected though not in view: it counts as an object, with no pixels.
@@ -264,8 +266,9 @@ def test_compare_defaults_to_object_pixels_and_takes_objects(two_lights, tmp_pat
     a, b = folder / "shot.spectral-model.exr", folder / "shot.rgb-model.exr"
     every = run_cli("compare", a, b, "--json")
     report = strict_json(every.stdout)
-    assert report["pixels"] == int((ids >= 0).sum()) < ids.size
-    assert report["stats"]["mean"] == pytest.approx(de[ids >= 0].mean(), rel=1e-6)
+    headline = (ids >= 0) & (ids != names.index("plane 5 (floor)"))  # planes: background
+    assert report["pixels"] == int(headline.sum()) < ids.size
+    assert report["stats"]["mean"] == pytest.approx(de[headline].mean(), rel=1e-6)
     assert [r["name"] for r in report["regions"]] == names
     picked = run_cli("compare", a, b, "--objects", "cyan", "--objects", "orange", "--out", tmp_path)
     assert picked.returncode == 0, picked.stderr

@@ -237,15 +237,34 @@ def object_aliases(label: str) -> tuple[str, ...]:
     return (label, found.group(2), found.group(1)) if found else (label,)
 
 
+BACKGROUND_KIND = "plane"
+"""Objects of this kind (infinite planes: a floor, a wall) act as the background: they fill
+much of an image, nearly alike in both models, and would dilute a ΔE headline. Left out of
+it by default (still listed as rows); ``--objects`` names them, ``--objects all`` takes
+every object."""
+
+ALL_OBJECTS = "all"
+"""The ``--objects`` name that takes every object, infinite planes included."""
+
+
+def is_background_object(label: str) -> bool:
+    """Whether the object labelled ``label`` is an infinite plane. Labels start with the
+    object's kind (``plane 1 (floor)``), in renders and in the EXRs' ``objectNames``; an
+    object given its own ``name`` in the scene is never taken for one."""
+    return re.fullmatch(rf"{BACKGROUND_KIND} \d+ \(.*\)", label) is not None
+
+
 def select_objects(
     names: Sequence[str],
     objects: Sequence[str] | None = None,
     exclude: Sequence[str] | None = None,
 ) -> tuple[int, ...]:
     """Indices into ``names`` (object labels) of the objects whose pixels count: those
-    ``objects`` names (default all), less those ``exclude`` names. A name matches an
-    object's label, material or kind and number (:func:`object_aliases`), ignoring case; an
-    unknown name is a SpectralError naming it, with close names suggested."""
+    ``objects`` names (``all``: every object; default every object but the infinite planes,
+    :func:`is_background_object`, or all when there are only planes), less those
+    ``exclude`` names. A name matches an object's label, material or kind and number
+    (:func:`object_aliases`), ignoring case; an unknown name is a SpectralError naming it,
+    with close names suggested."""
 
     def matching(name: str, option: str) -> set[int]:
         key = name.strip().lower()
@@ -260,8 +279,10 @@ def select_objects(
             )
         return hits
 
-    chosen = set(range(len(names)))
-    if objects:
+    chosen = {i for i, label in enumerate(names) if not is_background_object(label)}
+    if not chosen or (objects and any(n.strip().lower() == ALL_OBJECTS for n in objects)):
+        chosen = set(range(len(names)))
+    elif objects:
         chosen = set().union(*(matching(n, "--objects") for n in objects))
     for name in exclude or ():
         chosen -= matching(name, "--exclude")
@@ -441,7 +462,8 @@ def compare_renders(
     The report holds the overall statistics and per-region rows. With a mask: over the
     mask's pixels, a row per mask value. Else, when both renders carry the same object
     ids: over the object pixels (the background never counts) of the ``objects`` (default
-    all) less the ``exclude`` ones, a row per object (``included`` says whether it counts).
+    all but infinite planes, :func:`select_objects`) less the ``exclude`` ones, a row per
+    object (``included`` says whether it counts).
     Else over all pixels. ``statistics_over`` says which. ``out_dir`` gets
     ``difference.png`` (map with a colour bar), ``side_by_side.png`` (A | B | map) and
     ``stats.json``.

@@ -55,7 +55,9 @@ def _object_options(parser: argparse.ArgumentParser) -> None:
         action="extend",
         metavar="NAME,...",
         help="ΔE statistics over these objects only (a label such as 'sphere 2 (dark skin)', "
-        "its material 'dark skin', or 'sphere 2'); default all objects, never the background",
+        "its material 'dark skin', or 'sphere 2'; 'all' for every object); default every "
+        "object but infinite planes (kind plane, e.g. a floor: they count as background, "
+        "listed as rows marked '(left out)'); never the background",
     )
     parser.add_argument(
         "--exclude",
