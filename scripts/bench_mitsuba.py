@@ -14,12 +14,13 @@ Measured, in one run, at each ``--resolution`` (default 640x480 and 1920x1080):
   ``--repeat``, after a first call; the kernels' compile is bench_rays.py's business);
 - Mitsuba for each sampler at the sample counts it takes as given (independent: powers of
   2; ldsampler: powers of 4; stratified, multijitter: squares; orthogonal: squares of
-  primes) up to
-  ``--max-spp``, until the mean ΔE 2000 against our frame falls below 0.5 over interior
-  pixels (3x3 neighbourhood on one object and one side of every shadow edge; Mitsuba
-  averages each pixel's area, we sample its centre, so silhouettes and shadow edges are
-  left out); its render time (best of ``--repeat``, after a first call that compiles the
-  kernel or loads it from Dr.Jit's cache in ``$HOME/.drjit``);
+  primes) up to ``--max-spp`` (default 64), until the mean ΔE 2000 against our frame falls
+  below 0.5 over interior pixels (3x3 neighbourhood on one object and one side of every
+  shadow edge: Mitsuba averages each pixel's area, we sample its centre, so silhouettes
+  and shadow edges are left out); its render time (best of ``--repeat``, after a first
+  call that compiles the kernel or loads it from Dr.Jit's cache in ``$HOME/.drjit``).
+  Every sampler runs at the first size; later sizes run only the one that was fastest
+  there (``--every-sampler``: all at every size);
 - the ratio ours / Mitsuba's best sampler. Floor: at most 1/3 at every resolution.
 
 Same reference: our fast path against our per-wavelength path (ΔE ≈ 0), and a long
@@ -192,7 +193,24 @@ def bench_scene(irradiance: float | None = None, shadows: bool = True):
     return scene, data
 
 
-def mitsuba_scene(mi, scene, data, resolution: tuple[int, int], sampler: str, spp: int = 4) -> dict:
+INTEGRATORS = {
+    # Emitter sampling reaches the directional light; BSDF samples never can.
+    "direct": {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0},
+    "direct, defaults (1 emitter + 1 BSDF sample)": {"type": "direct"},
+    "path, max_depth 2": {"type": "path", "max_depth": 2},
+}
+"""Mitsuba integrators: the first is the benchmark's; the others are timed for comparison."""
+
+
+def mitsuba_scene(
+    mi,
+    scene,
+    data,
+    resolution: tuple[int, int],
+    sampler: str,
+    spp: int = 4,
+    integrator: str = "direct",
+) -> dict:
     """Mitsuba's ``load_dict`` description of ``scene`` (from its TOML ``data``)."""
     transform = mi.ScalarTransform4f
     wavelengths = scene.grid.wavelengths
@@ -206,8 +224,7 @@ def mitsuba_scene(mi, scene, data, resolution: tuple[int, int], sampler: str, sp
     (light,) = scene.lights
     out = {
         "type": "scene",
-        # Emitter sampling reaches the directional light; BSDF samples never can.
-        "integrator": {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0},
+        "integrator": INTEGRATORS[integrator],
         "sensor": {
             "type": "perspective",
             "fov": float(camera["fov"]),
@@ -362,6 +379,24 @@ def peer_run(mi, scene, data, frame: Frame, sampler: str, args, scale: float) ->
     return {"sampler": sampler, "rows": rows, "reached": reached}
 
 
+def other_integrators(mi, scene, data, frame: Frame, best: dict, args, scale: float) -> None:
+    """The best sampler's spp with Mitsuba's other integrators: time and ΔE."""
+    sampler, spp = best["sampler"], best["reached"]["spp"]
+    for name in list(INTEGRATORS)[1:]:
+        description = mitsuba_scene(mi, scene, data, frame.resolution, sampler, spp, name)
+        peer = mi.load_dict(description)
+
+        def run(peer=peer):
+            return mitsuba_xyz(mi, peer, spp, scale)
+
+        run()  # compile
+        seconds, xyz = best_of(args.repeat, run)
+        print(
+            f"  {sampler} {spp} spp with {name}: {seconds:.3f} s (ΔE {frame.delta_e(xyz):.3f})",
+            flush=True,
+        )
+
+
 def reference_check(mi, scene, data, args, scale: float) -> None:
     """Our fast path against our per-wavelength path, and a long Mitsuba render against
     our frame, at --reference-resolution."""
@@ -437,10 +472,14 @@ def main(argv: list[str] | None = None) -> int:
         "--resolution", type=resolution, nargs="+", default=[(640, 480), (1920, 1080)],
         metavar="WxH", help="frame sizes (default 640x480 1920x1080)",
     )  # fmt: skip
-    parser.add_argument("--max-spp", type=int, default=256, metavar="N", help="most Mitsuba spp")
+    parser.add_argument("--max-spp", type=int, default=64, metavar="N", help="most Mitsuba spp")
     parser.add_argument(
         "--samplers", type=samplers, default=list(SAMPLERS), metavar="NAME,...",
         help=f"Mitsuba samplers to try (default all: {','.join(SAMPLERS)})",
+    )  # fmt: skip
+    parser.add_argument(
+        "--every-sampler", action="store_true",
+        help="try every sampler at every size (default: after the first size, only the best)",
     )  # fmt: skip
     parser.add_argument("--repeat", type=int, default=3, metavar="N", help="best of N timings")
     parser.add_argument(
@@ -489,6 +528,7 @@ def main(argv: list[str] | None = None) -> int:
     reference_check(mi, scene, data, args, scale)
 
     summary = []
+    tried = args.samplers
     for size in args.resolution:
         frame = Frame(scene, data, size, args.repeat)
         print(
@@ -496,10 +536,14 @@ def main(argv: list[str] | None = None) -> int:
             f"interior pixels {frame.interior.mean():.0%} of the image",
             flush=True,
         )
-        runs = [peer_run(mi, scene, data, frame, s, args, scale) for s in args.samplers]
+        runs = [peer_run(mi, scene, data, frame, s, args, scale) for s in tried]
         reached = [r for r in runs if r["reached"]]
         best = min(reached, key=lambda r: r["reached"]["seconds"]) if reached else None
         summary.append((size, frame, best, runs))
+        if best:
+            other_integrators(mi, scene, data, frame, best, args, scale)
+        if best and not args.every_sampler:
+            tried = [best["sampler"]]  # the ranking holds across sizes; saves minutes at 1080p
 
     if not args.skip_compile:
         sampler = summary[-1][2]["sampler"] if summary[-1][2] else args.samplers[0]

@@ -110,10 +110,12 @@ def test_mitsuba_matches_our_frame_after_its_one_scale():
 
 @needs_mitsuba
 def test_a_tiny_real_run_prints_our_time_mitsuba_and_the_verdict(capsys):
-    code = bench().main([*TINY, "--samplers", "stratified,ldsampler"])
+    code = bench().main([*TINY, "--samplers", "stratified,ldsampler", "--max-spp", "16"])
     out = capsys.readouterr().out
     assert code in (0, 1)  # 1: the floor's verdict, not an error
     assert "our fast path against our per-wavelength path: mean ΔE 0" in out
     assert "64x48: our exact spectral frame" in out
-    assert "stratified       4 spp" in out and "ldsampler        4 spp" in out
-    assert "64x48: no sampler reached" in out or "ours / Mitsuba" in out
+    assert "stratified       4 spp" in out and "stratified      16 spp" in out
+    # ldsampler (4, 16 spp) reaches ΔE ≈ 0.3 at 16 spp; the other integrators follow.
+    assert "ldsampler       16 spp" in out and "with path, max_depth 2" in out
+    assert "64x48: ours " in out and "Mitsuba to ΔE < 0.5: ldsampler 16 spp" in out
