@@ -21,7 +21,8 @@ Measured, in one run, at each ``--resolution`` (default 640x480 and 1920x1080):
   call that compiles the kernel or loads it from Dr.Jit's cache in ``$HOME/.drjit``).
   Every sampler runs at the first size; later sizes run only the one that was fastest
   there (``--every-sampler``: all at every size);
-- the ratio ours / Mitsuba's best sampler. Floor: at most 1/3 at every resolution.
+- the ratio ours / Mitsuba's best sampler, timed again in interleaved rounds (best of
+  ``--repeat``, wall and CPU seconds). Floor: at most 1/3 at every resolution.
 
 Same reference: our fast path against our per-wavelength path (ΔE ≈ 0), and a long
 Mitsuba render (``--reference-spp``, default 1024 spp at 320x240) against our frame, with
@@ -315,6 +316,20 @@ def best_of(repeat: int, func) -> tuple[float, object]:
     return best, result
 
 
+def interleaved(repeat: int, *funcs) -> list[tuple[float, float]]:
+    """Best wall and best CPU seconds (this process, every thread) of each function over
+    ``repeat`` interleaved rounds, so that a burst of load from other processes hits all
+    alike."""
+    wall, cpu = [math.inf] * len(funcs), [math.inf] * len(funcs)
+    for _ in range(repeat):
+        for i, func in enumerate(funcs):
+            w0, c0 = time.perf_counter(), time.process_time()
+            func()
+            wall[i] = min(wall[i], time.perf_counter() - w0)
+            cpu[i] = min(cpu[i], time.process_time() - c0)
+    return list(zip(wall, cpu, strict=True))
+
+
 class Frame:
     """Our frame at one resolution: the reference image, its interior pixels and times."""
 
@@ -325,6 +340,7 @@ class Frame:
         def ours():
             return sp.render(scene, ("spectral",), camera=camera, progress=False)
 
+        self.render = ours
         ours()  # the ray engine is built, and the kernels loaded, outside the timing
         self.seconds, result = best_of(repeat, ours)
         self.image = result.images["spectral"]
@@ -350,7 +366,7 @@ def peer_run(mi, scene, data, frame: Frame, sampler: str, args, scale: float) ->
     """Mitsuba with ``sampler`` at increasing spp until ΔE < target (or --max-spp)."""
     counts = spp_counts(sampler, args.max_spp)
     if not counts:
-        return {"sampler": sampler, "rows": [], "reached": None}
+        return {"sampler": sampler, "rows": [], "reached": None, "peer": None}
     description = mitsuba_scene(mi, scene, data, frame.resolution, sampler, counts[0])
     peer = mi.load_dict(description)
     rows = []
@@ -376,7 +392,7 @@ def peer_run(mi, scene, data, frame: Frame, sampler: str, args, scale: float) ->
         if de < TARGET_DELTA_E:
             break
     reached = rows[-1] if rows and rows[-1]["delta_e"] < TARGET_DELTA_E else None
-    return {"sampler": sampler, "rows": rows, "reached": reached}
+    return {"sampler": sampler, "rows": rows, "reached": reached, "peer": peer}
 
 
 def other_integrators(mi, scene, data, frame: Frame, best: dict, args, scale: float) -> None:
@@ -481,7 +497,7 @@ def main(argv: list[str] | None = None) -> int:
         "--every-sampler", action="store_true",
         help="try every sampler at every size (default: after the first size, only the best)",
     )  # fmt: skip
-    parser.add_argument("--repeat", type=int, default=3, metavar="N", help="best of N timings")
+    parser.add_argument("--repeat", type=int, default=5, metavar="N", help="best of N timings")
     parser.add_argument(
         "--reference-spp", type=int, default=1024, metavar="N",
         help="spp of the long Mitsuba render checked against ours (0: skip it)",
@@ -539,9 +555,16 @@ def main(argv: list[str] | None = None) -> int:
         runs = [peer_run(mi, scene, data, frame, s, args, scale) for s in tried]
         reached = [r for r in runs if r["reached"]]
         best = min(reached, key=lambda r: r["reached"]["seconds"]) if reached else None
-        summary.append((size, frame, best, runs))
+        timing = None
         if best:
             other_integrators(mi, scene, data, frame, best, args, scale)
+            spp = best["reached"]["spp"]
+            timing = interleaved(
+                args.repeat,
+                frame.render,
+                lambda peer=best["peer"], spp=spp: mitsuba_xyz(mi, peer, spp, scale),
+            )
+        summary.append((size, frame, best, runs, timing))
         if best and not args.every_sampler:
             tried = [best["sampler"]]  # the ranking holds across sizes; saves minutes at 1080p
 
@@ -559,7 +582,7 @@ def main(argv: list[str] | None = None) -> int:
 
     print()
     ok = True
-    for size, frame, best, runs in summary:
+    for size, frame, best, runs, timing in summary:
         label = f"{size[0]}x{size[1]}"
         if best is None:
             ok = False
@@ -567,7 +590,8 @@ def main(argv: list[str] | None = None) -> int:
                   f"(ours {frame.seconds:.3f} s); raise --max-spp")  # fmt: skip
             continue
         hit = best["reached"]
-        ratio = frame.seconds / hit["seconds"]
+        (ours_wall, ours_cpu), (peer_wall, peer_cpu) = timing
+        ratio = ours_wall / peer_wall
         passed = ratio <= RATIO_FLOOR
         ok &= passed
         others = ", ".join(
@@ -578,9 +602,10 @@ def main(argv: list[str] | None = None) -> int:
             if r is not best
         )
         print(
-            f"{label}: ours {frame.seconds:.3f} s; Mitsuba to ΔE < {TARGET_DELTA_E}: "
-            f"{best['sampler']} {hit['spp']} spp {hit['seconds']:.3f} s (ΔE {hit['delta_e']:.3f}); "
-            f"ours / Mitsuba {ratio:.3f} (floor ≤ {RATIO_FLOOR:.3f}) {'PASS' if passed else 'FAIL'}"
+            f"{label}: ours {ours_wall:.3f} s; Mitsuba to ΔE < {TARGET_DELTA_E}: {best['sampler']} "
+            f"{hit['spp']} spp {peer_wall:.3f} s (ΔE {hit['delta_e']:.3f}); ours / Mitsuba "
+            f"{ratio:.3f} (floor ≤ {RATIO_FLOOR:.3f}) {'PASS' if passed else 'FAIL'}; CPU s "
+            f"{ours_cpu:.2f} · {peer_cpu:.2f} ({ours_cpu / peer_cpu:.3f})"
         )
         if others:
             print(f"  other samplers: {others}")
