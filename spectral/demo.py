@@ -175,6 +175,8 @@ def image_demo(
             png=out.with_suffix(".png"),
             display=display,
             progress=progress,
+            objects=objects,
+            exclude=exclude,
         )
         notes.extend(f"{illuminant}: {line}" for line in preview_notes(result, saved.display))
         if saved.display.auto:

@@ -327,3 +327,95 @@ def test_demo_help_says_the_default_rule():
     text = " ".join(done.stdout.split())
     assert "default all objects" not in text
     assert "default every object but infinite planes" in text
+
+
+# --- 5: ΔE of physical-flavour renders on the auto-exposure scale ---------------------------
+
+PHYSICAL_SCENE = """
+[settings]
+shading = "physical"
+grid = {start = 400, stop = 700, step = 20}
+
+[camera]
+position = [0, 1, 6]
+look_at = [0, 0.5, 0]
+fov = 40
+resolution = [64, 48]
+
+[[lights]]
+kind = "point"
+spectrum = "cie:A"
+position = [2, 4, 4]
+intensity = 0.01
+
+[[materials]]
+name = "cyan"
+diffuse = "colorchecker:cyan"
+specular = 0.1
+
+[[materials]]
+name = "orange"
+diffuse = "colorchecker:orange"
+specular = 0.1
+
+[[materials]]
+name = "floor"
+diffuse = "colorchecker:neutral 8"
+specular = 0.0
+
+[[objects]]
+kind = "sphere"
+center = [-0.8, 0.7, 0]
+radius = 0.7
+material = "cyan"
+
+[[objects]]
+kind = "sphere"
+center = [0.8, 0.7, 0]
+radius = 0.7
+material = "orange"
+
+[[objects]]
+kind = "plane"
+point = [0, 0, 0]
+normal = [0, 1, 0]
+material = "floor"
+"""
+
+
+def test_physical_delta_e_is_on_the_auto_exposure_scale(tmp_path, colour):
+    from spectral.colorimetry.difference import delta_e
+    from spectral.io.exr import read_exr
+
+    (tmp_path / "phys.toml").write_text(PHYSICAL_SCENE)
+    done = run_cli("render", "phys.toml", "--model", "both", "--out", "p.exr", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    a, b = tmp_path / "p.spectral-model.exr", tmp_path / "p.rgb-model.exr"
+    ra, rb = read_exr(a), read_exr(b)
+    spheres = np.isin(ra.object_id, [0, 1])  # the floor (a plane) is background
+    to_y = colour.RGB_COLOURSPACES["sRGB"].matrix_RGB_to_XYZ[1]
+    y = ra.rgb.astype(np.float64) @ to_y
+    scale = 1 / np.percentile(y[spheres], 99)
+    assert 1e5 < scale < 1e8  # absolute radiance: Y far below 1e-4 here
+    de = delta_e(ra.rgb * scale, rb.rgb * scale, "srgb-linear")[spheres]
+    raw = delta_e(ra.rgb, rb.rgb, "srgb-linear")[spheres]
+    assert raw.mean() < 0.1 * de.mean()  # what the headline said before: near zero
+    lines = done.stdout.splitlines()
+    note = next(x for x in lines if x.startswith("ΔE on the scale where the 99th percentile"))
+    assert float(note.split("× ")[1].split(")")[0]) == pytest.approx(scale, rel=1e-4)
+    headline = next(x for x in lines if x.startswith("ΔE 2000 spectral vs RGB"))
+    assert f"mean {de.mean():.3f}" in headline
+    # compare: the same scale, from the EXRs' spectralShading = physical, kept in stats.json
+    done = run_cli("compare", a, b, "--out", tmp_path / "cmp", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    report = json.loads((tmp_path / "cmp" / "stats.json").read_text())
+    assert report["delta_e_scale"] == pytest.approx(scale, rel=1e-4)
+    assert "99th percentile of Y" in report["delta_e_scale_rule"]
+    assert report["stats"]["mean"] == pytest.approx(de.mean(), rel=1e-4)
+    # RMSE stays in the images' units; classic renders are unchanged (their white is Y = 1)
+    rmse = json.loads(run_cli("compare", a, b, "--metric", "rmse", "--json").stdout)
+    assert rmse["delta_e_scale"] is None
+    classic = tmp_path / "c.exr"
+    run_cli("render", "two_lights", "--model", "both", "--resolution", "32x20", "--out", classic)
+    pair = (tmp_path / "c.spectral-model.exr", tmp_path / "c.rgb-model.exr")
+    assert json.loads(run_cli("compare", *pair, "--json").stdout)["delta_e_scale"] is None

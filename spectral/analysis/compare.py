@@ -190,8 +190,37 @@ def _project_bands(image: ExrImage, space: ColourSpace, observer: str, source: s
     return Projection.create(grid, observer, space)(image.spectra.astype(np.float64))
 
 
-def difference_map(a: LoadedRender, b: LoadedRender, metric: str = "de2000") -> NDArray:
-    """Per-pixel difference (H, W) of two loaded renders by ``metric``."""
+DELTA_E_PERCENTILE = 99.0
+"""Physical-flavour images (absolute radiance, Y ≪ 1) are compared on the scale where this
+percentile of luminance Y over the headline object pixels of the first image is 1."""
+
+
+def delta_e_scale(linear: ArrayLike, space: ColourSpace, where: ArrayLike | None) -> float:
+    """The factor (unitless; 1/(W·sr⁻¹·m⁻²) for radiance) that both images of a
+    physical-flavour ΔE are multiplied by: the one that puts the 99th percentile of Y over
+    the pixels ``where`` (H, W; None: all) of ``linear`` (the spectral, first image) at 1,
+    auto-exposure's rule. ΔE on absolute radiance (Y ≈ 1e-4) reads near zero, as CIELAB
+    takes such colours for near black. 1 when those pixels are black."""
+    from ..io.png import auto_exposure
+
+    _, level = auto_exposure(linear, space, DELTA_E_PERCENTILE, where)
+    scale = 1.0 / level if level > 0 else 1.0
+    return scale if np.isfinite(scale) else 1.0
+
+
+def delta_e_scale_note(scale: float) -> str:
+    """What a printed or stored ΔE of physical-flavour images was computed on."""
+    return (
+        f"ΔE on the scale where the {DELTA_E_PERCENTILE:g}th percentile of Y over the "
+        f"headline objects of the spectral (first) image is 1 (both images × {scale:.6g})"
+    )
+
+
+def difference_map(
+    a: LoadedRender, b: LoadedRender, metric: str = "de2000", scale: float = 1.0
+) -> NDArray:
+    """Per-pixel difference (H, W) of two loaded renders by ``metric``; a ΔE after
+    multiplying both by ``scale`` (:func:`delta_e_scale`; RMSE stays in the images' units)."""
     if a.rgb.shape != b.rgb.shape:
         raise SpectralError(
             f"{b.source} is {b.rgb.shape[1]}x{b.rgb.shape[0]} but {a.source} is "
@@ -208,7 +237,8 @@ def difference_map(a: LoadedRender, b: LoadedRender, metric: str = "de2000") -> 
         raise SpectralError(f"unknown metric {metric!r}; expected one of {', '.join(METRICS)}")
     from ..progress import current
 
-    return delta_e(a.rgb, b.rgb, a.space, DELTA_E_METHODS[metric], progress=current())
+    rgb_a, rgb_b = (a.rgb, b.rgb) if scale == 1.0 else (a.rgb * scale, b.rgb * scale)
+    return delta_e(rgb_a, rgb_b, a.space, DELTA_E_METHODS[metric], progress=current())
 
 
 def region_rows(values: NDArray, labels: NDArray, names: dict[int, str]) -> list[dict]:
@@ -478,7 +508,6 @@ def compare_renders(
         )
     a = load_render(path_a, space)
     b = load_render(path_b, space, project_to=a.space)
-    values = difference_map(a, b, metric)
     rows: list[dict] = []
     selection: dict = {}
     with_ids = (
@@ -486,8 +515,19 @@ def compare_renders(
         and b.object_id is not None
         and np.array_equal(a.object_id, b.object_id)
     )
-    if mask is not None:
-        labels = read_mask(mask, values.shape)
+    labels = read_mask(mask, a.rgb.shape[:2]) if mask is not None else None
+    scale = None
+    physical = all(r.attributes.get("spectralShading") == "physical" for r in (a, b))
+    if physical and metric != "rmse":  # as render --model both does: see delta_e_scale
+        if labels is not None:
+            where = labels != 0
+        elif with_ids:
+            where = np.isin(a.object_id, select_objects(a.object_names, objects, exclude))
+        else:
+            where = None
+        scale = delta_e_scale(a.rgb, a.space, where)
+    values = difference_map(a, b, metric, 1.0 if scale is None else scale)
+    if labels is not None:
         inside = labels != 0
         if not inside.any():
             raise SpectralError(f"{mask}: the mask selects no pixels")
@@ -523,6 +563,9 @@ def compare_renders(
         **selection,
         "stats": stats.as_dict(),
         "regions": rows,
+        # Physical-flavour renders (both): the factor both were scaled by before the ΔE.
+        "delta_e_scale": None if scale is None else scale,
+        "delta_e_scale_rule": None if scale is None else delta_e_scale_note(scale),
     }
     # Share of each render's pixels far outside the space's gamut (previews desaturate them).
     outside = {

@@ -705,6 +705,8 @@ def cmd_compare(args) -> int:
         f"  share above 1: {s['share_above_1']:.1%}  above 2: {s['share_above_2']:.1%}  "
         f"above 5: {s['share_above_5']:.1%}"
     )
+    if report["delta_e_scale_rule"]:  # both renders are physical-flavour radiance
+        print(f"  {report['delta_e_scale_rule']}")
     if report["regions"]:
         where = "stats.json" if args.out else "--json"
         what = "region" if args.mask else "object"
@@ -824,7 +826,16 @@ def cmd_render(args) -> int:
             progress=progress,
         )
         saved = save_render(
-            result, args.out, path, args.spectral_exr, args.png, args.half, display, progress
+            result,
+            args.out,
+            path,
+            args.spectral_exr,
+            args.png,
+            args.half,
+            display,
+            progress,
+            args.objects,
+            args.exclude,
         )
     if not args.quiet:
         print(
@@ -834,7 +845,9 @@ def cmd_render(args) -> int:
             f"in {result.seconds:.2f} s"
         )
         if saved.delta_e is not None:
-            _print_model_difference(saved.delta_e, result, args.objects, args.exclude)
+            _print_model_difference(
+                saved.delta_e, result, args.objects, args.exclude, saved.delta_e_scale
+            )
         for line in preview_notes(result, saved.display):
             print(line)
         if saved.display is not None:
@@ -846,9 +859,13 @@ def cmd_render(args) -> int:
     return 0
 
 
-def _print_model_difference(de, result, objects, exclude) -> None:
-    """The ΔE 2000 summary of a two-model render: over the object pixels, worst objects."""
-    from ..analysis.compare import object_statistics, object_table
+def _print_model_difference(de, result, objects, exclude, scale=None) -> None:
+    """The ΔE 2000 summary of a two-model render: over the object pixels, worst objects;
+    for a physical-flavour render, the scale it was computed on."""
+    from ..analysis.compare import delta_e_scale_note, object_statistics, object_table
+
+    if scale is not None:
+        print(f"{delta_e_scale_note(scale)}; physical flavour: absolute radiance")
 
     names = [obj.label for obj in result.scene.objects]
     try:

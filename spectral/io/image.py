@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -9,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._version import __version__
-from ..analysis.compare import DeltaEStats
+from ..analysis.compare import DeltaEStats, delta_e_scale, select_objects
 from ..analysis.figures import write_comparison_png
 from ..colorimetry.adaptation import adaptation, light_white
 from ..colorimetry.difference import delta_e
@@ -191,6 +192,10 @@ class SavedRender:
     delta_e: NDArray[np.float64] | None
     stats: DeltaEStats | None
     display: Display | None = None
+    delta_e_scale: float | None = None
+    """Physical flavour: the factor both images were multiplied by before the ΔE
+    (:func:`~spectral.analysis.compare.delta_e_scale`); None for classic renders (Y = 1
+    is their white)."""
 
 
 def save_render(
@@ -202,6 +207,8 @@ def save_render(
     half: bool = False,
     display: DisplayOptions | None = None,
     progress: bool | None = False,
+    objects: Sequence[str] | None = None,
+    exclude: Sequence[str] | None = None,
 ) -> SavedRender:
     """Write the render's EXRs (and optional spectral EXR and PNG preview).
 
@@ -211,15 +218,28 @@ def save_render(
     exposure, tone curve and adaptation (:func:`render_display`). The files appear
     together, or (on an error) none of them; within an active
     :class:`~spectral.io.files.OutputSet` they join it. ``progress``: bars for the ΔE and
-    the spectral EXR's writing (None: on a terminal).
+    the spectral EXR's writing (None: on a terminal). A physical-flavour ΔE is computed
+    on the scale set by the headline objects (``objects`` less ``exclude``, as
+    :func:`~spectral.analysis.compare.select_objects` picks them).
     """
     with output_set() as outputs:
         targets = declare_render_outputs(outputs, out, tuple(result.images), spectral_exr, png)
-        return _save_render(result, targets, path, spectral_exr, png, half, display, progress)
+        return _save_render(
+            result, targets, path, spectral_exr, png, half, display, progress, objects, exclude
+        )
 
 
 def _save_render(
-    result, targets, path, spectral_exr, png, half, display, progress=False
+    result,
+    targets,
+    path,
+    spectral_exr,
+    png,
+    half,
+    display,
+    progress=False,
+    objects=None,
+    exclude=None,
 ) -> SavedRender:
     from ..memory import render_memory, require_memory
 
@@ -252,11 +272,14 @@ def _save_render(
             object_names=object_names,
         )
         files.append(target)
-    de = stats = None
+    de = stats = scale = None
     if "spectral" in result.images and "rgb" in result.images:
-        de = delta_e(
-            result.images["spectral"], result.images["rgb"], result.space, progress=progress
-        )
+        pair = result.images["spectral"], result.images["rgb"]
+        if result.scene.settings.shading == "physical":  # absolute radiance: see delta_e_scale
+            chosen = select_objects(object_names, objects, exclude)
+            scale = delta_e_scale(pair[0], result.space, np.isin(result.object_id, chosen))
+            pair = pair[0] * scale, pair[1] * scale
+        de = delta_e(*pair, result.space, progress=progress)
         hit = result.object_id >= 0
         stats = DeltaEStats.of(de[hit]) if hit.any() else None
     if spectral_exr is not None:
@@ -294,4 +317,4 @@ def _save_render(
         else:
             write_png(png, result.images[models[0]], result.space, shown.exposure_ev, **look)
         files.append(png)
-    return SavedRender(tuple(files), de, stats, shown)
+    return SavedRender(tuple(files), de, stats, shown, scale)
