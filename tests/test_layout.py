@@ -156,3 +156,53 @@ def test_one_function_finds_the_shipped_data():
     assert data_dir() == REPO / "spectra"  # a checkout: the repository's folder
     assert shipped_dir() == data_dir() == optics_data()
     assert (data_dir() / "metals").is_dir() and (data_dir() / "glasses").is_dir()
+
+
+# --- one film exit ------------------------------------------------------------------------
+
+
+def film_scene():
+    return scene_from_dict(
+        {
+            "settings": {"grid": "400:700:20", "background": "cie:A"},
+            "lights": [
+                {"kind": "point", "spectrum": "cie:F11", "position": [2, 3, 6]},
+                {"kind": "ambient", "spectrum": "cie:D65", "intensity": 0.2},
+            ],
+            "materials": [{"name": "m", "diffuse": "colorchecker:cyan", "specular": 0.3}],
+            "camera": {"position": [0, 0, 8], "look_at": [0, 0, 0], "resolution": [16, 12]},
+            "objects": [{"kind": "sphere", "center": [0, 0, 0], "radius": 2, "material": "m"}],
+        }
+    )
+
+
+@pytest.mark.parametrize("path", ["fast", "reference"])
+def test_every_colour_of_a_render_leaves_through_the_film(monkeypatch, path):
+    """A film that doubles every colour doubles both models' images, background included:
+    no projection from spectra to colour bypasses it."""
+    from spectral.renderer import film
+
+    scene = film_scene()
+    before = sp.render(scene, ("spectral", "rgb"), path=path, progress=False).images
+    real = film.develop
+    monkeypatch.setattr(film, "develop", lambda values, projection: 2 * real(values, projection))
+    after = sp.render(scene, ("spectral", "rgb"), path=path, progress=False).images
+    for model in ("spectral", "rgb"):
+        assert before[model].max() > 0
+        np.testing.assert_array_equal(after[model], 2 * before[model])
+
+
+def test_vertex_shading_leaves_through_the_film(monkeypatch):
+    from spectral.renderer import film
+
+    scene = film_scene()
+    points = SurfacePoints(
+        np.zeros((2, 3)), np.array([[0.0, 0.0, 1.0], [0.6, 0.0, 0.8]]), np.zeros(2, np.intp)
+    )
+    before = {m: sp.shade(points, scene, m) for m in ("spectral", "rgb")}
+    reference = sp.shade(points, scene, "spectral", "reference")
+    real = film.develop
+    monkeypatch.setattr(film, "develop", lambda values, projection: 2 * real(values, projection))
+    for model in ("spectral", "rgb"):
+        np.testing.assert_array_equal(sp.shade(points, scene, model), 2 * before[model])
+    np.testing.assert_array_equal(sp.shade(points, scene, "spectral", "reference"), 2 * reference)

@@ -21,6 +21,7 @@ from ..errors import SpectralError
 from ..rays import ray_engine
 from ..scene.camera import Camera
 from ..scene.loader import Scene
+from . import film
 from .phong import (
     Model,
     Path,
@@ -208,5 +209,5 @@ def _background_colours(scene: Scene, projection: Projection, models) -> dict[st
         elif model == "rgb" and given:
             out[model] = scene.background_rgb
         else:
-            out[model] = projection(scene.background)
+            out[model] = film.develop(scene.background, projection)
     return out

@@ -39,6 +39,7 @@ from ..errors import SpectralError
 from ..scene.lights import Light
 from ..scene.loader import Scene
 from ..scene.materials import Material
+from . import film
 
 Model = Literal["spectral", "rgb"]
 Path = Literal["fast", "reference"]
@@ -184,7 +185,9 @@ def spectral_tables(scene: Scene) -> ColourTables:
 def projected_tables(tables: ColourTables, projection: Projection) -> ColourTables:
     """Spectral tables projected once per entry: the exact fast path's tables, C = 3."""
     return ColourTables(
-        projection(tables.ambient), projection(tables.diffuse), projection(tables.specular)
+        film.develop(tables.ambient, projection),
+        film.develop(tables.diffuse, projection),
+        film.develop(tables.specular, projection),
     )
 
 
@@ -208,7 +211,7 @@ def light_rgb(light: Light, projection: Projection, use_given: bool = True) -> N
     ``use_given``)."""
     if use_given and light.rgb is not None:
         return light.rgb
-    return projection(light.spectrum)
+    return film.develop(light.spectrum, projection)
 
 
 def material_rgb(
@@ -220,7 +223,7 @@ def material_rgb(
     def rgb(given, spectrum):
         if use_given and given is not None:
             return given
-        return projection.reflectance_rgb(spectrum)
+        return film.surface_colour(spectrum, projection)
 
     return (
         rgb(material.ambient_rgb, material.ambient),
@@ -300,6 +303,6 @@ def shade(
         for start in range(0, len(points), CHUNK):
             sl = slice(start, start + CHUNK)
             spectra = phong_sum(factors.subset(sl), points.material[sl], tables)
-            out[sl] = projection(spectra)
+            out[sl] = film.develop(spectra, projection)
         return out
     return phong_sum(factors, points.material, tables)

@@ -80,7 +80,9 @@ class Scene:
 
     def projection(self, space: str | None = None) -> Projection:
         """The projection of this scene's grid and observer to ``space`` (default: its own)."""
-        return Projection.create(self.grid, self.settings.observer, space or self.settings.space)
+        from ..renderer.film import film_projection  # renders develop through the film
+
+        return film_projection(self.grid, self.settings.observer, space or self.settings.space)
 
     def material_index(self, name: str) -> int:
         for i, m in enumerate(self.materials):
