@@ -122,18 +122,20 @@ def render_memory(
     reference: bool = False,
     half: bool = False,
     png: bool = False,
+    samples: int = 1,
 ) -> RenderMemory:
     """Memory of a ``width`` × ``height`` render on ``bands`` wavelengths with ``models``;
     ``keep_spectra`` for a spectral EXR (the cube is kept, and written with ``half`` as
-    float16 copies), ``reference`` for the per-wavelength path, ``png`` for a preview."""
+    float16 copies), ``reference`` for the per-wavelength path, ``png`` for a preview;
+    ``samples`` camera rays per pixel (a tile's temporaries are per ray)."""
     from .io.exr import spectral_exr_bytes
-    from .renderer.direct import TILE_PIXELS
+    from .renderer.film import TILE_PIXELS
 
     pixels = width * height
     arrays = pixels * (3 * 4 * len(models) + 4)
     if keep_spectra:
         arrays += spectral_exr_bytes(height, width, bands)
-    tile = min(pixels, TILE_PIXELS)
+    tile = min(pixels * samples, TILE_PIXELS)  # rays per tile
     per_tile_pixel = TILE_BYTES_PER_PIXEL * len(models)
     if keep_spectra or reference:
         per_tile_pixel += TILE_BYTES_PER_SAMPLE * bands

@@ -25,6 +25,15 @@ def _resolution(text: str) -> tuple[int, int]:
     return w, h
 
 
+def _whole_number(text: str) -> int | str:
+    """``text`` as an int when it is one ("16", "1e3" is not), else unchanged, for a check
+    that names the option."""
+    try:
+        return int(text.strip())
+    except ValueError:
+        return text
+
+
 def _grid(text: str, colour: bool = True):
     """``--grid START:STOP:STEP``; with ``colour``, checked against the observers' data (both
     observers span the same range) so that the message names the option."""
@@ -200,6 +209,12 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--space", help="output space (default: the scene's, srgb-linear)")
     render.add_argument("--grid", type=str, help="override the scene grid, START:STOP:STEP")
     render.add_argument("--resolution", type=_resolution, help="override, WIDTHxHEIGHT")
+    render.add_argument(
+        "--samples",
+        metavar="N",
+        help="override [camera] samples: camera rays per pixel, 1 (the pixel centre, the "
+        "default) to 1024, stratified and averaged (box filter); both models see the same",
+    )
     render.add_argument(
         "--spectral-exr",
         type=Path,
@@ -764,7 +779,17 @@ def _check_render_memory(args, camera, bands: int, models: tuple[str, ...]) -> N
 
     w, h = camera.width_px, camera.height_px
     keep = args.spectral_exr is not None
-    need = render_memory(w, h, bands, models, keep, args.reference, args.half, args.png is not None)
+    need = render_memory(
+        w,
+        h,
+        bands,
+        models,
+        keep,
+        args.reference,
+        args.half,
+        args.png is not None,
+        camera.samples,
+    )
     what = f"--resolution {w}x{h} with --model {args.model}"
     if keep:
         what += f" and --spectral-exr ({bands} bands)"
@@ -807,6 +832,8 @@ def cmd_render(args) -> int:
         if display.adapt_to not in ("none", "scene"):  # a bad name fails before the render
             light_white(display.adapt_to, scene.grid, scene.settings.observer)
         camera = scene.camera.with_resolution(*args.resolution) if args.resolution else scene.camera
+        if args.samples is not None:
+            camera = camera.with_samples(_whole_number(args.samples), "--samples")
         space = args.space or scene.settings.space
         if colour_space(space).encoded:
             # EXRs hold linear values: an encoded space's EXR gets its linear form (the scene's

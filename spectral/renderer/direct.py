@@ -1,10 +1,12 @@
 """Ray casting renderer: one geometry pass per tile feeds both models.
 
-Each tile of pixel rows is traced once (primary rays, then optional shadow rays per light);
-the wavelength-independent Phong factors are computed once and summed with each model's
-colour tables. Memory per tile is bounded (``TILE_PIXELS``); the full spectral cube
-(H, W, Nλ) is held only when asked for (``keep_spectra``, for a spectral EXR), and
-:func:`spectral.io.exr.spectral_exr_bytes` says its size up front.
+Each tile of the film (:mod:`.film`) is traced once through the camera's samples (primary
+rays, then optional shadow rays per light); the wavelength-independent Phong factors are
+computed once and summed with each model's colour tables, so both models see the same
+samples, and the film averages them per pixel. Memory per tile is bounded
+(``TILE_PIXELS`` rays); the full spectral cube (H, W, Nλ) is held only when asked for
+(``keep_spectra``, for a spectral EXR), and :func:`spectral.io.exr.spectral_exr_bytes`
+says its size up front.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from ..rays import ray_engine
 from ..scene.camera import Camera
 from ..scene.loader import Scene
 from . import film
+from .film import Film
 from .phong import (
     Model,
     Path,
@@ -34,8 +37,6 @@ from .phong import (
     shade,
     spectral_tables,
 )
-
-TILE_PIXELS = 1 << 16
 
 
 @dataclass(frozen=True, eq=False)
@@ -136,7 +137,6 @@ def render(
         raise SpectralError(f"{scene.source}: the scene has no [camera] table; add one to render")
     if not scene.objects:
         raise SpectralError(f"{scene.source}: the scene has no [[objects]] to render")
-    width, height = camera.resolution
     _require_render_memory(scene, camera, models, path, keep_spectra)
     started = time.perf_counter()
     projection: Projection = scene.projection(space)
@@ -144,24 +144,14 @@ def render(
     tables = {m: model_tables(scene, m, path, projection) for m in models}
     spectral_ref = spectral_tables(scene) if keep_spectra else None
     background = _background_colours(scene, projection, models)
-    images = {m: np.empty((height, width, 3), dtype=np.float32) for m in models}
-    spectra = None
-    if keep_spectra:
-        # Stored band by band, seen as (H, W, Nλ): every band is a contiguous plane, so the
-        # spectral EXR writer passes them on without per-band copies of the whole cube.
-        planes = np.empty((scene.grid.count, height, width), dtype=np.float32)
-        spectra = planes.transpose(1, 2, 0)
-    object_id = np.empty((height, width), dtype=np.int32)
+    frame = Film(camera, models, scene.grid.count if keep_spectra else None)
     materials = np.array([obj.material for obj in scene.objects], dtype=np.intp)
-    rows_per_tile = max(1, TILE_PIXELS // width)
-    tiles = range(0, height, rows_per_tile)
-    bar = progress_bar(tiles, progress, "render", unit="tile")
-    for r0 in bar:
-        r1 = min(height, r0 + rows_per_tile)
-        o, d = camera.rays(r0, r1)
+    bar = progress_bar(frame.tiles(), progress, "render", unit="tile", total=frame.tile_count())
+    for p0, p1 in bar:
+        o, d = camera.sample_rays(p0, p1)
         hits = trace(scene, o, d, eps)
         hit = hits.object >= 0
-        object_id[r0:r1] = hits.object.reshape(r1 - r0, width)
+        frame.add_object_ids(p0, p1, hits.object)
         position = o[hit] + hits.t[hit, None] * d[hit]
         points = SurfacePoints(
             position, hits.normal[hit], materials[hits.object[hit]], np.ascontiguousarray(-d[hit])
@@ -172,15 +162,21 @@ def render(
             tile = np.empty((len(o), 3))
             tile[~hit] = background[model]
             tile[hit] = shade(points, scene, model, path, projection, factors, tables[model])
-            images[model][r0:r1] = tile.reshape(r1 - r0, width, 3)
-        if spectra is not None:
+            frame.add(model, p0, p1, tile)
+        if keep_spectra:
             tile = np.empty((len(o), scene.grid.count))
             tile[~hit] = 0.0 if scene.background is None else scene.background.values
             tile[hit] = phong_sum(factors, points.material, spectral_ref)
-            spectra[r0:r1] = tile.reshape(r1 - r0, width, -1)
+            frame.add_spectra(p0, p1, tile)
     bar.close()
     return RenderResult(
-        images, spectra, object_id, projection.space, scene, camera, time.perf_counter() - started
+        frame.images,
+        frame.spectra,
+        frame.object_id,
+        projection.space,
+        scene,
+        camera,
+        time.perf_counter() - started,
     )
 
 
@@ -190,7 +186,15 @@ def _require_render_memory(scene: Scene, camera: Camera, models, path, keep_spec
 
     width, height = camera.resolution
     bands = scene.grid.count
-    need = render_memory(width, height, bands, tuple(models), keep_spectra, path == "reference")
+    need = render_memory(
+        width,
+        height,
+        bands,
+        tuple(models),
+        keep_spectra,
+        path == "reference",
+        samples=camera.samples,
+    )
     kept = f", keeping {bands} bands per pixel" if keep_spectra else ""
     require_memory(
         need.arrays + need.rendering,

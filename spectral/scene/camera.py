@@ -1,9 +1,15 @@
-"""Cameras: primary rays through pixel centres.
+"""Cameras: primary rays through pixel centres, or through stratified sub-pixel samples.
 
 ``[camera]`` keys: ``kind = "perspective" | "orthographic"``, ``position``, ``look_at``,
 ``up = [0, 1, 0]``, ``fov = 40`` (vertical, degrees; perspective) or ``width`` (world units;
 orthographic), ``resolution = [640, 480]`` (width, height in pixels), ``exposure = 0.0``
-(EV, applied to PNG previews only; at most ±300).
+(EV, applied to PNG previews only; at most ±300), ``samples = 1`` (camera rays per pixel,
+1 to 1024; see :meth:`Camera.sample_offsets`) and ``seed = 0`` (of their jitter).
+
+The sub-pixel sample positions are made in one place, :meth:`Camera.sample_offsets`, and
+the rays through them in :meth:`Camera.sample_rays`; every integrator traces those, and
+the film (:mod:`spectral.renderer.film`) averages them per pixel, so both colour models
+and repeated renders see the same samples.
 """
 
 from __future__ import annotations
@@ -18,6 +24,10 @@ from ..errors import SpectralError
 from ..validate import COORDINATE_LIMIT, Table, numbers
 
 MAX_PIXELS = 16384
+MAX_SAMPLES = 1024
+"""Most camera rays per pixel (a 32×32 grid of strata): beyond it the box filter's edge
+error (below 1/32 of a pixel) no longer shows in 8-bit output, and a frame takes hours."""
+MAX_SEED = 2**63 - 1
 MAX_EXPOSURE_EV = 300.0
 """Largest |exposure| in EV: beyond ±300 EV every nonzero float32 value (2**-149 to
 2**128) shows black or at full brightness, so a larger value is a mistake."""
@@ -34,6 +44,43 @@ def check_exposure(ev: float, where: str) -> float:
     return float(ev)
 
 
+def check_samples(value: object, where: str) -> int:
+    """``value`` as a number of camera rays per pixel (a whole number from 1 to
+    :data:`MAX_SAMPLES`); else a SpectralError naming ``where``."""
+    whole = isinstance(value, int | float) and not isinstance(value, bool)
+    if whole and math.isfinite(value) and value == int(value) and 1 <= value <= MAX_SAMPLES:
+        return int(value)
+    raise SpectralError(
+        f"{where}: samples {value!r}; expected a whole number of camera rays per pixel from 1 "
+        f"to {MAX_SAMPLES} (1: the pixel centre; N > 1: stratified sub-pixel samples)"
+    )
+
+
+def _check_seed(value: object, where: str) -> int:
+    if isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= MAX_SEED:
+        return value
+    raise SpectralError(f"{where}: seed {value!r}; expected a whole number from 0 to 2**63 - 1")
+
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+def _mix(z: NDArray[np.uint64]) -> NDArray[np.uint64]:
+    """SplitMix64's finaliser (Steele, Lea & Flood 2014): a bijection of uint64 whose
+    outputs pass as independent uniform bits for consecutive inputs."""
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+def _uniform(seed: int, counter: NDArray[np.uint64]) -> NDArray[np.float64]:
+    """Uniform numbers in [0, 1), one per ``counter``: a counter-based generator, so a
+    pixel's numbers depend on the seed and its index only (not on how the image is tiled)."""
+    key = _mix(np.array([seed], dtype=np.uint64) * _GOLDEN + _GOLDEN)
+    bits = _mix(counter * _GOLDEN + key)  # uint64 arithmetic wraps (mod 2**64) by design
+    return (bits >> np.uint64(11)).astype(np.float64) * 2.0**-53
+
+
 @dataclass(frozen=True, eq=False)
 class Camera:
     """A pinhole (perspective) or orthographic camera; positions in world units."""
@@ -46,6 +93,8 @@ class Camera:
     width: float = 2.0
     resolution: tuple[int, int] = (640, 480)
     exposure_ev: float = 0.0
+    samples: int = 1
+    seed: int = 0
 
     def __post_init__(self) -> None:
         defaults = {"position": (0.0, 0.0, 5.0), "look_at": (0.0, 0.0, 0.0), "up": (0, 1, 0)}
@@ -65,6 +114,8 @@ class Camera:
                 f"[camera]: resolution {w}x{h}: expected 1 to {MAX_PIXELS} pixels each way"
             )
         check_exposure(self.exposure_ev, "[camera]")
+        check_samples(self.samples, "[camera]")
+        _check_seed(self.seed, "[camera]")
 
     @property
     def height_px(self) -> int:
@@ -85,30 +136,89 @@ class Camera:
         right /= np.linalg.norm(right)
         return forward, right, np.cross(right, forward)
 
+    def with_samples(self, samples: int, where: str = "samples") -> Camera:
+        """This camera with ``samples`` rays per pixel (checked; ``where`` names the source
+        in the error, e.g. ``--samples``)."""
+        return replace(self, samples=check_samples(samples, where))
+
     def rays(self, row_start: int, row_stop: int) -> tuple[NDArray[np.float64], ...]:
         """Origins and unit directions, (n, 3) each, for the pixel rows [row_start, row_stop),
         row-major, through pixel centres (row 0 is the top of the image)."""
         w, h = self.resolution
-        forward, right, up = self.basis()
         rows = np.arange(row_start, row_stop, dtype=np.float64)
         cols = np.arange(w, dtype=np.float64)
         y = 1.0 - 2.0 * (rows + 0.5) / h  # +1 at the top edge
         x = 2.0 * (cols + 0.5) / w - 1.0
+        # A column term per column and a row term per row, broadcast over the tile: a third
+        # of the work of per-pixel grids, and bit for bit the same sums.
+        return self._rays_through(x[None, :], y[:, None])
+
+    def sample_offsets(self, pixels: NDArray[np.integer]) -> NDArray[np.float64]:
+        """Sub-pixel sample positions, (len(pixels), samples, 2): (x, y) in [0, 1)² from the
+        pixel's top-left corner (x right, y down), of the row-major pixel indices ``pixels``
+        (row · width + column). The one place camera samples are made.
+
+        One sample is the pixel centre (0.5, 0.5), no jitter, so ``samples = 1`` gives the
+        pixel-centre image. N = m² samples are stratified on an m × m grid, one uniformly
+        jittered sample per cell; any other N by N-rooks (Shirley 1991): N columns and N rows
+        of strata, one sample in each, the rows in a random order per pixel. The random
+        numbers come from a counter-based generator keyed by ``seed``, the pixel index and
+        the sample: deterministic, independent of tiling, and different in every pixel (no
+        repeating pattern)."""
+        n = self.samples
+        pixels = np.asarray(pixels, dtype=np.uint64)
+        if n == 1:
+            return np.full((len(pixels), 1, 2), 0.5)
+        counter = (pixels[:, None] * np.uint64(n) + np.arange(n, dtype=np.uint64)) * np.uint64(3)
+        jitter = np.stack(
+            [_uniform(self.seed, counter), _uniform(self.seed, counter + np.uint64(1))], axis=-1
+        )
+        m = math.isqrt(n)
+        strata = np.arange(n)
+        if m * m == n:
+            cells = np.stack([strata % m, strata // m], axis=-1).astype(np.float64)
+            return (cells[None, :, :] + jitter) / m
+        order = np.argsort(_uniform(self.seed, counter + np.uint64(2)), axis=1)
+        cells = np.stack([np.broadcast_to(strata, order.shape), order], axis=-1)
+        return (cells + jitter) / n
+
+    def sample_rays(self, pixel_start: int, pixel_stop: int) -> tuple[NDArray[np.float64], ...]:
+        """Origins and unit directions, (pixels × samples, 3) each, of every camera sample of
+        the row-major pixels [pixel_start, pixel_stop) (a tile may start and end inside a
+        row): pixel by pixel, each pixel's ``samples`` rays consecutive, at the positions of
+        :meth:`sample_offsets`. Integrators trace these and give their colours, in this
+        order, to :meth:`spectral.renderer.film.Film.add`. With one sample per pixel these
+        are :meth:`rays`, bit for bit."""
+        w, h = self.resolution
+        if self.samples == 1 and pixel_start % w == 0 and pixel_stop % w == 0:
+            return self.rays(pixel_start // w, pixel_stop // w)  # whole rows: the faster form
+        pixels = np.arange(pixel_start, pixel_stop)
+        offsets = self.sample_offsets(pixels)
+        cols = (pixels % w).astype(np.float64)[:, None]
+        rows = (pixels // w).astype(np.float64)[:, None]
+        x = 2.0 * (cols + offsets[..., 0]) / w - 1.0
+        y = 1.0 - 2.0 * (rows + offsets[..., 1]) / h
+        return self._rays_through(x.ravel(), y.ravel())
+
+    def _rays_through(self, x: NDArray[np.float64], y: NDArray[np.float64]):
+        """(origins, unit directions), (n, 3) each, of the rays through the image-plane
+        points (x, y): −1..1 from the left to the right edge and from the bottom to the top
+        edge; ``x`` and ``y`` broadcast against each other (n points in all)."""
+        w, h = self.resolution
+        forward, right, up = self.basis()
         aspect = w / h
-        n = len(y) * w
-        # base + column term + row term per pixel (summed in that order), each term made
-        # once per column or row and broadcast: a third of the work of per-pixel grids
+        # base + x term + y term per ray, summed in that order
         if self.kind == "perspective":
             half = math.tan(math.radians(self.fov_deg) / 2.0)
-            columns = forward + (x * half * aspect)[:, None] * right
-            d = (columns[None, :, :] + ((y * half)[:, None] * up)[:, None, :]).reshape(n, 3)
+            columns = forward + (x * half * aspect)[..., None] * right
+            d = columns + (y * half)[..., None] * up
+            d = d.reshape(-1, 3)
             d /= np.linalg.norm(d, axis=1)[:, None]
             o = np.broadcast_to(self.position, d.shape).copy()
         else:
             half_w = self.width / 2.0
-            columns = self.position + (x * half_w)[:, None] * right
-            o = columns[None, :, :] + ((y * half_w / aspect)[:, None] * up)[:, None, :]
-            o = o.reshape(n, 3)
+            columns = self.position + (x * half_w)[..., None] * right
+            o = (columns + (y * half_w / aspect)[..., None] * up).reshape(-1, 3)
             d = np.broadcast_to(forward, o.shape).copy()
         return o, d
 
@@ -133,6 +243,8 @@ def parse_camera(data: object, where: str) -> Camera:
     if any(v != int(v) or v < 1 for v in res):
         raise t.error("resolution", f"expected two whole numbers >= 1, found {list(res)}")
     exposure = check_exposure(t.number("exposure", 0.0), f"{t.where}: key 'exposure'")
+    samples = check_samples(t.raw("samples", 1), f"{t.where}: key 'samples'")
+    seed = _check_seed(t.raw("seed", 0), f"{t.where}: key 'seed'")
     t.finish()
     try:
         return Camera(
@@ -144,6 +256,8 @@ def parse_camera(data: object, where: str) -> Camera:
             width or 2.0,
             (int(res[0]), int(res[1])),
             exposure,
+            samples,
+            seed,
         )
     except SpectralError as exc:
         raise SpectralError(f"{where}: {exc}") from None
