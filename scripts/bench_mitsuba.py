@@ -447,6 +447,22 @@ def reference_check(mi, scene, data, args, scale: float) -> None:
     )
 
 
+def trend(rows: list[dict]) -> str:
+    """For a sampler short of the target: its last ΔE and the spp its last two rows'
+    power law (ΔE ∝ spp^-a) would need."""
+    if not rows:
+        return ""
+    last = rows[-1]
+    text = f" (ΔE {last['delta_e']:.2f}"
+    if len(rows) > 1 and rows[-2]["delta_e"] > last["delta_e"] > 0:
+        a = math.log(rows[-2]["delta_e"] / last["delta_e"]) / math.log(
+            last["spp"] / rows[-2]["spp"]
+        )
+        text += f"; its trend, ΔE ∝ spp^-{a:.2f}, reaches {TARGET_DELTA_E} near "
+        text += f"{last['spp'] * (last['delta_e'] / TARGET_DELTA_E) ** (1 / a):.0f} spp"
+    return text + ")"
+
+
 def first_compile(sampler: str, spp: int) -> tuple[float, float] | None:
     """Wall seconds of the first and second render in a child with an empty Dr.Jit cache."""
     with tempfile.TemporaryDirectory() as home:
@@ -597,7 +613,7 @@ def main(argv: list[str] | None = None) -> int:
         others = ", ".join(
             f"{r['sampler']} {r['reached']['spp']} spp {r['reached']['seconds']:.3f} s"
             if r["reached"]
-            else f"{r['sampler']} > {args.max_spp} spp"
+            else f"{r['sampler']} > {args.max_spp} spp{trend(r['rows'])}"
             for r in runs
             if r is not best
         )

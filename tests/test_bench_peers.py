@@ -75,6 +75,13 @@ def test_sample_counts_are_the_ones_each_sampler_takes_as_given():
     assert counts("ldsampler", 3) == []
 
 
+def test_a_sampler_short_of_the_target_gets_its_power_law_trend():
+    rows = [{"spp": 32, "delta_e": 2.0}, {"spp": 128, "delta_e": 1.0}]
+    # ΔE ∝ spp^-0.5: half the ΔE again at 4 x the spp, 0.5 at 512 spp.
+    assert bench().trend(rows) == " (ΔE 1.00; its trend, ΔE ∝ spp^-0.50, reaches 0.5 near 512 spp)"
+    assert bench().trend(rows[1:]) == " (ΔE 1.00)"
+
+
 def test_interior_pixels_leave_out_silhouettes_and_shadow_edges():
     object_id = np.zeros((6, 8), dtype=np.int32)
     object_id[:, 4:] = 1
