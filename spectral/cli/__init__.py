@@ -640,6 +640,12 @@ def cmd_shade(args) -> int:
         write_vertices(
             args.out, positions, colours, extra, eight_bit, normals, vertices.faces, progress
         )
+    if vertices.ignored:  # a mesh exporter often leaves them; OBJ and PLY alike
+        n = vertices.ignored
+        print(
+            f"note: {args.vertices}: {n} {'vertex' if n == 1 else 'vertices'} in no face ignored",
+            file=sys.stderr,
+        )
     if not args.scene and not args.quiet:
         from ..scene.loader import default_scene_text
 

@@ -41,6 +41,8 @@ class VertexData:
     positions: NDArray[np.float64]
     normals: NDArray[np.float64]
     faces: list[NDArray[np.int64]] | None = None
+    ignored: int = 0
+    """Vertices of a mesh in no face, left out (a mesh exporter often leaves them)."""
 
 
 def read_vertices(path: str | Path) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -55,17 +57,22 @@ def read_vertex_data(path: str | Path) -> VertexData:
     (bounded by :data:`spectral.io.files.MESH_MAX_BYTES`).
 
     A PLY or OBJ without normals gets smooth vertex normals from its faces (trimesh's
-    angle-weighted average of the faces around each vertex); its faces are kept.
+    angle-weighted average of the faces around each vertex; faces of zero area add
+    nothing); its faces are kept. A mesh's vertices in no face are left out (counted in
+    ``ignored``); a vertex whose faces all have zero area has no normal: an error naming
+    it as the file counts vertices (from 1 in an OBJ, from 0 in a PLY).
     """
     path = Path(path)
     suffix = path.suffix.lower()
     faces = None
-    lines = None  # text files name lines in messages, meshes vertex indices
-    if suffix == ".ply":
-        data, faces = _read_ply(path)
-        positions, normals = np.ascontiguousarray(data[:, :3]), data[:, 3:6].copy()
-    elif suffix == ".obj":
-        data, faces = _read_obj(path)
+    lines = None  # text files name lines in messages, meshes vertex numbers
+    numbers = None
+    ignored = 0
+    if suffix in (".ply", ".obj"):
+        data, faces, first = _read_ply(path) if suffix == ".ply" else _read_obj(path)
+        if faces:
+            data, faces, kept, ignored = _drop_unreferenced(data, faces)
+            numbers = kept + first if first is not None else None
         positions, normals = np.ascontiguousarray(data[:, :3]), data[:, 3:6].copy()
     else:
         positions, normals = _read_text(path)
@@ -81,17 +88,62 @@ def read_vertex_data(path: str | Path) -> VertexData:
     normals = unit_rows(normals, in_place=True)
     zero = ~np.any(normals, axis=1)
     if zero.any():
-        raise SpectralError(f"{_where(path, lines, zero)}: zero-length normal")
-    return VertexData(positions, normals, faces)
+        where = _where(path, lines, zero, numbers)
+        if faces and not _on_a_face_with_area(positions, faces)[int(np.argmax(zero))]:
+            raise SpectralError(
+                f"{where}: zero-length normal: every face it is in has zero area; expected "
+                "a vertex of a face with an area, or normals in the file"
+            )
+        raise SpectralError(f"{where}: zero-length normal")
+    return VertexData(positions, normals, faces, ignored)
 
 
-def _where(path: Path, lines: Path | None, mask: NDArray[np.bool_]) -> str:
+def _where(
+    path: Path, lines: Path | None, mask: NDArray[np.bool_], numbers: NDArray | None = None
+) -> str:
+    """Where the first row of ``mask`` is: its line in a text file, else its vertex number
+    (``numbers``: the file's number of each row, when known; else the row index)."""
     index = int(np.argmax(mask))
     count = int(mask.sum())
     more = f" (and {count - 1} more)" if count > 1 else ""
     if lines is None:
-        return f"{path}: vertex {index}{more}"
+        return f"{path}: vertex {int(numbers[index]) if numbers is not None else index}{more}"
     return f"{path}:{_line_of_row(lines, index)}{more}"
+
+
+def _fan(faces: list[NDArray[np.int64]]) -> NDArray[np.int64]:
+    """Polygon faces fanned into triangles (m, 3)."""
+    return np.array(
+        [(f[0], f[k], f[k + 1]) for f in faces for k in range(1, len(f) - 1)], dtype=np.int64
+    ).reshape(-1, 3)
+
+
+def _on_a_face_with_area(
+    positions: NDArray[np.float64], faces: list[NDArray[np.int64]]
+) -> NDArray[np.bool_]:
+    """Per vertex: whether one of its faces has a non-zero area."""
+    triangles = _fan(faces)
+    p = positions[triangles]
+    with np.errstate(all="ignore"):
+        area = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    found = np.zeros(len(positions), dtype=bool)
+    found[triangles[area > 0].ravel()] = True
+    return found
+
+
+def _drop_unreferenced(
+    data: NDArray[np.float64], faces: list[NDArray[np.int64]]
+) -> tuple[NDArray[np.float64], list[NDArray[np.int64]], NDArray[np.int64], int]:
+    """A mesh's rows (x y z nx ny nz) without the vertices in no face, the faces renumbered,
+    the kept rows' indices in the file, and how many were left out."""
+    used = np.zeros(len(data), dtype=bool)
+    for face in faces:
+        used[face] = True
+    kept = np.flatnonzero(used)
+    if len(kept) == len(data):
+        return data, faces, kept, 0
+    new_index = np.cumsum(used) - 1
+    return data[kept], [new_index[f] for f in faces], kept, len(data) - len(kept)
 
 
 _COMMENT = re.compile(r"#[^\n]*")
@@ -173,7 +225,8 @@ def _raise_first_bad_line(path: Path, cleaned: str, first_line: int) -> None:
                 raise SpectralError(f"{path}:{lineno}: {field!r} is not a number")
 
 
-def _read_ply(path: Path) -> tuple[NDArray[np.float64], list[NDArray[np.int64]] | None]:
+def _read_ply(path: Path) -> tuple[NDArray[np.float64], list[NDArray[np.int64]] | None, int]:
+    """Rows x y z nx ny nz, faces (or None), and the number of the first vertex (0)."""
     from plyfile import PlyData, PlyListProperty
 
     raw = read_bytes(path, "PLY file", MESH_MAX_BYTES)
@@ -207,7 +260,7 @@ def _read_ply(path: Path) -> tuple[NDArray[np.float64], list[NDArray[np.int64]] 
             f"{path}: PLY vertices lack {', '.join(lacking)} and there are no faces to "
             "compute normals from; expected normals or faces"
         )
-    return np.hstack([positions, normals]), faces
+    return np.hstack([positions, normals]), faces, 0
 
 
 def _ply_faces(ply, path: Path, count: int) -> list[NDArray[np.int64]] | None:
@@ -236,30 +289,26 @@ def _face_normals(
     positions: NDArray[np.float64], faces: list[NDArray[np.int64]], path: Path
 ) -> NDArray[np.float64]:
     """Smooth vertex normals from polygon faces (fanned into triangles), as trimesh
-    computes them for meshes in scenes."""
+    computes them for meshes in scenes (faces of zero area add nothing; vertices in no
+    face get zeros, and are left out by the caller)."""
     import trimesh
 
-    triangles = np.array(
-        [(f[0], f[k], f[k + 1]) for f in faces for k in range(1, len(f) - 1)], dtype=np.int64
-    )
     with np.errstate(all="ignore"):
-        mesh = trimesh.Trimesh(positions, triangles, process=False)
-        normals = np.array(mesh.vertex_normals, dtype=np.float64)
-    used = np.zeros(len(positions), dtype=bool)
-    used[triangles.ravel()] = True
-    if not used.all():
-        i = int(np.argmin(used))
-        raise SpectralError(
-            f"{path}: vertex {i} is in no face, so it has no normal; give normals (nx ny nz)"
-        )
-    return normals
+        mesh = trimesh.Trimesh(positions, _fan(faces), process=False)
+        return np.array(mesh.vertex_normals, dtype=np.float64)
 
 
-def _read_obj(path: Path) -> tuple[NDArray[np.float64], list[NDArray[np.int64]]]:
-    mesh = load_mesh_file(path)
+def _read_obj(path: Path) -> tuple[NDArray[np.float64], list[NDArray[np.int64]], int | None]:
+    """Rows x y z nx ny nz, faces, and the number of the first vertex as the file counts
+    (1), or None when the rows are not the file's ``v`` lines one for one (trimesh splits a
+    vertex whose faces give it several texture coordinates or normals)."""
+    mesh = load_mesh_file(path, keep_order=True)
     faces = [np.asarray(f, dtype=np.int64) for f in np.asarray(mesh.faces)]
     normals = np.asarray(mesh.vertex_normals, dtype=np.float64)
-    return np.hstack([np.asarray(mesh.vertices, dtype=np.float64), normals]), faces
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    raw_count = mesh.metadata.get("spectral_v_lines")
+    first = 1 if raw_count == len(vertices) else None
+    return np.hstack([vertices, normals]), faces, first
 
 
 _PLY_SIZES = {
@@ -301,24 +350,32 @@ def check_ply_counts(raw: bytes, path: Path) -> None:
         raise SpectralError(f"{path}: PLY header declares more rows than the file holds")
 
 
-def load_mesh_file(path: Path):
+def load_mesh_file(path: Path, keep_order: bool = False):
     """A trimesh.Trimesh from an OBJ or PLY file, read through the bounded reader (an OBJ
     must be UTF-8 text); vertices checked finite and within ±COORDINATE_LIMIT. Errors are
-    SpectralErrors naming the file."""
+    SpectralErrors naming the file. ``keep_order``: an OBJ's vertices stay its ``v`` lines,
+    in order, also those in no face (trimesh drops them otherwise); the number of ``v``
+    lines is in ``metadata["spectral_v_lines"]``."""
     import trimesh
 
     kind = path.suffix.lower().lstrip(".")
     raw = read_bytes(path, "mesh file", MESH_MAX_BYTES)
+    options = {}
     if kind == "obj":
         raw = decode_text(raw, path, "OBJ mesh").encode("utf-8")
+        options["maintain_order"] = keep_order
     else:
         check_ply_counts(raw, path)
     try:
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            mesh = trimesh.load(io.BytesIO(raw), file_type=kind, force="mesh", process=False)
+            mesh = trimesh.load(
+                io.BytesIO(raw), file_type=kind, force="mesh", process=False, **options
+            )
     except Exception as exc:  # trimesh raises many types for unreadable files
         raise SpectralError(f"{path}: cannot read mesh ({exc})") from None
+    if kind == "obj" and isinstance(mesh, trimesh.Trimesh):
+        mesh.metadata["spectral_v_lines"] = len(re.findall(rb"(?m)^[ \t]*v[ \t]", raw))
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise SpectralError(f"{path}: holds no triangles")
     vertices, faces = np.asarray(mesh.vertices), np.asarray(mesh.faces)
