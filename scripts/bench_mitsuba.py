@@ -186,6 +186,8 @@ def bench_scene(irradiance: float | None = None, shadows: bool = True):
     for material in data["materials"]:
         material["specular"] = 0.0
         material.pop("exponent", None)
+    if "samples" in data["camera"]:
+        data["camera"]["samples"] = 1  # one ray per pixel centre: the exact frame, noise-free
     scene = sp.scene_from_dict(data, "colorchecker (physical, diffuse only)")
     if irradiance is None:
         # Lambert: L = kd E / π, so the white diffuser's Y = 1 needs Y(E) = π.

@@ -64,6 +64,7 @@ def test_the_like_for_like_scene_is_diffuse_with_shadows_and_one_light_at_white_
     assert light.spectrum.integrate() == pytest.approx(data["lights"][0]["irradiance"])
     assert all(np.all(m.specular.values == 0) for m in scene.materials)
     assert len(scene.materials) == 25 and len(scene.objects) == 25
+    assert getattr(scene.camera, "samples", 1) == 1  # the exact frame: pixel centres
 
 
 def test_sample_counts_are_the_ones_each_sampler_takes_as_given():
