@@ -29,6 +29,7 @@ from .renderer.phong import (
     shade_spectra,
     spectral_tables,
 )
+from .renderer.whitted import PathEvent, RayPath, trace_ray
 from .scene.camera import Camera
 from .scene.lights import Light
 from .scene.loader import (
@@ -66,8 +67,10 @@ __all__ = [
     "Light",
     "LightBudget",
     "Material",
+    "PathEvent",
     "Projection",
     "Quantity",
+    "RayPath",
     "RenderResult",
     "Scene",
     "SpectralError",
@@ -105,6 +108,7 @@ __all__ = [
     "spectral_tables",
     "spectrum_to_xyz",
     "to_display_srgb",
+    "trace_ray",
     "write_comparison_png",
     "write_png",
     "write_rgb_exr",

@@ -831,6 +831,8 @@ def cmd_render(args) -> int:
         scene = load_scene(args.scene, grid=_grid(args.grid) if args.grid else None)
         if scene.camera is None:
             raise SpectralError(f"{args.scene}: a render needs a [camera] table")
+        for note in scene.notes:  # warnings found at load: the render goes ahead
+            print(f"note: {note}", file=sys.stderr)
         if args.objects or args.exclude:  # unknown names fail now, not after the render
             from ..analysis.compare import select_objects
 

@@ -23,6 +23,7 @@ from ..errors import SpectralError
 from ..rays import ray_engine
 from ..scene.camera import Camera
 from ..scene.loader import Scene
+from ..scene.materials import textured_materials
 from . import film
 from .film import Film
 from .phong import (
@@ -138,14 +139,17 @@ def render(
     if not scene.objects:
         raise SpectralError(f"{scene.source}: the scene has no [[objects]] to render")
     _require_render_memory(scene, camera, models, path, keep_spectra)
+    if scene.settings.integrator == "whitted":
+        from .whitted import render_whitted
+
+        return render_whitted(scene, models, space, keep_spectra, camera, progress)
     started = time.perf_counter()
     projection: Projection = scene.projection(space)
     eps = scene_epsilon(scene, camera)
     tables = {m: model_tables(scene, m, path, projection) for m in models}
     spectral_ref = spectral_tables(scene) if keep_spectra else None
-    background = _background_colours(scene, projection, models)
+    background = background_colours(scene, projection, models)
     frame = Film(camera, models, scene.grid.count if keep_spectra else None)
-    materials = np.array([obj.material for obj in scene.objects], dtype=np.intp)
     bar = progress_bar(frame.tiles(), progress, "render", unit="tile", total=frame.tile_count())
     for p0, p1 in bar:
         o, d = camera.sample_rays(p0, p1)
@@ -153,9 +157,8 @@ def render(
         hit = hits.object >= 0
         frame.add_object_ids(p0, p1, hits.object)
         position = o[hit] + hits.t[hit, None] * d[hit]
-        points = SurfacePoints(
-            position, hits.normal[hit], materials[hits.object[hit]], np.ascontiguousarray(-d[hit])
-        )
+        material = textured_materials(scene.materials, scene.objects, hits.object[hit], position)
+        points = SurfacePoints(position, hits.normal[hit], material, np.ascontiguousarray(-d[hit]))
         vis = visibility(scene, position, points.normal, eps) if scene.settings.shadows else None
         factors = geometric_factors(points, scene, vis)
         for model in models:
@@ -204,7 +207,7 @@ def _require_render_memory(scene: Scene, camera: Camera, models, path, keep_spec
     )
 
 
-def _background_colours(scene: Scene, projection: Projection, models) -> dict[str, NDArray]:
+def background_colours(scene: Scene, projection: Projection, models) -> dict[str, NDArray]:
     out = {}
     given = scene.background_rgb is not None and given_rgb_applies(scene, projection)
     for model in models:

@@ -7,6 +7,8 @@ Tables and keys (unknown keys are errors, so typos are never silently ignored)::
                   observer = "cie1931" | "cie1964"; space = "srgb-linear"
                   shading = "classic" | "physical"; shadows = false
                   extrapolate = "error" | "hold" | "zero"  (where the grid leaves data)
+                  integrator = "direct" | "whitted"; max_depth = 8 (whitted);
+                  split_tolerance = 0.05 (degrees; whitted's dispersion groups)
                   background = "black" | [r, g, b] | SPECTRUM (a reflectance is seen under
                                the space's white at luminance 1; an emission is scaled to
                                luminance 1)
@@ -48,14 +50,15 @@ from ..colorimetry.spaces import colour_space
 from ..colorimetry.spaces import white_spectrum as space_white
 from ..colorimetry.upsampling import rgb_to_reflectance
 from ..errors import SpectralError, suggest
+from ..optics.ior import RefractiveIndex, parse_ior
 from ..spectra.library import resolve
 from ..spectra.spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
-from ..validate import Table, boolean, load_toml, numbers, rgb_value
+from ..validate import COORDINATE_LIMIT, Table, boolean, load_toml, numbers, rgb_value
 from .camera import Camera, parse_camera
 from .lights import LIGHT_KINDS, Light
-from .materials import Material
-from .settings import Settings
-from .shapes import SceneObject, parse_object
+from .materials import MATERIAL_KINDS, Checker, Material
+from .settings import DEFAULT_SPLIT_TOLERANCE_DEG, INTEGRATORS, Settings
+from .shapes import Mesh, Plane, SceneObject, parse_object
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,6 +76,8 @@ class Scene:
     """What rays that hit nothing see, in the flavour's unit; None is black."""
     background_rgb: NDArray[np.float64] | None = None
     """The RGB model's background when the user gave RGB."""
+    notes: tuple[str, ...] = ()
+    """Warnings found at load (the command line prints them as notes on stderr)."""
 
     @property
     def grid(self) -> WavelengthGrid:
@@ -193,9 +198,10 @@ def scene_from_dict(
     raw_materials = data.get("materials", [])
     if not isinstance(raw_materials, list):
         raise SpectralError(f"{source}: [[materials]] must be an array of tables")
-    materials = []
+    materials: list[Material] = []
+    twins: list[Material] = []
     for i, item in enumerate(raw_materials):
-        material = _material(
+        material, twin = _material(
             Table(item, f"{source}: [[materials]] #{i + 1}"), settings, projection, base_dir
         )
         if any(m.name == material.name for m in materials):
@@ -203,6 +209,13 @@ def scene_from_dict(
                 f"{source}: [[materials]] #{i + 1}: material name {material.name!r} is used twice"
             )
         materials.append(material)
+        twins.append(twin)
+    # Checker twins follow the scene's own materials, so object material indices stay put.
+    for i, twin in enumerate(twins):
+        if twin is not None:
+            checker = Checker(len(materials), materials[i].checker.scale)
+            materials[i] = replace(materials[i], checker=checker)
+            materials.append(twin)
     camera = parse_camera(data["camera"], source) if "camera" in data else None
     raw_objects = data.get("objects", [])
     if not isinstance(raw_objects, list):
@@ -212,6 +225,7 @@ def scene_from_dict(
         parse_object(item, f"{source}: [[objects]] #{i + 1}", names, base_dir)
         for i, item in enumerate(raw_objects)
     )
+    notes = _check_object_materials(objects, materials, source)
     return Scene(
         settings,
         view,
@@ -222,7 +236,29 @@ def scene_from_dict(
         objects,
         background,
         background_rgb,
+        notes,
     )
+
+
+def _check_object_materials(objects, materials: list[Material], source: str) -> tuple[str, ...]:
+    """Refuse a checker texture on a shape without surface coordinates; notes (warnings)
+    for glass meshes that are not closed, whose insides refraction cannot tell."""
+    notes = []
+    for i, obj in enumerate(objects):
+        material = materials[obj.material]
+        where = f"{source}: [[objects]] #{i + 1}"
+        if material.checker is not None and not isinstance(obj, Plane):
+            raise SpectralError(
+                f"{where}: material {material.name!r} has a checker texture, which needs a "
+                "plane or a rectangle"
+            )
+        if material.kind == "dielectric" and isinstance(obj, Mesh) and not obj.closed:
+            notes.append(
+                f"{where}: the mesh of dielectric {material.name!r} is not closed "
+                "(watertight); refraction needs a closed surface, so rays may leave the "
+                "glass where it has holes"
+            )
+    return tuple(notes)
 
 
 def _background(
@@ -304,7 +340,29 @@ def _settings(st: Table) -> Settings:
     shading = st.string("shading", "classic", ("classic", "physical"))
     shadows = boolean(st, "shadows", False)
     extrapolate = st.string("extrapolate", "error", ("error", "hold", "zero"))
-    return Settings(grid, observer, space, shading, shadows, extrapolate)  # type: ignore[arg-type]
+    integrator = st.string("integrator", "direct", INTEGRATORS)
+    max_depth = st.number("max_depth", 8)
+    if max_depth != int(max_depth) or not 1 <= max_depth <= MAX_DEPTH_LIMIT:
+        raise st.error(
+            "max_depth", f"expected a whole number from 1 to {MAX_DEPTH_LIMIT}, found {max_depth:g}"
+        )
+    tolerance = st.number("split_tolerance", DEFAULT_SPLIT_TOLERANCE_DEG, minimum=0.0, maximum=10)
+    return Settings(
+        grid,
+        observer,
+        space,
+        shading,  # type: ignore[arg-type]
+        shadows,
+        extrapolate,
+        integrator,  # type: ignore[arg-type]
+        int(max_depth),
+        tolerance,
+    )
+
+
+MAX_DEPTH_LIMIT = 1000
+"""Largest ``max_depth``: a Whitted path of more surface hits is a mistake (and would run
+for a long time)."""
 
 
 def _spectrum_value(
@@ -446,11 +504,81 @@ def _coefficient(
     raise t.error(key, f"expected a spectrum name, a number or [r, g, b], found {value!r}")
 
 
-def _material(t: Table, settings: Settings, projection: Projection, base_dir) -> Material:
+def _material(
+    t: Table, settings: Settings, projection: Projection, base_dir
+) -> tuple[Material, Material | None]:
+    """A ``[[materials]]`` entry, and the twin material holding the second colour of a
+    checker texture (None without one)."""
     if not t.has("name"):
         raise t.error("name", "is required (a string)")
     name = t.string("name")
-    t.where = f"{t.where} ({name!r})"
+    kind = t.string("kind", "phong", MATERIAL_KINDS)
+    if kind != "phong":
+        t.where = f"{t.where} ({name!r})"
+        return _specular_material(t, kind, name, settings, projection, base_dir), None
+    raw = t.data.get("diffuse")
+    if not isinstance(raw, dict):
+        t.where = f"{t.where} ({name!r})"
+        return _phong_material(t, name, settings, projection, base_dir), None
+    # A checker: the same coefficients with each diffuse colour (its twin takes the second).
+    ct = Table(raw, f"{t.where} ({name!r}): key 'diffuse'")
+    colours = ct.raw("checker")
+    if not (isinstance(colours, list) and len(colours) == 2):
+        raise ct.error("checker", f"expected two diffuse colours [A, B], found {colours!r}")
+    scale = ct.number("scale", 1.0, positive=True, maximum=COORDINATE_LIMIT)
+    ct.finish()
+    where = t.where
+    first = Table(dict(t.data, diffuse=colours[0]), f"{where} ({name!r}) checker colour 1")
+    second = Table(dict(t.data, diffuse=colours[1]), f"{where} ({name!r}) checker colour 2")
+    material = _phong_material(first, name, settings, projection, base_dir)
+    twin = _phong_material(second, f"{name} (checker)", settings, projection, base_dir)
+    return replace(material, checker=Checker(-1, scale)), twin
+
+
+def _ior(t: Table, settings: Settings, base_dir) -> RefractiveIndex:
+    """The ``ior`` of a conductor or dielectric, checked over the scene's grid."""
+    if not t.has("ior"):
+        raise t.error("ior", "is required (a number, a glass or metal name, or a CSV file)")
+    return parse_ior(
+        t.raw("ior"),
+        f"{t.where}: key 'ior'",
+        base_dir,
+        settings.extrapolate,  # type: ignore[arg-type]
+        settings.grid.wavelengths,
+    )
+
+
+def _specular_material(
+    t: Table, kind: str, name: str, settings: Settings, projection: Projection, base_dir
+) -> Material:
+    """A mirror, conductor or dielectric: no local Phong term (zero coefficients)."""
+    grid = settings.grid
+    zero = Spectrum(grid, np.zeros(grid.count), Quantity.REFLECTANCE, "constant:0")
+    mirror = mirror_rgb = ior = ior_rgb = transmittance = None
+    if kind == "mirror":
+        mirror, mirror_rgb = _coefficient(t, "mirror", 1.0, settings, projection, base_dir)
+    else:
+        ior = _ior(t, settings, base_dir)
+    if kind == "dielectric":
+        if ior.is_conductor:
+            raise t.error("ior", f'{ior.name!r} absorbs (k > 0): a metal; use kind = "conductor"')
+        if t.has("ior_rgb"):
+            ior_rgb = t.number("ior_rgb", positive=True)
+        if t.has("transmittance"):
+            transmittance, _ = _coefficient(
+                t, "transmittance", None, settings, projection, base_dir
+            )
+    t.finish()
+    return Material(
+        name, zero, zero, zero, 0.0, False, None, None, None, kind,
+        mirror, mirror_rgb, ior, ior_rgb, transmittance,
+    )  # fmt: skip
+
+
+def _phong_material(
+    t: Table, name: str, settings: Settings, projection: Projection, base_dir
+) -> Material:
+    t.used.update(("name", "kind"))
     diffuse, diffuse_rgb = _coefficient(
         t, "diffuse", "constant:0.8", settings, projection, base_dir
     )
@@ -464,8 +592,11 @@ def _material(t: Table, settings: Settings, projection: Projection, base_dir) ->
         ambient, ambient_rgb = _coefficient(t, "ambient", None, settings, projection, base_dir)
     else:
         ambient, ambient_rgb = diffuse, diffuse_rgb  # the usual choice ka = kd
+    mirror = mirror_rgb = None
+    if t.has("mirror"):  # Whitted's reflective term kr, added to the local term
+        mirror, mirror_rgb = _coefficient(t, "mirror", None, settings, projection, base_dir)
     exponent = t.number("exponent", 20.0, minimum=0.0)
-    t.used.add("ambient")  # optional but known: a typo of it gets a suggestion
+    t.used.update(("ambient", "mirror"))  # optional but known: a typo gets a suggestion
     t.finish()
     if settings.shading == "physical":
         if metal:
@@ -480,16 +611,20 @@ def _material(t: Table, settings: Settings, projection: Projection, base_dir) ->
             ambient = diffuse + specular
             ambient_rgb = _albedo_rgb(diffuse, diffuse_rgb, specular, specular_rgb, projection)
         total = diffuse.values + specular.values
+        if mirror is not None:
+            total = total + mirror.values
         if np.any(total > 1 + 1e-9):
             i = int(np.argmax(total))
+            terms = "diffuse + specular" + (" + mirror" if mirror is not None else "")
             raise SpectralError(
-                f"{t.where}: diffuse + specular = {total[i]:.3g} at "
+                f"{t.where}: {terms} = {total[i]:.3g} at "
                 f"{settings.grid.wavelengths[i]:g} nm; the physical flavour needs it <= 1 "
                 "(energy conservation)"
             )
     return Material(
-        name, diffuse, specular, ambient, exponent, metal, diffuse_rgb, specular_rgb, ambient_rgb
-    )
+        name, diffuse, specular, ambient, exponent, metal, diffuse_rgb, specular_rgb,
+        ambient_rgb, "phong", mirror, mirror_rgb,
+    )  # fmt: skip
 
 
 def spectrum_material(scene: Scene, name: str, specular: float = 0.2) -> Material:
@@ -497,7 +632,7 @@ def spectrum_material(scene: Scene, name: str, specular: float = 0.2) -> Materia
     ka = kd), validated as a ``[[materials]]`` entry of ``scene`` is (so the physical
     flavour's energy check applies)."""
     t = Table({"name": name, "diffuse": name, "specular": specular}, f"material {name!r}")
-    return _material(t, scene.settings, scene.projection(), None)
+    return _material(t, scene.settings, scene.projection(), None)[0]
 
 
 def _albedo_rgb(

@@ -1,4 +1,21 @@
-"""Materials: Phong coefficients as reflectance spectra."""
+"""Materials: Phong coefficients as reflectance spectra, and the specular kinds the
+``whitted`` integrator follows (mirrors, conductors, dielectrics).
+
+``kind``:
+
+- ``"phong"`` (default): the local Phong term; an optional ``mirror`` reflectance adds
+  Whitted's reflected term kr·L(reflected ray);
+- ``"mirror"``: ideal specular reflection weighted by the reflectance ``mirror`` (kr);
+- ``"conductor"``: ideal specular reflection weighted by the unpolarised Fresnel
+  reflectance of the complex index ``ior`` (n + ik per wavelength);
+- ``"dielectric"``: Fresnel reflection and Snell refraction through ``ior`` (n per
+  wavelength), total internal reflection, and an optional internal ``transmittance`` per
+  unit length (Beer–Lambert).
+
+A ``checker`` texture alternates the diffuse spectrum of a Phong material on planes and
+rectangles: the scene holds its second colour as a twin material (:attr:`Checker.twin`),
+so every colour table keeps one row per material.
+"""
 
 from __future__ import annotations
 
@@ -7,13 +24,34 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..optics.ior import RefractiveIndex
 from ..spectra.spectrum import Spectrum
+
+MATERIAL_KINDS = ("phong", "mirror", "conductor", "dielectric")
+SPECULAR_KINDS = ("mirror", "conductor", "dielectric")
+"""Kinds with no local Phong term: only the rays they reflect or refract carry light."""
+
+
+@dataclass(frozen=True)
+class Checker:
+    """A checker texture: cells of side ``scale`` (world units) in the surface's own
+    (u, v) coordinates; the odd cells take the material at index ``twin`` (same
+    coefficients, the second diffuse colour)."""
+
+    twin: int
+    scale: float
 
 
 @dataclass(frozen=True, eq=False)
 class Material:
     """Phong coefficients as reflectance spectra (unitless, in [0, 1]); the ``*_rgb`` fields
-    hold the RGB model's coefficients when the user gave RGB, else None (derived)."""
+    hold the RGB model's coefficients when the user gave RGB, else None (derived).
+
+    Specular terms (see the module notes): ``mirror`` is kr (unitless, in [0, 1]) of a
+    mirror or of a Phong material's reflective term; ``ior`` the refractive index of a
+    conductor or dielectric; ``ior_rgb`` the RGB model's one index of a dielectric (None:
+    n at the d line); ``transmittance`` a dielectric's internal transmittance through one
+    scene unit of its body (unitless, in (0, 1]; None: clear)."""
 
     name: str
     diffuse: Spectrum
@@ -24,3 +62,42 @@ class Material:
     diffuse_rgb: NDArray[np.float64] | None = None
     specular_rgb: NDArray[np.float64] | None = None
     ambient_rgb: NDArray[np.float64] | None = None
+    kind: str = "phong"
+    mirror: Spectrum | None = None
+    mirror_rgb: NDArray[np.float64] | None = None
+    ior: RefractiveIndex | None = None
+    ior_rgb: float | None = None
+    transmittance: Spectrum | None = None
+    checker: Checker | None = None
+
+    @property
+    def local(self) -> bool:
+        """Whether a hit on this material has a local Phong term."""
+        return self.kind not in SPECULAR_KINDS
+
+    @property
+    def specular_ray(self) -> bool:
+        """Whether a hit on this material sends on a reflected (or refracted) ray."""
+        return self.kind in SPECULAR_KINDS or self.mirror is not None
+
+
+def textured_materials(
+    materials: tuple[Material, ...],
+    objects,
+    object_index: NDArray[np.intp],
+    position: NDArray[np.float64],
+) -> NDArray[np.intp]:
+    """Material index of every hit (``object_index`` (n,) into ``objects``, hit
+    ``position`` (n, 3) in world units): the object's material, or its checker twin on the
+    odd cells of a checker texture."""
+    material = np.array([obj.material for obj in objects], dtype=np.intp)[object_index]
+    for m, mat in enumerate(materials):
+        if mat.checker is None:
+            continue
+        rows = np.flatnonzero(material == m)
+        for k in np.unique(object_index[rows]):
+            mine = rows[object_index[rows] == k]
+            u, v = objects[k].surface_uv(position[mine])
+            cell = np.floor(u / mat.checker.scale) + np.floor(v / mat.checker.scale)
+            material[mine[cell % 2 == 1]] = mat.checker.twin
+    return material

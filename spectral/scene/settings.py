@@ -10,6 +10,9 @@ from typing import Literal
 from ..spectra.spectrum import DEFAULT_GRID, WavelengthGrid
 
 Shading = Literal["classic", "physical"]
+Integrator = Literal["direct", "whitted"]
+INTEGRATORS = ("direct", "whitted")
+DEFAULT_SPLIT_TOLERANCE_DEG = 0.05
 
 
 @dataclass(frozen=True)
@@ -24,3 +27,11 @@ class Settings:
     """Cast shadow rays (the classic model has none)."""
     extrapolate: str = "error"
     """Where the grid leaves a spectrum's data: "error", "hold" the end values, or "zero"."""
+    integrator: Integrator = "direct"
+    """``"direct"``: local Phong shading at the first hit; ``"whitted"``: also follows
+    mirror reflection and refraction (:mod:`spectral.renderer.whitted`)."""
+    max_depth: int = 8
+    """Whitted: most surface hits along a path (the camera ray's hit is the first)."""
+    split_tolerance_deg: float = DEFAULT_SPLIT_TOLERANCE_DEG
+    """Whitted, spectral model: bands whose refracted directions differ by at most this
+    angle (degrees) travel on as one ray; 0 splits every band."""

@@ -128,6 +128,21 @@ class Plane(SceneObject):
     def local_normals(self, p):
         return np.broadcast_to(self.normal, p.shape)
 
+    def axes(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Two unit vectors spanning the plane, in its own frame."""
+        n = self.normal
+        helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        u = _normalise(np.cross(helper, n))
+        return u, np.cross(n, u)
+
+    def surface_uv(self, p: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+        """In-plane coordinates (u, v), object units, of world points ``p`` (n, 3) on the
+        surface, from its ``point`` (for textures)."""
+        local = p if self.identity else p @ self.to_local + self.inverse[:3, 3]
+        u, v = self.axes()
+        offset = local - self.point
+        return offset @ u, offset @ v
+
 
 @dataclass(eq=False)
 class Rectangle(Plane):
@@ -143,6 +158,10 @@ class Rectangle(Plane):
             np.abs(p @ self.v) <= self.half_size[1]
         )
         return np.where(finite & inside, t, NO_HIT), None
+
+    def axes(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The rectangle's width and height directions, in its own frame."""
+        return self.u, self.v
 
 
 @dataclass(eq=False)
@@ -181,6 +200,11 @@ class Mesh(SceneObject):
     def __post_init__(self) -> None:
         super().__post_init__()
         self.intersector = self.mesh.ray  # Embree-backed when embreex is importable
+
+    @property
+    def closed(self) -> bool:
+        """Whether the mesh is watertight (encloses a volume: refraction needs one)."""
+        return bool(self.mesh.is_watertight)
 
     def intersect(self, o, d, t_min):
         t = np.full(len(o), NO_HIT)

@@ -1,0 +1,473 @@
+"""The ``whitted`` integrator: Whitted's recursive ray tracing, iteratively over batches.
+
+At a Phong hit the local term is today's (:func:`spectral.renderer.phong.phong_sum`, with
+shadows as set), plus kr times the reflected ray where the material has a ``mirror`` term;
+a mirror reflects with kr, a conductor with its Fresnel reflectance R(λ) from n + ik, and a
+dielectric sends on both the reflected ray (weight R) and the refracted ray (T = 1 − R),
+through :mod:`spectral.optics` (the one place of Snell's law and Fresnel's equations).
+Paths end after ``max_depth`` surface hits; a ray that hits nothing sees the background.
+Shadow rays are blocked by glass too: light reaches a surface through glass only along
+the camera's paths, never from a light (no caustics).
+
+One loop serves both models, over colour arrays with a trailing channel axis: each ray
+carries its throughput per channel (3 for the RGB model, Nλ for the spectral model). Only
+where the index depends on the channel (dispersive glass, spectral model) do bands part
+ways: the refracted ray splits into one ray per run of contiguous bands whose refracted
+directions lie within ``split_tolerance`` (degrees; default 0.05°) of the run's first
+band, travelling along the run's mean direction (each band keeps its own Fresnel weight);
+a tolerance of 0 gives every band its own ray. Rays of every other surface stay whole.
+
+Media are tracked per ray: a ray refracted into a dielectric object is inside it until
+it meets that object again (so glass objects must be closed and must not overlap);
+inside, the throughput falls by the internal transmittance per unit length (Beer–Lambert).
+Rays whose throughput falls below :data:`MIN_THROUGHPUT` in every channel are dropped.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..colorimetry.projection import Projection
+from ..errors import SpectralError
+from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
+from ..scene.camera import Camera
+from ..scene.loader import Scene
+from ..scene.materials import textured_materials
+from . import film
+from .film import Film
+from .phong import (
+    ColourTables,
+    Model,
+    SurfacePoints,
+    geometric_factors,
+    given_rgb_applies,
+    phong_sum,
+    rgb_tables,
+    spectral_tables,
+)
+
+TILE_SAMPLES = 1 << 13
+"""Camera rays traced together (a film tile's rays in parts: each may spawn many)."""
+MIN_THROUGHPUT = 1e-7
+"""Rays carrying less than this share of the camera ray's light in every channel stop."""
+OFFSET = 10.0
+"""New rays start this many scene epsilons off the surface, on their own side."""
+
+
+@dataclass(frozen=True, eq=False)
+class OpticsTables:
+    """Per material and channel (M, C): ``mirror`` kr (reflective term, 0 without one),
+    ``n`` and ``k`` the complex index (conductors, dielectrics; 1 and 0 otherwise),
+    ``transmittance`` internal transmittance through one scene unit (unitless), and
+    ``dispersive`` (M,) whether a dielectric's n differs between channels."""
+
+    mirror: NDArray[np.float64]
+    n: NDArray[np.float64]
+    k: NDArray[np.float64]
+    transmittance: NDArray[np.float64]
+    dispersive: NDArray[np.bool_]
+
+
+def spectral_optics(scene: Scene) -> OpticsTables:
+    """The spectral model's optics tables, C = Nλ."""
+    wl = scene.grid.wavelengths
+    ones, zeros = np.ones(len(wl)), np.zeros(len(wl))
+    rows = []
+    for m in scene.materials:
+        kr = zeros if m.mirror is None else m.mirror.values
+        n, k = m.ior.nk(wl) if m.ior is not None else (ones, zeros)
+        tr = ones if m.transmittance is None else m.transmittance.values
+        rows.append((kr, n, k, tr))
+    return _optics(rows, scene)
+
+
+def rgb_optics(scene: Scene, projection: Projection) -> OpticsTables:
+    """The RGB model's optics tables, C = 3 (see :mod:`spectral.rgbmodel.specular`)."""
+    from ..rgbmodel.specular import rgb_index, rgb_mirror, rgb_transmittance
+
+    given = given_rgb_applies(scene, projection)
+    rows = []
+    for m in scene.materials:
+        n, k = rgb_index(m, projection)
+        rows.append((rgb_mirror(m, projection, given), n, k, rgb_transmittance(m, projection)))
+    return _optics(rows, scene)
+
+
+def _optics(rows, scene: Scene) -> OpticsTables:
+    mirror, n, k, tr = (np.array([row[i] for row in rows], dtype=np.float64) for i in range(4))
+    kinds = [m.kind for m in scene.materials]
+    dispersive = np.array(
+        [kind == "dielectric" and np.ptp(n[i]) > 0 for i, kind in enumerate(kinds)], dtype=bool
+    )
+    return OpticsTables(mirror, n, k, tr, dispersive)
+
+
+@dataclass(eq=False)
+class Rays:
+    """A batch of rays in flight: ``origin``, unit ``direction`` (R, 3); ``throughput``
+    (R, C) the share of light per channel they carry to their ``sample`` (R,); ``medium``
+    (R,) the dielectric object they travel in (−1: outside every object)."""
+
+    origin: NDArray[np.float64]
+    direction: NDArray[np.float64]
+    throughput: NDArray[np.float64]
+    sample: NDArray[np.intp]
+    medium: NDArray[np.intp]
+
+    def __len__(self) -> int:
+        return len(self.sample)
+
+    @staticmethod
+    def join(parts: list[Rays]) -> Rays:
+        parts = [p for p in parts if len(p)]
+        if not parts:
+            return Rays(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 0)), _none(), _none())
+        return Rays(*(np.concatenate([getattr(p, f) for p in parts]) for f in FIELDS))
+
+
+FIELDS = ("origin", "direction", "throughput", "sample", "medium")
+
+
+def _none() -> NDArray[np.intp]:
+    return np.zeros(0, dtype=np.intp)
+
+
+@dataclass(frozen=True, eq=False)
+class Channels:
+    """What one model's paths are summed with: the Phong ``tables``, the ``optics`` and the
+    ``background`` (C,) colour of rays that hit nothing."""
+
+    tables: ColourTables
+    optics: OpticsTables
+    background: NDArray[np.float64]
+
+
+def model_channels(scene: Scene, model: Model, projection: Projection) -> Channels:
+    """The RGB model's channels (3, projected inputs) or the spectral model's (Nλ)."""
+    if model == "rgb":
+        from .direct import background_colours
+
+        background = background_colours(scene, projection, ("rgb",))["rgb"]
+        return Channels(rgb_tables(scene, projection), rgb_optics(scene, projection), background)
+    if model != "spectral":
+        raise SpectralError(f"unknown model {model!r}; expected spectral or rgb")
+    background = np.zeros(scene.grid.count) if scene.background is None else scene.background.values
+    return Channels(spectral_tables(scene), spectral_optics(scene), background)
+
+
+def trace_paths(
+    scene: Scene,
+    origins: NDArray[np.float64],
+    directions: NDArray[np.float64],
+    channels: Channels,
+    eps: float,
+) -> NDArray[np.float64]:
+    """Radiance (n, C) of the camera rays ``origins``, ``directions`` (n, 3): Whitted's
+    sum over every path to ``max_depth`` hits, in the scene flavour's unit."""
+    from .direct import trace, visibility
+
+    n = len(origins)
+    c = channels.background.shape[-1]
+    out = np.zeros((n, c))
+    optics = channels.optics
+    settings = scene.settings
+    tolerance = math.radians(settings.split_tolerance_deg)
+    kinds = np.array([m.kind for m in scene.materials])
+    rays = Rays(
+        np.asarray(origins, dtype=np.float64),
+        np.asarray(directions, dtype=np.float64),
+        np.ones((n, c)),
+        np.arange(n),
+        np.full(n, -1, dtype=np.intp),
+    )
+    for depth in range(settings.max_depth + 1):
+        if not len(rays):
+            break
+        hits = trace(scene, rays.origin, rays.direction, eps)
+        hit = hits.object >= 0
+        inside = rays.medium >= 0
+        if inside.any():  # Beer–Lambert along the segment travelled in glass
+            length = np.where(hit[inside], hits.t[inside], np.inf)
+            material = np.array([scene.objects[k].material for k in rays.medium[inside]])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rays.throughput[inside] *= optics.transmittance[material] ** length[:, None]
+            rays.throughput[inside] = np.nan_to_num(rays.throughput[inside], nan=0.0)
+        miss = ~hit
+        np.add.at(out, rays.sample[miss], rays.throughput[miss] * channels.background)
+        if depth == settings.max_depth:  # the rays after the last hit see only the background
+            break
+        rays = Rays(*(getattr(rays, f)[hit] for f in FIELDS))
+        obj, t, normal = hits.object[hit], hits.t[hit], hits.normal[hit]
+        position = rays.origin + t[:, None] * rays.direction
+        material = textured_materials(scene.materials, scene.objects, obj, position)
+        kind = kinds[material]
+        local = np.flatnonzero(kind == "phong")
+        if local.size:
+            points = SurfacePoints(
+                position[local], normal[local], material[local], -rays.direction[local]
+            )
+            vis = None
+            if settings.shadows:
+                vis = visibility(scene, points.position, points.normal, eps)
+            factors = geometric_factors(points, scene, vis)
+            colour = phong_sum(factors, points.material, channels.tables)
+            np.add.at(out, rays.sample[local], rays.throughput[local] * colour)
+        above = position + normal * (OFFSET * eps)  # the side the ray came from
+        below = position - normal * (OFFSET * eps)
+        mirrored = reflect(rays.direction, normal)
+        cos_i = np.abs(np.einsum("ij,ij->i", rays.direction, normal))
+        weight = np.zeros_like(rays.throughput)  # of the reflected ray
+        kr_rows = np.flatnonzero((kind == "phong") | (kind == "mirror"))
+        weight[kr_rows] = optics.mirror[material[kr_rows]]
+        metal = np.flatnonzero(kind == "conductor")
+        if metal.size:
+            m = material[metal]
+            weight[metal] = fresnel_conductor(cos_i[metal, None], optics.n[m], optics.k[m])
+        glass = np.flatnonzero(kind == "dielectric")
+        parts = []
+        if glass.size:
+            m = material[glass]
+            leaving = rays.medium[glass] == obj[glass]
+            n_glass = optics.n[m]
+            eta = np.where(leaving[:, None], n_glass, 1.0 / n_glass)  # n₁/n₂
+            r = fresnel_dielectric(cos_i[glass, None], eta)
+            weight[glass] = r
+            medium = np.where(leaving, -1, obj[glass])
+            parts.append(
+                _refracted(
+                    rays, glass, eta, r, normal[glass], below[glass], medium,
+                    optics.dispersive[m], tolerance,
+                )
+            )  # fmt: skip
+        throughput = rays.throughput * weight
+        go = np.flatnonzero(throughput.max(axis=1, initial=0.0) >= MIN_THROUGHPUT)
+        parts.insert(
+            0,
+            Rays(above[go], mirrored[go], throughput[go], rays.sample[go], rays.medium[go]),
+        )
+        rays = Rays.join(parts)
+    return out
+
+
+def _refracted(
+    rays: Rays,
+    rows: NDArray[np.intp],
+    eta: NDArray[np.float64],
+    reflectance: NDArray[np.float64],
+    normal: NDArray[np.float64],
+    start: NDArray[np.float64],
+    medium: NDArray[np.intp],
+    dispersive: NDArray[np.bool_],
+    tolerance: float,
+) -> Rays:
+    """The refracted rays of the batch's ``rows`` at a dielectric: weight T = 1 − R per
+    channel, split by direction where the index differs between channels."""
+    d = rays.direction[rows]
+    throughput = rays.throughput[rows] * (1.0 - reflectance)
+    sample = rays.sample[rows]
+    parts = []
+    whole = np.flatnonzero(~dispersive)
+    if whole.size:  # one index for every channel: one direction
+        t_dir, _ = refract(d[whole], normal[whole], eta[whole, 0])
+        parts.append(Rays(start[whole], t_dir, throughput[whole], sample[whole], medium[whole]))
+    split = np.flatnonzero(dispersive)
+    if split.size:
+        t_dir, _ = refract(d[split, None, :], normal[split, None, :], eta[split])  # (S, C, 3)
+        groups = _band_groups(t_dir, throughput[split] >= MIN_THROUGHPUT, tolerance)
+        parts.append(
+            _split_rays(
+                t_dir, groups, throughput[split], sample[split], start[split], medium[split]
+            )
+        )
+    out = Rays.join(parts)
+    keep = np.flatnonzero(out.throughput.max(axis=1, initial=0.0) >= MIN_THROUGHPUT)
+    return Rays(*(getattr(out, f)[keep] for f in FIELDS))
+
+
+def _band_groups(
+    directions: NDArray[np.float64], active: NDArray[np.bool_], tolerance: float
+) -> NDArray[np.intp]:
+    """Group id per ray and band (S, C): runs of contiguous active bands whose directions
+    lie within ``tolerance`` (radians) of the run's first band; −1 for inactive bands."""
+    s, c, _ = directions.shape
+    groups = np.full((s, c), -1, dtype=np.intp)
+    current = np.full(s, -1, dtype=np.intp)
+    first = np.zeros((s, 3))
+    cos_tol = math.cos(tolerance)
+    for b in range(c):
+        on = active[:, b]
+        cos = np.einsum("ij,ij->i", directions[:, b], first)
+        new = on & ((current < 0) | (cos < cos_tol) | (tolerance == 0))
+        current = current + new
+        first[new] = directions[new, b]
+        groups[on, b] = current[on]
+    return groups
+
+
+def _split_rays(t_dir, groups, throughput, sample, start, medium) -> Rays:
+    """One ray per (ray, band group): the group's bands' throughput, along their mean
+    direction."""
+    count = groups.max(axis=1, initial=-1) + 1
+    ray = np.repeat(np.arange(len(count)), count)
+    group = np.arange(len(ray)) - np.repeat(np.cumsum(count) - count, count)
+    mask = groups[ray] == group[:, None]  # (P, C)
+    direction = np.einsum("pc,pcj->pj", mask.astype(np.float64), t_dir[ray])
+    direction /= np.linalg.norm(direction, axis=1)[:, None]
+    return Rays(start[ray], direction, throughput[ray] * mask, sample[ray], medium[ray])
+
+
+# --- rendering ---------------------------------------------------------------------------
+
+
+def render_whitted(
+    scene: Scene,
+    models: tuple[Model, ...],
+    space: str | None,
+    keep_spectra: bool,
+    camera: Camera,
+    progress: bool | None,
+):
+    """Render ``scene`` with the whitted integrator (see :func:`spectral.renderer.direct.render`,
+    which calls this for ``integrator = "whitted"``), on the camera's samples and the
+    film's tiles, as the direct integrator. The spectral model is evaluated per band; its
+    image and kept spectra are the same numbers, the image developed by the film."""
+    from ..progress import bar as progress_bar
+    from .direct import RenderResult, scene_epsilon, trace
+
+    started = time.perf_counter()
+    projection = scene.projection(space)
+    eps = scene_epsilon(scene, camera)
+    wanted = list(models) + (["spectral"] if keep_spectra and "spectral" not in models else [])
+    channels = {m: model_channels(scene, m, projection) for m in wanted}
+    frame = Film(camera, models, scene.grid.count if keep_spectra else None)
+    bar = progress_bar(frame.tiles(), progress, "render", unit="tile", total=frame.tile_count())
+    for p0, p1 in bar:
+        o, d = camera.sample_rays(p0, p1)
+        frame.add_object_ids(p0, p1, trace(scene, o, d, eps).object)
+        for model, ch in channels.items():
+            # Sub-batches: a camera ray may spawn many rays (glass, dispersion).
+            radiance = np.concatenate(
+                [
+                    trace_paths(scene, o[i : i + TILE_SAMPLES], d[i : i + TILE_SAMPLES], ch, eps)
+                    for i in range(0, len(o), TILE_SAMPLES)
+                ]
+            )
+            if model == "spectral" and keep_spectra:
+                frame.add_spectra(p0, p1, radiance)
+            if model in models:
+                colour = radiance if model == "rgb" else film.develop(radiance, projection)
+                frame.add(model, p0, p1, colour)
+    bar.close()
+    return RenderResult(
+        frame.images,
+        frame.spectra,
+        frame.object_id,
+        projection.space,
+        scene,
+        camera,
+        time.perf_counter() - started,
+    )
+
+
+# --- one ray, for checking optics -------------------------------------------------------
+
+Event = Literal["reflect", "refract", "total internal reflection", "surface", "miss"]
+
+
+@dataclass(frozen=True)
+class PathEvent:
+    """What happened at one vertex: ``object`` index (−1 for a miss) and its ``label``,
+    and the ``event``: reflect, refract, total internal reflection, surface (a Phong hit
+    without a mirror term: the path ends) or miss."""
+
+    object: int
+    label: str
+    event: Event
+
+
+@dataclass(frozen=True, eq=False)
+class RayPath:
+    """A single ray's path: ``vertices`` (k, 3) hit points (world units), ``directions``
+    (k + 1, 3) unit directions of the segments (the first is the ray's own), ``events``
+    (k + 1 when the path ends in a miss, else k)."""
+
+    vertices: NDArray[np.float64]
+    directions: NDArray[np.float64]
+    events: tuple[PathEvent, ...]
+
+
+def trace_ray(
+    scene: Scene,
+    origin: ArrayLike,
+    direction: ArrayLike,
+    wavelength_nm: float,
+    follow: Literal["transmit", "reflect"] = "transmit",
+    max_depth: int | None = None,
+) -> RayPath:
+    """Follow one ray of wavelength ``wavelength_nm`` (nm) through the scene's mirrors,
+    conductors and dielectrics (at most ``max_depth`` hits, default the scene's).
+
+    At a dielectric the path takes the refracted ray (``follow="transmit"``; the reflected
+    one where light is totally reflected) or the reflected one (``"reflect"``); mirrors and
+    conductors reflect; a Phong surface ends the path unless it has a ``mirror`` term."""
+    from .direct import trace
+
+    if follow not in ("transmit", "reflect"):
+        raise SpectralError(f"follow must be 'transmit' or 'reflect', found {follow!r}")
+    o = np.asarray(origin, dtype=np.float64).reshape(1, 3)
+    d = np.asarray(direction, dtype=np.float64).reshape(1, 3)
+    if not (np.all(np.isfinite(o)) and np.all(np.isfinite(d)) and np.linalg.norm(d) > 0):
+        raise SpectralError("trace_ray: origin and direction must be finite, direction non-zero")
+    d = d / np.linalg.norm(d)
+    wl = float(wavelength_nm)
+    if not (math.isfinite(wl) and wl > 0):
+        raise SpectralError(f"trace_ray: wavelength must be a positive number of nm, found {wl}")
+    eps = 1e-9 * max(1.0, float(np.abs(o).max()))
+    if scene.camera is not None:
+        from .direct import scene_epsilon
+
+        eps = scene_epsilon(scene, scene.camera)
+    depth = scene.settings.max_depth if max_depth is None else int(max_depth)
+    vertices, directions, events = [], [d[0].copy()], []
+    medium = -1
+    for _ in range(depth):
+        hits = trace(scene, o, d, eps)
+        k = int(hits.object[0])
+        if k < 0:
+            events.append(PathEvent(-1, "", "miss"))
+            break
+        p = o + hits.t[0] * d
+        normal = hits.normal
+        obj = scene.objects[k]
+        index = textured_materials(scene.materials, scene.objects, hits.object, p)[0]
+        material = scene.materials[index]
+        vertices.append(p[0])
+        if material.kind == "dielectric":
+            n = float(material.ior.n(wl))
+            eta = n if medium == k else 1.0 / n
+            t_dir, tir = refract(d, normal, eta)
+            if follow == "transmit" or tir[0]:
+                event = "total internal reflection" if tir[0] else "refract"
+                if not tir[0]:
+                    medium = -1 if medium == k else k
+                    d, o = t_dir, p - normal * (OFFSET * eps)
+                else:
+                    d, o = t_dir, p + normal * (OFFSET * eps)
+            else:
+                event = "reflect"
+                d, o = reflect(d, normal), p + normal * (OFFSET * eps)
+        elif material.kind in ("mirror", "conductor") or material.mirror is not None:
+            event = "reflect"
+            d, o = reflect(d, normal), p + normal * (OFFSET * eps)
+        else:
+            events.append(PathEvent(k, obj.label, "surface"))
+            break
+        events.append(PathEvent(k, obj.label, event))  # type: ignore[arg-type]
+        directions.append(d[0].copy())
+    return RayPath(np.array(vertices).reshape(-1, 3), np.array(directions), tuple(events))

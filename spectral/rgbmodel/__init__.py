@@ -1,0 +1,1 @@
+"""The RGB model's inputs: lights, surfaces and optics projected to three channels."""

@@ -1,0 +1,58 @@
+"""The RGB model's specular optics for the ``whitted`` integrator: three channels of kr,
+refractive index and internal transmittance per material.
+
+What three-primary renderers do, and what this one does:
+
+- a mirror's kr and a glass's internal transmittance are colours like any reflectance
+  (the spectrum's colour under the space's white, white-balanced), or the RGB given;
+- a dielectric has one index for all three channels (no dispersion, as Mitsuba 3's
+  dielectric): ``ior_rgb``, else n at the helium d line (587.56 nm);
+- a conductor uses the exact Fresnel equations per channel with the complex index n + ik
+  at one representative wavelength per channel: where that channel's colour-matching
+  function peaks on the grid (for sRGB about 600, 545 and 445 nm), as pbrt-v3's RGB mode
+  samples n, k per channel. Many real-time renderers instead take the projected
+  normal-incidence colour F0 with Schlick's approximation; the exact per-channel Fresnel
+  keeps the physics in :mod:`spectral.optics` alone.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..colorimetry.projection import Projection
+from ..optics.ior import D_LINE_NM
+from ..renderer import film
+from ..scene.materials import Material
+
+
+def channel_wavelengths(projection: Projection) -> NDArray[np.float64]:
+    """Representative wavelength (nm) of each output channel: the grid wavelength where
+    the channel's colour-matching function (a column of the projection) peaks."""
+    return projection.grid.wavelengths[np.argmax(projection.matrix, axis=0)]
+
+
+def rgb_mirror(material: Material, projection: Projection, use_given: bool) -> NDArray:
+    """kr of ``material`` in three channels (zeros without a reflective term)."""
+    if material.mirror is None:
+        return np.zeros(3)
+    if use_given and material.mirror_rgb is not None:
+        return material.mirror_rgb
+    return film.surface_colour(material.mirror, projection)
+
+
+def rgb_index(material: Material, projection: Projection) -> tuple[NDArray, NDArray]:
+    """(n, k) per channel of a conductor or dielectric (ones and zeros for others)."""
+    if material.ior is None:
+        return np.ones(3), np.zeros(3)
+    if material.kind == "dielectric":
+        n = material.ior_rgb if material.ior_rgb is not None else material.ior.n(D_LINE_NM)
+        return np.full(3, float(n)), np.zeros(3)
+    return material.ior.nk(channel_wavelengths(projection))
+
+
+def rgb_transmittance(material: Material, projection: Projection) -> NDArray:
+    """Internal transmittance through one scene unit, three channels (ones when clear)."""
+    if material.transmittance is None:
+        return np.ones(3)
+    return film.surface_colour(material.transmittance, projection)

@@ -1,0 +1,272 @@
+"""The whitted integrator and trace_ray (issue 8 §5, §6): the prism's deviations, a
+furnace check through glass, bounds, the RGB model against the spectral one, the split
+tolerance's convergence, Beer–Lambert, and the direct results left as they were."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import run_cli
+
+import spectral as sp
+from spectral.io.exr import read_exr
+from spectral.optics import D_LINE_NM, parse_ior
+from spectral.scene.loader import scene_from_dict
+
+PRISM = sp.example_scene_path("colorchecker").parent / "prism_60.obj"
+APEX = math.radians(60.0)
+
+
+def prism_scene(ior="N-BK7"):
+    return scene_from_dict(
+        {
+            "settings": {"integrator": "whitted"},
+            "materials": [{"name": "glass", "kind": "dielectric", "ior": ior}],
+            "objects": [{"kind": "mesh", "file": str(PRISM), "flat": True, "material": "glass"}],
+        },
+        "prism.toml",
+    )
+
+
+def prism_deviation(scene, incidence_deg, wavelength_nm):
+    """Deviation (radians) of a ray meeting the prism's left face at ``incidence_deg``."""
+    outward = np.array([-math.sin(APEX), math.cos(APEX), 0.0])  # the left face's normal
+    along = np.array([math.cos(APEX), math.sin(APEX), 0.0])  # up the face, to the apex
+    theta = math.radians(incidence_deg)
+    d = -math.cos(theta) * outward - math.sin(theta) * along
+    target = np.array([-0.5, math.sqrt(3) / 2, 0.0])  # the face's middle
+    path = sp.trace_ray(scene, target - 3 * d, d, wavelength_nm)
+    assert [e.event for e in path.events] == ["refract", "refract", "miss"]
+    assert {e.label for e in path.events[:2]} == {scene.objects[0].label}
+    return math.acos(float(np.clip(path.directions[-1] @ d, -1, 1)))
+
+
+@pytest.mark.parametrize(
+    "wavelength, deviation", [(587.5618, 38.647), (400.0, 39.896), (700.0, 38.319)]
+)
+def test_prism_deviation_at_the_d_lines_minimum_deviation_incidence(wavelength, deviation):
+    scene = prism_scene()
+    found = math.degrees(prism_deviation(scene, 49.323, wavelength))
+    assert found == pytest.approx(deviation, abs=5e-4)
+
+
+@pytest.mark.parametrize("wavelength", [400.0, 486.1327, 587.5618, 656.2725, 700.0])
+def test_prism_minimum_deviation_gives_the_index(wavelength):
+    scene = prism_scene()
+    n = float(parse_ior("N-BK7").n(wavelength))
+    # At minimum deviation the ray crosses the prism symmetrically: sin θ = n sin(A/2).
+    incidence = math.degrees(math.asin(n * math.sin(APEX / 2)))
+    deviation = prism_deviation(scene, incidence, wavelength)
+    assert deviation == pytest.approx(2 * math.asin(n * math.sin(APEX / 2)) - APEX, abs=1e-6)
+    assert math.sin((APEX + deviation) / 2) / math.sin(APEX / 2) == pytest.approx(n, abs=1e-6)
+    # Off the minimum, the deviation is larger.
+    assert prism_deviation(scene, incidence + 3, wavelength) > deviation
+    assert prism_deviation(scene, incidence - 3, wavelength) > deviation
+
+
+def test_trace_ray_events_reflect_and_total_internal_reflection():
+    scene = prism_scene()
+    outward = np.array([-math.sin(APEX), math.cos(APEX), 0.0])
+    target = np.array([-0.5, math.sqrt(3) / 2, 0.0])
+    # Reflected at the first face: the mirror direction, then away.
+    path = sp.trace_ray(scene, target + 2 * outward, -outward, 550.0, follow="reflect")
+    assert [e.event for e in path.events] == ["reflect", "miss"]
+    np.testing.assert_allclose(path.directions[1], outward, atol=1e-12)
+    np.testing.assert_allclose(path.vertices[0], target, atol=1e-9)
+    # Straight down through the apex region onto the base at a steep inner angle: a ray
+    # entering the base normally meets a side face at 60° > the critical angle (41.2°).
+    path = sp.trace_ray(scene, [-0.3, -2.0, 0.0], [0, 1, 0], D_LINE_NM)
+    assert [e.event for e in path.events][:2] == ["refract", "total internal reflection"]
+    with pytest.raises(sp.SpectralError, match="follow"):
+        sp.trace_ray(scene, [0, -2, 0], [0, 1, 0], 550.0, follow="both")
+
+
+def furnace_scene(max_depth=8, ior="N-BK7", transmittance=None):
+    glass = {"name": "glass", "kind": "dielectric", "ior": ior}
+    if transmittance is not None:
+        glass["transmittance"] = transmittance
+    return scene_from_dict(
+        {
+            "settings": {
+                "integrator": "whitted",
+                "grid": "400:700:20",
+                "max_depth": max_depth,
+                "background": "constant:1",
+            },
+            "camera": {
+                "kind": "orthographic",
+                "position": [0, 0, 5],
+                "width": 2.0,
+                "resolution": [48, 48],
+            },
+            "materials": [glass],
+            "objects": [{"kind": "sphere", "radius": 0.99, "material": "glass"}],
+        },
+        "furnace.toml",
+    )
+
+
+def test_furnace_a_clear_glass_sphere_in_uniform_light_shows_the_light():
+    mean, p99 = {}, {}
+    for depth in (2, 4, 8, 16):
+        scene = furnace_scene(depth)
+        result = sp.render(scene, ("spectral",), keep_spectra=True)
+        ratio = result.spectra / scene.background.values
+        inside = result.object_id == 0
+        assert inside.sum() > 1000
+        error = np.abs(ratio[inside] - 1)
+        mean[depth], p99[depth] = float(error.mean()), float(np.percentile(error, 99))
+        # Nothing is created: every band is at most the surrounding light (float32 images).
+        assert ratio.max() <= 1 + 1e-6
+    # Truncation loses what is still inside after max_depth hits, most at the grazing rim
+    # (measured, mean · 99th percentile over the sphere's pixels: depth 2: 7.6e-2 · 0.25;
+    # 4: 4.1e-3 · 8.1e-2; 8: 4.2e-4 · 1.9e-2; 16: 4.6e-5 · 1.0e-3).
+    assert mean[2] > mean[4] > mean[8] > mean[16]
+    assert mean[8] < 1e-3 and p99[8] < 3e-2
+    assert mean[16] < 1e-4 and p99[16] < 2e-3
+
+
+def test_beer_lambert_through_a_slab_without_reflection():
+    # ior 1: no Fresnel reflection, so only the body's absorption remains.
+    scene = scene_from_dict(
+        {
+            "settings": {"integrator": "whitted", "grid": "400:700:20", "background": "constant:1"},
+            "camera": {
+                "kind": "orthographic",
+                "position": [0, 0, 5],
+                "width": 1.0,
+                "resolution": [8, 8],
+            },
+            "materials": [
+                {"name": "filter", "kind": "dielectric", "ior": 1.0, "transmittance": 0.5}
+            ],
+            "objects": [
+                {"kind": "box", "min": [-2, -2, -1], "max": [2, 2, 1], "material": "filter"}
+            ],
+        }
+    )
+    result = sp.render(scene, ("spectral", "rgb"), keep_spectra=True)
+    # 0.5 per unit over 2 units (less the new rays' start offset, 5e-5 units in all).
+    expected = np.broadcast_to(0.25 * scene.background.values, result.spectra.shape)
+    np.testing.assert_allclose(result.spectra, expected, rtol=1e-4)
+    # A neutral filter: the RGB model's transmittance is 0.5 per channel too.
+    np.testing.assert_allclose(result.images["rgb"], result.images["spectral"], rtol=1e-5)
+
+
+def glass_room(ior=1.5, metal=False, dispersive=False):
+    floor = {"checker": ["constant:0.8", "constant:0.2"], "scale": 0.5}
+    materials = [
+        {"name": "floor", "diffuse": floor, "specular": 0.1, "mirror": 0.2},
+        {"name": "glass", "kind": "dielectric", "ior": "SF11" if dispersive else ior},
+        {"name": "mirror", "kind": "mirror", "mirror": 0.9},
+    ]
+    if metal:
+        materials[2] = {"name": "mirror", "kind": "conductor", "ior": "Au"}
+    return scene_from_dict(
+        {
+            "settings": {
+                "integrator": "whitted",
+                "shadows": True,
+                "grid": "400:700:20",
+                "background": "constant:0.5",
+            },
+            "camera": {"position": [0, 2, 6], "look_at": [0, 0.8, 0], "resolution": [48, 36]},
+            "lights": [
+                {"kind": "directional", "direction": [1, 2, 1]},
+                {"kind": "ambient", "intensity": 0.1},
+            ],
+            "materials": materials,
+            "objects": [
+                {"kind": "plane", "material": "floor"},
+                {"kind": "sphere", "center": [-1, 1, 0], "radius": 1, "material": "glass"},
+                {"kind": "sphere", "center": [1.2, 1, 0], "radius": 1, "material": "mirror"},
+            ],
+        },
+        "room.toml",
+    )
+
+
+def test_rgb_model_equals_spectral_model_with_neutral_surfaces_and_constant_ior():
+    scene = glass_room(ior=1.5)
+    result = sp.render(scene, ("spectral", "rgb"))
+    spectral, rgb = result.images["spectral"], result.images["rgb"]
+    assert spectral.max() > 0.3
+    np.testing.assert_allclose(rgb, spectral, rtol=1e-5, atol=1e-6)
+    # A gold sphere is not neutral: the models differ there, only there.
+    gold = sp.render(glass_room(ior=1.5, metal=True), ("spectral", "rgb"))
+    de = sp.delta_e(gold.images["spectral"], gold.images["rgb"], gold.space)
+    on_gold = gold.object_id == 2
+    assert de[on_gold].mean() > 1.0
+    assert np.median(de[gold.object_id == 0]) < 0.5
+
+
+def test_whitted_results_stay_within_their_inputs_bound():
+    # No lights: every path ends in the background, weighted by reflectances <= 1.
+    scene = glass_room(dispersive=True)
+    scene = replace(scene, lights=())
+    result = sp.render(scene, ("spectral",), keep_spectra=True)
+    assert np.all(result.spectra <= scene.background.values * (1 + 1e-6))  # float32
+    assert np.all(result.spectra >= 0)
+
+
+def test_dispersion_split_converges_as_the_tolerance_shrinks():
+    scene = glass_room(dispersive=True)
+
+    def spectra(tolerance):
+        settings = replace(scene.settings, split_tolerance_deg=tolerance)
+        return sp.render(replace(scene, settings=settings), ("spectral",), keep_spectra=True)
+
+    exact = spectra(0.0).spectra
+    errors = [float(np.abs(spectra(t).spectra - exact).mean()) for t in (2.0, 0.5, 0.05)]
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 0.1 * errors[0]
+
+
+def test_whitted_without_specular_materials_equals_the_direct_render():
+    scene = sp.load_scene("colorchecker")
+    camera = scene.camera.with_resolution(40, 30)
+    direct = sp.render(scene, ("spectral", "rgb"), camera=camera)
+    whitted = replace(scene, settings=replace(scene.settings, integrator="whitted"))
+    found = sp.render(whitted, ("spectral", "rgb"), camera=camera)
+    for model in ("spectral", "rgb"):
+        np.testing.assert_allclose(found.images[model], direct.images[model], atol=1e-6)
+    np.testing.assert_array_equal(found.object_id, direct.object_id)
+
+
+def test_render_command_with_a_whitted_scene_and_both_models(tmp_path):
+    (tmp_path / "s.toml").write_text(
+        f"""
+[settings]
+integrator = "whitted"
+grid = "400:700:20"
+background = "constant:0.5"
+[camera]
+position = [0, 1, 6]
+look_at = [0, 0.8, 0]
+resolution = [32, 24]
+[[lights]]
+kind = "directional"
+direction = [1, 2, 1]
+[[materials]]
+name = "glass"
+kind = "dielectric"
+ior = "SF11"
+[[objects]]
+kind = "mesh"
+file = "{PRISM.as_posix()}"
+flat = true
+material = "glass"
+"""
+    )
+    done = run_cli(
+        "render", "s.toml", "--out", "x.exr", "--model", "both", "--spectral-exr", "c.exr",
+        cwd=tmp_path,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "ΔE 2000 spectral vs RGB" in done.stdout
+    spectral = read_exr(tmp_path / "x.spectral-model.exr").rgb
+    assert spectral.shape == (24, 32, 3) and np.isfinite(spectral).all()
+    assert read_exr(tmp_path / "c.exr").spectra.shape == (24, 32, 16)
