@@ -18,6 +18,10 @@ from .io.files import SCENE_MAX_BYTES, read_text
 COORDINATE_LIMIT = 1e9
 """Largest |coordinate| or size in a scene or vertex file, in scene units: beyond it,
 squared distances overflow or objects vanish in rounding; no real model is that large."""
+MIN_SIZE = 1.0 / COORDINATE_LIMIT
+"""Smallest size (a radius, a width, a box's extent) in scene units, 1e-9: the other end of
+the same range; a smaller object's squared size underflows or is lost in rounding against
+the scene's distances (a sphere of radius 1e-300 vanished)."""
 MAX_TOML_NESTING = 100
 """Deepest nesting of arrays and inline tables a TOML file may have (Python's TOML parser
 recurses once per level and would exhaust the stack a few hundred levels down)."""

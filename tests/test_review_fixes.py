@@ -473,3 +473,78 @@ def test_a_zero_area_face_fails_only_its_own_vertices(tmp_path):
         done.stderr
     )
     assert not (tmp_path / "o2.txt").exists()
+
+
+# --- minor: messages, bounds, docs ----------------------------------------------------------
+
+
+def test_an_exr_write_error_names_only_the_target(tmp_path, monkeypatch):
+    import OpenEXR
+
+    from spectral.colorimetry.spaces import colour_space
+    from spectral.errors import SpectralError
+    from spectral.io.exr import write_rgb_exr
+
+    def full_disk(self, path):
+        raise RuntimeError(
+            f'Cannot open image file for writing: "{path}". No space left on device.'
+        )
+
+    monkeypatch.setattr(OpenEXR.File, "write", full_disk)
+    target = tmp_path / "x.exr"
+    with pytest.raises(SpectralError) as failed:
+        write_rgb_exr(target, np.zeros((2, 2, 3)), colour_space("srgb-linear"))
+    message = str(failed.value)
+    assert message == (
+        f'{target}: cannot write EXR (Cannot open image file for writing: "{target}". '
+        "No space left on device.)"
+    )
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("geometry", "message"),
+    [
+        ('kind = "sphere"\nradius = 1e-300', "key 'radius': expected a number >= 1e-09"),
+        ('kind = "rectangle"\nsize = [1e-300, 1]', "key 'size': expected a width and height in"),
+        ('kind = "box"\nmin = [0, 0, 0]\nmax = [1, 1e-300, 1]', "by 1e-09 at least"),
+    ],
+)
+def test_sizes_below_the_smallest_are_refused(tmp_path, geometry, message):
+    from spectral.errors import SpectralError
+    from spectral.scene.loader import load_scene
+
+    text = (
+        f'[[materials]]\nname = "grey"\ndiffuse = 0.5\n[[objects]]\n{geometry}\nmaterial = "grey"\n'
+    )
+    (tmp_path / "s.toml").write_text(text)
+    with pytest.raises(SpectralError, match=message):
+        load_scene(tmp_path / "s.toml")
+    # The smallest size is accepted.
+    ok = text.replace("1e-300", "1e-9")
+    (tmp_path / "s.toml").write_text(ok)
+    assert len(load_scene(tmp_path / "s.toml").objects) == 1
+
+
+def test_spectrum_material_ambient_is_kd_plus_ks_in_the_physical_flavour(tmp_path):
+    from spectral.scene.loader import load_scene, spectrum_material
+
+    doc = " ".join(spectrum_material.__doc__.split())
+    assert "ka = kd + ks in the physical one" in doc and "ka = kd)" not in doc
+    scene = tmp_path / "p.toml"
+    scene.write_text(
+        '[settings]\nshading = "physical"\n[[lights]]\nkind = "directional"\n'
+        'spectrum = "cie:D65"\ndirection = [0, 0, 1]\nirradiance = 1.0\n'
+    )
+    material = spectrum_material(load_scene(scene), "colorchecker:red", specular=0.2)
+    np.testing.assert_allclose(material.ambient.values, material.diffuse.values + 0.2)
+
+
+def test_readme_gives_the_exposure_cap():
+    from pathlib import Path
+
+    from spectral.scene.camera import MAX_EXPOSURE_EV
+
+    readme = (Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
+    assert "any finite EV" not in readme
+    assert f"EV from −{MAX_EXPOSURE_EV:g} to {MAX_EXPOSURE_EV:g}" in readme

@@ -440,7 +440,9 @@ def _write(
                     finally:
                         counter.close()
         except (RuntimeError, TypeError, ValueError) as exc:
-            raise SpectralError(f"{target}: cannot write EXR ({exc})") from exc
+            # OpenEXR names the file it was given: the temporary, which the user never sees.
+            reason = str(exc).replace(str(tmp), str(target)).replace(tmp.name, target.name)
+            raise SpectralError(f"{target}: cannot write EXR ({reason})") from exc
 
 
 # --- reading ------------------------------------------------------------------------------

@@ -629,8 +629,10 @@ def _phong_material(
 
 def spectrum_material(scene: Scene, name: str, specular: float = 0.2) -> Material:
     """A plastic of diffuse colour the reflectance spectrum ``name`` (specular ``specular``,
-    ka = kd), validated as a ``[[materials]]`` entry of ``scene`` is (so the physical
-    flavour's energy check applies)."""
+    unitless), validated as a ``[[materials]]`` entry of ``scene`` is (so the physical
+    flavour's energy check applies). Its ambient coefficient is the default of materials:
+    ka = kd in the classic flavour, ka = kd + ks in the physical one (under uniform light a
+    surface reflects kd plus the specular lobe's albedo, at most ks)."""
     t = Table({"name": name, "diffuse": name, "specular": specular}, f"material {name!r}")
     return _material(t, scene.settings, scene.projection(), None)[0]
 

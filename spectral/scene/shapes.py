@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..validate import COORDINATE_LIMIT, Table, boolean, numbers
+from ..validate import COORDINATE_LIMIT, MIN_SIZE, Table, boolean, numbers
 
 NO_HIT = np.inf
 OBJECT_KINDS = ("sphere", "plane", "rectangle", "box", "mesh")
@@ -299,7 +299,7 @@ def parse_object(
             label,
             matrix,
             t.vector("center", [0, 0, 0]),
-            t.number("radius", None, positive=True, maximum=COORDINATE_LIMIT),
+            t.number("radius", None, minimum=MIN_SIZE, maximum=COORDINATE_LIMIT),
         )
     elif kind == "plane":
         obj = Plane(
@@ -317,10 +317,11 @@ def parse_object(
             raise t.error("up", "must not be parallel to the normal")
         v /= np.linalg.norm(v)
         size = numbers(t, "size", 2, None)
-        if min(size) <= 0 or max(size) > COORDINATE_LIMIT:
+        if min(size) < MIN_SIZE or max(size) > COORDINATE_LIMIT:
             raise t.error(
                 "size",
-                f"expected a width and height in (0, {COORDINATE_LIMIT:g}], found {list(size)}",
+                f"expected a width and height in [{MIN_SIZE:g}, {COORDINATE_LIMIT:g}], found "
+                f"{list(size)}",
             )
         obj = Rectangle(
             material,
@@ -334,9 +335,11 @@ def parse_object(
         )
     elif kind == "box":
         lo, hi = t.vector("min", None), t.vector("max", None)
-        if np.any(hi <= lo):
+        if np.any(hi - lo < MIN_SIZE):
             raise t.error(
-                "max", f"expected max > min on every axis, found min {list(lo)} max {list(hi)}"
+                "max",
+                f"expected max > min on every axis (by {MIN_SIZE:g} at least), found min "
+                f"{list(lo)} max {list(hi)}",
             )
         obj = Box(material, label, matrix, lo, hi)
     else:
