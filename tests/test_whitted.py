@@ -225,8 +225,20 @@ def test_dispersion_split_converges_as_the_tolerance_shrinks():
     assert errors[2] < 0.1 * errors[0]
 
 
-def test_whitted_without_specular_materials_equals_the_direct_render():
-    scene = sp.load_scene("colorchecker")
+def test_first_hit_fast_path_equals_the_per_band_path():
+    # Without kept spectra, camera rays that end at a Phong hit take the projected
+    # (fast) tables; with them, every ray carries every band. The images agree.
+    scene = glass_room(dispersive=True)
+    fast = sp.render(scene, ("spectral",)).images["spectral"]
+    per_band = sp.render(scene, ("spectral",), keep_spectra=True).images["spectral"]
+    np.testing.assert_allclose(fast, per_band, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", sp.example_scene_names())
+def test_whitted_without_specular_materials_equals_the_direct_render(name):
+    scene = sp.load_scene(name)
+    if any(m.specular_ray for m in scene.materials):
+        pytest.skip("a scene with mirrors or glass: the integrators differ by design")
     camera = scene.camera.with_resolution(40, 30)
     direct = sp.render(scene, ("spectral", "rgb"), camera=camera)
     whitted = replace(scene, settings=replace(scene.settings, integrator="whitted"))

@@ -40,6 +40,7 @@ from ..scene.camera import Camera
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials
 from . import film
+from .direct import Hits, RenderResult, background_colours, scene_epsilon, trace, visibility
 from .film import Film
 from .phong import (
     ColourTables,
@@ -48,6 +49,7 @@ from .phong import (
     geometric_factors,
     given_rgb_applies,
     phong_sum,
+    projected_tables,
     rgb_tables,
     spectral_tables,
 )
@@ -151,8 +153,6 @@ class Channels:
 def model_channels(scene: Scene, model: Model, projection: Projection) -> Channels:
     """The RGB model's channels (3, projected inputs) or the spectral model's (Nλ)."""
     if model == "rgb":
-        from .direct import background_colours
-
         background = background_colours(scene, projection, ("rgb",))["rgb"]
         return Channels(rgb_tables(scene, projection), rgb_optics(scene, projection), background)
     if model != "spectral":
@@ -167,11 +167,11 @@ def trace_paths(
     directions: NDArray[np.float64],
     channels: Channels,
     eps: float,
+    first: Hits | None = None,
 ) -> NDArray[np.float64]:
     """Radiance (n, C) of the camera rays ``origins``, ``directions`` (n, 3): Whitted's
-    sum over every path to ``max_depth`` hits, in the scene flavour's unit."""
-    from .direct import trace, visibility
-
+    sum over every path to ``max_depth`` hits, in the scene flavour's unit. ``first``:
+    the camera rays' hits when already traced."""
     n = len(origins)
     c = channels.background.shape[-1]
     out = np.zeros((n, c))
@@ -189,7 +189,10 @@ def trace_paths(
     for depth in range(settings.max_depth + 1):
         if not len(rays):
             break
-        hits = trace(scene, rays.origin, rays.direction, eps)
+        if depth == 0 and first is not None:
+            hits = first
+        else:
+            hits = trace(scene, rays.origin, rays.direction, eps)
         hit = hits.object >= 0
         inside = rays.medium >= 0
         if inside.any():  # Beer–Lambert along the segment travelled in glass
@@ -338,31 +341,54 @@ def render_whitted(
     film's tiles, as the direct integrator. The spectral model is evaluated per band; its
     image and kept spectra are the same numbers, the image developed by the film."""
     from ..progress import bar as progress_bar
-    from .direct import RenderResult, scene_epsilon, trace
 
     started = time.perf_counter()
     projection = scene.projection(space)
     eps = scene_epsilon(scene, camera)
     wanted = list(models) + (["spectral"] if keep_spectra and "spectral" not in models else [])
     channels = {m: model_channels(scene, m, projection) for m in wanted}
+    fast = None
+    if "spectral" in models and not keep_spectra:
+        fast = _fast_channels(scene, projection)
     frame = Film(camera, models, scene.grid.count if keep_spectra else None)
+    ids, spectra_parts = [], []
+    frame_parts: dict[str, list] = {m: [] for m in models}
     bar = progress_bar(frame.tiles(), progress, "render", unit="tile", total=frame.tile_count())
     for p0, p1 in bar:
         o, d = camera.sample_rays(p0, p1)
-        frame.add_object_ids(p0, p1, trace(scene, o, d, eps).object)
-        for model, ch in channels.items():
-            # Sub-batches: a camera ray may spawn many rays (glass, dispersion).
-            radiance = np.concatenate(
-                [
-                    trace_paths(scene, o[i : i + TILE_SAMPLES], d[i : i + TILE_SAMPLES], ch, eps)
-                    for i in range(0, len(o), TILE_SAMPLES)
-                ]
-            )
-            if model == "spectral" and keep_spectra:
-                frame.add_spectra(p0, p1, radiance)
-            if model in models:
-                colour = radiance if model == "rgb" else film.develop(radiance, projection)
-                frame.add(model, p0, p1, colour)
+        for i in range(0, len(o), TILE_SAMPLES):  # a camera ray may spawn many rays
+            part = slice(i, i + TILE_SAMPLES)
+            hits = trace(scene, o[part], d[part], eps)
+            local = _local_only(scene, o[part], d[part], hits)
+            for model, ch in channels.items():
+                if model == "spectral" and not keep_spectra and local.any():
+                    # Camera rays that end at their first hit (Phong without a mirror term,
+                    # or nothing): the direct integrator's exact fast path (3 channels).
+                    colour = np.empty((len(local), 3))
+                    colour[local] = trace_paths(
+                        scene, o[part][local], d[part][local], fast, eps, _rows(hits, local)
+                    )
+                    rest = ~local
+                    spectra = trace_paths(
+                        scene, o[part][rest], d[part][rest], ch, eps, _rows(hits, rest)
+                    )
+                    colour[rest] = film.develop(spectra, projection)
+                    frame_parts[model].append(colour)
+                    continue
+                radiance = trace_paths(scene, o[part], d[part], ch, eps, hits)
+                if model == "spectral" and keep_spectra:
+                    spectra_parts.append(radiance)
+                if model in models:
+                    colour = radiance if model == "rgb" else film.develop(radiance, projection)
+                    frame_parts[model].append(colour)
+            ids.append(hits.object)
+        frame.add_object_ids(p0, p1, np.concatenate(ids))
+        for model in models:
+            frame.add(model, p0, p1, np.concatenate(frame_parts[model]))
+        if keep_spectra:
+            frame.add_spectra(p0, p1, np.concatenate(spectra_parts))
+        ids, spectra_parts = [], []
+        frame_parts = {m: [] for m in models}
     bar.close()
     return RenderResult(
         frame.images,
@@ -373,6 +399,32 @@ def render_whitted(
         camera,
         time.perf_counter() - started,
     )
+
+
+def _local_only(scene: Scene, o, d, hits: Hits) -> NDArray[np.bool_]:
+    """Camera rays whose path ends at the first hit: a miss, or a Phong material without a
+    mirror term (their colour needs no band of its own)."""
+    ends = np.array([not m.specular_ray for m in scene.materials], dtype=bool)
+    hit = hits.object >= 0
+    out = ~hit
+    position = o[hit] + hits.t[hit, None] * d[hit]
+    out[hit] = ends[textured_materials(scene.materials, scene.objects, hits.object[hit], position)]
+    return out
+
+
+def _rows(hits: Hits, rows: NDArray[np.bool_]) -> Hits:
+    return Hits(hits.object[rows], hits.t[rows], hits.normal[rows])
+
+
+def _fast_channels(scene: Scene, projection: Projection) -> Channels:
+    """The spectral model's fast path for paths that end at their first hit: its projected
+    products (:func:`spectral.renderer.phong.projected_tables`), 3 channels, no optics."""
+    m = len(scene.materials)
+    optics = OpticsTables(
+        np.zeros((m, 3)), np.ones((m, 3)), np.zeros((m, 3)), np.ones((m, 3)), np.zeros(m, bool)
+    )
+    background = background_colours(scene, projection, ("spectral",))["spectral"]
+    return Channels(projected_tables(spectral_tables(scene), projection), optics, background)
 
 
 # --- one ray, for checking optics -------------------------------------------------------
@@ -416,8 +468,6 @@ def trace_ray(
     At a dielectric the path takes the refracted ray (``follow="transmit"``; the reflected
     one where light is totally reflected) or the reflected one (``"reflect"``); mirrors and
     conductors reflect; a Phong surface ends the path unless it has a ``mirror`` term."""
-    from .direct import trace
-
     if follow not in ("transmit", "reflect"):
         raise SpectralError(f"follow must be 'transmit' or 'reflect', found {follow!r}")
     o = np.asarray(origin, dtype=np.float64).reshape(1, 3)
@@ -430,8 +480,6 @@ def trace_ray(
         raise SpectralError(f"trace_ray: wavelength must be a positive number of nm, found {wl}")
     eps = 1e-9 * max(1.0, float(np.abs(o).max()))
     if scene.camera is not None:
-        from .direct import scene_epsilon
-
         eps = scene_epsilon(scene, scene.camera)
     depth = scene.settings.max_depth if max_depth is None else int(max_depth)
     vertices, directions, events = [], [d[0].copy()], []
