@@ -548,3 +548,15 @@ def test_readme_gives_the_exposure_cap():
     readme = (Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
     assert "any finite EV" not in readme
     assert f"EV from −{MAX_EXPOSURE_EV:g} to {MAX_EXPOSURE_EV:g}" in readme
+
+
+def test_spectra_show_refuses_a_plot_over_the_spectrum_it_reads(tmp_path):
+    (tmp_path / "fig.png").write_text(REFLECTANCE)
+    (tmp_path / "spec.csv").symlink_to("fig.png")
+    done = run_cli("spectra", "show", "spec.csv", "--plot", "fig.png", cwd=tmp_path)
+    assert done.returncode == 2
+    assert "fig.png: --plot would replace the spectrum CSV the command reads" in done.stderr
+    assert (tmp_path / "fig.png").read_text() == REFLECTANCE
+    done = run_cli("spectra", "show", "spec.csv", "--plot", "other.png", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "other.png").read_bytes().startswith(b"\x89PNG")

@@ -409,7 +409,11 @@ def cmd_spectra_show(args) -> int:
     from ..spectra.spectrum import Quantity
 
     grid = _grid(args.grid, colour=False)  # samples print on any grid; colour says why not
-    spectrum = resolve(args.name, grid, extrapolate=args.extrapolate)
+    outputs = OutputSet()
+    if args.plot:
+        outputs.file(args.plot, "--plot")
+    with outputs:  # a spectrum file read here is an input: never the --plot it would replace
+        spectrum = resolve(args.name, grid, extrapolate=args.extrapolate)
     if args.plot:
         from ..analysis.plots import check_figure_path, check_plottable
 
