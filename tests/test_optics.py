@@ -4,6 +4,7 @@ held to catalogue values, analytic results and the published reference numbers."
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -231,7 +232,7 @@ def test_bad_ior_values_name_the_field(value, fragment):
         ("wavelength_nm,n\n500,1.5\n400,1.5\n", "bad.csv:3: wavelengths (nm) must be positive"),
         ("wavelength_nm,n\n400,1.5\n", "at least two rows"),
         ("# only a comment\n", "at least two rows"),
-        (b"\xff\xfe\x00bad", "cannot read"),
+        (b"\xff\xfe\x00bad", "binary data, not a text refractive index CSV"),
     ],
 )
 def test_bad_index_csv_names_file_and_line(tmp_path, text, fragment):
@@ -244,7 +245,9 @@ def test_bad_index_csv_names_file_and_line(tmp_path, text, fragment):
 
 
 def test_missing_index_csv_and_bad_wavelengths(tmp_path):
-    with pytest.raises(SpectralError, match=r"ior: .*nothere\.csv: refractive index file does not"):
+    with pytest.raises(
+        SpectralError, match=r"ior: .*nothere\.csv: cannot read refractive index CSV: no such"
+    ):
         parse_ior(str(tmp_path / "nothere.csv"))
     with pytest.raises(SpectralError, match="wavelengths must be finite and positive"):
         parse_ior("BK7").n([500.0, -1.0])
@@ -460,3 +463,11 @@ def test_angle_helpers_refuse_bad_indices():
         critical_angle(1.5, 0.0)
     with pytest.raises(SpectralError, match="n1: a refractive index must be"):
         brewster_angle(float("nan"), 1.0)
+
+
+def test_an_index_csv_is_read_by_the_bounded_reader(tmp_path):
+    """A FIFO (no writer) is refused at once instead of hanging, like every other input."""
+    fifo = tmp_path / "nk.csv"
+    os.mkfifo(fifo)
+    with pytest.raises(SpectralError, match=r"nk\.csv: .*FIFO .*expected a regular file"):
+        parse_ior(str(fifo))

@@ -48,7 +48,6 @@ F_LINE_NM = 486.1327
 C_LINE_NM = 656.2725
 """Hydrogen C line, nm."""
 
-MAX_CSV_BYTES = 8 * 2**20
 """Largest n, k table read (bytes): far above any measured table, so a wrong file fails
 fast instead of filling memory."""
 SELLMEIER_PREFIX = "sellmeier:"
@@ -346,16 +345,16 @@ def read_index_csv(path: str | Path, where: str = "", name: str = "") -> Refract
     """Read an index table: ``#`` comment lines, the header ``wavelength_nm,n`` or
     ``wavelength_nm,n,k``, then rows; wavelengths (nm) increase strictly, n > 0, k ≥ 0.
     Errors name ``where`` (the field), the file and the line."""
+    from ..io.files import SPECTRUM_MAX_BYTES, read_text
+
     path = Path(path)
     at = f"{where}: {path}" if where else str(path)
     try:
-        if path.stat().st_size > MAX_CSV_BYTES:
-            raise SpectralError(f"{at}: larger than {MAX_CSV_BYTES >> 20} MiB; not an n, k table")
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise SpectralError(f"{at}: refractive index file does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpectralError(f"{at}: cannot read the refractive index file ({exc})") from None
+        # The package's one bounded reader: regular files only, a size bound, UTF-8 with
+        # BOM, and an input of the command's output set (never replaced by an output).
+        text = read_text(path, "refractive index CSV", SPECTRUM_MAX_BYTES)
+    except SpectralError as exc:
+        raise SpectralError(f"{where}: {exc}" if where else str(exc)) from None
     header: list[str] | None = None
     rows: list[list[float]] = []
     comment = ""
