@@ -14,7 +14,8 @@ carries its throughput per channel (3 for the RGB model, Nλ for the spectral mo
 where the index depends on the channel (dispersive glass, spectral model) do bands part
 ways: the refracted ray splits into one ray per run of contiguous bands whose refracted
 directions lie within ``split_tolerance`` (degrees; default 0.05°) of the run's first
-band, travelling along the run's mean direction (each band keeps its own Fresnel weight);
+band, travelling along the direction of the run's middle band (each band keeps its own
+Fresnel weight);
 a tolerance of 0 gives every band its own ray. Rays of every other surface stay whole.
 
 Media are tracked per ray: a ray refracted into a dielectric object is inside it until
@@ -281,13 +282,32 @@ def _refracted(
         parts.append(Rays(start[whole], t_dir, throughput[whole], sample[whole], medium[whole]))
     split = np.flatnonzero(dispersive)
     if split.size:
-        t_dir, _ = refract(d[split, None, :], normal[split, None, :], eta[split])  # (S, C, 3)
-        groups = _band_groups(t_dir, throughput[split] >= MIN_THROUGHPUT, tolerance)
-        parts.append(
-            _split_rays(
-                t_dir, groups, throughput[split], sample[split], start[split], medium[split]
+        # A ray whose active bands' extreme directions agree within the tolerance (one band
+        # left after an earlier split, or a weakly dispersive glass) stays whole: n is
+        # monotonic in λ, so the extremes bound every band's direction.
+        active = throughput[split] >= MIN_THROUGHPUT
+        carried = active.any(axis=1)  # the others are totally reflected in every band
+        split, active = split[carried], active[carried]
+        lo, hi = _active_span(active)
+        ds, ns = d[split], normal[split]
+        dir_lo, _ = refract(ds, ns, eta[split, lo])
+        dir_hi, _ = refract(ds, ns, eta[split, hi])
+        agree = np.einsum("ij,ij->i", dir_lo, dir_hi) >= math.cos(tolerance)
+        narrow = (lo == hi) | (agree & (tolerance > 0))
+        one = split[narrow]
+        if one.size:
+            mid = (lo[narrow] + hi[narrow]) // 2
+            t_dir, _ = refract(ds[narrow], ns[narrow], eta[one, mid])
+            parts.append(Rays(start[one], t_dir, throughput[one], sample[one], medium[one]))
+        wide = split[~narrow]
+        if wide.size:
+            t_dir, _ = refract(d[wide, None, :], normal[wide, None, :], eta[wide])  # (S, C, 3)
+            groups = _band_groups(t_dir, active[~narrow], tolerance)
+            parts.append(
+                _split_rays(
+                    t_dir, groups, throughput[wide], sample[wide], start[wide], medium[wide]
+                )
             )
-        )
     out = Rays.join(parts)
     keep = np.flatnonzero(out.throughput.max(axis=1, initial=0.0) >= MIN_THROUGHPUT)
     return Rays(*(getattr(out, f)[keep] for f in FIELDS))
@@ -313,15 +333,21 @@ def _band_groups(
     return groups
 
 
+def _active_span(active: NDArray[np.bool_]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """(first, last) active band of each row of ``active`` (R, C)."""
+    c = active.shape[1]
+    return np.argmax(active, axis=1), c - 1 - np.argmax(active[:, ::-1], axis=1)
+
+
 def _split_rays(t_dir, groups, throughput, sample, start, medium) -> Rays:
-    """One ray per (ray, band group): the group's bands' throughput, along their mean
-    direction."""
+    """One ray per (ray, band group): the group's bands' throughput, along the direction
+    of the group's middle band."""
     count = groups.max(axis=1, initial=-1) + 1
     ray = np.repeat(np.arange(len(count)), count)
     group = np.arange(len(ray)) - np.repeat(np.cumsum(count) - count, count)
     mask = groups[ray] == group[:, None]  # (P, C)
-    direction = np.einsum("pc,pcj->pj", mask.astype(np.float64), t_dir[ray])
-    direction /= np.linalg.norm(direction, axis=1)[:, None]
+    lo, hi = _active_span(mask)
+    direction = t_dir[ray, (lo + hi) // 2]
     return Rays(start[ray], direction, throughput[ray] * mask, sample[ray], medium[ray])
 
 
