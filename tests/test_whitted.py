@@ -282,3 +282,15 @@ material = "glass"
     spectral = read_exr(tmp_path / "x.spectral-model.exr").rgb
     assert spectral.shape == (24, 32, 3) and np.isfinite(spectral).all()
     assert read_exr(tmp_path / "c.exr").spectra.shape == (24, 32, 16)
+
+
+def test_batches_and_split_chunks_do_not_change_the_image(monkeypatch):
+    # Tiny batches: the stack takes every batch and every dispersive split in pieces.
+    from spectral.renderer import whitted
+
+    scene = glass_room(dispersive=True)
+    scene = replace(scene, settings=replace(scene.settings, split_tolerance_deg=0.2))
+    whole = sp.render(scene, ("spectral",), keep_spectra=True).spectra
+    monkeypatch.setattr(whitted, "BATCH_VALUES", 2000)
+    pieces = sp.render(scene, ("spectral",), keep_spectra=True).spectra
+    np.testing.assert_allclose(pieces, whole, rtol=1e-6, atol=1e-7)

@@ -55,6 +55,8 @@ from .phong import (
     spectral_tables,
 )
 
+BATCH_VALUES = 1 << 20
+"""Most throughput values (rays × channels) in one batch of rays (8 MiB of float64)."""
 TILE_SAMPLES = 1 << 13
 """Camera rays traced together (a film tile's rays in parts: each may spawn many)."""
 MIN_THROUGHPUT = 1e-7
@@ -114,31 +116,32 @@ def _optics(rows, scene: Scene) -> OpticsTables:
 @dataclass(eq=False)
 class Rays:
     """A batch of rays in flight: ``origin``, unit ``direction`` (R, 3); ``throughput``
-    (R, C) the share of light per channel they carry to their ``sample`` (R,); ``medium``
-    (R,) the dielectric object they travel in (−1: outside every object)."""
+    (R, W) the share of light they carry to their ``sample`` (R,) in the W channels from
+    ``band0`` (R,) on (all C channels from 0 until a dispersive split narrows them; a
+    window reaching past the last channel carries 0 there); ``medium`` (R,) the
+    dielectric object they travel in (−1: outside every object)."""
 
     origin: NDArray[np.float64]
     direction: NDArray[np.float64]
     throughput: NDArray[np.float64]
     sample: NDArray[np.intp]
     medium: NDArray[np.intp]
+    band0: NDArray[np.intp]
 
     def __len__(self) -> int:
         return len(self.sample)
 
-    @staticmethod
-    def join(parts: list[Rays]) -> Rays:
-        parts = [p for p in parts if len(p)]
-        if not parts:
-            return Rays(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 0)), _none(), _none())
-        return Rays(*(np.concatenate([getattr(p, f) for p in parts]) for f in FIELDS))
+    def take(self, rows) -> Rays:
+        """The rays ``rows`` (a slice, mask or index array) select."""
+        return Rays(*(getattr(self, f)[rows] for f in FIELDS))
+
+    def channels(self, count: int) -> NDArray[np.intp]:
+        """Channel index (R, W) of every throughput column, within [0, ``count``)."""
+        width = self.throughput.shape[1]
+        return np.minimum(self.band0[:, None] + np.arange(width), count - 1)
 
 
-FIELDS = ("origin", "direction", "throughput", "sample", "medium")
-
-
-def _none() -> NDArray[np.intp]:
-    return np.zeros(0, dtype=np.intp)
+FIELDS = ("origin", "direction", "throughput", "sample", "medium", "band0")
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,91 +175,205 @@ def trace_paths(
 ) -> NDArray[np.float64]:
     """Radiance (n, C) of the camera rays ``origins``, ``directions`` (n, 3): Whitted's
     sum over every path to ``max_depth`` hits, in the scene flavour's unit. ``first``:
-    the camera rays' hits when already traced."""
+    the camera rays' hits when already traced.
+
+    The rays in flight are a stack of batches, taken depth first, each of at most
+    :data:`BATCH_VALUES` throughput values, and dispersive splits are made a few rays at
+    a time when their batch is taken: memory stays bounded whatever the bands or splits."""
     n = len(origins)
     c = channels.background.shape[-1]
     out = np.zeros((n, c))
-    optics = channels.optics
-    settings = scene.settings
-    tolerance = math.radians(settings.split_tolerance_deg)
-    kinds = np.array([m.kind for m in scene.materials])
+    limit = max(64, BATCH_VALUES // c)
     rays = Rays(
         np.asarray(origins, dtype=np.float64),
         np.asarray(directions, dtype=np.float64),
         np.ones((n, c)),
         np.arange(n),
         np.full(n, -1, dtype=np.intp),
+        np.zeros(n, dtype=np.intp),
     )
-    for depth in range(settings.max_depth + 1):
-        if not len(rays):
-            break
-        if depth == 0 and first is not None:
-            hits = first
-        else:
-            hits = trace(scene, rays.origin, rays.direction, eps)
-        hit = hits.object >= 0
-        inside = rays.medium >= 0
-        if inside.any():  # Beer–Lambert along the segment travelled in glass
-            length = np.where(hit[inside], hits.t[inside], np.inf)
-            material = np.array([scene.objects[k].material for k in rays.medium[inside]])
-            with np.errstate(divide="ignore", invalid="ignore"):
-                rays.throughput[inside] *= optics.transmittance[material] ** length[:, None]
-            rays.throughput[inside] = np.nan_to_num(rays.throughput[inside], nan=0.0)
-        miss = ~hit
-        np.add.at(out, rays.sample[miss], rays.throughput[miss] * channels.background)
-        if depth == settings.max_depth:  # the rays after the last hit see only the background
-            break
-        rays = Rays(*(getattr(rays, f)[hit] for f in FIELDS))
-        obj, t, normal = hits.object[hit], hits.t[hit], hits.normal[hit]
-        position = rays.origin + t[:, None] * rays.direction
-        material = textured_materials(scene.materials, scene.objects, obj, position)
-        kind = kinds[material]
-        local = np.flatnonzero(kind == "phong")
-        if local.size:
-            points = SurfacePoints(
-                position[local], normal[local], material[local], -rays.direction[local]
-            )
-            vis = None
-            if settings.shadows:
-                vis = visibility(scene, points.position, points.normal, eps)
-            factors = geometric_factors(points, scene, vis)
-            colour = phong_sum(factors, points.material, channels.tables)
-            np.add.at(out, rays.sample[local], rays.throughput[local] * colour)
-        above = position + normal * (OFFSET * eps)  # the side the ray came from
-        below = position - normal * (OFFSET * eps)
-        mirrored = reflect(rays.direction, normal)
-        cos_i = np.abs(np.einsum("ij,ij->i", rays.direction, normal))
-        weight = np.zeros_like(rays.throughput)  # of the reflected ray
-        kr_rows = np.flatnonzero((kind == "phong") | (kind == "mirror"))
-        weight[kr_rows] = optics.mirror[material[kr_rows]]
-        metal = np.flatnonzero(kind == "conductor")
-        if metal.size:
-            m = material[metal]
-            weight[metal] = fresnel_conductor(cos_i[metal, None], optics.n[m], optics.k[m])
-        glass = np.flatnonzero(kind == "dielectric")
-        parts = []
-        if glass.size:
-            m = material[glass]
-            leaving = rays.medium[glass] == obj[glass]
-            n_glass = optics.n[m]
-            eta = np.where(leaving[:, None], n_glass, 1.0 / n_glass)  # n₁/n₂
-            r = fresnel_dielectric(cos_i[glass, None], eta)
-            weight[glass] = r
-            medium = np.where(leaving, -1, obj[glass])
-            parts.append(
-                _refracted(
-                    rays, glass, eta, r, normal[glass], below[glass], medium,
-                    optics.dispersive[m], tolerance,
-                )
-            )  # fmt: skip
-        throughput = rays.throughput * weight
-        go = np.flatnonzero(throughput.max(axis=1, initial=0.0) >= MIN_THROUGHPUT)
-        parts.insert(
-            0,
-            Rays(above[go], mirrored[go], throughput[go], rays.sample[go], rays.medium[go]),
-        )
-        rays = Rays.join(parts)
+    stack: list[tuple[int, Rays | Split, Hits | None]] = []
+    for i in reversed(range(0, n, limit)):
+        part = slice(i, i + limit)
+        stack.append((0, rays.take(part), None if first is None else _rows(first, part)))
+    while stack:
+        depth, item, hits = stack.pop()
+        if isinstance(item, Split):
+            take = max(1, BATCH_VALUES // item.throughput.shape[1] ** 2)  # up to W rays each
+            if len(item) > take:
+                stack.append((depth, item.take(slice(take, None)), None))
+                item = item.take(slice(0, take))
+            stack.append((depth, item.split(), None))
+            continue
+        limit = max(64, BATCH_VALUES // item.throughput.shape[1])
+        if len(item) > limit:
+            for i in reversed(range(0, len(item), limit)):
+                stack.append((depth, item.take(slice(i, i + limit)), None))
+            continue
+        if len(item):
+            for child in reversed(_step(scene, item, hits, channels, eps, depth, out)):
+                stack.append((depth + 1, child, None))
     return out
+
+
+def _step(
+    scene: Scene,
+    rays: Rays,
+    hits: Hits | None,
+    channels: Channels,
+    eps: float,
+    depth: int,
+    out: NDArray[np.float64],
+) -> list[Rays | Split]:
+    """One bounce of a batch: the light it gathers (background, local Phong terms) into
+    ``out``, and the rays it sends on (reflected; refracted, or to be split)."""
+    optics = channels.optics
+    settings = scene.settings
+    c = channels.background.shape[-1]
+    if hits is None:
+        hits = trace(scene, rays.origin, rays.direction, eps)
+    hit = hits.object >= 0
+    band = rays.channels(c)  # (R, W) channel of each throughput column
+    inside = np.flatnonzero(rays.medium >= 0)
+    if inside.size:  # Beer–Lambert along the segment travelled in glass
+        length = np.where(hit[inside], hits.t[inside], np.inf)
+        body = np.array([scene.objects[k].material for k in rays.medium[inside]])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kept = _window(optics.transmittance, body, band[inside]) ** length[:, None]
+        rays.throughput[inside] *= np.nan_to_num(kept, nan=0.0)
+    miss = ~hit
+    np.add.at(
+        out,
+        (rays.sample[miss, None], band[miss]),
+        rays.throughput[miss] * channels.background[band[miss]],
+    )
+    if depth == settings.max_depth:  # the rays after the last hit see only the background
+        return []
+    rays, band = rays.take(hit), band[hit]
+    obj, t, normal = hits.object[hit], hits.t[hit], hits.normal[hit]
+    position = rays.origin + t[:, None] * rays.direction
+    material = textured_materials(scene.materials, scene.objects, obj, position)
+    kind = np.array([m.kind for m in scene.materials])[material]
+    local = np.flatnonzero(kind == "phong")
+    if local.size:
+        points = SurfacePoints(
+            position[local], normal[local], material[local], -rays.direction[local]
+        )
+        vis = None
+        if settings.shadows:
+            vis = visibility(scene, points.position, points.normal, eps)
+        factors = geometric_factors(points, scene, vis)
+        if rays.throughput.shape[1] == c:  # every channel: the tables as they are
+            colour = phong_sum(factors, points.material, channels.tables)
+        else:  # a window of bands: each ray's own rows of the tables
+            colour = phong_sum(
+                factors,
+                np.arange(local.size),
+                _window_tables(channels.tables, points.material, band[local]),
+            )
+        np.add.at(out, (rays.sample[local, None], band[local]), rays.throughput[local] * colour)
+    above = position + normal * (OFFSET * eps)  # the side the ray came from
+    below = position - normal * (OFFSET * eps)
+    cos_i = np.abs(np.einsum("ij,ij->i", rays.direction, normal))
+    weight = np.zeros_like(rays.throughput)  # of the reflected ray
+    kr_rows = np.flatnonzero((kind == "phong") | (kind == "mirror"))
+    weight[kr_rows] = _window(optics.mirror, material[kr_rows], band[kr_rows])
+    metal = np.flatnonzero(kind == "conductor")
+    if metal.size:
+        m, b = material[metal], band[metal]
+        n_metal, k_metal = _window(optics.n, m, b), _window(optics.k, m, b)
+        weight[metal] = fresnel_conductor(cos_i[metal, None], n_metal, k_metal)
+    glass = np.flatnonzero(kind == "dielectric")
+    parts: list[Rays | Split] = []
+    if glass.size:
+        m = material[glass]
+        leaving = rays.medium[glass] == obj[glass]
+        n_glass = _window(optics.n, m, band[glass])
+        eta = np.where(leaving[:, None], n_glass, 1.0 / n_glass)  # n₁/n₂
+        r = fresnel_dielectric(cos_i[glass, None], eta)
+        weight[glass] = r
+        medium = np.where(leaving, -1, obj[glass])
+        tolerance = math.radians(settings.split_tolerance_deg)
+        parts += _refracted(
+            rays, glass, eta, r, normal[glass], below[glass], medium,
+            optics.dispersive[m], tolerance,
+        )  # fmt: skip
+    throughput = rays.throughput * weight
+    go = np.flatnonzero(throughput.max(axis=1, initial=0.0) >= MIN_THROUGHPUT)
+    mirrored = reflect(rays.direction[go], normal[go])
+    parts.insert(
+        0,
+        Rays(
+            above[go], mirrored, throughput[go], rays.sample[go], rays.medium[go],
+            rays.band0[go],
+        ),
+    )  # fmt: skip
+    return parts
+
+
+def _window(table: NDArray, material: NDArray[np.intp], band: NDArray[np.intp]) -> NDArray:
+    """Rows of a per-material table (M, C) for rays of ``material`` (R,) at their channels
+    ``band`` (R, W): (R, W)."""
+    return table[material[:, None], band]
+
+
+def _window_tables(tables: ColourTables, material, band) -> ColourTables:
+    """The Phong tables of each ray, at its channels ``band`` (R, W): one row per ray."""
+    lights = np.arange(tables.diffuse.shape[1])[None, :, None]
+    m = material[:, None, None]
+    return ColourTables(
+        _window(tables.ambient, material, band),
+        tables.diffuse[m, lights, band[:, None, :]],
+        tables.specular[m, lights, band[:, None, :]],
+    )
+
+
+@dataclass(eq=False)
+class Split:
+    """Refracted rays at a dispersive surface still to be split into band groups (made
+    when their batch is taken): ``start`` (S, 3) origins beyond the surface, ``direction``
+    (S, 3) incident, ``normal`` (S, 3), ``eta`` (S, C) n₁/n₂ per band, ``throughput``
+    (S, C) after T = 1 − R, ``sample`` and ``medium`` (S,) as :class:`Rays`, and the
+    split ``tolerance`` (radians)."""
+
+    start: NDArray[np.float64]
+    direction: NDArray[np.float64]
+    normal: NDArray[np.float64]
+    eta: NDArray[np.float64]
+    throughput: NDArray[np.float64]
+    sample: NDArray[np.intp]
+    medium: NDArray[np.intp]
+    band0: NDArray[np.intp]
+    tolerance: float
+
+    def __len__(self) -> int:
+        return len(self.sample)
+
+    def take(self, rows) -> Split:
+        fields = ("start", "direction", "normal", "eta", "throughput", "sample", "medium")
+        parts = (getattr(self, f)[rows] for f in (*fields, "band0"))
+        return Split(*parts, self.tolerance)
+
+    def split(self) -> Rays:
+        """One ray per group of bands (see :func:`_band_groups`), each carrying only its
+        own window of bands."""
+        t_dir, _ = refract(self.direction[:, None, :], self.normal[:, None, :], self.eta)
+        groups = _band_groups(t_dir, self.throughput >= MIN_THROUGHPUT, self.tolerance)
+        count = groups.max(axis=1, initial=-1) + 1
+        ray = np.repeat(np.arange(len(count)), count)
+        group = np.arange(len(ray)) - np.repeat(np.cumsum(count) - count, count)
+        mask = groups[ray] == group[:, None]  # (P, W)
+        lo, hi = _active_span(mask)
+        direction = t_dir[ray, (lo + hi) // 2]
+        width = int((hi - lo).max(initial=0)) + 1
+        column = lo[:, None] + np.arange(width)  # the group's bands, in this window
+        inside = column <= hi[:, None]
+        column = np.minimum(column, mask.shape[1] - 1)
+        throughput = np.where(inside, self.throughput[ray[:, None], column], 0.0)
+        return Rays(
+            self.start[ray], direction, throughput, self.sample[ray], self.medium[ray],
+            self.band0[ray] + lo,
+        )  # fmt: skip
 
 
 def _refracted(
@@ -269,17 +386,23 @@ def _refracted(
     medium: NDArray[np.intp],
     dispersive: NDArray[np.bool_],
     tolerance: float,
-) -> Rays:
+) -> list[Rays | Split]:
     """The refracted rays of the batch's ``rows`` at a dielectric: weight T = 1 − R per
-    channel, split by direction where the index differs between channels."""
+    channel; where the index differs between channels and the bands' directions differ by
+    more than ``tolerance``, a :class:`Split` to be made into band groups."""
     d = rays.direction[rows]
     throughput = rays.throughput[rows] * (1.0 - reflectance)
-    sample = rays.sample[rows]
-    parts = []
+    sample, band0 = rays.sample[rows], rays.band0[rows]
+    parts: list[Rays | Split] = []
     whole = np.flatnonzero(~dispersive)
     if whole.size:  # one index for every channel: one direction
         t_dir, _ = refract(d[whole], normal[whole], eta[whole, 0])
-        parts.append(Rays(start[whole], t_dir, throughput[whole], sample[whole], medium[whole]))
+        parts.append(
+            Rays(
+                start[whole], t_dir, throughput[whole], sample[whole], medium[whole],
+                band0[whole],
+            )
+        )  # fmt: skip
     split = np.flatnonzero(dispersive)
     if split.size:
         # A ray whose active bands' extreme directions agree within the tolerance (one band
@@ -298,19 +421,22 @@ def _refracted(
         if one.size:
             mid = (lo[narrow] + hi[narrow]) // 2
             t_dir, _ = refract(ds[narrow], ns[narrow], eta[one, mid])
-            parts.append(Rays(start[one], t_dir, throughput[one], sample[one], medium[one]))
+            parts.append(
+                Rays(start[one], t_dir, throughput[one], sample[one], medium[one], band0[one])
+            )
         wide = split[~narrow]
         if wide.size:
-            t_dir, _ = refract(d[wide, None, :], normal[wide, None, :], eta[wide])  # (S, C, 3)
-            groups = _band_groups(t_dir, active[~narrow], tolerance)
             parts.append(
-                _split_rays(
-                    t_dir, groups, throughput[wide], sample[wide], start[wide], medium[wide]
+                Split(
+                    start[wide], d[wide], normal[wide], eta[wide], throughput[wide],
+                    sample[wide], medium[wide], band0[wide], tolerance,
                 )
-            )
-    out = Rays.join(parts)
-    keep = np.flatnonzero(out.throughput.max(axis=1, initial=0.0) >= MIN_THROUGHPUT)
-    return Rays(*(getattr(out, f)[keep] for f in FIELDS))
+            )  # fmt: skip
+    out: list[Rays | Split] = []
+    for part in parts:
+        keep = np.flatnonzero(part.throughput.max(axis=1, initial=0.0) >= MIN_THROUGHPUT)
+        out.append(part.take(keep))
+    return out
 
 
 def _band_groups(
@@ -337,18 +463,6 @@ def _active_span(active: NDArray[np.bool_]) -> tuple[NDArray[np.intp], NDArray[n
     """(first, last) active band of each row of ``active`` (R, C)."""
     c = active.shape[1]
     return np.argmax(active, axis=1), c - 1 - np.argmax(active[:, ::-1], axis=1)
-
-
-def _split_rays(t_dir, groups, throughput, sample, start, medium) -> Rays:
-    """One ray per (ray, band group): the group's bands' throughput, along the direction
-    of the group's middle band."""
-    count = groups.max(axis=1, initial=-1) + 1
-    ray = np.repeat(np.arange(len(count)), count)
-    group = np.arange(len(ray)) - np.repeat(np.cumsum(count) - count, count)
-    mask = groups[ray] == group[:, None]  # (P, C)
-    lo, hi = _active_span(mask)
-    direction = t_dir[ray, (lo + hi) // 2]
-    return Rays(start[ray], direction, throughput[ray] * mask, sample[ray], medium[ray])
 
 
 # --- rendering ---------------------------------------------------------------------------
