@@ -206,3 +206,120 @@ def test_vertex_shading_leaves_through_the_film(monkeypatch):
     for model in ("spectral", "rgb"):
         np.testing.assert_array_equal(sp.shade(points, scene, model), 2 * before[model])
     np.testing.assert_array_equal(sp.shade(points, scene, "spectral", "reference"), 2 * reference)
+
+
+# --- the loader keeps what the user wrote; rgbmodel makes the RGB model's inputs ----------
+
+SCENE_DIR = REPO / "spectral" / "scene"
+COLOUR_MAKING = {"Projection", "rgb_to_reflectance", "white_spectrum", "_upsample", "prepare"}
+
+
+def _imports(path: Path) -> set[tuple[str, str]]:
+    """(module, name) of every import in ``path`` outside ``if TYPE_CHECKING:`` blocks."""
+    import ast
+
+    tree = ast.parse(path.read_text())
+    typing_only = {
+        id(n)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.If) and getattr(node.test, "id", "") == "TYPE_CHECKING"
+        for n in ast.walk(node)
+    }
+    found = set()
+    for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
+        if isinstance(node, ast.ImportFrom):
+            found |= {(node.module or "", alias.name) for alias in node.names}
+        elif isinstance(node, ast.Import):
+            found |= {(alias.name, "") for alias in node.names}
+    return found
+
+
+@pytest.mark.parametrize("path", sorted(SCENE_DIR.glob("*.py")), ids=lambda p: p.name)
+def test_the_scene_package_makes_no_colour(path):
+    for module, name in _imports(path):
+        assert not module.lstrip(".").startswith(("rgbmodel", "colorimetry.upsampling")), module
+        assert not module.lstrip(".").startswith("colorimetry.projection"), (module, name)
+        assert name not in COLOUR_MAKING, (module, name)
+        if module.lstrip(".") == "colorimetry.spaces":
+            assert name == "colour_space"  # [settings] space: the name is checked at load
+
+
+def test_rgb_is_kept_at_load_and_made_into_spectra_at_set_up():
+    from spectral.rgbmodel import prepare
+
+    scene = scene_from_dict(
+        {
+            "settings": {"grid": "400:700:20", "background": "colorchecker:white 9.5"},
+            "lights": [{"kind": "directional", "spectrum": [1, 0.5, 0.25], "direction": [0, 0, 1]}],
+            "materials": [{"name": "m", "diffuse": [0.2, 0.4, 0.6], "specular": 0.1}],
+        }
+    )
+    light, material = scene.lights[0], scene.materials[0]
+    assert light.spectrum is None and light.rgb is None
+    np.testing.assert_array_equal(light.given.rgb, [1, 0.5, 0.25])
+    assert material.diffuse is None and material.specular.values[0] == 0.1
+    np.testing.assert_array_equal(material.diffuse_rgb, [0.2, 0.4, 0.6])
+    assert scene.background.quantity is sp.Quantity.REFLECTANCE  # as the user named it
+
+    made = prepare(scene)
+    assert prepare(scene) is made and prepare(made) is made  # once per scene
+    np.testing.assert_allclose(scene.projection()(made.lights[0].spectrum), [1, 0.5, 0.25], 5e-3)
+    np.testing.assert_array_equal(made.lights[0].rgb, [1, 0.5, 0.25])
+    np.testing.assert_allclose(
+        scene.projection().reflectance_rgb(made.materials[0].diffuse), [0.2, 0.4, 0.6], atol=1e-3
+    )
+    # a reflectance background is seen under the space's white at luminance 1
+    assert made.background.quantity is sp.Quantity.RELATIVE
+    assert scene.projection().xyz(made.background)[1] == pytest.approx(0.9, rel=0.05)
+
+
+def test_rgb_optics_coefficients_are_made_at_set_up_too():
+    from spectral.rgbmodel import prepare
+
+    scene = scene_from_dict(
+        {
+            "settings": {"grid": "400:700:20"},
+            "materials": [
+                {"name": "mirror", "kind": "mirror", "mirror": [0.9, 0.5, 0.2]},
+                {"name": "glass", "kind": "dielectric", "ior": 1.5, "transmittance": [1, 1, 0.5]},
+            ],
+        }
+    )
+    mirror, glass = scene.materials
+    assert mirror.mirror is None and mirror.specular_ray and glass.transmittance is None
+    made = prepare(scene).materials
+    colour = scene.projection().reflectance_rgb
+    np.testing.assert_allclose(colour(made[0].mirror), [0.9, 0.5, 0.2], atol=2e-3)
+    np.testing.assert_allclose(colour(made[1].transmittance), [1, 1, 0.5], atol=2e-3)
+
+
+def test_errors_found_when_rgb_spectra_are_made_name_the_scene_entry():
+    one = SurfacePoints(np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]), np.zeros(1, np.intp))
+    bright = scene_from_dict(
+        {
+            "lights": [
+                {
+                    "kind": "directional",
+                    "spectrum": [1, 1, 1],
+                    "direction": [0, 0, 1],
+                    "intensity": 1e25,
+                }
+            ],
+            "materials": [{"name": "m"}],
+        },
+        "s.toml",
+    )
+    with pytest.raises(SpectralError, match=r"^s\.toml: \[\[lights\]\] #1: key 'intensity': "):
+        sp.shade(one, bright)
+    hot = scene_from_dict(
+        {
+            "settings": {"shading": "physical"},
+            "lights": [{"kind": "directional", "direction": [0, 0, 1]}],
+            "materials": [{"name": "m", "diffuse": [0.9, 0.9, 0.9], "specular": 0.5}],
+        },
+        "p.toml",
+    )
+    with pytest.raises(SpectralError, match=r"^p\.toml: \[\[materials\]\] #1 \('m'\): diffuse \+"):
+        sp.shade(one, hot)

@@ -14,6 +14,7 @@ from conftest import run_cli, write_text
 import spectral as sp
 from spectral.cli import build_parser
 from spectral.errors import SpectralError
+from spectral.rgbmodel import prepare
 
 PHYSICAL_SCENE = """
 [settings]
@@ -460,4 +461,5 @@ def test_physical_ambient_is_the_albedo_so_a_metal_keeps_its_reflectance():
     # An explicit ambient is kept; RGB inputs give the RGB model the same albedo.
     np.testing.assert_allclose(_ambient_only({"diffuse": 0.6, "ambient": 0.1})[1], 0.1)
     scene, _ = _ambient_only({"diffuse": [0.5, 0.3, 0.1], "specular": 0.2})
-    np.testing.assert_allclose(scene.materials[0].ambient_rgb, [0.7, 0.5, 0.3], rtol=1e-12)
+    ambient_rgb = prepare(scene).materials[0].ambient_rgb  # made at set-up
+    np.testing.assert_allclose(ambient_rgb, [0.7, 0.5, 0.3], rtol=1e-12)

@@ -16,6 +16,7 @@ from spectral import (
     load_scene,
     scene_from_dict,
 )
+from spectral.rgbmodel import prepare
 
 GOOD = """
 [settings]
@@ -300,18 +301,23 @@ def test_physical_energy_check():
 
 
 def test_rgb_light_and_material():
-    scene = scene_from_dict(
-        {
-            "lights": [
-                {
-                    "kind": "directional",
-                    "spectrum": [1.0, 0.5, 0.25],
-                    "direction": [0, 0, 1],
-                    "intensity": 2.0,
-                }
-            ],
-            "materials": [{"name": "m", "diffuse": [0.2, 0.4, 0.6], "specular": [0.1, 0.1, 0.1]}],
-        }
+    # the RGB stays as given at load; its spectra are made at render/shade set-up
+    scene = prepare(
+        scene_from_dict(
+            {
+                "lights": [
+                    {
+                        "kind": "directional",
+                        "spectrum": [1.0, 0.5, 0.25],
+                        "direction": [0, 0, 1],
+                        "intensity": 2.0,
+                    }
+                ],
+                "materials": [
+                    {"name": "m", "diffuse": [0.2, 0.4, 0.6], "specular": [0.1, 0.1, 0.1]}
+                ],
+            }
+        )
     )
     light = scene.lights[0]
     np.testing.assert_allclose(light.rgb, [2.0, 1.0, 0.5])  # the RGB model uses the given RGB
@@ -319,8 +325,10 @@ def test_rgb_light_and_material():
     # RGB times the intensity (to the white's imbalance on 400–700 nm, < 0.5 %)
     colour = scene.projection()(light.spectrum)
     np.testing.assert_allclose(colour, [2.0, 1.0, 0.5], rtol=5e-3)
-    red = scene_from_dict(
-        {"lights": [{"kind": "directional", "spectrum": [1, 0, 0], "direction": [0, 0, 1]}]}
+    red = prepare(
+        scene_from_dict(
+            {"lights": [{"kind": "directional", "spectrum": [1, 0, 0], "direction": [0, 0, 1]}]}
+        )
     ).lights[0]
     np.testing.assert_allclose(scene.projection()(red.spectrum), [1, 0, 0], atol=5e-3)
     m = scene.materials[0]

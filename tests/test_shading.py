@@ -20,6 +20,7 @@ from spectral import (
     shade_spectra,
     spectral_tables,
 )
+from spectral.rgbmodel import prepare
 from spectral.spectra.library import colorchecker_names
 
 ONE_NM = WavelengthGrid(400, 700, 1)
@@ -675,5 +676,5 @@ def test_rgb_light_has_its_colour_in_the_spectral_model(rgb):
     np.testing.assert_allclose(rgb_model[0], rgb, rtol=1e-12)
     assert delta_e(spectral, rgb_model)[0] < 0.05
     np.testing.assert_allclose(spectral[0], rgb, atol=1.5e-3)
-    background = scene.projection()(scene.background)
+    background = scene.projection()(prepare(scene).background)  # made at set-up
     np.testing.assert_allclose(background, [0.1, 0.3, 0.6], atol=1e-3)

@@ -114,7 +114,7 @@ def test_furnace_a_clear_glass_sphere_in_uniform_light_shows_the_light():
     for depth in (2, 4, 8, 16):
         scene = furnace_scene(depth)
         result = sp.render(scene, ("spectral",), keep_spectra=True)
-        ratio = result.spectra / scene.background.values
+        ratio = result.spectra / result.scene.background.values
         inside = result.object_id == 0
         assert inside.sum() > 1000
         error = np.abs(ratio[inside] - 1)
@@ -150,7 +150,7 @@ def test_beer_lambert_through_a_slab_without_reflection():
     )
     result = sp.render(scene, ("spectral", "rgb"), keep_spectra=True)
     # 0.5 per unit over 2 units (less the new rays' start offset, 5e-5 units in all).
-    expected = np.broadcast_to(0.25 * scene.background.values, result.spectra.shape)
+    expected = np.broadcast_to(0.25 * result.scene.background.values, result.spectra.shape)
     np.testing.assert_allclose(result.spectra, expected, rtol=1e-4)
     # A neutral filter: the RGB model's transmittance is 0.5 per channel too.
     np.testing.assert_allclose(result.images["rgb"], result.images["spectral"], rtol=1e-5)
@@ -208,7 +208,7 @@ def test_whitted_results_stay_within_their_inputs_bound():
     scene = glass_room(dispersive=True)
     scene = replace(scene, lights=())
     result = sp.render(scene, ("spectral",), keep_spectra=True)
-    assert np.all(result.spectra <= scene.background.values * (1 + 1e-6))  # float32
+    assert np.all(result.spectra <= result.scene.background.values * (1 + 1e-6))  # float32
     assert np.all(result.spectra >= 0)
 
 

@@ -61,6 +61,25 @@ def cmfs(grid: WavelengthGrid = DEFAULT_GRID, observer: str = "cie1931") -> NDAr
 
 
 @lru_cache(maxsize=32)
+def xyz_weights(
+    grid: WavelengthGrid = DEFAULT_GRID, observer: str = "cie1931"
+) -> NDArray[np.float64]:
+    """The rendering normalisation's weights, (Nλ, 3), unitless: ``values @ weights`` is
+    XYZ = Σ cmf·L / Σ ȳ, so a flat spectrum of 1 has Y = 1 on any grid and Y keeps the
+    unit of L (see :mod:`spectral.colorimetry.projection`)."""
+    bars = cmfs(grid, observer)
+    weights = bars / bars[:, 1].sum()
+    weights.flags.writeable = False
+    return weights
+
+
+def luminance(values: NDArray[np.float64], grid: WavelengthGrid, observer: str) -> float:
+    """Y of one spectrum's ``values`` on ``grid`` by :func:`xyz_weights` (the unit of the
+    values: a flat 1 has Y = 1)."""
+    return float((np.asarray(values, dtype=np.float64) @ xyz_weights(grid, observer))[1])
+
+
+@lru_cache(maxsize=32)
 def photopic_efficiency(grid: WavelengthGrid = DEFAULT_GRID) -> NDArray[np.float64]:
     """CIE 1924 photopic luminous efficiency V(λ) on ``grid``, shape (Nλ,), unitless."""
     from ._colour import colour, quiet

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import SpectralError
 from ..spectra.spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
 from ..units import K_M_LM_PER_W
-from .observer import cmfs
+from .observer import cmfs, xyz_weights
 from .spaces import ColourSpace, colour_space, white_spectrum
 
 
@@ -47,8 +47,7 @@ class Projection:
         space: str | ColourSpace = "srgb-linear",
     ) -> Projection:
         space = colour_space(space) if isinstance(space, str) else space
-        bars = cmfs(grid, observer)
-        xyz_matrix = bars / bars[:, 1].sum()
+        xyz_matrix = xyz_weights(grid, observer)
         matrix = xyz_matrix @ space.matrix_from_xyz.T
         return cls(grid, observer, space, matrix, xyz_matrix)
 

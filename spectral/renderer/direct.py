@@ -21,6 +21,7 @@ from ..colorimetry.projection import Projection
 from ..colorimetry.spaces import ColourSpace
 from ..errors import SpectralError
 from ..rays import ray_engine
+from ..rgbmodel.inputs import given_rgb_applies, prepare
 from ..scene.camera import Camera
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials
@@ -32,7 +33,6 @@ from .phong import (
     SurfacePoints,
     direct_lights,
     geometric_factors,
-    given_rgb_applies,
     model_tables,
     phong_sum,
     shade,
@@ -133,6 +133,7 @@ def render(
     """
     from ..progress import bar as progress_bar
 
+    scene = prepare(scene)  # the RGB the user gave becomes spectra here, not at load
     camera = camera or scene.camera
     if camera is None:
         raise SpectralError(f"{scene.source}: the scene has no [camera] table; add one to render")

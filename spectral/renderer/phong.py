@@ -34,11 +34,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..colorimetry.projection import Projection
-from ..colorimetry.spaces import colour_space
 from ..errors import SpectralError
+from ..rgbmodel.inputs import given_rgb_applies, light_rgb, material_rgb, prepare
 from ..scene.lights import Light
 from ..scene.loader import Scene
-from ..scene.materials import Material
 from . import film
 
 Model = Literal["spectral", "rgb"]
@@ -165,6 +164,7 @@ def phong_sum(
 
 def spectral_tables(scene: Scene) -> ColourTables:
     """Per-wavelength products E·k for every material and light, C = Nλ (unit of E)."""
+    scene = prepare(scene)
     lights = direct_lights(scene)
     ambient_light = sum(
         (light.spectrum.values for light in scene.lights if light.kind == "ambient"),
@@ -191,51 +191,11 @@ def projected_tables(tables: ColourTables, projection: Projection) -> ColourTabl
     )
 
 
-def given_rgb_applies(scene: Scene, projection: Projection) -> bool:
-    """Whether RGB the user gave in ``scene`` can be used as-is with ``projection``.
-
-    Such RGB is in the scene's ``[settings] space`` (its spectra were upsampled there). In
-    another output space (``--space``, ``render(space=...)``) the same numbers would mean
-    other colours, so the RGB model derives those inputs from the upsampled spectra instead,
-    as it does for every named spectrum.
-    """
-    own, out = colour_space(scene.settings.space), projection.space
-    return bool(
-        np.allclose(own.matrix_from_xyz, out.matrix_from_xyz, rtol=0, atol=1e-12)
-        and np.allclose(own.white_xy, out.white_xy, rtol=0, atol=1e-12)
-    )
-
-
-def light_rgb(light: Light, projection: Projection, use_given: bool = True) -> NDArray[np.float64]:
-    """The RGB model's colour of a light: the colour of its spectrum, unless given (and
-    ``use_given``)."""
-    if use_given and light.rgb is not None:
-        return light.rgb
-    return film.develop(light.spectrum, projection)
-
-
-def material_rgb(
-    material: Material, projection: Projection, use_given: bool = True
-) -> tuple[NDArray[np.float64], ...]:
-    """The RGB model's (ka, kd, ks): each reflectance's colour under the space's white,
-    unless the user gave RGB (and ``use_given``)."""
-
-    def rgb(given, spectrum):
-        if use_given and given is not None:
-            return given
-        return film.surface_colour(spectrum, projection)
-
-    return (
-        rgb(material.ambient_rgb, material.ambient),
-        rgb(material.diffuse_rgb, material.diffuse),
-        rgb(material.specular_rgb, material.specular),
-    )
-
-
 def rgb_tables(scene: Scene, projection: Projection) -> ColourTables:
     """The RGB model's tables: project lights and surfaces to RGB, then multiply. RGB the
     user gave is used as-is when ``projection`` is in the scene's own space (see
     :func:`given_rgb_applies`)."""
+    scene = prepare(scene)
     lights = direct_lights(scene)
     given = given_rgb_applies(scene, projection)
     ambient_light = sum(
@@ -269,6 +229,7 @@ def shade_spectra(
 ) -> NDArray[np.float64]:
     """Per-wavelength result for every sample, shape (n, Nλ): the full spectral values
     (the scene flavour's unit per nm). Memory grows as n·Nλ; shade in chunks for large n."""
+    scene = prepare(scene)
     factors = factors if factors is not None else geometric_factors(points, scene)
     return phong_sum(factors, points.material, spectral_tables(scene))
 
@@ -289,6 +250,7 @@ def shade(
     ``factors`` and ``tables`` (from :func:`model_tables`) may be passed in when the same
     scene is shaded many times.
     """
+    scene = prepare(scene)
     projection = projection or scene.projection()
     if projection.grid != scene.grid:
         raise SpectralError(f"projection grid {projection.grid} differs from the scene's")

@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..colorimetry.projection import Projection
 from ..errors import SpectralError
 from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
+from ..rgbmodel.inputs import given_rgb_applies, prepare
 from ..scene.camera import Camera
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials
@@ -48,7 +49,6 @@ from .phong import (
     Model,
     SurfacePoints,
     geometric_factors,
-    given_rgb_applies,
     phong_sum,
     projected_tables,
     rgb_tables,
@@ -482,6 +482,7 @@ def render_whitted(
     image and kept spectra are the same numbers, the image developed by the film."""
     from ..progress import bar as progress_bar
 
+    scene = prepare(scene)
     started = time.perf_counter()
     projection = scene.projection(space)
     eps = scene_epsilon(scene, camera)
@@ -610,6 +611,7 @@ def trace_ray(
     conductors reflect; a Phong surface ends the path unless it has a ``mirror`` term."""
     if follow not in ("transmit", "reflect"):
         raise SpectralError(f"follow must be 'transmit' or 'reflect', found {follow!r}")
+    scene = prepare(scene)
     o = np.asarray(origin, dtype=np.float64).reshape(1, 3)
     d = np.asarray(direction, dtype=np.float64).reshape(1, 3)
     if not (np.all(np.isfinite(o)) and np.all(np.isfinite(d)) and np.linalg.norm(d) > 0):

@@ -11,8 +11,28 @@ from numpy.typing import NDArray
 
 from ..errors import SpectralError
 from ..spectra.spectrum import Spectrum
+from ..validate import Table
 
 LIGHT_KINDS = ("directional", "point", "ambient")
+
+LIGHT_LIMIT = 1e20
+"""Largest value a light's spectrum may take (per nm, in the flavour's unit), also once
+attenuated at 1 scene unit: beyond it, shaded values overflow the outputs' float32."""
+
+
+@dataclass(frozen=True, eq=False)
+class GivenRGB:
+    """A light's colour as the user wrote it: ``rgb``, linear in the scene's ``[settings]
+    space``, scaled by ``amount`` (the flavour's unit; a point light's power already
+    divided by 4π) given as ``key`` (written as ``shown``). Its spectrum is made at render
+    and shade set-up (:func:`spectral.rgbmodel.prepare`); errors found then name
+    ``where``, the ``[[lights]]`` entry."""
+
+    rgb: NDArray[np.float64]
+    key: str
+    amount: float
+    shown: float
+    where: str
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,11 +53,13 @@ class LightGeometry:
 
 @dataclass(frozen=True, eq=False)
 class Light:
-    """A light. ``spectrum`` is already in the flavour's unit (see :mod:`spectral.scene.loader`);
-    ``rgb`` is the RGB model's colour when the user gave RGB, else None (derived)."""
+    """A light. ``spectrum`` is in the flavour's unit (see :mod:`spectral.scene.loader`);
+    a light the user gave as RGB keeps it in ``given``, and its ``spectrum`` (and ``rgb``,
+    the RGB model's colour of a classic light) are None until
+    :func:`spectral.rgbmodel.prepare` makes them; ``rgb`` None otherwise: derived."""
 
     kind: str
-    spectrum: Spectrum
+    spectrum: Spectrum | None
     direction: NDArray[np.float64] | None = None
     """Unit vector towards the light (directional)."""
     position: NDArray[np.float64] | None = None
@@ -45,6 +67,7 @@ class Light:
     attenuation: tuple[float, float, float] = (1.0, 0.0, 0.0)
     rgb: NDArray[np.float64] | None = None
     label: str = ""
+    given: GivenRGB | None = None
 
     def geometry(self, points: NDArray[np.float64]) -> LightGeometry:
         """Direction, distance and fall-off of this light from ``points`` (n, 3), world
@@ -63,3 +86,29 @@ class Light:
         # undefined direction) contributes nothing rather than inf · 0 = NaN.
         falloff = np.where(np.isfinite(falloff), falloff, 0.0)
         return LightGeometry(direction, distance, falloff)
+
+
+def check_light_peak(t: Table, key: str, amount: float, shape: Spectrum, factor: float) -> None:
+    """Raise, naming ``key``, when ``shape`` × ``factor`` would exceed LIGHT_LIMIT; checked in
+    Python floats, where an overflow is inf rather than a NumPy warning."""
+    peak = float(shape.values.max()) * factor
+    if not peak <= LIGHT_LIMIT:
+        raise t.error(
+            key,
+            f"{amount:g} makes the light's spectrum peak at {peak:.3g} per nm, above "
+            f"{LIGHT_LIMIT:g}; expected a smaller {key}",
+        )
+
+
+def check_attenuation_gain(
+    t: Table, spectrum: Spectrum, attenuation: tuple[float, float, float]
+) -> None:
+    """Raise, naming ``attenuation``, when a point light attenuated at 1 scene unit would
+    exceed LIGHT_LIMIT: 1/(a + b r + c r²) at r = 1 is at most 1/(smallest coefficient)."""
+    gain = float(spectrum.values.max()) / min(v for v in attenuation if v > 0)
+    if gain > LIGHT_LIMIT:
+        raise t.error(
+            "attenuation",
+            f"{list(attenuation)} scales the light to {gain:.3g} per nm at 1 scene unit, above "
+            f"{LIGHT_LIMIT:g}; expected larger coefficients (or a weaker light)",
+        )

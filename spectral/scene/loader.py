@@ -39,26 +39,25 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..colorimetry.observer import OBSERVER_NAMES, check_grid
-from ..colorimetry.projection import Projection
-from ..colorimetry.spaces import colour_space
-from ..colorimetry.spaces import white_spectrum as space_white
-from ..colorimetry.upsampling import rgb_to_reflectance
+from ..colorimetry.observer import OBSERVER_NAMES, check_grid, luminance
 from ..errors import SpectralError, suggest
 from ..optics.ior import RefractiveIndex, parse_ior
 from ..spectra.library import resolve
 from ..spectra.spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
 from ..validate import COORDINATE_LIMIT, Table, boolean, load_toml, numbers, rgb_value
 from .camera import Camera, parse_camera
-from .lights import LIGHT_KINDS, Light
-from .materials import MATERIAL_KINDS, Checker, Material
+from .lights import LIGHT_KINDS, GivenRGB, Light, check_attenuation_gain, check_light_peak
+from .materials import MATERIAL_KINDS, Checker, Material, finish_material
 from .settings import DEFAULT_SPLIT_TOLERANCE_DEG, INTEGRATORS, Settings
 from .shapes import Mesh, Plane, SceneObject, parse_object
+
+if TYPE_CHECKING:
+    from ..colorimetry.projection import Projection
 
 
 @dataclass(frozen=True, eq=False)
@@ -181,8 +180,7 @@ def scene_from_dict(
         if grid is not None:
             raise SpectralError(f"{source}: grid override {grid.label}: {exc}") from None
         raise st.error("grid", str(exc)) from None
-    projection = Projection.create(settings.grid, settings.observer, settings.space)
-    background, background_rgb = _background(st, settings, projection, base_dir)
+    background, background_rgb = _background(st, settings, base_dir)
     st.finish()
     vt = Table(data.get("view", {}), f"{source}: [view]")
     view = vt.vector("direction", [0.0, 0.0, 1.0], unit=True)
@@ -192,7 +190,7 @@ def scene_from_dict(
     if not isinstance(raw_lights, list):
         raise SpectralError(f"{source}: [[lights]] must be an array of tables")
     lights = tuple(
-        _light(Table(item, f"{source}: [[lights]] #{i + 1}"), settings, projection, base_dir)
+        _light(Table(item, f"{source}: [[lights]] #{i + 1}"), settings, base_dir)
         for i, item in enumerate(raw_lights)
     )
     raw_materials = data.get("materials", [])
@@ -202,7 +200,7 @@ def scene_from_dict(
     twins: list[Material] = []
     for i, item in enumerate(raw_materials):
         material, twin = _material(
-            Table(item, f"{source}: [[materials]] #{i + 1}"), settings, projection, base_dir
+            Table(item, f"{source}: [[materials]] #{i + 1}"), settings, base_dir
         )
         if any(m.name == material.name for m in materials):
             raise SpectralError(
@@ -262,55 +260,30 @@ def _check_object_materials(objects, materials: list[Material], source: str) -> 
 
 
 def _background(
-    st: Table, settings: Settings, projection: Projection, base_dir: Path | None
+    st: Table, settings: Settings, base_dir: Path | None
 ) -> tuple[Spectrum | None, NDArray[np.float64] | None]:
-    """``background``: "black", [r, g, b], a reflectance (seen under the space's white at
-    luminance 1) or an emission spectrum (scaled to luminance 1)."""
+    """``background``: "black", [r, g, b] (kept as given), a reflectance (kept: it is seen
+    under the space's white, made at set-up by :func:`spectral.rgbmodel.prepare`) or an
+    emission spectrum (scaled to luminance 1)."""
     value = st.raw("background", "black")
     if value == "black":
         return None, None
     grid = settings.grid
-    white = space_white(projection.space, grid)
-    white = white.scaled(1.0 / projection.xyz(white.values)[1])
     rgb = rgb_value(value)
     if rgb is not None:
         if np.any((rgb < 0) | (rgb > 1)):
             raise st.error("background", f"RGB components must lie in [0, 1], found {list(rgb)}")
-        return rgb_emission(rgb, projection, settings.observer), rgb
+        return None, rgb
     if not isinstance(value, str):
         raise st.error("background", f'expected "black", [r, g, b] or a spectrum, found {value!r}')
     try:  # flat constants and undeclared CSVs are read as reflectances here
-        reflectance = resolve(value, grid, "reflectance", base_dir, settings.extrapolate)
-        return (reflectance * white).scaled(1.0, Quantity.RELATIVE), None
+        return resolve(value, grid, "reflectance", base_dir, settings.extrapolate), None
     except SpectralError:
         spectrum = _spectrum_value(st, "background", value, settings, "emission", base_dir)
-    y = projection.xyz(spectrum.values)[1]
+    y = luminance(spectrum.values, grid, settings.observer)
     if y <= 0:
         raise st.error("background", f"{value!r} has no luminance on the grid {grid}")
     return spectrum.scaled(1.0 / y, Quantity.RELATIVE), None
-
-
-def rgb_emission(
-    rgb: NDArray[np.float64], projection: Projection, observer: str = "cie1931"
-) -> Spectrum:
-    """A relative emission spectrum whose projected colour is the linear ``rgb`` (>= 0) of
-    ``projection``'s space: the space's white times a reflectance upsampled (Jakob & Hanika
-    2019) to the colour that makes the product come out as ``rgb``.
-
-    The white's own projection P(W) is neutral only up to the grid's truncation and
-    sampling (P(D65)/Y = (0.997, 1.001, 0.998) on 400–700 nm at 5 nm), so the reflectance
-    asked for is rgb ⊙ Y(W)/P(W), not rgb itself; exact to the upsampling's round trip.
-    """
-    grid = projection.grid
-    name = f"rgb:{list(rgb)}"
-    white = space_white(projection.space, grid)
-    white_y = projection.xyz(white.values)[1]
-    target = np.asarray(rgb, dtype=np.float64) * (white_y / projection(white.values))
-    peak = float(target.max())
-    if peak <= 0:
-        return Spectrum(grid, np.zeros(grid.count), Quantity.RELATIVE, name)
-    refl = rgb_to_reflectance(target / peak, projection.space, grid, observer)
-    return Spectrum(grid, refl.values * white.values * (peak / white_y), Quantity.RELATIVE, name)
 
 
 def _settings(st: Table) -> Settings:
@@ -333,6 +306,10 @@ def _settings(st: Table) -> Settings:
         gt.finish()
     observer = st.string("observer", "cie1931", OBSERVER_NAMES)
     space = st.string("space", "srgb-linear")
+    # Only the name is checked here, so the error names the field; the loader makes no
+    # colour (spectral.rgbmodel does, at set-up).
+    from ..colorimetry.spaces import colour_space
+
     try:
         colour_space(space)
     except SpectralError as exc:
@@ -387,7 +364,7 @@ FLAVOUR_AMOUNT = {
 AMOUNT_KEYS = ("intensity", "power", "irradiance", "radiance")
 
 
-def _light(t: Table, settings: Settings, projection: Projection, base_dir) -> Light:
+def _light(t: Table, settings: Settings, base_dir) -> Light:
     if not t.has("kind"):
         raise t.error("kind", f"is required (one of {', '.join(LIGHT_KINDS)})")
     kind = t.string("kind", choices=LIGHT_KINDS)
@@ -397,11 +374,12 @@ def _light(t: Table, settings: Settings, projection: Projection, base_dir) -> Li
     if rgb is not None:
         if np.any(rgb < 0):
             raise t.error("spectrum", f"RGB components must be >= 0, found {list(rgb)}")
-        shape = rgb_emission(rgb, projection, settings.observer)
+        shape = None  # made from the RGB at set-up (spectral.rgbmodel)
     elif isinstance(raw, str):
         shape = _spectrum_value(t, "spectrum", raw, settings, "emission", base_dir)
     else:
         raise t.error("spectrum", f"expected a spectrum name or [r, g, b], found {raw!r}")
+    name = shape.name if shape is not None else f"rgb:{list(rgb)}"
 
     allowed = FLAVOUR_AMOUNT[(settings.shading, kind)]
     given = [k for k in AMOUNT_KEYS if t.has(k)]
@@ -417,28 +395,31 @@ def _light(t: Table, settings: Settings, projection: Projection, base_dir) -> Li
     amount_key = given[0] if given else allowed[0]
     amount = t.number(amount_key, 1.0, minimum=0.0)
 
+    spectrum = rgb_input = None
     if settings.shading == "classic":
-        y = float(projection.xyz(shape.values)[1])
+        # An RGB light's spectrum has the colour (and luminance) of its RGB: zero only for
+        # black, which is tested here, before the spectrum is made.
+        y = luminance(shape.values, grid, settings.observer) if shape is not None else rgb.max()
         if y <= 0:
-            raise t.error("spectrum", f"{shape.name!r} has no luminance on the grid {grid}")
-        # A named spectrum is scaled to Y = intensity; an RGB light's upsampled shape already
-        # has the colour (and luminance) of the given RGB, which the RGB model uses as is, so
-        # both models scale it by the same intensity.
-        factor = amount / y if rgb is None else amount
-        _check_light_peak(t, amount_key, amount, shape, factor)
-        spectrum = shape.scaled(factor, Quantity.RELATIVE)
-        light_rgb = rgb * amount if rgb is not None else None
+            raise t.error("spectrum", f"{name!r} has no luminance on the grid {grid}")
+        if shape is not None:  # a named spectrum is scaled to Y = intensity
+            factor = amount / y
+            check_light_peak(t, amount_key, amount, shape, factor)
+            spectrum = shape.scaled(factor, Quantity.RELATIVE)
+        else:
+            rgb_input = GivenRGB(rgb, amount_key, amount, amount, t.where)
     else:
-        total = shape.integrate()
+        total = shape.integrate() if shape is not None else rgb.max()
         if total <= 0:
-            raise t.error("spectrum", f"{shape.name!r} has no power on the grid {grid}")
+            raise t.error("spectrum", f"{name!r} has no power on the grid {grid}")
+        shown = t.data[amount_key] if given else amount
         if amount_key == "power":
             amount = amount / (4 * math.pi)  # isotropic point source: I = Φ / 4π
-        _check_light_peak(
-            t, amount_key, t.data[amount_key] if given else amount, shape, amount / total
-        )
-        spectrum = shape.scaled(amount / total, Quantity.ENERGY)
-        light_rgb = None
+        if shape is not None:
+            check_light_peak(t, amount_key, shown, shape, amount / total)
+            spectrum = shape.scaled(amount / total, Quantity.ENERGY)
+        else:
+            rgb_input = GivenRGB(rgb, amount_key, amount, shown, t.where)
 
     direction = position = None
     default_att = (1.0, 0.0, 0.0) if settings.shading == "classic" else (0.0, 0.0, 1.0)
@@ -452,49 +433,27 @@ def _light(t: Table, settings: Settings, projection: Projection, base_dir) -> Li
             raise t.error(
                 "attenuation", f"expected [a, b, c] >= 0, not all zero; found {list(att)}"
             )
-        # 1/(a + b r + c r²) at r = 1 scene unit is at most 1/(smallest coefficient).
-        gain = float(spectrum.values.max()) / min(v for v in att if v > 0)
-        if gain > LIGHT_LIMIT:
-            raise t.error(
-                "attenuation",
-                f"{list(att)} scales the light to {gain:.3g} per nm at 1 scene unit, above "
-                f"{LIGHT_LIMIT:g}; expected larger coefficients (or a weaker light)",
-            )
         attenuation = (att[0], att[1], att[2])
+        if spectrum is not None:  # an RGB light's is checked when its spectrum is made
+            check_attenuation_gain(t, spectrum, attenuation)
     label = t.string("name") if t.has("name") else t.where.rsplit(": ", 1)[-1]
     t.used.add("name")  # optional but known: a typo of it gets a suggestion
     t.finish()
-    return Light(kind, spectrum, direction, position, attenuation, light_rgb, label)
-
-
-LIGHT_LIMIT = 1e20
-"""Largest value a light's spectrum may take (per nm, in the flavour's unit), also once
-attenuated at 1 scene unit: beyond it, shaded values overflow the outputs' float32."""
-
-
-def _check_light_peak(t: Table, key: str, amount: float, shape: Spectrum, factor: float) -> None:
-    """Raise, naming ``key``, when ``shape`` × ``factor`` would exceed LIGHT_LIMIT; checked in
-    Python floats, where an overflow is inf rather than a NumPy warning."""
-    peak = float(shape.values.max()) * factor
-    if not peak <= LIGHT_LIMIT:
-        raise t.error(
-            key,
-            f"{amount:g} makes the light's spectrum peak at {peak:.3g} per nm, above "
-            f"{LIGHT_LIMIT:g}; expected a smaller {key}",
-        )
+    return Light(kind, spectrum, direction, position, attenuation, None, label, rgb_input)
 
 
 def _coefficient(
-    t: Table, key: str, default: Any, settings: Settings, projection: Projection, base_dir
-) -> tuple[Spectrum, NDArray[np.float64] | None]:
-    """A reflectance given as a spectrum name, a number or [r, g, b]."""
+    t: Table, key: str, default: Any, settings: Settings, base_dir
+) -> tuple[Spectrum | None, NDArray[np.float64] | None]:
+    """A reflectance given as a spectrum name, a number or [r, g, b] (kept as given: its
+    spectrum is made at set-up by :func:`spectral.rgbmodel.prepare`)."""
     value = t.raw(key, default)
     grid = settings.grid
     rgb = rgb_value(value)
     if rgb is not None:
         if np.any((rgb < 0) | (rgb > 1)):
             raise t.error(key, f"RGB components must lie in [0, 1], found {list(rgb)}")
-        return rgb_to_reflectance(rgb, projection.space, grid, settings.observer), rgb
+        return None, rgb
     if isinstance(value, int | float) and not isinstance(value, bool):
         if not (0 <= value <= 1):
             raise t.error(key, f"expected a reflectance in [0, 1], found {value}")
@@ -504,9 +463,7 @@ def _coefficient(
     raise t.error(key, f"expected a spectrum name, a number or [r, g, b], found {value!r}")
 
 
-def _material(
-    t: Table, settings: Settings, projection: Projection, base_dir
-) -> tuple[Material, Material | None]:
+def _material(t: Table, settings: Settings, base_dir) -> tuple[Material, Material | None]:
     """A ``[[materials]]`` entry, and the twin material holding the second colour of a
     checker texture (None without one)."""
     if not t.has("name"):
@@ -515,11 +472,11 @@ def _material(
     kind = t.string("kind", "phong", MATERIAL_KINDS)
     if kind != "phong":
         t.where = f"{t.where} ({name!r})"
-        return _specular_material(t, kind, name, settings, projection, base_dir), None
+        return _specular_material(t, kind, name, settings, base_dir), None
     raw = t.data.get("diffuse")
     if not isinstance(raw, dict):
         t.where = f"{t.where} ({name!r})"
-        return _phong_material(t, name, settings, projection, base_dir), None
+        return _phong_material(t, name, settings, base_dir), None
     # A checker: the same coefficients with each diffuse colour (its twin takes the second).
     ct = Table(raw, f"{t.where} ({name!r}): key 'diffuse'")
     colours = ct.raw("checker")
@@ -530,8 +487,8 @@ def _material(
     where = t.where
     first = Table(dict(t.data, diffuse=colours[0]), f"{where} ({name!r}) checker colour 1")
     second = Table(dict(t.data, diffuse=colours[1]), f"{where} ({name!r}) checker colour 2")
-    material = _phong_material(first, name, settings, projection, base_dir)
-    twin = _phong_material(second, f"{name} (checker)", settings, projection, base_dir)
+    material = _phong_material(first, name, settings, base_dir)
+    twin = _phong_material(second, f"{name} (checker)", settings, base_dir)
     return replace(material, checker=Checker(-1, scale)), twin
 
 
@@ -548,15 +505,13 @@ def _ior(t: Table, settings: Settings, base_dir) -> RefractiveIndex:
     )
 
 
-def _specular_material(
-    t: Table, kind: str, name: str, settings: Settings, projection: Projection, base_dir
-) -> Material:
+def _specular_material(t: Table, kind: str, name: str, settings: Settings, base_dir) -> Material:
     """A mirror, conductor or dielectric: no local Phong term (zero coefficients)."""
     grid = settings.grid
     zero = Spectrum(grid, np.zeros(grid.count), Quantity.REFLECTANCE, "constant:0")
-    mirror = mirror_rgb = ior = ior_rgb = transmittance = None
+    mirror = mirror_rgb = ior = ior_rgb = transmittance = transmittance_rgb = None
     if kind == "mirror":
-        mirror, mirror_rgb = _coefficient(t, "mirror", 1.0, settings, projection, base_dir)
+        mirror, mirror_rgb = _coefficient(t, "mirror", 1.0, settings, base_dir)
     else:
         ior = _ior(t, settings, base_dir)
     if kind == "dielectric":
@@ -565,66 +520,42 @@ def _specular_material(
         if t.has("ior_rgb"):
             ior_rgb = t.number("ior_rgb", positive=True)
         if t.has("transmittance"):
-            transmittance, _ = _coefficient(
-                t, "transmittance", None, settings, projection, base_dir
+            transmittance, transmittance_rgb = _coefficient(
+                t, "transmittance", None, settings, base_dir
             )
     t.finish()
     return Material(
         name, zero, zero, zero, 0.0, False, None, None, None, kind,
-        mirror, mirror_rgb, ior, ior_rgb, transmittance,
+        mirror, mirror_rgb, ior, ior_rgb, transmittance, None, transmittance_rgb, t.where,
     )  # fmt: skip
 
 
-def _phong_material(
-    t: Table, name: str, settings: Settings, projection: Projection, base_dir
-) -> Material:
+def _phong_material(t: Table, name: str, settings: Settings, base_dir) -> Material:
     t.used.update(("name", "kind"))
-    diffuse, diffuse_rgb = _coefficient(
-        t, "diffuse", "constant:0.8", settings, projection, base_dir
-    )
+    diffuse, diffuse_rgb = _coefficient(t, "diffuse", "constant:0.8", settings, base_dir)
     metal = t.has("specular") and t.data["specular"] == "metal"
     if metal:
         t.raw("specular")
         specular, specular_rgb = diffuse, diffuse_rgb
     else:
-        specular, specular_rgb = _coefficient(t, "specular", 0.2, settings, projection, base_dir)
+        specular, specular_rgb = _coefficient(t, "specular", 0.2, settings, base_dir)
     if t.has("ambient"):
-        ambient, ambient_rgb = _coefficient(t, "ambient", None, settings, projection, base_dir)
+        ambient, ambient_rgb = _coefficient(t, "ambient", None, settings, base_dir)
     else:
         ambient, ambient_rgb = diffuse, diffuse_rgb  # the usual choice ka = kd
     mirror = mirror_rgb = None
     if t.has("mirror"):  # Whitted's reflective term kr, added to the local term
-        mirror, mirror_rgb = _coefficient(t, "mirror", None, settings, projection, base_dir)
+        mirror, mirror_rgb = _coefficient(t, "mirror", None, settings, base_dir)
     exponent = t.number("exponent", 20.0, minimum=0.0)
     t.used.update(("ambient", "mirror"))  # optional but known: a typo gets a suggestion
     t.finish()
-    if settings.shading == "physical":
-        if metal:
-            # A metal reflects only at its surface: no diffuse (body) term.
-            diffuse = Spectrum(
-                settings.grid, np.zeros(settings.grid.count), Quantity.REFLECTANCE, "constant:0"
-            )
-            diffuse_rgb = None if diffuse_rgb is None else np.zeros(3)
-        if not t.has("ambient"):
-            # Under uniform ambient radiance a surface reflects its albedo kd + ks (the
-            # normalised lobe integrates to ks): a plastic kd + ks, a metal its reflectance.
-            ambient = diffuse + specular
-            ambient_rgb = _albedo_rgb(diffuse, diffuse_rgb, specular, specular_rgb, projection)
-        total = diffuse.values + specular.values
-        if mirror is not None:
-            total = total + mirror.values
-        if np.any(total > 1 + 1e-9):
-            i = int(np.argmax(total))
-            terms = "diffuse + specular" + (" + mirror" if mirror is not None else "")
-            raise SpectralError(
-                f"{t.where}: {terms} = {total[i]:.3g} at "
-                f"{settings.grid.wavelengths[i]:g} nm; the physical flavour needs it <= 1 "
-                "(energy conservation)"
-            )
-    return Material(
+    material = Material(
         name, diffuse, specular, ambient, exponent, metal, diffuse_rgb, specular_rgb,
-        ambient_rgb, "phong", mirror, mirror_rgb,
+        ambient_rgb, "phong", mirror, mirror_rgb, where=t.where,
+        ambient_default=not t.has("ambient"),
     )  # fmt: skip
+    # Given RGB waits for its spectra: spectral.rgbmodel applies the same rules then.
+    return material if material.pending else finish_material(material, settings)
 
 
 def spectrum_material(scene: Scene, name: str, specular: float = 0.2) -> Material:
@@ -634,22 +565,7 @@ def spectrum_material(scene: Scene, name: str, specular: float = 0.2) -> Materia
     ka = kd in the classic flavour, ka = kd + ks in the physical one (under uniform light a
     surface reflects kd plus the specular lobe's albedo, at most ks)."""
     t = Table({"name": name, "diffuse": name, "specular": specular}, f"material {name!r}")
-    return _material(t, scene.settings, scene.projection(), None)[0]
-
-
-def _albedo_rgb(
-    diffuse: Spectrum,
-    diffuse_rgb: NDArray[np.float64] | None,
-    specular: Spectrum,
-    specular_rgb: NDArray[np.float64] | None,
-    projection: Projection,
-) -> NDArray[np.float64] | None:
-    """The RGB model's kd + ks where the user gave either as RGB (None where neither)."""
-    if diffuse_rgb is None and specular_rgb is None:
-        return None
-    kd = diffuse_rgb if diffuse_rgb is not None else projection.reflectance_rgb(diffuse)
-    ks = specular_rgb if specular_rgb is not None else projection.reflectance_rgb(specular)
-    return kd + ks
+    return _material(t, scene.settings, None)[0]
 
 
 DEFAULT_SCENE: dict[str, Any] = {

@@ -19,13 +19,15 @@ so every colour table keeps one row per material.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import SpectralError
 from ..optics.ior import RefractiveIndex
-from ..spectra.spectrum import Spectrum
+from ..spectra.spectrum import Quantity, Spectrum
+from .settings import Settings
 
 MATERIAL_KINDS = ("phong", "mirror", "conductor", "dielectric")
 SPECULAR_KINDS = ("mirror", "conductor", "dielectric")
@@ -45,7 +47,11 @@ class Checker:
 @dataclass(frozen=True, eq=False)
 class Material:
     """Phong coefficients as reflectance spectra (unitless, in [0, 1]); the ``*_rgb`` fields
-    hold the RGB model's coefficients when the user gave RGB, else None (derived).
+    hold the RGB the user gave (linear, the scene's ``[settings] space``), else None
+    (derived). A coefficient given as RGB has no spectrum (None) until
+    :func:`spectral.rgbmodel.prepare` makes it; ``where`` names the ``[[materials]]`` entry
+    for errors found then; ``ambient_default``: ka was not given (classic: ka = kd;
+    physical: the albedo kd + ks).
 
     Specular terms (see the module notes): ``mirror`` is kr (unitless, in [0, 1]) of a
     mirror or of a Phong material's reflective term; ``ior`` the refractive index of a
@@ -54,9 +60,9 @@ class Material:
     scene unit of its body (unitless, in (0, 1]; None: clear)."""
 
     name: str
-    diffuse: Spectrum
-    specular: Spectrum
-    ambient: Spectrum
+    diffuse: Spectrum | None
+    specular: Spectrum | None
+    ambient: Spectrum | None
     exponent: float = 20.0
     metal: bool = False
     diffuse_rgb: NDArray[np.float64] | None = None
@@ -69,6 +75,20 @@ class Material:
     ior_rgb: float | None = None
     transmittance: Spectrum | None = None
     checker: Checker | None = None
+    transmittance_rgb: NDArray[np.float64] | None = None
+    where: str = ""
+    ambient_default: bool = False
+
+    @property
+    def pending(self) -> bool:
+        """Whether a coefficient given as RGB still waits for its spectrum."""
+        return (
+            self.diffuse is None
+            or self.specular is None
+            or self.ambient is None
+            or (self.mirror is None and self.mirror_rgb is not None)
+            or (self.transmittance is None and self.transmittance_rgb is not None)
+        )
 
     @property
     def local(self) -> bool:
@@ -78,7 +98,7 @@ class Material:
     @property
     def specular_ray(self) -> bool:
         """Whether a hit on this material sends on a reflected (or refracted) ray."""
-        return self.kind in SPECULAR_KINDS or self.mirror is not None
+        return self.kind in SPECULAR_KINDS or self.mirror is not None or self.mirror_rgb is not None
 
 
 def textured_materials(
@@ -101,3 +121,38 @@ def textured_materials(
             cell = np.floor(u / mat.checker.scale) + np.floor(v / mat.checker.scale)
             material[mine[cell % 2 == 1]] = mat.checker.twin
     return material
+
+
+def finish_material(material: Material, settings: Settings) -> Material:
+    """The flavour's rules on a Phong material whose spectra are all known: in the physical
+    flavour a metal reflects only at its surface (no diffuse term), the default ambient is
+    the albedo kd + ks (the RGB model's albedo colour is made by :mod:`spectral.rgbmodel`)
+    and kd + ks (+ kr) must not exceed 1 (energy conservation)."""
+    if settings.shading != "physical" or material.kind != "phong":
+        return material
+    grid = settings.grid
+    diffuse, diffuse_rgb = material.diffuse, material.diffuse_rgb
+    ambient, ambient_rgb = material.ambient, material.ambient_rgb
+    if material.metal:
+        # A metal reflects only at its surface: no diffuse (body) term.
+        diffuse = Spectrum(grid, np.zeros(grid.count), Quantity.REFLECTANCE, "constant:0")
+        diffuse_rgb = None if diffuse_rgb is None else np.zeros(3)
+    if material.ambient_default:
+        # Under uniform ambient radiance a surface reflects its albedo kd + ks (the
+        # normalised lobe integrates to ks): a plastic kd + ks, a metal its reflectance.
+        ambient, ambient_rgb = diffuse + material.specular, None
+    total = diffuse.values + material.specular.values
+    mirror = material.mirror
+    if mirror is not None:
+        total = total + mirror.values
+    if np.any(total > 1 + 1e-9):
+        i = int(np.argmax(total))
+        terms = "diffuse + specular" + (" + mirror" if mirror is not None else "")
+        raise SpectralError(
+            f"{material.where}: {terms} = {total[i]:.3g} at "
+            f"{grid.wavelengths[i]:g} nm; the physical flavour needs it <= 1 "
+            "(energy conservation)"
+        )
+    return replace(
+        material, diffuse=diffuse, diffuse_rgb=diffuse_rgb, ambient=ambient, ambient_rgb=ambient_rgb
+    )
