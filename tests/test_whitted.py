@@ -279,6 +279,7 @@ material = "glass"
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert "ΔE 2000 spectral vs RGB" in done.stdout
+    assert "whitted integrator, max_depth 8" in done.stdout
     spectral = read_exr(tmp_path / "x.spectral-model.exr").rgb
     assert spectral.shape == (24, 32, 3) and np.isfinite(spectral).all()
     assert read_exr(tmp_path / "c.exr").spectra.shape == (24, 32, 16)
@@ -294,3 +295,48 @@ def test_batches_and_split_chunks_do_not_change_the_image(monkeypatch):
     monkeypatch.setattr(whitted, "BATCH_VALUES", 2000)
     pieces = sp.render(scene, ("spectral",), keep_spectra=True).spectra
     np.testing.assert_allclose(pieces, whole, rtol=1e-6, atol=1e-7)
+
+
+def mirror_sphere(material, lights=()):
+    return scene_from_dict(
+        {
+            "lights": list(lights),
+            "settings": {"integrator": "whitted", "grid": "400:700:20", "background": "constant:1"},
+            "camera": {
+                "kind": "orthographic",
+                "position": [0, 0, 5],
+                "width": 0.01,
+                "resolution": [2, 2],
+            },
+            "materials": [{"name": "m", **material}],
+            "objects": [{"kind": "sphere", "radius": 1, "material": "m"}],
+        }
+    )
+
+
+def test_conductor_at_normal_incidence_reflects_its_normal_reflectance():
+    from spectral.optics import normal_reflectance
+
+    scene = mirror_sphere({"kind": "conductor", "ior": "Au"})
+    result = sp.render(scene, ("spectral", "rgb"), keep_spectra=True)
+    n, k = parse_ior("Au").nk(scene.grid.wavelengths)
+    # The pixels look at the sphere's pole within 0.15°: normal incidence to 1e-5.
+    expected = np.broadcast_to(normal_reflectance(n, k) * scene.background.values, (2, 2, 16))
+    np.testing.assert_allclose(result.spectra, expected, rtol=1e-5)
+    # Gold in the RGB model (n, k at each channel's peak) is yellow, as in the spectral one.
+    rgb = result.images["rgb"][0, 0]
+    assert rgb[0] > rgb[1] > rgb[2]
+
+
+def test_mirror_and_phong_mirror_term_weight_the_reflected_ray():
+    scene = mirror_sphere({"kind": "mirror", "mirror": 0.7})
+    mirror = sp.render(scene, ("spectral",), keep_spectra=True)
+    expected = np.broadcast_to(0.7 * scene.background.values, (2, 2, 16))
+    np.testing.assert_allclose(mirror.spectra, expected, rtol=1e-6)
+    # A black Phong surface with kr = 0.3 under an ambient light of 1: its local term is 0,
+    # so what it shows is kr times the background it reflects.
+    lacquer = mirror_sphere(
+        {"diffuse": 0.0, "specular": 0.0, "mirror": 0.3}, [{"kind": "ambient", "intensity": 1}]
+    )
+    found = sp.render(lacquer, ("spectral",), keep_spectra=True).spectra
+    np.testing.assert_allclose(found, 0.3 * expected / 0.7, rtol=1e-6)

@@ -877,11 +877,14 @@ def cmd_render(args) -> int:
             args.exclude,
         )
     if not args.quiet:
+        # The path is the spectral model's (the RGB model has only one); the whitted
+        # integrator has its own (per band where paths meet mirrors or glass).
+        how = f", {path} path" if "spectral" in models else ""
+        if scene.settings.integrator == "whitted":
+            how = f", whitted integrator, max_depth {scene.settings.max_depth}"
         print(
             f"rendered {camera.width_px}x{camera.height_px} ({', '.join(models)}"
-            # The path is the spectral model's; the RGB model has only one.
-            f"{f', {path} path' if 'spectral' in models else ''}, {scene.grid}) "
-            f"in {result.seconds:.2f} s"
+            f"{how}, {scene.grid}) in {result.seconds:.2f} s"
         )
         if saved.delta_e is not None:
             _print_model_difference(
