@@ -321,7 +321,8 @@ def test_conductor_at_normal_incidence_reflects_its_normal_reflectance():
     result = sp.render(scene, ("spectral", "rgb"), keep_spectra=True)
     n, k = parse_ior("Au").nk(scene.grid.wavelengths)
     # The pixels look at the sphere's pole within 0.15°: normal incidence to 1e-5.
-    expected = np.broadcast_to(normal_reflectance(n, k) * scene.background.values, (2, 2, 16))
+    background = result.scene.background.values  # the emission the render saw
+    expected = np.broadcast_to(normal_reflectance(n, k) * background, (2, 2, 16))
     np.testing.assert_allclose(result.spectra, expected, rtol=1e-5)
     # Gold in the RGB model (n, k at each channel's peak) is yellow, as in the spectral one.
     rgb = result.images["rgb"][0, 0]
@@ -331,7 +332,7 @@ def test_conductor_at_normal_incidence_reflects_its_normal_reflectance():
 def test_mirror_and_phong_mirror_term_weight_the_reflected_ray():
     scene = mirror_sphere({"kind": "mirror", "mirror": 0.7})
     mirror = sp.render(scene, ("spectral",), keep_spectra=True)
-    expected = np.broadcast_to(0.7 * scene.background.values, (2, 2, 16))
+    expected = np.broadcast_to(0.7 * mirror.scene.background.values, (2, 2, 16))
     np.testing.assert_allclose(mirror.spectra, expected, rtol=1e-6)
     # A black Phong surface with kr = 0.3 under an ambient light of 1: its local term is 0,
     # so what it shows is kr times the background it reflects.
