@@ -9,10 +9,11 @@ What three-primary renderers do, and what this one does:
   dielectric): ``ior_rgb``, else n at the helium d line (587.56 nm);
 - a conductor uses the exact Fresnel equations per channel with the complex index n + ik
   at one representative wavelength per channel: where that channel's colour-matching
-  function peaks on the grid (for sRGB about 600, 545 and 445 nm), as pbrt-v3's RGB mode
-  samples n, k per channel. Many real-time renderers instead take the projected
-  normal-incidence colour F0 with Schlick's approximation; the exact per-channel Fresnel
-  keeps the physics in :mod:`spectral.optics` alone.
+  function peaks on the grid (for sRGB about 600, 545 and 445 nm). pbrt-v3's RGB mode
+  and Mitsuba 3's RGB variants instead project the n and k spectra to RGB (an index is
+  not a reflectance, so that colour has no physical meaning); real-time renderers take
+  the normal-incidence colour F0 with Schlick's approximation. Sampling n, k keeps the
+  exact Fresnel equations of :mod:`spectral.optics`, the one place of that physics.
 """
 
 from __future__ import annotations
