@@ -82,6 +82,13 @@ def test_trace_ray_events_reflect_and_total_internal_reflection():
     assert [e.event for e in path.events][:2] == ["refract", "total internal reflection"]
     with pytest.raises(sp.SpectralError, match="follow"):
         sp.trace_ray(scene, [0, -2, 0], [0, 1, 0], 550.0, follow="both")
+    with pytest.raises(sp.SpectralError, match="max_depth"):
+        sp.trace_ray(scene, [0, -2, 0], [0, 1, 0], 550.0, max_depth=0)
+    with pytest.raises(sp.SpectralError, match="wavelength"):
+        sp.trace_ray(scene, [0, -2, 0], [0, 1, 0], float("nan"))
+    # One hit allowed: the path stops inside the glass after its first refraction.
+    path = sp.trace_ray(scene, [-0.3, -2.0, 0.0], [0, 1, 0], D_LINE_NM, max_depth=1)
+    assert [e.event for e in path.events] == ["refract"] and len(path.vertices) == 1
 
 
 def furnace_scene(max_depth=8, ior="N-BK7", transmittance=None):

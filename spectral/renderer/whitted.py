@@ -608,7 +608,8 @@ def trace_ray(
 
     At a dielectric the path takes the refracted ray (``follow="transmit"``; the reflected
     one where light is totally reflected) or the reflected one (``"reflect"``); mirrors and
-    conductors reflect; a Phong surface ends the path unless it has a ``mirror`` term."""
+    conductors reflect; a Phong surface ends the path unless it has a ``mirror`` term.
+    The origin must lie outside every glass object (media are tracked from there)."""
     if follow not in ("transmit", "reflect"):
         raise SpectralError(f"follow must be 'transmit' or 'reflect', found {follow!r}")
     scene = prepare(scene)
@@ -623,7 +624,9 @@ def trace_ray(
     eps = 1e-9 * max(1.0, float(np.abs(o).max()))
     if scene.camera is not None:
         eps = scene_epsilon(scene, scene.camera)
-    depth = scene.settings.max_depth if max_depth is None else int(max_depth)
+    depth = scene.settings.max_depth if max_depth is None else max_depth
+    if isinstance(depth, bool) or not isinstance(depth, int | np.integer) or depth < 1:
+        raise SpectralError(f"trace_ray: max_depth must be a whole number >= 1, found {depth!r}")
     vertices, directions, events = [], [d[0].copy()], []
     medium = -1
     for _ in range(depth):
