@@ -506,11 +506,12 @@ def test_file_system_errors_exit_2_without_a_traceback(monkeypatch, capsys):
     """An OSError the file system raises mid-command (permissions, a full disk) is reported
     as `spectral: error: ...` with exit status 2, not as a traceback."""
     from spectral import cli
+    from spectral.cli import spectra
 
     def refuse(args):
         raise PermissionError(13, "Permission denied", "out/x.txt")
 
-    monkeypatch.setattr(cli, "cmd_spectra_list", refuse)
+    monkeypatch.setattr(spectra, "cmd_spectra_list", refuse)
     assert cli.main(["spectra", "list"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("spectral: error: ") and "Permission denied: 'out/x.txt'" in err

@@ -323,3 +323,16 @@ def test_errors_found_when_rgb_spectra_are_made_name_the_scene_entry():
     )
     with pytest.raises(SpectralError, match=r"^p\.toml: \[\[materials\]\] #1 \('m'\): diffuse \+"):
         sp.shade(one, hot)
+
+
+def test_one_cli_module_per_command():
+    import argparse
+
+    from spectral.cli import build_parser
+
+    commands = {"demo", "render", "compare", "spectra", "light", "shade"}
+    (sub,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    assert set(sub.choices) == commands
+    for name in commands:
+        module = importlib.import_module(f"spectral.cli.{name}")
+        assert callable(module.add_parser)

@@ -1,0 +1,207 @@
+"""``spectral render``: a TOML scene ray-cast with one or both models."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..errors import SpectralError
+from ..io.files import OutputSet
+from .options import (
+    add_display_options,
+    add_object_options,
+    display_options,
+    parse_grid,
+    parse_resolution,
+    parse_whole_number,
+)
+
+
+def add_parser(sub) -> None:
+    """Add the ``render`` command to the subcommands ``sub``."""
+    render = sub.add_parser("render", help="ray-cast a TOML scene with one or both models")
+    render.add_argument(
+        "scene",
+        type=Path,
+        help="TOML scene file (with [camera], [[objects]]), or the name of an example scene: "
+        "colorchecker, metal_plastic, two_lights",
+    )
+    render.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="NAME.exr; with --model both, NAME.spectral-model.exr and NAME.rgb-model.exr",
+    )
+    render.add_argument(
+        "--model",
+        choices=("spectral", "rgb", "both"),
+        default="spectral",
+        help="per-wavelength (spectral, the default) or three-primary (rgb) Phong, or both "
+        "and their ΔE 2000",
+    )
+    render.add_argument("--space", help="output space (default: the scene's, srgb-linear)")
+    render.add_argument("--grid", type=str, help="override the scene grid, START:STOP:STEP")
+    render.add_argument("--resolution", type=parse_resolution, help="override, WIDTHxHEIGHT")
+    render.add_argument(
+        "--samples",
+        metavar="N",
+        help="override [camera] samples: camera rays per pixel, 1 (the pixel centre, the "
+        "default) to 1024, stratified and averaged (box filter); both models see the same",
+    )
+    render.add_argument(
+        "--spectral-exr",
+        type=Path,
+        help="also write the image with one channel per wavelength (Fichet et al. 2021 "
+        "layout), e.g. NAME.spectrum.exr",
+    )
+    render.add_argument(
+        "--png", type=Path, help="PNG preview (with --model both: spectral | RGB | ΔE 2000 figure)"
+    )
+    render.add_argument("--half", action="store_true", help="half-float EXRs")
+    render.add_argument(
+        "--reference",
+        action="store_true",
+        help="spectral model per wavelength instead of the exact fast path",
+    )
+    render.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    add_object_options(render)
+    add_display_options(render)
+    render.set_defaults(func=cmd_render)
+
+
+def _check_render_memory(args, camera, bands: int, models: tuple[str, ...]) -> None:
+    """Say what a large render needs before it starts; refuse one that cannot fit, naming
+    the options that make it smaller."""
+    from ..memory import NOTE_BYTES, format_bytes, render_memory, require_memory
+
+    w, h = camera.width_px, camera.height_px
+    keep = args.spectral_exr is not None
+    need = render_memory(
+        w,
+        h,
+        bands,
+        models,
+        keep,
+        args.reference,
+        args.half,
+        args.png is not None,
+        camera.samples,
+    )
+    what = f"--resolution {w}x{h} with --model {args.model}"
+    if keep:
+        what += f" and --spectral-exr ({bands} bands)"
+    hints = ["a smaller --resolution"]
+    if keep:
+        hints += ["a coarser --grid step", "no --spectral-exr"]
+    if len(models) > 1:
+        hints.append("--model spectral or rgb")
+    elif args.png is not None:
+        hints.append("no --png")
+    hint = ", ".join(hints[:-1]) + " or " + hints[-1] if len(hints) > 1 else hints[0]
+    require_memory(need.peak, what, f"use {hint}")
+    if need.peak > NOTE_BYTES and not args.quiet:
+        print(f"note: {what} needs about {format_bytes(need.peak)} of memory", file=sys.stderr)
+
+
+def cmd_render(args) -> int:
+    from ..colorimetry.adaptation import light_white
+    from ..colorimetry.spaces import colour_space
+    from ..io.image import declare_render_outputs, preview_notes, save_render
+    from ..renderer.direct import render
+    from ..scene.loader import load_scene
+
+    display = display_options(args)
+    models = ("spectral", "rgb") if args.model == "both" else (args.model,)
+    if (args.objects or args.exclude) and args.model != "both":
+        raise SpectralError("--objects/--exclude choose the ΔE statistics of --model both")
+    outputs = OutputSet([(args.scene, "scene")])
+    declare_render_outputs(outputs, args.out, models, args.spectral_exr, args.png)
+    # Within the set, every file read (scene, spectrum CSVs, meshes) is one of its inputs,
+    # refused if it is an output.
+    with outputs:
+        scene = load_scene(args.scene, grid=parse_grid(args.grid) if args.grid else None)
+        if scene.camera is None:
+            raise SpectralError(f"{args.scene}: a render needs a [camera] table")
+        for note in scene.notes:  # warnings found at load: the render goes ahead
+            print(f"note: {note}", file=sys.stderr)
+        if args.objects or args.exclude:  # unknown names fail now, not after the render
+            from ..analysis.compare import select_objects
+
+            select_objects([obj.label for obj in scene.objects], args.objects, args.exclude)
+        if display.adapt_to not in ("none", "scene"):  # a bad name fails before the render
+            light_white(display.adapt_to, scene.grid, scene.settings.observer)
+        camera = scene.camera.with_resolution(*args.resolution) if args.resolution else scene.camera
+        if args.samples is not None:
+            camera = camera.with_samples(parse_whole_number(args.samples), "--samples")
+        space = args.space or scene.settings.space
+        if colour_space(space).encoded:
+            # EXRs hold linear values: an encoded space's EXR gets its linear form (the scene's
+            # space = "srgb" too, which is right for shade's 8-bit outputs).
+            print(f"note: EXRs are linear; writing {space} as srgb-linear", file=sys.stderr)
+            space = "srgb-linear"
+        path = "reference" if args.reference else "fast"
+        progress = False if args.quiet else None
+        _check_render_memory(args, camera, scene.grid.count, models)
+        result = render(
+            scene,
+            models,
+            path,
+            space,
+            keep_spectra=bool(args.spectral_exr),
+            camera=camera,
+            progress=progress,
+        )
+        saved = save_render(
+            result,
+            args.out,
+            path,
+            args.spectral_exr,
+            args.png,
+            args.half,
+            display,
+            progress,
+            args.objects,
+            args.exclude,
+        )
+    if not args.quiet:
+        # The path is the spectral model's (the RGB model has only one); the whitted
+        # integrator has its own (per band where paths meet mirrors or glass).
+        how = f", {path} path" if "spectral" in models else ""
+        if scene.settings.integrator == "whitted":
+            how = f", whitted integrator, max_depth {scene.settings.max_depth}"
+        print(
+            f"rendered {camera.width_px}x{camera.height_px} ({', '.join(models)}"
+            f"{how}, {scene.grid}) in {result.seconds:.2f} s"
+        )
+        if saved.delta_e is not None:
+            _print_model_difference(
+                saved.delta_e, result, args.objects, args.exclude, saved.delta_e_scale
+            )
+        for line in preview_notes(result, saved.display):
+            print(line)
+        if saved.display is not None:
+            print(f"preview: {saved.display.describe()}")
+            if saved.display.auto:
+                print(saved.display.auto_line())
+        for f in saved.files:
+            print(f"wrote {f}")
+    return 0
+
+
+def _print_model_difference(de, result, objects, exclude, scale=None) -> None:
+    """The ΔE 2000 summary of a two-model render: over the object pixels, worst objects;
+    for a physical-flavour render, the scale it was computed on."""
+    from ..analysis.compare import delta_e_scale_note, object_statistics, object_table
+
+    if scale is not None:
+        print(f"{delta_e_scale_note(scale)}; physical flavour: absolute radiance")
+
+    names = [obj.label for obj in result.scene.objects]
+    try:
+        found = object_statistics(de, result.object_id, names, objects, exclude)
+    except SpectralError as exc:  # nothing selected in view: the files are still good
+        print(f"ΔE 2000 spectral vs RGB: none ({exc}; the background never counts)")
+        return
+    print(f"ΔE 2000 spectral vs RGB over {found.describe()}: {found.stats.line()}")
+    for line in object_table({"": found.rows}, more="spectral compare of the two EXRs lists all"):
+        print(line)

@@ -1,0 +1,120 @@
+"""``spectral spectra list`` and ``spectral spectra show``: the spectrum names, and one spectrum's
+samples, colour and plot."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import SpectralError
+from ..io.files import OutputSet
+from .options import add_extrapolate_option, parse_grid
+
+
+def add_parser(sub) -> None:
+    """Add the ``spectra`` command to the subcommands ``sub``."""
+    spectra = sub.add_parser("spectra", help="list, show and plot spectra")
+    spectra_sub = spectra.add_subparsers(
+        dest="spectra_command", required=True, metavar="SUBCOMMAND"
+    )
+    lst = spectra_sub.add_parser("list", help="list the available spectrum names")
+    lst.set_defaults(func=cmd_spectra_list)
+    show = spectra_sub.add_parser("show", help="print a spectrum's samples and colour")
+    show.add_argument("name", help="a spectrum name, e.g. cie:D65, colorchecker:5, gold")
+    show.add_argument("--grid", type=str, default="400:700:5", help="START:STOP:STEP in nm")
+    show.add_argument(
+        "--observer",
+        default="cie1931",
+        choices=("cie1931", "cie1964"),
+        help="CIE 1931 2° (default) or CIE 1964 10° standard observer",
+    )
+    show.add_argument("--plot", type=Path, help="write a plot of the spectrum (PNG/SVG)")
+    add_extrapolate_option(show)
+    show.set_defaults(func=cmd_spectra_show)
+
+
+def cmd_spectra_list(args) -> int:
+    from ..spectra.library import available, shipped_dir
+
+    for family, names in available().items():
+        notes = {
+            "shipped": f"  (metals: normal-incidence reflectance from {shipped_dir() / 'metals'})",
+            "cie": "  (cie:F2 is colour-science's FL2)",
+        }
+        where = notes.get(family, "")
+        print(f"{family}:{where}")
+        for name in names:
+            print(f"  {name}")
+    print("a path to a CSV file: a header line, then wavelength_nm,value rows")
+    return 0
+
+
+def cmd_spectra_show(args) -> int:
+    import numpy as np
+
+    from ..colorimetry.projection import spectrum_to_xyz
+    from ..colorimetry.spaces import colour_space, xyz_to_space
+    from ..io.png import display_hex, far_outside_gamut
+    from ..spectra.library import resolve
+    from ..spectra.spectrum import Quantity
+
+    grid = parse_grid(args.grid, colour=False)  # samples print on any grid; colour says why not
+    outputs = OutputSet()
+    if args.plot:
+        outputs.file(args.plot, "--plot")
+    with outputs:  # a spectrum file read here is an input: never the --plot it would replace
+        spectrum = resolve(args.name, grid, extrapolate=args.extrapolate)
+    if args.plot:
+        from ..analysis.plots import check_figure_path, check_plottable
+
+        check_figure_path(args.plot)
+        check_plottable([spectrum])
+    print(f"# {spectrum.name}: {spectrum.quantity.value}, {grid}")
+    print("wavelength_nm,value")
+    for w, v in zip(grid.wavelengths, spectrum.values, strict=True):
+        print(f"{w:g},{v:.6g}")
+    try:
+        xyz = spectrum_to_xyz(spectrum, observer=args.observer)
+    except SpectralError as exc:  # e.g. a relative emission with no luminance: no colour
+        print(f"# no colour: {exc}")
+        xyz = None
+    if xyz is None or not xyz.sum() > 0:
+        if xyz is not None:
+            print(f"# XYZ ({args.observer}): {xyz[0]:.6g} {xyz[1]:.6g} {xyz[2]:.6g} (black)")
+        if args.plot:
+            from ..analysis.plots import plot_spectra
+
+            plot_spectra([spectrum], args.plot)
+            print(f"# plot written to {args.plot}")
+        return 0
+    absolute = spectrum.quantity in (Quantity.ENERGY, Quantity.PHOTON)
+    relative = xyz / xyz[1] if absolute and xyz[1] > 0 else xyz
+    srgb = xyz_to_space(relative, "srgb")
+    xy = xyz[:2] / xyz.sum()
+    basis = {
+        Quantity.REFLECTANCE: "under CIE D65, perfect white Y = 1",
+        Quantity.ENERGY: "absolute, K_m = 683 lm/W",
+        Quantity.RELATIVE: "relative, Y = 1",
+        Quantity.PHOTON: "absolute, K_m = 683 lm/W",
+    }[spectrum.quantity]
+    print(f"# XYZ ({args.observer}, {basis}): {xyz[0]:.6g} {xyz[1]:.6g} {xyz[2]:.6g}")
+    print(f"# xy: {xy[0]:.5f} {xy[1]:.5f}")
+    # The swatch is the colour as previews show it: hue kept when out of gamut or range.
+    linear_srgb = colour_space("srgb-linear")
+    linear = xyz_to_space(relative, linear_srgb)
+    hex_colour = display_hex(linear, linear_srgb)
+    print(f"# sRGB (encoded, Y = 1 scale): {srgb[0]:.4f} {srgb[1]:.4f} {srgb[2]:.4f} {hex_colour}")
+    if far_outside_gamut(linear, linear_srgb):
+        lowest = int(np.argmin(linear))
+        share = linear[lowest] / max(float(relative[1]), 1e-300)
+        print(
+            f"# far outside the sRGB gamut: linear {'RGB'[lowest]} = {linear[lowest]:.4g} "
+            f"({share:.0%} of the luminance); the swatch mixes in grey of the same "
+            "luminance and scales by its largest channel (hue kept)"
+        )
+    if args.plot:
+        from ..analysis.plots import plot_spectra
+
+        swatch = [int(hex_colour[i : i + 2], 16) / 255.0 for i in (1, 3, 5)]
+        plot_spectra([spectrum], args.plot, colours=[swatch], swatch_label=hex_colour)
+        print(f"# plot written to {args.plot}")
+    return 0
