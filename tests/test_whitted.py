@@ -348,3 +348,83 @@ def test_mirror_and_phong_mirror_term_weight_the_reflected_ray():
     )
     found = sp.render(lacquer, ("spectral",), keep_spectra=True).spectra
     np.testing.assert_allclose(found, 0.3 * expected / 0.7, rtol=1e-6)
+
+
+# --- the command line's contract on whitted scenes, good and bad ----------------------------
+
+GOOD_OPTICS = [
+    'kind = "dielectric"\nior = "N-BK7"',
+    'kind = "dielectric"\nior = 1.33\ntransmittance = 0.8',
+    'kind = "dielectric"\nior = "SF11"\nior_rgb = 1.8',
+    'kind = "dielectric"\nior = "sellmeier:1.04,0.23,1.01,0.006,0.02,103.6"',
+    'kind = "conductor"\nior = "Au"',
+    'kind = "conductor"\nior = "brass"',
+    'kind = "mirror"\nmirror = 0.9',
+    'kind = "mirror"\nmirror = "colorchecker:red"',
+    'diffuse = "colorchecker:cyan"\nmirror = 0.3',
+]
+BAD_OPTICS = [
+    'kind = "dielectric"\nior = "N-BK77"',
+    'kind = "dielectric"\nior = 0',
+    'kind = "dielectric"\nior = nan',
+    'kind = "dielectric"\nior = -inf',
+    'kind = "dielectric"\nior = "sellmeier:1,0,0,0.25,0,0"',
+    'kind = "dielectric"\nior = "sellmeier:-2,0,0,0.01,0,0"',
+    'kind = "dielectric"\nior = "Au"',
+    'kind = "dielectric"\nior = "N-BK7"\ntransmittance = 1.5',
+    'kind = "conductor"\nior = "bras"',
+    'kind = "conductor"\nior = "missing.csv"',
+    'kind = "conductor"',
+    'kind = "mirror"\nmirror = -0.1',
+    'kind = "glass"\nior = 1.5',
+    'kind = "mirror"\nior = 1.5',
+]
+
+
+CONTRACT_SCENE = """
+[settings]
+integrator = "whitted"
+grid = "400:700:50"
+max_depth = {depth}
+split_tolerance = {tolerance}
+background = "constant:0.5"
+[camera]
+position = [0, 1, 5]
+look_at = [0, 0.5, 0]
+resolution = [8, 6]
+[[lights]]
+kind = "directional"
+direction = [1, 2, 1]
+[[materials]]
+name = "m"
+{optics}
+[[materials]]
+name = "floor"
+diffuse = {{checker = ["constant:0.9", "constant:0.1"], scale = 0.5}}
+[[objects]]
+kind = "sphere"
+center = [0, 1, 0]
+radius = 1
+material = "m"
+[[objects]]
+kind = "plane"
+material = "floor"
+"""
+
+
+@pytest.mark.parametrize(
+    "optics, depth, tolerance",
+    [(o, 3, 0.05) for o in GOOD_OPTICS + BAD_OPTICS]
+    + [(GOOD_OPTICS[0], d, 0.05) for d in (0, -1, 2.5, 1001)]
+    + [(GOOD_OPTICS[0], 3, t) for t in (-1, 0, 11)],
+)
+def test_whitted_scenes_hold_the_command_line_contract(tmp_path, optics, depth, tolerance):
+    from test_contract_fuzz import check_contract
+
+    valid = optics in GOOD_OPTICS and depth in (1, 3, 8) and 0 <= tolerance <= 10
+    (tmp_path / "s.toml").write_text(
+        CONTRACT_SCENE.format(optics=optics, depth=depth, tolerance=tolerance)
+    )
+    outputs = ["x.spectral-model.exr", "x.rgb-model.exr", "x.png"]
+    args = ["render", "s.toml", "--out", "x.exr", "--model", "both", "--png", "x.png"]
+    check_contract(tmp_path, args, outputs, valid)
