@@ -217,3 +217,32 @@ def test_bad_ior_on_the_command_line_is_exit_2_and_writes_nothing(tmp_path):
     assert "[[materials]] #1 ('glass'): key 'ior'" in done.stderr and "N-BK7" in done.stderr
     assert "Traceback" not in done.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
+
+
+def test_specular_materials_under_the_direct_integrator_get_a_note():
+    objects = [{"kind": "sphere", "radius": 1, "material": "glass"}]
+    glass = {"name": "glass", "kind": "dielectric", "ior": 1.5}
+    scene = scene_with(glass, {"name": "unused", "kind": "mirror"}, objects=objects)
+    (note,) = scene.notes
+    assert "'glass'" in note and "'unused'" not in note and 'integrator = "whitted"' in note
+    whitted = scene_with(glass, objects=objects, settings={"integrator": "whitted"})
+    assert whitted.notes == ()
+
+
+def test_checker_of_rgb_colours_renders_in_both_models():
+    scene = scene_from_dict(
+        {
+            "camera": {"position": [0, 3, 3], "look_at": [0, 0, 0], "resolution": [16, 12]},
+            "lights": [{"kind": "directional", "direction": [0, 1, 0]}],
+            "materials": [
+                {"name": "floor", "diffuse": {"checker": [[0.8, 0.1, 0.1], [0.1, 0.1, 0.8]]}}
+            ],
+            "objects": [{"kind": "plane", "material": "floor"}],
+        }
+    )
+    result = sp.render(scene, ("spectral", "rgb"))
+    rgb = result.images["rgb"].reshape(-1, 3)
+    red, blue = rgb[:, 0] > rgb[:, 2], rgb[:, 2] > rgb[:, 0]
+    assert red.sum() > 20 and blue.sum() > 20  # both colours show
+    de = sp.delta_e(result.images["spectral"], result.images["rgb"], result.space)
+    assert np.median(de) < 1.0  # a D65 light: the models agree up to the upsampling

@@ -131,6 +131,11 @@ def test_furnace_a_clear_glass_sphere_in_uniform_light_shows_the_light():
     # Truncation loses what is still inside after max_depth hits, most at the grazing rim
     # (measured, mean · 99th percentile over the sphere's pixels: depth 2: 7.6e-2 · 0.25;
     # 4: 4.1e-3 · 8.1e-2; 8: 4.2e-4 · 1.9e-2; 16: 4.6e-5 · 1.0e-3).
+    # The RGB model (one index) sees the same surrounding light through the sphere.
+    rgb = sp.render(furnace_scene(16), ("rgb",))
+    background = rgb.images["rgb"][0, 0]  # a corner pixel sees the background itself
+    inside = rgb.object_id == 0
+    assert np.abs(rgb.images["rgb"][inside] / background - 1).mean() < 1e-4
     assert mean[2] > mean[4] > mean[8] > mean[16]
     assert mean[8] < 1e-3 and p99[8] < 3e-2
     assert mean[16] < 1e-4 and p99[16] < 2e-3

@@ -223,7 +223,7 @@ def scene_from_dict(
         parse_object(item, f"{source}: [[objects]] #{i + 1}", names, base_dir)
         for i, item in enumerate(raw_objects)
     )
-    notes = _check_object_materials(objects, materials, source)
+    notes = _check_object_materials(objects, materials, source, settings)
     return Scene(
         settings,
         view,
@@ -238,10 +238,22 @@ def scene_from_dict(
     )
 
 
-def _check_object_materials(objects, materials: list[Material], source: str) -> tuple[str, ...]:
+def _check_object_materials(
+    objects, materials: list[Material], source: str, settings: Settings
+) -> tuple[str, ...]:
     """Refuse a checker texture on a shape without surface coordinates; notes (warnings)
-    for glass meshes that are not closed, whose insides refraction cannot tell."""
+    for glass meshes that are not closed, whose insides refraction cannot tell, and for
+    mirrors, metals and glass that the direct integrator cannot follow."""
     notes = []
+    if settings.integrator == "direct":
+        used = sorted({obj.material for obj in objects})
+        specular = [materials[m].name for m in used if materials[m].specular_ray]
+        if specular:
+            notes.append(
+                f"{source}: materials {', '.join(map(repr, specular))} reflect or refract, "
+                "which the direct integrator does not follow (mirrors, metals and glass show "
+                'their local term only: black); set [settings] integrator = "whitted"'
+            )
     for i, obj in enumerate(objects):
         material = materials[obj.material]
         where = f"{source}: [[objects]] #{i + 1}"
