@@ -35,6 +35,7 @@ EXPERIMENTS = (
     "phong_exponent",
     "metal_plastic",
     "photon_budget",
+    "dispersion",
 )
 
 

@@ -111,6 +111,10 @@ def test_physical_lambert_plane_under_point_light_gives_rho_over_pi_i_over_r2():
 @pytest.mark.parametrize("name", example_scene_names())
 def test_fast_path_equals_reference_path_on_every_example_scene(name):
     scene = load_scene(example_scene_path(name))
+    if scene.settings.integrator != "direct":
+        # render's path is the direct integrator's; test_whitted holds whitted's first-hit
+        # fast path to its per-band path.
+        pytest.skip("a whitted scene: no fast and reference paths to compare")
     camera = scene.camera.with_resolution(64, 48)
     fast = render(scene, ("spectral",), "fast", camera=camera, progress=False)
     ref = render(scene, ("spectral",), "reference", camera=camera, progress=False)
