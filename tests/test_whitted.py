@@ -166,6 +166,12 @@ def test_beer_lambert_through_a_slab_without_reflection():
     np.testing.assert_allclose(result.spectra, expected, rtol=1e-4)
     # A neutral filter: the RGB model's transmittance is 0.5 per channel too.
     np.testing.assert_allclose(result.images["rgb"], result.images["spectral"], rtol=1e-5)
+    # Given as RGB, the RGB model takes the transmittance as it is: a red filter.
+    red = replace(scene, materials=(replace(scene.materials[0], transmittance=None,
+                  transmittance_rgb=np.array([1.0, 0.5, 0.5])),))  # fmt: skip
+    clear = replace(scene, materials=(replace(scene.materials[0], transmittance=None),))
+    image, seen = (sp.render(x, ("rgb",)).images["rgb"] for x in (red, clear))
+    np.testing.assert_allclose(image, seen * [1.0, 0.25, 0.25], rtol=1e-4)  # start offsets
 
 
 def glass_room(ior=1.5, metal=False, dispersive=False):

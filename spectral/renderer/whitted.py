@@ -15,8 +15,9 @@ where the index depends on the channel (dispersive glass, spectral model) do ban
 ways: the refracted ray splits into one ray per run of contiguous bands whose refracted
 directions lie within ``split_tolerance`` (degrees; default 0.05°) of the run's first
 band, travelling along the direction of the run's middle band (each band keeps its own
-Fresnel weight);
-a tolerance of 0 gives every band its own ray. Rays of every other surface stay whole.
+Fresnel weight) and carrying only its own window of bands; a tolerance of 0 gives every
+band its own ray. Rays of every other surface stay whole. Camera rays whose path ends at
+their first hit take the spectral model's exact fast path (projected tables).
 
 Media are tracked per ray: a ray refracted into a dielectric object is inside it until
 it meets that object again (so glass objects must be closed and must not overlap);
@@ -100,7 +101,8 @@ def rgb_optics(scene: Scene, projection: Projection) -> OpticsTables:
     rows = []
     for m in scene.materials:
         n, k = rgb_index(m, projection)
-        rows.append((rgb_mirror(m, projection, given), n, k, rgb_transmittance(m, projection)))
+        kr, tr = rgb_mirror(m, projection, given), rgb_transmittance(m, projection, given)
+        rows.append((kr, n, k, tr))
     return _optics(rows, scene)
 
 

@@ -52,8 +52,11 @@ def rgb_index(material: Material, projection: Projection) -> tuple[NDArray, NDAr
     return material.ior.nk(channel_wavelengths(projection))
 
 
-def rgb_transmittance(material: Material, projection: Projection) -> NDArray:
-    """Internal transmittance through one scene unit, three channels (ones when clear)."""
+def rgb_transmittance(material: Material, projection: Projection, use_given: bool) -> NDArray:
+    """Internal transmittance through one scene unit, three channels (ones when clear):
+    the RGB given (``use_given``), else the spectrum's colour."""
+    if use_given and material.transmittance_rgb is not None:
+        return material.transmittance_rgb
     if material.transmittance is None:
         return np.ones(3)
     return film.surface_colour(material.transmittance, projection)
