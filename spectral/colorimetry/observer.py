@@ -15,7 +15,8 @@ from ..spectra.spectrum import DEFAULT_GRID, WavelengthGrid
 OBSERVER_NAMES = ("cie1931", "cie1964")
 
 
-def _check_observer(observer: str) -> str:
+def check_observer(observer: str) -> str:
+    """``observer`` when it is one of OBSERVER_NAMES, else a SpectralError naming them."""
     if observer not in OBSERVER_NAMES:
         raise SpectralError(
             f"unknown observer {observer!r}{suggest(observer, OBSERVER_NAMES)}; "
@@ -30,7 +31,7 @@ def observer_range(observer: str = "cie1931") -> tuple[float, float]:
     from ._colour import OBSERVERS, colour, quiet
 
     with quiet():
-        wl = colour.MSDS_CMFS[OBSERVERS[_check_observer(observer)]].wavelengths
+        wl = colour.MSDS_CMFS[OBSERVERS[check_observer(observer)]].wavelengths
     return float(wl[0]), float(wl[-1])
 
 
@@ -52,7 +53,7 @@ def cmfs(grid: WavelengthGrid = DEFAULT_GRID, observer: str = "cie1931") -> NDAr
     from ._colour import OBSERVERS, colour, quiet
 
     with quiet():
-        data = colour.MSDS_CMFS[OBSERVERS[_check_observer(observer)]]
+        data = colour.MSDS_CMFS[OBSERVERS[check_observer(observer)]]
     wl = data.wavelengths
     check_grid(grid, observer)
     values = np.stack([np.interp(grid.wavelengths, wl, data.values[:, i]) for i in range(3)], -1)

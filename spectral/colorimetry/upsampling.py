@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import SpectralError
 from ..spectra.spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
-from .observer import _check_observer
+from .observer import check_observer
 from .projection import Projection
 from .spaces import ColourSpace, colour_space, white_spectrum
 
@@ -23,7 +23,7 @@ def rgb_to_reflectance(
     """A smooth reflectance whose colour under the space's white is the linear ``rgb``
     (Jakob & Hanika 2019, colour-science), cached per colour. Components must be in [0, 1]."""
     space = colour_space(space) if isinstance(space, str) else space
-    _check_observer(observer)
+    check_observer(observer)
     values = tuple(float(v) for v in np.asarray(rgb, dtype=np.float64).ravel())
     if len(values) != 3 or not all(0.0 <= v <= 1.0 for v in values):
         raise SpectralError(f"RGB colour {list(values)}: expected three numbers in [0, 1]")
