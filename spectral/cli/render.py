@@ -46,7 +46,14 @@ def add_parser(sub) -> None:
         "--samples",
         metavar="N",
         help="override [camera] samples: camera rays per pixel, 1 (the pixel centre, the "
-        "default) to 1024, stratified and averaged (box filter); both models see the same",
+        "default) to 1024, stratified and averaged (box filter); both models see the same "
+        "(the path integrator: paths per pixel)",
+    )
+    render.add_argument(
+        "--seed",
+        metavar="S",
+        help="override [camera] seed: the random numbers of sub-pixel samples and paths "
+        "(0 to 2**63 - 1)",
     )
     render.add_argument(
         "--spectral-exr",
@@ -133,6 +140,8 @@ def cmd_render(args) -> int:
         camera = scene.camera.with_resolution(*args.resolution) if args.resolution else scene.camera
         if args.samples is not None:
             camera = camera.with_samples(parse_whole_number(args.samples), "--samples")
+        if args.seed is not None:
+            camera = camera.with_seed(parse_whole_number(args.seed), "--seed")
         space = args.space or scene.settings.space
         if colour_space(space).encoded:
             # EXRs hold linear values: an encoded space's EXR gets its linear form (the scene's
@@ -169,6 +178,11 @@ def cmd_render(args) -> int:
         how = f", {path} path" if "spectral" in models else ""
         if scene.settings.integrator == "whitted":
             how = f", whitted integrator, max_depth {scene.settings.max_depth}"
+        if scene.settings.integrator == "path":
+            how = (
+                f", path integrator, {camera.samples} samples per pixel, seed {camera.seed}, "
+                f"max_depth {scene.settings.max_depth}"
+            )
         print(
             f"rendered {camera.width_px}x{camera.height_px} ({', '.join(models)}"
             f"{how}, {scene.grid}) in {result.seconds:.2f} s"

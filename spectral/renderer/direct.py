@@ -60,11 +60,13 @@ class RenderResult:
 @dataclass(frozen=True, eq=False)
 class Hits:
     """Nearest hits of a batch of rays: ``object`` index (−1 = miss), ``t``, and for the
-    hit rays (``object >= 0``) the unit ``normal`` facing the ray's origin."""
+    hit rays (``object >= 0``) the unit ``normal`` facing the ray's origin; ``front``
+    whether the ray met the side the shape's own normal faces (an emitter's lit side)."""
 
     object: NDArray[np.intp]
     t: NDArray[np.float64]
     normal: NDArray[np.float64]
+    front: NDArray[np.bool_] | None = None
 
 
 def scene_epsilon(scene: Scene, camera: Camera) -> float:
@@ -88,7 +90,7 @@ def trace(scene: Scene, origins, directions, eps: float) -> Hits:
     # Two-sided surfaces: shade the side the ray sees.
     facing = np.einsum("ij,ij->i", normal, directions) > 0
     normal[facing] *= -1.0
-    return Hits(best, best_t, normal)
+    return Hits(best, best_t, normal, ~facing)
 
 
 def occluded(scene: Scene, origins, directions, t_max) -> NDArray[np.bool_]:
@@ -144,6 +146,10 @@ def render(
         from .whitted import render_whitted
 
         return render_whitted(scene, models, space, keep_spectra, camera, progress)
+    if scene.settings.integrator == "path":
+        from .path import render_path
+
+        return render_path(scene, models, space, keep_spectra, camera, progress)
     started = time.perf_counter()
     projection: Projection = scene.projection(space)
     eps = scene_epsilon(scene, camera)

@@ -214,3 +214,11 @@ def material_rgb(
         rgb(material.diffuse_rgb, material.diffuse),
         rgb(material.specular_rgb, material.specular),
     )
+
+
+def emission_rgb(material: Material, projection: Projection) -> NDArray[np.float64]:
+    """The RGB model's radiance of an emitting material: the colour of its emission
+    spectrum (W·sr⁻¹·m⁻²·nm⁻¹ ȳ-weighted, as a light's); zeros for non-emitters."""
+    if material.emission is None:
+        return np.zeros(3)
+    return film.develop(material.emission, projection)

@@ -141,6 +141,11 @@ class Camera:
         in the error, e.g. ``--samples``)."""
         return replace(self, samples=check_samples(samples, where))
 
+    def with_seed(self, seed: int, where: str = "seed") -> Camera:
+        """This camera with the random numbers of ``seed`` (checked; ``where`` names the
+        source in the error, e.g. ``--seed``)."""
+        return replace(self, seed=_check_seed(seed, where))
+
     def rays(self, row_start: int, row_stop: int) -> tuple[NDArray[np.float64], ...]:
         """Origins and unit directions, (n, 3) each, for the pixel rows [row_start, row_stop),
         row-major, through pixel centres (row 0 is the top of the image)."""

@@ -112,3 +112,105 @@ def check_attenuation_gain(
             f"{list(attenuation)} scales the light to {gain:.3g} per nm at 1 scene unit, above "
             f"{LIGHT_LIMIT:g}; expected larger coefficients (or a weaker light)",
         )
+
+
+# --- area lights: objects whose material emits -----------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class AreaLight:
+    """An emitting object (index ``object`` into the scene's objects, of ``material``):
+    its ``area`` (world units², taken as m²) and how to sample points on it uniformly by
+    area (:meth:`sample`), with the shape's own normal (the lit side, unless
+    ``two_sided``)."""
+
+    object: int
+    material: int
+    area: float
+    two_sided: bool
+    shape: object
+
+    def sample(self, u1, u2, u3) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Points (n, 3) uniform on the emitter's area and their unit normals (n, 3), from
+        uniform numbers ``u1``, ``u2``, ``u3`` (n,) each; the pdf is 1/``area`` per m²."""
+        return _sample_surface(self.shape, u1, u2, u3)
+
+
+def emitter_area(obj, where: str) -> float:
+    """Area (world units²) of an emitting object; refuses shapes that cannot emit (planes
+    and boxes) and emitters of zero area, naming ``where``."""
+    from .shapes import Mesh, Rectangle, Sphere
+
+    if isinstance(obj, Rectangle):
+        lin = obj.matrix[:3, :3]
+        area = float(
+            np.linalg.norm(np.cross(lin @ obj.u, lin @ obj.v)) * 4 * np.prod(obj.half_size)
+        )
+    elif isinstance(obj, Sphere):
+        lin = obj.matrix[:3, :3]
+        scale = np.linalg.svd(lin, compute_uv=False)
+        if np.ptp(scale) > 1e-9 * scale.max():
+            raise SpectralError(
+                f"{where}: an emitting sphere must be scaled alike on every axis (its area "
+                "light samples a sphere, not an ellipsoid)"
+            )
+        area = float(4 * np.pi * (obj.radius * scale[0]) ** 2)
+    elif isinstance(obj, Mesh):
+        area = float(np.asarray(obj.mesh.area_faces).sum())
+    else:
+        raise SpectralError(
+            f"{where}: an emitting material needs a rectangle, sphere or mesh (area lights); "
+            f"found a {type(obj).__name__.lower()}"
+        )
+    if not (np.isfinite(area) and area > 0):
+        raise SpectralError(
+            f"{where}: the emitter has zero area ({area:g}); an area light needs one"
+        )
+    return area
+
+
+def _sample_surface(obj, u1, u2, u3):
+    from .shapes import Mesh, Rectangle, Sphere, _normalise
+
+    if isinstance(obj, Rectangle):
+        local = (
+            obj.point
+            + ((2 * u1 - 1) * obj.half_size[0])[:, None] * obj.u
+            + ((2 * u2 - 1) * obj.half_size[1])[:, None] * obj.v
+        )
+        normal = np.broadcast_to(obj.normal, local.shape)
+    elif isinstance(obj, Sphere):
+        z = 1 - 2 * u1
+        r = np.sqrt(np.maximum(0.0, 1 - z * z))
+        phi = 2 * np.pi * u2
+        normal = np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+        local = obj.center + obj.radius * normal
+    elif isinstance(obj, Mesh):
+        areas = np.asarray(obj.mesh.area_faces)
+        cdf = np.cumsum(areas) / areas.sum()
+        face = np.minimum(np.searchsorted(cdf, u3, side="right"), len(cdf) - 1)
+        tri = np.asarray(obj.mesh.triangles)[face]
+        su = np.sqrt(u1)  # uniform on the triangle (Turk 1990)
+        b0, b1 = 1 - su, u2 * su
+        points = (
+            b0[:, None] * tri[:, 0] + b1[:, None] * tri[:, 1] + (1 - b0 - b1)[:, None] * tri[:, 2]
+        )
+        return points, np.asarray(obj.mesh.face_normals)[face]
+    else:  # pragma: no cover - refused by emitter_area
+        raise SpectralError(f"a {type(obj).__name__} cannot emit")
+    if obj.identity:
+        return local, np.ascontiguousarray(normal)
+    world = local @ obj.matrix[:3, :3].T + obj.matrix[:3, 3]
+    return world, _normalise(normal @ obj.inverse[:3, :3])
+
+
+def area_lights(scene) -> list[AreaLight]:
+    """The scene's area lights: every object whose material has an ``emission``."""
+    out = []
+    for k, obj in enumerate(scene.objects):
+        material = scene.materials[obj.material]
+        if material.emission is None:
+            continue
+        area = emitter_area(obj, f"{scene.source}: object {obj.label!r}")
+        out.append(AreaLight(k, obj.material, area, material.two_sided, obj))
+    return out

@@ -7,7 +7,8 @@ Tables and keys (unknown keys are errors, so typos are never silently ignored)::
                   observer = "cie1931" | "cie1964"; space = "srgb-linear"
                   shading = "classic" | "physical"; shadows = false
                   extrapolate = "error" | "hold" | "zero"  (where the grid leaves data)
-                  integrator = "direct" | "whitted"; max_depth = 8 (whitted);
+                  integrator = "direct" | "whitted" | "path"; max_depth = 8 (whitted),
+                  16 (path); samples, seed (path: as [camera] samples, seed);
                   split_tolerance = 0.05 (degrees; whitted's dispersion groups)
                   background = "black" | [r, g, b] | SPECTRUM (a reflectance is seen under
                                the space's white at luminance 1; an emission is scaled to
@@ -51,7 +52,14 @@ from ..spectra.library import resolve
 from ..spectra.spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
 from ..validate import COORDINATE_LIMIT, Table, boolean, load_toml, numbers, rgb_value
 from .camera import Camera, parse_camera
-from .lights import LIGHT_KINDS, GivenRGB, Light, check_attenuation_gain, check_light_peak
+from .lights import (
+    LIGHT_KINDS,
+    LIGHT_LIMIT,
+    GivenRGB,
+    Light,
+    check_attenuation_gain,
+    check_light_peak,
+)
 from .materials import MATERIAL_KINDS, Checker, Material, finish_material
 from .settings import DEFAULT_SPLIT_TOLERANCE_DEG, INTEGRATORS, Settings
 from .shapes import Mesh, Plane, SceneObject, parse_object
@@ -182,6 +190,7 @@ def scene_from_dict(
             raise SpectralError(f"{source}: grid override {grid.label}: {exc}") from None
         raise st.error("grid", str(exc)) from None
     background, background_rgb = _background(st, settings, base_dir)
+    sampling = _path_sampling(st, settings)
     st.finish()
     vt = Table(data.get("view", {}), f"{source}: [view]")
     view = vt.vector("direction", [0.0, 0.0, 1.0], unit=True)
@@ -216,6 +225,11 @@ def scene_from_dict(
             materials[i] = replace(materials[i], checker=checker)
             materials.append(twin)
     camera = parse_camera(data["camera"], source) if "camera" in data else None
+    if camera is not None and sampling:
+        for key in sampling:
+            if key in data["camera"]:
+                raise st.error(key, f"give {key} in [settings] or in [camera], not both")
+        camera = replace(camera, **sampling)
     raw_objects = data.get("objects", [])
     if not isinstance(raw_objects, list):
         raise SpectralError(f"{source}: [[objects]] must be an array of tables")
@@ -224,6 +238,7 @@ def scene_from_dict(
         parse_object(item, f"{source}: [[objects]] #{i + 1}", names, base_dir)
         for i, item in enumerate(raw_objects)
     )
+    materials = _emitters_power(materials, objects, source)
     notes = _check_object_materials(objects, materials, source, settings)
     return Scene(
         settings,
@@ -331,7 +346,14 @@ def _settings(st: Table) -> Settings:
     shadows = boolean(st, "shadows", False)
     extrapolate = st.string("extrapolate", "error", ("error", "hold", "zero"))
     integrator = st.string("integrator", "direct", INTEGRATORS)
-    max_depth = st.number("max_depth", 8)
+    if integrator == "path" and shading != "physical":
+        raise st.error(
+            "integrator",
+            'the path integrator needs shading = "physical": the classic Phong is not '
+            "energy-conserving (its lobe is not normalised, kd + ks may exceed 1), so its "
+            'paths would gain light at every bounce; set shading = "physical"',
+        )
+    max_depth = st.number("max_depth", 16 if integrator == "path" else 8)
     if max_depth != int(max_depth) or not 1 <= max_depth <= MAX_DEPTH_LIMIT:
         raise st.error(
             "max_depth", f"expected a whole number from 1 to {MAX_DEPTH_LIMIT}, found {max_depth:g}"
@@ -348,6 +370,24 @@ def _settings(st: Table) -> Settings:
         int(max_depth),
         tolerance,
     )
+
+
+def _path_sampling(st: Table, settings: Settings) -> dict[str, int]:
+    """The path integrator's ``samples`` (camera rays, hence paths, per pixel) and
+    ``seed`` of its random numbers: the camera's own (:mod:`spectral.scene.camera`), which
+    these set; only the path integrator takes them here."""
+    from .camera import _check_seed, check_samples
+
+    out: dict[str, int] = {}
+    for key in ("samples", "seed"):
+        if not st.has(key):
+            continue
+        if settings.integrator != "path":
+            raise st.error(key, 'is a setting of integrator = "path"; give it in [camera]')
+        value = st.raw(key)
+        check = check_samples if key == "samples" else _check_seed
+        out[key] = check(value, f"{st.where}: key {key!r}")
+    return out
 
 
 MAX_DEPTH_LIMIT = 1000
@@ -560,15 +600,76 @@ def _phong_material(t: Table, name: str, settings: Settings, base_dir) -> Materi
     if t.has("mirror"):  # Whitted's reflective term kr, added to the local term
         mirror, mirror_rgb = _coefficient(t, "mirror", None, settings, base_dir)
     exponent = t.number("exponent", 20.0, minimum=0.0)
+    emission, power, two_sided = _emission(t, settings, base_dir)
     t.used.update(("ambient", "mirror"))  # optional but known: a typo gets a suggestion
     t.finish()
     material = Material(
         name, diffuse, specular, ambient, exponent, metal, diffuse_rgb, specular_rgb,
         ambient_rgb, "phong", mirror, mirror_rgb, where=t.where,
-        ambient_default=not t.has("ambient"),
+        ambient_default=not t.has("ambient"), emission=emission, two_sided=two_sided,
+        emission_power=power,
     )  # fmt: skip
     # Given RGB waits for its spectra: spectral.rgbmodel applies the same rules then.
     return material if material.pending else finish_material(material, settings)
+
+
+def _emission(t: Table, settings: Settings, base_dir) -> tuple[Spectrum | None, float | None, bool]:
+    """An area light's ``emission = SPECTRUM`` with ``radiance`` (W·sr⁻¹·m⁻² over the
+    grid, default 1) or ``power`` (W from all the material's objects), ``two_sided``
+    (default false): (radiance spectrum scaled to ``radiance``, or to 1 when a power
+    waits for the area; the power; two-sidedness)."""
+    t.used.update(("emission", "radiance", "power", "two_sided"))
+    if not t.has("emission"):
+        for key in ("radiance", "power", "two_sided"):
+            if t.has(key):
+                raise t.error(key, "is a setting of an emitter; give emission = SPECTRUM too")
+        return None, None, False
+    if settings.shading != "physical":
+        raise t.error("emission", 'area lights need shading = "physical" (radiometric units)')
+    raw = t.raw("emission")
+    if not isinstance(raw, str):
+        raise t.error("emission", f"expected a spectrum name or CSV file, found {raw!r}")
+    shape = _spectrum_value(t, "emission", raw, settings, "emission", base_dir)
+    if not np.all(np.isfinite(shape.values)) or np.any(shape.values < 0):
+        raise t.error("emission", f"{raw!r} has negative or non-finite values on the grid")
+    total = shape.integrate()
+    if not total > 0:
+        raise t.error("emission", f"{raw!r} has no power on the grid {settings.grid}")
+    if t.has("radiance") and t.has("power"):
+        raise t.error("power", "give only one of radiance or power")
+    power = t.number("power", minimum=0.0) if t.has("power") else None
+    radiance = 1.0 if power is not None else t.number("radiance", 1.0, minimum=0.0)
+    check_light_peak(t, "radiance", radiance, shape, radiance / total)
+    two_sided = boolean(t, "two_sided", False)
+    return shape.scaled(radiance / total, Quantity.ENERGY), power, two_sided
+
+
+def _emitters_power(materials: list[Material], objects, source: str) -> list[Material]:
+    """Every emitting object checked (a rectangle, sphere or mesh of non-zero area), and
+    the materials whose emitters were given a ``power`` turned to radiance: L = Φ/(π·A)
+    for the objects' total area A (2π·A when two-sided: Lambertian emitters)."""
+    from .lights import emitter_area
+
+    area = [0.0] * len(materials)
+    for i, obj in enumerate(objects):
+        if materials[obj.material].emission is not None:
+            area[obj.material] += emitter_area(obj, f"{source}: [[objects]] #{i + 1}")
+    out = list(materials)
+    for m, material in enumerate(materials):
+        if material.emission_power is None:
+            continue
+        if area[m] <= 0:
+            raise SpectralError(f"{material.where}: power needs an object of this material")
+        sides = 2.0 if material.two_sided else 1.0
+        radiance = material.emission_power / (sides * math.pi * area[m])
+        peak = float(material.emission.values.max()) * radiance
+        if not peak <= LIGHT_LIMIT:
+            raise SpectralError(
+                f"{material.where}: key 'power': {material.emission_power:g} W on "
+                f"{area[m]:.3g} m² peaks at {peak:.3g} per nm, above {LIGHT_LIMIT:g}"
+            )
+        out[m] = replace(material, emission=material.emission.scaled(radiance), emission_power=None)
+    return out
 
 
 def spectrum_material(scene: Scene, name: str, specular: float = 0.2) -> Material:

@@ -78,6 +78,13 @@ class Material:
     transmittance_rgb: NDArray[np.float64] | None = None
     where: str = ""
     ambient_default: bool = False
+    emission: Spectrum | None = None
+    """An area light's radiance (W·sr⁻¹·m⁻²·nm⁻¹) leaving every object of this material
+    (the path integrator's emitters), on the side its normal faces unless ``two_sided``."""
+    two_sided: bool = False
+    emission_power: float | None = None
+    """The emitters' total power (W) when given as ``power``: the loader turns it into the
+    radiance of ``emission`` once the objects' area is known, then sets this to None."""
 
     @property
     def pending(self) -> bool:

@@ -10,8 +10,8 @@ from typing import Literal
 from ..spectra.spectrum import DEFAULT_GRID, WavelengthGrid
 
 Shading = Literal["classic", "physical"]
-Integrator = Literal["direct", "whitted"]
-INTEGRATORS = ("direct", "whitted")
+Integrator = Literal["direct", "whitted", "path"]
+INTEGRATORS = ("direct", "whitted", "path")
 DEFAULT_SPLIT_TOLERANCE_DEG = 0.05
 
 
@@ -29,9 +29,11 @@ class Settings:
     """Where the grid leaves a spectrum's data: "error", "hold" the end values, or "zero"."""
     integrator: Integrator = "direct"
     """``"direct"``: local Phong shading at the first hit; ``"whitted"``: also follows
-    mirror reflection and refraction (:mod:`spectral.renderer.whitted`)."""
+    mirror reflection and refraction (:mod:`spectral.renderer.whitted`); ``"path"``: path
+    tracing, the reflection equation by Monte Carlo (:mod:`spectral.renderer.path`)."""
     max_depth: int = 8
-    """Whitted: most surface hits along a path (the camera ray's hit is the first)."""
+    """Whitted and path: most surface hits along a path (the camera ray's hit is the
+    first); default 8 for whitted, 16 for path."""
     split_tolerance_deg: float = DEFAULT_SPLIT_TOLERANCE_DEG
     """Whitted, spectral model: bands whose refracted directions differ by at most this
     angle (degrees) travel on as one ray; 0 splits every band."""

@@ -1,0 +1,516 @@
+"""The ``path`` integrator: the reflection equation by Monte Carlo path tracing.
+
+Each camera sample (:meth:`spectral.scene.camera.Camera.sample_rays`) starts one path.
+At every surface hit the path gathers
+
+- next-event estimation to every light: the point and directional lights exactly as the
+  direct integrator shades them (:func:`spectral.renderer.phong.geometric_factors`, with
+  shadow rays), and one sample on each area light (an object whose material has an
+  ``emission``: uniform on its area, pdf converted to solid angle, :mod:`spectral.scene.lights`);
+- and it samples the BSDF (:mod:`spectral.renderer.bsdf`: Lambert kd/π and the normalised
+  Phong lobe, importance-sampled; Whitted's mirror term, mirrors, conductors and
+  non-dispersive dielectrics as delta lobes) to continue.
+
+Emitters found by BSDF sampling and emitters sampled by next-event estimation are
+combined with multiple importance sampling (power heuristic); delta lobes and camera rays
+see emitters with weight 1. The ambient lights become a uniform environment of their
+radiance, found only by BSDF sampling (rays that leave the scene); camera rays that miss
+see the background when the scene sets one, else the environment. Paths end after
+``max_depth`` surface hits (the rays leaving the last hit still find emitters and the
+environment: ``max_depth = 1`` is direct lighting). From the :data:`RR_DEPTH`-th hit on, a
+path survives each hit with probability q = the hit material's mean albedo over the grid
+(kd + ks + kr; a conductor's mean Fresnel reflectance at normal incidence, 1 for
+glass), clamped to [0.05, 1], and carries 1/q: Russian roulette on a number that depends
+on the material only, so both models and every band make the same decision.
+
+Both models follow the same paths: one batch carries the spectral model's Nλ channels and
+the RGB model's 3 channels side by side on its trailing channel axis, so directions, lobe
+choices and roulette are made once, from model-independent numbers (lobe probabilities
+from the spectral model's mean kd, ks, kr; a glass's reflection probability from its
+spectral index). Every band rides every path: the spectral image has no colour noise.
+
+Random numbers come from the camera's counter-based generator keyed by the seed and a
+counter made of (camera sample, depth, dimension), so an image does not depend on tiles
+or batch sizes. Dispersive glass is not followed yet (a located error says so).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..colorimetry.projection import Projection
+from ..errors import SpectralError
+from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
+from ..optics.ior import D_LINE_NM
+from ..rgbmodel.inputs import given_rgb_applies, light_rgb, material_rgb, prepare
+from ..scene.camera import Camera, _uniform
+from ..scene.lights import area_lights
+from ..scene.loader import Scene
+from ..scene.materials import textured_materials
+from . import bsdf, film
+from .direct import Hits, RenderResult, background_colours, scene_epsilon, trace, visibility
+from .film import Film
+from .phong import ColourTables, Model, SurfacePoints, direct_lights, geometric_factors, phong_sum
+from .whitted import OFFSET, rgb_optics, spectral_optics
+
+RR_DEPTH = 3
+"""Russian roulette starts at this surface hit (the camera ray's hit is the first)."""
+MIN_SURVIVAL = 0.05
+"""Least survival probability of Russian roulette (bounds the weight 1/q at 20)."""
+BATCH_SAMPLES = 1 << 14
+"""Camera samples traced together: paths carry Nλ + 3 channels, so this bounds memory."""
+_DIMS = 64  # random numbers per path vertex
+_STREAM = np.uint64(1 << 63)  # the path's numbers, apart from the camera's jitter
+
+KIND_PHONG, KIND_MIRROR, KIND_CONDUCTOR, KIND_DIELECTRIC = range(4)
+_KINDS = {"phong": KIND_PHONG, "mirror": KIND_MIRROR, "conductor": KIND_CONDUCTOR}
+
+
+@dataclass(frozen=True, eq=False)
+class PathTables:
+    """What paths are summed with, per material (M, C) with the channel axis last:
+    ``diffuse`` kd, ``specular`` ks, ``mirror`` kr (unitless); ``n``, ``k`` the complex
+    index; ``transmittance`` per scene unit; ``emission`` radiance (W·sr⁻¹·m⁻²·nm⁻¹;
+    zero for non-emitters); ``lights`` the point and directional lights' tables (ambient
+    zero) for next-event estimation; ``environment`` and ``background`` (C,) radiance
+    seen by rays that leave the scene and by camera rays that miss."""
+
+    diffuse: NDArray[np.float64]
+    specular: NDArray[np.float64]
+    mirror: NDArray[np.float64]
+    n: NDArray[np.float64]
+    k: NDArray[np.float64]
+    transmittance: NDArray[np.float64]
+    emission: NDArray[np.float64]
+    lights: ColourTables
+    environment: NDArray[np.float64]
+    background: NDArray[np.float64]
+
+
+def spectral_path_tables(scene: Scene) -> PathTables:
+    """The spectral model's tables, C = Nλ."""
+    optics = spectral_optics(scene)
+    zero = np.zeros(scene.grid.count)
+    lights = direct_lights(scene)
+    kd = np.array([m.diffuse.values for m in scene.materials])
+    ks = np.array([m.specular.values for m in scene.materials])
+    e = np.array([li.spectrum.values for li in lights]).reshape(len(lights), scene.grid.count)
+    env = sum((li.spectrum.values for li in scene.lights if li.kind == "ambient"), zero)
+    emission = np.array(
+        [zero if m.emission is None else m.emission.values for m in scene.materials]
+    )
+    background = env if scene.background is None else scene.background.values
+    return PathTables(
+        kd, ks, optics.mirror, optics.n, optics.k, optics.transmittance, emission,
+        _light_tables(kd, ks, e), env, background,
+    )  # fmt: skip
+
+
+def rgb_path_tables(scene: Scene, projection: Projection) -> PathTables:
+    """The RGB model's tables, C = 3 (inputs from :mod:`spectral.rgbmodel`)."""
+    from ..rgbmodel.inputs import emission_rgb
+
+    given = given_rgb_applies(scene, projection)
+    optics = rgb_optics(scene, projection)
+    rows = [material_rgb(m, projection, given) for m in scene.materials]
+    kd = np.array([r[1] for r in rows])
+    ks = np.array([r[2] for r in rows])
+    lights = direct_lights(scene)
+    e = np.array([light_rgb(li, projection, given) for li in lights]).reshape(-1, 3)
+    env = sum(
+        (light_rgb(li, projection, given) for li in scene.lights if li.kind == "ambient"),
+        np.zeros(3),
+    )
+    emission = np.array([emission_rgb(m, projection) for m in scene.materials])
+    background = env
+    if scene.background is not None or scene.background_rgb is not None:
+        background = background_colours(scene, projection, ("rgb",))["rgb"]
+    return PathTables(
+        kd, ks, optics.mirror, optics.n, optics.k, optics.transmittance, emission,
+        _light_tables(kd, ks, e), env, background,
+    )  # fmt: skip
+
+
+def _light_tables(kd, ks, e) -> ColourTables:
+    m, c = kd.shape
+    return ColourTables(
+        np.zeros((m, c)), kd[:, None, :] * e[None, :, :], ks[:, None, :] * e[None, :, :]
+    )
+
+
+def join_tables(parts: list[PathTables]) -> PathTables:
+    """Tables of several models side by side on the channel axis (one batch, same paths)."""
+
+    def cat(name):
+        return np.concatenate([getattr(p, name) for p in parts], axis=-1)
+
+    lights = ColourTables(
+        *(np.concatenate([getattr(p.lights, f) for p in parts], axis=-1)
+          for f in ("ambient", "diffuse", "specular"))
+    )  # fmt: skip
+    fields = ("diffuse", "specular", "mirror", "n", "k", "transmittance", "emission")
+    return PathTables(*(cat(f) for f in fields), lights, cat("environment"), cat("background"))
+
+
+def take_channels(tables: PathTables, channels) -> PathTables:
+    """The tables of some channels only (e.g. one band: the per-wavelength reference)."""
+    fields = ("diffuse", "specular", "mirror", "n", "k", "transmittance", "emission")
+    lights = ColourTables(
+        tables.lights.ambient[..., channels],
+        tables.lights.diffuse[..., channels],
+        tables.lights.specular[..., channels],
+    )
+    return PathTables(
+        *(getattr(tables, f)[..., channels] for f in fields),
+        lights,
+        tables.environment[..., channels],
+        tables.background[..., channels],
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Choices:
+    """Model-independent numbers per material (M,): ``kind`` code, Phong ``exponent``, the
+    lobe probabilities ``p_diffuse``, ``p_lobe``, ``p_mirror`` (the spectral model's mean
+    kd, ks, kr over their sum), Russian roulette's ``survival``, a glass's ``eta`` (its
+    spectral index, which sets its reflection probability and refracted direction)."""
+
+    kind: NDArray[np.intp]
+    exponent: NDArray[np.float64]
+    p_diffuse: NDArray[np.float64]
+    p_lobe: NDArray[np.float64]
+    p_mirror: NDArray[np.float64]
+    survival: NDArray[np.float64]
+    eta: NDArray[np.float64]
+
+
+def path_choices(scene: Scene) -> Choices:
+    """The numbers every model's paths share (see :class:`Choices`); refuses dispersive
+    glass, which the path integrator does not follow yet."""
+    spectral = spectral_optics(scene)
+    kinds, exponent, pd, pl, pm, survival, eta = [], [], [], [], [], [], []
+    for i, m in enumerate(scene.materials):
+        a_d, a_s = float(m.diffuse.values.mean()), float(m.specular.values.mean())
+        a_m = float(spectral.mirror[i].mean())
+        total = a_d + a_s + a_m
+        if m.kind == "dielectric":
+            if spectral.dispersive[i]:
+                raise SpectralError(
+                    f"{m.where}: the path integrator does not follow dispersive glass yet "
+                    f"(its index varies over the grid); give a constant ior, or use "
+                    f'integrator = "whitted"'
+                )
+            kinds.append(KIND_DIELECTRIC)
+            survival.append(1.0)
+            eta.append(float(spectral.n[i].mean()))
+        else:
+            kinds.append(_KINDS[m.kind])
+            if m.kind == "conductor":
+                n, k = m.ior.nk(np.array([D_LINE_NM]))
+                albedo = float(fresnel_conductor(np.ones(1), n, k)[0])
+            elif m.kind == "mirror":
+                albedo = a_m
+            else:
+                albedo = total
+            survival.append(min(1.0, max(MIN_SURVIVAL, albedo)))
+            eta.append(1.0)
+        exponent.append(m.exponent)
+        if m.kind == "phong" and total > 0:
+            pd.append(a_d / total), pl.append(a_s / total), pm.append(a_m / total)
+        else:
+            pd.append(0.0), pl.append(0.0), pm.append(1.0 if m.kind != "phong" else 0.0)
+    f = np.array
+    return Choices(
+        f(kinds, dtype=np.intp), f(exponent, dtype=float), f(pd), f(pl), f(pm), f(survival),
+        f(eta),
+    )  # fmt: skip
+
+
+def _random(seed: int, sample: NDArray[np.intp], depth: int, dims: int) -> NDArray:
+    """Uniform numbers (R, dims) of the paths of camera samples ``sample`` at ``depth``."""
+    base = (sample.astype(np.uint64) << np.uint64(20)) | np.uint64(depth * _DIMS) | _STREAM
+    return _uniform(seed, base[:, None] + np.arange(dims, dtype=np.uint64))
+
+
+def trace_paths(
+    scene: Scene,
+    origins: NDArray[np.float64],
+    directions: NDArray[np.float64],
+    sample: NDArray[np.intp],
+    tables: PathTables,
+    choices: Choices,
+    seed: int,
+    eps: float,
+    first: Hits | None = None,
+) -> NDArray[np.float64]:
+    """Radiance (n, C) of the camera rays ``origins``, ``directions`` (n, 3), one path each,
+    W·sr⁻¹·m⁻²·nm⁻¹ per channel; ``sample`` (n,) their camera-sample ids (the random
+    numbers' counters); ``first``: their hits when already traced."""
+    n = len(origins)
+    c = tables.background.shape[-1]
+    out = np.zeros((n, c))
+    max_depth = scene.settings.max_depth
+    emitters = area_lights(scene)
+    lights_pdf = _light_pdf_table(scene, emitters)
+    o = np.asarray(origins, dtype=np.float64)
+    d = np.asarray(directions, dtype=np.float64)
+    row = np.arange(n)  # the camera sample each path adds to
+    beta = np.ones((n, c))  # throughput
+    pdf_prev = np.full(n, np.inf)  # BSDF density of the last direction; inf: delta/camera
+    medium = np.full(n, -1, dtype=np.intp)
+    hits = first
+    for depth in range(max_depth + 1):
+        if len(row) == 0:
+            break
+        if hits is None:
+            hits = trace(scene, o, d, eps)
+        hit = hits.object >= 0
+        inside = np.flatnonzero(medium >= 0)
+        if inside.size:  # Beer–Lambert along the segment travelled in glass
+            length = np.where(hit[inside], hits.t[inside], np.inf)
+            body = np.array([scene.objects[k].material for k in medium[inside]])
+            with np.errstate(divide="ignore", invalid="ignore", under="ignore"):
+                kept = tables.transmittance[body] ** length[:, None]
+            beta[inside] *= np.nan_to_num(kept, nan=0.0)
+        miss = np.flatnonzero(~hit)
+        seen = tables.background if depth == 0 else tables.environment
+        out[row[miss]] += beta[miss] * seen
+        keep = np.flatnonzero(hit)
+        o, d, row, beta = o[keep], d[keep], row[keep], beta[keep]
+        pdf_prev, medium = pdf_prev[keep], medium[keep]
+        obj, t, normal = hits.object[keep], hits.t[keep], hits.normal[keep]
+        front = hits.front[keep]
+        position = o + t[:, None] * d
+        material = textured_materials(scene.materials, scene.objects, obj, position)
+        _add_emission(out, row, beta, tables, material, obj, front, t, d, normal, pdf_prev,
+                      lights_pdf, scene)  # fmt: skip
+        if depth == max_depth:
+            break
+        wo = -d
+        u = _random(seed, sample[row], depth, 8 + 3 * len(emitters))
+        kind = choices.kind[material]
+        phong = np.flatnonzero(kind == KIND_PHONG)
+        if phong.size:
+            _next_event(out, scene, tables, choices, emitters, row[phong], beta[phong],
+                        position[phong], normal[phong], wo[phong], material[phong],
+                        u[phong, 8:], eps)  # fmt: skip
+        new_d, weight, pdf_new, medium, start = _scatter(
+            scene, tables, choices, kind, material, obj, position, normal, wo, medium, u, eps
+        )
+        beta = beta * weight
+        if depth + 1 >= RR_DEPTH:
+            q = choices.survival[material]
+            beta = beta / q[:, None]
+            weight_alive = u[:, 7] < q
+        else:
+            weight_alive = np.ones(len(row), dtype=bool)
+        alive = np.flatnonzero(weight_alive & (beta.max(axis=1, initial=0.0) > 0))
+        o, d, row, beta = start[alive], new_d[alive], row[alive], beta[alive]
+        pdf_prev, medium = pdf_new[alive], medium[alive]
+        hits = None
+    return out
+
+
+def _add_emission(out, row, beta, tables, material, obj, front, t, d, normal, pdf_prev,
+                  lights_pdf, scene) -> None:  # fmt: skip
+    """Light of the emitters these rays hit, weighted against next-event estimation."""
+    emits = np.flatnonzero(tables.emission[material].max(axis=1) > 0)
+    if not emits.size:
+        return
+    m = material[emits]
+    two_sided = np.array([mat.two_sided for mat in scene.materials])[m]
+    lit = np.flatnonzero(front[emits] | two_sided)
+    emits = emits[lit]
+    if not emits.size:
+        return
+    cos_l = np.abs(np.einsum("ij,ij->i", d[emits], normal[emits]))
+    area = lights_pdf[obj[emits]]  # 1/area of the emitter object (0: not a light)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        pdf_light = area * t[emits] ** 2 / np.maximum(cos_l, 1e-300)
+    w = bsdf.power_heuristic(pdf_prev[emits], pdf_light)
+    out[row[emits]] += beta[emits] * tables.emission[material[emits]] * w[:, None]
+
+
+def _light_pdf_table(scene: Scene, emitters) -> NDArray[np.float64]:
+    """1/area (world units⁻²) of each object that is an area light, 0 for the others."""
+    table = np.zeros(len(scene.objects))
+    for light in emitters:
+        table[light.object] = 1.0 / light.area
+    return table
+
+
+def _next_event(out, scene, tables, choices, emitters, row, beta, position, normal, wo,
+                material, u, eps) -> None:  # fmt: skip
+    """Next-event estimation at Phong hits: every point and directional light (shadowed,
+    as the direct integrator shades them) and one sample on every area light."""
+    if tables.lights.diffuse.shape[1]:
+        points = SurfacePoints(position, normal, material, wo)
+        vis = visibility(scene, position, normal, eps)
+        factors = geometric_factors(points, scene, vis)
+        out[row] += beta * phong_sum(factors, material, tables.lights)
+    if not emitters:
+        return
+    from .direct import occluded
+
+    exponent = choices.exponent[material]
+    start = position + normal * (OFFSET * eps)
+    for i, light in enumerate(emitters):
+        y, n_y = light.sample(u[:, 3 * i], u[:, 3 * i + 1], u[:, 3 * i + 2])
+        to = y - start
+        dist = np.sqrt(np.einsum("ij,ij->i", to, to))
+        wi = to / np.maximum(dist, 1e-300)[:, None]
+        cos_l = -np.einsum("ij,ij->i", n_y, wi)
+        if not light.two_sided:
+            cos_l = np.where(cos_l > 0, cos_l, 0.0)
+        cos_l = np.abs(cos_l)
+        fd, fs = bsdf.phong_factors(normal, wo, wi, exponent)
+        go = np.flatnonzero((cos_l > 0) & ((fd > 0) | (fs > 0)))
+        if not go.size:
+            continue
+        blocked = occluded(scene, start[go], wi[go], dist[go] * (1 - 1e-7) - OFFSET * eps)
+        go = go[~blocked]
+        if not go.size:
+            continue
+        pdf_light = dist[go] ** 2 / (light.area * cos_l[go])
+        pdf_bsdf = bsdf.phong_pdf(
+            normal[go], wo[go], wi[go], exponent[go],
+            choices.p_diffuse[material[go]], choices.p_lobe[material[go]],
+        )  # fmt: skip
+        w = bsdf.power_heuristic(pdf_light, pdf_bsdf) / pdf_light
+        m = material[go]
+        f = fd[go, None] * tables.diffuse[m] + fs[go, None] * tables.specular[m]
+        le = tables.emission[light.material]
+        out[row[go]] += beta[go] * f * le * w[:, None]
+
+
+def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, medium, u, eps):
+    """Sample each path's next direction: (direction, weight (R, C) = f·cos/pdf per
+    channel, pdf of the direction (inf for delta lobes), medium, start point)."""
+    r, c = len(kind), tables.diffuse.shape[1]
+    direction = np.zeros((r, 3))
+    weight = np.zeros((r, c))
+    pdf = np.full(r, np.inf)
+    above = position + normal * (OFFSET * eps)
+    below = position - normal * (OFFSET * eps)
+    start = above.copy()
+    medium = medium.copy()
+    cos_o = np.einsum("ij,ij->i", wo, normal)
+    mirrored = reflect(-wo, normal)
+
+    phong = np.flatnonzero(kind == KIND_PHONG)
+    if phong.size:
+        m = material[phong]
+        pd, pl, pm = choices.p_diffuse[m], choices.p_lobe[m], choices.p_mirror[m]
+        lobe_u = u[phong, 0]
+        n_p, wo_p = normal[phong], wo[phong]
+        exponent = choices.exponent[m]
+        diffuse_dir = bsdf.sample_cosine(n_p, u[phong, 1], u[phong, 2])
+        lobe_dir = bsdf.sample_lobe(mirrored[phong], exponent, u[phong, 1], u[phong, 2])
+        use_lobe = (lobe_u >= pd) & (lobe_u < pd + pl)
+        use_mirror = lobe_u >= pd + pl
+        wi = np.where(use_lobe[:, None], lobe_dir, diffuse_dir)
+        fd, fs = bsdf.phong_factors(n_p, wo_p, wi, exponent)
+        p = bsdf.phong_pdf(n_p, wo_p, wi, exponent, pd, pl)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            wgt = (fd[:, None] * tables.diffuse[m] + fs[:, None] * tables.specular[m]) / p[:, None]
+        wgt = np.where((p > 0)[:, None], wgt, 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            mirror_w = tables.mirror[m] / pm[:, None]
+        wgt = np.where(use_mirror[:, None], np.nan_to_num(mirror_w), wgt)
+        weight[phong] = wgt
+        direction[phong] = np.where(use_mirror[:, None], mirrored[phong], wi)
+        pdf[phong] = np.where(use_mirror, np.inf, p)
+    metal = np.flatnonzero((kind == KIND_MIRROR) | (kind == KIND_CONDUCTOR))
+    if metal.size:
+        m = material[metal]
+        direction[metal] = mirrored[metal]
+        fresnel = fresnel_conductor(np.abs(cos_o[metal, None]), tables.n[m], tables.k[m])
+        weight[metal] = np.where((kind[metal] == KIND_MIRROR)[:, None], tables.mirror[m], fresnel)
+    glass = np.flatnonzero(kind == KIND_DIELECTRIC)
+    if glass.size:
+        m = material[glass]
+        leaving = medium[glass] == obj[glass]
+        cos_i = np.abs(cos_o[glass])
+        n_one = choices.eta[m]
+        eta_one = np.where(leaving, n_one, 1.0 / n_one)
+        p_reflect = fresnel_dielectric(cos_i, eta_one)
+        n_glass = tables.n[m]
+        eta = np.where(leaving[:, None], n_glass, 1.0 / n_glass)
+        r = fresnel_dielectric(cos_i[:, None], eta)
+        t_dir, _ = refract(-wo[glass], normal[glass], eta_one)
+        take_reflect = u[glass, 0] < p_reflect
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w_r = r / p_reflect[:, None]
+            w_t = (1.0 - r) / (1.0 - p_reflect)[:, None]
+        weight[glass] = np.nan_to_num(np.where(take_reflect[:, None], w_r, w_t))
+        direction[glass] = np.where(take_reflect[:, None], mirrored[glass], t_dir)
+        start[glass] = np.where(take_reflect[:, None], above[glass], below[glass])
+        medium[glass] = np.where(take_reflect, medium[glass], np.where(leaving, -1, obj[glass]))
+    return direction, weight, pdf, medium, start
+
+
+# --- rendering ---------------------------------------------------------------------------
+
+
+def render_path(
+    scene: Scene,
+    models: tuple[Model, ...],
+    space: str | None,
+    keep_spectra: bool,
+    camera: Camera,
+    progress: bool | None,
+) -> RenderResult:
+    """Render ``scene`` with the path integrator (see :func:`spectral.renderer.direct.render`,
+    which calls this for ``integrator = "path"``): ``camera.samples`` paths per pixel with
+    random numbers keyed by ``camera.seed``. Both models' channels ride the same paths."""
+    from ..progress import bar as progress_bar
+
+    scene = prepare(scene)
+    started = time.perf_counter()
+    projection = scene.projection(space)
+    eps = scene_epsilon(scene, camera)
+    spectral_wanted = "spectral" in models or keep_spectra
+    parts, columns, at = [], {}, 0
+    if spectral_wanted:
+        parts.append(spectral_path_tables(scene))
+        columns["spectral"] = slice(at, at + scene.grid.count)
+        at += scene.grid.count
+    if "rgb" in models:
+        parts.append(rgb_path_tables(scene, projection))
+        columns["rgb"] = slice(at, at + 3)
+    tables = join_tables(parts)
+    choices = path_choices(scene)
+    frame = Film(camera, models, scene.grid.count if keep_spectra else None)
+    bar = progress_bar(frame.tiles(), progress, "render", unit="tile", total=frame.tile_count())
+    for p0, p1 in bar:
+        o, d = camera.sample_rays(p0, p1)
+        ids = np.empty(len(o), dtype=np.intp)
+        radiance = np.empty((len(o), tables.background.shape[-1]))
+        for i in range(0, len(o), BATCH_SAMPLES):
+            part = slice(i, i + BATCH_SAMPLES)
+            sample = p0 * camera.samples + np.arange(i, min(len(o), i + BATCH_SAMPLES))
+            hits = trace(scene, o[part], d[part], eps)
+            ids[part] = hits.object
+            radiance[part] = trace_paths(
+                scene, o[part], d[part], sample, tables, choices, camera.seed, eps, hits
+            )
+        frame.add_object_ids(p0, p1, ids)
+        for model in models:
+            values = radiance[:, columns[model]]
+            frame.add(model, p0, p1, values if model == "rgb" else film.develop(values, projection))
+        if keep_spectra:
+            frame.add_spectra(p0, p1, radiance[:, columns["spectral"]])
+    bar.close()
+    return RenderResult(
+        frame.images,
+        frame.spectra,
+        frame.object_id,
+        projection.space,
+        scene,
+        camera,
+        time.perf_counter() - started,
+    )

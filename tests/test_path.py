@@ -1,0 +1,381 @@
+"""The path integrator (issue 9 §1, §4, §7): furnace tests with analytic radiance and the
+Monte Carlo rate, max_depth = 1 against the direct integrator, BSDF energy, the paired RGB
+model on neutral scenes, no colour noise against the per-wavelength reference, bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import run_cli
+
+from spectral.errors import SpectralError
+from spectral.renderer import bsdf
+from spectral.renderer.direct import render, scene_epsilon, trace
+from spectral.renderer.path import (
+    join_tables,
+    path_choices,
+    rgb_path_tables,
+    spectral_path_tables,
+    take_channels,
+    trace_paths,
+)
+from spectral.rgbmodel.inputs import prepare
+from spectral.scene.loader import scene_from_dict
+
+GRID = "400:700:100"  # 4 bands of 100 nm: a flat spectrum of v per nm integrates to 400 v
+BANDS, STEP = 4, 100.0
+
+
+def inside_camera(resolution=(8, 8), samples=1, seed=0):
+    return {
+        "position": [0.0, 0.0, 0.0],
+        "look_at": [0.0, 0.0, -1.0],
+        "fov": 60,
+        "resolution": list(resolution),
+        "samples": samples,
+        "seed": seed,
+    }
+
+
+def path_scene(settings=None, **tables):
+    data = {"settings": {"shading": "physical", "integrator": "path", "grid": GRID}}
+    data["settings"].update(settings or {})
+    data.update(tables)
+    return scene_from_dict(data, "test.toml")
+
+
+def radiance(scene) -> np.ndarray:
+    """Per-pixel spectral radiance (H, W, Nλ), W·sr⁻¹·m⁻²·nm⁻¹."""
+    return render(scene, ("spectral",), keep_spectra=True, progress=False).spectra
+
+
+# --- furnace tests -----------------------------------------------------------------------
+
+
+def closed_sphere_point_light(samples, seed=0):
+    """pbrt-v4's test: inside a closed sphere of albedo 0.5, a point light of intensity π
+    W·sr⁻¹·nm⁻¹ at its centre: L = (ρ E/π)/(1 − ρ) = 1 (E = π/r², r = 1)."""
+    return path_scene(
+        {"max_depth": 60},
+        camera=inside_camera(samples=samples, seed=seed),
+        lights=[
+            {
+                "kind": "point",
+                "position": [0, 0, 0],
+                "spectrum": "constant:1",
+                "intensity": math.pi * BANDS * STEP,
+            }
+        ],
+        materials=[{"name": "grey", "diffuse": 0.5, "specular": 0.0}],
+        objects=[{"kind": "sphere", "radius": 1.0, "material": "grey"}],
+    )
+
+
+def closed_sphere_emitter(samples, rho=0.5, seed=0):
+    """Inside a closed sphere of albedo ρ that emits Le = 1 W·sr⁻¹·m⁻²·nm⁻¹ inwards:
+    L = Le/(1 − ρ)."""
+    return path_scene(
+        {"max_depth": 60},
+        camera=inside_camera(samples=samples, seed=seed),
+        materials=[
+            {
+                "name": "glow",
+                "diffuse": rho,
+                "specular": 0.0,
+                "emission": "constant:1",
+                "radiance": BANDS * STEP,
+                "two_sided": True,
+            }
+        ],
+        objects=[{"kind": "sphere", "radius": 1.0, "material": "glow"}],
+    )
+
+
+def rms_error(scene, expected):
+    values = radiance(scene)
+    return float(np.sqrt(np.mean((values - expected) ** 2))), float(values.mean())
+
+
+def test_point_light_in_a_closed_sphere_has_radiance_one():
+    error, mean = rms_error(closed_sphere_point_light(16), 1.0)
+    assert mean == pytest.approx(1.0, abs=0.01)
+    assert error < 0.05
+
+
+def test_point_light_furnace_converges_at_the_monte_carlo_rate():
+    coarse, _ = rms_error(closed_sphere_point_light(4), 1.0)
+    fine, _ = rms_error(closed_sphere_point_light(64), 1.0)
+    assert coarse / fine == pytest.approx(4.0, rel=0.35)  # √(64/4)
+
+
+@pytest.mark.parametrize("rho", [0.0, 0.5, 0.8])
+def test_emitting_closed_sphere_converges_to_le_over_one_minus_rho(rho):
+    error, mean = rms_error(closed_sphere_emitter(16, rho), 1.0 / (1.0 - rho))
+    assert mean == pytest.approx(1.0 / (1.0 - rho), rel=0.02)
+    if rho == 0:  # only the emitter: every camera ray sees Le exactly
+        assert error < 1e-12
+
+
+def test_emitter_furnace_converges_at_the_monte_carlo_rate():
+    coarse, _ = rms_error(closed_sphere_emitter(4), 2.0)
+    fine, _ = rms_error(closed_sphere_emitter(64), 2.0)
+    assert coarse / fine == pytest.approx(4.0, rel=0.35)
+
+
+def test_white_object_in_a_uniform_environment_disappears():
+    scene = path_scene(
+        camera={"position": [0, 0, 4], "look_at": [0, 0, 0], "fov": 40, "resolution": [16, 12],
+                "samples": 4},
+        lights=[{"kind": "ambient", "spectrum": "constant:1", "radiance": BANDS * STEP}],
+        materials=[{"name": "white", "diffuse": 1.0, "specular": 0.0}],
+        objects=[{"kind": "sphere", "radius": 1.0, "material": "white"}],
+    )  # fmt: skip
+    result = render(scene, ("spectral",), keep_spectra=True, progress=False)
+    assert (result.object_id >= 0).any() and (result.object_id < 0).any()
+    np.testing.assert_allclose(result.spectra, 1.0, rtol=1e-6)
+
+
+# --- against the direct integrator ---------------------------------------------------------
+
+
+def lit_scene(integrator, max_depth=1, space_white=False, samples=1, seed=0):
+    light = "cie:D65" if space_white else "blackbody:3000"
+    settings = {"max_depth": max_depth, "shadows": True} if integrator != "direct" else {}
+    settings["integrator"] = integrator
+    if integrator == "direct":
+        settings["shadows"] = True
+    return path_scene(
+        settings,
+        camera={"position": [0, 1, 5], "look_at": [0, 0, 0], "fov": 40, "resolution": [24, 16],
+                "samples": samples, "seed": seed},
+        lights=[
+            {"kind": "point", "position": [2, 3, 2], "spectrum": light, "power": 400},
+            {"kind": "directional", "direction": [-1, 1, 1], "spectrum": light, "irradiance": 2},
+        ],
+        materials=[
+            {"name": "red", "diffuse": "colorchecker:red", "specular": 0.1, "exponent": 30},
+            {"name": "floor", "diffuse": 0.6 if space_white else "colorchecker:blue",
+             "specular": 0.0},
+            {"name": "grey", "diffuse": 0.3, "specular": 0.4, "exponent": 10},
+        ],
+        objects=[
+            {"kind": "sphere", "center": [-0.6, 0, 0], "radius": 0.7, "material": "grey"
+             if space_white else "red"},
+            {"kind": "sphere", "center": [0.9, -0.3, 0.5], "radius": 0.4, "material": "grey"},
+            {"kind": "rectangle", "center": [0, -0.7, 0], "normal": [0, 1, 0], "up": [0, 0, -1],
+             "size": [6, 6], "material": "floor"},
+        ],
+    )  # fmt: skip
+
+
+def test_max_depth_one_reproduces_the_direct_integrator():
+    direct = render(lit_scene("direct"), ("spectral", "rgb"), progress=False)
+    path = render(lit_scene("path"), ("spectral", "rgb"), progress=False)
+    for model in ("spectral", "rgb"):
+        np.testing.assert_allclose(path.images[model], direct.images[model], rtol=1e-5, atol=1e-9)
+
+
+def test_more_bounces_add_light():
+    one = render(lit_scene("path", 1, samples=4), ("spectral",), progress=False)
+    many = render(lit_scene("path", 8, samples=4), ("spectral",), progress=False)
+    gain = many.images["spectral"].mean() / one.images["spectral"].mean()
+    assert 1.02 < gain < 2.0
+
+
+# --- BSDF energy ---------------------------------------------------------------------------
+
+
+def hemisphere(count=400):
+    """Midpoint quadrature on the hemisphere about +z: directions (N, 3), solid angles."""
+    theta = (np.arange(count) + 0.5) * (np.pi / 2) / count
+    phi = (np.arange(2 * count) + 0.5) * np.pi / count
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    d = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=-1)
+    dw = np.sin(t) * (np.pi / 2 / count) * (np.pi / count)
+    return d.reshape(-1, 3), dw.ravel()
+
+
+@pytest.mark.parametrize("exponent", [1.0, 10.0, 100.0])
+@pytest.mark.parametrize("angle", [0.0, 30.0, 60.0, 85.0])
+def test_phong_albedo_at_most_one(exponent, angle):
+    wi, dw = hemisphere()
+    a = math.radians(angle)
+    wo = np.broadcast_to([math.sin(a), 0.0, math.cos(a)], wi.shape)
+    n = np.broadcast_to([0.0, 0.0, 1.0], wi.shape)
+    fd, fs = bsdf.phong_factors(n, wo, wi, exponent)
+    assert (fd * dw).sum() == pytest.approx(1.0, abs=2e-4)  # Lambert: exactly 1
+    albedo = (fs * dw).sum()
+    assert albedo <= 1.0 + 1e-4
+    if angle == 0.0:  # the normalisation: 1 at normal incidence
+        assert albedo == pytest.approx(1.0, abs=2e-3)
+    # The sampler's pdf integrates to 1 over the sphere (the lobe may dip below).
+    pdf = bsdf.phong_pdf(n, wo, wi, exponent, 0.5, 0.5)
+    assert (pdf * dw).sum() <= 1.0 + 1e-4
+
+
+@pytest.mark.parametrize("angle", [0.0, 45.0, 80.0])
+def test_importance_sampled_weights_average_the_albedo(angle):
+    """E[f·cos/pdf] over the sampler's directions equals the quadrature albedo."""
+    rng = np.random.default_rng(1)
+    count = 200_000
+    a = math.radians(angle)
+    wo = np.tile([math.sin(a), 0.0, math.cos(a)], (count, 1))
+    n = np.tile([0.0, 0.0, 1.0], (count, 1))
+    exponent = 20.0
+    u = rng.random((count, 3))
+    wi = np.where(
+        (u[:, 0] < 0.5)[:, None],
+        bsdf.sample_cosine(n, u[:, 1], u[:, 2]),
+        bsdf.sample_lobe(bsdf.mirror_of_view(n, wo), exponent, u[:, 1], u[:, 2]),
+    )
+    fd, fs = bsdf.phong_factors(n, wo, wi, exponent)
+    pdf = bsdf.phong_pdf(n, wo, wi, exponent, 0.5, 0.5)
+    qd, qw = hemisphere()
+    fd_q, fs_q = bsdf.phong_factors(
+        np.broadcast_to([0, 0, 1.0], qd.shape), np.broadcast_to(wo[0], qd.shape), qd, exponent
+    )
+    assert np.mean(fd / pdf) == pytest.approx((fd_q * qw).sum(), rel=0.01)
+    assert np.mean(fs / pdf) == pytest.approx((fs_q * qw).sum(), rel=0.01)
+
+
+def test_specular_materials_return_at_most_what_they_receive():
+    from spectral.optics import fresnel_conductor, fresnel_dielectric, parse_ior
+
+    cos = np.cos(np.radians([0.0, 30.0, 60.0, 85.0, 89.9]))[:, None]
+    wl = np.linspace(400, 700, 31)
+    n, k = parse_ior("gold", "ior", None, "hold", wl).nk(wl)
+    r = fresnel_conductor(cos, n, k)
+    assert np.all((r >= 0) & (r <= 1))
+    for eta in (1 / 1.5, 1.5):
+        assert np.all((fresnel_dielectric(cos, eta) >= 0) & (fresnel_dielectric(cos, eta) <= 1))
+
+
+# --- both models on the same paths ---------------------------------------------------------
+
+
+def camera_paths(scene, bands=None):
+    """Per-sample radiance of the scene's camera samples through :func:`trace_paths`,
+    spectral then RGB channels, and the tables."""
+    scene = prepare(scene)
+    camera = scene.camera
+    projection = scene.projection()
+    tables = join_tables([spectral_path_tables(scene), rgb_path_tables(scene, projection)])
+    if bands is not None:
+        tables = take_channels(tables, bands)
+    o, d = camera.sample_rays(0, camera.width_px * camera.height_px)
+    eps = scene_epsilon(scene, camera)
+    sample = np.arange(len(o))
+    out = trace_paths(scene, o, d, sample, tables, path_choices(scene), camera.seed, eps,
+                      trace(scene, o, d, eps))  # fmt: skip
+    return out, projection
+
+
+def test_neutral_scene_spectral_equals_rgb_sample_by_sample():
+    scene = lit_scene("path", 6, space_white=True, samples=2)
+    out, projection = camera_paths(scene)
+    spectral = projection(out[:, :-3])
+    rgb = out[:, -3:]
+    assert rgb.max() > 0
+    np.testing.assert_allclose(spectral, rgb, rtol=1e-9, atol=1e-12 * rgb.max())
+
+
+def test_spectral_image_has_no_colour_noise_against_the_per_band_reference():
+    scene = lit_scene("path", 6, samples=1)
+    full, projection = camera_paths(scene)
+    reference = np.concatenate(
+        [camera_paths(scene, [b])[0] for b in range(len(scene.grid.wavelengths))], axis=1
+    )
+    xyz, ref_xyz = projection.xyz(full[:, :-3]), projection.xyz(reference)
+    lit = xyz[:, 1] > 1e-6 * xyz[:, 1].max()
+    xy = xyz[lit, :2] / xyz[lit].sum(axis=1, keepdims=True)
+    ref_xy = ref_xyz[lit, :2] / ref_xyz[lit].sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(xy, ref_xy, atol=1e-6)
+
+
+def test_the_image_does_not_depend_on_the_seed_only_through_noise():
+    a = render(lit_scene("path", 4, samples=4, seed=1), ("spectral",), progress=False)
+    b = render(lit_scene("path", 4, samples=4, seed=1), ("spectral",), progress=False)
+    c = render(lit_scene("path", 4, samples=4, seed=2), ("spectral",), progress=False)
+    np.testing.assert_array_equal(a.images["spectral"], b.images["spectral"])
+    assert not np.array_equal(a.images["spectral"], c.images["spectral"])
+    assert c.images["spectral"].mean() == pytest.approx(a.images["spectral"].mean(), rel=0.05)
+
+
+# --- bad input -----------------------------------------------------------------------------
+
+
+SPHERE = '[[objects]]\nkind = "sphere"\nradius = 1\nmaterial = "m"'
+
+
+def write_scene(tmp_path, settings="", material="", objects=SPHERE):
+    text = f"""
+[settings]
+shading = "physical"
+integrator = "path"
+grid = "{GRID}"
+{settings}
+[camera]
+position = [0, 0, 4]
+look_at = [0, 0, 0]
+resolution = [8, 8]
+[[lights]]
+kind = "point"
+position = [0, 2, 3]
+power = 10
+[[materials]]
+name = "m"
+diffuse = 0.5
+{material}
+{objects}
+"""
+    path = tmp_path / "scene.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize(
+    "settings, material, objects, message",
+    [
+        ("samples = 0", "", SPHERE, "samples 0"),
+        ("max_depth = 0", "", SPHERE, "max_depth"),
+        ("", 'emission = "constant:1"\nradiance = -1', SPHERE, "radiance"),
+        ("", 'emission = "constant:1"\nradiance = nan', SPHERE, "radiance"),
+        ("", 'emission = "constant:1"', '[[objects]]\nkind = "plane"\nmaterial = "m"',
+         "rectangle, sphere or mesh"),
+        ('shading = "classic"', "", SPHERE, 'needs shading = "physical"'),
+    ],
+)  # fmt: skip
+def test_bad_input_is_a_located_error(tmp_path, settings, material, objects, message):
+    scene = write_scene(tmp_path, settings, material, objects)
+    if 'shading = "classic"' in settings:
+        scene.write_text(scene.read_text().replace('shading = "physical"\n', "", 1))
+    out = tmp_path / "x.exr"
+    done = run_cli("render", scene, "--out", out, cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert "scene.toml" in done.stderr and message in done.stderr
+    assert "Traceback" not in done.stderr
+    assert not out.exists()
+
+
+def test_zero_area_emitter_is_refused():
+    from spectral.scene.lights import emitter_area
+    from spectral.scene.shapes import Rectangle
+
+    flat = np.diag([1.0, 1.0, 1.0, 1.0])
+    flat[1, 1] = 0.0  # squashed onto a line: (the loader refuses such a scale itself)
+    rect = Rectangle(0, "r", np.eye(4), np.zeros(3), np.array([0, 0, 1.0]),
+                     np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), (0.5, 0.0))  # fmt: skip
+    with pytest.raises(SpectralError, match="zero area"):
+        emitter_area(rect, "scene.toml: [[objects]] #1")
+
+
+def test_render_cli_takes_samples_and_seed(tmp_path):
+    scene = write_scene(tmp_path)
+    out = tmp_path / "x.exr"
+    done = run_cli("render", scene, "--out", out, "--samples", "2", "--seed", "7", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "path integrator, 2 samples per pixel, seed 7, max_depth 16" in done.stdout
+    bad = run_cli("render", scene, "--out", out, "--seed", "-1", cwd=tmp_path)
+    assert bad.returncode == 2 and "--seed" in bad.stderr
