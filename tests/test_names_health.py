@@ -220,9 +220,11 @@ def test_the_readme_python_example_runs_from_another_folder(tmp_path, monkeypatc
     namespace: dict = {}
     exec(compile(block, "README.md", "exec"), namespace)
     assert namespace["de"].shape == (48, 64)
-    # The example's comment quotes the numbers it prints.
-    photons, lumens = (float(v) for v in capsys.readouterr().out.split())
+    # The example's comments quote what it prints: the light budget, then the prism's events.
+    budget_line = capsys.readouterr().out.splitlines()[0]
+    photons, lumens = (float(v) for v in budget_line.split())
     assert photons == pytest.approx(2.79e18, rel=2e-3) and lumens == pytest.approx(683, rel=1e-3)
+    assert [e.event for e in namespace["path"].events] == ["refract", "refract", "miss"]
 
 
 # --- §3: EXR headers name the scene as given, the lights apart, and true units ------------
