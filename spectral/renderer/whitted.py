@@ -58,6 +58,9 @@ from .phong import (
 
 BATCH_VALUES = 1 << 20
 """Most throughput values (rays × channels) in one batch of rays (8 MiB of float64)."""
+SPLIT_FAN = 32
+"""Dispersive splits are made for 1/SPLIT_FAN of a batch's rays at a time (each may
+become many rays, of fewer bands)."""
 TILE_SAMPLES = 1 << 13
 """Camera rays traced together (a film tile's rays in parts: each may spawn many)."""
 MIN_THROUGHPUT = 1e-7
@@ -201,7 +204,7 @@ def trace_paths(
     while stack:
         depth, item, hits = stack.pop()
         if isinstance(item, Split):
-            take = max(1, BATCH_VALUES // item.throughput.shape[1] ** 2)  # up to W rays each
+            take = max(1, BATCH_VALUES // (SPLIT_FAN * item.throughput.shape[1]))
             if len(item) > take:
                 stack.append((depth, item.take(slice(take, None)), None))
                 item = item.take(slice(0, take))
@@ -361,16 +364,19 @@ class Split:
         own window of bands."""
         t_dir, _ = refract(self.direction[:, None, :], self.normal[:, None, :], self.eta)
         groups = _band_groups(t_dir, self.throughput >= MIN_THROUGHPUT, self.tolerance)
-        count = groups.max(axis=1, initial=-1) + 1
-        ray = np.repeat(np.arange(len(count)), count)
-        group = np.arange(len(ray)) - np.repeat(np.cumsum(count) - count, count)
-        mask = groups[ray] == group[:, None]  # (P, W)
-        lo, hi = _active_span(mask)
+        # Each group's first and last band, from the active entries in row-major order
+        # (a group's bands are contiguous among its ray's active ones).
+        row, band = np.nonzero(groups >= 0)
+        key = groups[row, band] + row * groups.shape[1]
+        first = np.r_[True, key[1:] != key[:-1]]
+        last = np.r_[key[1:] != key[:-1], True]
+        ray, lo, hi = row[first], band[first], band[last]
         direction = t_dir[ray, (lo + hi) // 2]
         width = int((hi - lo).max(initial=0)) + 1
         column = lo[:, None] + np.arange(width)  # the group's bands, in this window
         inside = column <= hi[:, None]
-        column = np.minimum(column, mask.shape[1] - 1)
+        column = np.minimum(column, groups.shape[1] - 1)
+        inside &= groups[ray[:, None], column] >= 0  # gaps of inactive bands carry nothing
         throughput = np.where(inside, self.throughput[ray[:, None], column], 0.0)
         return Rays(
             self.start[ray], direction, throughput, self.sample[ray], self.medium[ray],
