@@ -150,3 +150,27 @@ def test_the_rgb_model_draws_the_slit_at_the_d_line(exp):
     # The spectral model's bands spread out on both sides of it.
     columns = exp.measured_columns(result["column_spectra"])
     assert columns[0] < centroid - 3 < centroid + 1 < columns[-1]
+
+
+@pytest.mark.parametrize("glass", ["N-BK7", "N-SF11"])
+def test_analytic_landing_points_agree_with_trace_ray(exp, glass):
+    """The whitted integrator's single-ray API through the experiment's own scene: the
+    path refracts into and out of the prism and lands where the analytic trace says."""
+    geometry = exp.prism_geometry(glass)
+    scene = sp.scene_from_dict(exp.scene_dict(geometry, 1, "400:700:50"), "<test>",
+                               sp.example_scene_path("prism").parent)  # fmt: skip
+    camera = scene.camera
+    row = camera.height_px // 2
+    origins, directions = camera.rays(row, row + 1)
+    wavelengths = [400.0, 550.0, 700.0]
+    offsets = exp.slit_offsets(geometry, wavelengths)
+    centre, facing = np.array(geometry["slit_centre"]), np.array(geometry["exit_direction"])
+    for column in (120, 200, 260):
+        for i, wl in enumerate(wavelengths):
+            path = sp.trace_ray(scene, origins[column], directions[column], wl)
+            assert [e.event for e in path.events[:2]] == ["refract", "refract"]
+            start, heading = path.vertices[1], path.directions[2]
+            t = ((centre - start) @ facing) / (heading @ facing)
+            landing = (start + t * heading - centre) @ exp.slit_axis(geometry)
+            # Within the integrator's self-intersection offsets (1e-5 units: 0.004 px).
+            assert landing == pytest.approx(offsets[column, i], abs=1e-5)
