@@ -69,8 +69,9 @@ def test_every_listed_name_resolves():
     for entry in names["colorchecker"]:
         assert resolve(entry.split(" (")[0]).quantity is Quantity.REFLECTANCE
     assert {"gold", "silver", "copper", "aluminium", "brass"} <= set(names["shipped"])
-    for name in names["shipped"]:
-        resolve(name, role="reflectance")
+    for name in names["shipped"]:  # reflectances, and the Cornell box light's emission
+        role = "emission" if name == "cornell_light" else "reflectance"
+        assert resolve(name, role=role).values.max() > 0
     for family in ("blackbody", "mono", "led", "constant"):
         example = names[family][0].split("e.g. ")[-1]
         assert resolve(example).values.max() > 0

@@ -379,3 +379,40 @@ def test_render_cli_takes_samples_and_seed(tmp_path):
     assert "path integrator, 2 samples per pixel, seed 7, max_depth 16" in done.stdout
     bad = run_cli("render", scene, "--out", out, "--seed", "-1", cwd=tmp_path)
     assert bad.returncode == 2 and "--seed" in bad.stderr
+
+
+# --- the Cornell box -----------------------------------------------------------------------
+
+
+def test_cornell_box_ships_the_published_data():
+    import spectral as sp
+    from spectral.scene.lights import area_lights
+    from spectral.spectra.library import resolve
+    from spectral.spectra.spectrum import DEFAULT_GRID
+
+    scene = sp.load_scene(sp.example_scene_path("cornell_box"))
+    red = resolve("cornell_red", DEFAULT_GRID, "reflectance")
+    assert red.values[0] == pytest.approx(0.040) and red.values.max() <= 0.657 + 1e-12
+    light = resolve("cornell_light", DEFAULT_GRID, "emission")
+    assert light.values[int(np.argmin(abs(DEFAULT_GRID.wavelengths - 600.0)))] == pytest.approx(
+        15.6
+    )
+    (emitter,) = area_lights(prepare(scene))
+    assert emitter.area == pytest.approx(0.130 * 0.105)  # 13 650 mm²
+    assert scene.objects[emitter.object].point[1] == pytest.approx(0.54875)  # 0.05 mm down
+    # The light's spectrum is the published numbers, per nm, on the default grid.
+    emission = scene.materials[emitter.material].emission.values
+    assert emission.max() == pytest.approx(18.4, rel=1e-9)
+    # The meshes hold the published quads, in metres (the floor: not a rectangle).
+    floor = next(o for o in scene.objects if o.label == "floor")
+    published = np.array([[552.8, 0, 0], [0, 0, 0], [0, 0, 559.2], [549.6, 0, 559.2]]) / 1000
+    np.testing.assert_allclose(
+        np.unique(floor.mesh.vertices, axis=0), np.unique(published, axis=0), atol=1e-9
+    )
+
+
+def test_cornell_box_renders_both_models(tmp_path):
+    done = run_cli("render", "cornell_box", "--out", tmp_path / "cb.exr", "--model", "both",
+                   "--resolution", "24x24", "--samples", "1", "--quiet", cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "cb.spectral-model.exr").exists()

@@ -258,6 +258,7 @@ def test_whitted_without_specular_materials_equals_the_direct_render(name):
     if any(m.specular_ray for m in scene.materials):
         pytest.skip("a scene with mirrors or glass: the integrators differ by design")
     camera = scene.camera.with_resolution(40, 30)
+    scene = replace(scene, settings=replace(scene.settings, integrator="direct"))  # path: not
     direct = sp.render(scene, ("spectral", "rgb"), camera=camera)
     whitted = replace(scene, settings=replace(scene.settings, integrator="whitted"))
     found = sp.render(whitted, ("spectral", "rgb"), camera=camera)

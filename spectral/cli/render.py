@@ -24,7 +24,7 @@ def add_parser(sub) -> None:
         "scene",
         type=Path,
         help="TOML scene file (with [camera], [[objects]]), or the name of an example scene: "
-        "colorchecker, metal_plastic, two_lights, prism, glass_spheres, metals",
+        "colorchecker, metal_plastic, two_lights, prism, glass_spheres, metals, cornell_box",
     )
     render.add_argument(
         "--out",

@@ -59,10 +59,21 @@ def shipped_dir() -> Path:
     return data_dir()
 
 
+SPECTRUM_FOLDERS = ("cornell",)
+"""Data subfolders of spectra, named FOLDER_STEM (``cornell_white``: the Cornell box's
+measured white); the other subfolders hold refractive indices (:mod:`spectral.optics`)."""
+
+
 def shipped_spectra() -> dict[str, Path]:
-    """Shipped CSV spectra by name (file stem)."""
+    """Shipped CSV spectra by name: the top level's file stems, and FOLDER_STEM for the
+    files of :data:`SPECTRUM_FOLDERS`."""
     folder = shipped_dir()
-    return {p.stem: p for p in sorted(folder.glob("*.csv"))} if folder.is_dir() else {}
+    if not folder.is_dir():
+        return {}
+    out = {p.stem: p for p in sorted(folder.glob("*.csv"))}
+    for sub in SPECTRUM_FOLDERS:
+        out.update({f"{sub}_{p.stem}": p for p in sorted((folder / sub).glob("*.csv"))})
+    return out
 
 
 def metal_reflectance(
