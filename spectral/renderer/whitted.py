@@ -61,8 +61,6 @@ BATCH_VALUES = 1 << 20
 SPLIT_FAN = 32
 """Dispersive splits are made for 1/SPLIT_FAN of a batch's rays at a time (each may
 become many rays, of fewer bands)."""
-TILE_SAMPLES = 1 << 13
-"""Camera rays traced together (a film tile's rays in parts: each may spawn many)."""
 MIN_THROUGHPUT = 1e-7
 """Rays carrying less than this share of the camera ray's light in every channel stop."""
 OFFSET = 10.0
@@ -247,7 +245,9 @@ def _step(
             kept = _window(optics.transmittance, body, band[inside]) ** length[:, None]
         rays.throughput[inside] *= np.nan_to_num(kept, nan=0.0)
     miss = ~hit
-    np.add.at(
+    # Camera rays (depth 0) have a sample each: plain indexing; later, samples repeat.
+    gather = _assign if depth == 0 else np.add.at
+    gather(
         out,
         (rays.sample[miss, None], band[miss]),
         rays.throughput[miss] * channels.background[band[miss]],
@@ -276,7 +276,7 @@ def _step(
                 np.arange(local.size),
                 _window_tables(channels.tables, points.material, band[local]),
             )
-        np.add.at(out, (rays.sample[local, None], band[local]), rays.throughput[local] * colour)
+        gather(out, (rays.sample[local, None], band[local]), rays.throughput[local] * colour)
     above = position + normal * (OFFSET * eps)  # the side the ray came from
     below = position - normal * (OFFSET * eps)
     cos_i = np.abs(np.einsum("ij,ij->i", rays.direction, normal))
@@ -314,6 +314,11 @@ def _step(
         ),
     )  # fmt: skip
     return parts
+
+
+def _assign(out: NDArray, index: tuple, values: NDArray) -> None:
+    """``out[index] += values`` for indices that do not repeat (np.add.at's result, faster)."""
+    out[index] += values
 
 
 def _window(table: NDArray, material: NDArray[np.intp], band: NDArray[np.intp]) -> NDArray:
@@ -499,45 +504,47 @@ def render_whitted(
     fast = None
     if "spectral" in models and not keep_spectra:
         fast = _fast_channels(scene, projection)
+    specular = np.array([m.specular_ray for m in scene.materials], dtype=bool)
+    shadows = scene.settings.shadows
     frame = Film(camera, models, scene.grid.count if keep_spectra else None)
-    ids, spectra_parts = [], []
-    frame_parts: dict[str, list] = {m: [] for m in models}
     bar = progress_bar(frame.tiles(), progress, "render", unit="tile", total=frame.tile_count())
     for p0, p1 in bar:
         o, d = camera.sample_rays(p0, p1)
-        for i in range(0, len(o), TILE_SAMPLES):  # a camera ray may spawn many rays
-            part = slice(i, i + TILE_SAMPLES)
-            hits = trace(scene, o[part], d[part], eps)
-            local = _local_only(scene, o[part], d[part], hits)
-            for model, ch in channels.items():
-                if model == "spectral" and not keep_spectra and local.any():
-                    # Camera rays that end at their first hit (Phong without a mirror term,
-                    # or nothing): the direct integrator's exact fast path (3 channels).
-                    colour = np.empty((len(local), 3))
-                    colour[local] = trace_paths(
-                        scene, o[part][local], d[part][local], fast, eps, _rows(hits, local)
-                    )
-                    rest = ~local
-                    spectra = trace_paths(
-                        scene, o[part][rest], d[part][rest], ch, eps, _rows(hits, rest)
-                    )
-                    colour[rest] = film.develop(spectra, projection)
-                    frame_parts[model].append(colour)
-                    continue
-                radiance = trace_paths(scene, o[part], d[part], ch, eps, hits)
-                if model == "spectral" and keep_spectra:
-                    spectra_parts.append(radiance)
-                if model in models:
-                    colour = radiance if model == "rgb" else film.develop(radiance, projection)
-                    frame_parts[model].append(colour)
-            ids.append(hits.object)
-        frame.add_object_ids(p0, p1, np.concatenate(ids))
-        for model in models:
-            frame.add(model, p0, p1, np.concatenate(frame_parts[model]))
-        if keep_spectra:
-            frame.add_spectra(p0, p1, np.concatenate(spectra_parts))
-        ids, spectra_parts = [], []
-        frame_parts = {m: [] for m in models}
+        hits = trace(scene, o, d, eps)
+        frame.add_object_ids(p0, p1, hits.object)
+        # Camera rays that end at their first hit (a miss, or Phong without a mirror term)
+        # are shaded as the direct integrator does, once for every model (one set of shadow
+        # rays); the others follow their paths per model.
+        hit = hits.object >= 0
+        position = o[hit] + hits.t[hit, None] * d[hit]
+        material = textured_materials(scene.materials, scene.objects, hits.object[hit], position)
+        ends = np.ones(len(o), dtype=bool)
+        ends[hit] = ~specular[material]
+        shaded = ends[hit]
+        rows = np.flatnonzero(hit)[shaded]
+        points = SurfacePoints(
+            position[shaded], hits.normal[rows], material[shaded], np.ascontiguousarray(-d[rows])
+        )
+        vis = visibility(scene, points.position, points.normal, eps) if shadows else None
+        factors = geometric_factors(points, scene, vis)
+        background = np.flatnonzero(~hit)
+        rest = np.flatnonzero(~ends)
+        for model in wanted:
+            full = channels[model]
+            per_band = model == "spectral" and keep_spectra
+            first = fast if model == "spectral" and not per_band else full
+            values = np.empty((len(o), first.background.shape[-1]))
+            values[background] = first.background
+            values[rows] = phong_sum(factors, points.material, first.tables)
+            if rest.size:
+                found = trace_paths(scene, o[rest], d[rest], full, eps, _rows(hits, rest))
+                own = model == "rgb" or per_band  # in the values' channels already
+                values[rest] = found if own else film.develop(found, projection)
+            if per_band:
+                frame.add_spectra(p0, p1, values)
+            if model in models:
+                colour = film.develop(values, projection) if per_band else values
+                frame.add(model, p0, p1, colour)
     bar.close()
     return RenderResult(
         frame.images,
@@ -548,17 +555,6 @@ def render_whitted(
         camera,
         time.perf_counter() - started,
     )
-
-
-def _local_only(scene: Scene, o, d, hits: Hits) -> NDArray[np.bool_]:
-    """Camera rays whose path ends at the first hit: a miss, or a Phong material without a
-    mirror term (their colour needs no band of its own)."""
-    ends = np.array([not m.specular_ray for m in scene.materials], dtype=bool)
-    hit = hits.object >= 0
-    out = ~hit
-    position = o[hit] + hits.t[hit, None] * d[hit]
-    out[hit] = ends[textured_materials(scene.materials, scene.objects, hits.object[hit], position)]
-    return out
 
 
 def _rows(hits: Hits, rows: NDArray[np.bool_]) -> Hits:
