@@ -129,6 +129,9 @@ def render(
 ) -> RenderResult:
     """Render ``scene`` through its camera (or ``camera``) with each of ``models``.
 
+    ``models``: ``"spectral"``, ``"rgb"`` and, with the path integrator, ``"prefiltered"``
+    (the RGB model with each surface's colour taken under the scene's light over the
+    light's colour, :func:`spectral.rgbmodel.inputs.prefiltered_colour`).
     ``path`` is the spectral model's path (``"fast"`` exact projection of products, or
     ``"reference"`` per wavelength). ``keep_spectra`` also keeps every pixel's spectrum.
     ``progress``: a bar over the tiles (None: only on a terminal).
@@ -141,6 +144,11 @@ def render(
         raise SpectralError(f"{scene.source}: the scene has no [camera] table; add one to render")
     if not scene.objects:
         raise SpectralError(f"{scene.source}: the scene has no [[objects]] to render")
+    if "prefiltered" in models and scene.settings.integrator != "path":
+        raise SpectralError(
+            f'{scene.source}: the prefiltered RGB model renders with integrator = "path" only '
+            f'(this scene\'s integrator is "{scene.settings.integrator}")'
+        )
     _require_render_memory(scene, camera, models, path, keep_spectra)
     if scene.settings.integrator == "whitted":
         from .whitted import render_whitted

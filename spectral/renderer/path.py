@@ -24,7 +24,8 @@ glass), clamped to [0.05, 1], and carries 1/q: Russian roulette on a number that
 on the material only, so both models and every band make the same decision.
 
 Both models follow the same paths: one batch carries the spectral model's Nλ channels and
-the RGB model's 3 channels side by side on its trailing channel axis, so directions, lobe
+the RGB model's 3 channels (and the prefiltered RGB model's 3, when asked for) side by
+side on its trailing channel axis, so directions, lobe
 choices and roulette are made once, from model-independent numbers (lobe probabilities
 from the spectral model's mean kd, ks, kr; a glass's reflection probability from its
 spectral index). Every band rides every path: the spectral image has no colour noise.
@@ -110,13 +111,19 @@ def spectral_path_tables(scene: Scene) -> PathTables:
     )  # fmt: skip
 
 
-def rgb_path_tables(scene: Scene, projection: Projection) -> PathTables:
-    """The RGB model's tables, C = 3 (inputs from :mod:`spectral.rgbmodel`)."""
-    from ..rgbmodel.inputs import emission_rgb
+def rgb_path_tables(scene: Scene, projection: Projection, prefiltered: bool = False) -> PathTables:
+    """The RGB model's tables, C = 3 (inputs from :mod:`spectral.rgbmodel`); with
+    ``prefiltered``, the prefiltered model's: kd and ks are each reflectance's colour under
+    the scene's light over the light's colour (mirrors, metals and glass as the RGB model's)."""
+    from ..rgbmodel.inputs import emission_rgb, prefiltered_material_rgb, scene_light_spectrum
 
     given = given_rgb_applies(scene, projection)
     optics = rgb_optics(scene, projection)
-    rows = [material_rgb(m, projection, given) for m in scene.materials]
+    if prefiltered:
+        light = scene_light_spectrum(scene)
+        rows = [prefiltered_material_rgb(m, projection, light) for m in scene.materials]
+    else:
+        rows = [material_rgb(m, projection, given) for m in scene.materials]
     kd = np.array([r[1] for r in rows])
     ks = np.array([r[2] for r in rows])
     lights = direct_lights(scene)
@@ -479,9 +486,11 @@ def render_path(
         parts.append(spectral_path_tables(scene))
         columns["spectral"] = slice(at, at + scene.grid.count)
         at += scene.grid.count
-    if "rgb" in models:
-        parts.append(rgb_path_tables(scene, projection))
-        columns["rgb"] = slice(at, at + 3)
+    for model in ("rgb", "prefiltered"):
+        if model in models:
+            parts.append(rgb_path_tables(scene, projection, prefiltered=model == "prefiltered"))
+            columns[model] = slice(at, at + 3)
+            at += 3
     tables = join_tables(parts)
     choices = path_choices(scene)
     frame = Film(camera, models, scene.grid.count if keep_spectra else None)
@@ -501,7 +510,9 @@ def render_path(
         frame.add_object_ids(p0, p1, ids)
         for model in models:
             values = radiance[:, columns[model]]
-            frame.add(model, p0, p1, values if model == "rgb" else film.develop(values, projection))
+            frame.add(
+                model, p0, p1, values if model != "spectral" else film.develop(values, projection)
+            )
         if keep_spectra:
             frame.add_spectra(p0, p1, radiance[:, columns["spectral"]])
     bar.close()

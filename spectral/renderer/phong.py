@@ -40,7 +40,7 @@ from ..scene.lights import Light
 from ..scene.loader import Scene
 from . import film
 
-Model = Literal["spectral", "rgb"]
+Model = Literal["spectral", "rgb", "prefiltered"]
 Path = Literal["fast", "reference"]
 CHUNK = 1 << 15  # samples per chunk on the per-wavelength path (bounds its memory)
 
