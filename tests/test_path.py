@@ -411,8 +411,18 @@ def test_cornell_box_ships_the_published_data():
     )
 
 
-def test_cornell_box_renders_both_models(tmp_path):
-    done = run_cli("render", "cornell_box", "--out", tmp_path / "cb.exr", "--model", "both",
-                   "--resolution", "24x24", "--samples", "1", "--quiet", cwd=tmp_path)  # fmt: skip
+def test_cornell_box_renders_both_models_with_their_noise_floor(tmp_path):
+    out = tmp_path / "cb.exr"
+    options = ("--model", "both", "--resolution", "24x24", "--samples", "2", "--seed", "5")
+    done = run_cli("render", "cornell_box", "--out", out, *options, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "cb.spectral-model.exr").exists()
+    lines = done.stdout.splitlines()
+    model = next(i for i, line in enumerate(lines) if line.startswith("ΔE 2000 spectral vs RGB"))
+    floors = [line for line in lines if line.startswith("noise floor: ΔE 2000")]
+    assert [f.split(" seed")[0] for f in floors] == [
+        "noise floor: ΔE 2000 spectral",
+        "noise floor: ΔE 2000 RGB",
+    ]
+    assert "seed 5 vs seed 6 (2 samples per pixel): mean" in floors[0]
+    assert lines.index(floors[0]) > model
