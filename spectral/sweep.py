@@ -9,8 +9,9 @@ real engine. Results come back in the order of ``items``, with a progress bar.
 
 from __future__ import annotations
 
+import contextlib
 import os
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, TypeVar
 
@@ -60,22 +61,36 @@ def run_sweep(
     return results
 
 
-def _run_dask(func, items: Sequence, scheduler, progress: bool | None, desc: str) -> list:
+@contextlib.contextmanager
+def dask_client(scheduler: str | Any) -> Iterator[Any]:
+    """A ``distributed.Client`` of ``scheduler`` (a ``"tcp://…"`` address, connected within
+    :data:`CONNECT_TIMEOUT` and closed after the block, or a Client, used as is); a
+    SpectralError naming the address when Dask is missing or the scheduler cannot be
+    reached."""
     try:
         from distributed import Client
-        from distributed import as_completed as dask_completed
     except ImportError:
         raise SpectralError(
             "--scheduler needs Dask distributed: pip install 'dask[distributed]'"
         ) from None
-    from .progress import bar
-
     own = not isinstance(scheduler, Client)
     try:
         client = Client(scheduler, timeout=CONNECT_TIMEOUT) if own else scheduler
-    except OSError as exc:
+    except (OSError, ValueError, TypeError) as exc:  # unreachable, or not an address
         raise SpectralError(f"cannot reach the Dask scheduler {scheduler!r}: {exc}") from None
     try:
+        yield client
+    finally:
+        if own:
+            client.close()
+
+
+def _run_dask(func, items: Sequence, scheduler, progress: bool | None, desc: str) -> list:
+    from .progress import bar
+
+    with dask_client(scheduler) as client:
+        from distributed import as_completed as dask_completed
+
         # pure=False: every item is its own task even when two items are equal.
         futures = client.map(func, items, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
@@ -83,6 +98,3 @@ def _run_dask(func, items: Sequence, scheduler, progress: bool | None, desc: str
         for future in bar(dask_completed(futures), progress, desc, total=len(futures)):
             results[index[future.key]] = future.result()
         return results
-    finally:
-        if own:
-            client.close()

@@ -27,6 +27,21 @@ def parse_whole_number(text: str) -> int | str:
         return text
 
 
+def parse_positive_number(text: str, option: str, what: str, most: float | None = None) -> float:
+    """``text`` as a finite number > 0 (and ≤ ``most``), else a SpectralError naming
+    ``option`` and ``what`` it is (e.g. "a wall time in seconds")."""
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0 and (most is None or value <= most)):
+        bound = f" up to {most:g}" if most is not None else ""
+        raise SpectralError(f"{option} {text}: expected {what}, a number above 0{bound}")
+    return value
+
+
 def parse_grid(text: str, colour: bool = True):
     """``--grid START:STOP:STEP``; with ``colour``, checked against the observers' data (both
     observers span the same range) so that the message names the option."""

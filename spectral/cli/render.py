@@ -55,6 +55,42 @@ def add_parser(sub) -> None:
         help="override [camera] seed: the random numbers of sub-pixel samples and paths "
         "(0 to 2**63 - 1)",
     )
+    passes = render.add_argument_group(
+        'progressive passes (integrator = "path")',
+        "Any of these renders in passes (every pixel K more samples per pass); --samples is "
+        "then the most samples per pixel (default 1024 with --time or --target-noise). The "
+        "samples are jittered over the whole pixel, not stratified, so the image does not "
+        "depend on how they are split into passes or where the passes run. The first Ctrl-C "
+        "finishes the current pass, writes it and exits with status 130; a second aborts.",
+    )
+    passes.add_argument(
+        "--time",
+        metavar="SECONDS",
+        help="stop after the pass that crosses this wall time (s)",
+    )
+    passes.add_argument(
+        "--target-noise",
+        metavar="FRACTION",
+        help="stop after the pass whose noise estimate (relative standard error of each "
+        "pixel's Y, 90th percentile over object pixels) is at most this, e.g. 0.02",
+    )
+    passes.add_argument(
+        "--pass-samples",
+        metavar="K",
+        help="samples per pixel per pass (default: enough for a pass of about 1.5 s)",
+    )
+    passes.add_argument(
+        "--write-passes",
+        action="store_true",
+        help="rewrite every output after each pass (each write complete, atomic): an "
+        "interrupted or killed render leaves the last completed pass's files",
+    )
+    passes.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="run the passes on this Dask distributed cluster (one pass per worker at once), "
+        "merged by sample count: the same image as one process",
+    )
     render.add_argument(
         "--spectral-exr",
         type=Path,
@@ -115,6 +151,7 @@ def cmd_render(args) -> int:
     from ..colorimetry.spaces import colour_space
     from ..io.image import declare_render_outputs, preview_notes, save_render
     from ..renderer.direct import render
+    from ..scene.camera import MAX_SAMPLES
     from ..scene.loader import load_scene
 
     display = display_options(args)
@@ -150,28 +187,45 @@ def cmd_render(args) -> int:
             space = "srgb-linear"
         path = "reference" if args.reference else "fast"
         progress = False if args.quiet else None
+        passes = _pass_options(args, scene)
+        if (
+            passes is not None
+            and args.samples is None
+            and passes.keys() & {"seconds", "target_noise"}
+        ):
+            camera = camera.with_samples(MAX_SAMPLES)  # the time or the noise stops it
         _check_render_memory(args, camera, scene.grid.count, models)
-        result = render(
-            scene,
-            models,
-            path,
-            space,
-            keep_spectra=bool(args.spectral_exr),
-            camera=camera,
-            progress=progress,
-        )
-        saved = save_render(
-            result,
-            args.out,
-            path,
-            args.spectral_exr,
-            args.png,
-            args.half,
-            display,
-            progress,
-            args.objects,
-            args.exclude,
-        )
+
+        def save(result):
+            return save_render(
+                result,
+                args.out,
+                path,
+                args.spectral_exr,
+                args.png,
+                args.half,
+                display,
+                progress,
+                args.objects,
+                args.exclude,
+            )
+
+        state = None
+        if passes is not None:
+            state = _render_in_passes(args, scene, models, space, camera, progress, passes,
+                                      save, outputs)  # fmt: skip
+            result = state.result
+        else:
+            result = render(
+                scene,
+                models,
+                path,
+                space,
+                keep_spectra=bool(args.spectral_exr),
+                camera=camera,
+                progress=progress,
+            )
+        saved = save(result)
     if not args.quiet:
         # The path is the spectral model's (the RGB model has only one); the whitted
         # integrator has its own (per band where paths meet mirrors or glass).
@@ -179,8 +233,10 @@ def cmd_render(args) -> int:
         if scene.settings.integrator == "whitted":
             how = f", whitted integrator, max_depth {scene.settings.max_depth}"
         if scene.settings.integrator == "path":
+            spp = camera.samples if state is None else state.sums.samples
+            split = "" if state is None else f" in {state.passes} passes"
             how = (
-                f", path integrator, {camera.samples} samples per pixel, seed {camera.seed}, "
+                f", path integrator, {spp} samples per pixel{split}, seed {camera.seed}, "
                 f"max_depth {scene.settings.max_depth}"
             )
         print(
@@ -199,8 +255,17 @@ def cmd_render(args) -> int:
             print(f"preview: {saved.display.describe()}")
             if saved.display.auto:
                 print(saved.display.auto_line())
+        if state is not None:
+            print(_noise_line(state))
         for f in saved.files:
             print(f"wrote {f}")
+    if state is not None and state.stopped == "interrupted":
+        print(
+            f"spectral: interrupted; wrote the estimate of pass {state.passes} "
+            f"({state.sums.samples} samples per pixel)",
+            file=sys.stderr,
+        )
+        return 130
     return 0
 
 
@@ -230,6 +295,79 @@ def _print_noise_floor(result, space, scale, objects, exclude) -> None:
             f"noise floor: ΔE 2000 {title} seed {camera.seed} vs seed {seed} "
             f"({camera.samples} samples per pixel): {found.stats.line()}"
         )
+
+
+def _pass_options(args, scene) -> dict | None:
+    """The progressive options given (checked, located errors), or None for a render in one
+    go."""
+    from ..scene.camera import MAX_SAMPLES
+    from .options import parse_positive_number
+
+    given = {}
+    if args.time is not None:
+        given["seconds"] = parse_positive_number(args.time, "--time", "a wall time in seconds")
+    if args.target_noise is not None:
+        given["target_noise"] = parse_positive_number(
+            args.target_noise, "--target-noise", "a relative standard error such as 0.02", 1.0
+        )
+    if args.pass_samples is not None:
+        k = parse_whole_number(args.pass_samples)
+        if not isinstance(k, int) or not 1 <= k <= MAX_SAMPLES:
+            raise SpectralError(
+                f"--pass-samples {args.pass_samples}: expected a whole number of samples per "
+                f"pixel per pass from 1 to {MAX_SAMPLES}"
+            )
+        given["pass_samples"] = k
+    if args.scheduler is not None:
+        given["scheduler"] = args.scheduler
+    if not given and not args.write_passes:
+        return None
+    if scene.settings.integrator != "path":
+        named = "--time, --target-noise, --pass-samples, --write-passes and --scheduler"
+        raise SpectralError(
+            f"{args.scene}: {named} render in passes of the path integrator; the scene's "
+            f'integrator is "{scene.settings.integrator}" (set integrator = "path" in '
+            "[settings])"
+        )
+    return given
+
+
+def _render_in_passes(args, scene, models, space, camera, progress, passes, save, outputs):
+    """A progressive render (:func:`spectral.renderer.progressive.render_progressive`); with
+    --write-passes every pass but the last is written and committed as it ends."""
+    from ..memory import format_bytes, require_memory
+    from ..renderer.progressive import film_bytes, render_progressive
+
+    keep = bool(args.spectral_exr)
+    w, h = camera.resolution
+    need = film_bytes(w * h, models, scene.grid.count if keep else None)
+    what = f"the progressive film of {w}x{h} pixels"
+    if keep:
+        what += f" with every pixel's spectrum ({scene.grid.count} bands, float64)"
+        if not args.quiet:  # the spectra per pixel: the film's memory stated first
+            print(f"note: {what} needs {format_bytes(need)} of memory", file=sys.stderr)
+    require_memory(need, what, "use a smaller --resolution, a coarser --grid or no --spectral-exr")
+
+    def on_pass(state, last: bool) -> None:
+        if args.write_passes and not last:
+            save(state.result)
+            outputs.commit()  # the set's files now hold this pass; the next replaces them
+
+    return render_progressive(
+        scene, models, space, keep, camera, progress, on_pass=on_pass, **passes
+    )
+
+
+def _noise_line(state) -> str:
+    from ..renderer.progressive import NOISE_PERCENTILE, noise_model
+
+    model = noise_model(tuple(state.result.images))
+    why = {"samples": "the sample count", "time": "--time", "noise": "--target-noise",
+           "interrupted": "Ctrl-C"}[state.stopped]  # fmt: skip
+    return (
+        f"noise: {state.noise:.3%} (relative standard error of the {model} model's Y per "
+        f"pixel, {NOISE_PERCENTILE:.0f}th percentile over object pixels); stopped by {why}"
+    )
 
 
 def _print_model_difference(de, result, objects, exclude, scale=None) -> None:

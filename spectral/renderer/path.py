@@ -463,6 +463,65 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
 # --- rendering ---------------------------------------------------------------------------
 
 
+@dataclass(frozen=True, eq=False)
+class PathSetup:
+    """Everything a path render's samples are traced with, made once per render (and sent
+    once to a cluster's workers): the prepared ``scene``, its ``projection``, ``eps``, the
+    joined ``tables`` of the models, the shared ``choices``, the ``columns`` of each model
+    (and of the spectra) on the channel axis, and the ``seed``."""
+
+    scene: Scene
+    projection: Projection
+    eps: float
+    tables: PathTables
+    choices: Choices
+    columns: dict[str, slice]
+    seed: int
+
+
+def path_setup(
+    scene: Scene, models: tuple[Model, ...], space: str | None, keep_spectra: bool,
+    camera: Camera,
+) -> PathSetup:  # fmt: skip
+    """The :class:`PathSetup` of rendering ``scene`` (prepared here) through ``camera``."""
+    scene = prepare(scene)
+    projection = scene.projection(space)
+    eps = scene_epsilon(scene, camera)
+    parts, columns, at = [], {}, 0
+    if "spectral" in models or keep_spectra:
+        parts.append(spectral_path_tables(scene))
+        columns["spectral"] = slice(at, at + scene.grid.count)
+        at += scene.grid.count
+    for model in ("rgb", "prefiltered"):
+        if model in models:
+            parts.append(rgb_path_tables(scene, projection, prefiltered=model == "prefiltered"))
+            columns[model] = slice(at, at + 3)
+            at += 3
+    return PathSetup(
+        scene, projection, eps, join_tables(parts), path_choices(scene), columns, camera.seed
+    )
+
+
+def trace_samples(
+    setup: PathSetup, o: NDArray[np.float64], d: NDArray[np.float64], sample: NDArray[np.intp]
+) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+    """(object id each camera ray hits first (−1: none), radiance (n, C) of its path in
+    W·sr⁻¹·m⁻²·nm⁻¹ per channel of ``setup.columns``) of the camera rays ``o``, ``d``
+    (n, 3) whose sample ids (random-number counters) are ``sample`` (n,); in batches of
+    :data:`BATCH_SAMPLES`."""
+    ids = np.empty(len(o), dtype=np.intp)
+    radiance = np.empty((len(o), setup.tables.background.shape[-1]))
+    for i in range(0, len(o), BATCH_SAMPLES):
+        part = slice(i, i + BATCH_SAMPLES)
+        hits = trace(setup.scene, o[part], d[part], setup.eps)
+        ids[part] = hits.object
+        radiance[part] = trace_paths(
+            setup.scene, o[part], d[part], sample[part], setup.tables, setup.choices,
+            setup.seed, setup.eps, hits,
+        )  # fmt: skip
+    return ids, radiance
+
+
 def render_path(
     scene: Scene,
     models: tuple[Model, ...],
@@ -473,40 +532,19 @@ def render_path(
 ) -> RenderResult:
     """Render ``scene`` with the path integrator (see :func:`spectral.renderer.direct.render`,
     which calls this for ``integrator = "path"``): ``camera.samples`` paths per pixel with
-    random numbers keyed by ``camera.seed``. Both models' channels ride the same paths."""
+    random numbers keyed by ``camera.seed``. Both models' channels ride the same paths.
+    (:mod:`spectral.renderer.progressive` renders the same paths in passes.)"""
     from ..progress import bar as progress_bar
 
-    scene = prepare(scene)
     started = time.perf_counter()
-    projection = scene.projection(space)
-    eps = scene_epsilon(scene, camera)
-    spectral_wanted = "spectral" in models or keep_spectra
-    parts, columns, at = [], {}, 0
-    if spectral_wanted:
-        parts.append(spectral_path_tables(scene))
-        columns["spectral"] = slice(at, at + scene.grid.count)
-        at += scene.grid.count
-    for model in ("rgb", "prefiltered"):
-        if model in models:
-            parts.append(rgb_path_tables(scene, projection, prefiltered=model == "prefiltered"))
-            columns[model] = slice(at, at + 3)
-            at += 3
-    tables = join_tables(parts)
-    choices = path_choices(scene)
+    setup = path_setup(scene, models, space, keep_spectra, camera)
+    scene, projection, columns = setup.scene, setup.projection, setup.columns
     frame = Film(camera, models, scene.grid.count if keep_spectra else None)
     bar = progress_bar(frame.tiles(), progress, "render", unit="tile", total=frame.tile_count())
     for p0, p1 in bar:
         o, d = camera.sample_rays(p0, p1)
-        ids = np.empty(len(o), dtype=np.intp)
-        radiance = np.empty((len(o), tables.background.shape[-1]))
-        for i in range(0, len(o), BATCH_SAMPLES):
-            part = slice(i, i + BATCH_SAMPLES)
-            sample = p0 * camera.samples + np.arange(i, min(len(o), i + BATCH_SAMPLES))
-            hits = trace(scene, o[part], d[part], eps)
-            ids[part] = hits.object
-            radiance[part] = trace_paths(
-                scene, o[part], d[part], sample, tables, choices, camera.seed, eps, hits
-            )
+        sample = p0 * camera.samples + np.arange(len(o))
+        ids, radiance = trace_samples(setup, o, d, sample)
         frame.add_object_ids(p0, p1, ids)
         for model in models:
             values = radiance[:, columns[model]]

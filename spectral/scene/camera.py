@@ -81,6 +81,20 @@ def _uniform(seed: int, counter: NDArray[np.uint64]) -> NDArray[np.float64]:
     return (bits >> np.uint64(11)).astype(np.float64) * 2.0**-53
 
 
+SAMPLE_BITS = (MAX_SAMPLES - 1).bit_length()
+"""Bits of the sample index in a progressive render's sample id (pixel << bits | sample)."""
+_PASS_STREAM = np.uint64(1 << 62)  # progressive jitter, apart from the stratified samples'
+
+
+def pass_sample_ids(pixels: NDArray[np.integer], start: int, stop: int) -> NDArray[np.int64]:
+    """Ids (len(pixels), stop − start) of the samples [start, stop) of ``pixels`` in a
+    progressive render: pixel · 2**SAMPLE_BITS + sample, the same whatever the passes."""
+    if not 0 <= start <= stop <= MAX_SAMPLES:
+        raise ValueError(f"samples [{start}, {stop}) outside [0, {MAX_SAMPLES}]")
+    pixels = np.asarray(pixels, dtype=np.int64)
+    return (pixels[:, None] << SAMPLE_BITS) + np.arange(start, stop, dtype=np.int64)
+
+
 @dataclass(frozen=True, eq=False)
 class Camera:
     """A pinhole (perspective) or orthographic camera; positions in world units."""
@@ -199,6 +213,35 @@ class Camera:
             return self.rays(pixel_start // w, pixel_stop // w)  # whole rows: the faster form
         pixels = np.arange(pixel_start, pixel_stop)
         offsets = self.sample_offsets(pixels)
+        cols = (pixels % w).astype(np.float64)[:, None]
+        rows = (pixels // w).astype(np.float64)[:, None]
+        x = 2.0 * (cols + offsets[..., 0]) / w - 1.0
+        y = 1.0 - 2.0 * (rows + offsets[..., 1]) / h
+        return self._rays_through(x.ravel(), y.ravel())
+
+    def pass_offsets(self, pixels: NDArray[np.integer], start: int, stop: int) -> NDArray:
+        """Sub-pixel positions, (len(pixels), stop − start, 2) in [0, 1)², of the samples
+        [start, stop) of each pixel in a progressive render (one made of passes,
+        :mod:`spectral.renderer.progressive`): each uniformly jittered over the whole pixel
+        from a counter of (pixel, sample) alone, so sample s of pixel p is the same however
+        the samples are split into passes, and any number of them is an unbiased box
+        filter (strata over an unknown total cannot be made)."""
+        pixels = np.asarray(pixels, dtype=np.uint64)
+        ids = pass_sample_ids(pixels, start, stop).astype(np.uint64)
+        counter = ids * np.uint64(2) + _PASS_STREAM
+        return np.stack(
+            [_uniform(self.seed, counter), _uniform(self.seed, counter + np.uint64(1))], axis=-1
+        )
+
+    def pass_rays(
+        self, pixel_start: int, pixel_stop: int, start: int, stop: int
+    ) -> tuple[NDArray[np.float64], ...]:
+        """Origins and unit directions, (pixels × (stop − start), 3), of the samples
+        [start, stop) of the pixels [pixel_start, pixel_stop) (:meth:`pass_offsets`),
+        pixel by pixel as :meth:`sample_rays` orders them."""
+        w, h = self.resolution
+        pixels = np.arange(pixel_start, pixel_stop)
+        offsets = self.pass_offsets(pixels, start, stop)
         cols = (pixels % w).astype(np.float64)[:, None]
         rows = (pixels // w).astype(np.float64)[:, None]
         x = 2.0 * (cols + offsets[..., 0]) / w - 1.0
