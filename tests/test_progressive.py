@@ -4,6 +4,7 @@ process or a Dask cluster; the noise estimate falls and tracks the measured erro
 
 from __future__ import annotations
 
+import itertools
 import signal
 
 import numpy as np
@@ -203,8 +204,8 @@ def test_target_noise_stops_at_a_lower_estimate(scene_file, tmp_path):
 
 
 def test_time_stops_after_the_pass_that_crosses_it(monkeypatch, scene_file, tmp_path):
-    clock = iter(np.arange(0.0, 100.0, 1.0))  # each reading of the clock 1 s later
-    monkeypatch.setattr(progressive.time, "perf_counter", lambda: float(next(clock)))
+    clock = itertools.count()  # each reading of the clock 1 s later
+    monkeypatch.setattr(progressive, "_clock", lambda: float(next(clock)))
     done = passes(scene(samples=1024), models=("spectral",), pass_samples=1, seconds=4.5)
     assert done.stopped == "time"
     assert done.result.seconds >= 4.5
@@ -213,9 +214,10 @@ def test_time_stops_after_the_pass_that_crosses_it(monkeypatch, scene_file, tmp_
     cli = run_cli("render", scene_file, "--out", tmp_path / "x.exr", "--time", "0.01",
                   cwd=tmp_path)  # fmt: skip
     assert cli.returncode == 0, cli.stderr
-    # The first automatic pass is one sample: it crosses 10 ms, and the render stops.
-    assert "1 samples per pixel in 1 passes" in cli.stdout
+    # Automatic passes: one sample, then as many as the time left allows (at least one).
     assert "stopped by --time" in cli.stdout
+    spp = int(cli.stdout.split(" samples per pixel")[0].rsplit(" ", 1)[1])
+    assert spp < 30
     assert read_exr(tmp_path / "x.exr").rgb.shape == (12, 16, 3)
 
 

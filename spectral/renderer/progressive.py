@@ -47,6 +47,7 @@ from .phong import Model
 
 PASS_SECONDS = 1.5
 """Wall time a pass aims at when ``pass_samples`` is not given (s)."""
+_clock = time.perf_counter  # wall time (s): the budget's clock
 NOISE_PERCENTILE = 90.0
 """The percentile of per-pixel relative standard errors that the noise estimate reports."""
 
@@ -96,7 +97,7 @@ def render_samples(
     stop: int,
 ) -> FilmSums:
     """The sums of the samples [start, stop) of every pixel: one pass (a Dask task too)."""
-    began = time.perf_counter()
+    began = _clock()
     width, height = camera.resolution
     pixels, k = width * height, stop - start
     projection, columns = setup.projection, setup.columns
@@ -113,7 +114,7 @@ def render_samples(
         _, radiance = trace_samples(setup, o, d, sample)
         for model in models:
             values = radiance[:, columns[model]]
-            rgb = values if model == "rgb" else film.develop(values, projection)
+            rgb = values if model != "spectral" else film.develop(values, projection)
             colour[model][p0:p1] = rgb.reshape(-1, k, 3).sum(axis=1)
             if model == y_model:
                 lum = rgb @ y_row
@@ -122,7 +123,7 @@ def render_samples(
         if spectra is not None:
             band = radiance[:, columns["spectral"]]
             spectra[p0:p1] = band.reshape(-1, k, band.shape[-1]).sum(axis=1)
-    return FilmSums(k, colour, spectra, y, y2, time.perf_counter() - began)
+    return FilmSums(k, colour, spectra, y, y2, _clock() - began)
 
 
 def relative_noise(sums: FilmSums, object_id: NDArray[np.integer]) -> float:
@@ -258,7 +259,7 @@ def render_progressive(
     from ..sweep import dask_client
     from .direct import _require_render_memory
 
-    started = time.perf_counter()
+    started = _clock()
     if not scene.objects:
         from ..errors import SpectralError
 
@@ -297,10 +298,11 @@ def render_progressive(
         interrupted = stack.enter_context(stop_on_interrupt(note))
         planned, flight = 0, []  # samples handed out; passes in flight (oldest first)
         per_sample = None  # seconds per sample per pixel, measured
-        first = time.perf_counter()  # the passes' start: the rate leaves the setup out
+        first = _clock()  # the passes' start: the rate leaves the setup out
         while True:
             while len(flight) < runner.workers and planned < total:
-                k = pass_samples or _auto_pass(per_sample, runner.workers)
+                left = None if seconds is None else seconds - (_clock() - started)
+                k = pass_samples or _auto_pass(per_sample, left)
                 k = min(k, total - planned)
                 flight.append(runner.submit(planned, planned + k))
                 planned += k
@@ -313,9 +315,9 @@ def render_progressive(
             state.passes += 1
             state.pass_sizes.append(done.samples)
             state.noise = relative_noise(sums, object_id)
-            elapsed = time.perf_counter() - started
+            elapsed = _clock() - started
             state.result = _result(sums, setup, camera, object_id, elapsed)
-            rate = pixels * sums.samples / max(time.perf_counter() - first, 1e-9)
+            rate = pixels * sums.samples / max(_clock() - first, 1e-9)
             bar.update((min(elapsed, seconds) if seconds is not None else sums.samples) - bar.n)
             bar.set_postfix_str(
                 f"pass {state.passes}, {sums.samples} spp, {rate:.3g} samples/s, "
@@ -337,13 +339,15 @@ def render_progressive(
     return state
 
 
-def _auto_pass(per_sample: float | None, workers: int) -> int:
+def _auto_pass(per_sample: float | None, left: float | None) -> int:
     """Samples per pixel of the next pass: 1 until a pass is measured, then enough for
-    about :data:`PASS_SECONDS` at the last pass's rate (``workers`` passes run at once,
-    each on its own worker, so the size per pass does not change with them)."""
+    about :data:`PASS_SECONDS` at the last pass's rate (s per sample per pixel), and no
+    more than the time ``left`` of a budget (s) allows, so the last pass overshoots it
+    by little. Passes in flight on other workers do not change the size."""
     if per_sample is None:
         return 1
-    return max(1, int(PASS_SECONDS / max(per_sample, 1e-9)))
+    aim = PASS_SECONDS if left is None else min(PASS_SECONDS, max(left, 0.0))
+    return max(1, int(aim / max(per_sample, 1e-9)))
 
 
 def _centre_ids(setup: PathSetup, camera: Camera) -> NDArray[np.int32]:
