@@ -22,7 +22,8 @@ from .renderer.phong import SurfacePoints, geometric_factors, shade
 from .scene.loader import (
     Scene,
     example_scene_names,  # noqa: F401  (here for callers of earlier versions)
-    example_scene_path,  # noqa: F401
+    example_scene_path,
+    load_scene,
     read_scene_data,
     scene_from_dict,
 )
@@ -114,6 +115,10 @@ def vertex_demo(out_dir: Path | None = None, vertices_per_patch: int = 2000) -> 
 
 
 IMAGE_DEMO_ILLUMINANTS = ("cie:D65", "cie:F11")
+CORNELL_DEMO_SIZE = 128
+"""The demo's Cornell box: pixels each way (the height of ``--resolution`` when given)."""
+CORNELL_DEMO_SAMPLES = 16
+"""The demo's Cornell box: paths per pixel."""
 
 
 def scene_under(
@@ -186,8 +191,10 @@ def image_demo(
         )
         stats[illuminant] = found[illuminant].stats
         seconds[illuminant] = result.seconds
+    cornell = cornell_demo(out_dir, resolution, progress, display)
     with atomic_output(out_dir / "stats.json") as tmp:
         report = {ill: {"render_s": seconds[ill], **f.as_dict()} for ill, f in found.items()}
+        report["cornell_box"] = cornell
         tmp.write_text(json_text(report, str(out_dir / "stats.json")) + "\n", encoding="utf-8")
     w, h = camera.resolution
     settings = scene.settings
@@ -214,9 +221,54 @@ def image_demo(
         cat = shown.adaptation
         look = f"tone {shown.tone}, each adapted from its light to {cat.target} ({cat.transform})"
     print(f"previews: {exposure}, {look} (titles say which)")
+    c = cornell
+    print(
+        f"Cornell box (path traced, {c['size']}x{c['size']}, {c['samples']} samples per pixel, "
+        f"{c['render_s']:.2f} s): ΔE 2000 spectral vs RGB mean {c['mean']:.3f}, p95 "
+        f"{c['p95']:.3f}; noise floor (another seed) spectral {c['noise_spectral']:.3f}, RGB "
+        f"{c['noise_rgb']:.3f}"
+    )
     print(
         f"images written to {out_dir}/: *.spectral-model.exr and *.rgb-model.exr (RGB image "
         "of each model), *.spectrum.exr (one channel per wavelength), *.png (comparison), "
         "stats.json (ΔE per object)"
     )
     return stats
+
+
+def cornell_demo(
+    out_dir: Path,
+    resolution: tuple[int, int] | None = None,
+    progress: bool | None = None,
+    display: DisplayOptions | None = None,
+) -> dict:
+    """The example ``cornell_box`` path-traced with both models (square, of
+    :data:`CORNELL_DEMO_SIZE` pixels or the height of ``resolution``;
+    :data:`CORNELL_DEMO_SAMPLES` paths per pixel): its EXRs and comparison PNG in
+    ``out_dir``, and its numbers (ΔE 2000 spectral vs RGB over every object, and the noise
+    floor per model against another seed, on the same scale)."""
+    from .analysis.compare import noise_floor, object_statistics
+    from .io.image import save_render
+    from .renderer.direct import render
+
+    scene = load_scene(example_scene_path("cornell_box"))
+    size = resolution[1] if resolution else CORNELL_DEMO_SIZE
+    camera = scene.camera.with_resolution(size, size).with_samples(CORNELL_DEMO_SAMPLES)
+    result = render(scene, ("spectral", "rgb"), camera=camera, progress=progress)
+    out = out_dir / "cornell_box.exr"
+    saved = save_render(
+        result, out, png=out.with_suffix(".png"), display=display, progress=progress
+    )
+    names = [obj.label for obj in scene.objects]
+    found = object_statistics(saved.delta_e, result.object_id, names)
+    _, floor = noise_floor(result, saved.delta_e_scale)
+    return {
+        "size": size,
+        "samples": CORNELL_DEMO_SAMPLES,
+        "render_s": result.seconds,
+        "mean": found.stats.mean,
+        "p95": found.stats.p95,
+        "noise_spectral": floor["spectral"].stats.mean,
+        "noise_rgb": floor["rgb"].stats.mean,
+        **found.as_dict(),
+    }

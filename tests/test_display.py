@@ -464,8 +464,9 @@ def test_render_comparison_names_scene_and_light_with_fixed_range(tmp_path, figu
 
 def test_demo_figures_share_one_colour_range(tmp_path, figures):
     ok(run_cli("demo", "--out", tmp_path / "d", "--resolution", "32x24", "--quiet"))
-    assert [f["clim"] for f in figures] == [[(0.0, DELTA_E_RANGE)]] * 2
+    assert [f["clim"] for f in figures] == [[(0.0, DELTA_E_RANGE)]] * 3  # and the Cornell box
     assert figures[0]["title"].startswith("colorchecker")
+    assert figures[2]["title"].startswith("cornell_box")
     assert "lights cie:D65" in figures[0]["title"] and "lights cie:F11" in figures[1]["title"]
 
 

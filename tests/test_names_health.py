@@ -160,6 +160,9 @@ def test_the_demos_name_their_outputs_by_model(tmp_path, capsys):
         "colorchecker_cie_A.rgb-model.exr",
         "colorchecker_cie_A.spectral-model.exr",
         "colorchecker_cie_A.spectrum.exr",
+        "cornell_box.png",
+        "cornell_box.rgb-model.exr",
+        "cornell_box.spectral-model.exr",
     ]
     vertex_demo(tmp_path / "vtx", vertices_per_patch=1)
     names = sorted(p.name for p in (tmp_path / "vtx").iterdir())

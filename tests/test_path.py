@@ -426,3 +426,14 @@ def test_cornell_box_renders_both_models_with_their_noise_floor(tmp_path):
     ]
     assert "seed 5 vs seed 6 (2 samples per pixel): mean" in floors[0]
     assert lines.index(floors[0]) > model
+
+
+def test_demo_renders_the_cornell_box_with_its_noise_floor(tmp_path):
+    from spectral.demo import cornell_demo
+
+    found = cornell_demo(tmp_path, (16, 16), progress=False)
+    assert found["size"] == 16 and found["samples"] == 16
+    assert {"cornell_box.spectral-model.exr", "cornell_box.rgb-model.exr", "cornell_box.png"} <= {
+        p.name for p in tmp_path.iterdir()
+    }
+    assert found["mean"] > 0 and found["noise_spectral"] > 0 and found["noise_rgb"] > 0

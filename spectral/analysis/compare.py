@@ -386,6 +386,35 @@ def object_statistics(
     )
 
 
+def noise_floor(
+    result,
+    scale: float | None,
+    objects: Sequence[str] | None = None,
+    exclude: Sequence[str] | None = None,
+) -> tuple[int, dict[str, ObjectStatistics]]:
+    """The Monte Carlo noise floor of a path-traced two-model ``result`` (a
+    :class:`~spectral.renderer.direct.RenderResult`): ΔE 2000 per model between it and a
+    second render with the next seed, on the same ``scale`` (of the model difference) and
+    over the same objects. A model difference below it is noise, not the model. Returns
+    (the other seed, statistics per model)."""
+    from ..renderer.direct import render
+
+    camera = result.camera
+    seed = camera.seed + 1 if camera.seed < 2**63 - 1 else camera.seed - 1
+    space = result.space.name
+    other = render(
+        result.scene, ("spectral", "rgb"), "fast", space, camera=camera.with_seed(seed),
+        progress=False,
+    )  # fmt: skip
+    names = [obj.label for obj in result.scene.objects]
+    factor = 1.0 if scale is None else scale
+    found = {}
+    for model in ("spectral", "rgb"):
+        de = delta_e(result.images[model] * factor, other.images[model] * factor, result.space)
+        found[model] = object_statistics(de, result.object_id, names, objects, exclude)
+    return seed, found
+
+
 def object_table(
     columns: dict[str, Sequence[dict]],
     limit: int | None = OBJECT_ROWS_SHOWN,

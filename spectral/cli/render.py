@@ -248,7 +248,7 @@ def cmd_render(args) -> int:
                 saved.delta_e, result, args.objects, args.exclude, saved.delta_e_scale
             )
             if scene.settings.integrator == "path":
-                _print_noise_floor(result, space, saved.delta_e_scale, args.objects, args.exclude)
+                _print_noise_floor(result, saved.delta_e_scale, args.objects, args.exclude)
         for line in preview_notes(result, saved.display):
             print(line)
         if saved.display is not None:
@@ -269,31 +269,20 @@ def cmd_render(args) -> int:
     return 0
 
 
-def _print_noise_floor(result, space, scale, objects, exclude) -> None:
-    """The Monte Carlo noise floor beside a path-traced model difference: ΔE 2000 between
-    this render and a second one with another seed, per model, on the same scale and
-    pixels (a difference between the models below it is noise, not the model)."""
-    from ..analysis.compare import object_statistics
-    from ..colorimetry.difference import delta_e
-    from ..renderer.direct import render
+def _print_noise_floor(result, scale, objects, exclude) -> None:
+    """The noise floor beside a path-traced model difference (see
+    :func:`spectral.analysis.compare.noise_floor`)."""
+    from ..analysis.compare import noise_floor
 
+    try:
+        seed, found = noise_floor(result, scale, objects, exclude)
+    except SpectralError:  # nothing selected in view: said with the model difference
+        return
     camera = result.camera
-    seed = camera.seed + 1 if camera.seed < 2**63 - 1 else camera.seed - 1
-    other = render(
-        result.scene, ("spectral", "rgb"), "fast", space, camera=camera.with_seed(seed),
-        progress=False,
-    )  # fmt: skip
-    names = [obj.label for obj in result.scene.objects]
-    factor = 1.0 if scale is None else scale
     for model, title in (("spectral", "spectral"), ("rgb", "RGB")):
-        de = delta_e(result.images[model] * factor, other.images[model] * factor, result.space)
-        try:
-            found = object_statistics(de, result.object_id, names, objects, exclude)
-        except SpectralError:
-            return
         print(
             f"noise floor: ΔE 2000 {title} seed {camera.seed} vs seed {seed} "
-            f"({camera.samples} samples per pixel): {found.stats.line()}"
+            f"({camera.samples} samples per pixel): {found[model].stats.line()}"
         )
 
 
