@@ -333,3 +333,26 @@ def test_an_unreachable_scheduler_writes_nothing(monkeypatch, scene_file, tmp_pa
     assert done.returncode == 2
     assert "cannot reach the Dask scheduler 'tcp://127.0.0.1:9'" in done.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]
+
+
+def test_a_scheduler_without_workers_is_an_error_not_a_hang(monkeypatch, scene_file, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    import spectral.sweep
+
+    monkeypatch.setattr(spectral.sweep, "CONNECT_TIMEOUT", "0.5s")
+    with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as cluster:
+        done = run_cli("render", scene_file, "--out", tmp_path / "x.exr", "--scheduler",
+                       cluster.scheduler_address, cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 2
+    assert "no worker within 0.5s" in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]
+
+
+def test_the_spectra_films_memory_is_stated_first(scene_file, tmp_path):
+    done = run_cli("render", scene_file, "--out", tmp_path / "x.exr", "--samples", "2",
+                   "--pass-samples", "1", "--spectral-exr", tmp_path / "x.spectrum.exr",
+                   cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    # 16 × 12 pixels × (3 + 2 + 7 bands) float64 = 18 432 bytes
+    assert "every pixel's spectrum (7 bands, float64) needs 18.0 KiB" in done.stderr
+    assert read_exr(tmp_path / "x.spectrum.exr").spectra.shape == (12, 16, 7)

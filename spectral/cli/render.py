@@ -324,7 +324,7 @@ def _pass_options(args, scene) -> dict | None:
 def _render_in_passes(args, scene, models, space, camera, progress, passes, save, outputs):
     """A progressive render (:func:`spectral.renderer.progressive.render_progressive`); with
     --write-passes every pass but the last is written and committed as it ends."""
-    from ..memory import format_bytes, require_memory
+    from ..memory import NOTE_BYTES, format_bytes, require_memory
     from ..renderer.progressive import film_bytes, render_progressive
 
     keep = bool(args.spectral_exr)
@@ -333,8 +333,8 @@ def _render_in_passes(args, scene, models, space, camera, progress, passes, save
     what = f"the progressive film of {w}x{h} pixels"
     if keep:
         what += f" with every pixel's spectrum ({scene.grid.count} bands, float64)"
-        if not args.quiet:  # the spectra per pixel: the film's memory stated first
-            print(f"note: {what} needs {format_bytes(need)} of memory", file=sys.stderr)
+    if (keep or need > NOTE_BYTES) and not args.quiet:  # the film's memory stated first
+        print(f"note: {what} needs {format_bytes(need)} of memory", file=sys.stderr)
     require_memory(need, what, "use a smaller --resolution, a coarser --grid or no --spectral-exr")
 
     def on_pass(state, last: bool) -> None:

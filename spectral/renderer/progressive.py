@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import SpectralError
 from ..scene.camera import Camera, pass_sample_ids
 from ..scene.loader import Scene
 from . import film
@@ -192,6 +193,18 @@ class _DaskPasses:
     worker), each pass returns its :class:`FilmSums`."""
 
     def __init__(self, client, setup, camera, models, keep):
+        from dask.utils import parse_timedelta
+
+        from .. import sweep
+
+        try:  # a scheduler without workers would leave the passes waiting for ever
+            client.wait_for_workers(1, timeout=parse_timedelta(sweep.CONNECT_TIMEOUT))
+        except TimeoutError:
+            raise SpectralError(
+                f"the Dask scheduler {client.scheduler.address}: no worker within "
+                f"{sweep.CONNECT_TIMEOUT}; start one (dask worker ADDRESS) or use another "
+                "--scheduler"
+            ) from None
         self._client = client
         self._setup = client.scatter(setup, broadcast=True)
         self._args = (camera, models, keep)
@@ -261,8 +274,6 @@ def render_progressive(
 
     started = _clock()
     if not scene.objects:
-        from ..errors import SpectralError
-
         raise SpectralError(f"{scene.source}: the scene has no [[objects]] to render")
     _require_render_memory(scene, camera, models, "fast", keep_spectra)
     setup = path_setup(scene, models, space, keep_spectra, camera)
