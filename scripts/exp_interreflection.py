@@ -14,9 +14,9 @@ the same paths (same random numbers): the spectral model, the RGB model (each su
 colour under the space's white) and the prefiltered RGB model of Ward & Eydelberg-Vileshin
 (2002: each surface's colour under the scene's light over the light's colour), which is
 exact for the first bounce and not beyond. Each image is scaled by the one factor that
-puts the 99th percentile of the spectral image's Y at 1; ΔE 2000 (L*a*b* under the
-space's white) of each RGB model against the spectral one, mean over every pixel that sees
-the room.
+puts the 99th percentile of the spectral image's Y over the room at 1; ΔE 2000 (L*a*b*
+under the space's white) of each RGB model against the spectral one, mean over every pixel
+that sees the room (not the light, whose emission is the same colour in every model).
 
 Analytic check, independent of rendering: the colour of a chain of n bounces off one wall
 under the light (light scaled to Y = 1): the spectral model's colour of E·ρⁿ against the
@@ -99,7 +99,11 @@ def render_task(task: dict) -> dict:
     scene = sp.scene_from_dict(task["scene"], task["source"], example_scenes_dir())
     space = task["space"]
     result = sp.render(scene, ("spectral", *MODELS), space=space, progress=False)
-    mask = result.object_id >= 0
+    # the room's pixels, not the light's (its emission is the same colour in every model)
+    emitters = [
+        i for i, o in enumerate(scene.objects) if scene.materials[o.material].emission is not None
+    ]
+    mask = (result.object_id >= 0) & ~np.isin(result.object_id, emitters)
     images = {m: result.images[m].astype(np.float64) for m in ("spectral", *MODELS)}
     k = exposure(images["spectral"], mask, space)
     images = {m: v * k for m, v in images.items()}
@@ -181,7 +185,7 @@ def run(
             f"at {list(SMALL_RESOLUTION if small else RESOLUTION)} px, "
             f"{SMALL_SAMPLES if small else SAMPLES} samples per pixel, seed {SEED}, grid "
             f"{SMALL_GRID if small else GRID}; images scaled so the spectral image's 99th "
-            "percentile Y is 1; mean ΔE 2000 over the room's pixels"
+            "percentile Y over the room is 1; mean ΔE 2000 over the room's pixels (not the light's)"
         ),
         "small": small,
         "curves": {k: [v[d] for d in depths] for k, v in curves.items()},
@@ -242,11 +246,9 @@ def figure(path: Path, summary: dict, images: dict) -> Path:
         strip = np.concatenate(
             [images[(room, "cornell", "srgb-linear")][m] for m in ("spectral", *MODELS)], axis=1
         )
-        # half the experiment's exposure for display: its 99th percentile Y = 1 clips the walls
-        common.image_panel(axes[i][-1], 0.5 * strip, sp.colour_space("srgb-linear"))
+        common.image_panel(axes[i][-1], strip, sp.colour_space("srgb-linear"))
         axes[i][-1].set_title(
-            f"{room} room, Cornell light, sRGB, depth {max(depths)}:\n"
-            "spectral | rgb | prefiltered (exposure ½)",
+            f"{room} room, Cornell light, sRGB, depth {max(depths)}:\nspectral | rgb | prefiltered",
             fontsize=9,
         )
     fig.tight_layout()
