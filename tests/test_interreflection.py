@@ -155,3 +155,28 @@ def test_small_run_curves(small_run):
     for name in ("interreflection.png", "interreflection.csv", "interreflection_chain.csv",
                  "interreflection.json"):  # fmt: skip
         assert (out / name).stat().st_size > 0
+
+
+# --- scripts/bench_path.py ---------------------------------------------------------------
+
+
+def test_bench_path_time_to_error_interpolates_in_log_log():
+    import bench_path
+
+    rows = [(1, 1.0, 4.0), (4, 4.0, 2.0), (16, 16.0, 1.0)]
+    # ΔE ∝ t^(-1/2): ΔE 2√2 lies half-way (in log) between 1 s and 4 s, so at 2 s
+    assert bench_path.time_to(rows, 2 * 2**0.5) == pytest.approx(2.0, rel=1e-12)
+    assert bench_path.time_to(rows, 1.0) == pytest.approx(16.0)
+    assert bench_path.time_to(rows, 0.5) is None
+    assert bench_path.time_to(rows, 5.0) == 1.0  # the first render is already below
+
+
+def test_bench_path_runs_small_without_mitsuba(monkeypatch, capsys):
+    import bench_path
+
+    monkeypatch.setenv("SPECTRAL_BENCH_NO_MITSUBA", "1")
+    args = ["--resolution", "16x16", "--max-spp", "2", "--reference-spp", "4"]
+    assert bench_path.main(args) == 0
+    out = capsys.readouterr().out
+    assert "reference: ours at 4 spp" in out and "Mitsuba 3: skipped" in out
+    assert "rays per sample" in out and "< 1: ours" in out

@@ -1,0 +1,278 @@
+"""Path-tracing benchmark: the Cornell box at 256×256, ours against Mitsuba 3, in one run.
+
+Ours: the example scene ``cornell_box`` (path integrator, ``--max-depth`` surface hits,
+default 8), the spectral model alone, at 1, 2, 4, … spp up to ``--max-spp``, each a fresh
+render with its own seed; samples per second (camera samples) and rays per second (every
+ray traced: camera, continuation and shadow rays, counted in a separate 1 spp render by
+wrapping the ray engine's entry points). Reference: a long render of our own at
+``--reference-spp`` (default 256) with another seed; its time is printed. Error: mean
+ΔE 2000 (linear sRGB, both images scaled by the one factor that puts the reference's 99th
+percentile Y at 1) over the pixels that see the box; the time to reach a mean ΔE below 1
+and below 0.5 is the render time of the first sample count that does (the reference's own
+noise is in every number: a render cannot come closer to it than its noise), interpolated
+between the two sample counts that bracket it (log time against log ΔE); where a target
+is not reached, the times to the lowest error both renderers reached are compared.
+
+Mitsuba 3 (``llvm_ad_spectral``, where installed: ``pip install '.[peers]'``; see
+bench_mitsuba.py for its libLLVM 19): the same box (the same OBJ meshes and the light
+rectangle, the measured spectra on our grid, zero outside 400–700 nm), ``path`` integrator
+with ``max_depth`` = ours + 1 (Mitsuba counts the camera segment), box filter, its XYZ
+scaled to ours (``bench_mitsuba.mitsuba_scale``) and through our XYZ → RGB matrix, timed
+at the same sample counts against the same reference. The ratio of the times to equal
+error is printed (floor: ours at most 2× Mitsuba's at ΔE < 1).
+
+Raysect is not installed here; where it is not, the issue's measured figures (18 s for
+16 spp and 223 s for 256 spp on this box at 256×256, 2 cores) are printed beside ours at
+the same sample counts (not to equal error).
+
+    .venv/bin/python scripts/bench_path.py [--resolution WxH] [--max-spp N]
+        [--reference-spp N] [--max-depth N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import itertools
+import os
+import resource
+import sys
+import time
+import tomllib
+from dataclasses import replace
+from pathlib import Path
+
+os.environ.setdefault("COLOUR_SCIENCE__FILTER_USAGE_WARNINGS", "1")
+
+import numpy as np
+
+import spectral as sp
+
+SCRIPTS = Path(__file__).resolve().parent
+if str(SCRIPTS) not in sys.path:
+    sys.path.insert(0, str(SCRIPTS))
+
+import bench_mitsuba as peers  # noqa: E402  (Mitsuba's set-up: LLVM, variant, scale)
+
+TARGETS = (1.0, 0.5)
+RAYSECT_MEASURED = {16: 18.0, 256: 223.0}  # s at 256×256 on 2 cores (issue 9 §6)
+SPACE = "srgb-linear"
+
+
+def cornell(resolution: tuple[int, int], max_depth: int) -> tuple[sp.Scene, dict]:
+    """The example Cornell box with ``max_depth`` and ``resolution``, and its TOML data."""
+    from spectral.scene.loader import example_scenes_dir
+
+    data = tomllib.loads(sp.example_scene_path("cornell_box").read_text(encoding="utf-8"))
+    data["settings"]["max_depth"] = max_depth
+    data["camera"]["resolution"] = list(resolution)
+    return sp.scene_from_dict(data, "cornell_box", example_scenes_dir()), data
+
+
+def ours(scene: sp.Scene, spp: int, seed: int) -> tuple[float, np.ndarray, np.ndarray]:
+    """Wall time (s), linear sRGB image and object ids of one spectral render."""
+    camera = replace(scene.camera, samples=spp, seed=seed)
+    result = sp.render(scene, ("spectral",), camera=camera, space=SPACE, progress=False)
+    return result.seconds, result.images["spectral"].astype(np.float64), result.object_id
+
+
+def count_rays(scene: sp.Scene) -> int:
+    """Rays traced by a 1 spp render: the ray engine's closest-hit and shadow entry points
+    wrapped to count their rays."""
+    import spectral.renderer.direct as direct
+    import spectral.renderer.path as path
+
+    counted = [0]
+    trace, occluded = path.trace, direct.occluded
+
+    def counting_trace(scene_, o, d, eps, *args, **kwargs):
+        counted[0] += len(o)
+        return trace(scene_, o, d, eps, *args, **kwargs)
+
+    def counting_occluded(scene_, o, d, *args, **kwargs):
+        counted[0] += len(o)
+        return occluded(scene_, o, d, *args, **kwargs)
+
+    path.trace, direct.occluded = counting_trace, counting_occluded
+    try:
+        ours(scene, 1, 7)
+    finally:
+        path.trace, direct.occluded = trace, occluded
+    return counted[0]
+
+
+class Error:
+    """Mean ΔE 2000 of an image against the reference (one exposure for both)."""
+
+    def __init__(self, reference: np.ndarray, mask: np.ndarray):
+        y = reference[mask] @ sp.colour_space(SPACE).matrix_to_xyz[1]
+        self.scale = 1.0 / float(np.percentile(y, 99))
+        self.reference, self.mask = reference * self.scale, mask
+
+    def __call__(self, image: np.ndarray) -> float:
+        a, b = self.reference[self.mask], image[self.mask] * self.scale
+        return float(sp.delta_e(a, b, SPACE).mean())
+
+
+def sweep(name: str, render, counts: list[int], error: Error) -> list[tuple[int, float, float]]:
+    """(spp, seconds, mean ΔE) per sample count, stopping once below the last target."""
+    rows = []
+    for spp in counts:
+        seconds, image = render(spp)
+        rows.append((spp, seconds, error(image)))
+        print(f"  {name:8s} {spp:5d} spp  {seconds:8.2f} s  mean ΔE00 {rows[-1][2]:.3f}")
+        if rows[-1][2] < TARGETS[-1]:
+            break
+    return rows
+
+
+def time_to(rows, target: float) -> float | None:
+    """Seconds to a mean ΔE of ``target``: interpolated (log time against log ΔE) between
+    the two sample counts that bracket it; None where no render came below it."""
+    for (_, s0, e0), (_, s1, e1) in itertools.pairwise(rows):
+        if e1 <= target <= e0 and e1 < e0:
+            f = np.log(e0 / target) / np.log(e0 / e1)
+            return float(np.exp(np.log(s0) + f * np.log(s1 / s0)))
+    return rows[0][1] if rows and rows[0][2] <= target else None
+
+
+# --- Mitsuba ------------------------------------------------------------------------------
+
+
+def mitsuba_dict(mi, scene: sp.Scene, data: dict, spp: int, seed: int) -> dict:
+    """Mitsuba's ``load_dict`` description of the Cornell box (from its TOML ``data``)."""
+    from spectral.scene.loader import example_scenes_dir
+
+    transform = mi.ScalarTransform4f
+    wavelengths = scene.grid.wavelengths
+
+    def spectrum(values) -> dict:
+        pairs = zip(wavelengths, values, strict=True)
+        return {"type": "spectrum", "value": [(float(w), float(v)) for w, v in pairs]}
+
+    camera = data["camera"]
+    width, height = scene.camera.resolution
+    out = {
+        "type": "scene",
+        "integrator": {"type": "path", "max_depth": scene.settings.max_depth + 1},
+        "sensor": {
+            "type": "perspective",
+            "fov": float(camera["fov"]),
+            "fov_axis": "y",
+            "to_world": transform().look_at(
+                origin=camera["position"], target=camera["look_at"], up=camera["up"]
+            ),
+            "film": {
+                "type": "hdrfilm",
+                "width": width,
+                "height": height,
+                "rfilter": {"type": "box"},
+                "pixel_format": "xyz",
+            },
+            "sampler": {"type": "independent", "sample_count": spp, "seed": seed},
+        },
+    }
+    materials = {m.name: m for m in scene.materials}
+    for i, obj in enumerate(data["objects"]):
+        material = materials[obj["material"]]
+        diffuse = {"type": "diffuse", "reflectance": spectrum(material.diffuse.values)}
+        bsdf = {"type": "twosided", "bsdf": diffuse}
+        if obj["kind"] == "mesh":
+            shape = {"type": "obj", "filename": str(example_scenes_dir() / obj["file"]),
+                     "face_normals": True}  # fmt: skip
+        elif obj["kind"] == "rectangle":
+            center = np.asarray(obj["center"], dtype=float)
+            frame = transform().look_at(
+                origin=center.tolist(), target=(center + obj["normal"]).tolist(), up=obj["up"]
+            )
+            w, h = obj["size"]
+            shape = {"type": "rectangle", "to_world": frame @ transform().scale([w / 2, h / 2, 1])}
+        else:
+            raise SystemExit(f"object {i + 1}: kind {obj['kind']!r} is not translated")
+        shape["bsdf"] = bsdf
+        if material.emission is not None:
+            shape["emitter"] = {"type": "area", "radiance": spectrum(material.emission.values)}
+        out[f"object {i + 1}"] = shape
+    return out
+
+
+def mitsuba_renderer(scene: sp.Scene, data: dict):
+    """A function spp → (seconds, linear sRGB image) rendering with Mitsuba 3."""
+    mi = peers.import_mitsuba()
+    scale = peers.mitsuba_scale(mi, scene)
+    to_rgb = sp.colour_space(SPACE).matrix_from_xyz.T
+    loaded = {}
+
+    def render(spp: int):
+        if spp not in loaded:
+            loaded[spp] = mi.load_dict(mitsuba_dict(mi, scene, data, spp, 5))
+        t0 = time.perf_counter()
+        xyz = np.asarray(mi.render(loaded[spp], spp=spp), dtype=np.float64)
+        return time.perf_counter() - t0, xyz * scale @ to_rgb
+
+    render(1)  # compile (or load from Dr.Jit's cache) before timing
+    return render
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--resolution", default="256x256", metavar="WxH")
+    parser.add_argument("--max-spp", type=int, default=256)
+    parser.add_argument("--reference-spp", type=int, default=256)
+    parser.add_argument("--max-depth", type=int, default=8)
+    args = parser.parse_args(argv)
+    resolution = tuple(int(v) for v in args.resolution.lower().split("x"))
+    counts = [1 << k for k in range(args.max_spp.bit_length()) if 1 << k <= args.max_spp]
+    scene, data = cornell(resolution, args.max_depth)
+    grid = scene.grid
+    print(f"Cornell box {resolution[0]}x{resolution[1]}, max_depth {args.max_depth}, grid "
+          f"{grid.start:g}-{grid.stop:g}/{grid.step:g} nm, load {peers.load()}")  # fmt: skip
+    ours(replace(scene, camera=replace(scene.camera, resolution=(8, 8))), 1, 0)  # kernels
+    seconds, reference, ids = ours(scene, args.reference_spp, 1_000_003)
+    print(f"reference: ours at {args.reference_spp} spp, {seconds:.1f} s")
+    error = Error(reference, ids >= 0)
+    pixels = resolution[0] * resolution[1]
+    rays = count_rays(scene)
+    print("ours (spectral model, every band on every path):")
+    mine = sweep("ours", lambda spp: ours(scene, spp, spp)[:2], counts, error)
+    per_sample = [spp * pixels / s for spp, s, _ in mine]
+    print(f"  {max(per_sample):,.0f} samples/s, {max(per_sample) * rays / pixels:,.0f} rays/s "
+          f"({rays / pixels:.2f} rays per sample), peak RSS "
+          f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")  # fmt: skip
+    why = peers.mitsuba_unavailable()
+    theirs = None
+    if why is None:
+        print(f"Mitsuba 3 ({peers.VARIANT}, path, max_depth {args.max_depth + 1}):")
+        theirs = sweep("mitsuba", mitsuba_renderer(scene, data), counts, error)
+    else:
+        print(f"Mitsuba 3: skipped: {why}")
+    print("time to mean ΔE 2000 below target (s):")
+    for target in TARGETS:
+        a = time_to(mine, target)
+        line = f"  < {target:g}: ours {a if a is None else round(a, 2)}"
+        if theirs is not None:
+            b = time_to(theirs, target)
+            line += f", Mitsuba {b if b is None else round(b, 2)}"
+            if a is not None and b is not None:
+                line += f", ours / Mitsuba {a / b:.2f}"
+        print(line)
+    if theirs is not None:  # the lowest error both reached, when the targets were not
+        common = max(min(e for *_, e in mine), min(e for *_, e in theirs))
+        a, b = time_to(mine, common), time_to(theirs, common)
+        if a is not None and b is not None:
+            print(f"  = {common:.3g} (lowest both reached): ours {a:.2f}, Mitsuba {b:.2f}, "
+                  f"ours / Mitsuba {a / b:.2f}")  # fmt: skip
+    if importlib.util.find_spec("raysect") is None:
+        times = {spp: s for spp, s, _ in mine}
+        shown = [
+            f"{spp} spp: ours {times[spp]:.1f} s, Raysect {t:g} s ({t / times[spp]:.1f}x)"
+            for spp, t in RAYSECT_MEASURED.items()
+            if spp in times
+        ]
+        print("Raysect not installed; its measured times (issue 9, same box, 256x256, 2 cores): "
+              + ("; ".join(shown) or "no common sample count"))  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
