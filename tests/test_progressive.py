@@ -290,6 +290,20 @@ def test_a_second_ctrl_c_without_write_passes_leaves_nothing(monkeypatch, scene_
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]
 
 
+def test_ctrl_c_while_a_pass_is_written_stops_before_the_next_pass():
+    seen = []
+
+    def on_pass(state, last):
+        seen.append((state.passes, last))
+        if state.passes == 1:
+            signal.raise_signal(signal.SIGINT)  # as if it came during the pass's write
+
+    done = passes(scene(samples=8), models=("spectral",), pass_samples=2, on_pass=on_pass)
+    assert done.stopped == "interrupted"
+    assert (done.passes, done.sums.samples) == (1, 2)
+    assert seen == [(1, False)]
+
+
 # --- bad input ----------------------------------------------------------------------------
 
 

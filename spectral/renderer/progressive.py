@@ -344,6 +344,8 @@ def render_progressive(
                 state.stopped = "samples"
             if on_pass is not None:
                 on_pass(state, bool(state.stopped))
+                if not state.stopped and interrupted.is_set():  # came while writing
+                    state.stopped = "interrupted"
             if state.stopped:
                 runner.cancel(flight)
                 break
