@@ -437,3 +437,33 @@ def test_demo_renders_the_cornell_box_with_its_noise_floor(tmp_path):
         p.name for p in tmp_path.iterdir()
     }
     assert found["mean"] > 0 and found["noise_spectral"] > 0 and found["noise_rgb"] > 0
+
+
+# --- glass ---------------------------------------------------------------------------------
+
+
+def glass_furnace(samples, ior, tolerance=0.05, seed=0):
+    """A glass sphere alone in a uniform environment: in expectation it disappears."""
+    return path_scene(
+        {"max_depth": 40, "split_tolerance": tolerance},
+        camera={"position": [0, 0, 4], "look_at": [0, 0, 0], "fov": 30, "resolution": [12, 12],
+                "samples": samples, "seed": seed},
+        lights=[{"kind": "ambient", "spectrum": "constant:1", "radiance": BANDS * STEP}],
+        materials=[{"name": "glass", "kind": "dielectric", "ior": ior}],
+        objects=[{"kind": "sphere", "radius": 1.0, "material": "glass"}],
+    )  # fmt: skip
+
+
+def test_clear_glass_disappears_in_a_uniform_environment():
+    values = radiance(glass_furnace(4, 1.5))
+    np.testing.assert_allclose(values, 1.0, rtol=1e-9)  # R/P and T/(1 − P) are exactly 1
+
+
+def test_dispersive_glass_disappears_on_average_at_the_monte_carlo_rate():
+    coarse = radiance(glass_furnace(4, "N-SF11"))
+    fine = radiance(glass_furnace(64, "N-SF11"))
+    assert fine.mean() == pytest.approx(1.0, abs=0.03)
+    error = [float(np.sqrt(np.mean((v - 1.0) ** 2))) for v in (coarse, fine)]
+    assert error[0] / error[1] == pytest.approx(4.0, rel=0.35)
+    wide = radiance(glass_furnace(64, "N-SF11", tolerance=1.0))  # more bands ride along
+    assert np.sqrt(np.mean((wide - 1.0) ** 2)) < error[1]

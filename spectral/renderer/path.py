@@ -9,7 +9,7 @@ At every surface hit the path gathers
   ``emission``: uniform on its area, pdf converted to solid angle, :mod:`spectral.scene.lights`);
 - and it samples the BSDF (:mod:`spectral.renderer.bsdf`: Lambert kd/π and the normalised
   Phong lobe, importance-sampled; Whitted's mirror term, mirrors, conductors and
-  non-dispersive dielectrics as delta lobes) to continue.
+  dielectrics as delta lobes) to continue.
 
 Emitters found by BSDF sampling and emitters sampled by next-event estimation are
 combined with multiple importance sampling (power heuristic); delta lobes and camera rays
@@ -32,11 +32,12 @@ spectral index). Every band rides every path: the spectral image has no colour n
 
 Random numbers come from the camera's counter-based generator keyed by the seed and a
 counter made of (camera sample, depth, dimension), so an image does not depend on tiles
-or batch sizes. Dispersive glass is not followed yet (a located error says so).
+or batch sizes. At dispersive glass a hero band sets the path (see :func:`_hero_band`).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -44,7 +45,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..colorimetry.projection import Projection
-from ..errors import SpectralError
 from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..optics.ior import D_LINE_NM
 from ..rgbmodel.inputs import given_rgb_applies, light_rgb, material_rgb, prepare
@@ -64,6 +64,8 @@ MIN_SURVIVAL = 0.05
 """Least survival probability of Russian roulette (bounds the weight 1/q at 20)."""
 BATCH_SAMPLES = 1 << 14
 """Camera samples traced together: paths carry Nλ + 3 channels, so this bounds memory."""
+HERO_VALUES = 1 << 24
+"""Most band pairs compared at once at dispersive glass (16 MiB of booleans)."""
 _DIMS = 64  # random numbers per path vertex
 _STREAM = np.uint64(1 << 63)  # the path's numbers, apart from the camera's jitter
 
@@ -78,7 +80,9 @@ class PathTables:
     index; ``transmittance`` per scene unit; ``emission`` radiance (W·sr⁻¹·m⁻²·nm⁻¹;
     zero for non-emitters); ``lights`` the point and directional lights' tables (ambient
     zero) for next-event estimation; ``environment`` and ``background`` (C,) radiance
-    seen by rays that leave the scene and by camera rays that miss."""
+    seen by rays that leave the scene and by camera rays that miss; ``band`` (M, C) the
+    spectral band whose refracted direction each channel follows at dispersive glass (its
+    own band; for the RGB model's one index, the band of the nearest spectral n)."""
 
     diffuse: NDArray[np.float64]
     specular: NDArray[np.float64]
@@ -90,6 +94,7 @@ class PathTables:
     lights: ColourTables
     environment: NDArray[np.float64]
     background: NDArray[np.float64]
+    band: NDArray[np.intp] | None = None
 
 
 def spectral_path_tables(scene: Scene) -> PathTables:
@@ -105,9 +110,10 @@ def spectral_path_tables(scene: Scene) -> PathTables:
         [zero if m.emission is None else m.emission.values for m in scene.materials]
     )
     background = env if scene.background is None else scene.background.values
+    band = np.broadcast_to(np.arange(scene.grid.count), kd.shape).copy()
     return PathTables(
         kd, ks, optics.mirror, optics.n, optics.k, optics.transmittance, emission,
-        _light_tables(kd, ks, e), env, background,
+        _light_tables(kd, ks, e), env, background, band,
     )  # fmt: skip
 
 
@@ -136,9 +142,11 @@ def rgb_path_tables(scene: Scene, projection: Projection, prefiltered: bool = Fa
     background = env
     if scene.background is not None or scene.background_rgb is not None:
         background = background_colours(scene, projection, ("rgb",))["rgb"]
+    spectral_n = spectral_optics(scene).n
+    band = np.argmin(np.abs(spectral_n[:, None, :] - optics.n[:, :, None]), axis=2)
     return PathTables(
         kd, ks, optics.mirror, optics.n, optics.k, optics.transmittance, emission,
-        _light_tables(kd, ks, e), env, background,
+        _light_tables(kd, ks, e), env, background, band,
     )  # fmt: skip
 
 
@@ -160,7 +168,9 @@ def join_tables(parts: list[PathTables]) -> PathTables:
           for f in ("ambient", "diffuse", "specular"))
     )  # fmt: skip
     fields = ("diffuse", "specular", "mirror", "n", "k", "transmittance", "emission")
-    return PathTables(*(cat(f) for f in fields), lights, cat("environment"), cat("background"))
+    return PathTables(
+        *(cat(f) for f in fields), lights, cat("environment"), cat("background"), cat("band")
+    )
 
 
 def take_channels(tables: PathTables, channels) -> PathTables:
@@ -176,6 +186,7 @@ def take_channels(tables: PathTables, channels) -> PathTables:
         lights,
         tables.environment[..., channels],
         tables.background[..., channels],
+        tables.band[..., channels],
     )
 
 
@@ -184,7 +195,9 @@ class Choices:
     """Model-independent numbers per material (M,): ``kind`` code, Phong ``exponent``, the
     lobe probabilities ``p_diffuse``, ``p_lobe``, ``p_mirror`` (the spectral model's mean
     kd, ks, kr over their sum), Russian roulette's ``survival``, a glass's ``eta`` (its
-    spectral index, which sets its reflection probability and refracted direction)."""
+    mean spectral index, which sets the reflection probability and refracted direction of
+    clear glass), ``n_bands`` (M, Nλ) the spectral index (a dispersive glass's hero band's),
+    ``dispersive`` (M,) and the hero's ``tolerance`` (radians)."""
 
     kind: NDArray[np.intp]
     exponent: NDArray[np.float64]
@@ -193,11 +206,13 @@ class Choices:
     p_mirror: NDArray[np.float64]
     survival: NDArray[np.float64]
     eta: NDArray[np.float64]
+    n_bands: NDArray[np.float64] | None = None
+    dispersive: NDArray[np.bool_] | None = None
+    tolerance: float = 0.0
 
 
 def path_choices(scene: Scene) -> Choices:
-    """The numbers every model's paths share (see :class:`Choices`); refuses dispersive
-    glass, which the path integrator does not follow yet."""
+    """The numbers every model's paths share (see :class:`Choices`)."""
     spectral = spectral_optics(scene)
     kinds, exponent, pd, pl, pm, survival, eta = [], [], [], [], [], [], []
     for i, m in enumerate(scene.materials):
@@ -205,12 +220,6 @@ def path_choices(scene: Scene) -> Choices:
         a_m = float(spectral.mirror[i].mean())
         total = a_d + a_s + a_m
         if m.kind == "dielectric":
-            if spectral.dispersive[i]:
-                raise SpectralError(
-                    f"{m.where}: the path integrator does not follow dispersive glass yet "
-                    f"(its index varies over the grid); give a constant ior, or use "
-                    f'integrator = "whitted"'
-                )
             kinds.append(KIND_DIELECTRIC)
             survival.append(1.0)
             eta.append(float(spectral.n[i].mean()))
@@ -233,7 +242,7 @@ def path_choices(scene: Scene) -> Choices:
     f = np.array
     return Choices(
         f(kinds, dtype=np.intp), f(exponent, dtype=float), f(pd), f(pl), f(pm), f(survival),
-        f(eta),
+        f(eta), spectral.n, spectral.dispersive, math.radians(scene.settings.split_tolerance_deg),
     )  # fmt: skip
 
 
@@ -453,11 +462,62 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
         with np.errstate(divide="ignore", invalid="ignore"):
             w_r = r / p_reflect[:, None]
             w_t = (1.0 - r) / (1.0 - p_reflect)[:, None]
+        w_t = np.nan_to_num(w_t)
+        hero = np.flatnonzero(choices.dispersive[m])
+        if hero.size:  # dispersive glass: one hero band's direction (see _hero_band)
+            rows = glass[hero]
+            h_reflect, h_dir, h_weight = _hero_band(
+                choices, tables, m[hero], leaving[hero], cos_i[hero], -wo[rows], normal[rows],
+                u[rows, 3], r[hero],
+            )  # fmt: skip
+            p_reflect[hero], t_dir[hero], w_t[hero] = h_reflect, h_dir, h_weight
+            take_reflect = u[glass, 0] < p_reflect
+            with np.errstate(divide="ignore", invalid="ignore"):
+                w_r = r / p_reflect[:, None]
         weight[glass] = np.nan_to_num(np.where(take_reflect[:, None], w_r, w_t))
         direction[glass] = np.where(take_reflect[:, None], mirrored[glass], t_dir)
         start[glass] = np.where(take_reflect[:, None], above[glass], below[glass])
         medium[glass] = np.where(take_reflect, medium[glass], np.where(leaving, -1, obj[glass]))
     return direction, weight, pdf, medium, start
+
+
+def _hero_band(choices, tables, m, leaving, cos_i, d, normal, u, r):
+    """At dispersive glass: a hero band h chosen uniformly among the Nλ spectral bands
+    (``u``) sets the reflection probability R_h and the refracted direction; a channel
+    refracts along it only where its band's direction lies within the tolerance of the
+    hero's, weighted (1 − R)/(1 − R_h) · Nλ / (the number of bands whose direction agrees
+    with the channel's band's): so each channel's expected light is its own, to within the
+    tolerance, and bands far apart in direction take turns (colour noise, unlike whitted's
+    split, but one ray per path). Returns (R_h, direction, refracted weight (G, C))."""
+    count_b = choices.n_bands.shape[1]
+    step = max(1, HERO_VALUES // count_b**2)
+    if len(m) > step:  # the band pairs' table (G, Nλ, Nλ), a few rays at a time
+        parts = [
+            _hero_band(choices, tables, *(a[i : i + step] for a in (m, leaving, cos_i, d,
+                       normal, u, r)))
+            for i in range(0, len(m), step)
+        ]  # fmt: skip
+        return tuple(np.concatenate(p) for p in zip(*parts, strict=True))
+    n_b = choices.n_bands[m]  # (G, Nλ)
+    eta_b = np.where(leaving[:, None], n_b, 1.0 / n_b)
+    sin_i = np.sqrt(np.maximum(0.0, 1.0 - cos_i * cos_i))
+    x = eta_b * sin_i[:, None]
+    tir = x > 1.0
+    angle = np.arcsin(np.minimum(x, 1.0))  # refracted angles lie in one plane: one number
+    hero = np.minimum((u * count_b).astype(np.intp), count_b - 1)
+    g = np.arange(len(m))
+    eta_h = eta_b[g, hero]
+    p_reflect = fresnel_dielectric(cos_i, eta_h)
+    t_dir, _ = refract(d, normal, eta_h)
+    tol = choices.tolerance + 1e-12  # a tolerance of 0 still agrees with the band itself
+    near = np.abs(angle[:, :, None] - angle[:, None, :]) <= tol  # (G, Nλ, Nλ)
+    near &= ~tir[:, :, None] & ~tir[:, None, :]
+    agreeing = near.sum(axis=2)  # heroes whose direction each band's agrees with
+    band = tables.band[m]  # (G, C) band of each channel
+    agree = near[g[:, None], band, hero[:, None]]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        weight = (1.0 - r) / (1.0 - p_reflect)[:, None] * count_b / agreeing[g[:, None], band]
+    return p_reflect, t_dir, np.where(agree, np.nan_to_num(weight), 0.0)
 
 
 # --- rendering ---------------------------------------------------------------------------
