@@ -367,6 +367,6 @@ def test_the_spectra_films_memory_is_stated_first(scene_file, tmp_path):
                    "--pass-samples", "1", "--spectral-exr", tmp_path / "x.spectrum.exr",
                    cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr
-    # 16 × 12 pixels × (3 + 2 + 7 bands) float64 = 18 432 bytes
-    assert "every pixel's spectrum (7 bands, float64) needs 18.0 KiB" in done.stderr
+    # the film's sums and a pass's: 2 × 16 × 12 pixels × (3 + 2 + 7 bands) float64
+    assert "every pixel's spectrum (7 bands, float64) needs 36.0 KiB" in done.stderr
     assert read_exr(tmp_path / "x.spectrum.exr").spectra.shape == (12, 16, 7)

@@ -330,7 +330,7 @@ def _render_in_passes(args, scene, models, space, camera, progress, passes, save
     keep = bool(args.spectral_exr)
     w, h = camera.resolution
     need = film_bytes(w * h, models, scene.grid.count if keep else None)
-    what = f"the progressive film of {w}x{h} pixels"
+    what = f"the progressive film of {w}x{h} pixels (its sums and a pass's)"
     if keep:
         what += f" with every pixel's spectrum ({scene.grid.count} bands, float64)"
     if (keep or need > NOTE_BYTES) and not args.quiet:  # the film's memory stated first

@@ -80,8 +80,9 @@ class FilmSums:
 
 
 def film_bytes(pixels: int, models: tuple[str, ...], bands: int | None) -> int:
-    """Memory (bytes) of one :class:`FilmSums` of ``pixels`` pixels (float64)."""
-    return 8 * pixels * (3 * len(models) + 2 + (bands or 0))
+    """Memory (bytes) of a progressive film of ``pixels`` pixels: its :class:`FilmSums` and
+    the sums of the pass being added to them (float64 each)."""
+    return 2 * 8 * pixels * (3 * len(models) + 2 + (bands or 0))
 
 
 def noise_model(models: tuple[str, ...]) -> str:
