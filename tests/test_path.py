@@ -467,3 +467,44 @@ def test_dispersive_glass_disappears_on_average_at_the_monte_carlo_rate():
     assert error[0] / error[1] == pytest.approx(4.0, rel=0.35)
     wide = radiance(glass_furnace(64, "N-SF11", tolerance=1.0))  # more bands ride along
     assert np.sqrt(np.mean((wide - 1.0) ** 2)) < error[1]
+
+
+# --- emitters ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("two_sided, sides", [(False, 1.0), (True, 2.0)])
+def test_emitter_power_becomes_radiance_over_its_area(two_sided, sides):
+    """A Lambertian emitter of area A radiating Φ watts from each lit side has radiance
+    L = Φ/(sides · π · A): here two rectangles of 0.5 × 2 m² share 10 W."""
+    rect = {"kind": "rectangle", "normal": [0, 0, 1], "size": [0.5, 2.0], "material": "lamp"}
+    scene = path_scene(
+        materials=[{"name": "lamp", "diffuse": 0.0, "specular": 0.0, "emission": "cie:A",
+                    "power": 10.0, "two_sided": two_sided}],
+        objects=[dict(rect, center=[0, 0, 0]), dict(rect, center=[3, 0, 0])],
+    )  # fmt: skip
+    emission = scene.materials[0].emission
+    assert emission.integrate() == pytest.approx(10.0 / (sides * math.pi * 2 * 1.0))
+
+
+def test_one_sided_emitter_is_dark_from_behind():
+    lamp = {"name": "lamp", "diffuse": 0.0, "specular": 0.0, "emission": "constant:1",
+            "radiance": BANDS * STEP}  # fmt: skip
+    seen = {}
+    for facing in (1, -1):
+        scene = path_scene(
+            camera={"position": [0, 0, 3], "look_at": [0, 0, 0], "resolution": [8, 8]},
+            materials=[lamp],
+            objects=[{"kind": "rectangle", "normal": [0, 0, facing], "size": [4, 4],
+                      "material": "lamp"}],
+        )  # fmt: skip
+        seen[facing] = radiance(scene)
+    np.testing.assert_allclose(seen[1], 1.0, rtol=1e-12)
+    np.testing.assert_array_equal(seen[-1], 0.0)
+
+
+def test_negative_emission_spectrum_is_a_located_error(tmp_path):
+    (tmp_path / "bad.csv").write_text("wavelength_nm,relative\n400,1\n550,-0.5\n700,1\n")
+    scene = write_scene(tmp_path, material='emission = "bad.csv"')
+    done = run_cli("render", scene, "--out", tmp_path / "x.exr", cwd=tmp_path)
+    assert done.returncode == 2 and "emission" in done.stderr and "scene.toml" in done.stderr
+    assert not (tmp_path / "x.exr").exists()
