@@ -55,7 +55,7 @@ if str(SCRIPTS) not in sys.path:
 import bench_mitsuba as peers  # noqa: E402  (Mitsuba's set-up: LLVM, variant, scale)
 
 TARGETS = (1.0, 0.5)
-RAYSECT_MEASURED = {16: 18.0, 256: 223.0}  # s at 256×256 on 2 cores (issue 9 §6)
+RAYSECT_MEASURED = {16: 18.0, 256: 223.0}  # s at 256×256 on 2 cores (measured for the team)
 SPACE = "srgb-linear"
 
 
@@ -269,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
             for spp, t in RAYSECT_MEASURED.items()
             if spp in times
         ]
-        print("Raysect not installed; its measured times (issue 9, same box, 256x256, 2 cores): "
+        print("Raysect not installed; its times measured on the same box (256x256, 2 cores): "
               + ("; ".join(shown) or "no common sample count"))  # fmt: skip
     return 0
 

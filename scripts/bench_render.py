@@ -6,7 +6,7 @@ reference path at 5 nm; their ratios; and the peak memory (RSS) of a 3840x2160, 
 render without a spectral EXR (``keep_spectra=False``), each in a child process. These cover
 the direct-integrator example scenes (the default ``--scenes``).
 
-The whitted integrator (issue 8 §8): the same direct scenes rendered with ``integrator =
+The whitted integrator: the same direct scenes rendered with ``integrator =
 "whitted"`` against the direct integrator (spectral fast path, 5 nm), which they must not
 cost more than (no specular materials: camera rays end at their first hit); the ``prism``
 scene at 640x480, 4 samples per pixel, 5 nm, spectral and RGB frames, and the share of
