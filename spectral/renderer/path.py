@@ -317,15 +317,16 @@ def trace_paths(
         new_d, weight, pdf_new, medium, start = _scatter(
             scene, tables, choices, kind, material, obj, position, normal, wo, medium, u, eps
         )
-        beta = beta * weight
-        if depth + 1 >= RR_DEPTH:
-            q = choices.survival[material]
-            beta = beta / q[:, None]
-            weight_alive = u[:, 7] < q
-        else:
-            weight_alive = np.ones(len(row), dtype=bool)
-        alive = np.flatnonzero(weight_alive & (beta.max(axis=1, initial=0.0) > 0))
-        o, d, row, beta = start[alive], new_d[alive], row[alive], beta[alive]
+        # Russian roulette first, so that only the survivors' throughput is computed.
+        roulette = depth + 1 >= RR_DEPTH
+        q = choices.survival[material]
+        alive = np.flatnonzero(u[:, 7] < q) if roulette else np.arange(len(row))
+        beta = beta[alive] * weight[alive]
+        if roulette:
+            beta /= q[alive, None]
+        carried = np.flatnonzero(beta.max(axis=1, initial=0.0) > 0)
+        alive, beta = alive[carried], beta[carried]
+        o, d, row = start[alive], new_d[alive], row[alive]
         pdf_prev, medium = pdf_new[alive], medium[alive]
         hits = None
     return out
@@ -334,7 +335,7 @@ def trace_paths(
 def _add_emission(out, row, beta, tables, material, obj, front, t, d, normal, pdf_prev,
                   lights_pdf, scene) -> None:  # fmt: skip
     """Light of the emitters these rays hit, weighted against next-event estimation."""
-    emits = np.flatnonzero(tables.emission[material].max(axis=1) > 0)
+    emits = np.flatnonzero((tables.emission.max(axis=1) > 0)[material])  # per material first
     if not emits.size:
         return
     m = material[emits]
@@ -398,9 +399,18 @@ def _next_event(out, scene, tables, choices, emitters, row, beta, position, norm
         )  # fmt: skip
         w = bsdf.power_heuristic(pdf_light, pdf_bsdf) / pdf_light
         m = material[go]
-        f = fd[go, None] * tables.diffuse[m] + fs[go, None] * tables.specular[m]
         le = tables.emission[light.material]
-        out[row[go]] += beta[go] * f * le * w[:, None]
+        f = _phong_colour(tables, choices, m, fd[go] * w, fs[go] * w)
+        out[row[go]] += beta[go] * f * le
+
+
+def _phong_colour(tables, choices, m, diffuse, specular) -> NDArray[np.float64]:
+    """kd·``diffuse`` + ks·``specular`` per channel (R, C) for materials ``m`` (R,); the
+    lobe's term only where some material has one (a diffuse scene skips it)."""
+    out = tables.diffuse[m] * diffuse[:, None]
+    if choices.p_lobe[m].any():
+        out += tables.specular[m] * specular[:, None]
+    return out
 
 
 def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, medium, u, eps):
@@ -427,17 +437,17 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
         diffuse_dir = bsdf.sample_cosine(n_p, u[phong, 1], u[phong, 2])
         lobe_dir = bsdf.sample_lobe(mirrored[phong], exponent, u[phong, 1], u[phong, 2])
         use_lobe = (lobe_u >= pd) & (lobe_u < pd + pl)
-        use_mirror = lobe_u >= pd + pl
+        use_mirror = (lobe_u >= pd + pl) & (pm > 0)  # black: no lobe at all, weight 0
         wi = np.where(use_lobe[:, None], lobe_dir, diffuse_dir)
         fd, fs = bsdf.phong_factors(n_p, wo_p, wi, exponent)
         p = bsdf.phong_pdf(n_p, wo_p, wi, exponent, pd, pl)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            wgt = (fd[:, None] * tables.diffuse[m] + fs[:, None] * tables.specular[m]) / p[:, None]
-        wgt = np.where((p > 0)[:, None], wgt, 0.0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            mirror_w = tables.mirror[m] / pm[:, None]
-        wgt = np.where(use_mirror[:, None], np.nan_to_num(mirror_w), wgt)
-        weight[phong] = wgt
+        # f·cos/pdf: zero where the pdf is (a lobe direction below the surface) and for
+        # the mirror term's rows, which take kr/P(mirror) instead.
+        scale = np.divide(1.0, p, out=np.zeros_like(p), where=(p > 0) & ~use_mirror)
+        weight[phong] = _phong_colour(tables, choices, m, fd * scale, fs * scale)
+        if use_mirror.any():
+            rows = np.flatnonzero(use_mirror)
+            weight[phong[rows]] = tables.mirror[m[rows]] / pm[rows, None]
         direction[phong] = np.where(use_mirror[:, None], mirrored[phong], wi)
         pdf[phong] = np.where(use_mirror, np.inf, p)
     metal = np.flatnonzero((kind == KIND_MIRROR) | (kind == KIND_CONDUCTOR))
