@@ -1,10 +1,11 @@
 """The physical flavour's Phong BSDF for Monte Carlo: evaluation, sampling and pdf.
 
 f(wo, wi) = kd/π + ks·(p+2)/(2π)·max(0, r·wi)^p, with r = 2(n·wo)n − wo the mirror
-direction of the viewer (sr⁻¹): Lambert plus the normalised Phong lobe, the same BRDF
-the direct integrator's :func:`spectral.renderer.phong.geometric_factors` sums for its
-lights. Its albedo is at most kd + ks ≤ 1 (the loader refuses more), so no sample
-returns more light than it receives.
+direction of the viewer (sr⁻¹): Lambert plus the normalised Phong lobe, written once
+here (:func:`phong_factors`; the physical flavour's
+:func:`spectral.renderer.phong.geometric_factors` uses it for every light). Its albedo
+is at most kd + ks ≤ 1 (the loader refuses more), so no sample returns more light than
+it receives.
 
 Directions are unit vectors (n, 3); ``normal`` faces the side the light comes from.
 The functions return wavelength-independent factors (per unit kd and ks), so one call

@@ -39,6 +39,7 @@ from ..rgbmodel.inputs import given_rgb_applies, light_rgb, material_rgb, prepar
 from ..scene.lights import Light
 from ..scene.loader import Scene
 from . import film
+from .bsdf import phong_factors
 
 Model = Literal["spectral", "rgb", "prefiltered"]
 Path = Literal["fast", "reference"]
@@ -121,18 +122,19 @@ def geometric_factors(
     for i, light in enumerate(lights):
         geometry = light.geometry(points.position)  # direction, distance, fall-off
         to_light = geometry.direction
-        cos_theta = _dot(n, to_light)
-        lit = cos_theta > 0
-        cos_theta = np.where(lit, cos_theta, 0.0)
-        # r = 2(n·l)n − l, so e·r = 2(n·l)(n·e) − l·e without forming r.
-        e_dot_r = 2.0 * cos_theta * _dot(n, view) - _dot(view, to_light)
-        lobe = np.maximum(e_dot_r, 0.0) ** exponent
-        lobe = np.where(lit, lobe, 0.0)
-        if physical:
-            d = cos_theta / np.pi
-            s = lobe * cos_theta * (exponent + 2.0) / (2.0 * np.pi)
+        if physical:  # the BRDF's one place: Lambert + the normalised lobe, times cos θ
+            shape = (len(n), 3)
+            d, s = phong_factors(
+                n, np.broadcast_to(view, shape), np.broadcast_to(to_light, shape), exponent
+            )
         else:
-            d, s = cos_theta, lobe
+            cos_theta = _dot(n, to_light)
+            lit = cos_theta > 0
+            cos_theta = np.where(lit, cos_theta, 0.0)
+            # r = 2(n·l)n − l, so e·r = 2(n·l)(n·e) − l·e without forming r.
+            e_dot_r = 2.0 * cos_theta * _dot(n, view) - _dot(view, to_light)
+            lobe = np.maximum(e_dot_r, 0.0) ** exponent
+            d, s = cos_theta, np.where(lit, lobe, 0.0)
         d, s = d * geometry.falloff, s * geometry.falloff  # 1.0 for a directional light
         if visibility is not None:
             d, s = d * visibility[i], s * visibility[i]
