@@ -24,7 +24,8 @@ Tables and keys (unknown keys are errors, so typos are never silently ignored)::
     [[materials]] name = "..."; diffuse = NAME or [r, g, b]
                   specular = NAME or number or "metal"; ambient = NAME or number
                   (default: classic kd; physical the albedo kd + ks, a metal's
-                  reflectance); exponent = 20
+                  reflectance); exponent = 20; emission = NAME (an area light, path
+                  integrator) with radiance = W·sr⁻¹·m⁻² or power = W, two_sided = false
     [camera]      see spectral.scene.camera;   [[objects]]  see spectral.scene.shapes
 
 Light spectra are scaled at load time to the flavour's units:
