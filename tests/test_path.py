@@ -508,3 +508,28 @@ def test_negative_emission_spectrum_is_a_located_error(tmp_path):
     done = run_cli("render", scene, "--out", tmp_path / "x.exr", cwd=tmp_path)
     assert done.returncode == 2 and "emission" in done.stderr and "scene.toml" in done.stderr
     assert not (tmp_path / "x.exr").exists()
+
+
+def test_sphere_light_irradiance_is_analytic():
+    """A sphere of radius r and radiance L at height h above a Lambertian floor of albedo
+    ρ: directly below it E = π L (r/h)², so the floor's radiance is ρ L (r/h)² (next-event
+    samples on the sphere's area and BSDF samples, combined by MIS)."""
+    r, h, rho = 0.5, 2.0, 0.5
+    scene = path_scene(
+        {"max_depth": 1},
+        camera={"position": [0, 0.3, 3], "look_at": [0, 0, 0], "fov": 0.2,
+                "resolution": [4, 4], "samples": 256},
+        materials=[
+            {"name": "floor", "diffuse": rho, "specular": 0.0},
+            {"name": "lamp", "diffuse": 0.0, "specular": 0.0, "emission": "constant:1",
+             "radiance": BANDS * STEP},
+        ],
+        objects=[
+            {"kind": "rectangle", "normal": [0, 1, 0], "up": [0, 0, -1], "size": [10, 10],
+             "material": "floor"},
+            {"kind": "sphere", "center": [0, h, 0], "radius": r, "material": "lamp"},
+        ],
+    )  # fmt: skip
+    result = render(scene, ("spectral",), keep_spectra=True, progress=False)
+    assert (result.object_id == 0).all()  # the floor just below the lamp
+    assert result.spectra.mean() == pytest.approx(rho * (r / h) ** 2, rel=0.01)
