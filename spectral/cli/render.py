@@ -150,7 +150,7 @@ def cmd_render(args) -> int:
     from ..colorimetry.adaptation import light_white
     from ..colorimetry.spaces import colour_space
     from ..io.image import declare_render_outputs, preview_notes, save_render
-    from ..renderer.direct import render
+    from ..renderer.direct import follows_specular_rays, render
     from ..scene.camera import MAX_SAMPLES
     from ..scene.loader import load_scene
 
@@ -166,6 +166,12 @@ def cmd_render(args) -> int:
         scene = load_scene(args.scene, grid=parse_grid(args.grid) if args.grid else None)
         if scene.camera is None:
             raise SpectralError(f"{args.scene}: a render needs a [camera] table")
+        if args.reference and scene.settings.integrator != "direct":
+            raise SpectralError(
+                f"{args.scene}: --reference applies to the direct integrator; whitted/path "
+                f"scenes carry every band already (this scene's integrator is "
+                f'"{scene.settings.integrator}")'
+            )
         for note in scene.notes:  # warnings found at load: the render goes ahead
             print(f"note: {note}", file=sys.stderr)
         if args.objects or args.exclude:  # unknown names fail now, not after the render
@@ -232,6 +238,8 @@ def cmd_render(args) -> int:
         how = f", {path} path" if "spectral" in models else ""
         if scene.settings.integrator == "whitted":
             how = f", whitted integrator, max_depth {scene.settings.max_depth}"
+            if not follows_specular_rays(scene):
+                how = ", whitted integrator (no specular materials: direct)"
         if scene.settings.integrator == "path":
             spp = camera.samples if state is None else state.sums.samples
             split = "" if state is None else f" in {state.passes} passes"

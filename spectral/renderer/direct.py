@@ -74,6 +74,13 @@ def scene_epsilon(scene: Scene, camera: Camera) -> float:
     return 1e-6 * max(1.0, float(np.linalg.norm(camera.position - camera.look_at)))
 
 
+def follows_specular_rays(scene: Scene) -> bool:
+    """Whether a whitted scene needs the whitted integrator: some material sends on a
+    reflected or refracted ray. Without one, whitted's image is the direct integrator's
+    (tested), so the direct integrator renders it at the direct cost."""
+    return any(m.specular_ray for m in scene.materials)
+
+
 def trace(scene: Scene, origins, directions, eps: float) -> Hits:
     """Nearest hit of every ray beyond ``eps`` among the scene's objects (through the
     scene's ray engine, :func:`spectral.rays.ray_engine`)."""
@@ -150,7 +157,7 @@ def render(
             f'(this scene\'s integrator is "{scene.settings.integrator}")'
         )
     _require_render_memory(scene, camera, models, path, keep_spectra)
-    if scene.settings.integrator == "whitted":
+    if scene.settings.integrator == "whitted" and follows_specular_rays(scene):
         from .whitted import render_whitted
 
         return render_whitted(scene, models, space, keep_spectra, camera, progress)

@@ -1,0 +1,58 @@
+"""Fixes from the independent review of issue 8."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import run_cli
+
+PLAIN_WHITTED = """
+[settings]
+integrator = "whitted"
+grid = "400:700:20"
+background = "constant:0.5"
+[camera]
+position = [0, 1, 6]
+look_at = [0, 0.8, 0]
+resolution = [32, 24]
+[[lights]]
+kind = "directional"
+direction = [1, 2, 1]
+[[materials]]
+name = "matte"
+diffuse = "colorchecker:red"
+[[objects]]
+kind = "sphere"
+center = [0, 1, 0]
+radius = 1
+material = "matte"
+"""
+
+
+def test_whitted_without_specular_materials_renders_through_the_direct_integrator(
+    tmp_path, monkeypatch
+):
+    from spectral.renderer import whitted
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the whitted integrator ran on a scene without specular rays")
+
+    monkeypatch.setattr(whitted, "render_whitted", refuse)
+    (tmp_path / "s.toml").write_text(PLAIN_WHITTED)
+    done = run_cli("render", "s.toml", "--out", "x.exr", "--model", "both", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "whitted integrator (no specular materials: direct)" in done.stdout
+    assert (tmp_path / "x.spectral-model.exr").exists()
+
+
+@pytest.mark.parametrize("integrator", ["whitted", "path"])
+def test_render_reference_is_refused_on_whitted_and_path_scenes(tmp_path, integrator):
+    (tmp_path / "s.toml").write_text(
+        PLAIN_WHITTED.replace(
+            'integrator = "whitted"', f'integrator = "{integrator}"\nshading = "physical"'
+        )
+    )
+    done = run_cli("render", "s.toml", "--out", "x.exr", "--reference", cwd=tmp_path)
+    assert done.returncode == 2
+    assert "--reference applies to the direct integrator" in done.stderr
+    assert "Traceback" not in done.stderr
+    assert not list(tmp_path.glob("x*.exr"))
