@@ -196,15 +196,17 @@ material = "glass"
 """
 
 
-def test_open_dielectric_mesh_is_a_note_and_the_render_goes_ahead(tmp_path):
+def test_open_dielectric_mesh_is_an_error_and_nothing_is_written(tmp_path):
     lines = PRISM.read_text().splitlines()
     (tmp_path / "open.obj").write_text("\n".join(lines[:-2]) + "\n")  # two faces fewer
     (tmp_path / "s.toml").write_text(SCENE.format(ior='"N-BK7"', mesh="open.obj"))
     done = run_cli("render", "s.toml", "--out", "x.exr", "--quiet", cwd=tmp_path)
-    assert done.returncode == 0, done.stderr
+    assert done.returncode == 2, done.stderr
     assert "not closed" in done.stderr and "[[objects]] #1" in done.stderr
-    assert (tmp_path / "x.exr").exists()
-    # The shipped prism is closed: no note.
+    assert "refraction needs a closed surface" in done.stderr
+    assert "Traceback" not in done.stderr
+    assert not (tmp_path / "x.exr").exists()
+    # The shipped prism is closed: it renders.
     (tmp_path / "p.toml").write_text(SCENE.format(ior='"N-BK7"', mesh=PRISM.as_posix()))
     done = run_cli("render", "p.toml", "--out", "p.exr", "--quiet", cwd=tmp_path)
     assert done.returncode == 0 and "not closed" not in done.stderr

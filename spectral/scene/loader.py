@@ -258,9 +258,9 @@ def scene_from_dict(
 def _check_object_materials(
     objects, materials: list[Material], source: str, settings: Settings
 ) -> tuple[str, ...]:
-    """Refuse a checker texture on a shape without surface coordinates; notes (warnings)
-    for glass meshes that are not closed, whose insides refraction cannot tell, and for
-    mirrors, metals and glass that the direct integrator cannot follow."""
+    """Refuse a checker texture on a shape without surface coordinates and a glass mesh
+    that is not closed (refraction cannot tell its inside); notes (warnings) for mirrors,
+    metals and glass that the direct integrator cannot follow."""
     notes = []
     if settings.integrator == "direct":
         used = sorted({obj.material for obj in objects})
@@ -280,10 +280,12 @@ def _check_object_materials(
                 "plane or a rectangle"
             )
         if material.kind == "dielectric" and isinstance(obj, Mesh) and not obj.closed:
-            notes.append(
-                f"{where}: the mesh of dielectric {material.name!r} is not closed "
-                "(watertight); refraction needs a closed surface, so rays may leave the "
-                "glass where it has holes"
+            # Media are tracked per ray by entering and leaving faces: a hole lets a ray
+            # leave the glass unseen, so every later hit would be wrong.
+            raise SpectralError(
+                f"{where} ({obj.label!r}): the mesh of dielectric {material.name!r} is not "
+                "closed (watertight); refraction needs a closed surface: close the mesh or "
+                "give it another material"
             )
     return tuple(notes)
 
