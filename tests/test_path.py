@@ -502,8 +502,9 @@ def test_one_sided_emitter_is_dark_from_behind():
     np.testing.assert_array_equal(seen[-1], 0.0)
 
 
-def test_negative_emission_spectrum_is_a_located_error(tmp_path):
-    (tmp_path / "bad.csv").write_text("wavelength_nm,relative\n400,1\n550,-0.5\n700,1\n")
+@pytest.mark.parametrize("value", ["-0.5", "nan"])
+def test_negative_or_nan_emission_spectrum_is_a_located_error(tmp_path, value):
+    (tmp_path / "bad.csv").write_text(f"wavelength_nm,relative\n400,1\n550,{value}\n700,1\n")
     scene = write_scene(tmp_path, material='emission = "bad.csv"')
     done = run_cli("render", scene, "--out", tmp_path / "x.exr", cwd=tmp_path)
     assert done.returncode == 2 and "emission" in done.stderr and "scene.toml" in done.stderr
