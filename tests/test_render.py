@@ -474,3 +474,50 @@ def test_surfaces_are_two_sided_the_normal_faces_the_ray():
     hits = trace(ball, o, d, 1e-9)
     np.testing.assert_allclose(hits.t, 1.0, rtol=1e-12)
     np.testing.assert_allclose(hits.normal, -d, atol=1e-12)
+
+
+def test_tiles_rendered_on_threads_equal_one_thread(monkeypatch):
+    """Tiles are independent: rendering them side by side gives the serial image bit for
+    bit (images, spectra and object ids), with shadows, sub-pixel samples and both models."""
+    scene = load_scene(example_scene_path("colorchecker"))
+    camera = scene.camera.with_resolution(160, 120)
+    runs = {}
+    for threads in ("1", "3"):
+        monkeypatch.setenv("SPECTRAL_TILE_THREADS", threads)
+        monkeypatch.setattr("spectral.renderer.film.TILE_PIXELS", 2048)  # ten tiles
+        runs[threads] = render(scene, ("spectral", "rgb"), keep_spectra=True, camera=camera)
+    one, many = runs["1"], runs["3"]
+    for model in ("spectral", "rgb"):
+        np.testing.assert_array_equal(one.images[model], many.images[model])
+    np.testing.assert_array_equal(one.spectra, many.spectra)
+    np.testing.assert_array_equal(one.object_id, many.object_id)
+
+
+@pytest.mark.parametrize("value", ["0", "-2", "two"])
+def test_a_bad_tile_thread_count_is_a_named_error(monkeypatch, value):
+    monkeypatch.setenv("SPECTRAL_TILE_THREADS", value)
+    scene = load_scene(example_scene_path("two_lights"))
+    with pytest.raises(SpectralError, match="SPECTRAL_TILE_THREADS"):
+        render(scene, ("rgb",), camera=scene.camera.with_resolution(8, 6))
+
+
+def test_an_interrupt_in_a_threaded_render_starts_no_more_tiles(monkeypatch):
+    """Ctrl-C (or an error) in one tile stops the render: tiles not yet started never start."""
+    import spectral.renderer.direct as direct
+
+    monkeypatch.setenv("SPECTRAL_TILE_THREADS", "2")
+    monkeypatch.setattr("spectral.renderer.film.TILE_PIXELS", 256)  # 75 tiles
+    calls = []
+    real_trace = direct.trace
+
+    def trace(*args):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real_trace(*args)
+
+    monkeypatch.setattr(direct, "trace", trace)
+    scene = load_scene(example_scene_path("two_lights"))
+    with pytest.raises(KeyboardInterrupt):
+        render(scene, ("rgb",), camera=scene.camera.with_resolution(160, 120))
+    assert len(calls) < 40  # of 75: the rest were cancelled, not rendered

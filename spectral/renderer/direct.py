@@ -11,7 +11,9 @@ says its size up front.
 
 from __future__ import annotations
 
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,6 +69,23 @@ class Hits:
     t: NDArray[np.float64]
     normal: NDArray[np.float64]
     front: NDArray[np.bool_] | None = None
+
+
+def tile_threads() -> int:
+    """Threads that render tiles at once: ``SPECTRAL_TILE_THREADS`` if set, else one per
+    core this process may run on."""
+    given = os.environ.get("SPECTRAL_TILE_THREADS", "").strip()
+    if given:
+        try:
+            count = int(given)
+        except ValueError:
+            count = 0
+        if count < 1:
+            raise SpectralError(
+                f"SPECTRAL_TILE_THREADS={given!r}: expected a whole number of threads >= 1"
+            )
+        return count
+    return max(1, len(os.sched_getaffinity(0)))
 
 
 def scene_epsilon(scene: Scene, camera: Camera) -> float:
@@ -172,8 +191,9 @@ def render(
     spectral_ref = spectral_tables(scene) if keep_spectra else None
     background = background_colours(scene, projection, models)
     frame = Film(camera, models, scene.grid.count if keep_spectra else None)
-    bar = progress_bar(frame.tiles(), progress, "render", unit="tile", total=frame.tile_count())
-    for p0, p1 in bar:
+
+    def render_tile(span: tuple[int, int]) -> None:
+        p0, p1 = span
         o, d = camera.sample_rays(p0, p1)
         hits = trace(scene, o, d, eps)
         hit = hits.object >= 0
@@ -193,7 +213,24 @@ def render(
             tile[~hit] = 0.0 if scene.background is None else scene.background.values
             tile[hit] = phong_sum(factors, points.material, spectral_ref)
             frame.add_spectra(p0, p1, tile)
-    bar.close()
+
+    # Tiles are independent and write disjoint rows of the film, and most of a tile's time
+    # is numpy work that releases the GIL: a thread per core renders them side by side.
+    workers = min(tile_threads(), frame.tile_count())
+    pool = ThreadPoolExecutor(workers, "spectral-tiles") if workers > 1 else None
+    try:
+        done = (
+            map(render_tile, frame.tiles())
+            if pool is None
+            else pool.map(render_tile, frame.tiles())
+        )
+        bar = progress_bar(done, progress, "render", unit="tile", total=frame.tile_count())
+        for _ in bar:
+            pass
+        bar.close()
+    finally:
+        if pool is not None:  # on an error or Ctrl-C, the tiles not yet started never start
+            pool.shutdown(wait=True, cancel_futures=True)
     return RenderResult(
         frame.images,
         frame.spectra,
