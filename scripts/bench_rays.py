@@ -4,9 +4,10 @@
   primary rays (nearest hit) and the renderer's shadow rays towards its directional light
   (any hit), for the compiled engine and for the numpy loop over objects, and their ratio.
 - Rays per second on a triangle mesh of about 1.3 M triangles (trimesh icosphere, 8
-  subdivisions) seen by a 1920x1080 camera, for the engine, for trimesh's caster (Embree
-  when ``embreex`` is installed) and for embreex's own ``run()``, and the engine's BVH
-  build time.
+  subdivisions) seen by a 1920x1080 camera, for the engine (triangles through Embree when
+  ``embreex`` is installed, settled in float64), for the numba BVH alone, for trimesh's
+  caster and for embreex's own ``run()`` on one thread, all interleaved; how many rays the
+  engine and the BVH alone answer differently (near-ties); both build times.
 - Seconds per 1920x1080 ColorChecker frame with shadows (the spectral model's fast path),
   engine against the numpy loop.
 - The kernels' first compile: a child process with an empty numba cache builds an engine and
@@ -139,28 +140,37 @@ def mesh_rays(repeat: int) -> dict:
     tm = trimesh.creation.icosphere(subdivisions=MESH_SUBDIVISIONS, radius=1.0)
     mesh = Mesh(0, "icosphere", np.eye(4), tm, False)
     t0 = time.perf_counter()
-    engine = RayEngine([mesh])
+    engine = RayEngine([mesh])  # triangles through Embree where embreex is installed
     build = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    bvh = RayEngine([mesh], embree=False)  # the numba BVH alone
+    bvh_build = time.perf_counter() - t0
     camera = Camera("perspective", np.array([0.0, 0.6, 3.2]), np.zeros(3), None, 45.0)
     o, d = camera.with_resolution(*SIZE).rays(0, SIZE[1])
-    engine.intersect(o[:8], d[:8])
     # shadow-like rays: from the hit points towards a light, any hit
-    obj, t, _ = engine.intersect(o, d, 1e-9)
+    obj, t, _ = bvh.intersect(o, d, 1e-9)
     hit = obj >= 0
     light = np.array([0.3, 1.0, 0.5]) / np.linalg.norm([0.3, 1.0, 0.5])
     s = np.ascontiguousarray(o[hit] + t[hit, None] * d[hit])
     s_d = np.ascontiguousarray(np.broadcast_to(light, s.shape))
-    engine.occluded(s[:8], s_d[:8], 1e-6)
+    for eng in (engine, bvh):  # compile or load the kernels, and warm up
+        eng.intersect(o[:8], d[:8])
+        eng.occluded(s[:8], s_d[:8], 1e-6)
+    # the same answers: object and triangle, t bit for bit (near-ties counted)
+    got = engine.intersect(o, d, 1e-9)
+    differ = int(np.sum((got[0] != obj) | (got[2] != bvh.intersect(o, d, 1e-9)[2])))
+    t_equal = bool(np.array_equal(got[1][got[0] == obj], t[got[0] == obj]))
     caster = tm.ray  # trimesh's: Embree-backed when embreex is importable
     subset = slice(0, len(o), 4)  # trimesh's wrapper is slow: a quarter of the rays
     o_sub, d_sub = np.ascontiguousarray(o[subset]), np.ascontiguousarray(d[subset])
     caster.intersects_id(o_sub[:8], d_sub[:8], multiple_hits=False)  # its own set-up
-    e_t, s_t, tm_t = best_of(
-        repeat,
+    timed = [
         lambda: engine.intersect(o, d, 1e-9),
+        lambda: bvh.intersect(o, d, 1e-9),
         lambda: engine.occluded(s, s_d, 1e-6),
+        lambda: bvh.occluded(s, s_d, 1e-6),
         lambda: caster.intersects_id(o_sub, d_sub, multiple_hits=False),
-    )
+    ]
     embree = None
     try:  # embreex's own call, without trimesh's wrapper: float32, one thread
         from embreex import mesh_construction, rtcore_scene
@@ -171,17 +181,27 @@ def mesh_rays(repeat: int) -> dict:
         mesh_construction.TriangleMesh(scene, np.asarray(tm.triangles, dtype=np.float32))
         o32, d32 = o.astype(np.float32), d.astype(np.float32)
         scene.run(o32[:8], d32[:8], output=1)
-        (embree_t,) = best_of(repeat, lambda: scene.run(o32, d32, output=1))
-        embree = len(o) / embree_t
+        timed.append(lambda: scene.run(o32, d32, output=1))
+    # all interleaved, so a burst of load from other processes hits each alike
+    e_t, b_t, s_t, bs_t, tm_t, *embree_t = best_of(repeat, *timed)
+    if embree_t:
+        embree = len(o) / embree_t[0]
     return {
         "embree": embree,
         "triangles": len(tm.faces),
         "build": build,
+        "bvh_build": bvh_build,
         "engine": len(o) / e_t,
+        "bvh": len(o) / b_t,
         "engine_shadow": len(s) / s_t,
+        "bvh_shadow": len(s) / bs_t,
         "trimesh": len(o_sub) / tm_t,
         "trimesh_kind": type(caster).__module__ + "." + type(caster).__name__,
         "hit_share": float(hit.mean()),
+        "uses_embree": engine._scene is not None,
+        "differ": differ,
+        "t_equal": t_equal,
+        "rays": len(o),
     }
 
 
@@ -279,28 +299,49 @@ def main() -> int:
     passed = m["engine"] >= MESH_FLOOR
     ok &= passed
     print(
-        f"mesh: {m['triangles']:,} triangles, BVH built in {m['build']:.2f} s, "
-        f"{m['hit_share']:.0%} of the camera rays hit; trimesh caster {m['trimesh_kind']}",
+        f"mesh: {m['triangles']:,} triangles, built in {m['build']:.2f} s "
+        f"({'Embree' if m['uses_embree'] else 'numba BVH'}; the numba BVH alone "
+        f"{m['bvh_build']:.2f} s), {m['hit_share']:.0%} of the camera rays hit; trimesh "
+        f"caster {m['trimesh_kind']}; engine vs BVH alone: {m['differ']} of {m['rays']:,} "
+        f"rays differ in object or triangle, t of the rest "
+        f"{'bit for bit equal' if m['t_equal'] else 'NOT equal'}",
         flush=True,
     )
     rows.append(
         (
-            f"{m['triangles'] / 1e6:.1f} M-triangle mesh: engine · trimesh (ratio)",
-            f"{m['engine'] / 1e6:.1f} M/s · {m['trimesh'] / 1e6:.2f} M/s "
-            f"({m['engine'] / m['trimesh']:.0f} x)",
+            f"{m['triangles'] / 1e6:.1f} M-triangle mesh, camera rays: engine · numba BVH "
+            "alone (ratio)",
+            f"{m['engine'] / 1e6:.1f} M/s · {m['bvh'] / 1e6:.1f} M/s "
+            f"({m['engine'] / m['bvh']:.1f} x)",
             verdict(passed),
         )
     )
     if m["embree"] is not None:
         rows.append(
             (
-                "same mesh, embreex's own run() (float32, one thread)",
-                f"{m['embree'] / 1e6:.1f} M/s",
+                "same mesh, embreex's own run() (float32, one thread): engine / it",
+                f"{m['embree'] / 1e6:.1f} M/s ({m['engine'] / m['embree']:.2f} x)",
                 "",
             )
         )
-    rows.append(("mesh shadow rays (any hit), engine", f"{m['engine_shadow'] / 1e6:.1f} M/s", ""))
-    rows.append(("mesh BVH build", f"{m['build']:.2f} s", ""))
+    rows.append(
+        (
+            "same mesh, trimesh's caster: engine / it",
+            f"{m['trimesh'] / 1e6:.2f} M/s ({m['engine'] / m['trimesh']:.0f} x)",
+            "",
+        )
+    )
+    rows.append(
+        (
+            "mesh shadow rays (any hit): engine · numba BVH alone",
+            f"{m['engine_shadow'] / 1e6:.1f} M/s · {m['bvh_shadow'] / 1e6:.1f} M/s "
+            f"({m['engine_shadow'] / m['bvh_shadow']:.1f} x)",
+            "",
+        )
+    )
+    rows.append(
+        ("mesh build: engine · numba BVH alone", f"{m['build']:.2f} s · {m['bvh_build']:.2f} s", "")
+    )
 
     engine_s, loop_s = frame_times(args.repeat)
     passed = loop_s / engine_s >= FRAME_FLOOR

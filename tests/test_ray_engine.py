@@ -269,7 +269,7 @@ def test_bvh_holds_every_primitive_once_and_boxes_nest():
     rng = np.random.default_rng(11)
     objects = [sphere(rng.uniform(-5, 5, 3), rng.uniform(0.05, 0.5)) for _ in range(300)]
     objects.append(mesh(icosphere(2, 1.0)))
-    engine = RayEngine(objects)
+    engine = RayEngine(objects, embree=False)  # every primitive in the BVH
     box_, first, count = engine.node_box, engine.node_first, engine.node_count
     seen = np.zeros(engine.primitives, dtype=int)
     depth = 0
@@ -442,3 +442,121 @@ def test_camera_rays_equal_the_per_pixel_formula_bit_for_bit(kind):
     np.testing.assert_array_equal(got_o, o)
     np.testing.assert_array_equal(got_d, d)
     assert got_o.flags.c_contiguous and got_d.flags.c_contiguous
+
+
+# --- meshes through Embree (float32), settled in float64 ---------------------------------
+
+needs_embree = pytest.mark.skipif(
+    not __import__("spectral.rays.engine", fromlist=["x"]).embree_available(),
+    reason="embreex not installed",
+)
+
+
+def both_engines(objects):
+    """The engine with meshes through Embree and the one with every shape in the BVH."""
+    fast, bvh = RayEngine(objects, embree=True), RayEngine(objects, embree=False)
+    assert fast._scene is not None and bvh._scene is None
+    return fast, bvh
+
+
+@needs_embree
+def test_embree_meshes_equal_the_bvh_bit_for_bit_beside_analytic_shapes():
+    """Two meshes (one transformed, one sharing space with a sphere) beside spheres, a box
+    and a plane: Embree's float32 hits, refined in float64, give the BVH's object,
+    triangle and t exactly, the oracle's to 1e-9; per-ray t_max cuts as in the BVH."""
+    objects = [
+        plane((0, -1.5, 0)),
+        mesh(icosphere(3, 1.0, matrix(translate=(1.2, 0, 0)))),
+        sphere((1.2, 0.3, 0), 0.5),  # inside and through the first mesh
+        box(m=TILT),
+        mesh(icosphere(2, 0.8, matrix((1.5, 0.7, 1.0), (10, 20, 30), (-1.5, 0.5, 0.5)))),
+    ]
+    o, d = random_rays(20000, np.array([[1.2, 0, 0], [-1.5, 0.5, 0.5], [0, 0, 0]]))
+    obj, t, _ = assert_same_hits(objects, o, d, min_hits=0.5)
+    assert set(np.unique(obj)) == {-1, 0, 1, 2, 3, 4}
+    fast, bvh = both_engines(objects)
+    rng = np.random.default_rng(5)
+    t_max = np.where(rng.random(len(o)) < 0.5, t * rng.uniform(0.5, 1.5, len(o)), np.inf)
+    for t_min in (1e-9, rng.uniform(0, 2, len(o))):
+        got, ref = fast.intersect(o, d, t_min, t_max), bvh.intersect(o, d, t_min, t_max)
+        for a, b in zip(got, ref, strict=True):
+            np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(
+            fast.occluded(o, d, t_min, t_max), bvh.occluded(o, d, t_min, t_max)
+        )
+
+
+def edge_distance(tm, o, d, prim):
+    """How far (barycentric) the ray o + t·d passes from the nearest edge of triangle
+    ``prim`` of ``tm``, in its plane: 0 on an edge or vertex."""
+    v0, v1, v2 = (tm.triangles[prim, i] for i in range(3))
+    e1, e2 = v1 - v0, v2 - v0
+    p = np.cross(d, e2)
+    det = np.einsum("ij,ij->i", e1, p)
+    s = o - v0
+    u = np.einsum("ij,ij->i", s, p) / det
+    v = np.einsum("ij,ij->i", d, np.cross(s, e1)) / det
+    return np.abs(np.stack([u, v, 1 - u - v])).min(axis=0)
+
+
+@needs_embree
+def test_rays_through_edges_and_vertices_fall_back_to_the_exact_bvh():
+    """Rays aimed exactly at a mesh's vertices and edge midpoints (where float32 and float64
+    may pick different triangles) and rays leaving the mesh's own surface: results equal
+    the BVH's — through its fallback for the rays Embree leaves unsure — except a few
+    rays through a vertex or edge at the silhouette, where float32 rounding (1e-7 of the
+    coordinates) turns a grazing hit into a miss or back: there the hit lies within 1e-6
+    (barycentric) of the triangle's edge."""
+    tm = icosphere(2, 1.0)
+    objects = [mesh(tm), sphere((0, 0, 0), 0.3)]
+    edges = tm.vertices[tm.edges_unique].mean(axis=1)
+    targets = np.concatenate([tm.vertices, edges])
+    rng = np.random.default_rng(9)
+    o = rng.normal(size=(len(targets), 3))
+    o *= 4.0 / np.linalg.norm(o, axis=1, keepdims=True)
+    d = targets - o
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    # and from points on the mesh, in random directions (t_min 1e-9: in float32 rounding)
+    s = tm.triangles[rng.integers(0, len(tm.faces), 5000)]
+    w = rng.dirichlet([1, 1, 1], 5000)
+    o2 = np.einsum("ij,ijk->ik", w, s)
+    d2 = rng.normal(size=(5000, 3))
+    d2 /= np.linalg.norm(d2, axis=1, keepdims=True)
+    o, d = np.concatenate([o, o2]), np.concatenate([d, d2])
+    fast, bvh = both_engines(objects)
+    (obj, t, prim), (ref_obj, ref_t, ref_prim) = (
+        fast.intersect(o, d, 1e-9),
+        bvh.intersect(o, d, 1e-9),
+    )
+    differ = (obj != ref_obj) | (prim != ref_prim)
+    assert np.mean(differ) < 0.01 and not np.any(differ[len(targets) :])
+    # each difference: a grazing hit on an edge or vertex (of whichever side hit the mesh)
+    side = np.where(ref_obj[differ] == 0, ref_prim[differ], prim[differ])
+    assert np.all(edge_distance(tm, o[differ], d[differ], side) < 1e-6)
+    same = ~differ
+    np.testing.assert_array_equal(t[same], ref_t[same])  # float64 t, bit for bit
+    blocked = fast.occluded(o, d, 1e-9)
+    np.testing.assert_array_equal(blocked[same], bvh.occluded(o, d, 1e-9)[same])
+    assert fast._exact is not None  # the fallback did run
+
+
+@needs_embree
+def test_embree_meshes_split_over_threads_and_ties_go_to_the_lower_object():
+    """A big batch (chunks on the thread pool) equals the BVH; two copies of one mesh hit
+    at equal t report the lower object, as the oracle does."""
+    tm = icosphere(3, 1.0)
+    objects = [sphere((3, 0, 0), 0.5), mesh(tm), mesh(tm.copy())]
+    o, d = random_rays(200_000, np.array([[0.0, 0, 0], [3, 0, 0]]), seed=2)
+    fast, bvh = both_engines(objects)
+    obj, t, prim = fast.intersect(o, d, 1e-9)
+    for a, b in zip((obj, t, prim), bvh.intersect(o, d, 1e-9), strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert np.sum(obj == 1) > 10_000 and not np.any(obj == 2)
+    np.testing.assert_array_equal(fast.occluded(o, d, 1e-9), obj >= 0)
+
+
+def test_without_embree_every_shape_is_in_the_bvh():
+    objects = [mesh(icosphere(1, 1.0)), sphere()]
+    engine = RayEngine(objects, embree=False)
+    assert engine._scene is None and engine.primitives == 80 + 1
+    assert_same_hits(objects, *random_rays(2000, np.zeros((1, 3))), min_hits=0.3)

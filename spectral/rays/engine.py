@@ -37,6 +37,20 @@ DEGENERATE_SINE = 1e-12
 """Triangles whose edges e1, e2 have |e1 × e2| ≤ this · |e1| |e2| (zero area) are dropped."""
 
 MIN_CHUNK = 4096  # rays per task: below this, the hand-off costs more than it saves
+EMBREE_MARGIN = 1e-6
+"""Embree casts in float32: its interval is widened at both ends by this fraction of the
+coordinates' size (about 16 float32 rounding steps), so no triangle the float64 test
+accepts falls outside it; a triangle it finds at or below t_min sends the ray to the
+exact BVH."""
+
+
+def embree_available() -> bool:
+    """Whether embreex (Embree's Python binding; x86-64 and arm64 only) is importable."""
+    try:
+        from embreex import mesh_construction, rtcore_scene  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 def threads() -> int:
@@ -149,15 +163,27 @@ def _local_corners(obj: SceneObject) -> NDArray[np.float64]:
 
 class RayEngine:
     """The compiled engine over ``objects`` (a scene's, in order: object k of the results
-    is ``objects[k]``)."""
+    is ``objects[k]``).
+
+    With ``embree`` (default: when embreex is installed) mesh triangles are cast by Embree
+    (float32, SIMD-wide BVH; it releases the GIL, so chunks run on every core) and the
+    analytic shapes by the numba BVH; the nearer hit wins. Embree's triangle is then
+    tested again in float64 (the BVH kernels' own Möller–Trumbore), so t is the numba
+    BVH's to the last bit; the rare ray whose triangle the float64 test rejects (an edge,
+    or a hit at t_min, within float32 rounding) is cast again through a BVH over
+    everything (built on first need). Without ``embree`` one BVH holds every shape."""
 
     name = "numba"
 
-    def __init__(self, objects: Sequence[SceneObject]) -> None:
+    def __init__(self, objects: Sequence[SceneObject], embree: bool | None = None) -> None:
         from . import kernels as K
 
         self._k = K
         self.objects = tuple(objects)
+        self.embree = embree_available() if embree is None else bool(embree)
+        self._exact: RayEngine | None = None
+        self._exact_lock = threading.Lock()
+        embree_parts: list[tuple[int, NDArray[np.float64], NDArray[np.intp]]] = []
         n_obj = len(self.objects)
         self.kinds = np.zeros(n_obj, dtype=np.int32)
         self.shapes = np.zeros((n_obj, K.SHAPE_WIDTH))
@@ -168,6 +194,10 @@ class RayEngine:
                 self.kinds[k] = K.MESH
                 tri, valid = triangle_table(obj)
                 ids = np.flatnonzero(valid)
+                if self.embree:
+                    if len(ids):
+                        embree_parts.append((k, tri[ids], ids))
+                    continue
                 corners = np.asarray(obj.mesh.triangles, dtype=np.float64)[ids]
                 lo_parts.append(corners.min(axis=1))
                 hi_parts.append(corners.max(axis=1))
@@ -201,6 +231,100 @@ class RayEngine:
         self.prim_object = np.concatenate([np.zeros(0, np.int32), *obj_parts])[order]
         self.prim_id = np.concatenate([np.zeros(0, np.int32), *id_parts])[order]
         self.tri = np.ascontiguousarray(np.concatenate([np.zeros((0, 9)), *tri_parts])[order])
+        self._scene = self._embree_scene(embree_parts) if embree_parts else None
+
+    def _embree_scene(self, parts):
+        """An Embree scene of one geometry per mesh (geometry g is ``parts[g]``'s mesh), and
+        the tables that take Embree's (geometry, triangle) back to object, triangle index
+        and float64 row."""
+        from embreex import mesh_construction, rtcore_scene
+
+        scene = rtcore_scene.EmbreeScene(robust=True)
+        for _, tri, _ in parts:
+            v0 = tri[:, 0:3]
+            corners = np.stack([v0, v0 + tri[:, 3:6], v0 + tri[:, 6:9]], axis=1)
+            mesh_construction.TriangleMesh(scene, corners.astype(np.float32))
+        self.geom_object = np.array([k for k, _, _ in parts], dtype=np.int32)
+        sizes = [len(ids) for _, _, ids in parts]
+        self.geom_start = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        self.geom_tri_id = np.concatenate([ids for _, _, ids in parts]).astype(np.int64)
+        self.geom_tri = np.ascontiguousarray(np.concatenate([tri for _, tri, _ in parts]))
+        # the first call commits the scene: here, not in two pool threads at once
+        one = np.array([[0.0, 0.0, 0.0]], dtype=np.float32)
+        scene.run(one, one + 1.0, output=1)
+        return scene
+
+    def _exact_engine(self) -> RayEngine:
+        """The BVH over every shape, for the rays Embree's float32 leaves unsure."""
+        with self._exact_lock:
+            if self._exact is None:
+                self._exact = RayEngine(self.objects, embree=False)
+            return self._exact
+
+    def _cast(self, o, d, t_min, t_far):
+        """Embree's nearest triangle of each ray in (t_min, t_far), the interval widened by
+        EMBREE_MARGIN: (geometry, −1 for none; triangle within it)."""
+        size = np.abs(o).max(axis=1)
+        length = np.sqrt(np.einsum("ij,ij->i", d, d))
+        length[length == 0.0] = np.inf
+        back = EMBREE_MARGIN * size / length
+        start = o + (t_min - back)[:, None] * d
+        with np.errstate(invalid="ignore"):
+            span = t_far - t_min
+            reach = span + back + EMBREE_MARGIN * (size + span * np.abs(d).max(axis=1)) / length
+        reach[~(span < np.inf)] = np.inf
+        hits = self._scene.run(
+            start.astype(np.float32), d.astype(np.float32), reach.astype(np.float32), output=1
+        )
+        return hits["geomID"], hits["primID"]
+
+    def _intersect_chunk(self, o, d, lo, hi, obj, t, prim) -> None:
+        """One chunk of ``intersect``: the analytic shapes' BVH, then Embree's triangles."""
+        K = self._k
+        K.intersect_kernel(o, d, lo, hi, *self._tables(), obj, t, prim)
+        n = len(o)
+        geom, geom_prim = self._cast(
+            o, d, np.broadcast_to(lo, n), np.minimum(np.broadcast_to(hi, n), t)
+        )
+        unsure = np.zeros(n, dtype=np.bool_)
+        K.merge_triangle_hits(
+            o, d, lo, hi, geom, geom_prim, self.geom_object, self.geom_start,
+            self.geom_tri_id, self.geom_tri, obj, t, prim, unsure,
+        )  # fmt: skip
+        rows = np.flatnonzero(unsure)
+        if len(rows):
+            r_obj, r_t, r_prim = (np.empty(len(rows), a.dtype) for a in (obj, t, prim))
+            ends = (a[rows] if len(a) == n else a for a in (lo, hi))
+            K.intersect_kernel(
+                o[rows], d[rows], *ends, *self._exact_engine()._tables(), r_obj, r_t, r_prim
+            )
+            obj[rows], t[rows], prim[rows] = r_obj, r_t, r_prim
+
+    def _occluded_chunk(self, o, d, lo, hi, out) -> None:
+        """One chunk of ``occluded``: the analytic shapes' BVH, then Embree's triangles for
+        the rays still open."""
+        K = self._k
+        K.occluded_kernel(o, d, lo, hi, *self._tables(), out)
+        n = len(o)
+        rows = np.flatnonzero(~out)
+        if not len(rows):
+            return
+        o, d = o[rows], d[rows]
+        lo, hi = (a[rows] if len(a) == n else a for a in (lo, hi))
+        m = len(rows)
+        geom, geom_prim = self._cast(o, d, np.broadcast_to(lo, m), np.broadcast_to(hi, m))
+        blocked = np.zeros(m, dtype=np.bool_)
+        unsure = np.zeros(m, dtype=np.bool_)
+        K.triangle_blocks(
+            o, d, lo, hi, geom, geom_prim, self.geom_start, self.geom_tri, blocked, unsure
+        )
+        again = np.flatnonzero(unsure)
+        if len(again):
+            exact = np.empty(len(again), dtype=np.bool_)
+            ends = (a[again] if len(a) == m else a for a in (lo, hi))
+            K.occluded_kernel(o[again], d[again], *ends, *self._exact_engine()._tables(), exact)
+            blocked[again] = exact
+        out[rows] = blocked
 
     def _shape_row(self, obj: SceneObject, row: NDArray[np.float64]) -> int:
         """Fill an analytic object's kernel row (see spectral.rays.kernels); its kind."""
@@ -224,8 +348,9 @@ class RayEngine:
 
     @property
     def primitives(self) -> int:
-        """Primitives in the BVH (analytic shapes and triangles; planes are outside it)."""
-        return len(self.prim_object)
+        """Primitives the engine tests: analytic shapes and triangles, in the BVH or Embree's
+        scene (planes are outside both)."""
+        return len(self.prim_object) + (len(self.geom_tri_id) if self._scene else 0)
 
     def _tables(self):
         return (
@@ -256,7 +381,11 @@ class RayEngine:
         obj = np.empty(n, dtype=np.intp)
         t = np.empty(n)
         prim = np.empty(n, dtype=np.intp)
-        run_chunks(self._k.intersect_kernel, n, (o, d, lo, hi), self._tables(), (obj, t, prim))
+        if self._scene is None:
+            kernel, tables = self._k.intersect_kernel, self._tables()
+        else:
+            kernel, tables = self._intersect_chunk, ()
+        run_chunks(kernel, n, (o, d, lo, hi), tables, (obj, t, prim))
         return obj, t, prim
 
     def occluded(
@@ -269,7 +398,11 @@ class RayEngine:
         """True where the ray o + t·d meets any object with t_min < t < t_max."""
         o, d, lo, hi = ray_batch(origins, directions, t_min, t_max)
         out = np.empty(len(o), dtype=np.bool_)
-        run_chunks(self._k.occluded_kernel, len(o), (o, d, lo, hi), self._tables(), (out,))
+        if self._scene is None:
+            kernel, tables = self._k.occluded_kernel, self._tables()
+        else:
+            kernel, tables = self._occluded_chunk, ()
+        run_chunks(kernel, len(o), (o, d, lo, hi), tables, (out,))
         return out
 
 

@@ -505,3 +505,75 @@ def build_bvh(lo, hi):
         )
         top += 2
     return node_box[:used], node_first[:used], node_count[:used], order, depth
+
+
+# --- triangles cast by Embree (float32), settled in float64 ------------------------------
+
+
+@njit(**_jit)
+def merge_triangle_hits(
+    o,
+    d,
+    t_min,
+    t_max,
+    geom,
+    geom_prim,
+    geom_object,
+    geom_start,
+    tri_id,
+    tri,
+    out_object,
+    out_t,
+    out_prim,
+    unsure,
+):
+    """Fold Embree's nearest triangle of each ray (``geom``: its geometry, −1 for none;
+    ``geom_prim``: the triangle within it) into the analytic shapes' nearest hits
+    ``out_*``: its t is recomputed in float64 (``triangle_t``, the BVH kernels' own test)
+    and kept when nearer (ties: lower object, then lower triangle). ``unsure[r]`` is set
+    where the float64 test rejects Embree's triangle (an edge or t_min in float32
+    rounding): those rays need the exact BVH."""
+    n = o.shape[0]
+    lo_step = 1 if t_min.shape[0] == n else 0
+    hi_step = 1 if t_max.shape[0] == n else 0
+    for r in range(n):
+        g = geom[r]
+        if g < 0:
+            continue
+        row = geom_start[g] + geom_prim[r]
+        t = triangle_t(
+            tri[row], o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2], t_min[r * lo_step]
+        )
+        if t == NO_HIT:
+            unsure[r] = True
+            continue
+        if not t < t_max[r * hi_step]:
+            continue
+        k = geom_object[g]
+        p = tri_id[row]
+        best = out_t[r]
+        b = out_object[r]
+        if t < best or (t == best and (k < b or (k == b and p < out_prim[r]))):
+            out_object[r], out_t[r], out_prim[r] = k, t, p
+
+
+@njit(**_jit)
+def triangle_blocks(o, d, t_min, t_max, geom, geom_prim, geom_start, tri, out, unsure):
+    """Shadow rays: Embree's nearest triangle blocks the ray where its float64 t lies in
+    (t_min, t_max); ``unsure`` where the float64 test rejects it (see
+    ``merge_triangle_hits``)."""
+    n = o.shape[0]
+    lo_step = 1 if t_min.shape[0] == n else 0
+    hi_step = 1 if t_max.shape[0] == n else 0
+    for r in range(n):
+        g = geom[r]
+        if g < 0:
+            continue
+        row = geom_start[g] + geom_prim[r]
+        t = triangle_t(
+            tri[row], o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2], t_min[r * lo_step]
+        )
+        if t == NO_HIT:
+            unsure[r] = True
+        elif t < t_max[r * hi_step]:
+            out[r] = True
