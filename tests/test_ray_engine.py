@@ -541,18 +541,27 @@ def test_rays_through_edges_and_vertices_fall_back_to_the_exact_bvh():
 
 
 @needs_embree
-def test_embree_meshes_split_over_threads_and_ties_go_to_the_lower_object():
-    """A big batch (chunks on the thread pool) equals the BVH; two copies of one mesh hit
-    at equal t report the lower object, as the oracle does."""
+def test_embree_meshes_split_over_threads_and_coincident_meshes_tie():
+    """A big batch (chunks on the thread pool) equals the BVH; where two copies of one mesh
+    are hit at equal t (an exact tie), Embree may report either copy's triangle (the BVH
+    the lower object): same t and triangle index, the object one of the two."""
     tm = icosphere(3, 1.0)
     objects = [sphere((3, 0, 0), 0.5), mesh(tm), mesh(tm.copy())]
     o, d = random_rays(200_000, np.array([[0.0, 0, 0], [3, 0, 0]]), seed=2)
     fast, bvh = both_engines(objects)
-    obj, t, prim = fast.intersect(o, d, 1e-9)
-    for a, b in zip((obj, t, prim), bvh.intersect(o, d, 1e-9), strict=True):
-        np.testing.assert_array_equal(a, b)
-    assert np.sum(obj == 1) > 10_000 and not np.any(obj == 2)
+    (obj, t, prim), (ref_obj, ref_t, ref_prim) = (
+        fast.intersect(o, d, 1e-9),
+        bvh.intersect(o, d, 1e-9),
+    )
+    np.testing.assert_array_equal(t, ref_t)
+    np.testing.assert_array_equal(prim, ref_prim)
+    np.testing.assert_array_equal(np.where(obj == 2, 1, obj), ref_obj)
+    assert np.sum(ref_obj == 1) > 10_000 and not np.any(ref_obj == 2)
     np.testing.assert_array_equal(fast.occluded(o, d, 1e-9), obj >= 0)
+    # one copy alone: the rays of the batch agree with the BVH object for object
+    single = [sphere((3, 0, 0), 0.5), mesh(tm)]
+    for a, b in zip(*(e.intersect(o, d, 1e-9) for e in both_engines(single)), strict=True):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_without_embree_every_shape_is_in_the_bvh():

@@ -234,24 +234,23 @@ class RayEngine:
         self._scene = self._embree_scene(embree_parts) if embree_parts else None
 
     def _embree_scene(self, parts):
-        """An Embree scene of one geometry per mesh (geometry g is ``parts[g]``'s mesh), and
-        the tables that take Embree's (geometry, triangle) back to object, triangle index
-        and float64 row."""
+        """An Embree scene of every mesh's triangles as one geometry (Embree's triangle
+        index is the row of the tables that take it back to object, triangle index and
+        float64 corners)."""
         from embreex import mesh_construction, rtcore_scene
 
-        scene = rtcore_scene.EmbreeScene(robust=True)
-        for _, tri, _ in parts:
-            v0 = tri[:, 0:3]
-            corners = np.stack([v0, v0 + tri[:, 3:6], v0 + tri[:, 6:9]], axis=1)
-            mesh_construction.TriangleMesh(scene, corners.astype(np.float32))
-        self.geom_object = np.array([k for k, _, _ in parts], dtype=np.int32)
-        sizes = [len(ids) for _, _, ids in parts]
-        self.geom_start = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
-        self.geom_tri_id = np.concatenate([ids for _, _, ids in parts]).astype(np.int64)
-        self.geom_tri = np.ascontiguousarray(np.concatenate([tri for _, tri, _ in parts]))
+        self.row_object = np.concatenate([np.full(len(ids), k, np.int32) for k, _, ids in parts])
+        self.row_tri = np.concatenate([ids for _, _, ids in parts]).astype(np.int64)
+        self.row_corners = np.ascontiguousarray(np.concatenate([tri for _, tri, _ in parts]))
+        v0 = self.row_corners[:, 0:3]
+        corners = np.stack(
+            [v0, v0 + self.row_corners[:, 3:6], v0 + self.row_corners[:, 6:9]], axis=1
+        )
+        scene = rtcore_scene.EmbreeScene()
+        mesh_construction.TriangleMesh(scene, corners.astype(np.float32))
         # the first call commits the scene: here, not in two pool threads at once
         one = np.array([[0.0, 0.0, 0.0]], dtype=np.float32)
-        scene.run(one, one + 1.0, output=1)
+        scene.run(one, one + 1.0)
         return scene
 
     def _exact_engine(self) -> RayEngine:
@@ -263,33 +262,23 @@ class RayEngine:
 
     def _cast(self, o, d, t_min, t_far):
         """Embree's nearest triangle of each ray in (t_min, t_far), the interval widened by
-        EMBREE_MARGIN: (geometry, −1 for none; triangle within it)."""
-        size = np.abs(o).max(axis=1)
-        length = np.sqrt(np.einsum("ij,ij->i", d, d))
-        length[length == 0.0] = np.inf
-        back = EMBREE_MARGIN * size / length
-        start = o + (t_min - back)[:, None] * d
-        with np.errstate(invalid="ignore"):
-            span = t_far - t_min
-            reach = span + back + EMBREE_MARGIN * (size + span * np.abs(d).max(axis=1)) / length
-        reach[~(span < np.inf)] = np.inf
-        hits = self._scene.run(
-            start.astype(np.float32), d.astype(np.float32), reach.astype(np.float32), output=1
-        )
-        return hits["geomID"], hits["primID"]
+        EMBREE_MARGIN: its row in the triangle tables, −1 for none."""
+        n = len(o)
+        start, direction = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32)
+        reach = np.empty(n, np.float32)
+        self._k.embree_rays(o, d, t_min, t_far, EMBREE_MARGIN, start, direction, reach)
+        return self._scene.run(start, direction, reach)  # triangle rows, −1 for none
 
     def _intersect_chunk(self, o, d, lo, hi, obj, t, prim) -> None:
         """One chunk of ``intersect``: the analytic shapes' BVH, then Embree's triangles."""
         K = self._k
         K.intersect_kernel(o, d, lo, hi, *self._tables(), obj, t, prim)
         n = len(o)
-        geom, geom_prim = self._cast(
-            o, d, np.broadcast_to(lo, n), np.minimum(np.broadcast_to(hi, n), t)
-        )
+        row = self._cast(o, d, lo, np.minimum(hi, t))
         unsure = np.zeros(n, dtype=np.bool_)
         K.merge_triangle_hits(
-            o, d, lo, hi, geom, geom_prim, self.geom_object, self.geom_start,
-            self.geom_tri_id, self.geom_tri, obj, t, prim, unsure,
+            o, d, lo, hi, row, self.row_object, self.row_tri, self.row_corners,
+            obj, t, prim, unsure,
         )  # fmt: skip
         rows = np.flatnonzero(unsure)
         if len(rows):
@@ -309,15 +298,14 @@ class RayEngine:
         rows = np.flatnonzero(~out)
         if not len(rows):
             return
-        o, d = o[rows], d[rows]
-        lo, hi = (a[rows] if len(a) == n else a for a in (lo, hi))
         m = len(rows)
-        geom, geom_prim = self._cast(o, d, np.broadcast_to(lo, m), np.broadcast_to(hi, m))
+        if m < n:  # the rays still open (all of them in a scene of meshes only)
+            o, d = o[rows], d[rows]
+            lo, hi = (a[rows] if len(a) == n else a for a in (lo, hi))
+        row = self._cast(o, d, lo, np.ascontiguousarray(np.broadcast_to(hi, m)))
         blocked = np.zeros(m, dtype=np.bool_)
         unsure = np.zeros(m, dtype=np.bool_)
-        K.triangle_blocks(
-            o, d, lo, hi, geom, geom_prim, self.geom_start, self.geom_tri, blocked, unsure
-        )
+        K.triangle_blocks(o, d, lo, hi, row, self.row_corners, blocked, unsure)
         again = np.flatnonzero(unsure)
         if len(again):
             exact = np.empty(len(again), dtype=np.bool_)
@@ -350,7 +338,7 @@ class RayEngine:
     def primitives(self) -> int:
         """Primitives the engine tests: analytic shapes and triangles, in the BVH or Embree's
         scene (planes are outside both)."""
-        return len(self.prim_object) + (len(self.geom_tri_id) if self._scene else 0)
+        return len(self.prim_object) + (len(self.row_tri) if self._scene else 0)
 
     def _tables(self):
         return (

@@ -512,23 +512,10 @@ def build_bvh(lo, hi):
 
 @njit(**_jit)
 def merge_triangle_hits(
-    o,
-    d,
-    t_min,
-    t_max,
-    geom,
-    geom_prim,
-    geom_object,
-    geom_start,
-    tri_id,
-    tri,
-    out_object,
-    out_t,
-    out_prim,
-    unsure,
-):
-    """Fold Embree's nearest triangle of each ray (``geom``: its geometry, −1 for none;
-    ``geom_prim``: the triangle within it) into the analytic shapes' nearest hits
+    o, d, t_min, t_max, row_hit, row_object, row_tri, tri, out_object, out_t, out_prim, unsure
+):  # fmt: skip
+    """Fold Embree's nearest triangle of each ray (``row_hit``: its row in ``tri``,
+    ``row_object`` and ``row_tri``; −1 for none) into the analytic shapes' nearest hits
     ``out_*``: its t is recomputed in float64 (``triangle_t``, the BVH kernels' own test)
     and kept when nearer (ties: lower object, then lower triangle). ``unsure[r]`` is set
     where the float64 test rejects Embree's triangle (an edge or t_min in float32
@@ -537,20 +524,18 @@ def merge_triangle_hits(
     lo_step = 1 if t_min.shape[0] == n else 0
     hi_step = 1 if t_max.shape[0] == n else 0
     for r in range(n):
-        g = geom[r]
-        if g < 0:
+        row = row_hit[r]
+        if row < 0:
             continue
-        row = geom_start[g] + geom_prim[r]
-        t = triangle_t(
-            tri[row], o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2], t_min[r * lo_step]
-        )
+        lo = t_min[r * lo_step]
+        t = triangle_t(tri[row], o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2], lo)
         if t == NO_HIT:
             unsure[r] = True
             continue
         if not t < t_max[r * hi_step]:
             continue
-        k = geom_object[g]
-        p = tri_id[row]
+        k = row_object[row]
+        p = row_tri[row]
         best = out_t[r]
         b = out_object[r]
         if t < best or (t == best and (k < b or (k == b and p < out_prim[r]))):
@@ -558,22 +543,46 @@ def merge_triangle_hits(
 
 
 @njit(**_jit)
-def triangle_blocks(o, d, t_min, t_max, geom, geom_prim, geom_start, tri, out, unsure):
-    """Shadow rays: Embree's nearest triangle blocks the ray where its float64 t lies in
-    (t_min, t_max); ``unsure`` where the float64 test rejects it (see
-    ``merge_triangle_hits``)."""
+def triangle_blocks(o, d, t_min, t_max, row_hit, tri, out, unsure):
+    """Shadow rays: Embree's nearest triangle (its row in ``tri``, −1 for none) blocks the
+    ray where its float64 t lies in (t_min, t_max); ``unsure`` where the float64 test
+    rejects it (see ``merge_triangle_hits``)."""
     n = o.shape[0]
     lo_step = 1 if t_min.shape[0] == n else 0
     hi_step = 1 if t_max.shape[0] == n else 0
     for r in range(n):
-        g = geom[r]
-        if g < 0:
+        row = row_hit[r]
+        if row < 0:
             continue
-        row = geom_start[g] + geom_prim[r]
-        t = triangle_t(
-            tri[row], o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2], t_min[r * lo_step]
-        )
+        lo = t_min[r * lo_step]
+        t = triangle_t(tri[row], o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2], lo)
         if t == NO_HIT:
             unsure[r] = True
         elif t < t_max[r * hi_step]:
             out[r] = True
+
+
+@njit(**_jit)
+def embree_rays(o, d, t_min, t_far, margin, out_o, out_d, out_reach):
+    """Embree's float32 rays for the interval (t_min, t_far) of each ray (t_far per ray):
+    the origin moved to t_min less a margin, the reach the interval plus a margin at each
+    end; margins are ``margin`` times the coordinates' size over |d| (float32 rounding of
+    the origin and of the hit point)."""
+    n = o.shape[0]
+    lo_step = 1 if t_min.shape[0] == n else 0
+    for r in range(n):
+        ox, oy, oz = o[r, 0], o[r, 1], o[r, 2]
+        dx, dy, dz = d[r, 0], d[r, 1], d[r, 2]
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        size = max(abs(ox), abs(oy), abs(oz))
+        back = margin * size / length if length > 0.0 else 0.0
+        lo = t_min[r * lo_step]
+        start = lo - back
+        out_o[r, 0], out_o[r, 1], out_o[r, 2] = ox + start * dx, oy + start * dy, oz + start * dz
+        out_d[r, 0], out_d[r, 1], out_d[r, 2] = dx, dy, dz
+        span = t_far[r] - lo
+        if span < np.inf:
+            reach = size + span * max(abs(dx), abs(dy), abs(dz))
+            out_reach[r] = span + back + (margin * reach / length if length > 0.0 else 0.0)
+        else:
+            out_reach[r] = np.inf
