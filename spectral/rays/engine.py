@@ -8,6 +8,9 @@ ray. ``intersect`` gives each ray's nearest hit, ``occluded`` whether any hit li
 ray's interval (shadow rays). Normals are not the engine's business: the objects compute
 them (:meth:`spectral.scene.shapes.SceneObject.normals`, a mesh from the triangle index).
 
+Where embreex is installed, mesh triangles go to Embree instead of the BVH (see
+:class:`RayEngine`: float32 casting, float64 t), the analytic shapes stay in the BVH.
+
 ``ray_engine(scene)`` picks the implementation: the compiled engine (numba), or the numpy
 loop over objects (:class:`spectral.rays.oracle.NumpyEngine`, today's reference) when the
 environment variable ``SPECTRAL_RAY_ENGINE=numpy`` is set or numba is not installed.
