@@ -569,3 +569,14 @@ def test_without_embree_every_shape_is_in_the_bvh():
     engine = RayEngine(objects, embree=False)
     assert engine._scene is None and engine.primitives == 80 + 1
     assert_same_hits(objects, *random_rays(2000, np.zeros((1, 3))), min_hits=0.3)
+
+
+def test_meshes_go_to_embree_by_default_only_when_big():
+    """Below EMBREE_MIN_TRIANGLES the one BVH is faster: the default keeps small meshes in
+    it, and sends big ones to Embree where embreex is installed."""
+    from spectral.rays.engine import EMBREE_MIN_TRIANGLES, embree_available
+
+    small, big = icosphere(3, 1.0), icosphere(4, 1.0)
+    assert len(small.faces) < EMBREE_MIN_TRIANGLES <= len(big.faces)
+    assert RayEngine([mesh(small), sphere()])._scene is None
+    assert (RayEngine([mesh(big)])._scene is not None) == embree_available()

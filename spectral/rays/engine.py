@@ -46,6 +46,11 @@ coordinates' size (about 16 float32 rounding steps), so no triangle the float64 
 accepts falls outside it; a triangle it finds at or below t_min sends the ray to the
 exact BVH."""
 
+EMBREE_MIN_TRIANGLES = 2048
+"""By default meshes go to Embree only when they hold this many triangles in all: below it
+the one BVH measured faster (Embree's call and the second pass cost more than they save;
+the crossover measured here lay between 320 and 1280 triangles)."""
+
 
 def embree_available() -> bool:
     """Whether embreex (Embree's Python binding; x86-64 and arm64 only) is importable."""
@@ -168,7 +173,8 @@ class RayEngine:
     """The compiled engine over ``objects`` (a scene's, in order: object k of the results
     is ``objects[k]``).
 
-    With ``embree`` (default: when embreex is installed) mesh triangles are cast by Embree
+    With ``embree`` (default: when embreex is installed and the meshes hold at least
+    ``EMBREE_MIN_TRIANGLES`` triangles) mesh triangles are cast by Embree
     (float32, SIMD-wide BVH; it releases the GIL, so chunks run on every core) and the
     analytic shapes by the numba BVH; the nearer hit wins. Embree's triangle is then
     tested again in float64 (the BVH kernels' own Möller–Trumbore), so t is the numba
@@ -183,7 +189,10 @@ class RayEngine:
 
         self._k = K
         self.objects = tuple(objects)
-        self.embree = embree_available() if embree is None else bool(embree)
+        if embree is None:
+            triangles = sum(len(o.mesh.faces) for o in self.objects if isinstance(o, Mesh))
+            embree = triangles >= EMBREE_MIN_TRIANGLES and embree_available()
+        self.embree = bool(embree)
         self._exact: RayEngine | None = None
         self._exact_lock = threading.Lock()
         embree_parts: list[tuple[int, NDArray[np.float64], NDArray[np.intp]]] = []
