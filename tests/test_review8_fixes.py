@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from conftest import run_cli
+
+import spectral as sp
+from spectral.scene.loader import scene_from_dict
 
 PLAIN_WHITTED = """
 [settings]
@@ -56,3 +60,48 @@ def test_render_reference_is_refused_on_whitted_and_path_scenes(tmp_path, integr
     assert "--reference applies to the direct integrator" in done.stderr
     assert "Traceback" not in done.stderr
     assert not list(tmp_path.glob("x*.exr"))
+
+
+def glass_scene(scale: float, integrator: str = "whitted"):
+    """A glass sphere before a red one, lit from above, seen from 5 radii; every length
+    times ``scale`` (directional light and constant background: nothing else has a size)."""
+    return scene_from_dict(
+        {
+            "settings": {
+                "integrator": integrator,
+                "grid": "400:700:20",
+                "background": "constant:0.5",
+                "shading": "physical",
+            },
+            "camera": {
+                "position": [0, 0, 5 * scale],
+                "look_at": [0, 0, 0],
+                "fov": 40,
+                "resolution": [48, 48],
+            },
+            "lights": [{"kind": "directional", "direction": [1, 2, 1]}],
+            "materials": [
+                {"name": "glass", "kind": "dielectric", "ior": "N-BK7"},
+                {"name": "red", "diffuse": "colorchecker:red"},
+            ],
+            "objects": [
+                {"kind": "sphere", "center": [0, 0, 0], "radius": scale, "material": "glass"},
+                {
+                    "kind": "sphere",
+                    "center": [0.8 * scale, 0.3 * scale, -3 * scale],
+                    "radius": 1.5 * scale,
+                    "material": "red",
+                },
+            ],
+        }
+    )
+
+
+@pytest.mark.parametrize("integrator", ["direct", "whitted"])
+def test_a_scene_and_its_scaled_copy_render_the_same(integrator):
+    # The self-intersection offset is relative to the scene's size: no absolute floor.
+    big = sp.render(glass_scene(1.0, integrator), ("spectral", "rgb"))
+    small = sp.render(glass_scene(1e-3, integrator), ("spectral", "rgb"))
+    np.testing.assert_array_equal(small.object_id, big.object_id)
+    for model in ("spectral", "rgb"):
+        np.testing.assert_allclose(small.images[model], big.images[model], rtol=1e-5, atol=1e-6)

@@ -88,9 +88,28 @@ def tile_threads() -> int:
     return max(1, len(os.sched_getaffinity(0)))
 
 
-def scene_epsilon(scene: Scene, camera: Camera) -> float:
-    """Self-intersection offset, world units, scaled to the scene."""
-    return 1e-6 * max(1.0, float(np.linalg.norm(camera.position - camera.look_at)))
+def scene_epsilon(scene: Scene, camera: Camera | None, *points) -> float:
+    """Self-intersection offset, world units: 1e-7 of the diagonal of the box around the
+    scene's objects (an infinite plane by its point), the camera's position and look-at
+    point, and ``points`` (a ray's origin). Relative, with no absolute floor, so a scene
+    and its scaled copy render the same; every integrator and trace_ray take it."""
+    from ..rays.engine import _local_corners
+    from ..scene.shapes import Mesh, Plane, Rectangle
+
+    parts = [np.asarray(p, dtype=np.float64).reshape(-1, 3) for p in points]
+    if camera is not None:
+        parts += [camera.position.reshape(1, 3), camera.look_at.reshape(1, 3)]
+    for obj in scene.objects:
+        if isinstance(obj, Mesh):
+            parts.append(np.asarray(obj.mesh.bounds, dtype=np.float64))
+        elif isinstance(obj, Plane) and not isinstance(obj, Rectangle):
+            parts.append(obj.matrix[:3, :3] @ obj.point + obj.matrix[:3, 3])
+        else:
+            parts.append(_local_corners(obj) @ obj.matrix[:3, :3].T + obj.matrix[:3, 3])
+    corners = np.concatenate([p.reshape(-1, 3) for p in parts])
+    diagonal = float(np.linalg.norm(corners.max(axis=0) - corners.min(axis=0)))
+    # A scene of one point (no size): offset by its distance from the origin instead.
+    return 1e-7 * (diagonal if diagonal > 0 else max(float(np.abs(corners).max()), 1.0))
 
 
 def follows_specular_rays(scene: Scene) -> bool:

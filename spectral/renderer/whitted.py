@@ -625,9 +625,7 @@ def trace_ray(
     wl = float(wavelength_nm)
     if not (math.isfinite(wl) and wl > 0):
         raise SpectralError(f"trace_ray: wavelength must be a positive number of nm, found {wl}")
-    eps = 1e-9 * max(1.0, float(np.abs(o).max()))
-    if scene.camera is not None:
-        eps = scene_epsilon(scene, scene.camera)
+    eps = scene_epsilon(scene, scene.camera, o)
     depth = scene.settings.max_depth if max_depth is None else max_depth
     if isinstance(depth, bool) or not isinstance(depth, int | np.integer) or depth < 1:
         raise SpectralError(f"trace_ray: max_depth must be a whole number >= 1, found {depth!r}")
