@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from conftest import run_cli
@@ -105,3 +107,24 @@ def test_a_scene_and_its_scaled_copy_render_the_same(integrator):
     np.testing.assert_array_equal(small.object_id, big.object_id)
     for model in ("spectral", "rgb"):
         np.testing.assert_allclose(small.images[model], big.images[model], rtol=1e-5, atol=1e-6)
+
+
+def test_trace_ray_from_inside_glass_is_a_located_error():
+    scene = sp.load_scene("prism")
+    with pytest.raises(sp.SpectralError, match=r"from inside .* origin is inside it"):
+        sp.trace_ray(scene, (0, 0.5, 0), (1, 0, 0), 550.0)
+    # From the camera, outside the prism, the ray meets its entry face first.
+    found = sp.trace_ray(
+        scene, scene.camera.position, scene.camera.look_at - scene.camera.position, 550.0
+    )
+    assert found.events[0].event in ("refract", "total internal reflection", "reflect")
+
+
+@pytest.mark.parametrize("integrator", ["whitted", "path"])
+def test_render_with_the_camera_inside_glass_is_refused(integrator):
+    scene = glass_scene(1.0, integrator)
+    # At z = 0.5, inside the glass sphere of radius 1 (the camera looks at its centre).
+    inside = replace(scene.camera, position=np.array([0.0, 0.0, 0.5])).with_resolution(16, 16)
+    with pytest.raises(sp.SpectralError, match="camera is inside glass object 'sphere"):
+        sp.render(scene, ("spectral", "rgb"), camera=inside)
+    sp.render(scene, ("spectral", "rgb"), camera=scene.camera.with_resolution(16, 16))

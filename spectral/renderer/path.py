@@ -56,7 +56,7 @@ from . import bsdf, film
 from .direct import Hits, RenderResult, background_colours, scene_epsilon, trace, visibility
 from .film import Film
 from .phong import ColourTables, Model, SurfacePoints, direct_lights, geometric_factors, phong_sum
-from .whitted import OFFSET, rgb_optics, spectral_optics
+from .whitted import OFFSET, refuse_camera_in_glass, rgb_optics, spectral_optics
 
 RR_DEPTH = 3
 """Russian roulette starts at this surface hit (the camera ray's hit is the first)."""
@@ -584,6 +584,7 @@ def trace_samples(
     for i in range(0, len(o), BATCH_SAMPLES):
         part = slice(i, i + BATCH_SAMPLES)
         hits = trace(setup.scene, o[part], d[part], setup.eps)
+        refuse_camera_in_glass(setup.scene, hits)
         ids[part] = hits.object
         radiance[part] = trace_paths(
             setup.scene, o[part], d[part], sample[part], setup.tables, setup.choices,

@@ -511,6 +511,7 @@ def render_whitted(
     for p0, p1 in bar:
         o, d = camera.sample_rays(p0, p1)
         hits = trace(scene, o, d, eps)
+        refuse_camera_in_glass(scene, hits)
         frame.add_object_ids(p0, p1, hits.object)
         # Camera rays that end at their first hit (a miss, or Phong without a mirror term)
         # are shaded as the direct integrator does, once for every model (one set of shadow
@@ -555,6 +556,21 @@ def render_whitted(
         camera,
         time.perf_counter() - started,
     )
+
+
+def refuse_camera_in_glass(scene: Scene, hits: Hits) -> None:
+    """Refuse camera rays whose first hit is the inside of a glass object: the camera is in
+    it, and media are tracked per ray from outside (the exit face would be taken for an
+    entry), so the image would be silently wrong."""
+    kinds = np.array([scene.materials[obj.material].kind for obj in scene.objects])
+    hit = np.flatnonzero(hits.object >= 0)
+    inside = hit[(kinds[hits.object[hit]] == "dielectric") & ~hits.front[hit]]
+    if inside.size:
+        label = scene.objects[hits.object[inside[0]]].label
+        raise SpectralError(
+            f"{scene.source}: the camera is inside glass object {label!r}; media are tracked "
+            "per ray and need the camera outside"
+        )
 
 
 def _rows(hits: Hits, rows: NDArray[np.bool_]) -> Hits:
@@ -613,7 +629,8 @@ def trace_ray(
     At a dielectric the path takes the refracted ray (``follow="transmit"``; the reflected
     one where light is totally reflected) or the reflected one (``"reflect"``); mirrors and
     conductors reflect; a Phong surface ends the path unless it has a ``mirror`` term.
-    The origin must lie outside every glass object (media are tracked from there)."""
+    The origin must lie outside every glass object (media are tracked from there): a ray
+    that meets a glass from inside while outside every glass is a located error."""
     if follow not in ("transmit", "reflect"):
         raise SpectralError(f"follow must be 'transmit' or 'reflect', found {follow!r}")
     scene = prepare(scene)
@@ -644,6 +661,12 @@ def trace_ray(
         material = scene.materials[index]
         vertices.append(p[0])
         if material.kind == "dielectric":
+            if medium < 0 and not hits.front[0]:  # an exit face while outside all glass
+                raise SpectralError(
+                    f"trace_ray: the ray meets glass object {obj.label!r} from inside at "
+                    f"{np.round(p[0], 9).tolist()} while outside every glass: the origin "
+                    "is inside it; media are tracked per ray and need the origin outside"
+                )
             n = float(material.ior.n(wl))
             eta = n if medium == k else 1.0 / n
             t_dir, tir = refract(d, normal, eta)
