@@ -128,3 +128,38 @@ def test_render_with_the_camera_inside_glass_is_refused(integrator):
     with pytest.raises(sp.SpectralError, match="camera is inside glass object 'sphere"):
         sp.render(scene, ("spectral", "rgb"), camera=inside)
     sp.render(scene, ("spectral", "rgb"), camera=scene.camera.with_resolution(16, 16))
+
+
+def humped_glass(tmp_path, tolerance: float):
+    """A glass sphere of a CSV glass whose n peaks at 550 nm (1.5 at both ends of the grid,
+    1.7 in the middle), split_tolerance ``tolerance`` degrees."""
+    (tmp_path / "hump.csv").write_text("wavelength_nm,n\n400,1.5\n550,1.7\n700,1.5\n")
+    data = {
+        "settings": {
+            "integrator": "whitted",
+            "grid": "400:700:20",
+            "background": "constant:0.5",
+            "split_tolerance": tolerance,
+        },
+        "camera": {"position": [0, 0, 5], "look_at": [0, 0, 0], "fov": 30,
+                   "resolution": [24, 24]},
+        "lights": [{"kind": "directional", "direction": [1, 2, 1]}],
+        "materials": [
+            {"name": "glass", "kind": "dielectric", "ior": "hump.csv"},
+            {"name": "red", "diffuse": "colorchecker:red"},
+        ],
+        "objects": [
+            {"kind": "sphere", "center": [0, 0, 0], "radius": 1, "material": "glass"},
+            {"kind": "sphere", "center": [0.8, 0.3, -3], "radius": 1.5, "material": "red"},
+        ],
+    }  # fmt: skip
+    return scene_from_dict(data, "<test>", tmp_path)
+
+
+def test_a_glass_whose_index_is_not_monotonic_is_split_band_by_band(tmp_path):
+    # Bands 400 and 700 nm share n = 1.5, so their directions agree: the extremes no longer
+    # bound the 550 nm band's (n = 1.7). Every band is compared, as with tolerance 0.
+    grouped = sp.render(humped_glass(tmp_path, 0.05), ("spectral",), keep_spectra=True)
+    exact = sp.render(humped_glass(tmp_path, 0.0), ("spectral",), keep_spectra=True)
+    assert np.abs(exact.spectra - 0.5).max() > 0.05  # the glass shows its background
+    np.testing.assert_allclose(grouped.spectra, exact.spectra, atol=0.02)

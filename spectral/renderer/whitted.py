@@ -72,13 +72,15 @@ class OpticsTables:
     """Per material and channel (M, C): ``mirror`` kr (reflective term, 0 without one),
     ``n`` and ``k`` the complex index (conductors, dielectrics; 1 and 0 otherwise),
     ``transmittance`` internal transmittance through one scene unit (unitless), and
-    ``dispersive`` (M,) whether a dielectric's n differs between channels."""
+    ``dispersive`` (M,) whether a dielectric's n differs between channels; ``monotonic``
+    (M,) whether its n is monotonic over the channels (None: every material's is)."""
 
     mirror: NDArray[np.float64]
     n: NDArray[np.float64]
     k: NDArray[np.float64]
     transmittance: NDArray[np.float64]
     dispersive: NDArray[np.bool_]
+    monotonic: NDArray[np.bool_] | None = None
 
 
 def spectral_optics(scene: Scene) -> OpticsTables:
@@ -113,7 +115,11 @@ def _optics(rows, scene: Scene) -> OpticsTables:
     dispersive = np.array(
         [kind == "dielectric" and np.ptp(n[i]) > 0 for i, kind in enumerate(kinds)], dtype=bool
     )
-    return OpticsTables(mirror, n, k, tr, dispersive)
+    step = np.diff(n, axis=1)
+    # With n monotonic in λ, the extreme bands' directions bound every band's (a split's
+    # shortcut); a glass whose n turns inside the grid has its bands compared one by one.
+    monotonic = np.all(step >= 0, axis=1) | np.all(step <= 0, axis=1)
+    return OpticsTables(mirror, n, k, tr, dispersive, monotonic)
 
 
 @dataclass(eq=False)
@@ -302,6 +308,7 @@ def _step(
         parts += _refracted(
             rays, glass, eta, r, normal[glass], below[glass], medium,
             optics.dispersive[m], tolerance,
+            None if optics.monotonic is None else optics.monotonic[m],
         )  # fmt: skip
     throughput = rays.throughput * weight
     go = np.flatnonzero(throughput.max(axis=1, initial=0.0) >= MIN_THROUGHPUT)
@@ -399,10 +406,12 @@ def _refracted(
     medium: NDArray[np.intp],
     dispersive: NDArray[np.bool_],
     tolerance: float,
+    monotonic: NDArray[np.bool_] | None = None,
 ) -> list[Rays | Split]:
     """The refracted rays of the batch's ``rows`` at a dielectric: weight T = 1 − R per
     channel; where the index differs between channels and the bands' directions differ by
-    more than ``tolerance``, a :class:`Split` to be made into band groups."""
+    more than ``tolerance``, a :class:`Split` to be made into band groups. ``monotonic``
+    (per row; None: all) whether the row's glass has n monotonic over the channels."""
     d = rays.direction[rows]
     throughput = rays.throughput[rows] * (1.0 - reflectance)
     sample, band0 = rays.sample[rows], rays.band0[rows]
@@ -420,7 +429,8 @@ def _refracted(
     if split.size:
         # A ray whose active bands' extreme directions agree within the tolerance (one band
         # left after an earlier split, or a weakly dispersive glass) stays whole: n is
-        # monotonic in λ, so the extremes bound every band's direction.
+        # monotonic in λ, so the extremes bound every band's direction (where it is not,
+        # the split compares every band: _band_groups).
         active = throughput[split] >= MIN_THROUGHPUT
         carried = active.any(axis=1)  # the others are totally reflected in every band
         split, active = split[carried], active[carried]
@@ -429,6 +439,8 @@ def _refracted(
         dir_lo, _ = refract(ds, ns, eta[split, lo])
         dir_hi, _ = refract(ds, ns, eta[split, hi])
         agree = np.einsum("ij,ij->i", dir_lo, dir_hi) >= math.cos(tolerance)
+        if monotonic is not None:
+            agree &= monotonic[split]
         narrow = (lo == hi) | (agree & (tolerance > 0))
         one = split[narrow]
         if one.size:
