@@ -129,9 +129,9 @@ def test_dielectric_rgb_index_is_the_d_line_or_ior_rgb():
     [
         ({"kind": "dielectric", "ior": "N-BK8"}, ["key 'ior'", "N-BK7"]),
         ({"kind": "conductor", "ior": "gol"}, ["key 'ior'", "gold"]),
-        ({"kind": "dielectric", "ior": 0}, ["key 'ior'", "above 0"]),
-        ({"kind": "dielectric", "ior": -1.5}, ["key 'ior'", "above 0"]),
-        ({"kind": "dielectric", "ior": float("nan")}, ["key 'ior'", "above 0"]),
+        ({"kind": "dielectric", "ior": 0}, ["key 'ior'", "n ≥ 1"]),
+        ({"kind": "dielectric", "ior": -1.5}, ["key 'ior'", "n ≥ 1"]),
+        ({"kind": "dielectric", "ior": float("nan")}, ["key 'ior'", "n ≥ 1"]),
         ({"kind": "dielectric", "ior": "sellmeier:-0.5,0,0,0.01,0,0"}, ["key 'ior'", "n ≥ 1"]),
         ({"kind": "dielectric", "ior": "sellmeier:1,0,0,0.25,0,0"}, ["key 'ior'", "pole"]),
         ({"kind": "dielectric", "ior": "Au"}, ["key 'ior'", "conductor"]),

@@ -163,3 +163,12 @@ def test_a_glass_whose_index_is_not_monotonic_is_split_band_by_band(tmp_path):
     exact = sp.render(humped_glass(tmp_path, 0.0), ("spectral",), keep_spectra=True)
     assert np.abs(exact.spectra - 0.5).max() > 0.05  # the glass shows its background
     np.testing.assert_allclose(grouped.spectra, exact.spectra, atol=0.02)
+
+
+@pytest.mark.parametrize("value", [0.5, "0.99", "sellmeier:-0.5,0,0,0.01,0,0"])
+def test_an_index_below_1_is_refused_alike_as_a_constant_and_as_sellmeier(value):
+    from spectral.optics import parse_ior
+
+    with pytest.raises(sp.SpectralError, match="expected n ≥ 1"):
+        parse_ior(value, "s.toml: ior", wavelengths_nm=[400.0, 700.0])
+    assert parse_ior(1.0, "ior").n(550.0) == 1.0  # n = 1 (no refraction) is allowed

@@ -320,9 +320,10 @@ def _parse(value: object, where: str, base_dir: Path | None) -> RefractiveIndex:
 
 
 def _constant(value: float, where: str) -> RefractiveIndex:
-    if not (math.isfinite(value) and value > 0):
+    # One rule with the Sellmeier form's: no glass has n < 1 (and 1/n would be > 1).
+    if not (math.isfinite(value) and value >= 1):
         raise SpectralError(
-            f"{where}: a refractive index must be a finite number above 0, found {value:g}"
+            f"{where}: a refractive index must be a finite number, found {value:g}; expected n ≥ 1"
         )
     return RefractiveIndex(f"{value:g}", constant=value)
 
