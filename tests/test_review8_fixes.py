@@ -172,3 +172,21 @@ def test_an_index_below_1_is_refused_alike_as_a_constant_and_as_sellmeier(value)
     with pytest.raises(sp.SpectralError, match="expected n ≥ 1"):
         parse_ior(value, "s.toml: ior", wavelengths_nm=[400.0, 700.0])
     assert parse_ior(1.0, "ior").n(550.0) == 1.0  # n = 1 (no refraction) is allowed
+
+
+def test_an_index_table_short_of_the_d_line_suggests_ior_rgb(tmp_path):
+    # The spectral grid 600-700 nm is covered; the RGB model's index at 587.56 nm is not.
+    (tmp_path / "red_glass.csv").write_text("wavelength_nm,n\n600,1.52\n700,1.51\n")
+    text = PLAIN_WHITTED.replace('grid = "400:700:20"', 'grid = "600:700:20"')
+    text += '[[materials]]\nname = "glass"\nkind = "dielectric"\nior = "red_glass.csv"\n'
+    text += '[[objects]]\nkind = "sphere"\ncenter = [0, 1, 2]\nradius = 0.3\nmaterial = "glass"\n'
+    (tmp_path / "s.toml").write_text(text)
+    done = run_cli("render", "s.toml", "--out", "x.exr", "--model", "rgb", cwd=tmp_path)
+    assert done.returncode == 2
+    assert "d line (587.562 nm)" in done.stderr and "ior_rgb" in done.stderr, done.stderr
+    assert "Traceback" not in done.stderr and not (tmp_path / "x.exr").exists()
+    (tmp_path / "s.toml").write_text(
+        text.replace('ior = "red_glass.csv"', 'ior = "red_glass.csv"\nior_rgb = 1.52')
+    )
+    done = run_cli("render", "s.toml", "--out", "x.exr", "--model", "rgb", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr

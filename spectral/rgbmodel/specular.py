@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..colorimetry.projection import Projection
+from ..errors import SpectralError
 from ..optics.ior import D_LINE_NM
 from ..renderer import film
 from ..scene.materials import Material
@@ -47,7 +48,15 @@ def rgb_index(material: Material, projection: Projection) -> tuple[NDArray, NDAr
     if material.ior is None:
         return np.ones(3), np.zeros(3)
     if material.kind == "dielectric":
-        n = material.ior_rgb if material.ior_rgb is not None else material.ior.n(D_LINE_NM)
+        if material.ior_rgb is not None:
+            return np.full(3, float(material.ior_rgb)), np.zeros(3)
+        try:
+            n = material.ior.n(D_LINE_NM)
+        except SpectralError as error:  # an index table that does not reach the d line
+            raise SpectralError(
+                f"{error}; the RGB model takes a glass's index at the d line "
+                f"({D_LINE_NM:g} nm): give the material ior_rgb = <n>"
+            ) from None
         return np.full(3, float(n)), np.zeros(3)
     return material.ior.nk(channel_wavelengths(projection))
 
