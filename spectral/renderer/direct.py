@@ -58,6 +58,15 @@ class RenderResult:
     camera: Camera
     seconds: float
 
+    @classmethod
+    def of_film(
+        cls, frame: Film, space: ColourSpace, scene: Scene, camera: Camera, started: float
+    ) -> RenderResult:
+        """The result of a render into ``frame`` that began at ``time.perf_counter()``
+        ``started`` (s): the film's images, spectra and object ids."""
+        seconds = time.perf_counter() - started
+        return cls(frame.images, frame.spectra, frame.object_id, space, scene, camera, seconds)
+
 
 @dataclass(frozen=True, eq=False)
 class Hits:
@@ -250,15 +259,7 @@ def render(
     finally:
         if pool is not None:  # on an error or Ctrl-C, the tiles not yet started never start
             pool.shutdown(wait=True, cancel_futures=True)
-    return RenderResult(
-        frame.images,
-        frame.spectra,
-        frame.object_id,
-        projection.space,
-        scene,
-        camera,
-        time.perf_counter() - started,
-    )
+    return RenderResult.of_film(frame, projection.space, scene, camera, started)
 
 
 def _require_render_memory(scene: Scene, camera: Camera, models, path, keep_spectra) -> None:

@@ -56,7 +56,13 @@ from . import bsdf, film
 from .direct import Hits, RenderResult, background_colours, scene_epsilon, trace, visibility
 from .film import Film
 from .phong import ColourTables, Model, SurfacePoints, direct_lights, geometric_factors, phong_sum
-from .whitted import OFFSET, refuse_camera_in_glass, rgb_optics, spectral_optics
+from .whitted import (
+    OFFSET,
+    beer_lambert,
+    refuse_camera_in_glass,
+    rgb_optics,
+    spectral_optics,
+)
 
 RR_DEPTH = 3
 """Russian roulette starts at this surface hit (the camera ray's hit is the first)."""
@@ -285,13 +291,8 @@ def trace_paths(
         if hits is None:
             hits = trace(scene, o, d, eps)
         hit = hits.object >= 0
-        inside = np.flatnonzero(medium >= 0)
-        if inside.size:  # Beer–Lambert along the segment travelled in glass
-            length = np.where(hit[inside], hits.t[inside], np.inf)
-            body = np.array([scene.objects[k].material for k in medium[inside]])
-            with np.errstate(divide="ignore", invalid="ignore", under="ignore"):
-                kept = tables.transmittance[body] ** length[:, None]
-            beta[inside] *= np.nan_to_num(kept, nan=0.0)
+        inside, kept = beer_lambert(scene, hits, medium, lambda body, _: tables.transmittance[body])
+        beta[inside] *= kept
         miss = np.flatnonzero(~hit)
         seen = tables.background if depth == 0 else tables.environment
         out[row[miss]] += beta[miss] * seen
@@ -625,12 +626,4 @@ def render_path(
         if keep_spectra:
             frame.add_spectra(p0, p1, radiance[:, columns["spectral"]])
     bar.close()
-    return RenderResult(
-        frame.images,
-        frame.spectra,
-        frame.object_id,
-        projection.space,
-        scene,
-        camera,
-        time.perf_counter() - started,
-    )
+    return RenderResult.of_film(frame, projection.space, scene, camera, started)

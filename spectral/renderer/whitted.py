@@ -243,13 +243,10 @@ def _step(
         hits = trace(scene, rays.origin, rays.direction, eps)
     hit = hits.object >= 0
     band = rays.channels(c)  # (R, W) channel of each throughput column
-    inside = np.flatnonzero(rays.medium >= 0)
-    if inside.size:  # Beer–Lambert along the segment travelled in glass
-        length = np.where(hit[inside], hits.t[inside], np.inf)
-        body = np.array([scene.objects[k].material for k in rays.medium[inside]])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            kept = _window(optics.transmittance, body, band[inside]) ** length[:, None]
-        rays.throughput[inside] *= np.nan_to_num(kept, nan=0.0)
+    inside, kept = beer_lambert(
+        scene, hits, rays.medium, lambda body, rows: _window(optics.transmittance, body, band[rows])
+    )
+    rays.throughput[inside] *= kept
     miss = ~hit
     # Camera rays (depth 0) have a sample each: plain indexing; later, samples repeat.
     gather = _assign if depth == 0 else np.add.at
@@ -321,6 +318,23 @@ def _step(
         ),
     )  # fmt: skip
     return parts
+
+
+def beer_lambert(
+    scene: Scene, hits: Hits, medium: NDArray[np.intp], per_unit
+) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+    """Beer–Lambert along the segment each ray travelled in glass: (the rows inside a
+    medium, their kept share T^length per channel, unitless; a ray that left the scene
+    inside glass keeps T^∞). ``per_unit(body, rows)``: the internal transmittance through
+    one scene unit of those rows' glass materials ``body``, (rows, channels)."""
+    inside = np.flatnonzero(medium >= 0)
+    if not inside.size:
+        return inside, np.ones((0, 1))
+    length = np.where(hits.object[inside] >= 0, hits.t[inside], np.inf)
+    body = np.array([scene.objects[k].material for k in medium[inside]])
+    with np.errstate(divide="ignore", invalid="ignore", under="ignore"):
+        kept = per_unit(body, inside) ** length[:, None]
+    return inside, np.nan_to_num(kept, nan=0.0)
 
 
 def _assign(out: NDArray, index: tuple, values: NDArray) -> None:
@@ -559,15 +573,7 @@ def render_whitted(
                 colour = film.develop(values, projection) if per_band else values
                 frame.add(model, p0, p1, colour)
     bar.close()
-    return RenderResult(
-        frame.images,
-        frame.spectra,
-        frame.object_id,
-        projection.space,
-        scene,
-        camera,
-        time.perf_counter() - started,
-    )
+    return RenderResult.of_film(frame, projection.space, scene, camera, started)
 
 
 def refuse_camera_in_glass(scene: Scene, hits: Hits) -> None:
