@@ -190,3 +190,23 @@ def test_an_index_table_short_of_the_d_line_suggests_ior_rgb(tmp_path):
     )
     done = run_cli("render", "s.toml", "--out", "x.exr", "--model", "rgb", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
+
+
+def test_a_glass_mesh_wound_inward_is_not_taken_for_a_camera_inside_it(tmp_path):
+    # Media are tracked by entering and leaving: a closed mesh whose faces wind inward is
+    # still glass seen from outside.
+    shipped = sp.example_scene_path("prism")
+    faces = []
+    for line in (shipped.parent / "prism_60.obj").read_text().splitlines():
+        if line.startswith("f "):
+            line = "f " + " ".join(reversed(line.split()[1:]))
+        faces.append(line)
+    (tmp_path / "inward.obj").write_text("\n".join(faces) + "\n")
+    text = shipped.read_text().replace('file = "prism_60.obj"', 'file = "inward.obj"')
+    assert "inward.obj" in text
+    (tmp_path / "p.toml").write_text(text)
+    inward, outward = sp.load_scene(tmp_path / "p.toml"), sp.load_scene(shipped)
+    camera = outward.camera.with_resolution(32, 24)
+    found = sp.render(inward, ("spectral",), camera=camera).images["spectral"]
+    expected = sp.render(outward, ("spectral",), camera=camera).images["spectral"]
+    np.testing.assert_allclose(found, expected, rtol=1e-6, atol=1e-7)

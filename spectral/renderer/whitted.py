@@ -42,6 +42,7 @@ from ..rgbmodel.inputs import given_rgb_applies, prepare
 from ..scene.camera import Camera
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials
+from ..scene.shapes import Mesh
 from . import film
 from .direct import Hits, RenderResult, background_colours, scene_epsilon, trace, visibility
 from .film import Film
@@ -576,13 +577,23 @@ def render_whitted(
     return RenderResult.of_film(frame, projection.space, scene, camera, started)
 
 
+def _outside(scene: Scene, objects: NDArray[np.intp], front: NDArray[np.bool_]) -> NDArray:
+    """Whether hits on ``objects`` met their outer side: the side the shape's normal faces
+    (``front``), reversed for a closed mesh whose faces wind inward (negative volume)."""
+    inward = np.array(
+        [isinstance(obj, Mesh) and obj.closed and obj.mesh.volume < 0 for obj in scene.objects]
+    )
+    return front != inward[objects]
+
+
 def refuse_camera_in_glass(scene: Scene, hits: Hits) -> None:
     """Refuse camera rays whose first hit is the inside of a glass object: the camera is in
     it, and media are tracked per ray from outside (the exit face would be taken for an
     entry), so the image would be silently wrong."""
     kinds = np.array([scene.materials[obj.material].kind for obj in scene.objects])
     hit = np.flatnonzero(hits.object >= 0)
-    inside = hit[(kinds[hits.object[hit]] == "dielectric") & ~hits.front[hit]]
+    glass = kinds[hits.object[hit]] == "dielectric"
+    inside = hit[glass & ~_outside(scene, hits.object[hit], hits.front[hit])]
     if inside.size:
         label = scene.objects[hits.object[inside[0]]].label
         raise SpectralError(
@@ -679,7 +690,7 @@ def trace_ray(
         material = scene.materials[index]
         vertices.append(p[0])
         if material.kind == "dielectric":
-            if medium < 0 and not hits.front[0]:  # an exit face while outside all glass
+            if medium < 0 and not _outside(scene, hits.object, hits.front)[0]:  # an exit face
                 raise SpectralError(
                     f"trace_ray: the ray meets glass object {obj.label!r} from inside at "
                     f"{np.round(p[0], 9).tolist()} while outside every glass: the origin "
