@@ -468,3 +468,15 @@ def test_physical_ambient_is_the_albedo_so_a_metal_keeps_its_reflectance():
     scene, _ = _ambient_only({"diffuse": [0.5, 0.3, 0.1], "specular": 0.2})
     ambient_rgb = prepare(scene).materials[0].ambient_rgb  # made at set-up
     np.testing.assert_allclose(ambient_rgb, [0.7, 0.5, 0.3], rtol=1e-12)
+
+
+def test_area_emitters_are_named_as_the_scene_lights(tmp_path):
+    """The Cornell box has no [[lights]], only an emitting material: headers and figure
+    titles name it (they said "lights none")."""
+    done = run_cli(
+        *("render", "cornell_box", "--out", tmp_path / "box.exr", "--png", tmp_path / "box.png"),
+        *("--resolution", "8x8", "--samples", "1", "--quiet"),
+    )
+    assert done.returncode == 0, done.stderr
+    attributes = sp.read_exr(tmp_path / "box.exr").attributes
+    assert attributes["spectralLights"] == "area cornell_light"

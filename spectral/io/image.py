@@ -50,7 +50,7 @@ def render_attributes(result: RenderResult, model: str, path: str) -> dict[str, 
         "spectralObserver": scene.settings.observer,
         "spectralGrid": scene.grid.label,
         "spectralScene": scene.source,
-        "spectralLights": ", ".join(f"{li.kind} {li.spectrum.name}" for li in scene.lights),
+        "spectralLights": ", ".join(f"{kind} {name}" for kind, name in scene_lights(scene)),
         "spectralUnits": VALUE_UNITS[scene.settings.shading],
         "software": f"spectral {__version__}",
     }
@@ -112,9 +112,17 @@ def declare_render_outputs(
     return targets
 
 
+def scene_lights(scene) -> list[tuple[str, str]]:
+    """(kind, spectrum name) of every light of ``scene``: its ``[[lights]]``, then its area
+    emitters (materials with an ``emission``) as kind "area"."""
+    lights = [(light.kind, light.spectrum.name) for light in scene.lights]
+    emitters = [m.emission.name for m in scene.materials if m.emission is not None]
+    return lights + [("area", name) for name in dict.fromkeys(emitters)]
+
+
 def light_names(result: RenderResult) -> str:
     """The scene's light spectra by name, each once, e.g. "led:460, cie:A, cie:D65"."""
-    return ", ".join(dict.fromkeys(light.spectrum.name for light in result.scene.lights))
+    return ", ".join(dict.fromkeys(name for _, name in scene_lights(result.scene)))
 
 
 def render_title(result: RenderResult, display: Display) -> str:
