@@ -82,6 +82,52 @@ def ours(scene: sp.Scene, spp: int, seed: int) -> tuple[float, np.ndarray, np.nd
     return result.seconds, result.images["spectral"].astype(np.float64), result.object_id
 
 
+REFERENCE_SEED = 1_000_003
+
+
+def reference_cache_path(scene: sp.Scene, data: dict, spp: int) -> Path:
+    """Where the reference render of ``spp`` samples per pixel of this box is kept: under
+    ``$SPECTRAL_BENCH_CACHE`` (default ``~/.cache/spectral/bench_path``), named by a hash of
+    the scene's TOML data, its mesh files, the sample count and the seed (a converged
+    image does not depend on the code that rendered it, so a change of code keeps it)."""
+    import hashlib
+    import json
+
+    from spectral.scene.loader import example_scenes_dir
+
+    digest = hashlib.sha256(json.dumps(data, sort_keys=True).encode())
+    for obj in data["objects"]:
+        if "file" in obj:
+            digest.update((example_scenes_dir() / obj["file"]).read_bytes())
+    digest.update(f"{spp} {REFERENCE_SEED} {SPACE}".encode())
+    root = Path(os.environ.get("SPECTRAL_BENCH_CACHE", Path.home() / ".cache/spectral/bench_path"))
+    width, height = scene.camera.resolution
+    return root / f"reference-{width}x{height}-{spp}spp-{digest.hexdigest()[:16]}.npz"
+
+
+def reference_render(
+    scene: sp.Scene, data: dict, spp: int
+) -> tuple[float, np.ndarray, np.ndarray, bool]:
+    """(render seconds, linear sRGB image, object ids, whether it came from the cache) of
+    our reference render at ``spp``: rendered once and kept (:func:`reference_cache_path`),
+    written atomically."""
+    path = reference_cache_path(scene, data, spp)
+    if path.exists():
+        with np.load(path) as kept:
+            return float(kept["seconds"]), kept["image"], kept["ids"], True
+    # renders of at most 1024 spp (the camera's limit), each its own seed, averaged
+    chunks = [min(1024, spp - s) for s in range(0, spp, 1024)]
+    seconds, image = 0.0, 0.0
+    for i, n in enumerate(chunks):
+        s, part, ids = ours(scene, n, REFERENCE_SEED + i)
+        seconds, image = seconds + s, image + part * (n / spp)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_suffix(".partial.npz")
+    np.savez(partial, seconds=seconds, image=image, ids=ids)
+    os.replace(partial, path)
+    return seconds, image, ids, False
+
+
 def count_rays(scene: sp.Scene) -> int:
     """Rays traced by a 1 spp render: the ray engine's closest-hit and shadow entry points
     wrapped to count their rays, in a render by the numpy integrator (the compiled kernel
@@ -324,6 +370,8 @@ def _main(argv: list[str] | None) -> int:
     parser.add_argument("--reference-spp", type=int, default=256)
     parser.add_argument("--max-depth", type=int, default=8)
     parser.add_argument("--raysect-max-spp", type=int, default=64)
+    parser.add_argument("--reference-only", action="store_true",
+                        help="render (or find) the reference and stop")  # fmt: skip
     args = parser.parse_args(argv)
     resolution = tuple(int(v) for v in args.resolution.lower().split("x"))
     counts = [1 << k for k in range(args.max_spp.bit_length()) if 1 << k <= args.max_spp]
@@ -334,8 +382,12 @@ def _main(argv: list[str] | None) -> int:
     # the compiled path kernel even for the small renders (unless told numpy), compiled here
     os.environ.setdefault("SPECTRAL_PATH_KERNEL", "numba")
     ours(replace(scene, camera=replace(scene.camera, resolution=(8, 8))), 1, 0)  # kernels
-    seconds, reference, ids = ours(scene, args.reference_spp, 1_000_003)
-    print(f"reference: ours at {args.reference_spp} spp, {seconds:.1f} s")
+    seconds, reference, ids, cached = reference_render(scene, data, args.reference_spp)
+    kept = reference_cache_path(scene, data, args.reference_spp)
+    kept = f" (kept from an earlier run: {kept})" if cached else ""
+    print(f"reference: ours at {args.reference_spp} spp, {seconds:.1f} s{kept}")
+    if args.reference_only:
+        return 0
     error = Error(reference, ids >= 0)
     pixels = resolution[0] * resolution[1]
     rays = count_rays(scene)
