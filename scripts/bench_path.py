@@ -1,25 +1,33 @@
 """Path-tracing benchmark: the Cornell box at 256×256, ours against Mitsuba 3, in one run.
 
 Ours: the example scene ``cornell_box`` (path integrator, ``--max-depth`` surface hits,
-default 8), the spectral model alone, at 1, 2, 4, … spp up to ``--max-spp``, each a fresh
-render with its own seed; samples per second (camera samples) and rays per second (every
-ray traced: camera, continuation and shadow rays, counted in a separate 1 spp render by
-wrapping the ray engine's entry points). Reference: a long render of our own at
-``--reference-spp`` (default 256) with another seed; its time is printed. Error: mean
-ΔE 2000 (linear sRGB, both images scaled by the one factor that puts the reference's 99th
-percentile Y at 1) over the pixels that see the box; the time to reach a mean ΔE below 1
-and below 0.5 is the render time of the first sample count that does (the reference's own
-noise is in every number: a render cannot come closer to it than its noise), interpolated
-between the two sample counts that bracket it (log time against log ΔE); where a target
-is not reached, the times to the lowest error both renderers reached are compared.
+default 8), the spectral model alone, at 1, 2, 4, … spp up to ``--max-spp`` (default
+1024), each a fresh render with its own seed; samples per second (camera samples) and rays
+per second (every ray traced: camera, continuation and shadow rays, counted in a separate
+1 spp render by wrapping the ray engine's entry points).
+
+Reference: a long render of our own at ``--reference-spp`` (default 4096: four 1024-spp
+renders with their own seeds, averaged), rendered once and kept under
+``$SPECTRAL_BENCH_CACHE`` (default ``~/.cache/spectral/bench_path``; named by a hash of the
+scene's data, meshes, spp and seed); its render time is printed. Error: mean ΔE 2000
+(linear sRGB, both images scaled by the one factor that puts the reference's 99th
+percentile Y at 1) over the pixels that see the box. The reference's own noise is in
+every number (a render cannot come closer to it than its noise): at 4096 spp it is a
+quarter of a 256-spp render's. The time to reach a mean ΔE below 1 and below 0.5 is
+interpolated between the render times of the two sample counts that bracket it (log time
+against log ΔE); where a target is not reached, the times to the lowest error both
+renderers reached are compared.
 
 Mitsuba 3 (``llvm_ad_spectral``, where installed: ``pip install '.[peers]'``; see
 bench_mitsuba.py for its libLLVM 19): the same box (the same OBJ meshes and the light
 rectangle, the measured spectra on our grid, zero outside 400–700 nm), ``path`` integrator
 with ``max_depth`` = ours + 1 (Mitsuba counts the camera segment), box filter, its XYZ
 scaled to ours (``bench_mitsuba.mitsuba_scale``) and through our XYZ → RGB matrix, timed
-at the same sample counts against the same reference. The ratio of the times to equal
-error is printed (floor: ours at most 2× Mitsuba's at ΔE < 1).
+against the same reference with each sampler of ``--mitsuba-samplers`` (default
+``independent``, its default, and ``ldsampler``, its low-discrepancy one) at the sample
+counts that sampler takes, in passes of at most 64 spp (:data:`MITSUBA_PASS_SPP`). The
+ratio of the times to equal error is printed per sampler (floor: ours at most 2×
+Mitsuba's at ΔE < 1).
 
 Raysect (where installed: ``pip install '.[peers]'``; see ``raysect_renderer`` for its
 set-up) renders the same box at 1, 4, 16, … spp up to ``--raysect-max-spp`` (default
@@ -33,6 +41,7 @@ Ours renders through the compiled path kernel (``spectral.renderer.path_kernel``
 
     .venv/bin/python scripts/bench_path.py [--resolution WxH] [--max-spp N]
         [--reference-spp N] [--max-depth N] [--raysect-max-spp N]
+        [--mitsuba-samplers NAME,...] [--reference-only]
 """
 
 from __future__ import annotations
@@ -76,10 +85,17 @@ def cornell(resolution: tuple[int, int], max_depth: int) -> tuple[sp.Scene, dict
 
 
 def ours(scene: sp.Scene, spp: int, seed: int) -> tuple[float, np.ndarray, np.ndarray]:
-    """Wall time (s), linear sRGB image and object ids of one spectral render."""
-    camera = replace(scene.camera, samples=spp, seed=seed)
-    result = sp.render(scene, ("spectral",), camera=camera, space=SPACE, progress=False)
-    return result.seconds, result.images["spectral"].astype(np.float64), result.object_id
+    """Wall time (s), linear sRGB image and object ids of one spectral render at ``spp``:
+    beyond the camera's 1024 spp, renders of at most 1024 spp with the seeds seed, seed + 1,
+    …, averaged."""
+    seconds, image = 0.0, 0.0
+    chunks = [min(1024, spp - s) for s in range(0, spp, 1024)]
+    for i, n in enumerate(chunks):
+        camera = replace(scene.camera, samples=n, seed=seed + i)
+        result = sp.render(scene, ("spectral",), camera=camera, space=SPACE, progress=False)
+        seconds += result.seconds
+        image = image + result.images["spectral"].astype(np.float64) * (n / spp)
+    return seconds, image, result.object_id
 
 
 REFERENCE_SEED = 1_000_003
@@ -115,12 +131,7 @@ def reference_render(
     if path.exists():
         with np.load(path) as kept:
             return float(kept["seconds"]), kept["image"], kept["ids"], True
-    # renders of at most 1024 spp (the camera's limit), each its own seed, averaged
-    chunks = [min(1024, spp - s) for s in range(0, spp, 1024)]
-    seconds, image = 0.0, 0.0
-    for i, n in enumerate(chunks):
-        s, part, ids = ours(scene, n, REFERENCE_SEED + i)
-        seconds, image = seconds + s, image + part * (n / spp)
+    seconds, image, ids = ours(scene, spp, REFERENCE_SEED)
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_suffix(".partial.npz")
     np.savez(partial, seconds=seconds, image=image, ids=ids)
@@ -199,7 +210,9 @@ def time_to(rows, target: float) -> float | None:
 # --- Mitsuba ------------------------------------------------------------------------------
 
 
-def mitsuba_dict(mi, scene: sp.Scene, data: dict, spp: int, seed: int) -> dict:
+def mitsuba_dict(
+    mi, scene: sp.Scene, data: dict, spp: int, seed: int, sampler: str = "independent"
+) -> dict:
     """Mitsuba's ``load_dict`` description of the Cornell box (from its TOML ``data``)."""
     from spectral.scene.loader import example_scenes_dir
 
@@ -229,7 +242,7 @@ def mitsuba_dict(mi, scene: sp.Scene, data: dict, spp: int, seed: int) -> dict:
                 "rfilter": {"type": "box"},
                 "pixel_format": "xyz",
             },
-            "sampler": {"type": "independent", "sample_count": spp, "seed": seed},
+            "sampler": {"type": sampler, "sample_count": spp, "seed": seed},
         },
     }
     materials = {m.name: m for m in scene.materials}
@@ -256,21 +269,35 @@ def mitsuba_dict(mi, scene: sp.Scene, data: dict, spp: int, seed: int) -> dict:
     return out
 
 
-def mitsuba_renderer(scene: sp.Scene, data: dict):
-    """A function spp → (seconds, linear sRGB image) rendering with Mitsuba 3."""
+MITSUBA_PASS_SPP = 64
+"""Mitsuba renders at most this many spp per call (its wavefront holds every sample of the
+frame at once: its time per sample grows beyond about 64 spp at 256x256 on this machine);
+more samples are passes with their own seeds, averaged."""
+
+
+def mitsuba_renderer(scene: sp.Scene, data: dict, sampler: str = "independent"):
+    """A function spp → (seconds, linear sRGB image) rendering with Mitsuba 3 with
+    ``sampler``, in passes of at most :data:`MITSUBA_PASS_SPP` (each its own seed)."""
     mi = peers.import_mitsuba()
     scale = peers.mitsuba_scale(mi, scene)
     to_rgb = sp.colour_space(SPACE).matrix_from_xyz.T
     loaded = {}
 
-    def render(spp: int):
+    def one(spp: int, seed: int) -> np.ndarray:
         if spp not in loaded:
-            loaded[spp] = mi.load_dict(mitsuba_dict(mi, scene, data, spp, 5))
+            loaded[spp] = mi.load_dict(mitsuba_dict(mi, scene, data, spp, 5, sampler))
+        return np.asarray(mi.render(loaded[spp], spp=spp, seed=seed), dtype=np.float64)
+
+    def render(spp: int):
+        passes = [min(MITSUBA_PASS_SPP, spp - s) for s in range(0, spp, MITSUBA_PASS_SPP)]
+        for n in set(passes):  # load (and compile) outside the timing
+            if n not in loaded:
+                one(n, 0)
         t0 = time.perf_counter()
-        xyz = np.asarray(mi.render(loaded[spp], spp=spp), dtype=np.float64)
+        xyz = sum(one(n, 1000 * spp + i) * (n / spp) for i, n in enumerate(passes))
         return time.perf_counter() - t0, xyz * scale @ to_rgb
 
-    render(1)  # compile (or load from Dr.Jit's cache) before timing
+    render(1 if sampler == "independent" else peers.spp_counts(sampler, 64)[0])
     return render
 
 
@@ -366,10 +393,12 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--resolution", default="256x256", metavar="WxH")
-    parser.add_argument("--max-spp", type=int, default=256)
-    parser.add_argument("--reference-spp", type=int, default=256)
+    parser.add_argument("--max-spp", type=int, default=1024)
+    parser.add_argument("--reference-spp", type=int, default=4096)
     parser.add_argument("--max-depth", type=int, default=8)
     parser.add_argument("--raysect-max-spp", type=int, default=64)
+    parser.add_argument("--mitsuba-samplers", default="independent,ldsampler",
+                        help="Mitsuba's samplers to run, comma-separated")  # fmt: skip
     parser.add_argument("--reference-only", action="store_true",
                         help="render (or find) the reference and stop")  # fmt: skip
     args = parser.parse_args(argv)
@@ -398,28 +427,36 @@ def _main(argv: list[str] | None) -> int:
           f"({rays / pixels:.2f} rays per sample), peak RSS "
           f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")  # fmt: skip
     why = peers.mitsuba_unavailable()
-    theirs = None
+    theirs = {}
     if why is None:
-        print(f"Mitsuba 3 ({peers.VARIANT}, path, max_depth {args.max_depth + 1}):")
-        theirs = sweep("mitsuba", mitsuba_renderer(scene, data), counts, error)
+        for sampler in args.mitsuba_samplers.split(","):
+            print(f"Mitsuba 3 ({peers.VARIANT}, path, max_depth {args.max_depth + 1}, {sampler} "
+                  f"sampler, passes of at most {MITSUBA_PASS_SPP} spp):")  # fmt: skip
+            counts_m = (
+                counts if sampler == "independent" else peers.spp_counts(sampler, args.max_spp)
+            )
+            rows = sweep("mitsuba", mitsuba_renderer(scene, data, sampler), counts_m, error)
+            fastest = max(spp * pixels / s for spp, s, _ in rows)
+            print(f"  {fastest:,.0f} samples/s")
+            theirs[sampler] = rows
     else:
         print(f"Mitsuba 3: skipped: {why}")
     print("time to mean ΔE 2000 below target (s):")
     for target in TARGETS:
         a = time_to(mine, target)
         line = f"  < {target:g}: ours {a if a is None else round(a, 2)}"
-        if theirs is not None:
-            b = time_to(theirs, target)
-            line += f", Mitsuba {b if b is None else round(b, 2)}"
+        for sampler, rows in theirs.items():
+            b = time_to(rows, target)
+            line += f"; Mitsuba {sampler} {b if b is None else round(b, 2)}"
             if a is not None and b is not None:
                 line += f", ours / Mitsuba {a / b:.2f}"
         print(line)
-    if theirs is not None:  # the lowest error both reached, when the targets were not
-        common = max(min(e for *_, e in mine), min(e for *_, e in theirs))
-        a, b = time_to(mine, common), time_to(theirs, common)
+    for sampler, rows in theirs.items():  # the lowest error both reached
+        common = max(min(e for *_, e in mine), min(e for *_, e in rows))
+        a, b = time_to(mine, common), time_to(rows, common)
         if a is not None and b is not None:
-            print(f"  = {common:.3g} (lowest both reached): ours {a:.2f}, Mitsuba {b:.2f}, "
-                  f"ours / Mitsuba {a / b:.2f}")  # fmt: skip
+            print(f"  = {common:.3g} (lowest both reached): ours {a:.2f}, Mitsuba {sampler} "
+                  f"{b:.2f}, ours / Mitsuba {a / b:.2f}")  # fmt: skip
     if raysect_available():
         print(f"Raysect {_raysect_version()} (path tracer, light importance-sampled, "
               f"ray_max_depth {args.max_depth + 1}, full-frame sampler):")  # fmt: skip

@@ -171,13 +171,38 @@ def test_bench_path_time_to_error_interpolates_in_log_log():
     assert bench_path.time_to(rows, 5.0) == 1.0  # the first render is already below
 
 
-def test_bench_path_runs_small_without_mitsuba(monkeypatch, capsys):
+def test_bench_path_runs_small_without_mitsuba(monkeypatch, capsys, tmp_path):
     import bench_path
 
     monkeypatch.setenv("SPECTRAL_BENCH_NO_MITSUBA", "1")
     monkeypatch.setenv("SPECTRAL_BENCH_NO_RAYSECT", "1")
+    monkeypatch.setenv("SPECTRAL_BENCH_CACHE", str(tmp_path))
     args = ["--resolution", "16x16", "--max-spp", "2", "--reference-spp", "4"]
     assert bench_path.main(args) == 0
     out = capsys.readouterr().out
     assert "reference: ours at 4 spp" in out and "Mitsuba 3: skipped" in out
     assert "rays per sample" in out and "< 1: ours" in out
+    (kept,) = tmp_path.glob("reference-16x16-4spp-*.npz")  # one file, no partial left
+    # a second run takes the kept reference instead of rendering it again
+    assert bench_path.main([*args, "--reference-only"]) == 0
+    assert f"kept from an earlier run: {kept}" in capsys.readouterr().out
+
+
+def test_bench_path_reference_beyond_1024_spp_averages_renders(monkeypatch):
+    import bench_path
+
+    calls = []
+
+    def fake_render(scene, models, camera, space, progress):
+        calls.append((camera.samples, camera.seed))
+        image = np.full((2, 2, 3), float(camera.seed))
+        return type("R", (), {"seconds": 1.0, "images": {"spectral": image},
+                              "object_id": np.zeros((2, 2), int)})  # fmt: skip
+
+    monkeypatch.setattr(bench_path.sp, "render", fake_render)
+    scene, _ = bench_path.cornell((2, 2), 1)
+    seconds, image, _ = bench_path.ours(scene, 2500, 10)
+    assert calls == [(1024, 10), (1024, 11), (452, 12)]
+    assert seconds == 3.0
+    # weighted by each render's samples: (1024·10 + 1024·11 + 452·12) / 2500
+    assert image[0, 0, 0] == pytest.approx((1024 * 10 + 1024 * 11 + 452 * 12) / 2500)
