@@ -40,6 +40,7 @@ def inside_camera(resolution=(8, 8), samples=1, seed=0):
 
 
 def path_scene(settings=None, **tables):
+    """A path-integrator scene (sampler: the default, sobol, unless ``settings`` say)."""
     data = {"settings": {"shading": "physical", "integrator": "path", "grid": GRID}}
     data["settings"].update(settings or {})
     data.update(tables)
@@ -54,11 +55,11 @@ def radiance(scene) -> np.ndarray:
 # --- furnace tests -----------------------------------------------------------------------
 
 
-def closed_sphere_point_light(samples, seed=0):
+def closed_sphere_point_light(samples, seed=0, sampler="sobol"):
     """pbrt-v4's test: inside a closed sphere of albedo 0.5, a point light of intensity π
     W·sr⁻¹·nm⁻¹ at its centre: L = (ρ E/π)/(1 − ρ) = 1 (E = π/r², r = 1)."""
     return path_scene(
-        {"max_depth": 60},
+        {"max_depth": 60, "sampler": sampler},
         camera=inside_camera(samples=samples, seed=seed),
         lights=[
             {
@@ -73,11 +74,11 @@ def closed_sphere_point_light(samples, seed=0):
     )
 
 
-def closed_sphere_emitter(samples, rho=0.5, seed=0):
+def closed_sphere_emitter(samples, rho=0.5, seed=0, sampler="sobol"):
     """Inside a closed sphere of albedo ρ that emits Le = 1 W·sr⁻¹·m⁻²·nm⁻¹ inwards:
     L = Le/(1 − ρ)."""
     return path_scene(
-        {"max_depth": 60},
+        {"max_depth": 60, "sampler": sampler},
         camera=inside_camera(samples=samples, seed=seed),
         materials=[
             {
@@ -104,10 +105,25 @@ def test_point_light_in_a_closed_sphere_has_radiance_one():
     assert error < 0.05
 
 
+MC_RATIO = 4.0  # √(64/4): the error ratio of 4 and 64 samples at the Monte Carlo rate
+RATE_TOLERANCE = 0.35
+
+
+def assert_rates(furnace, expected):
+    """Independent numbers converge at the Monte Carlo rate (error ∝ 1/√N, from 4 to 64
+    samples); sobol at least at that rate, unbiased (its mean the analytic value)."""
+    coarse, _ = rms_error(furnace(4, "independent"), expected)
+    fine, _ = rms_error(furnace(64, "independent"), expected)
+    assert coarse / fine == pytest.approx(MC_RATIO, rel=RATE_TOLERANCE)
+    coarse_s, _ = rms_error(furnace(4, "sobol"), expected)
+    fine_s, mean = rms_error(furnace(64, "sobol"), expected)
+    assert coarse_s / fine_s >= MC_RATIO * (1 - RATE_TOLERANCE)
+    assert fine_s < fine * (1 + RATE_TOLERANCE)  # and no worse than independent numbers
+    assert mean == pytest.approx(expected, rel=0.01)
+
+
 def test_point_light_furnace_converges_at_the_monte_carlo_rate():
-    coarse, _ = rms_error(closed_sphere_point_light(4), 1.0)
-    fine, _ = rms_error(closed_sphere_point_light(64), 1.0)
-    assert coarse / fine == pytest.approx(4.0, rel=0.35)  # √(64/4)
+    assert_rates(lambda n, sampler: closed_sphere_point_light(n, sampler=sampler), 1.0)
 
 
 @pytest.mark.parametrize("rho", [0.0, 0.5, 0.8])
@@ -119,9 +135,7 @@ def test_emitting_closed_sphere_converges_to_le_over_one_minus_rho(rho):
 
 
 def test_emitter_furnace_converges_at_the_monte_carlo_rate():
-    coarse, _ = rms_error(closed_sphere_emitter(4), 2.0)
-    fine, _ = rms_error(closed_sphere_emitter(64), 2.0)
-    assert coarse / fine == pytest.approx(4.0, rel=0.35)
+    assert_rates(lambda n, sampler: closed_sphere_emitter(n, sampler=sampler), 2.0)
 
 
 def test_white_object_in_a_uniform_environment_disappears():
@@ -376,7 +390,8 @@ def test_render_cli_takes_samples_and_seed(tmp_path):
     out = tmp_path / "x.exr"
     done = run_cli("render", scene, "--out", out, "--samples", "2", "--seed", "7", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    assert "path integrator, 2 samples per pixel, seed 7, max_depth 16" in done.stdout
+    expected = "path integrator, 2 samples per pixel, seed 7, sobol sampler, max_depth 16"
+    assert expected in done.stdout
     bad = run_cli("render", scene, "--out", out, "--seed", "-1", cwd=tmp_path)
     assert bad.returncode == 2 and "--seed" in bad.stderr
 
@@ -442,10 +457,10 @@ def test_demo_renders_the_cornell_box_with_its_noise_floor(tmp_path):
 # --- glass ---------------------------------------------------------------------------------
 
 
-def glass_furnace(samples, ior, tolerance=0.05, seed=0):
+def glass_furnace(samples, ior, tolerance=0.05, seed=0, sampler="sobol"):
     """A glass sphere alone in a uniform environment: in expectation it disappears."""
     return path_scene(
-        {"max_depth": 40, "split_tolerance": tolerance},
+        {"max_depth": 40, "split_tolerance": tolerance, "sampler": sampler},
         camera={"position": [0, 0, 4], "look_at": [0, 0, 0], "fov": 30, "resolution": [12, 12],
                 "samples": samples, "seed": seed},
         lights=[{"kind": "ambient", "spectrum": "constant:1", "radiance": BANDS * STEP}],
@@ -459,14 +474,18 @@ def test_clear_glass_disappears_in_a_uniform_environment():
     np.testing.assert_allclose(values, 1.0, rtol=1e-9)  # R/P and T/(1 − P) are exactly 1
 
 
-def test_dispersive_glass_disappears_on_average_at_the_monte_carlo_rate():
-    coarse = radiance(glass_furnace(4, "N-SF11"))
-    fine = radiance(glass_furnace(64, "N-SF11"))
+@pytest.mark.parametrize("sampler", ["independent", "sobol"])
+def test_dispersive_glass_disappears_on_average_at_the_monte_carlo_rate(sampler):
+    coarse = radiance(glass_furnace(4, "N-SF11", sampler=sampler))
+    fine = radiance(glass_furnace(64, "N-SF11", sampler=sampler))
     assert fine.mean() == pytest.approx(1.0, abs=0.03)
     error = [float(np.sqrt(np.mean((v - 1.0) ** 2))) for v in (coarse, fine)]
-    assert error[0] / error[1] == pytest.approx(4.0, rel=0.35)
-    wide = radiance(glass_furnace(64, "N-SF11", tolerance=1.0))  # more bands ride along
-    assert np.sqrt(np.mean((wide - 1.0) ** 2)) < error[1]
+    if sampler == "independent":
+        assert error[0] / error[1] == pytest.approx(MC_RATIO, rel=RATE_TOLERANCE)
+    else:  # at least the Monte Carlo rate
+        assert error[0] / error[1] >= MC_RATIO * (1 - RATE_TOLERANCE)
+    wide = radiance(glass_furnace(64, "N-SF11", tolerance=1.0, sampler=sampler))
+    assert np.sqrt(np.mean((wide - 1.0) ** 2)) < error[1]  # more bands ride along
 
 
 # --- emitters ------------------------------------------------------------------------------
@@ -511,26 +530,45 @@ def test_negative_or_nan_emission_spectrum_is_a_located_error(tmp_path, value):
     assert not (tmp_path / "x.exr").exists()
 
 
-def test_sphere_light_irradiance_is_analytic():
-    """A sphere of radius r and radiance L at height h above a Lambertian floor of albedo
-    ρ: directly below it E = π L (r/h)², so the floor's radiance is ρ L (r/h)² (next-event
-    samples on the sphere's area and BSDF samples, combined by MIS)."""
-    r, h, rho = 0.5, 2.0, 0.5
-    scene = path_scene(
-        {"max_depth": 1},
+def sphere_light_over_floor(samples, sampler, resolution=(4, 4)):
+    """A sphere of radius r = 0.5 and radiance L at height h = 2 above a Lambertian floor
+    of albedo ρ = 0.5, the camera on the floor just below it: E = π L (r/h)² there."""
+    return path_scene(
+        {"max_depth": 1, "sampler": sampler},
         camera={"position": [0, 0.3, 3], "look_at": [0, 0, 0], "fov": 0.2,
-                "resolution": [4, 4], "samples": 256},
+                "resolution": list(resolution), "samples": samples},
         materials=[
-            {"name": "floor", "diffuse": rho, "specular": 0.0},
+            {"name": "floor", "diffuse": 0.5, "specular": 0.0},
             {"name": "lamp", "diffuse": 0.0, "specular": 0.0, "emission": "constant:1",
              "radiance": BANDS * STEP},
         ],
         objects=[
             {"kind": "rectangle", "normal": [0, 1, 0], "up": [0, 0, -1], "size": [10, 10],
              "material": "floor"},
-            {"kind": "sphere", "center": [0, h, 0], "radius": r, "material": "lamp"},
+            {"kind": "sphere", "center": [0, 2.0, 0], "radius": 0.5, "material": "lamp"},
         ],
     )  # fmt: skip
-    result = render(scene, ("spectral",), keep_spectra=True, progress=False)
+
+
+@pytest.mark.parametrize("sampler, tolerance", [("sobol", 0.01), ("independent", 0.05)])
+def test_sphere_light_irradiance_is_analytic(sampler, tolerance):
+    """The floor's radiance below the sphere is ρ L (r/h)² (next-event samples on the
+    sphere's area and BSDF samples, combined by MIS). The tolerances are 3σ or more of the
+    16-pixel mean at 256 samples, measured over 6 seeds: sobol 0.09 %, independent 1.6 %."""
+    result = render(sphere_light_over_floor(256, sampler), ("spectral",), keep_spectra=True,
+                    progress=False)  # fmt: skip
     assert (result.object_id == 0).all()  # the floor just below the lamp
-    assert result.spectra.mean() == pytest.approx(rho * (r / h) ** 2, rel=0.01)
+    assert result.spectra.mean() == pytest.approx(0.5 * (0.5 / 2.0) ** 2, rel=tolerance)
+
+
+def test_sobol_points_cut_the_direct_lights_noise_below_monte_carlos():
+    """At 64 samples per pixel, stratified light points and BSDF directions (sobol) leave
+    well under half the error of independent numbers (measured: a fifth) about the same
+    analytic mean."""
+    expected = 0.5 * (0.5 / 2.0) ** 2
+    error = {}
+    for sampler in ("independent", "sobol"):
+        values = radiance(sphere_light_over_floor(64, sampler, (8, 8)))
+        error[sampler] = float(np.sqrt(np.mean((values - expected) ** 2)))
+        assert values.mean() == pytest.approx(expected, rel=0.02)
+    assert error["sobol"] < 0.5 * error["independent"]

@@ -1,6 +1,7 @@
 """The compiled path kernel (issue 9 §6): the same paths, random numbers and decisions as
 the numpy integrator (the reference), so the same radiance to rounding, on every kind of
-light, material, shape and model; the one fallback rule to numpy and that it is taken."""
+light, material, shape and model, with either sampler; the one fallback rule to numpy and
+that it is taken."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from spectral.renderer.path import path_setup, trace_samples_numpy
 from spectral.renderer.path_compiled import kernel_unavailable, trace_samples_compiled
 from spectral.scene.camera import pass_sample_ids
 from spectral.scene.loader import scene_from_dict
+from spectral.scene.settings import SAMPLERS
 
 
 @pytest.fixture(autouse=True)
@@ -28,6 +30,16 @@ def compiled_engine(monkeypatch):
 GRID = "400:700:20"  # 16 bands: small tables, and dispersion still parts them
 PRISM = sp.example_scene_path("colorchecker").parent / "prism_60.obj"
 RTOL = 1e-9
+
+
+@pytest.fixture(params=SAMPLERS)
+def sampler(request) -> str:
+    """Each sampler in turn: the kernel draws its numbers as the numpy integrator does."""
+    return request.param
+
+
+def with_sampler(sc, sampler):
+    return replace(sc, settings=replace(sc.settings, sampler=sampler))
 
 
 def icosphere_obj(tmp_path) -> str:
@@ -155,14 +167,17 @@ def cornell(resolution=(12, 12), samples=2, max_depth=8):
     return replace(sc, camera=camera, settings=replace(sc.settings, max_depth=max_depth))
 
 
-def traced_both_ways(sc, models=("spectral", "rgb"), sample=None):
-    """(numpy, compiled) trace_samples results of every camera sample of ``sc``."""
+def traced_both_ways(sc, models=("spectral", "rgb"), sample=None, sampler="sobol"):
+    """(numpy, compiled) trace_samples results of every camera sample of ``sc`` with
+    ``sampler``."""
+    sc = with_sampler(sc, sampler)
     camera = sc.camera
     setup = path_setup(sc, models, None, False, camera)
+    assert setup.sampler == sampler
     pixels = camera.resolution[0] * camera.resolution[1]
     if sample is None:
         o, d = camera.sample_rays(0, pixels)
-        sample = np.arange(len(o))
+        sample = pass_sample_ids(np.arange(pixels), 0, camera.samples).ravel()
     else:  # a progressive pass's samples
         o, d = camera.pass_rays(0, pixels, 3, 5)
     return trace_samples_numpy(setup, o, d, sample), trace_samples_compiled(setup, o, d, sample)
@@ -180,35 +195,36 @@ def assert_same(numpy_result, compiled_result):
     assert worst < RTOL, f"a channel differs by {worst:.3g} of its sample's brightest"
 
 
-def test_lights_and_materials_match_the_numpy_integrator(tmp_path):
+def test_lights_and_materials_match_the_numpy_integrator(tmp_path, sampler):
     sc = lights_and_materials(tmp_path)
     kinds = {m.kind for m in sc.materials}
     assert kinds == {"phong", "mirror", "conductor", "dielectric"}
-    assert_same(*traced_both_ways(sc, ("spectral", "rgb", "prefiltered")))
+    assert_same(*traced_both_ways(sc, ("spectral", "rgb", "prefiltered"), sampler=sampler))
 
 
-def test_area_lights_on_rectangles_spheres_and_meshes_match(tmp_path):
-    assert_same(*traced_both_ways(area_lights(tmp_path), ("spectral", "rgb", "prefiltered")))
+def test_area_lights_on_rectangles_spheres_and_meshes_match(tmp_path, sampler):
+    models = ("spectral", "rgb", "prefiltered")
+    assert_same(*traced_both_ways(area_lights(tmp_path), models, sampler=sampler))
 
 
 @pytest.mark.parametrize("tolerance", [0.05, 2.0])
-def test_dispersive_glass_with_a_hero_band_matches(tolerance):
+def test_dispersive_glass_with_a_hero_band_matches(tolerance, sampler):
     sc = dispersive_glass(tolerance)
     setup = path_setup(sc, ("spectral",), None, False, sc.camera)
     assert setup.choices.dispersive.sum() == 2  # the flint and the crown
-    assert_same(*traced_both_ways(sc))
+    assert_same(*traced_both_ways(sc, sampler=sampler))
 
 
-def test_cornell_box_matches_with_a_progressive_pass_sample_ids():
+def test_cornell_box_matches_with_a_progressive_pass_sample_ids(sampler):
     sc = cornell()
-    assert_same(*traced_both_ways(sc))
+    assert_same(*traced_both_ways(sc, sampler=sampler))
     pixels = np.arange(sc.camera.resolution[0] * sc.camera.resolution[1])
     ids = pass_sample_ids(pixels, 3, 5).ravel()  # pixel << 10 | sample: large counters
-    assert_same(*traced_both_ways(sc, sample=ids))
+    assert_same(*traced_both_ways(sc, sample=ids, sampler=sampler))
 
 
-def test_rendered_image_equals_the_numpy_integrators_per_pixel(monkeypatch):
-    sc = cornell((16, 12), samples=3)
+def test_rendered_image_equals_the_numpy_integrators_per_pixel(monkeypatch, sampler):
+    sc = with_sampler(cornell((16, 12), samples=3), sampler)
     monkeypatch.setenv(path_compiled.PATH_KERNEL_VARIABLE, "numba")  # small: it would wait
     compiled = render(sc, ("spectral", "rgb"), keep_spectra=True, progress=False)
     monkeypatch.setenv(path_compiled.PATH_KERNEL_VARIABLE, "numpy")

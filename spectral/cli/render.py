@@ -56,6 +56,13 @@ def add_parser(sub) -> None:
         help="override [camera] seed: the random numbers of sub-pixel samples and paths "
         "(0 to 2**63 - 1)",
     )
+    render.add_argument(
+        "--sampler",
+        metavar="NAME",
+        help='override [settings] sampler (integrator = "path"): the paths\' random numbers, '
+        "sobol (the default: padded Owen-scrambled Sobol points, stratified per pixel) or "
+        "independent (plain Monte Carlo)",
+    )
     passes = render.add_argument_group(
         'progressive passes (integrator = "path")',
         "Any of these renders in passes (every pixel K more samples per pass); --samples is "
@@ -226,6 +233,8 @@ def cmd_render(args) -> int:
             camera = camera.with_samples(parse_whole_number(args.samples), "--samples")
         if args.seed is not None:
             camera = camera.with_seed(parse_whole_number(args.seed), "--seed")
+        if args.sampler is not None:
+            scene = _with_sampler(scene, args.sampler, args.scene)
         scene, camera = _sensor_options(args, scene, camera)
         noise_seed = None
         if args.noise_seed is not None:  # checked as --seed is
@@ -292,7 +301,7 @@ def cmd_render(args) -> int:
             split = "" if state is None else f" in {state.passes} passes"
             how = (
                 f", path integrator, {spp} samples per pixel{split}, seed {camera.seed}, "
-                f"max_depth {scene.settings.max_depth}"
+                f"{scene.settings.sampler} sampler, max_depth {scene.settings.max_depth}"
             )
         print(
             f"rendered {camera.width_px}x{camera.height_px} ({', '.join(models)}"
@@ -400,6 +409,25 @@ def _pass_options(args, scene) -> dict | None:
             "[settings])"
         )
     return given
+
+
+def _with_sampler(scene, name: str, source):
+    """``scene`` with ``--sampler name`` (checked: a known name, the path integrator)."""
+    from dataclasses import replace
+
+    from ..errors import suggest
+    from ..scene.settings import SAMPLERS
+
+    if name not in SAMPLERS:
+        raise SpectralError(
+            f"--sampler {name!r}: expected one of {', '.join(SAMPLERS)}{suggest(name, SAMPLERS)}"
+        )
+    if scene.settings.integrator != "path":
+        raise SpectralError(
+            f"{source}: --sampler chooses the path integrator's random numbers; the scene's "
+            f'integrator is "{scene.settings.integrator}" (set integrator = "path" in [settings])'
+        )
+    return replace(scene, settings=replace(scene.settings, sampler=name))
 
 
 def _render_in_passes(args, scene, models, space, camera, progress, passes, save, outputs):

@@ -30,9 +30,11 @@ choices and roulette are made once, from model-independent numbers (lobe probabi
 from the spectral model's mean kd, ks, kr; a glass's reflection probability from its
 spectral index). Every band rides every path: the spectral image has no colour noise.
 
-Random numbers come from the camera's counter-based generator keyed by the seed and a
-counter made of (camera sample, depth, dimension), so an image does not depend on tiles
-or batch sizes. At dispersive glass a hero band sets the path (see :func:`_hero_band`).
+Random numbers come from the render's sampler (``[settings] sampler``,
+:mod:`spectral.renderer.sampler`: padded Owen-scrambled Sobol by default, or independent
+numbers), each a function of (seed, camera sample, depth, dimension), so an image does
+not depend on tiles, batch sizes or passes. At dispersive glass a hero band sets the path
+(see :func:`_hero_band`).
 """
 
 from __future__ import annotations
@@ -48,7 +50,7 @@ from ..colorimetry.projection import Projection
 from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..optics.ior import D_LINE_NM
 from ..rgbmodel.inputs import given_rgb_applies, light_rgb, material_rgb, prepare
-from ..scene.camera import Camera, _uniform
+from ..scene.camera import Camera, pass_sample_ids
 from ..scene.lights import area_lights
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials
@@ -56,6 +58,7 @@ from . import bsdf, film
 from .direct import Hits, RenderResult, background_colours, scene_epsilon, trace, visibility
 from .film import Film
 from .phong import ColourTables, Model, SurfacePoints, direct_lights, geometric_factors, phong_sum
+from .sampler import DEFAULT_SAMPLER, vertex_numbers
 from .whitted import (
     OFFSET,
     beer_lambert,
@@ -72,8 +75,6 @@ BATCH_SAMPLES = 1 << 14
 """Camera samples traced together: paths carry Nλ + 3 channels, so this bounds memory."""
 HERO_VALUES = 1 << 24
 """Most band pairs compared at once at dispersive glass (16 MiB of booleans)."""
-_DIMS = 64  # random numbers per path vertex
-_STREAM = np.uint64(1 << 63)  # the path's numbers, apart from the camera's jitter
 
 KIND_PHONG, KIND_MIRROR, KIND_CONDUCTOR, KIND_DIELECTRIC = range(4)
 _KINDS = {"phong": KIND_PHONG, "mirror": KIND_MIRROR, "conductor": KIND_CONDUCTOR}
@@ -252,12 +253,6 @@ def path_choices(scene: Scene) -> Choices:
     )  # fmt: skip
 
 
-def _random(seed: int, sample: NDArray[np.intp], depth: int, dims: int) -> NDArray:
-    """Uniform numbers (R, dims) of the paths of camera samples ``sample`` at ``depth``."""
-    base = (sample.astype(np.uint64) << np.uint64(20)) | np.uint64(depth * _DIMS) | _STREAM
-    return _uniform(seed, base[:, None] + np.arange(dims, dtype=np.uint64))
-
-
 def trace_paths(
     scene: Scene,
     origins: NDArray[np.float64],
@@ -268,10 +263,12 @@ def trace_paths(
     seed: int,
     eps: float,
     first: Hits | None = None,
+    sampler: str = DEFAULT_SAMPLER,
 ) -> NDArray[np.float64]:
     """Radiance (n, C) of the camera rays ``origins``, ``directions`` (n, 3), one path each,
-    W·sr⁻¹·m⁻²·nm⁻¹ per channel; ``sample`` (n,) their camera-sample ids (the random
-    numbers' counters); ``first``: their hits when already traced."""
+    W·sr⁻¹·m⁻²·nm⁻¹ per channel; ``sample`` (n,) their camera-sample ids (pixel <<
+    SAMPLE_BITS | index in the pixel: the random numbers' counters); ``first``: their hits
+    when already traced; ``sampler``: a name of :data:`spectral.renderer.sampler.SAMPLERS`."""
     n = len(origins)
     c = tables.background.shape[-1]
     out = np.zeros((n, c))
@@ -308,7 +305,8 @@ def trace_paths(
         if depth == max_depth:
             break
         wo = -d
-        u = _random(seed, sample[row], depth, 8 + 3 * len(emitters))
+        u = vertex_numbers(sampler, seed, sample[row], depth, 8 + 3 * len(emitters),
+                           len(emitters))  # fmt: skip
         kind = choices.kind[material]
         phong = np.flatnonzero(kind == KIND_PHONG)
         if phong.size:
@@ -555,6 +553,8 @@ class PathSetup:
     """Camera samples of the whole render (pixels × samples per pixel; a progressive
     render's most): :func:`spectral.renderer.path_compiled.kernel_unavailable` weighs a
     first compile against it."""
+    sampler: str = DEFAULT_SAMPLER
+    """The random numbers' sampler (``[settings] sampler``, :mod:`spectral.renderer.sampler`)."""
 
 
 def path_setup(
@@ -579,7 +579,7 @@ def path_setup(
     width, height = camera.resolution
     setup = PathSetup(
         scene, projection, eps, join_tables(parts), path_choices(scene), columns, camera.seed,
-        sensor, width * height * camera.samples,
+        sensor, width * height * camera.samples, scene.settings.sampler,
     )  # fmt: skip
     from .path_compiled import path_engine
 
@@ -616,7 +616,7 @@ def trace_samples_numpy(
         ids[part] = hits.object
         radiance[part] = trace_paths(
             setup.scene, o[part], d[part], sample[part], setup.tables, setup.choices,
-            setup.seed, setup.eps, hits,
+            setup.seed, setup.eps, hits, setup.sampler,
         )  # fmt: skip
     return ids, radiance
 
@@ -631,7 +631,9 @@ def render_path(
 ) -> RenderResult:
     """Render ``scene`` with the path integrator (see :func:`spectral.renderer.direct.render`,
     which calls this for ``integrator = "path"``): ``camera.samples`` paths per pixel with
-    random numbers keyed by ``camera.seed``. Both models' channels ride the same paths.
+    random numbers of ``scene.settings.sampler`` keyed by ``camera.seed`` and the samples'
+    ids (pixel << SAMPLE_BITS | index: a progressive render's ids, so both kinds of render
+    draw the same numbers for the same sample). Both models' channels ride the same paths.
     (:mod:`spectral.renderer.progressive` renders the same paths in passes.)"""
     from ..progress import bar as progress_bar
 
@@ -642,7 +644,7 @@ def render_path(
     bar = progress_bar(frame.tiles(), progress, "render", unit="tile", total=frame.tile_count())
     for p0, p1 in bar:
         o, d = camera.sample_rays(p0, p1)
-        sample = p0 * camera.samples + np.arange(len(o))
+        sample = pass_sample_ids(np.arange(p0, p1), 0, camera.samples).ravel()
         ids, radiance = trace_samples(setup, o, d, sample)
         frame.add_object_ids(p0, p1, ids)
         for model in models:

@@ -28,7 +28,8 @@ Packed layout (named tuples of C-contiguous arrays, lengths in world units):
   identity, object→world ``matrix`` (3×4), ``inverse3``, rectangle ``point``, ``u``,
   ``v``, ``half``, ``normal``; sphere ``center``, ``radius``.
 - ``Params``: the seed's ``key``, ``eps``, ``offset`` (in eps), ``max_depth``,
-  ``rr_depth``, hero ``tolerance`` (radians), ``stack_size``.
+  ``rr_depth``, hero ``tolerance`` (radians), ``stack_size``, the ``sampler``'s code
+  (:func:`spectral.renderer.sampler.sampler_code`).
 """
 
 from __future__ import annotations
@@ -72,7 +73,7 @@ Emitters = namedtuple(
     "object material area two_sided shape identity matrix inverse3 point u v half normal "
     "center radius",
 )
-Params = namedtuple("Params", "key eps offset max_depth rr_depth tolerance stack_size")
+Params = namedtuple("Params", "key eps offset max_depth rr_depth tolerance stack_size sampler")
 
 
 def kernel_unavailable(setup) -> str | None:
@@ -241,6 +242,7 @@ def pack(setup) -> tuple:
     module notes): (Bvh, Geometry, Surfaces, DirectLights, Emitters, Params)."""
     from ..rays.engine import choose_engine
     from .path import RR_DEPTH
+    from .sampler import sampler_code
     from .whitted import OFFSET
 
     scene = setup.scene
@@ -252,6 +254,7 @@ def pack(setup) -> tuple:
     params = Params(
         np.uint64(key), float(setup.eps), float(OFFSET), int(scene.settings.max_depth),
         int(RR_DEPTH), float(setup.choices.tolerance), int(bvh_tables[-1]),
+        int(sampler_code(setup.sampler)),
     )  # fmt: skip
     return (
         bvh,

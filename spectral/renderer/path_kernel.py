@@ -2,9 +2,9 @@
 time, with every model's channels in small per-sample arrays (no Python per depth).
 
 It makes, operation for operation, the decisions and sums of the numpy integrator
-(:func:`spectral.renderer.path.trace_paths`, the reference), from the same counter-based
-random numbers (:func:`uniform` is :func:`spectral.scene.camera._uniform` per number,
-keyed as :func:`spectral.renderer.path._random`), so both give the same image to
+(:func:`spectral.renderer.path.trace_paths`, the reference), from the same random numbers
+(the sampler's compiled form, :mod:`spectral.renderer.sampler_kernel`, equal to
+:func:`spectral.renderer.sampler.vertex_numbers`), so both give the same image to
 rounding (tests/test_path_kernel.py holds them to 1e-9 per pixel on every kind of light,
 material and shape). The physics it re-expresses per ray has its one reference in numpy,
 which the equality test guards:
@@ -43,6 +43,7 @@ from ..rays.kernels import (
     nearest_hit,
     unit_vector,
 )
+from .sampler_kernel import sample_1d, sample_2d
 
 _jit = {"cache": True, "error_model": "numpy", "nogil": True}
 # Functions called once per ray or vertex take arrays without reference counting (numba
@@ -52,34 +53,8 @@ _device = {**_jit, "_nrt": False}
 
 KIND_PHONG, KIND_MIRROR, KIND_CONDUCTOR, KIND_DIELECTRIC = range(4)  # as path.py's
 LIGHT_DIRECTIONAL, LIGHT_POINT = 0, 1
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
-_M1 = np.uint64(0xBF58476D1CE4E5B9)
-_M2 = np.uint64(0x94D049BB133111EB)
-_STREAM = np.uint64(1 << 63)  # path.py's _STREAM: the path's numbers
-_DIMS = 64  # path.py's _DIMS: random numbers per path vertex
-_UNIT = 2.0**-53
 _BIG = np.finfo(np.float64).max  # np.nan_to_num's value for +inf
 _PI = math.pi
-
-
-# --- random numbers (spectral.scene.camera._mix / _uniform, spectral.renderer.path._random)
-
-
-@njit(inline="always", **_jit)
-def _mix(z):
-    z = (z ^ (z >> np.uint64(30))) * _M1
-    z = (z ^ (z >> np.uint64(27))) * _M2
-    return z ^ (z >> np.uint64(31))
-
-
-@njit(inline="always", **_jit)
-def uniform(key, sample, depth, dim):
-    """The path's uniform number ``dim`` at ``depth`` of camera sample ``sample``, in [0, 1):
-    ``_uniform(seed, counter)`` of path.py's counter (sample << 20 | depth·64 | 2⁶³) + dim,
-    with ``key`` = _mix(seed·golden + golden)."""
-    base = (np.uint64(sample) << np.uint64(20)) | np.uint64(depth * _DIMS) | _STREAM
-    bits = _mix((base + np.uint64(dim)) * _GOLDEN + key)
-    return np.float64(bits >> np.uint64(11)) * _UNIT
 
 
 # --- small vector helpers and the physics (numpy references named in the module notes) --
@@ -382,9 +357,8 @@ def _next_event(
     offset = prm.offset * eps
     sx, sy, sz = px + nx * offset, py + ny * offset, pz + nz * offset
     for i in range(emit.object.shape[0]):
-        u1 = uniform(key, sample, depth, 8 + 3 * i)
-        u2 = uniform(key, sample, depth, 9 + 3 * i)
-        u3 = uniform(key, sample, depth, 10 + 3 * i)
+        u1, u2 = sample_2d(prm.sampler, key, sample, depth, 8 + 3 * i)
+        u3 = sample_1d(prm.sampler, key, sample, depth, 10 + 3 * i)
         yx, yy, yz, ex, ey, ez = sample_emitter(geo, emit, i, u1, u2, u3)
         tx, ty, tz = yx - sx, yy - sy, yz - sz
         dist = math.sqrt(tx * tx + ty * ty + tz * tz)
@@ -516,12 +490,11 @@ def trace_path(
         off = prm.offset * eps
         sx, sy, sz = px + nx * off, py + ny * off, pz + nz * off  # above the surface
         pdf_new = np.inf
-        u0 = uniform(key, sample, depth, 0)
+        u0 = sample_1d(prm.sampler, key, sample, depth, 0)
         if kind == KIND_PHONG:
             pd, pl, pm = mat.p_diffuse[m], mat.p_lobe[m], mat.p_mirror[m]
             exponent, has_lobe = mat.exponent[m], mat.has_lobe[m]
-            u1 = uniform(key, sample, depth, 1)
-            u2 = uniform(key, sample, depth, 2)
+            u1, u2 = sample_2d(prm.sampler, key, sample, depth, 1)
             use_lobe = u0 >= pd and u0 < pd + pl
             use_mirror = u0 >= pd + pl and pm > 0
             if use_mirror:
@@ -562,8 +535,8 @@ def trace_path(
                 n_c = mat.n[m, c]
                 r_scratch[c] = fresnel_dielectric(cos_i, n_c if leaving else 1.0 / n_c)
             if mat.dispersive[m]:
-                hero = min(int(uniform(key, sample, depth, 3) * mat.n_bands.shape[1]),
-                           mat.n_bands.shape[1] - 1)  # fmt: skip
+                u3 = sample_1d(prm.sampler, key, sample, depth, 3)
+                hero = min(int(u3 * mat.n_bands.shape[1]), mat.n_bands.shape[1] - 1)
                 p_reflect, eta_one = _hero_weights(
                     mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving, cos_i, hero
                 )
@@ -584,7 +557,7 @@ def trace_path(
         # Russian roulette on a number of the material alone (every channel alike)
         roulette = depth + 1 >= prm.rr_depth
         q = mat.survival[m]
-        if roulette and not uniform(key, sample, depth, 7) < q:
+        if roulette and not sample_1d(prm.sampler, key, sample, depth, 7) < q:
             break
         largest, broken = 0.0, False
         for c in range(n_channels):

@@ -4,17 +4,20 @@ passes sent to a Dask cluster.
 A pass gives every pixel K more samples (``pass_samples``, or K chosen so that a pass takes
 about :data:`PASS_SECONDS`). Sample s of pixel p always has the same camera position
 (:meth:`spectral.scene.camera.Camera.pass_offsets`) and the same path random numbers (the
-path integrator's counters are keyed by the sample id ``p · 2**SAMPLE_BITS + s``), so the
+path integrator's samplers are keyed by the sample id ``p · 2**SAMPLE_BITS + s``), so the
 image does not depend on how the samples are split into passes, nor on where the passes
 run: passes return per-pixel sums (:class:`FilmSums`), which add up, and the image is the
 sum over the sample count (each pass weighted by its samples). Sums of different splits
 differ only in the order of float64 additions.
 
 Convergence: the film keeps, per pixel, the sum and the sum of squares of the samples' Y
-(the luminance of the first model, spectral when rendered), not two half-buffers: the
-samples of a pixel are independent, so the sample variance gives the standard error of
-the pixel's mean directly with n − 1 degrees of freedom (a half-buffer difference has one
-per pixel, and doubles the image memory). :func:`relative_noise` summarises it as the
+(the luminance of the first model, spectral when rendered), not two half-buffers: with
+``sampler = "independent"`` the samples of a pixel are independent, so the sample variance
+gives the standard error of the pixel's mean directly with n − 1 degrees of freedom (a
+half-buffer difference has one per pixel, and doubles the image memory). With the sobol
+sampler (the default) a pixel's samples are stratified, not independent: the same
+estimate is an upper bound of the error (stratification only removes variance), so
+``target_noise`` stops no earlier than it should. :func:`relative_noise` summarises it as the
 :data:`NOISE_PERCENTILE`-th percentile, over the pixels that see an object, of the
 relative standard error se(Ȳ)/Ȳ.
 

@@ -86,13 +86,14 @@ def _uniform(seed: int, counter: NDArray[np.uint64]) -> NDArray[np.float64]:
 
 
 SAMPLE_BITS = (MAX_SAMPLES - 1).bit_length()
-"""Bits of the sample index in a progressive render's sample id (pixel << bits | sample)."""
+"""Bits of the sample index in a camera sample's id (pixel << bits | sample)."""
 _PASS_STREAM = np.uint64(1 << 62)  # progressive jitter, apart from the stratified samples'
 
 
 def pass_sample_ids(pixels: NDArray[np.integer], start: int, stop: int) -> NDArray[np.int64]:
-    """Ids (len(pixels), stop − start) of the samples [start, stop) of ``pixels`` in a
-    progressive render: pixel · 2**SAMPLE_BITS + sample, the same whatever the passes."""
+    """Ids (len(pixels), stop − start) of the samples [start, stop) of ``pixels``: pixel ·
+    2**SAMPLE_BITS + sample, the same whatever the passes (the path integrator's random
+    numbers are keyed by them, in one-shot and progressive renders alike)."""
     if not 0 <= start <= stop <= MAX_SAMPLES:
         raise ValueError(f"samples [{start}, {stop}) outside [0, {MAX_SAMPLES}]")
     pixels = np.asarray(pixels, dtype=np.int64)

@@ -10,6 +10,8 @@ Tables and keys (unknown keys are errors, so typos are never silently ignored)::
                   integrator = "direct" | "whitted" | "path"; max_depth = 8 (whitted),
                   16 (path); samples, seed (path: as [camera] samples, seed);
                   split_tolerance = 0.05 (degrees; whitted's dispersion groups)
+                  sampler = "sobol" | "independent" (path: the paths' random numbers,
+                            spectral.renderer.sampler)
                   background = "black" | [r, g, b] | SPECTRUM (a reflectance is seen under
                                the space's white at luminance 1; an emission is scaled to
                                luminance 1)
@@ -67,7 +69,7 @@ from .lights import (
     check_light_peak,
 )
 from .materials import MATERIAL_KINDS, Checker, Material, finish_material
-from .settings import DEFAULT_SPLIT_TOLERANCE_DEG, INTEGRATORS, Settings
+from .settings import DEFAULT_SPLIT_TOLERANCE_DEG, INTEGRATORS, SAMPLERS, Settings
 from .shapes import Mesh, Plane, SceneObject, parse_object
 
 if TYPE_CHECKING:
@@ -381,6 +383,9 @@ def _settings(st: Table) -> Settings:
             "max_depth", f"expected a whole number from 1 to {MAX_DEPTH_LIMIT}, found {max_depth:g}"
         )
     tolerance = st.number("split_tolerance", DEFAULT_SPLIT_TOLERANCE_DEG, minimum=0.0, maximum=10)
+    if st.has("sampler") and integrator != "path":
+        raise st.error("sampler", 'is a setting of integrator = "path"')
+    sampler = st.string("sampler", "sobol", SAMPLERS)
     return Settings(
         grid,
         observer,
@@ -391,6 +396,7 @@ def _settings(st: Table) -> Settings:
         integrator,  # type: ignore[arg-type]
         int(max_depth),
         tolerance,
+        sampler,
     )
 
 

@@ -13,6 +13,8 @@ Shading = Literal["classic", "physical"]
 Integrator = Literal["direct", "whitted", "path"]
 INTEGRATORS = ("direct", "whitted", "path")
 DEFAULT_SPLIT_TOLERANCE_DEG = 0.05
+SAMPLERS = ("sobol", "independent")
+"""The path integrator's samplers (:mod:`spectral.renderer.sampler`)."""
 
 
 @dataclass(frozen=True)
@@ -37,3 +39,7 @@ class Settings:
     split_tolerance_deg: float = DEFAULT_SPLIT_TOLERANCE_DEG
     """Whitted, spectral model: bands whose refracted directions differ by at most this
     angle (degrees) travel on as one ray; 0 splits every band."""
+    sampler: str = "sobol"
+    """Path: the random numbers of the paths (:mod:`spectral.renderer.sampler`):
+    ``"sobol"`` padded Owen-scrambled Sobol points, stratified per pixel, or
+    ``"independent"`` numbers (plain Monte Carlo)."""

@@ -27,7 +27,7 @@ only — the same raw however the image is cut into bands (``first_row``) and ho
 threads run the kernel. The index of the value in row r, column j of the (rows, values
 per row) raw is r · values per row + j (r the global image row: pixel index = row · width
 + column behind a CFA; a 1-D array is one row). Uniform number d of index i is
-SplitMix64's finaliser (:func:`spectral.renderer.path_kernel._mix`, the compiled twin of
+SplitMix64's finaliser (:func:`spectral.renderer.sampler_kernel.mix`, the compiled twin of
 :func:`spectral.scene.camera._mix`) of counter · golden + key, key = mix(seed · golden +
 golden) as for the camera's numbers, counter = :data:`_STREAM` | i << 16 | d: draws 0, 1,
 … are the read noise's (one per ziggurat try, two per tail try), 2¹⁵, 2¹⁵ + 1, … the shot
@@ -59,13 +59,14 @@ from numba import config, njit, prange
 from numpy.typing import NDArray
 
 from ..errors import SpectralError
-from ..renderer.path_kernel import _mix  # the compiled SplitMix64 finaliser: one copy
+from ..renderer.sampler_kernel import mix as _mix  # the compiled SplitMix64 finaliser: one copy
 from ..scene.camera import _GOLDEN
 from ..scene.camera import _mix as _mix_numpy
 
 PTRS_FROM_E = 10.0
 """Mean electron count from which shot noise is drawn by PTRS (below: by inversion)."""
-_STREAM = np.uint64(0b11 << 62)  # apart from the camera's (< 2⁶²), passes' (2⁶²), paths' (2⁶³)
+# apart from the camera's counters (< 2⁶²), the passes' (2⁶²), the paths' (2⁶³, 2⁶³ + 2⁶¹)
+_STREAM = np.uint64(0b11 << 62)
 _DRAW_BITS = np.uint64(16)  # draws per value: 2¹⁵ for each of the two noises
 _SHOT_DRAWS = 1 << 15  # the first shot-noise draw; below it the read noise's
 _DRAW_MASK = (1 << 15) - 1  # past 32 768 draws (never, in practice) a noise's draws wrap

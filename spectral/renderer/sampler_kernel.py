@@ -1,0 +1,123 @@
+"""The path kernel's random numbers, compiled: :mod:`spectral.renderer.sampler`'s two
+samplers one number (or one 2-D pair) at a time, the same integers operation for operation
+(tests/test_sampler.py and tests/test_path_kernel.py hold them equal).
+
+Every value is a uint64 holding 32 (or 64) bits; numba mixes a uint64 with a signed
+integer into a float, so every constant here is a uint64.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..scene.camera import SAMPLE_BITS
+from .sampler import (
+    INDEPENDENT,
+    INDEX_MASK,
+    PATH_STREAM,
+    SOBOL1_REVERSED,
+    SOBOL_STREAM,
+    VERTEX_DIMENSIONS,
+)
+
+_jit = {"cache": True, "error_model": "numpy", "nogil": True}
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_PATH_STREAM = PATH_STREAM
+_SOBOL_STREAM = SOBOL_STREAM
+_MASK32 = np.uint64(0xFFFFFFFF)
+_DIMS = VERTEX_DIMENSIONS
+_BITS = np.uint64(SAMPLE_BITS)
+_INDEX = np.uint64(INDEX_MASK)
+_SOBOL1 = SOBOL1_REVERSED  # a global array: a constant of the compiled code
+_U0, _U1, _U2, _U4, _U8, _U16, _U20 = (np.uint64(v) for v in (0, 1, 2, 4, 8, 16, 20))
+_U27, _U30, _U31, _U32, _U11 = (np.uint64(v) for v in (27, 30, 31, 32, 11))
+_UNIT53 = 2.0**-53
+_UNIT32 = 2.0**-32
+
+
+@njit(inline="always", **_jit)
+def mix(z):
+    """SplitMix64's finaliser (spectral.scene.camera._mix): the compiled copy, also the
+    sensor noise's."""
+    z = (z ^ (z >> _U30)) * _M1
+    z = (z ^ (z >> _U27)) * _M2
+    return z ^ (z >> _U31)
+
+
+@njit(inline="always", **_jit)
+def independent(key, sample, depth, dim):
+    """The independent sampler's number ``dim`` at ``depth`` of camera sample ``sample``,
+    in [0, 1): ``_uniform(seed, counter)`` of the counter (sample << 20 | depth·64 | 2⁶³)
+    + dim, with ``key`` = mix(seed·golden + golden)."""
+    base = (np.uint64(sample) << _U20) | np.uint64(depth * _DIMS) | _PATH_STREAM
+    bits = mix((base + np.uint64(dim)) * _GOLDEN + key)
+    return np.float64(bits >> _U11) * _UNIT53
+
+
+@njit(inline="always", **_jit)
+def reverse_bits(x):
+    """The 32 low bits of ``x`` reversed (sampler.reverse_bits)."""
+    x = ((x & np.uint64(0xAAAAAAAA)) >> _U1) | ((x & np.uint64(0x55555555)) << _U1)
+    x = ((x & np.uint64(0xCCCCCCCC)) >> _U2) | ((x & np.uint64(0x33333333)) << _U2)
+    x = ((x & np.uint64(0xF0F0F0F0)) >> _U4) | ((x & np.uint64(0x0F0F0F0F)) << _U4)
+    x = ((x & np.uint64(0xFF00FF00)) >> _U8) | ((x & np.uint64(0x00FF00FF)) << _U8)
+    return ((x >> _U16) | (x << _U16)) & _MASK32
+
+
+@njit(inline="always", **_jit)
+def owen_reversed(x, seed):
+    """Vegdahl's nested uniform permutation of a bit-reversed value (sampler.owen_reversed)."""
+    x = x ^ ((x * np.uint64(0x3D20ADEA)) & _MASK32)
+    x = (x + seed) & _MASK32
+    x = (x * ((seed >> _U16) | _U1)) & _MASK32
+    x = x ^ ((x * np.uint64(0x05526C56)) & _MASK32)
+    return x ^ ((x * np.uint64(0x53A22864)) & _MASK32)
+
+
+@njit(inline="always", **_jit)
+def _seeds(key, pixel, depth, dim):
+    """(shuffle, x, y) seeds of (pixel, depth, dim) (sampler.seeds)."""
+    counter = (pixel << _U20) | np.uint64(depth * _DIMS + dim) | _SOBOL_STREAM
+    h = mix(counter * _GOLDEN + key)
+    h2 = mix(h + _GOLDEN)
+    return h & _MASK32, h >> _U32, h2 & _MASK32
+
+
+@njit(inline="always", **_jit)
+def _shuffled(key, sample, depth, dim):
+    s = np.uint64(sample)
+    shuffle, sx, sy = _seeds(key, s >> _BITS, depth, dim)
+    i = reverse_bits(owen_reversed(reverse_bits(s & _INDEX), shuffle))
+    return i, sx, sy
+
+
+@njit(inline="always", **_jit)
+def sample_1d(sampler, key, sample, depth, dim):
+    """Number ``dim`` (a 1-D dimension) at ``depth`` of camera sample ``sample`` by the
+    sampler code ``sampler`` (sampler.SOBOL or INDEPENDENT), in [0, 1)."""
+    if sampler == INDEPENDENT:
+        return independent(key, sample, depth, dim)
+    i, sx, _ = _shuffled(key, sample, depth, dim)
+    return np.float64(reverse_bits(owen_reversed(i, sx))) * _UNIT32
+
+
+@njit(inline="always", **_jit)
+def sample_2d(sampler, key, sample, depth, dim):
+    """Numbers ``dim``, ``dim + 1`` (a 2-D pair) at ``depth`` of camera sample ``sample``."""
+    if sampler == INDEPENDENT:
+        return independent(key, sample, depth, dim), independent(key, sample, depth, dim + 1)
+    i, sx, sy = _shuffled(key, sample, depth, dim)
+    u = reverse_bits(owen_reversed(i, sx))
+    acc = _U0
+    bits = i
+    b = 0
+    while bits != _U0:
+        if bits & _U1:
+            acc ^= _SOBOL1[b]
+        bits >>= _U1
+        b += 1
+    v = reverse_bits(owen_reversed(acc, sy))
+    return np.float64(u) * _UNIT32, np.float64(v) * _UNIT32
