@@ -358,7 +358,9 @@ def _next_event(
     sx, sy, sz = px + nx * offset, py + ny * offset, pz + nz * offset
     for i in range(emit.object.shape[0]):
         u1, u2 = sample_2d(prm.sampler, key, sample, depth, 8 + 3 * i)
-        u3 = sample_1d(prm.sampler, key, sample, depth, 10 + 3 * i)
+        u3 = 0.0  # which triangle: a mesh's only (a number costs ~50 ns with sobol)
+        if emit.shape[i] == MESH:
+            u3 = sample_1d(prm.sampler, key, sample, depth, 10 + 3 * i)
         yx, yy, yz, ex, ey, ez = sample_emitter(geo, emit, i, u1, u2, u3)
         tx, ty, tz = yx - sx, yy - sy, yz - sz
         dist = math.sqrt(tx * tx + ty * ty + tz * tz)

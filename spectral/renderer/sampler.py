@@ -111,6 +111,23 @@ def _sobol1_reversed_directions() -> NDArray[np.uint64]:
 SOBOL1_REVERSED = _sobol1_reversed_directions()
 
 
+def _byte_tables(directions: NDArray[np.uint64]) -> NDArray[np.uint64]:
+    """(4, 256) tables of a generator matrix: entry [k, b] the XOR of the directions of the
+    set bits of byte b at bits 8k … 8k + 7 (the matrix is linear over GF(2), so an index's
+    value is the XOR of its four bytes' entries: four loads instead of a branch per bit)."""
+    out = np.zeros((4, 256), dtype=np.uint64)
+    for k in range(4):
+        for b in range(256):
+            for j in range(8):
+                if b >> j & 1:
+                    out[k, b] ^= directions[8 * k + j]
+    return out
+
+
+SOBOL1_REVERSED_BYTES = _byte_tables(SOBOL1_REVERSED)
+"""The compiled form's tables of :data:`SOBOL1_REVERSED` (numpy's form goes bit by bit)."""
+
+
 def sobol1_reversed(index: NDArray[np.uint64]) -> NDArray[np.uint64]:
     """Sobol's second dimension of the 32-bit ``index``, bit-reversed (the reversed form
     is what :func:`owen_reversed` scrambles)."""

@@ -16,7 +16,7 @@ from .sampler import (
     INDEPENDENT,
     INDEX_MASK,
     PATH_STREAM,
-    SOBOL1_REVERSED,
+    SOBOL1_REVERSED_BYTES,
     SOBOL_STREAM,
     VERTEX_DIMENSIONS,
 )
@@ -31,8 +31,10 @@ _MASK32 = np.uint64(0xFFFFFFFF)
 _DIMS = VERTEX_DIMENSIONS
 _BITS = np.uint64(SAMPLE_BITS)
 _INDEX = np.uint64(INDEX_MASK)
-_SOBOL1 = SOBOL1_REVERSED  # a global array: a constant of the compiled code
-_U0, _U1, _U2, _U4, _U8, _U16, _U20 = (np.uint64(v) for v in (0, 1, 2, 4, 8, 16, 20))
+_SOBOL1 = SOBOL1_REVERSED_BYTES  # a global array: a constant of the compiled code
+_BYTE = np.uint64(255)
+_U24 = np.uint64(24)
+_U1, _U2, _U4, _U8, _U16, _U20 = (np.uint64(v) for v in (1, 2, 4, 8, 16, 20))
 _U27, _U30, _U31, _U32, _U11 = (np.uint64(v) for v in (27, 30, 31, 32, 11))
 _UNIT53 = 2.0**-53
 _UNIT32 = 2.0**-32
@@ -78,20 +80,18 @@ def owen_reversed(x, seed):
 
 
 @njit(inline="always", **_jit)
-def _seeds(key, pixel, depth, dim):
-    """(shuffle, x, y) seeds of (pixel, depth, dim) (sampler.seeds)."""
-    counter = (pixel << _U20) | np.uint64(depth * _DIMS + dim) | _SOBOL_STREAM
-    h = mix(counter * _GOLDEN + key)
-    h2 = mix(h + _GOLDEN)
-    return h & _MASK32, h >> _U32, h2 & _MASK32
+def _counter_hash(key, sample, depth, dim):
+    """(SplitMix64 of the (pixel, depth, dim) counter, the sample's index in its pixel)
+    (sampler.seeds: its first hash)."""
+    s = np.uint64(sample)
+    counter = ((s >> _BITS) << _U20) | np.uint64(depth * _DIMS + dim) | _SOBOL_STREAM
+    return mix(counter * _GOLDEN + key), s & _INDEX
 
 
 @njit(inline="always", **_jit)
-def _shuffled(key, sample, depth, dim):
-    s = np.uint64(sample)
-    shuffle, sx, sy = _seeds(key, s >> _BITS, depth, dim)
-    i = reverse_bits(owen_reversed(reverse_bits(s & _INDEX), shuffle))
-    return i, sx, sy
+def _shuffle(index, seed):
+    """The Owen-shuffled sample index (sampler.owen(index, seed))."""
+    return reverse_bits(owen_reversed(reverse_bits(index), seed))
 
 
 @njit(inline="always", **_jit)
@@ -100,8 +100,9 @@ def sample_1d(sampler, key, sample, depth, dim):
     sampler code ``sampler`` (sampler.SOBOL or INDEPENDENT), in [0, 1)."""
     if sampler == INDEPENDENT:
         return independent(key, sample, depth, dim)
-    i, sx, _ = _shuffled(key, sample, depth, dim)
-    return np.float64(reverse_bits(owen_reversed(i, sx))) * _UNIT32
+    h, index = _counter_hash(key, sample, depth, dim)
+    i = _shuffle(index, h & _MASK32)
+    return np.float64(reverse_bits(owen_reversed(i, h >> _U32))) * _UNIT32
 
 
 @njit(inline="always", **_jit)
@@ -109,15 +110,12 @@ def sample_2d(sampler, key, sample, depth, dim):
     """Numbers ``dim``, ``dim + 1`` (a 2-D pair) at ``depth`` of camera sample ``sample``."""
     if sampler == INDEPENDENT:
         return independent(key, sample, depth, dim), independent(key, sample, depth, dim + 1)
-    i, sx, sy = _shuffled(key, sample, depth, dim)
-    u = reverse_bits(owen_reversed(i, sx))
-    acc = _U0
-    bits = i
-    b = 0
-    while bits != _U0:
-        if bits & _U1:
-            acc ^= _SOBOL1[b]
-        bits >>= _U1
-        b += 1
+    h, index = _counter_hash(key, sample, depth, dim)
+    sy = mix(h + _GOLDEN) & _MASK32
+    i = _shuffle(index, h & _MASK32)
+    u = reverse_bits(owen_reversed(i, h >> _U32))
+    t = _SOBOL1  # Sobol's dimension 1, bit-reversed, byte by byte
+    acc = (t[0, i & _BYTE] ^ t[1, (i >> _U8) & _BYTE] ^ t[2, (i >> _U16) & _BYTE]
+           ^ t[3, (i >> _U24) & _BYTE])  # fmt: skip
     v = reverse_bits(owen_reversed(acc, sy))
     return np.float64(u) * _UNIT32, np.float64(v) * _UNIT32
