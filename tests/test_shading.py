@@ -3,6 +3,8 @@ agreement, model differences, linearity and energy conservation of the physical 
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from conftest import random_unit_vectors
@@ -490,6 +492,15 @@ def test_linearity_in_light_intensity(model):
 # --- physical flavour: energy is never created ----------------------------------------------
 
 
+@functools.cache
+def gauss_legendre(nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """numpy's Gauss–Legendre nodes and weights on [-1, 1], made once per node count:
+    leggauss solves a nodes × nodes eigenproblem, which cost more than the albedo itself."""
+    x, w = np.polynomial.legendre.leggauss(nodes)
+    x.flags.writeable = w.flags.writeable = False  # shared between calls
+    return x, w
+
+
 def hemisphere_albedo(scene, theta_i, exponent_nodes=400, azimuths=720):
     """∫ (kd D + ks S)(e) cos θe dω / cos θi over the upper hemisphere, from the code's own
     geometric factors, by Gauss–Legendre in cos α about the mirror direction (the lobe is
@@ -499,7 +510,7 @@ def hemisphere_albedo(scene, theta_i, exponent_nodes=400, azimuths=720):
     mirror = 2 * (normal @ to_light) * normal - to_light
     u = unit(np.cross(mirror, [0.0, 1.0, 0.0]) if abs(mirror[1]) < 0.9 else [1.0, 0, 0])
     v = np.cross(mirror, u)
-    x, w = np.polynomial.legendre.leggauss(exponent_nodes)
+    x, w = gauss_legendre(exponent_nodes)
     # cos α over [-1, 1] in two halves, the upper half where the lobe lives
     mu = np.concatenate([(x + 1) / 2, (x - 1) / 2])
     wmu = np.concatenate([w / 2, w / 2])
