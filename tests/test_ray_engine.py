@@ -184,6 +184,29 @@ def test_t_min_and_t_max_are_open_bounds_per_ray_or_shared():
         engine.intersect(o, d, 0.0, [1.0, 2.0])
 
 
+def test_read_only_rays_reuse_the_kernels_compiled_signature():
+    """One shadow ray of a directional light is ``np.broadcast_to(d, (1, 3))``: C-contiguous
+    but read-only, which numba types apart. The engine hands the kernels writeable copies,
+    so such rays hit the same as writeable ones and compile nothing more (a second compile
+    of occluded_kernel cost 13 CPU s on an empty cache)."""
+    from spectral.rays import kernels as K
+    from spectral.rays.engine import ray_batch
+
+    engine = RayEngine([sphere()])
+    o = np.array([[0.0, 0, 5]])
+    d = np.broadcast_to(np.array([0.0, 0, -1]), (1, 3))
+    t_max = np.broadcast_to(np.array([10.0]), (1,))
+    assert not d.flags.writeable and d.flags.c_contiguous
+    assert all(a.flags.writeable and a.flags.c_contiguous for a in ray_batch(o, d, 0.0, t_max))
+    assert engine.occluded(o, d.copy(), 0.0, 10.0)[0]  # the writeable signature, compiled
+    np.testing.assert_allclose(engine.intersect(o, d.copy())[1], [4.0], rtol=1e-15)
+    before = {k: list(k.signatures) for k in (K.occluded_kernel, K.intersect_kernel)}
+    assert engine.occluded(o, d, 0.0, t_max)[0]
+    obj, t, _ = engine.intersect(o, d, 0.0, t_max)
+    assert obj[0] == 0 and t[0] == pytest.approx(4.0, rel=1e-15)
+    assert {k: list(k.signatures) for k in before} == before
+
+
 def test_rays_starting_on_surfaces():
     """From points on a sphere (radius 2): outward rays leave it, inward rays meet the far
     side at t = 2·r·cos θ; the oracle agrees ray for ray."""

@@ -134,14 +134,23 @@ def triangle_table(mesh: Mesh) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     return np.ascontiguousarray(np.hstack([v0, e1, e2])), valid
 
 
+def kernel_array(value: ArrayLike) -> NDArray[np.float64]:
+    """``value`` as a C-contiguous, writeable float64 array (copied only when it is not).
+    Writeable because numba types a read-only array apart: a read-only view (a
+    ``np.broadcast_to`` of one ray, a cached table) would compile a kernel a second time,
+    seconds on a fresh machine, for the same code."""
+    a = np.ascontiguousarray(value, dtype=np.float64)
+    return a if a.flags.writeable else a.copy()
+
+
 def ray_batch(
     origins: ArrayLike, directions: ArrayLike, t_min: ArrayLike, t_max: ArrayLike
 ) -> tuple[NDArray[np.float64], ...]:
     """Origins and directions as C-contiguous float64 (n, 3), and t_min, t_max (numbers or
     per-ray arrays) as float64 of length n, or 1 for one value for all — the one layout the
-    compiled kernels take."""
-    o = np.ascontiguousarray(origins, dtype=np.float64)
-    d = np.ascontiguousarray(directions, dtype=np.float64)
+    compiled kernels take (writeable: :func:`kernel_array`)."""
+    o = kernel_array(origins)
+    d = kernel_array(directions)
     if o.ndim != 2 or o.shape[1] != 3 or d.shape != o.shape:
         raise SpectralError(
             f"rays: expected origins and directions of shape (n, 3) alike, found "
@@ -150,7 +159,7 @@ def ray_batch(
     n = len(o)
 
     def interval_end(value: ArrayLike, name: str) -> NDArray[np.float64]:
-        t = np.ascontiguousarray(value, dtype=np.float64).reshape(-1)
+        t = kernel_array(value).reshape(-1)
         if len(t) not in (1, n):
             raise SpectralError(f"rays: {name} holds {len(t)} values for {n} rays")
         return t
@@ -319,7 +328,7 @@ class RayEngine:
         if m < n:  # the rays still open (all of them in a scene of meshes only)
             o, d = o[rows], d[rows]
             lo, hi = (a[rows] if len(a) == n else a for a in (lo, hi))
-        row = self._cast(o, d, lo, np.ascontiguousarray(np.broadcast_to(hi, m)))
+        row = self._cast(o, d, lo, np.broadcast_to(hi, m).copy())  # writeable: one signature
         blocked = np.zeros(m, dtype=np.bool_)
         unsure = np.zeros(m, dtype=np.bool_)
         K.triangle_blocks(o, d, lo, hi, row, self.row_corners, blocked, unsure)
