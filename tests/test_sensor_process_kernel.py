@@ -127,3 +127,9 @@ def test_a_float32_view_with_strides_is_developed_as_its_float64_copy(malvar):
     expected = numpy_process(malvar, np.array(mosaic, np.float64), sensor, np.ones(3), matrix,
                              False, False)  # fmt: skip
     close(process(mosaic, sensor, np.ones(3), matrix, SPACE, clip_highlights=False), expected)
+    # The mosaic arrives as its float64 copy: the mosaic kernel is compiled for expose's
+    # one array type whatever the caller hands process (a float32 strided signature beside
+    # it cost another compile, 8 CPU s, on a fresh machine).
+    from spectral.sensor.process_kernel import _develop_mosaic
+
+    assert [str(sig[0]) for sig in _develop_mosaic.signatures] == ["array(float64, 2d, C)"]

@@ -133,9 +133,15 @@ def develop(
     linear signal's unit; ``inf``: no clip); then ``to_space`` (3, 3) from balanced camera
     RGB to the output space's linear channels. The caller
     (:func:`~spectral.sensor.pipeline.process`) has checked the arguments."""
-    values = raw if raw.dtype in (np.float32, np.float64) else raw.astype(np.float64)
+    if cfa == "none":  # capture's float32 view of the film, read in place (a copy: 3x slower)
+        values = raw if raw.dtype in (np.float32, np.float64) else raw.astype(np.float64)
+    else:
+        # A mosaic as C-contiguous float64, what expose makes: numba compiles a kernel once
+        # per array type (8 CPU s on a fresh machine); the kernel reads each value as float64,
+        # so another dtype's copy gives the same image to the bit.
+        values = np.ascontiguousarray(raw, dtype=np.float64)
     out = np.empty((*values.shape[:2], 3))
-    flat = np.empty((0, 0)) if flat_field is None else np.asarray(flat_field, np.float64)
+    flat = np.empty((0, 0)) if flat_field is None else np.ascontiguousarray(flat_field, np.float64)
     scalars = float(black), float(factor), flat
     weights = np.ascontiguousarray(multipliers, dtype=np.float64)
     matrix = np.ascontiguousarray(to_space, dtype=np.float64)
