@@ -309,8 +309,12 @@ def test_batches_and_split_chunks_do_not_change_the_image(monkeypatch):
     from spectral.renderer import whitted
 
     scene = glass_room(dispersive=True)
-    scene = replace(scene, settings=replace(scene.settings, split_tolerance_deg=0.2))
+    # 24×18: still 4 batches of 125 rays and dispersive splits 3 rays at a time (the
+    # Python per batch is the cost: 48×36 took 4× as long for the same check)
+    scene = replace(scene, settings=replace(scene.settings, split_tolerance_deg=0.2),
+                    camera=scene.camera.with_resolution(24, 18))  # fmt: skip
     whole = sp.render(scene, ("spectral",), keep_spectra=True).spectra
+    assert whole.shape[:2] == (18, 24) and whole.max() > 0.1
     monkeypatch.setattr(whitted, "BATCH_VALUES", 2000)
     pieces = sp.render(scene, ("spectral",), keep_spectra=True).spectra
     np.testing.assert_allclose(pieces, whole, rtol=1e-6, atol=1e-7)
