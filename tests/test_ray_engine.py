@@ -496,9 +496,16 @@ def test_embree_meshes_equal_the_bvh_bit_for_bit_beside_analytic_shapes():
         mesh(icosphere(2, 0.8, matrix((1.5, 0.7, 1.0), (10, 20, 30), (-1.5, 0.5, 0.5)))),
     ]
     o, d = random_rays(20000, np.array([[1.2, 0, 0], [-1.5, 0.5, 0.5], [0, 0, 0]]))
-    obj, t, _ = assert_same_hits(objects, o, d, min_hits=0.5)
-    assert set(np.unique(obj)) == {-1, 0, 1, 2, 3, 4}
+    # The exact numpy oracle on every 4th ray (aimed and random alike): it tests each ray
+    # against every triangle, 50 s for all 20 000 at load 6; the engines compare on all.
+    checked, _, _ = assert_same_hits(objects, o[::4], d[::4], min_hits=0.5)
+    assert set(np.unique(checked)) == {-1, 0, 1, 2, 3, 4}
     fast, bvh = both_engines(objects)
+    obj, t, prim = bvh.intersect(o, d, 1e-9)
+    np.testing.assert_array_equal(obj[::4], checked)
+    for a, b in zip(fast.intersect(o, d, 1e-9), (obj, t, prim), strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(fast.occluded(o, d, 1e-9), obj >= 0)
     rng = np.random.default_rng(5)
     t_max = np.where(rng.random(len(o)) < 0.5, t * rng.uniform(0.5, 1.5, len(o)), np.inf)
     for t_min in (1e-9, rng.uniform(0, 2, len(o))):
