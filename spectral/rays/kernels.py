@@ -37,7 +37,11 @@ from numba import njit
 
 SPHERE, PLANE, RECTANGLE, BOX, MESH = 0, 1, 2, 3, 4
 SHAPE_WIDTH = 32
-LEAF_SIZE = 4  # a node with at most this many primitives is always a leaf
+# A node with at most LEAF_SIZE primitives is always a leaf. 2, not 4: on the Cornell box
+# (walls of 2 large triangles) 4 forced a wall and the floor into one leaf, so a ray
+# tested 9.0 triangles (shadow rays 8.2); with 2 the SAH parts them (3.2 and 1.3 tests,
+# 1.4x faster traversal, the same hits).
+LEAF_SIZE = 2
 MAX_LEAF = 16  # ... and with up to this many, when the SAH says splitting does not pay
 BINS = 16  # SAH bins per axis
 NO_HIT = np.inf
