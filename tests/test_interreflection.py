@@ -111,9 +111,7 @@ def independent_chain(wall: str, light: str, space_name: str, n: int, grid) -> t
 @pytest.fixture(scope="module")
 def small_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("interreflection")
-    # two processes: the 96 small renders are independent (the same numbers on any worker),
-    # and the session's one core leaves the other free (12.7 s -> 10.2 s at load 3-4)
-    return exp.run(out, small=True, workers=2, progress=False), out
+    return exp.run(out, small=True, workers=1, progress=False), out
 
 
 def test_analytic_chains_match_colour_science(small_run):
