@@ -51,6 +51,12 @@ _jit = {"cache": True, "error_model": "numpy", "nogil": True}
 # here); they allocate nothing.
 _device = {**_jit, "_nrt": False}
 
+# The ray engine's traversal, inlined by LLVM (forceinline: numba types and lowers it once
+# as a function of its own; inlining it in numba's IR made the first compile 4x longer):
+# a call pushed its ~90 words of tables on the stack at every ray.
+_nearest = njit(forceinline=True, **_device)(nearest_hit.py_func)
+_any = njit(forceinline=True, **_device)(any_hit.py_func)
+
 KIND_PHONG, KIND_MIRROR, KIND_CONDUCTOR, KIND_DIELECTRIC = range(4)  # as path.py's
 LIGHT_DIRECTIONAL, LIGHT_POINT = 0, 1
 _BIG = np.finfo(np.float64).max  # np.nan_to_num's value for +inf
@@ -342,7 +348,7 @@ def _next_event(
                 lx, ly, lz = ox / inv, oy / inv, oz / inv
             fd, fs = phong_factors(nx, ny, nz, rx, ry, rz, tx, ty, tz, exponent, has_lobe)
             fd, fs = fd * falloff, fs * falloff
-            if _dot(nx, ny, nz, lx, ly, lz) > 0 and any_hit(
+            if _dot(nx, ny, nz, lx, ly, lz) > 0 and _any(
                 sx, sy, sz, lx, ly, lz, 0.0, reach, bvh.node_box, bvh.node_first,
                 bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes,
                 bvh.kinds, bvh.planes, stack,
@@ -372,7 +378,7 @@ def _next_event(
         fd, fs = phong_factors(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, has_lobe)
         if not (cos_l > 0 and (fd > 0 or fs > 0)):
             continue
-        if any_hit(
+        if _any(
             sx, sy, sz, wx, wy, wz, 0.0, dist * (1 - 1e-7) - offset, bvh.node_box,
             bvh.node_first, bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri,
             bvh.shapes, bvh.kinds, bvh.planes, stack,
@@ -445,7 +451,7 @@ def trace_path(
     medium = -1
     first_object, first_front = -1, False
     for depth in range(prm.max_depth + 1):
-        k, t, prim = nearest_hit(
+        k, t, prim = _nearest(
             ox, oy, oz, dx, dy, dz, eps, np.inf, bvh.node_box, bvh.node_first,
             bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes, bvh.kinds,
             bvh.planes, stack, stack_t,
@@ -561,17 +567,23 @@ def trace_path(
         q = mat.survival[m]
         if roulette and not sample_1d(prm.sampler, key, sample, depth, 7) < q:
             break
-        largest, broken = 0.0, False
-        for c in range(n_channels):
-            b = beta[c] * weight[c]
-            if roulette:
-                b /= q
-            beta[c] = b
-            if b != b:
-                broken = True
-            elif b > largest:
-                largest = b
-        if broken or not largest > 0:
+        # numpy drops a path whose throughput has a nan or no channel above 0
+        # (max(initial=0) > 0): flags or-ed without branches, the roulette test out of
+        # the loop (a branch per channel on the running max cost 25 % of this function)
+        broken, carried = False, False
+        if roulette:
+            for c in range(n_channels):
+                b = beta[c] * weight[c] / q
+                beta[c] = b
+                broken |= b != b
+                carried |= b > 0.0
+        else:
+            for c in range(n_channels):
+                b = beta[c] * weight[c]
+                beta[c] = b
+                broken |= b != b
+                carried |= b > 0.0
+        if broken or not carried:
             break
         ox, oy, oz, dx, dy, dz = sx, sy, sz, ndx, ndy, ndz
         pdf_prev = pdf_new
