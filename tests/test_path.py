@@ -195,7 +195,8 @@ def test_more_bounces_add_light():
     one = render(lit_scene("path", 1, samples=4), ("spectral",), progress=False)
     many = render(lit_scene("path", 8, samples=4), ("spectral",), progress=False)
     gain = many.images["spectral"].mean() / one.images["spectral"].mean()
-    assert 1.02 < gain < 2.0
+    # 1.022 at 64 spp; at 4 spp seeds 0-3 give 1.0192 / 1.0213 / 1.0203 / 1.0223
+    assert 1.015 < gain < 2.0
 
 
 # --- BSDF energy ---------------------------------------------------------------------------
@@ -550,11 +551,12 @@ def sphere_light_over_floor(samples, sampler, resolution=(4, 4)):
     )  # fmt: skip
 
 
-@pytest.mark.parametrize("sampler, tolerance", [("sobol", 0.01), ("independent", 0.05)])
+@pytest.mark.parametrize("sampler, tolerance", [("sobol", 0.01), ("independent", 0.10)])
 def test_sphere_light_irradiance_is_analytic(sampler, tolerance):
     """The floor's radiance below the sphere is ρ L (r/h)² (next-event samples on the
     sphere's area and BSDF samples, combined by MIS). The tolerances are 3σ or more of the
-    16-pixel mean at 256 samples, measured over 6 seeds: sobol 0.09 %, independent 1.6 %."""
+    16-pixel mean at 256 samples: sobol 0.1 % (8 seeds); independent 3.0 % (40 seeds,
+    mean −0.07 %; 2.4 % with the counters before depth got its own field)."""
     result = render(sphere_light_over_floor(256, sampler), ("spectral",), keep_spectra=True,
                     progress=False)  # fmt: skip
     assert (result.object_id == 0).all()  # the floor just below the lamp
@@ -564,11 +566,11 @@ def test_sphere_light_irradiance_is_analytic(sampler, tolerance):
 def test_sobol_points_cut_the_direct_lights_noise_below_monte_carlos():
     """At 64 samples per pixel, stratified light points and BSDF directions (sobol) leave
     well under half the error of independent numbers (measured: a fifth) about the same
-    analytic mean."""
+    analytic mean (to 3σ of the 4096-sample mean: independent's σ is about 3 %)."""
     expected = 0.5 * (0.5 / 2.0) ** 2
     error = {}
-    for sampler in ("independent", "sobol"):
+    for sampler, tolerance in (("independent", 0.10), ("sobol", 0.02)):
         values = radiance(sphere_light_over_floor(64, sampler, (8, 8)))
         error[sampler] = float(np.sqrt(np.mean((values - expected) ** 2)))
-        assert values.mean() == pytest.approx(expected, rel=0.02)
+        assert values.mean() == pytest.approx(expected, rel=tolerance)
     assert error["sobol"] < 0.5 * error["independent"]

@@ -207,6 +207,33 @@ def test_area_lights_on_rectangles_spheres_and_meshes_match(tmp_path, sampler):
     assert_same(*traced_both_ways(area_lights(tmp_path), models, sampler=sampler))
 
 
+def twenty_area_lights():
+    """20 small emissive spheres over a Phong floor and a ball: a vertex draws 8 + 3·20 =
+    68 random dimensions, past the 64 the counters once held per depth."""
+    lamps = [{"kind": "sphere", "center": [-1.9 + 0.2 * i, 1.2 + 0.1 * (i % 3), -0.5],
+              "radius": 0.08, "material": "lamp"} for i in range(20)]  # fmt: skip
+    return scene(
+        {"max_depth": 5},
+        materials=[
+            {"name": "lamp", "diffuse": 0.0, "specular": 0.0, "emission": "cie:D65",
+             "radiance": 30},
+            {"name": "floor", "diffuse": "colorchecker:blue", "specular": 0.2, "exponent": 10},
+            {"name": "plastic", "diffuse": 0.7, "specular": 0.1, "exponent": 5},
+        ],
+        objects=[
+            *lamps,
+            {"kind": "plane", "point": [0, -0.7, 0], "normal": [0, 1, 0], "material": "floor"},
+            {"kind": "sphere", "center": [0, 0, 0], "radius": 0.6, "material": "plastic"},
+        ],
+    )  # fmt: skip
+
+
+def test_twenty_area_lights_match_the_numpy_integrator(sampler):
+    sc = twenty_area_lights()
+    assert len(path.area_lights(sc)) == 20
+    assert_same(*traced_both_ways(sc, sampler=sampler))
+
+
 @pytest.mark.parametrize("tolerance", [0.05, 2.0])
 def test_dispersive_glass_with_a_hero_band_matches(tolerance, sampler):
     sc = dispersive_glass(tolerance)

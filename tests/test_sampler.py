@@ -81,7 +81,11 @@ def test_numbers_are_uniform_over_many_pixels():
         assert x.mean() == pytest.approx(0.5, abs=4 * np.sqrt(1 / 12 / n))
         assert x.var() == pytest.approx(1 / 12, abs=4 * np.sqrt(1 / 180 / n))
         hist = np.bincount(np.floor(x * 64).astype(int), minlength=64)
-        assert hist.min() > 0.9 * n / 64 and hist.max() < 1.1 * n / 64
+        # a pixel's 16 samples fill the 16 strata once, each in one of its 4 bins: a bin's
+        # count is binomial(4096 pixels, 1/4), σ = 27.7; 5σ over 14 · 64 bins (±10 %, 3.7σ,
+        # failed about one seed in five)
+        sigma = np.sqrt(u.shape[0] * 0.25 * 0.75)
+        assert np.abs(hist - n / 64).max() < 5 * sigma
 
 
 def correlation(a, b) -> float:
@@ -124,7 +128,8 @@ def test_the_independent_sampler_is_the_counter_hash():
 
     ids = pass_sample_ids(np.array([3, 70000]), 5, 9).ravel()
     u = S.vertex_numbers("independent", SEED, ids, 4, DIMS, EMITTERS)
-    counters = ids.astype(np.uint64) << np.uint64(20) | np.uint64(4 * 64) | np.uint64(1 << 63)
+    # 2⁶³ + sample id << 23 | depth << 12 | dimension
+    counters = ids.astype(np.uint64) << np.uint64(23) | np.uint64(4 << 12) | np.uint64(1 << 63)
     expected = _uniform(SEED, counters[:, None] + np.arange(DIMS, dtype=np.uint64))
     np.testing.assert_array_equal(u, expected)
 
@@ -144,13 +149,18 @@ def test_owen_scrambling_is_a_permutation_that_keeps_leading_digits_nested():
 
 
 @njit
-def _compiled(code, key, ids, depth):
-    out = np.empty((len(ids), DIMS))
+def _compiled(code, key, ids, depth, emitters):
+    """The compiled sampler's numbers (len(ids), 8 + 3·emitters), as the path kernel draws
+    them: pairs (1, 2) and (8 + 3i, 9 + 3i), every other dimension 1-D."""
+    out = np.empty((len(ids), 8 + 3 * emitters))
     for r in range(len(ids)):
-        for d in (0, 3, 4, 5, 6, 7, 10, 13):
+        for d in (0, 3, 4, 5, 6, 7):
             out[r, d] = K.sample_1d(code, key, ids[r], depth, d)
-        for d in (1, 8, 11):
+        out[r, 1], out[r, 2] = K.sample_2d(code, key, ids[r], depth, 1)
+        for i in range(emitters):
+            d = 8 + 3 * i
             out[r, d], out[r, d + 1] = K.sample_2d(code, key, ids[r], depth, d)
+            out[r, d + 2] = K.sample_1d(code, key, ids[r], depth, d + 2)
     return out
 
 
@@ -159,8 +169,54 @@ def test_the_compiled_sampler_draws_the_same_numbers(sampler):
     ids = pass_sample_ids(np.array([0, 1, 4095, 16384**2 - 1]), 0, 1024).ravel()
     for depth in (0, 1, 15, 999):
         expected = S.vertex_numbers(sampler, SEED, ids, depth, DIMS, EMITTERS)
-        got = _compiled(S.sampler_code(sampler), S.seed_key(SEED), ids, depth)
+        got = _compiled(S.sampler_code(sampler), S.seed_key(SEED), ids, depth, EMITTERS)
         np.testing.assert_array_equal(got, expected)
+
+
+MANY = 20  # area lights: 8 + 3·20 = 68 dimensions a vertex, past the old 64 per depth
+
+
+@pytest.mark.parametrize("sampler", S.SAMPLERS)
+def test_twenty_area_lights_draw_numbers_apart_from_the_next_depths(sampler):
+    # Regression: with 64 dimensions per depth in the counter, light 18's triangle number
+    # (dimension 64) at depth d was depth d + 1's lobe choice, and light 19's point its
+    # BSDF direction pair. Every column of one depth now differs from every column of the
+    # next, and the compiled form draws the same numbers.
+    dims = S.vertex_dimensions(MANY)
+    ids = pass_sample_ids(np.array([0, 77, 16384**2 - 1]), 0, 64).ravel()
+    key, code = S.seed_key(SEED), S.sampler_code(sampler)
+    for depth in (0, 1, 7, 998):
+        a = S.vertex_numbers(sampler, SEED, ids, depth, dims, MANY)
+        b = S.vertex_numbers(sampler, SEED, ids, depth + 1, dims, MANY)
+        same = (a[:, :, None] == b[:, None, :]).mean(axis=0)  # (dims, dims) fractions
+        assert same.max() < 0.05, np.unravel_index(same.argmax(), same.shape)
+        # the old collisions, by name, are uncorrelated now (5σ of 192 independent pairs)
+        for x, y in ((64, 0), (65, 1), (66, 2)):
+            assert abs(correlation(a[:, x], b[:, y])) < 5 / np.sqrt(len(ids))
+        np.testing.assert_array_equal(_compiled(code, key, ids, depth, MANY), a)
+        np.testing.assert_array_equal(_compiled(code, key, ids, depth + 1, MANY), b)
+
+
+def test_the_counter_fields_and_the_area_light_bound():
+    from spectral.errors import SpectralError
+    from spectral.scene.camera import MAX_PIXELS, MAX_SAMPLES
+    from spectral.scene.loader import MAX_DEPTH_LIMIT
+
+    assert S.MAX_AREA_LIGHTS == 1362 and S.vertex_dimensions(1362) == 4094
+    assert MAX_DEPTH_LIMIT <= S.MAX_VERTEX_DEPTH
+    top = (MAX_PIXELS**2 * MAX_SAMPLES) << S.VERTEX_BITS  # the largest sample id's field
+    assert top <= 1 << 61  # below the sobol stream's 2⁶¹ bit: the two never meet
+    with pytest.raises(SpectralError, match=r"s\.toml: 1363 area lights.* at most 1362"):
+        S.vertex_dimensions(1363, "s.toml")
+    with pytest.raises(ValueError, match="dimension"):
+        S.vertex_numbers("sobol", SEED, np.array([0]), 0, 4097, 1363)
+    with pytest.raises(ValueError, match="depth 2048"):
+        S.vertex_numbers("independent", SEED, np.array([0]), 2048, 8, 0)
+
+
+def test_an_unknown_sampler_name_is_refused():
+    with pytest.raises(ValueError, match="unknown sampler 'halton'"):
+        S.vertex_numbers("halton", SEED, np.array([0, 1]), 0, DIMS, EMITTERS)
 
 
 # --- the setting and the option -----------------------------------------------------------
@@ -210,4 +266,24 @@ def test_the_command_line_option(tmp_path):
     assert bad.returncode == 2
     assert "--sampler 'sobl': expected one of sobol, independent" in bad.stderr
     assert "sobol" in bad.stderr.split("independent", 1)[1]  # the suggestion
+    assert "Traceback" not in bad.stderr and not out.exists()
+
+
+def test_a_scene_with_more_area_lights_than_a_vertex_holds_is_refused(tmp_path):
+    lights = "".join(
+        f'[[objects]]\nkind = "sphere"\ncenter = [{i % 40}, {i // 40}, -5]\nradius = 0.1\n'
+        'material = "lamp"\n'
+        for i in range(S.MAX_AREA_LIGHTS + 1)
+    )
+    scene = tmp_path / "lamps.toml"
+    scene.write_text(
+        '[settings]\nshading = "physical"\nintegrator = "path"\ngrid = "400:700:100"\n'
+        "[camera]\nresolution = [2, 2]\nsamples = 1\n"
+        '[[materials]]\nname = "lamp"\ndiffuse = 0\nemission = "cie:D65"\nradiance = 1\n' + lights
+    )
+    out = tmp_path / "x.exr"
+    bad = run_cli("render", scene, "--out", out, cwd=tmp_path)
+    assert bad.returncode == 2, bad.stderr
+    assert "lamps.toml: [[objects]]: 1363 area lights" in bad.stderr
+    assert "at most 1362" in bad.stderr
     assert "Traceback" not in bad.stderr and not out.exists()

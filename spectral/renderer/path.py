@@ -58,7 +58,7 @@ from . import bsdf, film
 from .direct import Hits, RenderResult, background_colours, scene_epsilon, trace, visibility
 from .film import Film
 from .phong import ColourTables, Model, SurfacePoints, direct_lights, geometric_factors, phong_sum
-from .sampler import DEFAULT_SAMPLER, vertex_numbers
+from .sampler import DEFAULT_SAMPLER, vertex_dimensions, vertex_numbers
 from .whitted import (
     OFFSET,
     beer_lambert,
@@ -274,6 +274,7 @@ def trace_paths(
     out = np.zeros((n, c))
     max_depth = scene.settings.max_depth
     emitters = area_lights(scene)
+    dims = vertex_dimensions(len(emitters), f"{scene.source}: [[objects]]")
     lights_pdf = _light_pdf_table(scene, emitters)
     o = np.asarray(origins, dtype=np.float64)
     d = np.asarray(directions, dtype=np.float64)
@@ -305,8 +306,7 @@ def trace_paths(
         if depth == max_depth:
             break
         wo = -d
-        u = vertex_numbers(sampler, seed, sample[row], depth, 8 + 3 * len(emitters),
-                           len(emitters))  # fmt: skip
+        u = vertex_numbers(sampler, seed, sample[row], depth, dims, len(emitters))
         kind = choices.kind[material]
         phong = np.flatnonzero(kind == KIND_PHONG)
         if phong.size:
@@ -563,6 +563,7 @@ def path_setup(
 ) -> PathSetup:  # fmt: skip
     """The :class:`PathSetup` of rendering ``scene`` (prepared here) through ``camera``."""
     scene = prepare(scene)
+    vertex_dimensions(len(area_lights(scene)), f"{scene.source}: [[objects]]")  # they fit
     projection = scene.projection(space)
     eps = scene_epsilon(scene, camera)
     sensor = film.sensor_exit(scene, camera)

@@ -25,6 +25,23 @@ progressive renders alike.
   their noise well below the Monte Carlo rate; the estimate stays unbiased (every
   number is uniform on [0, 1)).
 
+Counter layout (64-bit counters hashed by SplitMix64; every stream apart from the others):
+
+=========================  ================================================================
+camera jitter              < 2⁴⁰ (:mod:`spectral.scene.camera`)
+progressive passes         2⁶² + (< 2³⁹)
+independent path numbers   2⁶³ + sample id << 23 | depth << 12 | dim  (< 2⁶³ + 2⁶¹)
+sobol seeds                2⁶³ + 2⁶¹ + pixel << 23 | depth << 12 | dim  (< 2⁶³ + 2⁶¹ + 2⁵¹)
+sensor noise               3 · 2⁶² + …
+=========================  ================================================================
+
+with sample ids < 2³⁸ (2²⁸ pixels · 2¹⁰ samples), pixels < 2²⁸, a vertex's depth in its
+own :data:`DEPTH_BITS` = 11 bits (< 2048, above the loader's max_depth ≤ 1000) and its
+dimension in its own :data:`DIM_BITS` = 12 bits (< 4096): no dimension of one depth can
+reach the next depth's counters. A vertex takes 8 + 3E dimensions for E area lights, so a
+scene holds at most :data:`MAX_AREA_LIGHTS` = 1362 of them (:func:`vertex_dimensions`
+refuses more at set-up).
+
 This module holds the numpy form (the reference, :func:`vertex_numbers`); the path
 kernel's compiled form is :mod:`spectral.renderer.sampler_kernel`, the same integers
 operation for operation (equal numbers, bit for bit).
@@ -35,6 +52,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import SpectralError
 from ..scene.camera import _GOLDEN, SAMPLE_BITS, _mix, _uniform
 from ..scene.settings import SAMPLERS, Settings
 
@@ -45,12 +63,25 @@ SOBOL, INDEPENDENT = 0, 1
 PAIR_STARTS = (1,)
 """Vertex dimensions that start a 2-D pair besides the area lights' 8 + 3i: the BSDF
 direction (1, 2). Every other dimension is 1-D."""
-VERTEX_DIMENSIONS = 64
-"""Dimensions reserved per path vertex in a counter (path.py's _DIMS)."""
-PATH_STREAM = np.uint64(1 << 63)  # the independent sampler's counters: the path's numbers
+DIM_BITS = 12
+"""Bits of a vertex's dimension in a counter: 2¹² = 4096 dimensions per path vertex."""
+DEPTH_BITS = 11
+"""Bits of a vertex's depth in a counter, above the dimension's: depths below 2048."""
+VERTEX_BITS = DEPTH_BITS + DIM_BITS
+"""Bits of (depth, dimension) below the sample id (or the pixel) in a counter."""
+VERTEX_DIMENSIONS = 1 << DIM_BITS
+"""Dimensions a path vertex may draw (8 + 3 per area light must fit)."""
+MAX_VERTEX_DEPTH = (1 << DEPTH_BITS) - 1
+"""Deepest vertex a counter holds (the loader's max_depth ≤ 1000 stays below)."""
+MAX_AREA_LIGHTS = (VERTEX_DIMENSIONS - 8) // 3
+"""Most area lights a path-traced scene may hold (1362): 8 + 3 · 1362 ≤ 4096."""
+PATH_STREAM = np.uint64(1 << 63)
+"""The independent sampler's counters, 2⁶³ + sample << 23 | depth << 12 | dim: below
+2⁶³ + 2⁶¹ for sample ids below 2³⁸."""
 SOBOL_STREAM = np.uint64((1 << 63) | (1 << 61))
-"""The sobol sampler's seed counters: apart from the paths' (2⁶³ | sample << 20, below
-2⁶³ + 2⁵⁸), the camera's (< 2⁶²), the passes' (2⁶² + …) and the sensor noise's (3 · 2⁶²)."""
+"""The sobol sampler's seed counters, 2⁶³ + 2⁶¹ + pixel << 23 | depth << 12 | dim: apart
+from the paths', the camera's (< 2⁴⁰), the passes' (2⁶² + …) and the sensor noise's
+(3 · 2⁶² + …)."""
 INDEX_MASK = (1 << SAMPLE_BITS) - 1
 _MASK32 = np.uint64(0xFFFFFFFF)
 _UNIT32 = 2.0**-32
@@ -61,6 +92,26 @@ def sampler_code(name: str) -> int:
     if name not in SAMPLERS:
         raise ValueError(f"unknown sampler {name!r}; expected one of {', '.join(SAMPLERS)}")
     return SOBOL if name == "sobol" else INDEPENDENT
+
+
+def vertex_dimensions(emitters: int, where: str = "scene") -> int:
+    """The random dimensions (8 + 3 per area light) of a path vertex with ``emitters``
+    area lights; a :class:`SpectralError` located at ``where`` when they do not fit the
+    counter's :data:`DIM_BITS` (more than :data:`MAX_AREA_LIGHTS` area lights)."""
+    if emitters > MAX_AREA_LIGHTS:
+        raise SpectralError(
+            f"{where}: {emitters} area lights (objects whose material has an emission): the "
+            f"path integrator takes at most {MAX_AREA_LIGHTS} (each draws 3 of a path "
+            f"vertex's {VERTEX_DIMENSIONS} random dimensions)"
+        )
+    return 8 + 3 * emitters
+
+
+def _vertex_field(depth: int, dim: int) -> np.uint64:
+    """The counter's low :data:`VERTEX_BITS`: depth << DIM_BITS | dim."""
+    if not 0 <= depth <= MAX_VERTEX_DEPTH or not 0 <= dim < VERTEX_DIMENSIONS:
+        raise ValueError(f"depth {depth}, dimension {dim}: outside the counter's fields")
+    return np.uint64(depth << DIM_BITS | dim)
 
 
 def pair_starts(emitters: int) -> tuple[int, ...]:
@@ -140,9 +191,10 @@ def sobol1_reversed(index: NDArray[np.uint64]) -> NDArray[np.uint64]:
 
 def seeds(key: np.uint64, pixel: NDArray[np.uint64], depth: int, dim: int):
     """(shuffle, x scramble, y scramble) 32-bit seeds of dimension ``dim`` (a pair's
-    first) at ``depth`` of ``pixel``: SplitMix64 of the counter (pixel << 20 | depth · 64
-    | dim | 2⁶³ | 2⁶¹) and of its successor."""
-    counter = (pixel << np.uint64(20)) | np.uint64(depth * VERTEX_DIMENSIONS + dim) | SOBOL_STREAM
+    first) at ``depth`` of ``pixel``: h = SplitMix64 of the counter (2⁶³ + 2⁶¹ + pixel << 23
+    | depth << 12 | dim) gives the shuffle (its low 32 bits) and the x scramble (its high
+    32); the y scramble is the low 32 bits of SplitMix64's finaliser of h + golden."""
+    counter = (pixel << np.uint64(VERTEX_BITS)) | _vertex_field(depth, dim) | SOBOL_STREAM
     h = _mix(counter * _GOLDEN + key)
     h2 = _mix(h + _GOLDEN)
     return h & _MASK32, h >> np.uint64(32), h2 & _MASK32
@@ -178,9 +230,12 @@ def vertex_numbers(
     """Numbers (R, dims) in [0, 1) of the path vertices at ``depth`` of the camera samples
     ``sample`` (R,) (ids pixel << SAMPLE_BITS | index), by ``sampler``; ``emitters``: the
     scene's area lights (whose dimensions 8 + 3i, 9 + 3i are pairs)."""
+    sampler_code(sampler)  # refuses an unknown name
+    if dims > VERTEX_DIMENSIONS:
+        raise ValueError(f"{dims} dimensions per vertex: the counter holds {VERTEX_DIMENSIONS}")
     sample = np.asarray(sample).astype(np.uint64)
     if sampler == "independent":
-        base = (sample << np.uint64(20)) | np.uint64(depth * VERTEX_DIMENSIONS) | PATH_STREAM
+        base = (sample << np.uint64(VERTEX_BITS)) | _vertex_field(depth, 0) | PATH_STREAM
         return _uniform(seed, base[:, None] + np.arange(dims, dtype=np.uint64))
     key = seed_key(seed)
     pixel = sample >> np.uint64(SAMPLE_BITS)

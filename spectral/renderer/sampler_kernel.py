@@ -13,12 +13,13 @@ from numba import njit
 
 from ..scene.camera import SAMPLE_BITS
 from .sampler import (
+    DIM_BITS,
     INDEPENDENT,
     INDEX_MASK,
     PATH_STREAM,
     SOBOL1_REVERSED_BYTES,
     SOBOL_STREAM,
-    VERTEX_DIMENSIONS,
+    VERTEX_BITS,
 )
 
 _jit = {"cache": True, "error_model": "numpy", "nogil": True}
@@ -28,13 +29,14 @@ _M2 = np.uint64(0x94D049BB133111EB)
 _PATH_STREAM = PATH_STREAM
 _SOBOL_STREAM = SOBOL_STREAM
 _MASK32 = np.uint64(0xFFFFFFFF)
-_DIMS = VERTEX_DIMENSIONS
+_DIM_BITS = np.uint64(DIM_BITS)
+_VERTEX_BITS = np.uint64(VERTEX_BITS)
 _BITS = np.uint64(SAMPLE_BITS)
 _INDEX = np.uint64(INDEX_MASK)
 _SOBOL1 = SOBOL1_REVERSED_BYTES  # a global array: a constant of the compiled code
 _BYTE = np.uint64(255)
 _U24 = np.uint64(24)
-_U1, _U2, _U4, _U8, _U16, _U20 = (np.uint64(v) for v in (1, 2, 4, 8, 16, 20))
+_U1, _U2, _U4, _U8, _U16 = (np.uint64(v) for v in (1, 2, 4, 8, 16))
 _U27, _U30, _U31, _U32, _U11 = (np.uint64(v) for v in (27, 30, 31, 32, 11))
 _UNIT53 = 2.0**-53
 _UNIT32 = 2.0**-32
@@ -52,9 +54,9 @@ def mix(z):
 @njit(inline="always", **_jit)
 def independent(key, sample, depth, dim):
     """The independent sampler's number ``dim`` at ``depth`` of camera sample ``sample``,
-    in [0, 1): ``_uniform(seed, counter)`` of the counter (sample << 20 | depth·64 | 2⁶³)
+    in [0, 1): ``_uniform(seed, counter)`` of the counter (2⁶³ + sample << 23 | depth << 12)
     + dim, with ``key`` = mix(seed·golden + golden)."""
-    base = (np.uint64(sample) << _U20) | np.uint64(depth * _DIMS) | _PATH_STREAM
+    base = (np.uint64(sample) << _VERTEX_BITS) | (np.uint64(depth) << _DIM_BITS) | _PATH_STREAM
     bits = mix((base + np.uint64(dim)) * _GOLDEN + key)
     return np.float64(bits >> _U11) * _UNIT53
 
@@ -84,7 +86,8 @@ def _counter_hash(key, sample, depth, dim):
     """(SplitMix64 of the (pixel, depth, dim) counter, the sample's index in its pixel)
     (sampler.seeds: its first hash)."""
     s = np.uint64(sample)
-    counter = ((s >> _BITS) << _U20) | np.uint64(depth * _DIMS + dim) | _SOBOL_STREAM
+    counter = (((s >> _BITS) << _VERTEX_BITS) | (np.uint64(depth) << _DIM_BITS)
+               | np.uint64(dim) | _SOBOL_STREAM)  # fmt: skip
     return mix(counter * _GOLDEN + key), s & _INDEX
 
 
