@@ -16,10 +16,11 @@ Convergence: the film keeps, per pixel, the sum and the sum of squares of the sa
 gives the standard error of the pixel's mean directly with n − 1 degrees of freedom (a
 half-buffer difference has one per pixel, and doubles the image memory). With the sobol
 sampler (the default) a pixel's samples are stratified, not independent: the same
-estimate is an upper bound of the error (stratification only removes variance), so
-``target_noise`` stops no earlier than it should. :func:`relative_noise` summarises it as the
-:data:`NOISE_PERCENTILE`-th percentile, over the pixels that see an object, of the
-relative standard error se(Ȳ)/Ȳ.
+estimate usually overstates the error, so ``target_noise`` usually stops late. It is not
+a bound: Owen's bound for scrambled (0,m,2)-nets is a variance ≤ 2σ²/n, so a pixel's
+true error may exceed the estimate by up to √2 (and a render can then stop early).
+:func:`relative_noise` summarises it as the :data:`NOISE_PERCENTILE`-th percentile, over
+the pixels that see an object, of the relative standard error se(Ȳ)/Ȳ.
 
 Stopping: after the pass that reaches the sample count (``camera.samples``), that crosses
 ``seconds``, that brings the noise estimate to ``target_noise`` or below, or that was
