@@ -435,7 +435,7 @@ def _hero_weights(mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving,
     return p_reflect, eta_h
 
 
-@njit(**_device)
+@njit(forceinline=True, **_device)
 def trace_path(
     out, beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
     bvh, geo, mat, lights, emit, prm, ox, oy, oz, dx, dy, dz, sample,
@@ -590,6 +590,21 @@ def trace_path(
     return first_object, first_front
 
 
+@njit(**_device)
+def _trace_paths(
+    o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front, beta,
+    weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
+):  # fmt: skip
+    # trace_path inlined by LLVM in a loop that counts no references: a call per sample
+    # pushed the ~70 tables' fields (12 % of the kernel's own time on the Cornell box)
+    for r in range(o.shape[0]):
+        first_object[r], first_front[r] = trace_path(
+            out[r], beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
+            bvh, geo, mat, lights, emit, prm, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1],
+            d[r, 2], sample[r],
+        )  # fmt: skip
+
+
 @njit(**_jit)
 def path_kernel(o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front):
     """The paths of the camera rays ``o``, ``d`` (n, 3) whose sample ids (random-number
@@ -606,9 +621,7 @@ def path_kernel(o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_objec
     agreeing = np.empty(count_b, dtype=np.int64)
     stack = np.empty(prm.stack_size, dtype=np.int32)
     stack_t = np.empty(prm.stack_size)
-    for r in range(o.shape[0]):
-        first_object[r], first_front[r] = trace_path(
-            out[r], beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
-            bvh, geo, mat, lights, emit, prm, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1],
-            d[r, 2], sample[r],
-        )  # fmt: skip
+    _trace_paths(
+        o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front, beta,
+        weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
+    )  # fmt: skip
