@@ -125,6 +125,28 @@ def unit_vector(x, y, z):
 
 
 @njit(inline="always", **_jit)
+def point_to_object(s, x, y, z):
+    """The world point (x, y, z) in the object frame of kernel shape row ``s`` (its
+    world→object rows s[1:13]): the one copy of the affine map the kernels share."""
+    return (
+        x * s[1] + y * s[2] + z * s[3] + s[4],
+        x * s[5] + y * s[6] + z * s[7] + s[8],
+        x * s[9] + y * s[10] + z * s[11] + s[12],
+    )
+
+
+@njit(inline="always", **_jit)
+def vector_to_object(s, x, y, z):
+    """The world direction (x, y, z) in the object frame of shape row ``s`` (the linear
+    part of :func:`point_to_object`; not normalised)."""
+    return (
+        x * s[1] + y * s[2] + z * s[3],
+        x * s[5] + y * s[6] + z * s[7],
+        x * s[9] + y * s[10] + z * s[11],
+    )
+
+
+@njit(inline="always", **_jit)
 def analytic_normal(kind, s, ox, oy, oz, dx, dy, dz, t, px, py, pz):
     """Unit normal at the hit o + t·d = p of an analytic shape, as ``SceneObject.normals``:
     the ray taken to the object's frame through the world→object rows of its kernel row
@@ -135,12 +157,8 @@ def analytic_normal(kind, s, ox, oy, oz, dx, dy, dz, t, px, py, pz):
         nx, ny, nz = s[16], s[17], s[18]
     else:
         if not identity:
-            lx = ox * s[1] + oy * s[2] + oz * s[3] + s[4]
-            ly = ox * s[5] + oy * s[6] + oz * s[7] + s[8]
-            lz = ox * s[9] + oy * s[10] + oz * s[11] + s[12]
-            ex = dx * s[1] + dy * s[2] + dz * s[3]
-            ey = dx * s[5] + dy * s[6] + dz * s[7]
-            ez = dx * s[9] + dy * s[10] + dz * s[11]
+            lx, ly, lz = point_to_object(s, ox, oy, oz)
+            ex, ey, ez = vector_to_object(s, dx, dy, dz)
             px, py, pz = lx + t * ex, ly + t * ey, lz + t * ez
         if kind == SPHERE:  # as Sphere.local_normals
             nx, ny, nz = (px - s[13]) / s[16], (py - s[14]) / s[16], (pz - s[15]) / s[16]
@@ -169,13 +187,8 @@ def shape_t(kind, s, ox, oy, oz, dx, dy, dz, t_min):
     through the stored world→object matrix (d is not normalised there, so t is the same
     parameter as in world space)."""
     if s[0] != 1.0:
-        lx = ox * s[1] + oy * s[2] + oz * s[3] + s[4]
-        ly = ox * s[5] + oy * s[6] + oz * s[7] + s[8]
-        lz = ox * s[9] + oy * s[10] + oz * s[11] + s[12]
-        ex = dx * s[1] + dy * s[2] + dz * s[3]
-        ey = dx * s[5] + dy * s[6] + dz * s[7]
-        ez = dx * s[9] + dy * s[10] + dz * s[11]
-        ox, oy, oz, dx, dy, dz = lx, ly, lz, ex, ey, ez
+        ox, oy, oz = point_to_object(s, ox, oy, oz)
+        dx, dy, dz = vector_to_object(s, dx, dy, dz)
     if kind == SPHERE:
         return _sphere_t(s, ox, oy, oz, dx, dy, dz, t_min)
     if kind == BOX:

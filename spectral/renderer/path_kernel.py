@@ -41,6 +41,7 @@ from ..rays.kernels import (
     analytic_normal,
     any_hit,
     nearest_hit,
+    point_to_object,
     unit_vector,
 )
 from .sampler_kernel import sample_1d, sample_2d
@@ -241,10 +242,7 @@ def hit_material(geo, mat, k, px, py, pz):
         return m
     s = geo.shapes[k]
     if s[0] != 1.0:
-        lx = px * s[1] + py * s[2] + pz * s[3] + s[4]
-        ly = px * s[5] + py * s[6] + pz * s[7] + s[8]
-        lz = px * s[9] + py * s[10] + pz * s[11] + s[12]
-        px, py, pz = lx, ly, lz
+        px, py, pz = point_to_object(s, px, py, pz)
     a, o = geo.uv_axes[k], geo.uv_point[k]
     ox, oy, oz = px - o[0], py - o[1], pz - o[2]
     u = _dot(ox, oy, oz, a[0, 0], a[0, 1], a[0, 2])
