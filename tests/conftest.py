@@ -118,3 +118,47 @@ def write_text(path: Path, text: str) -> Path:
 def random_unit_vectors(rng: np.random.Generator, n: int) -> np.ndarray:
     v = rng.normal(size=(n, 3))
     return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+SENSOR_SCENE_BODY = """
+[[lights]]
+kind = "directional"
+spectrum = "cie:D65"
+direction = [0.3, 1.0, 0.8]
+irradiance = 1.0
+
+[[materials]]
+name = "white"
+diffuse = "colorchecker:white 9.5"
+specular = 0.0
+
+[[materials]]
+name = "red"
+diffuse = "colorchecker:red"
+specular = 0.0
+
+[[materials]]
+name = "blue"
+diffuse = "colorchecker:blue"
+specular = 0.0
+
+[[objects]]
+kind = "sphere"
+center = [-0.9, 0.5, 0.0]
+radius = 0.5
+material = "red"
+
+[[objects]]
+kind = "sphere"
+center = [0.9, 0.5, 0.0]
+radius = 0.5
+material = "blue"
+
+[[objects]]
+kind = "plane"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 1.0, 0.0]
+material = "white"
+"""
+"""The sensor tests' scene after its [sensor] table: a D65 sun, a red and a blue
+ColorChecker sphere on a white floor (no format fields: it follows a formatted header)."""

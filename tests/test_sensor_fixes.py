@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import SENSOR_SCENE_BODY
 
 from spectral.renderer.direct import render
 from spectral.scene.loader import load_scene
@@ -16,7 +17,8 @@ from spectral.spectra.spectrum import WavelengthGrid
 
 GRID = WavelengthGrid(400, 700, 10)
 
-SCENE = """
+SCENE = (
+    """
 [settings]
 grid = {{start = 400, stop = 700, step = 10}}
 shading = "physical"
@@ -38,46 +40,9 @@ exposure_s = {exposure_s}
 sensitivities = "{sensitivities}"
 cfa = "{cfa}"
 {sensor_extra}
-
-[[lights]]
-kind = "directional"
-spectrum = "cie:D65"
-direction = [0.3, 1.0, 0.8]
-irradiance = 1.0
-
-[[materials]]
-name = "white"
-diffuse = "colorchecker:white 9.5"
-specular = 0.0
-
-[[materials]]
-name = "red"
-diffuse = "colorchecker:red"
-specular = 0.0
-
-[[materials]]
-name = "blue"
-diffuse = "colorchecker:blue"
-specular = 0.0
-
-[[objects]]
-kind = "sphere"
-center = [-0.9, 0.5, 0.0]
-radius = 0.5
-material = "red"
-
-[[objects]]
-kind = "sphere"
-center = [0.9, 0.5, 0.0]
-radius = 0.5
-material = "blue"
-
-[[objects]]
-kind = "plane"
-point = [0.0, 0.0, 0.0]
-normal = [0.0, 1.0, 0.0]
-material = "white"
 """
+    + SENSOR_SCENE_BODY
+)
 
 
 def luther_csv(tmp_path, observer="cie1931"):

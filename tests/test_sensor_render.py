@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import SENSOR_SCENE_BODY
 
 from spectral.colorimetry.observer import xyz_weights
 from spectral.renderer import film
@@ -104,7 +105,8 @@ def test_the_film_applies_the_fall_off_per_pixel(monkeypatch):
 
 H_PLANCK, C_LIGHT = 6.62607015e-34, 299792458.0
 
-SCENE = """
+SCENE = (
+    """
 [settings]
 grid = {{start = 400, stop = 700, step = 10}}
 shading = "physical"
@@ -126,46 +128,9 @@ sensitivities = "{sensitivities}"
 cfa = "{cfa}"
 full_well_e = 1e9
 adc_bits = 32
-
-[[lights]]
-kind = "directional"
-spectrum = "cie:D65"
-direction = [0.3, 1.0, 0.8]
-irradiance = 1.0
-
-[[materials]]
-name = "white"
-diffuse = "colorchecker:white 9.5"
-specular = 0.0
-
-[[materials]]
-name = "red"
-diffuse = "colorchecker:red"
-specular = 0.0
-
-[[materials]]
-name = "blue"
-diffuse = "colorchecker:blue"
-specular = 0.0
-
-[[objects]]
-kind = "sphere"
-center = [-0.9, 0.5, 0.0]
-radius = 0.5
-material = "red"
-
-[[objects]]
-kind = "sphere"
-center = [0.9, 0.5, 0.0]
-radius = 0.5
-material = "blue"
-
-[[objects]]
-kind = "plane"
-point = [0.0, 0.0, 0.0]
-normal = [0.0, 1.0, 0.0]
-material = "white"
 """
+    + SENSOR_SCENE_BODY
+)
 
 
 def cie_csv(tmp_path, grid):
