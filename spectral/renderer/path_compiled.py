@@ -43,7 +43,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..rays.first_compile import FIRST_COMPILE_SAMPLES, compiled_or_cached
-from ..scene.camera import _GOLDEN, _mix
 from ..scene.lights import area_lights
 from ..scene.shapes import Mesh, Plane, Rectangle, Sphere
 from .phong import direct_lights
@@ -242,7 +241,7 @@ def pack(setup) -> tuple:
     module notes): (Bvh, Geometry, Surfaces, DirectLights, Emitters, Params)."""
     from ..rays.engine import choose_engine
     from .path import RR_DEPTH
-    from .sampler import sampler_code
+    from .sampler import sampler_code, seed_key
     from .whitted import OFFSET
 
     scene = setup.scene
@@ -250,7 +249,7 @@ def pack(setup) -> tuple:
     bvh_tables = engine.bvh_tables()
     bvh = Bvh(*bvh_tables[:-1])
     emitters = area_lights(scene)
-    key = _mix(np.array([setup.seed], dtype=np.uint64) * _GOLDEN + _GOLDEN)[0]
+    key = seed_key(setup.seed)
     params = Params(
         np.uint64(key), float(setup.eps), float(OFFSET), int(scene.settings.max_depth),
         int(RR_DEPTH), float(setup.choices.tolerance), int(bvh_tables[-1]),
