@@ -62,6 +62,7 @@ os.environ.setdefault("COLOUR_SCIENCE__FILTER_USAGE_WARNINGS", "1")
 import numpy as np
 
 import spectral as sp
+from spectral.io.files import atomic_output
 
 SCRIPTS = Path(__file__).resolve().parent
 if str(SCRIPTS) not in sys.path:
@@ -133,9 +134,8 @@ def reference_render(
             return float(kept["seconds"]), kept["image"], kept["ids"], True
     seconds, image, ids = ours(scene, spp, REFERENCE_SEED)
     path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_suffix(".partial.npz")
-    np.savez(partial, seconds=seconds, image=image, ids=ids)
-    os.replace(partial, path)
+    with atomic_output(path) as partial:  # removed if the write fails or is interrupted
+        np.savez(partial, seconds=seconds, image=image, ids=ids)
     return seconds, image, ids, False
 
 
