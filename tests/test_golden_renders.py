@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from golden_renders import BACKENDS, CASES, STORE, backend, render_case
 
 ULPS: dict[str, int] = {}
