@@ -263,11 +263,11 @@ def main() -> int:
     args = parser.parse_args()
     if args.repeat < 1:
         parser.error("--repeat must be at least 1")
-    from spectral.rays.engine import threads
+    from spectral.backend import kernel_threads
 
     print(
         f"ray engine benchmark: {SIZE[0]}x{SIZE[1]}; best of {args.repeat}; "
-        f"{os.cpu_count()} CPUs, {threads()} kernel threads; load average {load()}",
+        f"{os.cpu_count()} CPUs, {kernel_threads()} kernel threads; load average {load()}",
         flush=True,
     )
     ok = True

@@ -430,7 +430,7 @@ def test_an_unknown_engine_name_is_a_named_error_on_the_command_line(tmp_path, m
 
 
 def test_kernel_threads_follow_numba_num_threads(tmp_path):
-    code = "from spectral.rays.engine import threads; print(threads())"
+    code = "from spectral.backend import kernel_threads; print(kernel_threads())"
     env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
     done = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=tmp_path

@@ -388,7 +388,7 @@ def test_the_cos4_fall_off_is_corrected_in_the_pipeline_and_kept_in_the_raw(tmp_
 
 
 def test_process_in_bands_is_the_whole_images_processing(tmp_path, monkeypatch):
-    from spectral.renderer import direct
+    from spectral import backend
     from spectral.sensor import capture as capture_module
     from spectral.sensor.pipeline import process
 
@@ -397,7 +397,7 @@ def test_process_in_bands_is_the_whole_images_processing(tmp_path, monkeypatch):
     scene = load_scene(path)
     camera = scene.camera.with_resolution(40, 136)  # tall: several bands of rows
     result = render(scene, ("spectral",), camera=camera, progress=False)
-    monkeypatch.setattr(direct, "tile_threads", lambda: 3)
+    monkeypatch.setattr(backend, "tile_threads", lambda: 3)
     got = capture(result, seed=2)
     from spectral.sensor.optics import cos4_falloff
 

@@ -26,12 +26,12 @@ import os
 import threading
 import weakref
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..backend import kernel_pool, kernel_threads
 from ..errors import SpectralError
 from ..scene.shapes import Box, Mesh, Plane, Rectangle, SceneObject, Sphere
 from .first_compile import FIRST_COMPILE_SAMPLES, compiled_or_cached
@@ -66,33 +66,12 @@ def embree_available() -> bool:
     return True
 
 
-def threads() -> int:
-    """Threads the kernels run on: ``NUMBA_NUM_THREADS`` (numba's setting; default, one
-    per core)."""
-    from numba import config
-
-    return max(1, int(config.NUMBA_NUM_THREADS))
-
-
-_pool: tuple[int, int, ThreadPoolExecutor] | None = None
-_pool_lock = threading.Lock()
-
-
-def _executor(count: int) -> ThreadPoolExecutor:
-    """A thread pool of ``count`` threads for this process (a forked child makes its own:
-    the parent's threads do not exist there)."""
-    global _pool
-    with _pool_lock:
-        if _pool is None or _pool[0] != os.getpid() or _pool[1] != count:
-            _pool = (os.getpid(), count, ThreadPoolExecutor(count, "spectral-rays"))
-        return _pool[2]
-
-
 def run_chunks(kernel, n: int, arrays: tuple, tables: tuple, outputs: tuple) -> None:
     """``kernel(*arrays, *tables, *outputs)`` over the n rays, in contiguous chunks spread
-    over :func:`threads` threads. The kernels release the GIL (``nogil``), so the chunks
-    run on every core; per-ray arrays are sliced, the scene's tables are shared."""
-    count = min(threads(), max(1, n // MIN_CHUNK))
+    over :func:`spectral.backend.kernel_threads` threads. The kernels release the GIL
+    (``nogil``), so the chunks run on every core; per-ray arrays are sliced, the scene's
+    tables are shared."""
+    count = min(kernel_threads(), max(1, n // MIN_CHUNK))
     if count == 1:
         kernel(*arrays, *tables, *outputs)
         return
@@ -106,7 +85,7 @@ def run_chunks(kernel, n: int, arrays: tuple, tables: tuple, outputs: tuple) -> 
         mine = (a[s:e] if len(a) == n else a for a in arrays)
         kernel(*mine, *tables, *(a[s:e] for a in outputs))
 
-    for future in [_executor(count).submit(one, i) for i in range(pieces)]:
+    for future in [kernel_pool(count).submit(one, i) for i in range(pieces)]:
         future.result()
 
 

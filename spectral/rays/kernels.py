@@ -35,6 +35,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ..backend import JIT
+
 SPHERE, PLANE, RECTANGLE, BOX, MESH = 0, 1, 2, 3, 4
 SHAPE_WIDTH = 32
 # A node with at most LEAF_SIZE primitives is always a leaf. 2, not 4: on the Cornell box
@@ -46,13 +48,11 @@ MAX_LEAF = 16  # ... and with up to this many, when the SAH says splitting does 
 BINS = 16  # SAH bins per axis
 NO_HIT = np.inf
 
-_jit = {"cache": True, "error_model": "numpy", "nogil": True}
-
 
 # --- primitive tests: the t of the nearest hit beyond t_min (inf where none) ------------
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _sphere_t(s, ox, oy, oz, dx, dy, dz, t_min):
     # as objects.Sphere.local_t: centre s[13:16], radius s[16]
     ocx, ocy, ocz = ox - s[13], oy - s[14], oz - s[15]
@@ -69,7 +69,7 @@ def _sphere_t(s, ox, oy, oz, dx, dy, dz, t_min):
     return t if t > t_min else NO_HIT
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _plane_t(s, ox, oy, oz, dx, dy, dz, t_min):
     # as objects.Plane._plane_t: point s[13:16], unit normal s[16:19]
     denom = dx * s[16] + dy * s[17] + dz * s[18]
@@ -77,7 +77,7 @@ def _plane_t(s, ox, oy, oz, dx, dy, dz, t_min):
     return t if (abs(denom) > 1e-12 and t > t_min) else NO_HIT
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _rectangle_t(s, ox, oy, oz, dx, dy, dz, t_min):
     # as objects.Rectangle.local_t: the plane's, then u s[19:22], v s[22:25], half sizes
     # s[25], s[26]
@@ -92,7 +92,7 @@ def _rectangle_t(s, ox, oy, oz, dx, dy, dz, t_min):
     return NO_HIT
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _slab(lo, hi, o, d):
     # one axis of objects.Box.local_t: nan (0·inf, a ray in the slab's plane) is ±inf there
     inv = 1.0 / d
@@ -105,7 +105,7 @@ def _slab(lo, hi, o, d):
     return min(t0, t1), max(t0, t1)
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _box_t(s, ox, oy, oz, dx, dy, dz, t_min):
     # as objects.Box.local_t: lo s[13:16], hi s[16:19]
     n0, f0 = _slab(s[13], s[16], ox, dx)
@@ -117,14 +117,14 @@ def _box_t(s, ox, oy, oz, dx, dy, dz, t_min):
     return t if (t_enter <= t_exit and t > t_min) else NO_HIT
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def unit_vector(x, y, z):
     """v / max(|v|, 1e-300), as spectral.scene.shapes._normalise (unitless)."""
     length = max(math.sqrt(x * x + y * y + z * z), 1e-300)
     return x / length, y / length, z / length
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def point_to_object(s, x, y, z):
     """The world point (x, y, z) in the object frame of kernel shape row ``s`` (its
     world→object rows s[1:13]): the one copy of the affine map the kernels share."""
@@ -135,7 +135,7 @@ def point_to_object(s, x, y, z):
     )
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def vector_to_object(s, x, y, z):
     """The world direction (x, y, z) in the object frame of shape row ``s`` (the linear
     part of :func:`point_to_object`; not normalised)."""
@@ -146,7 +146,7 @@ def vector_to_object(s, x, y, z):
     )
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def analytic_normal(kind, s, ox, oy, oz, dx, dy, dz, t, px, py, pz):
     """Unit normal at the hit o + t·d = p of an analytic shape, as ``SceneObject.normals``:
     the ray taken to the object's frame through the world→object rows of its kernel row
@@ -181,7 +181,7 @@ def analytic_normal(kind, s, ox, oy, oz, dx, dy, dz, t, px, py, pz):
     return nx, ny, nz
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def shape_t(kind, s, ox, oy, oz, dx, dy, dz, t_min):
     """t of an analytic shape's nearest hit beyond t_min, the ray taken to its own frame
     through the stored world→object matrix (d is not normalised there, so t is the same
@@ -198,7 +198,7 @@ def shape_t(kind, s, ox, oy, oz, dx, dy, dz, t_min):
     return _plane_t(s, ox, oy, oz, dx, dy, dz, t_min)
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def triangle_t(q, ox, oy, oz, dx, dy, dz, t_min):
     """Möller–Trumbore: t of the hit of a world-space triangle q = (v0, e1, e2) beyond
     t_min, edges included (inf where none or where the ray lies in its plane)."""
@@ -228,7 +228,7 @@ def triangle_t(q, ox, oy, oz, dx, dy, dz, t_min):
 # --- traversal ---------------------------------------------------------------------------
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _box_entry(b, ox, oy, oz, ix, iy, iz, t_near, t_far):
     """Entry t of the ray into box b = (lo, hi) within [t_near, t_far], or inf. A nan slab
     bound (0·inf: the ray lies in a face's plane) leaves that bound open (conservative)."""
@@ -259,7 +259,7 @@ def _box_entry(b, ox, oy, oz, ix, iy, iz, t_near, t_far):
     return t_near if t_near <= t_far else NO_HIT
 
 
-@njit(_nrt=False, **_jit)
+@njit(_nrt=False, **JIT)
 def nearest_hit(
     ox, oy, oz, dx, dy, dz, lo, hi, node_box, node_first, node_count, prim_object, prim_id,
     tri, shapes, kinds, planes, stack, stack_t,
@@ -325,7 +325,7 @@ def nearest_hit(
     return best_object, best, best_prim
 
 
-@njit(_nrt=False, **_jit)
+@njit(_nrt=False, **JIT)
 def any_hit(
     ox, oy, oz, dx, dy, dz, lo, hi, node_box, node_first, node_count, prim_object, prim_id,
     tri, shapes, kinds, planes, stack,
@@ -367,11 +367,11 @@ def any_hit(
 # The batch kernels loop over rays with the traversal inlined (a call per ray cost 20-27 %
 # of the rays' time on the Cornell box), in loops that count no references; the wrappers
 # allocate the stacks.
-_nearest_inline = njit(inline="always", **_jit)(nearest_hit.py_func)
-_any_inline = njit(inline="always", **_jit)(any_hit.py_func)
+_nearest_inline = njit(inline="always", **JIT)(nearest_hit.py_func)
+_any_inline = njit(inline="always", **JIT)(any_hit.py_func)
 
 
-@njit(_nrt=False, **_jit)
+@njit(_nrt=False, **JIT)
 def _intersect_rays(
     o, d, t_min, t_max, node_box, node_first, node_count, prim_object, prim_id, tri, shapes,
     kinds, planes, stack, stack_t, out_object, out_t, out_prim,
@@ -387,7 +387,7 @@ def _intersect_rays(
         )  # fmt: skip
 
 
-@njit(_nrt=False, **_jit)
+@njit(_nrt=False, **JIT)
 def _occluded_rays(
     o, d, t_min, t_max, node_box, node_first, node_count, prim_object, prim_id, tri, shapes,
     kinds, planes, stack, out,
@@ -403,7 +403,7 @@ def _occluded_rays(
         )  # fmt: skip
 
 
-@njit(**_jit)
+@njit(**JIT)
 def intersect_kernel(
     o,
     d,
@@ -433,7 +433,7 @@ def intersect_kernel(
     )  # fmt: skip
 
 
-@njit(**_jit)
+@njit(**JIT)
 def occluded_kernel(
     o,
     d,
@@ -462,13 +462,13 @@ def occluded_kernel(
 # --- building ----------------------------------------------------------------------------
 
 
-@njit(**_jit)
+@njit(**JIT)
 def _half_area(lx, ly, lz, hx, hy, hz):
     ex, ey, ez = hx - lx, hy - ly, hz - lz
     return ex * ey + ey * ez + ez * ex
 
 
-@njit(**_jit)
+@njit(**JIT)
 def build_bvh(lo, hi):
     """A binned-SAH BVH over primitive boxes lo, hi (n, 3): (node_box, node_first,
     node_count, order, depth) — ``order[slot]`` is the primitive in each slot, ``depth``
@@ -619,7 +619,7 @@ def build_bvh(lo, hi):
 # --- triangles cast by Embree (float32), settled in float64 ------------------------------
 
 
-@njit(**_jit)
+@njit(**JIT)
 def merge_triangle_hits(
     o, d, t_min, t_max, row_hit, row_object, row_tri, tri, out_object, out_t, out_prim, unsure
 ):  # fmt: skip
@@ -651,7 +651,7 @@ def merge_triangle_hits(
             out_object[r], out_t[r], out_prim[r] = k, t, p
 
 
-@njit(**_jit)
+@njit(**JIT)
 def triangle_blocks(o, d, t_min, t_max, row_hit, tri, out, unsure):
     """Shadow rays: Embree's nearest triangle (its row in ``tri``, −1 for none) blocks the
     ray where its float64 t lies in (t_min, t_max); ``unsure`` where the float64 test
@@ -671,7 +671,7 @@ def triangle_blocks(o, d, t_min, t_max, row_hit, tri, out, unsure):
             out[r] = True
 
 
-@njit(**_jit)
+@njit(**JIT)
 def embree_rays(o, d, t_min, t_far, margin, out_o, out_d, out_reach):
     """Embree's float32 rays for the interval (t_min, t_far) of each ray (t_far per ray):
     the origin moved to t_min less a margin, the reach the interval plus a margin at each

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..backend import tile_threads
 from ..colorimetry.projection import Projection
 from ..colorimetry.spaces import ColourSpace
 from ..errors import SpectralError
@@ -90,23 +91,6 @@ class Hits:
     t: NDArray[np.float64]
     normal: NDArray[np.float64]
     front: NDArray[np.bool_] | None = None
-
-
-def tile_threads() -> int:
-    """Threads that render tiles at once: ``SPECTRAL_TILE_THREADS`` if set, else one per
-    core this process may run on."""
-    given = os.environ.get("SPECTRAL_TILE_THREADS", "").strip()
-    if given:
-        try:
-            count = int(given)
-        except ValueError:
-            count = 0
-        if count < 1:
-            raise SpectralError(
-                f"SPECTRAL_TILE_THREADS={given!r}: expected a whole number of threads >= 1"
-            )
-        return count
-    return max(1, len(os.sched_getaffinity(0)))
 
 
 def scene_epsilon(scene: Scene, camera: Camera | None, *points) -> float:

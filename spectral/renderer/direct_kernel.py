@@ -34,6 +34,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from ..backend import JIT
 from ..rays import kernels as K
 from ..rays.engine import RayEngine, run_chunks
 from ..rays.first_compile import compiled_or_cached
@@ -41,8 +42,6 @@ from ..scene.loader import Scene
 from ..scene.shapes import Mesh
 from .direct import ShadedTile
 from .phong import ColourTables, direct_lights
-
-_jit = {"cache": True, "error_model": "numpy", "nogil": True}
 
 DIRECTIONAL, POINT = 0, 1
 LIGHT_WIDTH = 10
@@ -65,7 +64,7 @@ def light_table(scene: Scene) -> NDArray[np.float64]:
 # --- kernels -----------------------------------------------------------------------------
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _light_geometry(light, px, py, pz):
     """As Light.geometry from one point: unit direction towards the light, distance, fall-off."""
     if light[0] == DIRECTIONAL:
@@ -79,7 +78,7 @@ def _light_geometry(light, px, py, pz):
     return ox / scale, oy / scale, oz / scale, distance, falloff
 
 
-@njit(**_jit)
+@njit(**JIT)
 def hit_kernel(
     o, d, obj, t, kinds, shapes, mesh_normal, material, exponents, lights, physical, lobes,
     shadows, offset, diffuse, specular, shadow_o, shadow_d, shadow_t, shadow_slot,
@@ -149,7 +148,7 @@ def hit_kernel(
     return count
 
 
-@njit(**_jit)
+@njit(**JIT)
 def sum_kernel(
     obj, material, diffuse, specular, ambient_t, diffuse_t, specular_t, lobes, background, out
 ):

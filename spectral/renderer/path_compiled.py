@@ -282,7 +282,7 @@ def trace_samples_compiled(
     """:func:`spectral.renderer.path.trace_samples` by the compiled kernel: (object id each
     camera ray hits first, −1: none; radiance (n, C) of its path, W·sr⁻¹·m⁻²·nm⁻¹ per
     channel), in pieces on a thread per core (the kernel releases the GIL)."""
-    from ..rays.engine import _executor, threads
+    from ..backend import kernel_pool, kernel_threads
     from .path_kernel import path_kernel
     from .whitted import refuse_camera_in_glass
 
@@ -293,7 +293,7 @@ def trace_samples_compiled(
     radiance = np.zeros((n, setup.tables.background.shape[-1]))
     ids = np.empty(n, dtype=np.int64)
     front = np.empty(n, dtype=np.bool_)
-    count = min(threads(), max(1, n // MIN_PIECE))
+    count = min(kernel_threads(), max(1, n // MIN_PIECE))
 
     def piece(s: int, e: int) -> None:
         path_kernel(o[s:e], d[s:e], sample[s:e], *tables, radiance[s:e], ids[s:e], front[s:e])
@@ -303,7 +303,7 @@ def trace_samples_compiled(
     else:
         pieces = min(PIECES_PER_THREAD * count, max(1, n // MIN_PIECE))
         bounds = np.linspace(0, n, pieces + 1).astype(np.int64)
-        pool = _executor(count)
+        pool = kernel_pool(count)
         futures = [pool.submit(piece, bounds[i], bounds[i + 1]) for i in range(pieces)]
         for future in futures:
             future.result()

@@ -33,6 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ..backend import DEVICE, JIT
 from ..rays.kernels import (
     BOX,
     MESH,
@@ -46,17 +47,15 @@ from ..rays.kernels import (
 )
 from .sampler_kernel import sample_1d, sample_2d
 
-_jit = {"cache": True, "error_model": "numpy", "nogil": True}
 # Functions called once per ray or vertex take arrays without reference counting (numba
 # counts references to array arguments atomically at every call: 3x the cost of a ray
 # here); they allocate nothing.
-_device = {**_jit, "_nrt": False}
 
 # The ray engine's traversal, inlined by LLVM (forceinline: numba types and lowers it once
 # as a function of its own; inlining it in numba's IR made the first compile 4x longer):
 # a call pushed its ~90 words of tables on the stack at every ray.
-_nearest = njit(forceinline=True, **_device)(nearest_hit.py_func)
-_any = njit(forceinline=True, **_device)(any_hit.py_func)
+_nearest = njit(forceinline=True, **DEVICE)(nearest_hit.py_func)
+_any = njit(forceinline=True, **DEVICE)(any_hit.py_func)
 
 KIND_PHONG, KIND_MIRROR, KIND_CONDUCTOR, KIND_DIELECTRIC = range(4)  # as path.py's
 LIGHT_DIRECTIONAL, LIGHT_POINT = 0, 1
@@ -67,19 +66,19 @@ _PI = math.pi
 # --- small vector helpers and the physics (numpy references named in the module notes) --
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _dot(ax, ay, az, bx, by, bz):
     return ax * bx + ay * by + az * bz
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def reflect(dx, dy, dz, nx, ny, nz):
     """d − 2(d·n)n (spectral.optics.reflect)."""
     k = 2.0 * _dot(dx, dy, dz, nx, ny, nz)
     return dx - k * nx, dy - k * ny, dz - k * nz
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def refract(dx, dy, dz, nx, ny, nz, eta):
     """The refracted direction of d at normal n (either side), eta = n₁/n₂; the mirror
     direction under total internal reflection (spectral.optics.refract)."""
@@ -96,7 +95,7 @@ def refract(dx, dy, dz, nx, ny, nz, eta):
     return eta * dx + k * nx, eta * dy + k * ny, eta * dz + k * nz
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def fresnel_dielectric(cos_i, eta):
     """Unpolarised R at a dielectric interface, eta = n₁/n₂ (spectral.optics.fresnel_dielectric)."""
     cos_i = min(max(abs(cos_i), 0.0), 1.0)
@@ -111,7 +110,7 @@ def fresnel_dielectric(cos_i, eta):
     return 0.5 * (rs2 + rp2)
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def fresnel_conductor(cos_i, n, k):
     """Unpolarised R of a surface of index n + ik seen from vacuum
     (spectral.optics.fresnel_conductor)."""
@@ -124,7 +123,7 @@ def fresnel_conductor(cos_i, n, k):
     return r if math.isfinite(r) else 1.0
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _nan_to_num(x):
     if x != x:
         return 0.0
@@ -135,7 +134,7 @@ def _nan_to_num(x):
     return x
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def power_heuristic(pdf_a, pdf_b):
     """Veach's power heuristic (spectral.renderer.bsdf.power_heuristic)."""
     a2, b2 = pdf_a * pdf_a, pdf_b * pdf_b
@@ -145,7 +144,7 @@ def power_heuristic(pdf_a, pdf_b):
     return 1.0 if math.isinf(pdf_a) else 0.0
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _about(ax, ay, az, cos_t, phi):
     """A unit direction at polar angle arccos(cos_t), azimuth phi about the axis
     (spectral.renderer.bsdf._about, with its tangent frame)."""
@@ -159,7 +158,7 @@ def _about(ax, ay, az, cos_t, phi):
     return c * tx + s * sx + cos_t * ax, c * ty + s * sy + cos_t * ay, c * tz + s * sz + cos_t * az
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def phong_factors(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, has_lobe):
     """f·cos θᵢ per unit kd and per unit ks (sr⁻¹) for the lobe axis r = the mirror of the
     view (spectral.renderer.bsdf.phong_factors); the lobe's 0 when the material has none
@@ -174,7 +173,7 @@ def phong_factors(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, has_lobe):
     return cos_i / _PI, lobe * cos_i * (exponent + 2.0) / (2.0 * _PI)
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def phong_pdf(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, p_diffuse, p_lobe):
     """Density (sr⁻¹) of sampling w (spectral.renderer.bsdf.phong_pdf)."""
     cos_i = max(_dot(nx, ny, nz, wx, wy, wz), 0.0)
@@ -184,7 +183,7 @@ def phong_pdf(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, p_diffuse, p_lobe):
     return p_diffuse * cos_i / _PI + p_lobe * (exponent + 1.0) / (2.0 * _PI) * cos_a**exponent
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _row_times(v0, v1, v2, m):
     """The row vector v times the 3×3 matrix m (numpy's ``v @ m``)."""
     return (
@@ -197,7 +196,7 @@ def _row_times(v0, v1, v2, m):
 # --- the scene's surfaces: normals, materials, area-light samples -----------------------
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def surface_normal(geo, k, prim, ox, oy, oz, dx, dy, dz, t):
     """Unit world normal of object k at its hit o + t·d, as the object computes it
     (spectral.scene.shapes ``normals``), before turning it towards the ray."""
@@ -232,7 +231,7 @@ def surface_normal(geo, k, prim, ox, oy, oz, dx, dy, dz, t):
     return analytic_normal(kind, s, ox, oy, oz, dx, dy, dz, t, px, py, pz)
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def hit_material(geo, mat, k, px, py, pz):
     """Material of a hit on object k at p: its own, or its checker twin on odd cells
     (spectral.scene.materials.textured_materials)."""
@@ -252,7 +251,7 @@ def hit_material(geo, mat, k, px, py, pz):
     return twin if cell - 2.0 * math.floor(cell * 0.5) == 1.0 else m
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def sample_emitter(geo, emit, i, u1, u2, u3):
     """A point uniform on area light i's surface and its unit normal, from u1, u2, u3
     (spectral.scene.lights.AreaLight.sample)."""
@@ -309,7 +308,7 @@ def sample_emitter(geo, emit, i, u1, u2, u3):
 # --- one path ---------------------------------------------------------------------------
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _next_event(
     out, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth, m,
     px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
@@ -398,7 +397,7 @@ def _next_event(
                 out[c] += beta[c] * (mat.diffuse[m, c] * fdw) * mat.emission[e, c]
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _hero_weights(mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving, cos_i, hero):
     """At dispersive glass (path.py's _hero_band): the hero band's R_h, and each channel's
     refracted weight (1 − R)/(1 − R_h) · Nλ / (bands agreeing with its band) where its
@@ -433,7 +432,7 @@ def _hero_weights(mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving,
     return p_reflect, eta_h
 
 
-@njit(forceinline=True, **_device)
+@njit(forceinline=True, **DEVICE)
 def trace_path(
     out, beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
     bvh, geo, mat, lights, emit, prm, ox, oy, oz, dx, dy, dz, sample,
@@ -588,7 +587,7 @@ def trace_path(
     return first_object, first_front
 
 
-@njit(**_device)
+@njit(**DEVICE)
 def _trace_paths(
     o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front, beta,
     weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
@@ -603,7 +602,7 @@ def _trace_paths(
         )  # fmt: skip
 
 
-@njit(**_jit)
+@njit(**JIT)
 def path_kernel(o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front):
     """The paths of the camera rays ``o``, ``d`` (n, 3) whose sample ids (random-number
     counters) are ``sample`` (n,): radiance added to ``out`` (n, C), the first hit's

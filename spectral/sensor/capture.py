@@ -277,7 +277,7 @@ def _process_in_bands(raw, sensor, matrix, space, multipliers, flat_field=None,
     the pass has numba's threads."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from ..renderer.direct import tile_threads
+    from ..backend import tile_threads
     from .pipeline import develops_in_one_pass, process
 
     height = raw.shape[0]

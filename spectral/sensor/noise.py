@@ -39,25 +39,24 @@ finite.
 The kernel is ``parallel=True`` (prange over the values); it compiles once on the first
 call on a machine (seconds; ``cache=True`` keeps it in ``__pycache__``, or numba's
 per-user cache folder) and later processes load it. Threading layer: unless
-``NUMBA_THREADING_LAYER`` is set, this module asks numba for a fork-safe one
+``NUMBA_THREADING_LAYER`` is set, the first launch asks numba for a fork-safe one
 (``forksafe``: TBB where installed, else numba's own ``workqueue``), because the default on
 Linux, GNU OpenMP, hangs a child forked after its parent ran the kernel (``sweep.py``'s
 process pool forks) — measured here. The ``workqueue`` layer aborts when two Python
-threads launch parallel kernels at once, so launches take :data:`_LAUNCH`. The project
-has no other ``parallel=True`` kernel; the setting is numba's, process-wide, and read at
-the first parallel launch.
+threads launch parallel kernels at once, so launches take one lock. Both are
+:func:`spectral.backend.parallel_launch`, which the sensor's other ``parallel=True`` kernel
+(:mod:`.process_kernel`) shares.
 """
 
 from __future__ import annotations
 
 import math
-import os
-import threading
 
 import numpy as np
-from numba import config, njit, prange
+from numba import njit, prange
 from numpy.typing import NDArray
 
+from ..backend import JIT, parallel_launch
 from ..errors import SpectralError
 from ..renderer.sampler_kernel import mix as _mix  # the compiled SplitMix64 finaliser: one copy
 from ..scene.camera import _GOLDEN
@@ -76,20 +75,16 @@ _HALF_UNIT = 2.0**-54
 _UNIT = 2.0**-53
 _TABLED = 1024
 _LOG_FACTORIAL = np.array([math.lgamma(k + 1.0) for k in range(_TABLED)])  # log k!
-_LAUNCH = threading.Lock()
-if not os.environ.get("NUMBA_THREADING_LAYER"):
-    config.THREADING_LAYER = "forksafe"
-_jit = {"cache": True, "error_model": "numpy", "nogil": True}
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _open_uniform(key, base, draw):
     """Uniform number ``draw`` of the value whose counter base is ``base``, in (0, 1)."""
     bits = _mix((base | np.uint64(draw)) * _GOLDEN + key)
     return np.float64(bits >> np.uint64(11)) * _UNIT + _HALF_UNIT
 
 
-@njit(**_jit)
+@njit(**JIT)
 def poisson(mean, key, base):
     """An exact Poisson draw of ``mean`` (≥ 0), from draws 2¹⁵, … of ``base`` (module text).
     Returns a float holding a whole number."""
@@ -158,7 +153,7 @@ _ZIG_X, _ZIG_F, _ = ziggurat_tables()
 _ZIG_LAYER = np.uint64(255)
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _standard_normal(key, base):
     """A standard normal number from draws 0, 1, … of ``base`` (the ziggurat: each try takes
     one number's bits 0–7 for the layer and bits 11–63 for a signed uniform)."""
@@ -184,7 +179,7 @@ def _standard_normal(key, base):
             return x
 
 
-@njit(parallel=True, **_jit)
+@njit(parallel=True, **JIT)
 def _noisy_values(expected, dark, first_index, key, well, read_noise, gain, black, white, out):
     """``out`` DN of ``expected`` electrons (both flat), the first of index ``first_index``,
     with ``dark`` electrons added to each (module text)."""
@@ -215,7 +210,7 @@ def noisy_raw(
         raise SpectralError(f"expose: more than {MAX_VALUES} raw values; expected fewer")
     key = _mix_numpy(np.array([seed], dtype=np.uint64) * _GOLDEN + _GOLDEN)[0]
     out = np.empty_like(values)
-    with _LAUNCH:
+    with parallel_launch():
         _noisy_values(values, float(dark_e), np.int64(first_index), np.uint64(key),
                       float(sensor.full_well_e), float(sensor.read_noise_e),
                       float(sensor.gain_e_per_dn), float(sensor.black_level_dn),

@@ -30,10 +30,10 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
-from .noise import _LAUNCH, _jit  # one threading-layer setting, one launch lock
+from ..backend import JIT, parallel_launch
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _mirror(k, n):
     """Index ``k`` (−2 … n + 1) reflected into 0 … n − 1 without repeating the edge."""
     if k < 0:
@@ -43,7 +43,7 @@ def _mirror(k, n):
     return k
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _linear(raw, i, j, black, factor, flat):
     """The signal above black of ``raw[i, j]``: (raw − black) × factor ÷ flat[i, j] (no
     flat field when ``flat`` is empty), in the order :func:`~.pipeline.linearise` and
@@ -52,7 +52,7 @@ def _linear(raw, i, j, black, factor, flat):
     return value / flat[i, j] if flat.shape[0] else value
 
 
-@njit(parallel=True, **_jit)
+@njit(parallel=True, **JIT)
 def _develop_mosaic(raw, black, factor, flat, red_row, red_col, multipliers, level, to_space,
                     out):  # fmt: skip
     """``out`` (H, W, 3) of the raw mosaic ``raw`` (H, W) whose red pixels sit at row
@@ -90,7 +90,7 @@ def _develop_mosaic(raw, black, factor, flat, red_row, red_col, multipliers, lev
             _finish(r * wr, g * wg, b * wb, level, to_space, out, i, j)
 
 
-@njit(inline="always", **_jit)
+@njit(inline="always", **JIT)
 def _finish(r, g, b, level, to_space, out, i, j):
     """Clip balanced camera RGB at ``level`` and write ``to_space`` @ it to ``out[i, j]``."""
     r, g, b = min(r, level), min(g, level), min(b, level)
@@ -98,7 +98,7 @@ def _finish(r, g, b, level, to_space, out, i, j):
         out[i, j, k] = to_space[k, 0] * r + to_space[k, 1] * g + to_space[k, 2] * b
 
 
-@njit(parallel=True, **_jit)
+@njit(parallel=True, **JIT)
 def _develop_rgb(raw, black, factor, flat, multipliers, level, to_space, out):
     """``out`` (H, W, 3) of a three-channel raw ``raw`` (H, W, 3)."""
     height, width = raw.shape[:2]
@@ -145,7 +145,7 @@ def develop(
     scalars = float(black), float(factor), flat
     weights = np.ascontiguousarray(multipliers, dtype=np.float64)
     matrix = np.ascontiguousarray(to_space, dtype=np.float64)
-    with _LAUNCH:
+    with parallel_launch():
         if cfa == "none":
             _develop_rgb(values, *scalars, weights, float(level), matrix, out)
         else:
