@@ -86,9 +86,9 @@ def colorchecker_rays(repeat: int) -> dict:
     from spectral import load_scene
     from spectral.demo import example_scene_path
     from spectral.rays import NumpyEngine, RayEngine
-    from spectral.renderer.direct import scene_epsilon, trace
     from spectral.renderer.film import TILE_PIXELS
     from spectral.renderer.phong import direct_lights
+    from spectral.renderer.transport import scene_epsilon, trace
 
     scene = load_scene(example_scene_path("colorchecker"))
     camera = scene.camera.with_resolution(*SIZE)

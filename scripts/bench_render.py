@@ -215,8 +215,8 @@ def split_share(scene, camera) -> float:
     spectral model splits them into band groups)."""
     import numpy as np
 
-    from spectral.renderer.direct import scene_epsilon, trace
     from spectral.renderer.film import Film
+    from spectral.renderer.transport import scene_epsilon, trace
 
     wavelengths = scene.grid.wavelengths
     dispersive = np.array(

@@ -12,7 +12,7 @@ from conftest import run_cli
 
 from spectral.errors import SpectralError
 from spectral.renderer import bsdf
-from spectral.renderer.direct import render, scene_epsilon, trace
+from spectral.renderer.direct import render
 from spectral.renderer.path import (
     join_tables,
     path_choices,
@@ -21,6 +21,7 @@ from spectral.renderer.path import (
     take_channels,
     trace_paths,
 )
+from spectral.renderer.transport import scene_epsilon, trace
 from spectral.rgbmodel.inputs import prepare
 from spectral.scene.loader import scene_from_dict
 

@@ -353,7 +353,7 @@ def test_a_convex_object_does_not_shadow_its_own_lit_side():
 def test_point_light_shadow_rays_stop_at_the_light():
     """An occluder beyond a point light casts no shadow; one between the light and the
     surface does."""
-    from spectral.renderer.direct import visibility
+    from spectral.renderer.transport import visibility
 
     scene = scene_from_dict(
         {
@@ -459,7 +459,7 @@ def test_surfaces_are_two_sided_the_normal_faces_the_ray():
     """A plane seen from below, lit from below, is lit as from above: the renderer turns the
     normal towards the camera (kd · light at every pixel); inside a sphere the normals point
     to the centre."""
-    from spectral.renderer.direct import trace
+    from spectral.renderer.transport import trace
 
     light = [{"kind": "directional", "spectrum": "cie:D65", "direction": [0, 0, -1]}]
     plane = [{"kind": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "w"}]

@@ -11,8 +11,9 @@ import pytest
 
 import spectral as sp
 from spectral.renderer import direct, film
-from spectral.renderer.direct import scene_epsilon, shade_tile_numpy, tile_shader
+from spectral.renderer.direct import shade_tile_numpy, tile_shader
 from spectral.renderer.phong import model_tables, projected_tables, spectral_tables
+from spectral.renderer.transport import scene_epsilon
 from spectral.rgbmodel.inputs import prepare
 
 pytest.importorskip("numba")

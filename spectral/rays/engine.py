@@ -146,7 +146,7 @@ def ray_batch(
     return o, d, interval_end(t_min, "t_min"), interval_end(t_max, "t_max")
 
 
-def _local_corners(obj: SceneObject) -> NDArray[np.float64]:
+def local_corners(obj: SceneObject) -> NDArray[np.float64]:
     """Corners of a box around an analytic shape in its own frame, (m, 3)."""
     if isinstance(obj, Sphere):
         lo, hi = obj.center - obj.radius, obj.center + obj.radius
@@ -214,7 +214,7 @@ class RayEngine:
             if isinstance(obj, Plane) and not isinstance(obj, Rectangle):
                 planes.append(k)
                 continue
-            world = _local_corners(obj) @ obj.matrix[:3, :3].T + obj.matrix[:3, 3]
+            world = local_corners(obj) @ obj.matrix[:3, :3].T + obj.matrix[:3, 3]
             lo_parts.append(world.min(axis=0, keepdims=True))
             hi_parts.append(world.max(axis=0, keepdims=True))
             obj_parts.append(np.array([k], dtype=np.int32))

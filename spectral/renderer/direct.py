@@ -24,7 +24,6 @@ from ..backend import tile_threads
 from ..colorimetry.projection import Projection
 from ..colorimetry.spaces import ColourSpace
 from ..errors import SpectralError
-from ..rays import ray_engine
 from ..rays.first_compile import FIRST_COMPILE_SAMPLES
 from ..rgbmodel.inputs import given_rgb_applies, prepare
 from ..scene.camera import Camera
@@ -37,7 +36,6 @@ from .phong import (
     Model,
     Path,
     SurfacePoints,
-    direct_lights,
     geometric_factors,
     model_tables,
     phong_sum,
@@ -45,6 +43,7 @@ from .phong import (
     shade,
     spectral_tables,
 )
+from .transport import follows_specular_rays, scene_epsilon, trace, visibility
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,94 +78,6 @@ class RenderResult:
             frame.images, frame.spectra, frame.object_id, space, scene, camera, seconds,
             frame.photons,
         )  # fmt: skip
-
-
-@dataclass(frozen=True, eq=False)
-class Hits:
-    """Nearest hits of a batch of rays: ``object`` index (−1 = miss), ``t``, and for the
-    hit rays (``object >= 0``) the unit ``normal`` facing the ray's origin; ``front``
-    whether the ray met the side the shape's own normal faces (an emitter's lit side)."""
-
-    object: NDArray[np.intp]
-    t: NDArray[np.float64]
-    normal: NDArray[np.float64]
-    front: NDArray[np.bool_] | None = None
-
-
-def scene_epsilon(scene: Scene, camera: Camera | None, *points) -> float:
-    """Self-intersection offset, world units: 1e-7 of the diagonal of the box around the
-    scene's objects (an infinite plane by its point), the camera's position and look-at
-    point, and ``points`` (a ray's origin). Relative, with no absolute floor, so a scene
-    and its scaled copy render the same; every integrator and trace_ray take it."""
-    from ..rays.engine import _local_corners
-    from ..scene.shapes import Mesh, Plane, Rectangle
-
-    parts = [np.asarray(p, dtype=np.float64).reshape(-1, 3) for p in points]
-    if camera is not None:
-        parts += [camera.position.reshape(1, 3), camera.look_at.reshape(1, 3)]
-    for obj in scene.objects:
-        if isinstance(obj, Mesh):
-            parts.append(np.asarray(obj.mesh.bounds, dtype=np.float64))
-        elif isinstance(obj, Plane) and not isinstance(obj, Rectangle):
-            parts.append(obj.matrix[:3, :3] @ obj.point + obj.matrix[:3, 3])
-        else:
-            parts.append(_local_corners(obj) @ obj.matrix[:3, :3].T + obj.matrix[:3, 3])
-    corners = np.concatenate([p.reshape(-1, 3) for p in parts])
-    diagonal = float(np.linalg.norm(corners.max(axis=0) - corners.min(axis=0)))
-    # A scene of one point (no size): offset by its distance from the origin instead.
-    return 1e-7 * (diagonal if diagonal > 0 else max(float(np.abs(corners).max()), 1.0))
-
-
-def follows_specular_rays(scene: Scene) -> bool:
-    """Whether a whitted scene needs the whitted integrator: some material sends on a
-    reflected or refracted ray. Without one, whitted's image is the direct integrator's
-    (tested), so the direct integrator renders it at the direct cost."""
-    return any(m.specular_ray for m in scene.materials)
-
-
-def trace(scene: Scene, origins, directions, eps: float) -> Hits:
-    """Nearest hit of every ray beyond ``eps`` among the scene's objects (through the
-    scene's ray engine, :func:`spectral.rays.ray_engine`)."""
-    n = len(origins)
-    best, best_t, prim = ray_engine(scene).intersect(origins, directions, eps, np.inf)
-    normal = np.zeros((n, 3))
-    # Only the objects this batch hit (a tile sees a few of them), by index arrays.
-    hits_per_object = np.bincount(best + 1, minlength=len(scene.objects) + 1)[1:]
-    for k in np.flatnonzero(hits_per_object):
-        rows = np.flatnonzero(best == k)
-        normal[rows] = scene.objects[k].normals(
-            origins[rows], directions[rows], best_t[rows], prim[rows]
-        )
-    # Two-sided surfaces: shade the side the ray sees.
-    facing = np.einsum("ij,ij->i", normal, directions) > 0
-    normal[facing] *= -1.0
-    return Hits(best, best_t, normal, ~facing)
-
-
-def occluded(scene: Scene, origins, directions, t_max) -> NDArray[np.bool_]:
-    """True where a ray o + t·d meets any object with 0 < t < t_max."""
-    return ray_engine(scene).occluded(origins, directions, 0.0, t_max)
-
-
-def visibility(scene: Scene, position, normal, eps: float) -> NDArray[np.bool_]:
-    """Shadow rays: (L, n) True where each direct light is visible. The reference of the
-    shadow rays :func:`spectral.renderer.direct_kernel.hit_kernel` packs."""
-    lights = direct_lights(scene)
-    out = np.ones((len(lights), len(position)), dtype=bool)
-    start = position + normal * (10 * eps)
-    for i, light in enumerate(lights):
-        geometry = light.geometry(start)
-        d, t_max = geometry.direction, geometry.distance
-        # Lights behind the surface contribute nothing anyway: skip their rays.
-        if d.ndim == 1:  # directional: one direction and t_max = inf for every ray
-            rows = np.flatnonzero(normal @ d > 0)
-            d = np.broadcast_to(d, (rows.size, 3))
-        else:
-            rows = np.flatnonzero(np.einsum("ij,ij->i", normal, d) > 0)
-            d, t_max = d[rows], t_max[rows]
-        if rows.size:
-            out[i, rows] = ~occluded(scene, start[rows], d, t_max)
-    return out
 
 
 def render(

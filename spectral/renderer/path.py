@@ -55,17 +55,21 @@ from ..scene.lights import area_lights
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials
 from . import bsdf, film
-from .direct import Hits, RenderResult, background_colours, scene_epsilon, trace, visibility
+from .direct import RenderResult, background_colours
 from .film import Film
 from .phong import ColourTables, Model, SurfacePoints, direct_lights, geometric_factors, phong_sum
 from .sampler import DEFAULT_SAMPLER, vertex_dimensions, vertex_numbers
-from .whitted import (
+from .transport import (
     OFFSET,
+    Hits,
     beer_lambert,
+    occluded,
     refuse_camera_in_glass,
-    rgb_optics,
-    spectral_optics,
+    scene_epsilon,
+    trace,
+    visibility,
 )
+from .whitted import rgb_optics, spectral_optics
 
 RR_DEPTH = 3
 """Russian roulette starts at this surface hit (the camera ray's hit is the first)."""
@@ -370,7 +374,6 @@ def _next_event(out, scene, tables, choices, emitters, row, beta, position, norm
         out[row] += beta * phong_sum(factors, material, tables.lights)
     if not emitters:
         return
-    from .direct import occluded
 
     exponent = choices.exponent[material]
     start = position + normal * (OFFSET * eps)

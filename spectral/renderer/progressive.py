@@ -45,10 +45,11 @@ from ..errors import SpectralError
 from ..scene.camera import Camera, pass_sample_ids
 from ..scene.loader import Scene
 from . import film
-from .direct import RenderResult, trace
+from .direct import RenderResult
 from .film import TILE_PIXELS
 from .path import PathSetup, path_setup, trace_samples
 from .phong import Model
+from .transport import trace
 
 PASS_SECONDS = 1.5
 """Wall time a pass aims at when ``pass_samples`` is not given (s)."""

@@ -43,9 +43,8 @@ from ..rgbmodel.inputs import given_rgb_applies, prepare
 from ..scene.camera import Camera
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials
-from ..scene.shapes import Mesh
 from . import film
-from .direct import Hits, RenderResult, background_colours, scene_epsilon, trace, visibility
+from .direct import RenderResult, background_colours
 from .film import Film
 from .phong import (
     ColourTables,
@@ -57,6 +56,16 @@ from .phong import (
     rgb_tables,
     spectral_tables,
 )
+from .transport import (
+    OFFSET,
+    Hits,
+    beer_lambert,
+    outside,
+    refuse_camera_in_glass,
+    scene_epsilon,
+    trace,
+    visibility,
+)
 
 BATCH_VALUES = 1 << 20
 """Most throughput values (rays × channels) in one batch of rays (8 MiB of float64)."""
@@ -65,8 +74,6 @@ SPLIT_FAN = 32
 become many rays, of fewer bands)."""
 MIN_THROUGHPUT = 1e-7
 """Rays carrying less than this share of the camera ray's light in every channel stop."""
-OFFSET = 10.0
-"""New rays start this many scene epsilons off the surface, on their own side."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -322,23 +329,6 @@ def _step(
     return parts
 
 
-def beer_lambert(
-    scene: Scene, hits: Hits, medium: NDArray[np.intp], per_unit
-) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
-    """Beer–Lambert along the segment each ray travelled in glass: (the rows inside a
-    medium, their kept share T^length per channel, unitless; a ray that left the scene
-    inside glass keeps T^∞). ``per_unit(body, rows)``: the internal transmittance through
-    one scene unit of those rows' glass materials ``body``, (rows, channels)."""
-    inside = np.flatnonzero(medium >= 0)
-    if not inside.size:
-        return inside, np.ones((0, 1))
-    length = np.where(hits.object[inside] >= 0, hits.t[inside], np.inf)
-    body = np.array([scene.objects[k].material for k in medium[inside]])
-    with np.errstate(divide="ignore", invalid="ignore", under="ignore"):
-        kept = per_unit(body, inside) ** length[:, None]
-    return inside, np.nan_to_num(kept, nan=0.0)
-
-
 def _assign(out: NDArray, index: tuple, values: NDArray) -> None:
     """``out[index] += values`` for indices that do not repeat (np.add.at's result, faster)."""
     out[index] += values
@@ -589,31 +579,6 @@ def render_whitted(
     return RenderResult.of_film(frame, projection.space, scene, camera, started)
 
 
-def _outside(scene: Scene, objects: NDArray[np.intp], front: NDArray[np.bool_]) -> NDArray:
-    """Whether hits on ``objects`` met their outer side: the side the shape's normal faces
-    (``front``), reversed for a closed mesh whose faces wind inward (negative volume)."""
-    inward = np.array(
-        [isinstance(obj, Mesh) and obj.closed and obj.mesh.volume < 0 for obj in scene.objects]
-    )
-    return front != inward[objects]
-
-
-def refuse_camera_in_glass(scene: Scene, hits: Hits) -> None:
-    """Refuse camera rays whose first hit is the inside of a glass object: the camera is in
-    it, and media are tracked per ray from outside (the exit face would be taken for an
-    entry), so the image would be silently wrong."""
-    kinds = np.array([scene.materials[obj.material].kind for obj in scene.objects])
-    hit = np.flatnonzero(hits.object >= 0)
-    glass = kinds[hits.object[hit]] == "dielectric"
-    inside = hit[glass & ~_outside(scene, hits.object[hit], hits.front[hit])]
-    if inside.size:
-        label = scene.objects[hits.object[inside[0]]].label
-        raise SpectralError(
-            f"{scene.source}: the camera is inside glass object {label!r}; media are tracked "
-            "per ray and need the camera outside"
-        )
-
-
 def _rows(hits: Hits, rows: NDArray[np.bool_]) -> Hits:
     return Hits(hits.object[rows], hits.t[rows], hits.normal[rows])
 
@@ -725,7 +690,7 @@ def trace_ray(
         material = scene.materials[index]
         vertices.append(p[0])
         if material.kind == "dielectric":
-            if medium < 0 and not _outside(scene, hits.object, hits.front)[0]:  # an exit face
+            if medium < 0 and not outside(scene, hits.object, hits.front)[0]:  # an exit face
                 raise SpectralError(
                     f"trace_ray: the ray meets glass object {obj.label!r} from inside at "
                     f"{np.round(p[0], 9).tolist()} while outside every glass: the origin "
