@@ -143,12 +143,12 @@ def count_rays(scene: sp.Scene) -> int:
     """Rays traced by a 1 spp render: the ray engine's closest-hit and shadow entry points
     wrapped to count their rays, in a render by the numpy integrator (the compiled kernel
     traces the same paths, so the same rays, inside one call)."""
-    import spectral.renderer.direct as direct
+    import spectral.renderer.raycast as raycast
     import spectral.renderer.path as path
     from spectral.renderer.path_compiled import PATH_KERNEL_VARIABLE
 
     counted = [0]
-    trace, occluded = path.trace, direct.occluded
+    trace, occluded = path.trace, raycast.occluded
 
     def counting_trace(scene_, o, d, eps, *args, **kwargs):
         counted[0] += len(o)
@@ -158,13 +158,16 @@ def count_rays(scene: sp.Scene) -> int:
         counted[0] += len(o)
         return occluded(scene_, o, d, *args, **kwargs)
 
-    path.trace, direct.occluded = counting_trace, counting_occluded
+    # path's shadow rays and raycast.visibility's (point lights) both count
+    path.trace, path.occluded = counting_trace, counting_occluded
+    raycast.occluded = counting_occluded
     before = os.environ.get(PATH_KERNEL_VARIABLE)
     os.environ[PATH_KERNEL_VARIABLE] = "numpy"
     try:
         ours(scene, 1, 7)
     finally:
-        path.trace, direct.occluded = trace, occluded
+        path.trace, path.occluded = trace, occluded
+        raycast.occluded = occluded
         if before is None:
             del os.environ[PATH_KERNEL_VARIABLE]
         else:

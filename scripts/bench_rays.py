@@ -88,7 +88,7 @@ def colorchecker_rays(repeat: int) -> dict:
     from spectral.rays import NumpyEngine, RayEngine
     from spectral.renderer.film import TILE_PIXELS
     from spectral.renderer.phong import direct_lights
-    from spectral.renderer.transport import scene_epsilon, trace
+    from spectral.renderer.raycast import scene_epsilon, trace
 
     scene = load_scene(example_scene_path("colorchecker"))
     camera = scene.camera.with_resolution(*SIZE)
@@ -208,7 +208,7 @@ def mesh_rays(repeat: int) -> dict:
 def frame_times(repeat: int) -> tuple[float, float]:
     from spectral import load_scene
     from spectral.demo import example_scene_path
-    from spectral.renderer.direct import render
+    from spectral.renderer.render import render
 
     scene = load_scene(example_scene_path("colorchecker"))
     assert scene.settings.shadows

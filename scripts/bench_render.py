@@ -62,7 +62,7 @@ CHILD = """
 import json, resource, sys, time
 from spectral import WavelengthGrid, load_scene
 from spectral.demo import example_scene_path
-from spectral.renderer.direct import render
+from spectral.renderer.render import render
 
 name, width, height = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 samples = int(sys.argv[4]) if len(sys.argv) > 4 else 1
@@ -146,7 +146,7 @@ def bench_frames(names: list[str], size: tuple[int, int], repeat: int) -> dict[s
     """Best seconds per frame of each configuration on each scene."""
     from spectral import WavelengthGrid, load_scene
     from spectral.demo import example_scene_path
-    from spectral.renderer.direct import render
+    from spectral.renderer.render import render
 
     results = {}
     for name in names:
@@ -188,7 +188,7 @@ def bench_whitted(names: list[str], size: tuple[int, int], repeat: int) -> dict[
 
     from spectral import load_scene
     from spectral.demo import example_scene_path
-    from spectral.renderer.direct import render
+    from spectral.renderer.render import render
 
     results = {}
     for name in names:
@@ -216,7 +216,7 @@ def split_share(scene, camera) -> float:
     import numpy as np
 
     from spectral.renderer.film import Film
-    from spectral.renderer.transport import scene_epsilon, trace
+    from spectral.renderer.raycast import scene_epsilon, trace
 
     wavelengths = scene.grid.wavelengths
     dispersive = np.array(
@@ -238,7 +238,7 @@ def bench_prism(repeat: int) -> dict:
     of the spectral and the RGB model, and the share of camera rays that split."""
     from spectral import load_scene
     from spectral.demo import example_scene_path
-    from spectral.renderer.direct import render
+    from spectral.renderer.render import render
 
     scene = load_scene(example_scene_path(PRISM))
     camera = scene.camera.with_resolution(*PRISM_SIZE).with_samples(PRISM_SAMPLES)

@@ -112,7 +112,7 @@ def bench_frame(size: tuple[int, int], repeat: int, camera_name: str) -> int:
     from dataclasses import replace
 
     from spectral import load_scene
-    from spectral.renderer.direct import render
+    from spectral.renderer.render import render
     from spectral.sensor import mosaic
     from spectral.sensor.capture import capture
 

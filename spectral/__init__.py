@@ -19,7 +19,6 @@ from .io.exr import ExrImage, read_exr, write_rgb_exr, write_spectral_exr
 from .io.image import save_render
 from .io.png import to_display_srgb, write_png
 from .io.vertices import read_vertices, write_vertices
-from .renderer.direct import RenderResult, render
 from .renderer.phong import (
     SurfacePoints,
     geometric_factors,
@@ -29,6 +28,7 @@ from .renderer.phong import (
     shade_spectra,
     spectral_tables,
 )
+from .renderer.render import RenderResult, render
 from .renderer.whitted import PathEvent, RayPath, trace_ray
 from .scene.camera import Camera
 from .scene.lights import Light

@@ -154,7 +154,7 @@ def image_demo(
     from .analysis.compare import object_statistics, object_table, select_objects
     from .io.files import atomic_output, json_text
     from .io.image import preview_notes, save_render, spectrum_output
-    from .renderer.direct import render
+    from .renderer.render import render
 
     if not illuminants:
         raise SpectralError("image demo: no illuminants given; expected at least one name")
@@ -249,7 +249,7 @@ def cornell_demo(
     floor per model against another seed, on the same scale)."""
     from .analysis.compare import noise_floor, object_statistics
     from .io.image import save_render
-    from .renderer.direct import render
+    from .renderer.render import render
 
     scene = load_scene(example_scene_path("cornell_box"))
     size = resolution[1] if resolution else CORNELL_DEMO_SIZE

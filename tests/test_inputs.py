@@ -439,7 +439,7 @@ def ortho_mesh_scene(tmp_path, **mesh):
 
 def test_a_mesh_without_normals_renders_smooth_by_default(tmp_path):
     trimesh = pytest.importorskip("trimesh")
-    from spectral.renderer.direct import render
+    from spectral.renderer.render import render
     from spectral.scene.camera import Camera  # noqa: F401  (the scene's camera type)
 
     ball = trimesh.creation.icosphere(subdivisions=1, radius=1.0)

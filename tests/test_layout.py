@@ -71,7 +71,7 @@ def test_ambient_light_has_no_geometry():
 
 def test_shading_and_shadow_rays_both_ask_the_light(monkeypatch):
     """Moving a light by its geometry alone moves both its shading and its shadow rays."""
-    from spectral.renderer.transport import visibility
+    from spectral.renderer.raycast import visibility
 
     scene = scene_from_dict(
         {

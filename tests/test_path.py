@@ -12,7 +12,6 @@ from conftest import run_cli
 
 from spectral.errors import SpectralError
 from spectral.renderer import bsdf
-from spectral.renderer.direct import render
 from spectral.renderer.path import (
     join_tables,
     path_choices,
@@ -21,7 +20,8 @@ from spectral.renderer.path import (
     take_channels,
     trace_paths,
 )
-from spectral.renderer.transport import scene_epsilon, trace
+from spectral.renderer.raycast import scene_epsilon, trace
+from spectral.renderer.render import render
 from spectral.rgbmodel.inputs import prepare
 from spectral.scene.loader import scene_from_dict
 

@@ -12,9 +12,9 @@ import pytest
 
 import spectral as sp
 from spectral.renderer import path, path_compiled
-from spectral.renderer.direct import render
 from spectral.renderer.path import path_setup, trace_samples_numpy
 from spectral.renderer.path_compiled import kernel_unavailable, trace_samples_compiled
+from spectral.renderer.render import render
 from spectral.scene.camera import pass_sample_ids
 from spectral.scene.loader import scene_from_dict
 from spectral.scene.settings import SAMPLERS

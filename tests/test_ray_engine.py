@@ -366,7 +366,7 @@ def test_a_scene_builds_its_engine_once(monkeypatch):
 @pytest.mark.parametrize("name", ["colorchecker", "metal_plastic", "two_lights"])
 def test_renders_with_the_engine_equal_renders_with_the_numpy_loop(name, monkeypatch):
     from spectral.demo import example_scene_path
-    from spectral.renderer.direct import render
+    from spectral.renderer.render import render
     from spectral.scene.loader import load_scene
 
     scene = load_scene(example_scene_path(name))

@@ -11,7 +11,7 @@ import pytest
 from spectral.colorimetry.difference import delta_e
 from spectral.demo import example_scene_names, example_scene_path
 from spectral.errors import SpectralError
-from spectral.renderer.direct import render
+from spectral.renderer.render import render
 from spectral.scene.loader import load_scene, scene_from_dict
 
 
@@ -353,7 +353,7 @@ def test_a_convex_object_does_not_shadow_its_own_lit_side():
 def test_point_light_shadow_rays_stop_at_the_light():
     """An occluder beyond a point light casts no shadow; one between the light and the
     surface does."""
-    from spectral.renderer.transport import visibility
+    from spectral.renderer.raycast import visibility
 
     scene = scene_from_dict(
         {
@@ -459,7 +459,7 @@ def test_surfaces_are_two_sided_the_normal_faces_the_ray():
     """A plane seen from below, lit from below, is lit as from above: the renderer turns the
     normal towards the camera (kd · light at every pixel); inside a sphere the normals point
     to the centre."""
-    from spectral.renderer.transport import trace
+    from spectral.renderer.raycast import trace
 
     light = [{"kind": "directional", "spectrum": "cie:D65", "direction": [0, 0, -1]}]
     plane = [{"kind": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "w"}]
@@ -503,7 +503,7 @@ def test_a_bad_tile_thread_count_is_a_named_error(monkeypatch, value):
 
 def test_an_interrupt_in_a_threaded_render_starts_no_more_tiles(monkeypatch):
     """Ctrl-C (or an error) in one tile stops the render: tiles not yet started never start."""
-    import spectral.renderer.direct as direct
+    import spectral.renderer.film as direct
 
     monkeypatch.setenv("SPECTRAL_TILE_THREADS", "2")
     monkeypatch.setattr("spectral.renderer.film.TILE_PIXELS", 256)  # 75 tiles

@@ -42,7 +42,7 @@ def test_whitted_without_specular_materials_renders_through_the_direct_integrato
     def refuse(*args, **kwargs):
         raise AssertionError("the whitted integrator ran on a scene without specular rays")
 
-    monkeypatch.setattr(whitted, "render_whitted", refuse)
+    monkeypatch.setattr(whitted, "transport", refuse)
     (tmp_path / "s.toml").write_text(PLAIN_WHITTED)
     done = run_cli("render", "s.toml", "--out", "x.exr", "--model", "both", cwd=tmp_path)
     assert done.returncode == 0, done.stderr

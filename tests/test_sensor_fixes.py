@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from conftest import SENSOR_SCENE_BODY
 
-from spectral.renderer.direct import render
+from spectral.renderer.render import render
 from spectral.scene.loader import load_scene
 from spectral.sensor.capture import capture
 from spectral.spectra.spectrum import WavelengthGrid

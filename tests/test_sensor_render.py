@@ -9,8 +9,8 @@ from conftest import SENSOR_SCENE_BODY
 
 from spectral.colorimetry.observer import xyz_weights
 from spectral.renderer import film
-from spectral.renderer.direct import render
 from spectral.renderer.progressive import render_progressive
+from spectral.renderer.render import render
 from spectral.scene.loader import load_scene
 
 # (scene, integrator it renders with, resolution, samples per pixel)

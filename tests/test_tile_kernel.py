@@ -13,7 +13,7 @@ import spectral as sp
 from spectral.renderer import direct, film
 from spectral.renderer.direct import shade_tile_numpy, tile_shader
 from spectral.renderer.phong import model_tables, projected_tables, spectral_tables
-from spectral.renderer.transport import scene_epsilon
+from spectral.renderer.raycast import scene_epsilon
 from spectral.rgbmodel.inputs import prepare
 
 pytest.importorskip("numba")

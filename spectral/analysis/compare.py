@@ -424,7 +424,7 @@ def noise_floor(
     second render with the next seed, on the same ``scale`` (of the model difference) and
     over the same objects. A model difference below it is noise, not the model. Returns
     (the other seed, statistics per model)."""
-    from ..renderer.direct import render
+    from ..renderer.render import render
 
     camera = result.camera
     seed = camera.seed + 1 if camera.seed < 2**63 - 1 else camera.seed - 1

@@ -198,7 +198,7 @@ def cmd_render(args) -> int:
     from ..colorimetry.adaptation import light_white
     from ..colorimetry.spaces import colour_space
     from ..io.image import declare_render_outputs, preview_notes, save_render
-    from ..renderer.direct import follows_specular_rays, render
+    from ..renderer.render import integrator_name, render
     from ..scene.camera import MAX_SAMPLES
     from ..scene.loader import load_scene
 
@@ -294,7 +294,7 @@ def cmd_render(args) -> int:
         how = f", {path} path" if "spectral" in models else ""
         if scene.settings.integrator == "whitted":
             how = f", whitted integrator, max_depth {scene.settings.max_depth}"
-            if not follows_specular_rays(scene):
+            if integrator_name(scene) == "direct":
                 how = ", whitted integrator (no specular materials: direct)"
         if scene.settings.integrator == "path":
             spp = camera.samples if state is None else state.sums.samples

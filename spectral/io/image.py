@@ -15,7 +15,7 @@ from ..analysis.figures import write_comparison_png
 from ..colorimetry.adaptation import adaptation, light_white
 from ..colorimetry.difference import delta_e
 from ..errors import SpectralError
-from ..renderer.direct import RenderResult
+from ..renderer.render import RenderResult
 from .exr import EMISSIVE_UNITS, check_values, write_rgb_exr, write_spectral_exr
 from .files import OutputSet, output_set
 from .png import (

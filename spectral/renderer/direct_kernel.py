@@ -40,7 +40,7 @@ from ..rays.engine import RayEngine, run_chunks
 from ..rays.first_compile import compiled_or_cached
 from ..scene.loader import Scene
 from ..scene.shapes import Mesh
-from .direct import ShadedTile
+from .film import Samples
 from .phong import ColourTables, direct_lights
 
 DIRECTIONAL, POINT = 0, 1
@@ -231,7 +231,7 @@ class CompiledTileShader:
         self.meshes = [k for k, o in enumerate(scene.objects) if isinstance(o, Mesh)]
         self.checkered = any(m.checker is not None for m in scene.materials)
 
-    def __call__(self, o: NDArray[np.float64], d: NDArray[np.float64]) -> ShadedTile:
+    def __call__(self, o: NDArray[np.float64], d: NDArray[np.float64]) -> Samples:
         """Shade the camera rays ``o + t·d`` (n, 3) each (unit ``d``)."""
         scene, n = self.scene, len(o)
         o, d = np.ascontiguousarray(o), np.ascontiguousarray(d)
@@ -271,4 +271,4 @@ class CompiledTileShader:
         )  # fmt: skip
         colours = {m: out[:, part] for m, part in self.channels.items()}
         spectra = out[:, self.spectra_start :] if self.keep_spectra else None
-        return ShadedTile(obj, colours, spectra)
+        return Samples(obj, colours, spectra)

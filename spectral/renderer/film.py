@@ -153,6 +153,19 @@ def majority_ids(ids: NDArray[np.integer], samples: int) -> NDArray[np.integer]:
     return ordered[np.arange(len(ordered)), longest]
 
 
+@dataclass(frozen=True, eq=False)
+class Samples:
+    """A batch of camera samples as an integrator's transport hands them to the film:
+    ``object`` (n,) the object each camera ray hits first (−1: none), ``colours[channel]``
+    (n, 3) each model's linear colour in the render's colour unit (the camera's channel
+    :data:`CAMERA`: (n, 4) photo-electrons and photons on axis), ``spectra`` (n, Nλ)
+    spectral values (W·sr⁻¹·m⁻²·nm⁻¹ in the physical flavour) when the render keeps them."""
+
+    object: NDArray[np.intp]
+    colours: dict[str, NDArray[np.float64]]
+    spectra: NDArray[np.float64] | None = None
+
+
 class Film:
     """The image planes of a render: ``images[model]`` (H, W, 3) float32, linear in the
     output space (the integrator's colour unit); ``spectra`` (H, W, Nλ) float32 when bands
@@ -223,6 +236,15 @@ class Film:
         values, (pixels × samples, Nλ), by the box filter."""
         pixels = box_filter(values, self.samples)
         self._planes.reshape(len(self._planes), -1)[:, start:stop] = pixels.T
+
+    def add_samples(self, start: int, stop: int, samples: Samples) -> None:
+        """Store the pixels [start, stop) of every plane from their camera samples (in
+        :meth:`Camera.sample_rays` order)."""
+        self.add_object_ids(start, stop, samples.object)
+        for channel, colours in samples.colours.items():
+            self.add(channel, start, stop, colours)
+        if samples.spectra is not None:
+            self.add_spectra(start, stop, samples.spectra)
 
     def add_object_ids(self, start: int, stop: int, ids: NDArray[np.integer]) -> None:
         """Store the pixels [start, stop) of the object ids from the samples' hit object

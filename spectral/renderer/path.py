@@ -40,8 +40,8 @@ not depend on tiles, batch sizes or passes. At dispersive glass a hero band sets
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,16 +50,14 @@ from ..colorimetry.projection import Projection
 from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..optics.ior import D_LINE_NM
 from ..rgbmodel.inputs import given_rgb_applies, light_rgb, material_rgb, prepare
-from ..scene.camera import Camera, pass_sample_ids
+from ..scene.camera import Camera
 from ..scene.lights import area_lights
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials
 from . import bsdf, film
-from .direct import RenderResult, background_colours
-from .film import Film
+from .direct import background_colours
 from .phong import ColourTables, Model, SurfacePoints, direct_lights, geometric_factors, phong_sum
-from .sampler import DEFAULT_SAMPLER, vertex_dimensions, vertex_numbers
-from .transport import (
+from .raycast import (
     OFFSET,
     Hits,
     beer_lambert,
@@ -69,7 +67,11 @@ from .transport import (
     trace,
     visibility,
 )
+from .sampler import DEFAULT_SAMPLER, vertex_dimensions, vertex_numbers
 from .whitted import rgb_optics, spectral_optics
+
+if TYPE_CHECKING:
+    from .render import RenderRequest
 
 RR_DEPTH = 3
 """Russian roulette starts at this surface hit (the camera ray's hit is the first)."""
@@ -625,41 +627,45 @@ def trace_samples_numpy(
     return ids, radiance
 
 
-def render_path(
-    scene: Scene,
-    models: tuple[Model, ...],
-    space: str | None,
-    keep_spectra: bool,
-    camera: Camera,
-    progress: bool | None,
-) -> RenderResult:
-    """Render ``scene`` with the path integrator (see :func:`spectral.renderer.direct.render`,
-    which calls this for ``integrator = "path"``): ``camera.samples`` paths per pixel with
-    random numbers of ``scene.settings.sampler`` keyed by ``camera.seed`` and the samples'
-    ids (pixel << SAMPLE_BITS | index: a progressive render's ids, so both kinds of render
-    draw the same numbers for the same sample). Both models' channels ride the same paths.
-    (:mod:`spectral.renderer.progressive` renders the same paths in passes.)"""
-    from ..progress import bar as progress_bar
+@dataclass(frozen=True, eq=False)
+class PathTransport:
+    """The path integrator's transport: the camera samples' paths traced by
+    :func:`trace_samples` (every model's channels on the same paths), each model's columns
+    developed to its colour, the spectral columns through the sensor's exit for the
+    camera's channel, and kept as the spectra when asked. One batch at a time: the compiled
+    kernel spreads a batch over the cores itself. Progressive passes
+    (:mod:`spectral.renderer.progressive`) use the same transport."""
 
-    started = time.perf_counter()
-    setup = path_setup(scene, models, space, keep_spectra, camera)
-    scene, projection, columns = setup.scene, setup.projection, setup.columns
-    frame = Film(camera, models, scene.grid.count if keep_spectra else None, setup.sensor)
-    bar = progress_bar(frame.tiles(), progress, "render", unit="tile", total=frame.tile_count())
-    for p0, p1 in bar:
-        o, d = camera.sample_rays(p0, p1)
-        sample = pass_sample_ids(np.arange(p0, p1), 0, camera.samples).ravel()
+    setup: PathSetup
+    models: tuple[Model, ...]
+    keep_spectra: bool
+    threads: int = 1
+
+    def __call__(
+        self, o: NDArray[np.float64], d: NDArray[np.float64], sample: NDArray[np.int64]
+    ) -> film.Samples:
+        setup = self.setup
         ids, radiance = trace_samples(setup, o, d, sample)
-        frame.add_object_ids(p0, p1, ids)
-        for model in models:
+        columns = setup.columns
+        colours = {}
+        for model in self.models:
             values = radiance[:, columns[model]]
-            frame.add(
-                model, p0, p1, values if model != "spectral" else film.develop(values, projection)
+            colours[model] = (
+                values if model != "spectral" else film.develop(values, setup.projection)
             )
-        if keep_spectra:
-            frame.add_spectra(p0, p1, radiance[:, columns["spectral"]])
+        spectra = radiance[:, columns["spectral"]] if self.keep_spectra else None
         if setup.sensor is not None:  # the spectral model's paths through the camera
-            frame.add(film.CAMERA, p0, p1, film.develop(radiance[:, columns["spectral"]],
-                                                        setup.sensor))  # fmt: skip
-    bar.close()
-    return RenderResult.of_film(frame, projection.space, scene, camera, started)
+            colours[film.CAMERA] = film.develop(radiance[:, columns["spectral"]], setup.sensor)
+        return film.Samples(ids, colours, spectra)
+
+
+def transport(request: RenderRequest) -> PathTransport:
+    """The path integrator's :class:`~spectral.renderer.render.Transport` for ``request``:
+    ``camera.samples`` paths per pixel with random numbers of ``scene.settings.sampler``
+    keyed by ``camera.seed`` and the samples' ids (pixel << SAMPLE_BITS | index: a
+    progressive render's ids, so both kinds of render draw the same numbers for the same
+    sample). Both models' channels ride the same paths."""
+    setup = path_setup(
+        request.scene, request.models, request.space, request.keep_spectra, request.camera
+    )
+    return PathTransport(setup, request.models, request.keep_spectra)

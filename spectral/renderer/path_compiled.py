@@ -241,8 +241,8 @@ def pack(setup) -> tuple:
     module notes): (Bvh, Geometry, Surfaces, DirectLights, Emitters, Params)."""
     from ..rays.engine import choose_engine
     from .path import RR_DEPTH
+    from .raycast import OFFSET
     from .sampler import sampler_code, seed_key
-    from .transport import OFFSET
 
     scene = setup.scene
     engine = choose_engine(scene, None)  # the compiled engine: the kernel walks its BVH
@@ -284,7 +284,7 @@ def trace_samples_compiled(
     channel), in pieces on a thread per core (the kernel releases the GIL)."""
     from ..backend import kernel_pool, kernel_threads
     from .path_kernel import path_kernel
-    from .transport import refuse_camera_in_glass
+    from .raycast import refuse_camera_in_glass
 
     tables = packed(setup)
     n = len(o)
@@ -307,7 +307,7 @@ def trace_samples_compiled(
         futures = [pool.submit(piece, bounds[i], bounds[i + 1]) for i in range(pieces)]
         for future in futures:
             future.result()
-    from .transport import Hits
+    from .raycast import Hits
 
     refuse_camera_in_glass(setup.scene, Hits(ids, None, None, front))
     return ids.astype(np.intp), radiance

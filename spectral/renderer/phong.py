@@ -42,7 +42,9 @@ from . import film
 from .bsdf import phong_factors
 
 Model = Literal["spectral", "rgb", "prefiltered"]
-Path = Literal["fast", "reference"]
+Evaluation = Literal["fast", "reference"]
+"""The spectral model's evaluation: the exact projection of products (``"fast"``) or per
+wavelength (``"reference"``)."""
 CHUNK = 1 << 15  # samples per chunk on the per-wavelength path (bounds its memory)
 
 
@@ -220,7 +222,9 @@ def rgb_tables(scene: Scene, projection: Projection) -> ColourTables:
 # --- models ------------------------------------------------------------------------------
 
 
-def model_tables(scene: Scene, model: Model, path: Path, projection: Projection) -> ColourTables:
+def model_tables(
+    scene: Scene, model: Model, path: Evaluation, projection: Projection
+) -> ColourTables:
     """The tables :func:`shade` sums for ``model`` and ``path``: 3 channels, except the
     spectral reference path's Nλ."""
     if model == "rgb":
@@ -245,7 +249,7 @@ def shade(
     points: SurfacePoints,
     scene: Scene,
     model: Model = "spectral",
-    path: Path = "fast",
+    path: Evaluation = "fast",
     projection: Projection | None = None,
     factors: GeometricFactors | None = None,
     tables: ColourTables | None = None,

@@ -45,11 +45,11 @@ from ..errors import SpectralError
 from ..scene.camera import Camera, pass_sample_ids
 from ..scene.loader import Scene
 from . import film
-from .direct import RenderResult
 from .film import TILE_PIXELS
-from .path import PathSetup, path_setup, trace_samples
+from .path import PathSetup, PathTransport, path_setup
 from .phong import Model
-from .transport import trace
+from .raycast import trace
+from .render import RenderResult, require_render_memory
 
 PASS_SECONDS = 1.5
 """Wall time a pass aims at when ``pass_samples`` is not given (s)."""
@@ -109,24 +109,21 @@ def render_samples(
     began = _clock()
     width, height = camera.resolution
     pixels, k = width * height, stop - start
-    projection, columns = setup.projection, setup.columns
+    projection = setup.projection
     y_model = noise_model(models)
     y_row = projection.space.matrix_to_xyz[1]  # Y of the RGB model's linear colour
-    exits = {m: projection for m in models}
-    if setup.sensor is not None:  # the camera's expected photo-electrons, summed alike
-        exits[film.CAMERA] = setup.sensor
-    colour = {m: np.zeros((pixels, 4 if m == film.CAMERA else 3)) for m in exits}
+    channels = list(models) + ([film.CAMERA] if setup.sensor is not None else [])
+    colour = {m: np.zeros((pixels, 4 if m == film.CAMERA else 3)) for m in channels}
     spectra = np.zeros((pixels, setup.scene.grid.count)) if keep_spectra else None
     y, y2 = np.zeros(pixels), np.zeros(pixels)
+    transport = PathTransport(setup, models, keep_spectra)
     per_tile = max(1, TILE_PIXELS // k)
     for p0 in range(0, pixels, per_tile):
         p1 = min(pixels, p0 + per_tile)
         o, d = camera.pass_rays(p0, p1, start, stop)
         sample = pass_sample_ids(np.arange(p0, p1), start, stop).ravel()
-        _, radiance = trace_samples(setup, o, d, sample)
-        for model, exit in exits.items():
-            values = radiance[:, columns["spectral" if model == film.CAMERA else model]]
-            rgb = values if model not in ("spectral", film.CAMERA) else film.develop(values, exit)
+        samples = transport(o, d, sample)
+        for model, rgb in samples.colours.items():
             summed = rgb.reshape(-1, k, rgb.shape[-1]).sum(axis=1)
             if model == film.CAMERA:
                 summed = setup.sensor.off_axis(summed, p0, p1)
@@ -136,7 +133,7 @@ def render_samples(
                 y[p0:p1] = lum.reshape(-1, k).sum(axis=1)
                 y2[p0:p1] = (lum * lum).reshape(-1, k).sum(axis=1)
         if spectra is not None:
-            band = radiance[:, columns["spectral"]]
+            band = samples.spectra
             spectra[p0:p1] = band.reshape(-1, k, band.shape[-1]).sum(axis=1)
     return FilmSums(k, colour, spectra, y, y2, _clock() - began)
 
@@ -284,12 +281,11 @@ def render_progressive(
     and remaining time (None: on a terminal)."""
     from ..progress import bar as progress_bar
     from ..sweep import dask_client
-    from .direct import _require_render_memory
 
     started = _clock()
     if not scene.objects:
         raise SpectralError(f"{scene.source}: the scene has no [[objects]] to render")
-    _require_render_memory(scene, camera, models, "fast", keep_spectra)
+    require_render_memory(scene, camera, models, "fast", keep_spectra)
     setup = path_setup(scene, models, space, keep_spectra, camera)
     total = camera.samples
     width, height = camera.resolution

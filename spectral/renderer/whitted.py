@@ -28,9 +28,8 @@ Rays whose throughput falls below :data:`MIN_THROUGHPUT` in every channel are dr
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -40,12 +39,10 @@ from ..errors import SpectralError
 from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..rays.engine import choose_engine
 from ..rgbmodel.inputs import given_rgb_applies, prepare
-from ..scene.camera import Camera
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials
 from . import film
-from .direct import RenderResult, background_colours
-from .film import Film
+from .direct import background_colours
 from .phong import (
     ColourTables,
     Model,
@@ -56,7 +53,7 @@ from .phong import (
     rgb_tables,
     spectral_tables,
 )
-from .transport import (
+from .raycast import (
     OFFSET,
     Hits,
     beer_lambert,
@@ -66,6 +63,9 @@ from .transport import (
     trace,
     visibility,
 )
+
+if TYPE_CHECKING:
+    from .render import RenderRequest
 
 BATCH_VALUES = 1 << 20
 """Most throughput values (rays × channels) in one batch of rays (8 MiB of float64)."""
@@ -499,43 +499,31 @@ def _active_span(active: NDArray[np.bool_]) -> tuple[NDArray[np.intp], NDArray[n
 # --- rendering ---------------------------------------------------------------------------
 
 
-def render_whitted(
-    scene: Scene,
-    models: tuple[Model, ...],
-    space: str | None,
-    keep_spectra: bool,
-    camera: Camera,
-    progress: bool | None,
-):
-    """Render ``scene`` with the whitted integrator (see :func:`spectral.renderer.direct.render`,
-    which calls this for ``integrator = "whitted"``), on the camera's samples and the
-    film's tiles, as the direct integrator. The spectral model is evaluated per band; its
-    image and kept spectra are the same numbers, the image developed by the film."""
-    from ..progress import bar as progress_bar
+@dataclass(frozen=True, eq=False)
+class WhittedTransport:
+    """The whitted integrator's transport for one render (made by :func:`transport`):
+    ``channels[model]`` each model's tables and optics (the spectral model per band),
+    ``fast`` the spectral model's projected tables for camera rays that end at their first
+    hit (None when the bands are kept), ``camera_fast`` the same through the sensor's exit,
+    ``specular`` (materials,) whether a material sends on a ray."""
 
-    scene = prepare(scene)
-    started = time.perf_counter()
-    width, height = camera.resolution
-    choose_engine(scene, width * height * camera.samples)  # numpy for a small first render
-    projection = scene.projection(space)
-    eps = scene_epsilon(scene, camera)
-    sensor = film.sensor_exit(scene, camera)
-    need_bands = keep_spectra or sensor is not None  # the camera develops the bands too
-    wanted = list(models) + (["spectral"] if need_bands and "spectral" not in models else [])
-    channels = {m: model_channels(scene, m, projection) for m in wanted}
-    fast = None
-    if "spectral" in wanted and not keep_spectra:
-        fast = _fast_channels(scene, projection)
-    camera_fast = None if sensor is None else _fast_channels(scene, sensor)
-    specular = np.array([m.specular_ray for m in scene.materials], dtype=bool)
-    shadows = scene.settings.shadows
-    frame = Film(camera, models, scene.grid.count if keep_spectra else None, sensor)
-    bar = progress_bar(frame.tiles(), progress, "render", unit="tile", total=frame.tile_count())
-    for p0, p1 in bar:
-        o, d = camera.sample_rays(p0, p1)
+    scene: Scene
+    models: tuple[Model, ...]
+    projection: Projection
+    sensor: film.SensorExit | None
+    keep_spectra: bool
+    eps: float
+    channels: dict[str, Channels]
+    fast: Channels | None
+    camera_fast: Channels | None
+    specular: NDArray[np.bool_]
+    threads: int = 1
+
+    def __call__(self, o: NDArray[np.float64], d: NDArray[np.float64], sample) -> film.Samples:
+        scene, eps, projection, sensor = self.scene, self.eps, self.projection, self.sensor
+        channels, fast, keep_spectra = self.channels, self.fast, self.keep_spectra
         hits = trace(scene, o, d, eps)
         refuse_camera_in_glass(scene, hits)
-        frame.add_object_ids(p0, p1, hits.object)
         # Camera rays that end at their first hit (a miss, or Phong without a mirror term)
         # are shaded as the direct integrator does, once for every model (one set of shadow
         # rays); the others follow their paths per model.
@@ -543,17 +531,19 @@ def render_whitted(
         position = o[hit] + hits.t[hit, None] * d[hit]
         material = textured_materials(scene.materials, scene.objects, hits.object[hit], position)
         ends = np.ones(len(o), dtype=bool)
-        ends[hit] = ~specular[material]
+        ends[hit] = ~self.specular[material]
         shaded = ends[hit]
         rows = np.flatnonzero(hit)[shaded]
         points = SurfacePoints(
             position[shaded], hits.normal[rows], material[shaded], np.ascontiguousarray(-d[rows])
         )
+        shadows = scene.settings.shadows
         vis = visibility(scene, points.position, points.normal, eps) if shadows else None
         factors = geometric_factors(points, scene, vis)
         background = np.flatnonzero(~hit)
         rest = np.flatnonzero(~ends)
-        for model in wanted:
+        colours, spectra = {}, None
+        for model in channels:
             full = channels[model]
             per_band = model == "spectral" and keep_spectra
             first = fast if model == "spectral" and not per_band else full
@@ -566,17 +556,39 @@ def render_whitted(
                 own = model == "rgb" or per_band  # in the values' channels already
                 values[rest] = found if own else film.develop(found, projection)
             if per_band:
-                frame.add_spectra(p0, p1, values)
-            if model in models:
-                colour = film.develop(values, projection) if per_band else values
-                frame.add(model, p0, p1, colour)
+                spectra = values
+            if model in self.models:
+                colours[model] = film.develop(values, projection) if per_band else values
             if model == "spectral" and sensor is not None:  # the same paths, the camera's exit
-                frame.add(film.CAMERA, p0, p1, _camera_values(
+                colours[film.CAMERA] = _camera_values(
                     values if per_band else None, found, rest, rows, background, factors,
-                    points.material, camera_fast, sensor,
-                ))  # fmt: skip
-    bar.close()
-    return RenderResult.of_film(frame, projection.space, scene, camera, started)
+                    points.material, self.camera_fast, sensor,
+                )  # fmt: skip
+        return film.Samples(hits.object, colours, spectra)
+
+
+def transport(request: RenderRequest) -> WhittedTransport:
+    """The whitted integrator's :class:`~spectral.renderer.render.Transport` for
+    ``request``, on the camera's samples and the film's tiles, as the direct integrator.
+    The spectral model is evaluated per band; its image and kept spectra are the same
+    numbers, the image developed by the film."""
+    scene, projection, sensor = request.scene, request.projection, request.sensor
+    choose_engine(scene, request.camera_samples)  # numpy for a small first render
+    eps = scene_epsilon(scene, request.camera)
+    keep_spectra = request.keep_spectra
+    need_bands = keep_spectra or sensor is not None  # the camera develops the bands too
+    models = request.models
+    wanted = list(models) + (["spectral"] if need_bands and "spectral" not in models else [])
+    channels = {m: model_channels(scene, m, projection) for m in wanted}
+    fast = None
+    if "spectral" in wanted and not keep_spectra:
+        fast = _fast_channels(scene, projection)
+    camera_fast = None if sensor is None else _fast_channels(scene, sensor)
+    specular = np.array([m.specular_ray for m in scene.materials], dtype=bool)
+    return WhittedTransport(
+        scene, models, projection, sensor, keep_spectra, eps, channels, fast, camera_fast,
+        specular,
+    )  # fmt: skip
 
 
 def _rows(hits: Hits, rows: NDArray[np.bool_]) -> Hits:

@@ -61,13 +61,6 @@ def scene_epsilon(scene: Scene, camera: Camera | None, *points) -> float:
     return 1e-7 * (diagonal if diagonal > 0 else max(float(np.abs(corners).max()), 1.0))
 
 
-def follows_specular_rays(scene: Scene) -> bool:
-    """Whether a whitted scene needs the whitted integrator: some material sends on a
-    reflected or refracted ray. Without one, whitted's image is the direct integrator's
-    (tested), so the direct integrator renders it at the direct cost."""
-    return any(m.specular_ray for m in scene.materials)
-
-
 def trace(scene: Scene, origins, directions, eps: float) -> Hits:
     """Nearest hit of every ray beyond ``eps`` among the scene's objects (through the
     scene's ray engine, :func:`spectral.rays.ray_engine`)."""

@@ -1,0 +1,260 @@
+"""The render skeleton: one ``render`` for every integrator, one tile loop.
+
+:func:`render` checks the request once (camera, objects, models, memory), prepares the
+scene, picks the integrator from :data:`INTEGRATORS` by the scene's ``[settings]
+integrator`` and asks it for its transport: a callable that turns a batch of camera
+samples (origins, unit directions, (n, 3) each, and their sample ids) into
+:class:`~spectral.renderer.film.Samples` — every model's colour, the camera's channel with
+a sensor, the spectra when kept. The one tile loop (:func:`render_tiles`) owns what is
+the same for all of them: the film's tiles, the threads that render them, the progress
+bar, cancellation on an error or Ctrl-C, and the result.
+
+A new integrator is one module with a ``transport(request)`` function and one line in
+:data:`INTEGRATORS` (loaded on first use, so a render imports only its own integrator).
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..colorimetry.projection import Projection
+from ..colorimetry.spaces import ColourSpace
+from ..errors import SpectralError
+from ..rgbmodel.inputs import prepare
+from ..scene.camera import Camera, pass_sample_ids
+from ..scene.loader import Scene
+from . import film
+from .film import Film, Samples
+from .phong import Evaluation, Model
+
+
+@dataclass(frozen=True, eq=False)
+class RenderResult:
+    """Images of one render. ``images[model]`` is (H, W, 3) float32, linear in ``space``
+    (classic flavour: unitless; physical: ȳ-weighted spectral radiance,
+    W·sr⁻¹·m⁻²·nm⁻¹); ``spectra`` (H, W, Nλ) float32 spectral values when kept (a
+    view of band-major storage: ``spectra[..., i]`` is contiguous, the cube is not);
+    ``object_id`` (H, W) int32, −1 for background; ``photons`` (H, W, 4) float32 when the
+    scene has a ``[sensor]`` (else None): per pixel and exposure, the camera's expected
+    photo-electrons of its r, g, b channels (detected photons, before noise and clipping)
+    and the photons reaching the pixel over the grid (see
+    :class:`~spectral.renderer.film.SensorExit`); ``seconds`` the render's wall time (s)."""
+
+    images: dict[str, NDArray[np.float32]]
+    spectra: NDArray[np.float32] | None
+    object_id: NDArray[np.int32]
+    space: ColourSpace
+    scene: Scene
+    camera: Camera
+    seconds: float
+    photons: NDArray[np.float32] | None = None
+
+    @classmethod
+    def of_film(
+        cls, frame: Film, space: ColourSpace, scene: Scene, camera: Camera, started: float
+    ) -> RenderResult:
+        """The result of a render into ``frame`` that began at ``time.perf_counter()``
+        ``started`` (s): the film's images, spectra and object ids."""
+        seconds = time.perf_counter() - started
+        return cls(
+            frame.images, frame.spectra, frame.object_id, space, scene, camera, seconds,
+            frame.photons,
+        )  # fmt: skip
+
+
+@dataclass(frozen=True, eq=False)
+class RenderRequest:
+    """What an integrator's transport is made for: the prepared ``scene``, the ``models``,
+    the spectral model's ``evaluation`` (``"fast"`` or ``"reference"``), the film's
+    ``projection`` (observer and output ``space``, None: the scene's), ``keep_spectra``,
+    the ``camera``, the camera's exit ``sensor`` (None without a ``[sensor]``) and
+    ``camera_samples`` (pixels × samples per pixel: the size the backend decision
+    weighs)."""
+
+    scene: Scene
+    models: tuple[Model, ...]
+    evaluation: Evaluation
+    projection: Projection
+    space: str | None
+    keep_spectra: bool
+    camera: Camera
+    sensor: film.SensorExit | None
+    camera_samples: int
+
+
+class Transport(Protocol):
+    """An integrator's light transport for one render: called with a batch of camera rays
+    (origins, unit directions, (n, 3) float64 each) and their sample ids (n,) int64, it
+    returns their :class:`~spectral.renderer.film.Samples`. ``threads``: how many batches
+    the tile loop may run at once (1 for a transport whose kernels spread one batch over
+    the cores themselves)."""
+
+    threads: int
+
+    def __call__(
+        self, o: NDArray[np.float64], d: NDArray[np.float64], sample: NDArray[np.int64]
+    ) -> Samples: ...
+
+
+@dataclass(frozen=True)
+class Integrator:
+    """A registered integrator: ``transport`` the ``"module:function"`` that makes its
+    :class:`Transport` from a :class:`RenderRequest`, ``models`` the models it renders."""
+
+    transport: str
+    models: tuple[str, ...] = ("spectral", "rgb")
+
+    def load(self) -> Callable[[RenderRequest], Transport]:
+        module, name = self.transport.split(":")
+        return getattr(importlib.import_module(module), name)
+
+
+INTEGRATORS: dict[str, Integrator] = {
+    "direct": Integrator("spectral.renderer.direct:transport"),
+    "whitted": Integrator("spectral.renderer.whitted:transport"),
+    "path": Integrator("spectral.renderer.path:transport", ("spectral", "rgb", "prefiltered")),
+}
+"""The integrators by the name ``[settings] integrator`` gives."""
+
+
+def integrator_name(scene: Scene) -> str:
+    """The integrator that renders ``scene``: its ``[settings] integrator``, except that a
+    whitted scene without a material that sends on a reflected or refracted ray renders
+    through ``direct`` (the same image, tested, at the direct cost)."""
+    name = scene.settings.integrator
+    if name == "whitted" and not any(m.specular_ray for m in scene.materials):
+        return "direct"
+    return name
+
+
+def check_models(scene: Scene, models: tuple[str, ...]) -> None:
+    """Refuse models the scene's integrator does not render (the one place they are
+    checked)."""
+    name = scene.settings.integrator
+    known = INTEGRATORS[name].models
+    for model in models:
+        if model in known:
+            continue
+        if any(model in i.models for i in INTEGRATORS.values()):
+            only = [n for n, i in INTEGRATORS.items() if model in i.models]
+            label = "prefiltered RGB" if model == "prefiltered" else model
+            raise SpectralError(
+                f"{scene.source}: the {label} model renders with integrator = "
+                + " or ".join(f'"{n}"' for n in only)
+                + f' only (this scene\'s integrator is "{name}")'
+            )
+        raise SpectralError(
+            f"{scene.source}: unknown model {model!r}: expected one of {', '.join(known)}"
+        )
+
+
+def require_render_memory(
+    scene: Scene, camera: Camera, models, evaluation: Evaluation, keep_spectra: bool
+) -> None:
+    """Refuse, before allocating, a render whose arrays and tile temporaries cannot fit."""
+    from ..memory import render_memory, require_memory
+
+    width, height = camera.resolution
+    bands = scene.grid.count
+    need = render_memory(
+        width,
+        height,
+        bands,
+        tuple(models),
+        keep_spectra,
+        evaluation == "reference",
+        samples=camera.samples,
+    )
+    kept = f", keeping {bands} bands per pixel" if keep_spectra else ""
+    require_memory(
+        need.arrays + need.rendering,
+        f"a {width}x{height} render ({', '.join(models)}{kept})",
+        "render at a smaller resolution"
+        + (", on a coarser grid or without the spectral image" if keep_spectra else ""),
+    )
+
+
+def render(
+    scene: Scene,
+    models: tuple[Model, ...] = ("spectral", "rgb"),
+    evaluation: Evaluation = "fast",
+    space: str | None = None,
+    keep_spectra: bool = False,
+    camera: Camera | None = None,
+    progress: bool | None = None,
+    *,
+    path: Evaluation | None = None,
+) -> RenderResult:
+    """Render ``scene`` through its camera (or ``camera``) with each of ``models``.
+
+    ``models``: ``"spectral"``, ``"rgb"`` and, with the path integrator, ``"prefiltered"``
+    (the RGB model with each surface's colour taken under the scene's light over the
+    light's colour, :func:`spectral.rgbmodel.inputs.prefiltered_colour`).
+    ``evaluation`` is the spectral model's evaluation in the direct integrator (``"fast"``:
+    the exact projection of products, or ``"reference"``: per wavelength; ``path=`` is its
+    former name, still accepted). ``space``: the output colour space (default the
+    scene's). ``keep_spectra`` also keeps every pixel's spectrum. ``progress``: a bar over
+    the tiles (None: only on a terminal).
+    """
+    if path is not None:
+        evaluation = path
+    if camera is None:
+        camera = scene.camera
+    if camera is None:
+        raise SpectralError(f"{scene.source}: the scene has no [camera] table; add one to render")
+    if not scene.objects:
+        raise SpectralError(f"{scene.source}: the scene has no [[objects]] to render")
+    models = tuple(models)
+    check_models(scene, models)
+    require_render_memory(scene, camera, models, evaluation, keep_spectra)
+    started = time.perf_counter()
+    scene = prepare(scene)  # the RGB the user gave becomes spectra here, not at load
+    width, height = camera.resolution
+    request = RenderRequest(
+        scene, models, evaluation, scene.projection(space), space, keep_spectra, camera,
+        film.sensor_exit(scene, camera), width * height * camera.samples,
+    )  # fmt: skip
+    transport = INTEGRATORS[integrator_name(scene)].load()(request)
+    frame = Film(camera, models, scene.grid.count if keep_spectra else None, request.sensor)
+    render_tiles(frame, transport, progress)
+    return RenderResult.of_film(frame, request.projection.space, scene, camera, started)
+
+
+def render_tiles(frame: Film, transport: Transport, progress: bool | None) -> None:
+    """The one tile loop: every tile of ``frame`` through ``transport``, on up to
+    ``transport.threads`` threads, with a progress bar over the tiles."""
+    from ..progress import bar as progress_bar
+
+    camera = frame.camera
+
+    def render_tile(span: tuple[int, int]) -> None:
+        p0, p1 = span
+        o, d = camera.sample_rays(p0, p1)
+        sample = pass_sample_ids(np.arange(p0, p1), 0, camera.samples).ravel()
+        frame.add_samples(p0, p1, transport(o, d, sample))
+
+    # Tiles are independent and write disjoint rows of the film, and a tile's kernels and
+    # numpy work release the GIL: a thread per core renders them side by side.
+    workers = min(transport.threads, frame.tile_count())
+    pool = ThreadPoolExecutor(workers, "spectral-tiles") if workers > 1 else None
+    try:
+        done = (
+            map(render_tile, frame.tiles())
+            if pool is None
+            else pool.map(render_tile, frame.tiles())
+        )
+        bar = progress_bar(done, progress, "render", unit="tile", total=frame.tile_count())
+        for _ in bar:
+            pass
+        bar.close()
+    finally:
+        if pool is not None:  # on an error or Ctrl-C, the tiles not yet started never start
+            pool.shutdown(wait=True, cancel_futures=True)
