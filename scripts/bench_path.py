@@ -143,8 +143,8 @@ def count_rays(scene: sp.Scene) -> int:
     """Rays traced by a 1 spp render: the ray engine's closest-hit and shadow entry points
     wrapped to count their rays, in a render by the numpy integrator (the compiled kernel
     traces the same paths, so the same rays, inside one call)."""
-    import spectral.renderer.raycast as raycast
     import spectral.renderer.path as path
+    import spectral.renderer.raycast as raycast
     from spectral.renderer.path_compiled import PATH_KERNEL_VARIABLE
 
     counted = [0]
