@@ -202,7 +202,7 @@ def test_compare_reads_the_names_earlier_versions_wrote(tmp_path):
         assert report["stats"] == now["stats"] and now["stats"]["max"] > 1
 
 
-# --- §3: the API takes example names; the README's example runs anywhere ----------------
+# --- §3: the API takes example names; docs/api.md's example runs anywhere ---------------
 
 
 def test_load_scene_takes_an_example_name_from_any_folder(tmp_path, monkeypatch):
@@ -214,14 +214,14 @@ def test_load_scene_takes_an_example_name_from_any_folder(tmp_path, monkeypatch)
         sp.load_scene("two_light")
 
 
-def test_the_readme_python_example_runs_from_another_folder(tmp_path, monkeypatch, capsys):
+def test_the_api_docs_python_example_runs_from_another_folder(tmp_path, monkeypatch, capsys):
     from conftest import REPO
 
-    text = (REPO / "README.md").read_text(encoding="utf-8")
-    block = text.split("## Python API", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    text = (REPO / "docs" / "api.md").read_text(encoding="utf-8")
+    block = text.split("## Example", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
     monkeypatch.chdir(tmp_path)
     namespace: dict = {}
-    exec(compile(block, "README.md", "exec"), namespace)
+    exec(compile(block, "docs/api.md", "exec"), namespace)
     assert namespace["de"].shape == (48, 64)
     # The example's comments quote what it prints: the light budget, then the prism's events.
     budget_line = capsys.readouterr().out.splitlines()[0]

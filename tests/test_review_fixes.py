@@ -540,14 +540,17 @@ def test_spectrum_material_ambient_is_kd_plus_ks_in_the_physical_flavour(tmp_pat
     np.testing.assert_allclose(material.ambient.values, material.diffuse.values + 0.2)
 
 
-def test_readme_gives_the_exposure_cap():
+def test_docs_give_the_exposure_cap():
     from pathlib import Path
 
     from spectral.scene.camera import MAX_EXPOSURE_EV
 
-    readme = (Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
-    assert "any finite EV" not in readme
-    assert f"EV from −{MAX_EXPOSURE_EV:g} to {MAX_EXPOSURE_EV:g}" in readme
+    repo = Path(__file__).parents[1]
+    pages = [repo / "README.md", *sorted((repo / "docs").glob("*.md"))]
+    docs = "\n".join(page.read_text(encoding="utf-8") for page in pages)
+    assert "any finite EV" not in docs
+    cli = (repo / "docs" / "cli.md").read_text(encoding="utf-8")
+    assert f"EV from −{MAX_EXPOSURE_EV:g} to {MAX_EXPOSURE_EV:g}" in cli
 
 
 def test_spectra_show_refuses_a_plot_over_the_spectrum_it_reads(tmp_path):

@@ -485,8 +485,8 @@ def test_metamerism_small_run_finds_the_full_runs_pair(tmp_path, figures):
     exp = experiment("exp_metamerism")
     summary = exp.run(tmp_path, small=True, workers=1, progress=False)
     c = summary["construction"]
-    # The full run's pair (README: ΔE 19 under A, 23 under F11): the search covers all 24
-    # patches at --small too (it was 4 patches, which found patch 2 and ΔE 16.6).
+    # The full run's pair (docs/experiments.md: ΔE 19 under A, 23 under F11): the search
+    # covers all 24 patches at --small too (it was 4 patches, which found patch 2 and ΔE 16.6).
     assert (c["patch"], c["centre_nm"], c["sigma_nm"]) == (21, 600, 35.0)
     assert summary["lights"]["cie:A"]["delta_e2000"] == pytest.approx(19.06, abs=0.01)
     assert summary["lights"]["cie:F11"]["delta_e2000"] == pytest.approx(23.39, abs=0.01)
