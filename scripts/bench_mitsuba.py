@@ -12,8 +12,8 @@ and the same reflectance and irradiance spectra (W·m⁻²·nm⁻¹, 400–700 n
 Measured, in one run, at each ``--resolution`` (default 640x480 and 1920x1080):
 - our frame: the spectral model's fast path, noise-free at one ray per pixel (best of
   ``--repeat``, after a first call; the kernels' compile is bench_rays.py's business),
-  and, interleaved with it, the same frame with its tiles shaded through numpy
-  (``SPECTRAL_TILE_KERNEL=numpy``, the compiled tile kernels' reference);
+  and, interleaved with it, the same frame on the numpy backend
+  (``SPECTRAL_BACKEND=numpy``: the compiled kernels' numpy references);
 - Mitsuba for each sampler at the sample counts it takes as given (independent: powers of
   2; ldsampler: powers of 4; stratified, multijitter: squares; orthogonal: squares of
   primes) up to ``--max-spp`` (default 64), until the mean ΔE 2000 against our frame falls
@@ -67,7 +67,7 @@ RATIO_FLOOR = 1 / 3
 VARIANT = "llvm_ad_spectral"
 SAMPLERS = ("independent", "stratified", "multijitter", "orthogonal", "ldsampler")
 NOT_INSTALLED = "Mitsuba 3 not installed: pip install '.[peers]' and apt-get install libllvm19"
-TILE_KERNEL = "SPECTRAL_TILE_KERNEL"  # numpy / numba: the direct integrator's tile shading
+BACKEND = "SPECTRAL_BACKEND"  # numpy / compiled: every stage of the render
 ABSENT_ENV = "SPECTRAL_BENCH_NO_MITSUBA"
 """Set to 1 to run as if Mitsuba were not installed (the test suite's CI path)."""
 LLVM_ENV = "DRJIT_LIBLLVM_PATH"
@@ -362,20 +362,20 @@ class Frame:
         self.render = ours
 
         def ours_numpy_tiles():
-            os.environ[TILE_KERNEL] = "numpy"
+            os.environ[BACKEND] = "numpy"
             try:
                 return ours()
             finally:
-                os.environ.pop(TILE_KERNEL)
+                os.environ.pop(BACKEND)
 
-        os.environ[TILE_KERNEL] = "numba"  # compiled now even on an empty kernel cache
+        os.environ[BACKEND] = "compiled"  # compiled now even on an empty kernel cache
         try:
             ours()  # the ray engine is built, and the kernels loaded, outside the timing
         finally:
-            os.environ.pop(TILE_KERNEL)
+            os.environ.pop(BACKEND)
         ours_numpy_tiles()
-        # The same frame with the tiles shaded through numpy (the reference of the compiled
-        # tile kernels), interleaved with the compiled one.
+        # The same frame on the numpy backend (the references of the compiled kernels),
+        # interleaved with the compiled one.
         (self.seconds, self.numpy_tiles_seconds), result = best_of_pair(
             repeat, ours, ours_numpy_tiles
         )
@@ -600,8 +600,8 @@ def main(argv: list[str] | None = None) -> int:
     for size in args.resolution:
         frame = Frame(scene, data, size, args.repeat)
         print(
-            f"{size[0]}x{size[1]}: our exact spectral frame {frame.seconds:.3f} s (tiles shaded "
-            f"through numpy: {frame.numpy_tiles_seconds:.3f} s, "
+            f"{size[0]}x{size[1]}: our exact spectral frame {frame.seconds:.3f} s (numpy "
+            f"backend: {frame.numpy_tiles_seconds:.3f} s, "
             f"{frame.numpy_tiles_seconds / frame.seconds:.2f} x); "
             f"interior pixels {frame.interior.mean():.0%} of the image",
             flush=True,

@@ -37,7 +37,7 @@ for 16 spp and 223 s for 256 spp on this box at 256×256, 2 cores) are printed b
 at the same sample counts (not to equal error).
 
 Ours renders through the compiled path kernel (``spectral.renderer.path_kernel``) unless
-``SPECTRAL_PATH_KERNEL=numpy`` is set (the numpy integrator: the same image to rounding).
+``SPECTRAL_BACKEND=numpy`` is set (the numpy integrator: the same image to rounding).
 
     .venv/bin/python scripts/bench_path.py [--resolution WxH] [--max-spp N]
         [--reference-spp N] [--max-depth N] [--raysect-max-spp N]
@@ -145,7 +145,6 @@ def count_rays(scene: sp.Scene) -> int:
     traces the same paths, so the same rays, inside one call)."""
     import spectral.renderer.path as path
     import spectral.renderer.raycast as raycast
-    from spectral.renderer.path_compiled import PATH_KERNEL_VARIABLE
 
     counted = [0]
     trace, occluded = path.trace, raycast.occluded
@@ -161,17 +160,17 @@ def count_rays(scene: sp.Scene) -> int:
     # path's shadow rays and raycast.visibility's (point lights) both count
     path.trace, path.occluded = counting_trace, counting_occluded
     raycast.occluded = counting_occluded
-    before = os.environ.get(PATH_KERNEL_VARIABLE)
-    os.environ[PATH_KERNEL_VARIABLE] = "numpy"
+    before = os.environ.get("SPECTRAL_BACKEND")
+    os.environ["SPECTRAL_BACKEND"] = "numpy"
     try:
         ours(scene, 1, 7)
     finally:
         path.trace, path.occluded = trace, occluded
         raycast.occluded = occluded
         if before is None:
-            del os.environ[PATH_KERNEL_VARIABLE]
+            del os.environ["SPECTRAL_BACKEND"]
         else:
-            os.environ[PATH_KERNEL_VARIABLE] = before
+            os.environ["SPECTRAL_BACKEND"] = before
     return counted[0]
 
 
@@ -383,14 +382,14 @@ def raysect_renderer(scene: sp.Scene, data: dict):
 
 
 def main(argv: list[str] | None = None) -> int:
-    before = os.environ.get("SPECTRAL_PATH_KERNEL")
+    before = os.environ.get("SPECTRAL_BACKEND")
     try:
         return _main(argv)
     finally:  # in-process callers (tests) keep their environment
         if before is None:
-            os.environ.pop("SPECTRAL_PATH_KERNEL", None)
+            os.environ.pop("SPECTRAL_BACKEND", None)
         else:
-            os.environ["SPECTRAL_PATH_KERNEL"] = before
+            os.environ["SPECTRAL_BACKEND"] = before
 
 
 def _main(argv: list[str] | None) -> int:
@@ -412,7 +411,7 @@ def _main(argv: list[str] | None) -> int:
     print(f"Cornell box {resolution[0]}x{resolution[1]}, max_depth {args.max_depth}, grid "
           f"{grid.start:g}-{grid.stop:g}/{grid.step:g} nm, load {peers.load()}")  # fmt: skip
     # the compiled path kernel even for the small renders (unless told numpy), compiled here
-    os.environ.setdefault("SPECTRAL_PATH_KERNEL", "numba")
+    os.environ.setdefault("SPECTRAL_BACKEND", "compiled")
     ours(replace(scene, camera=replace(scene.camera, resolution=(8, 8))), 1, 0)  # kernels
     seconds, reference, ids, cached = reference_render(scene, data, args.reference_spp)
     kept = reference_cache_path(scene, data, args.reference_spp)

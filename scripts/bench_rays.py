@@ -216,7 +216,7 @@ def frame_times(repeat: int) -> tuple[float, float]:
 
     def frame(name):
         # The numpy loop renders as the renderer did before the engine: one tile at a time.
-        settings = {"SPECTRAL_RAY_ENGINE": name}
+        settings = {"SPECTRAL_BACKEND": name}
         if name == "numpy":
             settings["SPECTRAL_TILE_THREADS"] = "1"
 
@@ -231,17 +231,17 @@ def frame_times(repeat: int) -> tuple[float, float]:
         return run
 
     tiny = scene.camera.with_resolution(64, 36)
-    for name in ("numba", "numpy"):
-        os.environ["SPECTRAL_RAY_ENGINE"] = name
+    for name in ("compiled", "numpy"):
+        os.environ["SPECTRAL_BACKEND"] = name
         render(scene, ("spectral",), camera=tiny, progress=False)
-        os.environ.pop("SPECTRAL_RAY_ENGINE")
-    engine, loop = best_of(repeat, frame("numba"), frame("numpy"))
+        os.environ.pop("SPECTRAL_BACKEND")
+    engine, loop = best_of(repeat, frame("compiled"), frame("numpy"))
     return engine, loop
 
 
 def child_seconds(code_or_args: list[str], cache_dir: str) -> float:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir, COLOUR_SCIENCE__FILTER_USAGE_WARNINGS="1")
-    env.pop("SPECTRAL_RAY_ENGINE", None)
+    env.pop("SPECTRAL_BACKEND", None)
     t0 = time.perf_counter()
     done = subprocess.run([sys.executable, *code_or_args], capture_output=True, text=True, env=env)
     seconds = time.perf_counter() - t0

@@ -288,7 +288,7 @@ def main() -> int:
     args = parser.parse_args()
     # The compiled ray engine even for the tiny warm-up renders (on an empty numba cache they
     # would run on numpy, and the first timed frame would pay the compile); children inherit it.
-    os.environ.setdefault("SPECTRAL_RAY_ENGINE", "numba")
+    os.environ.setdefault("SPECTRAL_BACKEND", "compiled")
     if args.repeat < 1:
         parser.error("--repeat must be at least 1")
     names = args.scenes or scene_names()

@@ -37,7 +37,7 @@ import numpy as np
 os.environ.setdefault("COLOUR_SCIENCE__FILTER_USAGE_WARNINGS", "1")
 # The compiled ray engine even for the small warm-up renders (on an empty numba cache they
 # would run on numpy, and the first timed frame would pay the compile).
-os.environ.setdefault("SPECTRAL_RAY_ENGINE", "numba")
+os.environ.setdefault("SPECTRAL_BACKEND", "compiled")
 
 from spectral import WavelengthGrid
 from spectral.sensor import CameraOptics, electron_matrix, expose, sensor_by_name

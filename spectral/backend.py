@@ -1,6 +1,17 @@
-"""Where the numba options and the thread policy live, once for every compiled kernel.
+"""The backend decision, the numba options and the thread policy, once for every kernel.
 
-Every kernel module compiles with :data:`JIT` (functions called per batch) or
+**Backend.** Every stage of a render (the ray engine, the direct integrator's tile shading,
+the path kernel) runs either on its numpy reference or on its compiled numba kernel, and
+one rule decides which, once per render (:func:`decide_backend`; the render carries the
+answer in its request): ``SPECTRAL_BACKEND=numpy|compiled`` forces one (``auto``, or
+unset: the rule); else a render of fewer than :data:`FIRST_COMPILE_SAMPLES` camera samples
+runs on numpy while the kernels it needs are neither compiled in this process nor in
+numba's on-disk cache (their first compile takes longer than numpy takes for such a
+render), and every other render runs compiled. numba is a required dependency (wheels for
+every platform the package supports): numpy is the reference backend, not a fallback for a
+missing install.
+
+**Kernels.** Every kernel module compiles with :data:`JIT` (functions called per batch) or
 :data:`DEVICE` (functions called once per ray or vertex, inlined by LLVM into their
 callers). Importing this module imports no numba and configures nothing: numba's own
 settings (``NUMBA_CACHE_DIR``, ``NUMBA_NUM_THREADS``, ``NUMBA_THREADING_LAYER``) stay the
@@ -14,7 +25,7 @@ from __future__ import annotations
 import contextlib
 import os
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
 from .errors import SpectralError
@@ -28,6 +39,64 @@ DEVICE: dict[str, object] = {**JIT, "_nrt": False}
 """Options of functions called once per ray or vertex: as :data:`JIT`, without reference
 counting of their array arguments (numba counts them atomically at every call: 3x the cost
 of a ray); they allocate nothing."""
+
+BACKEND_VARIABLE = "SPECTRAL_BACKEND"
+BACKENDS = ("numpy", "compiled")
+"""The backends; ``SPECTRAL_BACKEND`` takes these and ``auto`` (the rule)."""
+
+FIRST_COMPILE_SAMPLES = 1 << 20
+"""Camera samples (pixels × samples per pixel) from which a render is worth a first
+compile: below it, numpy finishes sooner than numba compiles (the demo's renders: 640×480
+frames, the Cornell box's 2 × 128×128×16)."""
+
+
+def forced_backend() -> str | None:
+    """The backend ``SPECTRAL_BACKEND`` forces ("numpy" or "compiled"), None when it is
+    unset or ``auto``."""
+    name = os.environ.get(BACKEND_VARIABLE, "").strip().lower()
+    if name in ("", "auto"):
+        return None
+    if name not in BACKENDS:
+        raise SpectralError(
+            f"environment variable {BACKEND_VARIABLE}={name!r}: expected one of auto, "
+            + ", ".join(BACKENDS)
+        )
+    return name
+
+
+def decide_backend(camera_samples: int | None, kernels: Sequence[object] = ()) -> str:
+    """The backend ("numpy" or "compiled") of a render of ``camera_samples`` camera samples
+    that needs the numba dispatchers ``kernels`` — the one rule (module notes).
+    ``camera_samples`` None: no size to weigh (compiled unless forced)."""
+    forced = forced_backend()
+    if forced is not None:
+        return forced
+    if camera_samples is None or camera_samples >= FIRST_COMPILE_SAMPLES:
+        return "compiled"
+    return "compiled" if compiled_or_cached(*kernels) else "numpy"
+
+
+def compiled_or_cached(*dispatchers) -> bool:
+    """Whether every numba dispatcher's machine code is at hand: compiled in this process
+    (it has a signature), or in numba's on-disk cache — an index that numba would load, i.e.
+    written by this numba version for the module's current source and holding at least one
+    compiled signature (numba's own ``FunctionCache`` names the file). True for none given."""
+    return all(_at_hand(dispatcher) for dispatcher in dispatchers)
+
+
+def _at_hand(dispatcher) -> bool:
+    if dispatcher.signatures:
+        return True
+    index = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
+    if index is None:  # a dispatcher without cache=True: only this process compiles it
+        return False
+    try:
+        # {} when the file is missing, from another numba version or for an older source
+        return bool(index._load_index())
+    except Exception:  # numba's private layout moved, or a corrupt index: look for the file
+        path = getattr(index, "_index_path", None)
+        return bool(path) and os.path.exists(path)
+
 
 TILE_THREADS_VARIABLE = "SPECTRAL_TILE_THREADS"
 

@@ -64,23 +64,15 @@ CASES = (
 def backend(name: str) -> Iterator[None]:
     """Every stage of a render on numpy (``"numpy"``) or on the compiled kernels
     (``"compiled"``), whatever the render's size."""
-    stage = {"numpy": "numpy", "compiled": "numba"}[name]
-    values = {
-        "SPECTRAL_BACKEND": name,
-        "SPECTRAL_RAY_ENGINE": stage,
-        "SPECTRAL_TILE_KERNEL": stage,
-        "SPECTRAL_PATH_KERNEL": stage,
-    }
-    old = {key: os.environ.get(key) for key in values}
-    os.environ.update(values)
+    old = os.environ.get("SPECTRAL_BACKEND")
+    os.environ["SPECTRAL_BACKEND"] = name
     try:
         yield
     finally:
-        for key, value in old.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value
+        if old is None:
+            os.environ.pop("SPECTRAL_BACKEND", None)
+        else:
+            os.environ["SPECTRAL_BACKEND"] = old
 
 
 def render_case(case: Case) -> dict[str, np.ndarray]:

@@ -13,7 +13,7 @@ import pytest
 import spectral as sp
 from spectral.renderer import path, path_compiled
 from spectral.renderer.path import path_setup, trace_samples_numpy
-from spectral.renderer.path_compiled import kernel_unavailable, trace_samples_compiled
+from spectral.renderer.path_compiled import trace_samples_compiled
 from spectral.renderer.render import render
 from spectral.scene.camera import pass_sample_ids
 from spectral.scene.loader import scene_from_dict
@@ -22,9 +22,10 @@ from spectral.scene.settings import SAMPLERS
 
 @pytest.fixture(autouse=True)
 def compiled_engine(monkeypatch):
-    """The compiled ray engine even for these small renders on an empty numba cache (they
-    would run on numpy): the kernel and the numpy integrator trace through the same one."""
-    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "numba")
+    """The compiled backend even for these small renders on an empty numba cache (they
+    would run on numpy): the kernel and the numpy integrator trace through the compiled
+    engine's hits (a setup made with backend="numpy" below traces the numpy engine's)."""
+    monkeypatch.setenv("SPECTRAL_BACKEND", "compiled")
 
 
 GRID = "400:700:20"  # 16 bands: small tables, and dispersion still parts them
@@ -252,9 +253,8 @@ def test_cornell_box_matches_with_a_progressive_pass_sample_ids(sampler):
 
 def test_rendered_image_equals_the_numpy_integrators_per_pixel(monkeypatch, sampler):
     sc = with_sampler(cornell((16, 12), samples=3), sampler)
-    monkeypatch.setenv(path_compiled.PATH_KERNEL_VARIABLE, "numba")  # small: it would wait
     compiled = render(sc, ("spectral", "rgb"), keep_spectra=True, progress=False)
-    monkeypatch.setenv(path_compiled.PATH_KERNEL_VARIABLE, "numpy")
+    monkeypatch.setenv("SPECTRAL_BACKEND", "numpy")
     reference = render(sc, ("spectral", "rgb"), keep_spectra=True, progress=False)
     for model in ("spectral", "rgb"):
         a = reference.images[model].astype(np.float64)
@@ -262,13 +262,10 @@ def test_rendered_image_equals_the_numpy_integrators_per_pixel(monkeypatch, samp
     np.testing.assert_array_equal(compiled.object_id, reference.object_id)
 
 
-def test_fallback_rule_sends_the_numpy_ray_engine_to_the_numpy_integrator(monkeypatch):
-    monkeypatch.delenv(path_compiled.PATH_KERNEL_VARIABLE, raising=False)
+def test_the_numpy_backend_traces_with_the_numpy_integrator(monkeypatch):
     sc = cornell((6, 6), samples=1)
-    setup = path_setup(sc, ("spectral",), None, False, sc.camera)
-    assert kernel_unavailable(setup) is None
-    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "numpy")
-    assert "SPECTRAL_RAY_ENGINE=numpy" in kernel_unavailable(setup)
+    setup = path_setup(sc, ("spectral",), None, False, sc.camera, backend="numpy")
+    assert setup.backend == "numpy"
     called = []
 
     def numpy_paths(*args, **kwargs):
@@ -284,9 +281,6 @@ def test_fallback_rule_sends_the_numpy_ray_engine_to_the_numpy_integrator(monkey
     o, d = sc.camera.sample_rays(0, 36)
     _, values = path.trace_samples(setup, o, d, np.arange(36))
     assert called and values.shape == (36, sc.grid.count) and values.max() > 0
-    monkeypatch.delenv("SPECTRAL_RAY_ENGINE")
-    monkeypatch.setenv(path_compiled.PATH_KERNEL_VARIABLE, "numpy")
-    assert path_compiled.PATH_KERNEL_VARIABLE in kernel_unavailable(setup)
 
 
 def test_camera_inside_glass_is_still_refused():
@@ -299,13 +293,14 @@ def test_camera_inside_glass_is_still_refused():
 
 
 def test_a_small_render_waits_for_numpy_until_the_kernel_is_compiled(monkeypatch):
-    monkeypatch.delenv(path_compiled.PATH_KERNEL_VARIABLE, raising=False)
+    from spectral import backend
+
+    monkeypatch.delenv("SPECTRAL_BACKEND")
     sc = cornell((6, 6), samples=1)
+    monkeypatch.setattr(backend, "compiled_or_cached", lambda *dispatchers: False)
     setup = path_setup(sc, ("spectral",), None, False, sc.camera)
-    assert setup.camera_samples == 36
-    monkeypatch.setattr(path_compiled, "kernel_compiled", lambda: False)
-    assert "not compiled yet" in kernel_unavailable(setup)
-    big = replace(setup, camera_samples=path_compiled.FIRST_COMPILE_SAMPLES)
-    assert kernel_unavailable(big) is None  # worth the compile
-    monkeypatch.setenv(path_compiled.PATH_KERNEL_VARIABLE, "numba")
-    assert kernel_unavailable(setup) is None
+    assert setup.camera_samples == 36 and setup.backend == "numpy"
+    big = sc.camera.with_resolution(1024, 1024)  # 2^20 camera samples: worth the compile
+    assert path_setup(sc, ("spectral",), None, False, big).backend == "compiled"
+    monkeypatch.setattr(backend, "compiled_or_cached", lambda *dispatchers: True)
+    assert path_setup(sc, ("spectral",), None, False, sc.camera).backend == "compiled"

@@ -210,7 +210,8 @@ def test_time_stops_after_the_pass_that_crosses_it(monkeypatch, scene_file, tmp_
     assert done.stopped == "time"
     assert done.result.seconds >= 4.5
     assert done.sums.samples < 1024
-    monkeypatch.undo()
+    ticks = itertools.count()  # each reading 2 ms later: the passes' sizes do not hang on load
+    monkeypatch.setattr(progressive, "_clock", lambda: 0.002 * next(ticks))
     cli = run_cli("render", scene_file, "--out", tmp_path / "x.exr", "--time", "0.01",
                   cwd=tmp_path)  # fmt: skip
     assert cli.returncode == 0, cli.stderr

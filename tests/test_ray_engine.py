@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from spectral.errors import SpectralError
-from spectral.rays import NumpyEngine, RayEngine, build_engine, engine_name, ray_engine
+from spectral.rays import NumpyEngine, RayEngine, build_engine, ray_engine
 from spectral.scene.shapes import Box, Mesh, Plane, Rectangle, Sphere
 
 trimesh = pytest.importorskip("trimesh")
@@ -334,18 +334,11 @@ def test_many_rays_split_over_threads_equal_one_call():
     np.testing.assert_array_equal(engine.occluded(o, d, 1e-9), blocked)
 
 
-def test_engine_choice_by_environment(monkeypatch):
+def test_each_backend_builds_its_engine():
     objects = [sphere()]
-    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "numpy")
-    assert engine_name() == "numpy"
-    assert isinstance(build_engine(objects), NumpyEngine)
-    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "NUMBA")
+    assert isinstance(build_engine(objects, "numpy"), NumpyEngine)
+    assert isinstance(build_engine(objects, "compiled"), RayEngine)
     assert isinstance(build_engine(objects), RayEngine)
-    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "embree")
-    with pytest.raises(SpectralError, match="SPECTRAL_RAY_ENGINE='embree': expected one of"):
-        build_engine(objects)
-    monkeypatch.delenv("SPECTRAL_RAY_ENGINE")
-    assert engine_name() == "numba"
 
 
 def test_a_scene_builds_its_engine_once(monkeypatch):
@@ -357,9 +350,10 @@ def test_a_scene_builds_its_engine_once(monkeypatch):
             "objects": [{"kind": "sphere", "radius": 1, "material": "w"}],
         }
     )
+    monkeypatch.setenv("SPECTRAL_BACKEND", "compiled")
     first = ray_engine(scene)
     assert ray_engine(scene) is first and isinstance(first, RayEngine)
-    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "numpy")
+    monkeypatch.setenv("SPECTRAL_BACKEND", "numpy")
     assert isinstance(ray_engine(scene), NumpyEngine)
 
 
@@ -371,9 +365,9 @@ def test_renders_with_the_engine_equal_renders_with_the_numpy_loop(name, monkeyp
 
     scene = load_scene(example_scene_path(name))
     camera = scene.camera.with_resolution(64, 48)
-    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "numba")  # small: on an empty cache, numpy
+    monkeypatch.setenv("SPECTRAL_BACKEND", "compiled")  # small: on an empty cache, numpy
     engine = render(scene, ("spectral", "rgb"), camera=camera, progress=False)
-    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "numpy")
+    monkeypatch.setenv("SPECTRAL_BACKEND", "numpy")
     numpy_loop = render(scene, ("spectral", "rgb"), camera=camera, progress=False)
     np.testing.assert_array_equal(engine.object_id, numpy_loop.object_id)
     assert (engine.object_id >= 0).mean() > 0.3
@@ -415,18 +409,6 @@ def test_a_forked_child_casts_rays_with_its_own_threads():
 
 def _child_objects_hit(objects, o, d):
     return RayEngine(objects).intersect(o, d, 1e-9)[0]
-
-
-def test_an_unknown_engine_name_is_a_named_error_on_the_command_line(tmp_path, monkeypatch):
-    from conftest import run_cli
-
-    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "cuda")
-    done = run_cli(
-        "render", "colorchecker", "--out", tmp_path / "x.exr", "--resolution", "8x6", cwd=tmp_path
-    )
-    assert done.returncode == 2
-    assert "SPECTRAL_RAY_ENGINE='cuda': expected one of numba, numpy" in done.stderr
-    assert not (tmp_path / "x.exr").exists()
 
 
 def test_kernel_threads_follow_numba_num_threads(tmp_path):

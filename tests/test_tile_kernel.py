@@ -23,7 +23,7 @@ from spectral.renderer.direct_kernel import CompiledTileShader, light_table
 @pytest.fixture(autouse=True)
 def compiled_tiles(monkeypatch):
     """The compiled tile kernels even for these small renders on an empty numba cache."""
-    monkeypatch.setenv("SPECTRAL_TILE_KERNEL", "numba")
+    monkeypatch.setenv("SPECTRAL_BACKEND", "compiled")
 
 
 # An octahedron: a closed mesh with slanted faces, smooth normals differ from flat ones.
@@ -245,7 +245,7 @@ def test_render_uses_the_compiled_shader_and_equals_the_numpy_engine(mesh_dir, m
     scene = sp.scene_from_dict(scene_data("physical"), "tile kernel", mesh_dir)
     camera = scene.camera.with_resolution(40, 30).with_samples(4)
     fast = sp.render(scene, ("spectral", "rgb"), camera=camera, keep_spectra=True, progress=False)
-    monkeypatch.setenv("SPECTRAL_RAY_ENGINE", "numpy")
+    monkeypatch.setenv("SPECTRAL_BACKEND", "numpy")
     chosen = []
     real = direct.shade_tile_numpy
 
@@ -272,67 +272,18 @@ def test_reference_path_shades_through_numpy(mesh_dir):
     assert not isinstance(tile_shader(*args), CompiledTileShader)
 
 
-def test_tile_kernel_variable_chooses_the_numpy_shading(mesh_dir, monkeypatch):
-    """SPECTRAL_TILE_KERNEL=numpy shades through numpy with the compiled engine: the same
-    image to float32 rounding."""
-    scene = sp.scene_from_dict(scene_data("classic"), "tile kernel", mesh_dir)
-    camera = scene.camera.with_resolution(32, 24)
-    fast = sp.render(scene, ("spectral", "rgb"), camera=camera, progress=False)
-    monkeypatch.setenv("SPECTRAL_TILE_KERNEL", "numpy")
-    calls = []
-    real = direct.shade_tile_numpy
-    monkeypatch.setattr(direct, "shade_tile_numpy", lambda *a: calls.append(1) or real(*a))
-    slow = sp.render(scene, ("spectral", "rgb"), camera=camera, progress=False)
-    assert calls
-    for model in ("spectral", "rgb"):
-        np.testing.assert_allclose(fast.images[model], slow.images[model], rtol=1e-6, atol=1e-9)
-
-
-def test_small_render_shades_in_numpy_until_the_kernels_are_compiled(mesh_dir, monkeypatch):
-    """Below FIRST_COMPILE_SAMPLES camera samples a render on an empty kernel cache shades
-    through numpy (sooner than the first compile); a large one, or =numba, compiles."""
-    from spectral.rays import engine
-    from spectral.renderer import direct_kernel
-
+def test_the_numpy_backend_shades_through_numpy_and_the_compiled_one_compiles(mesh_dir):
     scene = prepare(sp.scene_from_dict(scene_data("classic"), "tile kernel", mesh_dir))
     projection = scene.projection()
     tables = {"rgb": model_tables(scene, "rgb", "fast", projection)}
     background = direct.background_colours(scene, projection, ("rgb",))
     args = (scene, "fast", projection, tables, None, background, 1e-7)
-    monkeypatch.setattr(direct_kernel, "kernels_compiled", lambda: False)
-    monkeypatch.delenv("SPECTRAL_TILE_KERNEL")
-    small, large = direct.FIRST_COMPILE_SAMPLES - 1, direct.FIRST_COMPILE_SAMPLES
-    assert not isinstance(tile_shader(*args, small), CompiledTileShader)
-    assert isinstance(tile_shader(*args, large), CompiledTileShader)
-    monkeypatch.setenv("SPECTRAL_TILE_KERNEL", "numba")
-    assert isinstance(tile_shader(*args, small), CompiledTileShader)
-    monkeypatch.setattr(direct_kernel, "kernels_compiled", lambda: True)
-    monkeypatch.setattr(engine, "ray_kernels_compiled", lambda: True)  # the engine's too
-    monkeypatch.delenv("SPECTRAL_TILE_KERNEL")
-    assert isinstance(tile_shader(*args, small), CompiledTileShader)
+    assert not isinstance(tile_shader(*args, "numpy"), CompiledTileShader)
+    assert isinstance(tile_shader(*args, "compiled"), CompiledTileShader)
 
 
-def test_kernels_compiled_after_a_call():
-    from spectral.renderer.direct_kernel import kernels_compiled
+def test_the_tile_kernels_are_at_hand_after_a_call():
+    from spectral.backend import compiled_or_cached
+    from spectral.renderer.direct_kernel import kernels
 
-    assert kernels_compiled()  # the tests above called both kernels in this process
-
-
-def test_diffuse_only_scene_equals_lambert_by_hand():
-    """An analytic value through the compiled path: a white diffuser (kd = 0.5) facing a
-    directional light of 1 W/m² per nm, physical flavour, reflects kd·E/π per nm."""
-    data = {
-        "settings": {"grid": {"start": 400, "stop": 700, "step": 10}, "shading": "physical"},
-        "camera": {"position": [0, 0, 5], "look_at": [0, 0, 0], "fov": 10},
-        "lights": [
-            {"kind": "directional", "spectrum": "constant:1", "direction": [0, 0, 1]},
-        ],
-        "materials": [{"name": "grey", "diffuse": "constant:0.5", "specular": 0.0}],
-        "objects": [{"kind": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "grey"}],
-    }
-    scene = sp.scene_from_dict(data, "lambert")
-    camera = scene.camera.with_resolution(8, 8)
-    result = sp.render(scene, ("spectral",), camera=camera, keep_spectra=True, progress=False)
-    light = prepare(scene).lights[0].spectrum.values
-    np.testing.assert_allclose(result.spectra, np.broadcast_to(0.5 * light / np.pi, (8, 8, 31)),
-                               rtol=1e-6)  # fmt: skip
+    assert compiled_or_cached(*kernels())  # the tests above called both kernels here

@@ -4,28 +4,23 @@
 ``engine.intersect(origins, directions, t_min, t_max)`` gives each ray's nearest hit
 (object index, t, primitive index) and ``engine.occluded(...)`` whether anything lies in
 the ray's interval. A render chooses the scene's engine at its start
-(``choose_engine(scene, camera_samples)``, by ``engine_for_render``: numpy for a small render
-while the compiled kernels are not compiled yet); ``SPECTRAL_RAY_ENGINE=numpy|numba`` forces one.
+(``choose_engine(scene, backend)``, by the render's backend: :mod:`spectral.backend`).
 """
 
 from .engine import (
-    ENGINE_VARIABLE,
     RayEngine,
     build_engine,
     choose_engine,
-    engine_for_render,
-    engine_name,
     ray_engine,
+    ray_kernels,
 )
 from .oracle import NumpyEngine
 
 __all__ = [
-    "ENGINE_VARIABLE",
     "NumpyEngine",
     "RayEngine",
     "build_engine",
     "choose_engine",
-    "engine_for_render",
-    "engine_name",
     "ray_engine",
+    "ray_kernels",
 ]

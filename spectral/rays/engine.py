@@ -11,18 +11,16 @@ them (:meth:`spectral.scene.shapes.SceneObject.normals`, a mesh from the triangl
 Where embreex is installed, mesh triangles go to Embree instead of the BVH (see
 :class:`RayEngine`: float32 casting, float64 t), the analytic shapes stay in the BVH.
 
-A render picks the scene's implementation once, at its start (:func:`choose_engine`, by
-:func:`engine_for_render`): the compiled engine (numba), or the numpy loop over objects
-(:class:`spectral.rays.oracle.NumpyEngine`, the reference, the same hits to its tested
-tolerance) when ``SPECTRAL_RAY_ENGINE=numpy`` is set, numba is not installed, or the render
-is small (fewer than :data:`~spectral.rays.first_compile.FIRST_COMPILE_SAMPLES` camera
-samples) while the compiled kernels are neither compiled nor cached; ``ray_engine(scene)``
-is the engine chosen for the scene (or, outside a render, :func:`engine_name`'s).
+A render picks the scene's implementation once, at its start (:func:`choose_engine`, by the
+render's backend, :func:`spectral.backend.decide_backend`): the compiled engine, or the
+numpy loop over objects (:class:`spectral.rays.oracle.NumpyEngine`, the reference, the same
+hits to its tested tolerance). ``ray_engine(scene)`` is the engine chosen for the scene;
+outside a render (a single ray, a few vertices) it is the compiled engine only where its
+kernels are at hand, so a small call never waits for a first compile.
 """
 
 from __future__ import annotations
 
-import os
 import threading
 import weakref
 from collections.abc import Sequence
@@ -31,13 +29,12 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..backend import kernel_pool, kernel_threads
+from ..backend import decide_backend, forced_backend, kernel_pool, kernel_threads
 from ..errors import SpectralError
 from ..scene.shapes import Box, Mesh, Plane, Rectangle, SceneObject, Sphere
-from .first_compile import FIRST_COMPILE_SAMPLES, compiled_or_cached
 
-ENGINE_VARIABLE = "SPECTRAL_RAY_ENGINE"
-ENGINE_NAMES = ("numba", "numpy")
+ENGINE_NAMES = {"compiled": "numba", "numpy": "numpy"}
+"""The engine of each backend (:data:`spectral.backend.BACKENDS`)."""
 BOUND_PAD = 1e-7
 """Primitive boxes grow by this fraction of the scene's size (at least 1 world unit), so
 rounding in the box test never rejects a ray the exact primitive test accepts."""
@@ -407,91 +404,51 @@ class RayEngine:
         return out
 
 
-def engine_name() -> str:
-    """The engine ``SPECTRAL_RAY_ENGINE`` names (numba or numpy), else numba when it is
-    installed (numpy without it)."""
-    name = forced_engine()
-    if name:
-        return name
-    try:
-        import numba  # noqa: F401
-    except ImportError:
-        return "numpy"
-    return "numba"
-
-
-def forced_engine() -> str | None:
-    """The engine ``SPECTRAL_RAY_ENGINE`` forces (numba or numpy), None when it is unset."""
-    name = os.environ.get(ENGINE_VARIABLE, "").strip().lower()
-    if name and name not in ENGINE_NAMES:
-        raise SpectralError(
-            f"environment variable {ENGINE_VARIABLE}={name!r}: expected one of "
-            f"{', '.join(ENGINE_NAMES)}"
-        )
-    return name or None
-
-
-def ray_kernels_compiled() -> bool:
-    """Whether the compiled engine's kernels (the BVH build and both traversals) are
-    compiled in this process or in numba's cache (:func:`compiled_or_cached`)."""
+def ray_kernels() -> tuple:
+    """The compiled engine's numba dispatchers (the BVH build and both traversals): what a
+    render on the compiled backend needs at hand."""
     from . import kernels as K
 
-    return compiled_or_cached(K.build_bvh, K.intersect_kernel, K.occluded_kernel)
+    return (K.build_bvh, K.intersect_kernel, K.occluded_kernel)
 
 
-def engine_for_render(camera_samples: int | None) -> str:
-    """The engine a render of ``camera_samples`` camera samples (pixels × samples per pixel)
-    runs on — the one rule: :func:`engine_name` (``SPECTRAL_RAY_ENGINE`` wins; numpy
-    without numba), except that a render of fewer than :data:`FIRST_COMPILE_SAMPLES`
-    runs on numpy while the compiled kernels are neither compiled in this process nor
-    cached (:func:`ray_kernels_compiled`): their first compile takes about 25 CPU s, longer
-    than numpy takes for such a render. ``camera_samples`` None: no size to weigh (a
-    caller that forces its own compiled kernel, which needs the compiled engine)."""
-    name = engine_name()
-    if forced_engine() or name != "numba" or camera_samples is None:
-        return name
-    if camera_samples < FIRST_COMPILE_SAMPLES and not ray_kernels_compiled():
-        return "numpy"
-    return name
-
-
-def build_engine(objects: Sequence[SceneObject], name: str | None = None) -> Engine:
-    """An engine over ``objects``: ``name`` "numba" or "numpy" (default: :func:`engine_name`)."""
+def build_engine(objects: Sequence[SceneObject], backend: str = "compiled") -> Engine:
+    """An engine over ``objects`` for ``backend`` ("compiled" or "numpy")."""
     from .oracle import NumpyEngine
 
-    name = name or engine_name()
-    return RayEngine(objects) if name == "numba" else NumpyEngine(objects)
+    return RayEngine(objects) if backend == "compiled" else NumpyEngine(objects)
 
 
 _ENGINES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _ENGINES_LOCK = threading.Lock()
 
 
-def _scene_engine(scene, name: str) -> Engine:
-    """The scene's engine of that name: kept while the scene lives and its objects stay."""
+def _scene_engine(scene, backend: str) -> Engine:
+    """The scene's engine of that backend: kept while the scene lives and its objects stay."""
     with _ENGINES_LOCK:
         cached = _ENGINES.get(scene)
-        if cached is not None and cached[0] == name and cached[1] is scene.objects:
+        if cached is not None and cached[0] == backend and cached[1] is scene.objects:
             return cached[2]
-        engine = build_engine(scene.objects, name)
-        _ENGINES[scene] = (name, scene.objects, engine)
+        engine = build_engine(scene.objects, backend)
+        _ENGINES[scene] = (backend, scene.objects, engine)
         return engine
 
 
-def choose_engine(scene, camera_samples: int | None) -> Engine:
-    """Choose the engine of a render of ``scene`` with ``camera_samples`` camera samples
-    (:func:`engine_for_render`), at the render's start: later :func:`ray_engine` calls on
-    the scene (every tile's) get it."""
-    return _scene_engine(scene, engine_for_render(camera_samples))
+def choose_engine(scene, backend: str) -> Engine:
+    """The engine of a render of ``scene`` on ``backend`` ("compiled" or "numpy"), chosen
+    at the render's start: later :func:`ray_engine` calls on the scene (every tile's) get
+    it."""
+    return _scene_engine(scene, backend)
 
 
 def ray_engine(scene) -> Engine:
     """The scene's engine, built on first use and kept while the scene lives (a render
     builds it once, not per tile): the one :func:`choose_engine` chose for it, unless
-    ``SPECTRAL_RAY_ENGINE`` now names another; for a scene no render chose one for,
-    :func:`engine_name`'s."""
-    forced = forced_engine()
+    ``SPECTRAL_BACKEND`` now forces the other; for a scene no render chose one for (a
+    single ray, a few vertices), the compiled engine where its kernels are at hand, else
+    numpy (such a call never waits for a first compile)."""
+    forced = forced_backend()
     cached = _ENGINES.get(scene)
     if cached is not None and cached[1] is scene.objects and forced in (None, cached[0]):
         return cached[2]
-    return _scene_engine(scene, forced or engine_name())
+    return _scene_engine(scene, forced or decide_backend(0, ray_kernels()))

@@ -1,5 +1,6 @@
 """The numpy loop over objects: the reference the compiled engine is tested against, and
-the engine where numba is missing (``SPECTRAL_RAY_ENGINE=numpy``).
+the engine of the numpy backend (``SPECTRAL_BACKEND=numpy``, or a small render while the
+compiled kernels are not compiled yet).
 
 Each object intersects the whole batch with its own numpy test
 (:meth:`spectral.scene.shapes.SceneObject.intersect`); meshes go through trimesh (Embree when

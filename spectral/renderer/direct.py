@@ -11,7 +11,6 @@ says its size up front.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -21,7 +20,6 @@ from numpy.typing import NDArray
 
 from ..backend import tile_threads
 from ..colorimetry.projection import Projection
-from ..rays.first_compile import FIRST_COMPILE_SAMPLES
 from ..rgbmodel.inputs import given_rgb_applies
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials
@@ -73,14 +71,9 @@ def transport(request: RenderRequest) -> DirectTransport:
         tables[film.CAMERA] = projected_tables(spectral_tables(scene), sensor)
         background[film.CAMERA] = camera_background(scene, sensor)
     shade_tile = tile_shader(
-        scene, path, projection, tables, spectral_ref, background, eps, request.camera_samples
+        scene, path, projection, tables, spectral_ref, background, eps, request.backend
     )
     return DirectTransport(shade_tile, tile_threads())
-
-
-TILE_KERNEL_VARIABLE = "SPECTRAL_TILE_KERNEL"
-"""``SPECTRAL_TILE_KERNEL=numpy`` makes the direct integrator shade its tiles through numpy
-(:func:`shade_tile_numpy`) with the compiled ray engine too."""
 
 
 def tile_shader(
@@ -91,27 +84,23 @@ def tile_shader(
     spectral_ref: ColourTables | None,
     background: dict[str, NDArray],
     eps: float,
-    camera_samples: int = FIRST_COMPILE_SAMPLES,
+    backend: str = "compiled",
 ) -> Callable[[NDArray[np.float64], NDArray[np.float64]], Samples]:
     """The direct integrator's shading of a tile's camera rays (origins, unit directions,
     (n, 3) each) with ``tables[model]`` for each model (and the camera's channel,
-    :data:`film.CAMERA`, with a sensor): compiled (:mod:`.direct_kernel`) for the fast path
-    with the compiled ray engine, else :func:`shade_tile_numpy` (the reference; also with
-    ``SPECTRAL_TILE_KERNEL=numpy``, and for a render of fewer than
-    :data:`FIRST_COMPILE_SAMPLES` ``camera_samples`` while the kernels are not compiled
-    yet; ``SPECTRAL_TILE_KERNEL=numba`` forces them, and so the compiled engine). The
-    render's ray engine is chosen here (:func:`spectral.rays.engine.choose_engine`)."""
-    from ..rays.engine import RayEngine, choose_engine
+    :data:`film.CAMERA`, with a sensor) on the render's ``backend``: compiled
+    (:mod:`.direct_kernel`) for the fast evaluation, else :func:`shade_tile_numpy` (the
+    reference; also the per-band evaluation's, which runs on the compiled ray engine on
+    the compiled backend). The render's ray engine is chosen here
+    (:func:`spectral.rays.engine.choose_engine`)."""
+    from ..rays.engine import choose_engine
 
-    choice = os.environ.get(TILE_KERNEL_VARIABLE, "").strip().lower()
-    engine = choose_engine(scene, None if choice == "numba" else camera_samples)
+    engine = choose_engine(scene, backend)
     per_band = path == "reference" and "spectral" in tables
-    if isinstance(engine, RayEngine) and not per_band and choice != "numpy":
-        from .direct_kernel import CompiledTileShader, kernels_compiled
+    if backend == "compiled" and not per_band:
+        from .direct_kernel import CompiledTileShader
 
-        small = camera_samples < FIRST_COMPILE_SAMPLES
-        if choice == "numba" or not small or kernels_compiled():
-            return CompiledTileShader(scene, engine, tables, spectral_ref, background, eps)
+        return CompiledTileShader(scene, engine, tables, spectral_ref, background, eps)
 
     def shade_tile(o: NDArray[np.float64], d: NDArray[np.float64]) -> Samples:
         return shade_tile_numpy(

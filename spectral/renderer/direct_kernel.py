@@ -17,7 +17,7 @@ on scenes with every light kind, attenuation, textures, shadows and both flavour
   tables of every model side by side on one channel axis (3 per model, and Nλ for kept
   spectra), so one pass shades them all.
 
-It serves the fast path with the compiled ray engine (``SPECTRAL_RAY_ENGINE=numba``); the
+It serves the fast path on the compiled backend (:mod:`spectral.backend`); the
 numpy engine (the oracle) and the per-wavelength reference path shade through numpy.
 Kernels are serial, ``cache=True`` and ``nogil``, like :mod:`spectral.rays.kernels`: the
 direct integrator renders tiles on a thread per core, and ``run_chunks`` spreads a tile's
@@ -37,7 +37,6 @@ from numpy.typing import NDArray
 from ..backend import JIT
 from ..rays import kernels as K
 from ..rays.engine import RayEngine, run_chunks
-from ..rays.first_compile import compiled_or_cached
 from ..scene.loader import Scene
 from ..scene.shapes import Mesh
 from .film import Samples
@@ -179,10 +178,10 @@ def sum_kernel(
 # --- the tile shader ---------------------------------------------------------------------
 
 
-def kernels_compiled() -> bool:
-    """Whether the tile kernels' machine code is at hand: compiled in this process, or in
-    numba's cache (:func:`spectral.rays.first_compile.compiled_or_cached`)."""
-    return compiled_or_cached(hit_kernel, sum_kernel)
+def kernels() -> tuple:
+    """The tile kernels' numba dispatchers (what a compiled direct render runs besides the
+    ray engine's)."""
+    return (hit_kernel, sum_kernel)
 
 
 class CompiledTileShader:

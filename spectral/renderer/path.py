@@ -46,9 +46,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from ..backend import decide_backend
 from ..colorimetry.projection import Projection
 from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..optics.ior import D_LINE_NM
+from ..rays.engine import choose_engine
 from ..rgbmodel.inputs import given_rgb_applies, light_rgb, material_rgb, prepare
 from ..scene.camera import Camera
 from ..scene.lights import area_lights
@@ -556,17 +558,22 @@ class PathSetup:
     columns into photo-electrons and photons)."""
     camera_samples: int = 0
     """Camera samples of the whole render (pixels × samples per pixel; a progressive
-    render's most): :func:`spectral.renderer.path_compiled.kernel_unavailable` weighs a
-    first compile against it."""
+    render's most): the backend decision weighs a first compile against it."""
     sampler: str = DEFAULT_SAMPLER
     """The random numbers' sampler (``[settings] sampler``, :mod:`spectral.renderer.sampler`)."""
+    backend: str = "compiled"
+    """The backend the samples are traced on ("compiled": the path kernel on the compiled
+    ray engine's BVH; "numpy": :func:`trace_paths` on the numpy engine), decided once per
+    render (:func:`spectral.backend.decide_backend`)."""
 
 
 def path_setup(
     scene: Scene, models: tuple[Model, ...], space: str | None, keep_spectra: bool,
-    camera: Camera,
+    camera: Camera, backend: str | None = None,
 ) -> PathSetup:  # fmt: skip
-    """The :class:`PathSetup` of rendering ``scene`` (prepared here) through ``camera``."""
+    """The :class:`PathSetup` of rendering ``scene`` (prepared here) through ``camera`` on
+    ``backend`` (None: decided here by the one rule, :func:`spectral.backend.decide_backend`,
+    over the ray engine's and the path kernel's dispatchers)."""
     scene = prepare(scene)
     vertex_dimensions(len(area_lights(scene)), f"{scene.source}: [[objects]]")  # they fit
     projection = scene.projection(space)
@@ -583,13 +590,17 @@ def path_setup(
             columns[model] = slice(at, at + 3)
             at += 3
     width, height = camera.resolution
+    samples = width * height * camera.samples
+    if backend is None:
+        from ..rays.engine import ray_kernels
+        from .path_compiled import kernels
+
+        backend = decide_backend(samples, ray_kernels() + kernels())
     setup = PathSetup(
         scene, projection, eps, join_tables(parts), path_choices(scene), columns, camera.seed,
-        sensor, width * height * camera.samples, scene.settings.sampler,
+        sensor, samples, scene.settings.sampler, backend,
     )  # fmt: skip
-    from .path_compiled import path_engine
-
-    path_engine(setup)  # the render's ray engine, before any ray is cast (progressive's ids)
+    choose_engine(scene, backend)  # before any ray is cast (progressive's ids)
     return setup
 
 
@@ -599,12 +610,12 @@ def trace_samples(
     """(object id each camera ray hits first (−1: none), radiance (n, C) of its path in
     W·sr⁻¹·m⁻²·nm⁻¹ per channel of ``setup.columns``) of the camera rays ``o``, ``d``
     (n, 3) whose sample ids (random-number counters) are ``sample`` (n,); in batches of
-    :data:`BATCH_SAMPLES`. The compiled kernel traces them unless
-    :func:`spectral.renderer.path_compiled.kernel_unavailable` says why not (then the numpy
-    integrator, :func:`trace_paths`: the same paths and image to rounding)."""
-    from .path_compiled import kernel_unavailable, trace_samples_compiled
+    :data:`BATCH_SAMPLES`. The compiled kernel traces them on the compiled backend, the
+    numpy integrator (:func:`trace_paths`: the same paths and image to rounding) on the
+    numpy one."""
+    if setup.backend == "compiled":
+        from .path_compiled import trace_samples_compiled
 
-    if kernel_unavailable(setup) is None:
         return trace_samples_compiled(setup, o, d, sample)
     return trace_samples_numpy(setup, o, d, sample)
 
@@ -666,6 +677,7 @@ def transport(request: RenderRequest) -> PathTransport:
     progressive render's ids, so both kinds of render draw the same numbers for the same
     sample). Both models' channels ride the same paths."""
     setup = path_setup(
-        request.scene, request.models, request.space, request.keep_spectra, request.camera
-    )
+        request.scene, request.models, request.space, request.keep_spectra, request.camera,
+        request.backend,
+    )  # fmt: skip
     return PathTransport(setup, request.models, request.keep_spectra)

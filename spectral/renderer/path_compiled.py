@@ -1,11 +1,10 @@
 """The path integrator's compiled samples: a render's tables packed for the kernel
-(:mod:`spectral.renderer.path_kernel`), the kernel run on a thread per core, and the one
-rule that says when the numpy integrator runs instead (:func:`kernel_unavailable`).
+(:mod:`spectral.renderer.path_kernel`) and the kernel run on a thread per core.
 
-:func:`spectral.renderer.path.trace_samples` asks :func:`kernel_unavailable`; when it
-says nothing, :func:`trace_samples_compiled` traces the samples: the same paths, random
-numbers and decisions as :func:`spectral.renderer.path.trace_paths`, so the same image to
-rounding (tests/test_path_kernel.py), without Python per depth.
+On the compiled backend (:mod:`spectral.backend`) :func:`spectral.renderer.path.trace_samples`
+hands the samples to :func:`trace_samples_compiled`: the same paths, random numbers and
+decisions as :func:`spectral.renderer.path.trace_paths`, so the same image to rounding
+(tests/test_path_kernel.py), without Python per depth.
 
 Packed layout (named tuples of C-contiguous arrays, lengths in world units):
 
@@ -34,21 +33,16 @@ Packed layout (named tuples of C-contiguous arrays, lengths in world units):
 
 from __future__ import annotations
 
-import importlib.util
-import os
 import weakref
 from collections import namedtuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..rays.first_compile import FIRST_COMPILE_SAMPLES, compiled_or_cached
 from ..scene.lights import area_lights
 from ..scene.shapes import Mesh, Plane, Rectangle, Sphere
 from .phong import direct_lights
 
-PATH_KERNEL_VARIABLE = "SPECTRAL_PATH_KERNEL"
-"""``SPECTRAL_PATH_KERNEL=numpy`` makes path renders use the numpy integrator."""
 MIN_PIECE = 256  # camera samples per task at least: below, the hand-off costs more
 PIECES_PER_THREAD = 8  # paths differ in cost: several pieces per thread balance them
 
@@ -75,56 +69,12 @@ Emitters = namedtuple(
 Params = namedtuple("Params", "key eps offset max_depth rr_depth tolerance stack_size sampler")
 
 
-def kernel_unavailable(setup) -> str | None:
-    """Why the numpy integrator must trace this render's paths, or None when the compiled
-    kernel does. The one rule: the kernel covers every light, material, shape and model
-    of the path integrator, so only these send a render to numpy — the numpy ray engine
-    (``SPECTRAL_RAY_ENGINE=numpy``, or a small render on an empty cache:
-    :func:`spectral.rays.engine.engine_for_render`; its loop over objects is the reference,
-    and the kernel traverses the compiled engine's BVH), numba not installed,
-    ``SPECTRAL_PATH_KERNEL=numpy`` (``=numba`` forces the kernel, and so the compiled
-    engine), or a small render (fewer than :data:`FIRST_COMPILE_SAMPLES` camera samples)
-    while the kernel is not compiled yet (:func:`kernel_compiled`): numpy finishes it
-    sooner than the compile."""
-    from ..rays.engine import RayEngine, forced_engine
-
-    engine = path_engine(setup)  # chosen first: the numpy integrator traces through it too
-    choice = os.environ.get(PATH_KERNEL_VARIABLE, "").strip().lower()
-    if choice == "numpy":
-        return f"{PATH_KERNEL_VARIABLE}=numpy"
-    if importlib.util.find_spec("numba") is None:
-        return "numba is not installed"
-    if not isinstance(engine, RayEngine):
-        if forced_engine() == "numpy":
-            return "the numpy ray engine (SPECTRAL_RAY_ENGINE=numpy) traces the rays"
-        return (
-            "the ray kernels are not compiled yet: the numpy ray engine traces the rays of "
-            f"{setup.camera_samples} camera samples sooner than their first compile"
-        )
-    if choice != "numba" and setup.camera_samples < FIRST_COMPILE_SAMPLES and not kernel_compiled():
-        return (
-            f"the kernel is not compiled yet, and numpy renders {setup.camera_samples} camera "
-            "samples sooner than the first compile (about 30 CPU s)"
-        )
-    return None
-
-
-def path_engine(setup):
-    """The ray engine of a path render (:func:`spectral.rays.engine.choose_engine`): by the
-    render's camera samples, or the compiled one where ``SPECTRAL_PATH_KERNEL=numba``
-    forces the kernel (it traverses that engine's BVH)."""
-    from ..rays.engine import choose_engine
-
-    forced = os.environ.get(PATH_KERNEL_VARIABLE, "").strip().lower() == "numba"
-    return choose_engine(setup.scene, None if forced else setup.camera_samples)
-
-
-def kernel_compiled() -> bool:
-    """Whether the kernel's machine code is at hand: compiled in this process, or in numba's
-    cache (:func:`spectral.rays.first_compile.compiled_or_cached`)."""
+def kernels() -> tuple:
+    """The path kernel's numba dispatchers (what a compiled path render runs besides the
+    ray engine's)."""
     from .path_kernel import path_kernel
 
-    return compiled_or_cached(path_kernel)
+    return (path_kernel,)
 
 
 def _c(a, dtype=np.float64) -> NDArray:
@@ -245,7 +195,7 @@ def pack(setup) -> tuple:
     from .sampler import sampler_code, seed_key
 
     scene = setup.scene
-    engine = choose_engine(scene, None)  # the compiled engine: the kernel walks its BVH
+    engine = choose_engine(scene, "compiled")  # the compiled engine: the kernel walks its BVH
     bvh_tables = engine.bvh_tables()
     bvh = Bvh(*bvh_tables[:-1])
     emitters = area_lights(scene)

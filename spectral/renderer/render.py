@@ -16,6 +16,7 @@ A new integrator is one module with a ``transport(request)`` function and one li
 from __future__ import annotations
 
 import importlib
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -25,6 +26,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from ..backend import decide_backend
 from ..colorimetry.projection import Projection
 from ..colorimetry.spaces import ColourSpace
 from ..errors import SpectralError
@@ -76,8 +78,8 @@ class RenderRequest:
     the spectral model's ``evaluation`` (``"fast"`` or ``"reference"``), the film's
     ``projection`` (observer and output ``space``, None: the scene's), ``keep_spectra``,
     the ``camera``, the camera's exit ``sensor`` (None without a ``[sensor]``) and
-    ``camera_samples`` (pixels × samples per pixel: the size the backend decision
-    weighs)."""
+    ``camera_samples`` (pixels × samples per pixel), and the ``backend`` every stage runs
+    on ("numpy" or "compiled", decided once: :func:`render_backend`)."""
 
     scene: Scene
     models: tuple[Model, ...]
@@ -88,6 +90,13 @@ class RenderRequest:
     camera: Camera
     sensor: film.SensorExit | None
     camera_samples: int
+    backend: str
+
+
+def render_backend(integrator: str, camera_samples: int) -> str:
+    """The backend of a render with ``integrator`` of ``camera_samples`` camera samples:
+    :func:`spectral.backend.decide_backend` over the kernels that integrator runs."""
+    return decide_backend(camera_samples, INTEGRATORS[integrator].compiled_kernels())
 
 
 class Transport(Protocol):
@@ -104,23 +113,42 @@ class Transport(Protocol):
     ) -> Samples: ...
 
 
+def _load(where: str):
+    module, name = where.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
 @dataclass(frozen=True)
 class Integrator:
     """A registered integrator: ``transport`` the ``"module:function"`` that makes its
-    :class:`Transport` from a :class:`RenderRequest`, ``models`` the models it renders."""
+    :class:`Transport` from a :class:`RenderRequest`, ``models`` the models it renders,
+    ``kernels`` the ``"module:function"`` giving the numba dispatchers it runs on the
+    compiled backend besides the ray engine's (None: only those)."""
 
     transport: str
     models: tuple[str, ...] = ("spectral", "rgb")
+    kernels: str | None = None
 
     def load(self) -> Callable[[RenderRequest], Transport]:
-        module, name = self.transport.split(":")
-        return getattr(importlib.import_module(module), name)
+        return _load(self.transport)
+
+    def compiled_kernels(self) -> tuple:
+        """Every numba dispatcher a compiled render with this integrator runs."""
+        from ..rays.engine import ray_kernels
+
+        return ray_kernels() + (tuple(_load(self.kernels)()) if self.kernels else ())
 
 
 INTEGRATORS: dict[str, Integrator] = {
-    "direct": Integrator("spectral.renderer.direct:transport"),
+    "direct": Integrator(
+        "spectral.renderer.direct:transport", kernels="spectral.renderer.direct_kernel:kernels"
+    ),
     "whitted": Integrator("spectral.renderer.whitted:transport"),
-    "path": Integrator("spectral.renderer.path:transport", ("spectral", "rgb", "prefiltered")),
+    "path": Integrator(
+        "spectral.renderer.path:transport",
+        ("spectral", "rgb", "prefiltered"),
+        "spectral.renderer.path_compiled:kernels",
+    ),
 }
 """The integrators by the name ``[settings] integrator`` gives."""
 
@@ -218,11 +246,13 @@ def render(
     started = time.perf_counter()
     scene = prepare(scene)  # the RGB the user gave becomes spectra here, not at load
     width, height = camera.resolution
+    samples = width * height * camera.samples
+    name = integrator_name(scene)
     request = RenderRequest(
         scene, models, evaluation, scene.projection(space), space, keep_spectra, camera,
-        film.sensor_exit(scene, camera), width * height * camera.samples,
+        film.sensor_exit(scene, camera), samples, render_backend(name, samples),
     )  # fmt: skip
-    transport = INTEGRATORS[integrator_name(scene)].load()(request)
+    transport = INTEGRATORS[name].load()(request)
     frame = Film(camera, models, scene.grid.count if keep_spectra else None, request.sensor)
     render_tiles(frame, transport, progress)
     return RenderResult.of_film(frame, request.projection.space, scene, camera, started)
@@ -235,11 +265,19 @@ def render_tiles(frame: Film, transport: Transport, progress: bool | None) -> No
 
     camera = frame.camera
 
+    failed = threading.Event()
+
     def render_tile(span: tuple[int, int]) -> None:
+        if failed.is_set():  # a tile failed (or Ctrl-C): the queued ones start no work
+            return
         p0, p1 = span
-        o, d = camera.sample_rays(p0, p1)
-        sample = pass_sample_ids(np.arange(p0, p1), 0, camera.samples).ravel()
-        frame.add_samples(p0, p1, transport(o, d, sample))
+        try:
+            o, d = camera.sample_rays(p0, p1)
+            sample = pass_sample_ids(np.arange(p0, p1), 0, camera.samples).ravel()
+            frame.add_samples(p0, p1, transport(o, d, sample))
+        except BaseException:
+            failed.set()
+            raise
 
     # Tiles are independent and write disjoint rows of the film, and a tile's kernels and
     # numpy work release the GIL: a thread per core renders them side by side.
@@ -255,6 +293,9 @@ def render_tiles(frame: Film, transport: Transport, progress: bool | None) -> No
         for _ in bar:
             pass
         bar.close()
+    except BaseException:  # Ctrl-C in this thread: the running tiles end at their next start
+        failed.set()
+        raise
     finally:
         if pool is not None:  # on an error or Ctrl-C, the tiles not yet started never start
             pool.shutdown(wait=True, cancel_futures=True)

@@ -573,7 +573,7 @@ def transport(request: RenderRequest) -> WhittedTransport:
     The spectral model is evaluated per band; its image and kept spectra are the same
     numbers, the image developed by the film."""
     scene, projection, sensor = request.scene, request.projection, request.sensor
-    choose_engine(scene, request.camera_samples)  # numpy for a small first render
+    choose_engine(scene, request.backend)
     eps = scene_epsilon(scene, request.camera)
     keep_spectra = request.keep_spectra
     need_bands = keep_spectra or sensor is not None  # the camera develops the bands too

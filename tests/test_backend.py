@@ -1,0 +1,267 @@
+"""The one backend decision: SPECTRAL_BACKEND forces numpy or compiled; otherwise a render
+of fewer than FIRST_COMPILE_SAMPLES camera samples runs on numpy while the kernels it needs
+are neither compiled nor cached, and every other render runs compiled. One check of
+numba's cache (compiled_or_cached), one threshold, decided once per render and carried in
+its request; nothing is configured at import."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import spectral as sp
+from spectral import backend
+from spectral.backend import FIRST_COMPILE_SAMPLES, compiled_or_cached, decide_backend
+from spectral.rays import NumpyEngine, RayEngine, ray_engine
+from spectral.rays.engine import choose_engine, ray_kernels
+
+numba = pytest.importorskip("numba")
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SMALL, BIG = FIRST_COMPILE_SAMPLES - 1, FIRST_COMPILE_SAMPLES
+
+
+@pytest.fixture
+def empty_cache(monkeypatch):
+    """As on a fresh machine: no kernel compiled here nor cached."""
+    monkeypatch.delenv("SPECTRAL_BACKEND", raising=False)
+    monkeypatch.setattr(backend, "compiled_or_cached", lambda *dispatchers: False)
+
+
+def test_the_rule_picks_numpy_for_a_small_render_on_an_empty_cache(empty_cache):
+    kernels = ray_kernels()
+    assert decide_backend(1, kernels) == "numpy"
+    assert decide_backend(SMALL, kernels) == "numpy"
+    assert decide_backend(BIG, kernels) == "compiled"  # worth the compile
+    assert decide_backend(None, kernels) == "compiled"  # no size to weigh
+
+
+def test_cached_kernels_or_the_variable_win(empty_cache, monkeypatch):
+    monkeypatch.setenv("SPECTRAL_BACKEND", "compiled")
+    assert decide_backend(1) == "compiled"
+    monkeypatch.setenv("SPECTRAL_BACKEND", " NumPy ")
+    assert decide_backend(BIG) == "numpy"
+    assert decide_backend(None) == "numpy"
+    monkeypatch.setenv("SPECTRAL_BACKEND", "auto")
+    assert decide_backend(1) == "numpy"  # the rule
+    monkeypatch.setattr(backend, "compiled_or_cached", lambda *dispatchers: True)
+    assert decide_backend(1) == "compiled"  # cached: nothing to wait for
+    monkeypatch.setenv("SPECTRAL_BACKEND", "gpu")
+    with pytest.raises(sp.SpectralError, match="SPECTRAL_BACKEND='gpu': expected one of auto"):
+        decide_backend(1)
+
+
+def test_one_threshold_one_cache_check_and_no_stage_variables():
+    """The threshold and numba's cache files are handled in one module; the per-stage
+    variables of old (ray engine, tile kernel, path kernel) are read nowhere."""
+    assert FIRST_COMPILE_SAMPLES == 1 << 20
+    defined = []
+    for root, _, files in os.walk(os.path.join(REPO, "spectral")):
+        for name in files:
+            if name.endswith(".py"):
+                with open(os.path.join(root, name), encoding="utf-8") as f:
+                    text = f.read()
+                if re.search(r"^FIRST_COMPILE_SAMPLES\s*=", text, re.M):
+                    defined.append(name)
+                if "_index_path" in text or "_load_index" in text:  # numba's cache files
+                    defined.append(f"cache check in {name}")
+                for old in ("SPECTRAL_RAY_ENGINE", "SPECTRAL_TILE_KERNEL", "SPECTRAL_PATH_KERNEL"):
+                    assert old not in text, f"{name} reads {old}"
+    assert defined == ["backend.py", "cache check in backend.py"]
+
+
+def _scene(integrator: str = "direct"):
+    data = {
+        "settings": {"grid": "400:700:20", "integrator": integrator, "shading": "physical"},
+        "camera": {"position": [0, 1, 4], "look_at": [0, 0, 0], "fov": 40,
+                   "resolution": [12, 9], "samples": 2, "seed": 3},
+        "lights": [{"kind": "directional", "direction": [0.3, 1, 0.5], "spectrum": "cie:D65",
+                    "irradiance": 1.0}],
+        "materials": [
+            {"name": "red", "diffuse": "colorchecker:red"},
+            {"name": "grey", "diffuse": 0.5},
+            {"name": "mirror", "kind": "mirror", "mirror": 0.9},
+        ],
+        "objects": [
+            {"kind": "sphere", "center": [0, 0, 0], "radius": 0.7, "material": "red"},
+            {"kind": "sphere", "center": [1.2, 0, -0.5], "radius": 0.4, "material": "mirror"},
+            {"kind": "plane", "point": [0, -0.7, 0], "normal": [0, 1, 0], "material": "grey"},
+        ],
+    }  # fmt: skip
+    return sp.scene_from_dict(data, f"{integrator}.toml")
+
+
+@pytest.mark.parametrize("integrator", ["direct", "whitted", "path"])
+def test_a_small_render_on_an_empty_cache_runs_on_numpy_and_agrees(
+    integrator, empty_cache, monkeypatch
+):
+    """Each integrator's render decides its backend at its start: numpy for this small
+    render on an "empty cache"; the image equals the compiled backend's to the engines'
+    agreement."""
+    scene = _scene(integrator)
+    small = sp.render(scene, ("spectral", "rgb"), progress=False)
+    assert isinstance(ray_engine(scene), NumpyEngine)
+    monkeypatch.setenv("SPECTRAL_BACKEND", "compiled")
+    compiled = sp.render(scene, ("spectral", "rgb"), progress=False)
+    assert isinstance(ray_engine(scene), RayEngine)
+    np.testing.assert_array_equal(small.object_id, compiled.object_id)
+    assert (compiled.object_id >= 0).mean() > 0.3
+    for model in ("spectral", "rgb"):
+        a, b = small.images[model], compiled.images[model]
+        assert b.max() > 0
+        np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-7 * b.max())
+
+
+@pytest.mark.parametrize("integrator", ["direct", "whitted", "path"])
+def test_the_render_carries_one_decision_to_every_stage(integrator, empty_cache, monkeypatch):
+    """The integrator's transport is made from the request's backend: a big render on an
+    empty cache runs compiled (the compiled engine; the tile or path kernel), a small one
+    numpy, whatever the stage."""
+    from spectral.renderer import render as skeleton
+
+    seen = []
+    real = skeleton.RenderRequest
+
+    def spy(*args, **kwargs):
+        request = real(*args, **kwargs)
+        seen.append(request.backend)
+        return request
+
+    monkeypatch.setattr(skeleton, "RenderRequest", spy)
+    scene = _scene(integrator)
+    sp.render(scene, ("rgb",), progress=False)
+    assert seen == ["numpy"]
+    assert skeleton.render_backend(integrator, BIG) == "compiled"
+    from spectral.renderer.path import path_setup
+
+    if integrator == "path":
+        big = scene.camera.with_resolution(1024, 512).with_samples(2)  # 2^20 (not rendered)
+        setup = path_setup(scene, ("spectral",), None, False, big)
+        assert setup.backend == "compiled" and isinstance(ray_engine(scene), RayEngine)
+        setup = path_setup(scene, ("spectral",), None, False, scene.camera)
+        assert setup.backend == "numpy" and isinstance(ray_engine(scene), NumpyEngine)
+
+
+def test_each_integrator_names_the_kernels_it_needs():
+    from spectral.renderer.direct_kernel import hit_kernel, sum_kernel
+    from spectral.renderer.path_kernel import path_kernel
+    from spectral.renderer.render import INTEGRATORS
+
+    rays = ray_kernels()
+    assert INTEGRATORS["whitted"].compiled_kernels() == rays
+    assert INTEGRATORS["direct"].compiled_kernels() == (*rays, hit_kernel, sum_kernel)
+    assert INTEGRATORS["path"].compiled_kernels() == (*rays, path_kernel)
+
+
+def test_ray_engine_keeps_the_chosen_engine_and_follows_the_variable(empty_cache, monkeypatch):
+    scene = _scene()
+    chosen = choose_engine(scene, "numpy")
+    assert isinstance(chosen, NumpyEngine)
+    assert ray_engine(scene) is chosen  # every tile's call gets the render's engine
+    monkeypatch.setenv("SPECTRAL_BACKEND", "compiled")
+    assert isinstance(ray_engine(scene), RayEngine)
+    monkeypatch.delenv("SPECTRAL_BACKEND")
+    other = _scene()
+    assert isinstance(ray_engine(other), NumpyEngine)  # chosen by no render, empty cache
+    monkeypatch.setattr(backend, "compiled_or_cached", lambda *dispatchers: True)
+    assert isinstance(ray_engine(_scene()), RayEngine)  # kernels at hand: compiled
+
+
+def test_a_single_ray_never_waits_for_a_compile(empty_cache):
+    """sp.trace_ray on a fresh machine runs on the numpy engine (nothing compiles)."""
+    scene = sp.load_scene(sp.example_scene_path("prism"))
+    path = sp.trace_ray(scene, [-3, 0.3, 0], [1, 0, 0], 550.0)
+    assert len(path.events) >= 1
+    assert isinstance(ray_engine(scene), NumpyEngine)
+
+
+def test_an_unknown_backend_is_a_named_error_on_the_command_line(tmp_path, monkeypatch):
+    from conftest import run_cli
+
+    monkeypatch.setenv("SPECTRAL_BACKEND", "cuda")
+    scene = os.path.join(REPO, "spectral", "scenes", "two_lights.toml")
+    done = run_cli("render", scene, "--resolution", "8x6", "--out", tmp_path / "x.exr")
+    assert done.returncode == 2
+    assert "SPECTRAL_BACKEND='cuda': expected one of auto, numpy, compiled" in done.stderr
+    assert not (tmp_path / "x.exr").exists()
+
+
+def test_importing_the_package_configures_nothing_in_numba(tmp_path):
+    """No module sets numba's threading layer (or anything else) at import: the fork-safe
+    layer is chosen at the first parallel launch, and only where the user set none."""
+    code = (
+        "import numba; from numba import config; before = config.THREADING_LAYER\n"
+        "import spectral, spectral.sensor.noise, spectral.sensor.process_kernel\n"
+        "import spectral.renderer.path_kernel, spectral.rays.kernels\n"
+        "assert config.THREADING_LAYER == before, config.THREADING_LAYER\n"
+        "from spectral.backend import parallel_launch\n"
+        "with parallel_launch(): pass\n"
+        "print(config.THREADING_LAYER)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_THREADING_LAYER"}
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=tmp_path
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "forksafe"
+
+
+# --- compiled_or_cached against numba's real cache ---------------------------------------
+
+KERNEL_SOURCE = """
+from numba import njit
+
+
+@njit(cache=True)
+def twice(x):
+    return 2.0 * x
+"""
+
+
+def _load(path, name):
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_compiled_or_cached_reads_numbas_cache(tmp_path, monkeypatch):
+    """False before the first call; True after it in this process, and for a fresh
+    dispatcher of the same source (numba's cache index written); False again once the
+    source changes (numba would recompile: the index is stale)."""
+    file = tmp_path / "tiny_kernel.py"
+    file.write_text(KERNEL_SOURCE, encoding="utf-8")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    first = _load(file, "tiny_kernel_a")
+    assert not compiled_or_cached(first.twice)
+    assert first.twice(1.5) == 3.0
+    assert compiled_or_cached(first.twice)
+    again = _load(file, "tiny_kernel_b")  # a new process's view: nothing compiled, cached
+    assert not again.twice.signatures
+    assert compiled_or_cached(again.twice)
+    assert not compiled_or_cached(again.twice, numba.njit(lambda x: x))  # every one counts
+    assert compiled_or_cached()
+    file.write_text(KERNEL_SOURCE + "\n# edited\n", encoding="utf-8")
+    os.utime(file, (1e9, 1e9))  # another modification time: numba's source stamp changes
+    edited = _load(file, "tiny_kernel_c")
+    assert not compiled_or_cached(edited.twice)
+
+
+def test_the_ray_kernels_check_sees_a_compiled_engine():
+    objects = [sp.scene_from_dict({
+        "materials": [{"name": "w", "diffuse": 0.5}],
+        "objects": [{"kind": "sphere", "radius": 1, "material": "w"}],
+    }).objects[0]]  # fmt: skip
+    rays = RayEngine(objects)
+    o = np.array([[0.0, 0.0, 5.0]])
+    d = np.array([[0.0, 0.0, -1.0]])
+    assert rays.intersect(o, d)[1][0] == pytest.approx(4.0)
+    assert rays.occluded(o, d)[0]
+    assert compiled_or_cached(*ray_kernels())
