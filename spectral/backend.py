@@ -98,6 +98,32 @@ def _at_hand(dispatcher) -> bool:
         return bool(path) and os.path.exists(path)
 
 
+@contextlib.contextmanager
+def compile_notice(
+    what: str, about_cpu_s: float, kernels: Sequence[object], progress: bool | None
+) -> Iterator[bool]:
+    """Around work that compiles ``kernels`` on first use: where any of them is not at
+    hand, one line on stderr says what compiles, about how long it takes (``about_cpu_s``,
+    CPU s; numba compiles on one core, so about as many seconds of wall time) and that it
+    happens once per installation, then an elapsed-time line while it runs (hidden with
+    ``progress`` False; on a terminal only with None). Yields whether it compiles."""
+    if compiled_or_cached(*kernels):
+        yield False
+        return
+    import sys
+
+    from .progress import activity
+
+    print(
+        f"spectral: compiling {what} for this machine, about {about_cpu_s:.0f} CPU s; once per "
+        "installation (numba's cache keeps them; `spectral compile` does it ahead of time)",
+        file=sys.stderr,
+        flush=True,
+    )
+    with activity("compiling kernels", progress):
+        yield True
+
+
 TILE_THREADS_VARIABLE = "SPECTRAL_TILE_THREADS"
 
 

@@ -265,3 +265,56 @@ def test_the_ray_kernels_check_sees_a_compiled_engine():
     assert rays.intersect(o, d)[1][0] == pytest.approx(4.0)
     assert rays.occluded(o, d)[0]
     assert compiled_or_cached(*ray_kernels())
+
+
+# --- the first compile is announced -------------------------------------------------------
+
+
+@pytest.mark.parametrize("integrator", ["direct", "path"])
+def test_a_first_compile_says_what_compiles_once(integrator, monkeypatch, capsys):
+    """On an "empty cache" a compiled render prints one line before it compiles: what, about
+    how long, once per installation; a render whose kernels are at hand prints nothing."""
+    monkeypatch.setenv("SPECTRAL_BACKEND", "compiled")
+    monkeypatch.setattr(backend, "compiled_or_cached", lambda *dispatchers: False)
+    scene = _scene(integrator)
+    sp.render(scene, ("rgb",), progress=False)
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"spectral: compiling the {integrator} integrator's kernels")
+    assert "CPU s; once per installation" in lines[0] and "spectral compile" in lines[0]
+    monkeypatch.undo()
+    monkeypatch.setenv("SPECTRAL_BACKEND", "compiled")
+    sp.render(scene, ("rgb",), progress=False)  # compiled now: nothing to say
+    assert capsys.readouterr().err == ""
+
+
+def test_quiet_keeps_a_first_compile_to_its_one_line(tmp_path, monkeypatch):
+    from conftest import run_cli
+
+    monkeypatch.setenv("SPECTRAL_BACKEND", "compiled")
+    monkeypatch.setattr(backend, "compiled_or_cached", lambda *dispatchers: False)
+    scene = os.path.join(REPO, "spectral", "scenes", "two_lights.toml")
+    out = tmp_path / "x.exr"
+    done = run_cli("render", scene, "--resolution", "8x6", "--out", out, "--quiet")
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.count("\n") == 1 and "compiling the direct integrator" in done.stderr
+    assert out.exists()
+
+
+def test_spectral_compile_compiles_every_group_ahead_of_time(tmp_path):
+    """``spectral compile`` renders each group's tiny scene on the compiled backend and
+    leaves nothing behind; afterwards every integrator's kernels are at hand."""
+    from conftest import run_cli
+
+    from spectral.cli.compile import GROUPS
+    from spectral.renderer.render import INTEGRATORS
+
+    done = run_cli("compile", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    for name, _ in GROUPS:
+        assert re.search(rf"^{re.escape(name)}: [\d.]+ CPU s$", done.stdout, re.M), done.stdout
+    assert "kernels cached in" in done.stdout
+    assert list(tmp_path.iterdir()) == []
+    for integrator in INTEGRATORS.values():
+        assert compiled_or_cached(*integrator.compiled_kernels())

@@ -1,6 +1,6 @@
 """The ``spectral`` command line: :func:`main` and the parser; one module per command
-(``demo``, ``render``, ``compare``, ``spectra``, ``light``, ``shade``), the options they
-share in :mod:`.options`."""
+(``demo``, ``render``, ``compare``, ``spectra``, ``light``, ``shade``, ``compile``), the
+options they share in :mod:`.options`."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import sys
 from ..errors import SpectralError
 from ..io.files import Terminated, signals_raise
 from ..progress import default as progress_default
-from . import compare, demo, light, render, shade, spectra
+from . import compare, compile, demo, light, render, shade, spectra
 
 EXIT_BAD_INPUT = 2
 
@@ -29,6 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     spectra.add_parser(sub)
     light.add_parser(sub)
     shade.add_parser(sub)
+    compile.add_parser(sub)
     return parser
 
 

@@ -49,7 +49,7 @@ from .film import TILE_PIXELS
 from .path import PathSetup, PathTransport, path_setup
 from .phong import Model
 from .raycast import trace
-from .render import RenderResult, require_render_memory
+from .render import RenderResult, make_transport, render_backend, require_render_memory
 
 PASS_SECONDS = 1.5
 """Wall time a pass aims at when ``pass_samples`` is not given (s)."""
@@ -286,9 +286,13 @@ def render_progressive(
     if not scene.objects:
         raise SpectralError(f"{scene.source}: the scene has no [[objects]] to render")
     require_render_memory(scene, camera, models, "fast", keep_spectra)
-    setup = path_setup(scene, models, space, keep_spectra, camera)
     total = camera.samples
     width, height = camera.resolution
+    backend = render_backend("path", width * height * total)
+    setup = path_setup(scene, models, space, keep_spectra, camera, backend)
+    make_transport(  # a first compile is announced and done before the passes
+        "path", backend, camera, progress, lambda: PathTransport(setup, models, keep_spectra)
+    )
     object_id = _centre_ids(setup, camera)
     bands = setup.scene.grid.count if keep_spectra else None
     pixels = width * height

@@ -26,7 +26,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from ..backend import decide_backend
+from ..backend import compile_notice, decide_backend
 from ..colorimetry.projection import Projection
 from ..colorimetry.spaces import ColourSpace
 from ..errors import SpectralError
@@ -123,11 +123,14 @@ class Integrator:
     """A registered integrator: ``transport`` the ``"module:function"`` that makes its
     :class:`Transport` from a :class:`RenderRequest`, ``models`` the models it renders,
     ``kernels`` the ``"module:function"`` giving the numba dispatchers it runs on the
-    compiled backend besides the ray engine's (None: only those)."""
+    compiled backend besides the ray engine's (None: only those), ``compile_cpu_s`` about
+    how long their first compile takes, together with the ray engine's (CPU s, on this
+    project's 2-core machines: ``scripts/bench_startup.py --compile``)."""
 
     transport: str
     models: tuple[str, ...] = ("spectral", "rgb")
     kernels: str | None = None
+    compile_cpu_s: float = 30.0
 
     def load(self) -> Callable[[RenderRequest], Transport]:
         return _load(self.transport)
@@ -141,13 +144,16 @@ class Integrator:
 
 INTEGRATORS: dict[str, Integrator] = {
     "direct": Integrator(
-        "spectral.renderer.direct:transport", kernels="spectral.renderer.direct_kernel:kernels"
+        "spectral.renderer.direct:transport",
+        kernels="spectral.renderer.direct_kernel:kernels",
+        compile_cpu_s=20.0,
     ),
-    "whitted": Integrator("spectral.renderer.whitted:transport"),
+    "whitted": Integrator("spectral.renderer.whitted:transport", compile_cpu_s=15.0),
     "path": Integrator(
         "spectral.renderer.path:transport",
         ("spectral", "rgb", "prefiltered"),
         "spectral.renderer.path_compiled:kernels",
+        compile_cpu_s=50.0,
     ),
 }
 """The integrators by the name ``[settings] integrator`` gives."""
@@ -252,10 +258,32 @@ def render(
         scene, models, evaluation, scene.projection(space), space, keep_spectra, camera,
         film.sensor_exit(scene, camera), samples, render_backend(name, samples),
     )  # fmt: skip
-    transport = INTEGRATORS[name].load()(request)
+    transport = make_transport(
+        name, request.backend, camera, progress, lambda: INTEGRATORS[name].load()(request)
+    )
     frame = Film(camera, models, scene.grid.count if keep_spectra else None, request.sensor)
     render_tiles(frame, transport, progress)
     return RenderResult.of_film(frame, request.projection.space, scene, camera, started)
+
+
+def make_transport(
+    name: str, backend: str, camera: Camera, progress: bool | None, make: Callable[[], Transport]
+) -> Transport:
+    """The transport ``make()`` builds for integrator ``name``. On the compiled ``backend``
+    with kernels not yet at hand, the first compile is announced
+    (:func:`spectral.backend.compile_notice`) and done here, on one camera sample, before
+    any tile or pass starts."""
+    if backend != "compiled":
+        return make()
+    integrator = INTEGRATORS[name]
+    kernels = integrator.compiled_kernels()
+    what = f"the {name} integrator's kernels"
+    with compile_notice(what, integrator.compile_cpu_s, kernels, progress) as compiling:
+        transport = make()
+        if compiling:
+            o, d = camera.sample_rays(0, 1)
+            transport(o, d, pass_sample_ids(np.arange(1), 0, camera.samples).ravel())
+    return transport
 
 
 def render_tiles(frame: Film, transport: Transport, progress: bool | None) -> None:

@@ -1,0 +1,98 @@
+"""``spectral compile``: every compiled kernel, ahead of time, into numba's on-disk cache.
+
+For a cluster image, a Dask worker or CI: after it, no render on this installation waits for
+a first compile. Each group is compiled by a tiny render of an example scene on the compiled
+backend (so exactly the signatures real renders use), in a temporary folder that is
+removed; with ``--scheduler`` every Dask worker does the same. Kernels already in the cache
+load in a fraction of a second, so running it twice costs little.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from pathlib import Path
+
+GROUPS = (
+    ("ray engine, direct integrator", ["colorchecker", "--resolution", "16x12"]),
+    ("whitted integrator", ["glass_spheres", "--resolution", "16x10"]),
+    ("path integrator", ["cornell_box", "--resolution", "8x8", "--samples", "1"]),
+    ("camera sensor (noise, processing)", ["colorchecker_camera", "--resolution", "32x24"]),
+)
+"""What is compiled, and the render (``spectral render`` arguments) that compiles it."""
+
+
+def add_parser(sub) -> None:
+    """Add the ``compile`` command to the subcommands ``sub``."""
+    cmd = sub.add_parser(
+        "compile",
+        help="compile every kernel ahead of time into numba's cache (a cluster image, a Dask "
+        "worker, CI), so no render waits for a first compile",
+    )
+    cmd.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="also compile on every worker of this Dask cluster (each keeps its own cache "
+        "unless they share NUMBA_CACHE_DIR or the installation)",
+    )
+    cmd.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    cmd.set_defaults(func=cmd_compile)
+
+
+def compile_kernels() -> list[tuple[str, float]]:
+    """Compile (or load from the cache) every kernel group of :data:`GROUPS`: (group, CPU s
+    it took) each."""
+    from . import main
+
+    before = os.environ.get("SPECTRAL_BACKEND")
+    os.environ["SPECTRAL_BACKEND"] = "compiled"
+    took = []
+    try:
+        with tempfile.TemporaryDirectory(prefix="spectral-compile-") as folder:
+            for i, (name, args) in enumerate(GROUPS):
+                scene = str(_example(args[0]))
+                started = time.process_time()
+                out = str(Path(folder) / f"{i}.exr")
+                code = main(["render", scene, *args[1:], "--out", out, "--quiet"])
+                if code:
+                    raise RuntimeError(f"spectral compile: the {name} render failed ({code})")
+                took.append((name, time.process_time() - started))
+    finally:
+        if before is None:
+            os.environ.pop("SPECTRAL_BACKEND", None)
+        else:
+            os.environ["SPECTRAL_BACKEND"] = before
+    return took
+
+
+def cache_location() -> str:
+    """Where numba keeps the compiled kernels for this installation."""
+    given = os.environ.get("NUMBA_CACHE_DIR")
+    if given:
+        return given
+    return str(Path(__file__).resolve().parent.parent) + "/*/__pycache__ (or numba's user cache)"
+
+
+def cmd_compile(args) -> int:
+    took = compile_kernels()
+    if not args.quiet:
+        for name, seconds in took:
+            print(f"{name}: {seconds:.1f} CPU s")
+        print(f"kernels cached in {cache_location()}")
+    if args.scheduler:
+        from ..sweep import dask_client
+
+        with dask_client(args.scheduler) as client:
+            workers = client.run(compile_kernels)
+        if not args.quiet:
+            for worker, groups in workers.items():
+                total = sum(seconds for _, seconds in groups)
+                print(f"worker {worker}: {len(groups)} groups, {total:.1f} CPU s")
+    return 0
+
+
+def _example(name: str) -> Path:
+    from ..scene.loader import example_scene_path
+
+    return example_scene_path(name)
