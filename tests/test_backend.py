@@ -304,7 +304,7 @@ def test_quiet_keeps_a_first_compile_to_its_one_line(tmp_path, monkeypatch):
 
 def test_spectral_compile_compiles_every_group_ahead_of_time(tmp_path):
     """``spectral compile`` renders each group's tiny scene on the compiled backend and
-    leaves nothing behind; afterwards every integrator's kernels are at hand."""
+    writes nothing; afterwards every integrator's kernels are at hand."""
     from conftest import run_cli
 
     from spectral.cli.compile import GROUPS
@@ -312,9 +312,9 @@ def test_spectral_compile_compiles_every_group_ahead_of_time(tmp_path):
 
     done = run_cli("compile", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    for name, _ in GROUPS:
+    for name, *_ in GROUPS:
         assert re.search(rf"^{re.escape(name)}: [\d.]+ CPU s$", done.stdout, re.M), done.stdout
     assert "kernels cached in" in done.stdout
-    assert list(tmp_path.iterdir()) == []
+    assert list(tmp_path.iterdir()) == []  # nothing written
     for integrator in INTEGRATORS.values():
         assert compiled_or_cached(*integrator.compiled_kernels())

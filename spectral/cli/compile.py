@@ -1,26 +1,26 @@
 """``spectral compile``: every compiled kernel, ahead of time, into numba's on-disk cache.
 
 For a cluster image, a Dask worker or CI: after it, no render on this installation waits for
-a first compile. Each group is compiled by a tiny render of an example scene on the compiled
-backend (so exactly the signatures real renders use), in a temporary folder that is
-removed; with ``--scheduler`` every Dask worker does the same. Kernels already in the cache
-load in a fraction of a second, so running it twice costs little.
+a first compile. Each group is compiled by a tiny render of an example scene on the
+compiled backend (so exactly the signatures real renders use), in memory; with
+``--scheduler`` every Dask worker does the same. Kernels already in the cache load in a
+fraction of a second, so running it twice costs little.
 """
 
 from __future__ import annotations
 
 import os
-import tempfile
 import time
 from pathlib import Path
 
 GROUPS = (
-    ("ray engine, direct integrator", ["colorchecker", "--resolution", "16x12"]),
-    ("whitted integrator", ["glass_spheres", "--resolution", "16x10"]),
-    ("path integrator", ["cornell_box", "--resolution", "8x8", "--samples", "1"]),
-    ("camera sensor (noise, processing)", ["colorchecker_camera", "--resolution", "32x24"]),
+    ("ray engine, direct integrator", "colorchecker", (16, 12), 1),
+    ("whitted integrator", "glass_spheres", (16, 10), 1),
+    ("path integrator", "cornell_box", (8, 8), 1),
+    ("camera sensor (noise, processing)", "colorchecker_camera", (32, 24), 1),
 )
-"""What is compiled, and the render (``spectral render`` arguments) that compiles it."""
+"""What is compiled, and the example scene, resolution and samples per pixel of the render
+that compiles it (a scene with a ``[sensor]`` is captured too)."""
 
 
 def add_parser(sub) -> None:
@@ -43,21 +43,22 @@ def add_parser(sub) -> None:
 def compile_kernels() -> list[tuple[str, float]]:
     """Compile (or load from the cache) every kernel group of :data:`GROUPS`: (group, CPU s
     it took) each."""
-    from . import main
+    from ..renderer.render import render
+    from ..scene.loader import example_scene_path, load_scene
+    from ..sensor.capture import capture
 
     before = os.environ.get("SPECTRAL_BACKEND")
     os.environ["SPECTRAL_BACKEND"] = "compiled"
     took = []
     try:
-        with tempfile.TemporaryDirectory(prefix="spectral-compile-") as folder:
-            for i, (name, args) in enumerate(GROUPS):
-                scene = str(_example(args[0]))
-                started = time.process_time()
-                out = str(Path(folder) / f"{i}.exr")
-                code = main(["render", scene, *args[1:], "--out", out, "--quiet"])
-                if code:
-                    raise RuntimeError(f"spectral compile: the {name} render failed ({code})")
-                took.append((name, time.process_time() - started))
+        for name, example, size, samples in GROUPS:
+            started = time.process_time()
+            scene = load_scene(example_scene_path(example))
+            camera = scene.camera.with_resolution(*size).with_samples(samples)
+            result = render(scene, ("spectral", "rgb"), camera=camera, progress=False)
+            if scene.sensor is not None:
+                capture(result)
+            took.append((name, time.process_time() - started))
     finally:
         if before is None:
             os.environ.pop("SPECTRAL_BACKEND", None)
@@ -90,9 +91,3 @@ def cmd_compile(args) -> int:
                 total = sum(seconds for _, seconds in groups)
                 print(f"worker {worker}: {len(groups)} groups, {total:.1f} CPU s")
     return 0
-
-
-def _example(name: str) -> Path:
-    from ..scene.loader import example_scene_path
-
-    return example_scene_path(name)
