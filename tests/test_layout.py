@@ -176,33 +176,37 @@ def film_scene():
     )
 
 
-@pytest.mark.parametrize("path", ["fast", "reference"])
-def test_every_colour_of_a_render_leaves_through_the_film(monkeypatch, path):
-    """A film that doubles every colour doubles both models' images, background included:
-    no projection from spectra to colour bypasses it."""
-    from spectral.renderer import film
+def doubling_projection(monkeypatch) -> None:
+    """Every colour that leaves through Projection comes out twice as bright."""
+    from spectral.colorimetry.projection import Projection
 
+    real = Projection.__call__
+    monkeypatch.setattr(Projection, "__call__", lambda self, values: 2 * real(self, values))
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+@pytest.mark.parametrize("path", ["fast", "reference"])
+def test_every_colour_of_a_render_leaves_through_the_projection(monkeypatch, path, backend):
+    """A projection that doubles every colour doubles both models' images, background
+    included: no way from spectra to colour bypasses it, on either backend."""
+    monkeypatch.setenv("SPECTRAL_BACKEND", backend)
     scene = film_scene()
     before = sp.render(scene, ("spectral", "rgb"), path=path, progress=False).images
-    real = film.develop
-    monkeypatch.setattr(film, "develop", lambda values, projection: 2 * real(values, projection))
+    doubling_projection(monkeypatch)
     after = sp.render(scene, ("spectral", "rgb"), path=path, progress=False).images
     for model in ("spectral", "rgb"):
         assert before[model].max() > 0
         np.testing.assert_array_equal(after[model], 2 * before[model])
 
 
-def test_vertex_shading_leaves_through_the_film(monkeypatch):
-    from spectral.renderer import film
-
+def test_vertex_shading_leaves_through_the_projection(monkeypatch):
     scene = film_scene()
     points = SurfacePoints(
         np.zeros((2, 3)), np.array([[0.0, 0.0, 1.0], [0.6, 0.0, 0.8]]), np.zeros(2, np.intp)
     )
     before = {m: sp.shade(points, scene, m) for m in ("spectral", "rgb")}
     reference = sp.shade(points, scene, "spectral", "reference")
-    real = film.develop
-    monkeypatch.setattr(film, "develop", lambda values, projection: 2 * real(values, projection))
+    doubling_projection(monkeypatch)
     for model in ("spectral", "rgb"):
         np.testing.assert_array_equal(sp.shade(points, scene, model), 2 * before[model])
     np.testing.assert_array_equal(sp.shade(points, scene, "spectral", "reference"), 2 * reference)
@@ -238,7 +242,15 @@ def _imports(path: Path) -> set[tuple[str, str]]:
 
 @pytest.mark.parametrize("path", sorted(SCENE_DIR.glob("*.py")), ids=lambda p: p.name)
 def test_the_scene_package_makes_no_colour(path):
+    """The scene keeps what the user wrote: it projects nothing, and builds only the
+    render's exit (Scene.projection: a Projection of its grid, observer and space)."""
     for module, name in _imports(path):
+        if (path.name, module.lstrip("."), name) == (
+            "loader.py",
+            "colorimetry.projection",
+            "Projection",
+        ):
+            continue
         assert not module.lstrip(".").startswith(("rgbmodel", "colorimetry.upsampling")), module
         assert not module.lstrip(".").startswith("colorimetry.projection"), (module, name)
         assert name not in COLOUR_MAKING, (module, name)
@@ -330,7 +342,7 @@ def test_one_cli_module_per_command():
 
     from spectral.cli import build_parser
 
-    commands = {"demo", "render", "compare", "spectra", "light", "shade"}
+    commands = {"demo", "render", "compare", "spectra", "light", "shade", "compile"}
     (sub,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
     assert set(sub.choices) == commands
     for name in commands:

@@ -151,7 +151,7 @@ def shade_tile_numpy(
 def camera_background(scene: Scene, sensor: film.SensorExit) -> NDArray[np.float64]:
     """Photo-electrons and photons (4,) of a camera sample that hits nothing: the
     background through the sensor (the spectral background; none is black)."""
-    return np.zeros(4) if scene.background is None else film.develop(scene.background, sensor)
+    return np.zeros(4) if scene.background is None else sensor(scene.background)
 
 
 def background_colours(scene: Scene, projection: Projection, models) -> dict[str, NDArray]:
@@ -163,5 +163,5 @@ def background_colours(scene: Scene, projection: Projection, models) -> dict[str
         elif model == "rgb" and given:
             out[model] = scene.background_rgb
         else:
-            out[model] = film.develop(scene.background, projection)
+            out[model] = projection(scene.background)
     return out

@@ -1,17 +1,14 @@
-"""The film: the one exit from spectra to colour, and where camera samples become pixels.
+"""The film: where camera samples become pixels, and the camera's exit from spectra.
 
-Every spectral value a render or a shade turns into colour passes here: the spectral
+Every spectral value a render or a shade turns into colour leaves through one exit, the
+scene's :class:`~spectral.colorimetry.projection.Projection` (``scene.projection(space)``:
+the CIE observer, XYZ = Σ cmf·L / Σ ȳ, then the output space's matrix): the spectral
 model's products and per-wavelength sums, the RGB model's light and surface colours
-(:mod:`spectral.rgbmodel`), the background. The film is the CIE observer's
-projection to the output space (:class:`~spectral.colorimetry.projection.Projection`:
-XYZ = Σ cmf·L / Σ ȳ, then the space's matrix). A scene with a ``[sensor]`` also develops
-the spectral model's values here with the camera's exit (:class:`SensorExit`: expected
+(:mod:`spectral.rgbmodel`), the background. A scene with a ``[sensor]`` also develops the
+spectral model's values with the camera's exit (:class:`SensorExit`: expected
 photo-electrons per pixel and channel, the sensor's electron matrix in place of the
 observer, and the incident photons) on the same camera samples: the film's ``photons``
 image, the :data:`CAMERA` channel of the integrators.
-Colorimetry of stored or named spectra (``spectral compare`` of a spectral EXR,
-``spectral spectra show``) uses :mod:`spectral.colorimetry` directly: it reports what
-the CIE observer sees, whatever film a render used.
 
 A render's images are filled tile by tile (:class:`Film`). :meth:`Film.tiles` gives the
 tiles as ranges of row-major pixels, each small enough that all its camera samples
@@ -37,8 +34,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..colorimetry.projection import Projection
-from ..spectra.spectrum import Spectrum, WavelengthGrid
+from ..spectra.spectrum import Spectrum
 
 if TYPE_CHECKING:  # the film needs only the camera's resolution and samples
     from ..scene.camera import Camera
@@ -47,31 +43,6 @@ if TYPE_CHECKING:  # the film needs only the camera's resolution and samples
 CAMERA = "camera"
 """The name of the camera's channel beside the models (``Film.add(CAMERA, ...)``): the
 expected photo-electrons of the spectral model's values through the sensor."""
-
-
-def film_projection(grid: WavelengthGrid, observer: str, space: str) -> Projection:
-    """The projection a render on ``grid`` develops its spectra with, to ``space``."""
-    return Projection.create(grid, observer, space)
-
-
-def develop(
-    values: ArrayLike | Spectrum, projection: Projection | SensorExit
-) -> NDArray[np.float64]:
-    """Linear colour of the projection's space, (..., 3), of spectral values (..., Nλ) in
-    the flavour's unit (the colour keeps it: Y is a ȳ-weighted mean of the values); through
-    a :class:`SensorExit`, the camera's photo-electrons and photons (..., 4) instead."""
-    return projection(values)
-
-
-def develop_xyz(values: ArrayLike | Spectrum, projection: Projection) -> NDArray[np.float64]:
-    """XYZ (a flat spectrum of 1 has Y = 1), (..., 3), of spectral values (..., Nλ)."""
-    return projection.xyz(values)
-
-
-def surface_colour(reflectance: Spectrum, projection: Projection) -> NDArray[np.float64]:
-    """The RGB model's colour of a reflectance (unitless, 3): its colour under the space's
-    white, white-balanced so the perfect reflector is (1, 1, 1)."""
-    return projection.reflectance_rgb(reflectance)
 
 
 @dataclass(frozen=True, eq=False)

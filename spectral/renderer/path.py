@@ -661,12 +661,10 @@ class PathTransport:
         colours = {}
         for model in self.models:
             values = radiance[:, columns[model]]
-            colours[model] = (
-                values if model != "spectral" else film.develop(values, setup.projection)
-            )
+            colours[model] = values if model != "spectral" else setup.projection(values)
         spectra = radiance[:, columns["spectral"]] if self.keep_spectra else None
         if setup.sensor is not None:  # the spectral model's paths through the camera
-            colours[film.CAMERA] = film.develop(radiance[:, columns["spectral"]], setup.sensor)
+            colours[film.CAMERA] = setup.sensor(radiance[:, columns["spectral"]])
         return film.Samples(ids, colours, spectra)
 
 

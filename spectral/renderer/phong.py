@@ -194,9 +194,9 @@ def projected_tables(
     """Spectral tables projected once per entry: the exact fast path's tables, C = 3 (with
     a sensor's exit: expected photo-electrons per unit of the geometric factors)."""
     return ColourTables(
-        film.develop(tables.ambient, projection),
-        film.develop(tables.diffuse, projection),
-        film.develop(tables.specular, projection),
+        projection(tables.ambient),
+        projection(tables.diffuse),
+        projection(tables.specular),
     )
 
 
@@ -276,6 +276,6 @@ def shade(
         for start in range(0, len(points), CHUNK):
             sl = slice(start, start + CHUNK)
             spectra = phong_sum(factors.subset(sl), points.material[sl], tables)
-            out[sl] = film.develop(spectra, projection)
+            out[sl] = projection(spectra)
         return out
     return phong_sum(factors, points.material, tables)

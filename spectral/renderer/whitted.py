@@ -554,11 +554,11 @@ class WhittedTransport:
             if rest.size:
                 found = trace_paths(scene, o[rest], d[rest], full, eps, _rows(hits, rest))
                 own = model == "rgb" or per_band  # in the values' channels already
-                values[rest] = found if own else film.develop(found, projection)
+                values[rest] = found if own else projection(found)
             if per_band:
                 spectra = values
             if model in self.models:
-                colours[model] = film.develop(values, projection) if per_band else values
+                colours[model] = projection(values) if per_band else values
             if model == "spectral" and sensor is not None:  # the same paths, the camera's exit
                 colours[film.CAMERA] = _camera_values(
                     values if per_band else None, found, rest, rows, background, factors,
@@ -603,12 +603,12 @@ def _camera_values(
     (``rest``) with the fast path's projected tables at the ``rows`` that end at their
     first hit and the background at the ``background`` rows."""
     if spectra is not None:
-        return film.develop(spectra, sensor)
+        return sensor(spectra)
     out = np.empty((len(rows) + len(rest) + len(background), fast.background.shape[-1]))
     out[background] = fast.background
     out[rows] = phong_sum(factors, material, fast.tables)
     if found is not None:
-        out[rest] = film.develop(found, sensor)
+        out[rest] = sensor(found)
     return out
 
 

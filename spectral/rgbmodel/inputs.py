@@ -7,11 +7,11 @@ spectral model, an upsampled spectrum for each RGB triple (Jakob & Hanika 2019 t
 :mod:`spectral.colorimetry.upsampling`) and a reflectance background's emission under the
 space's white; :func:`light_rgb` and :func:`material_rgb` give the RGB model its colours:
 the RGB the user gave when it applies (:func:`given_rgb_applies`), else the colours of the
-spectra, developed through the film (:mod:`spectral.renderer.film`).
+spectra through the render's projection (the one exit from spectra to colour).
 
 User RGB names a colour as the CIE observer sees it, so upsampling inverts colorimetry's
 projection (:class:`~spectral.colorimetry.projection.Projection`) of the scene's own space,
-not the film's.
+not the render's.
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ from numpy.typing import NDArray
 from ..colorimetry.projection import Projection
 from ..colorimetry.spaces import colour_space, white_spectrum
 from ..colorimetry.upsampling import rgb_to_reflectance
-from ..renderer import film
 from ..scene.lights import Light, check_attenuation_gain, check_light_peak
 from ..scene.loader import Scene
 from ..scene.materials import Material, finish_material
@@ -148,7 +147,7 @@ def _albedo_rgb(material: Material, projection: Projection) -> NDArray[np.float6
     if material.diffuse_rgb is None and material.specular_rgb is None:
         return None
     kd, ks = (
-        given if given is not None else film.surface_colour(spectrum, projection)
+        given if given is not None else projection.reflectance_rgb(spectrum)
         for given, spectrum in (
             (material.diffuse_rgb, material.diffuse),
             (material.specular_rgb, material.specular),
@@ -195,7 +194,7 @@ def light_rgb(light: Light, projection: Projection, use_given: bool = True) -> N
     unless given (and ``use_given``)."""
     if use_given and light.rgb is not None:
         return light.rgb
-    return film.develop(light.spectrum, projection)
+    return projection(light.spectrum)
 
 
 def material_rgb(
@@ -207,7 +206,7 @@ def material_rgb(
     def rgb(given, spectrum):
         if use_given and given is not None:
             return given
-        return film.surface_colour(spectrum, projection)
+        return projection.reflectance_rgb(spectrum)
 
     return (
         rgb(material.ambient_rgb, material.ambient),
@@ -221,7 +220,7 @@ def emission_rgb(material: Material, projection: Projection) -> NDArray[np.float
     spectrum (W·sr⁻¹·m⁻²·nm⁻¹ ȳ-weighted, as a light's); zeros for non-emitters."""
     if material.emission is None:
         return np.zeros(3)
-    return film.develop(material.emission, projection)
+    return projection(material.emission)
 
 
 # --- the prefiltered RGB model (Ward & Eydelberg-Vileshin 2002) --------------------------
@@ -250,11 +249,11 @@ def prefiltered_colour(
     RGB model's first bounce light_rgb ⊙ kd is the colour of the product of spectra, exactly.
     A channel where the light's colour is not positive (a light outside the gamut) takes
     the reflectance's colour under the space's white, as the plain RGB model does."""
-    lit = film.develop(light, projection)
-    plain = film.surface_colour(reflectance, projection)
+    lit = projection(light)
+    plain = projection.reflectance_rgb(reflectance)
     if not np.any(light > 0):
         return plain
-    product = film.develop(reflectance.values * light, projection)
+    product = projection(reflectance.values * light)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(lit > 0, product / lit, plain)
 

@@ -24,7 +24,6 @@ from numpy.typing import NDArray
 from ..colorimetry.projection import Projection
 from ..errors import SpectralError
 from ..optics.ior import D_LINE_NM
-from ..renderer import film
 from ..scene.materials import Material
 
 
@@ -40,7 +39,7 @@ def rgb_mirror(material: Material, projection: Projection, use_given: bool) -> N
         return np.zeros(3)
     if use_given and material.mirror_rgb is not None:
         return material.mirror_rgb
-    return film.surface_colour(material.mirror, projection)
+    return projection.reflectance_rgb(material.mirror)
 
 
 def rgb_index(material: Material, projection: Projection) -> tuple[NDArray, NDArray]:
@@ -68,4 +67,4 @@ def rgb_transmittance(material: Material, projection: Projection, use_given: boo
         return material.transmittance_rgb
     if material.transmittance is None:
         return np.ones(3)
-    return film.surface_colour(material.transmittance, projection)
+    return projection.reflectance_rgb(material.transmittance)

@@ -46,12 +46,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..colorimetry.observer import OBSERVER_NAMES, check_grid, luminance
+from ..colorimetry.projection import Projection
 from ..errors import SpectralError, suggest
 from ..optics.ior import RefractiveIndex, parse_ior
 from ..sensor.optics import CameraOptics
@@ -71,9 +72,6 @@ from .lights import (
 from .materials import MATERIAL_KINDS, Checker, Material, finish_material
 from .settings import DEFAULT_SPLIT_TOLERANCE_DEG, INTEGRATORS, SAMPLERS, Settings
 from .shapes import Mesh, Plane, SceneObject, parse_object
-
-if TYPE_CHECKING:
-    from ..colorimetry.projection import Projection
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,9 +100,7 @@ class Scene:
 
     def projection(self, space: str | None = None) -> Projection:
         """The projection of this scene's grid and observer to ``space`` (default: its own)."""
-        from ..renderer.film import film_projection  # renders develop through the film
-
-        return film_projection(self.grid, self.settings.observer, space or self.settings.space)
+        return Projection.create(self.grid, self.settings.observer, space or self.settings.space)
 
     def material_index(self, name: str) -> int:
         for i, m in enumerate(self.materials):
