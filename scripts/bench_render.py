@@ -13,7 +13,7 @@ scene at 640x480, 4 samples per pixel, 5 nm, spectral and RGB frames, and the sh
 camera rays that split into band groups (their first hit is dispersive glass); and the peak
 RSS of the prism with dispersion at 1 nm, in children at two resolutions: beyond the images
 the temporaries are bounded by the tiles, so the 4K figure is the larger child's peak plus
-the difference of the arrays (``spectral.memory.render_memory``), or measured outright with
+the difference of the arrays (``spectral.renderer.render.render_memory``), or measured outright with
 ``--prism-4k`` (about 40 minutes here).
 
 Floors: fast spectral <= 1.3 x the RGB model's time per frame (at 5 nm and at 1 nm);
@@ -261,7 +261,7 @@ def bench_prism(repeat: int) -> dict:
 def prism_4k_estimate(memory: dict[str, dict]) -> tuple[int, str]:
     """(bytes, how): the 4K, 1 nm prism's peak from the children's: the largest child's peak
     plus the arrays a 4K frame holds beyond that child's (temporaries are per tile)."""
-    from spectral.memory import render_memory
+    from spectral.renderer.render import render_memory
 
     (w, h), report = max(memory.items(), key=lambda item: item[0][0] * item[0][1])
     arrays = render_memory(*UHD, report["bands"], ("spectral",)).arrays

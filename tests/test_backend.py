@@ -19,7 +19,7 @@ import spectral as sp
 from spectral import backend
 from spectral.backend import FIRST_COMPILE_SAMPLES, compiled_or_cached, decide_backend
 from spectral.rays import NumpyEngine, RayEngine, ray_engine
-from spectral.rays.engine import choose_engine, ray_kernels
+from spectral.rays.selection import choose_engine, ray_kernels
 
 numba = pytest.importorskip("numba")
 

@@ -399,7 +399,7 @@ def test_a_large_render_states_its_memory_first(tmp_path, monkeypatch):
 
 
 def test_render_memory_counts_the_arrays_a_render_holds():
-    from spectral.memory import render_memory
+    from spectral.renderer.render import render_memory
 
     uhd = render_memory(3840, 2160, 301, ("spectral",), keep_spectra=True)
     cube = 3840 * 2160 * 301 * 4

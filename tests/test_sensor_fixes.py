@@ -371,7 +371,6 @@ def test_render_prints_the_matrix_alone_beside_the_camera_difference(tmp_path, c
 
 def test_the_cos4_fall_off_is_corrected_in_the_pipeline_and_kept_in_the_raw(tmp_path):
     from spectral.colorimetry.difference import delta_e
-    from spectral.sensor.optics import cos4_falloff
 
     result, got = shot(scene_file(tmp_path, camera_extra="cos4 = true"))
     hit = result.object_id >= 0
@@ -381,7 +380,7 @@ def test_the_cos4_fall_off_is_corrected_in_the_pipeline_and_kept_in_the_raw(tmp_
     # the lens-free render's.
     flat, _ = shot(scene_file(tmp_path, name="flat"))
     h, w = got.expected_e.shape[:2]
-    falloff = cos4_falloff(result.camera, w, h)
+    falloff = result.camera.cos4_falloff(w, h)
     assert falloff.min() < 0.9
     np.testing.assert_allclose(got.expected_e, flat.photons[..., :3] * falloff[..., None],
                                rtol=1e-5, atol=1e-3)  # fmt: skip
@@ -399,12 +398,11 @@ def test_process_in_bands_is_the_whole_images_processing(tmp_path, monkeypatch):
     result = render(scene, ("spectral",), camera=camera, progress=False)
     monkeypatch.setattr(backend, "tile_threads", lambda: 3)
     got = capture(result, seed=2)
-    from spectral.sensor.optics import cos4_falloff
 
     light_white = got.white_balance[1] / got.white_balance
     whole = process(got.raw_dn, scene.sensor, "scene-light", got.colour_matrix, result.space,
                     light_white=light_white, in_electrons=True,
-                    flat_field=cos4_falloff(camera, 40, 136))  # fmt: skip
+                    flat_field=camera.cos4_falloff(40, 136))  # fmt: skip
     assert capture_module.BAND_OVERLAP % 2 == 0
     np.testing.assert_allclose(got.processed, whole * got.scale, rtol=1e-12, atol=1e-12)
 
@@ -432,7 +430,7 @@ def test_a_noise_free_raw_through_the_identity_matrix_is_xyz_up_to_the_stated_sc
 
 
 def test_render_memory_counts_the_sensor():
-    from spectral.memory import SENSOR_CAPTURE_BYTES_PER_PIXEL, render_memory
+    from spectral.renderer.render import SENSOR_CAPTURE_BYTES_PER_PIXEL, render_memory
 
     plain = render_memory(1920, 1080, 61, ("spectral",))
     camera = render_memory(1920, 1080, 61, ("spectral",), sensor=True)

@@ -21,7 +21,6 @@ from spectral.sensor import (
     Sensor,
     camera_names,
     cfa_channels,
-    cos4_falloff,
     electron_matrix,
     expose,
     gain_from_iso,
@@ -214,7 +213,7 @@ def test_cos4_falloff_of_a_perspective_camera():
     optics = CameraOptics(cos4=True)
     cam = Camera(position=(0, 0, 5), look_at=(0, 0, 0), fov_deg=fov, resolution=(8, 6),
                  optics=optics)  # fmt: skip
-    f = cos4_falloff(cam, 8, 6)
+    f = cam.cos4_falloff(8, 6)
     half = math.tan(math.radians(fov) / 2)
     x = (2 * (np.arange(8) + 0.5) / 8 - 1) * half * 8 / 6
     y = (1 - 2 * (np.arange(6) + 0.5) / 6) * half
@@ -222,9 +221,9 @@ def test_cos4_falloff_of_a_perspective_camera():
     np.testing.assert_allclose(f, want, rtol=1e-12)
     assert f.shape == (6, 8) and f.max() < 1
     off = Camera(position=(0, 0, 5), look_at=(0, 0, 0), resolution=(8, 6), optics=CameraOptics())
-    np.testing.assert_array_equal(cos4_falloff(off, 8, 6), np.ones((6, 8)))
+    np.testing.assert_array_equal(off.cos4_falloff(8, 6), np.ones((6, 8)))
     ortho = Camera(kind="orthographic", resolution=(8, 6), optics=optics)
-    np.testing.assert_array_equal(cos4_falloff(ortho, 8, 6), np.ones((6, 8)))
+    np.testing.assert_array_equal(ortho.cos4_falloff(8, 6), np.ones((6, 8)))
 
 
 # --- parameters -------------------------------------------------------------------------

@@ -162,7 +162,8 @@ def _check_render_memory(
 ) -> None:
     """Say what a large render needs before it starts; refuse one that cannot fit, naming
     the options that make it smaller."""
-    from ..memory import NOTE_BYTES, format_bytes, render_memory, require_memory
+    from ..memory import NOTE_BYTES, format_bytes, require_memory
+    from ..renderer.render import render_memory
 
     w, h = camera.width_px, camera.height_px
     keep = args.spectral_exr is not None

@@ -271,7 +271,8 @@ def _save_render(
     noise=True,
     sensor_seed=None,
 ) -> SavedRender:
-    from ..memory import render_memory, require_memory
+    from ..memory import require_memory
+    from ..renderer.render import render_memory
 
     models = tuple(result.images)
     h, w = result.object_id.shape

@@ -7,14 +7,9 @@ the ray's interval. A render chooses the scene's engine at its start
 (``choose_engine(scene, backend)``, by the render's backend: :mod:`spectral.backend`).
 """
 
-from .engine import (
-    RayEngine,
-    build_engine,
-    choose_engine,
-    ray_engine,
-    ray_kernels,
-)
+from .engine import RayEngine
 from .oracle import NumpyEngine
+from .selection import build_engine, choose_engine, ray_engine, ray_kernels
 
 __all__ = [
     "NumpyEngine",

@@ -11,30 +11,23 @@ them (:meth:`spectral.scene.shapes.SceneObject.normals`, a mesh from the triangl
 Where embreex is installed, mesh triangles go to Embree instead of the BVH (see
 :class:`RayEngine`: float32 casting, float64 t), the analytic shapes stay in the BVH.
 
-A render picks the scene's implementation once, at its start (:func:`choose_engine`, by the
-render's backend, :func:`spectral.backend.decide_backend`): the compiled engine, or the
-numpy loop over objects (:class:`spectral.rays.oracle.NumpyEngine`, the reference, the same
-hits to its tested tolerance). ``ray_engine(scene)`` is the engine chosen for the scene;
-outside a render (a single ray, a few vertices) it is the compiled engine only where its
-kernels are at hand, so a small call never waits for a first compile.
+Which engine a scene's rays go through (this one, or the numpy loop over objects, its
+reference) is :mod:`spectral.rays.selection`'s business.
 """
 
 from __future__ import annotations
 
 import threading
-import weakref
 from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..backend import decide_backend, forced_backend, kernel_pool, kernel_threads
+from ..backend import kernel_pool, kernel_threads
 from ..errors import SpectralError
 from ..scene.shapes import Box, Mesh, Plane, Rectangle, SceneObject, Sphere
 
-ENGINE_NAMES = {"compiled": "numba", "numpy": "numpy"}
-"""The engine of each backend (:data:`spectral.backend.BACKENDS`)."""
 BOUND_PAD = 1e-7
 """Primitive boxes grow by this fraction of the scene's size (at least 1 world unit), so
 rounding in the box test never rejects a ray the exact primitive test accepts."""
@@ -402,53 +395,3 @@ class RayEngine:
             kernel, tables = self._occluded_chunk, ()
         run_chunks(kernel, len(o), (o, d, lo, hi), tables, (out,))
         return out
-
-
-def ray_kernels() -> tuple:
-    """The compiled engine's numba dispatchers (the BVH build and both traversals): what a
-    render on the compiled backend needs at hand."""
-    from . import kernels as K
-
-    return (K.build_bvh, K.intersect_kernel, K.occluded_kernel)
-
-
-def build_engine(objects: Sequence[SceneObject], backend: str = "compiled") -> Engine:
-    """An engine over ``objects`` for ``backend`` ("compiled" or "numpy")."""
-    from .oracle import NumpyEngine
-
-    return RayEngine(objects) if backend == "compiled" else NumpyEngine(objects)
-
-
-_ENGINES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-_ENGINES_LOCK = threading.Lock()
-
-
-def _scene_engine(scene, backend: str) -> Engine:
-    """The scene's engine of that backend: kept while the scene lives and its objects stay."""
-    with _ENGINES_LOCK:
-        cached = _ENGINES.get(scene)
-        if cached is not None and cached[0] == backend and cached[1] is scene.objects:
-            return cached[2]
-        engine = build_engine(scene.objects, backend)
-        _ENGINES[scene] = (backend, scene.objects, engine)
-        return engine
-
-
-def choose_engine(scene, backend: str) -> Engine:
-    """The engine of a render of ``scene`` on ``backend`` ("compiled" or "numpy"), chosen
-    at the render's start: later :func:`ray_engine` calls on the scene (every tile's) get
-    it."""
-    return _scene_engine(scene, backend)
-
-
-def ray_engine(scene) -> Engine:
-    """The scene's engine, built on first use and kept while the scene lives (a render
-    builds it once, not per tile): the one :func:`choose_engine` chose for it, unless
-    ``SPECTRAL_BACKEND`` now forces the other; for a scene no render chose one for (a
-    single ray, a few vertices), the compiled engine where its kernels are at hand, else
-    numpy (such a call never waits for a first compile)."""
-    forced = forced_backend()
-    cached = _ENGINES.get(scene)
-    if cached is not None and cached[1] is scene.objects and forced in (None, cached[0]):
-        return cached[2]
-    return _scene_engine(scene, forced or decide_backend(0, ray_kernels()))

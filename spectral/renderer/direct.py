@@ -93,7 +93,7 @@ def tile_shader(
     reference; also the per-band evaluation's, which runs on the compiled ray engine on
     the compiled backend). The render's ray engine is chosen here
     (:func:`spectral.rays.engine.choose_engine`)."""
-    from ..rays.engine import choose_engine
+    from ..rays.selection import choose_engine
 
     engine = choose_engine(scene, backend)
     per_band = path == "reference" and "spectral" in tables

@@ -81,7 +81,6 @@ def sensor_exit(scene: Scene, camera: Camera | None = None) -> SensorExit | None
         return None
     from ..sensor.optics import (
         CameraOptics,
-        cos4_falloff,
         electron_matrix,
         incident_photon_weights,
     )
@@ -92,7 +91,7 @@ def sensor_exit(scene: Scene, camera: Camera | None = None) -> SensorExit | None
     incident = incident_photon_weights(scene.grid, optics, sensor)
     falloff = None
     if optics.cos4:
-        falloff = cos4_falloff(camera, *camera.resolution)
+        falloff = camera.cos4_falloff(*camera.resolution)
     return SensorExit(np.column_stack([electrons, incident]), falloff)
 
 

@@ -50,7 +50,7 @@ from ..backend import decide_backend
 from ..colorimetry.projection import Projection
 from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..optics.ior import D_LINE_NM
-from ..rays.engine import choose_engine
+from ..rays.selection import choose_engine
 from ..rgbmodel.inputs import given_rgb_applies, light_rgb, material_rgb, prepare
 from ..scene.camera import Camera
 from ..scene.lights import area_lights
@@ -565,6 +565,8 @@ class PathSetup:
     """The backend the samples are traced on ("compiled": the path kernel on the compiled
     ray engine's BVH; "numpy": :func:`trace_paths` on the numpy engine), decided once per
     render (:func:`spectral.backend.decide_backend`)."""
+    rr_depth: int = RR_DEPTH
+    """The hit from which Russian roulette plays (:data:`RR_DEPTH`)."""
 
 
 def path_setup(
@@ -592,7 +594,7 @@ def path_setup(
     width, height = camera.resolution
     samples = width * height * camera.samples
     if backend is None:
-        from ..rays.engine import ray_kernels
+        from ..rays.selection import ray_kernels
         from .path_compiled import kernels
 
         backend = decide_backend(samples, ray_kernels() + kernels())

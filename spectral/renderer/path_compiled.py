@@ -189,8 +189,7 @@ def _emitters(emitters) -> Emitters:
 def pack(setup) -> tuple:
     """The kernel's tables of a :class:`~spectral.renderer.path.PathSetup` (see the
     module notes): (Bvh, Geometry, Surfaces, DirectLights, Emitters, Params)."""
-    from ..rays.engine import choose_engine
-    from .path import RR_DEPTH
+    from ..rays.selection import choose_engine
     from .raycast import OFFSET
     from .sampler import sampler_code, seed_key
 
@@ -202,7 +201,7 @@ def pack(setup) -> tuple:
     key = seed_key(setup.seed)
     params = Params(
         np.uint64(key), float(setup.eps), float(OFFSET), int(scene.settings.max_depth),
-        int(RR_DEPTH), float(setup.choices.tolerance), int(bvh_tables[-1]),
+        int(setup.rr_depth), float(setup.choices.tolerance), int(bvh_tables[-1]),
         int(sampler_code(setup.sampler)),
     )  # fmt: skip
     return (

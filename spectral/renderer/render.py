@@ -30,11 +30,13 @@ from ..backend import compile_notice, decide_backend
 from ..colorimetry.projection import Projection
 from ..colorimetry.spaces import ColourSpace
 from ..errors import SpectralError
+from ..io.exr import spectral_exr_bytes
+from ..memory import require_memory
 from ..rgbmodel.inputs import prepare
 from ..scene.camera import Camera, pass_sample_ids
 from ..scene.loader import Scene
 from . import film
-from .film import Film, Samples
+from .film import TILE_PIXELS, Film, Samples
 from .phong import Evaluation, Model
 
 
@@ -137,7 +139,7 @@ class Integrator:
 
     def compiled_kernels(self) -> tuple:
         """Every numba dispatcher a compiled render with this integrator runs."""
-        from ..rays.engine import ray_kernels
+        from ..rays.selection import ray_kernels
 
         return ray_kernels() + (tuple(_load(self.kernels)()) if self.kernels else ())
 
@@ -190,12 +192,80 @@ def check_models(scene: Scene, models: tuple[str, ...]) -> None:
         )
 
 
+# Temporaries, bytes (measured, rounded up):
+TILE_BYTES_PER_PIXEL = 400  # rays, hits, geometric factors and RGB shading of a tile pixel
+TILE_BYTES_PER_SAMPLE = 24  # per tile pixel and band: per-wavelength shading (float64)
+RGB_EXR_BYTES_PER_PIXEL = 20  # the EXR writer's contiguous R, G, B and objectId planes
+PNG_BYTES_PER_PIXEL = 200  # a single-image PNG preview: exposure, matrix, encoding (float64)
+DELTA_E_BYTES_PER_PIXEL = 400  # ΔE 2000 between the models: CIELAB of both (float64)
+SENSOR_FILM_BYTES_PER_PIXEL = 16  # the film's photo-electrons r, g, b and photons (float32)
+SENSOR_CAPTURE_BYTES_PER_PIXEL = 8 * (3 + 3 + 3 + 3 + 3) + 8 * 2 + 8 * 6
+"""The camera's capture per pixel, float64 (:func:`spectral.sensor.capture.capture`): the
+mosaic and the raw (3 values each without a CFA), the demosaiced camera RGB, the processed
+and the matrix-only images; the two camera-vs-eye ΔE maps and the scaled copies of the
+images they compare (ΔE itself runs in bounded chunks): 184 B, 381 MB at 1920×1080."""
+MARGIN = 0.06  # added to the sum of arrays and temporaries (see RenderMemory.peak)
+
+
+@dataclass(frozen=True)
+class RenderMemory:
+    """Bytes a render needs: ``arrays`` (images, object ids, spectral cube) held throughout,
+    ``rendering`` the temporaries while tiles are shaded, ``saving`` the temporaries while
+    the files are written."""
+
+    arrays: int
+    rendering: int
+    saving: int
+
+    @property
+    def peak(self) -> int:
+        """The most held at once, bytes, with a margin for the allocator and the libraries
+        (a 1920x1080, 1 nm render with a spectral EXR measured 3% above the sum)."""
+        return int((self.arrays + max(self.rendering, self.saving)) * (1 + MARGIN))
+
+
+def render_memory(
+    width: int,
+    height: int,
+    bands: int,
+    models: tuple[str, ...],
+    keep_spectra: bool = False,
+    reference: bool = False,
+    half: bool = False,
+    png: bool = False,
+    samples: int = 1,
+    sensor: bool = False,
+) -> RenderMemory:
+    """Memory of a ``width`` × ``height`` render on ``bands`` wavelengths with ``models``;
+    ``keep_spectra`` for a spectral EXR (the cube is kept, and written with ``half`` as
+    float16 copies), ``reference`` for the per-wavelength path, ``png`` for a preview;
+    ``samples`` camera rays per pixel (a tile's temporaries are per ray); ``sensor`` for a
+    camera sensor (the film's electrons, and the capture made before the files are
+    written)."""
+    pixels = width * height
+    arrays = pixels * (3 * 4 * len(models) + 4 + (SENSOR_FILM_BYTES_PER_PIXEL if sensor else 0))
+    if keep_spectra:
+        arrays += spectral_exr_bytes(height, width, bands)
+    tile = min(pixels * samples, TILE_PIXELS)  # rays per tile
+    per_tile_pixel = TILE_BYTES_PER_PIXEL * len(models)
+    if keep_spectra or reference:
+        per_tile_pixel += TILE_BYTES_PER_SAMPLE * bands
+    both = len(models) > 1
+    saving = [RGB_EXR_BYTES_PER_PIXEL * pixels]
+    if both:
+        saving.append(DELTA_E_BYTES_PER_PIXEL * pixels)  # the comparison PNG is small
+    elif png:
+        saving.append(PNG_BYTES_PER_PIXEL * pixels)
+    if keep_spectra and half:
+        saving.append(spectral_exr_bytes(height, width, bands, half=True))
+    capture = SENSOR_CAPTURE_BYTES_PER_PIXEL * pixels if sensor else 0  # held while writing
+    return RenderMemory(arrays, tile * per_tile_pixel, max(saving) + capture)
+
+
 def require_render_memory(
     scene: Scene, camera: Camera, models, evaluation: Evaluation, keep_spectra: bool
 ) -> None:
     """Refuse, before allocating, a render whose arrays and tile temporaries cannot fit."""
-    from ..memory import render_memory, require_memory
-
     width, height = camera.resolution
     bands = scene.grid.count
     need = render_memory(

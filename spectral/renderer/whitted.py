@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..colorimetry.projection import Projection
 from ..errors import SpectralError
 from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
-from ..rays.engine import choose_engine
+from ..rays.selection import choose_engine
 from ..rgbmodel.inputs import given_rgb_applies, prepare
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials

@@ -150,6 +150,18 @@ class Camera:
     def with_resolution(self, width: int, height: int) -> Camera:
         return replace(self, resolution=(int(width), int(height)))
 
+    def cos4_falloff(self, width: int, height: int) -> NDArray[np.float64]:
+        """(height, width) factor cos⁴θ of each pixel centre's ray against the optical axis
+        (this camera's own rays at that resolution), when ``optics.cos4`` is on; ones
+        otherwise, and for an orthographic camera (its rays are all parallel to the axis).
+        The sensor's off-axis fall-off (:mod:`spectral.sensor.optics`)."""
+        if self.optics is None or not self.optics.cos4 or self.kind != "perspective":
+            return np.ones((height, width))
+        forward = self.basis()[0]
+        _, directions = self.with_resolution(width, height).rays(0, height)
+        cos = directions @ forward
+        return (cos**4).reshape(height, width)
+
     def basis(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Unit (forward, right, up) vectors of the image plane."""
         forward = self.look_at - self.position

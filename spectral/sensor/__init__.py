@@ -16,7 +16,6 @@ A scene without ``[sensor]`` never enters this package.
 
 from .optics import (
     CameraOptics,
-    cos4_falloff,
     electron_matrix,
     image_irradiance,
     incident_photon_weights,
@@ -33,7 +32,6 @@ __all__ = [
     "Sensor",
     "camera_names",
     "cfa_channels",
-    "cos4_falloff",
     "electron_matrix",
     "expose",
     "gain_from_iso",

@@ -121,7 +121,7 @@ def capture(result, noise: bool = True, seed: int | None = None, fit: str | None
     :class:`~.processing.Processing` (``fit`` overrides its ``matrix_fit``)."""
     from dataclasses import replace
 
-    from .optics import CameraOptics, cos4_falloff, electron_matrix
+    from .optics import CameraOptics, electron_matrix
     from .pipeline import camera_white, fit_colour_matrix, process, white_balance_multipliers
     from .raw import expose, mosaic
 
@@ -151,7 +151,7 @@ def capture(result, noise: bool = True, seed: int | None = None, fit: str | None
                                observer=scene.settings.observer, basis="energy")  # fmt: skip
     # Lens shading correction: the cos⁴θ fall-off the film applied is divided out again.
     h, w = expected.shape[:2]
-    falloff = cos4_falloff(camera, w, h) if optics.cos4 else None
+    falloff = camera.cos4_falloff(w, h) if optics.cos4 else None
     # Y of the light through the film's observer over its green photo-electrons: the
     # processed white's Y is its green signal in e⁻ (see spectral.sensor.pipeline).
     y = float(scene.projection(result.space.name).xyz(light.values)[1])

@@ -17,7 +17,8 @@ The chain, per pixel and wavelength band (λ in nm on the grid, Δλ its step):
 
 Everything is linear in L, so a render's radiance (…, Nλ) times one (Nλ, 3) matrix
 (:func:`electron_matrix`) gives the expected electrons: the sensor is one more projection.
-Off axis, the optional cos⁴θ fall-off (:func:`cos4_falloff`) multiplies the image.
+Off axis, the optional cos⁴θ fall-off (:meth:`spectral.scene.camera.Camera.cos4_falloff`:
+the angle of the camera's own rays) multiplies the image.
 """
 
 from __future__ import annotations
@@ -35,7 +36,6 @@ from ..spectra.spectrum import Extrapolation, Spectrum, WavelengthGrid
 from ..units import photon_energy_j
 
 if TYPE_CHECKING:
-    from ..scene.camera import Camera
     from ..validate import Table
     from .parameters import Sensor
 
@@ -159,19 +159,6 @@ def electron_matrix(
     weights = incident_photon_weights(grid, optics, sensor)
     # The curves' basis (photon or energy) is decided in sensitivities.CURVE_BASIS.
     return weights[:, None] * sensor.quantum_efficiency * photon_quantum_efficiency(curves)
-
-
-def cos4_falloff(camera: Camera, width: int, height: int) -> NDArray[np.float64]:
-    """(height, width) factor cos⁴θ of each pixel centre's ray against the optical axis
-    (the camera's own rays at that resolution), when ``camera.optics.cos4`` is on; ones
-    otherwise, and for an orthographic camera (its rays are all parallel to the axis)."""
-    optics = getattr(camera, "optics", None)
-    if optics is None or not optics.cos4 or camera.kind != "perspective":
-        return np.ones((height, width))
-    forward = camera.basis()[0]
-    _, directions = camera.with_resolution(width, height).rays(0, height)
-    cos = directions @ forward
-    return (cos**4).reshape(height, width)
 
 
 def parse_optics(
