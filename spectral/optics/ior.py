@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import SpectralError, suggest
+from ..shipped_data import data_dir as shipped_data
 
 Extrapolation = Literal["error", "hold", "zero"]
 """Where wavelengths leave an index's data: ``"error"``; ``"hold"`` the end values;
@@ -190,9 +191,7 @@ def _sellmeier_n(
 
 def data_dir() -> Path:
     """Folder of the shipped optical data, holding ``metals/`` and ``glasses/``: the
-    package's data folder (:func:`spectral.spectra.library.data_dir`)."""
-    from ..spectra.library import data_dir as shipped_data
-
+    package's data folder (:func:`spectral.shipped_data.data_dir`)."""
     folder = shipped_data()
     if (folder / "metals").is_dir() and (folder / "glasses").is_dir():
         return folder

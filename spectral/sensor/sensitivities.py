@@ -38,8 +38,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import SpectralError, suggest
+from ..shipped_data import data_dir
 from ..spectra.csvfile import read_columns
-from ..spectra.library import data_dir
 from ..spectra.spectrum import Extrapolation, Quantity, Spectrum, WavelengthGrid
 from ..units import photon_energy_j
 

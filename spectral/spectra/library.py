@@ -20,13 +20,13 @@ import math
 import re
 from dataclasses import dataclass
 from functools import cache
-from importlib import resources
 from pathlib import Path
 from typing import Literal
 
 import numpy as np
 
 from ..errors import SpectralError, suggest
+from ..shipped_data import data_dir
 from ..units import PLANCK_J_S, SPEED_OF_LIGHT_M_S
 from .csvfile import is_number_text, read_csv
 from .spectrum import DEFAULT_GRID, Extrapolation, Quantity, Spectrum, WavelengthGrid
@@ -41,17 +41,6 @@ PREFIXES = ("cie", "blackbody", "mono", "led", "colorchecker", "constant")
 METAL_SPECTRA = ("gold", "silver", "copper", "aluminium", "brass")
 """Reflectance spectra made from the shipped n, k tables (:mod:`spectral.optics`: Au, Ag,
 Cu, Al, CuZn), so that one source holds each metal."""
-
-
-def data_dir() -> Path:
-    """Folder of the data shipped with the package: ``spectral/data`` in an installed wheel
-    (pyproject.toml force-includes the repository's ``spectra/`` there), else the
-    repository's ``spectra/`` (a checkout or an editable install). The one place that
-    finds it; :mod:`spectral.optics` reads its tables from here too."""
-    packaged = Path(str(resources.files("spectral"))) / "data"
-    if packaged.is_dir():
-        return packaged
-    return Path(__file__).resolve().parents[2] / "spectra"
 
 
 def shipped_dir() -> Path:

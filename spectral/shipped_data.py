@@ -1,0 +1,19 @@
+"""The one function that finds the data shipped with the package (spectra, metals' and
+glasses' indices, cameras' sensitivities)."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+
+def data_dir() -> Path:
+    """Folder of the data shipped with the package: ``spectral/data`` in an installed wheel
+    (pyproject.toml force-includes the repository's ``spectra/`` there), else the
+    repository's ``spectra/`` (a checkout or an editable install). The one place that
+    finds it: :mod:`spectral.spectra.library`, :mod:`spectral.optics` and
+    :mod:`spectral.sensor` read their tables from here."""
+    packaged = Path(str(resources.files("spectral"))) / "data"
+    if packaged.is_dir():
+        return packaged
+    return Path(__file__).resolve().parents[1] / "spectra"
