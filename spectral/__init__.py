@@ -16,9 +16,9 @@ from .colorimetry.spaces import ColourSpace, colour_space, xyz_to_space
 from .colorimetry.upsampling import rgb_to_reflectance
 from .errors import SpectralError
 from .io.exr import ExrImage, read_exr, write_rgb_exr, write_spectral_exr
-from .io.image import save_render
 from .io.png import to_display_srgb, write_png
 from .io.vertices import read_vertices, write_vertices
+from .outputs import save_render
 from .renderer.phong import (
     SurfacePoints,
     geometric_factors,

@@ -153,7 +153,8 @@ def image_demo(
     exposure, tone curve and adaptation."""
     from .analysis.compare import object_statistics, object_table, select_objects
     from .io.files import atomic_output, json_text
-    from .io.image import preview_notes, save_render, spectrum_output
+    from .io.naming import spectrum_output
+    from .outputs import preview_notes, save_render
     from .renderer.render import render
 
     if not illuminants:
@@ -248,7 +249,7 @@ def cornell_demo(
     ``out_dir``, and its numbers (ΔE 2000 spectral vs RGB over every object, and the noise
     floor per model against another seed, on the same scale)."""
     from .analysis.compare import noise_floor, object_statistics
-    from .io.image import save_render
+    from .outputs import save_render
     from .renderer.render import render
 
     scene = load_scene(example_scene_path("cornell_box"))

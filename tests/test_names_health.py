@@ -173,7 +173,7 @@ def test_the_demos_name_their_outputs_by_model(tmp_path, capsys):
 def test_other_naming_maps_current_and_earlier_names_both_ways():
     from pathlib import Path
 
-    from spectral.io.image import other_naming
+    from spectral.io.naming import other_naming
 
     pairs = [
         ("a/x.spectral-model.exr", "a/x.spectral.exr"),

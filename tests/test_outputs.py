@@ -19,7 +19,7 @@ from conftest import REPO, _env, run_cli, write_text
 import spectral as sp
 from spectral.errors import SpectralError
 from spectral.io.files import OutputSet, Terminated, atomic_output, signals_raise
-from spectral.io.image import model_outputs
+from spectral.io.naming import model_outputs
 
 SMALL = ("--resolution", "16x12", "--grid", "400:700:20", "--quiet")
 
@@ -158,7 +158,7 @@ def test_a_failing_png_leaves_no_exr(tmp_path, monkeypatch):
             tmp.write_bytes(b"\x89PNG partial")
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(spectral.io.image, "write_png", full_disk)
+    monkeypatch.setattr(spectral.outputs, "write_png", full_disk)
     monkeypatch.setattr(spectral.io.png, "write_png", full_disk)
     done = render(tmp_path, "--out", "x.exr", "--spectral-exr", "c.exr", "--png", "p.png")
     failed(done, "p.png: cannot write (No space left on device)")
@@ -167,14 +167,14 @@ def test_a_failing_png_leaves_no_exr(tmp_path, monkeypatch):
 
 def test_an_interrupt_between_outputs_leaves_none(tmp_path, monkeypatch):
     """Regression: SIGINT after the RGB EXR left it without its spectral EXR."""
-    import spectral.io.image
+    import spectral.outputs
 
     def interrupted(path, *args, **kwargs):
         with atomic_output(path) as tmp:
             tmp.write_bytes(b"partial")
             raise KeyboardInterrupt
 
-    monkeypatch.setattr(spectral.io.image, "write_spectral_exr", interrupted)
+    monkeypatch.setattr(spectral.outputs, "write_spectral_exr", interrupted)
     done = render(tmp_path, "--out", "x.exr", "--spectral-exr", "c.exr")
     assert done.returncode == 130 and "interrupted" in done.stderr
     assert listing(tmp_path) == []
@@ -183,7 +183,7 @@ def test_an_interrupt_between_outputs_leaves_none(tmp_path, monkeypatch):
 def test_sigterm_in_process_cleans_up_and_restores_the_handler(tmp_path, monkeypatch):
     """SIGTERM raises Terminated while a command runs (so temporaries are removed); the
     handler it replaced is back when main() returns."""
-    import spectral.io.image
+    import spectral.outputs
 
     seen = []
 
@@ -194,7 +194,7 @@ def test_sigterm_in_process_cleans_up_and_restores_the_handler(tmp_path, monkeyp
             raise Terminated(signal.SIGTERM)
 
     before = signal.getsignal(signal.SIGTERM)
-    monkeypatch.setattr(spectral.io.image, "write_spectral_exr", killed)
+    monkeypatch.setattr(spectral.outputs, "write_spectral_exr", killed)
     done = render(tmp_path, "--out", "x.exr", "--spectral-exr", "c.exr")
     assert done.returncode == 128 + signal.SIGTERM and "SIGTERM" in done.stderr
     assert listing(tmp_path) == []

@@ -196,7 +196,7 @@ def check_finite(pixels: NDArray, source: str, channels: Sequence[str]) -> None:
 
 def _existing_output(path: Path) -> Path:
     """``path``, or the same output under the other naming when only that exists."""
-    from ..io.image import other_naming
+    from ..io.naming import other_naming
 
     other = other_naming(path)
     if not path.exists() and other is not None and other.is_file():

@@ -198,7 +198,7 @@ def _check_render_memory(
 def cmd_render(args) -> int:
     from ..colorimetry.adaptation import light_white
     from ..colorimetry.spaces import colour_space
-    from ..io.image import declare_render_outputs, preview_notes, save_render
+    from ..outputs import declare_render_outputs, preview_notes, save_render
     from ..renderer.render import integrator_name, render
     from ..scene.camera import MAX_SAMPLES
     from ..scene.loader import load_scene

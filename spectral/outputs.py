@@ -1,4 +1,6 @@
-"""Saving renders: RGB EXRs per model, the spectral EXR, PNG previews, ΔE between models."""
+"""Saving renders: RGB EXRs per model, the spectral EXR, PNG previews, ΔE between models,
+the camera's files — the use case above :mod:`spectral.io` (the file formats) and
+:mod:`spectral.analysis` (ΔE statistics, figures) that turns a render into its outputs."""
 
 from __future__ import annotations
 
@@ -9,16 +11,16 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .._version import __version__
-from ..analysis.compare import DeltaEStats, delta_e_scale, select_objects
-from ..analysis.figures import write_comparison_png
-from ..colorimetry.adaptation import adaptation, light_white
-from ..colorimetry.difference import delta_e
-from ..errors import SpectralError
-from ..renderer.render import RenderResult
-from .exr import EMISSIVE_UNITS, check_values, write_rgb_exr, write_spectral_exr
-from .files import OutputSet, output_set
-from .png import (
+from ._version import __version__
+from .analysis.compare import DeltaEStats, delta_e_scale, select_objects
+from .analysis.figures import write_comparison_png
+from .colorimetry.adaptation import adaptation, light_white
+from .colorimetry.difference import delta_e
+from .errors import SpectralError
+from .io.exr import EMISSIVE_UNITS, check_values, write_rgb_exr, write_spectral_exr
+from .io.files import OutputSet, output_set
+from .io.naming import model_outputs
+from .io.png import (
     DELTA_E_RANGE,
     Display,
     DisplayOptions,
@@ -27,6 +29,7 @@ from .png import (
     far_outside_gamut,
     write_png,
 )
+from .renderer.render import RenderResult
 
 DARK_PREVIEW_EV = 4.0
 """A preview is called dark when its 99th percentile of Y is more than 4 EV below 1."""
@@ -54,43 +57,6 @@ def render_attributes(result: RenderResult, model: str, path: str) -> dict[str, 
         "spectralUnits": VALUE_UNITS[scene.settings.shading],
         "software": f"spectral {__version__}",
     }
-
-
-def model_outputs(out: Path, models: tuple[str, ...]) -> dict[str, Path]:
-    """EXR path per model: ``out`` itself for one model, ``NAME.<model>-model.exr`` for
-    both (``NAME.spectral-model.exr``, ``NAME.rgb-model.exr``: RGB images of each model,
-    not to be mixed up with the wavelength image ``NAME.spectrum.exr``)."""
-    if out.suffix.lower() != ".exr":
-        raise SpectralError(f"{out}: expected an .exr output path")
-    if len(models) == 1:
-        return {models[0]: out}
-    return {m: out.with_name(f"{out.stem}.{m}-model{out.suffix}") for m in models}
-
-
-def spectrum_output(out: Path) -> Path:
-    """Where the spectral (wavelength-channel) EXR of the render ``NAME.exr`` goes by
-    default: ``NAME.spectrum.exr``."""
-    return out.with_name(f"{out.stem}.spectrum{out.suffix}")
-
-
-# Output names of earlier versions, read still: --model both wrote NAME.<model>.exr, the
-# demo its wavelength image as NAME.spectra.exr.
-EARLIER_NAMES = {
-    ".spectral-model.exr": ".spectral.exr",
-    ".rgb-model.exr": ".rgb.exr",
-    ".spectrum.exr": ".spectra.exr",
-}
-
-
-def other_naming(path: Path) -> Path | None:
-    """The same output under the other naming scheme (current ↔ earlier), or None when
-    ``path`` is named by neither."""
-    name = path.name
-    for current, earlier in EARLIER_NAMES.items():
-        for this, that in ((current, earlier), (earlier, current)):
-            if name.lower().endswith(this) and len(name) > len(this):
-                return path.with_name(name[: -len(this)] + that)
-    return None
 
 
 def declare_render_outputs(
@@ -247,7 +213,7 @@ def save_render(
         targets = declare_render_outputs(outputs, out, tuple(result.images), spectral_exr, png)
         camera_targets = None
         if result.photons is not None:
-            from .camera import declare_camera_outputs
+            from .io.camera import declare_camera_outputs
 
             camera_targets = declare_camera_outputs(outputs, out, png)
         return _save_render(
@@ -271,8 +237,8 @@ def _save_render(
     noise=True,
     sensor_seed=None,
 ) -> SavedRender:
-    from ..memory import require_memory
-    from ..renderer.render import render_memory
+    from .memory import require_memory
+    from .renderer.render import render_memory
 
     models = tuple(result.images)
     h, w = result.object_id.shape
@@ -293,7 +259,7 @@ def _save_render(
         check_values(result.spectra, f"{spectral_exr}: spectral image", half)
     shot = None
     if camera_targets is not None:  # the camera's capture, made (and checked) before writing
-        from ..sensor.capture import capture
+        from .sensor.capture import capture
 
         shot = capture(result, noise, sensor_seed)
         check_values(shot.processed, f"{camera_targets['camera']}: camera image", False)
@@ -365,7 +331,7 @@ def _save_render(
             write_png(png, result.images[models[0]], result.space, shown.exposure_ev, **look)
         files.append(png)
     if shot is not None:
-        from .camera import write_camera_outputs
+        from .io.camera import write_camera_outputs
 
         files += write_camera_outputs(
             result, shot, camera_targets, render_attributes(result, "camera", path), shown
