@@ -62,7 +62,7 @@ os.environ.setdefault("COLOUR_SCIENCE__FILTER_USAGE_WARNINGS", "1")
 import numpy as np
 
 import spectral as sp
-from spectral.io.files import atomic_output
+from spectral.files import atomic_output
 
 SCRIPTS = Path(__file__).resolve().parent
 if str(SCRIPTS) not in sys.path:

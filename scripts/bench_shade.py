@@ -149,9 +149,7 @@ def bench_command(n: int, keep: Path | None) -> bool:
             ok = False
     # where the command's time goes, stage by stage, in this process
     t0 = time.perf_counter()
-    subprocess.run(
-        [sys.executable, "-c", "import spectral.cli, spectral.colorimetry._colour"], env=env
-    )
+    subprocess.run([sys.executable, "-c", "import spectral.cli, spectral.colour_science"], env=env)
     t_import = time.perf_counter() - t0
     t_read, (positions, normals) = best(lambda: read_vertices(vertices), 1)
     scene = default_scene()  # what the command shades with when no --scene is given

@@ -40,7 +40,7 @@ import numpy as np
 
 import spectral as sp
 from spectral.analysis.plots import pyplot
-from spectral.io.files import atomic_output
+from spectral.files import atomic_output
 
 __all__ = [
     "colorchecker_name",

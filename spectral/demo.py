@@ -15,7 +15,7 @@ from .analysis.compare import DeltaEStats
 from .colorimetry.difference import delta_e
 from .colorimetry.spaces import colour_space
 from .errors import SpectralError
-from .io.files import output_folder
+from .files import output_folder
 from .io.png import DisplayOptions
 from .io.vertices import write_vertices
 from .renderer.phong import SurfacePoints, geometric_factors, shade
@@ -152,7 +152,7 @@ def image_demo(
     share one colour bar range (``display.vmax``, default 10); ``display`` sets their
     exposure, tone curve and adaptation."""
     from .analysis.compare import object_statistics, object_table, select_objects
-    from .io.files import atomic_output, json_text
+    from .files import atomic_output, json_text
     from .io.naming import spectrum_output
     from .outputs import preview_notes, save_render
     from .renderer.render import render

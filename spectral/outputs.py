@@ -17,8 +17,8 @@ from .analysis.figures import write_comparison_png
 from .colorimetry.adaptation import adaptation, light_white
 from .colorimetry.difference import delta_e
 from .errors import SpectralError
+from .files import OutputSet, output_set
 from .io.exr import EMISSIVE_UNITS, check_values, write_rgb_exr, write_spectral_exr
-from .io.files import OutputSet, output_set
 from .io.naming import model_outputs
 from .io.png import (
     DELTA_E_RANGE,
@@ -204,7 +204,7 @@ def save_render(
     with the scene, its lights and the display settings. ``display`` sets the preview's
     exposure, tone curve and adaptation (:func:`render_display`). The files appear
     together, or (on an error) none of them; within an active
-    :class:`~spectral.io.files.OutputSet` they join it. ``progress``: bars for the ΔE and
+    :class:`~spectral.files.OutputSet` they join it. ``progress``: bars for the ΔE and
     the spectral EXR's writing (None: on a terminal). A physical-flavour ΔE is computed
     on the scale set by the headline objects (``objects`` less ``exclude``, as
     :func:`~spectral.analysis.compare.select_objects` picks them).

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import SpectralError, suggest
-from .io.files import SCENE_MAX_BYTES, read_text
+from .files import SCENE_MAX_BYTES, read_text
 
 COORDINATE_LIMIT = 1e9
 """Largest |coordinate| or size in a scene or vertex file, in scene units: beyond it,

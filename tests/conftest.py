@@ -21,7 +21,7 @@ REPO = Path(__file__).resolve().parent.parent
 @pytest.fixture(scope="session")
 def colour():
     """colour-science, imported quietly (through the package's own wrapper)."""
-    from spectral.colorimetry._colour import colour as module
+    from spectral.colour_science import colour as module
 
     return module
 

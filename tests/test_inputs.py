@@ -13,8 +13,8 @@ from conftest import run_cli, write_text
 from plyfile import PlyData, PlyElement
 
 from spectral.errors import SpectralError
+from spectral.files import SCENE_MAX_BYTES, read_bytes, read_text, text_chunks
 from spectral.io import vertices as vertices_module
-from spectral.io.files import SCENE_MAX_BYTES, read_bytes, read_text, text_chunks
 from spectral.io.vertices import read_vertex_data, read_vertices
 from spectral.spectra.csvfile import read_csv
 from spectral.spectra.library import resolve

@@ -18,7 +18,7 @@ from conftest import REPO, _env, run_cli, write_text
 
 import spectral as sp
 from spectral.errors import SpectralError
-from spectral.io.files import OutputSet, Terminated, atomic_output, signals_raise
+from spectral.files import OutputSet, Terminated, atomic_output, signals_raise
 from spectral.io.naming import model_outputs
 
 SMALL = ("--resolution", "16x12", "--grid", "400:700:20", "--quiet")

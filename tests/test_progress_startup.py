@@ -58,7 +58,7 @@ def test_help_imports_no_colour_science_and_a_render_no_matplotlib():
 
 WARNINGS = """
 import spectral as sp
-from spectral.colorimetry._colour import colour, quiet
+from spectral.colour_science import colour, quiet
 sp.spectrum_to_xyz(sp.resolve("colorchecker:1"))  # the package's own calls, quietly
 colour.utilities.usage_warning("probe outside")
 with quiet():
@@ -76,7 +76,7 @@ def test_importing_spectral_leaves_colour_sciences_warnings_on_for_others():
 
 
 def test_quiet_silences_only_colour_sciences_warnings_and_only_inside():
-    from spectral.colorimetry._colour import colour, quiet
+    from spectral.colour_science import colour, quiet
 
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
@@ -95,8 +95,8 @@ def test_delta_e_in_chunks_is_colour_sciences_delta_e_of_the_whole(monkeypatch):
     import numpy as np
 
     import spectral.colorimetry.difference as difference
-    from spectral.colorimetry._colour import colour
     from spectral.colorimetry.spaces import colour_space
+    from spectral.colour_science import colour
 
     rng = np.random.default_rng(7)
     a = rng.uniform(0, 1, (37, 29, 3))

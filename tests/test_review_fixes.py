@@ -99,8 +99,8 @@ def test_termination_inside_the_renames_undoes_them(tmp_path, monkeypatch):
     output gets its old contents back, the second never appears, no temporary is left."""
     import os
 
+    from spectral.files import OutputSet, Terminated
     from spectral.io import files
-    from spectral.io.files import OutputSet, Terminated
 
     old = tmp_path / "a.txt"
     old.write_text("old contents")
@@ -128,7 +128,7 @@ def test_termination_inside_the_renames_undoes_them(tmp_path, monkeypatch):
 def test_a_signal_in_a_critical_section_is_raised_when_it_ends():
     import signal
 
-    from spectral.io.files import Terminated, _raise_terminated, _signals_held, signals_raise
+    from spectral.files import Terminated, _raise_terminated, _signals_held, signals_raise
 
     reached = []
     with pytest.raises(Terminated) as stopped, signals_raise():  # as the command line runs
@@ -244,7 +244,7 @@ def test_render_refuses_to_replace_a_file_its_scene_reads(tmp_path):
 
 
 def test_reading_outside_an_output_set_is_unaffected(tmp_path):
-    from spectral.io.files import SPECTRUM_MAX_BYTES, OutputSet, read_text
+    from spectral.files import SPECTRUM_MAX_BYTES, OutputSet, read_text
 
     path = tmp_path / "refl.csv"
     path.write_text(REFLECTANCE)

@@ -12,7 +12,7 @@ from conftest import run_cli, write_text
 
 import spectral as sp
 from spectral.errors import SpectralError
-from spectral.io.files import json_text
+from spectral.files import json_text
 
 
 def strict_json(text: str):
@@ -376,7 +376,7 @@ def test_full_range_of_a_cie_table_is_its_own_data(colour):
 def test_light_quality_is_colour_sciences(colour, name):
     sd = colour.SDS_ILLUMINANTS[name.removeprefix("cie:").replace("F11", "FL11")]
     quality = strict_json(run_cli("light", name, "--power", "1", "--json").stdout)["light_quality"]
-    from spectral.colorimetry._colour import quiet
+    from spectral.colour_science import quiet
 
     with quiet():  # colour-science's "Aligning ..." warnings
         uv = colour.xy_to_UCS_uv(colour.XYZ_to_xy(colour.sd_to_XYZ(sd.copy())))

@@ -499,7 +499,7 @@ def read_mask(path: str | Path, shape: tuple[int, int]) -> NDArray[np.int64]:
 
         from PIL import Image, UnidentifiedImageError
 
-        from ..io.files import IMAGE_MAX_BYTES, read_bytes
+        from ..files import IMAGE_MAX_BYTES, read_bytes
 
         data = read_bytes(path, "mask image", IMAGE_MAX_BYTES)
         try:
@@ -665,7 +665,7 @@ def _report_title(a: LoadedRender, b: LoadedRender) -> str:
 
 
 def _write_report(out: Path, report, a, b, values, metric, shown, options) -> None:
-    from ..io.files import atomic_output, json_text, output_folder, output_set
+    from ..files import atomic_output, json_text, output_folder, output_set
     from ..io.png import DELTA_E_RANGE
     from .figures import write_comparison_png, write_heatmap_png
 

@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..colorimetry.adaptation import Adaptation
 from ..colorimetry.spaces import ColourSpace
 from ..errors import SpectralError
-from ..io.files import atomic_output
+from ..files import atomic_output
 from ..io.png import MAX_VMAX, check_image, check_png, to_display_srgb
 
 DELTA_E_LABEL = "ΔE 2000"

@@ -239,7 +239,7 @@ def light_quality(spectrum: Spectrum, origin: str = "") -> LightQuality:
     comes from), all by colour-science, which takes the spectrum to its own ranges: CCT,
     Duv and CRI to 360–830 nm (end values held beyond the data), TM-30 to 380–780 nm
     (zeros beyond the data)."""
-    from ..colorimetry._colour import colour, quiet
+    from ..colour_science import colour, quiet
 
     data_range = (spectrum.grid.start, spectrum.grid.stop)
     source = f"{origin} over {spectrum.grid}" if origin else f"{spectrum.grid}"

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SpectralError
-from ..io.files import atomic_output
+from ..files import atomic_output
 from ..spectra.spectrum import Spectrum
 
 

@@ -8,7 +8,7 @@ import argparse
 import sys
 
 from ..errors import SpectralError
-from ..io.files import Terminated, signals_raise
+from ..files import Terminated, signals_raise
 from ..progress import default as progress_default
 from . import compare, compile, demo, light, render, shade, spectra
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..io.files import OutputSet, json_text
+from ..files import OutputSet, json_text
 from .options import add_display_options, add_object_options, display_options
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from ..errors import SpectralError
-from ..io.files import json_text
+from ..files import json_text
 from .options import add_extrapolate_option, parse_grid
 
 

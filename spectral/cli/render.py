@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from ..errors import SpectralError
-from ..io.files import OutputSet
+from ..files import OutputSet
 from .options import (
     add_display_options,
     add_object_options,

@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from ..errors import SpectralError
-from ..io.files import OutputSet, ReplacesInput
+from ..files import OutputSet, ReplacesInput
 from .options import parse_grid
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import SpectralError
-from ..io.files import OutputSet
+from ..files import OutputSet
 from .options import add_extrapolate_option, parse_grid
 
 

@@ -37,7 +37,7 @@ def adaptation(
     """The adaptation that shows the white ``source_xyz`` (XYZ, any scale) as the white of
     ``space``, by colour-science's von Kries-type ``colour.chromatic_adaptation`` with the
     ``transform`` (von-kries, bradford or cat16)."""
-    from ._colour import colour
+    from ..colour_science import colour
 
     if transform not in CAT_TRANSFORMS:
         raise SpectralError(

@@ -11,7 +11,7 @@ from .spaces import ColourSpace, colour_space
 
 def xyz_to_lab(xyz: ArrayLike, white_xy: tuple[float, float]) -> NDArray[np.float64]:
     """CIE L*a*b* of XYZ (Y = 1 for the reference white) against the white ``white_xy``."""
-    from ._colour import colour, quiet
+    from ..colour_science import colour, quiet
 
     with quiet():
         return np.asarray(colour.XYZ_to_Lab(np.asarray(xyz, dtype=np.float64), np.array(white_xy)))
@@ -35,8 +35,8 @@ def delta_e(
     :data:`DELTA_E_CHUNK` samples (bounded memory), only where the colours differ (equal
     finite colours are 0 exactly: e.g. a render's background, the same in both models);
     ``progress`` shows a bar over the chunks (None: on a terminal)."""
+    from ..colour_science import colour, quiet
     from ..progress import bar
-    from ._colour import colour, quiet
 
     space = colour_space(space) if isinstance(space, str) else space
     to_xyz = space.matrix_to_xyz.T

@@ -28,7 +28,7 @@ def check_observer(observer: str) -> str:
 @lru_cache(maxsize=4)
 def observer_range(observer: str = "cie1931") -> tuple[float, float]:
     """First and last wavelength (nm) of the observer's colour matching functions."""
-    from ._colour import OBSERVERS, colour, quiet
+    from ..colour_science import OBSERVERS, colour, quiet
 
     with quiet():
         wl = colour.MSDS_CMFS[OBSERVERS[check_observer(observer)]].wavelengths
@@ -50,7 +50,7 @@ def check_grid(grid: WavelengthGrid, observer: str = "cie1931", where: str = "")
 @lru_cache(maxsize=32)
 def cmfs(grid: WavelengthGrid = DEFAULT_GRID, observer: str = "cie1931") -> NDArray[np.float64]:
     """Colour matching functions x̄, ȳ, z̄ on ``grid``, shape (Nλ, 3), unitless."""
-    from ._colour import OBSERVERS, colour, quiet
+    from ..colour_science import OBSERVERS, colour, quiet
 
     with quiet():
         data = colour.MSDS_CMFS[OBSERVERS[check_observer(observer)]]
@@ -83,7 +83,7 @@ def luminance(values: NDArray[np.float64], grid: WavelengthGrid, observer: str) 
 @lru_cache(maxsize=32)
 def photopic_efficiency(grid: WavelengthGrid = DEFAULT_GRID) -> NDArray[np.float64]:
     """CIE 1924 photopic luminous efficiency V(λ) on ``grid``, shape (Nλ,), unitless."""
-    from ._colour import colour, quiet
+    from ..colour_science import colour, quiet
 
     with quiet():
         data = colour.colorimetry.SDS_LEFS_PHOTOPIC["CIE 1924 Photopic Standard Observer"]

@@ -40,7 +40,7 @@ class ColourSpace:
         their size reads on the same scale (the linear segment alone gave −43.9 for −3.4)."""
         if not self.encoded:
             return linear
-        from ._colour import colour, quiet
+        from ..colour_science import colour, quiet
 
         linear = np.asarray(linear, dtype=np.float64)
         with quiet():
@@ -50,7 +50,7 @@ class ColourSpace:
         """The inverse of :meth:`encode` (negative values by the mirrored curve too)."""
         if not self.encoded:
             return values
-        from ._colour import colour, quiet
+        from ..colour_science import colour, quiet
 
         values = np.asarray(values, dtype=np.float64)
         with quiet():
@@ -87,7 +87,7 @@ def colour_space(name: str = "srgb-linear") -> ColourSpace:
     """The output space called ``name``: ``srgb-linear`` (default), ``srgb`` (sRGB-encoded),
     ``xyz``, or any RGB colourspace colour-science knows (case-insensitive, e.g.
     ``ACEScg``, ``ITU-R BT.2020``); named RGB spaces give linear values."""
-    from ._colour import colour
+    from ..colour_science import colour
 
     if name.lower() == "xyz":
         # XYZ is reported relative to D65 for Lab and ΔE, the default space's white.
@@ -121,7 +121,7 @@ def white_spectrum(space: ColourSpace, grid: WavelengthGrid = DEFAULT_GRID) -> S
 
 @lru_cache(maxsize=32)
 def _white_spectrum(white_name: str, white_xy: tuple[float, float], grid) -> Spectrum:
-    from ._colour import colour, quiet
+    from ..colour_science import colour, quiet
 
     with quiet():
         if white_name in colour.SDS_ILLUMINANTS:

@@ -34,7 +34,7 @@ def rgb_to_reflectance(
 def _upsample(
     rgb: tuple[float, float, float], space: ColourSpace, grid: WavelengthGrid, observer: str
 ) -> Spectrum:
-    from ._colour import OBSERVERS, colour, quiet
+    from ..colour_science import OBSERVERS, colour, quiet
 
     name = f"rgb:{rgb[0]:g},{rgb[1]:g},{rgb[2]:g}"
     if max(rgb) <= 0:

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..files import OutputSet
 from .exr import write_channels_exr, write_rgb_exr
-from .files import OutputSet
 
 CAMERA_SUFFIXES = {"raw": ".raw.exr", "photons": ".photons.exr", "camera": ".camera.exr"}
 PHOTON_UNITS = (

@@ -11,7 +11,7 @@ values are radiance), plus an RGB preview in the R, G, B channels so that ordina
 show the image. Band values are emissive spectral radiance in W·sr⁻¹·m⁻²·nm⁻¹, or unitless
 for classic-flavour renders (which leave ``emissiveUnits`` out).
 
-Writes go through :func:`spectral.io.files.atomic_output`: a failed write leaves neither a
+Writes go through :func:`spectral.files.atomic_output`: a failed write leaves neither a
 partial file nor a temporary file, and never replaces an existing file.
 
 Traps of the ``OpenEXR`` bindings handled here (see the project's dependency notes): array
@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..colorimetry.spaces import ColourSpace
 from ..errors import SpectralError, suggest
-from .files import atomic_output
+from ..files import atomic_output
 
 SPECTRAL_LAYOUT_VERSION = "1.0"
 OBJECT_ID_CHANNEL = "objectId"

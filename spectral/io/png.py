@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..colorimetry.adaptation import CAT_TRANSFORMS, Adaptation
 from ..colorimetry.spaces import ColourSpace, colour_space
 from ..errors import SpectralError, suggest
-from .files import atomic_output
+from ..files import atomic_output
 
 DELTA_E_RANGE = 10.0
 """Default top of the ΔE colour bar (ΔE units) in the commands' figures: fixed, so figures

@@ -19,9 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import SpectralError
-from ..spectra.csvfile import is_number_text
-from ..validate import COORDINATE_LIMIT, unit_rows
-from .files import (
+from ..files import (
     MESH_MAX_BYTES,
     VERTEX_MAX_BYTES,
     atomic_output,
@@ -29,6 +27,8 @@ from .files import (
     read_bytes,
     text_chunks,
 )
+from ..spectra.csvfile import is_number_text
+from ..validate import COORDINATE_LIMIT, unit_rows
 
 TEXT_SUFFIXES = (".txt", ".xyz", ".csv")
 
@@ -53,8 +53,8 @@ def read_vertices(path: str | Path) -> tuple[NDArray[np.float64], NDArray[np.flo
 
 def read_vertex_data(path: str | Path) -> VertexData:
     """Read a vertex file: ``x y z nx ny nz`` text (bounded by
-    :data:`spectral.io.files.VERTEX_MAX_BYTES`, read in chunks), a PLY, or an OBJ mesh
-    (bounded by :data:`spectral.io.files.MESH_MAX_BYTES`).
+    :data:`spectral.files.VERTEX_MAX_BYTES`, read in chunks), a PLY, or an OBJ mesh
+    (bounded by :data:`spectral.files.MESH_MAX_BYTES`).
 
     A PLY or OBJ without normals gets smooth vertex normals from its faces (trimesh's
     angle-weighted average of the faces around each vertex; faces of zero area add

@@ -345,7 +345,7 @@ def read_index_csv(path: str | Path, where: str = "", name: str = "") -> Refract
     """Read an index table: ``#`` comment lines, the header ``wavelength_nm,n`` or
     ``wavelength_nm,n,k``, then rows; wavelengths (nm) increase strictly, n > 0, k ≥ 0.
     Errors name ``where`` (the field), the file and the line."""
-    from ..io.files import SPECTRUM_MAX_BYTES, read_text
+    from ..files import SPECTRUM_MAX_BYTES, read_text
 
     path = Path(path)
     at = f"{where}: {path}" if where else str(path)

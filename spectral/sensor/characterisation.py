@@ -46,8 +46,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..colorimetry._colour import colour, quiet
 from ..colorimetry.observer import cmfs
+from ..colour_science import colour, quiet
 from ..errors import SpectralError, suggest
 from ..spectra.spectrum import Spectrum, WavelengthGrid
 from ..units import photon_energy_j
@@ -240,7 +240,7 @@ def fit_colour_matrix(
 
 
 def _fit_idt(sensitivities, grid, illuminant, ref, chart, observer, basis) -> NDArray[np.float64]:
-    from ..colorimetry._colour import OBSERVERS
+    from ..colour_science import OBSERVERS
 
     s = _check_sensitivities(sensitivities, grid)
     light = _on_grid(illuminant, grid, "illuminant")

@@ -185,7 +185,7 @@ def _from_csv(
 def _from_colour(
     name: str, grid: WavelengthGrid, where: str, extrapolate: Extrapolation
 ) -> Sensitivities:
-    from ..colorimetry._colour import colour, quiet
+    from ..colour_science import colour, quiet
 
     with quiet():
         msds = colour.MSDS_CAMERA_SENSITIVITIES[name]

@@ -62,10 +62,10 @@ def read_csv(
       of a reflectance unless a quantity word says otherwise.
     - Wavelengths (nm) increase strictly, or decrease strictly throughout (then sorted).
 
-    The file is bounded by :data:`spectral.io.files.SPECTRUM_MAX_BYTES`. Errors name the
+    The file is bounded by :data:`spectral.files.SPECTRUM_MAX_BYTES`. Errors name the
     file and line.
     """
-    from ..io.files import SPECTRUM_MAX_BYTES, read_text
+    from ..files import SPECTRUM_MAX_BYTES, read_text
 
     path = Path(path)
     text = read_text(path, "spectrum CSV", SPECTRUM_MAX_BYTES)
@@ -149,10 +149,10 @@ def read_columns(
 
     Separators as :func:`read_csv` reads them. Wavelengths (nm) increase strictly, or
     decrease strictly throughout (then sorted); values are finite and not negative. The file
-    is bounded by :data:`spectral.io.files.SPECTRUM_MAX_BYTES`. Every error names the file,
+    is bounded by :data:`spectral.files.SPECTRUM_MAX_BYTES`. Every error names the file,
     the line and, for a bad value, the column.
     """
-    from ..io.files import SPECTRUM_MAX_BYTES, read_text
+    from ..files import SPECTRUM_MAX_BYTES, read_text
 
     path = Path(path)
     names = ("wavelength_nm", *columns)

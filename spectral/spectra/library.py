@@ -81,7 +81,7 @@ def metal_reflectance(
 
 
 def _illuminants() -> dict[str, str]:
-    from ..colorimetry._colour import colour
+    from ..colour_science import colour
 
     names = {n.upper(): n for n in colour.SDS_ILLUMINANTS}
     # The CIE writes F2, colour-science FL2: accept both.
@@ -90,7 +90,7 @@ def _illuminants() -> dict[str, str]:
 
 
 def _colorchecker_names() -> list[str]:
-    from ..colorimetry._colour import colorchecker
+    from ..colour_science import colorchecker
 
     return list(colorchecker())
 
@@ -111,7 +111,7 @@ def available() -> dict[str, list[str]]:
 
 
 def _illuminants_display() -> list[str]:
-    from ..colorimetry._colour import colour
+    from ..colour_science import colour
 
     # The CIE's names, as documented (F11); colour-science's FL11 is accepted too.
     return ["F" + n[2:] if n.startswith("FL") else n for n in colour.SDS_ILLUMINANTS]
@@ -143,7 +143,7 @@ def mono_line(wavelength_nm: float, grid: WavelengthGrid, name: str = "") -> Spe
 
 def blackbody(temperature_k: float, grid: WavelengthGrid = DEFAULT_GRID) -> Spectrum:
     """Planck spectral radiance at ``temperature_k``, W·sr⁻¹·m⁻²·nm⁻¹ (exact SI constants)."""
-    from ..colorimetry._colour import colour, quiet
+    from ..colour_science import colour, quiet
 
     if not (math.isfinite(temperature_k) and temperature_k > 0):
         raise SpectralError("blackbody: temperature must be a positive number of kelvin")
@@ -264,7 +264,7 @@ def _resolve_family(
     default_quantity: Quantity,
     extrapolate: Extrapolation,
 ) -> Spectrum:
-    from ..colorimetry._colour import colorchecker, colour, quiet
+    from ..colour_science import colorchecker, colour, quiet
 
     if family == "cie":
         names = _illuminants()
@@ -393,7 +393,7 @@ def source_data(name: str, base_dir: Path | None = None) -> SourceData | None:
     if sep and key in ("mono", "constant", "colorchecker"):
         return None
     if sep and key == "cie":
-        from ..colorimetry._colour import colour
+        from ..colour_science import colour
 
         known = _illuminants().get(arg.strip().upper())
         if known is None:

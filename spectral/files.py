@@ -42,7 +42,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
 
-from ..errors import SpectralError
+from .errors import SpectralError
 
 # The signals after which a command cleans up and stops (SIGHUP and SIGTERM would kill the
 # process without running any cleanup if left to their default action).
