@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import spectral as sp
-from spectral.rgbmodel.inputs import prefiltered_colour, scene_light_spectrum
+from spectral.rgbmodel.inputs import prefiltered_colour
 from spectral.scene.loader import example_scenes_dir
 
 SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
@@ -63,7 +63,7 @@ def test_prefiltered_under_the_space_white_is_the_rgb_model():
 def test_the_scene_light_sums_every_light_and_emitter():
     scene = box(1)
     light = sp.resolve("cie:F11", scene.grid, "emission")
-    total = scene_light_spectrum(scene)
+    total = scene.light_spectrum()
     # one emitter: its emission, F11's shape
     np.testing.assert_allclose(total / total.max(), light.values / light.values.max(), rtol=1e-9)
 

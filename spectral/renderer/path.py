@@ -136,12 +136,12 @@ def rgb_path_tables(scene: Scene, projection: Projection, prefiltered: bool = Fa
     """The RGB model's tables, C = 3 (inputs from :mod:`spectral.rgbmodel`); with
     ``prefiltered``, the prefiltered model's: kd and ks are each reflectance's colour under
     the scene's light over the light's colour (mirrors, metals and glass as the RGB model's)."""
-    from ..rgbmodel.inputs import emission_rgb, prefiltered_material_rgb, scene_light_spectrum
+    from ..rgbmodel.inputs import emission_rgb, prefiltered_material_rgb
 
     given = given_rgb_applies(scene, projection)
     optics = rgb_optics(scene, projection)
     if prefiltered:
-        light = scene_light_spectrum(scene)
+        light = scene.light_spectrum()
         rows = [prefiltered_material_rgb(m, projection, light) for m in scene.materials]
     else:
         rows = [material_rgb(m, projection, given) for m in scene.materials]

@@ -226,21 +226,6 @@ def emission_rgb(material: Material, projection: Projection) -> NDArray[np.float
 # --- the prefiltered RGB model (Ward & Eydelberg-Vileshin 2002) --------------------------
 
 
-def scene_light_spectrum(scene: Scene) -> NDArray[np.float64]:
-    """The light a prefiltered model's surfaces are seen under, (Nλ,): the sum of the
-    spectra of every light (point, directional, ambient) and every area light's emission,
-    each in its own unit (intensity, irradiance, radiance per nm). Only its shape matters
-    (the model divides by its colour); with lights of different spectra the sum weights
-    each by its amount as given, so the surfaces are exact under none of them."""
-    total = np.zeros(scene.grid.count)
-    for light in scene.lights:
-        total = total + light.spectrum.values
-    for material in scene.materials:
-        if material.emission is not None:
-            total = total + material.emission.values
-    return total
-
-
 def prefiltered_colour(
     reflectance: Spectrum, light: NDArray[np.float64], projection: Projection
 ) -> NDArray[np.float64]:
@@ -262,8 +247,9 @@ def prefiltered_material_rgb(
     material: Material, projection: Projection, light: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], ...]:
     """The prefiltered model's (ka, kd, ks) of a material (of a prepared scene) under
-    ``light`` (:func:`scene_light_spectrum`): each reflectance's :func:`prefiltered_colour`;
-    the RGB a user gave is not used (prefiltering needs the spectrum, here the upsampled one)."""
+    ``light`` (:meth:`spectral.scene.loader.Scene.light_spectrum`): each reflectance's
+    :func:`prefiltered_colour`; the RGB a user gave is not used (prefiltering needs the
+    spectrum, here the upsampled one)."""
     return tuple(
         prefiltered_colour(spectrum, light, projection)
         for spectrum in (material.ambient, material.diffuse, material.specular)

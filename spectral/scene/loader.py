@@ -102,6 +102,22 @@ class Scene:
         """The projection of this scene's grid and observer to ``space`` (default: its own)."""
         return Projection.create(self.grid, self.settings.observer, space or self.settings.space)
 
+    def light_spectrum(self) -> NDArray[np.float64]:
+        """The scene's light as one spectrum, (Nλ,): the sum of the spectra of every light
+        (point, directional, ambient) and every area light's emission, each in its own unit
+        (intensity, irradiance, radiance per nm), of a prepared scene (RGB the user gave
+        made into spectra, :func:`spectral.rgbmodel.inputs.prepare`). What a camera is
+        white balanced under and a prefiltered model's surfaces are seen under; only its
+        shape matters there, and with lights of different spectra the sum weights each by
+        its amount as given, so the surfaces are exact under none of them."""
+        total = np.zeros(self.grid.count)
+        for light in self.lights:
+            total = total + light.spectrum.values
+        for material in self.materials:
+            if material.emission is not None:
+                total = total + material.emission.values
+        return total
+
     def material_index(self, name: str) -> int:
         for i, m in enumerate(self.materials):
             if m.name == name:

@@ -102,11 +102,9 @@ class Capture:
 
 def scene_light(scene) -> Spectrum:
     """The scene's light as one spectrum (the sum of its lights' and emitters' spectra,
-    :func:`spectral.rgbmodel.inputs.scene_light_spectrum`): what the camera is white
+    :meth:`spectral.scene.loader.Scene.light_spectrum`): what the camera is white
     balanced and its matrix fitted under."""
-    from ..rgbmodel.inputs import scene_light_spectrum
-
-    values = scene_light_spectrum(scene)
+    values = scene.light_spectrum()
     if not np.any(values > 0):
         raise SpectralError(
             f"{scene.source}: the scene has no light to white-balance the camera under"
