@@ -368,3 +368,16 @@ def test_extrapolate_setting_lets_a_scene_use_the_full_cie_range():
     data["settings"]["extrapolate"] = "error"
     with pytest.raises(SpectralError, match=r"380–780 nm.*extrapolate"):
         scene_from_dict(data)
+
+
+def test_max_depth_has_one_default_per_integrator_in_code_and_in_files():
+    """Settings made in code and scene files read without max_depth take the same default
+    (8 for direct and whitted, 16 for path), from one table."""
+    from spectral.scene.settings import DEFAULT_MAX_DEPTH, Settings
+
+    assert DEFAULT_MAX_DEPTH == {"direct": 8, "whitted": 8, "path": 16}
+    for integrator, depth in DEFAULT_MAX_DEPTH.items():
+        assert Settings(integrator=integrator).max_depth == depth
+        loaded = scene_from_dict({"settings": {"integrator": integrator, "shading": "physical"}})
+        assert loaded.settings.max_depth == depth
+    assert Settings(integrator="path", max_depth=3).max_depth == 3

@@ -70,7 +70,13 @@ from .lights import (
     check_light_peak,
 )
 from .materials import MATERIAL_KINDS, Checker, Material, finish_material
-from .settings import DEFAULT_SPLIT_TOLERANCE_DEG, INTEGRATORS, SAMPLERS, Settings
+from .settings import (
+    DEFAULT_MAX_DEPTH,
+    DEFAULT_SPLIT_TOLERANCE_DEG,
+    INTEGRATORS,
+    SAMPLERS,
+    Settings,
+)
 from .shapes import Mesh, Plane, SceneObject, parse_object
 
 
@@ -389,7 +395,7 @@ def _settings(st: Table) -> Settings:
             "energy-conserving (its lobe is not normalised, kd + ks may exceed 1), so its "
             'paths would gain light at every bounce; set shading = "physical"',
         )
-    max_depth = st.number("max_depth", 16 if integrator == "path" else 8)
+    max_depth = st.number("max_depth", DEFAULT_MAX_DEPTH[integrator])
     if max_depth != int(max_depth) or not 1 <= max_depth <= MAX_DEPTH_LIMIT:
         raise st.error(
             "max_depth", f"expected a whole number from 1 to {MAX_DEPTH_LIMIT}, found {max_depth:g}"

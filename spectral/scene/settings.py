@@ -13,6 +13,9 @@ Shading = Literal["classic", "physical"]
 Integrator = Literal["direct", "whitted", "path"]
 INTEGRATORS = ("direct", "whitted", "path")
 DEFAULT_SPLIT_TOLERANCE_DEG = 0.05
+DEFAULT_MAX_DEPTH = {"direct": 8, "whitted": 8, "path": 16}
+"""Each integrator's default ``max_depth`` (most surface hits along a path): the one place
+it is set, for scene files and for ``Settings`` made in code."""
 SAMPLERS = ("sobol", "independent")
 """The path integrator's samplers (:mod:`spectral.renderer.sampler`)."""
 
@@ -33,9 +36,10 @@ class Settings:
     """``"direct"``: local Phong shading at the first hit; ``"whitted"``: also follows
     mirror reflection and refraction (:mod:`spectral.renderer.whitted`); ``"path"``: path
     tracing, the reflection equation by Monte Carlo (:mod:`spectral.renderer.path`)."""
-    max_depth: int = 8
+    max_depth: int | None = None
     """Whitted and path: most surface hits along a path (the camera ray's hit is the
-    first); default 8 for whitted, 16 for path."""
+    first); None: the integrator's :data:`DEFAULT_MAX_DEPTH` (8 for whitted, 16 for
+    path), which it becomes on construction."""
     split_tolerance_deg: float = DEFAULT_SPLIT_TOLERANCE_DEG
     """Whitted, spectral model: bands whose refracted directions differ by at most this
     angle (degrees) travel on as one ray; 0 splits every band."""
@@ -43,3 +47,7 @@ class Settings:
     """Path: the random numbers of the paths (:mod:`spectral.renderer.sampler`):
     ``"sobol"`` padded Owen-scrambled Sobol points, stratified per pixel, or
     ``"independent"`` numbers (plain Monte Carlo)."""
+
+    def __post_init__(self) -> None:
+        if self.max_depth is None:  # frozen: set once, here
+            object.__setattr__(self, "max_depth", DEFAULT_MAX_DEPTH[self.integrator])
