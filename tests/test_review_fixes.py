@@ -100,7 +100,7 @@ def test_termination_inside_the_renames_undoes_them(tmp_path, monkeypatch):
     import os
 
     from spectral.files import OutputSet, Terminated
-    from spectral.io import files
+    from spectral import files
 
     old = tmp_path / "a.txt"
     old.write_text("old contents")
