@@ -99,8 +99,8 @@ def test_termination_inside_the_renames_undoes_them(tmp_path, monkeypatch):
     output gets its old contents back, the second never appears, no temporary is left."""
     import os
 
-    from spectral.files import OutputSet, Terminated
     from spectral import files
+    from spectral.files import OutputSet, Terminated
 
     old = tmp_path / "a.txt"
     old.write_text("old contents")
