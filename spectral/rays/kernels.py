@@ -35,7 +35,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..backend import JIT
+from ..backend import DEVICE, JIT
 
 SPHERE, PLANE, RECTANGLE, BOX, MESH = 0, 1, 2, 3, 4
 SHAPE_WIDTH = 32
@@ -51,8 +51,15 @@ NO_HIT = np.inf
 
 # --- primitive tests: the t of the nearest hit beyond t_min (inf where none) ------------
 
+# The per-ray functions here are inlined by LLVM (``forceinline``), not by numba (``inline=
+# "always"``): numba types and lowers each once, as a function of its own, where its own
+# inlining re-ran its front end on the callee at every call site (shape_t inlined 4 tests,
+# and the traversals inlined shape_t twice each): 3.5 of the 7 CPU s of intersect_kernel's
+# first compile, 25 of the path kernel's 55. LLVM inlines them all the same (no call is
+# left in the traversal loops), so the machine code and the images are unchanged.
 
-@njit(inline="always", **JIT)
+
+@njit(forceinline=True, **DEVICE)
 def _sphere_t(s, ox, oy, oz, dx, dy, dz, t_min):
     # as objects.Sphere.local_t: centre s[13:16], radius s[16]
     ocx, ocy, ocz = ox - s[13], oy - s[14], oz - s[15]
@@ -69,7 +76,7 @@ def _sphere_t(s, ox, oy, oz, dx, dy, dz, t_min):
     return t if t > t_min else NO_HIT
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def _plane_t(s, ox, oy, oz, dx, dy, dz, t_min):
     # as objects.Plane._plane_t: point s[13:16], unit normal s[16:19]
     denom = dx * s[16] + dy * s[17] + dz * s[18]
@@ -77,7 +84,7 @@ def _plane_t(s, ox, oy, oz, dx, dy, dz, t_min):
     return t if (abs(denom) > 1e-12 and t > t_min) else NO_HIT
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def _rectangle_t(s, ox, oy, oz, dx, dy, dz, t_min):
     # as objects.Rectangle.local_t: the plane's, then u s[19:22], v s[22:25], half sizes
     # s[25], s[26]
@@ -92,7 +99,7 @@ def _rectangle_t(s, ox, oy, oz, dx, dy, dz, t_min):
     return NO_HIT
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def _slab(lo, hi, o, d):
     # one axis of objects.Box.local_t: nan (0·inf, a ray in the slab's plane) is ±inf there
     inv = 1.0 / d
@@ -105,7 +112,7 @@ def _slab(lo, hi, o, d):
     return min(t0, t1), max(t0, t1)
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def _box_t(s, ox, oy, oz, dx, dy, dz, t_min):
     # as objects.Box.local_t: lo s[13:16], hi s[16:19]
     n0, f0 = _slab(s[13], s[16], ox, dx)
@@ -117,14 +124,14 @@ def _box_t(s, ox, oy, oz, dx, dy, dz, t_min):
     return t if (t_enter <= t_exit and t > t_min) else NO_HIT
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def unit_vector(x, y, z):
     """v / max(|v|, 1e-300), as spectral.scene.shapes._normalise (unitless)."""
     length = max(math.sqrt(x * x + y * y + z * z), 1e-300)
     return x / length, y / length, z / length
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def point_to_object(s, x, y, z):
     """The world point (x, y, z) in the object frame of kernel shape row ``s`` (its
     world→object rows s[1:13]): the one copy of the affine map the kernels share."""
@@ -135,7 +142,7 @@ def point_to_object(s, x, y, z):
     )
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def vector_to_object(s, x, y, z):
     """The world direction (x, y, z) in the object frame of shape row ``s`` (the linear
     part of :func:`point_to_object`; not normalised)."""
@@ -146,7 +153,7 @@ def vector_to_object(s, x, y, z):
     )
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def analytic_normal(kind, s, ox, oy, oz, dx, dy, dz, t, px, py, pz):
     """Unit normal at the hit o + t·d = p of an analytic shape, as ``SceneObject.normals``:
     the ray taken to the object's frame through the world→object rows of its kernel row
@@ -181,7 +188,7 @@ def analytic_normal(kind, s, ox, oy, oz, dx, dy, dz, t, px, py, pz):
     return nx, ny, nz
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def shape_t(kind, s, ox, oy, oz, dx, dy, dz, t_min):
     """t of an analytic shape's nearest hit beyond t_min, the ray taken to its own frame
     through the stored world→object matrix (d is not normalised there, so t is the same
@@ -198,7 +205,7 @@ def shape_t(kind, s, ox, oy, oz, dx, dy, dz, t_min):
     return _plane_t(s, ox, oy, oz, dx, dy, dz, t_min)
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def triangle_t(q, ox, oy, oz, dx, dy, dz, t_min):
     """Möller–Trumbore: t of the hit of a world-space triangle q = (v0, e1, e2) beyond
     t_min, edges included (inf where none or where the ray lies in its plane)."""
@@ -228,7 +235,7 @@ def triangle_t(q, ox, oy, oz, dx, dy, dz, t_min):
 # --- traversal ---------------------------------------------------------------------------
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def _box_entry(b, ox, oy, oz, ix, iy, iz, t_near, t_far):
     """Entry t of the ray into box b = (lo, hi) within [t_near, t_far], or inf. A nan slab
     bound (0·inf: the ray lies in a face's plane) leaves that bound open (conservative)."""
@@ -259,7 +266,7 @@ def _box_entry(b, ox, oy, oz, ix, iy, iz, t_near, t_far):
     return t_near if t_near <= t_far else NO_HIT
 
 
-@njit(_nrt=False, **JIT)
+@njit(forceinline=True, **DEVICE)
 def nearest_hit(
     ox, oy, oz, dx, dy, dz, lo, hi, node_box, node_first, node_count, prim_object, prim_id,
     tri, shapes, kinds, planes, stack, stack_t,
@@ -325,7 +332,7 @@ def nearest_hit(
     return best_object, best, best_prim
 
 
-@njit(_nrt=False, **JIT)
+@njit(forceinline=True, **DEVICE)
 def any_hit(
     ox, oy, oz, dx, dy, dz, lo, hi, node_box, node_first, node_count, prim_object, prim_id,
     tri, shapes, kinds, planes, stack,
@@ -364,14 +371,12 @@ def any_hit(
     return False
 
 
-# The batch kernels loop over rays with the traversal inlined (a call per ray cost 20-27 %
-# of the rays' time on the Cornell box), in loops that count no references; the wrappers
-# allocate the stacks.
-_nearest_inline = njit(inline="always", **JIT)(nearest_hit.py_func)
-_any_inline = njit(inline="always", **JIT)(any_hit.py_func)
+# The batch kernels loop over rays with the traversal inlined by LLVM (a call per ray cost
+# 20-27 % of the rays' time on the Cornell box), in loops that count no references; the
+# wrappers allocate the stacks.
 
 
-@njit(_nrt=False, **JIT)
+@njit(**DEVICE)
 def _intersect_rays(
     o, d, t_min, t_max, node_box, node_first, node_count, prim_object, prim_id, tri, shapes,
     kinds, planes, stack, stack_t, out_object, out_t, out_prim,
@@ -380,14 +385,14 @@ def _intersect_rays(
     lo_step = 1 if t_min.shape[0] == n else 0
     hi_step = 1 if t_max.shape[0] == n else 0
     for r in range(n):
-        out_object[r], out_t[r], out_prim[r] = _nearest_inline(
+        out_object[r], out_t[r], out_prim[r] = nearest_hit(
             o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2], t_min[r * lo_step],
             t_max[r * hi_step], node_box, node_first, node_count, prim_object, prim_id, tri,
             shapes, kinds, planes, stack, stack_t,
         )  # fmt: skip
 
 
-@njit(_nrt=False, **JIT)
+@njit(**DEVICE)
 def _occluded_rays(
     o, d, t_min, t_max, node_box, node_first, node_count, prim_object, prim_id, tri, shapes,
     kinds, planes, stack, out,
@@ -396,7 +401,7 @@ def _occluded_rays(
     lo_step = 1 if t_min.shape[0] == n else 0
     hi_step = 1 if t_max.shape[0] == n else 0
     for r in range(n):
-        out[r] = _any_inline(
+        out[r] = any_hit(
             o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2], t_min[r * lo_step],
             t_max[r * hi_step], node_box, node_first, node_count, prim_object, prim_id, tri,
             shapes, kinds, planes, stack,
