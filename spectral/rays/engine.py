@@ -444,7 +444,7 @@ def engine_for_render(camera_samples: int | None) -> str:
     runs on — the one rule: :func:`engine_name` (``SPECTRAL_RAY_ENGINE`` wins; numpy
     without numba), except that a render of fewer than :data:`FIRST_COMPILE_SAMPLES`
     runs on numpy while the compiled kernels are neither compiled in this process nor
-    cached (:func:`ray_kernels_compiled`): their first compile takes about 25 CPU s, longer
+    cached (:func:`ray_kernels_compiled`): their first compile takes about 5 CPU s, longer
     than numpy takes for such a render. ``camera_samples`` None: no size to weigh (a
     caller that forces its own compiled kernel, which needs the compiled engine)."""
     name = engine_name()
