@@ -87,8 +87,8 @@ def colorchecker_rays(repeat: int) -> dict:
     from spectral.demo import example_scene_path
     from spectral.rays import NumpyEngine, RayEngine
     from spectral.renderer.film import TILE_PIXELS
-    from spectral.renderer.phong import direct_lights
     from spectral.renderer.raycast import scene_epsilon, trace
+    from spectral.renderer.tables import direct_lights
 
     scene = load_scene(example_scene_path("colorchecker"))
     camera = scene.camera.with_resolution(*SIZE)

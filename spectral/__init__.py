@@ -19,16 +19,9 @@ from .io.exr import ExrImage, read_exr, write_rgb_exr, write_spectral_exr
 from .io.png import to_display_srgb, write_png
 from .io.vertices import read_vertices, write_vertices
 from .outputs import save_render
-from .renderer.phong import (
-    SurfacePoints,
-    geometric_factors,
-    phong_sum,
-    rgb_tables,
-    shade,
-    shade_spectra,
-    spectral_tables,
-)
+from .renderer.phong import SurfacePoints, geometric_factors, phong_sum, shade, shade_spectra
 from .renderer.render import RenderResult, render
+from .renderer.tables import rgb_tables, spectral_tables
 from .renderer.whitted import PathEvent, RayPath, trace_ray
 from .scene.camera import Camera
 from .scene.lights import Light

@@ -124,6 +124,46 @@ def compile_notice(
         yield True
 
 
+def kernel_record(record_type, schema: dict[str, str], **values):
+    """``record_type(**values)`` — a named tuple of a kernel's tables, made by name and
+    checked against ``schema`` (field → ``"f8 2"``: dtype code and number of dimensions of
+    a C-contiguous array, or ``"f8"``/``"i8"``/``"u8"`` alone for a scalar): a missing,
+    extra or mistyped field is a TypeError that names it, before numba would quietly
+    compile a second signature or read one array as another."""
+    fields = tuple(record_type._fields)
+    if set(values) != set(fields) or set(schema) != set(fields):
+        missing = sorted(set(fields) - set(values))
+        extra = sorted(set(values) - set(fields))
+        raise TypeError(f"{record_type.__name__}: missing {missing}, unknown {extra}")
+    import numpy as np
+
+    for name, spec in schema.items():
+        code, *dims = spec.split()
+        value = values[name]
+        if dims:
+            ok = (
+                isinstance(value, np.ndarray)
+                and value.dtype == np.dtype(code)
+                and value.ndim == int(dims[0])
+                and value.flags.c_contiguous
+            )
+            got = (
+                f"{value.dtype} {value.ndim}-D"
+                if isinstance(value, np.ndarray)
+                else type(value).__name__
+            )
+        else:
+            ok = isinstance(value, np.generic | int | float) and np.asarray(value).dtype.kind == (
+                np.dtype(code).kind
+            )
+            got = type(value).__name__
+        if not ok:
+            raise TypeError(
+                f"{record_type.__name__}.{name}: expected {spec} (C-contiguous), found {got}"
+            )
+    return record_type(**values)
+
+
 TILE_THREADS_VARIABLE = "SPECTRAL_TILE_THREADS"
 
 

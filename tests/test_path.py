@@ -12,16 +12,10 @@ from conftest import run_cli
 
 from spectral.errors import SpectralError
 from spectral.renderer import bsdf
-from spectral.renderer.path import (
-    join_tables,
-    path_choices,
-    rgb_path_tables,
-    spectral_path_tables,
-    take_channels,
-    trace_paths,
-)
+from spectral.renderer.path import path_choices, path_tables, trace_paths
 from spectral.renderer.raycast import scene_epsilon, trace
 from spectral.renderer.render import render
+from spectral.renderer.tables import join_tables, take_channels
 from spectral.rgbmodel.inputs import prepare
 from spectral.scene.loader import scene_from_dict
 
@@ -277,7 +271,9 @@ def camera_paths(scene, bands=None):
     scene = prepare(scene)
     camera = scene.camera
     projection = scene.projection()
-    tables = join_tables([spectral_path_tables(scene), rgb_path_tables(scene, projection)])
+    tables = join_tables(
+        [path_tables(scene, "spectral", projection), path_tables(scene, "rgb", projection)]
+    )
     if bands is not None:
         tables = take_channels(tables, bands)
     o, d = camera.sample_rays(0, camera.width_px * camera.height_px)

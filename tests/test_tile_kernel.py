@@ -12,8 +12,14 @@ import pytest
 import spectral as sp
 from spectral.renderer import direct, film
 from spectral.renderer.direct import shade_tile_numpy, tile_shader
-from spectral.renderer.phong import model_tables, projected_tables, spectral_tables
+from spectral.renderer.phong import model_tables
 from spectral.renderer.raycast import scene_epsilon
+from spectral.renderer.tables import (
+    background_colours,
+    camera_background,
+    projected_tables,
+    spectral_tables,
+)
 from spectral.rgbmodel.inputs import prepare
 
 pytest.importorskip("numba")
@@ -139,10 +145,10 @@ def both_shaders(scene, models=("spectral", "rgb"), keep_spectra=True, sensor=No
     eps = scene_epsilon(scene, camera)
     tables = {m: model_tables(scene, m, "fast", projection) for m in models}
     spectral_ref = spectral_tables(scene) if keep_spectra else None
-    background = direct.background_colours(scene, projection, models)
+    background = background_colours(scene, projection, models)
     if sensor is not None:
         tables[film.CAMERA] = projected_tables(spectral_tables(scene), sensor)
-        background[film.CAMERA] = direct.camera_background(scene, sensor)
+        background[film.CAMERA] = camera_background(scene, sensor)
     compiled = tile_shader(scene, "fast", projection, tables, spectral_ref, background, eps)
     assert isinstance(compiled, CompiledTileShader)
 
@@ -267,7 +273,7 @@ def test_reference_path_shades_through_numpy(mesh_dir):
     scene = prepare(sp.scene_from_dict(scene_data("classic"), "tile kernel", mesh_dir))
     projection = scene.projection()
     tables = {"spectral": model_tables(scene, "spectral", "reference", projection)}
-    background = direct.background_colours(scene, projection, ("spectral",))
+    background = background_colours(scene, projection, ("spectral",))
     args = (scene, "reference", projection, tables, None, background, 1e-7)
     assert not isinstance(tile_shader(*args), CompiledTileShader)
 
@@ -276,7 +282,7 @@ def test_the_numpy_backend_shades_through_numpy_and_the_compiled_one_compiles(me
     scene = prepare(sp.scene_from_dict(scene_data("classic"), "tile kernel", mesh_dir))
     projection = scene.projection()
     tables = {"rgb": model_tables(scene, "rgb", "fast", projection)}
-    background = direct.background_colours(scene, projection, ("rgb",))
+    background = background_colours(scene, projection, ("rgb",))
     args = (scene, "fast", projection, tables, None, background, 1e-7)
     assert not isinstance(tile_shader(*args, "numpy"), CompiledTileShader)
     assert isinstance(tile_shader(*args, "compiled"), CompiledTileShader)

@@ -20,23 +20,19 @@ from numpy.typing import NDArray
 
 from ..backend import tile_threads
 from ..colorimetry.projection import Projection
-from ..rgbmodel.inputs import given_rgb_applies
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials
 from . import film
 from .film import Samples
-from .phong import (
+from .phong import Evaluation, SurfacePoints, geometric_factors, model_tables, phong_sum, shade
+from .raycast import scene_epsilon, trace, visibility
+from .tables import (
     ColourTables,
-    Evaluation,
-    SurfacePoints,
-    geometric_factors,
-    model_tables,
-    phong_sum,
+    background_colours,
+    camera_background,
     projected_tables,
-    shade,
     spectral_tables,
 )
-from .raycast import scene_epsilon, trace, visibility
 
 if TYPE_CHECKING:
     from .render import RenderRequest
@@ -146,22 +142,3 @@ def shade_tile_numpy(
         spectra[~hit] = 0.0 if scene.background is None else scene.background.values
         spectra[hit] = phong_sum(factors, points.material, spectral_ref)
     return Samples(hits.object, colours, spectra)
-
-
-def camera_background(scene: Scene, sensor: film.SensorExit) -> NDArray[np.float64]:
-    """Photo-electrons and photons (4,) of a camera sample that hits nothing: the
-    background through the sensor (the spectral background; none is black)."""
-    return np.zeros(4) if scene.background is None else sensor(scene.background)
-
-
-def background_colours(scene: Scene, projection: Projection, models) -> dict[str, NDArray]:
-    out = {}
-    given = scene.background_rgb is not None and given_rgb_applies(scene, projection)
-    for model in models:
-        if scene.background is None:
-            out[model] = np.zeros(3)
-        elif model == "rgb" and given:
-            out[model] = scene.background_rgb
-        else:
-            out[model] = projection(scene.background)
-    return out

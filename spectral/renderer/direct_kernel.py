@@ -40,7 +40,7 @@ from ..rays.engine import RayEngine, run_chunks
 from ..scene.loader import Scene
 from ..scene.shapes import Mesh
 from .film import Samples
-from .phong import ColourTables, direct_lights
+from .tables import ColourTables, direct_lights
 
 DIRECTIONAL, POINT = 0, 1
 LIGHT_WIDTH = 10

@@ -40,7 +40,7 @@ not depend on tiles, batch sizes or passes. At dispersive glass a hero band sets
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -51,14 +51,13 @@ from ..colorimetry.projection import Projection
 from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..optics.ior import D_LINE_NM
 from ..rays.selection import choose_engine
-from ..rgbmodel.inputs import given_rgb_applies, light_rgb, material_rgb, prepare
+from ..rgbmodel.inputs import prepare
 from ..scene.camera import Camera
 from ..scene.lights import area_lights
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials
 from . import bsdf, film
-from .direct import background_colours
-from .phong import ColourTables, Model, SurfacePoints, direct_lights, geometric_factors, phong_sum
+from .phong import Model, SurfacePoints, geometric_factors, phong_sum
 from .raycast import (
     OFFSET,
     Hits,
@@ -70,7 +69,7 @@ from .raycast import (
     visibility,
 )
 from .sampler import DEFAULT_SAMPLER, vertex_dimensions, vertex_numbers
-from .whitted import rgb_optics, spectral_optics
+from .tables import ChannelTables, ColourTables, channel_tables, join_tables
 
 if TYPE_CHECKING:
     from .render import RenderRequest
@@ -86,123 +85,6 @@ HERO_VALUES = 1 << 24
 
 KIND_PHONG, KIND_MIRROR, KIND_CONDUCTOR, KIND_DIELECTRIC = range(4)
 _KINDS = {"phong": KIND_PHONG, "mirror": KIND_MIRROR, "conductor": KIND_CONDUCTOR}
-
-
-@dataclass(frozen=True, eq=False)
-class PathTables:
-    """What paths are summed with, per material (M, C) with the channel axis last:
-    ``diffuse`` kd, ``specular`` ks, ``mirror`` kr (unitless); ``n``, ``k`` the complex
-    index; ``transmittance`` per scene unit; ``emission`` radiance (W·sr⁻¹·m⁻²·nm⁻¹;
-    zero for non-emitters); ``lights`` the point and directional lights' tables (ambient
-    zero) for next-event estimation; ``environment`` and ``background`` (C,) radiance
-    seen by rays that leave the scene and by camera rays that miss; ``band`` (M, C) the
-    spectral band whose refracted direction each channel follows at dispersive glass (its
-    own band; for the RGB model's one index, the band of the nearest spectral n)."""
-
-    diffuse: NDArray[np.float64]
-    specular: NDArray[np.float64]
-    mirror: NDArray[np.float64]
-    n: NDArray[np.float64]
-    k: NDArray[np.float64]
-    transmittance: NDArray[np.float64]
-    emission: NDArray[np.float64]
-    lights: ColourTables
-    environment: NDArray[np.float64]
-    background: NDArray[np.float64]
-    band: NDArray[np.intp] | None = None
-
-
-def spectral_path_tables(scene: Scene) -> PathTables:
-    """The spectral model's tables, C = Nλ."""
-    optics = spectral_optics(scene)
-    zero = np.zeros(scene.grid.count)
-    lights = direct_lights(scene)
-    kd = np.array([m.diffuse.values for m in scene.materials])
-    ks = np.array([m.specular.values for m in scene.materials])
-    e = np.array([li.spectrum.values for li in lights]).reshape(len(lights), scene.grid.count)
-    env = sum((li.spectrum.values for li in scene.lights if li.kind == "ambient"), zero)
-    emission = np.array(
-        [zero if m.emission is None else m.emission.values for m in scene.materials]
-    )
-    background = env if scene.background is None else scene.background.values
-    band = np.broadcast_to(np.arange(scene.grid.count), kd.shape).copy()
-    return PathTables(
-        kd, ks, optics.mirror, optics.n, optics.k, optics.transmittance, emission,
-        _light_tables(kd, ks, e), env, background, band,
-    )  # fmt: skip
-
-
-def rgb_path_tables(scene: Scene, projection: Projection, prefiltered: bool = False) -> PathTables:
-    """The RGB model's tables, C = 3 (inputs from :mod:`spectral.rgbmodel`); with
-    ``prefiltered``, the prefiltered model's: kd and ks are each reflectance's colour under
-    the scene's light over the light's colour (mirrors, metals and glass as the RGB model's)."""
-    from ..rgbmodel.inputs import emission_rgb, prefiltered_material_rgb
-
-    given = given_rgb_applies(scene, projection)
-    optics = rgb_optics(scene, projection)
-    if prefiltered:
-        light = scene.light_spectrum()
-        rows = [prefiltered_material_rgb(m, projection, light) for m in scene.materials]
-    else:
-        rows = [material_rgb(m, projection, given) for m in scene.materials]
-    kd = np.array([r[1] for r in rows])
-    ks = np.array([r[2] for r in rows])
-    lights = direct_lights(scene)
-    e = np.array([light_rgb(li, projection, given) for li in lights]).reshape(-1, 3)
-    env = sum(
-        (light_rgb(li, projection, given) for li in scene.lights if li.kind == "ambient"),
-        np.zeros(3),
-    )
-    emission = np.array([emission_rgb(m, projection) for m in scene.materials])
-    background = env
-    if scene.background is not None or scene.background_rgb is not None:
-        background = background_colours(scene, projection, ("rgb",))["rgb"]
-    spectral_n = spectral_optics(scene).n
-    band = np.argmin(np.abs(spectral_n[:, None, :] - optics.n[:, :, None]), axis=2)
-    return PathTables(
-        kd, ks, optics.mirror, optics.n, optics.k, optics.transmittance, emission,
-        _light_tables(kd, ks, e), env, background, band,
-    )  # fmt: skip
-
-
-def _light_tables(kd, ks, e) -> ColourTables:
-    m, c = kd.shape
-    return ColourTables(
-        np.zeros((m, c)), kd[:, None, :] * e[None, :, :], ks[:, None, :] * e[None, :, :]
-    )
-
-
-def join_tables(parts: list[PathTables]) -> PathTables:
-    """Tables of several models side by side on the channel axis (one batch, same paths)."""
-
-    def cat(name):
-        return np.concatenate([getattr(p, name) for p in parts], axis=-1)
-
-    lights = ColourTables(
-        *(np.concatenate([getattr(p.lights, f) for p in parts], axis=-1)
-          for f in ("ambient", "diffuse", "specular"))
-    )  # fmt: skip
-    fields = ("diffuse", "specular", "mirror", "n", "k", "transmittance", "emission")
-    return PathTables(
-        *(cat(f) for f in fields), lights, cat("environment"), cat("background"), cat("band")
-    )
-
-
-def take_channels(tables: PathTables, channels) -> PathTables:
-    """The tables of some channels only (e.g. one band: the per-wavelength reference)."""
-    fields = ("diffuse", "specular", "mirror", "n", "k", "transmittance", "emission")
-    lights = ColourTables(
-        tables.lights.ambient[..., channels],
-        tables.lights.diffuse[..., channels],
-        tables.lights.specular[..., channels],
-    )
-    return PathTables(
-        *(getattr(tables, f)[..., channels] for f in fields),
-        lights,
-        tables.environment[..., channels],
-        tables.background[..., channels],
-        tables.band[..., channels],
-    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -228,7 +110,7 @@ class Choices:
 
 def path_choices(scene: Scene) -> Choices:
     """The numbers every model's paths share (see :class:`Choices`)."""
-    spectral = spectral_optics(scene)
+    spectral = channel_tables(scene, "spectral")
     kinds, exponent, pd, pl, pm, survival, eta = [], [], [], [], [], [], []
     for i, m in enumerate(scene.materials):
         a_d, a_s = float(m.diffuse.values.mean()), float(m.specular.values.mean())
@@ -266,7 +148,7 @@ def trace_paths(
     origins: NDArray[np.float64],
     directions: NDArray[np.float64],
     sample: NDArray[np.intp],
-    tables: PathTables,
+    tables: ChannelTables,
     choices: Choices,
     seed: int,
     eps: float,
@@ -371,11 +253,11 @@ def _next_event(out, scene, tables, choices, emitters, row, beta, position, norm
                 material, u, eps) -> None:  # fmt: skip
     """Next-event estimation at Phong hits: every point and directional light (shadowed,
     as the direct integrator shades them) and one sample on every area light."""
-    if tables.lights.diffuse.shape[1]:
+    if tables.phong.diffuse.shape[1]:
         points = SurfacePoints(position, normal, material, wo)
         vis = visibility(scene, position, normal, eps)
         factors = geometric_factors(points, scene, vis)
-        out[row] += beta * phong_sum(factors, material, tables.lights)
+        out[row] += beta * phong_sum(factors, material, tables.phong)
     if not emitters:
         return
 
@@ -536,6 +418,18 @@ def _hero_band(choices, tables, m, leaving, cos_i, d, normal, u, r):
     return p_reflect, t_dir, np.where(agree, np.nan_to_num(weight), 0.0)
 
 
+def path_tables(scene: Scene, group: str, projection: Projection) -> ChannelTables:
+    """A column group's :class:`~spectral.renderer.tables.ChannelTables` as paths use
+    them: the Phong products without the ambient term (the ambient lights are the
+    environment, found by rays that leave the scene) and, for camera rays that miss, the
+    background, else the environment."""
+    tables = channel_tables(scene, group, projection)
+    phong = tables.phong
+    lights = ColourTables(np.zeros_like(phong.ambient), phong.diffuse, phong.specular)
+    seen = tables.seen_background(tables.environment)
+    return replace(tables, phong=lights, background=seen)
+
+
 # --- rendering ---------------------------------------------------------------------------
 
 
@@ -549,7 +443,7 @@ class PathSetup:
     scene: Scene
     projection: Projection
     eps: float
-    tables: PathTables
+    tables: ChannelTables
     choices: Choices
     columns: dict[str, slice]
     seed: int
@@ -583,12 +477,12 @@ def path_setup(
     sensor = film.sensor_exit(scene, camera)
     parts, columns, at = [], {}, 0
     if "spectral" in models or keep_spectra or sensor is not None:
-        parts.append(spectral_path_tables(scene))
+        parts.append(path_tables(scene, "spectral", projection))
         columns["spectral"] = slice(at, at + scene.grid.count)
         at += scene.grid.count
     for model in ("rgb", "prefiltered"):
         if model in models:
-            parts.append(rgb_path_tables(scene, projection, prefiltered=model == "prefiltered"))
+            parts.append(path_tables(scene, model, projection))
             columns[model] = slice(at, at + 3)
             at += 3
     width, height = camera.resolution

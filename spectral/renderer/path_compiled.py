@@ -17,7 +17,7 @@ Packed layout (named tuples of C-contiguous arrays, lengths in world units):
   ``corner_normal`` (vertex normals of each face's corners), ``face_cdf`` (the area CDF
   within its mesh), ``mesh_smooth``; ``material``; ``uv_axes``, ``uv_point`` a plane's
   surface coordinates (checker textures); ``light_pdf`` 1/area (m⁻²) of an area light.
-- ``Surfaces`` per material: the joined :class:`~spectral.renderer.path.PathTables`
+- ``Surfaces`` per material: the joined :class:`~spectral.renderer.tables.ChannelTables`
   (channel axis last) and :class:`~spectral.renderer.path.Choices`, ``emits``,
   ``two_sided``, ``checker_twin`` (−1: no checker), ``checker_scale`` and ``has_lobe``
   (ks ≠ 0 in some channel: without, the lobe's terms are skipped).
@@ -39,9 +39,10 @@ from collections import namedtuple
 import numpy as np
 from numpy.typing import NDArray
 
+from ..backend import kernel_record
 from ..scene.lights import area_lights
 from ..scene.shapes import Mesh, Plane, Rectangle, Sphere
-from .phong import direct_lights
+from .tables import direct_lights
 
 MIN_PIECE = 256  # camera samples per task at least: below, the hand-off costs more
 PIECES_PER_THREAD = 8  # paths differ in cost: several pieces per thread balance them
@@ -60,6 +61,17 @@ Surfaces = namedtuple(
     "environment background band kind exponent p_diffuse p_lobe p_mirror survival eta "
     "n_bands dispersive emits two_sided checker_twin checker_scale has_lobe",
 )
+SURFACES = {
+    "diffuse": "f8 2", "specular": "f8 2", "mirror": "f8 2", "n": "f8 2", "k": "f8 2",
+    "transmittance": "f8 2", "emission": "f8 2", "light_diffuse": "f8 3",
+    "light_specular": "f8 3", "environment": "f8 1", "background": "f8 1", "band": "i8 2",
+    "kind": "i8 1", "exponent": "f8 1", "p_diffuse": "f8 1", "p_lobe": "f8 1",
+    "p_mirror": "f8 1", "survival": "f8 1", "eta": "f8 1", "n_bands": "f8 2",
+    "dispersive": "b1 1", "emits": "b1 1", "two_sided": "b1 1", "checker_twin": "i8 1",
+    "checker_scale": "f8 1", "has_lobe": "b1 1",
+}  # fmt: skip
+"""The dtype and dimensions of every field of :data:`Surfaces` (checked by name when
+packed: :func:`spectral.backend.kernel_record`)."""
 DirectLights = namedtuple("DirectLights", "kind vector attenuation")
 Emitters = namedtuple(
     "Emitters",
@@ -132,16 +144,21 @@ def _surfaces(scene, tables, choices) -> Surfaces:
             twin[m], scale[m] = material.checker.twin, material.checker.scale
     n_bands = choices.n_bands if choices.n_bands is not None else np.ones((m_count, 1))
     dispersive = choices.dispersive if choices.dispersive is not None else np.zeros(m_count)
-    return Surfaces(
-        _c(tables.diffuse), _c(tables.specular), _c(tables.mirror), _c(tables.n),
-        _c(tables.k), _c(tables.transmittance), _c(tables.emission),
-        _c(tables.lights.diffuse), _c(tables.lights.specular), _c(tables.environment),
-        _c(tables.background), _c(tables.band, np.int64), _c(choices.kind, np.int64),
-        _c(choices.exponent), _c(choices.p_diffuse), _c(choices.p_lobe),
-        _c(choices.p_mirror), _c(choices.survival), _c(choices.eta), _c(n_bands),
-        _c(dispersive, np.bool_), _c(tables.emission.max(axis=1) > 0, np.bool_),
-        _c([m.two_sided for m in scene.materials], np.bool_), twin, scale,
-        _c(np.any(tables.specular != 0, axis=1), np.bool_),
+    return kernel_record(
+        Surfaces, SURFACES,
+        diffuse=_c(tables.diffuse), specular=_c(tables.specular), mirror=_c(tables.mirror),
+        n=_c(tables.n), k=_c(tables.k), transmittance=_c(tables.transmittance),
+        emission=_c(tables.emission), light_diffuse=_c(tables.phong.diffuse),
+        light_specular=_c(tables.phong.specular), environment=_c(tables.environment),
+        background=_c(tables.background), band=_c(tables.band, np.int64),
+        kind=_c(choices.kind, np.int64), exponent=_c(choices.exponent),
+        p_diffuse=_c(choices.p_diffuse), p_lobe=_c(choices.p_lobe),
+        p_mirror=_c(choices.p_mirror), survival=_c(choices.survival), eta=_c(choices.eta),
+        n_bands=_c(n_bands), dispersive=_c(dispersive, np.bool_),
+        emits=_c(tables.emission.max(axis=1) > 0, np.bool_),
+        two_sided=_c([m.two_sided for m in scene.materials], np.bool_),
+        checker_twin=twin, checker_scale=scale,
+        has_lobe=_c(np.any(tables.specular != 0, axis=1), np.bool_),
     )  # fmt: skip
 
 

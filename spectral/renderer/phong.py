@@ -6,13 +6,16 @@ The geometric factors D_i (diffuse) and S_i (specular) of each light do not depe
 wavelength: they are computed once per sample by :func:`geometric_factors`. The colour sum
 is written once, :func:`phong_sum`, over colour tables whose last axis is the channel axis:
 
-- :func:`rgb_tables`: the RGB model, lights and surfaces projected to RGB first, then
-  multiplied (3 channels);
-- :func:`spectral_tables`: the spectral model's per-wavelength products (Nλ channels), to be
-  projected after the sum (the reference path);
-- :func:`projected_tables`: the same products projected once per (material, light); as
-  projection is linear, summing these is exactly the projected per-wavelength sum, at the
-  cost of the RGB model (the fast path).
+- the RGB model's tables: lights and surfaces projected to RGB first, then multiplied (3
+  channels);
+- the spectral model's per-wavelength products (Nλ channels), to be projected after the
+  sum (the reference path);
+- the same products projected once per (material, light); as projection is linear, summing
+  these is exactly the projected per-wavelength sum, at the cost of the RGB model (the fast
+  path).
+
+All three are :class:`~spectral.renderer.tables.ChannelTables` column groups
+(:func:`~spectral.renderer.tables.channel_tables`), the tables every integrator reads.
 
 Flavours: ``classic`` is the course's unitless Phong, D = max(0, n·l)·att and
 S = [n·l > 0]·max(0, e·r)^p·att with att = 1/(a + b·r + c·r²) for point lights;
@@ -35,11 +38,10 @@ from numpy.typing import NDArray
 
 from ..colorimetry.projection import Projection
 from ..errors import SpectralError
-from ..rgbmodel.inputs import given_rgb_applies, light_rgb, material_rgb, prepare
-from ..scene.lights import Light
+from ..rgbmodel.inputs import prepare
 from ..scene.loader import Scene
-from . import film
 from .bsdf import phong_factors
+from .tables import ColourTables, channel_tables, direct_lights, spectral_tables
 
 Model = Literal["spectral", "rgb", "prefiltered"]
 Evaluation = Literal["fast", "reference"]
@@ -80,21 +82,6 @@ class GeometricFactors:
 
     def subset(self, sl: slice) -> GeometricFactors:
         return GeometricFactors(self.diffuse[:, sl], self.specular[:, sl])
-
-
-@dataclass(frozen=True, eq=False)
-class ColourTables:
-    """Colour coefficients with the channel axis last: ``ambient`` (M, C) is Σ ka·La per
-    material; ``diffuse`` and ``specular`` (M, L, C) are E_i·kd and E_i·ks per material and
-    direct light. C is 3 (RGB) or Nλ (spectral)."""
-
-    ambient: NDArray[np.float64]
-    diffuse: NDArray[np.float64]
-    specular: NDArray[np.float64]
-
-
-def direct_lights(scene: Scene) -> list[Light]:
-    return [light for light in scene.lights if light.kind != "ambient"]
 
 
 def _dot(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64] | float:
@@ -165,74 +152,17 @@ def phong_sum(
     return out
 
 
-# --- colour tables -----------------------------------------------------------------------
-
-
-def spectral_tables(scene: Scene) -> ColourTables:
-    """Per-wavelength products E·k for every material and light, C = Nλ (unit of E)."""
-    scene = prepare(scene)
-    lights = direct_lights(scene)
-    ambient_light = sum(
-        (light.spectrum.values for light in scene.lights if light.kind == "ambient"),
-        np.zeros(scene.grid.count),
-    )
-    ambient = np.array([m.ambient.values * ambient_light for m in scene.materials])
-    # An explicit shape: with no direct lights (ambient only) the tables are (M, 0, Nλ).
-    shape = (len(scene.materials), len(lights), scene.grid.count)
-    diffuse = np.array(
-        [[m.diffuse.values * li.spectrum.values for li in lights] for m in scene.materials]
-    ).reshape(shape)
-    specular = np.array(
-        [[m.specular.values * li.spectrum.values for li in lights] for m in scene.materials]
-    ).reshape(shape)
-    return ColourTables(ambient, diffuse, specular)
-
-
-def projected_tables(
-    tables: ColourTables, projection: Projection | film.SensorExit
-) -> ColourTables:
-    """Spectral tables projected once per entry: the exact fast path's tables, C = 3 (with
-    a sensor's exit: expected photo-electrons per unit of the geometric factors)."""
-    return ColourTables(
-        projection(tables.ambient),
-        projection(tables.diffuse),
-        projection(tables.specular),
-    )
-
-
-def rgb_tables(scene: Scene, projection: Projection) -> ColourTables:
-    """The RGB model's tables: project lights and surfaces to RGB, then multiply. RGB the
-    user gave is used as-is when ``projection`` is in the scene's own space (see
-    :func:`given_rgb_applies`)."""
-    scene = prepare(scene)
-    lights = direct_lights(scene)
-    given = given_rgb_applies(scene, projection)
-    ambient_light = sum(
-        (light_rgb(li, projection, given) for li in scene.lights if li.kind == "ambient"),
-        np.zeros(3),
-    )
-    rows = [material_rgb(m, projection, given) for m in scene.materials]
-    light_colours = np.array([light_rgb(li, projection, given) for li in lights]).reshape(-1, 3)
-    ambient = np.array([ka * ambient_light for ka, _, _ in rows])
-    diffuse = np.array([kd * light_colours for _, kd, _ in rows])
-    specular = np.array([ks * light_colours for _, _, ks in rows])
-    return ColourTables(ambient, diffuse, specular)
-
-
-# --- models ------------------------------------------------------------------------------
-
-
 def model_tables(
     scene: Scene, model: Model, path: Evaluation, projection: Projection
 ) -> ColourTables:
     """The tables :func:`shade` sums for ``model`` and ``path``: 3 channels, except the
     spectral reference path's Nλ."""
     if model == "rgb":
-        return rgb_tables(scene, projection)
+        return channel_tables(scene, "rgb", projection).phong
     if model != "spectral":
         raise SpectralError(f"unknown model {model!r}; expected spectral or rgb")
-    tables = spectral_tables(scene)
-    return tables if path == "reference" else projected_tables(tables, projection)
+    group = "spectral" if path == "reference" else "projected"
+    return channel_tables(scene, group, projection).phong
 
 
 def shade_spectra(

@@ -19,7 +19,7 @@ from ..rays import ray_engine
 from ..scene.camera import Camera
 from ..scene.loader import Scene
 from ..scene.shapes import Mesh
-from .phong import direct_lights
+from .tables import direct_lights
 
 OFFSET = 10.0
 """New rays start this many scene epsilons off the surface, on their own side."""

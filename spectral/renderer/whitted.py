@@ -28,7 +28,7 @@ Rays whose throughput falls below :data:`MIN_THROUGHPUT` in every channel are dr
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -38,21 +38,11 @@ from ..colorimetry.projection import Projection
 from ..errors import SpectralError
 from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..rays.selection import choose_engine
-from ..rgbmodel.inputs import given_rgb_applies, prepare
+from ..rgbmodel.inputs import prepare
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials
 from . import film
-from .direct import background_colours
-from .phong import (
-    ColourTables,
-    Model,
-    SurfacePoints,
-    geometric_factors,
-    phong_sum,
-    projected_tables,
-    rgb_tables,
-    spectral_tables,
-)
+from .phong import Model, SurfacePoints, geometric_factors, phong_sum
 from .raycast import (
     OFFSET,
     Hits,
@@ -63,6 +53,7 @@ from .raycast import (
     trace,
     visibility,
 )
+from .tables import ChannelTables, ColourTables, channel_tables
 
 if TYPE_CHECKING:
     from .render import RenderRequest
@@ -74,61 +65,6 @@ SPLIT_FAN = 32
 become many rays, of fewer bands)."""
 MIN_THROUGHPUT = 1e-7
 """Rays carrying less than this share of the camera ray's light in every channel stop."""
-
-
-@dataclass(frozen=True, eq=False)
-class OpticsTables:
-    """Per material and channel (M, C): ``mirror`` kr (reflective term, 0 without one),
-    ``n`` and ``k`` the complex index (conductors, dielectrics; 1 and 0 otherwise),
-    ``transmittance`` internal transmittance through one scene unit (unitless), and
-    ``dispersive`` (M,) whether a dielectric's n differs between channels; ``monotonic``
-    (M,) whether its n is monotonic over the channels (None: every material's is)."""
-
-    mirror: NDArray[np.float64]
-    n: NDArray[np.float64]
-    k: NDArray[np.float64]
-    transmittance: NDArray[np.float64]
-    dispersive: NDArray[np.bool_]
-    monotonic: NDArray[np.bool_] | None = None
-
-
-def spectral_optics(scene: Scene) -> OpticsTables:
-    """The spectral model's optics tables, C = Nλ."""
-    wl = scene.grid.wavelengths
-    ones, zeros = np.ones(len(wl)), np.zeros(len(wl))
-    rows = []
-    for m in scene.materials:
-        kr = zeros if m.mirror is None else m.mirror.values
-        n, k = m.ior.nk(wl) if m.ior is not None else (ones, zeros)
-        tr = ones if m.transmittance is None else m.transmittance.values
-        rows.append((kr, n, k, tr))
-    return _optics(rows, scene)
-
-
-def rgb_optics(scene: Scene, projection: Projection) -> OpticsTables:
-    """The RGB model's optics tables, C = 3 (see :mod:`spectral.rgbmodel.specular`)."""
-    from ..rgbmodel.specular import rgb_index, rgb_mirror, rgb_transmittance
-
-    given = given_rgb_applies(scene, projection)
-    rows = []
-    for m in scene.materials:
-        n, k = rgb_index(m, projection)
-        kr, tr = rgb_mirror(m, projection, given), rgb_transmittance(m, projection, given)
-        rows.append((kr, n, k, tr))
-    return _optics(rows, scene)
-
-
-def _optics(rows, scene: Scene) -> OpticsTables:
-    mirror, n, k, tr = (np.array([row[i] for row in rows], dtype=np.float64) for i in range(4))
-    kinds = [m.kind for m in scene.materials]
-    dispersive = np.array(
-        [kind == "dielectric" and np.ptp(n[i]) > 0 for i, kind in enumerate(kinds)], dtype=bool
-    )
-    step = np.diff(n, axis=1)
-    # With n monotonic in λ, the extreme bands' directions bound every band's (a split's
-    # shortcut); a glass whose n turns inside the grid has its bands compared one by one.
-    monotonic = np.all(step >= 0, axis=1) | np.all(step <= 0, axis=1)
-    return OpticsTables(mirror, n, k, tr, dispersive, monotonic)
 
 
 @dataclass(eq=False)
@@ -162,32 +98,20 @@ class Rays:
 FIELDS = ("origin", "direction", "throughput", "sample", "medium", "band0")
 
 
-@dataclass(frozen=True, eq=False)
-class Channels:
-    """What one model's paths are summed with: the Phong ``tables``, the ``optics`` and the
-    ``background`` (C,) colour of rays that hit nothing."""
-
-    tables: ColourTables
-    optics: OpticsTables
-    background: NDArray[np.float64]
-
-
-def model_channels(scene: Scene, model: Model, projection: Projection) -> Channels:
-    """The RGB model's channels (3, projected inputs) or the spectral model's (Nλ)."""
-    if model == "rgb":
-        background = background_colours(scene, projection, ("rgb",))["rgb"]
-        return Channels(rgb_tables(scene, projection), rgb_optics(scene, projection), background)
-    if model != "spectral":
+def model_channels(scene: Scene, model: Model, projection: Projection) -> ChannelTables:
+    """The RGB model's channels (3, projected inputs) or the spectral model's (Nλ), with
+    the background rays that hit nothing see (black without one)."""
+    if model not in ("spectral", "rgb"):
         raise SpectralError(f"unknown model {model!r}; expected spectral or rgb")
-    background = np.zeros(scene.grid.count) if scene.background is None else scene.background.values
-    return Channels(spectral_tables(scene), spectral_optics(scene), background)
+    tables = channel_tables(scene, model, projection)
+    return replace(tables, background=tables.seen_background())
 
 
 def trace_paths(
     scene: Scene,
     origins: NDArray[np.float64],
     directions: NDArray[np.float64],
-    channels: Channels,
+    channels: ChannelTables,
     eps: float,
     first: Hits | None = None,
 ) -> NDArray[np.float64]:
@@ -238,14 +162,13 @@ def _step(
     scene: Scene,
     rays: Rays,
     hits: Hits | None,
-    channels: Channels,
+    channels: ChannelTables,
     eps: float,
     depth: int,
     out: NDArray[np.float64],
 ) -> list[Rays | Split]:
     """One bounce of a batch: the light it gathers (background, local Phong terms) into
     ``out``, and the rays it sends on (reflected; refracted, or to be split)."""
-    optics = channels.optics
     settings = scene.settings
     c = channels.background.shape[-1]
     if hits is None:
@@ -253,7 +176,10 @@ def _step(
     hit = hits.object >= 0
     band = rays.channels(c)  # (R, W) channel of each throughput column
     inside, kept = beer_lambert(
-        scene, hits, rays.medium, lambda body, rows: _window(optics.transmittance, body, band[rows])
+        scene,
+        hits,
+        rays.medium,
+        lambda body, rows: _window(channels.transmittance, body, band[rows]),
     )
     rays.throughput[inside] *= kept
     miss = ~hit
@@ -281,12 +207,12 @@ def _step(
             vis = visibility(scene, points.position, points.normal, eps)
         factors = geometric_factors(points, scene, vis)
         if rays.throughput.shape[1] == c:  # every channel: the tables as they are
-            colour = phong_sum(factors, points.material, channels.tables)
+            colour = phong_sum(factors, points.material, channels.phong)
         else:  # a window of bands: each ray's own rows of the tables
             colour = phong_sum(
                 factors,
                 np.arange(local.size),
-                _window_tables(channels.tables, points.material, band[local]),
+                _window_tables(channels.phong, points.material, band[local]),
             )
         gather(out, (rays.sample[local, None], band[local]), rays.throughput[local] * colour)
     above = position + normal * (OFFSET * eps)  # the side the ray came from
@@ -294,18 +220,18 @@ def _step(
     cos_i = np.abs(np.einsum("ij,ij->i", rays.direction, normal))
     weight = np.zeros_like(rays.throughput)  # of the reflected ray
     kr_rows = np.flatnonzero((kind == "phong") | (kind == "mirror"))
-    weight[kr_rows] = _window(optics.mirror, material[kr_rows], band[kr_rows])
+    weight[kr_rows] = _window(channels.mirror, material[kr_rows], band[kr_rows])
     metal = np.flatnonzero(kind == "conductor")
     if metal.size:
         m, b = material[metal], band[metal]
-        n_metal, k_metal = _window(optics.n, m, b), _window(optics.k, m, b)
+        n_metal, k_metal = _window(channels.n, m, b), _window(channels.k, m, b)
         weight[metal] = fresnel_conductor(cos_i[metal, None], n_metal, k_metal)
     glass = np.flatnonzero(kind == "dielectric")
     parts: list[Rays | Split] = []
     if glass.size:
         m = material[glass]
         leaving = rays.medium[glass] == obj[glass]
-        n_glass = _window(optics.n, m, band[glass])
+        n_glass = _window(channels.n, m, band[glass])
         eta = np.where(leaving[:, None], n_glass, 1.0 / n_glass)  # n₁/n₂
         r = fresnel_dielectric(cos_i[glass, None], eta)
         weight[glass] = r
@@ -313,8 +239,8 @@ def _step(
         tolerance = math.radians(settings.split_tolerance_deg)
         parts += _refracted(
             rays, glass, eta, r, normal[glass], below[glass], medium,
-            optics.dispersive[m], tolerance,
-            None if optics.monotonic is None else optics.monotonic[m],
+            channels.dispersive[m], tolerance,
+            None if channels.monotonic is None else channels.monotonic[m],
         )  # fmt: skip
     throughput = rays.throughput * weight
     go = np.flatnonzero(throughput.max(axis=1, initial=0.0) >= MIN_THROUGHPUT)
@@ -513,9 +439,9 @@ class WhittedTransport:
     sensor: film.SensorExit | None
     keep_spectra: bool
     eps: float
-    channels: dict[str, Channels]
-    fast: Channels | None
-    camera_fast: Channels | None
+    channels: dict[str, ChannelTables]
+    fast: ChannelTables | None
+    camera_fast: ChannelTables | None
     specular: NDArray[np.bool_]
     threads: int = 1
 
@@ -549,7 +475,7 @@ class WhittedTransport:
             first = fast if model == "spectral" and not per_band else full
             values = np.empty((len(o), first.background.shape[-1]))
             values[background] = first.background
-            values[rows] = phong_sum(factors, points.material, first.tables)
+            values[rows] = phong_sum(factors, points.material, first.phong)
             found = None
             if rest.size:
                 found = trace_paths(scene, o[rest], d[rest], full, eps, _rows(hits, rest))
@@ -596,7 +522,7 @@ def _rows(hits: Hits, rows: NDArray[np.bool_]) -> Hits:
 
 
 def _camera_values(
-    spectra, found, rest, rows, background, factors, material, fast: Channels, sensor
+    spectra, found, rest, rows, background, factors, material, fast: ChannelTables, sensor
 ) -> NDArray[np.float64]:
     """Photo-electrons and photons (n, 4) of a tile's camera samples: through the sensor's
     exit, of the samples' ``spectra`` (n, Nλ) when kept, else of the paths ``found``
@@ -606,27 +532,18 @@ def _camera_values(
         return sensor(spectra)
     out = np.empty((len(rows) + len(rest) + len(background), fast.background.shape[-1]))
     out[background] = fast.background
-    out[rows] = phong_sum(factors, material, fast.tables)
+    out[rows] = phong_sum(factors, material, fast.phong)
     if found is not None:
         out[rest] = sensor(found)
     return out
 
 
-def _fast_channels(scene: Scene, projection: Projection | film.SensorExit) -> Channels:
+def _fast_channels(scene: Scene, projection: Projection | film.SensorExit) -> ChannelTables:
     """The spectral model's fast path for paths that end at their first hit: its projected
-    products (:func:`spectral.renderer.phong.projected_tables`), 3 channels, no optics;
-    through ``projection`` (the observer's or a sensor's exit)."""
-    m = len(scene.materials)
-    optics = OpticsTables(
-        np.zeros((m, 3)), np.ones((m, 3)), np.zeros((m, 3)), np.ones((m, 3)), np.zeros(m, bool)
-    )
-    if isinstance(projection, film.SensorExit):
-        from .direct import camera_background
-
-        background = camera_background(scene, projection)
-    else:
-        background = background_colours(scene, projection, ("spectral",))["spectral"]
-    return Channels(projected_tables(spectral_tables(scene), projection), optics, background)
+    products (the ``"projected"`` column group), 3 channels (4 through a sensor's exit),
+    no optics; through ``projection`` (the observer's or a sensor's exit)."""
+    tables = channel_tables(scene, "projected", projection)
+    return replace(tables, background=tables.seen_background())
 
 
 # --- one ray, for checking optics -------------------------------------------------------

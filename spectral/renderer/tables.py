@@ -1,0 +1,304 @@
+"""The per-channel tables every integrator and kernel reads: one type, one function.
+
+A render's colour is a product of tables over a trailing channel axis (Nλ bands for the
+spectral model, 3 primaries for the RGB models), so every material, light and emission
+quantity an integrator needs is one field of :class:`ChannelTables`, made for a column
+group by :func:`channel_tables`:
+
+- ``"spectral"``: per band, Nλ channels (the spectral model's reference, whitted's and the
+  path integrator's bands, kept spectra);
+- ``"projected"``: the spectral model's exact fast path, the per-(material, light) products
+  projected once through the film's exit (the observer's projection, or a sensor's exit:
+  the camera's channel), 3 or 4 channels; only the Phong products and the background mean
+  anything there (the first hit of a path that ends at it);
+- ``"rgb"``: the RGB model, lights and surfaces projected first (:mod:`spectral.rgbmodel`);
+- ``"prefiltered"``: the RGB model with each reflectance's colour taken under the scene's
+  light (:func:`spectral.rgbmodel.inputs.prefiltered_material_rgb`).
+
+A new material quantity is one field here and one line in :func:`channel_tables`; the
+compiled path kernel takes its tables from these fields by name
+(:mod:`spectral.renderer.path_compiled`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..colorimetry.projection import Projection
+from ..errors import SpectralError
+from ..rgbmodel.inputs import given_rgb_applies, light_rgb, material_rgb, prepare
+from ..scene.lights import Light
+from ..scene.loader import Scene
+from . import film
+
+Group = Literal["spectral", "projected", "rgb", "prefiltered"]
+GROUPS = ("spectral", "projected", "rgb", "prefiltered")
+
+
+@dataclass(frozen=True, eq=False)
+class ColourTables:
+    """Colour coefficients with the channel axis last: ``ambient`` (M, C) is Σ ka·La per
+    material; ``diffuse`` and ``specular`` (M, L, C) are E_i·kd and E_i·ks per material and
+    direct light. C is 3 (RGB) or Nλ (spectral)."""
+
+    ambient: NDArray[np.float64]
+    diffuse: NDArray[np.float64]
+    specular: NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class ChannelTables:
+    """Every per-channel quantity of a column group (channel axis last, C channels; M
+    materials, L point and directional lights):
+
+    - ``phong``: the Phong sum's products (:class:`ColourTables`, in the lights' unit);
+    - per material (M, C): ``diffuse`` kd, ``specular`` ks, ``mirror`` kr (unitless; 0
+      without a mirror term), ``n`` and ``k`` the complex index (1 and 0 where there is
+      none), ``transmittance`` the internal transmittance through one scene unit
+      (unitless), ``emission`` radiance (W·sr⁻¹·m⁻²·nm⁻¹; 0 for non-emitters), ``band`` the
+      spectral band whose refracted direction each channel follows at dispersive glass (its
+      own; for an RGB model's one index, the band of the nearest spectral n);
+    - (C,): ``environment`` the ambient lights' radiance (what rays that leave the scene
+      see in the path integrator), ``background`` the scene's background (None: it has
+      none);
+    - per material (M,): ``dispersive`` whether a dielectric's n differs between channels,
+      ``monotonic`` whether its n is monotonic over them.
+
+    The ``"projected"`` group holds only ``phong`` and ``background`` (the rest is the
+    neutral value: no mirror, index 1, clear, no emission)."""
+
+    phong: ColourTables
+    diffuse: NDArray[np.float64]
+    specular: NDArray[np.float64]
+    mirror: NDArray[np.float64]
+    n: NDArray[np.float64]
+    k: NDArray[np.float64]
+    transmittance: NDArray[np.float64]
+    emission: NDArray[np.float64]
+    environment: NDArray[np.float64]
+    background: NDArray[np.float64] | None
+    band: NDArray[np.intp]
+    dispersive: NDArray[np.bool_]
+    monotonic: NDArray[np.bool_]
+
+    @property
+    def channels(self) -> int:
+        """C, the length of the channel axis."""
+        return self.phong.ambient.shape[-1]
+
+    def seen_background(self, otherwise: NDArray[np.float64] | None = None) -> NDArray:
+        """What a camera ray that hits nothing sees (C,): the background, else
+        ``otherwise`` (default black)."""
+        if self.background is not None:
+            return self.background
+        return np.zeros(self.channels) if otherwise is None else otherwise
+
+
+def direct_lights(scene: Scene) -> list[Light]:
+    """The scene's point and directional lights (the ones with a direction)."""
+    return [light for light in scene.lights if light.kind != "ambient"]
+
+
+def channel_tables(
+    scene: Scene, group: Group, projection: Projection | film.SensorExit | None = None
+) -> ChannelTables:
+    """The :class:`ChannelTables` of ``scene`` (prepared here) for column ``group``;
+    ``projection``: the output space's projection (the RGB groups' inputs are made through
+    it), or for ``"projected"`` the exit the products leave through (the observer's
+    projection, or a sensor's :class:`~spectral.renderer.film.SensorExit`)."""
+    scene = prepare(scene)
+    if group not in GROUPS:
+        raise SpectralError(f"unknown column group {group!r}; expected one of {GROUPS}")
+    if group == "projected":
+        return _projected(scene, projection)
+    lights = direct_lights(scene)
+    m_count = len(scene.materials)
+    if group == "spectral":
+        c = scene.grid.count
+        wl = scene.grid.wavelengths
+        ones, zero = np.ones(c), np.zeros(c)
+        rows = [(m.ambient.values, m.diffuse.values, m.specular.values) for m in scene.materials]
+        e = np.array([li.spectrum.values for li in lights]).reshape(len(lights), c)
+        ambient_lights = [li.spectrum.values for li in scene.lights if li.kind == "ambient"]
+        optics = []
+        for m in scene.materials:
+            kr = zero if m.mirror is None else m.mirror.values
+            n, k = m.ior.nk(wl) if m.ior is not None else (ones, zero)
+            tr = ones if m.transmittance is None else m.transmittance.values
+            optics.append((kr, n, k, tr))
+        emission = [zero if m.emission is None else m.emission.values for m in scene.materials]
+        background = None if scene.background is None else scene.background.values
+    else:
+        from ..rgbmodel.inputs import emission_rgb, prefiltered_material_rgb
+        from ..rgbmodel.specular import rgb_index, rgb_mirror, rgb_transmittance
+
+        c = 3
+        given = given_rgb_applies(scene, projection)
+        if group == "prefiltered":
+            light = scene.light_spectrum()
+            rows = [prefiltered_material_rgb(m, projection, light) for m in scene.materials]
+        else:
+            rows = [material_rgb(m, projection, given) for m in scene.materials]
+        e = np.array([light_rgb(li, projection, given) for li in lights]).reshape(-1, 3)
+        ambient_lights = [
+            light_rgb(li, projection, given) for li in scene.lights if li.kind == "ambient"
+        ]
+        optics = []
+        for m in scene.materials:
+            n, k = rgb_index(m, projection)
+            kr, tr = rgb_mirror(m, projection, given), rgb_transmittance(m, projection, given)
+            optics.append((kr, n, k, tr))
+        emission = [emission_rgb(m, projection) for m in scene.materials]
+        background = _rgb_background(scene, projection)
+    ambient_light = sum(ambient_lights, np.zeros(c))
+    ka, kd, ks = (np.array([row[i] for row in rows]).reshape(m_count, c) for i in range(3))
+    # An explicit shape: with no direct lights (ambient only) the tables are (M, 0, C).
+    shape = (m_count, len(lights), c)
+    phong = ColourTables(
+        np.array([a * ambient_light for a in ka]).reshape(m_count, c),
+        np.array([[d * li for li in e] for d in kd]).reshape(shape),
+        np.array([[s * li for li in e] for s in ks]).reshape(shape),
+    )
+    mirror, n, k, tr = (
+        np.array([row[i] for row in optics], dtype=np.float64).reshape(m_count, c) for i in range(4)
+    )
+    if group == "spectral":
+        band = np.broadcast_to(np.arange(c), (m_count, c)).copy()
+    else:  # the RGB index's channel follows the band of the nearest spectral n
+        spectral_n = np.array(
+            [m.ior.nk(scene.grid.wavelengths)[0] if m.ior is not None else
+             np.ones(scene.grid.count) for m in scene.materials]
+        ).reshape(m_count, scene.grid.count)  # fmt: skip
+        band = np.argmin(np.abs(spectral_n[:, None, :] - n[:, :, None]), axis=2)
+    kinds = [m.kind for m in scene.materials]
+    dispersive = np.array(
+        [kind == "dielectric" and np.ptp(n[i]) > 0 for i, kind in enumerate(kinds)], dtype=bool
+    )
+    step = np.diff(n, axis=1)
+    # With n monotonic in λ, the extreme bands' directions bound every band's (a split's
+    # shortcut); a glass whose n turns inside the grid has its bands compared one by one.
+    monotonic = np.all(step >= 0, axis=1) | np.all(step <= 0, axis=1)
+    return ChannelTables(
+        phong, kd, ks, mirror, n, k, tr,
+        np.array(emission, dtype=np.float64).reshape(m_count, c), ambient_light, background,
+        band, dispersive, monotonic,
+    )  # fmt: skip
+
+
+def _projected(scene: Scene, exit: Projection | film.SensorExit | None) -> ChannelTables:
+    """The spectral model's products projected once per entry through ``exit``."""
+    if exit is None:
+        raise SpectralError("the projected column group needs a projection or a sensor exit")
+    full = channel_tables(scene, "spectral")
+    phong = ColourTables(
+        exit(full.phong.ambient), exit(full.phong.diffuse), exit(full.phong.specular)
+    )
+    m, c = phong.ambient.shape
+    background = None if scene.background is None else exit(scene.background)
+    ones, zeros = np.ones((m, c)), np.zeros((m, c))
+    return ChannelTables(
+        phong, zeros, zeros, zeros, ones, zeros, ones, zeros, np.zeros(c), background,
+        np.zeros((m, c), dtype=np.intp), np.zeros(m, dtype=bool), np.ones(m, dtype=bool),
+    )  # fmt: skip
+
+
+def _rgb_background(scene: Scene, projection: Projection) -> NDArray[np.float64] | None:
+    """The RGB model's background (3,): the RGB the user gave where it applies, else the
+    background spectrum's colour; None without a background."""
+    if scene.background is None:  # RGB given without a spectrum: black, as the film saw it
+        return None if scene.background_rgb is None else np.zeros(3)
+    if scene.background_rgb is not None and given_rgb_applies(scene, projection):
+        return scene.background_rgb
+    return projection(scene.background)
+
+
+def background_colours(scene: Scene, projection: Projection, models) -> dict[str, NDArray]:
+    """Each model's colour (3,) of a camera sample that hits nothing, in ``projection``'s
+    space: the spectral model's the background's projection, the RGB model's the RGB the
+    user gave where it applies; black without a background."""
+    out = {}
+    for model in models:
+        if model == "rgb":
+            out[model] = _rgb_background(scene, projection)
+        elif scene.background is not None:
+            out[model] = projection(scene.background)
+        if out.get(model) is None:
+            out[model] = np.zeros(3)
+    return out
+
+
+def camera_background(scene: Scene, sensor: film.SensorExit) -> NDArray[np.float64]:
+    """Photo-electrons and photons (4,) of a camera sample that hits nothing: the
+    background through the sensor (the spectral background; none is black)."""
+    return np.zeros(4) if scene.background is None else sensor(scene.background)
+
+
+def join_tables(parts: list[ChannelTables]) -> ChannelTables:
+    """Tables of several groups side by side on the channel axis (one batch, the same
+    paths); the per-material flags are the first group's (the spectral model's)."""
+
+    def cat(values):
+        return np.concatenate(values, axis=-1)
+
+    phong = ColourTables(
+        *(cat([getattr(p.phong, f) for p in parts]) for f in ("ambient", "diffuse", "specular"))
+    )
+    out = {"phong": phong, "dispersive": parts[0].dispersive, "monotonic": parts[0].monotonic}
+    out["background"] = (
+        None
+        if all(p.background is None for p in parts)
+        else cat([p.seen_background() for p in parts])
+    )
+    for f in CHANNEL_FIELDS:
+        out[f] = cat([getattr(p, f) for p in parts])
+    return ChannelTables(**out)
+
+
+def take_channels(tables: ChannelTables, channels) -> ChannelTables:
+    """The tables of some channels only (e.g. one band: the per-wavelength reference)."""
+    phong = ColourTables(
+        *(getattr(tables.phong, f)[..., channels] for f in ("ambient", "diffuse", "specular"))
+    )
+    out = {f: getattr(tables, f)[..., channels] for f in CHANNEL_FIELDS}
+    background = None if tables.background is None else tables.background[..., channels]
+    return ChannelTables(
+        phong=phong, background=background, dispersive=tables.dispersive,
+        monotonic=tables.monotonic, **out,
+    )  # fmt: skip
+
+
+CHANNEL_FIELDS = tuple(
+    f.name
+    for f in fields(ChannelTables)
+    if f.name not in ("phong", "background", "dispersive", "monotonic")
+)
+"""The fields with a channel axis, joined and taken alike."""
+
+
+# --- the Phong sum's tables of one model (the direct integrator, vertex shading) ----------
+
+
+def spectral_tables(scene: Scene) -> ColourTables:
+    """Per-wavelength products E·k for every material and light, C = Nλ (unit of E)."""
+    return channel_tables(scene, "spectral").phong
+
+
+def projected_tables(
+    tables: ColourTables, projection: Projection | film.SensorExit
+) -> ColourTables:
+    """Spectral tables projected once per entry: the exact fast path's tables, C = 3 (with
+    a sensor's exit: expected photo-electrons per unit of the geometric factors)."""
+    return ColourTables(
+        projection(tables.ambient), projection(tables.diffuse), projection(tables.specular)
+    )
+
+
+def rgb_tables(scene: Scene, projection: Projection) -> ColourTables:
+    """The RGB model's tables: project lights and surfaces to RGB, then multiply. RGB the
+    user gave is used as-is when ``projection`` is in the scene's own space (see
+    :func:`given_rgb_applies`)."""
+    return channel_tables(scene, "rgb", projection).phong
