@@ -318,3 +318,30 @@ def test_spectral_compile_compiles_every_group_ahead_of_time(tmp_path):
     assert list(tmp_path.iterdir()) == []  # nothing written
     for integrator in INTEGRATORS.values():
         assert compiled_or_cached(*integrator.compiled_kernels())
+
+
+# --- kernel tables packed by name ---------------------------------------------------------
+
+
+def test_kernel_records_are_made_by_name_and_checked_field_by_field():
+    from collections import namedtuple
+
+    from spectral.backend import kernel_record
+
+    Pair = namedtuple("Pair", "weights ids")
+    schema = {"weights": "f8 2", "ids": "i8 1"}
+    weights, ids = np.zeros((2, 3)), np.arange(3, dtype=np.int64)
+    made = kernel_record(Pair, schema, ids=ids, weights=weights)  # any order: by name
+    assert made.weights is weights and made.ids is ids
+    with pytest.raises(TypeError, match=r"Pair: missing \['ids'\], unknown \['idz'\]"):
+        kernel_record(Pair, schema, weights=weights, idz=ids)
+    with pytest.raises(TypeError, match=r"Pair.ids: expected i8 1 \(C-contiguous\), found float64"):
+        kernel_record(Pair, schema, weights=weights, ids=ids.astype(float))
+    with pytest.raises(TypeError, match=r"Pair\.weights: expected f8 2"):
+        kernel_record(Pair, schema, weights=np.zeros((3, 2)).T, ids=ids)  # not contiguous
+
+
+def test_the_path_kernels_surfaces_declare_every_field():
+    from spectral.renderer.path_compiled import SURFACES, Surfaces
+
+    assert set(SURFACES) == set(Surfaces._fields)

@@ -689,3 +689,31 @@ def test_rgb_light_has_its_colour_in_the_spectral_model(rgb):
     np.testing.assert_allclose(spectral[0], rgb, atol=1.5e-3)
     background = scene.projection()(prepare(scene).background)  # made at set-up
     np.testing.assert_allclose(background, [0.1, 0.3, 0.6], atol=1e-3)
+
+
+def test_one_table_type_for_every_column_group():
+    """channel_tables gives every group the same fields: the spectral model per band, the
+    RGB models in 3 channels, the projected fast path's Phong products through the exit;
+    join_tables and take_channels put groups side by side and take them apart again."""
+    from spectral.renderer.tables import channel_tables, join_tables, take_channels
+
+    scene = prepare(rich_scene("400:700:20"))
+    projection = scene.projection()
+    spectral = channel_tables(scene, "spectral")
+    rgb = channel_tables(scene, "rgb", projection)
+    projected = channel_tables(scene, "projected", projection)
+    bands = scene.grid.count
+    assert spectral.channels == bands and rgb.channels == 3 and projected.channels == 3
+    np.testing.assert_allclose(projected.phong.diffuse, projection(spectral.phong.diffuse))
+    np.testing.assert_array_equal(
+        spectral.phong.diffuse[:, 0],
+        spectral.diffuse
+        * (scene.lights[0].spectrum.values if scene.lights[0].kind != "ambient" else 1),
+    )
+    both = join_tables([spectral, rgb])
+    assert both.channels == bands + 3
+    back = take_channels(both, slice(bands, bands + 3))
+    for name in ("diffuse", "specular", "mirror", "n", "k", "transmittance", "emission"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(rgb, name))
+    with pytest.raises(SpectralError, match="unknown column group"):
+        channel_tables(scene, "cmyk", projection)
