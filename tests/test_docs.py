@@ -48,6 +48,7 @@ def test_the_docs_folder_has_its_pages():
         "api.md",
         "experiments.md",
         "benchmarks.md",
+        "architecture.md",
     ):
         assert name in names
 
@@ -70,3 +71,42 @@ def test_no_page_tells_development_history(page):
     for pattern in HISTORY:
         found = pattern.search(text)
         assert found is None, f"{page.name}: {found.group(0)!r}"
+
+
+ARCHITECTURE = REPO / "docs" / "architecture.md"
+EXAMPLE = re.compile(r"```python\n(# example: (\w+)\n.*?)```", re.S)
+
+
+def test_the_architecture_page_has_its_worked_examples():
+    names = [name for _, name in EXAMPLE.findall(ARCHITECTURE.read_text(encoding="utf-8"))]
+    assert names == ["integrator", "experiment"]
+
+
+@pytest.mark.parametrize(
+    "code", [c for c, _ in EXAMPLE.findall(ARCHITECTURE.read_text(encoding="utf-8"))],
+    ids=[n for _, n in EXAMPLE.findall(ARCHITECTURE.read_text(encoding="utf-8"))],
+)  # fmt: skip
+def test_the_architecture_pages_worked_examples_run(code, tmp_path, monkeypatch, capsys):
+    """Each worked example runs as written (a new integrator registered and rendering; an
+    experiment's core), from another folder, on the numpy backend (no first compile)."""
+    from spectral.renderer import render as skeleton
+    from spectral.scene import settings
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("SPECTRAL_BACKEND", "numpy")
+    monkeypatch.setattr(skeleton, "INTEGRATORS", dict(skeleton.INTEGRATORS))
+    monkeypatch.setattr(settings, "INTEGRATORS", list(settings.INTEGRATORS))
+    monkeypatch.setattr(settings, "DEFAULT_MAX_DEPTH", dict(settings.DEFAULT_MAX_DEPTH))
+    import sys
+    import types
+
+    module = types.ModuleType("architecture_example")  # dataclasses look their module up
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    exec(compile(code, str(ARCHITECTURE), "exec"), module.__dict__)
+    printed = capsys.readouterr().out
+    if "register_integrator" in code:
+        assert printed.strip() == "(48, 64, 3)"
+        assert "albedo" in skeleton.INTEGRATORS
+    else:  # the drift grows as the light leaves the space's white (D65) for warmer ones
+        drifts = [float(line.split()[1]) for line in printed.splitlines()]
+        assert drifts[0] > drifts[1] > drifts[2] > 0

@@ -129,13 +129,13 @@ class Integrator:
     how long their first compile takes, together with the ray engine's (CPU s, on this
     project's 2-core machines: ``scripts/bench_startup.py --compile``)."""
 
-    transport: str
+    transport: str | Callable[[RenderRequest], Transport]
     models: tuple[str, ...] = ("spectral", "rgb")
     kernels: str | None = None
     compile_cpu_s: float = 30.0
 
     def load(self) -> Callable[[RenderRequest], Transport]:
-        return _load(self.transport)
+        return self.transport if callable(self.transport) else _load(self.transport)
 
     def compiled_kernels(self) -> tuple:
         """Every numba dispatcher a compiled render with this integrator runs."""
@@ -159,6 +159,18 @@ INTEGRATORS: dict[str, Integrator] = {
     ),
 }
 """The integrators by the name ``[settings] integrator`` gives."""
+
+
+def register_integrator(name: str, integrator: Integrator, max_depth: int = 8) -> None:
+    """Make ``integrator`` the one that renders scenes whose ``[settings] integrator`` is
+    ``name`` (scene files may give the name from then on; ``max_depth`` its default most
+    surface hits per path)."""
+    from ..scene import settings
+
+    INTEGRATORS[name] = integrator
+    if name not in settings.INTEGRATORS:
+        settings.INTEGRATORS.append(name)
+    settings.DEFAULT_MAX_DEPTH.setdefault(name, max_depth)
 
 
 def integrator_name(scene: Scene) -> str:

@@ -10,8 +10,10 @@ from typing import Literal
 from ..spectra.spectrum import DEFAULT_GRID, WavelengthGrid
 
 Shading = Literal["classic", "physical"]
-Integrator = Literal["direct", "whitted", "path"]
-INTEGRATORS = ("direct", "whitted", "path")
+Integrator = str
+INTEGRATORS = ["direct", "whitted", "path"]
+"""The integrator names a scene may give in ``[settings] integrator``: the built-in ones,
+and any a program registers (:func:`spectral.renderer.render.register_integrator`)."""
 DEFAULT_SPLIT_TOLERANCE_DEG = 0.05
 DEFAULT_MAX_DEPTH = {"direct": 8, "whitted": 8, "path": 16}
 """Each integrator's default ``max_depth`` (most surface hits along a path): the one place
