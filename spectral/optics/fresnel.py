@@ -15,9 +15,10 @@ Conventions (all functions broadcast, so one call covers rays × wavelength band
   the transmitted share of power is T = 1 − R (no absorption at the interface).
 
 The inputs are not checked here (these run per ray); :mod:`.ior` checks the indices.
-These are the reference: the compiled path kernel (:mod:`spectral.renderer.path_kernel`)
-re-expresses reflect, refract and both Fresnel reflectances per ray, and
-tests/test_path_kernel.py holds its images to the numpy integrator's, which uses these.
+These are the reference. Their one compiled form, per ray on scalars, is
+:mod:`spectral.optics.fresnel_kernel` (reflect, refract, both Fresnel reflectances; the
+path kernel's), held to these function by function by tests/test_twins.py; importing this
+module imports no numba.
 References for the same formulas: pbrt-v4 ``util/scattering.h`` (Reflect, Refract,
 FrDielectric, FrComplex) and Mitsuba 3 ``render/fresnel.h``, which write the relative
 index the other way up (n₂/n₁).

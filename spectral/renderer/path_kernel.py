@@ -6,11 +6,12 @@ It makes, operation for operation, the decisions and sums of the numpy integrato
 (the sampler's compiled form, :mod:`spectral.renderer.sampler_kernel`, equal to
 :func:`spectral.renderer.sampler.vertex_numbers`), so both give the same image to
 rounding (tests/test_path_kernel.py holds them to 1e-9 per pixel on every kind of light,
-material and shape). The physics it re-expresses per ray has its one reference in numpy,
-which the equality test guards:
+material and shape). The physics it does per ray is written once, compiled, beside its
+numpy reference in the package that owns it (tests/test_twins.py holds each compiled
+formula to its reference); this module imports it:
 
-- Snell and Fresnel (:func:`reflect`, :func:`refract`, :func:`fresnel_dielectric`,
-  :func:`fresnel_conductor`): :mod:`spectral.optics.fresnel`;
+- Snell and Fresnel (reflect, refract, fresnel_dielectric, fresnel_conductor):
+  :mod:`spectral.optics.fresnel_kernel`, beside :mod:`spectral.optics.fresnel`;
 - the Phong BSDF, its sampling and pdf, the power heuristic: :mod:`spectral.renderer.bsdf`;
 - light geometry (a point light's direction, distance and fall-off; sampling an area
   light's surface): :mod:`spectral.scene.lights`;
@@ -34,6 +35,7 @@ import numpy as np
 from numba import njit
 
 from ..backend import DEVICE, JIT
+from ..optics.fresnel_kernel import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..rays.kernels import (
     BOX,
     MESH,
@@ -69,58 +71,6 @@ _PI = math.pi
 @njit(inline="always", **JIT)
 def _dot(ax, ay, az, bx, by, bz):
     return ax * bx + ay * by + az * bz
-
-
-@njit(inline="always", **JIT)
-def reflect(dx, dy, dz, nx, ny, nz):
-    """d − 2(d·n)n (spectral.optics.reflect)."""
-    k = 2.0 * _dot(dx, dy, dz, nx, ny, nz)
-    return dx - k * nx, dy - k * ny, dz - k * nz
-
-
-@njit(inline="always", **JIT)
-def refract(dx, dy, dz, nx, ny, nz, eta):
-    """The refracted direction of d at normal n (either side), eta = n₁/n₂; the mirror
-    direction under total internal reflection (spectral.optics.refract)."""
-    cos_i = -_dot(dx, dy, dz, nx, ny, nz)
-    if cos_i < 0:
-        nx, ny, nz = -nx, -ny, -nz
-    cos_i = abs(cos_i)
-    sin2_t = eta * eta * (1.0 - cos_i * cos_i)
-    if sin2_t > 1.0:
-        k = 2.0 * cos_i
-        return dx + k * nx, dy + k * ny, dz + k * nz
-    cos_t = math.sqrt(max(0.0, 1.0 - sin2_t))
-    k = eta * cos_i - cos_t
-    return eta * dx + k * nx, eta * dy + k * ny, eta * dz + k * nz
-
-
-@njit(inline="always", **JIT)
-def fresnel_dielectric(cos_i, eta):
-    """Unpolarised R at a dielectric interface, eta = n₁/n₂ (spectral.optics.fresnel_dielectric)."""
-    cos_i = min(max(abs(cos_i), 0.0), 1.0)
-    sin2_t = eta * eta * (1.0 - cos_i * cos_i)
-    if sin2_t > 1.0:
-        return 1.0
-    cos_t = math.sqrt(max(0.0, 1.0 - sin2_t))
-    rs = (eta * cos_i - cos_t) / (eta * cos_i + cos_t)
-    rp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t)
-    rs2 = rs * rs if math.isfinite(rs) else 1.0
-    rp2 = rp * rp if math.isfinite(rp) else 1.0
-    return 0.5 * (rs2 + rp2)
-
-
-@njit(inline="always", **JIT)
-def fresnel_conductor(cos_i, n, k):
-    """Unpolarised R of a surface of index n + ik seen from vacuum
-    (spectral.optics.fresnel_conductor)."""
-    cos_i = min(max(abs(cos_i), 0.0), 1.0)
-    eta = complex(n, k)
-    cos_t = np.sqrt(1.0 - (1.0 - cos_i * cos_i) / (eta * eta))
-    rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t)
-    rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t)
-    r = 0.5 * (abs(rs) ** 2 + abs(rp) ** 2)
-    return r if math.isfinite(r) else 1.0
 
 
 @njit(inline="always", **JIT)
