@@ -69,7 +69,10 @@ def fresnel_conductor(cos_i, n, k):
     cos_i = min(max(abs(cos_i), 0.0), 1.0)
     eta = complex(n, k)
     cos_t = np.sqrt(1.0 - (1.0 - cos_i * cos_i) / (eta * eta))
-    rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t)
-    rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t)
+    below_s, below_p = cos_i + eta * cos_t, eta * cos_i + cos_t
+    if below_s == 0 or below_p == 0:  # grazing at η = 1: numba's complex x/0 raises
+        return 1.0  # numpy's 0/0 (or x/0) is not finite, so its R is 1
+    rs = (cos_i - eta * cos_t) / below_s
+    rp = (eta * cos_i - cos_t) / below_p
     r = 0.5 * (abs(rs) ** 2 + abs(rp) ** 2)
     return r if math.isfinite(r) else 1.0
