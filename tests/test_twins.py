@@ -15,6 +15,7 @@ angle)."""
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 from hypothesis import given, settings
@@ -24,6 +25,11 @@ from numba import njit
 from spectral import optics
 from spectral.backend import JIT
 from spectral.optics import fresnel_kernel as FK
+from spectral.renderer import bsdf
+from spectral.renderer import bsdf_kernel as BK
+from spectral.renderer.phong import SurfacePoints, geometric_factors
+from spectral.scene.lights import Light
+from spectral.scene.settings import Settings
 
 RTOL = 1e-12
 ATOL = 1e-15
@@ -125,3 +131,147 @@ def test_fresnel_dielectric_is_the_numpy_reflectance(cos_i, eta):
 )
 def test_fresnel_conductor_is_the_numpy_reflectance_of_n_plus_ik(cos_i, n, k):
     close(_fresnel_conductor(cos_i, n, k), optics.fresnel_conductor(cos_i, n, k))
+
+
+# --- the Phong BSDF -------------------------------------------------------------------------
+
+exponents = st.one_of(st.floats(0.0, 1000.0), st.sampled_from([0.0, 1.0, 20.0, 1e4]))
+uniforms = st.floats(0.0, 1.0, exclude_max=True)
+
+
+@njit(**JIT_TEST)
+def _phong_factors(n, wo, wi, exponent, has_lobe):
+    rx, ry, rz = FK.reflect(-wo[0], -wo[1], -wo[2], n[0], n[1], n[2])  # as the kernels do
+    return BK.phong_factors(n[0], n[1], n[2], rx, ry, rz, wi[0], wi[1], wi[2], exponent, has_lobe)
+
+
+@njit(**JIT_TEST)
+def _phong_pdf(n, wo, wi, exponent, p_diffuse, p_lobe):
+    rx, ry, rz = FK.reflect(-wo[0], -wo[1], -wo[2], n[0], n[1], n[2])
+    return BK.phong_pdf(
+        n[0], n[1], n[2], rx, ry, rz, wi[0], wi[1], wi[2], exponent, p_diffuse, p_lobe
+    )
+
+
+@njit(**JIT_TEST)
+def _power_heuristic(a, b):
+    return BK.power_heuristic(a, b)
+
+
+@njit(**JIT_TEST)
+def _tangent_frame(a):
+    return BK.tangent_frame(a[0], a[1], a[2])
+
+
+@njit(**JIT_TEST)
+def _about(a, cos_t, phi):
+    return BK.about(a[0], a[1], a[2], cos_t, phi)
+
+
+@njit(**JIT_TEST)
+def _sample_cosine(n, u1, u2):
+    return BK.sample_cosine(n[0], n[1], n[2], u1, u2)
+
+
+@njit(**JIT_TEST)
+def _sample_lobe(a, exponent, u1, u2):
+    return BK.sample_lobe(a[0], a[1], a[2], exponent, u1, u2)
+
+
+@njit(**JIT_TEST)
+def _classic_factors(n, view, to_light, exponent, has_lobe):
+    return BK.classic_factors(
+        n[0], n[1], n[2], view[0], view[1], view[2], to_light[0], to_light[1], to_light[2],
+        exponent, has_lobe,
+    )  # fmt: skip
+
+
+@st.composite
+def bsdf_frames(draw):
+    """(n, wo, wi): the normal, the viewer and a light direction, wi grazing at times."""
+    wi, n = draw(incidences())
+    return n, draw(units), -wi
+
+
+@SETTINGS
+@given(bsdf_frames(), exponents, st.booleans())
+def test_phong_factors_are_the_numpy_bsdf(frame, exponent, has_lobe):
+    n, wo, wi = frame
+    want_d, want_s = bsdf.phong_factors(n[None], wo[None], wi[None], exponent)
+    got_d, got_s = _phong_factors(n, wo, wi, exponent, has_lobe)
+    close(got_d, want_d[0])
+    close(got_s, want_s[0] if has_lobe else 0.0)
+
+
+@SETTINGS
+@given(bsdf_frames(), exponents, uniforms, st.one_of(uniforms, st.just(0.0)))
+def test_phong_pdf_is_the_numpy_mixture_density(frame, exponent, p_diffuse, p_lobe):
+    n, wo, wi = frame
+    p_lobe *= 1.0 - p_diffuse
+    want = bsdf.phong_pdf(n[None], wo[None], wi[None], exponent, p_diffuse, p_lobe)
+    close(_phong_pdf(n, wo, wi, exponent, p_diffuse, p_lobe), want[0])
+
+
+pdfs = st.one_of(
+    st.floats(0.0, 1e300), st.sampled_from([0.0, math.inf, 1e-300, 1e200]), st.floats(0, 1e-150)
+)
+
+
+@SETTINGS
+@given(pdfs, pdfs)
+def test_power_heuristic_is_the_numpy_weight(pdf_a, pdf_b):
+    with np.errstate(over="ignore"):  # the reference squares a pdf above 1e154 to inf
+        want = bsdf.power_heuristic(np.array(pdf_a), pdf_b)
+    close(_power_heuristic(pdf_a, pdf_b), want)
+
+
+# axes anywhere, and at the poles, where the frame's sign + z is 0 or 2
+axes = st.one_of(units, st.sampled_from([(0.0, 0.0, 1.0), (0.0, 0.0, -1.0)]).map(np.array))
+
+
+@SETTINGS
+@given(axes, st.floats(-1.0, 1.0), st.floats(0.0, 2 * math.pi))
+def test_tangent_frame_and_about_are_the_numpy_frame(axis, cos_t, phi):
+    t, s = bsdf.tangent_frame(axis[None])
+    close(_tangent_frame(axis), np.concatenate([t[0], s[0]]))
+    want = bsdf._about(axis[None], np.array([cos_t]), np.array([phi]))
+    close(_about(axis, cos_t, phi), want[0])
+
+
+@SETTINGS
+@given(axes, uniforms, uniforms, exponents)
+def test_cosine_and_lobe_samples_are_the_numpy_samples(axis, u1, u2, exponent):
+    u1a, u2a = np.array([u1]), np.array([u2])
+    close(_sample_cosine(axis, u1, u2), bsdf.sample_cosine(axis[None], u1a, u2a)[0])
+    # numpy's array power (its own SIMD code) and libm's pow (numba's, and Python's on a
+    # float) differ by 1 ulp on ~5 % of inputs, and sin θ = √(1 − cos²θ) magnifies that
+    # near cos θ = 1 (to 1e-8 absolute at u1 → 1, p = 1e4): the lobe's cosine is held to
+    # numpy's to 1 ulp, and the direction to numpy's formula from libm's cosine.
+    cos_t = u1 ** (1.0 / (exponent + 1.0))
+    np.testing.assert_array_max_ulp(np.array([cos_t]), u1a ** (1.0 / (exponent + 1.0)), maxulp=1)
+    want = bsdf._about(axis[None], np.array([cos_t]), 2.0 * np.pi * u2a)[0]
+    close(_sample_lobe(axis, exponent, u1, u2), want)
+
+
+@SETTINGS
+@given(bsdf_frames(), exponents, st.booleans())
+def test_classic_factors_are_the_numpy_classic_branch(frame, exponent, has_lobe):
+    """Against geometric_factors' classic branch (one directional light towards wi, the
+    viewer at wo, no attenuation)."""
+    n, wo, wi = frame
+    want_d, want_s = _classic_reference(n, wo, wi, exponent)
+    got_d, got_s = _classic_factors(n, wo, wi, exponent, has_lobe)
+    close(got_d, want_d)
+    close(got_s, want_s if has_lobe else 0.0)
+
+
+def _classic_reference(n, view, to_light, exponent):
+    light = Light("directional", None, direction=to_light)
+    scene = SimpleNamespace(
+        lights=[light],
+        materials=[SimpleNamespace(exponent=exponent)],
+        settings=Settings(shading="classic"),
+    )
+    points = SurfacePoints(np.zeros((1, 3)), n[None], np.array([0]), view[None])
+    factors = geometric_factors(points, scene)
+    return factors.diffuse[0, 0], factors.specular[0, 0]

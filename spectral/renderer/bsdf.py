@@ -13,8 +13,10 @@ serves every channel of both models. Sampling is by lobe: the cosine-weighted he
 (pdf cos θ/π) for the diffuse part, cos^p α about r (pdf (p+1)/(2π)·cos^p α) for the
 lobe; a direction's pdf is the lobes' mixture, and pdfs are per steradian.
 
-These are the reference: the compiled path kernel (:mod:`spectral.renderer.path_kernel`)
-re-expresses them per ray, held equal by tests/test_path_kernel.py.
+These are the reference. Their one compiled form, per ray on scalars, is
+:mod:`spectral.renderer.bsdf_kernel` (the path kernel's and the direct integrator's
+compiled tiles'), held to these function by function by tests/test_twins.py; importing
+this module imports no numba.
 """
 
 from __future__ import annotations
@@ -69,8 +71,8 @@ def mirror_of_view(normal, wo) -> NDArray[np.float64]:
 
 def phong_factors(normal, wo, wi, exponent) -> tuple[NDArray, NDArray]:
     """f·cos θᵢ per unit kd and per unit ks (sr⁻¹), (n,) each: cos θᵢ/π and
-    (p+2)/(2π)·max(0, r·wi)^p·cos θᵢ; zero below the surface. (Repeated in the direct
-    integrator's compiled tiles, :func:`spectral.renderer.direct_kernel.hit_kernel`.)"""
+    (p+2)/(2π)·max(0, r·wi)^p·cos θᵢ; zero below the surface. (Compiled:
+    :func:`spectral.renderer.bsdf_kernel.phong_factors`.)"""
     cos_i = _dot(normal, wi)
     above = cos_i > 0
     cos_i = np.where(above, cos_i, 0.0)

@@ -1,16 +1,22 @@
 """The direct integrator's tile shading, compiled (numba): hits → normals → light geometry
 → Phong factors → the Phong sum of every model at once, without numpy's per-step arrays.
 
-This re-expresses, operation for operation, physics that lives elsewhere; those numpy
-versions stay the reference and a test holds this module to them (to ~1e-12 relative)
-on scenes with every light kind, attenuation, textures, shadows and both flavours:
+It computes, operation for operation, what the numpy shading computes (those numpy
+versions stay the reference, and tests/test_tile_kernel.py holds this module's images to
+them, to ~1e-12 relative, on scenes with every light kind, attenuation, textures, shadows
+and both flavours). The per-ray physics is not written here: its one compiled form sits
+beside its numpy reference (tests/test_twins.py holds each formula to it):
 
-- surface normals of the analytic shapes: :meth:`spectral.scene.shapes.SceneObject.normals`
-  (meshes keep theirs: :meth:`spectral.scene.shapes.Mesh.normals` fills their rows first;
-  checker textures: :func:`spectral.scene.materials.textured_materials`);
-- light direction, distance and fall-off: :meth:`spectral.scene.lights.Light.geometry`;
-- the wavelength-independent factors: :func:`spectral.renderer.phong.geometric_factors`
-  (the physical flavour's BRDF: :func:`spectral.renderer.bsdf.phong_factors`);
+- surface normals of the analytic shapes (:func:`spectral.rays.kernels.analytic_normal`):
+  :meth:`spectral.scene.shapes.SceneObject.normals` (meshes keep theirs:
+  :meth:`spectral.scene.shapes.Mesh.normals` fills their rows first; checker textures:
+  :func:`spectral.scene.materials.textured_materials`, in numpy before the kernel);
+- light direction, distance and fall-off: :meth:`spectral.scene.lights.Light.geometry`
+  (re-expressed in :func:`_light_geometry`);
+- the wavelength-independent factors of :func:`spectral.renderer.phong.geometric_factors`
+  (the physical flavour's BRDF, :func:`spectral.renderer.bsdf.phong_factors`, and the
+  classic flavour's factors): :mod:`spectral.renderer.bsdf_kernel`, with the mirror of
+  the view from :mod:`spectral.optics.fresnel_kernel`;
 - shadow rays: :func:`spectral.renderer.direct.visibility` (cast by the scene's ray engine,
   :meth:`spectral.rays.engine.RayEngine.occluded`);
 - the colour sum: :func:`spectral.renderer.phong.phong_sum`, over the (material, light)
@@ -35,11 +41,13 @@ from numba import njit
 from numpy.typing import NDArray
 
 from ..backend import JIT
+from ..optics.fresnel_kernel import reflect
 from ..rays import kernels as K
 from ..rays.engine import RayEngine, run_chunks
 from ..rays.first_compile import compiled_or_cached
 from ..scene.loader import Scene
 from ..scene.shapes import Mesh
+from .bsdf_kernel import classic_factors, phong_factors
 from .direct import ShadedTile
 from .phong import ColourTables, direct_lights
 
@@ -112,29 +120,15 @@ def hit_kernel(
         if nx * dx + ny * dy + nz * dz > 0:  # two-sided: shade the side the ray sees
             nx, ny, nz = -nx, -ny, -nz
         vx, vy, vz = -dx, -dy, -dz
+        rx, ry, rz = reflect(dx, dy, dz, nx, ny, nz)  # the mirror of the view, reflect(−wo, n)
         p = exponents[material[r]]
         sx, sy, sz = px + nx * offset, py + ny * offset, pz + nz * offset
         for i in range(lights.shape[0]):
             lx, ly, lz, _, falloff = _light_geometry(lights[i], px, py, pz)
-            cos_t = nx * lx + ny * ly + nz * lz
-            lit = cos_t > 0
-            if not lit:
-                cos_t = 0.0
-            sv = 0.0
-            if physical:  # as bsdf.phong_factors: r = 2(n·wo)n − wo = reflect(−wo, n)
-                dv = cos_t / np.pi
-                if lobes:
-                    dn = -vx * nx + -vy * ny + -vz * nz
-                    rx, ry, rz = -vx - 2.0 * dn * nx, -vy - 2.0 * dn * ny, -vz - 2.0 * dn * nz
-                    cos_a = max(rx * lx + ry * ly + rz * lz, 0.0)
-                    lobe = cos_a**p if lit else 0.0
-                    sv = lobe * cos_t * (p + 2.0) / (2.0 * np.pi)
-            else:  # as geometric_factors' classic branch: e·r = 2(n·l)(n·e) − l·e
-                dv = cos_t
-                if lobes and lit:
-                    n_dot_e = nx * vx + ny * vy + nz * vz
-                    e_dot_r = 2.0 * cos_t * n_dot_e - (vx * lx + vy * ly + vz * lz)
-                    sv = max(e_dot_r, 0.0) ** p
+            if physical:  # the BRDF: bsdf.phong_factors
+                dv, sv = phong_factors(nx, ny, nz, rx, ry, rz, lx, ly, lz, p, lobes)
+            else:  # geometric_factors' classic branch
+                dv, sv = classic_factors(nx, ny, nz, vx, vy, vz, lx, ly, lz, p, lobes)
             diffuse[r, i] = dv * falloff
             specular[r, i] = sv * falloff
             if shadows:

@@ -12,7 +12,8 @@ formula to its reference); this module imports it:
 
 - Snell and Fresnel (reflect, refract, fresnel_dielectric, fresnel_conductor):
   :mod:`spectral.optics.fresnel_kernel`, beside :mod:`spectral.optics.fresnel`;
-- the Phong BSDF, its sampling and pdf, the power heuristic: :mod:`spectral.renderer.bsdf`;
+- the Phong BSDF, its sampling and pdf, the power heuristic:
+  :mod:`spectral.renderer.bsdf_kernel`, beside :mod:`spectral.renderer.bsdf`;
 - light geometry (a point light's direction, distance and fall-off; sampling an area
   light's surface): :mod:`spectral.scene.lights`;
 - normals and checker cells: :mod:`spectral.scene.shapes`, :mod:`spectral.scene.materials`;
@@ -47,6 +48,7 @@ from ..rays.kernels import (
     point_to_object,
     unit_vector,
 )
+from .bsdf_kernel import phong_factors, phong_pdf, power_heuristic, sample_cosine, sample_lobe
 from .sampler_kernel import sample_1d, sample_2d
 
 # Functions called once per ray or vertex take arrays without reference counting (numba
@@ -65,7 +67,7 @@ _BIG = np.finfo(np.float64).max  # np.nan_to_num's value for +inf
 _PI = math.pi
 
 
-# --- small vector helpers and the physics (numpy references named in the module notes) --
+# --- small vector helpers ---------------------------------------------------------------
 
 
 @njit(inline="always", **JIT)
@@ -82,55 +84,6 @@ def _nan_to_num(x):
     if x == -np.inf:
         return -_BIG
     return x
-
-
-@njit(inline="always", **JIT)
-def power_heuristic(pdf_a, pdf_b):
-    """Veach's power heuristic (spectral.renderer.bsdf.power_heuristic)."""
-    a2, b2 = pdf_a * pdf_a, pdf_b * pdf_b
-    w = a2 / (a2 + b2)
-    if math.isfinite(w):
-        return w
-    return 1.0 if math.isinf(pdf_a) else 0.0
-
-
-@njit(inline="always", **JIT)
-def _about(ax, ay, az, cos_t, phi):
-    """A unit direction at polar angle arccos(cos_t), azimuth phi about the axis
-    (spectral.renderer.bsdf._about, with its tangent frame)."""
-    sign = 1.0 if az >= 0 else -1.0
-    a = -1.0 / (sign + az)
-    b = ax * ay * a
-    tx, ty, tz = 1.0 + sign * ax * ax * a, sign * b, -sign * ax
-    sx, sy, sz = b, sign + ay * ay * a, -ay
-    sin_t = math.sqrt(max(0.0, 1.0 - cos_t * cos_t))
-    c, s = sin_t * math.cos(phi), sin_t * math.sin(phi)
-    return c * tx + s * sx + cos_t * ax, c * ty + s * sy + cos_t * ay, c * tz + s * sz + cos_t * az
-
-
-@njit(inline="always", **JIT)
-def phong_factors(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, has_lobe):
-    """f·cos θᵢ per unit kd and per unit ks (sr⁻¹) for the lobe axis r = the mirror of the
-    view (spectral.renderer.bsdf.phong_factors); the lobe's 0 when the material has none
-    (``has_lobe`` False: ks is 0 in every channel, so its term is skipped, as numpy does)."""
-    cos_i = _dot(nx, ny, nz, wx, wy, wz)
-    above = cos_i > 0
-    cos_i = cos_i if above else 0.0
-    if not has_lobe:
-        return cos_i / _PI, 0.0
-    cos_a = max(_dot(rx, ry, rz, wx, wy, wz), 0.0)
-    lobe = cos_a**exponent if above else 0.0
-    return cos_i / _PI, lobe * cos_i * (exponent + 2.0) / (2.0 * _PI)
-
-
-@njit(inline="always", **JIT)
-def phong_pdf(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, p_diffuse, p_lobe):
-    """Density (sr⁻¹) of sampling w (spectral.renderer.bsdf.phong_pdf)."""
-    cos_i = max(_dot(nx, ny, nz, wx, wy, wz), 0.0)
-    if p_lobe == 0.0:  # 0 · a finite lobe: the diffuse part alone, bit for bit
-        return p_diffuse * cos_i / _PI + 0.0
-    cos_a = max(_dot(rx, ry, rz, wx, wy, wz), 0.0)
-    return p_diffuse * cos_i / _PI + p_lobe * (exponent + 1.0) / (2.0 * _PI) * cos_a**exponent
 
 
 @njit(inline="always", **JIT)
@@ -458,10 +411,9 @@ def trace_path(
                 ndx, ndy, ndz = rx, ry, rz
             else:
                 if use_lobe:
-                    cos_t = u1 ** (1.0 / (exponent + 1.0))
-                    ndx, ndy, ndz = _about(rx, ry, rz, cos_t, 2.0 * _PI * u2)
+                    ndx, ndy, ndz = sample_lobe(rx, ry, rz, exponent, u1, u2)
                 else:
-                    ndx, ndy, ndz = _about(nx, ny, nz, math.sqrt(1.0 - u1), 2.0 * _PI * u2)
+                    ndx, ndy, ndz = sample_cosine(nx, ny, nz, u1, u2)
                 fd, fs = phong_factors(nx, ny, nz, rx, ry, rz, ndx, ndy, ndz, exponent, has_lobe)
                 p = phong_pdf(nx, ny, nz, rx, ry, rz, ndx, ndy, ndz, exponent, pd, pl)
                 scale = 1.0 / p if p > 0 else 0.0

@@ -111,7 +111,8 @@ def geometric_factors(
 
     ``visibility`` (L, n), when given, is the shadow-ray result: False where a light is
     occluded. The reference of the direct integrator's compiled tiles
-    (:func:`spectral.renderer.direct_kernel.hit_kernel`, held equal by tests).
+    (:func:`spectral.renderer.direct_kernel.hit_kernel`, held equal by tests; the
+    factors' compiled forms: :mod:`spectral.renderer.bsdf_kernel`).
     """
     lights = direct_lights(scene)
     n = points.normal

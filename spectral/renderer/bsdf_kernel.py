@@ -1,0 +1,115 @@
+"""The Phong BSDF, compiled (numba): the one scalar form of :mod:`spectral.renderer.bsdf`
+(evaluation, sampling, pdf, the power heuristic) and of the classic flavour's factors of
+:func:`spectral.renderer.phong.geometric_factors`, per ray, for the compiled kernels (the
+direct integrator's tiles, :mod:`spectral.renderer.direct_kernel`, and the path kernel,
+:mod:`spectral.renderer.path_kernel`, import these).
+
+Each function is its numpy twin's formula on scalars, in the kernels' arithmetic order
+(tests/test_twins.py holds each to its twin). Directions are unit 3-vectors given as
+three scalars; ``n`` faces the side the light comes from; ``r`` is the lobe's axis, the
+mirror of the view r = 2(n·wo)n − wo (:func:`spectral.optics.fresnel_kernel.reflect` of
+the incoming ray's direction −wo). Kept apart from :mod:`.bsdf` so that importing the
+numpy reference imports no numba.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..backend import JIT
+
+_PI = math.pi
+
+
+@njit(inline="always", **JIT)
+def _dot(ax, ay, az, bx, by, bz):
+    return ax * bx + ay * by + az * bz
+
+
+@njit(inline="always", **JIT)
+def tangent_frame(ax, ay, az):
+    """(t, s): two unit vectors making a right-handed orthonormal frame with the unit axis
+    (spectral.renderer.bsdf.tangent_frame: Duff et al. 2017, branchless)."""
+    sign = 1.0 if az >= 0 else -1.0
+    a = -1.0 / (sign + az)
+    b = ax * ay * a
+    return 1.0 + sign * ax * ax * a, sign * b, -sign * ax, b, sign + ay * ay * a, -ay
+
+
+@njit(inline="always", **JIT)
+def about(ax, ay, az, cos_t, phi):
+    """A unit direction at polar angle arccos(cos_t), azimuth phi about the axis
+    (spectral.renderer.bsdf._about)."""
+    tx, ty, tz, sx, sy, sz = tangent_frame(ax, ay, az)
+    sin_t = math.sqrt(max(0.0, 1.0 - cos_t * cos_t))
+    c, s = sin_t * math.cos(phi), sin_t * math.sin(phi)
+    return c * tx + s * sx + cos_t * ax, c * ty + s * sy + cos_t * ay, c * tz + s * sz + cos_t * az
+
+
+@njit(inline="always", **JIT)
+def sample_cosine(nx, ny, nz, u1, u2):
+    """A cosine-weighted direction about n from uniform numbers u1, u2
+    (spectral.renderer.bsdf.sample_cosine)."""
+    return about(nx, ny, nz, math.sqrt(1.0 - u1), 2.0 * _PI * u2)
+
+
+@njit(inline="always", **JIT)
+def sample_lobe(ax, ay, az, exponent, u1, u2):
+    """A direction about the axis of density (p+1)/(2π)·cos^p α, p = ``exponent``
+    (spectral.renderer.bsdf.sample_lobe)."""
+    return about(ax, ay, az, u1 ** (1.0 / (exponent + 1.0)), 2.0 * _PI * u2)
+
+
+@njit(inline="always", **JIT)
+def phong_factors(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, has_lobe):
+    """f·cos θᵢ per unit kd and per unit ks (sr⁻¹) for the lobe axis r = the mirror of the
+    view (spectral.renderer.bsdf.phong_factors); the lobe's 0 when the material has none
+    (``has_lobe`` False: ks is 0 in every channel, so its term is skipped, as numpy does)."""
+    cos_i = _dot(nx, ny, nz, wx, wy, wz)
+    above = cos_i > 0
+    cos_i = cos_i if above else 0.0
+    if not has_lobe:
+        return cos_i / _PI, 0.0
+    cos_a = max(_dot(rx, ry, rz, wx, wy, wz), 0.0)
+    lobe = cos_a**exponent if above else 0.0
+    return cos_i / _PI, lobe * cos_i * (exponent + 2.0) / (2.0 * _PI)
+
+
+@njit(inline="always", **JIT)
+def phong_pdf(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, p_diffuse, p_lobe):
+    """Density (sr⁻¹) of sampling w (spectral.renderer.bsdf.phong_pdf)."""
+    cos_i = max(_dot(nx, ny, nz, wx, wy, wz), 0.0)
+    if p_lobe == 0.0:  # 0 · a finite lobe: the diffuse part alone, bit for bit
+        return p_diffuse * cos_i / _PI + 0.0
+    cos_a = max(_dot(rx, ry, rz, wx, wy, wz), 0.0)
+    return p_diffuse * cos_i / _PI + p_lobe * (exponent + 1.0) / (2.0 * _PI) * cos_a**exponent
+
+
+@njit(inline="always", **JIT)
+def power_heuristic(pdf_a, pdf_b):
+    """Veach's power heuristic (spectral.renderer.bsdf.power_heuristic)."""
+    a2, b2 = pdf_a * pdf_a, pdf_b * pdf_b
+    w = a2 / (a2 + b2)
+    if math.isfinite(w):
+        return w
+    return 1.0 if math.isinf(pdf_a) else 0.0
+
+
+@njit(inline="always", **JIT)
+def classic_factors(nx, ny, nz, vx, vy, vz, lx, ly, lz, exponent, has_lobe):
+    """The classic flavour's (diffuse, specular) factors max(0, n·l) and max(0, e·r)^p
+    towards the unit direction l for the viewer at e = v, r = 2(n·l)n − l (the classic
+    branch of spectral.renderer.phong.geometric_factors, e·r = 2(n·l)(n·e) − l·e without
+    forming r); the specular 0 below the surface and without ``has_lobe`` (every ks 0)."""
+    cos_t = _dot(nx, ny, nz, lx, ly, lz)
+    lit = cos_t > 0
+    if not lit:
+        cos_t = 0.0
+    sv = 0.0
+    if has_lobe and lit:
+        n_dot_e = _dot(nx, ny, nz, vx, vy, vz)
+        e_dot_r = 2.0 * cos_t * n_dot_e - _dot(vx, vy, vz, lx, ly, lz)
+        sv = max(e_dot_r, 0.0) ** exponent
+    return cos_t, sv
