@@ -14,6 +14,7 @@ angle)."""
 
 from __future__ import annotations
 
+import functools
 import math
 from types import SimpleNamespace
 
@@ -22,13 +23,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
 
+import spectral as sp
 from spectral import optics
 from spectral.backend import JIT
 from spectral.optics import fresnel_kernel as FK
-from spectral.renderer import bsdf
+from spectral.renderer import bsdf, path_compiled
 from spectral.renderer import bsdf_kernel as BK
+from spectral.renderer import direct_kernel as DK
 from spectral.renderer.phong import SurfacePoints, geometric_factors
-from spectral.scene.lights import Light
+from spectral.scene import lights_kernel as LK
+from spectral.scene.lights import Light, area_lights
 from spectral.scene.settings import Settings
 
 RTOL = 1e-12
@@ -275,3 +279,116 @@ def _classic_reference(n, view, to_light, exponent):
     points = SurfacePoints(np.zeros((1, 3)), n[None], np.array([0]), view[None])
     factors = geometric_factors(points, scene)
     return factors.diffuse[0, 0], factors.specular[0, 0]
+
+
+# --- lights ---------------------------------------------------------------------------------
+
+coordinates = st.floats(-10.0, 10.0)
+points = st.tuples(coordinates, coordinates, coordinates).map(np.array)
+# a point's offset from the light: anywhere, tiny (down to subnormal), or none at all
+offsets = st.one_of(
+    st.just(np.zeros(3)),
+    st.tuples(*[st.floats(-1e-6, 1e-6)] * 3).map(np.array),
+    st.tuples(*[st.sampled_from([0.0, 1e-300, -1e-310, 5e-324, 1e-150])] * 3).map(np.array),
+)
+coefficients = st.one_of(st.floats(0.0, 10.0), st.just(0.0))
+attenuations = st.one_of(
+    st.tuples(coefficients, coefficients, coefficients).filter(lambda t: max(t) > 0),
+    st.sampled_from([(1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (0.5, 0.1, 1.0)]),
+)
+
+
+@njit(**JIT_TEST)
+def _light_geometry(kind, v, att, p):
+    return LK.light_geometry(kind, v[0], v[1], v[2], att[0], att[1], att[2], p[0], p[1], p[2])
+
+
+@njit(**JIT_TEST)
+def _tile_light_geometry(row, p):
+    return DK._light_geometry(row, p[0], p[1], p[2])
+
+
+@njit(**JIT_TEST)
+def _towards(q, p):
+    return LK.towards(q[0], q[1], q[2], p[0], p[1], p[2])
+
+
+@SETTINGS
+@given(points, st.one_of(points, offsets), st.booleans(), attenuations, st.booleans())
+def test_point_light_geometry_is_the_numpy_geometry(position, at, near, attenuation, tile):
+    """Direction, distance and fall-off, for points anywhere and at (or next to) the light:
+    through lights_kernel.light_geometry and the direct kernel's table row."""
+    p = position + at if near else at
+    light = Light("point", None, position=position, attenuation=attenuation)
+    want = light.geometry(p[None])
+    if tile:
+        row = np.zeros(DK.LIGHT_WIDTH)
+        row[0], row[4:7], row[7:10] = DK.POINT, position, attenuation
+        got = _tile_light_geometry(row, p)
+    else:
+        got = _light_geometry(LK.POINT, position, np.array(attenuation), p)
+    close(got[:3], want.direction[0])
+    close(got[3], want.distance[0])
+    close(got[4], want.falloff[0])
+    close(_towards(position, p), [*want.direction[0], want.distance[0]])
+
+
+@SETTINGS
+@given(units, points, st.booleans())
+def test_directional_light_geometry_is_the_numpy_geometry(direction, p, tile):
+    want = Light("directional", None, direction=direction).geometry(p[None])
+    if tile:
+        row = np.zeros(DK.LIGHT_WIDTH)
+        row[0], row[1:4], row[7] = DK.DIRECTIONAL, direction, 1.0
+        got = _tile_light_geometry(row, p)
+    else:
+        got = _light_geometry(LK.DIRECTIONAL, direction, np.array([1.0, 0.0, 0.0]), p)
+    close(got[:3], want.direction)
+    assert got[3] == want.distance == math.inf and got[4] == want.falloff == 1.0
+
+
+@functools.cache
+def _emitter_tables():
+    """Area lights on a rectangle (as given, and turned), a sphere (as given, and scaled
+    and moved), a flat mesh (scaled and moved); their AreaLights and the kernel's tables."""
+    prism = sp.example_scene_path("colorchecker").parent / "prism_60.obj"
+    glow = {"diffuse": 0.0, "specular": 0.0, "emission": "cie:D65", "radiance": 1}
+    scene = sp.scene_from_dict(
+        {
+            "settings": {"shading": "physical", "integrator": "path", "grid": "400:700:50"},
+            "materials": [{"name": "glow", **glow}, {"name": "both", **glow, "two_sided": True}],
+            "objects": [
+                {"kind": "rectangle", "center": [0, 2, 0], "normal": [0, -1, 0],
+                 "up": [0, 0, 1], "size": [1.5, 1], "material": "glow"},
+                {"kind": "rectangle", "center": [0, 2, 0], "normal": [0, -1, 0],
+                 "up": [0, 0, 1], "size": [1.5, 1], "material": "glow",
+                 "transform": {"rotate": [15, 0, 10], "translate": [0.2, 0, 0]}},
+                {"kind": "sphere", "center": [1, 0, 0], "radius": 0.5, "material": "both"},
+                {"kind": "sphere", "center": [0, 0, 0], "radius": 0.5, "material": "both",
+                 "transform": {"scale": 0.6, "translate": [1.3, 0.4, 0.3]}},
+                {"kind": "mesh", "file": str(prism), "flat": True, "material": "glow",
+                 "transform": {"scale": 0.3, "translate": [-1.5, 0.6, -0.5]}},
+            ],
+        },
+        "twins.toml",
+    )  # fmt: skip
+    lights = area_lights(scene)
+    count = len(scene.objects)
+    engine = SimpleNamespace(kinds=np.zeros(count), shapes=np.zeros((count, 1)))
+    geo = path_compiled._geometry(scene, engine, lights)
+    return lights, geo, path_compiled._emitters(lights)
+
+
+@njit(**JIT_TEST)
+def _sample_emitter(geo, emit, i, u1, u2, u3):
+    return LK.sample_emitter(geo, emit, i, u1, u2, u3)
+
+
+@SETTINGS
+@given(st.integers(0, 4), uniforms, uniforms, uniforms)
+def test_area_light_samples_are_the_numpy_samples(i, u1, u2, u3):
+    lights, geo, emit = _emitter_tables()
+    point, normal = lights[i].sample(np.array([u1]), np.array([u2]), np.array([u3]))
+    got = _sample_emitter(geo, emit, i, u1, u2, u3)
+    close(got[:3], point[0], atol=1e-14)  # world coordinates of size ~1
+    close(got[3:], normal[0])

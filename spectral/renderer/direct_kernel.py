@@ -11,8 +11,8 @@ beside its numpy reference (tests/test_twins.py holds each formula to it):
   :meth:`spectral.scene.shapes.SceneObject.normals` (meshes keep theirs:
   :meth:`spectral.scene.shapes.Mesh.normals` fills their rows first; checker textures:
   :func:`spectral.scene.materials.textured_materials`, in numpy before the kernel);
-- light direction, distance and fall-off: :meth:`spectral.scene.lights.Light.geometry`
-  (re-expressed in :func:`_light_geometry`);
+- light direction, distance and fall-off: :mod:`spectral.scene.lights_kernel`, beside
+  :meth:`spectral.scene.lights.Light.geometry`;
 - the wavelength-independent factors of :func:`spectral.renderer.phong.geometric_factors`
   (the physical flavour's BRDF, :func:`spectral.renderer.bsdf.phong_factors`, and the
   classic flavour's factors): :mod:`spectral.renderer.bsdf_kernel`, with the mirror of
@@ -34,8 +34,6 @@ those rays in one call, and :func:`sum_kernel`.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
@@ -45,13 +43,13 @@ from ..optics.fresnel_kernel import reflect
 from ..rays import kernels as K
 from ..rays.engine import RayEngine, run_chunks
 from ..rays.first_compile import compiled_or_cached
+from ..scene.lights_kernel import DIRECTIONAL, POINT, light_geometry
 from ..scene.loader import Scene
 from ..scene.shapes import Mesh
 from .bsdf_kernel import classic_factors, phong_factors
 from .direct import ShadedTile
 from .phong import ColourTables, direct_lights
 
-DIRECTIONAL, POINT = 0, 1
 LIGHT_WIDTH = 10
 """A light's kernel row: ``[0]`` kind, ``[1:4]`` unit direction towards it (directional),
 ``[4:7]`` position (point, world units), ``[7:10]`` attenuation a, b, c."""
@@ -74,16 +72,12 @@ def light_table(scene: Scene) -> NDArray[np.float64]:
 
 @njit(inline="always", **JIT)
 def _light_geometry(light, px, py, pz):
-    """As Light.geometry from one point: unit direction towards the light, distance, fall-off."""
-    if light[0] == DIRECTIONAL:
-        return light[1], light[2], light[3], np.inf, 1.0
-    ox, oy, oz = light[4] - px, light[5] - py, light[6] - pz
-    distance = math.sqrt(ox * ox + oy * oy + oz * oz)
-    scale = max(distance, 1e-300)
-    falloff = 1.0 / (light[7] + light[8] * distance + light[9] * distance * distance)
-    if not math.isfinite(falloff):  # a light at the point itself contributes nothing
-        falloff = 0.0
-    return ox / scale, oy / scale, oz / scale, distance, falloff
+    """Light.geometry of a light's kernel row from one point: unit direction towards the
+    light, distance, fall-off (:func:`spectral.scene.lights_kernel.light_geometry`)."""
+    v = 1 if light[0] == DIRECTIONAL else 4  # where the row holds its direction or position
+    return light_geometry(
+        light[0], light[v], light[v + 1], light[v + 2], light[7], light[8], light[9], px, py, pz
+    )
 
 
 @njit(**JIT)

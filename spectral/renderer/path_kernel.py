@@ -14,8 +14,9 @@ formula to its reference); this module imports it:
   :mod:`spectral.optics.fresnel_kernel`, beside :mod:`spectral.optics.fresnel`;
 - the Phong BSDF, its sampling and pdf, the power heuristic:
   :mod:`spectral.renderer.bsdf_kernel`, beside :mod:`spectral.renderer.bsdf`;
-- light geometry (a point light's direction, distance and fall-off; sampling an area
-  light's surface): :mod:`spectral.scene.lights`;
+- light geometry (a direct light's direction, distance and fall-off, for shading and
+  shadow rays; sampling an area light's surface): :mod:`spectral.scene.lights_kernel`,
+  beside :mod:`spectral.scene.lights`;
 - normals and checker cells: :mod:`spectral.scene.shapes`, :mod:`spectral.scene.materials`;
 - rays against the scene: the ray engine's own traversal
   (:func:`spectral.rays.kernels.nearest_hit`, :func:`~spectral.rays.kernels.any_hit`).
@@ -40,7 +41,6 @@ from ..optics.fresnel_kernel import fresnel_conductor, fresnel_dielectric, refle
 from ..rays.kernels import (
     BOX,
     MESH,
-    RECTANGLE,
     SPHERE,
     analytic_normal,
     any_hit,
@@ -48,6 +48,7 @@ from ..rays.kernels import (
     point_to_object,
     unit_vector,
 )
+from ..scene.lights_kernel import light_geometry, sample_emitter, towards
 from .bsdf_kernel import phong_factors, phong_pdf, power_heuristic, sample_cosine, sample_lobe
 from .sampler_kernel import sample_1d, sample_2d
 
@@ -62,9 +63,7 @@ _nearest = njit(forceinline=True, **DEVICE)(nearest_hit.py_func)
 _any = njit(forceinline=True, **DEVICE)(any_hit.py_func)
 
 KIND_PHONG, KIND_MIRROR, KIND_CONDUCTOR, KIND_DIELECTRIC = range(4)  # as path.py's
-LIGHT_DIRECTIONAL, LIGHT_POINT = 0, 1
 _BIG = np.finfo(np.float64).max  # np.nan_to_num's value for +inf
-_PI = math.pi
 
 
 # --- small vector helpers ---------------------------------------------------------------
@@ -86,17 +85,7 @@ def _nan_to_num(x):
     return x
 
 
-@njit(inline="always", **JIT)
-def _row_times(v0, v1, v2, m):
-    """The row vector v times the 3×3 matrix m (numpy's ``v @ m``)."""
-    return (
-        v0 * m[0, 0] + v1 * m[1, 0] + v2 * m[2, 0],
-        v0 * m[0, 1] + v1 * m[1, 1] + v2 * m[2, 1],
-        v0 * m[0, 2] + v1 * m[1, 2] + v2 * m[2, 2],
-    )
-
-
-# --- the scene's surfaces: normals, materials, area-light samples -----------------------
+# --- the scene's surfaces: normals, materials ------------------------------------------
 
 
 @njit(inline="always", **JIT)
@@ -154,60 +143,6 @@ def hit_material(geo, mat, k, px, py, pz):
     return twin if cell - 2.0 * math.floor(cell * 0.5) == 1.0 else m
 
 
-@njit(inline="always", **JIT)
-def sample_emitter(geo, emit, i, u1, u2, u3):
-    """A point uniform on area light i's surface and its unit normal, from u1, u2, u3
-    (spectral.scene.lights.AreaLight.sample)."""
-    shape = emit.shape[i]
-    if shape == MESH:
-        k = emit.object[i]
-        first, count = geo.mesh_first[k], geo.mesh_count[k]
-        lo, hi = 0, count  # np.searchsorted(cdf, u3, side="right")
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if geo.face_cdf[first + mid] <= u3:
-                lo = mid + 1
-            else:
-                hi = mid
-        f = first + min(lo, count - 1)
-        su = math.sqrt(u1)
-        b0, b1 = 1 - su, u2 * su
-        b2 = 1 - b0 - b1
-        c = geo.corners[f]
-        return (
-            b0 * c[0, 0] + b1 * c[1, 0] + b2 * c[2, 0],
-            b0 * c[0, 1] + b1 * c[1, 1] + b2 * c[2, 1],
-            b0 * c[0, 2] + b1 * c[1, 2] + b2 * c[2, 2],
-            geo.face_normal[f, 0],
-            geo.face_normal[f, 1],
-            geo.face_normal[f, 2],
-        )
-    if shape == RECTANGLE:
-        a = (2 * u1 - 1) * emit.half[i, 0]
-        b = (2 * u2 - 1) * emit.half[i, 1]
-        p, eu, ev = emit.point[i], emit.u[i], emit.v[i]
-        x = p[0] + a * eu[0] + b * ev[0]
-        y = p[1] + a * eu[1] + b * ev[1]
-        z = p[2] + a * eu[2] + b * ev[2]
-        nx, ny, nz = emit.normal[i, 0], emit.normal[i, 1], emit.normal[i, 2]
-    else:  # a sphere
-        nz = 1 - 2 * u1
-        r = math.sqrt(max(0.0, 1 - nz * nz))
-        phi = 2 * _PI * u2
-        nx, ny = r * math.cos(phi), r * math.sin(phi)
-        c, radius = emit.center[i], emit.radius[i]
-        x, y, z = c[0] + radius * nx, c[1] + radius * ny, c[2] + radius * nz
-    if emit.identity[i]:
-        return x, y, z, nx, ny, nz
-    m = emit.matrix[i]
-    wx = x * m[0, 0] + y * m[0, 1] + z * m[0, 2] + m[0, 3]
-    wy = x * m[1, 0] + y * m[1, 1] + z * m[1, 2] + m[1, 3]
-    wz = x * m[2, 0] + y * m[2, 1] + z * m[2, 2] + m[2, 3]
-    nx, ny, nz = _row_times(nx, ny, nz, emit.inverse3[i])
-    nx, ny, nz = unit_vector(nx, ny, nz)
-    return wx, wy, wz, nx, ny, nz
-
-
 # --- one path ---------------------------------------------------------------------------
 
 
@@ -228,24 +163,13 @@ def _next_event(
         sx, sy, sz = px + nx * (10 * eps), py + ny * (10 * eps), pz + nz * (10 * eps)
         acc[:] = 0.0
         for i in range(n_lights):
-            v = lights.vector[i]
-            if lights.kind[i] == LIGHT_DIRECTIONAL:
-                tx, ty, tz, falloff = v[0], v[1], v[2], 1.0
-                lx, ly, lz, reach = v[0], v[1], v[2], np.inf
-            else:
-                ox, oy, oz = v[0] - px, v[1] - py, v[2] - pz
-                dist = math.sqrt(ox * ox + oy * oy + oz * oz)
-                inv = max(dist, 1e-300)
-                tx, ty, tz = ox / inv, oy / inv, oz / inv
-                att = lights.attenuation[i]
-                a, b, c = att[0], att[1], att[2]
-                falloff = 1.0 / (a + b * dist + c * dist * dist)
-                if not math.isfinite(falloff):
-                    falloff = 0.0
-                ox, oy, oz = v[0] - sx, v[1] - sy, v[2] - sz  # the shadow ray, from the offset
-                reach = math.sqrt(ox * ox + oy * oy + oz * oz)
-                inv = max(reach, 1e-300)
-                lx, ly, lz = ox / inv, oy / inv, oz / inv
+            kind, v, att = lights.kind[i], lights.vector[i], lights.attenuation[i]
+            tx, ty, tz, _, falloff = light_geometry(
+                kind, v[0], v[1], v[2], att[0], att[1], att[2], px, py, pz
+            )
+            lx, ly, lz, reach, _ = light_geometry(  # the shadow ray, from the offset
+                kind, v[0], v[1], v[2], att[0], att[1], att[2], sx, sy, sz
+            )
             fd, fs = phong_factors(nx, ny, nz, rx, ry, rz, tx, ty, tz, exponent, has_lobe)
             fd, fs = fd * falloff, fs * falloff
             if _dot(nx, ny, nz, lx, ly, lz) > 0 and _any(
@@ -268,9 +192,7 @@ def _next_event(
         if emit.shape[i] == MESH:
             u3 = sample_1d(prm.sampler, key, sample, depth, 10 + 3 * i)
         yx, yy, yz, ex, ey, ez = sample_emitter(geo, emit, i, u1, u2, u3)
-        tx, ty, tz = yx - sx, yy - sy, yz - sz
-        dist = math.sqrt(tx * tx + ty * ty + tz * tz)
-        wx, wy, wz = tx / max(dist, 1e-300), ty / max(dist, 1e-300), tz / max(dist, 1e-300)
+        wx, wy, wz, dist = towards(yx, yy, yz, sx, sy, sz)
         cos_l = -_dot(ex, ey, ez, wx, wy, wz)
         if not emit.two_sided[i] and not cos_l > 0:
             cos_l = 0.0

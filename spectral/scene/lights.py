@@ -1,8 +1,10 @@
 """Lights: directional, point and ambient, with their spectra in the flavour's unit, and
 their geometry as seen from surface points (the one place it is computed: shading's
-factors and the renderer's shadow rays both ask :meth:`Light.geometry`). The compiled path
-kernel (:mod:`spectral.renderer.path_kernel`) re-expresses a point light's geometry and
-:meth:`AreaLight.sample` per ray; these stay the reference (tests/test_path_kernel.py)."""
+factors and the renderer's shadow rays both ask :meth:`Light.geometry`). These are the
+reference. Their one compiled form, per ray on scalars, is :mod:`spectral.scene.lights_kernel`
+(:meth:`Light.geometry` and :meth:`AreaLight.sample`; the direct integrator's compiled
+tiles and the path kernel call it), held to these by tests/test_twins.py; importing this
+module imports no numba."""
 
 from __future__ import annotations
 
@@ -73,9 +75,8 @@ class Light:
 
     def geometry(self, points: NDArray[np.float64]) -> LightGeometry:
         """Direction, distance and fall-off of this light from ``points`` (n, 3), world
-        units. An ambient light has no direction: asking is an error. (The direct
-        integrator's compiled tiles repeat this, ``direct_kernel._light_geometry``; tests
-        hold the two equal.)"""
+        units. An ambient light has no direction: asking is an error. (Compiled:
+        :func:`spectral.scene.lights_kernel.light_geometry`.)"""
         if self.kind == "directional":
             return LightGeometry(self.direction, np.inf, 1.0)
         if self.kind != "point":

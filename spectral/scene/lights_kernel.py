@@ -1,0 +1,119 @@
+"""Lights' geometry, compiled (numba): the one scalar form of :mod:`spectral.scene.lights`
+per ray, for the compiled kernels (the direct integrator's tiles,
+:mod:`spectral.renderer.direct_kernel`, and the path kernel,
+:mod:`spectral.renderer.path_kernel`, import these).
+
+- :func:`light_geometry`: a direct light's unit direction, distance and fall-off from a
+  point (:meth:`spectral.scene.lights.Light.geometry`), the one function both kernels
+  call for shading and for shadow rays; :func:`towards` its point-to-point part (also
+  the path kernel's direction to a sampled point on an area light);
+- :func:`sample_emitter`: a point uniform on an area light's surface and its normal
+  (:meth:`spectral.scene.lights.AreaLight.sample`), on the path kernel's packed tables
+  (:mod:`spectral.renderer.path_compiled`: ``Geometry``, ``Emitters``).
+
+Each is its numpy twin's formula on scalars, in the kernels' arithmetic order
+(tests/test_twins.py holds each to its twin). Kept apart from :mod:`.lights` so that
+importing the numpy reference imports no numba.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..backend import JIT
+from ..rays.kernels import MESH, RECTANGLE, unit_vector
+
+DIRECTIONAL, POINT = 0, 1
+"""A direct light's kind code in the kernels' tables."""
+_PI = math.pi
+
+
+@njit(inline="always", **JIT)
+def towards(qx, qy, qz, px, py, pz):
+    """(unit direction from p towards q, distance |q − p|); the direction is 0 where q = p."""
+    ox, oy, oz = qx - px, qy - py, qz - pz
+    distance = math.sqrt(ox * ox + oy * oy + oz * oz)
+    scale = max(distance, 1e-300)
+    return ox / scale, oy / scale, oz / scale, distance
+
+
+@njit(inline="always", **JIT)
+def light_geometry(kind, vx, vy, vz, a, b, c, px, py, pz):
+    """(unit direction towards the light, distance, fall-off) from p of a light of ``kind``
+    (:data:`DIRECTIONAL`: v is the unit direction towards it, at distance inf, fall-off
+    1; :data:`POINT`: v is its position, fall-off 1/(a + b·r + c·r²), 0 where that is not
+    finite) (spectral.scene.lights.Light.geometry)."""
+    if kind == DIRECTIONAL:
+        return vx, vy, vz, np.inf, 1.0
+    dx, dy, dz, distance = towards(vx, vy, vz, px, py, pz)
+    falloff = 1.0 / (a + b * distance + c * distance * distance)
+    if not math.isfinite(falloff):  # a light at the point itself contributes nothing
+        falloff = 0.0
+    return dx, dy, dz, distance, falloff
+
+
+@njit(inline="always", **JIT)
+def _row_times(v0, v1, v2, m):
+    """The row vector v times the 3×3 matrix m (numpy's ``v @ m``)."""
+    return (
+        v0 * m[0, 0] + v1 * m[1, 0] + v2 * m[2, 0],
+        v0 * m[0, 1] + v1 * m[1, 1] + v2 * m[2, 1],
+        v0 * m[0, 2] + v1 * m[1, 2] + v2 * m[2, 2],
+    )
+
+
+@njit(inline="always", **JIT)
+def sample_emitter(geo, emit, i, u1, u2, u3):
+    """A point uniform on area light i's surface and its unit normal, from u1, u2, u3
+    (spectral.scene.lights.AreaLight.sample)."""
+    shape = emit.shape[i]
+    if shape == MESH:
+        k = emit.object[i]
+        first, count = geo.mesh_first[k], geo.mesh_count[k]
+        lo, hi = 0, count  # np.searchsorted(cdf, u3, side="right")
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if geo.face_cdf[first + mid] <= u3:
+                lo = mid + 1
+            else:
+                hi = mid
+        f = first + min(lo, count - 1)
+        su = math.sqrt(u1)
+        b0, b1 = 1 - su, u2 * su
+        b2 = 1 - b0 - b1
+        c = geo.corners[f]
+        return (
+            b0 * c[0, 0] + b1 * c[1, 0] + b2 * c[2, 0],
+            b0 * c[0, 1] + b1 * c[1, 1] + b2 * c[2, 1],
+            b0 * c[0, 2] + b1 * c[1, 2] + b2 * c[2, 2],
+            geo.face_normal[f, 0],
+            geo.face_normal[f, 1],
+            geo.face_normal[f, 2],
+        )
+    if shape == RECTANGLE:
+        a = (2 * u1 - 1) * emit.half[i, 0]
+        b = (2 * u2 - 1) * emit.half[i, 1]
+        p, eu, ev = emit.point[i], emit.u[i], emit.v[i]
+        x = p[0] + a * eu[0] + b * ev[0]
+        y = p[1] + a * eu[1] + b * ev[1]
+        z = p[2] + a * eu[2] + b * ev[2]
+        nx, ny, nz = emit.normal[i, 0], emit.normal[i, 1], emit.normal[i, 2]
+    else:  # a sphere
+        nz = 1 - 2 * u1
+        r = math.sqrt(max(0.0, 1 - nz * nz))
+        phi = 2 * _PI * u2
+        nx, ny = r * math.cos(phi), r * math.sin(phi)
+        c, radius = emit.center[i], emit.radius[i]
+        x, y, z = c[0] + radius * nx, c[1] + radius * ny, c[2] + radius * nz
+    if emit.identity[i]:
+        return x, y, z, nx, ny, nz
+    m = emit.matrix[i]
+    wx = x * m[0, 0] + y * m[0, 1] + z * m[0, 2] + m[0, 3]
+    wy = x * m[1, 0] + y * m[1, 1] + z * m[1, 2] + m[1, 3]
+    wz = x * m[2, 0] + y * m[2, 1] + z * m[2, 2] + m[2, 3]
+    nx, ny, nz = _row_times(nx, ny, nz, emit.inverse3[i])
+    nx, ny, nz = unit_vector(nx, ny, nz)
+    return wx, wy, wz, nx, ny, nz
