@@ -24,7 +24,8 @@ from hypothesis import strategies as st
 from numba import njit
 
 import spectral as sp
-from spectral import optics
+from spectral import optics, rng
+from spectral import rng_kernel as RK
 from spectral.backend import JIT
 from spectral.optics import fresnel_kernel as FK
 from spectral.renderer import bsdf, path_compiled
@@ -392,3 +393,29 @@ def test_area_light_samples_are_the_numpy_samples(i, u1, u2, u3):
     got = _sample_emitter(geo, emit, i, u1, u2, u3)
     close(got[:3], point[0], atol=1e-14)  # world coordinates of size ~1
     close(got[3:], normal[0])
+
+
+# --- the counter hash -----------------------------------------------------------------------
+
+words = st.one_of(st.integers(0, 2**64 - 1), st.sampled_from([0, 1, 2**63, 2**64 - 1]))
+
+
+@njit(**JIT_TEST)
+def _mix(z):
+    return RK.mix(z)
+
+
+@njit(**JIT_TEST)
+def _mixed_counter(counter, key):
+    return RK.mix(counter * rng.GOLDEN + key)  # as every kernel's draw
+
+
+@SETTINGS
+@given(words, st.integers(0, 2**63 - 1))
+def test_mix_is_the_numpy_mix_bit_for_bit(z, seed):
+    z = np.uint64(z)
+    assert _mix(z) == rng.mix(np.array([z]))[0]
+    key = rng.seed_key(seed)
+    assert _mixed_counter(z, key) == rng.mix(np.array([z]) * rng.GOLDEN + key)[0]
+    bits = rng.mix(np.array([z]) * rng.GOLDEN + key)
+    assert rng.uniform(seed, np.array([z]))[0] == (bits >> np.uint64(11))[0] * 2.0**-53

@@ -10,7 +10,7 @@ within its pixel, :func:`spectral.scene.camera.pass_sample_ids`), for one-shot a
 progressive renders alike.
 
 - ``independent``: each number hashed from a counter of (sample id, depth, dimension)
-  (SplitMix64, :func:`spectral.scene.camera._uniform`): plain Monte Carlo, error ∝ 1/√N.
+  (SplitMix64, :func:`spectral.rng.uniform`): plain Monte Carlo, error ∝ 1/√N.
 - ``sobol`` (the default): padded, Owen-scrambled Sobol points (Burley 2020, "Practical
   Hash-based Owen Scrambling", JCGT 9(4)). Each 2-D pair of a vertex (the BSDF direction,
   each light's point) and each 1-D dimension is its own low-discrepancy sequence over the
@@ -53,7 +53,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import SpectralError
-from ..scene.camera import _GOLDEN, SAMPLE_BITS, _mix, _uniform
+from ..rng import GOLDEN as _GOLDEN
+from ..rng import mix as _mix
+from ..rng import seed_key as _seed_key
+from ..rng import uniform as _uniform
+from ..scene.camera import SAMPLE_BITS
 from ..scene.settings import SAMPLERS, Settings
 
 DEFAULT_SAMPLER = Settings.sampler
@@ -220,8 +224,8 @@ def sobol_2d(key: np.uint64, pixel, index, depth: int, dim: int):
 
 
 def seed_key(seed: int) -> np.uint64:
-    """The key of ``seed`` (SplitMix64 of seed · golden + golden), as _uniform makes it."""
-    return _mix(np.array([seed], dtype=np.uint64) * _GOLDEN + _GOLDEN)[0]
+    """The key of ``seed`` (SplitMix64 of seed · golden + golden: :func:`spectral.rng.seed_key`)."""
+    return _seed_key(seed)
 
 
 def vertex_numbers(

@@ -3,7 +3,8 @@ samplers one number (or one 2-D pair) at a time, the same integers operation for
 (tests/test_sampler.py and tests/test_path_kernel.py hold them equal).
 
 Every value is a uint64 holding 32 (or 64) bits; numba mixes a uint64 with a signed
-integer into a float, so every constant here is a uint64.
+integer into a float, so every constant here is a uint64. The counter hash itself is
+:func:`spectral.rng_kernel.mix` (the compiled twin of :func:`spectral.rng.mix`).
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ import numpy as np
 from numba import njit
 
 from ..backend import JIT
+from ..rng import GOLDEN
+from ..rng_kernel import mix  # SplitMix64's finaliser: its one compiled form
 from ..scene.camera import SAMPLE_BITS
 from .sampler import (
     DIM_BITS,
@@ -23,9 +26,7 @@ from .sampler import (
     VERTEX_BITS,
 )
 
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
-_M1 = np.uint64(0xBF58476D1CE4E5B9)
-_M2 = np.uint64(0x94D049BB133111EB)
+_GOLDEN = GOLDEN
 _PATH_STREAM = PATH_STREAM
 _SOBOL_STREAM = SOBOL_STREAM
 _MASK32 = np.uint64(0xFFFFFFFF)
@@ -37,18 +38,9 @@ _SOBOL1 = SOBOL1_REVERSED_BYTES  # a global array: a constant of the compiled co
 _BYTE = np.uint64(255)
 _U24 = np.uint64(24)
 _U1, _U2, _U4, _U8, _U16 = (np.uint64(v) for v in (1, 2, 4, 8, 16))
-_U27, _U30, _U31, _U32, _U11 = (np.uint64(v) for v in (27, 30, 31, 32, 11))
+_U32, _U11 = np.uint64(32), np.uint64(11)
 _UNIT53 = 2.0**-53
 _UNIT32 = 2.0**-32
-
-
-@njit(inline="always", **JIT)
-def mix(z):
-    """SplitMix64's finaliser (spectral.scene.camera._mix): the compiled copy, also the
-    sensor noise's."""
-    z = (z ^ (z >> _U30)) * _M1
-    z = (z ^ (z >> _U27)) * _M2
-    return z ^ (z >> _U31)
 
 
 @njit(inline="always", **JIT)

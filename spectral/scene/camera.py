@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import SpectralError
+from ..rng import uniform as _uniform
 from ..sensor.optics import CameraOptics, parse_optics
 from ..spectra.spectrum import WavelengthGrid
 from ..validate import COORDINATE_LIMIT, Table, numbers
@@ -64,25 +65,6 @@ def _check_seed(value: object, where: str) -> int:
     if isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= MAX_SEED:
         return value
     raise SpectralError(f"{where}: seed {value!r}; expected a whole number from 0 to 2**63 - 1")
-
-
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
-
-
-def _mix(z: NDArray[np.uint64]) -> NDArray[np.uint64]:
-    """SplitMix64's finaliser (Steele, Lea & Flood 2014): a bijection of uint64 whose
-    outputs pass as independent uniform bits for consecutive inputs."""
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return z ^ (z >> np.uint64(31))
-
-
-def _uniform(seed: int, counter: NDArray[np.uint64]) -> NDArray[np.float64]:
-    """Uniform numbers in [0, 1), one per ``counter``: a counter-based generator, so a
-    pixel's numbers depend on the seed and its index only (not on how the image is tiled)."""
-    key = _mix(np.array([seed], dtype=np.uint64) * _GOLDEN + _GOLDEN)
-    bits = _mix(counter * _GOLDEN + key)  # uint64 arithmetic wraps (mod 2**64) by design
-    return (bits >> np.uint64(11)).astype(np.float64) * 2.0**-53
 
 
 SAMPLE_BITS = (MAX_SAMPLES - 1).bit_length()

@@ -27,14 +27,14 @@ only — the same raw however the image is cut into bands (``first_row``) and ho
 threads run the kernel. The index of the value in row r, column j of the (rows, values
 per row) raw is r · values per row + j (r the global image row: pixel index = row · width
 + column behind a CFA; a 1-D array is one row). Uniform number d of index i is
-SplitMix64's finaliser (:func:`spectral.renderer.sampler_kernel.mix`, the compiled twin of
-:func:`spectral.scene.camera._mix`) of counter · golden + key, key = mix(seed · golden +
-golden) as for the camera's numbers, counter = :data:`_STREAM` | i << 16 | d: draws 0, 1,
-… are the read noise's (one per ziggurat try, two per tail try), 2¹⁵, 2¹⁵ + 1, … the shot
-noise's (one for inversion, two per rejection trial). The stream bits keep the counters
-apart from the camera's jitter and the path tracer's numbers, which use the same seed. The
-uniforms are (bits >> 11 + ½) · 2⁻⁵³, in the open interval (0, 1), so log u and 1/u are
-finite.
+SplitMix64's finaliser (:func:`spectral.rng_kernel.mix`, the compiled twin of
+:func:`spectral.rng.mix`) of counter · golden + key, key = mix(seed · golden + golden)
+(:func:`spectral.rng.seed_key`) as for the camera's numbers, counter = :data:`_STREAM` |
+i << 16 | d: draws 0, 1, … are the read noise's (one per ziggurat try, two per tail try),
+2¹⁵, 2¹⁵ + 1, … the shot noise's (one for inversion, two per rejection trial). The stream
+bits keep the counters apart from the camera's jitter and the path tracer's numbers, which
+use the same seed. The uniforms are (bits >> 11 + ½) · 2⁻⁵³, in the open interval (0, 1),
+so log u and 1/u are finite.
 
 The kernel is ``parallel=True`` (prange over the values); it compiles once on the first
 call on a machine (seconds; ``cache=True`` keeps it in ``__pycache__``, or numba's
@@ -58,9 +58,9 @@ from numpy.typing import NDArray
 
 from ..backend import JIT, parallel_launch
 from ..errors import SpectralError
-from ..renderer.sampler_kernel import mix as _mix  # the compiled SplitMix64 finaliser: one copy
-from ..scene.camera import _GOLDEN
-from ..scene.camera import _mix as _mix_numpy
+from ..rng import GOLDEN as _GOLDEN
+from ..rng import seed_key
+from ..rng_kernel import mix as _mix  # the compiled SplitMix64 finaliser: its one copy
 
 PTRS_FROM_E = 10.0
 """Mean electron count from which shot noise is drawn by PTRS (below: by inversion)."""
@@ -208,7 +208,7 @@ def noisy_raw(
     first_index = first_row * (values.size // rows if rows else 0)
     if first_index + values.size > MAX_VALUES:
         raise SpectralError(f"expose: more than {MAX_VALUES} raw values; expected fewer")
-    key = _mix_numpy(np.array([seed], dtype=np.uint64) * _GOLDEN + _GOLDEN)[0]
+    key = seed_key(seed)
     out = np.empty_like(values)
     with parallel_launch():
         _noisy_values(values, float(dark_e), np.int64(first_index), np.uint64(key),
