@@ -2,15 +2,29 @@
 
 The compiled kernels (the direct integrator's tiles, the path kernel) take their physics
 from one compiled module per family, beside its numpy twin: Snell and Fresnel
-(:mod:`spectral.optics.fresnel_kernel` vs :mod:`spectral.optics.fresnel`). Each is called
-here through a small ``@njit`` wrapper (they are ``inline="always"``: the wrapper compiles
-them as the kernels do, with the kernels' error model) and held to the reference over
-random unit directions, normals on either side, grazing angles (cos θ near 0),
-dielectric indices on both sides of 1 (total internal reflection) and conductors' n + ik.
+(:mod:`spectral.optics.fresnel_kernel` vs :mod:`spectral.optics.fresnel`), the Phong BSDF
+and the classic factors (:mod:`spectral.renderer.bsdf_kernel` vs
+:mod:`spectral.renderer.bsdf` and :func:`spectral.renderer.phong.geometric_factors`),
+lights' geometry and area-light samples (:mod:`spectral.scene.lights_kernel` vs
+:mod:`spectral.scene.lights`), the counter hash (:mod:`spectral.rng_kernel` vs
+:mod:`spectral.rng`) and checker textures (:mod:`spectral.scene.materials_kernel` vs
+:func:`spectral.scene.materials.textured_materials`). Each is called here through a small
+``@njit`` wrapper (they are ``inline="always"``: the wrapper compiles them as the kernels
+do, with the kernels' error model) and held to the reference over random unit directions,
+normals on either side, grazing angles (cos θ near 0), dielectric indices on both sides of
+1 (total internal reflection), conductors' n + ik, light positions at and next to the
+shaded point, and uniform numbers up to 1 − 2⁻⁵³.
 
-Tolerance: :data:`RTOL` relative, with an absolute floor :data:`ATOL` where a value is ~0
-(a component of a direction that lies in a coordinate plane, a reflectance at Brewster's
-angle)."""
+Tolerance: :data:`RTOL` (1e-12) relative, with an absolute floor :data:`ATOL` (1e-15)
+where a value is ~0 (a component of a direction in a coordinate plane, a reflectance at
+Brewster's angle). Where the formula itself magnifies a last-bit difference of the two
+sides (numpy's einsum and array power round apart from the scalar sums and libm's pow):
+world coordinates (area-light samples, surface coordinates, up to 50 in size) have a floor
+of 1e-14 or 1e-12; the Phong lobe's cos^p terms are held to max(RTOL, 4(p + 2)ε) with a
+floor ATOL·(p + 2) (:func:`lobe_close`: cos moved by 1 ulp moves cos^p by p ulps); the
+lobe's sampled cosine u^(1/(p+1)) is held to numpy's to 1 ulp, and its direction to
+numpy's formula from that cosine (√(1 − cos²) magnifies the ulp near cos = 1). The counter
+hash and the checker cells are exact."""
 
 from __future__ import annotations
 
@@ -33,7 +47,9 @@ from spectral.renderer import bsdf_kernel as BK
 from spectral.renderer import direct_kernel as DK
 from spectral.renderer.phong import SurfacePoints, geometric_factors
 from spectral.scene import lights_kernel as LK
+from spectral.scene import materials_kernel as MK
 from spectral.scene.lights import Light, area_lights
+from spectral.scene.materials import Checker, Material, textured_materials
 from spectral.scene.settings import Settings
 
 RTOL = 1e-12
@@ -135,12 +151,25 @@ def test_fresnel_dielectric_is_the_numpy_reflectance(cos_i, eta):
     st.one_of(st.floats(0.0, 10.0), st.just(0.0)),
 )
 def test_fresnel_conductor_is_the_numpy_reflectance_of_n_plus_ik(cos_i, n, k):
-    close(_fresnel_conductor(cos_i, n, k), optics.fresnel_conductor(cos_i, n, k))
+    with np.errstate(over="ignore"):  # the reference's x/(tiny) near grazing at n + ik ≈ 1
+        want = optics.fresnel_conductor(cos_i, n, k)
+    close(_fresnel_conductor(cos_i, n, k), want)
 
 
 # --- the Phong BSDF -------------------------------------------------------------------------
 
 exponents = st.one_of(st.floats(0.0, 1000.0), st.sampled_from([0.0, 1.0, 20.0, 1e4]))
+
+
+def lobe_close(got, want, exponent):
+    """The lobe's tolerance: cos^p moves by p ulps when cos moves by one (numpy's einsum
+    and the scalar sums may round a dot product apart), so max(RTOL, 4(p + 2)ε) relative;
+    and the lobe's factor (p + 2)/(2π) scales a cosine's rounding near 0 (grazing light),
+    so an absolute floor ATOL·(p + 2)."""
+    rtol = max(RTOL, 4.0 * (exponent + 2.0) * np.finfo(np.float64).eps)
+    close(got, want, rtol=rtol, atol=ATOL * (exponent + 2.0))
+
+
 uniforms = st.floats(0.0, 1.0, exclude_max=True)
 
 
@@ -205,7 +234,7 @@ def test_phong_factors_are_the_numpy_bsdf(frame, exponent, has_lobe):
     want_d, want_s = bsdf.phong_factors(n[None], wo[None], wi[None], exponent)
     got_d, got_s = _phong_factors(n, wo, wi, exponent, has_lobe)
     close(got_d, want_d[0])
-    close(got_s, want_s[0] if has_lobe else 0.0)
+    lobe_close(got_s, want_s[0] if has_lobe else 0.0, exponent)
 
 
 @SETTINGS
@@ -214,7 +243,7 @@ def test_phong_pdf_is_the_numpy_mixture_density(frame, exponent, p_diffuse, p_lo
     n, wo, wi = frame
     p_lobe *= 1.0 - p_diffuse
     want = bsdf.phong_pdf(n[None], wo[None], wi[None], exponent, p_diffuse, p_lobe)
-    close(_phong_pdf(n, wo, wi, exponent, p_diffuse, p_lobe), want[0])
+    lobe_close(_phong_pdf(n, wo, wi, exponent, p_diffuse, p_lobe), want[0], exponent)
 
 
 pdfs = st.one_of(
@@ -267,7 +296,7 @@ def test_classic_factors_are_the_numpy_classic_branch(frame, exponent, has_lobe)
     want_d, want_s = _classic_reference(n, wo, wi, exponent)
     got_d, got_s = _classic_factors(n, wo, wi, exponent, has_lobe)
     close(got_d, want_d)
-    close(got_s, want_s if has_lobe else 0.0)
+    lobe_close(got_s, want_s if has_lobe else 0.0, exponent)
 
 
 def _classic_reference(n, view, to_light, exponent):
@@ -385,8 +414,12 @@ def _sample_emitter(geo, emit, i, u1, u2, u3):
     return LK.sample_emitter(geo, emit, i, u1, u2, u3)
 
 
+# numbers near 1 too (a mesh's last faces; the top of the CDF), which plain floats rarely are
+high_uniforms = st.one_of(uniforms, st.floats(0.8, 1.0, exclude_max=True), st.just(1.0 - 2.0**-53))
+
+
 @SETTINGS
-@given(st.integers(0, 4), uniforms, uniforms, uniforms)
+@given(st.integers(0, 4), high_uniforms, high_uniforms, high_uniforms)
 def test_area_light_samples_are_the_numpy_samples(i, u1, u2, u3):
     lights, geo, emit = _emitter_tables()
     point, normal = lights[i].sample(np.array([u1]), np.array([u2]), np.array([u3]))
@@ -419,3 +452,81 @@ def test_mix_is_the_numpy_mix_bit_for_bit(z, seed):
     assert _mixed_counter(z, key) == rng.mix(np.array([z]) * rng.GOLDEN + key)[0]
     bits = rng.mix(np.array([z]) * rng.GOLDEN + key)
     assert rng.uniform(seed, np.array([z]))[0] == (bits >> np.uint64(11))[0] * 2.0**-53
+
+
+# --- checker textures -----------------------------------------------------------------------
+
+
+@njit(**JIT_TEST)
+def _checker_odd(u, v, scale):
+    return MK.checker_odd(u, v, scale)
+
+
+@njit(**JIT_TEST)
+def _surface_uv(s, axes, origin, p):
+    return MK.surface_uv(s, axes, origin, p[0], p[1], p[2])
+
+
+# cell coordinates anywhere, on cell edges (whole multiples of the scale), and next to them
+cell_coordinates = st.one_of(
+    st.floats(-1e6, 1e6),
+    st.integers(-1000, 1000).map(float),
+    st.integers(-1000, 1000).map(lambda i: i + 1e-12),
+    st.just(-0.0),
+)
+scales = st.one_of(st.floats(1e-3, 100.0), st.sampled_from([0.5, 1.0, 0.3]))
+
+
+@SETTINGS
+@given(cell_coordinates, cell_coordinates, scales, st.booleans())
+def test_checker_cells_are_the_numpy_cells(u, v, scale, on_edges):
+    if on_edges:  # whole multiples of the scale (and their neighbours) lie on cell edges
+        u, v = u * scale, v * scale
+    materials = (
+        Material("a", None, None, None, checker=Checker(1, scale)),
+        Material("b", None, None, None),
+    )
+    plane = SimpleNamespace(material=0, surface_uv=lambda p: (p[:, 0], p[:, 1]))
+    want = textured_materials(materials, [plane], np.array([0]), np.array([[u, v, 0.0]]))[0]
+    assert _checker_odd(u, v, scale) == (want == 1)
+
+
+@functools.cache
+def _textured_planes():
+    """A plane (as given, and turned and moved) and a rectangle (turned and scaled): the
+    objects and the kernel's shape rows and surface frames."""
+    from spectral.rays.engine import RayEngine
+
+    scene = sp.scene_from_dict(
+        {
+            "settings": {"grid": "400:700:50"},
+            "materials": [{"name": "m", "diffuse": 0.5}],
+            "objects": [
+                {"kind": "plane", "point": [0, -0.7, 0], "normal": [0, 1, 0], "material": "m"},
+                {"kind": "plane", "point": [0.3, -0.7, 2], "normal": [0.2, 1, 0.1],
+                 "material": "m", "transform": {"rotate": [20, 10, 5], "translate": [1, 2, 3]}},
+                {"kind": "rectangle", "center": [0, 2, 0], "normal": [0, -1, 0],
+                 "up": [0, 0, 1], "size": [3, 2], "material": "m",
+                 "transform": {"rotate": [15, 0, 10], "scale": [2, 1, 0.5]}},
+            ],
+        },
+        "twins.toml",
+    )  # fmt: skip
+    objects = scene.objects
+    engine = RayEngine(objects)
+    geo = path_compiled._geometry(scene, engine, [])
+    return objects, geo
+
+
+@SETTINGS
+@given(st.integers(0, 2), st.floats(-50.0, 50.0), st.floats(-50.0, 50.0))
+def test_surface_uv_is_the_numpy_surface_uv(k, a, b):
+    """At world points on the surface: its own point + a·u + b·v, carried to the world."""
+    objects, geo = _textured_planes()
+    obj = objects[k]
+    u_axis, v_axis = obj.axes()
+    local = obj.point + a * u_axis + b * v_axis
+    world = local @ obj.matrix[:3, :3].T + obj.matrix[:3, 3]
+    want_u, want_v = obj.surface_uv(world[None])
+    got = _surface_uv(geo.shapes[k], geo.uv_axes[k], geo.uv_point[k], world)
+    close(got, [want_u[0], want_v[0]], atol=1e-12)  # coordinates up to 50 in size

@@ -17,7 +17,10 @@ formula to its reference); this module imports it:
 - light geometry (a direct light's direction, distance and fall-off, for shading and
   shadow rays; sampling an area light's surface): :mod:`spectral.scene.lights_kernel`,
   beside :mod:`spectral.scene.lights`;
-- normals and checker cells: :mod:`spectral.scene.shapes`, :mod:`spectral.scene.materials`;
+- checker textures (surface coordinates and cells): :mod:`spectral.scene.materials_kernel`,
+  beside :func:`spectral.scene.materials.textured_materials`;
+- normals (:func:`surface_normal`, :func:`spectral.rays.kernels.analytic_normal`): their
+  numpy reference is :mod:`spectral.scene.shapes`, held to it by tests/test_path_kernel.py;
 - rays against the scene: the ray engine's own traversal
   (:func:`spectral.rays.kernels.nearest_hit`, :func:`~spectral.rays.kernels.any_hit`).
 
@@ -45,10 +48,10 @@ from ..rays.kernels import (
     analytic_normal,
     any_hit,
     nearest_hit,
-    point_to_object,
     unit_vector,
 )
 from ..scene.lights_kernel import light_geometry, sample_emitter, towards
+from ..scene.materials_kernel import checker_odd, surface_uv
 from .bsdf_kernel import phong_factors, phong_pdf, power_heuristic, sample_cosine, sample_lobe
 from .sampler_kernel import sample_1d, sample_2d
 
@@ -131,16 +134,8 @@ def hit_material(geo, mat, k, px, py, pz):
     twin = mat.checker_twin[m]
     if twin < 0:
         return m
-    s = geo.shapes[k]
-    if s[0] != 1.0:
-        px, py, pz = point_to_object(s, px, py, pz)
-    a, o = geo.uv_axes[k], geo.uv_point[k]
-    ox, oy, oz = px - o[0], py - o[1], pz - o[2]
-    u = _dot(ox, oy, oz, a[0, 0], a[0, 1], a[0, 2])
-    v = _dot(ox, oy, oz, a[1, 0], a[1, 1], a[1, 2])
-    scale = mat.checker_scale[m]
-    cell = math.floor(u / scale) + math.floor(v / scale)
-    return twin if cell - 2.0 * math.floor(cell * 0.5) == 1.0 else m
+    u, v = surface_uv(geo.shapes[k], geo.uv_axes[k], geo.uv_point[k], px, py, pz)
+    return twin if checker_odd(u, v, mat.checker_scale[m]) else m
 
 
 # --- one path ---------------------------------------------------------------------------

@@ -14,7 +14,9 @@
 
 A ``checker`` texture alternates the diffuse spectrum of a Phong material on planes and
 rectangles: the scene holds its second colour as a twin material (:attr:`Checker.twin`),
-so every colour table keeps one row per material.
+so every colour table keeps one row per material. The lookup's one compiled form (the
+path kernel's) is :mod:`spectral.scene.materials_kernel`; importing this module imports no
+numba.
 """
 
 from __future__ import annotations
@@ -116,7 +118,8 @@ def textured_materials(
 ) -> NDArray[np.intp]:
     """Material index of every hit (``object_index`` (n,) into ``objects``, hit
     ``position`` (n, 3) in world units): the object's material, or its checker twin on the
-    odd cells of a checker texture."""
+    odd cells of a checker texture. (Compiled, per hit:
+    :mod:`spectral.scene.materials_kernel`, held to this by tests/test_twins.py.)"""
     material = np.array([obj.material for obj in objects], dtype=np.intp)[object_index]
     for m, mat in enumerate(materials):
         if mat.checker is None:

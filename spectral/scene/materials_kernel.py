@@ -1,0 +1,45 @@
+"""Checker textures, compiled (numba): the one scalar form of the lookup of
+:func:`spectral.scene.materials.textured_materials` per hit, for the path kernel
+(:mod:`spectral.renderer.path_kernel` imports these; the direct integrator's compiled
+tiles look textures up in numpy before their kernel).
+
+- :func:`surface_uv`: a plane's or rectangle's surface coordinates (u, v) of a world point
+  (:meth:`spectral.scene.shapes.Plane.surface_uv`), from the ray engine's shape row and
+  the path kernel's ``uv_axes``, ``uv_point`` (:mod:`spectral.renderer.path_compiled`);
+- :func:`checker_odd`: whether (u, v) lies on an odd cell, ⌊u/s⌋ + ⌊v/s⌋ odd (those take
+  the checker's twin material).
+
+Each is its numpy twin's formula on scalars, in the kernel's arithmetic order
+(tests/test_twins.py holds each to its twin). Kept apart from :mod:`.materials` so that
+importing the numpy reference imports no numba.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..backend import JIT
+from ..rays.kernels import point_to_object
+
+
+@njit(inline="always", **JIT)
+def surface_uv(s, axes, origin, px, py, pz):
+    """(u, v), object units, of the world point p on a plane or rectangle of shape row ``s``
+    (world → object in s[1:13], s[0] = 1: the identity), spanned by ``axes`` (2, 3) from
+    ``origin`` (3,) in its own frame (spectral.scene.shapes.Plane.surface_uv)."""
+    if s[0] != 1.0:
+        px, py, pz = point_to_object(s, px, py, pz)
+    ox, oy, oz = px - origin[0], py - origin[1], pz - origin[2]
+    u = ox * axes[0, 0] + oy * axes[0, 1] + oz * axes[0, 2]
+    v = ox * axes[1, 0] + oy * axes[1, 1] + oz * axes[1, 2]
+    return u, v
+
+
+@njit(inline="always", **JIT)
+def checker_odd(u, v, scale):
+    """Whether (u, v) lies on an odd cell of a checker of side ``scale``: ⌊u/scale⌋ +
+    ⌊v/scale⌋ odd (spectral.scene.materials.textured_materials, ``cell % 2 == 1``)."""
+    cell = math.floor(u / scale) + math.floor(v / scale)
+    return cell - 2.0 * math.floor(cell * 0.5) == 1.0
