@@ -6,15 +6,21 @@ It makes, operation for operation, the decisions and sums of the numpy integrato
 (the sampler's compiled form, :mod:`spectral.renderer.sampler_kernel`, equal to
 :func:`spectral.renderer.sampler.vertex_numbers`), so both give the same image to
 rounding (tests/test_path_kernel.py holds them to 1e-9 per pixel on every kind of light,
-material and shape). The physics it re-expresses per ray has its one reference in numpy,
-which the equality test guards:
+material and shape). The physics it does per ray is written once, compiled, beside its
+numpy reference in the package that owns it (tests/test_twins.py holds each compiled
+formula to its reference); this module imports it:
 
-- Snell and Fresnel (:func:`reflect`, :func:`refract`, :func:`fresnel_dielectric`,
-  :func:`fresnel_conductor`): :mod:`spectral.optics.fresnel`;
-- the Phong BSDF, its sampling and pdf, the power heuristic: :mod:`spectral.renderer.bsdf`;
-- light geometry (a point light's direction, distance and fall-off; sampling an area
-  light's surface): :mod:`spectral.scene.lights`;
-- normals and checker cells: :mod:`spectral.scene.shapes`, :mod:`spectral.scene.materials`;
+- Snell and Fresnel (reflect, refract, fresnel_dielectric, fresnel_conductor):
+  :mod:`spectral.optics.fresnel_kernel`, beside :mod:`spectral.optics.fresnel`;
+- the Phong BSDF, its sampling and pdf, the power heuristic:
+  :mod:`spectral.renderer.bsdf_kernel`, beside :mod:`spectral.renderer.bsdf`;
+- light geometry (a direct light's direction, distance and fall-off, for shading and
+  shadow rays; sampling an area light's surface): :mod:`spectral.scene.lights_kernel`,
+  beside :mod:`spectral.scene.lights`;
+- checker textures (surface coordinates and cells): :mod:`spectral.scene.materials_kernel`,
+  beside :func:`spectral.scene.materials.textured_materials`;
+- normals (:func:`surface_normal`, :func:`spectral.rays.kernels.analytic_normal`): their
+  numpy reference is :mod:`spectral.scene.shapes`, held to it by tests/test_path_kernel.py;
 - rays against the scene: the ray engine's own traversal
   (:func:`spectral.rays.kernels.nearest_hit`, :func:`~spectral.rays.kernels.any_hit`).
 
@@ -34,17 +40,19 @@ import numpy as np
 from numba import njit
 
 from ..backend import DEVICE, JIT
+from ..optics.fresnel_kernel import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..rays.kernels import (
     BOX,
     MESH,
-    RECTANGLE,
     SPHERE,
     analytic_normal,
     any_hit,
     nearest_hit,
-    point_to_object,
     unit_vector,
 )
+from ..scene.lights_kernel import light_geometry, sample_emitter, towards
+from ..scene.materials_kernel import checker_odd, surface_uv
+from .bsdf_kernel import phong_factors, phong_pdf, power_heuristic, sample_cosine, sample_lobe
 from .sampler_kernel import sample_1d, sample_2d
 
 # Functions called once per ray or vertex take arrays without reference counting (numba
@@ -58,69 +66,15 @@ _nearest = njit(forceinline=True, **DEVICE)(nearest_hit.py_func)
 _any = njit(forceinline=True, **DEVICE)(any_hit.py_func)
 
 KIND_PHONG, KIND_MIRROR, KIND_CONDUCTOR, KIND_DIELECTRIC = range(4)  # as path.py's
-LIGHT_DIRECTIONAL, LIGHT_POINT = 0, 1
 _BIG = np.finfo(np.float64).max  # np.nan_to_num's value for +inf
-_PI = math.pi
 
 
-# --- small vector helpers and the physics (numpy references named in the module notes) --
+# --- small vector helpers ---------------------------------------------------------------
 
 
 @njit(inline="always", **JIT)
 def _dot(ax, ay, az, bx, by, bz):
     return ax * bx + ay * by + az * bz
-
-
-@njit(inline="always", **JIT)
-def reflect(dx, dy, dz, nx, ny, nz):
-    """d − 2(d·n)n (spectral.optics.reflect)."""
-    k = 2.0 * _dot(dx, dy, dz, nx, ny, nz)
-    return dx - k * nx, dy - k * ny, dz - k * nz
-
-
-@njit(inline="always", **JIT)
-def refract(dx, dy, dz, nx, ny, nz, eta):
-    """The refracted direction of d at normal n (either side), eta = n₁/n₂; the mirror
-    direction under total internal reflection (spectral.optics.refract)."""
-    cos_i = -_dot(dx, dy, dz, nx, ny, nz)
-    if cos_i < 0:
-        nx, ny, nz = -nx, -ny, -nz
-    cos_i = abs(cos_i)
-    sin2_t = eta * eta * (1.0 - cos_i * cos_i)
-    if sin2_t > 1.0:
-        k = 2.0 * cos_i
-        return dx + k * nx, dy + k * ny, dz + k * nz
-    cos_t = math.sqrt(max(0.0, 1.0 - sin2_t))
-    k = eta * cos_i - cos_t
-    return eta * dx + k * nx, eta * dy + k * ny, eta * dz + k * nz
-
-
-@njit(inline="always", **JIT)
-def fresnel_dielectric(cos_i, eta):
-    """Unpolarised R at a dielectric interface, eta = n₁/n₂ (spectral.optics.fresnel_dielectric)."""
-    cos_i = min(max(abs(cos_i), 0.0), 1.0)
-    sin2_t = eta * eta * (1.0 - cos_i * cos_i)
-    if sin2_t > 1.0:
-        return 1.0
-    cos_t = math.sqrt(max(0.0, 1.0 - sin2_t))
-    rs = (eta * cos_i - cos_t) / (eta * cos_i + cos_t)
-    rp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t)
-    rs2 = rs * rs if math.isfinite(rs) else 1.0
-    rp2 = rp * rp if math.isfinite(rp) else 1.0
-    return 0.5 * (rs2 + rp2)
-
-
-@njit(inline="always", **JIT)
-def fresnel_conductor(cos_i, n, k):
-    """Unpolarised R of a surface of index n + ik seen from vacuum
-    (spectral.optics.fresnel_conductor)."""
-    cos_i = min(max(abs(cos_i), 0.0), 1.0)
-    eta = complex(n, k)
-    cos_t = np.sqrt(1.0 - (1.0 - cos_i * cos_i) / (eta * eta))
-    rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t)
-    rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t)
-    r = 0.5 * (abs(rs) ** 2 + abs(rp) ** 2)
-    return r if math.isfinite(r) else 1.0
 
 
 @njit(inline="always", **JIT)
@@ -134,66 +88,7 @@ def _nan_to_num(x):
     return x
 
 
-@njit(inline="always", **JIT)
-def power_heuristic(pdf_a, pdf_b):
-    """Veach's power heuristic (spectral.renderer.bsdf.power_heuristic)."""
-    a2, b2 = pdf_a * pdf_a, pdf_b * pdf_b
-    w = a2 / (a2 + b2)
-    if math.isfinite(w):
-        return w
-    return 1.0 if math.isinf(pdf_a) else 0.0
-
-
-@njit(inline="always", **JIT)
-def _about(ax, ay, az, cos_t, phi):
-    """A unit direction at polar angle arccos(cos_t), azimuth phi about the axis
-    (spectral.renderer.bsdf._about, with its tangent frame)."""
-    sign = 1.0 if az >= 0 else -1.0
-    a = -1.0 / (sign + az)
-    b = ax * ay * a
-    tx, ty, tz = 1.0 + sign * ax * ax * a, sign * b, -sign * ax
-    sx, sy, sz = b, sign + ay * ay * a, -ay
-    sin_t = math.sqrt(max(0.0, 1.0 - cos_t * cos_t))
-    c, s = sin_t * math.cos(phi), sin_t * math.sin(phi)
-    return c * tx + s * sx + cos_t * ax, c * ty + s * sy + cos_t * ay, c * tz + s * sz + cos_t * az
-
-
-@njit(inline="always", **JIT)
-def phong_factors(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, has_lobe):
-    """f·cos θᵢ per unit kd and per unit ks (sr⁻¹) for the lobe axis r = the mirror of the
-    view (spectral.renderer.bsdf.phong_factors); the lobe's 0 when the material has none
-    (``has_lobe`` False: ks is 0 in every channel, so its term is skipped, as numpy does)."""
-    cos_i = _dot(nx, ny, nz, wx, wy, wz)
-    above = cos_i > 0
-    cos_i = cos_i if above else 0.0
-    if not has_lobe:
-        return cos_i / _PI, 0.0
-    cos_a = max(_dot(rx, ry, rz, wx, wy, wz), 0.0)
-    lobe = cos_a**exponent if above else 0.0
-    return cos_i / _PI, lobe * cos_i * (exponent + 2.0) / (2.0 * _PI)
-
-
-@njit(inline="always", **JIT)
-def phong_pdf(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, p_diffuse, p_lobe):
-    """Density (sr⁻¹) of sampling w (spectral.renderer.bsdf.phong_pdf)."""
-    cos_i = max(_dot(nx, ny, nz, wx, wy, wz), 0.0)
-    if p_lobe == 0.0:  # 0 · a finite lobe: the diffuse part alone, bit for bit
-        return p_diffuse * cos_i / _PI + 0.0
-    cos_a = max(_dot(rx, ry, rz, wx, wy, wz), 0.0)
-    return p_diffuse * cos_i / _PI + p_lobe * (exponent + 1.0) / (2.0 * _PI) * cos_a**exponent
-
-
-@njit(inline="always", **JIT)
-def _row_times(v0, v1, v2, m):
-    """The row vector v times the 3×3 matrix m (numpy's ``v @ m``)."""
-    return (
-        v0 * m[0, 0] + v1 * m[1, 0] + v2 * m[2, 0],
-        v0 * m[0, 1] + v1 * m[1, 1] + v2 * m[2, 1],
-        v0 * m[0, 2] + v1 * m[1, 2] + v2 * m[2, 2],
-    )
-
-
-# --- the scene's surfaces: normals, materials, area-light samples -----------------------
+# --- the scene's surfaces: normals, materials ------------------------------------------
 
 
 @njit(inline="always", **JIT)
@@ -239,70 +134,8 @@ def hit_material(geo, mat, k, px, py, pz):
     twin = mat.checker_twin[m]
     if twin < 0:
         return m
-    s = geo.shapes[k]
-    if s[0] != 1.0:
-        px, py, pz = point_to_object(s, px, py, pz)
-    a, o = geo.uv_axes[k], geo.uv_point[k]
-    ox, oy, oz = px - o[0], py - o[1], pz - o[2]
-    u = _dot(ox, oy, oz, a[0, 0], a[0, 1], a[0, 2])
-    v = _dot(ox, oy, oz, a[1, 0], a[1, 1], a[1, 2])
-    scale = mat.checker_scale[m]
-    cell = math.floor(u / scale) + math.floor(v / scale)
-    return twin if cell - 2.0 * math.floor(cell * 0.5) == 1.0 else m
-
-
-@njit(inline="always", **JIT)
-def sample_emitter(geo, emit, i, u1, u2, u3):
-    """A point uniform on area light i's surface and its unit normal, from u1, u2, u3
-    (spectral.scene.lights.AreaLight.sample)."""
-    shape = emit.shape[i]
-    if shape == MESH:
-        k = emit.object[i]
-        first, count = geo.mesh_first[k], geo.mesh_count[k]
-        lo, hi = 0, count  # np.searchsorted(cdf, u3, side="right")
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if geo.face_cdf[first + mid] <= u3:
-                lo = mid + 1
-            else:
-                hi = mid
-        f = first + min(lo, count - 1)
-        su = math.sqrt(u1)
-        b0, b1 = 1 - su, u2 * su
-        b2 = 1 - b0 - b1
-        c = geo.corners[f]
-        return (
-            b0 * c[0, 0] + b1 * c[1, 0] + b2 * c[2, 0],
-            b0 * c[0, 1] + b1 * c[1, 1] + b2 * c[2, 1],
-            b0 * c[0, 2] + b1 * c[1, 2] + b2 * c[2, 2],
-            geo.face_normal[f, 0],
-            geo.face_normal[f, 1],
-            geo.face_normal[f, 2],
-        )
-    if shape == RECTANGLE:
-        a = (2 * u1 - 1) * emit.half[i, 0]
-        b = (2 * u2 - 1) * emit.half[i, 1]
-        p, eu, ev = emit.point[i], emit.u[i], emit.v[i]
-        x = p[0] + a * eu[0] + b * ev[0]
-        y = p[1] + a * eu[1] + b * ev[1]
-        z = p[2] + a * eu[2] + b * ev[2]
-        nx, ny, nz = emit.normal[i, 0], emit.normal[i, 1], emit.normal[i, 2]
-    else:  # a sphere
-        nz = 1 - 2 * u1
-        r = math.sqrt(max(0.0, 1 - nz * nz))
-        phi = 2 * _PI * u2
-        nx, ny = r * math.cos(phi), r * math.sin(phi)
-        c, radius = emit.center[i], emit.radius[i]
-        x, y, z = c[0] + radius * nx, c[1] + radius * ny, c[2] + radius * nz
-    if emit.identity[i]:
-        return x, y, z, nx, ny, nz
-    m = emit.matrix[i]
-    wx = x * m[0, 0] + y * m[0, 1] + z * m[0, 2] + m[0, 3]
-    wy = x * m[1, 0] + y * m[1, 1] + z * m[1, 2] + m[1, 3]
-    wz = x * m[2, 0] + y * m[2, 1] + z * m[2, 2] + m[2, 3]
-    nx, ny, nz = _row_times(nx, ny, nz, emit.inverse3[i])
-    nx, ny, nz = unit_vector(nx, ny, nz)
-    return wx, wy, wz, nx, ny, nz
+    u, v = surface_uv(geo.shapes[k], geo.uv_axes[k], geo.uv_point[k], px, py, pz)
+    return twin if checker_odd(u, v, mat.checker_scale[m]) else m
 
 
 # --- one path ---------------------------------------------------------------------------
@@ -325,24 +158,13 @@ def _next_event(
         sx, sy, sz = px + nx * (10 * eps), py + ny * (10 * eps), pz + nz * (10 * eps)
         acc[:] = 0.0
         for i in range(n_lights):
-            v = lights.vector[i]
-            if lights.kind[i] == LIGHT_DIRECTIONAL:
-                tx, ty, tz, falloff = v[0], v[1], v[2], 1.0
-                lx, ly, lz, reach = v[0], v[1], v[2], np.inf
-            else:
-                ox, oy, oz = v[0] - px, v[1] - py, v[2] - pz
-                dist = math.sqrt(ox * ox + oy * oy + oz * oz)
-                inv = max(dist, 1e-300)
-                tx, ty, tz = ox / inv, oy / inv, oz / inv
-                att = lights.attenuation[i]
-                a, b, c = att[0], att[1], att[2]
-                falloff = 1.0 / (a + b * dist + c * dist * dist)
-                if not math.isfinite(falloff):
-                    falloff = 0.0
-                ox, oy, oz = v[0] - sx, v[1] - sy, v[2] - sz  # the shadow ray, from the offset
-                reach = math.sqrt(ox * ox + oy * oy + oz * oz)
-                inv = max(reach, 1e-300)
-                lx, ly, lz = ox / inv, oy / inv, oz / inv
+            kind, v, att = lights.kind[i], lights.vector[i], lights.attenuation[i]
+            tx, ty, tz, _, falloff = light_geometry(
+                kind, v[0], v[1], v[2], att[0], att[1], att[2], px, py, pz
+            )
+            lx, ly, lz, reach, _ = light_geometry(  # the shadow ray, from the offset
+                kind, v[0], v[1], v[2], att[0], att[1], att[2], sx, sy, sz
+            )
             fd, fs = phong_factors(nx, ny, nz, rx, ry, rz, tx, ty, tz, exponent, has_lobe)
             fd, fs = fd * falloff, fs * falloff
             if _dot(nx, ny, nz, lx, ly, lz) > 0 and _any(
@@ -365,9 +187,7 @@ def _next_event(
         if emit.shape[i] == MESH:
             u3 = sample_1d(prm.sampler, key, sample, depth, 10 + 3 * i)
         yx, yy, yz, ex, ey, ez = sample_emitter(geo, emit, i, u1, u2, u3)
-        tx, ty, tz = yx - sx, yy - sy, yz - sz
-        dist = math.sqrt(tx * tx + ty * ty + tz * tz)
-        wx, wy, wz = tx / max(dist, 1e-300), ty / max(dist, 1e-300), tz / max(dist, 1e-300)
+        wx, wy, wz, dist = towards(yx, yy, yz, sx, sy, sz)
         cos_l = -_dot(ex, ey, ez, wx, wy, wz)
         if not emit.two_sided[i] and not cos_l > 0:
             cos_l = 0.0
@@ -508,10 +328,9 @@ def trace_path(
                 ndx, ndy, ndz = rx, ry, rz
             else:
                 if use_lobe:
-                    cos_t = u1 ** (1.0 / (exponent + 1.0))
-                    ndx, ndy, ndz = _about(rx, ry, rz, cos_t, 2.0 * _PI * u2)
+                    ndx, ndy, ndz = sample_lobe(rx, ry, rz, exponent, u1, u2)
                 else:
-                    ndx, ndy, ndz = _about(nx, ny, nz, math.sqrt(1.0 - u1), 2.0 * _PI * u2)
+                    ndx, ndy, ndz = sample_cosine(nx, ny, nz, u1, u2)
                 fd, fs = phong_factors(nx, ny, nz, rx, ry, rz, ndx, ndy, ndz, exponent, has_lobe)
                 p = phong_pdf(nx, ny, nz, rx, ry, rz, ndx, ndy, ndz, exponent, pd, pl)
                 scale = 1.0 / p if p > 0 else 0.0

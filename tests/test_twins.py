@@ -1,0 +1,532 @@
+"""Every compiled scalar formula against its numpy reference, one property test per pair.
+
+The compiled kernels (the direct integrator's tiles, the path kernel) take their physics
+from one compiled module per family, beside its numpy twin: Snell and Fresnel
+(:mod:`spectral.optics.fresnel_kernel` vs :mod:`spectral.optics.fresnel`), the Phong BSDF
+and the classic factors (:mod:`spectral.renderer.bsdf_kernel` vs
+:mod:`spectral.renderer.bsdf` and :func:`spectral.renderer.phong.geometric_factors`),
+lights' geometry and area-light samples (:mod:`spectral.scene.lights_kernel` vs
+:mod:`spectral.scene.lights`), the counter hash (:mod:`spectral.rng_kernel` vs
+:mod:`spectral.rng`) and checker textures (:mod:`spectral.scene.materials_kernel` vs
+:func:`spectral.scene.materials.textured_materials`). Each is called here through a small
+``@njit`` wrapper (they are ``inline="always"``: the wrapper compiles them as the kernels
+do, with the kernels' error model) and held to the reference over random unit directions,
+normals on either side, grazing angles (cos θ near 0), dielectric indices on both sides of
+1 (total internal reflection), conductors' n + ik, light positions at and next to the
+shaded point, and uniform numbers up to 1 − 2⁻⁵³.
+
+Tolerance: :data:`RTOL` (1e-12) relative, with an absolute floor :data:`ATOL` (1e-15)
+where a value is ~0 (a component of a direction in a coordinate plane, a reflectance at
+Brewster's angle). Where the formula itself magnifies a last-bit difference of the two
+sides (numpy's einsum and array power round apart from the scalar sums and libm's pow):
+world coordinates (area-light samples, surface coordinates, up to 50 in size) have a floor
+of 1e-14 or 1e-12; the Phong lobe's cos^p terms are held to max(RTOL, 4(p + 2)ε) with a
+floor ATOL·(p + 2) (:func:`lobe_close`: cos moved by 1 ulp moves cos^p by p ulps); the
+lobe's sampled cosine u^(1/(p+1)) is held to numpy's to 1 ulp, and its direction to
+numpy's formula from that cosine (√(1 − cos²) magnifies the ulp near cos = 1). The counter
+hash and the checker cells are exact."""
+
+from __future__ import annotations
+
+import functools
+import math
+from types import SimpleNamespace
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numba import njit
+
+import spectral as sp
+from spectral import optics, rng
+from spectral import rng_kernel as RK
+from spectral.backend import JIT
+from spectral.optics import fresnel_kernel as FK
+from spectral.renderer import bsdf, path_compiled
+from spectral.renderer import bsdf_kernel as BK
+from spectral.renderer import direct_kernel as DK
+from spectral.renderer.phong import SurfacePoints, geometric_factors
+from spectral.scene import lights_kernel as LK
+from spectral.scene import materials_kernel as MK
+from spectral.scene.lights import Light, area_lights
+from spectral.scene.materials import Checker, Material, textured_materials
+from spectral.scene.settings import Settings
+
+RTOL = 1e-12
+ATOL = 1e-15
+JIT_TEST = {**JIT, "cache": False}  # the kernels' options, without writing a cache here
+SETTINGS = settings(max_examples=200, deadline=None)
+
+
+def close(got, want, rtol=RTOL, atol=ATOL):
+    np.testing.assert_allclose(
+        np.asarray(got, float), np.asarray(want, float), rtol=rtol, atol=atol
+    )
+
+
+# --- strategies ---------------------------------------------------------------------------
+
+
+def _unit(v):
+    v = np.asarray(v, dtype=np.float64)
+    return v / np.sqrt(v @ v)
+
+
+vectors = st.tuples(*[st.floats(-1.0, 1.0)] * 3).filter(lambda v: sum(x * x for x in v) > 1e-4)
+units = vectors.map(_unit)
+# cosines of the angle to the normal: anywhere, and grazing (|cos| down to 1e-12, and 0)
+grazing = st.floats(1e-12, 1e-3).flatmap(lambda c: st.sampled_from([c, -c]))
+cosines = st.one_of(st.floats(-1.0, 1.0), grazing, st.sampled_from([0.0, 1.0, -1.0]))
+# relative indices n₁/n₂: into and out of glass, eta > 1 (total internal reflection), 1
+etas = st.one_of(st.floats(0.2, 3.0), st.sampled_from([1.0, 1 / 1.5, 1.5, 2.4]))
+
+
+@st.composite
+def incidences(draw):
+    """(d, n): a unit direction d meeting the unit normal n (either side) at cos = −d·n."""
+    n = draw(units)
+    other = draw(units)
+    tangent = other - (other @ n) * n
+    if tangent @ tangent < 1e-8:  # other along n: any perpendicular
+        tangent = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    tangent = _unit(tangent)
+    c = draw(cosines)
+    d = _unit(-c * n + math.sqrt(max(0.0, 1.0 - c * c)) * tangent)
+    if draw(st.booleans()):
+        n = -n  # the normal on the ray's side or the far side
+    return d, n
+
+
+# --- Snell and Fresnel ----------------------------------------------------------------------
+
+
+@njit(**JIT_TEST)
+def _reflect(d, n):
+    return FK.reflect(d[0], d[1], d[2], n[0], n[1], n[2])
+
+
+@njit(**JIT_TEST)
+def _refract(d, n, eta):
+    return FK.refract(d[0], d[1], d[2], n[0], n[1], n[2], eta)
+
+
+@njit(**JIT_TEST)
+def _fresnel_dielectric(cos_i, eta):
+    return FK.fresnel_dielectric(cos_i, eta)
+
+
+@njit(**JIT_TEST)
+def _fresnel_conductor(cos_i, n, k):
+    return FK.fresnel_conductor(cos_i, n, k)
+
+
+@SETTINGS
+@given(incidences())
+def test_reflect_is_the_numpy_reflect(dn):
+    d, n = dn
+    close(_reflect(d, n), optics.reflect(d[None], n[None])[0])
+
+
+@SETTINGS
+@given(incidences(), etas)
+def test_refract_is_the_numpy_refract_and_mirrors_under_total_internal_reflection(dn, eta):
+    d, n = dn
+    want, tir = optics.refract(d[None], n[None], np.array([eta]))
+    got = _refract(d, n, eta)
+    close(got, want[0])
+    if tir[0]:
+        close(got, optics.reflect(d[None], n[None])[0])
+
+
+@SETTINGS
+@given(cosines, etas)
+def test_fresnel_dielectric_is_the_numpy_reflectance(cos_i, eta):
+    close(_fresnel_dielectric(cos_i, eta), optics.fresnel_dielectric(cos_i, eta))
+
+
+@SETTINGS
+@given(
+    cosines,
+    st.one_of(st.floats(0.02, 6.0), st.just(1.0)),
+    st.one_of(st.floats(0.0, 10.0), st.just(0.0)),
+)
+def test_fresnel_conductor_is_the_numpy_reflectance_of_n_plus_ik(cos_i, n, k):
+    with np.errstate(over="ignore"):  # the reference's x/(tiny) near grazing at n + ik ≈ 1
+        want = optics.fresnel_conductor(cos_i, n, k)
+    close(_fresnel_conductor(cos_i, n, k), want)
+
+
+# --- the Phong BSDF -------------------------------------------------------------------------
+
+exponents = st.one_of(st.floats(0.0, 1000.0), st.sampled_from([0.0, 1.0, 20.0, 1e4]))
+
+
+def lobe_close(got, want, exponent):
+    """The lobe's tolerance: cos^p moves by p ulps when cos moves by one (numpy's einsum
+    and the scalar sums may round a dot product apart), so max(RTOL, 4(p + 2)ε) relative;
+    and the lobe's factor (p + 2)/(2π) scales a cosine's rounding near 0 (grazing light),
+    so an absolute floor ATOL·(p + 2)."""
+    rtol = max(RTOL, 4.0 * (exponent + 2.0) * np.finfo(np.float64).eps)
+    close(got, want, rtol=rtol, atol=ATOL * (exponent + 2.0))
+
+
+uniforms = st.floats(0.0, 1.0, exclude_max=True)
+
+
+@njit(**JIT_TEST)
+def _phong_factors(n, wo, wi, exponent, has_lobe):
+    rx, ry, rz = FK.reflect(-wo[0], -wo[1], -wo[2], n[0], n[1], n[2])  # as the kernels do
+    return BK.phong_factors(n[0], n[1], n[2], rx, ry, rz, wi[0], wi[1], wi[2], exponent, has_lobe)
+
+
+@njit(**JIT_TEST)
+def _phong_pdf(n, wo, wi, exponent, p_diffuse, p_lobe):
+    rx, ry, rz = FK.reflect(-wo[0], -wo[1], -wo[2], n[0], n[1], n[2])
+    return BK.phong_pdf(
+        n[0], n[1], n[2], rx, ry, rz, wi[0], wi[1], wi[2], exponent, p_diffuse, p_lobe
+    )
+
+
+@njit(**JIT_TEST)
+def _power_heuristic(a, b):
+    return BK.power_heuristic(a, b)
+
+
+@njit(**JIT_TEST)
+def _tangent_frame(a):
+    return BK.tangent_frame(a[0], a[1], a[2])
+
+
+@njit(**JIT_TEST)
+def _about(a, cos_t, phi):
+    return BK.about(a[0], a[1], a[2], cos_t, phi)
+
+
+@njit(**JIT_TEST)
+def _sample_cosine(n, u1, u2):
+    return BK.sample_cosine(n[0], n[1], n[2], u1, u2)
+
+
+@njit(**JIT_TEST)
+def _sample_lobe(a, exponent, u1, u2):
+    return BK.sample_lobe(a[0], a[1], a[2], exponent, u1, u2)
+
+
+@njit(**JIT_TEST)
+def _classic_factors(n, view, to_light, exponent, has_lobe):
+    return BK.classic_factors(
+        n[0], n[1], n[2], view[0], view[1], view[2], to_light[0], to_light[1], to_light[2],
+        exponent, has_lobe,
+    )  # fmt: skip
+
+
+@st.composite
+def bsdf_frames(draw):
+    """(n, wo, wi): the normal, the viewer and a light direction, wi grazing at times."""
+    wi, n = draw(incidences())
+    return n, draw(units), -wi
+
+
+@SETTINGS
+@given(bsdf_frames(), exponents, st.booleans())
+def test_phong_factors_are_the_numpy_bsdf(frame, exponent, has_lobe):
+    n, wo, wi = frame
+    want_d, want_s = bsdf.phong_factors(n[None], wo[None], wi[None], exponent)
+    got_d, got_s = _phong_factors(n, wo, wi, exponent, has_lobe)
+    close(got_d, want_d[0])
+    lobe_close(got_s, want_s[0] if has_lobe else 0.0, exponent)
+
+
+@SETTINGS
+@given(bsdf_frames(), exponents, uniforms, st.one_of(uniforms, st.just(0.0)))
+def test_phong_pdf_is_the_numpy_mixture_density(frame, exponent, p_diffuse, p_lobe):
+    n, wo, wi = frame
+    p_lobe *= 1.0 - p_diffuse
+    want = bsdf.phong_pdf(n[None], wo[None], wi[None], exponent, p_diffuse, p_lobe)
+    lobe_close(_phong_pdf(n, wo, wi, exponent, p_diffuse, p_lobe), want[0], exponent)
+
+
+pdfs = st.one_of(
+    st.floats(0.0, 1e300), st.sampled_from([0.0, math.inf, 1e-300, 1e200]), st.floats(0, 1e-150)
+)
+
+
+@SETTINGS
+@given(pdfs, pdfs)
+def test_power_heuristic_is_the_numpy_weight(pdf_a, pdf_b):
+    with np.errstate(over="ignore"):  # the reference squares a pdf above 1e154 to inf
+        want = bsdf.power_heuristic(np.array(pdf_a), pdf_b)
+    close(_power_heuristic(pdf_a, pdf_b), want)
+
+
+# axes anywhere, and at the poles, where the frame's sign + z is 0 or 2
+axes = st.one_of(units, st.sampled_from([(0.0, 0.0, 1.0), (0.0, 0.0, -1.0)]).map(np.array))
+
+
+@SETTINGS
+@given(axes, st.floats(-1.0, 1.0), st.floats(0.0, 2 * math.pi))
+def test_tangent_frame_and_about_are_the_numpy_frame(axis, cos_t, phi):
+    t, s = bsdf.tangent_frame(axis[None])
+    close(_tangent_frame(axis), np.concatenate([t[0], s[0]]))
+    want = bsdf._about(axis[None], np.array([cos_t]), np.array([phi]))
+    close(_about(axis, cos_t, phi), want[0])
+
+
+@SETTINGS
+@given(axes, uniforms, uniforms, exponents)
+def test_cosine_and_lobe_samples_are_the_numpy_samples(axis, u1, u2, exponent):
+    u1a, u2a = np.array([u1]), np.array([u2])
+    close(_sample_cosine(axis, u1, u2), bsdf.sample_cosine(axis[None], u1a, u2a)[0])
+    # numpy's array power (its own SIMD code) and libm's pow (numba's, and Python's on a
+    # float) differ by 1 ulp on ~5 % of inputs, and sin θ = √(1 − cos²θ) magnifies that
+    # near cos θ = 1 (to 1e-8 absolute at u1 → 1, p = 1e4): the lobe's cosine is held to
+    # numpy's to 1 ulp, and the direction to numpy's formula from libm's cosine.
+    cos_t = u1 ** (1.0 / (exponent + 1.0))
+    np.testing.assert_array_max_ulp(np.array([cos_t]), u1a ** (1.0 / (exponent + 1.0)), maxulp=1)
+    want = bsdf._about(axis[None], np.array([cos_t]), 2.0 * np.pi * u2a)[0]
+    close(_sample_lobe(axis, exponent, u1, u2), want)
+
+
+@SETTINGS
+@given(bsdf_frames(), exponents, st.booleans())
+def test_classic_factors_are_the_numpy_classic_branch(frame, exponent, has_lobe):
+    """Against geometric_factors' classic branch (one directional light towards wi, the
+    viewer at wo, no attenuation)."""
+    n, wo, wi = frame
+    want_d, want_s = _classic_reference(n, wo, wi, exponent)
+    got_d, got_s = _classic_factors(n, wo, wi, exponent, has_lobe)
+    close(got_d, want_d)
+    lobe_close(got_s, want_s if has_lobe else 0.0, exponent)
+
+
+def _classic_reference(n, view, to_light, exponent):
+    light = Light("directional", None, direction=to_light)
+    scene = SimpleNamespace(
+        lights=[light],
+        materials=[SimpleNamespace(exponent=exponent)],
+        settings=Settings(shading="classic"),
+    )
+    points = SurfacePoints(np.zeros((1, 3)), n[None], np.array([0]), view[None])
+    factors = geometric_factors(points, scene)
+    return factors.diffuse[0, 0], factors.specular[0, 0]
+
+
+# --- lights ---------------------------------------------------------------------------------
+
+coordinates = st.floats(-10.0, 10.0)
+points = st.tuples(coordinates, coordinates, coordinates).map(np.array)
+# a point's offset from the light: anywhere, tiny (down to subnormal), or none at all
+offsets = st.one_of(
+    st.just(np.zeros(3)),
+    st.tuples(*[st.floats(-1e-6, 1e-6)] * 3).map(np.array),
+    st.tuples(*[st.sampled_from([0.0, 1e-300, -1e-310, 5e-324, 1e-150])] * 3).map(np.array),
+)
+coefficients = st.one_of(st.floats(0.0, 10.0), st.just(0.0))
+attenuations = st.one_of(
+    st.tuples(coefficients, coefficients, coefficients).filter(lambda t: max(t) > 0),
+    st.sampled_from([(1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (0.5, 0.1, 1.0)]),
+)
+
+
+@njit(**JIT_TEST)
+def _light_geometry(kind, v, att, p):
+    return LK.light_geometry(kind, v[0], v[1], v[2], att[0], att[1], att[2], p[0], p[1], p[2])
+
+
+@njit(**JIT_TEST)
+def _tile_light_geometry(row, p):
+    return DK._light_geometry(row, p[0], p[1], p[2])
+
+
+@njit(**JIT_TEST)
+def _towards(q, p):
+    return LK.towards(q[0], q[1], q[2], p[0], p[1], p[2])
+
+
+@SETTINGS
+@given(points, st.one_of(points, offsets), st.booleans(), attenuations, st.booleans())
+def test_point_light_geometry_is_the_numpy_geometry(position, at, near, attenuation, tile):
+    """Direction, distance and fall-off, for points anywhere and at (or next to) the light:
+    through lights_kernel.light_geometry and the direct kernel's table row."""
+    p = position + at if near else at
+    light = Light("point", None, position=position, attenuation=attenuation)
+    want = light.geometry(p[None])
+    if tile:
+        row = np.zeros(DK.LIGHT_WIDTH)
+        row[0], row[4:7], row[7:10] = DK.POINT, position, attenuation
+        got = _tile_light_geometry(row, p)
+    else:
+        got = _light_geometry(LK.POINT, position, np.array(attenuation), p)
+    close(got[:3], want.direction[0])
+    close(got[3], want.distance[0])
+    close(got[4], want.falloff[0])
+    close(_towards(position, p), [*want.direction[0], want.distance[0]])
+
+
+@SETTINGS
+@given(units, points, st.booleans())
+def test_directional_light_geometry_is_the_numpy_geometry(direction, p, tile):
+    want = Light("directional", None, direction=direction).geometry(p[None])
+    if tile:
+        row = np.zeros(DK.LIGHT_WIDTH)
+        row[0], row[1:4], row[7] = DK.DIRECTIONAL, direction, 1.0
+        got = _tile_light_geometry(row, p)
+    else:
+        got = _light_geometry(LK.DIRECTIONAL, direction, np.array([1.0, 0.0, 0.0]), p)
+    close(got[:3], want.direction)
+    assert got[3] == want.distance == math.inf and got[4] == want.falloff == 1.0
+
+
+@functools.cache
+def _emitter_tables():
+    """Area lights on a rectangle (as given, and turned), a sphere (as given, and scaled
+    and moved), a flat mesh (scaled and moved); their AreaLights and the kernel's tables."""
+    prism = sp.example_scene_path("colorchecker").parent / "prism_60.obj"
+    glow = {"diffuse": 0.0, "specular": 0.0, "emission": "cie:D65", "radiance": 1}
+    scene = sp.scene_from_dict(
+        {
+            "settings": {"shading": "physical", "integrator": "path", "grid": "400:700:50"},
+            "materials": [{"name": "glow", **glow}, {"name": "both", **glow, "two_sided": True}],
+            "objects": [
+                {"kind": "rectangle", "center": [0, 2, 0], "normal": [0, -1, 0],
+                 "up": [0, 0, 1], "size": [1.5, 1], "material": "glow"},
+                {"kind": "rectangle", "center": [0, 2, 0], "normal": [0, -1, 0],
+                 "up": [0, 0, 1], "size": [1.5, 1], "material": "glow",
+                 "transform": {"rotate": [15, 0, 10], "translate": [0.2, 0, 0]}},
+                {"kind": "sphere", "center": [1, 0, 0], "radius": 0.5, "material": "both"},
+                {"kind": "sphere", "center": [0, 0, 0], "radius": 0.5, "material": "both",
+                 "transform": {"scale": 0.6, "translate": [1.3, 0.4, 0.3]}},
+                {"kind": "mesh", "file": str(prism), "flat": True, "material": "glow",
+                 "transform": {"scale": 0.3, "translate": [-1.5, 0.6, -0.5]}},
+            ],
+        },
+        "twins.toml",
+    )  # fmt: skip
+    lights = area_lights(scene)
+    count = len(scene.objects)
+    engine = SimpleNamespace(kinds=np.zeros(count), shapes=np.zeros((count, 1)))
+    geo = path_compiled._geometry(scene, engine, lights)
+    return lights, geo, path_compiled._emitters(lights)
+
+
+@njit(**JIT_TEST)
+def _sample_emitter(geo, emit, i, u1, u2, u3):
+    return LK.sample_emitter(geo, emit, i, u1, u2, u3)
+
+
+# numbers near 1 too (a mesh's last faces; the top of the CDF), which plain floats rarely are
+high_uniforms = st.one_of(uniforms, st.floats(0.8, 1.0, exclude_max=True), st.just(1.0 - 2.0**-53))
+
+
+@SETTINGS
+@given(st.integers(0, 4), high_uniforms, high_uniforms, high_uniforms)
+def test_area_light_samples_are_the_numpy_samples(i, u1, u2, u3):
+    lights, geo, emit = _emitter_tables()
+    point, normal = lights[i].sample(np.array([u1]), np.array([u2]), np.array([u3]))
+    got = _sample_emitter(geo, emit, i, u1, u2, u3)
+    close(got[:3], point[0], atol=1e-14)  # world coordinates of size ~1
+    close(got[3:], normal[0])
+
+
+# --- the counter hash -----------------------------------------------------------------------
+
+words = st.one_of(st.integers(0, 2**64 - 1), st.sampled_from([0, 1, 2**63, 2**64 - 1]))
+
+
+@njit(**JIT_TEST)
+def _mix(z):
+    return RK.mix(z)
+
+
+@njit(**JIT_TEST)
+def _mixed_counter(counter, key):
+    return RK.mix(counter * rng.GOLDEN + key)  # as every kernel's draw
+
+
+@SETTINGS
+@given(words, st.integers(0, 2**63 - 1))
+def test_mix_is_the_numpy_mix_bit_for_bit(z, seed):
+    z = np.uint64(z)
+    assert _mix(z) == rng.mix(np.array([z]))[0]
+    key = rng.seed_key(seed)
+    assert _mixed_counter(z, key) == rng.mix(np.array([z]) * rng.GOLDEN + key)[0]
+    bits = rng.mix(np.array([z]) * rng.GOLDEN + key)
+    assert rng.uniform(seed, np.array([z]))[0] == (bits >> np.uint64(11))[0] * 2.0**-53
+
+
+# --- checker textures -----------------------------------------------------------------------
+
+
+@njit(**JIT_TEST)
+def _checker_odd(u, v, scale):
+    return MK.checker_odd(u, v, scale)
+
+
+@njit(**JIT_TEST)
+def _surface_uv(s, axes, origin, p):
+    return MK.surface_uv(s, axes, origin, p[0], p[1], p[2])
+
+
+# cell coordinates anywhere, on cell edges (whole multiples of the scale), and next to them
+cell_coordinates = st.one_of(
+    st.floats(-1e6, 1e6),
+    st.integers(-1000, 1000).map(float),
+    st.integers(-1000, 1000).map(lambda i: i + 1e-12),
+    st.just(-0.0),
+)
+scales = st.one_of(st.floats(1e-3, 100.0), st.sampled_from([0.5, 1.0, 0.3]))
+
+
+@SETTINGS
+@given(cell_coordinates, cell_coordinates, scales, st.booleans())
+def test_checker_cells_are_the_numpy_cells(u, v, scale, on_edges):
+    if on_edges:  # whole multiples of the scale (and their neighbours) lie on cell edges
+        u, v = u * scale, v * scale
+    materials = (
+        Material("a", None, None, None, checker=Checker(1, scale)),
+        Material("b", None, None, None),
+    )
+    plane = SimpleNamespace(material=0, surface_uv=lambda p: (p[:, 0], p[:, 1]))
+    want = textured_materials(materials, [plane], np.array([0]), np.array([[u, v, 0.0]]))[0]
+    assert _checker_odd(u, v, scale) == (want == 1)
+
+
+@functools.cache
+def _textured_planes():
+    """A plane (as given, and turned and moved) and a rectangle (turned and scaled): the
+    objects and the kernel's shape rows and surface frames."""
+    from spectral.rays.engine import RayEngine
+
+    scene = sp.scene_from_dict(
+        {
+            "settings": {"grid": "400:700:50"},
+            "materials": [{"name": "m", "diffuse": 0.5}],
+            "objects": [
+                {"kind": "plane", "point": [0, -0.7, 0], "normal": [0, 1, 0], "material": "m"},
+                {"kind": "plane", "point": [0.3, -0.7, 2], "normal": [0.2, 1, 0.1],
+                 "material": "m", "transform": {"rotate": [20, 10, 5], "translate": [1, 2, 3]}},
+                {"kind": "rectangle", "center": [0, 2, 0], "normal": [0, -1, 0],
+                 "up": [0, 0, 1], "size": [3, 2], "material": "m",
+                 "transform": {"rotate": [15, 0, 10], "scale": [2, 1, 0.5]}},
+            ],
+        },
+        "twins.toml",
+    )  # fmt: skip
+    objects = scene.objects
+    engine = RayEngine(objects)
+    geo = path_compiled._geometry(scene, engine, [])
+    return objects, geo
+
+
+@SETTINGS
+@given(st.integers(0, 2), st.floats(-50.0, 50.0), st.floats(-50.0, 50.0))
+def test_surface_uv_is_the_numpy_surface_uv(k, a, b):
+    """At world points on the surface: its own point + a·u + b·v, carried to the world."""
+    objects, geo = _textured_planes()
+    obj = objects[k]
+    u_axis, v_axis = obj.axes()
+    local = obj.point + a * u_axis + b * v_axis
+    world = local @ obj.matrix[:3, :3].T + obj.matrix[:3, 3]
+    want_u, want_v = obj.surface_uv(world[None])
+    got = _surface_uv(geo.shapes[k], geo.uv_axes[k], geo.uv_point[k], world)
+    close(got, [want_u[0], want_v[0]], atol=1e-12)  # coordinates up to 50 in size
