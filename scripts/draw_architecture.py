@@ -20,7 +20,7 @@ REPO = Path(__file__).resolve().parent.parent
 
 LAYERS = (
     ("_version", "errors", "units", "shipped_data", "progress", "files", "colour_science",
-     "rng", "backend", "memory", "sweep", "validate"),
+     "rng", "rng_kernel", "backend", "memory", "sweep", "validate"),
     ("optics",),
     ("spectra",),
     ("colorimetry",),

@@ -348,3 +348,74 @@ def test_one_cli_module_per_command():
     for name in commands:
         module = importlib.import_module(f"spectral.cli.{name}")
         assert callable(module.add_parser)
+
+
+# --- the import graph: layers that only import downwards ----------------------------------
+
+
+def _architecture():
+    """scripts/draw_architecture.py: the layer table and the import graph it draws."""
+    import importlib
+    import sys
+
+    sys.path.insert(0, str(REPO / "scripts"))
+    try:
+        return importlib.import_module("draw_architecture")
+    finally:
+        sys.path.remove(str(REPO / "scripts"))
+
+
+UPWARD: set[tuple[str, str]] = set()
+"""(importing module, imported module) pairs allowed to point up a layer: each a lazy import
+for start-up time, with a comment saying so (at most 3)."""
+
+
+def test_the_import_graph_has_no_cycles():
+    graph = _architecture().import_graph(REPO)
+    edges: dict[str, set[str]] = {}
+    for a, b in graph:
+        edges.setdefault(a, set()).add(b)
+    state: dict[str, int] = {}
+    cycles = []
+
+    def visit(node: str, trail: list[str]) -> None:
+        state[node] = 1
+        for nxt in sorted(edges.get(node, ())):
+            if state.get(nxt) == 1:
+                cycles.append([*trail[trail.index(nxt) :], nxt])
+            elif nxt not in state:
+                visit(nxt, [*trail, nxt])
+        state[node] = 2
+
+    for node in sorted(edges):
+        if node not in state:
+            visit(node, [node])
+    assert cycles == []
+
+
+def test_the_layers_import_only_downwards():
+    arch = _architecture()
+    layer = {room: i for i, rooms in enumerate(arch.LAYERS) for room in rooms}
+    graph = arch.import_graph(REPO)
+    rooms = {arch.room(m) for pair in graph for m in pair}
+    assert rooms <= set(layer), rooms - set(layer)  # every room has its layer
+    upward = {
+        (a, b): lazy for (a, b), lazy in graph.items() if layer[arch.room(a)] < layer[arch.room(b)]
+    }
+    assert set(upward) == UPWARD and len(UPWARD) <= 3
+    assert all(upward.values())  # each a lazy import
+
+
+def test_no_module_imports_a_private_name_of_another():
+    import ast
+
+    for path in (REPO / "spectral").rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.ImportFrom):
+                continue
+            if not (node.level or (node.module or "").startswith("spectral")):
+                continue
+            names = [a.name for a in node.names if a.name.startswith("_")]
+            names += [part for part in (node.module or "").split(".") if part.startswith("_")]
+            private = [n for n in names if n not in ("__version__", "_version")]
+            assert not private, (path.name, node.module, private)

@@ -7,7 +7,7 @@ them, to ~1e-12 relative, on scenes with every light kind, attenuation, textures
 and both flavours). The per-ray physics is not written here: its one compiled form sits
 beside its numpy reference (tests/test_twins.py holds each formula to it):
 
-- surface normals of the analytic shapes (:func:`spectral.rays.kernels.analytic_normal`):
+- surface normals of the analytic shapes (:func:`spectral.scene.shapes_kernel.analytic_normal`):
   :meth:`spectral.scene.shapes.SceneObject.normals` (meshes keep theirs:
   :meth:`spectral.scene.shapes.Mesh.normals` fills their rows first; checker textures:
   :func:`spectral.scene.materials.textured_materials`, in numpy before the kernel);
@@ -45,6 +45,7 @@ from ..rays.engine import RayEngine, run_chunks
 from ..scene.lights_kernel import DIRECTIONAL, POINT, light_geometry
 from ..scene.loader import Scene
 from ..scene.shapes import Mesh
+from ..scene.shapes_kernel import analytic_normal
 from .bsdf_kernel import classic_factors, phong_factors
 from .film import Samples
 from .tables import ColourTables, direct_lights
@@ -107,7 +108,7 @@ def hit_kernel(
         if kinds[k] == K.MESH:
             nx, ny, nz = mesh_normal[r, 0], mesh_normal[r, 1], mesh_normal[r, 2]
         else:
-            nx, ny, nz = K.analytic_normal(
+            nx, ny, nz = analytic_normal(
                 kinds[k], shapes[k], ox, oy, oz, dx, dy, dz, tr, px, py, pz
             )
         if nx * dx + ny * dy + nz * dz > 0:  # two-sided: shade the side the ray sees

@@ -19,7 +19,7 @@ formula to its reference); this module imports it:
   beside :mod:`spectral.scene.lights`;
 - checker textures (surface coordinates and cells): :mod:`spectral.scene.materials_kernel`,
   beside :func:`spectral.scene.materials.textured_materials`;
-- normals (:func:`surface_normal`, :func:`spectral.rays.kernels.analytic_normal`): their
+- normals (:func:`surface_normal`, :func:`spectral.scene.shapes_kernel.analytic_normal`): their
   numpy reference is :mod:`spectral.scene.shapes`, held to it by tests/test_path_kernel.py;
 - rays against the scene: the ray engine's own traversal
   (:func:`spectral.rays.kernels.nearest_hit`, :func:`~spectral.rays.kernels.any_hit`).
@@ -41,17 +41,10 @@ from numba import njit
 
 from ..backend import DEVICE, JIT
 from ..optics.fresnel_kernel import fresnel_conductor, fresnel_dielectric, reflect, refract
-from ..rays.kernels import (
-    BOX,
-    MESH,
-    SPHERE,
-    analytic_normal,
-    any_hit,
-    nearest_hit,
-    unit_vector,
-)
+from ..rays.kernels import any_hit, nearest_hit
 from ..scene.lights_kernel import light_geometry, sample_emitter, towards
 from ..scene.materials_kernel import checker_odd, surface_uv
+from ..scene.shapes_kernel import BOX, MESH, SPHERE, analytic_normal, unit_vector
 from .bsdf_kernel import phong_factors, phong_pdf, power_heuristic, sample_cosine, sample_lobe
 from .sampler_kernel import sample_1d, sample_2d
 

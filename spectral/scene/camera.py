@@ -61,7 +61,7 @@ def check_samples(value: object, where: str) -> int:
     )
 
 
-def _check_seed(value: object, where: str) -> int:
+def check_seed(value: object, where: str) -> int:
     if isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= MAX_SEED:
         return value
     raise SpectralError(f"{where}: seed {value!r}; expected a whole number from 0 to 2**63 - 1")
@@ -119,7 +119,7 @@ class Camera:
             )
         check_exposure(self.exposure_ev, "[camera]")
         check_samples(self.samples, "[camera]")
-        _check_seed(self.seed, "[camera]")
+        check_seed(self.seed, "[camera]")
 
     @property
     def height_px(self) -> int:
@@ -160,7 +160,7 @@ class Camera:
     def with_seed(self, seed: int, where: str = "seed") -> Camera:
         """This camera with the random numbers of ``seed`` (checked; ``where`` names the
         source in the error, e.g. ``--seed``)."""
-        return replace(self, seed=_check_seed(seed, where))
+        return replace(self, seed=check_seed(seed, where))
 
     def rays(self, row_start: int, row_stop: int) -> tuple[NDArray[np.float64], ...]:
         """Origins and unit directions, (n, 3) each, for the pixel rows [row_start, row_stop),
@@ -311,7 +311,7 @@ def parse_camera(
         raise t.error("resolution", f"expected two whole numbers >= 1, found {list(res)}")
     exposure = check_exposure(t.number("exposure", 0.0), f"{t.where}: key 'exposure'")
     samples = check_samples(t.raw("samples", 1), f"{t.where}: key 'samples'")
-    seed = _check_seed(t.raw("seed", 0), f"{t.where}: key 'seed'")
+    seed = check_seed(t.raw("seed", 0), f"{t.where}: key 'seed'")
     optics = parse_optics(t, grid, base_dir, extrapolate)  # type: ignore[arg-type]
     t.finish()
     try:

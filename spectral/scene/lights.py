@@ -175,7 +175,7 @@ def emitter_area(obj, where: str) -> float:
 
 
 def _sample_surface(obj, u1, u2, u3):
-    from .shapes import Mesh, Rectangle, Sphere, _normalise
+    from .shapes import Mesh, Rectangle, Sphere, normalise
 
     if isinstance(obj, Rectangle):
         local = (
@@ -206,7 +206,7 @@ def _sample_surface(obj, u1, u2, u3):
     if obj.identity:
         return local, np.ascontiguousarray(normal)
     world = local @ obj.matrix[:3, :3].T + obj.matrix[:3, 3]
-    return world, _normalise(normal @ obj.inverse[:3, :3])
+    return world, normalise(normal @ obj.inverse[:3, :3])
 
 
 def area_lights(scene) -> list[AreaLight]:

@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from ..backend import JIT
-from ..rays.kernels import MESH, RECTANGLE, unit_vector
+from .shapes_kernel import MESH, RECTANGLE, unit_vector
 
 DIRECTIONAL, POINT = 0, 1
 """A direct light's kind code in the kernels' tables."""

@@ -422,7 +422,7 @@ def _path_sampling(st: Table, settings: Settings) -> dict[str, int]:
     """The path integrator's ``samples`` (camera rays, hence paths, per pixel) and
     ``seed`` of its random numbers: the camera's own (:mod:`spectral.scene.camera`), which
     these set; only the path integrator takes them here."""
-    from .camera import _check_seed, check_samples
+    from .camera import check_samples, check_seed
 
     out: dict[str, int] = {}
     for key in ("samples", "seed"):
@@ -431,7 +431,7 @@ def _path_sampling(st: Table, settings: Settings) -> dict[str, int]:
         if settings.integrator != "path":
             raise st.error(key, 'is a setting of integrator = "path"; give it in [camera]')
         value = st.raw(key)
-        check = check_samples if key == "samples" else _check_seed
+        check = check_samples if key == "samples" else check_seed
         out[key] = check(value, f"{st.where}: key {key!r}")
     return out
 

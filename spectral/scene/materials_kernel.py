@@ -21,7 +21,7 @@ import math
 from numba import njit
 
 from ..backend import JIT
-from ..rays.kernels import point_to_object
+from .shapes_kernel import point_to_object
 
 
 @njit(inline="always", **JIT)

@@ -35,7 +35,7 @@ NO_HIT = np.inf
 OBJECT_KINDS = ("sphere", "plane", "rectangle", "box", "mesh")
 
 
-def _normalise(v: NDArray[np.float64]) -> NDArray[np.float64]:
+def normalise(v: NDArray[np.float64]) -> NDArray[np.float64]:
     return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
 
 
@@ -77,7 +77,7 @@ class SceneObject:
         lo = o @ self.to_local + self.inverse[:3, 3]
         ld = d @ self.to_local
         local = self.local_normals(lo + t[:, None] * ld)
-        return _normalise(local @ self.inverse[:3, :3])  # (M⁻¹)ᵀ n, row-vector form
+        return normalise(local @ self.inverse[:3, :3])  # (M⁻¹)ᵀ n, row-vector form
 
     def local_t(self, o, d, t_min):  # pragma: no cover - abstract
         raise NotImplementedError
@@ -124,7 +124,7 @@ class Plane(SceneObject):
 
     def normals(self, o, d, t, aux=None) -> NDArray[np.float64]:
         """One normal for every hit, (M⁻¹)ᵀ n in world space (a view, read-only)."""
-        world = self.normal if self.identity else _normalise(self.normal @ self.inverse[:3, :3])
+        world = self.normal if self.identity else normalise(self.normal @ self.inverse[:3, :3])
         return np.broadcast_to(world, (len(t), 3))
 
     def local_normals(self, p):
@@ -134,7 +134,7 @@ class Plane(SceneObject):
         """Two unit vectors spanning the plane, in its own frame."""
         n = self.normal
         helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        u = _normalise(np.cross(helper, n))
+        u = normalise(np.cross(helper, n))
         return u, np.cross(n, u)
 
     def surface_uv(self, p: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
@@ -228,7 +228,7 @@ class Mesh(SceneObject):
         corners = np.asarray(self.mesh.triangles)[aux]
         bary = trimesh.triangles.points_to_barycentric(corners, o + t[:, None] * d)
         vn = np.asarray(self.mesh.vertex_normals)[np.asarray(self.mesh.faces)[aux]]
-        return _normalise(np.einsum("ij,ijk->ik", bary, vn))
+        return normalise(np.einsum("ij,ijk->ik", bary, vn))
 
 
 # --- parsing -----------------------------------------------------------------------------
@@ -378,7 +378,7 @@ def _load_mesh(t: Table, material: int, label: str, matrix, base_dir: Path | Non
         normals = np.asarray(mesh.vertex_normals).copy()
     mesh.apply_transform(matrix)
     if smooth:
-        normals = _normalise(normals @ np.linalg.inv(matrix[:3, :3]))
+        normals = normalise(normals @ np.linalg.inv(matrix[:3, :3]))
         mesh.vertex_normals = normals
     areas = np.asarray(mesh.area_faces)
     if np.all(areas <= 0):
