@@ -162,3 +162,106 @@ material = "white"
 """
 """The sensor tests' scene after its [sensor] table: a D65 sun, a red and a blue
 ColorChecker sphere on a white floor (no format fields: it follows a formatted header)."""
+
+
+SENSOR_GRID_STEP_NM = 10
+
+
+def sensor_grid():
+    """The sensor scenes' grid, 400–700 nm in 10 nm steps."""
+    from spectral.spectra.spectrum import WavelengthGrid
+
+    return WavelengthGrid(400, 700, SENSOR_GRID_STEP_NM)
+
+
+def sensor_scene_text(
+    sensitivities: str,
+    cfa: str = "none",
+    exposure_s: float = 1.0,
+    resolution: tuple[int, int] = (24, 16),
+    integrator: str | None = None,
+    observer: str | None = None,
+    settings_extra: str = "",
+    camera_extra: str = "",
+    sensor_extra: str = "full_well_e = 1e9\nadc_bits = 32",
+) -> str:
+    """A physical-flavour scene with a [sensor] (f/8, the given exposure and camera), then
+    :data:`SENSOR_SCENE_BODY`; ``integrator`` and ``observer`` lines only when given."""
+    settings = [
+        "grid = {start = 400, stop = 700, step = 10}",
+        'shading = "physical"',
+        *([f'integrator = "{integrator}"'] if integrator is not None else []),
+        "shadows = true",
+        'background = "black"',
+        *([f'observer = "{observer}"'] if observer is not None else []),
+        settings_extra,
+    ]
+    width, height = resolution
+    camera = [
+        "position = [0.0, 1.2, 5.0]",
+        "look_at = [0.0, 0.5, 0.0]",
+        "fov = 40",
+        f"resolution = [{width}, {height}]",
+        "f_number = 8",
+        f"exposure_s = {exposure_s}",
+        camera_extra,
+    ]
+    sensor = [f'sensitivities = "{sensitivities}"', f'cfa = "{cfa}"', sensor_extra]
+    return (
+        "\n[settings]\n"
+        + "\n".join(settings)
+        + "\n\n[camera]\n"
+        + "\n".join(camera)
+        + "\n\n[sensor]\n"
+        + "\n".join(sensor)
+        + "\n"
+        + SENSOR_SCENE_BODY
+    )
+
+
+def luther_csv(folder: Path, observer: str = "cie1931") -> Path:
+    """``folder/OBSERVER.csv``: curves x̄/λ, ȳ/λ, z̄/λ of ``observer`` on the sensor grid; on
+    the photon basis a camera that counts what the observer sees (the Luther condition)."""
+    from spectral.colorimetry.observer import cmfs
+
+    grid = sensor_grid()
+    bars = cmfs(grid, observer)
+    rows = "\n".join(
+        f"{w:g},{x / w!r},{y / w!r},{z / w!r}"
+        for w, (x, y, z) in zip(grid.wavelengths, bars, strict=True)
+    )
+    path = folder / f"{observer}.csv"
+    path.write_text(
+        f"# Source: {observer} over λ (a test camera)\nwavelength_nm,r,g,b\n" + rows + "\n",
+        encoding="utf-8",
+    )
+    return path
+
+
+def sensor_scene_file(
+    folder: Path,
+    sensitivities: str | None = None,
+    observer: str = "cie1931",
+    name: str = "scene",
+    **options,
+) -> Path:
+    """``folder/NAME.toml``: :func:`sensor_scene_text` with ``observer`` in [settings] and, by
+    default, a Luther camera for that observer (:func:`luther_csv`)."""
+    if sensitivities is None:
+        sensitivities = luther_csv(folder, observer).name
+    path = folder / f"{name}.toml"
+    path.write_text(
+        sensor_scene_text(sensitivities, observer=observer, **options), encoding="utf-8"
+    )
+    return path
+
+
+def sensor_shot(path: Path, noise: bool = False, space: str = "srgb-linear"):
+    """Render ``path`` (spectral model, fast path) and capture it: ``(result, capture)``."""
+    from spectral.renderer.render import render
+    from spectral.scene.loader import load_scene
+    from spectral.sensor.capture import capture
+
+    scene = load_scene(path)
+    result = render(scene, ("spectral",), "fast", space, camera=scene.camera, progress=False)
+    return result, capture(result, noise=noise)

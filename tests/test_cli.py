@@ -1,10 +1,13 @@
 """The command line end to end (in-process through ``run_cli``; ``--help`` and the console
-script as real processes), error cases included, and the shipped spectra in a built wheel."""
+script as real processes), error cases included, and the shipped spectra in a built wheel;
+what shade says of its scene and material, and help for every option."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
+import re
 import subprocess
 import sys
 import zipfile
@@ -15,6 +18,7 @@ import pytest
 from conftest import REPO, run_cli, run_module, run_script, write_text
 from plyfile import PlyData
 
+import spectral as sp
 from spectral import (
     SurfacePoints,
     default_scene,
@@ -23,6 +27,7 @@ from spectral import (
     read_vertices,
     shade,
 )
+from spectral.cli import build_parser
 
 SCENE = """
 [settings]
@@ -515,3 +520,115 @@ def test_file_system_errors_exit_2_without_a_traceback(monkeypatch, capsys):
     assert cli.main(["spectra", "list"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("spectral: error: ") and "Permission denied: 'out/x.txt'" in err
+
+
+# --- shade: what it says about its scene and material, its energy check ---------------------
+
+
+PHYSICAL_SCENE = """
+[settings]
+shading = "physical"
+
+[[lights]]
+kind = "directional"
+spectrum = "cie:D65"
+direction = [0, 0, 1]
+irradiance = 1.0
+
+[[materials]]
+name = "grey"
+diffuse = 0.5
+specular = 0.1
+"""
+
+
+@pytest.fixture
+def one_vertex(tmp_path):
+    return write_text(tmp_path / "v.txt", "0 0 0 0 0 1\n")
+
+
+def test_shade_spectrum_material_is_held_to_the_physical_energy_check(tmp_path, one_vertex):
+    scene = write_text(tmp_path / "p.toml", PHYSICAL_SCENE)
+    # kd 0.95 + the plastic's ks 0.2 = 1.15 > 1: the TOML loader rejects it, so must shade.
+    done = run_cli(
+        "shade", one_vertex, "--out", tmp_path / "o.txt", "--scene", scene,
+        "--material", "constant:0.95",
+    )  # fmt: skip
+    assert done.returncode == 2, done.stdout
+    assert "energy conservation" in done.stderr and "1.15" in done.stderr
+    assert not (tmp_path / "o.txt").exists()
+    # kd 0.8 + ks 0.2 = 1 is allowed.
+    done = run_cli(
+        "shade", one_vertex, "--out", tmp_path / "o.txt", "--scene", scene,
+        "--material", "constant:0.8",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert np.loadtxt(tmp_path / "o.txt").shape == (6,)
+
+
+def test_shade_says_one_vertex(tmp_path, one_vertex):
+    done = run_cli("shade", one_vertex, "--out", tmp_path / "o.txt")
+    assert done.returncode == 0, done.stderr
+    assert "wrote 1 vertex (" in done.stdout and "vertices" not in done.stdout
+
+
+def test_shade_prints_the_built_in_scene_line_after_the_inputs_and_not_when_quiet(tmp_path):
+    (tmp_path / "v.txt").write_text("0 0 0 0 0 1\n")
+    bad = run_cli("shade", "missing.txt", "--out", "o.txt", cwd=tmp_path)
+    assert bad.returncode == 2 and "built-in scene" not in bad.stdout
+    quiet = run_cli("shade", "v.txt", "--out", "o.txt", "--quiet", cwd=tmp_path)
+    assert quiet.returncode == 0 and "built-in scene" not in quiet.stdout
+    loud = run_cli("shade", "v.txt", "--out", "o.txt", cwd=tmp_path)
+    assert loud.stdout.startswith("built-in scene (no --scene):")
+
+
+def test_shade_without_a_scene_describes_the_built_in_one(tmp_path, one_vertex):
+    from spectral.scene.loader import default_scene
+
+    done = run_cli("shade", one_vertex, "--out", tmp_path / "o.txt", "--grid", "400:700:10")
+    assert done.returncode == 0, done.stderr
+    first = done.stdout.splitlines()[0]
+    assert first.startswith("built-in scene (no --scene): one directional cie:D65 light")
+    assert "'colorchecker' (diffuse colorchecker:red, specular 0.2, exponent 20)" in first
+    assert "400–700 nm step 10 nm" in first
+    # What it says is what the built-in scene holds.
+    scene = default_scene()
+    assert scene.lights[0].spectrum.name == "cie:D65" and scene.materials[0].name in first
+    np.testing.assert_allclose(scene.lights[0].direction * np.sqrt(6), [1, 1, 2])
+
+
+def test_shade_names_the_material_it_takes_from_several(tmp_path, one_vertex):
+    done = run_cli("shade", one_vertex, "--out", tmp_path / "o.txt", "--scene", "two_lights")
+    assert done.returncode == 0, done.stderr
+    names = [m.name for m in sp.load_scene("two_lights").materials]
+    assert len(names) > 1
+    assert done.stdout.startswith(f"material {names[0]!r}: the first of {len(names)} in two_lights")
+    assert "built-in" not in done.stdout
+    # One material, or one chosen: nothing to say.
+    done = run_cli(
+        "shade", one_vertex, "--out", tmp_path / "o.txt", "--scene", "two_lights",
+        "--material", names[1],
+    )  # fmt: skip
+    assert done.stdout.startswith("wrote 1 vertex")
+
+
+# --- help texts ------------------------------------------------------------------------------
+
+
+def _subparsers(parser: argparse.ArgumentParser):
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield name, sub
+                for inner_name, inner in _subparsers(sub):
+                    yield f"{name} {inner_name}", inner
+
+
+def test_every_option_has_help_and_no_help_names_an_issue():
+    for name, sub in _subparsers(build_parser()):
+        for action in sub._actions:
+            if isinstance(action, argparse._HelpAction | argparse._SubParsersAction):
+                continue
+            assert action.help, f"spectral {name} {'/'.join(action.option_strings) or action.dest}"
+        text = sub.format_help()
+        assert not re.search(r"\bissues?\b|#\d", text, re.IGNORECASE), f"spectral {name}"

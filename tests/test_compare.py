@@ -1,4 +1,6 @@
-"""`spectral compare` and the compare module: statistics against direct colour-science ΔE."""
+"""`spectral compare` and the compare module: statistics against direct colour-science ΔE,
+the headline's default objects (planes left out), physical renders' ΔE on the auto-exposure
+scale, and the older output names."""
 
 from __future__ import annotations
 
@@ -179,3 +181,186 @@ def test_a_spectral_exr_is_projected_with_the_renders_observer(tmp_path):
     # An explicit observer still wins over the file's.
     forced = load_render(tmp_path / "cube.exr", observer="cie1931")
     assert not np.allclose(forced.rgb, load_render(tmp_path / "cube.exr").rgb, atol=1e-3)
+
+
+# --- the ΔE headline's default objects: infinite planes are background ------------------------
+
+
+def test_select_objects_leaves_planes_out_by_default():
+    from spectral.analysis.compare import select_objects
+
+    labels = ["sphere 1 (white)", "plane 2 (floor)", "rectangle 3 (card)", "wall"]
+    assert select_objects(labels) == (0, 2, 3)  # a rectangle is finite; a named object counts
+    assert select_objects(labels, ["all"]) == (0, 1, 2, 3)
+    assert select_objects(labels, ["floor", "white"]) == (0, 1)
+    assert select_objects(labels, exclude=["card"]) == (0, 3)
+    assert select_objects(["plane 1 (floor)"]) == (0,)  # only planes: they are what there is
+
+
+def test_render_and_compare_leave_the_floor_out_of_the_headline(tmp_path):
+    from spectral.colorimetry.difference import delta_e
+    from spectral.io.exr import read_exr
+
+    out = tmp_path / "t.exr"
+    done = run_cli("render", "two_lights", "--model", "both", "--resolution", "64x40", "--out", out)
+    assert done.returncode == 0, done.stderr
+    a, b = tmp_path / "t.spectral-model.exr", tmp_path / "t.rgb-model.exr"
+    ra, rb = read_exr(a), read_exr(b)
+    de = delta_e(ra.rgb, rb.rgb, "srgb-linear")
+    floor = ra.object_names.index("plane 5 (floor)")
+    spheres = (ra.object_id >= 0) & (ra.object_id != floor)
+    objects = ra.object_id >= 0
+    headline = next(x for x in done.stdout.splitlines() if x.startswith("ΔE 2000 spectral vs RGB"))
+    assert "4 of 5 objects (without plane 5 (floor))" in headline
+    assert f"{int(spheres.sum())} pixels" in headline
+    assert f"mean {de[spheres].mean():.3f}" in headline
+    assert any("plane 5 (floor)" in x and "(left out)" in x for x in done.stdout.splitlines())
+    # compare: the same rule from the EXRs' labels; --objects all takes every object
+    report = json.loads(run_cli("compare", a, b, "--json").stdout)
+    assert report["excluded"] == ["plane 5 (floor)"] and report["pixels"] == int(spheres.sum())
+    assert report["stats"]["mean"] == pytest.approx(de[spheres].mean(), rel=1e-9)
+    every = json.loads(run_cli("compare", a, b, "--json", "--objects", "all").stdout)
+    assert every["excluded"] == [] and every["pixels"] == int(objects.sum())
+    assert every["stats"]["mean"] == pytest.approx(de[objects].mean(), rel=1e-9)
+    # render's --objects all too
+    done = run_cli(
+        "render",
+        "two_lights",
+        "--model",
+        "both",
+        "--resolution",
+        "64x40",
+        "--out",
+        out,
+        "--objects",
+        "all",
+    )
+    assert f"over all 5 objects, {int(objects.sum())} pixels" in done.stdout
+
+
+# --- ΔE of physical-flavour renders on the auto-exposure scale -------------------------------
+
+
+PHYSICAL_SCENE = """
+[settings]
+shading = "physical"
+grid = {start = 400, stop = 700, step = 20}
+
+[camera]
+position = [0, 1, 6]
+look_at = [0, 0.5, 0]
+fov = 40
+resolution = [64, 48]
+
+[[lights]]
+kind = "point"
+spectrum = "cie:A"
+position = [2, 4, 4]
+intensity = 0.01
+
+[[materials]]
+name = "cyan"
+diffuse = "colorchecker:cyan"
+specular = 0.1
+
+[[materials]]
+name = "orange"
+diffuse = "colorchecker:orange"
+specular = 0.1
+
+[[materials]]
+name = "floor"
+diffuse = "colorchecker:neutral 8"
+specular = 0.0
+
+[[objects]]
+kind = "sphere"
+center = [-0.8, 0.7, 0]
+radius = 0.7
+material = "cyan"
+
+[[objects]]
+kind = "sphere"
+center = [0.8, 0.7, 0]
+radius = 0.7
+material = "orange"
+
+[[objects]]
+kind = "plane"
+point = [0, 0, 0]
+normal = [0, 1, 0]
+material = "floor"
+"""
+
+
+def test_physical_delta_e_is_on_the_auto_exposure_scale(tmp_path, colour):
+    from spectral.colorimetry.difference import delta_e
+    from spectral.io.exr import read_exr
+
+    (tmp_path / "phys.toml").write_text(PHYSICAL_SCENE)
+    done = run_cli("render", "phys.toml", "--model", "both", "--out", "p.exr", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    a, b = tmp_path / "p.spectral-model.exr", tmp_path / "p.rgb-model.exr"
+    ra, rb = read_exr(a), read_exr(b)
+    spheres = np.isin(ra.object_id, [0, 1])  # the floor (a plane) is background
+    to_y = colour.RGB_COLOURSPACES["sRGB"].matrix_RGB_to_XYZ[1]
+    y = ra.rgb.astype(np.float64) @ to_y
+    scale = 1 / np.percentile(y[spheres], 99)
+    assert 1e5 < scale < 1e8  # absolute radiance: Y far below 1e-4 here
+    de = delta_e(ra.rgb * scale, rb.rgb * scale, "srgb-linear")[spheres]
+    raw = delta_e(ra.rgb, rb.rgb, "srgb-linear")[spheres]
+    assert raw.mean() < 0.1 * de.mean()  # on the images' own scale ΔE is near zero
+    lines = done.stdout.splitlines()
+    note = next(x for x in lines if x.startswith("ΔE on the scale where the 99th percentile"))
+    assert float(note.split("× ")[1].split(")")[0]) == pytest.approx(scale, rel=1e-4)
+    headline = next(x for x in lines if x.startswith("ΔE 2000 spectral vs RGB"))
+    assert f"mean {de.mean():.3f}" in headline
+    # compare: the same scale, from the EXRs' spectralShading = physical, kept in stats.json
+    done = run_cli("compare", a, b, "--out", tmp_path / "cmp", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    report = json.loads((tmp_path / "cmp" / "stats.json").read_text())
+    assert report["delta_e_scale"] == pytest.approx(scale, rel=1e-4)
+    assert "99th percentile of Y" in report["delta_e_scale_rule"]
+    assert report["stats"]["mean"] == pytest.approx(de.mean(), rel=1e-4)
+    # RMSE stays in the images' units; classic renders are unchanged (their white is Y = 1)
+    rmse = json.loads(run_cli("compare", a, b, "--metric", "rmse", "--json").stdout)
+    assert rmse["delta_e_scale"] is None
+    classic = tmp_path / "c.exr"
+    run_cli("render", "two_lights", "--model", "both", "--resolution", "32x20", "--out", classic)
+    pair = (tmp_path / "c.spectral-model.exr", tmp_path / "c.rgb-model.exr")
+    assert json.loads(run_cli("compare", *pair, "--json").stdout)["delta_e_scale"] is None
+
+
+# --- output names: the current ones and the older ones compare still reads ------------------
+
+
+def test_other_naming_maps_current_and_earlier_names_both_ways():
+    from pathlib import Path
+
+    from spectral.io.naming import other_naming
+
+    pairs = [
+        ("a/x.spectral-model.exr", "a/x.spectral.exr"),
+        ("x.rgb-model.exr", "x.rgb.exr"),
+        ("x.spectrum.exr", "x.spectra.exr"),
+    ]
+    for current, earlier in pairs:
+        assert other_naming(Path(current)) == Path(earlier)
+        assert other_naming(Path(earlier)) == Path(current)
+    assert other_naming(Path("x.exr")) is None
+    assert other_naming(Path(".spectral.exr")) is None
+
+
+def test_compare_reads_the_names_earlier_versions_wrote(tmp_path):
+    from spectral.analysis.compare import compare_renders
+
+    out = tmp_path / "shot.exr"
+    run_cli("render", "two_lights", "--out", out, "--model", "both", "--resolution", "8x6")
+    now = compare_renders(tmp_path / "shot.spectral-model.exr", tmp_path / "shot.rgb-model.exr")
+    # Renamed to the older names (x.spectral.exr, x.rgb.exr):
+    for model in ("spectral", "rgb"):
+        (tmp_path / f"shot.{model}-model.exr").rename(tmp_path / f"shot.{model}.exr")
+    for a, b in (("spectral.exr", "rgb.exr"), ("spectral-model.exr", "rgb-model.exr")):
+        report = compare_renders(tmp_path / f"shot.{a}", tmp_path / f"shot.{b}")
+        assert report["a"].endswith("shot.spectral.exr") and report["b"].endswith("shot.rgb.exr")
+        assert report["stats"] == now["stats"] and now["stats"]["max"] > 1

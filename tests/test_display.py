@@ -1,6 +1,6 @@
-"""Display of renders (issue 7, display): hue-preserving previews and swatches, exposure
-(any finite EV, validated at parse time), auto-exposure, tone curves, chromatic adaptation,
-figure titles and colour bars."""
+"""Display of renders: hue-preserving previews and swatches (negative channels on the
+encoded scale), exposure (validated at parse time), auto-exposure, tone curves, chromatic
+adaptation, figure titles and colour bars."""
 
 from __future__ import annotations
 
@@ -510,3 +510,13 @@ def test_colour_bar_label_is_never_cut_off(tmp_path, figures):
             assert box.y0 >= tight.y0 * figure["dpi"] - 1
             assert box.width > 0 and box.height > 0
         assert saved_h >= height and saved_w >= 3 * width
+
+
+def test_spectra_show_prints_a_negative_channel_on_the_encoded_scale():
+    done = run_cli("spectra", "show", "led:450")
+    assert done.returncode == 0, done.stderr
+    line = next(x for x in done.stdout.splitlines() if x.startswith("# sRGB (encoded"))
+    r, g, b = (float(v) for v in line.split(":")[1].split()[:3])
+    # linear G is −3.395 (far out of gamut): mirrored encoding −1.70, not 12.92 × −3.395
+    assert g == pytest.approx(-(1.055 * 3.3946 ** (1 / 2.4) - 0.055), abs=2e-3)
+    assert -2 < g < 0 and b > 1 and r > 1

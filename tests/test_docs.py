@@ -1,5 +1,6 @@
 """The README and docs/: the README's first two commands, its length, links that resolve,
-and no development history in the pages."""
+and no development history in the pages or the sources; the exposure cap as documented and
+docs/api.md's example run from another folder."""
 
 from __future__ import annotations
 
@@ -70,3 +71,44 @@ def test_no_page_tells_development_history(page):
     for pattern in HISTORY:
         found = pattern.search(text)
         assert found is None, f"{page.name}: {found.group(0)!r}"
+
+
+def test_docs_give_the_exposure_cap():
+    from pathlib import Path
+
+    from spectral.scene.camera import MAX_EXPOSURE_EV
+
+    repo = Path(__file__).parents[1]
+    pages = [repo / "README.md", *sorted((repo / "docs").glob("*.md"))]
+    docs = "\n".join(page.read_text(encoding="utf-8") for page in pages)
+    assert "any finite EV" not in docs
+    cli = (repo / "docs" / "cli.md").read_text(encoding="utf-8")
+    assert f"EV from −{MAX_EXPOSURE_EV:g} to {MAX_EXPOSURE_EV:g}" in cli
+
+
+def test_no_script_or_module_names_an_internal_issue_number():
+    """The experiment and benchmark scripts take their --help text from their docstrings;
+    neither those nor the package's texts point at the project's issue tracker."""
+    from conftest import REPO
+
+    sources = [*(REPO / "scripts").glob("*.py"), *(REPO / "spectral").rglob("*.py")]
+    assert len(sources) > 20
+    for path in sources:
+        text = path.read_text(encoding="utf-8")
+        assert not re.search(r"\bissues? \d", text, re.IGNORECASE), path.name
+
+
+def test_the_api_docs_python_example_runs_from_another_folder(tmp_path, monkeypatch, capsys):
+    from conftest import REPO
+
+    text = (REPO / "docs" / "api.md").read_text(encoding="utf-8")
+    block = text.split("## Example", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    exec(compile(block, "docs/api.md", "exec"), namespace)
+    assert namespace["de"].shape == (48, 64)
+    # The example's comments quote what it prints: the light budget, then the prism's events.
+    budget_line = capsys.readouterr().out.splitlines()[0]
+    photons, lumens = (float(v) for v in budget_line.split())
+    assert photons == pytest.approx(2.79e18, rel=2e-3) and lumens == pytest.approx(683, rel=1e-3)
+    assert [e.event for e in namespace["path"].events] == ["refract", "refract", "miss"]

@@ -1,11 +1,14 @@
-"""RGB and spectral OpenEXR: round trips, header, the Fichet 2021 layout, safe writes."""
+"""RGB and spectral OpenEXR: round trips, header, the Fichet 2021 layout, safe writes; the
+headers' scene, lights and units, and write errors that name the target."""
 
 from __future__ import annotations
 
 import numpy as np
 import OpenEXR
 import pytest
+from conftest import run_cli, write_text
 
+import spectral as sp
 from spectral.colorimetry.spaces import colour_space
 from spectral.errors import SpectralError
 from spectral.io import exr
@@ -508,3 +511,90 @@ def test_an_exr_attribute_that_is_not_utf8_is_a_named_error(tmp_path):
     path.write_bytes(data)
     with pytest.raises(SpectralError, match=r"bad\.exr: cannot read EXR"):
         exr.read_exr(path)
+
+
+def test_an_exr_write_error_names_only_the_target(tmp_path, monkeypatch):
+    import OpenEXR
+
+    from spectral.colorimetry.spaces import colour_space
+    from spectral.errors import SpectralError
+    from spectral.io.exr import write_rgb_exr
+
+    def full_disk(self, path):
+        raise RuntimeError(
+            f'Cannot open image file for writing: "{path}". No space left on device.'
+        )
+
+    monkeypatch.setattr(OpenEXR.File, "write", full_disk)
+    target = tmp_path / "x.exr"
+    with pytest.raises(SpectralError) as failed:
+        write_rgb_exr(target, np.zeros((2, 2, 3)), colour_space("srgb-linear"))
+    message = str(failed.value)
+    assert message == (
+        f'{target}: cannot write EXR (Cannot open image file for writing: "{target}". '
+        "No space left on device.)"
+    )
+    assert list(tmp_path.iterdir()) == []
+
+
+# --- headers name the scene as given, the lights apart, and true units -----------------------
+
+
+def test_headers_hold_the_scene_as_named_and_the_lights_apart(tmp_path):
+    from spectral.demo import image_demo
+
+    image_demo(tmp_path, (8, 6), illuminants=("cie:F11",), progress=False)
+    for suffix in ("spectral-model", "rgb-model", "spectrum"):
+        attributes = sp.read_exr(tmp_path / f"colorchecker_cie_F11.{suffix}.exr").attributes
+        assert attributes["spectralScene"] == "colorchecker"
+        assert attributes["spectralLights"] == "directional cie:F11, ambient cie:F11"
+        assert attributes["spectralUnits"].startswith("unitless")
+        # Classic renders are unitless: no radiometric unit is claimed.
+        assert "emissiveUnits" not in attributes
+    scene_toml = write_text(tmp_path / "mine.toml", "[camera]\n" + ONE_SPHERE)
+    done = run_cli("render", scene_toml, "--out", tmp_path / "mine.exr", "--resolution", "4x3")
+    assert done.returncode == 0, done.stderr
+    assert sp.read_exr(tmp_path / "mine.exr").attributes["spectralScene"] == str(scene_toml)
+
+
+ONE_SPHERE = """position = [0, 0, 5]
+[[lights]]
+kind = "directional"
+spectrum = "cie:A"
+direction = [0, 0, 1]
+[[materials]]
+name = "grey"
+diffuse = 0.5
+[[objects]]
+kind = "sphere"
+center = [0, 0, 0]
+radius = 1
+material = "grey"
+"""
+
+
+def test_a_physical_spectral_exr_claims_radiance_units(tmp_path):
+    scene_toml = write_text(
+        tmp_path / "p.toml", '[settings]\nshading = "physical"\n[camera]\n' + ONE_SPHERE
+    )
+    done = run_cli(
+        "render", scene_toml, "--out", tmp_path / "p.exr", "--resolution", "4x3",
+        "--spectral-exr", tmp_path / "p.spectrum.exr", "--quiet",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    cube = sp.read_exr(tmp_path / "p.spectrum.exr").attributes
+    assert cube["emissiveUnits"] == "W.m^-2.sr^-1"
+    assert cube["spectralUnits"].startswith("W.m^-2.sr^-1.nm^-1")
+    assert cube["spectralLights"] == "directional cie:A"
+
+
+def test_area_emitters_are_named_as_the_scene_lights(tmp_path):
+    """The Cornell box has no [[lights]], only an emitting material: headers and figure
+    titles name it (not "lights none")."""
+    done = run_cli(
+        *("render", "cornell_box", "--out", tmp_path / "box.exr", "--png", tmp_path / "box.png"),
+        *("--resolution", "8x8", "--samples", "1", "--quiet"),
+    )
+    assert done.returncode == 0, done.stderr
+    attributes = sp.read_exr(tmp_path / "box.exr").attributes
+    assert attributes["spectralLights"] == "area cornell_light"

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.constants as sc
-from conftest import write_text
+from conftest import run_cli, write_text
 from scipy.optimize import brentq
 
+import spectral as sp
 from spectral import DEFAULT_GRID, Quantity, SpectralError, WavelengthGrid, available, resolve
 from spectral.spectra.library import colorchecker_names, shipped_dir, shipped_spectra
 
@@ -211,3 +212,11 @@ def test_grid_outside_the_data_range():
         resolve("cie:D65", WavelengthGrid(250, 700, 5))
     with pytest.raises(SpectralError, match="choose a grid inside"):
         resolve("colorchecker:1", WavelengthGrid(360, 830, 5))
+
+
+def test_spectra_list_shows_the_documented_cie_names():
+    done = run_cli("spectra", "list")
+    names = done.stdout.split()
+    assert "cie:F11" in names and "cie:F2" in names
+    assert "cie:FL11" not in names
+    assert sp.resolve("cie:F11").values.tolist() == sp.resolve("cie:FL11").values.tolist()

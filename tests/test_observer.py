@@ -231,3 +231,14 @@ def test_upsampling_with_an_unknown_observer_is_named():
     """Regression: an unknown observer escaped from rgb_to_reflectance as a KeyError."""
     with pytest.raises(SpectralError, match="unknown observer 'cie2015'"):
         rgb_to_reflectance([0.5, 0.5, 0.5], observer="cie2015")
+
+
+def test_srgb_encodes_negatives_by_the_mirrored_curve():
+    from spectral.colorimetry.spaces import colour_space
+
+    srgb = colour_space("srgb")
+    values = np.array([-3.395, -0.5, -0.001, 0.0, 0.001, 0.5, 3.395])
+    encoded = srgb.encode(values)
+    np.testing.assert_allclose(encoded[:3], -srgb.encode(-values[:3]), rtol=1e-15)
+    assert encoded[0] == pytest.approx(-(1.055 * 3.395 ** (1 / 2.4) - 0.055), rel=1e-6)
+    np.testing.assert_allclose(srgb.decode(encoded), values, rtol=1e-12, atol=1e-15)

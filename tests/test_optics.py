@@ -9,6 +9,7 @@ import os
 import numpy as np
 import pytest
 
+import spectral as sp
 from spectral.errors import SpectralError
 from spectral.optics import (
     C_LINE_NM,
@@ -471,3 +472,12 @@ def test_an_index_csv_is_read_by_the_bounded_reader(tmp_path):
     os.mkfifo(fifo)
     with pytest.raises(SpectralError, match=r"nk\.csv: .*FIFO .*expected a regular file"):
         parse_ior(str(fifo))
+
+
+@pytest.mark.parametrize("value", [0.5, "0.99", "sellmeier:-0.5,0,0,0.01,0,0"])
+def test_an_index_below_1_is_refused_alike_as_a_constant_and_as_sellmeier(value):
+    from spectral.optics import parse_ior
+
+    with pytest.raises(sp.SpectralError, match="expected n ≥ 1"):
+        parse_ior(value, "s.toml: ior", wavelengths_nm=[400.0, 700.0])
+    assert parse_ior(1.0, "ior").n(550.0) == 1.0  # n = 1 (no refraction) is allowed

@@ -1,5 +1,6 @@
 """Outputs: checked before any is written, written together or not at all, never in place
-of an input or of another output; temporaries removed on errors and signals."""
+of an input or of another output (shade, render and spectra show refuse to replace a file
+they read); temporaries removed on errors and signals, renames undone on a signal."""
 
 from __future__ import annotations
 
@@ -513,3 +514,186 @@ def test_shading_more_vertices_than_fit_is_refused(tmp_path, monkeypatch):
     done = run_cli("shade", "v.txt", "--out", "o.txt", cwd=tmp_path)
     failed(done, "v.txt: shading 100 vertices needs about", "split the file")
     assert listing(tmp_path) == ["v.txt"]
+
+
+# --- a signal during the final renames ------------------------------------------------------
+
+
+def test_termination_inside_the_renames_undoes_them(tmp_path, monkeypatch):
+    """A Terminated raised by the second rename (a SIGTERM handled meanwhile): the first
+    output gets its old contents back, the second never appears, no temporary is left."""
+    import os
+
+    from spectral import files
+    from spectral.files import OutputSet, Terminated
+
+    old = tmp_path / "a.txt"
+    old.write_text("old contents")
+    new = tmp_path / "b.txt"
+    real_replace = os.replace
+    calls = []
+
+    def replace(src, dst):
+        calls.append(dst)
+        if len(calls) == 2:
+            raise Terminated(15)
+        real_replace(src, dst)
+
+    monkeypatch.setattr(files.os, "replace", replace)
+    with pytest.raises(Terminated), OutputSet() as outputs:
+        for target in (old, new):
+            outputs.file(target)
+            with outputs.writing(target) as tmp:
+                tmp.write_text("new contents")
+    assert old.read_text() == "old contents"
+    assert not new.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt"]
+
+
+def test_a_signal_in_a_critical_section_is_raised_when_it_ends():
+    import signal
+
+    from spectral.files import Terminated, _raise_terminated, _signals_held, signals_raise
+
+    reached = []
+    with pytest.raises(Terminated) as stopped, signals_raise():  # as the command line runs
+        with _signals_held():
+            _raise_terminated(signal.SIGTERM, None)  # the handler, while a section is open
+            reached.append("after the handler")
+    assert reached == ["after the handler"] and stopped.value.signum == signal.SIGTERM
+    # Real signals to the process: SIGTERM under signals_raise, SIGINT's own handler.
+    with pytest.raises(Terminated), signals_raise():
+        with _signals_held():
+            signal.raise_signal(signal.SIGTERM)
+            reached.append("after SIGTERM")
+    with pytest.raises(KeyboardInterrupt):
+        with _signals_held():
+            signal.raise_signal(signal.SIGINT)
+            reached.append("after SIGINT")
+    assert reached[1:] == ["after SIGTERM", "after SIGINT"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    with pytest.raises(Terminated), signals_raise():
+        _raise_terminated(signal.SIGTERM, None)  # no section open: raised at once
+
+
+# --- no command replaces a file it reads ----------------------------------------------------
+
+
+REFLECTANCE = "wavelength_nm,value\n400,0.5\n700,0.5\n"
+
+
+SCENE = """
+[settings]
+grid = {{start = 400, stop = 700, step = 20}}
+[camera]
+position = [0, 0, 5]
+look_at = [0, 0, 0]
+fov = 40
+resolution = [8, 6]
+[[lights]]
+kind = "directional"
+spectrum = "cie:D65"
+direction = [0, 0, 1]
+[[materials]]
+name = "grey"
+diffuse = "refl.csv"
+[[objects]]
+kind = "{kind}"
+{geometry}
+material = "grey"
+"""
+
+
+TRIANGLE_PLY = """ply
+format ascii 1.0
+element vertex 3
+property float x
+property float y
+property float z
+element face 1
+property list uchar int vertex_indices
+end_header
+0 0 0
+1 0 0
+0 1 0
+3 0 1 2
+"""
+
+
+def _unchanged(folder, files):
+    """Every file in ``folder`` is one of ``files`` (name → text) with that text."""
+    assert {p.name: p.read_text() for p in folder.iterdir()} == files
+
+
+def test_shade_refuses_to_replace_its_material_csv(tmp_path):
+    (tmp_path / "v.txt").write_text("0 0 0 0 0 1\n")
+    (tmp_path / "refl.csv").write_text(REFLECTANCE)
+    done = run_cli("shade", "v.txt", "--material", "refl.csv", "--out", "refl.csv", cwd=tmp_path)
+    assert done.returncode == 2
+    assert "refl.csv: --out would replace the spectrum CSV the command reads" in done.stderr
+    assert "not a reflectance spectrum" not in done.stderr
+    _unchanged(tmp_path, {"v.txt": "0 0 0 0 0 1\n", "refl.csv": REFLECTANCE})
+
+
+@pytest.mark.parametrize(
+    ("kind", "geometry", "out"),
+    [
+        ("sphere", "center = [0, 0, 0]\nradius = 1", "refl.csv"),  # a material's CSV
+        ("mesh", 'file = "m.ply"', "m.ply"),  # a mesh the scene names
+    ],
+)
+def test_shade_refuses_to_replace_a_file_its_scene_reads(tmp_path, kind, geometry, out):
+    files = {
+        "v.txt": "0 0 0 0 0 1\n",
+        "refl.csv": REFLECTANCE,
+        "m.ply": TRIANGLE_PLY,
+        "s.toml": SCENE.format(kind=kind, geometry=geometry),
+    }
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    done = run_cli("shade", "v.txt", "--scene", "s.toml", "--out", out, cwd=tmp_path)
+    assert done.returncode == 2
+    assert f"{out}: --out would replace the " in done.stderr and "the command reads" in done.stderr
+    _unchanged(tmp_path, files)
+    # The same scene with another output is fine.
+    done = run_cli("shade", "v.txt", "--scene", "s.toml", "--out", "o.txt", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+
+
+def test_render_refuses_to_replace_a_file_its_scene_reads(tmp_path):
+    """The scene's CSV is a link to the file --png names: the same file, resolved."""
+    (tmp_path / "data.png").write_text(REFLECTANCE)
+    (tmp_path / "refl.csv").symlink_to("data.png")
+    scene = SCENE.format(kind="sphere", geometry="center = [0, 0, 0]\nradius = 1")
+    (tmp_path / "s.toml").write_text(scene)
+    done = run_cli("render", "s.toml", "--out", "x.exr", "--png", "data.png", cwd=tmp_path)
+    assert done.returncode == 2
+    assert "data.png: --png would replace the spectrum CSV the command reads" in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["data.png", "refl.csv", "s.toml"]
+    assert (tmp_path / "data.png").read_text() == REFLECTANCE
+
+
+def test_reading_outside_an_output_set_is_unaffected(tmp_path):
+    from spectral.files import SPECTRUM_MAX_BYTES, OutputSet, read_text
+
+    path = tmp_path / "refl.csv"
+    path.write_text(REFLECTANCE)
+    assert read_text(path, "spectrum CSV", SPECTRUM_MAX_BYTES) == REFLECTANCE
+    outputs = OutputSet()
+    outputs.file(path, "--out")  # declared but not active: reads are not checked
+    assert read_text(path, "spectrum CSV", SPECTRUM_MAX_BYTES) == REFLECTANCE
+    with outputs, pytest.raises(Exception, match="--out would replace the spectrum CSV"):
+        read_text(path, "spectrum CSV", SPECTRUM_MAX_BYTES)
+    assert path.read_text() == REFLECTANCE
+
+
+def test_spectra_show_refuses_a_plot_over_the_spectrum_it_reads(tmp_path):
+    (tmp_path / "fig.png").write_text(REFLECTANCE)
+    (tmp_path / "spec.csv").symlink_to("fig.png")
+    done = run_cli("spectra", "show", "spec.csv", "--plot", "fig.png", cwd=tmp_path)
+    assert done.returncode == 2
+    assert "fig.png: --plot would replace the spectrum CSV the command reads" in done.stderr
+    assert (tmp_path / "fig.png").read_text() == REFLECTANCE
+    done = run_cli("spectra", "show", "spec.csv", "--plot", "other.png", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "other.png").read_bytes().startswith(b"\x89PNG")

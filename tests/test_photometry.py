@@ -1,10 +1,14 @@
-"""Light bookkeeping: radiant, photon and luminous flux against independent references."""
+"""Light bookkeeping: radiant, photon and luminous flux against independent references, and
+`spectral light`'s share of a light's power on the grid (Stefan–Boltzmann, Planck)."""
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 import pytest
 import scipy.constants as sc
+from conftest import run_cli
 
 from spectral import (
     DEFAULT_GRID,
@@ -150,3 +154,61 @@ def test_zero_watts_keeps_efficacy_and_mean_photon_energy_defined():
     assert one.luminous_efficacy_lm_per_w == pytest.approx(one.luminous_flux_lm, rel=1e-12)
     assert math.isfinite(zero.mean_photon_energy_ev)
     json.loads(json.dumps(zero.as_dict(), allow_nan=False))
+
+
+# --- `spectral light`: the grid's share of the power, lumens by the rectangle rule ---------
+
+
+def planck_radiance(wavelength_nm, temperature_k):
+    """Planck's law, W·sr⁻¹·m⁻²·nm⁻¹, from scipy's constants (independent of the package)."""
+    from scipy.constants import Boltzmann as k
+    from scipy.constants import c, h
+
+    lam = np.asarray(wavelength_nm, dtype=np.float64) * 1e-9
+    return 2 * h * c**2 / lam**5 / np.expm1(h * c / (lam * k * temperature_k)) * 1e-9
+
+
+def test_total_power_share_and_lumens_follow_stefan_boltzmann(colour):
+    """100 W over all wavelengths of a 2856 K blackbody: the grid (400–700/5 nm) holds
+    Σ B·5 nm / (σT⁴/π) of it, the rule the table counts by (the trapezoid rule gives 6.527 W,
+    1.8 % less), and 683 ∫V·B dλ / (σT⁴/π) · 100 W lumens. The rectangle rule on 5 nm
+    samples is within 0.1 % of the integral here (V·B is smooth and small at the ends)."""
+    from scipy.constants import Stefan_Boltzmann
+
+    total = Stefan_Boltzmann * 2856**4 / np.pi  # W·sr⁻¹·m⁻², all wavelengths
+    grid = np.arange(400, 701, 5)
+    share = planck_radiance(grid, 2856).sum() * 5 / total
+    done = run_cli("light", "blackbody:2856", "--total-power", "100", "--json")
+    assert done.returncode == 0, done.stderr
+    data = json.loads(done.stdout)
+    assert share * 100 == pytest.approx(6.646, abs=1e-3)
+    assert data["radiant_flux_w"] == pytest.approx(100 * share, rel=1e-6)
+    assert data["full_range"]["share_in_grid"] == pytest.approx(share, rel=1e-6)
+    v = colour.colorimetry.SDS_LEFS_PHOTOPIC["CIE 1924 Photopic Standard Observer"]
+    fine = np.linspace(400, 700, 30001)  # 0.01 nm: the integral to ~1e-7
+    integral = np.trapezoid(
+        planck_radiance(fine, 2856) * np.interp(fine, v.wavelengths, v.values), fine
+    )
+    lumens = 683 * integral / total * 100
+    assert data["luminous_flux_lm"] == pytest.approx(lumens, rel=1e-3)
+    # --power is within the grid: the full range is that over the same share.
+    power = json.loads(run_cli("light", "blackbody:2856", "--power", "100", "--json").stdout)
+    assert power["full_range"]["radiant_flux_w"] == pytest.approx(100 / share, rel=1e-6)
+    assert power["full_range"]["radiant_flux_w"] == pytest.approx(1504.6, abs=0.1)
+
+
+def test_share_is_one_when_the_grid_is_the_data(colour):
+    """On CIE A's own samples (300–780/5 nm) the grid holds all of the light's power."""
+    done = run_cli("light", "cie:A", "--power", "1", "--grid", "300:780:5", "--json")
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["full_range"]["share_in_grid"] == pytest.approx(1.0, 1e-12)
+
+
+def test_share_is_at_most_one_on_a_coarse_grid():
+    """A 1 nm-wide LED on 5 nm samples: Σ v·Δλ over the grid exceeds the light's own
+    integral (3.8 times); the grid then holds all of it, not 377 %."""
+    done = run_cli("light", "led:450:1", "--total-power", "2", "--json")
+    assert done.returncode == 0, done.stderr
+    data = json.loads(done.stdout)
+    assert data["full_range"]["share_in_grid"] == 1.0
+    assert data["radiant_flux_w"] == pytest.approx(2.0, rel=1e-12)

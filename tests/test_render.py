@@ -1,4 +1,5 @@
-"""The renderer against analytic Phong results, and its properties."""
+"""The renderer against analytic Phong results, and its properties; the shadow-ray offset
+(a convex mesh never shadows itself) and the cameras' ray geometry."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
+import spectral as sp
 from spectral.colorimetry.difference import delta_e
 from spectral.demo import example_scene_names, example_scene_path
 from spectral.errors import SpectralError
@@ -521,3 +523,91 @@ def test_an_interrupt_in_a_threaded_render_starts_no_more_tiles(monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         render(scene, ("rgb",), camera=scene.camera.with_resolution(160, 120))
     assert len(calls) < 40  # of 75: the rest were cancelled, not rendered
+
+
+# --- the shadow-ray offset and the camera's geometry ------------------------------------------
+
+
+def _lit_mesh_scene(tmp_path, shadows: bool):
+    trimesh = pytest.importorskip("trimesh")
+    ball = tmp_path / "ball.obj"
+    if not ball.exists():
+        # A convex mesh of flat triangles: no point of it can shadow another lit point.
+        trimesh.creation.icosphere(subdivisions=3, radius=1.0).export(ball, include_normals=False)
+    return sp.scene_from_dict(
+        {
+            "settings": {"shadows": shadows},
+            "camera": {
+                "kind": "orthographic",
+                "position": [0.3, 0.4, 5],
+                "look_at": [0, 0, 0],
+                "width": 2.4,
+                "resolution": [96, 96],
+            },
+            "lights": [
+                {"kind": "directional", "spectrum": "cie:D65", "direction": [0.4, 0.6, 1]},
+                {"kind": "point", "spectrum": "cie:D65", "position": [-1.5, 1.0, 3.0]},
+            ],
+            "materials": [{"name": "w", "diffuse": [0.8, 0.8, 0.8], "specular": 0.0}],
+            # Flat facets: a smooth normal near the terminator may face a light its own
+            # face does not, and then the face shadows it (rightly).
+            "objects": [{"kind": "mesh", "file": "ball.obj", "material": "w", "flat": True}],
+        },
+        "<mesh acne>",
+        base_dir=tmp_path,
+    )
+
+
+def test_a_lit_convex_mesh_never_shadows_itself(tmp_path):
+    """Shadow rays start off the surface by the scene's offset: on a convex mesh every pixel
+    facing a light is lit by it, so shadows on and off give the same image, pixel for pixel
+    (without the offset about one mesh pixel in seven self-shadowed)."""
+    plain = sp.render(_lit_mesh_scene(tmp_path, False), ("rgb",), progress=False)
+    shadowed = sp.render(_lit_mesh_scene(tmp_path, True), ("rgb",), progress=False)
+    mesh = plain.object_id == 0
+    assert mesh.sum() > 5000
+    assert np.array_equal(shadowed.object_id, plain.object_id)
+    darker = np.any(shadowed.images["rgb"] != plain.images["rgb"], axis=-1)
+    assert int(darker[mesh].sum()) == 0
+
+
+@pytest.mark.parametrize("resolution", [(64, 48), (48, 64), (33, 17)])
+def test_perspective_rays_make_the_field_of_view_with_square_pixels(resolution):
+    w, h = resolution
+    fov = 50.0
+    camera = sp.Camera("perspective", np.array([1.0, 2.0, 7.0]), np.array([1.0, 2.0, 0.0]),
+                       fov_deg=fov, resolution=resolution)  # fmt: skip
+    origins, d = camera.rays(0, h)
+    np.testing.assert_allclose(origins, np.broadcast_to([1.0, 2.0, 7.0], origins.shape))
+    # On the image plane one unit in front of the camera (forward is -z, right +x, up +y):
+    plane = d[:, :2] / -d[:, 2:3]
+    x, y = plane[:, 0].reshape(h, w), plane[:, 1].reshape(h, w)
+    half = np.tan(np.radians(fov) / 2)
+    pitch = 2 * half / h  # the vertical pixel size
+    # Pixel centres: the top row sits half a pixel below the top edge, which makes fov/2.
+    np.testing.assert_allclose(y[0], half - pitch / 2)
+    np.testing.assert_allclose(y[-1], -(half - pitch / 2))
+    np.testing.assert_allclose(np.arctan(y[0, 0] + pitch / 2), np.radians(fov) / 2)
+    # Horizontally the same pixel size (square pixels): the width spans aspect × the height.
+    np.testing.assert_allclose(np.diff(x, axis=1), pitch)
+    np.testing.assert_allclose(-np.diff(y, axis=0), pitch)
+    np.testing.assert_allclose(x[:, -1] + pitch / 2, half * w / h)
+    np.testing.assert_allclose(x[:, 0] - pitch / 2, -half * w / h)
+
+
+@pytest.mark.parametrize("resolution", [(64, 48), (20, 40)])
+def test_orthographic_rays_span_the_width_with_square_pixels(resolution):
+    w, h = resolution
+    camera = sp.Camera("orthographic", np.array([0.0, 0.0, 5.0]), np.zeros(3), width=3.0,
+                       resolution=resolution)  # fmt: skip
+    origins, d = camera.rays(0, h)
+    np.testing.assert_allclose(d, np.broadcast_to([0.0, 0.0, -1.0], d.shape))
+    x, y = origins[:, 0].reshape(h, w), origins[:, 1].reshape(h, w)
+    pitch = 3.0 / w
+    np.testing.assert_allclose(np.diff(x, axis=1), pitch)
+    np.testing.assert_allclose(-np.diff(y, axis=0), pitch)
+    np.testing.assert_allclose([x[0, 0] - pitch / 2, x[0, -1] + pitch / 2], [-1.5, 1.5])
+    np.testing.assert_allclose(y[0, 0] + pitch / 2, 1.5 * h / w)  # the top row is +up
+    # Tiles of rows give the same rays as the whole image.
+    tile_o, _ = camera.rays(3, 7)
+    np.testing.assert_allclose(tile_o, origins[3 * w : 7 * w])

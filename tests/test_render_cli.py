@@ -1,14 +1,17 @@
 """`spectral render` and `spectral demo` end to end: in-process (``run_cli``), and one
-render as a user runs it (``python -m spectral`` in a process of its own)."""
+render as a user runs it (``python -m spectral`` in a process of its own); the outputs'
+names and the render summary."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import run_cli, run_module
 from conftest import run_cli as run
-from conftest import run_module
 
+import spectral as sp
 from spectral.demo import example_scene_path
+from spectral.errors import SpectralError
 from spectral.io.exr import read_exr
 
 
@@ -174,3 +177,69 @@ def test_render_an_example_scene_by_name(tmp_path):
     assert typo.returncode == 2
     assert "did you mean 'metal_plastic'" in typo.stderr
     assert not (tmp_path / "x.exr").exists()
+
+
+# --- output names, summaries and the demo ----------------------------------------------------
+
+
+def test_rgb_only_render_summary_names_no_spectral_path(tmp_path):
+    out = tmp_path / "x.exr"
+    done = run_cli("render", "two_lights", "--out", out, "--model", "rgb", "--resolution", "16x12")
+    assert done.returncode == 0, done.stderr
+    summary = next(line for line in done.stdout.splitlines() if line.startswith("rendered"))
+    assert "(rgb, 400–700 nm" in summary and "path" not in summary
+    done = run_cli("render", "two_lights", "--out", out, "--model", "both", "--resolution", "4x3")
+    assert "(spectral, rgb, fast path, " in done.stdout
+
+
+def test_both_models_are_named_model_and_the_wavelength_image_spectrum(tmp_path):
+    out = tmp_path / "shot.exr"
+    done = run_cli(
+        "render", "two_lights", "--out", out, "--model", "both", "--resolution", "8x6",
+        "--spectral-exr", tmp_path / "shot.spectrum.exr", "--quiet",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "shot.rgb-model.exr",
+        "shot.spectral-model.exr",
+        "shot.spectrum.exr",
+    ]
+    for model in ("spectral", "rgb"):
+        image = sp.read_exr(tmp_path / f"shot.{model}-model.exr")
+        assert image.attributes["spectralModel"] == model and image.spectra is None
+    assert sp.read_exr(tmp_path / "shot.spectrum.exr").spectra.shape == (6, 8, 61)
+
+
+def test_image_demo_with_no_illuminants_is_a_named_error(tmp_path):
+    from spectral.demo import image_demo
+
+    with pytest.raises(SpectralError, match="no illuminants"):
+        image_demo(tmp_path / "demo", (8, 6), illuminants=())
+    assert not (tmp_path / "demo").exists()
+
+
+def test_the_demos_name_their_outputs_by_model(tmp_path, capsys):
+    from spectral.demo import image_demo, vertex_demo
+
+    image_demo(tmp_path / "img", (8, 6), illuminants=("cie:A",), progress=False)
+    images = [p for p in (tmp_path / "img").iterdir() if p.suffix in (".exr", ".png")]
+    assert sorted(p.name for p in images) == [
+        "colorchecker_cie_A.png",
+        "colorchecker_cie_A.rgb-model.exr",
+        "colorchecker_cie_A.spectral-model.exr",
+        "colorchecker_cie_A.spectrum.exr",
+        "cornell_box.png",
+        "cornell_box.rgb-model.exr",
+        "cornell_box.spectral-model.exr",
+    ]
+    vertex_demo(tmp_path / "vtx", vertices_per_patch=1)
+    names = sorted(p.name for p in (tmp_path / "vtx").iterdir())
+    assert names[:2] == ["cie_A.rgb-model.ply", "cie_A.spectral-model.ply"] and len(names) == 6
+    assert "spectrum.exr" in capsys.readouterr().out
+
+
+def test_demo_help_says_the_default_rule():
+    done = run_cli("demo", "--help")
+    text = " ".join(done.stdout.split())
+    assert "default all objects" not in text
+    assert "default every object but infinite planes" in text

@@ -1,5 +1,6 @@
 """TOML scenes: validation that names the file, table, key and value, suggestions for typos,
-flavour-specific light amounts and the physical flavour's energy check."""
+flavour-specific light amounts and the physical flavour's energy check; sizes' lower
+bounds, example scenes by name."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import numpy as np
 import pytest
 from conftest import write_text
 
+import spectral as sp
 from spectral import (
     DEFAULT_GRID,
     Quantity,
@@ -381,3 +383,50 @@ def test_max_depth_has_one_default_per_integrator_in_code_and_in_files():
         loaded = scene_from_dict({"settings": {"integrator": integrator, "shading": "physical"}})
         assert loaded.settings.max_depth == depth
     assert Settings(integrator="path", max_depth=3).max_depth == 3
+
+
+@pytest.mark.parametrize(
+    ("geometry", "message"),
+    [
+        ('kind = "sphere"\nradius = 1e-300', "key 'radius': expected a number >= 1e-09"),
+        ('kind = "rectangle"\nsize = [1e-300, 1]', "key 'size': expected a width and height in"),
+        ('kind = "box"\nmin = [0, 0, 0]\nmax = [1, 1e-300, 1]', "by 1e-09 at least"),
+    ],
+)
+def test_sizes_below_the_smallest_are_refused(tmp_path, geometry, message):
+    from spectral.errors import SpectralError
+    from spectral.scene.loader import load_scene
+
+    text = (
+        f'[[materials]]\nname = "grey"\ndiffuse = 0.5\n[[objects]]\n{geometry}\nmaterial = "grey"\n'
+    )
+    (tmp_path / "s.toml").write_text(text)
+    with pytest.raises(SpectralError, match=message):
+        load_scene(tmp_path / "s.toml")
+    # The smallest size is accepted.
+    ok = text.replace("1e-300", "1e-9")
+    (tmp_path / "s.toml").write_text(ok)
+    assert len(load_scene(tmp_path / "s.toml").objects) == 1
+
+
+def test_spectrum_material_ambient_is_kd_plus_ks_in_the_physical_flavour(tmp_path):
+    from spectral.scene.loader import load_scene, spectrum_material
+
+    doc = " ".join(spectrum_material.__doc__.split())
+    assert "ka = kd + ks in the physical one" in doc and "ka = kd)" not in doc
+    scene = tmp_path / "p.toml"
+    scene.write_text(
+        '[settings]\nshading = "physical"\n[[lights]]\nkind = "directional"\n'
+        'spectrum = "cie:D65"\ndirection = [0, 0, 1]\nirradiance = 1.0\n'
+    )
+    material = spectrum_material(load_scene(scene), "colorchecker:red", specular=0.2)
+    np.testing.assert_allclose(material.ambient.values, material.diffuse.values + 0.2)
+
+
+def test_load_scene_takes_an_example_name_from_any_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    scene = sp.load_scene("two_lights")
+    assert scene.source == "two_lights" and scene.camera is not None and scene.objects
+    assert len(scene.lights) == len(sp.load_scene(sp.example_scene_path("two_lights")).lights)
+    with pytest.raises(SpectralError, match=r"no such file \(did you mean 'two_lights'\?\)"):
+        sp.load_scene("two_light")

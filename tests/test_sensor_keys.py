@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_sensor_fixes import GRID, scene_file, shot
+from conftest import sensor_grid, sensor_scene_file, sensor_shot
 
 from spectral.colorimetry.spaces import colour_space
 from spectral.errors import SpectralError
 from spectral.sensor.characterisation import camera_response
+
+SENSOR_GRID = sensor_grid()
 
 
 def camera_rgb(got, space="srgb-linear"):
@@ -20,10 +22,12 @@ def camera_rgb(got, space="srgb-linear"):
 
 def test_given_multipliers_are_applied_exactly(tmp_path):
     base = "full_well_e = 1e9\nadc_bits = 32\n"
-    _, default = shot(scene_file(tmp_path, sensor_extra=base, name="a"))
+    _, default = sensor_shot(sensor_scene_file(tmp_path, sensor_extra=base, name="a"))
     given = (1.5, 1.0, 0.7)
-    path = scene_file(tmp_path, sensor_extra=base + "white_balance = [1.5, 1, 0.7]", name="b")
-    _, got = shot(path)
+    path = sensor_scene_file(
+        tmp_path, sensor_extra=base + "white_balance = [1.5, 1, 0.7]", name="b"
+    )
+    _, got = sensor_shot(path)
     assert got.white_balance.tolist() == list(given)
     np.testing.assert_array_equal(got.raw_dn, default.raw_dn)  # the raw is not touched
     lit = default.processed[..., 1] > 0.01 * default.processed[..., 1].max()
@@ -34,15 +38,15 @@ def test_given_multipliers_are_applied_exactly(tmp_path):
 
 def test_matrix_light_the_scene_light_is_todays_image_bit_for_bit(tmp_path):
     kw = {"sensitivities": "Nikon D810", "sensor_extra": ""}
-    _, default = shot(scene_file(tmp_path, name="a", **kw))
-    same = scene_file(tmp_path, sensitivities="Nikon D810", name="b",
+    _, default = sensor_shot(sensor_scene_file(tmp_path, name="a", **kw))
+    same = sensor_scene_file(tmp_path, sensitivities="Nikon D810", name="b",
                       sensor_extra='matrix_light = "cie:D65"')  # fmt: skip
-    _, got = shot(same)
+    _, got = sensor_shot(same)
     np.testing.assert_array_equal(got.colour_matrix, default.colour_matrix)
     np.testing.assert_array_equal(got.processed, default.processed)
-    other = scene_file(tmp_path, sensitivities="Nikon D810", name="c",
+    other = sensor_scene_file(tmp_path, sensitivities="Nikon D810", name="c",
                        sensor_extra='matrix_light = "cie:A"')  # fmt: skip
-    result, under_a = shot(other)
+    result, under_a = sensor_shot(other)
     # Fitted under A with the targets adapted to the scene's D65: another matrix, but
     # the white still maps to the scene light's white (to the least-squares fit's own 1 %
     # error on white; A's own white, z/y 0.36, would be 0.7 off).
@@ -59,7 +63,9 @@ def test_matrix_fit_reaches_the_processed_image_and_its_header(tmp_path, cli):
     from spectral.io.exr import read_exr_channels
 
     extra = 'matrix_fit = "white-preserving"\nmatrix_light = "cie:A"'
-    path = scene_file(tmp_path, sensitivities="Nikon D810", exposure_s=0.05, sensor_extra=extra)
+    path = sensor_scene_file(
+        tmp_path, sensitivities="Nikon D810", exposure_s=0.05, sensor_extra=extra
+    )
     done = cli("render", path, "--out", tmp_path / "w.exr", "--quiet", "--noise", "off")
     assert done.returncode == 0, done.stderr
     _, header = read_exr_channels(tmp_path / "w.camera.exr")
@@ -80,9 +86,9 @@ def test_matrix_fit_reaches_the_processed_image_and_its_header(tmp_path, cli):
 
 def test_bilinear_differs_from_malvar_at_edges_not_inside(tmp_path):
     kw = {"sensitivities": "Nikon D810", "cfa": "RGGB"}
-    result, malvar = shot(scene_file(tmp_path, name="a", **kw))
-    _, bilinear = shot(scene_file(tmp_path, name="b", sensor_extra='demosaic = "bilinear"',
-                                  **kw))  # fmt: skip
+    result, malvar = sensor_shot(sensor_scene_file(tmp_path, name="a", **kw))
+    path_b = sensor_scene_file(tmp_path, name="b", sensor_extra='demosaic = "bilinear"', **kw)
+    _, bilinear = sensor_shot(path_b)
     ids = result.object_id
     edge = np.zeros(ids.shape, dtype=bool)
     edge[1:] |= ids[1:] != ids[:-1]
@@ -97,8 +103,8 @@ def test_bilinear_differs_from_malvar_at_edges_not_inside(tmp_path):
 
 def test_grey_patch_balances_on_the_patchs_own_colour(tmp_path):
     sensor = 'full_well_e = 1e9\nadc_bits = 32\nwhite_balance = "grey-patch"\nwhite_patch = "red"'
-    path = scene_file(tmp_path, sensitivities="Nikon D810", sensor_extra=sensor)
-    result, got = shot(path)
+    path = sensor_scene_file(tmp_path, sensitivities="Nikon D810", sensor_extra=sensor)
+    result, got = sensor_shot(path)
     scene = result.scene
     # Every red-sphere pixel's spectrum is red × D65 × a factor: its camera RGB ratios
     # are those of the reflectance's response under the light (curves as the capture's).
@@ -135,7 +141,7 @@ def test_grey_patch_balances_on_the_patchs_own_colour(tmp_path):
     ],
 )
 def test_bad_pipeline_keys_exit_2_with_nothing_written(tmp_path, cli, extra, message):
-    path = scene_file(tmp_path, sensor_extra=extra)
+    path = sensor_scene_file(tmp_path, sensor_extra=extra)
     before = set(tmp_path.iterdir())
     done = cli("render", path, "--out", tmp_path / "bad.exr", "--quiet")
     assert done.returncode == 2, done.stderr
@@ -147,7 +153,7 @@ def test_a_white_patch_out_of_view_is_refused_with_nothing_written(tmp_path, cli
     # A material no object uses: the loader knows the name, the image has no pixel of it.
     extra = ('white_balance = "grey-patch"\nwhite_patch = "grey"\n\n[[materials]]\n'
              'name = "grey"\ndiffuse = "colorchecker:neutral 5"\nspecular = 0.0')  # fmt: skip
-    path = scene_file(tmp_path, sensor_extra=extra)
+    path = sensor_scene_file(tmp_path, sensor_extra=extra)
     before = set(tmp_path.iterdir())
     done = cli("render", path, "--out", tmp_path / "bad.exr", "--quiet", "--noise", "off")
     assert done.returncode == 2, done.stderr
@@ -163,7 +169,7 @@ def bars_csv(tmp_path):
     condition (on the photon basis that is x̄/λ, …)."""
     from spectral.colorimetry.observer import cmfs
 
-    pairs = zip(GRID.wavelengths, cmfs(GRID), strict=True)
+    pairs = zip(SENSOR_GRID.wavelengths, cmfs(SENSOR_GRID), strict=True)
     rows = "\n".join(f"{w:g},{x!r},{y!r},{z!r}" for w, (x, y, z) in pairs)
     path = tmp_path / "bars.csv"
     path.write_text("# Source: CIE 1931 (a test camera)\nwavelength_nm,r,g,b\n" + rows + "\n",
@@ -180,8 +186,8 @@ def test_flipping_the_curve_basis_moves_the_electrons_and_the_fit_together(tmp_p
     from spectral.sensor.optics import electron_matrix
     from spectral.spectra.library import resolve
 
-    path = scene_file(tmp_path, sensitivities=bars_csv(tmp_path).name)
-    bars, d65 = cmfs(GRID), resolve("cie:D65", GRID)
+    path = sensor_scene_file(tmp_path, sensitivities=bars_csv(tmp_path).name)
+    bars, d65 = cmfs(SENSOR_GRID), resolve("cie:D65", SENSOR_GRID)
     seen = bars > 1e-3 * bars.max(axis=0)  # per channel: z̄ is 0 in the red
 
     def electrons_over_bars():
@@ -192,7 +198,7 @@ def test_flipping_the_curve_basis_moves_the_electrons_and_the_fit_together(tmp_p
 
     def chart_delta_e():
         return patch_delta_e(
-            bars, GRID, d65, fit_colour_matrix(bars, GRID, d65), reference_white=d65
+            bars, SENSOR_GRID, d65, fit_colour_matrix(bars, SENSOR_GRID, d65), reference_white=d65
         )
 
     # Photon basis (the project's): x̄ as a photon-basis curve counts Σ L·λ·x̄ — not the eye.
@@ -203,7 +209,7 @@ def test_flipping_the_curve_basis_moves_the_electrons_and_the_fit_together(tmp_p
     # the fit is exact, so the rendered camera sees what the eye sees.
     np.testing.assert_allclose(electrons_over_bars(), 1.0, rtol=1e-9)
     assert chart_delta_e().max() < 1e-6
-    result, got = shot(path, space="xyz")
+    result, got = sensor_shot(path, space="xyz")
     eye = result.images["spectral"].astype(np.float64)
     lit = eye[..., 1] > 0.01 * eye[..., 1].max()
     assert delta_e(eye, got.processed, result.space)[lit].mean() < 0.05

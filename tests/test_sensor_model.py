@@ -1,4 +1,4 @@
-"""The sensor model library (issue 10): sensitivities, parameters, optics and photon
+"""The sensor model library: sensitivities, parameters, optics and photon
 counts, the raw exposure with its noise, and the scene file's [sensor] and optics keys.
 References are computed here from first principles (scipy.constants h, c, k)."""
 
@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.constants as sc
-from conftest import REPO, run_cli, write_text
+from conftest import REPO, run_cli, sensor_grid, write_text
 
 from spectral.colorimetry.observer import xyz_weights
 from spectral.errors import SpectralError
@@ -35,6 +35,7 @@ from spectral.spectra.library import blackbody
 from spectral.spectra.spectrum import Quantity, Spectrum, WavelengthGrid
 
 GRID = WavelengthGrid(400, 700, 5)
+SENSOR_GRID = sensor_grid()  # the sensor scenes' 10 nm grid
 SHIPPED = (
     "Canon_EOS_5D_Mark_II", "Canon_EOS_5D_Mark_III", "Canon_EOS_5D_Mark_IV", "Canon_EOS_R5",
     "Fujifilm_X-T4", "Nikon_D810", "Nikon_D850", "Sony_ILCE-7M3", "Sony_ILCE-7RM3",
@@ -547,3 +548,41 @@ def test_bad_exposure_input_is_refused(tmp_path):
         expose(np.zeros((1, 1)), sensor, 0.0, seed=1)
     with pytest.raises(SpectralError, match="seed -1"):
         expose(np.zeros((1, 1)), sensor, 0.01, seed=-1)
+
+
+def test_the_default_sensor_is_iso_100_with_a_black_level(tmp_path):
+    from spectral.sensor.parameters import (
+        Sensor,
+        default_black_level_dn,
+        gain_from_iso,
+        parse_sensor,
+    )
+    from spectral.sensor.raw import expose
+    from spectral.sensor.sensitivities import load_sensitivities
+
+    curves = load_sensitivities("Nikon D810", SENSOR_GRID)
+    s = Sensor(curves)
+    assert s.gain_e_per_dn == pytest.approx(30000 / 16383, rel=1e-15)
+    assert s.black_level_dn == 256.0
+    # The well now fills the converter: 29 000 e⁻ is below the top code (at 1 e⁻/DN it
+    # clipped at 16 383), and the first to clip is the code at (16383 − 256) · 1.83 e⁻.
+    quiet = expose(np.full((2, 2), 29000.0), s, 0.01, seed=1, noise=False)
+    assert (quiet < s.white_level_dn).all()
+    assert quiet[0, 0] == np.rint((29000 + 0.001) / s.gain_e_per_dn + 256)
+    assert s.saturation_e == pytest.approx((16383 - 256) * 30000 / 16383)
+    # A dark frame's mean sits at the black level: the read noise is not cut at 0 DN.
+    dark = expose(np.zeros((200, 200)), s, 0.01, seed=3)
+    signal = (dark - 256.0) * s.gain_e_per_dn
+    assert abs(signal.mean() - 0.001) < 5 * math.hypot(2.0, s.gain_e_per_dn / math.sqrt(12)) / 200
+    assert dark.min() > 256 - 10  # nothing near code 0
+    # The defaults follow the table's well and bits; a given gain or black level wins.
+    table = {"sensitivities": "Nikon D810", "adc_bits": 12, "full_well_e": 20000}
+    t12 = parse_sensor(table, "s.toml", SENSOR_GRID, "physical", None)
+    assert t12.gain_e_per_dn == pytest.approx(gain_from_iso(100, 20000, 12))
+    assert t12.black_level_dn == 64.0
+    given = parse_sensor({**table, "gain_e_per_dn": 3, "black_level_dn": 10}, "s.toml", SENSOR_GRID,
+                         "physical", None)  # fmt: skip
+    assert (given.gain_e_per_dn, given.black_level_dn) == (3.0, 10.0)
+    assert [default_black_level_dn(b) for b in (1, 5, 6, 8, 12, 14, 16, 32)] == [
+        0, 0, 1, 4, 64, 256, 256, 256,
+    ]  # fmt: skip

@@ -1,16 +1,23 @@
 """The camera's colour pipeline: demosaic, linearise, white balance, the colour matrix
-against colour-science's own fits, and the issue's Nikon 5100 ΔE numbers."""
+against colour-science's own fits, and the Nikon 5100 ΔE numbers; through a rendered scene,
+the lens and the scene's observer in the balance and fit, cos⁴ flat-fielding, processing in
+bands, and highlights clipped to white."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from conftest import sensor_grid, sensor_scene_file, sensor_shot
 
 from spectral.colorimetry.observer import cmfs
 from spectral.colorimetry.spaces import colour_space
 from spectral.errors import SpectralError
+from spectral.renderer.render import render
+from spectral.scene.loader import load_scene
+from spectral.sensor.capture import capture
 from spectral.sensor.characterisation import (
     adaptation_matrix,
     chart_reflectances,
@@ -30,6 +37,7 @@ from spectral.spectra.library import resolve
 from spectral.spectra.spectrum import WavelengthGrid
 
 GRID = WavelengthGrid(400, 700, 5)
+SENSOR_GRID = sensor_grid()  # the sensor scenes' 10 nm grid
 NIKON = "Nikon 5100 (NPL)"
 
 
@@ -410,3 +418,136 @@ def test_demosaic_reads_the_sensors_mosaic_in_its_own_phase(cfa):
     colour = np.array([0.8, 0.35, 0.1])
     flat = np.broadcast_to(colour, (8, 10, 3))
     np.testing.assert_allclose(demosaic(mosaic(flat, cfa), cfa), flat, atol=1e-12)
+
+
+# --- through a rendered scene: the lens and the observer in the balance and the fit ----------
+
+
+def test_a_white_stays_neutral_behind_a_coloured_lens(tmp_path):
+    # An orange "lens" (the ColorChecker orange as a transmittance: 0.05 in the blue,
+    # 0.6 in the red): the electrons carry it, so must the balance.
+    path = sensor_scene_file(tmp_path, camera_extra='lens_transmittance = "colorchecker:orange"')
+    result, got = sensor_shot(path, space="xyz")
+    scene = result.scene
+    white = result.object_id == [o.label for o in scene.objects].index("plane 3 (white)")
+    eye = result.images["spectral"][white].astype(np.float64)
+    lit = eye[:, 1] > 0.5 * eye[:, 1].max()  # not in a sphere's shadow
+    assert lit.sum() > 50
+    eye, camera = eye[lit], got.processed[white][lit]
+    # Behind the lens the camera is no longer a Luther camera (x̄T/λ, …): its white is
+    # neutral up to the least-squares matrix's own error on white.
+    eye_xy = eye[:, :2] / eye.sum(axis=1, keepdims=True)
+    camera_xy = camera[:, :2] / camera.sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(camera_xy, eye_xy, atol=0.004)
+    # Balanced and fitted without the lens, the white would come out orange.
+    ratio = camera.mean(axis=0) / eye.mean(axis=0)
+    np.testing.assert_allclose(ratio, ratio[1], rtol=0.03)
+
+
+def test_a_luther_camera_for_cie_1964_sees_what_the_1964_observer_sees(tmp_path):
+    from spectral.colorimetry.difference import delta_e
+
+    path = sensor_scene_file(tmp_path, observer="cie1964")
+    result, got = sensor_shot(path)
+    assert result.scene.settings.observer == "cie1964"
+    hit = result.object_id >= 0
+    de = delta_e(result.images["spectral"], got.processed, result.space)[hit]
+    # Exact but for float rounding (2e-5); fitted against CIE 1931 instead, this
+    # camera scores a mean ΔE of 0.028 (max 0.089) on these three colours.
+    assert de.mean() < 0.002 and de.max() < 0.01, (de.mean(), de.max())
+
+
+def test_the_matrix_alone_is_the_luther_cameras_exact_answer_through_a_mosaic(tmp_path):
+    from spectral.colorimetry.difference import delta_e
+
+    result, got = sensor_shot(sensor_scene_file(tmp_path, cfa="RGGB"))
+    hit = result.object_id >= 0
+    eye = result.images["spectral"]
+    matrix_only = delta_e(eye, got.matrix_only, result.space)[hit]
+    demosaiced = delta_e(eye, got.processed, result.space)[hit]
+    assert matrix_only.max() < 0.01  # a Luther camera's matrix is exact
+    assert demosaiced.mean() > 10 * matrix_only.mean() + 0.1  # the mosaic's share
+
+
+def test_the_cos4_fall_off_is_corrected_in_the_pipeline_and_kept_in_the_raw(tmp_path):
+    from spectral.colorimetry.difference import delta_e
+
+    result, got = sensor_shot(sensor_scene_file(tmp_path, camera_extra="cos4 = true"))
+    hit = result.object_id >= 0
+    de = delta_e(result.images["spectral"], got.processed, result.space)[hit]
+    assert de.mean() < 0.01 and de.max() < 0.05, (de.mean(), de.max())  # 2.1 mean uncorrected
+    # The raw and the expected electrons keep the fall-off: flat-field them and they are
+    # the lens-free render's.
+    flat, _ = sensor_shot(sensor_scene_file(tmp_path, name="flat"))
+    h, w = got.expected_e.shape[:2]
+    falloff = result.camera.cos4_falloff(w, h)
+    assert falloff.min() < 0.9
+    np.testing.assert_allclose(got.expected_e, flat.photons[..., :3] * falloff[..., None],
+                               rtol=1e-5, atol=1e-3)  # fmt: skip
+
+
+def test_a_noise_free_raw_through_the_identity_matrix_is_xyz_up_to_the_stated_scale(tmp_path):
+    # x̄ȳz̄/λ curves, no noise, an identity matrix (and no balance): the processed
+    # image is the XYZ render times electrons per XYZ unit, K · Σȳ (optics' constants).
+    from spectral.colorimetry.observer import cmfs
+    from spectral.sensor.pipeline import process
+
+    result, got = sensor_shot(sensor_scene_file(tmp_path), space="xyz")
+    scene = result.scene
+    sensor = scene.sensor
+    bars = cmfs(SENSOR_GRID, "cie1931")
+    peak = (bars / SENSOR_GRID.wavelengths[:, None]).max()
+    h_planck, c_light = 6.62607015e-34, 299792458.0
+    energy_j = math.pi / (4 * 8.0**2) * (sensor.pixel_pitch_um * 1e-6) ** 2 * 1.0 * SENSOR_GRID.step
+    per_nm = energy_j * 1e-9 / (h_planck * c_light) * sensor.quantum_efficiency  # × λ(nm)
+    scale = per_nm / peak * bars[:, 1].sum()  # electrons per unit of the render's XYZ
+    out = process(got.raw_dn, sensor, [1.0, 1.0, 1.0], np.eye(3), "xyz", in_electrons=True)
+    dark = sensor.dark_current_e_per_s * 1.0  # 1 s: in every pixel of the raw
+    xyz = result.images["spectral"].astype(np.float64) * scale + dark
+    # rounding to whole DN (0.23 e⁻ at this sensor's gain) is all that is left
+    np.testing.assert_allclose(out, xyz, atol=0.5 * sensor.gain_e_per_dn + 1e-6 * xyz.max())
+
+
+def test_process_in_bands_is_the_whole_images_processing(tmp_path, monkeypatch):
+    from spectral import backend
+    from spectral.sensor import capture as capture_module
+    from spectral.sensor.pipeline import process
+
+    path = sensor_scene_file(tmp_path, sensitivities="Nikon D810", cfa="GBRG", sensor_extra="",
+                      exposure_s=0.05, camera_extra="cos4 = true")  # fmt: skip
+    scene = load_scene(path)
+    camera = scene.camera.with_resolution(40, 136)  # tall: several bands of rows
+    result = render(scene, ("spectral",), camera=camera, progress=False)
+    monkeypatch.setattr(backend, "tile_threads", lambda: 3)
+    got = capture(result, seed=2)
+
+    light_white = got.white_balance[1] / got.white_balance
+    whole = process(got.raw_dn, scene.sensor, "scene-light", got.colour_matrix, result.space,
+                    light_white=light_white, in_electrons=True,
+                    flat_field=camera.cos4_falloff(40, 136))  # fmt: skip
+    assert capture_module.BAND_OVERLAP % 2 == 0
+    np.testing.assert_allclose(got.processed, whole * got.scale, rtol=1e-12, atol=1e-12)
+
+
+# --- highlights saturated in some channels ----------------------------------------------------
+
+
+def test_highlights_saturated_in_some_channels_come_out_white():
+    from spectral.sensor.pipeline import highlight_clip_level, process
+
+    class Stub:
+        cfa = "none"
+        black_level_dn = 100.0
+        gain_e_per_dn = 2.0
+        saturation_e = 1000.0  # 500 DN above black
+
+    raw = np.array([[[600.0, 600.0, 600.0],  # every channel at saturation
+                     [600.0, 300.0, 200.0]]])  # red saturated only  # fmt: skip
+    wb = np.array([2.0, 1.0, 1.5])
+    assert highlight_clip_level(Stub(), wb) == 500.0
+    assert highlight_clip_level(Stub(), wb, in_electrons=True) == 1000.0
+    out = process(raw, Stub(), wb, np.eye(3), "xyz")[0]
+    np.testing.assert_allclose(out[0], 500.0)  # white, not (1000, 500, 750): magenta
+    np.testing.assert_allclose(out[1], [500.0, 200.0, 150.0])
+    free = process(raw, Stub(), wb, np.eye(3), "xyz", clip_highlights=False)[0]
+    np.testing.assert_allclose(free[0], [1000.0, 500.0, 750.0])

@@ -1,17 +1,25 @@
 """The sensor as the film's exit: the camera's channel in every integrator, its
-outputs and the command line."""
+outputs and the command line; saturation reported with a suggested exposure, the camera
+files' headers."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import SENSOR_SCENE_BODY
+from conftest import (
+    SENSOR_SCENE_BODY,
+    luther_csv,
+    sensor_scene_file,
+    sensor_scene_text,
+    sensor_shot,
+)
 
 from spectral.colorimetry.observer import xyz_weights
 from spectral.renderer import film
 from spectral.renderer.progressive import render_progressive
 from spectral.renderer.render import render
 from spectral.scene.loader import load_scene
+from spectral.sensor.capture import capture
 
 # (scene, integrator it renders with, resolution, samples per pixel)
 SCENES = {
@@ -105,60 +113,17 @@ def test_the_film_applies_the_fall_off_per_pixel(monkeypatch):
 
 H_PLANCK, C_LIGHT = 6.62607015e-34, 299792458.0
 
-SCENE = (
-    """
-[settings]
-grid = {{start = 400, stop = 700, step = 10}}
-shading = "physical"
-integrator = "{integrator}"
-shadows = true
-background = "black"
-{extra_settings}
-
-[camera]
-position = [0.0, 1.2, 5.0]
-look_at = [0.0, 0.5, 0.0]
-fov = 40
-resolution = [32, 20]
-f_number = 8
-exposure_s = {exposure_s}
-
-[sensor]
-sensitivities = "{sensitivities}"
-cfa = "{cfa}"
-full_well_e = 1e9
-adc_bits = 32
-"""
-    + SENSOR_SCENE_BODY
-)
-
-
-def cie_csv(tmp_path, grid):
-    """A sensitivities CSV whose photon-basis curves are x̄/λ, ȳ/λ, z̄/λ: a camera that
-    counts photons with the CIE 1931 observer's energy weights (the Luther condition)."""
-    from spectral.colorimetry.observer import cmfs
-
-    bars = cmfs(grid, "cie1931")
-    wl = grid.wavelengths
-    rows = "\n".join(
-        f"{w:g},{x / w!r},{y / w!r},{z / w!r}" for w, (x, y, z) in zip(wl, bars, strict=True)
-    )
-    path = tmp_path / "cie1931.csv"
-    path.write_text("# Source: CIE 1931 x̄ȳz̄ over λ (a test camera)\nwavelength_nm,r,g,b\n"
-                    + rows + "\n", encoding="utf-8")  # fmt: skip
-    return path
-
 
 def sensor_scene(tmp_path, integrator="direct", sensitivities=None, cfa="none",
                  exposure_s=0.01, extra_settings=""):  # fmt: skip
-    from spectral.spectra.spectrum import WavelengthGrid
-
+    """``tmp_path/INTEGRATOR.toml``: the sensor scene at 32 × 20, by default with a Luther
+    camera for CIE 1931 (``cie1931.csv``)."""
     if sensitivities is None:
-        sensitivities = cie_csv(tmp_path, WavelengthGrid(400, 700, 10)).name
+        sensitivities = luther_csv(tmp_path).name
     path = tmp_path / f"{integrator}.toml"
-    path.write_text(SCENE.format(integrator=integrator, sensitivities=sensitivities, cfa=cfa,
-                                 exposure_s=exposure_s, extra_settings=extra_settings),
-                    encoding="utf-8")  # fmt: skip
+    text = sensor_scene_text(sensitivities, cfa, exposure_s, (32, 20), integrator=integrator,
+                             settings_extra=extra_settings)  # fmt: skip
+    path.write_text(text, encoding="utf-8")
     return path
 
 
@@ -288,9 +253,7 @@ def test_sensor_shortcut_and_its_bad_input_end_to_end(tmp_path, cli):
     for option, value in (("--f-number", "0"), ("--exposure-time", "-1")):
         bad = cli("render", path, "--out", out, option, value)
         assert bad.returncode == 2 and option in bad.stderr, bad.stderr
-    plain = (
-        sensor_scene(tmp_path).read_text().split("[sensor]")[0] + (SCENE.split("adc_bits = 32")[1])
-    )
+    plain = sensor_scene(tmp_path).read_text().split("[sensor]")[0] + "\n" + SENSOR_SCENE_BODY
     no_sensor = tmp_path / "plain.toml"
     no_sensor.write_text(plain.replace("f_number = 8\n", ""), encoding="utf-8")
     bad = cli("render", no_sensor, "--out", out, "--noise", "off")
@@ -303,3 +266,186 @@ def test_sensor_shortcut_and_its_bad_input_end_to_end(tmp_path, cli):
     assert {"x.exr", "x.raw.exr", "x.photons.exr", "x.camera.exr"} <= {
         p.name for p in tmp_path.iterdir()
     }
+
+
+# --- saturation reported, exposure suggested ----------------------------------------------------
+
+
+def test_saturation_is_counted_with_an_exposure_that_avoids_it(tmp_path, cli):
+    from spectral.io.exr import read_exr_channels
+    from spectral.sensor.raw import mosaic
+
+    # The default sensor (30 000 e⁻) at 30 s on this scene (~10⁴ e⁻ a second on the
+    # plane): the plane and spheres saturate.
+    path = sensor_scene_file(tmp_path, sensitivities="Nikon D810", cfa="RGGB", sensor_extra="",
+                      exposure_s=30.0)  # fmt: skip
+    result, got = sensor_shot(path)
+    assert got.saturated_share > 0.5
+    sensor = result.scene.sensor
+    mean = mosaic(got.expected_e, "RGGB") + sensor.dark_current_e_per_s * 30.0
+    want = 30.0 * sensor.saturation_e / np.percentile(mean, 99.9)
+    assert want * 0.9 <= got.suggested_exposure_s <= want  # two digits, rounded down
+    # Saturated pixels are white after the pipeline (highlight clipping): the plane is.
+    from scipy.ndimage import minimum_filter
+
+    # (away from edges: the demosaic reads 5 × 5 neighbourhoods)
+    dimmest = minimum_filter(got.expected_e.min(axis=-1), size=5, mode="constant")
+    plane = (result.object_id == 2) & (dimmest > 2 * sensor.saturation_e)
+    assert plane.sum() > 20
+    xyz = got.processed[plane] @ np.linalg.inv(result.space.matrix_from_xyz).T
+    white = xyz.sum(axis=1)
+    xy = xyz[:, :2] / white[:, None]
+    np.testing.assert_allclose(xy, [[0.3127, 0.3290]] * len(xy), atol=0.01)  # D65's
+    # At the suggested exposure nearly nothing saturates.
+    slow = sensor_scene_file(tmp_path, sensitivities="Nikon D810", cfa="RGGB", sensor_extra="",
+                      exposure_s=got.suggested_exposure_s, name="slow")  # fmt: skip
+    _, fixed = sensor_shot(slow)
+    assert fixed.saturated_share <= 0.002 and fixed.suggested_exposure_s is None
+    # The command line says so, and the camera files carry the share.
+    out = tmp_path / "hot.exr"
+    done = cli("render", path, "--out", out, "--noise", "off", "--quiet")
+    assert done.returncode == 0, done.stderr
+    assert f"{got.saturated_share:.1%} of the raw samples are saturated" in done.stderr
+    assert f"--exposure-time {got.suggested_exposure_s:.2g}" in done.stderr
+    _, header = read_exr_channels(tmp_path / "hot.camera.exr")
+    assert float(header["sensorSaturatedShare"]) == got.saturated_share
+    assert float(header["sensorSuggestedExposureS"]) == got.suggested_exposure_s
+
+
+def test_the_camera_example_scene_renders_without_saturating():
+    scene = load_scene("colorchecker_camera")
+    assert scene.sensor is not None and scene.settings.shading == "classic"
+    camera = scene.camera.with_resolution(64, 48)
+    result = render(scene, ("spectral",), camera=camera, progress=False)
+    got = capture(result, noise=False)
+    assert got.saturated_share == 0.0
+    # bright enough to be well exposed: the brightest sample above a third of saturation
+    assert got.expected_e.max() > scene.sensor.saturation_e / 3
+
+
+def test_render_memory_counts_the_sensor():
+    from spectral.renderer.render import SENSOR_CAPTURE_BYTES_PER_PIXEL, render_memory
+
+    plain = render_memory(1920, 1080, 61, ("spectral",))
+    camera = render_memory(1920, 1080, 61, ("spectral",), sensor=True)
+    pixels = 1920 * 1080
+    assert camera.arrays - plain.arrays == 16 * pixels  # the film's e⁻ r, g, b and photons
+    assert camera.saving - plain.saving == SENSOR_CAPTURE_BYTES_PER_PIXEL * pixels
+    assert 300e6 < SENSOR_CAPTURE_BYTES_PER_PIXEL * pixels < 500e6
+
+
+# --- the command line and the camera files' headers ------------------------------------------
+
+
+def test_spectra_list_names_the_cameras_with_their_source(cli):
+    from spectral.sensor.sensitivities import camera_names
+
+    done = cli("spectra", "list")
+    assert done.returncode == 0, done.stderr
+    listed = done.stdout.split("cameras:")[1]
+    for name in camera_names():
+        assert f"\n  {name}  (" in listed, name
+    assert "  Nikon_D810  (github.com/wetadigital/physlight data/camera/Nikon_D810" in listed
+    assert "Sigma SDMerill (NPL)  (colour-science" in listed
+
+
+def test_sensor_takes_the_scenes_extrapolation_and_says_it_once(tmp_path, cli):
+    out = tmp_path / "sigma.exr"
+    # The Sigma's data ends at 680 nm; the grid runs to 700.
+    strict = sensor_scene_file(tmp_path, name="strict")
+    bad = cli("render", strict, "--out", out, "--sensor", "Sigma SDMerill (NPL)")
+    assert bad.returncode == 2
+    assert "data covers 400–680 nm" in bad.stderr
+    assert '[settings] extrapolate = "hold"' in bad.stderr
+    assert "--extrapolate" not in bad.stderr  # render has no such option
+    held = sensor_scene_file(tmp_path, name="held", settings_extra='extrapolate = "hold"')
+    good = cli("render", held, "--out", out, "--sensor", "Sigma SDMerill (NPL)", "--quiet")
+    assert good.returncode == 0, good.stderr
+    typo = cli("render", held, "--out", out, "--sensor", "Nikn D810")
+    assert typo.returncode == 2 and typo.stderr.count("--sensor") == 1, typo.stderr
+    assert "--sensor: unknown camera 'Nikn D810'" in typo.stderr
+    plain = tmp_path / "plain.toml"
+    plain.write_text(held.read_text().split("[sensor]")[0], encoding="utf-8")
+    one = cli("render", plain, "--out", out, "--noise-seed", "3")
+    assert one.returncode == 2 and "--noise-seed applies to a camera sensor" in one.stderr
+
+
+def test_the_raw_header_carries_the_scene_files_numbers(tmp_path, cli):
+    from spectral.io.exr import read_exr_channels
+
+    sensor = ("quantum_efficiency = 0.6\npixel_pitch_um = 3.5\nfull_well_e = 40000\n"
+              "read_noise_e = 1.5\ndark_current_e_per_s = 0.25\nadc_bits = 12\niso = 200\n"
+              "black_level_dn = 128")  # fmt: skip
+    path = sensor_scene_file(tmp_path, sensitivities="Nikon D810", cfa="GRBG", exposure_s=0.5,
+                      sensor_extra=sensor, camera_extra="cos4 = true")  # fmt: skip
+    done = cli("render", path, "--out", tmp_path / "h.exr", "--seed", "11", "--quiet")
+    assert done.returncode == 0, done.stderr
+    _, header = read_exr_channels(tmp_path / "h.raw.exr")
+    numbers = {"sensorQuantumEfficiency": 0.6, "sensorPixelPitchUm": 3.5,
+               "sensorFullWellE": 40000.0, "sensorReadNoiseE": 1.5,
+               "sensorDarkCurrentEPerS": 0.25, "sensorBlackLevelDn": 128.0,
+               "cameraFNumber": 8.0, "cameraExposureS": 0.5,
+               "sensorGainEPerDn": 40000 / 4095 / 2}  # ISO 200: half ISO 100's gain  # fmt: skip
+    assert {k: float(header[k]) for k in numbers} == numbers
+    assert header["sensorAdcBits"] == 12 and header["sensorCfa"] == "GRBG"
+    assert header["sensorCamera"] == "Nikon_D810" and header["cameraCos4"] == "on"
+    assert header["sensorSeed"] == "11" and header["sensorNoise"] == "on"
+    assert header["sensorSensitivitiesSource"].startswith("Source: github.com/wetadigital")
+
+
+def test_noise_seed_draws_other_noise_on_the_same_render(tmp_path, cli):
+    from spectral.io.exr import read_exr_channels
+
+    path = sensor_scene_file(tmp_path, sensitivities="Nikon D810", cfa="RGGB", exposure_s=0.05,
+                      sensor_extra="")  # fmt: skip
+    raws = {}
+    for tag, noise_seed in (("seed", None), ("same", "5"), ("other", "6")):
+        extra = () if noise_seed is None else ("--noise-seed", noise_seed)
+        done = cli("render", path, "--out", tmp_path / f"{tag}.exr", "--seed", "5", "--quiet",
+                   *extra)  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        raws[tag] = read_exr_channels(tmp_path / f"{tag}.raw.exr")
+    assert np.array_equal(raws["seed"][0]["RGGB"], raws["same"][0]["RGGB"])
+    assert not np.array_equal(raws["seed"][0]["RGGB"], raws["other"][0]["RGGB"])
+    assert raws["other"][1]["sensorSeed"] == "6"
+    bad = cli("render", path, "--out", tmp_path / "x.exr", "--noise-seed", "-1")
+    assert bad.returncode == 2 and "--noise-seed: seed" in bad.stderr
+
+
+def test_compare_refuses_the_camera_raw_and_photons_naming_the_camera_image(tmp_path, cli):
+    path = sensor_scene_file(tmp_path, cfa="none", exposure_s=0.05, sensor_extra="")
+    done = cli("render", path, "--out", tmp_path / "c.exr", "--quiet")
+    assert done.returncode == 0, done.stderr
+    for kind in ("raw", "photons"):
+        bad = cli("compare", tmp_path / "c.exr", tmp_path / f"c.{kind}.exr")
+        assert bad.returncode == 2, bad.stdout
+        assert f"a camera {kind} file" in bad.stderr
+        assert str(tmp_path / "c.camera.exr") in bad.stderr
+    good = cli("compare", tmp_path / "c.exr", tmp_path / "c.camera.exr", "--json")
+    assert good.returncode == 0, good.stderr
+
+
+def test_classic_scenes_take_sensor_with_radiance_scale(tmp_path, cli):
+    from spectral.io.exr import read_exr_channels
+
+    out = tmp_path / "cc.exr"
+    args = ("render", "colorchecker", "--out", out, "--resolution", "32x24", "--quiet")
+    bad = cli(*args, "--sensor", "Nikon D810")
+    assert bad.returncode == 2 and "give --radiance-scale" in bad.stderr
+    good = cli(*args, "--sensor", "Nikon D810", "--radiance-scale", "0.02")
+    assert good.returncode == 0, good.stderr
+    _, header = read_exr_channels(tmp_path / "cc.raw.exr")
+    assert float(header["sensorRadianceScale"]) == 0.02
+    physical = cli("render", sensor_scene_file(tmp_path), "--out", out, "--radiance-scale", "0.02")
+    assert physical.returncode == 2 and "for the classic flavour" in physical.stderr
+    assert cli(*args, "--radiance-scale", "0.02").returncode == 2  # no sensor
+
+
+def test_render_prints_the_matrix_alone_beside_the_camera_difference(tmp_path, cli):
+    path = sensor_scene_file(tmp_path, sensitivities="Nikon D810", cfa="RGGB", sensor_extra="",
+                      exposure_s=0.05)  # fmt: skip
+    done = cli("render", path, "--out", tmp_path / "m.exr", "--noise", "off")
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    first = next(i for i, t in enumerate(lines) if t.startswith("ΔE 2000 camera vs eye (spectral"))
+    assert "matrix alone (no mosaic, no noise)" in "".join(lines[first + 1 :])

@@ -1,5 +1,6 @@
 """One Phong equation for both models: hand-computed cases, fast == reference, white-light
-agreement, model differences, linearity and energy conservation of the physical flavour."""
+agreement, model differences, linearity and energy conservation of the physical flavour,
+whose ambient term is the albedo kd + ks."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 from conftest import random_unit_vectors
 
+import spectral as sp
 from spectral import (
     DEFAULT_GRID,
     SpectralError,
@@ -717,3 +719,37 @@ def test_one_table_type_for_every_column_group():
         np.testing.assert_array_equal(getattr(back, name), getattr(rgb, name))
     with pytest.raises(SpectralError, match="unknown column group"):
         channel_tables(scene, "cmyk", projection)
+
+
+# --- the physical flavour's ambient term ------------------------------------------------------
+
+
+def _ambient_only(material: dict, grid="400:700:10"):
+    scene = sp.scene_from_dict(
+        {
+            "settings": {"shading": "physical", "grid": grid},
+            "lights": [{"kind": "ambient", "spectrum": "constant:1", "radiance": 30.0}],
+            "materials": [{"name": "m", "exponent": 30, **material}],
+        }
+    )
+    point = sp.SurfacePoints(np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]), np.zeros(1, int))
+    radiance = 30.0 / (31 * 10)  # W·sr⁻¹·m⁻²·nm⁻¹: the flat shape carries 30 W·sr⁻¹·m⁻²
+    return scene, sp.shade_spectra(point, scene)[0] / radiance
+
+
+def test_physical_ambient_is_the_albedo_so_a_metal_keeps_its_reflectance():
+    # Uniform radiance L on a surface whose normalised lobe integrates to ks: kd + ks of L.
+    scene, ratio = _ambient_only({"diffuse": 0.6, "specular": 0.3})
+    np.testing.assert_allclose(ratio, 0.9, rtol=1e-12)  # not 0.6: the lobe's share counts
+    # A white furnace: kd + ks = 1 reflects the ambient radiance exactly.
+    np.testing.assert_allclose(_ambient_only({"diffuse": 0.7, "specular": 0.3})[1], 1.0)
+    # A metal has no body (diffuse) term, but reflects uniform light by its reflectance.
+    scene, ratio = _ambient_only({"diffuse": "gold", "specular": "metal"})
+    gold = sp.resolve("gold", scene.grid, "reflectance").values
+    np.testing.assert_allclose(ratio, gold, rtol=1e-12)
+    assert not scene.materials[0].diffuse.values.any()
+    # An explicit ambient is kept; RGB inputs give the RGB model the same albedo.
+    np.testing.assert_allclose(_ambient_only({"diffuse": 0.6, "ambient": 0.1})[1], 0.1)
+    scene, _ = _ambient_only({"diffuse": [0.5, 0.3, 0.1], "specular": 0.2})
+    ambient_rgb = prepare(scene).materials[0].ambient_rgb  # made at set-up
+    np.testing.assert_allclose(ambient_rgb, [0.7, 0.5, 0.3], rtol=1e-12)

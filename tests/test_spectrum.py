@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from conftest import write_text
 
+import spectral as sp
 from spectral import DEFAULT_GRID, Quantity, SpectralError, Spectrum, WavelengthGrid, read_csv
 from spectral.spectra.library import mono_line
 from spectral.units import photon_energy_j
@@ -262,3 +263,34 @@ def test_read_csv_range_and_missing(tmp_path):
     empty = write_text(tmp_path / "empty.csv", "# nothing\n")
     with pytest.raises(SpectralError, match="empty"):
         read_csv(empty)
+
+
+def test_spectrum_arithmetic_defines_or_refuses_mixed_quantities():
+    grid = sp.WavelengthGrid(400, 700, 100)
+    Q = sp.Quantity
+
+    def spectrum(quantity, value=1.0):
+        return sp.Spectrum(grid, np.full(4, value), quantity, quantity.value)
+
+    energy, relative = spectrum(Q.ENERGY, 2.0), spectrum(Q.RELATIVE)
+    photon, reflectance = spectrum(Q.PHOTON), spectrum(Q.REFLECTANCE, 0.5)
+    # A sum of two quantities has no unit (it is not "energy").
+    for a, b in ((energy, relative), (relative, energy), (energy, photon), (reflectance, energy)):
+        with pytest.raises(SpectralError, match=r"'\+' needs spectra of one quantity"):
+            a + b
+        with pytest.raises(SpectralError, match="'-' needs spectra of one quantity"):
+            a - b
+    for a, b in ((energy, relative), (photon, energy), (relative, relative)):
+        with pytest.raises(SpectralError, match="two emission spectra"):
+            a * b
+        with pytest.raises(SpectralError, match="two emission spectra"):
+            a / b
+    # Defined: one quantity adds; a reflectance scales an emission in either order.
+    assert (energy + energy).quantity is Q.ENERGY and (energy - energy).values[0] == 0
+    for emission in (energy, relative, photon):
+        assert (emission * reflectance).quantity is emission.quantity
+        assert (reflectance * emission).quantity is emission.quantity
+        assert (emission / reflectance).quantity is emission.quantity
+    np.testing.assert_allclose((energy / reflectance).values, 4.0)
+    assert (reflectance * reflectance).quantity is Q.REFLECTANCE
+    assert (3 * energy).quantity is Q.ENERGY and (energy + 1).values[0] == 3.0

@@ -1,10 +1,11 @@
-"""Vertex lists: text and PLY in, coloured text and PLY out, errors with line numbers."""
+"""Vertex lists: text and PLY in, coloured text and PLY out, errors with line numbers;
+OBJ and PLY meshes with vertices in no face or faces of zero area."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import write_text
+from conftest import run_cli, write_text
 from plyfile import PlyData, PlyElement
 
 from spectral import SpectralError, read_vertices, write_vertices
@@ -203,3 +204,60 @@ def test_written_files_get_the_usual_mode_of_a_new_file(tmp_path, umask, mode):
     finally:
         os.umask(old)
     assert stat.S_IMODE((tmp_path / "o.ply").stat().st_mode) == mode
+
+
+# --- OBJ and PLY alike: vertices in no face, faces of zero area ------------------------------
+
+
+OBJ_UNUSED = "v 5 5 5\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 2 3 4\n"
+
+
+PLY_UNUSED = """ply
+format ascii 1.0
+element vertex 4
+property float x
+property float y
+property float z
+element face 1
+property list uchar int vertex_indices
+end_header
+5 5 5
+0 0 0
+1 0 0
+0 1 0
+3 1 2 3
+"""
+
+
+@pytest.mark.parametrize(("name", "text"), [("m.obj", OBJ_UNUSED), ("m.ply", PLY_UNUSED)])
+def test_vertices_in_no_face_are_ignored_with_a_note(tmp_path, name, text):
+    (tmp_path / name).write_text(text)
+    done = run_cli("shade", name, "--out", "o.ply", "--format", "float", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert f"note: {name}: 1 vertex in no face ignored" in done.stderr
+    from plyfile import PlyData
+
+    ply = PlyData.read(tmp_path / "o.ply")
+    xyz = np.stack([ply["vertex"][k] for k in "xyz"], axis=1)
+    np.testing.assert_array_equal(xyz, [[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    assert [list(f) for f in ply["face"]["vertex_indices"]] == [[0, 1, 2]]
+    np.testing.assert_allclose(np.stack([ply["vertex"][k] for k in ("nx", "ny", "nz")], 1)[:, 2], 1)
+
+
+def test_a_zero_area_face_fails_only_its_own_vertices(tmp_path):
+    # A square of two triangles, plus a zero-area triangle on two of its corners and a
+    # fifth vertex on their line (it lies in no face with an area).
+    square = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n"
+    (tmp_path / "ok.obj").write_text(square + "f 2 2 4\n")
+    done = run_cli("shade", "ok.obj", "--out", "o.txt", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    normals_ok = np.loadtxt(tmp_path / "o.txt")
+    assert normals_ok.shape == (4, 6)
+    (tmp_path / "bad.obj").write_text(square + "v 1 2 0\nf 2 4 5\n")
+    done = run_cli("shade", "bad.obj", "--out", "o2.txt", cwd=tmp_path)
+    assert done.returncode == 2
+    # OBJ counts vertices from 1: the fifth 'v' line
+    assert "bad.obj: vertex 5: zero-length normal: every face it is in has zero area" in (
+        done.stderr
+    )
+    assert not (tmp_path / "o2.txt").exists()
