@@ -265,3 +265,19 @@ def sensor_shot(path: Path, noise: bool = False, space: str = "srgb-linear"):
     scene = load_scene(path)
     result = render(scene, ("spectral",), "fast", space, camera=scene.camera, progress=False)
     return result, capture(result, noise=noise)
+
+
+def whitted_scene_text(body: str, background: str | None = "constant:0.5") -> str:
+    """A small whitted-integrator scene: 16 bands (400–700 nm by 20), a constant background
+    (none if ``background`` is None), a 32 × 24 camera at (0, 1, 6) looking at (0, 0.8, 0)
+    and one directional light from (1, 2, 1); then ``body``, its materials and objects."""
+    settings = '[settings]\nintegrator = "whitted"\ngrid = "400:700:20"\n'
+    if background is not None:
+        settings += f'background = "{background}"\n'
+    return (
+        "\n"
+        + settings
+        + "[camera]\nposition = [0, 1, 6]\nlook_at = [0, 0.8, 0]\nresolution = [32, 24]\n"
+        + '[[lights]]\nkind = "directional"\ndirection = [1, 2, 1]\n'
+        + body
+    )

@@ -1,11 +1,11 @@
-"""Materials of issue 8: mirror, conductor and dielectric kinds, Phong's mirror term, the
+"""Materials: mirror, conductor and dielectric kinds, Phong's mirror term, the
 checker texture, and the located errors of bad optical input."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import run_cli
+from conftest import run_cli, whitted_scene_text
 
 import spectral as sp
 from spectral.optics import D_LINE_NM, normal_reflectance, parse_ior
@@ -173,27 +173,11 @@ def test_checker_on_a_sphere_is_refused():
         )
 
 
-SCENE = """
-[settings]
-integrator = "whitted"
-grid = "400:700:20"
-[camera]
-position = [0, 1, 6]
-look_at = [0, 0.8, 0]
-resolution = [32, 24]
-[[lights]]
-kind = "directional"
-direction = [1, 2, 1]
-[[materials]]
-name = "glass"
-kind = "dielectric"
-ior = {ior}
-[[objects]]
-kind = "mesh"
-file = "{mesh}"
-flat = true
-material = "glass"
-"""
+SCENE = whitted_scene_text(
+    '[[materials]]\nname = "glass"\nkind = "dielectric"\nior = {ior}\n'
+    '[[objects]]\nkind = "mesh"\nfile = "{mesh}"\nflat = true\nmaterial = "glass"\n',
+    background=None,
+)
 
 
 def test_open_dielectric_mesh_is_an_error_and_nothing_is_written(tmp_path):

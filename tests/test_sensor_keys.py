@@ -161,7 +161,7 @@ def test_a_white_patch_out_of_view_is_refused_with_nothing_written(tmp_path, cli
     assert set(tmp_path.iterdir()) == before
 
 
-# --- the curves' basis, decided in one place (review item 13) ---------------------------
+# --- the curves' basis, decided in one place -------------------------------------------
 
 
 def bars_csv(tmp_path):

@@ -11,7 +11,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import run_cli
+from conftest import run_cli, whitted_scene_text
 
 import spectral as sp
 from spectral.io.exr import read_exr
@@ -270,30 +270,12 @@ def test_whitted_without_specular_materials_equals_the_direct_render(name):
 
 
 def test_render_command_with_a_whitted_scene_and_both_models(tmp_path):
-    (tmp_path / "s.toml").write_text(
-        f"""
-[settings]
-integrator = "whitted"
-grid = "400:700:20"
-background = "constant:0.5"
-[camera]
-position = [0, 1, 6]
-look_at = [0, 0.8, 0]
-resolution = [32, 24]
-[[lights]]
-kind = "directional"
-direction = [1, 2, 1]
-[[materials]]
-name = "glass"
-kind = "dielectric"
-ior = "SF11"
-[[objects]]
-kind = "mesh"
-file = "{PRISM.as_posix()}"
-flat = true
-material = "glass"
-"""
+    body = (
+        '[[materials]]\nname = "glass"\nkind = "dielectric"\nior = "SF11"\n'
+        f'[[objects]]\nkind = "mesh"\nfile = "{PRISM.as_posix()}"\nflat = true\n'
+        'material = "glass"\n'
     )
+    (tmp_path / "s.toml").write_text(whitted_scene_text(body))
     done = run_cli(
         "render", "s.toml", "--out", "x.exr", "--model", "both", "--spectral-exr", "c.exr",
         cwd=tmp_path,
@@ -451,27 +433,10 @@ def test_whitted_scenes_hold_the_command_line_contract(tmp_path, optics, depth, 
 # --- which integrator runs, and what it refuses -----------------------------------------------
 
 
-PLAIN_WHITTED = """
-[settings]
-integrator = "whitted"
-grid = "400:700:20"
-background = "constant:0.5"
-[camera]
-position = [0, 1, 6]
-look_at = [0, 0.8, 0]
-resolution = [32, 24]
-[[lights]]
-kind = "directional"
-direction = [1, 2, 1]
-[[materials]]
-name = "matte"
-diffuse = "colorchecker:red"
-[[objects]]
-kind = "sphere"
-center = [0, 1, 0]
-radius = 1
-material = "matte"
-"""
+PLAIN_WHITTED = whitted_scene_text(
+    '[[materials]]\nname = "matte"\ndiffuse = "colorchecker:red"\n'
+    '[[objects]]\nkind = "sphere"\ncenter = [0, 1, 0]\nradius = 1\nmaterial = "matte"\n'
+)
 
 
 def test_whitted_without_specular_materials_renders_through_the_direct_integrator(
