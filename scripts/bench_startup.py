@@ -47,8 +47,7 @@ from pathlib import Path
 # would do): the cost the lazy import saves.
 EAGER = "import sys, colour.plotting; from spectral.cli import main; sys.exit(main(sys.argv[1:]))"
 
-COMPILED = {"SPECTRAL_RAY_ENGINE": "numba", "SPECTRAL_PATH_KERNEL": "numba",
-            "SPECTRAL_TILE_KERNEL": "numba"}  # fmt: skip
+COMPILED = {"SPECTRAL_BACKEND": "compiled"}  # every stage compiled, whatever the size
 """Every stage of a render on the compiled kernels, whatever its size."""
 GROUPS = ("rays", "direct", "path", "sampler", "sensor")
 

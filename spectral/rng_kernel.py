@@ -10,11 +10,11 @@ from __future__ import annotations
 
 from numba import njit
 
-from .backend import JIT
+from .backend import DEVICE
 from .rng import M1, M2, S27, S30, S31
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def mix(z):
     """SplitMix64's finaliser of the uint64 ``z`` (spectral.rng.mix)."""
     z = (z ^ (z >> S30)) * M1

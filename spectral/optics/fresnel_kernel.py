@@ -15,22 +15,22 @@ import math
 import numpy as np
 from numba import njit
 
-from ..backend import JIT
+from ..backend import DEVICE
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def _dot(ax, ay, az, bx, by, bz):
     return ax * bx + ay * by + az * bz
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def reflect(dx, dy, dz, nx, ny, nz):
     """d − 2(d·n)n (spectral.optics.reflect)."""
     k = 2.0 * _dot(dx, dy, dz, nx, ny, nz)
     return dx - k * nx, dy - k * ny, dz - k * nz
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def refract(dx, dy, dz, nx, ny, nz, eta):
     """The refracted direction of d at normal n (either side), eta = n₁/n₂; the mirror
     direction under total internal reflection (spectral.optics.refract)."""
@@ -47,7 +47,7 @@ def refract(dx, dy, dz, nx, ny, nz, eta):
     return eta * dx + k * nx, eta * dy + k * ny, eta * dz + k * nz
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def fresnel_dielectric(cos_i, eta):
     """Unpolarised R at a dielectric interface, eta = n₁/n₂ (spectral.optics.fresnel_dielectric)."""
     cos_i = min(max(abs(cos_i), 0.0), 1.0)
@@ -62,7 +62,7 @@ def fresnel_dielectric(cos_i, eta):
     return 0.5 * (rs2 + rp2)
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def fresnel_conductor(cos_i, n, k):
     """Unpolarised R of a surface of index n + ik seen from vacuum
     (spectral.optics.fresnel_conductor)."""

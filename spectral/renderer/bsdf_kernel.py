@@ -18,17 +18,17 @@ import math
 
 from numba import njit
 
-from ..backend import JIT
+from ..backend import DEVICE
 
 _PI = math.pi
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def _dot(ax, ay, az, bx, by, bz):
     return ax * bx + ay * by + az * bz
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def tangent_frame(ax, ay, az):
     """(t, s): two unit vectors making a right-handed orthonormal frame with the unit axis
     (spectral.renderer.bsdf.tangent_frame: Duff et al. 2017, branchless)."""
@@ -38,7 +38,7 @@ def tangent_frame(ax, ay, az):
     return 1.0 + sign * ax * ax * a, sign * b, -sign * ax, b, sign + ay * ay * a, -ay
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def about(ax, ay, az, cos_t, phi):
     """A unit direction at polar angle arccos(cos_t), azimuth phi about the axis
     (spectral.renderer.bsdf._about)."""
@@ -48,21 +48,21 @@ def about(ax, ay, az, cos_t, phi):
     return c * tx + s * sx + cos_t * ax, c * ty + s * sy + cos_t * ay, c * tz + s * sz + cos_t * az
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def sample_cosine(nx, ny, nz, u1, u2):
     """A cosine-weighted direction about n from uniform numbers u1, u2
     (spectral.renderer.bsdf.sample_cosine)."""
     return about(nx, ny, nz, math.sqrt(1.0 - u1), 2.0 * _PI * u2)
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def sample_lobe(ax, ay, az, exponent, u1, u2):
     """A direction about the axis of density (p+1)/(2π)·cos^p α, p = ``exponent``
     (spectral.renderer.bsdf.sample_lobe)."""
     return about(ax, ay, az, u1 ** (1.0 / (exponent + 1.0)), 2.0 * _PI * u2)
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def phong_factors(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, has_lobe):
     """f·cos θᵢ per unit kd and per unit ks (sr⁻¹) for the lobe axis r = the mirror of the
     view (spectral.renderer.bsdf.phong_factors); the lobe's 0 when the material has none
@@ -77,7 +77,7 @@ def phong_factors(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, has_lobe):
     return cos_i / _PI, lobe * cos_i * (exponent + 2.0) / (2.0 * _PI)
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def phong_pdf(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, p_diffuse, p_lobe):
     """Density (sr⁻¹) of sampling w (spectral.renderer.bsdf.phong_pdf)."""
     cos_i = max(_dot(nx, ny, nz, wx, wy, wz), 0.0)
@@ -87,7 +87,7 @@ def phong_pdf(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, p_diffuse, p_lobe):
     return p_diffuse * cos_i / _PI + p_lobe * (exponent + 1.0) / (2.0 * _PI) * cos_a**exponent
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def power_heuristic(pdf_a, pdf_b):
     """Veach's power heuristic (spectral.renderer.bsdf.power_heuristic)."""
     a2, b2 = pdf_a * pdf_a, pdf_b * pdf_b
@@ -97,7 +97,7 @@ def power_heuristic(pdf_a, pdf_b):
     return 1.0 if math.isinf(pdf_a) else 0.0
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def classic_factors(nx, ny, nz, vx, vy, vz, lx, ly, lz, exponent, has_lobe):
     """The classic flavour's (diffuse, specular) factors max(0, n·l) and max(0, e·r)^p
     towards the unit direction l for the viewer at e = v, r = 2(n·l)n − l (the classic

@@ -38,7 +38,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from ..backend import JIT
+from ..backend import DEVICE, JIT
 from ..optics.fresnel_kernel import reflect
 from ..rays import kernels as K
 from ..rays.engine import RayEngine, run_chunks
@@ -70,7 +70,7 @@ def light_table(scene: Scene) -> NDArray[np.float64]:
 # --- kernels -----------------------------------------------------------------------------
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def _light_geometry(light, px, py, pz):
     """Light.geometry of a light's kernel row from one point: unit direction towards the
     light, distance, fall-off (:func:`spectral.scene.lights_kernel.light_geometry`)."""

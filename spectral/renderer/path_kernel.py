@@ -55,8 +55,7 @@ from .sampler_kernel import sample_1d, sample_2d
 # The ray engine's traversal, inlined by LLVM (forceinline: numba types and lowers it once
 # as a function of its own; inlining it in numba's IR made the first compile 4x longer):
 # a call pushed its ~90 words of tables on the stack at every ray.
-_nearest = njit(forceinline=True, **DEVICE)(nearest_hit.py_func)
-_any = njit(forceinline=True, **DEVICE)(any_hit.py_func)
+_nearest, _any = nearest_hit, any_hit  # LLVM-inlined (forceinline) in rays.kernels
 
 KIND_PHONG, KIND_MIRROR, KIND_CONDUCTOR, KIND_DIELECTRIC = range(4)  # as path.py's
 _BIG = np.finfo(np.float64).max  # np.nan_to_num's value for +inf
@@ -65,12 +64,12 @@ _BIG = np.finfo(np.float64).max  # np.nan_to_num's value for +inf
 # --- small vector helpers ---------------------------------------------------------------
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def _dot(ax, ay, az, bx, by, bz):
     return ax * bx + ay * by + az * bz
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def _nan_to_num(x):
     if x != x:
         return 0.0
@@ -84,7 +83,7 @@ def _nan_to_num(x):
 # --- the scene's surfaces: normals, materials ------------------------------------------
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def surface_normal(geo, k, prim, ox, oy, oz, dx, dy, dz, t):
     """Unit world normal of object k at its hit o + t·d, as the object computes it
     (spectral.scene.shapes ``normals``), before turning it towards the ray."""
@@ -119,7 +118,7 @@ def surface_normal(geo, k, prim, ox, oy, oz, dx, dy, dz, t):
     return analytic_normal(kind, s, ox, oy, oz, dx, dy, dz, t, px, py, pz)
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def hit_material(geo, mat, k, px, py, pz):
     """Material of a hit on object k at p: its own, or its checker twin on odd cells
     (spectral.scene.materials.textured_materials)."""
@@ -134,7 +133,7 @@ def hit_material(geo, mat, k, px, py, pz):
 # --- one path ---------------------------------------------------------------------------
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def _next_event(
     out, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth, m,
     px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
@@ -210,7 +209,7 @@ def _next_event(
                 out[c] += beta[c] * (mat.diffuse[m, c] * fdw) * mat.emission[e, c]
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def _hero_weights(mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving, cos_i, hero):
     """At dispersive glass (path.py's _hero_band): the hero band's R_h, and each channel's
     refracted weight (1 − R)/(1 − R_h) · Nλ / (bands agreeing with its band) where its

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..backend import JIT
+from ..backend import DEVICE
 from ..rng import GOLDEN
 from ..rng_kernel import mix  # SplitMix64's finaliser: its one compiled form
 from ..scene.camera import SAMPLE_BITS
@@ -43,7 +43,7 @@ _UNIT53 = 2.0**-53
 _UNIT32 = 2.0**-32
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def independent(key, sample, depth, dim):
     """The independent sampler's number ``dim`` at ``depth`` of camera sample ``sample``,
     in [0, 1): ``_uniform(seed, counter)`` of the counter (2⁶³ + sample << 23 | depth << 12)
@@ -53,7 +53,7 @@ def independent(key, sample, depth, dim):
     return np.float64(bits >> _U11) * _UNIT53
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def reverse_bits(x):
     """The 32 low bits of ``x`` reversed (sampler.reverse_bits)."""
     x = ((x & np.uint64(0xAAAAAAAA)) >> _U1) | ((x & np.uint64(0x55555555)) << _U1)
@@ -63,7 +63,7 @@ def reverse_bits(x):
     return ((x >> _U16) | (x << _U16)) & _MASK32
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def owen_reversed(x, seed):
     """Vegdahl's nested uniform permutation of a bit-reversed value (sampler.owen_reversed)."""
     x = x ^ ((x * np.uint64(0x3D20ADEA)) & _MASK32)
@@ -73,7 +73,7 @@ def owen_reversed(x, seed):
     return x ^ ((x * np.uint64(0x53A22864)) & _MASK32)
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def _counter_hash(key, sample, depth, dim):
     """(SplitMix64 of the (pixel, depth, dim) counter, the sample's index in its pixel)
     (sampler.seeds: its first hash)."""
@@ -83,13 +83,13 @@ def _counter_hash(key, sample, depth, dim):
     return mix(counter * _GOLDEN + key), s & _INDEX
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def _shuffle(index, seed):
     """The Owen-shuffled sample index (sampler.owen(index, seed))."""
     return reverse_bits(owen_reversed(reverse_bits(index), seed))
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def sample_1d(sampler, key, sample, depth, dim):
     """Number ``dim`` (a 1-D dimension) at ``depth`` of camera sample ``sample`` by the
     sampler code ``sampler`` (sampler.SOBOL or INDEPENDENT), in [0, 1)."""
@@ -100,7 +100,7 @@ def sample_1d(sampler, key, sample, depth, dim):
     return np.float64(reverse_bits(owen_reversed(i, h >> _U32))) * _UNIT32
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def sample_2d(sampler, key, sample, depth, dim):
     """Numbers ``dim``, ``dim + 1`` (a 2-D pair) at ``depth`` of camera sample ``sample``."""
     if sampler == INDEPENDENT:

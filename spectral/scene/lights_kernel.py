@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..backend import JIT
+from ..backend import DEVICE
 from .shapes_kernel import MESH, RECTANGLE, unit_vector
 
 DIRECTIONAL, POINT = 0, 1
@@ -31,7 +31,7 @@ DIRECTIONAL, POINT = 0, 1
 _PI = math.pi
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def towards(qx, qy, qz, px, py, pz):
     """(unit direction from p towards q, distance |q − p|); the direction is 0 where q = p."""
     ox, oy, oz = qx - px, qy - py, qz - pz
@@ -40,7 +40,7 @@ def towards(qx, qy, qz, px, py, pz):
     return ox / scale, oy / scale, oz / scale, distance
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def light_geometry(kind, vx, vy, vz, a, b, c, px, py, pz):
     """(unit direction towards the light, distance, fall-off) from p of a light of ``kind``
     (:data:`DIRECTIONAL`: v is the unit direction towards it, at distance inf, fall-off
@@ -55,7 +55,7 @@ def light_geometry(kind, vx, vy, vz, a, b, c, px, py, pz):
     return dx, dy, dz, distance, falloff
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def _row_times(v0, v1, v2, m):
     """The row vector v times the 3×3 matrix m (numpy's ``v @ m``)."""
     return (
@@ -65,7 +65,7 @@ def _row_times(v0, v1, v2, m):
     )
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def sample_emitter(geo, emit, i, u1, u2, u3):
     """A point uniform on area light i's surface and its unit normal, from u1, u2, u3
     (spectral.scene.lights.AreaLight.sample)."""

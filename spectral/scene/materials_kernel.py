@@ -20,11 +20,11 @@ import math
 
 from numba import njit
 
-from ..backend import JIT
+from ..backend import DEVICE
 from .shapes_kernel import point_to_object
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def surface_uv(s, axes, origin, px, py, pz):
     """(u, v), object units, of the world point p on a plane or rectangle of shape row ``s``
     (world → object in s[1:13], s[0] = 1: the identity), spanned by ``axes`` (2, 3) from
@@ -37,7 +37,7 @@ def surface_uv(s, axes, origin, px, py, pz):
     return u, v
 
 
-@njit(inline="always", **JIT)
+@njit(forceinline=True, **DEVICE)
 def checker_odd(u, v, scale):
     """Whether (u, v) lies on an odd cell of a checker of side ``scale``: ⌊u/scale⌋ +
     ⌊v/scale⌋ odd (spectral.scene.materials.textured_materials, ``cell % 2 == 1``)."""
