@@ -64,6 +64,47 @@ def read_csv(
 
     The file is bounded by :data:`spectral.files.SPECTRUM_MAX_BYTES`. Errors name the
     file and line.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The CSV file.
+    grid : WavelengthGrid, optional
+        The grid the samples are resampled to (linear interpolation); default
+        :data:`DEFAULT_GRID`.
+    quantity : Quantity or str, optional
+        The quantity of a file whose header declares none (``value``); default None,
+        read as :attr:`Quantity.RELATIVE`.
+    extrapolate : {"error", "hold", "zero"}, optional
+        Where ``grid`` leaves the file's wavelengths: an error (default), the end values
+        held, or zeros.
+
+    Returns
+    -------
+    Spectrum
+        The spectrum on ``grid``, shape (Nλ,), named by the file's path.
+
+    Raises
+    ------
+    SpectralError
+        If the file is missing, too large or empty, the header is not two names or names
+        an unknown quantity, a row is not two numbers, there are fewer than two rows, a
+        value is NaN, infinite or negative, the wavelengths are not monotonic, a
+        reflectance exceeds 1, or the grid leaves the data with ``extrapolate="error"``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import spectral as sp
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "filter.csv"
+    ...     _ = path.write_text("wavelength_nm,R%\\n400,10\\n550,60\\n700,80\\n")
+    ...     spectrum = sp.read_csv(path)
+    >>> spectrum.quantity  # a % in the header: percent reflectance
+    <Quantity.REFLECTANCE: 'reflectance'>
+    >>> spectrum.values[[0, 30, 60]].round(3).tolist()  # 400, 550 and 700 nm
+    [0.1, 0.6, 0.8]
     """
     from ..files import SPECTRUM_MAX_BYTES, read_text
 

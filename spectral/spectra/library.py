@@ -96,7 +96,30 @@ def _colorchecker_names() -> list[str]:
 
 
 def available() -> dict[str, list[str]]:
-    """Every name `resolve` accepts, grouped by family (parameterised families by example)."""
+    """
+    Every name `resolve` accepts, grouped by family (parameterised families by example).
+
+    Returns
+    -------
+    dict of str to list of str
+        Keys ``cie``, ``blackbody``, ``mono``, ``led``, ``colorchecker``, ``constant`` and
+        ``shipped`` (the metals and the shipped CSV spectra); the parameterised families
+        list one pattern with an example, ``colorchecker`` its 24 patches by number and
+        name.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> names = sp.available()
+    >>> list(names)
+    ['cie', 'blackbody', 'mono', 'led', 'colorchecker', 'constant', 'shipped']
+    >>> names["colorchecker"][:2]
+    ['colorchecker:1 (dark skin)', 'colorchecker:2 (light skin)']
+    >>> names["shipped"][:5]
+    ['gold', 'silver', 'copper', 'aluminium', 'brass']
+    >>> "cie:D65" in names["cie"]
+    True
+    """
     return {
         "cie": [f"cie:{n}" for n in _illuminants_display()],
         "blackbody": ["blackbody:<kelvin>  e.g. blackbody:2856"],
@@ -169,6 +192,53 @@ def resolve(
     does not declare a quantity take the role's. Relative paths are looked up in
     ``base_dir`` (a scene's folder) first. ``extrapolate`` is the policy where ``grid``
     leaves tabulated data: ``"error"`` (default), ``"hold"`` the end values, ``"zero"``.
+
+    Parameters
+    ----------
+    name : str
+        A spectrum name: ``cie:D65``, ``blackbody:2856``, ``mono:555``, ``led:450[:30]``,
+        ``colorchecker:1``, ``constant:0.5``, a shipped metal or spectrum, a CSV path, any
+        of them with a scale factor ``0.3*gold`` (see :func:`available`).
+    grid : WavelengthGrid, optional
+        The grid of the result; default :data:`DEFAULT_GRID`.
+    role : {"any", "reflectance", "emission"}, optional
+        What the caller needs; default ``"any"``.
+    base_dir : pathlib.Path, optional
+        Folder relative CSV paths are looked up in first; default None.
+    extrapolate : {"error", "hold", "zero"}, optional
+        The policy where ``grid`` leaves tabulated data; default ``"error"``.
+
+    Returns
+    -------
+    Spectrum
+        The spectrum on ``grid``, shape (Nλ,), named ``name``; its quantity is the
+        family's: ``blackbody`` is energy (W·sr⁻¹·m⁻²·nm⁻¹), ``cie``, ``mono`` and ``led``
+        relative, ``colorchecker`` and the metals reflectance.
+
+    Raises
+    ------
+    SpectralError
+        If the name is empty or unknown (the message suggests the nearest), a parameter
+        is malformed, the file is missing or bad, the grid leaves the data with
+        ``extrapolate="error"``, or the spectrum does not fit ``role``.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> d65 = sp.resolve("cie:D65")
+    >>> d65.quantity, d65.values.shape
+    (<Quantity.RELATIVE: 'relative'>, (61,))
+    >>> patch = sp.resolve("colorchecker:1")
+    >>> patch.name, round(float(patch.values[20]), 3)  # dark skin at 500 nm
+    ('colorchecker:dark skin', 0.061)
+    >>> round(sp.resolve("mono:555").integrate(), 6)  # a line of unit area
+    1.0
+    >>> sp.resolve("blackbody:2856").quantity
+    <Quantity.ENERGY: 'energy'>
+    >>> sp.resolve("cie:D65", role="reflectance")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spectral.errors.SpectralError: ... emission spectrum ..., but a reflectance is expected here
     """
     if not isinstance(name, str) or not name.strip():
         raise SpectralError(f"spectrum name {name!r}: expected a non-empty string")

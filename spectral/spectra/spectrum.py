@@ -10,6 +10,20 @@ Conventions
   default) and ``"zero"`` pads with zeros.
 - Integration is the rectangle rule Σ v(λ_i)·Δλ, the rule of CIE 15 and of
   colour-science's ``sd_to_XYZ(method="Integration")``, so results agree to rounding.
+
+Constants
+---------
+DEFAULT_GRID
+    The package's default grid, :class:`WavelengthGrid` ``()``: 400–700 nm in 5 nm steps,
+    61 samples.
+
+Examples
+--------
+>>> import spectral as sp
+>>> sp.DEFAULT_GRID
+WavelengthGrid(start=400.0, stop=700.0, step=5.0)
+>>> sp.DEFAULT_GRID.count, sp.DEFAULT_GRID.label
+(61, '400:700:5')
 """
 
 from __future__ import annotations
@@ -42,7 +56,47 @@ MIN_STEP_NM = 0.01
 
 @dataclass(frozen=True)
 class WavelengthGrid:
-    """A uniform wavelength grid; ``start`` and ``stop`` (inclusive) and ``step`` in nm."""
+    """
+    A uniform wavelength grid; ``start`` and ``stop`` (inclusive) and ``step`` in nm.
+
+    The grid is frozen (hashable, compared by value). :meth:`parse` reads the command
+    line's ``"start:stop:step"``; ``count`` is Nλ, ``wavelengths`` the sample wavelengths
+    (nm, shape (Nλ,)) and ``label`` the ``start:stop:step`` text.
+
+    Parameters
+    ----------
+    start : float, optional
+        First wavelength, nm; positive. Default 400.
+    stop : float, optional
+        Last wavelength (inclusive), nm; greater than ``start``. Default 700.
+    step : float, optional
+        Spacing, nm; at least 0.01 nm, and ``stop - start`` must be a whole number of
+        steps. Default 5.
+
+    Raises
+    ------
+    SpectralError
+        If a value is not finite, the grid is not 0 < start < stop with step > 0, the step
+        is below 0.01 nm or the grid has more than 10 000 samples, or ``stop - start`` is
+        not a whole number of steps.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> grid = sp.WavelengthGrid(380.0, 780.0, 10.0)
+    >>> grid.count
+    41
+    >>> grid.wavelengths[:3].tolist()
+    [380.0, 390.0, 400.0]
+    >>> print(grid)
+    380–780 nm step 10 nm
+    >>> sp.WavelengthGrid.parse("400:700:10").count
+    31
+    >>> sp.WavelengthGrid(400.0, 700.0, 7.0)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spectral.errors.SpectralError: wavelength grid 400:700:7: stop - start must be a whole ...
+    """
 
     start: float = 400.0
     stop: float = 700.0
@@ -107,7 +161,34 @@ DEFAULT_GRID = WavelengthGrid()
 
 
 class Quantity(StrEnum):
-    """What a spectrum's values are."""
+    """
+    What a spectrum's values are.
+
+    A string enumeration: each member equals its value (``Quantity("energy") is
+    Quantity.ENERGY``), so the text a scene or CSV header writes selects it.
+
+    Attributes
+    ----------
+    REFLECTANCE : str
+        ``"reflectance"``: unitless reflectance factor in [0, 1].
+    RELATIVE : str
+        ``"relative"``: relative spectral emission, a shape only, scaled when it is used.
+    ENERGY : str
+        ``"energy"``: absolute radiometric spectral quantity in W·nm⁻¹ per unit of
+        geometry (W/nm for a power, W·sr⁻¹·m⁻²·nm⁻¹ for a radiance).
+    PHOTON : str
+        ``"photon"``: the same in photon units, photons·s⁻¹·nm⁻¹ per unit of geometry.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> [q.value for q in sp.Quantity]
+    ['reflectance', 'relative', 'energy', 'photon']
+    >>> sp.Quantity("energy") is sp.Quantity.ENERGY
+    True
+    >>> sp.Quantity.REFLECTANCE.is_emission, sp.Quantity.PHOTON.is_emission
+    (False, True)
+    """
 
     REFLECTANCE = "reflectance"
     """Unitless reflectance factor in [0, 1]."""
@@ -126,7 +207,8 @@ class Quantity(StrEnum):
 
 @dataclass(frozen=True, eq=False)
 class Spectrum:
-    """Values on a wavelength grid, with the quantity they hold.
+    """
+    Values on a wavelength grid, with the quantity they hold.
 
     ``values`` has the grid's Nλ samples on its last axis; the unit follows ``quantity``
     (see :class:`Quantity`). Arithmetic with numbers and with spectra on the same grid gives
@@ -134,6 +216,52 @@ class Spectrum:
     ``*`` and ``/`` with a reflectance give the other operand's quantity (reflectance ×
     emission is emission), and of two emissions are an error. ``integrate`` sums over
     wavelength (units × nm).
+
+    The spectrum is frozen and its ``values`` are a read-only float64 copy.
+    :meth:`from_samples` resamples (λ, value) samples to a grid (linear interpolation),
+    :meth:`constant` makes a flat spectrum; :meth:`resample`, :meth:`scaled`,
+    :meth:`to_photons` / :meth:`to_energy` and :meth:`check_reflectance` return spectra.
+
+    Parameters
+    ----------
+    grid : WavelengthGrid
+        The wavelengths of the samples.
+    values : array_like
+        The samples, shape (..., Nλ) with Nλ = ``grid.count``; finite.
+    quantity : Quantity or str, optional
+        What the values are; default :attr:`Quantity.RELATIVE`.
+    name : str, optional
+        A name for messages and file headers; default ``""``.
+
+    Raises
+    ------
+    SpectralError
+        If the last axis of ``values`` does not have ``grid.count`` samples, or a value is
+        NaN or infinite. Arithmetic raises it for spectra on different grids, ``+``/``-``
+        of different quantities and ``*``/``/`` of two emissions.
+
+    Examples
+    --------
+    A reflectance ramp from two samples, resampled to the default 400–700 nm, 5 nm grid:
+
+    >>> import spectral as sp
+    >>> ramp = sp.Spectrum.from_samples(
+    ...     [400.0, 700.0], [0.2, 0.8], quantity="reflectance", name="ramp"
+    ... )
+    >>> ramp.values.shape, ramp.values[:3].round(3).tolist()
+    ((61,), [0.2, 0.21, 0.22])
+    >>> round(ramp.integrate(), 3)  # Σ v·Δλ, nm
+    152.5
+
+    A reflectance times a light is a light; two lights cannot be multiplied:
+
+    >>> d65 = sp.resolve("cie:D65")
+    >>> (ramp * d65).quantity
+    <Quantity.RELATIVE: 'relative'>
+    >>> d65 * d65  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spectral.errors.SpectralError: ...'*' of two emission spectra has no defined quantity...
     """
 
     grid: WavelengthGrid
