@@ -29,12 +29,51 @@ def delta_e(
     method: str = "CIE 2000",
     progress: bool | None = False,
 ) -> NDArray[np.float64]:
-    """Per-sample colour difference of two linear colours in ``space`` (ΔE 2000 default),
-    computed in L*a*b* under the space's white (white = Y 1); unitless, shape of the
+    """
+    Per-sample colour difference of two linear colours in ``space`` (ΔE 2000 default).
+
+    Computed in L*a*b* under the space's white (white = Y 1); unitless, shape of the
     inputs' broadcast without the channel axis. Computed in chunks of
     :data:`DELTA_E_CHUNK` samples (bounded memory), only where the colours differ (equal
     finite colours are 0 exactly: e.g. a render's background, the same in both models);
-    ``progress`` shows a bar over the chunks (None: on a terminal)."""
+    ``progress`` shows a bar over the chunks (None: on a terminal).
+
+    Parameters
+    ----------
+    rgb_a, rgb_b : array_like
+        Linear colours in ``space``, channels last, shapes (..., 3) that broadcast.
+    space : str or ColourSpace, optional
+        The space of both colours; default ``"srgb-linear"``.
+    method : str, optional
+        A colour-science ``delta_E`` method: ``"CIE 2000"`` (default), ``"CIE 1976"``,
+        ``"CIE 1994"``, ``"CMC"``, ...
+    progress : bool or None, optional
+        Show a progress bar over the chunks; None: on a terminal. Default False.
+
+    Returns
+    -------
+    numpy.ndarray
+        ΔE per sample, float64, the broadcast shape without its last axis.
+
+    Raises
+    ------
+    SpectralError
+        If the broadcast shape does not have 3 channels last, or ``space`` is unknown.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> brick = [0.5, 0.2, 0.1]
+    >>> round(float(sp.delta_e(brick, [0.5, 0.22, 0.1])), 3)  # a 2 % step in green
+    2.933
+    >>> round(float(sp.delta_e(brick, [0.5, 0.22, 0.1], method="CIE 1976")), 3)
+    3.781
+    >>> float(sp.delta_e(brick, brick))  # equal colours: exactly 0
+    0.0
+    >>> sp.delta_e(np.full((2, 3, 3), 0.5), [0.5, 0.5, 0.45]).shape  # an image, a colour
+    (2, 3)
+    """
     from ..colour_science import colour, quiet
     from ..progress import bar
 

@@ -49,7 +49,41 @@ def check_grid(grid: WavelengthGrid, observer: str = "cie1931", where: str = "")
 
 @lru_cache(maxsize=32)
 def cmfs(grid: WavelengthGrid = DEFAULT_GRID, observer: str = "cie1931") -> NDArray[np.float64]:
-    """Colour matching functions x̄, ȳ, z̄ on ``grid``, shape (Nλ, 3), unitless."""
+    """
+    Colour matching functions x̄, ȳ, z̄ on ``grid``, shape (Nλ, 3), unitless.
+
+    colour-science's tables, linearly interpolated to the grid's wavelengths; cached per
+    (grid, observer), so the array is read-only.
+
+    Parameters
+    ----------
+    grid : WavelengthGrid, optional
+        The wavelengths; default :data:`DEFAULT_GRID`. It must lie within the observer's
+        data (360–830 nm for both).
+    observer : {"cie1931", "cie1964"}, optional
+        The CIE 1931 2° or the CIE 1964 10° standard observer; default ``"cie1931"``.
+
+    Returns
+    -------
+    numpy.ndarray
+        x̄, ȳ, z̄ in the columns, shape (Nλ, 3), float64, read-only.
+
+    Raises
+    ------
+    SpectralError
+        If ``observer`` is unknown or ``grid`` leaves the observer's data.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> bars = sp.cmfs()
+    >>> bars.shape
+    (61, 3)
+    >>> bars[31].round(4).tolist()  # x̄, ȳ, z̄ at 555 nm: the peak of ȳ
+    [0.5121, 1.0, 0.0057]
+    >>> sp.cmfs(sp.WavelengthGrid(380.0, 780.0, 5.0), "cie1964").shape
+    (81, 3)
+    """
     from ..colour_science import OBSERVERS, colour, quiet
 
     with quiet():

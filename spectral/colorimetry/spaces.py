@@ -16,11 +16,44 @@ from ..spectra.spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
 
 @dataclass(frozen=True, eq=False)
 class ColourSpace:
-    """An output space: linear channels from XYZ by ``matrix_from_xyz``, then ``encode``.
+    """
+    An output space: linear channels from XYZ by ``matrix_from_xyz``, then ``encode``.
 
     ``white_xy`` is the space's white chromaticity; a surface's RGB in the RGB model is its
     colour under the illuminant ``white_name`` (a colour-science illuminant, or a CIE D-series
     spectrum at ``white_xy`` when colour-science has none by that name).
+
+    Get one by name with :func:`colour_space`. :meth:`encode` and :meth:`decode` apply and
+    undo the transfer function (only ``srgb`` has one; negative values by the mirrored
+    curve); ``matrix_to_xyz`` is the inverse matrix; ``chromaticities`` the EXR header's
+    eight numbers.
+
+    Parameters
+    ----------
+    name : str
+        The space's name, e.g. ``"srgb-linear"``, ``"srgb"``, ``"xyz"``, ``"acescg"``.
+    matrix_from_xyz : numpy.ndarray
+        XYZ (Y = 1 scale) to the linear channels, shape (3, 3): ``rgb = M @ xyz``.
+    white_xy : tuple of float
+        The white's CIE 1931 chromaticity (x, y).
+    white_name : str
+        The white's illuminant name, e.g. ``"D65"``.
+    primaries_xy : tuple of float or None
+        (rx, ry, gx, gy, bx, by); None for XYZ.
+    encoded : bool, optional
+        Whether the channels carry the sRGB transfer curve; default False (linear).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> srgb = sp.colour_space("srgb")
+    >>> srgb.white_name, srgb.white_xy, srgb.encoded
+    ('D65', (0.3127, 0.329), True)
+    >>> srgb.chromaticities
+    (0.64, 0.33, 0.3, 0.6, 0.15, 0.06, 0.3127, 0.329)
+    >>> srgb.encode(np.array([0.18, -0.18])).round(4).tolist()  # 18 % grey, mirrored
+    [0.4614, -0.4614]
     """
 
     name: str
@@ -84,9 +117,44 @@ SPACE_ALIASES = {
 
 @cache
 def colour_space(name: str = "srgb-linear") -> ColourSpace:
-    """The output space called ``name``: ``srgb-linear`` (default), ``srgb`` (sRGB-encoded),
-    ``xyz``, or any RGB colourspace colour-science knows (case-insensitive, e.g.
-    ``ACEScg``, ``ITU-R BT.2020``); named RGB spaces give linear values."""
+    """
+    The output space called ``name``.
+
+    ``srgb-linear`` (default), ``srgb`` (sRGB-encoded), ``xyz``, or any RGB colourspace
+    colour-science knows (case-insensitive, e.g. ``ACEScg``, ``ITU-R BT.2020``); named RGB
+    spaces give linear values. ``xyz`` is reported relative to D65 (for L*a*b* and ΔE).
+    Cached per name.
+
+    Parameters
+    ----------
+    name : str, optional
+        The space's name; default ``"srgb-linear"``.
+
+    Returns
+    -------
+    ColourSpace
+        The space.
+
+    Raises
+    ------
+    SpectralError
+        If no space has that name (the message suggests the nearest).
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> space = sp.colour_space()
+    >>> space.name, space.is_linear, space.white_name
+    ('srgb-linear', True, 'D65')
+    >>> space.matrix_from_xyz.round(4)[0].tolist()  # XYZ to linear R
+    [3.2406, -1.5372, -0.4986]
+    >>> sp.colour_space("ACEScg").white_name
+    'ACES'
+    >>> sp.colour_space("srgbb")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spectral.errors.SpectralError: unknown colour space 'srgbb' (did you mean 'sRGB' ...
+    """
     from ..colour_science import colour
 
     if name.lower() == "xyz":
@@ -134,6 +202,39 @@ def _white_spectrum(white_name: str, white_xy: tuple[float, float], grid) -> Spe
 
 
 def xyz_to_space(xyz: ArrayLike, space: str | ColourSpace = "srgb-linear") -> NDArray[np.float64]:
-    """XYZ (Y = 1 scale) to the channels of ``space``, encoded if the space is."""
+    """
+    XYZ (Y = 1 scale) to the channels of ``space``, encoded if the space is.
+
+    Parameters
+    ----------
+    xyz : array_like
+        CIE XYZ on the last axis, shape (..., 3), Y = 1 scale.
+    space : str or ColourSpace, optional
+        The output space, or its name for :func:`colour_space`; default
+        ``"srgb-linear"``.
+
+    Returns
+    -------
+    numpy.ndarray
+        The space's channels, shape (..., 3), float64 (sRGB-encoded for ``"srgb"``).
+
+    Raises
+    ------
+    SpectralError
+        If ``space`` is a name no space has.
+
+    Examples
+    --------
+    D65's white is (1, 1, 1) in sRGB; a ColorChecker patch's XYZ in linear and encoded sRGB:
+
+    >>> import spectral as sp
+    >>> sp.xyz_to_space([0.9505, 1.0, 1.089]).round(3).tolist()
+    [1.0, 1.0, 1.0]
+    >>> xyz = sp.spectrum_to_xyz(sp.resolve("colorchecker:1"))
+    >>> sp.xyz_to_space(xyz).round(3).tolist()
+    [0.175, 0.078, 0.05]
+    >>> sp.xyz_to_space(xyz, "srgb").round(3).tolist()
+    [0.456, 0.31, 0.248]
+    """
     space = colour_space(space) if isinstance(space, str) else space
     return space.encode(np.asarray(xyz, dtype=np.float64) @ space.matrix_from_xyz.T)

@@ -20,8 +20,43 @@ def rgb_to_reflectance(
     grid: WavelengthGrid = DEFAULT_GRID,
     observer: str = "cie1931",
 ) -> Spectrum:
-    """A smooth reflectance whose colour under the space's white is the linear ``rgb``
-    (Jakob & Hanika 2019, colour-science), cached per colour. Components must be in [0, 1]."""
+    """
+    A smooth reflectance whose colour under the space's white is the linear ``rgb``.
+
+    The Jakob & Hanika (2019) sigmoid-polynomial upsampling of colour-science, cached per
+    colour. Components must be in [0, 1].
+
+    Parameters
+    ----------
+    rgb : array_like
+        Three linear components in [0, 1] (any shape with three values).
+    space : str or ColourSpace, optional
+        The space ``rgb`` is in; its white is the illuminant the colour is matched under.
+        Default ``"srgb-linear"``.
+    grid : WavelengthGrid, optional
+        The grid of the result; default :data:`DEFAULT_GRID`.
+    observer : {"cie1931", "cie1964"}, optional
+        The observer the colour is matched for; default ``"cie1931"``.
+
+    Returns
+    -------
+    Spectrum
+        A reflectance on ``grid``, shape (Nλ,), named ``rgb:R,G,B``.
+
+    Raises
+    ------
+    SpectralError
+        If ``rgb`` is not three numbers in [0, 1], or ``space`` or ``observer`` is unknown.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> brick = sp.rgb_to_reflectance([0.5, 0.2, 0.1])
+    >>> brick.name, brick.quantity, brick.values.shape
+    ('rgb:0.5,0.2,0.1', <Quantity.REFLECTANCE: 'reflectance'>, (61,))
+    >>> sp.Projection.create().reflectance_rgb(brick).round(3).tolist()  # the colour back
+    [0.5, 0.2, 0.1]
+    """
     space = colour_space(space) if isinstance(space, str) else space
     check_observer(observer)
     values = tuple(float(v) for v in np.asarray(rgb, dtype=np.float64).ravel())
