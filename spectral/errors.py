@@ -7,10 +7,23 @@ from collections.abc import Iterable
 
 
 class SpectralError(ValueError):
-    """Bad input: a malformed file, an unknown name, a value out of range.
+    """
+    Bad input: a malformed file, an unknown name, a value out of range.
 
     The message names the file, line or field and what was expected; the command line
-    prints it and exits with status 2.
+    prints it and exits with status 2. A subclass of :class:`ValueError`, so code that
+    catches ``ValueError`` catches it too.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> try:  # doctest: +ELLIPSIS
+    ...     sp.resolve("cie:D56")
+    ... except sp.SpectralError as error:
+    ...     print(error)
+    unknown CIE illuminant 'cie:D56' (did you mean 'cie:D75' or 'cie:D65' or 'cie:D60'?); ...
+    >>> issubclass(sp.SpectralError, ValueError)
+    True
     """
 
 

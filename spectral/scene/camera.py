@@ -102,7 +102,62 @@ def pass_sample_ids(pixels: NDArray[np.integer], start: int, stop: int) -> NDArr
 
 @dataclass(frozen=True, eq=False)
 class Camera:
-    """A pinhole (perspective) or orthographic camera; positions in world units."""
+    """
+    A pinhole (perspective) or orthographic camera; positions in world units.
+
+    A scene's ``[camera]`` table makes one (see the module notes for its keys).
+    :meth:`rays` gives the rays through the pixel centres, :meth:`sample_rays` those
+    through the sub-pixel samples of :meth:`sample_offsets`; :meth:`with_resolution`
+    copies the camera at another size.
+
+    Parameters
+    ----------
+    kind : {"perspective", "orthographic"}, optional
+        The projection; default ``"perspective"``.
+    position : array_like, optional
+        The eye (3,); default (0, 0, 5).
+    look_at : array_like, optional
+        The point the camera looks at (3,); default the origin. Must differ from
+        ``position``.
+    up : array_like, optional
+        The up direction (3,), not parallel to the viewing direction; default (0, 1, 0).
+    fov_deg : float, optional
+        Vertical field of view in degrees (perspective); default 40.
+    width : float, optional
+        Width of the view in world units (orthographic); default 2.
+    resolution : tuple of int, optional
+        (width, height) in pixels, 1 to 16384 each; default (640, 480).
+    exposure_ev : float, optional
+        Exposure in EV, applied to PNG previews only (2**EV); at most ±300. Default 0.
+    samples : int, optional
+        Camera rays per pixel, 1 (the pixel centre) to 1024 (stratified); default 1.
+    seed : int, optional
+        Seed of the sub-pixel jitter, 0 to 2**63 - 1; default 0.
+    optics : CameraOptics, optional
+        The lens and shutter a sensor sees through; default None.
+
+    Raises
+    ------
+    SpectralError
+        If ``position`` equals ``look_at``, ``up`` is parallel to the viewing direction,
+        or the resolution, exposure, samples or seed is out of range.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> camera = sp.Camera(resolution=(8, 6))
+    >>> camera.position.tolist(), camera.width_px, camera.height_px
+    ([0.0, 0.0, 5.0], 8, 6)
+    >>> origins, directions = camera.rays(0, 6)  # every row: 48 rays
+    >>> directions.shape
+    (48, 3)
+    >>> directions[0].round(3).tolist()  # the top-left pixel's ray
+    [-0.376, 0.269, -0.887]
+    >>> sp.Camera(position=[0, 0, 0], look_at=[0, 0, 0])
+    Traceback (most recent call last):
+    ...
+    spectral.errors.SpectralError: [camera]: position and look_at must differ
+    """
 
     kind: str = "perspective"
     position: NDArray[np.float64] = None  # type: ignore[assignment]

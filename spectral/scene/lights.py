@@ -55,10 +55,59 @@ class LightGeometry:
 
 @dataclass(frozen=True, eq=False)
 class Light:
-    """A light. ``spectrum`` is in the flavour's unit (see :mod:`spectral.scene.loader`);
+    """
+    A light: directional, point or ambient.
+
+    ``spectrum`` is in the flavour's unit (see :mod:`spectral.scene.loader`);
     a light the user gave as RGB keeps it in ``given``, and its ``spectrum`` (and ``rgb``,
     the RGB model's colour of a classic light) are None until
-    :func:`spectral.rgbmodel.prepare` makes them; ``rgb`` None otherwise: derived."""
+    :func:`spectral.rgbmodel.prepare` makes them; ``rgb`` None otherwise: derived.
+    :meth:`geometry` gives the direction, distance and fall-off seen from surface points.
+
+    Parameters
+    ----------
+    kind : {"directional", "point", "ambient"}
+        The kind of light.
+    spectrum : Spectrum or None
+        The emission, shape (Nλ,), in the flavour's unit: classic, scaled to the luminance
+        ``intensity``; physical, directional irradiance W·m⁻²·nm⁻¹, point intensity
+        W·sr⁻¹·nm⁻¹, ambient radiance W·sr⁻¹·m⁻²·nm⁻¹. None while a given RGB waits.
+    direction : numpy.ndarray, optional
+        Unit vector towards the light (3,) (directional).
+    position : numpy.ndarray, optional
+        World position (3,) (point).
+    attenuation : tuple of float, optional
+        (a, b, c) of a point light's fall-off 1/(a + b·r + c·r²), r in world units;
+        default (1, 0, 0).
+    rgb : numpy.ndarray, optional
+        The RGB model's colour (3,) of a light the user gave as RGB; None: derived.
+    label : str, optional
+        The ``[[lights]]`` entry, for messages (e.g. ``"[[lights]] #1"``).
+    given : GivenRGB, optional
+        The RGB colour and amount as the user wrote them; None for a spectrum.
+
+    Examples
+    --------
+    A point light 2 units above the origin with inverse-square fall-off:
+
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> lamp = sp.Light(
+    ...     "point", sp.resolve("cie:D65"), position=np.array([0.0, 0.0, 2.0]),
+    ...     attenuation=(0.0, 0.0, 1.0),
+    ... )
+    >>> seen = lamp.geometry(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]))
+    >>> seen.direction.tolist(), seen.distance.tolist(), seen.falloff.tolist()
+    ([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]], [2.0, 1.0], [0.25, 1.0])
+
+    The lights of the ColorChecker scene:
+
+    >>> scene = sp.load_scene(sp.example_scene_path("colorchecker"))
+    >>> [light.kind for light in scene.lights]
+    ['directional', 'ambient']
+    >>> scene.lights[0].direction.round(3).tolist()
+    [-0.324, 0.811, 0.487]
+    """
 
     kind: str
     spectrum: Spectrum | None

@@ -82,7 +82,54 @@ from .shapes import Mesh, Plane, SceneObject, parse_object
 
 @dataclass(frozen=True, eq=False)
 class Scene:
-    """Lights and materials with their settings; ``view`` points towards the viewer."""
+    """
+    Lights and materials with their settings; ``view`` points towards the viewer.
+
+    Made by :func:`load_scene`, :func:`scene_from_dict` or :func:`default_scene`, which
+    validate every table. ``grid`` is the settings' wavelength grid;
+    :meth:`projection` its projection to a colour space; :meth:`material_index` a
+    material's row by name; :meth:`light_spectrum` the sum of its lights' spectra.
+
+    Parameters
+    ----------
+    settings : Settings, optional
+        The ``[settings]`` table: grid, observer, space, shading flavour, integrator, ...
+    view : numpy.ndarray, optional
+        Unit vector towards the viewer (at infinity), (3,); default (0, 0, 1).
+    lights : tuple of Light, optional
+        The ``[[lights]]``.
+    materials : tuple of Material, optional
+        The ``[[materials]]`` (then the checker textures' twins).
+    source : str, optional
+        Where the scene came from (a path or ``<built-in>``), for messages.
+    camera : Camera, optional
+        The ``[camera]``; None when the scene has none.
+    objects : tuple of SceneObject, optional
+        The ``[[objects]]`` (spheres, planes, meshes, ...).
+    background : Spectrum, optional
+        What rays that hit nothing see, in the flavour's unit; None is black.
+    background_rgb : numpy.ndarray, optional
+        The RGB model's background (3,) when the user gave RGB.
+    notes : tuple of str, optional
+        Warnings found at load.
+    sensor : Sensor, optional
+        The camera sensor of a ``[sensor]`` table; None: the CIE observer.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> scene = sp.load_scene(sp.example_scene_path("colorchecker"))
+    >>> print(scene.grid)
+    400–700 nm step 5 nm
+    >>> len(scene.lights), len(scene.materials), len(scene.objects)
+    (2, 25, 25)
+    >>> scene.settings.shading, scene.settings.integrator, scene.camera.resolution
+    ('classic', 'direct', (640, 480))
+    >>> scene.material_index("dark skin"), scene.light_spectrum().shape
+    (1, (61,))
+    >>> scene.projection().space.name
+    'srgb-linear'
+    """
 
     settings: Settings = field(default_factory=Settings)
     view: NDArray[np.float64] = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
@@ -149,14 +196,56 @@ def example_scenes_dir() -> Path:
 
 
 def example_scene_names() -> list[str]:
-    """Names of the example scenes (``colorchecker``, ``colorchecker_camera``,
-    ``cornell_box``, ``glass_spheres``, ``metal_plastic``, ``metals``, ``prism``,
-    ``two_lights``)."""
+    """
+    Names of the example scenes shipped with the package.
+
+    ``colorchecker``, ``colorchecker_camera``, ``cornell_box``, ``glass_spheres``,
+    ``metal_plastic``, ``metals``, ``prism``, ``two_lights``.
+
+    Returns
+    -------
+    list of str
+        The names, sorted; :func:`example_scene_path` and :func:`load_scene` take them.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> sp.example_scene_names()  # doctest: +NORMALIZE_WHITESPACE
+    ['colorchecker', 'colorchecker_camera', 'cornell_box', 'glass_spheres',
+     'metal_plastic', 'metals', 'prism', 'two_lights']
+    """
     return sorted(p.stem for p in example_scenes_dir().glob("*.toml"))
 
 
 def example_scene_path(name: str) -> Path:
-    """Path of the example scene called ``name``."""
+    """
+    Path of the example scene called ``name``.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`example_scene_names`.
+
+    Returns
+    -------
+    pathlib.Path
+        The scene's TOML file in the installed package.
+
+    Raises
+    ------
+    SpectralError
+        If there is no example scene by that name (the message suggests the nearest).
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> sp.example_scene_path("colorchecker").name
+    'colorchecker.toml'
+    >>> sp.example_scene_path("colorcheker")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spectral.errors.SpectralError: unknown example scene 'colorcheker' (did you mean ...?)
+    """
     path = example_scenes_dir() / f"{name}.toml"
     if not path.is_file():
         names = example_scene_names()
@@ -186,10 +275,41 @@ def read_scene_data(scene: str | Path) -> tuple[dict[str, Any], Path]:
 
 
 def load_scene(path: str | Path, grid: WavelengthGrid | None = None) -> Scene:
-    """Read and validate a TOML scene file, or an example scene by name
-    (``load_scene("colorchecker")``); errors name the file, table, key and value.
-    ``grid`` overrides the file's ``[settings] grid``. The scene's ``source`` is ``path``
-    as given."""
+    """
+    Read and validate a TOML scene file, or an example scene by name.
+
+    ``load_scene("colorchecker")`` loads the example; errors name the file, table, key
+    and value. ``grid`` overrides the file's ``[settings] grid``. The scene's ``source``
+    is ``path`` as given. Relative file names in the scene are looked up in its folder.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A TOML scene file, or the name of an example scene.
+    grid : WavelengthGrid, optional
+        Overrides the file's ``[settings] grid``; default None (the file's).
+
+    Returns
+    -------
+    Scene
+        The validated scene.
+
+    Raises
+    ------
+    SpectralError
+        If the file is missing, too large or not TOML, or any table, key or value is
+        invalid (unknown keys too), or ``grid`` leaves the observer's or a spectrum's data.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> scene = sp.load_scene(sp.example_scene_path("colorchecker"))
+    >>> [m.name for m in scene.materials][:3]
+    ['floor', 'dark skin', 'light skin']
+    >>> coarse = sp.load_scene("colorchecker", grid=sp.WavelengthGrid(400.0, 700.0, 10.0))
+    >>> coarse.source, coarse.grid.count, coarse.materials[1].diffuse.values.shape
+    ('colorchecker', 31, (31,))
+    """
     data, file = read_scene_data(path)
     return scene_from_dict(data, str(path), file.parent, grid=grid)
 
@@ -200,8 +320,55 @@ def scene_from_dict(
     base_dir: Path | None = None,
     grid: WavelengthGrid | None = None,
 ) -> Scene:
-    """Build a validated :class:`Scene` from TOML-shaped data (``grid`` overrides the
-    settings' grid). Relative file names are looked up in ``base_dir``."""
+    """
+    Build a validated :class:`Scene` from TOML-shaped data.
+
+    ``grid`` overrides the settings' grid. Relative file names are looked up in
+    ``base_dir``. The tables and keys are those of a scene file (see the module notes);
+    unknown ones are errors.
+
+    Parameters
+    ----------
+    data : dict
+        The scene as TOML would parse it: ``settings``, ``view``, ``lights`` (a list),
+        ``materials`` (a list), ``camera``, ``objects`` (a list), ``sensor``.
+    source : str, optional
+        Where the data came from, for messages and ``Scene.source``; default
+        ``"<scene>"``.
+    base_dir : pathlib.Path, optional
+        Folder relative file names (CSV spectra, meshes) are looked up in; default None.
+    grid : WavelengthGrid, optional
+        Overrides the settings' grid; default None.
+
+    Returns
+    -------
+    Scene
+        The validated scene.
+
+    Raises
+    ------
+    SpectralError
+        If a table, key or value is unknown or invalid; the message names the table and key.
+
+    Examples
+    --------
+    A red diffuse sphere under D65, seen by an 8×6 camera:
+
+    >>> import spectral as sp
+    >>> scene = sp.scene_from_dict({
+    ...     "lights": [{"kind": "directional", "spectrum": "cie:D65", "direction": [0, 1, 1]}],
+    ...     "materials": [{"name": "red", "diffuse": "colorchecker:red", "specular": 0.1}],
+    ...     "camera": {"position": [0, 0, 4], "look_at": [0, 0, 0], "resolution": [8, 6]},
+    ...     "objects": [{"kind": "sphere", "center": [0, 0, 0], "radius": 1,
+    ...                  "material": "red"}],
+    ... })
+    >>> scene.materials[0].diffuse.name, scene.camera.resolution, len(scene.objects)
+    ('colorchecker:red', (8, 6), 1)
+    >>> sp.scene_from_dict({"light": []})  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spectral.errors.SpectralError: <scene>: unknown table [light] (did you mean 'lights'?); ...
+    """
     for key in data:
         if key not in TOP_LEVEL:
             raise SpectralError(
@@ -737,9 +904,33 @@ DEFAULT_SCENE: dict[str, Any] = {
 
 
 def default_scene(grid: WavelengthGrid = DEFAULT_GRID) -> Scene:
-    """The built-in scene (what ``spectral shade`` uses without ``--scene``): one D65
-    directional light, the viewer along +z, a ColorChecker red plastic; see
-    :func:`default_scene_text`."""
+    """
+    The built-in scene (what ``spectral shade`` uses without ``--scene``).
+
+    One D65 directional light, the viewer along +z, a ColorChecker red plastic; see
+    :func:`default_scene_text`. It has no camera and no objects: it shades points.
+
+    Parameters
+    ----------
+    grid : WavelengthGrid, optional
+        The scene's wavelength grid; default :data:`DEFAULT_GRID`.
+
+    Returns
+    -------
+    Scene
+        The built-in scene, ``source`` ``"<built-in scene>"``.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> scene = sp.default_scene()
+    >>> [light.kind for light in scene.lights], [m.name for m in scene.materials]
+    (['directional'], ['colorchecker'])
+    >>> scene.view.tolist(), scene.camera, scene.objects
+    ([0.0, 0.0, 1.0], None, ())
+    >>> sp.default_scene(sp.WavelengthGrid(400.0, 700.0, 10.0)).grid.count
+    31
+    """
     return scene_from_dict(DEFAULT_SCENE, "<built-in scene>", grid=grid)
 
 

@@ -46,7 +46,10 @@ class Checker:
 
 @dataclass(frozen=True, eq=False)
 class Material:
-    """Phong coefficients as reflectance spectra (unitless, in [0, 1]); the ``*_rgb`` fields
+    """
+    A material: Phong coefficients and the specular kinds (see the module notes).
+
+    Phong coefficients as reflectance spectra (unitless, in [0, 1]); the ``*_rgb`` fields
     hold the RGB the user gave (linear, the scene's ``[settings] space``), else None
     (derived). A coefficient given as RGB has no spectrum (None) until
     :func:`spectral.rgbmodel.prepare` makes it; ``where`` names the ``[[materials]]`` entry
@@ -57,7 +60,61 @@ class Material:
     mirror or of a Phong material's reflective term; ``ior`` the refractive index of a
     conductor or dielectric; ``ior_rgb`` the RGB model's one index of a dielectric (None:
     n at the d line); ``transmittance`` a dielectric's internal transmittance through one
-    scene unit of its body (unitless, in (0, 1]; None: clear)."""
+    scene unit of its body (unitless, in (0, 1]; None: clear).
+
+    Parameters
+    ----------
+    name : str
+        The material's name in the scene.
+    diffuse, specular, ambient : Spectrum or None
+        kd, ks and ka, reflectances of shape (Nλ,); None while a given RGB waits.
+    exponent : float, optional
+        The Phong exponent; default 20.
+    metal : bool, optional
+        Whether the specular colour is the diffuse one (``specular = "metal"``); default
+        False.
+    diffuse_rgb, specular_rgb, ambient_rgb : numpy.ndarray, optional
+        The RGB (3,) the user gave for kd, ks, ka; None: derived from the spectra.
+    kind : {"phong", "mirror", "conductor", "dielectric"}, optional
+        Default ``"phong"``.
+    mirror : Spectrum, optional
+        kr, shape (Nλ,); ``mirror_rgb`` its given RGB.
+    mirror_rgb : numpy.ndarray, optional
+        The RGB (3,) the user gave for kr.
+    ior : RefractiveIndex, optional
+        n (+ ik) per wavelength of a conductor or dielectric.
+    ior_rgb : float, optional
+        The RGB model's one index of a dielectric; None: n at the d line.
+    transmittance : Spectrum, optional
+        A dielectric's internal transmittance per scene unit, shape (Nλ,); None: clear.
+    checker : Checker, optional
+        A checker texture of the diffuse colour (its twin material's index and cell size).
+    transmittance_rgb : numpy.ndarray, optional
+        The RGB (3,) the user gave for the transmittance.
+    where : str, optional
+        The ``[[materials]]`` entry, for messages.
+    ambient_default : bool, optional
+        Whether ka was left out (classic: ka = kd; physical: the albedo kd + ks).
+    emission : Spectrum, optional
+        An area light's radiance, W·sr⁻¹·m⁻²·nm⁻¹ (path integrator).
+    two_sided : bool, optional
+        Whether an emitter emits on both sides; default False.
+    emission_power : float, optional
+        The emitters' total power in W while the loader converts it to ``emission``.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> scene = sp.load_scene(sp.example_scene_path("colorchecker"))
+    >>> skin = scene.materials[scene.material_index("dark skin")]
+    >>> skin.kind, skin.exponent, skin.diffuse.name, skin.specular.name
+    ('phong', 40.0, 'colorchecker:dark skin', 'constant:0.15')
+    >>> skin.ambient_default, skin.local, skin.specular_ray  # ka = kd; no mirror term
+    (True, True, False)
+    >>> gold = sp.load_scene(sp.example_scene_path("metals")).materials[0]
+    >>> gold.name, gold.kind, gold.ior.name, gold.local
+    ('gold', 'conductor', 'Au', False)
+    """
 
     name: str
     diffuse: Spectrum | None
