@@ -38,12 +38,42 @@ def run_sweep(
     progress: bool | None = None,
     desc: str = "sweep",
 ) -> list[R]:
-    """``[func(item) for item in items]``, in parallel.
+    """
+    ``[func(item) for item in items]``, in parallel.
 
     ``workers``: local processes (default: all cores; 1 runs in this process, handy for
     debugging). ``scheduler``: a Dask scheduler address (``"tcp://…"``) or a
     ``distributed.Client``; when given, the work goes to that cluster. ``progress``: a tqdm
     bar (None: only on a terminal).
+
+    Parameters
+    ----------
+    func : callable
+        Called once per item; with more than one process it must be picklable (a
+        module-level function).
+    items : iterable
+        The inputs.
+    workers : int, optional
+        Local processes; default None (all cores). One item, or ``workers=1``, runs in
+        this process.
+    scheduler : str or distributed.Client, optional
+        A Dask scheduler address or client; default None (local processes).
+    progress : bool or None, optional
+        Show a tqdm bar; None: only on a terminal.
+    desc : str, optional
+        The bar's label; default ``"sweep"``.
+
+    Returns
+    -------
+    list
+        ``func(item)`` for each item, in the items' order.
+
+    Examples
+    --------
+    >>> import math
+    >>> import spectral as sp
+    >>> sp.run_sweep(math.sqrt, [1, 4, 9], workers=1, progress=False)
+    [1.0, 2.0, 3.0]
     """
     from .progress import bar
 

@@ -28,7 +28,35 @@ DELTA_E_METHODS = {"de2000": "CIE 2000", "de76": "CIE 1976", "de94": "CIE 1994"}
 
 @dataclass(frozen=True)
 class DeltaEStats:
-    """Summary of per-sample ΔE values (unitless ΔE units)."""
+    """
+    Summary of per-sample ΔE values (unitless ΔE units).
+
+    Make one with :meth:`of` from any array of ΔE values (flattened); ``line()`` gives a
+    one-line summary, ``as_dict()`` the fields.
+
+    Parameters
+    ----------
+    count : int
+        Number of values.
+    mean, median, p95, max : float
+        Their mean, median, 95th percentile and maximum, ΔE.
+    share_above_1, share_above_2, share_above_5 : float
+        The fraction of values above 1, 2 and 5 ΔE, in [0, 1].
+
+    Raises
+    ------
+    SpectralError
+        :meth:`of` raises it for an empty array.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> stats = sp.DeltaEStats.of([0.5, 1.5, 2.5, 6.0])
+    >>> stats.count, stats.mean, stats.median, stats.share_above_2
+    (4, 2.625, 2.0, 0.5)
+    >>> stats.line()
+    'mean 2.625  p95 5.475  max 6.000'
+    """
 
     count: int
     mean: float

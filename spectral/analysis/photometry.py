@@ -33,7 +33,43 @@ class Band:
 
 @dataclass(frozen=True)
 class LightBudget:
-    """A light's totals over ``range_nm`` (the grid's first and last sample, nm)."""
+    """
+    A light's totals over ``range_nm`` (the grid's first and last sample, nm).
+
+    What :func:`light_budget` returns; ``mean_photon_energy_ev`` gives the mean photon
+    energy in eV and ``as_dict`` the fields as JSON-ready data.
+
+    Parameters
+    ----------
+    name : str
+        The light's spectrum name.
+    range_nm : tuple of float
+        (first, last) wavelength of the grid, nm.
+    radiant_flux_w : float
+        Radiant flux Φ_e, W.
+    photon_flux_per_s : float
+        Photon flux Φ_p, photons/s.
+    luminous_flux_lm : float
+        Luminous flux Φ_v = K_m Σ Φ_e(λ) V(λ) Δλ, lm.
+    luminous_efficacy_lm_per_w : float
+        Φ_v / Φ_e, lm/W.
+    mean_photon_energy_j : float
+        Φ_e / Φ_p, J.
+    bands : tuple of Band
+        The per-band table: each band's ``start_nm``, ``stop_nm``, ``radiant_flux_w``,
+        ``photon_flux_per_s`` and ``luminous_flux_lm``.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> budget = sp.light_budget(sp.resolve("cie:D65"), 1.0, band_nm=100.0)
+    >>> budget.range_nm, budget.radiant_flux_w
+    ((400.0, 700.0), 1.0)
+    >>> round(budget.luminous_efficacy_lm_per_w, 1), round(budget.mean_photon_energy_ev, 3)
+    (247.9, 2.289)
+    >>> [(band.start_nm, round(band.radiant_flux_w, 3)) for band in budget.bands]
+    [(400.0, 0.357), (500.0, 0.348), (600.0, 0.294)]
+    """
 
     name: str
     range_nm: tuple[float, float]
@@ -63,7 +99,40 @@ class LightBudget:
 
 
 def spectral_power(spectrum: Spectrum, power_w: float) -> Spectrum:
-    """The spectrum's shape scaled so that Σ Φ(λ) Δλ = ``power_w``: spectral power, W/nm."""
+    """
+    The spectrum's shape scaled so that Σ Φ(λ) Δλ = ``power_w``: spectral power, W/nm.
+
+    A photon spectrum is converted to energy first; only the shape matters.
+
+    Parameters
+    ----------
+    spectrum : Spectrum
+        A light: relative, energy or photon spectrum.
+    power_w : float
+        The total power over the grid, W; finite and >= 0.
+
+    Returns
+    -------
+    Spectrum
+        An energy spectrum in W/nm on the same grid, shape (Nλ,).
+
+    Raises
+    ------
+    SpectralError
+        If ``spectrum`` is a reflectance or has no power on its grid, or ``power_w`` is
+        negative, not finite, or overflows.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> phi = sp.spectral_power(sp.resolve("cie:D65"), 2.0)
+    >>> phi.quantity, round(phi.integrate(), 6)  # W/nm, summing to 2 W
+    (<Quantity.ENERGY: 'energy'>, 2.0)
+    >>> sp.spectral_power(sp.resolve("colorchecker:1"), 1.0)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    spectral.errors.SpectralError: spectrum ... is a reflectance, not a light
+    """
     if not (math.isfinite(power_w) and power_w >= 0):
         raise SpectralError(f"power {power_w!r}: expected a finite number of watts >= 0")
     if spectrum.quantity is Quantity.REFLECTANCE:
@@ -87,8 +156,47 @@ def spectral_power(spectrum: Spectrum, power_w: float) -> Spectrum:
 
 
 def light_budget(spectrum: Spectrum, power_w: float, band_nm: float = 50.0) -> LightBudget:
-    """Totals for a light of relative or absolute ``spectrum`` carrying ``power_w`` watts
-    within the spectrum's grid, with a per-band table of ``band_nm``-wide bands."""
+    """
+    Totals for a light of ``spectrum``'s shape carrying ``power_w`` watts.
+
+    Totals for a light of relative or absolute ``spectrum`` carrying ``power_w`` watts
+    within the spectrum's grid, with a per-band table of ``band_nm``-wide bands (the last
+    band ends at the grid's last sample and includes it). The luminous efficacy and mean
+    photon energy depend on the shape only (they stay defined at 0 W).
+
+    Parameters
+    ----------
+    spectrum : Spectrum
+        A light: relative, energy or photon spectrum (only its shape is used).
+    power_w : float
+        The radiant flux within the grid, W; finite and >= 0.
+    band_nm : float, optional
+        Width of the table's bands, nm; default 50.
+
+    Returns
+    -------
+    LightBudget
+        Radiant, photon and luminous flux, efficacy, mean photon energy and the bands.
+
+    Raises
+    ------
+    SpectralError
+        If ``spectrum`` is a reflectance or has no power on its grid, or ``power_w`` is
+        negative, not finite, or so large that the photon flux overflows.
+
+    Examples
+    --------
+    A 1 W monochromatic 555 nm light gives K_m = 683 lm; 1 W of D65 about 248 lm:
+
+    >>> import spectral as sp
+    >>> round(sp.light_budget(sp.resolve("mono:555"), 1.0).luminous_flux_lm, 1)
+    683.0
+    >>> budget = sp.light_budget(sp.resolve("cie:D65"), 1.0)
+    >>> round(budget.luminous_flux_lm, 1), f"{budget.photon_flux_per_s:.3e}"
+    (247.9, '2.727e+18')
+    >>> len(budget.bands)  # 400-450, ..., 650-700 nm
+    6
+    """
     phi = spectral_power(spectrum, power_w)
     grid = phi.grid
     wl = grid.wavelengths
