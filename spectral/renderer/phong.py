@@ -52,11 +52,36 @@ CHUNK = 1 << 15  # samples per chunk on the per-wavelength path (bounds its memo
 
 @dataclass(frozen=True, eq=False)
 class SurfacePoints:
-    """Surface samples to shade (the geometry stage's output).
+    """
+    Surface samples to shade (the geometry stage's output).
 
     ``position`` (n, 3) in world units; ``normal`` (n, 3) unit normals; ``material`` (n,)
     indices into the scene's materials; ``view`` (n, 3) unit vectors towards the viewer, or
-    None for a viewer at infinity along the scene's view direction.
+    None for a viewer at infinity along the scene's view direction. ``len()`` is n.
+
+    Parameters
+    ----------
+    position : numpy.ndarray
+        Sample positions, (n, 3), world units.
+    normal : numpy.ndarray
+        Unit normals, (n, 3).
+    material : numpy.ndarray
+        Indices into ``scene.materials``, (n,), integer.
+    view : numpy.ndarray, optional
+        Unit vectors towards the viewer, (n, 3); default None (the scene's ``view``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> scene = sp.default_scene()  # a D65 light towards (1, 1, 2), a red plastic
+    >>> points = sp.SurfacePoints(
+    ...     position=np.zeros((2, 3)),
+    ...     normal=np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]),
+    ...     material=np.zeros(2, dtype=np.intp),
+    ... )
+    >>> len(points)
+    2
     """
 
     position: NDArray[np.float64]
@@ -101,6 +126,42 @@ def geometric_factors(
     ``visibility`` (L, n), when given, is the shadow-ray result: False where a light is
     occluded. The reference of the direct integrator's compiled tiles
     (:func:`spectral.renderer.direct_kernel.hit_kernel`, held equal by tests).
+
+    Classic flavour: ``diffuse`` is cos θ = n·l (0 facing away), ``specular`` the Phong
+    lobe max(e·r, 0)^exponent; physical flavour: the normalised BRDF's Lambert and lobe
+    terms times cos θ. Both are multiplied by a point light's fall-off.
+
+    Parameters
+    ----------
+    points : SurfacePoints
+        The n samples.
+    scene : Scene
+        Its point and directional lights (L of them) and materials' exponents are used.
+    visibility : numpy.ndarray, optional
+        Shadow-ray result, (L, n), bool; default None (every light visible).
+
+    Returns
+    -------
+    GeometricFactors
+        ``diffuse`` and ``specular`` weights, shape (L, n) each: unitless in the classic
+        flavour; in the physical one sr⁻¹ times the light's irradiance per unit of its
+        quantity.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> scene = sp.default_scene()  # a D65 light towards (1, 1, 2), a red plastic
+    >>> points = sp.SurfacePoints(
+    ...     position=np.zeros((2, 3)),
+    ...     normal=np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]),
+    ...     material=np.zeros(2, dtype=np.intp),
+    ... )
+    >>> factors = sp.geometric_factors(points, scene)
+    >>> factors.diffuse.round(4).tolist()  # cos θ to the light, per light and point
+    [[0.8165, 0.4082]]
+    >>> factors.specular.round(4).tolist()
+    [[0.0173, 0.0]]
     """
     lights = direct_lights(scene)
     n = points.normal
@@ -137,8 +198,49 @@ def phong_sum(
     material: NDArray[np.intp],
     tables: ColourTables,
 ) -> NDArray[np.float64]:
-    """The colour sum ka·La + Σ_i (kd·E_i·D_i + ks·E_i·S_i) per sample, shape (n, C).
-    The reference of :func:`spectral.renderer.direct_kernel.sum_kernel`."""
+    """
+    The colour sum ka·La + Σ_i (kd·E_i·D_i + ks·E_i·S_i) per sample, shape (n, C).
+
+    The reference of :func:`spectral.renderer.direct_kernel.sum_kernel`.
+
+    Parameters
+    ----------
+    factors : GeometricFactors
+        D_i and S_i, shape (L, n) each (:func:`geometric_factors`).
+    material : numpy.ndarray
+        Each sample's material index, (n,).
+    tables : ColourTables
+        ``ambient`` (M, C), ``diffuse`` and ``specular`` (M, L, C): from
+        :func:`spectral_tables` (C = Nλ) or :func:`rgb_tables` (C = 3).
+
+    Returns
+    -------
+    numpy.ndarray
+        The sums, (n, C), float64, in the tables' unit.
+
+    Examples
+    --------
+    The spectral sum, then projected, and the RGB model's sum: under the space's own white
+    (D65 in sRGB) the two agree.
+
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> scene = sp.default_scene()  # a D65 light towards (1, 1, 2), a red plastic
+    >>> points = sp.SurfacePoints(
+    ...     position=np.zeros((2, 3)),
+    ...     normal=np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]),
+    ...     material=np.zeros(2, dtype=np.intp),
+    ... )
+    >>> factors = sp.geometric_factors(points, scene)
+    >>> spectra = sp.phong_sum(factors, points.material, sp.spectral_tables(scene))
+    >>> spectra.shape
+    (2, 61)
+    >>> scene.projection()(spectra).round(4).tolist()
+    [[0.3664, 0.0269, 0.0377], [0.1814, 0.0117, 0.0171]]
+    >>> rgb = sp.rgb_tables(scene, scene.projection())
+    >>> sp.phong_sum(factors, points.material, rgb).round(4).tolist()
+    [[0.3664, 0.0269, 0.0377], [0.1814, 0.0117, 0.0171]]
+    """
     single = tables.ambient.shape[0] == 1
 
     def pick(table: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -168,8 +270,42 @@ def model_tables(
 def shade_spectra(
     points: SurfacePoints, scene: Scene, factors: GeometricFactors | None = None
 ) -> NDArray[np.float64]:
-    """Per-wavelength result for every sample, shape (n, Nλ): the full spectral values
-    (the scene flavour's unit per nm). Memory grows as n·Nλ; shade in chunks for large n."""
+    """
+    Per-wavelength result for every sample, shape (n, Nλ).
+
+    The full spectral values (the scene flavour's unit per nm). Memory grows as n·Nλ;
+    shade in chunks for large n.
+
+    Parameters
+    ----------
+    points : SurfacePoints
+        The n samples.
+    scene : Scene
+        Lights and materials.
+    factors : GeometricFactors, optional
+        Precomputed :func:`geometric_factors`.
+
+    Returns
+    -------
+    numpy.ndarray
+        The spectra, (n, Nλ), float64.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> scene = sp.default_scene()  # a D65 light towards (1, 1, 2), a red plastic
+    >>> points = sp.SurfacePoints(
+    ...     position=np.zeros((2, 3)),
+    ...     normal=np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]),
+    ...     material=np.zeros(2, dtype=np.intp),
+    ... )
+    >>> spectra = sp.shade_spectra(points, scene)
+    >>> spectra.shape
+    (2, 61)
+    >>> spectra[0, ::20].round(3).tolist()  # 400, 500, 600, 700 nm
+    [0.038, 0.044, 0.146, 0.433]
+    """
     scene = prepare(scene)
     factors = factors if factors is not None else geometric_factors(points, scene)
     return phong_sum(factors, points.material, spectral_tables(scene))
@@ -189,7 +325,60 @@ def shade(
     ``path="reference"`` evaluates the spectral model per wavelength, in chunks, and
     projects each sample's spectrum; ``"fast"`` projects per (material, light) first.
     ``factors`` and ``tables`` (from :func:`model_tables`) may be passed in when the same
-    scene is shaded many times.
+    scene is shaded many times. RGB the user gave is made into spectra first
+    (:func:`spectral.rgbmodel.prepare`).
+
+    Parameters
+    ----------
+    points : SurfacePoints
+        The n samples.
+    scene : Scene
+        Lights and materials; it must have at least one material.
+    model : {"spectral", "rgb"}, optional
+        The spectral model (per wavelength) or the three-primary RGB model; default
+        ``"spectral"``.
+    path : {"fast", "reference"}, optional
+        The evaluation; default ``"fast"``.
+    projection : Projection, optional
+        The projection to the output space, on the scene's grid; default the scene's own.
+    factors : GeometricFactors, optional
+        Precomputed :func:`geometric_factors`.
+    tables : ColourTables, optional
+        Precomputed tables for ``model`` and ``path``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Linear colour in the projection's space, (n, 3), float64.
+
+    Raises
+    ------
+    SpectralError
+        If the projection's grid is not the scene's, the scene has no materials, or
+        ``model`` or ``path`` is unknown.
+
+    Examples
+    --------
+    ColorChecker red lit head-on by CIE F11: the two models differ by about 3 ΔE.
+
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> scene = sp.scene_from_dict({
+    ...     "lights": [{"kind": "directional", "spectrum": "cie:F11", "direction": [0, 0, 1]}],
+    ...     "materials": [{"name": "red", "diffuse": "colorchecker:red", "specular": 0.0}],
+    ... })
+    >>> point = sp.SurfacePoints(
+    ...     position=np.zeros((1, 3)), normal=np.array([[0.0, 0.0, 1.0]]),
+    ...     material=np.zeros(1, dtype=np.intp),
+    ... )
+    >>> spectral = sp.shade(point, scene)
+    >>> rgb = sp.shade(point, scene, model="rgb")
+    >>> spectral.round(4).tolist(), rgb.round(4).tolist()
+    ([[0.5379, 0.0299, 0.0179]], [[0.6297, 0.0265, 0.0224]])
+    >>> round(float(sp.delta_e(spectral, rgb)[0]), 2)
+    2.92
+    >>> sp.shade(point, scene, path="reference").round(4).tolist()  # per wavelength
+    [[0.5379, 0.0299, 0.0179]]
     """
     scene = prepare(scene)
     projection = projection or scene.projection()

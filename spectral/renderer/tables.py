@@ -283,7 +283,28 @@ CHANNEL_FIELDS = tuple(
 
 
 def spectral_tables(scene: Scene) -> ColourTables:
-    """Per-wavelength products E·k for every material and light, C = Nλ (unit of E)."""
+    """
+    Per-wavelength products E·k for every material and light, C = Nλ (unit of E).
+
+    Parameters
+    ----------
+    scene : Scene
+        Lights and materials (RGB the user gave is made into spectra here,
+        :func:`spectral.rgbmodel.prepare`).
+
+    Returns
+    -------
+    ColourTables
+        ``ambient`` (M, Nλ) Σ ka·La; ``diffuse`` and ``specular`` (M, L, Nλ) E_i·kd and
+        E_i·ks per material and point or directional light.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> tables = sp.spectral_tables(sp.default_scene())
+    >>> tables.ambient.shape, tables.diffuse.shape, tables.specular.shape
+    ((1, 61), (1, 1, 61), (1, 1, 61))
+    """
     return channel_tables(scene, "spectral").phong
 
 
@@ -298,7 +319,34 @@ def projected_tables(
 
 
 def rgb_tables(scene: Scene, projection: Projection) -> ColourTables:
-    """The RGB model's tables: project lights and surfaces to RGB, then multiply. RGB the
-    user gave is used as-is when ``projection`` is in the scene's own space (see
-    :func:`given_rgb_applies`)."""
+    """
+    The RGB model's tables: project lights and surfaces to RGB, then multiply.
+
+    RGB the user gave is used as-is when ``projection`` is in the scene's own space (see
+    :func:`given_rgb_applies`).
+
+    Parameters
+    ----------
+    scene : Scene
+        Lights and materials (RGB the user gave is made into spectra here,
+        :func:`spectral.rgbmodel.prepare`).
+    projection : Projection
+        The projection to the output space, on the scene's grid.
+
+    Returns
+    -------
+    ColourTables
+        ``ambient`` (M, 3), ``diffuse`` and ``specular`` (M, L, 3): the products E_i·kd and
+        E_i·ks per material and point or directional light, in the lights' unit.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> scene = sp.default_scene()
+    >>> tables = sp.rgb_tables(scene, scene.projection())
+    >>> tables.ambient.shape, tables.diffuse.shape
+    ((1, 3), (1, 1, 3))
+    >>> tables.diffuse[0, 0].round(4).tolist()  # the red plastic under D65
+    [0.4445, 0.0287, 0.042]
+    """
     return channel_tables(scene, "rgb", projection).phong
