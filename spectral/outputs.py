@@ -194,7 +194,10 @@ def save_render(
     noise: bool = True,
     sensor_seed: int | None = None,
 ) -> SavedRender:
-    """Write the render's EXRs (and optional spectral EXR and PNG preview); with a sensor
+    """
+    Write the render's EXRs (and optional spectral EXR and PNG preview).
+
+    Write the render's EXRs (and optional spectral EXR and PNG preview); with a sensor
     (``result.photons``) also the camera's raw, photons and processed image
     (:mod:`spectral.io.camera`; noise drawn unless ``noise`` is False, from ``sensor_seed``,
     default the camera's seed).
@@ -208,6 +211,65 @@ def save_render(
     the spectral EXR's writing (None: on a terminal). A physical-flavour ΔE is computed
     on the scale set by the headline objects (``objects`` less ``exclude``, as
     :func:`~spectral.analysis.compare.select_objects` picks them).
+
+    One EXR per model is written next to ``out``: ``NAME.spectral-model.exr``,
+    ``NAME.rgb-model.exr``, ...
+
+    Parameters
+    ----------
+    result : RenderResult
+        The render.
+    out : pathlib.Path
+        The EXR path the per-model file names are made from.
+    path : str, optional
+        The spectral model's evaluation, recorded in the spectral EXR's header
+        (``spectralPath``); default ``"fast"``.
+    spectral_exr : pathlib.Path, optional
+        Also write the spectral EXR (needs ``keep_spectra``); default None.
+    png : pathlib.Path, optional
+        Also write the PNG preview, or the comparison figure with both models; default
+        None.
+    half : bool, optional
+        Write half-float EXRs; default False (float32).
+    display : DisplayOptions, optional
+        The preview's exposure, tone curve, adaptation and ΔE bar top.
+    progress : bool or None, optional
+        Bars for the ΔE and the spectral EXR; None: on a terminal. Default False.
+    objects, exclude : sequence of str, optional
+        The headline objects for the physical-flavour ΔE scale.
+    noise : bool, optional
+        Draw the sensor's noise (with a ``[sensor]``); default True.
+    sensor_seed : int, optional
+        Seed of the sensor's noise; default None (the camera's seed).
+
+    Returns
+    -------
+    SavedRender
+        ``files`` written, and with both models ``delta_e`` (H, W) per pixel and ``stats``
+        (:class:`DeltaEStats`) over the object pixels.
+
+    Raises
+    ------
+    SpectralError
+        If a file cannot be written, or an option does not fit the render (e.g. a spectral
+        EXR without kept spectra); nothing is left behind then.
+
+    Examples
+    --------
+    Two lights of different spectra: the models differ by up to about 11 ΔE.
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import spectral as sp
+    >>> scene = sp.load_scene(sp.example_scene_path("two_lights"))
+    >>> result = sp.render(scene, camera=scene.camera.with_resolution(8, 6), progress=False)
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     saved = sp.save_render(result, Path(folder) / "two_lights.exr")
+    ...     names = sorted(file.name for file in saved.files)
+    >>> names
+    ['two_lights.rgb-model.exr', 'two_lights.spectral-model.exr']
+    >>> saved.delta_e.shape, saved.stats.line()
+    ((6, 8), 'mean 0.840  p95 5.733  max 11.506')
     """
     with output_set() as outputs:
         targets = declare_render_outputs(outputs, out, tuple(result.images), spectral_exr, png)

@@ -42,7 +42,10 @@ from .phong import Evaluation, Model
 
 @dataclass(frozen=True, eq=False)
 class RenderResult:
-    """Images of one render. ``images[model]`` is (H, W, 3) float32, linear in ``space``
+    """
+    Images of one render, as :func:`render` returns them.
+
+    ``images[model]`` is (H, W, 3) float32, linear in ``space``
     (classic flavour: unitless; physical: ȳ-weighted spectral radiance,
     W·sr⁻¹·m⁻²·nm⁻¹); ``spectra`` (H, W, Nλ) float32 spectral values when kept (a
     view of band-major storage: ``spectra[..., i]`` is contiguous, the cube is not);
@@ -50,7 +53,39 @@ class RenderResult:
     scene has a ``[sensor]`` (else None): per pixel and exposure, the camera's expected
     photo-electrons of its r, g, b channels (detected photons, before noise and clipping)
     and the photons reaching the pixel over the grid (see
-    :class:`~spectral.renderer.film.SensorExit`); ``seconds`` the render's wall time (s)."""
+    :class:`~spectral.renderer.film.SensorExit`); ``seconds`` the render's wall time (s).
+
+    Parameters
+    ----------
+    images : dict of str to numpy.ndarray
+        Per model name (``"spectral"``, ``"rgb"``, ``"prefiltered"``), the (H, W, 3)
+        float32 linear image.
+    spectra : numpy.ndarray or None
+        (H, W, Nλ) float32 spectral values with ``keep_spectra``, else None.
+    object_id : numpy.ndarray
+        (H, W) int32 index into ``scene.objects`` of what each pixel sees, −1 background.
+    space : ColourSpace
+        The images' colour space.
+    scene : Scene
+        The scene rendered (its RGB inputs made into spectra).
+    camera : Camera
+        The camera rendered through.
+    seconds : float
+        Wall time, s.
+    photons : numpy.ndarray or None, optional
+        (H, W, 4) float32 expected photo-electrons (r, g, b) and photons with a
+        ``[sensor]``; default None.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> scene = sp.load_scene(sp.example_scene_path("colorchecker"))
+    >>> result = sp.render(scene, camera=scene.camera.with_resolution(8, 6), progress=False)
+    >>> sorted(result.images), result.images["rgb"].shape, result.images["rgb"].dtype
+    (['rgb', 'spectral'], (6, 8, 3), dtype('float32'))
+    >>> result.object_id.shape, result.space.name, result.spectra is None
+    ((6, 8), 'srgb-linear', True)
+    """
 
     images: dict[str, NDArray[np.float32]]
     spectra: NDArray[np.float32] | None
@@ -297,7 +332,8 @@ def render(
     *,
     path: Evaluation | None = None,
 ) -> RenderResult:
-    """Render ``scene`` through its camera (or ``camera``) with each of ``models``.
+    """
+    Render ``scene`` through its camera (or ``camera``) with each of ``models``.
 
     ``models``: ``"spectral"``, ``"rgb"`` and, with the path integrator, ``"prefiltered"``
     (the RGB model with each surface's colour taken under the scene's light over the
@@ -307,6 +343,58 @@ def render(
     former name, still accepted). ``space``: the output colour space (default the
     scene's). ``keep_spectra`` also keeps every pixel's spectrum. ``progress``: a bar over
     the tiles (None: only on a terminal).
+
+    The integrator is the scene's ``[settings] integrator`` (direct, whitted or path);
+    the engine is numpy or compiled (numba) by the size of the render, or as
+    ``SPECTRAL_BACKEND`` forces it.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene; it needs ``[[objects]]`` and a camera (its own, or ``camera``).
+    models : tuple of str, optional
+        Models to render: ``"spectral"``, ``"rgb"``, ``"prefiltered"`` (path integrator);
+        default ``("spectral", "rgb")``.
+    evaluation : {"fast", "reference"}, optional
+        The spectral model's evaluation in the direct integrator; default ``"fast"``.
+    space : str, optional
+        The output colour space; default None (the scene's ``[settings] space``).
+    keep_spectra : bool, optional
+        Also keep every pixel's spectrum (``RenderResult.spectra``); default False.
+    camera : Camera, optional
+        Renders through this camera instead of the scene's; default None.
+    progress : bool or None, optional
+        A progress bar over the tiles; None: only on a terminal.
+    path : {"fast", "reference"}, optional
+        Keyword only: the former name of ``evaluation``; it wins when given.
+
+    Returns
+    -------
+    RenderResult
+        The images (H, W, 3) float32 per model, object ids, optional spectra.
+
+    Raises
+    ------
+    SpectralError
+        If the scene has no camera or no objects, a model is unknown or not available with
+        the scene's integrator, or the render would not fit in memory.
+
+    Examples
+    --------
+    The ColorChecker scene at 8×6 pixels, keeping the spectra:
+
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> scene = sp.load_scene(sp.example_scene_path("colorchecker"))
+    >>> small = scene.camera.with_resolution(8, 6)
+    >>> result = sp.render(scene, camera=small, keep_spectra=True, progress=False)
+    >>> result.images["spectral"].shape, result.spectra.shape
+    ((6, 8, 3), (6, 8, 61))
+    >>> int(result.object_id[3, 4]), scene.objects[22].label  # doctest: +ELLIPSIS
+    (22, ...)
+    >>> delta_e = sp.delta_e(result.images["spectral"], result.images["rgb"])
+    >>> delta_e.shape, round(float(delta_e.max()), 3)  # D65 in sRGB: the models agree
+    ((6, 8), 0.0)
     """
     if path is not None:
         evaluation = path

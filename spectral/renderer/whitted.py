@@ -553,9 +553,33 @@ Event = Literal["reflect", "refract", "total internal reflection", "surface", "m
 
 @dataclass(frozen=True)
 class PathEvent:
-    """What happened at one vertex: ``object`` index (−1 for a miss) and its ``label``,
-    and the ``event``: reflect, refract, total internal reflection, surface (a Phong hit
-    without a mirror term: the path ends) or miss."""
+    """
+    What happened at one vertex of a :class:`RayPath`.
+
+    ``object`` index (−1 for a miss) and its ``label``, and the ``event``: reflect,
+    refract, total internal reflection, surface (a Phong hit without a mirror term: the
+    path ends) or miss.
+
+    Parameters
+    ----------
+    object : int
+        Index into ``scene.objects``; −1 for a miss.
+    label : str
+        The object's label (e.g. ``"mesh 1 (N-BK7)"``); empty for a miss.
+    event : {"reflect", "refract", "total internal reflection", "surface", "miss"}
+        What the ray did there.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> scene = sp.load_scene(sp.example_scene_path("prism"))
+    >>> eye = scene.camera.position
+    >>> path = sp.trace_ray(scene, eye, scene.camera.look_at - eye, 550.0)
+    >>> path.events[0]
+    PathEvent(object=0, label='mesh 1 (N-BK7)', event='refract')
+    >>> path.events[-1].event  # the checker board behind the prism
+    'surface'
+    """
 
     object: int
     label: str
@@ -564,9 +588,33 @@ class PathEvent:
 
 @dataclass(frozen=True, eq=False)
 class RayPath:
-    """A single ray's path: ``vertices`` (k, 3) hit points (world units), ``directions``
-    (k + 1, 3) unit directions of the segments (the first is the ray's own), ``events``
-    (k + 1 when the path ends in a miss, else k)."""
+    """
+    A single ray's path, as :func:`trace_ray` returns it.
+
+    ``vertices`` (k, 3) hit points (world units), ``directions`` (k + 1, 3) unit
+    directions of the segments (the first is the ray's own), ``events`` (k + 1 when the
+    path ends in a miss, else k).
+
+    Parameters
+    ----------
+    vertices : numpy.ndarray
+        The k hit points, (k, 3), world units.
+    directions : numpy.ndarray
+        Unit directions of the segments; the first is the ray's own.
+    events : tuple of PathEvent
+        What happened at each vertex (and the miss, when the path ends in one).
+
+    Examples
+    --------
+    A ray reflected off the prism's entry face leaves the scene:
+
+    >>> import spectral as sp
+    >>> scene = sp.load_scene(sp.example_scene_path("prism"))
+    >>> eye = scene.camera.position
+    >>> path = sp.trace_ray(scene, eye, scene.camera.look_at - eye, 550.0, follow="reflect")
+    >>> [event.event for event in path.events], path.vertices.shape, path.directions.shape
+    (['reflect', 'miss'], (1, 3), (2, 3))
+    """
 
     vertices: NDArray[np.float64]
     directions: NDArray[np.float64]
@@ -588,7 +636,50 @@ def trace_ray(
     one where light is totally reflected) or the reflected one (``"reflect"``); mirrors and
     conductors reflect; a Phong surface ends the path unless it has a ``mirror`` term.
     The origin must lie outside every glass object (media are tracked from there): a ray
-    that meets a glass from inside while outside every glass is a located error."""
+    that meets a glass from inside while outside every glass is a located error.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene's objects and materials.
+    origin : array_like
+        The ray's origin (3,), world units, outside every glass object.
+    direction : array_like
+        Its direction (3,), non-zero (normalised here).
+    wavelength_nm : float
+        The wavelength, nm, at which the dielectrics' n is taken.
+    follow : {"transmit", "reflect"}, optional
+        The branch taken at a dielectric; default ``"transmit"``.
+    max_depth : int, optional
+        Most hits followed (>= 1); default None (the scene's ``max_depth``).
+
+    Returns
+    -------
+    RayPath
+        The vertices, segment directions and events.
+
+    Raises
+    ------
+    SpectralError
+        If ``follow``, the origin, the direction, the wavelength or ``max_depth`` is
+        invalid, or the ray meets a glass from inside while outside every glass.
+
+    Examples
+    --------
+    Dispersion in the prism scene: blue leaves the N-BK7 prism bent more than red.
+
+    >>> import spectral as sp
+    >>> scene = sp.load_scene(sp.example_scene_path("prism"))
+    >>> eye = scene.camera.position
+    >>> towards = scene.camera.look_at - eye
+    >>> blue = sp.trace_ray(scene, eye, towards, 450.0)
+    >>> [event.event for event in blue.events]
+    ['refract', 'refract', 'surface']
+    >>> blue.directions[-1].round(4).tolist()
+    [0.9392, -0.3433, 0.0]
+    >>> sp.trace_ray(scene, eye, towards, 650.0).directions[-1].round(4).tolist()
+    [0.9448, -0.3276, 0.0]
+    """
     if follow not in ("transmit", "reflect"):
         raise SpectralError(f"follow must be 'transmit' or 'reflect', found {follow!r}")
     scene = prepare(scene)
