@@ -72,7 +72,10 @@ def write_comparison_png(
     adaptation: Adaptation | None = None,
     title: str = "",
 ) -> None:
-    """Side-by-side figure, written atomically as a PNG: each of ``panels`` (linear (H, W, 3)
+    """
+    Side-by-side figure of images and their ΔE map, written atomically as a PNG.
+
+    Side-by-side figure, written atomically as a PNG: each of ``panels`` (linear (H, W, 3)
     images of ``space``, e.g. [spectral, rgb]) as a display image with the same exposure,
     ``tone`` and ``adaptation`` (see :func:`to_display_srgb`), then the ΔE map ``delta_e``
     (H, W) with a colour bar from 0 to ``max_delta_e`` (default: the map's maximum; larger
@@ -82,6 +85,58 @@ def write_comparison_png(
     Images are shown pixel for pixel (enlarged by a whole factor when smaller than
     256 pixels, every k-th pixel when larger than 1024); :func:`comparison_size` gives the
     figure's layout.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The PNG file to write.
+    panels : sequence of array_like
+        Linear (H, W, 3) images of ``space``.
+    delta_e : array_like
+        The (H, W) ΔE map.
+    space : ColourSpace
+        The panels' colour space.
+    exposure_ev : float, optional
+        Exposure of every panel, EV; default 0.
+    titles : sequence of str, optional
+        One per panel, optionally one more for the map.
+    max_delta_e : float, optional
+        Top of the colour bar; default None (the map's maximum).
+    label : str, optional
+        The colour bar's label; default ``"ΔE 2000"``.
+    tone : {"clip", "reinhard"}, optional
+        The tone curve; default ``"clip"``.
+    adaptation : Adaptation, optional
+        A chromatic adaptation of the panels; default None.
+    title : str, optional
+        A line above everything; default ``""``.
+
+    Raises
+    ------
+    SpectralError
+        If the panels' or map's shapes disagree, an option is invalid, or the file cannot
+        be written.
+
+    Examples
+    --------
+    Two 8×6 panels (enlarged by a whole factor) and their ΔE map:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from PIL import Image
+    >>> import spectral as sp
+    >>> spectral = np.full((6, 8, 3), 0.18)
+    >>> rgb = spectral * 1.1
+    >>> delta_e = sp.delta_e(spectral, rgb)
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "compare.png"
+    ...     sp.write_comparison_png(
+    ...         path, [spectral, rgb], delta_e, sp.colour_space(), titles=["spectral", "rgb"]
+    ...     )
+    ...     with Image.open(path) as png:
+    ...         print(png.mode, png.size[0] > 3 * 8)
+    RGBA True
     """
     target = check_png(path)
     if len(panels) == 0:

@@ -104,7 +104,8 @@ _LIGHT_SPEED = 299792458.0
 
 @dataclass(frozen=True, eq=False)
 class ExrImage:
-    """An EXR read back by :func:`read_exr`.
+    """
+    An EXR read back by :func:`read_exr`.
 
     - ``rgb``: (H, W, 3) float32 from the R, G, B channels, or None;
     - ``spectra``: (H, W, Nλ) float32 band values (W·sr⁻¹·m⁻²·nm⁻¹ where the header has
@@ -115,6 +116,40 @@ class ExrImage:
     - ``chromaticities``: (rx, ry, gx, gy, bx, by, wx, wy) or None;
     - ``object_id``: (H, W) int32 object index per pixel (−1: background) from an
       ``objectId`` channel, or None; ``object_names``: the objects' labels, index order.
+
+    Parameters
+    ----------
+    rgb : numpy.ndarray or None
+        (H, W, 3) float32 from the R, G, B channels.
+    spectra : numpy.ndarray or None
+        (H, W, Nλ) float32 band values, ordered by wavelength.
+    wavelengths_nm : numpy.ndarray or None
+        (Nλ,) float64 band wavelengths, nm, increasing.
+    attributes : dict, optional
+        The header attributes as Python values.
+    chromaticities : tuple of float, optional
+        (rx, ry, gx, gy, bx, by, wx, wy).
+    object_id : numpy.ndarray, optional
+        (H, W) int32 object index per pixel, −1 background.
+    object_names : tuple of str, optional
+        The objects' labels, in index order.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> space = sp.colour_space("srgb-linear")
+    >>> image = np.full((6, 8, 3), 0.18, dtype=np.float32)  # grey, a brick on the right
+    >>> image[:, 4:] = (0.5, 0.2, 0.1)
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     sp.write_rgb_exr(Path(folder) / "brick.exr", image, space)
+    ...     exr = sp.read_exr(Path(folder) / "brick.exr")
+    >>> exr.rgb.shape, exr.spectra is None, exr.attributes["compression"]
+    ((6, 8, 3), True, 'zip')
+    >>> np.round(exr.chromaticities, 4).tolist()  # sRGB primaries, D65 white
+    [0.64, 0.33, 0.3, 0.6, 0.15, 0.06, 0.3127, 0.329]
     """
 
     rgb: NDArray[np.float32] | None
@@ -139,7 +174,8 @@ def write_rgb_exr(
     object_id: ArrayLike | None = None,
     object_names: Sequence[str] = (),
 ) -> None:
-    """Write linear ``rgb`` (H, W, 3) in ``space`` to the EXR ``path``, atomically.
+    """
+    Write linear ``rgb`` (H, W, 3) in ``space`` to the EXR ``path``, atomically.
 
     Channels R, G, B as float32 (float16 with ``half``); header ``chromaticities`` of the
     space, a ``colourSpace`` string and the string ``attributes`` (e.g. model, observer,
@@ -147,6 +183,47 @@ def write_rgb_exr(
     ``object_id`` (H, W) integer object indices (−1: background) go in a float32
     ``objectId`` channel (exact below 2²⁴), ``object_names`` in an ``objectNames``
     attribute (JSON list), so comparisons can report per object.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The EXR file to write.
+    rgb : array_like
+        Linear values, (H, W, 3).
+    space : ColourSpace
+        Their colour space.
+    attributes : mapping of str to str, optional
+        Extra string header attributes.
+    half : bool, optional
+        Write float16 channels; default False (float32).
+    compression : {"none", "rle", "zips", "zip", "piz"}, optional
+        Lossless compression; default ``"zip"``.
+    object_id : array_like, optional
+        (H, W) integer object indices, −1 background.
+    object_names : sequence of str, optional
+        The objects' labels, in index order.
+
+    Raises
+    ------
+    SpectralError
+        If the arrays have the wrong shape or non-finite values, the compression is
+        unknown, or the file cannot be written.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> space = sp.colour_space("srgb-linear")
+    >>> image = np.full((6, 8, 3), 0.18, dtype=np.float32)  # grey, a brick on the right
+    >>> image[:, 4:] = (0.5, 0.2, 0.1)
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "brick.exr"
+    ...     sp.write_rgb_exr(path, image, space, attributes={"note": "a brick"}, half=True)
+    ...     exr = sp.read_exr(path)
+    >>> exr.attributes["note"], exr.attributes["colourSpace"], exr.rgb.shape
+    ('a brick', 'srgb-linear', (6, 8, 3))
     """
     import OpenEXR
 
@@ -186,7 +263,8 @@ def write_spectral_exr(
     emissive_units: str | None = EMISSIVE_UNITS,
     progress: bool | None = False,
 ) -> None:
-    """Write an emissive spectral image in the Fichet et al. (2021) layout, atomically.
+    """
+    Write an emissive spectral image in the Fichet et al. (2021) layout, atomically.
 
     ``spectra`` (H, W, Nλ) is spectral radiance in W·sr⁻¹·m⁻²·nm⁻¹ at ``wavelengths_nm``
     (Nλ,) (positive, strictly increasing, distinct at 6 decimals); ``rgb_preview``
@@ -198,6 +276,60 @@ def write_spectral_exr(
     radiance (e.g. unitless classic Phong; say what they are in another attribute).
     ``progress`` shows the bytes written on a bar (None: on a terminal): a 1080p cube at
     1 nm is ~300 MB and its compression takes tens of seconds.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The EXR file to write.
+    spectra : array_like
+        (H, W, Nλ) spectral values (radiance in W·sr⁻¹·m⁻²·nm⁻¹ by default).
+    wavelengths_nm : array_like
+        (Nλ,) band wavelengths, nm: positive, strictly increasing, distinct at 6 decimals.
+    rgb_preview : array_like
+        (H, W, 3) linear RGB preview, written to R, G, B.
+    attributes : mapping of str to str, optional
+        Extra string header attributes.
+    half : bool, optional
+        Write float16 bands and preview; default False (float32).
+    compression : {"none", "rle", "zips", "zip", "piz"}, optional
+        Lossless compression; default ``"zip"``.
+    space : ColourSpace, optional
+        The preview's colour space; default None (linear sRGB).
+    object_id : array_like, optional
+        (H, W) integer object indices, −1 background.
+    object_names : sequence of str, optional
+        The objects' labels, in index order.
+    emissive_units : str or None, optional
+        The header's ``emissiveUnits``; default ``"W.m^-2.sr^-1"``; None leaves it out.
+    progress : bool or None, optional
+        A bar over the bytes written; None: on a terminal. Default False.
+
+    Raises
+    ------
+    SpectralError
+        If the shapes disagree, a value is not finite, the wavelengths are not positive,
+        increasing and distinct, or the file cannot be written.
+
+    Examples
+    --------
+    Three bands; :func:`read_exr` gives them back in wavelength order:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> space = sp.colour_space("srgb-linear")
+    >>> image = np.full((6, 8, 3), 0.18, dtype=np.float32)  # grey, a brick on the right
+    >>> image[:, 4:] = (0.5, 0.2, 0.1)
+    >>> bands = np.ones((6, 8, 3), dtype=np.float32) * np.float32([0.1, 0.2, 0.3])
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "cube.exr"
+    ...     sp.write_spectral_exr(path, bands, [450.0, 550.0, 650.0], image)
+    ...     exr = sp.read_exr(path)
+    >>> exr.spectra.shape, exr.wavelengths_nm.tolist()
+    ((6, 8, 3), [450.0, 550.0, 650.0])
+    >>> exr.spectra[0, 0].astype(float).round(3).tolist(), exr.attributes["emissiveUnits"]
+    ([0.1, 0.2, 0.3], 'W.m^-2.sr^-1')
     """
     import OpenEXR
 
@@ -553,11 +685,49 @@ def parse_band_name(name: str) -> tuple[str, float] | None:
 
 
 def read_exr(path: str | Path) -> ExrImage:
-    """Read an RGB or spectral EXR written by this module or another tool.
+    """
+    Read an RGB or spectral EXR written by this module or another tool.
 
     Bands are ordered by parsed wavelength (EXR stores channels sorted by name, so
     ``S0.1000,0nm`` comes before ``S0.400,0nm``). Emissive ``S0`` bands are read; a file
     with only reflective ``T`` bands gives those. Polarised components S1–S3 are ignored.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The EXR file.
+
+    Returns
+    -------
+    ExrImage
+        The RGB channels, spectral bands and their wavelengths, header attributes,
+        chromaticities and object ids, each None where the file has none.
+
+    Raises
+    ------
+    SpectralError
+        If the file is missing or not a readable EXR, or its channels or attributes are
+        malformed.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> space = sp.colour_space("srgb-linear")
+    >>> image = np.full((6, 8, 3), 0.18, dtype=np.float32)  # grey, a brick on the right
+    >>> image[:, 4:] = (0.5, 0.2, 0.1)
+    >>> ids = np.full((6, 8), -1, dtype=np.int32)
+    >>> ids[:, 4:] = 0
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "brick.exr"
+    ...     sp.write_rgb_exr(path, image, space, object_id=ids, object_names=["brick"])
+    ...     exr = sp.read_exr(path)
+    >>> exr.rgb[0, 5].astype(float).round(3).tolist(), exr.rgb.dtype
+    ([0.5, 0.2, 0.1], dtype('float32'))
+    >>> exr.object_id[0].tolist(), exr.object_names
+    ([-1, -1, -1, -1, 0, 0, 0, 0], ('brick',))
     """
     source = Path(path)
     channels, attributes = _open_exr(source)

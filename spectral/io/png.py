@@ -228,7 +228,8 @@ def to_display_srgb(
     tone: str = "clip",
     adaptation: Adaptation | None = None,
 ) -> NDArray[np.uint8]:
-    """8-bit sRGB for display of ``linear`` (H, W, 3) values of ``space``.
+    """
+    8-bit sRGB for display of ``linear`` (H, W, 3) values of ``space``.
 
     In order: values are scaled by 2**``exposure_ev`` (any finite EV); optionally adapted
     (``adaptation``, XYZ → XYZ); converted through XYZ to linear sRGB (only the space's
@@ -239,6 +240,43 @@ def to_display_srgb(
     Y → Y/(1 + Y), hue kept); a colour whose largest channel still exceeds 1 is divided
     by that channel (hue kept, not clipped per channel); then sRGB-encoded and rounded to
     8 bits. NaN shows as black. EXRs never see any of this.
+
+    Parameters
+    ----------
+    linear : array_like
+        Linear values of ``space``, (H, W, 3).
+    space : ColourSpace
+        Their colour space.
+    exposure_ev : float, optional
+        Exposure in EV, a factor 2**EV; default 0.
+    tone : {"clip", "reinhard"}, optional
+        The tone curve; default ``"clip"``.
+    adaptation : Adaptation, optional
+        A chromatic adaptation (XYZ → XYZ); default None.
+
+    Returns
+    -------
+    numpy.ndarray
+        (H, W, 3) uint8 sRGB-encoded values.
+
+    Raises
+    ------
+    SpectralError
+        If the exposure is not finite or the tone curve is unknown.
+
+    Examples
+    --------
+    18 % grey, an orange, a too-bright orange (scaled down, hue kept) and an out-of-gamut
+    colour (mixed with grey):
+
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> linear = np.array([[[0.18, 0.18, 0.18], [1.0, 0.5, 0.0], [2.0, 1.0, 0.5],
+    ...                     [-0.1, 0.5, 0.2]]])
+    >>> sp.to_display_srgb(linear, sp.colour_space()).tolist()
+    [[[118, 118, 118], [255, 188, 0], [255, 188, 137], [0, 182, 133]]]
+    >>> sp.to_display_srgb(linear[:, :1], sp.colour_space(), exposure_ev=1.0).tolist()
+    [[[162, 162, 162]]]
     """
     values = check_image(linear, "preview image")
     rgb = display_linear(values, space, exposure_ev, tone, adaptation)
@@ -260,8 +298,45 @@ def write_png(
     tone: str = "clip",
     adaptation: Adaptation | None = None,
 ) -> None:
-    """Write ``linear`` (H, W, 3) values of ``space`` as an 8-bit sRGB PNG, atomically
-    (display steps as in :func:`to_display_srgb`)."""
+    """
+    Write ``linear`` (H, W, 3) values of ``space`` as an 8-bit sRGB PNG, atomically.
+
+    The display steps are those of :func:`to_display_srgb`.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The PNG file to write.
+    linear : array_like
+        Linear values of ``space``, (H, W, 3).
+    space : ColourSpace
+        Their colour space.
+    exposure_ev : float, optional
+        Exposure in EV; default 0.
+    tone : {"clip", "reinhard"}, optional
+        The tone curve; default ``"clip"``.
+    adaptation : Adaptation, optional
+        A chromatic adaptation; default None.
+
+    Raises
+    ------
+    SpectralError
+        If an option is invalid or the file cannot be written.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from PIL import Image
+    >>> import spectral as sp
+    >>> grey = np.full((6, 8, 3), 0.18)
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     sp.write_png(Path(folder) / "grey.png", grey, sp.colour_space())
+    ...     with Image.open(Path(folder) / "grey.png") as png:
+    ...         print(png.size, png.mode, png.getpixel((0, 0)))
+    (8, 6) RGB (118, 118, 118)
+    """
     from PIL import Image
 
     target = check_png(path)

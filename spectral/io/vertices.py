@@ -46,7 +46,42 @@ class VertexData:
 
 
 def read_vertices(path: str | Path) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Positions (n, 3) and unit normals (n, 3) from a text, PLY or OBJ vertex file."""
+    """
+    Positions (n, 3) and unit normals (n, 3) from a text, PLY or OBJ vertex file.
+
+    Text files hold ``x y z nx ny nz`` rows (the normals are normalised); a PLY or OBJ
+    without normals gets smooth vertex normals from its faces (see
+    :func:`read_vertex_data`).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A ``.txt``/``.xyz``/``.csv`` text file, ``.ply`` or ``.obj``.
+
+    Returns
+    -------
+    positions : numpy.ndarray
+        (n, 3) float64, world units.
+    normals : numpy.ndarray
+        (n, 3) float64 unit normals.
+
+    Raises
+    ------
+    SpectralError
+        If the file is missing, too large or malformed, or a normal is zero.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import spectral as sp
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "points.txt"
+    ...     _ = path.write_text("0 0 0 0 0 1\\n1 0 0 0 0 2\\n")
+    ...     positions, normals = sp.read_vertices(path)
+    >>> positions.tolist(), normals.tolist()
+    ([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
+    """
     data = read_vertex_data(path)
     return data.positions, data.normals
 
@@ -430,7 +465,8 @@ def write_vertices(
     faces: list[NDArray[np.int64]] | None = None,
     progress: bool | None = False,
 ) -> None:
-    """Write ``x y z r g b [extra…]`` as .txt/.xyz/.csv text or a PLY with vertex colours.
+    """
+    Write ``x y z r g b [extra…]`` as .txt/.xyz/.csv text or a PLY with vertex colours.
 
     ``eight_bit`` clips colours to [0, 1] and writes integers 0–255; otherwise floats
     (in a PLY float32, or double for a column float32 cannot hold). NaN or infinite values
@@ -439,6 +475,52 @@ def write_vertices(
     a shaded mesh stays a mesh; text formats hold points only. The file appears only when
     complete. ``progress`` shows a bar over the text rows (None: on a terminal); a million
     rows take seconds.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file; its suffix picks the format (``.ply`` or text).
+    positions : numpy.ndarray
+        (n, 3) positions.
+    colours : numpy.ndarray
+        (n, 3) colours (e.g. linear RGB from :func:`shade`).
+    extra : dict of str to numpy.ndarray, optional
+        More (n,) columns, by name.
+    eight_bit : bool, optional
+        Clip colours to [0, 1] and write 0–255 integers; default False (floats).
+    normals : numpy.ndarray, optional
+        (n, 3) normals (PLY only).
+    faces : list of numpy.ndarray, optional
+        Vertex indices of each face (PLY only).
+    progress : bool or None, optional
+        A bar over the text rows; None: on a terminal. Default False.
+
+    Raises
+    ------
+    SpectralError
+        If a value is NaN or infinite, or the file cannot be written. (Arrays of
+        different lengths raise numpy's ValueError.)
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> positions = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    >>> colours = np.eye(3)
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     sp.write_vertices(Path(folder) / "points.txt", positions, colours)
+    ...     print((Path(folder) / "points.txt").read_text(), end="")
+    ...     ply = Path(folder) / "points.ply"
+    ...     sp.write_vertices(ply, positions, colours, normals=np.tile([0.0, 0.0, 1.0], (3, 1)))
+    ...     normals = sp.read_vertices(ply)[1]
+    # x y z r g b
+    0 0 0 1 0 0
+    1 0 0 0 1 0
+    0 1 0 0 0 1
+    >>> normals.tolist()
+    [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]
     """
     path = check_vertex_output(path)
     suffix = path.suffix.lower()
