@@ -341,7 +341,11 @@ def test_kernel_records_are_made_by_name_and_checked_field_by_field():
         kernel_record(Pair, schema, weights=np.zeros((3, 2)).T, ids=ids)  # not contiguous
 
 
-def test_the_path_kernels_surfaces_declare_every_field():
-    from spectral.renderer.path_compiled import SURFACES, Surfaces
+def test_the_path_kernels_tables_declare_every_field():
+    from spectral.renderer import path_compiled as pc
 
-    assert set(SURFACES) == set(Surfaces._fields)
+    for record, schema in (
+        (pc.Bvh, pc.BVH), (pc.Geometry, pc.GEOMETRY), (pc.Surfaces, pc.SURFACES),
+        (pc.DirectLights, pc.DIRECT_LIGHTS), (pc.Emitters, pc.EMITTERS), (pc.Params, pc.PARAMS),
+    ):  # fmt: skip
+        assert set(schema) == set(record._fields), record.__name__

@@ -73,6 +73,27 @@ SURFACES = {
 """The dtype and dimensions of every field of :data:`Surfaces` (checked by name when
 packed: :func:`spectral.backend.kernel_record`)."""
 DirectLights = namedtuple("DirectLights", "kind vector attenuation")
+BVH = {
+    "node_box": "f8 2", "node_first": "i4 1", "node_count": "i4 1", "prim_object": "i4 1",
+    "prim_id": "i4 1", "tri": "f8 2", "shapes": "f8 2", "kinds": "i4 1", "planes": "i4 1",
+}  # fmt: skip
+GEOMETRY = {
+    "kinds": "i8 1", "shapes": "f8 2", "flat_normal": "f8 2", "mesh_first": "i8 1",
+    "mesh_count": "i8 1", "mesh_smooth": "b1 1", "face_normal": "f8 2", "corners": "f8 3",
+    "corner_normal": "f8 3", "face_cdf": "f8 1", "material": "i8 1", "uv_axes": "f8 3",
+    "uv_point": "f8 2", "light_pdf": "f8 1",
+}  # fmt: skip
+DIRECT_LIGHTS = {"kind": "i8 1", "vector": "f8 2", "attenuation": "f8 2"}
+EMITTERS = {
+    "object": "i8 1", "material": "i8 1", "area": "f8 1", "two_sided": "b1 1", "shape": "i8 1",
+    "identity": "b1 1", "matrix": "f8 3", "inverse3": "f8 3", "point": "f8 2", "u": "f8 2",
+    "v": "f8 2", "half": "f8 2", "normal": "f8 2", "center": "f8 2", "radius": "f8 1",
+}  # fmt: skip
+PARAMS = {
+    "key": "u8", "eps": "f8", "offset": "f8", "max_depth": "i8", "rr_depth": "i8",
+    "tolerance": "f8", "stack_size": "i8", "sampler": "i8",
+}  # fmt: skip
+"""The dtype and dimensions of every field of the other tables, as :data:`SURFACES`."""
 Emitters = namedtuple(
     "Emitters",
     "object material area two_sided shape identity matrix inverse3 point u v half normal "
@@ -126,12 +147,14 @@ def _geometry(scene, engine, emitters) -> Geometry:
     light_pdf = np.zeros(k_count)
     for light in emitters:
         light_pdf[light.object] = 1.0 / light.area
-    return Geometry(
-        _c(engine.kinds, np.int64), _c(engine.shapes), _c(flat_normal),
-        mesh_first, mesh_count, mesh_smooth, _c(np.concatenate(face_normal)),
-        _c(np.concatenate(corners)), _c(np.concatenate(corner_normal)),
-        _c(np.concatenate(cdf)), _c([o.material for o in objects], np.int64), _c(uv_axes),
-        _c(uv_point), light_pdf,
+    return kernel_record(
+        Geometry, GEOMETRY,
+        kinds=_c(engine.kinds, np.int64), shapes=_c(engine.shapes), flat_normal=_c(flat_normal),
+        mesh_first=mesh_first, mesh_count=mesh_count, mesh_smooth=mesh_smooth,
+        face_normal=_c(np.concatenate(face_normal)), corners=_c(np.concatenate(corners)),
+        corner_normal=_c(np.concatenate(corner_normal)), face_cdf=_c(np.concatenate(cdf)),
+        material=_c([o.material for o in objects], np.int64), uv_axes=_c(uv_axes),
+        uv_point=_c(uv_point), light_pdf=light_pdf,
     )  # fmt: skip
 
 
@@ -169,7 +192,9 @@ def _direct_lights(scene) -> DirectLights:
         [li.direction if li.kind == "directional" else li.position for li in lights]
     ).reshape(-1, 3)
     attenuation = np.array([li.attenuation for li in lights], dtype=np.float64).reshape(-1, 3)
-    return DirectLights(kind, _c(vector), _c(attenuation))
+    return kernel_record(
+        DirectLights, DIRECT_LIGHTS, kind=kind, vector=_c(vector), attenuation=_c(attenuation)
+    )
 
 
 def _emitters(emitters) -> Emitters:
@@ -194,12 +219,14 @@ def _emitters(emitters) -> Emitters:
             center[i], radius[i] = obj.center, obj.radius
         else:
             shape[i] = K.MESH
-    return Emitters(
-        _c([li.object for li in emitters], np.int64),
-        _c([li.material for li in emitters], np.int64),
-        _c([li.area for li in emitters]), _c([li.two_sided for li in emitters], np.bool_),
-        shape, identity, _c(matrix), _c(inverse3), _c(point), _c(u), _c(v), _c(half),
-        _c(normal), _c(center), _c(radius),
+    return kernel_record(
+        Emitters, EMITTERS,
+        object=_c([li.object for li in emitters], np.int64),
+        material=_c([li.material for li in emitters], np.int64),
+        area=_c([li.area for li in emitters]),
+        two_sided=_c([li.two_sided for li in emitters], np.bool_), shape=shape,
+        identity=identity, matrix=_c(matrix), inverse3=_c(inverse3), point=_c(point), u=_c(u),
+        v=_c(v), half=_c(half), normal=_c(normal), center=_c(center), radius=_c(radius),
     )  # fmt: skip
 
 
@@ -213,13 +240,16 @@ def pack(setup) -> tuple:
     scene = setup.scene
     engine = choose_engine(scene, "compiled")  # the compiled engine: the kernel walks its BVH
     bvh_tables = engine.bvh_tables()
-    bvh = Bvh(*bvh_tables[:-1])
+    # bvh_tables' documented order (RayEngine.bvh_tables), each field checked by name
+    bvh = kernel_record(Bvh, BVH, **dict(zip(Bvh._fields, bvh_tables[:-1], strict=True)))
     emitters = area_lights(scene)
     key = seed_key(setup.seed)
-    params = Params(
-        np.uint64(key), float(setup.eps), float(OFFSET), int(scene.settings.max_depth),
-        int(setup.rr_depth), float(setup.choices.tolerance), int(bvh_tables[-1]),
-        int(sampler_code(setup.sampler)),
+    params = kernel_record(
+        Params, PARAMS,
+        key=np.uint64(key), eps=float(setup.eps), offset=float(OFFSET),
+        max_depth=int(scene.settings.max_depth), rr_depth=int(setup.rr_depth),
+        tolerance=float(setup.choices.tolerance), stack_size=int(bvh_tables[-1]),
+        sampler=int(sampler_code(setup.sampler)),
     )  # fmt: skip
     return (
         bvh,
