@@ -1,4 +1,4 @@
-"""Anti-aliasing (issue 8 §3): stratified camera samples, the film's box filter, samples = 1
+"""Anti-aliasing: stratified camera samples, the film's box filter, samples = 1
 as before, both models on the same samples, and the ``samples`` inputs."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The dispersion experiment (issue 8 §7): its analytic slit columns against the SCHOTT
+"""The dispersion experiment: its analytic slit columns against the SCHOTT
 reference deviations and an independent 2-D trace by angles; its rendered part where the
 whitted integrator is there."""
 
@@ -30,7 +30,7 @@ def exp():
 
 
 def test_the_camera_meets_the_prism_at_the_d_lines_minimum_deviation(exp):
-    """Issue 8 §6's N-BK7 figures: incidence 49.323°, deviation 38.647° at 587.56 nm, and
+    """The N-BK7 figures: incidence 49.323°, deviation 38.647° at 587.56 nm, and
     through the same geometry 39.896° at 400 nm and 38.319° at 700 nm."""
     geometry = exp.prism_geometry("N-BK7")
     assert geometry["incidence_deg"] == pytest.approx(49.323, abs=5e-4)
@@ -107,7 +107,7 @@ def test_the_spread_is_larger_for_the_dense_flint_and_at_minimum_deviation_pixel
     bk7, sf11 = exp.prism_geometry("N-BK7"), exp.prism_geometry("N-SF11")
     spread_bk7, spread_sf11 = exp.lateral_spread(bk7), exp.lateral_spread(sf11)
     assert 15 < spread_bk7 < 25 and 140 < spread_sf11 < 180
-    # Angular spreads 1.577° (N-BK7, issue 8 §6) and about 10.7° (N-SF11).
+    # Angular spreads 1.577° (N-BK7) and about 10.7° (N-SF11).
     bk7_angles = exp.deviations_deg(bk7, [400.0, 700.0])
     assert bk7_angles[0] - bk7_angles[1] == pytest.approx(1.577, abs=1e-3)
     # At minimum deviation the beam keeps its width: one column moves the d-line landing

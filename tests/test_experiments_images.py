@@ -1,4 +1,4 @@
-"""Experiments 3, 4 and 5 (issue 4 §2) and the runner at their reduced size; each key
+"""Experiments 3, 4 and 5 and the runner at their reduced size; each key
 number is checked against an independent computation from colour-science's data (linear
 interpolation, rectangle-rule sums, its sRGB matrix and ΔE 2000) or from the geometry."""
 

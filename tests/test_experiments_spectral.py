@@ -1,4 +1,4 @@
-"""Experiments 1, 2 and 6 (issue 4 §2) at their reduced size, each key number checked
+"""Experiments 1, 2 and 6 at their reduced size, each key number checked
 against an independent computation straight from colour-science or by hand."""
 
 from __future__ import annotations

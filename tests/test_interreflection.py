@@ -1,5 +1,5 @@
 """The prefiltered RGB model (Ward & Eydelberg-Vileshin 2002) and the interreflection
-experiment (issue 9 §5): exact for the first bounce and not beyond, the same as the RGB
+experiment: exact for the first bounce and not beyond, the same as the RGB
 model under the space's white, only with the path integrator; the experiment's analytic
 chains against colour-science, and its --small run's properties."""
 

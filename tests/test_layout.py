@@ -1,4 +1,4 @@
-"""The package layout of issue 8 §1: lights own their geometry (one function for shading
+"""The package layout: lights own their geometry (one function for shading
 and shadow rays), the old flat modules are gone, one function finds the shipped data."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The path integrator (issue 9 §1, §4, §7): furnace tests with analytic radiance and the
+"""The path integrator: furnace tests with analytic radiance and the
 Monte Carlo rate, max_depth = 1 against the direct integrator, BSDF energy, the paired RGB
 model on neutral scenes, no colour noise against the per-wavelength reference, bad input."""
 

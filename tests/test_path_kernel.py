@@ -1,4 +1,4 @@
-"""The compiled path kernel (issue 9 §6): the same paths, random numbers and decisions as
+"""The compiled path kernel: the same paths, random numbers and decisions as
 the numpy integrator (the reference), so the same radiance to rounding, on every kind of
 light, material, shape and model, with either sampler; the one fallback rule to numpy and
 that it is taken."""

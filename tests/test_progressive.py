@@ -1,4 +1,4 @@
-"""Progressive path renders (issue 9 §2): passes split any way give the same image, on one
+"""Progressive path renders: passes split any way give the same image, on one
 process or a Dask cluster; the noise estimate falls and tracks the measured error; --time,
 --target-noise and Ctrl-C stop after a whole pass and leave a complete set; bad input."""
 

@@ -1,4 +1,4 @@
-"""Issue 7 §2, §4, §6 (statistics and light): non-finite and overflowing inputs are refused
+"""Statistics and light: non-finite and overflowing inputs are refused
 by name, JSON output is always valid JSON, --extrapolate on `light` and `spectra show`."""
 
 from __future__ import annotations
