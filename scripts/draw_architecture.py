@@ -44,6 +44,17 @@ def room(module: str) -> str:
     return parts[1] if len(parts) > 1 else "__init__"
 
 
+def typing_only(tree: ast.AST) -> set[int]:
+    """ids of the nodes inside ``if TYPE_CHECKING:`` blocks (imports for type checkers,
+    which never run)."""
+    return {
+        id(n)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.If) and getattr(node.test, "id", "") == "TYPE_CHECKING"
+        for n in ast.walk(node)
+    }
+
+
 def import_graph(root: Path = REPO) -> dict[tuple[str, str], bool]:
     """(importer, imported) → whether every such import is lazy (inside a function), over
     the package's modules, outside ``if TYPE_CHECKING:`` blocks."""
@@ -56,16 +67,11 @@ def import_graph(root: Path = REPO) -> dict[tuple[str, str], bool]:
     graph: dict[tuple[str, str], bool] = {}
     for name, path in modules.items():
         tree = ast.parse(path.read_text())
-        typing_only = {
-            id(n)
-            for node in ast.walk(tree)
-            if isinstance(node, ast.If) and getattr(node.test, "id", "") == "TYPE_CHECKING"
-            for n in ast.walk(node)
-        }
+        skipped = typing_only(tree)
         top = {id(n) for n in tree.body}
         package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
         for node in ast.walk(tree):
-            if id(node) in typing_only:
+            if id(node) in skipped:
                 continue
             if isinstance(node, ast.ImportFrom):
                 base = package[: len(package) - node.level + 1] if node.level else []

@@ -223,12 +223,7 @@ def _imports(path: Path) -> set[tuple[str, str]]:
     import ast
 
     tree = ast.parse(path.read_text())
-    typing_only = {
-        id(n)
-        for node in ast.walk(tree)
-        if isinstance(node, ast.If) and getattr(node.test, "id", "") == "TYPE_CHECKING"
-        for n in ast.walk(node)
-    }
+    typing_only = _architecture().typing_only(tree)
     found = set()
     for node in ast.walk(tree):
         if id(node) in typing_only:
