@@ -49,7 +49,13 @@ from .film import TILE_PIXELS
 from .path import PathSetup, PathTransport, path_setup
 from .phong import Model
 from .raycast import trace
-from .render import RenderResult, make_transport, render_backend, require_render_memory
+from .render import (
+    RenderResult,
+    make_transport,
+    render_backend,
+    require_render_memory,
+    run_tiles,
+)
 
 PASS_SECONDS = 1.5
 """Wall time a pass aims at when ``pass_samples`` is not given (s)."""
@@ -118,11 +124,13 @@ def render_samples(
     y, y2 = np.zeros(pixels), np.zeros(pixels)
     transport = PathTransport(setup, models, keep_spectra)
     per_tile = max(1, TILE_PIXELS // k)
-    for p0 in range(0, pixels, per_tile):
-        p1 = min(pixels, p0 + per_tile)
+    spans = [(p0, min(pixels, p0 + per_tile)) for p0 in range(0, pixels, per_tile)]
+
+    def rays(p0: int, p1: int):
         o, d = camera.pass_rays(p0, p1, start, stop)
-        sample = pass_sample_ids(np.arange(p0, p1), start, stop).ravel()
-        samples = transport(o, d, sample)
+        return o, d, pass_sample_ids(np.arange(p0, p1), start, stop).ravel()
+
+    def store(p0: int, p1: int, samples) -> None:  # the pass's per-pixel sums
         for model, rgb in samples.colours.items():
             summed = rgb.reshape(-1, k, rgb.shape[-1]).sum(axis=1)
             if model == film.CAMERA:
@@ -135,6 +143,8 @@ def render_samples(
         if spectra is not None:
             band = samples.spectra
             spectra[p0:p1] = band.reshape(-1, k, band.shape[-1]).sum(axis=1)
+
+    run_tiles(spans, len(spans), rays, store, transport, False)
     return FilmSums(k, colour, spectra, y, y2, _clock() - began)
 
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 import importlib
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Protocol
@@ -457,11 +457,31 @@ def make_transport(
 
 
 def render_tiles(frame: Film, transport: Transport, progress: bool | None) -> None:
-    """The one tile loop: every tile of ``frame`` through ``transport``, on up to
-    ``transport.threads`` threads, with a progress bar over the tiles."""
-    from ..progress import bar as progress_bar
-
+    """Every tile of ``frame`` through ``transport``: its camera samples
+    (:meth:`~spectral.scene.camera.Camera.sample_rays`, ids of sample 0 on) into the film,
+    by :func:`run_tiles`."""
     camera = frame.camera
+
+    def rays(p0: int, p1: int):
+        o, d = camera.sample_rays(p0, p1)
+        return o, d, pass_sample_ids(np.arange(p0, p1), 0, camera.samples).ravel()
+
+    run_tiles(frame.tiles(), frame.tile_count(), rays, frame.add_samples, transport, progress)
+
+
+def run_tiles(
+    spans: Iterable[tuple[int, int]],
+    count: int,
+    rays: Callable[[int, int], tuple[NDArray, NDArray, NDArray]],
+    store: Callable[[int, int, Samples], None],
+    transport: Transport,
+    progress: bool | None,
+) -> None:
+    """The one tile loop, of a render and of a progressive pass: for each of the ``count``
+    pixel ranges ``spans``, ``store(p0, p1, transport(*rays(p0, p1)))``, on up to
+    ``transport.threads`` threads, with a progress bar over the tiles; an error or Ctrl-C
+    in any tile stops the rest (tiles not yet started never start)."""
+    from ..progress import bar as progress_bar
 
     failed = threading.Event()
 
@@ -470,24 +490,18 @@ def render_tiles(frame: Film, transport: Transport, progress: bool | None) -> No
             return
         p0, p1 = span
         try:
-            o, d = camera.sample_rays(p0, p1)
-            sample = pass_sample_ids(np.arange(p0, p1), 0, camera.samples).ravel()
-            frame.add_samples(p0, p1, transport(o, d, sample))
+            store(p0, p1, transport(*rays(p0, p1)))
         except BaseException:
             failed.set()
             raise
 
     # Tiles are independent and write disjoint rows of the film, and a tile's kernels and
     # numpy work release the GIL: a thread per core renders them side by side.
-    workers = min(transport.threads, frame.tile_count())
+    workers = min(transport.threads, count)
     pool = ThreadPoolExecutor(workers, "spectral-tiles") if workers > 1 else None
     try:
-        done = (
-            map(render_tile, frame.tiles())
-            if pool is None
-            else pool.map(render_tile, frame.tiles())
-        )
-        bar = progress_bar(done, progress, "render", unit="tile", total=frame.tile_count())
+        done = map(render_tile, spans) if pool is None else pool.map(render_tile, spans)
+        bar = progress_bar(done, progress, "render", unit="tile", total=count)
         for _ in bar:
             pass
         bar.close()
