@@ -23,6 +23,7 @@ launch, and only where the user set none.
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import os
 import threading
 from collections.abc import Iterator, Sequence
@@ -98,6 +99,20 @@ def _at_hand(dispatcher) -> bool:
         return bool(path) and os.path.exists(path)
 
 
+_ANNOUNCE: contextvars.ContextVar[bool] = contextvars.ContextVar("spectral_announce", default=True)
+
+
+@contextlib.contextmanager
+def compiles_announced(announce: bool) -> Iterator[None]:
+    """Within the block, :func:`compile_notice` says nothing when ``announce`` is False
+    (``spectral compile``, which is the compile the notice would point to)."""
+    token = _ANNOUNCE.set(announce)
+    try:
+        yield
+    finally:
+        _ANNOUNCE.reset(token)
+
+
 @contextlib.contextmanager
 def compile_notice(
     what: str, about_cpu_s: float, kernels: Sequence[object], progress: bool | None
@@ -109,6 +124,9 @@ def compile_notice(
     ``progress`` False; on a terminal only with None). Yields whether it compiles."""
     if compiled_or_cached(*kernels):
         yield False
+        return
+    if not _ANNOUNCE.get():
+        yield True
         return
     import sys
 

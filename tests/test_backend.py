@@ -349,3 +349,14 @@ def test_the_path_kernels_tables_declare_every_field():
         (pc.DirectLights, pc.DIRECT_LIGHTS), (pc.Emitters, pc.EMITTERS), (pc.Params, pc.PARAMS),
     ):  # fmt: skip
         assert set(schema) == set(record._fields), record.__name__
+
+
+def test_spectral_compile_does_not_announce_itself(tmp_path, monkeypatch):
+    """On an "empty cache" a render announces its first compile; ``spectral compile``, the
+    compile that line points to, does not."""
+    from conftest import run_cli
+
+    monkeypatch.setattr(backend, "compiled_or_cached", lambda *dispatchers: False)
+    done = run_cli("compile", "--quiet", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "compiling the" not in done.stderr and done.stdout == ""

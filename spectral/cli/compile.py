@@ -43,6 +43,7 @@ def add_parser(sub) -> None:
 def compile_kernels() -> list[tuple[str, float]]:
     """Compile (or load from the cache) every kernel group of :data:`GROUPS`: (group, CPU s
     it took) each."""
+    from ..backend import compiles_announced
     from ..renderer.render import render
     from ..scene.loader import example_scene_path, load_scene
     from ..sensor.capture import capture
@@ -51,14 +52,15 @@ def compile_kernels() -> list[tuple[str, float]]:
     os.environ["SPECTRAL_BACKEND"] = "compiled"
     took = []
     try:
-        for name, example, size, samples in GROUPS:
-            started = time.process_time()
-            scene = load_scene(example_scene_path(example))
-            camera = scene.camera.with_resolution(*size).with_samples(samples)
-            result = render(scene, ("spectral", "rgb"), camera=camera, progress=False)
-            if scene.sensor is not None:
-                capture(result)
-            took.append((name, time.process_time() - started))
+        with compiles_announced(False):  # the compile the notice would point to
+            for name, example, size, samples in GROUPS:
+                started = time.process_time()
+                scene = load_scene(example_scene_path(example))
+                camera = scene.camera.with_resolution(*size).with_samples(samples)
+                result = render(scene, ("spectral", "rgb"), camera=camera, progress=False)
+                if scene.sensor is not None:
+                    capture(result)
+                took.append((name, time.process_time() - started))
     finally:
         if before is None:
             os.environ.pop("SPECTRAL_BACKEND", None)
