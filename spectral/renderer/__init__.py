@@ -1,1 +1,3 @@
-"""Rendering: the direct-lighting integrator, the Phong sum and the film (spectra to colour)."""
+"""Rendering: the render skeleton (:mod:`.render`), the per-channel tables (:mod:`.tables`),
+the ray utilities (:mod:`.raycast`), the Phong equation and BSDF, the integrators (direct,
+whitted, path) with their compiled kernels, the sampler, the film and progressive passes."""
