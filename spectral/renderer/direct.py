@@ -1,12 +1,13 @@
-"""The ``direct`` integrator: one geometry pass per batch of camera samples feeds both models.
+"""The ``direct`` integrator: one geometry pass per batch of camera samples feeds every
+model.
 
 Each batch the tile loop (:func:`spectral.renderer.render.run_tiles`) hands the transport
 is traced once (primary rays, then optional shadow rays per light); the
 wavelength-independent Phong factors are computed once and summed with each model's colour
 tables, so both models see the same samples, and the film averages them per pixel. Memory
 per tile is bounded (``TILE_PIXELS`` rays); the full spectral cube (H, W, Nλ) is held only
-when asked for (``keep_spectra``, for a spectral EXR), and :func:`spectral.io.exr.spectral_exr_bytes`
-says its size up front.
+when asked for (``keep_spectra``, for a spectral EXR), and
+:func:`spectral.io.exr.spectral_exr_bytes` says its size up front.
 """
 
 from __future__ import annotations
