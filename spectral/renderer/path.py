@@ -46,7 +46,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..backend import decide_backend
 from ..colorimetry.projection import Projection
 from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..optics.ior import D_LINE_NM
@@ -450,9 +449,6 @@ class PathSetup:
     sensor: film.SensorExit | None = None
     """The camera's exit when the scene has a ``[sensor]`` (it develops the spectral
     columns into photo-electrons and photons)."""
-    camera_samples: int = 0
-    """Camera samples of the whole render (pixels × samples per pixel; a progressive
-    render's most): the backend decision weighs a first compile against it."""
     sampler: str = DEFAULT_SAMPLER
     """The random numbers' sampler (``[settings] sampler``, :mod:`spectral.renderer.sampler`)."""
     backend: str = "compiled"
@@ -468,8 +464,8 @@ def path_setup(
     camera: Camera, backend: str | None = None,
 ) -> PathSetup:  # fmt: skip
     """The :class:`PathSetup` of rendering ``scene`` (prepared here) through ``camera`` on
-    ``backend`` (None: decided here by the one rule, :func:`spectral.backend.decide_backend`,
-    over the ray engine's and the path kernel's dispatchers)."""
+    ``backend`` (None: decided here, as a render decides it:
+    :func:`spectral.renderer.render.render_backend`)."""
     scene = prepare(scene)
     vertex_dimensions(len(area_lights(scene)), f"{scene.source}: [[objects]]")  # they fit
     projection = scene.projection(space)
@@ -485,16 +481,14 @@ def path_setup(
             parts.append(path_tables(scene, model, projection))
             columns[model] = slice(at, at + 3)
             at += 3
-    width, height = camera.resolution
-    samples = width * height * camera.samples
     if backend is None:
-        from ..rays.selection import ray_kernels
-        from .path_compiled import kernels
+        from .render import render_backend  # the registry's rule, over the path kernels
 
-        backend = decide_backend(samples, ray_kernels() + kernels())
+        width, height = camera.resolution
+        backend = render_backend("path", width * height * camera.samples)
     setup = PathSetup(
         scene, projection, eps, join_tables(parts), path_choices(scene), columns, camera.seed,
-        sensor, samples, scene.settings.sampler, backend,
+        sensor, scene.settings.sampler, backend,
     )  # fmt: skip
     choose_engine(scene, backend)  # before any ray is cast (progressive's ids)
     return setup
