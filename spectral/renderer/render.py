@@ -226,8 +226,8 @@ def check_models(scene: Scene, models: tuple[str, ...]) -> None:
     for model in models:
         if model in known:
             continue
-        if any(model in i.models for i in INTEGRATORS.values()):
-            only = [n for n, i in INTEGRATORS.items() if model in i.models]
+        only = [n for n, i in INTEGRATORS.items() if model in i.models]
+        if only:
             label = "prefiltered RGB" if model == "prefiltered" else model
             raise SpectralError(
                 f"{scene.source}: the {label} model renders with integrator = "

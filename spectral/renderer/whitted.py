@@ -100,9 +100,8 @@ FIELDS = ("origin", "direction", "throughput", "sample", "medium", "band0")
 
 def model_channels(scene: Scene, model: Model, projection: Projection) -> ChannelTables:
     """The RGB model's channels (3, projected inputs) or the spectral model's (Nλ), with
-    the background rays that hit nothing see (black without one)."""
-    if model not in ("spectral", "rgb"):
-        raise SpectralError(f"unknown model {model!r}; expected spectral or rgb")
+    the background rays that hit nothing see (black without one); the render has checked
+    the model (:func:`spectral.renderer.render.check_models`)."""
     tables = channel_tables(scene, model, projection)
     return replace(tables, background=tables.seen_background())
 
