@@ -167,7 +167,7 @@ class Integrator:
     transport: str | Callable[[RenderRequest], Transport]
     models: tuple[str, ...] = ("spectral", "rgb")
     kernels: str | None = None
-    compile_cpu_s: float = 30.0
+    compile_cpu_s: float = 6.0
 
     def load(self) -> Callable[[RenderRequest], Transport]:
         return self.transport if callable(self.transport) else _load(self.transport)
@@ -183,14 +183,14 @@ INTEGRATORS: dict[str, Integrator] = {
     "direct": Integrator(
         "spectral.renderer.direct:transport",
         kernels="spectral.renderer.direct_kernel:kernels",
-        compile_cpu_s=20.0,
+        compile_cpu_s=8.0,
     ),
-    "whitted": Integrator("spectral.renderer.whitted:transport", compile_cpu_s=15.0),
+    "whitted": Integrator("spectral.renderer.whitted:transport", compile_cpu_s=6.0),
     "path": Integrator(
         "spectral.renderer.path:transport",
         ("spectral", "rgb", "prefiltered"),
         "spectral.renderer.path_compiled:kernels",
-        compile_cpu_s=50.0,
+        compile_cpu_s=25.0,
     ),
 }
 """The integrators by the name ``[settings] integrator`` gives."""
