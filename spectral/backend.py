@@ -176,9 +176,8 @@ def kernel_record(record_type, schema: dict[str, str], **values):
             )
             got = type(value).__name__
         if not ok:
-            raise TypeError(
-                f"{record_type.__name__}.{name}: expected {spec} (C-contiguous), found {got}"
-            )
+            wanted = f"{spec} (C-contiguous)" if dims else f"a {spec} scalar"
+            raise TypeError(f"{record_type.__name__}.{name}: expected {wanted}, found {got}")
     return record_type(**values)
 
 
