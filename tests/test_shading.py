@@ -697,7 +697,7 @@ def test_one_table_type_for_every_column_group():
     """channel_tables gives every group the same fields: the spectral model per band, the
     RGB models in 3 channels, the projected fast path's Phong products through the exit;
     join_tables and take_channels put groups side by side and take them apart again."""
-    from spectral.renderer.tables import channel_tables, join_tables, take_channels
+    from spectral.renderer.tables import channel_tables, direct_lights, join_tables, take_channels
 
     scene = prepare(rich_scene("400:700:20"))
     projection = scene.projection()
@@ -707,11 +707,8 @@ def test_one_table_type_for_every_column_group():
     bands = scene.grid.count
     assert spectral.channels == bands and rgb.channels == 3 and projected.channels == 3
     np.testing.assert_allclose(projected.phong.diffuse, projection(spectral.phong.diffuse))
-    np.testing.assert_array_equal(
-        spectral.phong.diffuse[:, 0],
-        spectral.diffuse
-        * (scene.lights[0].spectrum.values if scene.lights[0].kind != "ambient" else 1),
-    )
+    first_light = direct_lights(scene)[0].spectrum.values  # the products are kd · E_i
+    np.testing.assert_array_equal(spectral.phong.diffuse[:, 0], spectral.diffuse * first_light)
     both = join_tables([spectral, rgb])
     assert both.channels == bands + 3
     back = take_channels(both, slice(bands, bands + 3))
