@@ -194,9 +194,7 @@ def _projected(scene: Scene, exit: Projection | film.SensorExit | None) -> Chann
     if exit is None:
         raise SpectralError("the projected column group needs a projection or a sensor exit")
     full = channel_tables(scene, "spectral")
-    phong = ColourTables(
-        exit(full.phong.ambient), exit(full.phong.diffuse), exit(full.phong.specular)
-    )
+    phong = projected_tables(full.phong, exit)
     m, c = phong.ambient.shape
     background = None if scene.background is None else exit(scene.background)
     ones, zeros = np.ones((m, c)), np.zeros((m, c))
