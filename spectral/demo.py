@@ -218,7 +218,7 @@ def image_demo(
     shown = saved.display
     exposure = "auto exposure" if shown.auto else f"exposure {shown.exposure_ev:+.2f} EV"
     look = shown.look()
-    if display is not None and display.adapt_to == "scene":
+    if (display or DisplayOptions()).over(scene.display).adapt_to == "scene":
         cat = shown.adaptation
         look = f"tone {shown.tone}, each adapted from its light to {cat.target} ({cat.transform})"
     print(f"previews: {exposure}, {look} (titles say which)")

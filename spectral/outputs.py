@@ -97,18 +97,101 @@ def render_title(result: RenderResult, display: Display) -> str:
     return f"{scene} · lights {light_names(result) or 'none'} · {display.describe()}"
 
 
+def scene_white(scene, space: str, where: str = "--adapt-to scene") -> NDArray[np.float64]:
+    """XYZ of the scene's light as one colour (any scale): its lights' and area lights'
+    summed spectrum (:meth:`~spectral.scene.loader.Scene.light_spectrum`, of a prepared
+    scene), or, with neither, its background (an environment's light); a SpectralError
+    naming ``where`` when it has none (:func:`check_scene_light`) or it has no luminance."""
+    check_scene_light(scene, where)
+    projection = scene.projection(space)
+    white = np.zeros(3)
+    if scene.lights or _emitters(scene):
+        white = projection.xyz(scene.light_spectrum())
+    if not white[1] > 0 and scene.background is not None:
+        white = projection.xyz(scene.background.values)
+    if not white[1] > 0:
+        raise SpectralError(f"{where}: {scene.source}: the scene's light has no luminance")
+    return white
+
+
+def check_scene_light(scene, where: str = "--adapt-to scene") -> None:
+    """A SpectralError naming ``where`` unless ``scene`` has a light, an area light or a
+    background to adapt to (checked before a render: RGB lights have no spectrum yet)."""
+    if not (scene.lights or _emitters(scene) or scene.background is not None):
+        raise SpectralError(
+            f"{where}: {scene.source} has no light to adapt to (no light, area light or background)"
+        )
+
+
+def _emitters(scene) -> bool:
+    return any(m.emission is not None for m in scene.materials)
+
+
+MODEL_TITLES = {"spectral": "spectral", "rgb": "RGB"}
+
+AGREEMENT_DELTA_E = 0.5
+"""Below this ΔE 2000 everywhere the two models look the same; the map says so."""
+
+
+def agreement_note(result: RenderResult, de: NDArray[np.float64]) -> str:
+    """Why the ΔE map ``de`` (H, W) is black, when it is (every object pixel below
+    :data:`AGREEMENT_DELTA_E`): the models agree, and, when every light is the output
+    space's white, that this is why (the RGB model's colours are exact under it); else
+    ``""``."""
+    hit = result.object_id >= 0
+    values = de[hit] if hit.any() else de.ravel()
+    finite = values[np.isfinite(values)]
+    if finite.size == 0 or finite.max() >= AGREEMENT_DELTA_E:
+        return ""
+    top = float(finite.max())
+    note = "the models agree:\n" + (
+        f"ΔE 2000 at most {top:.2g}" if top > 0 else "ΔE 2000 is 0 everywhere"
+    )
+    space = result.space
+    projection = result.scene.projection(space.name)
+    spectra = [light.spectrum.values for light in result.scene.lights]
+    spectra += [m.emission.values for m in result.scene.materials if m.emission is not None]
+    white = np.asarray(space.white_xy, dtype=np.float64)
+    if spectra and all(_is_white(projection.xyz(v), white) for v in spectra):
+        note += (
+            f"\n(the light is {space.name}'s white,\n{space.white_name}: "
+            "the RGB model\nis exact under it)"
+        )
+    return note
+
+
+def _is_white(xyz: NDArray[np.float64], white_xy: NDArray[np.float64]) -> bool:
+    """Whether XYZ ``xyz`` has the chromaticity ``white_xy`` (x, y) to 0.001."""
+    total = float(np.sum(xyz))
+    return total > 0 and bool(np.all(np.abs(xyz[:2] / total - white_xy) < 1e-3))
+
+
+def preview_metadata(result: RenderResult, display: Display, title: str) -> dict[str, str]:
+    """The PNG text chunks of a render's preview: its ``title``, the software, the scene as
+    the user named it, its lights (kind and spectrum), the models and the display."""
+    lights = "; ".join(f"{kind} {name}" for kind, name in scene_lights(result.scene))
+    return {
+        "Title": title,
+        "Software": f"spectral {__version__}",
+        "Source": Path(result.scene.source).name,
+        "spectral:scene": Path(result.scene.source).name,
+        "spectral:lights": lights or "none",
+        "spectral:models": ", ".join(result.images),
+        "spectral:display": display.describe(),
+        "spectral:space": result.space.name,
+    }
+
+
 def render_display(result: RenderResult, options: DisplayOptions | None = None) -> Display:
-    """How to show ``result``'s previews: the exposure given or the camera's (or chosen
-    from the spectral image's object pixels), tone curve, and ``adapt_to``'s adaptation
-    ("scene": from the summed colour of the scene's lights, else a light's spectrum name)."""
-    options = options or DisplayOptions()
+    """How to show ``result``'s previews: ``options`` over the scene's ``[display]``
+    (:meth:`~spectral.io.png.DisplayOptions.over`): the exposure given or the camera's (or
+    chosen from the spectral image's object pixels), tone curve, and ``adapt_to``'s
+    adaptation ("scene": from :func:`scene_white`, else a light's spectrum name)."""
     scene = result.scene
+    options = (options or DisplayOptions()).over(scene.display)
     cat = None
     if options.adapt_to == "scene":
-        projection = scene.projection(result.space.name)
-        white = sum(projection.xyz(light.spectrum.values) for light in scene.lights)
-        if not scene.lights or not white[1] > 0:
-            raise SpectralError(f"--adapt-to scene: {scene.source} has no light to adapt to")
+        white = scene_white(scene, result.space.name)
         cat = adaptation(white, result.space, options.cat, light_names(result))
     elif options.adapt_to != "none":
         white = light_white(options.adapt_to, scene.grid, scene.settings.observer)
@@ -387,10 +470,21 @@ def _save_render(
                 titles=["spectral model", "RGB model", "ΔE 2000"],
                 max_delta_e=vmax,
                 title=render_title(result, shown),
+                map_note=agreement_note(result, de),
+                metadata=preview_metadata(result, shown, render_title(result, shown)),
                 **look,
             )
         else:
-            write_png(png, result.images[models[0]], result.space, shown.exposure_ev, **look)
+            title = f"{MODEL_TITLES[models[0]]} model · {render_title(result, shown)}"
+            write_png(
+                png,
+                result.images[models[0]],
+                result.space,
+                shown.exposure_ev,
+                title=title,
+                metadata=preview_metadata(result, shown, title),
+                **look,
+            )
         files.append(png)
     if shot is not None:
         from .io.camera import write_camera_outputs

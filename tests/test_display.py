@@ -23,6 +23,7 @@ from spectral.io.png import (
     auto_exposure,
     display_linear,
     far_outside_gamut,
+    read_preview,
     to_display_srgb,
 )
 from spectral.scene.loader import load_scene
@@ -204,7 +205,7 @@ def test_render_png_at_exposure_1024_does_not_crash_or_leave_the_exr(tmp_path):
         "render", path, "--out", "z.exr", "--png", "z.png", "--exposure", "200", cwd=tmp_path
     )
     ok(done)
-    image = mpimg.imread(tmp_path / "z.png")
+    image = read_preview(tmp_path / "z.png") / 255
     assert image[12, 16, :3].max() == 1.0  # the sphere's centre at full brightness
 
 
@@ -219,7 +220,7 @@ def test_exposure_option_overrides_the_camera(tmp_path):
     assert "preview: exposure -1.00 EV" in done.stdout
     a = np.asarray(read_exr(tmp_path / "a.exr").rgb, dtype=np.float64)
     for name, ev in (("a.png", -3.0), ("b.png", -1.0)):
-        png = np.rint(mpimg.imread(tmp_path / name)[..., :3] * 255)
+        png = read_preview(tmp_path / name).astype(np.float64)
         np.testing.assert_array_equal(png, to_display_srgb(a, SRGB, ev))
 
 
@@ -245,7 +246,7 @@ def test_physical_render_is_dark_until_auto_exposure(tmp_path):
     path = scene_file(tmp_path, shading="physical", intensity=0.01)
     done = ok(run_cli("render", path, "--out", "a.exr", "--png", "a.png", cwd=tmp_path))
     assert "the preview is dark" in done.stdout and "--auto-exposure would use" in done.stdout
-    assert mpimg.imread(tmp_path / "a.png")[..., :3].max() < 0.2
+    assert read_preview(tmp_path / "a.png").max() < 0.2 * 255
     done = ok(
         run_cli("render", path, "--out", "b.exr", "--png", "b.png", "--auto-exposure", cwd=tmp_path)
     )
@@ -256,7 +257,7 @@ def test_physical_render_is_dark_until_auto_exposure(tmp_path):
     assert f"{-math.log2(y99):+.2f} EV" in line
     assert "99th percentile of Y over object pixels" in line
     assert "the preview is dark" not in done.stdout
-    png = np.rint(mpimg.imread(tmp_path / "b.png")[..., :3] * 255)
+    png = read_preview(tmp_path / "b.png").astype(np.float64)
     np.testing.assert_array_equal(png, to_display_srgb(rgb, SRGB, -math.log2(y99)))
     assert png.max() == 255
 
@@ -337,9 +338,9 @@ def test_tone_option(tmp_path):
         )
     )
     rgb = np.asarray(read_exr(tmp_path / "a.exr").rgb, dtype=np.float64)
-    r = np.rint(mpimg.imread(tmp_path / "r.png")[..., :3] * 255)
+    r = read_preview(tmp_path / "r.png").astype(np.float64)
     np.testing.assert_array_equal(r, to_display_srgb(rgb, SRGB, tone="reinhard"))
-    assert not np.array_equal(r, np.rint(mpimg.imread(tmp_path / "clip.png")[..., :3] * 255))
+    assert not np.array_equal(r, read_preview(tmp_path / "clip.png").astype(np.float64))
     done = run_cli(
         "render", path, "--out", "b.exr", "--png", "b.png", "--tone", "gamma", cwd=tmp_path
     )
@@ -404,8 +405,8 @@ def test_render_adapt_to_scene(tmp_path):
         )
     )
     assert "adapted cie:A → D65 (bradford)" in done.stdout
-    plain = np.rint(mpimg.imread(tmp_path / "a.png")[12, 16, :3] * 255)
-    adapted = np.rint(mpimg.imread(tmp_path / "b.png")[12, 16, :3] * 255)
+    plain = read_preview(tmp_path / "a.png")[12, 16].astype(np.float64)
+    adapted = read_preview(tmp_path / "b.png")[12, 16].astype(np.float64)
     assert plain[0] - plain[2] > 40  # the grey sphere under A looks orange
     assert np.ptp(adapted) <= 1  # and neutral to a viewer adapted to A
     np.testing.assert_array_equal(

@@ -668,8 +668,9 @@ def _report_display(a: LoadedRender, options: DisplayOptions | None, exposure_ev
     from ..colorimetry.adaptation import adaptation, light_white
     from ..io.png import choose_display
 
+    options = (options or DisplayOptions()).over()
     cat = None
-    if options is not None and options.adapt_to != "none":
+    if options.adapt_to != "none":
         observer = a.attributes.get("spectralObserver")
         observer = observer if observer in OBSERVER_NAMES else "cie1931"
         white = light_white(options.adapt_to, DEFAULT_GRID, observer)

@@ -71,6 +71,8 @@ def write_comparison_png(
     tone: str = "clip",
     adaptation: Adaptation | None = None,
     title: str = "",
+    map_note: str = "",
+    metadata: dict[str, str] | None = None,
 ) -> None:
     """
     Side-by-side figure of images and their ΔE map, written atomically as a PNG.
@@ -110,6 +112,10 @@ def write_comparison_png(
         A chromatic adaptation of the panels; default None.
     title : str, optional
         A line above everything; default ``""``.
+    map_note : str, optional
+        Text written across the map (e.g. why it is black); default ``""``.
+    metadata : dict of str to str, optional
+        Text chunks of the PNG (keyword: text), e.g. ``{"Title": ...}``; default none.
 
     Raises
     ------
@@ -192,12 +198,17 @@ def write_comparison_png(
             aspect="auto",
         )
         _frame(ax, names[-1])
+        if map_note:
+            ax.text(
+                0.5, 0.5, map_note, transform=ax.transAxes, ha="center", va="center",
+                color="white", fontsize=9, wrap=True, linespacing=1.4,
+            )  # fmt: skip
         left += pw + PAD_PX
         _colour_bar(fig, heat, axes(left, COLOURBAR_PX), label, de, max_delta_e, ph)
         if title:
             text = "\n".join(_title_lines(title, fig_w))
             fig.suptitle(text, y=1.0 - 4.0 / fig_h, va="top", fontsize=10, linespacing=1.5)
-        _save(fig, target)
+        _save(fig, target, metadata)
     finally:
         plt.close(fig)
 
@@ -282,11 +293,15 @@ def _colour_bar(fig, heat, cax, label: str, values: NDArray, vmax: float, px: in
     bar.set_label(label)
 
 
-def _save(fig, target: Path) -> None:
+def _save(fig, target: Path, metadata: dict[str, str] | None = None) -> None:
     """Save ``fig`` as a PNG atomically, grown (or cropped) to fit all its text, so no
-    title or colour bar label is ever cut off; panels keep their pixel size."""
+    title or colour bar label is ever cut off; panels keep their pixel size. ``metadata``
+    become the PNG's text chunks (Latin-1 text as tEXt, other text as iTXt)."""
     with atomic_output(target) as tmp:
-        fig.savefig(tmp, format="png", dpi=DPI, bbox_inches="tight", pad_inches=PAD_PX / DPI / 2)
+        fig.savefig(
+            tmp, format="png", dpi=DPI, bbox_inches="tight", pad_inches=PAD_PX / DPI / 2,
+            metadata=metadata,
+        )  # fmt: skip
 
 
 def _frame(ax, title: str) -> None:

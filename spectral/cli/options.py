@@ -105,7 +105,8 @@ def add_display_options(parser: argparse.ArgumentParser) -> None:
         "--exposure",
         type=float,
         metavar="EV",
-        help="scale by 2**EV before display (default: the scene's [camera] exposure, or 0)",
+        help="scale by 2**EV before display (default: the scene's [display] or [camera] "
+        "exposure, or 0)",
     )
     # A flag, not an optional value: `--auto-exposure SCENE` must not read SCENE as P.
     exposure.add_argument(
@@ -122,22 +123,21 @@ def add_display_options(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument(
         "--tone",
-        default="clip",
         metavar="CURVE",
-        help="clip (default: values in [0, 1] as they are, a brighter colour divided by its "
+        help="clip (default, unless the scene's [display] says otherwise: values in [0, 1] "
+        "as they are, a brighter colour divided by its "
         "largest channel) or reinhard (each colour scaled by 1/(1 + Y)); both keep the hue "
         "and show out-of-gamut colours mixed with grey of their luminance",
     )
     group.add_argument(
         "--adapt-to",
-        default="none",
         metavar="WHITE",
-        help="show what a viewer adapted to WHITE sees: none (default), scene (the scene's "
-        "lights; render and demo) or a light's spectrum name, e.g. cie:A",
+        help="show what a viewer adapted to WHITE sees: none (default, unless the scene's "
+        "[display] says otherwise), scene (the scene's lights, area lights or background; "
+        "render and demo) or a light's spectrum name, e.g. cie:A",
     )
     group.add_argument(
         "--cat",
-        default="bradford",
         metavar="TRANSFORM",
         help="chromatic adaptation transform for --adapt-to: von-kries, bradford (default) "
         "or cat16 (colour-science, complete adaptation)",
@@ -152,7 +152,8 @@ def add_display_options(parser: argparse.ArgumentParser) -> None:
 
 
 def display_options(args):
-    """The DisplayOptions of --exposure, --auto-exposure, --tone, --adapt-to, --cat, --vmax."""
+    """The DisplayOptions of --exposure, --auto-exposure, --tone, --adapt-to, --cat, --vmax:
+    None where not given (a scene's [display], then the built-in defaults, fill them)."""
     from ..io.png import DisplayOptions
     from ..scene.camera import check_exposure
 

@@ -198,7 +198,7 @@ def _check_render_memory(
 def cmd_render(args) -> int:
     from ..colorimetry.adaptation import light_white
     from ..colorimetry.spaces import colour_space
-    from ..outputs import declare_render_outputs, preview_notes, save_render
+    from ..outputs import check_scene_light, declare_render_outputs, preview_notes, save_render
     from ..renderer.render import integrator_name, render
     from ..scene.camera import MAX_SAMPLES
     from ..scene.loader import load_scene
@@ -227,8 +227,11 @@ def cmd_render(args) -> int:
             from ..analysis.compare import select_objects
 
             select_objects([obj.label for obj in scene.objects], args.objects, args.exclude)
-        if display.adapt_to not in ("none", "scene"):  # a bad name fails before the render
-            light_white(display.adapt_to, scene.grid, scene.settings.observer)
+        shown = display.over(scene.display)
+        if shown.adapt_to == "scene":  # a scene without light fails before the render
+            check_scene_light(scene)
+        elif shown.adapt_to != "none":  # so does a bad name
+            light_white(shown.adapt_to, scene.grid, scene.settings.observer)
         camera = scene.camera.with_resolution(*args.resolution) if args.resolution else scene.camera
         if args.samples is not None:
             camera = camera.with_samples(parse_whole_number(args.samples), "--samples")

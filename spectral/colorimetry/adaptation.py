@@ -64,16 +64,19 @@ def adaptation(
     )
 
 
-def light_white(name: str, grid, observer: str = "cie1931") -> NDArray[np.float64]:
-    """XYZ (Y = 1) of the light spectrum called ``name`` on ``grid``: a white to adapt from."""
+def light_white(
+    name: str, grid, observer: str = "cie1931", where: str = "--adapt-to"
+) -> NDArray[np.float64]:
+    """XYZ (Y = 1) of the light spectrum called ``name`` on ``grid``: a white to adapt from;
+    errors name ``where`` (the option or scene key that asked)."""
     from ..spectra.library import resolve
     from .projection import Projection
 
     try:
         spectrum = resolve(name, grid, role="emission")
     except SpectralError as exc:
-        raise SpectralError(f"--adapt-to {name!r}: {exc}") from None
+        raise SpectralError(f"{where} {name!r}: {exc}") from None
     xyz = Projection.create(grid, observer).xyz(spectrum.values)
     if not xyz[1] > 0:
-        raise SpectralError(f"--adapt-to {name!r}: the light has no luminance on the grid {grid}")
+        raise SpectralError(f"{where} {name!r}: the light has no luminance on the grid {grid}")
     return xyz / xyz[1]

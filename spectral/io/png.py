@@ -43,29 +43,33 @@ _MIN_SHIFT = -1100
 
 @dataclass(frozen=True)
 class DisplayOptions:
-    """What the user asked of previews (command-line ``--exposure``, ``--auto-exposure``,
-    ``--tone``, ``--adapt-to``, ``--cat``, ``--vmax``); EXRs are never affected.
+    """How previews show linear values, as asked (command-line ``--exposure``,
+    ``--auto-exposure``, ``--tone``, ``--adapt-to``, ``--cat``, ``--vmax``, or a scene's
+    ``[display]`` table); EXRs are never affected.
 
-    ``exposure_ev`` None means the scene's ``[camera] exposure`` (0 EV without a scene);
-    ``auto_percentile`` P chooses the exposure so the P-th percentile of luminance Y over
-    the object pixels (all pixels without object ids) shows at 1; ``adapt_to`` is "none",
-    "scene" (the summed colour of the scene's lights) or a light's spectrum name;
-    ``vmax`` is the top of ΔE colour bars (default :data:`DELTA_E_RANGE`)."""
+    A field left None is not asked: :meth:`over` fills it from a scene's ``[display]``,
+    then from the built-in defaults (:data:`BUILT_IN_DISPLAY`). ``exposure_ev`` (EV) None
+    means the scene's ``[camera] exposure`` (0 EV without a scene); ``auto_percentile`` P
+    chooses the exposure so the P-th percentile of luminance Y over the object pixels (all
+    pixels without object ids) shows at 1; the two are asked, or not, together.
+    ``adapt_to`` is "none", "scene" (the summed colour of the scene's lights, area lights
+    and, without either, its background) or a light's spectrum name; ``vmax`` is the top
+    of ΔE colour bars (default :data:`DELTA_E_RANGE`)."""
 
     exposure_ev: float | None = None
     auto_percentile: float | None = None
-    tone: str = "clip"
-    adapt_to: str = "none"
-    cat: str = "bradford"
+    tone: str | None = None
+    adapt_to: str | None = None
+    cat: str | None = None
     vmax: float | None = None
 
     def __post_init__(self) -> None:
-        if self.tone not in TONES:
+        if self.tone is not None and self.tone not in TONES:
             raise SpectralError(
                 f"--tone {self.tone!r}{suggest(self.tone, TONES)}; "
                 f"expected one of {', '.join(TONES)}"
             )
-        if self.cat not in CAT_TRANSFORMS:
+        if self.cat is not None and self.cat not in CAT_TRANSFORMS:
             raise SpectralError(
                 f"--cat {self.cat!r}{suggest(self.cat, CAT_TRANSFORMS)}; "
                 f"expected one of {', '.join(CAT_TRANSFORMS)}"
@@ -76,6 +80,32 @@ class DisplayOptions:
             )
         if self.vmax is not None and not 0 < self.vmax <= MAX_VMAX:
             raise SpectralError(f"--vmax {self.vmax!r}; expected a number > 0, at most 1e100")
+
+    def over(self, defaults: DisplayOptions | None = None) -> DisplayOptions:
+        """These options with every field not asked taken from ``defaults`` (a scene's
+        ``[display]``), then from :data:`BUILT_IN_DISPLAY`; the exposure (a given EV or
+        an automatic one) is taken as a pair, so ``--exposure`` overrides a scene's
+        automatic exposure and ``--auto-exposure`` a scene's EV."""
+        layers = [self] + ([defaults] if defaults is not None else []) + [BUILT_IN_DISPLAY]
+        asked = (o for o in layers if o.exposure_ev is not None or o.auto_percentile is not None)
+        exposure = next(asked, BUILT_IN_DISPLAY)
+
+        def first(name: str):
+            return next(v for o in layers if (v := getattr(o, name)) is not None)
+
+        return DisplayOptions(
+            exposure.exposure_ev,
+            exposure.auto_percentile,
+            first("tone"),
+            first("adapt_to"),
+            first("cat"),
+            next((o.vmax for o in layers if o.vmax is not None), None),
+        )
+
+
+BUILT_IN_DISPLAY = DisplayOptions(None, None, "clip", "none", "bradford")
+"""What previews do when neither the command nor the scene asks: the scene's ``[camera]``
+exposure (0 EV), tone ``clip``, no adaptation, the Bradford transform."""
 
 
 @dataclass(frozen=True)
@@ -113,7 +143,7 @@ def choose_display(
     """The :class:`Display` for ``image`` (H, W, 3, linear ``space``) under ``options``:
     the exposure given, else ``default_ev``, or chosen from ``image`` over the pixels
     ``where`` (H, W) is true (all pixels when None)."""
-    options = options or DisplayOptions()
+    options = (options or DisplayOptions()).over()
     exposure = options.exposure_ev if options.exposure_ev is not None else default_ev
     auto = ""
     if options.auto_percentile is not None:
@@ -297,11 +327,17 @@ def write_png(
     exposure_ev: float = 0.0,
     tone: str = "clip",
     adaptation: Adaptation | None = None,
+    title: str = "",
+    metadata: dict[str, str] | None = None,
 ) -> None:
     """
     Write ``linear`` (H, W, 3) values of ``space`` as an 8-bit sRGB PNG, atomically.
 
-    The display steps are those of :func:`to_display_srgb`.
+    The display steps are those of :func:`to_display_srgb`. With a ``title``, a white band
+    above the image holds it (broken at " · " into lines), the image keeps its pixels one
+    for one below, and the text chunk ``spectral:image`` gives its box in the PNG
+    ("left top width height", :func:`read_preview` reads it back); ``metadata`` become the
+    PNG's text chunks.
 
     Parameters
     ----------
@@ -317,6 +353,10 @@ def write_png(
         The tone curve; default ``"clip"``.
     adaptation : Adaptation, optional
         A chromatic adaptation; default None.
+    title : str, optional
+        A title above the image; default none.
+    metadata : dict of str to str, optional
+        Text chunks (keyword: text); default none.
 
     Raises
     ------
@@ -337,12 +377,74 @@ def write_png(
     ...         print(png.size, png.mode, png.getpixel((0, 0)))
     (8, 6) RGB (118, 118, 118)
     """
-    from PIL import Image
+    from PIL import Image, PngImagePlugin
 
     target = check_png(path)
     pixels = to_display_srgb(linear, space, exposure_ev, tone, adaptation)
+    image = Image.fromarray(pixels)
+    info = PngImagePlugin.PngInfo()
+    for key, text in (metadata or {}).items():
+        info.add_text(key, text)  # Latin-1 as tEXt, other text as iTXt
+    if title:
+        image, box = _titled(image, title)
+        info.add_text(IMAGE_BOX_KEY, " ".join(map(str, box)))
     with atomic_output(target) as tmp:
-        Image.fromarray(pixels).save(tmp, format="PNG")
+        image.save(tmp, format="PNG", pnginfo=info)
+
+
+IMAGE_BOX_KEY = "spectral:image"
+"""PNG text chunk of a titled preview: the image's box in it, "left top width height"."""
+
+TITLE_FONT_PX = 13
+TITLE_LINE_PX = 18
+TITLE_PAD_PX = 6
+TITLE_MIN_WIDTH_PX = 360  # narrower images get a wider band, their title one line longer
+
+
+def _titled(image, title: str):
+    """``image`` (PIL) below a white band holding ``title``, and the image's box."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    font = ImageFont.truetype(_title_font(), TITLE_FONT_PX)
+    width = max(image.width, TITLE_MIN_WIDTH_PX)
+    lines: list[str] = []
+    for part in title.split(" · "):
+        joined = f"{lines[-1]} · {part}" if lines else part
+        if lines and font.getlength(joined) <= width - 2 * TITLE_PAD_PX:
+            lines[-1] = joined
+        else:
+            lines.append(part)
+    width = max(width, *(int(font.getlength(line)) + 2 * TITLE_PAD_PX for line in lines))
+    band = TITLE_PAD_PX * 2 + TITLE_LINE_PX * len(lines)
+    canvas = Image.new("RGB", (width, band + image.height), "white")
+    draw = ImageDraw.Draw(canvas)
+    for i, line in enumerate(lines):
+        x = (width - font.getlength(line)) / 2
+        draw.text((x, TITLE_PAD_PX + i * TITLE_LINE_PX), line, fill="black", font=font)
+    left = (width - image.width) // 2
+    canvas.paste(image, (left, band))
+    return canvas, (left, band, image.width, image.height)
+
+
+def _title_font() -> str:
+    """The TrueType font of titles: matplotlib's DejaVu Sans (it has Δ, · and →)."""
+    from matplotlib import font_manager
+
+    return font_manager.findfont("DejaVu Sans")
+
+
+def read_preview(path: str | Path) -> NDArray[np.uint8]:
+    """The image of a PNG preview, (H, W, 3) 8-bit sRGB: its box (text chunk
+    :data:`IMAGE_BOX_KEY`) of a titled preview, else the whole PNG."""
+    from PIL import Image
+
+    with Image.open(path) as png:
+        box = png.text.get(IMAGE_BOX_KEY) if hasattr(png, "text") else None
+        pixels = np.asarray(png.convert("RGB"))
+    if not box:
+        return pixels
+    left, top, width, height = (int(v) for v in box.split())
+    return pixels[top : top + height, left : left + width]
 
 
 def check_png(path: str | Path) -> Path:

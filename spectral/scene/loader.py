@@ -54,6 +54,7 @@ from numpy.typing import NDArray
 from ..colorimetry.observer import OBSERVER_NAMES, check_grid, luminance
 from ..colorimetry.projection import Projection
 from ..errors import SpectralError, suggest
+from ..io.png import DisplayOptions
 from ..optics.ior import RefractiveIndex, parse_ior
 from ..sensor.optics import CameraOptics
 from ..sensor.parameters import Sensor, parse_sensor
@@ -61,6 +62,7 @@ from ..spectra.library import resolve
 from ..spectra.spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
 from ..validate import COORDINATE_LIMIT, Table, boolean, load_toml, numbers, rgb_value
 from .camera import Camera, parse_camera
+from .display import parse_display
 from .lights import (
     LIGHT_KINDS,
     LIGHT_LIMIT,
@@ -114,6 +116,8 @@ class Scene:
         Warnings found at load.
     sensor : Sensor, optional
         The camera sensor of a ``[sensor]`` table; None: the CIE observer.
+    display : DisplayOptions, optional
+        The ``[display]`` table: how previews look unless the command says otherwise.
 
     Examples
     --------
@@ -145,7 +149,10 @@ class Scene:
     notes: tuple[str, ...] = ()
     """Warnings found at load (the command line prints them as notes on stderr)."""
     sensor: Sensor | None = None
-    """The camera sensor of a ``[sensor]`` table (None: the CIE observer, as before)."""
+    """The camera sensor of a ``[sensor]`` table (None: the CIE observer)."""
+    display: DisplayOptions = field(default_factory=DisplayOptions)
+    """The ``[display]`` table (:mod:`spectral.scene.display`): exposure, adaptation, tone
+    and transform of previews (fields not given None); EXRs never follow it."""
 
     @property
     def grid(self) -> WavelengthGrid:
@@ -185,7 +192,9 @@ class Scene:
         return replace(self, materials=materials)
 
 
-TOP_LEVEL = ("settings", "view", "lights", "materials", "camera", "objects", "sensor")
+TOP_LEVEL = (
+    "settings", "view", "lights", "materials", "camera", "objects", "sensor", "display"
+)  # fmt: skip
 
 
 def example_scenes_dir() -> Path:
@@ -446,6 +455,12 @@ def scene_from_dict(
     )
     materials = _emitters_power(materials, objects, source)
     notes = _check_object_materials(objects, materials, source, settings)
+    display = DisplayOptions()
+    if "display" in data:
+        camera_exposure = isinstance(data.get("camera"), dict) and "exposure" in data["camera"]
+        display = parse_display(
+            data["display"], source, settings.grid, settings.observer, camera_exposure
+        )
     return Scene(
         settings,
         view,
@@ -458,6 +473,7 @@ def scene_from_dict(
         background_rgb,
         notes,
         sensor,
+        display,
     )
 
 
