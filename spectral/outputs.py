@@ -12,7 +12,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._version import __version__
-from .analysis.compare import DeltaEStats, delta_e_scale, select_objects
+from .analysis.compare import (
+    EMITTERS_KEY,
+    DeltaEStats,
+    delta_e_scale,
+    scale_pixels,
+    select_objects,
+)
 from .analysis.figures import write_comparison_png
 from .colorimetry.adaptation import adaptation, light_white
 from .colorimetry.difference import delta_e
@@ -46,6 +52,7 @@ def render_attributes(result: RenderResult, model: str, path: str) -> dict[str, 
     model, path, flavour, observer, grid, the scene as it was named (``spectralScene``),
     its lights (``spectralLights``: kind and spectrum of each) and the values' unit."""
     scene = result.scene
+    emitters = emitting_objects(scene)
     return {
         "spectralModel": model,
         "spectralPath": path if model == "spectral" else "rgb",
@@ -56,7 +63,20 @@ def render_attributes(result: RenderResult, model: str, path: str) -> dict[str, 
         "spectralLights": ", ".join(f"{kind} {name}" for kind, name in scene_lights(scene)),
         "spectralUnits": VALUE_UNITS[scene.settings.shading],
         "software": f"spectral {__version__}",
-    }
+    } | (
+        {EMITTERS_KEY: ",".join(map(str, emitters))}
+        if (emitters := emitting_objects(scene))
+        else {}
+    )
+
+
+def emitting_objects(scene) -> tuple[int, ...]:
+    """The ids (indices into ``scene.objects``) of the objects that are area lights."""
+    return tuple(
+        i
+        for i, obj in enumerate(scene.objects)
+        if scene.materials[obj.material].emission is not None
+    )
 
 
 def declare_render_outputs(
@@ -236,6 +256,25 @@ def preview_notes(result: RenderResult, display: Display | None = None) -> list[
                 f"{display.exposure_ev:+.2f} EV); --auto-exposure would use {needed:+.2f} EV"
             )
     return notes
+
+
+def headline_scale(
+    result: RenderResult,
+    objects: Sequence[str] | None = None,
+    exclude: Sequence[str] | None = None,
+) -> float | None:
+    """The factor both images of a physical-flavour ΔE are multiplied by
+    (:func:`~spectral.analysis.compare.delta_e_scale`): over the spectral (else first)
+    image's pixels of the headline objects (``objects`` less ``exclude``, as the ΔE
+    statistics take them) that do not see a light; None for the classic flavour (Y = 1 is
+    its white)."""
+    if result.scene.settings.shading != "physical":
+        return None
+    names = [obj.label for obj in result.scene.objects]
+    chosen = select_objects(names, objects, exclude)
+    where = scale_pixels(result.object_id, chosen, emitting_objects(result.scene))
+    image = result.images.get("spectral", next(iter(result.images.values())))
+    return delta_e_scale(image, result.space, where)
 
 
 @dataclass(frozen=True)
@@ -422,11 +461,11 @@ def _save_render(
         )
         files.append(target)
     de = stats = scale = None
+    if "spectral" in result.images and ("rgb" in result.images or shot is not None):
+        scale = headline_scale(result, objects, exclude)  # of every ΔE against the eye
     if "spectral" in result.images and "rgb" in result.images:
         pair = result.images["spectral"], result.images["rgb"]
-        if result.scene.settings.shading == "physical":  # absolute radiance: see delta_e_scale
-            chosen = select_objects(object_names, objects, exclude)
-            scale = delta_e_scale(pair[0], result.space, np.isin(result.object_id, chosen))
+        if scale is not None:
             pair = pair[0] * scale, pair[1] * scale
         de = delta_e(*pair, result.space, progress=progress)
         hit = result.object_id >= 0
@@ -434,9 +473,6 @@ def _save_render(
     camera_de = matrix_de = None
     if shot is not None and "spectral" in result.images:  # the camera against the eye
         eye = result.images["spectral"]
-        if scale is None and result.scene.settings.shading == "physical":
-            chosen = select_objects(object_names, objects, exclude)
-            scale = delta_e_scale(eye, result.space, np.isin(result.object_id, chosen))
         factor = 1.0 if scale is None else scale
         camera_de = delta_e(eye * factor, shot.processed * factor, result.space)
         matrix_de = delta_e(eye * factor, shot.matrix_only * factor, result.space)

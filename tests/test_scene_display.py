@@ -259,3 +259,68 @@ def test_cornell_box_preview_is_bright_and_adapted_by_default(tmp_path):
     assert "the preview is dark" not in done.stdout
     wall = read_preview(tmp_path / "c.png")[8:16, 8:16].astype(np.float64)  # back wall
     assert np.ptp(wall.mean(axis=(0, 1))) < 25  # white, not khaki
+
+
+# --- the ΔE headline's scale does not jump with the image's size -------------------------
+
+
+def test_cornell_box_headline_scale_is_stable_across_resolutions():
+    """The 99th percentile of Y over the objects used to land on the light and its edge
+    pixels at some sizes (×1.19 at 64², ×3.9 at 80²); without the pixels that see a light
+    it stays put."""
+    from spectral.outputs import headline_scale
+
+    scene = sp.load_scene(sp.example_scene_path("cornell_box"))
+    scales = []
+    for size in (48, 64, 80, 128, 256):
+        camera = scene.camera.with_resolution(size, size).with_samples(16)
+        result = sp.render(scene, ("spectral",), camera=camera, progress=False)
+        scales.append(headline_scale(result))
+    assert max(scales) / min(scales) < 1.05, scales
+
+
+def test_light_pixels_grow_the_emitters_by_one_pixel():
+    from spectral.analysis.compare import light_pixels, scale_pixels
+
+    ids = np.full((5, 6), 0)
+    ids[2, 3] = 7  # one pixel of the emitter, object 7
+    seen = light_pixels(ids, [7])
+    assert seen.sum() == 9 and seen[1:4, 2:5].all()
+    assert not light_pixels(ids, []).any()
+    where = scale_pixels(ids, [0, 7], [7])
+    assert where.sum() == 30 - 9
+
+
+def test_chart_objects_are_labelled_by_their_patch():
+    scene = sp.load_scene(sp.example_scene_path("colorchecker"))
+    labels = [obj.label for obj in scene.objects]
+    assert labels[0] == "plane 1 (floor)"  # a background keeps its kind
+    assert labels[18] == "patch 18 (cyan)"  # as the chart and colorchecker:18 number it
+    assert labels[24] == "patch 24 (black 2 (1.5 D))"
+    metals = [obj.label for obj in sp.load_scene(sp.example_scene_path("metals")).objects]
+    assert "patch 1 (dark skin)" in metals and "sphere 1 (gold)" in metals
+
+
+def test_two_objects_of_one_patch_keep_their_kind_labels():
+    scene = sp.scene_from_dict(
+        {
+            "materials": [{"name": "c", "diffuse": "colorchecker:cyan"}],
+            "objects": [
+                {"kind": "sphere", "center": [0, 0, 0], "radius": 1, "material": "c"},
+                {"kind": "sphere", "center": [3, 0, 0], "radius": 1, "material": "c"},
+                {"kind": "sphere", "center": [6, 0, 0], "radius": 1, "material": "c",
+                 "name": "mine"},
+            ],
+        }
+    )  # fmt: skip
+    assert [o.label for o in scene.objects] == ["sphere 1 (c)", "sphere 2 (c)", "mine"]
+
+
+def test_object_table_never_cuts_a_label():
+    from spectral.analysis.compare import object_table
+
+    long = "patch 24 (a very long neutral patch name (1.05 D) indeed)"
+    rows = [{"id": 0, "name": long, "count": 10, "mean": 1.0, "p95": 2.0, "max": 3.0,
+             "included": True}]  # fmt: skip
+    lines = object_table({"": rows})
+    assert any(long in line for line in lines)

@@ -255,7 +255,9 @@ def delta_e_scale(linear: ArrayLike, space: ColourSpace, where: ArrayLike | None
     physical-flavour ΔE are multiplied by: the one that puts the 99th percentile of Y over
     the pixels ``where`` (H, W; None: all) of ``linear`` (the spectral, first image) at 1,
     auto-exposure's rule. ΔE on absolute radiance (Y ≈ 1e-4) reads near zero, as CIELAB
-    takes such colours for near black. 1 when those pixels are black."""
+    takes such colours for near black. 1 when those pixels are black. ``where`` should
+    leave out the pixels that see a light (:func:`scale_pixels`): their share of an image
+    changes with its size, and the percentile would jump onto them."""
     from ..io.png import auto_exposure
 
     _, level = auto_exposure(linear, space, DELTA_E_PERCENTILE, where)
@@ -263,11 +265,47 @@ def delta_e_scale(linear: ArrayLike, space: ColourSpace, where: ArrayLike | None
     return scale if np.isfinite(scale) else 1.0
 
 
+EMITTERS_KEY = "spectralEmitters"
+"""EXR attribute: the object ids (comma-separated) of the area lights, when there are any."""
+
+
+def light_pixels(object_id: NDArray, emitters: Sequence[int]) -> NDArray[np.bool_]:
+    """The pixels (H, W) that see a light: those whose object is one of ``emitters`` (ids)
+    and their eight neighbours (an edge pixel's samples see the light in part)."""
+    seen = np.isin(object_id, np.asarray(emitters, dtype=np.int64))
+    if not seen.any():
+        return seen
+    grown = seen.copy()
+    height, width = seen.shape
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            src = seen[max(0, -dy) : height - max(0, dy), max(0, -dx) : width - max(0, dx)]
+            grown[max(0, dy) : height - max(0, -dy), max(0, dx) : width - max(0, -dx)] |= src
+    return grown
+
+
+def scale_pixels(
+    object_id: NDArray, chosen: Sequence[int], emitters: Sequence[int] = ()
+) -> NDArray[np.bool_]:
+    """The pixels (H, W) :func:`delta_e_scale` reads: those of the ``chosen`` objects (ids)
+    that do not see a light (:func:`light_pixels` of ``emitters``)."""
+    return np.isin(object_id, np.asarray(chosen, dtype=np.int64)) & ~light_pixels(
+        object_id, emitters
+    )
+
+
+def emitter_ids(attributes: dict) -> tuple[int, ...]:
+    """The area lights' object ids an EXR's attributes name (:data:`EMITTERS_KEY`)."""
+    text = str(attributes.get(EMITTERS_KEY, "") or "")
+    return tuple(int(v) for v in text.split(",") if v.strip().lstrip("-").isdigit())
+
+
 def delta_e_scale_note(scale: float) -> str:
     """What a printed or stored ΔE of physical-flavour images was computed on."""
     return (
         f"ΔE on the scale where the {DELTA_E_PERCENTILE:g}th percentile of Y over the "
-        f"headline objects of the spectral (first) image is 1 (both images × {scale:.6g})"
+        "headline objects of the spectral (first) image, less the pixels that see a light, "
+        f"is 1 (both images × {scale:.6g})"
     )
 
 
@@ -489,12 +527,16 @@ def object_table(
     order = sorted(by_id, key=lambda i: -max(r["mean"] for r in by_id[i].values()))
     heads = [f"{title} {key}".strip() for title in columns for key in keys]
     width = max(8, *(len(h) for h in heads))
-    lines = [f"  {what:<30} {'pixels':>7} " + " ".join(f"{h:>{width}}" for h in heads)]
     shown = order[:limit]
     # Rows left out of the headline are listed too (after the worst), so that what the
     # headline leaves out, and by how much it differs, stays visible.
     left_out = [i for i in order[len(shown) :] if not _included(by_id[i])]
-    for i in shown + left_out[:limit]:
+    listed = shown + left_out[:limit]
+    # The name column fits the longest name listed: a label is never cut.
+    names = [next(iter(by_id[i].values()))["name"] for i in listed]
+    column = max(30, len(what), *(len(n) for n in names)) if names else max(30, len(what))
+    lines = [f"  {what:<{column}} {'pixels':>7} " + " ".join(f"{h:>{width}}" for h in heads)]
+    for i in listed:
         group = by_id[i]
         first = next(iter(group.values()))
         cells = [
@@ -503,7 +545,7 @@ def object_table(
             for k in keys
         ]
         mark = "" if _included(group) else "  (left out)"
-        lines.append(f"  {first['name'][:30]:<30} {first['count']:7d} " + " ".join(cells) + mark)
+        lines.append(f"  {first['name']:<{column}} {first['count']:7d} " + " ".join(cells) + mark)
     hidden = len(order) - len(shown) - len(left_out[:limit])
     if hidden:
         lines.append(f"  … {hidden} more {what}(s){f' ({more})' if more else ''}")
@@ -606,7 +648,8 @@ def compare_renders(
         if labels is not None:
             where = labels != 0
         elif with_ids:
-            where = np.isin(a.object_id, select_objects(a.object_names, objects, exclude))
+            chosen = select_objects(a.object_names, objects, exclude)
+            where = scale_pixels(a.object_id, chosen, emitter_ids(a.attributes))
         else:
             where = None
         scale = delta_e_scale(a.rgb, a.space, where)

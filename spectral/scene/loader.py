@@ -58,7 +58,7 @@ from ..io.png import DisplayOptions
 from ..optics.ior import RefractiveIndex, parse_ior
 from ..sensor.optics import CameraOptics
 from ..sensor.parameters import Sensor, parse_sensor
-from ..spectra.library import resolve
+from ..spectra.library import colorchecker_names, resolve
 from ..spectra.spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
 from ..validate import COORDINATE_LIMIT, Table, boolean, load_toml, numbers, rgb_value
 from .camera import Camera, parse_camera
@@ -453,6 +453,8 @@ def scene_from_dict(
         parse_object(item, f"{source}: [[objects]] #{i + 1}", names, base_dir)
         for i, item in enumerate(raw_objects)
     )
+    objects = _patch_labels(objects, [isinstance(o, dict) and "name" in o for o in raw_objects],
+                            materials)  # fmt: skip
     materials = _emitters_power(materials, objects, source)
     notes = _check_object_materials(objects, materials, source, settings)
     display = DisplayOptions()
@@ -475,6 +477,37 @@ def scene_from_dict(
         sensor,
         display,
     )
+
+
+CHART = "colorchecker:"
+"""The spectrum names of the ColorChecker's patches start so (``colorchecker:dark skin``)."""
+
+
+def _patch_labels(
+    objects: tuple[SceneObject, ...], named: list[bool], materials: list[Material]
+) -> tuple[SceneObject, ...]:
+    """Objects labelled by the chart patch they show, ``patch 18 (cyan)``, as the chart
+    numbers them (not by their place in ``[[objects]]``): an object the scene does not name
+    whose material's diffuse colour is a ColorChecker patch that no other such object
+    shows. Others keep their label (``sphere 3 (red)``), infinite planes too (``plane 1
+    (floor)``: a background, left out of ΔE headlines by its label)."""
+    patches = colorchecker_names()
+
+    def patch(obj: SceneObject) -> str | None:
+        if type(obj) is Plane:  # a rectangle is a bounded plane, and no background
+            return None
+        diffuse = materials[obj.material].diffuse
+        name = getattr(diffuse, "name", "") or ""
+        found = name.removeprefix(CHART) if name.startswith(CHART) else None
+        return found if found in patches else None
+
+    shown = [patch(obj) if not given else None for obj, given in zip(objects, named, strict=True)]
+    relabelled = []
+    for obj, found in zip(objects, shown, strict=True):
+        if found is not None and shown.count(found) == 1:
+            obj = replace(obj, label=f"patch {patches.index(found) + 1} ({found})")
+        relabelled.append(obj)
+    return tuple(relabelled)
 
 
 def _check_object_materials(
