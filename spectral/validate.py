@@ -3,6 +3,7 @@ errors name the table, the key and the bad value."""
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 import tomllib
@@ -22,6 +23,11 @@ MIN_SIZE = 1.0 / COORDINATE_LIMIT
 """Smallest size (a radius, a width, a box's extent) in scene units, 1e-9: the other end of
 the same range; a smaller object's squared size underflows or is lost in rounding against
 the scene's distances (a sphere of radius 1e-300 vanished)."""
+MISSPELLING_RATIO = 0.8
+"""How close (difflib's ratio) a key not read yet must be to a missing required key to be
+reported as its misspelling: above the closest keys one table holds (step and stop of a
+grid, 0.75; ior and ior_rgb, 0.6), and reached by one dropped letter (radus for radius:
+0.91) or one wrong letter of a key of five letters or more."""
 MAX_TOML_NESTING = 100
 """Deepest nesting of arrays and inline tables a TOML file may have (Python's TOML parser
 recurses once per level and would exhaust the stack a few hundred levels down)."""
@@ -100,6 +106,20 @@ class Table:
     def error(self, key: str, message: str) -> SpectralError:
         return SpectralError(f"{self.where}: key '{key}': {message}")
 
+    def missing(self, key: str, what: str) -> SpectralError:
+        """The error for the required ``key`` that the table lacks (``what``: what it
+        takes, e.g. "a number"). A key of the table not read yet and as close to it as
+        :data:`MISSPELLING_RATIO` (``radus`` for ``radius``) is its misspelling: the error
+        names it first, as unknown, with the suggestion."""
+        unread = [k for k in self.data if k not in self.used and k != key]
+        typo = difflib.get_close_matches(key, unread, n=1, cutoff=MISSPELLING_RATIO)
+        if typo:
+            return SpectralError(
+                f"{self.where}: unknown key '{typo[0]}' (did you mean '{key}'?); key '{key}' "
+                f"is required ({what})"
+            )
+        return self.error(key, f"is required ({what})")
+
     def number(
         self,
         key: str,
@@ -110,7 +130,7 @@ class Table:
     ) -> float:
         value = self.raw(key, default)
         if value is None:
-            raise self.error(key, "is required (a number)")
+            raise self.missing(key, "a number")
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.error(key, f"expected a number, found {value!r}")
         value = float(value)
@@ -138,7 +158,7 @@ class Table:
     def vector(self, key: str, default: Any = None, unit: bool = False) -> NDArray[np.float64]:
         value = self.raw(key, default)
         if value is None:
-            raise self.error(key, "is required ([x, y, z])")
+            raise self.missing(key, "[x, y, z]")
         if (
             not isinstance(value, list | tuple)
             or len(value) != 3
@@ -204,7 +224,7 @@ def numbers(t: Table, key: str, count: int, default: Any = None) -> tuple[float,
     """A list of exactly ``count`` finite numbers."""
     value = t.raw(key, default)
     if value is None:
-        raise t.error(key, f"is required (a list of {count} numbers)")
+        raise t.missing(key, f"a list of {count} numbers")
     if (
         not isinstance(value, list | tuple)
         or len(value) != count

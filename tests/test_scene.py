@@ -237,6 +237,41 @@ def test_wrong_types_and_missing_keys(data, message):
     assert str(info.value).startswith("scene.toml")
 
 
+@pytest.mark.parametrize(
+    ("table", "typo", "key"),
+    [
+        ('kind = "sphere"\nradus = 0.45\nmaterial = "m"', "radus", "radius"),
+        ('kind = "sphere"\nradius = 0.45\nmaterail = "m"', "materail", "material"),
+        ('knd = "sphere"\nradius = 0.45\nmaterial = "m"', "knd", "kind"),
+        ('kind = "box"\nmin = [0, 0, 0]\nmx = [1, 1, 1]\nmaterial = "m"', "mx", "max"),
+    ],
+)
+def test_a_misspelt_required_key_is_named_as_unknown_first(tmp_path, table, typo, key):
+    path = write_text(
+        tmp_path / "typo.toml", f'[[materials]]\nname = "m"\n\n[[objects]]\n{table}\n'
+    )
+    with pytest.raises(SpectralError) as info:
+        load_scene(path)
+    assert str(info.value).startswith(
+        f"{path}: [[objects]] #1: unknown key '{typo}' (did you mean '{key}'?); "
+        f"key '{key}' is required"
+    )
+
+
+def test_a_missing_key_beside_a_known_one_of_similar_name_is_only_missing(tmp_path):
+    """ior_rgb is a key of a dielectric of its own, not a misspelling of ior."""
+    path = write_text(
+        tmp_path / "glass.toml",
+        '[[materials]]\nname = "glass"\nkind = "dielectric"\nior_rgb = 1.5\n',
+    )
+    with pytest.raises(SpectralError) as info:
+        load_scene(path)
+    assert str(info.value) == (
+        f"{path}: [[materials]] #1 ('glass'): key 'ior': is required (a number, a glass or "
+        "metal name, or a CSV file)"
+    )
+
+
 def test_light_amount_keys_per_flavour():
     def light(shading, kind, **amount):
         geometry = {

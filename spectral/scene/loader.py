@@ -632,7 +632,7 @@ AMOUNT_KEYS = ("intensity", "power", "irradiance", "radiance")
 
 def _light(t: Table, settings: Settings, base_dir) -> Light:
     if not t.has("kind"):
-        raise t.error("kind", f"is required (one of {', '.join(LIGHT_KINDS)})")
+        raise t.missing("kind", f"one of {', '.join(LIGHT_KINDS)}")
     kind = t.string("kind", choices=LIGHT_KINDS)
     grid = settings.grid
     raw = t.raw("spectrum", "cie:D65")
@@ -733,7 +733,7 @@ def _material(t: Table, settings: Settings, base_dir) -> tuple[Material, Materia
     """A ``[[materials]]`` entry, and the twin material holding the second colour of a
     checker texture (None without one)."""
     if not t.has("name"):
-        raise t.error("name", "is required (a string)")
+        raise t.missing("name", "a string")
     name = t.string("name")
     kind = t.string("kind", "phong", MATERIAL_KINDS)
     if kind != "phong":
@@ -761,7 +761,7 @@ def _material(t: Table, settings: Settings, base_dir) -> tuple[Material, Materia
 def _ior(t: Table, settings: Settings, base_dir) -> RefractiveIndex:
     """The ``ior`` of a conductor or dielectric, checked over the scene's grid."""
     if not t.has("ior"):
-        raise t.error("ior", "is required (a number, a glass or metal name, or a CSV file)")
+        raise t.missing("ior", "a number, a glass or metal name, or a CSV file")
     return parse_ior(
         t.raw("ior"),
         f"{t.where}: key 'ior'",

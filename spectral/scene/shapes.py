@@ -281,10 +281,10 @@ def parse_object(
 
     t = Table(data, where)
     if not t.has("kind"):
-        raise t.error("kind", f"is required (one of {', '.join(OBJECT_KINDS)})")
+        raise t.missing("kind", f"one of {', '.join(OBJECT_KINDS)}")
     kind = t.string("kind", choices=OBJECT_KINDS)
     if not t.has("material"):
-        raise t.error("material", "is required (the name of a [[materials]] entry)")
+        raise t.missing("material", "the name of a [[materials]] entry")
     name = t.string("material")
     if name not in material_names:
         raise t.error(
@@ -357,7 +357,7 @@ def _load_mesh(t: Table, material: int, label: str, matrix, base_dir: Path | Non
 
     file = t.string("file") if t.has("file") else None
     if file is None:
-        raise t.error("file", "is required (an .obj or .ply triangle mesh)")
+        raise t.missing("file", "an .obj or .ply triangle mesh")
     flat = boolean(t, "flat", False)
     path = Path(file).expanduser()
     if not path.is_absolute() and base_dir is not None:

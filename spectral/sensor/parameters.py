@@ -207,7 +207,7 @@ def parse_sensor(
     t = Table(table, f"{source}: [sensor]")
     t.string("kind", "camera", ("camera",))
     if not t.has("sensitivities"):
-        raise t.error("sensitivities", "is required (a camera name or a CSV file)")
+        raise t.missing("sensitivities", "a camera name or a CSV file")
     spec = t.raw("sensitivities")
     if not isinstance(spec, str):
         raise t.error("sensitivities", f"expected a camera name or a CSV file, found {spec!r}")
