@@ -27,11 +27,29 @@ class SpectralError(ValueError):
     """
 
 
-def suggest(name: str, choices: Iterable[str]) -> str:
-    """Return ' (did you mean ...?)' for close matches of `name`, or ''."""
-    choices = list(choices)
+def suggest(name: str, choices: Iterable[str], contains: bool = False, most: int = 3) -> str:
+    """Return ' (did you mean ...?)' for close matches of ``name`` among ``choices``
+    (case-insensitive, difflib's ratio 0.6 or more), or ''.
+
+    With ``contains``, the choices that contain ``name`` (case-insensitive, two characters
+    or more) are suggested too, shortest first, after the close matches: 'P3' finds
+    'Display P3'. At most ``most`` names are suggested.
+
+    Examples
+    --------
+    >>> suggest("radus", ["center", "radius"])
+    " (did you mean 'radius'?)"
+    >>> suggest("P3", ["sRGB", "DCI-P3", "Display P3"], contains=True)
+    " (did you mean 'DCI-P3' or 'Display P3'?)"
+    >>> suggest("P3", ["sRGB", "DCI-P3", "Display P3"])
+    ''
+    """
     lowered = {c.lower(): c for c in choices}
-    close = difflib.get_close_matches(name.lower(), list(lowered), n=3, cutoff=0.6)
-    if not close:
+    key = name.lower()
+    found = difflib.get_close_matches(key, list(lowered), n=most, cutoff=0.6)
+    if contains and len(key.strip()) >= 2:
+        inside = sorted((c for c in lowered if key in c and c not in found), key=len)
+        found += inside[: most - len(found)]
+    if not found:
         return ""
-    return " (did you mean " + " or ".join(repr(lowered[c]) for c in close) + "?)"
+    return " (did you mean " + " or ".join(repr(lowered[c]) for c in found) + "?)"

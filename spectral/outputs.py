@@ -30,6 +30,7 @@ from .io.png import (
     write_png,
 )
 from .renderer.render import RenderResult
+from .scene.loader import Scene
 
 DARK_PREVIEW_EV = 4.0
 """A preview is called dark when its 99th percentile of Y is more than 4 EV below 1."""
@@ -97,6 +98,21 @@ def render_title(result: RenderResult, display: Display) -> str:
     return f"{scene} · lights {light_names(result) or 'none'} · {display.describe()}"
 
 
+def adapt_to_words(scene: Scene) -> tuple[str, ...]:
+    """What ``--adapt-to`` takes for a render of ``scene`` besides any light's spectrum
+    name: ``none``, ``scene`` and the spectrum names of the scene's lights (each once)."""
+    lights = dict.fromkeys(light.spectrum.name for light in scene.lights)
+    return ("none", "scene", *lights)
+
+
+def check_adapt_to(options: DisplayOptions | None, scene: Scene) -> None:
+    """Raise a SpectralError for an ``--adapt-to`` that names no light, before any render
+    (suggesting ``scene`` for ``sceen``)."""
+    if options is not None and options.adapt_to not in ("none", "scene"):
+        words = adapt_to_words(scene)
+        light_white(options.adapt_to, scene.grid, scene.settings.observer, words)
+
+
 def render_display(result: RenderResult, options: DisplayOptions | None = None) -> Display:
     """How to show ``result``'s previews: the exposure given or the camera's (or chosen
     from the spectral image's object pixels), tone curve, and ``adapt_to``'s adaptation
@@ -111,7 +127,8 @@ def render_display(result: RenderResult, options: DisplayOptions | None = None) 
             raise SpectralError(f"--adapt-to scene: {scene.source} has no light to adapt to")
         cat = adaptation(white, result.space, options.cat, light_names(result))
     elif options.adapt_to != "none":
-        white = light_white(options.adapt_to, scene.grid, scene.settings.observer)
+        observer = scene.settings.observer
+        white = light_white(options.adapt_to, scene.grid, observer, adapt_to_words(scene))
         cat = adaptation(white, result.space, options.cat, options.adapt_to)
     image = result.images.get("spectral", next(iter(result.images.values())))
     hit = result.object_id >= 0

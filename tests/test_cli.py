@@ -387,7 +387,95 @@ def test_plot_to_missing_folder_leaves_nothing(tmp_path):
 def test_usage_errors_exit_2():
     done = run_cli("shade")
     assert done.returncode == 2 and "usage:" in done.stderr
-    assert run_cli("light", "cie:A").returncode == 2  # --power is required
+    assert run_cli("light", "cie:A", "--power", "1", "--total-power", "1").returncode == 2
+
+
+def test_light_without_power_counts_1_w_within_the_grid_and_says_so(capsys):
+    from spectral.cli import main
+
+    assert main(["light", "mono:555"]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    assert lines[0].startswith("mono:555: 1 W within 400–700 nm")
+    assert lines[1] == "  (no --power or --total-power given: 1 W within the grid)"
+    flux = next(line for line in lines if "luminous flux" in line)
+    assert float(flux.split()[2]) == pytest.approx(683.0, rel=1e-5)  # 1 W at 555 nm
+    assert main(["light", "mono:555", "--json"]) == 0
+    done = capsys.readouterr()
+    data = json.loads(done.out)  # stdout stays one JSON object
+    assert data["radiant_flux_w"] == 1.0
+    assert data["luminous_flux_lm"] == pytest.approx(683.0, rel=1e-12)
+    assert done.err == "note: no --power or --total-power given: 1 W within the grid\n"
+    assert main(["light", "mono:555", "--power", "2"]) == 0
+    assert "given" not in capsys.readouterr().out
+
+
+def test_an_unknown_option_is_named_by_its_command_with_the_close_ones(tmp_path):
+    done = run_cli("render", "colorchecker", "--resolutoin", "64x48")
+    assert done.returncode == 2
+    assert done.stderr.startswith("usage: spectral render ")
+    assert done.stderr.endswith(
+        "spectral render: error: unrecognized option: --resolutoin (did you mean --resolution?)\n"
+    )  # before the missing --out
+    done = run_cli("demo", "--fast")
+    assert done.returncode == 2
+    assert done.stderr.startswith("usage: spectral demo ")
+    assert "spectral demo: error: unrecognized option: --fast" in done.stderr
+    done = run_cli("spectra", "show", "cie:A", "--grdi", "400:700:5")
+    assert done.returncode == 2 and done.stderr.startswith("usage: spectral spectra show ")
+    assert "unrecognized option: --grdi (did you mean --grid?)" in done.stderr
+
+
+def test_an_abbreviated_option_is_refused_not_expanded(tmp_path):
+    out = tmp_path / "x.exr"
+    done = run_cli("render", "colorchecker", "--res", "64x48", "--out", out, "--quiet")
+    assert done.returncode == 2
+    assert done.stderr.startswith("usage: spectral render ")
+    assert done.stderr.endswith(
+        "unrecognized option: --res (did you mean --resolution?); options are not abbreviated\n"
+    )
+    assert list(tmp_path.iterdir()) == []
+    for name, sub in [("spectral", build_parser()), *_subparsers(build_parser())]:
+        assert sub.allow_abbrev is False, name
+
+
+def test_negative_numbers_and_equals_forms_are_no_unknown_options(tmp_path):
+    out = tmp_path / "x.exr"
+    args = ("render", "two_lights", f"--out={out}", "--resolution=8x6", "--exposure", "-1")
+    assert ok(run_cli(*args, "--quiet")).returncode == 0
+    assert out.exists()
+
+
+def test_a_colour_space_name_inside_others_suggests_them(tmp_path):
+    done = run_cli("render", "colorchecker", "--space", "P3", "--out", tmp_path / "x.exr")
+    assert done.returncode == 2
+    message = done.stderr.splitlines()[-1]
+    assert message.startswith("spectral: error: unknown colour space 'P3' (did you mean ")
+    assert "'Display P3'" in message and "'DCI-P3'" in message and "'P3-D65'" in message
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(sp.SpectralError, match=r"'srgbb' \(did you mean 'sRGB'"):
+        sp.colour_space("srgbb")  # difflib's close matches stay first
+
+
+def test_adapt_to_suggests_scene_and_the_scene_s_lights(tmp_path):
+    done = run_cli("render", "colorchecker", "--adapt-to", "sceen", "--out", tmp_path / "x.exr")
+    assert done.returncode == 2
+    assert done.stderr == (
+        "spectral: error: --adapt-to 'sceen' (did you mean 'scene' or 'cie:E'?); expected "
+        "none, scene, cie:D65 or a light's spectrum name\n"
+    )
+    demo = run_cli("demo", "--adapt-to", "sceen", "--out", tmp_path / "d", "--quiet")
+    assert demo.returncode == 2 and "(did you mean 'scene'" in demo.stderr  # before any render
+    assert list(tmp_path.iterdir()) == []
+    # A misspelt light of the scene is suggested; a name far from the words keeps the
+    # spectrum's own message.
+    done = run_cli("render", "colorchecker", "--adapt-to", "cie:D66", "--out", tmp_path / "x.exr")
+    assert done.returncode == 2 and "'cie:D66' (did you mean 'cie:D65'" in done.stderr
+    bad = "blackbody:hot"
+    done = run_cli("render", "colorchecker", "--adapt-to", bad, "--out", tmp_path / "x.exr")
+    assert done.returncode == 2
+    assert f"--adapt-to '{bad}': spectrum '{bad}': expected a temperature in kelvin" in done.stderr
+    assert list(tmp_path.iterdir()) == []
 
 
 # --- shipped spectra outside an editable install --------------------------------------------

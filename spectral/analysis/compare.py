@@ -672,7 +672,7 @@ def _report_display(a: LoadedRender, options: DisplayOptions | None, exposure_ev
     if options is not None and options.adapt_to != "none":
         observer = a.attributes.get("spectralObserver")
         observer = observer if observer in OBSERVER_NAMES else "cie1931"
-        white = light_white(options.adapt_to, DEFAULT_GRID, observer)
+        white = light_white(options.adapt_to, DEFAULT_GRID, observer, ("none",))
         cat = adaptation(white, a.space, options.cat, options.adapt_to)
     hit = a.object_id >= 0 if a.object_id is not None else None
     if hit is not None and not hit.any():

@@ -11,12 +11,15 @@ from ..errors import SpectralError
 from ..files import Terminated, signals_raise
 from ..progress import default as progress_default
 from . import compare, compile, demo, light, render, shade, spectra
+from .options import CommandParser
 
 EXIT_BAD_INPUT = 2
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    """The ``spectral`` parser: a :class:`CommandParser`, as is every command's (argparse
+    makes the subcommands' parsers of the parser's own class)."""
+    parser = CommandParser(
         prog="spectral",
         description="Spectral-to-RGB light simulator: per-wavelength Phong shading against "
         "the three-primary RGB model.",

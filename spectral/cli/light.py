@@ -3,21 +3,28 @@
 from __future__ import annotations
 
 import math
+import sys
 
 from ..errors import SpectralError
 from ..files import json_text
 from .options import add_extrapolate_option, parse_grid
+
+DEFAULT_POWER_W = 1.0
+"""Radiant power within the grid when neither --power nor --total-power is given, W."""
+DEFAULTED_POWER = f"no --power or --total-power given: {DEFAULT_POWER_W:g} W within the grid"
 
 
 def add_parser(sub) -> None:
     """Add the ``light`` command to the subcommands ``sub``."""
     light = sub.add_parser("light", help="radiant, photon and luminous flux of a light")
     light.add_argument("name", help="the light's spectrum, e.g. cie:A, led:450, mono:555")
-    power = light.add_mutually_exclusive_group(required=True)
+    power = light.add_mutually_exclusive_group()
     power.add_argument(
         "--power",
         type=float,
-        help="radiant power within the grid's range, W (what the table counts)",
+        metavar="W",
+        help="radiant power within the grid's range, W (what the table counts; default "
+        f"{DEFAULT_POWER_W:g} W when --total-power is not given either)",
     )
     power.add_argument(
         "--total-power",
@@ -47,8 +54,11 @@ def cmd_light(args) -> int:
             )
         share = beyond.share_in_grid if beyond is not None else 1.0
         power = args.total_power * share
-    else:
+    elif args.power is not None:
         power = args.power
+    else:
+        power = DEFAULT_POWER_W
+    defaulted = args.power is None and args.total_power is None
     budget = light_budget(spectrum, power)
     if source is not None:
         quality = light_quality(source.spectrum, source.origin)
@@ -69,12 +79,16 @@ def cmd_light(args) -> int:
             "bands": [b.__dict__ for b in budget.bands],
         }
         print(json_text(data, f"light {args.name}"))
+        if defaulted:  # stdout stays one JSON object
+            print(f"note: {DEFAULTED_POWER}", file=sys.stderr)
         return 0
     lo, hi = budget.range_nm
     print(
         f"{budget.name}: {power:g} W within {lo:g}–{hi:g} nm (grid {grid}; sums Σ·Δλ "
         "over the grid samples, as CIE 15)"
     )
+    if defaulted:
+        print(f"  ({DEFAULTED_POWER})")
     print(f"  radiant flux        {budget.radiant_flux_w:.6g} W")
     print(f"  photon flux         {budget.photon_flux_per_s:.6e} photons/s")
     print(f"  luminous flux       {budget.luminous_flux_lm:.6g} lm")

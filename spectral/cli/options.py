@@ -1,11 +1,97 @@
-"""Options and argument types the commands share: resolution, grids, object selection,
-extrapolation and the display options of previews."""
+"""The parser every command uses (:class:`CommandParser`), and the options and argument
+types the commands share: resolution, grids, object selection, extrapolation and the
+display options of previews."""
 
 from __future__ import annotations
 
 import argparse
+import difflib
+import sys
+from collections.abc import Sequence
+from typing import NoReturn
 
 from ..errors import SpectralError
+
+
+class CommandParser(argparse.ArgumentParser):
+    """An argparse parser whose options are spelled out, for the ``spectral`` command and
+    each of its commands (argparse makes every subcommand's parser of this class too).
+
+    An abbreviation is refused, never expanded (``--res`` is not ``--resolution``: an
+    option added later must not change what an old command line means). An option the
+    parser does not know is reported by the command's own parser, with its own usage and
+    the close option names (``--resolutoin``: did you mean --resolution?), before any other
+    usage error of the same command line; exit status 2, as for every usage error."""
+
+    def __init__(self, *args, allow_abbrev: bool = False, **kwargs) -> None:
+        super().__init__(*args, allow_abbrev=allow_abbrev, **kwargs)
+        self._given: list[str] = []  # the arguments being parsed, for error()
+
+    def parse_known_args(self, args=None, namespace=None):
+        self._given = list(sys.argv[1:] if args is None else args)
+        namespace, extras = super().parse_known_args(args, namespace)
+        if extras:  # reported here, so a command's own parser names them with its usage
+            self.error(self._unrecognized(extras))
+        return namespace, extras
+
+    def error(self, message: str) -> NoReturn:
+        unknown = self.unknown_options(self._given)
+        if unknown and not message.startswith("unrecognized"):
+            message = self._unrecognized(unknown)
+        super().error(message)
+
+    def option_names(self) -> list[str]:
+        """Every option string of this parser (``-h``, ``--help``, ``--out``, ...)."""
+        return [name for action in self._actions for name in action.option_strings]
+
+    def unknown_options(self, args: Sequence[str]) -> list[str]:
+        """The arguments of ``args`` that look like options this parser does not know (the
+        part before ``=``); negative numbers are values. A parser with subcommands looks
+        only before its command's name: the command's parser reads the rest."""
+        known = set(self.option_names())
+        commands = any(isinstance(a, argparse._SubParsersAction) for a in self._actions)
+        found = []
+        for arg in args:
+            if arg == "--":
+                break
+            if not arg.startswith("-") or arg == "-" or " " in arg or _is_number(arg):
+                if commands:
+                    break
+                continue
+            option = arg.split("=", 1)[0]
+            if option not in known and option not in found:
+                found.append(option)
+        return found
+
+    def close_options(self, option: str) -> list[str]:
+        """This parser's long options that ``option`` may have meant: those it abbreviates,
+        else difflib's close matches (at most 3)."""
+        names = [n for n in self.option_names() if n.startswith("--")]
+        starting = [n for n in names if n.startswith(option) and len(option) > 2]
+        return starting[:3] or difflib.get_close_matches(option.lower(), names, n=3, cutoff=0.6)
+
+    def _unrecognized(self, extras: Sequence[str]) -> str:
+        """The message for ``extras``: each unknown option with what it may have meant,
+        then the other arguments left over."""
+        parts = []
+        abbreviated = False
+        for option in self.unknown_options(extras):
+            meant = self.close_options(option)
+            abbreviated = abbreviated or any(m.startswith(option) for m in meant)
+            parts.append(option + (f" (did you mean {' or '.join(meant)}?)" if meant else ""))
+        if not parts:
+            return f"unrecognized arguments: {' '.join(extras)}"
+        what = "option" if len(parts) == 1 else "options"
+        note = "; options are not abbreviated" if abbreviated else ""
+        return f"unrecognized {what}: {', '.join(parts)}{note}"
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def parse_resolution(text: str) -> tuple[int, int]:

@@ -196,9 +196,8 @@ def _check_render_memory(
 
 
 def cmd_render(args) -> int:
-    from ..colorimetry.adaptation import light_white
     from ..colorimetry.spaces import colour_space
-    from ..outputs import declare_render_outputs, preview_notes, save_render
+    from ..outputs import check_adapt_to, declare_render_outputs, preview_notes, save_render
     from ..renderer.render import integrator_name, render
     from ..scene.camera import MAX_SAMPLES
     from ..scene.loader import load_scene
@@ -227,8 +226,7 @@ def cmd_render(args) -> int:
             from ..analysis.compare import select_objects
 
             select_objects([obj.label for obj in scene.objects], args.objects, args.exclude)
-        if display.adapt_to not in ("none", "scene"):  # a bad name fails before the render
-            light_white(display.adapt_to, scene.grid, scene.settings.observer)
+        check_adapt_to(display, scene)  # a bad name fails before the render
         camera = scene.camera.with_resolution(*args.resolution) if args.resolution else scene.camera
         if args.samples is not None:
             camera = camera.with_samples(parse_whole_number(args.samples), "--samples")

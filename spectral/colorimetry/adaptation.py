@@ -4,6 +4,7 @@ colour space's white, and the white of a named light.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,14 +65,26 @@ def adaptation(
     )
 
 
-def light_white(name: str, grid, observer: str = "cie1931") -> NDArray[np.float64]:
-    """XYZ (Y = 1) of the light spectrum called ``name`` on ``grid``: a white to adapt from."""
-    from ..spectra.library import resolve
+def light_white(
+    name: str, grid, observer: str = "cie1931", words: Sequence[str] = ()
+) -> NDArray[np.float64]:
+    """XYZ (Y = 1) of the light spectrum called ``name`` on ``grid``: a white to adapt from.
+
+    ``words`` are the other values ``--adapt-to`` takes where it is given (``none``,
+    ``scene``, the spectrum names of the scene's lights): a name that is no spectrum but
+    close to one of them (``sceen``) is reported with suggestions from them and the
+    spectrum names together; any other bad name with the spectrum's own message."""
+    from ..spectra.library import resolve, spectrum_names
     from .projection import Projection
 
     try:
         spectrum = resolve(name, grid, role="emission")
     except SpectralError as exc:
+        if suggest(name, words, contains=True):
+            hint = suggest(name, [*words, *spectrum_names()], contains=True)
+            raise SpectralError(
+                f"--adapt-to {name!r}{hint}; expected {', '.join(words)} or a light's spectrum name"
+            ) from None
         raise SpectralError(f"--adapt-to {name!r}: {exc}") from None
     xyz = Projection.create(grid, observer).xyz(spectrum.values)
     if not xyz[1] > 0:

@@ -138,7 +138,8 @@ def colour_space(name: str = "srgb-linear") -> ColourSpace:
     Raises
     ------
     SpectralError
-        If no space has that name (the message suggests the nearest).
+        If no space has that name (the message suggests the nearest, and the names that
+        contain it: 'P3' suggests 'DCI-P3' and 'Display P3').
 
     Examples
     --------
@@ -166,9 +167,10 @@ def colour_space(name: str = "srgb-linear") -> ColourSpace:
         key = lowered.get(name.lower())
     if key is None:
         choices = ["xyz", *SPACE_ALIASES, *colour.RGB_COLOURSPACES]
+        hint = suggest(name, choices, contains=True, most=6)  # 'P3' finds 'Display P3'
         raise SpectralError(
-            f"unknown colour space {name!r}{suggest(name, choices)}; expected srgb-linear, "
-            "srgb, xyz or a colour-science RGB colourspace name"
+            f"unknown colour space {name!r}{hint}; expected srgb-linear, srgb, xyz or a "
+            "colour-science RGB colourspace name"
         )
     cs = colour.RGB_COLOURSPACES[key]
     canonical = name.lower() if name.lower() in SPACE_ALIASES else key

@@ -178,6 +178,18 @@ def blackbody(temperature_k: float, grid: WavelengthGrid = DEFAULT_GRID) -> Spec
     return Spectrum(grid, sd.values, Quantity.ENERGY, f"blackbody:{temperature_k:g}")
 
 
+def spectrum_names() -> list[str]:
+    """The names an unknown spectrum name is matched against for a suggestion: the metals,
+    the shipped spectra, the families' prefixes (``blackbody:``, ...) and every CIE
+    illuminant (``cie:D65``, ...)."""
+    return [
+        *METAL_SPECTRA,
+        *shipped_spectra(),
+        *(f"{p}:" for p in PREFIXES),
+        *(f"cie:{n}" for n in _illuminants()),
+    ]
+
+
 def resolve(
     name: str,
     grid: WavelengthGrid = DEFAULT_GRID,
@@ -291,13 +303,7 @@ def _resolve(
         family, arg = missing_colon.groups()
         hint = f" (did you mean '{family.lower()}:{arg}'?)"
     else:
-        choices = [
-            *METAL_SPECTRA,
-            *shipped,
-            *(f"{p}:" for p in PREFIXES),
-            *(f"cie:{n}" for n in _illuminants()),
-        ]
-        hint = suggest(name, choices)
+        hint = suggest(name, spectrum_names())
     raise SpectralError(
         f"unknown spectrum {name!r}{hint}; see 'spectral spectra list' for the names"
     )
