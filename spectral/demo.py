@@ -5,7 +5,9 @@ D65 and F11 and writes EXRs and a comparison PNG; :func:`vertex_demo`
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -116,9 +118,65 @@ def vertex_demo(out_dir: Path | None = None, vertices_per_patch: int = 2000) -> 
 
 IMAGE_DEMO_ILLUMINANTS = ("cie:D65", "cie:F11")
 CORNELL_DEMO_SIZE = 128
-"""The demo's Cornell box: pixels each way (the height of ``--resolution`` when given)."""
+"""The demo's Cornell box at the ColorChecker scene's own resolution: pixels each way."""
+CORNELL_DEMO_MIN_SIZE = 16
+"""The demo's Cornell box at the smallest: pixels each way."""
 CORNELL_DEMO_SAMPLES = 16
 """The demo's Cornell box: paths per pixel."""
+
+
+@dataclass(frozen=True)
+class PlannedRender:
+    """One render the image demo makes, known before any is made."""
+
+    scene: str
+    """The example scene's name."""
+    purpose: str
+    """What the render is for: the illuminant's name, ``model difference`` or ``noise floor``."""
+    width: int
+    """Pixels across."""
+    height: int
+    """Pixels down."""
+    samples: int
+    """Camera samples (paths) per pixel."""
+
+    @property
+    def camera_samples(self) -> int:
+        """Camera samples of the whole render: width × height × samples per pixel."""
+        return self.width * self.height * self.samples
+
+
+def cornell_size(resolution: tuple[int, int] | None, default: tuple[int, int]) -> int:
+    """The demo's Cornell box side in pixels for the ColorChecker renders at ``resolution``
+    (WIDTH, HEIGHT; None: the scene's ``default``): :data:`CORNELL_DEMO_SIZE` scaled by
+    √(W·H / the default's W·H), so the box keeps its share of the demo's pixels, at least
+    :data:`CORNELL_DEMO_MIN_SIZE`. A resolution of no more pixels than the default's never
+    gets a larger box."""
+    if resolution is None:
+        return CORNELL_DEMO_SIZE
+    share = resolution[0] * resolution[1] / (default[0] * default[1])
+    return max(CORNELL_DEMO_MIN_SIZE, round(CORNELL_DEMO_SIZE * math.sqrt(share)))
+
+
+def image_demo_plan(
+    resolution: tuple[int, int] | None = None,
+    illuminants: tuple[str, ...] = IMAGE_DEMO_ILLUMINANTS,
+) -> tuple[PlannedRender, ...]:
+    """The renders :func:`image_demo` makes at ``resolution`` (WIDTH, HEIGHT of the
+    ColorChecker renders; None: the scene's own, 640 × 480), in order: the ColorChecker
+    scene under each illuminant, then the Cornell box (:func:`cornell_size`,
+    :data:`CORNELL_DEMO_SAMPLES` paths per pixel) and its noise floor's second render."""
+    camera = load_scene(example_scene_path("colorchecker")).camera
+    width, height = resolution or camera.resolution
+    side = cornell_size(resolution, camera.resolution)
+    checker = [
+        PlannedRender("colorchecker", name, width, height, camera.samples) for name in illuminants
+    ]
+    cornell = [
+        PlannedRender("cornell_box", purpose, side, side, CORNELL_DEMO_SAMPLES)
+        for purpose in ("model difference", "noise floor")
+    ]
+    return (*checker, *cornell)
 
 
 def scene_under(
@@ -150,25 +208,31 @@ def image_demo(
     illuminant over the object pixels of ``objects`` (default all but the infinite planes:
     the floor, as for every ΔE headline) less ``exclude``, with the worst objects' rows. The PNGs
     share one colour bar range (``display.vmax``, default 10); ``display`` sets their
-    exposure, tone curve and adaptation."""
+    exposure, tone curve and adaptation. ``resolution`` (WIDTH, HEIGHT) is the ColorChecker
+    renders' (default the scene's, 640 × 480); the Cornell box follows it
+    (:func:`cornell_size`); :func:`image_demo_plan` lists the renders."""
     from .analysis.compare import object_statistics, object_table, select_objects
     from .files import atomic_output, json_text
     from .io.naming import spectrum_output
-    from .outputs import preview_notes, save_render
+    from .outputs import check_adapt_to, preview_notes, save_render
     from .renderer.render import render
 
     if not illuminants:
         raise SpectralError("image demo: no illuminants given; expected at least one name")
-    labels = [obj.label for obj in scene_under("colorchecker", illuminants[0]).objects]
+    first = scene_under("colorchecker", illuminants[0])
+    labels = [obj.label for obj in first.objects]
     select_objects(labels, objects, exclude)  # unknown names fail before any work
+    check_adapt_to(display, first)
+    plan = image_demo_plan(resolution, illuminants)
     output_folder(out_dir)
     stats = {}
     found = {}
     seconds = {}
     notes: list[str] = []
-    for illuminant in illuminants:
+    for planned in plan[: len(illuminants)]:  # the ColorChecker renders, one per illuminant
+        illuminant = planned.purpose
         scene = scene_under("colorchecker", illuminant)
-        camera = scene.camera.with_resolution(*resolution) if resolution else scene.camera
+        camera = scene.camera.with_resolution(planned.width, planned.height)
         result = render(
             scene, ("spectral", "rgb"), keep_spectra=True, camera=camera, progress=progress
         )
@@ -192,7 +256,7 @@ def image_demo(
         )
         stats[illuminant] = found[illuminant].stats
         seconds[illuminant] = result.seconds
-    cornell = cornell_demo(out_dir, resolution, progress, display)
+    cornell = cornell_demo(out_dir, plan[-1].width, progress, display)
     with atomic_output(out_dir / "stats.json") as tmp:
         report = {ill: {"render_s": seconds[ill], **f.as_dict()} for ill, f in found.items()}
         report["cornell_box"] = cornell
@@ -239,13 +303,12 @@ def image_demo(
 
 def cornell_demo(
     out_dir: Path,
-    resolution: tuple[int, int] | None = None,
+    size: int = CORNELL_DEMO_SIZE,
     progress: bool | None = None,
     display: DisplayOptions | None = None,
 ) -> dict:
-    """The example ``cornell_box`` path-traced with both models (square, of
-    :data:`CORNELL_DEMO_SIZE` pixels or the height of ``resolution``;
-    :data:`CORNELL_DEMO_SAMPLES` paths per pixel): its EXRs and comparison PNG in
+    """The example ``cornell_box`` path-traced with both models (square, ``size`` pixels
+    each way; :data:`CORNELL_DEMO_SAMPLES` paths per pixel): its EXRs and comparison PNG in
     ``out_dir``, and its numbers (ΔE 2000 spectral vs RGB over every object, and the noise
     floor per model against another seed, on the same scale)."""
     from .analysis.compare import noise_floor, object_statistics
@@ -253,7 +316,6 @@ def cornell_demo(
     from .renderer.render import render
 
     scene = load_scene(example_scene_path("cornell_box"))
-    size = resolution[1] if resolution else CORNELL_DEMO_SIZE
     camera = scene.camera.with_resolution(size, size).with_samples(CORNELL_DEMO_SAMPLES)
     result = render(scene, ("spectral", "rgb"), camera=camera, progress=progress)
     out = out_dir / "cornell_box.exr"

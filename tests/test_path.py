@@ -444,7 +444,7 @@ def test_cornell_box_renders_both_models_with_their_noise_floor(tmp_path):
 def test_demo_renders_the_cornell_box_with_its_noise_floor(tmp_path):
     from spectral.demo import cornell_demo
 
-    found = cornell_demo(tmp_path, (16, 16), progress=False)
+    found = cornell_demo(tmp_path, 16, progress=False)
     assert found["size"] == 16 and found["samples"] == 16
     assert {"cornell_box.spectral-model.exr", "cornell_box.rgb-model.exr", "cornell_box.png"} <= {
         p.name for p in tmp_path.iterdir()

@@ -4,6 +4,8 @@ names and the render summary."""
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from conftest import run_cli, run_module
@@ -118,9 +120,59 @@ def test_render_to_a_missing_folder_fails_before_rendering(tmp_path):
     assert "does not exist" in result.stderr
 
 
+def planned_samples(resolution=None) -> int:
+    from spectral.demo import image_demo_plan
+
+    return sum(r.camera_samples for r in image_demo_plan(resolution))
+
+
+def test_the_demo_plans_its_renders_and_fewer_pixels_never_plan_more_samples():
+    from spectral.cli import build_parser
+    from spectral.demo import image_demo_plan
+
+    default = image_demo_plan()
+    assert [(r.scene, r.width, r.height, r.samples) for r in default] == [
+        ("colorchecker", 640, 480, 1),
+        ("colorchecker", 640, 480, 1),
+        ("cornell_box", 128, 128, 16),  # the model difference
+        ("cornell_box", 128, 128, 16),  # its noise floor: the same camera, another seed
+    ]
+    most = planned_samples()
+    assert most == 2 * 640 * 480 + 2 * 128 * 128 * 16
+    assert planned_samples((640, 480)) == most
+    # 320x240: a quarter of the pixels, a quarter of the samples (a 64-pixel box).
+    assert [r.width for r in image_demo_plan((320, 240))] == [320, 320, 64, 64]
+    assert planned_samples((320, 240)) == most // 4
+    sizes = [(w, h) for w in (1, 8, 64, 160, 320, 479, 480, 639, 640) for h in (1, 6, 240, 480)]
+    sizes += [(1000, 300), (300, 1000)]  # other shapes of fewer pixels
+    counts = {size: planned_samples(size) for size in sizes}
+    assert all(count <= most for count in counts.values()), counts
+    by_pixels = sorted(counts, key=lambda size: size[0] * size[1])
+    assert all(counts[a] <= counts[b] for a, b in itertools.pairwise(by_pixels)), counts
+    # The help says what the option changes, in the plan's numbers.
+    demo = next(sub for name, sub in _commands(build_parser()) if name == "demo")
+    (option,) = [a for a in demo._actions if "--resolution" in a.option_strings]
+    assert "ColorChecker renders (default 640x480)" in option.help
+    assert "128x128 at 640x480" in option.help and "16 paths per pixel" in option.help
+    assert f"at least {image_demo_plan((1, 1))[-1].width};" in option.help
+
+
+def _commands(parser):
+    import argparse
+
+    (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    return sub.choices.items()
+
+
 def test_demo_at_a_small_resolution(tmp_path):
+    import json
+
+    from spectral.demo import image_demo_plan
+
     result = run("demo", "--out", str(tmp_path / "demo"), "--resolution", "64x48", "--quiet")
     assert result.returncode == 0, result.stderr
+    cornell = json.loads((tmp_path / "demo" / "stats.json").read_text())["cornell_box"]
+    assert cornell["size"] == image_demo_plan((64, 48))[-1].width == 16  # as planned
     names = sorted(p.name for p in (tmp_path / "demo").iterdir())
     for illuminant in ("cie_D65", "cie_F11"):
         for suffix in (".spectral-model.exr", ".rgb-model.exr", ".spectrum.exr", ".png"):

@@ -22,7 +22,15 @@ def add_parser(sub) -> None:
         default=Path("spectral-demo"),
         help="output folder (default: ./spectral-demo)",
     )
-    demo.add_argument("--resolution", type=parse_resolution, help="WIDTHxHEIGHT (default 640x480)")
+    demo.add_argument(
+        "--resolution",
+        type=parse_resolution,
+        metavar="WxH",
+        help="pixels of the two ColorChecker renders (default 640x480); the Cornell box "
+        "(path-traced, 16 paths per pixel) keeps its share of the pixels: 128x128 at "
+        "640x480, side 128·√(W·H / (640·480)) otherwise, at least 16; fewer pixels never "
+        "take longer",
+    )
     demo.add_argument(
         "--vertices",
         type=int,
