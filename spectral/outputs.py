@@ -36,6 +36,7 @@ from .io.png import (
     write_png,
 )
 from .renderer.render import RenderResult
+from .scene.loader import Scene
 
 DARK_PREVIEW_EV = 4.0
 """A preview is called dark when its 99th percentile of Y is more than 4 EV below 1."""
@@ -202,6 +203,25 @@ def preview_metadata(result: RenderResult, display: Display, title: str) -> dict
     }
 
 
+def adapt_to_words(scene: Scene) -> tuple[str, ...]:
+    """What ``--adapt-to`` takes for a render of ``scene`` besides any light's spectrum
+    name: ``none``, ``scene`` and the spectrum names of the scene's lights (each once)."""
+    lights = dict.fromkeys(li.spectrum.name for li in scene.lights if li.spectrum is not None)
+    return ("none", "scene", *lights)
+
+
+def check_adapt_to(options: DisplayOptions | None, scene: Scene) -> None:
+    """Raise a SpectralError, before any render, for an ``--adapt-to`` (over the scene's
+    ``[display]``) that names no light (suggesting ``scene`` for ``sceen``), or ``scene``
+    for a scene without light (:func:`check_scene_light`)."""
+    adapt_to = (options or DisplayOptions()).over(scene.display).adapt_to
+    if adapt_to == "scene":
+        check_scene_light(scene)
+    elif adapt_to != "none":
+        words = adapt_to_words(scene)
+        light_white(adapt_to, scene.grid, scene.settings.observer, words)
+
+
 def render_display(result: RenderResult, options: DisplayOptions | None = None) -> Display:
     """How to show ``result``'s previews: ``options`` over the scene's ``[display]``
     (:meth:`~spectral.io.png.DisplayOptions.over`): the exposure given or the camera's (or
@@ -214,7 +234,8 @@ def render_display(result: RenderResult, options: DisplayOptions | None = None) 
         white = scene_white(scene, result.space.name)
         cat = adaptation(white, result.space, options.cat, light_names(result))
     elif options.adapt_to != "none":
-        white = light_white(options.adapt_to, scene.grid, scene.settings.observer)
+        observer = scene.settings.observer
+        white = light_white(options.adapt_to, scene.grid, observer, adapt_to_words(scene))
         cat = adaptation(white, result.space, options.cat, options.adapt_to)
     image = result.images.get("spectral", next(iter(result.images.values())))
     hit = result.object_id >= 0
