@@ -233,8 +233,10 @@ def low_light_row(out_dir: Path, small: bool) -> dict:
     camera = scene.camera.with_resolution(width, height)
     result = sp.render(scene, ("spectral",), camera=camera, progress=False)
     eye = np.asarray(result.images["spectral"], dtype=np.float64)
-    labels = [obj.label for obj in scene.objects]
-    spheres = np.isin(result.object_id, [i for i, lb in enumerate(labels) if "sphere" in lb])
+    from spectral.scene.shapes import Sphere
+
+    spheres = [i for i, obj in enumerate(scene.objects) if isinstance(obj, Sphere)]
+    spheres = np.isin(result.object_id, spheres)
     electrons = np.asarray(result.photons[..., :3], dtype=np.float64)
     # Stop 0 puts the 99th-percentile green pixel of the spheres at WELL_SHARE of the well.
     electrons *= WELL_SHARE * sensor.full_well_e / np.percentile(electrons[spheres, 1], 99)

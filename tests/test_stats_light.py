@@ -242,8 +242,8 @@ def test_render_both_reports_object_pixels_without_the_excluded(two_lights):
     assert f"mean {expected.mean():.3f}" in headline and f"max {expected.max():.3f}" in headline
     table = done.stdout.splitlines()
     worst = table[table.index(headline) + 2].split("  ")
-    cyan = de[ids == names.index("sphere 2 (cyan)")]
-    assert worst[1].strip() == "sphere 2 (cyan)"  # the blue LED on the cyan sphere: worst
+    cyan = de[ids == names.index("patch 18 (cyan)")]
+    assert worst[1].strip() == "patch 18 (cyan)"  # the blue LED on the cyan sphere: worst
     assert float(worst[-3]) == pytest.approx(cyan.mean(), abs=5e-4)
     assert any(line.rstrip().endswith("(left out)") and "floor" in line for line in table)
 
@@ -251,10 +251,10 @@ def test_render_both_reports_object_pixels_without_the_excluded(two_lights):
 def test_render_unknown_object_fails_before_rendering(tmp_path):
     done = run_cli(
         "render", "two_lights", "--out", tmp_path / "x.exr", "--model", "both",
-        "--resolution", "16x12", "--objects", "cyan,spere 3",
+        "--resolution", "16x12", "--objects", "cyan,ptach 7",
     )  # fmt: skip
     assert done.returncode == 2
-    assert "--objects 'spere 3': no such object (did you mean 'sphere 3'" in done.stderr
+    assert "--objects 'ptach 7': no such object (did you mean 'patch 7'" in done.stderr
     assert list(tmp_path.iterdir()) == []
     single = run_cli("render", "two_lights", "--out", tmp_path / "x.exr", "--exclude", "floor")
     assert single.returncode == 2 and "--model both" in single.stderr
@@ -273,11 +273,11 @@ def test_compare_defaults_to_object_pixels_and_takes_objects(two_lights, tmp_pat
     picked = run_cli("compare", a, b, "--objects", "cyan", "--objects", "orange", "--out", tmp_path)
     assert picked.returncode == 0, picked.stderr
     saved = strict_json((tmp_path / "stats.json").read_text())
-    chosen = np.isin(ids, [names.index("sphere 2 (cyan)"), names.index("sphere 3 (orange)")])
+    chosen = np.isin(ids, [names.index("patch 18 (cyan)"), names.index("patch 7 (orange)")])
     assert saved["stats"]["mean"] == pytest.approx(de[chosen].mean(), rel=1e-6)
-    assert saved["included"] == ["sphere 2 (cyan)", "sphere 3 (orange)"]
+    assert saved["included"] == ["patch 18 (cyan)", "patch 7 (orange)"]
     assert [r["included"] for r in saved["regions"]] == [False, True, True, False, False]
-    assert "(only sphere 2 (cyan), sphere 3 (orange))" in picked.stdout
+    assert "(only patch 18 (cyan), patch 7 (orange))" in picked.stdout
     wrong = run_cli("compare", a, b, "--exclude", "flor")
     assert wrong.returncode == 2 and "did you mean 'floor'" in wrong.stderr
 

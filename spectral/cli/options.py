@@ -157,8 +157,8 @@ def add_object_options(parser: argparse.ArgumentParser) -> None:
         type=parse_object_names,
         action="extend",
         metavar="NAME,...",
-        help="ΔE statistics over these objects only (a label such as 'sphere 2 (dark skin)', "
-        "its material 'dark skin', or 'sphere 2'; 'all' for every object); default every "
+        help="ΔE statistics over these objects only (a label such as 'patch 1 (dark skin)', "
+        "its material 'dark skin', or 'patch 1'; 'all' for every object); default every "
         "object but infinite planes (kind plane, e.g. a floor: they count as background, "
         "listed as rows marked '(left out)'); never the background",
     )
