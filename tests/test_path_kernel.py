@@ -55,6 +55,19 @@ def icosphere_obj(tmp_path) -> str:
     return str(file)
 
 
+def cylinder_obj(tmp_path) -> str:
+    """A closed 16-sided cylinder without normals, written as OBJ: smoothed across its
+    sides' 22.5° edges, sharp at its caps' 90° edges (the default 30° crease)."""
+    import trimesh
+
+    mesh = trimesh.creation.cylinder(radius=0.25, height=0.4, sections=16)
+    file = tmp_path / "can.obj"
+    lines = [f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in mesh.vertices]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in mesh.faces]
+    file.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return str(file)
+
+
 def scene(settings=None, **tables):
     data = {"settings": {"shading": "physical", "integrator": "path", "grid": GRID}}
     data["settings"].update(settings or {})
@@ -67,7 +80,8 @@ def scene(settings=None, **tables):
 def lights_and_materials(tmp_path):
     """Point (attenuated), directional and ambient lights, a background; Phong of several
     exponents with and without Whitted's mirror term, a checker floor, a mirror, a gold
-    conductor, clear absorbing glass, transformed spheres and boxes, a smooth mesh."""
+    conductor, clear absorbing glass, transformed spheres and boxes, a smooth mesh and one
+    smoothed below its crease angle."""
     return scene(
         {"max_depth": 7, "background": "colorchecker:cyan"},
         lights=[
@@ -99,6 +113,8 @@ def lights_and_materials(tmp_path):
             {"kind": "sphere", "center": [-0.3, -0.2, 1.9], "radius": 0.35, "material": "glass"},
             {"kind": "mesh", "file": icosphere_obj(tmp_path), "material": "plastic",
              "transform": {"translate": [-0.4, 0.9, 0.2]}},
+            {"kind": "mesh", "file": cylinder_obj(tmp_path), "material": "shiny",
+             "transform": {"rotate": [70, 0, 20], "translate": [1.0, -0.4, 1.5]}},
             {"kind": "rectangle", "center": [0, 0, -2.5], "normal": [0, 0, 1], "up": [0, 1, 0],
              "size": [8, 4], "material": "black"},
         ],

@@ -116,6 +116,7 @@ def scene_data(shading: str, shadows: bool = True) -> dict:
                 "kind": "mesh",
                 "file": "octa.obj",
                 "material": "gold",
+                "smooth": True,  # across its 109.5° edges, which a crease angle keeps sharp
                 "transform": {"scale": 0.4, "translate": [-0.3, 1.7, -0.5]},
             },
             {

@@ -390,7 +390,8 @@ def load_mesh_file(path: Path, keep_order: bool = False):
     must be UTF-8 text); vertices checked finite and within ±COORDINATE_LIMIT. Errors are
     SpectralErrors naming the file. ``keep_order``: an OBJ's vertices stay its ``v`` lines,
     in order, also those in no face (trimesh drops them otherwise); the number of ``v``
-    lines is in ``metadata["spectral_v_lines"]``."""
+    lines is in ``metadata["spectral_v_lines"]``. ``metadata["spectral_file_normals"]`` says
+    whether the file gave the vertex normals (else they are trimesh's, from the faces)."""
     import trimesh
 
     kind = path.suffix.lower().lstrip(".")
@@ -404,11 +405,15 @@ def load_mesh_file(path: Path, keep_order: bool = False):
     try:
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            mesh = trimesh.load(
-                io.BytesIO(raw), file_type=kind, force="mesh", process=False, **options
+            mesh = _one_mesh(
+                trimesh.load(io.BytesIO(raw), file_type=kind, process=False, **options)
             )
     except Exception as exc:  # trimesh raises many types for unreadable files
         raise SpectralError(f"{path}: cannot read mesh ({exc})") from None
+    if isinstance(mesh, trimesh.Trimesh):
+        # Normals trimesh was given (the file's) sit in its cache before anything asks for
+        # them; its own exporters tell given from computed normals the same way.
+        mesh.metadata["spectral_file_normals"] = "vertex_normals" in mesh._cache
     if kind == "obj" and isinstance(mesh, trimesh.Trimesh):
         mesh.metadata["spectral_v_lines"] = len(re.findall(rb"(?m)^[ \t]*v[ \t]", raw))
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
@@ -440,6 +445,28 @@ def load_mesh_file(path: Path, keep_order: bool = False):
             f"{path}: vertex {i} has the normal {normals[i].tolist()}; expected finite numbers"
         )
     return mesh
+
+
+def _one_mesh(loaded):
+    """The one Trimesh of what trimesh.load read: the mesh itself, or a Scene's meshes (an
+    OBJ's material groups) joined with the file's normals kept (``Scene.to_mesh`` drops
+    them); None when it read no mesh."""
+    import trimesh
+
+    if isinstance(loaded, trimesh.Trimesh):
+        return loaded
+    if not isinstance(loaded, trimesh.Scene):
+        return None
+    parts = []
+    for node in loaded.graph.nodes_geometry:
+        matrix, name = loaded.graph[node]
+        part = loaded.geometry[name]
+        if isinstance(part, trimesh.Trimesh):
+            if not np.allclose(matrix, np.eye(4)):
+                part = part.copy()
+                part.apply_transform(matrix)
+            parts.append(part)
+    return trimesh.util.concatenate(parts) if parts else None
 
 
 def check_vertex_output(path: str | Path) -> Path:

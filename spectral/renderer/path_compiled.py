@@ -133,9 +133,8 @@ def _geometry(scene, engine, emitters) -> Geometry:
             rows += len(tri)
             corners.append(tri)
             face_normal.append(np.asarray(obj.mesh.face_normals, dtype=np.float64))
-            faces = np.asarray(obj.mesh.faces)
             if obj.smooth:
-                corner_normal.append(np.asarray(obj.mesh.vertex_normals)[faces])
+                corner_normal.append(obj.corner_normals)
             else:
                 corner_normal.append(np.zeros((len(tri), 3, 3)))
             areas = np.asarray(obj.mesh.area_faces)

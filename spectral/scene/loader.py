@@ -466,7 +466,8 @@ def _check_object_materials(
 ) -> tuple[str, ...]:
     """Refuse a checker texture on a shape without surface coordinates and a glass mesh
     that is not closed (refraction cannot tell its inside); notes (warnings) for mirrors,
-    metals and glass that the direct integrator cannot follow."""
+    metals and glass that the direct integrator cannot follow, and each mesh's shading
+    when the scene did not choose it (:class:`~spectral.scene.shapes.Mesh` ``note``)."""
     notes = []
     if settings.integrator == "direct":
         used = sorted({obj.material for obj in objects})
@@ -480,6 +481,8 @@ def _check_object_materials(
     for i, obj in enumerate(objects):
         material = materials[obj.material]
         where = f"{source}: [[objects]] #{i + 1}"
+        if isinstance(obj, Mesh) and obj.note:
+            notes.append(f"{where}: {obj.note}")
         if material.checker is not None and not isinstance(obj, Plane):
             raise SpectralError(
                 f"{where}: material {material.name!r} has a checker texture, which needs a "

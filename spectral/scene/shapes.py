@@ -9,8 +9,10 @@
                         size = [width, height]
     kind = "box";       min = [x, y, z]; max = [x, y, z]   (axis-aligned before transform)
     kind = "mesh";      file = "model.obj" | "model.ply" (relative to the scene's folder);
-                        triangles, shaded smooth with the file's vertex normals, or
-                        without them normals from the faces; flat = true shades facets
+                        triangles shaded with the file's vertex normals; without them
+                        smoothed only across edges below crease_angle = 30 (degrees,
+                        0 to 180; given, it replaces the file's normals too);
+                        flat = true shades facets, smooth = true smooths every edge
     material = "name"   (every object)
     transform = {scale = s | [sx, sy, sz], rotate = [rx, ry, rz] (degrees, about x then y
                  then z), translate = [x, y, z]}   (applied in that order; optional)
@@ -194,14 +196,23 @@ class Box(SceneObject):
 
 @dataclass(eq=False)
 class Mesh(SceneObject):
-    """A triangle mesh (already in world space); smooth unless the scene says flat."""
+    """A triangle mesh (already in world space). Flat: each triangle's face normal; smooth:
+    ``corner_normals`` interpolated across each triangle (default the mesh's vertex normals
+    at its faces)."""
 
     mesh: object = None
     smooth: bool = False
+    corner_normals: NDArray[np.float64] | None = None
+    """(triangles, 3, 3) world unit normals at each triangle's three corners (smooth)."""
+    note: str = ""
+    """How the normals were chosen, when the scene did not say (a load note)."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
         self.intersector = self.mesh.ray  # Embree-backed when embreex is importable
+        if self.smooth and self.corner_normals is None:
+            faces = np.asarray(self.mesh.faces)
+            self.corner_normals = np.asarray(self.mesh.vertex_normals, dtype=np.float64)[faces]
 
     @property
     def closed(self) -> bool:
@@ -227,8 +238,98 @@ class Mesh(SceneObject):
 
         corners = np.asarray(self.mesh.triangles)[aux]
         bary = trimesh.triangles.points_to_barycentric(corners, o + t[:, None] * d)
-        vn = np.asarray(self.mesh.vertex_normals)[np.asarray(self.mesh.faces)[aux]]
-        return normalise(np.einsum("ij,ijk->ik", bary, vn))
+        return normalise(np.einsum("ij,ijk->ik", bary, self.corner_normals[aux]))
+
+
+CREASE_ANGLE_DEG = 30.0
+"""Default crease angle (degrees) of a mesh without normals: an edge whose two faces'
+normals differ by more stays sharp (Blender's auto-smooth default is 30°), so a prism or a
+cube keeps its facets and a finely tessellated sphere is smooth."""
+
+
+def crease_corner_normals(mesh, crease_deg: float) -> NDArray[np.float64]:
+    """
+    Unit normals at every triangle corner of a mesh, smoothed only across edges below a
+    crease angle (as Blender's auto-smooth and 3ds Max's smoothing groups do).
+
+    An edge is smooth where its two triangles' normals differ by at most ``crease_deg``.
+    Around each vertex, the corners joined through smooth edges form one smoothing group;
+    a corner's normal is its group's mean face normal, weighted by each triangle's angle at
+    the vertex (Thürrner & Wüthrich 1998, trimesh's vertex-normal weights). With every edge
+    smooth (180°) this is trimesh's vertex normal at every corner of a manifold vertex; with
+    every edge sharp each corner gets its face normal. Triangles of zero area add nothing,
+    and a corner left with no weight takes its face normal.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        The triangles (vertices shared between faces: only shared edges can be smooth).
+    crease_deg : float
+        Largest angle between two faces' normals, degrees, smoothed across.
+
+    Returns
+    -------
+    numpy.ndarray
+        (triangles, 3, 3) unit normals: [f, i] at corner i of triangle f.
+
+    Examples
+    --------
+    >>> import trimesh
+    >>> cube = trimesh.creation.box()
+    >>> corners = crease_corner_normals(cube, 30)  # every corner keeps its face's normal
+    >>> bool(np.allclose(corners, cube.face_normals[:, None, :]))
+    True
+    >>> corners = crease_corner_normals(cube, 120)  # 90° edges smoothed: (±1, ±1, ±1)/√3
+    >>> np.abs(corners[0, 0]).round(4).tolist()
+    [0.5774, 0.5774, 0.5774]
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    normals = np.asarray(mesh.face_normals, dtype=np.float64)
+    count = 3 * len(faces)
+    corner_face = np.repeat(np.arange(len(faces)), 3)
+    valid = np.einsum("ij,ij->i", normals, normals) > 0.5  # degenerate faces: zero normals
+    weight = np.where(valid[corner_face], np.nan_to_num(np.ravel(mesh.face_angles)), 0.0)
+    # Join the two corners at each end of every smooth edge (same vertex, the two faces).
+    pairs = np.asarray(mesh.face_adjacency, dtype=np.int64).reshape(-1, 2)
+    edges = np.asarray(mesh.face_adjacency_edges, dtype=np.int64).reshape(-1, 2)
+    smooth = _smooth_edges(normals, pairs, crease_deg)
+    pairs, edges = pairs[smooth], edges[smooth]
+    a, b = [], []
+    for end in range(2):  # the edge's two vertices; a corner is 3 · face + its place
+        vertex = edges[:, end, None]
+        a.append(3 * pairs[:, 0] + np.argmax(faces[pairs[:, 0]] == vertex, axis=1))
+        b.append(3 * pairs[:, 1] + np.argmax(faces[pairs[:, 1]] == vertex, axis=1))
+    a, b = np.concatenate(a), np.concatenate(b)
+    graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(count, count))
+    _, group = connected_components(graph, directed=False)
+    summed = np.stack(
+        [np.bincount(group, weight * normals[corner_face, k], minlength=count) for k in range(3)],
+        axis=1,
+    )[group]
+    length = np.linalg.norm(summed, axis=1)
+    empty = length == 0
+    summed[empty], length[empty] = normals[corner_face[empty]], 1.0
+    return (summed / length[:, None]).reshape(-1, 3, 3)
+
+
+def _smooth_edges(
+    normals: NDArray[np.float64], pairs: NDArray[np.int64], crease_deg: float
+) -> NDArray[np.bool_]:
+    """Which adjacent face pairs (E, 2) meet at a smooth edge: their normals differ by at
+    most ``crease_deg`` degrees."""
+    cos = np.einsum("ij,ij->i", normals[pairs[:, 0]], normals[pairs[:, 1]])
+    return cos >= math.cos(math.radians(crease_deg))
+
+
+def sharp_edges(mesh, crease_deg: float) -> tuple[int, int]:
+    """(edges kept sharp, edges shared by two triangles) of a trimesh.Trimesh at a crease
+    angle of ``crease_deg`` degrees (:func:`crease_corner_normals`)."""
+    pairs = np.asarray(mesh.face_adjacency, dtype=np.int64).reshape(-1, 2)
+    smooth = _smooth_edges(np.asarray(mesh.face_normals), pairs, crease_deg)
+    return int(np.count_nonzero(~smooth)), len(pairs)
 
 
 # --- parsing -----------------------------------------------------------------------------
@@ -358,7 +459,17 @@ def _load_mesh(t: Table, material: int, label: str, matrix, base_dir: Path | Non
     file = t.string("file") if t.has("file") else None
     if file is None:
         raise t.error("file", "is required (an .obj or .ply triangle mesh)")
-    flat = boolean(t, "flat", False)
+    flat, smooth = boolean(t, "flat", False), boolean(t, "smooth", False)
+    if flat and smooth:
+        raise t.error("smooth", "and flat = true ask for opposite shading; give one of them")
+    crease = None
+    if t.has("crease_angle"):
+        if flat or smooth:
+            other = "flat" if flat else "smooth"
+            raise t.error(
+                "crease_angle", f"and {other} = true both choose the shading; give one of them"
+            )
+        crease = t.number("crease_angle", minimum=0.0, maximum=180.0)
     path = Path(file).expanduser()
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path
@@ -371,16 +482,30 @@ def _load_mesh(t: Table, material: int, label: str, matrix, base_dir: Path | Non
             mesh = load_mesh_file(path)
     except SpectralError as exc:
         raise t.error("file", str(exc)) from None
-    smooth = not flat
-    if smooth:
-        # The file's vertex normals, or (without them) trimesh's from the faces around
-        # each vertex; taken before the transform, which maps them by (M⁻¹)ᵀ.
-        normals = np.asarray(mesh.vertex_normals).copy()
-    mesh.apply_transform(matrix)
-    if smooth:
-        normals = normalise(normals @ np.linalg.inv(matrix[:3, :3]))
-        mesh.vertex_normals = normals
     areas = np.asarray(mesh.area_faces)
     if np.all(areas <= 0):
         raise t.error("file", f"{str(path)!r}: every triangle is degenerate (zero area)")
-    return Mesh(material, label, np.eye(4), mesh, smooth)
+    faces = np.asarray(mesh.faces)
+    note = ""
+    # Normals are chosen before the transform, which maps them by (M⁻¹)ᵀ.
+    if flat:
+        corners = None
+    elif smooth or (crease is None and mesh.metadata.get("spectral_file_normals")):
+        # The file's vertex normals, or (smooth = true without them) trimesh's from every
+        # face around each vertex.
+        corners = np.asarray(mesh.vertex_normals, dtype=np.float64)[faces]
+    else:  # the file's normals, if any, set aside when crease_angle is given
+        chosen = crease is not None
+        crease = CREASE_ANGLE_DEG if crease is None else crease
+        corners = crease_corner_normals(mesh, crease)
+        if not chosen:
+            sharp, edges = sharp_edges(mesh, crease)
+            note = (
+                f"mesh {path.name}: no normals in the file; smoothed below a {crease:g}° crease "
+                f"({sharp} of {edges} edges kept sharp; crease_angle = A, flat = true or "
+                "smooth = true chooses)"
+            )
+    mesh.apply_transform(matrix)
+    if corners is not None:
+        corners = normalise(corners @ np.linalg.inv(matrix[:3, :3]))
+    return Mesh(material, label, np.eye(4), mesh, corners is not None, corners, note)
