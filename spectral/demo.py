@@ -159,16 +159,20 @@ def image_demo(
 
     if not illuminants:
         raise SpectralError("image demo: no illuminants given; expected at least one name")
-    labels = [obj.label for obj in scene_under("colorchecker", illuminants[0]).objects]
+    first = scene_under("colorchecker", illuminants[0])
+    labels = [obj.label for obj in first.objects]
     select_objects(labels, objects, exclude)  # unknown names fail before any work
     output_folder(out_dir)
     stats = {}
     found = {}
     seconds = {}
-    notes: list[str] = []
+    framed = first.camera.frame_note(*resolution) if resolution else None
+    notes: list[str] = [framed] if framed else []
     for illuminant in illuminants:
         scene = scene_under("colorchecker", illuminant)
-        camera = scene.camera.with_resolution(*resolution) if resolution else scene.camera
+        camera = scene.camera
+        if resolution:  # as render --resolution: what the scene frames stays in the image
+            camera = camera.with_resolution(*resolution, keep_frame=True)
         result = render(
             scene, ("spectral", "rgb"), keep_spectra=True, camera=camera, progress=progress
         )

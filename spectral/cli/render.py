@@ -229,7 +229,12 @@ def cmd_render(args) -> int:
             select_objects([obj.label for obj in scene.objects], args.objects, args.exclude)
         if display.adapt_to not in ("none", "scene"):  # a bad name fails before the render
             light_white(display.adapt_to, scene.grid, scene.settings.observer)
-        camera = scene.camera.with_resolution(*args.resolution) if args.resolution else scene.camera
+        camera = scene.camera
+        if args.resolution:  # another aspect ratio widens the view: what the scene frames stays
+            camera = camera.with_resolution(*args.resolution, keep_frame=True)
+            framed = scene.camera.frame_note(*args.resolution)
+            if framed:
+                print(f"note: {framed}", file=sys.stderr)
         if args.samples is not None:
             camera = camera.with_samples(parse_whole_number(args.samples), "--samples")
         if args.seed is not None:

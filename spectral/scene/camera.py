@@ -184,8 +184,81 @@ class Camera:
     def width_px(self) -> int:
         return self.resolution[0]
 
-    def with_resolution(self, width: int, height: int) -> Camera:
-        return replace(self, resolution=(int(width), int(height)))
+    def with_resolution(self, width: int, height: int, keep_frame: bool = False) -> Camera:
+        """
+        This camera at ``width`` × ``height`` pixels.
+
+        The view keeps its vertical field of view (perspective) or its width in world
+        units (orthographic), so at another aspect ratio the sides are cut or added. With
+        ``keep_frame`` the image holds everything this camera frames: the view is widened
+        across the axis that gains room, vertically for a narrower image (perspective:
+        tan(fov′/2) = tan(fov/2) · (W/H) / (w/h)) and horizontally for a wider one
+        (orthographic: width′ = width · (w/h) / (W/H)), so the frame touches two opposite
+        edges. At the same aspect ratio both give the same camera.
+
+        Parameters
+        ----------
+        width, height : int
+            The new resolution in pixels.
+        keep_frame : bool, optional
+            Widen the view so the whole of this camera's frame stays inside; default False.
+
+        Returns
+        -------
+        Camera
+            The copy; :meth:`widened_axis` says which way the view was widened.
+
+        Examples
+        --------
+        >>> import spectral as sp
+        >>> camera = sp.Camera(fov_deg=26.0, resolution=(640, 240))
+        >>> round(camera.with_resolution(160, 120, keep_frame=True).fov_deg, 4)
+        49.569
+        >>> camera.with_resolution(160, 60, keep_frame=True).fov_deg
+        26.0
+        """
+        size = (int(width), int(height))
+        axis = self.widened_axis(*size) if keep_frame else None
+        if axis is None:
+            return replace(self, resolution=size)
+        (w0, h0), (w1, h1) = self.resolution, size
+        gain = (w0 * h1) / (w1 * h0)  # (W/H) / (w/h): how much narrower the new image is
+        if self.kind == "perspective":
+            if axis == "horizontally":  # the vertical field of view already frames it
+                return replace(self, resolution=size)
+            half = math.tan(math.radians(self.fov_deg) / 2.0) * gain
+            return replace(self, resolution=size, fov_deg=math.degrees(2.0 * math.atan(half)))
+        if axis == "vertically":  # the width already frames it
+            return replace(self, resolution=size)
+        return replace(self, resolution=size, width=self.width / gain)
+
+    def widened_axis(self, width: int, height: int) -> str | None:
+        """How :meth:`with_resolution` with ``keep_frame`` widens this camera's view at
+        ``width`` × ``height`` pixels: ``"vertically"`` (a narrower image), ``"horizontally"``
+        (a wider one) or None (the same aspect ratio)."""
+        w0, h0 = self.resolution
+        narrower, wider = width * h0 < w0 * height, width * h0 > w0 * height
+        return "vertically" if narrower else "horizontally" if wider else None
+
+    def frame_note(self, width: int, height: int) -> str | None:
+        """A one-line note of what ``with_resolution(width, height, keep_frame=True)`` does
+        to this camera's view, or None when the aspect ratio is the same."""
+        axis = self.widened_axis(width, height)
+        if axis is None:
+            return None
+        fitted = self.with_resolution(width, height, keep_frame=True)
+        if self.kind == "perspective":
+            before, after = f"vertical fov {self.fov_deg:g}°", f"{fitted.fov_deg:.4g}°"
+            kept = fitted.fov_deg == self.fov_deg
+        else:
+            before, after = f"width {self.width:g}", f"{fitted.width:.4g}"
+            kept = fitted.width == self.width
+        change = f"{before} kept" if kept else f"{before} → {after}"
+        w0, h0 = self.resolution
+        return (
+            f"the scene frames {w0}×{h0}; at {width}×{height} the view is widened {axis} to "
+            f"keep it ({change})"
+        )
 
     def cos4_falloff(self, width: int, height: int) -> NDArray[np.float64]:
         """(height, width) factor cos⁴θ of each pixel centre's ray against the optical axis
