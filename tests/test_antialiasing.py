@@ -264,20 +264,21 @@ def test_kept_spectra_are_box_filtered_like_the_images():
 
 
 def test_samples_on_the_command_line_and_in_the_scene(tmp_path):
+    # 48×30: the scene's 16:10, so --resolution and the scene's resolution frame alike
     plain = run_cli("render", "two_lights", "--out", tmp_path / "a.exr", "--resolution",
-                    "48x32", "--quiet", cwd=tmp_path)  # fmt: skip
+                    "48x30", "--quiet", cwd=tmp_path)  # fmt: skip
     assert plain.returncode == 0, plain.stderr
-    done = run_cli("render", "two_lights", "--out", tmp_path / "b.exr", "--resolution", "48x32",
+    done = run_cli("render", "two_lights", "--out", tmp_path / "b.exr", "--resolution", "48x30",
                    "--samples", "4", "--quiet", cwd=tmp_path)  # fmt: skip
     assert done.returncode == 0, done.stderr
     a, b = sp.read_exr(tmp_path / "a.exr"), sp.read_exr(tmp_path / "b.exr")
     scene = sp.load_scene("two_lights")
-    direct = sp.render(scene, ("spectral",), camera=scene.camera.with_resolution(48, 32).
+    direct = sp.render(scene, ("spectral",), camera=scene.camera.with_resolution(48, 30).
                        with_samples(4), progress=False)  # fmt: skip
     np.testing.assert_allclose(b.rgb, direct.images["spectral"], rtol=1e-6)
     assert np.abs(a.rgb - b.rgb).max() > 0.01
     toml = (sp.example_scene_path("two_lights").read_text()
-            .replace("resolution = [640, 400]", "resolution = [48, 32]\nsamples = 4"))  # fmt: skip
+            .replace("resolution = [640, 400]", "resolution = [48, 30]\nsamples = 4"))  # fmt: skip
     (tmp_path / "s.toml").write_text(toml)
     assert sp.load_scene(tmp_path / "s.toml").camera.samples == 4
     done = run_cli("render", tmp_path / "s.toml", "--out", tmp_path / "c.exr", "--quiet")

@@ -296,7 +296,7 @@ def test_quiet_keeps_a_first_compile_to_its_one_line(tmp_path, monkeypatch):
     monkeypatch.setattr(backend, "compiled_or_cached", lambda *dispatchers: False)
     scene = os.path.join(REPO, "spectral", "scenes", "two_lights.toml")
     out = tmp_path / "x.exr"
-    done = run_cli("render", scene, "--resolution", "8x6", "--out", out, "--quiet")
+    done = run_cli("render", scene, "--resolution", "8x5", "--out", out, "--quiet")
     assert done.returncode == 0, done.stderr
     assert done.stderr.count("\n") == 1 and "compiling the direct integrator" in done.stderr
     assert out.exists()

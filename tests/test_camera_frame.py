@@ -83,11 +83,14 @@ def test_the_frame_note_says_how_the_view_was_widened():
         "the scene frames 640×240; at 160×120 the view is widened vertically to keep it "
         "(vertical fov 26° → 49.57°)"
     )
-    assert camera.frame_note(640, 120).endswith(
-        "widened horizontally to keep it (vertical fov 26° kept)"
-    )
+    # wider: the vertical fov frames it already, the view is plain with_resolution's
+    assert camera.frame_note(640, 120) is None
     ortho = sp.Camera(kind="orthographic", width=3.0, resolution=(640, 240))
-    assert ortho.frame_note(640, 120).endswith("(width 3 → 6)")
+    assert ortho.frame_note(640, 120) == (
+        "the scene frames 640×240; at 640×120 the view is widened horizontally to keep it "
+        "(width 3 → 6)"
+    )
+    assert ortho.frame_note(160, 120) is None  # narrower: its height grows by itself
 
 
 def test_render_resolution_keeps_the_frame_and_notes_it(tmp_path):
@@ -99,5 +102,6 @@ def test_render_resolution_keeps_the_frame_and_notes_it(tmp_path):
         "note: the scene frames 640×240; at 16×12 the view is widened vertically to keep it "
         "(vertical fov 26° → 49.57°)"
     ) in done.stderr
-    same = run_cli("render", "metals", "--resolution", "32x12", *args)
-    assert same.returncode == 0 and "widened" not in same.stderr
+    for size in ("32x12", "48x12"):  # the scene's 8:3, and wider (the fov frames it)
+        plain = run_cli("render", "metals", "--resolution", size, *args)
+        assert plain.returncode == 0 and "widened" not in plain.stderr

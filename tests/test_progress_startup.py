@@ -203,7 +203,7 @@ def test_command_line_progress_is_silent_off_a_terminal_and_with_quiet(tmp_path,
     vertices = tmp_path / "v.txt"
     vertices.write_text("0 0 0 0 0 1\n1 0 0 0 1 1\n")
     for args in (
-        ["render", "two_lights", "--out", "r.exr", "--resolution", "16x12", "--model", "both"],
+        ["render", "two_lights", "--out", "r.exr", "--resolution", "16x10", "--model", "both"],
         ["shade", "v.txt", "--out", "s.txt", "--compare"],
         ["shade", "v.txt", "--out", "q.txt", "--compare", "--quiet"],
     ):

@@ -241,19 +241,19 @@ class Camera:
         return "vertically" if narrower else "horizontally" if wider else None
 
     def frame_note(self, width: int, height: int) -> str | None:
-        """A one-line note of what ``with_resolution(width, height, keep_frame=True)`` does
-        to this camera's view, or None when the aspect ratio is the same."""
+        """A one-line note of how ``with_resolution(width, height, keep_frame=True)`` widens
+        this camera's view, or None when its view is the plain ``with_resolution``'s (the
+        same aspect ratio, or a wider perspective image, which its vertical fov frames)."""
         axis = self.widened_axis(width, height)
-        if axis is None:
-            return None
         fitted = self.with_resolution(width, height, keep_frame=True)
         if self.kind == "perspective":
-            before, after = f"vertical fov {self.fov_deg:g}°", f"{fitted.fov_deg:.4g}°"
-            kept = fitted.fov_deg == self.fov_deg
+            change = f"vertical fov {self.fov_deg:g}° → {fitted.fov_deg:.4g}°"
+            same = fitted.fov_deg == self.fov_deg
         else:
-            before, after = f"width {self.width:g}", f"{fitted.width:.4g}"
-            kept = fitted.width == self.width
-        change = f"{before} kept" if kept else f"{before} → {after}"
+            change = f"width {self.width:g} → {fitted.width:.4g}"
+            same = fitted.width == self.width
+        if axis is None or same:
+            return None
         w0, h0 = self.resolution
         return (
             f"the scene frames {w0}×{h0}; at {width}×{height} the view is widened {axis} to "
