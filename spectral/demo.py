@@ -228,11 +228,14 @@ def image_demo(
     stats = {}
     found = {}
     seconds = {}
-    notes: list[str] = []
+    framed = first.camera.frame_note(*resolution) if resolution else None
+    notes: list[str] = [framed] if framed else []
     for planned in plan[: len(illuminants)]:  # the ColorChecker renders, one per illuminant
         illuminant = planned.purpose
         scene = scene_under("colorchecker", illuminant)
-        camera = scene.camera.with_resolution(planned.width, planned.height)
+        camera = scene.camera
+        if resolution:  # as render --resolution: what the scene frames stays in the image
+            camera = camera.with_resolution(planned.width, planned.height, keep_frame=True)
         result = render(
             scene, ("spectral", "rgb"), keep_spectra=True, camera=camera, progress=progress
         )
