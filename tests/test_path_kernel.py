@@ -65,9 +65,10 @@ def scene(settings=None, **tables):
 
 
 def lights_and_materials(tmp_path):
-    """Point (attenuated), directional and ambient lights, a background; Phong of several
-    exponents with and without Whitted's mirror term, a checker floor, a mirror, a gold
-    conductor, clear absorbing glass, transformed spheres and boxes, a smooth mesh."""
+    """Point (attenuated), directional, ambient and spot (smooth and hard-edged) lights, a
+    background; Phong of several exponents with and without Whitted's mirror term, a
+    checker floor, a mirror, a gold conductor, clear absorbing glass, transformed spheres
+    and boxes, a smooth mesh."""
     return scene(
         {"max_depth": 7, "background": "colorchecker:cyan"},
         lights=[
@@ -76,6 +77,10 @@ def lights_and_materials(tmp_path):
             {"kind": "directional", "direction": [-1, 1, 1], "spectrum": "cie:D65",
              "irradiance": 2},
             {"kind": "ambient", "spectrum": "cie:A", "radiance": 0.3},
+            {"kind": "spot", "position": [-1.2, 2.5, 2.0], "look_at": [-1.2, 0, 0],
+             "spectrum": "led:530", "power": 40, "cone_angle": 25, "falloff_start": 15},
+            {"kind": "spot", "position": [1.5, 2, 1.5], "axis": [-1.1, -2.3, -0.5],
+             "spectrum": "cie:F11", "intensity": 8, "cone_angle": 20, "falloff_start": 20},
         ],
         materials=[
             {"name": "plastic", "diffuse": "colorchecker:red", "specular": 0.25, "exponent": 8},

@@ -171,7 +171,10 @@ def test_unknown_keys_and_tables_are_named_with_suggestions(data, message):
         ({"view": {"direction": [0, 1]}}, "key 'direction': expected three numbers"),
         ({"lights": {"kind": "point"}}, "[[lights]] must be an array of tables"),
         ({"lights": [{"direction": [0, 0, 1]}]}, "key 'kind': is required"),
-        ({"lights": [{"kind": "spot"}]}, "key 'kind': expected one of directional, point, ambient"),
+        (
+            {"lights": [{"kind": "laser"}]},
+            "key 'kind': expected one of directional, point, spot, ambient",
+        ),
         ({"lights": [{"kind": "directional"}]}, "key 'direction': is required"),
         ({"lights": [{"kind": "point"}]}, "key 'position': is required"),
         ({"lights": [{"kind": "directional", "direction": "up"}]}, "expected three numbers"),

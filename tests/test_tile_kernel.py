@@ -1,8 +1,9 @@
 """The direct integrator's compiled tile shading (spectral.renderer.direct_kernel) against
 its numpy reference (direct.shade_tile_numpy): the same tiles, the same tables, equal to
-~1e-12 relative, on scenes with every light kind, attenuation, checker textures, shadows,
-ambient light, several materials and exponents, transformed shapes, meshes (flat and
-smooth) and both flavours, for both models and the kept spectra."""
+~1e-12 relative, on scenes with every light kind (spots with a smooth and a hard edge),
+attenuation, checker textures, shadows, ambient light, several materials and exponents,
+transformed shapes, meshes (flat and smooth) and both flavours, for both models and the
+kept spectra."""
 
 from __future__ import annotations
 
@@ -50,6 +51,16 @@ f 1 4 6
 """
 
 
+SPOTS = (
+    {"kind": "spot", "spectrum": "led:590", "position": [0.6, 3.5, 2.5],
+     "look_at": [0.2, 0.0, 0.4], "cone_angle": 25, "falloff_start": 12, "intensity": 1.5,
+     "attenuation": [1.0, 0.0, 0.08]},
+    {"kind": "spot", "spectrum": "cie:F11", "position": [-1.5, 2.5, -1.0],
+     "axis": [0.3, -1.0, 0.2], "cone_angle": 20, "falloff_start": 20, "intensity": 0.6},
+)  # fmt: skip
+"""A spot with a smooth fall-off on the floor by the cyan sphere, and a hard-edged one."""
+
+
 def scene_data(shading: str, shadows: bool = True) -> dict:
     """Every light kind, attenuation, a checker floor and wall, several materials and
     exponents, transformed analytic shapes and two meshes (flat, smooth)."""
@@ -75,6 +86,8 @@ def scene_data(shading: str, shadows: bool = True) -> dict:
             {"kind": "directional", "spectrum": "cie:A", "direction": [1, 0.9, 0.5], sun: 0.8},
             {"kind": "point", "spectrum": "cie:D65", "position": [1.5, 1.2, 1.5]},
             {"kind": "ambient", "spectrum": "cie:D65", ambient: 0.1},
+            SPOTS[0],
+            SPOTS[1],
         ],
         "materials": [
             {"name": "red", "diffuse": "colorchecker:red", "specular": plastic, "exponent": 7},
@@ -239,10 +252,36 @@ def test_scene_exercises_shadows_and_both_checker_cells(mesh_dir):
 def test_light_table_rows(mesh_dir):
     scene = sp.scene_from_dict(scene_data("classic"), "tile kernel", mesh_dir)
     rows = light_table(scene)
-    assert rows.shape == (3, 10)  # the ambient light is not a direct light
+    assert rows.shape == (5, 15)  # the ambient light is not a direct light
     np.testing.assert_array_equal(rows[0, [0, 4, 5, 6, 7, 8, 9]], [1, -2.5, 3, 2, 1, 0.2, 0.05])
     np.testing.assert_allclose(rows[1, 1:4], np.array([1, 0.9, 0.5]) / np.sqrt(2.06))
     assert rows[1, 0] == 0
+    # the spots: kind 2, position, attenuation, the unit axis towards look_at, the cosines
+    smooth, hard = rows[3], rows[4]
+    assert smooth[0] == hard[0] == 2
+    np.testing.assert_array_equal(smooth[4:10], [0.6, 3.5, 2.5, 1.0, 0.0, 0.08])
+    np.testing.assert_allclose(smooth[10:13], np.array([-0.4, -3.5, -2.1]) / np.sqrt(16.82))
+    np.testing.assert_allclose(smooth[13:15], np.cos(np.radians([25, 12])), rtol=1e-15)
+    np.testing.assert_allclose(hard[10:13], np.array([0.3, -1, 0.2]) / np.sqrt(1.13))
+    assert hard[13] == hard[14] == np.cos(np.radians(20))
+
+
+def test_scene_lights_the_spots_cones_and_edges(mesh_dir):
+    """The spots reach the objects the camera sees on both sides of their cones' edges:
+    inside the fall-off start, within the smooth spot's fall-off band, and beyond."""
+    from spectral.renderer.raycast import trace
+
+    scene = sp.scene_from_dict(scene_data("classic"), "tile kernel", mesh_dir)
+    o, d = scene.camera.with_resolution(96, 72).sample_rays(0, 96 * 72)
+    hits = trace(scene, o, d, 1e-7)
+    seen = o[hits.object >= 0] + hits.t[hits.object >= 0, None] * d[hits.object >= 0]
+    smooth, hard = [light for light in scene.lights if light.kind == "spot"]
+    for spot, band in ((smooth, True), (hard, False)):
+        point = sp.Light("point", None, position=spot.position, attenuation=spot.attenuation)
+        share = spot.geometry(seen).falloff / point.geometry(seen).falloff
+        assert (share == 1).mean() > 0.01 and (share == 0).mean() > 0.3
+        assert ((share > 0.05) & (share < 0.95)).mean() > (0.005 if band else -1)
+        assert band or set(np.unique(share)) == {0.0, 1.0}
 
 
 def test_render_uses_the_compiled_shader_and_equals_the_numpy_engine(mesh_dir, monkeypatch):

@@ -48,7 +48,7 @@ from spectral.renderer import direct_kernel as DK
 from spectral.renderer.phong import SurfacePoints, geometric_factors
 from spectral.scene import lights_kernel as LK
 from spectral.scene import materials_kernel as MK
-from spectral.scene.lights import Light, area_lights
+from spectral.scene.lights import Light, area_lights, spot_factor
 from spectral.scene.materials import Checker, Material, textured_materials
 from spectral.scene.settings import Settings
 
@@ -328,9 +328,15 @@ attenuations = st.one_of(
 )
 
 
+NO_AXIS, NO_CONE = np.zeros(3), np.zeros(2)  # a point or directional light's spot terms
+
+
 @njit(**JIT_TEST)
-def _light_geometry(kind, v, att, p):
-    return LK.light_geometry(kind, v[0], v[1], v[2], att[0], att[1], att[2], p[0], p[1], p[2])
+def _light_geometry(kind, v, att, axis, cone, p):
+    return LK.light_geometry(
+        kind, v[0], v[1], v[2], att[0], att[1], att[2], axis[0], axis[1], axis[2],
+        cone[0], cone[1], p[0], p[1], p[2],
+    )  # fmt: skip
 
 
 @njit(**JIT_TEST)
@@ -353,10 +359,10 @@ def test_point_light_geometry_is_the_numpy_geometry(position, at, near, attenuat
     want = light.geometry(p[None])
     if tile:
         row = np.zeros(DK.LIGHT_WIDTH)
-        row[0], row[4:7], row[7:10] = DK.POINT, position, attenuation
+        row[0], row[4:7], row[7:10] = LK.POINT, position, attenuation
         got = _tile_light_geometry(row, p)
     else:
-        got = _light_geometry(LK.POINT, position, np.array(attenuation), p)
+        got = _light_geometry(LK.POINT, position, np.array(attenuation), NO_AXIS, NO_CONE, p)
     close(got[:3], want.direction[0])
     close(got[3], want.distance[0])
     close(got[4], want.falloff[0])
@@ -369,12 +375,126 @@ def test_directional_light_geometry_is_the_numpy_geometry(direction, p, tile):
     want = Light("directional", None, direction=direction).geometry(p[None])
     if tile:
         row = np.zeros(DK.LIGHT_WIDTH)
-        row[0], row[1:4], row[7] = DK.DIRECTIONAL, direction, 1.0
+        row[0], row[1:4], row[7] = LK.DIRECTIONAL, direction, 1.0
         got = _tile_light_geometry(row, p)
     else:
-        got = _light_geometry(LK.DIRECTIONAL, direction, np.array([1.0, 0.0, 0.0]), p)
+        got = _light_geometry(
+            LK.DIRECTIONAL, direction, np.array([1.0, 0.0, 0.0]), NO_AXIS, NO_CONE, p
+        )
     close(got[:3], want.direction)
     assert got[3] == want.distance == math.inf and got[4] == want.falloff == 1.0
+
+
+# A spot: its cone's half-angle anywhere in (0, 180], a fall-off that starts anywhere
+# inside it, at the axis (all fall-off) or at the edge itself (a hard edge).
+cone_angles = st.one_of(st.floats(0.5, 180.0), st.sampled_from([1.0, 30.0, 90.0, 120.0, 180.0]))
+
+
+@st.composite
+def spot_lights(draw):
+    """(Light, shaded point): a spot anywhere, aimed anywhere, and a point at a distance
+    of 1e-3 to 20 on its cone's edge, at its fall-off's start, inside the fall-off band,
+    inside the fall-off start, beyond the cone, anywhere, or at (or next to) the light."""
+    cone = draw(cone_angles)
+    start = draw(st.one_of(st.just(cone), st.just(0.0), st.floats(0.0, cone)))
+    axis, position = draw(units), draw(points)
+    light = Light(
+        "spot", None, position=position, attenuation=draw(attenuations), axis=axis,
+        cone_angle=cone, falloff_start=start,
+    )  # fmt: skip
+    where = draw(st.sampled_from(["edge", "start", "band", "inside", "beyond", "any", "near"]))
+    if where == "any":
+        return light, draw(points)
+    if where == "near":
+        return light, position + draw(offsets)
+    theta = {
+        "edge": cone,
+        "start": start,
+        "band": draw(st.floats(start, cone)),
+        "inside": draw(st.floats(0.0, start)),
+        "beyond": draw(st.floats(min(cone, 180.0), 180.0)),
+    }[where]
+    other = draw(units)
+    tangent = other - (other @ axis) * axis
+    if tangent @ tangent < 1e-8:  # other along the axis: any perpendicular
+        tangent = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+    t = math.radians(theta)
+    out = math.cos(t) * axis + math.sin(t) * _unit(tangent)
+    return light, position + draw(st.floats(1e-3, 20.0)) * out
+
+
+@njit(**JIT_TEST)
+def _spot_factor(cos_theta, cos_cone, cos_start):
+    return LK.spot_factor(cos_theta, cos_cone, cos_start)
+
+
+def _path_light_geometry(light, p):
+    """The path kernel's DirectLights record of ``light`` (path_compiled._direct_lights),
+    through light_geometry as path_kernel._next_event calls it."""
+    record = path_compiled._direct_lights(SimpleNamespace(lights=[light]))
+    return _light_geometry(
+        record.kind[0], record.vector[0], record.attenuation[0], record.axis[0],
+        record.cone[0], p,
+    )  # fmt: skip
+
+
+@SETTINGS
+@given(spot_lights(), st.sampled_from(["lights_kernel", "tile row", "path record"]))
+def test_spot_light_geometry_is_the_numpy_geometry(spot, through):
+    """Direction, distance and fall-off (the point light's times the angular factor) of
+    a spot, from points on its cone's edge, in its fall-off band, inside and beyond it:
+    through lights_kernel.light_geometry, the direct kernel's light table row and the
+    path kernel's DirectLights record. The fall-off is held to RTOL plus what a last-bit
+    difference of cos θ moves it by (the two sides' distances round apart: numpy's einsum
+    against the scalar sum), F · |f′(cos θ)| · 8ε; across a hard edge (fall-off start =
+    cone angle) within 8ε of it, either side of the step."""
+    light, p = spot
+    want = light.geometry(p[None])
+    if through == "tile row":
+        got = _tile_light_geometry(DK.light_table(SimpleNamespace(lights=[light]))[0], p)
+    elif through == "path record":
+        got = _path_light_geometry(light, p)
+    else:
+        cone = np.array(light.cone_cosines)
+        got = _light_geometry(LK.SPOT, light.position, np.array(light.attenuation),
+                              light.axis, cone, p)  # fmt: skip
+    close(got[:3], want.direction[0])
+    close(got[3], want.distance[0])
+    point = Light("point", None, position=light.position, attenuation=light.attenuation)
+    F = point.geometry(p[None]).falloff[0]  # the point light's fall-off alone
+    cos_theta = -(want.direction[0] @ light.axis)
+    cos_cone, cos_start = light.cone_cosines
+    slack = 8 * np.finfo(float).eps
+    if cos_cone == cos_start:
+        if abs(cos_theta - cos_cone) <= slack:
+            assert got[4] in (0.0, F) or math.isclose(got[4], F, rel_tol=RTOL)
+            return
+        slope = 0.0
+    else:
+        t = min(max((cos_theta - cos_cone) / (cos_start - cos_cone), 0.0), 1.0)
+        slope = 6 * t * (1 - t) / (cos_start - cos_cone)
+    close(got[4], want.falloff[0], atol=ATOL + F * slope * slack)
+    assert 0.0 <= got[4] <= F * (1 + RTOL)  # a spot never outshines its point light
+
+
+@SETTINGS
+@given(cone_angles, st.floats(0.0, 1.0), st.one_of(cosines, st.sampled_from(["cone", "start"])))
+def test_spot_factor_is_the_numpy_factor(cone, share, cos_theta):
+    """The angular factor alone, on the same cos θ: at the cone's edge (0), at the fall-off
+    start (1), between them, beyond and inside, hard edges (share 0) included."""
+    cos_cone, cos_start = math.cos(math.radians(cone)), math.cos(math.radians(cone * (1 - share)))
+    if cos_theta == "cone":
+        cos_theta = cos_cone
+    elif cos_theta == "start":
+        cos_theta = cos_start
+    want = spot_factor(np.array([cos_theta]), cos_cone, cos_start)[0]
+    got = _spot_factor(cos_theta, cos_cone, cos_start)
+    close(got, want)
+    assert 0.0 <= got <= 1.0
+    if cos_theta >= cos_start:
+        assert got == 1.0
+    elif cos_theta <= cos_cone:
+        assert got == 0.0
 
 
 @functools.cache

@@ -42,7 +42,8 @@ from ..backend import DEVICE, JIT
 from ..optics.fresnel_kernel import reflect
 from ..rays import kernels as K
 from ..rays.engine import RayEngine, run_chunks
-from ..scene.lights_kernel import DIRECTIONAL, POINT, light_geometry
+from ..scene.lights import LIGHT_CODES
+from ..scene.lights_kernel import DIRECTIONAL, light_geometry
 from ..scene.loader import Scene
 from ..scene.shapes import Mesh
 from ..scene.shapes_kernel import analytic_normal
@@ -50,9 +51,11 @@ from .bsdf_kernel import classic_factors, phong_factors
 from .film import Samples
 from .tables import ColourTables, direct_lights
 
-LIGHT_WIDTH = 10
-"""A light's kernel row: ``[0]`` kind, ``[1:4]`` unit direction towards it (directional),
-``[4:7]`` position (point, world units), ``[7:10]`` attenuation a, b, c."""
+LIGHT_WIDTH = 15
+"""A light's kernel row: ``[0]`` kind (:data:`spectral.scene.lights.LIGHT_CODES`),
+``[1:4]`` unit direction towards it (directional), ``[4:7]`` position (point, spot; world
+units), ``[7:10]`` attenuation a, b, c, ``[10:13]`` unit axis into the scene (spot),
+``[13:15]`` cosines of its cone and of its fall-off's start (spot)."""
 
 
 def light_table(scene: Scene) -> NDArray[np.float64]:
@@ -60,10 +63,13 @@ def light_table(scene: Scene) -> NDArray[np.float64]:
     lights = direct_lights(scene)
     rows = np.zeros((len(lights), LIGHT_WIDTH))
     for row, light in zip(rows, lights, strict=True):
+        row[0] = LIGHT_CODES[light.kind]
         if light.kind == "directional":
-            row[0], row[1:4] = DIRECTIONAL, light.direction
+            row[1:4] = light.direction
         else:
-            row[0], row[4:7], row[7:10] = POINT, light.position, light.attenuation
+            row[4:7], row[7:10] = light.position, light.attenuation
+        if light.kind == "spot":
+            row[10:13], row[13:15] = light.axis, light.cone_cosines
     return rows
 
 
@@ -76,8 +82,9 @@ def _light_geometry(light, px, py, pz):
     light, distance, fall-off (:func:`spectral.scene.lights_kernel.light_geometry`)."""
     v = 1 if light[0] == DIRECTIONAL else 4  # where the row holds its direction or position
     return light_geometry(
-        light[0], light[v], light[v + 1], light[v + 2], light[7], light[8], light[9], px, py, pz
-    )
+        light[0], light[v], light[v + 1], light[v + 2], light[7], light[8], light[9],
+        light[10], light[11], light[12], light[13], light[14], px, py, pz,
+    )  # fmt: skip
 
 
 @njit(**JIT)

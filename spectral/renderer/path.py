@@ -250,7 +250,7 @@ def _light_pdf_table(scene: Scene, emitters) -> NDArray[np.float64]:
 
 def _next_event(out, scene, tables, choices, emitters, row, beta, position, normal, wo,
                 material, u, eps) -> None:  # fmt: skip
-    """Next-event estimation at Phong hits: every point and directional light (shadowed,
+    """Next-event estimation at Phong hits: every point, spot and directional light (shadowed,
     as the direct integrator shades them) and one sample on every area light."""
     if tables.phong.diffuse.shape[1]:
         points = SurfacePoints(position, normal, material, wo)

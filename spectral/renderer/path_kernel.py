@@ -138,7 +138,7 @@ def _next_event(
     out, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth, m,
     px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
 ):  # fmt: skip
-    """Next-event estimation at a Phong hit (path.py's _next_event): every point and
+    """Next-event estimation at a Phong hit (path.py's _next_event): every point, spot and
     directional light, shadowed as the direct integrator does, and one sample on every
     area light weighted against BSDF sampling."""
     eps = prm.eps
@@ -151,12 +151,15 @@ def _next_event(
         acc[:] = 0.0
         for i in range(n_lights):
             kind, v, att = lights.kind[i], lights.vector[i], lights.attenuation[i]
+            ax, cone = lights.axis[i], lights.cone[i]
             tx, ty, tz, _, falloff = light_geometry(
-                kind, v[0], v[1], v[2], att[0], att[1], att[2], px, py, pz
-            )
+                kind, v[0], v[1], v[2], att[0], att[1], att[2], ax[0], ax[1], ax[2],
+                cone[0], cone[1], px, py, pz,
+            )  # fmt: skip
             lx, ly, lz, reach, _ = light_geometry(  # the shadow ray, from the offset
-                kind, v[0], v[1], v[2], att[0], att[1], att[2], sx, sy, sz
-            )
+                kind, v[0], v[1], v[2], att[0], att[1], att[2], ax[0], ax[1], ax[2],
+                cone[0], cone[1], sx, sy, sz,
+            )  # fmt: skip
             fd, fs = phong_factors(nx, ny, nz, rx, ry, rz, tx, ty, tz, exponent, has_lobe)
             fd, fs = fd * falloff, fs * falloff
             if _dot(nx, ny, nz, lx, ly, lz) > 0 and _any(

@@ -99,7 +99,7 @@ class ChannelTables:
 
 
 def direct_lights(scene: Scene) -> list[Light]:
-    """The scene's point and directional lights (the ones with a direction)."""
+    """The scene's point, spot and directional lights (the ones with a direction)."""
     return [light for light in scene.lights if light.kind != "ambient"]
 
 

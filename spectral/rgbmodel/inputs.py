@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from ..colorimetry.projection import Projection
 from ..colorimetry.spaces import colour_space, white_spectrum
 from ..colorimetry.upsampling import rgb_to_reflectance
-from ..scene.lights import Light, check_attenuation_gain, check_light_peak
+from ..scene.lights import POSITIONED_KINDS, Light, check_attenuation_gain, check_light_peak
 from ..scene.loader import Scene
 from ..scene.materials import Material, finish_material
 from ..scene.settings import Settings
@@ -107,7 +107,7 @@ def _light(light: Light, settings: Settings, projection: Projection) -> Light:
         factor, quantity, rgb = given.amount / shape.integrate(), Quantity.ENERGY, None
     check_light_peak(table, given.key, given.shown, shape, factor)
     spectrum = shape.scaled(factor, quantity)
-    if light.kind == "point":
+    if light.kind in POSITIONED_KINDS:
         check_attenuation_gain(table, spectrum, light.attenuation)
     return replace(light, spectrum=spectrum, rgb=rgb)
 

@@ -1,4 +1,4 @@
-"""Lights: directional, point and ambient, with their spectra in the flavour's unit, and
+"""Lights: directional, point, spot and ambient, with their spectra in the flavour's unit, and
 their geometry as seen from surface points (the one place it is computed: shading's
 factors and the renderer's shadow rays both ask :meth:`Light.geometry`). These are the
 reference. Their one compiled form, per ray on scalars, is :mod:`spectral.scene.lights_kernel`
@@ -8,6 +8,7 @@ module imports no numba."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +18,20 @@ from ..errors import SpectralError
 from ..spectra.spectrum import Spectrum
 from ..validate import Table
 
-LIGHT_KINDS = ("directional", "point", "ambient")
+LIGHT_KINDS = ("directional", "point", "spot", "ambient")
+
+LIGHT_CODES = {"directional": 0, "point": 1, "spot": 2}
+"""A direct light's kind code in the compiled kernels' tables
+(:mod:`spectral.scene.lights_kernel`)."""
+
+POSITIONED_KINDS = ("point", "spot")
+"""The kinds of light at a position, with a fall-off 1/(a + b·r + c·r²)."""
+
+DEFAULT_CONE_ANGLE = 30.0
+"""A spot light's default ``cone_angle``, degrees (pbrt-v4's ``coneangle``)."""
+DEFAULT_FALLOFF_WIDTH = 5.0
+"""Degrees between a spot light's default ``falloff_start`` and its ``cone_angle``
+(pbrt-v4's ``conedeltaangle``)."""
 
 LIGHT_LIMIT = 1e20
 """Largest value a light's spectrum may take (per nm, in the flavour's unit), also once
@@ -46,8 +60,8 @@ class LightGeometry:
     ``direction``: unit vectors towards the light, (n, 3), or one (3,) for a directional
     light; ``distance``: world units to the light, (n,), or ``inf`` for a directional light;
     ``falloff``: the attenuation 1/(a + b·r + c·r²) of a point light (unitless in the
-    classic flavour, m⁻² per unit intensity in the physical one), (n,), or 1.0 for a
-    directional light.
+    classic flavour, m⁻² per unit intensity in the physical one), (n,); a spot light's
+    times its beam's angular factor (:func:`spot_factor`); 1.0 for a directional light.
     """
 
     direction: NDArray[np.float64]
@@ -55,38 +69,99 @@ class LightGeometry:
     falloff: NDArray[np.float64] | float
 
 
+def spot_factor(
+    cos_theta: NDArray[np.float64], cos_cone: float, cos_falloff_start: float
+) -> NDArray[np.float64]:
+    """
+    A spot light's angular factor (unitless, 0 to 1) at angle θ from its axis.
+
+    pbrt-v4's convention (``SpotLight::I``, src/pbrt/lights.cpp): the smoothstep of cos θ
+    between the cosines of the cone's half-angle and of the fall-off's start, 1 inside the
+    fall-off start, 0 beyond the cone, a hard edge where the two angles are equal. (Mitsuba 3's
+    ``spot`` ramps linearly in the angle instead; smoothstep in cos θ makes the beam's
+    solid angle exact in closed form: :func:`beam_solid_angle`.)
+
+    Parameters
+    ----------
+    cos_theta : numpy.ndarray
+        cos θ of the directions from the light to the shaded points, (n,).
+    cos_cone, cos_falloff_start : float
+        cos of ``cone_angle`` and of ``falloff_start`` (cos_cone <= cos_falloff_start).
+
+    Returns
+    -------
+    numpy.ndarray
+        The factor, (n,). (Compiled: :func:`spectral.scene.lights_kernel.spot_factor`.)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> cosines = np.cos(np.radians([0.0, 25.0, 27.5, 30.0, 40.0]))
+    >>> spot_factor(cosines, np.cos(np.radians(30)), np.cos(np.radians(25))).round(3).tolist()
+    [1.0, 1.0, 0.531, 0.0, 0.0]
+    """
+    if cos_cone == cos_falloff_start:  # a hard edge (pbrt's SmoothStep with a == b)
+        return np.where(cos_theta < cos_cone, 0.0, 1.0)
+    t = np.clip((cos_theta - cos_cone) / (cos_falloff_start - cos_cone), 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def cone_cosines(cone_angle: float, falloff_start: float) -> tuple[float, float]:
+    """(cos ``cone_angle``, cos ``falloff_start``), unitless, of angles in degrees: the
+    numbers a spot light's angular factor (:func:`spot_factor`) and the kernels' tables
+    take."""
+    return math.cos(math.radians(cone_angle)), math.cos(math.radians(falloff_start))
+
+
+def beam_solid_angle(cos_cone: float, cos_falloff_start: float) -> float:
+    """The integral of :func:`spot_factor` over the sphere of directions, sr:
+    2π·((1 − cos start) + (cos start − cos cone)/2) (the smoothstep's mean over its band is
+    1/2; pbrt-v4's ``SpotLight::Phi``). A spot of radiant intensity I on its axis emits
+    I × this; a ``power`` Φ gives I = Φ / this. A point light's is 4π."""
+    return 2 * math.pi * ((1 - cos_falloff_start) + (cos_falloff_start - cos_cone) / 2)
+
+
 @dataclass(frozen=True, eq=False)
 class Light:
     """
-    A light: directional, point or ambient.
+    A light: directional, point, spot or ambient.
 
     ``spectrum`` is in the flavour's unit (see :mod:`spectral.scene.loader`);
     a light the user gave as RGB keeps it in ``given``, and its ``spectrum`` (and ``rgb``,
     the RGB model's colour of a classic light) are None until
     :func:`spectral.rgbmodel.prepare` makes them; ``rgb`` None otherwise: derived.
     :meth:`geometry` gives the direction, distance and fall-off seen from surface points.
+    A spot light is a point light times an angular factor (:func:`spot_factor`) of the
+    angle θ between its ``axis`` and the direction from it to the shaded point.
 
     Parameters
     ----------
-    kind : {"directional", "point", "ambient"}
+    kind : {"directional", "point", "spot", "ambient"}
         The kind of light.
     spectrum : Spectrum or None
         The emission, shape (Nλ,), in the flavour's unit: classic, scaled to the luminance
         ``intensity``; physical, directional irradiance W·m⁻²·nm⁻¹, point intensity
-        W·sr⁻¹·nm⁻¹, ambient radiance W·sr⁻¹·m⁻²·nm⁻¹. None while a given RGB waits.
+        W·sr⁻¹·nm⁻¹ (a spot's on its axis), ambient radiance W·sr⁻¹·m⁻²·nm⁻¹. None while
+        a given RGB waits.
     direction : numpy.ndarray, optional
         Unit vector towards the light (3,) (directional).
     position : numpy.ndarray, optional
-        World position (3,) (point).
+        World position (3,) (point, spot).
     attenuation : tuple of float, optional
-        (a, b, c) of a point light's fall-off 1/(a + b·r + c·r²), r in world units;
-        default (1, 0, 0).
+        (a, b, c) of a point or spot light's fall-off 1/(a + b·r + c·r²), r in world
+        units; default (1, 0, 0).
     rgb : numpy.ndarray, optional
         The RGB model's colour (3,) of a light the user gave as RGB; None: derived.
     label : str, optional
         The ``[[lights]]`` entry, for messages (e.g. ``"[[lights]] #1"``).
     given : GivenRGB, optional
         The RGB colour and amount as the user wrote them; None for a spectrum.
+    axis : numpy.ndarray, optional
+        Unit vector (3,) from a spot light along its beam, into the scene (spot).
+    cone_angle : float, optional
+        Degrees: a spot light's half-angle from its axis beyond which it sends no light.
+    falloff_start : float, optional
+        Degrees: the half-angle where its smooth fall-off begins (<= ``cone_angle``).
 
     Examples
     --------
@@ -102,6 +177,21 @@ class Light:
     >>> seen.direction.tolist(), seen.distance.tolist(), seen.falloff.tolist()
     ([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]], [2.0, 1.0], [0.25, 1.0])
 
+    The same lamp as a spot pointing down, its cone 30° from the axis, fading from 20°:
+    the floor's irradiance times r² is 1 on its axis, 0.57 at 25° (the smoothstep is of
+    cos θ), 0 at 40°:
+
+    >>> spot = sp.Light(
+    ...     "spot", sp.resolve("cie:D65"), position=np.array([0.0, 0.0, 2.0]),
+    ...     attenuation=(0.0, 0.0, 1.0), axis=np.array([0.0, 0.0, -1.0]),
+    ...     cone_angle=30.0, falloff_start=20.0,
+    ... )
+    >>> x = 2 * np.tan(np.radians([0.0, 25.0, 40.0]))  # points on the floor z = 0
+    >>> floor = np.stack([x, np.zeros(3), np.zeros(3)], axis=1)
+    >>> r = 2 / np.cos(np.radians([0.0, 25.0, 40.0]))
+    >>> (spot.geometry(floor).falloff * r**2).round(2).tolist()
+    [1.0, 0.57, 0.0]
+
     The lights of the ColorChecker scene:
 
     >>> scene = sp.load_scene(sp.example_scene_path("colorchecker"))
@@ -116,19 +206,31 @@ class Light:
     direction: NDArray[np.float64] | None = None
     """Unit vector towards the light (directional)."""
     position: NDArray[np.float64] | None = None
-    """World position (point)."""
+    """World position (point, spot)."""
     attenuation: tuple[float, float, float] = (1.0, 0.0, 0.0)
     rgb: NDArray[np.float64] | None = None
     label: str = ""
     given: GivenRGB | None = None
+    axis: NDArray[np.float64] | None = None
+    """Unit vector from the light along its beam, into the scene (spot)."""
+    cone_angle: float = 180.0
+    """Degrees from the axis beyond which a spot sends no light."""
+    falloff_start: float = 180.0
+    """Degrees from the axis where a spot's smooth fall-off begins."""
+
+    @property
+    def cone_cosines(self) -> tuple[float, float]:
+        """(cos ``cone_angle``, cos ``falloff_start``) of a spot light (:func:`cone_cosines`)."""
+        return cone_cosines(self.cone_angle, self.falloff_start)
 
     def geometry(self, points: NDArray[np.float64]) -> LightGeometry:
         """Direction, distance and fall-off of this light from ``points`` (n, 3), world
-        units. An ambient light has no direction: asking is an error. (Compiled:
+        units; a spot light's fall-off includes its angular factor. An ambient light has
+        no direction: asking is an error. (Compiled:
         :func:`spectral.scene.lights_kernel.light_geometry`.)"""
         if self.kind == "directional":
             return LightGeometry(self.direction, np.inf, 1.0)
-        if self.kind != "point":
+        if self.kind not in POSITIONED_KINDS:
             raise SpectralError(f"a {self.kind} light has no direction, distance or fall-off")
         offset = self.position - points
         distance = np.sqrt(np.einsum("ij,ij->i", offset, offset))
@@ -139,6 +241,11 @@ class Light:
         # A point light at the point itself (r = 0 with a = 0: infinite irradiance from an
         # undefined direction) contributes nothing rather than inf · 0 = NaN.
         falloff = np.where(np.isfinite(falloff), falloff, 0.0)
+        if self.kind == "spot":
+            ax, ay, az = self.axis
+            # cos θ of the direction from the light, summed as the compiled twin sums it
+            cos_theta = -(direction[:, 0] * ax + direction[:, 1] * ay + direction[:, 2] * az)
+            falloff = falloff * spot_factor(cos_theta, *self.cone_cosines)
         return LightGeometry(direction, distance, falloff)
 
 

@@ -6,7 +6,9 @@ per ray, for the compiled kernels (the direct integrator's tiles,
 - :func:`light_geometry`: a direct light's unit direction, distance and fall-off from a
   point (:meth:`spectral.scene.lights.Light.geometry`), the one function both kernels
   call for shading and for shadow rays; :func:`towards` its point-to-point part (also
-  the path kernel's direction to a sampled point on an area light);
+  the path kernel's direction to a sampled point on an area light) and
+  :func:`spot_factor` a spot light's angular factor
+  (:func:`spectral.scene.lights.spot_factor`);
 - :func:`sample_emitter`: a point uniform on an area light's surface and its normal
   (:meth:`spectral.scene.lights.AreaLight.sample`), on the path kernel's packed tables
   (:mod:`spectral.renderer.path_compiled`: ``Geometry``, ``Emitters``).
@@ -24,9 +26,10 @@ import numpy as np
 from numba import njit
 
 from ..backend import DEVICE
+from .lights import LIGHT_CODES
 from .shapes_kernel import MESH, RECTANGLE, unit_vector
 
-DIRECTIONAL, POINT = 0, 1
+DIRECTIONAL, POINT, SPOT = (LIGHT_CODES[k] for k in ("directional", "point", "spot"))
 """A direct light's kind code in the kernels' tables."""
 _PI = math.pi
 
@@ -41,17 +44,32 @@ def towards(qx, qy, qz, px, py, pz):
 
 
 @njit(forceinline=True, **DEVICE)
-def light_geometry(kind, vx, vy, vz, a, b, c, px, py, pz):
+def spot_factor(cos_theta, cos_cone, cos_start):
+    """A spot light's angular factor at cos θ from its axis: the smoothstep from
+    ``cos_cone`` to ``cos_start``, a hard edge where they are equal
+    (spectral.scene.lights.spot_factor)."""
+    if cos_cone == cos_start:
+        return 0.0 if cos_theta < cos_cone else 1.0
+    t = min(max((cos_theta - cos_cone) / (cos_start - cos_cone), 0.0), 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+@njit(forceinline=True, **DEVICE)
+def light_geometry(kind, vx, vy, vz, a, b, c, ax, ay, az, cos_cone, cos_start, px, py, pz):
     """(unit direction towards the light, distance, fall-off) from p of a light of ``kind``
     (:data:`DIRECTIONAL`: v is the unit direction towards it, at distance inf, fall-off
     1; :data:`POINT`: v is its position, fall-off 1/(a + b·r + c·r²), 0 where that is not
-    finite) (spectral.scene.lights.Light.geometry)."""
+    finite; :data:`SPOT`: the point light's fall-off times :func:`spot_factor` of the
+    angle to its unit axis (ax, ay, az), with the cosines of its cone and of its fall-off's
+    start; the other kinds ignore these) (spectral.scene.lights.Light.geometry)."""
     if kind == DIRECTIONAL:
         return vx, vy, vz, np.inf, 1.0
     dx, dy, dz, distance = towards(vx, vy, vz, px, py, pz)
     falloff = 1.0 / (a + b * distance + c * distance * distance)
     if not math.isfinite(falloff):  # a light at the point itself contributes nothing
         falloff = 0.0
+    if kind == SPOT:
+        falloff = falloff * spot_factor(-(dx * ax + dy * ay + dz * az), cos_cone, cos_start)
     return dx, dy, dz, distance, falloff
 
 

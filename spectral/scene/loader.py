@@ -16,13 +16,19 @@ Tables and keys (unknown keys are errors, so typos are never silently ignored)::
                                the space's white at luminance 1; an emission is scaled to
                                luminance 1)
     [view]        direction = [0, 0, 1]              # towards the viewer (at infinity)
-    [[lights]]    kind = "directional" | "point" | "ambient"; spectrum = NAME or [r, g, b]
-                  direction = [x, y, z] (towards the light) | position = [x, y, z]
+    [[lights]]    kind = "directional" | "point" | "spot" | "ambient"
+                  spectrum = NAME or [r, g, b]
+                  direction = [x, y, z] (directional: towards the light)
+                  position = [x, y, z] (point, spot)
+                  spot: look_at = [x, y, z] (a point on its axis) or axis = [x, y, z] (from
+                        the light into the scene); cone_angle = 30 (degrees from the axis,
+                        beyond which no light), falloff_start = cone_angle − 5 (degrees,
+                        where the smooth fall-off to the cone's edge begins)
                   classic:  intensity = 1.0            (luminance Y of the light)
                   physical: irradiance = W/m² (directional), power = W or intensity = W/sr
-                            (point), radiance = W·sr⁻¹·m⁻² (ambient)
+                            (point; spot: on its axis), radiance = W·sr⁻¹·m⁻² (ambient)
                   attenuation = [a, b, c]   (1/(a + b r + c r²); classic (1, 0, 0),
-                                             physical (0, 0, 1), point lights only)
+                                             physical (0, 0, 1), point and spot lights)
     [[materials]] name = "..."; diffuse = NAME or [r, g, b]
                   specular = NAME or number or "metal"; ambient = NAME or number
                   (default: classic kd; physical the albedo kd + ks, a metal's
@@ -38,7 +44,8 @@ Light spectra are scaled at load time to the flavour's units:
   a light given as [r, g, b] has that colour times ``intensity`` in both models;
 - physical: the spectrum's shape carries the given total over the grid: directional
   irradiance W·m⁻²·nm⁻¹, point radiant intensity W·sr⁻¹·nm⁻¹ (``power``/4π when a power is
-  given), ambient radiance W·sr⁻¹·m⁻²·nm⁻¹.
+  given), a spot's on its axis (``power`` over its beam's solid angle,
+  :func:`spectral.scene.lights.beam_solid_angle`), ambient radiance W·sr⁻¹·m⁻²·nm⁻¹.
 """
 
 from __future__ import annotations
@@ -59,15 +66,28 @@ from ..sensor.optics import CameraOptics
 from ..sensor.parameters import Sensor, parse_sensor
 from ..spectra.library import resolve
 from ..spectra.spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
-from ..validate import COORDINATE_LIMIT, Table, boolean, load_toml, numbers, rgb_value
+from ..validate import (
+    COORDINATE_LIMIT,
+    Table,
+    boolean,
+    load_toml,
+    numbers,
+    rgb_value,
+    unit_rows,
+)
 from .camera import Camera, parse_camera
 from .lights import (
+    DEFAULT_CONE_ANGLE,
+    DEFAULT_FALLOFF_WIDTH,
     LIGHT_KINDS,
     LIGHT_LIMIT,
+    POSITIONED_KINDS,
     GivenRGB,
     Light,
+    beam_solid_angle,
     check_attenuation_gain,
     check_light_peak,
+    cone_cosines,
 )
 from .materials import MATERIAL_KINDS, Checker, Material, finish_material
 from .settings import (
@@ -620,9 +640,11 @@ def _spectrum_value(
 FLAVOUR_AMOUNT = {
     ("classic", "directional"): ("intensity",),
     ("classic", "point"): ("intensity",),
+    ("classic", "spot"): ("intensity",),
     ("classic", "ambient"): ("intensity",),
     ("physical", "directional"): ("irradiance",),
     ("physical", "point"): ("power", "intensity"),
+    ("physical", "spot"): ("power", "intensity"),
     ("physical", "ambient"): ("radiance",),
 }
 
@@ -646,6 +668,7 @@ def _light(t: Table, settings: Settings, base_dir) -> Light:
     else:
         raise t.error("spectrum", f"expected a spectrum name or [r, g, b], found {raw!r}")
     name = shape.name if shape is not None else f"rgb:{list(rgb)}"
+    cone = _spot_cone(t) if kind == "spot" else (180.0, 180.0)
 
     allowed = FLAVOUR_AMOUNT[(settings.shading, kind)]
     given = [k for k in AMOUNT_KEYS if t.has(k)]
@@ -679,21 +702,25 @@ def _light(t: Table, settings: Settings, base_dir) -> Light:
         if total <= 0:
             raise t.error("spectrum", f"{name!r} has no power on the grid {grid}")
         shown = t.data[amount_key] if given else amount
-        if amount_key == "power":
+        if amount_key == "power" and kind == "point":
             amount = amount / (4 * math.pi)  # isotropic point source: I = Φ / 4π
+        elif amount_key == "power":  # a spot: I = Φ / its beam's solid angle
+            amount = amount / beam_solid_angle(*cone_cosines(*cone))
         if shape is not None:
             check_light_peak(t, amount_key, shown, shape, amount / total)
             spectrum = shape.scaled(amount / total, Quantity.ENERGY)
         else:
             rgb_input = GivenRGB(rgb, amount_key, amount, shown, t.where)
 
-    direction = position = None
+    direction = position = axis = None
     default_att = (1.0, 0.0, 0.0) if settings.shading == "classic" else (0.0, 0.0, 1.0)
     attenuation = default_att
     if kind == "directional":
         direction = t.vector("direction", None, unit=True)
-    elif kind == "point":
+    elif kind in POSITIONED_KINDS:
         position = t.vector("position", None)
+        if kind == "spot":
+            axis = _spot_axis(t, position)
         att = numbers(t, "attenuation", 3, list(default_att))
         if min(att) < 0 or sum(att) == 0:
             raise t.error(
@@ -705,7 +732,52 @@ def _light(t: Table, settings: Settings, base_dir) -> Light:
     label = t.string("name") if t.has("name") else t.where.rsplit(": ", 1)[-1]
     t.used.add("name")  # optional but known: a typo of it gets a suggestion
     t.finish()
-    return Light(kind, spectrum, direction, position, attenuation, None, label, rgb_input)
+    return Light(
+        kind, spectrum, direction, position, attenuation, None, label, rgb_input,
+        axis=axis, cone_angle=cone[0], falloff_start=cone[1],
+    )  # fmt: skip
+
+
+def _spot_cone(t: Table) -> tuple[float, float]:
+    """A spot light's (``cone_angle``, ``falloff_start``), degrees: 0 < cone_angle <= 180,
+    0 <= falloff_start <= cone_angle (default cone_angle − 5°, at least 0; pbrt-v4's
+    ``coneangle`` and ``coneangle − conedeltaangle``)."""
+    cone_angle = t.number("cone_angle", DEFAULT_CONE_ANGLE, positive=True, maximum=180.0)
+    default_start = max(cone_angle - DEFAULT_FALLOFF_WIDTH, 0.0)
+    falloff_start = t.number("falloff_start", default_start, minimum=0.0)
+    if falloff_start > cone_angle:
+        raise t.error(
+            "falloff_start",
+            f"{falloff_start:g}° is beyond the cone_angle {cone_angle:g}°; expected "
+            "0 <= falloff_start <= cone_angle (the fall-off begins inside the cone)",
+        )
+    return cone_angle, falloff_start
+
+
+def _spot_axis(t: Table, position: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A spot light's unit axis, from the light into the scene: ``axis`` as given, or
+    towards ``look_at`` (one of them is required)."""
+    if t.has("direction"):
+        raise t.error(
+            "direction",
+            "a spot light is aimed by look_at = [x, y, z] (a point on its axis) or "
+            "axis = [x, y, z] (from the light into the scene); direction is a directional "
+            "light's, towards the light",
+        )
+    if t.has("look_at") and t.has("axis"):
+        raise t.error("axis", "give only one of look_at or axis")
+    if t.has("axis"):
+        return t.vector("axis", None, unit=True)
+    if not t.has("look_at"):
+        raise t.error(
+            "look_at",
+            "is required for a spot light ([x, y, z], a point on its axis), "
+            "or axis = [x, y, z] (from the light into the scene)",
+        )
+    offset = t.vector("look_at", None) - position
+    if not offset.any():
+        raise t.error("look_at", f"must differ from the position {position.tolist()}")
+    return unit_rows(offset[None])[0]
 
 
 def _coefficient(
