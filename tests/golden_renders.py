@@ -2,8 +2,10 @@
 values so that a restructuring of the renderer is held to the images it made before.
 
 ``python tests/golden_renders.py`` (re)writes ``tests/data/golden_renders.npz``; only do that
-for a change that is meant to change images, and say so in the commit. The test
-(:mod:`tests.test_golden_renders`) renders the same cases and compares.
+for a change that is meant to change images, and say so in the commit.
+``python tests/golden_renders.py CASE ...`` (re)writes only those cases (by
+:attr:`Case.name`), keeping every other case's stored arrays as they are: the way to add
+a case. The test (:mod:`tests.test_golden_renders`) renders the same cases and compares.
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ CASES = (
     Case("colorchecker_camera", (20, 15), 1),
     Case("two_lights", (20, 12), 1),
     Case("two_lights", (20, 12), 1, path="reference"),
+    Case("spot_lights", (20, 12), 1),
     Case("metal_plastic", (20, 12), 1),
     Case("metals", (20, 8), 2),
     Case("glass_spheres", (20, 12), 2),
@@ -100,13 +103,26 @@ def render_case(case: Case) -> dict[str, np.ndarray]:
     return out
 
 
-def main() -> int:
+def main(names: list[str]) -> int:
+    """Render every case (or only the cases called ``names``, keeping the others' stored
+    arrays) on both backends and write the store."""
+    unknown = sorted(set(names) - {case.name for case in CASES})
+    if unknown:
+        print(f"no such case: {', '.join(unknown)}", file=sys.stderr)
+        return 2
+    cases = [case for case in CASES if case.name in names] if names else list(CASES)
     arrays = {}
+    if names:
+        with np.load(STORE) as data:
+            arrays = {key: data[key] for key in data.files}
     for name in BACKENDS:
         with backend(name):
-            for case in CASES:
+            for case in cases:
+                prefix = f"{name}/{case.name}/"
+                for key in [k for k in arrays if k.startswith(prefix)]:
+                    del arrays[key]
                 for key, value in render_case(case).items():
-                    arrays[f"{name}/{case.name}/{key}"] = value
+                    arrays[prefix + key] = value
                 print(f"{name}: {case.name}", file=sys.stderr)
     STORE.parent.mkdir(exist_ok=True)
     np.savez_compressed(STORE, **arrays)
@@ -116,4 +132,4 @@ def main() -> int:
 
 if __name__ == "__main__":
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-    raise SystemExit(main())
+    raise SystemExit(main(sys.argv[1:]))

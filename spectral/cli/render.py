@@ -25,7 +25,7 @@ def add_parser(sub) -> None:
         type=Path,
         help="TOML scene file (with [camera], [[objects]]), or the name of an example scene: "
         "colorchecker, colorchecker_camera (with a [sensor]), metal_plastic, two_lights, "
-        "prism, glass_spheres, metals, cornell_box",
+        "spot_lights, prism, glass_spheres, metals, cornell_box",
     )
     render.add_argument(
         "--out",

@@ -220,7 +220,7 @@ def example_scene_names() -> list[str]:
     Names of the example scenes shipped with the package.
 
     ``colorchecker``, ``colorchecker_camera``, ``cornell_box``, ``glass_spheres``,
-    ``metal_plastic``, ``metals``, ``prism``, ``two_lights``.
+    ``metal_plastic``, ``metals``, ``prism``, ``spot_lights``, ``two_lights``.
 
     Returns
     -------
@@ -232,7 +232,7 @@ def example_scene_names() -> list[str]:
     >>> import spectral as sp
     >>> sp.example_scene_names()  # doctest: +NORMALIZE_WHITESPACE
     ['colorchecker', 'colorchecker_camera', 'cornell_box', 'glass_spheres',
-     'metal_plastic', 'metals', 'prism', 'two_lights']
+     'metal_plastic', 'metals', 'prism', 'spot_lights', 'two_lights']
     """
     return sorted(p.stem for p in example_scenes_dir().glob("*.toml"))
 
