@@ -80,7 +80,7 @@ EXAMPLE = re.compile(r"```python\n(# example: (\w+)\n.*?)```", re.S)
 
 def test_the_architecture_page_has_its_worked_examples():
     names = [name for _, name in EXAMPLE.findall(ARCHITECTURE.read_text(encoding="utf-8"))]
-    assert names == ["integrator", "experiment"]
+    assert names == ["integrator", "light", "experiment"]
 
 
 @pytest.mark.parametrize(
@@ -88,8 +88,9 @@ def test_the_architecture_page_has_its_worked_examples():
     ids=[n for _, n in EXAMPLE.findall(ARCHITECTURE.read_text(encoding="utf-8"))],
 )  # fmt: skip
 def test_the_architecture_pages_worked_examples_run(code, tmp_path, monkeypatch, capsys):
-    """Each worked example runs as written (a new integrator registered and rendering; an
-    experiment's core), from another folder, on the numpy backend (no first compile)."""
+    """Each worked example runs as written (a new integrator registered and rendering; a
+    spot light's radiance under and beyond its cone; an experiment's core), from another
+    folder, on the numpy backend (no first compile)."""
     from spectral.renderer import render as skeleton
     from spectral.scene import settings
 
@@ -108,6 +109,8 @@ def test_the_architecture_pages_worked_examples_run(code, tmp_path, monkeypatch,
     if "register_integrator" in code:
         assert printed.strip() == "(48, 64, 3)"
         assert "albedo" in skeleton.INTEGRATORS
+    elif '"kind": "spot"' in code:  # under the spot kd/π · I/r²; beyond its cone nothing
+        assert printed.split() == ["1.0", "0.0"]
     else:  # the drift grows as the light leaves the space's white (D65) for warmer ones
         drifts = [float(line.split()[1]) for line in printed.splitlines()]
         assert drifts[0] > drifts[1] > drifts[2] > 0
