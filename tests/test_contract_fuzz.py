@@ -72,14 +72,18 @@ def scene_texts(draw) -> str:
     ]
     amount = {"classic": "intensity", "physical": "irradiance"}[shading]
     for i in range(draw(st.integers(1, 2))):
-        kind = draw(st.sampled_from(["directional", "point", "ambient"]))
+        kind = draw(st.sampled_from(["directional", "point", "spot", "ambient"]))
         lines += ["", "[[lights]]", f'kind = "{kind}"']
         lines.append(f"spectrum = {draw(st.sampled_from(LIGHT_SPECTRA))}")
         if kind == "directional":
             lines += [f"direction = [1, {i + 1}, 2]", f"{amount} = 1.0"]
-        elif kind == "point":
+        elif kind in ("point", "spot"):
             key = "intensity" if shading == "classic" else "power"
             lines += [f"position = [0, 3, {i + 2}]", f"{key} = 2.0"]
+            if kind == "spot":
+                cone = draw(st.integers(1, 180))
+                lines += ["look_at = [0, 0, 0]", f"cone_angle = {cone}"]
+                lines.append(f"falloff_start = {draw(st.integers(0, cone))}")
         else:
             key = "intensity" if shading == "classic" else "radiance"
             lines.append(f"{key} = 0.1")

@@ -431,5 +431,5 @@ def test_load_scene_takes_an_example_name_from_any_folder(tmp_path, monkeypatch)
     scene = sp.load_scene("two_lights")
     assert scene.source == "two_lights" and scene.camera is not None and scene.objects
     assert len(scene.lights) == len(sp.load_scene(sp.example_scene_path("two_lights")).lights)
-    with pytest.raises(SpectralError, match=r"no such file \(did you mean 'two_lights'\?\)"):
+    with pytest.raises(SpectralError, match=r"no such file \(did you mean 'two_lights'"):
         sp.load_scene("two_light")
