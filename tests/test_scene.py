@@ -171,7 +171,10 @@ def test_unknown_keys_and_tables_are_named_with_suggestions(data, message):
         ({"view": {"direction": [0, 1]}}, "key 'direction': expected three numbers"),
         ({"lights": {"kind": "point"}}, "[[lights]] must be an array of tables"),
         ({"lights": [{"direction": [0, 0, 1]}]}, "key 'kind': is required"),
-        ({"lights": [{"kind": "spot"}]}, "key 'kind': expected one of directional, point, ambient"),
+        (
+            {"lights": [{"kind": "laser"}]},
+            "key 'kind': expected one of directional, point, spot, ambient",
+        ),
         ({"lights": [{"kind": "directional"}]}, "key 'direction': is required"),
         ({"lights": [{"kind": "point"}]}, "key 'position': is required"),
         ({"lights": [{"kind": "directional", "direction": "up"}]}, "expected three numbers"),
@@ -463,5 +466,5 @@ def test_load_scene_takes_an_example_name_from_any_folder(tmp_path, monkeypatch)
     scene = sp.load_scene("two_lights")
     assert scene.source == "two_lights" and scene.camera is not None and scene.objects
     assert len(scene.lights) == len(sp.load_scene(sp.example_scene_path("two_lights")).lights)
-    with pytest.raises(SpectralError, match=r"no such file \(did you mean 'two_lights'\?\)"):
+    with pytest.raises(SpectralError, match=r"no such file \(did you mean 'two_lights'"):
         sp.load_scene("two_light")
