@@ -80,7 +80,7 @@ EXAMPLE = re.compile(r"```python\n(# example: (\w+)\n.*?)```", re.S)
 
 def test_the_architecture_page_has_its_worked_examples():
     names = [name for _, name in EXAMPLE.findall(ARCHITECTURE.read_text(encoding="utf-8"))]
-    assert names == ["integrator", "light", "experiment"]
+    assert names == ["integrator", "material", "light", "experiment"]
 
 
 @pytest.mark.parametrize(
@@ -89,7 +89,8 @@ def test_the_architecture_page_has_its_worked_examples():
 )  # fmt: skip
 def test_the_architecture_pages_worked_examples_run(code, tmp_path, monkeypatch, capsys):
     """Each worked example runs as written (a new integrator registered and rendering; a
-    spot light's radiance under and beyond its cone; an experiment's core), from another
+    glass slab's absorption by hand; a spot light's radiance under and beyond its cone; an
+    experiment's core), from another
     folder, on the numpy backend (no first compile)."""
     from spectral.renderer import render as skeleton
     from spectral.scene import settings
@@ -109,6 +110,8 @@ def test_the_architecture_pages_worked_examples_run(code, tmp_path, monkeypatch,
     if "register_integrator" in code:
         assert printed.strip() == "(48, 64, 3)"
         assert "albedo" in skeleton.INTEGRATORS
+    elif '"transmittance": t' in code:  # the slab's R + T with Beer–Lambert inside
+        assert printed.split() == ["1.0"]
     elif '"kind": "spot"' in code:  # under the spot kd/π · I/r²; beyond its cone nothing
         assert printed.split() == ["1.0", "0.0"]
     else:  # the drift grows as the light leaves the space's white (D65) for warmer ones
