@@ -341,12 +341,14 @@ def test_kernel_records_are_made_by_name_and_checked_field_by_field():
         kernel_record(Pair, schema, weights=np.zeros((3, 2)).T, ids=ids)  # not contiguous
 
 
-def test_the_path_kernels_tables_declare_every_field():
+def test_the_kernels_tables_declare_every_field():
     from spectral.renderer import path_compiled as pc
+    from spectral.renderer import tables
 
     for record, schema in (
         (pc.Bvh, pc.BVH), (pc.Geometry, pc.GEOMETRY), (pc.Surfaces, pc.SURFACES),
-        (pc.DirectLights, pc.DIRECT_LIGHTS), (pc.Emitters, pc.EMITTERS), (pc.Params, pc.PARAMS),
+        (tables.DirectLights, tables.DIRECT_LIGHTS), (pc.Emitters, pc.EMITTERS),
+        (pc.Params, pc.PARAMS),
     ):  # fmt: skip
         assert set(schema) == set(record._fields), record.__name__
 

@@ -24,7 +24,8 @@ from spectral.renderer.tables import (
 from spectral.rgbmodel.inputs import prepare
 
 pytest.importorskip("numba")
-from spectral.renderer.direct_kernel import CompiledTileShader, light_table
+from spectral.renderer.direct_kernel import CompiledTileShader
+from spectral.renderer.tables import direct_light_record
 
 
 @pytest.fixture(autouse=True)
@@ -250,21 +251,21 @@ def test_scene_exercises_shadows_and_both_checker_cells(mesh_dir):
     assert np.ptp(luminance) > 0.1  # white and blue cells
 
 
-def test_light_table_rows(mesh_dir):
+def test_light_record_fields(mesh_dir):
     scene = sp.scene_from_dict(scene_data("classic"), "tile kernel", mesh_dir)
-    rows = light_table(scene)
-    assert rows.shape == (5, 15)  # the ambient light is not a direct light
-    np.testing.assert_array_equal(rows[0, [0, 4, 5, 6, 7, 8, 9]], [1, -2.5, 3, 2, 1, 0.2, 0.05])
-    np.testing.assert_allclose(rows[1, 1:4], np.array([1, 0.9, 0.5]) / np.sqrt(2.06))
-    assert rows[1, 0] == 0
-    # the spots: kind 2, position, attenuation, the unit axis towards look_at, the cosines
-    smooth, hard = rows[3], rows[4]
-    assert smooth[0] == hard[0] == 2
-    np.testing.assert_array_equal(smooth[4:10], [0.6, 3.5, 2.5, 1.0, 0.0, 0.08])
-    np.testing.assert_allclose(smooth[10:13], np.array([-0.4, -3.5, -2.1]) / np.sqrt(16.82))
-    np.testing.assert_allclose(smooth[13:15], np.cos(np.radians([25, 12])), rtol=1e-15)
-    np.testing.assert_allclose(hard[10:13], np.array([0.3, -1, 0.2]) / np.sqrt(1.13))
-    assert hard[13] == hard[14] == np.cos(np.radians(20))
+    lights = direct_light_record(scene)
+    assert lights.kind.tolist() == [1, 0, 1, 2, 2]  # the ambient light is not a direct light
+    np.testing.assert_array_equal(lights.vector[0], [-2.5, 3, 2])
+    np.testing.assert_array_equal(lights.attenuation[0], [1, 0.2, 0.05])
+    np.testing.assert_allclose(lights.vector[1], np.array([1, 0.9, 0.5]) / np.sqrt(2.06))
+    # the spots: position, attenuation, the unit axis towards look_at, the cosines
+    np.testing.assert_array_equal(lights.vector[3], [0.6, 3.5, 2.5])
+    np.testing.assert_array_equal(lights.attenuation[3], [1.0, 0.0, 0.08])
+    np.testing.assert_allclose(lights.axis[3], np.array([-0.4, -3.5, -2.1]) / np.sqrt(16.82))
+    np.testing.assert_allclose(lights.cone[3], np.cos(np.radians([25, 12])), rtol=1e-15)
+    np.testing.assert_allclose(lights.axis[4], np.array([0.3, -1, 0.2]) / np.sqrt(1.13))
+    assert lights.cone[4, 0] == lights.cone[4, 1] == np.cos(np.radians(20))
+    assert not lights.axis[:3].any() and not lights.cone[:3].any()  # zeros for the others
 
 
 def test_scene_lights_the_spots_cones_and_edges(mesh_dir):

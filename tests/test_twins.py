@@ -44,8 +44,8 @@ from spectral.backend import JIT
 from spectral.optics import fresnel_kernel as FK
 from spectral.renderer import bsdf, path_compiled
 from spectral.renderer import bsdf_kernel as BK
-from spectral.renderer import direct_kernel as DK
 from spectral.renderer.phong import SurfacePoints, geometric_factors
+from spectral.renderer.tables import direct_light_record
 from spectral.scene import lights_kernel as LK
 from spectral.scene import materials_kernel as MK
 from spectral.scene.lights import Light, area_lights, spot_factor
@@ -340,8 +340,14 @@ def _light_geometry(kind, v, att, axis, cone, p):
 
 
 @njit(**JIT_TEST)
-def _tile_light_geometry(row, p):
-    return DK._light_geometry(row, p[0], p[1], p[2])
+def _record_geometry(record, p):
+    return LK.record_geometry(record, 0, p[0], p[1], p[2])
+
+
+def _kernel_record_geometry(light, p):
+    """Light 0 of the kernels' DirectLights record of ``light`` (tables.direct_light_record,
+    the direct tiles' and the path kernel's table), as both kernels read it."""
+    return _record_geometry(direct_light_record(SimpleNamespace(lights=[light])), p)
 
 
 @njit(**JIT_TEST)
@@ -351,16 +357,14 @@ def _towards(q, p):
 
 @SETTINGS
 @given(points, st.one_of(points, offsets), st.booleans(), attenuations, st.booleans())
-def test_point_light_geometry_is_the_numpy_geometry(position, at, near, attenuation, tile):
+def test_point_light_geometry_is_the_numpy_geometry(position, at, near, attenuation, record):
     """Direction, distance and fall-off, for points anywhere and at (or next to) the light:
-    through lights_kernel.light_geometry and the direct kernel's table row."""
+    through lights_kernel.light_geometry and the kernels' light record."""
     p = position + at if near else at
     light = Light("point", None, position=position, attenuation=attenuation)
     want = light.geometry(p[None])
-    if tile:
-        row = np.zeros(DK.LIGHT_WIDTH)
-        row[0], row[4:7], row[7:10] = LK.POINT, position, attenuation
-        got = _tile_light_geometry(row, p)
+    if record:
+        got = _kernel_record_geometry(light, p)
     else:
         got = _light_geometry(LK.POINT, position, np.array(attenuation), NO_AXIS, NO_CONE, p)
     close(got[:3], want.direction[0])
@@ -371,12 +375,11 @@ def test_point_light_geometry_is_the_numpy_geometry(position, at, near, attenuat
 
 @SETTINGS
 @given(units, points, st.booleans())
-def test_directional_light_geometry_is_the_numpy_geometry(direction, p, tile):
-    want = Light("directional", None, direction=direction).geometry(p[None])
-    if tile:
-        row = np.zeros(DK.LIGHT_WIDTH)
-        row[0], row[1:4], row[7] = LK.DIRECTIONAL, direction, 1.0
-        got = _tile_light_geometry(row, p)
+def test_directional_light_geometry_is_the_numpy_geometry(direction, p, record):
+    light = Light("directional", None, direction=direction)
+    want = light.geometry(p[None])
+    if record:
+        got = _kernel_record_geometry(light, p)
     else:
         got = _light_geometry(
             LK.DIRECTIONAL, direction, np.array([1.0, 0.0, 0.0]), NO_AXIS, NO_CONE, p
@@ -428,32 +431,20 @@ def _spot_factor(cos_theta, cos_cone, cos_start):
     return LK.spot_factor(cos_theta, cos_cone, cos_start)
 
 
-def _path_light_geometry(light, p):
-    """The path kernel's DirectLights record of ``light`` (path_compiled._direct_lights),
-    through light_geometry as path_kernel._next_event calls it."""
-    record = path_compiled._direct_lights(SimpleNamespace(lights=[light]))
-    return _light_geometry(
-        record.kind[0], record.vector[0], record.attenuation[0], record.axis[0],
-        record.cone[0], p,
-    )  # fmt: skip
-
-
 @SETTINGS
-@given(spot_lights(), st.sampled_from(["lights_kernel", "tile row", "path record"]))
+@given(spot_lights(), st.sampled_from(["lights_kernel", "kernel record"]))
 def test_spot_light_geometry_is_the_numpy_geometry(spot, through):
     """Direction, distance and fall-off (the point light's times the angular factor) of
     a spot, from points on its cone's edge, in its fall-off band, inside and beyond it:
-    through lights_kernel.light_geometry, the direct kernel's light table row and the
-    path kernel's DirectLights record. The fall-off is held to RTOL plus what a last-bit
+    through lights_kernel.light_geometry and the kernels' DirectLights record (the direct
+    tiles' and the path kernel's). The fall-off is held to RTOL plus what a last-bit
     difference of cos θ moves it by (the two sides' distances round apart: numpy's einsum
     against the scalar sum), F · |f′(cos θ)| · 8ε; across a hard edge (fall-off start =
     cone angle) within 8ε of it, either side of the step."""
     light, p = spot
     want = light.geometry(p[None])
-    if through == "tile row":
-        got = _tile_light_geometry(DK.light_table(SimpleNamespace(lights=[light]))[0], p)
-    elif through == "path record":
-        got = _path_light_geometry(light, p)
+    if through == "kernel record":
+        got = _kernel_record_geometry(light, p)
     else:
         cone = np.array(light.cone_cosines)
         got = _light_geometry(LK.SPOT, light.position, np.array(light.attenuation),

@@ -38,53 +38,19 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from ..backend import DEVICE, JIT
+from ..backend import JIT
 from ..optics.fresnel_kernel import reflect
 from ..rays import kernels as K
 from ..rays.engine import RayEngine, run_chunks
-from ..scene.lights import LIGHT_CODES
-from ..scene.lights_kernel import DIRECTIONAL, light_geometry
+from ..scene.lights_kernel import record_geometry
 from ..scene.loader import Scene
 from ..scene.shapes import Mesh
 from ..scene.shapes_kernel import analytic_normal
 from .bsdf_kernel import classic_factors, phong_factors
 from .film import Samples
-from .tables import ColourTables, direct_lights
-
-LIGHT_WIDTH = 15
-"""A light's kernel row: ``[0]`` kind (:data:`spectral.scene.lights.LIGHT_CODES`),
-``[1:4]`` unit direction towards it (directional), ``[4:7]`` position (point, spot; world
-units), ``[7:10]`` attenuation a, b, c, ``[10:13]`` unit axis into the scene (spot),
-``[13:15]`` cosines of its cone and of its fall-off's start (spot)."""
-
-
-def light_table(scene: Scene) -> NDArray[np.float64]:
-    """Rows (L, LIGHT_WIDTH) of the scene's direct lights, in :func:`direct_lights` order."""
-    lights = direct_lights(scene)
-    rows = np.zeros((len(lights), LIGHT_WIDTH))
-    for row, light in zip(rows, lights, strict=True):
-        row[0] = LIGHT_CODES[light.kind]
-        if light.kind == "directional":
-            row[1:4] = light.direction
-        else:
-            row[4:7], row[7:10] = light.position, light.attenuation
-        if light.kind == "spot":
-            row[10:13], row[13:15] = light.axis, light.cone_cosines
-    return rows
-
+from .tables import ColourTables, direct_light_record
 
 # --- kernels -----------------------------------------------------------------------------
-
-
-@njit(forceinline=True, **DEVICE)
-def _light_geometry(light, px, py, pz):
-    """Light.geometry of a light's kernel row from one point: unit direction towards the
-    light, distance, fall-off (:func:`spectral.scene.lights_kernel.light_geometry`)."""
-    v = 1 if light[0] == DIRECTIONAL else 4  # where the row holds its direction or position
-    return light_geometry(
-        light[0], light[v], light[v + 1], light[v + 2], light[7], light[8], light[9],
-        light[10], light[11], light[12], light[13], light[14], px, py, pz,
-    )  # fmt: skip
 
 
 @njit(**JIT)
@@ -124,8 +90,8 @@ def hit_kernel(
         rx, ry, rz = reflect(dx, dy, dz, nx, ny, nz)  # the mirror of the view, reflect(−wo, n)
         p = exponents[material[r]]
         sx, sy, sz = px + nx * offset, py + ny * offset, pz + nz * offset
-        for i in range(lights.shape[0]):
-            lx, ly, lz, _, falloff = _light_geometry(lights[i], px, py, pz)
+        for i in range(lights.kind.shape[0]):
+            lx, ly, lz, _, falloff = record_geometry(lights, i, px, py, pz)
             if physical:  # the BRDF: bsdf.phong_factors
                 dv, sv = phong_factors(nx, ny, nz, rx, ry, rz, lx, ly, lz, p, lobes)
             else:  # geometric_factors' classic branch
@@ -133,12 +99,12 @@ def hit_kernel(
             diffuse[r, i] = dv * falloff
             specular[r, i] = sv * falloff
             if shadows:
-                tx, ty, tz, reach, _ = _light_geometry(lights[i], sx, sy, sz)
+                tx, ty, tz, reach, _ = record_geometry(lights, i, sx, sy, sz)
                 if nx * tx + ny * ty + nz * tz > 0:  # lights behind the surface: no ray
                     shadow_o[count, 0], shadow_o[count, 1], shadow_o[count, 2] = sx, sy, sz
                     shadow_d[count, 0], shadow_d[count, 1], shadow_d[count, 2] = tx, ty, tz
                     shadow_t[count] = reach
-                    shadow_slot[count] = r * lights.shape[0] + i
+                    shadow_slot[count] = r * lights.kind.shape[0] + i
                     count += 1
     return count
 
@@ -220,7 +186,7 @@ class CompiledTileShader:
         self.keep_spectra = spectral_ref is not None
         self.object_material = np.array([o.material for o in scene.objects], dtype=np.intp)
         self.exponents = np.array([m.exponent for m in scene.materials], dtype=np.float64)
-        self.lights = light_table(scene)
+        self.lights = direct_light_record(scene)
         self.physical = scene.settings.shading == "physical"
         self.shadows = bool(scene.settings.shadows)
         self.meshes = [k for k, o in enumerate(scene.objects) if isinstance(o, Mesh)]
@@ -241,7 +207,7 @@ class CompiledTileShader:
             hit = np.flatnonzero(obj >= 0)
             position = o[hit] + t[hit, None] * d[hit]
             material[hit] = self._textured(scene.materials, scene.objects, obj[hit], position)
-        lights = len(self.lights)
+        lights = len(self.lights.kind)
         diffuse, specular = np.empty((n, lights)), np.empty((n, lights))
         cast = lights * n if self.shadows else 0
         shadow_o, shadow_d = np.empty((cast, 3)), np.empty((cast, 3))

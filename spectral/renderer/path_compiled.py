@@ -21,10 +21,9 @@ Packed layout (named tuples of C-contiguous arrays, lengths in world units):
   (channel axis last) and :class:`~spectral.renderer.path.Choices`, ``emits``,
   ``two_sided``, ``checker_twin`` (−1: no checker), ``checker_scale`` and ``has_lobe``
   (ks ≠ 0 in some channel: without, the lobe's terms are skipped).
-- ``DirectLights``: ``kind`` (:data:`spectral.scene.lights.LIGHT_CODES`: 0 directional,
-  1 point, 2 spot), ``vector`` (direction towards the light, or position),
-  ``attenuation`` (a, b, c), a spot's unit ``axis`` into the scene and ``cone`` (the
-  cosines of its cone and of its fall-off's start; zeros for the other kinds).
+- ``DirectLights``: the point, spot and directional lights, the direct tiles' table too
+  (:class:`spectral.renderer.tables.DirectLights`, built by
+  :func:`~spectral.renderer.tables.direct_light_record`).
 - ``Emitters`` per area light: object, material, area (m²), two_sided, shape kind,
   identity, object→world ``matrix`` (3×4), ``inverse3``, rectangle ``point``, ``u``,
   ``v``, ``half``, ``normal``; sphere ``center``, ``radius``.
@@ -42,9 +41,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..backend import kernel_record
-from ..scene.lights import LIGHT_CODES, area_lights
+from ..scene.lights import area_lights
 from ..scene.shapes import Mesh, Plane, Rectangle, Sphere
-from .tables import direct_lights
+from .tables import direct_light_record
 
 MIN_PIECE = 256  # camera samples per task at least: below, the hand-off costs more
 PIECES_PER_THREAD = 8  # paths differ in cost: several pieces per thread balance them
@@ -74,7 +73,6 @@ SURFACES = {
 }  # fmt: skip
 """The dtype and dimensions of every field of :data:`Surfaces` (checked by name when
 packed: :func:`spectral.backend.kernel_record`)."""
-DirectLights = namedtuple("DirectLights", "kind vector attenuation axis cone")
 BVH = {
     "node_box": "f8 2", "node_first": "i4 1", "node_count": "i4 1", "prim_object": "i4 1",
     "prim_id": "i4 1", "tri": "f8 2", "shapes": "f8 2", "kinds": "i4 1", "planes": "i4 1",
@@ -84,9 +82,6 @@ GEOMETRY = {
     "mesh_count": "i8 1", "mesh_smooth": "b1 1", "face_normal": "f8 2", "corners": "f8 3",
     "corner_normal": "f8 3", "face_cdf": "f8 1", "material": "i8 1", "uv_axes": "f8 3",
     "uv_point": "f8 2", "light_pdf": "f8 1",
-}  # fmt: skip
-DIRECT_LIGHTS = {
-    "kind": "i8 1", "vector": "f8 2", "attenuation": "f8 2", "axis": "f8 2", "cone": "f8 2",
 }  # fmt: skip
 EMITTERS = {
     "object": "i8 1", "material": "i8 1", "area": "f8 1", "two_sided": "b1 1", "shape": "i8 1",
@@ -188,22 +183,6 @@ def _surfaces(scene, tables, choices) -> Surfaces:
     )  # fmt: skip
 
 
-def _direct_lights(scene) -> DirectLights:
-    lights = direct_lights(scene)
-    kind = np.array([LIGHT_CODES[li.kind] for li in lights], dtype=np.int64)
-    vector = np.array(
-        [li.direction if li.kind == "directional" else li.position for li in lights]
-    ).reshape(-1, 3)
-    attenuation = np.array([li.attenuation for li in lights], dtype=np.float64).reshape(-1, 3)
-    spots = [li if li.kind == "spot" else None for li in lights]
-    axis = np.array([np.zeros(3) if s is None else s.axis for s in spots])
-    cone = np.array([(0.0, 0.0) if s is None else s.cone_cosines for s in spots])
-    return kernel_record(
-        DirectLights, DIRECT_LIGHTS, kind=kind, vector=_c(vector), attenuation=_c(attenuation),
-        axis=_c(axis.reshape(-1, 3)), cone=_c(cone.reshape(-1, 2)),
-    )  # fmt: skip
-
-
 def _emitters(emitters) -> Emitters:
     from ..rays import kernels as K
 
@@ -262,7 +241,7 @@ def pack(setup) -> tuple:
         bvh,
         _geometry(scene, engine, emitters),
         _surfaces(scene, setup.tables, setup.choices),
-        _direct_lights(scene),
+        direct_light_record(scene),
         _emitters(emitters),
         params,
     )

@@ -42,7 +42,7 @@ from numba import njit
 from ..backend import DEVICE, JIT
 from ..optics.fresnel_kernel import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..rays.kernels import any_hit, nearest_hit
-from ..scene.lights_kernel import light_geometry, sample_emitter, towards
+from ..scene.lights_kernel import record_geometry, sample_emitter, towards
 from ..scene.materials_kernel import checker_odd, surface_uv
 from ..scene.shapes_kernel import BOX, MESH, SPHERE, analytic_normal, unit_vector
 from .bsdf_kernel import phong_factors, phong_pdf, power_heuristic, sample_cosine, sample_lobe
@@ -150,16 +150,8 @@ def _next_event(
         sx, sy, sz = px + nx * (10 * eps), py + ny * (10 * eps), pz + nz * (10 * eps)
         acc[:] = 0.0
         for i in range(n_lights):
-            kind, v, att = lights.kind[i], lights.vector[i], lights.attenuation[i]
-            ax, cone = lights.axis[i], lights.cone[i]
-            tx, ty, tz, _, falloff = light_geometry(
-                kind, v[0], v[1], v[2], att[0], att[1], att[2], ax[0], ax[1], ax[2],
-                cone[0], cone[1], px, py, pz,
-            )  # fmt: skip
-            lx, ly, lz, reach, _ = light_geometry(  # the shadow ray, from the offset
-                kind, v[0], v[1], v[2], att[0], att[1], att[2], ax[0], ax[1], ax[2],
-                cone[0], cone[1], sx, sy, sz,
-            )  # fmt: skip
+            tx, ty, tz, _, falloff = record_geometry(lights, i, px, py, pz)
+            lx, ly, lz, reach, _ = record_geometry(lights, i, sx, sy, sz)  # the shadow ray
             fd, fs = phong_factors(nx, ny, nz, rx, ry, rz, tx, ty, tz, exponent, has_lobe)
             fd, fs = fd * falloff, fs * falloff
             if _dot(nx, ny, nz, lx, ly, lz) > 0 and _any(

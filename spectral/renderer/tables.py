@@ -22,6 +22,7 @@ compiled path kernel takes its tables from these fields by name
 
 from __future__ import annotations
 
+from collections import namedtuple
 from dataclasses import dataclass, fields
 from typing import Literal
 
@@ -101,6 +102,42 @@ class ChannelTables:
 def direct_lights(scene: Scene) -> list[Light]:
     """The scene's point, spot and directional lights (the ones with a direction)."""
     return [light for light in scene.lights if light.kind != "ambient"]
+
+
+DirectLights = namedtuple("DirectLights", "kind vector attenuation axis cone")
+"""The compiled kernels' table of :func:`direct_lights` (the direct tiles' and the path
+kernel's), by field: ``kind`` (:data:`spectral.scene.lights.LIGHT_CODES`), ``vector`` (L, 3)
+(the unit direction towards a directional light, else the position, world units),
+``attenuation`` (L, 3) (a, b, c), a spot's unit ``axis`` (L, 3) into the scene and ``cone``
+(L, 2) (the cosines of its cone and of its fall-off's start; zeros for the other kinds).
+Read per light by :func:`spectral.scene.lights_kernel.record_geometry`."""
+
+DIRECT_LIGHTS = {
+    "kind": "i8 1", "vector": "f8 2", "attenuation": "f8 2", "axis": "f8 2", "cone": "f8 2",
+}  # fmt: skip
+""":class:`DirectLights`' fields: dtype and dimensions (``backend.kernel_record``)."""
+
+
+def direct_light_record(scene: Scene) -> DirectLights:
+    """The :class:`DirectLights` of ``scene``'s :func:`direct_lights`, built by field name
+    and checked against :data:`DIRECT_LIGHTS`."""
+    from ..backend import kernel_record
+    from ..scene.lights import LIGHT_CODES
+
+    lights = direct_lights(scene)
+    kind = np.array([LIGHT_CODES[li.kind] for li in lights], dtype=np.int64)
+    vector = [li.direction if li.kind == "directional" else li.position for li in lights]
+    spots = [li if li.kind == "spot" else None for li in lights]
+
+    def rows(values, width: int) -> NDArray[np.float64]:
+        return np.ascontiguousarray(np.array(values, dtype=np.float64).reshape(-1, width))
+
+    return kernel_record(
+        DirectLights, DIRECT_LIGHTS, kind=kind, vector=rows(vector, 3),
+        attenuation=rows([li.attenuation for li in lights], 3),
+        axis=rows([np.zeros(3) if s is None else s.axis for s in spots], 3),
+        cone=rows([(0.0, 0.0) if s is None else s.cone_cosines for s in spots], 2),
+    )  # fmt: skip
 
 
 def channel_tables(

@@ -135,3 +135,14 @@ def sample_emitter(geo, emit, i, u1, u2, u3):
     nx, ny, nz = _row_times(nx, ny, nz, emit.inverse3[i])
     nx, ny, nz = unit_vector(nx, ny, nz)
     return wx, wy, wz, nx, ny, nz
+
+
+@njit(forceinline=True, **DEVICE)
+def record_geometry(lights, i, px, py, pz):
+    """:func:`light_geometry` of light ``i`` of a kernel light table (the fields of
+    :class:`spectral.renderer.tables.DirectLights`, read by name) from p."""
+    v, att, ax, cone = lights.vector[i], lights.attenuation[i], lights.axis[i], lights.cone[i]
+    return light_geometry(
+        lights.kind[i], v[0], v[1], v[2], att[0], att[1], att[2], ax[0], ax[1], ax[2],
+        cone[0], cone[1], px, py, pz,
+    )  # fmt: skip
