@@ -28,7 +28,7 @@ from .film import Samples
 from .phong import Evaluation, SurfacePoints, geometric_factors, model_tables, phong_sum, shade
 from .raycast import scene_epsilon, trace, visibility
 from .tables import (
-    ColourTables,
+    PhongProducts,
     background_colours,
     camera_background,
     projected_tables,
@@ -77,8 +77,8 @@ def tile_shader(
     scene: Scene,
     path: Evaluation,
     projection: Projection,
-    tables: dict[str, ColourTables],
-    spectral_ref: ColourTables | None,
+    tables: dict[str, PhongProducts],
+    spectral_ref: PhongProducts | None,
     background: dict[str, NDArray],
     eps: float,
     backend: str = "compiled",
@@ -111,8 +111,8 @@ def shade_tile_numpy(
     scene: Scene,
     path: Evaluation,
     projection: Projection,
-    tables: dict[str, ColourTables],
-    spectral_ref: ColourTables | None,
+    tables: dict[str, PhongProducts],
+    spectral_ref: PhongProducts | None,
     background: dict[str, NDArray],
     eps: float,
     o: NDArray[np.float64],

@@ -48,7 +48,7 @@ from ..scene.shapes import Mesh
 from ..scene.shapes_kernel import analytic_normal
 from .bsdf_kernel import classic_factors, phong_factors
 from .film import Samples
-from .tables import ColourTables, direct_light_record
+from .tables import PhongProducts, direct_light_record
 
 # --- kernels -----------------------------------------------------------------------------
 
@@ -156,8 +156,8 @@ class CompiledTileShader:
         self,
         scene: Scene,
         engine: RayEngine,
-        tables: dict[str, ColourTables],
-        spectral_ref: ColourTables | None,
+        tables: dict[str, PhongProducts],
+        spectral_ref: PhongProducts | None,
         background: dict[str, NDArray[np.float64]],
         eps: float,
     ) -> None:

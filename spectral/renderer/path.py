@@ -68,7 +68,7 @@ from .raycast import (
     visibility,
 )
 from .sampler import DEFAULT_SAMPLER, vertex_dimensions, vertex_numbers
-from .tables import ChannelTables, ColourTables, channel_tables, join_tables
+from .tables import ChannelTables, PhongProducts, channel_tables, join_tables
 
 if TYPE_CHECKING:
     from .render import RenderRequest
@@ -424,7 +424,7 @@ def path_tables(scene: Scene, group: str, projection: Projection) -> ChannelTabl
     background, else the environment."""
     tables = channel_tables(scene, group, projection)
     phong = tables.phong
-    lights = ColourTables(np.zeros_like(phong.ambient), phong.diffuse, phong.specular)
+    lights = PhongProducts(np.zeros_like(phong.ambient), phong.diffuse, phong.specular)
     seen = tables.seen_background(tables.environment)
     return replace(tables, phong=lights, background=seen)
 

@@ -41,7 +41,7 @@ from ..errors import SpectralError
 from ..rgbmodel.inputs import prepare
 from ..scene.loader import Scene
 from .bsdf import phong_factors
-from .tables import ColourTables, channel_tables, direct_lights, spectral_tables
+from .tables import PhongProducts, channel_tables, direct_lights, spectral_tables
 
 Model = Literal["spectral", "rgb", "prefiltered"]
 Evaluation = Literal["fast", "reference"]
@@ -197,7 +197,7 @@ def geometric_factors(
 def phong_sum(
     factors: GeometricFactors,
     material: NDArray[np.intp],
-    tables: ColourTables,
+    tables: PhongProducts,
 ) -> NDArray[np.float64]:
     """
     The colour sum ka·La + Σ_i (kd·E_i·D_i + ks·E_i·S_i) per sample, shape (n, C).
@@ -210,7 +210,7 @@ def phong_sum(
         D_i and S_i, shape (L, n) each (:func:`geometric_factors`).
     material : numpy.ndarray
         Each sample's material index, (n,).
-    tables : ColourTables
+    tables : PhongProducts
         ``ambient`` (M, C), ``diffuse`` and ``specular`` (M, L, C): from
         :func:`spectral_tables` (C = Nλ) or :func:`rgb_tables` (C = 3).
 
@@ -257,7 +257,7 @@ def phong_sum(
 
 def model_tables(
     scene: Scene, model: Model, path: Evaluation, projection: Projection
-) -> ColourTables:
+) -> PhongProducts:
     """The tables :func:`shade` sums for ``model`` and ``path``: 3 channels, except the
     spectral reference path's Nλ."""
     if model == "rgb":
@@ -319,7 +319,7 @@ def shade(
     path: Evaluation = "fast",
     projection: Projection | None = None,
     factors: GeometricFactors | None = None,
-    tables: ColourTables | None = None,
+    tables: PhongProducts | None = None,
 ) -> NDArray[np.float64]:
     """Shade ``points`` with ``model``; linear colour in the projection's space, (n, 3).
 
@@ -344,7 +344,7 @@ def shade(
         The projection to the output space, on the scene's grid; default the scene's own.
     factors : GeometricFactors, optional
         Precomputed :func:`geometric_factors`.
-    tables : ColourTables, optional
+    tables : PhongProducts, optional
         Precomputed tables for ``model`` and ``path``.
 
     Returns

@@ -41,10 +41,13 @@ GROUPS = ("spectral", "projected", "rgb", "prefiltered")
 
 
 @dataclass(frozen=True, eq=False)
-class ColourTables:
-    """Colour coefficients with the channel axis last: ``ambient`` (M, C) is Σ ka·La per
-    material; ``diffuse`` and ``specular`` (M, L, C) are E_i·kd and E_i·ks per material and
-    direct light. C is 3 (RGB) or Nλ (spectral)."""
+class PhongProducts:
+    """The Phong sum's products of light and coefficient, channel axis last: ``ambient``
+    (M, C) is Σ ka·La per material; ``diffuse`` and ``specular`` (M, L, C) are E_i·kd and
+    E_i·ks per material and direct light (in the lights' unit). C is 3 (RGB) or Nλ
+    (spectral). Not a table type of its own: the ``phong`` field of
+    :class:`ChannelTables`, which the Phong shading (vertex shading, the direct tiles)
+    takes alone."""
 
     ambient: NDArray[np.float64]
     diffuse: NDArray[np.float64]
@@ -56,7 +59,7 @@ class ChannelTables:
     """Every per-channel quantity of a column group (channel axis last, C channels; M
     materials, L point and directional lights):
 
-    - ``phong``: the Phong sum's products (:class:`ColourTables`, in the lights' unit);
+    - ``phong``: the Phong sum's products (:class:`PhongProducts`, in the lights' unit);
     - per material (M, C): ``diffuse`` kd, ``specular`` ks, ``mirror`` kr (unitless; 0
       without a mirror term), ``n`` and ``k`` the complex index (1 and 0 where there is
       none), ``transmittance`` the internal transmittance through one scene unit
@@ -72,7 +75,7 @@ class ChannelTables:
     The ``"projected"`` group holds only ``phong`` and ``background`` (the rest is the
     neutral value: no mirror, index 1, clear, no emission)."""
 
-    phong: ColourTables
+    phong: PhongProducts
     diffuse: NDArray[np.float64]
     specular: NDArray[np.float64]
     mirror: NDArray[np.float64]
@@ -195,7 +198,7 @@ def channel_tables(
     ka, kd, ks = (np.array([row[i] for row in rows]).reshape(m_count, c) for i in range(3))
     # An explicit shape: with no direct lights (ambient only) the tables are (M, 0, C).
     shape = (m_count, len(lights), c)
-    phong = ColourTables(
+    phong = PhongProducts(
         np.array([a * ambient_light for a in ka]).reshape(m_count, c),
         np.array([[d * li for li in e] for d in kd]).reshape(shape),
         np.array([[s * li for li in e] for s in ks]).reshape(shape),
@@ -279,7 +282,7 @@ def join_tables(parts: list[ChannelTables]) -> ChannelTables:
     def cat(values):
         return np.concatenate(values, axis=-1)
 
-    phong = ColourTables(
+    phong = PhongProducts(
         *(cat([getattr(p.phong, f) for p in parts]) for f in ("ambient", "diffuse", "specular"))
     )
     out = {"phong": phong, "dispersive": parts[0].dispersive, "monotonic": parts[0].monotonic}
@@ -295,7 +298,7 @@ def join_tables(parts: list[ChannelTables]) -> ChannelTables:
 
 def take_channels(tables: ChannelTables, channels) -> ChannelTables:
     """The tables of some channels only (e.g. one band: the per-wavelength reference)."""
-    phong = ColourTables(
+    phong = PhongProducts(
         *(getattr(tables.phong, f)[..., channels] for f in ("ambient", "diffuse", "specular"))
     )
     out = {f: getattr(tables, f)[..., channels] for f in CHANNEL_FIELDS}
@@ -317,7 +320,7 @@ CHANNEL_FIELDS = tuple(
 # --- the Phong sum's tables of one model (the direct integrator, vertex shading) ----------
 
 
-def spectral_tables(scene: Scene) -> ColourTables:
+def spectral_tables(scene: Scene) -> PhongProducts:
     """
     Per-wavelength products E·k for every material and light, C = Nλ (unit of E).
 
@@ -329,7 +332,7 @@ def spectral_tables(scene: Scene) -> ColourTables:
 
     Returns
     -------
-    ColourTables
+    PhongProducts
         ``ambient`` (M, Nλ) Σ ka·La; ``diffuse`` and ``specular`` (M, L, Nλ) E_i·kd and
         E_i·ks per material and point or directional light.
 
@@ -344,16 +347,16 @@ def spectral_tables(scene: Scene) -> ColourTables:
 
 
 def projected_tables(
-    tables: ColourTables, projection: Projection | film.SensorExit
-) -> ColourTables:
+    tables: PhongProducts, projection: Projection | film.SensorExit
+) -> PhongProducts:
     """Spectral tables projected once per entry: the exact fast path's tables, C = 3 (with
     a sensor's exit: expected photo-electrons per unit of the geometric factors)."""
-    return ColourTables(
+    return PhongProducts(
         projection(tables.ambient), projection(tables.diffuse), projection(tables.specular)
     )
 
 
-def rgb_tables(scene: Scene, projection: Projection) -> ColourTables:
+def rgb_tables(scene: Scene, projection: Projection) -> PhongProducts:
     """
     The RGB model's tables: project lights and surfaces to RGB, then multiply.
 
@@ -370,7 +373,7 @@ def rgb_tables(scene: Scene, projection: Projection) -> ColourTables:
 
     Returns
     -------
-    ColourTables
+    PhongProducts
         ``ambient`` (M, 3), ``diffuse`` and ``specular`` (M, L, 3): the products E_i·kd and
         E_i·ks per material and point or directional light, in the lights' unit.
 

@@ -53,7 +53,7 @@ from .raycast import (
     trace,
     visibility,
 )
-from .tables import ChannelTables, ColourTables, channel_tables
+from .tables import ChannelTables, PhongProducts, channel_tables
 
 if TYPE_CHECKING:
     from .render import RenderRequest
@@ -265,11 +265,11 @@ def _window(table: NDArray, material: NDArray[np.intp], band: NDArray[np.intp]) 
     return table[material[:, None], band]
 
 
-def _window_tables(tables: ColourTables, material, band) -> ColourTables:
+def _window_tables(tables: PhongProducts, material, band) -> PhongProducts:
     """The Phong tables of each ray, at its channels ``band`` (R, W): one row per ray."""
     lights = np.arange(tables.diffuse.shape[1])[None, :, None]
     m = material[:, None, None]
-    return ColourTables(
+    return PhongProducts(
         _window(tables.ambient, material, band),
         tables.diffuse[m, lights, band[:, None, :]],
         tables.specular[m, lights, band[:, None, :]],
