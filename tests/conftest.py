@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
 import os
 import shutil
 import subprocess
@@ -281,3 +282,38 @@ def whitted_scene_text(body: str, background: str | None = "constant:0.5") -> st
         + '[[lights]]\nkind = "directional"\ndirection = [1, 2, 1]\n'
         + body
     )
+
+
+PRISM_APEX = math.radians(60.0)
+"""The apex angle of the 60° prism the example scene ``prism`` and the mesh tests use."""
+
+
+def prism_deviation(scene, incidence_deg: float, wavelength_nm: float) -> float:
+    """Deviation (radians) of a ray meeting a 60° prism's left face (apex up, the face's
+    middle at (−0.5, √3/2, 0)) at ``incidence_deg``, traced at ``wavelength_nm`` through
+    both faces by ``sp.trace_ray``."""
+    import spectral as sp
+
+    outward = np.array([-math.sin(PRISM_APEX), math.cos(PRISM_APEX), 0.0])  # the face normal
+    along = np.array([math.cos(PRISM_APEX), math.sin(PRISM_APEX), 0.0])  # up to the apex
+    theta = math.radians(incidence_deg)
+    d = -math.cos(theta) * outward - math.sin(theta) * along
+    target = np.array([-0.5, math.sqrt(3) / 2, 0.0])  # the face's middle
+    path = sp.trace_ray(scene, target - 3 * d, d, wavelength_nm)
+    assert [e.event for e in path.events] == ["refract", "refract", "miss"]
+    assert {e.label for e in path.events[:2]} == {scene.objects[0].label}
+    return math.acos(float(np.clip(path.directions[-1] @ d, -1, 1)))
+
+
+GREY_SPHERE = """
+[[materials]]
+name = "grey"
+diffuse = 0.5
+specular = 0.0
+[[objects]]
+kind = "sphere"
+center = [0, 0, 0]
+radius = 1.0
+material = "grey"
+"""
+"""A unit sphere of grey plastic (kd 0.5, no specular) at the origin: scene TOML tables."""

@@ -10,7 +10,7 @@ import math
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
-from conftest import run_cli
+from conftest import GREY_SPHERE, run_cli
 
 from spectral.analysis.figures import write_comparison_png
 from spectral.colorimetry.adaptation import adaptation, light_white
@@ -52,7 +52,8 @@ def shown(values, *args, **kwargs):
     return display_linear(pixel(values), SRGB, *args, **kwargs)[0, 0]
 
 
-SCENE = """
+SCENE = (
+    """
 [settings]
 shading = "{shading}"
 grid = "400:700:10"
@@ -67,16 +68,9 @@ kind = "directional"
 spectrum = "{light}"
 direction = [0, 0, 1]
 {amount} = {intensity}
-[[materials]]
-name = "grey"
-diffuse = 0.5
-specular = 0.0
-[[objects]]
-kind = "sphere"
-center = [0, 0, 0]
-radius = 1.0
-material = "grey"
 """
+    + GREY_SPHERE
+)
 
 
 def scene_file(tmp_path, light="cie:D65", intensity=1.0, exposure=0.0, shading="classic"):

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import run_cli
+from conftest import prism_deviation, run_cli
 
 import spectral as sp
 from spectral.errors import SpectralError
@@ -50,14 +50,7 @@ def load(file: str, material=None, **keys):
 
 def prism_deviation_deg(scene, incidence_deg: float, wavelength_nm: float) -> float:
     """Deviation (degrees) of a ray meeting the prism's left face at ``incidence_deg``."""
-    outward = np.array([-math.sin(APEX), math.cos(APEX), 0.0])  # the left face's normal
-    along = np.array([math.cos(APEX), math.sin(APEX), 0.0])  # up the face, to the apex
-    theta = math.radians(incidence_deg)
-    d = -math.cos(theta) * outward - math.sin(theta) * along
-    target = np.array([-0.5, math.sqrt(3) / 2, 0.0])  # the face's middle
-    path = sp.trace_ray(scene, target - 3 * d, d, wavelength_nm)
-    assert [e.event for e in path.events] == ["refract", "refract", "miss"]
-    return math.degrees(math.acos(float(np.clip(path.directions[-1] @ d, -1, 1))))
+    return math.degrees(prism_deviation(scene, incidence_deg, wavelength_nm))
 
 
 def snell_deviation_deg(n: float, incidence_deg: float) -> float:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import run_cli
+from conftest import GREY_SPHERE, run_cli
 from PIL import Image
 
 import spectral as sp
@@ -18,7 +18,8 @@ from spectral.outputs import agreement_note
 
 SRGB = sp.colour_space("srgb-linear")
 
-SCENE = """
+SCENE = (
+    """
 [settings]
 grid = "400:700:10"
 {display}
@@ -31,16 +32,9 @@ resolution = [32, 24]
 kind = "directional"
 spectrum = "{light}"
 direction = [0, 0, 1]
-[[materials]]
-name = "grey"
-diffuse = 0.5
-specular = 0.0
-[[objects]]
-kind = "sphere"
-center = [0, 0, 0]
-radius = 1.0
-material = "grey"
 """
+    + GREY_SPHERE
+)
 
 
 def scene_file(tmp_path, display: str = "", light: str = "cie:A"):

@@ -11,7 +11,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import run_cli, whitted_scene_text
+from conftest import prism_deviation, run_cli, whitted_scene_text
 
 import spectral as sp
 from spectral.io.exr import read_exr
@@ -31,19 +31,6 @@ def prism_scene(ior="N-BK7"):
         },
         "prism.toml",
     )
-
-
-def prism_deviation(scene, incidence_deg, wavelength_nm):
-    """Deviation (radians) of a ray meeting the prism's left face at ``incidence_deg``."""
-    outward = np.array([-math.sin(APEX), math.cos(APEX), 0.0])  # the left face's normal
-    along = np.array([math.cos(APEX), math.sin(APEX), 0.0])  # up the face, to the apex
-    theta = math.radians(incidence_deg)
-    d = -math.cos(theta) * outward - math.sin(theta) * along
-    target = np.array([-0.5, math.sqrt(3) / 2, 0.0])  # the face's middle
-    path = sp.trace_ray(scene, target - 3 * d, d, wavelength_nm)
-    assert [e.event for e in path.events] == ["refract", "refract", "miss"]
-    assert {e.label for e in path.events[:2]} == {scene.objects[0].label}
-    return math.acos(float(np.clip(path.directions[-1] @ d, -1, 1)))
 
 
 @pytest.mark.parametrize(
