@@ -28,6 +28,7 @@ from .scene.loader import (
     load_scene,
     read_scene_data,
     scene_from_dict,
+    scene_name,
 )
 from .spectra.library import colorchecker_names
 
@@ -184,13 +185,14 @@ def scene_under(
 ) -> Scene:
     """The scene ``scene`` (a path or an example's name) with every light's spectrum
     replaced by ``illuminant``, on ``grid`` if given, with ``settings`` (e.g.
-    ``{"extrapolate": "hold"}``) merged into its ``[settings]``. Its ``source`` is ``scene``
-    as given (the lights carry the illuminant)."""
+    ``{"extrapolate": "hold"}``) merged into its ``[settings]``. Its ``source`` is
+    ``scene`` as given, an example's file by the example's name (:func:`scene_name`; the
+    lights carry the illuminant)."""
     data, path = read_scene_data(scene)
     data.setdefault("settings", {}).update(settings or {})
     for light in data.get("lights", []):
         light["spectrum"] = illuminant
-    return scene_from_dict(data, str(scene), path.parent, grid=grid)
+    return scene_from_dict(data, scene_name(scene), path.parent, grid=grid)
 
 
 def image_demo(

@@ -17,3 +17,15 @@ def data_dir() -> Path:
     if packaged.is_dir():
         return packaged
     return Path(__file__).resolve().parents[1] / "spectra"
+
+
+def shipped_label(path: Path) -> str:
+    """``path`` (inside :func:`data_dir`) as the package names it, with no install path:
+    relative to the folder that holds the package, e.g. ``spectral/data/metals`` in an
+    installed wheel, ``spectra/metals`` in a checkout. A path outside it is returned
+    whole."""
+    root = Path(str(resources.files("spectral"))).resolve().parent
+    try:
+        return Path(path).resolve().relative_to(root).as_posix()
+    except ValueError:
+        return str(path)

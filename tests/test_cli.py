@@ -12,6 +12,7 @@ import subprocess
 import sys
 import zipfile
 from importlib import metadata
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -109,6 +110,23 @@ def test_spectra_list_from_another_folder(tmp_path):
             "copper",
         ):
             assert name in out, name
+
+
+def test_spectra_list_names_the_shipped_metals_without_an_install_path(tmp_path):
+    from importlib import resources
+
+    from spectral.shipped_data import data_dir
+
+    out = ok(run_cli("spectra", "list", cwd=tmp_path)).stdout
+    (line,) = [x for x in out.splitlines() if x.startswith("shipped:")]
+    where = line.rsplit(", ", 1)[1].rstrip(")")
+    # Relative to the folder holding the package, and that is where the metals are.
+    assert not Path(where).is_absolute() and where.endswith("/metals")
+    root = Path(str(resources.files("spectral"))).parent
+    assert (root / where / "Au.csv").is_file()
+    assert (root / where).resolve() == (data_dir() / "metals").resolve()
+    for absolute in (str(root), str(data_dir()), "site-packages"):
+        assert absolute not in out
 
 
 def test_spectra_show_with_grid_and_plot(tmp_path):
@@ -511,7 +529,7 @@ def test_shipped_spectra_are_in_the_wheel(tmp_path):
         )
         assert set(shipped) <= set(installed), installed
         out = ok(run_script("spectra", "list", cwd=tmp_path)).stdout
-        assert "gold" in out and "site-packages" in out
+        assert "gold" in out and "spectral/data/metals" in out and "site-packages" not in out
         checked = True
     try:
         import hatchling

@@ -598,3 +598,29 @@ def test_area_emitters_are_named_as_the_scene_lights(tmp_path):
     assert done.returncode == 0, done.stderr
     attributes = sp.read_exr(tmp_path / "box.exr").attributes
     assert attributes["spectralLights"] == "area cornell_light"
+    assert attributes["spectralScene"] == "cornell_box"  # the example's name, not its path
+
+
+def test_the_scene_is_recorded_by_example_name_or_as_the_path_given(tmp_path):
+    example = sp.example_scene_path("two_lights")
+    assert example.is_absolute()  # the install path, which no header should hold
+    assert sp.load_scene(example).source == "two_lights"
+    assert sp.load_scene("two_lights").source == "two_lights"
+    from spectral.demo import scene_under
+
+    assert scene_under(example, "cie:A").source == "two_lights"
+    (tmp_path / "scenes").mkdir()
+    write_text(tmp_path / "scenes" / "mine.toml", "[camera]\n" + ONE_SPHERE)
+    for given in ("scenes/mine.toml", str(example)):
+        done = run_cli(
+            "render", given, "--out", tmp_path / "mine.exr", "--resolution", "4x3", "--quiet",
+            cwd=tmp_path,
+        )  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        stored = sp.read_exr(tmp_path / "mine.exr").attributes["spectralScene"]
+        assert stored == ("two_lights" if given == str(example) else "scenes/mine.toml")
+        (tmp_path / "mine.exr").unlink()
+    # A copy of an example elsewhere is the user's own file: its path as given.
+    copy = tmp_path / "two_lights.toml"
+    copy.write_text(example.read_text(encoding="utf-8"), encoding="utf-8")
+    assert sp.load_scene(copy).source == str(copy)

@@ -33,11 +33,14 @@ def add_parser(sub) -> None:
 
 
 def cmd_spectra_list(args) -> int:
+    from ..shipped_data import shipped_label
     from ..spectra.library import available, shipped_dir
 
+    metals = shipped_label(shipped_dir() / "metals")  # no install path: where in the package
     for family, names in available().items():
         notes = {
-            "shipped": f"  (metals: normal-incidence reflectance from {shipped_dir() / 'metals'})",
+            "shipped": f"  (metals: normal-incidence reflectance from the n, k tables shipped "
+            f"with spectral, {metals})",
             "cie": "  (cie:F2 is colour-science's FL2)",
         }
         where = notes.get(family, "")

@@ -277,6 +277,41 @@ def scene_file(scene: str | Path) -> Path:
     )
 
 
+def scene_name(scene: str | Path) -> str:
+    """
+    The name ``scene`` is recorded under (``Scene.source``, an EXR's ``spectralScene``).
+
+    An example's name for an example (its name, or the absolute path of its file in the
+    package, as :func:`example_scene_path` gives it), so no install path is recorded;
+    any other path as given (a relative path stays relative).
+
+    Parameters
+    ----------
+    scene : str or pathlib.Path
+        A scene file, or the name of an example scene.
+
+    Returns
+    -------
+    str
+        The example's name, or ``str(scene)``.
+
+    Examples
+    --------
+    >>> import spectral as sp
+    >>> from spectral.scene.loader import scene_name
+    >>> scene_name(sp.example_scene_path("cornell_box")), scene_name("cornell_box")
+    ('cornell_box', 'cornell_box')
+    >>> scene_name("scenes/mine.toml")
+    'scenes/mine.toml'
+    """
+    path = Path(scene)
+    if path.is_absolute() and path.suffix == ".toml":
+        example = example_scenes_dir() / path.name
+        if example.is_file() and path.is_file() and path.samefile(example):
+            return path.stem
+    return str(scene)
+
+
 def read_scene_data(scene: str | Path) -> tuple[dict[str, Any], Path]:
     """The TOML tables of ``scene`` (a path or an example's name) and the file read."""
     path = scene_file(scene)
@@ -289,7 +324,8 @@ def load_scene(path: str | Path, grid: WavelengthGrid | None = None) -> Scene:
 
     ``load_scene("colorchecker")`` loads the example; errors name the file, table, key
     and value. ``grid`` overrides the file's ``[settings] grid``. The scene's ``source``
-    is ``path`` as given. Relative file names in the scene are looked up in its folder.
+    is ``path`` as given, or the example's name for an example's file
+    (:func:`scene_name`). Relative file names in the scene are looked up in its folder.
 
     Parameters
     ----------
@@ -318,9 +354,11 @@ def load_scene(path: str | Path, grid: WavelengthGrid | None = None) -> Scene:
     >>> coarse = sp.load_scene("colorchecker", grid=sp.WavelengthGrid(400.0, 700.0, 10.0))
     >>> coarse.source, coarse.grid.count, coarse.materials[1].diffuse.values.shape
     ('colorchecker', 31, (31,))
+    >>> sp.load_scene(sp.example_scene_path("cornell_box")).source  # not the install path
+    'cornell_box'
     """
     data, file = read_scene_data(path)
-    return scene_from_dict(data, str(path), file.parent, grid=grid)
+    return scene_from_dict(data, scene_name(path), file.parent, grid=grid)
 
 
 def scene_from_dict(
