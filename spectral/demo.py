@@ -212,7 +212,8 @@ def image_demo(
     share one colour bar range (``display.vmax``, default 10); ``display`` sets their
     exposure, tone curve and adaptation. ``resolution`` (WIDTH, HEIGHT) is the ColorChecker
     renders' (default the scene's, 640 × 480); the Cornell box follows it
-    (:func:`cornell_size`); :func:`image_demo_plan` lists the renders."""
+    (:func:`cornell_size`); :func:`image_demo_plan` lists the renders. The last lines name
+    every file written (:func:`written_lines`)."""
     from .analysis.compare import object_statistics, object_table, select_objects
     from .files import atomic_output, json_text
     from .io.naming import spectrum_output
@@ -230,6 +231,7 @@ def image_demo(
     stats = {}
     found = {}
     seconds = {}
+    written: list[tuple[Path, ...]] = []  # the files of each render, in order
     framed = first.camera.frame_note(*resolution) if resolution else None
     notes: list[str] = [framed] if framed else []
     for planned in plan[: len(illuminants)]:  # the ColorChecker renders, one per illuminant
@@ -253,6 +255,7 @@ def image_demo(
             objects=objects,
             exclude=exclude,
         )
+        written.append(saved.files)
         notes.extend(f"{illuminant}: {line}" for line in preview_notes(result, saved.display))
         if saved.display.auto:
             notes.append(f"{illuminant}: {saved.display.auto_line()}")
@@ -261,11 +264,14 @@ def image_demo(
         )
         stats[illuminant] = found[illuminant].stats
         seconds[illuminant] = result.seconds
-    cornell = cornell_demo(out_dir, plan[-1].width, progress, display)
-    with atomic_output(out_dir / "stats.json") as tmp:
+    cornell, cornell_files = _cornell_demo(out_dir, plan[-1].width, progress, display)
+    written.append(cornell_files)
+    stats_json = out_dir / "stats.json"
+    with atomic_output(stats_json) as tmp:
         report = {ill: {"render_s": seconds[ill], **f.as_dict()} for ill, f in found.items()}
         report["cornell_box"] = cornell
-        tmp.write_text(json_text(report, str(out_dir / "stats.json")) + "\n", encoding="utf-8")
+        tmp.write_text(json_text(report, str(stats_json)) + "\n", encoding="utf-8")
+    written.append((stats_json,))
     w, h = camera.resolution
     settings = scene.settings
     print(
@@ -298,12 +304,40 @@ def image_demo(
         f"{c['p95']:.3f}; noise floor (another seed) spectral {c['noise_spectral']:.3f}, RGB "
         f"{c['noise_rgb']:.3f}"
     )
-    print(
-        f"images written to {out_dir}/: *.spectral-model.exr and *.rgb-model.exr (RGB image "
-        "of each model), *.spectrum.exr (one channel per wavelength), *.png (comparison), "
-        "stats.json (ΔE per object)"
-    )
+    for line in written_lines(out_dir, written):
+        print(line)
     return stats
+
+
+DEMO_FILE_KINDS = {
+    ".spectral-model.exr": "the spectral model's RGB image",
+    ".rgb-model.exr": "the RGB model's RGB image",
+    ".spectrum.exr": "one channel per wavelength",
+    ".png": "spectral | RGB | ΔE 2000",
+    ".json": "ΔE per object",
+}
+"""What each kind of demo file holds, by the end of its name."""
+
+
+def written_lines(out_dir: Path, written: Sequence[Sequence[Path]]) -> list[str]:
+    """Lines naming the files ``written`` (one group per render, in order) in ``out_dir``,
+    each by its name in the folder, then what each kind of file present holds
+    (:data:`DEMO_FILE_KINDS`); nothing is named that was not written."""
+
+    def shown(path: Path) -> str:
+        return path.name if path.parent == out_dir else str(path)
+
+    lines = [f"files written to {out_dir}/:"]
+    lines += ["  " + ", ".join(shown(p) for p in group) for group in written if group]
+    names = [p.name for group in written for p in group]
+    kinds = [
+        f"*{end}: {what}"
+        for end, what in DEMO_FILE_KINDS.items()
+        if any(name.endswith(end) for name in names)
+    ]
+    if kinds:
+        lines.append(f"({'; '.join(kinds)})")
+    return lines
 
 
 def cornell_demo(
@@ -313,19 +347,35 @@ def cornell_demo(
     display: DisplayOptions | None = None,
 ) -> dict:
     """The example ``cornell_box`` path-traced with both models (square, ``size`` pixels
-    each way; :data:`CORNELL_DEMO_SAMPLES` paths per pixel): its EXRs and comparison PNG in
-    ``out_dir``, and its numbers (ΔE 2000 spectral vs RGB over every object, and the noise
-    floor per model against another seed, on the same scale)."""
+    each way; :data:`CORNELL_DEMO_SAMPLES` paths per pixel): its EXRs (one per model and
+    the spectral EXR) and comparison PNG in ``out_dir``, and its numbers (ΔE 2000
+    spectral vs RGB over every object, and the noise floor per model against another
+    seed, on the same scale)."""
+    return _cornell_demo(out_dir, size, progress, display)[0]
+
+
+def _cornell_demo(
+    out_dir: Path, size: int, progress: bool | None, display: DisplayOptions | None
+) -> tuple[dict, tuple[Path, ...]]:
+    """:func:`cornell_demo`'s numbers, and the files it wrote."""
     from .analysis.compare import noise_floor, object_statistics
+    from .io.naming import spectrum_output
     from .outputs import save_render
     from .renderer.render import render
 
     scene = load_scene(example_scene_path("cornell_box"))
     camera = scene.camera.with_resolution(size, size).with_samples(CORNELL_DEMO_SAMPLES)
-    result = render(scene, ("spectral", "rgb"), camera=camera, progress=progress)
+    # The path integrator carries every band anyway: keeping them costs a cube of
+    # size² × Nλ float32 (4 MB at 128², 61 bands) and no measurable time.
+    result = render(scene, ("spectral", "rgb"), keep_spectra=True, camera=camera, progress=progress)
     out = out_dir / "cornell_box.exr"
     saved = save_render(
-        result, out, png=out.with_suffix(".png"), display=display, progress=progress
+        result,
+        out,
+        spectral_exr=spectrum_output(out),
+        png=out.with_suffix(".png"),
+        display=display,
+        progress=progress,
     )
     names = [obj.label for obj in scene.objects]
     found = object_statistics(saved.delta_e, result.object_id, names)
@@ -339,4 +389,4 @@ def cornell_demo(
         "noise_spectral": floor["spectral"].stats.mean,
         "noise_rgb": floor["rgb"].stats.mean,
         **found.as_dict(),
-    }
+    }, saved.files

@@ -446,9 +446,12 @@ def test_demo_renders_the_cornell_box_with_its_noise_floor(tmp_path):
 
     found = cornell_demo(tmp_path, 16, progress=False)
     assert found["size"] == 16 and found["samples"] == 16
-    assert {"cornell_box.spectral-model.exr", "cornell_box.rgb-model.exr", "cornell_box.png"} <= {
-        p.name for p in tmp_path.iterdir()
-    }
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "cornell_box.png",
+        "cornell_box.rgb-model.exr",
+        "cornell_box.spectral-model.exr",
+        "cornell_box.spectrum.exr",
+    ]
     assert found["mean"] > 0 and found["noise_spectral"] > 0 and found["noise_rgb"] > 0
 
 

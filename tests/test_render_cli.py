@@ -283,11 +283,31 @@ def test_the_demos_name_their_outputs_by_model(tmp_path, capsys):
         "cornell_box.png",
         "cornell_box.rgb-model.exr",
         "cornell_box.spectral-model.exr",
+        "cornell_box.spectrum.exr",
     ]
     vertex_demo(tmp_path / "vtx", vertices_per_patch=1)
     names = sorted(p.name for p in (tmp_path / "vtx").iterdir())
     assert names[:2] == ["cie_A.rgb-model.ply", "cie_A.spectral-model.ply"] and len(names) == 6
     assert "spectrum.exr" in capsys.readouterr().out
+
+
+def test_the_demo_names_exactly_the_files_it_wrote(tmp_path, capsys):
+    from spectral.demo import image_demo
+
+    out = tmp_path / "demo"
+    image_demo(out, (8, 6), illuminants=("cie:F11",), progress=False)
+    lines = capsys.readouterr().out.splitlines()
+    head = lines.index(f"files written to {out}/:")
+    said = [name for line in lines[head + 1 : -1] for name in line.strip().split(", ")]
+    assert lines[-1].startswith("(*.spectral-model.exr: ")  # what each kind holds
+    assert sorted(said) == sorted(p.name for p in out.iterdir())  # each one, and no other
+    assert "cornell_box.spectrum.exr" in said and "stats.json" in said
+    cube = sp.read_exr(out / "cornell_box.spectrum.exr")
+    box = sp.read_exr(out / "cornell_box.spectral-model.exr")
+    assert cube.spectra.shape == (16, 16, 61) and cube.attributes["spectralScene"] == "cornell_box"
+    assert box.attributes["spectralScene"] == "cornell_box"  # not the install path
+    # The cube's RGB preview is the spectral model's image.
+    np.testing.assert_array_equal(cube.rgb, box.rgb)
 
 
 def test_demo_help_says_the_default_rule():
