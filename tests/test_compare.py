@@ -68,6 +68,30 @@ def test_per_object_rows_from_the_object_ids(renders):
     assert cyan["mean"] > 3 * white["mean"]
 
 
+def _with_ids_beside_rgb(source, target):
+    """``source`` rewritten as one part, its objectId channel beside R, G, B and the
+    objectNames in the image's header: files as written before the ids had a part."""
+    import OpenEXR
+
+    image, ids = OpenEXR.File(str(source), separate_channels=True).parts
+    header = {k: v for k, v in image.header.items() if k not in ("channels", "name", "chunkCount")}
+    header["objectNames"] = ids.header["objectNames"]
+    channels = {name: np.ascontiguousarray(c.pixels) for name, c in image.channels.items()}
+    channels["objectId"] = np.ascontiguousarray(ids.channels["objectId"].pixels)
+    OpenEXR.File(header, channels).write(str(target))
+
+
+def test_compare_of_exrs_with_the_ids_beside_rgb_reports_per_object(renders, tmp_path):
+    folder, result = renders
+    pair = [folder / "shot.spectral-model.exr", folder / "shot.rgb-model.exr"]
+    for model, path in zip(("a", "b"), pair, strict=True):
+        _with_ids_beside_rgb(path, tmp_path / f"{model}.exr")
+    now = compare_renders(*pair)
+    old = compare_renders(tmp_path / "a.exr", tmp_path / "b.exr")
+    assert old["regions"] == now["regions"] and old["stats"] == now["stats"]
+    assert [row["name"] for row in old["regions"]] == [o.label for o in result.scene.objects]
+
+
 def test_a_spectral_exr_is_projected_to_the_spectral_models_image(renders):
     folder, result = renders
     report = compare_renders(folder / "cube.exr", folder / "shot.spectral-model.exr")

@@ -450,6 +450,71 @@ def test_spectral_exr_bytes():
             spectral_exr_bytes(*bad)
 
 
+# --- object ids: a part of their own --------------------------------------------------------
+
+
+def _ids(height=6, width=7):
+    ids = np.full((height, width), -1, dtype=np.int32)
+    ids[2:, 3:] = 0
+    ids[:2, :2] = 1
+    return ids
+
+
+def test_generic_readers_see_rgb_only_and_ours_the_ids(tmp_path, colour):
+    """colour-science's read_image (through OpenImageIO) and OpenEXR's own reader take the
+    first part: R, G, B, with no fourth channel to mistake for alpha (−1 on the background)."""
+    pytest.importorskip("OpenImageIO")
+    rgb, ids = _rgb(), _ids()
+    path = tmp_path / "ids.exr"
+    write_rgb_exr(path, rgb, SRGB, object_id=ids, object_names=["box", "ball"])
+    generic = colour.read_image(str(path))
+    assert generic.shape == (6, 7, 3)
+    np.testing.assert_array_equal(generic, rgb.astype(np.float32))
+    first = OpenEXR.File(str(path))
+    assert {name: c.pixels.shape for name, c in first.channels().items()} == {"RGB": (6, 7, 3)}
+    assert [part.name() for part in first.parts] == ["image", "objectId"]
+    assert list(first.parts[1].channels) == ["objectId"]
+    back = read_exr(path)
+    np.testing.assert_array_equal(back.object_id, ids)
+    assert back.object_names == ("box", "ball")
+    assert "name" not in back.attributes and "chunkCount" not in back.attributes
+    # A spectral EXR: the layout's reader finds its bands, and no ids among them.
+    bands = np.random.default_rng(1).uniform(0, 2, size=(6, 7, 4))
+    cube = tmp_path / "cube.exr"
+    write_spectral_exr(cube, bands, [450, 500, 550, 600], rgb, object_id=ids)
+    assert colour.read_image(str(cube)).shape == (6, 7, 3 + 4)
+    components = colour.io.read_spectral_image_Fichet2021(str(cube))
+    np.testing.assert_array_equal(components["S0"][0], [450, 500, 550, 600])
+    np.testing.assert_array_equal(components["S0"][1], bands.astype(np.float32))
+    np.testing.assert_array_equal(read_exr(cube).object_id, ids)
+
+
+def test_an_exr_with_the_ids_beside_rgb_still_loads_with_them(tmp_path):
+    """Files that keep the objectId channel in the image's one part, beside R, G, B."""
+    import json
+
+    from spectral.analysis.compare import load_render
+
+    rgb, ids = _rgb(), _ids()
+    path = tmp_path / "old.exr"
+    header = {
+        "compression": OpenEXR.ZIP_COMPRESSION,
+        "type": OpenEXR.scanlineimage,
+        "chromaticities": tuple(float(v) for v in SRGB.chromaticities),
+        "colourSpace": "srgb-linear",
+        "objectNames": json.dumps(["box", "ball"]),
+    }
+    channels = {c: np.ascontiguousarray(rgb[..., i], dtype=np.float32) for i, c in enumerate("RGB")}
+    channels["objectId"] = ids.astype(np.float32)
+    OpenEXR.File(header, channels).write(str(path))
+    back = read_exr(path)
+    np.testing.assert_array_equal(back.object_id, ids)
+    assert back.object_names == ("box", "ball") and back.rgb.shape == (6, 7, 3)
+    loaded = load_render(path)
+    np.testing.assert_array_equal(loaded.object_id, ids)
+    assert loaded.object_names == ("box", "ball")
+
+
 # --- reading errors -----------------------------------------------------------------------
 
 

@@ -11,6 +11,12 @@ values are radiance), plus an RGB preview in the R, G, B channels so that ordina
 show the image. Band values are emissive spectral radiance in W·sr⁻¹·m⁻²·nm⁻¹, or unitless
 for classic-flavour renders (which leave ``emissiveUnits`` out).
 
+Object ids (an integer per pixel, −1 for the background) and the objects' names go in a
+second part of the file, named ``objectId``, with one float32 channel ``objectId`` and an
+``objectNames`` attribute (a JSON list, index order); the image is the first part (named
+``image``), so readers that take a file's first part see the image's channels only.
+:func:`read_exr` also reads files that keep the ``objectId`` channel beside R, G, B.
+
 Writes go through :func:`spectral.files.atomic_output`: a failed write leaves neither a
 partial file nor a temporary file, and never replaces an existing file.
 
@@ -42,6 +48,14 @@ from ..files import atomic_output
 
 SPECTRAL_LAYOUT_VERSION = "1.0"
 OBJECT_ID_CHANNEL = "objectId"
+"""The object ids' channel: the one channel of the :data:`OBJECT_ID_PART` part (in files
+written before the ids had a part of their own, a channel of the image's part)."""
+OBJECT_ID_PART = "objectId"
+"""The second part of a two-part EXR, holding the object ids: generic readers (e.g.
+colour-science's ``read_image``, OpenImageIO's first subimage) see only the image's part,
+so they never take the ids for a fourth channel (alpha)."""
+IMAGE_PART = "image"
+"""The first part's name when a file has the object ids' part too."""
 OBJECT_NAMES_ATTRIBUTE = "objectNames"
 EMISSIVE_UNITS = "W.m^-2.sr^-1"
 HALF_MAX = 65504.0
@@ -76,8 +90,12 @@ RESERVED_ATTRIBUTES = frozenset(
         "spectralLayoutVersion",
         "emissiveUnits",
         OBJECT_NAMES_ATTRIBUTE,
+        "name",  # a part's name and chunk count: set by the multi-part writer
+        "chunkCount",
     }
 )
+# Header entries of a part's structure, left out of the attributes read back.
+_STRUCTURE = frozenset({"channels", "name", "chunkCount"})
 
 # Band channel names: component, number (comma or point as decimal separator, optional
 # exponent), SI prefix and unit, as in the layout's specification.
@@ -114,8 +132,9 @@ class ExrImage:
     - ``attributes``: the header attributes as Python values (``channels`` left out;
       compression as its short name, e.g. ``"zip"``);
     - ``chromaticities``: (rx, ry, gx, gy, bx, by, wx, wy) or None;
-    - ``object_id``: (H, W) int32 object index per pixel (−1: background) from an
-      ``objectId`` channel, or None; ``object_names``: the objects' labels, index order.
+    - ``object_id``: (H, W) int32 object index per pixel (−1: background) from the
+      ``objectId`` part (or an ``objectId`` channel of the image), or None;
+      ``object_names``: the objects' labels, index order.
 
     Parameters
     ----------
@@ -181,8 +200,9 @@ def write_rgb_exr(
     space, a ``colourSpace`` string and the string ``attributes`` (e.g. model, observer,
     grid, scene). ``compression``: one of none, rle, zips, zip, piz (lossless only).
     ``object_id`` (H, W) integer object indices (−1: background) go in a float32
-    ``objectId`` channel (exact below 2²⁴), ``object_names`` in an ``objectNames``
-    attribute (JSON list), so comparisons can report per object.
+    ``objectId`` channel (exact below 2²⁴) of a second part named ``objectId``,
+    ``object_names`` in its ``objectNames`` attribute (JSON list), so comparisons can
+    report per object while readers of the first part see R, G, B only.
 
     Parameters
     ----------
@@ -234,19 +254,32 @@ def write_rgb_exr(
     header = _header(target, space, attributes, compression)
     dtype = np.float16 if half else np.float32
     channels = {name: _channel(rgb[..., i], dtype) for i, name in enumerate("RGB")}
-    _add_object_ids(target, header, channels, rgb.shape[:2], object_id, object_names)
-    _write(target, OpenEXR, header, channels)
+    ids = _object_id_part(target, header, rgb.shape[:2], object_id, object_names)
+    _write(target, OpenEXR, header, channels, ids=ids)
 
 
-def _add_object_ids(target, header, channels, shape, object_id, object_names) -> None:
-    """The ``objectId`` channel and ``objectNames`` attribute, when ids are given."""
+@dataclass(frozen=True)
+class _IdPart:
+    """The object ids' part: its header and its one channel."""
+
+    header: dict[str, Any]
+    channels: dict[str, NDArray]
+
+
+def _object_id_part(target, header, shape, object_id, object_names) -> _IdPart | None:
+    """The ``objectId`` part (its channel and ``objectNames`` attribute, compressed as the
+    image's ``header``), when ids are given."""
     if object_id is None:
-        return
+        return None
     ids = np.asarray(object_id)
     if ids.shape != tuple(shape) or not np.issubdtype(ids.dtype, np.integer):
         raise SpectralError(f"{target}: object_id must be an integer array of shape {shape}")
-    channels[OBJECT_ID_CHANNEL] = _channel(ids, np.float32)
-    header[OBJECT_NAMES_ATTRIBUTE] = json.dumps(list(object_names))
+    part_header = {
+        "compression": header["compression"],
+        "type": header["type"],
+        OBJECT_NAMES_ATTRIBUTE: json.dumps(list(object_names)),
+    }
+    return _IdPart(part_header, {OBJECT_ID_CHANNEL: _channel(ids, np.float32)})
 
 
 def write_spectral_exr(
@@ -361,8 +394,8 @@ def write_spectral_exr(
     channels = {name: _channel(preview[..., i], dtype) for i, name in enumerate("RGB")}
     for i, name in enumerate(names):
         channels[name] = _channel(cube[..., i], dtype)
-    _add_object_ids(target, header, channels, cube.shape[:2], object_id, object_names)
-    _write(target, OpenEXR, header, channels, progress)
+    ids = _object_id_part(target, header, cube.shape[:2], object_id, object_names)
+    _write(target, OpenEXR, header, channels, progress, ids)
 
 
 def write_channels_exr(
@@ -396,8 +429,8 @@ def write_channels_exr(
         check_values(plane, what, False)
         channels[name] = _channel(plane, np.float32)
     header = _header(target, None, attributes, compression)
-    _add_object_ids(target, header, channels, shape, object_id, object_names)
-    _write(target, OpenEXR, header, channels)
+    ids = _object_id_part(target, header, shape, object_id, object_names)
+    _write(target, OpenEXR, header, channels, ids=ids)
 
 
 def read_exr_channels(path: str | Path) -> tuple[dict[str, NDArray[np.float32]], dict[str, Any]]:
@@ -415,8 +448,10 @@ def read_exr_attributes(path: str | Path) -> dict[str, Any]:
 
 
 def _open_exr(source: Path, header_only: bool = False) -> tuple[dict[str, Any], dict[str, Any]]:
-    """An EXR's channels' pixels by name (as stored; none with ``header_only``) and its
-    header attributes as Python values, checked: the file exists and is an OpenEXR file,
+    """An EXR's channels' pixels by name (as stored; none with ``header_only``), over its
+    parts (a later part's channel that shares a name with the first part's is named
+    ``PART.NAME``), and its first part's header attributes as Python values (with the
+    ``objectId`` part's ``objectNames``), checked: the file exists and is an OpenEXR file,
     its declared size fits (read first: a corrupt or hostile file may declare a huge
     image), and its attributes decode. Every failure is a SpectralError naming the file."""
     import OpenEXR
@@ -428,15 +463,24 @@ def _open_exr(source: Path, header_only: bool = False) -> tuple[dict[str, Any], 
     if not OpenEXR.isOpenExrFile(str(source)):
         raise SpectralError(f"{source}: not an OpenEXR file")
     try:
-        header = OpenEXR.File(str(source), header_only=True).header()
-        _check_declared_size(source, header)
-        channels = {}
+        parts = OpenEXR.File(str(source), header_only=True).parts
+        _check_declared_size(source, [part.header for part in parts])
         if not header_only:
-            exr = OpenEXR.File(str(source), separate_channels=True)
-            header = exr.header()
-            channels = {name: channel.pixels for name, channel in exr.channels().items()}
+            parts = OpenEXR.File(str(source), separate_channels=True).parts
+        channels = {}
+        for i, part in enumerate([] if header_only else parts):
+            for name, channel in part.channels.items():
+                # A later part's channel keeps its name unless the image has one by it.
+                key = name if i == 0 or name not in channels else f"{part.name()}.{name}"
+                channels[key] = channel.pixels
         # Attribute values are decoded here too: a corrupt string raises UnicodeDecodeError.
-        attributes = {k: _python_value(k, v) for k, v in header.items() if k != "channels"}
+        attributes = {
+            k: _python_value(k, v) for k, v in parts[0].header.items() if k not in _STRUCTURE
+        }
+        for part in parts[1:]:
+            if part.name() == OBJECT_ID_PART and OBJECT_NAMES_ATTRIBUTE in part.header:
+                names = part.header[OBJECT_NAMES_ATTRIBUTE]
+                attributes[OBJECT_NAMES_ATTRIBUTE] = _python_value(OBJECT_NAMES_ATTRIBUTE, names)
     except (RuntimeError, TypeError, ValueError) as exc:
         raise SpectralError(f"{source}: cannot read EXR ({exc})") from exc
     return channels, attributes
@@ -634,14 +678,25 @@ def _write(
     header: dict[str, Any],
     channels: dict[str, NDArray],
     progress: bool | None = False,
+    ids: _IdPart | None = None,
 ) -> None:
+    """Write the image's ``header`` and ``channels`` to ``target``, atomically; with
+    ``ids``, as a two-part file (the image's part first, then the ids')."""
     from ..progress import ByteCounter
 
     _compress_on_every_core(OpenEXR)
     with atomic_output(target) as tmp:
         try:
             # The constructor replaces the dict's values with Channel objects: give it a copy.
-            exr = OpenEXR.File(dict(header), dict(channels))
+            if ids is None:
+                exr = OpenEXR.File(dict(header), dict(channels))
+            else:
+                exr = OpenEXR.File(
+                    [
+                        OpenEXR.Part(dict(header), dict(channels), IMAGE_PART),
+                        OpenEXR.Part(dict(ids.header), dict(ids.channels), OBJECT_ID_PART),
+                    ]
+                )
             if progress is False:
                 exr.write(str(tmp))
             else:  # through a stream that counts the bytes on a bar (same file, same speed)
@@ -768,20 +823,29 @@ def read_exr(path: str | Path) -> ExrImage:
     return ExrImage(rgb, spectra, wavelengths, attributes, chromaticities, object_id, object_names)
 
 
-def _check_declared_size(source: Path, header: dict[str, Any]) -> None:
-    """Refuse, before any pixel is read, an EXR whose declared size cannot fit in memory
-    (its pixels as float32 plus the float32 copies :func:`read_exr` makes)."""
+def _check_declared_size(source: Path, headers: Sequence[dict[str, Any]]) -> None:
+    """Refuse, before any pixel is read, an EXR whose declared size (over its parts'
+    ``headers``) cannot fit in memory (its pixels as float32 plus the float32 copies
+    :func:`read_exr` makes)."""
     from ..memory import require_memory
 
-    try:
-        (x0, y0), (x1, y1) = (tuple(int(v) for v in corner) for corner in header["dataWindow"])
-        count = len(header["channels"])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise SpectralError(f"{source}: cannot read EXR (no usable dataWindow: {exc})") from None
-    width, height = x1 - x0 + 1, y1 - y0 + 1
-    if width < 1 or height < 1:
-        raise SpectralError(f"{source}: EXR data window {width}x{height}; expected pixels")
-    need = 2 * width * height * max(count, 1) * 4
+    sizes = []
+    for header in headers:
+        try:
+            corners = header["dataWindow"]
+            (x0, y0), (x1, y1) = (tuple(int(v) for v in corner) for corner in corners)
+            count = len(header["channels"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise SpectralError(
+                f"{source}: cannot read EXR (no usable dataWindow: {exc})"
+            ) from None
+        width, height = x1 - x0 + 1, y1 - y0 + 1
+        if width < 1 or height < 1:
+            raise SpectralError(f"{source}: EXR data window {width}x{height}; expected pixels")
+        sizes.append((width, height, count))
+    need = sum(2 * width * height * max(count, 1) * 4 for width, height, count in sizes)
+    width, height, _ = sizes[0]
+    count = sum(c for _, _, c in sizes)
     require_memory(
         need, f"{source}: reading a {width}x{height} EXR of {count} channels", "is it corrupt?"
     )
