@@ -2,15 +2,20 @@
 
 Every long stage (rendering tiles, ΔE in chunks, writing a spectral EXR, shading a large
 vertex list) takes ``progress``: True shows a bar, False hides it, None (the default of the
-command line) shows it only when stderr is a terminal, so pipes, logs and ``--quiet`` stay
-clean. Work deep inside other calls (loading a mesh while a scene is read, the ΔE of
-``spectral compare``) follows the :func:`default` the command line sets instead of a
-parameter (:func:`current`); for the API it is False.
+command line) shows it only when stderr is a terminal (``isatty``), so pipes, logs and
+``--quiet`` stay clean. A terminal that reports no size (a pseudo-terminal nobody sized, as
+``script(1)`` opens when it is not itself run from a terminal) is taken as ``COLUMNS`` ×
+``LINES``, else 80 × 24: tqdm would size the bar −1 × −1 and print nothing.
+
+Work deep inside other calls (loading a mesh while a scene is read, the ΔE of ``spectral
+compare``) follows the :func:`default` the command line sets instead of a parameter
+(:func:`current`); for the API it is False.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 import threading
 from collections.abc import Iterable, Iterator
@@ -18,6 +23,8 @@ from contextvars import ContextVar
 from typing import Any
 
 TICK_S = 0.5  # how often a line without steps of its own refreshes its elapsed time
+FALLBACK_SIZE = (80, 24)
+"""Columns and lines of a terminal that reports a size of 0 (and no ``COLUMNS``/``LINES``)."""
 
 _DEFAULT: ContextVar[bool | None] = ContextVar("spectral_progress", default=False)
 
@@ -50,6 +57,7 @@ def bar(
     and by ``progress=None`` when stderr is not a terminal."""
     from tqdm import tqdm
 
+    shape = {} if progress is False else unsized_terminal_shape(sys.stderr)
     return tqdm(
         iterable,
         desc=desc,
@@ -58,8 +66,29 @@ def bar(
         disable=None if progress is None else not progress,
         leave=False,
         file=sys.stderr,
-        **options,
+        **(shape | options),
     )
+
+
+def unsized_terminal_shape(stream) -> dict[str, int]:
+    """tqdm's ``ncols``/``nrows`` for a bar on ``stream`` when it is a terminal that reports
+    0 columns or lines: ``COLUMNS``/``LINES`` from the environment, else
+    :data:`FALLBACK_SIZE`, less one as tqdm takes them (the last column stays free). Empty
+    otherwise (tqdm asks the terminal itself); tqdm would take 0 × 0 as −1 × −1 and print
+    nothing at all."""
+    try:
+        size = os.get_terminal_size(stream.fileno())
+    except (AttributeError, OSError, ValueError):  # not a terminal, or no file descriptor
+        return {}
+    shape = {}
+    for key, have, variable, fallback in (
+        ("ncols", size.columns, "COLUMNS", FALLBACK_SIZE[0]),
+        ("nrows", size.lines, "LINES", FALLBACK_SIZE[1]),
+    ):
+        if have <= 0:
+            value = os.environ.get(variable, "")
+            shape[key] = (int(value) if value.isdigit() and int(value) > 1 else fallback) - 1
+    return shape
 
 
 class ByteCounter:

@@ -162,6 +162,94 @@ def test_bars_show_only_when_asked_or_on_a_terminal(capsys):
     assert "stages" in err and "reading" in err and "writing" in err
 
 
+def _render_with_stderr_on(terminal: bool, size: tuple[int, int] | None, folder) -> str:
+    """What ``spectral render`` (320x240, numpy backend) writes to stderr (and stdout): on
+    a pseudo-terminal of ``size`` (columns, lines; None: never sized, as script(1) opens
+    one when it is not run from a terminal), or with ``terminal`` False on a pipe."""
+    import fcntl
+    import pty
+    import select
+    import struct
+    import termios
+    import time
+
+    env = {k: v for k, v in os.environ.items() if k not in ("COLUMNS", "LINES")}
+    env |= {"SPECTRAL_BACKEND": "numpy", "COLOUR_SCIENCE__FILTER_USAGE_WARNINGS": "1"}
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
+    args = [sys.executable, "-m", "spectral", "render", "colorchecker"]
+    args += ["--resolution", "320x240", "--out", str(folder / "x.exr")]
+    if not terminal:
+        done = subprocess.run(args, env=env, capture_output=True, text=True, timeout=60)
+        assert done.returncode == 0, done.stderr
+        return done.stdout + done.stderr
+    master, slave = pty.openpty()
+    if size is not None:
+        fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", size[1], size[0], 0, 0))
+    child = subprocess.Popen(args, env=env, stdin=slave, stdout=slave, stderr=slave)
+    os.close(slave)
+    chunks, deadline = [], time.monotonic() + 60
+    try:
+        while time.monotonic() < deadline:
+            if not select.select([master], [], [], 1)[0]:
+                if child.poll() is not None:
+                    break
+                continue
+            try:
+                data = os.read(master, 65536)
+            except OSError:  # EIO: the child closed its end
+                break
+            if not data:
+                break
+            chunks.append(data)
+    finally:
+        os.close(master)
+        assert child.wait(timeout=60) == 0
+    (folder / "x.exr").unlink()
+    return b"".join(chunks).decode("utf-8", "replace")
+
+
+def test_a_render_shows_its_bar_on_a_terminal_and_none_in_a_pipe(tmp_path):
+    """On a pseudo-terminal, sized or not (script(1) run from no terminal gives a 0 × 0
+    one, which tqdm took as −1 columns and drew nothing), the tile bar shows on stderr; on
+    a pipe (a CI log) there is none."""
+    for size in (None, (100, 30)):
+        shown = _render_with_stderr_on(True, size, tmp_path)
+        bars = [line for line in shown.split("\r") if "render:" in line and "%|" in line]
+        assert bars and "tile/s" in shown, (size, shown)
+        assert all(len(line) < (size or (80,))[0] for line in bars)  # within the width
+        assert "rendered 320x240" in shown
+    piped = _render_with_stderr_on(False, None, tmp_path)
+    assert "rendered 320x240" in piped
+    assert "%|" not in piped and "tile/s" not in piped and "\r" not in piped
+
+
+def test_an_unsized_terminal_is_taken_as_columns_and_lines_or_80_by_24(monkeypatch):
+    import fcntl
+    import io
+    import pty
+    import struct
+    import termios
+
+    from spectral.progress import unsized_terminal_shape
+
+    master, slave = pty.openpty()
+    try:
+        stream = os.fdopen(os.dup(slave), "w")
+        monkeypatch.delenv("COLUMNS", raising=False)
+        monkeypatch.delenv("LINES", raising=False)
+        assert unsized_terminal_shape(stream) == {"ncols": 79, "nrows": 23}  # tqdm's n − 1
+        monkeypatch.setenv("COLUMNS", "120")
+        monkeypatch.setenv("LINES", "junk")
+        assert unsized_terminal_shape(stream) == {"ncols": 119, "nrows": 23}
+        fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 30, 100, 0, 0))
+        assert unsized_terminal_shape(stream) == {}  # a sized terminal: tqdm asks it
+        stream.close()
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert unsized_terminal_shape(io.StringIO()) == {}  # not a terminal
+
+
 def test_spectral_exr_written_through_the_byte_counter_is_the_same_file(tmp_path, capsys):
     import numpy as np
 
