@@ -489,6 +489,27 @@ def test_generic_readers_see_rgb_only_and_ours_the_ids(tmp_path, colour):
     np.testing.assert_array_equal(read_exr(cube).object_id, ids)
 
 
+def test_an_ids_part_of_another_size_or_odd_chromaticities_are_named_errors(tmp_path):
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    image = {c: np.zeros((4, 5), dtype=np.float32) for c in "RGB"}
+    short = dict(header, dataWindow=((0, 0), (4, 2)), displayWindow=((0, 0), (4, 3)))
+    ids = {"objectId": np.zeros((3, 5), dtype=np.float32)}
+    path = tmp_path / "two.exr"
+    parts = [OpenEXR.Part(header, image, "image"), OpenEXR.Part(short, ids, "objectId")]
+    OpenEXR.File(parts).write(str(path))
+    with pytest.raises(SpectralError, match=r"two\.exr: object ids are 5x3 but the image is 5x4"):
+        read_exr(path)
+    # A corrupt type name turns the chromaticities into an attribute of unknown type.
+    path = tmp_path / "odd.exr"
+    write_rgb_exr(path, _rgb(), SRGB, object_id=_ids())
+    data = path.read_bytes()
+    path.write_bytes(
+        data.replace(b"chromaticities\x00chromaticities", b"chromaticities\x00xhromaticities")
+    )
+    with pytest.raises(SpectralError, match=r"odd\.exr: attribute 'chromaticities' = .*8 numbers"):
+        read_exr(path)
+
+
 def test_an_exr_with_the_ids_beside_rgb_still_loads_with_them(tmp_path):
     """Files that keep the objectId channel in the image's one part, beside R, G, B."""
     import json

@@ -464,9 +464,13 @@ def _open_exr(source: Path, header_only: bool = False) -> tuple[dict[str, Any], 
         raise SpectralError(f"{source}: not an OpenEXR file")
     try:
         parts = OpenEXR.File(str(source), header_only=True).parts
+        if not parts:
+            raise SpectralError(f"{source}: cannot read EXR (it has no parts)")
         _check_declared_size(source, [part.header for part in parts])
         if not header_only:
             parts = OpenEXR.File(str(source), separate_channels=True).parts
+            if not parts:
+                raise SpectralError(f"{source}: cannot read EXR (it has no parts)")
         channels = {}
         for i, part in enumerate([] if header_only else parts):
             for name, channel in part.channels.items():
@@ -481,6 +485,8 @@ def _open_exr(source: Path, header_only: bool = False) -> tuple[dict[str, Any], 
             if part.name() == OBJECT_ID_PART and OBJECT_NAMES_ATTRIBUTE in part.header:
                 names = part.header[OBJECT_NAMES_ATTRIBUTE]
                 attributes[OBJECT_NAMES_ATTRIBUTE] = _python_value(OBJECT_NAMES_ATTRIBUTE, names)
+    except SpectralError:  # named already
+        raise
     except (RuntimeError, TypeError, ValueError) as exc:
         raise SpectralError(f"{source}: cannot read EXR ({exc})") from exc
     return channels, attributes
@@ -812,10 +818,25 @@ def read_exr(path: str | Path) -> ExrImage:
             "or spectral channels named like S0.550,000000nm"
         )
     chroma = attributes.get("chromaticities")
-    chromaticities = tuple(float(v) for v in chroma) if chroma is not None else None
+    chromaticities = None
+    if chroma is not None:
+        numbers = isinstance(chroma, tuple) and len(chroma) == 8
+        if not numbers or not all(isinstance(v, int | float) for v in chroma):
+            raise SpectralError(
+                f"{source}: attribute 'chromaticities' = {str(chroma)[:60]!r}; expected 8 "
+                "numbers (rx, ry, gx, gy, bx, by, wx, wy)"
+            )
+        chromaticities = tuple(float(v) for v in chroma)
     object_id = None
     if OBJECT_ID_CHANNEL in channels:
-        object_id = np.rint(channels[OBJECT_ID_CHANNEL]).astype(np.int32)
+        ids = channels[OBJECT_ID_CHANNEL]
+        shape = (rgb if rgb is not None else spectra).shape[:2]
+        if ids.shape != shape:  # the ids' own part may declare another data window
+            raise SpectralError(
+                f"{source}: object ids are {ids.shape[1]}x{ids.shape[0]} but the image is "
+                f"{shape[1]}x{shape[0]}; expected the same size"
+            )
+        object_id = np.rint(ids).astype(np.int32)
     try:
         object_names = tuple(json.loads(attributes.get(OBJECT_NAMES_ATTRIBUTE, "[]")))
     except (TypeError, ValueError):
