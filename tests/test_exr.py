@@ -450,6 +450,92 @@ def test_spectral_exr_bytes():
             spectral_exr_bytes(*bad)
 
 
+# --- object ids: a part of their own --------------------------------------------------------
+
+
+def _ids(height=6, width=7):
+    ids = np.full((height, width), -1, dtype=np.int32)
+    ids[2:, 3:] = 0
+    ids[:2, :2] = 1
+    return ids
+
+
+def test_generic_readers_see_rgb_only_and_ours_the_ids(tmp_path, colour):
+    """colour-science's read_image (through OpenImageIO) and OpenEXR's own reader take the
+    first part: R, G, B, with no fourth channel to mistake for alpha (−1 on the background)."""
+    pytest.importorskip("OpenImageIO")
+    rgb, ids = _rgb(), _ids()
+    path = tmp_path / "ids.exr"
+    write_rgb_exr(path, rgb, SRGB, object_id=ids, object_names=["box", "ball"])
+    generic = colour.read_image(str(path))
+    assert generic.shape == (6, 7, 3)
+    np.testing.assert_array_equal(generic, rgb.astype(np.float32))
+    first = OpenEXR.File(str(path))
+    assert {name: c.pixels.shape for name, c in first.channels().items()} == {"RGB": (6, 7, 3)}
+    assert [part.name() for part in first.parts] == ["image", "objectId"]
+    assert list(first.parts[1].channels) == ["objectId"]
+    back = read_exr(path)
+    np.testing.assert_array_equal(back.object_id, ids)
+    assert back.object_names == ("box", "ball")
+    assert "name" not in back.attributes and "chunkCount" not in back.attributes
+    # A spectral EXR: the layout's reader finds its bands, and no ids among them.
+    bands = np.random.default_rng(1).uniform(0, 2, size=(6, 7, 4))
+    cube = tmp_path / "cube.exr"
+    write_spectral_exr(cube, bands, [450, 500, 550, 600], rgb, object_id=ids)
+    assert colour.read_image(str(cube)).shape == (6, 7, 3 + 4)
+    components = colour.io.read_spectral_image_Fichet2021(str(cube))
+    np.testing.assert_array_equal(components["S0"][0], [450, 500, 550, 600])
+    np.testing.assert_array_equal(components["S0"][1], bands.astype(np.float32))
+    np.testing.assert_array_equal(read_exr(cube).object_id, ids)
+
+
+def test_an_ids_part_of_another_size_or_odd_chromaticities_are_named_errors(tmp_path):
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    image = {c: np.zeros((4, 5), dtype=np.float32) for c in "RGB"}
+    short = dict(header, dataWindow=((0, 0), (4, 2)), displayWindow=((0, 0), (4, 3)))
+    ids = {"objectId": np.zeros((3, 5), dtype=np.float32)}
+    path = tmp_path / "two.exr"
+    parts = [OpenEXR.Part(header, image, "image"), OpenEXR.Part(short, ids, "objectId")]
+    OpenEXR.File(parts).write(str(path))
+    with pytest.raises(SpectralError, match=r"two\.exr: object ids are 5x3 but the image is 5x4"):
+        read_exr(path)
+    # A corrupt type name turns the chromaticities into an attribute of unknown type.
+    path = tmp_path / "odd.exr"
+    write_rgb_exr(path, _rgb(), SRGB, object_id=_ids())
+    data = path.read_bytes()
+    path.write_bytes(
+        data.replace(b"chromaticities\x00chromaticities", b"chromaticities\x00xhromaticities")
+    )
+    with pytest.raises(SpectralError, match=r"odd\.exr: attribute 'chromaticities' = .*8 numbers"):
+        read_exr(path)
+
+
+def test_an_exr_with_the_ids_beside_rgb_still_loads_with_them(tmp_path):
+    """Files that keep the objectId channel in the image's one part, beside R, G, B."""
+    import json
+
+    from spectral.analysis.compare import load_render
+
+    rgb, ids = _rgb(), _ids()
+    path = tmp_path / "old.exr"
+    header = {
+        "compression": OpenEXR.ZIP_COMPRESSION,
+        "type": OpenEXR.scanlineimage,
+        "chromaticities": tuple(float(v) for v in SRGB.chromaticities),
+        "colourSpace": "srgb-linear",
+        "objectNames": json.dumps(["box", "ball"]),
+    }
+    channels = {c: np.ascontiguousarray(rgb[..., i], dtype=np.float32) for i, c in enumerate("RGB")}
+    channels["objectId"] = ids.astype(np.float32)
+    OpenEXR.File(header, channels).write(str(path))
+    back = read_exr(path)
+    np.testing.assert_array_equal(back.object_id, ids)
+    assert back.object_names == ("box", "ball") and back.rgb.shape == (6, 7, 3)
+    loaded = load_render(path)
+    np.testing.assert_array_equal(loaded.object_id, ids)
+    assert loaded.object_names == ("box", "ball")
+
+
 # --- reading errors -----------------------------------------------------------------------
 
 
@@ -598,3 +684,29 @@ def test_area_emitters_are_named_as_the_scene_lights(tmp_path):
     assert done.returncode == 0, done.stderr
     attributes = sp.read_exr(tmp_path / "box.exr").attributes
     assert attributes["spectralLights"] == "area cornell_light"
+    assert attributes["spectralScene"] == "cornell_box"  # the example's name, not its path
+
+
+def test_the_scene_is_recorded_by_example_name_or_as_the_path_given(tmp_path):
+    example = sp.example_scene_path("two_lights")
+    assert example.is_absolute()  # the install path, which no header should hold
+    assert sp.load_scene(example).source == "two_lights"
+    assert sp.load_scene("two_lights").source == "two_lights"
+    from spectral.demo import scene_under
+
+    assert scene_under(example, "cie:A").source == "two_lights"
+    (tmp_path / "scenes").mkdir()
+    write_text(tmp_path / "scenes" / "mine.toml", "[camera]\n" + ONE_SPHERE)
+    for given in ("scenes/mine.toml", str(example)):
+        done = run_cli(
+            "render", given, "--out", tmp_path / "mine.exr", "--resolution", "4x3", "--quiet",
+            cwd=tmp_path,
+        )  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        stored = sp.read_exr(tmp_path / "mine.exr").attributes["spectralScene"]
+        assert stored == ("two_lights" if given == str(example) else "scenes/mine.toml")
+        (tmp_path / "mine.exr").unlink()
+    # A copy of an example elsewhere is the user's own file: its path as given.
+    copy = tmp_path / "two_lights.toml"
+    copy.write_text(example.read_text(encoding="utf-8"), encoding="utf-8")
+    assert sp.load_scene(copy).source == str(copy)
