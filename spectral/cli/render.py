@@ -524,7 +524,12 @@ def _sensor_options(args, scene, camera):
         )
     changes = {}
     if args.f_number is not None:
+        from ..sensor.optics import optics_problem
+
         changes["f_number"] = parse_positive_number(args.f_number, "--f-number", "an f-number")
+        problem = optics_problem("f_number", changes["f_number"])
+        if problem:
+            raise SpectralError(f"--f-number {args.f_number}: {problem}")
     if args.exposure_time is not None:
         changes["exposure_s"] = parse_positive_number(
             args.exposure_time, "--exposure-time", "an exposure time in seconds"

@@ -41,13 +41,32 @@ if TYPE_CHECKING:
 
 OPTICS_KEYS = ("f_number", "exposure_s", "lens_transmittance", "cos4")
 """The ``[camera]`` keys of the camera's optics."""
+MIN_F_NUMBER = 0.5
+"""The fastest lens in air: N = 1 / (2 NA) with the numerical aperture NA = sin θ ≤ 1."""
+MAX_F_NUMBER = 1e4
+"""The slowest f-number taken (pinhole cameras work near f/200–f/1000): π / (4 N²) stays
+above 7.8e-9, where it would otherwise fall to 0 or overflow N² (N ≥ 1.3e154)."""
+
+
+def optics_problem(name: str, value: Any) -> str | None:
+    """What is wrong with ``value`` for the :class:`CameraOptics` number ``name``
+    (``f_number`` or ``exposure_s``; None: nothing)."""
+    number = isinstance(value, int | float) and not isinstance(value, bool)
+    if not (number and math.isfinite(value)):
+        return f"expected a finite number, found {value!r}"
+    if name == "f_number" and not MIN_F_NUMBER <= value <= MAX_F_NUMBER:
+        return f"expected an f-number from {MIN_F_NUMBER:g} to {MAX_F_NUMBER:g}, found {value:g}"
+    if value <= 0:
+        return f"expected a number > 0, found {value:g}"
+    return None
 
 
 @dataclass(frozen=True, eq=False)
 class CameraOptics:
     """A camera's lens and shutter.
 
-    - ``f_number``: N = focal length / aperture diameter (unitless, > 0);
+    - ``f_number``: N = focal length / aperture diameter (unitless,
+      :data:`MIN_F_NUMBER` to :data:`MAX_F_NUMBER`);
     - ``exposure_s``: shutter time t, seconds (> 0);
     - ``transmittance``: the lens's spectral transmittance T(λ) in [0, 1] on the scene's
       grid (None: 1 at every wavelength);
@@ -62,11 +81,9 @@ class CameraOptics:
 
     def __post_init__(self) -> None:
         for name in ("f_number", "exposure_s"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise SpectralError(
-                    f"camera optics: {name}: expected a number > 0, found {value!r}"
-                )
+            problem = optics_problem(name, getattr(self, name))
+            if problem:
+                raise SpectralError(f"camera optics: {name}: {problem}")
         if self.transmittance is not None:
             self.transmittance.check_reflectance("camera optics: transmittance")
 
@@ -174,6 +191,9 @@ def parse_optics(
         return None
     defaults = CameraOptics()
     f_number = t.number("f_number", defaults.f_number, positive=True)
+    problem = optics_problem("f_number", f_number)
+    if problem:
+        raise t.error("f_number", problem)
     exposure = t.number("exposure_s", defaults.exposure_s, positive=True)
     cos4 = boolean(t, "cos4", False)
     transmittance = None

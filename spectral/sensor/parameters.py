@@ -44,6 +44,9 @@ bottom right); ``none``: a three-channel sensor (every pixel has r, g and b)."""
 MAX_ADC_BITS = 32
 BASE_ISO = 100.0
 """The ISO at which the full well fills the ADC's range (:func:`gain_from_iso`)."""
+MIN_PIXEL_PITCH_UM = 0.01
+"""A tenth of the smallest pixels made (0.56 µm) and far below any wavelength; the pixel's
+area, pitch², would otherwise fall to 0 m² (pitches below 1e-148 µm)."""
 MAX_PIXEL_PITCH_UM = 1000.0
 MAX_FULL_WELL_E = 1e9
 BLACK_LEVEL_SHARE = 1 / 64
@@ -95,8 +98,11 @@ def field_problem(name: str, value: Any, adc_bits: int = 14) -> str | None:
         if not 0 < value <= 1:
             return f"expected electrons per photon in (0, 1], found {value:g}"
     elif name == "pixel_pitch_um":
-        if not 0 < value <= MAX_PIXEL_PITCH_UM:
-            return f"expected a pitch in (0, {MAX_PIXEL_PITCH_UM:g}] µm, found {value:g}"
+        if not MIN_PIXEL_PITCH_UM <= value <= MAX_PIXEL_PITCH_UM:
+            return (
+                f"expected a pitch from {MIN_PIXEL_PITCH_UM:g} to {MAX_PIXEL_PITCH_UM:g} µm, "
+                f"found {value:g}"
+            )
     elif name == "full_well_e":
         if not 0 < value <= MAX_FULL_WELL_E:
             return f"expected a capacity in (0, {MAX_FULL_WELL_E:g}] electrons, found {value:g}"
@@ -119,7 +125,8 @@ class Sensor:
 
     - ``sensitivities``: the r, g, b relative curves on the scene's grid (1 = peak);
     - ``quantum_efficiency``: electrons per photon at the curves' peak (unitless, 0–1];
-    - ``pixel_pitch_um``: pixel side, µm (square pixels, fill factor 1);
+    - ``pixel_pitch_um``: pixel side, µm (square pixels, fill factor 1; :data:`MIN_PIXEL_PITCH_UM`
+      to :data:`MAX_PIXEL_PITCH_UM`);
     - ``full_well_e``: electrons a pixel holds before it clips;
     - ``read_noise_e``: read-out noise, σ in electrons (normal);
     - ``dark_current_e_per_s``: thermal electrons per pixel per second (Poisson);
