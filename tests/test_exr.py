@@ -3,6 +3,8 @@ headers' scene, lights and units, and write errors that name the target."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import OpenEXR
 import pytest
@@ -17,6 +19,7 @@ from spectral.io.exr import (
     parse_band_name,
     read_exr,
     spectral_exr_bytes,
+    write_channels_exr,
     write_rgb_exr,
     write_spectral_exr,
 )
@@ -598,3 +601,34 @@ def test_area_emitters_are_named_as_the_scene_lights(tmp_path):
     assert done.returncode == 0, done.stderr
     attributes = sp.read_exr(tmp_path / "box.exr").attributes
     assert attributes["spectralLights"] == "area cornell_light"
+
+
+def test_values_beyond_float32_are_refused_by_every_writer_naming_the_count(tmp_path):
+    """A float64 image whose values float32 cannot hold (they would be written as ±inf)."""
+    rgb = _rgb(seed=3).astype(np.float64)
+    rgb[1, 2, 0], rgb[2, 3, 1] = 1e39, -5e38
+    limit = r"exceed the float32 range \(±3\.40282e\+38"
+    with pytest.raises(SpectralError, match=rf"a\.exr: RGB image: 2 values, up to 1e\+39, {limit}"):
+        write_rgb_exr(tmp_path / "a.exr", rgb, SRGB)
+    with pytest.raises(SpectralError, match=rf"b\.exr: spectral image: 2 values.*{limit}"):
+        write_spectral_exr(tmp_path / "b.exr", rgb, [400, 500, 600], _rgb())
+    with pytest.raises(SpectralError, match=rf"c\.exr: channel 'raw': 1 values.*{limit}"):
+        write_channels_exr(tmp_path / "c.exr", {"raw": rgb[..., 0]})
+    assert _files(tmp_path) == []
+
+
+def test_the_cast_channels_are_checked_finite():
+    """What reaches the file is checked after the cast to float32: the count of values the
+    cast made infinite and the largest float32."""
+    from spectral.io.exr import check_cast
+
+    with np.errstate(over="ignore"):
+        cast = np.array([[1.0, 4e38, 1.0], [-1e300, 1.0, 1.0]]).astype(np.float32)
+    planes = {"R": np.ones((2, 3), dtype=np.float32), "G": cast}
+    with pytest.raises(SpectralError) as err:
+        check_cast(Path("x.exr"), planes)
+    assert str(err.value).startswith(
+        "x.exr: channel 'G': 2 of its 6 values are not finite as float32 (beyond "
+        "±3.40282e+38, the largest finite magnitude float32 holds)"
+    )
+    check_cast(Path("x.exr"), {"R": planes["R"]})  # finite: nothing to say

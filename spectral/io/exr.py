@@ -45,6 +45,8 @@ OBJECT_ID_CHANNEL = "objectId"
 OBJECT_NAMES_ATTRIBUTE = "objectNames"
 EMISSIVE_UNITS = "W.m^-2.sr^-1"
 HALF_MAX = 65504.0
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+"""The largest finite magnitude of an EXR's float channels, 3.40282e+38."""
 
 # Lossless compressions offered. ZSTD is lossless too but recent (OpenEXR 3.4): older
 # readers cannot open such files, so it is not offered.
@@ -500,7 +502,8 @@ CHECK_BLOCK_BYTES = 1 << 25
 
 
 def check_values(array: NDArray, what: str, half: bool) -> None:
-    """Raise unless ``array`` is finite and, with ``half``, within the half-float range.
+    """Raise unless ``array`` is finite and within the range of the EXR's floats: float16
+    with ``half`` (±:data:`HALF_MAX`), float32 otherwise (±:data:`FLOAT32_MAX`).
 
     The message gives the count of bad values and the first bad pixel (row, column) of an
     image. Checked block by block along the first axis (no full-size temporaries)."""
@@ -509,7 +512,11 @@ def check_values(array: NDArray, what: str, half: bool) -> None:
         array = array.reshape(1)
     row_bytes = max(1, array[:1].nbytes)
     rows = max(1, CHECK_BLOCK_BYTES // row_bytes)
-    bad = 0
+    limit = HALF_MAX if half else FLOAT32_MAX
+    # Only types wider than the EXR's float can exceed its range.
+    wide = np.issubdtype(array.dtype, np.floating) and np.finfo(array.dtype).max > limit
+    ranged = half or wide
+    bad = beyond = 0
     first = None
     peak = 0.0
     for r0 in range(0, array.shape[0], rows):
@@ -520,21 +527,49 @@ def check_values(array: NDArray, what: str, half: bool) -> None:
             if first is None:
                 first = np.unravel_index(int(np.argmin(finite)), finite.shape)
                 first = (first[0] + r0, *first[1:])
-        elif half and block.size:
-            peak = max(peak, float(block.max()), -float(block.min()))
+        elif ranged and block.size:
+            top = max(float(block.max()), -float(block.min()))
+            if top > limit:
+                beyond += int(np.count_nonzero(np.abs(block) > limit))
+                peak = max(peak, top)
     if bad:
         where = f" (first at row {first[0]}, column {first[1]})" if array.ndim >= 3 else ""
         raise SpectralError(f"{what}: {bad} NaN or infinite values{where}; expected finite values")
-    if half and peak > HALF_MAX:
+    if beyond and half:
         raise SpectralError(
-            f"{what}: values up to {peak:g} exceed the half-float range (±{HALF_MAX:g}); "
-            "expected smaller values, or write float32 (half=False)"
+            f"{what}: {beyond} values, up to {peak:g}, exceed the half-float range "
+            f"(±{HALF_MAX:g}); expected smaller values, or write float32 (half=False)"
+        )
+    if beyond:
+        raise SpectralError(
+            f"{what}: {beyond} values, up to {peak:g}, exceed the float32 range "
+            f"(±{FLOAT32_MAX:.6g}, the largest finite magnitude an EXR's float holds); "
+            "expected smaller values"
         )
 
 
 def _channel(values: NDArray, dtype) -> NDArray:
     # The bindings ignore strides: every channel must be a C-contiguous array of its own.
-    return np.ascontiguousarray(values, dtype=dtype)
+    # Values beyond the type's range become infinite here, and _write refuses them.
+    with np.errstate(over="ignore"):
+        return np.ascontiguousarray(values, dtype=dtype)
+
+
+def check_cast(target: Path, channels: Mapping[str, NDArray]) -> None:
+    """Raise unless every value of the cast ``channels`` (name → float32 or float16 plane)
+    is finite: the one check every EXR written passes, after the cast, before anything is
+    written."""
+    for name, plane in channels.items():
+        finite = np.isfinite(plane)
+        if finite.all():
+            continue
+        bad = int(plane.size - np.count_nonzero(finite))
+        kind = np.dtype(plane.dtype).name
+        raise SpectralError(
+            f"{target}: channel {name!r}: {bad} of its {plane.size} values are not finite "
+            f"as {kind} (beyond ±{float(np.finfo(plane.dtype).max):.6g}, the largest "
+            f"finite magnitude {kind} holds); expected smaller values, nothing written"
+        )
 
 
 def _compression(target: Path, compression: str):
@@ -637,6 +672,7 @@ def _write(
 ) -> None:
     from ..progress import ByteCounter
 
+    check_cast(target, channels)
     _compress_on_every_core(OpenEXR)
     with atomic_output(target) as tmp:
         try:
