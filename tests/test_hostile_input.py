@@ -73,3 +73,135 @@ def test_the_extreme_f_numbers_allowed_render_their_inverse_square(tmp_path, cli
         assert np.all(np.isfinite(totals[n])) and totals[n].max() > 0
     for n in (0.5, 1e4):
         np.testing.assert_allclose(totals[n], totals[8] * (8 / n) ** 2, rtol=1e-6)
+
+
+# --- what the camera cannot develop, refused before the render --------------------------------
+
+
+@pytest.fixture
+def no_render(monkeypatch):
+    """Fail the test if any tile is rendered: the error must come before the render."""
+    from spectral.renderer import render
+
+    def render_tiles(*args, **kwargs):
+        raise AssertionError("the render started")
+
+    monkeypatch.setattr(render, "render_tiles", render_tiles)
+
+
+def blind_csv(folder):
+    """A camera whose b channel sees only 400–500 nm (r from 550 nm, g everywhere)."""
+    rows = "\n".join(f"{w},{float(w >= 550)},1,{float(w <= 500)}" for w in range(400, 701, 10))
+    path = folder / "blind.csv"
+    path.write_text("# Source: a test camera\nwavelength_nm,r,g,b\n" + rows + "\n", "utf-8")
+    return path.name
+
+
+SENSOR_REFUSALS = [
+    pytest.param([("adc_bits = 32", 'adc_bits = 32\nmatrix_fit = "white-preserving"\n'
+                   'matrix_light = "mono:550"')], (),
+                 ["[sensor] matrix_fit = 'white-preserving' under [sensor] matrix_light = "
+                  "'mono:550'", "spans 1 of 3 dimensions", "no 3 × 3 matrix can be fitted"],
+                 id="white-preserving fit under a line"),
+    pytest.param([("adc_bits = 32", 'adc_bits = 32\nmatrix_light = "mono:550"')], (),
+                 ["[sensor] matrix_fit = 'least-squares' under", "spans 1 of 3"],
+                 id="least-squares fit under a line"),
+    pytest.param([("exposure_s = 1.0", "exposure_s = 1e-300")], (),
+                 ["the camera image, on the observer render's scale, would reach",
+                  "beyond the float32 the camera's EXR holds (3.40282e+38",
+                  "[camera] exposure_s = 1e-300 (--exposure-time)"],
+                 id="exposure 1e-300"),
+    pytest.param([("adc_bits = 32", "adc_bits = 32\nquantum_efficiency = 1e-300")], (),
+                 ["would reach", "[sensor] quantum_efficiency = 1e-300"],
+                 id="quantum efficiency 1e-300"),
+    pytest.param([], ("--exposure-time", "1e300"),
+                 ["a white under the scene's light would bring", "photons to a pixel, beyond "
+                  "the largest float32", "[camera] exposure_s = 1e+300 (--exposure-time)"],
+                 id="exposure 1e300"),
+    pytest.param([("exposure_s = 1.0", "exposure_s = 1e-320")], (),
+                 ["the camera's r channel collects 0 photo-electrons per pixel from a white "
+                  "under the scene's light (the count underflows)", "exposure_s = 1e-320"],
+                 id="exposure 1e-320"),
+    pytest.param([("exposure_s = 1.0", 'exposure_s = 1.0\nlens_transmittance = "constant:0"')],
+                 (), ["[camera] lens_transmittance = 'constant:0': the lens lets none of the "
+                      "scene's light through to the camera's r channel"],
+                 id="an opaque lens"),
+    pytest.param([('"cie1931.csv"', '"blind.csv"'), ('"cie:D65"', '"mono:600"')], (),
+                 ["[sensor] sensitivities = 'blind.csv' (--sensor): the camera's b channel "
+                  "sees none of the scene's light"],
+                 id="a channel blind to the light"),
+    pytest.param([('cfa = "none"', 'cfa = "RGGB"')], ("--resolution", "8x1"),
+                 ["[sensor] cfa = 'RGGB': a Bayer mosaic needs an image of at least 2 × 2 "
+                  "pixels; [camera] resolution (--resolution) gives 8 × 1"],
+                 id="a Bayer mosaic one pixel high"),
+    pytest.param([("adc_bits = 32", "adc_bits = 32\nwhite_balance = [1e300, 1, 1]")], (),
+                 ["[sensor] white_balance = [1e+300, 1.0, 1.0]: the camera image would reach",
+                  "expected multipliers nearer 1"],
+                 id="a huge white balance"),
+    pytest.param([("adc_bits = 32", "adc_bits = 32\niso = 1e-310")], (),
+                 ["[sensor]: key 'iso': 1e-310 makes the gain inf e⁻/DN"],
+                 id="an ISO whose gain overflows"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("replace", "options", "messages"), SENSOR_REFUSALS)
+def test_what_the_camera_cannot_develop_is_refused_before_the_render(
+    tmp_path, cli, no_render, replace, options, messages
+):
+    blind_csv(tmp_path)
+    path = small_sensor_scene(tmp_path, replace=replace)
+    said = refused(cli, tmp_path, path, *options)
+    assert said.startswith(f"spectral: error: {path}: "), said
+    for message in messages:
+        assert message in said, said
+    assert "Warning" not in said
+
+
+def test_the_api_render_refuses_before_the_first_tile(tmp_path, no_render):
+    from spectral.errors import SpectralError
+    from spectral.renderer.render import render
+    from spectral.scene.loader import load_scene
+
+    path = small_sensor_scene(tmp_path, replace=[("exposure_s = 1.0", "exposure_s = 1e-300")])
+    with pytest.raises(SpectralError, match=r"\[camera\] exposure_s = 1e-300"):
+        render(load_scene(path), ("spectral",), progress=False)
+
+
+def test_film_counts_beyond_float32_name_the_exposure(tmp_path):
+    """A surface far brighter than a white under the scene's light can still overflow the
+    film's float32 counts: the capture names the exposure instead of failing in expose."""
+    from dataclasses import replace
+
+    from spectral.errors import SpectralError
+    from spectral.renderer.render import render
+    from spectral.scene.loader import load_scene
+    from spectral.sensor.capture import capture
+
+    scene = load_scene(small_sensor_scene(tmp_path))
+    result = render(scene, ("spectral",), progress=False)
+    photons = result.photons.copy()
+    photons[1, 2, 0] = np.inf
+    with pytest.raises(SpectralError) as err:
+        capture(replace(result, photons=photons))
+    assert "1 of the film's photo-electron and photon counts overflow float32" in str(err.value)
+    assert "[camera] exposure_s = 1.0 (--exposure-time)" in str(err.value)
+
+
+def test_the_fit_refuses_a_chart_flattened_by_its_light():
+    """Under one line the chart's white-balanced camera RGB is the grey axis (span 1),
+    under two lines a plane (span 2); under daylight it spans 3 and fits."""
+    from spectral.errors import SpectralError
+    from spectral.sensor.characterisation import fit_colour_matrix, reference_white_xyz
+    from spectral.sensor.sensitivities import load_sensitivities
+    from spectral.spectra.library import resolve
+    from spectral.spectra.spectrum import WavelengthGrid
+
+    grid = WavelengthGrid(400, 700, 10)
+    curves = load_sensitivities("Nikon_D850", grid, "test").values
+    for light, span in (("mono:550", 1), ("mono:555", 2)):  # 555 nm: shared by 550 and 560
+        for method in ("least-squares", "white-preserving", "idt"):
+            with pytest.raises(SpectralError, match=f"spans {span} of 3 dimensions"):
+                fit_colour_matrix(curves, grid, resolve(light, grid), method)
+    matrix = fit_colour_matrix(curves, grid, resolve("cie:D65", grid), "white-preserving")
+    d65 = resolve("cie:D65", grid)
+    np.testing.assert_allclose(matrix @ np.ones(3), reference_white_xyz(grid, d65), rtol=1e-9)

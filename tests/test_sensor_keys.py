@@ -52,7 +52,7 @@ def test_matrix_light_the_scene_light_is_todays_image_bit_for_bit(tmp_path):
     # error on white; A's own white, z/y 0.36, would be 0.7 off).
     assert np.abs(under_a.colour_matrix - default.colour_matrix).max() > 1e-3
     from spectral.colorimetry.observer import cmfs
-    from spectral.sensor.capture import scene_light
+    from spectral.sensor.development import scene_light
 
     light = scene_light(result.scene).values @ cmfs(result.scene.grid, "cie1931")
     mapped = under_a.colour_matrix @ np.ones(3)
@@ -77,7 +77,7 @@ def test_matrix_fit_reaches_the_processed_image_and_its_header(tmp_path, cli):
     # White-preserving: (1, 1, 1) goes to the reference white (the scene light's) exactly.
     from spectral.colorimetry.observer import cmfs
     from spectral.scene.loader import load_scene
-    from spectral.sensor.capture import scene_light
+    from spectral.sensor.development import scene_light
 
     scene = load_scene(path)
     white = scene_light(scene).values @ cmfs(scene.grid, "cie1931")
@@ -108,7 +108,7 @@ def test_grey_patch_balances_on_the_patchs_own_colour(tmp_path):
     scene = result.scene
     # Every red-sphere pixel's spectrum is red × D65 × a factor: its camera RGB ratios
     # are those of the reflectance's response under the light (curves as the capture's).
-    from spectral.sensor.capture import scene_light
+    from spectral.sensor.development import scene_light
     from spectral.sensor.optics import electron_matrix
 
     red = next(m for m in scene.materials if m.name == "red").diffuse.values

@@ -197,7 +197,8 @@ class Film:
         axis; the film applies the fall-off)."""
         if model == CAMERA:
             pixels = self.sensor.off_axis(box_filter(colours, self.samples), start, stop)
-            self.photons.reshape(-1, 4)[start:stop] = pixels
+            with np.errstate(over="ignore"):  # beyond float32: the capture names the keys
+                self.photons.reshape(-1, 4)[start:stop] = pixels
             return
         self.images[model].reshape(-1, 3)[start:stop] = box_filter(colours, self.samples)
 

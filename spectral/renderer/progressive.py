@@ -51,6 +51,7 @@ from .phong import Model
 from .raycast import trace
 from .render import (
     RenderResult,
+    check_development,
     make_transport,
     render_backend,
     require_render_memory,
@@ -300,6 +301,7 @@ def render_progressive(
     width, height = camera.resolution
     backend = render_backend("path", width * height * total)
     setup = path_setup(scene, models, space, keep_spectra, camera, backend)
+    check_development(setup.scene, camera, space)
     make_transport(  # a first compile is announced and done before the passes
         "path", backend, camera, progress, lambda: PathTransport(setup, models, keep_spectra)
     )

@@ -1,12 +1,12 @@
 """The render skeleton: one ``render`` for every integrator, one tile loop.
 
-:func:`render` checks the request once (camera, objects, models, memory), prepares the
-scene, picks the integrator from :data:`INTEGRATORS` by the scene's ``[settings]
-integrator`` and asks it for its transport: a callable that turns a batch of camera
-samples (origins, unit directions, (n, 3) each, and their sample ids) into
-:class:`~spectral.renderer.film.Samples` — every model's colour, the camera's channel with
-a sensor, the spectra when kept. The one tile loop (:func:`render_tiles`) owns what is
-the same for all of them: the film's tiles, the threads that render them, the progress
+:func:`render` checks the request once (camera, objects, models, memory, the sensor's
+development), prepares the scene, picks the integrator from :data:`INTEGRATORS` by the
+scene's ``[settings] integrator`` and asks it for its transport: a callable that turns a
+batch of camera samples (origins, unit directions, (n, 3) each, and their sample ids)
+into :class:`~spectral.renderer.film.Samples` — every model's colour, the camera's channel
+with a sensor, the spectra when kept. The one tile loop (:func:`render_tiles`) owns what
+is the same for all of them: the film's tiles, the threads that render them, the progress
 bar, cancellation on an error or Ctrl-C, and the result.
 
 A new integrator is one module with a ``transport(request)`` function and one line in
@@ -309,6 +309,15 @@ def render_memory(
     return RenderMemory(arrays, tile * per_tile_pixel, max(saving) + capture)
 
 
+def check_development(scene: Scene, camera: Camera, space: str | None) -> None:
+    """Refuse, before the render, a camera that cannot develop it (a located error: see
+    :mod:`spectral.sensor.development`); nothing to check without a ``[sensor]``."""
+    if scene.sensor is not None:
+        from ..sensor.development import plan_development
+
+        plan_development(scene, camera, space)
+
+
 def require_render_memory(
     scene: Scene, camera: Camera, models, evaluation: Evaluation, keep_spectra: bool
 ) -> None:
@@ -389,7 +398,8 @@ def render(
     ------
     SpectralError
         If the scene has no camera or no objects, a model is unknown or not available with
-        the scene's integrator, or the render would not fit in memory.
+        the scene's integrator, the render would not fit in memory, or the scene's
+        ``[sensor]`` cannot develop it.
 
     Examples
     --------
@@ -421,6 +431,7 @@ def render(
     require_render_memory(scene, camera, models, evaluation, keep_spectra)
     started = time.perf_counter()
     scene = prepare(scene)  # the RGB the user gave becomes spectra here, not at load
+    check_development(scene, camera, space)
     width, height = camera.resolution
     samples = width * height * camera.samples
     name = integrator_name(scene)

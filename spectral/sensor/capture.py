@@ -49,7 +49,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import SpectralError
-from ..spectra.spectrum import Spectrum
 
 BAND_OVERLAP = 8
 """Rows of raw each band of the processing reads beyond its own on either side (even: the
@@ -100,18 +99,6 @@ class Capture:
     matrix_only: NDArray[np.float64] | None = None
 
 
-def scene_light(scene) -> Spectrum:
-    """The scene's light as one spectrum (the sum of its lights' and emitters' spectra,
-    :meth:`spectral.scene.loader.Scene.light_spectrum`): what the camera is white
-    balanced and its matrix fitted under."""
-    values = scene.light_spectrum()
-    if not np.any(values > 0):
-        raise SpectralError(
-            f"{scene.source}: the scene has no light to white-balance the camera under"
-        )
-    return Spectrum(scene.grid, values, "relative", "scene light")
-
-
 def capture(result, noise: bool = True, seed: int | None = None, fit: str | None = None):
     """The :class:`Capture` of ``result`` (a render of a scene with a ``[sensor]``), with
     noise drawn from ``seed`` (default: the render's camera seed, ``[camera] seed`` /
@@ -119,53 +106,45 @@ def capture(result, noise: bool = True, seed: int | None = None, fit: str | None
     :class:`~.processing.Processing` (``fit`` overrides its ``matrix_fit``)."""
     from dataclasses import replace
 
-    from .optics import CameraOptics, electron_matrix
-    from .pipeline import camera_white, fit_colour_matrix, process, white_balance_multipliers
+    from .development import exposure_keys, plan_development
+    from .optics import CameraOptics
+    from .pipeline import process, white_balance_multipliers
     from .raw import expose, mosaic
 
     scene, camera = result.scene, result.camera
     sensor = getattr(scene, "sensor", None)
     if sensor is None or result.photons is None:
         raise SpectralError(f"{scene.source}: the render has no sensor ([sensor] or --sensor)")
-    choices = sensor.processing
-    fit = choices.matrix_fit if fit is None else fit
+    plan = plan_development(scene, camera, result.space.name, fit)
     seed = camera.seed if seed is None else seed
     optics = getattr(camera, "optics", None) or CameraOptics()
+    counted = np.isfinite(result.photons)
+    if not counted.all():  # the film's float32 counts overflowed on a bright surface
+        raise SpectralError(
+            f"{scene.source}: {int(counted.size - np.count_nonzero(counted))} of the film's "
+            "photo-electron and photon counts overflow float32; expected a smaller "
+            f"exposure: {exposure_keys(sensor, optics)}"
+        )
     expected = result.photons[..., :3]
     mosaiced = mosaic(expected, sensor.cfa)
     raw = expose(mosaiced, sensor, optics.exposure_s, seed, noise=noise)
-    light = scene_light(scene)
-    # The electrons' own weights (curves × QE × lens × λ/(hc)) are the camera's curves
-    # for the balance and the fit: on the energy basis, as they count photons already.
-    electrons = electron_matrix(scene.grid, optics, sensor)
-    curves = electrons / electrons.max()
-    white = camera_white(curves, light, "energy")
-    # Fitted under matrix_light (default the scene's), with the scene light's own white as
-    # the reference white: the observer image is not adapted, so neither is the camera's.
-    fit_light = light
-    if choices.matrix_light is not None and not same_shape(choices.matrix_light, light):
-        fit_light = choices.matrix_light
-    matrix = fit_colour_matrix(curves, scene.grid, fit_light, fit, reference_white=light,
-                               observer=scene.settings.observer, basis="energy")  # fmt: skip
-    # Lens shading correction: the cos⁴θ fall-off the film applied is divided out again.
-    h, w = expected.shape[:2]
-    falloff = camera.cos4_falloff(w, h) if optics.cos4 else None
-    # Y of the light through the film's observer over its green photo-electrons: the
-    # processed white's Y is its green signal in e⁻ (see spectral.sensor.pipeline).
-    y = float(scene.projection(result.space.name).xyz(light.values)[1])
-    scale = y / float(electrons[:, 1] @ light.values)
-    if choices.white_balance == "scene-light":
-        multipliers = white_balance_multipliers(white)
-    elif choices.white_balance == "grey-patch":
-        mask = white_patch_mask(result, choices.white_patch)
-        grey = grey_patch_raw_white(raw, mask, sensor, falloff)
+    falloff = plan.falloff
+    multipliers = plan.multipliers
+    if multipliers is None:  # a grey patch: the balance comes from its raw
+        patch = sensor.processing.white_patch
+        mask = white_patch_mask(result, patch)
+        try:
+            grey = grey_patch_raw_white(raw, mask, sensor, falloff)
+        except SpectralError as exc:
+            raise SpectralError(
+                f"{scene.source}: [sensor] white_patch = {patch!r}: {exc}"
+            ) from None
         multipliers = white_balance_multipliers(grey)
-    else:
-        multipliers = np.asarray(choices.white_balance, dtype=np.float64)
     # The scale rides on the matrix (it applies after the clip): no pass of its own.
+    matrix, scale = plan.matrix, plan.scale
     scaled = matrix * scale
     processed = _process_in_bands(raw, sensor, scaled, result.space, multipliers, falloff,
-                                  choices.demosaic)  # fmt: skip
+                                  sensor.processing.demosaic)  # fmt: skip
     ideal = replace(sensor, cfa="none", black_level_dn=0.0, gain_e_per_dn=1.0)
     matrix_only = process(expected, ideal, multipliers, scaled, result.space,
                           clip_highlights=False, flat_field=falloff)  # fmt: skip
@@ -173,24 +152,8 @@ def capture(result, noise: bool = True, seed: int | None = None, fit: str | None
     return Capture(
         np.asarray(raw, dtype=np.float64), expected, result.photons[..., 3],
         processed, int(seed), bool(noise), multipliers, matrix,
-        fit, scale, share, suggested, matrix_only,
+        plan.fit, scale, share, suggested, matrix_only,
     )  # fmt: skip
-
-
-SAME_SHAPE_RTOL = 1e-9
-"""Two lights whose ratio is constant to this relative tolerance are one light to the fit."""
-
-
-def same_shape(a: Spectrum, b: Spectrum) -> bool:
-    """Whether ``a`` and ``b`` are one spectrum up to a constant factor (to
-    :data:`SAME_SHAPE_RTOL`; zero in the same bands): only a light's shape enters the fit,
-    so ``matrix_light`` = the scene's light (as given, e.g. ``"cie:D65"`` for a D65 lit by
-    an irradiance) fits on the scene light itself, the default's numbers bit for bit."""
-    x, y = np.asarray(a.values, dtype=np.float64), np.asarray(b.values, dtype=np.float64)
-    if x.shape != y.shape or not np.array_equal(x > 0, y > 0) or not np.any(y > 0):
-        return False
-    ratio = x[y > 0] / y[y > 0]
-    return bool(np.ptp(ratio) <= SAME_SHAPE_RTOL * np.max(ratio))
 
 
 def white_patch_mask(result, material: str) -> NDArray[np.bool_]:

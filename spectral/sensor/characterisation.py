@@ -62,6 +62,10 @@ DEFAULT_CHART = "ColorChecker N Ohta"
 """The chart the scenes' ``colorchecker:N`` patches use (N. Ohta's measurements)."""
 ADAPTATION_TRANSFORM = "CAT02"
 """The von Kries-type transform from a light's white to the reference white."""
+CHART_SPAN_RTOL = 1e-6
+"""The smallest extent of the chart's white-balanced camera RGB along any axis, relative to
+the largest, that a fit takes: daylight, A and fluorescent lights give 0.1; a line
+spectrum's patches all lie on the grey axis (1e-16), a two-line spectrum's on a plane."""
 
 
 def _check_choice(value: str, choices: tuple[str, ...], what: str) -> str:
@@ -226,6 +230,15 @@ def fit_colour_matrix(
     rgb, xyz, ref = training_data(
         sensitivities, grid, illuminant, reference_white, chart, observer, basis
     )
+    spread = np.linalg.svd(rgb, compute_uv=False)  # the patches' extent along 3 axes
+    if not spread[-1] > CHART_SPAN_RTOL * spread[0]:
+        span = int(np.count_nonzero(spread > CHART_SPAN_RTOL * spread[0]))
+        raise SpectralError(
+            f"illuminant {illuminant.name!r}: the camera RGB of the {len(rgb)} patches under "
+            f"it spans {span} of 3 dimensions (singular values "
+            f"{', '.join(f'{v:.3g}' for v in spread)}), so no 3 × 3 matrix can be fitted; "
+            "expected a light with power across the camera's channels, not a line spectrum"
+        )
     if method == "least-squares":
         return np.linalg.lstsq(rgb, xyz, rcond=None)[0].T
     if method == "white-preserving":

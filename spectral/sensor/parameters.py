@@ -245,7 +245,10 @@ def parse_sensor(
     if t.has("gain_e_per_dn"):
         gain = float(value("gain_e_per_dn"))
     else:  # ISO 100 by default: the full well at the top code
-        gain = gain_from_iso(float(value("iso", BASE_ISO)), full_well, bits)
+        iso = float(value("iso", BASE_ISO))
+        gain = gain_from_iso(iso, full_well, bits)
+        if not (math.isfinite(gain) and gain > 0):  # the ISO and the well's codes overflow it
+            raise t.error("iso", f"{iso:g} makes the gain {gain:g} e⁻/DN; expected a larger ISO")
     scale = value("radiance_scale")
     if shading == "classic" and scale is None:
         raise t.error(
