@@ -13,17 +13,25 @@ missing install.
 
 **Kernels.** Every kernel module compiles with :data:`JIT` (functions called per batch) or
 :data:`DEVICE` (functions called once per ray or vertex, inlined by LLVM into their
-callers). Importing this module imports no numba and configures nothing: numba's own
-settings (``NUMBA_CACHE_DIR``, ``NUMBA_NUM_THREADS``, ``NUMBA_THREADING_LAYER``) stay the
-user's, and the one process-wide choice the project makes for its parallel kernels (a
-fork-safe threading layer) is made by :func:`parallel_launch`, at the first parallel
-launch, and only where the user set none.
+callers), through this module's :func:`njit`: numba's, with its on-disk cache made safe
+for the project's kernels alone. A cache that cannot be read (garbage, truncated or empty
+index or data files, another machine's code) is recompiled over; where numba finds no
+writable cache location (``NUMBA_CACHE_DIR``, the package's ``__pycache__`` folders, the
+user's cache folder: a read-only install with an unwritable home), the kernels compile in
+each process instead of failing at import; and a compiled kernel that cannot be saved is
+used all the same. Each of these says so in one line on stderr, once per process.
+Importing this module imports no numba and configures nothing: numba's own settings
+(``NUMBA_CACHE_DIR``, ``NUMBA_NUM_THREADS``, ``NUMBA_THREADING_LAYER``) stay the user's,
+and the one process-wide choice the project makes for its parallel kernels (a fork-safe
+threading layer) is made by :func:`parallel_launch`, at the first parallel launch, and
+only where the user set none.
 """
 
 from __future__ import annotations
 
 import contextlib
 import contextvars
+import functools
 import os
 import threading
 from collections.abc import Iterator, Sequence
@@ -40,6 +48,88 @@ DEVICE: dict[str, object] = {**JIT, "_nrt": False}
 """Options of functions called once per ray or vertex: as :data:`JIT`, without reference
 counting of their array arguments (numba counts them atomically at every call: 3x the cost
 of a ray); they allocate nothing."""
+
+_SAID: set[str] = set()
+_SAID_LOCK = threading.Lock()
+
+
+def _say_once(kind: str, line: str) -> None:
+    """Print ``line`` on stderr unless a line of this ``kind`` was printed before."""
+    import sys
+
+    with _SAID_LOCK:
+        if kind in _SAID:
+            return
+        _SAID.add(kind)
+    print(line, file=sys.stderr, flush=True)
+
+
+def njit(*args, **options):
+    """numba's ``njit`` (same arguments) for the project's kernels: with ``cache=True``
+    the dispatcher's on-disk cache is :func:`_guarded_cache_type`'s, which recompiles over
+    an unreadable cache and keeps a kernel it cannot save, and which is left out, with a
+    note, where numba has no writable cache location (see the module text)."""
+    from numba import njit as numba_njit
+
+    cache = bool(options.pop("cache", False))
+
+    def decorate(function):
+        dispatcher = numba_njit(**options)(function)
+        if cache and hasattr(dispatcher, "_cache"):  # not under NUMBA_DISABLE_JIT
+            try:
+                dispatcher._cache = _guarded_cache_type()(dispatcher.py_func)
+            except RuntimeError as exc:  # numba: "cannot cache function …: no locator"
+                _say_once(
+                    "no-locator",
+                    f"spectral: note: numba has no writable cache location ({exc}; it tries "
+                    "NUMBA_CACHE_DIR, the package's __pycache__ folders and the user's cache "
+                    "folder): the kernels compile in every process; set NUMBA_CACHE_DIR to a "
+                    "writable folder to keep them",
+                )
+        return dispatcher
+
+    if args and callable(args[0]) and not options:
+        return decorate(args[0])
+    return decorate
+
+
+@functools.cache
+def _guarded_cache_type():
+    """numba's per-function cache, guarded: an overload it cannot load (any error reading
+    or rebuilding it) is compiled again, its index removed so the new one is written
+    whole; one it cannot save is used all the same. A note on stderr says each, once."""
+    from numba.core.caching import FunctionCache
+
+    class GuardedCache(FunctionCache):
+        def load_overload(self, sig, target_context):
+            try:
+                return super().load_overload(sig, target_context)
+            except Exception as exc:  # garbage, truncated, empty: numba's pickles fail
+                index = self._cache_file._index_path
+                with contextlib.suppress(OSError):
+                    os.remove(index)
+                what = os.path.basename(index).removesuffix(".nbi")
+                _say_once(
+                    "unreadable",
+                    f"spectral: note: numba's kernel cache in {self._cache_path} is unreadable "
+                    f"({what}: {type(exc).__name__}: {exc}); compiling the kernels again and "
+                    "caching them anew",
+                )
+                return None
+
+        def save_overload(self, sig, data):
+            try:
+                super().save_overload(sig, data)
+            except Exception as exc:
+                _say_once(
+                    "unsaved",
+                    f"spectral: note: cannot save compiled kernels in numba's cache "
+                    f"{self._cache_path} ({type(exc).__name__}: {exc}); they compile again "
+                    "in the next process",
+                )
+
+    return GuardedCache
+
 
 BACKEND_VARIABLE = "SPECTRAL_BACKEND"
 BACKENDS = ("numpy", "compiled")
@@ -89,14 +179,17 @@ def _at_hand(dispatcher) -> bool:
     if dispatcher.signatures:
         return True
     index = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
-    if index is None:  # a dispatcher without cache=True: only this process compiles it
+    if index is None:  # a dispatcher without a cache: only this process compiles it
         return False
-    try:
-        # {} when the file is missing, from another numba version or for an older source
-        return bool(index._load_index())
-    except Exception:  # numba's private layout moved, or a corrupt index: look for the file
+    load = getattr(index, "_load_index", None)
+    if load is None:  # numba's private layout moved: look for the file
         path = getattr(index, "_index_path", None)
         return bool(path) and os.path.exists(path)
+    try:
+        # {} when the file is missing, from another numba version or for an older source
+        return bool(load())
+    except Exception:  # unreadable (garbage, truncated, empty): it compiles again
+        return False
 
 
 _ANNOUNCE: contextvars.ContextVar[bool] = contextvars.ContextVar("spectral_announce", default=True)

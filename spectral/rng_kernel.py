@@ -8,9 +8,7 @@ integer into a float).
 
 from __future__ import annotations
 
-from numba import njit
-
-from .backend import DEVICE
+from .backend import DEVICE, njit
 from .rng import M1, M2, S27, S30, S31
 
 

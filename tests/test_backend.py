@@ -360,3 +360,107 @@ def test_spectral_compile_does_not_announce_itself(tmp_path, monkeypatch):
     done = run_cli("compile", "--quiet", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert "compiling the" not in done.stderr and done.stdout == ""
+
+
+# --- numba's cache, corrupt or out of reach ------------------------------------------------
+
+GUARDED_KERNEL = """
+import sys
+from spectral.backend import JIT, compiled_or_cached, njit
+
+
+@njit(**JIT)
+def twice(x):
+    return 2.0 * x
+
+
+print(compiled_or_cached(twice), twice(1.5))
+"""
+
+
+def _run_python(code_or_args, env_changes, cwd):
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_CACHE")}
+    env.update(env_changes)
+    env["PYTHONPATH"] = os.pathsep.join([REPO, str(cwd)])
+    args = code_or_args if isinstance(code_or_args, list) else ["-c", code_or_args]
+    return subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env,
+                          cwd=cwd, timeout=300)  # fmt: skip
+
+
+def _spoil(path, how: str) -> None:
+    data = path.read_bytes()
+    path.write_bytes({"garbage": os.urandom(len(data)), "truncated": data[: len(data) // 2],
+                      "empty": b""}[how])  # fmt: skip
+
+
+@pytest.mark.parametrize("files", ["index", "data", "both"])
+@pytest.mark.parametrize("how", ["garbage", "truncated", "empty"])
+def test_an_unreadable_kernel_cache_is_compiled_over_with_one_line(tmp_path, how, files):
+    """Garbage, truncated or empty index (.nbi) or data (.nbc) files: the kernel compiles
+    again (the one note says where), its cache is written anew, and the next process
+    loads it with nothing to say."""
+    (tmp_path / "guarded.py").write_text(GUARDED_KERNEL, encoding="utf-8")
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    first = _run_python(["guarded.py"], env, tmp_path)
+    assert first.returncode == 0 and first.stdout.split() == ["False", "3.0"], first.stderr
+    written = sorted((tmp_path / "cache").rglob("guarded.twice-*"))
+    assert [p.suffix for p in written] == [".nbc", ".nbi"]
+    for path in written:
+        if files == "both" or (path.suffix == ".nbi") == (files == "index"):
+            _spoil(path, how)
+    again = _run_python(["guarded.py"], env, tmp_path)
+    assert again.returncode == 0, again.stderr
+    # A spoilt index is not at hand (a small render would run on numpy); a spoilt data
+    # file behind a good index is found when loading it.
+    assert again.stdout.split() == [str(files == "data"), "3.0"]
+    notes = again.stderr.strip().splitlines()
+    assert len(notes) == 1 and notes[0].startswith("spectral: note: numba's kernel cache in")
+    assert "guarded.twice-" in notes[0] and "compiling the kernels again" in notes[0]
+    third = _run_python(["guarded.py"], env, tmp_path)
+    assert third.returncode == 0 and third.stdout.split() == ["True", "3.0"], third.stderr
+    assert third.stderr == ""
+
+
+def test_a_small_render_ignores_a_cache_of_garbage(tmp_path):
+    """Every kernel a render needs has a garbage index and data file in NUMBA_CACHE_DIR:
+    the small render needs no compiled kernel, so it runs on numpy and succeeds."""
+    spoil = (
+        "import os\n"
+        "from spectral.renderer.render import INTEGRATORS\n"
+        "for d in INTEGRATORS['direct'].compiled_kernels():\n"
+        "    index = d._cache._cache_file._index_path\n"
+        "    os.makedirs(os.path.dirname(index), exist_ok=True)\n"
+        "    for path in (index, index[:-4] + '.1.nbc'):\n"
+        "        open(path, 'wb').write(os.urandom(64))\n"
+    )
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache"), "SPECTRAL_BACKEND": "auto"}
+    assert _run_python(spoil, env, tmp_path).returncode == 0
+    assert len(list((tmp_path / "cache").rglob("*.nbi"))) >= 3
+    done = _run_python(["-m", "spectral", "render", "colorchecker", "--out", "c.exr",
+                        "--resolution", "16x12", "--quiet"], env, tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr and (tmp_path / "c.exr").exists()
+
+
+def test_no_writable_cache_location_compiles_in_the_process_with_one_line(tmp_path):
+    """numba finds no writable cache location (NUMBA_CACHE_DIR under a regular file, and
+    only the user-provided and user-wide locators, as for a read-only install with an
+    unwritable home): kernels compile and run, one note says so, renders succeed."""
+    (tmp_path / "file").write_text("not a folder", encoding="utf-8")
+    (tmp_path / "guarded.py").write_text(GUARDED_KERNEL, encoding="utf-8")
+    env = {
+        "NUMBA_CACHE_DIR": str(tmp_path / "file" / "numba"),
+        "XDG_CACHE_HOME": str(tmp_path / "file" / "xdg"),
+        "HOME": str(tmp_path / "file"),
+        "NUMBA_CACHE_LOCATOR_CLASSES": "UserProvidedCacheLocator,UserWideCacheLocator",
+    }
+    done = _run_python(["guarded.py"], env, tmp_path)
+    assert done.returncode == 0 and done.stdout.split() == ["False", "3.0"], done.stderr
+    notes = done.stderr.strip().splitlines()
+    assert len(notes) == 1 and "numba has no writable cache location" in notes[0], notes
+    assert "set NUMBA_CACHE_DIR to a writable folder" in notes[0]
+    render = _run_python(["-m", "spectral", "render", "colorchecker", "--out", "c.exr",
+                          "--resolution", "16x12", "--quiet"], env, tmp_path)  # fmt: skip
+    assert render.returncode == 0, render.stderr
+    assert render.stderr.count("numba has no writable cache location") == 1
+    assert (tmp_path / "c.exr").exists()

@@ -13,9 +13,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from ..backend import DEVICE
+from ..backend import DEVICE, njit
 
 
 @njit(forceinline=True, **DEVICE)

@@ -33,9 +33,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from ..backend import DEVICE, JIT
+from ..backend import DEVICE, JIT, njit
 from ..scene.shapes_kernel import (  # noqa: F401  (the shape codes, re-exported for the engine)
     BOX,
     MESH,

@@ -16,9 +16,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
-from ..backend import DEVICE
+from ..backend import DEVICE, njit
 
 _PI = math.pi
 

@@ -35,10 +35,9 @@ those rays in one call, and :func:`sum_kernel`.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
-from ..backend import DEVICE, JIT
+from ..backend import DEVICE, JIT, njit
 from ..optics.fresnel_kernel import reflect
 from ..rays import kernels as K
 from ..rays.engine import RayEngine, run_chunks

@@ -37,9 +37,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from ..backend import DEVICE, JIT
+from ..backend import DEVICE, JIT, njit
 from ..optics.fresnel_kernel import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..rays.kernels import any_hit, nearest_hit
 from ..scene.lights_kernel import light_geometry, sample_emitter, towards

@@ -10,9 +10,8 @@ integer into a float, so every constant here is a uint64. The counter hash itsel
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from ..backend import DEVICE
+from ..backend import DEVICE, njit
 from ..rng import GOLDEN
 from ..rng_kernel import mix  # SplitMix64's finaliser: its one compiled form
 from ..scene.camera import SAMPLE_BITS

@@ -21,9 +21,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from ..backend import DEVICE
+from ..backend import DEVICE, njit
 from .shapes_kernel import MESH, RECTANGLE, unit_vector
 
 DIRECTIONAL, POINT = 0, 1

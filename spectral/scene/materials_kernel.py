@@ -18,9 +18,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
-from ..backend import DEVICE
+from ..backend import DEVICE, njit
 from .shapes_kernel import point_to_object
 
 

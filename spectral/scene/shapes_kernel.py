@@ -16,9 +16,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from ..backend import DEVICE
+from ..backend import DEVICE, njit
 
 SPHERE, PLANE, RECTANGLE, BOX, MESH = 0, 1, 2, 3, 4
 """The shape codes of the kernels' ``kinds`` table."""

@@ -53,10 +53,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 from numpy.typing import NDArray
 
-from ..backend import JIT, parallel_launch
+from ..backend import JIT, njit, parallel_launch
 from ..errors import SpectralError
 from ..rng import GOLDEN as _GOLDEN
 from ..rng import seed_key

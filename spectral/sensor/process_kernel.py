@@ -27,10 +27,10 @@ launch lock (the ``workqueue`` layer aborts when two Python threads launch at on
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 from numpy.typing import NDArray
 
-from ..backend import JIT, parallel_launch
+from ..backend import JIT, njit, parallel_launch
 
 
 @njit(inline="always", **JIT)
