@@ -30,8 +30,8 @@ VERTEX_BYTES = 600
 
 def available_bytes() -> int | None:
     """Memory this process can still allocate, bytes: ``MemAvailable`` of /proc/meminfo
-    (else free physical pages), lowered to what a cgroup memory limit leaves; None when
-    the system does not say."""
+    (else free physical pages), lowered to what a cgroup memory limit and an address-space
+    limit (``ulimit -v``) leave; None when the system does not say."""
     found = None
     try:
         with open("/proc/meminfo", encoding="ascii") as info:
@@ -46,8 +46,38 @@ def available_bytes() -> int | None:
             found = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
         except (AttributeError, OSError, ValueError):
             return None
-    left = _cgroup_left()
-    return found if left is None else min(found, left)
+    for left in (_cgroup_left(), _address_space_left()):
+        if left is not None:
+            found = min(found, left)
+    return found
+
+
+def address_space_limit() -> int | None:
+    """The process's address-space limit (``ulimit -v``, RLIMIT_AS), bytes; None without one."""
+    try:
+        import resource
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    except (ImportError, OSError, ValueError):
+        return None
+    return None if soft == resource.RLIM_INFINITY else int(soft)
+
+
+def _address_space_left() -> int | None:
+    """Bytes of address space the RLIMIT_AS limit still allows this process (the limit
+    less its virtual size, ``VmSize`` of /proc/self/status), or None without a limit.
+    Every allocation counts against it, physical or not."""
+    limit = address_space_limit()
+    if limit is None:
+        return None
+    try:
+        with open("/proc/self/status", encoding="ascii") as status:
+            for line in status:
+                if line.startswith("VmSize:"):
+                    return max(0, limit - int(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    return limit
 
 
 def _cgroup_left() -> int | None:
@@ -91,6 +121,7 @@ def require_memory(need: int, what: str, hint: str) -> None:
 
 
 __all__ = [
+    "address_space_limit",
     "available_bytes",
     "format_bytes",
     "require_memory",

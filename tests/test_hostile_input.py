@@ -205,3 +205,83 @@ def test_the_fit_refuses_a_chart_flattened_by_its_light():
     matrix = fit_colour_matrix(curves, grid, resolve("cie:D65", grid), "white-preserving")
     d65 = resolve("cie:D65", grid)
     np.testing.assert_allclose(matrix @ np.ones(3), reference_white_xyz(grid, d65), rtol=1e-9)
+
+
+# --- an address-space limit (ulimit -v) -------------------------------------------------------
+
+
+def _run_limited(tmp_path, extra_bytes, *args):
+    """``python -m spectral ARGS`` in ``tmp_path`` under an address-space limit of its
+    virtual size after the imports plus ``extra_bytes``."""
+    import os
+    import resource
+    import subprocess
+    import sys
+
+    from conftest import REPO
+
+    env = dict(os.environ, PYTHONPATH=str(REPO), PYTHONWARNINGS="ignore")
+    probe = subprocess.run(
+        [sys.executable, "-c", "import spectral.cli, spectral.renderer.render\n"
+         "print(open('/proc/self/status').read().split('VmSize:')[1].split()[0])"],
+        capture_output=True, text=True, env=env, check=True,
+    )  # fmt: skip
+    limit = int(probe.stdout) * 1024 + extra_bytes
+
+    def limited():
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+    return subprocess.run([sys.executable, "-m", "spectral", *map(str, args)], cwd=tmp_path,
+                          capture_output=True, text=True, env=env, preexec_fn=limited,
+                          timeout=300)  # fmt: skip
+
+
+@pytest.mark.skipif(not __import__("os").path.exists("/proc/self/status"), reason="no /proc")
+def test_the_memory_estimate_reads_the_address_space_limit(tmp_path):
+    """Under ``ulimit -v`` (300 MiB above the imports) a 3000 × 2000 render is refused by
+    the estimate, naming the options, instead of failing in numpy's allocation."""
+    done = _run_limited(tmp_path, 300 << 20, "render", "colorchecker", "--out", "big.exr",
+                        "--resolution", "3000x2000", "--model", "both")  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    assert "spectral: error: --resolution 3000x2000 with --model both needs about" in done.stderr
+    assert "use a smaller --resolution" in done.stderr and "Traceback" not in done.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_limit_is_counted_in_what_is_available(monkeypatch):
+    import resource
+
+    from spectral import memory
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    assert memory.address_space_limit() == (None if soft == resource.RLIM_INFINITY else soft)
+    monkeypatch.setattr(resource, "getrlimit", lambda which: (1 << 40, hard))
+    with open("/proc/self/status", encoding="ascii") as status:
+        size = next(int(line.split()[1]) * 1024 for line in status if line.startswith("VmSize"))
+    left = memory.available_bytes()
+    assert left is not None and left <= (1 << 40) - size + (64 << 20)  # the size moves a bit
+
+
+@pytest.mark.parametrize("error", [MemoryError("Unable to allocate 3.00 GiB for an array"),
+                                   RuntimeError("can't start new thread")])  # fmt: skip
+def test_an_allocation_nothing_foresaw_is_exit_2_with_nothing_left(tmp_path, cli, monkeypatch,
+                                                                   error):  # fmt: skip
+    """A MemoryError (or a thread that cannot start) while the second output is being
+    written is a located exit 2 at the top, and the first output's file is not left."""
+    from spectral.io import exr
+
+    real, calls = exr._write, []
+
+    def write(*args, **kwargs):
+        calls.append(args[0])
+        if len(calls) > 1:
+            raise error
+        real(*args, **kwargs)
+
+    monkeypatch.setattr(exr, "_write", write)
+    done = cli("render", "colorchecker", "--out", tmp_path / "x.exr", "--resolution", "8x6",
+               "--model", "both", "--quiet")  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith(f"spectral: error: spectral render: out of memory ({error})")
+    assert "no partial output left" in done.stderr
+    assert len(calls) == 2 and list(tmp_path.iterdir()) == []

@@ -33,6 +33,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def out_of_memory(command: str, exc: BaseException) -> str:
+    """What to say when ``spectral COMMAND`` ran out of memory: the failed allocation, the
+    address-space limit when one is set (``ulimit -v``, which the estimates read but
+    cannot foresee every library's share of), and that nothing is left behind."""
+    from ..memory import address_space_limit, available_bytes, format_bytes
+
+    said = f"spectral {command}: out of memory ({exc or 'an allocation failed'})"
+    limit = address_space_limit()
+    if limit is not None:
+        said += f"; the process may use {format_bytes(limit)} of address space (ulimit -v)"
+    else:
+        left = available_bytes()
+        if left is not None:
+            said += f"; {format_bytes(left)} is available"
+    return said + "; no partial output left: ask for less (a smaller --resolution, fewer outputs)"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -43,6 +60,14 @@ def main(argv: list[str] | None = None) -> int:
             return int(args.func(args) or 0)
     except SpectralError as exc:
         print(f"spectral: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except MemoryError as exc:  # an allocation the estimates did not foresee failed
+        print(f"spectral: error: {out_of_memory(args.command, exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except RuntimeError as exc:
+        if str(exc) != "can't start new thread":  # a thread's stack is memory too
+            raise
+        print(f"spectral: error: {out_of_memory(args.command, exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
