@@ -609,3 +609,110 @@ def test_a_glass_whose_index_is_not_monotonic_is_split_band_by_band(tmp_path):
     exact = sp.render(humped_glass(tmp_path, 0.0), ("spectral",), keep_spectra=True)
     assert np.abs(exact.spectra - 0.5).max() > 0.05  # the glass shows its background
     np.testing.assert_allclose(grouped.spectra, exact.spectra, atol=0.02)
+
+
+# --- the ray tree's budget --------------------------------------------------------------
+
+MIRROR_BOX = """
+[settings]
+integrator = "whitted"
+grid = "400:700:20"
+max_depth = 1000
+background = "constant:0.5"
+
+[camera]
+position = [0.4, 0.3, 1.5]
+look_at = [0, 0, 0]
+resolution = [1, 1]
+
+[[lights]]
+kind = "point"
+position = [0.5, 1.5, 0.5]
+intensity = 1.0
+
+[[materials]]
+name = "mirror"
+kind = "mirror"
+mirror = 1.0
+
+[[materials]]
+name = "glass"
+kind = "dielectric"
+ior = 5.83
+
+[[materials]]
+name = "floor"
+diffuse = 0.5
+mirror = 0.9
+
+[[objects]]
+kind = "sphere"
+center = [0, 0, 0]
+radius = 0.5
+material = "glass"
+""" + "".join(
+    f'\n[[objects]]\nkind = "plane"\npoint = {[2 * s * (i == a) for i in range(3)]}\n'
+    f"normal = {[-s * (i == a) for i in range(3)]}\n"
+    f'material = "{"floor" if (a, s) == (1, -1) else "mirror"}"\n'
+    for a in range(3)
+    for s in (1, -1)
+)
+"""A glass sphere of R ≈ T ≈ 0.5 at normal incidence (n = 5.83) inside a closed mirror box
+(its floor a Phong surface with a mirror term, where the light is seen), at max_depth
+1000: unbounded, its ray tree would reach millions of rays per camera ray."""
+
+
+def test_a_ray_tree_between_mirrors_stops_at_its_budget_and_says_so(tmp_path, capsys):
+    from spectral.renderer.whitted import RAY_BUDGET
+
+    path = tmp_path / "box.toml"
+    path.write_text(MIRROR_BOX, encoding="utf-8")
+    result = sp.render(sp.load_scene(path), ("spectral",), progress=False)
+    said = capsys.readouterr().err
+    assert f"1 camera ray(s) of a tile reached the budget of {RAY_BUDGET} rays" in said
+    assert "up to max_depth 1000" in said and said.count("note:") == 1
+    value = result.images["spectral"][0, 0]
+    assert np.all(np.isfinite(value)) and value.min() > 0  # the lit floor, seen in the box
+
+
+def test_the_budget_keeps_each_camera_rays_first_rays_and_sums_to_the_whole_below_it():
+    from spectral.renderer.raycast import scene_epsilon
+    from spectral.renderer.whitted import _within_budget, model_channels, trace_paths
+    from spectral.rgbmodel.inputs import prepare
+
+    spent = np.array([0, 3, 5])
+    keep = _within_budget(spent, np.array([1, 0, 1, 1, 2, 0, 1]), 5)
+    assert keep.tolist() == [True, True, True, False, False, True, False]
+    assert spent.tolist() == [2, 5, 5]
+    scene = glass_room(ior=1.5)
+    prepared = prepare(scene)
+    o, d = scene.camera.with_resolution(8, 6).sample_rays(0, 48)
+    channels = model_channels(prepared, "rgb", prepared.projection())
+    eps = scene_epsilon(prepared, scene.camera)
+    cut = []
+    whole = trace_paths(prepared, o, d, channels, eps, on_budget=cut.append)
+    assert cut == []  # max_depth 8: within the default budget
+    small = trace_paths(prepared, o, d, channels, eps, ray_budget=3, on_budget=cut.append)
+    assert len(cut) == 1 and cut[0] > 0
+    assert np.all(small <= whole + 1e-12) and small.sum() < whole.sum()  # light left out
+    again = trace_paths(prepared, o, d, channels, eps, ray_budget=1 << 20)
+    np.testing.assert_array_equal(again, whole)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"max_depth": 1001}, r"max_depth must be a whole number from 1 to 1000 \(as "),
+        ({"max_depth": 0}, "from 1 to 1000"),
+        ({"direction": (1, 0)}, r"direction must be 3 finite numbers \(x, y, z\), found \(1, 0\)"),
+        ({"direction": "up"}, "direction must be 3 finite numbers"),
+        ({"direction": (0, 0, 0)}, "direction must be non-zero"),
+        ({"origin": [[0, 1], [2, 3]]}, "origin must be 3 finite numbers"),
+        ({"wavelength_nm": "green"}, "wavelength must be a number of nm, found 'green'"),
+    ],
+)  # fmt: skip
+def test_trace_ray_refuses_bad_arguments_by_name(kwargs, message):
+    scene = sp.load_scene("prism")
+    args = {"origin": scene.camera.position, "direction": (1, 0, 0), "wavelength_nm": 550.0}
+    with pytest.raises(sp.SpectralError, match=message):
+        sp.trace_ray(scene, **{**args, **kwargs})

@@ -28,6 +28,9 @@ Rays whose throughput falls below :data:`MIN_THROUGHPUT` in every channel are dr
 from __future__ import annotations
 
 import math
+import sys
+import threading
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Literal
 
@@ -39,7 +42,7 @@ from ..errors import SpectralError
 from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..rays.selection import choose_engine
 from ..rgbmodel.inputs import prepare
-from ..scene.loader import Scene
+from ..scene.loader import MAX_DEPTH_LIMIT, Scene
 from ..scene.materials import textured_materials
 from . import film
 from .phong import Model, SurfacePoints, geometric_factors, phong_sum
@@ -65,6 +68,13 @@ SPLIT_FAN = 32
 become many rays, of fewer bands)."""
 MIN_THROUGHPUT = 1e-7
 """Rays carrying less than this share of the camera ray's light in every channel stop."""
+RAY_BUDGET = 1 << 14
+"""Most rays one camera ray's tree traces (itself, its reflections, refractions and band
+groups): at glass both rays go on, so between mirrors the tree grows as 2^depth (a glass
+sphere with R ≈ T ≈ 0.5 in a mirror box at max_depth 1000 meets the throughput floor only
+after 2^23 rays). The example scenes (max_depth 4, dispersive glass split into band
+groups) trace up to about a thousand (glass_spheres); beyond the budget a tree's later
+rays are left out, and the render says so."""
 
 
 @dataclass(eq=False)
@@ -113,6 +123,8 @@ def trace_paths(
     channels: ChannelTables,
     eps: float,
     first: Hits | None = None,
+    ray_budget: int | None = None,
+    on_budget: Callable[[int], None] | None = None,
 ) -> NDArray[np.float64]:
     """Radiance (n, C) of the camera rays ``origins``, ``directions`` (n, 3): Whitted's
     sum over every path to ``max_depth`` hits, in the scene flavour's unit. ``first``:
@@ -120,10 +132,16 @@ def trace_paths(
 
     The rays in flight are a stack of batches, taken depth first, each of at most
     :data:`BATCH_VALUES` throughput values, and dispersive splits are made a few rays at
-    a time when their batch is taken: memory stays bounded whatever the bands or splits."""
+    a time when their batch is taken: memory stays bounded whatever the bands or splits.
+    Each camera ray's tree traces at most ``ray_budget`` rays (None: :data:`RAY_BUDGET`),
+    in the order they are taken: the rays beyond it are left out, with their light;
+    ``on_budget(count)`` is told how many camera rays reached it, when any did."""
+    ray_budget = RAY_BUDGET if ray_budget is None else ray_budget
     n = len(origins)
     c = channels.background.shape[-1]
     out = np.zeros((n, c))
+    spent = np.zeros(n, dtype=np.int64)  # rays each camera ray's tree has traced
+    cut = np.zeros(n, dtype=bool)
     limit = max(64, BATCH_VALUES // c)
     rays = Rays(
         np.asarray(origins, dtype=np.float64),
@@ -151,10 +169,34 @@ def trace_paths(
             for i in reversed(range(0, len(item), limit)):
                 stack.append((depth, item.take(slice(i, i + limit)), None))
             continue
+        keep = _within_budget(spent, item.sample, ray_budget)
+        if not keep.all():
+            cut[item.sample[~keep]] = True
+            item = item.take(keep)
+            hits = None if hits is None else _rows(hits, keep)
         if len(item):
             for child in reversed(_step(scene, item, hits, channels, eps, depth, out)):
                 stack.append((depth + 1, child, None))
+    if on_budget is not None and cut.any():
+        on_budget(int(np.count_nonzero(cut)))
     return out
+
+
+def _within_budget(
+    spent: NDArray[np.int64], sample: NDArray[np.intp], budget: int
+) -> NDArray[np.bool_]:
+    """Which rays of a batch (their camera rays ``sample`` (R,)) fit in their camera ray's
+    ``budget``, given the rays ``spent`` (n,) so far (updated): the first ones, in batch
+    order."""
+    order = np.argsort(sample, kind="stable")
+    ordered = sample[order]
+    starts = np.r_[True, ordered[1:] != ordered[:-1]]
+    at = np.arange(len(ordered))
+    rank = np.empty(len(ordered), dtype=np.int64)
+    rank[order] = at - np.maximum.accumulate(np.where(starts, at, 0))  # place among its own
+    keep = spent[sample] + rank < budget
+    spent += np.bincount(sample[keep], minlength=len(spent))
+    return keep
 
 
 def _step(
@@ -424,6 +466,29 @@ def _active_span(active: NDArray[np.bool_]) -> tuple[NDArray[np.intp], NDArray[n
 # --- rendering ---------------------------------------------------------------------------
 
 
+class BudgetNote:
+    """Says once on stderr, the first time a camera ray's tree reaches
+    :data:`RAY_BUDGET` in a render, that its later rays are left out."""
+
+    def __init__(self, max_depth: int) -> None:
+        self.max_depth = max_depth
+        self.said = threading.Event()
+
+    def __call__(self, count: int) -> None:
+        if self.said.is_set():
+            return
+        self.said.set()
+        print(
+            f"note: whitted integrator: {count} camera ray(s) of a tile reached the budget of "
+            f"{RAY_BUDGET} rays per camera ray (at glass both the reflected and the refracted "
+            f"ray go on: between mirrors the tree grows as 2^depth, up to max_depth "
+            f"{self.max_depth}); their later rays are left out, so those pixels lack that "
+            "light; a smaller [settings] max_depth bounds the tree",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
 @dataclass(frozen=True, eq=False)
 class WhittedTransport:
     """The whitted integrator's transport for one render (made by :func:`transport`):
@@ -443,6 +508,7 @@ class WhittedTransport:
     camera_fast: ChannelTables | None
     specular: NDArray[np.bool_]
     threads: int = 1
+    budget_note: Callable[[int], None] | None = None
 
     def __call__(self, o: NDArray[np.float64], d: NDArray[np.float64], sample) -> film.Samples:
         scene, eps, projection, sensor = self.scene, self.eps, self.projection, self.sensor
@@ -477,7 +543,8 @@ class WhittedTransport:
             values[rows] = phong_sum(factors, points.material, first.phong)
             found = None
             if rest.size:
-                found = trace_paths(scene, o[rest], d[rest], full, eps, _rows(hits, rest))
+                found = trace_paths(scene, o[rest], d[rest], full, eps, _rows(hits, rest),
+                                    on_budget=self.budget_note)  # fmt: skip
                 own = model == "rgb" or per_band  # in the values' channels already
                 values[rest] = found if own else projection(found)
             if per_band:
@@ -512,7 +579,7 @@ def transport(request: RenderRequest) -> WhittedTransport:
     specular = np.array([m.specular_ray for m in scene.materials], dtype=bool)
     return WhittedTransport(
         scene, models, projection, sensor, keep_spectra, eps, channels, fast, camera_fast,
-        specular,
+        specular, budget_note=BudgetNote(scene.settings.max_depth),
     )  # fmt: skip
 
 
@@ -620,6 +687,19 @@ class RayPath:
     events: tuple[PathEvent, ...]
 
 
+def _vector(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    """``value`` as a (1, 3) array of finite numbers, else a SpectralError naming it."""
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        array = None
+    if array is None or array.size != 3 or not np.all(np.isfinite(array)):
+        raise SpectralError(
+            f"trace_ray: {name} must be 3 finite numbers (x, y, z), found {value!r}"
+        )
+    return array.reshape(1, 3)
+
+
 def trace_ray(
     scene: Scene,
     origin: ArrayLike,
@@ -650,7 +730,8 @@ def trace_ray(
     follow : {"transmit", "reflect"}, optional
         The branch taken at a dielectric; default ``"transmit"``.
     max_depth : int, optional
-        Most hits followed (>= 1); default None (the scene's ``max_depth``).
+        Most hits followed (1 to 1000, as ``[settings] max_depth``); default None (the
+        scene's ``max_depth``).
 
     Returns
     -------
@@ -682,18 +763,24 @@ def trace_ray(
     if follow not in ("transmit", "reflect"):
         raise SpectralError(f"follow must be 'transmit' or 'reflect', found {follow!r}")
     scene = prepare(scene)
-    o = np.asarray(origin, dtype=np.float64).reshape(1, 3)
-    d = np.asarray(direction, dtype=np.float64).reshape(1, 3)
-    if not (np.all(np.isfinite(o)) and np.all(np.isfinite(d)) and np.linalg.norm(d) > 0):
-        raise SpectralError("trace_ray: origin and direction must be finite, direction non-zero")
+    o, d = _vector(origin, "origin"), _vector(direction, "direction")
+    if not np.linalg.norm(d) > 0:
+        raise SpectralError("trace_ray: direction must be non-zero, found [0, 0, 0]")
     d = d / np.linalg.norm(d)
-    wl = float(wavelength_nm)
+    wl = wavelength_nm
+    if isinstance(wl, bool) or not isinstance(wl, int | float | np.integer | np.floating):
+        raise SpectralError(f"trace_ray: wavelength must be a number of nm, found {wl!r}")
+    wl = float(wl)
     if not (math.isfinite(wl) and wl > 0):
         raise SpectralError(f"trace_ray: wavelength must be a positive number of nm, found {wl}")
     eps = scene_epsilon(scene, scene.camera, o)
     depth = scene.settings.max_depth if max_depth is None else max_depth
-    if isinstance(depth, bool) or not isinstance(depth, int | np.integer) or depth < 1:
-        raise SpectralError(f"trace_ray: max_depth must be a whole number >= 1, found {depth!r}")
+    whole = not isinstance(depth, bool) and isinstance(depth, int | np.integer)
+    if not whole or not 1 <= depth <= MAX_DEPTH_LIMIT:
+        raise SpectralError(
+            f"trace_ray: max_depth must be a whole number from 1 to {MAX_DEPTH_LIMIT} (as "
+            f"[settings] max_depth), found {depth!r}"
+        )
     vertices, directions, events = [], [d[0].copy()], []
     medium = -1
     for _ in range(depth):
