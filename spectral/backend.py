@@ -34,10 +34,13 @@ import contextvars
 import functools
 import os
 import threading
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from typing import TypeVar
 
 from .errors import SpectralError
+
+T = TypeVar("T")
 
 JIT: dict[str, object] = {"cache": True, "error_model": "numpy", "nogil": True}
 """numba options of every compiled kernel: cached on disk (``NUMBA_CACHE_DIR`` or beside
@@ -233,6 +236,46 @@ def compile_notice(
     )
     with activity("compiling kernels", progress):
         yield True
+
+
+_ABANDONED = threading.Event()
+
+
+def run_interruptibly(work: Callable[[], T]) -> T:
+    """``work()`` (a first compile) on a helper thread while the main thread waits, so that
+    SIGTERM, SIGHUP and SIGINT act at once: Python runs signal handlers in the main thread
+    between bytecodes, and a compile spends up to a minute in single calls into LLVM. The
+    handler's exception leaves the wait and the helper is abandoned
+    (:func:`work_abandoned`: the command then exits without waiting for it). Outside the
+    main thread, ``work()`` runs in place."""
+    if threading.current_thread() is not threading.main_thread():
+        return work()
+    box: dict[str, object] = {}
+    done = threading.Event()
+    context = contextvars.copy_context()  # the caller's settings (progress, announcements)
+
+    def run() -> None:
+        try:
+            box["value"] = context.run(work)
+        except BaseException as exc:  # handed to the main thread
+            box["error"] = exc
+        finally:
+            done.set()
+
+    threading.Thread(target=run, name="spectral-compile", daemon=True).start()
+    try:
+        done.wait()  # interruptible: a signal's handler runs here
+    except BaseException:
+        _ABANDONED.set()
+        raise
+    if "error" in box:
+        raise box["error"]  # type: ignore[misc]
+    return box["value"]  # type: ignore[return-value]
+
+
+def work_abandoned() -> bool:
+    """Whether a :func:`run_interruptibly` helper was left running by a signal."""
+    return _ABANDONED.is_set()
 
 
 def kernel_record(record_type, schema: dict[str, str], **values):

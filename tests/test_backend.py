@@ -464,3 +464,35 @@ def test_no_writable_cache_location_compiles_in_the_process_with_one_line(tmp_pa
     assert render.returncode == 0, render.stderr
     assert render.stderr.count("numba has no writable cache location") == 1
     assert (tmp_path / "c.exr").exists()
+
+
+def test_sigterm_during_the_first_compile_stops_at_once(tmp_path):
+    """The first compile runs on a helper thread: SIGTERM two seconds into the path
+    kernels' compile (tens of CPU seconds, long calls into LLVM) ends the command at once,
+    with its usual exit status and message, nothing written and no wait for the compile."""
+    import signal
+    import time
+
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_CACHE")}
+    env.update(PYTHONPATH=REPO, SPECTRAL_BACKEND="compiled",
+               NUMBA_CACHE_DIR=str(tmp_path / "cache"))  # fmt: skip
+    out = str(tmp_path / "x.exr")
+    command = [sys.executable, "-m", "spectral", "render", "cornell_box", "--out", out,
+               "--resolution", "16x16", "--samples", "1", "--quiet"]  # fmt: skip
+    child = subprocess.Popen(command, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        first = child.stderr.readline()
+        assert "spectral: compiling the path integrator's kernels" in first, first
+        time.sleep(2.0)
+        sent = time.monotonic()
+        child.send_signal(signal.SIGTERM)
+        code = child.wait(timeout=120)
+        took = time.monotonic() - sent
+        rest = child.stderr.read()
+    finally:
+        child.kill()
+        child.wait()
+    assert code == 128 + signal.SIGTERM, rest
+    assert "spectral: stopped by SIGTERM; no partial output left" in rest
+    assert took < 1.0, took
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cache"]

@@ -283,6 +283,48 @@ def test_a_second_ctrl_c_aborts_keeping_the_last_written_pass(monkeypatch, scene
     assert expected.returncode == 0
 
 
+def test_a_disk_that_fills_in_a_later_pass_keeps_and_names_the_earlier_pass(
+    monkeypatch, scene_file, tmp_path
+):
+    """--write-passes: pass 1's four files are in place when writing pass 2's fails (the
+    disk is full): exit 2, pass 1's files stay complete, and the message says whose they
+    are; no temporaries."""
+    import errno
+
+    from spectral.io import exr
+
+    expected = render_both(scene_file, tmp_path, "two", "--samples", "2")
+    real, calls = exr._write, []
+
+    def write(target, *args, **kwargs):
+        calls.append(target)
+        if len(calls) > 3:  # pass 1 wrote its two model EXRs and its spectral EXR
+            raise OSError(errno.ENOSPC, "No space left on device", str(target))
+        real(target, *args, **kwargs)
+
+    monkeypatch.setattr(exr, "_write", write)
+    done = render_both(scene_file, tmp_path, "x", "--write-passes")
+    assert done.returncode == 2, done.stderr
+    assert "No space left on device" in done.stderr
+    assert "; the files of pass 1 (2 samples per pixel) are kept, complete: " in done.stderr
+    assert str(tmp_path / "x.spectral-model.exr") in done.stderr
+    for got, want in zip(outputs_of(tmp_path, "x"), outputs_of(tmp_path, "two"), strict=True):
+        assert got.is_file()
+        if got.suffix == ".exr":
+            np.testing.assert_allclose(read_exr(got).rgb, read_exr(want).rgb, rtol=1e-6)
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
+    assert expected.returncode == 0
+
+
+def test_a_second_ctrl_c_names_the_pass_it_keeps(monkeypatch, scene_file, tmp_path):
+    interrupt_during(monkeypatch, 3, signals=2)
+    done = render_both(scene_file, tmp_path, "x", "--write-passes")
+    assert done.returncode == 130
+    assert "spectral: interrupted; the files of pass 2 (4 samples per pixel) are kept" in (
+        done.stderr
+    )
+
+
 def test_a_second_ctrl_c_without_write_passes_leaves_nothing(monkeypatch, scene_file, tmp_path):
     interrupt_during(monkeypatch, 2, signals=2)
     done = render_both(scene_file, tmp_path, "x")

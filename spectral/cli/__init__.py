@@ -5,8 +5,10 @@ options they share in :mod:`.options`."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
+from ..backend import work_abandoned
 from ..errors import SpectralError
 from ..files import Terminated, signals_raise
 from ..progress import default as progress_default
@@ -53,33 +55,49 @@ def out_of_memory(command: str, exc: BaseException) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    code = _run(args)
+    if work_abandoned():  # a compile left running by a signal: do not wait for it
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+def _noted(exc: BaseException) -> str:
+    """The notes added to ``exc`` on its way up (e.g. which outputs are kept), as a tail."""
+    return "".join(f"; {note}" for note in getattr(exc, "__notes__", ()))
+
+
+def _run(args) -> int:
     try:
         # SIGTERM and SIGHUP raise like SIGINT, so temporary outputs are removed.
         # Progress lines of work deep inside other calls (mesh loading): on a terminal.
         with signals_raise(), progress_default(False if getattr(args, "quiet", False) else None):
             return int(args.func(args) or 0)
     except SpectralError as exc:
-        print(f"spectral: error: {exc}", file=sys.stderr)
+        print(f"spectral: error: {exc}{_noted(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except MemoryError as exc:  # an allocation the estimates did not foresee failed
-        print(f"spectral: error: {out_of_memory(args.command, exc)}", file=sys.stderr)
+        print(f"spectral: error: {out_of_memory(args.command, exc)}{_noted(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except RuntimeError as exc:
         if str(exc) != "can't start new thread":  # a thread's stack is memory too
             raise
-        print(f"spectral: error: {out_of_memory(args.command, exc)}", file=sys.stderr)
+        print(f"spectral: error: {out_of_memory(args.command, exc)}{_noted(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return 0
     except OSError as exc:  # the file system refused (permissions, disk full, ...)
-        print(f"spectral: error: {exc}", file=sys.stderr)
+        print(f"spectral: error: {exc}{_noted(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Terminated as exc:
         # A signal held back during the final renames arrives after them: the outputs are
-        # then all there; before, none is.
-        print(f"spectral: stopped by {exc}; no partial output left", file=sys.stderr)
+        # then all there; before, none is (or those a note names as kept).
+        left = _noted(exc) or "; no partial output left"
+        print(f"spectral: stopped by {exc}{left}", file=sys.stderr)
         return 128 + exc.signum
-    except KeyboardInterrupt:
-        print("spectral: interrupted; no partial output left", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        left = _noted(exc) or "; no partial output left"
+        print(f"spectral: interrupted{left}", file=sys.stderr)
         return 130

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 from ..errors import SpectralError
@@ -209,9 +211,10 @@ def cmd_render(args) -> int:
         raise SpectralError("--objects/--exclude choose the ΔE statistics of --model both")
     outputs = OutputSet([(args.scene, "scene")])
     declare_render_outputs(outputs, args.out, models, args.spectral_exr, args.png)
+    kept: dict = {}  # with --write-passes: the last pass whose files are in place
     # Within the set, every file read (scene, spectrum CSVs, meshes) is one of its inputs,
     # refused if it is an output.
-    with outputs:
+    with _say_what_is_kept(kept), outputs:
         scene = load_scene(args.scene, grid=parse_grid(args.grid) if args.grid else None)
         if scene.camera is None:
             raise SpectralError(f"{args.scene}: a render needs a [camera] table")
@@ -276,7 +279,7 @@ def cmd_render(args) -> int:
         state = None
         if passes is not None:
             state = _render_in_passes(args, scene, models, space, camera, progress, passes,
-                                      save, outputs)  # fmt: skip
+                                      save, outputs, kept)  # fmt: skip
             result = state.result
         else:
             result = render(
@@ -431,9 +434,26 @@ def _with_sampler(scene, name: str, source):
     return replace(scene, settings=replace(scene.settings, sampler=name))
 
 
-def _render_in_passes(args, scene, models, space, camera, progress, passes, save, outputs):
+@contextlib.contextmanager
+def _say_what_is_kept(kept: dict) -> Iterator[None]:
+    """An error or a signal after --write-passes put a pass's files in place leaves them
+    there: say so on its way up (a note the command line prints), naming the pass."""
+    try:
+        yield
+    except BaseException as exc:
+        if kept:
+            exc.add_note(
+                f"the files of pass {kept['pass']} ({kept['samples']} samples per pixel) are "
+                f"kept, complete: {', '.join(kept['files'])}"
+            )
+        raise
+
+
+def _render_in_passes(args, scene, models, space, camera, progress, passes, save, outputs,
+                      kept):  # fmt: skip
     """A progressive render (:func:`spectral.renderer.progressive.render_progressive`); with
-    --write-passes every pass but the last is written and committed as it ends."""
+    --write-passes every pass but the last is written and committed as it ends (``kept``
+    then names the pass whose files are in place)."""
     from ..memory import NOTE_BYTES, format_bytes, require_memory
     from ..renderer.progressive import film_bytes, render_progressive
 
@@ -449,8 +469,10 @@ def _render_in_passes(args, scene, models, space, camera, progress, passes, save
 
     def on_pass(state, last: bool) -> None:
         if args.write_passes and not last:
-            save(state.result)
+            saved = save(state.result)
             outputs.commit()  # the set's files now hold this pass; the next replaces them
+            files = [str(f) for f in saved.files]
+            kept.update({"pass": state.passes, "samples": state.sums.samples, "files": files})
 
     return render_progressive(
         scene, models, space, keep, camera, progress, on_pass=on_pass, **passes

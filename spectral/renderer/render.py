@@ -26,7 +26,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from ..backend import compile_notice, decide_backend
+from ..backend import compile_notice, decide_backend, run_interruptibly
 from ..colorimetry.projection import Projection
 from ..colorimetry.spaces import ColourSpace
 from ..errors import SpectralError
@@ -453,18 +453,23 @@ def make_transport(
     """The transport ``make()`` builds for integrator ``name``. On the compiled ``backend``
     with kernels not yet at hand, the first compile is announced
     (:func:`spectral.backend.compile_notice`) and done here, on one camera sample, before
-    any tile or pass starts."""
+    any tile or pass starts, on a helper thread (:func:`spectral.backend.run_interruptibly`:
+    SIGTERM or Ctrl-C stops the command at once)."""
     if backend != "compiled":
         return make()
     integrator = INTEGRATORS[name]
     kernels = integrator.compiled_kernels()
     what = f"the {name} integrator's kernels"
-    with compile_notice(what, integrator.compile_cpu_s, kernels, progress) as compiling:
+
+    def first_compile() -> Transport:
         transport = make()
-        if compiling:
-            o, d = camera.sample_rays(0, 1)
-            transport(o, d, pass_sample_ids(np.arange(1), 0, camera.samples).ravel())
-    return transport
+        o, d = camera.sample_rays(0, 1)
+        transport(o, d, pass_sample_ids(np.arange(1), 0, camera.samples).ravel())
+        return transport
+
+    with compile_notice(what, integrator.compile_cpu_s, kernels, progress) as compiling:
+        # On a helper thread, so that a signal stops the command at once, not after it.
+        return run_interruptibly(first_compile) if compiling else make()
 
 
 def render_tiles(frame: Film, transport: Transport, progress: bool | None) -> None:
