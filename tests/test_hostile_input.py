@@ -285,3 +285,94 @@ def test_an_allocation_nothing_foresaw_is_exit_2_with_nothing_left(tmp_path, cli
     assert done.stderr.startswith(f"spectral: error: spectral render: out of memory ({error})")
     assert "no partial output left" in done.stderr
     assert len(calls) == 2 and list(tmp_path.iterdir()) == []
+
+
+# --- quiet numbers and the right words --------------------------------------------------------
+
+
+def glass_scene_text(ior: str, kind: str = "dielectric", extra: str = "") -> str:
+    return (
+        '[settings]\nintegrator = "whitted"\ngrid = "400:700:50"\n'
+        "[camera]\nposition = [0, 0, 4]\nlook_at = [0, 0, 0]\nresolution = [8, 6]\n"
+        '[[lights]]\nkind = "directional"\ndirection = [0, 1, 1]\n'
+        f'[[materials]]\nname = "glass"\nkind = "{kind}"\nior = {ior}\n{extra}'
+        '[[objects]]\nkind = "sphere"\nradius = 1\nmaterial = "glass"\n'
+    )
+
+
+@pytest.mark.parametrize(
+    ("ior", "extra", "message"),
+    [
+        ('"tiny.csv"', "", "tiny.csv' gives n = 1e-300 at 400 nm; a dielectric needs n ≥ 1 "
+         "there (no glass has n < 1)"),
+        ("0.5", "", "key 'ior': expected n ≥ 1, a finite number (no glass has n < 1), found 0.5"),
+        ("1.5", "ior_rgb = 0.5\n", "key 'ior_rgb': expected a number >= 1, found 0.5"),
+    ],
+)  # fmt: skip
+def test_a_dielectric_below_1_is_refused_alike_from_a_table(tmp_path, cli, ior, extra, message):
+    (tmp_path / "tiny.csv").write_text("wavelength_nm,n\n400,1e-300\n700,1e-300\n", "utf-8")
+    path = tmp_path / "s.toml"
+    path.write_text(glass_scene_text(ior, extra=extra), encoding="utf-8")
+    said = refused(cli, tmp_path, path)
+    assert f"{path}: [[materials]] #1 ('glass'): key 'ior" in said and message in said, said
+
+
+def test_a_conductor_of_vanishing_index_reflects_everything_quietly(tmp_path, cli):
+    import warnings
+
+    from spectral.optics import fresnel_conductor
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = fresnel_conductor([1.0, 0.5, 0.0], 1e-300, 1e-300)
+    np.testing.assert_array_equal(got, 1.0)  # |η| → 0: rs, rp → ±1
+    np.testing.assert_allclose(fresnel_conductor(1.0, 0.2, 3.0), (0.64 + 9) / (1.44 + 9))
+    (tmp_path / "tiny.csv").write_text("wavelength_nm,n,k\n400,1e-300,1e-300\n700,1e-300,1e-300\n",
+                                       "utf-8")  # fmt: skip
+    path = tmp_path / "s.toml"
+    path.write_text(glass_scene_text('"tiny.csv"', "conductor"), encoding="utf-8")
+    done = cli("render", path, "--out", tmp_path / "x.exr", "--quiet")
+    assert done.returncode == 0 and done.stderr == "", done.stderr
+
+
+def test_delta_e_of_colours_no_image_holds_is_nan_without_warnings():
+    import warnings
+
+    import spectral as sp
+
+    a = np.full((2, 2, 3), 0.3)
+    b = a.copy()
+    b[0, 0, 0], b[0, 1, 1], b[1, 1, 2] = np.inf, 1e300, 0.35
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = sp.delta_e(a, b)
+    assert np.isnan(got[0]).all() and got[1, 0] == 0.0
+    assert got[1, 1] == pytest.approx(float(sp.delta_e(a[1, 1], b[1, 1])), rel=1e-12)
+    assert got[1, 1] > 1
+
+
+@pytest.mark.skipif(not __import__("os").path.exists("/dev/zero"), reason="no /dev/zero")
+def test_a_device_as_sensitivities_is_named_for_what_it_is(tmp_path, cli):
+    path = small_sensor_scene(tmp_path, replace=[('"cie1931.csv"', '"/dev/zero"')])
+    said = refused(cli, tmp_path, path)
+    assert "[sensor]: key 'sensitivities': /dev/zero: cannot read sensitivity CSV: it is a " in said
+    assert "expected a regular file" in said and "does not exist" not in said
+
+
+def test_a_material_named_as_a_checkers_second_colour_is_refused():
+    from spectral.errors import SpectralError
+    from spectral.scene.loader import scene_from_dict
+
+    data = {
+        "materials": [
+            {"name": "floor", "diffuse": {"checker": ["constant:0.9", "constant:0.1"]}},
+            {"name": "floor (checker)", "diffuse": 0.5},
+        ],
+        "objects": [{"kind": "plane", "material": "floor (checker)"}],
+    }
+    with pytest.raises(SpectralError) as err:
+        scene_from_dict(data, "s.toml")
+    assert str(err.value) == (
+        "s.toml: [[materials]] #2: material name 'floor (checker)' is the name of the second "
+        "colour of material 'floor''s checker; expected another name"
+    )

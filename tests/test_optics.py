@@ -192,7 +192,7 @@ def test_index_csv_with_and_without_k(tmp_path):
         ("N-SF12", "(did you mean 'N-SF11'"),
         ("gould", "(did you mean 'gold'"),
         ("Ag2", "(did you mean 'Ag'"),
-        (0, "a finite number, found 0; expected n ≥ 1"),
+        (0, "expected n ≥ 1, a finite number (no glass has n < 1), found 0"),
         (-1.5, "found -1.5"),
         (float("nan"), "found nan"),
         ("nan", "found nan"),

@@ -22,6 +22,11 @@ DELTA_E_CHUNK = 1 << 15  # samples per chunk: colour-science's ΔE 2000 makes ~4
 # in one piece took 700 MB) and keep them in cache (5× faster there, measured).
 
 
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+"""The largest colour component ΔE takes (the images' type): L*a*b* of larger ones overflow
+ΔE 2000's seventh powers."""
+
+
 def delta_e(
     rgb_a: ArrayLike,
     rgb_b: ArrayLike,
@@ -33,7 +38,8 @@ def delta_e(
     Per-sample colour difference of two linear colours in ``space`` (ΔE 2000 default).
 
     Computed in L*a*b* under the space's white (white = Y 1); unitless, shape of the
-    inputs' broadcast without the channel axis. Computed in chunks of
+    inputs' broadcast without the channel axis; NaN where either colour is not finite or
+    beyond the float32 range (±3.4e38). Computed in chunks of
     :data:`DELTA_E_CHUNK` samples (bounded memory), only where the colours differ (equal
     finite colours are 0 exactly: e.g. a render's background, the same in both models);
     ``progress`` shows a bar over the chunks (None: on a terminal).
@@ -86,7 +92,10 @@ def delta_e(
     a = np.broadcast_to(a, shape).reshape(-1, 3)
     b = np.broadcast_to(b, shape).reshape(-1, 3)
     out = np.zeros(len(a))
-    differ = np.flatnonzero(~(np.all(a == b, axis=1) & np.all(np.isfinite(a), axis=1)))
+    # Colours beyond float32 (no image holds them) or not finite have no ΔE: NaN, quietly.
+    usable = np.all(np.abs(a) <= FLOAT32_MAX, axis=1) & np.all(np.abs(b) <= FLOAT32_MAX, axis=1)
+    out[~usable] = np.nan
+    differ = np.flatnonzero(usable & ~np.all(a == b, axis=1))
     starts = range(0, len(differ), DELTA_E_CHUNK)
     label = f"ΔE {method.removeprefix('CIE ')}"
     for start in bar(starts, progress if len(starts) > 1 else False, label, unit="chunk"):

@@ -115,11 +115,13 @@ def fresnel_conductor(
     eta = (np.asarray(n, dtype=np.float64) + 1j * np.asarray(k, dtype=np.float64)) / (
         np.asarray(n_outside, dtype=np.float64)
     )
-    cos_t = np.sqrt(1.0 - (1.0 - cos_i * cos_i) / (eta * eta))
-    with np.errstate(invalid="ignore", divide="ignore"):  # 0/0 only at grazing, η = 1
+    # 0/0 at grazing incidence with η = 1, and |η| so small (a table's n, k ≈ 1e-300) that
+    # η² underflows: both limits are full reflection.
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        cos_t = np.sqrt(1.0 - (1.0 - cos_i * cos_i) / (eta * eta))
         rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t)
         rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t)
-    r = 0.5 * (np.abs(rs) ** 2 + np.abs(rp) ** 2)
+        r = 0.5 * (np.abs(rs) ** 2 + np.abs(rp) ** 2)
     return np.where(np.isfinite(r), r, 1.0)
 
 

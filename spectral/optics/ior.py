@@ -322,7 +322,7 @@ def _constant(value: float, where: str) -> RefractiveIndex:
     # One rule with the Sellmeier form's: no glass has n < 1 (and 1/n would be > 1).
     if not (math.isfinite(value) and value >= 1):
         raise SpectralError(
-            f"{where}: a refractive index must be a finite number, found {value:g}; expected n ≥ 1"
+            f"{where}: expected n ≥ 1, a finite number (no glass has n < 1), found {value:g}"
         )
     return RefractiveIndex(f"{value:g}", constant=value)
 

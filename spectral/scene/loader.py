@@ -414,7 +414,16 @@ def scene_from_dict(
             )
         materials.append(material)
         twins.append(twin)
-    # Checker twins follow the scene's own materials, so object material indices stay put.
+    # Checker twins follow the scene's own materials, so object material indices stay put;
+    # their names must stay the twins' own (objects and white_patch name materials).
+    own = [m.name for m in materials]
+    for i, twin in enumerate(twins):
+        if twin is not None and twin.name in own:
+            raise SpectralError(
+                f"{source}: [[materials]] #{own.index(twin.name) + 1}: material name "
+                f"{twin.name!r} is the name of the second colour of material "
+                f"{own[i]!r}'s checker; expected another name"
+            )
     for i, twin in enumerate(twins):
         if twin is not None:
             checker = Checker(len(materials), materials[i].checker.scale)
@@ -783,8 +792,17 @@ def _specular_material(t: Table, kind: str, name: str, settings: Settings, base_
     if kind == "dielectric":
         if ior.is_conductor:
             raise t.error("ior", f'{ior.name!r} absorbs (k > 0): a metal; use kind = "conductor"')
+        # The rule of a number and a Sellmeier form, for a table too: no glass has n < 1.
+        n = ior.n(grid.wavelengths)
+        if not np.all(n >= 1.0):
+            at = int(np.argmin(n >= 1.0))
+            raise t.error(
+                "ior",
+                f"{ior.name!r} gives n = {n[at]:.6g} at {grid.wavelengths[at]:g} nm; a "
+                "dielectric needs n ≥ 1 there (no glass has n < 1)",
+            )
         if t.has("ior_rgb"):
-            ior_rgb = t.number("ior_rgb", positive=True)
+            ior_rgb = t.number("ior_rgb", minimum=1.0)
         if t.has("transmittance"):
             transmittance, transmittance_rgb = _coefficient(
                 t, "transmittance", None, settings, base_dir

@@ -152,7 +152,7 @@ def load_sensitivities(
         path = Path(text).expanduser()
         if not path.is_absolute() and base_dir is not None and (base_dir / path).exists():
             path = base_dir / path
-        if not path.is_file():
+        if not path.exists():  # a folder or a device: the reader says what it is
             raise SpectralError(f"{where}: sensitivity file {text!r} does not exist")
         return _from_csv(path, path.name, grid, where, extrapolate)
     shipped = _shipped().get(_key(text))
