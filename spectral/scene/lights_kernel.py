@@ -23,9 +23,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from ..backend import DEVICE
+from ..backend import DEVICE, njit
 from .lights import LIGHT_CODES
 from .shapes_kernel import MESH, RECTANGLE, unit_vector
 
