@@ -340,26 +340,26 @@ def test_passes_need_the_path_integrator(tmp_path):
 
 def test_an_unreachable_scheduler_writes_nothing(monkeypatch, scene_file, tmp_path):
     pytest.importorskip("distributed")
-    import spectral.sweep
-
-    monkeypatch.setattr(spectral.sweep, "CONNECT_TIMEOUT", "0.2s")  # nothing listens on 9
+    monkeypatch.setenv("SPECTRAL_DASK_TIMEOUT", "0.2")  # nothing listens on 9
     done = run_cli("render", scene_file, "--out", tmp_path / "x.exr", "--scheduler",
                    "tcp://127.0.0.1:9", cwd=tmp_path)  # fmt: skip
     assert done.returncode == 2
-    assert "cannot reach the Dask scheduler 'tcp://127.0.0.1:9'" in done.stderr
+    assert (
+        "--scheduler tcp://127.0.0.1:9: cannot reach a Dask scheduler within 0.2 s: "
+        "Connection refused; nothing was written\n"
+    ) in done.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]
 
 
 def test_a_scheduler_without_workers_is_an_error_not_a_hang(monkeypatch, scene_file, tmp_path):
     distributed = pytest.importorskip("distributed")
-    import spectral.sweep
-
-    monkeypatch.setattr(spectral.sweep, "CONNECT_TIMEOUT", "0.5s")
+    monkeypatch.setenv("SPECTRAL_DASK_TIMEOUT", "0.5")
     with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as cluster:
+        address = cluster.scheduler_address
         done = run_cli("render", scene_file, "--out", tmp_path / "x.exr", "--scheduler",
-                       cluster.scheduler_address, cwd=tmp_path)  # fmt: skip
+                       address, cwd=tmp_path)  # fmt: skip
     assert done.returncode == 2
-    assert "no worker within 0.5s" in done.stderr
+    assert f"--scheduler {address}: no Dask worker joined within 0.5 s" in done.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]
 
 

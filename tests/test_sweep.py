@@ -32,10 +32,9 @@ def test_a_sweep_on_a_local_dask_cluster(dask_scheduler):
 
 def test_an_unreachable_scheduler_is_a_clear_error(monkeypatch):
     pytest.importorskip("distributed")
-    import spectral.sweep
     from spectral.errors import SpectralError
 
-    # Nothing listens on port 9: without a short timeout the test waits out the 5 s default.
-    monkeypatch.setattr(spectral.sweep, "CONNECT_TIMEOUT", "0.2s")
-    with pytest.raises(SpectralError, match="cannot reach the Dask scheduler"):
+    # Nothing listens on port 9: refused connections are retried until the timeout.
+    monkeypatch.setenv("SPECTRAL_DASK_TIMEOUT", "0.2")
+    with pytest.raises(SpectralError, match=r"cannot reach a Dask scheduler within 0\.2 s"):
         run_sweep(patch_luminance, [1], scheduler="tcp://127.0.0.1:9", progress=False)

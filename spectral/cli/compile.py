@@ -78,18 +78,40 @@ def cache_location() -> str:
 
 
 def cmd_compile(args) -> int:
-    took = compile_kernels()
+    if not args.scheduler:
+        _compile_here(args.quiet)
+        return 0
+    from ..sweep import (
+        ClusterError,
+        dask_client,
+        dask_timeout,
+        failure_reason,
+        require_workers,
+        scheduler_label,
+    )
+
+    # The cluster is reached, and has a worker, before the compile here.
+    with dask_client(args.scheduler) as client:
+        require_workers(client, dask_timeout())
+        _compile_here(args.quiet)
+        try:
+            workers = client.run(compile_kernels)
+        except Exception as exc:  # a worker or the scheduler lost, a failed compile
+            raise ClusterError(
+                f"{scheduler_label(client)}: compiling on the workers: {failure_reason(exc)}; "
+                "this machine's kernels are compiled and cached"
+            ) from None
     if not args.quiet:
+        for worker, groups in workers.items():
+            total = sum(seconds for _, seconds in groups)
+            print(f"worker {worker}: {len(groups)} groups, {total:.1f} CPU s")
+    return 0
+
+
+def _compile_here(quiet: bool) -> None:
+    """Compile every kernel group in this process, and say so unless ``quiet``."""
+    took = compile_kernels()
+    if not quiet:
         for name, seconds in took:
             print(f"{name}: {seconds:.1f} CPU s")
         print(f"kernels cached in {cache_location()}")
-    if args.scheduler:
-        from ..sweep import dask_client
-
-        with dask_client(args.scheduler) as client:
-            workers = client.run(compile_kernels)
-        if not args.quiet:
-            for worker, groups in workers.items():
-                total = sum(seconds for _, seconds in groups)
-                print(f"worker {worker}: {len(groups)} groups, {total:.1f} CPU s")
-    return 0

@@ -439,6 +439,7 @@ def _render_in_passes(args, scene, models, space, camera, progress, passes, save
     --write-passes every pass but the last is written and committed as it ends."""
     from ..memory import NOTE_BYTES, format_bytes, require_memory
     from ..renderer.progressive import film_bytes, render_progressive
+    from ..sweep import ClusterError
 
     keep = bool(args.spectral_exr)
     w, h = camera.resolution
@@ -450,14 +451,27 @@ def _render_in_passes(args, scene, models, space, camera, progress, passes, save
         print(f"note: {what} needs {format_bytes(need)} of memory", file=sys.stderr)
     require_memory(need, what, "use a smaller --resolution, a coarser --grid or no --spectral-exr")
 
+    written: list = []  # the files holding the last pass written, and that pass
+
     def on_pass(state, last: bool) -> None:
         if args.write_passes and not last:
-            save(state.result)
+            saved = save(state.result)
             outputs.commit()  # the set's files now hold this pass; the next replaces them
+            written[:] = [saved.files, state.passes]
 
-    return render_progressive(
-        scene, models, space, keep, camera, progress, on_pass=on_pass, **passes
-    )
+    try:
+        return render_progressive(
+            scene, models, space, keep, camera, progress, on_pass=on_pass, **passes
+        )
+    except ClusterError as exc:  # what is on disk now: the last pass written, or nothing
+        if written:
+            files, n = written
+            kept = f"kept {', '.join(map(str, files))}: pass {n}'s estimate (--write-passes)"
+        elif exc.passes and not args.write_passes:
+            kept = "nothing was written (--write-passes keeps every complete pass)"
+        else:
+            kept = "nothing was written"
+        raise ClusterError(f"{exc}; {kept}") from None
 
 
 def _noise_line(state) -> str:

@@ -30,6 +30,7 @@ running when SIGINT came (a second SIGINT raises KeyboardInterrupt at once).
 from __future__ import annotations
 
 import contextlib
+import functools
 import signal
 import sys
 import threading
@@ -44,6 +45,15 @@ from numpy.typing import NDArray
 from ..errors import SpectralError
 from ..scene.camera import Camera, pass_sample_ids
 from ..scene.loader import Scene
+from ..sweep import (
+    ClusterError,
+    completed,
+    dask_client,
+    dask_timeout,
+    failure_reason,
+    require_workers,
+    scheduler_label,
+)
 from . import film
 from .film import TILE_PIXELS
 from .path import PathSetup, PathTransport, path_setup
@@ -196,7 +206,7 @@ class _LocalPasses:
 
     workers = 1
 
-    def __init__(self, setup, camera, models, keep):
+    def __init__(self, setup, *, camera, models, keep):
         self._args = (setup, camera, models, keep)
 
     def submit(self, start: int, stop: int):
@@ -211,37 +221,42 @@ class _LocalPasses:
 
 class _DaskPasses:
     """Passes as tasks of a Dask cluster: the setup is sent once (scatter, to every
-    worker), each pass returns its :class:`FilmSums`."""
+    worker), each pass returns its :class:`FilmSums`. Every Dask failure is a
+    :class:`~spectral.sweep.ClusterError`; a wait for a pass ends when the scheduler is
+    lost or no worker is left for :func:`~spectral.sweep.dask_timeout`."""
 
-    def __init__(self, client, setup, camera, models, keep):
-        from dask.utils import parse_timedelta
-
-        from .. import sweep
-
-        try:  # a scheduler without workers would leave the passes waiting for ever
-            client.wait_for_workers(1, timeout=parse_timedelta(sweep.CONNECT_TIMEOUT))
-        except TimeoutError:
-            raise SpectralError(
-                f"the Dask scheduler {client.scheduler.address}: no worker within "
-                f"{sweep.CONNECT_TIMEOUT}; start one (dask worker ADDRESS) or use another "
-                "--scheduler"
-            ) from None
+    def __init__(self, client, workers: int, setup, *, camera, models, keep):
         self._client = client
-        self._setup = client.scatter(setup, broadcast=True)
+        self._seconds = dask_timeout()
+        self._label = scheduler_label(client)
+        self.workers = workers
+        with self._failures("sending the scene"):
+            self._setup = client.scatter(setup, broadcast=True)
         self._args = (camera, models, keep)
-        self.workers = max(1, len(client.scheduler_info().get("workers", {})))
+
+    @contextlib.contextmanager
+    def _failures(self, doing: str) -> Iterator[None]:
+        try:
+            yield
+        except ClusterError:
+            raise
+        except Exception as exc:
+            raise ClusterError(f"{self._label}: {doing}: {failure_reason(exc)}") from None
 
     def submit(self, start: int, stop: int):
-        return self._client.submit(
-            render_samples, self._setup, *self._args, start, stop, pure=False
-        )
+        with self._failures("sending a pass"):
+            return self._client.submit(
+                render_samples, self._setup, *self._args, start, stop, pure=False
+            )
 
     def result(self, handle) -> FilmSums:
-        return handle.result()
+        _, sums = next(completed(self._client, [handle], self._seconds))
+        return sums
 
     def cancel(self, handles) -> None:
         if handles:
-            self._client.cancel(list(handles))
+            with contextlib.suppress(Exception):  # a lost cluster has nothing to cancel
+                self._client.cancel(list(handles))
 
 
 @contextlib.contextmanager
@@ -289,13 +304,41 @@ def render_progressive(
     the passes on (one in flight per worker). ``on_pass(state, last)`` after each pass,
     with the running estimate. ``progress``: a bar of passes, samples per second, elapsed
     and remaining time (None: on a terminal)."""
-    from ..progress import bar as progress_bar
-    from ..sweep import dask_client
-
     started = _clock()
     if not scene.objects:
         raise SpectralError(f"{scene.source}: the scene has no [[objects]] to render")
     require_render_memory(scene, camera, models, "fast", keep_spectra)
+    options = (progress, pass_samples, seconds, target_noise, on_pass, started)
+    if scheduler is None:
+        runner = functools.partial(_LocalPasses, camera=camera, models=models, keep=keep_spectra)
+        return _render_passes(scene, models, space, keep_spectra, camera, runner, *options)
+    # Connected, and with a worker, before the scene is prepared and compiled here.
+    with dask_client(scheduler) as client:
+        workers = require_workers(client, dask_timeout())
+        runner = functools.partial(_DaskPasses, client, workers, camera=camera, models=models,
+                                   keep=keep_spectra)  # fmt: skip
+        return _render_passes(scene, models, space, keep_spectra, camera, runner, *options)
+
+
+def _render_passes(
+    scene: Scene,
+    models: tuple[Model, ...],
+    space: str | None,
+    keep_spectra: bool,
+    camera: Camera,
+    make_runner: Callable[[PathSetup], Any],
+    progress: bool | None,
+    pass_samples: int | None,
+    seconds: float | None,
+    target_noise: float | None,
+    on_pass: Callable[[Progressive, bool], None] | None,
+    started: float,
+) -> Progressive:
+    """:func:`render_progressive`'s passes, run by ``make_runner(setup)`` (a
+    :class:`_LocalPasses` or :class:`_DaskPasses`); ``started`` the render's start
+    (:data:`_clock`, s)."""
+    from ..progress import bar as progress_bar
+
     total = camera.samples
     width, height = camera.resolution
     backend = render_backend("path", width * height * total)
@@ -326,26 +369,25 @@ def render_progressive(
 
     with contextlib.ExitStack() as stack:
         stack.callback(bar.close)
-        if scheduler is not None:
-            client = stack.enter_context(dask_client(scheduler))
-            runner: Any = _DaskPasses(client, setup, camera, models, keep_spectra)
-        else:
-            runner = _LocalPasses(setup, camera, models, keep_spectra)
+        runner = make_runner(setup)
         interrupted = stack.enter_context(stop_on_interrupt(note))
         planned, flight = 0, []  # samples handed out; passes in flight (oldest first)
         per_sample = None  # seconds per sample per pixel, measured
         first = _clock()  # the passes' start: the rate leaves the setup out
         while True:
-            while len(flight) < runner.workers and planned < total:
-                left = None if seconds is None else seconds - (_clock() - started)
-                k = pass_samples or _auto_pass(per_sample, left)
-                k = min(k, total - planned)
-                flight.append(runner.submit(planned, planned + k))
-                planned += k
-            if not flight:
-                state.stopped = "samples"
-                break
-            done = runner.result(flight.pop(0))  # in order: the same sums every run
+            try:
+                while len(flight) < runner.workers and planned < total:
+                    left = None if seconds is None else seconds - (_clock() - started)
+                    k = pass_samples or _auto_pass(per_sample, left)
+                    k = min(k, total - planned)
+                    flight.append(runner.submit(planned, planned + k))
+                    planned += k
+                if not flight:
+                    state.stopped = "samples"
+                    break
+                done = runner.result(flight.pop(0))  # in order: the same sums every run
+            except ClusterError as exc:
+                raise _during_pass(exc, state) from None
             sums.add(done)
             per_sample = done.seconds / done.samples
             state.passes += 1
@@ -375,6 +417,22 @@ def render_progressive(
                 runner.cancel(flight)
                 break
     return state
+
+
+def _during_pass(exc: ClusterError, state: Progressive) -> ClusterError:
+    """The cluster failure ``exc`` with the pass it stopped and the passes complete before
+    it (which the film holds)."""
+    n, samples = state.passes, state.sums.samples
+    spp = f"{samples} sample{'s' if samples != 1 else ''} per pixel"
+    if n == 0:
+        complete = "no pass was complete"
+    elif n == 1:
+        complete = f"pass 1 ({spp}) was complete"
+    else:
+        complete = f"passes 1–{n} ({spp}) were complete"
+    error = ClusterError(f"{exc}, during pass {n + 1}; {complete}")
+    error.passes = n
+    return error
 
 
 def _auto_pass(per_sample: float | None, left: float | None) -> int:
