@@ -459,6 +459,7 @@ def _render_in_passes(args, scene, models, space, camera, progress, passes, save
     then names the pass whose files are in place)."""
     from ..memory import NOTE_BYTES, format_bytes, require_memory
     from ..renderer.progressive import film_bytes, render_progressive
+    from ..sweep import ClusterError
 
     keep = bool(args.spectral_exr)
     w, h = camera.resolution
@@ -477,9 +478,20 @@ def _render_in_passes(args, scene, models, space, camera, progress, passes, save
             files = [str(f) for f in saved.files]
             kept.update({"pass": state.passes, "samples": state.sums.samples, "files": files})
 
-    return render_progressive(
-        scene, models, space, keep, camera, progress, on_pass=on_pass, **passes
-    )
+    try:
+        return render_progressive(
+            scene, models, space, keep, camera, progress, on_pass=on_pass, **passes
+        )
+    except ClusterError as exc:  # what is on disk now: the last pass written, or nothing
+        if kept:
+            files, n = ", ".join(kept["files"]), kept["pass"]
+            said = f"kept {files}: pass {n}'s estimate (--write-passes)"
+            kept.clear()  # said here, not again by _say_what_is_kept
+        elif exc.passes and not args.write_passes:
+            said = "nothing was written (--write-passes keeps every complete pass)"
+        else:
+            said = "nothing was written"
+        raise ClusterError(f"{exc}; {said}") from None
 
 
 def _noise_line(state) -> str:
