@@ -322,7 +322,7 @@ BAD_CASES = {
         "out.txt: cannot write: folder .*missing-folder.* does not exist",
     ),
     "bad grid": (None, ["--grid", "400:700"], "grid '400:700': expected START:STOP:STEP"),
-    "grid outside observer": (None, ["--grid", "300:700:5"], "300:700:5.*leaves the cie1931"),
+    "grid outside observer": (None, ["--grid", "100:350:5"], "100:350:5.*has no band within"),
     "grid outside data": (None, ["--grid", "370:700:5"], "colorchecker.*data covers 380–780 nm"),
     "unknown space": (None, ["--space", "srgbb"], "unknown colour space 'srgbb'"),
     "unknown output format": (None, ["--out", "out.obj"], "unknown output format"),

@@ -475,13 +475,27 @@ def test_a_grid_at_the_band_limit_is_fine():
 def test_a_grid_outside_the_observer_names_its_source(tmp_path):
     from spectral.scene.loader import scene_from_dict
 
-    with pytest.raises(SpectralError, match=r"s\.toml: \[settings\]: key 'grid': the grid 300–900"):
-        scene_from_dict({"settings": {"grid": "300:900:5"}}, "s.toml")
-    with pytest.raises(SpectralError, match=r"s\.toml: grid override 300:900:5: .*360–830 nm"):
-        scene_from_dict({}, "s.toml", grid=WavelengthGrid(300, 900, 5))
-    done = run_cli("render", "colorchecker", "--grid", "300:900:5", "--out", "x.exr", cwd=tmp_path)
+    with pytest.raises(SpectralError, match=r"s\.toml: \[settings\]: key 'grid': the grid 850–900"):
+        scene_from_dict({"settings": {"grid": "850:900:5"}}, "s.toml")
+    with pytest.raises(SpectralError, match=r"s\.toml: grid override 200:350:5: .*360–830 nm"):
+        scene_from_dict({}, "s.toml", grid=WavelengthGrid(200, 350, 5))
+    done = run_cli("render", "colorchecker", "--grid", "850:900:5", "--out", "x.exr", cwd=tmp_path)
     assert done.returncode == 2
-    assert "--grid 300:900:5: the grid 300–900 nm step 5 nm leaves the cie1931" in done.stderr
+    assert "--grid 850:900:5: the grid 850–900 nm step 5 nm has no band within" in done.stderr
+    assert files_in(tmp_path) == []
+
+
+def test_a_grid_beyond_the_observer_meets_the_data_rules_of_its_spectra(tmp_path):
+    """A grid may leave the observer's range; then each spectrum's own rule applies: the
+    ColorChecker's data (380–780 nm) refuses a 300 nm grid, naming the material and key."""
+    done = run_cli("render", "colorchecker", "--grid", "300:780:10", "--out", "x.exr", cwd=tmp_path)
+    assert done.returncode == 2
+    assert "colorchecker: [[materials]] #1 ('floor'): key 'diffuse': spectrum 'colorchecker:" in (
+        done.stderr
+    )
+    assert "data covers 380–780 nm but the grid is 300–780 nm" in done.stderr
+    assert 'extrapolate = "hold"' in done.stderr
+    assert "--extrapolate" not in done.stderr  # render has no such option: the scene's key
     assert files_in(tmp_path) == []
 
 
@@ -489,10 +503,10 @@ def test_spectral_exr_bands_outside_the_observer_name_the_file(tmp_path):
     from spectral.analysis.compare import load_render
     from spectral.io.exr import write_spectral_exr
 
-    wavelengths = np.arange(300.0, 901.0, 50.0)
+    wavelengths = np.arange(850.0, 1001.0, 50.0)
     cube = np.ones((4, 6, wavelengths.size), dtype=np.float32)
     write_spectral_exr(tmp_path / "wide.exr", cube, wavelengths, np.ones((4, 6, 3), np.float32))
-    with pytest.raises(SpectralError, match=r"wide\.exr: spectral bands: the grid 300–900"):
+    with pytest.raises(SpectralError, match=r"wide\.exr: spectral bands: the grid 850–1000"):
         load_render(tmp_path / "wide.exr")
 
 

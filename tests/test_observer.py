@@ -107,8 +107,8 @@ def test_cmfs_shape_values_and_range(colour):
     assert bars.shape == (301, 3)
     data = colour.MSDS_CMFS[OBSERVERS["cie1931"]]
     np.testing.assert_allclose(bars[155], data[555])
-    with pytest.raises(SpectralError, match="360–830"):
-        cmfs(WavelengthGrid(300, 700, 5))
+    with pytest.raises(SpectralError, match=r"no band within .*360–830"):
+        cmfs(WavelengthGrid(200, 355, 5))
     with pytest.raises(SpectralError, match="did you mean 'cie1931'"):
         cmfs(DEFAULT_GRID, "cie1913")
 
@@ -242,3 +242,59 @@ def test_srgb_encodes_negatives_by_the_mirrored_curve():
     np.testing.assert_allclose(encoded[:3], -srgb.encode(-values[:3]), rtol=1e-15)
     assert encoded[0] == pytest.approx(-(1.055 * 3.395 ** (1 / 2.4) - 0.055), rel=1e-6)
     np.testing.assert_allclose(srgb.decode(encoded), values, rtol=1e-12, atol=1e-15)
+
+
+# --- grids that extend beyond the observer's data ------------------------------------------
+
+UV_GRID = WavelengthGrid(300, 900, 5)  # 300–355 and 835–900 nm lie outside 360–830 nm
+
+
+def test_bands_outside_the_observer_have_zero_colour_matching_functions(colour):
+    bars = cmfs(UV_GRID)
+    wl = UV_GRID.wavelengths
+    outside = (wl < 360) | (wl > 830)
+    assert np.count_nonzero(outside) == 26
+    assert np.all(bars[outside] == 0.0)
+    data = colour.MSDS_CMFS[OBSERVERS["cie1931"]]
+    np.testing.assert_allclose(bars[~outside], data[wl[~outside]], rtol=1e-12, atol=1e-15)
+    assert np.all(photopic_efficiency(UV_GRID)[outside] == 0.0)
+    # a line in the UV has no colour at all; one at 555 nm the same as on the inside grid
+    projection = Projection.create(UV_GRID)
+    assert projection(resolve("mono:320", UV_GRID).values).tolist() == [0.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize("observer", ["cie1931", "cie1964"])
+def test_the_projection_on_a_wider_grid_is_the_projection_of_its_part_inside(observer):
+    inside = WavelengthGrid(360, 830, 5)
+    rng = np.random.default_rng(3)
+    values = rng.random((7, UV_GRID.count))
+    part = values[:, (UV_GRID.wavelengths >= 360) & (UV_GRID.wavelengths <= 830)]
+    for space in ("srgb-linear", "xyz"):
+        wide = Projection.create(UV_GRID, observer, space)(values)
+        inner = Projection.create(inside, observer, space)(part)
+        np.testing.assert_allclose(wide, inner, rtol=1e-14, atol=0)
+
+
+def test_a_grid_from_300_nm_renders_and_its_uv_bands_carry_no_colour():
+    from spectral import render, scene_from_dict
+
+    def scene(grid):
+        return scene_from_dict(
+            {
+                "settings": {"grid": grid},
+                "lights": [{"kind": "directional", "spectrum": "cie:D65", "direction": [0, 0, 1]}],
+                "materials": [{"name": "grey", "diffuse": 0.5, "specular": 0.0}],
+                "camera": {"kind": "orthographic", "position": [0, 0, 5], "look_at": [0, 0, 0],
+                           "width": 2.0, "resolution": [4, 3]},
+                "objects": [{"kind": "plane", "point": [0, 0, 0], "normal": [0, 0, 1],
+                             "material": "grey"}],
+            }
+        )  # fmt: skip
+
+    wide = render(scene("300:780:10"), keep_spectra=True, progress=False)
+    spectra = wide.spectra[1, 2]
+    assert spectra.shape == (49,) and spectra[:4].min() > 0  # UV light reaches the surface
+    # the D65 light is scaled to Y = 1 with the observer's weights: zero below 360 nm
+    inner = render(scene("360:780:10"), progress=False)
+    for model in ("spectral", "rgb"):
+        np.testing.assert_allclose(wide.images[model], inner.images[model], rtol=1e-13)

@@ -211,7 +211,13 @@ def cmd_render(args) -> int:
     # Within the set, every file read (scene, spectrum CSVs, meshes) is one of its inputs,
     # refused if it is an output.
     with outputs:
-        scene = load_scene(args.scene, grid=parse_grid(args.grid) if args.grid else None)
+        from ..spectra.spectrum import COMMAND_LINE_HOLD_HINT
+
+        grid = parse_grid(args.grid) if args.grid else None
+        try:
+            scene = load_scene(args.scene, grid=grid)
+        except SpectralError as exc:  # render has no --extrapolate: the scene's setting
+            raise SpectralError(str(exc).replace(COMMAND_LINE_HOLD_HINT, "")) from None
         if scene.camera is None:
             raise SpectralError(f"{args.scene}: a render needs a [camera] table")
         if args.reference and scene.settings.integrator != "direct":

@@ -1,5 +1,11 @@
 """CIE standard observers: colour matching functions and the photopic V(λ), and the
 wavelength range they cover.
+
+A wavelength grid may extend below and above the observer's data (UV that excites a
+fluorescent surface, near infrared): those bands carry energy and photons through a scene
+and project to zero colour, as the colour matching functions are zero outside their data
+(the CIE tables end at 360 and 830 nm, where every function is below 2·10⁻⁴ of its peak).
+A grid must still reach into the observer's range, else no colour can be made.
 """
 
 from __future__ import annotations
@@ -37,13 +43,16 @@ def observer_range(observer: str = "cie1931") -> tuple[float, float]:
 
 def check_grid(grid: WavelengthGrid, observer: str = "cie1931", where: str = "") -> None:
     """Raise a SpectralError, prefixed by ``where`` (the field or file that gave the grid),
-    unless ``grid`` lies within the observer's data."""
+    unless at least one of ``grid``'s wavelengths lies within the observer's data (bands
+    beyond it are allowed: they project to zero colour)."""
     lo, hi = observer_range(observer)
-    if grid.start < lo or grid.stop > hi:
+    wl = grid.wavelengths
+    if not np.any((wl >= lo) & (wl <= hi)):
         prefix = f"{where}: " if where else ""
         raise SpectralError(
-            f"{prefix}the grid {grid} leaves the {observer} observer's data, {lo:g}–{hi:g} "
-            "nm; choose a grid within it"
+            f"{prefix}the grid {grid} has no band within the {observer} observer's data, "
+            f"{lo:g}–{hi:g} nm, so it has no colour; choose a grid that overlaps it (bands "
+            "beyond it are allowed and project to zero colour)"
         )
 
 
@@ -52,14 +61,17 @@ def cmfs(grid: WavelengthGrid = DEFAULT_GRID, observer: str = "cie1931") -> NDAr
     """
     Colour matching functions x̄, ȳ, z̄ on ``grid``, shape (Nλ, 3), unitless.
 
-    colour-science's tables, linearly interpolated to the grid's wavelengths; cached per
-    (grid, observer), so the array is read-only.
+    colour-science's tables, linearly interpolated to the grid's wavelengths, and zero at
+    wavelengths outside the tables (360–830 nm for both observers): such bands have no
+    colour, so a spectrum's projection on a grid that extends beyond the observer equals
+    the projection of its part inside. Cached per (grid, observer), so the array is
+    read-only.
 
     Parameters
     ----------
     grid : WavelengthGrid, optional
-        The wavelengths; default :data:`DEFAULT_GRID`. It must lie within the observer's
-        data (360–830 nm for both).
+        The wavelengths; default :data:`DEFAULT_GRID`. At least one must lie within the
+        observer's data (360–830 nm for both); the others get zeros.
     observer : {"cie1931", "cie1964"}, optional
         The CIE 1931 2° or the CIE 1964 10° standard observer; default ``"cie1931"``.
 
@@ -71,7 +83,8 @@ def cmfs(grid: WavelengthGrid = DEFAULT_GRID, observer: str = "cie1931") -> NDAr
     Raises
     ------
     SpectralError
-        If ``observer`` is unknown or ``grid`` leaves the observer's data.
+        If ``observer`` is unknown or no wavelength of ``grid`` lies within the observer's
+        data.
 
     Examples
     --------
@@ -83,6 +96,8 @@ def cmfs(grid: WavelengthGrid = DEFAULT_GRID, observer: str = "cie1931") -> NDAr
     [0.5121, 1.0, 0.0057]
     >>> sp.cmfs(sp.WavelengthGrid(380.0, 780.0, 5.0), "cie1964").shape
     (81, 3)
+    >>> sp.cmfs(sp.WavelengthGrid(300.0, 780.0, 10.0))[:7, 1].tolist()  # zero below 360 nm
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 3.917e-06]
     """
     from ..colour_science import OBSERVERS, colour, quiet
 
@@ -90,7 +105,11 @@ def cmfs(grid: WavelengthGrid = DEFAULT_GRID, observer: str = "cie1931") -> NDAr
         data = colour.MSDS_CMFS[OBSERVERS[check_observer(observer)]]
     wl = data.wavelengths
     check_grid(grid, observer)
-    values = np.stack([np.interp(grid.wavelengths, wl, data.values[:, i]) for i in range(3)], -1)
+    # Zero outside the tables: those bands carry light through a scene but have no colour.
+    values = np.stack(
+        [np.interp(grid.wavelengths, wl, data.values[:, i], left=0.0, right=0.0) for i in range(3)],
+        -1,
+    )
     values.flags.writeable = False
     return values
 
@@ -116,11 +135,12 @@ def luminance(values: NDArray[np.float64], grid: WavelengthGrid, observer: str) 
 
 @lru_cache(maxsize=32)
 def photopic_efficiency(grid: WavelengthGrid = DEFAULT_GRID) -> NDArray[np.float64]:
-    """CIE 1924 photopic luminous efficiency V(λ) on ``grid``, shape (Nλ,), unitless."""
+    """CIE 1924 photopic luminous efficiency V(λ) on ``grid``, shape (Nλ,), unitless; zero
+    outside its table (360–830 nm)."""
     from ..colour_science import colour, quiet
 
     with quiet():
         data = colour.colorimetry.SDS_LEFS_PHOTOPIC["CIE 1924 Photopic Standard Observer"]
-    values = np.interp(grid.wavelengths, data.wavelengths, data.values)
+    values = np.interp(grid.wavelengths, data.wavelengths, data.values, left=0.0, right=0.0)
     values.flags.writeable = False
     return values
