@@ -9,6 +9,7 @@ import io
 import re
 import warnings
 from array import array
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -182,21 +183,27 @@ class ColumnTable:
     """The samples, shape (n, len(columns)), in the file's own unit."""
 
 
-def read_columns(
-    path: str | Path, columns: tuple[str, ...], what: str = "CSV table"
-) -> ColumnTable:
-    """Read a CSV of several value columns: ``#`` comments, the header
-    ``wavelength_nm,<columns...>`` (names compared ignoring case), then rows of numbers.
+@dataclass(frozen=True, eq=False)
+class CsvRows:
+    """The numeric rows of a CSV with a fixed header, as :func:`read_rows` reads them."""
 
-    Separators as :func:`read_csv` reads them. Wavelengths (nm) increase strictly, or
-    decrease strictly throughout (then sorted); values are finite and not negative. The file
-    is bounded by :data:`spectral.files.SPECTRUM_MAX_BYTES`. Every error names the file,
-    the line and, for a bad value, the column.
-    """
+    path: Path
+    comment: str
+    """The file's first ``#`` comment line without the ``#``; empty when it has none."""
+    table: NDArray[np.float64]
+    """The rows, shape (n, len(names)), finite, in the file's order."""
+    line_of: Callable[[int], int]
+    """The file's line number of row i (for messages)."""
+
+
+def read_rows(path: str | Path, names: tuple[str, ...], what: str = "CSV table") -> CsvRows:
+    """Read a CSV of numbers under the header ``names`` (compared ignoring case): ``#``
+    comments, the header line, then rows of finite numbers, separated as :func:`read_csv`
+    reads them. The file is bounded by :data:`spectral.files.SPECTRUM_MAX_BYTES`; every
+    error names the file and line (and, for a bad value, the column)."""
     from ..files import SPECTRUM_MAX_BYTES, read_text
 
     path = Path(path)
-    names = ("wavelength_nm", *columns)
     expected = ",".join(names)
     text = read_text(path, what, SPECTRUM_MAX_BYTES)
     comment = next(
@@ -221,6 +228,28 @@ def read_columns(
     table, row_line = _csv_rows(
         text, body_start, delimiter, decimal_comma, path, header_line, names
     )
+    bad = ~np.isfinite(table)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise SpectralError(
+            f"{path}:{row_line(int(row))}: column {names[col]!r}: NaN or infinite value"
+        )
+    return CsvRows(path, comment, table, row_line)
+
+
+def read_columns(
+    path: str | Path, columns: tuple[str, ...], what: str = "CSV table"
+) -> ColumnTable:
+    """Read a CSV of several value columns: ``#`` comments, the header
+    ``wavelength_nm,<columns...>`` (names compared ignoring case), then rows of numbers.
+
+    Separators as :func:`read_csv` reads them. Wavelengths (nm) increase strictly, or
+    decrease strictly throughout (then sorted); values are finite and not negative. The file
+    is bounded by :data:`spectral.files.SPECTRUM_MAX_BYTES`. Every error names the file,
+    the line and, for a bad value, the column.
+    """
+    rows = read_rows(path, ("wavelength_nm", *columns), what)
+    path, comment, table, row_line = rows.path, rows.comment, rows.table, rows.line_of
     if table.shape[0] < 2:
         raise SpectralError(f"{path}: expected at least two rows of samples")
     wl, values = table[:, 0], table[:, 1:]
@@ -231,12 +260,6 @@ def read_columns(
     def line_of(i: int) -> int:
         return row_line(len(wl) - 1 - i if descending else i)
 
-    bad = ~np.isfinite(table)
-    if bad.any():
-        row, col = np.argwhere(bad)[0]
-        raise SpectralError(
-            f"{path}:{row_line(int(row))}: column {names[col]!r}: NaN or infinite value"
-        )
     rising = wl[1:] > wl[:-1]  # compared, not subtracted: no overflow
     if not descending and not rising.all():
         i = int(np.argmax(~rising)) + 1
