@@ -54,7 +54,7 @@ from ..rgbmodel.inputs import prepare
 from ..scene.camera import Camera
 from ..scene.lights import area_lights
 from ..scene.loader import Scene
-from ..scene.materials import textured_materials
+from ..scene.materials import refuse_fluorescence, textured_materials
 from . import bsdf, film
 from .phong import Model, SurfacePoints, geometric_factors, phong_sum
 from .raycast import (
@@ -467,6 +467,7 @@ def path_setup(
     ``backend`` (None: decided here, as a render decides it:
     :func:`spectral.renderer.render.render_backend`)."""
     scene = prepare(scene)
+    refuse_fluorescence(scene.materials, scene.objects, "path")
     vertex_dimensions(len(area_lights(scene)), f"{scene.source}: [[objects]]")  # they fit
     projection = scene.projection(space)
     eps = scene_epsilon(scene, camera)

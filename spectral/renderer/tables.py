@@ -15,6 +15,14 @@ group by :func:`channel_tables`:
 - ``"prefiltered"``: the RGB model with each reflectance's colour taken under the scene's
   light (:func:`spectral.rgbmodel.inputs.prefiltered_material_rgb`).
 
+A fluorescent material (:attr:`spectral.scene.materials.Material.fluorescence`) has its
+reradiation matrix D[out, in] in each group's ``reradiation``, found through its index in
+``fluorescent``: in the spectral group the matrix itself (Nλ × Nλ), so that its Phong
+products are D @ E_i (diffuse, per light) and D @ La (ambient) — one spectrum per
+(material, light) pair still, projected once by the fast path — and in the RGB groups the
+diagonal's colour on a diagonal (3 × 3), the reflectance a non-bispectral measurement
+gives: an RGB triple cannot move light from one wavelength to another.
+
 A new material quantity is one field here and one line in :func:`channel_tables`; the
 compiled path kernel takes its tables from these fields by name
 (:mod:`spectral.renderer.path_compiled`).
@@ -70,10 +78,15 @@ class ChannelTables:
       see in the path integrator), ``background`` the scene's background (None: it has
       none);
     - per material (M,): ``dispersive`` whether a dielectric's n differs between channels,
-      ``monotonic`` whether its n is monotonic over them.
+      ``monotonic`` whether its n is monotonic over them, ``fluorescent`` the index of its
+      matrix in ``reradiation`` (−1: not fluorescent; the same in every group);
+    - ``reradiation`` (F, C, C): each fluorescent material's D[out, in] over the group's
+      channels (dimensionless, energy form: out = D @ in): the spectral group's matrix on
+      the grid, the RGB groups' diagonal colour on a diagonal. ``phong`` already holds
+      its products with the direct and ambient lights.
 
     The ``"projected"`` group holds only ``phong`` and ``background`` (the rest is the
-    neutral value: no mirror, index 1, clear, no emission)."""
+    neutral value: no mirror, index 1, clear, no emission, zero matrices)."""
 
     phong: PhongProducts
     diffuse: NDArray[np.float64]
@@ -88,6 +101,8 @@ class ChannelTables:
     band: NDArray[np.intp]
     dispersive: NDArray[np.bool_]
     monotonic: NDArray[np.bool_]
+    fluorescent: NDArray[np.intp]
+    reradiation: NDArray[np.float64]
 
     @property
     def channels(self) -> int:
@@ -196,6 +211,7 @@ def channel_tables(
         background = _rgb_background(scene, projection)
     ambient_light = sum(ambient_lights, np.zeros(c))
     ka, kd, ks = (np.array([row[i] for row in rows]).reshape(m_count, c) for i in range(3))
+    fluorescent, reradiation = _reradiation(scene, group, kd)
     # An explicit shape: with no direct lights (ambient only) the tables are (M, 0, C).
     shape = (m_count, len(lights), c)
     phong = PhongProducts(
@@ -203,6 +219,14 @@ def channel_tables(
         np.array([[d * li for li in e] for d in kd]).reshape(shape),
         np.array([[s * li for li in e] for s in ks]).reshape(shape),
     )
+    if group == "spectral":  # a fluorescent body: its matrix applied to each light
+        for m, f in enumerate(fluorescent):
+            if f < 0:
+                continue
+            d = reradiation[f]
+            phong.diffuse[m] = e @ d.T
+            if scene.materials[m].ambient_default:  # ka is the body (+ ks): its matrix
+                phong.ambient[m] += (d - np.diag(np.diagonal(d))) @ ambient_light
     mirror, n, k, tr = (
         np.array([row[i] for row in optics], dtype=np.float64).reshape(m_count, c) for i in range(4)
     )
@@ -225,8 +249,25 @@ def channel_tables(
     return ChannelTables(
         phong, kd, ks, mirror, n, k, tr,
         np.array(emission, dtype=np.float64).reshape(m_count, c), ambient_light, background,
-        band, dispersive, monotonic,
+        band, dispersive, monotonic, fluorescent, reradiation,
     )  # fmt: skip
+
+
+def _reradiation(
+    scene: Scene, group: Group, kd: NDArray[np.float64]
+) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+    """Each material's index into the fluorescent materials' matrices (M,) (−1: none) and
+    those matrices (F, C, C) for ``group``: the spectral group's D[out, in] on the grid,
+    an RGB group's diagonal colour ``kd`` (M, 3) on a diagonal."""
+    index = np.full(len(scene.materials), -1, dtype=np.intp)
+    matrices = []
+    for m, material in enumerate(scene.materials):
+        if material.fluorescence is None:
+            continue
+        index[m] = len(matrices)
+        matrices.append(material.fluorescence.matrix if group == "spectral" else np.diag(kd[m]))
+    c = kd.shape[1]
+    return index, np.array(matrices, dtype=np.float64).reshape(len(matrices), c, c)
 
 
 def _projected(scene: Scene, exit: Projection | film.SensorExit | None) -> ChannelTables:
@@ -238,9 +279,11 @@ def _projected(scene: Scene, exit: Projection | film.SensorExit | None) -> Chann
     m, c = phong.ambient.shape
     background = None if scene.background is None else exit(scene.background)
     ones, zeros = np.ones((m, c)), np.zeros((m, c))
+    f = int(np.count_nonzero(full.fluorescent >= 0))
     return ChannelTables(
         phong, zeros, zeros, zeros, ones, zeros, ones, zeros, np.zeros(c), background,
         np.zeros((m, c), dtype=np.intp), np.zeros(m, dtype=bool), np.ones(m, dtype=bool),
+        full.fluorescent, np.zeros((f, c, c)),
     )  # fmt: skip
 
 
@@ -286,6 +329,8 @@ def join_tables(parts: list[ChannelTables]) -> ChannelTables:
         *(cat([getattr(p.phong, f) for p in parts]) for f in ("ambient", "diffuse", "specular"))
     )
     out = {"phong": phong, "dispersive": parts[0].dispersive, "monotonic": parts[0].monotonic}
+    out["fluorescent"] = parts[0].fluorescent
+    out["reradiation"] = _block_diagonal([p.reradiation for p in parts])
     out["background"] = (
         None
         if all(p.background is None for p in parts)
@@ -305,14 +350,30 @@ def take_channels(tables: ChannelTables, channels) -> ChannelTables:
     background = None if tables.background is None else tables.background[..., channels]
     return ChannelTables(
         phong=phong, background=background, dispersive=tables.dispersive,
-        monotonic=tables.monotonic, **out,
+        monotonic=tables.monotonic, fluorescent=tables.fluorescent,
+        reradiation=tables.reradiation[:, channels, :][..., channels], **out,
     )  # fmt: skip
+
+
+def _block_diagonal(blocks: list[NDArray[np.float64]]) -> NDArray[np.float64]:
+    """(F, ΣC, ΣC): each group's matrices (F, C, C) on the diagonal of the joined channels
+    (channels of different groups do not mix)."""
+    f = blocks[0].shape[0]
+    total = sum(b.shape[-1] for b in blocks)
+    out = np.zeros((f, total, total))
+    at = 0
+    for b in blocks:
+        c = b.shape[-1]
+        out[:, at : at + c, at : at + c] = b
+        at += c
+    return out
 
 
 CHANNEL_FIELDS = tuple(
     f.name
     for f in fields(ChannelTables)
-    if f.name not in ("phong", "background", "dispersive", "monotonic")
+    if f.name
+    not in ("phong", "background", "dispersive", "monotonic", "fluorescent", "reradiation")
 )
 """The fields with a channel axis, joined and taken alike."""
 

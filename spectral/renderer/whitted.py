@@ -40,7 +40,7 @@ from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..rays.selection import choose_engine
 from ..rgbmodel.inputs import prepare
 from ..scene.loader import Scene
-from ..scene.materials import textured_materials
+from ..scene.materials import refuse_fluorescence, textured_materials
 from . import film
 from .phong import Model, SurfacePoints, geometric_factors, phong_sum
 from .raycast import (
@@ -498,6 +498,7 @@ def transport(request: RenderRequest) -> WhittedTransport:
     The spectral model is evaluated per band; its image and kept spectra are the same
     numbers, the image developed by the film."""
     scene, projection, sensor = request.scene, request.projection, request.sensor
+    refuse_fluorescence(scene.materials, scene.objects, "whitted")
     choose_engine(scene, request.backend)
     eps = scene_epsilon(scene, request.camera)
     keep_spectra = request.keep_spectra

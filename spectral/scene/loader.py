@@ -33,7 +33,11 @@ Tables and keys (unknown keys are errors, so typos are never silently ignored)::
                   specular = NAME or number or "metal"; ambient = NAME or number
                   (default: classic kd; physical the albedo kd + ks, a metal's
                   reflectance); exponent = 20; emission = NAME (an area light, path
-                  integrator) with radiance = W·sr⁻¹·m⁻² or power = W, two_sided = false
+                  integrator) with radiance = W·sr⁻¹·m⁻² or power = W, two_sided = false;
+                  fluorescence = "postit_pink" | "matrix.csv" (a measured reradiation
+                  matrix: its diagonal is the diffuse reflectance, so no diffuse key;
+                  keep_noise = false) | {excitation = SPEC, emission = SPEC,
+                  quantum_yield = Φ} (with diffuse as its diagonal): direct integrator
     [camera]      see spectral.scene.camera;   [[objects]]  see spectral.scene.shapes
     [sensor]      a camera sensor instead of the CIE observer: see spectral.sensor.parameters
                   (its optics, f_number, exposure_s, …, are [camera] keys:
@@ -65,6 +69,7 @@ from ..io.png import DisplayOptions
 from ..optics.ior import RefractiveIndex, parse_ior
 from ..sensor.optics import CameraOptics
 from ..sensor.parameters import Sensor, parse_sensor
+from ..spectra.bispectral import Reradiation, measured_reradiation, reradiation_from_spectra
 from ..spectra.library import colorchecker_names, resolve
 from ..spectra.spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
 from ..validate import (
@@ -91,7 +96,13 @@ from .lights import (
     check_light_peak,
     cone_cosines,
 )
-from .materials import MATERIAL_KINDS, Checker, Material, finish_material
+from .materials import (
+    MATERIAL_KINDS,
+    Checker,
+    Material,
+    finish_material,
+    refuse_fluorescence,
+)
 from .settings import (
     DEFAULT_MAX_DEPTH,
     DEFAULT_SPLIT_TOLERANCE_DEG,
@@ -476,7 +487,13 @@ def scene_from_dict(
     objects = _patch_labels(objects, [isinstance(o, dict) and "name" in o for o in raw_objects],
                             materials)  # fmt: skip
     materials = _emitters_power(materials, objects, source)
+    refuse_fluorescence(materials, objects, settings.integrator)
     notes = _check_object_materials(objects, materials, source, settings)
+    notes += tuple(
+        f"{m.where}: key 'fluorescence': {m.fluorescence.dropped}"
+        for m in materials
+        if m.fluorescence is not None and m.fluorescence.dropped
+    )
     display = DisplayOptions()
     if "display" in data:
         camera_exposure = isinstance(data.get("camera"), dict) and "exposure" in data["camera"]
@@ -867,6 +884,11 @@ def _material(t: Table, settings: Settings, base_dir) -> tuple[Material, Materia
     if not isinstance(raw, dict):
         t.where = f"{t.where} ({name!r})"
         return _phong_material(t, name, settings, base_dir), None
+    if t.has("fluorescence"):
+        raise SpectralError(
+            f"{t.where} ({name!r}): key 'diffuse': a fluorescent material has one diffuse "
+            "reflectance, not a checker"
+        )
     # A checker: the same coefficients with each diffuse colour (its twin takes the second).
     ct = Table(raw, f"{t.where} ({name!r}): key 'diffuse'")
     colours = ct.raw("checker")
@@ -922,8 +944,30 @@ def _specular_material(t: Table, kind: str, name: str, settings: Settings, base_
 
 def _phong_material(t: Table, name: str, settings: Settings, base_dir) -> Material:
     t.used.update(("name", "kind"))
-    diffuse, diffuse_rgb = _coefficient(t, "diffuse", "constant:0.8", settings, base_dir)
+    fluorescence = None
+    if t.has("fluorescence") and isinstance(t.data["fluorescence"], str):
+        # A measured matrix holds the diffuse reflectance: its diagonal.
+        if t.has("diffuse"):
+            raise t.error(
+                "diffuse",
+                "a measured fluorescence matrix holds the diffuse reflectance (its diagonal); "
+                "leave diffuse out",
+            )
+        fluorescence = _measured_fluorescence(t, settings, base_dir)
+        diffuse, diffuse_rgb = fluorescence.reflectance(), None
+    else:
+        diffuse, diffuse_rgb = _coefficient(t, "diffuse", "constant:0.8", settings, base_dir)
+        if t.has("fluorescence"):
+            fluorescence = _fluorophore(t, diffuse, diffuse_rgb, settings, base_dir)
+    if t.has("keep_noise") and not (
+        t.has("fluorescence") and isinstance(t.data["fluorescence"], str)
+    ):
+        raise t.error("keep_noise", 'is a setting of a measured matrix, fluorescence = "NAME"')
     metal = t.has("specular") and t.data["specular"] == "metal"
+    if metal and fluorescence is not None:
+        raise t.error(
+            "specular", "a metal has no diffuse body to fluoresce; give specular a number"
+        )
     if metal:
         t.raw("specular")
         specular, specular_rgb = diffuse, diffuse_rgb
@@ -938,16 +982,77 @@ def _phong_material(t: Table, name: str, settings: Settings, base_dir) -> Materi
         mirror, mirror_rgb = _coefficient(t, "mirror", None, settings, base_dir)
     exponent = t.number("exponent", 20.0, minimum=0.0)
     emission, power, two_sided = _emission(t, settings, base_dir)
-    t.used.update(("ambient", "mirror"))  # optional but known: a typo gets a suggestion
+    # optional but known: a typo gets a suggestion
+    t.used.update(("ambient", "mirror", "fluorescence", "keep_noise"))
     t.finish()
     material = Material(
         name, diffuse, specular, ambient, exponent, metal, diffuse_rgb, specular_rgb,
         ambient_rgb, "phong", mirror, mirror_rgb, where=t.where,
         ambient_default=not t.has("ambient"), emission=emission, two_sided=two_sided,
-        emission_power=power,
+        emission_power=power, fluorescence=fluorescence,
     )  # fmt: skip
     # Given RGB waits for its spectra: spectral.rgbmodel applies the same rules then.
     return material if material.pending else finish_material(material, settings)
+
+
+def _measured_fluorescence(t: Table, settings: Settings, base_dir) -> Reradiation:
+    """``fluorescence = "NAME"``: a shipped matrix or a CSV, with ``keep_noise``."""
+    keep_noise = boolean(t, "keep_noise", False)
+    try:
+        return measured_reradiation(
+            t.raw("fluorescence"), settings.grid, keep_noise,
+            settings.extrapolate, base_dir,  # type: ignore[arg-type]
+        )  # fmt: skip
+    except SpectralError as exc:
+        raise t.error("fluorescence", str(exc)) from None
+
+
+FLUOROPHORE_KEYS = ("excitation", "emission", "quantum_yield")
+
+
+def _fluorophore(t: Table, diffuse, diffuse_rgb, settings: Settings, base_dir) -> Reradiation:
+    """``fluorescence = {excitation = SPEC, emission = SPEC, quantum_yield = Φ}``: a matrix
+    built from spectra (:func:`reradiation_from_spectra`) with ``diffuse`` as its
+    diagonal."""
+    raw = t.raw("fluorescence")
+    if not isinstance(raw, dict):
+        raise t.error(
+            "fluorescence",
+            'expected a matrix name or CSV ("postit_pink") or a table {excitation = SPEC, '
+            f"emission = SPEC, quantum_yield = Φ}}, found {raw!r}",
+        )
+    if diffuse_rgb is not None:
+        raise t.error(
+            "diffuse", "the diagonal of a fluorescent material: give it as a spectrum or number"
+        )
+    ft = Table(raw, f"{t.where}: key 'fluorescence'")
+    for key in FLUOROPHORE_KEYS:
+        if not ft.has(key):
+            what = "a number in [0, 1]" if key == "quantum_yield" else "a spectrum name"
+            raise ft.missing(key, what)
+    excitation = _absorbed_fraction(ft, settings, base_dir)
+    value = ft.raw("emission")
+    if not isinstance(value, str):
+        raise ft.error("emission", f"expected a spectrum name or CSV file, found {value!r}")
+    emission = _spectrum_value(ft, "emission", value, settings, "emission", base_dir)
+    quantum_yield = ft.number("quantum_yield", minimum=0.0, maximum=1.0)
+    ft.finish()
+    return reradiation_from_spectra(excitation, emission, quantum_yield, diffuse, ft.where)
+
+
+def _absorbed_fraction(ft: Table, settings: Settings, base_dir) -> Spectrum:
+    """A fluorophore's ``excitation``: a number, or any spectrum name whose values are the
+    absorbed fraction in [0, 1] (a shape such as ``0.8*led:350:30`` too: its peak is 0.8);
+    the range is checked when the matrix is built."""
+    value = ft.raw("excitation")
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        if not 0 <= value <= 1:
+            raise ft.error("excitation", f"expected a fraction in [0, 1], found {value}")
+        return Spectrum.constant(value, settings.grid).scaled(1.0, Quantity.REFLECTANCE)
+    if not isinstance(value, str):
+        raise ft.error("excitation", f"expected a spectrum name or a number, found {value!r}")
+    shape = _spectrum_value(ft, "excitation", value, settings, "any", base_dir)
+    return Spectrum(settings.grid, shape.values, Quantity.REFLECTANCE, shape.name)
 
 
 def _emission(t: Table, settings: Settings, base_dir) -> tuple[Spectrum | None, float | None, bool]:

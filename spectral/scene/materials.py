@@ -12,6 +12,11 @@
   wavelength), total internal reflection, and an optional internal ``transmittance`` per
   unit length (Beer–Lambert).
 
+A Phong material may be **fluorescent** (``fluorescence``): its diffuse reflectance is then
+a reradiation matrix D[out, in] on the scene's grid (:mod:`spectral.spectra.bispectral`),
+whose diagonal is ``diffuse`` (the plain reflectance, what the RGB model sees); the
+specular term stays on top.
+
 A ``checker`` texture alternates the diffuse spectrum of a Phong material on planes and
 rectangles: the scene holds its second colour as a twin material (:attr:`Checker.twin`),
 so every colour table keeps one row per material. The lookup's one compiled form (the
@@ -28,6 +33,7 @@ from numpy.typing import NDArray
 
 from ..errors import SpectralError
 from ..optics.ior import RefractiveIndex
+from ..spectra.bispectral import Reradiation
 from ..spectra.spectrum import Quantity, Spectrum
 from .settings import Settings
 
@@ -103,6 +109,10 @@ class Material:
         Whether an emitter emits on both sides; default False.
     emission_power : float, optional
         The emitters' total power in W while the loader converts it to ``emission``.
+    fluorescence : Reradiation, optional
+        A fluorescent Phong material's reradiation matrix D[out, in], (Nλ, Nλ),
+        dimensionless, energy form (the reflected + reradiated spectral quantity is D @ E
+        for an incident E, no Δλ); its diagonal is ``diffuse``. None: not fluorescent.
 
     Examples
     --------
@@ -144,6 +154,10 @@ class Material:
     emission_power: float | None = None
     """The emitters' total power (W) when given as ``power``: the loader turns it into the
     radiance of ``emission`` once the objects' area is known, then sets this to None."""
+    fluorescence: Reradiation | None = None
+    """A fluorescent material's reradiation matrix D[out, in] (Nλ, Nλ), dimensionless,
+    energy form: S = D @ E, no Δλ (:mod:`spectral.spectra.bispectral`); its diagonal is
+    ``diffuse``. None: not fluorescent."""
 
     @property
     def pending(self) -> bool:
@@ -208,13 +222,17 @@ def finish_material(material: Material, settings: Settings) -> Material:
         # Under uniform ambient radiance a surface reflects its albedo kd + ks (the
         # normalised lobe integrates to ks): a plastic kd + ks, a metal its reflectance.
         ambient, ambient_rgb = diffuse + material.specular, None
-    total = diffuse.values + material.specular.values
+    # A fluorescent surface returns its matrix's energy yield per excitation band.
+    fluorescence = material.fluorescence
+    body = diffuse.values if fluorescence is None else fluorescence.energy_yield()
+    total = body + material.specular.values
     mirror = material.mirror
     if mirror is not None:
         total = total + mirror.values
     if np.any(total > 1 + 1e-9):
         i = int(np.argmax(total))
-        terms = "diffuse + specular" + (" + mirror" if mirror is not None else "")
+        terms = "diffuse" if fluorescence is None else "fluorescence (its energy yield)"
+        terms += " + specular" + (" + mirror" if mirror is not None else "")
         raise SpectralError(
             f"{material.where}: {terms} = {total[i]:.3g} at "
             f"{grid.wavelengths[i]:g} nm; the physical flavour needs it <= 1 "
@@ -223,3 +241,20 @@ def finish_material(material: Material, settings: Settings) -> Material:
     return replace(
         material, diffuse=diffuse, diffuse_rgb=diffuse_rgb, ambient=ambient, ambient_rgb=ambient_rgb
     )
+
+
+FLUORESCENCE_INTEGRATORS = ("direct",)
+"""The integrators that render fluorescent materials."""
+
+
+def refuse_fluorescence(materials, objects, integrator: str) -> None:
+    """Refuse a fluorescent material that an object shows when ``integrator`` does not
+    render fluorescence (whitted and path, so far): an error naming the material."""
+    if integrator in FLUORESCENCE_INTEGRATORS:
+        return
+    for m in sorted({obj.material for obj in objects}):
+        if materials[m].fluorescence is not None:
+            raise SpectralError(
+                f"{materials[m].where}: key 'fluorescence': fluorescence is not yet supported "
+                f'by the whitted/path integrator; render it with integrator = "direct"'
+            )
