@@ -24,12 +24,13 @@ ONE_NM = WavelengthGrid(400, 700, 1)
 
 
 def efficacy_from_colour_arrays(colour, illuminant, start, stop, step):
-    """K_m Σ S V Δλ / Σ S Δλ straight from colour-science's tables (rectangle rule)."""
+    """K_m Σ S V Δλ / Σ S Δλ straight from colour-science's tables (rectangle rule), V = 0
+    outside its table (360–830 nm), where colour-science would hold its end values."""
     sd = colour.SDS_ILLUMINANTS[illuminant]
     v = colour.colorimetry.SDS_LEFS_PHOTOPIC["CIE 1924 Photopic Standard Observer"]
     wl = np.arange(start, stop + step / 2, step)
     s = np.array([sd[w] for w in wl])
-    vv = np.array([v[w] for w in wl])
+    vv = np.array([v[w] if v.wavelengths[0] <= w <= v.wavelengths[-1] else 0.0 for w in wl])
     return 683.0 * np.sum(s * vv) / np.sum(s)
 
 
