@@ -42,6 +42,8 @@ from spectral import optics, rng
 from spectral import rng_kernel as RK
 from spectral.backend import JIT
 from spectral.optics import fresnel_kernel as FK
+from spectral.optics import thin_film_kernel as TK
+from spectral.optics.thin_film import thin_film_reflectance
 from spectral.renderer import bsdf, path_compiled
 from spectral.renderer import bsdf_kernel as BK
 from spectral.renderer.phong import SurfacePoints, geometric_factors
@@ -154,6 +156,31 @@ def test_fresnel_conductor_is_the_numpy_reflectance_of_n_plus_ik(cos_i, n, k):
     with np.errstate(over="ignore"):  # the reference's x/(tiny) near grazing at n + ik ≈ 1
         want = optics.fresnel_conductor(cos_i, n, k)
     close(_fresnel_conductor(cos_i, n, k), want)
+
+
+# --- thin films -------------------------------------------------------------------------------
+
+
+@njit(**JIT_TEST)
+def _thin_film(cos_i, wavelength, thickness, n_film, n_sub, k_sub, n_out):
+    return TK.thin_film_reflectance(cos_i, wavelength, thickness, n_film, n_sub, k_sub, n_out)
+
+
+@SETTINGS
+@given(
+    cosines,
+    st.floats(300.0, 1000.0),
+    st.one_of(st.floats(0.0, 3000.0), st.just(0.0)),
+    st.floats(1.0, 3.0),
+    st.floats(0.05, 4.0),
+    st.one_of(st.floats(0.0, 8.0), st.just(0.0)),
+    st.sampled_from([1.0, 1.33, 1.5]),
+)
+def test_thin_film_is_the_numpy_reflectance(cos_i, wavelength, thickness, n_film, n, k, n_out):
+    """A film on a dielectric or conductor substrate, seen from air, water or glass, at any
+    angle (grazing included), thickness (0 included) and wavelength."""
+    want = thin_film_reflectance(cos_i, wavelength, thickness, n_film, n, k, n_out)
+    close(_thin_film(cos_i, wavelength, thickness, n_film, n, k, n_out), want)
 
 
 # --- the Phong BSDF -------------------------------------------------------------------------
