@@ -46,6 +46,7 @@ from spectral.optics import thin_film_kernel as TK
 from spectral.optics.thin_film import thin_film_reflectance
 from spectral.renderer import bsdf, path_compiled
 from spectral.renderer import bsdf_kernel as BK
+from spectral.renderer import microfacet_kernel as MF
 from spectral.renderer.phong import SurfacePoints, geometric_factors
 from spectral.renderer.tables import direct_light_record
 from spectral.scene import lights_kernel as LK
@@ -181,6 +182,41 @@ def test_thin_film_is_the_numpy_reflectance(cos_i, wavelength, thickness, n_film
     angle (grazing included), thickness (0 included) and wavelength."""
     want = thin_film_reflectance(cos_i, wavelength, thickness, n_film, n, k, n_out)
     close(_thin_film(cos_i, wavelength, thickness, n_film, n, k, n_out), want)
+
+
+# --- the GGX microfacet model --------------------------------------------------------------
+
+alphas = st.one_of(st.floats(1e-3, 1.0), st.sampled_from([1e-3, 0.05, 0.5, 1.0]))
+unit_interval = st.floats(0.0, 1.0, exclude_max=True)
+upper = units.map(lambda v: np.array([v[0], v[1], abs(v[2])])).filter(lambda v: v[2] > 1e-6)
+
+
+@njit(**JIT_TEST)
+def _microfacet(o, i, m, u1, u2, ax, ay):
+    return (
+        MF.distribution(m[0], m[1], m[2], ax, ay),
+        MF.smith_lambda(o[0], o[1], o[2], ax, ay),
+        MF.masking_shadowing(i[0], i[1], i[2], o[0], o[1], o[2], ax, ay),
+        MF.visible_normal_pdf(o[0], o[1], o[2], m[0], m[1], m[2], ax, ay),
+        MF.sample_visible_normal(o[0], o[1], o[2], u1, u2, ax, ay),
+        MF.reflection_pdf(i[0], i[1], i[2], o[0], o[1], o[2], ax, ay),
+    )
+
+
+@SETTINGS
+@given(upper, upper, upper, unit_interval, unit_interval, alphas, alphas)
+def test_microfacet_is_the_numpy_microfacet(o, i, m, u1, u2, ax, ay):
+    """D, Λ, G₂, the visible normals' pdf, the sampler and the reflection pdf, over
+    directions anywhere above the surface (grazing included) and anisotropic α."""
+    from spectral.renderer import microfacet
+
+    got = _microfacet(o, i, m, u1, u2, ax, ay)
+    close(got[0], microfacet.distribution(m, ax, ay))
+    close(got[1], microfacet.smith_lambda(o, ax, ay))
+    close(got[2], microfacet.masking_shadowing(i, o, ax, ay))
+    close(got[3], microfacet.visible_normal_pdf(o, m, ax, ay))
+    close(got[4], microfacet.sample_visible_normal(o, u1, u2, ax, ay), atol=1e-14)
+    close(got[5], microfacet.reflection_pdf(i, o, ax, ay))
 
 
 # --- the Phong BSDF -------------------------------------------------------------------------

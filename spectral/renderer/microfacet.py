@@ -1,0 +1,158 @@
+"""Rough surfaces: the GGX (Trowbridge–Reitz) microfacet distribution with Smith's
+masking–shadowing and the sampling of visible normals, the one place of that physics.
+
+Directions are unit vectors in the surface's local frame, the macro normal along +z,
+on a trailing axis of length 3, pointing away from the surface (``wo`` towards the viewer,
+``wi`` towards the light); every function broadcasts. Roughness α (``ax``, ``ay``: along
+the frame's x and y; isotropic when equal) is the GGX width: α → 0 is a mirror, α = 1 very
+rough. Quantities: D(m) in sr⁻¹ (per unit projected area of the macro surface:
+∫ D(m) (m·n) dω_m = 1); Λ, G₁, G₂ unitless; pdfs in sr⁻¹.
+
+- D(m) = 1 / (π αx αy ((mx/αx)² + (my/αy)² + mz²)²) (Trowbridge & Reitz 1975; Walter et
+  al. 2007);
+- Λ(ω) = (√(1 + (αx² ωx² + αy² ωy²)/ωz²) − 1)/2, G₁(ω) = 1/(1 + Λ(ω)); the
+  height-correlated G₂(ωi, ωo) = 1/(1 + Λ(ωi) + Λ(ωo)) (Heitz 2014);
+- the visible normals seen from ωo, D_ωo(m) = G₁(ωo) max(0, ωo·m) D(m) / ωo_z, sampled
+  exactly by :func:`sample_visible_normal` (Heitz, "Sampling the GGX Distribution of
+  Visible Normals", JCGT 2018); the pdf of the reflected direction is D_ωo(m) / (4 ωo·m);
+- a conductor's or a dielectric's reflection lobe f = F(ωo·m) D(m) G₂ / (4 ωi_z ωo_z)
+  (:func:`reflection_lobe`, with F given per band by the caller: the one Fresnel of
+  :mod:`spectral.optics`).
+
+The compiled form, per ray on scalars, is :mod:`spectral.renderer.microfacet_kernel`,
+held to this one by tests/test_twins.py; tests/test_microfacet.py holds this one to the
+white furnace, a χ² test of the sampler against its pdf, reciprocity and the mirror limit.
+pbrt-v4 (``TrowbridgeReitzDistribution``, util/scattering.h) and Mitsuba 3
+(``MicrofacetDistribution``, render/microfacet.h) write the same formulas.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+MIN_ROUGHNESS = 1e-4
+"""The smallest α the distribution takes (below it D overflows float64 at m = n): a
+roughness below it is a mirror, which the integrators treat as ideal specular."""
+
+
+def _xyz(v: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
+    v = np.asarray(v, dtype=np.float64)
+    return v[..., 0], v[..., 1], v[..., 2]
+
+
+def distribution(m: ArrayLike, ax: ArrayLike, ay: ArrayLike) -> NDArray[np.float64]:
+    """GGX D(m), sr⁻¹, of unit micro-normals ``m`` (0 below the surface, m_z ≤ 0)."""
+    mx, my, mz = _xyz(m)
+    ax, ay = np.asarray(ax, dtype=np.float64), np.asarray(ay, dtype=np.float64)
+    s = (mx / ax) ** 2 + (my / ay) ** 2 + mz * mz
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = 1.0 / (np.pi * ax * ay * s * s)
+    return np.where(mz > 0, d, 0.0)
+
+
+def smith_lambda(w: ArrayLike, ax: ArrayLike, ay: ArrayLike) -> NDArray[np.float64]:
+    """Smith's Λ(ω) for GGX, unitless (∞ at and below the horizon, ω_z ≤ 0)."""
+    wx, wy, wz = _xyz(w)
+    ax, ay = np.asarray(ax, dtype=np.float64), np.asarray(ay, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tan2 = (ax * ax * wx * wx + ay * ay * wy * wy) / (wz * wz)
+        lam = 0.5 * (np.sqrt(1.0 + tan2) - 1.0)
+    return np.where(wz > 0, lam, np.inf)
+
+
+def masking(w: ArrayLike, ax: ArrayLike, ay: ArrayLike) -> NDArray[np.float64]:
+    """G₁(ω) = 1/(1 + Λ(ω)), the share of the micro-surface seen from ω, unitless."""
+    return 1.0 / (1.0 + smith_lambda(w, ax, ay))
+
+
+def masking_shadowing(
+    wi: ArrayLike, wo: ArrayLike, ax: ArrayLike, ay: ArrayLike
+) -> NDArray[np.float64]:
+    """Height-correlated G₂(ωi, ωo) = 1/(1 + Λ(ωi) + Λ(ωo)), unitless."""
+    return 1.0 / (1.0 + smith_lambda(wi, ax, ay) + smith_lambda(wo, ax, ay))
+
+
+def visible_normal_pdf(
+    wo: ArrayLike, m: ArrayLike, ax: ArrayLike, ay: ArrayLike
+) -> NDArray[np.float64]:
+    """D_ωo(m) = G₁(ωo) max(0, ωo·m) D(m) / ωo_z, sr⁻¹: the density of the normals
+    :func:`sample_visible_normal` draws."""
+    wo, m = np.asarray(wo, dtype=np.float64), np.asarray(m, dtype=np.float64)
+    cos_om = np.maximum(0.0, np.sum(wo * m, axis=-1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pdf = masking(wo, ax, ay) * cos_om * distribution(m, ax, ay) / wo[..., 2]
+    return np.where(wo[..., 2] > 0, pdf, 0.0)
+
+
+def sample_visible_normal(
+    wo: ArrayLike, u1: ArrayLike, u2: ArrayLike, ax: ArrayLike, ay: ArrayLike
+) -> NDArray[np.float64]:
+    """A micro-normal drawn from D_ωo (:func:`visible_normal_pdf`) by two uniform numbers
+    in [0, 1), for ``wo`` above the surface (Heitz 2018: stretch the view to the unit
+    hemisphere's configuration, sample its projected disk, unstretch)."""
+    wx, wy, wz = _xyz(wo)
+    ax, ay = np.asarray(ax, dtype=np.float64), np.asarray(ay, dtype=np.float64)
+    vx, vy, vz = ax * wx, ay * wy, wz
+    norm = np.sqrt(vx * vx + vy * vy + vz * vz)
+    vx, vy, vz = vx / norm, vy / norm, vz / norm
+    lensq = vx * vx + vy * vy
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = np.where(lensq > 0, 1.0 / np.sqrt(lensq), 0.0)
+    t1x, t1y = np.where(lensq > 0, -vy * inv, 1.0), np.where(lensq > 0, vx * inv, 0.0)
+    t2x, t2y, t2z = -vz * t1y, vz * t1x, vx * t1y - vy * t1x  # V × T1, T1's z being 0
+    r = np.sqrt(np.asarray(u1, dtype=np.float64))
+    phi = 2.0 * np.pi * np.asarray(u2, dtype=np.float64)
+    p1, p2 = r * np.cos(phi), r * np.sin(phi)
+    s = 0.5 * (1.0 + vz)
+    p2 = (1.0 - s) * np.sqrt(np.maximum(0.0, 1.0 - p1 * p1)) + s * p2
+    p3 = np.sqrt(np.maximum(0.0, 1.0 - p1 * p1 - p2 * p2))
+    nx = p1 * t1x + p2 * t2x + p3 * vx
+    ny = p1 * t1y + p2 * t2y + p3 * vy
+    nz = p2 * t2z + p3 * vz
+    mx, my, mz = ax * nx, ay * ny, np.maximum(0.0, nz)
+    norm = np.sqrt(mx * mx + my * my + mz * mz)
+    return np.stack([mx / norm, my / norm, mz / norm], axis=-1)
+
+
+def reflect_about(wo: ArrayLike, m: ArrayLike) -> NDArray[np.float64]:
+    """ωi = 2(ωo·m)m − ωo: the mirror direction of ``wo`` about the micro-normal ``m``."""
+    wo, m = np.asarray(wo, dtype=np.float64), np.asarray(m, dtype=np.float64)
+    return 2.0 * np.sum(wo * m, axis=-1, keepdims=True) * m - wo
+
+
+def half_vector(wi: ArrayLike, wo: ArrayLike) -> NDArray[np.float64]:
+    """The micro-normal that reflects ``wo`` into ``wi``: (ωi + ωo)/|ωi + ωo|."""
+    h = np.asarray(wi, dtype=np.float64) + np.asarray(wo, dtype=np.float64)
+    return h / np.linalg.norm(h, axis=-1, keepdims=True)
+
+
+def reflection_pdf(
+    wi: ArrayLike, wo: ArrayLike, ax: ArrayLike, ay: ArrayLike
+) -> NDArray[np.float64]:
+    """The pdf (sr⁻¹) of ``wi`` when a visible normal is sampled from ``wo`` and ``wo``
+    reflected about it: D_ωo(m) / (4 ωo·m) with m the half vector."""
+    m = half_vector(wi, wo)
+    cos_om = np.sum(np.asarray(wo, dtype=np.float64) * m, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pdf = visible_normal_pdf(wo, m, ax, ay) / (4.0 * cos_om)
+    return np.where((cos_om > 0) & (np.asarray(wi)[..., 2] > 0), pdf, 0.0)
+
+
+def reflection_lobe(
+    wi: ArrayLike, wo: ArrayLike, ax: ArrayLike, ay: ArrayLike, fresnel: ArrayLike = 1.0
+) -> NDArray[np.float64]:
+    """The microfacet reflection BRDF f = F D(m) G₂(ωi, ωo) / (4 ωi_z ωo_z), sr⁻¹, with m
+    the half vector and ``fresnel`` F(ωo·m) (unitless; broadcast: one per band on a
+    trailing axis after the directions' own); 0 where either direction is below."""
+    wi, wo = np.asarray(wi, dtype=np.float64), np.asarray(wo, dtype=np.float64)
+    m = half_vector(wi, wo)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = (
+            distribution(m, ax, ay)
+            * masking_shadowing(wi, wo, ax, ay)
+            / (4.0 * wi[..., 2] * wo[..., 2])
+        )
+    f = np.where((wi[..., 2] > 0) & (wo[..., 2] > 0), f, 0.0)
+    fresnel = np.asarray(fresnel, dtype=np.float64)
+    return f if fresnel.ndim == 0 else f[..., None] * fresnel
