@@ -38,6 +38,7 @@ EXPERIMENTS = (
     "dispersion",
     "interreflection",
     "camera",
+    "thin_film",
 )
 
 

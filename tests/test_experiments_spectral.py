@@ -230,3 +230,40 @@ def test_photon_budget_command_line(tmp_path, capsys):
     assert "mono:555" in printed and "photons/s at the centre pixel" in printed
     data = json.loads((out / "photon_budget.json").read_text())
     assert data["camera"]["pixel_sr"] == 2e-9 and data["scene"]["power_w"] == 3.0
+
+
+def test_thin_film_experiment_small(tmp_path, colour):
+    """The soap film's colour strips: each spectral-model colour is the projection of
+    colour-science's transfer-matrix reflectance under D65, the RGB model's is the film at
+    its three channel wavelengths, and the ΔE between them is colour-science's."""
+    exp = script("exp_thin_film")
+    assert exp.main(["--out", str(tmp_path), "--small", "--quiet"]) == 0
+    for name in ("thin_film.csv", "thin_film_grids.csv", "thin_film.json", "thin_film.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    with open(tmp_path / "thin_film.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    summary = json.loads((tmp_path / "thin_film.json").read_text())
+    wavelengths = np.arange(360.0, 831.0)
+    cmfs = colour.MSDS_CMFS[OBSERVER].copy().align(colour.SpectralShape(360, 830, 1)).values
+    d65 = colour.SDS_ILLUMINANTS["D65"].copy().extrapolate(colour.SpectralShape(300, 830, 1))
+    d65 = d65.align(colour.SpectralShape(360, 830, 1)).values
+    to_rgb = np.linalg.inv(colour.RGB_COLOURSPACES["sRGB"].matrix_RGB_to_XYZ)
+    for row in rows[:: max(1, len(rows) // 8)]:
+        d = float(row["thickness_nm"])
+        r, _ = colour.phenomena.thin_film_tmm([1.0, exp.FILM_INDEX, 1.0], d, wavelengths, 0)
+        xyz = (r[:, 0, 0, 0] * d65) @ cmfs / (d65 @ cmfs[:, 1])
+        expected = to_rgb @ xyz
+        got = [float(row[f"spectral_{c}"]) for c in "rgb"]
+        np.testing.assert_allclose(got, expected, atol=2e-4)
+        at = np.array(summary["rgb_model_wavelengths_nm"])
+        r3, _ = colour.phenomena.thin_film_tmm([1.0, exp.FILM_INDEX, 1.0], d, at, 0)
+        rgb = [float(row[f"rgb_{c}"]) for c in "rgb"]
+        np.testing.assert_allclose(rgb, r3[:, 0, 0, 0], atol=1e-12)
+    assert summary["rgb_model_wavelengths_nm"] == pytest.approx([605, 539, 445], abs=3)
+    # the RGB model aliases: visibly off within the first interference order, far off later
+    assert summary["models_delta_e"]["first_visible_nm"] < 200
+    assert summary["models_delta_e"]["max"] > 10
+    # the spectral model itself: 10 nm holds up to films of about 5 µm, 5 nm to about 10
+    grids = summary["coarse_grids"]
+    assert grids["10nm"]["max_up_to_1500nm"] < 0.5 and grids["5nm"]["max_up_to_1500nm"] < 0.2
+    assert 3000 < grids["10nm"]["first_visible_nm"] < grids["5nm"]["first_visible_nm"]
