@@ -168,3 +168,149 @@ def test_a_free_standing_film_transmits_the_rest():
     wavelengths = np.linspace(380, 780, 41)
     r = thin_film_reflectance(COS_45, wavelengths, 300.0, 1.33)
     np.testing.assert_allclose(thin_film_transmittance(COS_45, wavelengths, 300.0, 1.33), 1 - r)
+
+
+# --- films in scenes: the loader, the whitted integrator, both models ----------------------
+
+
+def film_scene(material: dict, backdrop: str = "black", integrator: str = "whitted"):
+    """A film material on a rectangle over the right half of an orthographic view, seen
+    head-on against a uniform background (radiance 1 per nm above; ``backdrop`` below)."""
+    import spectral as sp
+
+    return sp.scene_from_dict(
+        {
+            "settings": {"shading": "physical", "integrator": integrator, "max_depth": 8,
+                         "background": "constant:1"},
+            "camera": {"kind": "orthographic", "position": [0, 0, 5], "look_at": [0, 0, 0],
+                       "width": 2.0, "resolution": [8, 4]},
+            "materials": [{"name": "f", **material}, {"name": "black", "diffuse": 0.0,
+                                                     "specular": 0.0}],
+            "objects": [
+                {"kind": "rectangle", "center": [0.5, 0, 0], "normal": [0, 0, 1],
+                 "up": [0, 1, 0], "size": [1, 4], "material": "f"},
+                {"kind": "rectangle", "center": [0, 0, -1], "normal": [0, 0, 1],
+                 "up": [0, 1, 0], "size": [4, 4], "material": backdrop},
+            ],
+        }
+    )  # fmt: skip
+
+
+def seen_over_bare_sky(material: dict) -> tuple[np.ndarray, np.ndarray, object]:
+    """The film pixel's spectrum and RGB-model colour over a mirror's (what the sky gives
+    at normal incidence), and the scene."""
+    import spectral as sp
+
+    scene = film_scene(material)
+    mirror = film_scene({"kind": "mirror"})
+    film = sp.render(scene, ("spectral", "rgb"), keep_spectra=True, progress=False)
+    sky = sp.render(mirror, ("spectral", "rgb"), keep_spectra=True, progress=False)
+    return (
+        film.spectra[2, 6] / sky.spectra[2, 6],
+        film.images["rgb"][2, 6] / sky.images["rgb"][2, 6],
+        scene,
+    )
+
+
+def test_a_soap_film_in_air_reflects_airys_r_per_band_and_the_rgb_model_three_samples():
+    spectrum, rgb, scene = seen_over_bare_sky(
+        {"kind": "thin_film", "film": {"thickness_nm": 300, "ior": 1.33}}
+    )
+    wavelengths = scene.grid.wavelengths
+    np.testing.assert_allclose(spectrum, thin_film_reflectance(1.0, wavelengths, 300, 1.33),
+                               atol=2e-7)  # fmt: skip
+    from spectral.rgbmodel.specular import channel_wavelengths
+
+    at = channel_wavelengths(scene.projection())
+    np.testing.assert_allclose(rgb, thin_film_reflectance(1.0, at, 300, 1.33), rtol=1e-6)
+
+
+def test_a_film_in_air_passes_the_rest_straight_on():
+    """Two films, one over the other, between the sky above and the sky below: R + T = 1
+    in every band, and a ray passes both in its own direction."""
+    import spectral as sp
+
+    films = film_scene({"kind": "thin_film", "film": {"thickness_nm": 300, "ior": 1.33}},
+                       backdrop="f")  # fmt: skip
+    result = sp.render(films, ("spectral",), keep_spectra=True, progress=False)
+    np.testing.assert_allclose(result.spectra[2, 6] / result.spectra[2, 1], 1.0, atol=1e-6)
+    path = sp.trace_ray(films, [0.5, 0.0, 3.0], [0.0, 0.0, -1.0], 500.0)
+    assert [e.event for e in path.events] == ["pass", "pass", "miss"]
+    np.testing.assert_allclose(path.directions[-1], [0.0, 0.0, -1.0])
+
+
+def test_a_coated_metal_reflects_the_films_r_over_its_n_ik():
+    from spectral.optics import parse_ior
+
+    spectrum, _, scene = seen_over_bare_sky(
+        {"kind": "conductor", "ior": "Au", "film": {"thickness_nm": 120, "ior": 1.45}}
+    )
+    gold = parse_ior("Au", "Au", None, "error", scene.grid.wavelengths)
+    n, k = gold.nk(scene.grid.wavelengths)
+    want = thin_film_reflectance(1.0, scene.grid.wavelengths, 120, 1.45, n, k)
+    np.testing.assert_allclose(spectrum, want, atol=2e-7)
+    bare, _, _ = seen_over_bare_sky(
+        {"kind": "conductor", "ior": "Au", "film": {"thickness_nm": 0, "ior": 1.45}}
+    )
+    np.testing.assert_allclose(bare, optics.fresnel_conductor(1.0, n, k), atol=2e-7)
+
+
+def test_a_quarter_wave_coating_on_absorbing_glass():
+    """MgF₂ at λ/4n for 550 nm on glass whose body absorbs all it lets in: what returns is
+    the coated face's reflectance, 0.0126 at 550 nm against 0.0426 bare."""
+    coated, _, scene = seen_over_bare_sky(
+        {"kind": "dielectric", "ior": 1.52, "transmittance": 0.0,
+         "film": {"thickness_nm": 99.64, "ior": 1.38}}
+    )  # fmt: skip
+    bare, _, _ = seen_over_bare_sky({"kind": "dielectric", "ior": 1.52, "transmittance": 0.0})
+    at = int(np.argmin(np.abs(scene.grid.wavelengths - 550.0)))
+    assert coated[at] == pytest.approx(0.01260, abs=2e-5)
+    assert bare[at] == pytest.approx(0.04258, abs=2e-5)
+
+
+@pytest.mark.parametrize(
+    ("material", "words"),
+    [
+        ({"diffuse": 0.5, "film": {"thickness_nm": 100, "ior": 1.4}}, ["film"]),
+        ({"kind": "mirror", "film": {"thickness_nm": 100, "ior": 1.4}}, ["'film'", "mirror"]),
+        ({"kind": "thin_film"}, ["'film'", "is required"]),
+        ({"kind": "thin_film", "film": {"ior": 1.4}}, ["'thickness_nm'", "required"]),
+        ({"kind": "thin_film", "film": {"thickness_nm": -5, "ior": 1.4}},
+         ["'thickness_nm'", ">= 0"]),
+        ({"kind": "thin_film", "film": {"thickness_nm": float("nan"), "ior": 1.4}},
+         ["'thickness_nm'", "finite"]),
+        ({"kind": "thin_film", "film": {"thickness_nm": 100}}, ["'ior'", "required"]),
+        ({"kind": "thin_film", "film": {"thickness_nm": 100, "ior": "Au"}}, ["'ior'", "absorbs"]),
+        ({"kind": "thin_film", "film": {"thickness_nm": 100, "ior": 0.5}}, ["'ior'"]),
+        ({"kind": "thin_film", "film": {"thickness_nm": 100, "ior": 1.4, "colour": 1}},
+         ["unknown key 'colour'"]),
+    ],
+)  # fmt: skip
+def test_bad_films_are_located_errors(material, words):
+    from spectral.errors import SpectralError
+
+    with pytest.raises(SpectralError) as error:
+        film_scene(material)
+    for word in words:
+        assert word in str(error.value)
+    assert "[[materials]] #1" in str(error.value)
+
+
+def test_the_path_integrator_refuses_films_until_it_takes_them(tmp_path):
+    from conftest import run_cli
+
+    from spectral.errors import SpectralError
+
+    with pytest.raises(SpectralError, match="not yet supported by the path integrator"):
+        film_scene({"kind": "thin_film", "film": {"thickness_nm": 300, "ior": 1.33}},
+                   integrator="path")  # fmt: skip
+    path = tmp_path / "film.toml"
+    path.write_text(
+        '[settings]\nshading = "physical"\nintegrator = "path"\n'
+        "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nresolution = [4, 4]\n"
+        '[[materials]]\nname = "f"\nkind = "thin_film"\nfilm = {thickness_nm = 300, ior = 1.33}\n'
+        '[[objects]]\nkind = "sphere"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = "f"\n'
+    )
+    done = run_cli("render", path, "--out", tmp_path / "x.exr")
+    assert done.returncode == 2 and "key 'film'" in done.stderr
+    assert not (tmp_path / "x.exr").exists()

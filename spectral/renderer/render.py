@@ -35,6 +35,7 @@ from ..memory import require_memory
 from ..rgbmodel.inputs import prepare
 from ..scene.camera import Camera, pass_sample_ids
 from ..scene.loader import Scene
+from ..scene.materials import refuse_films
 from . import film
 from .film import TILE_PIXELS, Film, Samples
 from .phong import Evaluation, Model
@@ -435,6 +436,7 @@ def render(
     width, height = camera.resolution
     samples = width * height * camera.samples
     name = integrator_name(scene)
+    refuse_films(scene.materials, scene.objects, name)  # the path integrator has none yet
     request = RenderRequest(
         scene, models, evaluation, scene.projection(space), space, keep_spectra, camera,
         film.sensor_exit(scene, camera), samples, render_backend(name, samples),

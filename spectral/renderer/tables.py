@@ -103,6 +103,13 @@ class ChannelTables:
     monotonic: NDArray[np.bool_]
     fluorescent: NDArray[np.intp]
     reradiation: NDArray[np.float64]
+    wavelength: NDArray[np.float64]
+    """(C,) nm: the wavelength each channel's thin films are evaluated at (the band's own;
+    an RGB channel's where its colour-matching function peaks)."""
+    film_thickness: NDArray[np.float64]
+    """(M,) nm: each material's thin film's thickness (NaN: it has none)."""
+    film_n: NDArray[np.float64]
+    """(M, C): each material's film index per channel (1 where there is none)."""
 
     @property
     def channels(self) -> int:
@@ -246,11 +253,33 @@ def channel_tables(
     # With n monotonic in λ, the extreme bands' directions bound every band's (a split's
     # shortcut); a glass whose n turns inside the grid has its bands compared one by one.
     monotonic = np.all(step >= 0, axis=1) | np.all(step <= 0, axis=1)
+    if group == "spectral":
+        wavelength = scene.grid.wavelengths
+    else:  # an RGB channel evaluates wavelength-dependent optics at its CMF's peak
+        from ..rgbmodel.specular import channel_wavelengths
+
+        wavelength = channel_wavelengths(projection)
+    film_thickness, film_n = _films(scene, wavelength)
     return ChannelTables(
         phong, kd, ks, mirror, n, k, tr,
         np.array(emission, dtype=np.float64).reshape(m_count, c), ambient_light, background,
-        band, dispersive, monotonic, fluorescent, reradiation,
+        band, dispersive, monotonic, fluorescent, reradiation, wavelength, film_thickness,
+        film_n,
     )  # fmt: skip
+
+
+def _films(
+    scene: Scene, wavelength: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Each material's thin film: thickness (M,) nm (NaN: none) and index per channel
+    (M, C) at ``wavelength`` (C,) nm (1: none)."""
+    m, c = len(scene.materials), len(wavelength)
+    thickness, n = np.full(m, np.nan), np.ones((m, c))
+    for i, material in enumerate(scene.materials):
+        if material.film is not None:
+            thickness[i] = material.film.thickness_nm
+            n[i] = material.film.ior.n(wavelength)
+    return thickness, n
 
 
 def _reradiation(
@@ -283,7 +312,7 @@ def _projected(scene: Scene, exit: Projection | film.SensorExit | None) -> Chann
     return ChannelTables(
         phong, zeros, zeros, zeros, ones, zeros, ones, zeros, np.zeros(c), background,
         np.zeros((m, c), dtype=np.intp), np.zeros(m, dtype=bool), np.ones(m, dtype=bool),
-        full.fluorescent, np.zeros((f, c, c)),
+        full.fluorescent, np.zeros((f, c, c)), np.zeros(c), np.full(m, np.nan), ones,
     )  # fmt: skip
 
 
@@ -329,6 +358,7 @@ def join_tables(parts: list[ChannelTables]) -> ChannelTables:
         *(cat([getattr(p.phong, f) for p in parts]) for f in ("ambient", "diffuse", "specular"))
     )
     out = {"phong": phong, "dispersive": parts[0].dispersive, "monotonic": parts[0].monotonic}
+    out["film_thickness"] = parts[0].film_thickness
     out["fluorescent"] = parts[0].fluorescent
     out["reradiation"] = _block_diagonal([p.reradiation for p in parts])
     out["background"] = (
@@ -351,7 +381,8 @@ def take_channels(tables: ChannelTables, channels) -> ChannelTables:
     return ChannelTables(
         phong=phong, background=background, dispersive=tables.dispersive,
         monotonic=tables.monotonic, fluorescent=tables.fluorescent,
-        reradiation=tables.reradiation[:, channels, :][..., channels], **out,
+        reradiation=tables.reradiation[:, channels, :][..., channels],
+        film_thickness=tables.film_thickness, **out,
     )  # fmt: skip
 
 
@@ -369,12 +400,13 @@ def _block_diagonal(blocks: list[NDArray[np.float64]]) -> NDArray[np.float64]:
     return out
 
 
-CHANNEL_FIELDS = tuple(
-    f.name
-    for f in fields(ChannelTables)
-    if f.name
-    not in ("phong", "background", "dispersive", "monotonic", "fluorescent", "reradiation")
-)
+PER_MATERIAL_FIELDS = (
+    "phong", "background", "dispersive", "monotonic", "fluorescent", "reradiation",
+    "film_thickness",
+)  # fmt: skip
+"""The fields joined and taken by hand: no channel axis last (or a matrix of channels)."""
+
+CHANNEL_FIELDS = tuple(f.name for f in fields(ChannelTables) if f.name not in PER_MATERIAL_FIELDS)
 """The fields with a channel axis, joined and taken alike."""
 
 

@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..colorimetry.projection import Projection
 from ..errors import SpectralError
 from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
+from ..optics.thin_film import thin_film_reflectance
 from ..rays.selection import choose_engine
 from ..rgbmodel.inputs import prepare
 from ..scene.loader import MAX_DEPTH_LIMIT, Scene
@@ -262,19 +263,44 @@ def _step(
     weight = np.zeros_like(rays.throughput)  # of the reflected ray
     kr_rows = np.flatnonzero((kind == "phong") | (kind == "mirror"))
     weight[kr_rows] = _window(channels.mirror, material[kr_rows], band[kr_rows])
+    filmed = np.isfinite(channels.film_thickness)[material]  # a thin film on the surface
     metal = np.flatnonzero(kind == "conductor")
     if metal.size:
         m, b = material[metal], band[metal]
         n_metal, k_metal = _window(channels.n, m, b), _window(channels.k, m, b)
         weight[metal] = fresnel_conductor(cos_i[metal, None], n_metal, k_metal)
-    glass = np.flatnonzero(kind == "dielectric")
+        coated = filmed[metal]
+        if coated.any():  # the film over the metal, seen from outside
+            rows = metal[coated]
+            weight[rows] = _film_reflectance(
+                channels, cos_i[rows], material[rows], band[rows], n_metal[coated],
+                k_metal[coated], 1.0,
+            )  # fmt: skip
     parts: list[Rays | Split] = []
+    free = np.flatnonzero(kind == "thin_film")  # a film alone in air: reflects R, passes 1 − R
+    if free.size:
+        r = _film_reflectance(channels, cos_i[free], material[free], band[free], 1.0, 0.0, 1.0)
+        weight[free] = r
+        passed = rays.throughput[free] * (1.0 - r)
+        parts.append(
+            Rays(below[free], rays.direction[free], passed, rays.sample[free], rays.medium[free],
+                 rays.band0[free])
+        )  # fmt: skip
+    glass = np.flatnonzero(kind == "dielectric")
     if glass.size:
         m = material[glass]
         leaving = rays.medium[glass] == obj[glass]
         n_glass = _window(channels.n, m, band[glass])
         eta = np.where(leaving[:, None], n_glass, 1.0 / n_glass)  # n₁/n₂
         r = fresnel_dielectric(cos_i[glass, None], eta)
+        coated = filmed[glass]
+        if coated.any():  # the film on the glass's outer face, met from either side
+            inside, outside = n_glass[coated], np.ones_like(n_glass[coated])
+            out = leaving[coated][:, None]
+            r[coated] = _film_reflectance(
+                channels, cos_i[glass[coated]], m[coated], band[glass[coated]],
+                np.where(out, outside, inside), 0.0, np.where(out, inside, outside),
+            )  # fmt: skip
         weight[glass] = r
         medium = np.where(leaving, -1, obj[glass])
         tolerance = math.radians(settings.split_tolerance_deg)
@@ -294,6 +320,19 @@ def _step(
         ),
     )  # fmt: skip
     return parts
+
+
+def _film_reflectance(
+    channels: ChannelTables, cos_i, material, band, n_substrate, k_substrate, n_outside
+) -> NDArray[np.float64]:
+    """The unpolarised reflectance (R, W) of each row's thin film (its ``material``'s) at
+    the wavelength of each throughput column's channel ``band`` (R, W), on a substrate
+    n + ik (per row and column, or one value), seen from ``n_outside``
+    (:func:`spectral.optics.thin_film.thin_film_reflectance`)."""
+    return thin_film_reflectance(
+        cos_i[:, None], channels.wavelength[band], channels.film_thickness[material][:, None],
+        _window(channels.film_n, material, band), n_substrate, k_substrate, n_outside,
+    )  # fmt: skip
 
 
 def _assign(out: NDArray, index: tuple, values: NDArray) -> None:
@@ -615,7 +654,7 @@ def _fast_channels(scene: Scene, projection: Projection | film.SensorExit) -> Ch
 
 # --- one ray, for checking optics -------------------------------------------------------
 
-Event = Literal["reflect", "refract", "total internal reflection", "surface", "miss"]
+Event = Literal["reflect", "refract", "total internal reflection", "pass", "surface", "miss"]
 
 
 @dataclass(frozen=True)
@@ -624,8 +663,8 @@ class PathEvent:
     What happened at one vertex of a :class:`RayPath`.
 
     ``object`` index (−1 for a miss) and its ``label``, and the ``event``: reflect,
-    refract, total internal reflection, surface (a Phong hit without a mirror term: the
-    path ends) or miss.
+    refract, total internal reflection, pass (through a free-standing thin film, in its own
+    direction), surface (a Phong hit without a mirror term: the path ends) or miss.
 
     Parameters
     ----------
@@ -813,6 +852,12 @@ def trace_ray(
                     d, o = t_dir, p - normal * (OFFSET * eps)
                 else:
                     d, o = t_dir, p + normal * (OFFSET * eps)
+            else:
+                event = "reflect"
+                d, o = reflect(d, normal), p + normal * (OFFSET * eps)
+        elif material.kind == "thin_film":  # a film in air: it passes on straight, or not
+            if follow == "transmit":
+                event, o = "pass", p - normal * (OFFSET * eps)
             else:
                 event = "reflect"
                 d, o = reflect(d, normal), p + normal * (OFFSET * eps)

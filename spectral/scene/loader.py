@@ -97,10 +97,13 @@ from .lights import (
     cone_cosines,
 )
 from .materials import (
+    FILM_KINDS,
     MATERIAL_KINDS,
     Checker,
     Material,
+    ThinFilm,
     finish_material,
+    refuse_films,
     refuse_fluorescence,
 )
 from .settings import (
@@ -535,6 +538,7 @@ def scene_from_dict(
                             materials)  # fmt: skip
     materials = _emitters_power(materials, objects, source)
     refuse_fluorescence(materials, objects, settings.integrator)
+    refuse_films(materials, objects, settings.integrator)
     notes = _check_object_materials(objects, materials, source, settings)
     notes += tuple(
         f"{m.where}: key 'fluorescence': {m.fluorescence.dropped}"
@@ -968,10 +972,14 @@ def _specular_material(t: Table, kind: str, name: str, settings: Settings, base_
     """A mirror, conductor or dielectric: no local Phong term (zero coefficients)."""
     grid = settings.grid
     zero = Spectrum(grid, np.zeros(grid.count), Quantity.REFLECTANCE, "constant:0")
-    mirror = mirror_rgb = ior = ior_rgb = transmittance = transmittance_rgb = None
+    mirror = mirror_rgb = ior = ior_rgb = transmittance = transmittance_rgb = film = None
+    if t.has("film") or kind == "thin_film":
+        if kind not in FILM_KINDS:
+            raise t.error("film", f"a film coats a conductor or a dielectric, not a {kind}")
+        film = _film(t, settings, base_dir)
     if kind == "mirror":
         mirror, mirror_rgb = _coefficient(t, "mirror", 1.0, settings, base_dir)
-    else:
+    elif kind != "thin_film":
         ior = _ior(t, settings, base_dir)
     if kind == "dielectric":
         if ior.is_conductor:
@@ -995,7 +1003,38 @@ def _specular_material(t: Table, kind: str, name: str, settings: Settings, base_
     return Material(
         name, zero, zero, zero, 0.0, False, None, None, None, kind,
         mirror, mirror_rgb, ior, ior_rgb, transmittance, None, transmittance_rgb, t.where,
+        film=film,
     )  # fmt: skip
+
+
+MAX_FILM_NM = 1e6
+"""The thickest film taken, nm (1 mm): far beyond any coherent film (its fringes are
+finer than any grid), so a larger value is a mistake."""
+
+
+def _film(t: Table, settings: Settings, base_dir) -> ThinFilm:
+    """``film = {thickness_nm = D, ior = N}``: a thin film of D nm (0 to 1 mm) and index
+    N (a number, a glass, a Sellmeier form or a CSV, as any ``ior``; real, n ≥ 1)."""
+    if not t.has("film"):
+        raise t.missing("film", "{thickness_nm = D, ior = N} for a thin_film material")
+    ft = Table(t.raw("film"), f"{t.where}: key 'film'")
+    if not ft.has("thickness_nm"):
+        raise ft.missing("thickness_nm", "the film's thickness in nm")
+    thickness = ft.number("thickness_nm", minimum=0.0, maximum=MAX_FILM_NM)
+    if not ft.has("ior"):
+        raise ft.missing("ior", "the film's refractive index: a number, a glass or a CSV")
+    ior = _ior(ft, settings, base_dir)
+    if ior.is_conductor:
+        raise ft.error("ior", f"{ior.name!r} absorbs (k > 0); a film's index is a dielectric's")
+    n = ior.n(settings.grid.wavelengths)
+    if not np.all(n >= 1.0):
+        at = int(np.argmin(n >= 1.0))
+        raise ft.error(
+            "ior", f"{ior.name!r} gives n = {n[at]:.6g} at {settings.grid.wavelengths[at]:g} "
+            "nm; a film needs n ≥ 1",
+        )  # fmt: skip
+    ft.finish()
+    return ThinFilm(thickness, ior)
 
 
 def _phong_material(t: Table, name: str, settings: Settings, base_dir) -> Material:

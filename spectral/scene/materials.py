@@ -37,8 +37,23 @@ from ..spectra.bispectral import Reradiation
 from ..spectra.spectrum import Quantity, Spectrum
 from .settings import Settings
 
-MATERIAL_KINDS = ("phong", "mirror", "conductor", "dielectric")
-SPECULAR_KINDS = ("mirror", "conductor", "dielectric")
+MATERIAL_KINDS = ("phong", "mirror", "conductor", "dielectric", "thin_film")
+SPECULAR_KINDS = ("mirror", "conductor", "dielectric", "thin_film")
+FILM_KINDS = ("conductor", "dielectric", "thin_film")
+"""Kinds that take a thin-film ``film``: a coating on a metal or glass, or the film alone
+(``thin_film``: a free-standing film in air, a soap bubble's wall)."""
+
+
+@dataclass(frozen=True, eq=False)
+class ThinFilm:
+    """A thin coherent film: ``thickness_nm`` (nm, ≥ 0) of refractive index ``ior`` (real
+    part taken per band), on the surface of a conductor or dielectric, or alone in air
+    (:mod:`spectral.optics.thin_film`)."""
+
+    thickness_nm: float
+    ior: RefractiveIndex
+
+
 """Kinds with no local Phong term: only the rays they reflect or refract carry light."""
 
 
@@ -158,6 +173,9 @@ class Material:
     """A fluorescent material's reradiation matrix D[out, in] (Nλ, Nλ), dimensionless,
     energy form: S = D @ E, no Δλ (:mod:`spectral.spectra.bispectral`); its diagonal is
     ``diffuse``. None: not fluorescent."""
+    film: ThinFilm | None = None
+    """A thin-film coating (conductor, dielectric) or the film itself (``thin_film``);
+    None: no film."""
 
     @property
     def pending(self) -> bool:
@@ -257,4 +275,22 @@ def refuse_fluorescence(materials, objects, integrator: str) -> None:
             raise SpectralError(
                 f"{materials[m].where}: key 'fluorescence': fluorescence is not yet supported "
                 f'by the whitted/path integrator; render it with integrator = "direct"'
+            )
+
+
+FILM_INTEGRATORS = ("direct", "whitted")
+"""The integrators that take thin films (direct: a film's surface shows black, as every
+specular kind's; whitted: exact per band)."""
+
+
+def refuse_films(materials, objects, integrator: str) -> None:
+    """Refuse a thin film on a material an object shows when ``integrator`` does not take
+    films (the path integrator, so far): an error naming the material."""
+    if integrator in FILM_INTEGRATORS:
+        return
+    for m in sorted({obj.material for obj in objects}):
+        if materials[m].film is not None:
+            raise SpectralError(
+                f"{materials[m].where}: key 'film': thin films are not yet supported by the "
+                f'{integrator} integrator; render them with integrator = "whitted"'
             )
