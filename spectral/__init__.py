@@ -15,7 +15,13 @@ from .colorimetry.projection import Projection, spectrum_to_xyz
 from .colorimetry.spaces import ColourSpace, colour_space, xyz_to_space
 from .colorimetry.upsampling import rgb_to_reflectance
 from .errors import SpectralError
-from .io.exr import ExrImage, read_exr, write_rgb_exr, write_spectral_exr
+from .io.exr import (
+    ExrImage,
+    read_exr,
+    write_bispectral_exr,
+    write_rgb_exr,
+    write_spectral_exr,
+)
 from .io.png import to_display_srgb, write_png
 from .io.vertices import read_vertices, write_vertices
 from .outputs import save_render
@@ -102,6 +108,7 @@ __all__ = [
     "spectrum_to_xyz",
     "to_display_srgb",
     "trace_ray",
+    "write_bispectral_exr",
     "write_comparison_png",
     "write_png",
     "write_rgb_exr",

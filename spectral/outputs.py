@@ -24,7 +24,13 @@ from .colorimetry.adaptation import adaptation, light_white
 from .colorimetry.difference import delta_e
 from .errors import SpectralError
 from .files import OutputSet, output_set
-from .io.exr import EMISSIVE_UNITS, check_values, write_rgb_exr, write_spectral_exr
+from .io.exr import (
+    EMISSIVE_UNITS,
+    check_values,
+    write_bispectral_exr,
+    write_rgb_exr,
+    write_spectral_exr,
+)
 from .io.naming import model_outputs
 from .io.png import (
     DELTA_E_RANGE,
@@ -46,6 +52,11 @@ VALUE_UNITS = {
     "classic": "unitless (classic Phong: a light of intensity 1 has luminance Y = 1)",
     "physical": "W.m^-2.sr^-1.nm^-1 (spectral radiance; RGB and XYZ weighted by ybar/sum ybar)",
 }
+BISPECTRAL_UNITS = (
+    "dimensionless: D[out, in] per excitation band (reflected + reradiated light = D @ E, "
+    "no d-lambda); preview: the matrix under the output space's white, white = 1"
+)
+"""The ``spectralUnits`` of a bispectral EXR."""
 
 
 def render_attributes(result: RenderResult, model: str, path: str) -> dict[str, str]:
@@ -86,6 +97,7 @@ def declare_render_outputs(
     models: tuple[str, ...],
     spectral_exr: Path | None = None,
     png: Path | None = None,
+    bispectral_exr: Path | None = None,
 ) -> dict[str, Path]:
     """Declare the files :func:`save_render` writes in ``outputs`` (checked now: names,
     folders, no two the same, none an input); return the EXR path per model."""
@@ -96,6 +108,8 @@ def declare_render_outputs(
         outputs.file(spectral_exr, "--spectral-exr", (".exr",))
     if png is not None:
         outputs.file(png, "--png", (".png",))
+    if bispectral_exr is not None:
+        outputs.file(bispectral_exr, "--bispectral-exr", (".exr",))
     return targets
 
 
@@ -336,6 +350,7 @@ def save_render(
     exclude: Sequence[str] | None = None,
     noise: bool = True,
     sensor_seed: int | None = None,
+    bispectral_exr: Path | None = None,
 ) -> SavedRender:
     """
     Write the render's EXRs (and optional spectral EXR and PNG preview).
@@ -384,6 +399,10 @@ def save_render(
         Draw the sensor's noise (with a ``[sensor]``); default True.
     sensor_seed : int, optional
         Seed of the sensor's noise; default None (the camera's seed).
+    bispectral_exr : pathlib.Path, optional
+        Also write the bispectral EXR: each pixel's first hit's reradiation matrix
+        (:func:`spectral.analysis.bispectral_image.bispectral_image`,
+        :func:`spectral.io.exr.write_bispectral_exr`); default None.
 
     Returns
     -------
@@ -415,7 +434,9 @@ def save_render(
     ((6, 8), 'mean 0.840  p95 5.733  max 11.506')
     """
     with output_set() as outputs:
-        targets = declare_render_outputs(outputs, out, tuple(result.images), spectral_exr, png)
+        targets = declare_render_outputs(
+            outputs, out, tuple(result.images), spectral_exr, png, bispectral_exr
+        )
         camera_targets = None
         if result.photons is not None:
             from .io.camera import declare_camera_outputs
@@ -423,7 +444,7 @@ def save_render(
             camera_targets = declare_camera_outputs(outputs, out, png)
         return _save_render(
             result, targets, path, spectral_exr, png, half, display, progress, objects, exclude,
-            camera_targets, noise, sensor_seed,
+            camera_targets, noise, sensor_seed, bispectral_exr,
         )  # fmt: skip
 
 
@@ -441,6 +462,7 @@ def _save_render(
     camera_targets=None,
     noise=True,
     sensor_seed=None,
+    bispectral_exr=None,
 ) -> SavedRender:
     from .memory import require_memory
     from .renderer.render import render_memory
@@ -450,7 +472,8 @@ def _save_render(
     bands = result.scene.grid.count
     keep = spectral_exr is not None
     need = render_memory(w, h, bands, models, keep, half=half, png=png is not None,
-                         sensor=camera_targets is not None)  # fmt: skip
+                         sensor=camera_targets is not None,
+                         bispectral=bispectral_exr is not None)  # fmt: skip
     # The images are held already; what writing them needs comes on top.
     require_memory(need.saving, f"writing a {w}x{h} render", "write fewer or smaller outputs")
     object_names = [obj.label for obj in result.scene.objects]
@@ -468,6 +491,13 @@ def _save_render(
 
         shot = capture(result, noise, sensor_seed)
         check_values(shot.processed, f"{camera_targets['camera']}: camera image", False)
+    bispectral = None
+    if bispectral_exr is not None:  # made (and checked) before anything is written
+        from .analysis.bispectral_image import bispectral_image
+
+        bispectral = bispectral_image(result)
+        check_values(bispectral[0], f"{bispectral_exr}: matrices", half)
+        check_values(bispectral[2], f"{bispectral_exr}: RGB preview", half)
     shown = render_display(result, display) if png is not None else None
     files = []
     for model, target in targets.items():
@@ -514,6 +544,22 @@ def _save_render(
             progress=progress,
         )
         files.append(spectral_exr)
+    if bispectral is not None:
+        matrices, index, preview = bispectral
+        write_bispectral_exr(
+            bispectral_exr,
+            matrices,
+            index,
+            result.scene.grid.wavelengths,
+            preview,
+            render_attributes(result, "spectral", "bispectral")
+            | {"spectralUnits": BISPECTRAL_UNITS},
+            half=half,
+            space=result.space,
+            object_id=result.object_id,
+            object_names=object_names,
+        )
+        files.append(bispectral_exr)
     if shown is not None:
         look = {"tone": shown.tone, "adaptation": shown.adaptation}
         if de is not None:

@@ -108,6 +108,14 @@ def add_parser(sub) -> None:
         "layout), e.g. NAME.spectrum.exr",
     )
     render.add_argument(
+        "--bispectral-exr",
+        type=Path,
+        metavar="F.exr",
+        help="also write each pixel's first hit's reradiation matrix (Fichet et al. 2021 "
+        "reflective bispectral layout: the diagonal in T.<nm> channels, the fluorescence in "
+        "T.<in nm>.<out nm> channels; 864 channels on 41 bands)",
+    )
+    render.add_argument(
         "--png", type=Path, help="PNG preview (with --model both: spectral | RGB | ΔE 2000 figure)"
     )
     render.add_argument("--half", action="store_true", help="half-float EXRs")
@@ -180,13 +188,22 @@ def _check_render_memory(
         args.png is not None,
         camera.samples,
         sensor=sensor,
+        bispectral=args.bispectral_exr is not None,
     )
     what = f"--resolution {w}x{h} with --model {args.model}"
     if keep:
         what += f" and --spectral-exr ({bands} bands)"
+    if args.bispectral_exr is not None:
+        from ..io.exr import bispectral_channel_count
+
+        what += f" and --bispectral-exr ({bispectral_channel_count(bands)} channels)"
     hints = ["a smaller --resolution"]
+    if keep or args.bispectral_exr is not None:
+        hints.append("a coarser --grid step")
     if keep:
-        hints += ["a coarser --grid step", "no --spectral-exr"]
+        hints.append("no --spectral-exr")
+    if args.bispectral_exr is not None:
+        hints.append("no --bispectral-exr")
     if len(models) > 1:
         hints.append("--model spectral or rgb")
     elif args.png is not None:
@@ -209,7 +226,9 @@ def cmd_render(args) -> int:
     if (args.objects or args.exclude) and args.model != "both":
         raise SpectralError("--objects/--exclude choose the ΔE statistics of --model both")
     outputs = OutputSet([(args.scene, "scene")])
-    declare_render_outputs(outputs, args.out, models, args.spectral_exr, args.png)
+    declare_render_outputs(
+        outputs, args.out, models, args.spectral_exr, args.png, args.bispectral_exr
+    )
     kept: dict = {}  # with --write-passes: the last pass whose files are in place
     # Within the set, every file read (scene, spectrum CSVs, meshes) is one of its inputs,
     # refused if it is an output.
@@ -283,6 +302,7 @@ def cmd_render(args) -> int:
                 args.exclude,
                 noise=args.noise != "off",
                 sensor_seed=noise_seed,
+                bispectral_exr=args.bispectral_exr,
             )
 
         state = None

@@ -11,6 +11,10 @@ values are radiance), plus an RGB preview in the R, G, B channels so that ordina
 show the image. Band values are emissive spectral radiance in W·sr⁻¹·m⁻²·nm⁻¹, or unitless
 for classic-flavour renders (which leave ``emissiveUnits`` out).
 
+Bispectral EXRs (:func:`write_bispectral_exr`) are the layout's reflective kind: per pixel a
+reradiation matrix, its diagonal in ``T.<λ>nm`` channels and its fluorescence (λin < λout)
+in ``T.<λin>nm.<λout>nm`` channels, dimensionless, with the RGB preview.
+
 Object ids (an integer per pixel, −1 for the background) and the objects' names go in a
 second part of the file, named ``objectId``, with one float32 channel ``objectId`` and an
 ``objectNames`` attribute (a JSON list, index order); the image is the first part (named
@@ -398,6 +402,160 @@ def write_spectral_exr(
         channels[name] = _channel(cube[..., i], dtype)
     ids = _object_id_part(target, header, cube.shape[:2], object_id, object_names)
     _write(target, OpenEXR, header, channels, progress, ids)
+
+
+def bispectral_channel_count(bands: int) -> int:
+    """Channels of a bispectral EXR on ``bands`` wavelengths: R, G, B, one ``T.<λ>nm`` per
+    band and one ``T.<λin>nm.<λout>nm`` per pair λin < λout (41 bands: 3 + 41 + 820 = 864)."""
+    return 3 + bands + bands * (bands - 1) // 2
+
+
+def bispectral_exr_bytes(height: int, width: int, bands: int, half: bool = False) -> int:
+    """Bytes of a bispectral EXR's planes as the writer holds them at once: height·width
+    samples of 4 bytes (2 with ``half``) per channel (:func:`bispectral_channel_count`);
+    e.g. 640×480 on 41 bands, float32: 1.06 GB."""
+    return spectral_exr_bytes(height, width, bispectral_channel_count(int(bands)), half)
+
+
+def bispectral_band_name(excitation_nm: float, emission_nm: float) -> str:
+    """Channel name of one reradiation entry, as the reference implementation writes it:
+    ``bispectral_band_name(380, 390) == "T.380,000000nm.390,000000nm"``."""
+    return f"{band_name(excitation_nm, 'T')}.{band_name(emission_nm, 'T')[2:]}"
+
+
+def write_bispectral_exr(
+    path: str | Path,
+    matrices: ArrayLike,
+    matrix_index: ArrayLike,
+    wavelengths_nm: ArrayLike,
+    rgb_preview: ArrayLike,
+    attributes: Mapping[str, str] | None = None,
+    half: bool = False,
+    compression: str = "zip",
+    space: ColourSpace | None = None,
+    object_id: ArrayLike | None = None,
+    object_names: Sequence[str] = (),
+) -> None:
+    """
+    Write a reflective bispectral image in the Fichet et al. (2021) layout, atomically.
+
+    Each pixel holds a reradiation matrix D[out, in] (dimensionless, per excitation band:
+    the reflected plus reradiated light is D @ E for an incident E on the grid, no Δλ;
+    :mod:`spectral.spectra.bispectral`): its diagonal D[i, i] in the channel ``T.<λi>nm``
+    and each entry below it, D[o, i] with λi < λo (the fluorescence), in
+    ``T.<λi>nm.<λo>nm`` — on Nλ bands, 3 + Nλ + Nλ(Nλ − 1)/2 channels with the R, G, B
+    preview (41 bands: 864, as the layout's reference ``BiSpectral.exr``). Entries above
+    the diagonal (anti-Stokes) are not part of the layout and are not written. The header
+    has ``spectralLayoutVersion = "1.0"`` and no ``emissiveUnits`` (the values are not
+    radiance). The pixels' matrices are given by index into ``matrices``, so a render's
+    file is built from one matrix per material, not one per pixel.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The EXR file to write.
+    matrices : array_like
+        (K, Nλ, Nλ) the matrices D[out, in] the pixels take, dimensionless.
+    matrix_index : array_like
+        (H, W) integer index into ``matrices`` per pixel; −1: zeros (nothing there, e.g.
+        the background).
+    wavelengths_nm : array_like
+        (Nλ,) band wavelengths, nm: positive, strictly increasing, distinct at 6 decimals.
+    rgb_preview : array_like
+        (H, W, 3) linear RGB preview, written to R, G, B.
+    attributes : mapping of str to str, optional
+        Extra string header attributes.
+    half : bool, optional
+        Write float16 channels; default False (float32).
+    compression : {"none", "rle", "zips", "zip", "piz"}, optional
+        Lossless compression; default ``"zip"``.
+    space : ColourSpace, optional
+        The preview's colour space; default None (linear sRGB).
+    object_id : array_like, optional
+        (H, W) integer object indices, −1 background (the ``objectId`` part).
+    object_names : sequence of str, optional
+        The objects' labels, in index order.
+
+    Raises
+    ------
+    SpectralError
+        If the shapes disagree, an index is outside [−1, K), a value is not finite (or
+        beyond the half range with ``half``), the wavelengths are not positive, increasing
+        and distinct, or the file cannot be written; nothing is written then.
+
+    Examples
+    --------
+    Two bands; the pixels on the right reradiate a fifth of the light at 400 nm into
+    500 nm:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> import spectral as sp
+    >>> from spectral.io.exr import read_exr_channels
+    >>> grey = np.diag([0.5, 0.5])
+    >>> fluorescent = np.array([[0.3, 0.0], [0.2, 0.6]])  # D[out, in]
+    >>> index = np.array([[-1, 0, 1, 1]])  # background, grey, fluorescent, fluorescent
+    >>> preview = np.zeros((1, 4, 3))
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "bispectral.exr"
+    ...     sp.write_bispectral_exr(path, [grey, fluorescent], index, [400, 500], preview)
+    ...     channels, header = read_exr_channels(path)
+    >>> sorted(channels)
+    ['B', 'G', 'R', 'T.400,000000nm', 'T.400,000000nm.500,000000nm', 'T.500,000000nm']
+    >>> channels["T.400,000000nm.500,000000nm"].astype(float).round(3).tolist()
+    [[0.0, 0.0, 0.2, 0.2]]
+    >>> channels["T.500,000000nm"].astype(float).round(3).tolist(), header["spectralLayoutVersion"]
+    ([[0.0, 0.5, 0.6, 0.6]], '1.0')
+    """
+    import OpenEXR
+
+    from ..colorimetry.spaces import colour_space
+
+    target = _check_target(path)
+    wavelengths = np.asarray(wavelengths_nm, dtype=np.float64)
+    band_names(wavelengths, where=f"{target}: wavelengths_nm")  # checked: 1-D, increasing
+    n = wavelengths.shape[0]
+    table = np.asarray(matrices, dtype=np.float64)
+    if table.ndim != 3 or table.shape[1:] != (n, n):
+        raise SpectralError(
+            f"{target}: matrices have shape {table.shape}; expected (K, {n}, {n}), one "
+            f"matrix D[out, in] per kind of pixel on the {n} wavelengths"
+        )
+    index = np.asarray(matrix_index)
+    if index.ndim != 2 or 0 in index.shape or not np.issubdtype(index.dtype, np.integer):
+        raise SpectralError(
+            f"{target}: matrix_index has shape {index.shape} and dtype {index.dtype}; "
+            "expected an (height, width) integer array"
+        )
+    if index.size and (index.min() < -1 or index.max() >= table.shape[0]):
+        raise SpectralError(
+            f"{target}: matrix_index holds {int(index.min())}..{int(index.max())}; expected "
+            f"-1 (nothing) or an index below {table.shape[0]} (the matrices given)"
+        )
+    preview = check_image(rgb_preview, f"{target}: RGB preview", channels=3)
+    if preview.shape[:2] != index.shape:
+        raise SpectralError(
+            f"{target}: RGB preview is {preview.shape[0]}×{preview.shape[1]} but matrix_index "
+            f"is {index.shape[0]}×{index.shape[1]}; expected the same size"
+        )
+    check_values(table, f"{target}: matrices", half)
+    check_values(preview, f"{target}: RGB preview", half)
+    space = space if space is not None else colour_space("srgb-linear")
+    header = _header(target, space, attributes, compression)
+    header["spectralLayoutVersion"] = SPECTRAL_LAYOUT_VERSION
+    dtype = np.float16 if half else np.float32
+    channels = {name: _channel(preview[..., i], dtype) for i, name in enumerate("RGB")}
+    # One row per matrix and a zero row for index −1: each plane is a gather by pixel.
+    padded = np.concatenate([table, np.zeros((1, n, n))]).astype(dtype)
+    pick = np.where(index < 0, table.shape[0], index)
+    for i in range(n):
+        channels[band_name(float(wavelengths[i]), "T")] = np.ascontiguousarray(padded[pick, i, i])
+        for o in range(i + 1, n):
+            name = bispectral_band_name(float(wavelengths[i]), float(wavelengths[o]))
+            channels[name] = np.ascontiguousarray(padded[pick, o, i])
+    ids = _object_id_part(target, header, index.shape, object_id, object_names)
+    _write(target, OpenEXR, header, channels, ids=ids)
 
 
 def write_channels_exr(
@@ -936,10 +1094,14 @@ __all__ = [
     "ExrImage",
     "band_name",
     "band_names",
+    "bispectral_band_name",
+    "bispectral_channel_count",
+    "bispectral_exr_bytes",
     "parse_band_name",
     "read_exr",
     "read_exr_channels",
     "spectral_exr_bytes",
+    "write_bispectral_exr",
     "write_channels_exr",
     "write_rgb_exr",
     "write_spectral_exr",

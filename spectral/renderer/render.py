@@ -30,7 +30,7 @@ from ..backend import compile_notice, decide_backend, run_interruptibly
 from ..colorimetry.projection import Projection
 from ..colorimetry.spaces import ColourSpace
 from ..errors import SpectralError
-from ..io.exr import spectral_exr_bytes
+from ..io.exr import bispectral_exr_bytes, spectral_exr_bytes
 from ..memory import require_memory
 from ..rgbmodel.inputs import prepare
 from ..scene.camera import Camera, pass_sample_ids
@@ -251,6 +251,9 @@ SENSOR_CAPTURE_BYTES_PER_PIXEL = 8 * (3 + 3 + 3 + 3 + 3) + 8 * 2 + 8 * 6
 mosaic and the raw (3 values each without a CFA), the demosaiced camera RGB, the processed
 and the matrix-only images; the two camera-vs-eye ΔE maps and the scaled copies of the
 images they compare (ΔE itself runs in bounded chunks): 184 B, 381 MB at 1920×1080."""
+BISPECTRAL_EXR_OVERHEAD = 1.75
+"""A bispectral EXR's write peaks at this many times its planes' bytes (measured: 400×300
+on 41 bands, 396 MiB of float32 planes, peaked 655 MiB above the process before it)."""
 MARGIN = 0.06  # added to the sum of arrays and temporaries (see RenderMemory.peak)
 
 
@@ -282,13 +285,16 @@ def render_memory(
     png: bool = False,
     samples: int = 1,
     sensor: bool = False,
+    bispectral: bool = False,
 ) -> RenderMemory:
     """Memory of a ``width`` × ``height`` render on ``bands`` wavelengths with ``models``;
     ``keep_spectra`` for a spectral EXR (the cube is kept, and written with ``half`` as
     float16 copies), ``reference`` for the per-wavelength path, ``png`` for a preview;
     ``samples`` camera rays per pixel (a tile's temporaries are per ray); ``sensor`` for a
     camera sensor (the film's electrons, and the capture made before the files are
-    written)."""
+    written); ``bispectral`` for a bispectral EXR (its Nλ(Nλ + 1)/2 + 3 planes, held at
+    once while it is written, and the writer's buffers:
+    :data:`BISPECTRAL_EXR_OVERHEAD`)."""
     pixels = width * height
     arrays = pixels * (3 * 4 * len(models) + 4 + (SENSOR_FILM_BYTES_PER_PIXEL if sensor else 0))
     if keep_spectra:
@@ -305,6 +311,9 @@ def render_memory(
         saving.append(PNG_BYTES_PER_PIXEL * pixels)
     if keep_spectra and half:
         saving.append(spectral_exr_bytes(height, width, bands, half=True))
+    if bispectral:
+        planes = bispectral_exr_bytes(height, width, bands, half)
+        saving.append(int(planes * BISPECTRAL_EXR_OVERHEAD))
     capture = SENSOR_CAPTURE_BYTES_PER_PIXEL * pixels if sensor else 0  # held while writing
     return RenderMemory(arrays, tile * per_tile_pixel, max(saving) + capture)
 

@@ -1,0 +1,192 @@
+"""Outputs and tools around the bispectral materials: the bispectral EXR (Fichet et al. 2021
+reflective layout, read back by colour-science), ``spectral spectra show`` of a matrix, the
+example scene ``fluorescent`` and the photon budget of a render's first hits.
+
+Reference values: the layout's channel count (the reference ``BiSpectral.exr``: 864 on 41
+bands), the shipped matrices' D65 luminance (tests/test_fluorescence.py's table) and a
+photon budget computed by hand on one plane.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import spectral as sp
+from spectral.errors import SpectralError
+from spectral.spectra.bispectral import measured_reradiation
+from tests.conftest import run_cli, write_text
+
+GRID_41 = sp.WavelengthGrid(380, 780, 10)
+
+
+def two_patches(grid: str = "380:780:10", resolution=(8, 6), extra: str = "") -> str:
+    """A pink Post-It (left) and a grey card (right) facing a D65 light head on, seen by an
+    orthographic camera with background above and below them."""
+    w, h = resolution
+    return f"""
+[settings]
+grid = "{grid}"
+shading = "physical"
+extrapolate = "zero"
+{extra}
+[camera]
+kind = "orthographic"
+position = [0, 0, 1]
+look_at = [0, 0, 0]
+width = 2.0
+resolution = [{w}, {h}]
+
+[[lights]]
+kind = "directional"
+spectrum = "cie:D65"
+direction = [0, 0, 1]
+
+[[materials]]
+name = "pink"
+fluorescence = "postit_pink"
+specular = 0.0
+
+[[materials]]
+name = "grey"
+diffuse = 0.5
+specular = 0.0
+
+[[objects]]
+kind = "rectangle"
+center = [-0.5, 0, 0]
+normal = [0, 0, 1]
+size = [1, 1]
+material = "pink"
+
+[[objects]]
+kind = "rectangle"
+center = [0.5, 0, 0]
+normal = [0, 0, 1]
+size = [1, 1]
+material = "grey"
+"""
+
+
+def listing(folder):
+    return sorted(p.name for p in folder.iterdir())
+
+
+# --- the bispectral EXR -----------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def bispectral_file(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("bispectral")
+    scene = write_text(folder / "patches.toml", two_patches())
+    done = run_cli("render", scene, "--out", "p.exr", "--bispectral-exr", "b.exr", cwd=folder)
+    assert done.returncode == 0, done.stderr
+    return folder / "b.exr"
+
+
+def test_the_bispectral_exr_has_the_reference_layouts_864_channels(bispectral_file):
+    import OpenEXR
+
+    from spectral.io.exr import bispectral_channel_count
+
+    image, ids = OpenEXR.File(str(bispectral_file), header_only=True).parts
+    names = [c.name for c in image.header["channels"]]
+    assert len(names) == 864 == bispectral_channel_count(41)
+    assert {"R", "G", "B", "T.380,000000nm", "T.380,000000nm.390,000000nm"} <= set(names)
+    pairs = [n for n in names if n.count("nm") == 2]
+    assert len(pairs) == 820  # λin < λout only: no anti-Stokes channel
+    assert "T.390,000000nm.380,000000nm" not in names
+    assert image.header["spectralLayoutVersion"] == "1.0"
+    assert "emissiveUnits" not in image.header  # reflective: the values are not radiance
+    assert ids.name() == "objectId"
+
+
+def test_colour_science_reads_it_back_to_the_matrices(bispectral_file):
+    import colour
+
+    components, spec = colour.io.read_spectral_image_Fichet2021(
+        bispectral_file, additional_data=True
+    )
+    assert spec.is_bispectral and not spec.is_emissive
+    pink = measured_reradiation("postit_pink", GRID_41).matrix.astype(np.float32)
+    wl = GRID_41.wavelengths
+    t_wl, diagonal = components["T"]
+    np.testing.assert_array_equal(t_wl, wl)
+    # rows 1-4: pink on columns 0-3, grey on 4-7; rows 0 and 5: the background
+    np.testing.assert_array_equal(diagonal[2, 1], np.diagonal(pink))
+    np.testing.assert_array_equal(diagonal[2, 6], np.full(41, 0.5, dtype=np.float32))
+    assert not diagonal[0].any() and not diagonal[5].any()
+    for i, excitation in enumerate(wl[:-1]):
+        out_wl, values = components[float(excitation)]
+        np.testing.assert_array_equal(out_wl, wl[i + 1 :])
+        np.testing.assert_array_equal(values[3, 2], pink[i + 1 :, i])
+        assert not values[3, 5].any() and not values[0].any()  # grey: no fluorescence
+    assert pink[23, 18] == pytest.approx(0.0472522)  # 560 → 610 nm, the reference's entry
+
+
+def test_its_preview_is_each_matrix_under_the_spaces_white(bispectral_file):
+    from spectral.analysis.bispectral_image import matrix_colours
+    from spectral.io.exr import read_exr
+
+    exr = read_exr(bispectral_file)
+    pink = measured_reradiation("postit_pink", GRID_41, extrapolate="zero")
+    projection = sp.Projection.create(GRID_41)
+    expected = matrix_colours(pink.matrix[None], projection)[0]
+    np.testing.assert_allclose(exr.rgb[2, 1], expected, rtol=1e-6)
+    assert exr.rgb[2, 1, 0] > 1.2  # its reradiated red: more than a white reflector
+    np.testing.assert_allclose(exr.rgb[2, 6], 0.5, rtol=1e-6)  # grey: 0.5 in every channel
+    assert exr.object_id[2].tolist() == [0] * 4 + [1] * 4
+
+
+def test_without_fluorescence_the_file_holds_the_diagonal_only(tmp_path):
+    import OpenEXR
+
+    text = two_patches().replace('fluorescence = "postit_pink"', "diffuse = 0.25")
+    scene = write_text(tmp_path / "plain.toml", text)
+    done = run_cli("render", scene, "--out", "p.exr", "--bispectral-exr", "b.exr", "--half",
+                   cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    channels = OpenEXR.File(str(tmp_path / "b.exr"), separate_channels=True).parts[0].channels
+    assert channels["T.550,000000nm"].pixels.dtype == np.float16  # --half
+    assert channels["T.550,000000nm"].pixels[2].tolist() == [0.25] * 4 + [0.5] * 4
+    assert not any(c.pixels.any() for n, c in channels.items() if n.count("nm") == 2)
+
+
+def test_a_bispectral_exr_that_cannot_fit_is_refused_and_nothing_is_written(tmp_path, monkeypatch):
+    import spectral.memory
+    from spectral.io.exr import bispectral_exr_bytes
+
+    scene = write_text(tmp_path / "patches.toml", two_patches())
+    planes = bispectral_exr_bytes(480, 640, 41)
+    assert planes == 640 * 480 * 864 * 4
+    monkeypatch.setattr(spectral.memory, "available_bytes", lambda: planes // 2)
+    done = run_cli("render", scene, "--out", "p.exr", "--bispectral-exr", "b.exr",
+                   "--resolution", "640x480", cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 2
+    assert "--bispectral-exr (864 channels)" in done.stderr
+    assert "no --bispectral-exr" in done.stderr
+    assert listing(tmp_path) == ["patches.toml"]
+    done = run_cli("render", scene, "--out", "p.exr", "--resolution", "640x480",
+                   "--quiet", cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr  # the same render without it fits
+
+
+def test_the_writer_refuses_bad_input_by_name(tmp_path):
+    target = tmp_path / "b.exr"
+    eye = np.eye(2)[None]
+    preview = np.zeros((1, 2, 3))
+    cases = [
+        (np.eye(3)[None], [[0, 0]], [400, 500], preview, r"matrices have shape \(1, 3, 3\)"),
+        (eye, [[0, 1]], [400, 500], preview, r"matrix_index holds 0..1"),
+        (eye, [[0.0, 0.0]], [400, 500], preview, "integer array"),
+        (eye, [[0, 0]], [500, 400], preview, "strictly increasing"),
+        (eye * np.nan, [[0, 0]], [400, 500], preview, "matrices: 4 NaN"),
+        (eye, [[0, 0]], [400, 500], np.zeros((2, 2, 3)), "RGB preview is 2×2"),
+    ]
+    for matrices, index, wl, rgb, message in cases:
+        with pytest.raises(SpectralError, match=message):
+            sp.write_bispectral_exr(target, matrices, np.array(index), wl, rgb)
+    with pytest.raises(SpectralError, match="half-float range"):
+        sp.write_bispectral_exr(target, eye * 1e5, np.array([[0, 0]]), [400, 500], preview,
+                                half=True)  # fmt: skip
+    assert listing(tmp_path) == []
