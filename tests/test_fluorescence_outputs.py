@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import spectral as sp
+from spectral.analysis.fluorescent_colour import YIELD_COLUMNS
 from spectral.errors import SpectralError
 from spectral.spectra.bispectral import measured_reradiation
 from tests.conftest import run_cli, write_text
@@ -190,3 +191,96 @@ def test_the_writer_refuses_bad_input_by_name(tmp_path):
         sp.write_bispectral_exr(target, eye * 1e5, np.array([[0, 0]]), [400, 500], preview,
                                 half=True)  # fmt: skip
     assert listing(tmp_path) == []
+
+
+# --- spectra show of a fluorescent material ---------------------------------------------------
+
+
+def shown_rows(stdout: str) -> np.ndarray:
+    lines = stdout.splitlines()
+    start = lines.index(",".join(YIELD_COLUMNS)) + 1
+    rows = [ln for ln in lines[start:] if not ln.startswith("#")]
+    return np.array([[float(v) for v in ln.split(",")] for ln in rows])
+
+
+def shown_colour(stdout: str, label: str) -> tuple[float, tuple[float, float]]:
+    line = next(ln for ln in stdout.splitlines() if ln.startswith(f"# {label}:"))
+    words = line.split()
+    y = float(words[words.index("Y") + 1])
+    at = words.index("xy")
+    return y, (float(words[at + 1]), float(words[at + 2]))
+
+
+REFERENCE = {  # tests/test_fluorescence.py: Y under D65 as stored and diagonal alone; xy
+    "postit_pink": (55.78, 40.03, (0.4053, 0.2770), (0.3467, 0.2512)),
+    "postit_yellow": (94.92, 78.19, (0.4006, 0.4976), (0.4236, 0.4744)),
+}
+
+
+@pytest.mark.parametrize("name", list(REFERENCE))
+def test_spectra_show_of_a_matrix_prints_the_published_colours(name):
+    done = run_cli("spectra", "show", name, "--keep-noise")
+    assert done.returncode == 0, done.stderr
+    full, diagonal, xy_full, xy_diagonal = REFERENCE[name]
+    assert shown_colour(done.stdout, "with fluorescence") == (full, xy_full)
+    assert shown_colour(done.stdout, "diagonal alone") == (diagonal, xy_diagonal)
+    added = next(ln for ln in done.stdout.splitlines() if "fluorescence adds Y" in ln)
+    assert float(added.split()[-1]) == pytest.approx(full - diagonal, abs=0.01)
+    assert "as stored (--keep-noise)" in done.stdout
+
+
+def test_spectra_show_of_a_matrix_prints_the_modules_yields_per_band():
+    from spectral.analysis.fluorescent_colour import band_yields, colour_under
+
+    done = run_cli("spectra", "show", "postit_pink", "--grid", "300:780:10")
+    assert done.returncode == 0, done.stderr
+    grid = sp.WavelengthGrid(300, 780, 10)
+    pink = measured_reradiation("postit_pink", grid, extrapolate="zero")  # the default cleaning
+    rows = shown_rows(done.stdout)
+    assert rows.shape == (49, 5)
+    np.testing.assert_array_equal(rows[:, 0], grid.wavelengths)
+    np.testing.assert_allclose(rows[:, 1], pink.diagonal, rtol=1e-5, atol=1e-12)
+    np.testing.assert_allclose(rows[:, 2], pink.photon_yield(), rtol=1e-5)
+    np.testing.assert_allclose(rows[:, 3], pink.energy_yield(), rtol=1e-5)
+    np.testing.assert_allclose(rows[:, 1:], band_yields(pink)[:, 1:], rtol=1e-5, atol=1e-12)
+    # below the diagonal's data (380 nm) the band only fluoresces; everywhere photons ≥ energy
+    assert (rows[:8, 1] == 0).all() and (rows[:8, 4] == 1).all()
+    fluoresces = rows[:, 4] > 0.01
+    assert (rows[fluoresces, 2] > rows[fluoresces, 3]).all()  # the Stokes loss
+    colour = colour_under(pink, sp.resolve("cie:D65", grid))
+    y, xy = shown_colour(done.stdout, "with fluorescence")
+    assert y == round(float(colour.full[1]), 2) and 40.03 + 15 < y < 56.40
+    assert xy == tuple(np.round(colour.xy(colour.full), 4))
+    assert "dropped 820 anti-Stokes entries" in done.stdout
+
+
+def test_spectra_show_of_a_matrix_plots_and_reads_a_csv(tmp_path):
+    rows = ["excitation_nm,emission_nm,value"]
+    for ex in (400, 410, 420):
+        for em in (400, 410, 420):
+            value = 0.5 if ex == em else (0.1 if em > ex else 0.0)
+            rows.append(f"{ex},{em},{value}")
+    csv = write_text(tmp_path / "toy.csv", "# a toy matrix\n" + "\n".join(rows) + "\n")
+    done = run_cli("spectra", "show", csv, "--grid", "400:420:10", "--plot", "toy.png",
+                   cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    table = shown_rows(done.stdout)
+    # 400 nm: 0.5 reflected, 0.1 into 410 and 420 each: photons 0.5 + 0.1·(410 + 420)/400
+    np.testing.assert_allclose(table[0, 1:4], [0.5, 0.5 + 0.1 * 830 / 400, 0.7], rtol=1e-5)
+    assert (tmp_path / "toy.png").stat().st_size > 10_000
+    assert "# a toy matrix" in done.stdout
+
+
+def test_spectra_list_lists_the_fluorescent_materials():
+    done = run_cli("spectra", "list")
+    assert done.returncode == 0
+    lines = done.stdout.splitlines()
+    at = next(i for i, ln in enumerate(lines) if ln.startswith("fluorescence:"))
+    assert lines[at + 1].startswith("  postit_pink  (3M fluorescent pink Post-It")
+    assert lines[at + 2].startswith("  postit_yellow  (3M fluorescent yellow Post-It")
+    assert "excitation_nm,emission_nm,value" in lines[at + 3]
+
+
+def test_keep_noise_is_for_matrices_only():
+    done = run_cli("spectra", "show", "cie:D65", "--keep-noise")
+    assert done.returncode == 2 and "not a fluorescence matrix" in done.stderr

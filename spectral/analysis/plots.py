@@ -1,4 +1,4 @@
-"""Figures: spectra with their colour swatch (matplotlib, headless)."""
+"""Figures: spectra with their colour swatch, reradiation matrices (matplotlib, headless)."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import SpectralError
 from ..files import atomic_output
@@ -100,3 +101,38 @@ def _draw_spectra(ax, spectra, colours, title, ylabel) -> None:
     ax.grid(alpha=0.3)
     if len(spectra) > 1:
         ax.legend(fontsize="small")
+
+
+def plot_reradiation(
+    matrix: NDArray[np.float64],
+    wavelengths_nm: NDArray[np.float64],
+    spectra: Sequence[Spectrum],
+    path: str | Path,
+    title: str = "",
+) -> None:
+    """A reradiation matrix D[out, in] (Nλ, Nλ) as a heat map (excitation across, emission
+    up; its diagonal, the plain reflectance, left out so the fluorescence shows) beside
+    line plots of ``spectra`` (e.g. the light it returns under D65 with and without its
+    fluorescence), written atomically to ``path`` (PNG, SVG, PDF)."""
+    fmt = check_figure_path(path)
+    check_plottable(spectra)
+    plt = pyplot()
+    wl = np.asarray(wavelengths_nm, dtype=np.float64)
+    off = np.array(matrix, dtype=np.float64)
+    np.fill_diagonal(off, np.nan)  # the diagonal's reflectance would swamp the colour scale
+    fig, (heat, lines) = plt.subplots(1, 2, figsize=(11, 4.4), dpi=120)
+    try:
+        step = wl[1] - wl[0] if wl.size > 1 else 1.0
+        extent = (wl[0] - step / 2, wl[-1] + step / 2, wl[0] - step / 2, wl[-1] + step / 2)
+        shown = heat.imshow(off, origin="lower", extent=extent, cmap="magma", aspect="auto")
+        heat.plot(wl, wl, color="white", lw=0.6, alpha=0.6)
+        fig.colorbar(shown, ax=heat, label="D(λin → λout), per excitation band")
+        heat.set_xlabel("excitation λin (nm)")
+        heat.set_ylabel("emission λout (nm)")
+        heat.set_title("reradiation (diagonal left out)")
+        _draw_spectra(lines, spectra, None, title, None)
+        fig.tight_layout()
+        with atomic_output(path) as tmp:
+            fig.savefig(tmp, format=fmt)
+    finally:
+        plt.close(fig)

@@ -230,6 +230,27 @@ def matrix_file(source: str, base_dir: Path | None = None) -> Path:
     )
 
 
+def is_matrix_source(source: str) -> bool:
+    """Whether ``source`` names a matrix: a shipped one, or a file whose first line that is
+    not a ``#`` comment is the header ``excitation_nm,emission_nm,value`` (any case; comma,
+    semicolon or tab separated)."""
+    if source in shipped_matrices():
+        return True
+    path = Path(source)
+    if not path.is_file():
+        return False
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            for _, line in zip(range(1000), f, strict=False):  # a comment block, then the header
+                text = line.strip()
+                if text and not text.startswith("#"):
+                    cells = text.replace(";", ",").replace("\t", ",").split(",")
+                    return [c.strip().lower() for c in cells] == list(CSV_COLUMNS)
+    except OSError:
+        return False
+    return False
+
+
 def read_matrix_csv(path: str | Path) -> MeasuredMatrix:
     """
     Read a matrix CSV: ``#`` comments, the header ``excitation_nm,emission_nm,value``, then
