@@ -60,6 +60,7 @@ CASES = (
     Case("cornell_box", (12, 12), 4),
     Case("cornell_box", (12, 12), 2, models=("spectral", "rgb", "prefiltered")),
     Case("cornell_box", (12, 12), 4, passes=2),
+    Case("fluorescent", (20, 12), 1),
 )
 
 

@@ -284,3 +284,77 @@ def test_spectra_list_lists_the_fluorescent_materials():
 def test_keep_noise_is_for_matrices_only():
     done = run_cli("spectra", "show", "cie:D65", "--keep-noise")
     assert done.returncode == 2 and "not a fluorescence matrix" in done.stderr
+
+
+# --- the example scene and --light ------------------------------------------------------------
+
+
+def test_the_fluorescent_example_loads_without_notes_on_a_grid_from_300_nm():
+    scene = sp.load_scene("fluorescent")
+    assert scene.notes == ()
+    assert scene.grid.wavelengths[0] == 300
+    fluorescent = {m.name for m in scene.materials if m.fluorescence is not None}
+    assert fluorescent == {"pink Post-It", "yellow Post-It", "brightened paper"}
+    paper = scene.materials[scene.material_index("brightened paper")].fluorescence
+    # the synthetic brightener: Φ = 0.8 of the photons a(λ) absorbs near 350 nm come back
+    i = int(np.flatnonzero(scene.grid.wavelengths == 350)[0])
+    reradiated = paper.photon_yield()[i] - paper.diagonal[i]
+    assert reradiated == pytest.approx(0.8 * 0.8, rel=1e-6)  # Φ · a(350 nm) = 0.8 · 0.8
+
+
+def test_the_fluorescent_example_with_both_models_under_d65():
+    scene = sp.load_scene("fluorescent")
+    camera = scene.camera.with_resolution(40, 24)
+    result = sp.render(scene, ("spectral", "rgb"), camera=camera, progress=False)
+    de = sp.delta_e(result.images["spectral"], result.images["rgb"], result.space)
+    names = [obj.label for obj in scene.objects]
+    per_object = {n: float(de[result.object_id == k].max()) for k, n in enumerate(names)}
+    for ordinary in ("board", "plain paper", "red", "green", "blue", "white"):
+        assert per_object[ordinary] < 1e-3  # no fluorescence: the models agree under D65
+    for fluorescent, lo in (("pink Post-It", 10), ("yellow Post-It", 7), ("brightened paper", 6)):
+        assert per_object[fluorescent] > lo
+    # the fluorescence adds light (Y under D65: pink 40 → 56, yellow 78 → 95 by the data);
+    # the brightener adds blue, where Y weighs little
+    ratio = {}
+    for k, n in enumerate(names):
+        where = result.object_id == k
+        ratio[n] = result.images["spectral"][where].mean(0) / result.images["rgb"][where].mean(0)
+    assert 1.3 < _y_ratio(result, 1) < 1.5 and 1.15 < _y_ratio(result, 2) < 1.3
+    assert 1.0 < _y_ratio(result, 3) < 1.05 and ratio["brightened paper"][2] > 1.1
+
+
+def _y_ratio(result, k: int) -> float:
+    """Y of object ``k`` in the spectral model over the RGB model."""
+    y = result.space.matrix_to_xyz[1]
+    where = result.object_id == k
+    spectral, rgb = (result.images[m][where] @ y for m in ("spectral", "rgb"))
+    return float(spectral.mean() / rgb.mean())
+
+
+def test_render_light_swaps_every_light_and_an_ultraviolet_line_shows_only_fluorescence(
+    tmp_path,
+):
+    done = run_cli("render", "fluorescent", "--out", "uv.exr", "--model", "both",
+                   "--light", "mono:350", "--resolution", "40x24", cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    spectral_model = sp.read_exr(tmp_path / "uv.spectral-model.exr")
+    rgb_model = sp.read_exr(tmp_path / "uv.rgb-model.exr")
+    assert spectral_model.attributes["spectralLights"] == "directional mono:350"
+    # 350 nm has no colour: the RGB model (each surface by its diagonal) sees nothing at all
+    assert not rgb_model.rgb.any()
+    ids, names = spectral_model.object_id, spectral_model.object_names
+    y = spectral_model.rgb @ sp.colour_space("srgb-linear").matrix_to_xyz[1]
+    lit = {n: float(y[ids == k].mean()) for k, n in enumerate(names)}
+    for ordinary in ("board", "plain paper", "red", "green", "blue", "white"):
+        assert lit[ordinary] == 0.0
+    assert lit["brightened paper"] > 0 and lit["pink Post-It"] > 0
+    blue = spectral_model.rgb[ids == names.index("brightened paper")].mean(axis=0)
+    assert blue[2] > blue[0] and blue[2] > blue[1]  # the brightener's emission near 440 nm
+
+
+def test_render_light_is_checked_first(tmp_path):
+    done = run_cli("render", "fluorescent", "--out", "x.exr", "--light", "cie:D66",
+                   cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 2
+    assert "--light cie:D66" in done.stderr and "D65" in done.stderr  # a suggestion
+    assert listing(tmp_path) == []

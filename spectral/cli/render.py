@@ -27,7 +27,7 @@ def add_parser(sub) -> None:
         type=Path,
         help="TOML scene file (with [camera], [[objects]]), or the name of an example scene: "
         "colorchecker, colorchecker_camera (with a [sensor]), metal_plastic, two_lights, "
-        "spot_lights, prism, glass_spheres, metals, cornell_box",
+        "spot_lights, prism, glass_spheres, metals, cornell_box, fluorescent",
     )
     render.add_argument(
         "--out",
@@ -41,6 +41,13 @@ def add_parser(sub) -> None:
         default="spectral",
         help="per-wavelength (spectral, the default) or three-primary (rgb) Phong, or both "
         "and their ΔE 2000",
+    )
+    render.add_argument(
+        "--light",
+        metavar="SPECTRUM",
+        help="replace every [[lights]] spectrum by this one (a spectrum name or CSV, e.g. "
+        "cie:A, led:365); the lights keep their kind, place and amount, area lights their "
+        "emission",
     )
     render.add_argument("--space", help="output space (default: the scene's, srgb-linear)")
     render.add_argument("--grid", type=str, help="override the scene grid, START:STOP:STEP")
@@ -240,6 +247,8 @@ def cmd_render(args) -> int:
             scene = load_scene(args.scene, grid=grid)
         except SpectralError as exc:  # render has no --extrapolate: the scene's setting
             raise SpectralError(str(exc).replace(COMMAND_LINE_HOLD_HINT, "")) from None
+        if args.light is not None:
+            scene = _with_light(scene, args.light, args.scene, grid)
         if scene.camera is None:
             raise SpectralError(f"{args.scene}: a render needs a [camera] table")
         if args.reference and scene.settings.integrator != "direct":
@@ -442,6 +451,26 @@ def _pass_options(args, scene) -> dict | None:
             "[settings])"
         )
     return given
+
+
+def _with_light(scene, spectrum: str, source, grid):
+    """``source`` loaded again with every ``[[lights]]`` spectrum replaced by ``spectrum``
+    (``--light``; checked first on the scene's grid: a located error naming the option)."""
+    from ..demo import scene_under
+    from ..spectra.library import resolve
+    from ..spectra.spectrum import COMMAND_LINE_HOLD_HINT
+
+    if not scene.lights:
+        raise SpectralError(f"--light {spectrum}: {source} has no [[lights]] to give it to")
+    if Path(spectrum).is_file():  # a CSV named on the command line: from here, not the scene
+        spectrum = str(Path(spectrum).resolve())
+    try:
+        resolve(spectrum, scene.grid, "emission", extrapolate=scene.settings.extrapolate)
+    except SpectralError as exc:
+        raise SpectralError(
+            f"--light {spectrum}: {str(exc).replace(COMMAND_LINE_HOLD_HINT, '')}"
+        ) from None
+    return scene_under(source, spectrum, grid)
 
 
 def _with_sampler(scene, name: str, source):

@@ -239,8 +239,9 @@ def example_scene_names() -> list[str]:
     """
     Names of the example scenes shipped with the package.
 
-    ``colorchecker``, ``colorchecker_camera``, ``cornell_box``, ``glass_spheres``,
-    ``metal_plastic``, ``metals``, ``prism``, ``spot_lights``, ``two_lights``.
+    ``colorchecker``, ``colorchecker_camera``, ``cornell_box``, ``fluorescent``,
+    ``glass_spheres``, ``metal_plastic``, ``metals``, ``prism``, ``spot_lights``,
+    ``two_lights``.
 
     Returns
     -------
@@ -251,7 +252,7 @@ def example_scene_names() -> list[str]:
     --------
     >>> import spectral as sp
     >>> sp.example_scene_names()  # doctest: +NORMALIZE_WHITESPACE
-    ['colorchecker', 'colorchecker_camera', 'cornell_box', 'glass_spheres',
+    ['colorchecker', 'colorchecker_camera', 'cornell_box', 'fluorescent', 'glass_spheres',
      'metal_plastic', 'metals', 'prism', 'spot_lights', 'two_lights']
     """
     return sorted(p.stem for p in example_scenes_dir().glob("*.toml"))
@@ -536,10 +537,13 @@ def scene_from_dict(
     materials = _emitters_power(materials, objects, source)
     refuse_fluorescence(materials, objects, settings.integrator)
     notes = _check_object_materials(objects, materials, source, settings)
+    # A measured matrix's dropped noise is said, unless keep_noise = false says it was chosen.
+    chosen = {i for i, item in enumerate(raw_materials)
+              if isinstance(item, dict) and item.get("keep_noise") is False}  # fmt: skip
     notes += tuple(
         f"{m.where}: key 'fluorescence': {m.fluorescence.dropped}"
-        for m in materials
-        if m.fluorescence is not None and m.fluorescence.dropped
+        for i, m in enumerate(materials[: len(raw_materials)])
+        if m.fluorescence is not None and m.fluorescence.dropped and i not in chosen
     )
     display = DisplayOptions()
     if "display" in data:
