@@ -9,6 +9,7 @@ from ._version import __version__ as __version__
 from .analysis.compare import DeltaEStats
 from .analysis.figures import write_comparison_png
 from .analysis.photometry import LightBudget, light_budget, spectral_power
+from .analysis.photon_budget import photon_budget
 from .colorimetry.difference import delta_e
 from .colorimetry.observer import cmfs
 from .colorimetry.projection import Projection, spectrum_to_xyz
@@ -88,6 +89,7 @@ __all__ = [
     "light_budget",
     "load_scene",
     "phong_sum",
+    "photon_budget",
     "photon_energy_ev",
     "photon_energy_j",
     "photons_to_energy",

@@ -312,6 +312,27 @@ def headline_scale(
     return delta_e_scale(image, result.space, where)
 
 
+PHOTON_BUDGET_ATTRIBUTE = "spectralPhotonBudget"
+"""The EXR header attribute holding the photon budget (a JSON list, one object per
+fluorescent material in view: :meth:`~spectral.analysis.photon_budget.PhotonBudget.as_dict`)."""
+
+
+def fluorescence_budget(result: RenderResult) -> tuple[list, dict[str, str]]:
+    """The photon budget of the fluorescent materials ``result``'s camera sees
+    (:func:`~spectral.analysis.photon_budget.photon_budget`; none without fluorescence)
+    and the header attribute that states it (empty without one)."""
+    if not any(m.fluorescence is not None for m in result.scene.materials):
+        return [], {}
+    import json
+
+    from .analysis.photon_budget import photon_budget
+
+    budget = photon_budget(result)
+    if not budget:
+        return [], {}
+    return budget, {PHOTON_BUDGET_ATTRIBUTE: json.dumps([b.as_dict() for b in budget])}
+
+
 @dataclass(frozen=True)
 class SavedRender:
     """What :func:`save_render` wrote, and the models' ΔE 2000 when both were rendered:
@@ -335,6 +356,10 @@ class SavedRender:
     camera_matrix_delta_e: NDArray[np.float64] | None = None
     """As ``camera_delta_e``, for the capture's ``matrix_only`` image (the expected electrons
     through the balance and the matrix: no mosaic, no noise): the matrix's own share."""
+    photon_budget: tuple = ()
+    """With fluorescent materials in view: each one's
+    :class:`~spectral.analysis.photon_budget.PhotonBudget` over its pixels (also in every
+    EXR header written, ``spectralPhotonBudget``)."""
 
 
 def save_render(
@@ -477,6 +502,7 @@ def _save_render(
     # The images are held already; what writing them needs comes on top.
     require_memory(need.saving, f"writing a {w}x{h} render", "write fewer or smaller outputs")
     object_names = [obj.label for obj in result.scene.objects]
+    budget, budget_attribute = fluorescence_budget(result)
     # Check everything before writing anything, so that a bad value (NaN, beyond half
     # float) in one output never leaves the others behind.
     for model, target in targets.items():
@@ -505,7 +531,7 @@ def _save_render(
             target,
             result.images[model],
             result.space,
-            render_attributes(result, model, path),
+            render_attributes(result, model, path) | budget_attribute,
             half=half,
             object_id=result.object_id,
             object_names=object_names,
@@ -534,7 +560,7 @@ def _save_render(
             result.spectra,
             result.scene.grid.wavelengths,
             preview if preview is not None else result.images[models[0]],
-            render_attributes(result, "spectral", "reference"),
+            render_attributes(result, "spectral", "reference") | budget_attribute,
             # Radiometric units only where the values are radiance (physical flavour).
             emissive_units=EMISSIVE_UNITS if result.scene.settings.shading == "physical" else None,
             half=half,
@@ -553,7 +579,8 @@ def _save_render(
             result.scene.grid.wavelengths,
             preview,
             render_attributes(result, "spectral", "bispectral")
-            | {"spectralUnits": BISPECTRAL_UNITS},
+            | {"spectralUnits": BISPECTRAL_UNITS}
+            | budget_attribute,
             half=half,
             space=result.space,
             object_id=result.object_id,
@@ -595,4 +622,5 @@ def _save_render(
         files += write_camera_outputs(
             result, shot, camera_targets, render_attributes(result, "camera", path), shown
         )
-    return SavedRender(tuple(files), de, stats, shown, scale, camera_de, shot, matrix_de)
+    return SavedRender(tuple(files), de, stats, shown, scale, camera_de, shot, matrix_de,
+                       tuple(budget))  # fmt: skip

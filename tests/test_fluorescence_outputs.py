@@ -321,6 +321,11 @@ def test_the_fluorescent_example_with_both_models_under_d65():
         ratio[n] = result.images["spectral"][where].mean(0) / result.images["rgb"][where].mean(0)
     assert 1.3 < _y_ratio(result, 1) < 1.5 and 1.15 < _y_ratio(result, 2) < 1.3
     assert 1.0 < _y_ratio(result, 3) < 1.05 and ratio["brightened paper"][2] > 1.1
+    # the photon budget docs/physics.md quotes for the pink Post-It
+    pink = next(b for b in sp.photon_budget(result) if b.material == "pink Post-It")
+    assert pink.incident_energy == pytest.approx(1000 / np.sqrt(1.13), rel=1e-9)  # cos θ
+    assert round(pink.shares()["reradiated_per_incident_photon"], 3) == 0.129
+    assert round(pink.shares()["stokes_loss_per_incident_energy"], 3) == 0.024
 
 
 def _y_ratio(result, k: int) -> float:
@@ -358,3 +363,116 @@ def test_render_light_is_checked_first(tmp_path):
     assert done.returncode == 2
     assert "--light cie:D66" in done.stderr and "D65" in done.stderr  # a suggestion
     assert listing(tmp_path) == []
+
+
+# --- the photon budget ------------------------------------------------------------------------
+
+H_J_S, C_M_S = 6.62607015e-34, 299792458.0  # exact SI values
+
+
+def one_plane(tmp_path, light: str = "constant:1", irradiance: float = 150.0) -> str:
+    """A fluorophore that absorbs every photon at 400 nm and re-emits half of them at
+    500 nm (Φ = 0.5), reflectance 0.2, 0.3, 0.4 at 400, 450, 500 nm, facing a directional
+    light head on; a grey plane beside it."""
+    write_text(tmp_path / "a.csv", "wavelength_nm,value\n400,1\n450,0\n500,0\n")
+    write_text(tmp_path / "e.csv", "wavelength_nm,value\n400,0\n450,0\n500,1\n")
+    write_text(tmp_path / "rho.csv", "wavelength_nm,value\n400,0.2\n450,0.3\n500,0.4\n")
+    return f"""
+[settings]
+grid = "400:500:50"
+shading = "physical"
+
+[camera]
+kind = "orthographic"
+position = [0, 0, 1]
+look_at = [0, 0, 0]
+width = 2.0
+resolution = [6, 4]
+
+[[lights]]
+kind = "directional"
+spectrum = "{light}"
+direction = [0, 0, 1]
+irradiance = {irradiance}
+
+[[materials]]
+name = "dye"
+diffuse = "rho.csv"
+fluorescence = {{excitation = "a.csv", emission = "e.csv", quantum_yield = 0.5}}
+specular = 0.0
+
+[[materials]]
+name = "grey"
+diffuse = 0.5
+specular = 0.0
+
+[[objects]]
+kind = "rectangle"
+center = [-0.5, 0, 0]
+normal = [0, 0, 1]
+size = [1, 4]
+material = "dye"
+
+[[objects]]
+kind = "rectangle"
+center = [0.5, 0, 0]
+normal = [0, 0, 1]
+size = [1, 4]
+material = "grey"
+"""
+
+
+def test_the_photon_budget_is_the_hand_computation_on_one_plane(tmp_path):
+    from spectral.analysis.photon_budget import photon_budget
+
+    scene_file = write_text(tmp_path / "dye.toml", one_plane(tmp_path))
+    scene = sp.load_scene(scene_file)
+    result = sp.render(scene, ("spectral",), progress=False)
+    [budget] = photon_budget(result)
+    assert budget.material == "dye" and budget.pixels == 12  # the left half of 6 × 4
+    e_nm = scene.lights[0].spectrum.values  # W·m⁻²·nm⁻¹ at 400, 450, 500 nm (cos θ = 1)
+    band = e_nm * 50.0  # W·m⁻² per 50 nm band
+    wl_m = np.array([400e-9, 450e-9, 500e-9])
+    photons = band * wl_m / (H_J_S * C_M_S)
+    rho = np.array([0.2, 0.3, 0.4])
+    reradiated = 0.5 * photons[0]  # Φ of the photons absorbed at 400 nm
+    expected = {
+        "incident_photons": photons.sum(),
+        "absorbed_photons": photons @ (1 - rho),
+        "reradiated_photons": reradiated,
+        "incident_energy": band.sum(),
+        "absorbed_energy": band @ (1 - rho),
+        "reradiated_energy": reradiated * H_J_S * C_M_S / 500e-9,
+        "stokes_loss": reradiated * H_J_S * C_M_S * (1 / 400e-9 - 1 / 500e-9),
+    }
+    for key, value in expected.items():
+        assert getattr(budget, key) == pytest.approx(value, rel=1e-9), key
+    assert budget.incident_energy == pytest.approx(150.0, rel=1e-9)  # the light's irradiance
+    assert budget.shares()["reradiated_per_absorbed_photon"] == pytest.approx(
+        reradiated / (photons @ (1 - rho)), rel=1e-9
+    )
+
+
+def test_the_photon_budget_is_in_the_exr_headers_and_the_summary(tmp_path):
+    import json
+
+    scene_file = write_text(tmp_path / "dye.toml", one_plane(tmp_path))
+    done = run_cli("render", scene_file, "--out", "d.exr", "--model", "both",
+                   "--bispectral-exr", "b.exr", cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    line = next(ln for ln in done.stdout.splitlines() if ln.startswith("photon budget"))
+    assert "dye: 12 pixels" in line
+    budgets = {}
+    for name in ("d.spectral-model.exr", "d.rgb-model.exr", "b.exr"):
+        attributes = sp.read_exr(tmp_path / name).attributes
+        budgets[name] = json.loads(attributes["spectralPhotonBudget"])
+    assert budgets["d.spectral-model.exr"] == budgets["d.rgb-model.exr"] == budgets["b.exr"]
+    [row] = budgets["b.exr"]
+    assert row["material"] == "dye" and row["incident_energy"] == pytest.approx(150.0)
+    assert row["units"].startswith("photons.s^-1.m^-2 and W.m^-2")
+    # a scene without fluorescence states no budget
+    plain = write_text(tmp_path / "plain.toml", two_patches().replace(
+        'fluorescence = "postit_pink"', "diffuse = 0.25"))  # fmt: skip
+    done = run_cli("render", plain, "--out", "p.exr", cwd=tmp_path)
+    assert done.returncode == 0 and "photon budget" not in done.stdout
+    assert "spectralPhotonBudget" not in sp.read_exr(tmp_path / "p.exr").attributes

@@ -362,6 +362,8 @@ def cmd_render(args) -> int:
             _print_model_difference(saved.camera_matrix_delta_e, result, args.objects,
                                     args.exclude, title="camera vs eye, matrix alone (no "
                                     "mosaic, no noise)", rows=False)  # fmt: skip
+        for budget in saved.photon_budget:  # fluorescent materials in view
+            print(f"photon budget (first hits), {budget.line()}")
         for line in preview_notes(result, saved.display):
             print(line)
         if saved.display is not None:
