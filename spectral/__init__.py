@@ -9,13 +9,20 @@ from ._version import __version__ as __version__
 from .analysis.compare import DeltaEStats
 from .analysis.figures import write_comparison_png
 from .analysis.photometry import LightBudget, light_budget, spectral_power
+from .analysis.photon_budget import photon_budget
 from .colorimetry.difference import delta_e
 from .colorimetry.observer import cmfs
 from .colorimetry.projection import Projection, spectrum_to_xyz
 from .colorimetry.spaces import ColourSpace, colour_space, xyz_to_space
 from .colorimetry.upsampling import rgb_to_reflectance
 from .errors import SpectralError
-from .io.exr import ExrImage, read_exr, write_rgb_exr, write_spectral_exr
+from .io.exr import (
+    ExrImage,
+    read_exr,
+    write_bispectral_exr,
+    write_rgb_exr,
+    write_spectral_exr,
+)
 from .io.png import to_display_srgb, write_png
 from .io.vertices import read_vertices, write_vertices
 from .outputs import save_render
@@ -82,6 +89,7 @@ __all__ = [
     "light_budget",
     "load_scene",
     "phong_sum",
+    "photon_budget",
     "photon_energy_ev",
     "photon_energy_j",
     "photons_to_energy",
@@ -102,6 +110,7 @@ __all__ = [
     "spectrum_to_xyz",
     "to_display_srgb",
     "trace_ray",
+    "write_bispectral_exr",
     "write_comparison_png",
     "write_png",
     "write_rgb_exr",

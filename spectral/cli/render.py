@@ -27,7 +27,7 @@ def add_parser(sub) -> None:
         type=Path,
         help="TOML scene file (with [camera], [[objects]]), or the name of an example scene: "
         "colorchecker, colorchecker_camera (with a [sensor]), metal_plastic, two_lights, "
-        "spot_lights, prism, glass_spheres, metals, cornell_box",
+        "spot_lights, prism, glass_spheres, metals, cornell_box, fluorescent",
     )
     render.add_argument(
         "--out",
@@ -41,6 +41,13 @@ def add_parser(sub) -> None:
         default="spectral",
         help="per-wavelength (spectral, the default) or three-primary (rgb) Phong, or both "
         "and their ΔE 2000",
+    )
+    render.add_argument(
+        "--light",
+        metavar="SPECTRUM",
+        help="replace every [[lights]] spectrum by this one (a spectrum name or CSV, e.g. "
+        "cie:A, led:365); the lights keep their kind, place and amount, area lights their "
+        "emission",
     )
     render.add_argument("--space", help="output space (default: the scene's, srgb-linear)")
     render.add_argument("--grid", type=str, help="override the scene grid, START:STOP:STEP")
@@ -106,6 +113,14 @@ def add_parser(sub) -> None:
         type=Path,
         help="also write the image with one channel per wavelength (Fichet et al. 2021 "
         "layout), e.g. NAME.spectrum.exr",
+    )
+    render.add_argument(
+        "--bispectral-exr",
+        type=Path,
+        metavar="F.exr",
+        help="also write each pixel's first hit's reradiation matrix (Fichet et al. 2021 "
+        "reflective bispectral layout: the diagonal in T.<nm> channels, the fluorescence in "
+        "T.<in nm>.<out nm> channels; 864 channels on 41 bands)",
     )
     render.add_argument(
         "--png", type=Path, help="PNG preview (with --model both: spectral | RGB | ΔE 2000 figure)"
@@ -180,13 +195,22 @@ def _check_render_memory(
         args.png is not None,
         camera.samples,
         sensor=sensor,
+        bispectral=args.bispectral_exr is not None,
     )
     what = f"--resolution {w}x{h} with --model {args.model}"
     if keep:
         what += f" and --spectral-exr ({bands} bands)"
+    if args.bispectral_exr is not None:
+        from ..io.exr import bispectral_channel_count
+
+        what += f" and --bispectral-exr ({bispectral_channel_count(bands)} channels)"
     hints = ["a smaller --resolution"]
+    if keep or args.bispectral_exr is not None:
+        hints.append("a coarser --grid step")
     if keep:
-        hints += ["a coarser --grid step", "no --spectral-exr"]
+        hints.append("no --spectral-exr")
+    if args.bispectral_exr is not None:
+        hints.append("no --bispectral-exr")
     if len(models) > 1:
         hints.append("--model spectral or rgb")
     elif args.png is not None:
@@ -209,7 +233,9 @@ def cmd_render(args) -> int:
     if (args.objects or args.exclude) and args.model != "both":
         raise SpectralError("--objects/--exclude choose the ΔE statistics of --model both")
     outputs = OutputSet([(args.scene, "scene")])
-    declare_render_outputs(outputs, args.out, models, args.spectral_exr, args.png)
+    declare_render_outputs(
+        outputs, args.out, models, args.spectral_exr, args.png, args.bispectral_exr
+    )
     kept: dict = {}  # with --write-passes: the last pass whose files are in place
     # Within the set, every file read (scene, spectrum CSVs, meshes) is one of its inputs,
     # refused if it is an output.
@@ -221,6 +247,8 @@ def cmd_render(args) -> int:
             scene = load_scene(args.scene, grid=grid)
         except SpectralError as exc:  # render has no --extrapolate: the scene's setting
             raise SpectralError(str(exc).replace(COMMAND_LINE_HOLD_HINT, "")) from None
+        if args.light is not None:
+            scene = _with_light(scene, args.light, args.scene, grid)
         if scene.camera is None:
             raise SpectralError(f"{args.scene}: a render needs a [camera] table")
         if args.reference and scene.settings.integrator != "direct":
@@ -283,6 +311,7 @@ def cmd_render(args) -> int:
                 args.exclude,
                 noise=args.noise != "off",
                 sensor_seed=noise_seed,
+                bispectral_exr=args.bispectral_exr,
             )
 
         state = None
@@ -333,6 +362,8 @@ def cmd_render(args) -> int:
             _print_model_difference(saved.camera_matrix_delta_e, result, args.objects,
                                     args.exclude, title="camera vs eye, matrix alone (no "
                                     "mosaic, no noise)", rows=False)  # fmt: skip
+        for budget in saved.photon_budget:  # fluorescent materials in view
+            print(f"photon budget (first hits), {budget.line()}")
         for line in preview_notes(result, saved.display):
             print(line)
         if saved.display is not None:
@@ -422,6 +453,26 @@ def _pass_options(args, scene) -> dict | None:
             "[settings])"
         )
     return given
+
+
+def _with_light(scene, spectrum: str, source, grid):
+    """``source`` loaded again with every ``[[lights]]`` spectrum replaced by ``spectrum``
+    (``--light``; checked first on the scene's grid: a located error naming the option)."""
+    from ..demo import scene_under
+    from ..spectra.library import resolve
+    from ..spectra.spectrum import COMMAND_LINE_HOLD_HINT
+
+    if not scene.lights:
+        raise SpectralError(f"--light {spectrum}: {source} has no [[lights]] to give it to")
+    if Path(spectrum).is_file():  # a CSV named on the command line: from here, not the scene
+        spectrum = str(Path(spectrum).resolve())
+    try:
+        resolve(spectrum, scene.grid, "emission", extrapolate=scene.settings.extrapolate)
+    except SpectralError as exc:
+        raise SpectralError(
+            f"--light {spectrum}: {str(exc).replace(COMMAND_LINE_HOLD_HINT, '')}"
+        ) from None
+    return scene_under(source, spectrum, grid)
 
 
 def _with_sampler(scene, name: str, source):
