@@ -573,7 +573,7 @@ def test_bad_fluorescence_is_a_located_error_and_writes_nothing(tmp_path, case):
         ({"grid": "300:780:10"}, 0.0,  # the diagonal (the reflectance) starts at 380 nm
          "key 'fluorescence': spectrum '" ),
         ({"integrator": "path", "shading": "physical"}, 0.0,
-         "key 'fluorescence': fluorescence is not yet supported by the whitted/path integrator"),
+         "key 'fluorescence': fluorescence is not yet supported by the path integrator"),
         ({"shading": "physical"}, 0.06,
          "fluorescence (its energy yield) + specular = 1.01 at 750 nm"),
     ],
@@ -588,15 +588,6 @@ def test_a_grid_or_an_integrator_that_cannot_hold_the_matrix_is_refused(
     assert done.returncode == 2, done.stderr
     assert "s.toml: [[materials]] #1 ('patch'): " + message in done.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
-
-
-def test_whitted_refuses_a_fluorescent_scene_made_in_code():
-    from dataclasses import replace
-
-    scene = plane_scene({"fluorescence": "postit_pink", "mirror": 0.2})
-    scene = replace(scene, settings=replace(scene.settings, integrator="whitted"))
-    with pytest.raises(SpectralError, match="not yet supported by the whitted/path integrator"):
-        sp.render(scene, progress=False)
 
 
 def test_the_render_command_renders_a_post_it_with_both_models(tmp_path):

@@ -19,6 +19,15 @@ Fresnel weight) and carrying only its own window of bands; a tolerance of 0 give
 band its own ray. Rays of every other surface stay whole. Camera rays whose path ends at
 their first hit take the spectral model's exact fast path (projected tables).
 
+A fluorescent Phong surface (a reradiation matrix D[out, in]) enters only through its local
+term: its Phong products are D @ E_i per light (and D @ La for a default ambient), made
+once over the whole grid (:func:`spectral.renderer.tables.channel_tables`). A ray that
+carries only a window of bands (a dispersive split's group) takes those products at its
+own bands: the light a surface point receives does not depend on which camera path reaches
+it, so its reradiated light at the window's bands draws on every band of the light,
+including those other groups carry. Whitted has no diffuse bounces, so the matrix never
+acts on a ray's throughput.
+
 Media are tracked per ray: a ray refracted into a dielectric object is inside it until
 it meets that object again (so glass objects must be closed and must not overlap);
 inside, the throughput falls by the internal transmittance per unit length (Beer–Lambert).
@@ -43,7 +52,7 @@ from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..rays.selection import choose_engine
 from ..rgbmodel.inputs import prepare
 from ..scene.loader import MAX_DEPTH_LIMIT, Scene
-from ..scene.materials import refuse_fluorescence, textured_materials
+from ..scene.materials import textured_materials
 from . import film
 from .phong import Model, SurfacePoints, geometric_factors, phong_sum
 from .raycast import (
@@ -565,7 +574,6 @@ def transport(request: RenderRequest) -> WhittedTransport:
     The spectral model is evaluated per band; its image and kept spectra are the same
     numbers, the image developed by the film."""
     scene, projection, sensor = request.scene, request.projection, request.sensor
-    refuse_fluorescence(scene.materials, scene.objects, "whitted")
     choose_engine(scene, request.backend)
     eps = scene_epsilon(scene, request.camera)
     keep_spectra = request.keep_spectra

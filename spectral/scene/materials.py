@@ -243,18 +243,18 @@ def finish_material(material: Material, settings: Settings) -> Material:
     )
 
 
-FLUORESCENCE_INTEGRATORS = ("direct",)
+FLUORESCENCE_INTEGRATORS = ("direct", "whitted")
 """The integrators that render fluorescent materials."""
 
 
 def refuse_fluorescence(materials, objects, integrator: str) -> None:
     """Refuse a fluorescent material that an object shows when ``integrator`` does not
-    render fluorescence (whitted and path, so far): an error naming the material."""
+    render fluorescence (path, so far): an error naming the material."""
     if integrator in FLUORESCENCE_INTEGRATORS:
         return
     for m in sorted({obj.material for obj in objects}):
         if materials[m].fluorescence is not None:
             raise SpectralError(
                 f"{materials[m].where}: key 'fluorescence': fluorescence is not yet supported "
-                f'by the whitted/path integrator; render it with integrator = "direct"'
+                f'by the path integrator; render it with integrator = "direct" or "whitted"'
             )
