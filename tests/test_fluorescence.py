@@ -572,13 +572,11 @@ def test_bad_fluorescence_is_a_located_error_and_writes_nothing(tmp_path, case):
     [
         ({"grid": "300:780:10"}, 0.0,  # the diagonal (the reflectance) starts at 380 nm
          "key 'fluorescence': spectrum '" ),
-        ({"integrator": "path", "shading": "physical"}, 0.0,
-         "key 'fluorescence': fluorescence is not yet supported by the path integrator"),
         ({"shading": "physical"}, 0.06,
          "fluorescence (its energy yield) + specular = 1.01 at 750 nm"),
     ],
 )  # fmt: skip
-def test_a_grid_or_an_integrator_that_cannot_hold_the_matrix_is_refused(
+def test_a_grid_or_a_flavour_that_cannot_hold_the_matrix_is_refused(
     tmp_path, settings, specular, message
 ):
     from conftest import run_cli

@@ -140,3 +140,218 @@ def test_whitted_renders_a_diagonal_matrix_as_the_plain_reflectance(tmp_path):
     for model in ("spectral", "rgb"):
         np.testing.assert_array_equal(fluorescent.images[model], reference.images[model])
     np.testing.assert_array_equal(fluorescent.spectra, reference.spectra)
+
+
+# --- path: the closed emitting sphere -------------------------------------------------------
+
+GRID = "400:700:100"  # 4 bands of 100 nm, as tests/test_path.py's furnaces
+BANDS, STEP = 4, 100.0
+EXCITATION = [0.5, 0.3, 0.0, 0.0]  # absorbed fraction at 400, 500, 600, 700 nm
+EMISSION = [0.0, 0.2, 1.0, 0.6]  # the emission's shape
+QUANTUM_YIELD, REFLECTANCE = 0.8, 0.3
+
+
+def write_spectrum(path, values):
+    rows = "".join(f"{w},{v}\n" for w, v in zip((400, 500, 600, 700), values, strict=True))
+    path.write_text("wavelength_nm,value\n" + rows)
+    return str(path)
+
+
+def inside_camera(samples, seed=0):
+    return {"position": [0.0, 0.0, 0.0], "look_at": [0.0, 0.0, -1.0], "fov": 60,
+            "resolution": [8, 8], "samples": samples, "seed": seed}  # fmt: skip
+
+
+def fluorescent_furnace(folder, samples, sampler="independent", seed=0):
+    """Inside a closed sphere that emits Le = 1 W·sr⁻¹·m⁻²·nm⁻¹ inwards and whose wall
+    has one fluorescent matrix D: L = Le + D L, so L = (I − D)⁻¹ Le."""
+    fluorophore = {
+        "excitation": write_spectrum(folder / "excitation.csv", EXCITATION),
+        "emission": write_spectrum(folder / "emission.csv", EMISSION),
+        "quantum_yield": QUANTUM_YIELD,
+    }
+    return sp.scene_from_dict(
+        {
+            "settings": {"shading": "physical", "integrator": "path", "grid": GRID,
+                         "max_depth": 60, "sampler": sampler},
+            "camera": inside_camera(samples, seed),
+            "materials": [{"name": "glow", "diffuse": REFLECTANCE, "specular": 0.0,
+                           "fluorescence": fluorophore, "emission": "constant:1",
+                           "radiance": BANDS * STEP, "two_sided": True}],
+            "objects": [{"kind": "sphere", "radius": 1.0, "material": "glow"}],
+        },
+        "furnace.toml",
+    )  # fmt: skip
+
+
+def furnace_solution(scene):
+    """(I − D)⁻¹ Le, solved directly, and the wrong way round, (I − Dᵀ)⁻¹ Le."""
+    d = scene.materials[0].fluorescence.matrix
+    le = scene.materials[0].emission.values
+    eye = np.eye(len(le))
+    return np.linalg.solve(eye - d, le), np.linalg.solve(eye - d.T, le)
+
+
+def furnace_radiance(scene):
+    """Per-pixel spectral radiance (64, Nλ), W·sr⁻¹·m⁻²·nm⁻¹, by the numpy integrator."""
+    result = sp.render(scene, ("spectral",), keep_spectra=True, progress=False)
+    return result.spectra.reshape(-1, scene.grid.count).astype(np.float64)
+
+
+@pytest.fixture
+def numpy_backend(monkeypatch):
+    monkeypatch.setenv("SPECTRAL_BACKEND", "numpy")
+
+
+def test_the_closed_fluorescent_sphere_converges_to_i_minus_d_inverse_le(tmp_path, numpy_backend):
+    scene = fluorescent_furnace(tmp_path, 64)
+    d = scene.materials[0].fluorescence.matrix
+    assert np.count_nonzero(np.tril(d, -1)) == 5  # 400 → 500, 600, 700; 500 → 600, 700
+    expected, transposed = furnace_solution(scene)
+    values = furnace_radiance(scene)
+    mean = values.mean(axis=0)
+    standard_error = values.std(axis=0, ddof=1) / math.sqrt(len(values))
+    assert np.all(standard_error > 0)
+    assert np.all(np.abs(mean - expected) < 4 * standard_error), (mean, expected)
+    np.testing.assert_allclose(mean, expected, rtol=0.01)
+    # the light moves to longer wavelengths: the 600 nm band gets more than Le/(1 − R)
+    assert expected[2] > 1.2 / (1 - REFLECTANCE)
+    # the matrix applied the wrong way round gives another answer, far outside the noise
+    assert np.abs(mean - transposed).max() > 20 * standard_error.max()
+
+
+def test_the_closed_fluorescent_sphere_converges_at_the_monte_carlo_rate(tmp_path, numpy_backend):
+    expected, _ = furnace_solution(fluorescent_furnace(tmp_path, 1))
+    errors = {}
+    for samples in (4, 64):
+        values = furnace_radiance(fluorescent_furnace(tmp_path, samples))
+        errors[samples] = float(np.sqrt(np.mean((values - expected) ** 2)))
+    assert errors[4] / errors[64] == pytest.approx(4.0, rel=0.35)  # √(64/4)
+
+
+# --- path: which way the matrix goes ----------------------------------------------------------
+
+
+def floor_lit_by_a_wall(floor, light="mono:450", shading_samples=8, more_lights=()):
+    """A floor (y = 0) seen by the camera, lit only by the light a white wall (z = −1)
+    sends it: a narrow spot of ``light`` aims at the wall and misses the floor, so every
+    camera path that finds light on the floor's pixels has bounced off the floor (unless
+    ``more_lights`` light it)."""
+    return sp.scene_from_dict(
+        {
+            "settings": {"grid": "380:780:10", "shading": "physical", "integrator": "path",
+                         "max_depth": 4},
+            "lights": [{"kind": "spot", "spectrum": light, "position": [0, 1.5, 1.0],
+                        "look_at": [0, 1.5, -1.0], "power": 30, "cone_angle": 20,
+                        "falloff_start": 15}, *more_lights],
+            "materials": [{"name": "floor", "specular": 0.0, **floor},
+                          {"name": "white", "diffuse": 0.8, "specular": 0.0}],
+            "camera": {"position": [0, 0.8, 1.5], "look_at": [0, 0, -0.5], "fov": 30,
+                       "resolution": [12, 8], "samples": shading_samples, "seed": 2},
+            "objects": [{"kind": "plane", "point": [0, 0, 0], "normal": [0, 1, 0],
+                         "material": "floor"},
+                        {"kind": "plane", "point": [0, 0, -1], "normal": [0, 0, 1],
+                         "material": "white"}],
+        }
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_light_below_the_emission_band_reaches_the_camera_only_at_longer_wavelengths(
+    monkeypatch, backend
+):
+    """The light-side check of the matrix's direction on camera paths: the floor receives
+    only 450 nm light (from the wall), so it returns light at 450 nm and longer. With the
+    throughput mapped the other way round the camera would see it at 450 nm and shorter."""
+    monkeypatch.setenv("SPECTRAL_BACKEND", backend)
+    scene = floor_lit_by_a_wall({"fluorescence": "postit_pink"})
+    result = sp.render(scene, keep_spectra=True, progress=False)
+    floor = result.object_id == 0
+    assert floor.sum() > 40
+    spectra = result.spectra[floor].astype(np.float64)
+    wl = scene.grid.wavelengths
+    assert spectra.sum() > 0
+    assert not spectra[:, wl < 450].any()  # nothing at shorter wavelengths
+    total = spectra.sum(axis=0)
+    assert wl[np.argmax(np.where(wl > 450, total, 0.0))] == 610  # the pink's emission peak
+    assert total[wl > 450].sum() > 0.1 * total[wl == 450].sum()
+    # the floor's direct light is none: it is all bounced (the spot misses the floor)
+    direct = replace(scene, settings=replace(scene.settings, max_depth=1))
+    assert not sp.render(direct, keep_spectra=True, progress=False).spectra[floor].any()
+    # the RGB model has no way to move the light: its floor is the blue line's colour
+    # times the diagonal's, without the reradiated red the spectral model shows
+    rgb = result.images["rgb"][floor].astype(np.float64).sum(axis=0)
+    spectral = result.images["spectral"][floor].astype(np.float64).sum(axis=0)
+    assert rgb[2] > 5 * rgb[0] and spectral[0] > 1.5 * rgb[0]
+
+
+def traced(scene, models=("spectral", "rgb")):
+    """The numpy integrator's and the compiled kernel's radiance (n, C), float64, of every
+    camera sample of ``scene``."""
+    from spectral.renderer.path import path_setup, trace_samples_numpy
+    from spectral.renderer.path_compiled import trace_samples_compiled
+    from spectral.scene.camera import pass_sample_ids
+
+    camera = scene.camera
+    setup = path_setup(scene, models, None, False, camera, "compiled")
+    pixels = camera.resolution[0] * camera.resolution[1]
+    o, d = camera.sample_rays(0, pixels)
+    sample = pass_sample_ids(np.arange(pixels), 0, camera.samples).ravel()
+    return trace_samples_numpy(setup, o, d, sample)[1], trace_samples_compiled(setup, o, d, sample)[
+        1
+    ]
+
+
+def test_path_renders_a_diagonal_matrix_as_the_plain_reflectance(tmp_path):
+    wl = np.arange(380, 781, 10)
+    reflectance = 0.2 + 0.6 * np.exp(-(((wl - 600) / 60) ** 2))
+    matrix, plain = write_diagonal_matrix(tmp_path, wl, reflectance)
+    lights = [{"kind": "point", "spectrum": "cie:A", "position": [0.5, 1, 0.5], "power": 5},
+              {"kind": "ambient", "spectrum": "cie:D65", "radiance": 0.1}]  # fmt: skip
+    results = [traced(floor_lit_by_a_wall(floor, "cie:D65", 2, lights))
+               for floor in ({"fluorescence": matrix}, {"diffuse": plain})]  # fmt: skip
+    (numpy_f, compiled_f), (numpy_p, compiled_p) = results
+    assert np.count_nonzero(numpy_p) > 0.5 * numpy_p.size
+    scale = numpy_p.max()
+    np.testing.assert_allclose(numpy_f, numpy_p, rtol=1e-12, atol=1e-12 * scale)
+    np.testing.assert_allclose(compiled_f, compiled_p, rtol=1e-12, atol=1e-12 * scale)
+
+
+def test_the_kernel_follows_the_numpy_integrator_through_nested_fluorescent_bounces():
+    """Two fluorescent walls facing each other and a fluorophore ball, an area light and a
+    point light, the three models: paths bounce between the matrices many times."""
+    scene = sp.scene_from_dict(
+        {
+            "settings": {"grid": "300:780:20", "shading": "physical", "integrator": "path",
+                         "max_depth": 9, "extrapolate": "hold"},
+            "lights": [{"kind": "point", "spectrum": "led:365", "position": [0, 1.5, 0.5],
+                        "power": 20},
+                       {"kind": "ambient", "spectrum": "cie:D65", "radiance": 0.05}],
+            "materials": [
+                {"name": "pink", "fluorescence": "postit_pink", "specular": 0.03},
+                {"name": "yellow", "fluorescence": "postit_yellow", "specular": 0.0,
+                 "keep_noise": True},
+                {"name": "brightener", "diffuse": 0.6, "specular": 0.1, "exponent": 12,
+                 "fluorescence": {"excitation": "0.3*led:350:30", "emission": "led:440:40",
+                                  "quantum_yield": 0.8}},
+                {"name": "lamp", "diffuse": 0.0, "specular": 0.0, "emission": "cie:F11",
+                 "radiance": 4},
+            ],
+            "camera": {"position": [0, 0.5, 3], "look_at": [0, 0.3, 0], "fov": 50,
+                       "resolution": [12, 10], "samples": 2, "seed": 7},
+            "objects": [
+                {"kind": "plane", "point": [-1, 0, 0], "normal": [1, 0, 0], "material": "pink"},
+                {"kind": "plane", "point": [1, 0, 0], "normal": [-1, 0, 0], "material": "yellow"},
+                {"kind": "plane", "point": [0, -0.5, 0], "normal": [0, 1, 0],
+                 "material": "brightener"},
+                {"kind": "sphere", "center": [0.2, 0.1, 0], "radius": 0.35, "material": "pink"},
+                {"kind": "rectangle", "center": [0, 2, 0], "normal": [0, -1, 0], "up": [0, 0, 1],
+                 "size": [0.8, 0.8], "material": "lamp"},
+            ],
+        }
+    )  # fmt: skip
+    numpy_result, compiled_result = traced(scene, ("spectral", "rgb", "prefiltered"))
+    assert np.count_nonzero(numpy_result) > 0.5 * numpy_result.size
+    scale = np.abs(numpy_result).max(axis=1, keepdims=True)
+    worst = float((np.abs(compiled_result - numpy_result) / np.maximum(scale, 1e-300)).max())
+    assert worst < 1e-9

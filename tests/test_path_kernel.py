@@ -80,8 +80,9 @@ def scene(settings=None, **tables):
 def lights_and_materials(tmp_path):
     """Point (attenuated), directional, ambient and spot (smooth and hard-edged) lights, a
     background; Phong of several exponents with and without Whitted's mirror term, a
-    checker floor, a mirror, a gold conductor, clear absorbing glass, transformed spheres
-    and boxes, a smooth mesh and one smoothed below its crease angle."""
+    checker floor, a mirror, a gold conductor, clear absorbing glass, a fluorescent Post-It
+    ball, transformed spheres and boxes, a smooth mesh and one smoothed below its crease
+    angle."""
     return scene(
         {"max_depth": 7, "background": "colorchecker:cyan"},
         lights=[
@@ -104,6 +105,7 @@ def lights_and_materials(tmp_path):
             {"name": "gold", "kind": "conductor", "ior": "Au"},
             {"name": "glass", "kind": "dielectric", "ior": 1.5, "transmittance": 0.6},
             {"name": "black", "diffuse": 0.0, "specular": 0.0},
+            {"name": "pink", "fluorescence": "postit_pink", "specular": 0.04, "exponent": 30},
         ],
         objects=[
             {"kind": "sphere", "center": [-1.2, 0, 0], "radius": 0.6, "material": "plastic",
@@ -121,13 +123,15 @@ def lights_and_materials(tmp_path):
              "transform": {"rotate": [70, 0, 20], "translate": [1.0, -0.4, 1.5]}},
             {"kind": "rectangle", "center": [0, 0, -2.5], "normal": [0, 0, 1], "up": [0, 1, 0],
              "size": [8, 4], "material": "black"},
+            {"kind": "sphere", "center": [-1.1, -0.3, 1.2], "radius": 0.35, "material": "pink"},
         ],
     )  # fmt: skip
 
 
 def area_lights(tmp_path):
     """Area lights on a turned rectangle, a scaled two-sided sphere and a mesh; Phong
-    receivers whose lobes meet the emitters, and a mirror that shows them."""
+    receivers whose lobes meet the emitters (a fluorescent Post-It among them), and a
+    mirror that shows them."""
     return scene(
         {"max_depth": 6},
         materials=[
@@ -140,6 +144,7 @@ def area_lights(tmp_path):
             {"name": "wall", "diffuse": "colorchecker:green", "specular": 0.2, "exponent": 40},
             {"name": "plastic", "diffuse": "colorchecker:orange", "specular": 0.2, "exponent": 5},
             {"name": "mirror", "kind": "mirror", "mirror": 0.9},
+            {"name": "yellow", "fluorescence": "postit_yellow", "specular": 0.03, "exponent": 8},
         ],
         objects=[
             {"kind": "rectangle", "center": [0, 2, 0], "normal": [0, -1, 0], "up": [0, 0, 1],
@@ -151,6 +156,7 @@ def area_lights(tmp_path):
             {"kind": "plane", "point": [0, -0.7, 0], "normal": [0, 1, 0], "material": "wall"},
             {"kind": "sphere", "center": [-0.3, -0.2, 0.4], "radius": 0.5, "material": "plastic"},
             {"kind": "sphere", "center": [0.6, 0.3, -1.2], "radius": 0.6, "material": "mirror"},
+            {"kind": "sphere", "center": [-0.9, -0.4, -0.6], "radius": 0.3, "material": "yellow"},
         ],
     )  # fmt: skip
 

@@ -8,7 +8,9 @@ and the classic factors (:mod:`spectral.renderer.bsdf_kernel` vs
 lights' geometry and area-light samples (:mod:`spectral.scene.lights_kernel` vs
 :mod:`spectral.scene.lights`), the counter hash (:mod:`spectral.rng_kernel` vs
 :mod:`spectral.rng`) and checker textures (:mod:`spectral.scene.materials_kernel` vs
-:func:`spectral.scene.materials.textured_materials`). Each is called here through a small
+:func:`spectral.scene.materials.textured_materials`) and the reradiation product of
+fluorescence (:mod:`spectral.spectra.bispectral_kernel` vs
+:func:`spectral.spectra.bispectral.reradiated`). Each is called here through a small
 ``@njit`` wrapper (they are ``inline="always"``: the wrapper compiles them as the kernels
 do, with the kernels' error model) and held to the reference over random unit directions,
 normals on either side, grazing angles (cos θ near 0), dielectric indices on both sides of
@@ -51,6 +53,8 @@ from spectral.scene import materials_kernel as MK
 from spectral.scene.lights import Light, area_lights, spot_factor
 from spectral.scene.materials import Checker, Material, textured_materials
 from spectral.scene.settings import Settings
+from spectral.spectra import bispectral
+from spectral.spectra import bispectral_kernel as SK
 
 RTOL = 1e-12
 ATOL = 1e-15
@@ -563,6 +567,46 @@ def test_mix_is_the_numpy_mix_bit_for_bit(z, seed):
     assert _mixed_counter(z, key) == rng.mix(np.array([z]) * rng.GOLDEN + key)[0]
     bits = rng.mix(np.array([z]) * rng.GOLDEN + key)
     assert rng.uniform(seed, np.array([z]))[0] == (bits >> np.uint64(11))[0] * 2.0**-53
+
+
+# --- fluorescence: the reradiation product ---------------------------------------------------
+
+
+@njit(**JIT_TEST)
+def _reradiated(matrices, f, values):
+    out = np.empty(values.shape[0])
+    SK.reradiated(matrices, f, values, out)
+    return out
+
+
+@st.composite
+def reradiations(draw):
+    """(matrices (F, C, C), f, values (C,)): a lower-triangular (Stokes) matrix with the
+    diagonal and fluorescence of a measurement, or with its noise (negatives, anti-Stokes
+    entries), among others; values of light and of a throughput (zeros, spikes)."""
+    c = draw(st.integers(1, 70))
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    count = draw(st.integers(1, 3))
+    matrices = np.tril(rng.uniform(0.0, 0.05, (count, c, c)))
+    diagonal = rng.uniform(0.0, 0.9, (count, c))
+    for k in range(count):
+        np.fill_diagonal(matrices[k], diagonal[k])
+    if draw(st.booleans()):  # the measurement's noise kept: small negatives, anti-Stokes
+        matrices += rng.uniform(-0.0135, 0.0135, matrices.shape)
+    values = rng.uniform(0.0, 2.0, c) * (rng.uniform(size=c) < draw(st.floats(0.1, 1.0)))
+    return matrices, draw(st.integers(0, count - 1)), values
+
+
+@SETTINGS
+@given(reradiations())
+def test_the_reradiation_product_is_the_numpy_product(case):
+    matrices, f, values = case
+    want = bispectral.reradiated(values, matrices[f])
+    # a sum of C terms: each side's rounding is C ulps of the largest term at most
+    scale = np.abs(matrices[f]).max() * np.abs(values).max() * len(values)
+    close(_reradiated(matrices, f, values), want, atol=max(ATOL, 1e-15 * scale))
+    assert want.shape == values.shape
 
 
 # --- checker textures -----------------------------------------------------------------------

@@ -19,9 +19,26 @@ see the background when the scene sets one, else the environment. Paths end afte
 ``max_depth`` surface hits (the rays leaving the last hit still find emitters and the
 environment: ``max_depth = 1`` is direct lighting). From the :data:`RR_DEPTH`-th hit on, a
 path survives each hit with probability q = the hit material's mean albedo over the grid
-(kd + ks + kr; a conductor's mean Fresnel reflectance at normal incidence, 1 for
+(kd + ks + kr, a fluorescent material's kd being its matrix's mean energy yield:
+:func:`diffuse_albedo`; a conductor's mean Fresnel reflectance at normal incidence, 1 for
 glass), clamped to [0.05, 1], and carries 1/q: Russian roulette on a number that depends
 on the material only, so both models and every band make the same decision.
+
+At a fluorescent Phong hit (a reradiation matrix D[out, in]) light changes band: light
+arriving at band λi leaves at every λo with D[o, i]. Every band of the camera sample is
+measured at once, so past such a bounce the camera path's throughput is a matrix, each
+camera band's row the importance it carries over the bands, mapped as β_in = β_out @ D
+(the matrix transposed: importance goes from the emission side it arrived at to the
+excitation side it goes on to). Rather than carry Nλ × Nλ numbers per path, the bounce
+opens a frame (:class:`Frames`): the path goes on with a fresh per-band throughput of 1
+and gathers, per band, the light arriving at the bounce along its next direction, and
+when the paths end the frame applies the bounce to that light on the light's side,
+β ⊙ (ks f_s cos/pdf ⊙ L + f_d cos/pdf · D @ L), into the sink before it (nested bounces
+nest their frames). That is the same estimator, with one Nλ × Nλ product per
+fluorescent bounce. Next-event estimation at a fluorescent hit applies D to the light:
+the point, spot and directional lights' products are D @ E (the tables'), an area
+light's diffuse part D @ Le. The RGB models' matrices are their diagonals (the diffuse
+colour), so their channels ride the same paths as at any surface.
 
 Both models follow the same paths: one batch carries the spectral model's Nλ channels and
 the RGB model's 3 channels (and the prefiltered RGB model's 3, when asked for) side by
@@ -54,7 +71,8 @@ from ..rgbmodel.inputs import prepare
 from ..scene.camera import Camera
 from ..scene.lights import area_lights
 from ..scene.loader import Scene
-from ..scene.materials import refuse_fluorescence, textured_materials
+from ..scene.materials import textured_materials
+from ..spectra.bispectral import reradiated
 from . import bsdf, film
 from .phong import Model, SurfacePoints, geometric_factors, phong_sum
 from .raycast import (
@@ -112,7 +130,7 @@ def path_choices(scene: Scene) -> Choices:
     spectral = channel_tables(scene, "spectral")
     kinds, exponent, pd, pl, pm, survival, eta = [], [], [], [], [], [], []
     for i, m in enumerate(scene.materials):
-        a_d, a_s = float(m.diffuse.values.mean()), float(m.specular.values.mean())
+        a_d, a_s = diffuse_albedo(m), float(m.specular.values.mean())
         a_m = float(spectral.mirror[i].mean())
         total = a_d + a_s + a_m
         if m.kind == "dielectric":
@@ -142,6 +160,19 @@ def path_choices(scene: Scene) -> Choices:
     )  # fmt: skip
 
 
+def diffuse_albedo(material) -> float:
+    """The mean over the grid of a material's diffuse albedo (unitless), which sets its
+    lobe probabilities and Russian roulette: kd's; a fluorescent material's, its matrix's
+    mean energy yield, the mean column sum of |D| (Σ_o |D[o, i]| per excitation band: what
+    a bounce returns of a flat throughput; the mean of the row sums too, so it is also
+    what the surface returns of a flat light). Any positive number keeps the estimator
+    unbiased; this one keeps the weights β @ D / P(diffuse) about as bounded as kd's, and
+    a matrix with no diagonal (a pure fluorophore) still has its diffuse part sampled."""
+    if material.fluorescence is None:
+        return float(material.diffuse.values.mean())
+    return float(np.abs(material.fluorescence.matrix).sum(axis=0).mean())
+
+
 def trace_paths(
     scene: Scene,
     origins: NDArray[np.float64],
@@ -157,17 +188,24 @@ def trace_paths(
     """Radiance (n, C) of the camera rays ``origins``, ``directions`` (n, 3), one path each,
     W·sr⁻¹·m⁻²·nm⁻¹ per channel; ``sample`` (n,) their camera-sample ids (pixel <<
     SAMPLE_BITS | index in the pixel: the random numbers' counters); ``first``: their hits
-    when already traced; ``sampler``: a name of :data:`spectral.renderer.sampler.SAMPLERS`."""
+    when already traced; ``sampler``: a name of :data:`spectral.renderer.sampler.SAMPLERS`.
+
+    Each path adds its light to a sink: its camera sample's row of the radiance, or, past a
+    fluorescent bounce, the light arriving at that bounce (a :class:`Frames` row), which
+    the matrix turns into the sample's light when the paths end."""
     n = len(origins)
     c = tables.background.shape[-1]
     out = np.zeros((n, c))
+    frames = Frames(out)
     max_depth = scene.settings.max_depth
     emitters = area_lights(scene)
     dims = vertex_dimensions(len(emitters), f"{scene.source}: [[objects]]")
     lights_pdf = _light_pdf_table(scene, emitters)
     o = np.asarray(origins, dtype=np.float64)
     d = np.asarray(directions, dtype=np.float64)
-    row = np.arange(n)  # the camera sample each path adds to
+    row = np.arange(n)  # the camera sample of each path
+    slot = np.arange(n)  # the row it adds to in its sink
+    sink = np.full(n, -1, dtype=np.intp)  # the frame it adds to (−1: the radiance)
     beta = np.ones((n, c))  # throughput
     pdf_prev = np.full(n, np.inf)  # BSDF density of the last direction; inf: delta/camera
     medium = np.full(n, -1, dtype=np.intp)
@@ -182,16 +220,17 @@ def trace_paths(
         beta[inside] *= kept
         miss = np.flatnonzero(~hit)
         seen = tables.background if depth == 0 else tables.environment
-        out[row[miss]] += beta[miss] * seen
+        frames.add(sink[miss], slot[miss], beta[miss] * seen)
         keep = np.flatnonzero(hit)
         o, d, row, beta = o[keep], d[keep], row[keep], beta[keep]
+        sink, slot = sink[keep], slot[keep]
         pdf_prev, medium = pdf_prev[keep], medium[keep]
         obj, t, normal = hits.object[keep], hits.t[keep], hits.normal[keep]
         front = hits.front[keep]
         position = o + t[:, None] * d
         material = textured_materials(scene.materials, scene.objects, obj, position)
-        _add_emission(out, row, beta, tables, material, obj, front, t, d, normal, pdf_prev,
-                      lights_pdf, scene)  # fmt: skip
+        _add_emission(frames, sink, slot, beta, tables, material, obj, front, t, d, normal,
+                      pdf_prev, lights_pdf, scene)  # fmt: skip
         if depth == max_depth:
             break
         wo = -d
@@ -199,29 +238,92 @@ def trace_paths(
         kind = choices.kind[material]
         phong = np.flatnonzero(kind == KIND_PHONG)
         if phong.size:
-            _next_event(out, scene, tables, choices, emitters, row[phong], beta[phong],
-                        position[phong], normal[phong], wo[phong], material[phong],
-                        u[phong, 8:], eps)  # fmt: skip
-        new_d, weight, pdf_new, medium, start = _scatter(
+            _next_event(frames, sink[phong], scene, tables, choices, emitters, slot[phong],
+                        beta[phong], position[phong], normal[phong], wo[phong],
+                        material[phong], u[phong, 8:], eps)  # fmt: skip
+        new_d, weight, remap, pdf_new, medium, start = _scatter(
             scene, tables, choices, kind, material, obj, position, normal, wo, medium, u, eps
         )
         # Russian roulette first, so that only the survivors' throughput is computed.
         roulette = depth + 1 >= RR_DEPTH
         q = choices.survival[material]
         alive = np.flatnonzero(u[:, 7] < q) if roulette else np.arange(len(row))
-        beta = beta[alive] * weight[alive]
+        before = beta[alive]
+        beta = before * weight[alive]
+        # A fluorescent bounce (its diffuse part chosen: remap > 0) opens a frame: the
+        # path's throughput is then β·(ks f_s cos/pdf) + β·(f_d cos/pdf)·D, a matrix; the
+        # frame keeps its two parts and the path goes on with a fresh throughput of 1.
+        bounce = np.flatnonzero((tables.fluorescent[material[alive]] >= 0) & (remap[alive] > 0))
+        opened = np.ones(len(alive), dtype=bool)
+        if bounce.size:
+            diffuse = before[bounce] * remap[alive[bounce], None]
+            opened[bounce] = np.maximum(beta[bounce].max(axis=1, initial=0.0),
+                                        diffuse.max(axis=1, initial=0.0)) > 0  # fmt: skip
+            fresh = bounce[opened[bounce]]
+            sink[alive[fresh]], slot[alive[fresh]] = frames.open(
+                sink[alive[fresh]], slot[alive[fresh]], beta[fresh], diffuse[opened[bounce]],
+                tables.fluorescent[material[alive[fresh]]],
+            )  # fmt: skip
+            beta[fresh] = 1.0
         if roulette:
             beta /= q[alive, None]
-        carried = np.flatnonzero(beta.max(axis=1, initial=0.0) > 0)
+        carried = np.flatnonzero(opened & (beta.max(axis=1, initial=0.0) > 0))
         alive, beta = alive[carried], beta[carried]
         o, d, row = start[alive], new_d[alive], row[alive]
+        sink, slot = sink[alive], slot[alive]
         pdf_prev, medium = pdf_new[alive], medium[alive]
         hits = None
+    frames.close(tables)
     return out
 
 
-def _add_emission(out, row, beta, tables, material, obj, front, t, d, normal, pdf_prev,
-                  lights_pdf, scene) -> None:  # fmt: skip
+class Frames:
+    """The open fluorescent bounces of a batch of paths, each a frame: the light that
+    arrives at the bounce along the path's next direction, gathered per band in ``light``
+    (R, C) by the path's later vertices, and what the bounce makes of it for the path's
+    earlier sink, ``lobe`` ⊙ L + ``diffuse`` ⊙ (D @ L) (each (R, C): the throughput before
+    the bounce times ks·f_s·cos/pdf, and times f_d·cos/pdf). The camera path's throughput
+    past such a bounce is a matrix (light at each band reaches the camera at others); a
+    frame applies it to the light once, on the light's side, when the paths end."""
+
+    def __init__(self, out: NDArray[np.float64]) -> None:
+        self.out = out  # the camera samples' radiance (n, C): sink −1
+        self.light: list[NDArray[np.float64]] = []
+        self.parts: list[tuple] = []  # per frame: (parent sink, parent row, lobe, diffuse, f)
+
+    def add(self, sink: NDArray[np.intp], row: NDArray[np.intp], values: NDArray) -> None:
+        """``values`` (R, C) added to each path's sink (``sink``, ``row`` (R,))."""
+        if not self.light:  # no fluorescent bounce yet: every path adds to the radiance
+            self.out[row] += values
+            return
+        for k in np.unique(sink):
+            mine = np.flatnonzero(sink == k)
+            target = self.out if k < 0 else self.light[k]
+            target[row[mine]] += values[mine]
+
+    def open(self, sink, row, lobe, diffuse, fluorescent) -> tuple[NDArray, NDArray]:
+        """A frame for paths at a fluorescent bounce whose sinks are ``sink``, ``row``
+        (R,), with the bounce's ``lobe`` and ``diffuse`` parts (R, C) and matrix indices
+        ``fluorescent`` (R,): (their new sink, their new rows)."""
+        self.light.append(np.zeros_like(lobe))
+        self.parts.append((sink, row, lobe, diffuse, fluorescent))
+        return np.full(len(row), len(self.light) - 1, dtype=np.intp), np.arange(len(row))
+
+    def close(self, tables: ChannelTables) -> None:
+        """Each frame's light through its bounce into its parent's sink, the latest first
+        (a frame opens after its parent)."""
+        for k in reversed(range(len(self.light))):
+            sink, row, lobe, diffuse, fluorescent = self.parts[k]
+            light = self.light[k]
+            through = np.empty_like(light)
+            for f in np.unique(fluorescent):
+                mine = np.flatnonzero(fluorescent == f)
+                through[mine] = reradiated(light[mine], tables.reradiation[f])
+            self.add(sink, row, lobe * light + diffuse * through)
+
+
+def _add_emission(frames, sink, row, beta, tables, material, obj, front, t, d, normal,
+                  pdf_prev, lights_pdf, scene) -> None:  # fmt: skip
     """Light of the emitters these rays hit, weighted against next-event estimation."""
     emits = np.flatnonzero((tables.emission.max(axis=1) > 0)[material])  # per material first
     if not emits.size:
@@ -237,7 +339,7 @@ def _add_emission(out, row, beta, tables, material, obj, front, t, d, normal, pd
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         pdf_light = area * t[emits] ** 2 / np.maximum(cos_l, 1e-300)
     w = bsdf.power_heuristic(pdf_prev[emits], pdf_light)
-    out[row[emits]] += beta[emits] * tables.emission[material[emits]] * w[:, None]
+    frames.add(sink[emits], row[emits], beta[emits] * tables.emission[material[emits]] * w[:, None])
 
 
 def _light_pdf_table(scene: Scene, emitters) -> NDArray[np.float64]:
@@ -248,15 +350,17 @@ def _light_pdf_table(scene: Scene, emitters) -> NDArray[np.float64]:
     return table
 
 
-def _next_event(out, scene, tables, choices, emitters, row, beta, position, normal, wo,
-                material, u, eps) -> None:  # fmt: skip
+def _next_event(frames, sink, scene, tables, choices, emitters, row, beta, position, normal,
+                wo, material, u, eps) -> None:  # fmt: skip
     """Next-event estimation at Phong hits: every point, spot and directional light (shadowed,
-    as the direct integrator shades them) and one sample on every area light."""
+    as the direct integrator shades them; a fluorescent material's products are D @ E
+    already) and one sample on every area light (at a fluorescent hit, the diffuse part of
+    D @ Le); the light into each path's sink (``frames``, ``sink``)."""
     if tables.phong.diffuse.shape[1]:
         points = SurfacePoints(position, normal, material, wo)
         vis = visibility(scene, position, normal, eps)
         factors = geometric_factors(points, scene, vis)
-        out[row] += beta * phong_sum(factors, material, tables.phong)
+        frames.add(sink, row, beta * phong_sum(factors, material, tables.phong))
     if not emitters:
         return
 
@@ -288,7 +392,17 @@ def _next_event(out, scene, tables, choices, emitters, row, beta, position, norm
         m = material[go]
         le = tables.emission[light.material]
         f = _phong_colour(tables, choices, m, fd[go] * w, fs[go] * w)
-        out[row[go]] += beta[go] * f * le
+        light_in = beta[go] * f * le
+        matrix = tables.fluorescent[m]
+        for k in np.unique(matrix[matrix >= 0]):  # fluorescent: fd·(D @ Le) + ks·fs·Le
+            mine = np.flatnonzero(matrix == k)
+            g = go[mine]
+            through = reradiated(le, tables.reradiation[k])
+            light_in[mine] = beta[g] * (
+                (fd[g] * w[mine])[:, None] * through
+                + _lobe_colour(tables, choices, m[mine], fs[g] * w[mine]) * le
+            )
+        frames.add(sink[go], row[go], light_in)
 
 
 def _phong_colour(tables, choices, m, diffuse, specular) -> NDArray[np.float64]:
@@ -300,12 +414,24 @@ def _phong_colour(tables, choices, m, diffuse, specular) -> NDArray[np.float64]:
     return out
 
 
+def _lobe_colour(tables, choices, m, specular) -> NDArray[np.float64]:
+    """ks·``specular`` per channel (R, C) for materials ``m`` (R,), zeros where no
+    material of the rows has a lobe."""
+    if choices.p_lobe[m].any():
+        return tables.specular[m] * specular[:, None]
+    return np.zeros((len(m), tables.specular.shape[1]))
+
+
 def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, medium, u, eps):
     """Sample each path's next direction: (direction, weight (R, C) = f·cos/pdf per
-    channel, pdf of the direction (inf for delta lobes), medium, start point)."""
+    channel, ``remap`` (R,), pdf of the direction (inf for delta lobes), medium, start
+    point). At a fluorescent hit the weight holds only the lobe's part and ``remap`` the
+    diffuse part's cos/(π·pdf), which acts on the throughput through the matrix, β @ D
+    (:func:`trace_paths`); ``remap`` is 0 elsewhere."""
     r, c = len(kind), tables.diffuse.shape[1]
     direction = np.zeros((r, 3))
     weight = np.zeros((r, c))
+    remap = np.zeros(r)
     pdf = np.full(r, np.inf)
     above = position + normal * (OFFSET * eps)
     below = position - normal * (OFFSET * eps)
@@ -332,6 +458,11 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
         # the mirror term's rows, which take kr/P(mirror) instead.
         scale = np.divide(1.0, p, out=np.zeros_like(p), where=(p > 0) & ~use_mirror)
         weight[phong] = _phong_colour(tables, choices, m, fd * scale, fs * scale)
+        fluorescent = np.flatnonzero(tables.fluorescent[m] >= 0)
+        if fluorescent.size:  # the diffuse part goes through the matrix (trace_paths)
+            rows = phong[fluorescent]
+            remap[rows] = (fd * scale)[fluorescent]
+            weight[rows] = _lobe_colour(tables, choices, m[fluorescent], (fs * scale)[fluorescent])
         if use_mirror.any():
             rows = np.flatnonzero(use_mirror)
             weight[phong[rows]] = tables.mirror[m[rows]] / pm[rows, None]
@@ -375,7 +506,7 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
         direction[glass] = np.where(take_reflect[:, None], mirrored[glass], t_dir)
         start[glass] = np.where(take_reflect[:, None], above[glass], below[glass])
         medium[glass] = np.where(take_reflect, medium[glass], np.where(leaving, -1, obj[glass]))
-    return direction, weight, pdf, medium, start
+    return direction, weight, remap, pdf, medium, start
 
 
 def _hero_band(choices, tables, m, leaving, cos_i, d, normal, u, r):
@@ -467,7 +598,6 @@ def path_setup(
     ``backend`` (None: decided here, as a render decides it:
     :func:`spectral.renderer.render.render_backend`)."""
     scene = prepare(scene)
-    refuse_fluorescence(scene.materials, scene.objects, "path")
     vertex_dimensions(len(area_lights(scene)), f"{scene.source}: [[objects]]")  # they fit
     projection = scene.projection(space)
     eps = scene_epsilon(scene, camera)

@@ -19,8 +19,10 @@ Packed layout (named tuples of C-contiguous arrays, lengths in world units):
   surface coordinates (checker textures); ``light_pdf`` 1/area (m⁻²) of an area light.
 - ``Surfaces`` per material: the joined :class:`~spectral.renderer.tables.ChannelTables`
   (channel axis last) and :class:`~spectral.renderer.path.Choices`, ``emits``,
-  ``two_sided``, ``checker_twin`` (−1: no checker), ``checker_scale`` and ``has_lobe``
-  (ks ≠ 0 in some channel: without, the lobe's terms are skipped).
+  ``two_sided``, ``checker_twin`` (−1: no checker), ``checker_scale``, ``has_lobe``
+  (ks ≠ 0 in some channel: without, the lobe's terms are skipped), ``fluorescent`` (the
+  index of a material's matrix, −1: none) and ``reradiation`` (F, C, C) the matrices
+  D[out, in] over the joined channels (the RGB groups' diagonal).
 - ``DirectLights``: the point, spot and directional lights, the direct tiles' table too
   (:class:`spectral.renderer.tables.DirectLights`, built by
   :func:`~spectral.renderer.tables.direct_light_record`).
@@ -60,7 +62,8 @@ Surfaces = namedtuple(
     "Surfaces",
     "diffuse specular mirror n k transmittance emission light_diffuse light_specular "
     "environment background band kind exponent p_diffuse p_lobe p_mirror survival eta "
-    "n_bands dispersive emits two_sided checker_twin checker_scale has_lobe",
+    "n_bands dispersive emits two_sided checker_twin checker_scale has_lobe fluorescent "
+    "reradiation",
 )
 SURFACES = {
     "diffuse": "f8 2", "specular": "f8 2", "mirror": "f8 2", "n": "f8 2", "k": "f8 2",
@@ -69,7 +72,7 @@ SURFACES = {
     "kind": "i8 1", "exponent": "f8 1", "p_diffuse": "f8 1", "p_lobe": "f8 1",
     "p_mirror": "f8 1", "survival": "f8 1", "eta": "f8 1", "n_bands": "f8 2",
     "dispersive": "b1 1", "emits": "b1 1", "two_sided": "b1 1", "checker_twin": "i8 1",
-    "checker_scale": "f8 1", "has_lobe": "b1 1",
+    "checker_scale": "f8 1", "has_lobe": "b1 1", "fluorescent": "i8 1", "reradiation": "f8 3",
 }  # fmt: skip
 """The dtype and dimensions of every field of :data:`Surfaces` (checked by name when
 packed: :func:`spectral.backend.kernel_record`)."""
@@ -180,6 +183,7 @@ def _surfaces(scene, tables, choices) -> Surfaces:
         two_sided=_c([m.two_sided for m in scene.materials], np.bool_),
         checker_twin=twin, checker_scale=scale,
         has_lobe=_c(np.any(tables.specular != 0, axis=1), np.bool_),
+        fluorescent=_c(tables.fluorescent, np.int64), reradiation=_c(tables.reradiation),
     )  # fmt: skip
 
 

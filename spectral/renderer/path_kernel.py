@@ -19,6 +19,8 @@ formula to its reference); this module imports it:
   beside :mod:`spectral.scene.lights`;
 - checker textures (surface coordinates and cells): :mod:`spectral.scene.materials_kernel`,
   beside :func:`spectral.scene.materials.textured_materials`;
+- the reradiation product D @ v of a fluorescent surface:
+  :mod:`spectral.spectra.bispectral_kernel`, beside :func:`spectral.spectra.bispectral.reradiated`;
 - normals (:func:`surface_normal`, :func:`spectral.scene.shapes_kernel.analytic_normal`): their
   numpy reference is :mod:`spectral.scene.shapes`, held to it by tests/test_path_kernel.py;
 - rays against the scene: the ray engine's own traversal
@@ -44,6 +46,7 @@ from ..rays.kernels import any_hit, nearest_hit
 from ..scene.lights_kernel import record_geometry, sample_emitter, towards
 from ..scene.materials_kernel import checker_odd, surface_uv
 from ..scene.shapes_kernel import BOX, MESH, SPHERE, analytic_normal, unit_vector
+from ..spectra.bispectral_kernel import reradiated
 from .bsdf_kernel import phong_factors, phong_pdf, power_heuristic, sample_cosine, sample_lobe
 from .sampler_kernel import sample_1d, sample_2d
 
@@ -134,12 +137,13 @@ def hit_material(geo, mat, k, px, py, pz):
 
 @njit(forceinline=True, **DEVICE)
 def _next_event(
-    out, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth, m,
+    out, beta, acc, through, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth, m,
     px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
 ):  # fmt: skip
     """Next-event estimation at a Phong hit (path.py's _next_event): every point, spot and
     directional light, shadowed as the direct integrator does, and one sample on every
-    area light weighted against BSDF sampling."""
+    area light weighted against BSDF sampling (at a fluorescent hit its diffuse part is
+    D @ Le, made in ``through``), added to ``out``, the path's sink."""
     eps = prm.eps
     exponent = mat.exponent[m]
     has_lobe = mat.has_lobe[m]
@@ -194,7 +198,17 @@ def _next_event(
         w = power_heuristic(pdf_light, pdf_bsdf) / pdf_light
         fdw, fsw = fd * w, fs * w
         e = emit.material[i]
-        if has_lobe:
+        f = mat.fluorescent[m]
+        if f >= 0:  # the diffuse part through the matrix: fd·(D @ Le) + ks·fs·Le
+            reradiated(mat.reradiation, f, mat.emission[e], through)
+            if has_lobe:
+                for c in range(n_channels):
+                    lobe = mat.specular[m, c] * fsw * mat.emission[e, c]
+                    out[c] += beta[c] * (fdw * through[c] + lobe)
+            else:
+                for c in range(n_channels):
+                    out[c] += beta[c] * (fdw * through[c])
+        elif has_lobe:
             for c in range(n_channels):
                 f = mat.diffuse[m, c] * fdw + mat.specular[m, c] * fsw
                 out[c] += beta[c] * f * mat.emission[e, c]
@@ -241,15 +255,23 @@ def _hero_weights(mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving,
 @njit(forceinline=True, **DEVICE)
 def trace_path(
     out, beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
+    through, frame_light, frame_lobe, frame_diffuse, frame_matrix,
     bvh, geo, mat, lights, emit, prm, ox, oy, oz, dx, dy, dz, sample,
 ):  # fmt: skip
     """Radiance of the path of one camera ray added to ``out`` (C,); returns (the object
     its camera ray hits first, −1 for none; whether it met that object's front side).
-    The other arrays are the caller's scratch (see :func:`path_kernel`)."""
+    The other arrays are the caller's scratch (see :func:`path_kernel`).
+
+    The light goes to a sink: ``out``, or past a fluorescent bounce that bounce's frame
+    (path.py's Frames): row j of ``frame_light`` gathers the light arriving at the j-th
+    fluorescent bounce, which ``frame_lobe`` ⊙ L + ``frame_diffuse`` ⊙ (D @ L), D the
+    matrix ``frame_matrix[j]``, returns to the sink before it when the path ends."""
     key = prm.key
     eps = prm.eps
     n_channels = out.shape[0]
     beta[:] = 1.0
+    sink = out
+    frames = 0
     pdf_prev = np.inf
     medium = -1
     first_object, first_front = -1, False
@@ -270,7 +292,7 @@ def trace_path(
         if k < 0:
             for c in range(n_channels):
                 seen = mat.background[c] if depth == 0 else mat.environment[c]
-                out[c] += beta[c] * seen
+                sink[c] += beta[c] * seen
             break
         px, py, pz = ox + t * dx, oy + t * dy, oz + t * dz
         nx, ny, nz = surface_normal(geo, k, prim, ox, oy, oz, dx, dy, dz, t)
@@ -286,7 +308,7 @@ def trace_path(
             pdf_light = geo.light_pdf[k] * t**2 / max(cos_l, 1e-300)
             w = power_heuristic(pdf_prev, pdf_light)
             for c in range(n_channels):
-                out[c] += beta[c] * mat.emission[m, c] * w
+                sink[c] += beta[c] * mat.emission[m, c] * w
         if depth == prm.max_depth:
             break
         wox, woy, woz = -dx, -dy, -dz
@@ -294,13 +316,14 @@ def trace_path(
         kind = mat.kind[m]
         if kind == KIND_PHONG:
             _next_event(
-                out, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth,
-                m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
+                sink, beta, acc, through, bvh, geo, mat, lights, emit, prm, stack, key, sample,
+                depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
             )  # fmt: skip
         # sample the next direction: weight (C) = f·cos/pdf, the pdf (inf: delta lobes)
         off = prm.offset * eps
         sx, sy, sz = px + nx * off, py + ny * off, pz + nz * off  # above the surface
         pdf_new = np.inf
+        remap = 0.0  # a fluorescent bounce's diffuse part f_d·cos/pdf (0: none)
         u0 = sample_1d(prm.sampler, key, sample, depth, 0)
         if kind == KIND_PHONG:
             pd, pl, pm = mat.p_diffuse[m], mat.p_lobe[m], mat.p_mirror[m]
@@ -321,7 +344,11 @@ def trace_path(
                 p = phong_pdf(nx, ny, nz, rx, ry, rz, ndx, ndy, ndz, exponent, pd, pl)
                 scale = 1.0 / p if p > 0 else 0.0
                 fds, fss = fd * scale, fs * scale
-                if has_lobe:
+                if mat.fluorescent[m] >= 0:  # the diffuse part acts through the matrix
+                    remap = fds
+                    for c in range(n_channels):
+                        weight[c] = mat.specular[m, c] * fss if has_lobe else 0.0
+                elif has_lobe:
                     for c in range(n_channels):
                         weight[c] = mat.diffuse[m, c] * fds + mat.specular[m, c] * fss
                 else:
@@ -369,6 +396,27 @@ def trace_path(
         q = mat.survival[m]
         if roulette and not sample_1d(prm.sampler, key, sample, depth, 7) < q:
             break
+        if remap > 0:  # a fluorescent bounce opens a frame; the path goes on with 1
+            broken, carried = False, False
+            for c in range(n_channels):
+                lobe = beta[c] * weight[c]
+                diffuse = beta[c] * remap
+                frame_lobe[frames, c] = lobe
+                frame_diffuse[frames, c] = diffuse
+                frame_light[frames, c] = 0.0
+                broken |= (lobe != lobe) | (diffuse != diffuse)
+                carried |= (lobe > 0.0) | (diffuse > 0.0)
+            if broken or not carried:
+                break
+            frame_matrix[frames] = mat.fluorescent[m]
+            sink = frame_light[frames]
+            frames += 1
+            fresh = 1.0 / q if roulette else 1.0
+            for c in range(n_channels):
+                beta[c] = fresh
+            ox, oy, oz, dx, dy, dz = sx, sy, sz, ndx, ndy, ndz
+            pdf_prev = pdf_new
+            continue
         # numpy drops a path whose throughput has a nan or no channel above 0
         # (max(initial=0) > 0): flags or-ed without branches, the roulette test out of
         # the loop (a branch per channel on the running max cost 25 % of this function)
@@ -389,21 +437,28 @@ def trace_path(
             break
         ox, oy, oz, dx, dy, dz = sx, sy, sz, ndx, ndy, ndz
         pdf_prev = pdf_new
+    for j in range(frames - 1, -1, -1):  # each frame's light through its bounce, latest first
+        light = frame_light[j]
+        reradiated(mat.reradiation, frame_matrix[j], light, through)
+        parent = out if j == 0 else frame_light[j - 1]
+        for c in range(n_channels):
+            parent[c] += frame_lobe[j, c] * light[c] + frame_diffuse[j, c] * through[c]
     return first_object, first_front
 
 
 @njit(**DEVICE)
 def _trace_paths(
     o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front, beta,
-    weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
+    weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t, through, frame_light,
+    frame_lobe, frame_diffuse, frame_matrix,
 ):  # fmt: skip
     # trace_path inlined by LLVM in a loop that counts no references: a call per sample
     # pushed the ~70 tables' fields (12 % of the kernel's own time on the Cornell box)
     for r in range(o.shape[0]):
         first_object[r], first_front[r] = trace_path(
             out[r], beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
-            bvh, geo, mat, lights, emit, prm, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1],
-            d[r, 2], sample[r],
+            through, frame_light, frame_lobe, frame_diffuse, frame_matrix, bvh, geo, mat,
+            lights, emit, prm, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2], sample[r],
         )  # fmt: skip
 
 
@@ -423,7 +478,15 @@ def path_kernel(o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_objec
     agreeing = np.empty(count_b, dtype=np.int64)
     stack = np.empty(prm.stack_size, dtype=np.int32)
     stack_t = np.empty(prm.stack_size)
+    through = np.empty(n_channels)
+    # one frame per fluorescent bounce: at most one per hit before the last
+    count_f = prm.max_depth if mat.reradiation.shape[0] > 0 else 1
+    frame_light = np.empty((count_f, n_channels))
+    frame_lobe = np.empty((count_f, n_channels))
+    frame_diffuse = np.empty((count_f, n_channels))
+    frame_matrix = np.empty(count_f, dtype=np.int64)
     _trace_paths(
         o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front, beta,
-        weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
+        weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t, through, frame_light,
+        frame_lobe, frame_diffuse, frame_matrix,
     )  # fmt: skip

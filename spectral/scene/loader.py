@@ -101,7 +101,6 @@ from .materials import (
     Checker,
     Material,
     finish_material,
-    refuse_fluorescence,
 )
 from .settings import (
     DEFAULT_MAX_DEPTH,
@@ -534,7 +533,6 @@ def scene_from_dict(
     objects = _patch_labels(objects, [isinstance(o, dict) and "name" in o for o in raw_objects],
                             materials)  # fmt: skip
     materials = _emitters_power(materials, objects, source)
-    refuse_fluorescence(materials, objects, settings.integrator)
     notes = _check_object_materials(objects, materials, source, settings)
     notes += tuple(
         f"{m.where}: key 'fluorescence': {m.fluorescence.dropped}"

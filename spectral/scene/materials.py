@@ -241,20 +241,3 @@ def finish_material(material: Material, settings: Settings) -> Material:
     return replace(
         material, diffuse=diffuse, diffuse_rgb=diffuse_rgb, ambient=ambient, ambient_rgb=ambient_rgb
     )
-
-
-FLUORESCENCE_INTEGRATORS = ("direct", "whitted")
-"""The integrators that render fluorescent materials."""
-
-
-def refuse_fluorescence(materials, objects, integrator: str) -> None:
-    """Refuse a fluorescent material that an object shows when ``integrator`` does not
-    render fluorescence (path, so far): an error naming the material."""
-    if integrator in FLUORESCENCE_INTEGRATORS:
-        return
-    for m in sorted({obj.material for obj in objects}):
-        if materials[m].fluorescence is not None:
-            raise SpectralError(
-                f"{materials[m].where}: key 'fluorescence': fluorescence is not yet supported "
-                f'by the path integrator; render it with integrator = "direct" or "whitted"'
-            )

@@ -139,7 +139,7 @@ class Reradiation:
     def apply(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
         """S = D @ E over the last axis: ``values`` (..., Nλ) of incident light → (..., Nλ)
         reflected + reradiated, in the unit of ``values``."""
-        return np.asarray(values, dtype=np.float64) @ self.matrix.T
+        return reradiated(values, self.matrix)
 
     def photon_yield(self) -> NDArray[np.float64]:
         """Reflected + reradiated photons per incident photon, per excitation band (Nλ,)."""
@@ -148,6 +148,32 @@ class Reradiation:
     def energy_yield(self) -> NDArray[np.float64]:
         """Energy out per energy in, per excitation band (Nλ,)."""
         return energy_yield(self.matrix)
+
+
+# --- the product -----------------------------------------------------------------------------
+
+
+def reradiated(values: NDArray[np.float64], matrix: NDArray[np.float64]) -> NDArray[np.float64]:
+    """
+    The light a fluorescent surface returns: S = D @ E over the last axis, S(λo) =
+    Σ_i D[o, i]·E(λi), for ``values`` E (..., C) of incident light (any spectral quantity)
+    and ``matrix`` D[out, in] (C, C), energy form; in the unit of E.
+
+    The one matrix–vector product of fluorescence: the tables' Phong products, the path
+    integrator's light at a fluorescent bounce. Its compiled twin is
+    :func:`spectral.spectra.bispectral_kernel.reradiated`.
+
+    Examples
+    --------
+    Light at 400 nm reradiated at 500 nm (0.8 of its energy), the rest absorbed:
+
+    >>> import numpy as np
+    >>> from spectral.spectra.bispectral import reradiated
+    >>> d = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.8, 0.0, 0.0]])  # 400, 450, 500
+    >>> reradiated(np.array([1.0, 0.0, 0.0]), d).tolist()
+    [0.0, 0.0, 0.8]
+    """
+    return np.asarray(values, dtype=np.float64) @ np.asarray(matrix, dtype=np.float64).T
 
 
 # --- yields and the load check --------------------------------------------------------------
