@@ -573,9 +573,9 @@ def test_mix_is_the_numpy_mix_bit_for_bit(z, seed):
 
 
 @njit(**JIT_TEST)
-def _reradiated(matrices, f, values):
+def _reradiated(matrices, spans, f, values):
     out = np.empty(values.shape[0])
-    SK.reradiated(matrices, f, values, out)
+    SK.reradiated(matrices, spans, f, values, out)
     return out
 
 
@@ -589,6 +589,7 @@ def reradiations(draw):
     rng = np.random.default_rng(seed)
     count = draw(st.integers(1, 3))
     matrices = np.tril(rng.uniform(0.0, 0.05, (count, c, c)))
+    matrices[:, :, : draw(st.integers(0, c))] = 0.0  # bands that do not fluoresce
     diagonal = rng.uniform(0.0, 0.9, (count, c))
     for k in range(count):
         np.fill_diagonal(matrices[k], diagonal[k])
@@ -605,8 +606,13 @@ def test_the_reradiation_product_is_the_numpy_product(case):
     want = bispectral.reradiated(values, matrices[f])
     # a sum of C terms: each side's rounding is C ulps of the largest term at most
     scale = np.abs(matrices[f]).max() * np.abs(values).max() * len(values)
-    close(_reradiated(matrices, f, values), want, atol=max(ATOL, 1e-15 * scale))
+    spans = bispectral.nonzero_spans(matrices)
+    close(_reradiated(matrices, spans, f, values), want, atol=max(ATOL, 1e-15 * scale))
     assert want.shape == values.shape
+    # the spans hold every non-zero entry: the zeros outside them are all the rest
+    c = len(values)
+    inside = (np.arange(c) >= spans[..., :1]) & (np.arange(c) < spans[..., 1:])
+    assert not matrices[~inside].any()
 
 
 # --- checker textures -----------------------------------------------------------------------

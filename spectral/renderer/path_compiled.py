@@ -21,8 +21,10 @@ Packed layout (named tuples of C-contiguous arrays, lengths in world units):
   (channel axis last) and :class:`~spectral.renderer.path.Choices`, ``emits``,
   ``two_sided``, ``checker_twin`` (−1: no checker), ``checker_scale``, ``has_lobe``
   (ks ≠ 0 in some channel: without, the lobe's terms are skipped), ``fluorescent`` (the
-  index of a material's matrix, −1: none) and ``reradiation`` (F, C, C) the matrices
-  D[out, in] over the joined channels (the RGB groups' diagonal).
+  index of a material's matrix, −1: none), ``reradiation`` (F, C, C) the matrices
+  D[out, in] over the joined channels (the RGB groups' diagonal), ``reradiation_span``
+  (F, C, 2) each row's span of non-zero entries and ``emission_reradiated`` (F, M, C)
+  each matrix applied to each material's emission (D @ Le).
 - ``DirectLights``: the point, spot and directional lights, the direct tiles' table too
   (:class:`spectral.renderer.tables.DirectLights`, built by
   :func:`~spectral.renderer.tables.direct_light_record`).
@@ -45,6 +47,7 @@ from numpy.typing import NDArray
 from ..backend import kernel_record
 from ..scene.lights import area_lights
 from ..scene.shapes import Mesh, Plane, Rectangle, Sphere
+from ..spectra.bispectral import nonzero_spans, reradiated
 from .tables import direct_light_record
 
 MIN_PIECE = 256  # camera samples per task at least: below, the hand-off costs more
@@ -63,7 +66,7 @@ Surfaces = namedtuple(
     "diffuse specular mirror n k transmittance emission light_diffuse light_specular "
     "environment background band kind exponent p_diffuse p_lobe p_mirror survival eta "
     "n_bands dispersive emits two_sided checker_twin checker_scale has_lobe fluorescent "
-    "reradiation",
+    "reradiation reradiation_span emission_reradiated",
 )
 SURFACES = {
     "diffuse": "f8 2", "specular": "f8 2", "mirror": "f8 2", "n": "f8 2", "k": "f8 2",
@@ -73,6 +76,7 @@ SURFACES = {
     "p_mirror": "f8 1", "survival": "f8 1", "eta": "f8 1", "n_bands": "f8 2",
     "dispersive": "b1 1", "emits": "b1 1", "two_sided": "b1 1", "checker_twin": "i8 1",
     "checker_scale": "f8 1", "has_lobe": "b1 1", "fluorescent": "i8 1", "reradiation": "f8 3",
+    "reradiation_span": "i8 3", "emission_reradiated": "f8 3",
 }  # fmt: skip
 """The dtype and dimensions of every field of :data:`Surfaces` (checked by name when
 packed: :func:`spectral.backend.kernel_record`)."""
@@ -184,7 +188,22 @@ def _surfaces(scene, tables, choices) -> Surfaces:
         checker_twin=twin, checker_scale=scale,
         has_lobe=_c(np.any(tables.specular != 0, axis=1), np.bool_),
         fluorescent=_c(tables.fluorescent, np.int64), reradiation=_c(tables.reradiation),
+        reradiation_span=nonzero_spans(tables.reradiation),
+        emission_reradiated=_c(emission_reradiated(tables)),
     )  # fmt: skip
+
+
+def emission_reradiated(tables) -> NDArray[np.float64]:
+    """D_f @ Le_m, (F, M, C): each fluorescent matrix applied to each material's emission
+    (the diffuse part of next-event estimation to an area light at a fluorescent hit), by
+    the one product, row by row as the numpy integrator makes it."""
+    f_count, m_count = tables.reradiation.shape[0], tables.emission.shape[0]
+    out = np.zeros((f_count, m_count, tables.emission.shape[1]))
+    for f in range(f_count):
+        for m in range(m_count):
+            if tables.emission[m].any():
+                out[f, m] = reradiated(tables.emission[m], tables.reradiation[f])
+    return out
 
 
 def _emitters(emitters) -> Emitters:

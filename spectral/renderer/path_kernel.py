@@ -137,13 +137,13 @@ def hit_material(geo, mat, k, px, py, pz):
 
 @njit(forceinline=True, **DEVICE)
 def _next_event(
-    out, beta, acc, through, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth, m,
+    out, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth, m,
     px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
 ):  # fmt: skip
     """Next-event estimation at a Phong hit (path.py's _next_event): every point, spot and
     directional light, shadowed as the direct integrator does, and one sample on every
     area light weighted against BSDF sampling (at a fluorescent hit its diffuse part is
-    D @ Le, made in ``through``), added to ``out``, the path's sink."""
+    D @ Le, ``emission_reradiated``), added to ``out``, the path's sink."""
     eps = prm.eps
     exponent = mat.exponent[m]
     has_lobe = mat.has_lobe[m]
@@ -200,14 +200,13 @@ def _next_event(
         e = emit.material[i]
         f = mat.fluorescent[m]
         if f >= 0:  # the diffuse part through the matrix: fd·(D @ Le) + ks·fs·Le
-            reradiated(mat.reradiation, f, mat.emission[e], through)
             if has_lobe:
                 for c in range(n_channels):
                     lobe = mat.specular[m, c] * fsw * mat.emission[e, c]
-                    out[c] += beta[c] * (fdw * through[c] + lobe)
+                    out[c] += beta[c] * (fdw * mat.emission_reradiated[f, e, c] + lobe)
             else:
                 for c in range(n_channels):
-                    out[c] += beta[c] * (fdw * through[c])
+                    out[c] += beta[c] * (fdw * mat.emission_reradiated[f, e, c])
         elif has_lobe:
             for c in range(n_channels):
                 f = mat.diffuse[m, c] * fdw + mat.specular[m, c] * fsw
@@ -316,8 +315,8 @@ def trace_path(
         kind = mat.kind[m]
         if kind == KIND_PHONG:
             _next_event(
-                sink, beta, acc, through, bvh, geo, mat, lights, emit, prm, stack, key, sample,
-                depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
+                sink, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth,
+                m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
             )  # fmt: skip
         # sample the next direction: weight (C) = f·cos/pdf, the pdf (inf: delta lobes)
         off = prm.offset * eps
@@ -439,7 +438,7 @@ def trace_path(
         pdf_prev = pdf_new
     for j in range(frames - 1, -1, -1):  # each frame's light through its bounce, latest first
         light = frame_light[j]
-        reradiated(mat.reradiation, frame_matrix[j], light, through)
+        reradiated(mat.reradiation, mat.reradiation_span, frame_matrix[j], light, through)
         parent = out if j == 0 else frame_light[j - 1]
         for c in range(n_channels):
             parent[c] += frame_lobe[j, c] * light[c] + frame_diffuse[j, c] * through[c]

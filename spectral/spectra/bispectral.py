@@ -176,6 +176,20 @@ def reradiated(values: NDArray[np.float64], matrix: NDArray[np.float64]) -> NDAr
     return np.asarray(values, dtype=np.float64) @ np.asarray(matrix, dtype=np.float64).T
 
 
+def nonzero_spans(matrices: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Each row's span of non-zero entries, (F, C, 2): [first, last + 1) of the columns
+    i where ``matrices`` (F, C, C) has D[o, i] ≠ 0 ([0, 0) for a row of zeros); the
+    compiled product sums over it alone (a Stokes matrix is lower-triangular: about half
+    its entries are zeros)."""
+    matrices = np.asarray(matrices)
+    nonzero = matrices != 0
+    any_ = nonzero.any(axis=-1)
+    c = matrices.shape[-1]
+    first = np.where(any_, np.argmax(nonzero, axis=-1), 0)
+    last = np.where(any_, c - np.argmax(nonzero[..., ::-1], axis=-1), 0)
+    return np.ascontiguousarray(np.stack([first, last], axis=-1), dtype=np.int64)
+
+
 # --- yields and the load check --------------------------------------------------------------
 
 

@@ -12,13 +12,14 @@ from ..backend import DEVICE, njit
 
 
 @njit(forceinline=True, **DEVICE)
-def reradiated(matrices, f, values, out):
+def reradiated(matrices, spans, f, values, out):
     """out = D @ values with D = ``matrices[f]`` (F, C, C), D[out, in], energy form:
     out[o] = Σ_i D[o, i]·values[i] over the C channels of ``values`` (C,), in its unit
-    (spectral.spectra.bispectral.reradiated). ``out`` (C,) must not be ``values``."""
-    n = values.shape[0]
-    for o in range(n):
+    (spectral.spectra.bispectral.reradiated), each row summed over its span of non-zero
+    entries ``spans[f, o]`` ([first, last + 1): spectral.spectra.bispectral.nonzero_spans;
+    the zeros outside add nothing). ``out`` (C,) must not be ``values``."""
+    for o in range(values.shape[0]):
         s = 0.0
-        for i in range(n):
+        for i in range(spans[f, o, 0], spans[f, o, 1]):
             s += matrices[f, o, i] * values[i]
         out[o] = s
