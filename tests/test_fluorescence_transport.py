@@ -2,8 +2,9 @@
 
 Whitted: a fluorescent surface's local term is its matrix applied to the light (D @ E),
 seen directly, in a mirror and through dispersive glass whose band groups each carry only
-part of the bands. Path: the camera path's throughput goes through the matrix transposed
-(β_in = β_out @ D): the closed emitting sphere's radiance is (I − D)⁻¹ Le at the 1/√N
+part of the bands. Path: past a fluorescent bounce each camera band's importance goes
+through the matrix transposed (β_in = β_out @ D; the integrator applies D to the light
+arriving there): the closed emitting sphere's radiance is (I − D)⁻¹ Le at the 1/√N
 rate, a line below the emission band lights the floor only at longer wavelengths, a
 diagonal matrix is the plain reflectance, and the compiled kernel is the numpy integrator
 to 1e-9.
