@@ -104,7 +104,6 @@ from .materials import (
     ThinFilm,
     finish_material,
     refuse_films,
-    refuse_fluorescence,
 )
 from .settings import (
     DEFAULT_MAX_DEPTH,
@@ -538,7 +537,6 @@ def scene_from_dict(
     objects = _patch_labels(objects, [isinstance(o, dict) and "name" in o for o in raw_objects],
                             materials)  # fmt: skip
     materials = _emitters_power(materials, objects, source)
-    refuse_fluorescence(materials, objects, settings.integrator)
     refuse_films(materials, objects, settings.integrator)
     notes = _check_object_materials(objects, materials, source, settings)
     # A measured matrix's dropped noise is said, unless keep_noise = false says it was chosen.

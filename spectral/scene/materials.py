@@ -261,23 +261,6 @@ def finish_material(material: Material, settings: Settings) -> Material:
     )
 
 
-FLUORESCENCE_INTEGRATORS = ("direct",)
-"""The integrators that render fluorescent materials."""
-
-
-def refuse_fluorescence(materials, objects, integrator: str) -> None:
-    """Refuse a fluorescent material that an object shows when ``integrator`` does not
-    render fluorescence (whitted and path, so far): an error naming the material."""
-    if integrator in FLUORESCENCE_INTEGRATORS:
-        return
-    for m in sorted({obj.material for obj in objects}):
-        if materials[m].fluorescence is not None:
-            raise SpectralError(
-                f"{materials[m].where}: key 'fluorescence': fluorescence is not yet supported "
-                f'by the whitted/path integrator; render it with integrator = "direct"'
-            )
-
-
 FILM_INTEGRATORS = ("direct", "whitted")
 """The integrators that take thin films (direct: a film's surface shows black, as every
 specular kind's; whitted: exact per band)."""
