@@ -35,7 +35,7 @@ from .io.png import (
     far_outside_gamut,
     write_png,
 )
-from .renderer.render import RenderResult
+from .renderer.render import RenderResult, integrator_name
 from .scene.loader import Scene
 
 DARK_PREVIEW_EV = 4.0
@@ -50,7 +50,8 @@ VALUE_UNITS = {
 
 def render_attributes(result: RenderResult, model: str, path: str) -> dict[str, str]:
     """String attributes saying what produced an image (stored in every EXR header): the
-    model, path, flavour, observer, grid, the scene as it was named (``spectralScene``),
+    model, path, flavour, integrator (the one that ran: ``whitted`` without specular
+    materials is ``direct``), observer, grid, the scene as it was named (``spectralScene``),
     its lights (``spectralLights``: kind and spectrum of each) and the values' unit."""
     scene = result.scene
     emitters = emitting_objects(scene)
@@ -58,6 +59,7 @@ def render_attributes(result: RenderResult, model: str, path: str) -> dict[str, 
         "spectralModel": model,
         "spectralPath": path if model == "spectral" else "rgb",
         "spectralShading": scene.settings.shading,
+        "spectralIntegrator": integrator_name(scene),
         "spectralObserver": scene.settings.observer,
         "spectralGrid": scene.grid.label,
         "spectralScene": scene.source,
@@ -86,6 +88,7 @@ def declare_render_outputs(
     models: tuple[str, ...],
     spectral_exr: Path | None = None,
     png: Path | None = None,
+    view: Path | None = None,
 ) -> dict[str, Path]:
     """Declare the files :func:`save_render` writes in ``outputs`` (checked now: names,
     folders, no two the same, none an input); return the EXR path per model."""
@@ -96,6 +99,8 @@ def declare_render_outputs(
         outputs.file(spectral_exr, "--spectral-exr", (".exr",))
     if png is not None:
         outputs.file(png, "--png", (".png",))
+    if view is not None:
+        outputs.file(view, "--view", (".html", ".htm"))
     return targets
 
 
@@ -336,6 +341,7 @@ def save_render(
     exclude: Sequence[str] | None = None,
     noise: bool = True,
     sensor_seed: int | None = None,
+    view: Path | None = None,
 ) -> SavedRender:
     """
     Write the render's EXRs (and optional spectral EXR and PNG preview).
@@ -384,6 +390,9 @@ def save_render(
         Draw the sensor's noise (with a ``[sensor]``); default True.
     sensor_seed : int, optional
         Seed of the sensor's noise; default None (the camera's seed).
+    view : pathlib.Path, optional
+        Also write the comparison page of ``spectral view`` (HTML) of the files written,
+        opening with the preview's exposure and tone; default None.
 
     Returns
     -------
@@ -415,7 +424,9 @@ def save_render(
     ((6, 8), 'mean 0.840  p95 5.733  max 11.506')
     """
     with output_set() as outputs:
-        targets = declare_render_outputs(outputs, out, tuple(result.images), spectral_exr, png)
+        targets = declare_render_outputs(
+            outputs, out, tuple(result.images), spectral_exr, png, view
+        )
         camera_targets = None
         if result.photons is not None:
             from .io.camera import declare_camera_outputs
@@ -423,7 +434,7 @@ def save_render(
             camera_targets = declare_camera_outputs(outputs, out, png)
         return _save_render(
             result, targets, path, spectral_exr, png, half, display, progress, objects, exclude,
-            camera_targets, noise, sensor_seed,
+            camera_targets, noise, sensor_seed, view,
         )  # fmt: skip
 
 
@@ -441,6 +452,7 @@ def _save_render(
     camera_targets=None,
     noise=True,
     sensor_seed=None,
+    view=None,
 ) -> SavedRender:
     from .memory import require_memory
     from .renderer.render import render_memory
@@ -549,4 +561,54 @@ def _save_render(
         files += write_camera_outputs(
             result, shot, camera_targets, render_attributes(result, "camera", path), shown
         )
+    if view is not None:
+        from .analysis.page import PageOptions, write_view_page
+
+        inputs = view_inputs(result, targets, path, spectral_exr, half, shot, camera_targets)
+        look = shown or render_display(result, display)
+        vmax = display.vmax if display and display.vmax is not None else DELTA_E_RANGE
+        options = PageOptions(look.exposure_ev, look.tone, objects, exclude, vmax)
+        write_view_page(view, inputs, options)
+        files.append(view)
     return SavedRender(tuple(files), de, stats, shown, scale, camera_de, shot, matrix_de)
+
+
+def view_inputs(result, targets, path, spectral_exr, half, shot=None, camera_targets=None):
+    """What ``spectral view`` reads from the files :func:`save_render` writes, made from the
+    render in memory (the files are not in place until the whole set is): each image cast
+    as its EXR holds it (float32, or float16 with ``half``), the same header attributes."""
+    from .analysis.compare import LoadedRender
+    from .analysis.view_inputs import SpectralCube, ViewInputs, ViewRender
+
+    stored = np.float16 if half else np.float32
+    names = tuple(obj.label for obj in result.scene.objects)
+    ids = result.object_id.astype(np.int32)
+
+    def loaded(source: Path, values, model: str) -> LoadedRender:
+        rgb = np.asarray(values).astype(stored).astype(np.float32).astype(np.float64)
+        attributes = render_attributes(result, model, path)
+        return LoadedRender(str(source), rgb, result.space, ids, names, False, attributes)
+
+    images = {model: loaded(target, result.images[model], model) for model, target in
+              targets.items()}  # fmt: skip
+    if shot is not None:  # the camera's processed image is written as float32
+        camera = np.asarray(shot.processed, dtype=np.float32).astype(np.float64)
+        attributes = render_attributes(result, "camera", path)
+        images["camera"] = LoadedRender(str(camera_targets["camera"]), camera, result.space, ids,
+                                        names, False, attributes)  # fmt: skip
+    cube = None
+    if spectral_exr is not None:
+        physical = result.scene.settings.shading == "physical"
+        units = "W·sr⁻¹·m⁻²·nm⁻¹ (spectral radiance)" if physical else "unitless (classic Phong)"
+        spectra = np.asarray(result.spectra).astype(stored).astype(np.float32)
+        cube = SpectralCube(str(spectral_exr), spectra, np.asarray(result.scene.grid.wavelengths),
+                            units)  # fmt: skip
+    first = next(iter(images.values()))
+    return ViewInputs((ViewRender(targets_stem(targets), images, cube, first.attributes),))
+
+
+def targets_stem(targets: dict[str, Path]) -> str:
+    """The render's name for the page: its EXRs' common stem."""
+    from .analysis.view_inputs import render_stem
+
+    return render_stem(next(iter(targets.values())))[0]

@@ -337,7 +337,7 @@ def test_one_cli_module_per_command():
 
     from spectral.cli import build_parser
 
-    commands = {"demo", "render", "compare", "spectra", "light", "shade", "compile"}
+    commands = {"demo", "render", "compare", "view", "spectra", "light", "shade", "compile"}
     (sub,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
     assert set(sub.choices) == commands
     for name in commands:

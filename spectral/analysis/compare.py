@@ -597,43 +597,20 @@ def read_mask(path: str | Path, shape: tuple[int, int]) -> NDArray[np.int64]:
     return np.rint(np.asarray(plane, dtype=np.float64)).astype(np.int64)
 
 
-def compare_renders(
-    path_a: str | Path,
-    path_b: str | Path,
-    out_dir: str | Path | None = None,
-    space: str | None = None,
+def compare_loaded(
+    a: LoadedRender,
+    b: LoadedRender,
     metric: str = "de2000",
     mask: str | Path | None = None,
-    exposure_ev: float = 0.0,
     objects: Sequence[str] | None = None,
     exclude: Sequence[str] | None = None,
-    display: DisplayOptions | None = None,
-) -> dict:
-    """Compare two renders; return (and with ``out_dir``, write) the report.
-
-    ``display`` sets the figures' exposure (default ``exposure_ev``), tone curve,
-    adaptation (to a light's spectrum name; "scene" needs a scene) and colour bar range
-    (default :data:`~spectral.io.png.DELTA_E_RANGE` for ΔE, the map's maximum for RMSE).
-
-    The report holds the overall statistics and per-region rows. With a mask: over the
-    mask's pixels, a row per mask value. Else, when both renders carry the same object
-    ids: over the object pixels (the background never counts) of the ``objects`` (default
-    all but infinite planes, :func:`select_objects`) less the ``exclude`` ones, a row per
-    object (``included`` says whether it counts).
-    Else over all pixels. ``statistics_over`` says which. ``out_dir`` gets
-    ``difference.png`` (map with a colour bar), ``side_by_side.png`` (A | B | map) and
-    ``stats.json``.
-    """
+) -> tuple[dict, NDArray[np.float64]]:
+    """The report of :func:`compare_renders` for two renders read already (or made in
+    memory, as ``spectral render --view`` does), and the per-pixel difference (H, W) its
+    statistics summarise: ΔE of ``b`` against ``a`` on the physical-flavour scale where
+    both are physical (:func:`delta_e_scale`), or the RMSE of the linear values."""
     if metric not in METRICS:
         raise SpectralError(f"unknown metric {metric!r}; expected one of {', '.join(METRICS)}")
-    if mask is not None and (objects or exclude):
-        raise SpectralError("give --mask or --objects/--exclude, not both")
-    if display is not None and display.adapt_to == "scene":
-        raise SpectralError(
-            "--adapt-to scene: compare has no scene; give the light's spectrum name, e.g. cie:A"
-        )
-    a = load_render(path_a, space)
-    b = load_render(path_b, space, project_to=a.space)
     rows: list[dict] = []
     selection: dict = {}
     with_ids = (
@@ -699,6 +676,47 @@ def compare_renders(
         k: float(np.mean(far_outside_gamut(r.rgb, r.space))) for k, r in (("a", a), ("b", b))
     }
     report["far_outside_gamut"] = outside
+    return report, values
+
+
+def compare_renders(
+    path_a: str | Path,
+    path_b: str | Path,
+    out_dir: str | Path | None = None,
+    space: str | None = None,
+    metric: str = "de2000",
+    mask: str | Path | None = None,
+    exposure_ev: float = 0.0,
+    objects: Sequence[str] | None = None,
+    exclude: Sequence[str] | None = None,
+    display: DisplayOptions | None = None,
+) -> dict:
+    """Compare two renders; return (and with ``out_dir``, write) the report.
+
+    ``display`` sets the figures' exposure (default ``exposure_ev``), tone curve,
+    adaptation (to a light's spectrum name; "scene" needs a scene) and colour bar range
+    (default :data:`~spectral.io.png.DELTA_E_RANGE` for ΔE, the map's maximum for RMSE).
+
+    The report holds the overall statistics and per-region rows. With a mask: over the
+    mask's pixels, a row per mask value. Else, when both renders carry the same object
+    ids: over the object pixels (the background never counts) of the ``objects`` (default
+    all but infinite planes, :func:`select_objects`) less the ``exclude`` ones, a row per
+    object (``included`` says whether it counts).
+    Else over all pixels. ``statistics_over`` says which. ``out_dir`` gets
+    ``difference.png`` (map with a colour bar), ``side_by_side.png`` (A | B | map) and
+    ``stats.json``.
+    """
+    if metric not in METRICS:
+        raise SpectralError(f"unknown metric {metric!r}; expected one of {', '.join(METRICS)}")
+    if mask is not None and (objects or exclude):
+        raise SpectralError("give --mask or --objects/--exclude, not both")
+    if display is not None and display.adapt_to == "scene":
+        raise SpectralError(
+            "--adapt-to scene: compare has no scene; give the light's spectrum name, e.g. cie:A"
+        )
+    a = load_render(path_a, space)
+    b = load_render(path_b, space, project_to=a.space)
+    report, values = compare_loaded(a, b, metric, mask, objects, exclude)
     if out_dir is not None:
         shown = _report_display(a, display, exposure_ev)
         report["display"] = shown.describe()

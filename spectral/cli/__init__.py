@@ -1,5 +1,6 @@
 """The ``spectral`` command line: :func:`main` and the parser; one module per command
-(``demo``, ``render``, ``compare``, ``spectra``, ``light``, ``shade``, ``compile``), the
+(``demo``, ``render``, ``compare``, ``view``, ``spectra``, ``light``, ``shade``,
+``compile``), the
 options they share in :mod:`.options`."""
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from ..backend import work_abandoned
 from ..errors import SpectralError
 from ..files import Terminated, signals_raise
 from ..progress import default as progress_default
-from . import compare, compile, demo, light, render, shade, spectra
+from . import compare, compile, demo, light, render, shade, spectra, view
 from .options import CommandParser
 
 EXIT_BAD_INPUT = 2
@@ -31,6 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_parser(sub)
     render.add_parser(sub)
     compare.add_parser(sub)
+    view.add_parser(sub)
     spectra.add_parser(sub)
     light.add_parser(sub)
     shade.add_parser(sub)

@@ -110,6 +110,13 @@ def add_parser(sub) -> None:
     render.add_argument(
         "--png", type=Path, help="PNG preview (with --model both: spectral | RGB | ΔE 2000 figure)"
     )
+    render.add_argument(
+        "--view",
+        type=Path,
+        metavar="PAGE.html",
+        help="also write the comparison page of spectral view (one HTML file: A/B wipe, "
+        "spectrum probe with --spectral-exr, ΔE 2000 map)",
+    )
     render.add_argument("--half", action="store_true", help="half-float EXRs")
     render.add_argument(
         "--reference",
@@ -209,7 +216,7 @@ def cmd_render(args) -> int:
     if (args.objects or args.exclude) and args.model != "both":
         raise SpectralError("--objects/--exclude choose the ΔE statistics of --model both")
     outputs = OutputSet([(args.scene, "scene")])
-    declare_render_outputs(outputs, args.out, models, args.spectral_exr, args.png)
+    declare_render_outputs(outputs, args.out, models, args.spectral_exr, args.png, args.view)
     kept: dict = {}  # with --write-passes: the last pass whose files are in place
     # Within the set, every file read (scene, spectrum CSVs, meshes) is one of its inputs,
     # refused if it is an output.
@@ -283,6 +290,7 @@ def cmd_render(args) -> int:
                 args.exclude,
                 noise=args.noise != "off",
                 sensor_seed=noise_seed,
+                view=args.view,
             )
 
         state = None
