@@ -5,7 +5,7 @@
   const started = performance.now();
   const data = JSON.parse(document.getElementById("view-data").textContent);
   const W = data.width, H = data.height, SPACE = data.space;
-  const ZOOMS = [1 / 32, 1 / 16, 1 / 8, 1 / 4, 1 / 2, 1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128];
+  const ZOOMS = [1 / 32, 1 / 16, 1 / 8, 1 / 4, 1 / 3, 1 / 2, 2 / 3, 1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128];
   const EV_LIMIT = 300; // as spectral.scene.camera.MAX_EXPOSURE_EV
   const arrays = {};
   const api = { data: data, arrays: arrays, timings: {} };
@@ -92,9 +92,23 @@
     if (d < 0.5) return f;
     return f % 2 === 0 ? f : f + 1;
   }
-  function encodeSrgb(v) { // colour-science eotf_inverse_sRGB on [0, 1]
+  function encodeDirect(v) { // colour-science eotf_inverse_sRGB on [0, 1], then 8 bits
     const e = v <= 0.0031308 ? v * 12.92 : 1.055 * Math.pow(v, 1 / 2.4) - 0.055;
     return rint(Math.min(Math.max(e, 0), 1) * 255);
+  }
+  // The same, fast: the code of each of 65536 equal steps of [0, 1] where it is one code
+  // at both ends (the curve rises), else -1 (computed then). v·65536 is exact.
+  const LUT_SIZE = 65536, LUT = new Int16Array(LUT_SIZE);
+  for (let i = 0, low = encodeDirect(0); i < LUT_SIZE; i++) {
+    const high = encodeDirect((i + 1) / LUT_SIZE);
+    LUT[i] = low === high ? low : -1;
+    low = high;
+  }
+  function encodeSrgb(v) {
+    const i = Math.floor(v * LUT_SIZE);
+    if (i >= LUT_SIZE) return encodeDirect(v);
+    const code = LUT[i];
+    return code >= 0 ? code : encodeDirect(v);
   }
   function finite(v) { // np.nan_to_num(nan=0, posinf=1e30, neginf=-1e30)
     if (Number.isNaN(v)) return 0;
@@ -234,7 +248,7 @@
   const evRange = el("input", { type: "range", id: "ev", min: -32, max: 32, step: 0.1,
     value: state.ev, "aria-label": "exposure (EV)", oninput: (e) => setExposure(Number(e.target.value)) });
   const evNumber = el("input", { type: "number", id: "ev-number", min: -EV_LIMIT, max: EV_LIMIT, step: 0.1,
-    value: state.ev, "aria-label": "exposure in EV", onchange: (e) => setExposure(Number(e.target.value)) });
+    value: state.ev, "aria-label": "exposure in EV", onchange: (e) => { if (e.target.value.trim() !== "") setExposure(Number(e.target.value)); } });
   const tone = el("select", { id: "tone", onchange: (e) => setTone(e.target.value) },
     ["clip", "reinhard"].map((t) => el("option", { value: t, text: t, selected: t === state.tone })));
   const falseColour = el("input", { type: "checkbox", id: "false-colour",
@@ -303,7 +317,7 @@
   }
   function zoomStep(direction, cx, cy) {
     const i = ZOOMS.indexOf(state.scale);
-    const next = ZOOMS[Math.min(ZOOMS.length - 1, Math.max(0, (i < 0 ? 5 : i) + direction))];
+    const next = ZOOMS[Math.min(ZOOMS.length - 1, Math.max(0, (i < 0 ? ZOOMS.indexOf(1) : i) + direction))];
     zoomAround(next, cx === undefined ? viewer.width / 2 : cx, cy === undefined ? viewer.height / 2 : cy);
   }
   function zoomTo(scale) { zoomAround(scale, viewer.width / 2, viewer.height / 2); }
@@ -348,7 +362,7 @@
     labelA.textContent = state.mode === "b" ? "B: " + sources[state.b].label : "A: " + sources[state.a].label;
     labelB.textContent = state.mode === "wipe" ? "B: " + sources[state.b].label : "";
     labelB.hidden = state.mode !== "wipe";
-    zoomLabel.textContent = `zoom ${state.scale >= 1 ? state.scale + "×" : "1/" + 1 / state.scale}`;
+    zoomLabel.textContent = `zoom ${state.scale >= 1 || state.scale === 2 / 3 ? +state.scale.toFixed(3) + "×" : "1/" + Math.round(1 / state.scale)}`;
     placeMarker();
   }
   api.draw = draw;
@@ -587,8 +601,7 @@
     const s = d.stats;
     const cell = (key, label, digits) => el("tr", {}, [el("th", { scope: "row", text: label }),
       el("td", { dataset: { stat: key, value: String(s[key]) }, text: key.startsWith("share") ? (100 * s[key]).toFixed(1) + " %" : formatStat(s[key], digits) })]);
-    return el("table", { id: `stats-${d.key}` }, [
-      el("caption", { text: `over ${d.statisticsOver}` }),
+    return el("table", { id: `stats-${d.key}`, "aria-label": `ΔE 2000 statistics over ${d.statisticsOver}` }, [
       el("tbody", {}, [
         el("tr", {}, [el("th", { scope: "row", text: "pixels" }), el("td", { dataset: { stat: "count", value: String(s.count) }, text: String(s.count) })]),
         cell("mean", "mean"), cell("median", "median"), cell("p95", "95th percentile"), cell("max", "max"),
@@ -634,20 +647,24 @@
         d.statsFile ? el("p", { class: "hint", text: `statistics as ${d.statsFile} gives them (checked against the images)` }) : "",
         d.scaleRule ? el("p", { class: "hint", text: d.scaleRule }) : "",
         colourBar(MAGMA, 0, d.vmax, `0 … ${d.vmax} (larger values in the top colour)`, `bar-${d.key}`, "ΔE 2000 map colours"),
-        statsTable(d), histogram(d), regionsTable(d),
+        el("p", { class: "over", text: `Statistics as spectral compare gives them, over ${d.statisticsOver}:` }),
+        el("div", { class: "stats-row" }, [statsTable(d), histogram(d)]), regionsTable(d),
       ]));
     }
   }
 
   // --- start: decode the arrays, then draw ----------------------------------------------
   async function start() {
+    api.timings.scriptMs = started;
     const blobKeys = Object.keys(data.blobs);
     const decoded = await Promise.all(blobKeys.map(decode));
     blobKeys.forEach((k, j) => { arrays[k] = decoded[j]; });
     api.timings.decodedMs = performance.now() - started;
     buildStats();
     updateFalseColourBar();
+    const drawing = performance.now();
     fit(); draw(); updateProbe();
+    api.timings.drawMs = performance.now() - drawing;
     api.timings.readyMs = performance.now();
     document.body.dataset.ready = "true";
   }

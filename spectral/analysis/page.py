@@ -42,9 +42,9 @@ from .view_inputs import ViewInputs, ViewRender
 PAGE_MAX_BYTES = 50_000_000
 """Above this size (bytes) the page holds a reduced spectral cube (every k-th pixel)."""
 
-CUBE_MIN_BYTES = 8_000_000
-"""What a reduced cube may take at least (bytes, base64), even when the images alone are
-near :data:`PAGE_MAX_BYTES`: a probe keeps spectra to show."""
+CUBE_MIN_SHARE = 6
+"""A reduced cube may take at least 1/6 of the page's size limit (bytes, base64), even when
+the images alone come near it: the probe keeps spectra to show."""
 
 HISTOGRAM_BINS = 50
 FALSE_COLOUR_STOPS = (-10.0, 2.0)
@@ -378,7 +378,7 @@ def page_data(inputs: ViewInputs, options: PageOptions) -> tuple[dict, dict[str,
     cubes = [(r, render.cube) for r, render in enumerate(renders) if render.cube is not None]
     for r, cube in cubes:
         bands = cube.spectra.shape[-1]
-        budget = max((options.max_bytes - used) // (len(cubes)), CUBE_MIN_BYTES)
+        budget = max((options.max_bytes - used) // len(cubes), options.max_bytes // CUBE_MIN_SHARE)
         k = cube_stride(height, width, bands, budget)
         kept = cube.spectra[::k, ::k]
         data["renders"][r]["cube"] = {

@@ -1,0 +1,285 @@
+"""``spectral view`` without a browser: what the page holds (the EXRs' values, compare's
+statistics, a reduced cube above the size limit), how a render's files are found, and bad
+input (located errors, exit status 2, nothing written). tests/test_view_page.py drives the
+page in a real browser."""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+import shutil
+import zlib
+
+import numpy as np
+import pytest
+from conftest import run_cli
+
+import spectral as sp
+from spectral.analysis.compare import compare_renders
+from spectral.analysis.page import PageOptions, page_data
+from spectral.analysis.view_inputs import load_view
+
+
+def render(folder, name="tl", *options, scene="two_lights", size="16x12"):
+    """Render ``scene`` with both models and its spectral EXR as ``folder/name``."""
+    done = run_cli(
+        "render", scene, "--resolution", size, "--model", "both", "--quiet",
+        "--spectral-exr", folder / f"{name}.spectrum.exr", "--out", folder / f"{name}.exr",
+        *options,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    return folder / name
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("view")
+    stem = render(folder, "tl", "--view", folder / "rendered.html")
+    return folder, stem
+
+
+def unpack(about: dict, text: str) -> np.ndarray:
+    """An array of the page as its script reads it: base64, inflate, join byte planes."""
+    planes = np.frombuffer(zlib.decompress(base64.b64decode(text)), dtype=np.uint8)
+    size = about["planes"]
+    joined = planes.reshape(size, -1).T.copy() if size > 1 else planes
+    return np.frombuffer(joined.tobytes(), dtype=about["dtype"]).reshape(about["shape"])
+
+
+def listing(folder):
+    return sorted(p.name for p in folder.iterdir())
+
+
+# --- what the page holds --------------------------------------------------------------------
+
+
+def test_render_view_writes_the_page_of_its_files(rendered, tmp_path):
+    folder, stem = rendered
+    done = run_cli("view", stem, "--out", tmp_path / "page.html")
+    assert done.returncode == 0, done.stderr
+    assert "wrote" in done.stdout and "MB)" in done.stdout
+    # Made from the render in memory, byte for byte the page of the files it wrote.
+    assert (tmp_path / "page.html").read_bytes() == (folder / "rendered.html").read_bytes()
+
+
+def test_the_page_holds_the_exr_values_and_the_object_ids(rendered):
+    folder, stem = rendered
+    data, blobs = page_data(load_view([stem]), PageOptions())
+    spectral = sp.read_exr(folder / "tl.spectral-model.exr")
+    rgb = sp.read_exr(folder / "tl.rgb-model.exr")
+    cube = sp.read_exr(folder / "tl.spectrum.exr")
+    images = {image["model"]: unpack(data["blobs"][image["blob"]], blobs[image["blob"]])
+              for image in data["images"]}  # fmt: skip
+    np.testing.assert_array_equal(images["spectral"], spectral.rgb)
+    np.testing.assert_array_equal(images["rgb"], rgb.rgb)
+    (described,) = data["renders"]
+    ids = unpack(data["blobs"][described["ids"]], blobs[described["ids"]])
+    np.testing.assert_array_equal(ids, spectral.object_id)
+    assert described["objectNames"] == list(spectral.object_names)
+    kept = described["cube"]
+    assert kept["stride"] == 1 and kept["wavelengths"] == cube.wavelengths_nm.tolist()
+    np.testing.assert_array_equal(unpack(data["blobs"][kept["blob"]], blobs[kept["blob"]]),
+                                  cube.spectra)  # fmt: skip
+    # The ΔE map is delta_e's, per pixel (float32 in the page).
+    (difference,) = data["differences"]
+    de = sp.delta_e(spectral.rgb.astype(np.float64), rgb.rgb.astype(np.float64))
+    np.testing.assert_array_equal(
+        unpack(data["blobs"][difference["blob"]], blobs[difference["blob"]]), de.astype(np.float32)
+    )
+    assert described["integrator"] == "direct" and "not in this page yet" in described["relight"]
+
+
+def test_the_page_statistics_are_those_of_compare(rendered):
+    folder, stem = rendered
+    data, _ = page_data(load_view([stem]), PageOptions())
+    report = compare_renders(folder / "tl.spectral-model.exr", folder / "tl.rgb-model.exr")
+    (difference,) = data["differences"]
+    assert difference["stats"] == report["stats"]
+    assert difference["regions"] == report["regions"]
+    assert difference["statisticsOver"] == report["statistics_over"]
+    assert sum(difference["histogram"]["counts"]) == report["stats"]["count"]
+    # The headline leaves the floor out, as compare does; --objects chooses, as compare's.
+    chosen, _ = page_data(load_view([stem]), PageOptions(objects=["cyan"]))
+    only = compare_renders(folder / "tl.spectral-model.exr", folder / "tl.rgb-model.exr",
+                           objects=["cyan"])  # fmt: skip
+    assert chosen["differences"][0]["stats"] == only["stats"] != report["stats"]
+
+
+def test_physical_renders_are_scaled_as_compare_scales_them(tmp_path):
+    scene = sp.scene_from_dict(
+        {
+            "settings": {"shading": "physical"},
+            "camera": {"position": [0, 0, 4], "look_at": [0, 0, 0], "resolution": [16, 12]},
+            "lights": [{"kind": "point", "spectrum": "led:460", "position": [1, 1, 3],
+                        "intensity": 0.02}],
+            "materials": [{"name": "cyan", "diffuse": "colorchecker:cyan", "specular": 0.1}],
+            "objects": [{"kind": "sphere", "center": [0, 0, 0], "radius": 1, "material": "cyan"}],
+        }
+    )  # fmt: skip
+    result = sp.render(scene, keep_spectra=True, progress=False)
+    sp.save_render(result, tmp_path / "p.exr", spectral_exr=tmp_path / "p.spectrum.exr")
+    data, _ = page_data(load_view([tmp_path / "p"]), PageOptions())
+    report = compare_renders(tmp_path / "p.spectral-model.exr", tmp_path / "p.rgb-model.exr")
+    assert report["delta_e_scale"] > 1e3  # radiance far below 1: the scale matters
+    assert data["differences"][0]["stats"] == report["stats"]
+    assert data["differences"][0]["scaleRule"] == report["delta_e_scale_rule"]
+    # It opens at the auto exposure of the spectral image's objects, said on the page.
+    assert data["display"]["ev"] > 5 and "auto exposure" in data["display"]["note"]
+
+
+def test_files_named_one_by_one_give_the_page_of_the_stem(rendered, tmp_path):
+    folder, _stem = rendered
+    files = [folder / f"tl.{n}.exr" for n in ("rgb-model", "spectrum", "spectral-model")]
+    assert run_cli("view", *files, "--out", tmp_path / "files.html").returncode == 0
+    assert run_cli("view", folder / "tl.exr", "--out", tmp_path / "stem.html").returncode == 0
+    assert (tmp_path / "files.html").read_bytes() == (tmp_path / "stem.html").read_bytes()
+    # A spectral EXR alone: the spectral model is its projection, as compare reads it.
+    data, _ = page_data(load_view([folder / "tl.spectrum.exr"]), PageOptions())
+    assert [i["label"] for i in data["images"]] == [
+        "spectral model (projected from tl.spectrum.exr)"
+    ]
+    assert data["differences"] == [] and data["renders"][0]["cube"]["stride"] == 1
+
+
+def test_a_large_cube_is_reduced_to_every_kth_pixel_and_said(rendered):
+    folder, stem = rendered
+    small = PageOptions(max_bytes=60_000)
+    data, blobs = page_data(load_view([stem]), small)
+    cube = data["renders"][0]["cube"]
+    k = cube["stride"]
+    assert k > 1
+    full = sp.read_exr(folder / "tl.spectrum.exr").spectra
+    np.testing.assert_array_equal(unpack(data["blobs"][cube["blob"]], blobs[cube["blob"]]),
+                                  full[::k, ::k])  # fmt: skip
+    assert any(f"every {k}th pixel's spectrum" in note for note in data["notes"])
+    # The images stay whole: only the cube is reduced.
+    assert data["blobs"][data["images"][0]["blob"]]["shape"] == [12, 16, 3]
+
+
+def test_the_page_is_self_contained(rendered):
+    folder, _ = rendered
+    text = (folder / "rendered.html").read_text(encoding="utf-8")
+    assert not re.search(r"<link|<iframe|<img|@import|url\(|\bsrc\s*=|\bhref\s*=", text)
+    # The only address is the SVG namespace (a name, never fetched); the policy allows none.
+    assert set(re.findall(r"https?://[^\s\"'`]+", text)) == {"http://www.w3.org/2000/svg"}
+    assert "default-src 'none'" in text
+
+
+def test_a_stats_json_of_the_pair_is_taken_and_checked(rendered, tmp_path):
+    folder, stem = rendered
+    pair = [folder / "tl.spectral-model.exr", folder / "tl.rgb-model.exr"]
+    assert (
+        run_cli("compare", *pair, "--objects", "cyan,orange", "--out", tmp_path / "cmp").returncode
+        == 0
+    )
+    data, _ = page_data(load_view([stem, tmp_path / "cmp"]), PageOptions())
+    report = json.loads((tmp_path / "cmp" / "stats.json").read_text())
+    (difference,) = data["differences"]
+    assert difference["stats"] == report["stats"] and difference["statsFile"].endswith("stats.json")
+    # A report whose numbers are not those of the images is refused, located.
+    report["stats"]["mean"] += 0.5
+    edited = tmp_path / "edited.json"
+    edited.write_text(json.dumps(report))
+    done = run_cli("view", stem, edited, "--out", tmp_path / "page.html")
+    assert done.returncode == 2
+    assert f"{edited}: its ΔE mean is" in done.stderr and "the images give" in done.stderr
+    assert not (tmp_path / "page.html").exists()
+
+
+def test_render_view_of_one_model_has_no_difference_map(tmp_path):
+    done = run_cli("render", "two_lights", "--resolution", "8x6", "--quiet", "--out",
+                   tmp_path / "one.exr", "--view", tmp_path / "one.html")  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    data, _ = page_data(load_view([tmp_path / "one.exr"]), PageOptions())
+    assert [i["model"] for i in data["images"]] == ["spectral"] and data["differences"] == []
+    assert any("No spectral EXR" in note for note in data["notes"])
+
+
+# --- bad input: located errors, exit 2, nothing written -------------------------------------
+
+
+def refused(folder, *arguments, says: str):
+    before = listing(folder)
+    done = run_cli("view", *arguments, "--out", folder / "page.html")
+    assert done.returncode == 2, (done.stdout, done.stderr)
+    assert says in done.stderr, done.stderr
+    assert listing(folder) == before  # no page, no temporary file
+    return done.stderr
+
+
+def test_images_of_other_sizes_are_refused(rendered, tmp_path):
+    folder, _ = rendered
+    other = render(tmp_path, "wide", size="20x12")
+    said = refused(tmp_path, folder / "tl.spectral-model.exr", f"{other}.rgb-model.exr",
+                   says="is 20x12 but")  # fmt: skip
+    assert "tl.spectral-model.exr is 16x12" in said and "expected images of the same size" in said
+
+
+@pytest.mark.parametrize(
+    ("options", "scene", "says"),
+    [
+        (("--grid", "400:700:10"), "two_lights", "grid '400:700:10' (spectralGrid), but"),
+        ((), "metal_plastic", "scene 'metal_plastic' (spectralScene), but"),
+        (("--resolution", "20x12"), "two_lights", "tl.spectrum.exr is 20x12 but"),
+        (("--samples", "4"), "two_lights", "its object ids differ from"),
+    ],
+    ids=["another grid", "another scene", "another size", "other samples"],
+)
+def test_a_spectral_exr_of_another_render_is_refused(rendered, tmp_path, options, scene, says):
+    folder, _ = rendered
+    page = tmp_path / "page"
+    page.mkdir()
+    for name in ("tl.spectral-model.exr", "tl.rgb-model.exr"):
+        shutil.copy(folder / name, page / name)
+    # Another render's spectral EXR, left under this render's name.
+    other = render(tmp_path, "other", *options, scene=scene)
+    shutil.copy(f"{other}.spectrum.exr", page / "tl.spectrum.exr")
+    said = refused(page, page / "tl", says=says)
+    assert "expected the spectral EXR of the same render" in said
+
+
+def test_a_spectral_exr_of_a_brighter_light_is_refused_by_its_preview(rendered, tmp_path):
+    folder, _ = rendered
+    for name in ("tl.spectral-model.exr", "tl.rgb-model.exr"):
+        shutil.copy(folder / name, tmp_path / name)
+    cube = sp.read_exr(folder / "tl.spectrum.exr")
+    model = sp.read_exr(folder / "tl.spectral-model.exr")
+    own = {
+        k: v
+        for k, v in cube.attributes.items()
+        if k.startswith("spectral") and k != "spectralLayoutVersion"
+    }
+    sp.write_spectral_exr(
+        tmp_path / "tl.spectrum.exr", cube.spectra * 1.1, cube.wavelengths_nm, model.rgb * 1.1,
+        own, space=sp.colour_space(), object_id=cube.object_id, object_names=cube.object_names,
+        emissive_units=None,
+    )  # fmt: skip
+    said = refused(tmp_path, tmp_path / "tl", says="its RGB preview at x=")
+    assert "same camera, lights and samples" in said
+
+
+def test_non_finite_pixels_are_refused_and_located(rendered, tmp_path):
+    import OpenEXR
+
+    folder, _ = rendered
+    rgb = sp.read_exr(folder / "tl.rgb-model.exr").rgb.copy()
+    rgb[3, 5, 1] = np.nan  # another tool's file: EXRs may hold NaN
+    channels = {c: np.ascontiguousarray(rgb[..., i]) for i, c in enumerate("RGB")}
+    OpenEXR.File({"type": OpenEXR.scanlineimage}, channels).write(
+        str(tmp_path / "tl.rgb-model.exr")
+    )
+    shutil.copy(folder / "tl.spectral-model.exr", tmp_path / "tl.spectral-model.exr")
+    said = refused(tmp_path, tmp_path / "tl", says="1 pixel(s) hold NaN or infinite values")
+    assert "tl.rgb-model.exr" in said and "the first at x=5, y=3 (G = nan)" in said
+
+
+def test_a_missing_render_and_a_bad_page_name_are_refused(tmp_path, rendered):
+    _folder, stem = rendered
+    said = refused(tmp_path, tmp_path / "nothing", says="no such file, and no render of that name")
+    assert "nothing.spectral-model.exr" in said
+    done = run_cli("view", stem, "--out", tmp_path / "page.png")
+    assert done.returncode == 2 and "expected a file name ending in .html" in done.stderr
+    unrelated = tmp_path / "other.json"
+    unrelated.write_text(json.dumps({"a": "x.exr", "b": "y.exr", "metric": "de2000", "stats": {}}))
+    refused(tmp_path, stem, unrelated, says="compares x.exr and y.exr, not a pair the page shows")

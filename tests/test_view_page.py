@@ -1,0 +1,325 @@
+"""The page of ``spectral view`` in a real browser: headless Chromium (Debian's
+``chromium`` and ``chromium-driver``) driven by Selenium, on small renders with known
+values. What the page shows is read back from its DOM and, for pixels, from its canvases
+(``getImageData``). Screenshots go to the module's temporary folder (``view-page*/``, its
+path printed with ``-s``). Skipped, saying why, where no browser or driver is installed."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+
+import numpy as np
+import pytest
+from conftest import run_cli
+
+import spectral as sp
+
+pytest.importorskip("selenium", reason="the page tests need selenium (the test extra)")
+
+from selenium import webdriver
+from selenium.webdriver.chrome.service import Service
+from selenium.webdriver.common.action_chains import ActionChains
+from selenium.webdriver.common.actions.wheel_input import ScrollOrigin
+from selenium.webdriver.common.by import By
+from selenium.webdriver.common.keys import Keys
+from selenium.webdriver.support.ui import Select
+
+BROWSERS = ("chromium", "chromium-browser", "google-chrome")
+DRIVERS = ("chromedriver",)
+OPEN_TIMEOUT_S = 30.0
+
+
+def _found(names):
+    return next((p for p in map(shutil.which, names) if p), None)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """One headless Chromium for the module (1400×1000, device pixel ratio 1)."""
+    binary, driver_path = _found(BROWSERS), _found(DRIVERS)
+    if binary is None or driver_path is None:
+        pytest.skip(
+            "no Chromium and chromedriver installed (apt-get install chromium chromium-driver); "
+            "the page tests need a real browser"
+        )
+    options = webdriver.ChromeOptions()
+    options.binary_location = binary
+    for argument in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                     "--window-size=1400,1000", "--force-device-scale-factor=1",
+                     "--disable-extensions"):  # fmt: skip
+        options.add_argument(argument)
+    try:
+        driver = webdriver.Chrome(options=options, service=Service(driver_path))
+    except Exception as exc:  # a browser that cannot start here (sandbox, libraries)
+        pytest.skip(f"Chromium did not start: {str(exc).splitlines()[0]}")
+    yield driver
+    driver.quit()
+
+
+@pytest.fixture(scope="module")
+def shots(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("view-page")
+    print(f"\nscreenshots of the page: {folder}")
+    return folder
+
+
+@pytest.fixture(scope="module")
+def page(tmp_path_factory):
+    """A 32×24 two_lights render (both models, spectral EXR), compare's stats.json of it and
+    the page of both; (folder, page path)."""
+    folder = tmp_path_factory.mktemp("view-render")
+    done = run_cli(
+        "render", "two_lights", "--resolution", "32x24", "--model", "both", "--quiet",
+        "--spectral-exr", folder / "tl.spectrum.exr", "--out", folder / "tl.exr",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    pair = [folder / "tl.spectral-model.exr", folder / "tl.rgb-model.exr"]
+    assert run_cli("compare", *pair, "--out", folder / "cmp").returncode == 0
+    assert run_cli("view", folder / "tl", "--out", folder / "tl.html").returncode == 0
+    return folder, folder / "tl.html"
+
+
+def open_page(driver, path):
+    """Load the page and wait until it has drawn; (seconds from load to ready, timings)."""
+    start = time.perf_counter()
+    driver.get(path.as_uri())
+    while True:
+        ready = driver.execute_script("return document.body.dataset.ready || ''")
+        if ready:
+            break
+        assert time.perf_counter() - start < OPEN_TIMEOUT_S, "the page did not open"
+        time.sleep(0.02)
+    seconds = time.perf_counter() - start
+    assert ready == "true", driver.execute_script("return spectralView.error")
+    return seconds, driver.execute_script("return spectralView.timings")
+
+
+@pytest.fixture
+def opened(browser, page):
+    folder, path = page
+    open_page(browser, path)
+    return browser, folder
+
+
+def exr(folder, name):
+    return sp.read_exr(folder / name)
+
+
+def cell_texts(driver, selector):
+    return [e.get_attribute("textContent") for e in driver.find_elements(By.CSS_SELECTOR, selector)]
+
+
+def hover(driver, x, y):
+    """Move the mouse over image pixel (x, y) of the viewer."""
+    canvas = driver.find_element(By.ID, "viewer")
+    cx, cy = driver.execute_script(
+        "return spectralView.imageToCanvas(arguments[0], arguments[1])", x, y
+    )
+    size = canvas.size
+    ActionChains(driver).move_to_element_with_offset(
+        canvas, cx - size["width"] // 2, cy - size["height"] // 2
+    ).perform()
+
+
+# --- the probe ----------------------------------------------------------------------------
+
+
+def test_the_probe_shows_the_exr_values_of_the_pixel(opened, shots):
+    driver, folder = opened
+    spectral, rgb = exr(folder, "tl.spectral-model.exr"), exr(folder, "tl.rgb-model.exr")
+    cube = exr(folder, "tl.spectrum.exr")
+    de = sp.delta_e(spectral.rgb.astype(np.float64), rgb.rgb.astype(np.float64))
+    names = spectral.object_names
+    cyan = np.argwhere(spectral.object_id == names.index("patch 18 (cyan)"))[0]
+    pixels = [(int(cyan[1]), int(cyan[0])), (20, 12), (0, 0), (31, 23)]
+    for n, (x, y) in enumerate(pixels):
+        if n == 0:
+            hover(driver, x, y)  # a real pointer over the pixel
+        else:
+            driver.execute_script("spectralView.probe(arguments[0], arguments[1])", x, y)
+        assert driver.find_element(By.ID, "probe-pixel").text == f"x {x}, y {y}"
+        for key, image in (("i0", spectral), ("i1", rgb)):
+            shown = cell_texts(driver, f"#probe-values tr[data-key={key}] td.value")
+            np.testing.assert_array_equal(np.float32(shown), image.rgb[y, x])
+        bands = cell_texts(driver, "#probe-spectrum-table-0 td.value")
+        np.testing.assert_array_equal(np.float32(bands), cube.spectra[y, x])
+        wavelengths = cell_texts(driver, "#probe-spectrum-table-0 td.wavelength")
+        np.testing.assert_array_equal(np.float64(wavelengths), cube.wavelengths_nm)
+        (difference,) = cell_texts(driver, "#probe-delta-e td.value")
+        assert np.float32(difference) == np.float32(de[y, x])
+        ident = spectral.object_id[y, x]
+        said = driver.find_element(By.ID, "probe-object").text
+        assert said == (names[ident] if ident >= 0 else "background (no object)")
+        if n == 0:
+            assert said == "patch 18 (cyan)" and de[y, x] > 1
+            driver.save_screenshot(str(shots / "probe-cyan.png"))
+    # Its chromaticity diagram marks both models' colours.
+    marks = driver.find_elements(By.CSS_SELECTOR, "#chromaticity title")
+    assert len(marks) == 2
+
+
+def test_the_page_says_nan_and_inf_as_such(opened):
+    driver, _ = opened
+    said = driver.execute_script(
+        "return [NaN, Infinity, -Infinity, 0.1].map(spectralView.formatValue)"
+    )
+    assert said[0] == "NaN (not a number)"
+    assert said[1] == "+inf (infinite)" and said[2] == "−inf (infinite)"
+    assert np.float32(said[3]) == np.float32(0.1)
+
+
+# --- the ΔE statistics --------------------------------------------------------------------
+
+
+def test_the_statistics_are_compares(opened):
+    driver, folder = opened
+    report = json.loads((folder / "cmp" / "stats.json").read_text())
+    for key, value in report["stats"].items():
+        cell = driver.find_element(By.CSS_SELECTOR, f"#stats-d0 td[data-stat={key}]")
+        assert float(cell.get_attribute("data-value")) == value
+        if key in ("mean", "median", "p95", "max"):
+            assert cell.text == f"{value:.3f}"
+    rows = driver.find_elements(By.CSS_SELECTOR, "#regions-d0 tbody tr")
+    assert len(rows) == len(report["regions"])
+    for row, expected in zip(rows, report["regions"], strict=True):
+        assert row.find_element(By.CSS_SELECTOR, "th").text.startswith(expected["name"])
+        mean = row.find_element(By.CSS_SELECTOR, "td[data-stat=mean]")
+        assert float(mean.get_attribute("data-value")) == expected["mean"]
+    bars = driver.find_elements(By.CSS_SELECTOR, "#histogram-d0 rect")
+    assert len(bars) > 2  # the frame and the bins that hold pixels
+
+
+# --- what is drawn ------------------------------------------------------------------------
+
+
+def displayed(driver, key):
+    """The display bytes (H, W, 3) of an image, read through its canvas."""
+    shape = driver.execute_script("return [spectralView.data.height, spectralView.data.width]")
+    values = driver.execute_script(f"return spectralView.imageBytes('{key}')")
+    return np.array(values, dtype=np.uint8).reshape(*shape, 3)
+
+
+def drawn(driver):
+    """What the viewer shows at the centre of every image pixel (H, W, 3)."""
+    values = driver.execute_script(
+        """const v = spectralView, d = v.data, out = [];
+        const ctx = document.getElementById('viewer').getContext('2d');
+        const all = ctx.getImageData(0, 0, ctx.canvas.width, ctx.canvas.height);
+        for (let y = 0; y < d.height; y++) for (let x = 0; x < d.width; x++) {
+          const [cx, cy] = v.imageToCanvas(x, y), o = 4 * (cy * all.width + cx);
+          out.push(all.data[o], all.data[o + 1], all.data[o + 2]);
+        }
+        return out;"""
+    )
+    h, w = driver.execute_script("return [spectralView.data.height, spectralView.data.width]")
+    return np.array(values, dtype=np.uint8).reshape(h, w, 3)
+
+
+def set_exposure_and_tone(driver, ev, tone):
+    box = driver.find_element(By.ID, "ev-number")
+    box.clear()
+    box.send_keys(str(ev), Keys.ENTER)
+    box.send_keys(Keys.TAB)  # the change event
+    Select(driver.find_element(By.ID, "tone")).select_by_value(tone)
+
+
+@pytest.mark.parametrize(("ev", "tone"), [(0.0, "clip"), (1.0, "reinhard"), (-1.5, "clip"),
+                                          (2.3, "reinhard"), (4.0, "clip")])  # fmt: skip
+def test_the_pixels_shown_are_to_display_srgb(opened, ev, tone):
+    driver, folder = opened
+    set_exposure_and_tone(driver, ev, tone)
+    assert driver.execute_script("return [spectralView.state.ev, spectralView.state.tone]") == [
+        ev, tone]  # fmt: skip
+    space = sp.colour_space("srgb-linear")
+    for key, name in (("i0", "tl.spectral-model.exr"), ("i1", "tl.rgb-model.exr")):
+        expected = sp.to_display_srgb(exr(folder, name).rgb, space, ev, tone)
+        np.testing.assert_array_equal(displayed(driver, key), expected)
+    # The viewer (zoomed, nearest neighbour) shows those bytes: A alone, then B alone.
+    driver.execute_script("spectralView.setMode('a')")
+    expected = sp.to_display_srgb(exr(folder, "tl.spectral-model.exr").rgb, space, ev, tone)
+    np.testing.assert_array_equal(drawn(driver), expected)
+
+
+def test_the_wipe_and_the_flip_change_what_is_drawn(opened, shots):
+    driver, _folder = opened
+    Select(driver.find_element(By.ID, "b-select")).select_by_value("d0")  # B: the ΔE map
+    a, b = displayed(driver, "i0"), displayed(driver, "d0")
+    assert not np.array_equal(a, b)
+    view = drawn(driver)
+    x0 = driver.execute_script("return spectralView.dividerX()")
+    centres = np.array([driver.execute_script(f"return spectralView.imageToCanvas({x}, 0)")[0]
+                        for x in range(a.shape[1])])  # fmt: skip
+    left, right = centres < x0, centres >= x0
+    np.testing.assert_array_equal(view[:, left], a[:, left])  # A left of the divider
+    np.testing.assert_array_equal(view[:, right], b[:, right])  # B right of it
+    driver.save_screenshot(str(shots / "wipe-before.png"))
+    # Dragging the divider 150 px right moves those columns over to A.
+    divider = driver.find_element(By.ID, "divider")
+    ActionChains(driver).click_and_hold(divider).move_by_offset(150, 0).release().perform()
+    x1 = driver.execute_script("return spectralView.dividerX()")
+    assert x1 - x0 == pytest.approx(150, abs=2)
+    moved = (centres >= x0) & (centres < x1)
+    assert moved.sum() >= 3
+    after = drawn(driver)
+    np.testing.assert_array_equal(after[:, moved], a[:, moved])
+    np.testing.assert_array_equal(after[:, centres >= x1], b[:, centres >= x1])
+    driver.save_screenshot(str(shots / "wipe-after.png"))
+    # Space flips: A alone, then B alone, then A; W wipes again.
+    body = driver.find_element(By.TAG_NAME, "body")
+    for expected, mode in ((a, "a"), (b, "b"), (a, "a")):
+        body.send_keys(Keys.SPACE)
+        assert driver.execute_script("return spectralView.state.mode") == mode
+        assert driver.find_element(By.ID, f"mode-{mode}").is_selected()
+        np.testing.assert_array_equal(drawn(driver), expected)
+    body.send_keys("w")
+    assert driver.execute_script("return spectralView.state.mode") == "wipe"
+
+
+def test_the_wheel_zooms_pixel_exact(opened):
+    driver, _folder = opened
+    driver.execute_script("spectralView.setMode('a')")
+    before = driver.execute_script("return spectralView.state.scale")
+    canvas = driver.find_element(By.ID, "viewer")
+    cx, cy = driver.execute_script("return spectralView.imageToCanvas(10, 10)")
+    size = canvas.size
+    at = ScrollOrigin.from_element(canvas, cx - size["width"] // 2, cy - size["height"] // 2)
+    ActionChains(driver).scroll_from_origin(at, 0, -100).perform()  # the wheel, away
+    after = driver.execute_script("return spectralView.state.scale")
+    assert after > before
+    # Every pixel still one colour block: its centre shows the image's byte.
+    zoomed = driver.execute_script(
+        """const v = spectralView, ctx = document.getElementById('viewer').getContext('2d');
+        const [cx, cy] = v.imageToCanvas(10, 10), s = v.state.scale;
+        const px = ctx.getImageData(Math.ceil(cx - s / 2 + 1), Math.ceil(cy - s / 2 + 1),
+                                    Math.floor(s) - 2, Math.floor(s) - 2).data, seen = new Set();
+        for (let i = 0; i < px.length; i += 4) seen.add(px[i] + ',' + px[i + 1] + ',' + px[i + 2]);
+        return [...seen];"""
+    )
+    expected = displayed(driver, "i0")[10, 10]
+    assert zoomed == [",".join(map(str, expected))]
+
+
+# --- opening a large pair -----------------------------------------------------------------
+
+
+def test_a_1920x1080_pair_opens_quickly(browser, tmp_path, shots):
+    done = run_cli("render", "two_lights", "--resolution", "1920x1080", "--model", "both",
+                   "--quiet", "--out", tmp_path / "big.exr")  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    start = time.perf_counter()
+    assert run_cli("view", tmp_path / "big", "--out", tmp_path / "big.html").returncode == 0
+    built = time.perf_counter() - start
+    seconds, timings = open_page(browser, tmp_path / "big.html")
+    size = (tmp_path / "big.html").stat().st_size
+    line = (
+        f"1920x1080 pair: page {size / 1e6:.1f} MB built in {built:.2f} s; opened in headless "
+        f"Chromium in {seconds:.2f} s (ready {timings['readyMs']:.0f} ms after navigation: "
+        f"script from {timings['scriptMs']:.0f} ms, arrays decoded {timings['decodedMs']:.0f} "
+        f"ms, first draw {timings['drawMs']:.0f} ms)"
+    )
+    print("\n" + line)
+    (shots / "timing.txt").write_text(line + "\n")
+    browser.save_screenshot(str(shots / "pair-1920x1080.png"))
+    assert seconds < 20  # generous: the target (2 s) is measured and reported, not asserted
