@@ -187,6 +187,23 @@ def test_a_stats_json_of_the_pair_is_taken_and_checked(rendered, tmp_path):
     assert not (tmp_path / "page.html").exists()
 
 
+def test_the_camera_is_set_against_the_spectral_model_as_compare_does(tmp_path):
+    done = run_cli(
+        "render", "colorchecker_camera", "--resolution", "16x12", "--model", "both", "--quiet",
+        "--out", tmp_path / "cam.exr", "--view", tmp_path / "cam.html",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    data, _ = page_data(load_view([tmp_path / "cam"]), PageOptions())
+    assert [i["model"] for i in data["images"]] == ["spectral", "rgb", "camera"]
+    eye = tmp_path / "cam.spectral-model.exr"
+    for difference, other in zip(data["differences"], ("rgb-model", "camera"), strict=True):
+        report = compare_renders(eye, tmp_path / f"cam.{other}.exr")
+        assert difference["stats"] == report["stats"] and difference["regions"] == report["regions"]
+    # The page of the files is the one the render wrote.
+    assert run_cli("view", tmp_path / "cam", "--out", tmp_path / "again.html").returncode == 0
+    assert (tmp_path / "again.html").read_bytes() == (tmp_path / "cam.html").read_bytes()
+
+
 def test_render_view_of_one_model_has_no_difference_map(tmp_path):
     done = run_cli("render", "two_lights", "--resolution", "8x6", "--quiet", "--out",
                    tmp_path / "one.exr", "--view", tmp_path / "one.html")  # fmt: skip

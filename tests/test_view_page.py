@@ -236,10 +236,20 @@ def test_the_pixels_shown_are_to_display_srgb(opened, ev, tone):
     for key, name in (("i0", "tl.spectral-model.exr"), ("i1", "tl.rgb-model.exr")):
         expected = sp.to_display_srgb(exr(folder, name).rgb, space, ev, tone)
         np.testing.assert_array_equal(displayed(driver, key), expected)
-    # The viewer (zoomed, nearest neighbour) shows those bytes: A alone, then B alone.
+    # The viewer (zoomed, nearest neighbour) shows those bytes: A alone.
     driver.execute_script("spectralView.setMode('a')")
-    expected = sp.to_display_srgb(exr(folder, "tl.spectral-model.exr").rgb, space, ev, tone)
+    linear = exr(folder, "tl.spectral-model.exr").rgb
+    expected = sp.to_display_srgb(linear, space, ev, tone)
     np.testing.assert_array_equal(drawn(driver), expected)
+    # False colour: the luminance 2^EV·Y on viridis over 2^-10 … 2^2, brighter is further on.
+    box = driver.find_element(By.ID, "false-colour")
+    box.click()
+    false = displayed(driver, "i0").reshape(-1, 3)
+    box.click()
+    table = np.array(driver.execute_script("return spectralView.data.colourMaps.viridis"))
+    y = (linear.astype(np.float64) @ space.matrix_to_xyz[1]).ravel() * 2.0**ev
+    index = np.clip(np.floor((np.log2(y) + 10) / 12 * 256), 0, 255).astype(int)
+    np.testing.assert_array_equal(false, table.reshape(256, 3)[index])
 
 
 def test_the_wipe_and_the_flip_change_what_is_drawn(opened, shots):
