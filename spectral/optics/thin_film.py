@@ -88,20 +88,33 @@ def thin_film_reflectance_sp(
     cos_0 = np.clip(np.abs(np.asarray(cos_i, dtype=np.float64)), 0.0, 1.0)
     n0 = np.asarray(n_outside, dtype=np.float64) + 0j
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        rs, rp = _airy(cos_0, n0, n_film, n_substrate, k_substrate, wavelength_nm, thickness_nm)
+        rs, rp, grazing = _airy(
+            cos_0, n0, n_film, n_substrate, k_substrate, wavelength_nm, thickness_nm
+        )
     # At grazing incidence every interface reflects fully (r₀₁ = −1, so |r| = 1), also in
-    # the limit between equal indices, where the sum is 0/0 (as fresnel_conductor's).
-    full = (cos_0 == 0.0) | ~np.isfinite(rs) | ~np.isfinite(rp)
+    # the limit between equal indices, where the sum is 0/0 or rounds to anything (as
+    # fresnel_conductor's; the compiled twin draws the same line).
+    full = (cos_0 == 0.0) | grazing | ~np.isfinite(rs) | ~np.isfinite(rp)
     return np.where(full, 1.0, rs), np.where(full, 1.0, rp)
 
 
+GRAZING = 1e-150
+"""An interface's Fresnel denominator below this is grazing incidence between (nearly)
+equal indices: its square underflows, and the film is taken to reflect fully."""
+
+
 def _airy(cos_0, n0, n_film, n_substrate, k_substrate, wavelength_nm, thickness_nm):
-    """(Rs, Rp) by Airy's sum (the module notes), unguarded."""
+    """(Rs, Rp) by Airy's sum (the module notes), unguarded, and where an interface is met
+    at grazing incidence between nearly equal indices (:data:`GRAZING`)."""
     n1 = np.asarray(n_film) + 0j
     n2 = np.asarray(n_substrate, dtype=np.float64) + 1j * np.asarray(k_substrate, dtype=float)
     sin_0 = np.sqrt(1.0 - cos_0 * cos_0)
     cos_1, cos_2 = _cos(n0, sin_0, n1), _cos(n0, sin_0, n2)
-    r01s, r01p = _amplitudes(n0, cos_0 + 0j, n1, cos_1)
+    c0 = cos_0 + 0j
+    below = (n0 * c0 + n1 * cos_1, n1 * c0 + n0 * cos_1, n1 * cos_1 + n2 * cos_2,
+             n2 * cos_1 + n1 * cos_2)  # fmt: skip
+    grazing = np.logical_or.reduce(np.broadcast_arrays(*(np.abs(b) < GRAZING for b in below)))
+    r01s, r01p = _amplitudes(n0, c0, n1, cos_1)
     r12s, r12p = _amplitudes(n1, cos_1, n2, cos_2)
     delta = (
         2.0
@@ -114,7 +127,7 @@ def _airy(cos_0, n0, n_film, n_substrate, k_substrate, wavelength_nm, thickness_
     phase = np.exp(2j * delta)
     rs = (r01s + r12s * phase) / (1.0 + r01s * r12s * phase)
     rp = (r01p + r12p * phase) / (1.0 + r01p * r12p * phase)
-    return np.abs(rs) ** 2, np.abs(rp) ** 2
+    return np.abs(rs) ** 2, np.abs(rp) ** 2, grazing
 
 
 def thin_film_reflectance(

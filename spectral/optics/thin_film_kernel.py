@@ -10,7 +10,7 @@ import math
 
 from ..backend import DEVICE, njit
 
-_TINY = 1e-150  # below it a denominator's square underflows
+_TINY = 1e-150  # spectral.optics.thin_film.GRAZING: a denominator's square underflows
 
 
 @njit(forceinline=True, **DEVICE)
