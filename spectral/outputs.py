@@ -167,7 +167,10 @@ def _emitters(scene) -> bool:
     return any(m.emission is not None for m in scene.materials)
 
 
-MODEL_TITLES = {"spectral": "spectral", "rgb": "RGB"}
+MODEL_TITLES = {
+    "spectral": "spectral", "rgb": "RGB", "rgb-d65": "RGB (D65 appearance)",
+    "rgb-reduced": "RGB (reduced matrix)", "prefiltered": "prefiltered RGB",
+}  # fmt: skip
 
 AGREEMENT_DELTA_E = 0.5
 """Below this ΔE 2000 everywhere the two models look the same; the map says so."""

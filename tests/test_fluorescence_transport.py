@@ -320,7 +320,8 @@ def test_path_renders_a_diagonal_matrix_as_the_plain_reflectance(tmp_path):
 
 def test_the_kernel_follows_the_numpy_integrator_through_nested_fluorescent_bounces():
     """Two fluorescent walls facing each other and a fluorophore ball, an area light and a
-    point light, the three models: paths bounce between the matrices many times."""
+    point light, every model (the reduced RGB matrices mix channels at each bounce): paths
+    bounce between the matrices many times."""
     scene = sp.scene_from_dict(
         {
             "settings": {"grid": "300:780:20", "shading": "physical", "integrator": "path",
@@ -351,7 +352,9 @@ def test_the_kernel_follows_the_numpy_integrator_through_nested_fluorescent_boun
             ],
         }
     )  # fmt: skip
-    numpy_result, compiled_result = traced(scene, ("spectral", "rgb", "prefiltered"))
+    numpy_result, compiled_result = traced(
+        scene, ("spectral", "rgb", "rgb-d65", "rgb-reduced", "prefiltered")
+    )
     assert np.count_nonzero(numpy_result) > 0.5 * numpy_result.size
     scale = np.abs(numpy_result).max(axis=1, keepdims=True)
     worst = float((np.abs(compiled_result - numpy_result) / np.maximum(scale, 1e-300)).max())

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import sys
 from collections.abc import Iterator
@@ -33,14 +34,18 @@ def add_parser(sub) -> None:
         "--out",
         type=Path,
         required=True,
-        help="NAME.exr; with --model both, NAME.spectral-model.exr and NAME.rgb-model.exr",
+        help="NAME.exr; with several models (--model both, or a list), NAME.<model>-model.exr "
+        "each (NAME.spectral-model.exr, NAME.rgb-model.exr, ...)",
     )
     render.add_argument(
         "--model",
-        choices=("spectral", "rgb", "both"),
-        default="spectral",
-        help="per-wavelength (spectral, the default) or three-primary (rgb) Phong, or both "
-        "and their ΔE 2000",
+        type=parse_models,
+        default=("spectral",),
+        metavar="MODEL[,MODEL...]",
+        help="per-wavelength (spectral, the default) or three-primary Phong: rgb (a "
+        "fluorescent surface by its diagonal), rgb-d65 (by its appearance under D65), "
+        "rgb-reduced (by its reduced 3x3 matrix), prefiltered (path integrator); a comma "
+        "list renders several on the same paths; both is spectral,rgb and their ΔE 2000",
     )
     render.add_argument(
         "--light",
@@ -204,7 +209,7 @@ def _check_render_memory(
         sensor=sensor,
         bispectral=args.bispectral_exr is not None,
     )
-    what = f"--resolution {w}x{h} with --model {args.model}"
+    what = f"--resolution {w}x{h} with --model {','.join(args.model)}"
     if keep:
         what += f" and --spectral-exr ({bands} bands)"
     if args.bispectral_exr is not None:
@@ -236,8 +241,8 @@ def cmd_render(args) -> int:
     from ..scene.loader import load_scene
 
     display = display_options(args)
-    models = ("spectral", "rgb") if args.model == "both" else (args.model,)
-    if (args.objects or args.exclude) and args.model != "both":
+    models = args.model
+    if (args.objects or args.exclude) and not {"spectral", "rgb"} <= set(models):
         raise SpectralError("--objects/--exclude choose the ΔE statistics of --model both")
     outputs = OutputSet([(args.scene, "scene")])
     declare_render_outputs(
@@ -461,6 +466,26 @@ def _pass_options(args, scene) -> dict | None:
             "[settings])"
         )
     return given
+
+
+def parse_models(text: str) -> tuple[str, ...]:
+    """``--model``'s value: one model, ``both`` (spectral and rgb) or a comma list of
+    distinct models, checked against every model an integrator renders (whether the
+    scene's integrator renders each is checked with the scene)."""
+    from ..renderer.render import INTEGRATORS
+
+    known = list(dict.fromkeys(m for i in INTEGRATORS.values() for m in i.models))
+    if text == "both":
+        return ("spectral", "rgb")
+    models = tuple(part.strip() for part in text.split(","))
+    for model in models:
+        if model not in known:
+            raise argparse.ArgumentTypeError(
+                f"unknown model {model!r}: expected both or a comma list of {', '.join(known)}"
+            )
+    if len(set(models)) != len(models):
+        raise argparse.ArgumentTypeError(f"{text}: a model is named twice")
+    return models
 
 
 def _with_light(scene, spectrum: str, source, grid):

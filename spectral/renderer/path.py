@@ -67,6 +67,7 @@ from ..colorimetry.projection import Projection
 from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..optics.ior import D_LINE_NM
 from ..rays.selection import choose_engine
+from ..rgbmodel.fluorescence import RGB_MODELS
 from ..rgbmodel.inputs import prepare
 from ..scene.camera import Camera
 from ..scene.lights import area_lights
@@ -607,7 +608,7 @@ def path_setup(
         parts.append(path_tables(scene, "spectral", projection))
         columns["spectral"] = slice(at, at + scene.grid.count)
         at += scene.grid.count
-    for model in ("rgb", "prefiltered"):
+    for model in (*RGB_MODELS, "prefiltered"):
         if model in models:
             parts.append(path_tables(scene, model, projection))
             columns[model] = slice(at, at + 3)

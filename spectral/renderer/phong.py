@@ -38,12 +38,13 @@ from numpy.typing import NDArray
 
 from ..colorimetry.projection import Projection
 from ..errors import SpectralError
+from ..rgbmodel.fluorescence import RGB_MODELS
 from ..rgbmodel.inputs import prepare
 from ..scene.loader import Scene
 from .bsdf import phong_factors
 from .tables import PhongProducts, channel_tables, direct_lights, spectral_tables
 
-Model = Literal["spectral", "rgb", "prefiltered"]
+Model = Literal["spectral", "rgb", "rgb-d65", "rgb-reduced", "prefiltered"]
 Evaluation = Literal["fast", "reference"]
 """The spectral model's evaluation: the exact projection of products (``"fast"``) or per
 wavelength (``"reference"``)."""
@@ -260,10 +261,11 @@ def model_tables(
 ) -> PhongProducts:
     """The tables :func:`shade` sums for ``model`` and ``path``: 3 channels, except the
     spectral reference path's Nλ."""
-    if model == "rgb":
-        return channel_tables(scene, "rgb", projection).phong
+    if model in RGB_MODELS:
+        return channel_tables(scene, model, projection).phong
     if model != "spectral":
-        raise SpectralError(f"unknown model {model!r}; expected spectral or rgb")
+        expected = ", ".join(("spectral", *RGB_MODELS))
+        raise SpectralError(f"unknown model {model!r}; expected one of {expected}")
     group = "spectral" if path == "reference" else "projected"
     return channel_tables(scene, group, projection).phong
 

@@ -32,6 +32,7 @@ from ..colorimetry.spaces import ColourSpace
 from ..errors import SpectralError
 from ..io.exr import bispectral_exr_bytes, spectral_exr_bytes
 from ..memory import require_memory
+from ..rgbmodel.fluorescence import RGB_MODELS
 from ..rgbmodel.inputs import prepare
 from ..scene.camera import Camera, pass_sample_ids
 from ..scene.loader import Scene
@@ -166,7 +167,7 @@ class Integrator:
     project's 2-core machines: ``scripts/bench_startup.py --compile``)."""
 
     transport: str | Callable[[RenderRequest], Transport]
-    models: tuple[str, ...] = ("spectral", "rgb")
+    models: tuple[str, ...] = ("spectral", *RGB_MODELS)
     kernels: str | None = None
     compile_cpu_s: float = 6.0
 
@@ -189,7 +190,7 @@ INTEGRATORS: dict[str, Integrator] = {
     "whitted": Integrator("spectral.renderer.whitted:transport", compile_cpu_s=6.0),
     "path": Integrator(
         "spectral.renderer.path:transport",
-        ("spectral", "rgb", "prefiltered"),
+        ("spectral", *RGB_MODELS, "prefiltered"),
         "spectral.renderer.path_compiled:kernels",
         compile_cpu_s=25.0,
     ),

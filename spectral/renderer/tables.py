@@ -12,6 +12,9 @@ group by :func:`channel_tables`:
   the camera's channel), 3 or 4 channels; only the Phong products and the background mean
   anything there (the first hit of a path that ends at it);
 - ``"rgb"``: the RGB model, lights and surfaces projected first (:mod:`spectral.rgbmodel`);
+- ``"rgb-d65"`` and ``"rgb-reduced"``: the RGB model with a fluorescent surface's full
+  appearance under D65 as its diffuse colour, or with its reduced 3 × 3 reradiation
+  matrix (:mod:`spectral.rgbmodel.fluorescence`); elsewhere the ``"rgb"`` group's numbers;
 - ``"prefiltered"``: the RGB model with each reflectance's colour taken under the scene's
   light (:func:`spectral.rgbmodel.inputs.prefiltered_material_rgb`).
 
@@ -19,9 +22,12 @@ A fluorescent material (:attr:`spectral.scene.materials.Material.fluorescence`) 
 reradiation matrix D[out, in] in each group's ``reradiation``, found through its index in
 ``fluorescent``: in the spectral group the matrix itself (Nλ × Nλ), so that its Phong
 products are D @ E_i (diffuse, per light) and D @ La (ambient) — one spectrum per
-(material, light) pair still, projected once by the fast path — and in the RGB groups the
-diagonal's colour on a diagonal (3 × 3), the reflectance a non-bispectral measurement
-gives: an RGB triple cannot move light from one wavelength to another.
+(material, light) pair still, projected once by the fast path — and in the RGB groups a
+3 × 3 matrix: the ``"rgb"`` group's the diagonal's colour on a diagonal (the reflectance a
+non-bispectral measurement gives: an RGB triple cannot move light from one wavelength to
+another), the ``"rgb-d65"`` group's the D65 appearance on a diagonal, the
+``"rgb-reduced"`` group's the reduced matrix R, whose Phong products are R @ E_i and whose
+frames in the path integrator apply R, exactly where the spectral group applies D.
 
 A new material quantity is one field here and one line in :func:`channel_tables`; the
 compiled path kernel takes its tables from these fields by name
@@ -39,13 +45,14 @@ from numpy.typing import NDArray
 
 from ..colorimetry.projection import Projection
 from ..errors import SpectralError
+from ..rgbmodel.fluorescence import RGB_MODELS
 from ..rgbmodel.inputs import given_rgb_applies, light_rgb, material_rgb, prepare
 from ..scene.lights import Light
 from ..scene.loader import Scene
 from . import film
 
-Group = Literal["spectral", "projected", "rgb", "prefiltered"]
-GROUPS = ("spectral", "projected", "rgb", "prefiltered")
+Group = Literal["spectral", "projected", "rgb", "rgb-d65", "rgb-reduced", "prefiltered"]
+GROUPS = ("spectral", "projected", "rgb", "rgb-d65", "rgb-reduced", "prefiltered")
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,7 +89,8 @@ class ChannelTables:
       matrix in ``reradiation`` (−1: not fluorescent; the same in every group);
     - ``reradiation`` (F, C, C): each fluorescent material's D[out, in] over the group's
       channels (dimensionless, energy form: out = D @ in): the spectral group's matrix on
-      the grid, the RGB groups' diagonal colour on a diagonal. ``phong`` already holds
+      the grid, the RGB groups' 3 × 3 stand-in (the reduced matrix, or a diagonal colour
+      on a diagonal). ``phong`` already holds
       its products with the direct and ambient lights.
 
     The ``"projected"`` group holds only ``phong`` and ``background`` (the rest is the
@@ -218,7 +226,9 @@ def channel_tables(
         background = _rgb_background(scene, projection)
     ambient_light = sum(ambient_lights, np.zeros(c))
     ka, kd, ks = (np.array([row[i] for row in rows]).reshape(m_count, c) for i in range(3))
-    fluorescent, reradiation = _reradiation(scene, group, kd)
+    if group == "rgb-d65":
+        _d65_appearance(scene, projection, ka, kd)
+    fluorescent, reradiation = _reradiation(scene, group, kd, projection)
     # An explicit shape: with no direct lights (ambient only) the tables are (M, 0, C).
     shape = (m_count, len(lights), c)
     phong = PhongProducts(
@@ -226,14 +236,15 @@ def channel_tables(
         np.array([[d * li for li in e] for d in kd]).reshape(shape),
         np.array([[s * li for li in e] for s in ks]).reshape(shape),
     )
-    if group == "spectral":  # a fluorescent body: its matrix applied to each light
+    if group in ("spectral", "rgb-reduced"):  # a fluorescent body: its matrix on each light
         for m, f in enumerate(fluorescent):
             if f < 0:
                 continue
             d = reradiation[f]
             phong.diffuse[m] = e @ d.T
             if scene.materials[m].ambient_default:  # ka is the body (+ ks): its matrix
-                phong.ambient[m] += (d - np.diag(np.diagonal(d))) @ ambient_light
+                diagonal = np.diagonal(d) if group == "spectral" else kd[m]
+                phong.ambient[m] += (d - np.diag(diagonal)) @ ambient_light
     mirror, n, k, tr = (
         np.array([row[i] for row in optics], dtype=np.float64).reshape(m_count, c) for i in range(4)
     )
@@ -282,19 +293,48 @@ def _films(
     return thickness, n
 
 
+def _d65_appearance(
+    scene: Scene, projection: Projection, ka: NDArray[np.float64], kd: NDArray[np.float64]
+) -> None:
+    """The ``"rgb-d65"`` group's colours, in place: each fluorescent material's kd (M, 3)
+    its D65 appearance (:func:`~spectral.rgbmodel.fluorescence.d65_appearance_rgb`), and
+    a default ambient ka (the body, kd + ks) the same change."""
+    from ..rgbmodel.fluorescence import d65_appearance_rgb
+    from ..spectra.library import resolve
+
+    d65 = None
+    for m, material in enumerate(scene.materials):
+        if material.fluorescence is None:
+            continue
+        if d65 is None:
+            d65 = resolve("cie:D65", scene.grid, extrapolate=scene.settings.extrapolate).values
+        seen = d65_appearance_rgb(material.fluorescence.matrix, projection, d65)
+        if material.ambient_default:
+            ka[m] += seen - kd[m]
+        kd[m] = seen
+
+
 def _reradiation(
-    scene: Scene, group: Group, kd: NDArray[np.float64]
+    scene: Scene, group: Group, kd: NDArray[np.float64], projection: Projection | None
 ) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
     """Each material's index into the fluorescent materials' matrices (M,) (−1: none) and
     those matrices (F, C, C) for ``group``: the spectral group's D[out, in] on the grid,
-    an RGB group's diagonal colour ``kd`` (M, 3) on a diagonal."""
+    the ``"rgb-reduced"`` group's reduced matrix through ``projection``, another RGB
+    group's diffuse colour ``kd`` (M, 3) on a diagonal."""
+    from ..rgbmodel.fluorescence import reduced_matrix
+
     index = np.full(len(scene.materials), -1, dtype=np.intp)
     matrices = []
     for m, material in enumerate(scene.materials):
         if material.fluorescence is None:
             continue
         index[m] = len(matrices)
-        matrices.append(material.fluorescence.matrix if group == "spectral" else np.diag(kd[m]))
+        if group == "spectral":
+            matrices.append(material.fluorescence.matrix)
+        elif group == "rgb-reduced":
+            matrices.append(reduced_matrix(material.fluorescence.matrix, projection))
+        else:
+            matrices.append(np.diag(kd[m]))
     c = kd.shape[1]
     return index, np.array(matrices, dtype=np.float64).reshape(len(matrices), c, c)
 
@@ -332,7 +372,7 @@ def background_colours(scene: Scene, projection: Projection, models) -> dict[str
     user gave where it applies; black without a background."""
     out = {}
     for model in models:
-        if model == "rgb":
+        if model in RGB_MODELS:
             out[model] = _rgb_background(scene, projection)
         elif scene.background is not None:
             out[model] = projection(scene.background)

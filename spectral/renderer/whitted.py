@@ -593,7 +593,7 @@ class WhittedTransport:
             if rest.size:
                 found = trace_paths(scene, o[rest], d[rest], full, eps, _rows(hits, rest),
                                     on_budget=self.budget_note)  # fmt: skip
-                own = model == "rgb" or per_band  # in the values' channels already
+                own = model != "spectral" or per_band  # in the values' channels already
                 values[rest] = found if own else projection(found)
             if per_band:
                 spectra = values
