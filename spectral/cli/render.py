@@ -209,7 +209,8 @@ def _check_render_memory(
         sensor=sensor,
         bispectral=args.bispectral_exr is not None,
     )
-    what = f"--resolution {w}x{h} with --model {','.join(args.model)}"
+    named = "both" if args.model == ("spectral", "rgb") else ",".join(args.model)
+    what = f"--resolution {w}x{h} with --model {named}"
     if keep:
         what += f" and --spectral-exr ({bands} bands)"
     if args.bispectral_exr is not None:
