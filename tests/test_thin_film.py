@@ -173,17 +173,20 @@ def test_a_free_standing_film_transmits_the_rest():
 # --- films in scenes: the loader, the whitted integrator, both models ----------------------
 
 
-def film_scene(material: dict, backdrop: str = "black", integrator: str = "whitted"):
+def film_scene(material: dict, backdrop: str = "black", integrator: str = "whitted",
+               samples: int = 1):  # fmt: skip
     """A film material on a rectangle over the right half of an orthographic view, seen
-    head-on against a uniform background (radiance 1 per nm above; ``backdrop`` below)."""
+    head-on against a uniform background (radiance 1 per nm above; ``backdrop`` below),
+    which is also the path integrator's environment (an ambient light of it)."""
     import spectral as sp
 
     return sp.scene_from_dict(
         {
+            "lights": [{"kind": "ambient", "spectrum": "constant:1"}],
             "settings": {"shading": "physical", "integrator": integrator, "max_depth": 8,
                          "background": "constant:1"},
             "camera": {"kind": "orthographic", "position": [0, 0, 5], "look_at": [0, 0, 0],
-                       "width": 2.0, "resolution": [8, 4]},
+                       "width": 2.0, "resolution": [8, 4], "samples": samples},
             "materials": [{"name": "f", **material}, {"name": "black", "diffuse": 0.0,
                                                      "specular": 0.0}],
             "objects": [
@@ -296,21 +299,85 @@ def test_bad_films_are_located_errors(material, words):
     assert "[[materials]] #1" in str(error.value)
 
 
-def test_the_path_integrator_refuses_films_until_it_takes_them(tmp_path):
-    from conftest import run_cli
-
+def test_an_integrator_without_films_refuses_them_located():
     from spectral.errors import SpectralError
+    from spectral.scene.materials import FILM_INTEGRATORS, refuse_films
 
-    with pytest.raises(SpectralError, match="not yet supported by the path integrator"):
-        film_scene({"kind": "thin_film", "film": {"thickness_nm": 300, "ior": 1.33}},
-                   integrator="path")  # fmt: skip
-    path = tmp_path / "film.toml"
-    path.write_text(
-        '[settings]\nshading = "physical"\nintegrator = "path"\n'
-        "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nresolution = [4, 4]\n"
-        '[[materials]]\nname = "f"\nkind = "thin_film"\nfilm = {thickness_nm = 300, ior = 1.33}\n'
-        '[[objects]]\nkind = "sphere"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = "f"\n'
-    )
-    done = run_cli("render", path, "--out", tmp_path / "x.exr")
-    assert done.returncode == 2 and "key 'film'" in done.stderr
-    assert not (tmp_path / "x.exr").exists()
+    assert set(FILM_INTEGRATORS) == {"direct", "whitted", "path"}
+    scene = film_scene({"kind": "thin_film", "film": {"thickness_nm": 300, "ior": 1.33}})
+    with pytest.raises(SpectralError, match=r"\[\[materials\]\] #1.*not yet supported by the "
+                       "other integrator"):  # fmt: skip
+        refuse_films(scene.materials, scene.objects, "other")
+
+
+# --- films in the path integrator ----------------------------------------------------------
+
+
+def over_a_mirror(material: dict, integrator: str, samples: int = 1):
+    """The film pixel's spectrum and RGB-model colour over a mirror's in ``integrator``."""
+    import spectral as sp
+
+    film = sp.render(film_scene(material, integrator=integrator, samples=samples),
+                     ("spectral", "rgb"), keep_spectra=True, progress=False)  # fmt: skip
+    sky = sp.render(film_scene({"kind": "mirror"}, integrator=integrator, samples=samples),
+                    ("spectral", "rgb"), keep_spectra=True, progress=False)  # fmt: skip
+    rgb = film.images["rgb"][2, 6] / sky.images["rgb"][2, 6]
+    return film.spectra[2, 6] / sky.spectra[2, 6], rgb
+
+
+@pytest.fixture(params=["numpy"])
+def path_backend(request, monkeypatch):
+    """The path integrator on each backend (the compiled kernel even for tiny renders)."""
+    monkeypatch.setenv("SPECTRAL_BACKEND", request.param)
+    return request.param
+
+
+def test_a_coated_gold_plane_in_the_path_integrator_is_whitteds_exactly(path_backend):
+    """A conductor is deterministic in the path integrator (one delta lobe): the film's R
+    over gold per band, and the RGB model's three samples, as whitted's to rounding."""
+    from spectral.optics import parse_ior
+
+    gold_film = {"kind": "conductor", "ior": "Au", "film": {"thickness_nm": 120, "ior": 1.45}}
+    spectrum, rgb = over_a_mirror(gold_film, "path")
+    scene = film_scene(gold_film)
+    wavelengths = scene.grid.wavelengths
+    n, k = parse_ior("Au", "Au", None, "error", wavelengths).nk(wavelengths)
+    np.testing.assert_allclose(spectrum, thin_film_reflectance(1.0, wavelengths, 120, 1.45, n, k),
+                               atol=2e-7)  # fmt: skip
+    _, rgb_whitted = over_a_mirror(gold_film, "whitted")
+    np.testing.assert_allclose(rgb, rgb_whitted, rtol=1e-6)
+    assert np.ptp(spectrum) > 0.3  # gold's colour through the film: not a flat answer
+
+
+@pytest.mark.parametrize(
+    "material",
+    [
+        {"kind": "thin_film", "film": {"thickness_nm": 300, "ior": 1.33}},
+        {"kind": "dielectric", "ior": 1.52, "transmittance": 0.0,
+         "film": {"thickness_nm": 99.64, "ior": 1.38}},
+    ],
+    ids=["soap film", "coated absorbing glass"],
+)  # fmt: skip
+def test_a_film_in_the_path_integrator_reflects_whitteds_r_within_noise(material, path_backend):
+    """The branch is random here (reflect with P = the film's mean R, else go on): the
+    reflected light per band converges to Airy's R, which whitted returns exactly."""
+    spectrum, rgb = over_a_mirror(material, "path", samples=256)
+    exact, rgb_exact = over_a_mirror(material, "whitted")
+    assert np.abs(spectrum - exact).max() < 0.1 * exact.max()
+    np.testing.assert_allclose(rgb, rgb_exact, rtol=0.1)
+
+
+def test_two_soap_films_in_a_uniform_environment_vanish(path_backend):
+    """R + T = 1 at every film: whatever branch each path takes, it ends in the uniform
+    environment, so every pixel (one film, or two) is the environment to within the
+    branch weights' noise, the same in every band, the mean over pixels to 1 %."""
+    import spectral as sp
+    from spectral.renderer.path import path_tables
+
+    films = film_scene({"kind": "thin_film", "film": {"thickness_nm": 300, "ior": 1.33}},
+                       backdrop="f", integrator="path", samples=64)  # fmt: skip
+    result = sp.render(films, ("spectral",), keep_spectra=True, progress=False)
+    environment = path_tables(films, "spectral", films.projection()).environment
+    seen = result.spectra / environment
+    assert np.abs(seen - 1.0).max() < 0.06
+    assert float(seen.mean()) == pytest.approx(1.0, abs=0.01)

@@ -8,8 +8,16 @@ At every surface hit the path gathers
   shadow rays), and one sample on each area light (an object whose material has an
   ``emission``: uniform on its area, pdf converted to solid angle, :mod:`spectral.scene.lights`);
 - and it samples the BSDF (:mod:`spectral.renderer.bsdf`: Lambert kd/π and the normalised
-  Phong lobe, importance-sampled; Whitted's mirror term, mirrors, conductors and
-  dielectrics as delta lobes) to continue.
+  Phong lobe, importance-sampled; Whitted's mirror term, mirrors, conductors,
+  dielectrics and free-standing thin films as delta lobes) to continue.
+
+Thin films (:mod:`spectral.optics.thin_film`, per channel at the channel's wavelength):
+a coated conductor reflects with the film's R over the metal's n + ik; a coated
+dielectric reflects with the film's R and refracts (unchanged in direction) with 1 − R,
+the film seen from outside (index 1 over the glass) or from inside (the glass's index over
+air); a ``thin_film`` reflects with R or passes straight on with 1 − R. The branch is
+chosen with a probability of the film alone, its R averaged over the spectral bands
+(:func:`film_choice`), so every band rides every path in both models, as at glass.
 
 Emitters found by BSDF sampling and emitters sampled by next-event estimation are
 combined with multiple importance sampling (power heuristic); delta lobes and camera rays
@@ -66,6 +74,7 @@ from numpy.typing import NDArray
 from ..colorimetry.projection import Projection
 from ..optics import fresnel_conductor, fresnel_dielectric, reflect, refract
 from ..optics.ior import D_LINE_NM
+from ..optics.thin_film import thin_film_reflectance
 from ..rays.selection import choose_engine
 from ..rgbmodel.inputs import prepare
 from ..scene.camera import Camera
@@ -100,8 +109,13 @@ BATCH_SAMPLES = 1 << 14
 HERO_VALUES = 1 << 24
 """Most band pairs compared at once at dispersive glass (16 MiB of booleans)."""
 
-KIND_PHONG, KIND_MIRROR, KIND_CONDUCTOR, KIND_DIELECTRIC = range(4)
-_KINDS = {"phong": KIND_PHONG, "mirror": KIND_MIRROR, "conductor": KIND_CONDUCTOR}
+MIN_FILM_CHOICE = 0.05
+"""Least probability of either branch at a thin film (reflect or go on): bounds the
+weights R/P and (1 − R)/(1 − P) where the film's mean R nears 0 or 1 but a channel's not."""
+
+KIND_PHONG, KIND_MIRROR, KIND_CONDUCTOR, KIND_DIELECTRIC, KIND_THIN_FILM = range(5)
+_KINDS = {"phong": KIND_PHONG, "mirror": KIND_MIRROR, "conductor": KIND_CONDUCTOR,
+          "thin_film": KIND_THIN_FILM}  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,7 +125,10 @@ class Choices:
     kd, ks, kr over their sum), Russian roulette's ``survival``, a glass's ``eta`` (its
     mean spectral index, which sets the reflection probability and refracted direction of
     clear glass), ``n_bands`` (M, Nλ) the spectral index (a dispersive glass's hero band's),
-    ``dispersive`` (M,) and the hero's ``tolerance`` (radians)."""
+    ``dispersive`` (M,) and the hero's ``tolerance`` (radians); a thin film's
+    ``film_thickness`` (M,) nm (NaN: none), ``film_n_bands`` (M, Nλ) its spectral index and
+    the bands' ``band_wavelength`` (Nλ,) nm, which set the film's branch probability
+    (:func:`film_choice`)."""
 
     kind: NDArray[np.intp]
     exponent: NDArray[np.float64]
@@ -123,6 +140,9 @@ class Choices:
     n_bands: NDArray[np.float64] | None = None
     dispersive: NDArray[np.bool_] | None = None
     tolerance: float = 0.0
+    film_thickness: NDArray[np.float64] | None = None
+    film_n_bands: NDArray[np.float64] | None = None
+    band_wavelength: NDArray[np.float64] | None = None
 
 
 def path_choices(scene: Scene) -> Choices:
@@ -133,10 +153,10 @@ def path_choices(scene: Scene) -> Choices:
         a_d, a_s = diffuse_albedo(m), float(m.specular.values.mean())
         a_m = float(spectral.mirror[i].mean())
         total = a_d + a_s + a_m
-        if m.kind == "dielectric":
-            kinds.append(KIND_DIELECTRIC)
+        if m.kind in ("dielectric", "thin_film"):  # they lose no light (but to absorption)
+            kinds.append(KIND_DIELECTRIC if m.kind == "dielectric" else KIND_THIN_FILM)
             survival.append(1.0)
-            eta.append(float(spectral.n[i].mean()))
+            eta.append(float(spectral.n[i].mean()) if m.kind == "dielectric" else 1.0)
         else:
             kinds.append(_KINDS[m.kind])
             if m.kind == "conductor":
@@ -157,6 +177,32 @@ def path_choices(scene: Scene) -> Choices:
     return Choices(
         f(kinds, dtype=np.intp), f(exponent, dtype=float), f(pd), f(pl), f(pm), f(survival),
         f(eta), spectral.n, spectral.dispersive, math.radians(scene.settings.split_tolerance_deg),
+        spectral.film_thickness, spectral.film_n, spectral.wavelength,
+    )  # fmt: skip
+
+
+def film_choice(choices: Choices, m, cos_i, n_substrate, n_outside) -> NDArray[np.float64]:
+    """The probability (R,) that a path reflects at a thin film (materials ``m`` (R,) at
+    ``cos_i`` (R,), on a substrate of real index ``n_substrate``, seen from ``n_outside``:
+    (R, Nλ) per spectral band, or one value): the film's reflectance averaged over the
+    spectral bands, within [:data:`MIN_FILM_CHOICE`, 1 − MIN_FILM_CHOICE]. A number of
+    the material and the geometry alone, so every model takes the same branch; each
+    channel's weight R/P or (1 − R)/(1 − P) keeps its own expected light."""
+    r = thin_film_reflectance(
+        cos_i[:, None], choices.band_wavelength, choices.film_thickness[m][:, None],
+        choices.film_n_bands[m], n_substrate, 0.0, n_outside,
+    )  # fmt: skip
+    return np.clip(r.mean(axis=1), MIN_FILM_CHOICE, 1.0 - MIN_FILM_CHOICE)
+
+
+def film_reflectance(tables: ChannelTables, m, cos_i, n_substrate, k_substrate, n_outside):
+    """The unpolarised reflectance (R, C) of the thin film of materials ``m`` (R,) at
+    ``cos_i`` (R,) per channel, at each channel's wavelength, on a substrate n + ik (per
+    row and channel, or one value) seen from ``n_outside``
+    (:func:`spectral.optics.thin_film.thin_film_reflectance`)."""
+    return thin_film_reflectance(
+        cos_i[:, None], tables.wavelength, tables.film_thickness[m][:, None], tables.film_n[m],
+        n_substrate, k_substrate, n_outside,
     )  # fmt: skip
 
 
@@ -474,6 +520,24 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
         direction[metal] = mirrored[metal]
         fresnel = fresnel_conductor(np.abs(cos_o[metal, None]), tables.n[m], tables.k[m])
         weight[metal] = np.where((kind[metal] == KIND_MIRROR)[:, None], tables.mirror[m], fresnel)
+        coated = np.flatnonzero(np.isfinite(tables.film_thickness[m]))
+        if coated.size:  # the film over the metal, seen from outside
+            rows, mc = metal[coated], m[coated]
+            weight[rows] = film_reflectance(
+                tables, mc, np.abs(cos_o[rows]), tables.n[mc], tables.k[mc], 1.0
+            )
+    free = np.flatnonzero(kind == KIND_THIN_FILM)
+    if free.size:  # a film alone in air: reflects R, or passes straight on with 1 − R
+        m = material[free]
+        cos_i = np.abs(cos_o[free])
+        r = film_reflectance(tables, m, cos_i, 1.0, 0.0, 1.0)
+        p_reflect = film_choice(choices, m, cos_i, 1.0, 1.0)
+        take_reflect = u[free, 0] < p_reflect
+        weight[free] = np.where(
+            take_reflect[:, None], r / p_reflect[:, None], (1.0 - r) / (1.0 - p_reflect)[:, None]
+        )
+        direction[free] = np.where(take_reflect[:, None], mirrored[free], -wo[free])
+        start[free] = np.where(take_reflect[:, None], above[free], below[free])
     glass = np.flatnonzero(kind == KIND_DIELECTRIC)
     if glass.size:
         m = material[glass]
@@ -485,6 +549,18 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
         n_glass = tables.n[m]
         eta = np.where(leaving[:, None], n_glass, 1.0 / n_glass)
         r = fresnel_dielectric(cos_i[:, None], eta)
+        coated = np.flatnonzero(np.isfinite(tables.film_thickness[m]))
+        if coated.size:  # the film on the glass's outer face, met from either side
+            mc, out = m[coated], leaving[coated]
+            n_c, n_b = tables.n[mc], choices.n_bands[mc]
+            r[coated] = film_reflectance(
+                tables, mc, cos_i[coated], np.where(out[:, None], 1.0, n_c), 0.0,
+                np.where(out[:, None], n_c, 1.0),
+            )  # fmt: skip
+            p_reflect[coated] = film_choice(
+                choices, mc, cos_i[coated], np.where(out[:, None], 1.0, n_b),
+                np.where(out[:, None], n_b, 1.0),
+            )  # fmt: skip
         t_dir, _ = refract(-wo[glass], normal[glass], eta_one)
         take_reflect = u[glass, 0] < p_reflect
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -496,7 +572,7 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
             rows = glass[hero]
             h_reflect, h_dir, h_weight = _hero_band(
                 choices, tables, m[hero], leaving[hero], cos_i[hero], -wo[rows], normal[rows],
-                u[rows, 3], r[hero],
+                u[rows, 3], r[hero], p_reflect[hero],
             )  # fmt: skip
             p_reflect[hero], t_dir[hero], w_t[hero] = h_reflect, h_dir, h_weight
             take_reflect = u[glass, 0] < p_reflect
@@ -509,9 +585,11 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
     return direction, weight, remap, pdf, medium, start
 
 
-def _hero_band(choices, tables, m, leaving, cos_i, d, normal, u, r):
+def _hero_band(choices, tables, m, leaving, cos_i, d, normal, u, r, p_clear):
     """At dispersive glass: a hero band h chosen uniformly among the Nλ spectral bands
-    (``u``) sets the reflection probability R_h and the refracted direction; a channel
+    (``u``) sets the reflection probability R_h (a coated glass's is its film's,
+    ``p_clear``, which :func:`film_choice` made; bare glass's entries are ignored) and the
+    refracted direction; a channel
     refracts along it only where its band's direction lies within the tolerance of the
     hero's, weighted (1 − R)/(1 − R_h) · Nλ / (the number of bands whose direction agrees
     with the channel's band's): so each channel's expected light is its own, to within the
@@ -522,7 +600,7 @@ def _hero_band(choices, tables, m, leaving, cos_i, d, normal, u, r):
     if len(m) > step:  # the band pairs' table (G, Nλ, Nλ), a few rays at a time
         parts = [
             _hero_band(choices, tables, *(a[i : i + step] for a in (m, leaving, cos_i, d,
-                       normal, u, r)))
+                       normal, u, r, p_clear)))
             for i in range(0, len(m), step)
         ]  # fmt: skip
         return tuple(np.concatenate(p) for p in zip(*parts, strict=True))
@@ -536,6 +614,8 @@ def _hero_band(choices, tables, m, leaving, cos_i, d, normal, u, r):
     g = np.arange(len(m))
     eta_h = eta_b[g, hero]
     p_reflect = fresnel_dielectric(cos_i, eta_h)
+    coated = np.isfinite(choices.film_thickness[m])
+    p_reflect = np.where(coated, p_clear, p_reflect)
     t_dir, _ = refract(d, normal, eta_h)
     tol = choices.tolerance + 1e-12  # a tolerance of 0 still agrees with the band itself
     near = np.abs(angle[:, :, None] - angle[:, None, :]) <= tol  # (G, Nλ, Nλ)

@@ -45,7 +45,6 @@ from numpy.typing import NDArray
 from ..errors import SpectralError
 from ..scene.camera import Camera, pass_sample_ids
 from ..scene.loader import Scene
-from ..scene.materials import refuse_films
 from ..sweep import (
     ClusterError,
     completed,
@@ -306,7 +305,6 @@ def render_progressive(
     the passes on (one in flight per worker). ``on_pass(state, last)`` after each pass,
     with the running estimate. ``progress``: a bar of passes, samples per second, elapsed
     and remaining time (None: on a terminal)."""
-    refuse_films(scene.materials, scene.objects, "path")  # passes are path-traced
     started = _clock()
     if not scene.objects:
         raise SpectralError(f"{scene.source}: the scene has no [[objects]] to render")

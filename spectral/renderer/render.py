@@ -445,7 +445,7 @@ def render(
     width, height = camera.resolution
     samples = width * height * camera.samples
     name = integrator_name(scene)
-    refuse_films(scene.materials, scene.objects, name)  # the path integrator has none yet
+    refuse_films(scene.materials, scene.objects, name)  # a registered one may take none
     request = RenderRequest(
         scene, models, evaluation, scene.projection(space), space, keep_spectra, camera,
         film.sensor_exit(scene, camera), samples, render_backend(name, samples),

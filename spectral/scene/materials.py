@@ -261,14 +261,14 @@ def finish_material(material: Material, settings: Settings) -> Material:
     )
 
 
-FILM_INTEGRATORS = ("direct", "whitted")
+FILM_INTEGRATORS = ("direct", "whitted", "path")
 """The integrators that take thin films (direct: a film's surface shows black, as every
-specular kind's; whitted: exact per band)."""
+specular kind's; whitted and path: exact per band)."""
 
 
 def refuse_films(materials, objects, integrator: str) -> None:
     """Refuse a thin film on a material an object shows when ``integrator`` does not take
-    films (the path integrator, so far): an error naming the material."""
+    films (an integrator registered without them): an error naming the material."""
     if integrator in FILM_INTEGRATORS:
         return
     for m in sorted({obj.material for obj in objects}):
