@@ -188,6 +188,44 @@ def dispersive_glass(tolerance):
     )  # fmt: skip
 
 
+def thin_films():
+    """A soap bubble (a thin_film sphere), a coated gold sphere, coated clear glass and a
+    coated dispersive flint sphere, over a Phong floor under a point light and an
+    environment."""
+    return scene(
+        {"max_depth": 8},
+        lights=[
+            {"kind": "point", "position": [1, 3, 2], "spectrum": "cie:D65", "intensity": 5},
+            {"kind": "ambient", "spectrum": "constant:1", "radiance": 0.5},
+        ],
+        materials=[
+            {"name": "bubble", "kind": "thin_film", "film": {"thickness_nm": 350, "ior": 1.33}},
+            {"name": "gold", "kind": "conductor", "ior": "Au",
+             "film": {"thickness_nm": 120, "ior": 1.45}},
+            {"name": "lens", "kind": "dielectric", "ior": 1.52,
+             "film": {"thickness_nm": 99.64, "ior": 1.38}},
+            {"name": "flint", "kind": "dielectric", "ior": "N-SF11",
+             "film": {"thickness_nm": 300, "ior": 1.38}},
+            {"name": "floor", "diffuse": 0.6, "specular": 0.1, "exponent": 8},
+        ],
+        objects=[
+            {"kind": "sphere", "center": [-0.9, 0, 0.3], "radius": 0.5, "material": "bubble"},
+            {"kind": "sphere", "center": [0.9, 0, 0.3], "radius": 0.5, "material": "gold"},
+            {"kind": "sphere", "center": [0.0, 0.1, 0.8], "radius": 0.35, "material": "lens"},
+            {"kind": "sphere", "center": [0.0, 0.4, -0.8], "radius": 0.5, "material": "flint"},
+            {"kind": "plane", "point": [0, -0.7, 0], "normal": [0, 1, 0], "material": "floor"},
+        ],
+    )  # fmt: skip
+
+
+def test_thin_films_match_the_numpy_integrator(sampler):
+    sc = thin_films()
+    setup = path_setup(sc, ("spectral",), None, False, sc.camera)
+    assert np.isfinite(setup.choices.film_thickness).sum() == 4
+    assert setup.choices.dispersive.sum() == 1  # the coated flint takes a hero band
+    assert_same(*traced_both_ways(sc, ("spectral", "rgb", "prefiltered"), sampler=sampler))
+
+
 def cornell(resolution=(12, 12), samples=2, max_depth=8):
     sc = sp.load_scene("cornell_box")
     camera = replace(sc.camera, resolution=resolution, samples=samples, seed=5)

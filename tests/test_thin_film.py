@@ -325,7 +325,7 @@ def over_a_mirror(material: dict, integrator: str, samples: int = 1):
     return film.spectra[2, 6] / sky.spectra[2, 6], rgb
 
 
-@pytest.fixture(params=["numpy"])
+@pytest.fixture(params=["numpy", "compiled"])
 def path_backend(request, monkeypatch):
     """The path integrator on each backend (the compiled kernel even for tiny renders)."""
     monkeypatch.setenv("SPECTRAL_BACKEND", request.param)

@@ -24,7 +24,9 @@ Packed layout (named tuples of C-contiguous arrays, lengths in world units):
   index of a material's matrix, −1: none), ``reradiation`` (F, C, C) the matrices
   D[out, in] over the joined channels (the RGB groups' diagonal), ``reradiation_span``
   (F, C, 2) each row's span of non-zero entries and ``emission_reradiated`` (F, M, C)
-  each matrix applied to each material's emission (D @ Le).
+  each matrix applied to each material's emission (D @ Le); thin films: each channel's
+  ``wavelength`` (nm), ``film_thickness`` (M,) nm (NaN: none), ``film_n`` (M, C), and the
+  branch probability's ``film_n_bands`` (M, Nλ) at the spectral ``band_wavelength`` (Nλ,).
 - ``DirectLights``: the point, spot and directional lights, the direct tiles' table too
   (:class:`spectral.renderer.tables.DirectLights`, built by
   :func:`~spectral.renderer.tables.direct_light_record`).
@@ -33,7 +35,8 @@ Packed layout (named tuples of C-contiguous arrays, lengths in world units):
   ``v``, ``half``, ``normal``; sphere ``center``, ``radius``.
 - ``Params``: the seed's ``key``, ``eps``, ``offset`` (in eps), ``max_depth``,
   ``rr_depth``, hero ``tolerance`` (radians), ``stack_size``, the ``sampler``'s code
-  (:func:`spectral.renderer.sampler.sampler_code`).
+  (:func:`spectral.renderer.sampler.sampler_code`), a thin film's ``min_film_choice``
+  (:data:`spectral.renderer.path.MIN_FILM_CHOICE`).
 """
 
 from __future__ import annotations
@@ -66,7 +69,8 @@ Surfaces = namedtuple(
     "diffuse specular mirror n k transmittance emission light_diffuse light_specular "
     "environment background band kind exponent p_diffuse p_lobe p_mirror survival eta "
     "n_bands dispersive emits two_sided checker_twin checker_scale has_lobe fluorescent "
-    "reradiation reradiation_span emission_reradiated",
+    "reradiation reradiation_span emission_reradiated wavelength film_thickness film_n "
+    "film_n_bands band_wavelength",
 )
 SURFACES = {
     "diffuse": "f8 2", "specular": "f8 2", "mirror": "f8 2", "n": "f8 2", "k": "f8 2",
@@ -76,7 +80,8 @@ SURFACES = {
     "p_mirror": "f8 1", "survival": "f8 1", "eta": "f8 1", "n_bands": "f8 2",
     "dispersive": "b1 1", "emits": "b1 1", "two_sided": "b1 1", "checker_twin": "i8 1",
     "checker_scale": "f8 1", "has_lobe": "b1 1", "fluorescent": "i8 1", "reradiation": "f8 3",
-    "reradiation_span": "i8 3", "emission_reradiated": "f8 3",
+    "reradiation_span": "i8 3", "emission_reradiated": "f8 3", "wavelength": "f8 1",
+    "film_thickness": "f8 1", "film_n": "f8 2", "film_n_bands": "f8 2", "band_wavelength": "f8 1",
 }  # fmt: skip
 """The dtype and dimensions of every field of :data:`Surfaces` (checked by name when
 packed: :func:`spectral.backend.kernel_record`)."""
@@ -97,7 +102,7 @@ EMITTERS = {
 }  # fmt: skip
 PARAMS = {
     "key": "u8", "eps": "f8", "offset": "f8", "max_depth": "i8", "rr_depth": "i8",
-    "tolerance": "f8", "stack_size": "i8", "sampler": "i8",
+    "tolerance": "f8", "stack_size": "i8", "sampler": "i8", "min_film_choice": "f8",
 }  # fmt: skip
 """The dtype and dimensions of every field of the other tables, as :data:`SURFACES`."""
 Emitters = namedtuple(
@@ -105,7 +110,9 @@ Emitters = namedtuple(
     "object material area two_sided shape identity matrix inverse3 point u v half normal "
     "center radius",
 )
-Params = namedtuple("Params", "key eps offset max_depth rr_depth tolerance stack_size sampler")
+Params = namedtuple(
+    "Params", "key eps offset max_depth rr_depth tolerance stack_size sampler min_film_choice"
+)
 
 
 def kernels() -> tuple:
@@ -189,7 +196,9 @@ def _surfaces(scene, tables, choices) -> Surfaces:
         has_lobe=_c(np.any(tables.specular != 0, axis=1), np.bool_),
         fluorescent=_c(tables.fluorescent, np.int64), reradiation=_c(tables.reradiation),
         reradiation_span=nonzero_spans(tables.reradiation),
-        emission_reradiated=_c(emission_reradiated(tables)),
+        emission_reradiated=_c(emission_reradiated(tables)), wavelength=_c(tables.wavelength),
+        film_thickness=_c(tables.film_thickness), film_n=_c(tables.film_n),
+        film_n_bands=_c(choices.film_n_bands), band_wavelength=_c(choices.band_wavelength),
     )  # fmt: skip
 
 
@@ -243,6 +252,7 @@ def pack(setup) -> tuple:
     """The kernel's tables of a :class:`~spectral.renderer.path.PathSetup` (see the
     module notes): (Bvh, Geometry, Surfaces, DirectLights, Emitters, Params)."""
     from ..rays.selection import choose_engine
+    from .path import MIN_FILM_CHOICE
     from .raycast import OFFSET
     from .sampler import sampler_code, seed_key
 
@@ -258,7 +268,7 @@ def pack(setup) -> tuple:
         key=np.uint64(key), eps=float(setup.eps), offset=float(OFFSET),
         max_depth=int(scene.settings.max_depth), rr_depth=int(setup.rr_depth),
         tolerance=float(setup.choices.tolerance), stack_size=int(bvh_tables[-1]),
-        sampler=int(sampler_code(setup.sampler)),
+        sampler=int(sampler_code(setup.sampler)), min_film_choice=float(MIN_FILM_CHOICE),
     )  # fmt: skip
     return (
         bvh,

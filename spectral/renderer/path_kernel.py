@@ -12,6 +12,8 @@ formula to its reference); this module imports it:
 
 - Snell and Fresnel (reflect, refract, fresnel_dielectric, fresnel_conductor):
   :mod:`spectral.optics.fresnel_kernel`, beside :mod:`spectral.optics.fresnel`;
+- a thin film's reflectance (Airy's sum): :mod:`spectral.optics.thin_film_kernel`, beside
+  :mod:`spectral.optics.thin_film`;
 - the Phong BSDF, its sampling and pdf, the power heuristic:
   :mod:`spectral.renderer.bsdf_kernel`, beside :mod:`spectral.renderer.bsdf`;
 - light geometry (a direct light's direction, distance and fall-off, for shading and
@@ -42,6 +44,7 @@ import numpy as np
 
 from ..backend import DEVICE, JIT, njit
 from ..optics.fresnel_kernel import fresnel_conductor, fresnel_dielectric, reflect, refract
+from ..optics.thin_film_kernel import thin_film_reflectance
 from ..rays.kernels import any_hit, nearest_hit
 from ..scene.lights_kernel import record_geometry, sample_emitter, towards
 from ..scene.materials_kernel import checker_odd, surface_uv
@@ -59,7 +62,8 @@ from .sampler_kernel import sample_1d, sample_2d
 # a call pushed its ~90 words of tables on the stack at every ray.
 _nearest, _any = nearest_hit, any_hit  # LLVM-inlined (forceinline) in rays.kernels
 
-KIND_PHONG, KIND_MIRROR, KIND_CONDUCTOR, KIND_DIELECTRIC = range(4)  # as path.py's
+KIND_PHONG, KIND_MIRROR, KIND_CONDUCTOR, KIND_DIELECTRIC, KIND_THIN_FILM = range(5)  # path.py's
+FILM_IN_AIR, FILM_ON_GLASS, FILM_UNDER_GLASS = range(3)  # where a film's faces look
 _BIG = np.finfo(np.float64).max  # np.nan_to_num's value for +inf
 
 
@@ -217,11 +221,35 @@ def _next_event(
 
 
 @njit(forceinline=True, **DEVICE)
-def _hero_weights(mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving, cos_i, hero):
-    """At dispersive glass (path.py's _hero_band): the hero band's R_h, and each channel's
-    refracted weight (1 − R)/(1 − R_h) · Nλ / (bands agreeing with its band) where its
-    band's direction agrees with the hero's, else 0, written to ``weight``; ``r_scratch``
-    holds each channel's own R."""
+def _film_choice(mat, m, cos_i, faces, min_choice):
+    """The probability that a path reflects at material m's thin film (path.py's
+    film_choice): its R averaged over the spectral bands, within [min_choice,
+    1 − min_choice]; ``faces``: the film in air, on glass seen from outside, or under it
+    seen from inside."""
+    count_b = mat.film_n_bands.shape[1]
+    total = 0.0
+    for b in range(count_b):
+        n_sub, n_out = 1.0, 1.0
+        if faces == FILM_ON_GLASS:
+            n_sub = mat.n_bands[m, b]
+        elif faces == FILM_UNDER_GLASS:
+            n_out = mat.n_bands[m, b]
+        total += thin_film_reflectance(
+            cos_i, mat.band_wavelength[b], mat.film_thickness[m], mat.film_n_bands[m, b],
+            n_sub, 0.0, n_out,
+        )  # fmt: skip
+    return min(max(total / count_b, min_choice), 1.0 - min_choice)
+
+
+@njit(forceinline=True, **DEVICE)
+def _hero_weights(
+    mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving, cos_i, hero, p_film
+):  # fmt: skip
+    """At dispersive glass (path.py's _hero_band): the hero band's R_h (a coated glass's:
+    its film's ``p_film``; −1 for bare glass), and each channel's refracted weight
+    (1 − R)/(1 − R_h) · Nλ / (bands agreeing with its band) where its band's direction
+    agrees with the hero's, else 0, written to ``weight``; ``r_scratch`` holds each
+    channel's own R."""
     count_b = mat.n_bands.shape[1]
     sin_i = math.sqrt(max(0.0, 1.0 - cos_i * cos_i))
     for b in range(count_b):
@@ -239,7 +267,7 @@ def _hero_weights(mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving,
         agreeing[a] = count
     n_h = mat.n_bands[m, hero]
     eta_h = n_h if leaving else 1.0 / n_h
-    p_reflect = fresnel_dielectric(cos_i, eta_h)
+    p_reflect = fresnel_dielectric(cos_i, eta_h) if p_film < 0.0 else p_film
     for c in range(weight.shape[0]):
         band = mat.band[m, c]
         agree = abs(angle[band] - angle[hero]) <= tol and not tir[band] and not tir[hero]
@@ -357,25 +385,61 @@ def trace_path(
         elif kind == KIND_MIRROR or kind == KIND_CONDUCTOR:
             ndx, ndy, ndz = rx, ry, rz
             cos_o = abs(_dot(wox, woy, woz, nx, ny, nz))
+            thickness = mat.film_thickness[m]
             for c in range(n_channels):
                 if kind == KIND_MIRROR:
                     weight[c] = mat.mirror[m, c]
+                elif thickness == thickness:  # a film over the metal, seen from outside
+                    weight[c] = thin_film_reflectance(
+                        cos_o, mat.wavelength[c], thickness, mat.film_n[m, c], mat.n[m, c],
+                        mat.k[m, c], 1.0,
+                    )  # fmt: skip
                 else:
                     weight[c] = fresnel_conductor(cos_o, mat.n[m, c], mat.k[m, c])
+        elif kind == KIND_THIN_FILM:  # a film in air: reflect with R or pass on with 1 − R
+            cos_i = abs(_dot(wox, woy, woz, nx, ny, nz))
+            thickness = mat.film_thickness[m]
+            p_reflect = _film_choice(mat, m, cos_i, FILM_IN_AIR, prm.min_film_choice)
+            take_reflect = u0 < p_reflect
+            for c in range(n_channels):
+                r = thin_film_reflectance(
+                    cos_i, mat.wavelength[c], thickness, mat.film_n[m, c], 1.0, 0.0, 1.0
+                )
+                weight[c] = r / p_reflect if take_reflect else (1.0 - r) / (1.0 - p_reflect)
+            if take_reflect:
+                ndx, ndy, ndz = rx, ry, rz
+            else:
+                ndx, ndy, ndz = dx, dy, dz
+                sx, sy, sz = px - nx * off, py - ny * off, pz - nz * off  # below
         else:  # glass: Fresnel reflection or Snell refraction, chosen by R
             leaving = medium == k
             cos_i = abs(_dot(wox, woy, woz, nx, ny, nz))
             n_one = mat.eta[m]
             eta_one = n_one if leaving else 1.0 / n_one
+            thickness = mat.film_thickness[m]
+            coated = thickness == thickness
             for c in range(n_channels):
                 n_c = mat.n[m, c]
-                r_scratch[c] = fresnel_dielectric(cos_i, n_c if leaving else 1.0 / n_c)
+                if coated:  # the film on the glass's outer face, met from either side
+                    r_scratch[c] = thin_film_reflectance(
+                        cos_i, mat.wavelength[c], thickness, mat.film_n[m, c],
+                        n_c if not leaving else 1.0, 0.0, n_c if leaving else 1.0,
+                    )  # fmt: skip
+                else:
+                    r_scratch[c] = fresnel_dielectric(cos_i, n_c if leaving else 1.0 / n_c)
+            p_film = -1.0
+            if coated:
+                faces = FILM_UNDER_GLASS if leaving else FILM_ON_GLASS
+                p_film = _film_choice(mat, m, cos_i, faces, prm.min_film_choice)
             if mat.dispersive[m]:
                 u3 = sample_1d(prm.sampler, key, sample, depth, 3)
                 hero = min(int(u3 * mat.n_bands.shape[1]), mat.n_bands.shape[1] - 1)
                 p_reflect, eta_one = _hero_weights(
-                    mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving, cos_i, hero
-                )
+                    mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving, cos_i, hero,
+                    p_film,
+                )  # fmt: skip
+            elif coated:
+                p_reflect = p_film
             else:
                 p_reflect = fresnel_dielectric(cos_i, eta_one)
             take_reflect = u0 < p_reflect
