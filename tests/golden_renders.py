@@ -61,6 +61,8 @@ CASES = (
     Case("cornell_box", (12, 12), 2, models=("spectral", "rgb", "prefiltered")),
     Case("cornell_box", (12, 12), 4, passes=2),
     Case("fluorescent", (20, 12), 1),
+    Case("soap_bubble", (20, 12), 1),
+    Case("coated_lens", (20, 12), 1),
 )
 
 

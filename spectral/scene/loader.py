@@ -254,8 +254,9 @@ def example_scene_names() -> list[str]:
     --------
     >>> import spectral as sp
     >>> sp.example_scene_names()  # doctest: +NORMALIZE_WHITESPACE
-    ['colorchecker', 'colorchecker_camera', 'cornell_box', 'fluorescent', 'glass_spheres',
-     'metal_plastic', 'metals', 'prism', 'spot_lights', 'two_lights']
+    ['coated_lens', 'colorchecker', 'colorchecker_camera', 'cornell_box', 'fluorescent',
+     'glass_spheres', 'metal_plastic', 'metals', 'prism', 'soap_bubble', 'spot_lights',
+     'two_lights']
     """
     return sorted(p.stem for p in example_scenes_dir().glob("*.toml"))
 
