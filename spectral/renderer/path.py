@@ -143,6 +143,7 @@ class Choices:
     film_thickness: NDArray[np.float64] | None = None
     film_n_bands: NDArray[np.float64] | None = None
     band_wavelength: NDArray[np.float64] | None = None
+    min_film_choice: float = MIN_FILM_CHOICE
 
 
 def path_choices(scene: Scene) -> Choices:
@@ -185,14 +186,15 @@ def film_choice(choices: Choices, m, cos_i, n_substrate, n_outside) -> NDArray[n
     """The probability (R,) that a path reflects at a thin film (materials ``m`` (R,) at
     ``cos_i`` (R,), on a substrate of real index ``n_substrate``, seen from ``n_outside``:
     (R, Nλ) per spectral band, or one value): the film's reflectance averaged over the
-    spectral bands, within [:data:`MIN_FILM_CHOICE`, 1 − MIN_FILM_CHOICE]. A number of
+    spectral bands, within [P₀, 1 − P₀] (P₀ ``choices.min_film_choice``). A number of
     the material and the geometry alone, so every model takes the same branch; each
     channel's weight R/P or (1 − R)/(1 − P) keeps its own expected light."""
     r = thin_film_reflectance(
         cos_i[:, None], choices.band_wavelength, choices.film_thickness[m][:, None],
         choices.film_n_bands[m], n_substrate, 0.0, n_outside,
     )  # fmt: skip
-    return np.clip(r.mean(axis=1), MIN_FILM_CHOICE, 1.0 - MIN_FILM_CHOICE)
+    low = choices.min_film_choice
+    return np.clip(r.mean(axis=1), low, 1.0 - low)
 
 
 def film_reflectance(tables: ChannelTables, m, cos_i, n_substrate, k_substrate, n_outside):

@@ -36,7 +36,7 @@ Packed layout (named tuples of C-contiguous arrays, lengths in world units):
 - ``Params``: the seed's ``key``, ``eps``, ``offset`` (in eps), ``max_depth``,
   ``rr_depth``, hero ``tolerance`` (radians), ``stack_size``, the ``sampler``'s code
   (:func:`spectral.renderer.sampler.sampler_code`), a thin film's ``min_film_choice``
-  (:data:`spectral.renderer.path.MIN_FILM_CHOICE`).
+  (:attr:`spectral.renderer.path.Choices.min_film_choice`).
 """
 
 from __future__ import annotations
@@ -252,7 +252,6 @@ def pack(setup) -> tuple:
     """The kernel's tables of a :class:`~spectral.renderer.path.PathSetup` (see the
     module notes): (Bvh, Geometry, Surfaces, DirectLights, Emitters, Params)."""
     from ..rays.selection import choose_engine
-    from .path import MIN_FILM_CHOICE
     from .raycast import OFFSET
     from .sampler import sampler_code, seed_key
 
@@ -268,7 +267,8 @@ def pack(setup) -> tuple:
         key=np.uint64(key), eps=float(setup.eps), offset=float(OFFSET),
         max_depth=int(scene.settings.max_depth), rr_depth=int(setup.rr_depth),
         tolerance=float(setup.choices.tolerance), stack_size=int(bvh_tables[-1]),
-        sampler=int(sampler_code(setup.sampler)), min_film_choice=float(MIN_FILM_CHOICE),
+        sampler=int(sampler_code(setup.sampler)),
+        min_film_choice=float(setup.choices.min_film_choice),
     )  # fmt: skip
     return (
         bvh,
