@@ -20,7 +20,7 @@ REPO = Path(__file__).resolve().parent.parent
 
 LAYERS = (
     ("_version", "errors", "units", "shipped_data", "progress", "files", "colour_science",
-     "rng", "rng_kernel", "backend", "memory", "sweep", "validate"),
+     "rng", "rng_kernel", "backend", "memory", "sweep", "validate", "display_hooks"),
     ("optics",),
     ("spectra",),
     ("colorimetry",),
@@ -31,7 +31,7 @@ LAYERS = (
     ("renderer",),
     ("analysis",),
     ("outputs",),
-    ("demo", "cli", "__init__", "__main__"),
+    ("demo", "cli", "notebook", "__init__", "__main__"),
 )  # fmt: skip
 """The package's rooms (top-level modules and folders) from the ground up. optics (indices
 n + ik on nanometre arrays, Snell and Fresnel) needs no spectrum type, so it sits under

@@ -25,6 +25,7 @@ from .io.exr import (
 )
 from .io.png import to_display_srgb, write_png
 from .io.vertices import read_vertices, write_vertices
+from .notebook import register as register_notebook_display
 from .outputs import save_render
 from .renderer.phong import SurfacePoints, geometric_factors, phong_sum, shade, shade_spectra
 from .renderer.render import RenderResult, render
@@ -54,6 +55,8 @@ from .units import (
     photon_energy_j,
     photons_to_energy,
 )
+
+register_notebook_display()  # Jupyter pictures and RenderResult.probe: spectral.notebook
 
 __all__ = [
     "DEFAULT_GRID",

@@ -7,6 +7,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from numpy.typing import NDArray
@@ -482,6 +483,58 @@ def save_render(
         )  # fmt: skip
 
 
+def models_delta_e(
+    result: RenderResult, scale: float | None = None, progress: bool | None = False
+) -> NDArray[np.float64]:
+    """The ΔE 2000 (H, W) of the RGB model against the spectral model, both multiplied by
+    ``scale`` first (physical flavour: :func:`headline_scale`; None: as they are)."""
+    pair = result.images["spectral"], result.images["rgb"]
+    if scale is not None:
+        pair = pair[0] * scale, pair[1] * scale
+    return delta_e(*pair, result.space, progress=progress)
+
+
+def write_preview(
+    png: Path | BinaryIO,
+    result: RenderResult,
+    shown: Display,
+    de: NDArray[np.float64] | None,
+    display: DisplayOptions | None = None,
+) -> None:
+    """The render's PNG preview, shown as ``shown`` says (:func:`render_display`): with
+    the ΔE map ``de``, the comparison figure spectral | RGB | ΔE 2000 (the bar's top
+    ``display.vmax``, default :data:`DELTA_E_RANGE`); else the first model's image, titled.
+    ``png`` is a file (written atomically) or a binary stream."""
+    models = tuple(result.images)
+    look = {"tone": shown.tone, "adaptation": shown.adaptation}
+    if de is not None:
+        vmax = display.vmax if display and display.vmax is not None else DELTA_E_RANGE
+        write_comparison_png(
+            png,
+            [result.images["spectral"], result.images["rgb"]],
+            de,
+            result.space,
+            shown.exposure_ev,
+            titles=["spectral model", "RGB model", "ΔE 2000"],
+            max_delta_e=vmax,
+            title=render_title(result, shown),
+            map_note=agreement_note(result, de),
+            metadata=preview_metadata(result, shown, render_title(result, shown)),
+            **look,
+        )
+    else:
+        title = f"{MODEL_TITLES[models[0]]} model · {render_title(result, shown)}"
+        write_png(
+            png,
+            result.images[models[0]],
+            result.space,
+            shown.exposure_ev,
+            title=title,
+            metadata=preview_metadata(result, shown, title),
+            **look,
+        )
+
+
 def _save_render(
     result,
     targets,
@@ -551,10 +604,7 @@ def _save_render(
     if "spectral" in result.images and ("rgb" in result.images or shot is not None):
         scale = headline_scale(result, objects, exclude)  # of every ΔE against the eye
     if "spectral" in result.images and "rgb" in result.images:
-        pair = result.images["spectral"], result.images["rgb"]
-        if scale is not None:
-            pair = pair[0] * scale, pair[1] * scale
-        de = delta_e(*pair, result.space, progress=progress)
+        de = models_delta_e(result, scale, progress)
         hit = result.object_id >= 0
         stats = DeltaEStats.of(de[hit]) if hit.any() else None
     camera_de = matrix_de = None
@@ -598,33 +648,7 @@ def _save_render(
         )
         files.append(bispectral_exr)
     if shown is not None:
-        look = {"tone": shown.tone, "adaptation": shown.adaptation}
-        if de is not None:
-            vmax = display.vmax if display and display.vmax is not None else DELTA_E_RANGE
-            write_comparison_png(
-                png,
-                [result.images["spectral"], result.images["rgb"]],
-                de,
-                result.space,
-                shown.exposure_ev,
-                titles=["spectral model", "RGB model", "ΔE 2000"],
-                max_delta_e=vmax,
-                title=render_title(result, shown),
-                map_note=agreement_note(result, de),
-                metadata=preview_metadata(result, shown, render_title(result, shown)),
-                **look,
-            )
-        else:
-            title = f"{MODEL_TITLES[models[0]]} model · {render_title(result, shown)}"
-            write_png(
-                png,
-                result.images[models[0]],
-                result.space,
-                shown.exposure_ev,
-                title=title,
-                metadata=preview_metadata(result, shown, title),
-                **look,
-            )
+        write_preview(png, result, shown, de, display)
         files.append(png)
     if shot is not None:
         from .io.camera import write_camera_outputs

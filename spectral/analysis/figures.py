@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -13,8 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..colorimetry.adaptation import Adaptation
 from ..colorimetry.spaces import ColourSpace
 from ..errors import SpectralError
-from ..files import atomic_output
-from ..io.png import MAX_VMAX, check_image, check_png, to_display_srgb
+from ..io.png import MAX_VMAX, check_image, check_png, png_output, to_display_srgb
 
 DELTA_E_LABEL = "ΔE 2000"
 
@@ -60,7 +60,7 @@ def _title_lines(title: str, width_px: int) -> list[str]:
 
 
 def write_comparison_png(
-    path: str | Path,
+    path: str | Path | BinaryIO,
     panels: Sequence[ArrayLike],
     delta_e: ArrayLike,
     space: ColourSpace,
@@ -90,8 +90,8 @@ def write_comparison_png(
 
     Parameters
     ----------
-    path : str or pathlib.Path
-        The PNG file to write.
+    path : str, pathlib.Path or binary stream
+        The PNG file to write, or a stream to write its bytes to (e.g. ``io.BytesIO``).
     panels : sequence of array_like
         Linear (H, W, 3) images of ``space``.
     delta_e : array_like
@@ -293,11 +293,11 @@ def _colour_bar(fig, heat, cax, label: str, values: NDArray, vmax: float, px: in
     bar.set_label(label)
 
 
-def _save(fig, target: Path, metadata: dict[str, str] | None = None) -> None:
+def _save(fig, target: Path | BinaryIO, metadata: dict[str, str] | None = None) -> None:
     """Save ``fig`` as a PNG atomically, grown (or cropped) to fit all its text, so no
     title or colour bar label is ever cut off; panels keep their pixel size. ``metadata``
     become the PNG's text chunks (Latin-1 text as tEXt, other text as iTXt)."""
-    with atomic_output(target) as tmp:
+    with png_output(target) as tmp:
         fig.savefig(
             tmp, format="png", dpi=DPI, bbox_inches="tight", pad_inches=PAD_PX / DPI / 2,
             metadata=metadata,

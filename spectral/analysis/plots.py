@@ -3,14 +3,19 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..colorimetry.projection import spectrum_to_xyz
+from ..colorimetry.spaces import colour_space, xyz_to_space
 from ..errors import SpectralError
 from ..files import atomic_output
-from ..spectra.spectrum import Spectrum
+from ..io.png import display_hex
+from ..spectra.spectrum import Quantity, Spectrum
 
 
 def pyplot():
@@ -53,9 +58,46 @@ def check_plottable(spectra: Sequence[Spectrum]) -> None:
             )
 
 
+@dataclass(frozen=True)
+class Swatch:
+    """The colour of a spectrum as ``spectral spectra show`` states it: ``relative`` XYZ
+    (an absolute emission scaled to Y = 1; a reflectance under CIE D65, the sRGB white;
+    else as given), its ``linear`` sRGB values and the ``hex`` code previews show it as
+    (hue kept when out of gamut or range, :func:`~spectral.io.png.display_hex`)."""
+
+    relative: NDArray[np.float64]
+    linear: NDArray[np.float64]
+    hex: str
+
+    @property
+    def srgb(self) -> list[float]:
+        """The swatch's encoded sRGB values, 0–1 (as the plot draws it)."""
+        return [int(self.hex[i : i + 2], 16) / 255.0 for i in (1, 3, 5)]
+
+
+def swatch_of(xyz: NDArray[np.float64], quantity: Quantity) -> Swatch:
+    """The swatch of a spectrum of ``quantity`` whose XYZ (:func:`spectrum_to_xyz`) is
+    ``xyz``."""
+    absolute = quantity in (Quantity.ENERGY, Quantity.PHOTON)
+    relative = xyz / xyz[1] if absolute and xyz[1] > 0 else xyz
+    linear_srgb = colour_space("srgb-linear")
+    linear = xyz_to_space(relative, linear_srgb)
+    return Swatch(relative, linear, display_hex(linear, linear_srgb))
+
+
+def spectrum_swatch(spectrum: Spectrum, observer: str = "cie1931") -> Swatch | None:
+    """The swatch of ``spectrum`` (see :class:`Swatch`), or None when it has no colour (it
+    is black, or a relative emission without luminance)."""
+    try:
+        xyz = spectrum_to_xyz(spectrum, observer=observer)
+    except SpectralError:
+        return None
+    return swatch_of(xyz, spectrum.quantity) if xyz.sum() > 0 else None
+
+
 def plot_spectra(
     spectra: Sequence[Spectrum],
-    path: str | Path,
+    path: str | Path | BinaryIO,
     colours: Sequence[Sequence[float]] | None = None,
     title: str = "",
     ylabel: str | None = None,
@@ -64,8 +106,10 @@ def plot_spectra(
     """Line plot of ``spectra`` against wavelength, each drawn in its display colour
     (``colours``: sRGB-encoded, 0–1), written atomically to ``path`` (PNG, SVG, PDF). A
     single spectrum with a colour also gets a swatch of it, beside the plot (never over
-    the data), captioned ``swatch_label`` (e.g. its hex code)."""
-    fmt = check_figure_path(path)
+    the data), captioned ``swatch_label`` (e.g. its hex code). ``path`` may be a binary
+    stream (e.g. ``io.BytesIO``): the plot is written to it as a PNG."""
+    stream = hasattr(path, "write")
+    fmt = "png" if stream else check_figure_path(path)
     check_plottable(spectra)
     plt = pyplot()
     swatch = colours is not None and len(spectra) == 1
@@ -83,8 +127,11 @@ def plot_spectra(
             swatch_ax.set_yticks([])
             swatch_ax.set_title(swatch_label or "colour", fontsize="small")
         fig.tight_layout()
-        with atomic_output(path) as tmp:
-            fig.savefig(tmp, format=fmt)
+        if stream:
+            fig.savefig(path, format=fmt)
+        else:
+            with atomic_output(path) as tmp:
+                fig.savefig(tmp, format=fmt)
     finally:
         plt.close(fig)
 

@@ -106,9 +106,10 @@ def cmd_spectra_show(args) -> int:
     args.grid = args.grid or "400:700:5"
     args.extrapolate = args.extrapolate or "error"
 
+    from ..analysis.plots import swatch_of
     from ..colorimetry.projection import spectrum_to_xyz
     from ..colorimetry.spaces import colour_space, xyz_to_space
-    from ..io.png import display_hex, far_outside_gamut
+    from ..io.png import far_outside_gamut
     from ..spectra.library import resolve
     from ..spectra.spectrum import Quantity
 
@@ -141,8 +142,8 @@ def cmd_spectra_show(args) -> int:
             plot_spectra([spectrum], args.plot)
             print(f"# plot written to {args.plot}")
         return 0
-    absolute = spectrum.quantity in (Quantity.ENERGY, Quantity.PHOTON)
-    relative = xyz / xyz[1] if absolute and xyz[1] > 0 else xyz
+    swatch = swatch_of(xyz, spectrum.quantity)
+    relative, linear, hex_colour = swatch.relative, swatch.linear, swatch.hex
     srgb = xyz_to_space(relative, "srgb")
     xy = xyz[:2] / xyz.sum()
     basis = {
@@ -155,8 +156,6 @@ def cmd_spectra_show(args) -> int:
     print(f"# xy: {xy[0]:.5f} {xy[1]:.5f}")
     # The swatch is the colour as previews show it: hue kept when out of gamut or range.
     linear_srgb = colour_space("srgb-linear")
-    linear = xyz_to_space(relative, linear_srgb)
-    hex_colour = display_hex(linear, linear_srgb)
     print(f"# sRGB (encoded, Y = 1 scale): {srgb[0]:.4f} {srgb[1]:.4f} {srgb[2]:.4f} {hex_colour}")
     if far_outside_gamut(linear, linear_srgb):
         lowest = int(np.argmin(linear))
@@ -169,8 +168,7 @@ def cmd_spectra_show(args) -> int:
     if args.plot:
         from ..analysis.plots import plot_spectra
 
-        swatch = [int(hex_colour[i : i + 2], 16) / 255.0 for i in (1, 3, 5)]
-        plot_spectra([spectrum], args.plot, colours=[swatch], swatch_label=hex_colour)
+        plot_spectra([spectrum], args.plot, colours=[swatch.srgb], swatch_label=hex_colour)
         print(f"# plot written to {args.plot}")
     return 0
 

@@ -47,6 +47,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..colorimetry.spaces import ColourSpace
+from ..display_hooks import call_hook
 from ..errors import SpectralError, suggest
 from ..files import atomic_output
 
@@ -184,6 +185,11 @@ class ExrImage:
     chromaticities: tuple[float, ...] | None = None
     object_id: NDArray[np.int32] | None = None
     object_names: tuple[str, ...] = ()
+
+    def _repr_png_(self) -> bytes | None:
+        """Jupyter's picture of the EXR: its RGB channels as a preview at 0 EV (None
+        without RGB channels)."""
+        return call_hook("exr_png", self)  # spectral.notebook (a higher layer)
 
 
 # --- writing ------------------------------------------------------------------------------

@@ -9,8 +9,11 @@ linear values (see :mod:`spectral.io.exr`).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -321,7 +324,7 @@ def display_hex(linear: ArrayLike, space: ColourSpace) -> str:
 
 
 def write_png(
-    path: str | Path,
+    path: str | Path | BinaryIO,
     linear: ArrayLike,
     space: ColourSpace,
     exposure_ev: float = 0.0,
@@ -341,8 +344,8 @@ def write_png(
 
     Parameters
     ----------
-    path : str or pathlib.Path
-        The PNG file to write.
+    path : str, pathlib.Path or binary stream
+        The PNG file to write, or a stream to write its bytes to (e.g. ``io.BytesIO``).
     linear : array_like
         Linear values of ``space``, (H, W, 3).
     space : ColourSpace
@@ -388,7 +391,7 @@ def write_png(
     if title:
         image, box = _titled(image, title)
         info.add_text(IMAGE_BOX_KEY, " ".join(map(str, box)))
-    with atomic_output(target) as tmp:
+    with png_output(target) as tmp:
         image.save(tmp, format="PNG", pnginfo=info)
 
 
@@ -447,7 +450,21 @@ def read_preview(path: str | Path) -> NDArray[np.uint8]:
     return pixels[top : top + height, left : left + width]
 
 
-def check_png(path: str | Path) -> Path:
+@contextmanager
+def png_output(target: Path | BinaryIO) -> Iterator[Path | BinaryIO]:
+    """Where a PNG is saved: a binary stream itself (a notebook's in-memory PNG), else an
+    atomic temporary file that becomes ``target``."""
+    if hasattr(target, "write"):
+        yield target
+    else:
+        with atomic_output(target) as tmp:
+            yield tmp
+
+
+def check_png(path: str | Path | BinaryIO):
+    """``path`` as a Path ending in .png, or a binary stream unchanged."""
+    if hasattr(path, "write"):
+        return path
     target = Path(path)
     if target.suffix.lower() != ".png":
         raise SpectralError(f"{target}: expected a file name ending in .png")

@@ -21,7 +21,7 @@ import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 from ..backend import compile_notice, decide_backend, run_interruptibly
 from ..colorimetry.projection import Projection
 from ..colorimetry.spaces import ColourSpace
+from ..display_hooks import call_hook
 from ..errors import SpectralError
 from ..io.exr import bispectral_exr_bytes, spectral_exr_bytes
 from ..memory import require_memory
@@ -39,6 +40,9 @@ from ..scene.materials import refuse_films
 from . import film
 from .film import TILE_PIXELS, Film, Samples
 from .phong import Evaluation, Model
+
+if TYPE_CHECKING:
+    from ..analysis.probe import Probe
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,6 +112,19 @@ class RenderResult:
             frame.images, frame.spectra, frame.object_id, space, scene, camera, seconds,
             frame.photons,
         )  # fmt: skip
+
+    def probe(self, x: int, y: int) -> Probe:
+        """The pixel (``x`` across, ``y`` down from the top left) as the comparison page
+        of this render's files shows it (:class:`~spectral.analysis.probe.Probe`): each
+        model's linear values and xy, the ΔE 2000 of the RGB model against the spectral
+        model, the object under it, its spectrum when kept. A SpectralError outside the
+        image."""
+        return call_hook("render_probe", self, x, y)  # spectral.notebook (a higher layer)
+
+    def _repr_png_(self) -> bytes:
+        """Jupyter's picture of the render: its PNG preview as ``save_render`` writes it
+        (both models: spectral | RGB | ΔE 2000), with the scene's ``[display]``."""
+        return call_hook("render_png", self)  # spectral.notebook (a higher layer)
 
 
 @dataclass(frozen=True, eq=False)

@@ -36,6 +36,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..display_hooks import call_hook
 from ..errors import SpectralError
 from ..units import energy_to_photons, photons_to_energy
 
@@ -427,6 +428,13 @@ class Spectrum:
             raise SpectralError(f"spectrum {self.name!r} is {self.quantity.value}, not photon")
         values = photons_to_energy(self.values, self.grid.wavelengths)
         return Spectrum(self.grid, values, Quantity.ENERGY, self.name)
+
+    def _repr_png_(self) -> bytes | None:
+        """Jupyter's picture of a single spectrum: its plot with its colour's swatch, as
+        ``spectral spectra show --plot`` draws it (None for a stack of spectra)."""
+        if self.values.ndim != 1:
+            return None
+        return call_hook("spectrum_png", self)  # spectral.notebook (a higher layer)
 
     def check_reflectance(self, where: str = "") -> Spectrum:
         """Raise unless every value is within [0, 1]; returns self."""

@@ -1,0 +1,142 @@
+"""Jupyter display: a render's _repr_png_ is the preview save_render writes, a spectrum's is
+the plot of `spectra show --plot`, an EXR's is its RGB preview; RenderResult.probe gives the
+numbers the comparison page holds for the pixel."""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import re
+import zlib
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import spectral as sp
+from spectral import SpectralError
+from spectral.analysis.plots import spectrum_swatch
+from spectral.cli import main as cli_main
+from spectral.io.png import read_preview, to_display_srgb
+from spectral.outputs import render_display
+
+
+def pixels(data: bytes | str) -> np.ndarray:
+    with Image.open(io.BytesIO(data) if isinstance(data, bytes) else data) as image:
+        return np.asarray(image.convert("RGB"))
+
+
+@pytest.fixture(scope="module")
+def two_lights():
+    scene = sp.load_scene(sp.example_scene_path("two_lights"))
+    camera = scene.camera.with_resolution(16, 12)
+    return sp.render(scene, camera=camera, keep_spectra=True, progress=False)
+
+
+def test_a_render_shows_as_the_comparison_figure_save_render_writes(two_lights, tmp_path):
+    shown = two_lights._repr_png_()
+    assert shown[:8] == b"\x89PNG\r\n\x1a\n"
+    sp.save_render(two_lights, tmp_path / "r.exr", png=tmp_path / "r.png")
+    written = pixels(str(tmp_path / "r.png"))
+    np.testing.assert_array_equal(pixels(shown), written)
+    assert written.shape[1] > 3 * 16  # three panels (spectral | RGB | ΔE), enlarged
+
+
+def test_a_one_model_render_shows_as_its_preview(tmp_path):
+    scene = sp.load_scene(sp.example_scene_path("colorchecker"))
+    result = sp.render(scene, ("rgb",), camera=scene.camera.with_resolution(12, 8), progress=False)
+    sp.save_render(result, tmp_path / "r.exr", png=tmp_path / "r.png")
+    data = result._repr_png_()
+    np.testing.assert_array_equal(pixels(data), pixels(str(tmp_path / "r.png")))
+    # the image itself, one for one below the title band, as the scene's [display] shows it
+    (tmp_path / "shown.png").write_bytes(data)
+    look = render_display(result)
+    image = to_display_srgb(result.images["rgb"], result.space, look.exposure_ev, look.tone,
+                            look.adaptation)  # fmt: skip
+    np.testing.assert_array_equal(read_preview(tmp_path / "shown.png"), image)
+
+
+def test_a_spectrum_shows_as_its_plot_with_its_swatch(tmp_path, capsys):
+    grid = sp.WavelengthGrid(400, 700, 5)
+    cyan = sp.resolve("colorchecker:cyan", grid)
+    shown = pixels(cyan._repr_png_())
+    plot = str(tmp_path / "c.png")
+    assert cli_main(["spectra", "show", "colorchecker:cyan", "--plot", plot]) == 0
+    hex_printed = re.search(r"#[0-9a-f]{6}", capsys.readouterr().out).group(0)
+    np.testing.assert_array_equal(shown, pixels(str(tmp_path / "c.png")))
+    swatch = spectrum_swatch(cyan)
+    assert swatch.hex == hex_printed
+    colour = np.array([int(hex_printed[i : i + 2], 16) for i in (1, 3, 5)])
+    assert (np.all(shown == colour, axis=-1)).sum() > 100  # the swatch is painted in it
+
+
+def test_an_emission_swatch_is_its_own_colour_and_a_stack_has_no_picture():
+    grid = sp.WavelengthGrid(400, 700, 5)
+    d65 = sp.resolve("cie:D65", grid)
+    # D65 is the sRGB white: its swatch is white (relative, Y = 1)
+    assert spectrum_swatch(d65).hex == "#ffffff"
+    assert sp.Spectrum(grid, np.ones((2, grid.count)), "reflectance")._repr_png_() is None
+
+
+def test_an_exr_shows_its_rgb_channels(tmp_path):
+    space = sp.colour_space("srgb-linear")
+    image = np.full((6, 8, 3), 0.18, dtype=np.float32)
+    image[:, 4:] = (0.5, 0.2, 0.1)
+    sp.write_rgb_exr(tmp_path / "b.exr", image, space)
+    exr = sp.read_exr(tmp_path / "b.exr")
+    np.testing.assert_array_equal(pixels(exr._repr_png_()), to_display_srgb(image, space))
+
+
+# --- the probe ----------------------------------------------------------------------------
+
+
+def unpack(about: dict, text: str) -> np.ndarray:
+    """An array of the page as its script reads it: base64, inflate, join byte planes."""
+    planes = np.frombuffer(zlib.decompress(base64.b64decode(text)), dtype=np.uint8)
+    size = about["planes"]
+    joined = planes.reshape(size, -1).T.copy() if size > 1 else planes
+    return np.frombuffer(joined.tobytes(), dtype=about["dtype"]).reshape(about["shape"])
+
+
+def page_arrays(path) -> tuple[dict, dict[str, np.ndarray]]:
+    text = path.read_text(encoding="utf-8")
+    data = json.loads(re.search(r'id="view-data">(.*?)</script>', text, re.S).group(1))
+    blobs = dict(re.findall(r'type="application/octet-stream" id="(b\d+)">([^<]*)<', text))
+    return data, {key: unpack(data["blobs"][key], value) for key, value in blobs.items()}
+
+
+@pytest.mark.parametrize("x, y", [(5, 6), (0, 0), (15, 11), (8, 3)])
+def test_the_probe_gives_the_numbers_of_the_result_and_of_the_page(two_lights, tmp_path, x, y):
+    result = two_lights
+    probe = result.probe(x, y)
+    for model in ("spectral", "rgb"):
+        np.testing.assert_array_equal(probe.rgb[model], result.images[model][y, x])
+        xyz = result.space.matrix_to_xyz @ result.images[model][y, x].astype(np.float64)
+        np.testing.assert_allclose(probe.xy[model], xyz[:2] / xyz.sum(), rtol=1e-12)
+    np.testing.assert_array_equal(probe.spectrum, result.spectra[y, x])
+    np.testing.assert_array_equal(probe.wavelengths_nm, result.scene.grid.wavelengths)
+    index = result.object_id[y, x]
+    assert probe.object == (result.scene.objects[index].label if index >= 0 else
+                            "background (no object)")  # fmt: skip
+
+    saved = sp.save_render(result, tmp_path / "r.exr", spectral_exr=tmp_path / "r.spectrum.exr",
+                           view=tmp_path / "page.html")  # fmt: skip
+    assert probe.delta_e["rgb"] == pytest.approx(saved.delta_e[y, x], rel=1e-6)
+    data, arrays = page_arrays(tmp_path / "page.html")
+    for image in data["images"]:
+        assert probe.rgb[image["model"]] == tuple(arrays[image["blob"]][y, x].tolist())
+    (difference,) = data["differences"]
+    assert probe.delta_e["rgb"] == float(arrays[difference["blob"]][y, x])
+    cube = data["renders"][0]["cube"]
+    np.testing.assert_array_equal(probe.spectrum, arrays[cube["blob"]][y, x])
+    ids = arrays[data["renders"][0]["ids"]]
+    assert ids[y, x] == index
+    assert str(probe).startswith(f"pixel x {x}, y {y} · object: {probe.object}")
+
+
+def test_a_probe_outside_the_image_is_refused(two_lights):
+    with pytest.raises(SpectralError, match=r"probe \(16, 0\): outside the 16x12 image"):
+        two_lights.probe(16, 0)
+    with pytest.raises(SpectralError, match="outside"):
+        two_lights.probe(0, -1)
