@@ -5,7 +5,7 @@ the camera's files — the use case above :mod:`spectral.io` (the file formats) 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO
 
@@ -369,6 +369,10 @@ class SavedRender:
     """With fluorescent materials in view: each one's
     :class:`~spectral.analysis.photon_budget.PhotonBudget` over its pixels (also in every
     EXR header written, ``spectralPhotonBudget``)."""
+    models_delta_e: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    """With the spectral model: the ΔE 2000 per pixel (H, W) of every other model rendered
+    (``rgb``, ``rgb-d65``, ``rgb-reduced``, ``prefiltered``; in the render's order) against
+    it, on ``delta_e_scale``; ``delta_e`` is its ``rgb`` entry."""
 
 
 def save_render(
@@ -487,11 +491,15 @@ def save_render(
 
 
 def models_delta_e(
-    result: RenderResult, scale: float | None = None, progress: bool | None = False
+    result: RenderResult,
+    scale: float | None = None,
+    progress: bool | None = False,
+    model: str = "rgb",
 ) -> NDArray[np.float64]:
-    """The ΔE 2000 (H, W) of the RGB model against the spectral model, both multiplied by
-    ``scale`` first (physical flavour: :func:`headline_scale`; None: as they are)."""
-    pair = result.images["spectral"], result.images["rgb"]
+    """The ΔE 2000 (H, W) of ``model`` (default the RGB model; any model the render holds)
+    against the spectral model, both multiplied by ``scale`` first (physical flavour:
+    :func:`headline_scale`; None: as they are)."""
+    pair = result.images["spectral"], result.images[model]
     if scale is not None:
         pair = pair[0] * scale, pair[1] * scale
     return delta_e(*pair, result.space, progress=progress)
@@ -604,10 +612,13 @@ def _save_render(
         )
         files.append(target)
     de = stats = scale = None
-    if "spectral" in result.images and ("rgb" in result.images or shot is not None):
+    others = [m for m in models if m != "spectral"] if "spectral" in models else []
+    if others or (shot is not None and "spectral" in models):
         scale = headline_scale(result, objects, exclude)  # of every ΔE against the eye
-    if "spectral" in result.images and "rgb" in result.images:
-        de = models_delta_e(result, scale, progress)
+    # Every other model against the spectral one (rgb, and the RGB models of fluorescence).
+    each = {model: models_delta_e(result, scale, progress, model) for model in others}
+    if "rgb" in each:
+        de = each["rgb"]
         hit = result.object_id >= 0
         stats = DeltaEStats.of(de[hit]) if hit.any() else None
     camera_de = matrix_de = None
@@ -669,7 +680,7 @@ def _save_render(
         write_view_page(view, inputs, options)
         files.append(view)
     return SavedRender(tuple(files), de, stats, shown, scale, camera_de, shot, matrix_de,
-                       tuple(budget))  # fmt: skip
+                       tuple(budget), each)  # fmt: skip
 
 
 def view_inputs(result, targets, path, spectral_exr, half, shot=None, camera_targets=None):

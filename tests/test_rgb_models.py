@@ -10,6 +10,8 @@ span of the colour-matching functions.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -18,6 +20,7 @@ from spectral.cli.render import _with_light
 from spectral.rgbmodel.fluorescence import RGB_MODELS, d65_appearance_rgb, reduced_matrix
 from spectral.spectra.bispectral import measured_reradiation
 from spectral.spectra.library import resolve
+from tests.conftest import run_cli
 from tests.test_fluorescence import rich_fluorescent_scene
 
 GRID = sp.WavelengthGrid(300, 780, 10)
@@ -118,3 +121,41 @@ def test_the_direct_fast_path_is_the_reference_for_every_model(monkeypatch, back
         assert image.max() > 0
         np.testing.assert_allclose(reference.images[model], image, rtol=2e-6, atol=1e-7)
     assert not np.allclose(fast.images["rgb-reduced"], fast.images["rgb"], rtol=1e-3)
+
+
+def test_render_prints_a_delta_e_line_for_every_rgb_model(tmp_path):
+    """``render --model spectral,rgb,rgb-d65,rgb-reduced``: one ΔE line per model against
+    the spectral model, in the order given, then one table of each model's mean per
+    object; the numbers are those of the images it wrote (on the line's scale)."""
+    done = run_cli("render", "fluorescent", "--out", "f.exr", "--model", ",".join(ALL),
+                   "--resolution", "40x24", cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    heads = [line for line in lines if line.startswith("ΔE 2000 spectral vs ")]
+    titles = ("RGB over", "RGB (D65 appearance) over", "RGB (reduced matrix) over")
+    assert [h.removeprefix("ΔE 2000 spectral vs ").startswith(t) for h, t in
+            zip(heads, titles, strict=True)] == [True] * 3  # fmt: skip
+    note = next(x for x in lines if x.startswith("ΔE on the scale"))
+    scale = float(re.search(r"× ([0-9.e+-]+)\)", note).group(1))  # 6 digits
+    spectral_model = sp.read_exr(tmp_path / "f.spectral-model.exr")
+    ids = spectral_model.object_id
+    for head, model in zip(heads, RGB_MODELS, strict=True):
+        image = sp.read_exr(tmp_path / f"f.{model}-model.exr").rgb
+        de = sp.delta_e(spectral_model.rgb * scale, image * scale, sp.colour_space("srgb-linear"))
+        mean = float(re.search(r": mean ([0-9.]+) ", head).group(1))
+        assert mean == pytest.approx(de[ids >= 0].mean(), abs=2e-3)
+    # the D65 appearance is exact under the scene's D65; the diagonal is not
+    assert "mean 0.000  p95 0.000  max 0.000" in heads[1]
+    table = lines.index(heads[-1]) + 1
+    assert lines[table].split() == ["object", "pixels", "rgb", "mean", "rgb-d65", "mean",
+                                    "rgb-reduced", "mean"]  # fmt: skip
+    pink = next(x for x in lines[table:] if x.strip().startswith("pink Post-It")).split()
+    assert float(pink[-3]) > 10 and float(pink[-2]) == 0.0 and 1 < float(pink[-1]) < 5
+
+
+def test_render_with_the_spectral_and_one_other_model_prints_that_pair(tmp_path):
+    done = run_cli("render", "fluorescent", "--out", "f.exr", "--model", "spectral,rgb-reduced",
+                   "--resolution", "20x12", cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    heads = [x for x in done.stdout.splitlines() if x.startswith("ΔE 2000 spectral vs ")]
+    assert len(heads) == 1 and heads[0].startswith("ΔE 2000 spectral vs RGB (reduced matrix)")

@@ -513,13 +513,16 @@ def object_table(
     limit: int | None = OBJECT_ROWS_SHOWN,
     more: str = "",
     what: str = "object",
+    keys: Sequence[str] | None = None,
 ) -> list[str]:
     """Lines of a per-object table, worst first: one column group per entry of ``columns``
     (e.g. per illuminant; rows as :func:`region_rows` gives them, matched by id), sorted by
     the largest mean over the groups; the ``limit`` worst rows, then the rows left out of
     the headline statistics (marked; up to ``limit`` of them), then a line saying how many
-    rows are not shown (and ``more``, where to find them)."""
-    keys = ("mean", "p95", "max") if len(columns) == 1 else ("mean", "max")
+    rows are not shown (and ``more``, where to find them). ``keys``: each group's columns
+    (default mean, p95 and max for one group, mean and max for several)."""
+    if keys is None:
+        keys = ("mean", "p95", "max") if len(columns) == 1 else ("mean", "max")
     by_id: dict[int, dict[str, dict]] = {}
     for title, rows in columns.items():
         for row in rows:

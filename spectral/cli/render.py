@@ -363,10 +363,11 @@ def cmd_render(args) -> int:
             f"rendered {camera.width_px}x{camera.height_px} ({', '.join(models)}"
             f"{how}, {scene.grid}) in {result.seconds:.2f} s"
         )
-        if saved.delta_e is not None:
-            _print_model_difference(
-                saved.delta_e, result, args.objects, args.exclude, saved.delta_e_scale
+        if saved.models_delta_e:
+            _print_models_difference(
+                saved.models_delta_e, result, args.objects, args.exclude, saved.delta_e_scale
             )
+        if saved.delta_e is not None:
             if scene.settings.integrator == "path":
                 _print_noise_floor(result, saved.delta_e_scale, args.objects, args.exclude)
         if saved.camera_delta_e is not None:
@@ -669,6 +670,36 @@ def _sensor_options(args, scene, camera):
     return scene, camera
 
 
+def _print_models_difference(each: dict, result, objects, exclude, scale=None) -> None:
+    """The ΔE 2000 summary of each model in ``each`` (model: ΔE per pixel (H, W)) against
+    the spectral model: one model as :func:`_print_model_difference` prints it; several (the
+    RGB models of a fluorescent scene, ``--model spectral,rgb,rgb-d65,rgb-reduced``) one
+    line each, then one per-object table of each model's mean."""
+    from ..analysis.compare import delta_e_scale_note, object_statistics, object_table
+    from ..outputs import MODEL_TITLES
+
+    titles = {model: f"spectral vs {MODEL_TITLES.get(model, model)}" for model in each}
+    if len(each) == 1:
+        [(model, de)] = each.items()
+        _print_model_difference(de, result, objects, exclude, scale, titles[model])
+        return
+    if scale is not None:
+        print(f"{delta_e_scale_note(scale)}; physical flavour: absolute radiance")
+    names = [obj.label for obj in result.scene.objects]
+    columns = {}
+    for model, de in each.items():
+        try:
+            found = object_statistics(de, result.object_id, names, objects, exclude)
+        except SpectralError as exc:  # nothing selected in view: the files are still good
+            print(f"ΔE 2000 {titles[model]}: none ({exc}; the background never counts)")
+            return
+        print(f"ΔE 2000 {titles[model]} over {found.describe()}: {found.stats.line()}")
+        columns[model] = found.rows
+    more = "spectral compare of two EXRs lists all"
+    for line in object_table(columns, more=more, keys=("mean",)):
+        print(line)
+
+
 def _print_model_difference(
     de, result, objects, exclude, scale=None, title="spectral vs RGB", rows=True
 ) -> None:
@@ -678,7 +709,6 @@ def _print_model_difference(
 
     if scale is not None:
         print(f"{delta_e_scale_note(scale)}; physical flavour: absolute radiance")
-
     names = [obj.label for obj in result.scene.objects]
     try:
         found = object_statistics(de, result.object_id, names, objects, exclude)
