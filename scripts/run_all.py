@@ -9,7 +9,7 @@ written as ``DIR/summary.json`` and ``DIR/summary.csv``. A failing experiment is
 in the table and the others still run; the exit status is 1 if any failed.
 
 Experiments: illuminant_sweep, metamerism, wavelength_sampling, phong_exponent,
-metal_plastic, photon_budget, dispersion, interreflection, camera.
+metal_plastic, photon_budget, dispersion, interreflection, camera, thin_film, fluorescence.
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ EXPERIMENTS = (
     "interreflection",
     "camera",
     "thin_film",
+    "fluorescence",
 )
 
 
