@@ -4,9 +4,11 @@ Every figure is one child process (``python -m spectral ...``), reaped with ``os
 its own CPU time (user + system) and peak RSS are read; the best of ``--repeat`` runs is
 kept. Measured:
 
-- ``spectral --help`` and a 320x240 render: start-up, mostly imports (colour-science's own,
-  with its plotting package loaded lazily, and, for comparison, imported eagerly as
-  colour-science does by itself);
+- ``spectral --help``, ``spectral light cie:A``, ``spectral spectra show cie:D65``,
+  ``spectral shade`` of a three-vertex file and a 320x240 render: start-up, mostly imports
+  (colour-science is not among them once its tables are in the table cache,
+  :mod:`spectral.colour_tables`; a first run fills the cache, and is left out of the best
+  of N; ``import colour`` alone is timed for comparison);
 - a 1920x1080 render of the ColorChecker scene with one model and with both: wall time,
   CPU time and peak RSS, and their ratios (both models share the ray casting; the second
   model adds its shading, its EXR and the ΔE 2000 between the two).
@@ -43,9 +45,8 @@ import tempfile
 import time
 from pathlib import Path
 
-# colour-science's plotting package, imported before the command (as `import colour` alone
-# would do): the cost the lazy import saves.
-EAGER = "import sys, colour.plotting; from spectral.cli import main; sys.exit(main(sys.argv[1:]))"
+QUICK_FLOOR_S = 0.5
+"""The wall time a small command (light, spectra show, shade) should stay under, s."""
 
 COMPILED = {"SPECTRAL_BACKEND": "compiled"}  # every stage compiled, whatever the size
 """Every stage of a render on the compiled kernels, whatever its size."""
@@ -331,20 +332,34 @@ def main() -> int:
     )
     with tempfile.TemporaryDirectory(prefix="bench_startup.") as folder:
         out = str(Path(folder) / "x.exr")
+        vertices = Path(folder) / "v.txt"
+        vertices.write_text("0 0 0 0 0 1\n1 0 0 0 0.6 0.8\n0 1 0 0.6 0 0.8\n")
+        shaded = str(Path(folder) / "shaded.txt")
         small = ["render", "colorchecker", "--out", out, "--resolution", "320x240", "--quiet"]
         big = ["render", "colorchecker", "--out", out, "--resolution", args.resolution]
+        quick = {
+            "spectral light cie:A": ["light", "cie:A"],
+            "spectral spectra show cie:D65": ["spectra", "show", "cie:D65"],
+            "spectral shade (3 vertices)": ["shade", str(vertices), "--out", shaded],
+        }
+        for command in quick.values():  # fills the table cache (a first run's cost)
+            child(["-m", "spectral", *command])
         one = best(["-m", "spectral", *big, "--quiet"], args.repeat)
         both = best(["-m", "spectral", *big, "--model", "both", "--quiet"], args.repeat)
         rows = [
+            ("python -c 'import colour'", best(["-c", "import colour"], args.repeat)),
             ("spectral --help", best(["-m", "spectral", "--help"], args.repeat)),
+            *((label, best(["-m", "spectral", *c], args.repeat)) for label, c in quick.items()),
             ("render 320x240", best(["-m", "spectral", *small], args.repeat)),
-            ("  colour.plotting eager", best(["-c", EAGER, *small], args.repeat)),
             (f"render {args.resolution}, one model", one),
             (f"render {args.resolution}, --model both", both),
         ]
     print(f"\n{'command':<34} {'wall s':>7} {'CPU s':>7} {'peak RSS':>9}")
     for label, r in rows:
-        print(f"{label:<34} {r['wall']:7.2f} {r['cpu']:7.2f} {r['rss_mb']:6.0f} MB")
+        mark = ""
+        if label in quick:
+            mark = "  (under 0.5 s)" if r["wall"] < QUICK_FLOOR_S else "  (NOT under 0.5 s)"
+        print(f"{label:<34} {r['wall']:7.2f} {r['cpu']:7.2f} {r['rss_mb']:6.0f} MB{mark}")
     print(
         f"\n--model both / one model: wall {both['wall'] / one['wall']:.2f} x, "
         f"CPU {both['cpu'] / one['cpu']:.2f} x, peak RSS {both['rss_mb'] / one['rss_mb']:.2f} x"

@@ -20,7 +20,8 @@ REPO = Path(__file__).resolve().parent.parent
 
 LAYERS = (
     ("_version", "errors", "units", "shipped_data", "progress", "files", "colour_science",
-     "rng", "rng_kernel", "backend", "memory", "sweep", "validate", "display_hooks"),
+     "colour_tables", "rng", "rng_kernel", "backend", "memory", "sweep", "validate",
+     "display_hooks"),
     ("optics",),
     ("spectra",),
     ("colorimetry",),

@@ -1,4 +1,5 @@
-"""Import colour-science once, and hand out its datasets on our grids.
+"""Import colour-science once, for the code that needs its functions (its tables come from
+:mod:`spectral.colour_tables`, which needs no import of it after the first export).
 
 Two things here keep the package's use of colour-science from costing other code:
 
@@ -18,7 +19,6 @@ import importlib.util
 import sys
 import warnings
 from collections.abc import Iterator
-from functools import cache
 
 
 class _LazyPlotting(importlib.abc.MetaPathFinder):
@@ -65,17 +65,4 @@ def quiet() -> Iterator[None]:
         yield
 
 
-OBSERVERS = {
-    "cie1931": "CIE 1931 2 Degree Standard Observer",
-    "cie1964": "CIE 1964 10 Degree Standard Observer",
-}
-
-
-@cache
-def colorchecker() -> dict[str, object]:
-    """The 24 ColorChecker reflectances (N. Ohta's measurements, 380–780 nm at 5 nm)."""
-    with quiet():
-        return dict(colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"])
-
-
-__all__ = ["OBSERVERS", "colorchecker", "colour", "quiet"]
+__all__ = ["colour", "quiet"]

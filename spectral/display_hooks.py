@@ -4,15 +4,14 @@
 render answers ``probe``, but the drawing lives in the layers above them
 (:mod:`spectral.notebook`, on :mod:`spectral.analysis` and :mod:`spectral.outputs`), which
 import those objects. So imports keep pointing down: :mod:`spectral.notebook` registers
-its functions here when :mod:`spectral` is imported, and the objects call them by name.
+its functions here, imported by name the first time an object calls one.
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from typing import Any
-
-from .errors import SpectralError
 
 _HOOKS: dict[str, Callable[..., Any]] = {}
 
@@ -22,10 +21,12 @@ def register_hook(name: str, function: Callable[..., Any]) -> None:
     _HOOKS[name] = function
 
 
+PROVIDER = "spectral.notebook"
+"""The module whose ``register()`` registers every hook (imported on first call)."""
+
+
 def call_hook(name: str, *args: Any) -> Any:
-    """``name``'s registered function called with ``args``; a SpectralError when nothing
-    registered it (the package :mod:`spectral` was not imported)."""
-    function = _HOOKS.get(name)
-    if function is None:
-        raise SpectralError(f"{name}: not available until the package spectral is imported")
-    return function(*args)
+    """``name``'s registered function called with ``args`` (registering them first)."""
+    if name not in _HOOKS:
+        importlib.import_module(PROVIDER).register()
+    return _HOOKS[name](*args)

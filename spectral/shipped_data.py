@@ -1,5 +1,5 @@
-"""The one function that finds the data shipped with the package (spectra, metals' and
-glasses' indices, cameras' sensitivities)."""
+"""The functions that find the data shipped with the package (spectra, metals' and
+glasses' indices, cameras' sensitivities; the example scenes)."""
 
 from __future__ import annotations
 
@@ -17,6 +17,16 @@ def data_dir() -> Path:
     if packaged.is_dir():
         return packaged
     return Path(__file__).resolve().parents[1] / "spectra"
+
+
+def example_scenes_dir() -> Path:
+    """The folder of the example scenes shipped in the package."""
+    return Path(str(resources.files("spectral"))) / "scenes"
+
+
+def example_scene_stems() -> list[str]:
+    """The example scenes' names (their files' stems), sorted."""
+    return sorted(p.stem for p in example_scenes_dir().glob("*.toml"))
 
 
 def shipped_label(path: Path) -> str:

@@ -11,10 +11,11 @@ import warnings
 from conftest import REPO
 
 
-def run_python(code: str) -> subprocess.CompletedProcess:
+def run_python(code: str, **extra: str) -> subprocess.CompletedProcess:
     """``python -c CODE`` in a fresh interpreter whose environment does not silence
-    colour-science (the test session's conftest does)."""
+    colour-science (the test session's conftest does), with ``extra`` variables."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("COLOUR_SCIENCE__")}
+    env.update(extra)
     env.pop("PYTHONWARNINGS", None)
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
     return subprocess.run(
@@ -42,16 +43,22 @@ print(json.dumps([after_help, after_render, plotting]))
 """
 
 
-def test_help_imports_no_colour_science_and_a_render_no_matplotlib():
-    """`spectral --help` needs neither; a render needs colour-science's data but not its
-    plotting package, which (with matplotlib.pyplot) cost about 0.4 s of every command;
-    colour.plotting still loads, fully, when someone asks for it."""
-    done = run_python(STARTUP)
-    assert done.returncode == 0, done.stderr
-    after_help, after_render, plotting = json.loads(done.stdout.splitlines()[-1])
+def test_help_imports_no_colour_science_and_a_render_no_matplotlib(tmp_path):
+    """`spectral --help` needs neither; a render needs colour-science's tables, which the
+    first process exports to the table cache (importing it), and later ones read from there
+    without importing it; nor does it need matplotlib. colour.plotting, loaded lazily by
+    the package's import of colour-science, still loads fully when someone asks for it."""
+    cache = str(tmp_path / "cache")
+    first = run_python(STARTUP, SPECTRAL_CACHE_DIR=cache)
+    assert first.returncode == 0, first.stderr
+    after_help, after_render, plotting = json.loads(first.stdout.splitlines()[-1])
     assert after_help == {"colour": False, "matplotlib": False}
-    assert after_render == {"colour": True, "matplotlib": False}
+    assert after_render == {"colour": True, "matplotlib": False}  # the export
     assert plotting is True
+    again = run_python(STARTUP, SPECTRAL_CACHE_DIR=cache)
+    assert again.returncode == 0, again.stderr
+    after_help, after_render, _ = json.loads(again.stdout.splitlines()[-1])
+    assert after_render == {"colour": False, "matplotlib": False}  # read from the cache
 
 
 # --- colour-science's warnings ------------------------------------------------------------

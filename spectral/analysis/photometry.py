@@ -346,27 +346,19 @@ def light_quality(spectrum: Spectrum, origin: str = "") -> LightQuality:
     light ``spectrum`` (best given over its own data's range; ``origin`` says where it
     comes from), all by colour-science, which takes the spectrum to its own ranges: CCT,
     Duv and CRI to 360–830 nm (end values held beyond the data), TM-30 to 380–780 nm
-    (zeros beyond the data)."""
-    from ..colour_science import colour, quiet
+    (zeros beyond the data). Remembered per spectrum shape in the table cache
+    (:mod:`spectral.colour_tables`), so the same light described again needs no
+    colour-science."""
+    from ..colour_tables import remember, remembered, spectrum_key
 
     data_range = (spectrum.grid.start, spectrum.grid.stop)
     source = f"{origin} over {spectrum.grid}" if origin else f"{spectrum.grid}"
-    notes: dict[str, str] = {}
-    metrics: dict[str, float | None] = dict.fromkeys(
-        ("cct_k", "duv", "cri_ra", "cri_r9", "tm30_rf", "tm30_rg")
-    )
-
-    def result(reason: str = "") -> LightQuality:
-        """The metrics so far, with ``reason`` for every one still missing."""
-        if reason:
-            notes.update({k: reason for k, v in metrics.items() if v is None})
-        return LightQuality(source, data_range, **metrics, notes=notes)
-
     if spectrum.quantity is Quantity.PHOTON:
         spectrum = spectrum.to_energy()
     peak = float(spectrum.values.max())
     if not peak > 0:
-        return result("the spectrum has no power")
+        found = _quality_of(None, "the spectrum has no power")
+        return LightQuality(source, data_range, **found["metrics"], notes=found["notes"])
     # Only the shape matters: a relative spectrum of peak 1 (no overflow from 1e308 data).
     spectrum = Spectrum(spectrum.grid, spectrum.values / peak, Quantity.RELATIVE, spectrum.name)
     if spectrum.grid.step not in (1.0, 5.0):  # colour-science's TM-30 takes 1 or 5 nm
@@ -374,6 +366,32 @@ def light_quality(spectrum: Spectrum, origin: str = "") -> LightQuality:
         spectrum = spectrum.resample(
             WavelengthGrid(math.ceil(grid.start), math.floor(grid.stop), 1)
         )
+    key = spectrum_key("light quality", spectrum.grid.wavelengths, spectrum.values)
+    found = remembered(key)
+    if found is None:
+        found = _quality_of(spectrum)
+        remember(key, found)
+    return LightQuality(source, data_range, **found["metrics"], notes=found["notes"])
+
+
+def _quality_of(spectrum: Spectrum | None, reason: str = "") -> dict[str, dict]:
+    """:func:`light_quality`'s metrics and notes of the peak-1 relative ``spectrum`` (None:
+    every metric missing, for ``reason``), as ``{"metrics": …, "notes": …}``."""
+    from ..colour_science import colour, quiet
+
+    notes: dict[str, str] = {}
+    metrics: dict[str, float | None] = dict.fromkeys(
+        ("cct_k", "duv", "cri_ra", "cri_r9", "tm30_rf", "tm30_rg")
+    )
+
+    def result(reason: str = "") -> dict[str, dict]:
+        """The metrics so far, with ``reason`` for every one still missing."""
+        if reason:
+            notes.update({k: reason for k, v in metrics.items() if v is None})
+        return {"metrics": metrics, "notes": notes}
+
+    if spectrum is None:
+        return result(reason)
     grid = spectrum.grid
     wl = grid.wavelengths
     if np.count_nonzero((wl >= 360.0) & (wl <= 830.0)) < 2:  # the CIE observers' range

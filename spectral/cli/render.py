@@ -10,6 +10,7 @@ from pathlib import Path
 
 from ..errors import SpectralError
 from ..files import OutputSet
+from ..shipped_data import example_scene_stems
 from .options import (
     add_display_options,
     add_object_options,
@@ -27,8 +28,7 @@ def add_parser(sub) -> None:
         "scene",
         type=Path,
         help="TOML scene file (with [camera], [[objects]]), or the name of an example scene: "
-        "colorchecker, colorchecker_camera (with a [sensor]), metal_plastic, two_lights, "
-        "spot_lights, prism, glass_spheres, metals, cornell_box, fluorescent",
+        + ", ".join(example_scene_stems()),
     )
     render.add_argument(
         "--out",

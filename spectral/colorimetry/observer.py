@@ -34,10 +34,9 @@ def check_observer(observer: str) -> str:
 @lru_cache(maxsize=4)
 def observer_range(observer: str = "cie1931") -> tuple[float, float]:
     """First and last wavelength (nm) of the observer's colour matching functions."""
-    from ..colour_science import OBSERVERS, colour, quiet
+    from ..colour_tables import cmfs_table
 
-    with quiet():
-        wl = colour.MSDS_CMFS[OBSERVERS[check_observer(observer)]].wavelengths
+    wl = cmfs_table(check_observer(observer)).wavelengths
     return float(wl[0]), float(wl[-1])
 
 
@@ -99,10 +98,9 @@ def cmfs(grid: WavelengthGrid = DEFAULT_GRID, observer: str = "cie1931") -> NDAr
     >>> sp.cmfs(sp.WavelengthGrid(300.0, 780.0, 10.0))[:7, 1].tolist()  # zero below 360 nm
     [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 3.917e-06]
     """
-    from ..colour_science import OBSERVERS, colour, quiet
+    from ..colour_tables import cmfs_table
 
-    with quiet():
-        data = colour.MSDS_CMFS[OBSERVERS[check_observer(observer)]]
+    data = cmfs_table(check_observer(observer))  # colour-science's, from the table cache
     wl = data.wavelengths
     check_grid(grid, observer)
     # Zero outside the tables: those bands carry light through a scene but have no colour.
@@ -137,10 +135,9 @@ def luminance(values: NDArray[np.float64], grid: WavelengthGrid, observer: str) 
 def photopic_efficiency(grid: WavelengthGrid = DEFAULT_GRID) -> NDArray[np.float64]:
     """CIE 1924 photopic luminous efficiency V(λ) on ``grid``, shape (Nλ,), unitless; zero
     outside its table (360–830 nm)."""
-    from ..colour_science import colour, quiet
+    from ..colour_tables import photopic_table
 
-    with quiet():
-        data = colour.colorimetry.SDS_LEFS_PHOTOPIC["CIE 1924 Photopic Standard Observer"]
+    data = photopic_table()  # colour-science's, from the table cache
     values = np.interp(grid.wavelengths, data.wavelengths, data.values, left=0.0, right=0.0)
     values.flags.writeable = False
     return values

@@ -73,21 +73,13 @@ class ColourSpace:
         their size reads on the same scale (the linear segment alone gave −43.9 for −3.4)."""
         if not self.encoded:
             return linear
-        from ..colour_science import colour, quiet
-
-        linear = np.asarray(linear, dtype=np.float64)
-        with quiet():
-            return np.sign(linear) * np.asarray(colour.models.eotf_inverse_sRGB(np.abs(linear)))
+        return _srgb_curve(np.asarray(linear, dtype=np.float64), inverse=True)
 
     def decode(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
         """The inverse of :meth:`encode` (negative values by the mirrored curve too)."""
         if not self.encoded:
             return values
-        from ..colour_science import colour, quiet
-
-        values = np.asarray(values, dtype=np.float64)
-        with quiet():
-            return np.sign(values) * np.asarray(colour.models.eotf_sRGB(np.abs(values)))
+        return _srgb_curve(np.asarray(values, dtype=np.float64), inverse=False)
 
     @property
     def matrix_to_xyz(self) -> NDArray[np.float64]:
@@ -99,6 +91,26 @@ class ColourSpace:
         if self.primaries_xy is None:  # OpenEXR's convention for XYZ: identity, white E
             return (1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1 / 3, 1 / 3)
         return (*self.primaries_xy, *self.white_xy)
+
+
+def _srgb_curve(values: NDArray[np.float64], inverse: bool) -> NDArray[np.float64]:
+    """colour-science's sRGB inverse EOTF (``inverse``: linear to encoded) or EOTF of
+    ``values``, mirrored for negatives. From its curve tabulated in the table cache (within
+    1e-7, no import of colour-science; encoded values to 2, linear to 4.95); beyond the
+    table, colour-science's function."""
+    from ..colour_tables import srgb_curve
+
+    size = np.abs(values)
+    encoded, linear = srgb_curve()
+    out = np.interp(size, linear, encoded) if inverse else np.interp(size, encoded, linear)
+    beyond = size > (linear[-1] if inverse else encoded[-1])
+    if np.any(beyond):
+        from ..colour_science import colour, quiet
+
+        curve = colour.models.eotf_inverse_sRGB if inverse else colour.models.eotf_sRGB
+        with quiet():
+            out = np.where(beyond, np.asarray(curve(size)), out)
+    return np.sign(values) * out
 
 
 SPACE_ALIASES = {
@@ -156,30 +168,30 @@ def colour_space(name: str = "srgb-linear") -> ColourSpace:
     ...
     spectral.errors.SpectralError: unknown colour space 'srgbb' (did you mean 'sRGB' ...
     """
-    from ..colour_science import colour
+    from ..colour_tables import rgb_space, rgb_space_names
 
     if name.lower() == "xyz":
         # XYZ is reported relative to D65 for Lab and ΔE, the default space's white.
         return ColourSpace("xyz", np.eye(3), (0.3127, 0.3290), "D65", None, False)
     key = SPACE_ALIASES.get(name.lower())
     if key is None:
-        lowered = {k.lower(): k for k in colour.RGB_COLOURSPACES}
+        lowered = {k.lower(): k for k in rgb_space_names()}
         key = lowered.get(name.lower())
     if key is None:
-        choices = ["xyz", *SPACE_ALIASES, *colour.RGB_COLOURSPACES]
+        choices = ["xyz", *SPACE_ALIASES, *rgb_space_names()]
         hint = suggest(name, choices, contains=True, most=6)  # 'P3' finds 'Display P3'
         raise SpectralError(
             f"unknown colour space {name!r}{hint}; expected srgb-linear, srgb, xyz or a "
             "colour-science RGB colourspace name"
         )
-    cs = colour.RGB_COLOURSPACES[key]
+    cs = rgb_space(key)  # colour-science's, from the table cache
     canonical = name.lower() if name.lower() in SPACE_ALIASES else key
     return ColourSpace(
         canonical,
-        np.asarray(cs.matrix_XYZ_to_RGB, dtype=np.float64),
-        (float(cs.whitepoint[0]), float(cs.whitepoint[1])),
-        str(cs.whitepoint_name),
-        tuple(float(v) for v in np.asarray(cs.primaries).ravel()),
+        np.array(cs.matrix_from_xyz, dtype=np.float64),
+        cs.white_xy,
+        cs.white_name,
+        cs.primaries_xy,
         encoded=name.lower() == "srgb",
     )
 
@@ -191,12 +203,13 @@ def white_spectrum(space: ColourSpace, grid: WavelengthGrid = DEFAULT_GRID) -> S
 
 @lru_cache(maxsize=32)
 def _white_spectrum(white_name: str, white_xy: tuple[float, float], grid) -> Spectrum:
-    from ..colour_science import colour, quiet
+    from ..colour_tables import white_table
 
-    with quiet():
-        if white_name in colour.SDS_ILLUMINANTS:
-            sd = colour.SDS_ILLUMINANTS[white_name]
-        else:
+    sd = white_table(white_name, white_xy)  # the named illuminant, else the D series
+    if sd is None:  # a white no colourspace has: colour-science's D series at its xy
+        from ..colour_science import colour, quiet
+
+        with quiet():
             sd = colour.sd_CIE_illuminant_D_series(np.array(white_xy))
     return Spectrum.from_samples(
         sd.wavelengths, sd.values, grid, Quantity.RELATIVE, f"white:{white_name}", "hold"

@@ -69,7 +69,8 @@ def rgb_to_reflectance(
 def _upsample(
     rgb: tuple[float, float, float], space: ColourSpace, grid: WavelengthGrid, observer: str
 ) -> Spectrum:
-    from ..colour_science import OBSERVERS, colour, quiet
+    from ..colour_science import colour, quiet
+    from ..colour_tables import OBSERVERS
 
     name = f"rgb:{rgb[0]:g},{rgb[1]:g},{rgb[2]:g}"
     if max(rgb) <= 0:

@@ -69,6 +69,7 @@ from ..io.png import DisplayOptions
 from ..optics.ior import RefractiveIndex, parse_ior
 from ..sensor.optics import CameraOptics
 from ..sensor.parameters import Sensor, parse_sensor
+from ..shipped_data import example_scene_stems, example_scenes_dir
 from ..spectra.bispectral import Reradiation, measured_reradiation, reradiation_from_spectra
 from ..spectra.library import colorchecker_names, resolve
 from ..spectra.spectrum import DEFAULT_GRID, Quantity, Spectrum, WavelengthGrid
@@ -230,13 +231,6 @@ TOP_LEVEL = (
 )  # fmt: skip
 
 
-def example_scenes_dir() -> Path:
-    """The folder of the example scenes shipped in the package."""
-    from importlib import resources
-
-    return Path(str(resources.files("spectral"))) / "scenes"
-
-
 def example_scene_names() -> list[str]:
     """
     Names of the example scenes shipped with the package.
@@ -258,7 +252,7 @@ def example_scene_names() -> list[str]:
      'glass_spheres', 'metal_plastic', 'metals', 'prism', 'soap_bubble', 'spot_lights',
      'two_lights']
     """
-    return sorted(p.stem for p in example_scenes_dir().glob("*.toml"))
+    return example_scene_stems()
 
 
 def example_scene_path(name: str) -> Path:

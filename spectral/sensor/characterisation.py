@@ -253,7 +253,7 @@ def fit_colour_matrix(
 
 
 def _fit_idt(sensitivities, grid, illuminant, ref, chart, observer, basis) -> NDArray[np.float64]:
-    from ..colour_science import OBSERVERS
+    from ..colour_tables import OBSERVERS
 
     s = _check_sensitivities(sensitivities, grid)
     light = _on_grid(illuminant, grid, "illuminant")

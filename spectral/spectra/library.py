@@ -81,18 +81,18 @@ def metal_reflectance(
 
 
 def _illuminants() -> dict[str, str]:
-    from ..colour_science import colour
+    from ..colour_tables import illuminant_names
 
-    names = {n.upper(): n for n in colour.SDS_ILLUMINANTS}
+    names = {n.upper(): n for n in illuminant_names()}
     # The CIE writes F2, colour-science FL2: accept both.
     names.update({"F" + n[2:]: n for n in list(names.values()) if n.startswith("FL")})
     return names
 
 
 def _colorchecker_names() -> list[str]:
-    from ..colour_science import colorchecker
+    from ..colour_tables import colorchecker_tables
 
-    return list(colorchecker())
+    return list(colorchecker_tables())
 
 
 def available() -> dict[str, list[str]]:
@@ -134,10 +134,10 @@ def available() -> dict[str, list[str]]:
 
 
 def _illuminants_display() -> list[str]:
-    from ..colour_science import colour
+    from ..colour_tables import illuminant_names
 
     # The CIE's names, as documented (F11); colour-science's FL11 is accepted too.
-    return ["F" + n[2:] if n.startswith("FL") else n for n in colour.SDS_ILLUMINANTS]
+    return ["F" + n[2:] if n.startswith("FL") else n for n in illuminant_names()]
 
 
 def _from_colour(
@@ -166,16 +166,22 @@ def mono_line(wavelength_nm: float, grid: WavelengthGrid, name: str = "") -> Spe
 
 def blackbody(temperature_k: float, grid: WavelengthGrid = DEFAULT_GRID) -> Spectrum:
     """Planck spectral radiance at ``temperature_k``, W·sr⁻¹·m⁻²·nm⁻¹ (exact SI constants)."""
-    from ..colour_science import colour, quiet
+    from ..colour_tables import remembered_values
 
     if not (math.isfinite(temperature_k) and temperature_k > 0):
         raise SpectralError("blackbody: temperature must be a positive number of kelvin")
     c1 = 2 * math.pi * PLANCK_J_S * SPEED_OF_LIGHT_M_S**2
     c2 = PLANCK_J_S * SPEED_OF_LIGHT_M_S / BOLTZMANN_J_PER_K
-    shape = colour.SpectralShape(grid.start, grid.stop, grid.step)
-    with quiet():
-        sd = colour.sd_blackbody(temperature_k, shape, c1=c1, c2=c2)
-    return Spectrum(grid, sd.values, Quantity.ENERGY, f"blackbody:{temperature_k:g}")
+
+    def planck():
+        from ..colour_science import colour, quiet
+
+        shape = colour.SpectralShape(grid.start, grid.stop, grid.step)
+        with quiet():
+            return colour.sd_blackbody(temperature_k, shape, c1=c1, c2=c2).values
+
+    values = remembered_values("blackbody", grid.wavelengths, (temperature_k, c1, c2), planck)
+    return Spectrum(grid, values, Quantity.ENERGY, f"blackbody:{temperature_k:g}")
 
 
 def spectrum_names() -> list[str]:
@@ -340,7 +346,7 @@ def _resolve_family(
     default_quantity: Quantity,
     extrapolate: Extrapolation,
 ) -> Spectrum:
-    from ..colour_science import colorchecker, colour, quiet
+    from ..colour_tables import colorchecker_tables, illuminant_names, illuminant_table
 
     if family == "cie":
         names = _illuminants()
@@ -348,10 +354,10 @@ def _resolve_family(
         if key not in names:
             raise SpectralError(
                 f"unknown CIE illuminant {name!r}"
-                f"{suggest(name, [f'cie:{n}' for n in (*names, *colour.SDS_ILLUMINANTS)])}; "
+                f"{suggest(name, [f'cie:{n}' for n in (*names, *illuminant_names())])}; "
                 "see 'spectral spectra list'"
             )
-        sd = colour.SDS_ILLUMINANTS[names[key]]
+        sd = illuminant_table(names[key])  # colour-science's, from the table cache
         return _from_colour(sd, grid, Quantity.RELATIVE, f"cie:{arg}", extrapolate)
     if family == "blackbody":
         temperature = _number(arg, name, "a temperature in kelvin")
@@ -364,13 +370,21 @@ def _resolve_family(
         fwhm = _number(fwhm_text, name, "a FWHM in nm") if fwhm_text else LED_DEFAULT_FWHM_NM
         if peak <= 0 or fwhm <= 0:
             raise SpectralError(f"spectrum {name!r}: peak and FWHM must be positive (nm)")
-        shape = colour.SpectralShape(grid.start, grid.stop, grid.step)
+        from ..colour_tables import remembered_values
+
         width = fwhm / OHNO_FWHM_PER_WIDTH  # so that the curve's FWHM is the one asked for
-        with quiet():
-            sd = colour.colorimetry.sd_single_led_Ohno2005(peak, width, shape=shape)
-        return Spectrum(grid, sd.values, Quantity.RELATIVE, name)
+
+        def ohno():
+            from ..colour_science import colour, quiet
+
+            shape = colour.SpectralShape(grid.start, grid.stop, grid.step)
+            with quiet():
+                return colour.colorimetry.sd_single_led_Ohno2005(peak, width, shape=shape).values
+
+        values = remembered_values("led Ohno 2005", grid.wavelengths, (peak, width), ohno)
+        return Spectrum(grid, values, Quantity.RELATIVE, name)
     if family == "colorchecker":
-        patches = colorchecker()
+        patches = colorchecker_tables()
         patch_names = list(patches)
         if arg.isdigit():
             index = int(arg)
@@ -469,15 +483,14 @@ def source_data(name: str, base_dir: Path | None = None) -> SourceData | None:
     if sep and key in ("mono", "constant", "colorchecker"):
         return None
     if sep and key == "cie":
-        from ..colour_science import colour
+        from ..colour_tables import illuminant_table
 
         known = _illuminants().get(arg.strip().upper())
         if known is None:
             resolve(name)  # raises the named error
             return None
-        sd = colour.SDS_ILLUMINANTS[known]
-        shape = sd.shape
-        grid = WavelengthGrid(shape.start, shape.end, shape.interval)
+        wl = illuminant_table(known).wavelengths  # the table's own samples, evenly spaced
+        grid = WavelengthGrid(float(wl[0]), float(wl[-1]), float(wl[1] - wl[0]))
         spectrum = resolve(name, grid, "emission")
         return SourceData(spectrum, "colour-science's table")
     if sep and key == "blackbody":

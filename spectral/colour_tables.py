@@ -1,0 +1,337 @@
+"""colour-science's tables as plain arrays, so that commands need not import it.
+
+Importing colour-science costs about half a second (it imports scipy's interpolation and
+every one of its own subpackages), more than a small command's whole work. The tables the
+package reads from it — the CIE observers, the photopic luminous efficiency, the
+illuminants, the ColorChecker, the RGB colourspaces and their whites — are exported from
+colour-science by code on first use into one ``.npz`` file of a versioned cache, and read
+from there by later processes. Nothing is typed in: the file is made from the installed
+colour-science, and its name carries that version and this module's :data:`FORMAT`, so an
+upgrade makes a new one (tests check every table against colour-science itself).
+
+Light-quality metrics (CCT, Ra, TM-30: colour-science's formulas, not tables) are kept
+there too, per spectrum (:func:`remembered` / :func:`remember`), so describing a light a
+second time needs no colour-science either.
+
+The cache folder is ``SPECTRAL_CACHE_DIR``, else ``$XDG_CACHE_HOME/spectral``, else
+``~/.cache/spectral``. Where it cannot be written the tables are made in memory in each
+process (as before the cache existed); a damaged file is made again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Callable
+from functools import cache
+from importlib import metadata
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+FORMAT = 1
+"""The layout of the exported file; raised when what is exported changes."""
+
+OBSERVERS = {
+    "cie1931": "CIE 1931 2 Degree Standard Observer",
+    "cie1964": "CIE 1964 10 Degree Standard Observer",
+}
+"""The package's observer names and colour-science's."""
+
+SRGB_TOP = 2.0
+"""The tabulated sRGB curve's last encoded value (linear 4.95: whites a little above 1
+stay on the table)."""
+SRGB_SAMPLES = 2**17 + 1
+"""Samples of the tabulated sRGB curve on [0, SRGB_TOP]."""
+PHOTOPIC = "CIE 1924 Photopic Standard Observer"
+COLORCHECKER = "ColorChecker N Ohta"
+
+
+class Table(NamedTuple):
+    """One tabulated spectrum: ``wavelengths`` (nm, increasing) and ``values`` (its unit,
+    one column per channel for the observers), named as colour-science's spectra are."""
+
+    wavelengths: NDArray[np.float64]
+    values: NDArray[np.float64]
+
+
+class RgbSpace(NamedTuple):
+    """A colour-science RGB colourspace as numbers: XYZ (Y = 1) to linear RGB, the white's
+    CIE 1931 xy and name, the primaries (rx, ry, gx, gy, bx, by)."""
+
+    matrix_from_xyz: NDArray[np.float64]
+    white_xy: tuple[float, float]
+    white_name: str
+    primaries_xy: tuple[float, ...]
+
+
+def cache_folder() -> Path:
+    """Where the exported tables and remembered metrics live (see the module's text)."""
+    given = os.environ.get("SPECTRAL_CACHE_DIR")
+    if given:
+        return Path(given)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "spectral"
+
+
+def colour_version() -> str:
+    """The installed colour-science's version, read from its metadata (no import)."""
+    return metadata.version("colour-science")
+
+
+def table_file() -> Path:
+    """The exported tables' file for this colour-science and :data:`FORMAT`."""
+    return cache_folder() / f"colour-science-{colour_version()}-tables-{FORMAT}.npz"
+
+
+def _export() -> dict[str, NDArray]:
+    """Every table, read from colour-science, as named arrays (names in ``index``)."""
+    from .colour_science import colour, quiet
+
+    arrays: dict[str, NDArray] = {}
+    index: dict[str, list[str]] = {}
+
+    def put(key: str, sd) -> None:
+        arrays[f"{key}/wavelengths"] = np.asarray(sd.wavelengths, dtype=np.float64)
+        arrays[f"{key}/values"] = np.asarray(sd.values, dtype=np.float64)
+
+    with quiet():
+        for name, full in OBSERVERS.items():
+            put(f"cmfs/{name}", colour.MSDS_CMFS[full])
+        put("photopic", colour.colorimetry.SDS_LEFS_PHOTOPIC[PHOTOPIC])
+        index["illuminants"] = list(colour.SDS_ILLUMINANTS)
+        for name in index["illuminants"]:
+            put(f"illuminant/{name}", colour.SDS_ILLUMINANTS[name])
+        patches = colour.SDS_COLOURCHECKERS[COLORCHECKER]
+        index["colorchecker"] = list(patches)
+        for i, name in enumerate(index["colorchecker"]):
+            put(f"colorchecker/{i}", patches[name])
+        index["rgb_spaces"] = list(colour.RGB_COLOURSPACES)
+        index["rgb_white_names"] = []
+        for i, name in enumerate(index["rgb_spaces"]):
+            space = colour.RGB_COLOURSPACES[name]
+            arrays[f"rgb/{i}/matrix"] = np.asarray(space.matrix_XYZ_to_RGB, dtype=np.float64)
+            arrays[f"rgb/{i}/white_xy"] = np.asarray(space.whitepoint, dtype=np.float64)
+            arrays[f"rgb/{i}/primaries"] = np.asarray(space.primaries, dtype=np.float64).ravel()
+            white = str(space.whitepoint_name)
+            index["rgb_white_names"].append(white)
+            # The white's spectrum: the illuminant of that name, else the CIE D series at
+            # the white's chromaticity (colour-science's, as spaces.white_spectrum says).
+            if white in colour.SDS_ILLUMINANTS:
+                sd = colour.SDS_ILLUMINANTS[white]
+            else:
+                sd = colour.sd_CIE_illuminant_D_series(np.asarray(space.whitepoint))
+            put(f"rgb/{i}/white", sd)
+        # The sRGB transfer curve, tabulated densely (see spaces.ColourSpace.encode).
+        encoded = np.linspace(0.0, SRGB_TOP, SRGB_SAMPLES)
+        arrays["srgb/encoded"] = encoded
+        arrays["srgb/linear"] = np.asarray(colour.models.eotf_sRGB(encoded), dtype=np.float64)
+    return _pack(arrays, index)
+
+
+def _pack(arrays: dict[str, NDArray], index: dict[str, list[str]]) -> dict[str, NDArray]:
+    """Every array laid end to end in one ``data`` array, with each one's offset and shape
+    in the ``index`` (JSON): one file member to read rather than hundreds."""
+    shapes: dict[str, list] = {}
+    offset = 0
+    for key, array in arrays.items():
+        shapes[key] = [offset, list(array.shape)]
+        offset += array.size
+    data = np.concatenate([a.ravel() for a in arrays.values()])
+    return {"data": data, "index": np.array(json.dumps({"names": index, "arrays": shapes}))}
+
+
+def _write(path: Path, arrays: dict[str, NDArray]) -> None:
+    """Write ``arrays`` to ``path`` whole or not at all (a temporary, then a rename, so a
+    concurrent reader or an interrupted export never sees half a file)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.stem}.", dir=path.parent)
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            np.savez(stream, **arrays)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+@cache
+def _stored() -> tuple[NDArray[np.float64], dict]:
+    """The exported tables (the packed data and its index): read from the cache, exported
+    to it when absent or unreadable, made in memory when the cache cannot be written."""
+    path = table_file()
+    try:
+        with np.load(path, allow_pickle=False) as stored:
+            packed = {"data": stored["data"], "index": stored["index"]}
+    except (OSError, ValueError, KeyError, EOFError):
+        packed = _export()  # absent or damaged: made again
+        try:
+            _write(path, packed)
+        except OSError:
+            pass  # a read-only home: every process makes its own, as before the cache
+    data = packed["data"]
+    data.flags.writeable = False
+    return data, json.loads(str(packed["index"]))
+
+
+def _index() -> dict[str, list[str]]:
+    return _stored()[1]["names"]
+
+
+def _array(key: str) -> NDArray[np.float64]:
+    data, index = _stored()
+    offset, shape = index["arrays"][key]
+    return data[offset : offset + int(np.prod(shape))].reshape(shape)
+
+
+def _table(key: str) -> Table:
+    return Table(_array(f"{key}/wavelengths"), _array(f"{key}/values"))
+
+
+def cmfs_table(observer: str) -> Table:
+    """The colour matching functions of ``observer`` (a key of :data:`OBSERVERS`): values
+    (N, 3) x̄, ȳ, z̄, unitless."""
+    return _table(f"cmfs/{observer}")
+
+
+def photopic_table() -> Table:
+    """CIE 1924 photopic luminous efficiency V(λ), unitless."""
+    return _table("photopic")
+
+
+def illuminant_names() -> list[str]:
+    """colour-science's illuminant names, in its order (``FL11`` for the CIE's F11)."""
+    return list(_index()["illuminants"])
+
+
+def illuminant_table(name: str) -> Table:
+    """The relative spectral power of the illuminant ``name`` (one of
+    :func:`illuminant_names`), as colour-science tabulates it."""
+    return _table(f"illuminant/{name}")
+
+
+def colorchecker_tables() -> dict[str, Table]:
+    """The 24 ColorChecker reflectances (N. Ohta's measurements), by patch name in chart
+    order."""
+    return {name: _table(f"colorchecker/{i}") for i, name in enumerate(_index()["colorchecker"])}
+
+
+def rgb_space_names() -> list[str]:
+    """colour-science's RGB colourspace names."""
+    return list(_index()["rgb_spaces"])
+
+
+def rgb_space(name: str) -> RgbSpace:
+    """The RGB colourspace ``name`` (one of :func:`rgb_space_names`)."""
+    i = _index()["rgb_spaces"].index(name)
+    white = _array(f"rgb/{i}/white_xy")
+    return RgbSpace(
+        _array(f"rgb/{i}/matrix"),
+        (float(white[0]), float(white[1])),
+        _index()["rgb_white_names"][i],
+        tuple(float(v) for v in _array(f"rgb/{i}/primaries")),
+    )
+
+
+def white_table(white_name: str, white_xy: tuple[float, float]) -> Table | None:
+    """The spectrum of an RGB colourspace's white called ``white_name`` at ``white_xy``
+    (the illuminant of that name, else the D-series spectrum at that chromaticity); None
+    when no colourspace has that white."""
+    for i, name in enumerate(_index()["rgb_white_names"]):
+        xy = _array(f"rgb/{i}/white_xy")
+        if name == white_name and (float(xy[0]), float(xy[1])) == tuple(white_xy):
+            return _table(f"rgb/{i}/white")
+    return None
+
+
+def srgb_curve() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """colour-science's sRGB EOTF tabulated on [0, :data:`SRGB_TOP`]: (encoded values,
+    evenly spaced; their linear values), :data:`SRGB_SAMPLES` of each; piecewise-linear
+    interpolation either way is within 1e-7 of the curve (the worst at its knee)."""
+    return _array("srgb/encoded"), _array("srgb/linear")
+
+
+# --- remembered results of colour-science's formulas ----------------------------------
+
+
+def spectrum_key(kind: str, wavelengths: NDArray, values: NDArray) -> str:
+    """A name for one result of ``kind`` on one spectrum: a hash of the kind, this
+    colour-science and :data:`FORMAT`, and the samples' exact bytes."""
+    digest = hashlib.sha256()
+    digest.update(f"{kind}|{colour_version()}|{FORMAT}|".encode())
+    digest.update(np.ascontiguousarray(wavelengths, dtype=np.float64).tobytes())
+    digest.update(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return digest.hexdigest()[:32]
+
+
+def _remembered_file(key: str) -> Path:
+    return cache_folder() / "remembered" / f"{key}.json"
+
+
+def remembered(key: str) -> dict | None:
+    """The result stored under ``key`` by :func:`remember`, or None."""
+    try:
+        return json.loads(_remembered_file(key).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def remember(key: str, result: dict) -> None:
+    """Store ``result`` (JSON-able) under ``key``, whole or not at all; a cache that cannot
+    be written is left alone (the result is made again next time)."""
+    path = _remembered_file(key)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle, temporary = tempfile.mkstemp(prefix=f".{key}.", dir=path.parent)
+        try:
+            with os.fdopen(handle, "w", encoding="utf-8") as stream:
+                json.dump(result, stream)
+            os.replace(temporary, path)
+        except BaseException:
+            Path(temporary).unlink(missing_ok=True)
+            raise
+    except OSError:
+        pass
+
+
+def remembered_values(
+    kind: str, wavelengths: NDArray, parameters: tuple[float, ...], make: Callable[[], NDArray]
+) -> NDArray[np.float64]:
+    """The values ``make()`` gives for ``kind`` at ``parameters`` on ``wavelengths`` (nm),
+    remembered after the first call (JSON keeps float64 exactly), so that a spectrum from a
+    colour-science formula (a blackbody, an LED) needs no colour-science the next time."""
+    key = spectrum_key(kind, wavelengths, np.asarray(parameters, dtype=np.float64))
+    found = remembered(key)
+    if found is not None:
+        return np.asarray(found["values"], dtype=np.float64)
+    values = np.asarray(make(), dtype=np.float64)
+    remember(key, {"values": values.tolist()})
+    return values
+
+
+__all__ = [
+    "FORMAT",
+    "OBSERVERS",
+    "RgbSpace",
+    "Table",
+    "cache_folder",
+    "cmfs_table",
+    "colorchecker_tables",
+    "colour_version",
+    "illuminant_names",
+    "illuminant_table",
+    "photopic_table",
+    "remember",
+    "remembered",
+    "remembered_values",
+    "rgb_space",
+    "rgb_space_names",
+    "spectrum_key",
+    "srgb_curve",
+    "table_file",
+    "white_table",
+]

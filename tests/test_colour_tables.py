@@ -1,0 +1,188 @@
+"""The table cache (spectral.colour_tables): every table equals colour-science's, later
+processes read it without importing colour-science, and a damaged or unwritable cache
+still gives the same numbers."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import REPO
+
+from spectral import colour_tables as tables
+from spectral.spectra.spectrum import WavelengthGrid
+
+
+@pytest.fixture
+def fresh_cache(tmp_path, monkeypatch):
+    """A cache folder of the test's own, read afresh (and the process's left as it was)."""
+    monkeypatch.setenv("SPECTRAL_CACHE_DIR", str(tmp_path / "cache"))
+    tables._stored.cache_clear()
+    yield tmp_path / "cache"
+    tables._stored.cache_clear()
+
+
+def test_every_table_is_colour_sciences(colour, fresh_cache):
+    assert not tables.table_file().exists()
+    for name, full in tables.OBSERVERS.items():
+        ours, theirs = tables.cmfs_table(name), colour.MSDS_CMFS[full]
+        assert np.array_equal(ours.wavelengths, theirs.wavelengths)
+        assert np.array_equal(ours.values, theirs.values)
+    lef = colour.colorimetry.SDS_LEFS_PHOTOPIC[tables.PHOTOPIC]
+    assert np.array_equal(tables.photopic_table().values, lef.values)
+    assert tables.illuminant_names() == list(colour.SDS_ILLUMINANTS)
+    for name, sd in colour.SDS_ILLUMINANTS.items():
+        ours = tables.illuminant_table(name)
+        assert np.array_equal(ours.wavelengths, sd.wavelengths), name
+        assert np.array_equal(ours.values, sd.values), name
+    patches = colour.SDS_COLOURCHECKERS[tables.COLORCHECKER]
+    assert list(tables.colorchecker_tables()) == list(patches)
+    for name, table in tables.colorchecker_tables().items():
+        assert np.array_equal(table.values, patches[name].values), name
+    assert tables.rgb_space_names() == list(colour.RGB_COLOURSPACES)
+    for name, space in colour.RGB_COLOURSPACES.items():
+        ours = tables.rgb_space(name)
+        assert np.array_equal(ours.matrix_from_xyz, space.matrix_XYZ_to_RGB), name
+        assert ours.white_xy == tuple(float(v) for v in space.whitepoint)
+        assert ours.white_name == space.whitepoint_name
+        assert np.array_equal(ours.primaries_xy, np.ravel(space.primaries))
+        white = tables.white_table(ours.white_name, ours.white_xy)
+        if space.whitepoint_name in colour.SDS_ILLUMINANTS:
+            expected = colour.SDS_ILLUMINANTS[space.whitepoint_name]
+        else:
+            expected = colour.sd_CIE_illuminant_D_series(np.asarray(space.whitepoint))
+        assert np.array_equal(white.values, expected.values), name
+    assert tables.table_file().exists()  # exported on first use
+
+
+def test_the_srgb_curve_is_colour_sciences_to_1e_7(colour, fresh_cache):
+    from spectral.colorimetry.spaces import colour_space
+
+    srgb = colour_space("srgb")
+    rng = np.random.default_rng(3)
+    linear = np.concatenate([rng.uniform(-6, 6, 20000), np.geomspace(1e-9, 5, 20000)])
+    linear = np.concatenate([linear, [0.0, 0.0031308, 1.0, 4.95, 7.0]])
+    expected = np.sign(linear) * colour.models.eotf_inverse_sRGB(np.abs(linear))
+    np.testing.assert_allclose(srgb.encode(linear), expected, rtol=0, atol=1e-7)
+    encoded = np.linspace(-2.5, 2.5, 40001)
+    expected = np.sign(encoded) * colour.models.eotf_sRGB(np.abs(encoded))
+    np.testing.assert_allclose(srgb.decode(encoded), expected, rtol=1e-7, atol=1e-9)
+
+
+def test_a_damaged_file_is_made_again(fresh_cache, colour):
+    tables.cmfs_table("cie1931")
+    path = tables.table_file()
+    path.write_bytes(b"not a table file")
+    tables._stored.cache_clear()
+    bars = tables.cmfs_table("cie1931").values
+    assert np.array_equal(bars, colour.MSDS_CMFS[tables.OBSERVERS["cie1931"]].values)
+    with np.load(path) as stored:  # written whole again
+        assert set(stored.files) == {"data", "index"}
+
+
+def test_an_unwritable_cache_gives_the_same_tables(tmp_path, monkeypatch, colour):
+    blocked = tmp_path / "file"
+    blocked.write_text("a file where the folder would go")
+    monkeypatch.setenv("SPECTRAL_CACHE_DIR", str(blocked / "cache"))
+    tables._stored.cache_clear()
+    try:
+        assert tables.illuminant_names() == list(colour.SDS_ILLUMINANTS)
+        tables.remember("k", {"a": 1})  # left alone, no error
+        assert tables.remembered("k") is None
+    finally:
+        tables._stored.cache_clear()
+
+
+def test_light_quality_is_remembered_as_computed(fresh_cache):
+    from spectral.analysis.photometry import light_quality
+    from spectral.spectra.library import resolve
+
+    light = resolve("cie:F11", WavelengthGrid(380, 780, 5), "emission")
+    first = light_quality(light, "test")
+    assert list((fresh_cache / "remembered").glob("*.json"))
+    again = light_quality(light, "test")
+    assert again == first and first.cri_ra is not None
+    assert first.cct_k == pytest.approx(4000, abs=30)  # F11: a 4000 K triphosphor lamp
+
+
+def test_formula_spectra_are_remembered_exactly(fresh_cache, colour):
+    from spectral.spectra.library import resolve
+
+    grid = WavelengthGrid(380, 780, 5)
+    for name in ("blackbody:3000", "led:450:25"):
+        first = resolve(name, grid, "emission").values
+        again = resolve(name, grid, "emission").values  # from the remembered file
+        assert np.array_equal(first, again), name
+    shape = colour.SpectralShape(380, 780, 5)
+    planck = colour.sd_blackbody(3000, shape, c1=2 * np.pi * 6.62607015e-34 * 299792458.0**2,
+                                 c2=6.62607015e-34 * 299792458.0 / 1.380649e-23)  # fmt: skip
+    np.testing.assert_allclose(resolve("blackbody:3000", grid).values, planck.values, rtol=1e-12)
+
+
+NO_COLOUR = """
+import sys
+from spectral.cli import main
+status = main(sys.argv[1:])
+heavy = sorted(m for m in ("colour", "scipy.interpolate", "matplotlib") if m in sys.modules)
+print("IMPORTED", ",".join(heavy) or "-")
+sys.exit(status)
+"""
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["light", "cie:A"],
+        ["spectra", "show", "cie:D65"],
+        ["spectra", "show", "colorchecker:18"],
+        ["light", "blackbody:3000"],
+        ["light", "led:450"],
+    ],
+)
+def test_a_second_command_imports_no_colour_science(command, tmp_path):
+    env = dict(os.environ, SPECTRAL_CACHE_DIR=str(tmp_path / "cache"), PYTHONWARNINGS="ignore")
+    runs = [
+        subprocess.run(
+            [sys.executable, "-c", NO_COLOUR, *command],
+            cwd=REPO,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        for _ in range(2)
+    ]
+    assert [r.returncode for r in runs] == [0, 0], runs[0].stderr
+    first, second = (r.stdout.rsplit("IMPORTED ", 1) for r in runs)
+    assert "colour" in first[1]  # the first exported the tables (and the light's metrics)
+    assert second[1].strip() == "-"  # the second read them
+    assert second[0] == first[0]  # the same output, to the last digit
+
+
+def test_the_index_names_every_array(fresh_cache):
+    tables.cmfs_table("cie1931")
+    with np.load(tables.table_file()) as stored:
+        index = json.loads(str(stored["index"]))
+        size = stored["data"].size
+    ends = [offset + int(np.prod(shape)) for offset, shape in index["arrays"].values()]
+    assert max(ends) == size
+
+
+def test_import_spectral_is_light_and_every_name_resolves():
+    code = (
+        "import sys, spectral\n"
+        "heavy = [m for m in ('numba', 'scipy', 'colour', 'matplotlib', 'OpenEXR') "
+        "if m in sys.modules]\n"
+        "print(','.join(heavy) or '-')\n"
+        "missing = [n for n in spectral.__all__ if getattr(spectral, n, None) is None]\n"
+        "print(','.join(missing) or '-')\n"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120
+    )
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["-", "-"]  # nothing heavy at import; every name there
