@@ -127,3 +127,15 @@ def test_a_tiny_real_run_prints_our_time_mitsuba_and_the_verdict(capsys):
     # ldsampler (4, 16 spp) reaches ΔE ≈ 0.3 at 16 spp; the other integrators follow.
     assert "ldsampler       16 spp" in out and "with path, max_depth 2" in out
     assert "64x48: ours " in out and "Mitsuba to ΔE < 0.5: ldsampler 16 spp" in out
+
+
+def test_the_whole_command_benchmark_times_ours_alone_without_mitsuba(monkeypatch, capsys):
+    bench()  # scripts/ on the path
+    command = importlib.import_module("bench_command")
+    monkeypatch.setenv("SPECTRAL_BENCH_NO_MITSUBA", "1")
+    assert command.main(["--repeat", "1", "--resolution", "64x48"]) == 0
+    out = capsys.readouterr().out
+    assert "timing ours alone" in out
+    (row,) = [line for line in out.splitlines() if line.startswith("spectral render")]
+    wall, cpu = (float(v) for v in row.split()[-4:-2])
+    assert 0 < wall < 120 and 0 < cpu < 120
