@@ -139,3 +139,13 @@ def test_the_whole_command_benchmark_times_ours_alone_without_mitsuba(monkeypatc
     (row,) = [line for line in out.splitlines() if line.startswith("spectral render")]
     wall, cpu = (float(v) for v in row.split()[-4:-2])
     assert 0 < wall < 120 and 0 < cpu < 120
+
+
+def test_the_dask_benchmark_renders_the_same_image_on_a_cluster(capsys):
+    pytest.importorskip("distributed")
+    bench()  # scripts/ on the path
+    dask_bench = importlib.import_module("bench_dask")
+    argv = ["--resolution", "24x24", "--samples", "4", "--pass-samples", "2", "--repeat", "1"]
+    assert dask_bench.main(argv) == 0
+    out = capsys.readouterr().out
+    assert "images equal bit for bit: yes" in out and "2 passes of 2" in out

@@ -90,8 +90,6 @@ def _pick_material(scene, name: str | None) -> int:
 def cmd_shade(args) -> int:
     import numpy as np
 
-    from ..analysis.compare import DeltaEStats
-    from ..colorimetry.difference import delta_e
     from ..io.vertices import check_vertex_output, read_vertex_data, write_vertices
     from ..memory import VERTEX_BYTES, require_memory
     from ..progress import Stages
@@ -123,7 +121,10 @@ def cmd_shade(args) -> int:
         linear = shade(points, scene, args.model, path, projection, factors)
         extra = {}
         stats = None
-        if args.compare:
+        if args.compare:  # ΔE's imports (colour-science) only when asked for
+            from ..analysis.compare import DeltaEStats
+            from ..colorimetry.difference import delta_e
+
             other_model = "rgb" if args.model == "spectral" else "spectral"
             other = shade(points, scene, other_model, path, projection, factors)
             stages.next()
