@@ -675,7 +675,7 @@ def _print_models_difference(each: dict, result, objects, exclude, scale=None) -
     the spectral model: one model as :func:`_print_model_difference` prints it; several (the
     RGB models of a fluorescent scene, ``--model spectral,rgb,rgb-d65,rgb-reduced``) one
     line each, then one per-object table of each model's mean."""
-    from ..analysis.compare import delta_e_scale_note, object_statistics, object_table
+    from ..analysis.compare import delta_e_scale_note, object_table
     from ..outputs import MODEL_TITLES
 
     titles = {model: f"spectral vs {MODEL_TITLES.get(model, model)}" for model in each}
@@ -685,16 +685,12 @@ def _print_models_difference(each: dict, result, objects, exclude, scale=None) -
         return
     if scale is not None:
         print(f"{delta_e_scale_note(scale)}; physical flavour: absolute radiance")
-    names = [obj.label for obj in result.scene.objects]
     columns = {}
     for model, de in each.items():
-        try:
-            found = object_statistics(de, result.object_id, names, objects, exclude)
-        except SpectralError as exc:  # nothing selected in view: the files are still good
-            print(f"ΔE 2000 {titles[model]}: none ({exc}; the background never counts)")
+        rows = _print_model_difference(de, result, objects, exclude, None, titles[model], False)
+        if rows is None:  # nothing selected in view
             return
-        print(f"ΔE 2000 {titles[model]} over {found.describe()}: {found.stats.line()}")
-        columns[model] = found.rows
+        columns[model] = rows
     more = "spectral compare of two EXRs lists all"
     for line in object_table(columns, more=more, keys=("mean",)):
         print(line)
@@ -704,7 +700,8 @@ def _print_model_difference(
     de, result, objects, exclude, scale=None, title="spectral vs RGB", rows=True
 ) -> None:
     """The ΔE 2000 summary of a two-model render (or of ``title``'s pair): over the object
-    pixels, worst objects; for a physical-flavour render, the scale it was computed on."""
+    pixels, worst objects (``rows``); for a physical-flavour render, the scale it was
+    computed on. Returns the per-object rows, None when no object pixel was selected."""
     from ..analysis.compare import delta_e_scale_note, object_statistics, object_table
 
     if scale is not None:
@@ -714,9 +711,10 @@ def _print_model_difference(
         found = object_statistics(de, result.object_id, names, objects, exclude)
     except SpectralError as exc:  # nothing selected in view: the files are still good
         print(f"ΔE 2000 {title}: none ({exc}; the background never counts)")
-        return
+        return None
     print(f"ΔE 2000 {title} over {found.describe()}: {found.stats.line()}")
-    if not rows:
-        return
-    for line in object_table({"": found.rows}, more="spectral compare of the two EXRs lists all"):
-        print(line)
+    if rows:
+        more = "spectral compare of the two EXRs lists all"
+        for line in object_table({"": found.rows}, more=more):
+            print(line)
+    return found.rows
