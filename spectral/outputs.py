@@ -662,7 +662,8 @@ def _save_render(
     if view is not None:
         from .analysis.page import PageOptions, write_view_page
 
-        inputs = view_inputs(result, targets, path, spectral_exr, half, shot, camera_targets)
+        inputs = view_inputs(result, targets, path, spectral_exr, half, shot, camera_targets,
+                             progress=progress)  # fmt: skip
         look = shown or render_display(result, display)
         vmax = display.vmax if display and display.vmax is not None else DELTA_E_RANGE
         options = PageOptions(look.exposure_ev, look.tone, objects, exclude, vmax)
@@ -672,10 +673,15 @@ def _save_render(
                        tuple(budget))  # fmt: skip
 
 
-def view_inputs(result, targets, path, spectral_exr, half, shot=None, camera_targets=None):
+def view_inputs(
+    result, targets, path, spectral_exr, half, shot=None, camera_targets=None, relight=True,
+    progress=False,
+):  # fmt: skip
     """What ``spectral view`` reads from the files :func:`save_render` writes, made from the
     render in memory (the files are not in place until the whole set is): each image cast
-    as its EXR holds it (float32, or float16 with ``half``), the same header attributes."""
+    as its EXR holds it (float32, or float16 with ``half``), the same header attributes;
+    with ``relight``, a direct render's :class:`~spectral.renderer.relight.Relighting` (its
+    per-pixel factors traced again, ``progress`` a bar over them), or why there is none."""
     from .analysis.compare import LoadedRender
     from .analysis.view_inputs import SpectralCube, ViewInputs, ViewRender
 
@@ -703,7 +709,15 @@ def view_inputs(result, targets, path, spectral_exr, half, shot=None, camera_tar
         cube = SpectralCube(str(spectral_exr), spectra, np.asarray(result.scene.grid.wavelengths),
                             units)  # fmt: skip
     first = next(iter(images.values()))
-    return ViewInputs((ViewRender(targets_stem(targets), images, cube, first.attributes),))
+    relighting = note = None
+    if relight:
+        from .renderer.relight import relight_problem, render_relighting
+
+        note = relight_problem(result.scene)
+        if note is None:
+            relighting = render_relighting(result, progress)
+    render = ViewRender(targets_stem(targets), images, cube, first.attributes, relighting, note)
+    return ViewInputs((render,))
 
 
 def targets_stem(targets: dict[str, Path]) -> str:

@@ -51,6 +51,39 @@ def listing(folder):
     return sorted(p.name for p in folder.iterdir())
 
 
+def page_parts(path) -> tuple[dict, dict[str, str]]:
+    """(description, arrays as base64 text by id) of a page file, as its script finds them."""
+    text = path.read_text(encoding="utf-8")
+    data = json.loads(
+        re.search(r'<script type="application/json" id="view-data">(.*?)</script>', text, re.S)
+        .group(1).replace("<\\/", "</")
+    )  # fmt: skip
+    blobs = dict(re.findall(r'<script type="application/octet-stream" id="(b\d+)">(.*?)</script>',
+                            text))  # fmt: skip
+    return data, blobs
+
+
+def without_relighting(path) -> dict:
+    """A page's description with every array in place of its id and the relighting (its
+    panel's data and the note about it) left out: what a page of the files holds too."""
+    data, blobs = page_parts(path)
+    about = data.pop("blobs")
+
+    def resolved(value):
+        if isinstance(value, str) and value in about:
+            array = unpack(about[value], blobs[value])
+            return (array.dtype.name, array.shape, array.tobytes())
+        if isinstance(value, dict):
+            return {k: resolved(v) for k, v in value.items()}
+        if isinstance(value, list):
+            return [resolved(v) for v in value]
+        return value
+
+    for render in data["renders"]:
+        render.pop("relighting"), render.pop("relight")
+    return resolved(data)
+
+
 # --- what the page holds --------------------------------------------------------------------
 
 
@@ -59,8 +92,17 @@ def test_render_view_writes_the_page_of_its_files(rendered, tmp_path):
     done = run_cli("view", stem, "--out", tmp_path / "page.html")
     assert done.returncode == 0, done.stderr
     assert "wrote" in done.stdout and "MB)" in done.stdout
-    # Made from the render in memory, byte for byte the page of the files it wrote.
-    assert (tmp_path / "page.html").read_bytes() == (folder / "rendered.html").read_bytes()
+    # Made from the render in memory, the page of the files it wrote, value for value, and
+    # its relighting (the files do not hold the render's factors).
+    assert without_relighting(tmp_path / "page.html") == without_relighting(
+        folder / "rendered.html"
+    )
+    rendered, _ = page_parts(folder / "rendered.html")
+    files, _ = page_parts(tmp_path / "page.html")
+    assert rendered["renders"][0]["relighting"] is not None
+    assert files["renders"][0]["relighting"] is None
+    assert "not from these files" in files["renders"][0]["relight"]
+    assert "render … --view" in files["renders"][0]["relight"]
 
 
 def test_the_page_holds_the_exr_values_and_the_object_ids(rendered):
@@ -87,7 +129,7 @@ def test_the_page_holds_the_exr_values_and_the_object_ids(rendered):
     np.testing.assert_array_equal(
         unpack(data["blobs"][difference["blob"]], blobs[difference["blob"]]), de.astype(np.float32)
     )
-    assert described["integrator"] == "direct" and "not in this page yet" in described["relight"]
+    assert described["integrator"] == "direct" and "not from these files" in described["relight"]
 
 
 def test_the_page_statistics_are_those_of_compare(rendered):
@@ -199,9 +241,9 @@ def test_the_camera_is_set_against_the_spectral_model_as_compare_does(tmp_path):
     for difference, other in zip(data["differences"], ("rgb-model", "camera"), strict=True):
         report = compare_renders(eye, tmp_path / f"cam.{other}.exr")
         assert difference["stats"] == report["stats"] and difference["regions"] == report["regions"]
-    # The page of the files is the one the render wrote.
+    # The page of the files is the one the render wrote, but for its relighting.
     assert run_cli("view", tmp_path / "cam", "--out", tmp_path / "again.html").returncode == 0
-    assert (tmp_path / "again.html").read_bytes() == (tmp_path / "cam.html").read_bytes()
+    assert without_relighting(tmp_path / "again.html") == without_relighting(tmp_path / "cam.html")
 
 
 def test_render_view_of_one_model_has_no_difference_map(tmp_path):

@@ -229,6 +229,275 @@
   };
   api.state = state;
 
+  // --- relighting: each light's spectrum changed, both models and the ΔE map recomputed --
+  // A direct render's image is the rendered one plus, for each light given another spectrum,
+  // its factors (per pixel and material: D̄, S̄, or an ambient light's share w) times the
+  // change of its products with each material (computed by spectral's own tables in Python,
+  // spectral/renderer/relight.py). Only sums happen here; ΔE 2000 and compare's statistics
+  // are ported from colour-science and spectral/analysis/compare.py.
+  const pristine = {}; // blob key → the rendered values of an image or ΔE map
+  async function ensure(keys) {
+    for (const k of keys) if (!(k in arrays)) arrays[k] = await decode(k);
+  }
+  function relitImage(R, g, base, choice) {
+    const F = R.factors, E = F.entries, M = R.materials, G = R.images.length;
+    const count = arrays[F.count], material = arrays[F.material], weight = arrays[F.weight];
+    const D = arrays[F.diffuse], S = arrays[F.specular];
+    const out = Float64Array.from(base);
+    R.lights.forEach((L, i) => {
+      const k = choice[i];
+      if (k < 0 || k === L.rendered) return;
+      const P = L.products, own = arrays[L.own], under = arrays[L.under], n = M * P * 3;
+      const delta = new Float64Array(n);
+      for (let j = 0; j < n; j++) delta[j] = under[(k * G + g) * n + j] - own[g * n + j];
+      const ambient = L.column < 0, row = L.column * E;
+      for (let p = 0, e = 0, o = 0; p < W * H; p++, o += 3) {
+        for (let end = e + count[p]; e < end; e++) {
+          const b = material[e] * P * 3;
+          if (ambient) {
+            const w = weight[e];
+            out[o] += w * delta[b]; out[o + 1] += w * delta[b + 1]; out[o + 2] += w * delta[b + 2];
+          } else {
+            const d = D[row + e], s = S[row + e];
+            out[o] += d * delta[b] + s * delta[b + 3];
+            out[o + 1] += d * delta[b + 1] + s * delta[b + 4];
+            out[o + 2] += d * delta[b + 2] + s * delta[b + 5];
+          }
+        }
+      }
+    });
+    return Float32Array.from(out); // as a render's float32 film holds it
+  }
+
+  // CIE L*a*b* under the space's white (colour-science XYZ_to_Lab) and ΔE 2000
+  // (colour-science delta_E_CIE2000), as spectral.colorimetry.difference.delta_e.
+  const FLOAT32_MAX = 3.4028234663852886e38;
+  const WHITE = [SPACE.white[0] / SPACE.white[1], 1, (1 - SPACE.white[0] - SPACE.white[1]) / SPACE.white[1]];
+  function labF(t) { return t > (24 / 116) ** 3 ? Math.sign(t) * Math.pow(Math.abs(t), 1 / 3) : (841 / 108) * t + 16 / 116; }
+  function lab(r, g, b, out) {
+    const T = SPACE.toXyz;
+    const fx = labF((T[0] * r + T[1] * g + T[2] * b) / WHITE[0]);
+    const fy = labF((T[3] * r + T[4] * g + T[5] * b) / WHITE[1]);
+    const fz = labF((T[6] * r + T[7] * g + T[8] * b) / WHITE[2]);
+    out[0] = 116 * fy - 16; out[1] = 500 * (fx - fy); out[2] = 200 * (fy - fz);
+  }
+  const RAD = Math.PI / 180, P25 = 25 ** 7;
+  function mod360(v) { const m = v % 360; return m < 0 ? m + 360 : m; }
+  function deltaE2000(L1, a1, b1, L2, a2, b2) {
+    const C1 = Math.hypot(a1, b1), C2 = Math.hypot(a2, b2);
+    const Cb7 = ((C1 + C2) / 2) ** 7;
+    const G = 0.5 * (1 - Math.sqrt(Cb7 / (Cb7 + P25)));
+    const ap1 = (1 + G) * a1, ap2 = (1 + G) * a2;
+    const Cp1 = Math.hypot(ap1, b1), Cp2 = Math.hypot(ap2, b2);
+    const hp1 = b1 === 0 && ap1 === 0 ? 0 : mod360(Math.atan2(b1, ap1) / RAD);
+    const hp2 = b2 === 0 && ap2 === 0 ? 0 : mod360(Math.atan2(b2, ap2) / RAD);
+    const dL = L2 - L1, dC = Cp2 - Cp1, diff = hp2 - hp1, Cpp = Cp1 * Cp2;
+    const dh = Cpp === 0 ? 0 : Math.abs(diff) <= 180 ? diff : diff > 180 ? diff - 360 : diff + 360;
+    const dH = 2 * Math.sqrt(Cpp) * Math.sin((dh / 2) * RAD);
+    const Lb = (L1 + L2) / 2, Cb = (Cp1 + Cp2) / 2;
+    const gap = Math.abs(hp1 - hp2), sum = hp1 + hp2;
+    const hb = Cpp === 0 ? sum : gap <= 180 ? sum / 2 : sum < 360 ? (sum + 360) / 2 : (sum - 360) / 2;
+    const T = 1 - 0.17 * Math.cos((hb - 30) * RAD) + 0.24 * Math.cos(2 * hb * RAD)
+      + 0.32 * Math.cos((3 * hb + 6) * RAD) - 0.2 * Math.cos((4 * hb - 63) * RAD);
+    const theta = 30 * Math.exp(-(((hb - 275) / 25) ** 2));
+    const Cb7p = Cb ** 7, RC = 2 * Math.sqrt(Cb7p / (Cb7p + P25));
+    const Lb2 = (Lb - 50) ** 2;
+    const SL = 1 + (0.015 * Lb2) / Math.sqrt(20 + Lb2), SC = 1 + 0.045 * Cb, SH = 1 + 0.015 * Cb * T;
+    const RT = -Math.sin(2 * theta * RAD) * RC;
+    const l = dL / SL, c = dC / SC, h = dH / SH;
+    return Math.sqrt(l * l + c * c + h * h + RT * c * h);
+  }
+  function deltaEMap(A, B, scale) {
+    const out = new Float64Array(W * H), la = [0, 0, 0], lb = [0, 0, 0];
+    for (let i = 0, p = 0; i < W * H; i++, p += 3) {
+      const a0 = A[p], a1 = A[p + 1], a2 = A[p + 2], b0 = B[p], b1 = B[p + 1], b2 = B[p + 2];
+      const usable = [a0, a1, a2, b0, b1, b2].every((v) => Math.abs(v) <= FLOAT32_MAX);
+      if (!usable) { out[i] = NaN; continue; }
+      if (a0 === b0 && a1 === b1 && a2 === b2) { out[i] = 0; continue; }
+      lab(a0 * scale, a1 * scale, a2 * scale, la);
+      lab(b0 * scale, b1 * scale, b2 * scale, lb);
+      out[i] = deltaE2000(la[0], la[1], la[2], lb[0], lb[1], lb[2]);
+    }
+    return out;
+  }
+  api.deltaE2000 = (labA, labB) => deltaE2000(...labA, ...labB);
+
+  // numpy's percentile (linear) of sorted values, its median, and spectral's DeltaEStats.
+  function percentile(sorted, q) {
+    const n = sorted.length, h = (q / 100) * (n - 1), lo = Math.floor(h), hi = Math.min(lo + 1, n - 1), t = h - lo;
+    const a = sorted[lo], b = sorted[hi];
+    return t >= 0.5 ? b - (b - a) * (1 - t) : a + (b - a) * t;
+  }
+  function deStats(values) {
+    const n = values.length, sorted = Float64Array.from(values).sort();
+    let sum = 0, above1 = 0, above2 = 0, above5 = 0;
+    for (const v of values) { sum += v; if (v > 1) above1++; if (v > 2) above2++; if (v > 5) above5++; }
+    const median = n % 2 ? sorted[(n - 1) / 2] : (sorted[n / 2 - 1] + sorted[n / 2]) / 2;
+    return { count: n, mean: sum / n, median, p95: percentile(sorted, 95), max: sorted[n - 1],
+      share_above_1: above1 / n, share_above_2: above2 / n, share_above_5: above5 / n };
+  }
+  function deScale(A, where) { // compare's delta_e_scale: the 99th percentile of Y is 1
+    const T = SPACE.toXyz, ys = [];
+    for (let i = 0, p = 0; i < W * H; i++, p += 3) {
+      if (where && !where[i]) continue;
+      const y = A[p] * T[3] + A[p + 1] * T[4] + A[p + 2] * T[5];
+      if (Number.isFinite(y)) ys.push(y);
+    }
+    if (!ys.length) return 1;
+    const level = percentile(Float64Array.from(ys).sort(), data.scalePercentile);
+    const scale = level > 0 ? 1 / level : 1;
+    return Number.isFinite(scale) ? scale : 1;
+  }
+  function formatG6(v) { // Python's format(v, ".6g")
+    if (v === 0 || !Number.isFinite(v)) return String(v);
+    const [mantissa, exponent] = v.toExponential(5).split("e"), e = Number(exponent);
+    if (e < -4 || e >= 6) return `${mantissa.replace(/\.?0+$/, "")}e${e < 0 ? "-" : "+"}${String(Math.abs(e)).padStart(2, "0")}`;
+    return String(Number(v.toPrecision(6)));
+  }
+  function recomputeDifference(d, R, ids) {
+    if (!d.rendered) d.rendered = { stats: d.stats, regions: d.regions, histogram: d.histogram, scale: d.scale, scaleRule: d.scaleRule };
+    if (!(d.blob in pristine)) pristine[d.blob] = arrays[d.blob];
+    const A = arrays[sources[d.a].about.blob], B = arrays[sources[d.b].about.blob];
+    const scale = d.rendered.scale === null ? 1 : deScale(A, d.scaleWhere ? arrays[d.scaleWhere] : null);
+    const values = deltaEMap(A, B, scale);
+    arrays[d.blob] = Float32Array.from(values);
+    const chosen = d.headlineIds ? new Set(d.headlineIds) : null, counted = [], byId = new Map();
+    for (let i = 0; i < W * H; i++) {
+      const id = ids ? ids[i] : -1;
+      if (!chosen || chosen.has(id)) counted.push(values[i]);
+      if (id >= 0) { if (!byId.has(id)) byId.set(id, []); byId.get(id).push(values[i]); }
+    }
+    d.stats = deStats(counted);
+    d.regions = d.rendered.regions.map((row) => ({ ...row, ...deStats(byId.get(row.id) || []) }));
+    const top = Math.max(d.stats.max, 1e-9), bins = d.rendered.histogram.counts.length;
+    const counts = new Array(bins).fill(0);
+    for (const v of counted) if (v >= 0 && v <= top) counts[Math.min(bins - 1, Math.floor((v / top) * bins))]++;
+    d.histogram = { edges: Array.from({ length: bins + 1 }, (_, j) => (top * j) / bins), counts };
+    d.scale = d.rendered.scale === null ? null : scale;
+    d.scaleRule = d.scale === null ? d.rendered.scaleRule : data.scaleRuleTemplate.replace("{scale}", formatG6(scale));
+  }
+  function restoreDifference(d) {
+    if (!d.rendered) return;
+    Object.assign(d, d.rendered);
+    arrays[d.blob] = pristine[d.blob];
+  }
+
+  const relitKeys = new Set(); // the images and maps now shown relit
+  const staleKeys = new Set(); // those of a relit render shown as rendered (the camera's)
+  function relabel() {
+    for (const [key, source] of Object.entries(sources)) {
+      if (source.baseLabel === undefined) source.baseLabel = source.label;
+      source.label = source.baseLabel + (relitKeys.has(key) ? " · relit" : staleKeys.has(key) ? " (as rendered, not relit)" : "");
+      for (const id of ["a-select", "b-select"]) {
+        const option = document.querySelector(`#${id} option[value="${key}"]`);
+        if (option) option.textContent = source.label;
+      }
+    }
+  }
+  const LIGHT_COLOURS = ["#c0392b", "#2471a3", "#1e8449", "#7d3c98", "#b9770e", "#555"];
+  function spectraPlot(R, choice) {
+    const wl = R.wavelengths, n = wl.length, spectra = arrays[R.spectra];
+    const w = 260, h = 64, l = 8, b = 16, t = 4, rr = 10;
+    const sx = (v) => l + (v - wl[0]) / (wl[n - 1] - wl[0] || 1) * (w - l - rr), sy = (v) => t + (1 - v) * (h - t - b);
+    const parts = [svg("rect", { x: l, y: t, width: w - l - rr, height: h - t - b, fill: "#fff", stroke: "#999" })];
+    for (let v = Math.ceil(wl[0] / 50) * 50; v <= wl[n - 1]; v += 50) parts.push(svg("text", { x: sx(v), y: h - 6, "text-anchor": "middle", text: String(v) }));
+    choice.forEach((k, i) => {
+      const shown = k >= 0 ? k : R.lights[i].rendered;
+      if (shown < 0) return;
+      const line = Array.from(spectra.subarray(shown * n, (shown + 1) * n)).map((v, j) => `${sx(wl[j]).toFixed(1)},${sy(v).toFixed(1)}`).join(" ");
+      parts.push(svg("polyline", { points: line, fill: "none", stroke: LIGHT_COLOURS[i % LIGHT_COLOURS.length], "stroke-width": 1.5 },
+        [svg("title", { text: `${R.lights[i].label}: ${R.names[shown]}` })]));
+    });
+    return svg("svg", { width: w, height: h, role: "img", class: "relight-spectra", "aria-label": "the lights' spectra (each scaled to its peak), nm" }, parts);
+  }
+  const relightBusy = {};
+  async function applyRelight(r) {
+    const render = data.renders[r], R = render.relighting;
+    const choice = R.lights.map((_, i) => Number(document.getElementById(`relight-${r}-${i}`).value));
+    const changed = choice.map((k, i) => k >= 0 && k !== R.lights[i].rendered);
+    const any = changed.some(Boolean);
+    const status = document.getElementById(`relight-status-${r}`);
+    document.body.dataset.relight = "busy";
+    status.textContent = "relighting…";
+    const started = performance.now();
+    const F = R.factors, need = [F.count, F.material, F.weight, F.diffuse, F.specular];
+    R.lights.forEach((L, i) => { if (changed[i]) need.push(L.own, L.under); });
+    for (const d of data.differences) if (d.scaleWhere) need.push(d.scaleWhere);
+    await ensure(any ? need : []);
+    R.images.forEach((key, g) => {
+      const blob = sources[key].about.blob;
+      if (!(blob in pristine)) pristine[blob] = arrays[blob];
+      arrays[blob] = any ? relitImage(R, g, pristine[blob], choice) : pristine[blob];
+      if (any) relitKeys.add(key); else relitKeys.delete(key);
+    });
+    const mine = new Set(data.images.filter((im) => im.render === r).map((im) => im.key));
+    for (const key of mine) if (!R.images.includes(key)) { if (any) staleKeys.add(key); else staleKeys.delete(key); }
+    for (const d of data.differences) {
+      if (!mine.has(d.a)) continue;
+      const both = R.images.includes(d.a) && R.images.includes(d.b);
+      if (any && both) { recomputeDifference(d, R, render.ids ? arrays[render.ids] : null); relitKeys.add(d.key); staleKeys.delete(d.key); }
+      else {
+        restoreDifference(d); relitKeys.delete(d.key);
+        if (any) staleKeys.add(d.key); else staleKeys.delete(d.key);
+      }
+    }
+    for (const found of Object.values(layers)) found.signature = null;
+    relabel();
+    statsSection.replaceChildren();
+    buildStats();
+    draw(); updateProbe();
+    document.getElementById(`relight-spectra-${r}`).replaceChildren(spectraPlot(R, choice));
+    const ms = performance.now() - started;
+    api.timings.relightMs = ms;
+    status.textContent = any
+      ? "relit: " + R.lights.map((L, i) => changed[i] ? `${L.label} → ${R.names[choice[i]]}` : null).filter(Boolean).join("; ") + ` (${ms.toFixed(0)} ms)`
+      : "as rendered";
+    document.body.dataset.relight = "done";
+  }
+  function relightPanel(render, r) {
+    const R = render.relighting;
+    const rows = R.lights.map((L, i) => {
+      const groups = [];
+      if (L.rendered < 0) groups.push(el("option", { value: -1, text: `as rendered (${L.spectrum})`, selected: true }));
+      const families = [...new Set(R.families)];
+      for (const family of families) {
+        groups.push(el("optgroup", { label: family }, R.names.map((name, k) => R.families[k] === family
+          ? el("option", { value: k, text: name + (k === L.rendered ? " (as rendered)" : ""), selected: k === L.rendered }) : null).filter(Boolean)));
+      }
+      const select = el("select", { id: `relight-${r}-${i}`, "aria-label": `spectrum of ${L.label}`,
+        onchange: () => { relightBusy[r] = (relightBusy[r] || Promise.resolve()).then(() => applyRelight(r)); } }, groups);
+      return el("label", {}, [el("span", { class: "light-key", style: `border-color: ${LIGHT_COLOURS[i % LIGHT_COLOURS.length]}` }, []),
+        `${L.label} (${L.kind}) `, select]);
+    });
+    const reset = el("button", { type: "button", id: `relight-reset-${r}`, text: "as rendered", onclick: () => {
+      R.lights.forEach((L, i) => { document.getElementById(`relight-${r}-${i}`).value = L.rendered; });
+      relightBusy[r] = (relightBusy[r] || Promise.resolve()).then(() => applyRelight(r));
+    } });
+    const kept = render.shading === "physical" ? "irradiance, intensity or radiance" : "luminance";
+    return el("fieldset", { id: `relight-${r}` }, [
+      el("legend", { text: `relight${data.renders.length > 1 ? " " + render.name : ""}` }),
+      el("div", { class: "relight-row" }, [
+        el("div", { class: "controls" }, [...rows, reset,
+          el("output", { id: `relight-status-${r}`, "aria-live": "polite", text: "as rendered" })]),
+        el("div", { id: `relight-spectra-${r}` }, []),
+      ]),
+      el("p", { class: "hint", text: `Each light keeps its kind, place and amount (${kept}); the images of ` +
+        `${R.models.map((m) => ({ spectral: "the spectral model", rgb: "the RGB model" })[m] || m).join(" and ")} and their ΔE map are recomputed from the render's factors.` }),
+    ]);
+  }
+  api.relight = async function (r, names) { // names: one spectrum name per light (null: as rendered)
+    const R = data.renders[r].relighting;
+    R.lights.forEach((L, i) => {
+      const k = names[i] === null || names[i] === undefined ? L.rendered : R.names.indexOf(names[i]);
+      if (k < 0 && names[i]) throw new Error(`no spectrum ${names[i]} offered`);
+      document.getElementById(`relight-${r}-${i}`).value = k;
+    });
+    relightBusy[r] = (relightBusy[r] || Promise.resolve()).then(() => applyRelight(r));
+    return relightBusy[r];
+  };
+  api.values = (key) => Array.from(arrays[sources[key].kind === "image" ? sources[key].about.blob : sources[key].about.blob]);
+  api.differences = () => data.differences.map((d) => ({ key: d.key, stats: d.stats, regions: d.regions, scale: d.scale, scaleRule: d.scaleRule }));
+
   // --- the document ---------------------------------------------------------------------
   const header = el("header", {}, [
     el("h1", { text: "spectral view · " + data.title }),
@@ -260,6 +529,7 @@
       select("b-select", "B", state.b, (v) => { state.b = v; draw(); updateProbe(); }),
       ...modeRadios,
     ])]),
+    ...data.renders.map((r, i) => (r.relighting ? relightPanel(r, i) : null)).filter(Boolean),
     el("fieldset", {}, [el("legend", { text: "display" }), el("div", { class: "controls" }, [
       el("label", {}, ["exposure ", evRange]), el("label", {}, [evNumber, " EV"]),
       el("label", {}, ["tone ", tone]),
@@ -548,7 +818,8 @@
       el("tbody", {}, Array.from(values).map((v, j) => el("tr", {}, [
         el("td", { class: "wavelength", text: String(wl[j]) }), el("td", { class: "value", text: formatValue(v) })]))),
     ]);
-    const where = k > 1 ? ` (the kept pixel ${px}, ${py}: every ${k}th pixel's spectrum is in the page)` : "";
+    let where = k > 1 ? ` (the kept pixel ${px}, ${py}: every ${k}th pixel's spectrum is in the page)` : "";
+    if (render.relighting && render.relighting.images.some((key) => relitKeys.has(key))) where += " (as rendered: the spectrum is not relit)";
     return el("div", { class: "spectrum" }, [
       el("h3", { text: `${render.name}: spectrum${where}` }),
       el("p", { class: "hint", text: `${Array.from(values).some((v) => !Number.isFinite(v)) ? "NaN or infinite bands shown at 0 · " : ""}${cube.units}` }),
@@ -656,12 +927,15 @@
   // --- start: decode the arrays, then draw ----------------------------------------------
   async function start() {
     api.timings.scriptMs = started;
-    const blobKeys = Object.keys(data.blobs);
+    const blobKeys = Object.keys(data.blobs).filter((k) => !data.blobs[k].lazy); // the rest on demand
     const decoded = await Promise.all(blobKeys.map(decode));
     blobKeys.forEach((k, j) => { arrays[k] = decoded[j]; });
     api.timings.decodedMs = performance.now() - started;
     buildStats();
     updateFalseColourBar();
+    data.renders.forEach((r, i) => {
+      if (r.relighting) document.getElementById(`relight-spectra-${i}`).replaceChildren(spectraPlot(r.relighting, r.relighting.lights.map((L) => L.rendered)));
+    });
     const drawing = performance.now();
     fit(); draw(); updateProbe();
     api.timings.drawMs = performance.now() - drawing;

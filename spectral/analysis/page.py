@@ -36,7 +36,15 @@ from ..errors import SpectralError
 from ..files import atomic_output
 from ..io.png import DELTA_E_RANGE, TONES, DisplayOptions, choose_display
 from ..spectra.spectrum import WavelengthGrid
-from .compare import LoadedRender, compare_loaded, select_objects
+from .compare import (
+    DELTA_E_PERCENTILE,
+    LoadedRender,
+    compare_loaded,
+    delta_e_scale_note,
+    emitter_ids,
+    scale_pixels,
+    select_objects,
+)
 from .view_inputs import ViewInputs, ViewRender
 
 PAGE_MAX_BYTES = 50_000_000
@@ -94,6 +102,11 @@ class ViewDifference:
     report: dict
     headline: NDArray[np.bool_]
     stats_file: str | None = None
+    scale_where: NDArray[np.bool_] | None = None
+    """The pixels (H, W) whose luminance sets a physical-flavour ΔE's scale (compare's
+    :func:`~spectral.analysis.compare.scale_pixels`); None: no scale (classic, or no ids)."""
+    headline_ids: tuple[int, ...] | None = None
+    """The object ids the statistics count (None: every pixel)."""
 
 
 @dataclass(frozen=True)
@@ -148,8 +161,13 @@ def view_differences(inputs: ViewInputs, options: PageOptions) -> list[ViewDiffe
         if stats is not None:
             _check_stats(stats_file, stats, report)
         label = f"ΔE 2000 · {b_label} vs {a_label}"
+        where = None
+        if report["delta_e_scale"] is not None and a.object_id is not None:
+            chosen = select_objects(a.object_names, objects, exclude)
+            where = scale_pixels(a.object_id, chosen, emitter_ids(a.attributes))
+        headline, ids = _headline(a, report)
         found.append(
-            ViewDifference(label, a_key, b_key, values, report, _headline(a, report), stats_file)
+            ViewDifference(label, a_key, b_key, values, report, headline, stats_file, where, ids)
         )
     if unused:
         path, report = next(iter(unused.items()))
@@ -200,14 +218,15 @@ def _check_stats(path: str, given: dict, report: dict) -> None:
             )
 
 
-def _headline(a: LoadedRender, report: dict) -> NDArray[np.bool_]:
-    """The pixels (H, W) the report's statistics count."""
+def _headline(a: LoadedRender, report: dict) -> tuple[NDArray[np.bool_], tuple[int, ...] | None]:
+    """The pixels (H, W) the report's statistics count, and the object ids they are of
+    (None: every pixel)."""
     shape = a.rgb.shape[:2]
     if "included" not in report or a.object_id is None:
-        return np.ones(shape, dtype=bool)
+        return np.ones(shape, dtype=bool), None
     names = list(a.object_names)
     chosen = select_objects(names, report["included"] or None) if names else ()
-    return np.isin(a.object_id, np.asarray(chosen, dtype=np.int64))
+    return np.isin(a.object_id, np.asarray(chosen, dtype=np.int64)), tuple(chosen)
 
 
 # --- the page's data ----------------------------------------------------------------------
@@ -268,13 +287,33 @@ def colour_map(name: str) -> list[int]:
     return np.rint(table * 255).astype(int).ravel().tolist()
 
 
-def relight_note(attributes: dict) -> str:
-    """What the page says about relighting a render of these header attributes."""
-    integrator = attributes.get("spectralIntegrator")
+def relight_note(render: ViewRender) -> str:
+    """What the page says about relighting ``render``."""
+    if render.relighting is not None:
+        relit = " and ".join(MODEL_LABELS.get(m, m) for m in render.relighting.models)
+        said = (
+            "Relighting: choose each light's spectrum under Relight (the CIE illuminants, "
+            "blackbodies and LEDs the project knows, on the render's grid): the "
+            f"{relit} and their ΔE map are recomputed exactly from the direct render's "
+            "per-pixel factors (the products of each light with each material made as the "
+            "render made them)."
+        )
+        if "camera" in render.images:
+            said += (
+                " The camera's image and its ΔE map stay as rendered (its development is not "
+                "relit)."
+            )
+        if render.cube is not None:
+            said += " The probe's spectrum is the rendered one."
+        return said
+    if render.relight_note is not None:
+        return f"Relighting: not possible ({render.relight_note})."
+    integrator = render.attributes.get("spectralIntegrator")
     if integrator == "direct":
         return (
-            "Relighting: not in this page yet (a direct-lit render can be relit exactly; "
-            "the page does not carry its per-light factors)."
+            "Relighting: not from these files (a direct-lit render can be relit exactly, but "
+            "its EXRs do not hold the per-light factors; make the page with spectral render "
+            "… --view, or show the render in a notebook, to relight it)."
         )
     if integrator in ("whitted", "path"):
         return f"Relighting: not possible ({integrator} integrator: light paths bounce)."
@@ -294,7 +333,8 @@ def render_data(render: ViewRender, observer: str) -> dict:
         "integrator": str(attributes.get("spectralIntegrator", "")),
         "observer": observer,
         "objectNames": list(first.object_names),
-        "relight": relight_note(attributes),
+        "relight": relight_note(render),
+        "relighting": None,
     }
 
 
@@ -323,14 +363,18 @@ def page_data(inputs: ViewInputs, options: PageOptions) -> tuple[dict, dict[str,
     blobs: dict[str, str] = {}
     shapes: dict[str, dict] = {}
 
-    def add(array: NDArray) -> str:
+    def add(array: NDArray, lazy: bool = False) -> str:
         key = f"b{len(blobs)}"
         shapes[key], blobs[key] = pack(array)
+        if lazy:  # decoded when first needed (relighting), not when the page opens
+            shapes[key]["lazy"] = True
         return key
 
     ev, ev_note = initial_display(inputs, options)
     notes = [ev_note] if ev_note else []
     data: dict = {
+        "scaleRuleTemplate": delta_e_scale_note(1.0).replace("1)", "{scale})"),
+        "scalePercentile": DELTA_E_PERCENTILE,
         "width": width,
         "height": height,
         "space": space_data(first.space),
@@ -357,6 +401,9 @@ def page_data(inputs: ViewInputs, options: PageOptions) -> tuple[dict, dict[str,
         ids = next((i.object_id for i in render.images.values() if i.object_id is not None), None)
         described["ids"] = add(ids.astype(np.int32)) if ids is not None else None
         described["cube"] = None
+        if render.relighting is not None:
+            keys = {model: key for key, _, i, model, _ in images if i == r}
+            described["relighting"] = relighting_data(render.relighting, keys, add)
         data["renders"].append(described)
     vmax = options.vmax
     for d, difference in enumerate(differences):
@@ -371,6 +418,10 @@ def page_data(inputs: ViewInputs, options: PageOptions) -> tuple[dict, dict[str,
             "statisticsOver": report["statistics_over"], "regions": report["regions"],
             "scaleRule": report["delta_e_scale_rule"], "statsFile": difference.stats_file,
             "histogram": {"edges": edges.tolist(), "counts": counts.tolist()},
+            "headlineIds": None if difference.headline_ids is None else
+            list(difference.headline_ids), "scale": report["delta_e_scale"],
+            "scaleWhere": None if difference.scale_where is None else
+            add(difference.scale_where.astype(np.uint8), lazy=True),
         })  # fmt: skip
     data["locus"] = spectral_locus(observers[0])
     # The cubes take what is left of the page's size, every k-th pixel when that is short.
@@ -400,6 +451,42 @@ def page_data(inputs: ViewInputs, options: PageOptions) -> tuple[dict, dict[str,
         )
     data["title"] = page_title(renders)
     return data, blobs
+
+
+def relighting_data(relighting, keys: dict[str, str], add) -> dict:
+    """The page's description of a render's relighting (:class:`~spectral.renderer.relight.
+    Relighting`): the images it relights (``keys``: model → image key), the offered
+    spectra, each light's products (float64) and the factors (float32), their arrays added
+    by ``add`` to be decoded when the page first relights."""
+    factors = relighting.factors
+    lights = []
+    for light in relighting.lights:
+        lights.append({
+            "label": light.label, "kind": light.kind, "spectrum": light.spectrum,
+            "column": light.column, "rendered": light.rendered,
+            "products": int(light.own.shape[-2]),
+            "own": add(light.own, lazy=True), "under": add(light.under, lazy=True),
+        })  # fmt: skip
+    f32 = np.float32
+    return {
+        "images": [keys[model] for model in relighting.models],
+        "models": list(relighting.models),
+        "materials": relighting.materials,
+        "names": list(relighting.names),
+        "families": list(relighting.families),
+        "wavelengths": relighting.wavelengths_nm.tolist(),
+        "spectra": add(relighting.spectra.astype(f32)),
+        "lights": lights,
+        "factors": {
+            "entries": factors.entries,
+            "lights": int(factors.diffuse.shape[0]),
+            "count": add(factors.count, lazy=True),
+            "material": add(factors.material, lazy=True),
+            "weight": add(factors.weight.astype(f32), lazy=True),
+            "diffuse": add(factors.diffuse.astype(f32), lazy=True),
+            "specular": add(factors.specular.astype(f32), lazy=True),
+        },
+    }
 
 
 def page_title(renders: Sequence[ViewRender]) -> str:

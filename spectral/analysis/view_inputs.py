@@ -15,6 +15,7 @@ import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +24,9 @@ from ..errors import SpectralError
 from ..io.exr import parse_band_name, read_exr
 from ..io.naming import EARLIER_NAMES
 from .compare import LoadedRender, check_finite, load_render, same_space
+
+if TYPE_CHECKING:
+    from ..renderer.relight import Relighting
 
 MODELS = ("spectral", "rgb", "camera")
 """The colour images a render may have, in the order the page lists them."""
@@ -58,13 +62,18 @@ class SpectralCube:
 class ViewRender:
     """One render's images for the page: ``images`` per model (``spectral``, ``rgb``,
     ``camera``; a file of another tool: its file name), each read as ``spectral compare``
-    reads it, and the spectral ``cube`` when there is one."""
+    reads it, the spectral ``cube`` when there is one, and for a direct render made in
+    memory (``render --view``, a notebook) its ``relighting``."""
 
     name: str
     images: dict[str, LoadedRender]
     cube: SpectralCube | None = None
     attributes: dict = field(default_factory=dict)
     """The header attributes of its first image (scene, lights, flavour, integrator)."""
+    relighting: Relighting | None = None
+    """What the page relights the render with (a render in memory, direct-lit), or None."""
+    relight_note: str | None = None
+    """Why a render in memory cannot be relit (None: it can, or it is files)."""
 
 
 def render_stem(path: Path) -> tuple[str, str | None]:

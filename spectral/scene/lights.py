@@ -9,13 +9,13 @@ module imports no numba."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import SpectralError
-from ..spectra.spectrum import Spectrum
+from ..spectra.spectrum import Quantity, Spectrum
 from ..validate import Table
 
 LIGHT_KINDS = ("directional", "point", "spot", "ambient")
@@ -247,6 +247,42 @@ class Light:
             cos_theta = -(direction[:, 0] * ax + direction[:, 1] * ay + direction[:, 2] * az)
             falloff = falloff * spot_factor(cos_theta, *self.cone_cosines)
         return LightGeometry(direction, distance, falloff)
+
+
+def emission_measure(shape: Spectrum, shading: str, observer: str) -> float:
+    """What a light's amount sets of its spectrum ``shape`` (a named spectrum on the
+    scene's grid): in the classic flavour its luminance Y (the observer's, a flat 1 has
+    Y = 1), in the physical one its integral Σ v·Δλ over the grid (the values' unit × nm).
+    The loader scales a light's spectrum by amount / this."""
+    if shading == "classic":
+        from ..colorimetry.observer import luminance
+
+        return luminance(shape.values, shape.grid, observer)
+    return shape.integrate()
+
+
+def emission_quantity(shading: str) -> Quantity:
+    """The quantity a light's spectrum holds in ``shading``: relative (classic) or energy."""
+    return Quantity.RELATIVE if shading == "classic" else Quantity.ENERGY
+
+
+def light_under(light: Light, shape: Spectrum, shading: str, observer: str) -> Light:
+    """``light`` with the spectrum ``shape`` (a named spectrum on its grid) in place of its
+    own, as the scene file would make it with that ``spectrum`` and the same amount: the
+    classic flavour's luminance, the physical flavour's irradiance, intensity or radiance
+    (a power already turned into intensity), the amount of a light given as RGB as the
+    user wrote it. Kind, place, fall-off and cone stay. A SpectralError when ``shape`` has
+    no luminance (classic) or no power (physical) on the grid."""
+    measure = emission_measure(shape, shading, observer)
+    if not measure > 0:
+        what = "luminance" if shading == "classic" else "power"
+        raise SpectralError(f"{shape.name!r} has no {what} on the grid {shape.grid}")
+    if light.given is not None:
+        amount = light.given.amount
+    else:
+        amount = emission_measure(light.spectrum, shading, observer)
+    spectrum = shape.scaled(amount / measure, emission_quantity(shading))
+    return replace(light, spectrum=spectrum, rgb=None, given=None)
 
 
 def check_light_peak(t: Table, key: str, amount: float, shape: Spectrum, factor: float) -> None:

@@ -95,6 +95,8 @@ from .lights import (
     check_attenuation_gain,
     check_light_peak,
     cone_cosines,
+    emission_measure,
+    emission_quantity,
 )
 from .materials import (
     FILM_KINDS,
@@ -811,17 +813,18 @@ def _light(t: Table, settings: Settings, base_dir) -> Light:
     if settings.shading == "classic":
         # An RGB light's spectrum has the colour (and luminance) of its RGB: zero only for
         # black, which is tested here, before the spectrum is made.
-        y = luminance(shape.values, grid, settings.observer) if shape is not None else rgb.max()
+        y = rgb.max() if shape is None else emission_measure(shape, "classic", settings.observer)
         if y <= 0:
             raise t.error("spectrum", f"{name!r} has no luminance on the grid {grid}")
         if shape is not None:  # a named spectrum is scaled to Y = intensity
             factor = amount / y
             check_light_peak(t, amount_key, amount, shape, factor)
-            spectrum = shape.scaled(factor, Quantity.RELATIVE)
+            spectrum = shape.scaled(factor, emission_quantity("classic"))
         else:
             rgb_input = GivenRGB(rgb, amount_key, amount, amount, t.where)
     else:
-        total = shape.integrate() if shape is not None else rgb.max()
+        observer = settings.observer
+        total = rgb.max() if shape is None else emission_measure(shape, "physical", observer)
         if total <= 0:
             raise t.error("spectrum", f"{name!r} has no power on the grid {grid}")
         shown = t.data[amount_key] if given else amount
@@ -831,7 +834,7 @@ def _light(t: Table, settings: Settings, base_dir) -> Light:
             amount = amount / beam_solid_angle(*cone_cosines(*cone))
         if shape is not None:
             check_light_peak(t, amount_key, shown, shape, amount / total)
-            spectrum = shape.scaled(amount / total, Quantity.ENERGY)
+            spectrum = shape.scaled(amount / total, emission_quantity("physical"))
         else:
             rgb_input = GivenRGB(rgb, amount_key, amount, shown, t.where)
 
