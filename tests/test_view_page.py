@@ -311,25 +311,216 @@ def test_the_wheel_zooms_pixel_exact(opened):
     assert zoomed == [",".join(map(str, expected))]
 
 
+# --- relighting ---------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def relit(tmp_path_factory):
+    """The ColorChecker scene (lit by CIE D65: a directional and an ambient light) at 32×24,
+    its page made by render --view (which carries the factors), and the same render under
+    CIE A (render --light cie:A) with compare's stats.json of it; the folder."""
+    folder = tmp_path_factory.mktemp("view-relight")
+    for name, extra in (("cc", ("--view", folder / "cc.html", "--spectral-exr",
+                                folder / "cc.spectrum.exr")),
+                        ("ccA", ("--light", "cie:A"))):  # fmt: skip
+        done = run_cli("render", "colorchecker", "--resolution", "32x24", "--model", "both",
+                       "--quiet", "--out", folder / f"{name}.exr", *extra)  # fmt: skip
+        assert done.returncode == 0, done.stderr
+    for name in ("cc", "ccA"):
+        pair = [folder / f"{name}.spectral-model.exr", folder / f"{name}.rgb-model.exr"]
+        assert run_cli("compare", *pair, "--out", folder / f"cmp-{name}").returncode == 0
+    return folder
+
+
+def choose_lights(driver, names, render=0):
+    """Pick each light's spectrum in the page's relight selects (by its option's text), as
+    a user does, and wait until the page has relit."""
+    lights = driver.execute_script(
+        f"return spectralView.data.renders[{render}].relighting.lights.length"
+    )
+    assert lights == len(names)
+    for i, name in enumerate(names):
+        select = Select(driver.find_element(By.ID, f"relight-{render}-{i}"))
+        matching = [o.text for o in select.options if o.text.split(" (")[0] == name]
+        select.select_by_visible_text(matching[0])
+    wait_relit(driver)
+
+
+def wait_relit(driver):
+    start = time.perf_counter()
+    while driver.execute_script("return document.body.dataset.relight || ''") != "done":
+        assert time.perf_counter() - start < OPEN_TIMEOUT_S, "the page did not relight"
+        time.sleep(0.02)
+    driver.execute_script("document.body.dataset.relight = ''")  # the next change waits again
+
+
+def linear(driver, key):
+    """The linear values (H, W, 3) the page holds for image ``key`` now (float32)."""
+    h, w = driver.execute_script("return [spectralView.data.height, spectralView.data.width]")
+    values = driver.execute_script(f"return spectralView.values('{key}')")
+    return np.array(values, dtype=np.float32).reshape(h, w, 3)
+
+
+def near(got, expected, rtol=1e-5):
+    """``got`` within ``rtol`` of ``expected`` (and of 1e-6 of its peak: channels near 0)."""
+    expected = np.asarray(expected, dtype=np.float64)
+    scale = np.abs(expected) + 1e-6 * np.abs(expected).max()
+    worst = float(np.max(np.abs(np.asarray(got, dtype=np.float64) - expected) / scale))
+    assert worst < rtol, worst
+
+
+def stat_cells(driver, key="d0"):
+    """The ΔE statistics the page shows for map ``key``, by name (their data-value)."""
+    cells = driver.find_elements(By.CSS_SELECTOR, f"#stats-{key} td[data-stat]")
+    return {c.get_attribute("data-stat"): float(c.get_attribute("data-value")) for c in cells}
+
+
+def test_relighting_to_d65_leaves_the_images_unchanged(browser, relit):
+    open_page(browser, relit / "cc.html")
+    rendered = json.loads((relit / "cmp-cc" / "stats.json").read_text())["stats"]
+    choose_lights(browser, ["cie:A", "cie:A"])  # away, then back to the render's own D65
+    choose_lights(browser, ["cie:D65", "cie:D65"])
+    assert browser.find_element(By.ID, "relight-status-0").text == "as rendered"
+    space = sp.colour_space("srgb-linear")
+    for key, name in (("i0", "cc.spectral-model.exr"), ("i1", "cc.rgb-model.exr")):
+        image = exr(relit, name).rgb
+        np.testing.assert_array_equal(linear(browser, key), image)  # bit for bit
+        np.testing.assert_array_equal(displayed(browser, key), sp.to_display_srgb(image, space))
+    de = sp.delta_e(exr(relit, "cc.spectral-model.exr").rgb.astype(np.float64),
+                    exr(relit, "cc.rgb-model.exr").rgb.astype(np.float64))  # fmt: skip
+    values = browser.execute_script("return spectralView.values('d0')")
+    np.testing.assert_array_equal(np.float32(values).reshape(de.shape), np.float32(de))
+    assert stat_cells(browser) == rendered  # compare's numbers of the render, exactly
+    assert "relit" not in browser.find_element(By.ID, "label-a").text
+
+
+def test_relighting_to_cie_a_matches_a_render_under_a(browser, relit, shots):
+    open_page(browser, relit / "cc.html")
+    choose_lights(browser, ["cie:A", "cie:A"])
+    status = browser.find_element(By.ID, "relight-status-0").text
+    assert status.startswith("relit: [[lights]] #1 → cie:A; [[lights]] #2 → cie:A")
+    under_a = {key: exr(relit, f"ccA.{name}.exr") for key, name in
+               (("i0", "spectral-model"), ("i1", "rgb-model"))}  # fmt: skip
+    for key, image in under_a.items():
+        near(linear(browser, key), image.rgb)
+    # The probe reads the relit values, and says the spectrum is the rendered one.
+    spectral, rgb = under_a["i0"], under_a["i1"]
+    names = spectral.object_names
+    y, x = np.argwhere(spectral.object_id == names.index("patch 18 (cyan)"))[0]
+    browser.execute_script("spectralView.probe(arguments[0], arguments[1])", int(x), int(y))
+    for key, image in under_a.items():
+        shown = np.float32(cell_texts(browser, f"#probe-values tr[data-key={key}] td.value"))
+        near(shown, image.rgb[y, x])
+    heading = browser.find_element(By.CSS_SELECTOR, "#probe .spectrum h3").text
+    assert "the spectrum is not relit" in heading
+    # The ΔE map and compare's statistics of the render under A.
+    de = sp.delta_e(spectral.rgb.astype(np.float64), rgb.rgb.astype(np.float64))
+    values = np.array(browser.execute_script("return spectralView.values('d0')")).reshape(de.shape)
+    np.testing.assert_allclose(values, de, rtol=0, atol=2e-4)
+    (probed,) = cell_texts(browser, "#probe-delta-e td.value")
+    assert abs(float(probed) - de[y, x]) < 2e-4
+    report = json.loads((relit / "cmp-ccA" / "stats.json").read_text())
+    shown = stat_cells(browser)
+    assert shown["count"] == report["stats"]["count"]
+    for key, value in report["stats"].items():
+        assert shown[key] == pytest.approx(value, rel=1e-4, abs=1e-6), key
+    rows = browser.find_elements(By.CSS_SELECTOR, "#regions-d0 tbody tr")
+    assert len(rows) == len(report["regions"])
+    for row, expected in zip(rows, report["regions"], strict=True):
+        mean = row.find_element(By.CSS_SELECTOR, "td[data-stat=mean]").get_attribute("data-value")
+        assert float(mean) == pytest.approx(expected["mean"], rel=1e-4, abs=1e-6)
+    assert browser.find_element(By.ID, "label-a").text == "A: spectral model · relit"
+    browser.save_screenshot(str(shots / "relit-cie-a.png"))
+    # "as rendered" puts every value back.
+    browser.find_element(By.ID, "relight-reset-0").click()
+    wait_relit(browser)
+    np.testing.assert_array_equal(linear(browser, "i0"), exr(relit, "cc.spectral-model.exr").rgb)
+
+
+def test_a_physical_render_is_relit_on_compares_scale(browser, tmp_path):
+    scene = tmp_path / "lamp.toml"
+    scene.write_text(
+        '[settings]\nshading = "physical"\n'
+        "[camera]\nposition = [0, 0.5, 4]\nlook_at = [0, 0.3, 0]\nresolution = [24, 16]\n"
+        '[[lights]]\nkind = "point"\nspectrum = "cie:D65"\nposition = [1, 2, 3]\npower = 40\n'
+        '[[materials]]\nname = "cyan"\ndiffuse = "colorchecker:cyan"\nspecular = 0.2\n'
+        '[[materials]]\nname = "floor"\ndiffuse = "colorchecker:neutral 5"\nspecular = 0\n'
+        '[[objects]]\nkind = "sphere"\ncenter = [0, 0.6, 0]\nradius = 0.6\nmaterial = "cyan"\n'
+        '[[objects]]\nkind = "plane"\npoint = [0, 0, 0]\nnormal = [0, 1, 0]\nmaterial = "floor"\n'
+        '[[objects]]\nkind = "sphere"\ncenter = [-1.3, 0.4, 0]\nradius = 0.4\n'
+        'material = "floor"\n',
+        encoding="utf-8",
+    )
+    for name, extra in (("lamp", ("--view", tmp_path / "lamp.html")),
+                        ("lampA", ("--light", "led:590"))):  # fmt: skip
+        done = run_cli("render", scene, "--model", "both", "--quiet", "--out",
+                       tmp_path / f"{name}.exr", *extra)  # fmt: skip
+        assert done.returncode == 0, done.stderr
+    open_page(browser, tmp_path / "lamp.html")
+    choose_lights(browser, ["led:590"])
+    for key, name in (("i0", "spectral-model"), ("i1", "rgb-model")):
+        near(linear(browser, key), exr(tmp_path, f"lampA.{name}.exr").rgb)
+    pair = [tmp_path / "lampA.spectral-model.exr", tmp_path / "lampA.rgb-model.exr"]
+    assert run_cli("compare", *pair, "--out", tmp_path / "cmp").returncode == 0
+    report = json.loads((tmp_path / "cmp" / "stats.json").read_text())
+    (difference,) = browser.execute_script("return spectralView.differences()")
+    assert difference["scale"] == pytest.approx(report["delta_e_scale"], rel=1e-5)
+    assert report["delta_e_scale"] > 10  # radiance far below 1: the scale is compare's own
+    for key, value in report["stats"].items():
+        assert difference["stats"][key] == pytest.approx(value, rel=1e-4, abs=1e-6), key
+    assert difference["scaleRule"].startswith("ΔE on the scale where the 99th percentile")
+
+
+def test_a_page_of_files_says_it_cannot_relight(opened):
+    driver, _folder = opened
+    assert driver.find_elements(By.CSS_SELECTOR, "fieldset[id^=relight]") == []
+    note = driver.find_element(By.CSS_SELECTOR, "#notes li.relight").text
+    assert "Relighting: not from these files" in note and "--view" in note
+
+
 # --- opening a large pair -----------------------------------------------------------------
 
 
 def test_a_1920x1080_pair_opens_quickly(browser, tmp_path, shots):
+    start = time.perf_counter()
     done = run_cli("render", "two_lights", "--resolution", "1920x1080", "--model", "both",
-                   "--quiet", "--out", tmp_path / "big.exr")  # fmt: skip
+                   "--quiet", "--out", tmp_path / "big.exr", "--view",
+                   tmp_path / "relit.html")  # fmt: skip
     assert done.returncode == 0, done.stderr
+    rendered = time.perf_counter() - start
     start = time.perf_counter()
     assert run_cli("view", tmp_path / "big", "--out", tmp_path / "big.html").returncode == 0
     built = time.perf_counter() - start
     seconds, timings = open_page(browser, tmp_path / "big.html")
     size = (tmp_path / "big.html").stat().st_size
-    line = (
+    lines = [
         f"1920x1080 pair: page {size / 1e6:.1f} MB built in {built:.2f} s; opened in headless "
         f"Chromium in {seconds:.2f} s (ready {timings['readyMs']:.0f} ms after navigation: "
         f"script from {timings['scriptMs']:.0f} ms, arrays decoded {timings['decodedMs']:.0f} "
         f"ms, first draw {timings['drawMs']:.0f} ms)"
-    )
-    print("\n" + line)
-    (shots / "timing.txt").write_text(line + "\n")
+    ]
     browser.save_screenshot(str(shots / "pair-1920x1080.png"))
     assert seconds < 20  # generous: the target (2 s) is measured and reported, not asserted
+    # The page render --view made, with the factors for relighting: its size, how long it
+    # takes to open, and to relight both lights (the images and the ΔE map).
+    relit_seconds, relit_timings = open_page(browser, tmp_path / "relit.html")
+    relit_size = (tmp_path / "relit.html").stat().st_size
+    start = time.perf_counter()
+    browser.execute_async_script(
+        "const done = arguments[arguments.length - 1];"
+        "spectralView.relight(0, ['cie:D65', 'led:590', null]).then(() => done(true));"
+    )
+    relight = time.perf_counter() - start
+    relit_timings = browser.execute_script("return spectralView.timings")
+    lines.append(
+        f"1920x1080 render --view (with relighting): page {relit_size / 1e6:.1f} MB, the "
+        f"render and its page {rendered:.1f} s; opened in {relit_seconds:.2f} s (ready "
+        f"{relit_timings['readyMs']:.0f} ms); two lights relit in {relight:.2f} s (in the "
+        f"page {relit_timings['relightMs']:.0f} ms, of which the factors' first decoding "
+        f"{relit_timings['relightDecodeMs']:.0f} ms)"
+    )
+    assert browser.find_element(By.ID, "relight-status-0").text.startswith("relit:")
+    browser.save_screenshot(str(shots / "relit-1920x1080.png"))
+    print("\n" + "\n".join(lines))
+    (shots / "timing.txt").write_text("\n".join(lines) + "\n")
+    assert relit_seconds < 20 and relight < 30

@@ -243,7 +243,7 @@
     const F = R.factors, E = F.entries, M = R.materials, G = R.images.length;
     const count = arrays[F.count], material = arrays[F.material], weight = arrays[F.weight];
     const D = arrays[F.diffuse], S = arrays[F.specular];
-    const out = Float64Array.from(base);
+    const out = new Float64Array(base);
     R.lights.forEach((L, i) => {
       const k = choice[i];
       if (k < 0 || k === L.rendered) return;
@@ -266,7 +266,7 @@
         }
       }
     });
-    return Float32Array.from(out); // as a render's float32 film holds it
+    return new Float32Array(out); // rounded as a render's float32 film holds it
   }
 
   // CIE L*a*b* under the space's white (colour-science XYZ_to_Lab) and ΔE 2000
@@ -311,7 +311,8 @@
     const out = new Float64Array(W * H), la = [0, 0, 0], lb = [0, 0, 0];
     for (let i = 0, p = 0; i < W * H; i++, p += 3) {
       const a0 = A[p], a1 = A[p + 1], a2 = A[p + 2], b0 = B[p], b1 = B[p + 1], b2 = B[p + 2];
-      const usable = [a0, a1, a2, b0, b1, b2].every((v) => Math.abs(v) <= FLOAT32_MAX);
+      const usable = Math.abs(a0) <= FLOAT32_MAX && Math.abs(a1) <= FLOAT32_MAX && Math.abs(a2) <= FLOAT32_MAX
+        && Math.abs(b0) <= FLOAT32_MAX && Math.abs(b1) <= FLOAT32_MAX && Math.abs(b2) <= FLOAT32_MAX;
       if (!usable) { out[i] = NaN; continue; }
       if (a0 === b0 && a1 === b1 && a2 === b2) { out[i] = 0; continue; }
       lab(a0 * scale, a1 * scale, a2 * scale, la);
@@ -328,10 +329,13 @@
     const a = sorted[lo], b = sorted[hi];
     return t >= 0.5 ? b - (b - a) * (1 - t) : a + (b - a) * t;
   }
-  function deStats(values) {
-    const n = values.length, sorted = Float64Array.from(values).sort();
+  function deStats(values) { // values: a Float64Array
+    const n = values.length, sorted = new Float64Array(values).sort();
     let sum = 0, above1 = 0, above2 = 0, above5 = 0;
-    for (const v of values) { sum += v; if (v > 1) above1++; if (v > 2) above2++; if (v > 5) above5++; }
+    for (let j = 0; j < n; j++) {
+      const v = values[j];
+      sum += v; if (v > 1) above1++; if (v > 2) above2++; if (v > 5) above5++;
+    }
     const median = n % 2 ? sorted[(n - 1) / 2] : (sorted[n / 2 - 1] + sorted[n / 2]) / 2;
     return { count: n, mean: sum / n, median, p95: percentile(sorted, 95), max: sorted[n - 1],
       share_above_1: above1 / n, share_above_2: above2 / n, share_above_5: above5 / n };
@@ -344,7 +348,7 @@
       if (Number.isFinite(y)) ys.push(y);
     }
     if (!ys.length) return 1;
-    const level = percentile(Float64Array.from(ys).sort(), data.scalePercentile);
+    const level = percentile(new Float64Array(ys).sort(), data.scalePercentile);
     const scale = level > 0 ? 1 / level : 1;
     return Number.isFinite(scale) ? scale : 1;
   }
@@ -360,19 +364,34 @@
     const A = arrays[sources[d.a].about.blob], B = arrays[sources[d.b].about.blob];
     const scale = d.rendered.scale === null ? 1 : deScale(A, d.scaleWhere ? arrays[d.scaleWhere] : null);
     const values = deltaEMap(A, B, scale);
-    arrays[d.blob] = Float32Array.from(values);
-    const chosen = d.headlineIds ? new Set(d.headlineIds) : null, counted = [], byId = new Map();
-    for (let i = 0; i < W * H; i++) {
-      const id = ids ? ids[i] : -1;
-      if (!chosen || chosen.has(id)) counted.push(values[i]);
-      if (id >= 0) { if (!byId.has(id)) byId.set(id, []); byId.get(id).push(values[i]); }
+    arrays[d.blob] = new Float32Array(values);
+    // The pixels of each object, grouped (ids from −1, the background), and the headline's.
+    const n = W * H, objects = data.renders[sources[d.a].about.render].objectNames.length;
+    let top = objects;
+    if (ids) for (let i = 0; i < n; i++) if (ids[i] > top) top = ids[i];
+    const starts = new Int32Array(top + 3);
+    for (let i = 0; i < n; i++) starts[(ids ? ids[i] : -1) + 2]++;
+    for (let j = 1; j < starts.length; j++) starts[j] += starts[j - 1];
+    const grouped = new Float64Array(n), at = starts.slice();
+    for (let i = 0; i < n; i++) grouped[at[(ids ? ids[i] : -1) + 1]++] = values[i];
+    const chosen = d.headlineIds ? new Set(d.headlineIds) : null;
+    let counted = values;
+    if (chosen) {
+      const parts = [...chosen].filter((id) => id >= -1 && id <= top).map((id) => grouped.subarray(starts[id + 1], starts[id + 2]));
+      counted = new Float64Array(parts.reduce((t, part) => t + part.length, 0));
+      let o = 0;
+      for (const part of parts) { counted.set(part, o); o += part.length; }
     }
+    const byId = (id) => (id >= -1 && id <= top ? grouped.subarray(starts[id + 1], starts[id + 2]) : new Float64Array(0));
     d.stats = deStats(counted);
-    d.regions = d.rendered.regions.map((row) => ({ ...row, ...deStats(byId.get(row.id) || []) }));
-    const top = Math.max(d.stats.max, 1e-9), bins = d.rendered.histogram.counts.length;
+    d.regions = d.rendered.regions.map((row) => ({ ...row, ...deStats(byId(row.id)) }));
+    const high = Math.max(d.stats.max, 1e-9), bins = d.rendered.histogram.counts.length;
     const counts = new Array(bins).fill(0);
-    for (const v of counted) if (v >= 0 && v <= top) counts[Math.min(bins - 1, Math.floor((v / top) * bins))]++;
-    d.histogram = { edges: Array.from({ length: bins + 1 }, (_, j) => (top * j) / bins), counts };
+    for (let j = 0; j < counted.length; j++) {
+      const v = counted[j];
+      if (v >= 0 && v <= high) counts[Math.min(bins - 1, Math.floor((v / high) * bins))]++;
+    }
+    d.histogram = { edges: Array.from({ length: bins + 1 }, (_, j) => (high * j) / bins), counts };
     d.scale = d.rendered.scale === null ? null : scale;
     d.scaleRule = d.scale === null ? d.rendered.scaleRule : data.scaleRuleTemplate.replace("{scale}", formatG6(scale));
   }
@@ -424,12 +443,14 @@
     R.lights.forEach((L, i) => { if (changed[i]) need.push(L.own, L.under); });
     for (const d of data.differences) if (d.scaleWhere) need.push(d.scaleWhere);
     await ensure(any ? need : []);
+    const decoded = performance.now();
     R.images.forEach((key, g) => {
       const blob = sources[key].about.blob;
       if (!(blob in pristine)) pristine[blob] = arrays[blob];
       arrays[blob] = any ? relitImage(R, g, pristine[blob], choice) : pristine[blob];
       if (any) relitKeys.add(key); else relitKeys.delete(key);
     });
+    api.timings.relightImagesMs = performance.now() - decoded;
     const mine = new Set(data.images.filter((im) => im.render === r).map((im) => im.key));
     for (const key of mine) if (!R.images.includes(key)) { if (any) staleKeys.add(key); else staleKeys.delete(key); }
     for (const d of data.differences) {
@@ -441,6 +462,7 @@
         if (any) staleKeys.add(d.key); else staleKeys.delete(d.key);
       }
     }
+    api.timings.relightDifferencesMs = performance.now() - decoded - api.timings.relightImagesMs;
     for (const found of Object.values(layers)) found.signature = null;
     relabel();
     statsSection.replaceChildren();
@@ -449,6 +471,7 @@
     document.getElementById(`relight-spectra-${r}`).replaceChildren(spectraPlot(R, choice));
     const ms = performance.now() - started;
     api.timings.relightMs = ms;
+    api.timings.relightDecodeMs = decoded - started;
     status.textContent = any
       ? "relit: " + R.lights.map((L, i) => changed[i] ? `${L.label} → ${R.names[choice[i]]}` : null).filter(Boolean).join("; ") + ` (${ms.toFixed(0)} ms)`
       : "as rendered";
