@@ -7,13 +7,21 @@ from __future__ import annotations
 
 import base64
 import json
+import os
 import re
 import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
 import zlib
 
 import numpy as np
 import pytest
-from conftest import run_cli
+from conftest import REPO, run_cli
 
 import spectral as sp
 from spectral.analysis.compare import compare_renders
@@ -342,3 +350,88 @@ def test_a_missing_render_and_a_bad_page_name_are_refused(tmp_path, rendered):
     unrelated = tmp_path / "other.json"
     unrelated.write_text(json.dumps({"a": "x.exr", "b": "y.exr", "metric": "de2000", "stats": {}}))
     refused(tmp_path, stem, unrelated, says="compares x.exr and y.exr, not a pair the page shows")
+
+
+# --- spectral view --serve ------------------------------------------------------------------
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def start_server(*arguments) -> subprocess.Popen:
+    """``python -m spectral view ARGUMENTS --serve`` in its own process, once it serves."""
+    env = dict(os.environ, PYTHONWARNINGS="ignore", COLOUR_SCIENCE__FILTER_USAGE_WARNINGS="1")
+    server = subprocess.Popen(
+        [sys.executable, "-m", "spectral", "view", *map(str, arguments), "--serve"],
+        cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    start = time.perf_counter()
+    line = ""
+    while not line.startswith("serving the page at"):
+        line = server.stdout.readline()
+        if not line and server.poll() is not None:
+            raise AssertionError(f"the server stopped: {server.stderr.read()}")
+        assert time.perf_counter() - start < 120, "the server did not start"
+    return server
+
+
+def test_serve_serves_the_page_until_ctrl_c(rendered, tmp_path):
+    folder, stem = rendered
+    assert run_cli("view", stem, "--out", tmp_path / "page.html").returncode == 0
+    before = listing(folder)
+    port = free_port()
+    server = start_server(stem, "--port", port)
+    try:
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=30) as answer:
+            assert answer.status == 200
+            assert answer.headers["Content-Type"] == "text/html; charset=utf-8"
+            page = answer.read()
+        assert page == (tmp_path / "page.html").read_bytes()  # the page view --out writes
+        with pytest.raises(urllib.error.HTTPError) as missing:
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/data.bin", timeout=30)
+        assert missing.value.code == 404
+        server.send_signal(signal.SIGINT)  # Ctrl-C
+        _out, err = server.communicate(timeout=60)
+    finally:
+        if server.poll() is None:
+            server.kill()
+            server.communicate()
+    assert server.returncode == 130, err
+    assert f"stopped serving http://127.0.0.1:{port}/" in err and "Traceback" not in err
+    assert listing(folder) == before  # nothing written, no temporary file left
+    with pytest.raises(OSError):  # the port is free again: nothing listens
+        socket.create_connection(("127.0.0.1", port), timeout=5).close()
+
+
+def test_serve_listens_on_this_machine_only(rendered):
+    from spectral.cli.view import page_server
+
+    server = page_server(0)
+    try:
+        assert server.server_address[0] == "127.0.0.1"
+    finally:
+        server.server_close()
+
+
+def test_a_port_in_use_is_a_located_error(rendered, tmp_path):
+    _folder, stem = rendered
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        done = run_cli("view", stem, "--serve", "--port", port, "--out", tmp_path / "p.html")
+    assert done.returncode == 2
+    assert f"--port {port}: 127.0.0.1:{port} is in use" in done.stderr
+    assert "choose another --port (0 picks a free one)" in done.stderr
+    assert listing(tmp_path) == []  # the port is checked before anything is made
+    for arguments, says in (
+        (("--port", "8000", "--out", tmp_path / "p.html"), "--port 8000: applies to --serve"),
+        ((), "give --out NAME.html (the page to write), or --serve"),
+        (("--serve", "--port", "70000"), "70000: expected a port number 0-65535"),
+    ):
+        done = run_cli("view", stem, *arguments)
+        assert done.returncode == 2 and says in done.stderr, done.stderr
+    assert listing(tmp_path) == []

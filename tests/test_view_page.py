@@ -478,6 +478,47 @@ def test_a_page_of_files_says_it_cannot_relight(opened):
     assert "Relighting: not from these files" in note and "--view" in note
 
 
+def test_the_served_page_opens(browser, relit):
+    """spectral view --serve of the files (no factors) and the page as served over HTTP."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    from conftest import REPO
+
+    env = dict(os.environ, PYTHONWARNINGS="ignore", COLOUR_SCIENCE__FILTER_USAGE_WARNINGS="1")
+    server = subprocess.Popen(
+        [sys.executable, "-m", "spectral", "view", str(relit / "cc"), "--serve", "--port", "0"],
+        cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        line = ""
+        while not line.startswith("serving the page at"):
+            line = server.stdout.readline()
+            assert line or server.poll() is None, server.stderr.read()
+        address = line.split()[4]
+        assert address.startswith("http://127.0.0.1:")
+        driver = browser
+        start = time.perf_counter()
+        driver.get(address)
+        while not driver.execute_script("return document.body.dataset.ready || ''"):
+            assert time.perf_counter() - start < OPEN_TIMEOUT_S
+            time.sleep(0.02)
+        assert driver.execute_script("return document.body.dataset.ready") == "true"
+        np.testing.assert_array_equal(linear(driver, "i0"), exr(relit, "cc.spectral-model.exr").rgb)
+        assert (
+            "not from these files" in driver.find_element(By.CSS_SELECTOR, "#notes li.relight").text
+        )
+        server.send_signal(signal.SIGINT)
+        server.communicate(timeout=60)
+    finally:
+        if server.poll() is None:
+            server.kill()
+            server.communicate()
+    assert server.returncode == 130
+
+
 # --- opening a large pair -----------------------------------------------------------------
 
 

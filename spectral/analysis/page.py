@@ -545,6 +545,26 @@ connect-src data: blob:">
 """
 
 
+def view_page(inputs: ViewInputs, options: PageOptions | None = None) -> tuple[bytes, dict]:
+    """The comparison page of ``inputs`` as UTF-8 bytes, and its description (the JSON the
+    page holds: its notes, the cubes' strides).
+
+    Raises
+    ------
+    SpectralError
+        If the images cannot be compared (sizes, spaces, a stats.json of other images).
+    """
+    data, blobs = page_data(inputs, options or PageOptions())
+    return page_html(data, blobs).encode("utf-8"), data
+
+
+def page_summary(path: Path, encoded: bytes, data: dict) -> PageSummary:
+    """What a page of ``encoded`` bytes described by ``data`` holds (:class:`PageSummary`)."""
+    strides = [r["cube"]["stride"] for r in data["renders"] if r["cube"] is not None]
+    return PageSummary(path, len(encoded), max(strides) if strides else None,
+                       tuple(data["notes"]))  # fmt: skip
+
+
 def write_view_page(path: str | Path, inputs: ViewInputs, options: PageOptions | None = None):
     """Write the comparison page of ``inputs`` to ``path`` (atomically: within an active
     :class:`~spectral.files.OutputSet` it joins the set); return a :class:`PageSummary`.
@@ -555,15 +575,10 @@ def write_view_page(path: str | Path, inputs: ViewInputs, options: PageOptions |
         If the images cannot be compared (sizes, spaces, a stats.json of other images) or
         the file cannot be written.
     """
-    options = options or PageOptions()
     target = Path(path)
     if target.suffix.lower() not in (".html", ".htm"):
         raise SpectralError(f"{target}: expected a page name ending in .html")
-    data, blobs = page_data(inputs, options)
-    text = page_html(data, blobs)
-    encoded = text.encode("utf-8")
+    encoded, data = view_page(inputs, options)
     with atomic_output(target) as tmp:
         tmp.write_bytes(encoded)
-    strides = [r["cube"]["stride"] for r in data["renders"] if r["cube"] is not None]
-    return PageSummary(target, len(encoded), max(strides) if strides else None,
-                       tuple(data["notes"]))  # fmt: skip
+    return page_summary(target, encoded, data)
