@@ -713,9 +713,11 @@ def view_inputs(
     if relight:
         from .renderer.relight import relight_problem, render_relighting
 
-        note = relight_problem(result.scene)
-        if note is None:
+        problem = relight_problem(result.scene)
+        if problem is None:
             relighting = render_relighting(result, progress)
+        else:
+            note = f"Relighting: not possible ({problem})."
     render = ViewRender(targets_stem(targets), images, cube, first.attributes, relighting, note)
     return ViewInputs((render,))
 

@@ -5,6 +5,7 @@ numbers the comparison page holds for the pixel."""
 from __future__ import annotations
 
 import base64
+import html
 import io
 import json
 import re
@@ -140,3 +141,85 @@ def test_a_probe_outside_the_image_is_refused(two_lights):
         two_lights.probe(16, 0)
     with pytest.raises(SpectralError, match="outside"):
         two_lights.probe(0, -1)
+
+
+# --- the comparison page in a notebook ----------------------------------------------------
+
+
+def srcdoc(shown: str) -> str:
+    """The page an iframe of ``_repr_html_`` holds."""
+    found = re.fullmatch(
+        r'<iframe srcdoc="([^"]*)" sandbox="allow-scripts" title="[^"]*" style="[^"]*">'
+        r"</iframe>",
+        shown,
+    )
+    assert found, shown[:200]
+    return html.unescape(found.group(1))
+
+
+def page_of(text: str) -> tuple[dict, dict[str, np.ndarray]]:
+    data = json.loads(
+        re.search(r'id="view-data">(.*?)</script>', text, re.S).group(1).replace("<\\/", "</")
+    )
+    blobs = dict(re.findall(r'type="application/octet-stream" id="(b\d+)">([^<]*)<', text))
+    return data, {key: unpack(data["blobs"][key], value) for key, value in blobs.items()}
+
+
+def test_a_render_shows_its_comparison_page_in_an_iframe(two_lights, tmp_path):
+    from spectral.notebook import HTML_MAX_BYTES
+
+    shown = two_lights._repr_html_()
+    page = srcdoc(shown)
+    assert len(page.encode()) <= HTML_MAX_BYTES
+    data, arrays = page_of(page)
+    sp.save_render(two_lights, tmp_path / "r.exr", spectral_exr=tmp_path / "r.spectrum.exr",
+                   view=tmp_path / "page.html")  # fmt: skip
+    written, written_arrays = page_of((tmp_path / "page.html").read_text(encoding="utf-8"))
+    # The page render --view writes: the same images, ΔE map, spectra and relighting.
+    for ours, theirs in zip(data["images"], written["images"], strict=True):
+        np.testing.assert_array_equal(arrays[ours["blob"]], written_arrays[theirs["blob"]])
+    (ours,), (theirs,) = data["differences"], written["differences"]
+    assert ours["stats"] == theirs["stats"]
+    (render,), (render_written,) = data["renders"], written["renders"]
+    np.testing.assert_array_equal(arrays[render["cube"]["blob"]],
+                                  written_arrays[render_written["cube"]["blob"]])  # fmt: skip
+    relit, relit_written = render["relighting"], render_written["relighting"]
+    assert relit["names"] == relit_written["names"]
+    np.testing.assert_array_equal(arrays[relit["factors"]["diffuse"]],
+                                  written_arrays[relit_written["factors"]["diffuse"]])  # fmt: skip
+    assert data["display"] == written["display"]  # the scene's [display]
+
+
+def test_a_page_too_large_for_a_notebook_drops_relighting_then_spectra_then_shows_the_png(
+    two_lights, monkeypatch
+):
+    import spectral.notebook as notebook
+
+    full = len(srcdoc(notebook.render_html(two_lights)).encode())
+    fits = srcdoc(notebook.render_html(two_lights, max_bytes=full))
+    assert page_of(fits)[0]["renders"][0]["relighting"] is not None
+    smaller = srcdoc(notebook.render_html(two_lights, max_bytes=full - 1))
+    (render,) = page_of(smaller)[0]["renders"]
+    assert render["relighting"] is None and render["cube"] is not None
+    assert "Relighting: left out of this page" in render["relight"]
+    assert "spectral render … --view writes the page whole" in render["relight"]
+    without = len(smaller.encode())
+    least = srcdoc(notebook.render_html(two_lights, max_bytes=without - 1))
+    assert page_of(least)[0]["renders"][0]["cube"] is None or len(least.encode()) < without
+    # Nothing fits: no HTML, and Jupyter shows the PNG.
+    monkeypatch.setattr(notebook, "HTML_MAX_BYTES", 20_000)
+    assert two_lights._repr_html_() is None
+    assert two_lights._repr_png_()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_path_traced_render_shows_its_page_without_relighting():
+    scene = sp.load_scene(sp.example_scene_path("cornell_box"))
+    camera = scene.camera.with_resolution(12, 12).with_samples(2)
+    result = sp.render(scene, camera=camera, progress=False)
+    (render,) = page_of(srcdoc(result._repr_html_()))[0]["renders"]
+    assert render["relighting"] is None
+    assert (
+        render["relight"] == "Relighting: not possible (path integrator: light bounces "
+        "between surfaces, so the image is no sum over lights of per-pixel factors times "
+        "per-material products)."
+    )

@@ -15,6 +15,7 @@ import pytest
 from conftest import run_cli
 
 import spectral as sp
+from spectral.demo import scene_under
 
 pytest.importorskip("selenium", reason="the page tests need selenium (the test extra)")
 
@@ -517,6 +518,33 @@ def test_the_served_page_opens(browser, relit):
             server.kill()
             server.communicate()
     assert server.returncode == 130
+
+
+def test_a_notebooks_iframe_opens_and_relights(browser, tmp_path):
+    """RenderResult._repr_html_: the page in a sandboxed iframe (srcdoc), as a notebook
+    shows it, opens and relights there."""
+    scene = sp.load_scene(sp.example_scene_path("colorchecker"))
+    camera = scene.camera.with_resolution(32, 24)
+    result = sp.render(scene, camera=camera, progress=False)
+    under_a = sp.render(scene_under(sp.example_scene_path("colorchecker"), "cie:A"),
+                        camera=camera, progress=False)  # fmt: skip
+    (tmp_path / "notebook.html").write_text(
+        f"<!DOCTYPE html><html><body>{result._repr_html_()}</body></html>", encoding="utf-8"
+    )
+    browser.get((tmp_path / "notebook.html").as_uri())
+    browser.switch_to.frame(browser.find_element(By.TAG_NAME, "iframe"))
+    try:
+        start = time.perf_counter()
+        while not browser.execute_script("return document.body.dataset.ready || ''"):
+            assert time.perf_counter() - start < OPEN_TIMEOUT_S, "the iframe did not open"
+            time.sleep(0.02)
+        assert browser.execute_script("return document.body.dataset.ready") == "true"
+        np.testing.assert_array_equal(linear(browser, "i0"), result.images["spectral"])
+        choose_lights(browser, ["cie:A", "cie:A"])
+        near(linear(browser, "i0"), under_a.images["spectral"])
+        near(linear(browser, "i1"), under_a.images["rgb"])
+    finally:
+        browser.switch_to.default_content()
 
 
 # --- opening a large pair -----------------------------------------------------------------

@@ -307,7 +307,7 @@ def relight_note(render: ViewRender) -> str:
             said += " The probe's spectrum is the rendered one."
         return said
     if render.relight_note is not None:
-        return f"Relighting: not possible ({render.relight_note})."
+        return render.relight_note
     integrator = render.attributes.get("spectralIntegrator")
     if integrator == "direct":
         return (

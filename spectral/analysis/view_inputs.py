@@ -73,7 +73,8 @@ class ViewRender:
     relighting: Relighting | None = None
     """What the page relights the render with (a render in memory, direct-lit), or None."""
     relight_note: str | None = None
-    """Why a render in memory cannot be relit (None: it can, or it is files)."""
+    """What the page says when a render in memory is not relit (None: it is, or it is
+    files)."""
 
 
 def render_stem(path: Path) -> tuple[str, str | None]:

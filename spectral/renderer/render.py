@@ -127,6 +127,13 @@ class RenderResult:
         (both models: spectral | RGB | ΔE 2000), with the scene's ``[display]``."""
         return call_hook("render_png", self)  # spectral.notebook (a higher layer)
 
+    def _repr_html_(self) -> str | None:
+        """Jupyter's rich view of the render: the comparison page of ``spectral view``
+        (wipe, probe, ΔE map; relighting for a direct render) in an iframe, or None when
+        that page would pass :data:`spectral.notebook.HTML_MAX_BYTES` (Jupyter then shows
+        :meth:`_repr_png_`)."""
+        return call_hook("render_html", self)  # spectral.notebook (a higher layer)
+
 
 @dataclass(frozen=True, eq=False)
 class RenderRequest:
