@@ -27,6 +27,7 @@ import spectral as sp
 from spectral.analysis.compare import compare_renders
 from spectral.analysis.page import PageOptions, page_data
 from spectral.analysis.view_inputs import load_view
+from spectral.io.exr import parse_band_name
 
 
 def render(folder, name="tl", *options, scene="two_lights", size="16x12"):
@@ -339,6 +340,46 @@ def test_non_finite_pixels_are_refused_and_located(rendered, tmp_path):
     shutil.copy(folder / "tl.spectral-model.exr", tmp_path / "tl.spectral-model.exr")
     said = refused(tmp_path, tmp_path / "tl", says="1 pixel(s) hold NaN or infinite values")
     assert "tl.rgb-model.exr" in said and "the first at x=5, y=3 (G = nan)" in said
+
+
+def test_non_finite_bands_and_infinite_pixels_are_refused_and_located(rendered, tmp_path):
+    import OpenEXR
+
+    folder, _ = rendered
+    for name in ("tl.spectral-model.exr", "tl.rgb-model.exr"):
+        shutil.copy(folder / name, tmp_path / name)
+    # Another tool's spectral EXR may hold them: one band's value made infinite.
+    source = OpenEXR.File(str(folder / "tl.spectrum.exr"), separate_channels=True)
+    channels = {name: np.array(c.pixels) for name, c in source.channels().items()}
+    (band,) = [n for n in channels if (parse_band_name(n) or (None, None))[1] == 450.0]
+    channels[band][7, 2] = np.inf
+    header = {k: v for k, v in source.header().items() if k in ("type", "compression")}
+    header.update({k: v for k, v in source.header().items() if k.startswith("spectral")})
+    OpenEXR.File(header, channels).write(str(tmp_path / "tl.spectrum.exr"))
+    said = refused(tmp_path, tmp_path / "tl", says="1 pixel(s) hold NaN or infinite values")
+    assert "tl.spectrum.exr" in said and "the first at x=2, y=7 (450 nm = inf)" in said
+    (tmp_path / "tl.spectrum.exr").unlink()
+    rgb = sp.read_exr(folder / "tl.spectral-model.exr").rgb.copy()
+    rgb[0, 0, 2] = -np.inf
+    rgb[4, 9, 0] = np.nan
+    channels = {c: np.ascontiguousarray(rgb[..., i]) for i, c in enumerate("RGB")}
+    OpenEXR.File({"type": OpenEXR.scanlineimage}, channels).write(
+        str(tmp_path / "tl.spectral-model.exr")
+    )
+    said = refused(tmp_path, tmp_path / "tl", says="2 pixel(s) hold NaN or infinite values")
+    assert "the first at x=0, y=0 (B = -inf)" in said
+
+
+def test_a_missing_stats_json_is_named(rendered, tmp_path):
+    _folder, stem = rendered
+    said = refused(tmp_path, stem, tmp_path / "cmp" / "stats.json", says="stats.json: no such file")
+    assert "expected the stats.json of spectral compare --out" in said
+    assert "the page computes compare's statistics itself" in said
+    (tmp_path / "cmp").mkdir()
+    refused(tmp_path, stem, tmp_path / "cmp", says="cmp: a folder without stats.json")
+    (tmp_path / "cmp" / "stats.json").write_text("{not json", encoding="utf-8")
+    refused(tmp_path, stem, tmp_path / "cmp", says="stats.json: not JSON")
+    # Without one the page has compare's numbers anyway (test_the_page_statistics_are_...).
 
 
 def test_a_missing_render_and_a_bad_page_name_are_refused(tmp_path, rendered):

@@ -118,6 +118,11 @@ def find_render_files(arguments: Sequence[str | Path]) -> dict[Path, dict[str, P
             stem, role = render_stem(path)
             _add(groups, path.with_name(stem), role or _role_of(path), path)
             continue
+        if path.suffix.lower() == ".json":
+            raise SpectralError(
+                f"{argument}: no such file; expected the {STATS_FILE} of spectral compare --out "
+                "(or leave it out: the page computes compare's statistics itself)"
+            )
         stem = path.with_suffix("") if path.suffix.lower() == ".exr" else path
         found = {}
         for role, suffix in MODEL_SUFFIXES.items():
