@@ -472,6 +472,28 @@ def test_a_physical_render_is_relit_on_compares_scale(browser, tmp_path):
     assert difference["scaleRule"].startswith("ΔE on the scale where the 99th percentile")
 
 
+def test_the_camera_stays_as_rendered_when_the_models_are_relit(browser, tmp_path):
+    done = run_cli("render", "colorchecker_camera", "--resolution", "16x12", "--model", "both",
+                   "--quiet", "--out", tmp_path / "cam.exr", "--view",
+                   tmp_path / "cam.html")  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    open_page(browser, tmp_path / "cam.html")
+    keys = browser.execute_script("return spectralView.data.images.map((i) => i.model)")
+    assert keys == ["spectral", "rgb", "camera"]
+    camera_map = browser.execute_script("return spectralView.values('d1')")
+    choose_lights(browser, ["cie:A"] * browser.execute_script(
+        "return spectralView.data.renders[0].relighting.lights.length"))  # fmt: skip
+    np.testing.assert_array_equal(linear(browser, "i2"), exr(tmp_path, "cam.camera.exr").rgb)
+    assert browser.execute_script("return spectralView.values('d1')") == camera_map
+    labels = {o.get_attribute("value"): o.text for o in
+              browser.find_elements(By.CSS_SELECTOR, "#a-select option")}  # fmt: skip
+    assert labels["i0"].endswith("· relit") and labels["d0"].endswith("· relit")
+    assert labels["i2"].endswith("(as rendered, not relit)")
+    assert labels["d1"].endswith("(as rendered, not relit)")
+    note = browser.find_element(By.CSS_SELECTOR, "#notes li.relight").text
+    assert "The camera's image and its ΔE map stay as rendered" in note
+
+
 def test_a_page_of_files_says_it_cannot_relight(opened):
     driver, _folder = opened
     assert driver.find_elements(By.CSS_SELECTOR, "fieldset[id^=relight]") == []

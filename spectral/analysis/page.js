@@ -430,13 +430,25 @@
     return svg("svg", { width: w, height: h, role: "img", class: "relight-spectra", "aria-label": "the lights' spectra (each scaled to its peak), nm" }, parts);
   }
   const relightBusy = {};
+  let relightPending = 0;
+  // Relights run one after another; the page says "busy" from a change until all are done.
+  function queueRelight(r) {
+    relightPending++;
+    document.body.dataset.relight = "busy";
+    relightBusy[r] = (relightBusy[r] || Promise.resolve()).then(() => applyRelight(r)).catch((error) => {
+      api.error = String(error);
+      document.getElementById(`relight-status-${r}`).textContent = "relighting failed: " + error;
+    }).finally(() => {
+      if (--relightPending === 0) document.body.dataset.relight = "done";
+    });
+    return relightBusy[r];
+  }
   async function applyRelight(r) {
     const render = data.renders[r], R = render.relighting;
     const choice = R.lights.map((_, i) => Number(document.getElementById(`relight-${r}-${i}`).value));
     const changed = choice.map((k, i) => k >= 0 && k !== R.lights[i].rendered);
     const any = changed.some(Boolean);
     const status = document.getElementById(`relight-status-${r}`);
-    document.body.dataset.relight = "busy";
     status.textContent = "relighting…";
     const started = performance.now();
     const F = R.factors, need = [F.count, F.material, F.weight, F.diffuse, F.specular];
@@ -475,7 +487,6 @@
     status.textContent = any
       ? "relit: " + R.lights.map((L, i) => changed[i] ? `${L.label} → ${R.names[choice[i]]}` : null).filter(Boolean).join("; ") + ` (${ms.toFixed(0)} ms)`
       : "as rendered";
-    document.body.dataset.relight = "done";
   }
   function relightPanel(render, r) {
     const R = render.relighting;
@@ -488,13 +499,13 @@
           ? el("option", { value: k, text: name + (k === L.rendered ? " (as rendered)" : ""), selected: k === L.rendered }) : null).filter(Boolean)));
       }
       const select = el("select", { id: `relight-${r}-${i}`, "aria-label": `spectrum of ${L.label}`,
-        onchange: () => { relightBusy[r] = (relightBusy[r] || Promise.resolve()).then(() => applyRelight(r)); } }, groups);
+        onchange: () => queueRelight(r) }, groups);
       return el("label", {}, [el("span", { class: "light-key", style: `border-color: ${LIGHT_COLOURS[i % LIGHT_COLOURS.length]}` }, []),
         `${L.label} (${L.kind}) `, select]);
     });
     const reset = el("button", { type: "button", id: `relight-reset-${r}`, text: "as rendered", onclick: () => {
       R.lights.forEach((L, i) => { document.getElementById(`relight-${r}-${i}`).value = L.rendered; });
-      relightBusy[r] = (relightBusy[r] || Promise.resolve()).then(() => applyRelight(r));
+      queueRelight(r);
     } });
     const kept = render.shading === "physical" ? "irradiance, intensity or radiance" : "luminance";
     return el("fieldset", { id: `relight-${r}` }, [
@@ -515,8 +526,7 @@
       if (k < 0 && names[i]) throw new Error(`no spectrum ${names[i]} offered`);
       document.getElementById(`relight-${r}-${i}`).value = k;
     });
-    relightBusy[r] = (relightBusy[r] || Promise.resolve()).then(() => applyRelight(r));
-    return relightBusy[r];
+    return queueRelight(r);
   };
   api.values = (key) => Array.from(arrays[sources[key].kind === "image" ? sources[key].about.blob : sources[key].about.blob]);
   api.differences = () => data.differences.map((d) => ({ key: d.key, stats: d.stats, regions: d.regions, scale: d.scale, scaleRule: d.scaleRule }));
