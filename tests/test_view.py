@@ -7,18 +7,27 @@ from __future__ import annotations
 
 import base64
 import json
+import os
 import re
 import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
 import zlib
 
 import numpy as np
 import pytest
-from conftest import run_cli
+from conftest import REPO, run_cli
 
 import spectral as sp
 from spectral.analysis.compare import compare_renders
 from spectral.analysis.page import PageOptions, page_data
 from spectral.analysis.view_inputs import load_view
+from spectral.io.exr import parse_band_name
 
 
 def render(folder, name="tl", *options, scene="two_lights", size="16x12"):
@@ -51,6 +60,39 @@ def listing(folder):
     return sorted(p.name for p in folder.iterdir())
 
 
+def page_parts(path) -> tuple[dict, dict[str, str]]:
+    """(description, arrays as base64 text by id) of a page file, as its script finds them."""
+    text = path.read_text(encoding="utf-8")
+    data = json.loads(
+        re.search(r'<script type="application/json" id="view-data">(.*?)</script>', text, re.S)
+        .group(1).replace("<\\/", "</")
+    )  # fmt: skip
+    blobs = dict(re.findall(r'<script type="application/octet-stream" id="(b\d+)">(.*?)</script>',
+                            text))  # fmt: skip
+    return data, blobs
+
+
+def without_relighting(path) -> dict:
+    """A page's description with every array in place of its id and the relighting (its
+    panel's data and the note about it) left out: what a page of the files holds too."""
+    data, blobs = page_parts(path)
+    about = data.pop("blobs")
+
+    def resolved(value):
+        if isinstance(value, str) and value in about:
+            array = unpack(about[value], blobs[value])
+            return (array.dtype.name, array.shape, array.tobytes())
+        if isinstance(value, dict):
+            return {k: resolved(v) for k, v in value.items()}
+        if isinstance(value, list):
+            return [resolved(v) for v in value]
+        return value
+
+    for render in data["renders"]:
+        render.pop("relighting"), render.pop("relight")
+    return resolved(data)
+
+
 # --- what the page holds --------------------------------------------------------------------
 
 
@@ -59,8 +101,17 @@ def test_render_view_writes_the_page_of_its_files(rendered, tmp_path):
     done = run_cli("view", stem, "--out", tmp_path / "page.html")
     assert done.returncode == 0, done.stderr
     assert "wrote" in done.stdout and "MB)" in done.stdout
-    # Made from the render in memory, byte for byte the page of the files it wrote.
-    assert (tmp_path / "page.html").read_bytes() == (folder / "rendered.html").read_bytes()
+    # Made from the render in memory, the page of the files it wrote, value for value, and
+    # its relighting (the files do not hold the render's factors).
+    assert without_relighting(tmp_path / "page.html") == without_relighting(
+        folder / "rendered.html"
+    )
+    rendered, _ = page_parts(folder / "rendered.html")
+    files, _ = page_parts(tmp_path / "page.html")
+    assert rendered["renders"][0]["relighting"] is not None
+    assert files["renders"][0]["relighting"] is None
+    assert "not from these files" in files["renders"][0]["relight"]
+    assert "render … --view" in files["renders"][0]["relight"]
 
 
 def test_the_page_holds_the_exr_values_and_the_object_ids(rendered):
@@ -87,7 +138,7 @@ def test_the_page_holds_the_exr_values_and_the_object_ids(rendered):
     np.testing.assert_array_equal(
         unpack(data["blobs"][difference["blob"]], blobs[difference["blob"]]), de.astype(np.float32)
     )
-    assert described["integrator"] == "direct" and "not in this page yet" in described["relight"]
+    assert described["integrator"] == "direct" and "not from these files" in described["relight"]
 
 
 def test_the_page_statistics_are_those_of_compare(rendered):
@@ -199,9 +250,9 @@ def test_the_camera_is_set_against_the_spectral_model_as_compare_does(tmp_path):
     for difference, other in zip(data["differences"], ("rgb-model", "camera"), strict=True):
         report = compare_renders(eye, tmp_path / f"cam.{other}.exr")
         assert difference["stats"] == report["stats"] and difference["regions"] == report["regions"]
-    # The page of the files is the one the render wrote.
+    # The page of the files is the one the render wrote, but for its relighting.
     assert run_cli("view", tmp_path / "cam", "--out", tmp_path / "again.html").returncode == 0
-    assert (tmp_path / "again.html").read_bytes() == (tmp_path / "cam.html").read_bytes()
+    assert without_relighting(tmp_path / "again.html") == without_relighting(tmp_path / "cam.html")
 
 
 def test_render_view_of_one_model_has_no_difference_map(tmp_path):
@@ -291,6 +342,46 @@ def test_non_finite_pixels_are_refused_and_located(rendered, tmp_path):
     assert "tl.rgb-model.exr" in said and "the first at x=5, y=3 (G = nan)" in said
 
 
+def test_non_finite_bands_and_infinite_pixels_are_refused_and_located(rendered, tmp_path):
+    import OpenEXR
+
+    folder, _ = rendered
+    for name in ("tl.spectral-model.exr", "tl.rgb-model.exr"):
+        shutil.copy(folder / name, tmp_path / name)
+    # Another tool's spectral EXR may hold them: one band's value made infinite.
+    source = OpenEXR.File(str(folder / "tl.spectrum.exr"), separate_channels=True)
+    channels = {name: np.array(c.pixels) for name, c in source.channels().items()}
+    (band,) = [n for n in channels if (parse_band_name(n) or (None, None))[1] == 450.0]
+    channels[band][7, 2] = np.inf
+    header = {k: v for k, v in source.header().items() if k in ("type", "compression")}
+    header.update({k: v for k, v in source.header().items() if k.startswith("spectral")})
+    OpenEXR.File(header, channels).write(str(tmp_path / "tl.spectrum.exr"))
+    said = refused(tmp_path, tmp_path / "tl", says="1 pixel(s) hold NaN or infinite values")
+    assert "tl.spectrum.exr" in said and "the first at x=2, y=7 (450 nm = inf)" in said
+    (tmp_path / "tl.spectrum.exr").unlink()
+    rgb = sp.read_exr(folder / "tl.spectral-model.exr").rgb.copy()
+    rgb[0, 0, 2] = -np.inf
+    rgb[4, 9, 0] = np.nan
+    channels = {c: np.ascontiguousarray(rgb[..., i]) for i, c in enumerate("RGB")}
+    OpenEXR.File({"type": OpenEXR.scanlineimage}, channels).write(
+        str(tmp_path / "tl.spectral-model.exr")
+    )
+    said = refused(tmp_path, tmp_path / "tl", says="2 pixel(s) hold NaN or infinite values")
+    assert "the first at x=0, y=0 (B = -inf)" in said
+
+
+def test_a_missing_stats_json_is_named(rendered, tmp_path):
+    _folder, stem = rendered
+    said = refused(tmp_path, stem, tmp_path / "cmp" / "stats.json", says="stats.json: no such file")
+    assert "expected the stats.json of spectral compare --out" in said
+    assert "the page computes compare's statistics itself" in said
+    (tmp_path / "cmp").mkdir()
+    refused(tmp_path, stem, tmp_path / "cmp", says="cmp: a folder without stats.json")
+    (tmp_path / "cmp" / "stats.json").write_text("{not json", encoding="utf-8")
+    refused(tmp_path, stem, tmp_path / "cmp", says="stats.json: not JSON")
+    # Without one the page has compare's numbers anyway (test_the_page_statistics_are_...).
+
+
 def test_a_missing_render_and_a_bad_page_name_are_refused(tmp_path, rendered):
     _folder, stem = rendered
     said = refused(tmp_path, tmp_path / "nothing", says="no such file, and no render of that name")
@@ -300,3 +391,88 @@ def test_a_missing_render_and_a_bad_page_name_are_refused(tmp_path, rendered):
     unrelated = tmp_path / "other.json"
     unrelated.write_text(json.dumps({"a": "x.exr", "b": "y.exr", "metric": "de2000", "stats": {}}))
     refused(tmp_path, stem, unrelated, says="compares x.exr and y.exr, not a pair the page shows")
+
+
+# --- spectral view --serve ------------------------------------------------------------------
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def start_server(*arguments) -> subprocess.Popen:
+    """``python -m spectral view ARGUMENTS --serve`` in its own process, once it serves."""
+    env = dict(os.environ, PYTHONWARNINGS="ignore", COLOUR_SCIENCE__FILTER_USAGE_WARNINGS="1")
+    server = subprocess.Popen(
+        [sys.executable, "-m", "spectral", "view", *map(str, arguments), "--serve"],
+        cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    start = time.perf_counter()
+    line = ""
+    while not line.startswith("serving the page at"):
+        line = server.stdout.readline()
+        if not line and server.poll() is not None:
+            raise AssertionError(f"the server stopped: {server.stderr.read()}")
+        assert time.perf_counter() - start < 120, "the server did not start"
+    return server
+
+
+def test_serve_serves_the_page_until_ctrl_c(rendered, tmp_path):
+    folder, stem = rendered
+    assert run_cli("view", stem, "--out", tmp_path / "page.html").returncode == 0
+    before = listing(folder)
+    port = free_port()
+    server = start_server(stem, "--port", port)
+    try:
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=30) as answer:
+            assert answer.status == 200
+            assert answer.headers["Content-Type"] == "text/html; charset=utf-8"
+            page = answer.read()
+        assert page == (tmp_path / "page.html").read_bytes()  # the page view --out writes
+        with pytest.raises(urllib.error.HTTPError) as missing:
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/data.bin", timeout=30)
+        assert missing.value.code == 404
+        server.send_signal(signal.SIGINT)  # Ctrl-C
+        _out, err = server.communicate(timeout=60)
+    finally:
+        if server.poll() is None:
+            server.kill()
+            server.communicate()
+    assert server.returncode == 130, err
+    assert f"stopped serving http://127.0.0.1:{port}/" in err and "Traceback" not in err
+    assert listing(folder) == before  # nothing written, no temporary file left
+    with pytest.raises(OSError):  # the port is free again: nothing listens
+        socket.create_connection(("127.0.0.1", port), timeout=5).close()
+
+
+def test_serve_listens_on_this_machine_only(rendered):
+    from spectral.cli.view import page_server
+
+    server = page_server(0)
+    try:
+        assert server.server_address[0] == "127.0.0.1"
+    finally:
+        server.server_close()
+
+
+def test_a_port_in_use_is_a_located_error(rendered, tmp_path):
+    _folder, stem = rendered
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        done = run_cli("view", stem, "--serve", "--port", port, "--out", tmp_path / "p.html")
+    assert done.returncode == 2
+    assert f"--port {port}: 127.0.0.1:{port} is in use" in done.stderr
+    assert "choose another --port (0 picks a free one)" in done.stderr
+    assert listing(tmp_path) == []  # the port is checked before anything is made
+    for arguments, says in (
+        (("--port", "8000", "--out", tmp_path / "p.html"), "--port 8000: applies to --serve"),
+        ((), "give --out NAME.html (the page to write), or --serve"),
+        (("--serve", "--port", "70000"), "70000: expected a port number 0-65535"),
+    ):
+        done = run_cli("view", stem, *arguments)
+        assert done.returncode == 2 and says in done.stderr, done.stderr
+    assert listing(tmp_path) == []
