@@ -7,7 +7,9 @@ answer in its request): ``SPECTRAL_BACKEND=numpy|compiled`` forces one (``auto``
 unset: the rule); else a render of fewer than :data:`FIRST_COMPILE_SAMPLES` camera samples
 runs on numpy while the kernels it needs are neither compiled in this process nor in
 numba's on-disk cache (their first compile takes longer than numpy takes for such a
-render), and every other render runs compiled. numba is a required dependency (wheels for
+render), a render smaller still (its integrator's ``numpy_sooner``) runs on numpy until
+its kernels have run in this process (numba's set-up, even from the cache, takes about
+0.5 s), and every other render runs compiled. numba is a required dependency (wheels for
 every platform the package supports): numpy is the reference backend, not a fallback for a
 missing install.
 
@@ -158,14 +160,23 @@ def forced_backend() -> str | None:
     return name
 
 
-def decide_backend(camera_samples: int | None, kernels: Sequence[object] = ()) -> str:
+def decide_backend(
+    camera_samples: int | None, kernels: Sequence[object] = (), numpy_sooner: int = 0
+) -> str:
     """The backend ("numpy" or "compiled") of a render of ``camera_samples`` camera samples
     that needs the numba dispatchers ``kernels`` — the one rule (module notes).
-    ``camera_samples`` None: no size to weigh (compiled unless forced)."""
+    ``camera_samples`` None: no size to weigh (compiled unless forced). ``numpy_sooner``:
+    below this many samples numpy finishes the whole render before numba has set itself up
+    (its first dispatch in a process, from the cache too), so such a render runs on numpy
+    until the kernels have been dispatched in this process."""
     forced = forced_backend()
     if forced is not None:
         return forced
-    if camera_samples is None or camera_samples >= FIRST_COMPILE_SAMPLES:
+    if camera_samples is None:
+        return "compiled"
+    if camera_samples < numpy_sooner and not all(d.signatures for d in kernels):
+        return "numpy"
+    if camera_samples >= FIRST_COMPILE_SAMPLES:
         return "compiled"
     return "compiled" if compiled_or_cached(*kernels) else "numpy"
 

@@ -57,6 +57,29 @@ def test_cached_kernels_or_the_variable_win(empty_cache, monkeypatch):
         decide_backend(1)
 
 
+class _Dispatcher:
+    """A numba dispatcher as the rule sees it: its signatures (dispatched in this process)."""
+
+    def __init__(self, dispatched: bool):
+        self.signatures = [("int64",)] if dispatched else []
+
+
+def test_a_render_smaller_than_numbas_set_up_runs_on_numpy_until_numba_has_run(monkeypatch):
+    monkeypatch.delenv("SPECTRAL_BACKEND", raising=False)
+    monkeypatch.setattr(backend, "compiled_or_cached", lambda *dispatchers: True)  # warm cache
+    fresh, dispatched = [_Dispatcher(False)], [_Dispatcher(True)]
+    assert decide_backend(999, fresh, numpy_sooner=1000) == "numpy"  # set-up > whole render
+    assert decide_backend(1000, fresh, numpy_sooner=1000) == "compiled"
+    assert decide_backend(999, dispatched, numpy_sooner=1000) == "compiled"  # numba is up
+    assert decide_backend(999, fresh) == "compiled"  # no threshold given: the cache decides
+    monkeypatch.setenv("SPECTRAL_BACKEND", "compiled")
+    assert decide_backend(1, fresh, numpy_sooner=1000) == "compiled"  # the variable wins
+    from spectral.renderer.render import INTEGRATORS
+
+    # Each integrator's threshold lies below the first-compile one (a warm cache's rule).
+    assert all(0 < i.numpy_sooner < FIRST_COMPILE_SAMPLES for i in INTEGRATORS.values())
+
+
 def test_one_threshold_one_cache_check_and_no_stage_variables():
     """The threshold and numba's cache files are handled in one module; the per-stage
     variables of old (ray engine, tile kernel, path kernel) are read nowhere."""

@@ -159,7 +159,8 @@ class RenderRequest:
 def render_backend(integrator: str, camera_samples: int) -> str:
     """The backend of a render with ``integrator`` of ``camera_samples`` camera samples:
     :func:`spectral.backend.decide_backend` over the kernels that integrator runs."""
-    return decide_backend(camera_samples, INTEGRATORS[integrator].compiled_kernels())
+    chosen = INTEGRATORS[integrator]
+    return decide_backend(camera_samples, chosen.compiled_kernels(), chosen.numpy_sooner)
 
 
 class Transport(Protocol):
@@ -188,12 +189,16 @@ class Integrator:
     ``kernels`` the ``"module:function"`` giving the numba dispatchers it runs on the
     compiled backend besides the ray engine's (None: only those), ``compile_cpu_s`` about
     how long their first compile takes, together with the ray engine's (CPU s, on this
-    project's 2-core machines: ``scripts/bench_startup.py --compile``)."""
+    project's 2-core machines: ``scripts/bench_startup.py --compile``), ``numpy_sooner``
+    the camera samples below which its numpy reference finishes a whole render before
+    numba has set itself up in a fresh process (about 0.5 s: its first dispatch, even from
+    the cache; :func:`spectral.backend.decide_backend`)."""
 
     transport: str | Callable[[RenderRequest], Transport]
     models: tuple[str, ...] = ("spectral", *RGB_MODELS)
     kernels: str | None = None
     compile_cpu_s: float = 6.0
+    numpy_sooner: int = 0
 
     def load(self) -> Callable[[RenderRequest], Transport]:
         return self.transport if callable(self.transport) else _load(self.transport)
@@ -210,13 +215,17 @@ INTEGRATORS: dict[str, Integrator] = {
         "spectral.renderer.direct:transport",
         kernels="spectral.renderer.direct_kernel:kernels",
         compile_cpu_s=8.0,
+        numpy_sooner=1 << 18,  # measured: 320x240 0.30 s on numpy, 0.48 s compiled
     ),
-    "whitted": Integrator("spectral.renderer.whitted:transport", compile_cpu_s=6.0),
+    "whitted": Integrator(
+        "spectral.renderer.whitted:transport", compile_cpu_s=6.0, numpy_sooner=1 << 16
+    ),  # glass_spheres 64x48x4: 0.86 s on numpy, 1.10 s compiled
     "path": Integrator(
         "spectral.renderer.path:transport",
         ("spectral", *RGB_MODELS, "prefiltered"),
         "spectral.renderer.path_compiled:kernels",
         compile_cpu_s=25.0,
+        numpy_sooner=1 << 13,  # the Cornell box 32x32x16: 0.35 s on numpy, 0.31 s compiled
     ),
 }
 """The integrators by the name ``[settings] integrator`` gives."""
