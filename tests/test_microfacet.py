@@ -113,7 +113,9 @@ def test_the_samplers_weight_is_f_cos_over_pdf(ax, ay):
     pdf = mf.reflection_pdf(wi[up], wo, ax, ay)
     weight = mf.masking_shadowing(wi[up], wo, ax, ay) / mf.masking(wo, ax, ay)
     np.testing.assert_allclose(f * wi[up, 2] / pdf, weight, rtol=1e-9)
+    np.testing.assert_allclose(mf.reflection_weight(wi[up], wo, ax, ay), weight, rtol=1e-12)
     assert np.all(weight <= 1.0 + 1e-12)
+    assert np.all(mf.reflection_weight(wi[~up], wo, ax, ay) == 0.0)  # below: no light
 
 
 @pytest.mark.parametrize(("ax", "ay"), ROUGHNESS)

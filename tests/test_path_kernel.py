@@ -226,6 +226,50 @@ def test_thin_films_match_the_numpy_integrator(sampler):
     assert_same(*traced_both_ways(sc, ("spectral", "rgb", "prefiltered"), sampler=sampler))
 
 
+def rough_conductors():
+    """Rough gold, silver and coated copper (GGX α 0.05, 0.3, 0.6), a conductor whose α is
+    below the mirror limit, a Phong floor, under a point, a spot and a directional light,
+    an area light (rectangle) and an environment: every light the rough lobe is evaluated
+    for, and BSDF samples that find the area light (multiple importance sampling)."""
+    return scene(
+        {"max_depth": 6},
+        lights=[
+            {"kind": "point", "position": [1, 3, 2], "spectrum": "cie:D65", "intensity": 5},
+            {"kind": "spot", "position": [-1.5, 2.5, 1.5], "look_at": [-0.8, 0, 0],
+             "spectrum": "led:530", "intensity": 6, "cone_angle": 30},
+            {"kind": "directional", "direction": [-1, 1, 1], "spectrum": "cie:A",
+             "irradiance": 1.5},
+            {"kind": "ambient", "spectrum": "constant:1", "radiance": 0.4},
+        ],
+        materials=[
+            {"name": "gold", "kind": "conductor", "ior": "Au", "roughness": 0.3},
+            {"name": "silver", "kind": "conductor", "ior": "Ag", "roughness": 0.05},
+            {"name": "copper", "kind": "conductor", "ior": "Cu", "roughness": 0.6,
+             "film": {"thickness_nm": 120, "ior": 1.45}},
+            {"name": "smooth", "kind": "conductor", "ior": "Al", "roughness": 1e-5},
+            {"name": "panel", "diffuse": 0.0, "specular": 0.0, "emission": "cie:F11",
+             "radiance": 8},
+            {"name": "floor", "diffuse": 0.6, "specular": 0.1, "exponent": 8},
+        ],
+        objects=[
+            {"kind": "sphere", "center": [-0.8, 0, 0], "radius": 0.5, "material": "gold"},
+            {"kind": "sphere", "center": [0.4, 0, 0.4], "radius": 0.45, "material": "silver"},
+            {"kind": "sphere", "center": [1.2, 0.1, -0.6], "radius": 0.5, "material": "copper"},
+            {"kind": "sphere", "center": [-0.1, 0.6, -1.2], "radius": 0.45, "material": "smooth"},
+            {"kind": "rectangle", "center": [0, 2.2, 0], "normal": [0, -1, 0], "up": [0, 0, 1],
+             "size": [1.5, 1], "material": "panel"},
+            {"kind": "plane", "point": [0, -0.5, 0], "normal": [0, 1, 0], "material": "floor"},
+        ],
+    )  # fmt: skip
+
+
+def test_rough_conductors_match_the_numpy_integrator(sampler):
+    sc = rough_conductors()
+    setup = path_setup(sc, ("spectral",), None, False, sc.camera)
+    assert np.count_nonzero(setup.tables.roughness >= path.MIN_ROUGHNESS) == 3
+    assert_same(*traced_both_ways(sc, ("spectral", "rgb", "prefiltered"), sampler=sampler))
+
+
 def cornell(resolution=(12, 12), samples=2, max_depth=8):
     sc = sp.load_scene("cornell_box")
     camera = replace(sc.camera, resolution=resolution, samples=samples, seed=5)

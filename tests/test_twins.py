@@ -222,14 +222,17 @@ def _microfacet(o, i, m, u1, u2, ax, ay):
         MF.visible_normal_pdf(o[0], o[1], o[2], m[0], m[1], m[2], ax, ay),
         MF.sample_visible_normal(o[0], o[1], o[2], u1, u2, ax, ay),
         MF.reflection_pdf(i[0], i[1], i[2], o[0], o[1], o[2], ax, ay),
+        MF.reflection_weight(i[0], i[1], i[2], o[0], o[1], o[2], ax, ay),
+        MF.reflection_lobe(i[0], i[1], i[2], o[0], o[1], o[2], ax, ay),
     )
 
 
 @SETTINGS
 @given(upper, upper, upper, unit_interval, unit_interval, alphas, alphas)
 def test_microfacet_is_the_numpy_microfacet(o, i, m, u1, u2, ax, ay):
-    """D, Λ, G₂, the visible normals' pdf, the sampler and the reflection pdf, over
-    directions anywhere above the surface (grazing included) and anisotropic α."""
+    """D, Λ, G₂, the visible normals' pdf, the sampler, the reflection pdf, the sampler's
+    weight G₂/G₁ and the lobe per unit F, over directions anywhere above the surface
+    (grazing included) and anisotropic α."""
     from spectral.renderer import microfacet
 
     got = _microfacet(o, i, m, u1, u2, ax, ay)
@@ -239,6 +242,8 @@ def test_microfacet_is_the_numpy_microfacet(o, i, m, u1, u2, ax, ay):
     close(got[3], microfacet.visible_normal_pdf(o, m, ax, ay))
     close(got[4], microfacet.sample_visible_normal(o, u1, u2, ax, ay), atol=1e-14)
     close(got[5], microfacet.reflection_pdf(i, o, ax, ay))
+    close(got[6], microfacet.reflection_weight(i, o, ax, ay))
+    close(got[7], microfacet.reflection_lobe(i, o, ax, ay))
 
 
 # --- the Phong BSDF -------------------------------------------------------------------------
@@ -329,6 +334,53 @@ def test_phong_pdf_is_the_numpy_mixture_density(frame, exponent, p_diffuse, p_lo
     p_lobe *= 1.0 - p_diffuse
     want = bsdf.phong_pdf(n[None], wo[None], wi[None], exponent, p_diffuse, p_lobe)
     lobe_close(_phong_pdf(n, wo, wi, exponent, p_diffuse, p_lobe), want[0], exponent)
+
+
+@njit(**JIT_TEST)
+def _sample_rough(n, wo, alpha, u1, u2):
+    return BK.sample_rough(n[0], n[1], n[2], wo[0], wo[1], wo[2], alpha, u1, u2)
+
+
+@njit(**JIT_TEST)
+def _rough_factors(n, wo, wi, alpha):
+    return BK.rough_factors(n[0], n[1], n[2], wo[0], wo[1], wo[2], wi[0], wi[1], wi[2], alpha)
+
+
+@st.composite
+def rough_frames(draw):
+    """(n, wo, wi): a normal, a viewer on its side (grazing at times, but not within 1e-9
+    of the horizon, where the two sides' rounding of cos θo decides whether it is above
+    the surface and the weight G₂/G₁ jumps from 1 to 0) and a light direction on either
+    side."""
+    d, n = draw(incidences().filter(lambda dn: abs(dn[0] @ dn[1]) > 1e-9))
+    if d @ n > 0:
+        n = -n  # the view −d on the normal's side, as the integrators turn it
+    return n, -d, draw(units)
+
+
+@SETTINGS
+@given(rough_frames(), alphas, unit_interval, unit_interval)
+def test_sample_rough_is_the_numpy_sampler(frame, alpha, u1, u2):
+    """The sampled direction, the weight G₂/G₁, the cosine F is taken at and the pdf."""
+    n, wo, _ = frame
+    want = bsdf.sample_rough(n[None], wo[None], np.array([alpha]), np.array([u1]), np.array([u2]))
+    got = _sample_rough(n, wo, alpha, u1, u2)
+    close(got[:3], want[0][0], atol=1e-14)
+    close(got[3], want[1][0], atol=1e-14)
+    close(got[4], want[2][0], atol=1e-14)
+    close(got[5], want[3][0], rtol=1e-10)  # D near its peak at small α magnifies rounding
+
+
+@SETTINGS
+@given(rough_frames(), alphas)
+def test_rough_factors_are_the_numpy_lobe(frame, alpha):
+    """f·cos per unit F, the half vector's cosine and the pdf; (0, 1, 0) below."""
+    n, wo, wi = frame
+    want = bsdf.rough_factors(n[None], wo[None], wi[None], np.array([alpha]))
+    got = _rough_factors(n, wo, wi, alpha)
+    close(got[0], want[0][0], rtol=1e-10)
+    close(got[1], want[1][0], atol=1e-14)
+    close(got[2], want[2][0], rtol=1e-10)
 
 
 pdfs = st.one_of(

@@ -13,6 +13,13 @@ serves every channel of both models. Sampling is by lobe: the cosine-weighted he
 (pdf cos θ/π) for the diffuse part, cos^p α about r (pdf (p+1)/(2π)·cos^p α) for the
 lobe; a direction's pdf is the lobes' mixture, and pdfs are per steradian.
 
+A rough conductor's BSDF is the GGX microfacet lobe of :mod:`spectral.renderer.microfacet`
+(isotropic α), brought to world directions here in the frame of the normal
+(:func:`tangent_frame`): :func:`sample_rough` draws a visible normal and reflects the view
+about it, :func:`rough_factors` evaluates the lobe for a given direction; both per unit
+Fresnel reflectance, returning the cosine F is to be taken at (the caller's, per channel:
+the one Fresnel of :mod:`spectral.optics`).
+
 These are the reference. Their one compiled form, per ray on scalars, is
 :mod:`spectral.renderer.bsdf_kernel` (the path kernel's and the direct integrator's
 compiled tiles'), held to these function by function by tests/test_twins.py; importing
@@ -25,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..optics import reflect
+from . import microfacet
 
 
 def _dot(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -96,3 +104,42 @@ def power_heuristic(pdf_a, pdf_b) -> NDArray[np.float64]:
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         w = a2 / (a2 + b2)
     return np.where(np.isfinite(w), w, np.where(np.isinf(pdf_a), 1.0, 0.0))
+
+
+def _local(v, t, s, n) -> NDArray[np.float64]:
+    """Directions ``v`` (n, 3) in the frame (t, s, n): (v·t, v·s, v·n)."""
+    return np.stack([_dot(v, t), _dot(v, s), _dot(v, n)], axis=1)
+
+
+def sample_rough(normal, wo, alpha, u1, u2) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """A rough conductor's sampled direction from the view ``wo`` (n, 3) at GGX roughness
+    ``alpha`` (n,) by two uniform numbers (n,) each: a visible normal m drawn from the view
+    (:func:`spectral.renderer.microfacet.sample_visible_normal`, in the frame of ``normal``)
+    and the view reflected about it. Returns (wi (n, 3), the sample's weight f·cos/pdf per
+    unit F, G₂/G₁(ωo) (n,) (0 where wi falls below the surface), cos ωo·m (n,) at which F
+    is taken, the pdf (n,) sr⁻¹). (Compiled: :func:`spectral.renderer.bsdf_kernel.sample_rough`.)"""
+    t, s = tangent_frame(normal)
+    wo_l = _local(wo, t, s, normal)
+    m = microfacet.sample_visible_normal(wo_l, u1, u2, alpha, alpha)
+    wi_l = microfacet.reflect_about(wo_l, m)
+    cos_om = np.sum(wo_l * m, axis=-1)
+    weight = microfacet.reflection_weight(wi_l, wo_l, alpha, alpha)
+    pdf = microfacet.reflection_pdf(wi_l, wo_l, alpha, alpha)
+    wi = wi_l[:, :1] * t + wi_l[:, 1:2] * s + wi_l[:, 2:] * normal
+    return wi, weight, cos_om, pdf
+
+
+def rough_factors(normal, wo, wi, alpha) -> tuple[NDArray, NDArray, NDArray]:
+    """A rough conductor's lobe towards ``wi`` from the view ``wo`` (n, 3) at GGX roughness
+    ``alpha`` (n,): (f·cos θᵢ per unit F, sr⁻¹, D G₂/(4 cos θo) (n,) (0 where either
+    direction is below the surface); cos ωo·h, h the half vector, at which F is taken (1
+    where the lobe is 0); the pdf of sampling ``wi`` (n,), :func:`sample_rough`'s).
+    (Compiled: :func:`spectral.renderer.bsdf_kernel.rough_factors`.)"""
+    t, s = tangent_frame(normal)
+    wo_l, wi_l = _local(wo, t, s, normal), _local(wi, t, s, normal)
+    above = (wi_l[:, 2] > 0) & (wo_l[:, 2] > 0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lobe = microfacet.reflection_lobe(wi_l, wo_l, alpha, alpha) * wi_l[:, 2]
+        cos_oh = np.sum(wo_l * microfacet.half_vector(wi_l, wo_l), axis=-1)
+        pdf = np.where(above, microfacet.reflection_pdf(wi_l, wo_l, alpha, alpha), 0.0)
+    return np.where(above, lobe, 0.0), np.where(above, cos_oh, 1.0), pdf

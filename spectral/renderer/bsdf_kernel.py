@@ -17,6 +17,12 @@ from __future__ import annotations
 import math
 
 from ..backend import DEVICE, njit
+from .microfacet_kernel import (
+    reflection_lobe,
+    reflection_pdf,
+    reflection_weight,
+    sample_visible_normal,
+)
 
 _PI = math.pi
 
@@ -83,6 +89,51 @@ def phong_pdf(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, p_diffuse, p_lobe):
         return p_diffuse * cos_i / _PI + 0.0
     cos_a = max(_dot(rx, ry, rz, wx, wy, wz), 0.0)
     return p_diffuse * cos_i / _PI + p_lobe * (exponent + 1.0) / (2.0 * _PI) * cos_a**exponent
+
+
+@njit(forceinline=True, **DEVICE)
+def sample_rough(nx, ny, nz, ox, oy, oz, alpha, u1, u2):
+    """A rough conductor's sampled direction (spectral.renderer.bsdf.sample_rough):
+    (wi x, y, z, the weight G₂/G₁(ωo) per unit F, cos ωo·m, the pdf)."""
+    tx, ty, tz, sx, sy, sz = tangent_frame(nx, ny, nz)
+    lx, ly, lz = (
+        _dot(ox, oy, oz, tx, ty, tz),
+        _dot(ox, oy, oz, sx, sy, sz),
+        _dot(ox, oy, oz, nx, ny, nz),
+    )
+    mx, my, mz = sample_visible_normal(lx, ly, lz, u1, u2, alpha, alpha)
+    cos_om = lx * mx + ly * my + lz * mz
+    ix, iy, iz = 2.0 * cos_om * mx - lx, 2.0 * cos_om * my - ly, 2.0 * cos_om * mz - lz
+    weight = reflection_weight(ix, iy, iz, lx, ly, lz, alpha, alpha)
+    pdf = reflection_pdf(ix, iy, iz, lx, ly, lz, alpha, alpha)
+    return (
+        ix * tx + iy * sx + iz * nx, ix * ty + iy * sy + iz * ny, ix * tz + iy * sz + iz * nz,
+        weight, cos_om, pdf,
+    )  # fmt: skip
+
+
+@njit(forceinline=True, **DEVICE)
+def rough_factors(nx, ny, nz, ox, oy, oz, wx, wy, wz, alpha):
+    """A rough conductor's lobe towards w (spectral.renderer.bsdf.rough_factors): (f·cos θᵢ
+    per unit F, cos ωo·h, the pdf); (0, 1, 0) where either direction is below."""
+    tx, ty, tz, sx, sy, sz = tangent_frame(nx, ny, nz)
+    lx, ly, lz = (
+        _dot(ox, oy, oz, tx, ty, tz),
+        _dot(ox, oy, oz, sx, sy, sz),
+        _dot(ox, oy, oz, nx, ny, nz),
+    )
+    ix, iy, iz = (
+        _dot(wx, wy, wz, tx, ty, tz),
+        _dot(wx, wy, wz, sx, sy, sz),
+        _dot(wx, wy, wz, nx, ny, nz),
+    )
+    if not (iz > 0.0 and lz > 0.0):
+        return 0.0, 1.0, 0.0
+    hx, hy, hz = ix + lx, iy + ly, iz + lz
+    norm = math.sqrt(hx * hx + hy * hy + hz * hz)
+    cos_oh = lx * (hx / norm) + ly * (hy / norm) + lz * (hz / norm)
+    lobe = reflection_lobe(ix, iy, iz, lx, ly, lz, alpha, alpha) * iz
+    return lobe, cos_oh, reflection_pdf(ix, iy, iz, lx, ly, lz, alpha, alpha)
 
 
 @njit(forceinline=True, **DEVICE)

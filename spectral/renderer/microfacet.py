@@ -14,7 +14,9 @@ rough. Quantities: D(m) in sr⁻¹ (per unit projected area of the macro surface
   height-correlated G₂(ωi, ωo) = 1/(1 + Λ(ωi) + Λ(ωo)) (Heitz 2014);
 - the visible normals seen from ωo, D_ωo(m) = G₁(ωo) max(0, ωo·m) D(m) / ωo_z, sampled
   exactly by :func:`sample_visible_normal` (Heitz, "Sampling the GGX Distribution of
-  Visible Normals", JCGT 2018); the pdf of the reflected direction is D_ωo(m) / (4 ωo·m);
+  Visible Normals", JCGT 2018, with Dupuy & Benyoub's spherical caps, HPG 2023); the pdf
+  of the reflected direction is D_ωo(m) / (4 ωo·m), and its weight f cos θi/pdf per unit F
+  is G₂/G₁(ωo) (:func:`reflection_weight`);
 - a conductor's or a dielectric's reflection lobe f = F(ωo·m) D(m) G₂ / (4 ωi_z ωo_z)
   (:func:`reflection_lobe`, with F given per band by the caller: the one Fresnel of
   :mod:`spectral.optics`).
@@ -89,28 +91,24 @@ def sample_visible_normal(
     wo: ArrayLike, u1: ArrayLike, u2: ArrayLike, ax: ArrayLike, ay: ArrayLike
 ) -> NDArray[np.float64]:
     """A micro-normal drawn from D_ωo (:func:`visible_normal_pdf`) by two uniform numbers
-    in [0, 1), for ``wo`` above the surface (Heitz 2018: stretch the view to the unit
-    hemisphere's configuration, sample its projected disk, unstretch)."""
+    in [0, 1), for ``wo`` above the surface: stretch the view to the unit hemisphere's
+    configuration, draw the visible hemisphere's normal, unstretch (Heitz 2018). The
+    hemisphere's visible normals are drawn as a point c uniform on the spherical cap
+    {c_z ≥ −v_z} plus the view v (Dupuy & Benyoub, "Sampling Visible GGX Normals with
+    Spherical Caps", HPG 2023), the same distribution as Heitz's projected disk without
+    its frame about v: that frame's azimuth is ill-conditioned when v nears the normal
+    (rounding in v's x, y turns it at will), so two sides rounding v apart would draw
+    different normals; here the sample is a smooth function of v."""
     wx, wy, wz = _xyz(wo)
     ax, ay = np.asarray(ax, dtype=np.float64), np.asarray(ay, dtype=np.float64)
     vx, vy, vz = ax * wx, ay * wy, wz
     norm = np.sqrt(vx * vx + vy * vy + vz * vz)
     vx, vy, vz = vx / norm, vy / norm, vz / norm
-    lensq = vx * vx + vy * vy
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = np.where(lensq > 0, 1.0 / np.sqrt(lensq), 0.0)
-    t1x, t1y = np.where(lensq > 0, -vy * inv, 1.0), np.where(lensq > 0, vx * inv, 0.0)
-    t2x, t2y, t2z = -vz * t1y, vz * t1x, vx * t1y - vy * t1x  # V × T1, T1's z being 0
-    r = np.sqrt(np.asarray(u1, dtype=np.float64))
     phi = 2.0 * np.pi * np.asarray(u2, dtype=np.float64)
-    p1, p2 = r * np.cos(phi), r * np.sin(phi)
-    s = 0.5 * (1.0 + vz)
-    p2 = (1.0 - s) * np.sqrt(np.maximum(0.0, 1.0 - p1 * p1)) + s * p2
-    p3 = np.sqrt(np.maximum(0.0, 1.0 - p1 * p1 - p2 * p2))
-    nx = p1 * t1x + p2 * t2x + p3 * vx
-    ny = p1 * t1y + p2 * t2y + p3 * vy
-    nz = p2 * t2z + p3 * vz
-    mx, my, mz = ax * nx, ay * ny, np.maximum(0.0, nz)
+    z = (1.0 - np.asarray(u1, dtype=np.float64)) * (1.0 + vz) - vz
+    sin_t = np.sqrt(np.clip(1.0 - z * z, 0.0, 1.0))
+    hx, hy, hz = sin_t * np.cos(phi) + vx, sin_t * np.sin(phi) + vy, z + vz
+    mx, my, mz = ax * hx, ay * hy, np.maximum(0.0, hz)
     norm = np.sqrt(mx * mx + my * my + mz * mz)
     return np.stack([mx / norm, my / norm, mz / norm], axis=-1)
 
@@ -137,6 +135,19 @@ def reflection_pdf(
     with np.errstate(divide="ignore", invalid="ignore"):
         pdf = visible_normal_pdf(wo, m, ax, ay) / (4.0 * cos_om)
     return np.where((cos_om > 0) & (np.asarray(wi)[..., 2] > 0), pdf, 0.0)
+
+
+def reflection_weight(
+    wi: ArrayLike, wo: ArrayLike, ax: ArrayLike, ay: ArrayLike
+) -> NDArray[np.float64]:
+    """The weight f·ωi_z/pdf(ωi) per unit F of a direction drawn by visible-normal sampling
+    from ``wo`` and reflected into ``wi``: G₂(ωi, ωo)/G₁(ωo) = (1 + Λ(ωo))/(1 + Λ(ωi) +
+    Λ(ωo)), unitless, in [0, 1]; 0 where either direction is at or below the surface."""
+    wi, wo = np.asarray(wi, dtype=np.float64), np.asarray(wo, dtype=np.float64)
+    lam_o = smith_lambda(wo, ax, ay)
+    with np.errstate(invalid="ignore"):
+        g = (1.0 + lam_o) / (1.0 + smith_lambda(wi, ax, ay) + lam_o)
+    return np.where((wi[..., 2] > 0) & (wo[..., 2] > 0), g, 0.0)
 
 
 def reflection_lobe(

@@ -1,7 +1,8 @@
 """The compiled (scalar, per ray) form of :mod:`spectral.renderer.microfacet`: the GGX
-distribution, Smith's Λ and masking–shadowing, the visible-normal sampler and the
-reflection pdf, in the reference's arithmetic; local-frame directions as (x, y, z)
-scalars. Held to the numpy reference by tests/test_twins.py."""
+distribution, Smith's Λ and masking–shadowing, the visible-normal sampler, the
+reflection pdf, the sampler's weight and the reflection lobe (per unit F), in the
+reference's arithmetic; local-frame directions as (x, y, z) scalars. Held to the numpy
+reference by tests/test_twins.py."""
 
 from __future__ import annotations
 
@@ -51,27 +52,16 @@ def visible_normal_pdf(ox, oy, oz, mx, my, mz, ax, ay):
 
 @njit(forceinline=True, **DEVICE)
 def sample_visible_normal(ox, oy, oz, u1, u2, ax, ay):
-    """A micro-normal (x, y, z) drawn from D_ωo by two uniforms (Heitz 2018)."""
+    """A micro-normal (x, y, z) drawn from D_ωo by two uniforms (Heitz 2018's stretch, the
+    visible hemisphere by Dupuy & Benyoub 2023's spherical cap)."""
     vx, vy, vz = ax * ox, ay * oy, oz
     norm = math.sqrt(vx * vx + vy * vy + vz * vz)
     vx, vy, vz = vx / norm, vy / norm, vz / norm
-    lensq = vx * vx + vy * vy
-    if lensq > 0.0:
-        inv = 1.0 / math.sqrt(lensq)
-        t1x, t1y = -vy * inv, vx * inv
-    else:
-        t1x, t1y = 1.0, 0.0
-    t2x, t2y, t2z = -vz * t1y, vz * t1x, vx * t1y - vy * t1x
-    r = math.sqrt(u1)
     phi = 2.0 * math.pi * u2
-    p1, p2 = r * math.cos(phi), r * math.sin(phi)
-    s = 0.5 * (1.0 + vz)
-    p2 = (1.0 - s) * math.sqrt(max(0.0, 1.0 - p1 * p1)) + s * p2
-    p3 = math.sqrt(max(0.0, 1.0 - p1 * p1 - p2 * p2))
-    nx = p1 * t1x + p2 * t2x + p3 * vx
-    ny = p1 * t1y + p2 * t2y + p3 * vy
-    nz = p2 * t2z + p3 * vz
-    mx, my, mz = ax * nx, ay * ny, max(0.0, nz)
+    z = (1.0 - u1) * (1.0 + vz) - vz
+    sin_t = math.sqrt(min(max(1.0 - z * z, 0.0), 1.0))
+    hx, hy, hz = sin_t * math.cos(phi) + vx, sin_t * math.sin(phi) + vy, z + vz
+    mx, my, mz = ax * hx, ay * hy, max(0.0, hz)
     norm = math.sqrt(mx * mx + my * my + mz * mz)
     return mx / norm, my / norm, mz / norm
 
@@ -87,3 +77,26 @@ def reflection_pdf(ix, iy, iz, ox, oy, oz, ax, ay):
     if cos_om <= 0.0 or iz <= 0.0:
         return 0.0
     return visible_normal_pdf(ox, oy, oz, hx, hy, hz, ax, ay) / (4.0 * cos_om)
+
+
+@njit(forceinline=True, **DEVICE)
+def reflection_weight(ix, iy, iz, ox, oy, oz, ax, ay):
+    """G₂(ωi, ωo)/G₁(ωo) = (1 + Λ(ωo))/(1 + Λ(ωi) + Λ(ωo)): a reflected visible-normal
+    sample's f·cos/pdf per unit F; 0 at or below the surface."""
+    if iz <= 0.0 or oz <= 0.0:
+        return 0.0
+    lam_o = smith_lambda(ox, oy, oz, ax, ay)
+    return (1.0 + lam_o) / (1.0 + smith_lambda(ix, iy, iz, ax, ay) + lam_o)
+
+
+@njit(forceinline=True, **DEVICE)
+def reflection_lobe(ix, iy, iz, ox, oy, oz, ax, ay):
+    """D(m) G₂(ωi, ωo) / (4 ωi_z ωo_z), sr⁻¹, m the half vector: the reflection lobe per
+    unit F (spectral.renderer.microfacet.reflection_lobe with fresnel 1); 0 below."""
+    if iz <= 0.0 or oz <= 0.0:
+        return 0.0
+    hx, hy, hz = ix + ox, iy + oy, iz + oz
+    norm = math.sqrt(hx * hx + hy * hy + hz * hz)
+    hx, hy, hz = hx / norm, hy / norm, hz / norm
+    g = masking_shadowing(ix, iy, iz, ox, oy, oz, ax, ay)
+    return distribution(hx, hy, hz, ax, ay) * g / (4.0 * iz * oz)

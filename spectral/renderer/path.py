@@ -11,6 +11,17 @@ At every surface hit the path gathers
   Phong lobe, importance-sampled; Whitted's mirror term, mirrors, conductors,
   dielectrics and free-standing thin films as delta lobes) to continue.
 
+A rough conductor (``roughness`` α ≥ :data:`~spectral.renderer.microfacet.MIN_ROUGHNESS`;
+below, an ideal one) is the GGX microfacet lobe of :mod:`spectral.renderer.microfacet`
+with the conductor's Fresnel reflectance per channel (:func:`conductor_reflectance`, the
+one Fresnel of :mod:`spectral.optics`, or its coating's film): next-event estimation
+evaluates f = F(ωo·h) D G₂/(4 cos θi cos θo) towards every light as at a Phong hit, and the
+path goes on along the view reflected about a visible normal m drawn from the view
+(:func:`spectral.renderer.bsdf.sample_rough`) with the weight F(ωo·m) G₂/G₁(ωo) per
+channel; that direction's pdf weighs the emitters it finds against next-event estimation.
+Both models take F from their own n + ik (the RGB model's at its channels' wavelengths)
+along the same directions.
+
 Thin films (:mod:`spectral.optics.thin_film`, per channel at the channel's wavelength):
 a coated conductor reflects with the film's R over the metal's n + ik; a coated
 dielectric reflects with the film's R and refracts (unchanged in direction) with 1 − R,
@@ -84,7 +95,15 @@ from ..scene.loader import Scene
 from ..scene.materials import textured_materials
 from ..spectra.bispectral import reradiated
 from . import bsdf, film
-from .phong import Model, SurfacePoints, geometric_factors, phong_sum
+from .microfacet import MIN_ROUGHNESS
+from .phong import (
+    Model,
+    SurfacePoints,
+    geometric_factors,
+    phong_sum,
+    rough_light_factors,
+    rough_light_sum,
+)
 from .raycast import (
     OFFSET,
     Hits,
@@ -290,6 +309,11 @@ def trace_paths(
             _next_event(frames, sink[phong], scene, tables, choices, emitters, slot[phong],
                         beta[phong], position[phong], normal[phong], wo[phong],
                         material[phong], u[phong, 8:], eps)  # fmt: skip
+        rough = np.flatnonzero(rough_conductors(tables, kind, material))
+        if rough.size:
+            _next_event_rough(frames, sink[rough], scene, tables, emitters, slot[rough],
+                              beta[rough], position[rough], normal[rough], wo[rough],
+                              material[rough], u[rough, 8:], eps)  # fmt: skip
         new_d, weight, remap, pdf_new, medium, start = _scatter(
             scene, tables, choices, kind, material, obj, position, normal, wo, medium, u, eps
         )
@@ -454,6 +478,64 @@ def _next_event(frames, sink, scene, tables, choices, emitters, row, beta, posit
         frames.add(sink[go], row[go], light_in)
 
 
+def rough_conductors(tables: ChannelTables, kind, material) -> NDArray[np.bool_]:
+    """Which hits (``kind`` codes and ``material`` indices (R,)) are on a rough conductor:
+    a roughness α ≥ :data:`~spectral.renderer.microfacet.MIN_ROUGHNESS` (below, a mirror)."""
+    return (kind == KIND_CONDUCTOR) & (tables.roughness[material] >= MIN_ROUGHNESS)
+
+
+def conductor_reflectance(tables: ChannelTables, m, cos_i) -> NDArray[np.float64]:
+    """The reflectance (R, C) of conductors ``m`` (R,) at ``cos_i`` (R,) per channel: the
+    Fresnel reflectance of their n + ik (:func:`spectral.optics.fresnel_conductor`), or a
+    coated one's film over the metal seen from outside (:func:`film_reflectance`)."""
+    r = fresnel_conductor(cos_i[:, None], tables.n[m], tables.k[m])
+    coated = np.flatnonzero(np.isfinite(tables.film_thickness[m]))
+    if coated.size:
+        mc = m[coated]
+        r[coated] = film_reflectance(tables, mc, cos_i[coated], tables.n[mc], tables.k[mc], 1.0)
+    return r
+
+
+def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position, normal,
+                      wo, material, u, eps) -> None:  # fmt: skip
+    """Next-event estimation at rough conductors: the microfacet BRDF evaluated towards
+    every point, spot and directional light (shadowed) and towards one sample on every area
+    light, weighted against BSDF sampling (the power heuristic with
+    :func:`~spectral.renderer.bsdf.rough_factors`' pdf); F per channel at the half
+    vector's cosine (:func:`conductor_reflectance`)."""
+    alpha = tables.roughness[material]
+    if tables.light.shape[0]:
+        points = SurfacePoints(position, normal, material, wo)
+        vis = visibility(scene, position, normal, eps)
+        factors = rough_light_factors(points, scene, alpha, vis)
+        light = rough_light_sum(
+            factors, lambda cos: conductor_reflectance(tables, material, cos), tables.light
+        )
+        frames.add(sink, row, beta * light)
+    start = position + normal * (OFFSET * eps)
+    for i, light in enumerate(emitters):
+        y, n_y = light.sample(u[:, 3 * i], u[:, 3 * i + 1], u[:, 3 * i + 2])
+        to = y - start
+        dist = np.sqrt(np.einsum("ij,ij->i", to, to))
+        wi = to / np.maximum(dist, 1e-300)[:, None]
+        cos_l = -np.einsum("ij,ij->i", n_y, wi)
+        if not light.two_sided:
+            cos_l = np.where(cos_l > 0, cos_l, 0.0)
+        cos_l = np.abs(cos_l)
+        lobe, cos_h, pdf_bsdf = bsdf.rough_factors(normal, wo, wi, alpha)
+        go = np.flatnonzero((cos_l > 0) & (lobe > 0))
+        if not go.size:
+            continue
+        blocked = occluded(scene, start[go], wi[go], dist[go] * (1 - 1e-7) - OFFSET * eps)
+        go = go[~blocked]
+        if not go.size:
+            continue
+        pdf_light = dist[go] ** 2 / (light.area * cos_l[go])
+        w = bsdf.power_heuristic(pdf_light, pdf_bsdf[go]) / pdf_light
+        f = conductor_reflectance(tables, material[go], cos_h[go]) * (lobe[go] * w)[:, None]
+        frames.add(sink[go], row[go], beta[go] * f * tables.emission[light.material])
+
+
 def _phong_colour(tables, choices, m, diffuse, specular) -> NDArray[np.float64]:
     """kd·``diffuse`` + ks·``specular`` per channel (R, C) for materials ``m`` (R,); the
     lobe's term only where some material has one (a diffuse scene skips it)."""
@@ -517,18 +599,22 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
             weight[phong[rows]] = tables.mirror[m[rows]] / pm[rows, None]
         direction[phong] = np.where(use_mirror[:, None], mirrored[phong], wi)
         pdf[phong] = np.where(use_mirror, np.inf, p)
-    metal = np.flatnonzero((kind == KIND_MIRROR) | (kind == KIND_CONDUCTOR))
-    if metal.size:
+    rough = rough_conductors(tables, kind, material)
+    metal = np.flatnonzero((kind == KIND_MIRROR) | ((kind == KIND_CONDUCTOR) & ~rough))
+    if metal.size:  # ideal: the mirror direction, kr or the (coated) conductor's reflectance
         m = material[metal]
         direction[metal] = mirrored[metal]
-        fresnel = fresnel_conductor(np.abs(cos_o[metal, None]), tables.n[m], tables.k[m])
+        fresnel = conductor_reflectance(tables, m, np.abs(cos_o[metal]))
         weight[metal] = np.where((kind[metal] == KIND_MIRROR)[:, None], tables.mirror[m], fresnel)
-        coated = np.flatnonzero(np.isfinite(tables.film_thickness[m]))
-        if coated.size:  # the film over the metal, seen from outside
-            rows, mc = metal[coated], m[coated]
-            weight[rows] = film_reflectance(
-                tables, mc, np.abs(cos_o[rows]), tables.n[mc], tables.k[mc], 1.0
-            )
+    rough = np.flatnonzero(rough)
+    if rough.size:  # a visible normal drawn from the view, F at it per channel (G₂/G₁ each)
+        m = material[rough]
+        wi, g, cos_om, p = bsdf.sample_rough(
+            normal[rough], wo[rough], tables.roughness[m], u[rough, 1], u[rough, 2]
+        )
+        direction[rough] = wi
+        weight[rough] = conductor_reflectance(tables, m, cos_om) * g[:, None]
+        pdf[rough] = p
     free = np.flatnonzero(kind == KIND_THIN_FILM)
     if free.size:  # a film alone in air: reflects R, or passes straight on with 1 − R
         m = material[free]

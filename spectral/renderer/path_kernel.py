@@ -50,7 +50,16 @@ from ..scene.lights_kernel import record_geometry, sample_emitter, towards
 from ..scene.materials_kernel import checker_odd, surface_uv
 from ..scene.shapes_kernel import BOX, MESH, SPHERE, analytic_normal, unit_vector
 from ..spectra.bispectral_kernel import reradiated
-from .bsdf_kernel import phong_factors, phong_pdf, power_heuristic, sample_cosine, sample_lobe
+from .bsdf_kernel import (
+    phong_factors,
+    phong_pdf,
+    power_heuristic,
+    rough_factors,
+    sample_cosine,
+    sample_lobe,
+    sample_rough,
+)
+from .microfacet import MIN_ROUGHNESS
 from .sampler_kernel import sample_1d, sample_2d
 
 # Functions called once per ray or vertex take arrays without reference counting (numba
@@ -221,6 +230,81 @@ def _next_event(
 
 
 @njit(forceinline=True, **DEVICE)
+def _conductor_reflectance(mat, m, c, cos_i):
+    """Channel c's reflectance of conductor m at cos_i (path.py's conductor_reflectance):
+    the Fresnel reflectance of its n + ik, or its film's over the metal seen from outside."""
+    thickness = mat.film_thickness[m]
+    if thickness == thickness:
+        return thin_film_reflectance(
+            cos_i, mat.wavelength[c], thickness, mat.film_n[m, c], mat.n[m, c], mat.k[m, c], 1.0
+        )
+    return fresnel_conductor(cos_i, mat.n[m, c], mat.k[m, c])
+
+
+@njit(forceinline=True, **DEVICE)
+def _next_event_rough(
+    out, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth, m,
+    px, py, pz, nx, ny, nz, wox, woy, woz,
+):  # fmt: skip
+    """Next-event estimation at a rough conductor (path.py's _next_event_rough): the
+    microfacet BRDF towards every point, spot and directional light, shadowed, and towards
+    one sample on every area light weighted against BSDF sampling, added to ``out``."""
+    eps = prm.eps
+    alpha = mat.roughness[m]
+    n_channels = out.shape[0]
+    n_lights = lights.kind.shape[0]
+    if n_lights > 0:
+        sx, sy, sz = px + nx * (10 * eps), py + ny * (10 * eps), pz + nz * (10 * eps)
+        acc[:] = 0.0
+        for i in range(n_lights):
+            tx, ty, tz, _, falloff = record_geometry(lights, i, px, py, pz)
+            lx, ly, lz, reach, _ = record_geometry(lights, i, sx, sy, sz)  # the shadow ray
+            lobe, cos_h, _ = rough_factors(nx, ny, nz, wox, woy, woz, tx, ty, tz, alpha)
+            lobe = lobe * falloff
+            if not lobe > 0:
+                continue
+            if _dot(nx, ny, nz, lx, ly, lz) > 0 and _any(
+                sx, sy, sz, lx, ly, lz, 0.0, reach, bvh.node_box, bvh.node_first,
+                bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes,
+                bvh.kinds, bvh.planes, stack,
+            ):  # fmt: skip
+                continue
+            for c in range(n_channels):
+                acc[c] += lobe * _conductor_reflectance(mat, m, c, cos_h) * mat.light[i, c]
+        for c in range(n_channels):
+            out[c] += beta[c] * acc[c]
+    offset = prm.offset * eps
+    sx, sy, sz = px + nx * offset, py + ny * offset, pz + nz * offset
+    for i in range(emit.object.shape[0]):
+        u1, u2 = sample_2d(prm.sampler, key, sample, depth, 8 + 3 * i)
+        u3 = 0.0
+        if emit.shape[i] == MESH:
+            u3 = sample_1d(prm.sampler, key, sample, depth, 10 + 3 * i)
+        yx, yy, yz, ex, ey, ez = sample_emitter(geo, emit, i, u1, u2, u3)
+        wx, wy, wz, dist = towards(yx, yy, yz, sx, sy, sz)
+        cos_l = -_dot(ex, ey, ez, wx, wy, wz)
+        if not emit.two_sided[i] and not cos_l > 0:
+            cos_l = 0.0
+        cos_l = abs(cos_l)
+        lobe, cos_h, pdf_bsdf = rough_factors(nx, ny, nz, wox, woy, woz, wx, wy, wz, alpha)
+        if not (cos_l > 0 and lobe > 0):
+            continue
+        if _any(
+            sx, sy, sz, wx, wy, wz, 0.0, dist * (1 - 1e-7) - offset, bvh.node_box,
+            bvh.node_first, bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri,
+            bvh.shapes, bvh.kinds, bvh.planes, stack,
+        ):  # fmt: skip
+            continue
+        pdf_light = dist**2 / (emit.area[i] * cos_l)
+        w = power_heuristic(pdf_light, pdf_bsdf) / pdf_light
+        lw = lobe * w
+        e = emit.material[i]
+        for c in range(n_channels):
+            f = _conductor_reflectance(mat, m, c, cos_h) * lw
+            out[c] += beta[c] * f * mat.emission[e, c]
+
+
+@njit(forceinline=True, **DEVICE)
 def _film_choice(mat, m, cos_i, faces, min_choice):
     """The probability that a path reflects at material m's thin film (path.py's
     film_choice): its R averaged over the spectral bands, within [min_choice,
@@ -341,10 +425,16 @@ def trace_path(
         wox, woy, woz = -dx, -dy, -dz
         rx, ry, rz = reflect(dx, dy, dz, nx, ny, nz)  # the mirror of the view
         kind = mat.kind[m]
+        rough = kind == KIND_CONDUCTOR and mat.roughness[m] >= MIN_ROUGHNESS
         if kind == KIND_PHONG:
             _next_event(
                 sink, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth,
                 m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
+            )  # fmt: skip
+        elif rough:
+            _next_event_rough(
+                sink, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth,
+                m, px, py, pz, nx, ny, nz, wox, woy, woz,
             )  # fmt: skip
         # sample the next direction: weight (C) = f·cos/pdf, the pdf (inf: delta lobes)
         off = prm.offset * eps
@@ -382,20 +472,21 @@ def trace_path(
                     for c in range(n_channels):
                         weight[c] = mat.diffuse[m, c] * fds
                 pdf_new = p
+        elif rough:  # a visible normal drawn from the view; F at it per channel, G₂/G₁
+            u1, u2 = sample_2d(prm.sampler, key, sample, depth, 1)
+            ndx, ndy, ndz, g, cos_om, pdf_new = sample_rough(
+                nx, ny, nz, wox, woy, woz, mat.roughness[m], u1, u2
+            )
+            for c in range(n_channels):
+                weight[c] = _conductor_reflectance(mat, m, c, cos_om) * g
         elif kind == KIND_MIRROR or kind == KIND_CONDUCTOR:
             ndx, ndy, ndz = rx, ry, rz
             cos_o = abs(_dot(wox, woy, woz, nx, ny, nz))
-            thickness = mat.film_thickness[m]
             for c in range(n_channels):
                 if kind == KIND_MIRROR:
                     weight[c] = mat.mirror[m, c]
-                elif thickness == thickness:  # a film over the metal, seen from outside
-                    weight[c] = thin_film_reflectance(
-                        cos_o, mat.wavelength[c], thickness, mat.film_n[m, c], mat.n[m, c],
-                        mat.k[m, c], 1.0,
-                    )  # fmt: skip
-                else:
-                    weight[c] = fresnel_conductor(cos_o, mat.n[m, c], mat.k[m, c])
+                else:  # the Fresnel reflectance, or a film's over the metal
+                    weight[c] = _conductor_reflectance(mat, m, c, cos_o)
         elif kind == KIND_THIN_FILM:  # a film in air: reflect with R or pass on with 1 − R
             cos_i = abs(_dot(wox, woy, woz, nx, ny, nz))
             thickness = mat.film_thickness[m]

@@ -41,7 +41,7 @@ from ..errors import SpectralError
 from ..rgbmodel.fluorescence import RGB_MODELS
 from ..rgbmodel.inputs import prepare
 from ..scene.loader import Scene
-from .bsdf import phong_factors
+from .bsdf import phong_factors, rough_factors
 from .tables import PhongProducts, channel_tables, direct_lights, spectral_tables
 
 Model = Literal["spectral", "rgb", "rgb-d65", "rgb-reduced", "prefiltered"]
@@ -193,6 +193,57 @@ def geometric_factors(
             d, s = d * visibility[i], s * visibility[i]
         diffuse[i], specular[i] = d, s
     return GeometricFactors(diffuse, specular)
+
+
+@dataclass(frozen=True, eq=False)
+class RoughFactors:
+    """Per (direct) light and sample of a rough conductor: ``lobe`` the microfacet BRDF's
+    f·cos θᵢ per unit Fresnel reflectance times the light's fall-off (and visibility), sr⁻¹
+    times the light's irradiance per unit of its quantity, and ``cos_h`` the cosine of the
+    view to the half vector at which F is taken; (L, n) each."""
+
+    lobe: NDArray[np.float64]
+    cos_h: NDArray[np.float64]
+
+
+def rough_light_factors(
+    points: SurfacePoints,
+    scene: Scene,
+    alpha: NDArray[np.float64],
+    visibility: NDArray[np.bool_] | None = None,
+) -> RoughFactors:
+    """The wavelength-independent factors of every direct light at rough-conductor samples
+    of GGX roughness ``alpha`` (n,) (:func:`spectral.renderer.bsdf.rough_factors`; the
+    light's direction and fall-off from :meth:`~spectral.scene.lights.Light.geometry`, as
+    :func:`geometric_factors`); ``visibility`` (L, n): the shadow rays' result. The
+    radiance is Σ_i E_i · F(cos_h) · lobe (:func:`rough_light_sum`)."""
+    lights = direct_lights(scene)
+    n = points.normal
+    view = points.view if points.view is not None else scene.view
+    shape = (len(n), 3)
+    lobe = np.empty((len(lights), len(points)))
+    cos_h = np.empty_like(lobe)
+    for i, light in enumerate(lights):
+        geometry = light.geometry(points.position)
+        f, c, _ = rough_factors(
+            n, np.broadcast_to(view, shape), np.broadcast_to(geometry.direction, shape), alpha
+        )
+        f = f * geometry.falloff
+        if visibility is not None:
+            f = f * visibility[i]
+        lobe[i], cos_h[i] = f, c
+    return RoughFactors(lobe, cos_h)
+
+
+def rough_light_sum(factors: RoughFactors, reflectance, light) -> NDArray[np.float64]:
+    """Σ_i E_i · F(cos_h_i) · lobe_i per sample and channel (n, C): ``reflectance(cos)``
+    the Fresnel reflectance (n, C) of the samples at cosines (n,) (the one Fresnel of
+    :mod:`spectral.optics`, or a coating's), ``light`` the lights' amounts (L, C), or per
+    sample (L, n, C)."""
+    out = np.zeros((factors.lobe.shape[1], light.shape[-1]))
+    for i in range(factors.lobe.shape[0]):
+        out += factors.lobe[i][:, None] * reflectance(factors.cos_h[i]) * light[i]
+    return out
 
 
 def phong_sum(

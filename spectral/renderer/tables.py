@@ -118,6 +118,14 @@ class ChannelTables:
     """(M,) nm: each material's thin film's thickness (NaN: it has none)."""
     film_n: NDArray[np.float64]
     """(M, C): each material's film index per channel (1 where there is none)."""
+    roughness: NDArray[np.float64]
+    """(M,): each material's GGX roughness α (unitless; 0: smooth, and every kind but a
+    rough conductor), the same in every group (a number of the surface's geometry)."""
+    light: NDArray[np.float64]
+    """(L, C): each point, spot and directional light's amount per channel, in the lights'
+    unit (the spectral group's spectrum, the RGB groups' colour): the E_i of ``phong``'s
+    products, alone, for the BRDFs that are not a coefficient times a factor (a rough
+    conductor's, whose Fresnel reflectance depends on the channel and the angle)."""
 
     @property
     def channels(self) -> int:
@@ -271,11 +279,12 @@ def channel_tables(
 
         wavelength = channel_wavelengths(projection)
     film_thickness, film_n = _films(scene, wavelength)
+    roughness = np.array([m.roughness for m in scene.materials], dtype=np.float64)
     return ChannelTables(
         phong, kd, ks, mirror, n, k, tr,
         np.array(emission, dtype=np.float64).reshape(m_count, c), ambient_light, background,
         band, dispersive, monotonic, fluorescent, reradiation, wavelength, film_thickness,
-        film_n,
+        film_n, roughness, np.array(e, dtype=np.float64).reshape(len(lights), c),
     )  # fmt: skip
 
 
@@ -353,6 +362,7 @@ def _projected(scene: Scene, exit: Projection | film.SensorExit | None) -> Chann
         phong, zeros, zeros, zeros, ones, zeros, ones, zeros, np.zeros(c), background,
         np.zeros((m, c), dtype=np.intp), np.zeros(m, dtype=bool), np.ones(m, dtype=bool),
         full.fluorescent, np.zeros((f, c, c)), np.zeros(c), np.full(m, np.nan), ones,
+        full.roughness, np.zeros((full.light.shape[0], c)),
     )  # fmt: skip
 
 
@@ -399,6 +409,7 @@ def join_tables(parts: list[ChannelTables]) -> ChannelTables:
     )
     out = {"phong": phong, "dispersive": parts[0].dispersive, "monotonic": parts[0].monotonic}
     out["film_thickness"] = parts[0].film_thickness
+    out["roughness"] = parts[0].roughness
     out["fluorescent"] = parts[0].fluorescent
     out["reradiation"] = _block_diagonal([p.reradiation for p in parts])
     out["background"] = (
@@ -422,7 +433,7 @@ def take_channels(tables: ChannelTables, channels) -> ChannelTables:
         phong=phong, background=background, dispersive=tables.dispersive,
         monotonic=tables.monotonic, fluorescent=tables.fluorescent,
         reradiation=tables.reradiation[:, channels, :][..., channels],
-        film_thickness=tables.film_thickness, **out,
+        film_thickness=tables.film_thickness, roughness=tables.roughness, **out,
     )  # fmt: skip
 
 
@@ -442,7 +453,7 @@ def _block_diagonal(blocks: list[NDArray[np.float64]]) -> NDArray[np.float64]:
 
 PER_MATERIAL_FIELDS = (
     "phong", "background", "dispersive", "monotonic", "fluorescent", "reradiation",
-    "film_thickness",
+    "film_thickness", "roughness",
 )  # fmt: skip
 """The fields joined and taken by hand: no channel axis last (or a matrix of channels)."""
 

@@ -99,6 +99,7 @@ from .lights import (
 from .materials import (
     FILM_KINDS,
     MATERIAL_KINDS,
+    ROUGH_KINDS,
     Checker,
     Material,
     ThinFilm,
@@ -931,6 +932,12 @@ def _material(t: Table, settings: Settings, base_dir) -> tuple[Material, Materia
         raise t.missing("name", "a string")
     name = t.string("name")
     kind = t.string("kind", "phong", MATERIAL_KINDS)
+    if t.has("roughness") and kind not in ROUGH_KINDS:
+        lobe = "; a Phong material's lobe width is its exponent" if kind == "phong" else ""
+        raise SpectralError(
+            f"{t.where} ({name!r}): key 'roughness': only a conductor takes a roughness "
+            f"(GGX α), not a {kind}{lobe}"
+        )
     if kind != "phong":
         t.where = f"{t.where} ({name!r})"
         return _specular_material(t, kind, name, settings, base_dir), None
@@ -984,6 +991,7 @@ def _specular_material(t: Table, kind: str, name: str, settings: Settings, base_
         mirror, mirror_rgb = _coefficient(t, "mirror", 1.0, settings, base_dir)
     elif kind != "thin_film":
         ior = _ior(t, settings, base_dir)
+    roughness = t.number("roughness", 0.0, minimum=0.0, maximum=1.0)  # kinds checked above
     if kind == "dielectric":
         if ior.is_conductor:
             raise t.error("ior", f'{ior.name!r} absorbs (k > 0): a metal; use kind = "conductor"')
@@ -1006,7 +1014,7 @@ def _specular_material(t: Table, kind: str, name: str, settings: Settings, base_
     return Material(
         name, zero, zero, zero, 0.0, False, None, None, None, kind,
         mirror, mirror_rgb, ior, ior_rgb, transmittance, None, transmittance_rgb, t.where,
-        film=film,
+        film=film, roughness=roughness,
     )  # fmt: skip
 
 

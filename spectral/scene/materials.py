@@ -7,7 +7,9 @@
   Whitted's reflected term kr·L(reflected ray);
 - ``"mirror"``: ideal specular reflection weighted by the reflectance ``mirror`` (kr);
 - ``"conductor"``: ideal specular reflection weighted by the unpolarised Fresnel
-  reflectance of the complex index ``ior`` (n + ik per wavelength);
+  reflectance of the complex index ``ior`` (n + ik per wavelength); with a ``roughness``
+  α > 0, a rough metal: GGX microfacets of width α (:mod:`spectral.renderer.microfacet`)
+  with that Fresnel reflectance per band;
 - ``"dielectric"``: Fresnel reflection and Snell refraction through ``ior`` (n per
   wavelength), total internal reflection, and an optional internal ``transmittance`` per
   unit length (Beer–Lambert).
@@ -39,6 +41,8 @@ from .settings import Settings
 
 MATERIAL_KINDS = ("phong", "mirror", "conductor", "dielectric", "thin_film")
 SPECULAR_KINDS = ("mirror", "conductor", "dielectric", "thin_film")
+ROUGH_KINDS = ("conductor",)
+"""Kinds that take a ``roughness`` (GGX α in [0, 1]; 0: ideal specular)."""
 FILM_KINDS = ("conductor", "dielectric", "thin_film")
 """Kinds that take a thin-film ``film``: a coating on a metal or glass, or the film alone
 (``thin_film``: a free-standing film in air, a soap bubble's wall)."""
@@ -176,6 +180,10 @@ class Material:
     film: ThinFilm | None = None
     """A thin-film coating (conductor, dielectric) or the film itself (``thin_film``);
     None: no film."""
+    roughness: float = 0.0
+    """A conductor's GGX roughness α (unitless, 0 ≤ α ≤ 1; the microfacet distribution's
+    width, :mod:`spectral.renderer.microfacet`): 0 is the ideal (smooth) conductor, and α
+    below :data:`spectral.renderer.microfacet.MIN_ROUGHNESS` is rendered as one."""
 
     @property
     def pending(self) -> bool:
