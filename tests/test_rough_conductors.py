@@ -345,3 +345,122 @@ def test_both_models_ride_the_same_paths_on_a_neutral_scene(tmp_path, path_backe
     spectral, rgb = result.images["spectral"], result.images["rgb"]
     assert float(spectral.mean()) > 0
     np.testing.assert_allclose(rgb, spectral, rtol=1e-9, atol=1e-12 * float(spectral.max()))
+
+
+# --- whitted: the highlights of the delta lights ------------------------------------------
+
+
+def plane_under_a_directional_light(alpha, integrator="whitted", shading="physical",
+                                    ior="Au", **settings):  # fmt: skip
+    """A rough conductor plane (normal +z) seen straight down by an orthographic camera,
+    lit by one directional light 40° from the normal, against black: every pixel the same
+    highlight (the view and the light are the same at every point)."""
+    return sp.scene_from_dict(
+        {
+            "settings": {"shading": shading, "integrator": integrator, "grid": "400:700:20",
+                         "max_depth": 1, **settings},
+            "lights": [{"kind": "directional", "spectrum": "cie:D65",
+                        "direction": [np.sin(np.radians(40)), 0, np.cos(np.radians(40))]}],
+            "camera": {"kind": "orthographic", "position": [0, 0, 5], "look_at": [0, 0, 0],
+                       "width": 2.0, "resolution": [4, 4]},
+            "materials": [{"name": "metal", "kind": "conductor", "ior": ior,
+                           "roughness": alpha}],
+            "objects": [{"kind": "plane", "point": [0, 0, 0], "normal": [0, 0, 1],
+                         "material": "metal"}],
+        }
+    )  # fmt: skip
+
+
+def highlight_by_hand(scene, alpha, wavelengths):
+    """E · F(ωo·h) · D(h) G₂ / (4 cos θo) at ``wavelengths``, from the microfacet module's
+    local-frame functions and the one Fresnel: the plane's radiance per band."""
+    from spectral import optics
+    from spectral.renderer import microfacet as mf
+    from spectral.rgbmodel.inputs import prepare
+
+    scene = prepare(scene)
+    wi = scene.lights[0].direction
+    wo = np.array([0.0, 0.0, 1.0])
+    h = mf.half_vector(wi, wo)
+    n, k = scene.materials[0].ior.nk(wavelengths)
+    fresnel = optics.fresnel_conductor(float(h @ wo), n, k)
+    return float(mf.reflection_lobe(wi, wo, alpha, alpha) * wi[2]) * fresnel
+
+
+@pytest.mark.parametrize("alpha", [0.05, 0.2, 0.6])
+def test_whitted_shows_a_rough_conductors_highlight_of_a_directional_light(alpha):
+    from spectral.rgbmodel.specular import channel_wavelengths
+
+    scene = plane_under_a_directional_light(alpha)
+    result = sp.render(scene, ("spectral", "rgb"), keep_spectra=True, progress=False)
+    e = scene.lights[0].spectrum.values
+    want = e * highlight_by_hand(scene, alpha, scene.grid.wavelengths)
+    np.testing.assert_allclose(result.spectra[1, 2], want, rtol=1e-6)  # float32 spectra
+    assert np.ptp(result.spectra.reshape(-1, scene.grid.count), axis=0).max() == 0
+    projection = scene.projection()
+    at = channel_wavelengths(projection)
+    from spectral.renderer.tables import channel_tables
+
+    e_rgb = channel_tables(scene, "rgb", projection).light[0]
+    np.testing.assert_allclose(
+        result.images["rgb"][1, 2], e_rgb * highlight_by_hand(scene, alpha, at), rtol=1e-6
+    )
+
+
+def test_the_path_integrators_highlight_is_whitteds(path_backend):
+    """One bounce, a black environment: the path integrator's next-event estimation of
+    the directional light is the whole image, the same BRDF as whitted's, to rounding."""
+    whitted = sp.render(plane_under_a_directional_light(0.2), ("spectral", "rgb"),
+                        keep_spectra=True, progress=False)  # fmt: skip
+    path = sp.render(plane_under_a_directional_light(0.2, "path"), ("spectral", "rgb"),
+                     keep_spectra=True, progress=False)  # fmt: skip
+    np.testing.assert_allclose(path.spectra, whitted.spectra, rtol=1e-6)
+    np.testing.assert_allclose(path.images["rgb"], whitted.images["rgb"], rtol=1e-6)
+
+
+def test_whitteds_classic_flavour_keeps_a_rough_metals_brightness():
+    """The classic flavour's Lambert term is cos θ (π times the physical kd/π·cos θ): its
+    rough conductor is π times the physical one per unit of the light (whose amount each
+    flavour normalises its own way)."""
+    seen = {}
+    for shading in ("physical", "classic"):
+        scene = plane_under_a_directional_light(0.3, shading=shading)
+        result = sp.render(scene, ("spectral",), keep_spectra=True, progress=False)
+        seen[shading] = result.spectra / scene.lights[0].spectrum.values
+    np.testing.assert_allclose(seen["classic"], np.pi * seen["physical"], rtol=1e-6)
+
+
+def test_whitted_reflects_the_scene_sharp_from_a_rough_conductor():
+    """Whitted's documented approximation: a rough conductor sends on the mirror ray with
+    the smooth conductor's Fresnel weight, so without delta lights its image is the ideal
+    conductor's exactly; under a point light it adds the highlight, and only that."""
+
+    def render(alpha, lights):
+        scene = sp.scene_from_dict(
+            {
+                "settings": {"shading": "physical", "integrator": "whitted", "max_depth": 3,
+                             "grid": "400:700:20", "background": "constant:0.5"},
+                "lights": lights,
+                "camera": {"position": [0, 0.5, 4], "look_at": [0, 0, 0], "fov": 40,
+                           "resolution": [16, 12]},
+                "materials": [
+                    {"name": "gold", "kind": "conductor", "ior": "Au", "roughness": alpha},
+                    {"name": "floor", "diffuse": {"checker": ["constant:0.8", "constant:0.1"],
+                                                  "scale": 0.5}, "specular": 0.0},
+                ],
+                "objects": [
+                    {"kind": "sphere", "center": [0, 0, 0], "radius": 0.8, "material": "gold"},
+                    {"kind": "plane", "point": [0, -0.8, 0], "normal": [0, 1, 0],
+                     "material": "floor"},
+                ],
+            }
+        )  # fmt: skip
+        return sp.render(scene, ("spectral",), keep_spectra=True, progress=False).spectra
+
+    ambient = [{"kind": "ambient", "spectrum": "cie:D65", "radiance": 0.3}]
+    np.testing.assert_array_equal(render(0.3, ambient), render(0.0, ambient))
+    lit = [*ambient, {"kind": "point", "spectrum": "cie:A", "position": [1, 2, 3],
+                      "intensity": 300}]  # fmt: skip
+    rough, smooth = render(0.3, lit), render(0.0, lit)
+    assert np.all(rough >= smooth - 1e-7)
+    assert float((rough - smooth).max()) > 0.1 * float(smooth.max())  # a visible highlight

@@ -5,6 +5,15 @@ shadows as set), plus kr times the reflected ray where the material has a ``mirr
 a mirror reflects with kr, a conductor with its Fresnel reflectance R(λ) from n + ik, and a
 dielectric sends on both the reflected ray (weight R) and the refracted ray (T = 1 − R),
 through :mod:`spectral.optics` (the one place of Snell's law and Fresnel's equations).
+
+A rough conductor (``roughness`` α ≥ :data:`~spectral.renderer.microfacet.MIN_ROUGHNESS`)
+gathers, as its local term, the light of every point, spot and directional light through
+its GGX microfacet BRDF (its glossy highlights, exact: :func:`_rough_highlights`), and
+sends on the mirror ray weighted by R(λ) at the view's angle, as a smooth conductor: an
+approximation, which shows the scene reflected sharp where the path integrator blurs it
+by the lobe (Whitted traces one ray per reflection; a blurred reflection needs many). As
+α → 0 it is the ideal conductor, highlights of the delta lights apart (an ideal
+conductor shows none).
 Paths end after ``max_depth`` surface hits; a ray that hits nothing sees the background.
 Shadow rays are blocked by glass too: light reaches a surface through glass only along
 the camera's paths, never from a light (no caustics).
@@ -55,7 +64,15 @@ from ..rgbmodel.inputs import prepare
 from ..scene.loader import MAX_DEPTH_LIMIT, Scene
 from ..scene.materials import textured_materials
 from . import film
-from .phong import Model, SurfacePoints, geometric_factors, phong_sum
+from .microfacet import MIN_ROUGHNESS
+from .phong import (
+    Model,
+    SurfacePoints,
+    geometric_factors,
+    phong_sum,
+    rough_light_factors,
+    rough_light_sum,
+)
 from .raycast import (
     OFFSET,
     Hits,
@@ -266,13 +283,18 @@ def _step(
                 _window_tables(channels.phong, points.material, band[local]),
             )
         gather(out, (rays.sample[local, None], band[local]), rays.throughput[local] * colour)
+    filmed = np.isfinite(channels.film_thickness)[material]  # a thin film on the surface
+    rough = np.flatnonzero((kind == "conductor") & (channels.roughness[material] >= MIN_ROUGHNESS))
+    if rough.size and channels.light.shape[0]:  # a rough metal's highlights: its BRDF per light
+        colour = _rough_highlights(scene, channels, eps, rough, position, normal, material,
+                                   band, rays, filmed)  # fmt: skip
+        gather(out, (rays.sample[rough, None], band[rough]), rays.throughput[rough] * colour)
     above = position + normal * (OFFSET * eps)  # the side the ray came from
     below = position - normal * (OFFSET * eps)
     cos_i = np.abs(np.einsum("ij,ij->i", rays.direction, normal))
     weight = np.zeros_like(rays.throughput)  # of the reflected ray
     kr_rows = np.flatnonzero((kind == "phong") | (kind == "mirror"))
     weight[kr_rows] = _window(channels.mirror, material[kr_rows], band[kr_rows])
-    filmed = np.isfinite(channels.film_thickness)[material]  # a thin film on the surface
     metal = np.flatnonzero(kind == "conductor")
     if metal.size:
         m, b = material[metal], band[metal]
@@ -329,6 +351,36 @@ def _step(
         ),
     )  # fmt: skip
     return parts
+
+
+def _rough_highlights(scene, channels, eps, rows, position, normal, material, band, rays,
+                      filmed) -> NDArray[np.float64]:  # fmt: skip
+    """The light (R, W) of every point, spot and directional light reflected by the rough
+    conductors at the batch's ``rows``: Σ_i E_i · F(ωo·h) · f·cos θᵢ per unit F
+    (:func:`spectral.renderer.phong.rough_light_factors`, shadowed as set), F per
+    throughput column from the conductor's n + ik at its channel (or its coating's film),
+    times π in the classic flavour (whose Lambert term is cos θ, π times kd/π·cos θ: a
+    rough metal keeps its brightness beside a Phong surface in either flavour)."""
+    m, b = material[rows], band[rows]
+    points = SurfacePoints(position[rows], normal[rows], m, -rays.direction[rows])
+    vis = None
+    if scene.settings.shadows:
+        vis = visibility(scene, points.position, points.normal, eps)
+    factors = rough_light_factors(points, scene, channels.roughness[m], vis)
+    n_metal, k_metal = _window(channels.n, m, b), _window(channels.k, m, b)
+    coated = np.flatnonzero(filmed[rows])
+
+    def reflectance(cos: NDArray[np.float64]) -> NDArray[np.float64]:
+        r = fresnel_conductor(cos[:, None], n_metal, k_metal)
+        if coated.size:  # the film over the metal, seen from outside
+            r[coated] = _film_reflectance(
+                channels, cos[coated], m[coated], b[coated], n_metal[coated], k_metal[coated],
+                1.0,
+            )  # fmt: skip
+        return r
+
+    colour = rough_light_sum(factors, reflectance, channels.light[:, b])
+    return colour * math.pi if scene.settings.shading == "classic" else colour
 
 
 def _film_reflectance(
