@@ -63,6 +63,7 @@ CASES = (
     Case("fluorescent", (20, 12), 1),
     Case("soap_bubble", (20, 12), 1),
     Case("coated_lens", (20, 12), 1),
+    Case("rough_metals", (20, 12), 2),
 )
 
 

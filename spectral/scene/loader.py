@@ -242,9 +242,9 @@ def example_scene_names() -> list[str]:
     """
     Names of the example scenes shipped with the package.
 
-    ``colorchecker``, ``colorchecker_camera``, ``cornell_box``, ``fluorescent``,
-    ``glass_spheres``, ``metal_plastic``, ``metals``, ``prism``, ``spot_lights``,
-    ``two_lights``.
+    ``coated_lens``, ``colorchecker``, ``colorchecker_camera``, ``cornell_box``,
+    ``fluorescent``, ``glass_spheres``, ``metal_plastic``, ``metals``, ``prism``,
+    ``rough_metals``, ``soap_bubble``, ``spot_lights``, ``two_lights``.
 
     Returns
     -------
@@ -256,8 +256,8 @@ def example_scene_names() -> list[str]:
     >>> import spectral as sp
     >>> sp.example_scene_names()  # doctest: +NORMALIZE_WHITESPACE
     ['coated_lens', 'colorchecker', 'colorchecker_camera', 'cornell_box', 'fluorescent',
-     'glass_spheres', 'metal_plastic', 'metals', 'prism', 'soap_bubble', 'spot_lights',
-     'two_lights']
+     'glass_spheres', 'metal_plastic', 'metals', 'prism', 'rough_metals', 'soap_bubble',
+     'spot_lights', 'two_lights']
     """
     return sorted(p.stem for p in example_scenes_dir().glob("*.toml"))
 
