@@ -127,3 +127,51 @@ def test_a_tiny_real_run_prints_our_time_mitsuba_and_the_verdict(capsys):
     # ldsampler (4, 16 spp) reaches ΔE ≈ 0.3 at 16 spp; the other integrators follow.
     assert "ldsampler       16 spp" in out and "with path, max_depth 2" in out
     assert "64x48: ours " in out and "Mitsuba to ΔE < 0.5: ldsampler 16 spp" in out
+
+
+# --- the rough gold sphere against Mitsuba's roughconductor ---------------------------------
+
+
+def rough():
+    if str(SCRIPTS) not in sys.path:
+        sys.path.insert(0, str(SCRIPTS))
+    return importlib.import_module("bench_rough_mitsuba")
+
+
+ROUGH_TINY = ["--resolution", "24x24", "--samples", "4", "--spp", "16", "--seeds", "2"]
+
+
+def test_the_rough_check_without_mitsuba_renders_ours_and_exits_0(monkeypatch, capsys):
+    monkeypatch.setenv("SPECTRAL_BENCH_NO_MITSUBA", "1")
+    assert rough().main(ROUGH_TINY) == 0
+    out = capsys.readouterr().out
+    assert "rough gold sphere, α = 0.2, 24×24" in out and "ours: path integrator" in out
+    assert "rough-conductor check skipped" in out and "region" not in out
+
+
+def test_the_rough_checks_regions_cover_the_lit_sphere_and_g_only_grows():
+    """The regions partition the lit, whole-pixel sphere; the separable/correlated G
+    ratio is at least 1 and grows towards the rim."""
+    import spectral as sp
+
+    bench_rough = rough()
+    scene = sp.scene_from_dict(bench_rough.scene_data(0.2, (48, 48), 1))
+    geometry = bench_rough.pixel_geometry(scene)
+    masks = [mask for _, mask in bench_rough.regions(geometry)]
+    assert np.array_equal(np.sum(masks, axis=0), geometry["inside"].astype(int))
+    g = geometry["g_ratio"][geometry["inside"]]
+    assert g.min() >= 1.0 and g.max() > 1.002
+    rim = geometry["inside"] & (geometry["cos_o"] < bench_rough.RIM)
+    assert g.mean() < geometry["g_ratio"][rim].mean()
+    result = sp.render(scene, ("spectral",), progress=False)
+    assert np.all(result.object_id[geometry["inside"]] == 0)
+
+
+@needs_mitsuba
+def test_the_rough_gold_sphere_agrees_with_mitsubas_roughconductor(capsys):
+    """Region means within 3 σ of Mitsuba's noise or 0.3 % (at 96×96: fewer pixels let our
+    own pixel noise, which σ leaves out, show)."""
+    small = ["--resolution", "96x96", "--samples", "16", "--spp", "64", "--seeds", "3"]
+    assert rough().main(small) == 0
+    out = capsys.readouterr().out
+    assert "roughconductor ggx" in out and "or 0.30%: yes" in out
