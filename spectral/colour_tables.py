@@ -14,8 +14,12 @@ there too, per spectrum (:func:`remembered` / :func:`remember`), so describing a
 second time needs no colour-science either.
 
 The cache folder is ``SPECTRAL_CACHE_DIR``, else ``$XDG_CACHE_HOME/spectral``, else
-``~/.cache/spectral``. Where it cannot be written the tables are made in memory in each
-process (as before the cache existed); a damaged file is made again.
+``~/.cache/spectral``. Where it cannot be written (or there is none: no home directory) the
+tables are made in memory in each process (as before the cache existed); a damaged file
+(anything that does not read back as this module wrote it) is made again. Files are
+written whole (a temporary, then a rename; Ctrl-C, SIGTERM and SIGHUP never leave the
+temporary behind) with the mode the umask gives, so a folder shared by several users or
+a cluster's workers serves them all.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ import hashlib
 import json
 import os
 import tempfile
+import zipfile
 from collections.abc import Callable
 from functools import cache
 from importlib import metadata
@@ -69,12 +74,19 @@ class RgbSpace(NamedTuple):
     primaries_xy: tuple[float, ...]
 
 
-def cache_folder() -> Path:
-    """Where the exported tables and remembered metrics live (see the module's text)."""
+def cache_folder() -> Path | None:
+    """Where the exported tables and remembered metrics live (see the module's text); None
+    when there is no such place (no variable and no home directory: a container's user
+    without a passwd entry and no ``HOME``), and nothing is cached."""
     given = os.environ.get("SPECTRAL_CACHE_DIR")
     if given:
         return Path(given)
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    base = os.environ.get("XDG_CACHE_HOME")
+    if not base:
+        try:
+            base = str(Path.home() / ".cache")
+        except RuntimeError:  # "Could not determine home directory."
+            return None
     return Path(base) / "spectral"
 
 
@@ -83,9 +95,13 @@ def colour_version() -> str:
     return metadata.version("colour-science")
 
 
-def table_file() -> Path:
-    """The exported tables' file for this colour-science and :data:`FORMAT`."""
-    return cache_folder() / f"colour-science-{colour_version()}-tables-{FORMAT}.npz"
+def table_file() -> Path | None:
+    """The exported tables' file for this colour-science and :data:`FORMAT` (None: no
+    cache folder, :func:`cache_folder`)."""
+    folder = cache_folder()
+    if folder is None:
+        return None
+    return folder / f"colour-science-{colour_version()}-tables-{FORMAT}.npz"
 
 
 def _export() -> dict[str, NDArray]:
@@ -145,18 +161,69 @@ def _pack(arrays: dict[str, NDArray], index: dict[str, list[str]]) -> dict[str, 
     return {"data": data, "index": np.array(json.dumps({"names": index, "arrays": shapes}))}
 
 
-def _write(path: Path, arrays: dict[str, NDArray]) -> None:
-    """Write ``arrays`` to ``path`` whole or not at all (a temporary, then a rename, so a
-    concurrent reader or an interrupted export never sees half a file)."""
+def _write_whole(path: Path, write: Callable[[object], None], mode: str) -> None:
+    """Write ``path`` by ``write(stream)`` (``mode`` "wb" or "w") whole or not at all: a
+    temporary beside it, then a rename, so a concurrent reader never sees half a file and
+    an interrupted or failed write leaves none (SIGINT, SIGTERM and SIGHUP are held back
+    while the temporary is made and while it is renamed or removed, as
+    :mod:`spectral.files` does for outputs). The file gets the mode the umask gives (not
+    mkstemp's 0600). An OSError is the caller's to handle."""
+    from .files import _new_file_mode, _signals_held
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.stem}.", dir=path.parent)
+    with _signals_held():
+        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
-        with os.fdopen(handle, "wb") as stream:
-            np.savez(stream, **arrays)
-        os.replace(temporary, path)
+        os.fchmod(handle, _new_file_mode())
+        with os.fdopen(handle, mode, **({"encoding": "utf-8"} if "b" not in mode else {})) as f:
+            write(f)
+        with _signals_held():
+            os.replace(temporary, path)
     except BaseException:
-        Path(temporary).unlink(missing_ok=True)
+        with _signals_held():
+            Path(temporary).unlink(missing_ok=True)
         raise
+
+
+def _write(path: Path, arrays: dict[str, NDArray]) -> None:
+    """Write ``arrays`` to ``path`` as one ``.npz``, whole or not at all."""
+    _write_whole(path, lambda stream: np.savez(stream, **arrays), "wb")
+
+
+def _read(path: Path) -> tuple[NDArray[np.float64], dict]:
+    """The packed data and its index as :func:`_write` wrote them to ``path``; any other
+    content (truncated, altered, another layout) raises ValueError, a missing or
+    unreadable file OSError."""
+    try:
+        with np.load(path, allow_pickle=False) as stored:
+            data, index = stored["data"], json.loads(str(stored["index"]))
+    except (zipfile.BadZipFile, KeyError, EOFError) as exc:  # not as written
+        raise ValueError(f"{path}: {exc}") from exc
+    try:
+        names, shapes = index["names"], index["arrays"]
+        whole = (
+            data.dtype == np.float64
+            and data.ndim == 1
+            and set(names) >= _NAMES
+            and set(shapes) >= _ARRAYS
+            and all(offset + int(np.prod(shape)) <= data.size for offset, shape in shapes.values())
+        )
+    except (TypeError, ValueError, KeyError):
+        whole = False
+    if not whole:
+        raise ValueError(f"{path}: not a table file of format {FORMAT}")
+    return data, index
+
+
+_NAMES = {"illuminants", "colorchecker", "rgb_spaces", "rgb_white_names"}
+"""The lists every table file's index names."""
+_ARRAYS = {
+    "photopic/values",
+    "srgb/encoded",
+    "srgb/linear",
+    *(f"cmfs/{name}/{part}" for name in OBSERVERS for part in ("wavelengths", "values")),
+}
+"""Arrays every table file holds (the others follow the names in its index)."""
 
 
 @cache
@@ -165,17 +232,19 @@ def _stored() -> tuple[NDArray[np.float64], dict]:
     to it when absent or unreadable, made in memory when the cache cannot be written."""
     path = table_file()
     try:
-        with np.load(path, allow_pickle=False) as stored:
-            packed = {"data": stored["data"], "index": stored["index"]}
-    except (OSError, ValueError, KeyError, EOFError):
-        packed = _export()  # absent or damaged: made again
-        try:
-            _write(path, packed)
-        except OSError:
-            pass  # a read-only home: every process makes its own, as before the cache
-    data = packed["data"]
+        if path is None:
+            raise FileNotFoundError("no cache folder")
+        data, index = _read(path)
+    except (OSError, ValueError):  # absent, unreadable or damaged: made again
+        packed = _export()
+        data, index = packed["data"], json.loads(str(packed["index"]))
+        if path is not None:
+            try:
+                _write(path, packed)
+            except OSError:
+                pass  # a read-only home: every process makes its own, as before the cache
     data.flags.writeable = False
-    return data, json.loads(str(packed["index"]))
+    return data, index
 
 
 def _index() -> dict[str, list[str]]:
@@ -259,41 +328,45 @@ def srgb_curve() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
 
 
 def spectrum_key(kind: str, wavelengths: NDArray, values: NDArray) -> str:
-    """A name for one result of ``kind`` on one spectrum: a hash of the kind, this
-    colour-science and :data:`FORMAT`, and the samples' exact bytes."""
+    """A name for one result of ``kind`` on one spectrum: a hash of the kind (which should
+    name every setting of the package's own that shapes the result), this colour-science
+    and :data:`FORMAT`, and the samples' exact bytes and counts (so no split of the same
+    bytes between ``wavelengths`` and ``values`` gives the same name)."""
+    wavelengths = np.ascontiguousarray(wavelengths, dtype=np.float64)
+    values = np.ascontiguousarray(values, dtype=np.float64)
     digest = hashlib.sha256()
-    digest.update(f"{kind}|{colour_version()}|{FORMAT}|".encode())
-    digest.update(np.ascontiguousarray(wavelengths, dtype=np.float64).tobytes())
-    digest.update(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    digest.update(f"{kind}|{colour_version()}|{FORMAT}|{wavelengths.size}|{values.size}|".encode())
+    digest.update(wavelengths.tobytes())
+    digest.update(values.tobytes())
     return digest.hexdigest()[:32]
 
 
-def _remembered_file(key: str) -> Path:
-    return cache_folder() / "remembered" / f"{key}.json"
+def _remembered_file(key: str) -> Path | None:
+    folder = cache_folder()
+    return None if folder is None else folder / "remembered" / f"{key}.json"
 
 
 def remembered(key: str) -> dict | None:
-    """The result stored under ``key`` by :func:`remember`, or None."""
+    """The result stored under ``key`` by :func:`remember` (a dict), or None."""
+    path = _remembered_file(key)
+    if path is None:
+        return None
     try:
-        return json.loads(_remembered_file(key).read_text(encoding="utf-8"))
+        found = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
+    return found if isinstance(found, dict) else None
 
 
 def remember(key: str, result: dict) -> None:
     """Store ``result`` (JSON-able) under ``key``, whole or not at all; a cache that cannot
     be written is left alone (the result is made again next time)."""
     path = _remembered_file(key)
+    if path is None:
+        return
+    text = json.dumps(result)  # not JSON-able: a TypeError before any file is made
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(prefix=f".{key}.", dir=path.parent)
-        try:
-            with os.fdopen(handle, "w", encoding="utf-8") as stream:
-                json.dump(result, stream)
-            os.replace(temporary, path)
-        except BaseException:
-            Path(temporary).unlink(missing_ok=True)
-            raise
+        _write_whole(path, lambda stream: stream.write(text), "w")
     except OSError:
         pass
 
@@ -307,7 +380,12 @@ def remembered_values(
     key = spectrum_key(kind, wavelengths, np.asarray(parameters, dtype=np.float64))
     found = remembered(key)
     if found is not None:
-        return np.asarray(found["values"], dtype=np.float64)
+        try:
+            values = np.asarray(found["values"], dtype=np.float64)
+        except (KeyError, TypeError, ValueError):
+            values = None
+        if values is not None and values.shape == np.shape(wavelengths):
+            return values  # else not as remember() wrote it: made again
     values = np.asarray(make(), dtype=np.float64)
     remember(key, {"values": values.tolist()})
     return values

@@ -186,3 +186,113 @@ def test_import_spectral_is_light_and_every_name_resolves():
     )
     assert run.returncode == 0, run.stderr
     assert run.stdout.split() == ["-", "-"]  # nothing heavy at import; every name there
+
+
+@pytest.mark.parametrize("damage", ["truncated", "one bit flipped", "zip magic only", "layout"])
+def test_a_truncated_or_altered_file_is_made_again(fresh_cache, colour, damage):
+    """Regression: a truncated file or one with a bad CRC raised zipfile.BadZipFile (caught
+    by nothing) in every later command until the file was deleted by hand."""
+    tables.cmfs_table("cie1931")
+    path = tables.table_file()
+    good = path.read_bytes()
+    if damage == "truncated":
+        path.write_bytes(good[: len(good) // 2])
+    elif damage == "one bit flipped":
+        path.write_bytes(good[:1000] + bytes([good[1000] ^ 1]) + good[1001:])
+    elif damage == "zip magic only":
+        path.write_bytes(b"PK\x03\x04" + bytes(100))
+    else:  # a whole .npz of another layout
+        with path.open("wb") as stream:
+            np.savez(stream, data=np.zeros(3), index=np.array(json.dumps({"names": {}})))
+    tables._stored.cache_clear()
+    bars = tables.cmfs_table("cie1931").values
+    assert np.array_equal(bars, colour.MSDS_CMFS[tables.OBSERVERS["cie1931"]].values)
+    assert path.read_bytes() == good  # written whole again
+
+
+def test_no_home_directory_caches_nothing_and_gives_the_same_tables(monkeypatch, colour):
+    """Regression: with no HOME and a user without a passwd entry (a container's), Path.home()
+    raised RuntimeError and every command that needed a table failed."""
+    import pwd
+
+    for name in ("SPECTRAL_CACHE_DIR", "XDG_CACHE_HOME", "HOME"):
+        monkeypatch.delenv(name, raising=False)
+
+    def no_entry(uid):
+        raise KeyError(uid)
+
+    monkeypatch.setattr(pwd, "getpwuid", no_entry)
+    tables._stored.cache_clear()
+    try:
+        assert tables.cache_folder() is None and tables.table_file() is None
+        assert tables.illuminant_names() == list(colour.SDS_ILLUMINANTS)
+        tables.remember("k", {"a": 1})  # nowhere to keep it: left alone
+        assert tables.remembered("k") is None
+    finally:
+        tables._stored.cache_clear()
+
+
+def test_cache_files_get_the_umask_mode_and_no_temporary_stays(fresh_cache, monkeypatch):
+    """mkstemp makes files 0600: another user (or a cluster's worker under another uid)
+    sharing SPECTRAL_CACHE_DIR could not read them. They get the umask's mode; a write cut
+    short (Ctrl-C in np.savez) leaves no temporary."""
+    old = os.umask(0o022)
+    try:
+        tables.cmfs_table("cie1931")
+        tables.remember("k", {"a": 1})
+    finally:
+        os.umask(old)
+    assert oct(tables.table_file().stat().st_mode & 0o777) == "0o644"
+    remembered = fresh_cache / "remembered" / "k.json"
+    assert oct(remembered.stat().st_mode & 0o777) == "0o644"
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    tables.table_file().unlink()
+    tables._stored.cache_clear()
+    monkeypatch.setattr(np, "savez", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        tables.cmfs_table("cie1931")
+    assert sorted(p.name for p in fresh_cache.iterdir()) == ["remembered"]
+
+
+def test_keys_name_the_split_between_wavelengths_and_values():
+    a = tables.spectrum_key("k", np.array([1.0, 2.0, 3.0]), np.array([4.0, 5.0]))
+    b = tables.spectrum_key("k", np.array([1.0, 2.0]), np.array([3.0, 4.0, 5.0]))
+    assert a != b
+
+
+def test_remembered_light_quality_follows_the_packages_own_settings(fresh_cache, monkeypatch):
+    """Regression: the key named only colour-science's version, so a changed DUV_LIMIT (the
+    package's rule, not colour-science's) still read the old answer from the cache."""
+    from spectral.analysis import photometry
+    from spectral.spectra.library import resolve
+
+    light = resolve("cie:F11", WavelengthGrid(380, 780, 5), "emission")
+    assert photometry.light_quality(light).cct_k == pytest.approx(3998.6, abs=0.1)
+    monkeypatch.setattr(photometry, "DUV_LIMIT", 1e-9)
+    stricter = photometry.light_quality(light)
+    assert stricter.cct_k is None and "not a white light" in stricter.notes["cct_k"]
+
+
+def test_a_remembered_file_of_another_shape_is_made_again(fresh_cache, colour):
+    from spectral.spectra.library import resolve
+
+    grid = WavelengthGrid(380, 780, 5)
+    first = resolve("blackbody:3000", grid).values
+    (path,) = (fresh_cache / "remembered").glob("*.json")
+    path.write_text(json.dumps({"values": [1.0, 2.0]}))
+    assert np.array_equal(resolve("blackbody:3000", grid).values, first)
+    path.write_text("[]")
+    assert np.array_equal(resolve("blackbody:3000", grid).values, first)
+
+
+def test_colour_sciences_illuminants_are_evenly_spaced_and_finite(fresh_cache):
+    """spectra.library.source_data takes an illuminant's grid from its first step: true of
+    every table colour-science ships (an upgrade that breaks it fails here)."""
+    for name in tables.illuminant_names():
+        table = tables.illuminant_table(name)
+        steps = np.diff(table.wavelengths)
+        assert np.all(steps == steps[0]) and steps[0] > 0, name
+        assert np.all(np.isfinite(table.values)), name
