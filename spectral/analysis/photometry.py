@@ -366,23 +366,39 @@ def light_quality(spectrum: Spectrum, origin: str = "") -> LightQuality:
         spectrum = spectrum.resample(
             WavelengthGrid(math.ceil(grid.start), math.floor(grid.stop), 1)
         )
-    key = spectrum_key("light quality", spectrum.grid.wavelengths, spectrum.values)
+    key = spectrum_key(_quality_kind(), spectrum.grid.wavelengths, spectrum.values)
     found = remembered(key)
-    if found is None:
+    if not _is_quality(found):  # none, or not as _quality_of makes them: made again
         found = _quality_of(spectrum)
         remember(key, found)
     return LightQuality(source, data_range, **found["metrics"], notes=found["notes"])
 
 
+def _quality_kind() -> str:
+    """The remembered metrics' kind: every setting of this module's that shapes them
+    (a change to one is a new kind, not a stale answer; raise the number when
+    :func:`_quality_of` changes otherwise)."""
+    return f"light quality 1|Duv {DUV_LIMIT!r}|CCT {CCT_RANGE_K!r}"
+
+
+_METRICS = ("cct_k", "duv", "cri_ra", "cri_r9", "tm30_rf", "tm30_rg")
+
+
+def _is_quality(found: object) -> bool:
+    """Whether ``found`` is :func:`_quality_of`'s answer (a remembered one read back)."""
+    return (
+        isinstance(found, dict)
+        and isinstance(found.get("notes"), dict)
+        and isinstance(found.get("metrics"), dict)
+        and set(found["metrics"]) == set(_METRICS)
+    )
+
+
 def _quality_of(spectrum: Spectrum | None, reason: str = "") -> dict[str, dict]:
     """:func:`light_quality`'s metrics and notes of the peak-1 relative ``spectrum`` (None:
     every metric missing, for ``reason``), as ``{"metrics": …, "notes": …}``."""
-    from ..colour_science import colour, quiet
-
     notes: dict[str, str] = {}
-    metrics: dict[str, float | None] = dict.fromkeys(
-        ("cct_k", "duv", "cri_ra", "cri_r9", "tm30_rf", "tm30_rg")
-    )
+    metrics: dict[str, float | None] = dict.fromkeys(_METRICS)
 
     def result(reason: str = "") -> dict[str, dict]:
         """The metrics so far, with ``reason`` for every one still missing."""
@@ -391,7 +407,9 @@ def _quality_of(spectrum: Spectrum | None, reason: str = "") -> dict[str, dict]:
         return {"metrics": metrics, "notes": notes}
 
     if spectrum is None:
-        return result(reason)
+        return result(reason)  # no colour-science needed
+    from ..colour_science import colour, quiet
+
     grid = spectrum.grid
     wl = grid.wavelengths
     if np.count_nonzero((wl >= 360.0) & (wl <= 830.0)) < 2:  # the CIE observers' range
