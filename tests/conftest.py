@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import io
 import math
@@ -10,6 +11,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +20,14 @@ import pytest
 os.environ.setdefault("COLOUR_SCIENCE__FILTER_USAGE_WARNINGS", "1")
 
 REPO = Path(__file__).resolve().parent.parent
+
+# The table cache (spectral.colour_tables) of this session alone, so the suite neither reads
+# what another version of the package remembered in the user's ~/.cache (a stale answer
+# would pass or fail a test for a reason outside the code under test) nor writes there.
+# Commands the tests start inherit it.
+_CACHE = tempfile.mkdtemp(prefix="spectral-test-cache-")
+os.environ["SPECTRAL_CACHE_DIR"] = _CACHE
+atexit.register(shutil.rmtree, _CACHE, ignore_errors=True)
 
 # A shell without job control starts background commands with SIGINT ignored, and Python then
 # keeps it ignored: the suite, run so, could not press Ctrl-C on itself or on the commands it
