@@ -8,10 +8,10 @@ unset: the rule); else a render of fewer than :data:`FIRST_COMPILE_SAMPLES` came
 runs on numpy while the kernels it needs are neither compiled in this process nor in
 numba's on-disk cache (their first compile takes longer than numpy takes for such a
 render), a render smaller still (its integrator's ``numpy_sooner``) runs on numpy until
-its kernels have run in this process (numba's set-up, even from the cache, takes about
-0.5 s), and every other render runs compiled. numba is a required dependency (wheels for
-every platform the package supports): numpy is the reference backend, not a fallback for a
-missing install.
+numba has run in this process (any of its kernels dispatched: numba's set-up, even from
+the cache, takes about 0.5 s), and every other render runs compiled. numba is a required
+dependency (wheels for every platform the package supports): numpy is the reference
+backend, not a fallback for a missing install.
 
 **Kernels.** Every kernel module compiles with :data:`JIT` (functions called per batch) or
 :data:`DEVICE` (functions called once per ray or vertex, inlined by LLVM into their
@@ -35,6 +35,7 @@ import contextlib
 import contextvars
 import functools
 import os
+import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -161,24 +162,42 @@ def forced_backend() -> str | None:
 
 
 def decide_backend(
-    camera_samples: int | None, kernels: Sequence[object] = (), numpy_sooner: int = 0
+    camera_samples: int | None,
+    kernels: Sequence[object] | Callable[[], Sequence[object]] = (),
+    numpy_sooner: int = 0,
 ) -> str:
     """The backend ("numpy" or "compiled") of a render of ``camera_samples`` camera samples
-    that needs the numba dispatchers ``kernels`` — the one rule (module notes).
-    ``camera_samples`` None: no size to weigh (compiled unless forced). ``numpy_sooner``:
-    below this many samples numpy finishes the whole render before numba has set itself up
-    (its first dispatch in a process, from the cache too), so such a render runs on numpy
-    until the kernels have been dispatched in this process."""
+    that needs the numba dispatchers ``kernels`` (or a function giving them, called only
+    when the rule needs them) — the one rule (module notes). ``camera_samples`` None: no
+    size to weigh (compiled unless forced). ``numpy_sooner``: below this many samples numpy
+    finishes the whole render before numba has set itself up (its first dispatch in a
+    process, from the cache too), so such a render runs on numpy until numba has run in
+    this process — any of ``kernels`` dispatched: once it is up, loading an integrator's
+    other kernels from the cache takes a few hundredths of a second. Without numba
+    imported nothing has run, and the kernels are not looked up (importing numba and the
+    kernel modules alone takes about 0.45 s)."""
     forced = forced_backend()
     if forced is not None:
         return forced
     if camera_samples is None:
         return "compiled"
-    if camera_samples < numpy_sooner and not all(d.signatures for d in kernels):
+    if camera_samples < numpy_sooner and not _numba_has_run(kernels):
         return "numpy"
     if camera_samples >= FIRST_COMPILE_SAMPLES:
         return "compiled"
-    return "compiled" if compiled_or_cached(*kernels) else "numpy"
+    return "compiled" if compiled_or_cached(*_listed(kernels)) else "numpy"
+
+
+def _listed(kernels) -> Sequence[object]:
+    return kernels() if callable(kernels) else kernels
+
+
+def _numba_has_run(kernels) -> bool:
+    """Whether numba has dispatched any of ``kernels`` in this process (so its set-up is
+    paid); False without looking them up while numba is not even imported."""
+    if callable(kernels) and "numba" not in sys.modules:
+        return False
+    return any(d.signatures for d in _listed(kernels))
 
 
 def compiled_or_cached(*dispatchers) -> bool:

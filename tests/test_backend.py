@@ -71,6 +71,10 @@ def test_a_render_smaller_than_numbas_set_up_runs_on_numpy_until_numba_has_run(m
     assert decide_backend(999, fresh, numpy_sooner=1000) == "numpy"  # set-up > whole render
     assert decide_backend(1000, fresh, numpy_sooner=1000) == "compiled"
     assert decide_backend(999, dispatched, numpy_sooner=1000) == "compiled"  # numba is up
+    # numba is up when any of the kernels ran (the path kernel never dispatches the ray
+    # engine's traversals: "all of them" would keep its small renders on numpy for good)
+    assert decide_backend(999, [*fresh, *dispatched], numpy_sooner=1000) == "compiled"
+    assert decide_backend(999, lambda: dispatched, numpy_sooner=1000) == "compiled"
     assert decide_backend(999, fresh) == "compiled"  # no threshold given: the cache decides
     monkeypatch.setenv("SPECTRAL_BACKEND", "compiled")
     assert decide_backend(1, fresh, numpy_sooner=1000) == "compiled"  # the variable wins
@@ -487,7 +491,9 @@ def test_no_writable_cache_location_compiles_in_the_process_with_one_line(tmp_pa
     render = _run_python(["-m", "spectral", "render", "colorchecker", "--out", "c.exr",
                           "--resolution", "16x12", "--quiet"], env, tmp_path)  # fmt: skip
     assert render.returncode == 0, render.stderr
-    assert render.stderr.count("numba has no writable cache location") == 1
+    # At most once; a render this small runs on numpy without importing numba at all
+    # (test_a_render_below_numpy_sooner_in_a_fresh_process_imports_no_numba): no note.
+    assert render.stderr.count("numba has no writable cache location") == 0
     assert (tmp_path / "c.exr").exists()
 
 
@@ -521,3 +527,39 @@ def test_sigterm_during_the_first_compile_stops_at_once(tmp_path):
     assert "spectral: stopped by SIGTERM; no partial output left" in rest
     assert took < 1.0, took
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cache"]
+
+
+NUMBA_UNTOUCHED = """
+import sys
+import spectral as sp
+scene = sp.load_scene(sp.example_scene_path("colorchecker"))
+result = sp.render(scene, ("rgb",), camera=scene.camera.with_resolution(16, 12), progress=False)
+print("numba" in sys.modules)
+"""
+
+
+def test_a_render_below_numpy_sooner_in_a_fresh_process_imports_no_numba():
+    """Deciding that a small render runs on numpy looked its kernels up first, importing
+    numba and the kernel modules (about 0.45 s of the 0.5 s the rule is there to save)."""
+    env = {k: v for k, v in os.environ.items() if k != "SPECTRAL_BACKEND"}
+    done = subprocess.run(
+        [sys.executable, "-c", NUMBA_UNTOUCHED], env=env, capture_output=True, text=True,
+        timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split()[-1] == "False"
+
+
+@pytest.mark.parametrize("integrator", ["direct", "path"])
+def test_after_a_compiled_render_a_small_one_runs_compiled(integrator, monkeypatch):
+    """Once numba has run in the process a small render runs compiled; with the rule
+    "every kernel has run" the path integrator never got there (its kernel runs the ray
+    engine's traversals inlined, so their dispatchers keep no signature)."""
+    from spectral.renderer.render import INTEGRATORS, render_backend
+
+    scene = _scene(integrator)
+    monkeypatch.setenv("SPECTRAL_BACKEND", "compiled")
+    sp.render(scene, ("rgb",), progress=False)
+    monkeypatch.delenv("SPECTRAL_BACKEND")
+    assert render_backend(integrator, 4) == "compiled"
+    assert 4 < INTEGRATORS[integrator].numpy_sooner

@@ -367,4 +367,7 @@ def test_a_small_render_waits_for_numpy_until_the_kernel_is_compiled(monkeypatch
     big = sc.camera.with_resolution(1024, 1024)  # 2^20 camera samples: worth the compile
     assert path_setup(sc, ("spectral",), None, False, big).backend == "compiled"
     monkeypatch.setattr(backend, "compiled_or_cached", lambda *dispatchers: True)
-    assert path_setup(sc, ("spectral",), None, False, sc.camera).backend == "compiled"
+    # Cached kernels: compiled from the path integrator's numpy_sooner (2^13) on, whatever
+    # ran before in the process (below it numpy waits for numba to be up: test_backend).
+    cached = sc.camera.with_resolution(128, 64)  # 2^13 camera samples
+    assert path_setup(sc, ("spectral",), None, False, cached).backend == "compiled"

@@ -160,7 +160,7 @@ def render_backend(integrator: str, camera_samples: int) -> str:
     """The backend of a render with ``integrator`` of ``camera_samples`` camera samples:
     :func:`spectral.backend.decide_backend` over the kernels that integrator runs."""
     chosen = INTEGRATORS[integrator]
-    return decide_backend(camera_samples, chosen.compiled_kernels(), chosen.numpy_sooner)
+    return decide_backend(camera_samples, chosen.compiled_kernels, chosen.numpy_sooner)
 
 
 class Transport(Protocol):
