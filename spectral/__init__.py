@@ -135,6 +135,14 @@ _WHERE = {
 def __getattr__(name: str):
     module = _WHERE.get(name)
     if module is None:
+        # A subpackage (``spectral.units``, ``spectral.io``...), as when this file imported
+        # them all: imported on first use, after which it is a plain attribute.
+        if not name.startswith("_"):
+            try:
+                return importlib.import_module(f".{name}", __name__)
+            except ModuleNotFoundError as exc:
+                if exc.name != f"{__name__}.{name}":
+                    raise  # the submodule exists but needs a module that is missing
         raise AttributeError(f"module 'spectral' has no attribute {name!r}")
     value = getattr(importlib.import_module(module, __name__), name)
     globals()[name] = value  # later lookups are plain attribute reads

@@ -296,3 +296,22 @@ def test_colour_sciences_illuminants_are_evenly_spaced_and_finite(fresh_cache):
         steps = np.diff(table.wavelengths)
         assert np.all(steps == steps[0]) and steps[0] > 0, name
         assert np.all(np.isfinite(table.values)), name
+
+
+def test_submodules_stay_attributes_of_the_package():
+    """The eager __init__ made ``spectral.units``, ``spectral.io``... attributes (every
+    import bound them); the lazy one imports them on first use, and a public name is never
+    shadowed by a submodule of the same name."""
+    code = (
+        "import spectral\n"
+        "print(spectral.units.PLANCK_J_S == spectral.PLANCK_J_S, spectral.io.__name__)\n"
+        "print(hasattr(spectral, 'no_such_module'), hasattr(spectral, '_private'))\n"
+        "print(spectral.render.__module__, callable(spectral.render))\n"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120
+    )
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == [
+        "True", "spectral.io", "False", "False", "spectral.renderer.render", "True"
+    ]  # fmt: skip
