@@ -26,8 +26,12 @@ def fresh_cache(tmp_path, monkeypatch):
     tables._stored.cache_clear()
 
 
-def test_every_table_is_colour_sciences(colour, fresh_cache):
+@pytest.mark.parametrize("source", ["exported", "read back"])
+def test_every_table_is_colour_sciences(colour, fresh_cache, source):
     assert not tables.table_file().exists()
+    if source == "read back":  # from the file, as every later process reads them
+        tables.cmfs_table("cie1931")
+        tables._stored.cache_clear()
     for name, full in tables.OBSERVERS.items():
         ours, theirs = tables.cmfs_table(name), colour.MSDS_CMFS[full]
         assert np.array_equal(ours.wavelengths, theirs.wavelengths)
