@@ -174,9 +174,9 @@ def _write_whole(path: Path, write: Callable[[object], None], mode: str) -> None
     with _signals_held():
         handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
-        os.fchmod(handle, _new_file_mode())
         with os.fdopen(handle, mode, **({"encoding": "utf-8"} if "b" not in mode else {})) as f:
             write(f)
+        os.chmod(temporary, _new_file_mode())  # (os.fchmod is POSIX only)
         with _signals_held():
             os.replace(temporary, path)
     except BaseException:
