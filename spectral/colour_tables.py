@@ -38,7 +38,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-FORMAT = 1
+FORMAT = 2
 """The layout of the exported file; raised when what is exported changes."""
 
 OBSERVERS = {
@@ -50,8 +50,8 @@ OBSERVERS = {
 SRGB_TOP = 2.0
 """The tabulated sRGB curve's last encoded value (linear 4.95: whites a little above 1
 stay on the table)."""
-SRGB_SAMPLES = 2**17 + 1
-"""Samples of the tabulated sRGB curve on [0, SRGB_TOP]."""
+SRGB_SAMPLES = 2**16 + 1
+"""Samples of each tabulated sRGB curve (:func:`srgb_curve`)."""
 PHOTOPIC = "CIE 1924 Photopic Standard Observer"
 COLORCHECKER = "ColorChecker N Ohta"
 
@@ -142,10 +142,12 @@ def _export() -> dict[str, NDArray]:
             else:
                 sd = colour.sd_CIE_illuminant_D_series(np.asarray(space.whitepoint))
             put(f"rgb/{i}/white", sd)
-        # The sRGB transfer curve, tabulated densely (see spaces.ColourSpace.encode).
-        encoded = np.linspace(0.0, SRGB_TOP, SRGB_SAMPLES)
-        arrays["srgb/encoded"] = encoded
-        arrays["srgb/linear"] = np.asarray(colour.models.eotf_sRGB(encoded), dtype=np.float64)
+        # The sRGB transfer curve both ways, each on an evenly spaced grid (srgb_curve).
+        eotf = np.asarray(colour.models.eotf_sRGB(_srgb_grid(SRGB_TOP)), dtype=np.float64)
+        arrays["srgb/eotf"] = eotf
+        root = _srgb_grid(float(eotf[-1]) ** 0.25)  # evenly in the linear value's 4th root
+        inverse = colour.models.eotf_inverse_sRGB(root**4)
+        arrays["srgb/inverse_eotf"] = np.asarray(inverse, dtype=np.float64)
     return _pack(arrays, index)
 
 
@@ -219,8 +221,8 @@ _NAMES = {"illuminants", "colorchecker", "rgb_spaces", "rgb_white_names"}
 """The lists every table file's index names."""
 _ARRAYS = {
     "photopic/values",
-    "srgb/encoded",
-    "srgb/linear",
+    "srgb/eotf",
+    "srgb/inverse_eotf",
     *(f"cmfs/{name}/{part}" for name in OBSERVERS for part in ("wavelengths", "values")),
 }
 """Arrays every table file holds (the others follow the names in its index)."""
@@ -317,11 +319,30 @@ def white_table(white_name: str, white_xy: tuple[float, float]) -> Table | None:
     return None
 
 
-def srgb_curve() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """colour-science's sRGB EOTF tabulated on [0, :data:`SRGB_TOP`]: (encoded values,
-    evenly spaced; their linear values), :data:`SRGB_SAMPLES` of each; piecewise-linear
-    interpolation either way is within 1e-7 of the curve (the worst at its knee)."""
-    return _array("srgb/encoded"), _array("srgb/linear")
+def _srgb_grid(top: float) -> NDArray[np.float64]:
+    return np.linspace(0.0, top, SRGB_SAMPLES)
+
+
+class SrgbCurve(NamedTuple):
+    """colour-science's sRGB transfer curve, tabulated both ways on evenly spaced grids, so
+    that a value's place in a table is one division (no search): ``eotf`` the linear
+    values at encoded values ``k · encoded_step`` (to :data:`SRGB_TOP`), ``inverse_eotf``
+    the encoded values at linear values ``(k · root_step)⁴`` (the fourth root spreads the
+    steep foot of the curve). Piecewise-linear interpolation is within 1e-7 of the curve
+    (the worst at its knee)."""
+
+    eotf: NDArray[np.float64]
+    encoded_step: float
+    inverse_eotf: NDArray[np.float64]
+    root_step: float
+
+
+def srgb_curve() -> SrgbCurve:
+    """The sRGB curve's tables (:class:`SrgbCurve`)."""
+    eotf = _array("srgb/eotf")
+    encoded_step = float(_srgb_grid(SRGB_TOP)[1])
+    root_step = float(_srgb_grid(float(eotf[-1]) ** 0.25)[1])
+    return SrgbCurve(eotf, encoded_step, _array("srgb/inverse_eotf"), root_step)
 
 
 # --- remembered results of colour-science's formulas ----------------------------------
@@ -395,6 +416,7 @@ __all__ = [
     "FORMAT",
     "OBSERVERS",
     "RgbSpace",
+    "SrgbCurve",
     "Table",
     "cache_folder",
     "cmfs_table",

@@ -241,7 +241,8 @@ def test_srgb_encodes_negatives_by_the_mirrored_curve():
     encoded = srgb.encode(values)
     np.testing.assert_allclose(encoded[:3], -srgb.encode(-values[:3]), rtol=1e-15)
     assert encoded[0] == pytest.approx(-(1.055 * 3.395 ** (1 / 2.4) - 0.055), rel=1e-6)
-    np.testing.assert_allclose(srgb.decode(encoded), values, rtol=1e-12, atol=1e-15)
+    # Each way from its own table of colour-science's curve (1e-7): the round trip to 1e-7.
+    np.testing.assert_allclose(srgb.decode(encoded), values, rtol=1e-7, atol=1e-12)
 
 
 # --- grids that extend beyond the observer's data ------------------------------------------

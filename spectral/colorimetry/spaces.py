@@ -96,21 +96,39 @@ class ColourSpace:
 def _srgb_curve(values: NDArray[np.float64], inverse: bool) -> NDArray[np.float64]:
     """colour-science's sRGB inverse EOTF (``inverse``: linear to encoded) or EOTF of
     ``values``, mirrored for negatives. From its curve tabulated in the table cache (within
-    1e-7, no import of colour-science; encoded values to 2, linear to 4.95); beyond the
-    table, colour-science's function."""
+    1e-7, no import of colour-science; encoded values to 2, linear to 4.95; each value's
+    place in the evenly spaced table is one division); beyond the table (and for non-finite
+    values), colour-science's function."""
     from ..colour_tables import srgb_curve
 
+    curve = srgb_curve()
     size = np.abs(values)
-    encoded, linear = srgb_curve()
-    out = np.interp(size, linear, encoded) if inverse else np.interp(size, encoded, linear)
-    beyond = size > (linear[-1] if inverse else encoded[-1])
-    if np.any(beyond):
+    if inverse:
+        table, position = curve.inverse_eotf, np.sqrt(size)
+        np.sqrt(position, out=position)
+        position *= 1.0 / curve.root_step
+    else:
+        table, position = curve.eotf, size * (1.0 / curve.encoded_step)
+    last = len(table) - 1
+    on_table = position <= last  # False for NaN and beyond the table
+    everywhere = bool(on_table.all())
+    if not everywhere:
+        position[~on_table] = 0.0
+    below = position.astype(np.intp)
+    np.minimum(below, last - 1, out=below)
+    position -= below  # the fraction of the step
+    low = np.take(table, below)
+    out = np.take(table, below + 1)
+    out -= low
+    out *= position
+    out += low
+    if not everywhere:
         from ..colour_science import colour, quiet
 
-        curve = colour.models.eotf_inverse_sRGB if inverse else colour.models.eotf_sRGB
+        curve_function = colour.models.eotf_inverse_sRGB if inverse else colour.models.eotf_sRGB
         with quiet():
-            out = np.where(beyond, np.asarray(curve(size)), out)
-    return np.sign(values) * out
+            out = np.where(on_table, out, np.asarray(curve_function(size)))
+    return np.copysign(out, values)
 
 
 SPACE_ALIASES = {
