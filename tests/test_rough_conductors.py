@@ -464,3 +464,26 @@ def test_whitted_reflects_the_scene_sharp_from_a_rough_conductor():
     rough, smooth = render(0.3, lit), render(0.0, lit)
     assert np.all(rough >= smooth - 1e-7)
     assert float((rough - smooth).max()) > 0.1 * float(smooth.max())  # a visible highlight
+
+
+# --- scripts/bench_rough.py ---------------------------------------------------------------
+
+
+def test_bench_rough_runs_small_and_counts_the_rough_hits(capsys):
+    import sys
+    from pathlib import Path
+
+    scripts = str(Path(__file__).resolve().parent.parent / "scripts")
+    if scripts not in sys.path:
+        sys.path.insert(0, scripts)
+    import bench_rough
+
+    found = bench_rough.scenes((16, 10), 1)
+    assert {m.roughness for m in found["smooth"].materials} == {0.0}
+    assert {m.roughness for m in found["rough"].materials} == {0.0, 0.05, 0.2, 0.5}
+    hits, conductors, rough = bench_rough.counts(found["rough"])
+    assert 0 < rough == conductors < hits
+    assert bench_rough.counts(found["smooth"])[2] == 0
+    assert bench_rough.main(["--resolution", "16x10", "--spp", "1", "--repeat", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "time per sample rough / smooth: wall" in out and "extra time per rough" in out

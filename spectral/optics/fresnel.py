@@ -17,8 +17,10 @@ Conventions (all functions broadcast, so one call covers rays × wavelength band
 The inputs are not checked here (these run per ray); :mod:`.ior` checks the indices.
 These are the reference. Their one compiled form, per ray on scalars, is
 :mod:`spectral.optics.fresnel_kernel` (reflect, refract, both Fresnel reflectances; the
-path kernel's), held to these function by function by tests/test_twins.py; importing this
-module imports no numba.
+path kernel's), held to these function by function by tests/test_twins.py (the
+conductor's compiled form is the real-valued expansion of the complex equations below,
+without branches, so that a loop over the channels vectorises); importing this module
+imports no numba.
 References for the same formulas: pbrt-v4 ``util/scattering.h`` (Reflect, Refract,
 FrDielectric, FrComplex) and Mitsuba 3 ``render/fresnel.h``, which write the relative
 index the other way up (n₂/n₁).
@@ -116,9 +118,11 @@ def fresnel_conductor(
         np.asarray(n_outside, dtype=np.float64)
     )
     # 0/0 at grazing incidence with η = 1, and |η| so small (a table's n, k ≈ 1e-300) that
-    # η² underflows: both limits are full reflection.
+    # η² underflows: both limits are full reflection. cos²θ₂ = (η² − 1 + cos²θ₁)/η², with
+    # η² − 1 = (η − 1)(η + 1): near η = 1 and grazing incidence, 1 − sin²θ₁/η² would lose
+    # the digits of cos²θ₁ to cancellation.
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        cos_t = np.sqrt(1.0 - (1.0 - cos_i * cos_i) / (eta * eta))
+        cos_t = np.sqrt(((eta - 1.0) * (eta + 1.0) + cos_i * cos_i) / (eta * eta))
         rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t)
         rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t)
         r = 0.5 * (np.abs(rs) ** 2 + np.abs(rp) ** 2)

@@ -1,5 +1,6 @@
-"""The Phong BSDF, compiled (numba): the one scalar form of :mod:`spectral.renderer.bsdf`
-(evaluation, sampling, pdf, the power heuristic) and of the classic flavour's factors of
+"""The BSDF, compiled (numba): the one scalar form of :mod:`spectral.renderer.bsdf` (the
+Phong BSDF's evaluation, sampling and pdf, a rough conductor's visible-normal sample and
+lobe in the normal's frame, the power heuristic) and of the classic flavour's factors of
 :func:`spectral.renderer.phong.geometric_factors`, per ray, for the compiled kernels (the
 direct integrator's tiles, :mod:`spectral.renderer.direct_kernel`, and the path kernel,
 :mod:`spectral.renderer.path_kernel`, import these).

@@ -105,8 +105,11 @@ def sample_visible_normal(
     norm = np.sqrt(vx * vx + vy * vy + vz * vz)
     vx, vy, vz = vx / norm, vy / norm, vz / norm
     phi = 2.0 * np.pi * np.asarray(u2, dtype=np.float64)
-    z = (1.0 - np.asarray(u1, dtype=np.float64)) * (1.0 + vz) - vz
-    sin_t = np.sqrt(np.clip(1.0 - z * z, 0.0, 1.0))
+    # the cap's z uniform on [−v_z, 1]: z = 1 − w, w = u1 (1 + v_z); sin² = w (2 − w), not
+    # 1 − z², which near the pole (z → 1) loses half its digits to one ulp of z
+    w = np.asarray(u1, dtype=np.float64) * (1.0 + vz)
+    z = 1.0 - w
+    sin_t = np.sqrt(np.clip(w * (2.0 - w), 0.0, 1.0))
     hx, hy, hz = sin_t * np.cos(phi) + vx, sin_t * np.sin(phi) + vy, z + vz
     mx, my, mz = ax * hx, ay * hy, np.maximum(0.0, hz)
     norm = np.sqrt(mx * mx + my * my + mz * mz)

@@ -58,8 +58,9 @@ def sample_visible_normal(ox, oy, oz, u1, u2, ax, ay):
     norm = math.sqrt(vx * vx + vy * vy + vz * vz)
     vx, vy, vz = vx / norm, vy / norm, vz / norm
     phi = 2.0 * math.pi * u2
-    z = (1.0 - u1) * (1.0 + vz) - vz
-    sin_t = math.sqrt(min(max(1.0 - z * z, 0.0), 1.0))
+    w = u1 * (1.0 + vz)  # z = 1 − w, sin² = w (2 − w): well conditioned at the pole
+    z = 1.0 - w
+    sin_t = math.sqrt(min(max(w * (2.0 - w), 0.0), 1.0))
     hx, hy, hz = sin_t * math.cos(phi) + vx, sin_t * math.sin(phi) + vy, z + vz
     mx, my, mz = ax * hx, ay * hy, max(0.0, hz)
     norm = math.sqrt(mx * mx + my * my + mz * mz)

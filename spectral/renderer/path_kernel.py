@@ -230,25 +230,31 @@ def _next_event(
 
 
 @njit(forceinline=True, **DEVICE)
-def _conductor_reflectance(mat, m, c, cos_i):
-    """Channel c's reflectance of conductor m at cos_i (path.py's conductor_reflectance):
-    the Fresnel reflectance of its n + ik, or its film's over the metal seen from outside."""
+def _conductor_reflectance(mat, m, cos_i, out):
+    """Each channel's reflectance of conductor m at cos_i into ``out`` (C,) (path.py's
+    conductor_reflectance): the Fresnel reflectance of its n + ik, or its film's over the
+    metal seen from outside; one loop per case, so that the Fresnel loop vectorises."""
     thickness = mat.film_thickness[m]
     if thickness == thickness:
-        return thin_film_reflectance(
-            cos_i, mat.wavelength[c], thickness, mat.film_n[m, c], mat.n[m, c], mat.k[m, c], 1.0
-        )
-    return fresnel_conductor(cos_i, mat.n[m, c], mat.k[m, c])
+        for c in range(out.shape[0]):
+            out[c] = thin_film_reflectance(
+                cos_i, mat.wavelength[c], thickness, mat.film_n[m, c], mat.n[m, c], mat.k[m, c],
+                1.0,
+            )  # fmt: skip
+    else:
+        for c in range(out.shape[0]):
+            out[c] = fresnel_conductor(cos_i, mat.n[m, c], mat.k[m, c])
 
 
 @njit(forceinline=True, **DEVICE)
 def _next_event_rough(
-    out, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth, m,
+    out, beta, acc, r_scratch, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth, m,
     px, py, pz, nx, ny, nz, wox, woy, woz,
 ):  # fmt: skip
     """Next-event estimation at a rough conductor (path.py's _next_event_rough): the
     microfacet BRDF towards every point, spot and directional light, shadowed, and towards
-    one sample on every area light weighted against BSDF sampling, added to ``out``."""
+    one sample on every area light weighted against BSDF sampling, added to ``out``;
+    ``r_scratch`` (C,) holds the reflectance towards each light."""
     eps = prm.eps
     alpha = mat.roughness[m]
     n_channels = out.shape[0]
@@ -269,8 +275,9 @@ def _next_event_rough(
                 bvh.kinds, bvh.planes, stack,
             ):  # fmt: skip
                 continue
+            _conductor_reflectance(mat, m, cos_h, r_scratch)
             for c in range(n_channels):
-                acc[c] += lobe * _conductor_reflectance(mat, m, c, cos_h) * mat.light[i, c]
+                acc[c] += lobe * r_scratch[c] * mat.light[i, c]
         for c in range(n_channels):
             out[c] += beta[c] * acc[c]
     offset = prm.offset * eps
@@ -299,8 +306,9 @@ def _next_event_rough(
         w = power_heuristic(pdf_light, pdf_bsdf) / pdf_light
         lw = lobe * w
         e = emit.material[i]
+        _conductor_reflectance(mat, m, cos_h, r_scratch)
         for c in range(n_channels):
-            f = _conductor_reflectance(mat, m, c, cos_h) * lw
+            f = r_scratch[c] * lw
             out[c] += beta[c] * f * mat.emission[e, c]
 
 
@@ -433,8 +441,8 @@ def trace_path(
             )  # fmt: skip
         elif rough:
             _next_event_rough(
-                sink, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth,
-                m, px, py, pz, nx, ny, nz, wox, woy, woz,
+                sink, beta, acc, r_scratch, bvh, geo, mat, lights, emit, prm, stack, key,
+                sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz,
             )  # fmt: skip
         # sample the next direction: weight (C) = f·cos/pdf, the pdf (inf: delta lobes)
         off = prm.offset * eps
@@ -477,16 +485,17 @@ def trace_path(
             ndx, ndy, ndz, g, cos_om, pdf_new = sample_rough(
                 nx, ny, nz, wox, woy, woz, mat.roughness[m], u1, u2
             )
+            _conductor_reflectance(mat, m, cos_om, weight)
             for c in range(n_channels):
-                weight[c] = _conductor_reflectance(mat, m, c, cos_om) * g
+                weight[c] *= g
         elif kind == KIND_MIRROR or kind == KIND_CONDUCTOR:
             ndx, ndy, ndz = rx, ry, rz
             cos_o = abs(_dot(wox, woy, woz, nx, ny, nz))
-            for c in range(n_channels):
-                if kind == KIND_MIRROR:
+            if kind == KIND_MIRROR:
+                for c in range(n_channels):
                     weight[c] = mat.mirror[m, c]
-                else:  # the Fresnel reflectance, or a film's over the metal
-                    weight[c] = _conductor_reflectance(mat, m, c, cos_o)
+            else:  # the Fresnel reflectance, or a film's over the metal
+                _conductor_reflectance(mat, m, cos_o, weight)
         elif kind == KIND_THIN_FILM:  # a film in air: reflect with R or pass on with 1 − R
             cos_i = abs(_dot(wox, woy, woz, nx, ny, nz))
             thickness = mat.film_thickness[m]
