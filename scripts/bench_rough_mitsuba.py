@@ -94,13 +94,22 @@ def scene_data(alpha: float, resolution: tuple[int, int], samples: int, step: fl
 
 
 def ours(scene: sp.Scene) -> tuple[float, np.ndarray]:
-    """Our render: (seconds, XYZ image (H, W, 3) of the spectral model), timed after a
-    first tiny render (the kernels compiled, or loaded from numba's cache)."""
-    tiny = scene.camera.with_resolution(8, 8).with_samples(1)
-    sp.render(scene, ("spectral",), camera=tiny, progress=False)
-    t0 = time.perf_counter()
-    result = sp.render(scene, ("spectral",), keep_spectra=True, progress=False)
-    seconds = time.perf_counter() - t0
+    """Our render on the compiled backend: (seconds, XYZ image (H, W, 3) of the spectral
+    model), timed after a first tiny render (the kernels compiled, or loaded from numba's
+    cache: the backend is set, as a tiny render would otherwise run on numpy)."""
+    saved = os.environ.get("SPECTRAL_BACKEND")
+    os.environ["SPECTRAL_BACKEND"] = "compiled"
+    try:
+        tiny = scene.camera.with_resolution(8, 8).with_samples(1)
+        sp.render(scene, ("spectral",), camera=tiny, progress=False)
+        t0 = time.perf_counter()
+        result = sp.render(scene, ("spectral",), keep_spectra=True, progress=False)
+        seconds = time.perf_counter() - t0
+    finally:
+        if saved is None:
+            os.environ.pop("SPECTRAL_BACKEND")
+        else:
+            os.environ["SPECTRAL_BACKEND"] = saved
     return seconds, scene.projection().xyz(result.spectra)
 
 
