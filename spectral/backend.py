@@ -115,10 +115,11 @@ def _guarded_cache_type():
                 with contextlib.suppress(OSError):
                     os.remove(index)
                 what = os.path.basename(index).removesuffix(".nbi")
+                told = " ".join(str(exc).split())  # one line (pickle's messages wrap)
                 _say_once(
                     "unreadable",
                     f"spectral: note: numba's kernel cache in {self._cache_path} is unreadable "
-                    f"({what}: {type(exc).__name__}: {exc}); compiling the kernels again and "
+                    f"({what}: {type(exc).__name__}: {told}); compiling the kernels again and "
                     "caching them anew",
                 )
                 return None

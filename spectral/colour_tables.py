@@ -27,7 +27,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 import zipfile
 from collections.abc import Callable
 from functools import cache
@@ -37,6 +36,8 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+
+from .files import write_whole
 
 FORMAT = 2
 """The layout of the exported file; raised when what is exported changes."""
@@ -163,33 +164,9 @@ def _pack(arrays: dict[str, NDArray], index: dict[str, list[str]]) -> dict[str, 
     return {"data": data, "index": np.array(json.dumps({"names": index, "arrays": shapes}))}
 
 
-def _write_whole(path: Path, write: Callable[[object], None], mode: str) -> None:
-    """Write ``path`` by ``write(stream)`` (``mode`` "wb" or "w") whole or not at all: a
-    temporary beside it, then a rename, so a concurrent reader never sees half a file and
-    an interrupted or failed write leaves none (SIGINT, SIGTERM and SIGHUP are held back
-    while the temporary is made and while it is renamed or removed, as
-    :mod:`spectral.files` does for outputs). The file gets the mode the umask gives (not
-    mkstemp's 0600). An OSError is the caller's to handle."""
-    from .files import _new_file_mode, _signals_held
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with _signals_held():
-        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(handle, mode, **({"encoding": "utf-8"} if "b" not in mode else {})) as f:
-            write(f)
-        os.chmod(temporary, _new_file_mode())  # (os.fchmod is POSIX only)
-        with _signals_held():
-            os.replace(temporary, path)
-    except BaseException:
-        with _signals_held():
-            Path(temporary).unlink(missing_ok=True)
-        raise
-
-
 def _write(path: Path, arrays: dict[str, NDArray]) -> None:
     """Write ``arrays`` to ``path`` as one ``.npz``, whole or not at all."""
-    _write_whole(path, lambda stream: np.savez(stream, **arrays), "wb")
+    write_whole(path, lambda stream: np.savez(stream, **arrays), "wb")
 
 
 def _read(path: Path) -> tuple[NDArray[np.float64], dict]:
@@ -387,7 +364,7 @@ def remember(key: str, result: dict) -> None:
         return
     text = json.dumps(result)  # not JSON-able: a TypeError before any file is made
     try:
-        _write_whole(path, lambda stream: stream.write(text), "w")
+        write_whole(path, lambda stream: stream.write(text), "w")
     except OSError:
         pass
 

@@ -37,7 +37,7 @@ import signal
 import stat
 import tempfile
 import threading
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
@@ -488,6 +488,29 @@ def atomic_output(path: str | Path, suffix: str | None = None) -> Iterator[Path]
     """
     with output_set() as outputs, outputs.writing(path, suffix) as tmp:
         yield tmp
+
+
+def write_whole(path: Path, write: Callable[[object], None], mode: str) -> None:
+    """Write ``path`` by ``write(stream)`` (``mode`` "wb" or "w") whole or not at all: a
+    temporary beside it, then a rename, so a concurrent reader never sees half a file and
+    an interrupted or failed write leaves none (SIGINT, SIGTERM and SIGHUP are held back
+    while the temporary is made and while it is renamed or removed, as an
+    :class:`OutputSet` does). For files that are no command's output (the table cache),
+    outside any output set. The file gets the mode the umask gives (not
+    mkstemp's 0600). An OSError is the caller's to handle."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with _signals_held():
+        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(handle, mode, **({"encoding": "utf-8"} if "b" not in mode else {})) as f:
+            write(f)
+        os.chmod(temporary, _new_file_mode())  # (os.fchmod is POSIX only)
+        with _signals_held():
+            os.replace(temporary, path)
+    except BaseException:
+        with _signals_held():
+            Path(temporary).unlink(missing_ok=True)
+        raise
 
 
 def probe_writable(path: str | Path) -> None:
