@@ -261,9 +261,12 @@ def lobe_close(got, want, exponent):
     """The lobe's tolerance: cos^p moves by p ulps when cos moves by one (numpy's einsum
     and the scalar sums may round a dot product apart), so max(RTOL, 4(p + 2)ε) relative;
     and the lobe's factor (p + 2)/(2π) scales a cosine's rounding near 0 (grazing light),
-    so an absolute floor ATOL·(p + 2)."""
-    rtol = max(RTOL, 4.0 * (exponent + 2.0) * np.finfo(np.float64).eps)
-    close(got, want, rtol=rtol, atol=ATOL * (exponent + 2.0))
+    so an absolute floor ATOL·(p + 2); below p = 1 a cosine rounded to a few ε above 0
+    (where the other side has 0) gives (p + 2)/(2π)·(8ε)^p, which that floor must hold."""
+    eps = np.finfo(np.float64).eps
+    rtol = max(RTOL, 4.0 * (exponent + 2.0) * eps)
+    foot = (exponent + 2.0) / (2.0 * np.pi) * (8.0 * eps) ** min(exponent, 1.0)
+    close(got, want, rtol=rtol, atol=max(ATOL * (exponent + 2.0), foot))
 
 
 uniforms = st.floats(0.0, 1.0, exclude_max=True)

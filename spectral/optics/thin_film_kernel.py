@@ -1,24 +1,63 @@
 """The compiled (scalar, per ray) form of :mod:`spectral.optics.thin_film`: one film's
-unpolarised reflectance, in the same arithmetic (complex cosines by Snell's law, the
-interfaces' Fresnel amplitudes, Airy's sum). Held to the numpy reference by
-tests/test_twins.py."""
+unpolarised reflectance, by the same equations (complex cosines by Snell's law, the
+interfaces' Fresnel amplitudes, Airy's sum) written out in real arithmetic, each complex
+number as its real and imaginary parts: numba's complex type goes through library calls
+and guarded divisions that keep a per-band loop from vectorising (197 ns a band against
+this form's few tens). Held to the numpy reference by tests/test_twins.py."""
 
 from __future__ import annotations
 
-import cmath
 import math
 
 from ..backend import DEVICE, njit
 
 _TINY = 1e-150  # spectral.optics.thin_film.GRAZING: a denominator's square underflows
+_TINY2 = _TINY * _TINY  # |z|² below it: |z| below _TINY
 
 
 @njit(forceinline=True, **DEVICE)
-def _amplitudes(na, ca, nb, cb):
-    """Fresnel amplitude reflection coefficients (s, p) from medium a into medium b."""
-    rs = (na * ca - nb * cb) / (na * ca + nb * cb)
-    rp = (nb * ca - na * cb) / (nb * ca + na * cb)
-    return rs, rp
+def _sqrt(x, y):
+    """The principal square root of x + iy, as (real, imaginary) (cmath.sqrt's branch: the
+    imaginary part takes y's sign, −0 included). The larger part from √((|z| + |x|)/2), the
+    other as y over twice it, so neither cancels (|z| − |x| would, for |y| ≪ |x|)."""
+    larger = math.sqrt(0.5 * (math.sqrt(x * x + y * y) + abs(x)))
+    other = 0.5 * y / max(larger, _TINY)
+    if x >= 0.0:
+        return larger, other
+    return abs(other), math.copysign(larger, y)
+
+
+@njit(forceinline=True, **DEVICE)
+def _ratio(ar, ai, br, bi):
+    """(a / b) as (real, imaginary), and |b|²."""
+    size = br * br + bi * bi
+    scale = 1.0 / max(size, _TINY2)
+    return (ar * br + ai * bi) * scale, (ai * br - ar * bi) * scale, size
+
+
+@njit(forceinline=True, **DEVICE)
+def _amplitudes(na, car, cai, nbr, nbi, cbr, cbi):
+    """Fresnel amplitude reflection coefficients (s, p) from medium a (real index na,
+    complex cosine ca) into medium b (complex index nb, cosine cb), each (real, imaginary),
+    and the smaller of the two denominators' |·|²."""
+    ar, ai = na * car, na * cai  # na·ca
+    br, bi = nbr * cbr - nbi * cbi, nbr * cbi + nbi * cbr  # nb·cb
+    rsr, rsi, ds = _ratio(ar - br, ai - bi, ar + br, ai + bi)
+    cr, ci = nbr * car - nbi * cai, nbr * cai + nbi * car  # nb·ca
+    dr, di = na * cbr, na * cbi  # na·cb
+    rpr, rpi, dp = _ratio(cr - dr, ci - di, cr + dr, ci + di)
+    return rsr, rsi, rpr, rpi, min(ds, dp)
+
+
+@njit(forceinline=True, **DEVICE)
+def _airy(r01r, r01i, r12r, r12i, er, ei):
+    """|r|² of Airy's sum r = (r₀₁ + r₁₂ e) / (1 + r₀₁ r₁₂ e) (e the round trip's phase
+    factor), and the denominator's |·|²."""
+    tr, ti = r12r * er - r12i * ei, r12r * ei + r12i * er  # r₁₂ e
+    nr, ni = r01r + tr, r01i + ti
+    dr, di = 1.0 + r01r * tr - r01i * ti, r01r * ti + r01i * tr
+    below = dr * dr + di * di
+    return (nr * nr + ni * ni) / max(below, _TINY2), below
 
 
 @njit(forceinline=True, **DEVICE)
@@ -28,27 +67,22 @@ def thin_film_reflectance(cos_i, wavelength_nm, thickness_nm, n_film, n_sub, k_s
     at ``cos_i``, for vacuum wavelength ``wavelength_nm``
     (spectral.optics.thin_film.thin_film_reflectance)."""
     cos_0 = min(max(abs(cos_i), 0.0), 1.0)
-    if cos_0 == 0.0:
-        return 1.0  # grazing: every interface reflects fully, as the numpy reference says
-    n0, n1, n2 = complex(n_out, 0.0), complex(n_film, 0.0), complex(n_sub, k_sub)
     sin_0 = math.sqrt(1.0 - cos_0 * cos_0)
-    s1, s2 = n0 * sin_0 / n1, n0 * sin_0 / n2
-    cos_1, cos_2 = cmath.sqrt(1.0 - s1 * s1), cmath.sqrt(1.0 - s2 * s2)
-    c0 = complex(cos_0, 0.0)
-    # Grazing between (nearly) equal indices: a denominator is 0, or so small that numba's
-    # complex division (through |b|²) underflows and raises; the limit there is full
-    # reflection, as the numpy reference's (its r₀₁ is 1, so R is 1).
-    for below in (n0 * c0 + n1 * cos_1, n1 * c0 + n0 * cos_1,
-                  n1 * cos_1 + n2 * cos_2, n2 * cos_1 + n1 * cos_2):  # fmt: skip
-        if abs(below) < _TINY:
-            return 1.0
-    r01s, r01p = _amplitudes(n0, c0, n1, cos_1)
-    r12s, r12p = _amplitudes(n1, cos_1, n2, cos_2)
-    delta = 2.0 * math.pi * n1 * thickness_nm * cos_1 / wavelength_nm
-    phase = cmath.exp(2j * delta)
-    below_s, below_p = 1.0 + r01s * r12s * phase, 1.0 + r01p * r12p * phase
-    if abs(below_s) < _TINY or abs(below_p) < _TINY:
-        return 1.0  # both faces reflect fully (|r₀₁| = |r₁₂| = 1): so does the film
-    rs = (r01s + r12s * phase) / below_s
-    rp = (r01p + r12p * phase) / below_p
-    return 0.5 * (abs(rs) ** 2 + abs(rp) ** 2)
+    # Snell's law: sin θ₁ = n₀ sin θ₀ / n₁ (real), sin θ₂ = n₀ sin θ₀ / n₂ (complex).
+    s1 = n_out * sin_0 / n_film
+    c1r, c1i = _sqrt(1.0 - s1 * s1, 0.0)  # imaginary beyond the film's critical angle
+    size2 = n_sub * n_sub + k_sub * k_sub
+    s2r, s2i = n_out * sin_0 * n_sub / size2, -n_out * sin_0 * k_sub / size2
+    c2r, c2i = _sqrt(1.0 - (s2r * s2r - s2i * s2i), -2.0 * s2r * s2i)
+    r01sr, r01si, r01pr, r01pi, below01 = _amplitudes(n_out, cos_0, 0.0, n_film, 0.0, c1r, c1i)
+    r12sr, r12si, r12pr, r12pi, below12 = _amplitudes(n_film, c1r, c1i, n_sub, k_sub, c2r, c2i)
+    # The round trip's phase factor e = exp(2iδ), δ = 2π n₁ d cos θ₁ / λ (complex).
+    k = 2.0 * math.pi * n_film * thickness_nm / wavelength_nm
+    grow = math.exp(-2.0 * k * c1i) if c1i != 0.0 else 1.0  # evanescent only beyond θc
+    er, ei = grow * math.cos(2.0 * k * c1r), grow * math.sin(2.0 * k * c1r)
+    rs2, below_s = _airy(r01sr, r01si, r12sr, r12si, er, ei)
+    rp2, below_p = _airy(r01pr, r01pi, r12pr, r12pi, er, ei)
+    # Grazing, or grazing between (nearly) equal indices: a denominator vanishes, and the
+    # limit is full reflection, as the numpy reference's.
+    vanished = min(min(below01, below12), min(below_s, below_p)) < _TINY2
+    return 1.0 if (cos_0 == 0.0 or vanished) else 0.5 * (rs2 + rp2)
