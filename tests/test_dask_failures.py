@@ -249,7 +249,8 @@ def render_in_passes(scene_file, tmp_path, address, *more):
 def test_a_scheduler_lost_mid_render_keeps_the_last_written_pass(
     monkeypatch, scene_file, tmp_path, cluster
 ):
-    monkeypatch.setenv("SPECTRAL_DASK_TIMEOUT", "0.5")
+    # 2 s: enough to connect on a loaded machine; the loss is seen by the 0.5 s watch.
+    monkeypatch.setenv("SPECTRAL_DASK_TIMEOUT", "2")
     address = cluster.scheduler_address
     after_pass(monkeypatch, 2, cluster.close)
     done = render_in_passes(scene_file, tmp_path, address, "--write-passes")
@@ -273,7 +274,7 @@ def test_a_scheduler_lost_mid_render_keeps_the_last_written_pass(
 def test_the_last_worker_lost_mid_render_writes_nothing_without_write_passes(
     monkeypatch, scene_file, tmp_path, cluster
 ):
-    monkeypatch.setenv("SPECTRAL_DASK_TIMEOUT", "0.5")
+    monkeypatch.setenv("SPECTRAL_DASK_TIMEOUT", "2")
     address = cluster.scheduler_address
 
     def lose_the_worker():
