@@ -70,7 +70,8 @@ def thin_film_reflectance(cos_i, wavelength_nm, thickness_nm, n_film, n_sub, k_s
     sin_0 = math.sqrt(1.0 - cos_0 * cos_0)
     # Snell's law: sin θ₁ = n₀ sin θ₀ / n₁ (real), sin θ₂ = n₀ sin θ₀ / n₂ (complex).
     s1 = n_out * sin_0 / n_film
-    c1r, c1i = _sqrt(1.0 - s1 * s1, 0.0)  # imaginary beyond the film's critical angle
+    c1sq = 1.0 - s1 * s1  # real: cos θ₁ is real, or imaginary beyond the critical angle
+    c1r, c1i = math.sqrt(max(c1sq, 0.0)), math.sqrt(max(-c1sq, 0.0))
     size2 = n_sub * n_sub + k_sub * k_sub
     s2r, s2i = n_out * sin_0 * n_sub / size2, -n_out * sin_0 * k_sub / size2
     c2r, c2i = _sqrt(1.0 - (s2r * s2r - s2i * s2i), -2.0 * s2r * s2i)
