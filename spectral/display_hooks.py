@@ -28,5 +28,7 @@ PROVIDER = "spectral.notebook"
 def call_hook(name: str, *args: Any) -> Any:
     """``name``'s registered function called with ``args`` (registering them first)."""
     if name not in _HOOKS:
+        registered = dict(_HOOKS)
         importlib.import_module(PROVIDER).register()
+        _HOOKS.update(registered)  # a hook someone registered before keeps its function
     return _HOOKS[name](*args)

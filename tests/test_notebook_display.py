@@ -223,3 +223,21 @@ def test_a_path_traced_render_shows_its_page_without_relighting():
         "between surfaces, so the image is no sum over lights of per-pixel factors times "
         "per-material products)."
     )
+
+
+def test_a_hook_registered_before_the_first_call_keeps_its_function():
+    code = (
+        "from spectral import display_hooks as h\n"
+        "h.register_hook('exr_png', lambda image: b'mine')\n"
+        "try:\n"
+        "    h.call_hook('render_probe', None, 0, 0)  # registers the package's hooks\n"
+        "except AttributeError:\n"
+        "    pass  # no render to probe\n"
+        "print(h.call_hook('exr_png', None), callable(h._HOOKS['render_png']))\n"
+    )
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["b'mine'", "True"]
