@@ -270,6 +270,51 @@ def test_rough_conductors_match_the_numpy_integrator(sampler):
     assert_same(*traced_both_ways(sc, ("spectral", "rgb", "prefiltered"), sampler=sampler))
 
 
+def rough_glass():
+    """Rough clear glass (α 0.2, absorbing), rough dispersive flint (α 0.08: a hero band at
+    each micro-normal), a glass whose α is below the mirror limit, a rough gold sphere
+    seen through them, a Phong floor, under a point and a directional light, an area light
+    (rectangle) and an environment: reflection's next-event estimation against BSDF
+    sampling, refraction found by BSDF sampling alone, paths inside and out of rough
+    glass."""
+    return scene(
+        {"max_depth": 8, "split_tolerance": 0.2},
+        lights=[
+            {"kind": "point", "position": [1, 3, 2], "spectrum": "cie:D65", "intensity": 5},
+            {"kind": "directional", "direction": [-1, 1, 1], "spectrum": "cie:A",
+             "irradiance": 1.5},
+            {"kind": "ambient", "spectrum": "constant:1", "radiance": 0.4},
+        ],
+        materials=[
+            {"name": "frosted", "kind": "dielectric", "ior": 1.5, "roughness": 0.2,
+             "transmittance": 0.7},
+            {"name": "flint", "kind": "dielectric", "ior": "SF11", "roughness": 0.08},
+            {"name": "smooth", "kind": "dielectric", "ior": 1.45, "roughness": 1e-5},
+            {"name": "gold", "kind": "conductor", "ior": "Au", "roughness": 0.3},
+            {"name": "panel", "diffuse": 0.0, "specular": 0.0, "emission": "cie:F11",
+             "radiance": 8},
+            {"name": "floor", "diffuse": 0.6, "specular": 0.1, "exponent": 8},
+        ],
+        objects=[
+            {"kind": "sphere", "center": [-0.8, 0, 0.3], "radius": 0.5, "material": "frosted"},
+            {"kind": "sphere", "center": [0.4, 0, 0.6], "radius": 0.45, "material": "flint"},
+            {"kind": "sphere", "center": [1.2, 0.1, -0.6], "radius": 0.5, "material": "smooth"},
+            {"kind": "sphere", "center": [-0.2, 0.1, -0.8], "radius": 0.45, "material": "gold"},
+            {"kind": "rectangle", "center": [0, 2.2, 0], "normal": [0, -1, 0], "up": [0, 0, 1],
+             "size": [1.5, 1], "material": "panel"},
+            {"kind": "plane", "point": [0, -0.5, 0], "normal": [0, 1, 0], "material": "floor"},
+        ],
+    )  # fmt: skip
+
+
+def test_rough_glass_matches_the_numpy_integrator(sampler):
+    sc = rough_glass()
+    setup = path_setup(sc, ("spectral",), None, False, sc.camera)
+    assert np.count_nonzero(setup.tables.roughness >= path.MIN_ROUGHNESS) == 3
+    assert setup.choices.dispersive.sum() == 1  # the flint takes a hero band
+    assert_same(*traced_both_ways(sc, ("spectral", "rgb", "prefiltered"), sampler=sampler))
+
+
 def cornell(resolution=(12, 12), samples=2, max_depth=8):
     sc = sp.load_scene("cornell_box")
     camera = replace(sc.camera, resolution=resolution, samples=samples, seed=5)

@@ -29,12 +29,14 @@ ROUGHNESS_ERRORS = [
     (GOLD + "roughness = inf", "key 'roughness': expected a finite number"),
     (GOLD + 'roughness = "rough"', "key 'roughness': expected a number, found 'rough'"),
     ('kind = "mirror"\nroughness = 0.2',
-     "key 'roughness': only a conductor takes a roughness (GGX α), not a mirror"),
-    ('kind = "dielectric"\nior = 1.5\nroughness = 0.2',
-     "key 'roughness': only a conductor takes a roughness (GGX α), not a dielectric"),
+     "key 'roughness': only a conductor or a dielectric takes a roughness (GGX α), not a "
+     "mirror"),
+    ('kind = "thin_film"\nfilm = { thickness_nm = 300, ior = 1.33 }\nroughness = 0.2',
+     "key 'roughness': only a conductor or a dielectric takes a roughness (GGX α), not a "
+     "thin_film"),
     ('diffuse = 0.5\nroughness = 0.2',
-     "key 'roughness': only a conductor takes a roughness (GGX α), not a phong; a Phong "
-     "material's lobe width is its exponent"),
+     "key 'roughness': only a conductor or a dielectric takes a roughness (GGX α), not a "
+     "phong; a Phong material's lobe width is its exponent"),
 ]  # fmt: skip
 
 

@@ -389,6 +389,68 @@ def test_rough_factors_are_the_numpy_lobe(frame, alpha):
     close(got[2], want[2][0], rtol=1e-10)
 
 
+@njit(**JIT_TEST)
+def _transmission_pdf(i, o, ax, ay, eta):
+    return MF.transmission_pdf(i[0], i[1], i[2], o[0], o[1], o[2], ax, ay, eta)
+
+
+lower = units.map(lambda v: np.array([v[0], v[1], -abs(v[2])])).filter(lambda v: v[2] < -1e-6)
+
+
+@SETTINGS
+@given(st.one_of(lower, upper), upper, alphas, alphas, etas)
+def test_transmission_pdf_is_the_numpy_pdf(i, o, ax, ay, eta):
+    """The refracted direction's pdf D_ωo(m)|ωi·m|/(ωi·m + η ωo·m)² about the generalised
+    half vector, for ωi below (and 0 above) the surface, into and out of glass."""
+    from spectral.renderer import microfacet
+
+    close(_transmission_pdf(i, o, ax, ay, eta), microfacet.transmission_pdf(i, o, ax, ay, eta),
+          rtol=1e-10)  # fmt: skip
+
+
+@njit(**JIT_TEST)
+def _sample_rough_glass(n, wo, alpha, u1, u2):
+    return BK.sample_rough_glass(n[0], n[1], n[2], wo[0], wo[1], wo[2], alpha, u1, u2)
+
+
+@njit(**JIT_TEST)
+def _rough_glass_weight(n, wo, wi, alpha, eta, reflected):
+    return BK.rough_glass_weight(
+        n[0], n[1], n[2], wo[0], wo[1], wo[2], wi[0], wi[1], wi[2], alpha, eta, reflected
+    )
+
+
+@SETTINGS
+@given(rough_frames(), alphas, unit_interval, unit_interval)
+def test_sample_rough_glass_is_the_numpy_sampler(frame, alpha, u1, u2):
+    """The visible micro-normal in world coordinates and the view's cosine to it. As u1 → 1
+    the normal nears the cap's far rim, where its height is the difference z + v_z of two
+    numbers equal to rounding over the rim's radius √(2(1 − u1)): the normal is held to
+    1e-14 plus that conditioning's ε/√(1 − u1) (u1 = 1 − 1e-16 with the view along the
+    normal moved it by 2e-9 between the two sides' frames)."""
+    n, wo, _ = frame
+    want = bsdf.sample_rough_glass(
+        n[None], wo[None], np.array([alpha]), np.array([u1]), np.array([u2])
+    )
+    got = _sample_rough_glass(n, wo, alpha, u1, u2)
+    close(got[:3], want[0][0], atol=1e-14 + 1e-15 / math.sqrt(1.0 - u1))
+    close(got[3], want[1][0], atol=1e-14)
+
+
+@SETTINGS
+@given(rough_frames(), alphas, etas, st.booleans())
+def test_rough_glass_weight_is_the_numpy_weight(frame, alpha, eta, reflected):
+    """The weight G₂/G₁ and the pdf of a reflected or refracted direction on either side
+    (0, 0 off its branch's lobe)."""
+    n, wo, wi = frame
+    want = bsdf.rough_glass_weight(
+        n[None], wo[None], wi[None], np.array([alpha]), np.array([eta]), np.array([reflected])
+    )
+    got = _rough_glass_weight(n, wo, wi, alpha, eta, reflected)
+    close(got[0], want[0][0], rtol=1e-10, atol=1e-14)
+    close(got[1], want[1][0], rtol=1e-10)
+
+
 pdfs = st.one_of(
     st.floats(0.0, 1e300), st.sampled_from([0.0, math.inf, 1e-300, 1e200]), st.floats(0, 1e-150)
 )

@@ -143,3 +143,39 @@ def rough_factors(normal, wo, wi, alpha) -> tuple[NDArray, NDArray, NDArray]:
         cos_oh = np.sum(wo_l * microfacet.half_vector(wi_l, wo_l), axis=-1)
         pdf = np.where(above, microfacet.reflection_pdf(wi_l, wo_l, alpha, alpha), 0.0)
     return np.where(above, lobe, 0.0), np.where(above, cos_oh, 1.0), pdf
+
+
+def sample_rough_glass(normal, wo, alpha, u1, u2) -> tuple[NDArray, NDArray]:
+    """A rough dielectric's micro-normal: a visible normal drawn from the view ``wo`` (n, 3)
+    at GGX roughness ``alpha`` (n,) by two uniform numbers (n,) each, as
+    :func:`sample_rough` draws it, in world coordinates. Returns (m (n, 3), cos ωo·m (n,),
+    at which the Fresnel reflectance chooses reflection or refraction through m: the
+    caller's, with :func:`spectral.optics.reflect` and :func:`spectral.optics.refract`).
+    (Compiled: :func:`spectral.renderer.bsdf_kernel.sample_rough_glass`.)"""
+    t, s = tangent_frame(normal)
+    wo_l = _local(wo, t, s, normal)
+    m_l = microfacet.sample_visible_normal(wo_l, u1, u2, alpha, alpha)
+    m = m_l[:, :1] * t + m_l[:, 1:2] * s + m_l[:, 2:] * normal
+    return m, np.sum(wo_l * m_l, axis=-1)
+
+
+def rough_glass_weight(normal, wo, wi, alpha, eta, reflected) -> tuple[NDArray, NDArray]:
+    """A rough dielectric's sampled direction ``wi`` (n, 3) from the view ``wo``: where
+    ``reflected`` (n,), the view reflected about a micro-normal (its lobe on the view's
+    side of ``normal``), else refracted through one with ``eta`` (n,) (n(view's side)/n(far
+    side); its lobe on the far side). Returns (its weight f·|cos θi|/pdf per unit F or
+    1 − F and per unit probability of the branch, G₂/G₁(ωo) (n,); its pdf per unit
+    probability of the branch (n,) sr⁻¹: :func:`spectral.renderer.microfacet.reflection_pdf`
+    or :func:`~spectral.renderer.microfacet.transmission_pdf`); (0, 0) where the direction
+    is not on its branch's lobe (a reflection below the surface, a refraction above it).
+    (Compiled: :func:`spectral.renderer.bsdf_kernel.rough_glass_weight`.)"""
+    t, s = tangent_frame(normal)
+    wo_l, wi_l = _local(wo, t, s, normal), _local(wi, t, s, normal)
+    up = np.where(reflected[:, None], wi_l, wi_l * np.array([1.0, 1.0, -1.0]))
+    weight = microfacet.reflection_weight(up, wo_l, alpha, alpha)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p_t = microfacet.transmission_pdf(wi_l, wo_l, alpha, alpha, eta)
+        p_r = microfacet.reflection_pdf(wi_l, wo_l, alpha, alpha)
+    pdf = np.where(reflected, p_r, p_t)
+    weight = np.where(pdf > 0, weight, 0.0)
+    return weight, np.where(pdf > 0, pdf, 0.0)

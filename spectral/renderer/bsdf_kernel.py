@@ -23,6 +23,7 @@ from .microfacet_kernel import (
     reflection_pdf,
     reflection_weight,
     sample_visible_normal,
+    transmission_pdf,
 )
 
 _PI = math.pi
@@ -163,3 +164,47 @@ def classic_factors(nx, ny, nz, vx, vy, vz, lx, ly, lz, exponent, has_lobe):
         e_dot_r = 2.0 * cos_t * n_dot_e - _dot(vx, vy, vz, lx, ly, lz)
         sv = max(e_dot_r, 0.0) ** exponent
     return cos_t, sv
+
+
+@njit(forceinline=True, **DEVICE)
+def sample_rough_glass(nx, ny, nz, ox, oy, oz, alpha, u1, u2):
+    """A rough dielectric's visible micro-normal (spectral.renderer.bsdf.sample_rough_glass):
+    (m x, y, z in world coordinates, cos ωo·m)."""
+    tx, ty, tz, sx, sy, sz = tangent_frame(nx, ny, nz)
+    lx, ly, lz = (
+        _dot(ox, oy, oz, tx, ty, tz),
+        _dot(ox, oy, oz, sx, sy, sz),
+        _dot(ox, oy, oz, nx, ny, nz),
+    )
+    mx, my, mz = sample_visible_normal(lx, ly, lz, u1, u2, alpha, alpha)
+    return (
+        mx * tx + my * sx + mz * nx, mx * ty + my * sy + mz * ny, mx * tz + my * sz + mz * nz,
+        lx * mx + ly * my + lz * mz,
+    )  # fmt: skip
+
+
+@njit(forceinline=True, **DEVICE)
+def rough_glass_weight(nx, ny, nz, ox, oy, oz, wx, wy, wz, alpha, eta, reflected):
+    """A rough dielectric's sampled direction's (weight G₂/G₁(ωo), pdf) per unit F or
+    1 − F and per unit branch probability, reflected or refracted
+    (spectral.renderer.bsdf.rough_glass_weight); (0, 0) off its branch's lobe."""
+    tx, ty, tz, sx, sy, sz = tangent_frame(nx, ny, nz)
+    lx, ly, lz = (
+        _dot(ox, oy, oz, tx, ty, tz),
+        _dot(ox, oy, oz, sx, sy, sz),
+        _dot(ox, oy, oz, nx, ny, nz),
+    )
+    ix, iy, iz = (
+        _dot(wx, wy, wz, tx, ty, tz),
+        _dot(wx, wy, wz, sx, sy, sz),
+        _dot(wx, wy, wz, nx, ny, nz),
+    )
+    if reflected:
+        pdf = reflection_pdf(ix, iy, iz, lx, ly, lz, alpha, alpha)
+        weight = reflection_weight(ix, iy, iz, lx, ly, lz, alpha, alpha)
+    else:
+        pdf = transmission_pdf(ix, iy, iz, lx, ly, lz, alpha, alpha, eta)
+        weight = reflection_weight(ix, iy, -iz, lx, ly, lz, alpha, alpha)
+    if not pdf > 0.0:
+        return 0.0, 0.0
+    return weight, pdf

@@ -170,3 +170,60 @@ def reflection_lobe(
     f = np.where((wi[..., 2] > 0) & (wo[..., 2] > 0), f, 0.0)
     fresnel = np.asarray(fresnel, dtype=np.float64)
     return f if fresnel.ndim == 0 else f[..., None] * fresnel
+
+
+def refraction_half_vector(wi: ArrayLike, wo: ArrayLike, eta: ArrayLike) -> NDArray[np.float64]:
+    """The micro-normal that refracts ``wo`` (above the surface) into ``wi`` (below): the
+    generalised half vector η ωo + ωi normalised and turned above the surface (Walter et al.
+    2007, eq. 16; pbrt-v4's ωo + η′ωi), ``eta`` = n(ωo's side)/n(ωi's side) (the index the
+    path comes from over the one it enters, :func:`spectral.optics.refract`'s η)."""
+    wi, wo = np.asarray(wi, dtype=np.float64), np.asarray(wo, dtype=np.float64)
+    h = np.asarray(eta, dtype=np.float64)[..., None] * wo + wi
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = h / np.linalg.norm(h, axis=-1, keepdims=True)
+    return np.where(h[..., 2:] < 0, -h, h)
+
+
+def _transmission_terms(wi, wo, ax, ay, eta):
+    """(m, ωi·m, ωo·m, (ωi·m + η ωo·m)², whether the pair is a refraction through m)."""
+    wi, wo = np.asarray(wi, dtype=np.float64), np.asarray(wo, dtype=np.float64)
+    m = refraction_half_vector(wi, wo, eta)
+    cos_im, cos_om = np.sum(wi * m, axis=-1), np.sum(wo * m, axis=-1)
+    denom = (cos_im + np.asarray(eta, dtype=np.float64) * cos_om) ** 2
+    ok = (wo[..., 2] > 0) & (wi[..., 2] < 0) & (cos_om > 0) & (cos_im < 0) & (denom > 0)
+    return m, cos_im, cos_om, denom, ok
+
+
+def transmission_pdf(
+    wi: ArrayLike, wo: ArrayLike, ax: ArrayLike, ay: ArrayLike, eta: ArrayLike
+) -> NDArray[np.float64]:
+    """The pdf (sr⁻¹) of ``wi`` (below the surface) when a visible normal m is sampled from
+    ``wo`` and ``wo`` refracted through it with ``eta`` (:func:`refraction_half_vector`'s):
+    D_ωo(m) |ωi·m| / (ωi·m + η ωo·m)², the visible normals' density times the Jacobian
+    dωm/dωi of refraction (Walter et al. 2007, eq. 17); 0 where no m refracts ``wo`` into
+    ``wi`` (ωi above the surface, a back-facing micro-normal)."""
+    m, cos_im, _, denom, ok = _transmission_terms(wi, wo, ax, ay, eta)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pdf = visible_normal_pdf(wo, m, ax, ay) * np.abs(cos_im) / denom
+    return np.where(ok, pdf, 0.0)
+
+
+def transmission_lobe(
+    wi: ArrayLike, wo: ArrayLike, ax: ArrayLike, ay: ArrayLike, eta: ArrayLike
+) -> NDArray[np.float64]:
+    """The microfacet transmission BTDF per unit (1 − F), sr⁻¹, of light from ``wi``
+    (below) to ``wo`` (above): |ωi·m||ωo·m| D(m) G₂(ωi, ωo) / (|ωi_z| ωo_z (ωi·m + η ωo·m)²)
+    (Walter et al. 2007, eq. 21, without its η² factor, as pbrt-v4's ``DielectricBxDF``
+    carries importance: the project's ideal glass scales no radiance by η² either, so the
+    α → 0 limit is that glass); G₂ of ωi taken on its own side (Λ is even in ω_z). Its
+    sample weight f·|ωi_z|/pdf per unit (1 − F) is G₂/G₁(ωo), as for reflection."""
+    wi = np.asarray(wi, dtype=np.float64)
+    m, cos_im, cos_om, denom, ok = _transmission_terms(wi, wo, ax, ay, eta)
+    up = wi * np.array([1.0, 1.0, -1.0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = (
+            np.abs(cos_im) * cos_om * distribution(m, ax, ay)
+            * masking_shadowing(up, wo, ax, ay)
+            / (np.abs(wi[..., 2]) * np.asarray(wo)[..., 2] * denom)
+        )  # fmt: skip
+    return np.where(ok, f, 0.0)

@@ -101,3 +101,23 @@ def reflection_lobe(ix, iy, iz, ox, oy, oz, ax, ay):
     hx, hy, hz = hx / norm, hy / norm, hz / norm
     g = masking_shadowing(ix, iy, iz, ox, oy, oz, ax, ay)
     return distribution(hx, hy, hz, ax, ay) * g / (4.0 * iz * oz)
+
+
+@njit(forceinline=True, **DEVICE)
+def transmission_pdf(ix, iy, iz, ox, oy, oz, ax, ay, eta):
+    """The pdf (sr⁻¹) of ωi (below) by visible-normal sampling from ωo and refraction with
+    eta (spectral.renderer.microfacet.transmission_pdf): D_ωo(m) |ωi·m| / (ωi·m + η ωo·m)²,
+    m the generalised half vector; 0 where no micro-normal refracts ωo into ωi."""
+    hx, hy, hz = eta * ox + ix, eta * oy + iy, eta * oz + iz
+    norm = math.sqrt(hx * hx + hy * hy + hz * hz)
+    if not norm > 0.0:
+        return 0.0
+    hx, hy, hz = hx / norm, hy / norm, hz / norm
+    if hz < 0.0:
+        hx, hy, hz = -hx, -hy, -hz
+    cos_im = ix * hx + iy * hy + iz * hz
+    cos_om = ox * hx + oy * hy + oz * hz
+    denom = (cos_im + eta * cos_om) ** 2
+    if not (oz > 0.0 and iz < 0.0 and cos_om > 0.0 and cos_im < 0.0 and denom > 0.0):
+        return 0.0
+    return visible_normal_pdf(ox, oy, oz, hx, hy, hz, ax, ay) * abs(cos_im) / denom

@@ -314,6 +314,12 @@ def trace_paths(
             _next_event_rough(frames, sink[rough], scene, tables, emitters, slot[rough],
                               beta[rough], position[rough], normal[rough], wo[rough],
                               material[rough], u[rough, 8:], eps)  # fmt: skip
+        rough = np.flatnonzero(rough_dielectrics(tables, kind, material))
+        if rough.size:  # its reflection lobe (transmission is found by BSDF sampling)
+            _next_event_rough(frames, sink[rough], scene, tables, emitters, slot[rough],
+                              beta[rough], position[rough], normal[rough], wo[rough],
+                              material[rough], u[rough, 8:], eps, choices,
+                              medium[rough] == obj[rough])  # fmt: skip
         new_d, weight, remap, pdf_new, medium, start = _scatter(
             scene, tables, choices, kind, material, obj, position, normal, wo, medium, u, eps
         )
@@ -484,6 +490,31 @@ def rough_conductors(tables: ChannelTables, kind, material) -> NDArray[np.bool_]
     return (kind == KIND_CONDUCTOR) & (tables.roughness[material] >= MIN_ROUGHNESS)
 
 
+def rough_dielectrics(tables: ChannelTables, kind, material) -> NDArray[np.bool_]:
+    """Which hits (``kind`` codes and ``material`` indices (R,)) are on a rough dielectric:
+    a roughness α ≥ :data:`~spectral.renderer.microfacet.MIN_ROUGHNESS` (below, ideal glass;
+    the loader gives a coated glass no roughness)."""
+    return (kind == KIND_DIELECTRIC) & (tables.roughness[material] >= MIN_ROUGHNESS)
+
+
+def glass_reflectance(tables: ChannelTables, m, leaving, cos_i) -> NDArray[np.float64]:
+    """The Fresnel reflectance (R, C) per channel of the glass of materials ``m`` (R,) at
+    ``cos_i`` (R,), met from outside or, where ``leaving``, from inside
+    (:func:`spectral.optics.fresnel_dielectric`)."""
+    n = tables.n[m]
+    return fresnel_dielectric(cos_i[:, None], np.where(leaving[:, None], n, 1.0 / n))
+
+
+def glass_choice(choices: Choices, m, leaving, cos_i) -> NDArray[np.float64]:
+    """The reflection probability (R,) of a rough glass's micro-normal at ``cos_i`` as the
+    MIS pdf counts it: the Fresnel reflectance of its mean index (``choices.eta``), a number
+    of the material and the geometry alone (a dispersive glass reflects with its hero band's
+    probability, :func:`_hero_band`; the power heuristic needs only the same density in
+    both of its places to stay unbiased)."""
+    n = choices.eta[m]
+    return fresnel_dielectric(cos_i, np.where(leaving, n, 1.0 / n))
+
+
 def conductor_reflectance(tables: ChannelTables, m, cos_i) -> NDArray[np.float64]:
     """The reflectance (R, C) of conductors ``m`` (R,) at ``cos_i`` (R,) per channel: the
     Fresnel reflectance of their n + ik (:func:`spectral.optics.fresnel_conductor`), or a
@@ -497,20 +528,27 @@ def conductor_reflectance(tables: ChannelTables, m, cos_i) -> NDArray[np.float64
 
 
 def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position, normal,
-                      wo, material, u, eps) -> None:  # fmt: skip
-    """Next-event estimation at rough conductors: the microfacet BRDF evaluated towards
-    every point, spot and directional light (shadowed) and towards one sample on every area
-    light, weighted against BSDF sampling (the power heuristic with
-    :func:`~spectral.renderer.bsdf.rough_factors`' pdf); F per channel at the half
-    vector's cosine (:func:`conductor_reflectance`)."""
+                      wo, material, u, eps, choices=None, leaving=None) -> None:  # fmt: skip
+    """Next-event estimation at rough conductors, or through rough glass's reflection
+    (``leaving`` (R,) given: whether each hit meets its glass from inside): the microfacet
+    BRDF evaluated towards every point, spot and directional light (shadowed) and towards
+    one sample on every area light, weighted against BSDF sampling (the power heuristic
+    with :func:`~spectral.renderer.bsdf.rough_factors`' pdf, a glass's times its
+    reflection probability :func:`glass_choice`); F per channel at the half vector's
+    cosine (:func:`conductor_reflectance`, :func:`glass_reflectance`)."""
     alpha = tables.roughness[material]
+    every = np.arange(len(material))
+
+    def reflectance(g, cos):  # of the hits g (indices into these) at cosines cos
+        if leaving is None:
+            return conductor_reflectance(tables, material[g], cos)
+        return glass_reflectance(tables, material[g], leaving[g], cos)
+
     if tables.light.shape[0]:
         points = SurfacePoints(position, normal, material, wo)
         vis = visibility(scene, position, normal, eps)
         factors = rough_light_factors(points, scene, alpha, vis)
-        light = rough_light_sum(
-            factors, lambda cos: conductor_reflectance(tables, material, cos), tables.light
-        )
+        light = rough_light_sum(factors, lambda cos: reflectance(every, cos), tables.light)
         frames.add(sink, row, beta * light)
     start = position + normal * (OFFSET * eps)
     for i, light in enumerate(emitters):
@@ -531,8 +569,11 @@ def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position
         if not go.size:
             continue
         pdf_light = dist[go] ** 2 / (light.area * cos_l[go])
-        w = bsdf.power_heuristic(pdf_light, pdf_bsdf[go]) / pdf_light
-        f = conductor_reflectance(tables, material[go], cos_h[go]) * (lobe[go] * w)[:, None]
+        pdf_go = pdf_bsdf[go]
+        if leaving is not None:
+            pdf_go = pdf_go * glass_choice(choices, material[go], leaving[go], cos_h[go])
+        w = bsdf.power_heuristic(pdf_light, pdf_go) / pdf_light
+        f = reflectance(go, cos_h[go]) * (lobe[go] * w)[:, None]
         frames.add(sink[go], row[go], beta[go] * f * tables.emission[light.material])
 
 
@@ -627,7 +668,12 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
         )
         direction[free] = np.where(take_reflect[:, None], mirrored[free], -wo[free])
         start[free] = np.where(take_reflect[:, None], above[free], below[free])
-    glass = np.flatnonzero(kind == KIND_DIELECTRIC)
+    rough = rough_dielectrics(tables, kind, material)
+    glass = np.flatnonzero((kind == KIND_DIELECTRIC) & ~rough)
+    rough = np.flatnonzero(rough)
+    if rough.size:
+        _scatter_rough_glass(tables, choices, rough, material, obj, normal, wo, medium, u,
+                             direction, weight, pdf, start, above, below)  # fmt: skip
     if glass.size:
         m = material[glass]
         leaving = medium[glass] == obj[glass]
@@ -672,6 +718,54 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
         start[glass] = np.where(take_reflect[:, None], above[glass], below[glass])
         medium[glass] = np.where(take_reflect, medium[glass], np.where(leaving, -1, obj[glass]))
     return direction, weight, remap, pdf, medium, start
+
+
+def _scatter_rough_glass(tables, choices, rows, material, obj, normal, wo, medium, u,
+                         direction, weight, pdf, start, above, below) -> None:  # fmt: skip
+    """:func:`_scatter` at rough dielectrics (GGX, Walter et al. 2007), its arrays written
+    in place at ``rows``: a visible normal m drawn from the view
+    (:func:`spectral.renderer.bsdf.sample_rough_glass`); reflection about m with the
+    probability P of the Fresnel reflectance at ωo·m of the glass's mean index (a
+    dispersive glass's hero band's, :func:`_hero_band` at m, as ideal glass at its
+    normal), else refraction through m (:func:`spectral.optics.refract`, that index);
+    each channel's weight its own R/P or (1 − R)/(1 − P) (the hero's agreement too) times
+    G₂/G₁(ωo) (:func:`spectral.renderer.bsdf.rough_glass_weight`). A reflection's pdf is
+    :func:`glass_choice` times the reflection lobe's, weighed against next-event
+    estimation; a refraction's is not (inf: emitters it finds count fully, as none is
+    sampled through the glass)."""
+    m = material[rows]
+    leaving = medium[rows] == obj[rows]
+    alpha = tables.roughness[m]
+    n_one = choices.eta[m]
+    eta_one = np.where(leaving, n_one, 1.0 / n_one)
+    micro, cos_om = bsdf.sample_rough_glass(normal[rows], wo[rows], alpha, u[rows, 1], u[rows, 2])
+    r = glass_reflectance(tables, m, leaving, cos_om)
+    p_reflect = fresnel_dielectric(cos_om, eta_one)
+    p_mis = p_reflect.copy()
+    t_dir, _ = refract(-wo[rows], micro, eta_one)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w_t = np.nan_to_num((1.0 - r) / (1.0 - p_reflect)[:, None])
+    hero = np.flatnonzero(choices.dispersive[m])
+    if hero.size:  # dispersive glass: one hero band's direction through m (see _hero_band)
+        h = rows[hero]
+        p_reflect[hero], t_dir[hero], w_t[hero] = _hero_band(
+            choices, tables, m[hero], leaving[hero], cos_om[hero], -wo[h], micro[hero],
+            u[h, 3], r[hero], p_reflect[hero],
+        )  # fmt: skip
+        count_b = choices.n_bands.shape[1]
+        band = np.minimum((u[h, 3] * count_b).astype(np.intp), count_b - 1)
+        n_h = choices.n_bands[m[hero], band]
+        eta_one[hero] = np.where(leaving[hero], n_h, 1.0 / n_h)
+    take_reflect = u[rows, 0] < p_reflect
+    wi = np.where(take_reflect[:, None], reflect(-wo[rows], micro), t_dir)
+    g, p = bsdf.rough_glass_weight(normal[rows], wo[rows], wi, alpha, eta_one, take_reflect)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w_r = r / p_reflect[:, None]
+    weight[rows] = np.nan_to_num(np.where(take_reflect[:, None], w_r, w_t)) * g[:, None]
+    direction[rows] = wi
+    pdf[rows] = np.where(take_reflect, p_mis * p, np.inf)
+    start[rows] = np.where(take_reflect[:, None], above[rows], below[rows])
+    medium[rows] = np.where(take_reflect, medium[rows], np.where(leaving, -1, obj[rows]))
 
 
 def _hero_band(choices, tables, m, leaving, cos_i, d, normal, u, r, p_clear):

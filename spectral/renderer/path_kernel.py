@@ -55,9 +55,11 @@ from .bsdf_kernel import (
     phong_pdf,
     power_heuristic,
     rough_factors,
+    rough_glass_weight,
     sample_cosine,
     sample_lobe,
     sample_rough,
+    sample_rough_glass,
 )
 from .microfacet import MIN_ROUGHNESS
 from .sampler_kernel import sample_1d, sample_2d
@@ -247,13 +249,28 @@ def _conductor_reflectance(mat, m, cos_i, out):
 
 
 @njit(forceinline=True, **DEVICE)
+def _rough_reflectance(mat, m, glass, leaving, cos_i, out):
+    """Each channel's reflectance at cos_i into ``out`` (C,) of a rough conductor
+    (:func:`_conductor_reflectance`) or, where ``glass``, a rough dielectric met from
+    outside or, where ``leaving``, from inside (path.py's glass_reflectance)."""
+    if glass:
+        for c in range(out.shape[0]):
+            n_c = mat.n[m, c]
+            out[c] = fresnel_dielectric(cos_i, n_c if leaving else 1.0 / n_c)
+    else:
+        _conductor_reflectance(mat, m, cos_i, out)
+
+
+@njit(forceinline=True, **DEVICE)
 def _next_event_rough(
     out, beta, acc, r_scratch, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth, m,
-    px, py, pz, nx, ny, nz, wox, woy, woz,
+    px, py, pz, nx, ny, nz, wox, woy, woz, glass, leaving,
 ):  # fmt: skip
-    """Next-event estimation at a rough conductor (path.py's _next_event_rough): the
-    microfacet BRDF towards every point, spot and directional light, shadowed, and towards
-    one sample on every area light weighted against BSDF sampling, added to ``out``;
+    """Next-event estimation at a rough conductor or through a rough dielectric's
+    reflection (``glass``; met from inside where ``leaving``) (path.py's _next_event_rough):
+    the microfacet BRDF towards every point, spot and directional light, shadowed, and
+    towards one sample on every area light weighted against BSDF sampling (a glass's pdf
+    times its reflection probability, path.py's glass_choice), added to ``out``;
     ``r_scratch`` (C,) holds the reflectance towards each light."""
     eps = prm.eps
     alpha = mat.roughness[m]
@@ -275,7 +292,7 @@ def _next_event_rough(
                 bvh.kinds, bvh.planes, stack,
             ):  # fmt: skip
                 continue
-            _conductor_reflectance(mat, m, cos_h, r_scratch)
+            _rough_reflectance(mat, m, glass, leaving, cos_h, r_scratch)
             for c in range(n_channels):
                 acc[c] += lobe * r_scratch[c] * mat.light[i, c]
         for c in range(n_channels):
@@ -303,10 +320,13 @@ def _next_event_rough(
         ):  # fmt: skip
             continue
         pdf_light = dist**2 / (emit.area[i] * cos_l)
+        if glass:
+            n_one = mat.eta[m]
+            pdf_bsdf = pdf_bsdf * fresnel_dielectric(cos_h, n_one if leaving else 1.0 / n_one)
         w = power_heuristic(pdf_light, pdf_bsdf) / pdf_light
         lw = lobe * w
         e = emit.material[i]
-        _conductor_reflectance(mat, m, cos_h, r_scratch)
+        _rough_reflectance(mat, m, glass, leaving, cos_h, r_scratch)
         for c in range(n_channels):
             f = r_scratch[c] * lw
             out[c] += beta[c] * f * mat.emission[e, c]
@@ -434,15 +454,17 @@ def trace_path(
         rx, ry, rz = reflect(dx, dy, dz, nx, ny, nz)  # the mirror of the view
         kind = mat.kind[m]
         rough = kind == KIND_CONDUCTOR and mat.roughness[m] >= MIN_ROUGHNESS
+        rough_glass = kind == KIND_DIELECTRIC and mat.roughness[m] >= MIN_ROUGHNESS
         if kind == KIND_PHONG:
             _next_event(
                 sink, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth,
                 m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
             )  # fmt: skip
-        elif rough:
+        elif rough or rough_glass:
             _next_event_rough(
                 sink, beta, acc, r_scratch, bvh, geo, mat, lights, emit, prm, stack, key,
-                sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz,
+                sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, rough_glass,
+                medium == k,
             )  # fmt: skip
         # sample the next direction: weight (C) = f·cos/pdf, the pdf (inf: delta lobes)
         off = prm.offset * eps
@@ -488,6 +510,41 @@ def trace_path(
             _conductor_reflectance(mat, m, cos_om, weight)
             for c in range(n_channels):
                 weight[c] *= g
+        elif rough_glass:  # path.py's _scatter_rough_glass: reflect about m or refract through it
+            u1, u2 = sample_2d(prm.sampler, key, sample, depth, 1)
+            alpha = mat.roughness[m]
+            leaving = medium == k
+            n_one = mat.eta[m]
+            eta_one = n_one if leaving else 1.0 / n_one
+            mx, my, mz, cos_om = sample_rough_glass(nx, ny, nz, wox, woy, woz, alpha, u1, u2)
+            _rough_reflectance(mat, m, True, leaving, cos_om, r_scratch)
+            p_reflect = fresnel_dielectric(cos_om, eta_one)
+            p_mis = p_reflect
+            if mat.dispersive[m]:
+                u3 = sample_1d(prm.sampler, key, sample, depth, 3)
+                hero = min(int(u3 * mat.n_bands.shape[1]), mat.n_bands.shape[1] - 1)
+                p_reflect, eta_one = _hero_weights(
+                    mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving, cos_om, hero,
+                    -1.0,
+                )  # fmt: skip
+            take_reflect = u0 < p_reflect
+            if take_reflect:
+                for c in range(n_channels):
+                    weight[c] = _nan_to_num(r_scratch[c] / p_reflect)
+                ndx, ndy, ndz = reflect(dx, dy, dz, mx, my, mz)
+            else:
+                if not mat.dispersive[m]:
+                    for c in range(n_channels):
+                        weight[c] = _nan_to_num((1.0 - r_scratch[c]) / (1.0 - p_reflect))
+                ndx, ndy, ndz = refract(dx, dy, dz, mx, my, mz, eta_one)
+                sx, sy, sz = px - nx * off, py - ny * off, pz - nz * off  # below
+                medium = -1 if leaving else k
+            g, p = rough_glass_weight(
+                nx, ny, nz, wox, woy, woz, ndx, ndy, ndz, alpha, eta_one, take_reflect
+            )
+            for c in range(n_channels):
+                weight[c] *= g
+            pdf_new = p_mis * p if take_reflect else np.inf
         elif kind == KIND_MIRROR or kind == KIND_CONDUCTOR:
             ndx, ndy, ndz = rx, ry, rz
             cos_o = abs(_dot(wox, woy, woz, nx, ny, nz))

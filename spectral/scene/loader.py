@@ -932,8 +932,8 @@ def _material(t: Table, settings: Settings, base_dir) -> tuple[Material, Materia
     if t.has("roughness") and kind not in ROUGH_KINDS:
         lobe = "; a Phong material's lobe width is its exponent" if kind == "phong" else ""
         raise SpectralError(
-            f"{t.where} ({name!r}): key 'roughness': only a conductor takes a roughness "
-            f"(GGX α), not a {kind}{lobe}"
+            f"{t.where} ({name!r}): key 'roughness': only a conductor or a dielectric takes "
+            f"a roughness (GGX α), not a {kind}{lobe}"
         )
     if kind != "phong":
         t.where = f"{t.where} ({name!r})"
@@ -989,6 +989,8 @@ def _specular_material(t: Table, kind: str, name: str, settings: Settings, base_
     elif kind != "thin_film":
         ior = _ior(t, settings, base_dir)
     roughness = t.number("roughness", 0.0, minimum=0.0, maximum=1.0)  # kinds checked above
+    if kind == "dielectric" and film is not None and roughness > 0:
+        raise t.error("roughness", "a rough dielectric takes no film (a coated glass is smooth)")
     if kind == "dielectric":
         if ior.is_conductor:
             raise t.error("ior", f'{ior.name!r} absorbs (k > 0): a metal; use kind = "conductor"')

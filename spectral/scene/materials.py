@@ -41,8 +41,9 @@ from .settings import Settings
 
 MATERIAL_KINDS = ("phong", "mirror", "conductor", "dielectric", "thin_film")
 SPECULAR_KINDS = ("mirror", "conductor", "dielectric", "thin_film")
-ROUGH_KINDS = ("conductor",)
-"""Kinds that take a ``roughness`` (GGX α in [0, 1]; 0: ideal specular)."""
+ROUGH_KINDS = ("conductor", "dielectric")
+"""Kinds that take a ``roughness`` (GGX α in [0, 1]; 0: ideal specular; a dielectric's
+without a ``film``)."""
 FILM_KINDS = ("conductor", "dielectric", "thin_film")
 """Kinds that take a thin-film ``film``: a coating on a metal or glass, or the film alone
 (``thin_film``: a free-standing film in air, a soap bubble's wall)."""
@@ -181,9 +182,10 @@ class Material:
     """A thin-film coating (conductor, dielectric) or the film itself (``thin_film``);
     None: no film."""
     roughness: float = 0.0
-    """A conductor's GGX roughness α (unitless, 0 ≤ α ≤ 1; the microfacet distribution's
-    width, :mod:`spectral.renderer.microfacet`): 0 is the ideal (smooth) conductor, and α
-    below :data:`spectral.renderer.microfacet.MIN_ROUGHNESS` is rendered as one."""
+    """A conductor's or a dielectric's GGX roughness α (unitless, 0 ≤ α ≤ 1; the
+    microfacet distribution's width, :mod:`spectral.renderer.microfacet`): 0 is the ideal
+    (smooth) surface, and α below :data:`spectral.renderer.microfacet.MIN_ROUGHNESS` is
+    rendered as one."""
 
     @property
     def pending(self) -> bool:
