@@ -336,3 +336,76 @@ def test_both_models_ride_the_same_paths_on_a_neutral_scene(path_backend):
     spectral, rgb = result.images["spectral"], result.images["rgb"]
     assert float(spectral.mean()) > 0
     np.testing.assert_allclose(rgb, spectral, rtol=1e-9, atol=1e-12 * float(spectral.max()))
+
+
+def test_an_emitting_sky_is_the_ambient_furnace_through_next_event_estimation(compiled):
+    """The white furnace again with the environment an emitting sphere (radius 20,
+    two-sided, radiance 1) instead of an ambient light: its light reaches the glass by
+    next-event estimation through the reflection lobe and, from inside, the transmission
+    lobe, combined with BSDF sampling by MIS, where the ambient furnace finds it by BSDF
+    sampling alone; both estimate the same share (measured at 256 samples: 0.9602 against
+    0.9594 at α = 0.1, 0.7669 against 0.7669 at 0.3, 0.5217 against 0.5220 at 0.6)."""
+    from spectral.renderer.path import path_tables
+
+    resolution = 20
+    mask = on_sphere(resolution)
+    for alpha in (0.1, 0.3, 0.6):
+        sky = sp.scene_from_dict(
+            {
+                "settings": {"shading": "physical", "integrator": "path",
+                             "grid": "400:700:20", "max_depth": 40},
+                "camera": {"kind": "orthographic", "position": [0, 0, 5],
+                           "look_at": [0, 0, 0], "width": 2.2,
+                           "resolution": [resolution, resolution], "samples": 128, "seed": 7},
+                "materials": [
+                    {"name": "glass", "kind": "dielectric", "ior": 1.5, "roughness": alpha},
+                    {"name": "sky", "diffuse": 0.0, "specular": 0.0, "emission": "constant:1",
+                     "radiance": 1, "two_sided": True},
+                ],
+                "objects": [
+                    {"kind": "sphere", "center": [0, 0, 0], "radius": 1.0, "material": "glass"},
+                    {"kind": "sphere", "center": [0, 0, 0], "radius": 20.0, "material": "sky"},
+                ],
+            }
+        )  # fmt: skip
+        seen = sp.render(sky, ("spectral",), keep_spectra=True, progress=False).spectra
+        seen = seen / seen[0, 0].mean()  # a corner sees the sky itself
+        ambient = glass_in_environment(1.5, alpha, samples=128, resolution=resolution)
+        want = sp.render(ambient, ("spectral",), keep_spectra=True, progress=False).spectra
+        want = want / path_tables(ambient, "spectral", ambient.projection()).environment
+        assert float(seen[mask].mean()) == pytest.approx(float(want[mask].mean()), abs=5e-3)
+
+
+@pytest.mark.parametrize("alpha", [0.1, 0.3])
+def test_a_point_light_shines_through_rough_glass_as_a_tiny_area_light(alpha, compiled):
+    """A point light behind a rough glass sphere reaches the camera only by next-event
+    estimation through the transmission lobe from inside the glass (no direction sampled
+    finds it); a spherical area light of radius 0.01 and the same power in its place,
+    found both ways, gives the same image's mean (measured: 0.13 % and 0.59 % apart)."""
+
+    def render(kind, samples):
+        data = {
+            "settings": {"shading": "physical", "integrator": "path", "grid": "400:700:20",
+                         "max_depth": 12},
+            "camera": {"position": [0, 0, 4], "look_at": [0, 0, 0], "fov": 35,
+                       "resolution": [24, 24], "samples": samples, "seed": 3},
+            "materials": [{"name": "glass", "kind": "dielectric", "ior": 1.5,
+                           "roughness": alpha}],
+            "objects": [{"kind": "sphere", "center": [0, 0, 0], "radius": 1.0,
+                         "material": "glass"}],
+        }  # fmt: skip
+        at = [0.3, 0.2, -2.0]
+        if kind == "point":
+            data["lights"] = [{"kind": "point", "position": at, "spectrum": "constant:1",
+                               "power": 10}]  # fmt: skip
+        else:
+            data["materials"].append({"name": "bulb", "diffuse": 0.0, "specular": 0.0,
+                                      "emission": "constant:1", "power": 10})  # fmt: skip
+            data["objects"].append({"kind": "sphere", "center": at, "radius": 0.01,
+                                    "material": "bulb"})  # fmt: skip
+        scene = sp.scene_from_dict(data)
+        return sp.render(scene, ("spectral",), keep_spectra=True, progress=False).spectra
+
+    point, bulb = render("point", 64), render("area", 1024)
+    assert float(point.mean()) > 0
+    assert float(point.mean()) == pytest.approx(float(bulb.mean()), rel=0.02)

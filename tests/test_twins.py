@@ -892,3 +892,39 @@ def test_surface_uv_is_the_numpy_surface_uv(k, a, b):
     want_u, want_v = obj.surface_uv(world[None])
     got = _surface_uv(geo.shapes[k], geo.uv_axes[k], geo.uv_point[k], world)
     close(got, [want_u[0], want_v[0]], atol=1e-12)  # coordinates up to 50 in size
+
+
+@njit(**JIT_TEST)
+def _transmission_lobe(i, o, ax, ay, eta):
+    return MF.transmission_lobe(i[0], i[1], i[2], o[0], o[1], o[2], ax, ay, eta)
+
+
+@SETTINGS
+@given(st.one_of(lower, upper), upper, alphas, alphas, etas)
+def test_transmission_lobe_is_the_numpy_lobe(i, o, ax, ay, eta):
+    """The BTDF per unit (1 − F) about the generalised half vector, ωi below (0 above)."""
+    from spectral.renderer import microfacet
+
+    want = microfacet.transmission_lobe(i, o, ax, ay, eta)
+    close(_transmission_lobe(i, o, ax, ay, eta), want, rtol=1e-10)
+
+
+@njit(**JIT_TEST)
+def _rough_glass_factors(n, wo, wi, alpha, eta):
+    return BK.rough_glass_factors(
+        n[0], n[1], n[2], wo[0], wo[1], wo[2], wi[0], wi[1], wi[2], alpha, eta
+    )
+
+
+@SETTINGS
+@given(rough_frames(), alphas, etas)
+def test_rough_glass_factors_are_the_numpy_lobe(frame, alpha, eta):
+    """The transmission lobe's f·|cos| per unit 1 − F, the cosine F is taken at and the
+    pdf, towards a light on either side ((0, 1, 0) on the view's)."""
+    n, wo, wi = frame
+    want = bsdf.rough_glass_factors(n[None], wo[None], wi[None], np.array([alpha]),
+                                    np.array([eta]))  # fmt: skip
+    got = _rough_glass_factors(n, wo, wi, alpha, eta)
+    close(got[0], want[0][0], rtol=1e-10)
+    close(got[1], want[1][0], atol=1e-14)
+    close(got[2], want[2][0], rtol=1e-10)

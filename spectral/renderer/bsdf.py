@@ -179,3 +179,22 @@ def rough_glass_weight(normal, wo, wi, alpha, eta, reflected) -> tuple[NDArray, 
     pdf = np.where(reflected, p_r, p_t)
     weight = np.where(pdf > 0, weight, 0.0)
     return weight, np.where(pdf > 0, pdf, 0.0)
+
+
+def rough_glass_factors(normal, wo, wi, alpha, eta) -> tuple[NDArray, NDArray, NDArray]:
+    """A rough dielectric's transmission lobe towards ``wi`` on the far side of ``normal``
+    from the view ``wo`` (n, 3) at GGX roughness ``alpha`` (n,), ``eta`` (n,) n(view's
+    side)/n(far side): (f·|cos θi| per unit 1 − F (n,), sr⁻¹; cos ωo·m, m the generalised
+    half vector, at which F is taken (1 where the lobe is 0); the pdf of sampling ``wi``
+    per unit probability of refraction (n,), :func:`rough_glass_weight`'s), 0 where no
+    micro-normal refracts ``wo`` into ``wi``; the counterpart of :func:`rough_factors`.
+    (Compiled: :func:`spectral.renderer.bsdf_kernel.rough_glass_factors`.)"""
+    t, s = tangent_frame(normal)
+    wo_l, wi_l = _local(wo, t, s, normal), _local(wi, t, s, normal)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lobe = microfacet.transmission_lobe(wi_l, wo_l, alpha, alpha, eta) * np.abs(wi_l[:, 2])
+        m = microfacet.refraction_half_vector(wi_l, wo_l, eta)
+        cos_om = np.sum(wo_l * m, axis=-1)
+        pdf = microfacet.transmission_pdf(wi_l, wo_l, alpha, alpha, eta)
+    ok = lobe > 0
+    return np.where(ok, lobe, 0.0), np.where(ok, cos_om, 1.0), np.where(ok, pdf, 0.0)

@@ -23,6 +23,7 @@ from .microfacet_kernel import (
     reflection_pdf,
     reflection_weight,
     sample_visible_normal,
+    transmission_lobe,
     transmission_pdf,
 )
 
@@ -208,3 +209,31 @@ def rough_glass_weight(nx, ny, nz, ox, oy, oz, wx, wy, wz, alpha, eta, reflected
     if not pdf > 0.0:
         return 0.0, 0.0
     return weight, pdf
+
+
+@njit(forceinline=True, **DEVICE)
+def rough_glass_factors(nx, ny, nz, ox, oy, oz, wx, wy, wz, alpha, eta):
+    """A rough dielectric's transmission lobe towards w on the far side
+    (spectral.renderer.bsdf.rough_glass_factors): (f·|cos θi| per unit 1 − F, cos ωo·m,
+    the pdf per unit probability of refraction); (0, 1, 0) off the lobe."""
+    tx, ty, tz, sx, sy, sz = tangent_frame(nx, ny, nz)
+    lx, ly, lz = (
+        _dot(ox, oy, oz, tx, ty, tz),
+        _dot(ox, oy, oz, sx, sy, sz),
+        _dot(ox, oy, oz, nx, ny, nz),
+    )
+    ix, iy, iz = (
+        _dot(wx, wy, wz, tx, ty, tz),
+        _dot(wx, wy, wz, sx, sy, sz),
+        _dot(wx, wy, wz, nx, ny, nz),
+    )
+    lobe = transmission_lobe(ix, iy, iz, lx, ly, lz, alpha, alpha, eta) * abs(iz)
+    if not lobe > 0.0:
+        return 0.0, 1.0, 0.0
+    hx, hy, hz = eta * lx + ix, eta * ly + iy, eta * lz + iz
+    norm = math.sqrt(hx * hx + hy * hy + hz * hz)
+    hx, hy, hz = hx / norm, hy / norm, hz / norm
+    if hz < 0.0:
+        hx, hy, hz = -hx, -hy, -hz
+    cos_om = lx * hx + ly * hy + lz * hz
+    return lobe, cos_om, transmission_pdf(ix, iy, iz, lx, ly, lz, alpha, alpha, eta)

@@ -121,3 +121,24 @@ def transmission_pdf(ix, iy, iz, ox, oy, oz, ax, ay, eta):
     if not (oz > 0.0 and iz < 0.0 and cos_om > 0.0 and cos_im < 0.0 and denom > 0.0):
         return 0.0
     return visible_normal_pdf(ox, oy, oz, hx, hy, hz, ax, ay) * abs(cos_im) / denom
+
+
+@njit(forceinline=True, **DEVICE)
+def transmission_lobe(ix, iy, iz, ox, oy, oz, ax, ay, eta):
+    """The transmission BTDF per unit (1 − F), sr⁻¹, ωi below, ωo above
+    (spectral.renderer.microfacet.transmission_lobe): |ωi·m||ωo·m| D(m) G₂ / (|ωi_z| ωo_z
+    (ωi·m + η ωo·m)²), m the generalised half vector; 0 where no m refracts ωo into ωi."""
+    hx, hy, hz = eta * ox + ix, eta * oy + iy, eta * oz + iz
+    norm = math.sqrt(hx * hx + hy * hy + hz * hz)
+    if not norm > 0.0:
+        return 0.0
+    hx, hy, hz = hx / norm, hy / norm, hz / norm
+    if hz < 0.0:
+        hx, hy, hz = -hx, -hy, -hz
+    cos_im = ix * hx + iy * hy + iz * hz
+    cos_om = ox * hx + oy * hy + oz * hz
+    denom = (cos_im + eta * cos_om) ** 2
+    if not (oz > 0.0 and iz < 0.0 and cos_om > 0.0 and cos_im < 0.0 and denom > 0.0):
+        return 0.0
+    g = masking_shadowing(ix, iy, -iz, ox, oy, oz, ax, ay)
+    return abs(cos_im) * cos_om * distribution(hx, hy, hz, ax, ay) * g / (abs(iz) * oz * denom)

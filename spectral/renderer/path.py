@@ -103,6 +103,7 @@ from .phong import (
     phong_sum,
     rough_light_factors,
     rough_light_sum,
+    rough_transmission_factors,
 )
 from .raycast import (
     OFFSET,
@@ -529,15 +530,25 @@ def conductor_reflectance(tables: ChannelTables, m, cos_i) -> NDArray[np.float64
 
 def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position, normal,
                       wo, material, u, eps, choices=None, leaving=None) -> None:  # fmt: skip
-    """Next-event estimation at rough conductors, or through rough glass's reflection
-    (``leaving`` (R,) given: whether each hit meets its glass from inside): the microfacet
-    BRDF evaluated towards every point, spot and directional light (shadowed) and towards
-    one sample on every area light, weighted against BSDF sampling (the power heuristic
-    with :func:`~spectral.renderer.bsdf.rough_factors`' pdf, a glass's times its
-    reflection probability :func:`glass_choice`); F per channel at the half vector's
-    cosine (:func:`conductor_reflectance`, :func:`glass_reflectance`)."""
+    """Next-event estimation at rough conductors, or at rough glass (``leaving`` (R,)
+    given: whether each hit meets its glass from inside): the microfacet BRDF evaluated
+    towards every point, spot and directional light (shadowed) and towards one sample on
+    every area light, weighted against BSDF sampling (the power heuristic with
+    :func:`~spectral.renderer.bsdf.rough_factors`' pdf, a glass's times its reflection
+    probability :func:`glass_choice`); F per channel at the half vector's cosine
+    (:func:`conductor_reflectance`, :func:`glass_reflectance`). From inside clear glass
+    (leaving, not dispersive) the lights outside are estimated through the transmission
+    lobe too (:func:`~spectral.renderer.bsdf.rough_glass_factors`, 1 − F per channel, the
+    shadow rays from the far side; MIS with 1 − :func:`glass_choice` times its pdf): from
+    outside, a light beyond the glass's face is behind the object's other face too, which
+    shadow rays do not pass, and a dispersive glass's bands would each want their own
+    micro-normal; there transmission is found by BSDF sampling alone."""
     alpha = tables.roughness[material]
     every = np.arange(len(material))
+    through = np.zeros(len(material), dtype=bool)
+    if leaving is not None:
+        through = leaving & ~choices.dispersive[material]
+    far = np.flatnonzero(through)
 
     def reflectance(g, cos):  # of the hits g (indices into these) at cosines cos
         if leaving is None:
@@ -550,6 +561,14 @@ def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position
         factors = rough_light_factors(points, scene, alpha, vis)
         light = rough_light_sum(factors, lambda cos: reflectance(every, cos), tables.light)
         frames.add(sink, row, beta * light)
+        if far.size:  # through the transmission lobe, from the far side
+            points = SurfacePoints(position[far], normal[far], material[far], wo[far])
+            vis = visibility(scene, position[far], -normal[far], eps)
+            factors = rough_transmission_factors(
+                points, scene, alpha[far], choices.eta[material[far]], vis
+            )
+            light = rough_light_sum(factors, lambda cos: 1.0 - reflectance(far, cos), tables.light)
+            frames.add(sink[far], row[far], beta[far] * light)
     start = position + normal * (OFFSET * eps)
     for i, light in enumerate(emitters):
         y, n_y = light.sample(u[:, 3 * i], u[:, 3 * i + 1], u[:, 3 * i + 2])
@@ -574,6 +593,46 @@ def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position
             pdf_go = pdf_go * glass_choice(choices, material[go], leaving[go], cos_h[go])
         w = bsdf.power_heuristic(pdf_light, pdf_go) / pdf_light
         f = reflectance(go, cos_h[go]) * (lobe[go] * w)[:, None]
+        frames.add(sink[go], row[go], beta[go] * f * tables.emission[light.material])
+    if far.size:
+        _next_event_through(frames, sink[far], scene, tables, choices, emitters, row[far],
+                            beta[far], position[far], normal[far], wo[far], material[far],
+                            u[far], eps)  # fmt: skip
+
+
+def _next_event_through(frames, sink, scene, tables, choices, emitters, row, beta, position,
+                        normal, wo, material, u, eps) -> None:  # fmt: skip
+    """Next-event estimation from inside rough clear glass through its transmission lobe
+    towards one sample on every area light outside (:func:`_next_event_rough`'s), the
+    shadow ray from the far side, weighted against BSDF sampling by the power heuristic
+    with 1 − :func:`glass_choice` times the refraction's pdf; 1 − F per channel at the
+    generalised half vector's cosine."""
+    alpha = tables.roughness[material]
+    eta = choices.eta[material]  # from inside: n/1
+    leaving = np.ones(len(material), dtype=bool)
+    start = position - normal * (OFFSET * eps)
+    for i, light in enumerate(emitters):
+        y, n_y = light.sample(u[:, 3 * i], u[:, 3 * i + 1], u[:, 3 * i + 2])
+        to = y - start
+        dist = np.sqrt(np.einsum("ij,ij->i", to, to))
+        wi = to / np.maximum(dist, 1e-300)[:, None]
+        cos_l = -np.einsum("ij,ij->i", n_y, wi)
+        if not light.two_sided:
+            cos_l = np.where(cos_l > 0, cos_l, 0.0)
+        cos_l = np.abs(cos_l)
+        lobe, cos_h, pdf_bsdf = bsdf.rough_glass_factors(normal, wo, wi, alpha, eta)
+        go = np.flatnonzero((cos_l > 0) & (lobe > 0))
+        if not go.size:
+            continue
+        blocked = occluded(scene, start[go], wi[go], dist[go] * (1 - 1e-7) - OFFSET * eps)
+        go = go[~blocked]
+        if not go.size:
+            continue
+        pdf_light = dist[go] ** 2 / (light.area * cos_l[go])
+        m = material[go]
+        pdf_go = pdf_bsdf[go] * (1.0 - glass_choice(choices, m, leaving[go], cos_h[go]))
+        w = bsdf.power_heuristic(pdf_light, pdf_go) / pdf_light
+        f = (1.0 - glass_reflectance(tables, m, leaving[go], cos_h[go])) * (lobe[go] * w)[:, None]
         frames.add(sink[go], row[go], beta[go] * f * tables.emission[light.material])
 
 
@@ -763,7 +822,10 @@ def _scatter_rough_glass(tables, choices, rows, material, obj, normal, wo, mediu
         w_r = r / p_reflect[:, None]
     weight[rows] = np.nan_to_num(np.where(take_reflect[:, None], w_r, w_t)) * g[:, None]
     direction[rows] = wi
-    pdf[rows] = np.where(take_reflect, p_mis * p, np.inf)
+    # a refraction out of clear glass is weighed against next-event estimation through the
+    # transmission lobe (_next_event_rough); elsewhere no light is sampled through it
+    through = leaving & ~choices.dispersive[m]
+    pdf[rows] = np.where(take_reflect, p_mis * p, np.where(through, (1.0 - p_mis) * p, np.inf))
     start[rows] = np.where(take_reflect[:, None], above[rows], below[rows])
     medium[rows] = np.where(take_reflect, medium[rows], np.where(leaving, -1, obj[rows]))
 

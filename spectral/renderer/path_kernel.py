@@ -55,6 +55,7 @@ from .bsdf_kernel import (
     phong_pdf,
     power_heuristic,
     rough_factors,
+    rough_glass_factors,
     rough_glass_weight,
     sample_cosine,
     sample_lobe,
@@ -330,6 +331,82 @@ def _next_event_rough(
         for c in range(n_channels):
             f = r_scratch[c] * lw
             out[c] += beta[c] * f * mat.emission[e, c]
+    if glass and leaving and not mat.dispersive[m]:
+        _next_event_through(
+            out, beta, acc, r_scratch, bvh, geo, mat, lights, emit, prm, stack, key, sample,
+            depth, m, px, py, pz, nx, ny, nz, wox, woy, woz,
+        )  # fmt: skip
+
+
+@njit(forceinline=True, **DEVICE)
+def _next_event_through(
+    out, beta, acc, r_scratch, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth, m,
+    px, py, pz, nx, ny, nz, wox, woy, woz,
+):  # fmt: skip
+    """Next-event estimation from inside rough clear glass through its transmission lobe
+    (path.py's _next_event_rough and _next_event_through): every point, spot and
+    directional light outside, shadowed from the far side, and one sample on every area
+    light weighted against BSDF sampling (1 − the reflection probability times the
+    refraction's pdf); 1 − F per channel at the generalised half vector's cosine."""
+    eps = prm.eps
+    alpha = mat.roughness[m]
+    eta = mat.eta[m]  # from inside: n/1
+    n_channels = out.shape[0]
+    n_lights = lights.kind.shape[0]
+    if n_lights > 0:
+        sx, sy, sz = px - nx * (10 * eps), py - ny * (10 * eps), pz - nz * (10 * eps)
+        acc[:] = 0.0
+        for i in range(n_lights):
+            tx, ty, tz, _, falloff = record_geometry(lights, i, px, py, pz)
+            lx, ly, lz, reach, _ = record_geometry(lights, i, sx, sy, sz)  # the shadow ray
+            lobe, cos_h, _ = rough_glass_factors(nx, ny, nz, wox, woy, woz, tx, ty, tz, alpha, eta)
+            lobe = lobe * falloff
+            if not lobe > 0:
+                continue
+            if _dot(nx, ny, nz, lx, ly, lz) < 0 and _any(
+                sx, sy, sz, lx, ly, lz, 0.0, reach, bvh.node_box, bvh.node_first,
+                bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes,
+                bvh.kinds, bvh.planes, stack,
+            ):  # fmt: skip
+                continue
+            _rough_reflectance(mat, m, True, True, cos_h, r_scratch)
+            for c in range(n_channels):
+                acc[c] += lobe * (1.0 - r_scratch[c]) * mat.light[i, c]
+        for c in range(n_channels):
+            out[c] += beta[c] * acc[c]
+    offset = prm.offset * eps
+    sx, sy, sz = px - nx * offset, py - ny * offset, pz - nz * offset
+    for i in range(emit.object.shape[0]):
+        u1, u2 = sample_2d(prm.sampler, key, sample, depth, 8 + 3 * i)
+        u3 = 0.0
+        if emit.shape[i] == MESH:
+            u3 = sample_1d(prm.sampler, key, sample, depth, 10 + 3 * i)
+        yx, yy, yz, ex, ey, ez = sample_emitter(geo, emit, i, u1, u2, u3)
+        wx, wy, wz, dist = towards(yx, yy, yz, sx, sy, sz)
+        cos_l = -_dot(ex, ey, ez, wx, wy, wz)
+        if not emit.two_sided[i] and not cos_l > 0:
+            cos_l = 0.0
+        cos_l = abs(cos_l)
+        lobe, cos_h, pdf_bsdf = rough_glass_factors(
+            nx, ny, nz, wox, woy, woz, wx, wy, wz, alpha, eta
+        )
+        if not (cos_l > 0 and lobe > 0):
+            continue
+        if _any(
+            sx, sy, sz, wx, wy, wz, 0.0, dist * (1 - 1e-7) - offset, bvh.node_box,
+            bvh.node_first, bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri,
+            bvh.shapes, bvh.kinds, bvh.planes, stack,
+        ):  # fmt: skip
+            continue
+        pdf_light = dist**2 / (emit.area[i] * cos_l)
+        pdf_bsdf = pdf_bsdf * (1.0 - fresnel_dielectric(cos_h, eta))
+        w = power_heuristic(pdf_light, pdf_bsdf) / pdf_light
+        lw = lobe * w
+        e = emit.material[i]
+        _rough_reflectance(mat, m, True, True, cos_h, r_scratch)
+        for c in range(n_channels):
+            f = (1.0 - r_scratch[c]) * lw
+            out[c] += beta[c] * f * mat.emission[e, c]
 
 
 @njit(forceinline=True, **DEVICE)
@@ -544,7 +621,12 @@ def trace_path(
             )
             for c in range(n_channels):
                 weight[c] *= g
-            pdf_new = p_mis * p if take_reflect else np.inf
+            if take_reflect:
+                pdf_new = p_mis * p
+            elif leaving and not mat.dispersive[m]:  # weighed against _next_event_through
+                pdf_new = (1.0 - p_mis) * p
+            else:
+                pdf_new = np.inf
         elif kind == KIND_MIRROR or kind == KIND_CONDUCTOR:
             ndx, ndy, ndz = rx, ry, rz
             cos_o = abs(_dot(wox, woy, woz, nx, ny, nz))

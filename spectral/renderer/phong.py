@@ -41,7 +41,7 @@ from ..errors import SpectralError
 from ..rgbmodel.fluorescence import RGB_MODELS
 from ..rgbmodel.inputs import prepare
 from ..scene.loader import Scene
-from .bsdf import phong_factors, rough_factors
+from .bsdf import phong_factors, rough_factors, rough_glass_factors
 from .tables import PhongProducts, channel_tables, direct_lights, spectral_tables
 
 Model = Literal["spectral", "rgb", "rgb-d65", "rgb-reduced", "prefiltered"]
@@ -228,6 +228,38 @@ def rough_light_factors(
         f, c, _ = rough_factors(
             n, np.broadcast_to(view, shape), np.broadcast_to(geometry.direction, shape), alpha
         )
+        f = f * geometry.falloff
+        if visibility is not None:
+            f = f * visibility[i]
+        lobe[i], cos_h[i] = f, c
+    return RoughFactors(lobe, cos_h)
+
+
+def rough_transmission_factors(
+    points: SurfacePoints,
+    scene: Scene,
+    alpha: NDArray[np.float64],
+    eta: NDArray[np.float64],
+    visibility: NDArray[np.bool_] | None = None,
+) -> RoughFactors:
+    """The wavelength-independent factors of every direct light on the far side of rough
+    glass samples (GGX ``alpha`` (n,), ``eta`` (n,) n(view's side)/n(far side)) through
+    its transmission lobe (:func:`spectral.renderer.bsdf.rough_glass_factors`), as
+    :func:`rough_light_factors` for reflection; ``visibility`` (L, n): the shadow rays' from
+    the far side. The radiance is Σ_i E_i · (1 − F(cos_h)) · lobe (:func:`rough_light_sum`
+    with 1 − F)."""
+    lights = direct_lights(scene)
+    n = points.normal
+    view = points.view if points.view is not None else scene.view
+    shape = (len(n), 3)
+    lobe = np.empty((len(lights), len(points)))
+    cos_h = np.empty_like(lobe)
+    for i, light in enumerate(lights):
+        geometry = light.geometry(points.position)
+        f, c, _ = rough_glass_factors(
+            n, np.broadcast_to(view, shape), np.broadcast_to(geometry.direction, shape), alpha,
+            eta,
+        )  # fmt: skip
         f = f * geometry.falloff
         if visibility is not None:
             f = f * visibility[i]
