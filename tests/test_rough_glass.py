@@ -409,3 +409,33 @@ def test_a_point_light_shines_through_rough_glass_as_a_tiny_area_light(alpha, co
     point, bulb = render("point", 64), render("area", 1024)
     assert float(point.mean()) > 0
     assert float(point.mean()) == pytest.approx(float(bulb.mean()), rel=0.02)
+
+
+@pytest.mark.parametrize("integrator", ["whitted", "direct"])
+def test_whitted_and_direct_render_rough_glass_as_ideal_glass(integrator):
+    """Rough glass is the path integrator's: whitted follows the ideal glass's two rays
+    (one ray cannot blur) and direct shows glass black, rough or not; both images are the
+    ideal glass's exactly (documented in physics.md)."""
+
+    def render(alpha):
+        scene = sp.scene_from_dict(
+            {
+                "settings": {"shading": "physical", "integrator": integrator,
+                             "grid": "400:700:20"},
+                "lights": [{"kind": "point", "position": [1, 3, 2], "spectrum": "constant:1",
+                            "intensity": 5},
+                           {"kind": "ambient", "spectrum": "constant:1", "radiance": 0.2}],
+                "camera": {"position": [0, 1, 4], "look_at": [0, 0, 0], "resolution": [16, 12]},
+                "materials": [{"name": "g", "kind": "dielectric", "ior": "BK7",
+                               "roughness": alpha}, {"name": "f", "diffuse": 0.5}],
+                "objects": [{"kind": "sphere", "center": [0, 0, 0], "radius": 0.6,
+                             "material": "g"},
+                            {"kind": "plane", "point": [0, -0.6, 0], "normal": [0, 1, 0],
+                             "material": "f"}],
+            }
+        )  # fmt: skip
+        return sp.render(scene, ("spectral", "rgb"), progress=False).images
+
+    rough, ideal = render(0.3), render(0.0)
+    for model in ("spectral", "rgb"):
+        np.testing.assert_array_equal(rough[model], ideal[model])

@@ -21,6 +21,12 @@ rough. Quantities: D(m) in sr⁻¹ (per unit projected area of the macro surface
   (:func:`reflection_lobe`, with F given per band by the caller: the one Fresnel of
   :mod:`spectral.optics`).
 
+- a dielectric's transmission through m, the generalised half vector m ∝ η ωo + ωi
+  (:func:`refraction_half_vector`): the pdf D_ωo(m) |ωi·m| / (ωi·m + η ωo·m)² of the
+  direction refracted through a visible normal (:func:`transmission_pdf`) and the BTDF per
+  unit (1 − F) (:func:`transmission_lobe`, Walter et al. 2007 without its η², as pbrt-v4
+  carries importance and as the project's ideal glass), whose sample weight is G₂/G₁ too.
+
 The compiled form, per ray on scalars, is :mod:`spectral.renderer.microfacet_kernel`,
 held to this one by tests/test_twins.py; tests/test_microfacet.py holds this one to the
 white furnace, a χ² test of the sampler against its pdf, reciprocity and the mirror limit.

@@ -22,6 +22,17 @@ channel; that direction's pdf weighs the emitters it finds against next-event es
 Both models take F from their own n + ik (the RGB model's at its channels' wavelengths)
 along the same directions.
 
+A rough dielectric (``roughness`` α ≥ MIN_ROUGHNESS on a glass without a film) is GGX
+reflection and transmission (Walter et al. 2007, in pbrt-v4's ``DielectricBxDF`` form):
+the path draws a visible normal m from the view, reflects about it with the probability P
+of the Fresnel reflectance at ωo·m of the glass's mean index (a dispersive glass's hero
+band's, which also sets the refracted direction, as at ideal glass), else refracts through
+it (the one ``refract``), each channel weighted R/P or (1 − R)/(1 − P) times G₂/G₁(ωo);
+no radiance is scaled by η² (nor at ideal glass), so α → 0 is the ideal glass.
+Next-event estimation evaluates the reflection lobe towards every light and, from inside
+clear glass, the transmission lobe towards the lights outside (:func:`_next_event_rough`);
+refraction into glass and at dispersive glass is found by BSDF sampling alone.
+
 Thin films (:mod:`spectral.optics.thin_film`, per channel at the channel's wavelength):
 a coated conductor reflects with the film's R over the metal's n + ik; a coated
 dielectric reflects with the film's R and refracts (unchanged in direction) with 1 − R,
@@ -790,8 +801,10 @@ def _scatter_rough_glass(tables, choices, rows, material, obj, normal, wo, mediu
     each channel's weight its own R/P or (1 − R)/(1 − P) (the hero's agreement too) times
     G₂/G₁(ωo) (:func:`spectral.renderer.bsdf.rough_glass_weight`). A reflection's pdf is
     :func:`glass_choice` times the reflection lobe's, weighed against next-event
-    estimation; a refraction's is not (inf: emitters it finds count fully, as none is
-    sampled through the glass)."""
+    estimation; a refraction's out of clear glass 1 − :func:`glass_choice` times the
+    refraction's (:func:`_next_event_rough` samples the lights through it there); into
+    glass or at dispersive glass inf (no light is sampled through it: emitters it finds
+    count fully)."""
     m = material[rows]
     leaving = medium[rows] == obj[rows]
     alpha = tables.roughness[m]

@@ -27,8 +27,9 @@ Packed layout (named tuples of C-contiguous arrays, lengths in world units):
   each matrix applied to each material's emission (D @ Le); thin films: each channel's
   ``wavelength`` (nm), ``film_thickness`` (M,) nm (NaN: none), ``film_n`` (M, C), and the
   branch probability's ``film_n_bands`` (M, Nλ) at the spectral ``band_wavelength`` (Nλ,);
-  a rough conductor's GGX ``roughness`` (M,) (0: smooth) and the point, spot and
-  directional lights' amounts per channel ``light`` (L, C), which its BRDF multiplies.
+  a rough conductor's or dielectric's GGX ``roughness`` (M,) (0: smooth) and the point,
+  spot and directional lights' amounts per channel ``light`` (L, C), which its BRDF
+  multiplies.
 - ``DirectLights``: the point, spot and directional lights, the direct tiles' table too
   (:class:`spectral.renderer.tables.DirectLights`, built by
   :func:`~spectral.renderer.tables.direct_light_record`).

@@ -120,7 +120,8 @@ class ChannelTables:
     """(M, C): each material's film index per channel (1 where there is none)."""
     roughness: NDArray[np.float64]
     """(M,): each material's GGX roughness α (unitless; 0: smooth, and every kind but a
-    rough conductor), the same in every group (a number of the surface's geometry)."""
+    rough conductor or dielectric), the same in every group (a number of the surface's
+    geometry)."""
     light: NDArray[np.float64]
     """(L, C): each point, spot and directional light's amount per channel, in the lights'
     unit (the spectral group's spectrum, the RGB groups' colour): the E_i of ``phong``'s
