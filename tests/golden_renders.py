@@ -64,6 +64,7 @@ CASES = (
     Case("soap_bubble", (20, 12), 1),
     Case("coated_lens", (20, 12), 1),
     Case("rough_metals", (20, 12), 2),
+    Case("rough_glass", (20, 12), 2),
 )
 
 

@@ -240,7 +240,7 @@ def example_scene_names() -> list[str]:
 
     ``coated_lens``, ``colorchecker``, ``colorchecker_camera``, ``cornell_box``,
     ``fluorescent``, ``glass_spheres``, ``metal_plastic``, ``metals``, ``prism``,
-    ``rough_metals``, ``soap_bubble``, ``spot_lights``, ``two_lights``.
+    ``rough_glass``, ``rough_metals``, ``soap_bubble``, ``spot_lights``, ``two_lights``.
 
     Returns
     -------
@@ -252,8 +252,8 @@ def example_scene_names() -> list[str]:
     >>> import spectral as sp
     >>> sp.example_scene_names()  # doctest: +NORMALIZE_WHITESPACE
     ['coated_lens', 'colorchecker', 'colorchecker_camera', 'cornell_box', 'fluorescent',
-     'glass_spheres', 'metal_plastic', 'metals', 'prism', 'rough_metals', 'soap_bubble',
-     'spot_lights', 'two_lights']
+     'glass_spheres', 'metal_plastic', 'metals', 'prism', 'rough_glass', 'rough_metals',
+     'soap_bubble', 'spot_lights', 'two_lights']
     """
     return example_scene_stems()
 
