@@ -439,3 +439,33 @@ def test_whitted_and_direct_render_rough_glass_as_ideal_glass(integrator):
     rough, ideal = render(0.3), render(0.0)
     for model in ("spectral", "rgb"):
         np.testing.assert_array_equal(rough[model], ideal[model])
+
+
+def test_an_index_matched_rough_glass_is_the_ideal_glass(path_backend):
+    """n = 1: every micro-normal passes the view straight on (a delta the microfacet pdf
+    cannot carry), so a rough glass of index 1 renders as ideal glass, exactly, and is
+    invisible but for its absorption (as pbrt-v4's DielectricBxDF treats η = 1)."""
+
+    def render(alpha):
+        scene = sp.scene_from_dict(
+            {
+                "settings": {"shading": "physical", "integrator": "path", "grid": "400:700:20",
+                             "max_depth": 6},
+                "lights": [{"kind": "ambient", "spectrum": "constant:1", "radiance": 0.5}],
+                "camera": {"position": [0, 1, 4], "look_at": [0, 0, 0], "resolution": [12, 8],
+                           "samples": 2, "seed": 1},
+                "materials": [{"name": "g", "kind": "dielectric", "ior": 1.0,
+                               "roughness": alpha, "transmittance": 0.5},
+                              {"name": "f", "diffuse": 0.5}],
+                "objects": [{"kind": "sphere", "center": [0, 0, 0], "radius": 0.6,
+                             "material": "g"},
+                            {"kind": "plane", "point": [0, -0.6, 0], "normal": [0, 1, 0],
+                             "material": "f"}],
+            }
+        )  # fmt: skip
+        return sp.render(scene, ("spectral", "rgb"), progress=False).images
+
+    rough, ideal = render(0.4), render(0.0)
+    assert float(ideal["spectral"].mean()) > 0
+    for model in ("spectral", "rgb"):
+        np.testing.assert_array_equal(rough[model], ideal[model])

@@ -326,7 +326,7 @@ def trace_paths(
             _next_event_rough(frames, sink[rough], scene, tables, emitters, slot[rough],
                               beta[rough], position[rough], normal[rough], wo[rough],
                               material[rough], u[rough, 8:], eps)  # fmt: skip
-        rough = np.flatnonzero(rough_dielectrics(tables, kind, material))
+        rough = np.flatnonzero(rough_dielectrics(tables, choices, kind, material))
         if rough.size:  # its reflection lobe (transmission is found by BSDF sampling)
             _next_event_rough(frames, sink[rough], scene, tables, emitters, slot[rough],
                               beta[rough], position[rough], normal[rough], wo[rough],
@@ -502,11 +502,15 @@ def rough_conductors(tables: ChannelTables, kind, material) -> NDArray[np.bool_]
     return (kind == KIND_CONDUCTOR) & (tables.roughness[material] >= MIN_ROUGHNESS)
 
 
-def rough_dielectrics(tables: ChannelTables, kind, material) -> NDArray[np.bool_]:
+def rough_dielectrics(tables: ChannelTables, choices: Choices, kind, material) -> NDArray:
     """Which hits (``kind`` codes and ``material`` indices (R,)) are on a rough dielectric:
     a roughness α ≥ :data:`~spectral.renderer.microfacet.MIN_ROUGHNESS` (below, ideal glass;
-    the loader gives a coated glass no roughness)."""
-    return (kind == KIND_DIELECTRIC) & (tables.roughness[material] >= MIN_ROUGHNESS)
+    the loader gives a coated glass no roughness) and a mean index other than 1 (an
+    index-matched surface refracts nothing: every micro-normal passes the view straight
+    on, a delta that the microfacet pdf cannot carry, so it is ideal glass, as pbrt-v4's
+    ``DielectricBxDF`` makes it)."""
+    rough = (kind == KIND_DIELECTRIC) & (tables.roughness[material] >= MIN_ROUGHNESS)
+    return rough & (choices.eta[material] != 1.0)
 
 
 def glass_reflectance(tables: ChannelTables, m, leaving, cos_i) -> NDArray[np.float64]:
@@ -738,7 +742,7 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
         )
         direction[free] = np.where(take_reflect[:, None], mirrored[free], -wo[free])
         start[free] = np.where(take_reflect[:, None], above[free], below[free])
-    rough = rough_dielectrics(tables, kind, material)
+    rough = rough_dielectrics(tables, choices, kind, material)
     glass = np.flatnonzero((kind == KIND_DIELECTRIC) & ~rough)
     rough = np.flatnonzero(rough)
     if rough.size:

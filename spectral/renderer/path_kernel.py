@@ -531,7 +531,9 @@ def trace_path(
         rx, ry, rz = reflect(dx, dy, dz, nx, ny, nz)  # the mirror of the view
         kind = mat.kind[m]
         rough = kind == KIND_CONDUCTOR and mat.roughness[m] >= MIN_ROUGHNESS
-        rough_glass = kind == KIND_DIELECTRIC and mat.roughness[m] >= MIN_ROUGHNESS
+        rough_glass = (
+            kind == KIND_DIELECTRIC and mat.roughness[m] >= MIN_ROUGHNESS and mat.eta[m] != 1.0
+        )  # path.py's rough_dielectrics: an index of 1 is ideal glass
         if kind == KIND_PHONG:
             _next_event(
                 sink, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth,
