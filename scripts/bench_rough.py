@@ -18,7 +18,12 @@ and no next-event estimation at their hits). Interleaved renders, the best of
 Scenes without roughness are held unchanged by ``scripts/bench_trees.py`` (this tree
 against the one before rough conductors, the ColorChecker frame and the Cornell box).
 
-    .venv/bin/python scripts/bench_rough.py [--resolution WxH] [--spp N] [--repeat N]
+``--scene rough_glass`` measures rough glass the same way: the example scene
+``rough_glass`` (six glass spheres at α 0.02, 0.1, 0.3, clear and N-SF11) against the same
+glass ideal; its "conductor" column counts the glass hits, its rough hits the rough glass's.
+
+    .venv/bin/python scripts/bench_rough.py [--scene NAME] [--resolution WxH] [--spp N]
+        [--repeat N]
 """
 
 from __future__ import annotations
@@ -32,6 +37,8 @@ from pathlib import Path
 
 os.environ.setdefault("COLOUR_SCIENCE__FILTER_USAGE_WARNINGS", "1")
 
+import numpy as np
+
 import spectral as sp
 
 SCRIPTS = Path(__file__).resolve().parent
@@ -44,9 +51,15 @@ MODELS = ("spectral", "rgb")
 FLOOR = 1.5
 
 
-def scenes(resolution: tuple[int, int], spp: int) -> dict[str, sp.Scene]:
-    """``rough_metals`` as shipped and with every roughness 0, at ``resolution``, ``spp``."""
-    scene = sp.load_scene("rough_metals")
+SCENES = ("rough_metals", "rough_glass")
+
+
+def scenes(
+    resolution: tuple[int, int], spp: int, name: str = "rough_metals"
+) -> dict[str, sp.Scene]:
+    """The example scene ``name`` (:data:`SCENES`) as shipped and with every roughness 0,
+    at ``resolution``, ``spp``."""
+    scene = sp.load_scene(name)
     camera = scene.camera.with_resolution(*resolution).with_samples(spp)
     rough = replace(scene, camera=camera)
     smooth = rough.with_materials(tuple(replace(m, roughness=0.0) for m in rough.materials))
@@ -62,8 +75,8 @@ def seconds(scene: sp.Scene) -> tuple[float, float]:
 
 
 def counts(scene: sp.Scene) -> tuple[int, int, int]:
-    """(surface hits, conductor hits, rough-conductor hits) of the scene's samples, by the
-    numpy integrator (the same paths as the kernel's)."""
+    """(surface hits, conductor or glass hits, rough-conductor or rough-glass hits) of the
+    scene's samples, by the numpy integrator (the same paths as the kernel's)."""
     from spectral.renderer import path
 
     found = [0, 0, 0]
@@ -71,8 +84,9 @@ def counts(scene: sp.Scene) -> tuple[int, int, int]:
 
     def counting_scatter(scene_, tables, choices, kind, material, *rest):
         found[0] += len(kind)
-        found[1] += int((kind == path.KIND_CONDUCTOR).sum())
-        found[2] += int(path.rough_conductors(tables, kind, material).sum())
+        found[1] += int(np.isin(kind, (path.KIND_CONDUCTOR, path.KIND_DIELECTRIC)).sum())
+        rough = path.rough_conductors(tables, kind, material)
+        found[2] += int((rough | path.rough_dielectrics(tables, choices, kind, material)).sum())
         return scatter(scene_, tables, choices, kind, material, *rest)
 
     path._scatter = counting_scatter
@@ -91,12 +105,13 @@ def counts(scene: sp.Scene) -> tuple[int, int, int]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scene", default="rough_metals", choices=SCENES)
     parser.add_argument("--resolution", default="160x100", metavar="WxH")
     parser.add_argument("--spp", type=int, default=16)
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args(argv)
     width, height = (int(v) for v in args.resolution.lower().split("x"))
-    found = scenes((width, height), args.spp)
+    found = scenes((width, height), args.spp, args.scene)
     samples = width * height * args.spp
     saved = os.environ.get("SPECTRAL_BACKEND")
     os.environ["SPECTRAL_BACKEND"] = "compiled"
@@ -111,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args, found, width: int, height: int, samples: int) -> int:
     print(
-        f"rough-conductor benchmark, {time.strftime('%Y-%m-%d %H:%M %Z')}: rough_metals at "
+        f"rough-surface benchmark, {time.strftime('%Y-%m-%d %H:%M %Z')}: {args.scene} at "
         f"{width}x{height}, {args.spp} spp, max_depth {found['rough'].settings.max_depth}, "
         f"models {' + '.join(MODELS)}, {found['rough'].grid.count} bands, compiled path "
         f"kernel\nmachine: {machine()}; load average {load()} (start)"

@@ -469,3 +469,24 @@ def test_an_index_matched_rough_glass_is_the_ideal_glass(path_backend):
     assert float(ideal["spectral"].mean()) > 0
     for model in ("spectral", "rgb"):
         np.testing.assert_array_equal(rough[model], ideal[model])
+
+
+def test_bench_rough_measures_rough_glass(capsys):
+    import sys
+    from pathlib import Path
+
+    scripts = str(Path(__file__).resolve().parent.parent / "scripts")
+    if scripts not in sys.path:
+        sys.path.insert(0, scripts)
+    import bench_rough
+
+    found = bench_rough.scenes((16, 10), 1, "rough_glass")
+    assert {m.roughness for m in found["smooth"].materials} == {0.0}
+    assert {m.roughness for m in found["rough"].materials} == {0.0, 0.02, 0.1, 0.3}
+    hits, glass, rough = bench_rough.counts(found["rough"])
+    assert 0 < rough == glass < hits
+    assert bench_rough.counts(found["smooth"])[2] == 0
+    argv = ["--scene", "rough_glass", "--resolution", "16x10", "--spp", "1", "--repeat", "1"]
+    assert bench_rough.main(argv) == 0
+    out = capsys.readouterr().out
+    assert "rough_glass at 16x10" in out and "time per sample rough / smooth" in out
