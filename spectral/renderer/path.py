@@ -441,6 +441,27 @@ def _light_pdf_table(scene: Scene, emitters) -> NDArray[np.float64]:
     return table
 
 
+def _emitter_sample(light, u, i: int, start) -> tuple[NDArray, NDArray, NDArray]:
+    """One point on the area light ``light`` (the i-th: its uniforms ``u[:, 3i:3i + 3]``) for
+    each vertex whose shadow rays start at ``start`` (R, 3): the unit direction towards it
+    (R, 3), its distance (R,) and the light's cosine there (R,; 0 where a one-sided light
+    faces away). (Compiled: path_kernel._emitter_sample.)"""
+    y, n_y = light.sample(u[:, 3 * i], u[:, 3 * i + 1], u[:, 3 * i + 2])
+    to = y - start
+    dist = np.sqrt(np.einsum("ij,ij->i", to, to))
+    wi = to / np.maximum(dist, 1e-300)[:, None]
+    cos_l = -np.einsum("ij,ij->i", n_y, wi)
+    if not light.two_sided:
+        cos_l = np.where(cos_l > 0, cos_l, 0.0)
+    return wi, dist, np.abs(cos_l)
+
+
+def _unblocked(scene, go, start, wi, dist, eps) -> NDArray[np.intp]:
+    """The rows ``go`` whose shadow ray from ``start`` along ``wi`` reaches ``dist``."""
+    blocked = occluded(scene, start[go], wi[go], dist[go] * (1 - 1e-7) - OFFSET * eps)
+    return go[~blocked]
+
+
 def _next_event(frames, sink, scene, tables, choices, emitters, row, beta, position, normal,
                 wo, material, u, eps) -> None:  # fmt: skip
     """Next-event estimation at Phong hits: every point, spot and directional light (shadowed,
@@ -458,20 +479,12 @@ def _next_event(frames, sink, scene, tables, choices, emitters, row, beta, posit
     exponent = choices.exponent[material]
     start = position + normal * (OFFSET * eps)
     for i, light in enumerate(emitters):
-        y, n_y = light.sample(u[:, 3 * i], u[:, 3 * i + 1], u[:, 3 * i + 2])
-        to = y - start
-        dist = np.sqrt(np.einsum("ij,ij->i", to, to))
-        wi = to / np.maximum(dist, 1e-300)[:, None]
-        cos_l = -np.einsum("ij,ij->i", n_y, wi)
-        if not light.two_sided:
-            cos_l = np.where(cos_l > 0, cos_l, 0.0)
-        cos_l = np.abs(cos_l)
+        wi, dist, cos_l = _emitter_sample(light, u, i, start)
         fd, fs = bsdf.phong_factors(normal, wo, wi, exponent)
         go = np.flatnonzero((cos_l > 0) & ((fd > 0) | (fs > 0)))
         if not go.size:
             continue
-        blocked = occluded(scene, start[go], wi[go], dist[go] * (1 - 1e-7) - OFFSET * eps)
-        go = go[~blocked]
+        go = _unblocked(scene, go, start, wi, dist, eps)
         if not go.size:
             continue
         pdf_light = dist[go] ** 2 / (light.area * cos_l[go])
@@ -586,20 +599,12 @@ def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position
             frames.add(sink[far], row[far], beta[far] * light)
     start = position + normal * (OFFSET * eps)
     for i, light in enumerate(emitters):
-        y, n_y = light.sample(u[:, 3 * i], u[:, 3 * i + 1], u[:, 3 * i + 2])
-        to = y - start
-        dist = np.sqrt(np.einsum("ij,ij->i", to, to))
-        wi = to / np.maximum(dist, 1e-300)[:, None]
-        cos_l = -np.einsum("ij,ij->i", n_y, wi)
-        if not light.two_sided:
-            cos_l = np.where(cos_l > 0, cos_l, 0.0)
-        cos_l = np.abs(cos_l)
+        wi, dist, cos_l = _emitter_sample(light, u, i, start)
         lobe, cos_h, pdf_bsdf = bsdf.rough_factors(normal, wo, wi, alpha)
         go = np.flatnonzero((cos_l > 0) & (lobe > 0))
         if not go.size:
             continue
-        blocked = occluded(scene, start[go], wi[go], dist[go] * (1 - 1e-7) - OFFSET * eps)
-        go = go[~blocked]
+        go = _unblocked(scene, go, start, wi, dist, eps)
         if not go.size:
             continue
         pdf_light = dist[go] ** 2 / (light.area * cos_l[go])
@@ -627,20 +632,12 @@ def _next_event_through(frames, sink, scene, tables, choices, emitters, row, bet
     leaving = np.ones(len(material), dtype=bool)
     start = position - normal * (OFFSET * eps)
     for i, light in enumerate(emitters):
-        y, n_y = light.sample(u[:, 3 * i], u[:, 3 * i + 1], u[:, 3 * i + 2])
-        to = y - start
-        dist = np.sqrt(np.einsum("ij,ij->i", to, to))
-        wi = to / np.maximum(dist, 1e-300)[:, None]
-        cos_l = -np.einsum("ij,ij->i", n_y, wi)
-        if not light.two_sided:
-            cos_l = np.where(cos_l > 0, cos_l, 0.0)
-        cos_l = np.abs(cos_l)
+        wi, dist, cos_l = _emitter_sample(light, u, i, start)
         lobe, cos_h, pdf_bsdf = bsdf.rough_glass_factors(normal, wo, wi, alpha, eta)
         go = np.flatnonzero((cos_l > 0) & (lobe > 0))
         if not go.size:
             continue
-        blocked = occluded(scene, start[go], wi[go], dist[go] * (1 - 1e-7) - OFFSET * eps)
-        go = go[~blocked]
+        go = _unblocked(scene, go, start, wi, dist, eps)
         if not go.size:
             continue
         pdf_light = dist[go] ** 2 / (light.area * cos_l[go])

@@ -74,6 +74,32 @@ from .sampler_kernel import sample_1d, sample_2d
 # a call pushed its ~90 words of tables on the stack at every ray.
 _nearest, _any = nearest_hit, any_hit  # LLVM-inlined (forceinline) in rays.kernels
 
+
+@njit(forceinline=True, **DEVICE)
+def _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, reach):
+    """Whether the shadow ray from s along the unit w meets anything before ``reach``."""
+    return _any(sx, sy, sz, wx, wy, wz, 0.0, reach, bvh.node_box, bvh.node_first,
+                bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes,
+                bvh.kinds, bvh.planes, stack)  # fmt: skip
+
+
+@njit(forceinline=True, **DEVICE)
+def _emitter_sample(prm, key, sample, depth, geo, emit, i, sx, sy, sz):
+    """One point on area light i (its sampler dimensions 8 + 3i on) for the shadow ray from
+    s: the unit direction towards it, its distance, and the light's cosine there (0 where a
+    one-sided light faces away) (path.py's _emitter_sample)."""
+    u1, u2 = sample_2d(prm.sampler, key, sample, depth, 8 + 3 * i)
+    u3 = 0.0  # which triangle: a mesh's only (a number costs ~50 ns with sobol)
+    if emit.shape[i] == MESH:
+        u3 = sample_1d(prm.sampler, key, sample, depth, 10 + 3 * i)
+    yx, yy, yz, ex, ey, ez = sample_emitter(geo, emit, i, u1, u2, u3)
+    wx, wy, wz, dist = towards(yx, yy, yz, sx, sy, sz)
+    cos_l = -_dot(ex, ey, ez, wx, wy, wz)
+    if not emit.two_sided[i] and not cos_l > 0:
+        cos_l = 0.0
+    return wx, wy, wz, dist, abs(cos_l)
+
+
 KIND_PHONG, KIND_MIRROR, KIND_CONDUCTOR, KIND_DIELECTRIC, KIND_THIN_FILM = range(5)  # path.py's
 FILM_IN_AIR, FILM_ON_GLASS, FILM_UNDER_GLASS = range(3)  # where a film's faces look
 _BIG = np.finfo(np.float64).max  # np.nan_to_num's value for +inf
@@ -173,11 +199,9 @@ def _next_event(
             lx, ly, lz, reach, _ = record_geometry(lights, i, sx, sy, sz)  # the shadow ray
             fd, fs = phong_factors(nx, ny, nz, rx, ry, rz, tx, ty, tz, exponent, has_lobe)
             fd, fs = fd * falloff, fs * falloff
-            if _dot(nx, ny, nz, lx, ly, lz) > 0 and _any(
-                sx, sy, sz, lx, ly, lz, 0.0, reach, bvh.node_box, bvh.node_first,
-                bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes,
-                bvh.kinds, bvh.planes, stack,
-            ):  # fmt: skip
+            if _dot(nx, ny, nz, lx, ly, lz) > 0 and _shadowed(
+                bvh, stack, sx, sy, sz, lx, ly, lz, reach
+            ):
                 fd, fs = 0.0, 0.0
             for c in range(n_channels):
                 acc[c] += fd * mat.light_diffuse[m, i, c]
@@ -188,24 +212,11 @@ def _next_event(
     offset = prm.offset * eps
     sx, sy, sz = px + nx * offset, py + ny * offset, pz + nz * offset
     for i in range(emit.object.shape[0]):
-        u1, u2 = sample_2d(prm.sampler, key, sample, depth, 8 + 3 * i)
-        u3 = 0.0  # which triangle: a mesh's only (a number costs ~50 ns with sobol)
-        if emit.shape[i] == MESH:
-            u3 = sample_1d(prm.sampler, key, sample, depth, 10 + 3 * i)
-        yx, yy, yz, ex, ey, ez = sample_emitter(geo, emit, i, u1, u2, u3)
-        wx, wy, wz, dist = towards(yx, yy, yz, sx, sy, sz)
-        cos_l = -_dot(ex, ey, ez, wx, wy, wz)
-        if not emit.two_sided[i] and not cos_l > 0:
-            cos_l = 0.0
-        cos_l = abs(cos_l)
+        wx, wy, wz, dist, cos_l = _emitter_sample(prm, key, sample, depth, geo, emit, i, sx, sy, sz)
         fd, fs = phong_factors(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, has_lobe)
         if not (cos_l > 0 and (fd > 0 or fs > 0)):
             continue
-        if _any(
-            sx, sy, sz, wx, wy, wz, 0.0, dist * (1 - 1e-7) - offset, bvh.node_box,
-            bvh.node_first, bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri,
-            bvh.shapes, bvh.kinds, bvh.planes, stack,
-        ):  # fmt: skip
+        if _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, dist * (1 - 1e-7) - offset):
             continue
         pdf_light = dist**2 / (emit.area[i] * cos_l)
         pdf_bsdf = phong_pdf(
@@ -287,11 +298,9 @@ def _next_event_rough(
             lobe = lobe * falloff
             if not lobe > 0:
                 continue
-            if _dot(nx, ny, nz, lx, ly, lz) > 0 and _any(
-                sx, sy, sz, lx, ly, lz, 0.0, reach, bvh.node_box, bvh.node_first,
-                bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes,
-                bvh.kinds, bvh.planes, stack,
-            ):  # fmt: skip
+            if _dot(nx, ny, nz, lx, ly, lz) > 0 and _shadowed(
+                bvh, stack, sx, sy, sz, lx, ly, lz, reach
+            ):
                 continue
             _rough_reflectance(mat, m, glass, leaving, cos_h, r_scratch)
             for c in range(n_channels):
@@ -301,24 +310,11 @@ def _next_event_rough(
     offset = prm.offset * eps
     sx, sy, sz = px + nx * offset, py + ny * offset, pz + nz * offset
     for i in range(emit.object.shape[0]):
-        u1, u2 = sample_2d(prm.sampler, key, sample, depth, 8 + 3 * i)
-        u3 = 0.0
-        if emit.shape[i] == MESH:
-            u3 = sample_1d(prm.sampler, key, sample, depth, 10 + 3 * i)
-        yx, yy, yz, ex, ey, ez = sample_emitter(geo, emit, i, u1, u2, u3)
-        wx, wy, wz, dist = towards(yx, yy, yz, sx, sy, sz)
-        cos_l = -_dot(ex, ey, ez, wx, wy, wz)
-        if not emit.two_sided[i] and not cos_l > 0:
-            cos_l = 0.0
-        cos_l = abs(cos_l)
+        wx, wy, wz, dist, cos_l = _emitter_sample(prm, key, sample, depth, geo, emit, i, sx, sy, sz)
         lobe, cos_h, pdf_bsdf = rough_factors(nx, ny, nz, wox, woy, woz, wx, wy, wz, alpha)
         if not (cos_l > 0 and lobe > 0):
             continue
-        if _any(
-            sx, sy, sz, wx, wy, wz, 0.0, dist * (1 - 1e-7) - offset, bvh.node_box,
-            bvh.node_first, bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri,
-            bvh.shapes, bvh.kinds, bvh.planes, stack,
-        ):  # fmt: skip
+        if _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, dist * (1 - 1e-7) - offset):
             continue
         pdf_light = dist**2 / (emit.area[i] * cos_l)
         if glass:
@@ -363,11 +359,9 @@ def _next_event_through(
             lobe = lobe * falloff
             if not lobe > 0:
                 continue
-            if _dot(nx, ny, nz, lx, ly, lz) < 0 and _any(
-                sx, sy, sz, lx, ly, lz, 0.0, reach, bvh.node_box, bvh.node_first,
-                bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes,
-                bvh.kinds, bvh.planes, stack,
-            ):  # fmt: skip
+            if _dot(nx, ny, nz, lx, ly, lz) < 0 and _shadowed(
+                bvh, stack, sx, sy, sz, lx, ly, lz, reach
+            ):
                 continue
             _rough_reflectance(mat, m, True, True, cos_h, r_scratch)
             for c in range(n_channels):
@@ -377,26 +371,13 @@ def _next_event_through(
     offset = prm.offset * eps
     sx, sy, sz = px - nx * offset, py - ny * offset, pz - nz * offset
     for i in range(emit.object.shape[0]):
-        u1, u2 = sample_2d(prm.sampler, key, sample, depth, 8 + 3 * i)
-        u3 = 0.0
-        if emit.shape[i] == MESH:
-            u3 = sample_1d(prm.sampler, key, sample, depth, 10 + 3 * i)
-        yx, yy, yz, ex, ey, ez = sample_emitter(geo, emit, i, u1, u2, u3)
-        wx, wy, wz, dist = towards(yx, yy, yz, sx, sy, sz)
-        cos_l = -_dot(ex, ey, ez, wx, wy, wz)
-        if not emit.two_sided[i] and not cos_l > 0:
-            cos_l = 0.0
-        cos_l = abs(cos_l)
+        wx, wy, wz, dist, cos_l = _emitter_sample(prm, key, sample, depth, geo, emit, i, sx, sy, sz)
         lobe, cos_h, pdf_bsdf = rough_glass_factors(
             nx, ny, nz, wox, woy, woz, wx, wy, wz, alpha, eta
         )
         if not (cos_l > 0 and lobe > 0):
             continue
-        if _any(
-            sx, sy, sz, wx, wy, wz, 0.0, dist * (1 - 1e-7) - offset, bvh.node_box,
-            bvh.node_first, bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri,
-            bvh.shapes, bvh.kinds, bvh.planes, stack,
-        ):  # fmt: skip
+        if _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, dist * (1 - 1e-7) - offset):
             continue
         pdf_light = dist**2 / (emit.area[i] * cos_l)
         pdf_bsdf = pdf_bsdf * (1.0 - fresnel_dielectric(cos_h, eta))
