@@ -116,20 +116,21 @@ def sample_rough(nx, ny, nz, ox, oy, oz, alpha, u1, u2):
 
 
 @njit(forceinline=True, **DEVICE)
+def _local_pair(nx, ny, nz, ox, oy, oz, wx, wy, wz):
+    """The view o and the direction w in the tangent frame of the normal n (x, y along its
+    tangents, z along n), as bsdf._local puts them."""
+    tx, ty, tz, sx, sy, sz = tangent_frame(nx, ny, nz)
+    return (
+        _dot(ox, oy, oz, tx, ty, tz), _dot(ox, oy, oz, sx, sy, sz), _dot(ox, oy, oz, nx, ny, nz),
+        _dot(wx, wy, wz, tx, ty, tz), _dot(wx, wy, wz, sx, sy, sz), _dot(wx, wy, wz, nx, ny, nz),
+    )  # fmt: skip
+
+
+@njit(forceinline=True, **DEVICE)
 def rough_factors(nx, ny, nz, ox, oy, oz, wx, wy, wz, alpha):
     """A rough conductor's lobe towards w (spectral.renderer.bsdf.rough_factors): (f·cos θᵢ
     per unit F, cos ωo·h, the pdf); (0, 1, 0) where either direction is below."""
-    tx, ty, tz, sx, sy, sz = tangent_frame(nx, ny, nz)
-    lx, ly, lz = (
-        _dot(ox, oy, oz, tx, ty, tz),
-        _dot(ox, oy, oz, sx, sy, sz),
-        _dot(ox, oy, oz, nx, ny, nz),
-    )
-    ix, iy, iz = (
-        _dot(wx, wy, wz, tx, ty, tz),
-        _dot(wx, wy, wz, sx, sy, sz),
-        _dot(wx, wy, wz, nx, ny, nz),
-    )
+    lx, ly, lz, ix, iy, iz = _local_pair(nx, ny, nz, ox, oy, oz, wx, wy, wz)
     if not (iz > 0.0 and lz > 0.0):
         return 0.0, 1.0, 0.0
     hx, hy, hz = ix + lx, iy + ly, iz + lz
@@ -189,17 +190,7 @@ def rough_glass_weight(nx, ny, nz, ox, oy, oz, wx, wy, wz, alpha, eta, reflected
     """A rough dielectric's sampled direction's (weight G₂/G₁(ωo), pdf) per unit F or
     1 − F and per unit branch probability, reflected or refracted
     (spectral.renderer.bsdf.rough_glass_weight); (0, 0) off its branch's lobe."""
-    tx, ty, tz, sx, sy, sz = tangent_frame(nx, ny, nz)
-    lx, ly, lz = (
-        _dot(ox, oy, oz, tx, ty, tz),
-        _dot(ox, oy, oz, sx, sy, sz),
-        _dot(ox, oy, oz, nx, ny, nz),
-    )
-    ix, iy, iz = (
-        _dot(wx, wy, wz, tx, ty, tz),
-        _dot(wx, wy, wz, sx, sy, sz),
-        _dot(wx, wy, wz, nx, ny, nz),
-    )
+    lx, ly, lz, ix, iy, iz = _local_pair(nx, ny, nz, ox, oy, oz, wx, wy, wz)
     if reflected:
         pdf = reflection_pdf(ix, iy, iz, lx, ly, lz, alpha, alpha)
         weight = reflection_weight(ix, iy, iz, lx, ly, lz, alpha, alpha)
@@ -216,17 +207,7 @@ def rough_glass_factors(nx, ny, nz, ox, oy, oz, wx, wy, wz, alpha, eta):
     """A rough dielectric's transmission lobe towards w on the far side
     (spectral.renderer.bsdf.rough_glass_factors): (f·|cos θi| per unit 1 − F, cos ωo·m,
     the pdf per unit probability of refraction); (0, 1, 0) off the lobe."""
-    tx, ty, tz, sx, sy, sz = tangent_frame(nx, ny, nz)
-    lx, ly, lz = (
-        _dot(ox, oy, oz, tx, ty, tz),
-        _dot(ox, oy, oz, sx, sy, sz),
-        _dot(ox, oy, oz, nx, ny, nz),
-    )
-    ix, iy, iz = (
-        _dot(wx, wy, wz, tx, ty, tz),
-        _dot(wx, wy, wz, sx, sy, sz),
-        _dot(wx, wy, wz, nx, ny, nz),
-    )
+    lx, ly, lz, ix, iy, iz = _local_pair(nx, ny, nz, ox, oy, oz, wx, wy, wz)
     lobe = transmission_lobe(ix, iy, iz, lx, ly, lz, alpha, alpha, eta) * abs(iz)
     if not lobe > 0.0:
         return 0.0, 1.0, 0.0

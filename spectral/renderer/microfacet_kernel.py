@@ -104,14 +104,14 @@ def reflection_lobe(ix, iy, iz, ox, oy, oz, ax, ay):
 
 
 @njit(forceinline=True, **DEVICE)
-def transmission_pdf(ix, iy, iz, ox, oy, oz, ax, ay, eta):
-    """The pdf (sr⁻¹) of ωi (below) by visible-normal sampling from ωo and refraction with
-    eta (spectral.renderer.microfacet.transmission_pdf): D_ωo(m) |ωi·m| / (ωi·m + η ωo·m)²,
-    m the generalised half vector; 0 where no micro-normal refracts ωo into ωi."""
+def _refraction_half(ix, iy, iz, ox, oy, oz, eta):
+    """The generalised half vector m of a refraction from ωo (above) into ωi (below) with
+    eta, on the normal's side, with ωi·m, ωo·m and (ωi·m + η ωo·m)²; that last 0 where no
+    micro-normal refracts ωo into ωi (transmission_pdf's and transmission_lobe's test)."""
     hx, hy, hz = eta * ox + ix, eta * oy + iy, eta * oz + iz
     norm = math.sqrt(hx * hx + hy * hy + hz * hz)
     if not norm > 0.0:
-        return 0.0
+        return 0.0, 0.0, 1.0, 0.0, 0.0, 0.0
     hx, hy, hz = hx / norm, hy / norm, hz / norm
     if hz < 0.0:
         hx, hy, hz = -hx, -hy, -hz
@@ -119,6 +119,17 @@ def transmission_pdf(ix, iy, iz, ox, oy, oz, ax, ay, eta):
     cos_om = ox * hx + oy * hy + oz * hz
     denom = (cos_im + eta * cos_om) ** 2
     if not (oz > 0.0 and iz < 0.0 and cos_om > 0.0 and cos_im < 0.0 and denom > 0.0):
+        denom = 0.0
+    return hx, hy, hz, cos_im, cos_om, denom
+
+
+@njit(forceinline=True, **DEVICE)
+def transmission_pdf(ix, iy, iz, ox, oy, oz, ax, ay, eta):
+    """The pdf (sr⁻¹) of ωi (below) by visible-normal sampling from ωo and refraction with
+    eta (spectral.renderer.microfacet.transmission_pdf): D_ωo(m) |ωi·m| / (ωi·m + η ωo·m)²,
+    m the generalised half vector; 0 where no micro-normal refracts ωo into ωi."""
+    hx, hy, hz, cos_im, _cos_om, denom = _refraction_half(ix, iy, iz, ox, oy, oz, eta)
+    if not denom > 0.0:
         return 0.0
     return visible_normal_pdf(ox, oy, oz, hx, hy, hz, ax, ay) * abs(cos_im) / denom
 
@@ -128,17 +139,8 @@ def transmission_lobe(ix, iy, iz, ox, oy, oz, ax, ay, eta):
     """The transmission BTDF per unit (1 − F), sr⁻¹, ωi below, ωo above
     (spectral.renderer.microfacet.transmission_lobe): |ωi·m||ωo·m| D(m) G₂ / (|ωi_z| ωo_z
     (ωi·m + η ωo·m)²), m the generalised half vector; 0 where no m refracts ωo into ωi."""
-    hx, hy, hz = eta * ox + ix, eta * oy + iy, eta * oz + iz
-    norm = math.sqrt(hx * hx + hy * hy + hz * hz)
-    if not norm > 0.0:
-        return 0.0
-    hx, hy, hz = hx / norm, hy / norm, hz / norm
-    if hz < 0.0:
-        hx, hy, hz = -hx, -hy, -hz
-    cos_im = ix * hx + iy * hy + iz * hz
-    cos_om = ox * hx + oy * hy + oz * hz
-    denom = (cos_im + eta * cos_om) ** 2
-    if not (oz > 0.0 and iz < 0.0 and cos_om > 0.0 and cos_im < 0.0 and denom > 0.0):
+    hx, hy, hz, cos_im, cos_om, denom = _refraction_half(ix, iy, iz, ox, oy, oz, eta)
+    if not denom > 0.0:
         return 0.0
     g = masking_shadowing(ix, iy, -iz, ox, oy, oz, ax, ay)
     return abs(cos_im) * cos_om * distribution(hx, hy, hz, ax, ay) * g / (abs(iz) * oz * denom)
