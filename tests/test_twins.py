@@ -35,7 +35,7 @@ import math
 from types import SimpleNamespace
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from numba import njit
 
@@ -374,9 +374,12 @@ def test_sample_rough_is_the_numpy_sampler(frame, alpha, u1, u2):
     n, wo, _ = frame
     want = bsdf.sample_rough(n[None], wo[None], np.array([alpha]), np.array([u1]), np.array([u2]))
     got = _sample_rough(n, wo, alpha, u1, u2)
-    close(got[:3], want[0][0], atol=1e-14)
-    close(got[3], want[1][0], atol=1e-14)
-    close(got[4], want[2][0], atol=1e-14)
+    # The view is stretched by α before the cap is drawn: at small α a rounding of the
+    # stretched view moves the micro-normal by about ε/α (α = 1e-3: 1e-13 relative).
+    rtol = max(1e-12, 1e-15 / alpha)
+    close(got[:3], want[0][0], rtol=rtol, atol=1e-14)
+    close(got[3], want[1][0], rtol=rtol, atol=1e-14)
+    close(got[4], want[2][0], rtol=rtol, atol=1e-14)
     close(got[5], want[3][0], rtol=1e-10)  # D near its peak at small α magnifies rounding
 
 
@@ -387,9 +390,11 @@ def test_rough_factors_are_the_numpy_lobe(frame, alpha):
     n, wo, wi = frame
     want = bsdf.rough_factors(n[None], wo[None], wi[None], np.array([alpha]))
     got = _rough_factors(n, wo, wi, alpha)
-    close(got[0], want[0][0], rtol=1e-10)
-    close(got[1], want[1][0], atol=1e-14)
-    close(got[2], want[2][0], rtol=1e-10)
+    # The half vector (ωo + ωi)/|ωo + ωi| rounds apart by ε·2/|ωo + ωi| where they nearly cancel.
+    cond = max(1.0, 2.0 / max(float(np.linalg.norm(wo + wi)), 1e-300))
+    close(got[0], want[0][0], rtol=1e-10 * cond)
+    close(got[1], want[1][0], atol=1e-14 * cond)
+    close(got[2], want[2][0], rtol=1e-10 * cond)
 
 
 @njit(**JIT_TEST)
@@ -440,12 +445,20 @@ def test_sample_rough_glass_is_the_numpy_sampler(frame, alpha, u1, u2):
     close(got[3], want[1][0], atol=1e-14)
 
 
+def _refracts_somewhere(wo, wi, eta) -> bool:
+    """Whether η ωo + ωi (either way round) stays clear of 0: where it vanishes (index 1,
+    straight through) the lobe is a delta that the path integrator gives to ideal glass
+    (path.rough_dielectrics), and both forms divide by a rounding error."""
+    return all(float(np.linalg.norm(e * wo + wi)) > 1e-9 for e in (eta, 1.0 / eta))
+
+
 @SETTINGS
 @given(rough_frames(), alphas, etas, st.booleans())
 def test_rough_glass_weight_is_the_numpy_weight(frame, alpha, eta, reflected):
     """The weight G₂/G₁ and the pdf of a reflected or refracted direction on either side
     (0, 0 off its branch's lobe)."""
     n, wo, wi = frame
+    assume(_refracts_somewhere(wo, wi, eta))
     want = bsdf.rough_glass_weight(
         n[None], wo[None], wi[None], np.array([alpha]), np.array([eta]), np.array([reflected])
     )
@@ -925,9 +938,15 @@ def test_rough_glass_factors_are_the_numpy_lobe(frame, alpha, eta):
     """The transmission lobe's f·|cos| per unit 1 − F, the cosine F is taken at and the
     pdf, towards a light on either side ((0, 1, 0) on the view's)."""
     n, wo, wi = frame
+    assume(_refracts_somewhere(wo, wi, eta))
     want = bsdf.rough_glass_factors(n[None], wo[None], wi[None], np.array([alpha]),
                                     np.array([eta]))  # fmt: skip
     got = _rough_glass_factors(n, wo, wi, alpha, eta)
-    close(got[0], want[0][0], rtol=1e-10)
-    close(got[1], want[1][0], atol=1e-14)
-    close(got[2], want[2][0], rtol=1e-10)
+    # The generalised half vector η ωo + ωi nearly cancels where the lobe and the pdf,
+    # ∝ 1/(ωi·m + η ωo·m)², blow up: there rounding grows as ((1 + η)/|η ωo + ωi|)².
+    cond = max(
+        ((1.0 + e) / max(float(np.linalg.norm(e * wo + wi)), 1e-100)) ** 2 for e in (eta, 1.0 / eta)
+    )
+    close(got[0], want[0][0], rtol=1e-10 * cond)
+    close(got[1], want[1][0], atol=1e-14 * cond)
+    close(got[2], want[2][0], rtol=1e-10 * cond)

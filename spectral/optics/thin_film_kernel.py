@@ -28,6 +28,19 @@ def _sqrt(x, y):
 
 
 @njit(forceinline=True, **DEVICE)
+def _over(a, br, bi):
+    """The real a over br + i·bi by Smith's division, as numpy divides complex numbers (so
+    that sin θ₂, whose square is subtracted from 1 near grazing, rounds as the reference's)."""
+    if abs(br) >= abs(bi):
+        ratio = bi / br
+        below = br + bi * ratio
+        return a / below, -a * ratio / below
+    ratio = br / bi
+    below = br * ratio + bi
+    return a * ratio / below, -a / below
+
+
+@njit(forceinline=True, **DEVICE)
 def _ratio(ar, ai, br, bi):
     """(a / b) as (real, imaginary), and |b|²."""
     size = br * br + bi * bi
@@ -72,8 +85,7 @@ def thin_film_reflectance(cos_i, wavelength_nm, thickness_nm, n_film, n_sub, k_s
     s1 = n_out * sin_0 / n_film
     c1sq = 1.0 - s1 * s1  # real: cos θ₁ is real, or imaginary beyond the critical angle
     c1r, c1i = math.sqrt(max(c1sq, 0.0)), math.sqrt(max(-c1sq, 0.0))
-    size2 = n_sub * n_sub + k_sub * k_sub
-    s2r, s2i = n_out * sin_0 * n_sub / size2, -n_out * sin_0 * k_sub / size2
+    s2r, s2i = _over(n_out * sin_0, n_sub, k_sub)
     c2r, c2i = _sqrt(1.0 - (s2r * s2r - s2i * s2i), -2.0 * s2r * s2i)
     r01sr, r01si, r01pr, r01pi, below01 = _amplitudes(n_out, cos_0, 0.0, n_film, 0.0, c1r, c1i)
     r12sr, r12si, r12pr, r12pi, below12 = _amplitudes(n_film, c1r, c1i, n_sub, k_sub, c2r, c2i)
