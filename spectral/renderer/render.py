@@ -21,7 +21,7 @@ import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,9 +41,6 @@ from ..scene.materials import refuse_films
 from . import film
 from .film import TILE_PIXELS, Film, Samples
 from .phong import Evaluation, Model
-
-if TYPE_CHECKING:
-    from ..analysis.probe import Probe
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,7 +111,7 @@ class RenderResult:
             frame.photons,
         )  # fmt: skip
 
-    def probe(self, x: int, y: int) -> Probe:
+    def probe(self, x: int, y: int) -> Any:
         """The pixel (``x`` across, ``y`` down from the top left) as the comparison page
         of this render's files shows it (:class:`~spectral.analysis.probe.Probe`): each
         model's linear values and xy, the ΔE 2000 of the RGB model against the spectral
