@@ -441,11 +441,12 @@ def _light_pdf_table(scene: Scene, emitters) -> NDArray[np.float64]:
     return table
 
 
-def _emitter_sample(light, u, i: int, start) -> tuple[NDArray, NDArray, NDArray]:
+def _emitter_sample(light, u, i: int, start) -> tuple[NDArray, NDArray, NDArray, NDArray]:
     """One point on the area light ``light`` (the i-th: its uniforms ``u[:, 3i:3i + 3]``) for
     each vertex whose shadow rays start at ``start`` (R, 3): the unit direction towards it
-    (R, 3), its distance (R,) and the light's cosine there (R,; 0 where a one-sided light
-    faces away). (Compiled: path_kernel._emitter_sample.)"""
+    (R, 3), its distance (R,), the light's cosine there (R,; 0 where a one-sided light
+    faces away) and the sample's pdf per unit solid angle, sr⁻¹ (R,; inf where the cosine
+    is 0). (Compiled: path_kernel._emitter_sample.)"""
     y, n_y = light.sample(u[:, 3 * i], u[:, 3 * i + 1], u[:, 3 * i + 2])
     to = y - start
     dist = np.sqrt(np.einsum("ij,ij->i", to, to))
@@ -453,7 +454,10 @@ def _emitter_sample(light, u, i: int, start) -> tuple[NDArray, NDArray, NDArray]
     cos_l = -np.einsum("ij,ij->i", n_y, wi)
     if not light.two_sided:
         cos_l = np.where(cos_l > 0, cos_l, 0.0)
-    return wi, dist, np.abs(cos_l)
+    cos_l = np.abs(cos_l)
+    with np.errstate(divide="ignore"):
+        pdf = dist**2 / (light.area * cos_l)
+    return wi, dist, cos_l, pdf
 
 
 def _unblocked(scene, go, start, wi, dist, eps) -> NDArray[np.intp]:
@@ -479,7 +483,7 @@ def _next_event(frames, sink, scene, tables, choices, emitters, row, beta, posit
     exponent = choices.exponent[material]
     start = position + normal * (OFFSET * eps)
     for i, light in enumerate(emitters):
-        wi, dist, cos_l = _emitter_sample(light, u, i, start)
+        wi, dist, cos_l, pdf_light = _emitter_sample(light, u, i, start)
         fd, fs = bsdf.phong_factors(normal, wo, wi, exponent)
         go = np.flatnonzero((cos_l > 0) & ((fd > 0) | (fs > 0)))
         if not go.size:
@@ -487,7 +491,7 @@ def _next_event(frames, sink, scene, tables, choices, emitters, row, beta, posit
         go = _unblocked(scene, go, start, wi, dist, eps)
         if not go.size:
             continue
-        pdf_light = dist[go] ** 2 / (light.area * cos_l[go])
+        pdf_light = pdf_light[go]
         pdf_bsdf = bsdf.phong_pdf(
             normal[go], wo[go], wi[go], exponent[go],
             choices.p_diffuse[material[go]], choices.p_lobe[material[go]],
@@ -599,7 +603,7 @@ def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position
             frames.add(sink[far], row[far], beta[far] * light)
     start = position + normal * (OFFSET * eps)
     for i, light in enumerate(emitters):
-        wi, dist, cos_l = _emitter_sample(light, u, i, start)
+        wi, dist, cos_l, pdf_light = _emitter_sample(light, u, i, start)
         lobe, cos_h, pdf_bsdf = bsdf.rough_factors(normal, wo, wi, alpha)
         go = np.flatnonzero((cos_l > 0) & (lobe > 0))
         if not go.size:
@@ -607,7 +611,7 @@ def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position
         go = _unblocked(scene, go, start, wi, dist, eps)
         if not go.size:
             continue
-        pdf_light = dist[go] ** 2 / (light.area * cos_l[go])
+        pdf_light = pdf_light[go]
         pdf_go = pdf_bsdf[go]
         if leaving is not None:
             pdf_go = pdf_go * glass_choice(choices, material[go], leaving[go], cos_h[go])
@@ -632,7 +636,7 @@ def _next_event_through(frames, sink, scene, tables, choices, emitters, row, bet
     leaving = np.ones(len(material), dtype=bool)
     start = position - normal * (OFFSET * eps)
     for i, light in enumerate(emitters):
-        wi, dist, cos_l = _emitter_sample(light, u, i, start)
+        wi, dist, cos_l, pdf_light = _emitter_sample(light, u, i, start)
         lobe, cos_h, pdf_bsdf = bsdf.rough_glass_factors(normal, wo, wi, alpha, eta)
         go = np.flatnonzero((cos_l > 0) & (lobe > 0))
         if not go.size:
@@ -640,7 +644,7 @@ def _next_event_through(frames, sink, scene, tables, choices, emitters, row, bet
         go = _unblocked(scene, go, start, wi, dist, eps)
         if not go.size:
             continue
-        pdf_light = dist[go] ** 2 / (light.area * cos_l[go])
+        pdf_light = pdf_light[go]
         m = material[go]
         pdf_go = pdf_bsdf[go] * (1.0 - glass_choice(choices, m, leaving[go], cos_h[go]))
         w = bsdf.power_heuristic(pdf_light, pdf_go) / pdf_light

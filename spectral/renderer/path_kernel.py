@@ -86,8 +86,9 @@ def _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, reach):
 @njit(forceinline=True, **DEVICE)
 def _emitter_sample(prm, key, sample, depth, geo, emit, i, sx, sy, sz):
     """One point on area light i (its sampler dimensions 8 + 3i on) for the shadow ray from
-    s: the unit direction towards it, its distance, and the light's cosine there (0 where a
-    one-sided light faces away) (path.py's _emitter_sample)."""
+    s: the unit direction towards it, its distance, the light's cosine there (0 where a
+    one-sided light faces away) and the sample's pdf per unit solid angle, sr⁻¹ (inf where
+    the cosine is 0) (path.py's _emitter_sample)."""
     u1, u2 = sample_2d(prm.sampler, key, sample, depth, 8 + 3 * i)
     u3 = 0.0  # which triangle: a mesh's only (a number costs ~50 ns with sobol)
     if emit.shape[i] == MESH:
@@ -97,7 +98,9 @@ def _emitter_sample(prm, key, sample, depth, geo, emit, i, sx, sy, sz):
     cos_l = -_dot(ex, ey, ez, wx, wy, wz)
     if not emit.two_sided[i] and not cos_l > 0:
         cos_l = 0.0
-    return wx, wy, wz, dist, abs(cos_l)
+    cos_l = abs(cos_l)
+    pdf = dist**2 / (emit.area[i] * cos_l) if cos_l > 0 else math.inf
+    return wx, wy, wz, dist, cos_l, pdf
 
 
 KIND_PHONG, KIND_MIRROR, KIND_CONDUCTOR, KIND_DIELECTRIC, KIND_THIN_FILM = range(5)  # path.py's
@@ -212,13 +215,14 @@ def _next_event(
     offset = prm.offset * eps
     sx, sy, sz = px + nx * offset, py + ny * offset, pz + nz * offset
     for i in range(emit.object.shape[0]):
-        wx, wy, wz, dist, cos_l = _emitter_sample(prm, key, sample, depth, geo, emit, i, sx, sy, sz)
+        wx, wy, wz, dist, cos_l, pdf_light = _emitter_sample(
+            prm, key, sample, depth, geo, emit, i, sx, sy, sz
+        )
         fd, fs = phong_factors(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, has_lobe)
         if not (cos_l > 0 and (fd > 0 or fs > 0)):
             continue
         if _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, dist * (1 - 1e-7) - offset):
             continue
-        pdf_light = dist**2 / (emit.area[i] * cos_l)
         pdf_bsdf = phong_pdf(
             nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, mat.p_diffuse[m], mat.p_lobe[m]
         )
@@ -310,13 +314,14 @@ def _next_event_rough(
     offset = prm.offset * eps
     sx, sy, sz = px + nx * offset, py + ny * offset, pz + nz * offset
     for i in range(emit.object.shape[0]):
-        wx, wy, wz, dist, cos_l = _emitter_sample(prm, key, sample, depth, geo, emit, i, sx, sy, sz)
+        wx, wy, wz, dist, cos_l, pdf_light = _emitter_sample(
+            prm, key, sample, depth, geo, emit, i, sx, sy, sz
+        )
         lobe, cos_h, pdf_bsdf = rough_factors(nx, ny, nz, wox, woy, woz, wx, wy, wz, alpha)
         if not (cos_l > 0 and lobe > 0):
             continue
         if _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, dist * (1 - 1e-7) - offset):
             continue
-        pdf_light = dist**2 / (emit.area[i] * cos_l)
         if glass:
             n_one = mat.eta[m]
             pdf_bsdf = pdf_bsdf * fresnel_dielectric(cos_h, n_one if leaving else 1.0 / n_one)
@@ -371,7 +376,9 @@ def _next_event_through(
     offset = prm.offset * eps
     sx, sy, sz = px - nx * offset, py - ny * offset, pz - nz * offset
     for i in range(emit.object.shape[0]):
-        wx, wy, wz, dist, cos_l = _emitter_sample(prm, key, sample, depth, geo, emit, i, sx, sy, sz)
+        wx, wy, wz, dist, cos_l, pdf_light = _emitter_sample(
+            prm, key, sample, depth, geo, emit, i, sx, sy, sz
+        )
         lobe, cos_h, pdf_bsdf = rough_glass_factors(
             nx, ny, nz, wox, woy, woz, wx, wy, wz, alpha, eta
         )
@@ -379,7 +386,6 @@ def _next_event_through(
             continue
         if _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, dist * (1 - 1e-7) - offset):
             continue
-        pdf_light = dist**2 / (emit.area[i] * cos_l)
         pdf_bsdf = pdf_bsdf * (1.0 - fresnel_dielectric(cos_h, eta))
         w = power_heuristic(pdf_light, pdf_bsdf) / pdf_light
         lw = lobe * w
