@@ -11,8 +11,10 @@ load moves less than the wall time):
   only difference), every metal under a 300 nm film of n = 1.5, against the same metals
   bare.
 
-Printed with the date, the machine and its load: each scene's seconds and samples per
-second, and the ratio film / bare of the time per sample (floor: at most 1.5).
+Printed with the date, the machine and its load: the compiled film reflectance's time per
+band in a loop over 61 bands (a coated metal's hit) beside the bare conductor's Fresnel,
+each scene's seconds and samples per second, and the ratio film / bare of the time per
+sample (floor: at most 1.5).
 
     .venv/bin/python scripts/bench_film.py [--resolution WxH] [--spp N] [--repeat N]
 """
@@ -76,6 +78,45 @@ def _coated(scene: sp.Scene, scene_from_dict) -> sp.Scene:
     return replace(loaded, camera=scene.camera)
 
 
+def per_band(hits: int = 100_000, bands: int = 61) -> dict[str, float]:
+    """ns per band of the compiled film reflectance (300 nm of n = 1.5 on a metal) and of
+    the bare conductor's Fresnel, each in a loop over ``bands`` bands at ``hits`` random
+    angles, as a coated metal's hit evaluates them (best of 3)."""
+    import numpy as np
+
+    from spectral.backend import njit
+    from spectral.optics.fresnel_kernel import fresnel_conductor
+    from spectral.optics.thin_film_kernel import thin_film_reflectance
+
+    @njit
+    def film(cosines, wavelength, n, k, out):
+        for cos_i in cosines:
+            for c in range(out.shape[0]):
+                out[c] = thin_film_reflectance(cos_i, wavelength[c], 300.0, 1.5, n[c], k[c], 1.0)
+
+    @njit
+    def bare(cosines, wavelength, n, k, out):
+        for cos_i in cosines:
+            for c in range(out.shape[0]):
+                out[c] = fresnel_conductor(cos_i, n[c], k[c])
+
+    rng = np.random.default_rng(1)
+    cosines = rng.uniform(0.0, 1.0, hits)
+    wavelength = np.linspace(400.0, 700.0, bands)
+    n, k = np.linspace(0.2, 1.5, bands), np.linspace(2.0, 4.0, bands)  # gold-like
+    out = np.zeros(bands)
+    best = {}
+    for name, kernel in (("film", film), ("bare conductor", bare)):
+        kernel(cosines[:10], wavelength, n, k, out)  # compile
+        times = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            kernel(cosines, wavelength, n, k, out)
+            times.append(time.perf_counter() - t0)
+        best[name] = min(times) / (hits * bands) * 1e9
+    return best
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--resolution", default="160x100", metavar="WxH")
@@ -92,6 +133,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{args.spp} spp, models {' + '.join(MODELS)}, compiled path kernel\nmachine: "
             f"{machine()}; load average {load()} (start)"
         )
+        for name, ns in per_band().items():
+            print(f"{name} reflectance, compiled, in a loop over 61 bands: {ns:.1f} ns a band")
         scenes = {f"{name}, {which}": scene for name, pair in found.items()
                   for which, scene in zip(("film", "bare"), pair, strict=True)}  # fmt: skip
         for scene in scenes.values():  # the first compile, and the tables' caches

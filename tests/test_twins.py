@@ -177,6 +177,36 @@ def _thin_film(cos_i, wavelength, thickness, n_film, n_sub, k_sub, n_out):
     return TK.thin_film_reflectance(cos_i, wavelength, thickness, n_film, n_sub, k_sub, n_out)
 
 
+@njit(**JIT_TEST)
+def _sin_cos_all(x):
+    s, c = np.empty_like(x), np.empty_like(x)
+    for i in range(x.size):
+        s[i], c[i] = TK.sin_cos(x[i])
+    return s, c
+
+
+def test_the_films_sin_and_cos_are_libms_within_two_ulp():
+    """The phase factor's sin and cos (arithmetic, so that a loop over bands vectorises)
+    against libm's, over the range they are written for (|x| < 1.6·10⁶): quadrant edges,
+    multiples of π/2, tiny arguments (relative) and a random spread."""
+    rng = np.random.default_rng(3)
+    x = np.concatenate([
+        np.linspace(-20.0, 20.0, 200_001),
+        np.arange(-1000, 1001) * (np.pi / 2),
+        np.arange(-1000, 1001) * (np.pi / 4),
+        rng.uniform(-1.6e6, 1.6e6, 200_000),
+        rng.uniform(0.0, 700.0, 200_000),
+    ])  # fmt: skip
+    s, c = _sin_cos_all(x)
+    two_ulp = 2 * np.finfo(float).eps / 2  # of a value of magnitude up to 1
+    assert np.max(np.abs(s - np.sin(x))) <= two_ulp
+    assert np.max(np.abs(c - np.cos(x))) <= two_ulp
+    tiny = np.geomspace(1e-300, 1e-3, 2001)
+    s, c = _sin_cos_all(np.concatenate([tiny, -tiny]))
+    np.testing.assert_allclose(s, np.sin(np.concatenate([tiny, -tiny])), rtol=2.3e-16, atol=0)
+    assert np.all(c <= 1.0) and np.all(c >= np.cos(1e-3))
+
+
 # Airy's sum is ill-conditioned at grazing incidence (r₀₁ → −1 cancels against r₁₂), so
 # the pair is held to 1e-12 from cos θ = 1e-6 on; at 0 both give full reflection.
 film_cosines = st.one_of(

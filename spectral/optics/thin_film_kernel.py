@@ -2,8 +2,13 @@
 unpolarised reflectance, by the same equations (complex cosines by Snell's law, the
 interfaces' Fresnel amplitudes, Airy's sum) written out in real arithmetic, each complex
 number as its real and imaginary parts: numba's complex type goes through library calls
-and guarded divisions that keep a per-band loop from vectorising (197 ns a band against
-this form's few tens). Held to the numpy reference by tests/test_twins.py."""
+and guarded divisions that keep a per-band loop from vectorising. Every branch is a choice
+between two computed values (a select), and the phase factor's cosine and sine come from
+:func:`sin_cos` (arithmetic, no library call; the exponential of an evanescent wave, beyond
+the film's critical angle only, is the one call left), so that a loop over a material's
+bands compiles to vector instructions (AVX2 or AVX-512, as the CPU has;
+scripts/bench_film.py prints the time per band). Held to the numpy reference by
+tests/test_twins.py."""
 
 from __future__ import annotations
 
@@ -14,6 +19,52 @@ from ..backend import DEVICE, njit
 _TINY = 1e-150  # spectral.optics.thin_film.GRAZING: a denominator's square underflows
 _TINY2 = _TINY * _TINY  # |z|² below it: |z| below _TINY
 
+# sin and cos by Cody and Waite's reduction modulo π/2 (π/2 in three parts, the first two
+# of 33 bits, so that their products with a quotient below 2²⁰ are exact) and the minimax
+# polynomials on [−π/4, π/4] of fdlibm's __kernel_sin and __kernel_cos (Sun Microsystems,
+# 1993): within 2 ulp of libm's for |x| < 1.6·10⁶ (tests/test_twins.py), beyond every
+# film phase 4π n d / λ the loader admits (d ≤ 1 mm)
+_PIO2_1 = 1.57079632673412561417e00
+_PIO2_2 = 6.07710050630396597660e-11
+_PIO2_3 = 2.02226624879595063154e-21
+_S = (  # x³ … x¹³ of sin
+    -1.66666666666666324348e-01,
+    8.33333333332248946124e-03,
+    -1.98412698298579493134e-04,
+    2.75573137070700676789e-06,
+    -2.50507602534068634195e-08,
+    1.58969099521155010221e-10,
+)
+_C = (  # x⁴ … x¹⁴ of cos
+    4.16666666666666019037e-02,
+    -1.38888888888741095749e-03,
+    2.48015872894767294178e-05,
+    -2.75573143513906633035e-07,
+    2.08757232129817482790e-09,
+    -1.13596475577881948265e-11,
+)
+
+
+@njit(forceinline=True, **DEVICE)
+def sin_cos(x):
+    """(sin x, cos x) of x in radians, |x| < 1.6·10⁶, in arithmetic and selects only (a
+    loop calling it vectorises where one calling math.sin would not)."""
+    q = math.floor(x * (2.0 / math.pi) + 0.5)  # x = q·π/2 + r, |r| ≤ π/4
+    r = ((x - q * _PIO2_1) - q * _PIO2_2) - q * _PIO2_3
+    z = r * r
+    s = r + r * z * (_S[0] + z * (_S[1] + z * (_S[2] + z * (_S[3] + z * (_S[4] + z * _S[5])))))
+    c = (
+        1.0
+        - 0.5 * z
+        + z * z * (_C[0] + z * (_C[1] + z * (_C[2] + z * (_C[3] + z * (_C[4] + z * _C[5])))))
+    )
+    quadrant = q - 4.0 * math.floor(0.25 * q)  # 0, 1, 2 or 3
+    odd = quadrant == 1.0 or quadrant == 3.0
+    sin_x, cos_x = (c if odd else s), (s if odd else c)
+    sin_x = -sin_x if quadrant >= 2.0 else sin_x
+    cos_x = -cos_x if (quadrant == 1.0 or quadrant == 2.0) else cos_x
+    return sin_x, cos_x
+
 
 @njit(forceinline=True, **DEVICE)
 def _sqrt(x, y):
@@ -22,22 +73,20 @@ def _sqrt(x, y):
     other as y over twice it, so neither cancels (|z| − |x| would, for |y| ≪ |x|)."""
     larger = math.sqrt(0.5 * (math.sqrt(x * x + y * y) + abs(x)))
     other = 0.5 * y / max(larger, _TINY)
-    if x >= 0.0:
-        return larger, other
-    return abs(other), math.copysign(larger, y)
+    right = x >= 0.0
+    return (larger if right else abs(other)), (other if right else math.copysign(larger, y))
 
 
 @njit(forceinline=True, **DEVICE)
 def _over(a, br, bi):
     """The real a over br + i·bi by Smith's division, as numpy divides complex numbers (so
     that sin θ₂, whose square is subtracted from 1 near grazing, rounds as the reference's)."""
-    if abs(br) >= abs(bi):
-        ratio = bi / br
-        below = br + bi * ratio
-        return a / below, -a * ratio / below
-    ratio = br / bi
-    below = br * ratio + bi
-    return a * ratio / below, -a / below
+    wide = abs(br) >= abs(bi)  # both branches' values, then the choice (a select)
+    major, minor = (br, bi) if wide else (bi, br)
+    ratio = minor / major
+    below = major + minor * ratio
+    whole, part = a / below, a * ratio / below
+    return (whole if wide else part), (-part if wide else -whole)
 
 
 @njit(forceinline=True, **DEVICE)
@@ -92,7 +141,8 @@ def thin_film_reflectance(cos_i, wavelength_nm, thickness_nm, n_film, n_sub, k_s
     # The round trip's phase factor e = exp(2iδ), δ = 2π n₁ d cos θ₁ / λ (complex).
     k = 2.0 * math.pi * n_film * thickness_nm / wavelength_nm
     grow = math.exp(-2.0 * k * c1i) if c1i != 0.0 else 1.0  # evanescent only beyond θc
-    er, ei = grow * math.cos(2.0 * k * c1r), grow * math.sin(2.0 * k * c1r)
+    sin_phase, cos_phase = sin_cos(2.0 * k * c1r)
+    er, ei = grow * cos_phase, grow * sin_phase
     rs2, below_s = _airy(r01sr, r01si, r12sr, r12si, er, ei)
     rp2, below_p = _airy(r01pr, r01pi, r12pr, r12pi, er, ei)
     # Grazing, or grazing between (nearly) equal indices: a denominator vanishes, and the

@@ -396,7 +396,10 @@ def _next_event_through(
             out[c] += beta[c] * f * mat.emission[e, c]
 
 
-@njit(forceinline=True, **DEVICE)
+# The band sum may be reassociated (this function's own adds; the film's physics inlined
+# into it keeps strict arithmetic), so that it vectorises: it sets a probability only, and
+# any order of the sum is as unbiased (it equals numpy's pairwise mean to 1e-15).
+@njit(forceinline=True, fastmath={"reassoc"}, **DEVICE)
 def _film_choice(mat, m, cos_i, faces, min_choice):
     """The probability that a path reflects at material m's thin film (path.py's
     film_choice): its R averaged over the spectral bands, within [min_choice,
