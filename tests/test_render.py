@@ -611,3 +611,37 @@ def test_orthographic_rays_span_the_width_with_square_pixels(resolution):
     # Tiles of rows give the same rays as the whole image.
     tile_o, _ = camera.rays(3, 7)
     np.testing.assert_allclose(tile_o, origins[3 * w : 7 * w])
+
+
+def test_the_tile_loop_gives_blas_one_thread_and_the_rest_back():
+    """While tiles render, BLAS has one thread (the kernels already keep every core busy,
+    and idle OpenBLAS threads spin beside them); after the loop, the caller's setting."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from spectral.renderer.render import run_tiles
+
+    np.ones((4, 4)) @ np.ones((4, 4))  # numpy's BLAS loaded
+
+    def blas_threads():
+        return [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]
+
+    class Transport:
+        threads = 2
+
+        def __call__(self, o, d, sample):
+            return blas_threads()
+
+    seen = {}
+
+    def store(p0, p1, threads):
+        seen[p0] = threads
+
+    with threadpool_limits(2, user_api="blas"):
+        before = blas_threads()
+        if not before or max(before) < 2:
+            pytest.skip("this BLAS takes fewer than 2 threads here")
+        spans = [(0, 1), (1, 2), (2, 3)]
+        run_tiles(spans, 3, lambda p0, p1: (p0, p1, None), store, Transport(), False)
+        assert blas_threads() == before
+    assert sorted(seen) == [0, 1, 2]
+    assert all(threads == [1] * len(before) for threads in seen.values())

@@ -539,6 +539,8 @@ def run_tiles(
     pixel ranges ``spans``, ``store(p0, p1, transport(*rays(p0, p1)))``, on up to
     ``transport.threads`` threads, with a progress bar over the tiles; an error or Ctrl-C
     in any tile stops the rest (tiles not yet started never start)."""
+    from threadpoolctl import threadpool_limits
+
     from ..progress import bar as progress_bar
 
     failed = threading.Event()
@@ -554,9 +556,13 @@ def run_tiles(
             raise
 
     # Tiles are independent and write disjoint rows of the film, and a tile's kernels and
-    # numpy work release the GIL: a thread per core renders them side by side.
+    # numpy work release the GIL: a thread per core renders them side by side. BLAS (a
+    # tile's projections are matrix products) gets one thread: the kernels already keep
+    # every core busy, and OpenBLAS's idle threads spin after each product, taking a core
+    # from them (a third of the CPU time of a path render on 2 cores; bench_path.py).
     workers = min(transport.threads, count)
     pool = ThreadPoolExecutor(workers, "spectral-tiles") if workers > 1 else None
+    blas = threadpool_limits(1, user_api="blas")
     try:
         done = map(render_tile, spans) if pool is None else pool.map(render_tile, spans)
         bar = progress_bar(done, progress, "render", unit="tile", total=count)
@@ -569,3 +575,4 @@ def run_tiles(
     finally:
         if pool is not None:  # on an error or Ctrl-C, the tiles not yet started never start
             pool.shutdown(wait=True, cancel_futures=True)
+        blas.restore_original_limits()
