@@ -334,3 +334,55 @@ radius = 1.0
 material = "grey"
 """
 """A unit sphere of grey plastic (kd 0.5, no specular) at the origin: scene TOML tables."""
+
+
+SMALL_ROUGHNESS = (0.1, 0.03, 0.01, 0.001, 0.0003)
+"""The roughnesses at which the α → 0 tests compare a rough surface with its ideal one."""
+
+
+def errors_towards_ideal(materials, objects, max_depth: int):
+    """The α → 0 limit of a rough surface, on the same random numbers: the scene
+    ``materials(α)`` and ``objects`` (beside an area light panel at y = 2 and a grey back
+    wall, both named "panel" and "wall"), lit by the panel and an ambient D65 environment
+    (no point lights: an ideal surface never shows them), path-traced at 24×18, 16 spp.
+    Returns (the spectral image's mean absolute difference from the ideal image (α = 0)
+    over the ideal image's mean, at each of :data:`SMALL_ROUGHNESS`; the RGB model's at the
+    smallest, likewise; whether α = MIN_ROUGHNESS / 2 gave the ideal images exactly)."""
+    import spectral as sp
+    from spectral.renderer.microfacet import MIN_ROUGHNESS
+
+    def render(alpha):
+        scene = sp.scene_from_dict(
+            {
+                "settings": {"shading": "physical", "integrator": "path", "grid": "400:700:20",
+                             "max_depth": max_depth},
+                "lights": [{"kind": "ambient", "spectrum": "cie:D65", "radiance": 0.3}],
+                "camera": {"position": [0, 1.0, 4], "look_at": [0, 0, 0], "fov": 40,
+                           "resolution": [24, 18], "samples": 16, "seed": 2},
+                "materials": [
+                    *materials(alpha),
+                    {"name": "panel", "diffuse": 0.0, "specular": 0.0,
+                     "emission": "cie:A", "radiance": 10},
+                    {"name": "wall", "diffuse": 0.5, "specular": 0.0},
+                ],
+                "objects": [
+                    *objects,
+                    {"kind": "rectangle", "center": [0.5, 2.0, 0.5], "normal": [0, -1, 0],
+                     "up": [0, 0, 1], "size": [1, 1], "material": "panel"},
+                    {"kind": "plane", "point": [0, 0, -2], "normal": [0, 0, 1],
+                     "material": "wall"},
+                ],
+            }
+        )  # fmt: skip
+        result = sp.render(scene, ("spectral", "rgb"), keep_spectra=True, progress=False)
+        return result.spectra, result.images["rgb"]
+
+    ideal, ideal_rgb = render(0.0)
+    errors = []
+    for alpha in SMALL_ROUGHNESS:
+        spectra, rgb = render(alpha)
+        errors.append(float(np.abs(spectra - ideal).mean()) / float(ideal.mean()))
+    rgb_error = float(np.abs(rgb - ideal_rgb).mean()) / float(ideal_rgb.mean())
+    below, below_rgb = render(0.5 * MIN_ROUGHNESS)
+    exact = bool(np.array_equal(below, ideal) and np.array_equal(below_rgb, ideal_rgb))
+    return errors, rgb_error, exact

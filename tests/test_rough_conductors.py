@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import run_cli
+from conftest import errors_towards_ideal, run_cli
 
 import spectral as sp
 from spectral.errors import SpectralError
@@ -194,49 +194,19 @@ def test_small_roughness_tends_to_the_ideal_conductor(tmp_path, compiled):
     mean at α = 0.0003 in both models (what is left is the reflected panel's edges, 2·10⁴
     times the image's mean, which a sample crosses with a probability that falls as α);
     α below MIN_ROUGHNESS is the ideal conductor exactly."""
-    from spectral.renderer.microfacet import MIN_ROUGHNESS
-
-    def render(alpha):
-        scene = sp.scene_from_dict(
-            {
-                "settings": {"shading": "physical", "integrator": "path", "grid": "400:700:20",
-                             "max_depth": 4},
-                "lights": [{"kind": "ambient", "spectrum": "cie:D65", "radiance": 0.3}],
-                "camera": {"position": [0, 1.0, 4], "look_at": [0, 0, 0], "fov": 40,
-                           "resolution": [24, 18], "samples": 16, "seed": 2},
-                "materials": [
-                    {"name": "gold", "kind": "conductor", "ior": "Au", "roughness": alpha},
-                    {"name": "copper", "kind": "conductor", "ior": "Cu", "roughness": alpha},
-                    {"name": "panel", "diffuse": 0.0, "specular": 0.0,
-                     "emission": "cie:A", "radiance": 10},
-                    {"name": "wall", "diffuse": 0.5, "specular": 0.0},
-                ],
-                "objects": [
-                    {"kind": "sphere", "center": [0, 0, 0], "radius": 0.8, "material": "gold"},
-                    {"kind": "plane", "point": [0, -0.8, 0], "normal": [0, 1, 0],
-                     "material": "copper"},
-                    {"kind": "rectangle", "center": [0.5, 2.0, 0.5], "normal": [0, -1, 0],
-                     "up": [0, 0, 1], "size": [1, 1], "material": "panel"},
-                    {"kind": "plane", "point": [0, 0, -2], "normal": [0, 0, 1],
-                     "material": "wall"},
-                ],
-            }
-        )  # fmt: skip
-        result = sp.render(scene, ("spectral", "rgb"), keep_spectra=True, progress=False)
-        return result.spectra, result.images["rgb"]
-
-    ideal, ideal_rgb = render(0.0)
-    scale = float(ideal.mean())
-    errors = []
-    for alpha in (0.1, 0.03, 0.01, 0.001, 0.0003):
-        spectra, rgb = render(alpha)
-        errors.append(float(np.abs(spectra - ideal).mean()) / scale)
+    materials = lambda alpha: [  # noqa: E731
+        {"name": "gold", "kind": "conductor", "ior": "Au", "roughness": alpha},
+        {"name": "copper", "kind": "conductor", "ior": "Cu", "roughness": alpha},
+    ]
+    objects = [
+        {"kind": "sphere", "center": [0, 0, 0], "radius": 0.8, "material": "gold"},
+        {"kind": "plane", "point": [0, -0.8, 0], "normal": [0, 1, 0], "material": "copper"},
+    ]
+    errors, rgb_error, exact = errors_towards_ideal(materials, objects, max_depth=4)
     assert errors == sorted(errors, reverse=True), errors
     assert errors[0] > 0.1 and errors[-2] < 0.03 and errors[-1] < 0.01, errors
-    assert float(np.abs(rgb - ideal_rgb).mean()) < 0.01 * float(ideal_rgb.mean())
-    below, below_rgb = render(0.5 * MIN_ROUGHNESS)
-    np.testing.assert_array_equal(below, ideal)
-    np.testing.assert_array_equal(below_rgb, ideal_rgb)
+    assert rgb_error < 0.01
+    assert exact
 
 
 ALPHAS = (0.05, 0.2, 0.5, 1.0)

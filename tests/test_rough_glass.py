@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import errors_towards_ideal
 from scipy import stats
 
 import spectral as sp
@@ -246,53 +247,21 @@ def test_small_roughness_tends_to_the_ideal_glass(compiled):
     with α (measured: 19 %, 9.1 %, 4.4 %, 0.18 %, 0.06 % of the image's mean at α = 0.1,
     0.03, 0.01, 0.001, 0.0003), below 0.5 % at α = 0.0003 in both models (the RGB model
     within 2 %); α below MIN_ROUGHNESS is ideal glass exactly."""
-    from spectral.renderer.microfacet import MIN_ROUGHNESS
-
-    def render(alpha):
-        scene = sp.scene_from_dict(
-            {
-                "settings": {"shading": "physical", "integrator": "path", "grid": "400:700:20",
-                             "max_depth": 8},
-                "lights": [{"kind": "ambient", "spectrum": "cie:D65", "radiance": 0.3}],
-                "camera": {"position": [0, 1.0, 4], "look_at": [0, 0, 0], "fov": 40,
-                           "resolution": [24, 18], "samples": 16, "seed": 2},
-                "materials": [
-                    {"name": "glass", "kind": "dielectric", "ior": 1.5, "roughness": alpha},
-                    {"name": "flint", "kind": "dielectric", "ior": "SF11", "roughness": alpha},
-                    {"name": "panel", "diffuse": 0.0, "specular": 0.0,
-                     "emission": "cie:A", "radiance": 10},
-                    {"name": "floor", "diffuse": "colorchecker:blue", "specular": 0.0},
-                    {"name": "wall", "diffuse": 0.5, "specular": 0.0},
-                ],
-                "objects": [
-                    {"kind": "sphere", "center": [-0.5, 0, 0], "radius": 0.6,
-                     "material": "glass"},
-                    {"kind": "sphere", "center": [0.7, 0, 0.2], "radius": 0.5,
-                     "material": "flint"},
-                    {"kind": "plane", "point": [0, -0.6, 0], "normal": [0, 1, 0],
-                     "material": "floor"},
-                    {"kind": "rectangle", "center": [0.5, 2.0, 0.5], "normal": [0, -1, 0],
-                     "up": [0, 0, 1], "size": [1, 1], "material": "panel"},
-                    {"kind": "plane", "point": [0, 0, -2], "normal": [0, 0, 1],
-                     "material": "wall"},
-                ],
-            }
-        )  # fmt: skip
-        result = sp.render(scene, ("spectral", "rgb"), keep_spectra=True, progress=False)
-        return result.spectra, result.images["rgb"]
-
-    ideal, ideal_rgb = render(0.0)
-    scale = float(ideal.mean())
-    errors = []
-    for alpha in (0.1, 0.03, 0.01, 0.001, 0.0003):
-        spectra, rgb = render(alpha)
-        errors.append(float(np.abs(spectra - ideal).mean()) / scale)
+    materials = lambda alpha: [  # noqa: E731
+        {"name": "glass", "kind": "dielectric", "ior": 1.5, "roughness": alpha},
+        {"name": "flint", "kind": "dielectric", "ior": "SF11", "roughness": alpha},
+        {"name": "floor", "diffuse": "colorchecker:blue", "specular": 0.0},
+    ]
+    objects = [
+        {"kind": "sphere", "center": [-0.5, 0, 0], "radius": 0.6, "material": "glass"},
+        {"kind": "sphere", "center": [0.7, 0, 0.2], "radius": 0.5, "material": "flint"},
+        {"kind": "plane", "point": [0, -0.6, 0], "normal": [0, 1, 0], "material": "floor"},
+    ]
+    errors, rgb_error, exact = errors_towards_ideal(materials, objects, max_depth=8)
     assert errors == sorted(errors, reverse=True), errors
     assert errors[0] > 0.1 and errors[-2] < 0.01 and errors[-1] < 0.005, errors
-    assert float(np.abs(rgb - ideal_rgb).mean()) < 0.02 * float(ideal_rgb.mean())
-    below, below_rgb = render(0.5 * MIN_ROUGHNESS)
-    np.testing.assert_array_equal(below, ideal)
-    np.testing.assert_array_equal(below_rgb, ideal_rgb)
+    assert rgb_error < 0.02
+    assert exact
 
 
 def test_both_models_ride_the_same_paths_on_a_neutral_scene(path_backend):
