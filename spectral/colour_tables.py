@@ -6,8 +6,10 @@ package reads from it — the CIE observers, the photopic luminous efficiency, t
 illuminants, the ColorChecker, the RGB colourspaces and their whites — are exported from
 colour-science by code on first use into one ``.npz`` file of a versioned cache, and read
 from there by later processes. Nothing is typed in: the file is made from the installed
-colour-science, and its name carries that version and this module's :data:`FORMAT`, so an
-upgrade makes a new one (tests check every table against colour-science itself).
+colour-science, and its name carries that version, this module's :data:`FORMAT` and a
+hash of its code, so an upgrade or an edit makes a new one (tests check every table
+against colour-science itself); files no install has read for :data:`UNUSED_DAYS` are
+removed when a new one is made.
 
 Light-quality metrics (CCT, Ra, TM-30: colour-science's formulas, not tables) are kept
 there too, per spectrum (:func:`remembered` / :func:`remember`), so describing a light a
@@ -27,6 +29,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import time
 import zipfile
 from collections.abc import Callable
 from functools import cache
@@ -40,7 +43,9 @@ from numpy.typing import NDArray
 from .files import write_whole
 
 FORMAT = 2
-"""The layout of the exported file; raised when what is exported changes."""
+"""The layout of the exported file; raised when what is exported changes. The cache's
+names carry it with :func:`code_digest` too, so that an edit of this module that forgets
+to raise it still makes the tables afresh."""
 
 OBSERVERS = {
     "cie1931": "CIE 1931 2 Degree Standard Observer",
@@ -96,13 +101,52 @@ def colour_version() -> str:
     return metadata.version("colour-science")
 
 
+@cache
+def code_digest() -> str:
+    """8 hex digits of a hash of this module's source: what the tables are made by."""
+    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:8]
+
+
+def _tag() -> str:
+    """What a cached table or remembered result was made with: colour-science's version,
+    :data:`FORMAT` and :func:`code_digest`."""
+    return f"{colour_version()}-tables-{FORMAT}-{code_digest()}"
+
+
 def table_file() -> Path | None:
-    """The exported tables' file for this colour-science and :data:`FORMAT` (None: no
-    cache folder, :func:`cache_folder`)."""
+    """The exported tables' file for this colour-science, :data:`FORMAT` and this module's
+    code (None: no cache folder, :func:`cache_folder`)."""
     folder = cache_folder()
     if folder is None:
         return None
-    return folder / f"colour-science-{colour_version()}-tables-{FORMAT}.npz"
+    return folder / f"colour-science-{_tag()}.npz"
+
+
+UNUSED_DAYS = 30
+"""A cached table file or remembered result not read for this many days is removed when
+tables are next exported (a new colour-science, format or code): several installs may
+share one cache, each reading its own files, so only disuse marks a file stale."""
+
+
+def _used(path: Path) -> None:
+    """Mark ``path`` as read (its modification time, refreshed at most once a day)."""
+    try:
+        if time.time() - path.stat().st_mtime > 86400:
+            os.utime(path)
+    except OSError:
+        pass
+
+
+def _prune(folder: Path) -> None:
+    """Remove the table files and remembered results in ``folder`` not read for
+    :data:`UNUSED_DAYS`; what cannot be removed is left."""
+    old = time.time() - UNUSED_DAYS * 86400
+    for path in (*folder.glob("colour-science-*-tables-*.npz"), *folder.glob("remembered/*.json")):
+        try:
+            if path.stat().st_mtime < old:
+                path.unlink()
+        except OSError:
+            pass
 
 
 def _export() -> dict[str, NDArray]:
@@ -214,14 +258,16 @@ def _stored() -> tuple[NDArray[np.float64], dict]:
         if path is None:
             raise FileNotFoundError("no cache folder")
         data, index = _read(path)
+        _used(path)
     except (OSError, ValueError):  # absent, unreadable or damaged: made again
         packed = _export()
         data, index = packed["data"], json.loads(str(packed["index"]))
         if path is not None:
             try:
                 _write(path, packed)
+                _prune(path.parent)
             except OSError:
-                pass  # a read-only home: every process makes its own, as before the cache
+                pass  # a read-only home: every process makes its own tables
     data.flags.writeable = False
     return data, index
 
@@ -327,13 +373,13 @@ def srgb_curve() -> SrgbCurve:
 
 def spectrum_key(kind: str, wavelengths: NDArray, values: NDArray) -> str:
     """A name for one result of ``kind`` on one spectrum: a hash of the kind (which should
-    name every setting of the package's own that shapes the result), this colour-science
-    and :data:`FORMAT`, and the samples' exact bytes and counts (so no split of the same
-    bytes between ``wavelengths`` and ``values`` gives the same name)."""
+    name every setting of the package's own that shapes the result), this colour-science,
+    :data:`FORMAT` and this module's code, and the samples' exact bytes and counts (so no
+    split of the same bytes between ``wavelengths`` and ``values`` gives the same name)."""
     wavelengths = np.ascontiguousarray(wavelengths, dtype=np.float64)
     values = np.ascontiguousarray(values, dtype=np.float64)
     digest = hashlib.sha256()
-    digest.update(f"{kind}|{colour_version()}|{FORMAT}|{wavelengths.size}|{values.size}|".encode())
+    digest.update(f"{kind}|{_tag()}|{wavelengths.size}|{values.size}|".encode())
     digest.update(wavelengths.tobytes())
     digest.update(values.tobytes())
     return digest.hexdigest()[:32]
@@ -353,6 +399,7 @@ def remembered(key: str) -> dict | None:
         found = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
+    _used(path)
     return found if isinstance(found, dict) else None
 
 

@@ -8,6 +8,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -129,6 +130,7 @@ def test_formula_spectra_are_remembered_exactly(fresh_cache, colour):
 
 NO_COLOUR = """
 import sys
+import time
 from spectral.cli import main
 status = main(sys.argv[1:])
 heavy = sorted(m for m in ("colour", "scipy.interpolate", "matplotlib") if m in sys.modules)
@@ -319,3 +321,35 @@ def test_submodules_stay_attributes_of_the_package():
     assert run.stdout.split() == [
         "True", "spectral.io", "False", "False", "spectral.renderer.render", "True"
     ]  # fmt: skip
+
+
+def test_a_new_export_removes_only_what_no_install_has_read_for_a_month(fresh_cache):
+    """Several installs may share a cache (each its own colour-science): making this
+    install's tables removes the files and remembered results not read for UNUSED_DAYS,
+    and keeps the recently read ones of another version; reading a file marks it used."""
+    fresh_cache.mkdir(parents=True)
+    (fresh_cache / "remembered").mkdir()
+    month = tables.UNUSED_DAYS * 86400
+    now = time.time()
+    stale = fresh_cache / "colour-science-0.4.1-tables-1.npz"
+    other = fresh_cache / "colour-science-0.4.9-tables-2-00000000.npz"
+    old_result = fresh_cache / "remembered" / "old.json"
+    for path, age in ((stale, month + 60), (other, 3600), (old_result, month + 60)):
+        path.write_text("{}")
+        os.utime(path, (now - age, now - age))
+    tables.cmfs_table("cie1931")  # exports this install's file
+    assert tables.table_file().exists() and other.exists()
+    assert not stale.exists() and not old_result.exists()
+    # a result read 2 days ago is marked used when read again
+    tables.remember("k", {"a": 1})
+    kept = fresh_cache / "remembered" / "k.json"
+    os.utime(kept, (now - 2 * 86400, now - 2 * 86400))
+    assert tables.remembered("k") == {"a": 1}
+    assert kept.stat().st_mtime > now - 60
+
+
+def test_the_cache_names_carry_a_hash_of_the_code_that_makes_them():
+    """An edit of colour_tables.py that forgets to raise FORMAT still makes new tables."""
+    name = tables.table_file().name
+    assert name.endswith(f"-tables-{tables.FORMAT}-{tables.code_digest()}.npz")
+    assert len(tables.code_digest()) == 8 and int(tables.code_digest(), 16) >= 0
