@@ -103,8 +103,15 @@ def colour_version() -> str:
 
 @cache
 def code_digest() -> str:
-    """8 hex digits of a hash of this module's source: what the tables are made by."""
-    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:8]
+    """8 hex digits of a hash of this module's source: what the tables are made by (the
+    package's version's instead where the source cannot be read, as in a frozen app)."""
+    try:
+        code = Path(__file__).read_bytes()
+    except OSError:
+        from ._version import __version__
+
+        code = __version__.encode()
+    return hashlib.sha256(code).hexdigest()[:8]
 
 
 def _tag() -> str:
