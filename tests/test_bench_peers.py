@@ -141,6 +141,23 @@ def test_the_whole_command_benchmark_times_ours_alone_without_mitsuba(monkeypatc
     assert 0 < wall < 120 and 0 < cpu < 120
 
 
+def test_the_stages_benchmark_accounts_for_a_small_render(capsys):
+    """Every stage of both small renders is printed, and they add up to the whole."""
+    bench()  # scripts/ on the path
+    stages = importlib.import_module("bench_stages")
+    assert stages.main(["--repeat", "1"]) == 0
+    out = capsys.readouterr().out
+    blocks = out.split("\n\n")[1:-1]
+    assert len(blocks) == len(stages.SCENES)
+    for block in blocks:
+        head, *rows = block.strip().splitlines()
+        whole = float(head.split(": ")[-1].split()[0])
+        seconds = {row[:16].strip(): float(row[16:].split()[0]) for row in rows}
+        assert list(seconds) == list(stages.STAGES)
+        assert sum(seconds.values()) == pytest.approx(whole, abs=0.01)
+        assert seconds["tiles"] > 0 and seconds["numba set-up"] > 0
+
+
 def test_the_dask_benchmark_renders_the_same_image_on_a_cluster(capsys):
     pytest.importorskip("distributed")
     bench()  # scripts/ on the path
