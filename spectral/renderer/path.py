@@ -1007,14 +1007,20 @@ class PathTransport:
     """The path integrator's transport: the camera samples' paths traced by
     :func:`trace_samples` (every model's channels on the same paths), each model's columns
     developed to its colour, the spectral columns through the sensor's exit for the
-    camera's channel, and kept as the spectra when asked. One batch at a time: the compiled
-    kernel spreads a batch over the cores itself. Progressive passes
+    camera's channel, and kept as the spectra when asked. Progressive passes
     (:mod:`spectral.renderer.progressive`) use the same transport."""
 
     setup: PathSetup
     models: tuple[Model, ...]
     keep_spectra: bool
-    threads: int = 1
+
+    @property
+    def threads(self) -> int:
+        """Batches at once: two on the compiled backend, whose kernel spreads each batch
+        over the cores itself, so that one batch's numpy work (camera rays, projection,
+        the film's sums: a fifth of a batch's time) runs while the other's paths are
+        traced, not with the cores idle (bench_path.py); one on numpy."""
+        return 2 if self.setup.backend == "compiled" else 1
 
     def __call__(
         self, o: NDArray[np.float64], d: NDArray[np.float64], sample: NDArray[np.int64]
