@@ -226,6 +226,61 @@ def test_thin_films_match_the_numpy_integrator(sampler):
     assert_same(*traced_both_ways(sc, ("spectral", "rgb", "prefiltered"), sampler=sampler))
 
 
+def graded(start, stop, top, bottom):
+    """A film thickness from ``start`` nm at the point ``top`` to ``stop`` nm at ``bottom``."""
+    return {"gradient": [start, stop], "from": top, "to": bottom}
+
+
+def graded_films():
+    """:func:`thin_films` with thicknesses that vary over each surface (a draining
+    bubble, gradients across a coated gold sphere, a rough coated copper sphere, coated
+    clear glass and coated dispersive flint), each gradient's ends inside its object, so
+    that some hits are clamped and some are between."""
+    return scene(
+        {"max_depth": 8},
+        lights=[
+            {"kind": "point", "position": [1, 3, 2], "spectrum": "cie:D65", "intensity": 5},
+            {"kind": "ambient", "spectrum": "constant:1", "radiance": 0.5},
+        ],
+        materials=[
+            {"name": "bubble", "kind": "thin_film",
+             "film": {"thickness_nm": graded(120, 900, [-0.9, 0.4, 0.3], [-0.9, -0.4, 0.3]),
+                      "ior": 1.33}},
+            {"name": "gold", "kind": "conductor", "ior": "Au",
+             "film": {"thickness_nm": graded(40, 400, [0.5, 0, 0.3], [1.3, 0.2, 0.6]),
+                      "ior": 1.45}},
+            {"name": "copper", "kind": "conductor", "ior": "Cu", "roughness": 0.3,
+             "film": {"thickness_nm": graded(500, 100, [0.2, -0.6, -2], [0.2, 0.5, -2]),
+                      "ior": 1.45}},
+            {"name": "lens", "kind": "dielectric", "ior": 1.52,
+             "film": {"thickness_nm": graded(60, 300, [-0.3, 0, 0.8], [0.3, 0.2, 0.8]),
+                      "ior": 1.38}},
+            {"name": "flint", "kind": "dielectric", "ior": "N-SF11",
+             "film": {"thickness_nm": graded(700, 200, [0, 0.1, -0.8], [0, 0.8, -0.8]),
+                      "ior": 1.38}},
+            {"name": "floor", "diffuse": 0.6, "specular": 0.1, "exponent": 8},
+        ],
+        objects=[
+            {"kind": "sphere", "center": [-0.9, 0, 0.3], "radius": 0.5, "material": "bubble"},
+            {"kind": "sphere", "center": [0.9, 0, 0.3], "radius": 0.5, "material": "gold"},
+            {"kind": "sphere", "center": [0.2, -0.1, -2], "radius": 0.6, "material": "copper"},
+            {"kind": "sphere", "center": [0.0, 0.1, 0.8], "radius": 0.35, "material": "lens"},
+            {"kind": "sphere", "center": [0.0, 0.4, -0.8], "radius": 0.5, "material": "flint"},
+            {"kind": "plane", "point": [0, -0.7, 0], "normal": [0, 1, 0], "material": "floor"},
+        ],
+    )  # fmt: skip
+
+
+def test_graded_films_match_the_numpy_integrator(sampler):
+    """The film's thickness at each hit, in both integrators: the same paths to 1e-9."""
+    sc = graded_films()
+    setup = path_setup(sc, ("spectral",), None, False, sc.camera)
+    assert np.count_nonzero(setup.tables.film_change) == 5
+    assert_same(*traced_both_ways(sc, ("spectral", "rgb", "prefiltered"), sampler=sampler))
+    constant = path_setup(thin_films(), ("spectral",), None, False, sc.camera).tables
+    assert not constant.film_change.any() and not constant.film_axis.any()
+
+
 def rough_conductors():
     """Rough gold, silver and coated copper (GGX α 0.05, 0.3, 0.6), a conductor whose α is
     below the mirror limit, a Phong floor, under a point, a spot and a directional light,

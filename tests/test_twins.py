@@ -7,8 +7,10 @@ and the classic factors (:mod:`spectral.renderer.bsdf_kernel` vs
 :mod:`spectral.renderer.bsdf` and :func:`spectral.renderer.phong.geometric_factors`),
 lights' geometry and area-light samples (:mod:`spectral.scene.lights_kernel` vs
 :mod:`spectral.scene.lights`), the counter hash (:mod:`spectral.rng_kernel` vs
-:mod:`spectral.rng`) and checker textures (:mod:`spectral.scene.materials_kernel` vs
-:func:`spectral.scene.materials.textured_materials`) and the reradiation product of
+:mod:`spectral.rng`), checker textures and film thicknesses
+(:mod:`spectral.scene.materials_kernel` vs
+:func:`spectral.scene.materials.textured_materials` and
+:func:`spectral.scene.materials.film_thickness_at`) and the reradiation product of
 fluorescence (:mod:`spectral.spectra.bispectral_kernel` vs
 :func:`spectral.spectra.bispectral.reradiated`). Each is called here through a small
 ``@njit`` wrapper (they are ``inline="always"``: the wrapper compiles them as the kernels
@@ -26,7 +28,7 @@ of 1e-14 or 1e-12; the Phong lobe's cos^p terms are held to max(RTOL, 4(p + 2)ε
 floor ATOL·(p + 2) (:func:`lobe_close`: cos moved by 1 ulp moves cos^p by p ulps); the
 lobe's sampled cosine u^(1/(p+1)) is held to numpy's to 1 ulp, and its direction to
 numpy's formula from that cosine (√(1 − cos²) magnifies the ulp near cos = 1). The counter
-hash and the checker cells are exact."""
+hash, the checker cells and the film thicknesses are exact."""
 
 from __future__ import annotations
 
@@ -54,7 +56,14 @@ from spectral.renderer.tables import direct_light_record
 from spectral.scene import lights_kernel as LK
 from spectral.scene import materials_kernel as MK
 from spectral.scene.lights import Light, area_lights, spot_factor
-from spectral.scene.materials import Checker, Material, textured_materials
+from spectral.scene.materials import (
+    Checker,
+    FilmGradient,
+    Material,
+    ThinFilm,
+    film_thickness_at,
+    textured_materials,
+)
 from spectral.scene.settings import Settings
 from spectral.spectra import bispectral
 from spectral.spectra import bispectral_kernel as SK
@@ -908,6 +917,38 @@ def test_surface_uv_is_the_numpy_surface_uv(k, a, b):
     want_u, want_v = obj.surface_uv(world[None])
     got = _surface_uv(geo.shapes[k], geo.uv_axes[k], geo.uv_point[k], world)
     close(got, [want_u[0], want_v[0]], atol=1e-12)  # coordinates up to 50 in size
+
+
+# --- film thicknesses -------------------------------------------------------------------------
+
+
+@njit(**JIT_TEST)
+def _film_thickness_at(thickness, change, origin, axis, p):
+    return MK.film_thickness_at(thickness, change, origin, axis, p[0], p[1], p[2])
+
+
+points = st.tuples(*[st.floats(-50.0, 50.0)] * 3).map(np.array)
+thicknesses = st.one_of(st.floats(0.0, 3000.0), st.just(0.0))
+
+
+@SETTINGS
+@given(thicknesses, thicknesses, points, points, points, st.sampled_from(["graded", "flat"]))
+def test_film_thickness_is_the_numpy_thickness_bit_for_bit(start, stop, a, b, p, form):
+    """A graded film between two world points (hits before, between and beyond them) and
+    a constant one (``stop`` ignored): the same operations in the same order, so the same
+    number; the constant film's is its thickness exactly."""
+    assume(form == "flat" or float((b - a) @ (b - a)) > 1e-6)
+    film = ThinFilm(start, None)
+    if form == "graded":
+        film = ThinFilm(start, None, FilmGradient(stop, a, b))
+    row = film.thickness_row()
+    want = film_thickness_at(*row, p[None])[0]
+    assert _film_thickness_at(*row, p) == want
+    assert film.thickness_at(p) == want
+    if form == "flat":
+        assert want == start
+    else:
+        assert min(start, stop) - 1e-9 <= want <= max(start, stop) + 1e-9
 
 
 @njit(**JIT_TEST)

@@ -127,7 +127,7 @@ from .raycast import (
     visibility,
 )
 from .sampler import DEFAULT_SAMPLER, vertex_dimensions, vertex_numbers
-from .tables import ChannelTables, PhongProducts, channel_tables, join_tables
+from .tables import ChannelTables, PhongProducts, channel_tables, film_thickness, join_tables
 
 if TYPE_CHECKING:
     from .render import RenderRequest
@@ -214,28 +214,34 @@ def path_choices(scene: Scene) -> Choices:
     )  # fmt: skip
 
 
-def film_choice(choices: Choices, m, cos_i, n_substrate, n_outside) -> NDArray[np.float64]:
+def film_choice(
+    choices: Choices, m, cos_i, thickness, n_substrate, n_outside
+) -> NDArray[np.float64]:
     """The probability (R,) that a path reflects at a thin film (materials ``m`` (R,) at
-    ``cos_i`` (R,), on a substrate of real index ``n_substrate``, seen from ``n_outside``:
-    (R, Nλ) per spectral band, or one value): the film's reflectance averaged over the
+    ``cos_i`` (R,), ``thickness`` (R,) nm at the hit (:func:`film_thickness`), on a
+    substrate of real index ``n_substrate``, seen from ``n_outside``: (R, Nλ) per
+    spectral band, or one value): the film's reflectance averaged over the
     spectral bands, within [P₀, 1 − P₀] (P₀ ``choices.min_film_choice``). A number of
     the material and the geometry alone, so every model takes the same branch; each
     channel's weight R/P or (1 − R)/(1 − P) keeps its own expected light."""
     r = thin_film_reflectance(
-        cos_i[:, None], choices.band_wavelength, choices.film_thickness[m][:, None],
-        choices.film_n_bands[m], n_substrate, 0.0, n_outside,
+        cos_i[:, None], choices.band_wavelength, thickness[:, None], choices.film_n_bands[m],
+        n_substrate, 0.0, n_outside,
     )  # fmt: skip
     low = choices.min_film_choice
     return np.clip(r.mean(axis=1), low, 1.0 - low)
 
 
-def film_reflectance(tables: ChannelTables, m, cos_i, n_substrate, k_substrate, n_outside):
+def film_reflectance(
+    tables: ChannelTables, m, cos_i, thickness, n_substrate, k_substrate, n_outside
+) -> NDArray[np.float64]:
     """The unpolarised reflectance (R, C) of the thin film of materials ``m`` (R,) at
-    ``cos_i`` (R,) per channel, at each channel's wavelength, on a substrate n + ik (per
-    row and channel, or one value) seen from ``n_outside``
+    ``cos_i`` (R,), ``thickness`` (R,) nm at the hit (:func:`film_thickness`), per
+    channel, at each channel's wavelength, on a substrate n + ik (per row and channel, or
+    one value) seen from ``n_outside``
     (:func:`spectral.optics.thin_film.thin_film_reflectance`)."""
     return thin_film_reflectance(
-        cos_i[:, None], tables.wavelength, tables.film_thickness[m][:, None], tables.film_n[m],
+        cos_i[:, None], tables.wavelength, thickness[:, None], tables.film_n[m],
         n_substrate, k_substrate, n_outside,
     )  # fmt: skip
 
@@ -548,15 +554,17 @@ def glass_choice(choices: Choices, m, leaving, cos_i) -> NDArray[np.float64]:
     return fresnel_dielectric(cos_i, np.where(leaving, n, 1.0 / n))
 
 
-def conductor_reflectance(tables: ChannelTables, m, cos_i) -> NDArray[np.float64]:
+def conductor_reflectance(tables: ChannelTables, m, cos_i, position) -> NDArray[np.float64]:
     """The reflectance (R, C) of conductors ``m`` (R,) at ``cos_i`` (R,) per channel: the
     Fresnel reflectance of their n + ik (:func:`spectral.optics.fresnel_conductor`), or a
-    coated one's film over the metal seen from outside (:func:`film_reflectance`)."""
+    coated one's film (its thickness at the hit ``position`` (R, 3), world units) over
+    the metal seen from outside (:func:`film_reflectance`)."""
     r = fresnel_conductor(cos_i[:, None], tables.n[m], tables.k[m])
     coated = np.flatnonzero(np.isfinite(tables.film_thickness[m]))
     if coated.size:
         mc = m[coated]
-        r[coated] = film_reflectance(tables, mc, cos_i[coated], tables.n[mc], tables.k[mc], 1.0)
+        d = film_thickness(tables, mc, position[coated])
+        r[coated] = film_reflectance(tables, mc, cos_i[coated], d, tables.n[mc], tables.k[mc], 1.0)
     return r
 
 
@@ -584,7 +592,7 @@ def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position
 
     def reflectance(g, cos):  # of the hits g (indices into these) at cosines cos
         if leaving is None:
-            return conductor_reflectance(tables, material[g], cos)
+            return conductor_reflectance(tables, material[g], cos, position[g])
         return glass_reflectance(tables, material[g], leaving[g], cos)
 
     if tables.light.shape[0]:
@@ -720,7 +728,7 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
     if metal.size:  # ideal: the mirror direction, kr or the (coated) conductor's reflectance
         m = material[metal]
         direction[metal] = mirrored[metal]
-        fresnel = conductor_reflectance(tables, m, np.abs(cos_o[metal]))
+        fresnel = conductor_reflectance(tables, m, np.abs(cos_o[metal]), position[metal])
         weight[metal] = np.where((kind[metal] == KIND_MIRROR)[:, None], tables.mirror[m], fresnel)
     rough = np.flatnonzero(rough)
     if rough.size:  # a visible normal drawn from the view, F at it per channel (G₂/G₁ each)
@@ -729,14 +737,15 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
             normal[rough], wo[rough], tables.roughness[m], u[rough, 1], u[rough, 2]
         )
         direction[rough] = wi
-        weight[rough] = conductor_reflectance(tables, m, cos_om) * g[:, None]
+        weight[rough] = conductor_reflectance(tables, m, cos_om, position[rough]) * g[:, None]
         pdf[rough] = p
     free = np.flatnonzero(kind == KIND_THIN_FILM)
     if free.size:  # a film alone in air: reflects R, or passes straight on with 1 − R
         m = material[free]
         cos_i = np.abs(cos_o[free])
-        r = film_reflectance(tables, m, cos_i, 1.0, 0.0, 1.0)
-        p_reflect = film_choice(choices, m, cos_i, 1.0, 1.0)
+        d = film_thickness(tables, m, position[free])
+        r = film_reflectance(tables, m, cos_i, d, 1.0, 0.0, 1.0)
+        p_reflect = film_choice(choices, m, cos_i, d, 1.0, 1.0)
         take_reflect = u[free, 0] < p_reflect
         weight[free] = np.where(
             take_reflect[:, None], r / p_reflect[:, None], (1.0 - r) / (1.0 - p_reflect)[:, None]
@@ -763,12 +772,13 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
         if coated.size:  # the film on the glass's outer face, met from either side
             mc, out = m[coated], leaving[coated]
             n_c, n_b = tables.n[mc], choices.n_bands[mc]
+            d = film_thickness(tables, mc, position[glass[coated]])
             r[coated] = film_reflectance(
-                tables, mc, cos_i[coated], np.where(out[:, None], 1.0, n_c), 0.0,
+                tables, mc, cos_i[coated], d, np.where(out[:, None], 1.0, n_c), 0.0,
                 np.where(out[:, None], n_c, 1.0),
             )  # fmt: skip
             p_reflect[coated] = film_choice(
-                choices, mc, cos_i[coated], np.where(out[:, None], 1.0, n_b),
+                choices, mc, cos_i[coated], d, np.where(out[:, None], 1.0, n_b),
                 np.where(out[:, None], n_b, 1.0),
             )  # fmt: skip
         t_dir, _ = refract(-wo[glass], normal[glass], eta_one)

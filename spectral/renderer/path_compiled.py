@@ -25,7 +25,10 @@ Packed layout (named tuples of C-contiguous arrays, lengths in world units):
   D[out, in] over the joined channels (the RGB groups' diagonal), ``reradiation_span``
   (F, C, 2) each row's span of non-zero entries and ``emission_reradiated`` (F, M, C)
   each matrix applied to each material's emission (D @ Le); thin films: each channel's
-  ``wavelength`` (nm), ``film_thickness`` (M,) nm (NaN: none), ``film_n`` (M, C), and the
+  ``wavelength`` (nm), ``film_thickness`` (M,) nm (NaN: none; at the gradient's origin),
+  the gradient's ``film_change`` (M,) nm, ``film_origin`` (M, 3) and ``film_axis`` (M, 3)
+  (zeros: constant; :func:`spectral.scene.materials_kernel.film_thickness_at`),
+  ``film_n`` (M, C), and the
   branch probability's ``film_n_bands`` (M, Nλ) at the spectral ``band_wavelength`` (Nλ,);
   a rough conductor's or dielectric's GGX ``roughness`` (M,) (0: smooth) and the point,
   spot and directional lights' amounts per channel ``light`` (L, C), which its BRDF
@@ -73,7 +76,7 @@ Surfaces = namedtuple(
     "environment background band kind exponent p_diffuse p_lobe p_mirror survival eta "
     "n_bands dispersive emits two_sided checker_twin checker_scale has_lobe fluorescent "
     "reradiation reradiation_span emission_reradiated wavelength film_thickness film_n "
-    "film_n_bands band_wavelength roughness light",
+    "film_n_bands band_wavelength roughness light film_change film_origin film_axis",
 )
 SURFACES = {
     "diffuse": "f8 2", "specular": "f8 2", "mirror": "f8 2", "n": "f8 2", "k": "f8 2",
@@ -85,7 +88,8 @@ SURFACES = {
     "checker_scale": "f8 1", "has_lobe": "b1 1", "fluorescent": "i8 1", "reradiation": "f8 3",
     "reradiation_span": "i8 3", "emission_reradiated": "f8 3", "wavelength": "f8 1",
     "film_thickness": "f8 1", "film_n": "f8 2", "film_n_bands": "f8 2", "band_wavelength": "f8 1",
-    "roughness": "f8 1", "light": "f8 2",
+    "roughness": "f8 1", "light": "f8 2", "film_change": "f8 1", "film_origin": "f8 2",
+    "film_axis": "f8 2",
 }  # fmt: skip
 """The dtype and dimensions of every field of :data:`Surfaces` (checked by name when
 packed: :func:`spectral.backend.kernel_record`)."""
@@ -204,6 +208,8 @@ def _surfaces(scene, tables, choices) -> Surfaces:
         film_thickness=_c(tables.film_thickness), film_n=_c(tables.film_n),
         film_n_bands=_c(choices.film_n_bands), band_wavelength=_c(choices.band_wavelength),
         roughness=_c(tables.roughness), light=_c(tables.light),
+        film_change=_c(tables.film_change), film_origin=_c(tables.film_origin),
+        film_axis=_c(tables.film_axis),
     )  # fmt: skip
 
 

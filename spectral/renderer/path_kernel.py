@@ -47,7 +47,7 @@ from ..optics.fresnel_kernel import fresnel_conductor, fresnel_dielectric, refle
 from ..optics.thin_film_kernel import thin_film_reflectance
 from ..rays.kernels import any_hit, nearest_hit
 from ..scene.lights_kernel import record_geometry, sample_emitter, towards
-from ..scene.materials_kernel import checker_odd, surface_uv
+from ..scene.materials_kernel import checker_odd, film_thickness_at, surface_uv
 from ..scene.shapes_kernel import BOX, MESH, SPHERE, analytic_normal, unit_vector
 from ..spectra.bispectral_kernel import reradiated
 from .bsdf_kernel import (
@@ -248,11 +248,21 @@ def _next_event(
 
 
 @njit(forceinline=True, **DEVICE)
-def _conductor_reflectance(mat, m, cos_i, out):
+def _film_thickness(mat, m, px, py, pz):
+    """Material m's thin-film thickness (nm) at the hit p (world units; NaN: no film)
+    (path.py's film_thickness)."""
+    return film_thickness_at(
+        mat.film_thickness[m], mat.film_change[m], mat.film_origin[m], mat.film_axis[m],
+        px, py, pz,
+    )  # fmt: skip
+
+
+@njit(forceinline=True, **DEVICE)
+def _conductor_reflectance(mat, m, cos_i, thickness, out):
     """Each channel's reflectance of conductor m at cos_i into ``out`` (C,) (path.py's
-    conductor_reflectance): the Fresnel reflectance of its n + ik, or its film's over the
-    metal seen from outside; one loop per case, so that the Fresnel loop vectorises."""
-    thickness = mat.film_thickness[m]
+    conductor_reflectance): the Fresnel reflectance of its n + ik, or its film's
+    (``thickness`` nm at the hit, NaN: none) over the metal seen from outside; one loop
+    per case, so that the Fresnel loop vectorises."""
     if thickness == thickness:
         for c in range(out.shape[0]):
             out[c] = thin_film_reflectance(
@@ -265,16 +275,17 @@ def _conductor_reflectance(mat, m, cos_i, out):
 
 
 @njit(forceinline=True, **DEVICE)
-def _rough_reflectance(mat, m, glass, leaving, cos_i, out):
+def _rough_reflectance(mat, m, glass, leaving, cos_i, thickness, out):
     """Each channel's reflectance at cos_i into ``out`` (C,) of a rough conductor
-    (:func:`_conductor_reflectance`) or, where ``glass``, a rough dielectric met from
-    outside or, where ``leaving``, from inside (path.py's glass_reflectance)."""
+    (:func:`_conductor_reflectance`, its film ``thickness`` nm at the hit) or, where
+    ``glass``, a rough dielectric met from outside or, where ``leaving``, from inside
+    (path.py's glass_reflectance)."""
     if glass:
         for c in range(out.shape[0]):
             n_c = mat.n[m, c]
             out[c] = fresnel_dielectric(cos_i, n_c if leaving else 1.0 / n_c)
     else:
-        _conductor_reflectance(mat, m, cos_i, out)
+        _conductor_reflectance(mat, m, cos_i, thickness, out)
 
 
 @njit(forceinline=True, **DEVICE)
@@ -290,6 +301,7 @@ def _next_event_rough(
     ``r_scratch`` (C,) holds the reflectance towards each light."""
     eps = prm.eps
     alpha = mat.roughness[m]
+    thickness = _film_thickness(mat, m, px, py, pz)  # a coated conductor's film here
     n_channels = out.shape[0]
     n_lights = lights.kind.shape[0]
     if n_lights > 0:
@@ -306,7 +318,7 @@ def _next_event_rough(
                 bvh, stack, sx, sy, sz, lx, ly, lz, reach
             ):
                 continue
-            _rough_reflectance(mat, m, glass, leaving, cos_h, r_scratch)
+            _rough_reflectance(mat, m, glass, leaving, cos_h, thickness, r_scratch)
             for c in range(n_channels):
                 acc[c] += lobe * r_scratch[c] * mat.light[i, c]
         for c in range(n_channels):
@@ -328,7 +340,7 @@ def _next_event_rough(
         w = power_heuristic(pdf_light, pdf_bsdf) / pdf_light
         lw = lobe * w
         e = emit.material[i]
-        _rough_reflectance(mat, m, glass, leaving, cos_h, r_scratch)
+        _rough_reflectance(mat, m, glass, leaving, cos_h, thickness, r_scratch)
         for c in range(n_channels):
             f = r_scratch[c] * lw
             out[c] += beta[c] * f * mat.emission[e, c]
@@ -368,7 +380,7 @@ def _next_event_through(
                 bvh, stack, sx, sy, sz, lx, ly, lz, reach
             ):
                 continue
-            _rough_reflectance(mat, m, True, True, cos_h, r_scratch)
+            _rough_reflectance(mat, m, True, True, cos_h, np.nan, r_scratch)
             for c in range(n_channels):
                 acc[c] += lobe * (1.0 - r_scratch[c]) * mat.light[i, c]
         for c in range(n_channels):
@@ -390,18 +402,18 @@ def _next_event_through(
         w = power_heuristic(pdf_light, pdf_bsdf) / pdf_light
         lw = lobe * w
         e = emit.material[i]
-        _rough_reflectance(mat, m, True, True, cos_h, r_scratch)
+        _rough_reflectance(mat, m, True, True, cos_h, np.nan, r_scratch)
         for c in range(n_channels):
             f = (1.0 - r_scratch[c]) * lw
             out[c] += beta[c] * f * mat.emission[e, c]
 
 
 @njit(forceinline=True, **DEVICE)
-def _film_choice(mat, m, cos_i, faces, min_choice):
+def _film_choice(mat, m, cos_i, thickness, faces, min_choice):
     """The probability that a path reflects at material m's thin film (path.py's
-    film_choice): its R averaged over the spectral bands, within [min_choice,
-    1 − min_choice]; ``faces``: the film in air, on glass seen from outside, or under it
-    seen from inside."""
+    film_choice), ``thickness`` nm at the hit: its R averaged over the spectral bands,
+    within [min_choice, 1 − min_choice]; ``faces``: the film in air, on glass seen from
+    outside, or under it seen from inside."""
     count_b = mat.film_n_bands.shape[1]
     total = 0.0
     for b in range(count_b):
@@ -411,8 +423,8 @@ def _film_choice(mat, m, cos_i, faces, min_choice):
         elif faces == FILM_UNDER_GLASS:
             n_out = mat.n_bands[m, b]
         total += thin_film_reflectance(
-            cos_i, mat.band_wavelength[b], mat.film_thickness[m], mat.film_n_bands[m, b],
-            n_sub, 0.0, n_out,
+            cos_i, mat.band_wavelength[b], thickness, mat.film_n_bands[m, b], n_sub, 0.0,
+            n_out,
         )  # fmt: skip
     return min(max(total / count_b, min_choice), 1.0 - min_choice)
 
@@ -573,7 +585,7 @@ def trace_path(
             ndx, ndy, ndz, g, cos_om, pdf_new = sample_rough(
                 nx, ny, nz, wox, woy, woz, mat.roughness[m], u1, u2
             )
-            _conductor_reflectance(mat, m, cos_om, weight)
+            _conductor_reflectance(mat, m, cos_om, _film_thickness(mat, m, px, py, pz), weight)
             for c in range(n_channels):
                 weight[c] *= g
         elif rough_glass:  # path.py's _scatter_rough_glass: reflect about m or refract through it
@@ -583,7 +595,7 @@ def trace_path(
             n_one = mat.eta[m]
             eta_one = n_one if leaving else 1.0 / n_one
             mx, my, mz, cos_om = sample_rough_glass(nx, ny, nz, wox, woy, woz, alpha, u1, u2)
-            _rough_reflectance(mat, m, True, leaving, cos_om, r_scratch)
+            _rough_reflectance(mat, m, True, leaving, cos_om, np.nan, r_scratch)
             p_reflect = fresnel_dielectric(cos_om, eta_one)
             p_mis = p_reflect
             if mat.dispersive[m]:
@@ -623,11 +635,12 @@ def trace_path(
                 for c in range(n_channels):
                     weight[c] = mat.mirror[m, c]
             else:  # the Fresnel reflectance, or a film's over the metal
-                _conductor_reflectance(mat, m, cos_o, weight)
+                thickness = _film_thickness(mat, m, px, py, pz)
+                _conductor_reflectance(mat, m, cos_o, thickness, weight)
         elif kind == KIND_THIN_FILM:  # a film in air: reflect with R or pass on with 1 − R
             cos_i = abs(_dot(wox, woy, woz, nx, ny, nz))
-            thickness = mat.film_thickness[m]
-            p_reflect = _film_choice(mat, m, cos_i, FILM_IN_AIR, prm.min_film_choice)
+            thickness = _film_thickness(mat, m, px, py, pz)
+            p_reflect = _film_choice(mat, m, cos_i, thickness, FILM_IN_AIR, prm.min_film_choice)
             take_reflect = u0 < p_reflect
             for c in range(n_channels):
                 r = thin_film_reflectance(
@@ -644,7 +657,7 @@ def trace_path(
             cos_i = abs(_dot(wox, woy, woz, nx, ny, nz))
             n_one = mat.eta[m]
             eta_one = n_one if leaving else 1.0 / n_one
-            thickness = mat.film_thickness[m]
+            thickness = _film_thickness(mat, m, px, py, pz)
             coated = thickness == thickness
             for c in range(n_channels):
                 n_c = mat.n[m, c]
@@ -658,7 +671,7 @@ def trace_path(
             p_film = -1.0
             if coated:
                 faces = FILM_UNDER_GLASS if leaving else FILM_ON_GLASS
-                p_film = _film_choice(mat, m, cos_i, faces, prm.min_film_choice)
+                p_film = _film_choice(mat, m, cos_i, thickness, faces, prm.min_film_choice)
             if mat.dispersive[m]:
                 u3 = sample_1d(prm.sampler, key, sample, depth, 3)
                 hero = min(int(u3 * mat.n_bands.shape[1]), mat.n_bands.shape[1] - 1)

@@ -49,6 +49,7 @@ from ..rgbmodel.fluorescence import RGB_MODELS
 from ..rgbmodel.inputs import given_rgb_applies, light_rgb, material_rgb, prepare
 from ..scene.lights import Light
 from ..scene.loader import Scene
+from ..scene.materials import film_thickness_at
 from . import film
 
 Group = Literal["spectral", "projected", "rgb", "rgb-d65", "rgb-reduced", "prefiltered"]
@@ -115,7 +116,8 @@ class ChannelTables:
     """(C,) nm: the wavelength each channel's thin films are evaluated at (the band's own;
     an RGB channel's where its colour-matching function peaks)."""
     film_thickness: NDArray[np.float64]
-    """(M,) nm: each material's thin film's thickness (NaN: it has none)."""
+    """(M,) nm: each material's thin film's thickness (NaN: it has none), at its
+    gradient's origin where it varies (:func:`film_thickness`)."""
     film_n: NDArray[np.float64]
     """(M, C): each material's film index per channel (1 where there is none)."""
     roughness: NDArray[np.float64]
@@ -127,6 +129,14 @@ class ChannelTables:
     unit (the spectral group's spectrum, the RGB groups' colour): the E_i of ``phong``'s
     products, alone, for the BRDFs that are not a coefficient times a factor (a rough
     conductor's, whose Fresnel reflectance depends on the channel and the angle)."""
+    film_change: NDArray[np.float64]
+    """(M,) nm: each film's thickness change from its gradient's origin to its end (0: a
+    constant film, or none), the same in every group."""
+    film_origin: NDArray[np.float64]
+    """(M, 3) world units: each film gradient's origin (zeros: constant, or none)."""
+    film_axis: NDArray[np.float64]
+    """(M, 3) per world unit: each film gradient's segment over its squared length (zeros:
+    constant, or none); see :meth:`spectral.scene.materials.ThinFilm.thickness_row`."""
 
     @property
     def channels(self) -> int:
@@ -286,14 +296,15 @@ def channel_tables(
         np.array(emission, dtype=np.float64).reshape(m_count, c), ambient_light, background,
         band, dispersive, monotonic, fluorescent, reradiation, wavelength, film_thickness,
         film_n, roughness, np.array(e, dtype=np.float64).reshape(len(lights), c),
+        *_film_gradients(scene),
     )  # fmt: skip
 
 
 def _films(
     scene: Scene, wavelength: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Each material's thin film: thickness (M,) nm (NaN: none) and index per channel
-    (M, C) at ``wavelength`` (C,) nm (1: none)."""
+    """Each material's thin film: thickness (M,) nm (NaN: none; at its gradient's origin
+    where it varies) and index per channel (M, C) at ``wavelength`` (C,) nm (1: none)."""
     m, c = len(scene.materials), len(wavelength)
     thickness, n = np.full(m, np.nan), np.ones((m, c))
     for i, material in enumerate(scene.materials):
@@ -301,6 +312,33 @@ def _films(
             thickness[i] = material.film.thickness_nm
             n[i] = material.film.ior.n(wavelength)
     return thickness, n
+
+
+def _film_gradients(
+    scene: Scene,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Each material's film gradient: thickness change (M,) nm, origin (M, 3) world units
+    and axis (M, 3) per world unit (:meth:`~spectral.scene.materials.ThinFilm.thickness_row`;
+    zeros for a constant film or none, whose thickness then stays ``film_thickness``)."""
+    m = len(scene.materials)
+    change, origin, axis = np.zeros(m), np.zeros((m, 3)), np.zeros((m, 3))
+    for i, material in enumerate(scene.materials):
+        if material.film is not None:
+            _, change[i], origin[i], axis[i] = material.film.thickness_row()
+    return change, origin, axis
+
+
+def film_thickness(
+    tables: ChannelTables, material: NDArray[np.intp], position: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The thin-film thickness (R,) nm at hits of ``material`` (R,) at world ``position``
+    (R, 3) (NaN where the material has no film), from the tables' rows
+    (:func:`spectral.scene.materials.film_thickness_at`)."""
+    m = material
+    return film_thickness_at(
+        tables.film_thickness[m], tables.film_change[m], tables.film_origin[m],
+        tables.film_axis[m], position,
+    )  # fmt: skip
 
 
 def _d65_appearance(
@@ -363,7 +401,8 @@ def _projected(scene: Scene, exit: Projection | film.SensorExit | None) -> Chann
         phong, zeros, zeros, zeros, ones, zeros, ones, zeros, np.zeros(c), background,
         np.zeros((m, c), dtype=np.intp), np.zeros(m, dtype=bool), np.ones(m, dtype=bool),
         full.fluorescent, np.zeros((f, c, c)), np.zeros(c), np.full(m, np.nan), ones,
-        full.roughness, np.zeros((full.light.shape[0], c)),
+        full.roughness, np.zeros((full.light.shape[0], c)), np.zeros(m), np.zeros((m, 3)),
+        np.zeros((m, 3)),
     )  # fmt: skip
 
 
@@ -409,7 +448,8 @@ def join_tables(parts: list[ChannelTables]) -> ChannelTables:
         *(cat([getattr(p.phong, f) for p in parts]) for f in ("ambient", "diffuse", "specular"))
     )
     out = {"phong": phong, "dispersive": parts[0].dispersive, "monotonic": parts[0].monotonic}
-    out["film_thickness"] = parts[0].film_thickness
+    for f in FILM_FIELDS:
+        out[f] = getattr(parts[0], f)
     out["roughness"] = parts[0].roughness
     out["fluorescent"] = parts[0].fluorescent
     out["reradiation"] = _block_diagonal([p.reradiation for p in parts])
@@ -434,7 +474,7 @@ def take_channels(tables: ChannelTables, channels) -> ChannelTables:
         phong=phong, background=background, dispersive=tables.dispersive,
         monotonic=tables.monotonic, fluorescent=tables.fluorescent,
         reradiation=tables.reradiation[:, channels, :][..., channels],
-        film_thickness=tables.film_thickness, roughness=tables.roughness, **out,
+        roughness=tables.roughness, **{f: getattr(tables, f) for f in FILM_FIELDS}, **out,
     )  # fmt: skip
 
 
@@ -452,9 +492,12 @@ def _block_diagonal(blocks: list[NDArray[np.float64]]) -> NDArray[np.float64]:
     return out
 
 
+FILM_FIELDS = ("film_thickness", "film_change", "film_origin", "film_axis")
+"""A film's thickness and gradient per material: no channel axis, the same in every group."""
+
 PER_MATERIAL_FIELDS = (
     "phong", "background", "dispersive", "monotonic", "fluorescent", "reradiation",
-    "film_thickness", "roughness",
+    "roughness", *FILM_FIELDS,
 )  # fmt: skip
 """The fields joined and taken by hand: no channel axis last (or a matrix of channels)."""
 

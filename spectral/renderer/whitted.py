@@ -83,7 +83,7 @@ from .raycast import (
     trace,
     visibility,
 )
-from .tables import ChannelTables, PhongProducts, channel_tables
+from .tables import ChannelTables, PhongProducts, channel_tables, film_thickness
 
 if TYPE_CHECKING:
     from .render import RenderRequest
@@ -304,13 +304,15 @@ def _step(
         if coated.any():  # the film over the metal, seen from outside
             rows = metal[coated]
             weight[rows] = _film_reflectance(
-                channels, cos_i[rows], material[rows], band[rows], n_metal[coated],
-                k_metal[coated], 1.0,
+                channels, cos_i[rows], material[rows], band[rows], position[rows],
+                n_metal[coated], k_metal[coated], 1.0,
             )  # fmt: skip
     parts: list[Rays | Split] = []
     free = np.flatnonzero(kind == "thin_film")  # a film alone in air: reflects R, passes 1 − R
     if free.size:
-        r = _film_reflectance(channels, cos_i[free], material[free], band[free], 1.0, 0.0, 1.0)
+        r = _film_reflectance(
+            channels, cos_i[free], material[free], band[free], position[free], 1.0, 0.0, 1.0
+        )
         weight[free] = r
         passed = rays.throughput[free] * (1.0 - r)
         parts.append(
@@ -328,8 +330,9 @@ def _step(
         if coated.any():  # the film on the glass's outer face, met from either side
             inside, outside = n_glass[coated], np.ones_like(n_glass[coated])
             out = leaving[coated][:, None]
+            rows = glass[coated]
             r[coated] = _film_reflectance(
-                channels, cos_i[glass[coated]], m[coated], band[glass[coated]],
+                channels, cos_i[rows], m[coated], band[rows], position[rows],
                 np.where(out, outside, inside), 0.0, np.where(out, inside, outside),
             )  # fmt: skip
         weight[glass] = r
@@ -369,13 +372,14 @@ def _rough_highlights(scene, channels, eps, rows, position, normal, material, ba
     factors = rough_light_factors(points, scene, channels.roughness[m], vis)
     n_metal, k_metal = _window(channels.n, m, b), _window(channels.k, m, b)
     coated = np.flatnonzero(filmed[rows])
+    at = position[rows[coated]]
 
     def reflectance(cos: NDArray[np.float64]) -> NDArray[np.float64]:
         r = fresnel_conductor(cos[:, None], n_metal, k_metal)
         if coated.size:  # the film over the metal, seen from outside
             r[coated] = _film_reflectance(
-                channels, cos[coated], m[coated], b[coated], n_metal[coated], k_metal[coated],
-                1.0,
+                channels, cos[coated], m[coated], b[coated], at, n_metal[coated],
+                k_metal[coated], 1.0,
             )  # fmt: skip
         return r
 
@@ -384,14 +388,17 @@ def _rough_highlights(scene, channels, eps, rows, position, normal, material, ba
 
 
 def _film_reflectance(
-    channels: ChannelTables, cos_i, material, band, n_substrate, k_substrate, n_outside
-) -> NDArray[np.float64]:
-    """The unpolarised reflectance (R, W) of each row's thin film (its ``material``'s) at
-    the wavelength of each throughput column's channel ``band`` (R, W), on a substrate
-    n + ik (per row and column, or one value), seen from ``n_outside``
+    channels: ChannelTables, cos_i, material, band, position, n_substrate, k_substrate,
+    n_outside,
+) -> NDArray[np.float64]:  # fmt: skip
+    """The unpolarised reflectance (R, W) of each row's thin film (its ``material``'s, its
+    thickness at the hit ``position`` (R, 3), world units) at the wavelength of each
+    throughput column's channel ``band`` (R, W), on a substrate n + ik (per row and
+    column, or one value), seen from ``n_outside``
     (:func:`spectral.optics.thin_film.thin_film_reflectance`)."""
+    thickness = film_thickness(channels, material, position)
     return thin_film_reflectance(
-        cos_i[:, None], channels.wavelength[band], channels.film_thickness[material][:, None],
+        cos_i[:, None], channels.wavelength[band], thickness[:, None],
         _window(channels.film_n, material, band), n_substrate, k_substrate, n_outside,
     )  # fmt: skip
 

@@ -104,6 +104,7 @@ from .materials import (
     MATERIAL_KINDS,
     ROUGH_KINDS,
     Checker,
+    FilmGradient,
     Material,
     ThinFilm,
     finish_material,
@@ -1022,15 +1023,31 @@ MAX_FILM_NM = 1e6
 finer than any grid), so a larger value is a mistake."""
 
 
+FILM_GRADIENT_FORM = "{gradient = [D₀, D₁], from = [x, y, z], to = [x, y, z]}"
+"""How a film thickness that varies over the surface is written (nm; world points)."""
+
+
 def _film(t: Table, settings: Settings, base_dir) -> ThinFilm:
     """``film = {thickness_nm = D, ior = N}``: a thin film of D nm (0 to 1 mm) and index
-    N (a number, a glass, a Sellmeier form or a CSV, as any ``ior``; real, n ≥ 1)."""
+    N (a number, a glass, a Sellmeier form or a CSV, as any ``ior``; real, n ≥ 1). D may
+    vary over the surface: ``{gradient = [D₀, D₁], from = P₀, to = P₁}``, D₀ nm at the
+    world point P₀ and D₁ at P₁, linear between (:func:`_film_gradient`)."""
     if not t.has("film"):
         raise t.missing("film", "{thickness_nm = D, ior = N} for a thin_film material")
     ft = Table(t.raw("film"), f"{t.where}: key 'film'")
     if not ft.has("thickness_nm"):
-        raise ft.missing("thickness_nm", "the film's thickness in nm")
-    thickness = ft.number("thickness_nm", minimum=0.0, maximum=MAX_FILM_NM)
+        raise ft.missing("thickness_nm", f"the film's thickness in nm, or {FILM_GRADIENT_FORM}")
+    raw = ft.raw("thickness_nm")
+    gradient = None
+    if isinstance(raw, dict):
+        thickness, gradient = _film_gradient(Table(raw, f"{ft.where}: key 'thickness_nm'"))
+    elif isinstance(raw, int | float) and not isinstance(raw, bool):
+        thickness = ft.number("thickness_nm", minimum=0.0, maximum=MAX_FILM_NM)
+    else:
+        raise ft.error(
+            "thickness_nm",
+            f"expected a thickness in nm or a gradient {FILM_GRADIENT_FORM}, found {raw!r}",
+        )
     if not ft.has("ior"):
         raise ft.missing("ior", "the film's refractive index: a number, a glass or a CSV")
     ior = _ior(ft, settings, base_dir)
@@ -1044,7 +1061,37 @@ def _film(t: Table, settings: Settings, base_dir) -> ThinFilm:
             "nm; a film needs n ≥ 1",
         )  # fmt: skip
     ft.finish()
-    return ThinFilm(thickness, ior)
+    return ThinFilm(thickness, ior, gradient)
+
+
+def _film_gradient(gt: Table) -> tuple[float, FilmGradient]:
+    """``{gradient = [D₀, D₁], from = P₀, to = P₁}``: the thickness D₀ (nm, 0 to 1 mm) at
+    the world point P₀ and D₁ at P₁ (P₁ ≠ P₀), as the film's thickness at P₀ and its
+    :class:`~spectral.scene.materials.FilmGradient`."""
+    if not gt.has("gradient"):
+        raise gt.missing("gradient", "[D₀, D₁], the thicknesses in nm at 'from' and at 'to'")
+    values = gt.raw("gradient")
+    if not (
+        isinstance(values, list)
+        and len(values) == 2
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+    ):
+        raise gt.error("gradient", f"expected two thicknesses in nm [D₀, D₁], found {values!r}")
+    for v in values:
+        if not (math.isfinite(v) and 0.0 <= v <= MAX_FILM_NM):
+            raise gt.error(
+                "gradient",
+                f"expected thicknesses from 0 to {MAX_FILM_NM:g} nm, found {values!r}",
+            )
+    start, stop = gt.vector("from"), gt.vector("to")
+    span = stop - start
+    # the axis is the span over its squared length: that length must not vanish
+    if not (span @ span > 0.0 and np.all(np.isfinite(span / (span @ span)))):
+        raise gt.error(
+            "to", f"must differ from 'from' {start.tolist()} (the gradient runs between them)"
+        )
+    gt.finish()
+    return float(values[0]), FilmGradient(float(values[1]), start, stop)
 
 
 def _phong_material(t: Table, name: str, settings: Settings, base_dir) -> Material:

@@ -50,13 +50,92 @@ FILM_KINDS = ("conductor", "dielectric", "thin_film")
 
 
 @dataclass(frozen=True, eq=False)
+class FilmGradient:
+    """A film thickness that varies linearly in world space: the film's ``thickness_nm``
+    at the point ``start`` (world units, (3,)), ``stop_nm`` (nm, ≥ 0) at ``stop`` (world
+    units, (3,), not ``start``), linear in the projection of a point on the segment
+    between them and clamped beyond its ends (:func:`film_thickness_at`)."""
+
+    stop_nm: float
+    start: NDArray[np.float64]
+    stop: NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
 class ThinFilm:
     """A thin coherent film: ``thickness_nm`` (nm, ≥ 0) of refractive index ``ior`` (real
     part taken per band), on the surface of a conductor or dielectric, or alone in air
-    (:mod:`spectral.optics.thin_film`)."""
+    (:mod:`spectral.optics.thin_film`). With a ``gradient`` the thickness varies over the
+    surface: ``thickness_nm`` is then the thickness at the gradient's start point."""
 
     thickness_nm: float
     ior: RefractiveIndex
+    gradient: FilmGradient | None = None
+
+    def thickness_row(self) -> tuple[float, float, NDArray[np.float64], NDArray[np.float64]]:
+        """The film's thickness as :func:`film_thickness_at` takes it: the thickness at the
+        origin (nm), its change along the segment (nm), the origin (3,) (world units) and
+        the axis (3,) (per world unit: the segment over its squared length, so that a
+        point's dot product with it is its fraction of the way). A constant film's change
+        and axis are zero: its thickness is ``thickness_nm`` exactly, everywhere."""
+        g = self.gradient
+        if g is None:
+            return self.thickness_nm, 0.0, np.zeros(3), np.zeros(3)
+        span = g.stop - g.start
+        return self.thickness_nm, g.stop_nm - self.thickness_nm, g.start, span / (span @ span)
+
+    def thickness_at(self, position: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The film's thickness (nm) at world points ``position`` (..., 3)."""
+        return film_thickness_at(*self.thickness_row(), position)
+
+
+def film_thickness_at(
+    thickness: NDArray[np.float64] | float,
+    change: NDArray[np.float64] | float,
+    origin: NDArray[np.float64],
+    axis: NDArray[np.float64],
+    position: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """
+    A thin film's thickness (nm) at world points: ``thickness`` + ``change`` · s, s the
+    point's fraction of the way along the gradient's segment, (p − origin)·axis clamped to
+    [0, 1] (:meth:`ThinFilm.thickness_row`). Broadcasts over leading axes: per row (R,)
+    and (R, 3), or one film's numbers.
+
+    The one numpy form of the lookup; the compiled twin, per hit, is
+    :func:`spectral.scene.materials_kernel.film_thickness_at` (the same operations in the
+    same order, held to this by tests/test_twins.py). A zero change (a constant film, NaN
+    for none) returns ``thickness`` exactly.
+
+    Parameters
+    ----------
+    thickness : float or numpy.ndarray
+        nm at the origin (NaN: no film), shape (...).
+    change : float or numpy.ndarray
+        nm from the origin to the segment's other end, shape (...).
+    origin, axis : numpy.ndarray
+        (..., 3): the segment's start (world units) and the segment over its squared
+        length (per world unit).
+    position : numpy.ndarray
+        (..., 3) world units.
+
+    Returns
+    -------
+    numpy.ndarray
+        nm, shape (...).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> p = np.array([[0.0, 2.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0]])
+    >>> film_thickness_at(150.0, 750.0, np.array([0.0, 2.0, 0.0]),
+    ...                   np.array([0.0, -0.5, 0.0]), p).tolist()
+    [150.0, 525.0, 900.0]
+    """
+    d = position - origin
+    # written out (not einsum) so that the compiled twin's scalar sum rounds the same
+    s = d[..., 0] * axis[..., 0] + d[..., 1] * axis[..., 1] + d[..., 2] * axis[..., 2]
+    return thickness + change * np.minimum(np.maximum(s, 0.0), 1.0)
 
 
 """Kinds with no local Phong term: only the rays they reflect or refract carry light."""
