@@ -33,7 +33,8 @@ Next-event estimation evaluates the reflection lobe towards every light and, fro
 clear glass, the transmission lobe towards the lights outside (:func:`_next_event_rough`);
 refraction into glass and at dispersive glass is found by BSDF sampling alone.
 
-Thin films (:mod:`spectral.optics.thin_film`, per channel at the channel's wavelength):
+Thin films (:mod:`spectral.optics.thin_film`, per channel at the channel's wavelength,
+at the film's thickness at the hit, :func:`~spectral.renderer.tables.film_thickness`):
 a coated conductor reflects with the film's R over the metal's n + ik; a coated
 dielectric reflects with the film's R and refracts (unchanged in direction) with 1 − R,
 the film seen from outside (index 1 over the glass) or from inside (the glass's index over
