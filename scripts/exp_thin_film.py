@@ -14,10 +14,15 @@ thickness as the spectrum's fringes narrow (their period in wavenumber is 1/(2nd
 
     .venv/bin/python scripts/exp_thin_film.py [--out DIR] [--small] [--quiet]
 
+The example scene ``soap_bubble`` (a draining film, 150 nm at the top to 900 nm at the
+bottom, over a checker floor) is rendered with both models on the same rays: the two
+images and the per-pixel ΔE 2000 between them, with its statistics over the bubble's
+pixels.
+
 Writes ``thin_film.csv`` (per thickness: both models' linear sRGB and their ΔE 2000),
 ``thin_film_grids.csv`` (per thickness to 20 µm: each coarse grid's ΔE against 1 nm),
-``thin_film.json`` (the summary) and ``thin_film.png`` (the two colour strips and the ΔE
-curves).
+``thin_film.json`` (the summary), ``thin_film.png`` (the two colour strips and the ΔE
+curves) and ``thin_film_bubble.png`` (the bubble in both models and its ΔE map).
 """
 
 from __future__ import annotations
@@ -109,6 +114,53 @@ def strips_figure(path: Path, thickness, spectral, rgb, gap, thick, coarse) -> N
     common.save_figure(fig, path, dpi=90)
 
 
+BUBBLE_RESOLUTION = (480, 300)
+SMALL_BUBBLE_RESOLUTION = (96, 60)
+
+
+def render_bubble(small: bool) -> dict:
+    """The ``soap_bubble`` scene in both models: the images (H, W, 3 linear sRGB), the
+    mask of the bubble's pixels, and the ΔE 2000 statistics over them."""
+    scene = sp.load_scene("soap_bubble")
+    width, height = SMALL_BUBBLE_RESOLUTION if small else BUBBLE_RESOLUTION
+    camera = scene.camera.with_resolution(width, height).with_samples(1 if small else 4)
+    result = sp.render(scene, ("spectral", "rgb"), camera=camera, progress=False)
+    film = [i for i, obj in enumerate(scene.objects)
+            if scene.materials[obj.material].kind == "thin_film"]  # fmt: skip
+    mask = np.isin(result.object_id, film)
+    spectral, rgb = (result.images[m].astype(np.float64) for m in ("spectral", "rgb"))
+    space = result.space
+    return {
+        "spectral": spectral,
+        "rgb": rgb,
+        "mask": mask,
+        "space": space,
+        "delta_e": common.delta_e_map(spectral, rgb, mask, space),
+        "stats": common.delta_e_stats(spectral, rgb, mask, space),
+        "resolution": [width, height],
+    }
+
+
+def bubble_figure(path: Path, bubble: dict) -> None:
+    plt = common.pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.4))
+    scale = 1.0 / max(float(np.percentile(bubble["spectral"], 99)), 1e-12)
+    for ax, key, title in ((axes[0], "spectral", "spectral model"),
+                           (axes[1], "rgb", "RGB model (the film at 3 wavelengths)")):  # fmt: skip
+        common.image_panel(ax, bubble[key] * scale, bubble["space"])
+        ax.set_title(title, fontsize=9)
+    shown = axes[2].imshow(bubble["delta_e"], cmap="magma", interpolation="nearest")
+    axes[2].set_xticks([])
+    axes[2].set_yticks([])
+    stats = bubble["stats"]
+    axes[2].set_title(
+        f"ΔE 2000 on the bubble: mean {stats['mean']:.1f}, p95 {stats['p95']:.1f}", fontsize=9
+    )
+    fig.colorbar(shown, ax=axes[2], fraction=0.046, pad=0.02)
+    fig.suptitle("soap_bubble: a draining film (150 → 900 nm), spectral against RGB model")
+    common.save_figure(fig, path, dpi=90)
+
+
 def first_at_or_above(values: np.ndarray, thickness: np.ndarray, level: float) -> float | None:
     """The smallest thickness (nm) where ``values`` reach ``level``; None if they never do."""
     above = np.nonzero(values >= level)[0]
@@ -154,6 +206,9 @@ def run(out: Path, small: bool, workers, scheduler, progress) -> dict:
             for k, v in coarse.items()
         },
     }
+    bubble = render_bubble(small)
+    summary["bubble"] = {"resolution": bubble["resolution"], "delta_e": bubble["stats"]}
+    bubble_figure(common.figure_path(out, "thin_film_bubble"), bubble)
     common.write_json(Path(out) / "thin_film.json", summary)
     strips_figure(common.figure_path(out, "thin_film"), thickness, spectral, rgb, gap,
                   thick, coarse)  # fmt: skip
@@ -171,6 +226,13 @@ def report(summary: dict) -> None:
     print(
         f"spectral vs RGB model: ΔE 2000 mean {m['mean']:.2f}, max {m['max']:.2f}, first "
         f"visible (≥ {VISIBLE:g}) at {m['first_visible_nm']} nm"
+    )
+    b = summary["bubble"]
+    print(
+        f"soap_bubble at {b['resolution'][0]}x{b['resolution'][1]}: ΔE 2000 spectral vs RGB "
+        f"on the bubble mean {b['delta_e']['mean']:.2f}, p95 {b['delta_e']['p95']:.2f}, "
+        f"max {b['delta_e']['max']:.2f}; {b['delta_e']['share_above_2']:.0%} of its pixels "
+        "above 2"
     )
     t0, t1 = summary["grids_thickness_nm"]
     for label, c in summary["coarse_grids"].items():

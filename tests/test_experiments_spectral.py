@@ -267,3 +267,8 @@ def test_thin_film_experiment_small(tmp_path, colour):
     grids = summary["coarse_grids"]
     assert grids["10nm"]["max_up_to_1500nm"] < 0.5 and grids["5nm"]["max_up_to_1500nm"] < 0.2
     assert 3000 < grids["10nm"]["first_visible_nm"] < grids["5nm"]["first_visible_nm"]
+    # the rendered bubble: both models on the same rays, its ΔE over the bubble's pixels
+    assert (tmp_path / "thin_film_bubble.png").stat().st_size > 0
+    bubble = summary["bubble"]["delta_e"]
+    assert bubble["count"] > 0.05 * 96 * 60  # the bubble fills part of the frame
+    assert bubble["mean"] > 1 and bubble["max"] > bubble["p95"] >= bubble["median"]
