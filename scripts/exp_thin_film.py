@@ -143,13 +143,17 @@ def render_bubble(small: bool) -> dict:
 
 def bubble_figure(path: Path, bubble: dict) -> None:
     plt = common.pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.4))
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.6))
+    rows, cols = np.nonzero(bubble["mask"])  # the panels show the bubble and a margin
+    pad = max(2, (rows.max() - rows.min()) // 8)
+    crop = (slice(max(0, rows.min() - pad), rows.max() + pad + 1),
+            slice(max(0, cols.min() - pad), cols.max() + pad + 1))  # fmt: skip
     scale = 1.0 / max(float(np.percentile(bubble["spectral"], 99)), 1e-12)
     for ax, key, title in ((axes[0], "spectral", "spectral model"),
                            (axes[1], "rgb", "RGB model (the film at 3 wavelengths)")):  # fmt: skip
-        common.image_panel(ax, bubble[key] * scale, bubble["space"])
+        common.image_panel(ax, bubble[key][crop] * scale, bubble["space"])
         ax.set_title(title, fontsize=9)
-    shown = axes[2].imshow(bubble["delta_e"], cmap="magma", interpolation="nearest")
+    shown = axes[2].imshow(bubble["delta_e"][crop], cmap="magma", interpolation="nearest")
     axes[2].set_xticks([])
     axes[2].set_yticks([])
     stats = bubble["stats"]
