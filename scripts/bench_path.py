@@ -187,6 +187,10 @@ class Error:
         return float(sp.delta_e(a, b, SPACE).mean())
 
 
+EQUAL_TIME_SPP = (16, 64, 256, 1024)
+"""Our sample counts at whose render times the peers' errors are compared."""
+
+
 def sweep(name: str, render, counts: list[int], error: Error) -> list[tuple[int, float, float]]:
     """(spp, seconds, mean ΔE) per sample count, stopping once below the last target."""
     rows = []
@@ -197,6 +201,16 @@ def sweep(name: str, render, counts: list[int], error: Error) -> list[tuple[int,
         if rows[-1][2] < TARGETS[-1]:
             break
     return rows
+
+
+def error_at(rows, seconds: float) -> float | None:
+    """The mean ΔE a sweep reaches in ``seconds``: interpolated (log ΔE against log time)
+    between the two renders that bracket it; None outside the sweep's times."""
+    for (_, s0, e0), (_, s1, e1) in itertools.pairwise(rows):
+        if s0 <= seconds <= s1 and s0 < s1:
+            f = np.log(seconds / s0) / np.log(s1 / s0)
+            return float(np.exp(np.log(e0) + f * np.log(e1 / e0)))
+    return None
 
 
 def time_to(rows, target: float) -> float | None:
@@ -452,6 +466,16 @@ def _main(argv: list[str] | None) -> int:
             line += f"; Mitsuba {sampler} {b if b is None else round(b, 2)}"
             if a is not None and b is not None:
                 line += f", ours / Mitsuba {a / b:.2f}"
+        print(line)
+    if theirs:
+        print("mean ΔE 2000 at equal time (each peer at our render's seconds):")
+    for spp, seconds, e in mine:
+        if spp not in EQUAL_TIME_SPP or not theirs:
+            continue
+        line = f"  ours {spp:4d} spp, {seconds:6.2f} s: ours {e:.3f}"
+        for sampler, rows in theirs.items():
+            b = error_at(rows, seconds)
+            line += f"; Mitsuba {sampler} " + ("beyond its sweep" if b is None else f"{b:.3f}")
         print(line)
     for sampler, rows in theirs.items():  # the lowest error both reached
         common = max(min(e for *_, e in mine), min(e for *_, e in rows))

@@ -171,6 +171,15 @@ def test_bench_path_time_to_error_interpolates_in_log_log():
     assert bench_path.time_to(rows, 5.0) == 1.0  # the first render is already below
 
 
+def test_bench_path_error_at_equal_time_interpolates_in_log_log():
+    import bench_path
+
+    rows = [(1, 1.0, 4.0), (4, 4.0, 2.0), (16, 16.0, 1.0)]
+    assert bench_path.error_at(rows, 2.0) == pytest.approx(2 * 2**0.5, rel=1e-12)
+    assert bench_path.error_at(rows, 16.0) == pytest.approx(1.0)
+    assert bench_path.error_at(rows, 0.5) is None and bench_path.error_at(rows, 17.0) is None
+
+
 def test_bench_path_runs_small_without_mitsuba(monkeypatch, capsys, tmp_path):
     import bench_path
 
