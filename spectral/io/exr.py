@@ -265,7 +265,9 @@ def write_rgb_exr(
     check_values(rgb, what, half)
     header = _header(target, space, attributes, compression)
     dtype = np.float16 if half else np.float32
-    channels = {name: _channel(rgb[..., i], dtype) for i, name in enumerate("RGB")}
+    # One (H, W, 3) array under "RGB": the bindings write it as the channels R, G, B (the
+    # same bytes as three planes), without three contiguous copies of the image.
+    channels = {"RGB": _channel(rgb, dtype)}
     ids = _object_id_part(target, header, rgb.shape[:2], object_id, object_names)
     _write(target, OpenEXR, header, channels, ids=ids)
 
@@ -770,10 +772,17 @@ def _channel(values: NDArray, dtype) -> NDArray:
 
 
 def check_cast(target: Path, channels: Mapping[str, NDArray]) -> None:
-    """Raise unless every value of the cast ``channels`` (name → float32 or float16 plane)
-    is finite: the one check every EXR written passes, after the cast, before anything is
-    written."""
+    """Raise unless every value of the cast ``channels`` (name → float32 or float16 plane;
+    an (H, W, k) array under a name of k letters is the k channels named by its letters,
+    as the bindings write it) is finite: the one check every EXR written passes, after the
+    cast, before anything is written."""
+    planes = {}
     for name, plane in channels.items():
+        if plane.ndim == 3 and plane.shape[2] == len(name) > 1:
+            planes.update((letter, plane[..., i]) for i, letter in enumerate(name))
+        else:
+            planes[name] = plane
+    for name, plane in planes.items():
         finite = np.isfinite(plane)
         if finite.all():
             continue
