@@ -96,7 +96,8 @@ def sensor_exit(scene: Scene, camera: Camera | None = None) -> SensorExit | None
 
 
 TILE_PIXELS = 1 << 16
-"""Camera rays per tile (pixels × samples): the batch size of tracing and shading."""
+"""Camera rays per tile (pixels × samples): the batch size of tracing and shading, unless
+the transport asks for fewer (``tile_rays``: an integrator whose per-ray rows are wide)."""
 
 
 def box_filter(values: NDArray, samples: int) -> NDArray[np.float64]:
@@ -143,7 +144,8 @@ class Film:
     ``object_id`` (H, W) int32, −1 for background; ``photons`` (H, W, 4) float32 when the
     render has a sensor (``sensor``; stored by ``add(CAMERA, ...)``): expected
     photo-electrons per pixel of the r, g, b channels and the incident photons (see
-    :class:`SensorExit`)."""
+    :class:`SensorExit`). ``tile_rays``: camera rays per tile at most (:meth:`tiles`;
+    None: :data:`TILE_PIXELS`)."""
 
     def __init__(
         self,
@@ -151,10 +153,13 @@ class Film:
         models: tuple[str, ...],
         bands: int | None = None,
         sensor: SensorExit | None = None,
+        tile_rays: int | None = None,
     ):
         width, height = camera.resolution
         self.camera = camera
         self.samples = camera.samples
+        # a pixel's samples are never split; TILE_PIXELS read now (tests lower it)
+        self.tile_rays = max(1, int(TILE_PIXELS if tile_rays is None else tile_rays))
         self.images = {m: np.empty((height, width, 3), dtype=np.float32) for m in models}
         self.sensor = sensor
         self.photons = None
@@ -169,9 +174,9 @@ class Film:
         self.object_id = np.empty((height, width), dtype=np.int32)
 
     def tiles(self) -> Iterator[tuple[int, int]]:
-        """Row-major pixel ranges [start, stop) covering the image, of at most
-        :data:`TILE_PIXELS` camera rays each: whole rows while a row's samples fit in a
-        tile (one sample per pixel: the tiles of rows the renderer always used), else parts
+        """Row-major pixel ranges [start, stop) covering the image, of at most ``tile_rays``
+        (default :data:`TILE_PIXELS`) camera rays each: whole rows while a row's samples fit
+        in a tile (one sample per pixel: the tiles of rows the renderer always used), else parts
         of a row."""
         total, per_tile = self._pixels_per_tile()
         for start in range(0, total, per_tile):
@@ -185,7 +190,7 @@ class Film:
     def _pixels_per_tile(self) -> tuple[int, int]:
         """(pixels in the image, pixels per tile)."""
         width, height = self.camera.resolution
-        per_tile = max(1, TILE_PIXELS // self.samples)
+        per_tile = max(1, self.tile_rays // self.samples)
         if per_tile >= width:
             per_tile -= per_tile % width
         return width * height, per_tile

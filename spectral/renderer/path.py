@@ -1002,6 +1002,12 @@ def trace_samples_numpy(
     return ids, radiance
 
 
+TILE_RADIANCE_BYTES = 8 << 20
+"""A batch's radiance rows at most, bytes (8 MiB: 16384 rays of the 61 bands of a 5 nm grid;
+the compiled kernel still splits a batch into 16 pieces of 1024 rays over two threads, and
+its dispatch, about 30 µs, is paid 4 times as often as with 65536-ray tiles)."""
+
+
 @dataclass(frozen=True, eq=False)
 class PathTransport:
     """The path integrator's transport: the camera samples' paths traced by
@@ -1015,6 +1021,16 @@ class PathTransport:
     models: tuple[Model, ...]
     keep_spectra: bool
     threads: int = 1
+
+    @property
+    def tile_rays(self) -> int:
+        """Camera rays per batch at most: as many as keep a batch's radiance rows (every
+        channel, float64) within :data:`TILE_RADIANCE_BYTES`, a power of two, at most
+        :data:`~spectral.renderer.film.TILE_PIXELS` (a batch's temporaries are its
+        radiance and copies of it, and one batch is in flight: this bounds the peak)."""
+        channels = self.setup.tables.background.shape[-1]
+        rays = max(1, TILE_RADIANCE_BYTES // (8 * channels))
+        return min(film.TILE_PIXELS, 1 << (rays.bit_length() - 1))
 
     def __call__(
         self, o: NDArray[np.float64], d: NDArray[np.float64], sample: NDArray[np.int64]

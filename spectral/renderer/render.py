@@ -165,7 +165,8 @@ class Transport(Protocol):
     (origins, unit directions, (n, 3) float64 each) and their sample ids (n,) int64, it
     returns their :class:`~spectral.renderer.film.Samples`. ``threads``: how many batches
     the tile loop may run at once (1 for a transport whose kernels spread one batch over
-    the cores themselves)."""
+    the cores themselves). A transport may also name ``tile_rays``, the camera rays per
+    batch it takes at most (default :data:`~spectral.renderer.film.TILE_PIXELS`)."""
 
     threads: int
 
@@ -484,7 +485,10 @@ def render(
     transport = make_transport(
         name, request.backend, camera, progress, lambda: INTEGRATORS[name].load()(request)
     )
-    frame = Film(camera, models, scene.grid.count if keep_spectra else None, request.sensor)
+    frame = Film(
+        camera, models, scene.grid.count if keep_spectra else None, request.sensor,
+        getattr(transport, "tile_rays", None),
+    )  # fmt: skip
     render_tiles(frame, transport, progress)
     return RenderResult.of_film(frame, request.projection.space, scene, camera, started)
 
