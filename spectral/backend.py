@@ -26,7 +26,8 @@ Importing this module imports no numba and configures nothing: numba's own setti
 (``NUMBA_CACHE_DIR``, ``NUMBA_NUM_THREADS``, ``NUMBA_THREADING_LAYER``) stay the user's,
 and the one process-wide choice the project makes for its parallel kernels (a fork-safe
 threading layer) is made by :func:`parallel_launch`, at the first parallel launch, and
-only where the user set none.
+only where the user set none. The ``spectral`` command (its own process, no user kernels)
+also has numba's set-up leave out its BLAS probe (:func:`leave_out_blas_probe`).
 """
 
 from __future__ import annotations
@@ -70,11 +71,48 @@ def _say_once(kind: str, line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
+_LEAN = False
+_LEAN_LOCK = threading.Lock()
+_BLAS_PROBE = "scipy.linalg.cython_blas"
+
+
+def leave_out_blas_probe() -> None:
+    """Have numba's set-up in this process skip its BLAS probe: numba imports
+    ``scipy.linalg.cython_blas`` (all of ``scipy.linalg``: about 13 MiB of peak RSS and
+    0.2 CPU s) when its array functions load, only to choose how ``np.correlate`` and
+    ``np.convolve`` form inner products; the project's kernels use neither, and ``np.dot``
+    still finds BLAS when a kernel uses it (it asks again when it compiles). Called by the
+    command line's :func:`spectral.cli.main`, whose commands run no kernels but the
+    project's; a library user's numba keeps its own set-up."""
+    global _LEAN
+    _LEAN = True
+
+
+def _lean_numba() -> None:
+    """With :func:`leave_out_blas_probe`, numba's array functions loaded once while the
+    probe's module is held absent (a None in ``sys.modules`` fails its import), then the
+    module is importable again; nothing once scipy.linalg or those functions are loaded."""
+    global _LEAN
+    with _LEAN_LOCK:
+        if not _LEAN:
+            return
+        _LEAN = False
+        if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+            return
+        sys.modules[_BLAS_PROBE] = None
+        try:
+            import numba.np.arraymath  # noqa: F401
+        finally:
+            if _BLAS_PROBE in sys.modules and sys.modules[_BLAS_PROBE] is None:
+                del sys.modules[_BLAS_PROBE]
+
+
 def njit(*args, **options):
     """numba's ``njit`` (same arguments) for the project's kernels: with ``cache=True``
     the dispatcher's on-disk cache is :func:`_guarded_cache_type`'s, which recompiles over
     an unreadable cache and keeps a kernel it cannot save, and which is left out, with a
     note, where numba has no writable cache location (see the module text)."""
+    _lean_numba()
     from numba import njit as numba_njit
 
     cache = bool(options.pop("cache", False))

@@ -9,7 +9,7 @@ import argparse
 import os
 import sys
 
-from ..backend import work_abandoned
+from ..backend import leave_out_blas_probe, work_abandoned
 from ..errors import SpectralError
 from ..files import Terminated, signals_raise
 from ..progress import default as progress_default
@@ -58,6 +58,7 @@ def out_of_memory(command: str, exc: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    leave_out_blas_probe()  # a command runs the project's kernels alone
     parser = build_parser()
     args = parser.parse_args(argv)
     code = _run(args)
