@@ -1004,8 +1004,10 @@ def trace_samples_numpy(
 
 TILE_RADIANCE_BYTES = 8 << 20
 """A batch's radiance rows at most, bytes (8 MiB: 16384 rays of the 61 bands of a 5 nm grid;
-the compiled kernel still splits a batch into 16 pieces of 1024 rays over two threads, and
-its dispatch, about 30 µs, is paid 4 times as often as with 65536-ray tiles)."""
+the compiled kernel still splits a batch into 16 pieces of 1024 rays over two threads).
+Measured on the 256² Cornell box at 64 spp, 2 shared vCPUs, interleaved: peak RSS of the
+command 237 MiB at 8 MiB, 255 at 16 MiB, 274 at 32 MiB (65536 rays); the render 4–15 %
+slower at 8 MiB than at 32 (medians of 4, load 1–3; 16 MiB within the noise of 32)."""
 
 
 @dataclass(frozen=True, eq=False)
