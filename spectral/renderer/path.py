@@ -1013,6 +1013,14 @@ def trace_samples_numpy(
     return ids, radiance
 
 
+TILE_RADIANCE_BYTES = 8 << 20
+"""A batch's radiance rows at most, bytes (8 MiB: 16384 rays of the 61 bands of a 5 nm grid;
+the compiled kernel still splits a batch into 16 pieces of 1024 rays over two threads).
+Measured on the 256² Cornell box at 64 spp, 2 shared vCPUs, interleaved: peak RSS of the
+command 237 MiB at 8 MiB, 255 at 16 MiB, 274 at 32 MiB (65536 rays); the render 4–15 %
+slower at 8 MiB than at 32 (medians of 4, load 1–3; 16 MiB within the noise of 32)."""
+
+
 @dataclass(frozen=True, eq=False)
 class PathTransport:
     """The path integrator's transport: the camera samples' paths traced by
@@ -1032,6 +1040,16 @@ class PathTransport:
         the film's sums: a fifth of a batch's time) runs while the other's paths are
         traced, not with the cores idle (bench_path.py); one on numpy."""
         return 2 if self.setup.backend == "compiled" else 1
+
+    @property
+    def tile_rays(self) -> int:
+        """Camera rays per batch at most: as many as keep a batch's radiance rows (every
+        channel, float64) within :data:`TILE_RADIANCE_BYTES`, a power of two, at most
+        :data:`~spectral.renderer.film.TILE_PIXELS` (a batch's temporaries are its
+        radiance and copies of it, and one batch is in flight: this bounds the peak)."""
+        channels = self.setup.tables.background.shape[-1]
+        rays = max(1, TILE_RADIANCE_BYTES // (8 * channels))
+        return min(film.TILE_PIXELS, 1 << (rays.bit_length() - 1))
 
     def __call__(
         self, o: NDArray[np.float64], d: NDArray[np.float64], sample: NDArray[np.int64]
