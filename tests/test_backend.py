@@ -183,7 +183,40 @@ def test_each_integrator_names_the_kernels_it_needs():
     rays = ray_kernels()
     assert INTEGRATORS["whitted"].compiled_kernels() == rays
     assert INTEGRATORS["direct"].compiled_kernels() == (*rays, hit_kernel, sum_kernel)
-    assert INTEGRATORS["path"].compiled_kernels() == (*rays, path_kernel)
+    assert INTEGRATORS["path"].compiled_kernels() == (ray_kernels(False)[0], path_kernel)
+
+
+DISPATCHED = """
+import sys
+from dataclasses import replace
+import spectral as sp
+from spectral.renderer.render import INTEGRATORS
+integrator, name = sys.argv[1:3]
+scene = sp.load_scene(name)
+scene = replace(scene, settings=replace(scene.settings, integrator=integrator))
+sp.render(scene, ("spectral", "rgb"), camera=scene.camera.with_resolution(8, 8), progress=False)
+kernels = INTEGRATORS[integrator].compiled_kernels()
+print(" ".join(d.py_func.__name__ for d in kernels if not d.signatures) or "none")
+"""
+
+
+@pytest.mark.parametrize(
+    "integrator, name",
+    [("direct", "colorchecker"), ("whitted", "colorchecker"), ("path", "cornell_box")],
+)
+def test_an_integrator_lists_only_the_kernels_its_render_dispatches(integrator, name):
+    """A listed kernel that a render never dispatches is never compiled by it, so its cache
+    stays empty and every later render announced a first compile that did not come (the
+    path integrator listed the ray engine's traversals, which its kernel does itself). A
+    scene with shadowed lights: direct and whitted cast their shadow rays through the
+    engine's occlusion kernel (a scene lit by area lights alone does not)."""
+    env = dict(os.environ, SPECTRAL_BACKEND="compiled")
+    done = subprocess.run(
+        [sys.executable, "-c", DISPATCHED, integrator, name], env=env, capture_output=True,
+        text=True, timeout=600,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split()[-1] == "none", done.stdout
 
 
 def test_ray_engine_keeps_the_chosen_engine_and_follows_the_variable(empty_cache, monkeypatch):

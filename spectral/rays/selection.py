@@ -21,12 +21,13 @@ from .engine import Engine, RayEngine
 from .oracle import NumpyEngine
 
 
-def ray_kernels() -> tuple:
-    """The compiled engine's numba dispatchers (the BVH build and both traversals): what a
-    render on the compiled backend needs at hand."""
+def ray_kernels(traversals: bool = True) -> tuple:
+    """The compiled engine's numba dispatchers (the BVH build and, with ``traversals``,
+    both traversals): what a render on the compiled backend needs at hand (the path
+    kernel traverses the BVH itself, so a path render needs the build only)."""
     from . import kernels as K
 
-    return (K.build_bvh, K.intersect_kernel, K.occluded_kernel)
+    return (K.build_bvh, K.intersect_kernel, K.occluded_kernel)[: 3 if traversals else 1]
 
 
 def build_engine(objects: Sequence[SceneObject], backend: str = "compiled") -> Engine:

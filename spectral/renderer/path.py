@@ -1046,7 +1046,8 @@ class PathTransport:
         """Camera rays per batch at most: as many as keep a batch's radiance rows (every
         channel, float64) within :data:`TILE_RADIANCE_BYTES`, a power of two, at most
         :data:`~spectral.renderer.film.TILE_PIXELS` (a batch's temporaries are its
-        radiance and copies of it, and one batch is in flight: this bounds the peak)."""
+        radiance and copies of it, and :attr:`threads` batches are in flight: this bounds
+        the peak)."""
         channels = self.setup.tables.background.shape[-1]
         rays = max(1, TILE_RADIANCE_BYTES // (8 * channels))
         return min(film.TILE_PIXELS, 1 << (rays.bit_length() - 1))

@@ -190,13 +190,16 @@ class Integrator:
     project's 2-core machines: ``scripts/bench_startup.py --compile``), ``numpy_sooner``
     the camera samples below which its numpy reference finishes a whole render before
     numba has set itself up in a fresh process (about 0.5 s: its first dispatch, even from
-    the cache; :func:`spectral.backend.decide_backend`)."""
+    the cache; :func:`spectral.backend.decide_backend`), ``ray_traversals`` whether it
+    casts rays through the ray engine's traversal kernels (False: its own kernels traverse
+    the engine's BVH, and only its build is needed)."""
 
     transport: str | Callable[[RenderRequest], Transport]
     models: tuple[str, ...] = ("spectral", *RGB_MODELS)
     kernels: str | None = None
     compile_cpu_s: float = 6.0
     numpy_sooner: int = 0
+    ray_traversals: bool = True
 
     def load(self) -> Callable[[RenderRequest], Transport]:
         return self.transport if callable(self.transport) else _load(self.transport)
@@ -205,7 +208,8 @@ class Integrator:
         """Every numba dispatcher a compiled render with this integrator runs."""
         from ..rays.selection import ray_kernels
 
-        return ray_kernels() + (tuple(_load(self.kernels)()) if self.kernels else ())
+        own = tuple(_load(self.kernels)()) if self.kernels else ()
+        return ray_kernels(self.ray_traversals) + own
 
 
 INTEGRATORS: dict[str, Integrator] = {
@@ -224,6 +228,7 @@ INTEGRATORS: dict[str, Integrator] = {
         "spectral.renderer.path_compiled:kernels",
         compile_cpu_s=25.0,
         numpy_sooner=1 << 13,  # the Cornell box 32x32x16: 0.35 s on numpy, 0.31 s compiled
+        ray_traversals=False,
     ),
 }
 """The integrators by the name ``[settings] integrator`` gives."""
