@@ -89,7 +89,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -109,6 +109,7 @@ from ..spectra.bispectral import reradiated
 from . import bsdf, film
 from .microfacet import MIN_ROUGHNESS
 from .phong import (
+    GeometricFactors,
     Model,
     SurfacePoints,
     geometric_factors,
@@ -128,6 +129,7 @@ from .raycast import (
     visibility,
 )
 from .sampler import DEFAULT_SAMPLER, vertex_dimensions, vertex_numbers
+from .shadows import film_products, has_films, light_transmittance, shadow_transmittance
 from .tables import ChannelTables, PhongProducts, channel_tables, film_thickness, join_tables
 
 if TYPE_CHECKING:
@@ -295,6 +297,8 @@ def trace_paths(
     sink = np.full(n, -1, dtype=np.intp)  # the frame it adds to (−1: the radiance)
     beta = np.ones((n, c))  # throughput
     pdf_prev = np.full(n, np.inf)  # BSDF density of the last direction; inf: delta/camera
+    travelled = np.zeros(n)  # from that direction's vertex to the ray's origin (films passed)
+    films = has_films(scene)
     medium = np.full(n, -1, dtype=np.intp)
     hits = first
     for depth in range(max_depth + 1):
@@ -311,37 +315,43 @@ def trace_paths(
         keep = np.flatnonzero(hit)
         o, d, row, beta = o[keep], d[keep], row[keep], beta[keep]
         sink, slot = sink[keep], slot[keep]
-        pdf_prev, medium = pdf_prev[keep], medium[keep]
+        pdf_prev, medium, travelled = pdf_prev[keep], medium[keep], travelled[keep]
         obj, t, normal = hits.object[keep], hits.t[keep], hits.normal[keep]
         front = hits.front[keep]
         position = o + t[:, None] * d
         material = textured_materials(scene.materials, scene.objects, obj, position)
-        _add_emission(frames, sink, slot, beta, tables, material, obj, front, t, d, normal,
-                      pdf_prev, lights_pdf, scene)  # fmt: skip
+        _add_emission(frames, sink, slot, beta, tables, material, obj, front, travelled + t, d,
+                      normal, pdf_prev, lights_pdf, scene)  # fmt: skip
         if depth == max_depth:
             break
         wo = -d
         u = vertex_numbers(sampler, seed, sample[row], depth, dims, len(emitters))
         kind = choices.kind[material]
+        # shadow rays pass at most as many films as a path from here could (max_depth hits)
+        shadows = Shadows(films, max_depth - depth - 1)
         phong = np.flatnonzero(kind == KIND_PHONG)
         if phong.size:
             _next_event(frames, sink[phong], scene, tables, choices, emitters, slot[phong],
                         beta[phong], position[phong], normal[phong], wo[phong],
-                        material[phong], u[phong, 8:], eps)  # fmt: skip
+                        material[phong], u[phong, 8:], eps, shadows)  # fmt: skip
         rough = np.flatnonzero(rough_conductors(tables, kind, material))
         if rough.size:
             _next_event_rough(frames, sink[rough], scene, tables, emitters, slot[rough],
                               beta[rough], position[rough], normal[rough], wo[rough],
-                              material[rough], u[rough, 8:], eps)  # fmt: skip
+                              material[rough], u[rough, 8:], eps, shadows)  # fmt: skip
         rough = np.flatnonzero(rough_dielectrics(tables, choices, kind, material))
         if rough.size:  # its reflection lobe (transmission is found by BSDF sampling)
             _next_event_rough(frames, sink[rough], scene, tables, emitters, slot[rough],
                               beta[rough], position[rough], normal[rough], wo[rough],
-                              material[rough], u[rough, 8:], eps, choices,
+                              material[rough], u[rough, 8:], eps, shadows, choices,
                               medium[rough] == obj[rough])  # fmt: skip
-        new_d, weight, remap, pdf_new, medium, start = _scatter(
+        new_d, weight, remap, pdf_new, medium, start, passed = _scatter(
             scene, tables, choices, kind, material, obj, position, normal, wo, medium, u, eps
         )
+        # Straight on through a thin film is a null event for MIS (next-event estimation
+        # passes films too): the path keeps the last vertex's pdf and its distance from it.
+        pdf_new[passed] = pdf_prev[passed]
+        travelled = np.where(passed, travelled + t, 0.0)
         # Russian roulette first, so that only the survivors' throughput is computed.
         roulette = depth + 1 >= RR_DEPTH
         q = choices.survival[material]
@@ -369,7 +379,7 @@ def trace_paths(
         alive, beta = alive[carried], beta[carried]
         o, d, row = start[alive], new_d[alive], row[alive]
         sink, slot = sink[alive], slot[alive]
-        pdf_prev, medium = pdf_new[alive], medium[alive]
+        pdf_prev, medium, travelled = pdf_new[alive], medium[alive], travelled[alive]
         hits = None
     frames.close(tables)
     return out
@@ -467,23 +477,73 @@ def _emitter_sample(light, u, i: int, start) -> tuple[NDArray, NDArray, NDArray,
     return wi, dist, cos_l, pdf
 
 
+class Shadows(NamedTuple):
+    """How a vertex's shadow rays are cast: ``films`` whether the scene has thin-film
+    objects (:func:`spectral.renderer.shadows.has_films`; else the plain any-hit test),
+    and the most films they may pass, ``crossings`` (max_depth − depth − 1: as many as a
+    path from the vertex could pass before its last hit, so that next-event estimation
+    and BSDF sampling cover the same paths)."""
+
+    films: bool
+    crossings: int
+
+
 def _unblocked(scene, go, start, wi, dist, eps) -> NDArray[np.intp]:
     """The rows ``go`` whose shadow ray from ``start`` along ``wi`` reaches ``dist``."""
     blocked = occluded(scene, start[go], wi[go], dist[go] * (1 - 1e-7) - OFFSET * eps)
     return go[~blocked]
 
 
+def _passing(scene, tables, go, start, wi, dist, eps, shadows) -> tuple[NDArray, NDArray | None]:
+    """The rows ``go`` whose shadow ray from ``start`` along ``wi`` reaches ``dist`` and the
+    transmittance (rows, C) of the films it passes on the way (None: a scene without
+    films, :func:`_unblocked`)."""
+    if not shadows.films:
+        return _unblocked(scene, go, start, wi, dist, eps), None
+    through = shadow_transmittance(
+        scene, tables, start[go], wi[go], dist[go] * (1 - 1e-7) - OFFSET * eps, eps,
+        shadows.crossings,
+    )  # fmt: skip
+    lit = (through > 0).any(axis=1)
+    return go[lit], through[lit]
+
+
+def _filtered_sum(factors, material, tables, filtered) -> NDArray[np.float64]:
+    """:func:`~spectral.renderer.phong.phong_sum` of the direct lights (the path tables: no
+    ambient term), each light's term at the rows whose light passed films (``filtered``,
+    :func:`spectral.renderer.shadows.light_transmittance`) through them
+    (:func:`spectral.renderer.shadows.film_products`)."""
+    diffuse, specular = factors.diffuse.copy(), factors.specular.copy()
+    for i, (rows, _) in enumerate(filtered):
+        diffuse[i, rows], specular[i, rows] = 0.0, 0.0
+    out = phong_sum(GeometricFactors(diffuse, specular), material, tables.phong)
+    for i, (rows, through) in enumerate(filtered):
+        if rows.size:
+            d, s = film_products(tables, material[rows], i, through)
+            out[rows] += factors.diffuse[i, rows, None] * d + factors.specular[i, rows, None] * s
+    return out
+
+
 def _next_event(frames, sink, scene, tables, choices, emitters, row, beta, position, normal,
-                wo, material, u, eps) -> None:  # fmt: skip
+                wo, material, u, eps, shadows) -> None:  # fmt: skip
     """Next-event estimation at Phong hits: every point, spot and directional light (shadowed,
     as the direct integrator shades them; a fluorescent material's products are D @ E
     already) and one sample on every area light (at a fluorescent hit, the diffuse part of
-    D @ Le); the light into each path's sink (``frames``, ``sink``)."""
+    D @ Le); the light into each path's sink (``frames``, ``sink``). Shadow rays pass thin
+    films as ``shadows`` says (:class:`Shadows`), the light filtered by each: T ⊙ E
+    (:mod:`spectral.renderer.shadows`)."""
     if tables.phong.diffuse.shape[1]:
         points = SurfacePoints(position, normal, material, wo)
-        vis = visibility(scene, position, normal, eps)
-        factors = geometric_factors(points, scene, vis)
-        frames.add(sink, row, beta * phong_sum(factors, material, tables.phong))
+        if shadows.films:
+            vis, filtered = light_transmittance(
+                scene, tables, position, normal, eps, shadows.crossings
+            )
+            factors = geometric_factors(points, scene, vis)
+            frames.add(sink, row, beta * _filtered_sum(factors, material, tables, filtered))
+        else:
+            vis = visibility(scene, position, normal, eps)
+            factors = geometric_factors(points, scene, vis)
+            frames.add(sink, row, beta * phong_sum(factors, material, tables.phong))
     if not emitters:
         return
 
@@ -495,7 +555,7 @@ def _next_event(frames, sink, scene, tables, choices, emitters, row, beta, posit
         go = np.flatnonzero((cos_l > 0) & ((fd > 0) | (fs > 0)))
         if not go.size:
             continue
-        go = _unblocked(scene, go, start, wi, dist, eps)
+        go, through = _passing(scene, tables, go, start, wi, dist, eps, shadows)
         if not go.size:
             continue
         pdf_light = pdf_light[go]
@@ -506,16 +566,18 @@ def _next_event(frames, sink, scene, tables, choices, emitters, row, beta, posit
         w = bsdf.power_heuristic(pdf_light, pdf_bsdf) / pdf_light
         m = material[go]
         le = tables.emission[light.material]
+        if through is not None:  # the light that passed the films: T ⊙ Le per row
+            le = le * through
         f = _phong_colour(tables, choices, m, fd[go] * w, fs[go] * w)
         light_in = beta[go] * f * le
         matrix = tables.fluorescent[m]
         for k in np.unique(matrix[matrix >= 0]):  # fluorescent: fd·(D @ Le) + ks·fs·Le
             mine = np.flatnonzero(matrix == k)
             g = go[mine]
-            through = reradiated(le, tables.reradiation[k])
+            le_k = le if le.ndim == 1 else le[mine]
             light_in[mine] = beta[g] * (
-                (fd[g] * w[mine])[:, None] * through
-                + _lobe_colour(tables, choices, m[mine], fs[g] * w[mine]) * le
+                (fd[g] * w[mine])[:, None] * reradiated(le_k, tables.reradiation[k])
+                + _lobe_colour(tables, choices, m[mine], fs[g] * w[mine]) * le_k
             )
         frames.add(sink[go], row[go], light_in)
 
@@ -570,7 +632,8 @@ def conductor_reflectance(tables: ChannelTables, m, cos_i, position) -> NDArray[
 
 
 def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position, normal,
-                      wo, material, u, eps, choices=None, leaving=None) -> None:  # fmt: skip
+                      wo, material, u, eps, shadows, choices=None,
+                      leaving=None) -> None:  # fmt: skip
     """Next-event estimation at rough conductors, or at rough glass (``leaving`` (R,)
     given: whether each hit meets its glass from inside): the microfacet BRDF evaluated
     towards every point, spot and directional light (shadowed) and towards one sample on
@@ -583,7 +646,8 @@ def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position
     shadow rays from the far side; MIS with 1 − :func:`glass_choice` times its pdf): from
     outside, a light beyond the glass's face is behind the object's other face too, which
     shadow rays do not pass, and a dispersive glass's bands would each want their own
-    micro-normal; there transmission is found by BSDF sampling alone."""
+    micro-normal; there transmission is found by BSDF sampling alone. Shadow rays pass
+    thin films as ``shadows`` says (:class:`Shadows`), each light filtered by them."""
     alpha = tables.roughness[material]
     every = np.arange(len(material))
     through = np.zeros(len(material), dtype=bool)
@@ -598,17 +662,17 @@ def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position
 
     if tables.light.shape[0]:
         points = SurfacePoints(position, normal, material, wo)
-        vis = visibility(scene, position, normal, eps)
+        vis, amounts = _direct_light(scene, tables, position, normal, eps, shadows)
         factors = rough_light_factors(points, scene, alpha, vis)
-        light = rough_light_sum(factors, lambda cos: reflectance(every, cos), tables.light)
+        light = rough_light_sum(factors, lambda cos: reflectance(every, cos), amounts)
         frames.add(sink, row, beta * light)
         if far.size:  # through the transmission lobe, from the far side
             points = SurfacePoints(position[far], normal[far], material[far], wo[far])
-            vis = visibility(scene, position[far], -normal[far], eps)
+            vis, amounts = _direct_light(scene, tables, position[far], -normal[far], eps, shadows)
             factors = rough_transmission_factors(
                 points, scene, alpha[far], choices.eta[material[far]], vis
             )
-            light = rough_light_sum(factors, lambda cos: 1.0 - reflectance(far, cos), tables.light)
+            light = rough_light_sum(factors, lambda cos: 1.0 - reflectance(far, cos), amounts)
             frames.add(sink[far], row[far], beta[far] * light)
     start = position + normal * (OFFSET * eps)
     for i, light in enumerate(emitters):
@@ -617,7 +681,7 @@ def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position
         go = np.flatnonzero((cos_l > 0) & (lobe > 0))
         if not go.size:
             continue
-        go = _unblocked(scene, go, start, wi, dist, eps)
+        go, through = _passing(scene, tables, go, start, wi, dist, eps, shadows)
         if not go.size:
             continue
         pdf_light = pdf_light[go]
@@ -626,15 +690,36 @@ def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position
             pdf_go = pdf_go * glass_choice(choices, material[go], leaving[go], cos_h[go])
         w = bsdf.power_heuristic(pdf_light, pdf_go) / pdf_light
         f = reflectance(go, cos_h[go]) * (lobe[go] * w)[:, None]
-        frames.add(sink[go], row[go], beta[go] * f * tables.emission[light.material])
+        frames.add(sink[go], row[go], beta[go] * f * _seen(tables, light, through))
     if far.size:
         _next_event_through(frames, sink[far], scene, tables, choices, emitters, row[far],
                             beta[far], position[far], normal[far], wo[far], material[far],
-                            u[far], eps)  # fmt: skip
+                            u[far], eps, shadows)  # fmt: skip
+
+
+def _direct_light(scene, tables, position, normal, eps, shadows) -> tuple[NDArray, NDArray]:
+    """The point, spot and directional lights' visibility (L, n) from ``position`` lifted
+    along ``normal`` and their amounts per channel: the tables' (L, C), or in a scene with
+    films per row (L, n, C), each light's filtered by the films its shadow ray passes
+    (:func:`spectral.renderer.shadows.light_transmittance`)."""
+    if not shadows.films:
+        return visibility(scene, position, normal, eps), tables.light
+    vis, filtered = light_transmittance(scene, tables, position, normal, eps, shadows.crossings)
+    amounts = np.repeat(tables.light[:, None, :], len(position), axis=1)
+    for i, (rows, through) in enumerate(filtered):
+        amounts[i, rows] *= through
+    return vis, amounts
+
+
+def _seen(tables, light, through) -> NDArray[np.float64]:
+    """Area light ``light``'s emission per channel, (C,), or where its shadow rays passed
+    films times their transmittance ``through`` (rows, C)."""
+    le = tables.emission[light.material]
+    return le if through is None else le * through
 
 
 def _next_event_through(frames, sink, scene, tables, choices, emitters, row, beta, position,
-                        normal, wo, material, u, eps) -> None:  # fmt: skip
+                        normal, wo, material, u, eps, shadows) -> None:  # fmt: skip
     """Next-event estimation from inside rough clear glass through its transmission lobe
     towards one sample on every area light outside (:func:`_next_event_rough`'s), the
     shadow ray from the far side, weighted against BSDF sampling by the power heuristic
@@ -650,7 +735,7 @@ def _next_event_through(frames, sink, scene, tables, choices, emitters, row, bet
         go = np.flatnonzero((cos_l > 0) & (lobe > 0))
         if not go.size:
             continue
-        go = _unblocked(scene, go, start, wi, dist, eps)
+        go, through = _passing(scene, tables, go, start, wi, dist, eps, shadows)
         if not go.size:
             continue
         pdf_light = pdf_light[go]
@@ -658,7 +743,7 @@ def _next_event_through(frames, sink, scene, tables, choices, emitters, row, bet
         pdf_go = pdf_bsdf[go] * (1.0 - glass_choice(choices, m, leaving[go], cos_h[go]))
         w = bsdf.power_heuristic(pdf_light, pdf_go) / pdf_light
         f = (1.0 - glass_reflectance(tables, m, leaving[go], cos_h[go])) * (lobe[go] * w)[:, None]
-        frames.add(sink[go], row[go], beta[go] * f * tables.emission[light.material])
+        frames.add(sink[go], row[go], beta[go] * f * _seen(tables, light, through))
 
 
 def _phong_colour(tables, choices, m, diffuse, specular) -> NDArray[np.float64]:
@@ -681,8 +766,9 @@ def _lobe_colour(tables, choices, m, specular) -> NDArray[np.float64]:
 def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, medium, u, eps):
     """Sample each path's next direction: (direction, weight (R, C) = f·cos/pdf per
     channel, ``remap`` (R,), pdf of the direction (inf for delta lobes), medium, start
-    point). At a fluorescent hit the weight holds only the lobe's part and ``remap`` the
-    diffuse part's cos/(π·pdf), which acts on the throughput through the matrix, β @ D
+    point, whether the path passed straight on through a thin film (R,)). At a
+    fluorescent hit the weight holds only the lobe's part and ``remap`` the diffuse part's
+    cos/(π·pdf), which acts on the throughput through the matrix, β @ D
     (:func:`trace_paths`); ``remap`` is 0 elsewhere."""
     r, c = len(kind), tables.diffuse.shape[1]
     direction = np.zeros((r, 3))
@@ -695,6 +781,7 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
     medium = medium.copy()
     cos_o = np.einsum("ij,ij->i", wo, normal)
     mirrored = reflect(-wo, normal)
+    passed = np.zeros(r, dtype=bool)
 
     phong = np.flatnonzero(kind == KIND_PHONG)
     if phong.size:
@@ -753,6 +840,7 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
         )
         direction[free] = np.where(take_reflect[:, None], mirrored[free], -wo[free])
         start[free] = np.where(take_reflect[:, None], above[free], below[free])
+        passed[free] = ~take_reflect
     rough = rough_dielectrics(tables, choices, kind, material)
     glass = np.flatnonzero((kind == KIND_DIELECTRIC) & ~rough)
     rough = np.flatnonzero(rough)
@@ -803,7 +891,7 @@ def _scatter(scene, tables, choices, kind, material, obj, position, normal, wo, 
         direction[glass] = np.where(take_reflect[:, None], mirrored[glass], t_dir)
         start[glass] = np.where(take_reflect[:, None], above[glass], below[glass])
         medium[glass] = np.where(take_reflect, medium[glass], np.where(leaving, -1, obj[glass]))
-    return direction, weight, remap, pdf, medium, start
+    return direction, weight, remap, pdf, medium, start, passed
 
 
 def _scatter_rough_glass(tables, choices, rows, material, obj, normal, wo, medium, u,

@@ -42,7 +42,9 @@ Packed layout (named tuples of C-contiguous arrays, lengths in world units):
 - ``Params``: the seed's ``key``, ``eps``, ``offset`` (in eps), ``max_depth``,
   ``rr_depth``, hero ``tolerance`` (radians), ``stack_size``, the ``sampler``'s code
   (:func:`spectral.renderer.sampler.sampler_code`), a thin film's ``min_film_choice``
-  (:attr:`spectral.renderer.path.Choices.min_film_choice`).
+  (:attr:`spectral.renderer.path.Choices.min_film_choice`), ``films`` whether some object
+  is a thin film (:func:`spectral.renderer.shadows.has_films`: only then do shadow rays
+  walk through objects, :func:`spectral.renderer.path_kernel.shadow_transmittance`).
 """
 
 from __future__ import annotations
@@ -111,6 +113,7 @@ EMITTERS = {
 PARAMS = {
     "key": "u8", "eps": "f8", "offset": "f8", "max_depth": "i8", "rr_depth": "i8",
     "tolerance": "f8", "stack_size": "i8", "sampler": "i8", "min_film_choice": "f8",
+    "films": "b1",
 }  # fmt: skip
 """The dtype and dimensions of every field of the other tables, as :data:`SURFACES`."""
 Emitters = namedtuple(
@@ -119,7 +122,8 @@ Emitters = namedtuple(
     "center radius",
 )
 Params = namedtuple(
-    "Params", "key eps offset max_depth rr_depth tolerance stack_size sampler min_film_choice"
+    "Params",
+    "key eps offset max_depth rr_depth tolerance stack_size sampler min_film_choice films",
 )
 
 
@@ -265,6 +269,7 @@ def pack(setup) -> tuple:
     from ..rays.selection import choose_engine
     from .raycast import OFFSET
     from .sampler import sampler_code, seed_key
+    from .shadows import has_films
 
     scene = setup.scene
     engine = choose_engine(scene, "compiled")  # the compiled engine: the kernel walks its BVH
@@ -279,7 +284,7 @@ def pack(setup) -> tuple:
         max_depth=int(scene.settings.max_depth), rr_depth=int(setup.rr_depth),
         tolerance=float(setup.choices.tolerance), stack_size=int(bvh_tables[-1]),
         sampler=int(sampler_code(setup.sampler)),
-        min_film_choice=float(setup.choices.min_film_choice),
+        min_film_choice=float(setup.choices.min_film_choice), films=has_films(scene),
     )  # fmt: skip
     return (
         bvh,

@@ -84,6 +84,48 @@ def _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, reach):
 
 
 @njit(forceinline=True, **DEVICE)
+def shadow_transmittance(
+    bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, step, crossings, out
+):  # fmt: skip
+    """The shadow ray from s along the unit w to ``reach`` through thin films (shadows.py's
+    shadow_transmittance, its numpy reference): each channel's transmittance into ``out``
+    (C,), 1 where nothing is in the way, the product of 1 − R(λ_c, |cos θ|, thickness)
+    over the films crossed, 0 where any other object is met or more than ``crossings``
+    films are; after a crossing at t the ray goes on from t + ``step``. Returns (whether
+    light passes, whether a film was crossed)."""
+    for c in range(out.shape[0]):
+        out[c] = 1.0
+    if not _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, reach):
+        return True, False  # the any-hit test alone, as in a scene without films
+    t_lo = 0.0
+    passed = 0
+    while True:
+        k, t, prim = _nearest(
+            sx, sy, sz, wx, wy, wz, t_lo, reach, bvh.node_box, bvh.node_first,
+            bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes, bvh.kinds,
+            bvh.planes, stack, stack_t,
+        )  # fmt: skip
+        if k < 0:
+            return True, passed > 0
+        px, py, pz = sx + t * wx, sy + t * wy, sz + t * wz
+        m = hit_material(geo, mat, k, px, py, pz)
+        if mat.kind[m] != KIND_THIN_FILM or passed == crossings:
+            for c in range(out.shape[0]):
+                out[c] = 0.0
+            return False, passed > 0
+        nx, ny, nz = surface_normal(geo, k, prim, sx, sy, sz, wx, wy, wz, t)
+        cos_i = abs(_dot(wx, wy, wz, nx, ny, nz))
+        thickness = _film_thickness(mat, m, px, py, pz)
+        for c in range(out.shape[0]):
+            r = thin_film_reflectance(
+                cos_i, mat.wavelength[c], thickness, mat.film_n[m, c], 1.0, 0.0, 1.0
+            )
+            out[c] *= 1.0 - r
+        t_lo = t + step
+        passed += 1
+
+
+@njit(forceinline=True, **DEVICE)
 def _emitter_sample(prm, key, sample, depth, geo, emit, i, sx, sy, sz):
     """One point on area light i (its sampler dimensions 8 + 3i on) for the shadow ray from
     s: the unit direction towards it, its distance, the light's cosine there (0 where a
@@ -181,14 +223,38 @@ def hit_material(geo, mat, k, px, py, pz):
 
 
 @njit(forceinline=True, **DEVICE)
+def _add_filtered_light(acc, mat, m, i, fd, fs, shadow, spare):
+    """Direct light i's Phong products at material m through films of transmittance
+    ``shadow`` (C,), times the factors ``fd``, ``fs``, added to ``acc`` (shadows.py's
+    film_products): T ⊙ (fd·kd E_i + fs·ks E_i), a fluorescent surface's diffuse part
+    fd·D @ (T ⊙ E_i) (``spare`` (2, C) the light and its reradiation)."""
+    f = mat.fluorescent[m]
+    if f >= 0:
+        for c in range(acc.shape[0]):
+            spare[0, c] = mat.light[i, c] * shadow[c]
+        reradiated(mat.reradiation, mat.reradiation_span, f, spare[0], spare[1])
+        for c in range(acc.shape[0]):
+            acc[c] += fd * spare[1, c] + fs * (mat.light_specular[m, i, c] * shadow[c])
+    else:
+        for c in range(acc.shape[0]):
+            acc[c] += fd * (mat.light_diffuse[m, i, c] * shadow[c]) + fs * (
+                mat.light_specular[m, i, c] * shadow[c]
+            )
+
+
+@njit(forceinline=True, **DEVICE)
 def _next_event(
-    out, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth, m,
-    px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
+    out, beta, acc, shadow, spare, bvh, geo, mat, lights, emit, prm, stack, stack_t, key,
+    sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
 ):  # fmt: skip
     """Next-event estimation at a Phong hit (path.py's _next_event): every point, spot and
     directional light, shadowed as the direct integrator does, and one sample on every
     area light weighted against BSDF sampling (at a fluorescent hit its diffuse part is
-    D @ Le, ``emission_reradiated``), added to ``out``, the path's sink."""
+    D @ Le, ``emission_reradiated``), added to ``out``, the path's sink. In a scene with
+    thin films (``prm.films``) shadow rays pass them (:func:`shadow_transmittance`, at
+    most max_depth − depth − 1 crossings, as many as a path from here could make),
+    ``shadow`` (C,) their transmittance, ``spare`` (2, C) scratch."""
+    crossings = prm.max_depth - depth - 1
     eps = prm.eps
     exponent = mat.exponent[m]
     has_lobe = mat.has_lobe[m]
@@ -202,7 +268,17 @@ def _next_event(
             lx, ly, lz, reach, _ = record_geometry(lights, i, sx, sy, sz)  # the shadow ray
             fd, fs = phong_factors(nx, ny, nz, rx, ry, rz, tx, ty, tz, exponent, has_lobe)
             fd, fs = fd * falloff, fs * falloff
-            if _dot(nx, ny, nz, lx, ly, lz) > 0 and _shadowed(
+            if prm.films and _dot(nx, ny, nz, lx, ly, lz) > 0:  # films pass light on
+                lit, filtered = shadow_transmittance(
+                    bvh, geo, mat, stack, stack_t, sx, sy, sz, lx, ly, lz, reach,
+                    prm.offset * eps, crossings, shadow,
+                )  # fmt: skip
+                if not lit:
+                    continue
+                if filtered:
+                    _add_filtered_light(acc, mat, m, i, fd, fs, shadow, spare)
+                    continue
+            elif _dot(nx, ny, nz, lx, ly, lz) > 0 and _shadowed(
                 bvh, stack, sx, sy, sz, lx, ly, lz, reach
             ):
                 fd, fs = 0.0, 0.0
@@ -221,7 +297,16 @@ def _next_event(
         fd, fs = phong_factors(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, has_lobe)
         if not (cos_l > 0 and (fd > 0 or fs > 0)):
             continue
-        if _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, dist * (1 - 1e-7) - offset):
+        reach = dist * (1 - 1e-7) - offset
+        filtered = False
+        if prm.films:
+            lit, filtered = shadow_transmittance(
+                bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, offset,
+                crossings, shadow,
+            )  # fmt: skip
+            if not lit:
+                continue
+        elif _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, reach):
             continue
         pdf_bsdf = phong_pdf(
             nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, mat.p_diffuse[m], mat.p_lobe[m]
@@ -230,6 +315,19 @@ def _next_event(
         fdw, fsw = fd * w, fs * w
         e = emit.material[i]
         f = mat.fluorescent[m]
+        if filtered:  # Le through the films: T ⊙ Le, a fluorescent diffuse part D @ (T ⊙ Le)
+            for c in range(n_channels):
+                spare[0, c] = mat.emission[e, c] * shadow[c]
+            if f >= 0:
+                reradiated(mat.reradiation, mat.reradiation_span, f, spare[0], spare[1])
+                for c in range(n_channels):
+                    lobe = mat.specular[m, c] * fsw * spare[0, c] if has_lobe else 0.0
+                    out[c] += beta[c] * (fdw * spare[1, c] + lobe)
+            else:
+                for c in range(n_channels):
+                    f_c = mat.diffuse[m, c] * fdw + mat.specular[m, c] * fsw
+                    out[c] += beta[c] * f_c * spare[0, c]
+            continue
         if f >= 0:  # the diffuse part through the matrix: fd·(D @ Le) + ks·fs·Le
             if has_lobe:
                 for c in range(n_channels):
@@ -290,16 +388,18 @@ def _rough_reflectance(mat, m, glass, leaving, cos_i, thickness, out):
 
 @njit(forceinline=True, **DEVICE)
 def _next_event_rough(
-    out, beta, acc, r_scratch, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth, m,
-    px, py, pz, nx, ny, nz, wox, woy, woz, glass, leaving,
+    out, beta, acc, r_scratch, shadow, bvh, geo, mat, lights, emit, prm, stack, stack_t, key,
+    sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, glass, leaving,
 ):  # fmt: skip
     """Next-event estimation at a rough conductor or through a rough dielectric's
     reflection (``glass``; met from inside where ``leaving``) (path.py's _next_event_rough):
     the microfacet BRDF towards every point, spot and directional light, shadowed, and
     towards one sample on every area light weighted against BSDF sampling (a glass's pdf
     times its reflection probability, path.py's glass_choice), added to ``out``;
-    ``r_scratch`` (C,) holds the reflectance towards each light."""
+    ``r_scratch`` (C,) holds the reflectance towards each light, ``shadow`` (C,) the
+    transmittance of the films a shadow ray passes (:func:`_next_event`)."""
     eps = prm.eps
+    crossings = prm.max_depth - depth - 1
     alpha = mat.roughness[m]
     thickness = _film_thickness(mat, m, px, py, pz)  # a coated conductor's film here
     n_channels = out.shape[0]
@@ -314,11 +414,23 @@ def _next_event_rough(
             lobe = lobe * falloff
             if not lobe > 0:
                 continue
-            if _dot(nx, ny, nz, lx, ly, lz) > 0 and _shadowed(
+            filtered = False
+            if prm.films and _dot(nx, ny, nz, lx, ly, lz) > 0:
+                lit, filtered = shadow_transmittance(
+                    bvh, geo, mat, stack, stack_t, sx, sy, sz, lx, ly, lz, reach,
+                    prm.offset * eps, crossings, shadow,
+                )  # fmt: skip
+                if not lit:
+                    continue
+            elif _dot(nx, ny, nz, lx, ly, lz) > 0 and _shadowed(
                 bvh, stack, sx, sy, sz, lx, ly, lz, reach
             ):
                 continue
             _rough_reflectance(mat, m, glass, leaving, cos_h, thickness, r_scratch)
+            if filtered:
+                for c in range(n_channels):
+                    acc[c] += lobe * r_scratch[c] * (mat.light[i, c] * shadow[c])
+                continue
             for c in range(n_channels):
                 acc[c] += lobe * r_scratch[c] * mat.light[i, c]
         for c in range(n_channels):
@@ -332,7 +444,16 @@ def _next_event_rough(
         lobe, cos_h, pdf_bsdf = rough_factors(nx, ny, nz, wox, woy, woz, wx, wy, wz, alpha)
         if not (cos_l > 0 and lobe > 0):
             continue
-        if _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, dist * (1 - 1e-7) - offset):
+        reach = dist * (1 - 1e-7) - offset
+        filtered = False
+        if prm.films:
+            lit, filtered = shadow_transmittance(
+                bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, offset,
+                crossings, shadow,
+            )  # fmt: skip
+            if not lit:
+                continue
+        elif _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, reach):
             continue
         if glass:
             n_one = mat.eta[m]
@@ -341,27 +462,34 @@ def _next_event_rough(
         lw = lobe * w
         e = emit.material[i]
         _rough_reflectance(mat, m, glass, leaving, cos_h, thickness, r_scratch)
+        if filtered:
+            for c in range(n_channels):
+                f = r_scratch[c] * lw
+                out[c] += beta[c] * f * (mat.emission[e, c] * shadow[c])
+            continue
         for c in range(n_channels):
             f = r_scratch[c] * lw
             out[c] += beta[c] * f * mat.emission[e, c]
     if glass and leaving and not mat.dispersive[m]:
         _next_event_through(
-            out, beta, acc, r_scratch, bvh, geo, mat, lights, emit, prm, stack, key, sample,
-            depth, m, px, py, pz, nx, ny, nz, wox, woy, woz,
+            out, beta, acc, r_scratch, shadow, bvh, geo, mat, lights, emit, prm, stack,
+            stack_t, key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz,
         )  # fmt: skip
 
 
 @njit(forceinline=True, **DEVICE)
 def _next_event_through(
-    out, beta, acc, r_scratch, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth, m,
-    px, py, pz, nx, ny, nz, wox, woy, woz,
+    out, beta, acc, r_scratch, shadow, bvh, geo, mat, lights, emit, prm, stack, stack_t, key,
+    sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz,
 ):  # fmt: skip
     """Next-event estimation from inside rough clear glass through its transmission lobe
     (path.py's _next_event_rough and _next_event_through): every point, spot and
     directional light outside, shadowed from the far side, and one sample on every area
     light weighted against BSDF sampling (1 − the reflection probability times the
-    refraction's pdf); 1 − F per channel at the generalised half vector's cosine."""
+    refraction's pdf); 1 − F per channel at the generalised half vector's cosine; shadow
+    rays through thin films as :func:`_next_event`'s."""
     eps = prm.eps
+    crossings = prm.max_depth - depth - 1
     alpha = mat.roughness[m]
     eta = mat.eta[m]  # from inside: n/1
     n_channels = out.shape[0]
@@ -376,11 +504,23 @@ def _next_event_through(
             lobe = lobe * falloff
             if not lobe > 0:
                 continue
-            if _dot(nx, ny, nz, lx, ly, lz) < 0 and _shadowed(
+            filtered = False
+            if prm.films and _dot(nx, ny, nz, lx, ly, lz) < 0:
+                lit, filtered = shadow_transmittance(
+                    bvh, geo, mat, stack, stack_t, sx, sy, sz, lx, ly, lz, reach,
+                    prm.offset * eps, crossings, shadow,
+                )  # fmt: skip
+                if not lit:
+                    continue
+            elif _dot(nx, ny, nz, lx, ly, lz) < 0 and _shadowed(
                 bvh, stack, sx, sy, sz, lx, ly, lz, reach
             ):
                 continue
             _rough_reflectance(mat, m, True, True, cos_h, np.nan, r_scratch)
+            if filtered:
+                for c in range(n_channels):
+                    acc[c] += lobe * (1.0 - r_scratch[c]) * (mat.light[i, c] * shadow[c])
+                continue
             for c in range(n_channels):
                 acc[c] += lobe * (1.0 - r_scratch[c]) * mat.light[i, c]
         for c in range(n_channels):
@@ -396,13 +536,27 @@ def _next_event_through(
         )
         if not (cos_l > 0 and lobe > 0):
             continue
-        if _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, dist * (1 - 1e-7) - offset):
+        reach = dist * (1 - 1e-7) - offset
+        filtered = False
+        if prm.films:
+            lit, filtered = shadow_transmittance(
+                bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, offset,
+                crossings, shadow,
+            )  # fmt: skip
+            if not lit:
+                continue
+        elif _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, reach):
             continue
         pdf_bsdf = pdf_bsdf * (1.0 - fresnel_dielectric(cos_h, eta))
         w = power_heuristic(pdf_light, pdf_bsdf) / pdf_light
         lw = lobe * w
         e = emit.material[i]
         _rough_reflectance(mat, m, True, True, cos_h, np.nan, r_scratch)
+        if filtered:
+            for c in range(n_channels):
+                f = (1.0 - r_scratch[c]) * lw
+                out[c] += beta[c] * f * (mat.emission[e, c] * shadow[c])
+            continue
         for c in range(n_channels):
             f = (1.0 - r_scratch[c]) * lw
             out[c] += beta[c] * f * mat.emission[e, c]
@@ -473,7 +627,7 @@ def _hero_weights(
 @njit(forceinline=True, **DEVICE)
 def trace_path(
     out, beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
-    through, frame_light, frame_lobe, frame_diffuse, frame_matrix,
+    through, frame_light, frame_lobe, frame_diffuse, frame_matrix, shadow, spare,
     bvh, geo, mat, lights, emit, prm, ox, oy, oz, dx, dy, dz, sample,
 ):  # fmt: skip
     """Radiance of the path of one camera ray added to ``out`` (C,); returns (the object
@@ -491,6 +645,7 @@ def trace_path(
     sink = out
     frames = 0
     pdf_prev = np.inf
+    travelled = 0.0  # from the vertex pdf_prev belongs to to this ray's origin (films passed)
     medium = -1
     first_object, first_front = -1, False
     for depth in range(prm.max_depth + 1):
@@ -523,7 +678,8 @@ def trace_path(
         m = hit_material(geo, mat, k, px, py, pz)
         if mat.emits[m] and (front or mat.two_sided[m]):
             cos_l = abs(_dot(dx, dy, dz, nx, ny, nz))
-            pdf_light = geo.light_pdf[k] * t**2 / max(cos_l, 1e-300)
+            reach = travelled + t  # from the last vertex that was not a film passed
+            pdf_light = geo.light_pdf[k] * reach**2 / max(cos_l, 1e-300)
             w = power_heuristic(pdf_prev, pdf_light)
             for c in range(n_channels):
                 sink[c] += beta[c] * mat.emission[m, c] * w
@@ -538,19 +694,21 @@ def trace_path(
         )  # path.py's rough_dielectrics: an index of 1 is ideal glass
         if kind == KIND_PHONG:
             _next_event(
-                sink, beta, acc, bvh, geo, mat, lights, emit, prm, stack, key, sample, depth,
-                m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
+                sink, beta, acc, shadow, spare, bvh, geo, mat, lights, emit, prm, stack,
+                stack_t, key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry,
+                rz,
             )  # fmt: skip
         elif rough or rough_glass:
             _next_event_rough(
-                sink, beta, acc, r_scratch, bvh, geo, mat, lights, emit, prm, stack, key,
-                sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, rough_glass,
-                medium == k,
+                sink, beta, acc, r_scratch, shadow, bvh, geo, mat, lights, emit, prm, stack,
+                stack_t, key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz,
+                rough_glass, medium == k,
             )  # fmt: skip
         # sample the next direction: weight (C) = f·cos/pdf, the pdf (inf: delta lobes)
         off = prm.offset * eps
         sx, sy, sz = px + nx * off, py + ny * off, pz + nz * off  # above the surface
         pdf_new = np.inf
+        passed = False  # straight on through a thin film: a null event for MIS
         remap = 0.0  # a fluorescent bounce's diffuse part f_d·cos/pdf (0: none)
         u0 = sample_1d(prm.sampler, key, sample, depth, 0)
         if kind == KIND_PHONG:
@@ -652,9 +810,11 @@ def trace_path(
                 weight[c] = r / p_reflect if take_reflect else (1.0 - r) / (1.0 - p_reflect)
             if take_reflect:
                 ndx, ndy, ndz = rx, ry, rz
-            else:
+            else:  # keep the last vertex's pdf: next-event estimation passes films too
                 ndx, ndy, ndz = dx, dy, dz
                 sx, sy, sz = px - nx * off, py - ny * off, pz - nz * off  # below
+                pdf_new = pdf_prev
+                passed = True
         else:  # glass: Fresnel reflection or Snell refraction, chosen by R
             leaving = medium == k
             cos_i = abs(_dot(wox, woy, woz, nx, ny, nz))
@@ -723,6 +883,7 @@ def trace_path(
                 beta[c] = fresh
             ox, oy, oz, dx, dy, dz = sx, sy, sz, ndx, ndy, ndz
             pdf_prev = pdf_new
+            travelled = 0.0
             continue
         # numpy drops a path whose throughput has a nan or no channel above 0
         # (max(initial=0) > 0): flags or-ed without branches, the roulette test out of
@@ -744,6 +905,7 @@ def trace_path(
             break
         ox, oy, oz, dx, dy, dz = sx, sy, sz, ndx, ndy, ndz
         pdf_prev = pdf_new
+        travelled = travelled + t if passed else 0.0
     for j in range(frames - 1, -1, -1):  # each frame's light through its bounce, latest first
         light = frame_light[j]
         reradiated(mat.reradiation, mat.reradiation_span, frame_matrix[j], light, through)
@@ -757,15 +919,16 @@ def trace_path(
 def _trace_paths(
     o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front, beta,
     weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t, through, frame_light,
-    frame_lobe, frame_diffuse, frame_matrix,
+    frame_lobe, frame_diffuse, frame_matrix, shadow, spare,
 ):  # fmt: skip
     # trace_path inlined by LLVM in a loop that counts no references: a call per sample
     # pushed the ~70 tables' fields (12 % of the kernel's own time on the Cornell box)
     for r in range(o.shape[0]):
         first_object[r], first_front[r] = trace_path(
             out[r], beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
-            through, frame_light, frame_lobe, frame_diffuse, frame_matrix, bvh, geo, mat,
-            lights, emit, prm, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2], sample[r],
+            through, frame_light, frame_lobe, frame_diffuse, frame_matrix, shadow, spare, bvh,
+            geo, mat, lights, emit, prm, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2],
+            sample[r],
         )  # fmt: skip
 
 
@@ -792,8 +955,10 @@ def path_kernel(o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_objec
     frame_lobe = np.empty((count_f, n_channels))
     frame_diffuse = np.empty((count_f, n_channels))
     frame_matrix = np.empty(count_f, dtype=np.int64)
+    shadow = np.empty(n_channels)  # a shadow ray's transmittance through thin films
+    spare = np.empty((2, n_channels))
     _trace_paths(
         o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front, beta,
         weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t, through, frame_light,
-        frame_lobe, frame_diffuse, frame_matrix,
+        frame_lobe, frame_diffuse, frame_matrix, shadow, spare,
     )  # fmt: skip

@@ -66,6 +66,7 @@ from ..scene.materials import textured_materials
 from . import film
 from .microfacet import MIN_ROUGHNESS
 from .phong import (
+    GeometricFactors,
     Model,
     SurfacePoints,
     geometric_factors,
@@ -83,6 +84,7 @@ from .raycast import (
     trace,
     visibility,
 )
+from .shadows import film_products, has_films, light_transmittance
 from .tables import ChannelTables, PhongProducts, channel_tables, film_thickness
 
 if TYPE_CHECKING:
@@ -270,18 +272,31 @@ def _step(
         points = SurfacePoints(
             position[local], normal[local], material[local], -rays.direction[local]
         )
-        vis = None
-        if settings.shadows:
+        vis, filtered = None, []
+        if settings.shadows and has_films(scene):  # shadow rays pass thin films
+            vis, filtered = light_transmittance(scene, channels, points.position, points.normal,
+                                                eps)  # fmt: skip
+        elif settings.shadows:
             vis = visibility(scene, points.position, points.normal, eps)
         factors = geometric_factors(points, scene, vis)
+        plain = factors
+        if filtered:  # the rows whose light passed films: added below, through them
+            plain = GeometricFactors(factors.diffuse.copy(), factors.specular.copy())
+            for i, (rows, _) in enumerate(filtered):
+                plain.diffuse[i, rows], plain.specular[i, rows] = 0.0, 0.0
         if rays.throughput.shape[1] == c:  # every channel: the tables as they are
-            colour = phong_sum(factors, points.material, channels.phong)
+            colour = phong_sum(plain, points.material, channels.phong)
         else:  # a window of bands: each ray's own rows of the tables
             colour = phong_sum(
-                factors,
+                plain,
                 np.arange(local.size),
                 _window_tables(channels.phong, points.material, band[local]),
             )
+        for i, (rows, through) in enumerate(filtered):
+            d, s = film_products(channels, points.material[rows], i, through)
+            at = band[local][rows]  # each ray's window of the filtered light
+            lit_d = factors.diffuse[i, rows, None] * np.take_along_axis(d, at, 1)
+            colour[rows] += lit_d + factors.specular[i, rows, None] * np.take_along_axis(s, at, 1)
         gather(out, (rays.sample[local, None], band[local]), rays.throughput[local] * colour)
     filmed = np.isfinite(channels.film_thickness)[material]  # a thin film on the surface
     rough = np.flatnonzero((kind == "conductor") & (channels.roughness[material] >= MIN_ROUGHNESS))
@@ -367,7 +382,12 @@ def _rough_highlights(scene, channels, eps, rows, position, normal, material, ba
     m, b = material[rows], band[rows]
     points = SurfacePoints(position[rows], normal[rows], m, -rays.direction[rows])
     vis = None
-    if scene.settings.shadows:
+    light = channels.light[:, b]  # (L, R, W)
+    if scene.settings.shadows and has_films(scene):  # through thin films, filtered by them
+        vis, filtered = light_transmittance(scene, channels, points.position, points.normal, eps)
+        for i, (at, through) in enumerate(filtered):
+            light[i, at] *= np.take_along_axis(through, b[at], 1)
+    elif scene.settings.shadows:
         vis = visibility(scene, points.position, points.normal, eps)
     factors = rough_light_factors(points, scene, channels.roughness[m], vis)
     n_metal, k_metal = _window(channels.n, m, b), _window(channels.k, m, b)
@@ -383,7 +403,7 @@ def _rough_highlights(scene, channels, eps, rows, position, normal, material, ba
             )  # fmt: skip
         return r
 
-    colour = rough_light_sum(factors, reflectance, channels.light[:, b])
+    colour = rough_light_sum(factors, reflectance, light)
     return colour * math.pi if scene.settings.shading == "classic" else colour
 
 
@@ -630,12 +650,18 @@ class WhittedTransport:
         material = textured_materials(scene.materials, scene.objects, hits.object[hit], position)
         ends = np.ones(len(o), dtype=bool)
         ends[hit] = ~self.specular[material]
+        shadows = scene.settings.shadows
+        if shadows and has_films(scene):
+            # a sample whose light passes a film is filtered per band: it takes the paths'
+            # per-channel route (trace_paths), not the projected tables
+            at = np.flatnonzero(hit)[ends[hit]]
+            blocked = ~visibility(scene, position[ends[hit]], hits.normal[at], eps)
+            ends[at[blocked.any(axis=0)]] = False
         shaded = ends[hit]
         rows = np.flatnonzero(hit)[shaded]
         points = SurfacePoints(
             position[shaded], hits.normal[rows], material[shaded], np.ascontiguousarray(-d[rows])
         )
-        shadows = scene.settings.shadows
         vis = visibility(scene, points.position, points.normal, eps) if shadows else None
         factors = geometric_factors(points, scene, vis)
         background = np.flatnonzero(~hit)
