@@ -226,6 +226,51 @@ def test_thin_films_match_the_numpy_integrator(sampler):
     assert_same(*traced_both_ways(sc, ("spectral", "rgb", "prefiltered"), sampler=sampler))
 
 
+def films_in_the_light(tmp_path):
+    """A graded soap bubble and a soap sheet between the lights (point, directional and an
+    area panel) and the floor, a rough copper ball, a rough glass ball and a fluorescent
+    Post-It ball in their shadows: every next-event estimator's shadow rays pass films."""
+    return scene(
+        {"max_depth": 6},
+        lights=[
+            {"kind": "point", "position": [0.4, 3, 0.5], "spectrum": "cie:A", "intensity": 6},
+            {"kind": "directional", "direction": [-0.3, 1, 0.2], "spectrum": "cie:D65",
+             "irradiance": 1.5},
+            {"kind": "ambient", "spectrum": "constant:1", "radiance": 0.2},
+        ],
+        materials=[
+            {"name": "bubble", "kind": "thin_film",
+             "film": {"thickness_nm": graded(150, 900, [0, 1.2, 0], [0, 0, 0]), "ior": 1.33}},
+            {"name": "sheet", "kind": "thin_film", "film": {"thickness_nm": 380, "ior": 1.4}},
+            {"name": "panel", "diffuse": 0.0, "specular": 0.0, "emission": "cie:D65",
+             "radiance": 6},
+            {"name": "copper", "kind": "conductor", "ior": "Cu", "roughness": 0.3},
+            {"name": "frosted", "kind": "dielectric", "ior": 1.5, "roughness": 0.25},
+            {"name": "yellow", "fluorescence": "postit_yellow", "specular": 0.03, "exponent": 8},
+            {"name": "floor", "diffuse": 0.6, "specular": 0.1, "exponent": 8},
+        ],
+        objects=[
+            {"kind": "sphere", "center": [-0.2, 0.6, 0.2], "radius": 0.6, "material": "bubble"},
+            {"kind": "rectangle", "center": [0.6, 1.4, -0.3], "normal": [0.1, 1, 0.1],
+             "up": [0, 0, 1], "size": [2, 2], "material": "sheet"},
+            {"kind": "rectangle", "center": [0, 2.6, 0], "normal": [0, -1, 0], "up": [0, 0, 1],
+             "size": [1.2, 1], "material": "panel"},
+            {"kind": "sphere", "center": [0.8, -0.45, -0.4], "radius": 0.25, "material": "copper"},
+            {"kind": "sphere", "center": [0.3, -0.45, 0.6], "radius": 0.25, "material": "frosted"},
+            {"kind": "sphere", "center": [-0.3, -0.5, -0.2], "radius": 0.2, "material": "yellow"},
+            {"kind": "plane", "point": [0, -0.7, 0], "normal": [0, 1, 0], "material": "floor"},
+        ],
+    )  # fmt: skip
+
+
+def test_shadows_through_films_match_the_numpy_integrator(tmp_path, sampler):
+    """Shadow rays through films (point, directional and area lights; at Phong,
+    fluorescent, rough metal and rough glass hits) and paths passing films straight on
+    (MIS with the last vertex's pdf): the same radiance to 1e-9, every model."""
+    sc = films_in_the_light(tmp_path)
+    assert_same(*traced_both_ways(sc, ("spectral", "rgb", "prefiltered"), sampler=sampler))
+
+
 def graded(start, stop, top, bottom):
     """A film thickness from ``start`` nm at the point ``top`` to ``stop`` nm at ``bottom``."""
     return {"gradient": [start, stop], "from": top, "to": bottom}

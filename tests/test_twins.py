@@ -12,7 +12,10 @@ lights' geometry and area-light samples (:mod:`spectral.scene.lights_kernel` vs
 :func:`spectral.scene.materials.textured_materials` and
 :func:`spectral.scene.materials.film_thickness_at`) and the reradiation product of
 fluorescence (:mod:`spectral.spectra.bispectral_kernel` vs
-:func:`spectral.spectra.bispectral.reradiated`). Each is called here through a small
+:func:`spectral.spectra.bispectral.reradiated`); and the walk of a shadow ray through thin
+films (:func:`spectral.renderer.path_kernel.shadow_transmittance` vs
+:func:`spectral.renderer.shadows.shadow_transmittance`, over random rays in a packed scene).
+Each is called here through a small
 ``@njit`` wrapper (they are ``inline="always"``: the wrapper compiles them as the kernels
 do, with the kernels' error model) and held to the reference over random unit directions,
 normals on either side, grazing angles (cos θ near 0), dielectric indices on both sides of
@@ -51,6 +54,7 @@ from spectral.optics.thin_film import thin_film_reflectance
 from spectral.renderer import bsdf, path_compiled
 from spectral.renderer import bsdf_kernel as BK
 from spectral.renderer import microfacet_kernel as MF
+from spectral.renderer import path_kernel as PK
 from spectral.renderer.phong import SurfacePoints, geometric_factors
 from spectral.renderer.tables import direct_light_record
 from spectral.scene import lights_kernel as LK
@@ -1021,3 +1025,79 @@ def test_rough_glass_factors_are_the_numpy_lobe(frame, alpha, eta):
     close(got[0], want[0][0], rtol=1e-10 * cond)
     close(got[1], want[1][0], atol=1e-14 * cond)
     close(got[2], want[2][0], rtol=1e-10 * cond)
+
+
+# --- shadow rays through thin films ----------------------------------------------------------
+
+
+@functools.cache
+def _film_shadow_scene():
+    """A graded soap bubble, a tilted soap sheet, an opaque ball and a floor, packed for the
+    path kernel (the numpy walk traces the same compiled engine's hits)."""
+    from spectral.renderer.path import path_setup
+
+    scene = sp.scene_from_dict(
+        {
+            "settings": {"integrator": "path", "shading": "physical", "grid": "400:700:50"},
+            "camera": {"position": [0, 1, 6], "look_at": [0, 0, 0], "resolution": [2, 2]},
+            "materials": [
+                {"name": "bubble", "kind": "thin_film",
+                 "film": {"thickness_nm": {"gradient": [150, 900], "from": [0, 1, 0],
+                                           "to": [0, -1, 0]}, "ior": 1.33}},
+                {"name": "sheet", "kind": "thin_film", "film": {"thickness_nm": 420, "ior": 1.4}},
+                {"name": "ball", "diffuse": 0.5},
+            ],
+            "objects": [
+                {"kind": "sphere", "center": [0, 0, 0], "radius": 1.0, "material": "bubble"},
+                {"kind": "rectangle", "center": [0.5, 0.3, 1.6], "normal": [0.2, 1, 0.3],
+                 "up": [0, 0, 1], "size": [3, 2], "material": "sheet"},
+                {"kind": "sphere", "center": [1.6, -0.2, -0.5], "radius": 0.4, "material": "ball"},
+                {"kind": "plane", "point": [0, -1.5, 0], "normal": [0, 1, 0], "material": "ball"},
+            ],
+        },
+        "twins.toml",
+    )  # fmt: skip
+    setup = path_setup(scene, ("spectral", "rgb"), None, False, scene.camera, "compiled")
+    bvh, geo, mat, _, _, prm = path_compiled.pack(setup)
+    assert prm.films
+    return scene, setup, bvh, geo, mat
+
+
+@njit(**JIT_TEST)
+def _shadow_walk(bvh, geo, mat, o, d, reach, step, crossings, out):
+    stack = np.empty(256, dtype=np.int32)
+    stack_t = np.empty(256)
+    lit = np.empty(o.shape[0], dtype=np.bool_)
+    crossed = np.empty(o.shape[0], dtype=np.bool_)
+    for r in range(o.shape[0]):
+        lit[r], crossed[r] = PK.shadow_transmittance(
+            bvh, geo, mat, stack, stack_t, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2],
+            reach[r], step, crossings, out[r],
+        )  # fmt: skip
+    return lit, crossed
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([0, 1, 2, 3, 1 << 30]))
+def test_shadow_transmittance_is_the_numpy_walk(seed, crossings):
+    """64 shadow rays from anywhere in the scene in any direction, to a finite reach or
+    none: each channel's transmittance (1, a product of 1 − R over the films crossed, or 0
+    at an opaque object or past ``crossings`` films) as the numpy walk's."""
+    from spectral.renderer.raycast import OFFSET
+    from spectral.renderer.shadows import shadow_transmittance
+
+    scene, setup, bvh, geo, mat = _film_shadow_scene()
+    rng_ = np.random.default_rng(seed)
+    o = rng_.uniform(-2.5, 2.5, (64, 3))
+    d = rng_.normal(size=(64, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    reach = np.where(rng_.random(64) < 0.5, np.inf, rng_.uniform(0.1, 6.0, 64))
+    want = shadow_transmittance(scene, setup.tables, o, d, reach, setup.eps, crossings)
+    got = np.empty_like(want)
+    lit, crossed = _shadow_walk(bvh, geo, mat, o, d, reach, OFFSET * setup.eps, crossings, got)
+    close(got, want, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(lit, (want > 0).any(axis=1))
+    assert not crossed[(want == 1).all(axis=1)].any()  # nothing in the way
+    assert crossed[lit & (want < 1).any(axis=1)].all()  # light through films
+    assert lit.any() and (~lit).any()
+    assert (lit & crossed).any() == (crossings > 0)  # no film passed on a budget of none
