@@ -41,19 +41,26 @@ the film seen from outside (index 1 over the glass) or from inside (the glass's 
 air); a ``thin_film`` reflects with R or passes straight on with 1 − R. The branch is
 chosen with a probability of the film alone, its R averaged over the spectral bands
 (:func:`film_choice`), so every band rides every path in both models, as at glass.
+Shadow rays pass ``thin_film`` objects, filtered by 1 − R per channel at each crossing
+(:mod:`spectral.renderer.shadows`; from the k-th hit at most max_depth − 1 − k of them,
+as many as a path from there could pass straight on before its last hit).
 
-Emitters found by BSDF sampling and emitters sampled by next-event estimation are
-combined with multiple importance sampling (power heuristic); delta lobes and camera rays
-see emitters with weight 1. The ambient lights become a uniform environment of their
-radiance, found only by BSDF sampling (rays that leave the scene); camera rays that miss
-see the background when the scene sets one, else the environment. Paths end after
-``max_depth`` surface hits (the rays leaving the last hit still find emitters and the
-environment: ``max_depth = 1`` is direct lighting). From the :data:`RR_DEPTH`-th hit on, a
-path survives each hit with probability q = the hit material's mean albedo over the grid
-(kd + ks + kr, a fluorescent material's kd being its matrix's mean energy yield:
-:func:`diffuse_albedo`; a conductor's mean Fresnel reflectance at normal incidence, 1 for
-glass), clamped to [0.05, 1], and carries 1/q: Russian roulette on a number that depends
-on the material only, so both models and every band make the same decision.
+Emitters found by BSDF sampling and emitters sampled by next-event estimation are combined
+with multiple importance sampling (power heuristic); delta lobes and camera rays see
+emitters with weight 1. A ``thin_film`` passed straight on is a null interface for MIS:
+the path keeps the pdf of its last sampled direction and its distance from that vertex
+(the light's pdf is taken over the whole distance), as next-event estimation from that
+vertex passes the film too; a reflection off a film is a delta lobe. The ambient lights
+become a uniform environment of their radiance, found only by BSDF sampling (rays that
+leave the scene); camera rays that miss see the background when the scene sets one, else
+the environment. Paths end after ``max_depth`` surface hits (the rays leaving the last hit
+still find emitters and the environment: ``max_depth = 1`` is direct lighting). From the
+:data:`RR_DEPTH`-th hit on, a path survives each hit with probability q = the hit
+material's mean albedo over the grid (kd + ks + kr, a fluorescent material's kd being its
+matrix's mean energy yield: :func:`diffuse_albedo`; a conductor's mean Fresnel reflectance
+at normal incidence, 1 for glass), clamped to [0.05, 1], and carries 1/q: Russian roulette
+on a number that depends on the material only, so both models and every band make the same
+decision.
 
 At a fluorescent Phong hit (a reradiation matrix D[out, in]) light changes band: light
 arriving at band λi leaves at every λo with D[o, i]. Every band of the camera sample is

@@ -26,7 +26,11 @@ formula to its reference); this module imports it:
 - normals (:func:`surface_normal`, :func:`spectral.scene.shapes_kernel.analytic_normal`): their
   numpy reference is :mod:`spectral.scene.shapes`, held to it by tests/test_path_kernel.py;
 - rays against the scene: the ray engine's own traversal
-  (:func:`spectral.rays.kernels.nearest_hit`, :func:`~spectral.rays.kernels.any_hit`).
+  (:func:`spectral.rays.kernels.nearest_hit`, :func:`~spectral.rays.kernels.any_hit`);
+- shadow rays through thin films: :func:`shadow_transmittance` here (it needs this
+  module's normals and materials), beside its numpy reference
+  :func:`spectral.renderer.shadows.shadow_transmittance`, held to it by
+  tests/test_twins.py; a scene without films (``prm.films`` false) keeps the any-hit test.
 
 The kernel is serial and releases the GIL: :mod:`spectral.renderer.path_compiled` runs
 chunks of samples on a thread per core, as the ray engine does (no numba threading layer:

@@ -16,7 +16,10 @@ by the lobe (Whitted traces one ray per reflection; a blurred reflection needs m
 conductor shows none).
 Paths end after ``max_depth`` surface hits; a ray that hits nothing sees the background.
 Shadow rays are blocked by glass too: light reaches a surface through glass only along
-the camera's paths, never from a light (no caustics).
+the camera's paths, never from a light (no caustics). A free-standing thin film passes
+them, each crossing filtering the light by its 1 − R per channel
+(:mod:`spectral.renderer.shadows`); a camera sample whose light is blocked in such a scene
+is shaded per channel along its path, not by the projected fast path.
 
 One loop serves both models, over colour arrays with a trailing channel axis: each ray
 carries its throughput per channel (3 for the RGB model, Nλ for the spectral model). Only
