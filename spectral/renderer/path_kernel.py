@@ -89,18 +89,35 @@ def _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, reach):
 
 @njit(forceinline=True, **DEVICE)
 def shadow_transmittance(
-    bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, step, crossings, out
+    bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, step, crossings, films, out
 ):  # fmt: skip
     """The shadow ray from s along the unit w to ``reach`` through thin films (shadows.py's
-    shadow_transmittance, its numpy reference): each channel's transmittance into ``out``
-    (C,), 1 where nothing is in the way, the product of 1 − R(λ_c, |cos θ|, thickness)
-    over the films crossed, 0 where any other object is met or more than ``crossings``
-    films are; after a crossing at t the ray goes on from t + ``step``. Returns (whether
-    light passes, whether a film was crossed)."""
+    shadow_transmittance, its numpy reference): returns (whether light passes, whether a
+    film was crossed), and where something is in the way each channel's transmittance in
+    ``out`` (C,): the product of 1 − R(λ_c, |cos θ|, thickness) over the films crossed, 0
+    where any other object is met or more than ``crossings`` films are (where nothing is
+    in the way ``out`` is left as it is: the transmittance is 1). After a crossing at t the
+    ray goes on from t + ``step``. Where the scene has no films (``films`` false) it is the
+    any-hit test alone, as :func:`_shadowed`."""
+    if not _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, reach):
+        return True, False  # nothing in the way: no walk
+    if not films:
+        return False, False
+    return _through_films(
+        bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, step, crossings, out
+    )
+
+
+# Not force-inlined: called only where the any-hit test met something, from six places;
+# one copy of the walk (and its nearest-hit traversal) keeps the kernel's code and first
+# compile as small as before films passed light.
+@njit(**DEVICE)
+def _through_films(
+    bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, step, crossings, out
+):  # fmt: skip
+    """:func:`shadow_transmittance`'s walk from film to film."""
     for c in range(out.shape[0]):
         out[c] = 1.0
-    if not _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, reach):
-        return True, False  # the any-hit test alone, as in a scene without films
     t_lo = 0.0
     passed = 0
     while True:
@@ -272,20 +289,16 @@ def _next_event(
             lx, ly, lz, reach, _ = record_geometry(lights, i, sx, sy, sz)  # the shadow ray
             fd, fs = phong_factors(nx, ny, nz, rx, ry, rz, tx, ty, tz, exponent, has_lobe)
             fd, fs = fd * falloff, fs * falloff
-            if prm.films and _dot(nx, ny, nz, lx, ly, lz) > 0:  # films pass light on
+            if _dot(nx, ny, nz, lx, ly, lz) > 0:  # the shadow ray (through films)
                 lit, filtered = shadow_transmittance(
                     bvh, geo, mat, stack, stack_t, sx, sy, sz, lx, ly, lz, reach,
-                    prm.offset * eps, crossings, shadow,
+                    prm.offset * eps, crossings, prm.films, shadow,
                 )  # fmt: skip
                 if not lit:
-                    continue
-                if filtered:
+                    fd, fs = 0.0, 0.0
+                elif filtered:
                     _add_filtered_light(acc, mat, m, i, fd, fs, shadow, spare)
                     continue
-            elif _dot(nx, ny, nz, lx, ly, lz) > 0 and _shadowed(
-                bvh, stack, sx, sy, sz, lx, ly, lz, reach
-            ):
-                fd, fs = 0.0, 0.0
             for c in range(n_channels):
                 acc[c] += fd * mat.light_diffuse[m, i, c]
                 if has_lobe:
@@ -302,15 +315,11 @@ def _next_event(
         if not (cos_l > 0 and (fd > 0 or fs > 0)):
             continue
         reach = dist * (1 - 1e-7) - offset
-        filtered = False
-        if prm.films:
-            lit, filtered = shadow_transmittance(
-                bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, offset,
-                crossings, shadow,
-            )  # fmt: skip
-            if not lit:
-                continue
-        elif _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, reach):
+        lit, filtered = shadow_transmittance(
+            bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, offset, crossings,
+            prm.films, shadow,
+        )  # fmt: skip
+        if not lit:
             continue
         pdf_bsdf = phong_pdf(
             nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, mat.p_diffuse[m], mat.p_lobe[m]
@@ -419,17 +428,13 @@ def _next_event_rough(
             if not lobe > 0:
                 continue
             filtered = False
-            if prm.films and _dot(nx, ny, nz, lx, ly, lz) > 0:
+            if _dot(nx, ny, nz, lx, ly, lz) > 0:  # the shadow ray (through films)
                 lit, filtered = shadow_transmittance(
                     bvh, geo, mat, stack, stack_t, sx, sy, sz, lx, ly, lz, reach,
-                    prm.offset * eps, crossings, shadow,
+                    prm.offset * eps, crossings, prm.films, shadow,
                 )  # fmt: skip
                 if not lit:
                     continue
-            elif _dot(nx, ny, nz, lx, ly, lz) > 0 and _shadowed(
-                bvh, stack, sx, sy, sz, lx, ly, lz, reach
-            ):
-                continue
             _rough_reflectance(mat, m, glass, leaving, cos_h, thickness, r_scratch)
             if filtered:
                 for c in range(n_channels):
@@ -449,15 +454,11 @@ def _next_event_rough(
         if not (cos_l > 0 and lobe > 0):
             continue
         reach = dist * (1 - 1e-7) - offset
-        filtered = False
-        if prm.films:
-            lit, filtered = shadow_transmittance(
-                bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, offset,
-                crossings, shadow,
-            )  # fmt: skip
-            if not lit:
-                continue
-        elif _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, reach):
+        lit, filtered = shadow_transmittance(
+            bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, offset, crossings,
+            prm.films, shadow,
+        )  # fmt: skip
+        if not lit:
             continue
         if glass:
             n_one = mat.eta[m]
@@ -509,17 +510,13 @@ def _next_event_through(
             if not lobe > 0:
                 continue
             filtered = False
-            if prm.films and _dot(nx, ny, nz, lx, ly, lz) < 0:
+            if _dot(nx, ny, nz, lx, ly, lz) < 0:  # the shadow ray (through films)
                 lit, filtered = shadow_transmittance(
                     bvh, geo, mat, stack, stack_t, sx, sy, sz, lx, ly, lz, reach,
-                    prm.offset * eps, crossings, shadow,
+                    prm.offset * eps, crossings, prm.films, shadow,
                 )  # fmt: skip
                 if not lit:
                     continue
-            elif _dot(nx, ny, nz, lx, ly, lz) < 0 and _shadowed(
-                bvh, stack, sx, sy, sz, lx, ly, lz, reach
-            ):
-                continue
             _rough_reflectance(mat, m, True, True, cos_h, np.nan, r_scratch)
             if filtered:
                 for c in range(n_channels):
@@ -541,15 +538,11 @@ def _next_event_through(
         if not (cos_l > 0 and lobe > 0):
             continue
         reach = dist * (1 - 1e-7) - offset
-        filtered = False
-        if prm.films:
-            lit, filtered = shadow_transmittance(
-                bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, offset,
-                crossings, shadow,
-            )  # fmt: skip
-            if not lit:
-                continue
-        elif _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, reach):
+        lit, filtered = shadow_transmittance(
+            bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, offset, crossings,
+            prm.films, shadow,
+        )  # fmt: skip
+        if not lit:
             continue
         pdf_bsdf = pdf_bsdf * (1.0 - fresnel_dielectric(cos_h, eta))
         w = power_heuristic(pdf_light, pdf_bsdf) / pdf_light
