@@ -1058,8 +1058,7 @@ def _film_shadow_scene():
         "twins.toml",
     )  # fmt: skip
     setup = path_setup(scene, ("spectral", "rgb"), None, False, scene.camera, "compiled")
-    bvh, geo, mat, _, _, prm = path_compiled.pack(setup)
-    assert prm.films
+    bvh, geo, mat, _, _, _ = path_compiled.pack(setup)
     return scene, setup, bvh, geo, mat
 
 

@@ -42,9 +42,13 @@ Packed layout (named tuples of C-contiguous arrays, lengths in world units):
 - ``Params``: the seed's ``key``, ``eps``, ``offset`` (in eps), ``max_depth``,
   ``rr_depth``, hero ``tolerance`` (radians), ``stack_size``, the ``sampler``'s code
   (:func:`spectral.renderer.sampler.sampler_code`), a thin film's ``min_film_choice``
-  (:attr:`spectral.renderer.path.Choices.min_film_choice`), ``films`` whether some object
-  is a thin film (:func:`spectral.renderer.shadows.has_films`: only then do shadow rays
-  walk through objects, :func:`spectral.renderer.path_kernel.shadow_transmittance`).
+  (:attr:`spectral.renderer.path.Choices.min_film_choice`).
+
+The kernel's last argument, ``films``, is True where some object is a thin film
+(:func:`spectral.renderer.shadows.has_films`: only then do shadow rays walk through
+objects, :func:`spectral.renderer.path_kernel.shadow_transmittance`) and None elsewhere: a
+type, so numba compiles a scene without films a kernel without the walk (as fast as
+before films passed light), and the first scene with films its own specialisation.
 """
 
 from __future__ import annotations
@@ -113,7 +117,6 @@ EMITTERS = {
 PARAMS = {
     "key": "u8", "eps": "f8", "offset": "f8", "max_depth": "i8", "rr_depth": "i8",
     "tolerance": "f8", "stack_size": "i8", "sampler": "i8", "min_film_choice": "f8",
-    "films": "b1",
 }  # fmt: skip
 """The dtype and dimensions of every field of the other tables, as :data:`SURFACES`."""
 Emitters = namedtuple(
@@ -122,8 +125,7 @@ Emitters = namedtuple(
     "center radius",
 )
 Params = namedtuple(
-    "Params",
-    "key eps offset max_depth rr_depth tolerance stack_size sampler min_film_choice films",
+    "Params", "key eps offset max_depth rr_depth tolerance stack_size sampler min_film_choice"
 )
 
 
@@ -269,7 +271,6 @@ def pack(setup) -> tuple:
     from ..rays.selection import choose_engine
     from .raycast import OFFSET
     from .sampler import sampler_code, seed_key
-    from .shadows import has_films
 
     scene = setup.scene
     engine = choose_engine(scene, "compiled")  # the compiled engine: the kernel walks its BVH
@@ -284,7 +285,7 @@ def pack(setup) -> tuple:
         max_depth=int(scene.settings.max_depth), rr_depth=int(setup.rr_depth),
         tolerance=float(setup.choices.tolerance), stack_size=int(bvh_tables[-1]),
         sampler=int(sampler_code(setup.sampler)),
-        min_film_choice=float(setup.choices.min_film_choice), films=has_films(scene),
+        min_film_choice=float(setup.choices.min_film_choice),
     )  # fmt: skip
     return (
         bvh,
@@ -316,8 +317,10 @@ def trace_samples_compiled(
     from ..backend import kernel_pool, kernel_threads
     from .path_kernel import path_kernel
     from .raycast import refuse_camera_in_glass
+    from .shadows import has_films
 
     tables = packed(setup)
+    films = True if has_films(setup.scene) else None  # the kernel's specialisation
     n = len(o)
     o, d = _c(o), _c(d)
     sample = _c(sample, np.int64)
@@ -327,7 +330,9 @@ def trace_samples_compiled(
     count = min(kernel_threads(), max(1, n // MIN_PIECE))
 
     def piece(s: int, e: int) -> None:
-        path_kernel(o[s:e], d[s:e], sample[s:e], *tables, radiance[s:e], ids[s:e], front[s:e])
+        path_kernel(
+            o[s:e], d[s:e], sample[s:e], *tables, radiance[s:e], ids[s:e], front[s:e], films
+        )
 
     if count == 1:
         piece(0, n)

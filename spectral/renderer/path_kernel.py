@@ -30,7 +30,8 @@ formula to its reference); this module imports it:
 - shadow rays through thin films: :func:`shadow_transmittance` here (it needs this
   module's normals and materials), beside its numpy reference
   :func:`spectral.renderer.shadows.shadow_transmittance`, held to it by
-  tests/test_twins.py; a scene without films (``prm.films`` false) keeps the any-hit test.
+  tests/test_twins.py; a scene without films (``films`` None) keeps the any-hit test, in
+  a specialisation of the kernel without the walk.
 
 The kernel is serial and releases the GIL: :mod:`spectral.renderer.path_compiled` runs
 chunks of samples on a thread per core, as the ray engine does (no numba threading layer:
@@ -97,11 +98,12 @@ def shadow_transmittance(
     ``out`` (C,): the product of 1 − R(λ_c, |cos θ|, thickness) over the films crossed, 0
     where any other object is met or more than ``crossings`` films are (where nothing is
     in the way ``out`` is left as it is: the transmittance is 1). After a crossing at t the
-    ray goes on from t + ``step``. Where the scene has no films (``films`` false) it is the
-    any-hit test alone, as :func:`_shadowed`."""
+    ray goes on from t + ``step``. Where the scene has no films (``films`` None: a type,
+    so that the walk is not even compiled into that kernel) it is the any-hit test alone,
+    as :func:`_shadowed`."""
     if not _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, reach):
         return True, False  # nothing in the way: no walk
-    if not films:
+    if films is None:  # pruned by numba: a scene without films compiles no walk
         return False, False
     return _through_films(
         bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, step, crossings, out
@@ -265,14 +267,14 @@ def _add_filtered_light(acc, mat, m, i, fd, fs, shadow, spare):
 
 @njit(forceinline=True, **DEVICE)
 def _next_event(
-    out, beta, acc, shadow, spare, bvh, geo, mat, lights, emit, prm, stack, stack_t, key,
-    sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
+    out, beta, acc, shadow, spare, films, bvh, geo, mat, lights, emit, prm, stack, stack_t,
+    key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
 ):  # fmt: skip
     """Next-event estimation at a Phong hit (path.py's _next_event): every point, spot and
     directional light, shadowed as the direct integrator does, and one sample on every
     area light weighted against BSDF sampling (at a fluorescent hit its diffuse part is
     D @ Le, ``emission_reradiated``), added to ``out``, the path's sink. In a scene with
-    thin films (``prm.films``) shadow rays pass them (:func:`shadow_transmittance`, at
+    thin films (``films`` True, not None) shadow rays pass them (:func:`shadow_transmittance`, at
     most max_depth − depth − 1 crossings, as many as a path from here could make),
     ``shadow`` (C,) their transmittance, ``spare`` (2, C) scratch."""
     crossings = prm.max_depth - depth - 1
@@ -292,7 +294,7 @@ def _next_event(
             if _dot(nx, ny, nz, lx, ly, lz) > 0:  # the shadow ray (through films)
                 lit, filtered = shadow_transmittance(
                     bvh, geo, mat, stack, stack_t, sx, sy, sz, lx, ly, lz, reach,
-                    prm.offset * eps, crossings, prm.films, shadow,
+                    prm.offset * eps, crossings, films, shadow,
                 )  # fmt: skip
                 if not lit:
                     fd, fs = 0.0, 0.0
@@ -317,7 +319,7 @@ def _next_event(
         reach = dist * (1 - 1e-7) - offset
         lit, filtered = shadow_transmittance(
             bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, offset, crossings,
-            prm.films, shadow,
+            films, shadow,
         )  # fmt: skip
         if not lit:
             continue
@@ -401,8 +403,8 @@ def _rough_reflectance(mat, m, glass, leaving, cos_i, thickness, out):
 
 @njit(forceinline=True, **DEVICE)
 def _next_event_rough(
-    out, beta, acc, r_scratch, shadow, bvh, geo, mat, lights, emit, prm, stack, stack_t, key,
-    sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, glass, leaving,
+    out, beta, acc, r_scratch, shadow, films, bvh, geo, mat, lights, emit, prm, stack,
+    stack_t, key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, glass, leaving,
 ):  # fmt: skip
     """Next-event estimation at a rough conductor or through a rough dielectric's
     reflection (``glass``; met from inside where ``leaving``) (path.py's _next_event_rough):
@@ -431,7 +433,7 @@ def _next_event_rough(
             if _dot(nx, ny, nz, lx, ly, lz) > 0:  # the shadow ray (through films)
                 lit, filtered = shadow_transmittance(
                     bvh, geo, mat, stack, stack_t, sx, sy, sz, lx, ly, lz, reach,
-                    prm.offset * eps, crossings, prm.films, shadow,
+                    prm.offset * eps, crossings, films, shadow,
                 )  # fmt: skip
                 if not lit:
                     continue
@@ -456,7 +458,7 @@ def _next_event_rough(
         reach = dist * (1 - 1e-7) - offset
         lit, filtered = shadow_transmittance(
             bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, offset, crossings,
-            prm.films, shadow,
+            films, shadow,
         )  # fmt: skip
         if not lit:
             continue
@@ -477,15 +479,15 @@ def _next_event_rough(
             out[c] += beta[c] * f * mat.emission[e, c]
     if glass and leaving and not mat.dispersive[m]:
         _next_event_through(
-            out, beta, acc, r_scratch, shadow, bvh, geo, mat, lights, emit, prm, stack,
+            out, beta, acc, r_scratch, shadow, films, bvh, geo, mat, lights, emit, prm, stack,
             stack_t, key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz,
         )  # fmt: skip
 
 
 @njit(forceinline=True, **DEVICE)
 def _next_event_through(
-    out, beta, acc, r_scratch, shadow, bvh, geo, mat, lights, emit, prm, stack, stack_t, key,
-    sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz,
+    out, beta, acc, r_scratch, shadow, films, bvh, geo, mat, lights, emit, prm, stack,
+    stack_t, key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz,
 ):  # fmt: skip
     """Next-event estimation from inside rough clear glass through its transmission lobe
     (path.py's _next_event_rough and _next_event_through): every point, spot and
@@ -513,7 +515,7 @@ def _next_event_through(
             if _dot(nx, ny, nz, lx, ly, lz) < 0:  # the shadow ray (through films)
                 lit, filtered = shadow_transmittance(
                     bvh, geo, mat, stack, stack_t, sx, sy, sz, lx, ly, lz, reach,
-                    prm.offset * eps, crossings, prm.films, shadow,
+                    prm.offset * eps, crossings, films, shadow,
                 )  # fmt: skip
                 if not lit:
                     continue
@@ -540,7 +542,7 @@ def _next_event_through(
         reach = dist * (1 - 1e-7) - offset
         lit, filtered = shadow_transmittance(
             bvh, geo, mat, stack, stack_t, sx, sy, sz, wx, wy, wz, reach, offset, crossings,
-            prm.films, shadow,
+            films, shadow,
         )  # fmt: skip
         if not lit:
             continue
@@ -624,7 +626,7 @@ def _hero_weights(
 @njit(forceinline=True, **DEVICE)
 def trace_path(
     out, beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
-    through, frame_light, frame_lobe, frame_diffuse, frame_matrix, shadow, spare,
+    through, frame_light, frame_lobe, frame_diffuse, frame_matrix, shadow, spare, films,
     bvh, geo, mat, lights, emit, prm, ox, oy, oz, dx, dy, dz, sample,
 ):  # fmt: skip
     """Radiance of the path of one camera ray added to ``out`` (C,); returns (the object
@@ -691,13 +693,13 @@ def trace_path(
         )  # path.py's rough_dielectrics: an index of 1 is ideal glass
         if kind == KIND_PHONG:
             _next_event(
-                sink, beta, acc, shadow, spare, bvh, geo, mat, lights, emit, prm, stack,
+                sink, beta, acc, shadow, spare, films, bvh, geo, mat, lights, emit, prm, stack,
                 stack_t, key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry,
                 rz,
             )  # fmt: skip
         elif rough or rough_glass:
             _next_event_rough(
-                sink, beta, acc, r_scratch, shadow, bvh, geo, mat, lights, emit, prm, stack,
+                sink, beta, acc, r_scratch, shadow, films, bvh, geo, mat, lights, emit, prm, stack,
                 stack_t, key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz,
                 rough_glass, medium == k,
             )  # fmt: skip
@@ -916,24 +918,28 @@ def trace_path(
 def _trace_paths(
     o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front, beta,
     weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t, through, frame_light,
-    frame_lobe, frame_diffuse, frame_matrix, shadow, spare,
+    frame_lobe, frame_diffuse, frame_matrix, shadow, spare, films,
 ):  # fmt: skip
     # trace_path inlined by LLVM in a loop that counts no references: a call per sample
     # pushed the ~70 tables' fields (12 % of the kernel's own time on the Cornell box)
     for r in range(o.shape[0]):
         first_object[r], first_front[r] = trace_path(
             out[r], beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
-            through, frame_light, frame_lobe, frame_diffuse, frame_matrix, shadow, spare, bvh,
-            geo, mat, lights, emit, prm, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2],
+            through, frame_light, frame_lobe, frame_diffuse, frame_matrix, shadow, spare, films,
+            bvh, geo, mat, lights, emit, prm, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2],
             sample[r],
         )  # fmt: skip
 
 
 @njit(**JIT)
-def path_kernel(o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front):
+def path_kernel(
+    o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front, films
+):  # fmt: skip
     """The paths of the camera rays ``o``, ``d`` (n, 3) whose sample ids (random-number
     counters) are ``sample`` (n,): radiance added to ``out`` (n, C), the first hit's
-    object (−1: none) and side to ``first_object``, ``first_front`` (n,)."""
+    object (−1: none) and side to ``first_object``, ``first_front`` (n,). ``films``: True
+    where the scene has thin-film objects (shadow rays pass them), None where it has none
+    (a specialisation without the film walk, the any-hit test alone)."""
     n_channels = out.shape[1]
     count_b = max(1, mat.n_bands.shape[1])
     beta = np.empty(n_channels)
@@ -957,5 +963,5 @@ def path_kernel(o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_objec
     _trace_paths(
         o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front, beta,
         weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t, through, frame_light,
-        frame_lobe, frame_diffuse, frame_matrix, shadow, spare,
+        frame_lobe, frame_diffuse, frame_matrix, shadow, spare, films,
     )  # fmt: skip
