@@ -43,6 +43,12 @@ Packed layout (named tuples of C-contiguous arrays, lengths in world units):
   ``rr_depth``, hero ``tolerance`` (radians), ``stack_size``, the ``sampler``'s code
   (:func:`spectral.renderer.sampler.sampler_code`), a thin film's ``min_film_choice``
   (:attr:`spectral.renderer.path.Choices.min_film_choice`).
+
+The kernel's last argument, ``films``, is True where some object is a thin film
+(:func:`spectral.renderer.shadows.has_films`: only then do shadow rays walk through
+objects, :func:`spectral.renderer.path_kernel.shadow_transmittance`) and None elsewhere: a
+type, so numba compiles a scene without films a kernel without the walk (as fast as
+before films passed light), and the first scene with films its own specialisation.
 """
 
 from __future__ import annotations
@@ -311,8 +317,10 @@ def trace_samples_compiled(
     from ..backend import kernel_pool, kernel_threads
     from .path_kernel import path_kernel
     from .raycast import refuse_camera_in_glass
+    from .shadows import has_films
 
     tables = packed(setup)
+    films = True if has_films(setup.scene) else None  # the kernel's specialisation
     n = len(o)
     o, d = _c(o), _c(d)
     sample = _c(sample, np.int64)
@@ -322,7 +330,9 @@ def trace_samples_compiled(
     count = min(kernel_threads(), max(1, n // MIN_PIECE))
 
     def piece(s: int, e: int) -> None:
-        path_kernel(o[s:e], d[s:e], sample[s:e], *tables, radiance[s:e], ids[s:e], front[s:e])
+        path_kernel(
+            o[s:e], d[s:e], sample[s:e], *tables, radiance[s:e], ids[s:e], front[s:e], films
+        )
 
     if count == 1:
         piece(0, n)
