@@ -11,16 +11,20 @@ from __future__ import annotations
 
 import os
 import time
+from dataclasses import replace
 from pathlib import Path
 
 GROUPS = (
-    ("ray engine, direct integrator", "colorchecker", (16, 12), 1),
-    ("whitted integrator", "glass_spheres", (16, 10), 1),
-    ("path integrator", "cornell_box", (8, 8), 1),
-    ("camera sensor (noise, processing)", "colorchecker_camera", (32, 24), 1),
+    ("ray engine, direct integrator", "colorchecker", (16, 12), 1, None),
+    ("whitted integrator", "glass_spheres", (16, 10), 1, None),
+    ("path integrator", "cornell_box", (8, 8), 1, None),
+    ("path integrator, shadow rays through thin films", "soap_bubble", (8, 6), 1, "path"),
+    ("camera sensor (noise, processing)", "colorchecker_camera", (32, 24), 1, None),
 )
-"""What is compiled, and the example scene, resolution and samples per pixel of the render
-that compiles it (a scene with a ``[sensor]`` is captured too)."""
+"""What is compiled, and the example scene, resolution, samples per pixel and integrator
+(None: the scene's) of the render that compiles it (a scene with a ``[sensor]`` is captured
+too). The path kernel has a second form for scenes with free-standing films (their shadow
+rays walk through them), compiled by a render of one."""
 
 
 def add_parser(sub) -> None:
@@ -53,9 +57,12 @@ def compile_kernels() -> list[tuple[str, float]]:
     took = []
     try:
         with compiles_announced(False):  # the compile the notice would point to
-            for name, example, size, samples in GROUPS:
+            for name, example, size, samples, integrator in GROUPS:
                 started = time.process_time()
                 scene = load_scene(example_scene_path(example))
+                if integrator is not None:
+                    settings = replace(scene.settings, integrator=integrator)
+                    scene = replace(scene, settings=settings)
                 camera = scene.camera.with_resolution(*size).with_samples(samples)
                 result = render(scene, ("spectral", "rgb"), camera=camera, progress=False)
                 if scene.sensor is not None:
