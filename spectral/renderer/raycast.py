@@ -85,24 +85,32 @@ def occluded(scene: Scene, origins, directions, t_max) -> NDArray[np.bool_]:
     return ray_engine(scene).occluded(origins, directions, 0.0, t_max)
 
 
-def visibility(scene: Scene, position, normal, eps: float) -> NDArray[np.bool_]:
-    """Shadow rays: (L, n) True where each direct light is visible. The reference of the
-    shadow rays :func:`spectral.renderer.direct_kernel.hit_kernel` packs."""
-    lights = direct_lights(scene)
-    out = np.ones((len(lights), len(position)), dtype=bool)
+def shadow_rays(scene: Scene, position, normal, eps: float):
+    """Each direct light's shadow rays from ``position`` (n, 3) lifted by 10·eps along
+    ``normal`` (n, 3), for the rows whose normal faces the light (lights behind a surface
+    contribute nothing anyway): per light, (rows, the rays' starts (rows, 3), unit
+    directions (rows, 3), distances to the light (rows,), scene units; inf for directional
+    lights)."""
     start = position + normal * (10 * eps)
-    for i, light in enumerate(lights):
+    for light in direct_lights(scene):
         geometry = light.geometry(start)
         d, t_max = geometry.direction, geometry.distance
-        # Lights behind the surface contribute nothing anyway: skip their rays.
         if d.ndim == 1:  # directional: one direction and t_max = inf for every ray
             rows = np.flatnonzero(normal @ d > 0)
-            d = np.broadcast_to(d, (rows.size, 3))
+            d, t_max = np.broadcast_to(d, (rows.size, 3)), np.full(rows.size, np.inf)
         else:
             rows = np.flatnonzero(np.einsum("ij,ij->i", normal, d) > 0)
             d, t_max = d[rows], t_max[rows]
+        yield rows, start[rows], d, t_max
+
+
+def visibility(scene: Scene, position, normal, eps: float) -> NDArray[np.bool_]:
+    """Shadow rays: (L, n) True where each direct light is visible. The reference of the
+    shadow rays :func:`spectral.renderer.direct_kernel.hit_kernel` packs."""
+    out = np.ones((len(direct_lights(scene)), len(position)), dtype=bool)
+    for i, (rows, start, d, t_max) in enumerate(shadow_rays(scene, position, normal, eps)):
         if rows.size:
-            out[i, rows] = ~occluded(scene, start[rows], d, t_max)
+            out[i, rows] = ~occluded(scene, start, d, t_max)
     return out
 
 

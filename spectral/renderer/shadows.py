@@ -30,7 +30,7 @@ from ..rays import ray_engine
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials
 from ..spectra.bispectral import reradiated
-from .raycast import OFFSET, occluded
+from .raycast import OFFSET, occluded, shadow_rays
 from .tables import ChannelTables, direct_lights, film_thickness
 
 UNLIMITED = 1 << 30
@@ -111,20 +111,10 @@ def light_transmittance(
     (towards the lights the normal faces), through thin films
     (:func:`shadow_transmittance`): (visible (L, n): False where a light is blocked;
     per light, the rows whose light passed a film and its transmittance there (rows, C))."""
-    lights = direct_lights(scene)
-    visible = np.ones((len(lights), len(position)), dtype=bool)
+    visible = np.ones((len(direct_lights(scene)), len(position)), dtype=bool)
     filtered = []
-    start = position + normal * (10 * eps)
-    for i, light in enumerate(lights):
-        geometry = light.geometry(start)
-        d, t_max = geometry.direction, geometry.distance
-        if d.ndim == 1:  # directional: one direction and t_max = inf for every ray
-            rows = np.flatnonzero(normal @ d > 0)
-            d, t_max = np.broadcast_to(d, (rows.size, 3)), np.full(rows.size, np.inf)
-        else:
-            rows = np.flatnonzero(np.einsum("ij,ij->i", normal, d) > 0)
-            d, t_max = d[rows], t_max[rows]
-        through = shadow_transmittance(scene, tables, start[rows], d, t_max, eps, crossings)
+    for i, (rows, start, d, t_max) in enumerate(shadow_rays(scene, position, normal, eps)):
+        through = shadow_transmittance(scene, tables, start, d, t_max, eps, crossings)
         dark = ~(through > 0).any(axis=1)
         visible[i, rows[dark]] = False
         some = np.flatnonzero(~dark & (through < 1).any(axis=1))  # a film was crossed
