@@ -217,22 +217,9 @@ def rough_light_factors(
     light's direction and fall-off from :meth:`~spectral.scene.lights.Light.geometry`, as
     :func:`geometric_factors`); ``visibility`` (L, n): the shadow rays' result. The
     radiance is Σ_i E_i · F(cos_h) · lobe (:func:`rough_light_sum`)."""
-    lights = direct_lights(scene)
-    n = points.normal
-    view = points.view if points.view is not None else scene.view
-    shape = (len(n), 3)
-    lobe = np.empty((len(lights), len(points)))
-    cos_h = np.empty_like(lobe)
-    for i, light in enumerate(lights):
-        geometry = light.geometry(points.position)
-        f, c, _ = rough_factors(
-            n, np.broadcast_to(view, shape), np.broadcast_to(geometry.direction, shape), alpha
-        )
-        f = f * geometry.falloff
-        if visibility is not None:
-            f = f * visibility[i]
-        lobe[i], cos_h[i] = f, c
-    return RoughFactors(lobe, cos_h)
+    return _lobes_per_light(
+        points, scene, visibility, lambda n, view, to: rough_factors(n, view, to, alpha)
+    )
 
 
 def rough_transmission_factors(
@@ -248,6 +235,16 @@ def rough_transmission_factors(
     :func:`rough_light_factors` for reflection; ``visibility`` (L, n): the shadow rays' from
     the far side. The radiance is Σ_i E_i · (1 − F(cos_h)) · lobe (:func:`rough_light_sum`
     with 1 − F)."""
+    return _lobes_per_light(
+        points, scene, visibility, lambda n, view, to: rough_glass_factors(n, view, to, alpha, eta)
+    )
+
+
+def _lobes_per_light(points: SurfacePoints, scene: Scene, visibility, lobe_of) -> RoughFactors:
+    """Per direct light, the lobe ``lobe_of(normal, view, direction to the light)`` (its
+    value and cos_h; each (n,)) at ``points`` times the light's fall-off and, where given,
+    ``visibility`` (L, n): what :func:`rough_light_factors` and
+    :func:`rough_transmission_factors` share."""
     lights = direct_lights(scene)
     n = points.normal
     view = points.view if points.view is not None else scene.view
@@ -256,10 +253,8 @@ def rough_transmission_factors(
     cos_h = np.empty_like(lobe)
     for i, light in enumerate(lights):
         geometry = light.geometry(points.position)
-        f, c, _ = rough_glass_factors(
-            n, np.broadcast_to(view, shape), np.broadcast_to(geometry.direction, shape), alpha,
-            eta,
-        )  # fmt: skip
+        to_light = np.broadcast_to(geometry.direction, shape)
+        f, c, _ = lobe_of(n, np.broadcast_to(view, shape), to_light)
         f = f * geometry.falloff
         if visibility is not None:
             f = f * visibility[i]
