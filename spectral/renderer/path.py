@@ -681,23 +681,17 @@ def _next_event_rough(frames, sink, scene, tables, emitters, row, beta, position
             )
             light = rough_light_sum(factors, lambda cos: 1.0 - reflectance(far, cos), amounts)
             frames.add(sink[far], row[far], beta[far] * light)
-    start = position + normal * (OFFSET * eps)
-    for i, light in enumerate(emitters):
-        wi, dist, cos_l, pdf_light = _emitter_sample(light, u, i, start)
-        lobe, cos_h, pdf_bsdf = bsdf.rough_factors(normal, wo, wi, alpha)
-        go = np.flatnonzero((cos_l > 0) & (lobe > 0))
-        if not go.size:
-            continue
-        go, through = _passing(scene, tables, go, start, wi, dist, eps, shadows)
-        if not go.size:
-            continue
-        pdf_light = pdf_light[go]
-        pdf_go = pdf_bsdf[go]
-        if leaving is not None:
-            pdf_go = pdf_go * glass_choice(choices, material[go], leaving[go], cos_h[go])
-        w = bsdf.power_heuristic(pdf_light, pdf_go) / pdf_light
-        f = reflectance(go, cos_h[go]) * (lobe[go] * w)[:, None]
-        frames.add(sink[go], row[go], beta[go] * f * _seen(tables, light, through))
+
+    def choice(g, cos):  # the BSDF sampling's probability of reflecting (1: a conductor)
+        if leaving is None:
+            return np.ones(len(g))
+        return glass_choice(choices, material[g], leaving[g], cos)
+
+    _area_light_events(
+        frames, sink, scene, tables, emitters, row, beta, position + normal * (OFFSET * eps),
+        u, eps, shadows, lambda wi: bsdf.rough_factors(normal, wo, wi, alpha), choice,
+        reflectance,
+    )  # fmt: skip
     if far.size:
         _next_event_through(frames, sink[far], scene, tables, choices, emitters, row[far],
                             beta[far], position[far], normal[far], wo[far], material[far],
@@ -735,10 +729,26 @@ def _next_event_through(frames, sink, scene, tables, choices, emitters, row, bet
     alpha = tables.roughness[material]
     eta = choices.eta[material]  # from inside: n/1
     leaving = np.ones(len(material), dtype=bool)
-    start = position - normal * (OFFSET * eps)
+    _area_light_events(
+        frames, sink, scene, tables, emitters, row, beta, position - normal * (OFFSET * eps),
+        u, eps, shadows, lambda wi: bsdf.rough_glass_factors(normal, wo, wi, alpha, eta),
+        lambda g, cos: 1.0 - glass_choice(choices, material[g], leaving[g], cos),
+        lambda g, cos: 1.0 - glass_reflectance(tables, material[g], leaving[g], cos),
+    )  # fmt: skip
+
+
+def _area_light_events(frames, sink, scene, tables, emitters, row, beta, start, u, eps,
+                       shadows, lobe_of, choice, reflectance) -> None:  # fmt: skip
+    """One sample on every area light from ``start`` (R, 3) through a microfacet lobe:
+    ``lobe_of(wi)`` its (value, cos_h, pdf) towards the directions ``wi`` (R, 3); the
+    sample weighted against BSDF sampling by the power heuristic with that pdf times
+    ``choice(g, cos_h)`` (the probability the sampler takes this lobe at the hits g);
+    ``reflectance(g, cos_h)`` (g, C) the lobe's Fresnel factor per channel; shadow rays
+    through films as ``shadows`` says. What :func:`_next_event_rough` (reflection) and
+    :func:`_next_event_through` (transmission) share."""
     for i, light in enumerate(emitters):
         wi, dist, cos_l, pdf_light = _emitter_sample(light, u, i, start)
-        lobe, cos_h, pdf_bsdf = bsdf.rough_glass_factors(normal, wo, wi, alpha, eta)
+        lobe, cos_h, pdf_bsdf = lobe_of(wi)
         go = np.flatnonzero((cos_l > 0) & (lobe > 0))
         if not go.size:
             continue
@@ -746,10 +756,9 @@ def _next_event_through(frames, sink, scene, tables, choices, emitters, row, bet
         if not go.size:
             continue
         pdf_light = pdf_light[go]
-        m = material[go]
-        pdf_go = pdf_bsdf[go] * (1.0 - glass_choice(choices, m, leaving[go], cos_h[go]))
+        pdf_go = pdf_bsdf[go] * choice(go, cos_h[go])
         w = bsdf.power_heuristic(pdf_light, pdf_go) / pdf_light
-        f = (1.0 - glass_reflectance(tables, m, leaving[go], cos_h[go])) * (lobe[go] * w)[:, None]
+        f = reflectance(go, cos_h[go]) * (lobe[go] * w)[:, None]
         frames.add(sink[go], row[go], beta[go] * f * _seen(tables, light, through))
 
 
