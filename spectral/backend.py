@@ -112,10 +112,11 @@ def njit(*args, **options):
     the dispatcher's on-disk cache is :func:`_guarded_cache_type`'s, which recompiles over
     an unreadable cache and keeps a kernel it cannot save, and which is left out, with a
     note, where numba has no writable cache location (see the module text)."""
-    _lean_numba()
     from numba import njit as numba_njit
 
     cache = bool(options.pop("cache", False))
+    if not cache:  # it compiles on its first call: numba's full set-up, lean
+        _lean_numba()
 
     def decorate(function):
         dispatcher = numba_njit(**options)(function)
@@ -143,11 +144,20 @@ def _guarded_cache_type():
     or rebuilding it) is compiled again, its index removed so the new one is written
     whole; one it cannot save is used all the same. A note on stderr says each, once."""
     from numba.core.caching import FunctionCache
+    from numba.core.runtime import rtsys
 
     class GuardedCache(FunctionCache):
         def load_overload(self, sig, target_context):
+            # numba's own load first installs every typing and lowering registry
+            # (target_context.refresh(): importing numba.np's array functions and the
+            # rest, about 0.06-0.1 s, most of a command's numba set-up), which a kernel
+            # read from the cache never uses; it needs only the runtime its code calls
+            # into. A miss compiles, and numba's compiler refreshes the context itself.
+            rtsys.initialize(target_context)
+            cres = None  # also when the guard swallows a spurious I/O error (Windows)
             try:
-                return super().load_overload(sig, target_context)
+                with self._guard_against_spurious_io_errors():
+                    cres = self._load_overload(sig, target_context)
             except Exception as exc:  # garbage, truncated, empty: numba's pickles fail
                 index = self._cache_file._index_path
                 with contextlib.suppress(OSError):
@@ -160,7 +170,10 @@ def _guarded_cache_type():
                     f"({what}: {type(exc).__name__}: {told}); compiling the kernels again and "
                     "caching them anew",
                 )
-                return None
+                cres = None
+            if cres is None:  # numba compiles it next: its full set-up, lean
+                _lean_numba()
+            return cres
 
         def save_overload(self, sig, data):
             try:
@@ -403,7 +416,15 @@ def tile_threads() -> int:
                 f"{TILE_THREADS_VARIABLE}={given!r}: expected a whole number of threads >= 1"
             )
         return count
-    return max(1, len(os.sched_getaffinity(0)))
+    return usable_cores()
+
+
+def usable_cores() -> int:
+    """Cores this process may run on (its CPU affinity where the system has one)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
 
 
 def kernel_threads() -> int:

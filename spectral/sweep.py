@@ -14,18 +14,19 @@ the last worker lost under work, a task that failed on a worker.
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import logging
 import math
 import os
 import socket
 import struct
+import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import CancelledError, ProcessPoolExecutor, as_completed
 from typing import Any, TypeVar
 
+from .backend import usable_cores
 from .errors import SpectralError
 
 T = TypeVar("T")
@@ -43,11 +44,8 @@ POLL_SECONDS = 0.5
 
 
 def default_workers() -> int:
-    """Cores this process may use."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
+    """Cores this process may use (:func:`spectral.backend.usable_cores`)."""
+    return usable_cores()
 
 
 def run_sweep(
@@ -312,7 +310,8 @@ def _handshake(body: bytes) -> Any:
 
 def failure_reason(exc: BaseException) -> str:
     """What Dask's exception ``exc`` means, in a line."""
-    if isinstance(exc, (CancelledError, asyncio.CancelledError)):
+    aio = sys.modules.get("asyncio")  # not imported for this: Dask's loop has loaded it
+    if isinstance(exc, (CancelledError, *((aio.CancelledError,) if aio else ()))):
         groups = getattr(exc, "error_groups", None)  # several futures: the largest group's
         why = getattr(exc, "reason", None) or (groups[0].reason if groups else "")
         if "connection-lost" in why:

@@ -564,7 +564,7 @@ def test_shipped_spectra_are_in_the_wheel(tmp_path):
             .read(next(n for n in names if n.endswith("entry_points.txt")))
             .decode()
         )
-        assert "spectral = spectral.cli:main" in entry
+        assert "spectral = spectral.cli:run" in entry
         checked = True
     if not checked:
         pytest.skip("neither hatchling nor a non-editable install is available here")
@@ -738,3 +738,29 @@ def test_every_option_has_help_and_no_help_names_an_issue():
             assert action.help, f"spectral {name} {'/'.join(action.option_strings) or action.dest}"
         text = sub.format_help()
         assert not re.search(r"\bissues?\b|#\d", text, re.IGNORECASE), f"spectral {name}"
+
+
+RUN_ENTRY = """
+import atexit, sys
+from spectral.cli import run
+atexit.register(lambda: print("atexit handler ran", flush=True))
+sys.argv = ["spectral", *sys.argv[1:]]
+run()
+"""
+
+
+@pytest.mark.parametrize(
+    "argv, code, printed",
+    [(["light", "cie:D65"], 0, "luminous flux"), (["light", "no-such-light"], 2, "no-such-light")],
+)
+def test_the_command_ends_without_teardown_yet_runs_atexit_and_keeps_its_code(argv, code, printed):
+    """`spectral` (console script, ``python -m spectral``) ends by os._exit after main()
+    to skip freeing numba's objects: its exit status, its piped output (flushed, not lost
+    in a buffer) and the atexit handlers of what it loaded are all still there."""
+    done = subprocess.run(
+        [sys.executable, "-c", RUN_ENTRY, *argv], capture_output=True, text=True, timeout=120,
+        env=dict(os.environ, PYTHONPATH=str(REPO)),
+    )  # fmt: skip
+    assert done.returncode == code, done.stderr
+    assert printed in done.stdout + done.stderr
+    assert done.stdout.rstrip().endswith("atexit handler ran")

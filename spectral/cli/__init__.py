@@ -6,8 +6,11 @@ options they share in :mod:`.options`."""
 from __future__ import annotations
 
 import argparse
+import atexit
+import contextlib
 import os
 import sys
+from typing import NoReturn
 
 from ..backend import leave_out_blas_probe, work_abandoned
 from ..errors import SpectralError
@@ -55,6 +58,29 @@ def out_of_memory(command: str, exc: BaseException) -> str:
         if left is not None:
             said += f"; {format_bytes(left)} is available"
     return said + "; no partial output left: ask for less (a smaller --resolution, fewer outputs)"
+
+
+def run() -> NoReturn:
+    """The ``spectral`` command (its console script and ``python -m spectral``):
+    :func:`main`, then the process ends without tearing its modules down. Freeing numba's
+    and LLVM's objects at interpreter exit takes 0.1-0.2 s, a sixth of a small render's
+    whole command (scripts/bench_command.py); the atexit handlers still run and the
+    streams are flushed first. Every output is complete and in place when :func:`main`
+    returns (each is renamed into place by its writer)."""
+    code = main()
+    _flush_streams()
+    run_exit_handlers = getattr(atexit, "_run_exitfuncs", None)  # CPython's
+    if run_exit_handlers is None:
+        sys.exit(code)
+    run_exit_handlers()
+    _flush_streams()
+    os._exit(code)
+
+
+def _flush_streams() -> None:
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):  # a broken pipe, a closed stream
+            stream.flush()
 
 
 def main(argv: list[str] | None = None) -> int:

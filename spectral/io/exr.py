@@ -881,9 +881,9 @@ def _compress_on_every_core(OpenEXR) -> None:
     set (0: the calling thread does everything). One thread per usable core writes a 1 nm
     spectral cube ~1.4× faster on two loaded cores; a pool the caller sized is kept."""
     if OpenEXR.global_thread_count() == 0:
-        from ..sweep import default_workers
+        from ..backend import usable_cores
 
-        OpenEXR.set_global_thread_count(default_workers())
+        OpenEXR.set_global_thread_count(usable_cores())
 
 
 def _write(
