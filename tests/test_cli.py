@@ -764,3 +764,37 @@ def test_the_command_ends_without_teardown_yet_runs_atexit_and_keeps_its_code(ar
     assert done.returncode == code, done.stderr
     assert printed in done.stdout + done.stderr
     assert done.stdout.rstrip().endswith("atexit handler ran")
+
+
+MMAPPED_BLOCKS = """
+import ctypes, sys
+import numpy as np
+from spectral.cli import keep_freed_memory
+FIELDS = "arena ordblks smblks hblks hblkhd usmblks fsmblks uordblks fordblks keepcost"
+class Mallinfo2(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_size_t) for name in FIELDS.split()]
+libc = ctypes.CDLL(None)
+libc.mallinfo2.restype = Mallinfo2
+tuned = sys.argv[1] == "tuned" and keep_freed_memory()
+before = libc.mallinfo2().hblks
+block = np.ones(16 << 17)  # 16 MiB
+print(tuned, libc.mallinfo2().hblks - before)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's malloc")
+def test_the_command_keeps_freed_arrays_in_the_heap_for_reuse():
+    """keep_freed_memory (run() calls it): a 16 MiB array, which glibc's malloc would map
+    on its own (and unmap when freed, so the next tile's faults its pages in again),
+    comes from the heap."""
+    said = {}
+    for how in ("default", "tuned"):
+        done = subprocess.run(
+            [sys.executable, "-c", MMAPPED_BLOCKS, how], capture_output=True, text=True,
+            timeout=120, env=dict(os.environ, PYTHONPATH=str(REPO)),
+        )  # fmt: skip
+        if done.returncode != 0 and "mallinfo2" in done.stderr:
+            pytest.skip("the C library has no mallinfo2 (not glibc 2.33+)")
+        assert done.returncode == 0, done.stderr
+        said[how] = done.stdout.split()
+    assert said == {"default": ["False", "1"], "tuned": ["True", "0"]}

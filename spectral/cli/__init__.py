@@ -67,6 +67,7 @@ def run() -> NoReturn:
     whole command (scripts/bench_command.py); the atexit handlers still run and the
     streams are flushed first. Every output is complete and in place when :func:`main`
     returns (each is renamed into place by its writer)."""
+    keep_freed_memory()
     code = main()
     _flush_streams()
     run_exit_handlers = getattr(atexit, "_run_exitfuncs", None)  # CPython's
@@ -75,6 +76,37 @@ def run() -> NoReturn:
     run_exit_handlers()
     _flush_streams()
     os._exit(code)
+
+
+MALLOC_MMAP_THRESHOLD = 32 << 20
+"""Bytes (glibc's largest) from which the command's allocations are mappings of their own."""
+MALLOC_TRIM_THRESHOLD = 256 << 20
+"""Free bytes at the top of the heap that the command keeps rather than returns."""
+
+
+def keep_freed_memory() -> bool:
+    """Have glibc's malloc keep freed arrays for reuse in this process: a block above its
+    mmap threshold (dynamic, from 128 KiB) is a mapping of its own and goes back to the
+    system when freed, so each tile's arrays of the same sizes fault their pages in anew
+    (a 1080p direct render: 89 000 page faults, a fifth of its CPU time in the kernel);
+    with these thresholds and one arena for every thread they are reused (26 000; peak
+    RSS +2 %). For the command's own process (:func:`run`); False where the C library has
+    no ``mallopt`` (not glibc) or refuses."""
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError, TypeError):
+        return False
+    m_trim_threshold, m_mmap_threshold, m_arena_max = -1, -3, -8  # glibc's malloc.h
+    return all(
+        mallopt(option, value) == 1
+        for option, value in (
+            (m_mmap_threshold, MALLOC_MMAP_THRESHOLD),
+            (m_trim_threshold, MALLOC_TRIM_THRESHOLD),
+            (m_arena_max, 1),
+        )
+    )
 
 
 def _flush_streams() -> None:
