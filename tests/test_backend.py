@@ -179,11 +179,13 @@ def test_each_integrator_names_the_kernels_it_needs():
     from spectral.renderer.direct_kernel import hit_kernel, sum_kernel
     from spectral.renderer.path_kernel import path_kernel
     from spectral.renderer.render import INTEGRATORS
+    from spectral.scene.camera_kernel import camera_rays
 
-    rays = ray_kernels()
+    rays = (*ray_kernels(), camera_rays)
     assert INTEGRATORS["whitted"].compiled_kernels() == rays
     assert INTEGRATORS["direct"].compiled_kernels() == (*rays, hit_kernel, sum_kernel)
-    assert INTEGRATORS["path"].compiled_kernels() == (ray_kernels(False)[0], path_kernel)
+    path = (ray_kernels(False)[0], camera_rays, path_kernel)
+    assert INTEGRATORS["path"].compiled_kernels() == path
 
 
 DISPATCHED = """

@@ -1100,3 +1100,38 @@ def test_shadow_transmittance_is_the_numpy_walk(seed, crossings):
     assert crossed[lit & (want < 1).any(axis=1)].all()  # light through films
     if crossings == 0:  # no film passed on a budget of none
         assert not (lit & crossed).any()
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    st.sampled_from(["perspective", "orthographic"]),
+    st.floats(1.0, 170.0),
+    st.integers(1, 40),
+    st.integers(1, 30),
+    st.sampled_from([1, 4, 5]),
+    st.integers(0, 2**32 - 1),
+)
+def test_camera_rays_compiled_are_the_numpy_rays_bit_for_bit(kind, fov, w, h, samples, seed):
+    """The camera's compiled rays (renders on the compiled backend) are numpy's to the last
+    bit, for either kind of camera at any field of view and aspect: whole rows at one
+    sample (the row-by-column form), a span starting and ending inside rows, and a
+    progressive pass's samples."""
+    from dataclasses import replace
+
+    rng_ = np.random.default_rng(seed)
+    position = rng_.uniform(-5, 5, 3)
+    look_at = position + rng_.normal(size=3)
+    camera = sp.load_scene(sp.example_scene_path("colorchecker")).camera
+    camera = replace(
+        camera, kind=kind, position=position, look_at=look_at,
+        fov_deg=fov, width=float(rng_.uniform(0.1, 10)),
+    ).with_resolution(w, h).with_samples(samples)  # fmt: skip
+    p0 = int(rng_.integers(0, w * h))
+    p1 = int(rng_.integers(p0 + 1, w * h + 1))
+    for numpy_rays, compiled_rays in [
+        (camera.sample_rays(0, w * h), camera.sample_rays(0, w * h, compiled=True)),
+        (camera.sample_rays(p0, p1), camera.sample_rays(p0, p1, compiled=True)),
+        (camera.pass_rays(p0, p1, 2, 5), camera.pass_rays(p0, p1, 2, 5, compiled=True)),
+    ]:
+        for a, b in zip(numpy_rays, compiled_rays, strict=True):
+            np.testing.assert_array_equal(a, b)

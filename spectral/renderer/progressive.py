@@ -138,7 +138,7 @@ def render_samples(
     spans = [(p0, min(pixels, p0 + per_tile)) for p0 in range(0, pixels, per_tile)]
 
     def rays(p0: int, p1: int):
-        o, d = camera.pass_rays(p0, p1, start, stop)
+        o, d = camera.pass_rays(p0, p1, start, stop, setup.backend == "compiled")
         return o, d, pass_sample_ids(np.arange(p0, p1), start, stop).ravel()
 
     def store(p0: int, p1: int, samples) -> None:  # the pass's per-pixel sums

@@ -207,9 +207,10 @@ class Integrator:
     def compiled_kernels(self) -> tuple:
         """Every numba dispatcher a compiled render with this integrator runs."""
         from ..rays.selection import ray_kernels
+        from ..scene import camera_kernel
 
         own = tuple(_load(self.kernels)()) if self.kernels else ()
-        return ray_kernels(self.ray_traversals) + own
+        return ray_kernels(self.ray_traversals) + camera_kernel.kernels() + own
 
 
 INTEGRATORS: dict[str, Integrator] = {
@@ -494,7 +495,7 @@ def render(
         camera, models, scene.grid.count if keep_spectra else None, request.sensor,
         getattr(transport, "tile_rays", None),
     )  # fmt: skip
-    render_tiles(frame, transport, progress)
+    render_tiles(frame, transport, progress, request.backend == "compiled")
     return RenderResult.of_film(frame, request.projection.space, scene, camera, started)
 
 
@@ -514,7 +515,7 @@ def make_transport(
 
     def first_compile() -> Transport:
         transport = make()
-        o, d = camera.sample_rays(0, 1)
+        o, d = camera.sample_rays(0, 1, compiled=True)
         transport(o, d, pass_sample_ids(np.arange(1), 0, camera.samples).ravel())
         return transport
 
@@ -523,14 +524,17 @@ def make_transport(
         return run_interruptibly(first_compile) if compiling else make()
 
 
-def render_tiles(frame: Film, transport: Transport, progress: bool | None) -> None:
+def render_tiles(
+    frame: Film, transport: Transport, progress: bool | None, compiled: bool = False
+) -> None:
     """Every tile of ``frame`` through ``transport``: its camera samples
-    (:meth:`~spectral.scene.camera.Camera.sample_rays`, ids of sample 0 on) into the film,
-    by :func:`run_tiles`."""
+    (:meth:`~spectral.scene.camera.Camera.sample_rays`, ids of sample 0 on; ``compiled``:
+    through the camera's kernel, on the compiled backend) into the film, by
+    :func:`run_tiles`."""
     camera = frame.camera
 
     def rays(p0: int, p1: int):
-        o, d = camera.sample_rays(p0, p1)
+        o, d = camera.sample_rays(p0, p1, compiled)
         return o, d, pass_sample_ids(np.arange(p0, p1), 0, camera.samples).ravel()
 
     run_tiles(frame.tiles(), frame.tile_count(), rays, frame.add_samples, transport, progress)

@@ -290,9 +290,13 @@ class Camera:
         source in the error, e.g. ``--seed``)."""
         return replace(self, seed=check_seed(seed, where))
 
-    def rays(self, row_start: int, row_stop: int) -> tuple[NDArray[np.float64], ...]:
+    def rays(
+        self, row_start: int, row_stop: int, compiled: bool = False
+    ) -> tuple[NDArray[np.float64], ...]:
         """Origins and unit directions, (n, 3) each, for the pixel rows [row_start, row_stop),
-        row-major, through pixel centres (row 0 is the top of the image)."""
+        row-major, through pixel centres (row 0 is the top of the image); ``compiled``:
+        through the camera's compiled kernel (the same bits; for renders on the compiled
+        backend, which has numba loaded)."""
         w, h = self.resolution
         rows = np.arange(row_start, row_stop, dtype=np.float64)
         cols = np.arange(w, dtype=np.float64)
@@ -300,7 +304,7 @@ class Camera:
         x = 2.0 * (cols + 0.5) / w - 1.0
         # A column term per column and a row term per row, broadcast over the tile: a third
         # of the work of per-pixel grids, and bit for bit the same sums.
-        return self._rays_through(x[None, :], y[:, None])
+        return self._rays_through(x[None, :], y[:, None], compiled)
 
     def sample_offsets(self, pixels: NDArray[np.integer]) -> NDArray[np.float64]:
         """Sub-pixel sample positions, (len(pixels), samples, 2): (x, y) in [0, 1)² from the
@@ -331,23 +335,26 @@ class Camera:
         cells = np.stack([np.broadcast_to(strata, order.shape), order], axis=-1)
         return (cells + jitter) / n
 
-    def sample_rays(self, pixel_start: int, pixel_stop: int) -> tuple[NDArray[np.float64], ...]:
+    def sample_rays(
+        self, pixel_start: int, pixel_stop: int, compiled: bool = False
+    ) -> tuple[NDArray[np.float64], ...]:
         """Origins and unit directions, (pixels × samples, 3) each, of every camera sample of
         the row-major pixels [pixel_start, pixel_stop) (a tile may start and end inside a
         row): pixel by pixel, each pixel's ``samples`` rays consecutive, at the positions of
         :meth:`sample_offsets`. Integrators trace these and give their colours, in this
         order, to :meth:`spectral.renderer.film.Film.add`. With one sample per pixel these
-        are :meth:`rays`, bit for bit."""
+        are :meth:`rays`, bit for bit; ``compiled`` as there."""
         w, h = self.resolution
         if self.samples == 1 and pixel_start % w == 0 and pixel_stop % w == 0:
-            return self.rays(pixel_start // w, pixel_stop // w)  # whole rows: the faster form
+            # whole rows: the faster form
+            return self.rays(pixel_start // w, pixel_stop // w, compiled)
         pixels = np.arange(pixel_start, pixel_stop)
         offsets = self.sample_offsets(pixels)
         cols = (pixels % w).astype(np.float64)[:, None]
         rows = (pixels // w).astype(np.float64)[:, None]
         x = 2.0 * (cols + offsets[..., 0]) / w - 1.0
         y = 1.0 - 2.0 * (rows + offsets[..., 1]) / h
-        return self._rays_through(x.ravel(), y.ravel())
+        return self._rays_through(x.ravel(), y.ravel(), compiled)
 
     def pass_offsets(self, pixels: NDArray[np.integer], start: int, stop: int) -> NDArray:
         """Sub-pixel positions, (len(pixels), stop − start, 2) in [0, 1)², of the samples
@@ -364,11 +371,11 @@ class Camera:
         )
 
     def pass_rays(
-        self, pixel_start: int, pixel_stop: int, start: int, stop: int
+        self, pixel_start: int, pixel_stop: int, start: int, stop: int, compiled: bool = False
     ) -> tuple[NDArray[np.float64], ...]:
         """Origins and unit directions, (pixels × (stop − start), 3), of the samples
         [start, stop) of the pixels [pixel_start, pixel_stop) (:meth:`pass_offsets`),
-        pixel by pixel as :meth:`sample_rays` orders them."""
+        pixel by pixel as :meth:`sample_rays` orders them; ``compiled`` as in :meth:`rays`."""
         w, h = self.resolution
         pixels = np.arange(pixel_start, pixel_stop)
         offsets = self.pass_offsets(pixels, start, stop)
@@ -376,12 +383,14 @@ class Camera:
         rows = (pixels // w).astype(np.float64)[:, None]
         x = 2.0 * (cols + offsets[..., 0]) / w - 1.0
         y = 1.0 - 2.0 * (rows + offsets[..., 1]) / h
-        return self._rays_through(x.ravel(), y.ravel())
+        return self._rays_through(x.ravel(), y.ravel(), compiled)
 
-    def _rays_through(self, x: NDArray[np.float64], y: NDArray[np.float64]):
+    def _rays_through(self, x: NDArray[np.float64], y: NDArray[np.float64], compiled: bool = False):
         """(origins, unit directions), (n, 3) each, of the rays through the image-plane
         points (x, y): −1..1 from the left to the right edge and from the bottom to the top
-        edge; ``x`` and ``y`` broadcast against each other (n points in all)."""
+        edge; ``x`` and ``y`` broadcast against each other (n points in all), both (n,) or
+        one a row and one a column. ``compiled``: a perspective camera's through
+        :func:`spectral.scene.camera_kernel.camera_rays`, the same bits."""
         w, h = self.resolution
         forward, right, up = self.basis()
         aspect = w / h
@@ -389,8 +398,23 @@ class Camera:
         if self.kind == "perspective":
             half = math.tan(math.radians(self.fov_deg) / 2.0)
             x_term, y_term = x * half * aspect, y * half
-            shape = np.broadcast_shapes(np.shape(x), np.shape(y))
-            n = math.prod(shape)
+        else:
+            half_w = self.width / 2.0
+            x_term, y_term = x * half_w, y * half_w / aspect
+        shape = np.broadcast_shapes(np.shape(x), np.shape(y))
+        n = math.prod(shape)
+        d, o = np.empty((n, 3)), np.empty((n, 3))
+        position = np.asarray(self.position, dtype=np.float64)
+        if compiled:
+            from .camera_kernel import camera_rays
+
+            x_term, y_term = np.atleast_1d(x_term), np.atleast_1d(y_term)
+            if x_term.ndim == 1:  # (n,) points: a column
+                x_term, y_term = x_term[:, None], y_term[:, None]
+            perspective = self.kind == "perspective"
+            base, fixed = (forward, position) if perspective else (position, forward)
+            camera_rays(x_term, y_term, base, right, up, fixed, perspective, o, d)
+        elif self.kind == "perspective":
             # One coordinate plane at a time (numpy's (n, 3) arithmetic runs an inner loop
             # of 3): the same operations in the same order, so the same bits, and the
             # length as np.linalg.norm sums it, ((x² + y²) + z²).
@@ -399,15 +423,13 @@ class Camera:
                 for k in range(3)
             ]
             length = np.sqrt(parts[0] * parts[0] + parts[1] * parts[1] + parts[2] * parts[2])
-            d, o = np.empty((n, 3)), np.empty((n, 3))
             for k in range(3):
                 np.divide(parts[k], length, out=d[:, k])
-                o[:, k] = self.position[k]
+                o[:, k] = position[k]
         else:
-            half_w = self.width / 2.0
-            columns = self.position + (x * half_w)[..., None] * right
-            o = (columns + (y * half_w / aspect)[..., None] * up).reshape(-1, 3)
-            d = np.broadcast_to(forward, o.shape).copy()
+            columns = position + x_term[..., None] * right
+            o[:] = (columns + y_term[..., None] * up).reshape(-1, 3)
+            d[:] = forward
         return o, d
 
 
