@@ -65,14 +65,14 @@ def run() -> NoReturn:
     :func:`main`, then the process ends without tearing its modules down. Freeing numba's
     and LLVM's objects at interpreter exit takes 0.1-0.2 s, a sixth of a small render's
     whole command (scripts/bench_command.py); the atexit handlers still run and the
-    streams are flushed first. Every output is complete and in place when :func:`main`
+    streams are flushed first. Under a profiler or a tracer the process ends as usual. Every output is complete and in place when :func:`main`
     returns (each is renamed into place by its writer)."""
     keep_freed_memory()
     code = main()
     _flush_streams()
     run_exit_handlers = getattr(atexit, "_run_exitfuncs", None)  # CPython's
-    if run_exit_handlers is None:
-        sys.exit(code)
+    if run_exit_handlers is None or sys.getprofile() or sys.gettrace():
+        sys.exit(code)  # a profiler or tracer (python -m cProfile) writes after we return
     run_exit_handlers()
     _flush_streams()
     os._exit(code)
