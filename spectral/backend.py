@@ -124,6 +124,7 @@ def njit(*args, **options):
             try:
                 dispatcher._cache = _guarded_cache_type()(dispatcher.py_func)
             except RuntimeError as exc:  # numba: "cannot cache function …: no locator"
+                _lean_numba()  # it compiles in this process: numba's full set-up, lean
                 _say_once(
                     "no-locator",
                     f"spectral: note: numba has no writable cache location ({exc}; it tries "

@@ -798,3 +798,42 @@ def test_the_command_keeps_freed_arrays_in_the_heap_for_reuse():
         assert done.returncode == 0, done.stderr
         said[how] = done.stdout.split()
     assert said == {"default": ["False", "1"], "tuned": ["True", "0"]}
+
+
+class _Unwritable:
+    closed = False
+
+    def __init__(self, error: type[OSError]) -> None:
+        self.error = error
+
+    def flush(self) -> None:
+        raise self.error(27, "File too large")
+
+
+def _close_stdout():
+    os.close(1)
+
+
+def test_the_command_says_when_its_last_output_cannot_be_written_and_not_when_stdout_is_gone(
+    monkeypatch, capfd
+):
+    """run()'s own flush of stdout before os._exit: a write that fails (a file-size limit,
+    a full disk) is said and ends with Python's status 120, never 0 with a cut file; a
+    reader gone (a broken pipe) or a stdout that is not there (`spectral ... >&-`) is no
+    failure."""
+    from spectral.cli import _flush_streams
+
+    monkeypatch.setattr(sys, "stdout", _Unwritable(OSError))
+    assert _flush_streams(0) == 120
+    assert _flush_streams(2) == 2  # the command's own failure stays its status
+    assert "cannot write the output: [Errno 27] File too large" in capfd.readouterr().err
+    monkeypatch.setattr(sys, "stdout", _Unwritable(BrokenPipeError))
+    assert _flush_streams(0) == 0
+    monkeypatch.setattr(sys, "stdout", None)
+    assert _flush_streams(0) == 0
+    done = subprocess.run(
+        [sys.executable, "-m", "spectral", "light", "cie:D65"], stderr=subprocess.PIPE,
+        text=True, timeout=120, env=dict(os.environ, PYTHONPATH=str(REPO)),
+        preexec_fn=_close_stdout,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr

@@ -10,6 +10,7 @@ import atexit
 import contextlib
 import os
 import sys
+import threading
 from typing import NoReturn
 
 from ..backend import leave_out_blas_probe, work_abandoned
@@ -64,18 +65,21 @@ def run() -> NoReturn:
     """The ``spectral`` command (its console script and ``python -m spectral``):
     :func:`main`, then the process ends without tearing its modules down. Freeing numba's
     and LLVM's objects at interpreter exit takes 0.1-0.2 s, a sixth of a small render's
-    whole command (scripts/bench_command.py); the atexit handlers still run and the
-    streams are flushed first. Under a profiler or a tracer the process ends as usual. Every output is complete and in place when :func:`main`
-    returns (each is renamed into place by its writer)."""
+    whole command (scripts/bench_command.py). What the interpreter's exit does first still
+    runs: the streams flushed (a failed write is said, status 120), non-daemon threads and
+    thread pools joined, the atexit handlers. Every output is complete and in place when
+    :func:`main` returns (each is renamed into place by its writer). Under a profiler or
+    a tracer (``python -m cProfile``) the process ends as usual."""
     keep_freed_memory()
     code = main()
-    _flush_streams()
     run_exit_handlers = getattr(atexit, "_run_exitfuncs", None)  # CPython's
-    if run_exit_handlers is None or sys.getprofile() or sys.gettrace():
+    join_threads = getattr(threading, "_shutdown", None)  # what interpreter exit runs first
+    if run_exit_handlers is None or join_threads is None or sys.getprofile() or sys.gettrace():
         sys.exit(code)  # a profiler or tracer (python -m cProfile) writes after we return
+    code = _flush_streams(code)
+    join_threads()  # non-daemon threads and thread pools' exit hooks, as at exit
     run_exit_handlers()
-    _flush_streams()
-    os._exit(code)
+    os._exit(_flush_streams(code))
 
 
 MALLOC_MMAP_THRESHOLD = 32 << 20
@@ -109,10 +113,22 @@ def keep_freed_memory() -> bool:
     )
 
 
-def _flush_streams() -> None:
+def _flush_streams(code: int) -> int:
+    """Flush stdout and stderr; ``code``, or 120 (Python's own status for it) when one
+    cannot be written (a full disk, a file-size limit), said on stderr if it can be. A
+    stream closed or absent, or a reader gone (a broken pipe), is no failure."""
     for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(OSError, ValueError):  # a broken pipe, a closed stream
+        if stream is None or getattr(stream, "closed", False):
+            continue
+        try:
             stream.flush()
+        except BrokenPipeError:
+            pass
+        except (OSError, ValueError) as exc:
+            with contextlib.suppress(Exception):
+                print(f"spectral: error: cannot write the output: {exc}", file=sys.__stderr__)
+            code = code or 120
+    return code
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -405,7 +405,7 @@ class Camera:
         n = math.prod(shape)
         d, o = np.empty((n, 3)), np.empty((n, 3))
         position = np.asarray(self.position, dtype=np.float64)
-        if compiled:
+        if compiled and n:
             from .camera_kernel import camera_rays
 
             x_term, y_term = np.atleast_1d(x_term), np.atleast_1d(y_term)
