@@ -1,0 +1,278 @@
+"""Where the path kernel's time goes, by source line: a sampling profile through ``perf``.
+
+numba's compiled code has no symbols that ``perf`` can read (it is loaded by LLVM's JIT
+linker from numba's cache), so this script makes them readable itself:
+
+1. a child process renders the Cornell box on the compiled backend with numba's kernels
+   compiled with debug line tables (``NUMBA_DEBUGINFO=1``, in a cache folder of their own,
+   ``--cache``: the first run compiles them, a few minutes, later runs load them), under
+   ``perf record`` on the monotonic clock;
+2. the child keeps the object code numba loads for the path kernel and says where LLVM put
+   it, and the times its timed render began and ended;
+3. each sample of the timed render is placed: in the kernel's code it is turned into the
+   source lines of its inlining chain (``addr2line`` on the object, ``-i``), else by
+   ``perf``'s own symbol (numpy, BLAS, libm, Python, the OS kernel).
+
+Printed: the timed render's samples by where they fell (the kernel, libm, numpy and BLAS,
+Python, the OS), and within the kernel by innermost source file, by innermost line (with
+its text) and by the path kernel's own line that the chain starts from. With the date,
+machine and load. Needs ``perf`` (Debian's ``linux-perf``) and binutils' ``addr2line``.
+
+    .venv/bin/python scripts/profile_path_kernel.py [--resolution 128x128] [--samples 128]
+        [--cache DIR] [--top 25]
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import linecache
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+DEFAULT_CACHE = Path(tempfile.gettempdir()) / "spectral-kernel-profile"
+
+CHILD = r"""
+import json, sys, time
+from numba.core import codegen
+objects = {}
+unserialize = codegen.CPUCodeLibrary._unserialize.__func__
+
+def keep(cls, codegen_, state):  # numba's cache hands each library's object code here
+    name, kind, data = state
+    if kind == "object":
+        objects[name] = data[0] if isinstance(data, tuple) else data
+    return unserialize(cls, codegen_, state)
+
+codegen.CPUCodeLibrary._unserialize = classmethod(keep)
+import spectral as sp
+from spectral.renderer import path_kernel as PK
+out, width, height, samples = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
+scene = sp.load_scene(sp.example_scene_path("cornell_box"))
+camera = scene.camera.with_resolution(width, height).with_samples(samples)
+sp.render(scene, ("spectral",), camera=camera.with_resolution(8, 8).with_samples(1), progress=False)
+began = time.clock_gettime(time.CLOCK_MONOTONIC)
+sp.render(scene, ("spectral",), camera=camera, progress=False)
+ended = time.clock_gettime(time.CLOCK_MONOTONIC)
+kernels = []
+for cres in PK.path_kernel.overloads.values():
+    library = cres.library
+    if library.name not in objects:  # compiled in this process: cached for the next run
+        continue
+    path = f"{out}.{len(kernels)}.o"
+    with open(path, "wb") as stream:
+        stream.write(objects[library.name])
+    address = library.get_pointer_to_function(cres.fndesc.llvm_func_name)
+    kernels.append({"object": path, "symbol": cres.fndesc.llvm_func_name, "address": address})
+with open(out, "w") as stream:
+    json.dump({"began": began, "ended": ended, "kernels": kernels}, stream)
+"""
+
+
+def load() -> str:
+    return " ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
+def machine() -> str:
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} CPUs"
+
+
+def run_child(work: Path, cache: Path, args) -> tuple[dict, Path]:
+    """One profiled child; its report (times, kernels) and perf's data file."""
+    report, data = work / "child.json", work / "perf.data"
+    env = dict(
+        os.environ, NUMBA_CACHE_DIR=str(cache), NUMBA_DEBUGINFO="1",
+        SPECTRAL_BACKEND="compiled", PYTHONPATH=str(REPO),
+    )  # fmt: skip
+    width, height = args.resolution
+    command = [
+        "perf", "record", "-q", "-k", "CLOCK_MONOTONIC", "-F", str(args.frequency),
+        "-o", str(data), "--", sys.executable, "-c", CHILD, str(report), str(width),
+        str(height), str(args.samples),
+    ]  # fmt: skip
+    done = subprocess.run(command, env=env, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise SystemExit(f"the profiled render failed:\n{done.stderr[-3000:]}")
+    return json.loads(report.read_text()), data
+
+
+def sections(obj: str) -> dict[str, int]:
+    """Sizes of the object's executable sections, by name."""
+    listing = subprocess.run(["readelf", "-SW", obj], capture_output=True, text=True).stdout
+    sizes = {}
+    for line in listing.splitlines():
+        parts = line.replace("[ ", "[").split()
+        if len(parts) > 7 and parts[1].startswith(".") and "X" in parts[7]:
+            sizes[parts[1]] = int(parts[5], 16)
+    return sizes
+
+
+def symbol_value(obj: str, symbol: str) -> tuple[int, str]:
+    """The symbol's offset in its section, and the section's name."""
+    table = subprocess.run(["readelf", "-sW", obj], capture_output=True, text=True).stdout
+    index_names = {}
+    listing = subprocess.run(["readelf", "-SW", obj], capture_output=True, text=True).stdout
+    for line in listing.splitlines():
+        parts = line.replace("[ ", "[").split()
+        if parts and parts[0].startswith("[") and parts[0].endswith("]") and len(parts) > 1:
+            index_names[parts[0][1:-1]] = parts[1]
+    for line in table.splitlines():
+        parts = line.split()
+        if len(parts) >= 8 and parts[7] == symbol:
+            return int(parts[1], 16), index_names[parts[6]]
+    raise SystemExit(f"{obj}: no symbol {symbol}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--resolution", default="128x128")
+    parser.add_argument("--samples", type=int, default=128)
+    parser.add_argument("--frequency", type=int, default=2000, help="samples per second")
+    parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
+    parser.add_argument("--top", type=int, default=25)
+    args = parser.parse_args(argv)
+    args.resolution = tuple(int(v) for v in args.resolution.lower().split("x"))
+    for tool in ("perf", "addr2line", "readelf"):
+        if shutil.which(tool) is None:
+            raise SystemExit(f"{tool} is not on PATH (Debian: linux-perf, binutils)")
+    print(f"path kernel profile, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}: "
+          f"{machine()}, load {load()}")  # fmt: skip
+    w, h = args.resolution
+    print(f"Cornell box {w}x{h}, {args.samples} spp, spectral model; kernels with line "
+          f"tables in {args.cache}")  # fmt: skip
+    args.cache.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix="spectral-profile-"))
+    try:
+        return report_profile(work, args)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def report_profile(work: Path, args) -> int:
+    """Profile (:func:`run_child`) and print the report."""
+    report, data = run_child(work, args.cache, args)
+    if not report["kernels"]:  # compiled (and cached) by this child: profile again
+        print("(the kernels were compiled with line tables first; profiling again)")
+        report, data = run_child(work, args.cache, args)
+    script = subprocess.run(
+        ["perf", "script", "-i", str(data), "-F", "time,ip,sym,dso", "--ns"],
+        capture_output=True, text=True,
+    ).stdout  # fmt: skip
+    kernel = report["kernels"][0]
+    obj = kernel["object"]
+    offset, section = symbol_value(obj, kernel["symbol"])
+    base = kernel["address"] - offset
+    size = sections(obj)[section]
+    where, inside, outside = collections.Counter(), collections.Counter(), collections.Counter()
+    for line in script.splitlines():
+        parts = line.split()
+        if len(parts) < 2:
+            continue
+        try:
+            stamp = float(parts[0].rstrip(":"))
+            ip = int(parts[1], 16)
+        except ValueError:
+            continue
+        if not report["began"] <= stamp <= report["ended"]:
+            continue
+        if base <= ip < base + size:
+            inside[ip - base] += 1
+            where["the path kernel (numba)"] += 1
+            continue
+        dso = parts[-1].strip("()")
+        name = Path(dso).name
+        outside[f"{parts[2] if len(parts) > 3 else '?'} ({name})"] += 1
+        if "libm" in name:
+            where[f"libm ({parts[2] if len(parts) > 3 else '?'})"] += 1
+        elif "openblas" in name or "numpy" in dso or "_multiarray" in name:
+            where["numpy and BLAS"] += 1
+        elif "python" in name:
+            where["Python"] += 1
+        elif "kernel" in dso:
+            where["the OS kernel"] += 1
+        elif "JIT" in dso or dso == "unknown":
+            where["other compiled kernels"] += 1
+        else:
+            where[name or "?"] += 1
+    total = sum(where.values())
+    seconds = report["ended"] - report["began"]
+    print(f"timed render {seconds:.2f} s, {total} samples on both cores")
+    for name, count in where.most_common(12):
+        print(f"  {100 * count / total:5.1f} %  {name}")
+    print("outside the kernel, by symbol:")
+    for name, count in outside.most_common(min(args.top, 15)):
+        print(f"  {100 * count / total:5.1f} %  {name}")
+    chains = inline_chains(obj, section, sorted(inside))
+    n = sum(inside.values())
+    by_file, by_line, by_root = collections.Counter(), collections.Counter(), collections.Counter()
+    for off, count in inside.items():
+        chain = chains.get(off) or ["?"]
+        by_file[chain[0].rsplit(":", 1)[0]] += count
+        by_line[chain[0]] += count
+        by_root[chain[-2] if len(chain) > 1 else chain[-1]] += count
+    print("within the path kernel, by innermost source file:")
+    for name, count in by_file.most_common(args.top):
+        print(f"  {100 * count / n:5.1f} %  {name}")
+    print("by innermost line:")
+    for name, count in by_line.most_common(args.top):
+        print(f"  {100 * count / n:5.1f} %  {name:40s} {source_text(name)}")
+    print("by the call in the kernel's per-sample function (trace_path) it is under:")
+    for name, count in by_root.most_common(min(args.top, 10)):
+        print(f"  {100 * count / n:5.1f} %  {name:40s} {source_text(name)}")
+    print(f"load average at the end {load()}")
+    return 0
+
+
+def inline_chains(obj: str, section: str, offsets: list[int]) -> dict[int, list[str]]:
+    """Each offset's inlining chain, innermost first, as repository-relative file:line."""
+    chains: dict[int, list[str]] = {}
+    for start in range(0, len(offsets), 2000):  # a bounded command line
+        batch = offsets[start : start + 2000]
+        listing = subprocess.run(
+            ["addr2line", "-a", "-i", "-j", section, "-e", obj, *map(hex, batch)],
+            capture_output=True, text=True,
+        ).stdout  # fmt: skip
+        current = None
+        for line in listing.splitlines():
+            if line.startswith("0x"):
+                current = int(line, 16)
+                chains[current] = []
+            elif current is not None:
+                chains[current].append(relative(line.split(" (discriminator")[0]))
+    return chains
+
+
+def relative(location: str) -> str:
+    path, _, line = location.rpartition(":")
+    try:
+        path = str(Path(path).resolve().relative_to(REPO))
+    except ValueError:
+        pass
+    return f"{path}:{line}"
+
+
+def source_text(location: str) -> str:
+    path, _, line = location.rpartition(":")
+    if not line.isdigit():
+        return ""
+    return linecache.getline(str(REPO / path), int(line)).strip()[:60]
+
+
+if __name__ == "__main__":
+    sys.exit(main())
