@@ -5,8 +5,10 @@ the colour tables in the table cache), timed stage by stage with ``time.perf_cou
 
 - imports: the package and what the command line imports;
 - scene: reading the scene file (``load_scene``) and sizing its camera;
-- numba's set-up: importing numba and its first dispatch of any cached kernel (its typing
-  and target registries), which every process that runs a compiled kernel pays once;
+- numba's set-up: importing numba and its first dispatch of a cached kernel (numba's
+  runtime set up, one kernel read from the cache; the typing and lowering registries,
+  which numba's own cache load would install too, are left out for cached kernels:
+  :mod:`spectral.backend`), which every process that runs a compiled kernel pays once;
 - kernel loads: the render's kernels read from numba's cache and their modules imported
   (the first render's time outside its tiles, less the second's; it holds the first
   render's share of the preparation that a second render of the same scene finds made);
@@ -56,8 +58,8 @@ scene = sp.load_scene(name)
 camera = scene.camera.with_resolution(width, height).with_samples(samples)
 t["scene"] = clock() - mark
 mark = clock()
-from spectral.backend import JIT, njit
-njit(**JIT)(lambda x: x + 1)(1)  # numba's per-process set-up (a kernel in its cache)
+from spectral.rng_kernel import mix  # imports numba
+mix(numpy.uint64(1))  # numba's per-process set-up: its runtime, a kernel from its cache
 t["numba set-up"] = clock() - mark
 import spectral.renderer.render as R
 in_tiles = [0.0]

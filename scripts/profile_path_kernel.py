@@ -20,6 +20,7 @@ machine and load. Needs ``perf`` (Debian's ``linux-perf``) and binutils' ``addr2
 
     .venv/bin/python scripts/profile_path_kernel.py [--resolution 128x128] [--samples 128]
         [--cache DIR] [--top 25]
+    .venv/bin/python scripts/profile_path_kernel.py --bands [--samples 32]  # per band
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ import argparse
 import collections
 import json
 import linecache
+import math
 import os
 import platform
 import shutil
@@ -146,8 +148,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--frequency", type=int, default=2000, help="samples per second")
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
     parser.add_argument("--top", type=int, default=25)
+    parser.add_argument(
+        "--bands", action="store_true",
+        help="instead: samples/s of the same box on 5, 10, 20 and 50 nm grids (no perf)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     args.resolution = tuple(int(v) for v in args.resolution.lower().split("x"))
+    if args.bands:
+        return band_sweep(args)
     for tool in ("perf", "addr2line", "readelf"):
         if shutil.which(tool) is None:
             raise SystemExit(f"{tool} is not on PATH (Debian: linux-perf, binutils)")
@@ -235,6 +243,34 @@ def report_profile(work: Path, args) -> int:
     print("by the call in the kernel's per-sample function (trace_path) it is under:")
     for name, count in by_root.most_common(min(args.top, 10)):
         print(f"  {100 * count / n:5.1f} %  {name:40s} {source_text(name)}")
+    print(f"load average at the end {load()}")
+    return 0
+
+
+def band_sweep(args) -> int:
+    """The path kernel's samples/s on coarser grids: how much of a sample's time is per
+    band (in this process, the kernels from the package's own numba cache)."""
+    os.environ.setdefault("SPECTRAL_BACKEND", "compiled")
+    import spectral as sp
+    from spectral.spectra.spectrum import WavelengthGrid
+
+    w, h = args.resolution
+    print(f"path kernel per band, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}: "
+          f"{machine()}, load {load()}; Cornell box {w}x{h}, {args.samples} spp, "
+          "spectral model, best of 2")  # fmt: skip
+    for step in (5, 10, 20, 50):
+        grid = WavelengthGrid(400, 700, step)
+        scene = sp.load_scene(sp.example_scene_path("cornell_box"), grid=grid)
+        camera = scene.camera.with_resolution(w, h).with_samples(args.samples)
+        tiny = camera.with_resolution(8, 8).with_samples(1)
+        sp.render(scene, ("spectral",), camera=tiny, progress=False)  # kernels loaded
+        best = math.inf
+        for _ in range(2):
+            began = time.perf_counter()
+            sp.render(scene, ("spectral",), camera=camera, progress=False)
+            best = min(best, time.perf_counter() - began)
+        rate = w * h * args.samples / best
+        print(f"  {step:2d} nm ({grid.count:2d} bands): {rate / 1e6:.2f} M samples/s")
     print(f"load average at the end {load()}")
     return 0
 
