@@ -189,8 +189,8 @@ class Integrator:
     how long their first compile takes, together with the ray engine's (CPU s, on this
     project's 2-core machines: ``scripts/bench_startup.py --compile``), ``numpy_sooner``
     the camera samples below which its numpy reference finishes a whole render before
-    numba has set itself up in a fresh process (about 0.5 s: its first dispatch, even from
-    the cache; :func:`spectral.backend.decide_backend`), ``ray_traversals`` whether it
+    numba has set itself up in a fresh process (0.2-0.35 s: its import and first dispatch,
+    even from the cache; :func:`spectral.backend.decide_backend`), ``ray_traversals`` whether it
     casts rays through the ray engine's traversal kernels (False: its own kernels traverse
     the engine's BVH, and only its build is needed)."""
 
