@@ -837,3 +837,26 @@ def test_the_command_says_when_its_last_output_cannot_be_written_and_not_when_st
         preexec_fn=_close_stdout,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
+
+
+LATE_THREAD = """
+import sys, threading, time
+from spectral.cli import run
+def late():
+    time.sleep(0.3)
+    print("the thread finished", flush=True)
+threading.Thread(target=late).start()  # not a daemon: exit waits for it
+sys.argv = ["spectral", "light", "cie:D65"]
+run()
+"""
+
+
+def test_the_command_waits_for_its_non_daemon_threads_as_interpreter_exit_does():
+    """run() ends by os._exit, but only after what the interpreter's exit does first:
+    a non-daemon thread still at work finishes (a writer started by a command)."""
+    done = subprocess.run(
+        [sys.executable, "-c", LATE_THREAD], capture_output=True, text=True, timeout=120,
+        env=dict(os.environ, PYTHONPATH=str(REPO)),
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "the thread finished" in done.stdout
