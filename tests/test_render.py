@@ -645,3 +645,29 @@ def test_the_tile_loop_gives_blas_one_thread_and_the_rest_back():
         assert blas_threads() == before
     assert sorted(seen) == [0, 1, 2]
     assert all(threads == [1] * len(before) for threads in seen.values())
+
+
+@pytest.mark.parametrize("tile_threads, cores, want", [(2, 2, 1), (2, 8, 4), (1, 4, 4), (3, 2, 1)])
+def test_a_tiles_kernels_take_their_share_of_the_cores(monkeypatch, tile_threads, cores, want):
+    """On the tile loop's threads the ray and path kernels split over the cores the other
+    tiles leave them (kernel_threads: numba's threads over the tile threads, at least
+    one), not over every core again; outside the loop, every core."""
+    import numba
+
+    from spectral.backend import kernel_threads
+    from spectral.renderer.render import run_tiles
+
+    monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", cores)
+
+    class Transport:
+        threads = tile_threads
+
+        def __call__(self, o, d, sample):
+            return kernel_threads()
+
+    seen = {}
+    spans = [(k, k + 1) for k in range(4)]
+    store = lambda p0, p1, threads: seen.__setitem__(p0, threads)  # noqa: E731
+    run_tiles(spans, 4, lambda p0, p1: (p0, p1, None), store, Transport(), False)
+    assert seen == {k: want for k in range(4)}
+    assert kernel_threads() == cores  # this thread is no tile thread

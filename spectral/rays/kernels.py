@@ -4,7 +4,8 @@ Every kernel is ``cache=True``: the first process on a machine compiles them (se
 writes the machine code to ``__pycache__`` beside this file (or numba's per-user cache
 folder where that is not writable, ``NUMBA_CACHE_DIR`` overrides); later processes load it.
 The kernels are serial and release the GIL (``nogil``): :func:`spectral.rays.engine.run_chunks`
-runs chunks of a batch on a thread per core (``NUMBA_NUM_THREADS``). That compiles in half
+runs chunks of a batch on a thread per core (``NUMBA_NUM_THREADS``; a tile loop's thread
+keeps its own share, :func:`spectral.backend.kernel_threads`). That compiles in half
 the time ``parallel=True`` (prange) took here, and needs no numba threading
 layer (the default one aborts when two threads launch parallel kernels at once, GNU OpenMP
 when a process forks after using it).

@@ -26,10 +26,11 @@ beside its numpy reference (tests/test_twins.py holds each formula to it):
 It serves the fast path on the compiled backend (:mod:`spectral.backend`); the
 numpy engine (the oracle) and the per-wavelength reference path shade through numpy.
 Kernels are serial, ``cache=True`` and ``nogil``, like :mod:`spectral.rays.kernels`: the
-direct integrator renders tiles on a thread per core, and ``run_chunks`` spreads a tile's
-colour sum over the cores too. A tile is: the camera rays' nearest hits (the engine), then
-:func:`hit_kernel` (normals, factors, shadow rays packed), the engine's ``occluded`` on
-those rays in one call, and :func:`sum_kernel`.
+direct integrator renders tiles on a thread per core, each tile's kernels on its own
+thread (``run_chunks`` splits them only over the cores the other tiles leave:
+:func:`spectral.backend.kernel_threads`). A tile is: the camera rays' nearest hits (the
+engine), then :func:`hit_kernel` (normals, factors, shadow rays packed), the engine's
+``occluded`` on those rays in one call, and :func:`sum_kernel`.
 """
 
 from __future__ import annotations

@@ -1139,10 +1139,11 @@ class PathTransport:
 
     @property
     def threads(self) -> int:
-        """Batches at once: two on the compiled backend, whose kernel spreads each batch
-        over the cores itself, so that one batch's numpy work (camera rays, projection,
-        the film's sums: a fifth of a batch's time) runs while the other's paths are
-        traced, not with the cores idle (bench_path.py); one on numpy."""
+        """Batches at once: two on the compiled backend, each batch's kernel on the cores
+        the other leaves it (:func:`spectral.backend.kernel_threads`: on two cores, its
+        own thread), so that one batch's numpy work (projection, the film's sums) runs
+        while the other's paths are traced, not with the cores idle (bench_path.py); one
+        on numpy."""
         return 2 if self.setup.backend == "compiled" else 1
 
     @property

@@ -26,7 +26,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from ..backend import compile_notice, decide_backend, run_interruptibly
+from ..backend import compile_notice, decide_backend, run_interruptibly, share_cores
 from ..colorimetry.projection import Projection
 from ..colorimetry.spaces import ColourSpace
 from ..display_hooks import call_hook
@@ -561,6 +561,7 @@ def run_tiles(
     def render_tile(span: tuple[int, int]) -> None:
         if failed.is_set():  # a tile failed (or Ctrl-C): the queued ones start no work
             return
+        share_cores(workers)  # this tile's kernels take their share of the cores
         p0, p1 = span
         try:
             store(p0, p1, transport(*rays(p0, p1)))
