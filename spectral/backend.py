@@ -438,26 +438,33 @@ def share_cores(threads: int) -> None:
     _TILE_THREAD.sharing = max(1, int(threads))
 
 
-def kernel_threads() -> int:
-    """Threads the ray and path kernels run on: ``NUMBA_NUM_THREADS`` (numba's setting;
-    default, one per core), divided among the tile loop's threads on one of them (with a
-    thread per core the kernels run on the calling thread: splitting them again over the
-    cores handed each piece to a pool thread and back, while the cores were busy with the
-    other tiles; the Cornell box path render 0.93x the time, the 1080p direct command
-    0.96x)."""
+def all_kernel_threads() -> int:
+    """``NUMBA_NUM_THREADS`` (numba's setting; default, one per core): the size of the
+    kernels' thread pool (:func:`kernel_pool`)."""
     from numba import config
 
-    return max(1, int(config.NUMBA_NUM_THREADS) // getattr(_TILE_THREAD, "sharing", 1))
+    return max(1, int(config.NUMBA_NUM_THREADS))
+
+
+def kernel_threads() -> int:
+    """Threads one call of a ray or path kernel is split over: :func:`all_kernel_threads`,
+    divided among the tile loop's threads on one of them (with a thread per core the
+    kernels run on the calling thread: splitting them again over the cores handed each
+    piece to a pool thread and back, while the cores were busy with the other tiles; the
+    Cornell box path render 0.92x the time, the 1080p direct command 0.86x)."""
+    return max(1, all_kernel_threads() // getattr(_TILE_THREAD, "sharing", 1))
 
 
 _pool: tuple[int, int, ThreadPoolExecutor] | None = None
 _pool_lock = threading.Lock()
 
 
-def kernel_pool(count: int) -> ThreadPoolExecutor:
-    """The process's pool of ``count`` threads for chunks of ray and path kernels (a forked
-    child makes its own: the parent's threads do not exist there)."""
+def kernel_pool(count: int | None = None) -> ThreadPoolExecutor:
+    """The process's pool of ``count`` threads (default :func:`all_kernel_threads`, shared
+    by every tile thread's calls) for chunks of ray and path kernels (a forked child makes
+    its own: the parent's threads do not exist there)."""
     global _pool
+    count = all_kernel_threads() if count is None else count
     with _pool_lock:
         if _pool is None or _pool[0] != os.getpid() or _pool[1] != count:
             _pool = (os.getpid(), count, ThreadPoolExecutor(count, "spectral-kernels"))

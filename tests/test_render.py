@@ -651,10 +651,11 @@ def test_the_tile_loop_gives_blas_one_thread_and_the_rest_back():
 def test_a_tiles_kernels_take_their_share_of_the_cores(monkeypatch, tile_threads, cores, want):
     """On the tile loop's threads the ray and path kernels split over the cores the other
     tiles leave them (kernel_threads: numba's threads over the tile threads, at least
-    one), not over every core again; outside the loop, every core."""
+    one), not over every core again, their pieces in the one pool of every core's
+    threads; outside the loop, every core."""
     import numba
 
-    from spectral.backend import kernel_threads
+    from spectral.backend import kernel_pool, kernel_threads
     from spectral.renderer.render import run_tiles
 
     monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", cores)
@@ -663,6 +664,7 @@ def test_a_tiles_kernels_take_their_share_of_the_cores(monkeypatch, tile_threads
         threads = tile_threads
 
         def __call__(self, o, d, sample):
+            assert kernel_pool()._max_workers == cores  # one pool for every tile's pieces
             return kernel_threads()
 
     seen = {}

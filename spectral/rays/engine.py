@@ -75,7 +75,7 @@ def run_chunks(kernel, n: int, arrays: tuple, tables: tuple, outputs: tuple) -> 
         mine = (a[s:e] if len(a) == n else a for a in arrays)
         kernel(*mine, *tables, *(a[s:e] for a in outputs))
 
-    for future in [kernel_pool(count).submit(one, i) for i in range(pieces)]:
+    for future in [kernel_pool().submit(one, i) for i in range(pieces)]:
         future.result()
 
 

@@ -339,7 +339,7 @@ def trace_samples_compiled(
     else:
         pieces = min(PIECES_PER_THREAD * count, max(1, n // MIN_PIECE))
         bounds = np.linspace(0, n, pieces + 1).astype(np.int64)
-        pool = kernel_pool(count)
+        pool = kernel_pool()  # shared: the other tile thread's pieces run there too
         futures = [pool.submit(piece, bounds[i], bounds[i + 1]) for i in range(pieces)]
         for future in futures:
             future.result()
