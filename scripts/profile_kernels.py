@@ -1,26 +1,30 @@
-"""Where the path kernel's time goes, by source line: a sampling profile through ``perf``.
+"""Where the compiled kernels' time goes, by source line: a sampling profile through ``perf``.
 
 numba's compiled code has no symbols that ``perf`` can read (it is loaded by LLVM's JIT
 linker from numba's cache), so this script makes them readable itself:
 
-1. a child process renders the Cornell box on the compiled backend with numba's kernels
-   compiled with debug line tables (``NUMBA_DEBUGINFO=1``, in a cache folder of their own,
-   ``--cache``: the first run compiles them, a few minutes, later runs load them), under
-   ``perf record`` on the monotonic clock;
-2. the child keeps the object code numba loads for the path kernel and says where LLVM put
-   it, and the times its timed render began and ended;
-3. each sample of the timed render is placed: in the kernel's code it is turned into the
+1. a child process renders on the compiled backend (``--integrator path``: the Cornell box;
+   ``direct``: the 1080p ColorChecker frame) with numba's kernels compiled with debug line
+   tables (``NUMBA_DEBUGINFO=1``, in a cache folder of their own, ``--cache``: the first
+   run compiles them, a few minutes, later runs load them) and glibc's malloc set as the
+   ``spectral`` command sets it, under ``perf record`` on the monotonic clock;
+2. the child keeps the object code numba loads for each of the integrator's kernels
+   (``Integrator.compiled_kernels``) and says where LLVM put it, and the times its timed
+   render began and ended;
+3. each sample of the timed render is placed: in a kernel's code it is turned into the
    source lines of its inlining chain (``addr2line`` on the object, ``-i``), else by
    ``perf``'s own symbol (numpy, BLAS, libm, Python, the OS kernel).
 
-Printed: the timed render's samples by where they fell (the kernel, libm, numpy and BLAS,
-Python, the OS), and within the kernel by innermost source file, by innermost line (with
-its text) and by the path kernel's own line that the chain starts from. With the date,
-machine and load. Needs ``perf`` (Debian's ``linux-perf``) and binutils' ``addr2line``.
+Printed: the timed render's samples by where they fell (each kernel, libm, numpy and BLAS,
+Python, the OS), those outside the kernels by symbol, and within the kernels by innermost
+source file, by innermost line (with its text) and by the kernel's own line the chain
+starts from (the path kernel: the call in its per-sample function). With the date, machine
+and load. Needs ``perf`` (Debian's ``linux-perf``) and binutils' ``addr2line``.
+``--bands`` instead prints the path kernel's samples/s on coarser grids (no perf).
 
-    .venv/bin/python scripts/profile_path_kernel.py [--resolution 128x128] [--samples 128]
-        [--cache DIR] [--top 25]
-    .venv/bin/python scripts/profile_path_kernel.py --bands [--samples 32]  # per band
+    .venv/bin/python scripts/profile_kernels.py [--integrator path|direct]
+        [--resolution WxH] [--samples N] [--cache DIR] [--top 25]
+    .venv/bin/python scripts/profile_kernels.py --bands [--samples 128]
 """
 
 from __future__ import annotations
@@ -55,28 +59,39 @@ def keep(cls, codegen_, state):  # numba's cache hands each library's object cod
     return unserialize(cls, codegen_, state)
 
 codegen.CPUCodeLibrary._unserialize = classmethod(keep)
+from spectral.cli import keep_freed_memory
+keep_freed_memory()  # malloc as the spectral command sets it
 import spectral as sp
-from spectral.renderer import path_kernel as PK
-out, width, height, samples = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
-scene = sp.load_scene(sp.example_scene_path("cornell_box"))
-camera = scene.camera.with_resolution(width, height).with_samples(samples)
-sp.render(scene, ("spectral",), camera=camera.with_resolution(8, 8).with_samples(1), progress=False)
+from spectral.renderer.render import INTEGRATORS
+out, integrator, name = sys.argv[1], sys.argv[2], sys.argv[3]
+width, height, samples = int(sys.argv[4]), int(sys.argv[5]), int(sys.argv[6])
+scene = sp.load_scene(sp.example_scene_path(name))
+camera = scene.camera.with_resolution(width, height, keep_frame=True).with_samples(samples)
+warm = camera.with_resolution(64, 48, keep_frame=True).with_samples(1)
+sp.render(scene, ("spectral",), camera=warm, progress=False)
 began = time.clock_gettime(time.CLOCK_MONOTONIC)
 sp.render(scene, ("spectral",), camera=camera, progress=False)
 ended = time.clock_gettime(time.CLOCK_MONOTONIC)
-kernels = []
-for cres in PK.path_kernel.overloads.values():
-    library = cres.library
-    if library.name not in objects:  # compiled in this process: cached for the next run
-        continue
-    path = f"{out}.{len(kernels)}.o"
-    with open(path, "wb") as stream:
-        stream.write(objects[library.name])
-    address = library.get_pointer_to_function(cres.fndesc.llvm_func_name)
-    kernels.append({"object": path, "symbol": cres.fndesc.llvm_func_name, "address": address})
+kernels, compiled_here = [], 0
+for dispatcher in INTEGRATORS[integrator].compiled_kernels():
+    for cres in dispatcher.overloads.values():
+        library = cres.library
+        if library.name not in objects:  # compiled in this process: cached for the next run
+            compiled_here += 1
+            continue
+        path = f"{out}.{len(kernels)}.o"
+        with open(path, "wb") as stream:
+            stream.write(objects[library.name])
+        address = library.get_pointer_to_function(cres.fndesc.llvm_func_name)
+        kernels.append({"name": dispatcher.py_func.__name__, "object": path,
+                        "symbol": cres.fndesc.llvm_func_name, "address": address})
 with open(out, "w") as stream:
-    json.dump({"began": began, "ended": ended, "kernels": kernels}, stream)
+    json.dump({"began": began, "ended": ended, "kernels": kernels,
+               "compiled_here": compiled_here}, stream)
 """
+
+SCENES = {"path": ("cornell_box", "128x128", 128), "direct": ("colorchecker", "1920x1080", 1)}
+"""Each integrator's scene, resolution and samples per pixel by default."""
 
 
 def load() -> str:
@@ -105,8 +120,8 @@ def run_child(work: Path, cache: Path, args) -> tuple[dict, Path]:
     width, height = args.resolution
     command = [
         "perf", "record", "-q", "-k", "CLOCK_MONOTONIC", "-F", str(args.frequency),
-        "-o", str(data), "--", sys.executable, "-c", CHILD, str(report), str(width),
-        str(height), str(args.samples),
+        "-o", str(data), "--", sys.executable, "-c", CHILD, str(report), args.integrator,
+        SCENES[args.integrator][0], str(width), str(height), str(args.samples),
     ]  # fmt: skip
     done = subprocess.run(command, env=env, capture_output=True, text=True)
     if done.returncode != 0:
@@ -143,8 +158,9 @@ def symbol_value(obj: str, symbol: str) -> tuple[int, str]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--resolution", default="128x128")
-    parser.add_argument("--samples", type=int, default=128)
+    parser.add_argument("--integrator", choices=sorted(SCENES), default="path")
+    parser.add_argument("--resolution", help="default: the integrator's (SCENES)")
+    parser.add_argument("--samples", type=int, help="default: the integrator's (SCENES)")
     parser.add_argument("--frequency", type=int, default=2000, help="samples per second")
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
     parser.add_argument("--top", type=int, default=25)
@@ -153,17 +169,19 @@ def main(argv: list[str] | None = None) -> int:
         help="instead: samples/s of the same box on 5, 10, 20 and 50 nm grids (no perf)",
     )  # fmt: skip
     args = parser.parse_args(argv)
-    args.resolution = tuple(int(v) for v in args.resolution.lower().split("x"))
+    _, resolution, samples = SCENES[args.integrator]
+    args.resolution = tuple(int(v) for v in (args.resolution or resolution).lower().split("x"))
+    args.samples = samples if args.samples is None else args.samples
     if args.bands:
         return band_sweep(args)
     for tool in ("perf", "addr2line", "readelf"):
         if shutil.which(tool) is None:
             raise SystemExit(f"{tool} is not on PATH (Debian: linux-perf, binutils)")
-    print(f"path kernel profile, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}: "
+    print(f"kernel profile, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}: "
           f"{machine()}, load {load()}")  # fmt: skip
     w, h = args.resolution
-    print(f"Cornell box {w}x{h}, {args.samples} spp, spectral model; kernels with line "
-          f"tables in {args.cache}")  # fmt: skip
+    print(f"{SCENES[args.integrator][0]} {w}x{h}, {args.samples} spp, {args.integrator} "
+          f"integrator, spectral model; kernels with line tables in {args.cache}")  # fmt: skip
     args.cache.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix="spectral-profile-"))
     try:
@@ -175,18 +193,18 @@ def main(argv: list[str] | None = None) -> int:
 def report_profile(work: Path, args) -> int:
     """Profile (:func:`run_child`) and print the report."""
     report, data = run_child(work, args.cache, args)
-    if not report["kernels"]:  # compiled (and cached) by this child: profile again
+    if report["compiled_here"]:  # compiled (and cached) by this child: profile again
         print("(the kernels were compiled with line tables first; profiling again)")
         report, data = run_child(work, args.cache, args)
     script = subprocess.run(
         ["perf", "script", "-i", str(data), "-F", "time,ip,sym,dso", "--ns"],
         capture_output=True, text=True,
     ).stdout  # fmt: skip
-    kernel = report["kernels"][0]
-    obj = kernel["object"]
-    offset, section = symbol_value(obj, kernel["symbol"])
-    base = kernel["address"] - offset
-    size = sections(obj)[section]
+    ranges = []  # (start, end, kernel) of each kernel's executable section in memory
+    for kernel in report["kernels"]:
+        offset, section = symbol_value(kernel["object"], kernel["symbol"])
+        start = kernel["address"] - offset
+        ranges.append((start, start + sections(kernel["object"])[section], kernel, section))
     where, inside, outside = collections.Counter(), collections.Counter(), collections.Counter()
     for line in script.splitlines():
         parts = line.split()
@@ -199,9 +217,10 @@ def report_profile(work: Path, args) -> int:
             continue
         if not report["began"] <= stamp <= report["ended"]:
             continue
-        if base <= ip < base + size:
-            inside[ip - base] += 1
-            where["the path kernel (numba)"] += 1
+        hit = next((r for r in ranges if r[0] <= ip < r[1]), None)
+        if hit is not None:
+            inside[(ranges.index(hit), ip - hit[0])] += 1
+            where[f"kernel {hit[2]['name']} (numba)"] += 1
             continue
         dso = parts[-1].strip("()")
         name = Path(dso).name
@@ -226,21 +245,26 @@ def report_profile(work: Path, args) -> int:
     print("outside the kernel, by symbol:")
     for name, count in outside.most_common(min(args.top, 15)):
         print(f"  {100 * count / total:5.1f} %  {name}")
-    chains = inline_chains(obj, section, sorted(inside))
-    n = sum(inside.values())
+    chains = {}
+    for k, (_, _, kernel, section) in enumerate(ranges):
+        offsets = sorted(off for (j, off) in inside if j == k)
+        for off, chain in inline_chains(kernel["object"], section, offsets).items():
+            chains[(k, off)] = chain
+    n = max(1, sum(inside.values()))
     by_file, by_line, by_root = collections.Counter(), collections.Counter(), collections.Counter()
-    for off, count in inside.items():
-        chain = chains.get(off) or ["?"]
+    depth = 2 if args.integrator == "path" else 1  # the path kernel's loop calls trace_path
+    for key, count in inside.items():
+        chain = chains.get(key) or ["?"]
         by_file[chain[0].rsplit(":", 1)[0]] += count
         by_line[chain[0]] += count
-        by_root[chain[-2] if len(chain) > 1 else chain[-1]] += count
-    print("within the path kernel, by innermost source file:")
+        by_root[chain[-depth] if len(chain) >= depth else chain[-1]] += count
+    print("within the kernels, by innermost source file:")
     for name, count in by_file.most_common(args.top):
         print(f"  {100 * count / n:5.1f} %  {name}")
     print("by innermost line:")
     for name, count in by_line.most_common(args.top):
         print(f"  {100 * count / n:5.1f} %  {name:40s} {source_text(name)}")
-    print("by the call in the kernel's per-sample function (trace_path) it is under:")
+    print("by the kernel's own line it is under (the path kernel: the call in trace_path):")
     for name, count in by_root.most_common(min(args.top, 10)):
         print(f"  {100 * count / n:5.1f} %  {name:40s} {source_text(name)}")
     print(f"load average at the end {load()}")
