@@ -31,16 +31,6 @@ _PI = math.pi
 
 
 @njit(forceinline=True, **DEVICE)
-def lobe_power(c, exponent):
-    """c^exponent of a clamped lobe cosine c = max(·, 0): the power itself, without libm's
-    pow where c is 0 and the exponent positive (0^p = +0 then, as pow gives it; about
-    half of a lobe's calls, pow being a tenth of a 1080p direct frame's time)."""
-    if c == 0.0 and exponent > 0.0:
-        return 0.0
-    return c**exponent
-
-
-@njit(forceinline=True, **DEVICE)
 def _dot(ax, ay, az, bx, by, bz):
     return ax * bx + ay * by + az * bz
 
@@ -90,7 +80,7 @@ def phong_factors(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, has_lobe):
     if not has_lobe:
         return cos_i / _PI, 0.0
     cos_a = max(_dot(rx, ry, rz, wx, wy, wz), 0.0)
-    lobe = lobe_power(cos_a, exponent) if above else 0.0
+    lobe = cos_a**exponent if above else 0.0
     return cos_i / _PI, lobe * cos_i * (exponent + 2.0) / (2.0 * _PI)
 
 
@@ -101,8 +91,7 @@ def phong_pdf(nx, ny, nz, rx, ry, rz, wx, wy, wz, exponent, p_diffuse, p_lobe):
     if p_lobe == 0.0:  # 0 · a finite lobe: the diffuse part alone, bit for bit
         return p_diffuse * cos_i / _PI + 0.0
     cos_a = max(_dot(rx, ry, rz, wx, wy, wz), 0.0)
-    lobe = lobe_power(cos_a, exponent)
-    return p_diffuse * cos_i / _PI + p_lobe * (exponent + 1.0) / (2.0 * _PI) * lobe
+    return p_diffuse * cos_i / _PI + p_lobe * (exponent + 1.0) / (2.0 * _PI) * cos_a**exponent
 
 
 @njit(forceinline=True, **DEVICE)
@@ -175,7 +164,7 @@ def classic_factors(nx, ny, nz, vx, vy, vz, lx, ly, lz, exponent, has_lobe):
     if has_lobe and lit:
         n_dot_e = _dot(nx, ny, nz, vx, vy, vz)
         e_dot_r = 2.0 * cos_t * n_dot_e - _dot(vx, vy, vz, lx, ly, lz)
-        sv = lobe_power(max(e_dot_r, 0.0), exponent)
+        sv = max(e_dot_r, 0.0) ** exponent
     return cos_t, sv
 
 
