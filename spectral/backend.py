@@ -35,11 +35,14 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import functools
+import hashlib
 import os
+import re
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 from typing import TypeVar
 
 from .errors import SpectralError
@@ -139,6 +142,53 @@ def njit(*args, **options):
     return decorate
 
 
+_FROM_IMPORT = re.compile(r"^from (\.+)([\w.]*) import \(?([\w, ]*)", re.MULTILINE)
+
+
+def kernel_source_files(root: Path) -> list[Path]:
+    """The sources the compiled kernels under package folder ``root`` are made of, sorted:
+    every ``*_kernel.py`` and ``kernels.py`` file, and each package module those import
+    names from (device functions inlined into the kernels, constants and records frozen
+    into their machine code, the numba options)."""
+    kernels = set()
+    for folder, subfolders, names in os.walk(root):
+        subfolders[:] = [d for d in subfolders if d != "__pycache__"]  # numba's files
+        kernels.update(
+            Path(folder, n) for n in names if n.endswith("_kernel.py") or n == "kernels.py"
+        )
+    files = set(kernels)
+    for file in kernels:
+        for dots, module, names in _FROM_IMPORT.findall(file.read_text(encoding="utf-8")):
+            base = file.parent
+            for _ in range(len(dots) - 1):
+                base = base.parent
+            target = base.joinpath(*module.split(".")) if module else base
+            candidates = [target.with_suffix(".py"), target / "__init__.py"]
+            if not module:  # from . import a, b: modules of the package
+                candidates += [base / f"{name.strip()}.py" for name in names.split(",")]
+            files.update(c for c in candidates if c.is_file() and root in c.parents)
+    return sorted(files)
+
+
+def sources_digest(root: Path) -> str:
+    """A digest of :func:`kernel_source_files` (their paths under ``root`` and contents)."""
+    digest = hashlib.sha256()
+    for file in kernel_source_files(root):
+        digest.update(file.relative_to(root).as_posix().encode() + b"\0")
+        digest.update(file.read_bytes() + b"\0")
+    return digest.hexdigest()[:20]
+
+
+@functools.cache
+def kernel_sources_digest() -> str:
+    """:func:`sources_digest` of this package, once per process. It is part of every cached
+    kernel's key (:func:`_guarded_cache_type`): numba's cache checks a kernel's own source
+    file alone, so an edit to a module whose device functions are inlined into kernels of
+    other files (``bsdf_kernel.py`` into ``direct_kernel.py`` and ``path_kernel.py``) left
+    their cached machine code stale, used without a word."""
+    return sources_digest(Path(__file__).resolve().parent)
+
+
 @functools.cache
 def _guarded_cache_type():
     """numba's per-function cache, guarded: an overload it cannot load (any error reading
@@ -148,6 +198,9 @@ def _guarded_cache_type():
     from numba.core.runtime import rtsys
 
     class GuardedCache(FunctionCache):
+        def _index_key(self, sig, codegen):
+            return (*super()._index_key(sig, codegen), kernel_sources_digest())
+
         def load_overload(self, sig, target_context):
             # numba's own load first installs every typing and lowering registry
             # (target_context.refresh(): importing numba.np's array functions and the
@@ -273,9 +326,14 @@ def _at_hand(dispatcher) -> bool:
         return bool(path) and os.path.exists(path)
     try:
         # {} when the file is missing, from another numba version or for an older source
-        return bool(load())
+        entries = load()
     except Exception:  # unreadable (garbage, truncated, empty): it compiles again
         return False
+    if not isinstance(dispatcher._cache, _guarded_cache_type()):
+        return bool(entries)
+    # an entry made from the kernels' present sources (older ones stay in the index)
+    digest = kernel_sources_digest()
+    return any(isinstance(key, tuple) and key[-1:] == (digest,) for key in entries)
 
 
 _ANNOUNCE: contextvars.ContextVar[bool] = contextvars.ContextVar("spectral_announce", default=True)

@@ -11,6 +11,7 @@ import os
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -598,3 +599,75 @@ def test_after_a_compiled_render_a_small_one_runs_compiled(integrator, monkeypat
     monkeypatch.delenv("SPECTRAL_BACKEND")
     assert render_backend(integrator, 4) == "compiled"
     assert 4 < INTEGRATORS[integrator].numpy_sooner
+
+
+# --- the kernels' sources in every cache key ----------------------------------------------
+
+
+def test_the_kernels_sources_are_every_kernel_module_and_what_it_imports_from(tmp_path):
+    """A kernel module's edit, or one of a package module it imports names from (device
+    functions, constants), changes the digest; another module's does not."""
+    from spectral.backend import kernel_source_files, sources_digest
+
+    root = tmp_path / "pkg"
+    (root / "sub").mkdir(parents=True)
+    files = {
+        "__init__.py": "",
+        "top.py": "X = 1\n",
+        "unrelated.py": "Y = 2\n",
+        "sub/__init__.py": "",
+        "sub/consts.py": "K = 3\n",
+        "sub/film.py": "F = 4\n",
+        "sub/a_kernel.py": (
+            "from .consts import K\nfrom ..top import (\n    X,\n)\nfrom . import film\n"
+        ),
+    }
+    for name, text in files.items():
+        (root / name).write_text(text, encoding="utf-8")
+    listed = {f.relative_to(root).as_posix() for f in kernel_source_files(root)}
+    assert listed == {
+        "sub/a_kernel.py",
+        "sub/consts.py",
+        "top.py",
+        "sub/__init__.py",
+        "sub/film.py",
+    }
+    before = sources_digest(root)
+    (root / "unrelated.py").write_text("Y = 5\n", encoding="utf-8")
+    assert sources_digest(root) == before
+    for name in ("sub/consts.py", "top.py", "sub/film.py", "sub/a_kernel.py"):
+        (root / name).write_text(files[name] + "# edited\n", encoding="utf-8")
+        assert sources_digest(root) != before, name
+        before = sources_digest(root)
+    package = Path(backend.__file__).parent
+    ours = {f.relative_to(package).as_posix() for f in kernel_source_files(package)}
+    assert {"renderer/bsdf_kernel.py", "renderer/direct_kernel.py", "rng.py", "backend.py"} <= ours
+
+
+GUARDED_KERNEL_SOURCE = """
+from spectral.backend import JIT, njit
+
+
+@njit(**JIT)
+def thrice(x):
+    return 3.0 * x
+"""
+
+
+def test_a_cached_kernel_made_from_other_kernel_sources_is_compiled_again(tmp_path, monkeypatch):
+    """numba's cache checks a kernel's own file alone; the project's key also holds the
+    digest of every kernel source, so a kernel cached before another kernel module changed
+    is neither taken as at hand nor loaded: it compiles again."""
+    file = tmp_path / "tiny_guarded_kernel.py"
+    file.write_text(GUARDED_KERNEL_SOURCE, encoding="utf-8")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    first = _load(file, "tiny_guarded_a")
+    assert first.thrice(2.0) == 6.0
+    again = _load(file, "tiny_guarded_b")
+    assert compiled_or_cached(again.thrice)
+    assert again.thrice(2.0) == 6.0 and again.thrice.stats.cache_hits  # loaded
+    monkeypatch.setattr(backend, "kernel_sources_digest", lambda: "another tree")
+    edited = _load(file, "tiny_guarded_c")
+    assert not compiled_or_cached(edited.thrice)
+    assert edited.thrice(2.0) == 6.0
+    assert not edited.thrice.stats.cache_hits and edited.thrice.stats.cache_misses
