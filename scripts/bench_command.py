@@ -64,18 +64,36 @@ mi.util.write_bitmap(out, image)
 """
 
 
-def child(argv: list[str], env: dict[str, str]) -> dict[str, float]:
-    """Run one command to its end: wall and CPU seconds, peak RSS (MB)."""
+def child(argv: list[str], env: dict[str, str], cwd: Path | None = None) -> dict[str, float]:
+    """Run one command to its end: wall and CPU seconds, peak RSS (``rss_kib``: KiB, the
+    unit of ``ru_maxrss``), the child's own rusage (``os.wait4``, not its children's)."""
     t0 = time.perf_counter()
-    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+    proc = subprocess.Popen(
+        argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env, cwd=cwd
+    )
     err = proc.stderr.read()
     proc.stderr.close()
-    _, status, usage = os.wait4(proc.pid, 0)  # the child's own rusage
+    _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     if os.waitstatus_to_exitcode(status) != 0:
-        sys.stderr.write(err.decode(errors="replace"))
+        sys.stderr.write(err.decode(errors="replace")[-3000:])
         raise SystemExit(f"failed: {' '.join(argv)}")
-    return {"wall": wall, "cpu": usage.ru_utime + usage.ru_stime, "rss": usage.ru_maxrss / 1e3}
+    return {"wall": wall, "cpu": usage.ru_utime + usage.ru_stime, "rss_kib": usage.ru_maxrss}
+
+
+def interleaved_rounds(
+    commands: dict[str, list[str]], env: dict[str, str], repeat: int, cwd: Path | None = None
+) -> dict[str, list[dict[str, float]]]:
+    """Each command's :func:`child` figures over ``repeat`` rounds that run every command
+    in turn (a load change hits all of them alike), after one round that fills every cache
+    (kernel and table caches, Dr.Jit's) and is not measured."""
+    for argv in commands.values():
+        child(argv, env, cwd)
+    runs: dict[str, list[dict[str, float]]] = {label: [] for label in commands}
+    for _ in range(repeat):
+        for label, argv in commands.items():
+            runs[label].append(child(argv, env, cwd))
+    return runs
 
 
 def to_json(node):
@@ -128,13 +146,10 @@ def main(argv: list[str] | None = None) -> int:
                     sys.executable, "-c", MITSUBA_COMMAND, str(scene_file), variant, str(spp),
                     str(out / f"{variant}.exr"),
                 ]  # fmt: skip
-        for argv in commands.values():  # fills every cache; not timed
-            child(argv, env)
-        runs: dict[str, list[dict[str, float]]] = {label: [] for label in commands}
-        for _ in range(args.repeat):
-            for label, argv in commands.items():
-                runs[label].append(child(argv, env))
+        runs = interleaved_rounds(commands, env, args.repeat)
     best = {label: {k: min(r[k] for r in rs) for k in rs[0]} for label, rs in runs.items()}
+    for r in best.values():
+        r["rss"] = r["rss_kib"] / 1e3  # MB
     print(f"\n{'command (whole process)':<50} {'wall s':>7} {'CPU s':>7} {'peak RSS':>9}")
     for label, r in best.items():
         print(f"{label:<50} {r['wall']:7.2f} {r['cpu']:7.2f} {r['rss']:6.0f} MB")

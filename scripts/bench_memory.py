@@ -45,6 +45,7 @@ ROOT = SCRIPTS.parent
 if str(SCRIPTS) not in sys.path:
     sys.path.insert(0, str(SCRIPTS))
 
+import bench_command  # noqa: E402  (the child's figures, the rounds, Mitsuba's command)
 import bench_mitsuba as peer  # noqa: E402  (libLLVM's look-up, the load average)
 from bench_command import MITSUBA_COMMAND  # noqa: E402  (load a JSON scene, render, write)
 
@@ -75,19 +76,15 @@ print(mi.__version__)
 """
 
 
+def in_mib(figures: dict[str, float]) -> dict[str, float]:
+    """:func:`bench_command.child`'s figures as this benchmark prints them: wall seconds,
+    peak RSS (``rss``) in MiB."""
+    return {"wall": figures["wall"], "rss": figures["rss_kib"] / 1024}
+
+
 def child(argv: list[str], env: dict[str, str]) -> dict[str, float]:
-    """Run one command to its end: wall seconds and peak RSS (MiB: ru_maxrss is KiB)."""
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(
-        argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env, cwd=ROOT
-    )
-    err = proc.stderr.read()
-    proc.stderr.close()
-    _, status, usage = os.wait4(proc.pid, 0)  # the child's own rusage, not its children's
-    if os.waitstatus_to_exitcode(status) != 0:
-        sys.stderr.write(err.decode(errors="replace")[-3000:])
-        raise SystemExit(f"failed: {' '.join(argv)}")
-    return {"wall": time.perf_counter() - t0, "rss": usage.ru_maxrss / 1024}
+    """One command to its end, run in the repository (:func:`in_mib`)."""
+    return in_mib(bench_command.child(argv, env, ROOT))
 
 
 def prepare_mitsuba(python: str, folder: Path, env: dict[str, str]) -> str:
@@ -163,12 +160,8 @@ def main(argv: list[str] | None = None) -> int:
             }
         commands = {**{f"ours {k}": v for k, v in ours.items()},
                     **{f"Mitsuba {k}": v for k, v in theirs.items()}}  # fmt: skip
-        for argv in commands.values():  # fills every cache; not measured
-            child(argv, env)
-        runs: dict[str, list[dict[str, float]]] = {label: [] for label in commands}
-        for _ in range(args.repeat):
-            for label, argv in commands.items():
-                runs[label].append(child(argv, env))
+        rounds = bench_command.interleaved_rounds(commands, env, args.repeat, ROOT)
+        runs = {label: [in_mib(r) for r in rs] for label, rs in rounds.items()}
         if not args.skip_compile:
             with tempfile.TemporaryDirectory(prefix="bench_memory.numba.") as cache:
                 runs["ours box compiling"] = [child(ours["box"], dict(env, NUMBA_CACHE_DIR=cache))]
