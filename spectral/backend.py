@@ -517,12 +517,12 @@ _pool: tuple[int, int, ThreadPoolExecutor] | None = None
 _pool_lock = threading.Lock()
 
 
-def kernel_pool(count: int | None = None) -> ThreadPoolExecutor:
-    """The process's pool of ``count`` threads (default :func:`all_kernel_threads`, shared
-    by every tile thread's calls) for chunks of ray and path kernels (a forked child makes
-    its own: the parent's threads do not exist there)."""
+def kernel_pool() -> ThreadPoolExecutor:
+    """The process's pool of :func:`all_kernel_threads` threads, shared by every tile
+    thread's calls, for chunks of ray and path kernels (a forked child makes its own: the
+    parent's threads do not exist there)."""
     global _pool
-    count = all_kernel_threads() if count is None else count
+    count = all_kernel_threads()
     with _pool_lock:
         if _pool is None or _pool[0] != os.getpid() or _pool[1] != count:
             _pool = (os.getpid(), count, ThreadPoolExecutor(count, "spectral-kernels"))

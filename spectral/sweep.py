@@ -43,11 +43,6 @@ POLL_SECONDS = 0.5
 """How often (s) work waiting on a cluster checks that the scheduler and a worker are there."""
 
 
-def default_workers() -> int:
-    """Cores this process may use (:func:`spectral.backend.usable_cores`)."""
-    return usable_cores()
-
-
 def run_sweep(
     func: Callable[[T], R],
     items: Iterable[T],
@@ -98,7 +93,7 @@ def run_sweep(
     items = list(items)
     if scheduler is not None:
         return _run_dask(func, items, scheduler, progress, desc)
-    workers = workers or default_workers()
+    workers = workers or usable_cores()
     if workers == 1 or len(items) <= 1:
         return [func(item) for item in bar(items, progress, desc)]
     results: list[Any] = [None] * len(items)

@@ -364,11 +364,11 @@ def test_exr_compression_runs_on_every_core(tmp_path):
     import OpenEXR
 
     import spectral as sp
-    from spectral.sweep import default_workers
+    from spectral.backend import usable_cores
 
     image = np.zeros((4, 6, 3), dtype=np.float32)
     sp.write_rgb_exr(tmp_path / "a.exr", image, sp.colour_space("srgb-linear"))
-    assert OpenEXR.global_thread_count() == default_workers()
+    assert OpenEXR.global_thread_count() == usable_cores()
 
 
 def test_compare_shows_its_delta_e_bar_when_the_command_line_asks(tmp_path, capsys, monkeypatch):

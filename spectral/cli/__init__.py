@@ -93,7 +93,7 @@ def keep_freed_memory() -> bool:
     mmap threshold (dynamic, from 128 KiB) is a mapping of its own and goes back to the
     system when freed, so each tile's arrays of the same sizes fault their pages in anew
     (a 1080p direct render: 89 000 page faults, a fifth of its CPU time in the kernel);
-    with these thresholds and one arena for every thread they are reused (26 000; peak
+    with these thresholds and one arena for every thread they are reused (24 000; peak
     RSS +2 %). For the command's own process (:func:`run`); False where the C library has
     no ``mallopt`` (not glibc) or refuses."""
     import ctypes

@@ -344,17 +344,12 @@ class Camera:
         :meth:`sample_offsets`. Integrators trace these and give their colours, in this
         order, to :meth:`spectral.renderer.film.Film.add`. With one sample per pixel these
         are :meth:`rays`, bit for bit; ``compiled`` as there."""
-        w, h = self.resolution
+        w = self.resolution[0]
         if self.samples == 1 and pixel_start % w == 0 and pixel_stop % w == 0:
             # whole rows: the faster form
             return self.rays(pixel_start // w, pixel_stop // w, compiled)
         pixels = np.arange(pixel_start, pixel_stop)
-        offsets = self.sample_offsets(pixels)
-        cols = (pixels % w).astype(np.float64)[:, None]
-        rows = (pixels // w).astype(np.float64)[:, None]
-        x = 2.0 * (cols + offsets[..., 0]) / w - 1.0
-        y = 1.0 - 2.0 * (rows + offsets[..., 1]) / h
-        return self._rays_through(x.ravel(), y.ravel(), compiled)
+        return self._rays_at(pixels, self.sample_offsets(pixels), compiled)
 
     def pass_offsets(self, pixels: NDArray[np.integer], start: int, stop: int) -> NDArray:
         """Sub-pixel positions, (len(pixels), stop − start, 2) in [0, 1)², of the samples
@@ -376,9 +371,13 @@ class Camera:
         """Origins and unit directions, (pixels × (stop − start), 3), of the samples
         [start, stop) of the pixels [pixel_start, pixel_stop) (:meth:`pass_offsets`),
         pixel by pixel as :meth:`sample_rays` orders them; ``compiled`` as in :meth:`rays`."""
-        w, h = self.resolution
         pixels = np.arange(pixel_start, pixel_stop)
-        offsets = self.pass_offsets(pixels, start, stop)
+        return self._rays_at(pixels, self.pass_offsets(pixels, start, stop), compiled)
+
+    def _rays_at(self, pixels: NDArray[np.integer], offsets: NDArray, compiled: bool):
+        """The rays through each of the row-major ``pixels`` at its sub-pixel ``offsets``
+        ((len(pixels), k, 2) in [0, 1)² from its top-left corner), pixel by pixel."""
+        w, h = self.resolution
         cols = (pixels % w).astype(np.float64)[:, None]
         rows = (pixels // w).astype(np.float64)[:, None]
         x = 2.0 * (cols + offsets[..., 0]) / w - 1.0
