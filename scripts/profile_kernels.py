@@ -35,7 +35,6 @@ import json
 import linecache
 import math
 import os
-import platform
 import shutil
 import subprocess
 import sys
@@ -44,6 +43,11 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
+if str(REPO / "scripts") not in sys.path:
+    sys.path.insert(0, str(REPO / "scripts"))
+
+from bench_fluorescence import load, machine  # noqa: E402  (the machine line, the load)
+
 DEFAULT_CACHE = Path(tempfile.gettempdir()) / "spectral-kernel-profile"
 
 CHILD = r"""
@@ -94,22 +98,6 @@ SCENES = {"path": ("cornell_box", "128x128", 128), "direct": ("colorchecker", "1
 """Each integrator's scene, resolution and samples per pixel by default."""
 
 
-def load() -> str:
-    return " ".join(f"{v:.2f}" for v in os.getloadavg())
-
-
-def machine() -> str:
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{model}, {os.cpu_count()} CPUs"
-
-
 def run_child(work: Path, cache: Path, args) -> tuple[dict, Path]:
     """One profiled child; its report (times, kernels) and perf's data file."""
     report, data = work / "child.json", work / "perf.data"
@@ -129,30 +117,20 @@ def run_child(work: Path, cache: Path, args) -> tuple[dict, Path]:
     return json.loads(report.read_text()), data
 
 
-def sections(obj: str) -> dict[str, int]:
-    """Sizes of the object's executable sections, by name."""
-    listing = subprocess.run(["readelf", "-SW", obj], capture_output=True, text=True).stdout
-    sizes = {}
+def symbol_place(obj: str, symbol: str) -> tuple[int, str, int]:
+    """Where ``symbol`` is in the relocatable object ``obj``: its offset in its section,
+    the section's name and the section's size (bytes), from one ``readelf -SW -sW``."""
+    listing = subprocess.run(
+        ["readelf", "-SW", "-sW", obj], capture_output=True, text=True
+    ).stdout  # fmt: skip
+    section_of: dict[str, tuple[str, int]] = {}  # index → (name, size)
     for line in listing.splitlines():
         parts = line.replace("[ ", "[").split()
-        if len(parts) > 7 and parts[1].startswith(".") and "X" in parts[7]:
-            sizes[parts[1]] = int(parts[5], 16)
-    return sizes
-
-
-def symbol_value(obj: str, symbol: str) -> tuple[int, str]:
-    """The symbol's offset in its section, and the section's name."""
-    table = subprocess.run(["readelf", "-sW", obj], capture_output=True, text=True).stdout
-    index_names = {}
-    listing = subprocess.run(["readelf", "-SW", obj], capture_output=True, text=True).stdout
-    for line in listing.splitlines():
-        parts = line.replace("[ ", "[").split()
-        if parts and parts[0].startswith("[") and parts[0].endswith("]") and len(parts) > 1:
-            index_names[parts[0][1:-1]] = parts[1]
-    for line in table.splitlines():
-        parts = line.split()
-        if len(parts) >= 8 and parts[7] == symbol:
-            return int(parts[1], 16), index_names[parts[6]]
+        if len(parts) > 5 and parts[0].startswith("[") and parts[0][1:-1].isdigit():
+            section_of[parts[0][1:-1]] = (parts[1], int(parts[5], 16))
+        elif len(parts) >= 8 and parts[7] == symbol:
+            name, size = section_of[parts[6]]
+            return int(parts[1], 16), name, size
     raise SystemExit(f"{obj}: no symbol {symbol}")
 
 
@@ -202,9 +180,9 @@ def report_profile(work: Path, args) -> int:
     ).stdout  # fmt: skip
     ranges = []  # (start, end, kernel) of each kernel's executable section in memory
     for kernel in report["kernels"]:
-        offset, section = symbol_value(kernel["object"], kernel["symbol"])
+        offset, section, size = symbol_place(kernel["object"], kernel["symbol"])
         start = kernel["address"] - offset
-        ranges.append((start, start + sections(kernel["object"])[section], kernel, section))
+        ranges.append((start, start + size, kernel, section))
     where, inside, outside = collections.Counter(), collections.Counter(), collections.Counter()
     for line in script.splitlines():
         parts = line.split()
