@@ -29,6 +29,7 @@ from ..files import (
 )
 from ..spectra.csvfile import is_number_text
 from ..validate import COORDINATE_LIMIT, unit_rows
+from .plain_mesh import read_plain_obj
 
 TEXT_SUFFIXES = (".txt", ".xyz", ".csv")
 
@@ -387,21 +388,32 @@ def check_ply_counts(raw: bytes, path: Path) -> None:
 
 def load_mesh_file(path: Path, keep_order: bool = False):
     """A trimesh.Trimesh from an OBJ or PLY file, read through the bounded reader (an OBJ
-    must be UTF-8 text); vertices checked finite and within ±COORDINATE_LIMIT. Errors are
-    SpectralErrors naming the file. ``keep_order``: an OBJ's vertices stay its ``v`` lines,
-    in order, also those in no face (trimesh drops them otherwise); the number of ``v``
-    lines is in ``metadata["spectral_v_lines"]``. ``metadata["spectral_file_normals"]`` says
-    whether the file gave the vertex normals (else they are trimesh's, from the faces)."""
-    import trimesh
-
+    must be UTF-8 text), or a :class:`~spectral.io.plain_mesh.PlainMesh` (the same arrays
+    and attributes, without importing trimesh) from a plain OBJ; vertices checked finite
+    and within ±COORDINATE_LIMIT. Errors are SpectralErrors naming the file.
+    ``keep_order``: an OBJ's vertices stay its ``v`` lines, in order, also those in no face
+    (trimesh drops them otherwise); the number of ``v`` lines is in
+    ``metadata["spectral_v_lines"]``. ``metadata["spectral_file_normals"]`` says whether
+    the file gave the vertex normals (else they are trimesh's, from the faces)."""
     kind = path.suffix.lower().lstrip(".")
     raw = read_bytes(path, "mesh file", MESH_MAX_BYTES)
     options = {}
     if kind == "obj":
-        raw = decode_text(raw, path, "OBJ mesh").encode("utf-8")
+        text = decode_text(raw, path, "OBJ mesh")
+        plain = None if keep_order else read_plain_obj(text)
+        if plain is not None:
+            plain.metadata["spectral_file_normals"] = False
+            _check_vertices(plain.vertices, path)
+            # trimesh's reader below has its face normals computed (for the vertex
+            # normals' check) before any transform, which then carries them: so here
+            plain.face_normals  # noqa: B018
+            return plain  # normals from the faces of finite vertices are finite
+        raw = text.encode("utf-8")
         options["maintain_order"] = keep_order
     else:
         check_ply_counts(raw, path)
+    import trimesh
+
     try:
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -421,15 +433,7 @@ def load_mesh_file(path: Path, keep_order: bool = False):
     vertices, faces = np.asarray(mesh.vertices), np.asarray(mesh.faces)
     if vertices.ndim != 2 or vertices.shape[1] != 3 or faces.ndim != 2 or faces.shape[1] != 3:
         raise SpectralError(f"{path}: expected x y z vertices and triangle faces")
-    bad = ~np.all(np.isfinite(vertices), axis=1) | np.any(
-        np.abs(vertices) > COORDINATE_LIMIT, axis=1
-    )
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise SpectralError(
-            f"{path}: vertex {i} is {vertices[i].tolist()}; expected finite coordinates "
-            f"within ±{COORDINATE_LIMIT:g}"
-        )
+    _check_vertices(vertices, path)
     try:  # the file's normals, else trimesh's from the faces: checked now, not in shading
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -445,6 +449,18 @@ def load_mesh_file(path: Path, keep_order: bool = False):
             f"{path}: vertex {i} has the normal {normals[i].tolist()}; expected finite numbers"
         )
     return mesh
+
+
+def _check_vertices(vertices: NDArray[np.float64], path: Path) -> None:
+    bad = ~np.all(np.isfinite(vertices), axis=1) | np.any(
+        np.abs(vertices) > COORDINATE_LIMIT, axis=1
+    )
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise SpectralError(
+            f"{path}: vertex {i} is {vertices[i].tolist()}; expected finite coordinates "
+            f"within ±{COORDINATE_LIMIT:g}"
+        )
 
 
 def _one_mesh(loaded):

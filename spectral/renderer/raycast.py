@@ -134,9 +134,10 @@ def beer_lambert(
 def outside(scene: Scene, objects: NDArray[np.intp], front: NDArray[np.bool_]) -> NDArray:
     """Whether hits on ``objects`` met their outer side: the side the shape's normal faces
     (``front``), reversed for a closed mesh whose faces wind inward (negative volume)."""
-    inward = np.array(
-        [isinstance(obj, Mesh) and obj.closed and obj.mesh.volume < 0 for obj in scene.objects]
-    )
+    inward = np.zeros(len(scene.objects), dtype=bool)
+    for k in np.unique(objects):  # only the objects met: a mesh's topology costs
+        obj = scene.objects[k]
+        inward[k] = isinstance(obj, Mesh) and obj.closed and obj.mesh.volume < 0
     return front != inward[objects]
 
 
@@ -146,8 +147,8 @@ def refuse_camera_in_glass(scene: Scene, hits: Hits) -> None:
     entry), so the image would be silently wrong."""
     kinds = np.array([scene.materials[obj.material].kind for obj in scene.objects])
     hit = np.flatnonzero(hits.object >= 0)
-    glass = kinds[hits.object[hit]] == "dielectric"
-    inside = hit[glass & ~outside(scene, hits.object[hit], hits.front[hit])]
+    glass = hit[kinds[hits.object[hit]] == "dielectric"]
+    inside = glass[~outside(scene, hits.object[glass], hits.front[glass])]
     if inside.size:
         label = scene.objects[hits.object[inside[0]]].label
         raise SpectralError(

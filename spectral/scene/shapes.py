@@ -209,10 +209,18 @@ class Mesh(SceneObject):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        self.intersector = self.mesh.ray  # Embree-backed when embreex is importable
+        self._intersector = None
         if self.smooth and self.corner_normals is None:
             faces = np.asarray(self.mesh.faces)
             self.corner_normals = np.asarray(self.mesh.vertex_normals, dtype=np.float64)[faces]
+
+    @property
+    def intersector(self):
+        """trimesh's ray intersector of the mesh (Embree-backed when embreex is importable),
+        made on first use: the compiled ray engine has its own BVH."""
+        if self._intersector is None:
+            self._intersector = self.mesh.ray
+        return self._intersector
 
     @property
     def closed(self) -> bool:
