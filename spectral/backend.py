@@ -189,13 +189,72 @@ def kernel_sources_digest() -> str:
     return sources_digest(Path(__file__).resolve().parent)
 
 
+RUNTIME_FORMAT = 1
+"""Layout of a cached runtime file (:func:`initialize_runtime`)."""
+
+
+def initialize_runtime(target_context, folder: Path) -> None:
+    """numba's runtime (its reference counting and allocation, which compiled kernels call
+    into) set up as ``numba.core.runtime.rtsys.initialize`` does, with its compiled
+    functions read from an object file in ``folder`` (the kernel cache's) where an earlier
+    process left one. numba compiles them from LLVM IR in every process: 0.04 s, and LLVM's
+    optimiser touches about 27 MiB of its library's pages, a sixth of a warm path render's
+    peak memory. The file is keyed by numba's and llvmlite's versions and the CPU code is
+    made for, holds a SHA-256 of its contents (anything else is compiled over), and is
+    written whole; a folder it cannot be written to only costs the compile."""
+    import pickle
+
+    from llvmlite import binding as ll
+    from numba.core import config
+    from numba.core.compiler_lock import global_compiler_lock
+    from numba.core.runtime import _nrt_python, nrtdynmod, rtsys
+
+    with global_compiler_lock:
+        if rtsys._init:
+            return
+        if config.NRT_STATS:
+            _nrt_python.memsys_enable_stats()
+        for name, address in _nrt_python.c_helpers.items():  # as numba names them
+            ll.add_symbol(name if name.startswith("_") else "NRT_" + name, address)
+        codegen = target_context.codegen()
+        key = repr((RUNTIME_FORMAT, _versions(), codegen.magic_tuple(), config.DEBUG_NRT))
+        path = folder / f"numba-runtime-{hashlib.sha256(key.encode()).hexdigest()[:16]}.bin"
+        library = None
+        with contextlib.suppress(OSError, ValueError):
+            raw = path.read_bytes()
+            digest, payload = raw[:32], raw[32:]
+            if digest == hashlib.sha256(payload).digest():
+                library = codegen.unserialize_library(pickle.loads(payload))
+        if library is None:
+            # nrtdynmod.compile_nrt_functions, its object code kept
+            module, library = nrtdynmod.create_nrt_module(target_context)
+            library.enable_object_caching()
+            library.add_ir_module(module)
+            library.finalize()
+            payload = pickle.dumps(library.serialize_using_object_code(), protocol=4)
+            from .files import write_whole
+
+            with contextlib.suppress(OSError):
+                write_whole(
+                    path, lambda f: f.write(hashlib.sha256(payload).digest() + payload), "wb"
+                )
+        rtsys._library = library
+        rtsys._init = True
+
+
+def _versions() -> tuple[str, str]:
+    import llvmlite
+    import numba
+
+    return numba.__version__, llvmlite.__version__
+
+
 @functools.cache
 def _guarded_cache_type():
     """numba's per-function cache, guarded: an overload it cannot load (any error reading
     or rebuilding it) is compiled again, its index removed so the new one is written
     whole; one it cannot save is used all the same. A note on stderr says each, once."""
     from numba.core.caching import FunctionCache
-    from numba.core.runtime import rtsys
 
     class GuardedCache(FunctionCache):
         def _index_key(self, sig, codegen):
@@ -207,7 +266,7 @@ def _guarded_cache_type():
             # rest, about 0.06-0.1 s, most of a command's numba set-up), which a kernel
             # read from the cache never uses; it needs only the runtime its code calls
             # into. A miss compiles, and numba's compiler refreshes the context itself.
-            rtsys.initialize(target_context)
+            initialize_runtime(target_context, Path(self._cache_path))
             cres = None  # also when the guard swallows a spurious I/O error (Windows)
             try:
                 with self._guard_against_spurious_io_errors():

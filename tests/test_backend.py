@@ -671,3 +671,50 @@ def test_a_cached_kernel_made_from_other_kernel_sources_is_compiled_again(tmp_pa
     assert not compiled_or_cached(edited.thrice)
     assert edited.thrice(2.0) == 6.0
     assert not edited.thrice.stats.cache_hits and edited.thrice.stats.cache_misses
+
+
+RUNTIME_KERNEL = """
+import numpy as np
+from numba.core.runtime import nrtdynmod
+from spectral.backend import JIT, njit
+
+if {forbid_compile}:  # the runtime must come from its file
+    def refuse(ctx):
+        raise AssertionError("numba's runtime compiled")
+    nrtdynmod.create_nrt_module = refuse
+
+
+@njit(**JIT)
+def ramp(n):  # allocates: numba's runtime at work
+    return np.arange(n) * 0.5
+
+
+@njit  # not cached: compiled here, linked against the runtime
+def total(a):
+    return np.cumsum(a)[-1]
+
+
+a = ramp(5)
+print(a.sum(), total(a))
+"""
+
+
+def test_numbas_runtime_is_read_from_its_cached_object_code(tmp_path):
+    """The first process compiles numba's runtime and leaves its object code beside the
+    kernel cache; the next reads it (compiling it would fail there) and both cached and
+    freshly compiled kernels that allocate run; a damaged file is compiled over."""
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    (tmp_path / "first.py").write_text(RUNTIME_KERNEL.format(forbid_compile=False), "utf-8")
+    (tmp_path / "again.py").write_text(RUNTIME_KERNEL.format(forbid_compile=True), "utf-8")
+    first = _run_python(["first.py"], env, tmp_path)
+    assert first.returncode == 0 and first.stdout.split() == ["5.0", "5.0"], first.stderr
+    (runtime,) = (tmp_path / "cache").rglob("numba-runtime-*.bin")
+    again = _run_python(["again.py"], env, tmp_path)
+    assert again.returncode == 0 and again.stdout.split() == ["5.0", "5.0"], again.stderr
+    assert again.stderr == ""
+    _spoil(runtime, "truncated")
+    spoilt = _run_python(["again.py"], env, tmp_path)
+    assert spoilt.returncode != 0 and "numba's runtime compiled" in spoilt.stderr
+    mended = _run_python(["first.py"], env, tmp_path)
+    assert mended.returncode == 0 and mended.stdout.split() == ["5.0", "5.0"], mended.stderr
+    assert _run_python(["again.py"], env, tmp_path).returncode == 0
