@@ -81,12 +81,25 @@ def child(argv: list[str], env: dict[str, str], cwd: Path | None = None) -> dict
     return {"wall": wall, "cpu": usage.ru_utime + usage.ru_stime, "rss_kib": usage.ru_maxrss}
 
 
+def compile_bytecode() -> None:
+    """Bring the package's bytecode up to date, as pip does when it installs it: a source
+    tree run with ``PYTHONDONTWRITEBYTECODE`` set (as on the project's machines), or not
+    run since an edit, compiles its changed modules again in every child (20 modules of a
+    1080p render: 0.08 s)."""
+    import compileall
+
+    import spectral
+
+    compileall.compile_dir(Path(spectral.__file__).parent, quiet=1)
+
+
 def interleaved_rounds(
     commands: dict[str, list[str]], env: dict[str, str], repeat: int, cwd: Path | None = None
 ) -> dict[str, list[dict[str, float]]]:
     """Each command's :func:`child` figures over ``repeat`` rounds that run every command
     in turn (a load change hits all of them alike), after one round that fills every cache
-    (kernel and table caches, Dr.Jit's) and is not measured."""
+    (kernel and table caches, Dr.Jit's, the package's bytecode) and is not measured."""
+    compile_bytecode()
     for argv in commands.values():
         child(argv, env, cwd)
     runs: dict[str, list[dict[str, float]]] = {label: [] for label in commands}

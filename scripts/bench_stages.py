@@ -34,6 +34,8 @@ import subprocess
 import sys
 import time
 
+from bench_command import compile_bytecode
+
 SCENES = {
     "colorchecker 640x480, direct": ("colorchecker", (640, 480), 1),
     "cornell_box 64x64, 16 spp, path": ("cornell_box", (64, 64), 16),
@@ -97,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{os.cpu_count()} CPUs, load average {load}; best of {args.repeat} children each"
     )
     env = dict(os.environ, COLOUR_SCIENCE__FILTER_USAGE_WARNINGS="1")
+    compile_bytecode()
     for label, (name, (width, height), samples) in SCENES.items():
         argv_child = [sys.executable, "-c", CHILD, name, str(width), str(height), str(samples)]
         subprocess.run(argv_child, env=env, check=True, capture_output=True)  # fills caches

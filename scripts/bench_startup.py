@@ -45,6 +45,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_command import compile_bytecode
+
 QUICK_FLOOR_S = 0.5
 """The wall time a small command (light, spectra show, shade) should stay under, s."""
 
@@ -326,6 +328,7 @@ def main() -> int:
         parser.error("--repeat must be at least 1")
     if args.compile:
         return compile_main(args)
+    compile_bytecode()
     print(
         f"spectral start-up benchmark: best of {args.repeat}; {os.cpu_count()} CPUs, load "
         f"average {' '.join(f'{v:.2f}' for v in os.getloadavg())}"

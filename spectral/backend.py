@@ -224,7 +224,7 @@ def initialize_runtime(target_context, folder: Path) -> None:
             raw = path.read_bytes()
             digest, payload = raw[:32], raw[32:]
             if digest == hashlib.sha256(payload).digest():
-                library = codegen.unserialize_library(pickle.loads(payload))
+                library = _library_of_object_code(codegen, pickle.loads(payload))
         if library is None:
             # nrtdynmod.compile_nrt_functions, its object code kept
             module, library = nrtdynmod.create_nrt_module(target_context)
@@ -249,6 +249,73 @@ def _versions() -> tuple[str, str]:
     return numba.__version__, llvmlite.__version__
 
 
+@contextlib.contextmanager
+def _bitcode_parsed_lazily(codegen) -> Iterator[None]:
+    """While a cached kernel is read, ``codegen`` rebuilds its library from the object
+    code alone (:func:`_library_of_object_code`)."""
+    from numba.core.compiler_lock import global_compiler_lock
+
+    with global_compiler_lock:  # numba's loads hold it already: no other load sees this
+        codegen.unserialize_library = functools.partial(_library_of_object_code, codegen)
+        try:
+            yield
+        finally:
+            del codegen.unserialize_library
+
+
+def _library_of_object_code(codegen, serialized: tuple):
+    """numba's ``unserialize_library`` of a cached kernel (its object code and its LLVM
+    bitcode), without parsing the bitcode until a kernel compiled in this process links
+    against it: numba parses it on every load to learn the names the object code defines
+    (0.05-0.08 s for the path kernel's 1.2 MB, half a path render's kernel loads), names
+    read here from the object's symbol table. Anything but a 64-bit little-endian ELF
+    object (macOS, Windows) goes through numba's own load."""
+    name, kind, data = serialized
+    symbols = elf_defined_symbols(data[0]) if kind == "object" else None
+    if symbols is None:
+        return type(codegen).unserialize_library(codegen, serialized)
+    from llvmlite import binding as ll
+
+    object_code, bitcode = data
+    library = codegen.create_library(name)
+    library.enable_object_caching()
+    library._set_compiled_object(object_code)
+    library._finalize_final_module()
+    codegen._engine._defined_symbols |= symbols
+
+    def module_for_linking():
+        if library._shared_module is None:
+            library._shared_module = ll.parse_bitcode(bitcode)
+        return library._shared_module
+
+    library._get_module_for_linking = module_for_linking
+    return library
+
+
+def elf_defined_symbols(code: bytes) -> set[str] | None:
+    """The global and weak symbols a 64-bit little-endian ELF object defines (its symbol
+    table's entries in a section), or None for any other object format."""
+    import struct
+
+    if code[:4] != b"\x7fELF" or code[4:6] != b"\x02\x01":
+        return None
+    (table,) = struct.unpack_from("<Q", code, 0x28)
+    size, count = struct.unpack_from("<HH", code, 0x3A)
+    # (type, offset, size, link) of each section header
+    sections = [struct.unpack_from("<4xI16xQQI", code, table + i * size) for i in range(count)]
+    names = set()
+    for kind, offset, length, link in sections:
+        if kind != 2:  # SHT_SYMTAB
+            continue
+        strings = sections[link][1]
+        for at in range(offset, offset + length, 24):  # Elf64_Sym
+            name, info, _, section = struct.unpack_from("<IBBH", code, at)
+            if info >> 4 in (1, 2) and section != 0:  # STB_GLOBAL, STB_WEAK; defined
+                start = strings + name
+                names.add(code[start : code.index(b"\0", start)].decode())
+    return names
+
+
 @functools.cache
 def _guarded_cache_type():
     """numba's per-function cache, guarded: an overload it cannot load (any error reading
@@ -269,7 +336,10 @@ def _guarded_cache_type():
             initialize_runtime(target_context, Path(self._cache_path))
             cres = None  # also when the guard swallows a spurious I/O error (Windows)
             try:
-                with self._guard_against_spurious_io_errors():
+                with (
+                    self._guard_against_spurious_io_errors(),
+                    _bitcode_parsed_lazily(target_context.codegen()),
+                ):
                     cres = self._load_overload(sig, target_context)
             except Exception as exc:  # garbage, truncated, empty: numba's pickles fail
                 index = self._cache_file._index_path

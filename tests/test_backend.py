@@ -718,3 +718,62 @@ def test_numbas_runtime_is_read_from_its_cached_object_code(tmp_path):
     mended = _run_python(["first.py"], env, tmp_path)
     assert mended.returncode == 0 and mended.stdout.split() == ["5.0", "5.0"], mended.stderr
     assert _run_python(["again.py"], env, tmp_path).returncode == 0
+
+
+LAZY_KERNEL = """
+import llvmlite.binding as ll
+import numpy as np
+from spectral.backend import JIT, elf_defined_symbols, njit
+
+parsed = []
+parse = ll.parse_bitcode
+ll.parse_bitcode = lambda data: parsed.append(len(data)) or parse(data)
+
+
+@njit(**JIT)
+def ramp(n):
+    return np.arange(n) * 0.5
+
+
+a = ramp(5)
+loaded = len(parsed)
+library = ramp.overloads[ramp.signatures[0]].library
+if library._compiled_object is None:  # read from the cache (numba lets go of it)
+    print("loaded", "-", loaded)
+else:  # compiled here
+    name, kind, (code, bitcode) = library.serialize_using_object_code()
+    module = parse(bitcode)
+    defined = {g.name for g in [*module.functions, *module.global_variables]
+               if not g.is_declaration and g.linkage.name not in ("private", "internal")}
+    print(kind, elf_defined_symbols(code) == defined, loaded)
+
+
+from numba import njit as plain
+
+
+@plain
+def total(n):  # links ramp's library into its own: its bitcode is read now
+    return ramp(n).sum()
+
+
+print(a.sum(), total(5), len(parsed) > loaded)
+"""
+
+
+def test_a_cached_kernel_loads_from_its_object_code_and_links_on_demand(tmp_path):
+    """The names a compiled kernel's object code defines, read from its ELF symbol table,
+    are its bitcode's; read from the cache, it is rebuilt from its object code with no
+    bitcode parsed, and a kernel compiled later that calls it parses its bitcode then and
+    runs."""
+    if sys.platform != "linux":
+        pytest.skip("the object code is ELF on Linux only (elsewhere numba's own load)")
+    (tmp_path / "lazy.py").write_text(LAZY_KERNEL, encoding="utf-8")
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    first = _run_python(["lazy.py"], env, tmp_path)
+    assert first.returncode == 0, first.stderr
+    assert first.stdout.split()[:2] == ["object", "True"]
+    again = _run_python(["lazy.py"], env, tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert again.stdout.split() == ["loaded", "-", "0", "5.0", "5.0", "True"]
+
+    assert backend.elf_defined_symbols(b"\xcf\xfa\xed\xfe" + bytes(60)) is None  # Mach-O
