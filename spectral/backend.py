@@ -201,7 +201,9 @@ def initialize_runtime(target_context, folder: Path) -> None:
     optimiser touches about 27 MiB of its library's pages, a sixth of a warm path render's
     peak memory. The file is keyed by numba's and llvmlite's versions and the CPU code is
     made for, holds a SHA-256 of its contents (anything else is compiled over), and is
-    written whole; a folder it cannot be written to only costs the compile."""
+    written whole; a folder it cannot be written to only costs the compile. With
+    ``NUMBA_DEBUG_NRT`` (whose functions print and take other arguments) numba compiles
+    them as always."""
     import pickle
 
     from llvmlite import binding as ll
@@ -216,8 +218,12 @@ def initialize_runtime(target_context, folder: Path) -> None:
             _nrt_python.memsys_enable_stats()
         for name, address in _nrt_python.c_helpers.items():  # as numba names them
             ll.add_symbol(name if name.startswith("_") else "NRT_" + name, address)
+        if config.DEBUG_NRT:  # its debugging builds change the functions: numba's own
+            rtsys._library = nrtdynmod.compile_nrt_functions(target_context)
+            rtsys._init = True
+            return
         codegen = target_context.codegen()
-        key = repr((RUNTIME_FORMAT, _versions(), codegen.magic_tuple(), config.DEBUG_NRT))
+        key = repr((RUNTIME_FORMAT, _versions(), codegen.magic_tuple()))
         path = folder / f"numba-runtime-{hashlib.sha256(key.encode()).hexdigest()[:16]}.bin"
         library = None
         with contextlib.suppress(OSError, ValueError):

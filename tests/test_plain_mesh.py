@@ -57,11 +57,17 @@ def both(path, monkeypatch):
     return plain, reference
 
 
-def assert_same(plain, reference) -> None:
-    for name in ATTRIBUTES:
+def assert_same(plain, reference, names=ATTRIBUTES) -> None:
+    for name in names:
         ours, theirs = np.asarray(getattr(plain, name)), np.asarray(getattr(reference, name))
         assert ours.dtype == theirs.dtype and ours.shape == theirs.shape, name
         np.testing.assert_array_equal(ours, theirs, err_msg=name, strict=True)
+
+
+def assert_twin_same(plain, reference) -> None:
+    """What only trimesh gives (from the twin, made after the transforms) is trimesh's."""
+    assert_same(plain, reference, ("vertex_normals", "edges_unique", "is_watertight"))
+    assert_same(plain.trimesh, reference, ATTRIBUTES)
 
 
 @pytest.mark.parametrize("transform", TRANSFORMS, ids=str)
@@ -74,6 +80,7 @@ def test_shipped_meshes_equal_trimeshs_bit_for_bit(path, transform, monkeypatch)
     plain.apply_transform(TRANSFORMS[transform])
     reference.apply_transform(TRANSFORMS[transform])
     assert_same(plain, reference)
+    assert_twin_same(plain, reference)
 
 
 def test_what_trimesh_alone_gives_comes_from_a_twin_kept_in_step():
@@ -84,8 +91,9 @@ def test_what_trimesh_alone_gives_comes_from_a_twin_kept_in_step():
     assert plain.is_watertight and plain.volume == pytest.approx(1.0, abs=1e-12)
     plain.apply_transform(affine(np.diag([2.0, -1.0, 1.0])))  # a mirror reverses the faces
     assert plain.volume == pytest.approx(2.0, abs=1e-12)
-    np.testing.assert_array_equal(plain.trimesh.faces, plain.faces)
-    np.testing.assert_array_equal(plain.trimesh.vertices, plain.vertices)
+    plain.apply_transform(TRANSFORMS["rotation and scale"])
+    for name in ("faces", "vertices", "face_normals"):
+        np.testing.assert_array_equal(getattr(plain.trimesh, name), getattr(plain, name))
 
 
 NUMBER = st.builds(
@@ -121,6 +129,7 @@ def test_generated_plain_files_equal_trimeshs_bit_for_bit(tmp_path_factory, text
     plain.apply_transform(TRANSFORMS[transform])
     reference.apply_transform(TRANSFORMS[transform])
     assert_same(plain, reference)
+    assert_twin_same(plain, reference)
 
 
 @pytest.mark.parametrize(
@@ -136,6 +145,9 @@ def test_generated_plain_files_equal_trimeshs_bit_for_bit(tmp_path_factory, text
         "v\t0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",  # a tab
         "v 0 0 0\nv 1 0 0\nv 0 1 0\n",  # no faces
         "v 0 0 0\nv 1 0 \\\n0\nv 0 1 0\nf 1 2 3\n",  # a continued line
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999999\n",  # beyond int64
+        "v \u0661 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",  # an Arabic-Indic digit
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\n# usemtl red\nf 1 2 3\n",  # trimesh splits there
     ],
 )
 def test_other_obj_files_are_left_to_trimesh(text):

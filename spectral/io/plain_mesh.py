@@ -20,8 +20,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
-_VERTEX = re.compile(rf"v +({_NUMBER}) +({_NUMBER}) +({_NUMBER}) *")
-_FACE = re.compile(r"f +([1-9]\d*) +([1-9]\d*) +([1-9]\d*) *")
+_INDEX = r"[1-9]\d{0,17}"  # within int64
+_VERTEX = re.compile(rf"v +({_NUMBER}) +({_NUMBER}) +({_NUMBER}) *", re.ASCII)
+_FACE = re.compile(rf"f +({_INDEX}) +({_INDEX}) +({_INDEX}) *", re.ASCII)
+_MATERIALS = re.compile(r"usemtl|mtllib")
+"""Words trimesh's reader acts on wherever they stand (also in a comment): such files are
+left to it."""
 _ZERO = float(np.finfo(np.float64).resolution * 100)
 """Shortest cross product (m²) a face normal is made from; shorter faces get a zero
 normal (trimesh's threshold, so degenerate faces agree)."""
@@ -33,8 +37,8 @@ def read_plain_obj(text: str) -> PlainMesh | None:
     Vertices in no face are left out and the rest keep their order, as trimesh's reader
     does."""
     text = text.replace("\r\n", "\n")
-    if "\r" in text or "\\" in text:  # line continuations and old Mac line ends: trimesh's
-        return None
+    if "\r" in text or "\\" in text or _MATERIALS.search(text):
+        return None  # line continuations, old Mac line ends, material groups: trimesh's
     vertices: list[tuple[str, str, str]] = []
     faces: list[tuple[str, str, str]] = []
     for line in text.split("\n"):
@@ -66,8 +70,9 @@ def read_plain_obj(text: str) -> PlainMesh | None:
 class PlainMesh:
     """A triangle mesh: ``vertices`` (n, 3) in metres and ``faces`` (m, 3) vertex indices,
     with the attributes of :class:`trimesh.Trimesh` a render reads computed the way trimesh
-    computes them; every other attribute is a trimesh mesh's of the same arrays (built on
-    first use, then kept in step with :meth:`apply_transform`)."""
+    computes them; every other attribute is that of a trimesh mesh of the same file and
+    transforms (:attr:`trimesh`, built on first use, then kept in step with
+    :meth:`apply_transform`)."""
 
     def __init__(self, vertices: NDArray[np.float64], faces: NDArray[np.int64]) -> None:
         self.vertices = np.ascontiguousarray(vertices, dtype=np.float64)
@@ -75,6 +80,13 @@ class PlainMesh:
         self.metadata: dict = {}
         self._cache: dict[str, NDArray] = {}
         self._trimesh = None
+        self._read = (self.vertices, self.faces)  # as read: the twin starts from these
+        self._transforms: list[NDArray[np.float64]] = []
+        # trimesh's reader path computes the normals as it reads (load_mesh_file checks
+        # them), and transforms then carry them: so here (quietly: vertices beyond the
+        # coordinate limit are refused after this, by name)
+        with np.errstate(all="ignore"):
+            self.face_normals  # noqa: B018
 
     def __getattr__(self, name: str):
         if name.startswith("__") or name in ("_cache", "_trimesh"):
@@ -83,13 +95,25 @@ class PlainMesh:
 
     @property
     def trimesh(self):
-        """The same mesh as a :class:`trimesh.Trimesh` (imports trimesh once)."""
+        """The same mesh as a :class:`trimesh.Trimesh` (imports trimesh once): made as
+        trimesh's reader would have made it, its normals computed (as
+        :func:`~spectral.io.vertices.load_mesh_file` computes them), then carried through
+        the transforms applied since, so its normals are those trimesh's path gives."""
         if self._trimesh is None:
+            import warnings
+
             import trimesh
 
-            self._trimesh = trimesh.Trimesh(
-                self.vertices.copy(), self.faces.copy(), process=False, metadata=self.metadata
+            vertices, faces = self._read
+            twin = trimesh.Trimesh(
+                vertices.copy(), faces.copy(), process=False, metadata=self.metadata
             )
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                twin.vertex_normals  # noqa: B018 (computes the face normals too)
+            for matrix in self._transforms:
+                twin.apply_transform(matrix)
+            self._trimesh = twin
         return self._trimesh
 
     def _cached(self, name: str, make):
@@ -140,6 +164,7 @@ class PlainMesh:
         # trimesh's tests of "near the identity", kept so that the same matrices count
         if _near(matrix, np.eye(4), 1e-8):
             return self
+        self._transforms.append(matrix.copy())
         if self._trimesh is not None:  # keep the trimesh twin's own caches in step
             self._trimesh.apply_transform(matrix)
         if np.abs(matrix - np.eye(4)).max() < 1e-8:

@@ -404,9 +404,6 @@ def load_mesh_file(path: Path, keep_order: bool = False):
         if plain is not None:
             plain.metadata["spectral_file_normals"] = False
             _check_vertices(plain.vertices, path)
-            # trimesh's reader below has its face normals computed (for the vertex
-            # normals' check) before any transform, which then carries them: so here
-            plain.face_normals  # noqa: B018
             return plain  # normals from the faces of finite vertices are finite
         raw = text.encode("utf-8")
         options["maintain_order"] = keep_order
