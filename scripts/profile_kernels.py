@@ -54,15 +54,13 @@ CHILD = r"""
 import json, sys, time
 from numba.core import codegen
 objects = {}
-unserialize = codegen.CPUCodeLibrary._unserialize.__func__
+set_compiled_object = codegen.CPUCodeLibrary._set_compiled_object
 
-def keep(cls, codegen_, state):  # numba's cache hands each library's object code here
-    name, kind, data = state
-    if kind == "object":
-        objects[name] = data[0] if isinstance(data, tuple) else data
-    return unserialize(cls, codegen_, state)
+def keep(library, code):  # a cached kernel's object code, handed to its library
+    objects[library.name] = code
+    return set_compiled_object(library, code)
 
-codegen.CPUCodeLibrary._unserialize = classmethod(keep)
+codegen.CPUCodeLibrary._set_compiled_object = keep
 from spectral.cli import keep_freed_memory
 keep_freed_memory()  # malloc as the spectral command sets it
 import spectral as sp
