@@ -87,8 +87,29 @@ def leave_out_blas_probe() -> None:
     still finds BLAS when a kernel uses it (it asks again when it compiles). Called by the
     command line's :func:`spectral.cli.main`, whose commands run no kernels but the
     project's; a library user's numba keeps its own set-up."""
-    global _LEAN
-    _LEAN = True
+    global _LEAN, _COMMAND
+    _LEAN = _COMMAND = True
+
+
+_COMMAND = False
+NUMBA_CONFIG_FILE = ".numba_config.yaml"
+"""numba's settings file, read from the working folder when numba is imported."""
+
+
+def _import_numba() -> None:
+    """Import numba, in the command (:func:`leave_out_blas_probe`) without PyYAML where
+    the working folder holds no :data:`NUMBA_CONFIG_FILE`: numba imports PyYAML at its
+    start-up only to read that file (0.01-0.015 s of a command)."""
+    if "numba" in sys.modules:
+        return
+    hold = _COMMAND and "yaml" not in sys.modules and not os.path.isfile(NUMBA_CONFIG_FILE)
+    if hold:
+        sys.modules["yaml"] = None  # numba's `import yaml` fails: no file to read
+    try:
+        import numba  # noqa: F401
+    finally:
+        if hold and "yaml" in sys.modules and sys.modules["yaml"] is None:
+            del sys.modules["yaml"]
 
 
 def _lean_numba() -> None:
@@ -115,6 +136,7 @@ def njit(*args, **options):
     the dispatcher's on-disk cache is :func:`_guarded_cache_type`'s, which recompiles over
     an unreadable cache and keeps a kernel it cannot save, and which is left out, with a
     note, where numba has no writable cache location (see the module text)."""
+    _import_numba()
     from numba import njit as numba_njit
 
     cache = bool(options.pop("cache", False))

@@ -777,3 +777,24 @@ def test_a_cached_kernel_loads_from_its_object_code_and_links_on_demand(tmp_path
     assert again.stdout.split() == ["loaded", "-", "0", "5.0", "5.0", "True"]
 
     assert backend.elf_defined_symbols(b"\xcf\xfa\xed\xfe" + bytes(60)) is None  # Mach-O
+
+
+NUMBA_IMPORT = """
+import sys
+from spectral.backend import leave_out_blas_probe
+leave_out_blas_probe()  # as the command does
+import spectral.rng_kernel  # its decorator imports numba
+from numba.core import config
+print("yaml" in sys.modules, config.DEBUG_CACHE)
+import yaml  # importable again
+"""
+
+
+def test_the_commands_numba_reads_its_settings_file_only_where_there_is_one(tmp_path):
+    """The command imports numba without PyYAML unless the working folder holds numba's
+    settings file, which numba then reads."""
+    done = _run_python(NUMBA_IMPORT, {}, tmp_path)
+    assert done.returncode == 0 and done.stdout.split() == ["False", "0"], done.stderr
+    (tmp_path / ".numba_config.yaml").write_text("debug_cache: 1\n", encoding="utf-8")
+    done = _run_python(NUMBA_IMPORT, {}, tmp_path)
+    assert done.returncode == 0 and done.stdout.split() == ["True", "1"], done.stderr
