@@ -9,7 +9,7 @@ runs on numpy while the kernels it needs are neither compiled in this process no
 numba's on-disk cache (their first compile takes longer than numpy takes for such a
 render), a render smaller still (its integrator's ``numpy_sooner``) runs on numpy until
 numba has run in this process (any of its kernels dispatched: numba's set-up, even from
-the cache, takes 0.2-0.35 s), and every other render runs compiled. numba is a required
+the cache, takes 0.15-0.3 s), and every other render runs compiled. numba is a required
 dependency (wheels for every platform the package supports): numpy is the reference
 backend, not a fallback for a missing install.
 

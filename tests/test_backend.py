@@ -798,3 +798,24 @@ def test_the_commands_numba_reads_its_settings_file_only_where_there_is_one(tmp_
     (tmp_path / ".numba_config.yaml").write_text("debug_cache: 1\n", encoding="utf-8")
     done = _run_python(NUMBA_IMPORT, {}, tmp_path)
     assert done.returncode == 0 and done.stdout.split() == ["True", "1"], done.stderr
+
+
+def test_a_small_render_of_plain_meshes_runs_compiled_from_the_cache(monkeypatch):
+    """Below the path integrator's numpy_sooner numpy is the sooner backend, unless the
+    numpy ray engine would first import trimesh for the scene's meshes (plain OBJ meshes
+    are read without it): then the cached kernels run (an empty cache still means numpy)."""
+    from spectral.renderer import render as skeleton
+
+    monkeypatch.delenv("SPECTRAL_BACKEND", raising=False)
+    monkeypatch.setattr(backend, "_numba_has_run", lambda kernels: False)  # a fresh process
+    box, spheres = sp.load_scene("cornell_box"), sp.load_scene("glass_spheres")
+    monkeypatch.setitem(sys.modules, "trimesh", None)  # not imported yet
+    del sys.modules["trimesh"]
+    assert skeleton.numpy_engine_imports_trimesh(box)
+    assert not skeleton.numpy_engine_imports_trimesh(spheres)
+    monkeypatch.setattr(backend, "compiled_or_cached", lambda *dispatchers: True)
+    assert skeleton.render_backend("path", 4, box) == "compiled"
+    assert skeleton.render_backend("path", 4, spheres) == "numpy"
+    assert skeleton.render_backend("path", 4) == "numpy"
+    monkeypatch.setattr(backend, "compiled_or_cached", lambda *dispatchers: False)
+    assert skeleton.render_backend("path", 4, box) == "numpy"  # no first compile for it

@@ -1074,7 +1074,7 @@ def path_setup(
         from .render import render_backend  # the registry's rule, over the path kernels
 
         width, height = camera.resolution
-        backend = render_backend("path", width * height * camera.samples)
+        backend = render_backend("path", width * height * camera.samples, scene)
     setup = PathSetup(
         scene, projection, eps, join_tables(parts), path_choices(scene), columns, camera.seed,
         sensor, scene.settings.sampler, backend,

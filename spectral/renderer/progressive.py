@@ -342,7 +342,7 @@ def _render_passes(
 
     total = camera.samples
     width, height = camera.resolution
-    backend = render_backend("path", width * height * total)
+    backend = render_backend("path", width * height * total, scene)
     setup = path_setup(scene, models, space, keep_spectra, camera, backend)
     check_development(setup.scene, camera, space)
     make_transport(  # a first compile is announced and done before the passes

@@ -16,6 +16,7 @@ A new integrator is one module with a ``transport(request)`` function and one li
 from __future__ import annotations
 
 import importlib
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -38,6 +39,7 @@ from ..rgbmodel.inputs import prepare
 from ..scene.camera import Camera, pass_sample_ids
 from ..scene.loader import Scene
 from ..scene.materials import refuse_films
+from ..scene.shapes import Mesh
 from . import film
 from .film import TILE_PIXELS, Film, Samples
 from .phong import Evaluation, Model
@@ -153,11 +155,25 @@ class RenderRequest:
     backend: str
 
 
-def render_backend(integrator: str, camera_samples: int) -> str:
-    """The backend of a render with ``integrator`` of ``camera_samples`` camera samples:
-    :func:`spectral.backend.decide_backend` over the kernels that integrator runs."""
+def render_backend(integrator: str, camera_samples: int, scene: Scene | None = None) -> str:
+    """The backend of a render of ``scene`` with ``integrator`` of ``camera_samples``
+    camera samples: :func:`spectral.backend.decide_backend` over the kernels that
+    integrator runs. Its ``numpy_sooner`` does not hold for a scene whose meshes the numpy
+    ray engine would first import trimesh for (:func:`numpy_engine_imports_trimesh`:
+    0.3-0.7 s, more than numba's set-up; the Cornell box at 32×32, 4 spp: 0.43 s compiled
+    from the cache, 0.74 s on numpy)."""
     chosen = INTEGRATORS[integrator]
-    return decide_backend(camera_samples, chosen.compiled_kernels, chosen.numpy_sooner)
+    sooner = chosen.numpy_sooner
+    if scene is not None and numpy_engine_imports_trimesh(scene):
+        sooner = 0
+    return decide_backend(camera_samples, chosen.compiled_kernels, sooner)
+
+
+def numpy_engine_imports_trimesh(scene: Scene) -> bool:
+    """Whether the numpy ray engine would import trimesh for ``scene`` (its meshes' ray
+    intersector): the scene has meshes and trimesh is not imported (plain OBJ meshes are
+    read without it)."""
+    return "trimesh" not in sys.modules and any(isinstance(o, Mesh) for o in scene.objects)
 
 
 class Transport(Protocol):
@@ -189,7 +205,7 @@ class Integrator:
     how long their first compile takes, together with the ray engine's (CPU s, on this
     project's 2-core machines: ``scripts/bench_startup.py --compile``), ``numpy_sooner``
     the camera samples below which its numpy reference finishes a whole render before
-    numba has set itself up in a fresh process (0.2-0.35 s: its import and first dispatch,
+    numba has set itself up in a fresh process (0.15-0.3 s: its import and first dispatch,
     even from the cache; :func:`spectral.backend.decide_backend`), ``ray_traversals`` whether it
     casts rays through the ray engine's traversal kernels (False: its own kernels traverse
     the engine's BVH, and only its build is needed)."""
@@ -486,7 +502,7 @@ def render(
     refuse_films(scene.materials, scene.objects, name)  # a registered one may take none
     request = RenderRequest(
         scene, models, evaluation, scene.projection(space), space, keep_spectra, camera,
-        film.sensor_exit(scene, camera), samples, render_backend(name, samples),
+        film.sensor_exit(scene, camera), samples, render_backend(name, samples, scene),
     )  # fmt: skip
     transport = make_transport(
         name, request.backend, camera, progress, lambda: INTEGRATORS[name].load()(request)
