@@ -63,7 +63,8 @@ def smith_lambda(w: ArrayLike, ax: ArrayLike, ay: ArrayLike) -> NDArray[np.float
     """Smith's Λ(ω) for GGX, unitless (∞ at and below the horizon, ω_z ≤ 0)."""
     wx, wy, wz = _xyz(w)
     ax, ay = np.asarray(ax, dtype=np.float64), np.asarray(ay, dtype=np.float64)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    # a direction a hair above the horizon: tan² overflows to ∞, Λ is ∞ (G₁ = 0)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         tan2 = (ax * ax * wx * wx + ay * ay * wy * wy) / (wz * wz)
         lam = 0.5 * (np.sqrt(1.0 + tan2) - 1.0)
     return np.where(wz > 0, lam, np.inf)
