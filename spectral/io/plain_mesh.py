@@ -2,7 +2,7 @@
 
 Importing trimesh takes 0.3–0.7 s and about 60 MiB (it brings scipy's sparse matrices,
 PIL and Embree's bindings), more than a small render of the Cornell box takes to trace. Its
-six meshes are plain OBJ files: ``v x y z`` and ``f i j k`` lines and comments. A file of
+seven meshes are plain OBJ files: ``v x y z`` and ``f i j k`` lines and comments. A file of
 only such lines is read here into a :class:`PlainMesh`, which computes what a render
 needs (triangles, face normals, areas, bounds, a transform) with trimesh's own arithmetic,
 so its arrays are trimesh's bit for bit (tested against trimesh). Anything else a caller
