@@ -60,8 +60,8 @@ scene = sp.load_scene(name)
 camera = scene.camera.with_resolution(width, height).with_samples(samples)
 t["scene"] = clock() - mark
 mark = clock()
-from spectral.rng_kernel import mix  # imports numba
-mix(numpy.uint64(1))  # numba's per-process set-up: its runtime, a kernel from its cache
+from spectral.rays.kernels import _half_area  # imports numba
+_half_area(0.0, 0.0, 0.0, 1.0, 1.0, 1.0)  # numba's set-up: its runtime, a kernel from its cache
 t["numba set-up"] = clock() - mark
 import spectral.renderer.render as R
 in_tiles = [0.0]
