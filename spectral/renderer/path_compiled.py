@@ -315,7 +315,7 @@ def trace_samples_compiled(
     camera ray hits first, −1: none; radiance (n, C) of its path, W·sr⁻¹·m⁻²·nm⁻¹ per
     channel), in pieces on a thread per core (the kernel releases the GIL)."""
     from ..backend import kernel_pool, kernel_threads
-    from .path_kernel import path_kernel
+    from .path_kernel import path_kernel, path_scratch
     from .raycast import refuse_camera_in_glass
     from .shadows import has_films
 
@@ -330,9 +330,11 @@ def trace_samples_compiled(
     count = min(kernel_threads(), max(1, n // MIN_PIECE))
 
     def piece(s: int, e: int) -> None:
+        scratch = path_scratch(radiance, tables[2], tables[5])
         path_kernel(
-            o[s:e], d[s:e], sample[s:e], *tables, radiance[s:e], ids[s:e], front[s:e], films
-        )
+            o[s:e], d[s:e], sample[s:e], *tables, radiance[s:e], ids[s:e], front[s:e], films,
+            *scratch,
+        )  # fmt: skip
 
     if count == 1:
         piece(0, n)

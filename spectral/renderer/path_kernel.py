@@ -914,14 +914,49 @@ def trace_path(
     return first_object, first_front
 
 
-@njit(**DEVICE)
-def _trace_paths(
-    o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front, beta,
-    weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t, through, frame_light,
-    frame_lobe, frame_diffuse, frame_matrix, shadow, spare, films,
+def path_scratch(out, mat, prm) -> tuple:
+    """The path kernel's per-sample arrays for radiance rows ``out`` (n, C) and the
+    scene's tables ``mat``, ``prm`` (the kernel allocates nothing: it runs without numba's
+    reference counts)."""
+    n_channels = out.shape[1]
+    count_b = max(1, mat.n_bands.shape[1])
+    # one frame per fluorescent bounce: at most one per hit before the last
+    count_f = prm.max_depth if mat.reradiation.shape[0] > 0 else 1
+    return (
+        np.empty(n_channels),  # beta
+        np.empty(n_channels),  # weight
+        np.empty(n_channels),  # acc
+        np.empty(n_channels),  # r_scratch
+        np.empty(count_b),  # angle
+        np.empty(count_b, dtype=np.bool_),  # tir
+        np.empty(count_b, dtype=np.int64),  # agreeing
+        np.empty(prm.stack_size, dtype=np.int32),  # stack
+        np.empty(prm.stack_size),  # stack_t
+        np.empty(n_channels),  # through
+        np.empty((count_f, n_channels)),  # frame_light
+        np.empty((count_f, n_channels)),  # frame_lobe
+        np.empty((count_f, n_channels)),  # frame_diffuse
+        np.empty(count_f, dtype=np.int64),  # frame_matrix
+        np.empty(n_channels),  # shadow: a shadow ray's transmittance through thin films
+        np.empty((2, n_channels)),  # spare
+    )
+
+
+@njit(**{**JIT, "_nrt": False})
+def path_kernel(
+    o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front, films,
+    beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t, through, frame_light,
+    frame_lobe, frame_diffuse, frame_matrix, shadow, spare,
 ):  # fmt: skip
-    # trace_path inlined by LLVM in a loop that counts no references: a call per sample
-    # pushed the ~70 tables' fields (12 % of the kernel's own time on the Cornell box)
+    """The paths of the camera rays ``o``, ``d`` (n, 3) whose sample ids (random-number
+    counters) are ``sample`` (n,): radiance added to ``out`` (n, C), the first hit's
+    object (−1: none) and side to ``first_object``, ``first_front`` (n,). ``films``: True
+    where the scene has thin-film objects (shadow rays pass them), None where it has none
+    (a specialisation without the film walk, the any-hit test alone). The rest are the
+    per-sample arrays of :func:`path_scratch`: the kernel allocates nothing, so it runs
+    without numba's reference counts, and trace_path is inlined by LLVM in a loop that
+    counts none (a call per sample pushed the ~70 tables' fields: 12 % of the kernel's own
+    time on the Cornell box)."""
     for r in range(o.shape[0]):
         first_object[r], first_front[r] = trace_path(
             out[r], beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
@@ -929,39 +964,3 @@ def _trace_paths(
             bvh, geo, mat, lights, emit, prm, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2],
             sample[r],
         )  # fmt: skip
-
-
-@njit(**JIT)
-def path_kernel(
-    o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front, films
-):  # fmt: skip
-    """The paths of the camera rays ``o``, ``d`` (n, 3) whose sample ids (random-number
-    counters) are ``sample`` (n,): radiance added to ``out`` (n, C), the first hit's
-    object (−1: none) and side to ``first_object``, ``first_front`` (n,). ``films``: True
-    where the scene has thin-film objects (shadow rays pass them), None where it has none
-    (a specialisation without the film walk, the any-hit test alone)."""
-    n_channels = out.shape[1]
-    count_b = max(1, mat.n_bands.shape[1])
-    beta = np.empty(n_channels)
-    weight = np.empty(n_channels)
-    acc = np.empty(n_channels)
-    r_scratch = np.empty(n_channels)
-    angle = np.empty(count_b)
-    tir = np.empty(count_b, dtype=np.bool_)
-    agreeing = np.empty(count_b, dtype=np.int64)
-    stack = np.empty(prm.stack_size, dtype=np.int32)
-    stack_t = np.empty(prm.stack_size)
-    through = np.empty(n_channels)
-    # one frame per fluorescent bounce: at most one per hit before the last
-    count_f = prm.max_depth if mat.reradiation.shape[0] > 0 else 1
-    frame_light = np.empty((count_f, n_channels))
-    frame_lobe = np.empty((count_f, n_channels))
-    frame_diffuse = np.empty((count_f, n_channels))
-    frame_matrix = np.empty(count_f, dtype=np.int64)
-    shadow = np.empty(n_channels)  # a shadow ray's transmittance through thin films
-    spare = np.empty((2, n_channels))
-    _trace_paths(
-        o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front, beta,
-        weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t, through, frame_light,
-        frame_lobe, frame_diffuse, frame_matrix, shadow, spare, films,
-    )  # fmt: skip
