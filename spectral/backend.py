@@ -106,6 +106,19 @@ NUMBA_CONFIG_FILE = ".numba_config.yaml"
 """numba's settings file, read from the working folder when numba is imported."""
 
 
+@contextlib.contextmanager
+def _held_absent(module: str, hold: bool = True) -> Iterator[None]:
+    """Within the block (when ``hold``), importing ``module`` fails (a None in
+    ``sys.modules``); after it the module is importable again."""
+    if hold:
+        sys.modules[module] = None
+    try:
+        yield
+    finally:
+        if hold and module in sys.modules and sys.modules[module] is None:
+            del sys.modules[module]
+
+
 def _import_numba() -> None:
     """Import numba, in the command (:func:`leave_out_blas_probe`) without PyYAML where
     the working folder holds no :data:`NUMBA_CONFIG_FILE`: numba imports PyYAML at its
@@ -113,13 +126,8 @@ def _import_numba() -> None:
     if "numba" in sys.modules:
         return
     hold = _COMMAND and "yaml" not in sys.modules and not os.path.isfile(NUMBA_CONFIG_FILE)
-    if hold:
-        sys.modules["yaml"] = None  # numba's `import yaml` fails: no file to read
-    try:
+    with _held_absent("yaml", hold):
         import numba  # noqa: F401
-    finally:
-        if hold and "yaml" in sys.modules and sys.modules["yaml"] is None:
-            del sys.modules["yaml"]
 
 
 def _lean_numba() -> None:
@@ -133,12 +141,8 @@ def _lean_numba() -> None:
         _LEAN = False
         if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
             return
-        sys.modules[_BLAS_PROBE] = None
-        try:
+        with _held_absent(_BLAS_PROBE):
             import numba.np.arraymath  # noqa: F401
-        finally:
-            if _BLAS_PROBE in sys.modules and sys.modules[_BLAS_PROBE] is None:
-                del sys.modules[_BLAS_PROBE]
 
 
 def njit(*args, **options):
@@ -236,8 +240,6 @@ def initialize_runtime(target_context, folder: Path) -> None:
     written whole; a folder it cannot be written to only costs the compile. With
     ``NUMBA_DEBUG_NRT`` (whose functions print and take other arguments) numba compiles
     them as always."""
-    import pickle
-
     from llvmlite import binding as ll
     from numba.core import config
     from numba.core.compiler_lock import global_compiler_lock
@@ -252,32 +254,37 @@ def initialize_runtime(target_context, folder: Path) -> None:
             ll.add_symbol(name if name.startswith("_") else "NRT_" + name, address)
         if config.DEBUG_NRT:  # its debugging builds change the functions: numba's own
             rtsys._library = nrtdynmod.compile_nrt_functions(target_context)
-            rtsys._init = True
-            return
-        codegen = target_context.codegen()
-        key = repr((RUNTIME_FORMAT, _versions(), codegen.magic_tuple()))
-        path = folder / f"numba-runtime-{hashlib.sha256(key.encode()).hexdigest()[:16]}.bin"
-        library = None
-        with contextlib.suppress(OSError, ValueError):
-            raw = path.read_bytes()
-            digest, payload = raw[:32], raw[32:]
-            if digest == hashlib.sha256(payload).digest():
-                library = _library_of_object_code(codegen, pickle.loads(payload))
-        if library is None:
-            # nrtdynmod.compile_nrt_functions, its object code kept
-            module, library = nrtdynmod.create_nrt_module(target_context)
-            library.enable_object_caching()
-            library.add_ir_module(module)
-            library.finalize()
-            payload = pickle.dumps(library.serialize_using_object_code(), protocol=4)
-            from .files import write_whole
-
-            with contextlib.suppress(OSError):
-                write_whole(
-                    path, lambda f: f.write(hashlib.sha256(payload).digest() + payload), "wb"
-                )
-        rtsys._library = library
+        else:
+            rtsys._library = _cached_runtime(target_context, folder)
         rtsys._init = True
+
+
+def _cached_runtime(target_context, folder: Path):
+    """numba's runtime library, from its object file in ``folder``, else compiled (as
+    ``nrtdynmod.compile_nrt_functions`` does, its object code kept) and saved there
+    (:func:`initialize_runtime`)."""
+    import pickle
+
+    from numba.core.runtime import nrtdynmod
+
+    codegen = target_context.codegen()
+    key = repr((RUNTIME_FORMAT, _versions(), codegen.magic_tuple()))
+    path = folder / f"numba-runtime-{hashlib.sha256(key.encode()).hexdigest()[:16]}.bin"
+    with contextlib.suppress(OSError, ValueError):
+        raw = path.read_bytes()
+        digest, payload = raw[:32], raw[32:]
+        if digest == hashlib.sha256(payload).digest():
+            return _library_of_object_code(codegen, pickle.loads(payload))
+    module, library = nrtdynmod.create_nrt_module(target_context)
+    library.enable_object_caching()
+    library.add_ir_module(module)
+    library.finalize()
+    payload = pickle.dumps(library.serialize_using_object_code(), protocol=4)
+    from .files import write_whole
+
+    with contextlib.suppress(OSError):
+        write_whole(path, lambda f: f.write(hashlib.sha256(payload).digest() + payload), "wb")
+    return library
 
 
 def _versions() -> tuple[str, str]:

@@ -157,9 +157,8 @@ class PlainMesh:
 
     def apply_transform(self, matrix: NDArray[np.float64]) -> PlainMesh:
         """Map the mesh by a 4 × 4 homogeneous matrix, in place, as trimesh does: faces
-        reversed where the matrix mirrors, face normals already computed kept (a
-        translation) or carried by the matrix's adjugate, everything else computed
-        again."""
+        reversed where the matrix mirrors, the face normals kept (a translation) or
+        carried by the matrix's adjugate, everything else computed again."""
         matrix = np.asarray(matrix, order="C", dtype=np.float64)
         # trimesh's tests of "near the identity", kept so that the same matrices count
         if _near(matrix, np.eye(4), 1e-8):
@@ -174,17 +173,13 @@ class PlainMesh:
             vertices = np.dot(matrix, stack.T).T[:, :3]
         rotates = not _near(matrix[:3, :3], np.eye(3), 1e-6)
         flip = rotates and bool(np.linalg.det(matrix[:3, :3]) < 0.0)
-        normals = self._cache.get("face_normals")
-        self._cache = {}
-        if normals is not None and not rotates:  # a translation keeps them as they are
-            self._cache["face_normals"] = normals
-        elif normals is not None:
+        normals = self.face_normals  # computed as the mesh was read
+        if rotates:  # a translation keeps them as they are
             linear = matrix[:3, :3]
             # det(M)·M⁻¹ maps a × b to (M a) × (M b), also for a singular M
             adjugate = np.cross(linear.T[[1, 2, 0]], linear.T[[2, 0, 1]])
-            self._cache["face_normals"] = _unit(
-                np.dot(normals, -adjugate if flip else adjugate), 0.0
-            )
+            normals = _unit(np.dot(normals, -adjugate if flip else adjugate), 0.0)
+        self._cache = {"face_normals": normals}
         if flip:
             self.faces = np.ascontiguousarray(np.fliplr(self.faces))
         self.vertices = np.ascontiguousarray(vertices)

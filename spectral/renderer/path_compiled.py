@@ -329,8 +329,10 @@ def trace_samples_compiled(
     front = np.empty(n, dtype=np.bool_)
     count = min(kernel_threads(), max(1, n // MIN_PIECE))
 
+    _, _, mat, _, _, prm = tables
+
     def piece(s: int, e: int) -> None:
-        scratch = path_scratch(radiance, tables[2], tables[5])
+        scratch = path_scratch(radiance, mat, prm)
         path_kernel(
             o[s:e], d[s:e], sample[s:e], *tables, radiance[s:e], ids[s:e], front[s:e], films,
             *scratch,
