@@ -130,11 +130,14 @@ class Samples:
     ``object`` (n,) the object each camera ray hits first (−1: none), ``colours[channel]``
     (n, 3) each model's linear colour in the render's colour unit (the camera's channel
     :data:`CAMERA`: (n, 4) photo-electrons and photons on axis), ``spectra`` (n, Nλ)
-    spectral values (W·sr⁻¹·m⁻²·nm⁻¹ in the physical flavour) when the render keeps them."""
+    spectral values (W·sr⁻¹·m⁻²·nm⁻¹ in the physical flavour) when the render keeps them.
+    ``filtered``: the colours and spectra are already each pixel's mean, (pixels, …) (the
+    transport applied the box filter); the object ids are still per sample."""
 
     object: NDArray[np.intp]
     colours: dict[str, NDArray[np.float64]]
     spectra: NDArray[np.float64] | None = None
+    filtered: bool = False
 
 
 class Film:
@@ -195,22 +198,26 @@ class Film:
             per_tile -= per_tile % width
         return width * height, per_tile
 
-    def add(self, model: str, start: int, stop: int, colours: NDArray) -> None:
+    def add(
+        self, model: str, start: int, stop: int, colours: NDArray, filtered: bool = False
+    ) -> None:
         """Store the pixels [start, stop) of ``model``'s image from its samples' colours,
         (pixels × samples, 3) in :meth:`Camera.sample_rays` order, by the box filter
         (``model`` :data:`CAMERA`: the samples' photo-electrons and photons, (…, 4), on
-        axis; the film applies the fall-off)."""
+        axis; the film applies the fall-off); ``filtered``: the colours are the pixels'
+        means already, (pixels, …)."""
+        pixels = colours if filtered else box_filter(colours, self.samples)
         if model == CAMERA:
-            pixels = self.sensor.off_axis(box_filter(colours, self.samples), start, stop)
             with np.errstate(over="ignore"):  # beyond float32: the capture names the keys
-                self.photons.reshape(-1, 4)[start:stop] = pixels
+                self.photons.reshape(-1, 4)[start:stop] = self.sensor.off_axis(pixels, start, stop)
             return
-        self.images[model].reshape(-1, 3)[start:stop] = box_filter(colours, self.samples)
+        self.images[model].reshape(-1, 3)[start:stop] = pixels
 
-    def add_spectra(self, start: int, stop: int, values: NDArray) -> None:
+    def add_spectra(self, start: int, stop: int, values: NDArray, filtered: bool = False) -> None:
         """Store the pixels [start, stop) of the spectral image from the samples' spectral
-        values, (pixels × samples, Nλ), by the box filter."""
-        pixels = box_filter(values, self.samples)
+        values, (pixels × samples, Nλ), by the box filter (``filtered``: the pixels' means
+        already, (pixels, Nλ))."""
+        pixels = values if filtered else box_filter(values, self.samples)
         self._planes.reshape(len(self._planes), -1)[:, start:stop] = pixels.T
 
     def add_samples(self, start: int, stop: int, samples: Samples) -> None:
@@ -218,9 +225,9 @@ class Film:
         :meth:`Camera.sample_rays` order)."""
         self.add_object_ids(start, stop, samples.object)
         for channel, colours in samples.colours.items():
-            self.add(channel, start, stop, colours)
+            self.add(channel, start, stop, colours, samples.filtered)
         if samples.spectra is not None:
-            self.add_spectra(start, stop, samples.spectra)
+            self.add_spectra(start, stop, samples.spectra, samples.filtered)
 
     def add_object_ids(self, start: int, stop: int, ids: NDArray[np.integer]) -> None:
         """Store the pixels [start, stop) of the object ids from the samples' hit object

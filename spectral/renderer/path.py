@@ -1136,6 +1136,11 @@ class PathTransport:
     setup: PathSetup
     models: tuple[Model, ...]
     keep_spectra: bool
+    per_pixel: int = 1
+    """Camera samples per pixel the transport averages itself (1: it hands on every
+    sample). Every column is linear in the radiance, so the box filter runs on the
+    radiance rows before the projections (a 64-spp tile projects 64 times fewer rows) and
+    the film stores the means as they are (``Samples.filtered``)."""
 
     @property
     def threads(self) -> int:
@@ -1162,6 +1167,9 @@ class PathTransport:
     ) -> film.Samples:
         setup = self.setup
         ids, radiance = trace_samples(setup, o, d, sample)
+        filtered = self.per_pixel > 1
+        if filtered:
+            radiance = film.box_filter(radiance, self.per_pixel)
         columns = setup.columns
         colours = {}
         for model in self.models:
@@ -1170,7 +1178,7 @@ class PathTransport:
         spectra = radiance[:, columns["spectral"]] if self.keep_spectra else None
         if setup.sensor is not None:  # the spectral model's paths through the camera
             colours[film.CAMERA] = setup.sensor(radiance[:, columns["spectral"]])
-        return film.Samples(ids, colours, spectra)
+        return film.Samples(ids, colours, spectra, filtered)
 
 
 def transport(request: RenderRequest) -> PathTransport:
@@ -1183,4 +1191,4 @@ def transport(request: RenderRequest) -> PathTransport:
         request.scene, request.models, request.space, request.keep_spectra, request.camera,
         request.backend,
     )  # fmt: skip
-    return PathTransport(setup, request.models, request.keep_spectra)
+    return PathTransport(setup, request.models, request.keep_spectra, request.camera.samples)
