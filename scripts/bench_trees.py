@@ -4,11 +4,12 @@ For a restructuring that must not slow anything down: each checkout renders, in 
 child process (``PYTHONPATH`` = the checkout, every stage compiled, its kernels compiled
 before the timing), the 1920×1080 ColorChecker frame (direct integrator, the spectral
 model's exact fast path) and the 256×256 Cornell box path-traced at 16 samples per pixel
-with both models. Rounds alternate the checkouts' order; each figure is the best of its
-rounds, with the ratio (second ÷ first) of the frame time and of the path samples per
-second.
+with both models (``--samples``, ``--models`` change these). Rounds alternate the
+checkouts' order; each figure is the best of its rounds, with the ratio (second ÷ first)
+of the frame time and of the path samples per second.
 
     .venv/bin/python scripts/bench_trees.py BEFORE_DIR AFTER_DIR [--rounds 3]
+        [--samples 16] [--models spectral,rgb]
 
 A checkout is any directory holding ``spectral/`` (``git worktree add DIR COMMIT``).
 """
@@ -32,8 +33,8 @@ if what == "frame":
     models = ("spectral",)
 else:
     scene = sp.load_scene(sp.example_scene_path("cornell_box"))
-    camera = scene.camera.with_resolution(256, 256).with_samples(16)
-    models = ("spectral", "rgb")
+    camera = scene.camera.with_resolution(256, 256).with_samples(int(sys.argv[3]))
+    models = tuple(sys.argv[4].split(","))
 sp.render(scene, models, camera=camera.with_resolution(64, 64), progress=False)  # compile
 best = float("inf")
 for _ in range(int(sys.argv[2])):
@@ -54,10 +55,10 @@ COMPILED = {
 }
 
 
-def child(tree: str, what: str, repeat: int) -> dict:
+def child(tree: str, what: str, repeat: int, samples: int = 16, models: str = "spectral,rgb"):
     env = {**os.environ, **COMPILED, "PYTHONPATH": tree}
     done = subprocess.run(
-        [sys.executable, "-c", CHILD, what, str(repeat)],
+        [sys.executable, "-c", CHILD, what, str(repeat), str(samples), models],
         capture_output=True, text=True, env=env, cwd=tree, check=False,
     )  # fmt: skip
     if done.returncode:
@@ -70,6 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("trees", nargs=2, help="the two checkouts (before, after)")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--repeat", type=int, default=2, help="renders per child (best)")
+    parser.add_argument("--samples", type=int, default=16, help="the path render's spp")
+    parser.add_argument("--models", default="spectral,rgb", help="the path render's models")
     args = parser.parse_args(argv)
     trees = [os.path.abspath(t) for t in args.trees]
     print(f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {os.cpu_count()} CPUs, "
@@ -79,13 +82,14 @@ def main(argv: list[str] | None = None) -> int:
         order = [0, 1] if r % 2 == 0 else [1, 0]
         for what in ("frame", "path"):
             for i in order:
-                got = child(trees[i], what, args.repeat)
+                got = child(trees[i], what, args.repeat, args.samples, args.models)
                 old = best.get((i, what))
                 if old is None or got["seconds"] < old["seconds"]:
                     best[(i, what)] = got
     for i, tree in enumerate(trees):
         f, p = best[(i, "frame")], best[(i, "path")]
-        print(f"{tree}: 1920x1080 frame {f['seconds']:.3f} s; Cornell box 256x256x16 "
+        print(f"{tree}: 1920x1080 frame {f['seconds']:.3f} s; Cornell box "
+              f"256x256x{args.samples} {args.models} "
               f"{p['seconds']:.2f} s, {p['samples_per_s'] / 1e3:.0f}k samples/s")  # fmt: skip
     frame = best[(1, "frame")]["seconds"] / best[(0, "frame")]["seconds"]
     path = best[(1, "path")]["samples_per_s"] / best[(0, "path")]["samples_per_s"]

@@ -536,6 +536,26 @@ def test_the_numpy_backend_traces_with_the_numpy_integrator(monkeypatch):
     assert called and values.shape == (36, sc.grid.count) and values.max() > 0
 
 
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_a_pixels_samples_summed_are_its_samples_rows_summed(backend):
+    """trace_samples with per_pixel: each pixel's row is the sum of its samples' rows (the
+    compiled kernel adds its paths into one row, split over threads at pixels only)."""
+    sc = cornell((16, 16), samples=5)  # pieces of 256 rays would split pixels
+    setup = path_setup(sc, ("spectral", "rgb"), None, False, sc.camera, backend=backend)
+    assert setup.backend == backend
+    o, d = sc.camera.sample_rays(0, 256)
+    sample = np.arange(len(o))
+    each_ids, each = path.trace_samples(setup, o, d, sample)
+    summed_ids, summed = path.trace_samples(setup, o, d, sample, per_pixel=5)
+    assert summed.shape == (256, each.shape[1]) and each.max() > 0
+    np.testing.assert_array_equal(summed_ids, each_ids)
+    want = each.reshape(256, 5, -1).sum(axis=1)
+    np.testing.assert_allclose(summed, want, rtol=1e-12, atol=1e-300)
+    if backend == "compiled":
+        with pytest.raises(ValueError, match="not runs of 5 per pixel"):
+            trace_samples_compiled(setup, o[:12], d[:12], sample[:12], per_pixel=5)
+
+
 def test_camera_inside_glass_is_still_refused():
     sc = dispersive_glass(0.05)
     camera = replace(sc.camera, position=np.array([-0.8, 0.0, 0.1]))

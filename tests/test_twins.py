@@ -40,7 +40,7 @@ import math
 from types import SimpleNamespace
 
 import numpy as np
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from numba import njit
 
@@ -412,17 +412,29 @@ def rough_frames(draw):
 
 @SETTINGS
 @given(rough_frames(), alphas, unit_interval, unit_interval)
+@example(  # a normal near the visible hemisphere's rim (u1 → 1) at small α: atol's √(1 − u1)
+    (
+        np.array([-0.685364699004991, -0.3426823495024955, -0.642529405317179]),
+        np.array([-0.9059065740372082, 0.19928357725646675, 0.37365670735587514]),
+        np.array([0.0, 0.0, 1.0]),
+    ),
+    0.015625, 0.99999, 0.0,
+)  # fmt: skip
 def test_sample_rough_is_the_numpy_sampler(frame, alpha, u1, u2):
     """The sampled direction, the weight G₂/G₁, the cosine F is taken at and the pdf."""
     n, wo, _ = frame
     want = bsdf.sample_rough(n[None], wo[None], np.array([alpha]), np.array([u1]), np.array([u2]))
     got = _sample_rough(n, wo, alpha, u1, u2)
     # The view is stretched by α before the cap is drawn: at small α a rounding of the
-    # stretched view moves the micro-normal by about ε/α (α = 1e-3: 1e-13 relative).
+    # stretched view moves the micro-normal by about ε/α (α = 1e-3: 1e-13 relative). As
+    # u1 → 1 the cap's point c nears −v, and the normal is the direction of h = c + v, of
+    # length ~√(1 − u1): a rounding of the view (the twins' tangent frames round it 1 ulp
+    # apart) moves it by ~ε/(α√(1 − u1)) (α = 1/64, u1 = 0.99999: 8e-13 seen).
     rtol = max(1e-12, 1e-15 / alpha)
-    close(got[:3], want[0][0], rtol=rtol, atol=1e-14)
-    close(got[3], want[1][0], rtol=rtol, atol=1e-14)
-    close(got[4], want[2][0], rtol=rtol, atol=1e-14)
+    atol = max(1e-14, 1e-16 / (alpha * np.sqrt(1.0 - u1)))
+    close(got[:3], want[0][0], rtol=rtol, atol=atol)
+    close(got[3], want[1][0], rtol=rtol, atol=atol)
+    close(got[4], want[2][0], rtol=rtol, atol=atol)
     close(got[5], want[3][0], rtol=1e-10)  # D near its peak at small α magnifies rounding
 
 

@@ -113,11 +113,15 @@ def sample_visible_normal(
     vx, vy, vz = vx / norm, vy / norm, vz / norm
     phi = 2.0 * np.pi * np.asarray(u2, dtype=np.float64)
     # the cap's z uniform on [−v_z, 1]: z = 1 − w, w = u1 (1 + v_z); sin² = w (2 − w), not
-    # 1 − z², which near the pole (z → 1) loses half its digits to one ulp of z
-    w = np.asarray(u1, dtype=np.float64) * (1.0 + vz)
-    z = 1.0 - w
-    sin_t = np.sqrt(np.clip(w * (2.0 - w), 0.0, 1.0))
-    hx, hy, hz = sin_t * np.cos(phi) + vx, sin_t * np.sin(phi) + vy, z + vz
+    # 1 − z², which near the pole (z → 1) loses half its digits to one ulp of z; and
+    # 2 − w as (1 − u1)(1 + v_z) + (1 − v_z), a sum of two terms ≥ 0, not a difference
+    # that cancels where w → 2 (u1 → 1, v_z → 1); h_z = z + v_z as (1 − u1)(1 + v_z), not
+    # the sum of a rounded z and v_z, which cancels as u1 → 1
+    u1 = np.asarray(u1, dtype=np.float64)
+    w = u1 * (1.0 + vz)
+    rest = (1.0 - u1) * (1.0 + vz)  # 1 + v_z − w
+    sin_t = np.sqrt(np.clip(w * (rest + (1.0 - vz)), 0.0, 1.0))
+    hx, hy, hz = sin_t * np.cos(phi) + vx, sin_t * np.sin(phi) + vy, rest
     mx, my, mz = ax * hx, ay * hy, np.maximum(0.0, hz)
     norm = np.sqrt(mx * mx + my * my + mz * mz)
     return np.stack([mx / norm, my / norm, mz / norm], axis=-1)

@@ -58,10 +58,12 @@ def sample_visible_normal(ox, oy, oz, u1, u2, ax, ay):
     norm = math.sqrt(vx * vx + vy * vy + vz * vz)
     vx, vy, vz = vx / norm, vy / norm, vz / norm
     phi = 2.0 * math.pi * u2
-    w = u1 * (1.0 + vz)  # z = 1 − w, sin² = w (2 − w): well conditioned at the pole
-    z = 1.0 - w
-    sin_t = math.sqrt(min(max(w * (2.0 - w), 0.0), 1.0))
-    hx, hy, hz = sin_t * math.cos(phi) + vx, sin_t * math.sin(phi) + vy, z + vz
+    # z = 1 − w, sin² = w (2 − w), 2 − w and z + v_z without cancelling at either pole
+    # (microfacet.sample_visible_normal)
+    w = u1 * (1.0 + vz)
+    rest = (1.0 - u1) * (1.0 + vz)  # 1 + v_z − w
+    sin_t = math.sqrt(min(max(w * (rest + (1.0 - vz)), 0.0), 1.0))
+    hx, hy, hz = sin_t * math.cos(phi) + vx, sin_t * math.sin(phi) + vy, rest
     mx, my, mz = ax * hx, ay * hy, max(0.0, hz)
     norm = math.sqrt(mx * mx + my * my + mz * mz)
     return mx / norm, my / norm, mz / norm

@@ -1084,19 +1084,28 @@ def path_setup(
 
 
 def trace_samples(
-    setup: PathSetup, o: NDArray[np.float64], d: NDArray[np.float64], sample: NDArray[np.intp]
+    setup: PathSetup,
+    o: NDArray[np.float64],
+    d: NDArray[np.float64],
+    sample: NDArray[np.intp],
+    per_pixel: int = 1,
 ) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
     """(object id each camera ray hits first (−1: none), radiance (n, C) of its path in
     W·sr⁻¹·m⁻²·nm⁻¹ per channel of ``setup.columns``) of the camera rays ``o``, ``d``
     (n, 3) whose sample ids (random-number counters) are ``sample`` (n,); in batches of
-    :data:`BATCH_SAMPLES`. The compiled kernel traces them on the compiled backend, the
-    numpy integrator (:func:`trace_paths`: the same paths and image to rounding) on the
-    numpy one."""
+    :data:`BATCH_SAMPLES`. With ``per_pixel`` > 1 the rays are pixels' runs of that many
+    samples and the radiance is each run's sum, (n / per_pixel, C) (the compiled kernel
+    adds a pixel's paths into its row: no row per sample is written). The compiled kernel
+    traces them on the compiled backend, the numpy integrator (:func:`trace_paths`: the
+    same paths and image to rounding) on the numpy one."""
     if setup.backend == "compiled":
         from .path_compiled import trace_samples_compiled
 
-        return trace_samples_compiled(setup, o, d, sample)
-    return trace_samples_numpy(setup, o, d, sample)
+        return trace_samples_compiled(setup, o, d, sample, per_pixel)
+    ids, radiance = trace_samples_numpy(setup, o, d, sample)
+    if per_pixel > 1:
+        radiance = radiance.reshape(-1, per_pixel, radiance.shape[-1]).sum(axis=1)
+    return ids, radiance
 
 
 def trace_samples_numpy(
@@ -1139,8 +1148,9 @@ class PathTransport:
     per_pixel: int = 1
     """Camera samples per pixel the transport averages itself (1: it hands on every
     sample). Every column is linear in the radiance, so the box filter runs on the
-    radiance rows before the projections (a 64-spp tile projects 64 times fewer rows) and
-    the film stores the means as they are (``Samples.filtered``)."""
+    radiance before the projections (a 64-spp tile projects 64 times fewer rows; the
+    compiled kernel sums each pixel's paths in its row) and the film stores the means as
+    they are (``Samples.filtered``)."""
 
     @property
     def threads(self) -> int:
@@ -1166,10 +1176,10 @@ class PathTransport:
         self, o: NDArray[np.float64], d: NDArray[np.float64], sample: NDArray[np.int64]
     ) -> film.Samples:
         setup = self.setup
-        ids, radiance = trace_samples(setup, o, d, sample)
+        ids, radiance = trace_samples(setup, o, d, sample, self.per_pixel)
         filtered = self.per_pixel > 1
-        if filtered:
-            radiance = film.box_filter(radiance, self.per_pixel)
+        if filtered:  # the box filter: the pixels' means
+            radiance /= self.per_pixel
         columns = setup.columns
         colours = {}
         for model in self.models:

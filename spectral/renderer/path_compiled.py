@@ -309,11 +309,16 @@ def packed(setup) -> tuple:
 
 
 def trace_samples_compiled(
-    setup, o: NDArray[np.float64], d: NDArray[np.float64], sample: NDArray[np.intp]
+    setup,
+    o: NDArray[np.float64],
+    d: NDArray[np.float64],
+    sample: NDArray[np.intp],
+    per_pixel: int = 1,
 ) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
     """:func:`spectral.renderer.path.trace_samples` by the compiled kernel: (object id each
     camera ray hits first, −1: none; radiance (n, C) of its path, W·sr⁻¹·m⁻²·nm⁻¹ per
-    channel), in pieces on a thread per core (the kernel releases the GIL)."""
+    channel, or with ``per_pixel`` > 1 the sum of each run of that many, (n / per_pixel,
+    C)), in pieces of whole runs on a thread per core (the kernel releases the GIL)."""
     from ..backend import kernel_pool, kernel_threads
     from .path_kernel import path_kernel, path_scratch
     from .raycast import refuse_camera_in_glass
@@ -322,9 +327,11 @@ def trace_samples_compiled(
     tables = packed(setup)
     films = True if has_films(setup.scene) else None  # the kernel's specialisation
     n = len(o)
+    if n % per_pixel:
+        raise ValueError(f"{n} camera samples are not runs of {per_pixel} per pixel")
     o, d = _c(o), _c(d)
     sample = _c(sample, np.int64)
-    radiance = np.zeros((n, setup.tables.background.shape[-1]))
+    radiance = np.zeros((n // per_pixel, setup.tables.background.shape[-1]))
     ids = np.empty(n, dtype=np.int64)
     front = np.empty(n, dtype=np.bool_)
     count = min(kernel_threads(), max(1, n // MIN_PIECE))
@@ -333,16 +340,19 @@ def trace_samples_compiled(
 
     def piece(s: int, e: int) -> None:
         scratch = path_scratch(radiance, mat, prm)
+        rows = radiance[s // per_pixel : e // per_pixel]
         path_kernel(
-            o[s:e], d[s:e], sample[s:e], *tables, radiance[s:e], ids[s:e], front[s:e], films,
-            *scratch,
+            o[s:e], d[s:e], sample[s:e], *tables, rows, per_pixel, ids[s:e], front[s:e],
+            films, *scratch,
         )  # fmt: skip
 
     if count == 1:
         piece(0, n)
     else:
         pieces = min(PIECES_PER_THREAD * count, max(1, n // MIN_PIECE))
-        bounds = np.linspace(0, n, pieces + 1).astype(np.int64)
+        # whole pixels in each piece: two threads never add into one row
+        runs = np.linspace(0, n // per_pixel, pieces + 1).astype(np.int64)
+        bounds = runs * per_pixel
         pool = kernel_pool()  # shared: the other tile thread's pieces run there too
         futures = [pool.submit(piece, bounds[i], bounds[i + 1]) for i in range(pieces)]
         for future in futures:

@@ -944,12 +944,13 @@ def path_scratch(out, mat, prm) -> tuple:
 
 @njit(**{**JIT, "_nrt": False})
 def path_kernel(
-    o, d, sample, bvh, geo, mat, lights, emit, prm, out, first_object, first_front, films,
-    beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t, through, frame_light,
-    frame_lobe, frame_diffuse, frame_matrix, shadow, spare,
+    o, d, sample, bvh, geo, mat, lights, emit, prm, out, per_pixel, first_object, first_front,
+    films, beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t, through,
+    frame_light, frame_lobe, frame_diffuse, frame_matrix, shadow, spare,
 ):  # fmt: skip
     """The paths of the camera rays ``o``, ``d`` (n, 3) whose sample ids (random-number
-    counters) are ``sample`` (n,): radiance added to ``out`` (n, C), the first hit's
+    counters) are ``sample`` (n,): radiance added to ``out`` (n / per_pixel, C), each run
+    of ``per_pixel`` rays (a pixel's samples) into one row, the first hit's
     object (−1: none) and side to ``first_object``, ``first_front`` (n,). ``films``: True
     where the scene has thin-film objects (shadow rays pass them), None where it has none
     (a specialisation without the film walk, the any-hit test alone). The rest are the
@@ -959,7 +960,7 @@ def path_kernel(
     time on the Cornell box)."""
     for r in range(o.shape[0]):
         first_object[r], first_front[r] = trace_path(
-            out[r], beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
+            out[r // per_pixel], beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
             through, frame_light, frame_lobe, frame_diffuse, frame_matrix, shadow, spare, films,
             bvh, geo, mat, lights, emit, prm, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2],
             sample[r],
