@@ -18,7 +18,7 @@ linker from numba's cache), so this script makes them readable itself:
 Printed: the timed render's samples by where they fell (each kernel, libm, numpy and BLAS,
 Python, the OS), those outside the kernels by symbol, and within the kernels by innermost
 source file, by innermost line (with its text) and by the kernel's own line the chain
-starts from (the path kernel: the call in its per-sample function). With the date, machine
+starts from (the path kernel: a line of its loop over the paths). With the date, machine
 and load. Needs ``perf`` (Debian's ``linux-perf``) and binutils' ``addr2line``.
 ``--bands`` instead prints the path kernel's samples/s on coarser grids (no perf).
 
@@ -228,19 +228,18 @@ def report_profile(work: Path, args) -> int:
             chains[(k, off)] = chain
     n = max(1, sum(inside.values()))
     by_file, by_line, by_root = collections.Counter(), collections.Counter(), collections.Counter()
-    depth = 2 if args.integrator == "path" else 1  # the path kernel's loop calls trace_path
     for key, count in inside.items():
         chain = chains.get(key) or ["?"]
         by_file[chain[0].rsplit(":", 1)[0]] += count
         by_line[chain[0]] += count
-        by_root[chain[-depth] if len(chain) >= depth else chain[-1]] += count
+        by_root[chain[-1]] += count
     print("within the kernels, by innermost source file:")
     for name, count in by_file.most_common(args.top):
         print(f"  {100 * count / n:5.1f} %  {name}")
     print("by innermost line:")
     for name, count in by_line.most_common(args.top):
         print(f"  {100 * count / n:5.1f} %  {name:40s} {source_text(name)}")
-    print("by the kernel's own line it is under (the path kernel: the call in trace_path):")
+    print("by the kernel's own line it is under:")
     for name, count in by_root.most_common(min(args.top, 10)):
         print(f"  {100 * count / n:5.1f} %  {name:40s} {source_text(name)}")
     print(f"load average at the end {load()}")

@@ -623,297 +623,6 @@ def _hero_weights(
     return p_reflect, eta_h
 
 
-@njit(forceinline=True, **DEVICE)
-def trace_path(
-    out, beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
-    through, frame_light, frame_lobe, frame_diffuse, frame_matrix, shadow, spare, films,
-    bvh, geo, mat, lights, emit, prm, ox, oy, oz, dx, dy, dz, sample,
-):  # fmt: skip
-    """Radiance of the path of one camera ray added to ``out`` (C,); returns (the object
-    its camera ray hits first, −1 for none; whether it met that object's front side).
-    The other arrays are the caller's scratch (see :func:`path_kernel`).
-
-    The light goes to a sink: ``out``, or past a fluorescent bounce that bounce's frame
-    (path.py's Frames): row j of ``frame_light`` gathers the light arriving at the j-th
-    fluorescent bounce, which ``frame_lobe`` ⊙ L + ``frame_diffuse`` ⊙ (D @ L), D the
-    matrix ``frame_matrix[j]``, returns to the sink before it when the path ends."""
-    key = prm.key
-    eps = prm.eps
-    n_channels = out.shape[0]
-    beta[:] = 1.0
-    sink = out
-    frames = 0
-    pdf_prev = np.inf
-    travelled = 0.0  # from the vertex pdf_prev belongs to to this ray's origin (films passed)
-    medium = -1
-    first_object, first_front = -1, False
-    for depth in range(prm.max_depth + 1):
-        k, t, prim = _nearest(
-            ox, oy, oz, dx, dy, dz, eps, np.inf, bvh.node_box, bvh.node_first,
-            bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes, bvh.kinds,
-            bvh.planes, stack, stack_t,
-        )  # fmt: skip
-        if depth == 0:
-            first_object = k
-        if medium >= 0:  # Beer–Lambert along the segment travelled in glass
-            length = t if k >= 0 else np.inf
-            body = geo.material[medium]
-            for c in range(n_channels):
-                kept = mat.transmittance[body, c] ** length
-                beta[c] *= kept if kept == kept else 0.0
-        if k < 0:
-            for c in range(n_channels):
-                seen = mat.background[c] if depth == 0 else mat.environment[c]
-                sink[c] += beta[c] * seen
-            break
-        px, py, pz = ox + t * dx, oy + t * dy, oz + t * dz
-        nx, ny, nz = surface_normal(geo, k, prim, ox, oy, oz, dx, dy, dz, t)
-        front = True
-        if _dot(nx, ny, nz, dx, dy, dz) > 0:  # shade the side the ray sees
-            nx, ny, nz = -nx, -ny, -nz
-            front = False
-        if depth == 0:
-            first_front = front
-        m = hit_material(geo, mat, k, px, py, pz)
-        if mat.emits[m] and (front or mat.two_sided[m]):
-            cos_l = abs(_dot(dx, dy, dz, nx, ny, nz))
-            reach = travelled + t  # from the last vertex that was not a film passed
-            pdf_light = geo.light_pdf[k] * reach**2 / max(cos_l, 1e-300)
-            w = power_heuristic(pdf_prev, pdf_light)
-            for c in range(n_channels):
-                sink[c] += beta[c] * mat.emission[m, c] * w
-        if depth == prm.max_depth:
-            break
-        wox, woy, woz = -dx, -dy, -dz
-        rx, ry, rz = reflect(dx, dy, dz, nx, ny, nz)  # the mirror of the view
-        kind = mat.kind[m]
-        rough = kind == KIND_CONDUCTOR and mat.roughness[m] >= MIN_ROUGHNESS
-        rough_glass = (
-            kind == KIND_DIELECTRIC and mat.roughness[m] >= MIN_ROUGHNESS and mat.eta[m] != 1.0
-        )  # path.py's rough_dielectrics: an index of 1 is ideal glass
-        if kind == KIND_PHONG:
-            _next_event(
-                sink, beta, acc, shadow, spare, films, bvh, geo, mat, lights, emit, prm, stack,
-                stack_t, key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry,
-                rz,
-            )  # fmt: skip
-        elif rough or rough_glass:
-            _next_event_rough(
-                sink, beta, acc, r_scratch, shadow, films, bvh, geo, mat, lights, emit, prm, stack,
-                stack_t, key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz,
-                rough_glass, medium == k,
-            )  # fmt: skip
-        # sample the next direction: weight (C) = f·cos/pdf, the pdf (inf: delta lobes)
-        off = prm.offset * eps
-        sx, sy, sz = px + nx * off, py + ny * off, pz + nz * off  # above the surface
-        pdf_new = np.inf
-        passed = False  # straight on through a thin film: a null event for MIS
-        remap = 0.0  # a fluorescent bounce's diffuse part f_d·cos/pdf (0: none)
-        u0 = sample_1d(prm.sampler, key, sample, depth, 0)
-        if kind == KIND_PHONG:
-            pd, pl, pm = mat.p_diffuse[m], mat.p_lobe[m], mat.p_mirror[m]
-            exponent, has_lobe = mat.exponent[m], mat.has_lobe[m]
-            u1, u2 = sample_2d(prm.sampler, key, sample, depth, 1)
-            use_lobe = u0 >= pd and u0 < pd + pl
-            use_mirror = u0 >= pd + pl and pm > 0
-            if use_mirror:
-                for c in range(n_channels):
-                    weight[c] = mat.mirror[m, c] / pm
-                ndx, ndy, ndz = rx, ry, rz
-            else:
-                if use_lobe:
-                    ndx, ndy, ndz = sample_lobe(rx, ry, rz, exponent, u1, u2)
-                else:
-                    ndx, ndy, ndz = sample_cosine(nx, ny, nz, u1, u2)
-                fd, fs = phong_factors(nx, ny, nz, rx, ry, rz, ndx, ndy, ndz, exponent, has_lobe)
-                p = phong_pdf(nx, ny, nz, rx, ry, rz, ndx, ndy, ndz, exponent, pd, pl)
-                scale = 1.0 / p if p > 0 else 0.0
-                fds, fss = fd * scale, fs * scale
-                if mat.fluorescent[m] >= 0:  # the diffuse part acts through the matrix
-                    remap = fds
-                    for c in range(n_channels):
-                        weight[c] = mat.specular[m, c] * fss if has_lobe else 0.0
-                elif has_lobe:
-                    for c in range(n_channels):
-                        weight[c] = mat.diffuse[m, c] * fds + mat.specular[m, c] * fss
-                else:
-                    for c in range(n_channels):
-                        weight[c] = mat.diffuse[m, c] * fds
-                pdf_new = p
-        elif rough:  # a visible normal drawn from the view; F at it per channel, G₂/G₁
-            u1, u2 = sample_2d(prm.sampler, key, sample, depth, 1)
-            ndx, ndy, ndz, g, cos_om, pdf_new = sample_rough(
-                nx, ny, nz, wox, woy, woz, mat.roughness[m], u1, u2
-            )
-            _conductor_reflectance(mat, m, cos_om, _film_thickness(mat, m, px, py, pz), weight)
-            for c in range(n_channels):
-                weight[c] *= g
-        elif rough_glass:  # path.py's _scatter_rough_glass: reflect about m or refract through it
-            u1, u2 = sample_2d(prm.sampler, key, sample, depth, 1)
-            alpha = mat.roughness[m]
-            leaving = medium == k
-            n_one = mat.eta[m]
-            eta_one = n_one if leaving else 1.0 / n_one
-            mx, my, mz, cos_om = sample_rough_glass(nx, ny, nz, wox, woy, woz, alpha, u1, u2)
-            _rough_reflectance(mat, m, True, leaving, cos_om, np.nan, r_scratch)
-            p_reflect = fresnel_dielectric(cos_om, eta_one)
-            p_mis = p_reflect
-            if mat.dispersive[m]:
-                u3 = sample_1d(prm.sampler, key, sample, depth, 3)
-                hero = min(int(u3 * mat.n_bands.shape[1]), mat.n_bands.shape[1] - 1)
-                p_reflect, eta_one = _hero_weights(
-                    mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving, cos_om, hero,
-                    -1.0,
-                )  # fmt: skip
-            take_reflect = u0 < p_reflect
-            if take_reflect:
-                for c in range(n_channels):
-                    weight[c] = _nan_to_num(r_scratch[c] / p_reflect)
-                ndx, ndy, ndz = reflect(dx, dy, dz, mx, my, mz)
-            else:
-                if not mat.dispersive[m]:
-                    for c in range(n_channels):
-                        weight[c] = _nan_to_num((1.0 - r_scratch[c]) / (1.0 - p_reflect))
-                ndx, ndy, ndz = refract(dx, dy, dz, mx, my, mz, eta_one)
-                sx, sy, sz = px - nx * off, py - ny * off, pz - nz * off  # below
-                medium = -1 if leaving else k
-            g, p = rough_glass_weight(
-                nx, ny, nz, wox, woy, woz, ndx, ndy, ndz, alpha, eta_one, take_reflect
-            )
-            for c in range(n_channels):
-                weight[c] *= g
-            if take_reflect:
-                pdf_new = p_mis * p
-            elif leaving and not mat.dispersive[m]:  # weighed against _next_event_through
-                pdf_new = (1.0 - p_mis) * p
-            else:
-                pdf_new = np.inf
-        elif kind == KIND_MIRROR or kind == KIND_CONDUCTOR:
-            ndx, ndy, ndz = rx, ry, rz
-            cos_o = abs(_dot(wox, woy, woz, nx, ny, nz))
-            if kind == KIND_MIRROR:
-                for c in range(n_channels):
-                    weight[c] = mat.mirror[m, c]
-            else:  # the Fresnel reflectance, or a film's over the metal
-                thickness = _film_thickness(mat, m, px, py, pz)
-                _conductor_reflectance(mat, m, cos_o, thickness, weight)
-        elif kind == KIND_THIN_FILM:  # a film in air: reflect with R or pass on with 1 − R
-            cos_i = abs(_dot(wox, woy, woz, nx, ny, nz))
-            thickness = _film_thickness(mat, m, px, py, pz)
-            p_reflect = _film_choice(mat, m, cos_i, thickness, FILM_IN_AIR, prm.min_film_choice)
-            take_reflect = u0 < p_reflect
-            for c in range(n_channels):
-                r = thin_film_reflectance(
-                    cos_i, mat.wavelength[c], thickness, mat.film_n[m, c], 1.0, 0.0, 1.0
-                )
-                weight[c] = r / p_reflect if take_reflect else (1.0 - r) / (1.0 - p_reflect)
-            if take_reflect:
-                ndx, ndy, ndz = rx, ry, rz
-            else:  # keep the last vertex's pdf: next-event estimation passes films too
-                ndx, ndy, ndz = dx, dy, dz
-                sx, sy, sz = px - nx * off, py - ny * off, pz - nz * off  # below
-                pdf_new = pdf_prev
-                passed = True
-        else:  # glass: Fresnel reflection or Snell refraction, chosen by R
-            leaving = medium == k
-            cos_i = abs(_dot(wox, woy, woz, nx, ny, nz))
-            n_one = mat.eta[m]
-            eta_one = n_one if leaving else 1.0 / n_one
-            thickness = _film_thickness(mat, m, px, py, pz)
-            coated = thickness == thickness
-            for c in range(n_channels):
-                n_c = mat.n[m, c]
-                if coated:  # the film on the glass's outer face, met from either side
-                    r_scratch[c] = thin_film_reflectance(
-                        cos_i, mat.wavelength[c], thickness, mat.film_n[m, c],
-                        n_c if not leaving else 1.0, 0.0, n_c if leaving else 1.0,
-                    )  # fmt: skip
-                else:
-                    r_scratch[c] = fresnel_dielectric(cos_i, n_c if leaving else 1.0 / n_c)
-            p_film = -1.0
-            if coated:
-                faces = FILM_UNDER_GLASS if leaving else FILM_ON_GLASS
-                p_film = _film_choice(mat, m, cos_i, thickness, faces, prm.min_film_choice)
-            if mat.dispersive[m]:
-                u3 = sample_1d(prm.sampler, key, sample, depth, 3)
-                hero = min(int(u3 * mat.n_bands.shape[1]), mat.n_bands.shape[1] - 1)
-                p_reflect, eta_one = _hero_weights(
-                    mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving, cos_i, hero,
-                    p_film,
-                )  # fmt: skip
-            elif coated:
-                p_reflect = p_film
-            else:
-                p_reflect = fresnel_dielectric(cos_i, eta_one)
-            take_reflect = u0 < p_reflect
-            if take_reflect:
-                for c in range(n_channels):
-                    weight[c] = _nan_to_num(r_scratch[c] / p_reflect)
-                ndx, ndy, ndz = rx, ry, rz
-            else:
-                if not mat.dispersive[m]:
-                    for c in range(n_channels):
-                        weight[c] = _nan_to_num((1.0 - r_scratch[c]) / (1.0 - p_reflect))
-                ndx, ndy, ndz = refract(dx, dy, dz, nx, ny, nz, eta_one)
-                sx, sy, sz = px - nx * off, py - ny * off, pz - nz * off  # below
-                medium = -1 if leaving else k
-        # Russian roulette on a number of the material alone (every channel alike)
-        roulette = depth + 1 >= prm.rr_depth
-        q = mat.survival[m]
-        if roulette and not sample_1d(prm.sampler, key, sample, depth, 7) < q:
-            break
-        if remap > 0:  # a fluorescent bounce opens a frame; the path goes on with 1
-            broken, carried = False, False
-            for c in range(n_channels):
-                lobe = beta[c] * weight[c]
-                diffuse = beta[c] * remap
-                frame_lobe[frames, c] = lobe
-                frame_diffuse[frames, c] = diffuse
-                frame_light[frames, c] = 0.0
-                broken |= (lobe != lobe) | (diffuse != diffuse)
-                carried |= (lobe > 0.0) | (diffuse > 0.0)
-            if broken or not carried:
-                break
-            frame_matrix[frames] = mat.fluorescent[m]
-            sink = frame_light[frames]
-            frames += 1
-            fresh = 1.0 / q if roulette else 1.0
-            for c in range(n_channels):
-                beta[c] = fresh
-            ox, oy, oz, dx, dy, dz = sx, sy, sz, ndx, ndy, ndz
-            pdf_prev = pdf_new
-            travelled = 0.0
-            continue
-        # numpy drops a path whose throughput has a nan or no channel above 0
-        # (max(initial=0) > 0): flags or-ed without branches, the roulette test out of
-        # the loop (a branch per channel on the running max cost 25 % of this function)
-        broken, carried = False, False
-        if roulette:
-            for c in range(n_channels):
-                b = beta[c] * weight[c] / q
-                beta[c] = b
-                broken |= b != b
-                carried |= b > 0.0
-        else:
-            for c in range(n_channels):
-                b = beta[c] * weight[c]
-                beta[c] = b
-                broken |= b != b
-                carried |= b > 0.0
-        if broken or not carried:
-            break
-        ox, oy, oz, dx, dy, dz = sx, sy, sz, ndx, ndy, ndz
-        pdf_prev = pdf_new
-        travelled = travelled + t if passed else 0.0
-    for j in range(frames - 1, -1, -1):  # each frame's light through its bounce, latest first
-        light = frame_light[j]
-        reradiated(mat.reradiation, mat.reradiation_span, frame_matrix[j], light, through)
-        parent = out if j == 0 else frame_light[j - 1]
-        for c in range(n_channels):
-            parent[c] += frame_lobe[j, c] * light[c] + frame_diffuse[j, c] * through[c]
-    return first_object, first_front
-
-
 def path_scratch(out, mat, prm) -> tuple:
     """The path kernel's per-sample arrays for radiance rows ``out`` (n, C) and the
     scene's tables ``mat``, ``prm`` (the kernel allocates nothing: it runs without numba's
@@ -944,24 +653,310 @@ def path_scratch(out, mat, prm) -> tuple:
 
 @njit(**{**JIT, "_nrt": False})
 def path_kernel(
-    o, d, sample, bvh, geo, mat, lights, emit, prm, out, per_pixel, first_object, first_front,
-    films, beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t, through,
-    frame_light, frame_lobe, frame_diffuse, frame_matrix, shadow, spare,
+    o, d, samples, bvh, geo, mat, lights, emit, prm, rows, per_pixel, first_objects,
+    first_fronts, films, beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
+    through, frame_light, frame_lobe, frame_diffuse, frame_matrix, shadow, spare,
 ):  # fmt: skip
     """The paths of the camera rays ``o``, ``d`` (n, 3) whose sample ids (random-number
-    counters) are ``sample`` (n,): radiance added to ``out`` (n / per_pixel, C), each run
-    of ``per_pixel`` rays (a pixel's samples) into one row, the first hit's
-    object (−1: none) and side to ``first_object``, ``first_front`` (n,). ``films``: True
-    where the scene has thin-film objects (shadow rays pass them), None where it has none
-    (a specialisation without the film walk, the any-hit test alone). The rest are the
-    per-sample arrays of :func:`path_scratch`: the kernel allocates nothing, so it runs
-    without numba's reference counts, and trace_path is inlined by LLVM in a loop that
-    counts none (a call per sample pushed the ~70 tables' fields: 12 % of the kernel's own
-    time on the Cornell box)."""
-    for r in range(o.shape[0]):
-        first_object[r], first_front[r] = trace_path(
-            out[r // per_pixel], beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
-            through, frame_light, frame_lobe, frame_diffuse, frame_matrix, shadow, spare, films,
-            bvh, geo, mat, lights, emit, prm, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2],
-            sample[r],
-        )  # fmt: skip
+    counters) are ``samples`` (n,): radiance added to ``rows`` (n / per_pixel, C), each
+    run of ``per_pixel`` rays (a pixel's samples) into one row, the object each camera ray
+    hits first (−1: none) and whether it met its front side to ``first_objects``,
+    ``first_fronts`` (n,). ``films``: True where the scene has thin-film objects (shadow
+    rays pass them), None where it has none (a specialisation without the film walk, the
+    any-hit test alone). The rest are the per-sample arrays of :func:`path_scratch`: the
+    kernel allocates nothing, so it runs without numba's reference counts.
+
+    One function, the path's loop in the rays' loop: a path function of its own, inlined
+    by LLVM, was optimised and compiled to machine code once for itself before the kernel
+    inlined it (4.4 of a first compile's CPU s, 30 MiB of its peak), and a call per sample
+    pushed the ~70 tables' fields (12 % of the kernel's own time on the Cornell box).
+
+    A path's light goes to a sink: its pixel's row ``out``, or past a fluorescent bounce
+    that bounce's frame (path.py's Frames): row j of ``frame_light`` gathers the light
+    arriving at the j-th fluorescent bounce, which ``frame_lobe`` ⊙ L + ``frame_diffuse``
+    ⊙ (D @ L), D the matrix ``frame_matrix[j]``, returns to the sink before it when the
+    path ends."""
+    for ray in range(o.shape[0]):
+        out = rows[ray // per_pixel]
+        ox, oy, oz = o[ray, 0], o[ray, 1], o[ray, 2]
+        dx, dy, dz = d[ray, 0], d[ray, 1], d[ray, 2]
+        sample = samples[ray]
+        key = prm.key
+        eps = prm.eps
+        n_channels = out.shape[0]
+        beta[:] = 1.0
+        sink = out
+        frames = 0
+        pdf_prev = np.inf
+        travelled = 0.0  # from the vertex pdf_prev belongs to to this ray's origin (films passed)
+        medium = -1
+        first_object, first_front = -1, False
+        for depth in range(prm.max_depth + 1):
+            k, t, prim = _nearest(
+                ox, oy, oz, dx, dy, dz, eps, np.inf, bvh.node_box, bvh.node_first,
+                bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes, bvh.kinds,
+                bvh.planes, stack, stack_t,
+            )  # fmt: skip
+            if depth == 0:
+                first_object = k
+            if medium >= 0:  # Beer–Lambert along the segment travelled in glass
+                length = t if k >= 0 else np.inf
+                body = geo.material[medium]
+                for c in range(n_channels):
+                    kept = mat.transmittance[body, c] ** length
+                    beta[c] *= kept if kept == kept else 0.0
+            if k < 0:
+                for c in range(n_channels):
+                    seen = mat.background[c] if depth == 0 else mat.environment[c]
+                    sink[c] += beta[c] * seen
+                break
+            px, py, pz = ox + t * dx, oy + t * dy, oz + t * dz
+            nx, ny, nz = surface_normal(geo, k, prim, ox, oy, oz, dx, dy, dz, t)
+            front = True
+            if _dot(nx, ny, nz, dx, dy, dz) > 0:  # shade the side the ray sees
+                nx, ny, nz = -nx, -ny, -nz
+                front = False
+            if depth == 0:
+                first_front = front
+            m = hit_material(geo, mat, k, px, py, pz)
+            if mat.emits[m] and (front or mat.two_sided[m]):
+                cos_l = abs(_dot(dx, dy, dz, nx, ny, nz))
+                reach = travelled + t  # from the last vertex that was not a film passed
+                pdf_light = geo.light_pdf[k] * reach**2 / max(cos_l, 1e-300)
+                w = power_heuristic(pdf_prev, pdf_light)
+                for c in range(n_channels):
+                    sink[c] += beta[c] * mat.emission[m, c] * w
+            if depth == prm.max_depth:
+                break
+            wox, woy, woz = -dx, -dy, -dz
+            rx, ry, rz = reflect(dx, dy, dz, nx, ny, nz)  # the mirror of the view
+            kind = mat.kind[m]
+            rough = kind == KIND_CONDUCTOR and mat.roughness[m] >= MIN_ROUGHNESS
+            rough_glass = (
+                kind == KIND_DIELECTRIC and mat.roughness[m] >= MIN_ROUGHNESS and mat.eta[m] != 1.0
+            )  # path.py's rough_dielectrics: an index of 1 is ideal glass
+            if kind == KIND_PHONG:
+                _next_event(
+                    sink, beta, acc, shadow, spare, films, bvh, geo, mat, lights, emit, prm, stack,
+                    stack_t, key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry,
+                    rz,
+                )  # fmt: skip
+            elif rough or rough_glass:
+                _next_event_rough(
+                    sink, beta, acc, r_scratch, shadow, films, bvh, geo, mat, lights, emit, prm,
+                    stack, stack_t, key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz,
+                    rough_glass, medium == k,
+                )  # fmt: skip
+            # sample the next direction: weight (C) = f·cos/pdf, the pdf (inf: delta lobes)
+            off = prm.offset * eps
+            sx, sy, sz = px + nx * off, py + ny * off, pz + nz * off  # above the surface
+            pdf_new = np.inf
+            passed = False  # straight on through a thin film: a null event for MIS
+            remap = 0.0  # a fluorescent bounce's diffuse part f_d·cos/pdf (0: none)
+            u0 = sample_1d(prm.sampler, key, sample, depth, 0)
+            if kind == KIND_PHONG:
+                pd, pl, pm = mat.p_diffuse[m], mat.p_lobe[m], mat.p_mirror[m]
+                exponent, has_lobe = mat.exponent[m], mat.has_lobe[m]
+                u1, u2 = sample_2d(prm.sampler, key, sample, depth, 1)
+                use_lobe = u0 >= pd and u0 < pd + pl
+                use_mirror = u0 >= pd + pl and pm > 0
+                if use_mirror:
+                    for c in range(n_channels):
+                        weight[c] = mat.mirror[m, c] / pm
+                    ndx, ndy, ndz = rx, ry, rz
+                else:
+                    if use_lobe:
+                        ndx, ndy, ndz = sample_lobe(rx, ry, rz, exponent, u1, u2)
+                    else:
+                        ndx, ndy, ndz = sample_cosine(nx, ny, nz, u1, u2)
+                    fd, fs = phong_factors(
+                        nx, ny, nz, rx, ry, rz, ndx, ndy, ndz, exponent, has_lobe
+                    )
+                    p = phong_pdf(nx, ny, nz, rx, ry, rz, ndx, ndy, ndz, exponent, pd, pl)
+                    scale = 1.0 / p if p > 0 else 0.0
+                    fds, fss = fd * scale, fs * scale
+                    if mat.fluorescent[m] >= 0:  # the diffuse part acts through the matrix
+                        remap = fds
+                        for c in range(n_channels):
+                            weight[c] = mat.specular[m, c] * fss if has_lobe else 0.0
+                    elif has_lobe:
+                        for c in range(n_channels):
+                            weight[c] = mat.diffuse[m, c] * fds + mat.specular[m, c] * fss
+                    else:
+                        for c in range(n_channels):
+                            weight[c] = mat.diffuse[m, c] * fds
+                    pdf_new = p
+            elif rough:  # a visible normal drawn from the view; F at it per channel, G₂/G₁
+                u1, u2 = sample_2d(prm.sampler, key, sample, depth, 1)
+                ndx, ndy, ndz, g, cos_om, pdf_new = sample_rough(
+                    nx, ny, nz, wox, woy, woz, mat.roughness[m], u1, u2
+                )
+                _conductor_reflectance(mat, m, cos_om, _film_thickness(mat, m, px, py, pz), weight)
+                for c in range(n_channels):
+                    weight[c] *= g
+            elif (
+                rough_glass
+            ):  # path.py's _scatter_rough_glass: reflect about m or refract through it
+                u1, u2 = sample_2d(prm.sampler, key, sample, depth, 1)
+                alpha = mat.roughness[m]
+                leaving = medium == k
+                n_one = mat.eta[m]
+                eta_one = n_one if leaving else 1.0 / n_one
+                mx, my, mz, cos_om = sample_rough_glass(nx, ny, nz, wox, woy, woz, alpha, u1, u2)
+                _rough_reflectance(mat, m, True, leaving, cos_om, np.nan, r_scratch)
+                p_reflect = fresnel_dielectric(cos_om, eta_one)
+                p_mis = p_reflect
+                if mat.dispersive[m]:
+                    u3 = sample_1d(prm.sampler, key, sample, depth, 3)
+                    hero = min(int(u3 * mat.n_bands.shape[1]), mat.n_bands.shape[1] - 1)
+                    p_reflect, eta_one = _hero_weights(
+                        mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving, cos_om, hero,
+                        -1.0,
+                    )  # fmt: skip
+                take_reflect = u0 < p_reflect
+                if take_reflect:
+                    for c in range(n_channels):
+                        weight[c] = _nan_to_num(r_scratch[c] / p_reflect)
+                    ndx, ndy, ndz = reflect(dx, dy, dz, mx, my, mz)
+                else:
+                    if not mat.dispersive[m]:
+                        for c in range(n_channels):
+                            weight[c] = _nan_to_num((1.0 - r_scratch[c]) / (1.0 - p_reflect))
+                    ndx, ndy, ndz = refract(dx, dy, dz, mx, my, mz, eta_one)
+                    sx, sy, sz = px - nx * off, py - ny * off, pz - nz * off  # below
+                    medium = -1 if leaving else k
+                g, p = rough_glass_weight(
+                    nx, ny, nz, wox, woy, woz, ndx, ndy, ndz, alpha, eta_one, take_reflect
+                )
+                for c in range(n_channels):
+                    weight[c] *= g
+                if take_reflect:
+                    pdf_new = p_mis * p
+                elif leaving and not mat.dispersive[m]:  # weighed against _next_event_through
+                    pdf_new = (1.0 - p_mis) * p
+                else:
+                    pdf_new = np.inf
+            elif kind == KIND_MIRROR or kind == KIND_CONDUCTOR:
+                ndx, ndy, ndz = rx, ry, rz
+                cos_o = abs(_dot(wox, woy, woz, nx, ny, nz))
+                if kind == KIND_MIRROR:
+                    for c in range(n_channels):
+                        weight[c] = mat.mirror[m, c]
+                else:  # the Fresnel reflectance, or a film's over the metal
+                    thickness = _film_thickness(mat, m, px, py, pz)
+                    _conductor_reflectance(mat, m, cos_o, thickness, weight)
+            elif kind == KIND_THIN_FILM:  # a film in air: reflect with R or pass on with 1 − R
+                cos_i = abs(_dot(wox, woy, woz, nx, ny, nz))
+                thickness = _film_thickness(mat, m, px, py, pz)
+                p_reflect = _film_choice(mat, m, cos_i, thickness, FILM_IN_AIR, prm.min_film_choice)
+                take_reflect = u0 < p_reflect
+                for c in range(n_channels):
+                    r = thin_film_reflectance(
+                        cos_i, mat.wavelength[c], thickness, mat.film_n[m, c], 1.0, 0.0, 1.0
+                    )
+                    weight[c] = r / p_reflect if take_reflect else (1.0 - r) / (1.0 - p_reflect)
+                if take_reflect:
+                    ndx, ndy, ndz = rx, ry, rz
+                else:  # keep the last vertex's pdf: next-event estimation passes films too
+                    ndx, ndy, ndz = dx, dy, dz
+                    sx, sy, sz = px - nx * off, py - ny * off, pz - nz * off  # below
+                    pdf_new = pdf_prev
+                    passed = True
+            else:  # glass: Fresnel reflection or Snell refraction, chosen by R
+                leaving = medium == k
+                cos_i = abs(_dot(wox, woy, woz, nx, ny, nz))
+                n_one = mat.eta[m]
+                eta_one = n_one if leaving else 1.0 / n_one
+                thickness = _film_thickness(mat, m, px, py, pz)
+                coated = thickness == thickness
+                for c in range(n_channels):
+                    n_c = mat.n[m, c]
+                    if coated:  # the film on the glass's outer face, met from either side
+                        r_scratch[c] = thin_film_reflectance(
+                            cos_i, mat.wavelength[c], thickness, mat.film_n[m, c],
+                            n_c if not leaving else 1.0, 0.0, n_c if leaving else 1.0,
+                        )  # fmt: skip
+                    else:
+                        r_scratch[c] = fresnel_dielectric(cos_i, n_c if leaving else 1.0 / n_c)
+                p_film = -1.0
+                if coated:
+                    faces = FILM_UNDER_GLASS if leaving else FILM_ON_GLASS
+                    p_film = _film_choice(mat, m, cos_i, thickness, faces, prm.min_film_choice)
+                if mat.dispersive[m]:
+                    u3 = sample_1d(prm.sampler, key, sample, depth, 3)
+                    hero = min(int(u3 * mat.n_bands.shape[1]), mat.n_bands.shape[1] - 1)
+                    p_reflect, eta_one = _hero_weights(
+                        mat, prm, weight, r_scratch, angle, tir, agreeing, m, leaving, cos_i, hero,
+                        p_film,
+                    )  # fmt: skip
+                elif coated:
+                    p_reflect = p_film
+                else:
+                    p_reflect = fresnel_dielectric(cos_i, eta_one)
+                take_reflect = u0 < p_reflect
+                if take_reflect:
+                    for c in range(n_channels):
+                        weight[c] = _nan_to_num(r_scratch[c] / p_reflect)
+                    ndx, ndy, ndz = rx, ry, rz
+                else:
+                    if not mat.dispersive[m]:
+                        for c in range(n_channels):
+                            weight[c] = _nan_to_num((1.0 - r_scratch[c]) / (1.0 - p_reflect))
+                    ndx, ndy, ndz = refract(dx, dy, dz, nx, ny, nz, eta_one)
+                    sx, sy, sz = px - nx * off, py - ny * off, pz - nz * off  # below
+                    medium = -1 if leaving else k
+            # Russian roulette on a number of the material alone (every channel alike)
+            roulette = depth + 1 >= prm.rr_depth
+            q = mat.survival[m]
+            if roulette and not sample_1d(prm.sampler, key, sample, depth, 7) < q:
+                break
+            if remap > 0:  # a fluorescent bounce opens a frame; the path goes on with 1
+                broken, carried = False, False
+                for c in range(n_channels):
+                    lobe = beta[c] * weight[c]
+                    diffuse = beta[c] * remap
+                    frame_lobe[frames, c] = lobe
+                    frame_diffuse[frames, c] = diffuse
+                    frame_light[frames, c] = 0.0
+                    broken |= (lobe != lobe) | (diffuse != diffuse)
+                    carried |= (lobe > 0.0) | (diffuse > 0.0)
+                if broken or not carried:
+                    break
+                frame_matrix[frames] = mat.fluorescent[m]
+                sink = frame_light[frames]
+                frames += 1
+                fresh = 1.0 / q if roulette else 1.0
+                for c in range(n_channels):
+                    beta[c] = fresh
+                ox, oy, oz, dx, dy, dz = sx, sy, sz, ndx, ndy, ndz
+                pdf_prev = pdf_new
+                travelled = 0.0
+                continue
+            # numpy drops a path whose throughput has a nan or no channel above 0
+            # (max(initial=0) > 0): flags or-ed without branches, the roulette test out of
+            # the loop (a branch per channel on the running max cost 25 % of this function)
+            broken, carried = False, False
+            if roulette:
+                for c in range(n_channels):
+                    b = beta[c] * weight[c] / q
+                    beta[c] = b
+                    broken |= b != b
+                    carried |= b > 0.0
+            else:
+                for c in range(n_channels):
+                    b = beta[c] * weight[c]
+                    beta[c] = b
+                    broken |= b != b
+                    carried |= b > 0.0
+            if broken or not carried:
+                break
+            ox, oy, oz, dx, dy, dz = sx, sy, sz, ndx, ndy, ndz
+            pdf_prev = pdf_new
+            travelled = travelled + t if passed else 0.0
+        for j in range(frames - 1, -1, -1):  # each frame's light through its bounce, latest first
+            light = frame_light[j]
+            reradiated(mat.reradiation, mat.reradiation_span, frame_matrix[j], light, through)
+            parent = out if j == 0 else frame_light[j - 1]
+            for c in range(n_channels):
+                parent[c] += frame_lobe[j, c] * light[c] + frame_diffuse[j, c] * through[c]
+        first_objects[ray], first_fronts[ray] = first_object, first_front
