@@ -556,6 +556,26 @@ def test_a_pixels_samples_summed_are_its_samples_rows_summed(backend):
             trace_samples_compiled(setup, o[:12], d[:12], sample[:12], per_pixel=5)
 
 
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_a_pixels_y_sums_are_its_samples_y_summed(backend):
+    """trace_pixel_sums: each pixel's Σ Y and Σ Y² (Y = L·w, a progressive pass's noise
+    estimate) are those of its samples' own rows; the radiance sums as trace_samples'."""
+    sc = cornell((16, 16), samples=5)
+    setup = path_setup(sc, ("spectral", "rgb"), None, False, sc.camera, backend=backend)
+    assert setup.backend == backend
+    o, d = sc.camera.sample_rays(0, 256)
+    sample = np.arange(len(o))
+    weights = np.linspace(0.0, 1.0, setup.tables.background.shape[-1])
+    each_ids, each = path.trace_samples(setup, o, d, sample)
+    ids, summed, y_sums = path.trace_pixel_sums(setup, o, d, sample, 5, weights)
+    np.testing.assert_array_equal(ids, each_ids)
+    y = (each @ weights).reshape(256, 5)
+    assert y.max() > 0 and y_sums.shape == (256, 2)
+    np.testing.assert_allclose(y_sums[:, 0], y.sum(axis=1), rtol=1e-12)
+    np.testing.assert_allclose(y_sums[:, 1], (y * y).sum(axis=1), rtol=1e-12)
+    np.testing.assert_allclose(summed, each.reshape(256, 5, -1).sum(axis=1), rtol=1e-12)
+
+
 def test_camera_inside_glass_is_still_refused():
     sc = dispersive_glass(0.05)
     camera = replace(sc.camera, position=np.array([-0.8, 0.0, 0.1]))

@@ -131,13 +131,16 @@ class Samples:
     (n, 3) each model's linear colour in the render's colour unit (the camera's channel
     :data:`CAMERA`: (n, 4) photo-electrons and photons on axis), ``spectra`` (n, Nλ)
     spectral values (W·sr⁻¹·m⁻²·nm⁻¹ in the physical flavour) when the render keeps them.
-    ``filtered``: the colours and spectra are already each pixel's mean, (pixels, …) (the
-    transport applied the box filter); the object ids are still per sample."""
+    ``summed``: the colours and spectra are each pixel's sums over its samples, (pixels,
+    …) (the box filter's sums, taken by the transport); the object ids are still per
+    sample. ``luminance`` (pixels, 2): each pixel's Σ Y and Σ Y² over its samples of the
+    noise model's Y, where the transport was asked for them (progressive passes)."""
 
     object: NDArray[np.intp]
     colours: dict[str, NDArray[np.float64]]
     spectra: NDArray[np.float64] | None = None
-    filtered: bool = False
+    summed: bool = False
+    luminance: NDArray[np.float64] | None = None
 
 
 class Film:
@@ -199,25 +202,25 @@ class Film:
         return width * height, per_tile
 
     def add(
-        self, model: str, start: int, stop: int, colours: NDArray, filtered: bool = False
+        self, model: str, start: int, stop: int, colours: NDArray, summed: bool = False
     ) -> None:
         """Store the pixels [start, stop) of ``model``'s image from its samples' colours,
         (pixels × samples, 3) in :meth:`Camera.sample_rays` order, by the box filter
         (``model`` :data:`CAMERA`: the samples' photo-electrons and photons, (…, 4), on
-        axis; the film applies the fall-off); ``filtered``: the colours are the pixels'
-        means already, (pixels, …)."""
-        pixels = colours if filtered else box_filter(colours, self.samples)
+        axis; the film applies the fall-off); ``summed``: the colours are the pixels'
+        sums over their samples, (pixels, …)."""
+        pixels = colours / self.samples if summed else box_filter(colours, self.samples)
         if model == CAMERA:
             with np.errstate(over="ignore"):  # beyond float32: the capture names the keys
                 self.photons.reshape(-1, 4)[start:stop] = self.sensor.off_axis(pixels, start, stop)
             return
         self.images[model].reshape(-1, 3)[start:stop] = pixels
 
-    def add_spectra(self, start: int, stop: int, values: NDArray, filtered: bool = False) -> None:
+    def add_spectra(self, start: int, stop: int, values: NDArray, summed: bool = False) -> None:
         """Store the pixels [start, stop) of the spectral image from the samples' spectral
-        values, (pixels × samples, Nλ), by the box filter (``filtered``: the pixels' means
-        already, (pixels, Nλ))."""
-        pixels = values if filtered else box_filter(values, self.samples)
+        values, (pixels × samples, Nλ), by the box filter (``summed``: the pixels' sums
+        over their samples, (pixels, Nλ))."""
+        pixels = values / self.samples if summed else box_filter(values, self.samples)
         self._planes.reshape(len(self._planes), -1)[:, start:stop] = pixels.T
 
     def add_samples(self, start: int, stop: int, samples: Samples) -> None:
@@ -225,9 +228,9 @@ class Film:
         :meth:`Camera.sample_rays` order)."""
         self.add_object_ids(start, stop, samples.object)
         for channel, colours in samples.colours.items():
-            self.add(channel, start, stop, colours, samples.filtered)
+            self.add(channel, start, stop, colours, samples.summed)
         if samples.spectra is not None:
-            self.add_spectra(start, stop, samples.spectra, samples.filtered)
+            self.add_spectra(start, stop, samples.spectra, samples.summed)
 
     def add_object_ids(self, start: int, stop: int, ids: NDArray[np.integer]) -> None:
         """Store the pixels [start, stop) of the object ids from the samples' hit object

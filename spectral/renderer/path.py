@@ -1108,6 +1108,28 @@ def trace_samples(
     return ids, radiance
 
 
+def trace_pixel_sums(
+    setup: PathSetup,
+    o: NDArray[np.float64],
+    d: NDArray[np.float64],
+    sample: NDArray[np.intp],
+    per_pixel: int,
+    y_weights: NDArray[np.float64],
+) -> tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`trace_samples` of pixels' runs of ``per_pixel`` samples, with each pixel's
+    sums of its paths' Y and Y² (n / per_pixel, 2), Y = L·``y_weights`` (C,) (a
+    progressive pass's noise estimate: the colours need only the pixels' sums)."""
+    if setup.backend == "compiled":
+        from .path_compiled import trace_pixel_sums_compiled
+
+        return trace_pixel_sums_compiled(setup, o, d, sample, per_pixel, y_weights)
+    ids, radiance = trace_samples_numpy(setup, o, d, sample)
+    y = radiance @ y_weights
+    runs = (-1, per_pixel)
+    y_sums = np.column_stack([y.reshape(runs).sum(axis=1), (y * y).reshape(runs).sum(axis=1)])
+    return ids, radiance.reshape(-1, per_pixel, radiance.shape[-1]).sum(axis=1), y_sums
+
+
 def trace_samples_numpy(
     setup: PathSetup, o: NDArray[np.float64], d: NDArray[np.float64], sample: NDArray[np.intp]
 ) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
@@ -1127,11 +1149,12 @@ def trace_samples_numpy(
 
 
 TILE_RADIANCE_BYTES = 8 << 20
-"""A batch's radiance rows at most, bytes (8 MiB: 16384 rays of the 61 bands of a 5 nm grid;
-the compiled kernel still splits a batch into 16 pieces of 1024 rays over two threads).
-Measured on the 256² Cornell box at 64 spp, 2 shared vCPUs, interleaved: peak RSS of the
-command 237 MiB at 8 MiB, 255 at 16 MiB, 274 at 32 MiB (65536 rays); the render 4–15 %
-slower at 8 MiB than at 32 (medians of 4, load 1–3; 16 MiB within the noise of 32)."""
+"""A batch's radiance rows at most, bytes, counted as one row per camera sample (8 MiB:
+16384 rays of the 61 bands of a 5 nm grid; the compiled kernel still splits a batch into
+16 pieces of 1024 rays over two threads). A progressive pass and the numpy backend hold a
+row per sample; a compiled one-shot render sums each pixel's samples in one row, and its
+batches of 65536 rays render no faster than of 16384 (the 256² Cornell box at 64 spp,
+best of 4 alternating renders in one process, 2026-12-25, load 1–2)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -1146,11 +1169,14 @@ class PathTransport:
     models: tuple[Model, ...]
     keep_spectra: bool
     per_pixel: int = 1
-    """Camera samples per pixel the transport averages itself (1: it hands on every
-    sample). Every column is linear in the radiance, so the box filter runs on the
-    radiance before the projections (a 64-spp tile projects 64 times fewer rows; the
-    compiled kernel sums each pixel's paths in its row) and the film stores the means as
-    they are (``Samples.filtered``)."""
+    """Camera samples per pixel the transport sums itself (1: it hands on every sample).
+    Every column is linear in the radiance, so the sums are taken of the radiance, before
+    the projections (a 64-spp tile projects 64 times fewer rows; the compiled kernel adds
+    each pixel's paths into its row), and handed on as sums (``Samples.summed``)."""
+    y_weights: NDArray[np.float64] | None = None
+    """Weights (C,) of the radiance columns whose sum is the noise model's Y: where given,
+    each pixel's Σ Y and Σ Y² over its samples come too (``Samples.luminance``; a
+    progressive pass's noise estimate)."""
 
     @property
     def threads(self) -> int:
@@ -1176,10 +1202,14 @@ class PathTransport:
         self, o: NDArray[np.float64], d: NDArray[np.float64], sample: NDArray[np.int64]
     ) -> film.Samples:
         setup = self.setup
-        ids, radiance = trace_samples(setup, o, d, sample, self.per_pixel)
-        filtered = self.per_pixel > 1
-        if filtered:  # the box filter: the pixels' means
-            radiance /= self.per_pixel
+        luminance = None
+        if self.y_weights is not None:
+            ids, radiance, luminance = trace_pixel_sums(
+                setup, o, d, sample, self.per_pixel, self.y_weights
+            )
+        else:
+            ids, radiance = trace_samples(setup, o, d, sample, self.per_pixel)
+        summed = self.per_pixel > 1 or luminance is not None
         columns = setup.columns
         colours = {}
         for model in self.models:
@@ -1188,7 +1218,7 @@ class PathTransport:
         spectra = radiance[:, columns["spectral"]] if self.keep_spectra else None
         if setup.sensor is not None:  # the spectral model's paths through the camera
             colours[film.CAMERA] = setup.sensor(radiance[:, columns["spectral"]])
-        return film.Samples(ids, colours, spectra, filtered)
+        return film.Samples(ids, colours, spectra, summed, luminance)
 
 
 def transport(request: RenderRequest) -> PathTransport:

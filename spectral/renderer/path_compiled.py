@@ -319,6 +319,20 @@ def trace_samples_compiled(
     camera ray hits first, −1: none; radiance (n, C) of its path, W·sr⁻¹·m⁻²·nm⁻¹ per
     channel, or with ``per_pixel`` > 1 the sum of each run of that many, (n / per_pixel,
     C)), in pieces of whole runs on a thread per core (the kernel releases the GIL)."""
+    ids, radiance, _ = trace_pixel_sums_compiled(setup, o, d, sample, per_pixel, None)
+    return ids, radiance
+
+
+def trace_pixel_sums_compiled(
+    setup,
+    o: NDArray[np.float64],
+    d: NDArray[np.float64],
+    sample: NDArray[np.intp],
+    per_pixel: int,
+    y_weights: NDArray[np.float64] | None,
+) -> tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`spectral.renderer.path.trace_pixel_sums` by the compiled kernel (and, with
+    ``y_weights`` None, :func:`trace_samples_compiled`: its third item is then empty)."""
     from ..backend import kernel_pool, kernel_threads
     from .path_kernel import path_kernel, path_scratch
     from .raycast import refuse_camera_in_glass
@@ -332,6 +346,8 @@ def trace_samples_compiled(
     o, d = _c(o), _c(d)
     sample = _c(sample, np.int64)
     radiance = np.zeros((n // per_pixel, setup.tables.background.shape[-1]))
+    weights = np.zeros(0) if y_weights is None else _c(y_weights)
+    y_sums = np.zeros((n // per_pixel if y_weights is not None else 0, 2))
     ids = np.empty(n, dtype=np.int64)
     front = np.empty(n, dtype=np.bool_)
     count = min(kernel_threads(), max(1, n // MIN_PIECE))
@@ -341,9 +357,10 @@ def trace_samples_compiled(
     def piece(s: int, e: int) -> None:
         scratch = path_scratch(radiance, mat, prm)
         rows = radiance[s // per_pixel : e // per_pixel]
+        y_rows = y_sums[s // per_pixel : e // per_pixel] if len(y_sums) else y_sums
         path_kernel(
-            o[s:e], d[s:e], sample[s:e], *tables, rows, per_pixel, ids[s:e], front[s:e],
-            films, *scratch,
+            o[s:e], d[s:e], sample[s:e], *tables, rows, per_pixel, weights, y_rows, ids[s:e],
+            front[s:e], films, *scratch,
         )  # fmt: skip
 
     if count == 1:
@@ -360,4 +377,4 @@ def trace_samples_compiled(
     from .raycast import Hits
 
     refuse_camera_in_glass(setup.scene, Hits(ids, None, None, front))
-    return ids.astype(np.intp), radiance
+    return ids.astype(np.intp), radiance, y_sums

@@ -648,20 +648,25 @@ def path_scratch(out, mat, prm) -> tuple:
         np.empty(count_f, dtype=np.int64),  # frame_matrix
         np.empty(n_channels),  # shadow: a shadow ray's transmittance through thin films
         np.empty((2, n_channels)),  # spare
+        np.empty(n_channels),  # path_row: one path's radiance, where its Y is summed
     )
 
 
 @njit(**{**JIT, "_nrt": False})
 def path_kernel(
-    o, d, samples, bvh, geo, mat, lights, emit, prm, rows, per_pixel, first_objects,
-    first_fronts, films, beta, weight, acc, r_scratch, angle, tir, agreeing, stack, stack_t,
-    through, frame_light, frame_lobe, frame_diffuse, frame_matrix, shadow, spare,
+    o, d, samples, bvh, geo, mat, lights, emit, prm, rows, per_pixel, y_weights, y_sums,
+    first_objects, first_fronts, films, beta, weight, acc, r_scratch, angle, tir, agreeing,
+    stack, stack_t, through, frame_light, frame_lobe, frame_diffuse, frame_matrix, shadow,
+    spare, path_row,
 ):  # fmt: skip
     """The paths of the camera rays ``o``, ``d`` (n, 3) whose sample ids (random-number
     counters) are ``samples`` (n,): radiance added to ``rows`` (n / per_pixel, C), each
     run of ``per_pixel`` rays (a pixel's samples) into one row, the object each camera ray
     hits first (−1: none) and whether it met its front side to ``first_objects``,
-    ``first_fronts`` (n,). ``films``: True where the scene has thin-film objects (shadow
+    ``first_fronts`` (n,). Where ``y_weights`` (C,) is not empty, each path's Y = L·w and
+    Y² are added to its pixel's ``y_sums`` (n / per_pixel, 2) too (a progressive pass's
+    noise estimate; the path is traced into ``path_row`` (C,) first). ``films``: True where
+    the scene has thin-film objects (shadow
     rays pass them), None where it has none (a specialisation without the film walk, the
     any-hit test alone). The rest are the per-sample arrays of :func:`path_scratch`: the
     kernel allocates nothing, so it runs without numba's reference counts.
@@ -676,8 +681,14 @@ def path_kernel(
     arriving at the j-th fluorescent bounce, which ``frame_lobe`` ⊙ L + ``frame_diffuse``
     ⊙ (D @ L), D the matrix ``frame_matrix[j]``, returns to the sink before it when the
     path ends."""
+    luminance = y_weights.shape[0] > 0
     for ray in range(o.shape[0]):
-        out = rows[ray // per_pixel]
+        pixel = ray // per_pixel
+        if luminance:  # the path on its own, then into its pixel's row
+            out = path_row
+            out[:] = 0.0
+        else:
+            out = rows[pixel]
         ox, oy, oz = o[ray, 0], o[ray, 1], o[ray, 2]
         dx, dy, dz = d[ray, 0], d[ray, 1], d[ray, 2]
         sample = samples[ray]
@@ -960,3 +971,10 @@ def path_kernel(
             for c in range(n_channels):
                 parent[c] += frame_lobe[j, c] * light[c] + frame_diffuse[j, c] * through[c]
         first_objects[ray], first_fronts[ray] = first_object, first_front
+        if luminance:
+            y = 0.0
+            for c in range(n_channels):
+                rows[pixel, c] += out[c]
+                y += out[c] * y_weights[c]
+            y_sums[pixel, 0] += y
+            y_sums[pixel, 1] += y * y

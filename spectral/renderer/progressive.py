@@ -114,6 +114,16 @@ def noise_model(models: tuple[str, ...]) -> str:
     return "spectral" if "spectral" in models else models[0]
 
 
+def noise_weights(setup: PathSetup, model: str) -> NDArray[np.float64]:
+    """Weights (C,) of the radiance columns whose sum is ``model``'s Y (the Y row of the
+    output space's RGB → XYZ matrix, through the projection for the spectral model)."""
+    y_row = setup.projection.space.matrix_to_xyz[1]  # Y of the RGB model's linear colour
+    weights = np.zeros(setup.tables.background.shape[-1])
+    columns = setup.columns[model]
+    weights[columns] = setup.projection.matrix @ y_row if model == "spectral" else y_row
+    return weights
+
+
 def render_samples(
     setup: PathSetup,
     camera: Camera,
@@ -126,14 +136,12 @@ def render_samples(
     began = _clock()
     width, height = camera.resolution
     pixels, k = width * height, stop - start
-    projection = setup.projection
     y_model = noise_model(models)
-    y_row = projection.space.matrix_to_xyz[1]  # Y of the RGB model's linear colour
     channels = list(models) + ([film.CAMERA] if setup.sensor is not None else [])
     colour = {m: np.zeros((pixels, 4 if m == film.CAMERA else 3)) for m in channels}
     spectra = np.zeros((pixels, setup.scene.grid.count)) if keep_spectra else None
     y, y2 = np.zeros(pixels), np.zeros(pixels)
-    transport = PathTransport(setup, models, keep_spectra)
+    transport = PathTransport(setup, models, keep_spectra, k, noise_weights(setup, y_model))
     per_tile = max(1, TILE_PIXELS // k)
     spans = [(p0, min(pixels, p0 + per_tile)) for p0 in range(0, pixels, per_tile)]
 
@@ -142,18 +150,13 @@ def render_samples(
         return o, d, pass_sample_ids(np.arange(p0, p1), start, stop).ravel()
 
     def store(p0: int, p1: int, samples) -> None:  # the pass's per-pixel sums
-        for model, rgb in samples.colours.items():
-            summed = rgb.reshape(-1, k, rgb.shape[-1]).sum(axis=1)
+        for model, summed in samples.colours.items():
             if model == film.CAMERA:
                 summed = setup.sensor.off_axis(summed, p0, p1)
             colour[model][p0:p1] = summed
-            if model == y_model:
-                lum = rgb @ y_row
-                y[p0:p1] = lum.reshape(-1, k).sum(axis=1)
-                y2[p0:p1] = (lum * lum).reshape(-1, k).sum(axis=1)
+        y[p0:p1], y2[p0:p1] = samples.luminance[:, 0], samples.luminance[:, 1]
         if spectra is not None:
-            band = samples.spectra
-            spectra[p0:p1] = band.reshape(-1, k, band.shape[-1]).sum(axis=1)
+            spectra[p0:p1] = samples.spectra
 
     run_tiles(spans, len(spans), rays, store, transport, False)
     return FilmSums(k, colour, spectra, y, y2, _clock() - began)
