@@ -192,6 +192,20 @@ def _nan_to_num(x):
     return x
 
 
+@njit(forceinline=True, **DEVICE)
+def _branch_weights(weight, r_scratch, p_reflect, take_reflect, dispersive):
+    """A glass's branch weight per channel into ``weight``: R/p where the path reflects,
+    (1 − R)/(1 − p) where it refracts, R the channels' reflectance ``r_scratch`` and p
+    the branch's probability (nan and inf as np.nan_to_num makes them); a dispersive
+    glass's refraction keeps the hero weights already in ``weight``."""
+    if take_reflect:
+        for c in range(weight.shape[0]):
+            weight[c] = _nan_to_num(r_scratch[c] / p_reflect)
+    elif not dispersive:
+        for c in range(weight.shape[0]):
+            weight[c] = _nan_to_num((1.0 - r_scratch[c]) / (1.0 - p_reflect))
+
+
 # --- the scene's surfaces: normals, materials ------------------------------------------
 
 
@@ -825,14 +839,10 @@ def path_kernel(
                         -1.0,
                     )  # fmt: skip
                 take_reflect = u0 < p_reflect
+                _branch_weights(weight, r_scratch, p_reflect, take_reflect, mat.dispersive[m])
                 if take_reflect:
-                    for c in range(n_channels):
-                        weight[c] = _nan_to_num(r_scratch[c] / p_reflect)
                     ndx, ndy, ndz = reflect(dx, dy, dz, mx, my, mz)
                 else:
-                    if not mat.dispersive[m]:
-                        for c in range(n_channels):
-                            weight[c] = _nan_to_num((1.0 - r_scratch[c]) / (1.0 - p_reflect))
                     ndx, ndy, ndz = refract(dx, dy, dz, mx, my, mz, eta_one)
                     sx, sy, sz = px - nx * off, py - ny * off, pz - nz * off  # below
                     medium = -1 if leaving else k
@@ -905,14 +915,10 @@ def path_kernel(
                 else:
                     p_reflect = fresnel_dielectric(cos_i, eta_one)
                 take_reflect = u0 < p_reflect
+                _branch_weights(weight, r_scratch, p_reflect, take_reflect, mat.dispersive[m])
                 if take_reflect:
-                    for c in range(n_channels):
-                        weight[c] = _nan_to_num(r_scratch[c] / p_reflect)
                     ndx, ndy, ndz = rx, ry, rz
                 else:
-                    if not mat.dispersive[m]:
-                        for c in range(n_channels):
-                            weight[c] = _nan_to_num((1.0 - r_scratch[c]) / (1.0 - p_reflect))
                     ndx, ndy, ndz = refract(dx, dy, dz, nx, ny, nz, eta_one)
                     sx, sy, sz = px - nx * off, py - ny * off, pz - nz * off  # below
                     medium = -1 if leaving else k
