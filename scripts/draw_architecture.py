@@ -20,8 +20,8 @@ REPO = Path(__file__).resolve().parent.parent
 
 LAYERS = (
     ("_version", "errors", "units", "shipped_data", "progress", "files", "colour_science",
-     "colour_tables", "rng", "rng_kernel", "backend", "memory", "sweep", "validate",
-     "display_hooks"),
+     "colour_tables", "rng", "rng_kernel", "warps", "warps_kernel", "backend", "memory",
+     "sweep", "validate", "display_hooks"),
     ("optics",),
     ("spectra",),
     ("colorimetry",),

@@ -40,13 +40,15 @@ import math
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from numba import njit
 
 import spectral as sp
-from spectral import optics, rng
+from spectral import optics, rng, warps
 from spectral import rng_kernel as RK
+from spectral import warps_kernel as WK
 from spectral.backend import JIT
 from spectral.optics import fresnel_kernel as FK
 from spectral.optics import thin_film_kernel as TK
@@ -340,8 +342,8 @@ def _tangent_frame(a):
 
 
 @njit(**JIT_TEST)
-def _about(a, cos_t, phi):
-    return BK.about(a[0], a[1], a[2], cos_t, phi)
+def _about(a, cos_t, u):
+    return BK.about(a[0], a[1], a[2], cos_t, u)
 
 
 @njit(**JIT_TEST)
@@ -540,12 +542,12 @@ axes = st.one_of(units, st.sampled_from([(0.0, 0.0, 1.0), (0.0, 0.0, -1.0)]).map
 
 
 @SETTINGS
-@given(axes, st.floats(-1.0, 1.0), st.floats(0.0, 2 * math.pi))
-def test_tangent_frame_and_about_are_the_numpy_frame(axis, cos_t, phi):
+@given(axes, st.floats(-1.0, 1.0), st.floats(0.0, 1.0, exclude_max=True))
+def test_tangent_frame_and_about_are_the_numpy_frame(axis, cos_t, u):
     t, s = bsdf.tangent_frame(axis[None])
     close(_tangent_frame(axis), np.concatenate([t[0], s[0]]))
-    want = bsdf._about(axis[None], np.array([cos_t]), np.array([phi]))
-    close(_about(axis, cos_t, phi), want[0])
+    want = bsdf._about(axis[None], np.array([cos_t]), np.array([u]))
+    close(_about(axis, cos_t, u), want[0])
 
 
 @SETTINGS
@@ -559,7 +561,7 @@ def test_cosine_and_lobe_samples_are_the_numpy_samples(axis, u1, u2, exponent):
     # numpy's to 1 ulp, and the direction to numpy's formula from libm's cosine.
     cos_t = u1 ** (1.0 / (exponent + 1.0))
     np.testing.assert_array_max_ulp(np.array([cos_t]), u1a ** (1.0 / (exponent + 1.0)), maxulp=1)
-    want = bsdf._about(axis[None], np.array([cos_t]), 2.0 * np.pi * u2a)[0]
+    want = bsdf._about(axis[None], np.array([cos_t]), u2a)[0]
     close(_sample_lobe(axis, exponent, u1, u2), want)
 
 
@@ -1147,3 +1149,33 @@ def test_camera_rays_compiled_are_the_numpy_rays_bit_for_bit(kind, fov, w, h, sa
     ]:
         for a, b in zip(numpy_rays, compiled_rays, strict=True):
             np.testing.assert_array_equal(a, b)
+
+
+@njit(**JIT_TEST)
+def _unit_circle(u):
+    out = np.empty((u.shape[0], 2))
+    for i in range(u.shape[0]):
+        out[i, 0], out[i, 1] = WK.unit_circle(u[i])
+    return out
+
+
+def test_the_unit_circle_is_cos_and_sin_of_the_azimuth_and_its_twin():
+    """(cos 2πu, sin 2πu) within 2.5e-16 of a long-double reference over [0, 1) (random
+    points, a grid, each quarter turn's edges), closer than libm's cos and sin of a rounded
+    2πu; the compiled twin the same numbers bit for bit."""
+    edges = np.array([0.125, 0.375, 0.625, 0.875])
+    u = np.concatenate([
+        np.random.default_rng(7).random(100_000), np.linspace(0.0, 1.0, 40_001)[:-1],
+        np.nextafter(edges, 0.0), edges, np.nextafter(edges, 1.0), [np.nextafter(1.0, 0.0)],
+    ])  # fmt: skip
+    cos, sin = warps.unit_circle(u)
+    turn = u.astype(np.longdouble) * (2 * np.arccos(np.longdouble(-1)))
+    if np.finfo(np.longdouble).eps > 1e-18:
+        pytest.skip("long double is double here: no reference finer than the circle")
+    err = max(np.abs(cos - np.cos(turn)).max(), np.abs(sin - np.sin(turn)).max())
+    libm = max(
+        np.abs(np.cos(2 * np.pi * u) - np.cos(turn)).max(),
+        np.abs(np.sin(2 * np.pi * u) - np.sin(turn)).max(),
+    )
+    assert float(err) < 2.5e-16 < float(libm)
+    np.testing.assert_array_equal(_unit_circle(u), np.column_stack([cos, sin]))

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..optics import reflect
+from ..warps import unit_circle
 from . import microfacet
 
 
@@ -51,25 +52,22 @@ def tangent_frame(axis: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
     return t, s
 
 
-def _about(axis, cos_t, phi) -> NDArray[np.float64]:
-    """Unit directions at polar angle arccos(``cos_t``) and azimuth ``phi`` about ``axis``."""
+def _about(axis, cos_t, u) -> NDArray[np.float64]:
+    """Unit directions at polar angle arccos(``cos_t``) and azimuth 2π``u`` about ``axis``."""
     t, s = tangent_frame(axis)
     sin_t = np.sqrt(np.maximum(0.0, 1.0 - cos_t * cos_t))
-    return (
-        (sin_t * np.cos(phi))[:, None] * t
-        + (sin_t * np.sin(phi))[:, None] * s
-        + cos_t[:, None] * axis
-    )
+    cos_phi, sin_phi = unit_circle(u)
+    return (sin_t * cos_phi)[:, None] * t + (sin_t * sin_phi)[:, None] * s + cos_t[:, None] * axis
 
 
 def sample_cosine(normal, u1, u2) -> NDArray[np.float64]:
     """Cosine-weighted directions about ``normal`` from uniform numbers ``u1``, ``u2``."""
-    return _about(normal, np.sqrt(1.0 - u1), 2.0 * np.pi * u2)
+    return _about(normal, np.sqrt(1.0 - u1), u2)
 
 
 def sample_lobe(axis, exponent, u1, u2) -> NDArray[np.float64]:
     """Directions about ``axis`` with density (p+1)/(2π)·cos^p α, p = ``exponent``."""
-    return _about(axis, u1 ** (1.0 / (exponent + 1.0)), 2.0 * np.pi * u2)
+    return _about(axis, u1 ** (1.0 / (exponent + 1.0)), u2)
 
 
 def mirror_of_view(normal, wo) -> NDArray[np.float64]:

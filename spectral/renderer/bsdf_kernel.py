@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 
 from ..backend import DEVICE, njit
+from ..warps_kernel import unit_circle
 from .microfacet_kernel import (
     reflection_lobe,
     reflection_pdf,
@@ -46,12 +47,13 @@ def tangent_frame(ax, ay, az):
 
 
 @njit(forceinline=True, **DEVICE)
-def about(ax, ay, az, cos_t, phi):
-    """A unit direction at polar angle arccos(cos_t), azimuth phi about the axis
+def about(ax, ay, az, cos_t, u):
+    """A unit direction at polar angle arccos(cos_t), azimuth 2πu about the axis
     (spectral.renderer.bsdf._about)."""
     tx, ty, tz, sx, sy, sz = tangent_frame(ax, ay, az)
     sin_t = math.sqrt(max(0.0, 1.0 - cos_t * cos_t))
-    c, s = sin_t * math.cos(phi), sin_t * math.sin(phi)
+    cos_phi, sin_phi = unit_circle(u)
+    c, s = sin_t * cos_phi, sin_t * sin_phi
     return c * tx + s * sx + cos_t * ax, c * ty + s * sy + cos_t * ay, c * tz + s * sz + cos_t * az
 
 
@@ -59,14 +61,14 @@ def about(ax, ay, az, cos_t, phi):
 def sample_cosine(nx, ny, nz, u1, u2):
     """A cosine-weighted direction about n from uniform numbers u1, u2
     (spectral.renderer.bsdf.sample_cosine)."""
-    return about(nx, ny, nz, math.sqrt(1.0 - u1), 2.0 * _PI * u2)
+    return about(nx, ny, nz, math.sqrt(1.0 - u1), u2)
 
 
 @njit(forceinline=True, **DEVICE)
 def sample_lobe(ax, ay, az, exponent, u1, u2):
     """A direction about the axis of density (p+1)/(2π)·cos^p α, p = ``exponent``
     (spectral.renderer.bsdf.sample_lobe)."""
-    return about(ax, ay, az, u1 ** (1.0 / (exponent + 1.0)), 2.0 * _PI * u2)
+    return about(ax, ay, az, u1 ** (1.0 / (exponent + 1.0)), u2)
 
 
 @njit(forceinline=True, **DEVICE)

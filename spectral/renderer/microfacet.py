@@ -39,6 +39,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..warps import unit_circle
+
 MIN_ROUGHNESS = 1e-4
 """The smallest α the distribution takes (below it D overflows float64 at m = n): a
 roughness below it is a mirror, which the integrators treat as ideal specular."""
@@ -111,7 +113,7 @@ def sample_visible_normal(
     vx, vy, vz = ax * wx, ay * wy, wz
     norm = np.sqrt(vx * vx + vy * vy + vz * vz)
     vx, vy, vz = vx / norm, vy / norm, vz / norm
-    phi = 2.0 * np.pi * np.asarray(u2, dtype=np.float64)
+    cos_phi, sin_phi = unit_circle(u2)
     # the cap's z uniform on [−v_z, 1]: z = 1 − w, w = u1 (1 + v_z); sin² = w (2 − w), not
     # 1 − z², which near the pole (z → 1) loses half its digits to one ulp of z; and
     # 2 − w as (1 − u1)(1 + v_z) + (1 − v_z), a sum of two terms ≥ 0, not a difference
@@ -121,7 +123,7 @@ def sample_visible_normal(
     w = u1 * (1.0 + vz)
     rest = (1.0 - u1) * (1.0 + vz)  # 1 + v_z − w
     sin_t = np.sqrt(np.clip(w * (rest + (1.0 - vz)), 0.0, 1.0))
-    hx, hy, hz = sin_t * np.cos(phi) + vx, sin_t * np.sin(phi) + vy, rest
+    hx, hy, hz = sin_t * cos_phi + vx, sin_t * sin_phi + vy, rest
     mx, my, mz = ax * hx, ay * hy, np.maximum(0.0, hz)
     norm = np.sqrt(mx * mx + my * my + mz * mz)
     return np.stack([mx / norm, my / norm, mz / norm], axis=-1)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 from ..backend import DEVICE, njit
+from ..warps_kernel import unit_circle
 
 
 @njit(forceinline=True, **DEVICE)
@@ -57,13 +58,13 @@ def sample_visible_normal(ox, oy, oz, u1, u2, ax, ay):
     vx, vy, vz = ax * ox, ay * oy, oz
     norm = math.sqrt(vx * vx + vy * vy + vz * vz)
     vx, vy, vz = vx / norm, vy / norm, vz / norm
-    phi = 2.0 * math.pi * u2
+    cos_phi, sin_phi = unit_circle(u2)
     # z = 1 − w, sin² = w (2 − w), 2 − w and z + v_z without cancelling at either pole
     # (microfacet.sample_visible_normal)
     w = u1 * (1.0 + vz)
     rest = (1.0 - u1) * (1.0 + vz)  # 1 + v_z − w
     sin_t = math.sqrt(min(max(w * (rest + (1.0 - vz)), 0.0), 1.0))
-    hx, hy, hz = sin_t * math.cos(phi) + vx, sin_t * math.sin(phi) + vy, rest
+    hx, hy, hz = sin_t * cos_phi + vx, sin_t * sin_phi + vy, rest
     mx, my, mz = ax * hx, ay * hy, max(0.0, hz)
     norm = math.sqrt(mx * mx + my * my + mz * mz)
     return mx / norm, my / norm, mz / norm

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from ..errors import SpectralError
 from ..spectra.spectrum import Quantity, Spectrum
 from ..validate import Table
+from ..warps import unit_circle
 
 LIGHT_KINDS = ("directional", "point", "spot", "ambient")
 
@@ -379,8 +380,8 @@ def _sample_surface(obj, u1, u2, u3):
     elif isinstance(obj, Sphere):
         z = 1 - 2 * u1
         r = np.sqrt(np.maximum(0.0, 1 - z * z))
-        phi = 2 * np.pi * u2
-        normal = np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+        cos_phi, sin_phi = unit_circle(u2)
+        normal = np.stack([r * cos_phi, r * sin_phi, z], axis=1)
         local = obj.center + obj.radius * normal
     elif isinstance(obj, Mesh):
         areas = np.asarray(obj.mesh.area_faces)

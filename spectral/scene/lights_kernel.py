@@ -25,12 +25,12 @@ import math
 import numpy as np
 
 from ..backend import DEVICE, njit
+from ..warps_kernel import unit_circle
 from .lights import LIGHT_CODES
 from .shapes_kernel import MESH, RECTANGLE, unit_vector
 
 DIRECTIONAL, POINT, SPOT = (LIGHT_CODES[k] for k in ("directional", "point", "spot"))
 """A direct light's kind code in the kernels' tables."""
-_PI = math.pi
 
 
 @njit(forceinline=True, **DEVICE)
@@ -121,8 +121,8 @@ def sample_emitter(geo, emit, i, u1, u2, u3):
     else:  # a sphere
         nz = 1 - 2 * u1
         r = math.sqrt(max(0.0, 1 - nz * nz))
-        phi = 2 * _PI * u2
-        nx, ny = r * math.cos(phi), r * math.sin(phi)
+        cos_phi, sin_phi = unit_circle(u2)
+        nx, ny = r * cos_phi, r * sin_phi
         c, radius = emit.center[i], emit.radius[i]
         x, y, z = c[0] + radius * nx, c[1] + radius * ny, c[2] + radius * nz
     if emit.identity[i]:
