@@ -1,5 +1,6 @@
 """The azimuth's unit circle, compiled (numba): :func:`unit_circle`, the one compiled form of
-:func:`spectral.warps.unit_circle` (the same operations, so the same numbers)."""
+:func:`spectral.warps.unit_circle` (the same operations, so the same numbers), and the sin
+and cos polynomials it shares with the thin film's phase (:func:`quarter_sin_cos`)."""
 
 from __future__ import annotations
 
@@ -14,14 +15,22 @@ _QUARTER = QUARTER_TURN
 
 
 @njit(forceinline=True, **DEVICE)
+def quarter_sin_cos(r):
+    """(sin r, cos r) of r in radians, |r| ≤ π/4: fdlibm's kernels (spectral.warps's
+    coefficients), in arithmetic only. The compiled sin and cos of a reduced argument:
+    :func:`unit_circle`'s and the thin film's phase (spectral.optics.thin_film_kernel)."""
+    z = r * r
+    s = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    c = 1.0 - 0.5 * z + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+    return s, c
+
+
+@njit(forceinline=True, **DEVICE)
 def unit_circle(u):
     """(cos 2πu, sin 2πu) for a uniform number u in [0, 1) (spectral.warps.unit_circle)."""
     x = 4.0 * u
     q = math.floor(x + 0.5)
-    r = (x - q) * _QUARTER
-    z = r * r
-    s = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
-    c = 1.0 - 0.5 * z + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+    s, c = quarter_sin_cos((x - q) * _QUARTER)
     k = int(q) & 3
     if k == 0:
         return c, s

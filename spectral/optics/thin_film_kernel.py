@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 
 from ..backend import DEVICE, njit
+from ..warps_kernel import quarter_sin_cos
 
 _TINY = 1e-150  # spectral.optics.thin_film.GRAZING: a denominator's square underflows
 _TINY2 = _TINY * _TINY  # |z|² below it: |z| below _TINY
@@ -22,27 +23,11 @@ _TINY2 = _TINY * _TINY  # |z|² below it: |z| below _TINY
 # sin and cos by Cody and Waite's reduction modulo π/2 (π/2 in three parts, the first two
 # of 33 bits, so that their products with a quotient below 2²⁰ are exact) and the minimax
 # polynomials on [−π/4, π/4] of fdlibm's __kernel_sin and __kernel_cos (Sun Microsystems,
-# 1993): within 2 ulp of libm's for |x| < 1.6·10⁶ (tests/test_twins.py), beyond every
-# film phase 4π n d / λ the loader admits (d ≤ 1 mm)
+# 1993; spectral.warps_kernel.quarter_sin_cos): within 2 ulp of libm's for |x| < 1.6·10⁶
+# (tests/test_twins.py), beyond every film phase 4π n d / λ the loader admits (d ≤ 1 mm)
 _PIO2_1 = 1.57079632673412561417e00
 _PIO2_2 = 6.07710050630396597660e-11
 _PIO2_3 = 2.02226624879595063154e-21
-_S = (  # x³ … x¹³ of sin
-    -1.66666666666666324348e-01,
-    8.33333333332248946124e-03,
-    -1.98412698298579493134e-04,
-    2.75573137070700676789e-06,
-    -2.50507602534068634195e-08,
-    1.58969099521155010221e-10,
-)
-_C = (  # x⁴ … x¹⁴ of cos
-    4.16666666666666019037e-02,
-    -1.38888888888741095749e-03,
-    2.48015872894767294178e-05,
-    -2.75573143513906633035e-07,
-    2.08757232129817482790e-09,
-    -1.13596475577881948265e-11,
-)
 
 
 @njit(forceinline=True, **DEVICE)
@@ -51,13 +36,7 @@ def sin_cos(x):
     loop calling it vectorises where one calling math.sin would not)."""
     q = math.floor(x * (2.0 / math.pi) + 0.5)  # x = q·π/2 + r, |r| ≤ π/4
     r = ((x - q * _PIO2_1) - q * _PIO2_2) - q * _PIO2_3
-    z = r * r
-    s = r + r * z * (_S[0] + z * (_S[1] + z * (_S[2] + z * (_S[3] + z * (_S[4] + z * _S[5])))))
-    c = (
-        1.0
-        - 0.5 * z
-        + z * z * (_C[0] + z * (_C[1] + z * (_C[2] + z * (_C[3] + z * (_C[4] + z * _C[5])))))
-    )
+    s, c = quarter_sin_cos(r)
     quadrant = q - 4.0 * math.floor(0.25 * q)  # 0, 1, 2 or 3
     odd = quadrant == 1.0 or quadrant == 3.0
     sin_x, cos_x = (c if odd else s), (s if odd else c)
