@@ -209,7 +209,7 @@ class Film:
         (``model`` :data:`CAMERA`: the samples' photo-electrons and photons, (…, 4), on
         axis; the film applies the fall-off); ``summed``: the colours are the pixels'
         sums over their samples, (pixels, …)."""
-        pixels = colours / self.samples if summed else box_filter(colours, self.samples)
+        pixels = self._means(colours, summed)
         if model == CAMERA:
             with np.errstate(over="ignore"):  # beyond float32: the capture names the keys
                 self.photons.reshape(-1, 4)[start:stop] = self.sensor.off_axis(pixels, start, stop)
@@ -220,8 +220,13 @@ class Film:
         """Store the pixels [start, stop) of the spectral image from the samples' spectral
         values, (pixels × samples, Nλ), by the box filter (``summed``: the pixels' sums
         over their samples, (pixels, Nλ))."""
-        pixels = values / self.samples if summed else box_filter(values, self.samples)
+        pixels = self._means(values, summed)
         self._planes.reshape(len(self._planes), -1)[:, start:stop] = pixels.T
+
+    def _means(self, values: NDArray, summed: bool) -> NDArray[np.float64]:
+        """The pixels' means of samples' ``values`` (pixels × samples, …) by the box
+        filter, or of the pixels' sums over their samples (``summed``: (pixels, …))."""
+        return values / self.samples if summed else box_filter(values, self.samples)
 
     def add_samples(self, start: int, stop: int, samples: Samples) -> None:
         """Store the pixels [start, stop) of every plane from their camera samples (in

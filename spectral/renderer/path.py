@@ -1103,9 +1103,12 @@ def trace_samples(
 
         return trace_samples_compiled(setup, o, d, sample, per_pixel)
     ids, radiance = trace_samples_numpy(setup, o, d, sample)
-    if per_pixel > 1:
-        radiance = radiance.reshape(-1, per_pixel, radiance.shape[-1]).sum(axis=1)
-    return ids, radiance
+    return ids, _run_sums(radiance, per_pixel) if per_pixel > 1 else radiance
+
+
+def _run_sums(values: NDArray[np.float64], per_pixel: int) -> NDArray[np.float64]:
+    """The sums of each run of ``per_pixel`` rows of ``values`` (n, …): (n / per_pixel, …)."""
+    return values.reshape(-1, per_pixel, *values.shape[1:]).sum(axis=1)
 
 
 def trace_pixel_sums(
@@ -1125,9 +1128,8 @@ def trace_pixel_sums(
         return trace_pixel_sums_compiled(setup, o, d, sample, per_pixel, y_weights)
     ids, radiance = trace_samples_numpy(setup, o, d, sample)
     y = radiance @ y_weights
-    runs = (-1, per_pixel)
-    y_sums = np.column_stack([y.reshape(runs).sum(axis=1), (y * y).reshape(runs).sum(axis=1)])
-    return ids, radiance.reshape(-1, per_pixel, radiance.shape[-1]).sum(axis=1), y_sums
+    y_sums = np.column_stack([_run_sums(y, per_pixel), _run_sums(y * y, per_pixel)])
+    return ids, _run_sums(radiance, per_pixel), y_sums
 
 
 def trace_samples_numpy(

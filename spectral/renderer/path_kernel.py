@@ -679,16 +679,17 @@ def path_kernel(
     hits first (−1: none) and whether it met its front side to ``first_objects``,
     ``first_fronts`` (n,). Where ``y_weights`` (C,) is not empty, each path's Y = L·w and
     Y² are added to its pixel's ``y_sums`` (n / per_pixel, 2) too (a progressive pass's
-    noise estimate; the path is traced into ``path_row`` (C,) first). ``films``: True where
-    the scene has thin-film objects (shadow
-    rays pass them), None where it has none (a specialisation without the film walk, the
-    any-hit test alone). The rest are the per-sample arrays of :func:`path_scratch`: the
-    kernel allocates nothing, so it runs without numba's reference counts.
+    noise estimate; the path is traced into ``path_row`` (C,) first). ``films``: True
+    where the scene has thin-film objects (shadow rays pass them), None where it has none
+    (a specialisation without the film walk, the any-hit test alone). The rest are the
+    per-sample arrays of :func:`path_scratch`: the kernel allocates nothing, so it runs
+    without numba's reference counts.
 
-    One function, the path's loop in the rays' loop: a path function of its own, inlined
-    by LLVM, was optimised and compiled to machine code once for itself before the kernel
-    inlined it (4.4 of a first compile's CPU s, 30 MiB of its peak), and a call per sample
-    pushed the ~70 tables' fields (12 % of the kernel's own time on the Cornell box).
+    One function, the path's loop in the rays' loop: numba optimises and compiles to
+    machine code every function it compiles, force-inlined ones too, so a path function
+    of its own would be compiled once for itself before the kernel inlined it (4.4 of a
+    first compile's CPU s, 30 MiB of its peak), and a call per sample pushes the ~70
+    tables' fields (12 % of the kernel's own time on the Cornell box).
 
     A path's light goes to a sink: its pixel's row ``out``, or past a fluorescent bounce
     that bounce's frame (path.py's Frames): row j of ``frame_light`` gathers the light
@@ -696,6 +697,9 @@ def path_kernel(
     ⊙ (D @ L), D the matrix ``frame_matrix[j]``, returns to the sink before it when the
     path ends."""
     luminance = y_weights.shape[0] > 0
+    key = prm.key
+    eps = prm.eps
+    n_channels = rows.shape[1]
     for ray in range(o.shape[0]):
         pixel = ray // per_pixel
         if luminance:  # the path on its own, then into its pixel's row
@@ -706,9 +710,6 @@ def path_kernel(
         ox, oy, oz = o[ray, 0], o[ray, 1], o[ray, 2]
         dx, dy, dz = d[ray, 0], d[ray, 1], d[ray, 2]
         sample = samples[ray]
-        key = prm.key
-        eps = prm.eps
-        n_channels = out.shape[0]
         beta[:] = 1.0
         sink = out
         frames = 0
