@@ -185,7 +185,8 @@ def test_each_integrator_names_the_kernels_it_needs():
     rays = (*ray_kernels(), camera_rays)
     assert INTEGRATORS["whitted"].compiled_kernels() == rays
     assert INTEGRATORS["direct"].compiled_kernels() == (*rays, hit_kernel, sum_kernel)
-    path = (ray_kernels(False)[0], camera_rays, path_kernel)
+    path = (*ray_kernels(False), camera_rays, path_kernel)
+    assert ray_kernels(False) == ray_kernels()[:2]  # the BVH's build and widening
     assert INTEGRATORS["path"].compiled_kernels() == path
 
 

@@ -308,10 +308,44 @@ def test_bvh_holds_every_primitive_once_and_boxes_nest():
             assert np.all(box_[child, 3:] <= box_[node, 3:])
             todo.append((child, level + 1))
     np.testing.assert_array_equal(seen, 1)
-    assert engine.stack_size >= depth + 1
     assert depth < 40  # SAH keeps 620 primitives shallow
-    # and a traversal of it finds what the loop over objects finds
+    # The wide tree the traversals walk: node 0 holds the box around everything, over the
+    # root (node 1); every binary leaf once, each child's box the binary node's, nested in
+    # its parent's; unused children hold the empty box.
+    wide_box, wide_child = engine.wide_box, engine.wide_child
+    width = wide_child.shape[1]
+    assert width == 4 and len(wide_box) < len(box_) / 2
+    np.testing.assert_array_equal(wide_box[0, :, 0], box_[0])
+    assert wide_child[0, 0] == 1 and np.all(wide_box[0, :3, 1:] == np.inf)
+    leaves = np.zeros(len(box_), dtype=int)
+    wide_depth = 0
+    todo = [(1, 1, box_[0])]
+    while todo:
+        node, level, outer = todo.pop()
+        wide_depth = max(wide_depth, level)
+        for c in range(width):
+            lo_c, hi_c = wide_box[node, :3, c], wide_box[node, 3:, c]
+            if np.all(lo_c == np.inf):
+                assert np.all(hi_c == -np.inf)
+                continue
+            assert np.all(lo_c >= outer[:3]) and np.all(hi_c <= outer[3:])
+            child = wide_child[node, c]
+            if child < 0:
+                leaves[~child] += 1
+                assert count[~child] > 0
+                np.testing.assert_array_equal(box_[~child], np.concatenate([lo_c, hi_c]))
+            else:
+                todo.append((child, level + 1, np.concatenate([lo_c, hi_c])))
+    np.testing.assert_array_equal(leaves, count > 0)
+    # a nearest-hit walk holds at most width − 1 waiting children per level, width at the last
+    assert engine.stack_size >= (width - 1) * wide_depth + 1
+    # and a traversal of it finds what the loop over objects finds, rays along the axes
+    # (signed zeros in d: slabs of 0·inf) included
     o, d = random_rays(5000, np.array([[0.0, 0, 0], [3, 3, 3], [-3, 2, -1]]))
+    axes = np.repeat(np.concatenate([np.eye(3), -np.eye(3)]), 50, axis=0)
+    axes[axes == 0] = np.tile([0.0, -0.0], axes.size // 2)[: int((axes == 0).sum())]
+    d = np.concatenate([d, axes])
+    o = np.concatenate([o, rng.uniform(-5, 5, (len(axes), 3))])
     assert_same_hits(objects, o, d, min_hits=0.2)
 
 

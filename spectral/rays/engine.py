@@ -216,13 +216,18 @@ class RayEngine:
         if len(lo):
             pad = BOUND_PAD * max(1.0, float(np.max(np.abs(np.concatenate([lo, hi])))))
             lo, hi = lo - pad, hi + pad
-        box, first, count, order, depth = K.build_bvh(
-            np.ascontiguousarray(lo), np.ascontiguousarray(hi)
-        )
+        box, first, count, order = K.build_bvh(np.ascontiguousarray(lo), np.ascontiguousarray(hi))
         self.node_box = np.ascontiguousarray(box)
         self.node_first = np.ascontiguousarray(first)
         self.node_count = np.ascontiguousarray(count)
-        self.stack_size = int(depth) + 2
+        wide_box, wide_child, wide_depth = K.widen_bvh(
+            self.node_box, self.node_first, self.node_count
+        )
+        self.wide_box = np.ascontiguousarray(wide_box)
+        self.wide_child = np.ascontiguousarray(wide_child)
+        # a nearest-hit walk holds at most WIDTH − 1 waiting children per level, and WIDTH
+        # of the last
+        self.stack_size = (K.WIDTH - 1) * int(wide_depth) + 2
         self.prim_object = np.concatenate([np.zeros(0, np.int32), *obj_parts])[order]
         self.prim_id = np.concatenate([np.zeros(0, np.int32), *id_parts])[order]
         self.tri = np.ascontiguousarray(np.concatenate([np.zeros((0, 9)), *tri_parts])[order])
@@ -337,15 +342,16 @@ class RayEngine:
 
     def bvh_tables(self) -> tuple:
         """The tables of a BVH over every shape, for compiled callers that trace one ray at
-        a time (:func:`spectral.rays.kernels.nearest_hit`, ``any_hit``): (node_box,
-        node_first, node_count, prim_object, prim_id, tri, shapes, kinds, planes,
-        stack_size). With Embree holding the meshes, those of the BVH over everything that
+        a time (:func:`spectral.rays.kernels.nearest_hit`, ``any_hit``): (wide_box,
+        wide_child, node_first, node_count, prim_object, prim_id, tri, shapes, kinds,
+        planes, stack_size). With Embree holding the meshes, those of the BVH over everything that
         the engine builds for the rays Embree leaves unsure (the same hits, bit for bit)."""
         return (self._exact_engine() if self._scene is not None else self)._tables()
 
     def _tables(self):
         return (
-            self.node_box,
+            self.wide_box,
+            self.wide_child,
             self.node_first,
             self.node_count,
             self.prim_object,

@@ -20,9 +20,16 @@ Data layout (built by :mod:`spectral.rays.engine`), lengths in world units:
 - ``shapes[k]``: object k's row, ``SHAPE_WIDTH`` float64 — ``[0]`` 1.0 when its transform
   is the identity, ``[1:13]`` the world→object matrix's top 3×4 rows, ``[13:]`` the shape's
   parameters in its own frame (see ``shape_t``); ``kinds[k]`` its kind (``SPHERE``…).
-- BVH nodes: ``node_box[i] = (lo xyz, hi xyz)``; ``node_count[i] > 0`` for a leaf holding
-  primitive slots ``node_first[i] … + node_count[i] − 1``, else an interior node whose
-  children are ``node_first[i]`` and ``node_first[i] + 1``.
+- The binary BVH the builder makes: ``node_box[i] = (lo xyz, hi xyz)``; ``node_count[i] >
+  0`` for a leaf holding primitive slots ``node_first[i] … + node_count[i] − 1``, else an
+  interior node whose children are ``node_first[i]`` and ``node_first[i] + 1``.
+- The wide BVH the traversals walk (:func:`widen_bvh`: the binary one with every
+  ``WIDTH`` nearest-to-the-root descendants of a node as one node's children):
+  ``wide_box[w, :, c]`` child c's box (lo xyz, hi xyz), ``wide_child[w, c]`` the wide
+  node it is (≥ 0) or ``~leaf`` (< 0) for the binary leaf ``leaf`` whose primitives it
+  holds; an unused child has the empty box (lo +inf, hi −inf), which no ray enters.
+  Wide node 0 holds one child, the box around every primitive (a ray that misses it is
+  done after one box): wide node 1, the root.
 - Primitive slots (BVH order): ``prim_object`` (the object index), ``prim_id`` (a mesh's
   triangle index; −1 for analytic shapes), and for triangles ``tri[slot] = (v0, e1, e2)``
   in world space (e1 = v1 − v0, e2 = v2 − v0).
@@ -56,6 +63,9 @@ SHAPE_WIDTH = 32
 LEAF_SIZE = 2
 MAX_LEAF = 16  # ... and with up to this many, when the SAH says splitting does not pay
 BINS = 16  # SAH bins per axis
+# Children of a wide node. 4: a ray tests its boxes in one go, and on the Cornell box a
+# path sample's rays ran 1.4x faster than through the binary tree (the same hits).
+WIDTH = 4
 NO_HIT = np.inf
 
 
@@ -182,47 +192,64 @@ def triangle_t(q, ox, oy, oz, dx, dy, dz, t_min):
 
 
 @njit(forceinline=True, **DEVICE)
-def _box_entry(b, ox, oy, oz, ix, iy, iz, t_near, t_far):
-    """Entry t of the ray into box b = (lo, hi) within [t_near, t_far], or inf. A nan slab
-    bound (0·inf: the ray lies in a face's plane) leaves that bound open (conservative)."""
-    a = (b[0] - ox) * ix
-    c = (b[3] - ox) * ix
-    if a > c:
-        a, c = c, a
-    if a > t_near:
-        t_near = a
-    if c < t_far:
-        t_far = c
-    a = (b[1] - oy) * iy
-    c = (b[4] - oy) * iy
-    if a > c:
-        a, c = c, a
-    if a > t_near:
-        t_near = a
-    if c < t_far:
-        t_far = c
-    a = (b[2] - oz) * iz
-    c = (b[5] - oz) * iz
-    if a > c:
-        a, c = c, a
-    if a > t_near:
-        t_near = a
-    if c < t_far:
-        t_far = c
+def _child_entry(b, c, ox, oy, oz, ix, iy, iz, t_near, t_far):
+    """Entry t of the ray into child c's box of a wide node's boxes b (6, WIDTH: lo xyz,
+    hi xyz) within [t_near, t_far], or inf. A nan slab bound (0·inf: the ray lies in a
+    face's plane) leaves that bound open (conservative)."""
+    a0 = (b[0, c] - ox) * ix
+    a1 = (b[3, c] - ox) * ix
+    near = a1 if a1 < a0 else a0
+    far = a0 if a1 < a0 else a1
+    t_near = near if near > t_near else t_near
+    t_far = far if far < t_far else t_far
+    a0 = (b[1, c] - oy) * iy
+    a1 = (b[4, c] - oy) * iy
+    near = a1 if a1 < a0 else a0
+    far = a0 if a1 < a0 else a1
+    t_near = near if near > t_near else t_near
+    t_far = far if far < t_far else t_far
+    a0 = (b[2, c] - oz) * iz
+    a1 = (b[5, c] - oz) * iz
+    near = a1 if a1 < a0 else a0
+    far = a0 if a1 < a0 else a1
+    t_near = near if near > t_near else t_near
+    t_far = far if far < t_far else t_far
     return t_near if t_near <= t_far else NO_HIT
 
 
 @njit(forceinline=True, **DEVICE)
+def _leaf_hit(
+    leaf, ox, oy, oz, dx, dy, dz, lo, best, best_object, best_prim, node_first, node_count,
+    prim_object, prim_id, tri, shapes, kinds,
+):  # fmt: skip
+    """The nearest of (best, best_object, best_prim) and the hits of a leaf's primitives
+    beyond lo; ties go to the lower object index, then the lower triangle."""
+    first = node_first[leaf]
+    for slot in range(first, first + node_count[leaf]):
+        k = prim_object[slot]
+        p = prim_id[slot]
+        if p >= 0:
+            t = triangle_t(tri[slot], ox, oy, oz, dx, dy, dz, lo)
+        else:
+            t = shape_t(kinds[k], shapes[k], ox, oy, oz, dx, dy, dz, lo)
+        if t < best or (
+            t == best and t < NO_HIT and (k < best_object or (k == best_object and p < best_prim))
+        ):
+            best, best_object, best_prim = t, k, p
+    return best, best_object, best_prim
+
+
+@njit(forceinline=True, **DEVICE)
 def nearest_hit(
-    ox, oy, oz, dx, dy, dz, lo, hi, node_box, node_first, node_count, prim_object, prim_id,
-    tri, shapes, kinds, planes, stack, stack_t,
+    ox, oy, oz, dx, dy, dz, lo, hi, wide_box, wide_child, node_first, node_count, prim_object,
+    prim_id, tri, shapes, kinds, planes, stack, stack_t,
 ):  # fmt: skip
     """Nearest hit of one ray o + t·d with lo < t < hi: (object index, −1 for none; t, inf
     for none; primitive id, a mesh's triangle or −1). Ties go to the lower object index,
-    then the lower triangle, as in the numpy loop over objects. ``stack``, ``stack_t``:
-    the caller's traversal stacks (``stack_size`` entries), so a compiled caller (the path
-    kernel, :mod:`spectral.renderer.path_kernel`) traces one ray at a time without
-    allocating."""
+    then the lower triangle, as in the numpy loop over objects, whatever the order the
+    boxes are visited in. ``stack``, ``stack_t``: the caller's traversal stacks
+    (``stack_size`` entries), so a compiled caller (the path kernel,
+    :mod:`spectral.renderer.path_kernel`) traces one ray at a time without allocating."""
     best = hi
     best_object = -1
     best_prim = -1
@@ -231,47 +258,39 @@ def nearest_hit(
         t = shape_t(kinds[k], shapes[k], ox, oy, oz, dx, dy, dz, lo)
         if t < best:
             best, best_object = t, k
-    if node_box.shape[0] > 0:
+    if wide_box.shape[0] > 0:
         ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
         top = 0
-        entry = _box_entry(node_box[0], ox, oy, oz, ix, iy, iz, lo, best)
+        entry = _child_entry(wide_box[0], 0, ox, oy, oz, ix, iy, iz, lo, best)
         if entry < NO_HIT:
-            stack[0], stack_t[0] = 0, entry
+            stack[0], stack_t[0] = 1, entry
             top = 1
         while top > 0:
             top -= 1
             if stack_t[top] > best:  # a nearer hit was found since it was pushed
                 continue
+            # The children whose boxes the ray enters by the best hit (entry == best is
+            # kept: the tie rule settles it): a leaf's primitives tested at once (the
+            # best hit so far culls the next boxes), a node pushed so that the nearest
+            # is popped first.
             node = stack[top]
-            count = node_count[node]
-            first = node_first[node]
-            if count > 0:
-                for slot in range(first, first + count):
-                    k = prim_object[slot]
-                    p = prim_id[slot]
-                    if p >= 0:
-                        t = triangle_t(tri[slot], ox, oy, oz, dx, dy, dz, lo)
-                    else:
-                        t = shape_t(kinds[k], shapes[k], ox, oy, oz, dx, dy, dz, lo)
-                    if t < best or (
-                        t == best
-                        and t < NO_HIT
-                        and (k < best_object or (k == best_object and p < best_prim))
-                    ):
-                        best, best_object, best_prim = t, k, p
+            if node < 0:
+                best, best_object, best_prim = _leaf_hit(
+                    ~node, ox, oy, oz, dx, dy, dz, lo, best, best_object, best_prim,
+                    node_first, node_count, prim_object, prim_id, tri, shapes, kinds,
+                )  # fmt: skip
                 continue
-            # Visit the nearer child first (pushed last); a box entered beyond the
-            # best hit is skipped (entry == best is kept: the tie rule settles it).
-            ta = _box_entry(node_box[first], ox, oy, oz, ix, iy, iz, lo, best)
-            tb = _box_entry(node_box[first + 1], ox, oy, oz, ix, iy, iz, lo, best)
-            near, t_near, far, t_far = first, ta, first + 1, tb
-            if tb < ta:
-                near, t_near, far, t_far = first + 1, tb, first, ta
-            if t_far < NO_HIT:
-                stack[top], stack_t[top] = far, t_far
-                top += 1
-            if t_near < NO_HIT:
-                stack[top], stack_t[top] = near, t_near
+            b = wide_box[node]
+            base = top
+            for c in range(WIDTH):
+                entry = _child_entry(b, c, ox, oy, oz, ix, iy, iz, lo, best)
+                if not entry < NO_HIT:
+                    continue
+                j = top
+                while j > base and stack_t[j - 1] < entry:
+                    stack[j], stack_t[j] = stack[j - 1], stack_t[j - 1]
+                    j -= 1
+                stack[j], stack_t[j] = wide_child[node, c], entry
                 top += 1
     if best_object < 0:
         best = NO_HIT
@@ -280,8 +299,8 @@ def nearest_hit(
 
 @njit(forceinline=True, **DEVICE)
 def any_hit(
-    ox, oy, oz, dx, dy, dz, lo, hi, node_box, node_first, node_count, prim_object, prim_id,
-    tri, shapes, kinds, planes, stack,
+    ox, oy, oz, dx, dy, dz, lo, hi, wide_box, wide_child, node_first, node_count, prim_object,
+    prim_id, tri, shapes, kinds, planes, stack,
 ):  # fmt: skip
     """Whether one ray o + t·d meets anything with lo < t < hi (a shadow ray): stops at the
     first hit found. ``stack``: the caller's traversal stack (see :func:`nearest_hit`)."""
@@ -289,20 +308,28 @@ def any_hit(
         k = planes[j]
         if shape_t(kinds[k], shapes[k], ox, oy, oz, dx, dy, dz, lo) < hi:
             return True
-    if node_box.shape[0] == 0:
+    if wide_box.shape[0] == 0:
         return False
     ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
-    stack[0] = 0
+    if not _child_entry(wide_box[0], 0, ox, oy, oz, ix, iy, iz, lo, hi) < NO_HIT:
+        return False
+    stack[0] = 1
     top = 1
     while top > 0:
         top -= 1
         node = stack[top]
-        if _box_entry(node_box[node], ox, oy, oz, ix, iy, iz, lo, hi) == NO_HIT:
-            continue
-        count = node_count[node]
-        first = node_first[node]
-        if count > 0:
-            for slot in range(first, first + count):
+        b = wide_box[node]
+        for c in range(WIDTH):
+            if not _child_entry(b, c, ox, oy, oz, ix, iy, iz, lo, hi) < NO_HIT:
+                continue
+            child = wide_child[node, c]
+            if child >= 0:
+                stack[top] = child
+                top += 1
+                continue
+            leaf = ~child
+            first = node_first[leaf]
+            for slot in range(first, first + node_count[leaf]):
                 if prim_id[slot] >= 0:
                     t = triangle_t(tri[slot], ox, oy, oz, dx, dy, dz, lo)
                 else:
@@ -310,10 +337,6 @@ def any_hit(
                     t = shape_t(kinds[k], shapes[k], ox, oy, oz, dx, dy, dz, lo)
                 if t < hi:
                     return True
-        else:
-            stack[top] = first + 1
-            stack[top + 1] = first
-            top += 2
     return False
 
 
@@ -324,8 +347,8 @@ def any_hit(
 
 @njit(**DEVICE)
 def _intersect_rays(
-    o, d, t_min, t_max, node_box, node_first, node_count, prim_object, prim_id, tri, shapes,
-    kinds, planes, stack, stack_t, out_object, out_t, out_prim,
+    o, d, t_min, t_max, wide_box, wide_child, node_first, node_count, prim_object, prim_id,
+    tri, shapes, kinds, planes, stack, stack_t, out_object, out_t, out_prim,
 ):  # fmt: skip
     n = o.shape[0]
     lo_step = 1 if t_min.shape[0] == n else 0
@@ -333,15 +356,15 @@ def _intersect_rays(
     for r in range(n):
         out_object[r], out_t[r], out_prim[r] = nearest_hit(
             o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2], t_min[r * lo_step],
-            t_max[r * hi_step], node_box, node_first, node_count, prim_object, prim_id, tri,
-            shapes, kinds, planes, stack, stack_t,
+            t_max[r * hi_step], wide_box, wide_child, node_first, node_count, prim_object,
+            prim_id, tri, shapes, kinds, planes, stack, stack_t,
         )  # fmt: skip
 
 
 @njit(**DEVICE)
 def _occluded_rays(
-    o, d, t_min, t_max, node_box, node_first, node_count, prim_object, prim_id, tri, shapes,
-    kinds, planes, stack, out,
+    o, d, t_min, t_max, wide_box, wide_child, node_first, node_count, prim_object, prim_id,
+    tri, shapes, kinds, planes, stack, out,
 ):  # fmt: skip
     n = o.shape[0]
     lo_step = 1 if t_min.shape[0] == n else 0
@@ -349,8 +372,8 @@ def _occluded_rays(
     for r in range(n):
         out[r] = any_hit(
             o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2], t_min[r * lo_step],
-            t_max[r * hi_step], node_box, node_first, node_count, prim_object, prim_id, tri,
-            shapes, kinds, planes, stack,
+            t_max[r * hi_step], wide_box, wide_child, node_first, node_count, prim_object,
+            prim_id, tri, shapes, kinds, planes, stack,
         )  # fmt: skip
 
 
@@ -360,7 +383,8 @@ def intersect_kernel(
     d,
     t_min,
     t_max,
-    node_box,
+    wide_box,
+    wide_child,
     node_first,
     node_count,
     prim_object,
@@ -379,8 +403,8 @@ def intersect_kernel(
     stack = np.empty(stack_size, dtype=np.int32)
     stack_t = np.empty(stack_size)
     _intersect_rays(
-        o, d, t_min, t_max, node_box, node_first, node_count, prim_object, prim_id, tri,
-        shapes, kinds, planes, stack, stack_t, out_object, out_t, out_prim,
+        o, d, t_min, t_max, wide_box, wide_child, node_first, node_count, prim_object, prim_id,
+        tri, shapes, kinds, planes, stack, stack_t, out_object, out_t, out_prim,
     )  # fmt: skip
 
 
@@ -390,7 +414,8 @@ def occluded_kernel(
     d,
     t_min,
     t_max,
-    node_box,
+    wide_box,
+    wide_child,
     node_first,
     node_count,
     prim_object,
@@ -405,8 +430,8 @@ def occluded_kernel(
     """Any hit with t_min < t < t_max (shadow rays): stops at the first one found."""
     stack = np.empty(stack_size, dtype=np.int32)
     _occluded_rays(
-        o, d, t_min, t_max, node_box, node_first, node_count, prim_object, prim_id, tri,
-        shapes, kinds, planes, stack, out,
+        o, d, t_min, t_max, wide_box, wide_child, node_first, node_count, prim_object, prim_id,
+        tri, shapes, kinds, planes, stack, out,
     )  # fmt: skip
 
 
@@ -422,8 +447,7 @@ def _half_area(lx, ly, lz, hx, hy, hz):
 @njit(**JIT)
 def build_bvh(lo, hi):
     """A binned-SAH BVH over primitive boxes lo, hi (n, 3): (node_box, node_first,
-    node_count, order, depth) — ``order[slot]`` is the primitive in each slot, ``depth``
-    the number of levels (the traversal stack needs one entry per level, plus one)."""
+    node_count, order) — ``order[slot]`` is the primitive in each slot."""
     n = lo.shape[0]
     cap = max(1, 2 * n - 1)
     node_box = np.empty((cap, 6))
@@ -434,26 +458,18 @@ def build_bvh(lo, hi):
     work_node = np.empty(cap, dtype=np.int64)
     work_start = np.empty(cap, dtype=np.int64)
     work_end = np.empty(cap, dtype=np.int64)
-    work_depth = np.empty(cap, dtype=np.int64)
     bin_count = np.empty(BINS, dtype=np.int64)
     bin_box = np.empty((BINS, 6))
     right_area = np.empty(BINS)
     right_count = np.empty(BINS, dtype=np.int64)
     used = 1
-    depth = 0
     if n == 0:
-        return node_box[:0], node_first[:0], node_count[:0], order, 0
-    work_node[0], work_start[0], work_end[0], work_depth[0] = 0, 0, n, 1
+        return node_box[:0], node_first[:0], node_count[:0], order
+    work_node[0], work_start[0], work_end[0] = 0, 0, n
     top = 1
     while top > 0:
         top -= 1
-        node, start, end, level = (
-            work_node[top],
-            work_start[top],
-            work_end[top],
-            work_depth[top],
-        )
-        depth = max(depth, level)
+        node, start, end = work_node[top], work_start[top], work_end[top]
         b = node_box[node]
         b[0] = b[1] = b[2] = np.inf
         b[3] = b[4] = b[5] = -np.inf
@@ -551,20 +567,74 @@ def build_bvh(lo, hi):
         child = used
         used += 2
         node_first[node], node_count[node] = child, 0
-        work_node[top], work_start[top], work_end[top], work_depth[top] = (
-            child + 1,
-            mid,
-            end,
-            level + 1,
-        )
-        work_node[top + 1], work_start[top + 1], work_end[top + 1], work_depth[top + 1] = (
-            child,
-            start,
-            mid,
-            level + 1,
-        )
+        work_node[top], work_start[top], work_end[top] = child + 1, mid, end
+        work_node[top + 1], work_start[top + 1], work_end[top + 1] = child, start, mid
         top += 2
-    return node_box[:used], node_first[:used], node_count[:used], order, depth
+    return node_box[:used], node_first[:used], node_count[:used], order
+
+
+@njit(**JIT)
+def widen_bvh(node_box, node_first, node_count):
+    """The binary BVH (``build_bvh``'s nodes) as a ``WIDTH``-wide one: (wide_box (m, 6,
+    WIDTH), wide_child (m, WIDTH), depth) as in the module text; ``depth`` its number of
+    levels. A wide node's children are its binary node's descendants, the one of largest
+    area among them opened in turn until there are ``WIDTH`` or every one is a leaf."""
+    n = node_box.shape[0]
+    cap = n + 1  # the box around it all, and a node per binary interior node at most
+    wide_box = np.empty((cap, 6, WIDTH))
+    wide_child = np.full((cap, WIDTH), -1, dtype=np.int32)
+    if n == 0:
+        return wide_box[:0], wide_child[:0], 0
+    wide_box[0, :3, :], wide_box[0, 3:, :] = np.inf, -np.inf
+    wide_box[0, :, 0] = node_box[0]
+    wide_child[0, 0] = 1
+    work_node = np.empty(cap, dtype=np.int64)
+    work_wide = np.empty(cap, dtype=np.int64)
+    work_depth = np.empty(cap, dtype=np.int64)
+    kids = np.empty(WIDTH, dtype=np.int64)
+    work_node[0], work_wide[0], work_depth[0] = 0, 1, 1
+    top, used, depth = 1, 2, 0
+    while top > 0:
+        top -= 1
+        node, wide, level = work_node[top], work_wide[top], work_depth[top]
+        depth = max(depth, level)
+        if node_count[node] > 0:
+            kids[0] = node
+            m = 1
+        else:
+            kids[0], kids[1] = node_first[node], node_first[node] + 1
+            m = 2
+        while m < WIDTH:
+            pick, pick_area = -1, -1.0
+            for i in range(m):
+                k = kids[i]
+                if node_count[k] == 0:
+                    b = node_box[k]
+                    area = _half_area(b[0], b[1], b[2], b[3], b[4], b[5])
+                    if area > pick_area:
+                        pick, pick_area = i, area
+            if pick < 0:
+                break
+            k = kids[pick]
+            kids[pick], kids[m] = node_first[k], node_first[k] + 1
+            m += 1
+        for c in range(WIDTH):
+            for a in range(3):
+                if c < m:
+                    wide_box[wide, a, c] = node_box[kids[c], a]
+                    wide_box[wide, 3 + a, c] = node_box[kids[c], 3 + a]
+                else:
+                    wide_box[wide, a, c], wide_box[wide, 3 + a, c] = np.inf, -np.inf
+        for c in range(m):
+            k = kids[c]
+            if node_count[k] > 0:
+                wide_child[wide, c] = ~k
+            else:
+                wide_child[wide, c] = used
+                work_node[top], work_wide[top], work_depth[top] = k, used, level + 1
+                top += 1
+                used += 1
+    return wide_box[:used], wide_child[:used], depth
 
 
 # --- triangles cast by Embree (float32), settled in float64 ------------------------------

@@ -46,7 +46,8 @@ def triangles_t(
             qv = np.cross(tv, e1)
             v = np.sum(dd * qv, axis=2) * inv
             t = np.sum(e2 * qv, axis=2) * inv
-        ok = (det != 0) & (u >= 0) & (u <= 1) & (v >= 0) & (u + v <= 1) & (t > t_min[:, None])
+            # u + v of ±inf (a ray in the triangle's plane) is nan: not a hit
+            ok = (det != 0) & (u >= 0) & (u <= 1) & (v >= 0) & (u + v <= 1) & (t > t_min[:, None])
         t = np.where(ok, t, NO_HIT)
         j = np.argmin(t, axis=1)
         tj = t[np.arange(n), j]

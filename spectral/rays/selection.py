@@ -22,12 +22,13 @@ from .oracle import NumpyEngine
 
 
 def ray_kernels(traversals: bool = True) -> tuple:
-    """The compiled engine's numba dispatchers (the BVH build and, with ``traversals``,
-    both traversals): what a render on the compiled backend needs at hand (the path
-    kernel traverses the BVH itself, so a path render needs the build only)."""
+    """The compiled engine's numba dispatchers (the BVH build and widening and, with
+    ``traversals``, both traversals): what a render on the compiled backend needs at hand
+    (the path kernel traverses the BVH itself, so a path render needs the build only)."""
     from . import kernels as K
 
-    return (K.build_bvh, K.intersect_kernel, K.occluded_kernel)[: 3 if traversals else 1]
+    builds = (K.build_bvh, K.widen_bvh)
+    return (*builds, K.intersect_kernel, K.occluded_kernel) if traversals else builds
 
 
 def build_engine(objects: Sequence[SceneObject], backend: str = "compiled") -> Engine:

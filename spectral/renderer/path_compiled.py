@@ -69,7 +69,8 @@ MIN_PIECE = 256  # camera samples per task at least: below, the hand-off costs m
 PIECES_PER_THREAD = 8  # paths differ in cost: several pieces per thread balance them
 
 Bvh = namedtuple(
-    "Bvh", "node_box node_first node_count prim_object prim_id tri shapes kinds planes"
+    "Bvh",
+    "wide_box wide_child node_first node_count prim_object prim_id tri shapes kinds planes",
 )
 Geometry = namedtuple(
     "Geometry",
@@ -100,8 +101,9 @@ SURFACES = {
 """The dtype and dimensions of every field of :data:`Surfaces` (checked by name when
 packed: :func:`spectral.backend.kernel_record`)."""
 BVH = {
-    "node_box": "f8 2", "node_first": "i4 1", "node_count": "i4 1", "prim_object": "i4 1",
-    "prim_id": "i4 1", "tri": "f8 2", "shapes": "f8 2", "kinds": "i4 1", "planes": "i4 1",
+    "wide_box": "f8 3", "wide_child": "i4 2", "node_first": "i4 1", "node_count": "i4 1",
+    "prim_object": "i4 1", "prim_id": "i4 1", "tri": "f8 2", "shapes": "f8 2", "kinds": "i4 1",
+    "planes": "i4 1",
 }  # fmt: skip
 GEOMETRY = {
     "kinds": "i8 1", "shapes": "f8 2", "flat_normal": "f8 2", "mesh_first": "i8 1",

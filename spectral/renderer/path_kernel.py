@@ -83,9 +83,9 @@ _nearest, _any = nearest_hit, any_hit  # LLVM-inlined (forceinline) in rays.kern
 @njit(forceinline=True, **DEVICE)
 def _shadowed(bvh, stack, sx, sy, sz, wx, wy, wz, reach):
     """Whether the shadow ray from s along the unit w meets anything before ``reach``."""
-    return _any(sx, sy, sz, wx, wy, wz, 0.0, reach, bvh.node_box, bvh.node_first,
-                bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes,
-                bvh.kinds, bvh.planes, stack)  # fmt: skip
+    return _any(sx, sy, sz, wx, wy, wz, 0.0, reach, bvh.wide_box, bvh.wide_child,
+                bvh.node_first, bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri,
+                bvh.shapes, bvh.kinds, bvh.planes, stack)  # fmt: skip
 
 
 @njit(forceinline=True, **DEVICE)
@@ -124,9 +124,9 @@ def _through_films(
     passed = 0
     while True:
         k, t, prim = _nearest(
-            sx, sy, sz, wx, wy, wz, t_lo, reach, bvh.node_box, bvh.node_first,
-            bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes, bvh.kinds,
-            bvh.planes, stack, stack_t,
+            sx, sy, sz, wx, wy, wz, t_lo, reach, bvh.wide_box, bvh.wide_child,
+            bvh.node_first, bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes,
+            bvh.kinds, bvh.planes, stack, stack_t,
         )  # fmt: skip
         if k < 0:
             return True, passed > 0
@@ -719,9 +719,9 @@ def path_kernel(
         first_object, first_front = -1, False
         for depth in range(prm.max_depth + 1):
             k, t, prim = _nearest(
-                ox, oy, oz, dx, dy, dz, eps, np.inf, bvh.node_box, bvh.node_first,
-                bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes, bvh.kinds,
-                bvh.planes, stack, stack_t,
+                ox, oy, oz, dx, dy, dz, eps, np.inf, bvh.wide_box, bvh.wide_child,
+                bvh.node_first, bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri,
+                bvh.shapes, bvh.kinds, bvh.planes, stack, stack_t,
             )  # fmt: skip
             if depth == 0:
                 first_object = k
