@@ -311,12 +311,12 @@ def test_bvh_holds_every_primitive_once_and_boxes_nest():
     assert depth < 40  # SAH keeps 620 primitives shallow
     # The wide tree the traversals walk: node 0 holds the box around everything, over the
     # root (node 1); every binary leaf once, each child's box the binary node's, nested in
-    # its parent's; unused children hold the empty box.
+    # its parent's; unused children hold the point box at +inf.
     wide_box, wide_child = engine.wide_box, engine.wide_child
     width = wide_child.shape[1]
     assert width == 4 and len(wide_box) < len(box_) / 2
     np.testing.assert_array_equal(wide_box[0, :, 0], box_[0])
-    assert wide_child[0, 0] == 1 and np.all(wide_box[0, :3, 1:] == np.inf)
+    assert wide_child[0, 0] == 1 and np.all(wide_box[0, :, 1:] == np.inf)
     leaves = np.zeros(len(box_), dtype=int)
     wide_depth = 0
     todo = [(1, 1, box_[0])]
@@ -326,7 +326,7 @@ def test_bvh_holds_every_primitive_once_and_boxes_nest():
         for c in range(width):
             lo_c, hi_c = wide_box[node, :3, c], wide_box[node, 3:, c]
             if np.all(lo_c == np.inf):
-                assert np.all(hi_c == -np.inf)
+                assert np.all(hi_c == np.inf)
                 continue
             assert np.all(lo_c >= outer[:3]) and np.all(hi_c <= outer[3:])
             child = wide_child[node, c]
@@ -347,6 +347,61 @@ def test_bvh_holds_every_primitive_once_and_boxes_nest():
     d = np.concatenate([d, axes])
     o = np.concatenate([o, rng.uniform(-5, 5, (len(axes), 3))])
     assert_same_hits(objects, o, d, min_hits=0.2)
+
+
+def test_child_entries_are_the_slab_test_lane_by_lane():
+    """The wide node's SIMD box test (LLVM vectors) against the slab test in numpy, lane by
+    lane and bit for bit: boxes around, beside and behind the origin, empty boxes (never
+    entered), directions with signed zero components (0·inf: nan bounds left open) and
+    origins on a face."""
+    from numba import njit
+
+    from spectral.rays.kernels import WIDTH, _child_entries
+
+    @njit
+    def entries(boxes, o, inv, t_near, t_far, out):
+        for r in range(o.shape[0]):
+            e = _child_entries(
+                boxes, r % boxes.shape[0], o[r, 0], o[r, 1], o[r, 2], inv[r, 0], inv[r, 1],
+                inv[r, 2], t_near[r], t_far[r],
+            )  # fmt: skip
+            for c in range(WIDTH):
+                out[r, c] = e[c]
+
+    rng = np.random.default_rng(5)
+    nodes, n = 64, 4096
+    lo = rng.uniform(-2, 0.5, (nodes, 3, WIDTH))
+    boxes = np.concatenate([lo, lo + rng.uniform(0.5, 2.5, (nodes, 3, WIDTH))], axis=1)
+    boxes[::7, :, 3] = np.inf  # unused children: the point box at +inf
+    o = rng.uniform(-1.5, 1.5, (n, 3))
+    o[::9, 0] = boxes[np.arange(0, n, 9) % nodes, 0, 1]  # on child 1's lo x face
+    d = rng.normal(size=(n, 3))
+    d[::5, rng.integers(0, 3)] = 0.0
+    d[1::5, rng.integers(0, 3)] = -0.0
+    d[::9, 0] = 0.0
+    with np.errstate(divide="ignore"):
+        inv = 1.0 / d
+    t_near = rng.uniform(0, 0.5, n)
+    t_far = np.where(rng.random(n) < 0.5, np.inf, rng.uniform(0.5, 4, n))
+    out = np.empty((n, WIDTH))
+    entries(boxes, o, inv, t_near, t_far, out)
+
+    b = boxes[np.arange(n) % nodes]  # (n, 6, WIDTH)
+    near, far = t_near[:, None].copy(), t_far[:, None].copy()
+    with np.errstate(invalid="ignore"):
+        for a in range(3):
+            a0 = (b[:, a] - o[:, a, None]) * inv[:, a, None]
+            a1 = (b[:, 3 + a] - o[:, a, None]) * inv[:, a, None]
+            swap = a1 < a0
+            lo_t, hi_t = np.where(swap, a1, a0), np.where(swap, a0, a1)
+            near = np.where(lo_t > near, lo_t, near)
+            far = np.where(hi_t < far, hi_t, far)
+        expected = np.where(near <= far, near, np.inf)
+    np.testing.assert_array_equal(out, expected)
+    empty = np.arange(n) % nodes % 7 == 0
+    assert np.all(out[empty, 3] == np.inf)  # no ray enters an empty box
+    assert 0.1 < np.isfinite(out[~empty]).mean() < 0.9  # entered and missed boxes both
+    assert np.isfinite(out[::9, 1]).any()  # rays in child 1's face plane: the bound open
 
 
 def test_many_rays_split_over_threads_equal_one_call():

@@ -27,7 +27,9 @@ Data layout (built by :mod:`spectral.rays.engine`), lengths in world units:
   ``WIDTH`` nearest-to-the-root descendants of a node as one node's children):
   ``wide_box[w, :, c]`` child c's box (lo xyz, hi xyz), ``wide_child[w, c]`` the wide
   node it is (≥ 0) or ``~leaf`` (< 0) for the binary leaf ``leaf`` whose primitives it
-  holds; an unused child has the empty box (lo +inf, hi −inf), which no ray enters.
+  holds; an unused child has the point box at +inf (lo = hi = +inf in x, y and z), which
+  no ray enters before inf (a box of lo +inf, hi −inf would be, to the slab test, all
+  of space).
   Wide node 0 holds one child, the box around every primitive (a ray that misses it is
   done after one box): wide node 1, the root.
 - Primitive slots (BVH order): ``prim_object`` (the object index), ``prim_id`` (a mesh's
@@ -41,6 +43,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from llvmlite import ir
+from numba.core import types
+from numba.extending import intrinsic
 
 from ..backend import DEVICE, JIT, njit
 from ..scene.shapes_kernel import (  # noqa: F401  (the shape codes, re-exported for the engine)
@@ -67,6 +72,7 @@ BINS = 16  # SAH bins per axis
 # path sample's rays ran 1.4x faster than through the binary tree (the same hits).
 WIDTH = 4
 NO_HIT = np.inf
+_I32 = ir.IntType(32)
 
 
 # --- primitive tests: the t of the nearest hit beyond t_min (inf where none) ------------
@@ -191,30 +197,68 @@ def triangle_t(q, ox, oy, oz, dx, dy, dz, t_min):
 # --- traversal ---------------------------------------------------------------------------
 
 
-@njit(forceinline=True, **DEVICE)
-def _child_entry(b, c, ox, oy, oz, ix, iy, iz, t_near, t_far):
-    """Entry t of the ray into child c's box of a wide node's boxes b (6, WIDTH: lo xyz,
-    hi xyz) within [t_near, t_far], or inf. A nan slab bound (0·inf: the ray lies in a
-    face's plane) leaves that bound open (conservative)."""
-    a0 = (b[0, c] - ox) * ix
-    a1 = (b[3, c] - ox) * ix
-    near = a1 if a1 < a0 else a0
-    far = a0 if a1 < a0 else a1
-    t_near = near if near > t_near else t_near
-    t_far = far if far < t_far else t_far
-    a0 = (b[1, c] - oy) * iy
-    a1 = (b[4, c] - oy) * iy
-    near = a1 if a1 < a0 else a0
-    far = a0 if a1 < a0 else a1
-    t_near = near if near > t_near else t_near
-    t_far = far if far < t_far else t_far
-    a0 = (b[2, c] - oz) * iz
-    a1 = (b[5, c] - oz) * iz
-    near = a1 if a1 < a0 else a0
-    far = a0 if a1 < a0 else a1
-    t_near = near if near > t_near else t_near
-    t_far = far if far < t_far else t_far
-    return t_near if t_near <= t_far else NO_HIT
+def _splat(builder, value, lanes):
+    """A vector of ``lanes`` copies of the scalar ``value`` (LLVM IR)."""
+    vector = ir.VectorType(value.type, lanes)
+    one = builder.insert_element(ir.Constant(vector, ir.Undefined), value, ir.Constant(_I32, 0))
+    return builder.shuffle_vector(
+        one, ir.Constant(vector, ir.Undefined), ir.Constant(ir.VectorType(_I32, lanes), [0] * lanes)
+    )
+
+
+@intrinsic
+def _child_entries(typingctx, wide_box, node, ox, oy, oz, ix, iy, iz, t_near, t_far):
+    """Entry t of the ray o + t·d (``ix`` … = 1/d) into each child's box of wide node
+    ``node`` within [t_near, t_far], inf where it does not enter: a tuple of ``WIDTH``
+    floats. The slab test, per axis: a0 = (lo − o)·i, a1 = (hi − o)·i, near = a1 if a1 <
+    a0 else a0 and far the other, t_near = near if near > t_near, t_far = far if far <
+    t_far; entered where t_near ≤ t_far. A nan bound (0·inf: the ray lies in a face's
+    plane) fails every compare, so it leaves that bound open (conservative).
+
+    Written as LLVM vectors of ``WIDTH`` doubles, one lane a child (AVX2 here): numba
+    leaves LLVM's straight-line vectoriser off, and the same test written per child in
+    Python stayed four scalar tests, 1.15-1.2x slower rays on the Cornell box."""
+    floats = (ox, oy, oz, ix, iy, iz, t_near, t_far)
+    if not (
+        isinstance(wide_box, types.Array)
+        and wide_box.ndim == 3
+        and wide_box.layout == "C"
+        and wide_box.dtype == types.float64
+        and isinstance(node, types.Integer)
+        and all(f == types.float64 for f in floats)
+    ):
+        return None  # numba's typing error names the call
+    sig = types.UniTuple(types.float64, WIDTH)(
+        wide_box, node, ox, oy, oz, ix, iy, iz, t_near, t_far
+    )
+
+    def codegen(context, builder, signature, args):
+        boxes = context.make_array(signature.args[0])(context, builder, args[0])
+        index = context.cast(builder, args[1], signature.args[1], types.intp)
+        lanes = ir.VectorType(ir.DoubleType(), WIDTH)
+        start = builder.mul(index, ir.Constant(index.type, 6 * WIDTH))
+        rows = builder.bitcast(builder.gep(boxes.data, [start]), lanes.as_pointer())
+        row = [builder.load(builder.gep(rows, [ir.Constant(_I32, r)]), align=8) for r in range(6)]
+        o = [_splat(builder, args[2 + a], WIDTH) for a in range(3)]
+        inv = [_splat(builder, args[5 + a], WIDTH) for a in range(3)]
+        near_t = _splat(builder, args[8], WIDTH)
+        far_t = _splat(builder, args[9], WIDTH)
+        for a in range(3):
+            a0 = builder.fmul(builder.fsub(row[a], o[a]), inv[a])
+            a1 = builder.fmul(builder.fsub(row[3 + a], o[a]), inv[a])
+            swap = builder.fcmp_ordered("<", a1, a0)
+            near = builder.select(swap, a1, a0)
+            far = builder.select(swap, a0, a1)
+            near_t = builder.select(builder.fcmp_ordered(">", near, near_t), near, near_t)
+            far_t = builder.select(builder.fcmp_ordered("<", far, far_t), far, far_t)
+        entered = builder.fcmp_ordered("<=", near_t, far_t)
+        entry = builder.select(
+            entered, near_t, _splat(builder, ir.Constant(ir.DoubleType(), NO_HIT), WIDTH)
+        )
+        values = [builder.extract_element(entry, ir.Constant(_I32, c)) for c in range(WIDTH)]
+        return context.make_tuple(builder, signature.return_type, values)
+
+    return sig, codegen
 
 
 @njit(forceinline=True, **DEVICE)
@@ -261,7 +305,7 @@ def nearest_hit(
     if wide_box.shape[0] > 0:
         ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
         top = 0
-        entry = _child_entry(wide_box[0], 0, ox, oy, oz, ix, iy, iz, lo, best)
+        entry = _child_entries(wide_box, 0, ox, oy, oz, ix, iy, iz, lo, best)[0]
         if entry < NO_HIT:
             stack[0], stack_t[0] = 1, entry
             top = 1
@@ -280,10 +324,10 @@ def nearest_hit(
                     node_first, node_count, prim_object, prim_id, tri, shapes, kinds,
                 )  # fmt: skip
                 continue
-            b = wide_box[node]
+            entries = _child_entries(wide_box, node, ox, oy, oz, ix, iy, iz, lo, best)
             base = top
             for c in range(WIDTH):
-                entry = _child_entry(b, c, ox, oy, oz, ix, iy, iz, lo, best)
+                entry = entries[c]
                 if not entry < NO_HIT:
                     continue
                 j = top
@@ -311,16 +355,16 @@ def any_hit(
     if wide_box.shape[0] == 0:
         return False
     ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
-    if not _child_entry(wide_box[0], 0, ox, oy, oz, ix, iy, iz, lo, hi) < NO_HIT:
+    if not _child_entries(wide_box, 0, ox, oy, oz, ix, iy, iz, lo, hi)[0] < NO_HIT:
         return False
     stack[0] = 1
     top = 1
     while top > 0:
         top -= 1
         node = stack[top]
-        b = wide_box[node]
+        entries = _child_entries(wide_box, node, ox, oy, oz, ix, iy, iz, lo, hi)
         for c in range(WIDTH):
-            if not _child_entry(b, c, ox, oy, oz, ix, iy, iz, lo, hi) < NO_HIT:
+            if not entries[c] < NO_HIT:
                 continue
             child = wide_child[node, c]
             if child >= 0:
@@ -585,7 +629,7 @@ def widen_bvh(node_box, node_first, node_count):
     wide_child = np.full((cap, WIDTH), -1, dtype=np.int32)
     if n == 0:
         return wide_box[:0], wide_child[:0], 0
-    wide_box[0, :3, :], wide_box[0, 3:, :] = np.inf, -np.inf
+    wide_box[0] = np.inf
     wide_box[0, :, 0] = node_box[0]
     wide_child[0, 0] = 1
     work_node = np.empty(cap, dtype=np.int64)
@@ -624,7 +668,7 @@ def widen_bvh(node_box, node_first, node_count):
                     wide_box[wide, a, c] = node_box[kids[c], a]
                     wide_box[wide, 3 + a, c] = node_box[kids[c], 3 + a]
                 else:
-                    wide_box[wide, a, c], wide_box[wide, 3 + a, c] = np.inf, -np.inf
+                    wide_box[wide, a, c], wide_box[wide, 3 + a, c] = np.inf, np.inf
         for c in range(m):
             k = kids[c]
             if node_count[k] > 0:
