@@ -68,8 +68,9 @@ SHAPE_WIDTH = 32
 LEAF_SIZE = 2
 MAX_LEAF = 16  # ... and with up to this many, when the SAH says splitting does not pay
 BINS = 16  # SAH bins per axis
-# Children of a wide node. 4: a ray tests its boxes in one go, and on the Cornell box a
-# path sample's rays ran 1.4x faster than through the binary tree (the same hits).
+# Children of a wide node. 4: a ray tests their boxes in one go (SIMD lanes), and on the
+# Cornell box nearest-hit rays ran 1.3x and shadow rays 1.6x as fast as through the
+# binary tree before the box tests shared lanes (the same hits).
 WIDTH = 4
 NO_HIT = np.inf
 _I32 = ir.IntType(32)
