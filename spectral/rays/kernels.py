@@ -314,10 +314,9 @@ def nearest_hit(
             top -= 1
             if stack_t[top] > best:  # a nearer hit was found since it was pushed
                 continue
-            # The children whose boxes the ray enters by the best hit (entry == best is
-            # kept: the tie rule settles it): a leaf's primitives tested at once (the
-            # best hit so far culls the next boxes), a node pushed so that the nearest
-            # is popped first.
+            # A leaf popped: its primitives. A node: the children whose boxes the ray
+            # enters by the best hit (entry == best is kept: the tie rule settles it),
+            # nodes and leaves alike, pushed so that the nearest is popped first.
             node = stack[top]
             if node < 0:
                 best, best_object, best_prim = _leaf_hit(
