@@ -682,3 +682,44 @@ def test_meshes_go_to_embree_by_default_only_when_big():
     assert len(small.faces) < EMBREE_MIN_TRIANGLES <= len(big.faces)
     assert RayEngine([mesh(small), sphere()])._scene is None
     assert (RayEngine([mesh(big)])._scene is not None) == embree_available()
+
+
+STACK_CHILD = """
+import numpy as np
+from spectral.rays import RayEngine
+from spectral.rays import kernels as K
+from spectral.scene.shapes import Sphere
+
+# Spheres in a row whose boxes overlap, and rays along the row inside every box but
+# outside every sphere: each walk enters every box and finds nothing, the stack's worst.
+objects = [Sphere(k, f"s{k}", np.eye(4), np.array([0.37 * k, 0.0, 0.0]), 1.0) for k in range(500)]
+engine = RayEngine(objects, embree=False)
+n = 64
+o = np.column_stack([np.full(n, -10.0), np.linspace(0.75, 0.95, n), np.linspace(0.95, 0.75, n)])
+d = np.tile([1.0, 0.0, 0.0], (n, 1))
+lo, hi = np.array([1e-9]), np.array([np.inf])
+tables = engine._tables()[:-1]
+for size in (engine.stack_size // 2, engine.stack_size):
+    obj, t, prim = np.empty(n, np.intp), np.empty(n), np.empty(n, np.intp)
+    try:
+        K.intersect_kernel(o, d, lo, hi, *tables, size, obj, t, prim)
+        print(size, "fits", int((obj >= 0).sum()))
+    except IndexError:
+        print(size, "overflows")
+"""
+
+
+def test_the_traversal_stack_holds_the_worst_walk(tmp_path):
+    """The stack the engine sizes from the wide tree's depth holds a nearest-hit walk that
+    enters every box, under numba's bounds checks (a child process with its own kernel
+    cache); half of it overflows there, so the scene does fill a stack. (An any-hit walk
+    pushes nodes only, never more.)"""
+    env = {**os.environ, "NUMBA_BOUNDSCHECK": "1", "NUMBA_CACHE_DIR": str(tmp_path)}
+    done = subprocess.run(
+        [sys.executable, "-c", STACK_CHILD], capture_output=True, text=True, env=env,
+        cwd=tmp_path, timeout=600,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    half, full = done.stdout.split("\n")[:2]
+    assert half.endswith("overflows"), done.stdout
+    assert full.endswith("fits 0"), done.stdout
