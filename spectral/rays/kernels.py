@@ -263,6 +263,16 @@ def _child_entries(typingctx, wide_box, node, ox, oy, oz, ix, iy, iz, t_near, t_
 
 
 @njit(forceinline=True, **DEVICE)
+def _slot_t(slot, ox, oy, oz, dx, dy, dz, lo, prim_object, prim_id, tri, shapes, kinds):
+    """t of the nearest hit beyond lo of the primitive in BVH slot ``slot`` (a triangle or
+    an analytic shape), inf where none."""
+    if prim_id[slot] >= 0:
+        return triangle_t(tri[slot], ox, oy, oz, dx, dy, dz, lo)
+    k = prim_object[slot]
+    return shape_t(kinds[k], shapes[k], ox, oy, oz, dx, dy, dz, lo)
+
+
+@njit(forceinline=True, **DEVICE)
 def _leaf_hit(
     leaf, ox, oy, oz, dx, dy, dz, lo, best, best_object, best_prim, node_first, node_count,
     prim_object, prim_id, tri, shapes, kinds,
@@ -273,10 +283,7 @@ def _leaf_hit(
     for slot in range(first, first + node_count[leaf]):
         k = prim_object[slot]
         p = prim_id[slot]
-        if p >= 0:
-            t = triangle_t(tri[slot], ox, oy, oz, dx, dy, dz, lo)
-        else:
-            t = shape_t(kinds[k], shapes[k], ox, oy, oz, dx, dy, dz, lo)
+        t = _slot_t(slot, ox, oy, oz, dx, dy, dz, lo, prim_object, prim_id, tri, shapes, kinds)
         if t < best or (
             t == best and t < NO_HIT and (k < best_object or (k == best_object and p < best_prim))
         ):
@@ -371,15 +378,10 @@ def any_hit(
                 stack[top] = child
                 top += 1
                 continue
-            leaf = ~child
-            first = node_first[leaf]
-            for slot in range(first, first + node_count[leaf]):
-                if prim_id[slot] >= 0:
-                    t = triangle_t(tri[slot], ox, oy, oz, dx, dy, dz, lo)
-                else:
-                    k = prim_object[slot]
-                    t = shape_t(kinds[k], shapes[k], ox, oy, oz, dx, dy, dz, lo)
-                if t < hi:
+            first = node_first[~child]
+            for slot in range(first, first + node_count[~child]):
+                if _slot_t(slot, ox, oy, oz, dx, dy, dz, lo, prim_object, prim_id, tri,
+                           shapes, kinds) < hi:  # fmt: skip
                     return True
     return False
 
@@ -662,15 +664,10 @@ def widen_bvh(node_box, node_first, node_count):
             k = kids[pick]
             kids[pick], kids[m] = node_first[k], node_first[k] + 1
             m += 1
-        for c in range(WIDTH):
-            for a in range(3):
-                if c < m:
-                    wide_box[wide, a, c] = node_box[kids[c], a]
-                    wide_box[wide, 3 + a, c] = node_box[kids[c], 3 + a]
-                else:
-                    wide_box[wide, a, c], wide_box[wide, 3 + a, c] = np.inf, np.inf
+        wide_box[wide] = np.inf  # unused children: the point box at +inf
         for c in range(m):
             k = kids[c]
+            wide_box[wide, :, c] = node_box[k]
             if node_count[k] > 0:
                 wide_child[wide, c] = ~k
             else:
