@@ -185,9 +185,8 @@ def test_each_integrator_names_the_kernels_it_needs():
     rays = (*ray_kernels(), camera_rays)
     assert INTEGRATORS["whitted"].compiled_kernels() == rays
     assert INTEGRATORS["direct"].compiled_kernels() == (*rays, hit_kernel, sum_kernel)
-    path = (*ray_kernels(False), camera_rays, path_kernel)
-    assert ray_kernels(False) == ray_kernels()[:2]  # the BVH's build and widening
-    assert INTEGRATORS["path"].compiled_kernels() == path
+    assert ray_kernels(False) == ()  # the path kernel traverses the BVH itself
+    assert INTEGRATORS["path"].compiled_kernels() == (camera_rays, path_kernel)
 
 
 DISPATCHED = """
@@ -371,17 +370,19 @@ def test_spectral_compile_compiles_every_group_ahead_of_time(tmp_path):
     writes nothing; afterwards every integrator's kernels are at hand."""
     from conftest import run_cli
 
-    from spectral.cli.compile import GROUPS
+    from spectral.cli.compile import BUILDERS, GROUPS
+    from spectral.rays.engine import bvh_builders
     from spectral.renderer.render import INTEGRATORS
 
     done = run_cli("compile", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    for name, *_ in GROUPS:
+    for name in (BUILDERS, *(group[0] for group in GROUPS)):
         assert re.search(rf"^{re.escape(name)}: [\d.]+ CPU s$", done.stdout, re.M), done.stdout
     assert "kernels cached in" in done.stdout
     assert list(tmp_path.iterdir()) == []  # nothing written
     for integrator in INTEGRATORS.values():
         assert compiled_or_cached(*integrator.compiled_kernels())
+    assert compiled_or_cached(*bvh_builders())
 
 
 # --- kernel tables packed by name ---------------------------------------------------------

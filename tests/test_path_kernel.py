@@ -504,6 +504,29 @@ def test_cornell_box_matches_with_a_progressive_pass_sample_ids(sampler):
     assert_same(*traced_both_ways(sc, sample=ids, sampler=sampler))
 
 
+def test_the_phong_only_kernel_traces_what_the_general_one_does(tmp_path, monkeypatch):
+    """A scene of Phong materials alone runs the kernel's specialisation without the other
+    kinds' branches (``non_phong`` None): the same paths, bit for bit, as the general form
+    that a scene with a metal, glass or fluorescent surface runs."""
+    sc = cornell((10, 8), samples=2)
+    setup = path_setup(sc, ("spectral", "rgb"), None, False, sc.camera)
+    assert not path_compiled.has_non_phong(path_compiled.packed(setup)[2])
+    mixed = lights_and_materials(tmp_path)
+    mixed_setup = path_setup(mixed, ("spectral",), None, False, mixed.camera)
+    assert path_compiled.has_non_phong(path_compiled.packed(mixed_setup)[2])
+    glowing = sp.load_scene("fluorescent")
+    glowing_setup = path_setup(glowing, ("spectral",), None, False, glowing.camera)
+    assert path_compiled.has_non_phong(path_compiled.packed(glowing_setup)[2])
+    o, d = sc.camera.sample_rays(0, 80)
+    sample = pass_sample_ids(np.arange(80), 0, 2).ravel()
+    ids, plain = trace_samples_compiled(setup, o, d, sample)
+    monkeypatch.setattr(path_compiled, "has_non_phong", lambda mat: True)
+    ids_general, general = trace_samples_compiled(setup, o, d, sample)
+    np.testing.assert_array_equal(ids, ids_general)
+    np.testing.assert_array_equal(plain, general)
+    assert np.count_nonzero(plain) > 0.5 * plain.size
+
+
 def test_rendered_image_equals_the_numpy_integrators_per_pixel(monkeypatch, sampler):
     sc = with_sampler(cornell((16, 12), samples=3), sampler)
     compiled = render(sc, ("spectral", "rgb"), keep_spectra=True, progress=False)

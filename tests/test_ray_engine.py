@@ -349,6 +349,50 @@ def test_bvh_holds_every_primitive_once_and_boxes_nest():
     assert_same_hits(objects, o, d, min_hits=0.2)
 
 
+@pytest.mark.parametrize("n", [0, 1, 2, 3, 37, 255])
+def test_a_small_bvh_built_in_python_is_the_compiled_builders_tree(n, monkeypatch):
+    """Below PYTHON_BUILD_MAX primitives, where the builders are not compiled, build_tree runs
+    their source in Python: the same tree, array for array; above it, or once they are at
+    hand, their machine code."""
+    from spectral.rays import engine as E
+
+    rng = np.random.default_rng(n)
+    centre = rng.uniform(-3, 3, (n, 3))
+    if n == 37:
+        centre[:20] = centre[0]  # coincident centroids: the halve-by-order split
+    half = rng.uniform(0.01, 0.5, (n, 3))
+    lo, hi = centre - half, centre + half
+    build, widen = E.bvh_builders()
+    compiled = (*build(lo, hi), *widen(*build(lo, hi)[:3]))
+    monkeypatch.setattr("spectral.backend.compiled_or_cached", lambda *kernels: False)
+    ran = []
+    monkeypatch.setattr(E, "bvh_builders", lambda: (Watched(build, ran), Watched(widen, ran)))
+    in_python = E.build_tree(lo, hi)
+    assert ran == ["py_func", "py_func"]
+    assert len(in_python) == len(compiled) == 7
+    for a, b in zip(in_python, compiled, strict=True):
+        np.testing.assert_array_equal(a, b)
+    ran.clear()
+    monkeypatch.setattr(E, "PYTHON_BUILD_MAX", n)  # as large a scene: compiled
+    E.build_tree(lo, hi)
+    assert ran == ["compiled", "compiled"]
+
+
+class Watched:
+    """A numba dispatcher that records whether its machine code or its Python ran."""
+
+    def __init__(self, dispatcher, ran):
+        self.dispatcher, self.ran = dispatcher, ran
+
+    def __call__(self, *args):
+        self.ran.append("compiled")
+        return self.dispatcher(*args)
+
+    def py_func(self, *args):
+        self.ran.append("py_func")
+        return self.dispatcher.py_func(*args)
+
+
 def test_child_entries_are_the_slab_test_lane_by_lane():
     """The wide node's SIMD box test (LLVM vectors) against the slab test in numpy, lane by
     lane and bit for bit: boxes around, beside and behind the origin, empty boxes (never

@@ -14,17 +14,23 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+BUILDERS = "BVH builder"
+"""The group compiled first, without a render: the BVH's builders, which a render of a
+small example scene would run in Python (:func:`spectral.rays.engine.build_tree`)."""
+
 GROUPS = (
     ("ray engine, direct integrator", "colorchecker", (16, 12), 1, None),
     ("whitted integrator", "glass_spheres", (16, 10), 1, None),
-    ("path integrator", "cornell_box", (8, 8), 1, None),
+    ("path integrator, Phong materials", "cornell_box", (8, 8), 1, None),
+    ("path integrator, metals and glass", "rough_metals", (8, 6), 1, None),
     ("path integrator, shadow rays through thin films", "soap_bubble", (8, 6), 1, "path"),
     ("camera sensor (noise, processing)", "colorchecker_camera", (32, 24), 1, None),
 )
 """What is compiled, and the example scene, resolution, samples per pixel and integrator
 (None: the scene's) of the render that compiles it (a scene with a ``[sensor]`` is captured
-too). The path kernel has a second form for scenes with free-standing films (their shadow
-rays walk through them), compiled by a render of one."""
+too). The path kernel has three forms: for scenes of Phong materials alone (without the
+other kinds' branches), for any material, and for scenes with free-standing films too
+(their shadow rays walk through them), each compiled by a render of one."""
 
 
 def add_parser(sub) -> None:
@@ -45,9 +51,10 @@ def add_parser(sub) -> None:
 
 
 def compile_kernels() -> list[tuple[str, float]]:
-    """Compile (or load from the cache) every kernel group of :data:`GROUPS`: (group, CPU s
-    it took) each."""
+    """Compile (or load from the cache) the BVH builders and every kernel group of
+    :data:`GROUPS`: (group, CPU s it took) each."""
     from ..backend import compiles_announced
+    from ..rays.engine import compile_builders
     from ..renderer.render import render
     from ..scene.loader import example_scene_path, load_scene
     from ..sensor.capture import capture
@@ -57,6 +64,9 @@ def compile_kernels() -> list[tuple[str, float]]:
     took = []
     try:
         with compiles_announced(False):  # the compile the notice would point to
+            started = time.process_time()
+            compile_builders()
+            took.append((BUILDERS, time.process_time() - started))
             for name, example, size, samples, integrator in GROUPS:
                 started = time.process_time()
                 scene = load_scene(example_scene_path(example))

@@ -41,10 +41,49 @@ coordinates' size (about 16 float32 rounding steps), so no triangle the float64 
 accepts falls outside it; a triangle it finds at or below t_min sends the ray to the
 exact BVH."""
 
+PYTHON_BUILD_MAX = 256
+"""Below this many primitives a BVH whose builders' machine code is not at hand is built
+by their own source in Python (``build_bvh.py_func``, ``widen_bvh.py_func``: the same tree,
+20 ms for the Cornell box's 36 primitives, 70 ms for 200) instead of compiling them (2 CPU s
+and about 30 MiB of a first render's peak memory)."""
+
 EMBREE_MIN_TRIANGLES = 2048
 """By default meshes go to Embree only when they hold this many triangles in all: below it
 the one BVH measured faster (Embree's call and the second pass cost more than they save;
 the crossover measured here lay between 320 and 1280 triangles)."""
+
+
+def bvh_builders() -> tuple:
+    """The numba dispatchers that build the BVH (binary, then wide)."""
+    from . import kernels as K
+
+    return K.build_bvh, K.widen_bvh
+
+
+def build_tree(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> tuple:
+    """The wide BVH over primitive boxes ``lo``, ``hi`` (n, 3), world units: (node_box,
+    node_first, node_count, order, wide_box, wide_child, wide_depth) as
+    :func:`spectral.rays.kernels.build_bvh` and :func:`~spectral.rays.kernels.widen_bvh` give
+    them: by their machine code, or below :data:`PYTHON_BUILD_MAX` primitives, where that is
+    not at hand, by their source in Python. A first compile here (a large scene's) is
+    announced as the kernels' are."""
+    from ..backend import compile_notice, compiled_or_cached
+
+    build, widen = builders = bvh_builders()
+    lo, hi = np.ascontiguousarray(lo), np.ascontiguousarray(hi)
+    if len(lo) < PYTHON_BUILD_MAX and not compiled_or_cached(*builders):
+        box, first, count, order = build.py_func(lo, hi)
+        return box, first, count, order, *widen.py_func(box, first, count)
+    with compile_notice("the BVH builder", 2.0, builders, None):
+        box, first, count, order = build(lo, hi)
+        return box, first, count, order, *widen(box, first, count)
+
+
+def compile_builders() -> None:
+    """Compile the BVH's builders (or load them from the cache), as a large scene runs them."""
+    build, widen = bvh_builders()
+    box, first, count, _ = build(np.zeros((2, 3)), np.ones((2, 3)))
+    widen(box, first, count)
 
 
 def embree_available() -> bool:
@@ -216,13 +255,10 @@ class RayEngine:
         if len(lo):
             pad = BOUND_PAD * max(1.0, float(np.max(np.abs(np.concatenate([lo, hi])))))
             lo, hi = lo - pad, hi + pad
-        box, first, count, order = K.build_bvh(np.ascontiguousarray(lo), np.ascontiguousarray(hi))
+        box, first, count, order, wide_box, wide_child, wide_depth = build_tree(lo, hi)
         self.node_box = np.ascontiguousarray(box)
         self.node_first = np.ascontiguousarray(first)
         self.node_count = np.ascontiguousarray(count)
-        wide_box, wide_child, wide_depth = K.widen_bvh(
-            self.node_box, self.node_first, self.node_count
-        )
         self.wide_box = np.ascontiguousarray(wide_box)
         self.wide_child = np.ascontiguousarray(wide_child)
         # a nearest-hit walk holds at most WIDTH − 1 waiting children per level, and WIDTH

@@ -500,7 +500,10 @@ def build_bvh(lo, hi):
     node_first = np.zeros(cap, dtype=np.int32)
     node_count = np.zeros(cap, dtype=np.int32)
     order = np.arange(n)
-    centre = (lo + hi) * 0.5
+    centre = np.empty((n, 3))  # loops, not array expressions: a third less to compile
+    for i in range(n):
+        for a in range(3):
+            centre[i, a] = (lo[i, a] + hi[i, a]) * 0.5
     work_node = np.empty(cap, dtype=np.int64)
     work_start = np.empty(cap, dtype=np.int64)
     work_end = np.empty(cap, dtype=np.int64)
@@ -508,6 +511,7 @@ def build_bvh(lo, hi):
     bin_box = np.empty((BINS, 6))
     right_area = np.empty(BINS)
     right_count = np.empty(BINS, dtype=np.int64)
+    clo, chi = np.empty(3), np.empty(3)  # the node's centroid bounds
     used = 1
     if n == 0:
         return node_box[:0], node_first[:0], node_count[:0], order
@@ -519,8 +523,8 @@ def build_bvh(lo, hi):
         b = node_box[node]
         b[0] = b[1] = b[2] = np.inf
         b[3] = b[4] = b[5] = -np.inf
-        clo = np.full(3, np.inf)
-        chi = np.full(3, -np.inf)
+        for a in range(3):
+            clo[a], chi[a] = np.inf, -np.inf
         for i in range(start, end):
             p = order[i]
             for a in range(3):
@@ -540,9 +544,10 @@ def build_bvh(lo, hi):
             if not extent > 0.0:
                 continue
             scale = BINS / extent
-            bin_count[:] = 0
-            bin_box[:, :3] = np.inf
-            bin_box[:, 3:] = -np.inf
+            for k in range(BINS):
+                bin_count[k] = 0
+                for c in range(3):
+                    bin_box[k, c], bin_box[k, 3 + c] = np.inf, -np.inf
             for i in range(start, end):
                 p = order[i]
                 k = min(BINS - 1, int((centre[p, a] - clo[a]) * scale))
@@ -632,7 +637,8 @@ def widen_bvh(node_box, node_first, node_count):
     if n == 0:
         return wide_box[:0], wide_child[:0], 0
     wide_box[0] = np.inf
-    wide_box[0, :, 0] = node_box[0]
+    for j in range(6):  # element by element: an array into a slice compiles a shape check's
+        wide_box[0, j, 0] = node_box[0, j]  # message formatting (1 CPU s, 16 MiB of a peak)
     wide_child[0, 0] = 1
     work_node = np.empty(cap, dtype=np.int64)
     work_wide = np.empty(cap, dtype=np.int64)
@@ -667,7 +673,8 @@ def widen_bvh(node_box, node_first, node_count):
         wide_box[wide] = np.inf  # unused children: the point box at +inf
         for c in range(m):
             k = kids[c]
-            wide_box[wide, :, c] = node_box[k]
+            for j in range(6):
+                wide_box[wide, j, c] = node_box[k, j]
             if node_count[k] > 0:
                 wide_child[wide, c] = ~k
             else:

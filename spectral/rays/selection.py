@@ -22,13 +22,14 @@ from .oracle import NumpyEngine
 
 
 def ray_kernels(traversals: bool = True) -> tuple:
-    """The compiled engine's numba dispatchers (the BVH build and widening and, with
-    ``traversals``, both traversals): what a render on the compiled backend needs at hand
-    (the path kernel traverses the BVH itself, so a path render needs the build only)."""
+    """The compiled engine's traversal dispatchers (nearest and any hit; none without
+    ``traversals``: the path kernel traverses the BVH itself): what a render on the compiled
+    backend needs at hand. The BVH's builders are not among them: a small scene's tree is
+    built by their source in Python until they are compiled, and a large scene's build
+    announces its own first compile (:func:`spectral.rays.engine.build_tree`)."""
     from . import kernels as K
 
-    builds = (K.build_bvh, K.widen_bvh)
-    return (*builds, K.intersect_kernel, K.occluded_kernel) if traversals else builds
+    return (K.intersect_kernel, K.occluded_kernel) if traversals else ()
 
 
 def build_engine(objects: Sequence[SceneObject], backend: str = "compiled") -> Engine:

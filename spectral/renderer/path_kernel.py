@@ -31,7 +31,9 @@ formula to its reference); this module imports it:
   module's normals and materials), beside its numpy reference
   :func:`spectral.renderer.shadows.shadow_transmittance`, held to it by
   tests/test_twins.py; a scene without films (``films`` None) keeps the any-hit test, in
-  a specialisation of the kernel without the walk.
+  a specialisation of the kernel without the walk. A scene of Phong materials alone
+  (``non_phong`` None) has a specialisation of its own too, without the branches of the
+  other kinds and of fluorescence.
 
 The kernel is serial and releases the GIL: :mod:`spectral.renderer.path_compiled` runs
 chunks of samples on a thread per core, as the ray engine does (no numba threading layer:
@@ -281,8 +283,8 @@ def _add_filtered_light(acc, mat, m, i, fd, fs, shadow, spare):
 
 @njit(forceinline=True, **DEVICE)
 def _next_event(
-    out, beta, acc, shadow, spare, films, bvh, geo, mat, lights, emit, prm, stack, stack_t,
-    key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
+    out, beta, acc, shadow, spare, films, non_phong, bvh, geo, mat, lights, emit, prm, stack,
+    stack_t, key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry, rz,
 ):  # fmt: skip
     """Next-event estimation at a Phong hit (path.py's _next_event): every point, spot and
     directional light, shadowed as the direct integrator does, and one sample on every
@@ -290,7 +292,8 @@ def _next_event(
     D @ Le, ``emission_reradiated``), added to ``out``, the path's sink. In a scene with
     thin films (``films`` True, not None) shadow rays pass them (:func:`shadow_transmittance`, at
     most max_depth − depth − 1 crossings, as many as a path from here could make),
-    ``shadow`` (C,) their transmittance, ``spare`` (2, C) scratch."""
+    ``shadow`` (C,) their transmittance, ``spare`` (2, C) scratch; ``non_phong`` None: no
+    material fluoresces (:func:`path_kernel`)."""
     crossings = prm.max_depth - depth - 1
     eps = prm.eps
     exponent = mat.exponent[m]
@@ -312,7 +315,7 @@ def _next_event(
                 )  # fmt: skip
                 if not lit:
                     fd, fs = 0.0, 0.0
-                elif filtered:
+                elif films is not None and filtered:  # pruned without films
                     _add_filtered_light(acc, mat, m, i, fd, fs, shadow, spare)
                     continue
             for c in range(n_channels):
@@ -343,8 +346,8 @@ def _next_event(
         w = power_heuristic(pdf_light, pdf_bsdf) / pdf_light
         fdw, fsw = fd * w, fs * w
         e = emit.material[i]
-        f = mat.fluorescent[m]
-        if filtered:  # Le through the films: T ⊙ Le, a fluorescent diffuse part D @ (T ⊙ Le)
+        f = -1 if non_phong is None else mat.fluorescent[m]
+        if films is not None and filtered:  # Le through films: T ⊙ Le, fluorescent D @ (T ⊙ Le)
             for c in range(n_channels):
                 spare[0, c] = mat.emission[e, c] * shadow[c]
             if f >= 0:
@@ -669,9 +672,9 @@ def path_scratch(out, mat, prm) -> tuple:
 @njit(**{**JIT, "_nrt": False})
 def path_kernel(
     o, d, samples, bvh, geo, mat, lights, emit, prm, rows, per_pixel, y_weights, y_sums,
-    first_objects, first_fronts, films, beta, weight, acc, r_scratch, angle, tir, agreeing,
-    stack, stack_t, through, frame_light, frame_lobe, frame_diffuse, frame_matrix, shadow,
-    spare, path_row,
+    first_objects, first_fronts, films, non_phong, beta, weight, acc, r_scratch, angle, tir,
+    agreeing, stack, stack_t, through, frame_light, frame_lobe, frame_diffuse, frame_matrix,
+    shadow, spare, path_row,
 ):  # fmt: skip
     """The paths of the camera rays ``o``, ``d`` (n, 3) whose sample ids (random-number
     counters) are ``samples`` (n,): radiance added to ``rows`` (n / per_pixel, C), each
@@ -681,7 +684,10 @@ def path_kernel(
     Y² are added to its pixel's ``y_sums`` (n / per_pixel, 2) too (a progressive pass's
     noise estimate; the path is traced into ``path_row`` (C,) first). ``films``: True
     where the scene has thin-film objects (shadow rays pass them), None where it has none
-    (a specialisation without the film walk, the any-hit test alone). The rest are the
+    (a specialisation without the film walk, the any-hit test alone). ``non_phong``: True
+    where some material is not Phong's (a mirror, metal, glass or film) or fluoresces, None
+    where every one is (a specialisation with the Phong branches alone: on the Cornell box
+    a tenth faster, and a third less to compile). The rest are the
     per-sample arrays of :func:`path_scratch`: the kernel allocates nothing, so it runs
     without numba's reference counts.
 
@@ -725,7 +731,7 @@ def path_kernel(
             )  # fmt: skip
             if depth == 0:
                 first_object = k
-            if medium >= 0:  # Beer–Lambert along the segment travelled in glass
+            if non_phong is not None and medium >= 0:  # Beer–Lambert in glass
                 length = t if k >= 0 else np.inf
                 body = geo.material[medium]
                 for c in range(n_channels):
@@ -756,16 +762,21 @@ def path_kernel(
                 break
             wox, woy, woz = -dx, -dy, -dz
             rx, ry, rz = reflect(dx, dy, dz, nx, ny, nz)  # the mirror of the view
-            kind = mat.kind[m]
-            rough = kind == KIND_CONDUCTOR and mat.roughness[m] >= MIN_ROUGHNESS
-            rough_glass = (
-                kind == KIND_DIELECTRIC and mat.roughness[m] >= MIN_ROUGHNESS and mat.eta[m] != 1.0
-            )  # path.py's rough_dielectrics: an index of 1 is ideal glass
+            if non_phong is None:  # every material Phong's: numba prunes the other kinds
+                kind, rough, rough_glass = KIND_PHONG, False, False
+            else:
+                kind = mat.kind[m]
+                rough = kind == KIND_CONDUCTOR and mat.roughness[m] >= MIN_ROUGHNESS
+                rough_glass = (
+                    kind == KIND_DIELECTRIC
+                    and mat.roughness[m] >= MIN_ROUGHNESS
+                    and mat.eta[m] != 1.0
+                )  # path.py's rough_dielectrics: an index of 1 is ideal glass
             if kind == KIND_PHONG:
                 _next_event(
-                    sink, beta, acc, shadow, spare, films, bvh, geo, mat, lights, emit, prm, stack,
-                    stack_t, key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy, woz, rx, ry,
-                    rz,
+                    sink, beta, acc, shadow, spare, films, non_phong, bvh, geo, mat, lights, emit,
+                    prm, stack, stack_t, key, sample, depth, m, px, py, pz, nx, ny, nz, wox, woy,
+                    woz, rx, ry, rz,
                 )  # fmt: skip
             elif rough or rough_glass:
                 _next_event_rough(
@@ -801,7 +812,7 @@ def path_kernel(
                     p = phong_pdf(nx, ny, nz, rx, ry, rz, ndx, ndy, ndz, exponent, pd, pl)
                     scale = 1.0 / p if p > 0 else 0.0
                     fds, fss = fd * scale, fs * scale
-                    if mat.fluorescent[m] >= 0:  # the diffuse part acts through the matrix
+                    if non_phong is not None and mat.fluorescent[m] >= 0:  # through D
                         remap = fds
                         for c in range(n_channels):
                             weight[c] = mat.specular[m, c] * fss if has_lobe else 0.0

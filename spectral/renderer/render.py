@@ -243,7 +243,7 @@ INTEGRATORS: dict[str, Integrator] = {
         "spectral.renderer.path:transport",
         ("spectral", *RGB_MODELS, "prefiltered"),
         "spectral.renderer.path_compiled:kernels",
-        compile_cpu_s=25.0,
+        compile_cpu_s=20.0,
         numpy_sooner=1 << 13,  # the Cornell box 32x32x16: 0.35 s on numpy, 0.31 s compiled
         ray_traversals=False,
     ),
