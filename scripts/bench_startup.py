@@ -19,7 +19,7 @@ seconds of every kernel's first compile (numba's ``numba:compile`` events, the c
 thread's CPU time, callees it compiles included) split into numba's passes (typing, numba's
 own inlining, the other front-end passes, lowering to LLVM IR) and LLVM (numba's
 ``llvm_lock`` timer; with ``--llvm-timings`` LLVM's optimisation and code generation
-apart): the ray engine's kernels (a two-object scene), the direct integrator's tile kernels
+apart): the ray engine's kernels (the BVH's builders, a two-object scene's traversals), the direct integrator's tile kernels
 and the path kernel (tiny renders of the ColorChecker and the Cornell box with every stage
 compiled), the sampler (inlined into the path kernel: timed through a small kernel of its
 own), the sensor's kernels (noise and development); then the whole first path render (a
@@ -109,7 +109,9 @@ def warm():  # numba's once-per-process set-up (LLVM, typing registries): a triv
 def rays():
     import numpy as np
     from spectral.rays import RayEngine
+    from spectral.rays.engine import compile_builders
     from spectral.scene.shapes import Plane, Sphere
+    compile_builders()  # a two-object scene's tree is built in Python: the builders apart
     up = np.array([0.0, 1, 0])
     objects = [Sphere(0, "s", np.eye(4), np.zeros(3), 1.0), Plane(0, "p", np.eye(4), -up, up)]
     engine = RayEngine(objects)
