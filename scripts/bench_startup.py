@@ -19,10 +19,11 @@ seconds of every kernel's first compile (numba's ``numba:compile`` events, the c
 thread's CPU time, callees it compiles included) split into numba's passes (typing, numba's
 own inlining, the other front-end passes, lowering to LLVM IR) and LLVM (numba's
 ``llvm_lock`` timer; with ``--llvm-timings`` LLVM's optimisation and code generation
-apart): the ray engine's kernels (the BVH's builders, a two-object scene's traversals), the direct integrator's tile kernels
-and the path kernel (tiny renders of the ColorChecker and the Cornell box with every stage
-compiled), the sampler (inlined into the path kernel: timed through a small kernel of its
-own), the sensor's kernels (noise and development); then the whole first path render (a
+apart): the ray engine's kernels (the BVH's builders, a two-object scene's traversals),
+the direct integrator's tile kernels and the path kernel (tiny renders of the ColorChecker
+and the Cornell box with every stage compiled), the sampler (inlined into the path kernel:
+timed through a small kernel of its own), the sensor's kernels (noise and development);
+then the whole first path render (a
 12x12 Cornell box, 4 samples per pixel, in a child with an empty cache) and the same render
 from the cache it left. ``--python`` runs the children on another interpreter (an installed
 package, not this checkout: PYTHONPATH is dropped and the children run outside the tree).

@@ -142,8 +142,12 @@ from .tables import ChannelTables, PhongProducts, channel_tables, film_thickness
 if TYPE_CHECKING:
     from .render import RenderRequest
 
-RR_DEPTH = 3
-"""Russian roulette starts at this surface hit (the camera ray's hit is the first)."""
+RR_DEPTH = 4
+"""Russian roulette starts at this surface hit (the camera ray's hit is the first). From the
+third, it cut most of the light that reaches the Cornell box's ceiling and the blocks' sides
+after two bounces: their noise then set the image's mean ΔE, and the fourth hit reaches
+mean ΔE 2000 < 1 in about 0.8 × the time at about the same squared error per second
+(docs/benchmarks.md, "Path tracing")."""
 MIN_SURVIVAL = 0.05
 """Least survival probability of Russian roulette (bounds the weight 1/q at 20)."""
 BATCH_SAMPLES = 1 << 14
