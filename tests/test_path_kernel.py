@@ -623,3 +623,37 @@ def test_a_small_render_waits_for_numpy_until_the_kernel_is_compiled(monkeypatch
     # ran before in the process (below it numpy waits for numba to be up: test_backend).
     cached = sc.camera.with_resolution(128, 64)  # 2^13 camera samples
     assert path_setup(sc, ("spectral",), None, False, cached).backend == "compiled"
+
+
+def test_roulette_from_another_hit_matches_the_numpy_integrator():
+    """``[settings] roulette_depth`` reaches both integrators: from the first hit on, the
+    kernel still traces what the numpy integrator does, and fewer paths reach deep."""
+    sc = cornell((8, 8), samples=4)
+    early = replace(sc, settings=replace(sc.settings, roulette_depth=1))
+    numpy_early, compiled_early = traced_both_ways(early)
+    assert_same(numpy_early, compiled_early)
+    _, late = traced_both_ways(replace(sc, settings=replace(sc.settings, roulette_depth=9)))
+    assert not np.array_equal(compiled_early[1], late)
+
+
+@pytest.mark.parametrize(
+    "value, message",
+    [
+        (0, "expected a whole number from 1 to 1000, found 0"),
+        (2.5, "expected a whole number from 1 to 1000, found 2.5"),
+    ],
+)
+def test_a_bad_roulette_depth_is_located(value, message):
+    from spectral.errors import SpectralError
+
+    def load(**settings):
+        data = {"settings": {"shading": "physical", "integrator": "path", **settings}}
+        return scene_from_dict(data, "s.toml")
+
+    assert load().settings.roulette_depth == 4
+    assert load(roulette_depth=2).settings.roulette_depth == 2
+    with pytest.raises(SpectralError, match=r"s\.toml: \[settings\].*roulette_depth") as info:
+        load(roulette_depth=value)
+    assert message in str(info.value)
+    with pytest.raises(SpectralError, match='is a setting of integrator = "path"'):
+        scene_from_dict({"settings": {"roulette_depth": 3}}, "s.toml")

@@ -112,6 +112,7 @@ from ..scene.camera import Camera
 from ..scene.lights import area_lights
 from ..scene.loader import Scene
 from ..scene.materials import textured_materials
+from ..scene.settings import DEFAULT_ROULETTE_DEPTH
 from ..spectra.bispectral import reradiated
 from . import bsdf, film
 from .microfacet import MIN_ROUGHNESS
@@ -142,12 +143,9 @@ from .tables import ChannelTables, PhongProducts, channel_tables, film_thickness
 if TYPE_CHECKING:
     from .render import RenderRequest
 
-RR_DEPTH = 4
-"""Russian roulette starts at this surface hit (the camera ray's hit is the first). From the
-third, it cut most of the light that reaches the Cornell box's ceiling and the blocks' sides
-after two bounces: their noise then set the image's mean ΔE, and the fourth hit reaches
-mean ΔE 2000 < 1 in about 0.8 × the time at about the same squared error per second
-(docs/benchmarks.md, "Path tracing")."""
+RR_DEPTH = DEFAULT_ROULETTE_DEPTH
+"""Russian roulette's first surface hit where a scene does not say (``[settings]
+roulette_depth``, :data:`spectral.scene.settings.DEFAULT_ROULETTE_DEPTH`)."""
 MIN_SURVIVAL = 0.05
 """Least survival probability of Russian roulette (bounds the weight 1/q at 20)."""
 BATCH_SAMPLES = 1 << 14
@@ -284,11 +282,13 @@ def trace_paths(
     eps: float,
     first: Hits | None = None,
     sampler: str = DEFAULT_SAMPLER,
+    rr_depth: int = RR_DEPTH,
 ) -> NDArray[np.float64]:
     """Radiance (n, C) of the camera rays ``origins``, ``directions`` (n, 3), one path each,
     W·sr⁻¹·m⁻²·nm⁻¹ per channel; ``sample`` (n,) their camera-sample ids (pixel <<
     SAMPLE_BITS | index in the pixel: the random numbers' counters); ``first``: their hits
-    when already traced; ``sampler``: a name of :data:`spectral.renderer.sampler.SAMPLERS`.
+    when already traced; ``sampler``: a name of :data:`spectral.renderer.sampler.SAMPLERS`;
+    ``rr_depth``: the hit from which Russian roulette plays.
 
     Each path adds its light to a sink: its camera sample's row of the radiance, or, past a
     fluorescent bounce, the light arriving at that bounce (a :class:`Frames` row), which
@@ -364,7 +364,7 @@ def trace_paths(
         pdf_new[passed] = pdf_prev[passed]
         travelled = np.where(passed, travelled + t, 0.0)
         # Russian roulette first, so that only the survivors' throughput is computed.
-        roulette = depth + 1 >= RR_DEPTH
+        roulette = depth + 1 >= rr_depth
         q = choices.survival[material]
         alive = np.flatnonzero(u[:, 7] < q) if roulette else np.arange(len(row))
         before = beta[alive]
@@ -1049,7 +1049,7 @@ class PathSetup:
     ray engine's BVH; "numpy": :func:`trace_paths` on the numpy engine), decided once per
     render (:func:`spectral.backend.decide_backend`)."""
     rr_depth: int = RR_DEPTH
-    """The hit from which Russian roulette plays (:data:`RR_DEPTH`)."""
+    """The hit from which Russian roulette plays (``[settings] roulette_depth``)."""
 
 
 def path_setup(
@@ -1081,7 +1081,7 @@ def path_setup(
         backend = render_backend("path", width * height * camera.samples, scene)
     setup = PathSetup(
         scene, projection, eps, join_tables(parts), path_choices(scene), columns, camera.seed,
-        sensor, scene.settings.sampler, backend,
+        sensor, scene.settings.sampler, backend, scene.settings.roulette_depth,
     )  # fmt: skip
     choose_engine(scene, backend)  # before any ray is cast (progressive's ids)
     return setup
@@ -1149,7 +1149,7 @@ def trace_samples_numpy(
         ids[part] = hits.object
         radiance[part] = trace_paths(
             setup.scene, o[part], d[part], sample[part], setup.tables, setup.choices,
-            setup.seed, setup.eps, hits, setup.sampler,
+            setup.seed, setup.eps, hits, setup.sampler, setup.rr_depth,
         )  # fmt: skip
     return ids, radiance
 

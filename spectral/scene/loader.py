@@ -11,7 +11,8 @@ Tables and keys (unknown keys are errors, so typos are never silently ignored)::
                   16 (path); samples, seed (path: as [camera] samples, seed);
                   split_tolerance = 0.05 (degrees; whitted's dispersion groups)
                   sampler = "sobol" | "independent" (path: the paths' random numbers,
-                            spectral.renderer.sampler)
+                            spectral.renderer.sampler); roulette_depth = 4 (path: the
+                            hit from which Russian roulette plays)
                   background = "black" | [r, g, b] | SPECTRUM (a reflectance is seen under
                                the space's white at luminance 1; an emission is scaled to
                                luminance 1)
@@ -112,6 +113,7 @@ from .materials import (
 )
 from .settings import (
     DEFAULT_MAX_DEPTH,
+    DEFAULT_ROULETTE_DEPTH,
     DEFAULT_SPLIT_TOLERANCE_DEG,
     INTEGRATORS,
     SAMPLERS,
@@ -712,6 +714,14 @@ def _settings(st: Table) -> Settings:
     if st.has("sampler") and integrator != "path":
         raise st.error("sampler", 'is a setting of integrator = "path"')
     sampler = st.string("sampler", "sobol", SAMPLERS)
+    if st.has("roulette_depth") and integrator != "path":
+        raise st.error("roulette_depth", 'is a setting of integrator = "path"')
+    roulette = st.number("roulette_depth", DEFAULT_ROULETTE_DEPTH)
+    if roulette != int(roulette) or not 1 <= roulette <= MAX_DEPTH_LIMIT:
+        raise st.error(
+            "roulette_depth",
+            f"expected a whole number from 1 to {MAX_DEPTH_LIMIT}, found {roulette:g}",
+        )
     return Settings(
         grid,
         observer,
@@ -723,6 +733,7 @@ def _settings(st: Table) -> Settings:
         int(max_depth),
         tolerance,
         sampler,
+        int(roulette),
     )
 
 

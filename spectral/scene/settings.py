@@ -18,6 +18,12 @@ DEFAULT_SPLIT_TOLERANCE_DEG = 0.05
 DEFAULT_MAX_DEPTH = {"direct": 8, "whitted": 8, "path": 16}
 """Each integrator's default ``max_depth`` (most surface hits along a path): the one place
 it is set, for scene files and for ``Settings`` made in code."""
+DEFAULT_ROULETTE_DEPTH = 4
+"""The path integrator's default ``roulette_depth``: from the third hit, Russian roulette
+cut most of the light that reaches the Cornell box's ceiling and the blocks' sides after two
+bounces, whose noise then set the image's mean ΔE; from the fourth it reaches mean ΔE 2000
+< 1 in about 0.8 × the time, at about the same squared error per second
+(docs/benchmarks.md, "Path tracing")."""
 SAMPLERS = ("sobol", "independent")
 """The path integrator's samplers (:mod:`spectral.renderer.sampler`)."""
 
@@ -49,6 +55,9 @@ class Settings:
     """Path: the random numbers of the paths (:mod:`spectral.renderer.sampler`):
     ``"sobol"`` padded Owen-scrambled Sobol points, stratified per pixel, or
     ``"independent"`` numbers (plain Monte Carlo)."""
+    roulette_depth: int = DEFAULT_ROULETTE_DEPTH
+    """Path: the surface hit from which Russian roulette plays (the camera ray's hit
+    is the first): before it every path goes on to ``max_depth``."""
 
     def __post_init__(self) -> None:
         if self.max_depth is None:  # frozen: set once, here
