@@ -532,7 +532,8 @@ def compile_notice(
     hand, one line on stderr says what compiles, about how long it takes (``about_cpu_s``,
     CPU s; numba compiles on one core, so about as many seconds of wall time) and that it
     happens once per installation, then an elapsed-time line while it runs (hidden with
-    ``progress`` False; on a terminal only with None). Yields whether it compiles."""
+    ``progress`` False; on a terminal only with None); a compile announced within it (the
+    BVH's builders, under a first render's) says nothing more. Yields whether it compiles."""
     if compiled_or_cached(*kernels):
         yield False
         return
@@ -549,8 +550,12 @@ def compile_notice(
         file=sys.stderr,
         flush=True,
     )
-    with activity("compiling kernels", progress):
-        yield True
+    token = _ANNOUNCE.set(False)  # one notice: the compiles within this one are its own
+    try:
+        with activity("compiling kernels", progress):
+            yield True
+    finally:
+        _ANNOUNCE.reset(token)
 
 
 _ABANDONED = threading.Event()

@@ -352,6 +352,32 @@ def test_a_first_compile_says_what_compiles_once(integrator, monkeypatch, capsys
     assert capsys.readouterr().err == ""
 
 
+def test_a_large_scenes_bvh_build_announces_its_compile_unless_a_render_has(monkeypatch, capsys):
+    """A BVH of 256 primitives or more compiles its builders on an "empty cache": alone, it
+    says so in one line; within a render's first compile, the render's line is the only one."""
+    from dataclasses import replace
+
+    from spectral.rays.engine import PYTHON_BUILD_MAX
+    from spectral.scene.shapes import Sphere
+
+    monkeypatch.setenv("SPECTRAL_BACKEND", "compiled")
+    monkeypatch.setattr(backend, "compiled_or_cached", lambda *dispatchers: False)
+    scene = _scene("path")
+    ball = scene.objects[0]
+    assert isinstance(ball, Sphere)
+    many = tuple(
+        replace(ball, radius=0.01, center=np.array([0.02 * i - 3, 0.5, -1.0]))
+        for i in range(PYTHON_BUILD_MAX)
+    )
+    RayEngine(many)
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("spectral: compiling the BVH builder")
+    sp.render(replace(scene, objects=scene.objects + many), ("rgb",), progress=False)
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert len(lines) == 1, lines
+    assert lines[0].startswith("spectral: compiling the path integrator's kernels")
+
+
 def test_quiet_keeps_a_first_compile_to_its_one_line(tmp_path, monkeypatch):
     from conftest import run_cli
 
