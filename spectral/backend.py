@@ -36,12 +36,14 @@ import contextlib
 import contextvars
 import functools
 import hashlib
+import inspect
 import os
 import re
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TypeVar
 
@@ -472,24 +474,51 @@ def _listed(kernels) -> Sequence[object]:
     return kernels() if callable(kernels) else kernels
 
 
+@dataclass(frozen=True)
+class KernelForm:
+    """One specialisation of a numba dispatcher, for :func:`compiled_or_cached`: the
+    signatures whose arguments named in ``none`` are NoneType where True and another type
+    where False (the path kernel's ``films`` and ``non_phong``: a form compiled for one
+    scene is not at hand for a scene that needs another)."""
+
+    dispatcher: object
+    none: tuple[tuple[str, bool], ...]
+
+    def matches(self, args: Sequence[object]) -> bool:
+        """Whether a signature's argument types ``args`` are this form's."""
+        from numba.core import types
+
+        names = list(inspect.signature(self.dispatcher.py_func).parameters)
+        return all(
+            isinstance(args[names.index(name)], types.NoneType) == is_none
+            for name, is_none in self.none
+        )
+
+
+def _dispatcher_and_form(kernel) -> tuple[object, KernelForm | None]:
+    return (kernel.dispatcher, kernel) if isinstance(kernel, KernelForm) else (kernel, None)
+
+
 def _numba_has_run(kernels) -> bool:
     """Whether numba has dispatched any of ``kernels`` in this process (so its set-up is
     paid); False without looking them up while numba is not even imported."""
     if callable(kernels) and "numba" not in sys.modules:
         return False
-    return any(d.signatures for d in _listed(kernels))
+    return any(_dispatcher_and_form(k)[0].signatures for k in _listed(kernels))
 
 
 def compiled_or_cached(*dispatchers) -> bool:
     """Whether every numba dispatcher's machine code is at hand: compiled in this process
     (it has a signature), or in numba's on-disk cache — an index that numba would load, i.e.
     written by this numba version for the module's current source and holding at least one
-    compiled signature (numba's own ``FunctionCache`` names the file). True for none given."""
+    compiled signature (numba's own ``FunctionCache`` names the file); for a
+    :class:`KernelForm`, a signature of that form. True for none given."""
     return all(_at_hand(dispatcher) for dispatcher in dispatchers)
 
 
-def _at_hand(dispatcher) -> bool:
-    if dispatcher.signatures:
+def _at_hand(kernel) -> bool:
+    dispatcher, form = _dispatcher_and_form(kernel)
+    if any(form is None or form.matches(sig) for sig in dispatcher.signatures):
         return True
     index = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
     if index is None:  # a dispatcher without a cache: only this process compiles it
@@ -503,11 +532,15 @@ def _at_hand(dispatcher) -> bool:
         entries = load()
     except Exception:  # unreadable (garbage, truncated, empty): it compiles again
         return False
+
+    def of_form(key) -> bool:
+        return form is None or (isinstance(key, tuple) and form.matches(key[0]))
+
     if not isinstance(dispatcher._cache, _guarded_cache_type()):
-        return bool(entries)
+        return any(of_form(key) for key in entries)
     # an entry made from the kernels' present sources (older ones stay in the index)
     digest = kernel_sources_digest()
-    return any(isinstance(key, tuple) and key[-1:] == (digest,) for key in entries)
+    return any(isinstance(key, tuple) and key[-1:] == (digest,) and of_form(key) for key in entries)
 
 
 _ANNOUNCE: contextvars.ContextVar[bool] = contextvars.ContextVar("spectral_announce", default=True)

@@ -317,6 +317,53 @@ def test_compiled_or_cached_reads_numbas_cache(tmp_path, monkeypatch):
     assert not compiled_or_cached(edited.twice)
 
 
+def test_a_kernels_form_is_at_hand_only_where_that_form_is_compiled_or_cached():
+    """A KernelForm asks for the signatures of one specialisation: the path kernel compiled
+    for a Phong-only scene (non_phong None) is not at hand for a scene with a metal, in this
+    process or in the cache's index."""
+    from numba.core import types
+
+    from spectral.backend import KernelForm
+
+    def kernel(o, films, non_phong):  # the arguments' names are what a form names
+        pass
+
+    phong = (types.float64[:, :], types.none, types.none)
+
+    class Index:
+        def __init__(self, keys):
+            self.keys = keys
+
+        def _load_index(self):
+            return {key: "file" for key in self.keys}
+
+    class Dispatcher:
+        def __init__(self, signatures=(), cached=()):
+            self.py_func, self.signatures = kernel, list(signatures)
+            self._cache = type("Cache", (), {"_cache_file": Index(cached)})()
+
+    plain_form = (("films", True), ("non_phong", True))
+    general_form = (("films", True), ("non_phong", False))
+    for compiled in (Dispatcher(signatures=[phong]), Dispatcher(cached=[(phong, "magic", ())])):
+        assert compiled_or_cached(compiled)  # some form: at hand
+        assert compiled_or_cached(KernelForm(compiled, plain_form))
+        assert not compiled_or_cached(KernelForm(compiled, general_form))
+    general = (types.float64[:, :], types.none, types.boolean)
+    assert compiled_or_cached(KernelForm(Dispatcher(signatures=[general]), general_form))
+
+
+def test_a_path_render_asks_for_its_scenes_form_of_the_kernel(tmp_path):
+    from spectral.renderer.path_compiled import kernels
+
+    (plain,) = kernels(sp.load_scene("cornell_box"))
+    (general,) = kernels(sp.load_scene("rough_metals"))
+    (films,) = kernels(sp.load_scene("soap_bubble"))
+    assert plain.none == (("films", True), ("non_phong", True))
+    assert general.none == (("films", True), ("non_phong", False))
+    assert films.none == (("films", False), ("non_phong", False))
+    assert plain.dispatcher is general.dispatcher is films.dispatcher
+
+
 def test_the_ray_kernels_check_sees_a_compiled_engine():
     objects = [sp.scene_from_dict({
         "materials": [{"name": "w", "diffuse": 0.5}],

@@ -510,21 +510,31 @@ def test_the_phong_only_kernel_traces_what_the_general_one_does(tmp_path, monkey
     that a scene with a metal, glass or fluorescent surface runs."""
     sc = cornell((10, 8), samples=2)
     setup = path_setup(sc, ("spectral", "rgb"), None, False, sc.camera)
-    assert not path_compiled.has_non_phong(path_compiled.packed(setup)[2])
-    mixed = lights_and_materials(tmp_path)
-    mixed_setup = path_setup(mixed, ("spectral",), None, False, mixed.camera)
-    assert path_compiled.has_non_phong(path_compiled.packed(mixed_setup)[2])
-    glowing = sp.load_scene("fluorescent")
-    glowing_setup = path_setup(glowing, ("spectral",), None, False, glowing.camera)
-    assert path_compiled.has_non_phong(path_compiled.packed(glowing_setup)[2])
+    assert path_compiled.kernel_form(sc) == (None, None)
+    assert path_compiled.kernel_form(lights_and_materials(tmp_path)) == (None, True)
+    assert path_compiled.kernel_form(sp.load_scene("fluorescent")) == (None, True)
+    assert path_compiled.kernel_form(sp.load_scene("soap_bubble")) == (True, True)
     o, d = sc.camera.sample_rays(0, 80)
     sample = pass_sample_ids(np.arange(80), 0, 2).ravel()
     ids, plain = trace_samples_compiled(setup, o, d, sample)
-    monkeypatch.setattr(path_compiled, "has_non_phong", lambda mat: True)
+    monkeypatch.setattr(path_compiled, "has_non_phong", lambda scene: True)
     ids_general, general = trace_samples_compiled(setup, o, d, sample)
     np.testing.assert_array_equal(ids, ids_general)
     np.testing.assert_array_equal(plain, general)
     assert np.count_nonzero(plain) > 0.5 * plain.size
+
+
+@pytest.mark.parametrize("name", sp.example_scene_names())
+def test_the_kernels_form_is_what_its_packed_tables_say(name):
+    """has_non_phong reads the scene's materials as the kernel's packed tables do: some
+    kind other than Phong's, or a fluorescent matrix."""
+    from spectral.renderer.path_kernel import KIND_PHONG
+
+    sc = sp.load_scene(name)
+    setup = path_setup(sc, ("spectral",), None, False, sc.camera)
+    mat = path_compiled.packed(setup)[2]
+    packed = bool(np.any(mat.kind != KIND_PHONG) or np.any(mat.fluorescent >= 0))
+    assert path_compiled.has_non_phong(setup.scene) == packed
 
 
 def test_rendered_image_equals_the_numpy_integrators_per_pixel(monkeypatch, sampler):

@@ -372,6 +372,7 @@ def test_a_small_bvh_built_in_python_is_the_compiled_builders_tree(n, monkeypatc
     assert len(in_python) == len(compiled) == 7
     for a, b in zip(in_python, compiled, strict=True):
         np.testing.assert_array_equal(a, b)
+        assert np.asarray(a).dtype == np.asarray(b).dtype or np.ndim(a) == 0  # the depth
     ran.clear()
     monkeypatch.setattr(E, "PYTHON_BUILD_MAX", n)  # as large a scene: compiled
     E.build_tree(lo, hi)

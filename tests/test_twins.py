@@ -239,11 +239,14 @@ film_cosines = st.one_of(
     st.one_of(st.floats(0.0, 8.0), st.just(0.0)),
     st.sampled_from([1.0, 1.33, 1.5]),
 )
+@example(1e-6, 300.0, 0.0, 3.0, 1.33, 0.0, 1.33)  # index-matched at grazing: R a 5e-10 residue
 def test_thin_film_is_the_numpy_reflectance(cos_i, wavelength, thickness, n_film, n, k, n_out):
     """A film on a dielectric or conductor substrate, seen from air, water or glass, at any
-    angle (to cos θ = 1e-6, and 0), thickness (0 included) and wavelength."""
+    angle (to cos θ = 1e-6, and 0), thickness (0 included) and wavelength. R is a sum of
+    terms of order 1: where they cancel (a substrate of the outer medium's index, seen at
+    grazing incidence) it is a residue whose absolute error is rounding's, a few 1e-15."""
     want = thin_film_reflectance(cos_i, wavelength, thickness, n_film, n, k, n_out)
-    close(_thin_film(cos_i, wavelength, thickness, n_film, n, k, n_out), want)
+    close(_thin_film(cos_i, wavelength, thickness, n_film, n, k, n_out), want, atol=1e-13)
 
 
 @SETTINGS

@@ -44,8 +44,9 @@ exact BVH."""
 PYTHON_BUILD_MAX = 256
 """Below this many primitives a BVH whose builders' machine code is not at hand is built
 by their own source in Python (``build_bvh.py_func``, ``widen_bvh.py_func``: the same tree,
-20 ms for the Cornell box's 36 primitives, 70 ms for 200) instead of compiling them (2 CPU s
-and about 30 MiB of a first render's peak memory)."""
+20 ms for the Cornell box's 36 primitives, 70 ms for 200; their one helper, ``_half_area``,
+is compiled on its first call, in 0.04 CPU s) instead of compiling them (2 CPU s and about
+30 MiB of a first render's peak memory)."""
 
 EMBREE_MIN_TRIANGLES = 2048
 """By default meshes go to Embree only when they hold this many triangles in all: below it
@@ -58,6 +59,15 @@ def bvh_builders() -> tuple:
     from . import kernels as K
 
     return K.build_bvh, K.widen_bvh
+
+
+def builders_needed(objects: Sequence[SceneObject]) -> tuple:
+    """The BVH builders a compiled engine over ``objects`` runs as machine code: none below
+    :data:`PYTHON_BUILD_MAX` primitives (every triangle and shape counted: the exact BVH a
+    scene whose meshes Embree holds falls back on holds them all), else
+    :func:`bvh_builders` — kernels a render of them needs at hand."""
+    count = sum(len(o.mesh.faces) if isinstance(o, Mesh) else 1 for o in objects)
+    return bvh_builders() if count >= PYTHON_BUILD_MAX else ()
 
 
 def build_tree(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> tuple:

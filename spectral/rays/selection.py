@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 from ..backend import decide_backend, forced_backend
 from ..scene.shapes import SceneObject
-from .engine import Engine, RayEngine
+from .engine import Engine, RayEngine, builders_needed
 from .oracle import NumpyEngine
 
 
@@ -69,4 +69,5 @@ def ray_engine(scene) -> Engine:
     cached = _ENGINES.get(scene)
     if cached is not None and cached[1] is scene.objects and forced in (None, cached[0]):
         return cached[2]
-    return _scene_engine(scene, forced or decide_backend(0, ray_kernels()))
+    kernels = ray_kernels() + builders_needed(scene.objects)
+    return _scene_engine(scene, forced or decide_backend(0, kernels))

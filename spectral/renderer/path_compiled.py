@@ -51,8 +51,8 @@ type, so numba compiles a scene without films a kernel without the walk (as fast
 before films passed light), and the first scene with films its own specialisation. The
 next, ``non_phong``, is True where some material is not Phong's or fluoresces
 (:func:`has_non_phong`) and None where every one is Phong's alone, as in the Cornell box: a
-specialisation with the Phong branches alone, a tenth faster and a third smaller to
-compile.
+specialisation with the Phong branches alone, as fast per sample and less than half the
+compile. Whether a scene's form is compiled is asked of that form (:func:`kernels`).
 """
 
 from __future__ import annotations
@@ -135,12 +135,27 @@ Params = namedtuple(
 )
 
 
-def kernels() -> tuple:
+def kernels(scene=None) -> tuple:
     """The path kernel's numba dispatchers (what a compiled path render runs besides the
-    ray engine's)."""
+    ray engine's); for a ``scene``, the kernel's form that scene runs
+    (:class:`spectral.backend.KernelForm`: :func:`kernel_form`'s argument types)."""
+    from ..backend import KernelForm
     from .path_kernel import path_kernel
 
-    return (path_kernel,)
+    if scene is None:
+        return (path_kernel,)
+    films, non_phong = kernel_form(scene)
+    return (KernelForm(path_kernel, (("films", films is None), ("non_phong", non_phong is None))),)
+
+
+def kernel_form(scene) -> tuple[bool | None, bool | None]:
+    """The path kernel's ``films`` and ``non_phong`` arguments for ``scene``: True where it
+    has thin-film objects (:func:`spectral.renderer.shadows.has_films`) and where some
+    material is not Phong's or fluoresces (:func:`has_non_phong`), None where not — types,
+    so that numba compiles each form apart."""
+    from .shadows import has_films
+
+    return (True if has_films(scene) else None), (True if has_non_phong(scene) else None)
 
 
 def _c(a, dtype=np.float64) -> NDArray:
@@ -306,13 +321,11 @@ def pack(setup) -> tuple:
 _PACKED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def has_non_phong(mat) -> bool:
-    """Whether some material of the packed ``Surfaces`` ``mat`` is not Phong's (a mirror,
-    metal, glass or thin film: ``kind``) or fluoresces: where none is, the path kernel runs
-    its specialisation without those branches."""
-    from .path_kernel import KIND_PHONG
-
-    return bool(np.any(mat.kind != KIND_PHONG) or np.any(mat.fluorescent >= 0))
+def has_non_phong(scene) -> bool:
+    """Whether some material of ``scene`` is not Phong's (a mirror, metal, glass or thin
+    film: its packed ``kind``) or fluoresces (its packed ``fluorescent``): where none is, the
+    path kernel runs its specialisation without those branches."""
+    return any(m.kind != "phong" or m.fluorescence is not None for m in scene.materials)
 
 
 def packed(setup) -> tuple:
@@ -351,11 +364,9 @@ def trace_pixel_sums_compiled(
     from ..backend import kernel_pool, kernel_threads
     from .path_kernel import path_kernel, path_scratch
     from .raycast import refuse_camera_in_glass
-    from .shadows import has_films
 
     tables = packed(setup)
-    films = True if has_films(setup.scene) else None  # the kernel's specialisations
-    non_phong = True if has_non_phong(tables[2]) else None
+    films, non_phong = kernel_form(setup.scene)  # the kernel's specialisation
     n = len(o)
     if n % per_pixel:
         raise ValueError(f"{n} camera samples are not runs of {per_pixel} per pixel")

@@ -687,7 +687,7 @@ def path_kernel(
     (a specialisation without the film walk, the any-hit test alone). ``non_phong``: True
     where some material is not Phong's (a mirror, metal, glass or film) or fluoresces, None
     where every one is (a specialisation with the Phong branches alone: on the Cornell box
-    a tenth faster, and a third less to compile). The rest are the
+    as fast per sample, and less than half the compile). The rest are the
     per-sample arrays of :func:`path_scratch`: the kernel allocates nothing, so it runs
     without numba's reference counts.
 

@@ -349,7 +349,12 @@ def _render_passes(
     setup = path_setup(scene, models, space, keep_spectra, camera, backend)
     check_development(setup.scene, camera, space)
     make_transport(  # a first compile is announced and done before the passes
-        "path", backend, camera, progress, lambda: PathTransport(setup, models, keep_spectra)
+        "path",
+        backend,
+        camera,
+        progress,
+        lambda: PathTransport(setup, models, keep_spectra),
+        setup.scene,
     )
     object_id = _centre_ids(setup, camera)
     bands = setup.scene.grid.count if keep_spectra else None

@@ -16,6 +16,7 @@ A new integrator is one module with a ``transport(request)`` function and one li
 from __future__ import annotations
 
 import importlib
+import inspect
 import sys
 import threading
 import time
@@ -166,7 +167,7 @@ def render_backend(integrator: str, camera_samples: int, scene: Scene | None = N
     sooner = chosen.numpy_sooner
     if scene is not None and numpy_engine_imports_trimesh(scene):
         sooner = 0
-    return decide_backend(camera_samples, chosen.compiled_kernels, sooner)
+    return decide_backend(camera_samples, lambda: chosen.compiled_kernels(scene), sooner)
 
 
 def numpy_engine_imports_trimesh(scene: Scene) -> bool:
@@ -220,13 +221,21 @@ class Integrator:
     def load(self) -> Callable[[RenderRequest], Transport]:
         return self.transport if callable(self.transport) else _load(self.transport)
 
-    def compiled_kernels(self) -> tuple:
-        """Every numba dispatcher a compiled render with this integrator runs."""
+    def compiled_kernels(self, scene: Scene | None = None) -> tuple:
+        """Every numba dispatcher a compiled render with this integrator runs; of ``scene``,
+        where its ``kernels`` function takes one (the path kernel's form for that scene,
+        :class:`spectral.backend.KernelForm`)."""
+        from ..rays.engine import builders_needed
         from ..rays.selection import ray_kernels
         from ..scene import camera_kernel
 
-        own = tuple(_load(self.kernels)()) if self.kernels else ()
-        return ray_kernels(self.ray_traversals) + camera_kernel.kernels() + own
+        own = ()
+        if self.kernels:
+            given = _load(self.kernels)
+            takes_scene = scene is not None and len(inspect.signature(given).parameters) > 0
+            own = tuple(given(scene) if takes_scene else given())
+        builders = builders_needed(scene.objects) if scene is not None else ()
+        return ray_kernels(self.ray_traversals) + builders + camera_kernel.kernels() + own
 
 
 INTEGRATORS: dict[str, Integrator] = {
@@ -505,7 +514,7 @@ def render(
         film.sensor_exit(scene, camera), samples, render_backend(name, samples, scene),
     )  # fmt: skip
     transport = make_transport(
-        name, request.backend, camera, progress, lambda: INTEGRATORS[name].load()(request)
+        name, request.backend, camera, progress, lambda: INTEGRATORS[name].load()(request), scene
     )
     frame = Film(
         camera, models, scene.grid.count if keep_spectra else None, request.sensor,
@@ -516,23 +525,33 @@ def render(
 
 
 def make_transport(
-    name: str, backend: str, camera: Camera, progress: bool | None, make: Callable[[], Transport]
+    name: str,
+    backend: str,
+    camera: Camera,
+    progress: bool | None,
+    make: Callable[[], Transport],
+    scene: Scene | None = None,
 ) -> Transport:
-    """The transport ``make()`` builds for integrator ``name``. On the compiled ``backend``
-    with kernels not yet at hand, the first compile is announced
+    """The transport ``make()`` builds for integrator ``name`` (of ``scene``: the kernels'
+    forms it runs). On the compiled ``backend`` with kernels not yet at hand, the first
+    compile is announced
     (:func:`spectral.backend.compile_notice`) and done here, on one camera sample, before
     any tile or pass starts, on a helper thread (:func:`spectral.backend.run_interruptibly`:
     SIGTERM or Ctrl-C stops the command at once)."""
     if backend != "compiled":
         return make()
     integrator = INTEGRATORS[name]
-    kernels = integrator.compiled_kernels()
+    kernels = integrator.compiled_kernels(scene)
     what = f"the {name} integrator's kernels"
 
     def first_compile() -> Transport:
+        from ..rays.engine import builders_needed, compile_builders
+
         transport = make()
         o, d = camera.sample_rays(0, 1, compiled=True)
         transport(o, d, pass_sample_ids(np.arange(1), 0, camera.samples).ravel())
+        if scene is not None and builders_needed(scene.objects):
+            compile_builders()  # here, not where Embree's unsure rays first need the BVH
         return transport
 
     with compile_notice(what, integrator.compile_cpu_s, kernels, progress) as compiling:
