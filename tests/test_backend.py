@@ -364,6 +364,16 @@ def test_a_path_render_asks_for_its_scenes_form_of_the_kernel(tmp_path):
     assert plain.dispatcher is general.dispatcher is films.dispatcher
 
 
+def test_the_first_compiles_notice_estimates_the_scenes_form():
+    from spectral.renderer.render import INTEGRATORS
+
+    path = INTEGRATORS["path"]
+    assert path.compile_seconds(sp.load_scene("cornell_box")) == 8.0  # Phong alone
+    assert path.compile_seconds(sp.load_scene("rough_metals")) == 23.0
+    assert path.compile_seconds() == 23.0  # no scene: the larger
+    assert INTEGRATORS["direct"].compile_seconds(sp.load_scene("cornell_box")) == 8.0
+
+
 def test_the_ray_kernels_check_sees_a_compiled_engine():
     objects = [sp.scene_from_dict({
         "materials": [{"name": "w", "diffuse": 0.5}],

@@ -269,6 +269,31 @@ def test_the_command_line_option(tmp_path):
     assert "Traceback" not in bad.stderr and not out.exists()
 
 
+def test_the_roulette_depth_option(tmp_path):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(
+        '[settings]\nshading = "physical"\nintegrator = "path"\ngrid = "400:700:100"\n'
+        "[camera]\nresolution = [6, 4]\nsamples = 4\n"
+        '[[lights]]\nkind = "point"\nposition = [0, 2, 3]\npower = 10\n'
+        '[[materials]]\nname = "m"\ndiffuse = 0.5\n'
+        '[[objects]]\nkind = "sphere"\nradius = 1\nmaterial = "m"\n'
+    )
+    out = tmp_path / "x.exr"
+    done = run_cli("render", scene, "--out", out, "--roulette-depth", "2", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "max_depth 16, roulette from hit 2" in done.stdout
+    out.unlink()
+    for value in ("0", "two", "1001"):
+        bad = run_cli("render", scene, "--out", out, "--roulette-depth", value, cwd=tmp_path)
+        assert bad.returncode == 2
+        assert f"--roulette-depth {value!r}: expected a whole number from 1 to 1000" in bad.stderr
+        assert "Traceback" not in bad.stderr and not out.exists()
+    direct = tmp_path / "direct.toml"
+    direct.write_text(scene.read_text().replace('integrator = "path"', 'integrator = "direct"'))
+    bad = run_cli("render", direct, "--out", out, "--roulette-depth", "3", cwd=tmp_path)
+    assert bad.returncode == 2 and 'the scene\'s integrator is "direct"' in bad.stderr
+
+
 def test_a_scene_with_more_area_lights_than_a_vertex_holds_is_refused(tmp_path):
     lights = "".join(
         f'[[objects]]\nkind = "sphere"\ncenter = [{i % 40}, {i // 40}, -5]\nradius = 0.1\n'

@@ -77,6 +77,12 @@ def add_parser(sub) -> None:
         "sobol (the default: padded Owen-scrambled Sobol points, stratified per pixel) or "
         "independent (plain Monte Carlo)",
     )
+    render.add_argument(
+        "--roulette-depth",
+        metavar="N",
+        help='override [settings] roulette_depth (integrator = "path"): the surface hit from '
+        "which Russian roulette may end a path (1 to 1000; default 4)",
+    )
     passes = render.add_argument_group(
         'progressive passes (integrator = "path")',
         "Any of these renders in passes (every pixel K more samples per pass); --samples is "
@@ -289,6 +295,8 @@ def cmd_render(args) -> int:
             camera = camera.with_seed(parse_whole_number(args.seed), "--seed")
         if args.sampler is not None:
             scene = _with_sampler(scene, args.sampler, args.scene)
+        if args.roulette_depth is not None:
+            scene = _with_roulette_depth(scene, args.roulette_depth, args.scene)
         scene, camera = _sensor_options(args, scene, camera)
         noise_seed = None
         if args.noise_seed is not None:  # checked as --seed is
@@ -357,7 +365,8 @@ def cmd_render(args) -> int:
             split = "" if state is None else f" in {state.passes} passes"
             how = (
                 f", path integrator, {spp} samples per pixel{split}, seed {camera.seed}, "
-                f"{scene.settings.sampler} sampler, max_depth {scene.settings.max_depth}"
+                f"{scene.settings.sampler} sampler, max_depth {scene.settings.max_depth}, "
+                f"roulette from hit {scene.settings.roulette_depth}"
             )
         print(
             f"rendered {camera.width_px}x{camera.height_px} ({', '.join(models)}"
@@ -527,6 +536,27 @@ def _with_sampler(scene, name: str, source):
             f'integrator is "{scene.settings.integrator}" (set integrator = "path" in [settings])'
         )
     return replace(scene, settings=replace(scene.settings, sampler=name))
+
+
+def _with_roulette_depth(scene, text: str, source):
+    """``scene`` with ``--roulette-depth N`` (checked: a whole number from 1 to the most
+    ``max_depth`` a scene may give, the path integrator)."""
+    from dataclasses import replace
+
+    from ..scene.loader import MAX_DEPTH_LIMIT
+
+    depth = parse_whole_number(text)
+    if not isinstance(depth, int) or not 1 <= depth <= MAX_DEPTH_LIMIT:
+        raise SpectralError(
+            f"--roulette-depth {text!r}: expected a whole number from 1 to {MAX_DEPTH_LIMIT}"
+        )
+    if scene.settings.integrator != "path":
+        raise SpectralError(
+            f"{source}: --roulette-depth sets where the path integrator's Russian roulette "
+            f'starts; the scene\'s integrator is "{scene.settings.integrator}" (set integrator '
+            '= "path" in [settings])'
+        )
+    return replace(scene, settings=replace(scene.settings, roulette_depth=depth))
 
 
 @contextlib.contextmanager

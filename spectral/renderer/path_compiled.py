@@ -148,6 +148,15 @@ def kernels(scene=None) -> tuple:
     return (KernelForm(path_kernel, (("films", films is None), ("non_phong", non_phong is None))),)
 
 
+def compile_cpu_s(scene=None) -> float:
+    """About how long a first path render's kernels take to compile for ``scene``, CPU s
+    (``bench_startup.py --compile``, ``spectral compile``'s groups, on this project's 2-core
+    machines): the Phong-only form 8, a general one 23."""
+    if scene is not None and kernel_form(scene)[1] is None:
+        return 8.0
+    return 23.0
+
+
 def kernel_form(scene) -> tuple[bool | None, bool | None]:
     """The path kernel's ``films`` and ``non_phong`` arguments for ``scene``: True where it
     has thin-film objects (:func:`spectral.renderer.shadows.has_films`) and where some

@@ -204,7 +204,8 @@ class Integrator:
     ``kernels`` the ``"module:function"`` giving the numba dispatchers it runs on the
     compiled backend besides the ray engine's (None: only those), ``compile_cpu_s`` about
     how long their first compile takes, together with the ray engine's (CPU s, on this
-    project's 2-core machines: ``scripts/bench_startup.py --compile``), ``numpy_sooner``
+    project's 2-core machines: ``scripts/bench_startup.py --compile``; or the
+    ``"module:function"`` giving it for a scene: :meth:`compile_seconds`), ``numpy_sooner``
     the camera samples below which its numpy reference finishes a whole render before
     numba has set itself up in a fresh process (0.15-0.3 s: its import and first dispatch,
     even from the cache; :func:`spectral.backend.decide_backend`), ``ray_traversals`` whether it
@@ -214,12 +215,19 @@ class Integrator:
     transport: str | Callable[[RenderRequest], Transport]
     models: tuple[str, ...] = ("spectral", *RGB_MODELS)
     kernels: str | None = None
-    compile_cpu_s: float = 6.0
+    compile_cpu_s: float | str = 6.0
     numpy_sooner: int = 0
     ray_traversals: bool = True
 
     def load(self) -> Callable[[RenderRequest], Transport]:
         return self.transport if callable(self.transport) else _load(self.transport)
+
+    def compile_seconds(self, scene: Scene | None = None) -> float:
+        """About how long the first compile of this integrator's kernels takes, CPU s (for
+        ``scene``, where ``compile_cpu_s`` names a function of it)."""
+        if isinstance(self.compile_cpu_s, str):
+            return float(_load(self.compile_cpu_s)(scene))
+        return float(self.compile_cpu_s)
 
     def compiled_kernels(self, scene: Scene | None = None) -> tuple:
         """Every numba dispatcher a compiled render with this integrator runs; of ``scene``,
@@ -252,7 +260,7 @@ INTEGRATORS: dict[str, Integrator] = {
         "spectral.renderer.path:transport",
         ("spectral", *RGB_MODELS, "prefiltered"),
         "spectral.renderer.path_compiled:kernels",
-        compile_cpu_s=20.0,
+        compile_cpu_s="spectral.renderer.path_compiled:compile_cpu_s",
         numpy_sooner=1 << 13,  # the Cornell box 32x32x16: 0.35 s on numpy, 0.31 s compiled
         ray_traversals=False,
     ),
@@ -554,7 +562,8 @@ def make_transport(
             compile_builders()  # here, not where Embree's unsure rays first need the BVH
         return transport
 
-    with compile_notice(what, integrator.compile_cpu_s, kernels, progress) as compiling:
+    about = integrator.compile_seconds(scene)
+    with compile_notice(what, about, kernels, progress) as compiling:
         # On a helper thread, so that a signal stops the command at once, not after it.
         return run_interruptibly(first_compile) if compiling else make()
 
