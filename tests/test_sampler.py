@@ -248,7 +248,8 @@ def test_a_bad_setting_is_located(settings, message):
     assert message in str(info.value) and "sampler" in str(info.value)
 
 
-def test_the_command_line_option(tmp_path):
+def small_path_scene(tmp_path):
+    """A 6×4 path-traced sphere under a point light, 4 samples per pixel, as a file."""
     scene = tmp_path / "scene.toml"
     scene.write_text(
         '[settings]\nshading = "physical"\nintegrator = "path"\ngrid = "400:700:100"\n'
@@ -257,6 +258,11 @@ def test_the_command_line_option(tmp_path):
         '[[materials]]\nname = "m"\ndiffuse = 0.5\n'
         '[[objects]]\nkind = "sphere"\nradius = 1\nmaterial = "m"\n'
     )
+    return scene
+
+
+def test_the_command_line_option(tmp_path):
+    scene = small_path_scene(tmp_path)
     out = tmp_path / "x.exr"
     done = run_cli("render", scene, "--out", out, "--sampler", "independent", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
@@ -270,14 +276,7 @@ def test_the_command_line_option(tmp_path):
 
 
 def test_the_roulette_depth_option(tmp_path):
-    scene = tmp_path / "scene.toml"
-    scene.write_text(
-        '[settings]\nshading = "physical"\nintegrator = "path"\ngrid = "400:700:100"\n'
-        "[camera]\nresolution = [6, 4]\nsamples = 4\n"
-        '[[lights]]\nkind = "point"\nposition = [0, 2, 3]\npower = 10\n'
-        '[[materials]]\nname = "m"\ndiffuse = 0.5\n'
-        '[[objects]]\nkind = "sphere"\nradius = 1\nmaterial = "m"\n'
-    )
+    scene = small_path_scene(tmp_path)
     out = tmp_path / "x.exr"
     done = run_cli("render", scene, "--out", out, "--roulette-depth", "2", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
