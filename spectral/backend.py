@@ -484,15 +484,17 @@ class KernelForm:
     dispatcher: object
     none: tuple[tuple[str, bool], ...]
 
+    @functools.cached_property
+    def _positions(self) -> tuple[tuple[int, bool], ...]:
+        """(argument position, whether NoneType) of each of ``none``."""
+        names = list(inspect.signature(self.dispatcher.py_func).parameters)
+        return tuple((names.index(name), is_none) for name, is_none in self.none)
+
     def matches(self, args: Sequence[object]) -> bool:
         """Whether a signature's argument types ``args`` are this form's."""
         from numba.core import types
 
-        names = list(inspect.signature(self.dispatcher.py_func).parameters)
-        return all(
-            isinstance(args[names.index(name)], types.NoneType) == is_none
-            for name, is_none in self.none
-        )
+        return all(isinstance(args[i], types.NoneType) == is_none for i, is_none in self._positions)
 
 
 def _dispatcher_and_form(kernel) -> tuple[object, KernelForm | None]:

@@ -543,13 +543,9 @@ def _with_roulette_depth(scene, text: str, source):
     ``max_depth`` a scene may give, the path integrator)."""
     from dataclasses import replace
 
-    from ..scene.loader import MAX_DEPTH_LIMIT
+    from ..scene.loader import check_hit_number
 
-    depth = parse_whole_number(text)
-    if not isinstance(depth, int) or not 1 <= depth <= MAX_DEPTH_LIMIT:
-        raise SpectralError(
-            f"--roulette-depth {text!r}: expected a whole number from 1 to {MAX_DEPTH_LIMIT}"
-        )
+    depth = check_hit_number(parse_whole_number(text), f"--roulette-depth {text!r}")
     if scene.settings.integrator != "path":
         raise SpectralError(
             f"{source}: --roulette-depth sets where the path integrator's Russian roulette "

@@ -17,6 +17,7 @@ reference) is :mod:`spectral.rays.selection`'s business.
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from collections.abc import Sequence
 from typing import Protocol
@@ -81,10 +82,10 @@ def build_tree(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> tuple:
 
     build, widen = builders = bvh_builders()
     lo, hi = np.ascontiguousarray(lo), np.ascontiguousarray(hi)
+    compiling = compile_notice("the BVH builder", 2.0, builders, None)
     if len(lo) < PYTHON_BUILD_MAX and not compiled_or_cached(*builders):
-        box, first, count, order = build.py_func(lo, hi)
-        return box, first, count, order, *widen.py_func(box, first, count)
-    with compile_notice("the BVH builder", 2.0, builders, None):
+        build, widen, compiling = build.py_func, widen.py_func, contextlib.nullcontext()
+    with compiling:
         box, first, count, order = build(lo, hi)
         return box, first, count, order, *widen(box, first, count)
 

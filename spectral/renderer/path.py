@@ -143,9 +143,6 @@ from .tables import ChannelTables, PhongProducts, channel_tables, film_thickness
 if TYPE_CHECKING:
     from .render import RenderRequest
 
-RR_DEPTH = DEFAULT_ROULETTE_DEPTH
-"""Russian roulette's first surface hit where a scene does not say (``[settings]
-roulette_depth``, :data:`spectral.scene.settings.DEFAULT_ROULETTE_DEPTH`)."""
 MIN_SURVIVAL = 0.05
 """Least survival probability of Russian roulette (bounds the weight 1/q at 20)."""
 BATCH_SAMPLES = 1 << 14
@@ -282,7 +279,7 @@ def trace_paths(
     eps: float,
     first: Hits | None = None,
     sampler: str = DEFAULT_SAMPLER,
-    rr_depth: int = RR_DEPTH,
+    rr_depth: int = DEFAULT_ROULETTE_DEPTH,
 ) -> NDArray[np.float64]:
     """Radiance (n, C) of the camera rays ``origins``, ``directions`` (n, 3), one path each,
     W·sr⁻¹·m⁻²·nm⁻¹ per channel; ``sample`` (n,) their camera-sample ids (pixel <<
@@ -1048,7 +1045,7 @@ class PathSetup:
     """The backend the samples are traced on ("compiled": the path kernel on the compiled
     ray engine's BVH; "numpy": :func:`trace_paths` on the numpy engine), decided once per
     render (:func:`spectral.backend.decide_backend`)."""
-    rr_depth: int = RR_DEPTH
+    rr_depth: int = DEFAULT_ROULETTE_DEPTH
     """The hit from which Russian roulette plays (``[settings] roulette_depth``)."""
 
 

@@ -152,9 +152,7 @@ def compile_cpu_s(scene=None) -> float:
     """About how long a first path render's kernels take to compile for ``scene``, CPU s
     (``bench_startup.py --compile``, ``spectral compile``'s groups, on this project's 2-core
     machines): the Phong-only form 8, a general one 23."""
-    if scene is not None and kernel_form(scene)[1] is None:
-        return 8.0
-    return 23.0
+    return 23.0 if scene is None or has_non_phong(scene) else 8.0
 
 
 def kernel_form(scene) -> tuple[bool | None, bool | None]:

@@ -705,23 +705,17 @@ def _settings(st: Table) -> Settings:
             "energy-conserving (its lobe is not normalised, kd + ks may exceed 1), so its "
             'paths would gain light at every bounce; set shading = "physical"',
         )
-    max_depth = st.number("max_depth", DEFAULT_MAX_DEPTH[integrator])
-    if max_depth != int(max_depth) or not 1 <= max_depth <= MAX_DEPTH_LIMIT:
-        raise st.error(
-            "max_depth", f"expected a whole number from 1 to {MAX_DEPTH_LIMIT}, found {max_depth:g}"
-        )
+    max_depth = check_hit_number(
+        st.number("max_depth", DEFAULT_MAX_DEPTH[integrator]), f"{st.where}: key 'max_depth'"
+    )
     tolerance = st.number("split_tolerance", DEFAULT_SPLIT_TOLERANCE_DEG, minimum=0.0, maximum=10)
-    if st.has("sampler") and integrator != "path":
-        raise st.error("sampler", 'is a setting of integrator = "path"')
+    for key in ("sampler", "roulette_depth"):
+        if st.has(key) and integrator != "path":
+            raise st.error(key, 'is a setting of integrator = "path"')
     sampler = st.string("sampler", "sobol", SAMPLERS)
-    if st.has("roulette_depth") and integrator != "path":
-        raise st.error("roulette_depth", 'is a setting of integrator = "path"')
-    roulette = st.number("roulette_depth", DEFAULT_ROULETTE_DEPTH)
-    if roulette != int(roulette) or not 1 <= roulette <= MAX_DEPTH_LIMIT:
-        raise st.error(
-            "roulette_depth",
-            f"expected a whole number from 1 to {MAX_DEPTH_LIMIT}, found {roulette:g}",
-        )
+    roulette = check_hit_number(
+        st.number("roulette_depth", DEFAULT_ROULETTE_DEPTH), f"{st.where}: key 'roulette_depth'"
+    )
     return Settings(
         grid,
         observer,
@@ -730,10 +724,10 @@ def _settings(st: Table) -> Settings:
         shadows,
         extrapolate,
         integrator,  # type: ignore[arg-type]
-        int(max_depth),
+        max_depth,
         tolerance,
         sampler,
-        int(roulette),
+        roulette,
     )
 
 
@@ -758,6 +752,18 @@ def _path_sampling(st: Table, settings: Settings) -> dict[str, int]:
 MAX_DEPTH_LIMIT = 1000
 """Largest ``max_depth``: a Whitted path of more surface hits is a mistake (and would run
 for a long time)."""
+
+
+def check_hit_number(value: object, where: str) -> int:
+    """``value`` as a surface hit's number along a path (``max_depth``, ``roulette_depth``: a
+    whole number from 1 to :data:`MAX_DEPTH_LIMIT`); else a SpectralError naming ``where``."""
+    number = isinstance(value, int | float) and not isinstance(value, bool)
+    if number and math.isfinite(value) and value == int(value) and 1 <= value <= MAX_DEPTH_LIMIT:
+        return int(value)
+    found = f"{value:g}" if number else repr(value)
+    raise SpectralError(
+        f"{where}: expected a whole number from 1 to {MAX_DEPTH_LIMIT}, found {found}"
+    )
 
 
 def _spectrum_value(
