@@ -309,19 +309,19 @@ def test_bvh_holds_every_primitive_once_and_boxes_nest():
             todo.append((child, level + 1))
     np.testing.assert_array_equal(seen, 1)
     assert depth < 40  # SAH keeps 620 primitives shallow
-    # The wide tree the traversals walk: node 0 holds the box around everything, over the
-    # root (node 1); every binary leaf once, each child's box the binary node's, nested in
-    # its parent's; unused children hold the point box at +inf.
+    # The wide tree the traversals walk from its root, node 0: every binary leaf once, each
+    # child's box the binary node's, nested in its parent's (the root's in the binary
+    # root's); unused children hold the point box at +inf; every wide node reached once.
     wide_box, wide_child = engine.wide_box, engine.wide_child
     width = wide_child.shape[1]
     assert width == 4 and len(wide_box) < len(box_) / 2
-    np.testing.assert_array_equal(wide_box[0, :, 0], box_[0])
-    assert wide_child[0, 0] == 1 and np.all(wide_box[0, :, 1:] == np.inf)
     leaves = np.zeros(len(box_), dtype=int)
+    reached = np.zeros(len(wide_box), dtype=int)
     wide_depth = 0
-    todo = [(1, 1, box_[0])]
+    todo = [(0, 1, box_[0])]
     while todo:
         node, level, outer = todo.pop()
+        reached[node] += 1
         wide_depth = max(wide_depth, level)
         for c in range(width):
             lo_c, hi_c = wide_box[node, :3, c], wide_box[node, 3:, c]
@@ -337,6 +337,7 @@ def test_bvh_holds_every_primitive_once_and_boxes_nest():
             else:
                 todo.append((child, level + 1, np.concatenate([lo_c, hi_c])))
     np.testing.assert_array_equal(leaves, count > 0)
+    np.testing.assert_array_equal(reached, 1)
     # a nearest-hit walk holds at most width − 1 waiting children per level, width at the last
     assert engine.stack_size >= (width - 1) * wide_depth + 1
     # and a traversal of it finds what the loop over objects finds, rays along the axes

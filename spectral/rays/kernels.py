@@ -30,8 +30,9 @@ Data layout (built by :mod:`spectral.rays.engine`), lengths in world units:
   holds; an unused child has the point box at +inf (lo = hi = +inf in x, y and z), which
   no ray enters before inf (a box of lo +inf, hi −inf would be, to the slab test, all
   of space).
-  Wide node 0 holds one child, the box around every primitive (a ray that misses it is
-  done after one box): wide node 1, the root.
+  Wide node 0 is the root. A walk starts there, not at a box around everything: the
+  root's four boxes cost one SIMD test, as one box would, so a ray that misses the scene
+  is done after one test all the same.
 - Primitive slots (BVH order): ``prim_object`` (the object index), ``prim_id`` (a mesh's
   triangle index; −1 for analytic shapes), and for triangles ``tri[slot] = (v0, e1, e2)``
   in world space (e1 = v1 − v0, e2 = v2 − v0).
@@ -312,11 +313,8 @@ def nearest_hit(
             best, best_object = t, k
     if wide_box.shape[0] > 0:
         ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
-        top = 0
-        entry = _child_entries(wide_box, 0, ox, oy, oz, ix, iy, iz, lo, best)[0]
-        if entry < NO_HIT:
-            stack[0], stack_t[0] = 1, entry
-            top = 1
+        stack[0], stack_t[0] = 0, lo
+        top = 1
         while top > 0:
             top -= 1
             if stack_t[top] > best:  # a nearer hit was found since it was pushed
@@ -362,9 +360,7 @@ def any_hit(
     if wide_box.shape[0] == 0:
         return False
     ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
-    if not _child_entries(wide_box, 0, ox, oy, oz, ix, iy, iz, lo, hi)[0] < NO_HIT:
-        return False
-    stack[0] = 1
+    stack[0] = 0
     top = 1
     while top > 0:
         top -= 1
@@ -631,21 +627,17 @@ def widen_bvh(node_box, node_first, node_count):
     levels. A wide node's children are its binary node's descendants, the one of largest
     area among them opened in turn until there are ``WIDTH`` or every one is a leaf."""
     n = node_box.shape[0]
-    cap = n + 1  # the box around it all, and a node per binary interior node at most
+    cap = max(n, 1)  # a node per binary interior node at most (one for a root leaf)
     wide_box = np.empty((cap, 6, WIDTH))
     wide_child = np.full((cap, WIDTH), -1, dtype=np.int32)
     if n == 0:
         return wide_box[:0], wide_child[:0], 0
-    wide_box[0] = np.inf
-    for j in range(6):  # element by element: an array into a slice compiles a shape check's
-        wide_box[0, j, 0] = node_box[0, j]  # message formatting (1 CPU s, 16 MiB of a peak)
-    wide_child[0, 0] = 1
     work_node = np.empty(cap, dtype=np.int64)
     work_wide = np.empty(cap, dtype=np.int64)
     work_depth = np.empty(cap, dtype=np.int64)
     kids = np.empty(WIDTH, dtype=np.int64)
-    work_node[0], work_wide[0], work_depth[0] = 0, 1, 1
-    top, used, depth = 1, 2, 0
+    work_node[0], work_wide[0], work_depth[0] = 0, 0, 1
+    top, used, depth = 1, 1, 0
     while top > 0:
         top -= 1
         node, wide, level = work_node[top], work_wide[top], work_depth[top]
