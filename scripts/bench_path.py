@@ -6,17 +6,21 @@ default 8), the spectral model alone, at 1, 2, 4, … spp up to ``--max-spp`` (d
 per second (every ray traced: camera, continuation and shadow rays, counted in a separate
 1 spp render by wrapping the ray engine's entry points).
 
-Reference: a long render of our own at ``--reference-spp`` (default 4096: four 1024-spp
-renders with their own seeds, averaged), rendered once and kept under
-``$SPECTRAL_BENCH_CACHE`` (default ``~/.cache/spectral/bench_path``; named by a hash of the
-scene's data, meshes, spp and seed); its render time is printed. Error: mean ΔE 2000
-(linear sRGB, both images scaled by the one factor that puts the reference's 99th
-percentile Y at 1) over the pixels that see the box. The reference's own noise is in
-every number (a render cannot come closer to it than its noise): at 4096 spp it is a
-quarter of a 256-spp render's. The time to reach a mean ΔE below 1 and below 0.5 is
-interpolated between the render times of the two sample counts that bracket it (log time
-against log ΔE); where a target is not reached, the times to the lowest error both
-renderers reached are compared.
+References: a long render of our own at ``--reference-spp`` (default 4096: four 1024-spp
+renders with their own seeds, averaged) and, where Mitsuba is installed, one of Mitsuba's
+at ``--mitsuba-reference-spp`` (default 4096, its ``ldsampler``, in passes of 64 spp),
+each rendered once and kept under ``$SPECTRAL_BENCH_CACHE`` (default
+``~/.cache/spectral/bench_path``; named by a hash of the scene's data, meshes, spp and
+seed, and Mitsuba's version); their render times and the mean ΔE between the two are
+printed. Every render's error is measured against both, so that neither renderer is
+timed against its own converged image alone. Error: mean ΔE 2000 (linear sRGB, both
+images scaled by the one factor that puts the reference's 99th percentile Y at 1) over
+the pixels that see the box. A reference's own noise is in every number against it (a
+render cannot come closer to it than its noise): at 4096 spp it is a quarter of a
+256-spp render's. The time to reach a mean ΔE below 1 and below 0.5 is interpolated
+between the render times of the two sample counts that bracket it (log time against log
+ΔE); where a target is not reached, the times to the lowest error both renderers
+reached are compared.
 
 Mitsuba 3 (``llvm_ad_spectral``, where installed: ``pip install '.[peers]'``; see
 bench_mitsuba.py for its libLLVM 19): the same box (the same OBJ meshes and the light
@@ -26,8 +30,8 @@ scaled to ours (``bench_mitsuba.mitsuba_scale``) and through our XYZ → RGB mat
 against the same reference with each sampler of ``--mitsuba-samplers`` (default
 ``independent``, its default, and ``ldsampler``, its low-discrepancy one) at the sample
 counts that sampler takes, in passes of at most 64 spp (:data:`MITSUBA_PASS_SPP`). The
-ratio of the times to equal error is printed per sampler (floor: ours at most 2×
-Mitsuba's at ΔE < 1).
+ratio of the times to equal error is printed per sampler and per reference (the floors:
+docs/benchmarks.md).
 
 Raysect (where installed: ``pip install '.[peers]'``; see ``raysect_renderer`` for its
 set-up) renders the same box at 1, 4, 16, … spp up to ``--raysect-max-spp`` (default
@@ -40,8 +44,8 @@ Ours renders through the compiled path kernel (``spectral.renderer.path_kernel``
 ``SPECTRAL_BACKEND=numpy`` is set (the numpy integrator: the same image to rounding).
 
     .venv/bin/python scripts/bench_path.py [--resolution WxH] [--max-spp N]
-        [--reference-spp N] [--max-depth N] [--raysect-max-spp N]
-        [--mitsuba-samplers NAME,...] [--reference-only]
+        [--reference-spp N] [--mitsuba-reference-spp N] [--max-depth N]
+        [--raysect-max-spp N] [--mitsuba-samplers NAME,...] [--reference-only]
 """
 
 from __future__ import annotations
@@ -102,11 +106,12 @@ def ours(scene: sp.Scene, spp: int, seed: int) -> tuple[float, np.ndarray, np.nd
 REFERENCE_SEED = 1_000_003
 
 
-def reference_cache_path(scene: sp.Scene, data: dict, spp: int) -> Path:
+def reference_cache_path(scene: sp.Scene, data: dict, spp: int, renderer: str = "") -> Path:
     """Where the reference render of ``spp`` samples per pixel of this box is kept: under
     ``$SPECTRAL_BENCH_CACHE`` (default ``~/.cache/spectral/bench_path``), named by a hash of
     the scene's TOML data, its mesh files, the sample count and the seed (a converged
-    image does not depend on the code that rendered it, so a change of code keeps it)."""
+    image does not depend on the code that rendered it, so a change of code keeps it);
+    ``renderer`` names a peer's (its name and version: ``reference-mitsuba-…``), "" ours."""
     import hashlib
     import json
 
@@ -117,9 +122,12 @@ def reference_cache_path(scene: sp.Scene, data: dict, spp: int) -> Path:
         if "file" in obj:
             digest.update((example_scenes_dir() / obj["file"]).read_bytes())
     digest.update(f"{spp} {REFERENCE_SEED} {SPACE}".encode())
+    if renderer:
+        digest.update(renderer.encode())
     root = Path(os.environ.get("SPECTRAL_BENCH_CACHE", Path.home() / ".cache/spectral/bench_path"))
     width, height = scene.camera.resolution
-    return root / f"reference-{width}x{height}-{spp}spp-{digest.hexdigest()[:16]}.npz"
+    who = f"{renderer.split()[0]}-" if renderer else ""
+    return root / f"reference-{who}{width}x{height}-{spp}spp-{digest.hexdigest()[:16]}.npz"
 
 
 def reference_render(
@@ -128,11 +136,34 @@ def reference_render(
     """(render seconds, linear sRGB image, object ids, whether it came from the cache) of
     our reference render at ``spp``: rendered once and kept (:func:`reference_cache_path`),
     written atomically."""
-    path = reference_cache_path(scene, data, spp)
+    return _kept(reference_cache_path(scene, data, spp), lambda: ours(scene, spp, REFERENCE_SEED))
+
+
+def mitsuba_reference(
+    scene: sp.Scene, data: dict, spp: int, ids: np.ndarray
+) -> tuple[float, np.ndarray, bool, str]:
+    """(render seconds, linear sRGB image, whether it came from the cache, a description)
+    of Mitsuba's reference at ``spp`` (its ``ldsampler``, passes of
+    :data:`MITSUBA_PASS_SPP`), kept as ours is; ``ids``: our reference's object ids, stored
+    beside it."""
+    mi = peers.import_mitsuba()
+    who = f"mitsuba {mi.__version__} {peers.VARIANT} ldsampler"
+
+    def render():
+        seconds, image = mitsuba_renderer(scene, data, "ldsampler")(spp)
+        return seconds, image, ids
+
+    seconds, image, _, cached = _kept(reference_cache_path(scene, data, spp, who), render)
+    return seconds, image, cached, who
+
+
+def _kept(path: Path, render) -> tuple[float, np.ndarray, np.ndarray, bool]:
+    """``render()``'s (seconds, image, ids) from ``path`` where it is kept, else rendered
+    and kept there (written atomically), with whether it came from the cache."""
     if path.exists():
         with np.load(path) as kept:
             return float(kept["seconds"]), kept["image"], kept["ids"], True
-    seconds, image, ids = ours(scene, spp, REFERENCE_SEED)
+    seconds, image, ids = render()
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_output(path) as partial:  # removed if the write fails or is interrupted
         np.savez(partial, seconds=seconds, image=image, ids=ids)
@@ -191,14 +222,20 @@ EQUAL_TIME_SPP = (16, 64, 256, 1024)
 """Our sample counts at whose render times the peers' errors are compared."""
 
 
-def sweep(name: str, render, counts: list[int], error: Error) -> list[tuple[int, float, float]]:
-    """(spp, seconds, mean ΔE) per sample count, stopping once below the last target."""
-    rows = []
+def sweep(
+    name: str, render, counts: list[int], errors: dict[str, Error]
+) -> dict[str, list[tuple[int, float, float]]]:
+    """Per reference of ``errors``: (spp, seconds, mean ΔE against it) per sample count,
+    stopping once below the last target against every reference."""
+    rows: dict[str, list[tuple[int, float, float]]] = {ref: [] for ref in errors}
     for spp in counts:
         seconds, image = render(spp)
-        rows.append((spp, seconds, error(image)))
-        print(f"  {name:8s} {spp:5d} spp  {seconds:8.2f} s  mean ΔE00 {rows[-1][2]:.3f}")
-        if rows[-1][2] < TARGETS[-1]:
+        found = {ref: error(image) for ref, error in errors.items()}
+        for ref, e in found.items():
+            rows[ref].append((spp, seconds, e))
+        shown = " · ".join(f"{e:.3f}" for e in found.values())
+        print(f"  {name:8s} {spp:5d} spp  {seconds:8.2f} s  mean ΔE00 {shown}")
+        if all(e < TARGETS[-1] for e in found.values()):
             break
     return rows
 
@@ -395,6 +432,38 @@ def raysect_renderer(scene: sp.Scene, data: dict):
     return render
 
 
+def report(ref: str, mine, theirs: dict) -> None:
+    """Print the times to each target, the errors at equal time and the times to the
+    lowest error both reached, against the reference ``ref``: ``mine`` our sweep's rows,
+    ``theirs`` Mitsuba's per sampler."""
+    print(f"against {ref} reference: time to mean ΔE 2000 below target (s):")
+    for target in TARGETS:
+        a = time_to(mine, target)
+        line = f"  < {target:g}: ours {a if a is None else round(a, 2)}"
+        for sampler, rows in theirs.items():
+            b = time_to(rows, target)
+            line += f"; Mitsuba {sampler} {b if b is None else round(b, 2)}"
+            if a is not None and b is not None:
+                line += f", ours / Mitsuba {a / b:.2f}"
+        print(line)
+    if theirs:
+        print("  mean ΔE 2000 at equal time (each peer at our render's seconds):")
+    for spp, seconds, e in mine:
+        if spp not in EQUAL_TIME_SPP or not theirs:
+            continue
+        line = f"  ours {spp:4d} spp, {seconds:6.2f} s: ours {e:.3f}"
+        for sampler, rows in theirs.items():
+            b = error_at(rows, seconds)
+            line += f"; Mitsuba {sampler} " + ("beyond its sweep" if b is None else f"{b:.3f}")
+        print(line)
+    for sampler, rows in theirs.items():  # the lowest error both reached
+        common = max(min(e for *_, e in mine), min(e for *_, e in rows))
+        a, b = time_to(mine, common), time_to(rows, common)
+        if a is not None and b is not None:
+            print(f"  = {common:.3g} (lowest both reached): ours {a:.2f}, Mitsuba {sampler} "
+                  f"{b:.2f}, ours / Mitsuba {a / b:.2f}")  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> int:
     before = os.environ.get("SPECTRAL_BACKEND")
     try:
@@ -411,6 +480,7 @@ def _main(argv: list[str] | None) -> int:
     parser.add_argument("--resolution", default="256x256", metavar="WxH")
     parser.add_argument("--max-spp", type=int, default=1024)
     parser.add_argument("--reference-spp", type=int, default=4096)
+    parser.add_argument("--mitsuba-reference-spp", type=int, default=4096)
     parser.add_argument("--max-depth", type=int, default=8)
     parser.add_argument("--raysect-max-spp", type=int, default=64)
     parser.add_argument("--mitsuba-samplers", default="independent,ldsampler",
@@ -431,18 +501,28 @@ def _main(argv: list[str] | None) -> int:
     kept = reference_cache_path(scene, data, args.reference_spp)
     kept = f" (kept from an earlier run: {kept})" if cached else ""
     print(f"reference: ours at {args.reference_spp} spp, {seconds:.1f} s{kept}")
+    why = peers.mitsuba_unavailable()
+    errors = {"our": Error(reference, ids >= 0)}
+    if why is None:
+        m_seconds, m_image, m_cached, who = mitsuba_reference(
+            scene, data, args.mitsuba_reference_spp, ids
+        )
+        kept = " (kept from an earlier run)" if m_cached else ""
+        print(f"reference: Mitsuba ({who}) at {args.mitsuba_reference_spp} spp, "
+              f"{m_seconds:.1f} s{kept}; mean ΔE00 between the two references "
+              f"{errors['our'](m_image):.3f}")  # fmt: skip
+        errors["Mitsuba's"] = Error(m_image, ids >= 0)
     if args.reference_only:
         return 0
-    error = Error(reference, ids >= 0)
+    against = " · ".join(f"against {ref} reference" for ref in errors)
     pixels = resolution[0] * resolution[1]
     rays = count_rays(scene)
-    print("ours (spectral model, every band on every path):")
-    mine = sweep("ours", lambda spp: ours(scene, spp, spp)[:2], counts, error)
-    per_sample = [spp * pixels / s for spp, s, _ in mine]
+    print(f"ours (spectral model, every band on every path; mean ΔE {against}):")
+    mine = sweep("ours", lambda spp: ours(scene, spp, spp)[:2], counts, errors)
+    per_sample = [spp * pixels / s for spp, s, _ in mine["our"]]
     print(f"  {max(per_sample):,.0f} samples/s, {max(per_sample) * rays / pixels:,.0f} rays/s "
           f"({rays / pixels:.2f} rays per sample), peak RSS "
           f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")  # fmt: skip
-    why = peers.mitsuba_unavailable()
     theirs = {}
     if why is None:
         for sampler in args.mitsuba_samplers.split(","):
@@ -451,43 +531,21 @@ def _main(argv: list[str] | None) -> int:
             counts_m = (
                 counts if sampler == "independent" else peers.spp_counts(sampler, args.max_spp)
             )
-            rows = sweep("mitsuba", mitsuba_renderer(scene, data, sampler), counts_m, error)
-            fastest = max(spp * pixels / s for spp, s, _ in rows)
+            rows = sweep("mitsuba", mitsuba_renderer(scene, data, sampler), counts_m, errors)
+            fastest = max(spp * pixels / s for spp, s, _ in rows["our"])
             print(f"  {fastest:,.0f} samples/s")
             theirs[sampler] = rows
     else:
         print(f"Mitsuba 3: skipped: {why}")
-    print("time to mean ΔE 2000 below target (s):")
-    for target in TARGETS:
-        a = time_to(mine, target)
-        line = f"  < {target:g}: ours {a if a is None else round(a, 2)}"
-        for sampler, rows in theirs.items():
-            b = time_to(rows, target)
-            line += f"; Mitsuba {sampler} {b if b is None else round(b, 2)}"
-            if a is not None and b is not None:
-                line += f", ours / Mitsuba {a / b:.2f}"
-        print(line)
-    if theirs:
-        print("mean ΔE 2000 at equal time (each peer at our render's seconds):")
-    for spp, seconds, e in mine:
-        if spp not in EQUAL_TIME_SPP or not theirs:
-            continue
-        line = f"  ours {spp:4d} spp, {seconds:6.2f} s: ours {e:.3f}"
-        for sampler, rows in theirs.items():
-            b = error_at(rows, seconds)
-            line += f"; Mitsuba {sampler} " + ("beyond its sweep" if b is None else f"{b:.3f}")
-        print(line)
-    for sampler, rows in theirs.items():  # the lowest error both reached
-        common = max(min(e for *_, e in mine), min(e for *_, e in rows))
-        a, b = time_to(mine, common), time_to(rows, common)
-        if a is not None and b is not None:
-            print(f"  = {common:.3g} (lowest both reached): ours {a:.2f}, Mitsuba {sampler} "
-                  f"{b:.2f}, ours / Mitsuba {a / b:.2f}")  # fmt: skip
+    for ref in errors:
+        report(ref, mine[ref], {sampler: rows[ref] for sampler, rows in theirs.items()})
+    mine, error = mine["our"], errors["our"]
     if raysect_available():
         print(f"Raysect {_raysect_version()} (path tracer, light importance-sampled, "
               f"ray_max_depth {args.max_depth + 1}, full-frame sampler):")  # fmt: skip
         raysect_counts = [4**k for k in range(8) if 4**k <= args.raysect_max_spp]
-        rs = sweep("raysect", raysect_renderer(scene, data), raysect_counts, error)
+        rs = sweep("raysect", raysect_renderer(scene, data), raysect_counts, {"our": error})
+        rs = rs["our"]
         common = max(min(e for *_, e in mine), min(e for *_, e in rs))
         a, b = time_to(mine, common), time_to(rs, common)
         if a is not None and b is not None:

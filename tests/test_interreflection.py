@@ -197,6 +197,45 @@ def test_bench_path_runs_small_without_mitsuba(monkeypatch, capsys, tmp_path):
     assert f"kept from an earlier run: {kept}" in capsys.readouterr().out
 
 
+def test_bench_path_measures_every_render_against_both_references(monkeypatch, capsys, tmp_path):
+    import bench_path
+
+    monkeypatch.setenv("SPECTRAL_BENCH_NO_RAYSECT", "1")
+    monkeypatch.setenv("SPECTRAL_BENCH_CACHE", str(tmp_path))
+    monkeypatch.setattr(bench_path.peers, "mitsuba_unavailable", lambda: None)
+    # a stand-in for Mitsuba: its reference is ours made 10 % brighter, its renders ours
+    # at the same spp, so against its reference our renders carry that bias too
+    mine = {}
+
+    def fake_reference(scene, data, spp, ids):
+        seconds, image, _, _ = bench_path.reference_render(scene, data, 4)
+        mine["reference"], mine["mask"] = image, ids >= 0
+        return seconds, image * 1.1, False, "stand-in"
+
+    def fake_renderer(scene, data, sampler):
+        return lambda spp: bench_path.ours(scene, spp, spp)[:2]
+
+    monkeypatch.setattr(bench_path, "mitsuba_reference", fake_reference)
+    monkeypatch.setattr(bench_path, "mitsuba_renderer", fake_renderer)
+    monkeypatch.setattr(bench_path.peers, "spp_counts", lambda sampler, top: [1, 2])
+    args = ["--resolution", "16x16", "--max-spp", "2", "--reference-spp", "4",
+            "--mitsuba-samplers", "ldsampler"]  # fmt: skip
+    assert bench_path.main(args) == 0
+    out = capsys.readouterr().out
+    assert "reference: Mitsuba (stand-in) at 4096 spp" in out
+    # the two references' distance: our reference against itself 10 % brighter
+    reference = mine["reference"]
+    between = bench_path.Error(reference, mine["mask"])(reference * 1.1)
+    assert f"between the two references {between:.3f}" in out and between > 0.5
+    assert "against our reference: time to" in out and "against Mitsuba's reference: time to" in out
+    # each render's line holds its error against both; the same renders, so ours and the
+    # stand-in's rows agree, and against the brighter reference every error differs
+    rows = [line.split("mean ΔE00 ")[1].split(" · ") for line in out.splitlines()
+            if " spp " in line and "mean ΔE00 " in line]  # fmt: skip
+    assert len(rows) == 4 and all(len(pair) == 2 and pair[0] != pair[1] for pair in rows)
+    assert rows[0] == rows[2] and rows[1] == rows[3]
+
+
 def test_bench_path_reference_beyond_1024_spp_averages_renders(monkeypatch):
     import bench_path
 
