@@ -518,8 +518,9 @@ def _main(argv: list[str] | None) -> int:
     pixels = resolution[0] * resolution[1]
     rays = count_rays(scene)
     print(f"ours (spectral model, every band on every path; mean ΔE {against}):")
-    mine = sweep("ours", lambda spp: ours(scene, spp, spp)[:2], counts, errors)
-    per_sample = [spp * pixels / s for spp, s, _ in mine["our"]]
+    mine_by_ref = sweep("ours", lambda spp: ours(scene, spp, spp)[:2], counts, errors)
+    mine = mine_by_ref["our"]
+    per_sample = [spp * pixels / s for spp, s, _ in mine]
     print(f"  {max(per_sample):,.0f} samples/s, {max(per_sample) * rays / pixels:,.0f} rays/s "
           f"({rays / pixels:.2f} rays per sample), peak RSS "
           f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")  # fmt: skip
@@ -538,8 +539,8 @@ def _main(argv: list[str] | None) -> int:
     else:
         print(f"Mitsuba 3: skipped: {why}")
     for ref in errors:
-        report(ref, mine[ref], {sampler: rows[ref] for sampler, rows in theirs.items()})
-    mine, error = mine["our"], errors["our"]
+        report(ref, mine_by_ref[ref], {sampler: rows[ref] for sampler, rows in theirs.items()})
+    error = errors["our"]
     if raysect_available():
         print(f"Raysect {_raysect_version()} (path tracer, light importance-sampled, "
               f"ray_max_depth {args.max_depth + 1}, full-frame sampler):")  # fmt: skip

@@ -71,23 +71,22 @@ def main(argv: list[str] | None = None) -> int:
     regions = [(k, label) for k, label in enumerate(labels) if (ids == k).any()]
     share = {label: 100.0 * (ids == k).sum() / mask.sum() for k, label in regions}
     print(f"{'depth':>5} {'seconds':>8} {'ΔE00':>6} {'added':>6}  per region (pixels' share)")
-    noise = []
+    squared, added = 0.0, []  # the deepest render's ΔE² so far, and what each depth adds
     for depth, seconds, a, b, _ in rows:
         per_pixel = np.zeros(ids.shape)
         per_pixel[mask] = sp.delta_e(a[mask] * exposure, b[mask] * exposure, bench.SPACE)
-        noise.append(float(per_pixel[mask].mean()))
-        added = noise[-1] ** 2 - (noise[-2] ** 2 if len(noise) > 1 else 0.0)
+        noise = float(per_pixel[mask].mean())
+        added.append(noise**2 - squared)
+        squared = noise**2
         parts = ", ".join(f"{label} {per_pixel[ids == k].mean():.2f}" for k, label in regions)
-        print(f"{depth:5d} {seconds:8.2f} {noise[-1]:6.3f} {added:6.3f}  {parts}")
-    total = noise[-1] ** 2
+        print(f"{depth:5d} {seconds:8.2f} {noise:6.3f} {added[-1]:6.3f}  {parts}")
     previous = [0, *depths[:-1]]
     hits = [
         f"hit {d}" if d == e + 1 else f"hits {e + 1}-{d}"
         for d, e in zip(depths, previous, strict=True)
     ]
     print("share of the squared noise each depth adds: " + ", ".join(
-        f"{h} {100 * (n * n - (p * p)) / total:.0f} %"
-        for h, n, p in zip(hits, noise, [0.0, *noise[:-1]], strict=True)
+        f"{h} {100 * part / squared:.0f} %" for h, part in zip(hits, added, strict=True)
     ))  # fmt: skip
     print("pixels' share: " + ", ".join(f"{label} {v:.0f} %" for label, v in share.items()))
     print("load average at the end " + " ".join(f"{v:.2f}" for v in os.getloadavg()))
