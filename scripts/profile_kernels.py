@@ -75,7 +75,8 @@ began = time.clock_gettime(time.CLOCK_MONOTONIC)
 sp.render(scene, ("spectral",), camera=camera, progress=False)
 ended = time.clock_gettime(time.CLOCK_MONOTONIC)
 kernels, compiled_here = [], 0
-for dispatcher in INTEGRATORS[integrator].compiled_kernels():
+for dispatcher in INTEGRATORS[integrator].compiled_kernels(scene):
+    dispatcher = getattr(dispatcher, "dispatcher", dispatcher)  # a KernelForm's dispatcher
     for cres in dispatcher.overloads.values():
         library = cres.library
         if library.name not in objects:  # compiled in this process: cached for the next run

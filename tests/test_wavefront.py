@@ -15,8 +15,10 @@ import numpy as np
 import pytest
 
 import spectral as sp
+from spectral.rays import kernels as K
 from spectral.renderer import path_compiled as PC
 from spectral.scene.loader import example_scenes_dir, scene_from_dict
+from spectral.spectra.spectrum import WavelengthGrid
 
 SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
 sys.path.insert(0, str(SCRIPTS))
@@ -66,15 +68,15 @@ LIGHTS = {
 }  # fmt: skip
 
 
-def both_forms(s, y_weights=None, n=960, per_pixel=4):
+def both_forms(s, y_weights=None, n=960, per_pixel=4, forward=(0, 0, -1.0), spread=0.35):
     """(the per-path form's, the wave form's) (object ids, float64 radiance rows, Y sums) of
-    ``n`` rays from the camera's position in random directions about its view, runs of
-    ``per_pixel`` summed."""
+    ``n`` rays from the camera's position in random directions about ``forward`` (``spread``
+    across), runs of ``per_pixel`` summed."""
     from spectral.renderer.path import path_setup
 
     rng = np.random.default_rng(0)
     o = np.tile(np.asarray(s.camera.position, dtype=float), (n, 1))
-    d = rng.normal(size=(n, 3)) * [0.35, 0.35, 0.0] - [0, 0, 1.0]
+    d = rng.normal(size=(n, 3)) * [spread, spread, 0.0] + forward
     d /= np.linalg.norm(d, axis=1)[:, None]
     out = []
     for wave in (False, True):
@@ -95,17 +97,39 @@ def compiled(monkeypatch):
     monkeypatch.setenv("SPECTRAL_BACKEND", "compiled")
 
 
+@pytest.fixture(params=["in lanes", "through the BVH"])
+def walk(request, monkeypatch):
+    """The wave form's rays tested against every primitive in lanes (a small scene's), or
+    walked through the BVH a ray at a time (a larger scene's)."""
+    if request.param == "through the BVH":
+        monkeypatch.setattr(K, "LANE_PRIMS", -1)
+    return request.param
+
+
 @pytest.mark.parametrize("lights", sorted(LIGHTS))
 @pytest.mark.parametrize("sampler", ["sobol", "independent"])
-def test_the_wave_form_traces_the_per_path_forms_paths(lights, sampler):
+def test_the_wave_form_traces_the_per_path_forms_paths(lights, sampler, walk):
     """Rectangles, spheres, a turned two-sided light, a checker, a turned box, a black
-    material, both samplers: the same radiance per pixel (float64) to rounding."""
+    material, both samplers, the rays in lanes or through the BVH: the same radiance per
+    pixel (float64) to rounding."""
     s = scene({"sampler": sampler}, camera=CAMERA, materials=MATERIALS,
               objects=WALLS + LIGHTS[lights])  # fmt: skip
     assert PC.wave_fits(s)
     (ids_a, rad_a, _), (ids_b, rad_b, _) = both_forms(s)
     np.testing.assert_array_equal(ids_a, ids_b)
     assert rad_a.max() > 0 and (rad_a.max(axis=1) == 0).sum() < len(rad_a) // 2
+    np.testing.assert_allclose(rad_b, rad_a, rtol=1e-12, atol=1e-12 * rad_a.max())
+
+
+def test_the_cornell_boxs_meshes_in_lanes_and_through_the_bvh(walk):
+    """The measured Cornell box (OBJ meshes, a rectangle light): the same radiance per pixel
+    through the wave form, its rays in lanes or through the BVH, as through the per-path
+    form."""
+    s = sp.load_scene(sp.example_scene_path("cornell_box"), grid=WavelengthGrid(400, 700, 50))
+    assert PC.wave_fits(s)
+    (ids_a, rad_a, _), (ids_b, rad_b, _) = both_forms(s, forward=(0, 0, 1.0), spread=0.12)
+    np.testing.assert_array_equal(ids_a, ids_b)
+    assert (ids_a >= 0).mean() > 0.9 and rad_a.max() > 0
     np.testing.assert_allclose(rad_b, rad_a, rtol=1e-12, atol=1e-12 * rad_a.max())
 
 
@@ -123,7 +147,7 @@ def test_a_render_through_the_wave_form_is_the_per_path_forms_image():
         np.testing.assert_allclose(images[1][model], images[0][model], rtol=1e-6, atol=1e-9)
 
 
-def test_a_progressive_pass_sums_the_same_y():
+def test_a_progressive_pass_sums_the_same_y(walk):
     """A noise-estimating pass (each path's Y and Y², summed per pixel) through either form."""
     s = scene(camera=CAMERA, materials=MATERIALS, objects=WALLS + LIGHTS["a rectangle"])
     (ids_a, rad_a, y_a), (ids_b, rad_b, y_b) = both_forms(s, lambda c: np.linspace(0.1, 1, c))

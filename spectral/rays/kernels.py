@@ -95,13 +95,12 @@ def _sphere_t(s, ox, oy, oz, dx, dy, dz, t_min):
     half_b = ocx * dx + ocy * dy + ocz * dz
     c = ocx * ocx + ocy * ocy + ocz * ocz - s[16] * s[16]
     disc = half_b * half_b - a * c
-    if not disc >= 0.0:
-        return NO_HIT
+    # selects, not branches (a ray in lanes, spectral.renderer.wave_kernel): a miss's root
+    # is nan and fails the tests
     root = math.sqrt(disc)
     t = (-half_b - root) / a
-    if not t > t_min:
-        t = (-half_b + root) / a
-    return t if t > t_min else NO_HIT
+    t = t if t > t_min else (-half_b + root) / a
+    return t if (disc >= 0.0) & (t > t_min) else NO_HIT
 
 
 @njit(forceinline=True, **DEVICE)
@@ -109,22 +108,20 @@ def _plane_t(s, ox, oy, oz, dx, dy, dz, t_min):
     # as objects.Plane._plane_t: point s[13:16], unit normal s[16:19]
     denom = dx * s[16] + dy * s[17] + dz * s[18]
     t = ((s[13] - ox) * s[16] + (s[14] - oy) * s[17] + (s[15] - oz) * s[18]) / denom
-    return t if (abs(denom) > 1e-12 and t > t_min) else NO_HIT
+    return t if (abs(denom) > 1e-12) & (t > t_min) else NO_HIT
 
 
 @njit(forceinline=True, **DEVICE)
 def _rectangle_t(s, ox, oy, oz, dx, dy, dz, t_min):
     # as objects.Rectangle.local_t: the plane's, then u s[19:22], v s[22:25], half sizes
     # s[25], s[26]
+    # selects, not branches (as _sphere_t): a miss of the plane is inf, and stays a miss
     t = _plane_t(s, ox, oy, oz, dx, dy, dz, t_min)
-    if t == NO_HIT:
-        return NO_HIT
     px, py, pz = ox + t * dx - s[13], oy + t * dy - s[14], oz + t * dz - s[15]
-    if abs(px * s[19] + py * s[20] + pz * s[21]) <= s[25] and (
+    inside = (abs(px * s[19] + py * s[20] + pz * s[21]) <= s[25]) & (
         abs(px * s[22] + py * s[23] + pz * s[24]) <= s[26]
-    ):
-        return t
-    return NO_HIT
+    )
+    return t if inside else NO_HIT
 
 
 @njit(forceinline=True, **DEVICE)
@@ -377,6 +374,105 @@ def any_hit(
                            shapes, kinds) < hi:  # fmt: skip
                     return True
     return False
+
+
+# --- rays in lanes: every primitive tested against many rays at once ----------------------
+
+# A small scene's rays go faster tested against every primitive, primitive by primitive in
+# loops over the rays that LLVM vectorises (SIMD lanes), than each walked through the BVH:
+# the walk's branches depend on the ray, and for incoherent rays (a path's bounces) the CPU
+# guesses them wrong (spectral.renderer.wave_kernel; docs/benchmarks.md). The rays are rows
+# 0-5 of an array R (origin xyz, direction xyz), by ray; outputs are arrays of their own (a
+# row of R written while others are read keeps LLVM from vectorising).
+
+LANE_PRIMS = 64
+"""Primitives (triangles, analytic shapes, planes) at most of a scene whose rays a caller in
+lanes tests against every one (:func:`lanes_nearest`, :func:`lanes_occluded`); beyond,
+the BVH's walk costs less (``scripts/exp_lanes.py``)."""
+
+
+def lane_order(prim_object, prim_id, planes) -> np.ndarray:
+    """The order :func:`lanes_nearest` tests a scene's primitives in, by object, then
+    triangle, so that the first nearest hit found is the one :func:`nearest_hit`'s tie
+    rule keeps: a BVH slot ``s`` for its primitive, ``~k`` for plane object ``k``."""
+    planes = np.asarray(planes, dtype=np.int64)
+    objects = np.concatenate([planes, np.asarray(prim_object, dtype=np.int64)])
+    prims = np.concatenate([np.full(len(planes), -1), np.asarray(prim_id, dtype=np.int64)])
+    entries = np.concatenate([~planes, np.arange(len(prim_object), dtype=np.int64)])
+    return np.ascontiguousarray(entries[np.lexsort((prims, objects))])
+
+
+@njit(**DEVICE)
+def shape_lanes_t(count, kind, s, R, lo, out):
+    """``out[j]`` = :func:`shape_t` of ray j of R (j < count): the shape's kind and
+    transform decided once, outside the loop over the rays (in the loop, branches that
+    keep LLVM from vectorising it)."""
+    if s[0] != 1.0:
+        for j in range(count):
+            out[j] = shape_t(kind, s, R[0, j], R[1, j], R[2, j], R[3, j], R[4, j], R[5, j], lo)
+    elif kind == RECTANGLE:
+        for j in range(count):
+            out[j] = _rectangle_t(s, R[0, j], R[1, j], R[2, j], R[3, j], R[4, j], R[5, j], lo)
+    elif kind == SPHERE:
+        for j in range(count):
+            out[j] = _sphere_t(s, R[0, j], R[1, j], R[2, j], R[3, j], R[4, j], R[5, j], lo)
+    elif kind == BOX:
+        for j in range(count):
+            out[j] = _box_t(s, R[0, j], R[1, j], R[2, j], R[3, j], R[4, j], R[5, j], lo)
+    else:
+        for j in range(count):
+            out[j] = _plane_t(s, R[0, j], R[1, j], R[2, j], R[3, j], R[4, j], R[5, j], lo)
+
+
+@njit(**DEVICE)
+def lanes_nearest(
+    count, R, lo, order, prim_object, prim_id, tri, shapes, kinds, out_t, out_k, out_p, scratch
+):  # fmt: skip
+    """:func:`nearest_hit` (with no upper bound) of rays 0 … count − 1 of R, every
+    primitive tested in ``order`` (:func:`lane_order`): t to ``out_t`` (inf where none),
+    the object and the primitive (a mesh's triangle, −1 otherwise) to ``out_k``,
+    ``out_p``; the same hits and ties. ``scratch``: an array of ``count`` floats."""
+    for j in range(count):
+        out_t[j], out_k[j], out_p[j] = NO_HIT, -1, -1
+    for i in range(order.shape[0]):
+        e = order[i]
+        if e < 0 or prim_id[e] < 0:  # a plane or an analytic shape: object k
+            k = ~e if e < 0 else prim_object[e]
+            shape_lanes_t(count, kinds[k], shapes[k], R, lo, scratch)
+            for j in range(count):
+                nearer = scratch[j] < out_t[j]
+                out_t[j] = scratch[j] if nearer else out_t[j]
+                out_k[j] = k if nearer else out_k[j]
+                out_p[j] = -1 if nearer else out_p[j]
+            continue
+        k, p, q = prim_object[e], prim_id[e], tri[e]
+        for j in range(count):
+            t = triangle_t(q, R[0, j], R[1, j], R[2, j], R[3, j], R[4, j], R[5, j], lo)
+            nearer = t < out_t[j]
+            out_t[j] = t if nearer else out_t[j]
+            out_k[j] = k if nearer else out_k[j]
+            out_p[j] = p if nearer else out_p[j]
+
+
+@njit(**DEVICE)
+def lanes_occluded(
+    count, R, reach, lo, order, prim_object, prim_id, tri, shapes, kinds, lit, scratch
+):  # fmt: skip
+    """:func:`any_hit` of rays 0 … count − 1 of R with lo < t < ``R[reach, j]``, every
+    primitive tested (no early exit: lanes): ``lit[j]`` set to 0 where ray j meets
+    something (its other entries are left as they are)."""
+    for i in range(order.shape[0]):
+        e = order[i]
+        if e < 0 or prim_id[e] < 0:
+            k = ~e if e < 0 else prim_object[e]
+            shape_lanes_t(count, kinds[k], shapes[k], R, lo, scratch)
+            for j in range(count):
+                lit[j] = 0.0 if scratch[j] < R[reach, j] else lit[j]
+            continue
+        q = tri[e]
+        for j in range(count):
+            t = triangle_t(q, R[0, j], R[1, j], R[2, j], R[3, j], R[4, j], R[5, j], lo)
+            lit[j] = 0.0 if t < R[reach, j] else lit[j]
 
 
 # The batch kernels loop over rays with the traversal inlined by LLVM (a call per ray cost

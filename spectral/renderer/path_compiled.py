@@ -362,6 +362,7 @@ def pack(setup) -> tuple:
 
 _PACKED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _FORMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_LANES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def has_non_phong(scene) -> bool:
@@ -378,6 +379,25 @@ def setup_form(setup) -> tuple[bool | None, bool | None, bool]:
     if form is None:
         form = _FORMS[setup] = (*kernel_form(setup.scene), wave_fits(setup.scene))
     return form
+
+
+def lanes_order(bvh) -> NDArray[np.int64]:
+    """The order the wave form tests a packed ``bvh``'s primitives in, its rays in lanes
+    (:func:`spectral.rays.kernels.lane_order`), where the scene has at most
+    :data:`~spectral.rays.kernels.LANE_PRIMS` of them; else none (its rays walk the BVH)."""
+    from ..rays import kernels as K
+
+    if len(bvh.prim_object) + len(bvh.planes) > K.LANE_PRIMS:
+        return np.zeros(0, dtype=np.int64)
+    return K.lane_order(bvh.prim_object, bvh.prim_id, bvh.planes)
+
+
+def wave_lanes(setup) -> NDArray[np.int64]:
+    """:func:`lanes_order` of a setup's scene, made once per setup."""
+    order = _LANES.get(setup)
+    if order is None:
+        order = _LANES[setup] = lanes_order(packed(setup)[0])
+    return order
 
 
 def packed(setup) -> tuple:
@@ -435,6 +455,7 @@ def trace_pixel_sums_compiled(
 
     _, _, mat, _, _, prm = tables
     independent = True if prm.sampler == INDEPENDENT else None  # the wave form's sampler
+    order = wave_lanes(setup) if wave else None
 
     def piece(s: int, e: int) -> None:
         rows = radiance[s // per_pixel : e // per_pixel]
@@ -442,7 +463,7 @@ def trace_pixel_sums_compiled(
         if wave:  # the fast path for diffuse scenes: the same paths in waves of lanes
             wave_kernel(
                 o[s:e], d[s:e], sample[s:e], *tables, rows, per_pixel, weights, y_rows,
-                ids[s:e], front[s:e], independent,
+                ids[s:e], front[s:e], independent, order,
                 *wave_scratch(radiance.shape[1], prm.stack_size),
             )  # fmt: skip
             return

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..backend import DEVICE, JIT, njit
-from ..rays.kernels import nearest_hit
+from ..rays.kernels import lanes_nearest, lanes_occluded, nearest_hit
 from ..scene.lights_kernel import rectangle_point, sphere_point, to_world
 from ..scene.shapes_kernel import RECTANGLE
 from .bsdf_kernel import phong_factors, phong_pdf, power_heuristic, sample_cosine
@@ -38,6 +38,7 @@ from .sampler_kernel import sample_1d, sample_2d
 LANES = 1024
 """Paths per wave (``exp_wavefront.py --lanes`` times others)."""
 
+
 # rows of the lanes' state: L (float) and LI (int), by lane
 OX, OY, OZ, DX, DY, DZ, PDF_PREV, T = range(8)
 SAMPLE, PIXEL, OBJECT, PRIM, RAY = range(5)
@@ -47,6 +48,8 @@ PX, PY, PZ, NX, NY, NZ, PD = range(7)
 (SX, SY, SZ, WX, WY, WZ, REACH, NEE_W, NEE_OK, NDX, NDY, NDZ, BOUNCE_W, PDF_NEW, SURVIVE, Q,
  U1, U2, V1, V2, U_RR, YX, YY, YZ, EX, EY, EZ) = range(27)  # fmt: skip
 S_ROWS = 27
+# rows of the live lanes' rays gathered (G, by live index) for the tests in lanes
+GOX, GOY, GOZ, GDX, GDY, GDZ = range(6)
 
 
 @njit(forceinline=True, **DEVICE)
@@ -155,8 +158,8 @@ def _finish(lane, LI, path, rows, y_weights, y_sums):
 @njit(**{**JIT, "_nrt": False})
 def wave_kernel(
     o, d, samples, bvh, geo, mat, lights, emit, prm, rows, per_pixel, y_weights, y_sums,
-    first_objects, first_fronts, independent, stack, stack_t, L, LI, beta, path, live, H, S,
-    materials, hit_samples, hit_lane,
+    first_objects, first_fronts, independent, order, stack, stack_t, L, LI, beta, path, live,
+    H, S, materials, hit_samples, hit_lane, G, gt, gk, gp, lit, scratch,
 ):  # fmt: skip
     """path_kernel's paths of the camera rays ``o``, ``d`` (n, 3), sample ids ``samples``,
     for a scene :func:`~spectral.renderer.path_compiled.wave_fits` admits, in waves of
@@ -171,6 +174,7 @@ def wave_kernel(
     n_channels = rows.shape[1]
     n_emitters = emit.object.shape[0]
     luminance = y_weights.shape[0] > 0
+    in_lanes = order.shape[0] > 0
     for start in range(0, o.shape[0], lanes):
         n_live = min(lanes, o.shape[0] - start)
         for lane in range(n_live):
@@ -186,15 +190,28 @@ def wave_kernel(
                     path[lane, c] = 0.0
             live[lane] = lane
         for depth in range(prm.max_depth + 1):
-            for j in range(n_live):  # nearest hits
-                lane = live[j]
-                k, t, prim = nearest_hit(
-                    L[OX, lane], L[OY, lane], L[OZ, lane], L[DX, lane], L[DY, lane],
-                    L[DZ, lane], eps, np.inf, bvh.wide_box, bvh.wide_child, bvh.node_first,
-                    bvh.node_count, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes,
-                    bvh.kinds, bvh.planes, stack, stack_t,
+            if in_lanes:  # nearest hits: every primitive, in lanes
+                for j in range(n_live):
+                    lane = live[j]
+                    G[GOX, j], G[GOY, j], G[GOZ, j] = L[OX, lane], L[OY, lane], L[OZ, lane]
+                    G[GDX, j], G[GDY, j], G[GDZ, j] = L[DX, lane], L[DY, lane], L[DZ, lane]
+                lanes_nearest(
+                    n_live, G, eps, order, bvh.prim_object, bvh.prim_id, bvh.tri, bvh.shapes,
+                    bvh.kinds, gt, gk, gp, scratch,
                 )  # fmt: skip
-                LI[OBJECT, lane], LI[PRIM, lane], L[T, lane] = k, prim, t
+                for j in range(n_live):
+                    lane = live[j]
+                    LI[OBJECT, lane], LI[PRIM, lane], L[T, lane] = gk[j], gp[j], gt[j]
+            else:  # through the BVH, a ray at a time
+                for j in range(n_live):
+                    lane = live[j]
+                    k, t, prim = nearest_hit(
+                        L[OX, lane], L[OY, lane], L[OZ, lane], L[DX, lane], L[DY, lane],
+                        L[DZ, lane], eps, np.inf, bvh.wide_box, bvh.wide_child,
+                        bvh.node_first, bvh.node_count, bvh.prim_object, bvh.prim_id,
+                        bvh.tri, bvh.shapes, bvh.kinds, bvh.planes, stack, stack_t,
+                    )  # fmt: skip
+                    LI[OBJECT, lane], LI[PRIM, lane], L[T, lane] = k, prim, t
             count = 0
             for j in range(n_live):  # escapes, emission; the hits that go on, compacted
                 lane = live[j]
@@ -239,11 +256,22 @@ def wave_kernel(
             for i in range(n_emitters):  # next-event estimation, light by light
                 light_samples(count, depth, i, key, offset, independent, H, S, hit_samples, emit)
                 e = emit.material[i]
+                if in_lanes:  # shadow rays: every primitive, in lanes
+                    for j in range(count):
+                        lit[j] = S[NEE_OK, j]
+                    lanes_occluded(
+                        count, S, REACH, 0.0, order, bvh.prim_object, bvh.prim_id, bvh.tri,
+                        bvh.shapes, bvh.kinds, lit, scratch,
+                    )  # fmt: skip
+                else:
+                    for j in range(count):
+                        lit_j = S[NEE_OK, j] > 0 and not shadowed(
+                            bvh, stack, S[SX, j], S[SY, j], S[SZ, j], S[WX, j], S[WY, j],
+                            S[WZ, j], S[REACH, j],
+                        )  # fmt: skip
+                        lit[j] = 1.0 if lit_j else 0.0
                 for j in range(count):
-                    if S[NEE_OK, j] > 0 and not shadowed(
-                        bvh, stack, S[SX, j], S[SY, j], S[SZ, j], S[WX, j], S[WY, j],
-                        S[WZ, j], S[REACH, j],
-                    ):  # fmt: skip
+                    if lit[j] > 0:
                         lane, m, fdw = hit_lane[j], materials[j], S[NEE_W, j]
                         sink = path[lane] if luminance else rows[LI[PIXEL, lane]]
                         for c in range(n_channels):
@@ -286,5 +314,6 @@ def wave_scratch(n_channels: int, stack_size: int, lanes: int = LANES) -> tuple:
         np.empty((8, lanes)), np.empty((5, lanes), dtype=i8), np.empty((lanes, n_channels)),
         np.empty((lanes, n_channels)), np.empty(lanes, dtype=i8), np.empty((7, lanes)),
         np.empty((S_ROWS, lanes)), np.empty(lanes, dtype=i8), np.empty(lanes, dtype=i8),
-        np.empty(lanes, dtype=i8),
+        np.empty(lanes, dtype=i8), np.empty((6, lanes)), np.empty(lanes),
+        np.empty(lanes, dtype=i8), np.empty(lanes, dtype=i8), np.empty(lanes), np.empty(lanes),
     )  # fmt: skip
