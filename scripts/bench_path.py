@@ -240,6 +240,29 @@ def sweep(
     return rows
 
 
+def interleaved(
+    sweeps: list[tuple[str, object, list[int]]], errors: dict[str, Error]
+) -> list[dict[str, list[tuple[int, float, float]]]]:
+    """:func:`sweep` of each (name, render, counts) of ``sweeps``, their renders taken in
+    turn (each one's first count, then each one's second, …): the host's speed moves by a
+    fifth from one minute to the next, and each renderer's sweep then spans the same
+    minutes (every render keeps both cores busy, so none runs beside another)."""
+    rows = [{ref: [] for ref in errors} for _ in sweeps]
+    done = [False] * len(sweeps)
+    for i in range(max(len(counts) for _, _, counts in sweeps)):
+        for s, (name, render, counts) in enumerate(sweeps):
+            if done[s] or i >= len(counts):
+                continue
+            seconds, image = render(counts[i])
+            found = {ref: error(image) for ref, error in errors.items()}
+            for ref, e in found.items():
+                rows[s][ref].append((counts[i], seconds, e))
+            shown = " · ".join(f"{e:.3f}" for e in found.values())
+            print(f"  {name:14s} {counts[i]:5d} spp  {seconds:8.2f} s  mean ΔE00 {shown}")
+            done[s] = all(e < TARGETS[-1] for e in found.values())
+    return rows
+
+
 def error_at(rows, seconds: float) -> float | None:
     """The mean ΔE a sweep reaches in ``seconds``: interpolated (log ΔE against log time)
     between the two renders that bracket it; None outside the sweep's times."""
@@ -517,27 +540,30 @@ def _main(argv: list[str] | None) -> int:
     against = " · ".join(f"against {ref} reference" for ref in errors)
     pixels = resolution[0] * resolution[1]
     rays = count_rays(scene)
-    print(f"ours (spectral model, every band on every path; mean ΔE {against}):")
-    mine_by_ref = sweep("ours", lambda spp: ours(scene, spp, spp)[:2], counts, errors)
+    print(f"ours: spectral model, every band on every path; mean ΔE {against}")
+    sweeps = [("ours", lambda spp: ours(scene, spp, spp)[:2], counts)]
+    samplers = args.mitsuba_samplers.split(",") if why is None else []
+    for sampler in samplers:
+        print(f"mitsuba {sampler}: Mitsuba 3 ({peers.VARIANT}, path, max_depth "
+              f"{args.max_depth + 1}, {sampler} sampler, passes of at most {MITSUBA_PASS_SPP} "
+              "spp)")  # fmt: skip
+        counts_m = counts if sampler == "independent" else peers.spp_counts(sampler, args.max_spp)
+        sweeps.append((f"mitsuba {sampler}", mitsuba_renderer(scene, data, sampler), counts_m))
+    if why is not None:
+        print(f"Mitsuba 3: skipped: {why}")
+    print("the renders, each renderer's in turn:")
+    swept = interleaved(sweeps, errors)
+    mine_by_ref = swept[0]
     mine = mine_by_ref["our"]
     per_sample = [spp * pixels / s for spp, s, _ in mine]
-    print(f"  {max(per_sample):,.0f} samples/s, {max(per_sample) * rays / pixels:,.0f} rays/s "
-          f"({rays / pixels:.2f} rays per sample), peak RSS "
+    print(f"ours: {max(per_sample):,.0f} samples/s, {max(per_sample) * rays / pixels:,.0f} "
+          f"rays/s ({rays / pixels:.2f} rays per sample), peak RSS "
           f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")  # fmt: skip
     theirs = {}
-    if why is None:
-        for sampler in args.mitsuba_samplers.split(","):
-            print(f"Mitsuba 3 ({peers.VARIANT}, path, max_depth {args.max_depth + 1}, {sampler} "
-                  f"sampler, passes of at most {MITSUBA_PASS_SPP} spp):")  # fmt: skip
-            counts_m = (
-                counts if sampler == "independent" else peers.spp_counts(sampler, args.max_spp)
-            )
-            rows = sweep("mitsuba", mitsuba_renderer(scene, data, sampler), counts_m, errors)
-            fastest = max(spp * pixels / s for spp, s, _ in rows["our"])
-            print(f"  {fastest:,.0f} samples/s")
-            theirs[sampler] = rows
-    else:
-        print(f"Mitsuba 3: skipped: {why}")
+    for sampler, rows in zip(samplers, swept[1:], strict=True):
+        fastest = max(spp * pixels / s for spp, s, _ in rows["our"])
+        print(f"mitsuba {sampler}: {fastest:,.0f} samples/s")
+        theirs[sampler] = rows
     for ref in errors:
         report(ref, mine_by_ref[ref], {sampler: rows[ref] for sampler, rows in theirs.items()})
     error = errors["our"]

@@ -230,10 +230,14 @@ def test_bench_path_measures_every_render_against_both_references(monkeypatch, c
     assert "against our reference: time to" in out and "against Mitsuba's reference: time to" in out
     # each render's line holds its error against both; the same renders, so ours and the
     # stand-in's rows agree, and against the brighter reference every error differs
-    rows = [line.split("mean ΔE00 ")[1].split(" · ") for line in out.splitlines()
-            if " spp " in line and "mean ΔE00 " in line]  # fmt: skip
-    assert len(rows) == 4 and all(len(pair) == 2 and pair[0] != pair[1] for pair in rows)
-    assert rows[0] == rows[2] and rows[1] == rows[3]
+    lines = [line for line in out.splitlines() if " spp " in line and "mean ΔE00 " in line]
+    spp = [line.split()[line.split().index("spp") - 1] for line in lines]
+    rows = {(line.split()[0], n): line.split("mean ΔE00 ")[1].split(" · ")
+            for line, n in zip(lines, spp, strict=True)}  # fmt: skip
+    assert len(rows) == 4 and all(len(pair) == 2 and pair[0] != pair[1] for pair in rows.values())
+    assert rows["ours", "1"] == rows["mitsuba", "1"] and rows["ours", "2"] == rows["mitsuba", "2"]
+    # taken in turn: each renderer's 1 spp before either's 2
+    assert [line.split()[0] for line in lines] == ["ours", "mitsuba", "ours", "mitsuba"]
 
 
 def test_bench_path_reference_beyond_1024_spp_averages_renders(monkeypatch):

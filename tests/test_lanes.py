@@ -112,3 +112,24 @@ def test_rays_in_lanes_from_the_cornell_boxs_surfaces():
     reach = np.linalg.norm(w, axis=1)
     assert_walks_agree(s.objects, o, w / reach[:, None], lo=0.0, reach=reach * (1 - 1e-7),
                        min_hits=0.6)  # fmt: skip
+
+
+def test_the_script_prints_both_ways_per_primitive_count():
+    import contextlib
+    import io
+    import re
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
+    import exp_lanes
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        status = exp_lanes.main(["--rays", "3000", "--repeat", "1", "--counts", "31,40"])
+    text = out.getvalue()
+    assert status == 0, text
+    rows = re.findall(r"^\s+(\d+) \| +([\d.]+) · +([\d.]+) \(([\d.]+)x\) \| +([\d.]+) · +([\d.]+)",
+                      text, re.M)  # fmt: skip
+    assert [int(r[0]) for r in rows] == [31, 40]
+    assert all(float(x) > 0 for r in rows for x in r[1:])

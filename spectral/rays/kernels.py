@@ -385,10 +385,13 @@ def any_hit(
 # 0-5 of an array R (origin xyz, direction xyz), by ray; outputs are arrays of their own (a
 # row of R written while others are read keeps LLVM from vectorising).
 
-LANE_PRIMS = 64
+LANE_PRIMS = 128
 """Primitives (triangles, analytic shapes, planes) at most of a scene whose rays a caller in
-lanes tests against every one (:func:`lanes_nearest`, :func:`lanes_occluded`); beyond,
-the BVH's walk costs less (``scripts/exp_lanes.py``)."""
+lanes tests against every one (:func:`lanes_nearest`, :func:`lanes_occluded`):
+``scripts/exp_lanes.py`` (the Cornell box and small triangles in it, a path's bounce and
+shadow rays from its surfaces) measured the lanes at 0.35x the walk's time per bounce ray
+and 0.6x per shadow ray with the box's 31 primitives, 0.5x and 0.8x with 128, and the
+shadow rays even at about 192."""
 
 
 def lane_order(prim_object, prim_id, planes) -> np.ndarray:
