@@ -660,7 +660,7 @@ def test_a_bad_roulette_depth_is_located(value, message):
         data = {"settings": {"shading": "physical", "integrator": "path", **settings}}
         return scene_from_dict(data, "s.toml")
 
-    assert load().settings.roulette_depth == 4
+    assert load().settings.roulette_depth == 5
     assert load(roulette_depth=2).settings.roulette_depth == 2
     with pytest.raises(SpectralError, match=r"s\.toml: \[settings\].*roulette_depth") as info:
         load(roulette_depth=value)

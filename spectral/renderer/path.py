@@ -55,7 +55,7 @@ become a uniform environment of their radiance, found only by BSDF sampling (ray
 leave the scene); camera rays that miss see the background when the scene sets one, else
 the environment. Paths end after ``max_depth`` surface hits (the rays leaving the last hit
 still find emitters and the environment: ``max_depth = 1`` is direct lighting). From the
-``[settings] roulette_depth``-th hit on (4 by default), a path survives each hit with
+``[settings] roulette_depth``-th hit on (5 by default), a path survives each hit with
 probability q = the hit material's mean albedo over the grid (kd + ks + kr, a fluorescent
 material's kd being its matrix's mean energy yield: :func:`diffuse_albedo`; a conductor's
 mean Fresnel reflectance at normal incidence, 1 for glass), clamped to [0.05, 1], and

@@ -11,7 +11,7 @@ Tables and keys (unknown keys are errors, so typos are never silently ignored)::
                   16 (path); samples, seed (path: as [camera] samples, seed);
                   split_tolerance = 0.05 (degrees; whitted's dispersion groups)
                   sampler = "sobol" | "independent" (path: the paths' random numbers,
-                            spectral.renderer.sampler); roulette_depth = 4 (path: the
+                            spectral.renderer.sampler); roulette_depth = 5 (path: the
                             hit from which Russian roulette plays)
                   background = "black" | [r, g, b] | SPECTRUM (a reflectance is seen under
                                the space's white at luminance 1; an emission is scaled to

@@ -18,12 +18,13 @@ DEFAULT_SPLIT_TOLERANCE_DEG = 0.05
 DEFAULT_MAX_DEPTH = {"direct": 8, "whitted": 8, "path": 16}
 """Each integrator's default ``max_depth`` (most surface hits along a path): the one place
 it is set, for scene files and for ``Settings`` made in code."""
-DEFAULT_ROULETTE_DEPTH = 4
-"""The path integrator's default ``roulette_depth``: from the third hit, Russian roulette
-cut most of the light that reaches the Cornell box's ceiling and the blocks' sides after two
-bounces, whose noise then set the image's mean ΔE; from the fourth it reaches mean ΔE 2000
-< 1 in about 0.8 × the time, at about the same squared error per second
-(docs/benchmarks.md, "Path tracing")."""
+DEFAULT_ROULETTE_DEPTH = 5
+"""The path integrator's default ``roulette_depth`` (Mitsuba's too): from an earlier hit,
+Russian roulette cuts light that reaches the Cornell box's ceiling and the blocks' sides
+after two or three bounces, whose noise sets the image's mean ΔE. From the fifth hit the
+box reaches a given mean ΔE 2000 in 0.83-0.9 × the time it takes from the fourth, at 1.07 ×
+the squared error per second (``scripts/exp_roulette.py``; docs/benchmarks.md, "Path
+tracing")."""
 SAMPLERS = ("sobol", "independent")
 """The path integrator's samplers (:mod:`spectral.renderer.sampler`)."""
 
