@@ -244,22 +244,24 @@ def interleaved(
     sweeps: list[tuple[str, object, list[int]]], errors: dict[str, Error]
 ) -> list[dict[str, list[tuple[int, float, float]]]]:
     """:func:`sweep` of each (name, render, counts) of ``sweeps``, their renders taken in
-    turn (each one's first count, then each one's second, …): the host's speed moves by a
-    fifth from one minute to the next, and each renderer's sweep then spans the same
-    minutes (every render keeps both cores busy, so none runs beside another)."""
+    turn by sample count (the fewest samples any sweep has still to render, then the
+    next): the host's speed moves by a fifth from one minute to the next, and each
+    renderer's sweep then spans the same minutes (every render keeps both cores busy, so
+    none runs beside another)."""
     rows = [{ref: [] for ref in errors} for _ in sweeps]
-    done = [False] * len(sweeps)
-    for i in range(max(len(counts) for _, _, counts in sweeps)):
-        for s, (name, render, counts) in enumerate(sweeps):
-            if done[s] or i >= len(counts):
-                continue
-            seconds, image = render(counts[i])
-            found = {ref: error(image) for ref, error in errors.items()}
-            for ref, e in found.items():
-                rows[s][ref].append((counts[i], seconds, e))
-            shown = " · ".join(f"{e:.3f}" for e in found.values())
-            print(f"  {name:14s} {counts[i]:5d} spp  {seconds:8.2f} s  mean ΔE00 {shown}")
-            done[s] = all(e < TARGETS[-1] for e in found.values())
+    left = [list(counts) for _, _, counts in sweeps]
+    while any(left):
+        s = min((c[0], i) for i, c in enumerate(left) if c)[1]
+        name, render, _ = sweeps[s]
+        spp = left[s].pop(0)
+        seconds, image = render(spp)
+        found = {ref: error(image) for ref, error in errors.items()}
+        for ref, e in found.items():
+            rows[s][ref].append((spp, seconds, e))
+        shown = " · ".join(f"{e:.3f}" for e in found.values())
+        print(f"  {name:19s} {spp:5d} spp  {seconds:8.2f} s  mean ΔE00 {shown}")
+        if all(e < TARGETS[-1] for e in found.values()):
+            left[s] = []
     return rows
 
 

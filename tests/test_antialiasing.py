@@ -112,6 +112,21 @@ def test_a_pixels_object_is_the_one_most_of_its_samples_hit():
     assert majority_ids(np.array([4, -1, 0]), 1).tolist() == [4, -1, 0]
 
 
+@pytest.mark.parametrize("objects", [3, 40, 5000])
+def test_majority_ids_by_counting_and_by_sorting_agree(objects):
+    """Few objects (a count per pixel and id) and many (the rows sorted): the same id per
+    pixel, ties to the lowest."""
+    from spectral.renderer.film import _majority_by_sorting
+
+    rng = np.random.default_rng(objects)
+    ids = rng.integers(-1, objects, (300, 16))
+    ids[::3, :8] = ids[::3, 8:]  # ties: two ids with 8 samples each
+    expected = _majority_by_sorting(ids)
+    np.testing.assert_array_equal(majority_ids(ids.ravel(), 16), expected)
+    brute = [min(set(r), key=lambda k: (-list(r).count(k), k)) for r in ids.tolist()]
+    np.testing.assert_array_equal(expected, brute)
+
+
 @pytest.mark.parametrize("samples", [1, 3, 16, 256, MAX_SAMPLES])
 def test_tiles_hold_at_most_a_tiles_rays_and_cover_every_pixel_once(samples):
     camera = _camera(samples, resolution=(640, 480))

@@ -114,7 +114,22 @@ def majority_ids(ids: NDArray[np.integer], samples: int) -> NDArray[np.integer]:
     samples of the pixel hit, the lowest of tied ones (−1, the background, first)."""
     if samples == 1:
         return ids
-    ordered = np.sort(ids.reshape(-1, samples), axis=1)
+    rows = ids.reshape(-1, samples)
+    width = int(rows.max()) + 2 if rows.size else 1  # ids −1 … max, as counts' columns
+    if width * len(rows) <= 4 * rows.size:
+        # a count per (pixel, id): linear in the samples, where the sort below was a tenth
+        # of a path render's time outside its kernel; the first of the most is the lowest
+        slots = (rows + 1) + width * np.arange(len(rows))[:, None]
+        counts = np.bincount(slots.ravel(), minlength=width * len(rows)).reshape(-1, width)
+        return (np.argmax(counts, axis=1) - 1).astype(ids.dtype)
+    return _majority_by_sorting(rows)
+
+
+def _majority_by_sorting(rows: NDArray[np.integer]) -> NDArray[np.integer]:
+    """:func:`majority_ids` of (pixels, samples) ids with many distinct objects: the rows
+    sorted, the longest run of equal ids (the first of the longest: the lowest)."""
+    ordered = np.sort(rows, axis=1)
+    samples = ordered.shape[1]
     # Length of the run of equal ids ending at each position, in the sorted rows.
     index = np.broadcast_to(np.arange(samples), ordered.shape)
     starts = np.ones(ordered.shape, dtype=bool)

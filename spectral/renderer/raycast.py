@@ -145,7 +145,9 @@ def refuse_camera_in_glass(scene: Scene, hits: Hits) -> None:
     """Refuse camera rays whose first hit is the inside of a glass object: the camera is in
     it, and media are tracked per ray from outside (the exit face would be taken for an
     entry), so the image would be silently wrong."""
-    kinds = np.array([scene.materials[obj.material].kind for obj in scene.objects])
+    kinds = np.array([scene.materials[obj.material].kind for obj in scene.objects], dtype=str)
+    if "dielectric" not in kinds:  # no glass: nothing to look for (every batch asks)
+        return
     hit = np.flatnonzero(hits.object >= 0)
     glass = hit[kinds[hits.object[hit]] == "dielectric"]
     inside = glass[~outside(scene, hits.object[glass], hits.front[glass])]
