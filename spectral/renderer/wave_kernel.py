@@ -45,9 +45,14 @@ SAMPLE, PIXEL, OBJECT, PRIM, RAY = range(5)
 # rows of the wave's hits, compacted: H (float), by hit
 PX, PY, PZ, NX, NY, NZ, PD = range(7)
 # rows of the hits' shading S, by hit
-(SX, SY, SZ, WX, WY, WZ, REACH, NEE_W, NEE_OK, NDX, NDY, NDZ, BOUNCE_W, PDF_NEW, SURVIVE, Q,
- U1, U2, V1, V2, U_RR, YX, YY, YZ, EX, EY, EZ) = range(27)  # fmt: skip
-S_ROWS = 27
+(SX, SY, SZ, WX, WY, WZ, REACH, NEE_W, NEE_OK, NDX, NDY, NDZ, BOUNCE_W, PDF_NEW, SURVIVE,
+ Q) = range(16)  # fmt: skip
+S_ROWS = 16
+# rows of the hits' light points and random numbers U, by hit: an array apart from S, which
+# the loops that read them write (rows of one array read and written in a loop kept LLVM
+# from vectorising it)
+YX, YY, YZ, EX, EY, EZ, V1, V2, U_RR = range(9)
+U_ROWS = 9
 # rows of the live lanes' rays gathered (G, by live index) for the tests in lanes
 GOX, GOY, GOZ, GDX, GDY, GDZ = range(6)
 
@@ -63,7 +68,18 @@ def _sampler(independent):
 
 
 @njit(**DEVICE)
-def light_samples(count, depth, i, key, offset, independent, H, S, hit_samples, emit):
+def origins(count, offset, H, S):
+    """Each hit's point just above its surface (``S[SX..SZ]``), where its shadow rays and
+    its next ray start. A loop of its own: a loop that stores more than six rows of S is
+    not vectorised by LLVM (its checks that the rows do not overlap grow too many)."""
+    for j in range(count):
+        S[SX, j] = H[PX, j] + H[NX, j] * offset
+        S[SY, j] = H[PY, j] + H[NY, j] * offset
+        S[SZ, j] = H[PZ, j] + H[NZ, j] * offset
+
+
+@njit(**DEVICE)
+def light_samples(count, depth, i, key, offset, independent, H, S, U, hit_samples, emit):
     """Next-event estimation's sample on area light ``i`` for each of ``count`` hits: the
     shadow ray's origin, direction and reach, the sample's MIS weight over its pdf times
     f·cos per unit kd (``NEE_W``), and whether the light is above both surfaces
@@ -78,64 +94,58 @@ def light_samples(count, depth, i, key, offset, independent, H, S, hit_samples, 
         for j in range(count):
             a, b = sample_2d(sampler, key, hit_samples[j], depth, dim)
             x, y, z = rectangle_point(p0, p1, p2, u0, u1, u2, v0, v1, v2, h0, h1, a, b)
-            S[YX, j], S[YY, j], S[YZ, j], S[EX, j], S[EY, j], S[EZ, j] = x, y, z, e0, e1, e2
+            U[YX, j], U[YY, j], U[YZ, j], U[EX, j], U[EY, j], U[EZ, j] = x, y, z, e0, e1, e2
     else:  # a sphere (wave_fits admits no mesh)
         c0, c1, c2, radius = emit.center[i, 0], emit.center[i, 1], emit.center[i, 2], emit.radius[i]
         for j in range(count):
             a, b = sample_2d(sampler, key, hit_samples[j], depth, dim)
             x, y, z, nx, ny, nz = sphere_point(c0, c1, c2, radius, a, b)
-            S[YX, j], S[YY, j], S[YZ, j], S[EX, j], S[EY, j], S[EZ, j] = x, y, z, nx, ny, nz
+            U[YX, j], U[YY, j], U[YZ, j], U[EX, j], U[EY, j], U[EZ, j] = x, y, z, nx, ny, nz
     if not emit.identity[i]:
         m, inverse3 = emit.matrix[i], emit.inverse3[i]
         for j in range(count):
-            S[YX, j], S[YY, j], S[YZ, j], S[EX, j], S[EY, j], S[EZ, j] = to_world(
-                m, inverse3, S[YX, j], S[YY, j], S[YZ, j], S[EX, j], S[EY, j], S[EZ, j]
+            U[YX, j], U[YY, j], U[YZ, j], U[EX, j], U[EY, j], U[EZ, j] = to_world(
+                m, inverse3, U[YX, j], U[YY, j], U[YZ, j], U[EX, j], U[EY, j], U[EZ, j]
             )
     two_sided, area = emit.two_sided[i], emit.area[i]
     for j in range(count):
         nx, ny, nz = H[NX, j], H[NY, j], H[NZ, j]
         sx, sy, sz = H[PX, j] + nx * offset, H[PY, j] + ny * offset, H[PZ, j] + nz * offset
         wx, wy, wz, dist, cos_l, pdf_light = emitter_direction(
-            S[YX, j], S[YY, j], S[YZ, j], S[EX, j], S[EY, j], S[EZ, j], two_sided, area,
+            U[YX, j], U[YY, j], U[YZ, j], U[EX, j], U[EY, j], U[EZ, j], two_sided, area,
             sx, sy, sz,
         )  # fmt: skip
         fd, _ = phong_factors(nx, ny, nz, 0.0, 0.0, 0.0, wx, wy, wz, 1.0, False)
         pdf_bsdf = phong_pdf(nx, ny, nz, 0.0, 0.0, 0.0, wx, wy, wz, 1.0, H[PD, j], 0.0)
-        S[SX, j], S[SY, j], S[SZ, j] = sx, sy, sz
-        S[WX, j], S[WY, j], S[WZ, j] = wx, wy, wz
+        S[WX, j], S[WY, j], S[WZ, j] = wx, wy, wz  # from S[SX..SZ] (origins): the same sums
         S[REACH, j] = dist * (1 - 1e-7) - offset
         S[NEE_W, j] = fd * (power_heuristic(pdf_light, pdf_bsdf) / pdf_light)
         S[NEE_OK, j] = 1.0 if (cos_l > 0) & (fd > 0) else 0.0
 
 
 @njit(**DEVICE)
-def bounces(count, depth, key, rr_depth, offset, independent, H, S, materials, hit_samples, mat):
+def bounces(count, depth, key, rr_depth, offset, independent, H, S, U, materials, hit_samples, mat):
     """Each hit's next ray: its origin above the surface, its direction cosine-weighted
     (path_kernel's diffuse choice), f·cos/pdf per unit kd and the pdf; and whether the
-    roulette lets it on; in loops LLVM vectorises (after the shadow rays: the origin's
-    rows are next-event estimation's)."""
+    roulette lets it on; in loops LLVM vectorises (its origin is S[SX..SZ],
+    :func:`origins`)."""
     sampler = _sampler(independent)
     for j in range(count):
         sample = hit_samples[j]
-        S[V1, j], S[V2, j] = sample_2d(sampler, key, sample, depth, 1)
-        S[U_RR, j] = sample_1d(sampler, key, sample, depth, 7)
+        U[V1, j], U[V2, j] = sample_2d(sampler, key, sample, depth, 1)
+        U[U_RR, j] = sample_1d(sampler, key, sample, depth, 7)
     for j in range(count):
         nx, ny, nz = H[NX, j], H[NY, j], H[NZ, j]
-        ndx, ndy, ndz = sample_cosine(nx, ny, nz, S[V1, j], S[V2, j])
+        ndx, ndy, ndz = sample_cosine(nx, ny, nz, U[V1, j], U[V2, j])
         fd, _ = phong_factors(nx, ny, nz, 0.0, 0.0, 0.0, ndx, ndy, ndz, 1.0, False)
         p = phong_pdf(nx, ny, nz, 0.0, 0.0, 0.0, ndx, ndy, ndz, 1.0, H[PD, j], 0.0)
-        S[SX, j], S[SY, j], S[SZ, j] = (
-            H[PX, j] + nx * offset,
-            H[PY, j] + ny * offset,
-            H[PZ, j] + nz * offset,
-        )
         S[NDX, j], S[NDY, j], S[NDZ, j] = ndx, ndy, ndz
         S[BOUNCE_W, j] = fd * (1.0 / p if p > 0 else 0.0)
         S[PDF_NEW, j] = p
     roulette = depth + 1 >= rr_depth
     for j in range(count):
         q = mat.survival[materials[j]]
-        S[SURVIVE, j] = 0.0 if (roulette and not S[U_RR, j] < q) else 1.0
+        S[SURVIVE, j] = 0.0 if (roulette and not U[U_RR, j] < q) else 1.0
         S[Q, j] = q
 
 
@@ -159,7 +169,7 @@ def _finish(lane, LI, path, rows, y_weights, y_sums):
 def wave_kernel(
     o, d, samples, bvh, geo, mat, lights, emit, prm, rows, per_pixel, y_weights, y_sums,
     first_objects, first_fronts, independent, order, stack, stack_t, L, LI, beta, path, live,
-    H, S, materials, hit_samples, hit_lane, G, gt, gk, gp, lit, scratch,
+    H, S, U, materials, hit_samples, hit_lane, G, gt, gk, gp, lit, scratch,
 ):  # fmt: skip
     """path_kernel's paths of the camera rays ``o``, ``d`` (n, 3), sample ids ``samples``,
     for a scene :func:`~spectral.renderer.path_compiled.wave_fits` admits, in waves of
@@ -253,16 +263,30 @@ def wave_kernel(
                 materials[count], hit_samples[count] = m, LI[SAMPLE, lane]
                 hit_lane[count] = lane
                 count += 1
+            origins(count, offset, H, S)
             for i in range(n_emitters):  # next-event estimation, light by light
-                light_samples(count, depth, i, key, offset, independent, H, S, hit_samples, emit)
+                light_samples(count, depth, i, key, offset, independent, H, S, U, hit_samples, emit)
                 e = emit.material[i]
                 if in_lanes:  # shadow rays: every primitive, in lanes
+                    # only the hits the light is above: gathered into G (its row 6 the
+                    # reach), their indices in gk, their answers in gt
+                    n_ok = 0
                     for j in range(count):
-                        lit[j] = S[NEE_OK, j]
+                        lit[j] = 0.0
+                        if S[NEE_OK, j] > 0:
+                            gk[n_ok] = j
+                            n_ok += 1
+                    for r in range(REACH + 1):  # S's rows SX … WZ, REACH are 0 … 6
+                        for jj in range(n_ok):
+                            G[r, jj] = S[r, gk[jj]]
+                    for jj in range(n_ok):
+                        gt[jj] = 1.0
                     lanes_occluded(
-                        count, S, REACH, 0.0, order, bvh.prim_object, bvh.prim_id, bvh.tri,
-                        bvh.shapes, bvh.kinds, lit, scratch,
+                        n_ok, G, REACH, 0.0, order, bvh.prim_object, bvh.prim_id, bvh.tri,
+                        bvh.shapes, bvh.kinds, gt, scratch,
                     )  # fmt: skip
+                    for jj in range(n_ok):
+                        lit[gk[jj]] = gt[jj]
                 else:
                     for j in range(count):
                         lit_j = S[NEE_OK, j] > 0 and not shadowed(
@@ -277,7 +301,7 @@ def wave_kernel(
                         for c in range(n_channels):
                             le = mat.emission[e, c]
                             sink[c] += beta[lane, c] * (mat.diffuse[m, c] * fdw) * le
-            bounces(count, depth, key, prm.rr_depth, offset, independent, H, S, materials,
+            bounces(count, depth, key, prm.rr_depth, offset, independent, H, S, U, materials,
                     hit_samples, mat)  # fmt: skip
             n_live = 0
             roulette = depth + 1 >= prm.rr_depth
@@ -307,13 +331,15 @@ def wave_kernel(
 
 
 def wave_scratch(n_channels: int, stack_size: int, lanes: int = LANES) -> tuple:
-    """:func:`wave_kernel`'s arrays after ``independent`` (it allocates nothing)."""
+    """:func:`wave_kernel`'s arrays after ``order`` (it allocates nothing)."""
     i8 = np.int64
     return (
-        np.empty(stack_size, dtype=np.int32), np.empty(stack_size),
-        np.empty((8, lanes)), np.empty((5, lanes), dtype=i8), np.empty((lanes, n_channels)),
-        np.empty((lanes, n_channels)), np.empty(lanes, dtype=i8), np.empty((7, lanes)),
-        np.empty((S_ROWS, lanes)), np.empty(lanes, dtype=i8), np.empty(lanes, dtype=i8),
-        np.empty(lanes, dtype=i8), np.empty((6, lanes)), np.empty(lanes),
-        np.empty(lanes, dtype=i8), np.empty(lanes, dtype=i8), np.empty(lanes), np.empty(lanes),
+        np.empty(stack_size, dtype=np.int32), np.empty(stack_size),  # stack, stack_t
+        np.empty((8, lanes)), np.empty((5, lanes), dtype=i8),  # L, LI
+        np.empty((lanes, n_channels)), np.empty((lanes, n_channels)),  # beta, path
+        np.empty(lanes, dtype=i8), np.empty((7, lanes)),  # live, H
+        np.empty((S_ROWS, lanes)), np.empty((U_ROWS, lanes)),  # S, U
+        np.empty(lanes, dtype=i8), np.empty(lanes, dtype=i8), np.empty(lanes, dtype=i8),
+        np.empty((7, lanes)), np.empty(lanes), np.empty(lanes, dtype=i8),  # G, gt, gk
+        np.empty(lanes, dtype=i8), np.empty(lanes), np.empty(lanes),  # gp, lit, scratch
     )  # fmt: skip
