@@ -80,7 +80,7 @@ def run_wave(args: tuple, s: int, e: int, lanes: int) -> np.ndarray:
     first = (np.empty(e - s, dtype=np.int64), np.empty(e - s, dtype=np.bool_))
     independent = None if prm.sampler == SOBOL else True
     wave_kernel(args[0][s:e], args[1][s:e], args[2][s:e], *args[3:9], rows, per_pixel,
-                args[11], args[12], *first, independent, PC.lanes_order(args[3]),
+                args[11], args[12], *first, independent, None, PC.lanes_order(args[3]),
                 *wave_scratch(rows.shape[1], prm.stack_size, lanes))  # fmt: skip
     return rows
 

@@ -361,11 +361,22 @@ def test_a_path_render_asks_for_its_scenes_form_of_the_kernel(tmp_path):
     (plain,) = kernels(sp.load_scene("two_lights"))  # Phong's, with point lights
     (general,) = kernels(sp.load_scene("rough_metals"))
     (films,) = kernels(sp.load_scene("soap_bubble"))
-    assert diffuse.none == (("independent", True),) and diffuse.dispatcher is wave_kernel
+    # sobol numbers, its 31 primitives in lanes
+    assert diffuse.none == (("independent", True), ("walk", True))
+    assert diffuse.dispatcher is wave_kernel
     assert plain.none == (("films", True), ("non_phong", True))
     assert general.none == (("films", True), ("non_phong", False))
     assert films.none == (("films", False), ("non_phong", False))
     assert plain.dispatcher is general.dispatcher is films.dispatcher is path_kernel
+
+
+def test_a_larger_diffuse_scene_asks_for_the_wave_form_that_walks_the_bvh(monkeypatch):
+    from spectral.rays import kernels as K
+    from spectral.renderer.path_compiled import kernels
+
+    monkeypatch.setattr(K, "LANE_PRIMS", 30)  # the Cornell box's 31 primitives: too many
+    (diffuse,) = kernels(sp.load_scene("cornell_box"))
+    assert diffuse.none == (("independent", True), ("walk", False))
 
 
 def test_the_first_compiles_notice_estimates_the_scenes_form():

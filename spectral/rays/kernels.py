@@ -407,24 +407,21 @@ def lane_order(prim_object, prim_id, planes) -> np.ndarray:
 
 @njit(**DEVICE)
 def shape_lanes_t(count, kind, s, R, lo, out):
-    """``out[j]`` = :func:`shape_t` of ray j of R (j < count): the shape's kind and
-    transform decided once, outside the loop over the rays (in the loop, branches that
-    keep LLVM from vectorising it)."""
-    if s[0] != 1.0:
-        for j in range(count):
-            out[j] = shape_t(kind, s, R[0, j], R[1, j], R[2, j], R[3, j], R[4, j], R[5, j], lo)
-    elif kind == RECTANGLE:
+    """``out[j]`` = :func:`shape_t` of ray j of R (j < count): for an untransformed
+    rectangle or sphere the test decided once, outside the loop over the rays (in the
+    loop, branches that keep LLVM from vectorising it)."""
+    # the lights' shapes (an area light is a rectangle, a sphere or a mesh) get loops of
+    # their own; the rest, rarer in a small scene, the general test (each loop more is
+    # machine code a first compile pays for in memory)
+    if s[0] == 1.0 and kind == RECTANGLE:
         for j in range(count):
             out[j] = _rectangle_t(s, R[0, j], R[1, j], R[2, j], R[3, j], R[4, j], R[5, j], lo)
-    elif kind == SPHERE:
+    elif s[0] == 1.0 and kind == SPHERE:
         for j in range(count):
             out[j] = _sphere_t(s, R[0, j], R[1, j], R[2, j], R[3, j], R[4, j], R[5, j], lo)
-    elif kind == BOX:
-        for j in range(count):
-            out[j] = _box_t(s, R[0, j], R[1, j], R[2, j], R[3, j], R[4, j], R[5, j], lo)
     else:
         for j in range(count):
-            out[j] = _plane_t(s, R[0, j], R[1, j], R[2, j], R[3, j], R[4, j], R[5, j], lo)
+            out[j] = shape_t(kind, s, R[0, j], R[1, j], R[2, j], R[3, j], R[4, j], R[5, j], lo)
 
 
 @njit(**DEVICE)

@@ -151,7 +151,8 @@ def kernels(scene=None) -> tuple:
         from .wave_kernel import wave_kernel
 
         sobol = sampler_code(scene.settings.sampler) != INDEPENDENT  # its form: None-typed
-        return (KernelForm(wave_kernel, (("independent", sobol),)),)
+        lanes = lanes_fit(scene)
+        return (KernelForm(wave_kernel, (("independent", sobol), ("walk", lanes))),)
     films, non_phong = kernel_form(scene)
     return (KernelForm(path_kernel, (("films", films is None), ("non_phong", non_phong is None))),)
 
@@ -381,22 +382,32 @@ def setup_form(setup) -> tuple[bool | None, bool | None, bool]:
     return form
 
 
-def lanes_order(bvh) -> NDArray[np.int64]:
-    """The order the wave form tests a packed ``bvh``'s primitives in, its rays in lanes
-    (:func:`spectral.rays.kernels.lane_order`), where the scene has at most
-    :data:`~spectral.rays.kernels.LANE_PRIMS` of them; else none (its rays walk the BVH)."""
+def lanes_fit(scene) -> bool:
+    """Whether the wave form tests ``scene``'s rays in lanes against every primitive (its
+    triangles and analytic shapes, planes included, at most
+    :data:`~spectral.rays.kernels.LANE_PRIMS`) rather than walking them through the BVH."""
     from ..rays import kernels as K
 
-    if len(bvh.prim_object) + len(bvh.planes) > K.LANE_PRIMS:
-        return np.zeros(0, dtype=np.int64)
+    count = sum(len(o.mesh.faces) if isinstance(o, Mesh) else 1 for o in scene.objects)
+    return count <= K.LANE_PRIMS
+
+
+def lanes_order(bvh) -> NDArray[np.int64]:
+    """The order the wave form tests a packed ``bvh``'s primitives in, its rays in lanes
+    (:func:`spectral.rays.kernels.lane_order`)."""
+    from ..rays import kernels as K
+
     return K.lane_order(bvh.prim_object, bvh.prim_id, bvh.planes)
 
 
 def wave_lanes(setup) -> NDArray[np.int64]:
-    """:func:`lanes_order` of a setup's scene, made once per setup."""
+    """:func:`lanes_order` of a setup's scene where :func:`lanes_fit`, else none (empty):
+    made once per setup."""
     order = _LANES.get(setup)
     if order is None:
-        order = _LANES[setup] = lanes_order(packed(setup)[0])
+        small = lanes_fit(setup.scene)
+        order = lanes_order(packed(setup)[0]) if small else np.zeros(0, dtype=np.int64)
+        _LANES[setup] = order
     return order
 
 
@@ -456,6 +467,7 @@ def trace_pixel_sums_compiled(
     _, _, mat, _, _, prm = tables
     independent = True if prm.sampler == INDEPENDENT else None  # the wave form's sampler
     order = wave_lanes(setup) if wave else None
+    walk = None if order is not None and order.shape[0] else True  # the wave form's walk
 
     def piece(s: int, e: int) -> None:
         rows = radiance[s // per_pixel : e // per_pixel]
@@ -463,7 +475,7 @@ def trace_pixel_sums_compiled(
         if wave:  # the fast path for diffuse scenes: the same paths in waves of lanes
             wave_kernel(
                 o[s:e], d[s:e], sample[s:e], *tables, rows, per_pixel, weights, y_rows,
-                ids[s:e], front[s:e], independent, order,
+                ids[s:e], front[s:e], independent, walk, order,
                 *wave_scratch(radiance.shape[1], prm.stack_size),
             )  # fmt: skip
             return

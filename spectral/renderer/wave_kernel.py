@@ -168,8 +168,8 @@ def _finish(lane, LI, path, rows, y_weights, y_sums):
 @njit(**{**JIT, "_nrt": False})
 def wave_kernel(
     o, d, samples, bvh, geo, mat, lights, emit, prm, rows, per_pixel, y_weights, y_sums,
-    first_objects, first_fronts, independent, order, stack, stack_t, L, LI, beta, path, live,
-    H, S, U, materials, hit_samples, hit_lane, G, gt, gk, gp, lit, scratch,
+    first_objects, first_fronts, independent, walk, order, stack, stack_t, L, LI, beta, path,
+    live, H, S, U, materials, hit_samples, hit_lane, G, gt, gk, gp, lit, scratch,
 ):  # fmt: skip
     """path_kernel's paths of the camera rays ``o``, ``d`` (n, 3), sample ids ``samples``,
     for a scene :func:`~spectral.renderer.path_compiled.wave_fits` admits, in waves of
@@ -177,14 +177,16 @@ def wave_kernel(
     ``per_pixel`` rays into one row; the first object hit and whether its front was met to
     ``first_objects``, ``first_fronts``; where ``y_weights`` (C,) is not empty each path's
     Y, Y² to ``y_sums``. ``independent``: None for the sobol sampler, True for the
-    independent one (a form each). The rest are :func:`wave_scratch`'s arrays."""
+    independent one; ``walk``: None where the rays are tested in lanes against every
+    primitive, in ``order`` (:func:`spectral.rays.kernels.lane_order`; a small scene's),
+    True where they walk the BVH (a form each: the other's code is not compiled in). The
+    rest are :func:`wave_scratch`'s arrays."""
     key, eps = prm.key, prm.eps
     offset = prm.offset * eps
     lanes = L.shape[1]
     n_channels = rows.shape[1]
     n_emitters = emit.object.shape[0]
     luminance = y_weights.shape[0] > 0
-    in_lanes = order.shape[0] > 0
     for start in range(0, o.shape[0], lanes):
         n_live = min(lanes, o.shape[0] - start)
         for lane in range(n_live):
@@ -200,7 +202,7 @@ def wave_kernel(
                     path[lane, c] = 0.0
             live[lane] = lane
         for depth in range(prm.max_depth + 1):
-            if in_lanes:  # nearest hits: every primitive, in lanes
+            if walk is None:  # nearest hits: every primitive, in lanes
                 for j in range(n_live):
                     lane = live[j]
                     G[GOX, j], G[GOY, j], G[GOZ, j] = L[OX, lane], L[OY, lane], L[OZ, lane]
@@ -267,7 +269,7 @@ def wave_kernel(
             for i in range(n_emitters):  # next-event estimation, light by light
                 light_samples(count, depth, i, key, offset, independent, H, S, U, hit_samples, emit)
                 e = emit.material[i]
-                if in_lanes:  # shadow rays: every primitive, in lanes
+                if walk is None:  # shadow rays: every primitive, in lanes
                     # only the hits the light is above: gathered into G (its row 6 the
                     # reach), their indices in gk, their answers in gt
                     n_ok = 0
