@@ -383,7 +383,7 @@ def test_the_first_compiles_notice_estimates_the_scenes_form():
     from spectral.renderer.render import INTEGRATORS
 
     path = INTEGRATORS["path"]
-    assert path.compile_seconds(sp.load_scene("cornell_box")) == 9.0  # the diffuse fast path
+    assert path.compile_seconds(sp.load_scene("cornell_box")) == 15.0  # the diffuse fast path
     assert path.compile_seconds(sp.load_scene("two_lights")) == 8.0  # Phong alone
     assert path.compile_seconds(sp.load_scene("rough_metals")) == 23.0
     assert path.compile_seconds() == 23.0  # no scene: the larger

@@ -185,10 +185,10 @@ def _diffuse_only(material) -> bool:
 def compile_cpu_s(scene=None) -> float:
     """About how long a first path render's kernels take to compile for ``scene``, CPU s
     (``bench_startup.py --compile``, ``spectral compile``'s groups, on this project's 2-core
-    machines): the fast path for diffuse scenes 9, the Phong-only form 8, a general one 23."""
+    machines): the fast path for diffuse scenes 15, the Phong-only form 8, a general one 23."""
     if scene is None or has_non_phong(scene):
         return 23.0
-    return 9.0 if wave_fits(scene) else 8.0
+    return 15.0 if wave_fits(scene) else 8.0
 
 
 def kernel_form(scene) -> tuple[bool | None, bool | None]:
