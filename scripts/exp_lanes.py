@@ -122,13 +122,19 @@ def kernels():
             out[j] = 0.0 if hit else 1.0
 
     @njit(cache=False, error_model="numpy")
+    def wave(R, s, G):
+        """Rays s … s + n − 1 of R into G (a wave, as the wave kernel gathers its rays): n."""
+        n = min(G.shape[1], R.shape[1] - s)
+        for r in range(G.shape[0]):
+            for j in range(n):
+                G[r, j] = R[r, s + j]
+        return n
+
+    @njit(cache=False, error_model="numpy")
     def lanes_nearest(R, tables, order, G, t, k, p, scratch, out):
         _, _, _, _, prim_object, prim_id, tri, shapes, kinds, _ = tables
         for s in range(0, R.shape[1], G.shape[1]):
-            n = min(G.shape[1], R.shape[1] - s)
-            for r in range(6):
-                for j in range(n):
-                    G[r, j] = R[r, s + j]
+            n = wave(R, s, G)
             K.lanes_nearest(n, G, 1e-9, order, prim_object, prim_id, tri, shapes, kinds, t, k,
                             p, scratch)  # fmt: skip
             for j in range(n):
@@ -138,10 +144,7 @@ def kernels():
     def lanes_occluded(R, tables, order, G, lit, scratch, out):
         _, _, _, _, prim_object, prim_id, tri, shapes, kinds, _ = tables
         for s in range(0, R.shape[1], G.shape[1]):
-            n = min(G.shape[1], R.shape[1] - s)
-            for r in range(7):
-                for j in range(n):
-                    G[r, j] = R[r, s + j]
+            n = wave(R, s, G)
             for j in range(n):
                 lit[j] = 1.0
             K.lanes_occluded(n, G, 6, 0.0, order, prim_object, prim_id, tri, shapes, kinds,
