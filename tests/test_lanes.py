@@ -5,6 +5,8 @@ through the meshes' shared edges."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from test_ray_engine import SHAPES, TILT, box, icosphere, mesh, plane, random_rays, sphere
@@ -16,12 +18,12 @@ from spectral.scene.shapes import Rectangle
 pytest.importorskip("numba")
 
 
-def lanes(objects, o, d, lo, reach):
-    """The lanes' nearest hits (object, t, triangle) and which rays reach ``reach``
-    unblocked, of rays o, d, in waves of 256."""
+@functools.cache
+def _driver():
+    """The lanes' driver, compiled once per process (numba's cache keeps it between runs)."""
     from numba import njit
 
-    @njit
+    @njit(cache=True)
     def run(R, lo, order, tables, out_t, out_k, out_p, lit):
         prim_object, prim_id, tri, shapes, kinds = tables
         scratch = np.empty(R.shape[1])
@@ -39,6 +41,13 @@ def lanes(objects, o, d, lo, reach):
                              free, scratch)  # fmt: skip
             lit[s : s + n] = free
 
+    return run
+
+
+def lanes(objects, o, d, lo, reach):
+    """The lanes' nearest hits (object, t, triangle) and which rays reach ``reach``
+    unblocked, of rays o, d, in waves of 256."""
+    run = _driver()
     engine = RayEngine(objects)
     (_, _, _, _, prim_object, prim_id, tri, shapes, kinds, planes, _) = engine.bvh_tables()
     order = K.lane_order(prim_object, prim_id, planes)
