@@ -1152,12 +1152,15 @@ def trace_samples_numpy(
 
 
 TILE_RADIANCE_BYTES = 8 << 20
-"""A batch's radiance rows at most, bytes, counted as one row per camera sample (8 MiB:
-16384 rays of the 61 bands of a 5 nm grid; the compiled kernel still splits a batch into
-16 pieces of 1024 rays over two threads). A progressive pass and the numpy backend hold a
-row per sample; a compiled one-shot render sums each pixel's samples in one row, and its
-batches of 65536 rays render no faster than of 16384 (the 256² Cornell box at 64 spp,
-best of 4 alternating renders in one process, 2026-12-25, load 1–2)."""
+"""A batch's radiance rows at most, bytes (8 MiB: 16384 rows of the 61 bands of a 5 nm
+grid). A progressive pass and the numpy backend hold a row per camera sample; a compiled
+one-shot render sums each pixel's samples in one row (:attr:`PathTransport.tile_rays`)."""
+SUMMED_TILE_RAYS = 1 << 15
+"""Camera rays per batch at most of a compiled one-shot render (its rows are pixels): fewer
+batches, less of each one's Python and numpy work. The Cornell box at 128 spp rendered in
+0.88 · 0.92 × the time with batches of 32768 · 65536 rays as with 16384 (best of 4
+alternating renders in one process, 2026-12-25 15:44 UTC); 65536 added 10 MiB to a
+compiling render's peak (bench_memory.py), 2 × Mitsuba's."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -1196,10 +1199,14 @@ class PathTransport:
         channel, float64) within :data:`TILE_RADIANCE_BYTES`, a power of two, at most
         :data:`~spectral.renderer.film.TILE_PIXELS` (a batch's temporaries are its
         radiance and copies of it, and :attr:`threads` batches are in flight: this bounds
-        the peak)."""
+        the peak). A compiled one-shot render's kernel sums each pixel's samples into one
+        row, so its rows are pixels, not rays: its batches are up to ``per_pixel`` times
+        longer, at most :data:`SUMMED_TILE_RAYS`."""
         channels = self.setup.tables.background.shape[-1]
-        rays = max(1, TILE_RADIANCE_BYTES // (8 * channels))
-        return min(film.TILE_PIXELS, 1 << (rays.bit_length() - 1))
+        rows = max(1, TILE_RADIANCE_BYTES // (8 * channels))
+        if self.setup.backend == "compiled" and self.y_weights is None:
+            rows = min(rows * self.per_pixel, SUMMED_TILE_RAYS)
+        return min(film.TILE_PIXELS, 1 << (rows.bit_length() - 1))
 
     def __call__(
         self, o: NDArray[np.float64], d: NDArray[np.float64], sample: NDArray[np.int64]
