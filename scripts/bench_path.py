@@ -227,17 +227,7 @@ def sweep(
 ) -> dict[str, list[tuple[int, float, float]]]:
     """Per reference of ``errors``: (spp, seconds, mean ΔE against it) per sample count,
     stopping once below the last target against every reference."""
-    rows: dict[str, list[tuple[int, float, float]]] = {ref: [] for ref in errors}
-    for spp in counts:
-        seconds, image = render(spp)
-        found = {ref: error(image) for ref, error in errors.items()}
-        for ref, e in found.items():
-            rows[ref].append((spp, seconds, e))
-        shown = " · ".join(f"{e:.3f}" for e in found.values())
-        print(f"  {name:8s} {spp:5d} spp  {seconds:8.2f} s  mean ΔE00 {shown}")
-        if all(e < TARGETS[-1] for e in found.values()):
-            break
-    return rows
+    return interleaved([(name, render, counts)], errors)[0]
 
 
 def interleaved(

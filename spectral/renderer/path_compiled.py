@@ -400,15 +400,18 @@ def lanes_order(bvh) -> NDArray[np.int64]:
     return K.lane_order(bvh.prim_object, bvh.prim_id, bvh.planes)
 
 
-def wave_lanes(setup) -> NDArray[np.int64]:
-    """:func:`lanes_order` of a setup's scene where :func:`lanes_fit`, else none (empty):
-    made once per setup."""
-    order = _LANES.get(setup)
-    if order is None:
-        small = lanes_fit(setup.scene)
-        order = lanes_order(packed(setup)[0]) if small else np.zeros(0, dtype=np.int64)
-        _LANES[setup] = order
-    return order
+def wave_walk(setup) -> tuple[bool | None, NDArray[np.int64]]:
+    """The wave form's ``walk`` and ``order`` for a setup's scene, decided once per setup:
+    (None, :func:`lanes_order`) where :func:`lanes_fit` (its rays in lanes), else (True,
+    an empty order: its rays walk the BVH)."""
+    form = _LANES.get(setup)
+    if form is None:
+        if lanes_fit(setup.scene):
+            form = None, lanes_order(packed(setup)[0])
+        else:
+            form = True, np.zeros(0, dtype=np.int64)
+        _LANES[setup] = form
+    return form
 
 
 def packed(setup) -> tuple:
@@ -466,8 +469,7 @@ def trace_pixel_sums_compiled(
 
     _, _, mat, _, _, prm = tables
     independent = True if prm.sampler == INDEPENDENT else None  # the wave form's sampler
-    order = wave_lanes(setup) if wave else None
-    walk = None if order is not None and order.shape[0] else True  # the wave form's walk
+    walk, order = wave_walk(setup) if wave else (None, None)  # the wave form's walk
 
     def piece(s: int, e: int) -> None:
         rows = radiance[s // per_pixel : e // per_pixel]

@@ -117,7 +117,7 @@ def light_samples(count, depth, i, key, offset, independent, H, S, U, hit_sample
         )  # fmt: skip
         fd, _ = phong_factors(nx, ny, nz, 0.0, 0.0, 0.0, wx, wy, wz, 1.0, False)
         pdf_bsdf = phong_pdf(nx, ny, nz, 0.0, 0.0, 0.0, wx, wy, wz, 1.0, H[PD, j], 0.0)
-        S[WX, j], S[WY, j], S[WZ, j] = wx, wy, wz  # from S[SX..SZ] (origins): the same sums
+        S[WX, j], S[WY, j], S[WZ, j] = wx, wy, wz  # from s, origins()' sums made again here
         S[REACH, j] = dist * (1 - 1e-7) - offset
         S[NEE_W, j] = fd * (power_heuristic(pdf_light, pdf_bsdf) / pdf_light)
         S[NEE_OK, j] = 1.0 if (cos_l > 0) & (fd > 0) else 0.0
@@ -341,7 +341,8 @@ def wave_scratch(n_channels: int, stack_size: int, lanes: int = LANES) -> tuple:
         np.empty((lanes, n_channels)), np.empty((lanes, n_channels)),  # beta, path
         np.empty(lanes, dtype=i8), np.empty((7, lanes)),  # live, H
         np.empty((S_ROWS, lanes)), np.empty((U_ROWS, lanes)),  # S, U
-        np.empty(lanes, dtype=i8), np.empty(lanes, dtype=i8), np.empty(lanes, dtype=i8),
-        np.empty((7, lanes)), np.empty(lanes), np.empty(lanes, dtype=i8),  # G, gt, gk
+        np.empty(lanes, dtype=i8), np.empty(lanes, dtype=i8),  # materials, hit_samples
+        np.empty(lanes, dtype=i8), np.empty((7, lanes)),  # hit_lane, G
+        np.empty(lanes), np.empty(lanes, dtype=i8),  # gt, gk
         np.empty(lanes, dtype=i8), np.empty(lanes), np.empty(lanes),  # gp, lit, scratch
     )  # fmt: skip
